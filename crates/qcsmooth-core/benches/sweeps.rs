@@ -1,0 +1,2 @@
+//! Sweep throughput benchmarks (criterion).
+fn main() {}

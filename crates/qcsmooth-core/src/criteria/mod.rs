@@ -1,0 +1,1 @@
+//! Named optimisation criteria: each builds the constraint families of one vertex star.

@@ -1,0 +1,321 @@
+//! Building and validating a [`Mesh`] from raw arrays.
+//!
+//! Checks, in order: empty mesh, non-finite coordinates, cell kinds for the dimension, index
+//! range, repeated vertices in a cell, duplicated cells, non-manifold facets, orientation per
+//! connected component (uniformly reversed components are normalised; cells whose orientation
+//! disagrees with their component are inverted), degenerate cells.
+
+use super::adjacency::{vertex_cells, vertex_neighbors};
+use super::validity::{cell_validity, Validity};
+use super::{CellKind, Mesh};
+use crate::error::{format_ids, Error, Result};
+
+/// Options of [`Mesh::build`].
+#[derive(Clone, Debug, Default)]
+pub struct BuildOptions {
+    /// Keep going when the input has inverted cells (they and their vertices are left alone).
+    pub allow_inverted: bool,
+    /// Extra vertices that must not move, besides the boundary.
+    pub fixed: Vec<usize>,
+}
+
+/// What [`Mesh::build`] found in the input (nothing here stops the build).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Diagnostics {
+    /// Number of connected components (cells joined through shared facets).
+    pub n_components: usize,
+    /// Number of components whose cells were all reversed and have been re-oriented.
+    pub reoriented_components: usize,
+    /// Number of cells whose node order was reversed by that normalisation.
+    pub reoriented_cells: usize,
+    /// Cells that repeat the vertex set of an earlier cell.
+    pub duplicates: Vec<usize>,
+    /// Cells with zero area / volume (or, quads, a straight corner).
+    pub degenerate: Vec<usize>,
+    /// Cells inverted (or, quads, non-convex) relative to their component's orientation.
+    pub inverted: Vec<usize>,
+    /// Number of boundary vertices.
+    pub n_boundary_vertices: usize,
+}
+
+struct Dsu(Vec<u32>);
+impl Dsu {
+    fn find(&mut self, mut x: u32) -> u32 {
+        while self.0[x as usize] != x {
+            let p = self.0[x as usize];
+            self.0[x as usize] = self.0[p as usize];
+            x = p;
+        }
+        x
+    }
+    fn union(&mut self, a: u32, b: u32) {
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra != rb {
+            let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+            self.0[hi as usize] = lo;
+        }
+    }
+}
+
+fn reverse_cell(kind: CellKind, n: &mut [u32]) {
+    match kind {
+        CellKind::Triangle | CellKind::Tetra => n.swap(1, 2),
+        CellKind::Quad => n.swap(1, 3),
+    }
+}
+
+/// Float sign of the orientation used to vote per component: +1, -1 or 0.
+fn orientation_vote(kind: CellKind, coords: &[f64], n: &[u32]) -> i32 {
+    use crate::geom::{orient2d, orient3d, point, Sign};
+    let s = match kind {
+        CellKind::Triangle => orient2d(
+            point::<2>(coords, n[0] as usize),
+            point::<2>(coords, n[1] as usize),
+            point::<2>(coords, n[2] as usize),
+        ),
+        CellKind::Tetra => orient3d(
+            point::<3>(coords, n[0] as usize),
+            point::<3>(coords, n[1] as usize),
+            point::<3>(coords, n[2] as usize),
+            point::<3>(coords, n[3] as usize),
+        ),
+        CellKind::Quad => {
+            // Shoelace area: the sign of a (possibly non-convex) quad's orientation.
+            let mut a = 0.0;
+            for i in 0..4 {
+                let p = point::<2>(coords, n[i] as usize);
+                let q = point::<2>(coords, n[(i + 1) % 4] as usize);
+                a += p[0] * q[1] - p[1] * q[0];
+            }
+            if a > 0.0 {
+                Sign::Positive
+            } else if a < 0.0 {
+                Sign::Negative
+            } else {
+                Sign::Zero
+            }
+        }
+    };
+    match s {
+        crate::geom::Sign::Positive => 1,
+        crate::geom::Sign::Negative => -1,
+        crate::geom::Sign::Zero => 0,
+    }
+}
+
+impl Mesh {
+    /// Builds and validates a mesh.
+    ///
+    /// - `dim`: 2 (triangles and quads) or 3 (tetrahedra); planar meshes given with three
+    ///   coordinates are mapped to their plane first with [`super::frame::PlaneFrame`];
+    /// - `coords`: `n_vertices * dim` coordinates;
+    /// - `blocks`: cell blocks `(kind, connectivity)`, connectivity `#cells * kind.n_nodes()`.
+    ///
+    /// Returns the mesh and what was found in the input, or the first fatal problem.
+    pub fn build(
+        dim: usize,
+        coords: Vec<f64>,
+        blocks: &[(CellKind, &[i64])],
+        opts: &BuildOptions,
+    ) -> Result<(Mesh, Diagnostics)> {
+        if dim != 2 && dim != 3 {
+            return Err(Error::Unsupported(format!("{dim}-dimensional coordinates")));
+        }
+        if coords.is_empty() {
+            return Err(Error::Empty("no vertices".into()));
+        }
+        if coords.len() % dim != 0 {
+            return Err(Error::InvalidOption(format!(
+                "coordinate array length {} is not a multiple of {dim}",
+                coords.len()
+            )));
+        }
+        let nv = coords.len() / dim;
+        if let Some(i) = coords.iter().position(|x| !x.is_finite()) {
+            return Err(Error::NonFinite { vertex: i / dim });
+        }
+        let mut kinds = Vec::new();
+        let mut nodes: Vec<u32> = Vec::new();
+        let mut cell_offsets = vec![0usize];
+        for (kind, conn) in blocks {
+            if kind.dim() != dim {
+                let want = if dim == 2 { "triangle and quad" } else { "tetra" };
+                return Err(Error::Unsupported(format!(
+                    "{} cells in a {dim}-dimensional mesh (expected {want} cells)",
+                    kind.name()
+                )));
+            }
+            let k = kind.n_nodes();
+            if conn.len() % k != 0 {
+                return Err(Error::InvalidOption(format!(
+                    "{} connectivity length {} is not a multiple of {k}",
+                    kind.name(),
+                    conn.len()
+                )));
+            }
+            for cell in conn.chunks_exact(k) {
+                let c = kinds.len();
+                for (i, &ix) in cell.iter().enumerate() {
+                    if ix < 0 || ix as u64 >= nv as u64 {
+                        return Err(Error::IndexOutOfRange { cell: c, index: ix, n_vertices: nv });
+                    }
+                    if cell[..i].contains(&ix) {
+                        return Err(Error::Unsupported(format!(
+                            "cell {c} uses vertex {ix} twice (a collapsed {})",
+                            kind.name()
+                        )));
+                    }
+                    nodes.push(ix as u32);
+                }
+                kinds.push(*kind);
+                cell_offsets.push(nodes.len());
+            }
+        }
+        let nc = kinds.len();
+        if nc == 0 {
+            return Err(Error::Empty("no cells".into()));
+        }
+        if nc >= u32::MAX as usize || nv >= u32::MAX as usize {
+            return Err(Error::Unsupported("more than 2^32 - 1 cells or vertices".into()));
+        }
+        let cell = |c: usize| &nodes[cell_offsets[c]..cell_offsets[c + 1]];
+
+        // Duplicates: identical vertex sets.
+        let mut keys: Vec<([u32; 4], u32)> = (0..nc)
+            .map(|c| {
+                let mut k = [u32::MAX; 4];
+                k[..cell(c).len()].copy_from_slice(cell(c));
+                k.sort_unstable();
+                (k, c as u32)
+            })
+            .collect();
+        keys.sort_unstable();
+        let mut duplicate = vec![false; nc];
+        for w in keys.windows(2) {
+            if w[0].0 == w[1].0 {
+                duplicate[w[1].1 as usize] = true;
+            }
+        }
+        drop(keys);
+
+        // Facets: boundary, non-manifold, components.
+        let mut facets: Vec<([u32; 3], u32)> = Vec::with_capacity(nc * 4);
+        for c in 0..nc {
+            if duplicate[c] {
+                continue;
+            }
+            let cn = cell(c);
+            for f in kinds[c].facets() {
+                let mut k = [u32::MAX; 3];
+                for (i, &l) in f.iter().enumerate() {
+                    k[i] = cn[l];
+                }
+                k.sort_unstable();
+                facets.push((k, c as u32));
+            }
+        }
+        facets.sort_unstable();
+        let mut boundary = vec![false; nv];
+        let mut dsu = Dsu((0..nc as u32).collect());
+        let mut i = 0;
+        while i < facets.len() {
+            let mut j = i + 1;
+            while j < facets.len() && facets[j].0 == facets[i].0 {
+                j += 1;
+            }
+            match j - i {
+                1 => {
+                    for &v in facets[i].0.iter().filter(|&&v| v != u32::MAX) {
+                        boundary[v as usize] = true;
+                    }
+                }
+                2 => dsu.union(facets[i].1, facets[i + 1].1),
+                m => {
+                    let verts: Vec<usize> =
+                        facets[i].0.iter().filter(|&&v| v != u32::MAX).map(|&v| v as usize).collect();
+                    let cells: Vec<usize> = facets[i..j].iter().map(|f| f.1 as usize).collect();
+                    let what = if dim == 2 { "edge" } else { "face" };
+                    return Err(Error::NonManifold(format!(
+                        "{what} ({}) is shared by {m} cells ({})",
+                        format_ids(&verts, 3),
+                        format_ids(&cells, 8)
+                    )));
+                }
+            }
+            i = j;
+        }
+        drop(facets);
+
+        // Orientation: vote per component, normalise uniformly reversed ones.
+        let mut vote = vec![0i64; nc];
+        let mut roots = vec![0u32; nc];
+        for c in 0..nc {
+            let r = dsu.find(c as u32);
+            roots[c] = r;
+            vote[r as usize] += orientation_vote(kinds[c], &coords, cell(c)) as i64;
+        }
+        let mut diag = Diagnostics::default();
+        diag.n_components = (0..nc).filter(|&c| roots[c] == c as u32).count();
+        diag.reoriented_components = (0..nc).filter(|&c| roots[c] == c as u32 && vote[c] < 0).count();
+        for c in 0..nc {
+            if vote[roots[c] as usize] < 0 {
+                let (s, e) = (cell_offsets[c], cell_offsets[c + 1]);
+                reverse_cell(kinds[c], &mut nodes[s..e]);
+                diag.reoriented_cells += 1;
+            }
+        }
+        drop(vote);
+        drop(roots);
+
+        let (vc_offsets, vc_cells) = vertex_cells(nv, &cell_offsets, &nodes);
+        let (vv_offsets, vv_nbrs) =
+            vertex_neighbors(nv, &kinds, &cell_offsets, &nodes, &vc_offsets, &vc_cells);
+        let mut mesh = Mesh {
+            dim,
+            coords,
+            kinds,
+            cell_offsets,
+            nodes,
+            vc_offsets,
+            vc_cells,
+            vv_offsets,
+            vv_nbrs,
+            fixed: boundary.clone(),
+            boundary,
+            frozen_cell: duplicate.clone(),
+        };
+        for c in 0..nc {
+            match cell_validity(&mesh, c) {
+                Validity::Valid => {}
+                Validity::Degenerate => diag.degenerate.push(c),
+                Validity::Inverted => diag.inverted.push(c),
+            }
+        }
+        diag.duplicates = (0..nc).filter(|&c| duplicate[c]).collect();
+        if !diag.inverted.is_empty() && !opts.allow_inverted {
+            return Err(Error::Inverted(format!(
+                "{} inverted cell(s): {} (use allow_inverted / --allow-inverted to smooth the rest)",
+                diag.inverted.len(),
+                format_ids(&diag.inverted, 10)
+            )));
+        }
+        for &c in diag.degenerate.iter().chain(&diag.inverted).chain(&diag.duplicates) {
+            mesh.frozen_cell[c] = true;
+            let (s, e) = (mesh.cell_offsets[c], mesh.cell_offsets[c + 1]);
+            for i in s..e {
+                let v = mesh.nodes[i] as usize;
+                mesh.fixed[v] = true;
+            }
+        }
+        for &v in &opts.fixed {
+            if v >= nv {
+                return Err(Error::InvalidOption(format!(
+                    "fixed vertex {v} is out of range (the mesh has {nv} vertices)"
+                )));
+            }
+            mesh.fixed[v] = true;
+        }
+        diag.n_boundary_vertices = mesh.boundary.iter().filter(|b| **b).count();
+        Ok((mesh, diag))
+    }
+}

@@ -1,0 +1,79 @@
+//! Options of a smoothing run. Every default is set once, here.
+
+/// Smoothing method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Plain Laplacian: each free vertex to the centroid of its neighbours (Gauss-Seidel).
+    Laplace,
+    /// Laplacian move accepted only if the star stays valid and its worst quality does not drop.
+    SmartLaplace,
+    /// Optimal placement: the global optimum of the star's quasi-convex program.
+    Optimal,
+    /// Smart Laplacian sweeps first, then optimal placement on the worst stars.
+    Combined,
+}
+
+impl Method {
+    /// Parses a CLI name.
+    pub fn from_name(s: &str) -> Option<Method> {
+        match s {
+            "laplace" => Some(Method::Laplace),
+            "smart-laplace" => Some(Method::SmartLaplace),
+            "optimal" => Some(Method::Optimal),
+            "combined" => Some(Method::Combined),
+            _ => None,
+        }
+    }
+    /// CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Laplace => "laplace",
+            Method::SmartLaplace => "smart-laplace",
+            Method::Optimal => "optimal",
+            Method::Combined => "combined",
+        }
+    }
+}
+
+/// Default number of sweeps.
+pub const DEFAULT_SWEEPS: usize = 20;
+/// Default move tolerance, relative to the vertex's mean incident edge length.
+pub const DEFAULT_TOL: f64 = 1e-6;
+/// Default seed of every randomised step (the LP-type driver's reference permutation).
+pub const DEFAULT_SEED: u64 = 0x5eed_0001;
+
+/// Options of [`crate::smooth::smooth`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SmoothOptions {
+    /// The method.
+    pub method: Method,
+    /// Quality measure judged by smart Laplacian (a [`crate::quality::Measure`] name); `None`
+    /// picks the default: `min-angle` for planar meshes, `min-dihedral` for tetrahedra.
+    pub measure: Option<String>,
+    /// Weighted criteria for optimal placement, `(name, weight)`; empty picks the default
+    /// (`min-angle` for planar meshes).
+    pub criterion: Vec<(String, f64)>,
+    /// Maximum number of sweeps.
+    pub sweeps: usize,
+    /// Stop when no vertex moved by more than `tol` times its mean incident edge length.
+    pub tol: f64,
+    /// Only smooth vertices whose star's worst quality is below this threshold (in the
+    /// measure's or criterion's reporting unit); `None` smooths every free vertex.
+    pub only_below: Option<f64>,
+    /// Seed of the randomised steps.
+    pub seed: u64,
+}
+
+impl Default for SmoothOptions {
+    fn default() -> Self {
+        SmoothOptions {
+            method: Method::SmartLaplace,
+            measure: None,
+            criterion: Vec::new(),
+            sweeps: DEFAULT_SWEEPS,
+            tol: DEFAULT_TOL,
+            only_below: None,
+            seed: DEFAULT_SEED,
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! Element quality measures (what an element *is*): one module per element kind.

@@ -1,0 +1,1 @@
+//! Sweep drivers: Laplacian, smart Laplacian, optimal placement, combined.

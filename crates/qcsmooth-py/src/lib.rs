@@ -1,0 +1,7 @@
+//! Python bindings of qcsmooth-core: conversion only, no algorithms.
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _core(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+    Ok(())
+}
