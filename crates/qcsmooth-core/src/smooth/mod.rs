@@ -1,1 +1,68 @@
 //! Sweep drivers: Laplacian, smart Laplacian, optimal placement, combined.
+//!
+//! Every driver runs Gauss-Seidel sweeps over the free vertices in increasing id order (unless
+//! a schedule says otherwise), calls the progress callback after each sweep (returning `false`
+//! there stops the run with [`crate::Error::Interrupted`]), and stops after `sweeps` sweeps or
+//! when no vertex moved by more than `tol` times its mean incident edge length.
+
+/// Statistics of one sweep.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SweepStats {
+    /// Sweep number, from 1.
+    pub sweep: usize,
+    /// Vertices that moved.
+    pub moved: usize,
+    /// Vertices visited.
+    pub visited: usize,
+    /// Largest move, relative to the vertex's mean incident edge length.
+    pub max_move: f64,
+    /// The mesh's worst quality after the sweep, in the judged measure's or criterion's
+    /// reporting unit (e.g. degrees for `min-angle`).
+    pub worst: f64,
+}
+
+/// Why a run stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// The sweep budget was used.
+    Sweeps,
+    /// No vertex moved by more than the tolerance.
+    Converged,
+    /// The worst quality stopped improving.
+    Stalled,
+    /// Nothing to do (no free vertex, or none below the `only_below` threshold).
+    NothingToDo,
+}
+
+impl StopReason {
+    /// Short name.
+    pub fn name(self) -> &'static str {
+        match self {
+            StopReason::Sweeps => "sweeps",
+            StopReason::Converged => "converged",
+            StopReason::Stalled => "stalled",
+            StopReason::NothingToDo => "nothing-to-do",
+        }
+    }
+}
+
+/// What a smoothing run did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SmoothReport {
+    /// Per-sweep statistics.
+    pub sweeps: Vec<SweepStats>,
+    /// Why the run stopped.
+    pub stop: StopReason,
+    /// Worst quality before the run (same unit as [`SweepStats::worst`]).
+    pub worst_before: f64,
+    /// Name of the measure or criterion the worst values refer to.
+    pub judged_by: String,
+    /// Vertices whose optimum sat on the strict safety margin inside the star's kernel (the
+    /// size-only criteria case of the paper's Fig. 1b); empty for the Laplacian methods.
+    pub on_margin: Vec<usize>,
+    /// Vertex placements that could only be solved approximately (never accepted unverified).
+    pub approximate: usize,
+}
+
+/// Progress callback: called after every sweep; return `false` to interrupt.
+pub type Progress<'a> = dyn FnMut(&SweepStats) -> bool + 'a;
