@@ -1,0 +1,981 @@
+//! Basis computation of the LP-type drivers (paper, section 2: "finding the solution of a
+//! subproblem of constant size").
+//!
+//! Given the current basis B (at most d+1 families, optimum (x_B, t_B)) and a violated family
+//! j, find a basis of C = B + {j}: the optimum of
+//! `min t + (PROX_WEIGHT/2)|x - x0|^2  s.t.  g_i(x, t) <= 0 (i in C), a . x <= b, t >= floor`.
+//!
+//! 1. **Newton on KKT systems over subsets** S of C containing j, smallest first, warm-started
+//!    at x_B. All members of S are treated as active (equalities); the halfspaces (and the
+//!    floor, a halfspace of (x, t)-space) are handled by a primal active set: a Newton step
+//!    blocked by a halfspace stops on it and adds it, a converged point drops the halfspace with
+//!    the most negative multiplier. When |S| + #halfspaces = d+1 the point is a vertex and no
+//!    second derivatives are needed; otherwise the Lagrangian Hessian enters (from the
+//!    fractional form, `Family::hess`, or central differences of the gradient). A subset is
+//!    accepted only if Newton converged, every multiplier is nonnegative, t did not fall below
+//!    t_B, and every family of C holds at the new point; by the KKT sufficiency of
+//!    quasi-convex programs (see [`super::certificate`]) such a point is the optimum of C.
+//! 2. **Fallback**: bracket t between t_B (a lower bound: B is a subset of C) and the level of
+//!    x_B for C, bisect with a convex feasibility test (minimise max_i (n_i - t d_i) / d_i(x_B),
+//!    resp. max_i q_i - t, over the halfspaces by the nonsmooth descent of [`super::descent`];
+//!    feasible as soon as the max is <= 0), then polish with Newton on the near-active subsets
+//!    of the last feasible point. If that fails too the pivot is refused: nothing unverified is
+//!    ever accepted.
+
+use super::descent::{descend, DescWs, Pieces};
+use super::{
+    Family, Halfspace, LEVEL_TOL, MAX_DIM, MULTIPLIER_TOL, NEWTON_STALL_TOL, NEWTON_TOL,
+    PROX_WEIGHT, VIOLATION_TOL,
+};
+use crate::geom::{dot, norm, solve_dense};
+
+/// Debug traces of the drivers and fallbacks (development only).
+pub(crate) const TRACE: bool = false;
+/// Debug traces of every Newton iteration (development only).
+const TRACE_NEWTON: bool = false;
+/// Largest working set: d+1 constraints.
+pub(crate) const MAXB: usize = MAX_DIM + 1;
+/// Largest KKT system: x, t, and d+1 multipliers.
+const MAXN: usize = 2 * MAX_DIM + 2;
+/// Id of the floor t >= floor among the halfspace ids of a working set.
+pub(crate) const FLOOR: usize = usize::MAX - 1;
+/// Newton iterations (including working-set changes) per subset.
+const NEWTON_MAX_ITERS: usize = 40;
+/// Bisection of the fallback stops when the bracket is narrower than BISECT_TOL (1 + |t|).
+const BISECT_TOL: f64 = 1e-11;
+/// Families within POLISH_BAND (1 + |t|) of the fallback's level (halfspaces within
+/// POLISH_BAND as a distance) are candidates for the Newton polish.
+const POLISH_BAND: f64 = 1e-6;
+/// Scaled KKT residual below which Newton uses the exact Hessian of the Lagrangian (before:
+/// the convex model without the t-x cross terms, a Dinkelbach-type step that decreases t).
+const EXACT_SWITCH: f64 = 1e-3;
+/// Iteration cap of one feasibility test of the fallback.
+const FEAS_MAX_ITERS: usize = 400;
+
+/// Reusable scratch space of the solvers (no allocation once warm).
+#[derive(Debug, Default)]
+pub struct Workspace<const D: usize> {
+    /// Move-to-front order of the reference driver.
+    pub(crate) order: Vec<usize>,
+    /// The caller's halfspaces followed by the faces of the bounding box.
+    pub(crate) hs: Vec<Halfspace<D>>,
+    /// Scratch of the nonsmooth descent.
+    pub(crate) desc: DescWs<D>,
+}
+
+impl<const D: usize> Workspace<D> {
+    /// An empty workspace.
+    pub fn new() -> Self {
+        Workspace { order: Vec::new(), hs: Vec::new(), desc: DescWs::default() }
+    }
+}
+
+/// One program: families, halfspaces (the caller's, then the bounding box's faces), the
+/// reference point of the tie-break and the floor.
+pub(crate) struct Problem<'a, const D: usize, F> {
+    pub fams: &'a [F],
+    pub hs: &'a [Halfspace<D>],
+    pub x0: [f64; D],
+    pub floor: f64,
+}
+
+/// A verified basis: families with multipliers, tight halfspaces (maybe the floor) and the
+/// subproblem's optimum.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Cand<const D: usize> {
+    pub f: [usize; MAXB],
+    pub nf: usize,
+    /// Multipliers in units of q (lambda_g times the denominator).
+    pub lq: [f64; MAXB],
+    pub h: [usize; MAXB],
+    pub nh: usize,
+    pub mu: [f64; MAXB],
+    pub x: [f64; D],
+    pub t: f64,
+}
+
+impl<const D: usize> Cand<D> {
+    pub fn fams(&self) -> &[usize] {
+        &self.f[..self.nf]
+    }
+    pub fn lins(&self) -> &[usize] {
+        &self.h[..self.nh]
+    }
+    pub fn has_floor(&self) -> bool {
+        self.lins().contains(&FLOOR)
+    }
+}
+
+/// A family as a constraint g(x, t) <= 0, linearised at (x, t).
+#[derive(Clone, Copy)]
+struct Row<const D: usize> {
+    g: f64,
+    gx: [f64; D],
+    gt: f64,
+    hxx: [[f64; D]; D],
+    hxt: [f64; D],
+    /// g = den (q - t): 1 for the q-form, d for the fractional form.
+    den: f64,
+}
+
+impl<const D: usize> Row<D> {
+    const ZERO: Row<D> =
+        Row { g: 0.0, gx: [0.0; D], gt: 0.0, hxx: [[0.0; D]; D], hxt: [0.0; D], den: 1.0 };
+}
+
+/// Central-difference Hessian of q from its gradient (families without `hess`/`fractional`).
+fn fd_hess<const D: usize, F: Family<D>>(f: &F, x: &[f64; D]) -> [[f64; D]; D] {
+    let mut m = [[0.0; D]; D];
+    let mut xm: f64 = 1.0;
+    for v in x {
+        xm = xm.max(v.abs());
+    }
+    let h = 1e-6 * xm;
+    for c in 0..D {
+        let mut xp = *x;
+        let mut xn = *x;
+        xp[c] += h;
+        xn[c] -= h;
+        let gp = f.grad(&xp);
+        let gn = f.grad(&xn);
+        for r in 0..D {
+            m[r][c] = (gp[r] - gn[r]) / (2.0 * h);
+        }
+    }
+    for r in 0..D {
+        for c in r + 1..D {
+            let s = 0.5 * (m[r][c] + m[c][r]);
+            m[r][c] = s;
+            m[c][r] = s;
+        }
+    }
+    m
+}
+
+#[inline]
+fn eval_row<const D: usize, F: Family<D>>(
+    f: &F,
+    x: &[f64; D],
+    t: f64,
+    hess: bool,
+) -> Option<Row<D>> {
+    if let Some(fr) = f.fractional(x) {
+        if !(fr.d > 0.0) || !fr.n.is_finite() || !fr.d.is_finite() {
+            return None;
+        }
+        let mut r = Row::ZERO;
+        r.g = fr.n - t * fr.d;
+        r.gt = -fr.d;
+        r.den = fr.d;
+        for a in 0..D {
+            r.gx[a] = fr.gn[a] - t * fr.gd[a];
+            r.hxt[a] = -fr.gd[a];
+        }
+        if hess {
+            for a in 0..D {
+                for b in 0..D {
+                    r.hxx[a][b] = fr.hn[a][b] - t * fr.hd[a][b];
+                }
+            }
+        }
+        Some(r)
+    } else {
+        let q = f.value(x);
+        if !q.is_finite() {
+            return None;
+        }
+        let gx = f.grad(x);
+        if !gx.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let mut r = Row::ZERO;
+        r.g = q - t;
+        r.gx = gx;
+        r.gt = -1.0;
+        if hess {
+            r.hxx = f.hess(x).unwrap_or_else(|| fd_hess(f, x));
+        }
+        Some(r)
+    }
+}
+
+/// The linear constraint a . x + c t <= b of halfspace `id` (or the floor).
+#[inline]
+fn lin<const D: usize, F>(p: &Problem<D, F>, id: usize) -> ([f64; D], f64, f64) {
+    if id == FLOOR {
+        ([0.0; D], -1.0, -p.floor)
+    } else {
+        let h = &p.hs[id];
+        (h.a, 0.0, h.b)
+    }
+}
+
+/// Newton state of one working set.
+struct State<const D: usize> {
+    x: [f64; D],
+    t: f64,
+    lg: [f64; MAXB],
+    mu: [f64; MAXB],
+    rows: [Row<D>; MAXB],
+}
+
+/// Scaled KKT residual: max norm of the scaled rows.
+fn residual<const D: usize, F>(
+    p: &Problem<D, F>,
+    s: &State<D>,
+    nf: usize,
+    h: &[usize],
+) -> f64 {
+    let mut fx = [0.0; D];
+    let mut scale = 1.0;
+    for r in 0..D {
+        fx[r] = PROX_WEIGHT * (s.x[r] - p.x0[r]);
+        scale += fx[r].abs();
+    }
+    let mut ft = 1.0;
+    for k in 0..nf {
+        let row = &s.rows[k];
+        for r in 0..D {
+            fx[r] += s.lg[k] * row.gx[r];
+        }
+        ft += s.lg[k] * row.gt;
+        scale += s.lg[k].abs() * (norm(row.gx) + row.gt.abs());
+    }
+    for (l, &id) in h.iter().enumerate() {
+        let (a, c, _) = lin(p, id);
+        for r in 0..D {
+            fx[r] += s.mu[l] * a[r];
+        }
+        ft += s.mu[l] * c;
+        scale += s.mu[l].abs() * (norm(a) + c.abs());
+    }
+    let mut mx: f64 = 0.0;
+    let mut acc = |v: f64| {
+        mx = mx.max(v.abs());
+    };
+    for r in 0..D {
+        acc(fx[r] / scale);
+    }
+    acc(ft / scale);
+    let tt = 1.0 + s.t.abs();
+    for k in 0..nf {
+        acc(s.rows[k].g / (s.rows[k].den * tt));
+    }
+    for &id in h {
+        let (a, c, b) = lin(p, id);
+        let v = dot(a, s.x) + c * s.t - b;
+        acc(if id == FLOOR { v / tt } else { v / norm(a).max(f64::MIN_POSITIVE) });
+    }
+    if !mx.is_finite() {
+        return f64::INFINITY;
+    }
+    mx
+}
+
+fn eval_rows<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    fams: &[usize],
+    x: &[f64; D],
+    t: f64,
+    hess: bool,
+    out: &mut [Row<D>; MAXB],
+) -> bool {
+    for (k, &i) in fams.iter().enumerate() {
+        match eval_row(&p.fams[i], x, t, hess) {
+            Some(r) => out[k] = r,
+            None => return false,
+        }
+    }
+    true
+}
+
+/// Newton on the KKT system of working set (fams as equalities, halfspaces by a primal active
+/// set starting from `h_init`), from (x, t). Returns the converged, sign-checked KKT point.
+pub(crate) fn newton<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    fams: &[usize],
+    h_init: &[usize],
+    x: [f64; D],
+    t: f64,
+) -> Option<Cand<D>> {
+    let nf = fams.len();
+    if nf == 0 || nf > D + 1 || D > MAX_DIM {
+        return None;
+    }
+    let mut h = [0usize; MAXB];
+    let mut nh = 0;
+    for &id in h_init {
+        if nf + nh < D + 1 && (id == FLOOR || id < p.hs.len()) && !h[..nh].contains(&id) {
+            h[nh] = id;
+            nh += 1;
+        }
+    }
+    let mut s = State { x, t, lg: [0.0; MAXB], mu: [0.0; MAXB], rows: [Row::ZERO; MAXB] };
+    if !eval_rows(p, fams, &s.x, s.t, nf + nh < D + 1, &mut s.rows) {
+        return None;
+    }
+    for k in 0..nf {
+        s.lg[k] = 1.0 / (nf as f64 * s.rows[k].den);
+    }
+    let mut prev = f64::INFINITY;
+    let mut stall = 0;
+    let mut drops = 0;
+    let mut swaps = 0;
+    let mut forced = false;
+    for _it in 0..NEWTON_MAX_ITERS {
+        let res = residual(p, &s, nf, &h[..nh]);
+        if TRACE_NEWTON {
+            eprintln!("newton fams {:?} h {:?} x {:?} t {} res {:e} lg {:?} mu {:?}", fams, &h[..nh], s.x, s.t, res, &s.lg[..nf], &s.mu[..nh]);
+        }
+        if res > 0.5 * prev {
+            stall += 1;
+        } else {
+            stall = 0;
+        }
+        prev = res;
+        if res <= NEWTON_TOL || (stall >= 2 && res <= NEWTON_STALL_TOL) || forced {
+            forced = false;
+            // drop the halfspace with the most negative multiplier
+            let mut worst = -MULTIPLIER_TOL;
+            let mut wl = usize::MAX;
+            for l in 0..nh {
+                let (a, c, _) = lin(p, h[l]);
+                let m = s.mu[l] * (norm(a) + c.abs());
+                if m < worst {
+                    worst = m;
+                    wl = l;
+                }
+            }
+            if wl != usize::MAX {
+                if drops >= 2 * MAXB {
+                    return None;
+                }
+                for l in wl..nh - 1 {
+                    h[l] = h[l + 1];
+                    s.mu[l] = s.mu[l + 1];
+                }
+                nh -= 1;
+                drops += 1;
+                if !eval_rows(p, fams, &s.x, s.t, nf + nh < D + 1, &mut s.rows) {
+                    return None;
+                }
+                prev = f64::INFINITY;
+                stall = 0;
+                continue;
+            }
+            return finish(p, fams, &s, &h[..nh]);
+        }
+        let hess = nf + nh < D + 1;
+        // exact Newton close to convergence, the convex (Dinkelbach-type) model before
+        let mut exact = !hess || res <= EXACT_SWITCH;
+        let mut step = None;
+        let mut drop_lin = usize::MAX;
+        let mut dzf = [0.0; MAXN];
+        for _attempt in 0..if hess { 2 } else { 1 } {
+            if let Some(dz) = kkt_step(p, &s, nf, &h[..nh], hess, exact) {
+                // a halfspace whose multiplier at the linearised solution is negative leaves
+                // the working set before any step is taken
+                let mut worst = -MULTIPLIER_TOL;
+                let mut wl = usize::MAX;
+                for l in 0..nh {
+                    let (a, c, _) = lin(p, h[l]);
+                    let m = (s.mu[l] + dz[D + 1 + nf + l]) * (norm(a) + c.abs());
+                    if m < worst {
+                        worst = m;
+                        wl = l;
+                    }
+                }
+                if wl != usize::MAX && drops < 2 * MAXB {
+                    drop_lin = wl;
+                    break;
+                }
+                if let Some(st) = line_search(p, fams, &s, &h[..nh], &dz, res, exact) {
+                    step = Some(st);
+                    dzf = dz;
+                    break;
+                }
+            }
+            else if TRACE_NEWTON { eprintln!("    kkt singular (exact {exact})"); }
+            // the other model
+            exact = !exact;
+        }
+        if drop_lin != usize::MAX {
+            for l in drop_lin..nh - 1 {
+                h[l] = h[l + 1];
+                s.mu[l] = s.mu[l + 1];
+            }
+            nh -= 1;
+            drops += 1;
+            if !eval_rows(p, fams, &s.x, s.t, nf + nh < D + 1, &mut s.rows) {
+                return None;
+            }
+            prev = f64::INFINITY;
+            continue;
+        }
+        let Some((trial, block)) = step else {
+            // no acceptable step: at the rounding floor (or creeping along a tie set) accept
+            if res <= NEWTON_STALL_TOL {
+                forced = true;
+                continue;
+            }
+            return None;
+        };
+        let mu_before = s.mu;
+        s = trial;
+        if block != usize::MAX {
+            if nf + nh > D {
+                // full working set blocked: swap out the halfspace whose multiplier at the
+                // linearised solution is smallest (one in, one out)
+                let mut worst = f64::INFINITY;
+                let mut wl = usize::MAX;
+                for l in 0..nh {
+                    let (a, c, _) = lin(p, h[l]);
+                    let full = (mu_before[l] + dzf[D + 1 + nf + l]) * (norm(a) + c.abs());
+                    if full < worst {
+                        worst = full;
+                        wl = l;
+                    }
+                }
+                if wl == usize::MAX || swaps >= 2 * MAXB {
+                    return None;
+                }
+                swaps += 1;
+                for l in wl..nh - 1 {
+                    h[l] = h[l + 1];
+                    s.mu[l] = s.mu[l + 1];
+                }
+                nh -= 1;
+            }
+            h[nh] = block;
+            s.mu[nh] = 0.0;
+            nh += 1;
+            prev = f64::INFINITY;
+        }
+    }
+    None
+}
+
+/// The KKT point as a candidate, with sign and feasibility checks.
+fn finish<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    fams: &[usize],
+    s: &State<D>,
+    h: &[usize],
+) -> Option<Cand<D>> {
+    let nf = fams.len();
+    let mut c = Cand {
+        f: [0; MAXB],
+        nf,
+        lq: [0.0; MAXB],
+        h: [0; MAXB],
+        nh: h.len(),
+        mu: [0.0; MAXB],
+        x: s.x,
+        t: s.t,
+    };
+    for k in 0..nf {
+        c.f[k] = fams[k];
+        c.lq[k] = s.lg[k] * s.rows[k].den;
+        if !(c.lq[k] >= -MULTIPLIER_TOL) {
+            return None;
+        }
+    }
+    c.h[..h.len()].copy_from_slice(h);
+    c.mu[..h.len()].copy_from_slice(&s.mu[..h.len()]);
+    for hs in p.hs {
+        if hs.violation(&c.x) > VIOLATION_TOL * norm(hs.a) {
+            return None;
+        }
+    }
+    if c.t < p.floor - VIOLATION_TOL * (1.0 + p.floor.abs()) {
+        return None;
+    }
+    Some(c)
+}
+
+/// Penalty weight of the merit: above twice every multiplier (in q units / per distance).
+fn sigma_of<const D: usize, F>(p: &Problem<D, F>, s: &State<D>, nf: usize, h: &[usize]) -> f64 {
+    let mut sigma: f64 = 1.0;
+    for k in 0..nf {
+        sigma = sigma.max(2.0 * (s.lg[k] * s.rows[k].den).abs());
+    }
+    for (l, &id) in h.iter().enumerate() {
+        let (a, c, _) = lin(p, id);
+        sigma = sigma.max(2.0 * (s.mu[l] * (norm(a) + c.abs())).abs());
+    }
+    sigma
+}
+
+/// Exact-penalty merit: t + prox + sigma * (constraint residuals in q units / distances).
+/// Returns (merit, total violation).
+fn merit<const D: usize, F>(
+    p: &Problem<D, F>,
+    s: &State<D>,
+    nf: usize,
+    h: &[usize],
+    sigma: f64,
+) -> (f64, f64) {
+    let mut viol = 0.0;
+    for k in 0..nf {
+        viol += (s.rows[k].g / s.rows[k].den).abs();
+    }
+    for &id in h {
+        let (a, c, b) = lin(p, id);
+        viol += (dot(a, s.x) + c * s.t - b).abs() / (norm(a) + c.abs());
+    }
+    let mut prox = 0.0;
+    for r in 0..D {
+        prox += (s.x[r] - p.x0[r]).powi(2);
+    }
+    (s.t + 0.5 * PROX_WEIGHT * prox + sigma * viol, viol)
+}
+
+/// Solves the (exact or convexified) KKT system for the step (dx, dt, dlambda, dmu).
+fn kkt_step<const D: usize, F>(
+    p: &Problem<D, F>,
+    s: &State<D>,
+    nf: usize,
+    h: &[usize],
+    hess: bool,
+    exact: bool,
+) -> Option<[f64; MAXN]> {
+    let nh = h.len();
+    let n = D + 1 + nf + nh;
+    let mut kk = [0.0; MAXN * MAXN];
+    let mut rhs = [0.0; MAXN];
+    for r in 0..D {
+        kk[r * n + r] = PROX_WEIGHT;
+        rhs[r] = -PROX_WEIGHT * (s.x[r] - p.x0[r]);
+    }
+    rhs[D] = -1.0;
+    for k in 0..nf {
+        let w = s.lg[k];
+        let row = &s.rows[k];
+        if hess {
+            // the convex model keeps the curvature of the families with a positive multiplier
+            let wh = if exact { w } else { w.max(0.0) };
+            for r in 0..D {
+                for c in 0..D {
+                    kk[r * n + c] += wh * row.hxx[r][c];
+                }
+            }
+        }
+        let col = D + 1 + k;
+        for r in 0..D {
+            if hess && exact {
+                kk[r * n + D] += w * row.hxt[r];
+                kk[D * n + r] += w * row.hxt[r];
+            }
+            kk[r * n + col] = row.gx[r];
+            kk[col * n + r] = row.gx[r];
+            rhs[r] -= w * row.gx[r];
+        }
+        kk[D * n + col] = row.gt;
+        kk[col * n + D] = row.gt;
+        rhs[D] -= w * row.gt;
+        rhs[col] = -row.g;
+    }
+    for (l, &id) in h.iter().enumerate() {
+        let (a, c, b) = lin(p, id);
+        let col = D + 1 + nf + l;
+        for r in 0..D {
+            kk[r * n + col] = a[r];
+            kk[col * n + r] = a[r];
+            rhs[r] -= s.mu[l] * a[r];
+        }
+        kk[D * n + col] = c;
+        kk[col * n + D] = c;
+        rhs[D] -= s.mu[l] * c;
+        rhs[col] = -(dot(a, s.x) + c * s.t - b);
+    }
+    if hess && !exact {
+        // convex model: make the x-block positive definite enough to move
+        let mut dmax: f64 = 0.0;
+        for r in 0..D {
+            dmax = dmax.max(kk[r * n + r].abs());
+        }
+        let shift = 1e-8 * dmax.max(1e-300);
+        for r in 0..D {
+            kk[r * n + r] += shift;
+        }
+    }
+    solve_dense(&mut kk[..n * n], &mut rhs[..n], n)?;
+    Some(rhs)
+}
+
+/// Ratio test against the halfspaces (and floor) outside the working set, then backtracking
+/// on the merit (or, for exact steps, on the KKT residual). Returns the new state and the
+/// blocking halfspace (usize::MAX if none).
+#[allow(clippy::too_many_arguments)]
+fn line_search<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    fams: &[usize],
+    s: &State<D>,
+    h: &[usize],
+    dz: &[f64; MAXN],
+    res0: f64,
+    exact: bool,
+) -> Option<(State<D>, usize)> {
+    let nf = fams.len();
+    let nh = h.len();
+    let mut dx = [0.0; D];
+    dx.copy_from_slice(&dz[..D]);
+    let dt = dz[D];
+    if TRACE_NEWTON { eprintln!("    line search dx {dx:?} dt {dt}"); }
+    let sigma = sigma_of(p, s, nf, h);
+    let (phi0, viol0) = merit(p, s, nf, h, sigma);
+    // predicted decrease of the merit along the full step (linearised constraints hold)
+    let mut slope = dt;
+    for r in 0..D {
+        slope += PROX_WEIGHT * (s.x[r] - p.x0[r]) * dx[r];
+    }
+    let pred = (sigma * viol0 - slope).max(0.0);
+    let mut alpha: f64 = 1.0;
+    let mut block = usize::MAX;
+    let mut test = |id: usize| {
+        let (a, c, b) = lin(p, id);
+        let rate = dot(a, dx) + c * dt;
+        if rate > 0.0 {
+            let slack = (b - dot(a, s.x) - c * s.t).max(0.0);
+            let al = slack / rate;
+            if al < alpha {
+                alpha = al;
+                block = id;
+            }
+        }
+    };
+    for id in 0..p.hs.len() {
+        if !h.contains(&id) {
+            test(id);
+        }
+    }
+    // with the floor outside the working set t is reset to the level of x (below), and the
+    // floor is met by that level rather than by the linearised t
+    let reset = !h.contains(&FLOOR);
+    let hess_next = nf + nh < D + 1;
+    let mut trial = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
+    for _ in 0..30 {
+        for r in 0..D {
+            trial.x[r] = s.x[r] + alpha * dx[r];
+        }
+        trial.t = s.t + alpha * dt;
+        let mut hit_floor = false;
+        if reset {
+            // primal level update (as in Dinkelbach's method): t = max over S of q(x)
+            let lvl = level_of(p, fams, &trial.x);
+            if TRACE_NEWTON && !lvl.is_finite() { eprintln!("    level inf at {:?} alpha {alpha} dx {dx:?}", trial.x); }
+            if !lvl.is_finite() {
+                alpha *= 0.5;
+                block = usize::MAX;
+                continue;
+            }
+            if lvl < p.floor {
+                // cut the step where the level meets the floor (the families may fall without
+                // bound towards a wall: never step onto it)
+                let (mut lo, mut hi) = (0.0, alpha);
+                for _ in 0..40 {
+                    let mid = 0.5 * (lo + hi);
+                    let mut xm = s.x;
+                    for r in 0..D {
+                        xm[r] += mid * dx[r];
+                    }
+                    let lm = level_of(p, fams, &xm);
+                    if lm.is_finite() && lm < p.floor {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                alpha = lo;
+                for r in 0..D {
+                    trial.x[r] = s.x[r] + alpha * dx[r];
+                }
+                block = usize::MAX;
+                hit_floor = true;
+                trial.t = p.floor;
+            } else {
+                trial.t = lvl;
+            }
+        }
+        for k in 0..nf {
+            trial.lg[k] = s.lg[k] + alpha * dz[D + 1 + k];
+        }
+        for l in 0..nh {
+            trial.mu[l] = s.mu[l] + alpha * dz[D + 1 + nf + l];
+        }
+        if !eval_rows(p, fams, &trial.x, trial.t, hess_next, &mut trial.rows) {
+            if TRACE_NEWTON { eprintln!("    eval fail at {:?} alpha {alpha}", trial.x); }
+            alpha *= 0.5;
+            block = usize::MAX;
+            continue;
+        }
+        if block != usize::MAX {
+            if TRACE_NEWTON { eprintln!("    blocked by {block} at alpha {alpha}"); }
+            return Some((trial, block));
+        }
+        if hit_floor {
+            return Some((trial, FLOOR));
+        }
+        let (phi, _) = merit(p, &trial, nf, h, sigma);
+        if TRACE_NEWTON { eprintln!("    ls exact {exact} alpha {alpha} x {:?} t {} phi0 {phi0} phi {phi} pred {pred} sigma {sigma}", trial.x, trial.t); }
+        if phi < phi0 - 1e-4 * alpha * pred {
+            return Some((trial, usize::MAX));
+        }
+        if exact && residual(p, &trial, nf, h) <= 0.5 * res0 {
+            return Some((trial, usize::MAX));
+        }
+        alpha *= 0.5;
+    }
+    None
+}
+
+/// Values of the families of `set` at x (NaN-free: +inf outside the domain).
+fn level_of<const D: usize, F: Family<D>>(p: &Problem<D, F>, set: &[usize], x: &[f64; D]) -> f64 {
+    let mut m = f64::NEG_INFINITY;
+    for &i in set {
+        let q = p.fams[i].value(x);
+        let q = if q.is_nan() { f64::INFINITY } else { q };
+        m = m.max(q);
+    }
+    m
+}
+
+/// Does the candidate satisfy every family of `cset` (and is its t not below `t_min`)?
+fn accepts<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    cset: &[usize],
+    c: &Cand<D>,
+    t_min: f64,
+) -> bool {
+    if c.t < t_min - LEVEL_TOL * (1.0 + t_min.abs()) {
+        return false;
+    }
+    let lim = c.t + VIOLATION_TOL * (1.0 + c.t.abs());
+    for &i in cset {
+        if c.fams().contains(&i) {
+            continue;
+        }
+        let q = p.fams[i].value(&c.x);
+        if !(q <= lim) {
+            return false;
+        }
+    }
+    true
+}
+
+/// Tries the subsets of `pool` (containing `must` if given), smallest first, in mask order.
+#[allow(clippy::too_many_arguments)]
+fn enumerate<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    pool: &[usize],
+    must: Option<usize>,
+    cset: &[usize],
+    lins: &[usize],
+    x: [f64; D],
+    t_min: f64,
+    calls: &mut usize,
+) -> Option<Cand<D>> {
+    let m = pool.len();
+    if m == 0 || m > 2 * MAXB {
+        return None;
+    }
+    let must_bit = must.and_then(|j| pool.iter().position(|&i| i == j)).map(|k| 1u32 << k);
+    let mut sub = [0usize; MAXB];
+    for size in 1..=m.min(D + 1) {
+        for mask in 1u32..(1u32 << m) {
+            if mask.count_ones() as usize != size {
+                continue;
+            }
+            if let Some(b) = must_bit {
+                if mask & b == 0 {
+                    continue;
+                }
+            }
+            let mut ns = 0;
+            for (k, &i) in pool.iter().enumerate() {
+                if mask & (1 << k) != 0 {
+                    sub[ns] = i;
+                    ns += 1;
+                }
+            }
+            let t0 = level_of(p, &sub[..ns], &x);
+            if !t0.is_finite() {
+                continue;
+            }
+            *calls += 1;
+            if let Some(c) = newton(p, &sub[..ns], lins, x, t0) {
+                if accepts(p, cset, &c, t_min) {
+                    return Some(c);
+                }
+            }
+        }
+    }
+    None
+}
+
+/// Computes a basis of `cset` (which contains `must`, the violator, if given): the optimum of
+/// the subproblem over `cset`, verified. `prior` is the previous basis (warm start and lower
+/// bound of t), `x_warm` a point inside every halfspace. On failure returns the best verified
+/// feasible point of the fallback, if any.
+pub(crate) fn compute_basis<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    desc: &mut DescWs<D>,
+    cset: &[usize],
+    must: Option<usize>,
+    prior: Option<&Cand<D>>,
+    x_warm: [f64; D],
+    calls: &mut usize,
+) -> Result<Cand<D>, Option<[f64; D]>> {
+    let t_min = prior.map_or(f64::NEG_INFINITY, |c| c.t);
+    // warm working set: the prior's tight halfspaces (the floor re-enters only when met)
+    let mut lins = [0usize; MAXB];
+    let mut nl = 0;
+    if let Some(c) = prior {
+        for &id in c.lins() {
+            if id != FLOOR {
+                lins[nl] = id;
+                nl += 1;
+            }
+        }
+    }
+    // a warm start on a wall may lie outside the domain of the newcomer: pull it towards x0
+    let mut x_warm = x_warm;
+    let mut theta = 1e-9;
+    while !level_of(p, cset, &x_warm).is_finite() && theta <= 1.0 {
+        for r in 0..D {
+            x_warm[r] += theta * (p.x0[r] - x_warm[r]);
+        }
+        theta *= 10.0;
+    }
+    if let Some(c) = enumerate(p, cset, must, cset, &lins[..nl], x_warm, t_min, calls) {
+        return Ok(c);
+    }
+    fallback(p, desc, cset, t_min, x_warm, calls)
+}
+
+/// The functions of the fallback's feasibility test at level t.
+struct Feas<'a, 'b, const D: usize, F> {
+    p: &'a Problem<'b, D, F>,
+    set: &'a [usize],
+    t: f64,
+    /// Normalising denominators d_i(x_ref) of the fractional forms (1 for q-forms).
+    norm: [f64; 2 * MAXB],
+    frac: [bool; 2 * MAXB],
+}
+
+impl<const D: usize, F: Family<D>> Pieces<D> for Feas<'_, '_, D, F> {
+    fn count(&self) -> usize {
+        self.set.len()
+    }
+    fn eval(&self, k: usize, x: &[f64; D]) -> Option<(f64, [f64; D])> {
+        let f = &self.p.fams[self.set[k]];
+        if self.frac[k] {
+            let fr = f.fractional(x)?;
+            if !(fr.d > 0.0) {
+                return None;
+            }
+            let s = 1.0 / self.norm[k];
+            let mut g = [0.0; D];
+            for r in 0..D {
+                g[r] = (fr.gn[r] - self.t * fr.gd[r]) * s;
+            }
+            let v = (fr.n - self.t * fr.d) * s;
+            v.is_finite().then_some((v, g))
+        } else {
+            let q = f.value(x);
+            if !q.is_finite() {
+                return None;
+            }
+            Some((q - self.t, f.grad(x)))
+        }
+    }
+}
+
+/// Bracket-and-bisect fallback with a Newton polish.
+fn fallback<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    desc: &mut DescWs<D>,
+    cset: &[usize],
+    t_min: f64,
+    x_warm: [f64; D],
+    calls: &mut usize,
+) -> Result<Cand<D>, Option<[f64; D]>> {
+    if cset.len() > 2 * MAXB {
+        return Err(None);
+    }
+    let mut hi = level_of(p, cset, &x_warm);
+    if !hi.is_finite() {
+        return Err(None);
+    }
+    let mut xh = x_warm;
+    let mut lo = if t_min.is_finite() { t_min.max(p.floor) } else { p.floor };
+    if !lo.is_finite() || lo > hi {
+        lo = hi - 1.0 - hi.abs();
+    }
+    let mut feas = Feas { p, set: cset, t: hi, norm: [1.0; 2 * MAXB], frac: [false; 2 * MAXB] };
+    for (k, &i) in cset.iter().enumerate() {
+        if let Some(fr) = p.fams[i].fractional(&x_warm) {
+            if fr.d > 0.0 && fr.d.is_finite() {
+                feas.frac[k] = true;
+                feas.norm[k] = fr.d;
+            }
+        }
+    }
+    if TRACE {
+        eprintln!("fallback start {:?}: lo {lo} hi {hi} t_min {t_min} x_warm {:?}", cset, x_warm);
+    }
+    for _ in 0..200 {
+        if hi - lo <= BISECT_TOL * (1.0 + hi.abs()) {
+            break;
+        }
+        let mid = 0.5 * (lo + hi);
+        feas.t = mid;
+        *calls += 1;
+        let out = descend(desc, &feas, p.hs, xh, 0.0, FEAS_MAX_ITERS, 1e-13);
+        let lvl = level_of(p, cset, &out.x);
+        if TRACE {
+            eprintln!("  feas t {mid}: val {} lvl {lvl} iters {} stat {}", out.val, out.iters, out.stationary);
+        }
+        if out.val <= 0.0 && lvl <= mid && inside(p.hs, &out.x) {
+            hi = lvl.max(lo);
+            xh = out.x;
+        } else {
+            lo = mid;
+        }
+    }
+    if TRACE {
+        eprintln!("fallback {:?}: lo {lo} hi {hi} xh {:?}", cset, xh);
+    }
+    // polish on the near-active subsets of the last feasible point
+    let band = POLISH_BAND * (1.0 + hi.abs());
+    let mut pool = [0usize; 2 * MAXB];
+    let mut np = 0;
+    for &i in cset {
+        if p.fams[i].value(&xh) >= hi - band {
+            pool[np] = i;
+            np += 1;
+        }
+    }
+    let mut lins = [0usize; MAXB];
+    let mut nl = 0;
+    for (j, h) in p.hs.iter().enumerate() {
+        if nl < D && -h.violation(&xh) <= POLISH_BAND * norm(h.a) {
+            lins[nl] = j;
+            nl += 1;
+        }
+    }
+    if nl < D && hi - p.floor <= band {
+        lins[nl] = FLOOR;
+        nl += 1;
+    }
+    if let Some(c) = enumerate(p, &pool[..np], None, cset, &lins[..nl], xh, t_min, calls) {
+        return Ok(c);
+    }
+    Err(Some(xh))
+}
+
+/// Is x inside every halfspace (within the violation tolerance)?
+pub(crate) fn inside<const D: usize>(hs: &[Halfspace<D>], x: &[f64; D]) -> bool {
+    x.iter().all(|v| v.is_finite())
+        && hs.iter().all(|h| h.violation(x) <= VIOLATION_TOL * norm(h.a))
+}

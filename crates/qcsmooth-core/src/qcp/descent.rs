@@ -1,0 +1,334 @@
+//! The primal method (paper, end of section 2; Freitag, Jones and Plassmann): steepest descent
+//! on F(x) = max_i q_i(x) inside the halfspaces.
+//!
+//! Each iteration takes the epsilon-active set A = {i : q_i(x) >= F(x) - eps} and the nearly
+//! tight walls W = {j : slack_j / |a_j| <= eps_w}, and moves along -v, where v is the
+//! minimum-norm element of conv{grad q_i : i in A} + cone{a_j / |a_j| : j in W}: every active
+//! function decreases at rate >= |v|^2 and no nearly tight wall is approached. The first trial
+//! step is the predicted crossing of the linearised active max with the nearest inactive
+//! function (capped by 90% of the distance to the nearest wall along the direction, so x stays
+//! strictly inside), then halving until an Armijo decrease. When |v| is negligible the point is
+//! eps-stationary and eps shrinks; when no step decreases F, eps grows (a nearly active function
+//! was left out). The method stops eps-stationary at the smallest eps: then 0 is (almost) in the
+//! hull of the active gradients plus the wall cone, the KKT certificate of
+//! [`super::certificate`], and for quasi-convex families (paper, Lemma 2 and section 2) the point
+//! is the global optimum. It is slower than the LP-type drivers and serves as their oracle:
+//! on the test problems it agrees with [`super::solve`] to [`DESCENT_AGREEMENT`].
+
+use super::certificate::{Solution, Status};
+use super::minnorm::{min_norm, MinNorm};
+use super::{Family, Halfspace};
+use crate::geom::{dot, norm};
+
+/// Documented agreement of [`solve_descent`] with the LP-type drivers on the level t, relative
+/// to 1 + |t| (the descent stops at an eps-stationary point, slightly above the optimum).
+pub const DESCENT_AGREEMENT: f64 = 1e-7;
+
+/// Initial activity threshold, relative to 1 + |F|.
+const EPS_START: f64 = 1e-3;
+/// Largest activity threshold, relative to 1 + |F|.
+const EPS_MAX: f64 = 1e-1;
+/// |v| below STAT_TOL times the largest active gradient counts as stationary.
+const STAT_TOL: f64 = 1e-12;
+/// Longest trial step, as a distance in the local frame.
+const STEP_MAX: f64 = 1.0;
+
+/// Options of [`solve_descent`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DescentOptions {
+    /// Iteration cap.
+    pub max_iters: usize,
+    /// Smallest activity threshold (relative to 1 + |F|) and wall distance: the method stops
+    /// when stationary at this threshold.
+    pub eps_min: f64,
+}
+
+impl Default for DescentOptions {
+    fn default() -> Self {
+        DescentOptions { max_iters: 20_000, eps_min: 1e-13 }
+    }
+}
+
+/// Smooth pieces of a max function: values and gradients, `None` outside the domain.
+pub(crate) trait Pieces<const D: usize> {
+    fn count(&self) -> usize;
+    fn eval(&self, k: usize, x: &[f64; D]) -> Option<(f64, [f64; D])>;
+}
+
+/// Reusable scratch of [`descend`].
+#[derive(Debug, Default)]
+pub(crate) struct DescWs<const D: usize> {
+    vals: Vec<f64>,
+    grads: Vec<[f64; D]>,
+    tv: Vec<f64>,
+    tg: Vec<[f64; D]>,
+    gens: Vec<[f64; D]>,
+    /// Generator -> piece id (hull) or wall id (cone).
+    gid: Vec<usize>,
+}
+
+/// Result of [`descend`].
+pub(crate) struct DescOut<const D: usize> {
+    pub x: [f64; D],
+    pub val: f64,
+    pub iters: usize,
+    pub qps: usize,
+    pub stationary: bool,
+    /// Final support: (piece id, weight) for hull members, (wall id, weight on a/|a|) for walls.
+    pub support: [(bool, usize, f64); super::MAX_DIM + 1],
+    pub nsupport: usize,
+}
+
+fn eval_all<const D: usize, P: Pieces<D>>(
+    p: &P,
+    x: &[f64; D],
+    vals: &mut Vec<f64>,
+    grads: &mut Vec<[f64; D]>,
+) -> Option<f64> {
+    vals.clear();
+    grads.clear();
+    let mut m = f64::NEG_INFINITY;
+    for k in 0..p.count() {
+        let (v, g) = p.eval(k, x)?;
+        if !v.is_finite() || !g.iter().all(|c| c.is_finite()) {
+            return None;
+        }
+        m = m.max(v);
+        vals.push(v);
+        grads.push(g);
+    }
+    Some(m)
+}
+
+/// Minimises max_k piece_k over the halfspaces from x (inside), stopping early once the max is
+/// below `stop_below`.
+pub(crate) fn descend<const D: usize, P: Pieces<D>>(
+    ws: &mut DescWs<D>,
+    pieces: &P,
+    hs: &[Halfspace<D>],
+    x: [f64; D],
+    stop_below: f64,
+    max_iters: usize,
+    eps_min: f64,
+) -> DescOut<D> {
+    let mut out = DescOut {
+        x,
+        val: f64::INFINITY,
+        iters: 0,
+        qps: 0,
+        stationary: false,
+        support: [(true, 0, 0.0); super::MAX_DIM + 1],
+        nsupport: 0,
+    };
+    if pieces.count() == 0 {
+        return out;
+    }
+    let DescWs { vals, grads, tv, tg, gens, gid } = ws;
+    let Some(mut fm) = eval_all(pieces, &x, vals, grads) else {
+        return out;
+    };
+    out.val = fm;
+    let mut x = x;
+    let mut eps = EPS_START * (1.0 + fm.abs());
+    let mut weps = EPS_START;
+    let eps_floor = |f: f64| eps_min * (1.0 + f.abs());
+    while out.iters < max_iters {
+        out.iters += 1;
+        if fm < stop_below {
+            break;
+        }
+        gens.clear();
+        gid.clear();
+        let mut gscale: f64 = 0.0;
+        for k in 0..vals.len() {
+            if vals[k] >= fm - eps {
+                gens.push(grads[k]);
+                gid.push(k);
+                gscale = gscale.max(norm(grads[k]));
+            }
+        }
+        let np = gens.len();
+        for (j, h) in hs.iter().enumerate() {
+            let na = norm(h.a);
+            if na > 0.0 && -h.violation(&x) <= weps * na {
+                let mut u = h.a;
+                for c in u.iter_mut() {
+                    *c /= na;
+                }
+                gens.push(u);
+                gid.push(j);
+            }
+        }
+        out.qps += 1;
+        let mn: MinNorm<D> = min_norm(gens, np);
+        let vn = norm(mn.v);
+        let small = vn <= STAT_TOL * gscale.max(1e-300);
+        // record support
+        out.nsupport = mn.len;
+        for k in 0..mn.len {
+            let g = mn.idx[k];
+            out.support[k] = (g < np, gid[g], mn.w[k]);
+        }
+        if small {
+            if eps <= eps_floor(fm) && weps <= eps_min {
+                out.stationary = true;
+                break;
+            }
+            eps = (eps * 0.1).max(eps_floor(fm));
+            weps = (weps * 0.1).max(eps_min);
+            continue;
+        }
+        let mut dir = mn.v;
+        for c in dir.iter_mut() {
+            *c = -*c;
+        }
+        let mut aw = f64::INFINITY;
+        for h in hs {
+            let rate = dot(h.a, dir);
+            if rate > 0.0 {
+                aw = aw.min((-h.violation(&x)).max(0.0) / rate);
+            }
+        }
+        let vv = vn * vn;
+        let mut ac = f64::INFINITY;
+        for k in 0..vals.len() {
+            if vals[k] < fm - eps {
+                let den = dot(grads[k], dir) + vv;
+                if den > 0.0 {
+                    ac = ac.min((fm - vals[k]) / den);
+                }
+            }
+        }
+        let amax = 0.9 * aw;
+        let mut alpha = ac.min(amax).min(STEP_MAX / vn);
+        let mut accepted = false;
+        let mut best_alpha = 0.0;
+        for _ in 0..60 {
+            let mut xt = x;
+            for r in 0..D {
+                xt[r] += alpha * dir[r];
+            }
+            if let Some(mt) = eval_all(pieces, &xt, tv, tg) {
+                if mt < fm - 1e-4 * alpha * vv {
+                    accepted = true;
+                    best_alpha = alpha;
+                    // try longer steps while they keep improving
+                    let mut cur = mt;
+                    for _ in 0..4 {
+                        let a2 = 2.0 * best_alpha;
+                        if a2 > amax || a2 * vn > STEP_MAX {
+                            break;
+                        }
+                        let mut x2 = x;
+                        for r in 0..D {
+                            x2[r] += a2 * dir[r];
+                        }
+                        match eval_all(pieces, &x2, vals, grads) {
+                            Some(m2) if m2 < cur => {
+                                cur = m2;
+                                best_alpha = a2;
+                            }
+                            _ => break,
+                        }
+                    }
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        if !accepted {
+            if eps < EPS_MAX * (1.0 + fm.abs()) {
+                eps *= 10.0;
+                weps = (weps * 10.0).min(EPS_MAX);
+                // restore the current point's values (the probes may have overwritten them)
+                if let Some(m) = eval_all(pieces, &x, vals, grads) {
+                    fm = m;
+                }
+                continue;
+            }
+            break;
+        }
+        for r in 0..D {
+            x[r] += best_alpha * dir[r];
+        }
+        match eval_all(pieces, &x, vals, grads) {
+            Some(m) => fm = m,
+            None => break,
+        }
+    }
+    out.x = x;
+    out.val = fm;
+    out
+}
+
+/// The families as pieces of the max.
+struct FamPieces<'a, F>(&'a [F]);
+
+impl<const D: usize, F: Family<D>> Pieces<D> for FamPieces<'_, F> {
+    fn count(&self) -> usize {
+        self.0.len()
+    }
+    fn eval(&self, k: usize, x: &[f64; D]) -> Option<(f64, [f64; D])> {
+        let f = &self.0[k];
+        let v = f.value(x);
+        if !v.is_finite() {
+            return None;
+        }
+        Some((v, f.grad(x)))
+    }
+}
+
+/// Solves `min t s.t. q_i(x) <= t, a_j . x <= b_j` by steepest descent on the max from x0
+/// (strictly inside the halfspaces). `pivots` counts iterations, `basis_calls` the
+/// direction-finding subproblems. The certificate is the final min-norm combination: Optimal
+/// when the method ended eps-stationary at `opts.eps_min`, Approximate otherwise.
+pub fn solve_descent<const D: usize, F: Family<D>>(
+    families: &[F],
+    halfspaces: &[Halfspace<D>],
+    x0: [f64; D],
+    opts: &DescentOptions,
+) -> Solution<D> {
+    let mut ws = DescWs::default();
+    let mut sol = Solution::empty(x0);
+    let inside = x0.iter().all(|v| v.is_finite())
+        && halfspaces.iter().all(|h| h.violation(&x0) <= 0.0);
+    if families.is_empty() || !inside {
+        sol.t = families.iter().map(|f| f.value(&x0)).fold(f64::NEG_INFINITY, f64::max);
+        return sol;
+    }
+    let out = descend(
+        &mut ws,
+        &FamPieces(families),
+        halfspaces,
+        x0,
+        f64::NEG_INFINITY,
+        opts.max_iters,
+        opts.eps_min,
+    );
+    sol.x = out.x;
+    sol.t = out.val;
+    sol.pivots = out.iters;
+    sol.basis_calls = out.qps;
+    let mut fam: Vec<(usize, f64)> = Vec::new();
+    let mut wal: Vec<(usize, f64)> = Vec::new();
+    for k in 0..out.nsupport {
+        let (hull, id, w) = out.support[k];
+        if hull {
+            fam.push((id, w));
+        } else {
+            wal.push((id, w / norm(halfspaces[id].a)));
+        }
+    }
+    fam.sort_by_key(|e| e.0);
+    wal.sort_by_key(|e| e.0);
+    sol.basis = fam.iter().map(|e| e.0).collect();
+    sol.lambda = fam.iter().map(|e| e.1).collect();
+    sol.active_halfspaces = wal.iter().map(|e| e.0).collect();
+    sol.mu = wal.iter().map(|e| e.1).collect();
+    sol.status = if out.stationary && !sol.basis.is_empty() {
+        Status::Optimal
+    } else {
+        Status::Approximate
+    };
+    sol
+}
