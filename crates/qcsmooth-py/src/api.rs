@@ -1,0 +1,303 @@
+//! The `Mesh` class and module-level functions of `qcsmooth._core`.
+
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+
+use qcsmooth_core::mesh::frame::PlaneFrame;
+use qcsmooth_core::mesh::{cell_validity, BuildOptions, CellKind, Diagnostics, Mesh, Validity};
+use qcsmooth_core::options::{self, Method, SmoothOptions};
+use qcsmooth_core::quality::{mesh_measure, Measure};
+use qcsmooth_core::smooth::{smooth, SmoothReport, SweepStats};
+
+use crate::convert::{bool_mask, conn_flat, points_flat, to_points};
+use crate::error::{to_py, InvalidOptionError, UnsupportedCellError};
+
+/// A validated mesh: planar triangles/quads (2 or 3 input coordinates) or tetrahedra.
+#[pyclass(name = "Mesh", module = "qcsmooth._core")]
+pub struct PyMesh {
+    mesh: Mesh,
+    frame: Option<PlaneFrame>,
+    original: Vec<f64>,
+    input_dim: usize,
+    diag: Diagnostics,
+}
+
+fn diag_dict<'py>(py: Python<'py>, d: &Diagnostics) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("n_components", d.n_components)?;
+    out.set_item("reoriented_components", d.reoriented_components)?;
+    out.set_item("reoriented_cells", d.reoriented_cells)?;
+    out.set_item("duplicates", d.duplicates.clone())?;
+    out.set_item("degenerate", d.degenerate.clone())?;
+    out.set_item("inverted", d.inverted.clone())?;
+    out.set_item("n_boundary_vertices", d.n_boundary_vertices)?;
+    Ok(out)
+}
+
+fn sweep_dict<'py>(py: Python<'py>, s: &SweepStats) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("sweep", s.sweep)?;
+    out.set_item("moved", s.moved)?;
+    out.set_item("visited", s.visited)?;
+    out.set_item("max_move", s.max_move)?;
+    out.set_item("worst", s.worst)?;
+    Ok(out)
+}
+
+fn report_dict<'py>(py: Python<'py>, r: &SmoothReport) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let sweeps = PyList::empty(py);
+    for s in &r.sweeps {
+        sweeps.append(sweep_dict(py, s)?)?;
+    }
+    out.set_item("sweeps", sweeps)?;
+    out.set_item("stop", r.stop.name())?;
+    out.set_item("worst_before", r.worst_before)?;
+    out.set_item("judged_by", r.judged_by.clone())?;
+    out.set_item("on_margin", r.on_margin.clone())?;
+    out.set_item("approximate", r.approximate)?;
+    Ok(out)
+}
+
+#[pymethods]
+impl PyMesh {
+    /// Builds and validates a mesh.
+    ///
+    /// points : (n, 2|3) float64; blocks : list of (kind, (m, k) int array) with kind in
+    /// "triangle", "quad", "tetra"; fixed : (n,) bool or None (extra fixed vertices; the
+    /// boundary is always fixed); allow_inverted : keep going when the input has inverted
+    /// cells (they and their vertices are left alone).
+    #[new]
+    #[pyo3(signature = (points, blocks, fixed=None, allow_inverted=false))]
+    fn new(
+        py: Python<'_>,
+        points: PyReadonlyArray2<'_, f64>,
+        blocks: &Bound<'_, PyAny>,
+        fixed: Option<PyReadonlyArray1<'_, bool>>,
+        allow_inverted: bool,
+    ) -> PyResult<Self> {
+        let (original, input_dim) = points_flat(&points)?;
+        let n = original.len() / input_dim;
+        let mut conns: Vec<(CellKind, Vec<i64>)> = Vec::new();
+        for item in blocks.try_iter()? {
+            let item = item?;
+            let tup = item.cast::<PyTuple>().map_err(|_| {
+                InvalidOptionError::new_err("blocks must be a list of (kind, connectivity) pairs")
+            })?;
+            if tup.len() != 2 {
+                return Err(InvalidOptionError::new_err("blocks must be a list of (kind, connectivity) pairs"));
+            }
+            let name: String = tup.get_item(0)?.extract()?;
+            let kind = CellKind::from_name(&name).ok_or_else(|| {
+                UnsupportedCellError::new_err(format!(
+                    "unsupported cell type '{name}' (supported: triangle, quad, tetra)"
+                ))
+            })?;
+            let conn = conn_flat(&tup.get_item(1)?, kind.n_nodes(), &name)?;
+            conns.push((kind, conn));
+        }
+        let fixed = bool_mask(fixed, n)?;
+        let any_tet = conns.iter().any(|(k, _)| *k == CellKind::Tetra);
+        let any_planar = conns.iter().any(|(k, _)| *k != CellKind::Tetra);
+        if any_tet && any_planar {
+            return Err(UnsupportedCellError::new_err(
+                "a mesh cannot mix tetrahedra with triangles or quads (pass lower-dimensional cells separately)",
+            ));
+        }
+        py.detach(|| {
+            let (frame, coords, dim) = if input_dim == 3 && !any_tet {
+                let f = PlaneFrame::detect(&original)?;
+                let c = f.to_plane(&original);
+                (Some(f), c, 2)
+            } else {
+                (None, original.clone(), input_dim)
+            };
+            let refs: Vec<(CellKind, &[i64])> = conns.iter().map(|(k, c)| (*k, c.as_slice())).collect();
+            let opts = BuildOptions { allow_inverted, fixed };
+            let (mesh, diag) = Mesh::build(dim, coords, &refs, &opts)?;
+            Ok(PyMesh { mesh, frame, original, input_dim, diag })
+        })
+        .map_err(to_py)
+    }
+
+    /// Number of vertices.
+    #[getter]
+    fn n_vertices(&self) -> usize {
+        self.mesh.n_vertices()
+    }
+    /// Number of cells.
+    #[getter]
+    fn n_cells(&self) -> usize {
+        self.mesh.n_cells()
+    }
+    /// Working dimension (2 for planar meshes, 3 for tetrahedra).
+    #[getter]
+    fn dim(&self) -> usize {
+        self.mesh.dim()
+    }
+    /// Number of coordinates per input point.
+    #[getter]
+    fn input_dim(&self) -> usize {
+        self.input_dim
+    }
+    /// Cell kinds present.
+    #[getter]
+    fn kinds(&self) -> Vec<&'static str> {
+        self.mesh.kinds_present().iter().map(|k| k.name()).collect()
+    }
+    /// What validation found: components, re-oriented cells, duplicates, degenerate and
+    /// inverted cell ids, number of boundary vertices.
+    #[getter]
+    fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        diag_dict(py, &self.diag)
+    }
+
+    /// Current points, (n, input_dim) float64, in the input's frame (vertices that did not
+    /// move keep their input coordinates bit for bit).
+    fn points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        match &self.frame {
+            Some(f) => to_points(py, &f.to_space(self.mesh.coords(), &self.original), 3),
+            None => to_points(py, self.mesh.coords(), self.input_dim),
+        }
+    }
+
+    /// Fixed flags, (n,) bool.
+    fn fixed<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        PyArray1::from_slice(py, self.mesh.fixed_flags())
+    }
+
+    /// Exact validity per cell, (n_cells,) int8: 0 valid, 1 degenerate, 2 inverted.
+    fn validity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i8>> {
+        let v: Vec<i8> = (0..self.mesh.n_cells())
+            .map(|c| match cell_validity(&self.mesh, c) {
+                Validity::Valid => 0,
+                Validity::Degenerate => 1,
+                Validity::Inverted => 2,
+            })
+            .collect();
+        PyArray1::from_vec(py, v)
+    }
+
+    /// Per-cell values of a quality measure, (n_cells,) float64; NaN where the cell is not
+    /// valid or the measure does not apply to its kind.
+    fn quality<'py>(&self, py: Python<'py>, measure: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let m = Measure::from_name(measure)
+            .ok_or_else(|| InvalidOptionError::new_err(format!("unknown measure '{measure}'")))?;
+        let v = py.detach(|| mesh_measure(&self.mesh, m));
+        Ok(PyArray1::from_vec(py, v))
+    }
+
+    /// Smooths the mesh in place; returns the run's report as a dict. On any error, or
+    /// Ctrl-C (KeyboardInterrupt), the coordinates are restored to what they were.
+    #[pyo3(signature = (method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn smooth<'py>(
+        &mut self,
+        py: Python<'py>,
+        method: &str,
+        measure: Option<String>,
+        criterion: Option<Vec<(String, f64)>>,
+        sweeps: usize,
+        tol: f64,
+        only_below: Option<f64>,
+        seed: u64,
+        progress: Option<Py<PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let method = Method::from_name(method).ok_or_else(|| {
+            InvalidOptionError::new_err(format!(
+                "unknown method '{method}' (known: laplace, smart-laplace, optimal, combined)"
+            ))
+        })?;
+        let opts = SmoothOptions {
+            method,
+            measure,
+            criterion: criterion.unwrap_or_default(),
+            sweeps,
+            tol,
+            only_below,
+            seed,
+        };
+        let saved = self.mesh.coords().to_vec();
+        let mut py_err: Option<PyErr> = None;
+        let mesh = &mut self.mesh;
+        let result = py.detach(|| {
+            let mut cb = |s: &SweepStats| -> bool {
+                Python::attach(|py| {
+                    if let Err(e) = py.check_signals() {
+                        py_err = Some(e);
+                        return false;
+                    }
+                    if let Some(p) = &progress {
+                        let arg = match sweep_dict(py, s) {
+                            Ok(d) => d,
+                            Err(e) => {
+                                py_err = Some(e);
+                                return false;
+                            }
+                        };
+                        match p.call1(py, (arg,)) {
+                            Ok(r) => {
+                                let r = r.bind(py);
+                                if !r.is_none() && !r.is_truthy().unwrap_or(true) {
+                                    return false;
+                                }
+                            }
+                            Err(e) => {
+                                py_err = Some(e);
+                                return false;
+                            }
+                        }
+                    }
+                    true
+                })
+            };
+            smooth(mesh, &opts, &mut cb)
+        });
+        match result {
+            Ok(r) => report_dict(py, &r),
+            Err(e) => {
+                self.mesh.coords_mut().copy_from_slice(&saved);
+                Err(py_err.unwrap_or_else(|| to_py(e)))
+            }
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        let kinds: Vec<&str> = self.mesh.kinds_present().iter().map(|k| k.name()).collect();
+        format!(
+            "Mesh({} vertices, {} cells: {}, {} free)",
+            self.mesh.n_vertices(),
+            self.mesh.n_cells(),
+            kinds.join("+"),
+            self.mesh.n_free()
+        )
+    }
+}
+
+/// The quality measures: list of dicts (name, kinds, higher_is_better, unit, description).
+#[pyfunction]
+fn measures(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
+    let out = PyList::empty(py);
+    for m in Measure::all() {
+        let d = PyDict::new(py);
+        d.set_item("name", m.name())?;
+        let kinds: Vec<&str> = [CellKind::Triangle, CellKind::Quad, CellKind::Tetra]
+            .into_iter()
+            .filter(|k| m.applies_to(*k))
+            .map(|k| k.name())
+            .collect();
+        d.set_item("kinds", kinds)?;
+        d.set_item("higher_is_better", m.higher_is_better())?;
+        d.set_item("unit", m.unit())?;
+        d.set_item("description", m.description())?;
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyMesh>()?;
+    m.add_function(wrap_pyfunction!(measures, m)?)?;
+    Ok(())
+}
