@@ -17,6 +17,7 @@
 mod adjacency;
 mod build;
 pub mod frame;
+pub mod generate;
 mod invariants;
 pub mod validity;
 
