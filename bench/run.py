@@ -1,0 +1,130 @@
+#!/usr/bin/env python3
+"""Benchmark harness: runs the Rust throughput examples (and, when present, the peer
+comparison) and writes BENCHMARKS.md with the machine, the command and the figures.
+
+Usage: python bench/run.py [--quick] [--out BENCHMARKS.md]
+
+Every figure is a median over repeats measured in this run; ratios are to a baseline measured
+in the same run (this machine is shared and noisy, absolute numbers drift).
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def machine() -> str:
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    mem = ""
+    try:
+        kb = int(re.search(r"MemTotal:\s+(\d+)", Path("/proc/meminfo").read_text()).group(1))
+        mem = f", {kb / 2**20:.0f} GiB RAM"
+    except (OSError, AttributeError):
+        pass
+    rustc = subprocess.run(["rustc", "--version"], capture_output=True, text=True).stdout.strip()
+    return f"{cpu}, {os.cpu_count()} cores{mem}; {platform.system()} {platform.release()}; {rustc}; Python {platform.python_version()}"
+
+
+def run_example(name: str, *args: str) -> dict:
+    """Runs a release example under /usr/bin/time -v; returns its JSON plus peak RSS (MiB)."""
+    exe = ROOT / "target" / "release" / "examples" / name
+    cmd = [str(exe), *map(str, args)]
+    timer = ["/usr/bin/time", "-v"] if Path("/usr/bin/time").exists() else []
+    p = subprocess.run(timer + cmd, capture_output=True, text=True, cwd=ROOT)
+    if p.returncode != 0:
+        raise SystemExit(f"bench: {' '.join(cmd)} failed:\n{p.stderr}")
+    out = json.loads(p.stdout.strip().splitlines()[-1])
+    m = re.search(r"Maximum resident set size \(kbytes\): (\d+)", p.stderr)
+    out["peak_mib"] = int(m.group(1)) / 1024 if m else float("nan")
+    return out
+
+
+def sweep_section(quick: bool) -> list[str]:
+    sizes = [10_000, 100_000] if quick else [10_000, 100_000, 1_000_000]
+    tet = 30_000 if quick else 110_000
+    reps = 5 if quick else 9
+    rows = []
+    for kind, ns in (("tri", sizes), ("tet", [tet])):
+        for n in ns:
+            base = run_example("bench_sweeps", "laplace", kind, n, reps)
+            rows.append(base)
+            for method in ("smart-laplace", "optimal"):
+                try:
+                    r = run_example("bench_sweeps", method, kind, n, reps)
+                except SystemExit as e:  # a method not available for this kind
+                    print(e, file=sys.stderr)
+                    continue
+                r["ratio"] = r["median_s"] / base["median_s"]
+                rows.append(r)
+    lines = [
+        "## Sweep throughput",
+        "",
+        "One Gauss-Seidel sweep over every free vertex of a randomly perturbed structured mesh "
+        "(unit square of triangles, unit cube of Kuhn tetrahedra), median over "
+        f"{reps} sweeps. `updates/s` counts free vertices visited per second on one core; "
+        "`x Laplace` is the sweep time relative to the Laplacian sweep on the same mesh in this run. "
+        "Peak memory is the whole process (mesh generation included).",
+        "",
+        "| method | mesh | vertices | cells | median sweep (ms) | updates/s | x Laplace | peak MiB |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        ratio = f"{r['ratio']:.1f}" if "ratio" in r else "1.0"
+        lines.append(
+            f"| {r['method']} | {r['kind']} | {r['n_vertices']:,} | {r['n_cells']:,} | "
+            f"{r['median_s'] * 1e3:.2f} | {r['updates_per_s'] / 1e6:.1f} M | {ratio} | {r['peak_mib']:.0f} |"
+        )
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="smaller meshes, fewer repeats")
+    ap.add_argument("--out", default=str(ROOT / "BENCHMARKS.md"))
+    args = ap.parse_args(argv)
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", "--examples"], cwd=ROOT, check=True)
+    sections = [sweep_section(args.quick)]
+    extra = ROOT / "bench" / "extra_sections.py"
+    if extra.exists():
+        sys.path.insert(0, str(extra.parent))
+        import extra_sections  # noqa: E402  (optional sections contributed by other benches)
+
+        sections.extend(extra_sections.sections(args.quick, run_example))
+    cmd = "make bench" + ("  (python bench/run.py --quick)" if args.quick else "")
+    head = [
+        "# Benchmarks",
+        "",
+        f"Produced by `{cmd}` on {_dt.date.today().isoformat()}.",
+        "",
+        f"Machine: {machine()}.",
+        "",
+        "This machine is shared and noisy: figures are medians, and the ratios to a baseline "
+        "measured in the same run are what to compare across runs.",
+        "",
+    ]
+    body = head + [line for s in sections for line in s + [""]]
+    tmp = Path(args.out).with_suffix(".md.tmp")
+    tmp.write_text("\n".join(body))
+    os.replace(tmp, args.out)
+    print("\n".join(body))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
