@@ -100,12 +100,15 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", "--examples"], cwd=ROOT, check=True)
     sections = [sweep_section(args.quick)]
-    extra = ROOT / "bench" / "extra_sections.py"
-    if extra.exists():
-        sys.path.insert(0, str(extra.parent))
-        import extra_sections  # noqa: E402  (optional sections contributed by other benches)
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        import gmsh  # noqa: F401
 
-        sections.extend(extra_sections.sections(args.quick, run_example))
+        import peers
+    except ImportError as e:  # gmsh or the built package missing: say so in the report
+        sections.append(["## Minimum angle against peers", "", f"Skipped: {e}."])
+    else:
+        sections.append(peers.table())
     cmd = "make bench" + ("  (python bench/run.py --quick)" if args.quick else "")
     head = [
         "# Benchmarks",
