@@ -1,1 +1,387 @@
 //! Named optimisation criteria: each builds the constraint families of one vertex star.
+//!
+//! A criterion `min-X` raises the minimum of X over the star, `max-X` lowers its maximum. Every
+//! criterion is expressed as a *badness* (smaller is better) so that one star's program is
+//! "minimise t subject to w_i q_i(x) ≤ t" (paper, section 3), and a weighted mixture of criteria
+//! is the weighted maximum max_i w_i q_i (section 3, "Mixtures of criteria").
+//!
+//! # Normalisation (what makes weights meaningful)
+//!
+//! - Shape criteria (angles, aspect ratio, area-length ratio) are scale-free and equal 1 on
+//!   the equilateral triangle.
+//! - Size criteria (area, altitude, edge, perimeter, containing radius, inradius) equal 1 on
+//!   the equilateral triangle whose side is the cell's *reference length* h_c: the mean, over
+//!   the cell's three vertices, of the vertex's mean incident edge length, measured when the
+//!   [`Spec`] is parsed and then frozen. Freezing makes every cell's badness a fixed function of
+//!   its geometry for the whole run, so that "the star's worst badness never rises" implies "the
+//!   mesh's worst never rises"; being local, it keeps mixtures balanced on graded meshes.
+//!
+//! So `min-angle:1, max-edge:1` asks that no angle be much worse than 60° *and* no edge much
+//! longer than the local length scale, with equal concern for both.
+//!
+//! # Reporting
+//!
+//! [`Criterion::report`] converts a (unweighted) badness to the user's value: degrees for
+//! angles, mesh units for sizes (using the cell's reference length), the classical ratio for
+//! aspect ratio and Bank–Smith. A [`Spec`] with one criterion reports in that criterion's unit; a
+//! mixture reports its badness (dimensionless, 1 = equilateral-like, larger is worse).
+//!
+//! # Scope
+//!
+//! Triangles only (paper, section 3); meshes with other cell kinds are refused with
+//! [`crate::Error::Unsupported`] naming the criterion and the kind.
+
+pub mod mixture;
+pub mod planar;
+
+pub use mixture::{cell_badness, cell_badness_moved, star_badness, star_program, StarProgram, KERNEL_MARGIN};
+pub use planar::{PlanarPiece, Role};
+
+use crate::error::{Error, Result};
+use crate::mesh::{CellKind, Mesh};
+
+/// A named planar triangle criterion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Criterion {
+    /// Raise the minimum angle (all three angles of every triangle).
+    MinAngle,
+    /// Lower the maximum angle at the fixed vertices.
+    MaxExternalAngle,
+    /// Raise the minimum area.
+    MinArea,
+    /// Lower the maximum area.
+    MaxArea,
+    /// Raise the minimum altitude (all three altitudes).
+    MinAltitude,
+    /// Lower the maximum altitude from the moving vertex onto the fixed edge.
+    MaxExternalAltitude,
+    /// Lower the maximum edge length.
+    MaxEdge,
+    /// Lower the maximum aspect ratio (longest side over shortest altitude).
+    MaxAspectRatio,
+    /// Lower the maximum perimeter.
+    MaxPerimeter,
+    /// Lower the maximum radius of the smallest containing circle.
+    MaxContainingRadius,
+    /// Raise the minimum inradius.
+    MinInradius,
+    /// Raise the minimum Bank–Smith area-length ratio 4√3 A / Σ l².
+    MinAreaLengthRatio,
+}
+
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+const SQRT3: f64 = 1.732_050_807_568_877_2;
+
+impl Criterion {
+    /// Every criterion, in catalogue order.
+    pub const ALL: [Criterion; 12] = [
+        Criterion::MinAngle,
+        Criterion::MaxExternalAngle,
+        Criterion::MinArea,
+        Criterion::MaxArea,
+        Criterion::MinAltitude,
+        Criterion::MaxExternalAltitude,
+        Criterion::MaxEdge,
+        Criterion::MaxAspectRatio,
+        Criterion::MaxPerimeter,
+        Criterion::MaxContainingRadius,
+        Criterion::MinInradius,
+        Criterion::MinAreaLengthRatio,
+    ];
+
+    /// CLI name.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Criterion::MinAngle => "min-angle",
+            Criterion::MaxExternalAngle => "max-external-angle",
+            Criterion::MinArea => "min-area",
+            Criterion::MaxArea => "max-area",
+            Criterion::MinAltitude => "min-altitude",
+            Criterion::MaxExternalAltitude => "max-external-altitude",
+            Criterion::MaxEdge => "max-edge",
+            Criterion::MaxAspectRatio => "max-aspect-ratio",
+            Criterion::MaxPerimeter => "max-perimeter",
+            Criterion::MaxContainingRadius => "max-containing-radius",
+            Criterion::MinInradius => "min-inradius",
+            Criterion::MinAreaLengthRatio => "min-area-length-ratio",
+        }
+    }
+
+    /// Parses a CLI name.
+    pub fn from_name(s: &str) -> Option<Criterion> {
+        Criterion::ALL.iter().copied().find(|c| c.name() == s)
+    }
+
+    /// Whether the criterion depends on the element's size (then it is measured against the
+    /// cell's reference length, and alone it can put the optimum on the kernel margin).
+    pub const fn is_size(self) -> bool {
+        !matches!(
+            self,
+            Criterion::MinAngle
+                | Criterion::MaxExternalAngle
+                | Criterion::MaxAspectRatio
+                | Criterion::MinAreaLengthRatio
+        )
+    }
+
+    /// Whether a larger reported value is better (`min-X` criteria) or worse (`max-X`).
+    pub const fn higher_is_better(self) -> bool {
+        matches!(
+            self,
+            Criterion::MinAngle
+                | Criterion::MinArea
+                | Criterion::MinAltitude
+                | Criterion::MinInradius
+                | Criterion::MinAreaLengthRatio
+        )
+    }
+
+    /// Unit of the reported value.
+    pub const fn unit(self) -> &'static str {
+        match self {
+            Criterion::MinAngle | Criterion::MaxExternalAngle => "deg",
+            Criterion::MinArea | Criterion::MaxArea => "area",
+            Criterion::MaxAspectRatio | Criterion::MinAreaLengthRatio => "ratio",
+            _ => "length",
+        }
+    }
+
+    /// One-line description, with the badness used as level function.
+    pub const fn description(self) -> &'static str {
+        match self {
+            Criterion::MinAngle => {
+                "raise the smallest angle; badness sqrt3*cot(angle) per angle (disks at the moving vertex, halfplanes at fixed ones; Fig. 2d, 2e)"
+            }
+            Criterion::MaxExternalAngle => {
+                "lower the largest angle at the fixed vertices; badness 2 - sqrt3*cot(angle) (halfplanes; Fig. 2c)"
+            }
+            Criterion::MinArea => "raise the smallest area; badness A_h/A with A_h the equilateral area of side h (halfplanes; Fig. 2b)",
+            Criterion::MaxArea => "lower the largest area; badness A/A_h (halfplanes; Fig. 2a)",
+            Criterion::MinAltitude => {
+                "raise the smallest of the three altitudes; badness (sqrt3/2)h/altitude (halfplanes; Fig. 2b, 2d)"
+            }
+            Criterion::MaxExternalAltitude => {
+                "lower the largest altitude from the moving vertex onto the fixed edge; badness altitude/((sqrt3/2)h) (halfplanes; Fig. 2a)"
+            }
+            Criterion::MaxEdge => "lower the longest edge; badness length/h (disks about the fixed vertices; Fig. 2h)",
+            Criterion::MaxAspectRatio => {
+                "lower the aspect ratio longest side / shortest altitude, split per side; badness (sqrt3/2)l^2/(2A) (disks tangent to the fixed edge, halfplanes; Fig. 2f, 2b)"
+            }
+            Criterion::MaxPerimeter => "lower the largest perimeter; badness P/(3h) (ellipses; Fig. 2g)",
+            Criterion::MaxContainingRadius => {
+                "lower the radius of the smallest containing circle; badness R/(h/sqrt3) (three tangent arcs; Fig. 2i)"
+            }
+            Criterion::MinInradius => "raise the smallest inradius; badness (h/(2 sqrt3))/r (convex, section 3 'Inradius')",
+            Criterion::MinAreaLengthRatio => {
+                "raise the smallest Bank-Smith ratio 4 sqrt3 A/sum(l^2); badness its inverse (disks on the bisector of the fixed edge)"
+            }
+        }
+    }
+
+    /// Converts an unweighted badness `t` to the reported value, for a cell of reference
+    /// length `h`.
+    pub fn report(self, t: f64, h: f64) -> f64 {
+        use planar::reference as r;
+        match self {
+            Criterion::MinAngle => SQRT3.atan2(t) * DEG,
+            Criterion::MaxExternalAngle => SQRT3.atan2(2.0 - t) * DEG,
+            Criterion::MinArea => r::AREA * h * h / t,
+            Criterion::MaxArea => t * r::AREA * h * h,
+            Criterion::MinAltitude => r::ALTITUDE * h / t,
+            Criterion::MaxExternalAltitude => t * r::ALTITUDE * h,
+            Criterion::MaxEdge => t * h,
+            Criterion::MaxAspectRatio => 2.0 * t / SQRT3,
+            Criterion::MaxPerimeter => 3.0 * t * h,
+            Criterion::MaxContainingRadius => t * r::CIRCUMRADIUS * h,
+            Criterion::MinInradius => r::INRADIUS * h / t,
+            Criterion::MinAreaLengthRatio => 1.0 / t,
+        }
+    }
+
+    /// Inverse of [`Criterion::report`]: the badness of a reported value `v` for a cell of
+    /// reference length `h`.
+    pub fn badness_of(self, v: f64, h: f64) -> f64 {
+        use planar::reference as r;
+        match self {
+            Criterion::MinAngle => SQRT3 / (v / DEG).tan(),
+            Criterion::MaxExternalAngle => 2.0 - SQRT3 / (v / DEG).tan(),
+            Criterion::MinArea => r::AREA * h * h / v,
+            Criterion::MaxArea => v / (r::AREA * h * h),
+            Criterion::MinAltitude => r::ALTITUDE * h / v,
+            Criterion::MaxExternalAltitude => v / (r::ALTITUDE * h),
+            Criterion::MaxEdge => v / h,
+            Criterion::MaxAspectRatio => v * SQRT3 / 2.0,
+            Criterion::MaxPerimeter => v / (3.0 * h),
+            Criterion::MaxContainingRadius => v / (r::CIRCUMRADIUS * h),
+            Criterion::MinInradius => r::INRADIUS * h / v,
+            Criterion::MinAreaLengthRatio => 1.0 / v,
+        }
+    }
+}
+
+/// Catalogue entry of a criterion (for `qcsmooth criteria [--json]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CriterionInfo {
+    /// CLI name.
+    pub name: &'static str,
+    /// Cell kinds it applies to.
+    pub kinds: &'static [CellKind],
+    /// Dimension of the cells (2 or 3).
+    pub dim: usize,
+    /// Whether its families are quasi-convex (globally optimal placement).
+    pub quasi_convex: bool,
+    /// Whether it measures size (alone, its optimum can sit on the kernel margin).
+    pub size: bool,
+    /// Unit of the reported value.
+    pub unit: &'static str,
+    /// One-line description.
+    pub description: &'static str,
+}
+
+/// Every implemented criterion.
+pub fn catalogue() -> Vec<CriterionInfo> {
+    Criterion::ALL
+        .iter()
+        .map(|&c| CriterionInfo {
+            name: c.name(),
+            kinds: &[CellKind::Triangle],
+            dim: 2,
+            quasi_convex: true,
+            size: c.is_size(),
+            unit: c.unit(),
+            description: c.description(),
+        })
+        .collect()
+}
+
+/// The default criterion when none is given.
+pub const DEFAULT_CRITERION: Criterion = Criterion::MinAngle;
+
+/// A parsed weighted mixture of criteria, bound to a mesh's frozen reference lengths.
+///
+/// Invariants: at least one term; names distinct; weights finite and positive; the mesh holds
+/// triangles only; `cell_scale.len()` equals the mesh's cell count, every entry positive.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spec {
+    terms: Vec<(Criterion, f64)>,
+    cell_scale: Vec<f64>,
+}
+
+impl Spec {
+    /// Parses `(name, weight)` pairs for `mesh` (an empty list means `min-angle`).
+    pub fn parse(items: &[(String, f64)], mesh: &Mesh) -> Result<Spec> {
+        let mut terms: Vec<(Criterion, f64)> = Vec::new();
+        for (name, w) in items {
+            let c = Criterion::from_name(name.trim()).ok_or_else(|| {
+                let known: Vec<&str> = Criterion::ALL.iter().map(|c| c.name()).collect();
+                Error::InvalidOption(format!("unknown criterion '{name}' (known: {})", known.join(", ")))
+            })?;
+            if !(w.is_finite() && *w > 0.0) {
+                return Err(Error::InvalidOption(format!(
+                    "criterion '{name}' has weight {w}; weights must be positive and finite"
+                )));
+            }
+            if terms.iter().any(|(d, _)| *d == c) {
+                return Err(Error::InvalidOption(format!("criterion '{name}' is given more than once")));
+            }
+            terms.push((c, *w));
+        }
+        if terms.is_empty() {
+            terms.push((DEFAULT_CRITERION, 1.0));
+        }
+        if mesh.dim() != 2 {
+            return Err(Error::Unsupported(format!(
+                "criterion '{}' applies to triangle cells only; the mesh has tetra cells",
+                terms[0].0.name()
+            )));
+        }
+        if let Some(k) = mesh.kinds_present().into_iter().find(|k| *k != CellKind::Triangle) {
+            return Err(Error::Unsupported(format!(
+                "criterion '{}' applies to triangle cells only; the mesh has {} cells",
+                terms[0].0.name(),
+                k.name()
+            )));
+        }
+        let hv: Vec<f64> = (0..mesh.n_vertices()).map(|v| mesh.mean_edge_length(v)).collect();
+        let cell_scale = (0..mesh.n_cells())
+            .map(|c| {
+                let n = mesh.cell(c);
+                let s = n.iter().map(|&u| hv[u as usize]).sum::<f64>() / n.len() as f64;
+                if s > 0.0 && s.is_finite() {
+                    s
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        Ok(Spec { terms, cell_scale })
+    }
+
+    /// The weighted criteria.
+    pub fn terms(&self) -> &[(Criterion, f64)] {
+        &self.terms
+    }
+
+    /// Frozen reference length of cell `c`.
+    #[inline]
+    pub fn cell_scale(&self, c: usize) -> f64 {
+        self.cell_scale[c]
+    }
+
+    /// Whether the spec has a single criterion (then values are reported in its unit).
+    pub fn single(&self) -> Option<(Criterion, f64)> {
+        if self.terms.len() == 1 {
+            Some(self.terms[0])
+        } else {
+            None
+        }
+    }
+
+    /// Whether every criterion measures size (alone they can put optima on the kernel margin;
+    /// the remedy is mixing in a scale-invariant criterion such as `min-angle`).
+    pub fn size_only(&self) -> bool {
+        self.terms.iter().all(|(c, _)| c.is_size())
+    }
+
+    /// Display name: `min-angle`, or `min-angle:1+max-edge:0.5` for a mixture.
+    pub fn name(&self) -> String {
+        match self.single() {
+            Some((c, w)) if w == 1.0 => c.name().to_string(),
+            _ => self.terms.iter().map(|(c, w)| format!("{}:{}", c.name(), w)).collect::<Vec<_>>().join("+"),
+        }
+    }
+
+    /// Unit of reported values ("badness" for a mixture).
+    pub fn unit(&self) -> &'static str {
+        match self.single() {
+            Some((c, _)) => c.unit(),
+            None => "badness",
+        }
+    }
+
+    /// Whether a larger reported value is better.
+    pub fn higher_is_better(&self) -> bool {
+        match self.single() {
+            Some((c, _)) => c.higher_is_better(),
+            None => false,
+        }
+    }
+
+    /// Converts the (weighted) badness `t` of cell `c` to the reported value.
+    pub fn report(&self, t: f64, c: usize) -> f64 {
+        match self.single() {
+            Some((k, w)) => k.report(t / w, self.cell_scale[c]),
+            None => t,
+        }
+    }
+
+    /// Whether reported value `value` is worse than `threshold` (strictly).
+    pub fn worse_than(&self, value: f64, threshold: f64) -> bool {
+        if self.higher_is_better() {
+            value < threshold
+        } else {
+            value > threshold
+        }
+    }
+}
+

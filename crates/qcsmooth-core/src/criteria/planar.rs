@@ -1,0 +1,581 @@
+//! Planar triangle criteria as constraint families (paper, section 3 and Fig. 2).
+//!
+//! Every criterion of a triangle Δ(x) = (x, a, b), with moving vertex x and fixed vertices a, b
+//! (counter-clockwise, so that twice the signed area 2A(x) = cross(b − a, x − a) is positive on
+//! the valid side), is split into *pieces*: one smooth level function per angle, altitude or
+//! edge, so that the element's badness is the maximum of its pieces and each piece is a nested
+//! convex family (a quasi-convex function of x). The solver minimises the maximum over all the
+//! pieces of the star.
+//!
+//! # Level functions (badness: smaller is better) and their feasible regions
+//!
+//! Notation: L = |b − a|, m = (a + b)/2, ℓ_a = |x − a|, ℓ_b = |x − b|, 2A = 2A(x) (affine in x),
+//! h = the cell's reference length (see [`super::Spec`]) in the frame's units. Shape criteria are
+//! normalised to 1 on the equilateral triangle, size criteria to 1 on the equilateral triangle of
+//! side h. All fractional pieces have the form q = N/D with N convex and D affine and positive on
+//! the valid side, so they are pseudo-convex there and {q ≤ t} = {N − tD ≤ 0} is convex.
+//!
+//! | criterion | piece | q | region {q ≤ t} (Fig. 2) |
+//! |---|---|---|---|
+//! | min-angle | angle at x | √3 (a−x)·(b−x) / 2A = √3 cot θ_x | disk with chord ab (2e) |
+//! | min-angle | angle at a (b) | √3 (b−a)·(x−a) / 2A | halfplane through a (2d) |
+//! | max-external-angle | angle at a (b) | 2 − √3 cot θ_a | halfplane through a (2c) |
+//! | min-area | area | A_h / A, A_h = (√3/4) h² | halfplane parallel to ab (2b) |
+//! | max-area | area | A / A_h | halfplane parallel to ab (2a) |
+//! | min-altitude | from x | α_h L / 2A, α_h = (√3/2) h | halfplane parallel to ab (2b) |
+//! | min-altitude | from a (b) | α_h ℓ_b / 2A | halfplane through b (2d) |
+//! | max-external-altitude | from x | 2A / (α_h L) | halfplane parallel to ab (2a) |
+//! | max-edge | xa (xb) | ℓ_a / h | disk about a; both: the lune (2h) |
+//! | max-edge | ab | L / h | constant |
+//! | max-aspect-ratio | xa (xb) | (√3/2) ℓ_a² / 2A | disk tangent to ab at a (2f) |
+//! | max-aspect-ratio | ab | (√3/2) L² / 2A | halfplane parallel to ab (2b) |
+//! | max-perimeter | triangle | (L + ℓ_a + ℓ_b) / 3h | ellipse with foci a, b (2g) |
+//! | max-containing-radius | triangle | R_c / (h/√3) | three arcs (2i), see below |
+//! | min-inradius | triangle | ρ_h (L + ℓ_a + ℓ_b) / 2A, ρ_h = h/(2√3) | convex (paper's f'' argument) |
+//! | min-area-length-ratio | triangle | (L² + ℓ_a² + ℓ_b²) / (2√3 · 2A) | disk centred on the bisector of ab |
+//!
+//! The min-angle piece at x is the paper's Fig. 2e: the locus {θ_x ≥ θ} is the union (acute θ)
+//! of two disks with chord ab; with the kernel constraint only the disk on the valid side
+//! remains, which is exactly the convex set {N − tD ≤ 0} intersected with {2A > 0}. The angle
+//! pieces at a fixed vertex are linear-fractional, their level sets halfplanes through that
+//! vertex (Fig. 2c, d). For max-external-angle the transform 2 − √3 cot θ mirrors min-angle's
+//! √3 cot θ about the equilateral value 1; it is negative when the angle is below 30°, which
+//! only ever ranks such an angle as harmless.
+//!
+//! The smallest containing circle (Fig. 2i) has radius ℓ_max/2 when some angle is at least
+//! 90° and the circumradius R = L ℓ_a ℓ_b / (2 · 2A) otherwise. Inside the disk with diameter
+//! ab (angle at x ≥ 90°) it is the constant L/2, so the element's value is split into the
+//! constant piece L/2 and a continuously shrinking piece equal to R_c outside that disk and to
+//! |x − m| inside it (concentric disks, all inside the diameter disk); their maximum is R_c, and
+//! the shrinking piece gives the solver a unique optimum (the point above the edge's midpoint)
+//! where the constant one would give a whole region.
+//!
+//! The paper's minimum-inradius argument (section 3, "Inradius") shows the regions are convex;
+//! here the same follows from the fractional form: {ρ_h P ≤ t · 2A} is a second-order cone
+//! condition (sum of norms below an affine function).
+//!
+//! Pieces that do not depend on x (the fixed edge of max-edge, the L/2 floor of the containing
+//! circle) are [`Form::Constant`]: they count in an element's badness but are left out of the
+//! program (they bound the optimum from below and never move the vertex).
+
+use super::Criterion;
+use crate::qcp::{Family, FamilyKind, Frac};
+
+const SQRT3: f64 = 1.732_050_807_568_877_2;
+
+/// A corner of the triangle (x, a, b).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Corner {
+    /// The moving vertex x.
+    Moving,
+    /// The first fixed vertex a.
+    A,
+    /// The second fixed vertex b.
+    B,
+}
+
+/// A side of the triangle (x, a, b).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Side {
+    /// The moving edge xa.
+    XA,
+    /// The moving edge xb.
+    XB,
+    /// The fixed edge ab.
+    AB,
+}
+
+/// Which part of an element a piece measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Role {
+    /// The angle at a corner.
+    Angle(Corner),
+    /// The area.
+    Area,
+    /// The altitude from a corner onto the opposite side.
+    Altitude(Corner),
+    /// The length of a side.
+    Edge(Side),
+    /// A side over the altitude onto it.
+    Aspect(Side),
+    /// The perimeter.
+    Perimeter,
+    /// The smallest containing circle (`Edge(Side::AB)`-like floor or the shrinking part).
+    ContainingCircle,
+    /// The inradius.
+    Inradius,
+    /// Bank and Smith's area over the sum of squared edge lengths.
+    AreaLengthRatio,
+}
+
+/// An affine function c + g · x.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Affine {
+    /// Constant term.
+    pub c: f64,
+    /// Gradient.
+    pub g: [f64; 2],
+}
+
+impl Affine {
+    /// Value at x.
+    #[inline]
+    pub fn at(&self, x: &[f64; 2]) -> f64 {
+        self.c + self.g[0] * x[0] + self.g[1] * x[1]
+    }
+    fn scaled(self, s: f64) -> Affine {
+        Affine { c: self.c * s, g: [self.g[0] * s, self.g[1] * s] }
+    }
+    fn plus(self, o: Affine) -> Affine {
+        Affine { c: self.c + o.c, g: [self.g[0] + o.g[0], self.g[1] + o.g[1]] }
+    }
+    /// Twice the signed area of (x, a, b): cross(b − a, x − a).
+    pub fn twice_area(a: [f64; 2], b: [f64; 2]) -> Affine {
+        let e = [b[0] - a[0], b[1] - a[1]];
+        Affine { c: a[0] * e[1] - a[1] * e[0], g: [-e[1], e[0]] }
+    }
+    /// (u) · (x − p).
+    pub fn dot_from(u: [f64; 2], p: [f64; 2]) -> Affine {
+        Affine { c: -(u[0] * p[0] + u[1] * p[1]), g: u }
+    }
+    /// A constant.
+    pub fn constant(c: f64) -> Affine {
+        Affine { c, g: [0.0, 0.0] }
+    }
+}
+
+/// q = N/D with N = affine + Σ c_i |x − p_i| + s |x − m|² (convex when c_i, s ≥ 0) and D affine,
+/// evaluated on the domain {2A(x) > 0, D(x) > 0}.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FracForm {
+    /// Affine part of N.
+    pub lin: Affine,
+    /// Norm terms c |x − p| of N (c = 0 for unused slots).
+    pub norms: [(f64, [f64; 2]); 2],
+    /// Quadratic term s |x − m|² of N.
+    pub quad: (f64, [f64; 2]),
+    /// Denominator D (affine).
+    pub den: Affine,
+    /// Twice the element's signed area (the domain is where it is positive).
+    pub area2: Affine,
+}
+
+/// The containing-circle piece (see the module docs), scaled by `scale` (weight over the
+/// reference radius).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContainingForm {
+    /// First fixed vertex.
+    pub a: [f64; 2],
+    /// Second fixed vertex.
+    pub b: [f64; 2],
+    /// Factor applied to the radius.
+    pub scale: f64,
+}
+
+/// The level function of a piece.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Form {
+    /// A fractional form N/D.
+    Frac(FracForm),
+    /// The containing circle's shrinking part.
+    Containing(ContainingForm),
+    /// A constant (independent of x): never passed to the solver.
+    Constant(f64),
+}
+
+/// One smooth piece of one criterion on one triangle of a star: a [`Family<2>`] whose value
+/// is already weighted, in the program's common unit of t.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanarPiece {
+    /// Mesh cell the piece belongs to (or `u32::MAX` when built outside a mesh).
+    pub cell: u32,
+    /// Criterion the piece belongs to.
+    pub criterion: Criterion,
+    /// What it measures.
+    pub role: Role,
+    /// Its level function.
+    pub form: Form,
+}
+
+#[inline]
+fn sub2(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+#[inline]
+fn norm2(a: [f64; 2]) -> f64 {
+    a[0].hypot(a[1])
+}
+#[inline]
+fn dot2(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+impl FracForm {
+    fn numerator(&self, x: &[f64; 2]) -> (f64, [f64; 2], [[f64; 2]; 2]) {
+        let mut n = self.lin.at(x);
+        let mut g = self.lin.g;
+        let mut h = [[0.0; 2]; 2];
+        for &(c, p) in &self.norms {
+            if c == 0.0 {
+                continue;
+            }
+            let d = sub2(*x, p);
+            let l = norm2(d);
+            n += c * l;
+            if l > 0.0 {
+                let u = [d[0] / l, d[1] / l];
+                g[0] += c * u[0];
+                g[1] += c * u[1];
+                for i in 0..2 {
+                    for j in 0..2 {
+                        let id = if i == j { 1.0 } else { 0.0 };
+                        h[i][j] += c * (id - u[i] * u[j]) / l;
+                    }
+                }
+            }
+        }
+        let (s, m) = self.quad;
+        if s != 0.0 {
+            let d = sub2(*x, m);
+            n += s * dot2(d, d);
+            g[0] += 2.0 * s * d[0];
+            g[1] += 2.0 * s * d[1];
+            h[0][0] += 2.0 * s;
+            h[1][1] += 2.0 * s;
+        }
+        (n, g, h)
+    }
+    #[inline]
+    fn in_domain(&self, x: &[f64; 2]) -> Option<f64> {
+        let d = self.den.at(x);
+        if self.area2.at(x) > 0.0 && d > 0.0 {
+            Some(d)
+        } else {
+            None
+        }
+    }
+    fn value(&self, x: &[f64; 2]) -> f64 {
+        match self.in_domain(x) {
+            Some(d) => self.numerator(x).0 / d,
+            None => f64::INFINITY,
+        }
+    }
+    fn grad(&self, x: &[f64; 2]) -> [f64; 2] {
+        let d = self.den.at(x);
+        let (n, gn, _) = self.numerator(x);
+        let q = n / d;
+        [(gn[0] - q * self.den.g[0]) / d, (gn[1] - q * self.den.g[1]) / d]
+    }
+    fn hess(&self, x: &[f64; 2]) -> [[f64; 2]; 2] {
+        // q = N/D with D affine: D ∇²q = ∇²N − ∇q ∇Dᵀ − ∇D ∇qᵀ.
+        let d = self.den.at(x);
+        let (n, gn, hn) = self.numerator(x);
+        let q = n / d;
+        let gd = self.den.g;
+        let gq = [(gn[0] - q * gd[0]) / d, (gn[1] - q * gd[1]) / d];
+        let mut h = [[0.0; 2]; 2];
+        for i in 0..2 {
+            for j in 0..2 {
+                h[i][j] = (hn[i][j] - gq[i] * gd[j] - gd[i] * gq[j]) / d;
+            }
+        }
+        h
+    }
+    fn frac(&self, x: &[f64; 2]) -> Frac<2> {
+        let (n, gn, hn) = self.numerator(x);
+        Frac { n, gn, hn, d: self.den.at(x), gd: self.den.g, hd: [[0.0; 2]; 2] }
+    }
+}
+
+/// Which regime of the containing circle applies at x.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Regime {
+    /// Angle at x ≥ 90°: the shrinking part is |x − m|.
+    Inside,
+    /// Angle at a ≥ 90°: ℓ_b / 2.
+    ObtuseA,
+    /// Angle at b ≥ 90°: ℓ_a / 2.
+    ObtuseB,
+    /// Acute: the circumradius.
+    Acute,
+}
+
+impl ContainingForm {
+    fn regime(&self, x: &[f64; 2]) -> Regime {
+        let (a, b) = (self.a, self.b);
+        if dot2(sub2(a, *x), sub2(b, *x)) <= 0.0 {
+            Regime::Inside
+        } else if dot2(sub2(b, a), sub2(*x, a)) <= 0.0 {
+            Regime::ObtuseA
+        } else if dot2(sub2(a, b), sub2(*x, b)) <= 0.0 {
+            Regime::ObtuseB
+        } else {
+            Regime::Acute
+        }
+    }
+    /// Unscaled value, gradient and Hessian of the shrinking part (2A > 0 assumed).
+    fn eval(&self, x: &[f64; 2]) -> (f64, [f64; 2], [[f64; 2]; 2]) {
+        let (a, b) = (self.a, self.b);
+        let half_norm = |p: [f64; 2], c: f64| {
+            let d = sub2(*x, p);
+            let l = norm2(d);
+            let u = if l > 0.0 { [d[0] / l, d[1] / l] } else { [0.0, 0.0] };
+            let mut h = [[0.0; 2]; 2];
+            if l > 0.0 {
+                for i in 0..2 {
+                    for j in 0..2 {
+                        let id = if i == j { 1.0 } else { 0.0 };
+                        h[i][j] = c * (id - u[i] * u[j]) / l;
+                    }
+                }
+            }
+            (c * l, [c * u[0], c * u[1]], h)
+        };
+        match self.regime(x) {
+            Regime::Inside => half_norm([(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0], 1.0),
+            Regime::ObtuseA => half_norm(b, 0.5),
+            Regime::ObtuseB => half_norm(a, 0.5),
+            Regime::Acute => {
+                let area2 = Affine::twice_area(a, b);
+                let d2 = area2.at(x);
+                let (da, db) = (sub2(*x, a), sub2(*x, b));
+                let (la, lb) = (norm2(da), norm2(db));
+                let l = norm2(sub2(b, a));
+                let r = l * la * lb / (2.0 * d2);
+                let ua = [da[0] / la, da[1] / la];
+                let ub = [db[0] / lb, db[1] / lb];
+                let g = area2.g;
+                let glog = [
+                    ua[0] / la + ub[0] / lb - g[0] / d2,
+                    ua[1] / la + ub[1] / lb - g[1] / d2,
+                ];
+                let mut h = [[0.0; 2]; 2];
+                for i in 0..2 {
+                    for j in 0..2 {
+                        let id = if i == j { 1.0 } else { 0.0 };
+                        let hlog = (id - 2.0 * ua[i] * ua[j]) / (la * la)
+                            + (id - 2.0 * ub[i] * ub[j]) / (lb * lb)
+                            + g[i] * g[j] / (d2 * d2);
+                        h[i][j] = r * (hlog + glog[i] * glog[j]);
+                    }
+                }
+                (r, [r * glog[0], r * glog[1]], h)
+            }
+        }
+    }
+    fn valid(&self, x: &[f64; 2]) -> bool {
+        Affine::twice_area(self.a, self.b).at(x) > 0.0
+    }
+}
+
+impl PlanarPiece {
+    /// Whether the piece does not depend on x (left out of the program).
+    pub fn is_constant(&self) -> bool {
+        matches!(self.form, Form::Constant(_))
+    }
+}
+
+impl Family<2> for PlanarPiece {
+    fn value(&self, x: &[f64; 2]) -> f64 {
+        match &self.form {
+            Form::Frac(f) => f.value(x),
+            Form::Containing(c) => {
+                if c.valid(x) {
+                    c.scale * c.eval(x).0
+                } else {
+                    f64::INFINITY
+                }
+            }
+            Form::Constant(v) => *v,
+        }
+    }
+    fn grad(&self, x: &[f64; 2]) -> [f64; 2] {
+        match &self.form {
+            Form::Frac(f) => f.grad(x),
+            Form::Containing(c) => {
+                let g = c.eval(x).1;
+                [c.scale * g[0], c.scale * g[1]]
+            }
+            Form::Constant(_) => [0.0, 0.0],
+        }
+    }
+    fn hess(&self, x: &[f64; 2]) -> Option<[[f64; 2]; 2]> {
+        match &self.form {
+            Form::Frac(f) => Some(f.hess(x)),
+            Form::Containing(c) => {
+                let h = c.eval(x).2;
+                Some([[c.scale * h[0][0], c.scale * h[0][1]], [c.scale * h[1][0], c.scale * h[1][1]]])
+            }
+            Form::Constant(_) => Some([[0.0; 2]; 2]),
+        }
+    }
+    fn fractional(&self, x: &[f64; 2]) -> Option<Frac<2>> {
+        match &self.form {
+            Form::Frac(f) => Some(f.frac(x)),
+            _ => None,
+        }
+    }
+    fn kind(&self) -> FamilyKind {
+        match &self.form {
+            Form::Frac(_) => FamilyKind::PseudoConvex,
+            _ => FamilyKind::QuasiConvex,
+        }
+    }
+}
+
+/// Reference sizes of the equilateral triangle of side 1 (multiply by h or h²).
+pub mod reference {
+    /// Area √3/4.
+    pub const AREA: f64 = 0.433_012_701_892_219_3;
+    /// Altitude √3/2.
+    pub const ALTITUDE: f64 = 0.866_025_403_784_438_6;
+    /// Circumradius (= smallest containing radius) 1/√3.
+    pub const CIRCUMRADIUS: f64 = 0.577_350_269_189_625_8;
+    /// Inradius 1/(2√3).
+    pub const INRADIUS: f64 = 0.288_675_134_594_812_9;
+}
+
+/// Appends the pieces of `criterion` on the triangle (x, a, b) (counter-clockwise when valid),
+/// weighted by `weight`, with reference length `h` (same units as a and b; used by the size
+/// criteria only). `cell` tags the pieces.
+pub fn triangle_pieces(
+    criterion: Criterion,
+    a: [f64; 2],
+    b: [f64; 2],
+    h: f64,
+    weight: f64,
+    cell: u32,
+    out: &mut Vec<PlanarPiece>,
+) {
+    for_each_piece(criterion, a, b, h, weight, cell, &mut |p| out.push(p));
+}
+
+/// Calls `f` on each piece of `criterion` on the triangle (x, a, b) (see [`triangle_pieces`]),
+/// without allocating.
+pub fn for_each_piece(
+    criterion: Criterion,
+    a: [f64; 2],
+    b: [f64; 2],
+    h: f64,
+    weight: f64,
+    cell: u32,
+    out: &mut dyn FnMut(PlanarPiece),
+) {
+    use Criterion as C;
+    let area2 = Affine::twice_area(a, b);
+    let l = norm2(sub2(b, a));
+    let zero = (0.0, [0.0, 0.0]);
+    let w = weight;
+    let frac = |role: Role, lin: Affine, norms: [(f64, [f64; 2]); 2], quad: (f64, [f64; 2]), den: Affine| {
+        PlanarPiece { cell, criterion, role, form: Form::Frac(FracForm { lin, norms, quad, den, area2 }) }
+    };
+    let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+    match criterion {
+        C::MinAngle => {
+            // (a − x)·(b − x) = |x − m|² − L²/4.
+            out(frac(
+                Role::Angle(Corner::Moving),
+                Affine::constant(-w * SQRT3 * l * l / 4.0),
+                [zero, zero],
+                (w * SQRT3, mid),
+                area2,
+            ));
+            out(frac(
+                Role::Angle(Corner::A),
+                Affine::dot_from(sub2(b, a), a).scaled(w * SQRT3),
+                [zero, zero],
+                zero,
+                area2,
+            ));
+            out(frac(
+                Role::Angle(Corner::B),
+                Affine::dot_from(sub2(a, b), b).scaled(w * SQRT3),
+                [zero, zero],
+                zero,
+                area2,
+            ));
+        }
+        C::MaxExternalAngle => {
+            for (corner, p, o) in [(Corner::A, a, b), (Corner::B, b, a)] {
+                let lin = area2.scaled(2.0 * w).plus(Affine::dot_from(sub2(o, p), p).scaled(-w * SQRT3));
+                out(frac(Role::Angle(corner), lin, [zero, zero], zero, area2));
+            }
+        }
+        C::MinArea => {
+            let ah2 = 2.0 * reference::AREA * h * h;
+            out(frac(Role::Area, Affine::constant(w * ah2), [zero, zero], zero, area2));
+        }
+        C::MaxArea => {
+            let ah2 = 2.0 * reference::AREA * h * h;
+            out(frac(Role::Area, area2.scaled(w), [zero, zero], zero, Affine::constant(ah2)));
+        }
+        C::MinAltitude => {
+            let al = reference::ALTITUDE * h;
+            out(frac(Role::Altitude(Corner::Moving), Affine::constant(w * al * l), [zero, zero], zero, area2));
+            // Altitude from a lands on xb: 2A / ℓ_b; from b on xa: 2A / ℓ_a.
+            out(frac(Role::Altitude(Corner::A), Affine::constant(0.0), [(w * al, b), zero], zero, area2));
+            out(frac(Role::Altitude(Corner::B), Affine::constant(0.0), [(w * al, a), zero], zero, area2));
+        }
+        C::MaxExternalAltitude => {
+            let al = reference::ALTITUDE * h;
+            out(frac(
+                Role::Altitude(Corner::Moving),
+                area2.scaled(w),
+                [zero, zero],
+                zero,
+                Affine::constant(al * l),
+            ));
+        }
+        C::MaxEdge => {
+            out(frac(Role::Edge(Side::XA), Affine::constant(0.0), [(w, a), zero], zero, Affine::constant(h)));
+            out(frac(Role::Edge(Side::XB), Affine::constant(0.0), [(w, b), zero], zero, Affine::constant(h)));
+            out(PlanarPiece { cell, criterion, role: Role::Edge(Side::AB), form: Form::Constant(w * l / h) });
+        }
+        C::MaxAspectRatio => {
+            let k = w * SQRT3 / 2.0;
+            out(frac(Role::Aspect(Side::XA), Affine::constant(0.0), [zero, zero], (k, a), area2));
+            out(frac(Role::Aspect(Side::XB), Affine::constant(0.0), [zero, zero], (k, b), area2));
+            out(frac(Role::Aspect(Side::AB), Affine::constant(k * l * l), [zero, zero], zero, area2));
+        }
+        C::MaxPerimeter => {
+            let s = w / (3.0 * h);
+            out(frac(Role::Perimeter, Affine::constant(s * l), [(s, a), (s, b)], zero, Affine::constant(1.0)));
+        }
+        C::MaxContainingRadius => {
+            let s = w / (reference::CIRCUMRADIUS * h);
+            out(PlanarPiece {
+                cell,
+                criterion,
+                role: Role::ContainingCircle,
+                form: Form::Containing(ContainingForm { a, b, scale: s }),
+            });
+            out(PlanarPiece { cell, criterion, role: Role::ContainingCircle, form: Form::Constant(s * l / 2.0) });
+        }
+        C::MinInradius => {
+            let s = w * reference::INRADIUS * h;
+            out(frac(Role::Inradius, Affine::constant(s * l), [(s, a), (s, b)], zero, area2));
+        }
+        C::MinAreaLengthRatio => {
+            // L² + ℓ_a² + ℓ_b² = 2|x − m|² + 3L²/2, over 4√3 A = 2√3 · 2A.
+            out(frac(
+                Role::AreaLengthRatio,
+                Affine::constant(w * 1.5 * l * l),
+                [zero, zero],
+                (2.0 * w, mid),
+                area2.scaled(2.0 * SQRT3),
+            ));
+        }
+    }
+}
+
+/// The unweighted badness of `criterion` on the triangle (x, a, b): the maximum of its pieces;
+/// +inf when the triangle is not positively oriented (floating-point test; the mesh-level
+/// functions decide validity with exact predicates).
+pub fn triangle_badness(criterion: Criterion, x: [f64; 2], a: [f64; 2], b: [f64; 2], h: f64) -> f64 {
+    if !(Affine::twice_area(a, b).at(&x) > 0.0) {
+        return f64::INFINITY;
+    }
+    let mut worst = f64::NEG_INFINITY;
+    for_each_piece(criterion, a, b, h, 1.0, u32::MAX, &mut |p| worst = worst.max(p.value(&x)));
+    worst
+}
