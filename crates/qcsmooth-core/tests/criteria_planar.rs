@@ -291,10 +291,10 @@ fn sampling_test_detects_non_quasi_convex_functions() {
     // circumradius have non-convex sublevel sets; the test must see it.
     let (a, b) = ([0.0, 0.0], [1.0, 0.0]);
     let max_angle = |x: [f64; 2]| angle_at(x, a, b).max(angle_at(a, b, x)).max(angle_at(b, x, a));
-    let (bad, _) = sampling_violations(&max_angle, 1500, 7);
+    let (bad, _) = sampling_violations(&max_angle, 6000, 7);
     assert!(bad >= 3, "max angle flagged on only {bad} segments");
     let circumradius = |x: [f64; 2]| d(x, a) * d(x, b) * d(a, b) / (4.0 * heron(x, a, b));
-    let (bad, _) = sampling_violations(&circumradius, 1500, 8);
+    let (bad, _) = sampling_violations(&circumradius, 6000, 8);
     assert!(bad >= 3, "circumradius flagged on only {bad} segments");
 }
 

@@ -1,0 +1,93 @@
+//! Shared helpers of the criteria tests: a deterministic generator and small meshes.
+#![allow(dead_code)]
+
+use qcsmooth_core::mesh::BuildOptions;
+use qcsmooth_core::{CellKind, Mesh};
+
+/// Small deterministic generator (splitmix64).
+pub struct Rng(pub u64);
+impl Rng {
+    pub fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    pub fn unif(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * ((self.next() >> 11) as f64 / (1u64 << 53) as f64)
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+/// A star-shaped polygon with `k` link vertices around a free centre vertex 0 at `centre`;
+/// `spread` in [0, 1) jitters the angles, radii lie in [rmin, rmax].
+pub fn star_mesh(rng: &mut Rng, k: usize, spread: f64, rmin: f64, rmax: f64, centre: [f64; 2]) -> Mesh {
+    let mut coords = vec![centre[0], centre[1]];
+    let step = std::f64::consts::TAU / k as f64;
+    let phase = rng.unif(0.0, std::f64::consts::TAU);
+    for i in 0..k {
+        let th = phase + step * (i as f64 + spread * rng.unif(-0.45, 0.45));
+        let r = rng.unif(rmin, rmax);
+        coords.push(r * th.cos());
+        coords.push(r * th.sin());
+    }
+    let mut tris = Vec::new();
+    for i in 0..k {
+        tris.extend_from_slice(&[0, 1 + i as i64, 1 + ((i + 1) % k) as i64]);
+    }
+    Mesh::build(2, coords, &[(CellKind::Triangle, &tris)], &BuildOptions::default()).unwrap().0
+}
+
+/// A random star with 4 to 12 link vertices, one in four of them with a nearly degenerate
+/// (thin) kernel; the centre is moved off the origin when that keeps the star valid.
+pub fn random_star(rng: &mut Rng) -> Mesh {
+    loop {
+        let k = 4 + rng.below(9);
+        let thin = rng.below(4) == 0;
+        let (spread, rmin, rmax) = if thin { (0.95, 0.05, 2.0) } else { (0.8, 0.4, 1.6) };
+        let c = [rng.unif(-0.5, 0.5) * rmin, rng.unif(-0.5, 0.5) * rmin];
+        let m = star_mesh(rng, k, spread, rmin, rmax, [0.0, 0.0]);
+        let mut coords = m.coords().to_vec();
+        coords[0] = c[0];
+        coords[1] = c[1];
+        let mut tris = Vec::new();
+        for i in 0..k {
+            tris.extend_from_slice(&[0, 1 + i as i64, 1 + ((i + 1) % k) as i64]);
+        }
+        if let Ok((m, _)) = Mesh::build(2, coords, &[(CellKind::Triangle, &tris)], &BuildOptions::default()) {
+            if !m.is_fixed(0) {
+                return m;
+            }
+        }
+    }
+}
+
+/// An n x n grid of unit squares split into triangles (alternating diagonals), interior
+/// vertices jittered by up to `jitter` (kept valid).
+pub fn jittered_grid(rng: &mut Rng, n: usize, jitter: f64) -> Mesh {
+    let mut coords = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let interior = i > 0 && j > 0 && i < n && j < n;
+            let (dx, dy) = if interior { (rng.unif(-jitter, jitter), rng.unif(-jitter, jitter)) } else { (0.0, 0.0) };
+            coords.push(i as f64 + dx);
+            coords.push(j as f64 + dy);
+        }
+    }
+    let id = |i: usize, j: usize| (j * (n + 1) + i) as i64;
+    let mut tris = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+            if (i + j) % 2 == 0 {
+                tris.extend_from_slice(&[a, b, c, a, c, d]);
+            } else {
+                tris.extend_from_slice(&[a, b, d, b, c, d]);
+            }
+        }
+    }
+    Mesh::build(2, coords, &[(CellKind::Triangle, &tris)], &BuildOptions::default()).unwrap().0
+}
