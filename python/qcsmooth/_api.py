@@ -1,0 +1,389 @@
+"""The public functions: :func:`smooth`, :func:`quality`, :func:`smooth_mesh`, :func:`quality_mesh`."""
+
+from __future__ import annotations
+
+import difflib
+import time
+import warnings
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _core
+from ._cells import Blocks, as_points, normalize_cells, parse_criterion, split_blocks
+from ._reports import MeasureStats, QualityReport, SmoothReport
+from .errors import EmptyMeshError, InvalidOptionError, QcsmoothError, QcsmoothWarning
+
+#: Smoothing methods, fastest first.
+METHODS = ("laplace", "smart-laplace", "optimal", "combined")
+#: Default method (the core's default: see crates/qcsmooth-core/src/options.rs).
+DEFAULT_METHOD = "smart-laplace"
+#: Default sweep budget (same source).
+DEFAULT_SWEEPS = 20
+#: Default move tolerance relative to the local edge length (same source).
+DEFAULT_TOL = 1e-6
+
+Progress = Callable[[Dict[str, Any]], Optional[bool]]
+CriterionSpec = Union[str, Sequence[Union[str, Tuple[str, float]]], None]
+
+
+def measures() -> List[Dict[str, Any]]:
+    """The quality measures of the core: dicts with name, kinds, higher_is_better, unit, description."""
+    return [dict(m) for m in _core.measures()]
+
+
+def criteria() -> List[Dict[str, Any]]:
+    """The optimisation criteria of the core: dicts with name, kinds, dim, quasi_convex, description."""
+    return [dict(c) for c in _core.criteria()]
+
+
+def _suggest(name: str, known: Sequence[str]) -> str:
+    close = difflib.get_close_matches(name, known, n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _check_options(method: str, measure: Optional[str], crit: Optional[List[Tuple[str, float]]],
+                   sweeps: int, tol: float, only_below: Optional[float]) -> None:
+    if method not in METHODS:
+        raise InvalidOptionError(f"unknown method '{method}'{_suggest(method, METHODS)}; choose one of {', '.join(METHODS)}")
+    if measure is not None:
+        names = [m["name"] for m in _core.measures()]
+        if measure not in names:
+            raise InvalidOptionError(
+                f"unknown measure '{measure}'{_suggest(measure, names)}; `qcsmooth measures` lists them"
+            )
+    if crit is not None:
+        names = [c["name"] for c in _core.criteria()]
+        for name, _ in crit:
+            if name not in names:
+                if not names:
+                    raise InvalidOptionError(f"criterion '{name}' is not available: this build has no optimisation criteria")
+                raise InvalidOptionError(
+                    f"unknown criterion '{name}'{_suggest(name, names)}; `qcsmooth criteria` lists them"
+                )
+    if isinstance(sweeps, bool) or not isinstance(sweeps, (int, np.integer)) or sweeps < 0:
+        raise InvalidOptionError(f"sweeps must be an integer >= 0, got {sweeps!r}")
+    if not np.isfinite(tol) or tol < 0:
+        raise InvalidOptionError(f"tol must be a finite number >= 0, got {tol!r}")
+    if only_below is not None and not np.isfinite(only_below):
+        raise InvalidOptionError(f"only_below must be a finite number, got {only_below!r}")
+
+
+def _fixed_mask(fixed: Any, n: int) -> Optional[np.ndarray]:
+    """``fixed`` (None, bool mask (n,) or vertex indices) as a bool mask, or None."""
+    if fixed is None:
+        return None
+    arr = np.asarray(fixed)
+    if arr.dtype == bool:
+        if arr.shape != (n,):
+            raise InvalidOptionError(f"a fixed mask must have shape ({n},), got {arr.shape}")
+        return np.ascontiguousarray(arr)
+    if arr.size == 0:
+        return np.zeros(n, dtype=bool)
+    if arr.dtype.kind not in "iu" or arr.ndim != 1:
+        raise InvalidOptionError("fixed must be a bool mask (n,) or a 1-d array of vertex indices")
+    bad = arr[(arr < 0) | (arr >= n)]
+    if bad.size:
+        raise _core.IndexRangeError(f"fixed vertex {int(bad[0])} is out of range (the mesh has {n} vertices)")
+    mask = np.zeros(n, dtype=bool)
+    mask[arr] = True
+    return mask
+
+
+def _warn_diagnostics(diag: Dict[str, Any], cell_ids: Optional[np.ndarray] = None) -> None:
+    def ids(lst: Sequence[int]) -> str:
+        lst = [int(cell_ids[i]) if cell_ids is not None else int(i) for i in lst]
+        shown = ", ".join(str(i) for i in lst[:10])
+        return shown + (f" ... ({len(lst)} in all)" if len(lst) > 10 else "")
+
+    for key, what in (("duplicates", "duplicate"), ("degenerate", "degenerate")):
+        lst = list(diag.get(key, []))
+        if lst:
+            warnings.warn(
+                f"{len(lst)} {what} cell(s): {ids(lst)}; they and their vertices are left alone",
+                QcsmoothWarning,
+                stacklevel=3,
+            )
+    inv = list(diag.get("inverted", []))
+    if inv:
+        warnings.warn(
+            f"{len(inv)} inverted cell(s): {ids(inv)}; they and their vertices are left alone",
+            QcsmoothWarning,
+            stacklevel=3,
+        )
+
+
+def _used_mask(blocks: Blocks, n: int) -> np.ndarray:
+    used = np.zeros(n, dtype=bool)
+    for _, data in blocks:
+        flat = data.ravel()
+        flat = flat[(flat >= 0) & (flat < n)]  # the core reports out-of-range indices
+        used[flat] = True
+    return used
+
+
+def _build(points: np.ndarray, blocks: Blocks, fixed: Optional[np.ndarray], allow_inverted: bool) -> "_core.Mesh":
+    if len(points) == 0:
+        raise EmptyMeshError("empty mesh: no vertices")
+    if not blocks or sum(len(d) for _, d in blocks) == 0:
+        raise EmptyMeshError("empty mesh: no triangle, quad or tetra cells")
+    # Vertices used by no cell have no star: keep them where they are.
+    unused = ~_used_mask(blocks, len(points))
+    if unused.any():
+        fixed = unused if fixed is None else (fixed | unused)
+    return _core.Mesh(points, blocks, fixed=fixed, allow_inverted=allow_inverted)
+
+
+def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: str, measure: Optional[str],
+                 criterion: CriterionSpec, sweeps: int, tol: float, fixed: Optional[np.ndarray],
+                 only_below: Optional[float], allow_inverted: bool, progress: Optional[Progress],
+                 seed: Optional[int], cell_ids: Optional[np.ndarray]) -> Tuple[np.ndarray, SmoothReport]:
+    crit = parse_criterion(criterion)
+    _check_options(method, measure, crit, sweeps, tol, only_below)
+    t0 = time.perf_counter()
+    mesh = _build(points, blocks, fixed, allow_inverted)
+    diag = dict(mesh.diagnostics)
+    _warn_diagnostics(diag, cell_ids)
+    kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=crit, sweeps=int(sweeps),
+                                  tol=float(tol), only_below=only_below, progress=progress)
+    if seed is not None:
+        kwargs["seed"] = int(seed)
+    raw = dict(mesh.smooth(**kwargs))
+    new = mesh.points()
+    moved_mask = np.any(new != points, axis=1)
+    disp = float(np.sqrt(((new - points) ** 2).sum(axis=1)).max()) if len(points) else 0.0
+    sweeps_out = [dict(s) for s in raw.get("sweeps", [])]
+    worst_before = float(raw.get("worst_before", float("nan")))
+    worst_after = float(sweeps_out[-1]["worst"]) if sweeps_out else worst_before
+    if cell_ids is not None:
+        for key in ("duplicates", "degenerate", "inverted"):
+            diag[key] = [int(cell_ids[i]) for i in diag.get(key, [])]
+    report = SmoothReport(
+        method=method,
+        judged_by=str(raw.get("judged_by", "")),
+        stop=str(raw.get("stop", "")),
+        sweeps=sweeps_out,
+        worst_before=worst_before,
+        worst_after=worst_after,
+        on_margin=[int(v) for v in raw.get("on_margin", [])],
+        approximate=int(raw.get("approximate", 0)),
+        moved=int(moved_mask.sum()),
+        max_displacement=disp,
+        n_vertices=int(mesh.n_vertices),
+        n_cells=int(mesh.n_cells),
+        n_fixed=int(np.count_nonzero(mesh.fixed())),
+        diagnostics=diag,
+        seconds=time.perf_counter() - t0,
+        criterion=[list(c) for c in crit] if crit else None,
+        measure=measure,
+    )
+    return new, report
+
+
+def smooth(
+    points: Any,
+    cells: Any,
+    method: str = DEFAULT_METHOD,
+    measure: Optional[str] = None,
+    criterion: CriterionSpec = None,
+    sweeps: int = DEFAULT_SWEEPS,
+    tol: float = DEFAULT_TOL,
+    fixed: Any = None,
+    only_below: Optional[float] = None,
+    allow_inverted: bool = False,
+    progress: Optional[Progress] = None,
+    seed: Optional[int] = None,
+) -> Tuple[np.ndarray, SmoothReport]:
+    """Smooths a triangle / quad / tetrahedral mesh; the boundary never moves.
+
+    Parameters
+    ----------
+    points : (n, 2|3) float
+        Vertex coordinates. A planar mesh may be given with three coordinates in any plane; it
+        is smoothed in that plane and returned in it.
+    cells : dict {kind: (m, k) int} | list of (kind, (m, k) int) | (m, 3|4) int
+        Cell blocks of kinds ``"triangle"``, ``"quad"``, ``"tetra"``. A single (m, 3) array means
+        triangles; a single (m, 4) array means quads if the points are planar, else tetrahedra.
+    method : {"laplace", "smart-laplace", "optimal", "combined"}
+        ``laplace`` moves each free vertex to the centroid of its neighbours; ``smart-laplace``
+        accepts such a move only if no element of the star inverts or gets worse (by
+        ``measure``); ``optimal`` puts each vertex where the worst element of its star is best
+        (by ``criterion``), the global optimum of a quasi-convex program; ``combined`` runs
+        smart Laplacian sweeps, then optimal placement on the worst stars.
+    measure : str, optional
+        Quality measure judged by ``smart-laplace`` (see :func:`measures`); default
+        ``min-angle`` for planar meshes and ``min-dihedral`` for tetrahedra.
+    criterion : str | list of (str, float), optional
+        What ``optimal`` / ``combined`` optimise: ``"min-angle"``,
+        ``"min-angle,max-aspect-ratio:0.5"`` (name:weight) or ``[("min-angle", 1.0), ...]``;
+        see :func:`criteria`. Default ``min-angle`` for planar meshes.
+    sweeps : int
+        Maximum number of sweeps over the free vertices.
+    tol : float
+        Stop when no vertex moves by more than ``tol`` times its mean incident edge length.
+    fixed : (n,) bool | (k,) int, optional
+        Extra vertices that must not move (the boundary is always fixed).
+    only_below : float, optional
+        Only smooth vertices whose star's worst quality is below this value (in the judged
+        measure's unit, e.g. degrees).
+    allow_inverted : bool
+        Accept inverted input cells and leave them (and their vertices) alone instead of
+        raising :class:`InvertedElementsError`.
+    progress : callable(dict) -> bool | None, optional
+        Called after each sweep with keys sweep, moved, visited, max_move, worst; return
+        ``False`` to stop early.
+    seed : int, optional
+        Seed of the randomised steps (the default is fixed, so runs are reproducible).
+
+    Returns
+    -------
+    new_points : (n, 2|3) float
+        Same shape as ``points``; vertices that did not move are bit-identical.
+    report : SmoothReport
+
+    Raises
+    ------
+    QcsmoothError
+        (or a subclass) for bad meshes or options, with a one-line message.
+    """
+    pts = as_points(points)
+    blocks = normalize_cells(cells, pts)
+    mask = _fixed_mask(fixed, len(pts))
+    return _smooth_core(pts, blocks, method=method, measure=measure, criterion=criterion, sweeps=sweeps,
+                        tol=tol, fixed=mask, only_below=only_below, allow_inverted=allow_inverted,
+                        progress=progress, seed=seed, cell_ids=None)
+
+
+def _quality_core(points: np.ndarray, blocks: Blocks, cell_ids: np.ndarray) -> QualityReport:
+    mesh = _build(points, blocks, None, True)
+    kind_counts: Dict[str, int] = {}
+    for k, d in blocks:
+        if len(d):
+            kind_counts[k] = kind_counts.get(k, 0) + len(d)
+    kinds = list(kind_counts)
+    present = set(kinds)
+    validity = np.asarray(mesh.validity(), dtype=np.int8)
+    values: Dict[str, np.ndarray] = {}
+    info: Dict[str, Dict[str, Any]] = {}
+    stats: Dict[str, MeasureStats] = {}
+    for m in _core.measures():
+        m = dict(m)
+        if not present.intersection(m.get("kinds", [])):
+            continue
+        name = m["name"]
+        v = np.asarray(mesh.quality(name), dtype=np.float64)
+        values[name] = v
+        info[name] = m
+        stats[name] = MeasureStats.of(name, m, v, cell_ids)
+    diag = dict(mesh.diagnostics)
+    mapped = {k: [int(cell_ids[i]) for i in diag.get(k, [])] for k in ("inverted", "degenerate", "duplicates")}
+    return QualityReport(
+        n_vertices=int(mesh.n_vertices),
+        n_cells=int(mesh.n_cells),
+        dim=int(mesh.dim),
+        input_dim=int(mesh.input_dim),
+        kinds=kinds,
+        cell_ids=cell_ids,
+        validity=validity,
+        values=values,
+        info=info,
+        stats=stats,
+        inverted=mapped["inverted"],
+        degenerate=mapped["degenerate"],
+        duplicates=mapped["duplicates"],
+        diagnostics=diag,
+        kind_counts=kind_counts,
+    )
+
+
+def quality(points: Any, cells: Any) -> QualityReport:
+    """Element quality of a mesh: every applicable measure per cell plus summary statistics.
+
+    Parameters
+    ----------
+    points : (n, 2|3) float
+    cells : dict {kind: (m, k) int} | list of (kind, (m, k) int) | (m, 3|4) int
+        As for :func:`smooth`.
+
+    Returns
+    -------
+    QualityReport
+        ``report["min-angle"]`` is the (m,) array of that measure (NaN for invalid cells);
+        ``report.stats["min-angle"]`` its min / max / mean / percentiles / worst ids;
+        ``report.inverted`` and ``report.degenerate`` the invalid cells. Inverted input cells
+        are reported, not refused.
+    """
+    pts = as_points(points)
+    blocks = normalize_cells(cells, pts)
+    n_cells = sum(len(d) for _, d in blocks)
+    return _quality_core(pts, blocks, np.arange(n_cells, dtype=np.int64))
+
+
+def _mesh_points(mesh: Any) -> np.ndarray:
+    return as_points(mesh.points)
+
+
+def smooth_mesh(
+    mesh: Any,
+    method: str = DEFAULT_METHOD,
+    measure: Optional[str] = None,
+    criterion: CriterionSpec = None,
+    sweeps: int = DEFAULT_SWEEPS,
+    tol: float = DEFAULT_TOL,
+    fixed: Any = None,
+    only_below: Optional[float] = None,
+    allow_inverted: bool = False,
+    progress: Optional[Progress] = None,
+    seed: Optional[int] = None,
+) -> Tuple[Any, SmoothReport]:
+    """Smooths a :class:`meshio.Mesh`; returns a new mesh with the same cells and data.
+
+    The triangle / quad cells (or, if present, the tetrahedra) are smoothed. Lower-dimensional
+    cells (vertex and line cells; triangle and quad cells next to tetrahedra) are kept and their
+    vertices fixed; any other cell type raises :class:`UnsupportedCellError`. Vertices with a
+    nonzero entry in a point-data array named ``fixed`` do not move, nor do those in ``fixed``
+    (bool mask (n,) or vertex indices). Point data, cell data, field data and sets are carried
+    over unchanged. Cell ids in the report count all cells of all blocks. Other parameters as
+    for :func:`smooth`.
+    """
+    import meshio
+
+    from .io import fixed_vertices
+
+    pts = _mesh_points(mesh)
+    split = split_blocks(mesh.cells)
+    mask = fixed_vertices(mesh)
+    feature = split.feature_vertices()
+    feature = feature[(feature >= 0) & (feature < len(pts))]
+    mask[feature] = True
+    user = _fixed_mask(fixed, len(pts))
+    if user is not None:
+        mask |= user
+    new, report = _smooth_core(pts, split.blocks, method=method, measure=measure, criterion=criterion,
+                               sweeps=sweeps, tol=tol, fixed=mask, only_below=only_below,
+                               allow_inverted=allow_inverted, progress=progress, seed=seed,
+                               cell_ids=split.cell_ids)
+    out = meshio.Mesh(
+        new,
+        [meshio.CellBlock(b.type, np.asarray(b.data)) for b in mesh.cells],
+        point_data=dict(mesh.point_data),
+        cell_data={k: list(v) for k, v in mesh.cell_data.items()},
+        field_data=dict(mesh.field_data),
+        point_sets=dict(getattr(mesh, "point_sets", {}) or {}),
+        cell_sets={k: list(v) for k, v in (getattr(mesh, "cell_sets", {}) or {}).items()},
+    )
+    return out, report
+
+
+def quality_mesh(mesh: Any) -> QualityReport:
+    """Element quality of a :class:`meshio.Mesh` (the cells :func:`smooth_mesh` would smooth).
+
+    Cell ids in the report count all cells of all blocks (meshio / VTK order).
+    """
+    pts = _mesh_points(mesh)
+    split = split_blocks(mesh.cells)
+    return _quality_core(pts, split.blocks, split.cell_ids)
+
+
+__all__ = ["smooth", "quality", "smooth_mesh", "quality_mesh", "measures", "criteria", "METHODS"]
+_ = QcsmoothError  # re-exported by the package

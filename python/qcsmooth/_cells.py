@@ -1,0 +1,232 @@
+"""Cell-block handling: normalising the ``cells`` argument and splitting meshio blocks.
+
+qcsmooth smooths one family of cells per mesh:
+
+* planar meshes: ``triangle`` and ``quad`` cells (mixed meshes are fine);
+* solid meshes: ``tetra`` cells.
+
+Lower-dimensional cells of a file (``vertex`` and ``line`` cells of a planar mesh; ``vertex``,
+``line``, ``triangle`` and ``quad`` cells of a tetrahedral mesh) mark features such as boundary
+curves, corners or interfaces: they are carried through unchanged and their vertices are fixed.
+Every other cell type is refused with :class:`~qcsmooth.UnsupportedCellError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, List, Mapping, Sequence, Tuple
+
+import numpy as np
+
+from .errors import InvalidOptionError, UnsupportedCellError
+
+#: Cell kinds the smoother works on, with their node counts.
+NODES_PER_KIND = {"triangle": 3, "quad": 4, "tetra": 4}
+#: Cell kinds of planar meshes.
+PLANAR_KINDS = ("triangle", "quad")
+#: Cell kinds carried through (vertices fixed) next to planar cells.
+CARRIED_WITH_PLANAR = ("vertex", "line")
+#: Cell kinds carried through (vertices fixed) next to tetrahedra.
+CARRIED_WITH_TETRA = ("vertex", "line", "triangle", "quad")
+
+Blocks = List[Tuple[str, np.ndarray]]
+
+
+def _is_planar(points: np.ndarray) -> bool:
+    """Whether 3-coordinate points lie in one plane (relative tolerance 1e-9)."""
+    if points.shape[1] < 3 or len(points) < 4:
+        return True
+    centred = points - points.mean(axis=0)
+    s = np.linalg.svd(centred, compute_uv=False)
+    return bool(s[0] == 0.0 or s[-1] <= 1e-9 * s[0])
+
+
+def as_points(points: Any) -> np.ndarray:
+    """``points`` as a C-contiguous float64 array of shape (n, 2) or (n, 3)."""
+    try:
+        arr = np.ascontiguousarray(points, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidOptionError(f"points must be an (n, 2) or (n, 3) array of numbers ({exc})") from None
+    if arr.ndim != 2 or arr.shape[1] not in (2, 3):
+        raise InvalidOptionError(f"points must have shape (n, 2) or (n, 3), got {arr.shape}")
+    return arr
+
+
+def _as_connectivity(kind: str, data: Any) -> np.ndarray:
+    try:
+        arr = np.asarray(data)
+    except (TypeError, ValueError) as exc:
+        raise InvalidOptionError(f"{kind} cells must be an integer array ({exc})") from None
+    if arr.size == 0:
+        arr = arr.reshape(0, NODES_PER_KIND.get(kind, arr.shape[-1] if arr.ndim == 2 else 0))
+    if arr.dtype.kind == "f":
+        if not np.all(np.isfinite(arr)) or not np.all(arr == np.round(arr)):
+            raise InvalidOptionError(f"{kind} cells must hold integer vertex indices")
+        arr = arr.astype(np.int64)
+    elif arr.dtype.kind not in "iu":
+        raise InvalidOptionError(f"{kind} cells must hold integer vertex indices, got dtype {arr.dtype}")
+    if arr.ndim != 2:
+        raise InvalidOptionError(f"{kind} cells must be a 2-d array (m, k), got shape {arr.shape}")
+    want = NODES_PER_KIND.get(kind)
+    if want is not None and arr.shape[1] != want:
+        raise InvalidOptionError(f"{kind} cells need {want} vertex indices each, got shape {arr.shape}")
+    if arr.dtype.kind == "u" and arr.size and arr.max() > np.iinfo(np.int64).max:
+        raise InvalidOptionError(f"{kind} cells hold indices too large for int64")
+    return np.ascontiguousarray(arr, dtype=np.int64)
+
+
+def normalize_cells(cells: Any, points: np.ndarray) -> Blocks:
+    """The ``cells`` argument as a list of ``(kind, int64 (m, k) array)`` blocks.
+
+    Accepts a dict ``{kind: array}``, a list of ``(kind, array)`` pairs (or meshio
+    ``CellBlock`` objects), or a single array: (m, 3) means triangles; (m, 4) means quads when
+    the points are planar (two coordinates, or three coordinates in one plane) and tetrahedra
+    otherwise. Kinds other than triangle, quad and tetra raise
+    :class:`~qcsmooth.UnsupportedCellError`.
+    """
+    blocks: list[tuple[str, Any]]
+    if isinstance(cells, Mapping):
+        blocks = list(cells.items())
+    elif isinstance(cells, np.ndarray) or (
+        isinstance(cells, Sequence) and cells and not isinstance(cells[0], (tuple, list)) and not hasattr(cells[0], "type")
+    ):
+        arr = np.asarray(cells)
+        if arr.ndim != 2 or arr.shape[1] not in (3, 4):
+            raise InvalidOptionError(
+                f"a single cell array must have shape (m, 3) (triangles) or (m, 4) (quads or tetrahedra), got {arr.shape}"
+            )
+        if arr.shape[1] == 3:
+            kind = "triangle"
+        else:
+            kind = "quad" if points.shape[1] == 2 or _is_planar(points) else "tetra"
+        blocks = [(kind, arr)]
+    elif isinstance(cells, Sequence):
+        blocks = []
+        for item in cells:
+            if hasattr(item, "type") and hasattr(item, "data"):
+                blocks.append((item.type, item.data))
+            elif isinstance(item, (tuple, list)) and len(item) == 2 and isinstance(item[0], str):
+                blocks.append((item[0], item[1]))
+            else:
+                raise InvalidOptionError("cells must be a dict {kind: array}, a list of (kind, array) pairs or one array")
+    else:
+        raise InvalidOptionError("cells must be a dict {kind: array}, a list of (kind, array) pairs or one array")
+    out: Blocks = []
+    for kind, data in blocks:
+        if kind not in NODES_PER_KIND:
+            raise UnsupportedCellError(
+                f"unsupported cell type '{kind}': qcsmooth smooths triangle, quad and tetra cells"
+            )
+        out.append((kind, _as_connectivity(kind, data)))
+    return out
+
+
+@dataclass
+class SplitBlocks:
+    """A meshio mesh's cell blocks, split into the smoothed and the carried ones.
+
+    ``smoothed`` and ``carried`` hold ``(block_index, kind, data)``; ``cell_ids`` maps each
+    smoothed cell (in block order) to its index among all cells of the file (meshio's
+    concatenated order, which is the cell id VTK and ParaView show).
+    """
+
+    smoothed: list
+    carried: list
+    cell_ids: np.ndarray
+
+    @property
+    def blocks(self) -> Blocks:
+        """The smoothed blocks as ``(kind, data)`` pairs."""
+        return [(k, d) for _, k, d in self.smoothed]
+
+    def feature_vertices(self) -> np.ndarray:
+        """Sorted ids of the vertices of carried cells (fixed: they mark features)."""
+        if not self.carried:
+            return np.zeros(0, dtype=np.int64)
+        return np.unique(np.concatenate([np.asarray(d, dtype=np.int64).ravel() for _, _, d in self.carried]))
+
+
+def split_blocks(cell_blocks: Sequence[Any]) -> SplitBlocks:
+    """Splits meshio ``CellBlock`` objects (or ``(kind, data)`` pairs) into smoothed / carried.
+
+    If any ``tetra`` block is present the tetrahedra are smoothed, otherwise the triangle and
+    quad blocks are. Raises :class:`~qcsmooth.UnsupportedCellError` naming the first cell type
+    that is neither smoothed nor carried.
+    """
+    pairs = []
+    for b in cell_blocks:
+        if hasattr(b, "type"):
+            pairs.append((b.type, np.asarray(b.data)))
+        else:
+            pairs.append((b[0], np.asarray(b[1])))
+    has_tetra = any(k == "tetra" and len(d) for k, d in pairs)
+    smooth_kinds = ("tetra",) if has_tetra else PLANAR_KINDS
+    carried_kinds = CARRIED_WITH_TETRA if has_tetra else CARRIED_WITH_PLANAR
+    smoothed, carried, ids = [], [], []
+    offset = 0
+    for i, (kind, data) in enumerate(pairs):
+        n = len(data)
+        if kind in smooth_kinds:
+            smoothed.append((i, kind, _as_connectivity(kind, data)))
+            ids.append(np.arange(offset, offset + n, dtype=np.int64))
+        elif kind in carried_kinds:
+            carried.append((i, kind, data))
+        elif n:
+            what = "tetrahedral" if has_tetra else "planar"
+            raise UnsupportedCellError(
+                f"unsupported cell type '{kind}' ({n} cells): qcsmooth smooths triangle/quad or tetra meshes "
+                f"and carries {', '.join(carried_kinds)} cells of a {what} mesh through"
+            )
+        offset += n
+    cell_ids = np.concatenate(ids) if ids else np.zeros(0, dtype=np.int64)
+    return SplitBlocks(smoothed, carried, cell_ids)
+
+
+def parse_criterion(spec: Any) -> list[tuple[str, float]] | None:
+    """A criterion spec as a list of ``(name, weight)`` pairs (``None`` stays ``None``).
+
+    Accepts ``"min-angle"``, ``"min-angle,max-aspect-ratio:0.5"`` (weight after a colon,
+    default 1) or a list of names / ``(name, weight)`` pairs. Weights must be finite and > 0.
+    """
+    if spec is None:
+        return None
+    items: list[tuple[str, float]] = []
+    if isinstance(spec, str):
+        parts = [p.strip() for p in spec.split(",")]
+        if not any(parts):
+            raise InvalidOptionError("empty criterion")
+        for part in parts:
+            if not part:
+                raise InvalidOptionError(f"empty entry in criterion '{spec}'")
+            name, sep, w = part.partition(":")
+            name = name.strip()
+            if sep:
+                try:
+                    weight = float(w)
+                except ValueError:
+                    raise InvalidOptionError(f"criterion weight '{w.strip()}' of '{name}' is not a number") from None
+            else:
+                weight = 1.0
+            items.append((name, weight))
+    else:
+        try:
+            seq = list(spec)
+        except TypeError:
+            raise InvalidOptionError("criterion must be a string or a list of (name, weight) pairs") from None
+        for entry in seq:
+            if isinstance(entry, str):
+                items.append((entry, 1.0))
+            else:
+                try:
+                    name, weight = entry
+                    items.append((str(name), float(weight)))
+                except (TypeError, ValueError):
+                    raise InvalidOptionError(f"criterion entry {entry!r} is not a (name, weight) pair") from None
+    if not items:
+        raise InvalidOptionError("empty criterion")
+    for name, weight in items:
+        if not name:
+            raise InvalidOptionError("criterion entry with an empty name")
+        if not np.isfinite(weight) or weight <= 0:
+            raise InvalidOptionError(f"criterion weight of '{name}' must be a finite number > 0, got {weight}")
+    return items

@@ -1,0 +1,264 @@
+"""The ``qcsmooth`` command line: ``main(argv=None) -> int``.
+
+Subcommands: ``smooth``, ``quality``, ``report``, ``criteria``, ``measures``, ``demo``.
+Exit status: 0 success, 1 bad input (file, mesh), 2 usage (options), 3 internal error,
+130 interrupted (Ctrl-C; no output is left behind).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+from typing import List, Optional, Sequence
+
+from .. import __version__
+from .._api import DEFAULT_METHOD, DEFAULT_SWEEPS, DEFAULT_TOL, METHODS
+from ..errors import InvalidOptionError, QcsmoothError, QcsmoothWarning
+
+PROG = "qcsmooth"
+
+EXIT_OK = 0
+EXIT_INPUT = 1
+EXIT_USAGE = 2
+EXIT_INTERNAL = 3
+EXIT_INTERRUPTED = 130
+
+
+class UsageError(Exception):
+    """A problem with the command line itself (exit status 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``qcsmooth: error: ...`` and exit status 2."""
+
+    def error(self, message: str) -> "NoReturn":  # type: ignore[name-defined]  # noqa: F821
+        hint = f" (see '{self.prog} --help')"
+        sys.stderr.write(f"{PROG}: error: {message}{hint}\n")
+        raise SystemExit(EXIT_USAGE)
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
+def _nonneg_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not (v >= 0 and v != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
+    return v
+
+
+def _finite_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if v != v or v in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
+    return v
+
+
+_SMOOTH_EPILOG = f"""\
+examples:
+  qcsmooth smooth in.vtk out.vtk                      smart Laplacian (default), 20 sweeps
+  qcsmooth smooth in.msh out.vtu -m optimal -c min-angle
+  qcsmooth smooth in.vtk out.vtk -m optimal -c "min-angle,max-aspect-ratio:0.5"
+  qcsmooth smooth in.mesh out.mesh --fixed corners.txt --report before_after.png
+  qcsmooth smooth tangled.vtk out.vtk --allow-inverted -q
+
+The boundary never moves; neither do vertices with a nonzero point-data value 'fixed',
+those named by --fixed, and the vertices of vertex/line cells (and of triangles next to
+tetrahedra), which are carried through unchanged. Point and cell data are kept.
+The output format follows the extension of OUTPUT; OUTPUT is written atomically.
+Methods: laplace, smart-laplace, optimal, combined; `qcsmooth criteria` lists the
+criteria of -c, `qcsmooth measures` the measures of --measure.
+"""
+
+_MAIN_EPILOG = """\
+examples:
+  qcsmooth demo --out out/demo                 smooth the shipped example mesh
+  qcsmooth quality mesh.vtk                    quality statistics of a mesh
+  qcsmooth smooth mesh.vtk smoothed.vtk -m optimal --report compare.png
+  qcsmooth report mesh.vtk smoothed.vtk -o compare.png
+  qcsmooth criteria                            what `-m optimal -c NAME` can optimise
+
+exit status: 0 success, 1 bad input, 2 bad usage, 3 internal error, 130 interrupted
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``qcsmooth``."""
+    fmt = argparse.RawDescriptionHelpFormatter
+    p = _Parser(
+        prog=PROG,
+        description="Mesh smoothing by optimal point placement (triangle, quad and tetrahedral meshes).",
+        epilog=_MAIN_EPILOG,
+        formatter_class=fmt,
+    )
+    p.add_argument("-V", "--version", action="version", version=f"%(prog)s {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    s = sub.add_parser(
+        "smooth",
+        help="smooth a mesh file and write the result",
+        description="Smooth the free vertices of INPUT and write OUTPUT; prints the quality before and after.",
+        epilog=_SMOOTH_EPILOG,
+        formatter_class=fmt,
+    )
+    s.add_argument("input", metavar="INPUT", help="mesh file (any format meshio reads)")
+    s.add_argument("output", metavar="OUTPUT", help="mesh file to write (format from the extension)")
+    s.add_argument("-m", "--method", choices=METHODS, default=DEFAULT_METHOD,
+                   help=f"smoothing method (default: {DEFAULT_METHOD})")
+    s.add_argument("--measure", metavar="NAME",
+                   help="quality measure judged by smart-laplace (default: min-angle, or min-dihedral for tets)")
+    s.add_argument("-c", "--criterion", metavar="SPEC",
+                   help="criterion of optimal/combined: NAME or NAME:WEIGHT,NAME:WEIGHT (default: min-angle)")
+    s.add_argument("-s", "--sweeps", type=_nonneg_int, default=DEFAULT_SWEEPS, metavar="N",
+                   help=f"maximum number of sweeps (default: {DEFAULT_SWEEPS})")
+    s.add_argument("--tol", type=_nonneg_float, default=DEFAULT_TOL, metavar="T",
+                   help=f"stop when no vertex moves more than T times its local edge length (default: {DEFAULT_TOL:g})")
+    s.add_argument("-f", "--fixed", metavar="ARRAY_OR_FILE",
+                   help="more fixed vertices: a text file of vertex indices, or the name of a point-data array (nonzero = fixed)")
+    s.add_argument("--only-below", type=_finite_float, metavar="X",
+                   help="only smooth vertices whose star's worst quality is below X (in the measure's unit)")
+    s.add_argument("--allow-inverted", action="store_true",
+                   help="accept inverted input elements and leave them (and their vertices) alone")
+    s.add_argument("-r", "--report", metavar="PNG", help="also write a before/after figure")
+    s.add_argument("-q", "--quiet", action="store_true", help="print nothing but warnings and errors")
+
+    q = sub.add_parser(
+        "quality",
+        help="print quality statistics of a mesh",
+        description="Per-measure min / 5th, 50th, 95th percentiles / mean / max, inverted and degenerate "
+                    "elements, and the worst element ids (cell ids count all cells of the file).",
+        epilog="examples:\n  qcsmooth quality mesh.vtk\n  qcsmooth quality mesh.msh --json > quality.json\n",
+        formatter_class=fmt,
+    )
+    q.add_argument("input", metavar="INPUT", help="mesh file")
+    q.add_argument("--json", action="store_true", help="print JSON instead of a table")
+
+    r = sub.add_parser(
+        "report",
+        help="draw a quality figure of one mesh or a before/after pair",
+        description="Planar meshes: the mesh coloured by each element's smallest angle and angle histograms; "
+                    "tetrahedral meshes: a dihedral-angle histogram and a table of key measures. "
+                    "With two inputs, both are shown and the histograms overlaid.",
+        epilog="examples:\n  qcsmooth report mesh.vtk -o mesh.png\n  qcsmooth report before.vtk after.vtk -o compare.png\n",
+        formatter_class=fmt,
+    )
+    r.add_argument("inputs", metavar="INPUT", nargs="+", help="one or two mesh files")
+    r.add_argument("-o", "--output", metavar="PNG", required=True, help="figure to write (.png, .pdf, .svg)")
+    r.add_argument("-q", "--quiet", action="store_true", help="print nothing but warnings and errors")
+
+    c = sub.add_parser(
+        "criteria",
+        help="list the criteria optimal placement can optimise",
+        description="Criteria of `smooth -m optimal -c NAME`: element kinds, dimension, whether the "
+                    "criterion is quasi-convex (then the optimum found is global), description.",
+        epilog="examples:\n  qcsmooth criteria\n  qcsmooth criteria --json\n",
+        formatter_class=fmt,
+    )
+    c.add_argument("--json", action="store_true", help="print JSON")
+
+    m = sub.add_parser(
+        "measures",
+        help="list the element quality measures",
+        description="Quality measures of `quality`, `report` and `smooth --measure`.",
+        epilog="examples:\n  qcsmooth measures\n  qcsmooth measures --json\n",
+        formatter_class=fmt,
+    )
+    m.add_argument("--json", action="store_true", help="print JSON")
+
+    d = sub.add_parser(
+        "demo",
+        help="smooth the shipped example mesh",
+        description="Smooth the shipped example (a plate with a hole, interior vertices randomly perturbed) "
+                    "with optimal placement (min-angle) and write DIR/smoothed.vtk and DIR/before_after.png.",
+        epilog="examples:\n  qcsmooth demo\n  qcsmooth demo --out out/demo\n",
+        formatter_class=fmt,
+    )
+    d.add_argument("-o", "--out", metavar="DIR", default="qcsmooth-demo", help="output directory (default: qcsmooth-demo)")
+    d.add_argument("-q", "--quiet", action="store_true", help="print nothing but warnings and errors")
+    return p
+
+
+def _install_warning_printer(stream) -> object:
+    original = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, QcsmoothWarning):
+            stream.write(f"{PROG}: warning: {message}\n")
+        else:
+            original(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    return original
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Runs the command line with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(list(argv) if argv is not None else None)
+    except SystemExit as exc:  # --help, --version, usage errors
+        return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_USAGE
+    if not args.command:
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    from . import commands
+
+    original = _install_warning_printer(sys.stderr)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", QcsmoothWarning)
+            return getattr(commands, f"cmd_{args.command}")(args)
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{PROG}: interrupted; nothing was written\n")
+        return EXIT_INTERRUPTED
+    except UsageError as exc:
+        sys.stderr.write(f"{PROG}: error: {exc}\n")
+        return EXIT_USAGE
+    except InvalidOptionError as exc:
+        sys.stderr.write(f"{PROG}: error: {_line(exc)}\n")
+        return EXIT_USAGE
+    except QcsmoothError as exc:
+        sys.stderr.write(f"{PROG}: error: {_line(exc)}\n")
+        return EXIT_INPUT
+    except BrokenPipeError:
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_INPUT
+    except MemoryError:
+        sys.stderr.write(f"{PROG}: error: out of memory\n")
+        return EXIT_INPUT
+    except Exception as exc:  # a bug: say so in one line; QCSMOOTH_DEBUG=1 shows the traceback
+        if os.environ.get("QCSMOOTH_DEBUG"):
+            raise
+        sys.stderr.write(
+            f"{PROG}: internal error: {type(exc).__name__}: {_line(exc)} "
+            "(please report it; QCSMOOTH_DEBUG=1 shows the traceback)\n"
+        )
+        return EXIT_INTERNAL
+    finally:
+        warnings.showwarning = original  # type: ignore[assignment]
+
+
+def _line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+__all__: List[str] = ["main", "build_parser", "UsageError"]

@@ -1,0 +1,338 @@
+"""Implementations of the ``qcsmooth`` subcommands (each returns an exit status)."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Dict, Iterator, List, Optional
+
+import numpy as np
+
+from .. import _api
+from .._cells import parse_criterion, split_blocks
+from ..errors import MeshFileError, QcsmoothError, UnknownFormatError
+from ..io import companion_files, fixed_vertices, output_format, read_mesh, write_mesh
+from . import UsageError
+
+#: Runs shorter than this (seconds) get no progress bar.
+PROGRESS_DELAY = 1.0
+
+
+def _console(quiet: bool = False):
+    from rich.console import Console
+
+    tty = sys.stdout.isatty()
+    width = None if tty else max(100, shutil.get_terminal_size((100, 24)).columns)
+    return Console(file=sys.stdout, width=width, quiet=quiet, highlight=False, soft_wrap=False)
+
+
+class _ProgressBar:
+    """Progress callback that shows a rich progress bar once a run has taken PROGRESS_DELAY s."""
+
+    def __init__(self, console: Any, total: int, enabled: bool, label: str):
+        self.console = console
+        self.total = max(int(total), 1)
+        self.enabled = enabled
+        self.label = label
+        self.start = time.monotonic()
+        self.bar: Any = None
+        self.task: Any = None
+
+    def __call__(self, stats: Dict[str, Any]) -> Optional[bool]:
+        if not self.enabled:
+            return None
+        if self.bar is None and time.monotonic() - self.start >= PROGRESS_DELAY:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self.bar = Progress(
+                TextColumn("[bold]{task.description}"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("sweeps  worst {task.fields[worst]}  moved {task.fields[moved]}"),
+                TimeElapsedColumn(),
+                console=self.console,
+                transient=True,
+            )
+            self.bar.start()
+            self.task = self.bar.add_task(self.label, total=self.total, worst="-", moved="-")
+        if self.bar is not None:
+            worst = stats.get("worst", float("nan"))
+            self.bar.update(self.task, completed=int(stats.get("sweep", 0)),
+                            worst=f"{worst:.4g}" if isinstance(worst, float) else str(worst),
+                            moved=str(stats.get("moved", "-")))
+        return None
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+
+@contextlib.contextmanager
+def _progress(console: Any, total: int, quiet: bool, label: str) -> Iterator[_ProgressBar]:
+    bar = _ProgressBar(console, total, enabled=not quiet and sys.stdout.isatty(), label=label)
+    try:
+        yield bar
+    finally:
+        bar.close()
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return a.resolve() == b.resolve()
+
+
+def _check_output(input_path: str, output_path: str) -> None:
+    try:
+        output_format(output_path)
+    except UnknownFormatError as exc:
+        raise UsageError(str(exc)) from None
+    ins = companion_files(input_path)
+    for out in companion_files(output_path):
+        for src in ins:
+            if _same_file(Path(src), Path(out)):
+                raise UsageError(f"OUTPUT '{output_path}' would overwrite the input; choose another file name")
+    parent = Path(output_path).parent
+    if not parent.is_dir():
+        raise MeshFileError(f"cannot write '{output_path}': directory '{parent}' does not exist")
+
+
+def _check_figure_path(path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    ext = Path(path).suffix.lower().lstrip(".")
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if ext not in formats:
+        raise UsageError(f"cannot tell the figure format of '{path}'; use one of: .{' .'.join(sorted(formats))}")
+    if not Path(path).parent.is_dir():
+        raise MeshFileError(f"cannot write '{path}': directory '{Path(path).parent}' does not exist")
+
+
+def _write_figure(items: List[Any], path: str, title: Optional[str] = None) -> None:
+    """Writes the figure atomically (temporary file in the target directory, then os.replace)."""
+    from ..report import plot_report
+
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=".qcsmooth-tmp-", suffix=target.suffix, dir=target.parent)
+    os.close(fd)
+    try:
+        plot_report(items, tmp, title=title)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise MeshFileError(f"cannot write '{path}': {exc.strerror or exc}") from None
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+
+
+def _figure_input(label: str, mesh: Any, q: Any) -> Any:
+    from ..report import FigureInput
+
+    split = split_blocks(mesh.cells)
+    return FigureInput(label=label, points=np.asarray(mesh.points, dtype=np.float64), blocks=split.blocks, quality=q)
+
+
+def _print_summary(console: Any, report: Any, before: Any, after: Any, title: str) -> None:
+    from ..report import quality_table
+
+    extra = report.judged_by if report.judged_by in before.values else None
+    console.print(quality_table(before, after, title=title, extra=extra))
+    n = len(report.sweeps)
+    msg = (f"{report.method}: {n} sweep{'s' if n != 1 else ''} ({report.stop}), "
+           f"{report.moved} of {report.n_vertices} vertices moved, {report.n_fixed} fixed, "
+           f"{report.seconds:.2f} s")
+    if report.judged_by and np.isfinite(report.worst_before):
+        msg += f"; worst {report.judged_by} {report.worst_before:.4g} -> {report.worst_after:.4g}"
+    console.print(msg)
+    if report.on_margin:
+        ids = ", ".join(str(v) for v in report.on_margin[:10])
+        more = f" ... ({len(report.on_margin)} in all)" if len(report.on_margin) > 10 else ""
+        console.print(
+            f"note: {len(report.on_margin)} vertices ended on the safety margin inside their star's kernel "
+            f"(vertex {ids}{more}): the criterion would push them onto the kernel's boundary, where an "
+            "element would flatten; a shape criterion such as min-angle avoids that."
+        )
+    if report.approximate:
+        console.print(f"note: {report.approximate} placements could only be solved approximately; "
+                      "those vertices were left where they were.")
+
+
+def cmd_smooth(args: Any) -> int:
+    console = _console(args.quiet)
+    _check_output(args.input, args.output)
+    if args.report:
+        _check_figure_path(args.report)
+    criterion = parse_criterion(args.criterion)
+    if criterion is not None and args.method in ("laplace", "smart-laplace"):
+        raise UsageError(f"--criterion is used by -m optimal and -m combined, not by -m {args.method} (use --measure)")
+    mesh = read_mesh(args.input)
+    extra_fixed = fixed_vertices(mesh, args.fixed)
+    before = _api.quality_mesh(mesh)
+    with _progress(console, args.sweeps, args.quiet, f"{args.method}") as bar:
+        out, report = _api.smooth_mesh(
+            mesh, method=args.method, measure=args.measure, criterion=criterion, sweeps=args.sweeps,
+            tol=args.tol, fixed=extra_fixed, only_below=args.only_below, allow_inverted=args.allow_inverted,
+            progress=bar,
+        )
+    after = _api.quality_mesh(out)
+    write_mesh(args.output, out)
+    if args.report:
+        _write_figure([_figure_input("before", mesh, before), _figure_input("after", out, after)], args.report)
+    _print_summary(console, report, before, after, title=f"{args.input} -> {args.output}")
+    written = [str(p) for p in companion_files(args.output)] + ([args.report] if args.report else [])
+    console.print(f"wrote {', '.join(written)}")
+    return 0
+
+
+def _stats_table(q: Any, title: str) -> Any:
+    from rich import box
+    from rich.table import Table
+
+    from ..report import fmt
+
+    t = Table(title=title, box=box.SIMPLE_HEAD, title_justify="left", pad_edge=False)
+    for col in ("measure", "unit", "min", "p5", "p50", "mean", "p95", "max", "worst cells"):
+        t.add_column(col, justify="left" if col in ("measure", "unit", "worst cells") else "right")
+    for name, s in q.stats.items():
+        arrow = "" if s.higher_is_better else " (lower is better)"
+        t.add_row(name, s.unit + arrow, *(fmt(getattr(s, a), s.unit) for a in ("min", "p5", "p50", "mean", "p95", "max")),
+                  ", ".join(str(i) for i in s.worst))
+    return t
+
+
+def _ids(lst: List[int], limit: int = 10) -> str:
+    shown = ", ".join(str(i) for i in lst[:limit])
+    return shown + (f" ... ({len(lst)} in all)" if len(lst) > limit else "")
+
+
+def cmd_quality(args: Any) -> int:
+    mesh = read_mesh(args.input)
+    q = _api.quality_mesh(mesh)
+    if args.json:
+        data = {"file": str(args.input), **q.to_dict()}
+        sys.stdout.write(json.dumps(data, indent=2) + "\n")
+        return 0
+    console = _console()
+    kinds = ", ".join(f"{n} {k}" for k, n in q.kind_counts.items())
+    console.print(f"{args.input}: {q.n_vertices} vertices, {q.n_cells} cells ({kinds}), dimension {q.dim}")
+    console.print(_stats_table(q, title="element quality"))
+    console.print(f"inverted: {q.n_inverted}" + (f" (cells {_ids(q.inverted)})" if q.inverted else ""))
+    console.print(f"degenerate: {q.n_degenerate}" + (f" (cells {_ids(q.degenerate)})" if q.degenerate else ""))
+    if q.duplicates:
+        console.print(f"duplicate: {len(q.duplicates)} (cells {_ids(q.duplicates)})")
+    return 0
+
+
+def cmd_report(args: Any) -> int:
+    if len(args.inputs) > 2:
+        raise UsageError(f"report takes one or two INPUT files, got {len(args.inputs)}")
+    _check_figure_path(args.output)
+    items = []
+    for i, path in enumerate(args.inputs):
+        mesh = read_mesh(path)
+        q = _api.quality_mesh(mesh)
+        label = Path(path).name
+        if len(args.inputs) == 2 and Path(args.inputs[0]).name == Path(args.inputs[1]).name:
+            label = ("before", "after")[i]
+        items.append(_figure_input(label, mesh, q))
+    if len(items) == 2 and (("tetra" in items[0].quality.kinds) != ("tetra" in items[1].quality.kinds)):
+        raise QcsmoothError("cannot compare a planar mesh with a tetrahedral one")
+    _write_figure(items, args.output)
+    if not args.quiet:
+        console = _console()
+        from ..report import quality_table
+
+        before = items[0].quality
+        after = items[1].quality if len(items) == 2 else None
+        console.print(quality_table(before, after, title=" -> ".join(args.inputs)))
+        console.print(f"wrote {args.output}")
+    return 0
+
+
+def cmd_criteria(args: Any) -> int:
+    crits = _api.criteria()
+    if args.json:
+        sys.stdout.write(json.dumps(crits, indent=2) + "\n")
+        return 0
+    console = _console()
+    if not crits:
+        console.print("This build has no optimisation criteria: -m optimal and -m combined are unavailable.")
+        return 0
+    from rich import box
+    from rich.table import Table
+
+    t = Table(box=box.SIMPLE_HEAD, pad_edge=False)
+    for col in ("criterion", "kinds", "dim", "quasi-convex", "description"):
+        t.add_column(col)
+    for c in crits:
+        t.add_row(str(c["name"]), ", ".join(c.get("kinds", [])), str(c.get("dim", "")),
+                  "yes" if c.get("quasi_convex") else "no (local optimum)", str(c.get("description", "")))
+    console.print(t)
+    console.print("Use them as `qcsmooth smooth IN OUT -m optimal -c NAME[:WEIGHT][,NAME:WEIGHT...]`; "
+                  "quasi-convex criteria are solved to their global optimum.")
+    return 0
+
+
+def cmd_measures(args: Any) -> int:
+    ms = _api.measures()
+    if args.json:
+        sys.stdout.write(json.dumps(ms, indent=2) + "\n")
+        return 0
+    from rich import box
+    from rich.table import Table
+
+    t = Table(box=box.SIMPLE_HEAD, pad_edge=False)
+    for col in ("measure", "kinds", "unit", "better", "description"):
+        t.add_column(col)
+    for m in ms:
+        t.add_row(str(m["name"]), ", ".join(m.get("kinds", [])), str(m.get("unit", "")),
+                  "higher" if m.get("higher_is_better") else "lower", str(m.get("description", "")))
+    _console().print(t)
+    return 0
+
+
+def cmd_demo(args: Any) -> int:
+    from ..demo import demo_mesh
+
+    console = _console(args.quiet)
+    out_dir = Path(args.out)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise MeshFileError(f"cannot create '{out_dir}': {exc.strerror or exc}") from None
+    mesh = demo_mesh()
+    names = [c["name"] for c in _api.criteria()]
+    if names:
+        method = "optimal"
+        criterion = "min-angle" if "min-angle" in names else None
+        console.print(f"demo: optimal placement ({criterion or 'default criterion'}) on a perturbed plate with a hole")
+    else:
+        method, criterion = "smart-laplace", None
+        console.print("demo: this build has no optimisation criteria, so the demo falls back on smart-laplace")
+    before = _api.quality_mesh(mesh)
+    with _progress(console, _api.DEFAULT_SWEEPS, args.quiet, method) as bar:
+        out, report = _api.smooth_mesh(mesh, method=method, criterion=criterion, progress=bar)
+    after = _api.quality_mesh(out)
+    smoothed = out_dir / "smoothed.vtk"
+    figure = out_dir / "before_after.png"
+    write_mesh(smoothed, out)
+    _write_figure([_figure_input("before", mesh, before), _figure_input("after", out, after)], str(figure))
+    _print_summary(console, report, before, after, title="perturbed plate: before -> after")
+    console.print(f"wrote {smoothed}, {figure}")
+    return 0

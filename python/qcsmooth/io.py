@@ -1,0 +1,310 @@
+"""Mesh files through meshio: reading with one-line errors, atomic writing, fixed vertices.
+
+* :func:`read_mesh` reads every format meshio reads; the format comes from the extension.
+* :func:`write_mesh` writes every format meshio writes, chosen by the extension, atomically:
+  the files are written into a temporary directory next to the target and then moved into place
+  with :func:`os.replace` (each file of a multi-file format such as ``.node``/``.ele``), so a
+  crash or Ctrl-C never leaves a partial output and never touches the input.
+* :func:`fixed_vertices` gathers the vertices that must not move: a point-data array named
+  ``fixed`` (nonzero = fixed), a user-given file of vertex indices or point-data array, and the
+  vertices of carried lower-dimensional cells.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io as _stdio
+import os
+import re
+import shutil
+import signal
+import tempfile
+import threading
+import warnings
+from pathlib import Path
+from typing import Iterator, Optional, Union
+
+import meshio
+import numpy as np
+
+from .errors import IndexRangeError, MeshFileError, QcsmoothWarning, UnknownFormatError
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: Name of the point-data array that marks fixed vertices (nonzero = fixed).
+FIXED_ARRAY = "fixed"
+
+
+def _ext_table() -> dict:
+    return dict(getattr(meshio, "extension_to_filetypes", {}))
+
+
+def _writers() -> dict:
+    from meshio import _helpers  # the writer table is not exported
+
+    return dict(getattr(_helpers, "_writer_map", {}))
+
+
+def _readers() -> dict:
+    from meshio import _helpers
+
+    return dict(getattr(_helpers, "reader_map", {}))
+
+
+def _formats_for(path: Path) -> list[str]:
+    """meshio formats matching the extension(s) of ``path`` (longest compound suffix first)."""
+    table = _ext_table()
+    out: list[str] = []
+    ext = ""
+    for suffix in reversed(path.suffixes):
+        ext = (suffix + ext).lower()
+        for fmt in table.get(ext, []):
+            if fmt not in out:
+                out.insert(0, fmt)
+    return out
+
+
+def known_extensions(kind: str = "write") -> list[str]:
+    """Sorted file extensions meshio can ``"read"`` or ``"write"``."""
+    table = _ext_table()
+    avail = _writers() if kind == "write" else _readers()
+    return sorted(ext for ext, fmts in table.items() if any(f in avail for f in fmts))
+
+
+def _unknown_format(path: Path, kind: str) -> UnknownFormatError:
+    exts = known_extensions(kind)
+    suffix = "".join(path.suffixes) or "(none)"
+    return UnknownFormatError(
+        f"cannot tell the mesh format of '{path}' from its extension {suffix}; "
+        f"known extensions: {' '.join(exts)}"
+    )
+
+
+def output_format(path: PathLike) -> str:
+    """The meshio writer format for ``path``'s extension (raises :class:`UnknownFormatError`)."""
+    p = Path(path)
+    writers = _writers()
+    for fmt in _formats_for(p):
+        if fmt in writers:
+            return fmt
+    raise _unknown_format(p, "write")
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    name = type(exc).__name__
+    if not text:
+        return name
+    if len(text) > 300:
+        text = text[:297] + "..."
+    return text
+
+
+_MARKUP = re.compile(r"\[/?[a-z ]+\]")
+
+
+@contextlib.contextmanager
+def _meshio_chatter() -> Iterator[None]:
+    """Captures what meshio prints or warns and re-issues it as :class:`QcsmoothWarning`."""
+    err, out = _stdio.StringIO(), _stdio.StringIO()
+    caught: list = []
+    try:
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+            with warnings.catch_warnings(record=True) as rec:
+                warnings.simplefilter("always")
+                try:
+                    yield
+                finally:
+                    caught.extend(rec)
+    finally:
+        lines = [ln.strip() for ln in (err.getvalue() + out.getvalue()).splitlines() if ln.strip()]
+        lines += [" ".join(str(w.message).split()) for w in caught]
+        for ln in lines:
+            ln = re.sub(r"^(Warning|Error):\s*", "", _MARKUP.sub("", ln))
+            warnings.warn(f"meshio: {ln}", QcsmoothWarning, stacklevel=3)
+
+
+def read_mesh(path: PathLike) -> meshio.Mesh:
+    """Reads a mesh file with meshio (format from the extension).
+
+    Raises :class:`~qcsmooth.MeshFileError` with a one-line message when the file is missing,
+    unreadable or malformed, :class:`~qcsmooth.UnknownFormatError` for an unknown extension.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise MeshFileError(f"no such file: '{p}'")
+    if p.is_dir():
+        raise MeshFileError(f"'{p}' is a directory, not a mesh file")
+    if not os.access(p, os.R_OK):
+        raise MeshFileError(f"cannot read '{p}': permission denied")
+    readers = _readers()
+    formats = [f for f in _formats_for(p) if f in readers]
+    if not formats:
+        raise _unknown_format(p, "read")
+    if "tetgen" in formats:
+        partner = p.with_suffix(".ele" if p.suffix.lower() == ".node" else ".node")
+        if not partner.exists():
+            raise MeshFileError(f"'{p}' needs its companion file '{partner}'")
+    problems = []
+    for fmt in formats:
+        try:
+            with _meshio_chatter():
+                return meshio.read(str(p), file_format=fmt)
+        except (KeyboardInterrupt, MemoryError):
+            raise
+        except SystemExit:
+            problems.append(f"{fmt}: unreadable")
+        except BaseException as exc:  # meshio raises anything from KeyError to struct.error
+            problems.append(f"{fmt}: {_one_line(exc)}")
+    raise MeshFileError(f"cannot read '{p}' ({'; '.join(problems)})")
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[None]:
+    """Delays Ctrl-C until the block is done (only in the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    hit = []
+
+    def handler(signum, frame):  # noqa: ARG001
+        hit.append(signum)
+
+    try:
+        previous = signal.signal(signal.SIGINT, handler)
+    except (ValueError, OSError):
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if hit:
+            raise KeyboardInterrupt
+
+
+def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = None) -> list[Path]:
+    """Writes ``mesh`` to ``path`` atomically; returns the files written.
+
+    The format comes from the extension unless ``file_format`` (a meshio format name) is given.
+    Everything is first written into a temporary directory inside the target directory; the
+    files are then moved into place with :func:`os.replace`. If writing fails or is
+    interrupted, the temporary directory is removed and no target file is created or changed.
+    """
+    p = Path(path)
+    fmt = file_format or output_format(p)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise MeshFileError(f"cannot write '{p}': directory '{parent}' does not exist")
+    if p.is_dir():
+        raise MeshFileError(f"cannot write '{p}': it is a directory")
+    try:
+        tmpdir = Path(tempfile.mkdtemp(prefix=".qcsmooth-tmp-", dir=parent))
+    except OSError as exc:
+        raise MeshFileError(f"cannot write into '{parent}': {exc.strerror or _one_line(exc)}") from None
+    try:
+        try:
+            with _meshio_chatter():
+                meshio.write(str(tmpdir / p.name), mesh, file_format=fmt)
+        except (KeyboardInterrupt, MemoryError):
+            raise
+        except BaseException as exc:
+            raise MeshFileError(f"cannot write '{p}' as {fmt}: {_one_line(exc)}") from None
+        produced = sorted(tmpdir.iterdir())
+        if not produced:
+            raise MeshFileError(f"cannot write '{p}' as {fmt}: the writer produced no file")
+        targets = [parent / f.name for f in produced]
+        for t in targets:
+            if t.is_dir():
+                raise MeshFileError(f"cannot write '{t}': it is a directory")
+        mode = _default_mode()
+        with _sigint_deferred():
+            for f, t in zip(produced, targets):
+                with contextlib.suppress(OSError):
+                    os.chmod(f, mode)
+                os.replace(f, t)
+        return targets
+    except OSError as exc:
+        raise MeshFileError(f"cannot write '{p}': {exc.strerror or _one_line(exc)}") from None
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+def _default_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+def companion_files(path: PathLike) -> list[Path]:
+    """The files a write to ``path`` creates or replaces (both files for .node/.ele)."""
+    p = Path(path)
+    try:
+        fmt = output_format(p)
+    except UnknownFormatError:
+        return [p]
+    if fmt == "tetgen":
+        return [p.with_suffix(".node"), p.with_suffix(".ele")]
+    return [p]
+
+
+def _flags_from_array(values: np.ndarray, n: int, name: str) -> np.ndarray:
+    a = np.asarray(values)
+    if a.shape[0] != n:
+        raise MeshFileError(f"point-data array '{name}' has {a.shape[0]} entries for {n} vertices")
+    a = a.reshape(n, -1)
+    if a.dtype.kind not in "biuf":
+        raise MeshFileError(f"point-data array '{name}' is not numeric (dtype {a.dtype})")
+    return np.any(a != 0, axis=1)
+
+
+def read_index_file(path: PathLike, n_vertices: int) -> np.ndarray:
+    """Vertex indices from a text file: integers separated by blanks, commas or newlines,
+    ``#`` starts a comment. Returns a bool mask of length ``n_vertices``."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MeshFileError(f"cannot read fixed-vertex file '{p}': {getattr(exc, 'strerror', None) or _one_line(exc)}") from None
+    ids = []
+    for lineno, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0]
+        for tok in re.split(r"[\s,;]+", line.strip()):
+            if not tok:
+                continue
+            try:
+                ids.append(int(tok))
+            except ValueError:
+                raise MeshFileError(f"{p}:{lineno}: '{tok}' is not a vertex index") from None
+    flags = np.zeros(n_vertices, dtype=bool)
+    for i in ids:
+        if i < 0 or i >= n_vertices:
+            raise IndexRangeError(f"fixed vertex {i} in '{p}' is out of range (the mesh has {n_vertices} vertices)")
+        flags[i] = True
+    return flags
+
+
+def fixed_vertices(mesh: meshio.Mesh, spec: Optional[PathLike] = None) -> np.ndarray:
+    """Bool mask (n,) of vertices the user asked to keep fixed.
+
+    The union of: the point-data array named ``fixed`` if present (nonzero = fixed), and
+    ``spec`` if given -- a text file of vertex indices (:func:`read_index_file`) or the name of
+    another point-data array. The boundary, and vertices of carried lower-dimensional cells,
+    are fixed by :func:`qcsmooth.smooth_mesh` in any case.
+    """
+    n = len(mesh.points)
+    flags = np.zeros(n, dtype=bool)
+    if FIXED_ARRAY in mesh.point_data:
+        flags |= _flags_from_array(mesh.point_data[FIXED_ARRAY], n, FIXED_ARRAY)
+    if spec is not None:
+        s = str(spec)
+        if os.path.isfile(s):
+            flags |= read_index_file(s, n)
+        elif s in mesh.point_data:
+            flags |= _flags_from_array(mesh.point_data[s], n, s)
+        else:
+            arrays = ", ".join(sorted(mesh.point_data)) or "none"
+            raise MeshFileError(
+                f"--fixed '{s}': no such file, and the mesh has no point-data array of that name (arrays: {arrays})"
+            )
+    return flags
