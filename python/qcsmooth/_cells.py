@@ -85,30 +85,32 @@ def normalize_cells(cells: Any, points: np.ndarray) -> Blocks:
     :class:`~qcsmooth.UnsupportedCellError`.
     """
     blocks: list[tuple[str, Any]]
+
+    def is_block(item: Any) -> bool:
+        return (hasattr(item, "type") and hasattr(item, "data")) or (
+            isinstance(item, (tuple, list)) and len(item) == 2 and isinstance(item[0], str)
+        )
+
     if isinstance(cells, Mapping):
         blocks = list(cells.items())
-    elif isinstance(cells, np.ndarray) or (
-        isinstance(cells, Sequence) and cells and not isinstance(cells[0], (tuple, list)) and not hasattr(cells[0], "type")
-    ):
-        arr = np.asarray(cells)
-        if arr.ndim != 2 or arr.shape[1] not in (3, 4):
+    elif isinstance(cells, Sequence) and not isinstance(cells, str) and len(cells) and all(is_block(b) for b in cells):
+        blocks = [(b.type, b.data) if hasattr(b, "type") else (b[0], b[1]) for b in cells]
+    elif isinstance(cells, (np.ndarray, Sequence)) and not isinstance(cells, str):
+        try:
+            arr = np.asarray(cells)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.dtype == object or arr.ndim != 2 or arr.shape[1] not in (3, 4):
+            shape = getattr(arr, "shape", None)
             raise InvalidOptionError(
-                f"a single cell array must have shape (m, 3) (triangles) or (m, 4) (quads or tetrahedra), got {arr.shape}"
+                "cells must be a dict {kind: array}, a list of (kind, array) pairs, or one (m, 3) "
+                f"(triangles) or (m, 4) (quads or tetrahedra) array" + (f"; got shape {shape}" if shape else "")
             )
         if arr.shape[1] == 3:
             kind = "triangle"
         else:
             kind = "quad" if points.shape[1] == 2 or _is_planar(points) else "tetra"
         blocks = [(kind, arr)]
-    elif isinstance(cells, Sequence):
-        blocks = []
-        for item in cells:
-            if hasattr(item, "type") and hasattr(item, "data"):
-                blocks.append((item.type, item.data))
-            elif isinstance(item, (tuple, list)) and len(item) == 2 and isinstance(item[0], str):
-                blocks.append((item[0], item[1]))
-            else:
-                raise InvalidOptionError("cells must be a dict {kind: array}, a list of (kind, array) pairs or one array")
     else:
         raise InvalidOptionError("cells must be a dict {kind: array}, a list of (kind, array) pairs or one array")
     out: Blocks = []

@@ -105,23 +105,24 @@ _MARKUP = re.compile(r"\[/?[a-z ]+\]")
 
 @contextlib.contextmanager
 def _meshio_chatter() -> Iterator[None]:
-    """Captures what meshio prints or warns and re-issues it as :class:`QcsmoothWarning`."""
+    """Captures what meshio prints or warns; re-issues it as :class:`QcsmoothWarning` if the
+    block succeeds (when it fails, the exception says what matters)."""
     err, out = _stdio.StringIO(), _stdio.StringIO()
     caught: list = []
-    try:
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-            with warnings.catch_warnings(record=True) as rec:
-                warnings.simplefilter("always")
-                try:
-                    yield
-                finally:
-                    caught.extend(rec)
-    finally:
-        lines = [ln.strip() for ln in (err.getvalue() + out.getvalue()).splitlines() if ln.strip()]
-        lines += [" ".join(str(w.message).split()) for w in caught]
-        for ln in lines:
-            ln = re.sub(r"^(Warning|Error):\s*", "", _MARKUP.sub("", ln))
-            warnings.warn(f"meshio: {ln}", QcsmoothWarning, stacklevel=3)
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        with warnings.catch_warnings(record=True) as rec:
+            warnings.simplefilter("always")
+            try:
+                yield
+            finally:
+                caught.extend(rec)
+    lines = [ln.strip() for ln in (err.getvalue() + out.getvalue()).splitlines() if ln.strip()]
+    # numpy's RuntimeWarnings inside readers are noise; keep what meshio means to say.
+    lines += [" ".join(str(w.message).split()) for w in caught
+              if not issubclass(w.category, (RuntimeWarning, DeprecationWarning, ResourceWarning))]
+    for ln in lines:
+        ln = re.sub(r"^(Warning|Error):\s*", "", _MARKUP.sub("", ln))
+        warnings.warn(f"meshio: {ln}", QcsmoothWarning, stacklevel=3)
 
 
 def read_mesh(path: PathLike) -> meshio.Mesh:

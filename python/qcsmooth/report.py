@@ -195,7 +195,11 @@ def plot_report(items: Sequence[FigureInput], path: Any, title: Optional[str] = 
     if title:
         fig.suptitle(title)
     try:
-        fig.savefig(path, dpi=110, metadata={"Software": None})
+        ext = str(path).rsplit(".", 1)[-1].lower()
+        # Leave out dates and versions so that the same input gives the same bytes.
+        metadata = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None},
+                    "pdf": {"CreationDate": None, "Creator": None, "Producer": None}}.get(ext)
+        fig.savefig(path, dpi=110, metadata=metadata)
     finally:
         plt.close(fig)
 

@@ -118,8 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("input", metavar="INPUT", help="mesh file (any format meshio reads)")
     s.add_argument("output", metavar="OUTPUT", help="mesh file to write (format from the extension)")
-    s.add_argument("-m", "--method", choices=METHODS, default=DEFAULT_METHOD,
-                   help=f"smoothing method (default: {DEFAULT_METHOD})")
+    s.add_argument("-m", "--method", choices=METHODS, default=DEFAULT_METHOD, metavar="METHOD",
+                   help=f"{', '.join(METHODS)} (default: {DEFAULT_METHOD})")
     s.add_argument("--measure", metavar="NAME",
                    help="quality measure judged by smart-laplace (default: min-angle, or min-dihedral for tets)")
     s.add_argument("-c", "--criterion", metavar="SPEC",

@@ -1,0 +1,99 @@
+"""Type stubs of the compiled module ``qcsmooth._core`` (crates/qcsmooth-py)."""
+
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, TypedDict, Union
+
+import numpy as np
+import numpy.typing as npt
+
+class QcsmoothError(ValueError): ...
+class EmptyMeshError(QcsmoothError): ...
+class NonFiniteError(QcsmoothError): ...
+class IndexRangeError(QcsmoothError): ...
+class UnsupportedCellError(QcsmoothError): ...
+class NotPlanarError(QcsmoothError): ...
+class NonManifoldError(QcsmoothError): ...
+class InvertedElementsError(QcsmoothError): ...
+class InvalidOptionError(QcsmoothError): ...
+
+class SweepStats(TypedDict):
+    sweep: int
+    moved: int
+    visited: int
+    max_move: float
+    worst: float
+
+class SmoothResult(TypedDict):
+    sweeps: List[SweepStats]
+    stop: str
+    worst_before: float
+    judged_by: str
+    on_margin: List[int]
+    approximate: int
+
+class Diagnostics(TypedDict):
+    n_components: int
+    reoriented_components: int
+    reoriented_cells: int
+    duplicates: List[int]
+    degenerate: List[int]
+    inverted: List[int]
+    n_boundary_vertices: int
+
+class MeasureInfo(TypedDict):
+    name: str
+    kinds: List[str]
+    higher_is_better: bool
+    unit: str
+    description: str
+
+class CriterionInfo(TypedDict):
+    name: str
+    kinds: List[str]
+    dim: int
+    quasi_convex: bool
+    description: str
+
+class Mesh:
+    """A validated triangle / quad (planar) or tetrahedral mesh.
+
+    points: (n, 2) or (n, 3) float64; blocks: [(kind, (m, k) int64)], kinds "triangle",
+    "quad", "tetra"; fixed: (n,) bool or None. Planar meshes given with three coordinates (any
+    plane) are worked on in plane coordinates; non-planar surfaces raise NotPlanarError.
+    """
+
+    n_vertices: int
+    n_cells: int
+    dim: int
+    input_dim: int
+    kinds: List[str]
+    diagnostics: Diagnostics
+    def __init__(
+        self,
+        points: npt.NDArray[np.float64],
+        blocks: Sequence[Tuple[str, npt.NDArray[np.int64]]],
+        fixed: Optional[npt.NDArray[np.bool_]] = None,
+        allow_inverted: bool = False,
+    ) -> None: ...
+    def points(self) -> npt.NDArray[np.float64]:
+        """(n, input_dim) coordinates in the input frame; unmoved vertices bit-identical."""
+    def fixed(self) -> npt.NDArray[np.bool_]:
+        """(n,) vertices that do not move (boundary, user-fixed, vertices of invalid cells)."""
+    def validity(self) -> npt.NDArray[np.int8]:
+        """(n_cells,) 0 valid, 1 degenerate, 2 inverted (cell order = block order)."""
+    def quality(self, measure: str) -> npt.NDArray[np.float64]:
+        """(n_cells,) values of a measure; NaN for invalid cells and kinds it does not apply to."""
+    def smooth(
+        self,
+        method: str = "smart-laplace",
+        measure: Optional[str] = None,
+        criterion: Optional[List[Tuple[str, float]]] = None,
+        sweeps: int = 20,
+        tol: float = 1e-6,
+        only_below: Optional[float] = None,
+        seed: int = ...,
+        progress: Optional[Callable[[SweepStats], Union[bool, None]]] = None,
+    ) -> SmoothResult:
+        """Smooths in place; KeyboardInterrupt propagates (the mesh is then left as it was)."""
+
+def measures() -> List[MeasureInfo]: ...
+def criteria() -> List[CriterionInfo]: ...

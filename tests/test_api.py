@@ -1,0 +1,305 @@
+"""The public Python API: smooth / quality / smooth_mesh / quality_mesh.
+
+Oracles are independent of the core: corner and dihedral angles from plain vector geometry
+(qcsmooth.report, itself checked against closed forms in test_report.py), signed areas and
+volumes from numpy, numpy percentiles, and closed-form optima (equilateral triangles).
+"""
+
+import math
+
+import meshio
+import numpy as np
+import pytest
+
+import qcsmooth
+from conftest import DATA, boundary_mask_square, grid_quad, grid_tri, signed_areas, tet_cube, tilt, untilt
+from qcsmooth.report import corner_angles, dihedral_angles
+
+
+def _has_criterion(name):
+    return name in [c["name"] for c in qcsmooth.criteria()]
+
+
+def _tet_volumes(p, t):
+    a, b, c, d = (p[t[:, i]] for i in range(4))
+    return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
+
+
+# ---------------------------------------------------------------- catalogues
+
+
+def test_measures_and_criteria_catalogues():
+    ms = qcsmooth.measures()
+    names = [m["name"] for m in ms]
+    assert len(names) == len(set(names)) and "min-angle" in names
+    for m in ms:
+        assert set(m) >= {"name", "kinds", "higher_is_better", "unit", "description"}
+        assert set(m["kinds"]) <= {"triangle", "quad", "tetra"} and m["kinds"]
+        assert isinstance(m["higher_is_better"], bool)
+    for c in qcsmooth.criteria():
+        assert set(c) >= {"name", "kinds", "dim", "quasi_convex", "description"}
+        assert c["dim"] in (2, 3)
+
+
+# ---------------------------------------------------------------- smooth
+
+
+@pytest.mark.parametrize("method", ["laplace", "smart-laplace", "optimal", "combined"])
+def test_smooth_keeps_boundary_and_validity(method):
+    if method in ("optimal", "combined") and not qcsmooth.criteria():
+        pytest.skip("no optimisation criteria in this build")
+    pts, tri = grid_tri(6, 0.35, seed=21)
+    new, rep = qcsmooth.smooth(pts, tri, method=method, sweeps=10)
+    assert new.shape == pts.shape and new.dtype == np.float64
+    b = boundary_mask_square(pts)
+    assert np.array_equal(new[b], pts[b])  # bit-identical
+    assert np.all(signed_areas(new, tri) > 0)
+    assert rep.method == method and rep.n_vertices == len(pts) and rep.n_cells == len(tri)
+    assert rep.moved == int(np.any(new != pts, axis=1).sum()) > 0
+    assert 1 <= len(rep.sweeps) <= 10
+    for s in rep.sweeps:
+        assert set(s) >= {"sweep", "moved", "visited", "max_move", "worst"}
+
+
+@pytest.mark.parametrize("method", ["smart-laplace", "optimal"])
+def test_smooth_never_lowers_the_worst_angle(method):
+    if method == "optimal" and not _has_criterion("min-angle"):
+        pytest.skip("min-angle criterion not available")
+    pts, tri = grid_tri(7, 0.4, seed=22)
+    kw = {"criterion": "min-angle"} if method == "optimal" else {"measure": "min-angle"}
+    new, rep = qcsmooth.smooth(pts, tri, method=method, **kw)
+    before = corner_angles(pts, tri).min()
+    after = corner_angles(new, tri).min()
+    assert after >= before - 1e-9
+    assert after > before + 1.0  # and it really improves this mesh
+    assert rep.worst_before == pytest.approx(before, abs=1e-6)
+    assert rep.worst_after == pytest.approx(after, abs=1e-6)
+    assert rep.judged_by == "min-angle"
+
+
+def test_fixed_vertices_do_not_move():
+    pts, tri = grid_tri(6, 0.35, seed=23)
+    interior = np.flatnonzero(~boundary_mask_square(pts))
+    pick = interior[::3]
+    new, rep = qcsmooth.smooth(pts, tri, method="laplace", fixed=pick)
+    assert np.array_equal(new[pick], pts[pick])
+    mask = np.zeros(len(pts), bool)
+    mask[pick] = True
+    new2, _ = qcsmooth.smooth(pts, tri, method="laplace", fixed=mask)
+    assert np.array_equal(new, new2)
+    free = np.setdiff1d(interior, pick)
+    assert np.any(new[free] != pts[free])
+
+
+def test_cell_forms_are_equivalent():
+    pts, tri = grid_tri(5, 0.3, seed=24)
+    a, _ = qcsmooth.smooth(pts, tri, method="smart-laplace")
+    b, _ = qcsmooth.smooth(pts, {"triangle": tri}, method="smart-laplace")
+    c, _ = qcsmooth.smooth(pts, [("triangle", tri.astype(np.int32))], method="smart-laplace")
+    d, _ = qcsmooth.smooth(pts.tolist(), tri.tolist(), method="smart-laplace")
+    for x in (b, c, d):
+        assert np.array_equal(a, x)
+
+
+def test_quads_as_single_array_in_2d():
+    pts, quad = grid_quad(5, 0.25, seed=25)
+    new, rep = qcsmooth.smooth(pts, quad, method="smart-laplace")
+    assert rep.n_cells == len(quad)
+    # Quads stay convex: every corner angle below 180 degrees, and the area is preserved.
+    ang = corner_angles(new, quad)
+    assert np.all(ang < 180.0) and np.allclose(ang.sum(axis=1), 360.0)
+
+
+def test_deterministic():
+    pts, tri = grid_tri(6, 0.35, seed=26)
+    for method in ["smart-laplace"] + (["optimal"] if _has_criterion("min-angle") else []):
+        a, ra = qcsmooth.smooth(pts, tri, method=method)
+        b, rb = qcsmooth.smooth(pts.copy(), tri.copy(), method=method)
+        assert a.tobytes() == b.tobytes()
+        assert ra.sweeps == rb.sweeps
+
+
+def test_tilted_plane_is_smoothed_in_its_plane():
+    pts2, tri = grid_tri(6, 0.35, seed=27)
+    pts3 = tilt(pts2)
+    new3, rep3 = qcsmooth.smooth(pts3, tri, method="smart-laplace")
+    new2, rep2 = qcsmooth.smooth(pts2, tri, method="smart-laplace")
+    assert new3.shape == (len(pts2), 3)
+    scale = np.abs(pts3).max()
+    np.testing.assert_allclose(new3[:, 2], new3[:, 0] + new3[:, 1], rtol=0, atol=1e-12 * scale)
+    # The same motion as in the plane's own coordinates (smoothing is invariant under rigid motions).
+    np.testing.assert_allclose(untilt(new3), new2, rtol=0, atol=1e-9)
+    b = boundary_mask_square(pts2)
+    assert np.array_equal(new3[b], pts3[b])
+    assert rep3.moved == rep2.moved
+
+
+def test_axis_plane_keeps_the_constant_coordinate_exactly():
+    pts, tri = grid_tri(5, 0.3, seed=28)
+    xz = np.column_stack([pts[:, 0], np.full(len(pts), -2.5), pts[:, 1]])
+    new, _ = qcsmooth.smooth(xz, tri, method="smart-laplace")
+    assert np.all(new[:, 1] == -2.5)
+
+
+def test_tetra_smoothing():
+    p, t = tet_cube(3, 0.25, seed=29)
+    new, rep = qcsmooth.smooth(p, t, method="smart-laplace")
+    assert np.all(_tet_volumes(new, t) > 0)
+    outer = np.any((p == 0) | (p == 1), axis=1)
+    assert np.array_equal(new[outer], p[outer])
+    assert dihedral_angles(new, t).min() >= dihedral_angles(p, t).min() - 1e-9
+
+
+def test_progress_callback_sees_every_sweep_and_can_stop():
+    pts, tri = grid_tri(6, 0.35, seed=30)
+    seen = []
+    _, rep = qcsmooth.smooth(pts, tri, method="laplace", sweeps=5, tol=0.0, progress=lambda s: seen.append(dict(s)))
+    assert [s["sweep"] for s in seen] == list(range(1, len(rep.sweeps) + 1))
+    assert seen == rep.sweeps
+    calls = []
+
+    def stop(s):
+        calls.append(s)
+        return False
+
+    new, rep = qcsmooth.smooth(pts, tri, method="laplace", sweeps=5, tol=0.0, progress=stop)
+    assert len(calls) == 1 and len(rep.sweeps) == 1
+
+
+def test_equilateral_optimum(data_file):
+    """equil_tri2: optimal placement of the two free vertices makes all ten triangles equilateral."""
+    if not _has_criterion("min-angle"):
+        pytest.skip("min-angle criterion not available")
+    mesh = meshio.read(DATA / "equil_tri2.vtk")
+    out, rep = qcsmooth.smooth_mesh(mesh, method="optimal", criterion="min-angle", sweeps=50, tol=1e-12)
+    ang = corner_angles(out.points, out.cells[0].data)
+    np.testing.assert_allclose(ang, 60.0, atol=1e-5)
+
+
+def test_options_are_validated():
+    pts, tri = grid_tri(3)
+    with pytest.raises(qcsmooth.InvalidOptionError, match="method"):
+        qcsmooth.smooth(pts, tri, method="fast")
+    with pytest.raises(qcsmooth.InvalidOptionError, match="did you mean 'min-angle'"):
+        qcsmooth.smooth(pts, tri, measure="min-angel")
+    with pytest.raises(qcsmooth.InvalidOptionError, match="criterion"):
+        qcsmooth.smooth(pts, tri, method="optimal", criterion="no-such-criterion")
+    with pytest.raises(qcsmooth.InvalidOptionError):
+        qcsmooth.smooth(pts, tri, sweeps=-1)
+    with pytest.raises(qcsmooth.InvalidOptionError):
+        qcsmooth.smooth(pts, tri, tol=float("nan"))
+    with pytest.raises(qcsmooth.InvalidOptionError):
+        qcsmooth.smooth(pts, tri, fixed=np.zeros(3, bool))
+    with pytest.raises(qcsmooth.IndexRangeError):
+        qcsmooth.smooth(pts, tri, fixed=[len(pts)])
+    with pytest.raises(qcsmooth.InvalidOptionError):
+        qcsmooth.smooth(np.zeros((4, 4)), tri)
+
+
+# ---------------------------------------------------------------- quality
+
+
+def test_quality_angles_match_geometry():
+    pts, tri = grid_tri(6, 0.35, seed=31)
+    q = qcsmooth.quality(pts, tri)
+    ang = corner_angles(pts, tri)
+    np.testing.assert_allclose(q["min-angle"], ang.min(axis=1), rtol=1e-9, atol=1e-9)
+    if "max-angle" in q:
+        np.testing.assert_allclose(q["max-angle"], ang.max(axis=1), rtol=1e-9, atol=1e-9)
+    s = q.stats["min-angle"]
+    v = ang.min(axis=1)
+    assert s.count == len(tri)
+    assert s.min == pytest.approx(v.min()) and s.max == pytest.approx(v.max()) and s.mean == pytest.approx(v.mean())
+    np.testing.assert_allclose([s.p5, s.p50, s.p95], np.percentile(q["min-angle"], [5, 50, 95]))
+    assert s.worst == np.argsort(q["min-angle"], kind="stable")[:5].tolist()
+    assert q.n_inverted == 0 and q.n_degenerate == 0 and q.kinds == ["triangle"]
+    d = q.to_dict()
+    assert d["measures"]["min-angle"]["min"] == pytest.approx(v.min())
+
+
+def test_quality_of_tets_matches_geometry():
+    p, t = tet_cube(2, 0.2, seed=32)
+    q = qcsmooth.quality(p, t)
+    assert q.kinds == ["tetra"] and q.dim == 3
+    if "min-dihedral" in q:
+        np.testing.assert_allclose(q["min-dihedral"], dihedral_angles(p, t).min(axis=1), rtol=1e-9, atol=1e-9)
+    if "volume" in q:
+        np.testing.assert_allclose(q["volume"], _tet_volumes(p, t), rtol=1e-9, atol=1e-15)
+
+
+def test_quality_reports_inverted_cells_instead_of_refusing():
+    pts, tri = grid_tri(4, 0.0)
+    tri = tri.copy()
+    tri[5] = tri[5][[0, 2, 1]]  # one cell turned over
+    q = qcsmooth.quality(pts, tri)
+    assert q.inverted == [5] and q.n_inverted == 1
+    assert q.validity.tolist() == [2 if i == 5 else 0 for i in range(len(tri))]
+    assert math.isnan(q["min-angle"][5]) and np.all(np.isfinite(np.delete(q["min-angle"], 5)))
+
+
+def test_quality_of_mixed_mesh(data_file):
+    mesh = meshio.read(DATA / "hybrid_3quad_1tri.vtk")
+    q = qcsmooth.quality_mesh(mesh)
+    assert set(q.kinds) == {"triangle", "quad"} and q.n_cells == 4
+    assert q.kind_counts == {"triangle": 1, "quad": 3}
+
+
+# ---------------------------------------------------------------- meshio meshes
+
+
+def _mesh_with_features():
+    pts, tri = grid_tri(6, 0.35, seed=33)
+    n = len(pts)
+    pts3 = np.column_stack([pts, np.zeros(n)])
+    interior = np.flatnonzero(~boundary_mask_square(pts))
+    line = np.array([[interior[0], interior[1]], [interior[1], interior[2]]])
+    fixed = np.zeros(n)
+    fixed[interior[10]] = 1
+    return meshio.Mesh(
+        pts3,
+        [("line", line), ("triangle", tri), ("vertex", np.array([[interior[5]]]))],
+        point_data={"fixed": fixed, "T": np.arange(n, dtype=float)},
+        cell_data={"tag": [np.array([7, 8]), np.arange(len(tri)), np.array([9])]},
+        field_data={"wall": np.array([1, 1])},
+    ), interior
+
+
+def test_smooth_mesh_carries_data_and_fixes_features():
+    mesh, interior = _mesh_with_features()
+    out, rep = qcsmooth.smooth_mesh(mesh, method="laplace")
+    assert [c.type for c in out.cells] == ["line", "triangle", "vertex"]
+    for a, b in zip(out.cells, mesh.cells):
+        assert np.array_equal(a.data, b.data)
+    assert set(out.point_data) == {"fixed", "T"} and set(out.cell_data) == {"tag"}
+    assert np.array_equal(out.cell_data["tag"][1], mesh.cell_data["tag"][1])
+    assert "wall" in out.field_data
+    keep = [interior[0], interior[1], interior[2], interior[5], interior[10]]
+    assert np.array_equal(out.points[keep], mesh.points[keep])
+    others = np.setdiff1d(interior, keep)
+    assert np.any(out.points[others] != mesh.points[others])
+    assert mesh.points is not out.points  # the input mesh is not modified
+    assert rep.n_cells == len(mesh.cells[1].data)
+
+
+def test_quality_mesh_counts_cell_ids_over_all_blocks():
+    mesh, _ = _mesh_with_features()
+    tri = mesh.cells[1].data.copy()
+    tri[4] = tri[4][[0, 2, 1]]
+    bad = meshio.Mesh(mesh.points, [mesh.cells[0], ("triangle", tri)])
+    q = qcsmooth.quality_mesh(bad)
+    assert q.inverted == [2 + 4]  # two line cells come first in the file
+    assert q.cell_ids[0] == 2
+
+
+def test_smooth_mesh_with_allow_inverted_leaves_inverted_cells_alone():
+    pts, tri = grid_tri(6, 0.3, seed=34)
+    tri = tri.copy()
+    tri[20] = tri[20][[0, 2, 1]]
+    mesh = meshio.Mesh(np.column_stack([pts, np.zeros(len(pts))]), [("triangle", tri)])
+    with pytest.raises(qcsmooth.InvertedElementsError):
+        qcsmooth.smooth_mesh(mesh)
+    out, rep = qcsmooth.smooth_mesh(mesh, allow_inverted=True)
+    assert np.array_equal(out.points[tri[20]], mesh.points[tri[20]])
+    assert rep.diagnostics["inverted"] == [20]
+    ok = np.delete(np.arange(len(tri)), 20)
+    assert np.all(signed_areas(out.points[:, :2], tri[ok]) > 0)

@@ -1,0 +1,248 @@
+"""The command line: every subcommand end to end on small files."""
+
+import io
+import json
+
+import meshio
+import numpy as np
+import pytest
+
+import qcsmooth
+from conftest import DATA, boundary_mask_square, grid_tri, signed_areas, tet_cube, write_mesh_file
+from qcsmooth.report import corner_angles
+
+
+def _has_min_angle():
+    return "min-angle" in [c["name"] for c in qcsmooth.criteria()]
+
+
+def test_help_and_version(run_cli):
+    rc, out, err = run_cli("--help")
+    assert rc == 0 and "examples:" in out and "smooth" in out and "exit status" in out
+    for cmd in ("smooth", "quality", "report", "criteria", "measures", "demo"):
+        rc, out, _ = run_cli(cmd, "--help")
+        assert rc == 0 and "examples:" in out, cmd
+    rc, out, _ = run_cli("smooth", "--help")
+    for flag in ("-m METHOD, --method METHOD", "--measure NAME", "-c SPEC, --criterion SPEC", "-s N, --sweeps N",
+                 "--tol T", "--fixed ARRAY_OR_FILE", "--only-below X", "--allow-inverted", "--report PNG", "-q, --quiet"):
+        assert flag in out, flag
+    rc, out, _ = run_cli("--version")
+    assert rc == 0 and out.startswith("qcsmooth ")
+
+
+def test_no_command_is_a_usage_error(run_cli):
+    rc, out, err = run_cli()
+    assert rc == 2 and "usage" in err
+
+
+def test_smooth_end_to_end(run_cli, tri_file, tmp_path):
+    before_bytes = tri_file.read_bytes()
+    out_path = tmp_path / "out.vtk"
+    rc, out, err = run_cli("smooth", tri_file, out_path, "-m", "smart-laplace")
+    assert rc == 0, err
+    assert tri_file.read_bytes() == before_bytes  # the input is never modified
+    assert "min-angle" in out and "->" in out and "inverted" in out and "wrote" in out
+    src, res = meshio.read(tri_file), meshio.read(out_path)
+    b = boundary_mask_square(src.points[:, :2])
+    assert np.array_equal(res.points[b], src.points[b])
+    assert np.any(res.points[~b] != src.points[~b])
+    assert np.all(signed_areas(res.points[:, :2], res.cells[0].data) > 0)
+    assert corner_angles(res.points, res.cells[0].data).min() >= corner_angles(src.points, src.cells[0].data).min()
+    np.testing.assert_array_equal(res.point_data["temperature"], src.point_data["temperature"])
+    np.testing.assert_array_equal(res.cell_data["material"][0], src.cell_data["material"][0])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.vtk", "tri.vtk"]
+
+
+def test_smooth_quiet_prints_nothing(run_cli, tri_file, tmp_path):
+    rc, out, err = run_cli("smooth", tri_file, tmp_path / "o.vtu", "-q")
+    assert rc == 0 and out == "" and err == ""
+    assert (tmp_path / "o.vtu").is_file()
+
+
+@pytest.mark.parametrize("ext", [".vtu", ".msh", ".mesh", ".off", ".inp"])
+def test_output_format_follows_extension(run_cli, tri_file, tmp_path, ext):
+    out = tmp_path / f"o{ext}"
+    rc, _, err = run_cli("smooth", tri_file, out, "-q")
+    assert rc == 0, err
+    res = qcsmooth.read_mesh(out)
+    ref = meshio.read(tri_file)
+    assert len(res.points) == len(ref.points)
+    (tb,) = [c for c in res.cells if c.type == "triangle"]
+    np.testing.assert_array_equal(tb.data, ref.cells[0].data)
+
+
+def test_tet_mesh_through_node_ele(run_cli, tmp_path):
+    p, t = tet_cube(3, 0.25, seed=4)
+    src = write_mesh_file(tmp_path / "cube.vtk", p, [("tetra", t)])
+    rc, out, err = run_cli("smooth", src, tmp_path / "res.node", "-m", "smart-laplace")
+    assert rc == 0, err
+    assert (tmp_path / "res.node").is_file() and (tmp_path / "res.ele").is_file()
+    res = qcsmooth.read_mesh(tmp_path / "res.ele")
+    np.testing.assert_array_equal(res.cells[0].data, t)
+    assert "res.node, " in out and "res.ele" in out
+
+
+def test_smooth_is_deterministic(run_cli, tri_file, tmp_path):
+    args = ["-m", "optimal", "-c", "min-angle"] if _has_min_angle() else ["-m", "smart-laplace"]
+    for name in ("a.vtk", "b.vtk"):
+        rc, _, err = run_cli("smooth", tri_file, tmp_path / name, "-q", *args)
+        assert rc == 0, err
+    assert (tmp_path / "a.vtk").read_bytes() == (tmp_path / "b.vtk").read_bytes()
+
+
+def test_fixed_file_and_array(run_cli, tmp_path):
+    pts, tri = grid_tri(6, 0.35, seed=12)
+    interior = np.flatnonzero(~boundary_mask_square(pts))
+    pins = np.zeros(len(pts), np.int32)
+    pins[interior[3]] = 1
+    fixed = np.zeros(len(pts))
+    fixed[interior[7]] = 1
+    src = write_mesh_file(tmp_path / "m.vtk", pts, [("triangle", tri)], point_data={"pins": pins, "fixed": fixed})
+    ids = tmp_path / "ids.txt"
+    ids.write_text(f"# pinned\n{interior[0]} {interior[1]}\n")
+    rc, _, err = run_cli("smooth", src, tmp_path / "a.vtk", "--fixed", ids, "-q", "-m", "laplace")
+    assert rc == 0, err
+    res = meshio.read(tmp_path / "a.vtk")
+    keep = interior[[0, 1, 7]]  # the file's vertices and the 'fixed' array
+    assert np.array_equal(res.points[keep], meshio.read(src).points[keep])
+    rc, _, err = run_cli("smooth", src, tmp_path / "b.vtk", "-f", "pins", "-q", "-m", "laplace")
+    assert rc == 0, err
+    res = meshio.read(tmp_path / "b.vtk")
+    keep = interior[[3, 7]]
+    assert np.array_equal(res.points[keep], meshio.read(src).points[keep])
+    moved = np.setdiff1d(interior, keep)
+    assert np.any(res.points[moved] != meshio.read(src).points[moved])
+
+
+def test_smooth_with_report_figure(run_cli, tri_file, tmp_path):
+    rc, out, err = run_cli("smooth", tri_file, tmp_path / "o.vtk", "--report", tmp_path / "cmp.png")
+    assert rc == 0, err
+    assert (tmp_path / "cmp.png").read_bytes()[:4] == b"\x89PNG"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp.png", "o.vtk", "tri.vtk"]
+
+
+def test_quality_table_and_json(run_cli, tri_file):
+    rc, out, err = run_cli("quality", tri_file)
+    assert rc == 0, err
+    for word in ("min-angle", "p5", "p50", "p95", "worst cells", "inverted: 0", "degenerate: 0"):
+        assert word in out, word
+    rc, out, err = run_cli("quality", tri_file, "--json")
+    assert rc == 0, err
+    data = json.loads(out)
+    q = qcsmooth.quality_mesh(meshio.read(tri_file))
+    assert data["n_cells"] == q.n_cells and data["n_inverted"] == 0
+    ma = data["measures"]["min-angle"]
+    assert ma["min"] == pytest.approx(q.stats["min-angle"].min)
+    assert ma["worst"] == q.stats["min-angle"].worst
+    assert {"p5", "p50", "p95", "mean", "max"} <= set(ma)
+
+
+def test_quality_json_of_inverted_mesh(run_cli, data_file):
+    rc, out, err = run_cli("quality", data_file("tangled_tri.vtk"), "--json")
+    assert rc == 0, err
+    data = json.loads(out)
+    assert data["n_inverted"] > 0 and len(data["inverted"]) == data["n_inverted"]
+
+
+def test_report_one_and_two_meshes(run_cli, tri_file, tmp_path):
+    rc, _, err = run_cli("report", tri_file, "-o", tmp_path / "one.png")
+    assert rc == 0, err
+    out = tmp_path / "s.vtk"
+    assert run_cli("smooth", tri_file, out, "-q")[0] == 0
+    rc, stdout, err = run_cli("report", tri_file, out, "-o", tmp_path / "two.png")
+    assert rc == 0, err
+    assert "->" in stdout
+    for name in ("one.png", "two.png"):
+        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_report_tetra(run_cli, tmp_path):
+    p, t = tet_cube(2, 0.2)
+    src = write_mesh_file(tmp_path / "c.vtu", p, [("tetra", t)])
+    rc, _, err = run_cli("report", src, "-o", tmp_path / "t.png", "-q")
+    assert rc == 0, err
+    assert (tmp_path / "t.png").stat().st_size > 1000
+
+
+def test_criteria_and_measures(run_cli):
+    rc, out, err = run_cli("criteria", "--json")
+    assert rc == 0 and json.loads(out) == qcsmooth.criteria()
+    rc, out, err = run_cli("criteria")
+    assert rc == 0
+    for c in qcsmooth.criteria():
+        assert c["name"] in out
+    if not qcsmooth.criteria():
+        assert "no optimisation criteria" in out
+    rc, out, err = run_cli("measures", "--json")
+    assert rc == 0 and json.loads(out) == qcsmooth.measures()
+    rc, out, _ = run_cli("measures")
+    assert all(m["name"] in out for m in qcsmooth.measures())
+
+
+def test_demo(run_cli, tmp_path):
+    rc, out, err = run_cli("demo", "--out", tmp_path / "demo")
+    assert rc == 0, err
+    smoothed = meshio.read(tmp_path / "demo" / "smoothed.vtk")
+    assert (tmp_path / "demo" / "before_after.png").read_bytes()[:4] == b"\x89PNG"
+    src = qcsmooth.demo.perturbed_plate()
+    tri = src.cells[0].data
+    assert np.array_equal(smoothed.cells[0].data, tri)
+    before, after = corner_angles(src.points, tri).min(), corner_angles(smoothed.points, tri).min()
+    assert after > before + 5.0
+    assert "->" in out and "min-angle" in out
+    if qcsmooth.criteria():
+        assert "optimal" in out
+    else:
+        assert "falls back on smart-laplace" in out
+
+
+def test_shipped_demo_mesh_matches_its_generator():
+    from qcsmooth.demo import data_path, perturbed_plate
+
+    gen = perturbed_plate()
+    for path in (data_path(), DATA.parent.parent / "examples" / "perturbed_plate.vtk"):
+        if not path.is_file():
+            continue
+        shipped = meshio.read(path)
+        np.testing.assert_array_equal(shipped.points, gen.points)
+        np.testing.assert_array_equal(shipped.cells[0].data, gen.cells[0].data)
+    # Poor, but valid: no inverted triangle.
+    assert np.all(signed_areas(gen.points[:, :2], gen.cells[0].data) > 0)
+    assert corner_angles(gen.points, gen.cells[0].data).min() < 5.0
+
+
+def test_progress_bar_only_after_a_delay(monkeypatch):
+    from rich.console import Console
+
+    from qcsmooth.cli import commands
+
+    buf = io.StringIO()
+    console = Console(file=buf, force_terminal=True, width=100)
+    bar = commands._ProgressBar(console, total=3, enabled=True, label="optimal")
+    bar({"sweep": 1, "moved": 5, "visited": 9, "max_move": 0.1, "worst": 20.0})
+    assert bar.bar is None  # quick runs show nothing
+    monkeypatch.setattr(commands, "PROGRESS_DELAY", 0.0)
+    bar({"sweep": 2, "moved": 4, "visited": 9, "max_move": 0.1, "worst": 25.0})
+    assert bar.bar is not None
+    bar({"sweep": 3, "moved": 0, "visited": 9, "max_move": 0.0, "worst": 26.0})
+    bar.close()
+    assert "optimal" in buf.getvalue()
+    off = commands._ProgressBar(console, total=3, enabled=False, label="x")
+    assert off({"sweep": 1}) is None and off.bar is None
+
+
+def test_margin_note_is_printed():
+    from rich.console import Console
+
+    from qcsmooth._reports import SmoothReport
+    from qcsmooth.cli.commands import _print_summary
+
+    pts, tri = grid_tri(3)
+    q = qcsmooth.quality(pts, tri)
+    rep = SmoothReport(method="optimal", judged_by="area", stop="converged", sweeps=[], worst_before=1.0,
+                       worst_after=1.0, on_margin=[4, 7], approximate=0, moved=0, max_displacement=0.0,
+                       n_vertices=len(pts), n_cells=len(tri), n_fixed=0, diagnostics={})
+    console = Console(file=io.StringIO(), width=200)
+    _print_summary(console, rep, q, q, "t")
+    text = console.file.getvalue()
+    assert "note: 2 vertices ended on the safety margin" in text and "4, 7" in text

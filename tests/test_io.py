@@ -1,0 +1,267 @@
+"""meshio I/O: one-line read errors, atomic writes, format round trips, fixed vertices."""
+
+import os
+from pathlib import Path
+
+import meshio
+import numpy as np
+import pytest
+
+from conftest import grid_tri, tet_cube, write_mesh_file
+from qcsmooth import IndexRangeError, MeshFileError, UnknownFormatError
+from qcsmooth.io import (
+    companion_files,
+    fixed_vertices,
+    known_extensions,
+    output_format,
+    read_index_file,
+    read_mesh,
+    write_mesh,
+)
+
+
+def _tri_mesh(with_data=True):
+    pts, tri = grid_tri(3, 0.2, seed=5)
+    pts3 = np.column_stack([pts, np.zeros(len(pts))])
+    pd = {"T": np.linspace(0.0, 1.0, len(pts))} if with_data else {}
+    cd = {"mat": [(np.arange(len(tri)) % 4).astype(np.int32)]} if with_data else {}
+    return meshio.Mesh(pts3, [("triangle", tri)], point_data=pd, cell_data=cd)
+
+
+def _leftovers(directory: Path, keep=()):
+    return sorted(p.name for p in directory.iterdir() if p.name not in keep)
+
+
+# ---------------------------------------------------------------- reading
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(MeshFileError, match="no such file"):
+        read_mesh(tmp_path / "nope.vtk")
+
+
+def test_directory_is_not_a_mesh(tmp_path):
+    (tmp_path / "d.vtk").mkdir()
+    with pytest.raises(MeshFileError, match="directory"):
+        read_mesh(tmp_path / "d.vtk")
+
+
+@pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0, reason="root reads any file")
+def test_unreadable_file(tmp_path):
+    p = write_mesh_file(tmp_path / "m.vtk", *grid_tri(2)[:1], [("triangle", grid_tri(2)[1])])
+    p.chmod(0)
+    try:
+        with pytest.raises(MeshFileError, match="permission"):
+            read_mesh(p)
+    finally:
+        p.chmod(0o644)
+
+
+def test_unknown_extension_lists_known_ones(tmp_path):
+    p = tmp_path / "mesh.xyz123"
+    p.write_text("whatever")
+    with pytest.raises(UnknownFormatError) as e:
+        read_mesh(p)
+    msg = str(e.value)
+    assert "\n" not in msg and ".vtk" in msg and ".xyz123" in msg
+
+
+def test_garbage_content_is_a_one_line_error(tmp_path):
+    p = tmp_path / "bad.vtk"
+    p.write_bytes(b"this is not a vtk file\n\x00\x01\x02\n")
+    with pytest.raises(MeshFileError) as e:
+        read_mesh(p)
+    assert "\n" not in str(e.value) and "bad.vtk" in str(e.value)
+
+
+def test_truncated_file_is_a_one_line_error(tmp_path):
+    good = tmp_path / "good.vtk"
+    meshio.write(str(good), _tri_mesh(), binary=False)
+    bad = tmp_path / "cut.vtk"
+    bad.write_bytes(good.read_bytes()[: len(good.read_bytes()) // 2])
+    with pytest.raises(MeshFileError):
+        read_mesh(bad)
+
+
+def test_node_without_ele(tmp_path):
+    p = tmp_path / "m.node"
+    p.write_text("3 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n")
+    with pytest.raises(MeshFileError, match=r"m\.ele"):
+        read_mesh(p)
+
+
+# ---------------------------------------------------------------- writing
+
+
+def test_output_format_from_extension():
+    assert output_format("a.vtk") == "vtk"
+    assert output_format("a.VTU") == "vtu"
+    assert output_format("x/b.msh").startswith("gmsh")
+    assert output_format("m.node") == "tetgen"
+    with pytest.raises(UnknownFormatError):
+        output_format("a.unknownext")
+    assert ".vtk" in known_extensions("write") and ".node" in known_extensions("read")
+
+
+def test_companion_files():
+    assert [p.name for p in companion_files("out/m.node")] == ["m.node", "m.ele"]
+    assert [p.name for p in companion_files("m.vtk")] == ["m.vtk"]
+
+
+def test_write_into_missing_directory(tmp_path):
+    with pytest.raises(MeshFileError, match="does not exist"):
+        write_mesh(tmp_path / "nodir" / "m.vtk", _tri_mesh())
+
+
+def test_write_creates_file_and_no_temporaries(tmp_path):
+    out = tmp_path / "m.vtu"
+    written = write_mesh(out, _tri_mesh())
+    assert written == [out] and out.is_file()
+    assert _leftovers(tmp_path) == ["m.vtu"]
+    mode = out.stat().st_mode & 0o777
+    umask = os.umask(0)
+    os.umask(umask)
+    assert mode == 0o666 & ~umask
+
+
+def _failing_writer(exc):
+    real = meshio.write
+
+    def fake(filename, mesh, file_format=None, **kw):
+        with open(filename, "wb") as fh:  # a partial file, then the failure
+            fh.write(b"# vtk DataFile Version 4.2\npartial")
+        raise exc
+
+    return fake, real
+
+
+@pytest.mark.parametrize("exc", [RuntimeError("disk on fire"), OSError(28, "No space left on device")])
+def test_failed_write_leaves_no_output_and_no_temporary(tmp_path, monkeypatch, exc):
+    fake, _ = _failing_writer(exc)
+    monkeypatch.setattr(meshio, "write", fake)
+    out = tmp_path / "m.vtk"
+    with pytest.raises(MeshFileError) as e:
+        write_mesh(out, _tri_mesh())
+    assert "\n" not in str(e.value)
+    assert _leftovers(tmp_path) == []
+
+
+def test_failed_write_keeps_the_previous_file_intact(tmp_path, monkeypatch):
+    out = tmp_path / "m.vtk"
+    out.write_bytes(b"previous content")
+    fake, _ = _failing_writer(RuntimeError("boom"))
+    monkeypatch.setattr(meshio, "write", fake)
+    with pytest.raises(MeshFileError):
+        write_mesh(out, _tri_mesh())
+    assert out.read_bytes() == b"previous content"
+    assert _leftovers(tmp_path) == ["m.vtk"]
+
+
+def test_interrupted_write_leaves_nothing(tmp_path, monkeypatch):
+    fake, _ = _failing_writer(KeyboardInterrupt())
+    monkeypatch.setattr(meshio, "write", fake)
+    with pytest.raises(KeyboardInterrupt):
+        write_mesh(tmp_path / "m.vtk", _tri_mesh())
+    assert _leftovers(tmp_path) == []
+
+
+def test_multi_file_format_writes_both_files_atomically(tmp_path, monkeypatch):
+    p, t = tet_cube(2)
+    mesh = meshio.Mesh(p, [("tetra", t)])
+    written = write_mesh(tmp_path / "cube.ele", mesh)
+    assert sorted(w.name for w in written) == ["cube.ele", "cube.node"]
+    assert _leftovers(tmp_path) == ["cube.ele", "cube.node"]
+    back = read_mesh(tmp_path / "cube.node")
+    np.testing.assert_array_equal(back.points, p)
+    np.testing.assert_array_equal(back.cells[0].data, t)
+
+    # A failure after the first of the two files leaves neither behind.
+    real = meshio.write
+
+    def half(filename, m, file_format=None, **kw):
+        Path(filename).with_suffix(".node").write_text("partial")
+        raise RuntimeError("crash between .node and .ele")
+
+    monkeypatch.setattr(meshio, "write", half)
+    with pytest.raises(MeshFileError):
+        write_mesh(tmp_path / "other.node", mesh)
+    assert _leftovers(tmp_path) == ["cube.ele", "cube.node"]
+    monkeypatch.setattr(meshio, "write", real)
+
+
+# ---------------------------------------------------------------- round trips
+
+
+@pytest.mark.parametrize("ext, keeps_point_data, keeps_cell_data", [
+    (".vtk", True, True),
+    (".vtu", True, True),
+    (".msh", False, False),
+    (".mesh", False, False),
+    (".off", False, False),
+    (".inp", False, False),
+    (".ply", True, False),
+])
+def test_round_trip_planar(tmp_path, ext, keeps_point_data, keeps_cell_data):
+    mesh = _tri_mesh()
+    path = tmp_path / f"m{ext}"
+    write_mesh(path, mesh)
+    back = read_mesh(path)
+    np.testing.assert_allclose(back.points[:, :2], mesh.points[:, :2], rtol=0, atol=1e-12)
+    (tb,) = [c for c in back.cells if c.type == "triangle"]
+    np.testing.assert_array_equal(tb.data, mesh.cells[0].data)
+    if keeps_point_data:
+        np.testing.assert_allclose(back.point_data["T"], mesh.point_data["T"])
+    if keeps_cell_data:
+        np.testing.assert_array_equal(np.ravel(back.cell_data["mat"][0]), mesh.cell_data["mat"][0])
+
+
+@pytest.mark.parametrize("ext", [".vtk", ".vtu", ".msh", ".mesh", ".node", ".inp"])
+def test_round_trip_tetra(tmp_path, ext):
+    p, t = tet_cube(2)
+    mesh = meshio.Mesh(p, [("tetra", t)])
+    write_mesh(tmp_path / f"m{ext}", mesh)
+    back = read_mesh(tmp_path / f"m{ext}")
+    np.testing.assert_allclose(back.points, p, rtol=0, atol=1e-12)
+    (tb,) = [c for c in back.cells if c.type == "tetra"]
+    np.testing.assert_array_equal(tb.data, t)
+
+
+# ---------------------------------------------------------------- fixed vertices
+
+
+def test_fixed_from_point_data_array():
+    mesh = _tri_mesh(False)
+    flags = np.zeros(len(mesh.points))
+    flags[[3, 7]] = 1.0
+    mesh.point_data["fixed"] = flags
+    assert np.flatnonzero(fixed_vertices(mesh)).tolist() == [3, 7]
+
+
+def test_fixed_from_named_array_and_file_are_united(tmp_path):
+    mesh = _tri_mesh(False)
+    n = len(mesh.points)
+    mesh.point_data["fixed"] = np.eye(1, n, 0).ravel()
+    mesh.point_data["pins"] = np.eye(1, n, 5, dtype=np.int32).ravel()
+    assert np.flatnonzero(fixed_vertices(mesh, "pins")).tolist() == [0, 5]
+    f = tmp_path / "ids.txt"
+    f.write_text("# corner vertices\n2, 4\n6 # and one more\n\n")
+    assert np.flatnonzero(fixed_vertices(mesh, f)).tolist() == [0, 2, 4, 6]
+
+
+def test_fixed_spec_that_is_neither_file_nor_array():
+    mesh = _tri_mesh()
+    with pytest.raises(MeshFileError, match="no such file.*arrays: T"):
+        fixed_vertices(mesh, "nothing-here")
+
+
+def test_fixed_file_errors(tmp_path):
+    f = tmp_path / "ids.txt"
+    f.write_text("1 2\nthree\n")
+    with pytest.raises(MeshFileError, match=r"ids\.txt:2: 'three'"):
+        read_index_file(f, 10)
+    f.write_text("1 10\n")
+    with pytest.raises(IndexRangeError, match="fixed vertex 10"):
+        read_index_file(f, 10)
+    f.write_text("-1\n")
+    with pytest.raises(IndexRangeError):
+        read_index_file(f, 10)
