@@ -4,6 +4,7 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
+use qcsmooth_core::criteria::{cell_badness, Spec};
 use qcsmooth_core::mesh::frame::PlaneFrame;
 use qcsmooth_core::mesh::{cell_validity, BuildOptions, CellKind, Diagnostics, Mesh, Validity};
 use qcsmooth_core::options::{self, Method, SmoothOptions};
@@ -188,6 +189,18 @@ impl PyMesh {
         Ok(PyArray1::from_vec(py, v))
     }
 
+    /// Per-cell weighted badness of a criterion mixture, (n_cells,) float64, in the program's
+    /// unit of t (lower is better; +inf for invalid cells). criterion : list of (name, weight).
+    fn criterion_values<'py>(
+        &self,
+        py: Python<'py>,
+        criterion: Vec<(String, f64)>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let spec = Spec::parse(&criterion, &self.mesh).map_err(to_py)?;
+        let v: Vec<f64> = py.detach(|| (0..self.mesh.n_cells()).map(|c| cell_badness(&self.mesh, c, &spec)).collect());
+        Ok(PyArray1::from_vec(py, v))
+    }
+
     /// Smooths the mesh in place; returns the run's report as a dict. On any error, or
     /// Ctrl-C (KeyboardInterrupt), the coordinates are restored to what they were.
     #[pyo3(signature = (method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None))]
@@ -296,8 +309,28 @@ fn measures(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     Ok(out)
 }
 
+/// The optimisation criteria: list of dicts (name, kinds, dim, quasi_convex, size, unit,
+/// description).
+#[pyfunction]
+fn criteria(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
+    let out = PyList::empty(py);
+    for c in qcsmooth_core::criteria::catalogue() {
+        let d = PyDict::new(py);
+        d.set_item("name", c.name)?;
+        d.set_item("kinds", c.kinds.iter().map(|k| k.name()).collect::<Vec<_>>())?;
+        d.set_item("dim", c.dim)?;
+        d.set_item("quasi_convex", c.quasi_convex)?;
+        d.set_item("size", c.size)?;
+        d.set_item("unit", c.unit)?;
+        d.set_item("description", c.description)?;
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMesh>()?;
     m.add_function(wrap_pyfunction!(measures, m)?)?;
+    m.add_function(wrap_pyfunction!(criteria, m)?)?;
     Ok(())
 }
