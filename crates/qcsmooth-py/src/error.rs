@@ -2,7 +2,7 @@
 //! `QcsmoothError` (itself a `ValueError`), each carrying the core's one-line message.
 
 use pyo3::create_exception;
-use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use qcsmooth_core::Error;
 
@@ -15,6 +15,7 @@ create_exception!(_core, NotPlanarError, QcsmoothError, "A surface mesh that is 
 create_exception!(_core, NonManifoldError, QcsmoothError, "Edges or faces shared by more than two cells.");
 create_exception!(_core, InvertedElementsError, QcsmoothError, "Inverted elements in the input.");
 create_exception!(_core, InvalidOptionError, QcsmoothError, "An invalid option value.");
+create_exception!(_core, StoppedError, QcsmoothError, "The progress callback asked to stop; coordinates were restored.");
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -27,6 +28,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("NonManifoldError", py.get_type::<NonManifoldError>())?;
     m.add("InvertedElementsError", py.get_type::<InvertedElementsError>())?;
     m.add("InvalidOptionError", py.get_type::<InvalidOptionError>())?;
+    m.add("StoppedError", py.get_type::<StoppedError>())?;
     Ok(())
 }
 
@@ -42,6 +44,8 @@ pub(crate) fn to_py(e: Error) -> PyErr {
         Error::NonManifold(_) => NonManifoldError::new_err(msg),
         Error::Inverted(_) => InvertedElementsError::new_err(msg),
         Error::InvalidOption(_) => InvalidOptionError::new_err(msg),
-        Error::Interrupted => PyKeyboardInterrupt::new_err("interrupted"),
+        // Ctrl-C arrives as the KeyboardInterrupt raised by check_signals (kept by the caller);
+        // an Interrupted without it means the progress callback returned False.
+        Error::Interrupted => StoppedError::new_err("stopped by the progress callback; the mesh is unchanged"),
     }
 }
