@@ -12,12 +12,13 @@ import numpy as np
 import pytest
 
 import qcsmooth
+from qcsmooth._api import optimal_available
 from conftest import DATA, boundary_mask_square, grid_quad, grid_tri, signed_areas, tet_cube, tilt, untilt
 from qcsmooth.report import corner_angles, dihedral_angles
 
 
 def _has_criterion(name):
-    return name in [c["name"] for c in qcsmooth.criteria()]
+    return optimal_available() and name in [c["name"] for c in qcsmooth.criteria()]
 
 
 def _tet_volumes(p, t):
@@ -46,8 +47,8 @@ def test_measures_and_criteria_catalogues():
 
 @pytest.mark.parametrize("method", ["laplace", "smart-laplace", "optimal", "combined"])
 def test_smooth_keeps_boundary_and_validity(method):
-    if method in ("optimal", "combined") and not qcsmooth.criteria():
-        pytest.skip("no optimisation criteria in this build")
+    if method in ("optimal", "combined") and not optimal_available():
+        pytest.skip("optimal placement not available in this build")
     pts, tri = grid_tri(6, 0.35, seed=21)
     new, rep = qcsmooth.smooth(pts, tri, method=method, sweeps=10)
     assert new.shape == pts.shape and new.dtype == np.float64
@@ -162,8 +163,9 @@ def test_progress_callback_sees_every_sweep_and_can_stop():
         calls.append(s)
         return False
 
-    new, rep = qcsmooth.smooth(pts, tri, method="laplace", sweeps=5, tol=0.0, progress=stop)
-    assert len(calls) == 1 and len(rep.sweeps) == 1
+    with pytest.raises(qcsmooth.StoppedError):
+        qcsmooth.smooth(pts, tri, method="laplace", sweeps=5, tol=0.0, progress=stop)
+    assert len(calls) == 1
 
 
 def test_equilateral_optimum(data_file):

@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 import qcsmooth
+from qcsmooth._api import optimal_available
 from conftest import DATA, boundary_mask_square, grid_tri, signed_areas, tet_cube, write_mesh_file
 from qcsmooth.report import corner_angles
 
 
 def _has_min_angle():
-    return "min-angle" in [c["name"] for c in qcsmooth.criteria()]
+    return optimal_available() and "min-angle" in [c["name"] for c in qcsmooth.criteria()]
 
 
 def test_help_and_version(run_cli):
@@ -190,8 +191,8 @@ def test_demo(run_cli, tmp_path):
     before, after = corner_angles(src.points, tri).min(), corner_angles(smoothed.points, tri).min()
     assert after > before + 5.0
     assert "->" in out and "min-angle" in out
-    if qcsmooth.criteria():
-        assert "optimal" in out
+    if optimal_available():
+        assert "optimal placement" in out
     else:
         assert "falls back on smart-laplace" in out
 

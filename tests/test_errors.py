@@ -109,6 +109,14 @@ def test_cell_index_out_of_range(run_cli, tmp_path):
         qcsmooth.smooth(pts, tri)
 
 
+def test_carried_cell_index_out_of_range(run_cli, tmp_path):
+    pts, tri = grid_tri(3)
+    src = write_mesh_file(tmp_path / "m.vtu", pts, [("triangle", tri), ("line", np.array([[0, 99]]))])
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.vtu")
+    assert rc == 1
+    _one_line_error(err, "line", "99")
+
+
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
 def test_non_finite_coordinates(run_cli, tmp_path, value):
     pts, tri = grid_tri(3)
@@ -229,7 +237,8 @@ def test_bad_fixed_spec(run_cli, good, tmp_path):
 
 @pytest.mark.parametrize("args, words", [
     (["-m", "fastest"], ["invalid choice"]),
-    (["-s", "-1"], ["sweeps", ">= 0"]),
+    (["-s", "-1"], ["sweeps", ">= 1"]),
+    (["-s", "0"], ["sweeps", ">= 1"]),
     (["-s", "many"], ["sweeps"]),
     (["--tol", "abc"], ["tol"]),
     (["--tol", "nan"], ["tol"]),
@@ -321,3 +330,32 @@ def test_internal_error_is_one_line(run_cli, good, monkeypatch):
     monkeypatch.delenv("QCSMOOTH_DEBUG", raising=False)
     rc, _, err = run_cli("quality", good)
     assert rc == 3 and "internal error" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_sigint_in_a_real_process(tmp_path):
+    """Ctrl-C in the middle of a long run: exit status 130, nothing written, no temporaries."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    pts, tri = grid_tri(120, 0.15, seed=9)
+    src = write_mesh_file(tmp_path / "big.vtu", pts, [("triangle", tri)])
+    out = tmp_path / "out.vtu"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(out), "-m", "laplace",
+         "-s", "1000000", "--tol", "0", "-q"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=dict(os.environ), text=True,
+    )
+    try:
+        time.sleep(4.0)
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err
+    assert _files(tmp_path) == ["big.vtu"]

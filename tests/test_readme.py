@@ -36,8 +36,12 @@ def test_readme_keeps_the_two_setup_commands():
 
 
 def test_readme_cli_examples_run(scratch, run_cli):
+    from qcsmooth._api import optimal_available
+
     lines = _cli_lines()
     assert len(lines) >= 5
+    if any("-m optimal" in ln for ln in lines) and not optimal_available():
+        pytest.skip("the README uses -m optimal, which this build does not have")
     for line in lines:
         argv = shlex.split(line)[1:]
         rc, out, err = run_cli(*argv)

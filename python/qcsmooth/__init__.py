@@ -45,6 +45,7 @@ from .errors import (
     NotPlanarError,
     QcsmoothError,
     QcsmoothWarning,
+    StoppedError,
     UnknownFormatError,
     UnsupportedCellError,
 )
@@ -86,6 +87,7 @@ __all__ = [
     "NonManifoldError",
     "InvertedElementsError",
     "InvalidOptionError",
+    "StoppedError",
     "MeshFileError",
     "UnknownFormatError",
     "QcsmoothWarning",

@@ -37,6 +37,21 @@ def criteria() -> List[Dict[str, Any]]:
     return [dict(c) for c in _core.criteria()]
 
 
+def optimal_available() -> bool:
+    """Whether this build can run ``method="optimal"`` (criteria present and the solver built in)."""
+    if not _core.criteria():
+        return False
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.6, 0.55]])
+    tri = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]], dtype=np.int64)
+    try:
+        _core.Mesh(pts, [("triangle", tri)]).smooth(method="optimal", sweeps=1)
+    except InvalidOptionError as exc:
+        if "not available" in str(exc):
+            return False
+        raise
+    return True
+
+
 def _suggest(name: str, known: Sequence[str]) -> str:
     close = difflib.get_close_matches(name, known, n=1)
     return f" (did you mean '{close[0]}'?)" if close else ""
@@ -61,8 +76,8 @@ def _check_options(method: str, measure: Optional[str], crit: Optional[List[Tupl
                 raise InvalidOptionError(
                     f"unknown criterion '{name}'{_suggest(name, names)}; `qcsmooth criteria` lists them"
                 )
-    if isinstance(sweeps, bool) or not isinstance(sweeps, (int, np.integer)) or sweeps < 0:
-        raise InvalidOptionError(f"sweeps must be an integer >= 0, got {sweeps!r}")
+    if isinstance(sweeps, bool) or not isinstance(sweeps, (int, np.integer)) or sweeps < 1:
+        raise InvalidOptionError(f"sweeps must be an integer >= 1, got {sweeps!r}")
     if not np.isfinite(tol) or tol < 0:
         raise InvalidOptionError(f"tol must be a finite number >= 0, got {tol!r}")
     if only_below is not None and not np.isfinite(only_below):
@@ -230,8 +245,9 @@ def smooth(
         Accept inverted input cells and leave them (and their vertices) alone instead of
         raising :class:`InvertedElementsError`.
     progress : callable(dict) -> bool | None, optional
-        Called after each sweep with keys sweep, moved, visited, max_move, worst; return
-        ``False`` to stop early.
+        Called after each sweep with keys sweep, moved, visited, max_move, worst. Returning
+        ``False`` abandons the run: :class:`StoppedError` is raised and nothing is returned.
+        Ctrl-C raises ``KeyboardInterrupt`` the same way (checked between sweeps).
     seed : int, optional
         Seed of the randomised steps (the default is fixed, so runs are reproducible).
 
@@ -354,7 +370,12 @@ def smooth_mesh(
     split = split_blocks(mesh.cells)
     mask = fixed_vertices(mesh)
     feature = split.feature_vertices()
-    feature = feature[(feature >= 0) & (feature < len(pts))]
+    bad = feature[(feature < 0) | (feature >= len(pts))]
+    if bad.size:
+        kinds = ", ".join(sorted({k for _, k, _ in split.carried}))
+        raise _core.IndexRangeError(
+            f"a {kinds} cell refers to vertex {int(bad[0])}, but the mesh has {len(pts)} vertices"
+        )
     mask[feature] = True
     user = _fixed_mask(fixed, len(pts))
     if user is not None:

@@ -14,6 +14,7 @@ class NotPlanarError(QcsmoothError): ...
 class NonManifoldError(QcsmoothError): ...
 class InvertedElementsError(QcsmoothError): ...
 class InvalidOptionError(QcsmoothError): ...
+class StoppedError(QcsmoothError): ...
 
 class SweepStats(TypedDict):
     sweep: int
@@ -51,6 +52,8 @@ class CriterionInfo(TypedDict):
     kinds: List[str]
     dim: int
     quasi_convex: bool
+    size: bool
+    unit: str
     description: str
 
 class Mesh:
@@ -82,6 +85,8 @@ class Mesh:
         """(n_cells,) 0 valid, 1 degenerate, 2 inverted (cell order = block order)."""
     def quality(self, measure: str) -> npt.NDArray[np.float64]:
         """(n_cells,) values of a measure; NaN for invalid cells and kinds it does not apply to."""
+    def criterion_values(self, criterion: List[Tuple[str, float]]) -> npt.NDArray[np.float64]:
+        """(n_cells,) weighted badness of a criterion mixture (lower is better; +inf if invalid)."""
     def smooth(
         self,
         method: str = "smart-laplace",
@@ -93,7 +98,8 @@ class Mesh:
         seed: int = ...,
         progress: Optional[Callable[[SweepStats], Union[bool, None]]] = None,
     ) -> SmoothResult:
-        """Smooths in place; KeyboardInterrupt propagates (the mesh is then left as it was)."""
+        """Smooths in place and returns the report. If the progress callback returns False
+        (StoppedError), on Ctrl-C (KeyboardInterrupt) or any error, the coordinates are restored."""
 
 def measures() -> List[MeasureInfo]: ...
 def criteria() -> List[CriterionInfo]: ...

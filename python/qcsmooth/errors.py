@@ -16,6 +16,7 @@ from ._core import (
     NonManifoldError,
     NotPlanarError,
     QcsmoothError,
+    StoppedError,
     UnsupportedCellError,
 )
 
@@ -42,6 +43,7 @@ __all__ = [
     "NonManifoldError",
     "InvertedElementsError",
     "InvalidOptionError",
+    "StoppedError",
     "MeshFileError",
     "UnknownFormatError",
     "QcsmoothWarning",

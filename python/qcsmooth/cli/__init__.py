@@ -49,6 +49,16 @@ def _nonneg_int(text: str) -> int:
     return v
 
 
+def _pos_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
 def _nonneg_float(text: str) -> float:
     try:
         v = float(text)
@@ -124,7 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="quality measure judged by smart-laplace (default: min-angle, or min-dihedral for tets)")
     s.add_argument("-c", "--criterion", metavar="SPEC",
                    help="criterion of optimal/combined: NAME or NAME:WEIGHT,NAME:WEIGHT (default: min-angle)")
-    s.add_argument("-s", "--sweeps", type=_nonneg_int, default=DEFAULT_SWEEPS, metavar="N",
+    s.add_argument("-s", "--sweeps", type=_pos_int, default=DEFAULT_SWEEPS, metavar="N",
                    help=f"maximum number of sweeps (default: {DEFAULT_SWEEPS})")
     s.add_argument("--tol", type=_nonneg_float, default=DEFAULT_TOL, metavar="T",
                    help=f"stop when no vertex moves more than T times its local edge length (default: {DEFAULT_TOL:g})")

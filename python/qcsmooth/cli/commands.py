@@ -28,7 +28,8 @@ def _console(quiet: bool = False):
     from rich.console import Console
 
     tty = sys.stdout.isatty()
-    width = None if tty else max(100, shutil.get_terminal_size((100, 24)).columns)
+    # Pipes and files get a wide table rather than wrapped cells.
+    width = None if tty else max(160, shutil.get_terminal_size((160, 24)).columns)
     return Console(file=sys.stdout, width=width, quiet=quiet, highlight=False, soft_wrap=False)
 
 
@@ -206,12 +207,17 @@ def _stats_table(q: Any, title: str) -> Any:
 
     from ..report import fmt
 
-    t = Table(title=title, box=box.SIMPLE_HEAD, title_justify="left", pad_edge=False)
-    for col in ("measure", "unit", "min", "p5", "p50", "mean", "p95", "max", "worst cells"):
-        t.add_column(col, justify="left" if col in ("measure", "unit", "worst cells") else "right")
+    t = Table(title=title, box=box.SIMPLE_HEAD, title_justify="left", pad_edge=False,
+              caption="better: + higher is better, - lower is better; worst cells: worst first", caption_justify="left")
+    t.add_column("measure", no_wrap=True)
+    t.add_column("unit", no_wrap=True)
+    t.add_column("better", justify="center", no_wrap=True)
+    for col in ("min", "p5", "p50", "mean", "p95", "max"):
+        t.add_column(col, justify="right", no_wrap=True)
+    t.add_column("worst cells", no_wrap=True)
     for name, s in q.stats.items():
-        arrow = "" if s.higher_is_better else " (lower is better)"
-        t.add_row(name, s.unit + arrow, *(fmt(getattr(s, a), s.unit) for a in ("min", "p5", "p50", "mean", "p95", "max")),
+        t.add_row(name, s.unit, "+" if s.higher_is_better else "-",
+                  *(fmt(getattr(s, a), s.unit) for a in ("min", "p5", "p50", "mean", "p95", "max")),
                   ", ".join(str(i) for i in s.worst))
     return t
 
@@ -318,13 +324,13 @@ def cmd_demo(args: Any) -> int:
         raise MeshFileError(f"cannot create '{out_dir}': {exc.strerror or exc}") from None
     mesh = demo_mesh()
     names = [c["name"] for c in _api.criteria()]
-    if names:
+    if _api.optimal_available():
         method = "optimal"
         criterion = "min-angle" if "min-angle" in names else None
         console.print(f"demo: optimal placement ({criterion or 'default criterion'}) on a perturbed plate with a hole")
     else:
         method, criterion = "smart-laplace", None
-        console.print("demo: this build has no optimisation criteria, so the demo falls back on smart-laplace")
+        console.print("demo: optimal placement is not available in this build, so the demo falls back on smart-laplace")
     before = _api.quality_mesh(mesh)
     with _progress(console, _api.DEFAULT_SWEEPS, args.quiet, method) as bar:
         out, report = _api.smooth_mesh(mesh, method=method, criterion=criterion, progress=bar)
