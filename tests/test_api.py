@@ -300,8 +300,34 @@ def test_smooth_mesh_with_allow_inverted_leaves_inverted_cells_alone():
     mesh = meshio.Mesh(np.column_stack([pts, np.zeros(len(pts))]), [("triangle", tri)])
     with pytest.raises(qcsmooth.InvertedElementsError):
         qcsmooth.smooth_mesh(mesh)
-    out, rep = qcsmooth.smooth_mesh(mesh, allow_inverted=True)
+    with pytest.warns(qcsmooth.QcsmoothWarning, match="1 inverted cell"):
+        out, rep = qcsmooth.smooth_mesh(mesh, allow_inverted=True)
     assert np.array_equal(out.points[tri[20]], mesh.points[tri[20]])
     assert rep.diagnostics["inverted"] == [20]
     ok = np.delete(np.arange(len(tri)), 20)
     assert np.all(signed_areas(out.points[:, :2], tri[ok]) > 0)
+
+
+def test_unused_vertices_stay_put():
+    pts, tri = grid_tri(5, 0.3, seed=35)
+    extra = np.vstack([pts, [[0.5, 0.5], [3.0, 3.0]]])  # two vertices no cell uses
+    new, rep = qcsmooth.smooth(extra, tri, method="smart-laplace")
+    assert np.array_equal(new[-2:], extra[-2:])
+    ref, _ = qcsmooth.smooth(pts, tri, method="smart-laplace")
+    assert np.array_equal(new[:-2], ref)
+
+
+def test_smooth_mesh_with_two_coordinates():
+    pts, tri = grid_tri(5, 0.3, seed=36)
+    out, _ = qcsmooth.smooth_mesh(meshio.Mesh(pts, [("triangle", tri)]), method="smart-laplace")
+    assert out.points.shape == pts.shape
+    ref, _ = qcsmooth.smooth(pts, tri, method="smart-laplace")
+    assert np.array_equal(out.points, ref)
+
+
+def test_duplicate_cells_warn_in_the_api():
+    pts, tri = grid_tri(4, 0.2, seed=37)
+    with pytest.warns(qcsmooth.QcsmoothWarning, match="1 duplicate cell"):
+        new, rep = qcsmooth.smooth(pts, np.vstack([tri, tri[3:4]]))
+    assert rep.diagnostics["duplicates"] == [len(tri)]
+    assert np.array_equal(new[tri[3]], pts[tri[3]])

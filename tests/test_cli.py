@@ -247,3 +247,46 @@ def test_margin_note_is_printed():
     _print_summary(console, rep, q, q, "t")
     text = console.file.getvalue()
     assert "note: 2 vertices ended on the safety margin" in text and "4, 7" in text
+
+
+def test_mesh_in_the_xz_plane(run_cli, data_file, tmp_path):
+    src = data_file("tri_5_xz.vtk")
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.vtk", "-q")
+    assert rc == 0, err
+    a, b = meshio.read(src), meshio.read(tmp_path / "o.vtk")
+    assert np.all(b.points[:, 1] == a.points[0, 1])  # stays in its plane, exactly
+    assert np.any(b.points != a.points)
+
+
+def test_small_tet_mesh_with_fixed_array(run_cli, data_file, tmp_path):
+    src = data_file("tet_2_with_bound.vtk")
+    rc, out, err = run_cli("smooth", src, tmp_path / "o.vtu")
+    assert rc == 0, err
+    a, b = meshio.read(src), meshio.read(tmp_path / "o.vtu")
+    fixed = np.asarray(a.point_data["fixed"]).ravel() != 0
+    assert np.array_equal(b.points[fixed], a.points[fixed].astype(np.float64))
+    assert "min-dihedral" in out
+
+
+SHARED_NAMES = ["bad_circle_tri.vtk", "equil_tri2.vtk", "halfCirc.vtk", "hole_scheme.vtk",
+                "horse20x10_2_4.vtk", "hybrid_3quad_1tri.vtk", "square_quad_10_rand.vtk", "tangled_quad.vtk",
+                "tangled_tri.vtk", "tet_2_with_bound.vtk", "tet_4_tangled.vtk", "tri_5_xz.vtk", "two_tets_shape.vtk"]
+
+
+@pytest.mark.parametrize("name", SHARED_NAMES)
+def test_shared_meshes(run_cli, shared_mesh, tmp_path, name):
+    """Every mesh of the shared collection: quality, then smoothing (around inverted cells)."""
+    src = shared_mesh(name)
+    rc, out, err = run_cli("quality", src, "--json")
+    assert rc == 0, err
+    q = json.loads(out)
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.vtk", "--allow-inverted", "-q")
+    assert rc == 0, err
+    a, b = meshio.read(src), meshio.read(tmp_path / "o.vtk")
+    fixed = np.asarray(a.point_data["fixed"]).ravel() != 0
+    assert np.array_equal(b.points[fixed], a.points[fixed].astype(np.float64))
+    after = qcsmooth.quality_mesh(b)
+    assert after.n_inverted <= q["n_inverted"]
+    key = "min-dihedral" if "tetra" in after.kinds else "min-angle"
+    if q["n_inverted"] == 0 and after.stats[key].count:
+        assert after.stats[key].min >= q["measures"][key]["min"] - 1e-9

@@ -1,6 +1,7 @@
 """meshio I/O: one-line read errors, atomic writes, format round trips, fixed vertices."""
 
 import os
+import warnings
 from pathlib import Path
 
 import meshio
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import grid_tri, tet_cube, write_mesh_file
-from qcsmooth import IndexRangeError, MeshFileError, UnknownFormatError
+from qcsmooth import IndexRangeError, MeshFileError, QcsmoothWarning, UnknownFormatError
 from qcsmooth.io import (
     companion_files,
     fixed_vertices,
@@ -204,7 +205,9 @@ def test_multi_file_format_writes_both_files_atomically(tmp_path, monkeypatch):
 def test_round_trip_planar(tmp_path, ext, keeps_point_data, keeps_cell_data):
     mesh = _tri_mesh()
     path = tmp_path / f"m{ext}"
-    write_mesh(path, mesh)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", QcsmoothWarning)  # e.g. PLY casting indices to 32 bits
+        write_mesh(path, mesh)
     back = read_mesh(path)
     np.testing.assert_allclose(back.points[:, :2], mesh.points[:, :2], rtol=0, atol=1e-12)
     (tb,) = [c for c in back.cells if c.type == "triangle"]
@@ -224,6 +227,16 @@ def test_round_trip_tetra(tmp_path, ext):
     np.testing.assert_allclose(back.points, p, rtol=0, atol=1e-12)
     (tb,) = [c for c in back.cells if c.type == "tetra"]
     np.testing.assert_array_equal(tb.data, t)
+
+
+def test_boolean_data_is_written_as_uint8(tmp_path):
+    mesh = _tri_mesh()
+    flags = np.arange(len(mesh.points)) % 2 == 0
+    mesh.point_data["flag"] = flags
+    write_mesh(tmp_path / "b.vtk", mesh)
+    back = read_mesh(tmp_path / "b.vtk")
+    np.testing.assert_array_equal(back.point_data["flag"], flags.astype(np.uint8))
+    assert mesh.point_data["flag"].dtype == bool  # the caller's mesh is left alone
 
 
 # ---------------------------------------------------------------- fixed vertices

@@ -184,10 +184,35 @@ def _sigint_deferred() -> Iterator[None]:
             raise KeyboardInterrupt
 
 
+def _writable(mesh: meshio.Mesh) -> meshio.Mesh:
+    """``mesh`` with boolean data arrays as uint8 (meshio reads VTK 'bit' arrays as bool but
+    no writer takes them back); the same object when nothing needs changing."""
+
+    def fix(a):
+        a = np.asarray(a)
+        return a.astype(np.uint8) if a.dtype == bool else a
+
+    has_bool = any(np.asarray(v).dtype == bool for v in mesh.point_data.values()) or any(
+        np.asarray(b).dtype == bool for v in mesh.cell_data.values() for b in v
+    )
+    if not has_bool:
+        return mesh
+    return meshio.Mesh(
+        mesh.points,
+        mesh.cells,
+        point_data={k: fix(v) for k, v in mesh.point_data.items()},
+        cell_data={k: [fix(b) for b in v] for k, v in mesh.cell_data.items()},
+        field_data=mesh.field_data,
+        point_sets=mesh.point_sets,
+        cell_sets=mesh.cell_sets,
+    )
+
+
 def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = None) -> list[Path]:
     """Writes ``mesh`` to ``path`` atomically; returns the files written.
 
     The format comes from the extension unless ``file_format`` (a meshio format name) is given.
+    Boolean point or cell data are written as uint8.
     Everything is first written into a temporary directory inside the target directory; the
     files are then moved into place with :func:`os.replace`. If writing fails or is
     interrupted, the temporary directory is removed and no target file is created or changed.
@@ -206,7 +231,7 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
     try:
         try:
             with _meshio_chatter():
-                meshio.write(str(tmpdir / p.name), mesh, file_format=fmt)
+                meshio.write(str(tmpdir / p.name), _writable(mesh), file_format=fmt)
         except (KeyboardInterrupt, MemoryError):
             raise
         except BaseException as exc:
