@@ -79,7 +79,8 @@ def quality_table(before: QualityReport, after: Optional[QualityReport] = None, 
             va = getattr(after.stats[name], attr)
             # Colour the worst side and the mean; the best side moving is no verdict.
             best_side = "max" if sb.higher_is_better else "min"
-            verdict = 0 if attr == best_side else _better(vb, va, sb.higher_is_better)
+            same = fmt(vb, sb.unit) == fmt(va, sb.unit)
+            verdict = 0 if attr == best_side or same else _better(vb, va, sb.higher_is_better)
             style = {1: "green", -1: "red", 0: ""}[verdict]
             cell = f"{fmt(vb, sb.unit)} -> {fmt(va, sb.unit)}"
             row.append(f"[{style}]{cell}[/{style}]" if style else cell)

@@ -49,14 +49,14 @@ class _ProgressBar:
         if not self.enabled:
             return None
         if self.bar is None and time.monotonic() - self.start >= PROGRESS_DELAY:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
             self.bar = Progress(
                 TextColumn("[bold]{task.description}"),
                 BarColumn(),
                 MofNCompleteColumn(),
                 TextColumn("sweeps  worst {task.fields[worst]}  moved {task.fields[moved]}"),
-                TimeElapsedColumn(),
+                TimeRemainingColumn(),
                 console=self.console,
                 transient=True,
             )
