@@ -65,3 +65,19 @@ def test_readme_option_table_matches_the_parser(run_cli):
         for part in re.split(r"[ ,]+", flag):
             if part.startswith("-"):
                 assert part in helptext, part
+
+
+def test_example_scripts_run(scratch):
+    import runpy
+    import sys
+
+    scripts = sorted((scratch / "examples").glob("*.py"))
+    assert scripts
+    for script in scripts:
+        argv = sys.argv
+        sys.argv = [str(script), str(scratch / "out")]
+        try:
+            runpy.run_path(str(script), run_name="__main__")
+        finally:
+            sys.argv = argv
+    assert (scratch / "out" / "plate_compare.png").is_file()
