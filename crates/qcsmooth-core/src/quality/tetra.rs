@@ -132,7 +132,7 @@ pub fn signed_volume(p: &Tet) -> f64 {
     six_signed_volume(p) / 6.0
 }
 
-/// Edge vectors p[j] - p[i] for the edges of [`EDGES`].
+/// Edge vectors `p[j] - p[i]` for the edges `[i, j]` of [`EDGES`].
 #[inline]
 pub fn edge_vectors(p: &Tet) -> [[f64; 3]; 6] {
     EDGES.map(|[i, j]| sub(p[j], p[i]))
