@@ -39,3 +39,26 @@ fn stress_min_angle() {
     }
     println!("ok {ok} bad {bad} approx {approx} mean calls {} mean pivots {}", calls as f64 / ncase as f64, piv as f64 / ncase as f64);
 }
+
+#[test]
+#[ignore]
+fn inspect_case() {
+    let want: usize = std::env::var("CASE").unwrap().parse().unwrap();
+    let mut rng = Rng(12345);
+    for case in 0..=want {
+        let m = 4 + (rng.next_u64() % 9) as usize;
+        let link = random_star(&mut rng, m);
+        let (f, h) = min_angle_star(&link);
+        let mut x0 = [rng.uni(-0.3, 0.3), rng.uni(-0.3, 0.3)];
+        if !inside(&h, &x0) { x0 = [0.0, 0.0]; }
+        if case != want { continue; }
+        let s = solve(&f, &h, x0, &SolveOptions::default());
+        let d = solve_descent(&f, &h, x0, &DescentOptions::default());
+        println!("link {link:?}\nx0 {x0:?}\nsolve {:?} t {} x {:?}\ndesc {:?} t {} x {:?} basis {:?} lam {:?} hs {:?} mu {:?} it {}", s.status, s.t, s.x, d.status, d.t, d.x, d.basis, d.lambda, d.active_halfspaces, d.mu, d.pivots);
+        let x = d.x;
+        let mut v: Vec<(f64, usize)> = f.iter().enumerate().map(|(i, g)| (g.value(&x), i)).collect();
+        v.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap());
+        for (q, i) in v.iter().take(6) { println!("  fam {i} q {q} grad {:?}", f[*i].grad(&x)); }
+        for (j, hh) in h.iter().enumerate() { println!("  hs {j} slack {}", -hh.violation(&x)); }
+    }
+}

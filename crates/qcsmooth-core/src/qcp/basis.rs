@@ -44,11 +44,16 @@ const NEWTON_MAX_ITERS: usize = 40;
 /// Bisection of the fallback stops when the bracket is narrower than BISECT_TOL (1 + |t|).
 const BISECT_TOL: f64 = 1e-11;
 /// Families within POLISH_BAND (1 + |t|) of the fallback's level (halfspaces within
-/// POLISH_BAND as a distance) are candidates for the Newton polish.
-const POLISH_BAND: f64 = 1e-6;
+/// POLISH_BAND as a distance; wide: near a tangency the values differ like the square root of
+/// the bisection's bracket) are candidates for the Newton polish.
+const POLISH_BAND: f64 = 1e-3;
 /// Scaled KKT residual below which Newton uses the exact Hessian of the Lagrangian (before:
 /// the convex model without the t-x cross terms, a Dinkelbach-type step that decreases t).
 const EXACT_SWITCH: f64 = 1e-3;
+/// Relative rounding noise of the merit function (changes below it are not progress).
+const MERIT_NOISE: f64 = 1e-14;
+/// Levenberg-Marquardt damping (relative to the Hessian's diagonal) of [`debias`].
+const DEBIAS_DAMPING: f64 = 1e-10;
 /// Iteration cap of one feasibility test of the fallback.
 const FEAS_MAX_ITERS: usize = 400;
 
@@ -225,11 +230,12 @@ fn residual<const D: usize, F>(
     s: &State<D>,
     nf: usize,
     h: &[usize],
+    rho: f64,
 ) -> f64 {
     let mut fx = [0.0; D];
     let mut scale = 1.0;
     for r in 0..D {
-        fx[r] = PROX_WEIGHT * (s.x[r] - p.x0[r]);
+        fx[r] = rho * (s.x[r] - p.x0[r]);
         scale += fx[r].abs();
     }
     let mut ft = 1.0;
@@ -310,7 +316,33 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
             nh += 1;
         }
     }
+    // the floor alone decides when x0 itself is below it: the optimum is (x0, floor)
+    if p.floor.is_finite() && level_of(p, fams, &p.x0) <= p.floor {
+        let mut c = Cand {
+            f: [0; MAXB],
+            nf,
+            lq: [0.0; MAXB],
+            h: [0; MAXB],
+            nh: 1,
+            mu: [0.0; MAXB],
+            x: p.x0,
+            t: p.floor,
+        };
+        c.f[..nf].copy_from_slice(fams);
+        c.h[0] = FLOOR;
+        c.mu[0] = 1.0;
+        return Some(c);
+    }
     let mut s = State { x, t, lg: [0.0; MAXB], mu: [0.0; MAXB], rows: [Row::ZERO; MAXB] };
+    if s.t < p.floor && !h[..nh].contains(&FLOOR) {
+        // start on the floor: the level of x is below it
+        s.t = p.floor;
+        if nf + nh > D {
+            return None;
+        }
+        h[nh] = FLOOR;
+        nh += 1;
+    }
     if !eval_rows(p, fams, &s.x, s.t, nf + nh < D + 1, &mut s.rows) {
         return None;
     }
@@ -323,7 +355,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
     let mut swaps = 0;
     let mut forced = false;
     for _it in 0..NEWTON_MAX_ITERS {
-        let res = residual(p, &s, nf, &h[..nh]);
+        let res = residual(p, &s, nf, &h[..nh], PROX_WEIGHT);
         if TRACE_NEWTON {
             eprintln!("newton fams {:?} h {:?} x {:?} t {} res {:e} lg {:?} mu {:?}", fams, &h[..nh], s.x, s.t, res, &s.lg[..nf], &s.mu[..nh]);
         }
@@ -363,6 +395,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
                 stall = 0;
                 continue;
             }
+            debias(p, fams, &mut s, &h[..nh]);
             return finish(p, fams, &s, &h[..nh]);
         }
         let hess = nf + nh < D + 1;
@@ -372,7 +405,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         let mut drop_lin = usize::MAX;
         let mut dzf = [0.0; MAXN];
         for _attempt in 0..if hess { 2 } else { 1 } {
-            if let Some(dz) = kkt_step(p, &s, nf, &h[..nh], hess, exact) {
+            if let Some(dz) = kkt_step(p, &s, nf, &h[..nh], hess, exact, PROX_WEIGHT, 0.0) {
                 // a halfspace whose multiplier at the linearised solution is negative leaves
                 // the working set before any step is taken
                 let mut worst = -MULTIPLIER_TOL;
@@ -455,6 +488,68 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
     None
 }
 
+/// Removes the proximal term's O(PROX_WEIGHT) shift of a converged point: a few damped Newton
+/// steps on the KKT system without the proximal term (the damping keeps the point still along
+/// a tie set, where that system is singular). Steps that do not lower the residual or leave a
+/// halfspace are refused.
+fn debias<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    fams: &[usize],
+    s: &mut State<D>,
+    h: &[usize],
+) {
+    let nf = fams.len();
+    let hess = nf + h.len() < D + 1;
+    if !hess {
+        // a vertex does not depend on the proximal term; only the multipliers do
+        if let Some(dz) = kkt_step(p, s, nf, h, false, true, 0.0, 0.0) {
+            for k in 0..nf {
+                s.lg[k] += dz[D + 1 + k];
+            }
+            for l in 0..h.len() {
+                s.mu[l] += dz[D + 1 + nf + l];
+            }
+        }
+        return;
+    }
+    for _ in 0..3 {
+        let r0 = residual(p, s, nf, h, 0.0);
+        if r0 <= 0.1 * NEWTON_TOL {
+            return;
+        }
+        let mut wmax: f64 = 0.0;
+        for k in 0..nf {
+            for r in 0..D {
+                wmax = wmax.max((s.lg[k] * s.rows[k].hxx[r][r]).abs());
+            }
+        }
+        let damp = DEBIAS_DAMPING * (1.0 + wmax);
+        let Some(dz) = kkt_step(p, s, nf, h, true, true, 0.0, damp) else {
+            return;
+        };
+        let mut trial = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
+        for r in 0..D {
+            trial.x[r] += dz[r];
+        }
+        trial.t += dz[D];
+        for k in 0..nf {
+            trial.lg[k] += dz[D + 1 + k];
+        }
+        for l in 0..h.len() {
+            trial.mu[l] += dz[D + 1 + nf + l];
+        }
+        if !inside(p.hs, &trial.x) || !eval_rows(p, fams, &trial.x, trial.t, true, &mut trial.rows)
+        {
+            return;
+        }
+        if residual(p, &trial, nf, h, 0.0) < r0 {
+            *s = trial;
+        } else {
+            return;
+        }
+    }
+}
+
 /// The KKT point as a candidate, with sign and feasibility checks.
 fn finish<const D: usize, F: Family<D>>(
     p: &Problem<D, F>,
@@ -482,6 +577,18 @@ fn finish<const D: usize, F: Family<D>>(
     }
     c.h[..h.len()].copy_from_slice(h);
     c.mu[..h.len()].copy_from_slice(&s.mu[..h.len()]);
+    // t-stationarity: sum lambda = 1 - mu_floor; remove the residual left by a stalled Newton
+    let target = 1.0 - h.iter().zip(&s.mu).filter(|(&id, _)| id == FLOOR).map(|(_, m)| m).sum::<f64>();
+    let sum: f64 = c.lq[..nf].iter().sum();
+    if sum > 0.0 && target > 0.0 {
+        let k = target / sum;
+        for v in &mut c.lq[..nf] {
+            *v *= k;
+        }
+        for v in &mut c.mu[..h.len()] {
+            *v *= k;
+        }
+    }
     for hs in p.hs {
         if hs.violation(&c.x) > VIOLATION_TOL * norm(hs.a) {
             return None;
@@ -531,6 +638,7 @@ fn merit<const D: usize, F>(
 }
 
 /// Solves the (exact or convexified) KKT system for the step (dx, dt, dlambda, dmu).
+#[allow(clippy::too_many_arguments)]
 fn kkt_step<const D: usize, F>(
     p: &Problem<D, F>,
     s: &State<D>,
@@ -538,14 +646,16 @@ fn kkt_step<const D: usize, F>(
     h: &[usize],
     hess: bool,
     exact: bool,
+    rho: f64,
+    damp: f64,
 ) -> Option<[f64; MAXN]> {
     let nh = h.len();
     let n = D + 1 + nf + nh;
     let mut kk = [0.0; MAXN * MAXN];
     let mut rhs = [0.0; MAXN];
     for r in 0..D {
-        kk[r * n + r] = PROX_WEIGHT;
-        rhs[r] = -PROX_WEIGHT * (s.x[r] - p.x0[r]);
+        kk[r * n + r] = rho + damp;
+        rhs[r] = -rho * (s.x[r] - p.x0[r]);
     }
     rhs[D] = -1.0;
     for k in 0..nf {
@@ -709,19 +819,30 @@ fn line_search<const D: usize, F: Family<D>>(
             block = usize::MAX;
             continue;
         }
-        if block != usize::MAX {
-            if TRACE_NEWTON { eprintln!("    blocked by {block} at alpha {alpha}"); }
-            return Some((trial, block));
-        }
         if hit_floor {
             return Some((trial, FLOOR));
         }
         let (phi, _) = merit(p, &trial, nf, h, sigma);
+        if block != usize::MAX {
+            // the step to a wall is taken when it does not increase the merit (a wall may be
+            // the edge of a family's domain, where its values are meaningless)
+            if phi <= phi0 + 1e-12 * (1.0 + phi0.abs()) || alpha == 0.0 {
+                if TRACE_NEWTON { eprintln!("    blocked by {block} at alpha {alpha}"); }
+                return Some((trial, block));
+            }
+            block = usize::MAX;
+            alpha *= 0.5;
+            continue;
+        }
         if TRACE_NEWTON { eprintln!("    ls exact {exact} alpha {alpha} x {:?} t {} phi0 {phi0} phi {phi} pred {pred} sigma {sigma}", trial.x, trial.t); }
-        if phi < phi0 - 1e-4 * alpha * pred {
+        // a decrease of the merit counts when it stands out of its rounding noise; near a
+        // solution (and along tie sets, where only the tiny proximal term moves the merit) the
+        // KKT residual decides
+        let noise = MERIT_NOISE * (1.0 + phi0.abs());
+        if phi < phi0 - 1e-4 * alpha * pred && phi < phi0 - noise {
             return Some((trial, usize::MAX));
         }
-        if exact && residual(p, &trial, nf, h) <= 0.5 * res0 {
+        if (exact || res0 <= EXACT_SWITCH) && residual(p, &trial, nf, h, PROX_WEIGHT) <= 0.5 * res0 {
             return Some((trial, usize::MAX));
         }
         alpha *= 0.5;
@@ -949,11 +1070,23 @@ fn fallback<const D: usize, F: Family<D>>(
     // polish on the near-active subsets of the last feasible point
     let band = POLISH_BAND * (1.0 + hi.abs());
     let mut pool = [0usize; 2 * MAXB];
+    let mut vals = [0.0; 2 * MAXB];
     let mut np = 0;
     for &i in cset {
-        if p.fams[i].value(&xh) >= hi - band {
+        let q = p.fams[i].value(&xh);
+        if q >= hi - band {
             pool[np] = i;
+            vals[np] = q;
             np += 1;
+        }
+    }
+    // most active first (the enumeration tries low positions first)
+    for a in 1..np {
+        let mut b = a;
+        while b > 0 && vals[b] > vals[b - 1] {
+            vals.swap(b, b - 1);
+            pool.swap(b, b - 1);
+            b -= 1;
         }
     }
     let mut lins = [0usize; MAXB];

@@ -93,7 +93,7 @@ pub const NEWTON_STALL_TOL: f64 = 1e-9;
 pub const MULTIPLIER_TOL: f64 = 1e-11;
 
 /// Weight of the proximal tie-break term (PROX_WEIGHT/2) |x - x0|^2 in every subproblem.
-pub const PROX_WEIGHT: f64 = 1e-12;
+pub const PROX_WEIGHT: f64 = 1e-10;
 
 /// Span of the automatic floor below max_i q_i(x0), relative to 1 + |max_i q_i(x0)|.
 pub const FLOOR_SPAN: f64 = 1.0;
