@@ -62,3 +62,25 @@ fn inspect_case() {
         for (j, hh) in h.iter().enumerate() { println!("  hs {j} slack {}", -hh.violation(&x)); }
     }
 }
+
+#[test]
+#[ignore]
+fn stats_6star() {
+    use std::sync::atomic::Ordering;
+    let mut rng = Rng(2024);
+    let n = 200;
+    let mut probs = Vec::new();
+    while probs.len() < n {
+        let link: Vec<[f64; 2]> = (0..6).map(|k| { let a = (k as f64 + rng.uni(-0.25, 0.25)) * std::f64::consts::TAU / 6.0; let r = rng.uni(0.7, 1.3); [r * a.cos(), r * a.sin()] }).collect();
+        let (f, h) = min_angle_star(&link);
+        let x0 = [rng.uni(-0.3, 0.3), rng.uni(-0.3, 0.3)];
+        if inside(&h, &x0) { probs.push((f, h, x0)); }
+    }
+    let t = std::time::Instant::now();
+    let mut calls = 0; let mut piv = 0;
+    for (f, h, x0) in &probs { let s = solve(f, h, *x0, &SolveOptions::default()); calls += s.basis_calls; piv += s.pivots; }
+    let el = t.elapsed();
+    let st = &qcsmooth_core::qcp::basis::STATS;
+    println!("per solve: {:.2} us, calls {:.2}, pivots {:.2}, fallbacks {:.3}, newton {:.2}, iters {:.2}, phases {:.2}, fallback us {:.2}", el.as_secs_f64() * 1e6 / n as f64, calls as f64 / n as f64, piv as f64 / n as f64,
+        st[0].load(Ordering::Relaxed) as f64 / n as f64, st[1].load(Ordering::Relaxed) as f64 / n as f64, st[2].load(Ordering::Relaxed) as f64 / n as f64, st[3].load(Ordering::Relaxed) as f64 / n as f64, st[4].load(Ordering::Relaxed) as f64 / n as f64 / 1000.0);
+}

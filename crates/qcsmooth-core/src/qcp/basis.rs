@@ -42,7 +42,7 @@ pub(crate) const FLOOR: usize = usize::MAX - 1;
 /// Newton iterations (including working-set changes) per subset.
 const NEWTON_MAX_ITERS: usize = 40;
 /// Bisection of the fallback stops when the bracket is narrower than BISECT_TOL (1 + |t|).
-const BISECT_TOL: f64 = 1e-11;
+const BISECT_TOL: f64 = 1e-8;
 /// Families within POLISH_BAND (1 + |t|) of the fallback's level (halfspaces within
 /// POLISH_BAND as a distance; wide: near a tangency the values differ like the square root of
 /// the bisection's bracket) are candidates for the Newton polish.
@@ -55,7 +55,7 @@ const MERIT_NOISE: f64 = 1e-14;
 /// Levenberg-Marquardt damping (relative to the Hessian's diagonal) of [`debias`].
 const DEBIAS_DAMPING: f64 = 1e-10;
 /// Iteration cap of one feasibility test of the fallback.
-const FEAS_MAX_ITERS: usize = 400;
+const FEAS_MAX_ITERS: usize = 100;
 
 /// Reusable scratch space of the solvers (no allocation once warm).
 #[derive(Debug, Default)]
@@ -354,7 +354,9 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
     let mut drops = 0;
     let mut swaps = 0;
     let mut forced = false;
+    STATS[1].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     for _it in 0..NEWTON_MAX_ITERS {
+        STATS[2].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let res = residual(p, &s, nf, &h[..nh], PROX_WEIGHT);
         if TRACE_NEWTON {
             eprintln!("newton fams {:?} h {:?} x {:?} t {} res {:e} lg {:?} mu {:?}", fams, &h[..nh], s.x, s.t, res, &s.lg[..nf], &s.mu[..nh]);
@@ -884,6 +886,91 @@ fn accepts<const D: usize, F: Family<D>>(
     true
 }
 
+/// The working set a dual simplex pivot on the linearisation at the basis optimum predicts for
+/// B + {j}: all of them when there is room (fewer than d+1 constraints), otherwise the member
+/// leaving by the ratio test. Returns (families, count, halfspaces, count).
+#[allow(clippy::type_complexity)]
+fn dual_guess<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    b: &Cand<D>,
+    j: usize,
+    lins: &[usize],
+) -> Option<([usize; MAXB], usize, [usize; MAXB], usize)> {
+    let mut sub = [0usize; MAXB];
+    let mut hl = [0usize; MAXB];
+    let nf = b.nf;
+    let nl = lins.len();
+    if nf + nl < D + 1 {
+        sub[..nf].copy_from_slice(b.fams());
+        sub[nf] = j;
+        hl[..nl].copy_from_slice(lins);
+        return Some((sub, nf + 1, hl, nl));
+    }
+    if nf + nl != D + 1 {
+        return None;
+    }
+    // rows r_i = (grad_x g_i, dg_i/dt) of the basis and the violator at (x_B, t_B)
+    let n = D + 1;
+    let mut a = [0.0; MAXB * MAXB];
+    let mut nu = [0.0; MAXB];
+    for k in 0..nf {
+        let r = eval_row(&p.fams[b.f[k]], &b.x, b.t, false)?;
+        for c in 0..D {
+            a[c * n + k] = r.gx[c];
+        }
+        a[D * n + k] = r.gt;
+        nu[k] = b.lq[k] / r.den;
+    }
+    for (l, &id) in lins.iter().enumerate() {
+        let (av, cv, _) = lin(p, id);
+        let k = nf + l;
+        for c in 0..D {
+            a[c * n + k] = av[c];
+        }
+        a[D * n + k] = cv;
+        nu[k] = b.lins().iter().position(|&h| h == id).map_or(0.0, |q| b.mu[q]);
+    }
+    // A^T beta = r_j with A's rows the basis rows: the columns of `a` are the rows
+    let rj = eval_row(&p.fams[j], &b.x, b.t, false)?;
+    let mut beta = [0.0; MAXB];
+    for c in 0..D {
+        beta[c] = rj.gx[c];
+    }
+    beta[D] = rj.gt;
+    solve_dense(&mut a[..n * n], &mut beta[..n], n)?;
+    let mut leave = usize::MAX;
+    let mut best = f64::INFINITY;
+    for k in 0..n {
+        if beta[k] > 1e-14 {
+            let ratio = nu[k].max(0.0) / beta[k];
+            if ratio < best {
+                best = ratio;
+                leave = k;
+            }
+        }
+    }
+    if leave == usize::MAX {
+        return None;
+    }
+    let mut ns = 0;
+    for k in 0..nf {
+        if k != leave {
+            sub[ns] = b.f[k];
+            ns += 1;
+        }
+    }
+    sub[ns] = j;
+    ns += 1;
+    let mut nh = 0;
+    for (l, &id) in lins.iter().enumerate() {
+        if nf + l != leave {
+            hl[nh] = id;
+            nh += 1;
+        }
+    }
+    Some((sub, ns, hl, nh))
+}
+
 /// Tries the subsets of `pool` (containing `must` if given), smallest first, in mask order.
 #[allow(clippy::too_many_arguments)]
 fn enumerate<const D: usize, F: Family<D>>(
@@ -968,6 +1055,20 @@ pub(crate) fn compute_basis<const D: usize, F: Family<D>>(
         }
         theta *= 10.0;
     }
+    // first guess: the dual simplex step of the linearised problem at the prior optimum
+    if let (Some(b), Some(j)) = (prior, must) {
+        if let Some((sub, ns, hl, nhl)) = dual_guess(p, b, j, &lins[..nl]) {
+            let t0 = level_of(p, &sub[..ns], &x_warm);
+            if t0.is_finite() {
+                *calls += 1;
+                if let Some(c) = newton(p, &sub[..ns], &hl[..nhl], x_warm, t0) {
+                    if accepts(p, cset, &c, t_min) {
+                        return Ok(c);
+                    }
+                }
+            }
+        }
+    }
     if let Some(c) = enumerate(p, cset, must, cset, &lins[..nl], x_warm, t_min, calls) {
         return Ok(c);
     }
@@ -1012,8 +1113,32 @@ impl<const D: usize, F: Family<D>> Pieces<D> for Feas<'_, '_, D, F> {
     }
 }
 
+/// Development counters (fallbacks, Newton calls, Newton iterations).
+pub static STATS: [std::sync::atomic::AtomicUsize; 5] = [
+    std::sync::atomic::AtomicUsize::new(0),
+    std::sync::atomic::AtomicUsize::new(0),
+    std::sync::atomic::AtomicUsize::new(0),
+    std::sync::atomic::AtomicUsize::new(0),
+    std::sync::atomic::AtomicUsize::new(0),
+];
+
 /// Bracket-and-bisect fallback with a Newton polish.
 fn fallback<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    desc: &mut DescWs<D>,
+    cset: &[usize],
+    t_min: f64,
+    x_warm: [f64; D],
+    calls: &mut usize,
+) -> Result<Cand<D>, Option<[f64; D]>> {
+    STATS[0].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let t0 = std::time::Instant::now();
+    let r = fallback_inner(p, desc, cset, t_min, x_warm, calls);
+    STATS[4].fetch_add(t0.elapsed().as_nanos() as usize, std::sync::atomic::Ordering::Relaxed);
+    r
+}
+
+fn fallback_inner<const D: usize, F: Family<D>>(
     p: &Problem<D, F>,
     desc: &mut DescWs<D>,
     cset: &[usize],

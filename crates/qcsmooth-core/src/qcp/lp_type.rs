@@ -135,6 +135,9 @@ const MAX_FLOOR_DROPS: usize = 12;
 const MAX_BOX_GROWTHS: usize = 48;
 /// Families added to a failed basis computation (see [`drive`]).
 const MAX_AUGMENT: usize = 2;
+/// Half-width of the first bounding box relative to the largest one inside the halfspaces at
+/// x0 (small: the first bases stay near x0, where warm starts are good).
+const BOX_START: f64 = 0.25;
 /// Growth factor of the bounding box.
 const BOX_GROWTH: f64 = 2.0;
 
@@ -191,7 +194,7 @@ fn drive<const D: usize, F: Family<D>>(
             rk = rk.min(-h.violation(&x0) / na);
         }
     }
-    let mut radius = (rk / (D as f64).sqrt()).min(1.0);
+    let mut radius = BOX_START * (rk / (D as f64).sqrt()).min(1.0);
     if !(radius > 0.0) {
         radius = 1.0;
     }
@@ -275,6 +278,7 @@ fn drive<const D: usize, F: Family<D>>(
                 eprintln!("end phase: B {:?} h {:?} x {:?} t {} box {on_box} floor {on_floor}", cur.fams(), cur.lins(), cur.x, cur.t);
             }
             if on_box || on_floor {
+                super::basis::STATS[3].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 if on_box {
                     growths += 1;
                     if growths > MAX_BOX_GROWTHS {
