@@ -68,7 +68,7 @@ fn inspect_case() {
 fn stats_6star() {
     use std::sync::atomic::Ordering;
     let mut rng = Rng(2024);
-    let n = 200;
+    let n: usize = std::env::var("NSOLVE").ok().and_then(|s| s.parse().ok()).unwrap_or(200);
     let mut probs = Vec::new();
     while probs.len() < n {
         let link: Vec<[f64; 2]> = (0..6).map(|k| { let a = (k as f64 + rng.uni(-0.25, 0.25)) * std::f64::consts::TAU / 6.0; let r = rng.uni(0.7, 1.3); [r * a.cos(), r * a.sin()] }).collect();

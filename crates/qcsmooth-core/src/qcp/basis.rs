@@ -27,6 +27,7 @@ use super::{
     Family, Halfspace, LEVEL_TOL, MAX_DIM, MULTIPLIER_TOL, NEWTON_STALL_TOL, NEWTON_TOL,
     PROX_WEIGHT, VIOLATION_TOL,
 };
+use super::small::Lu;
 use crate::geom::{dot, norm, solve_dense};
 
 /// Debug traces of the drivers and fallbacks (development only).
@@ -215,6 +216,17 @@ fn lin<const D: usize, F>(p: &Problem<D, F>, id: usize) -> ([f64; D], f64, f64) 
     }
 }
 
+/// Model of the Lagrangian Hessian in a Newton step.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Model {
+    /// Exact second derivatives (with the t-x cross terms of fractional forms).
+    Exact,
+    /// Curvature of the families with positive multipliers, no cross terms.
+    Convex,
+    /// A multiple of the identity.
+    Metric,
+}
+
 /// Newton state of one working set.
 struct State<const D: usize> {
     x: [f64; D],
@@ -354,6 +366,9 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
     let mut drops = 0;
     let mut swaps = 0;
     let mut forced = false;
+    let mut just_dropped = usize::MAX;
+    let mut sticky = [0usize; MAXB];
+    let mut nsticky = 0;
     STATS[1].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     for _it in 0..NEWTON_MAX_ITERS {
         STATS[2].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -401,18 +416,26 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
             return finish(p, fams, &s, &h[..nh]);
         }
         let hess = nf + nh < D + 1;
-        // exact Newton close to convergence, the convex (Dinkelbach-type) model before
-        let mut exact = !hess || res <= EXACT_SWITCH;
+        // models of the Lagrangian Hessian: exact close to convergence, the convex
+        // (Dinkelbach-type) model before, and a plain metric (a projected gradient step) when
+        // both fail
+        let first = if !hess || res <= EXACT_SWITCH { Model::Exact } else { Model::Convex };
+        let models = [first, if first == Model::Exact { Model::Convex } else { Model::Exact }, Model::Metric];
+        let nmodels = if hess { 3 } else { 1 };
         let mut step = None;
         let mut drop_lin = usize::MAX;
         let mut dzf = [0.0; MAXN];
-        for _attempt in 0..if hess { 2 } else { 1 } {
-            if let Some(dz) = kkt_step(p, &s, nf, &h[..nh], hess, exact, PROX_WEIGHT, 0.0) {
+        for &model in &models[..nmodels] {
+            let exact = model == Model::Exact;
+            if let Some(dz) = kkt_step(p, &s, nf, &h[..nh], hess, model, PROX_WEIGHT, 0.0) {
                 // a halfspace whose multiplier at the linearised solution is negative leaves
-                // the working set before any step is taken
+                // the working set before any step is taken (unless it came straight back)
                 let mut worst = -MULTIPLIER_TOL;
                 let mut wl = usize::MAX;
                 for l in 0..nh {
+                    if sticky[..nsticky].contains(&h[l]) {
+                        continue;
+                    }
                     let (a, c, _) = lin(p, h[l]);
                     let m = (s.mu[l] + dz[D + 1 + nf + l]) * (norm(a) + c.abs());
                     if m < worst {
@@ -424,17 +447,45 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
                     drop_lin = wl;
                     break;
                 }
-                if let Some(st) = line_search(p, fams, &s, &h[..nh], &dz, res, exact) {
+                if let Some(st) = line_search(p, fams, &s, &h[..nh], &dz, res, exact, just_dropped) {
                     step = Some(st);
                     dzf = dz;
                     break;
                 }
             }
-            else if TRACE_NEWTON { eprintln!("    kkt singular (exact {exact})"); }
-            // the other model
-            exact = !exact;
+        }
+        if drop_lin == usize::MAX && step.is_none() && just_dropped != usize::MAX && nf + nh < D + 1 {
+            // every model runs straight into the halfspace just dropped: it stays
+            h[nh] = just_dropped;
+            s.mu[nh] = 0.0;
+            nh += 1;
+            if nsticky < MAXB {
+                sticky[nsticky] = just_dropped;
+                nsticky += 1;
+            }
+            just_dropped = usize::MAX;
+            if !eval_rows(p, fams, &s.x, s.t, nf + nh < D + 1, &mut s.rows) {
+                return None;
+            }
+            prev = f64::INFINITY;
+            continue;
+        }
+        just_dropped = usize::MAX;
+        if drop_lin == usize::MAX && step.is_none() && !hess && nh > 0 && drops < 2 * MAXB {
+            // a vertex whose equations Newton cannot reach from here: free the halfspace
+            // with the smallest multiplier and continue on the remaining working set
+            let mut wl = 0;
+            let mut wm = f64::INFINITY;
+            for l in 0..nh {
+                if s.mu[l] < wm {
+                    wm = s.mu[l];
+                    wl = l;
+                }
+            }
+            drop_lin = wl;
         }
         if drop_lin != usize::MAX {
+            just_dropped = h[drop_lin];
             for l in drop_lin..nh - 1 {
                 h[l] = h[l + 1];
                 s.mu[l] = s.mu[l + 1];
@@ -504,7 +555,7 @@ fn debias<const D: usize, F: Family<D>>(
     let hess = nf + h.len() < D + 1;
     if !hess {
         // a vertex does not depend on the proximal term; only the multipliers do
-        if let Some(dz) = kkt_step(p, s, nf, h, false, true, 0.0, 0.0) {
+        if let Some(dz) = kkt_step(p, s, nf, h, false, Model::Exact, 0.0, 0.0) {
             for k in 0..nf {
                 s.lg[k] += dz[D + 1 + k];
             }
@@ -526,7 +577,7 @@ fn debias<const D: usize, F: Family<D>>(
             }
         }
         let damp = DEBIAS_DAMPING * (1.0 + wmax);
-        let Some(dz) = kkt_step(p, s, nf, h, true, true, 0.0, damp) else {
+        let Some(dz) = kkt_step(p, s, nf, h, true, Model::Exact, 0.0, damp) else {
             return;
         };
         let mut trial = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
@@ -647,10 +698,11 @@ fn kkt_step<const D: usize, F>(
     nf: usize,
     h: &[usize],
     hess: bool,
-    exact: bool,
+    model: Model,
     rho: f64,
     damp: f64,
 ) -> Option<[f64; MAXN]> {
+    let exact = model == Model::Exact;
     let nh = h.len();
     let n = D + 1 + nf + nh;
     let mut kk = [0.0; MAXN * MAXN];
@@ -663,7 +715,7 @@ fn kkt_step<const D: usize, F>(
     for k in 0..nf {
         let w = s.lg[k];
         let row = &s.rows[k];
-        if hess {
+        if hess && model != Model::Metric {
             // the convex model keeps the curvature of the families with a positive multiplier
             let wh = if exact { w } else { w.max(0.0) };
             for r in 0..D {
@@ -700,7 +752,7 @@ fn kkt_step<const D: usize, F>(
         rhs[D] -= s.mu[l] * c;
         rhs[col] = -(dot(a, s.x) + c * s.t - b);
     }
-    if hess && !exact {
+    if hess && model == Model::Convex {
         // convex model: make the x-block positive definite enough to move
         let mut dmax: f64 = 0.0;
         for r in 0..D {
@@ -711,7 +763,54 @@ fn kkt_step<const D: usize, F>(
             kk[r * n + r] += shift;
         }
     }
-    solve_dense(&mut kk[..n * n], &mut rhs[..n], n)?;
+    if hess && model == Model::Metric {
+        // unit metric scaled like the constraint gradients: a projected gradient step
+        let mut g: f64 = 0.0;
+        for k in 0..nf {
+            g = g.max(s.lg[k].abs() * norm(s.rows[k].gx));
+        }
+        for r in 0..D {
+            kk[r * n + r] += g.max(1e-12);
+        }
+    }
+    if !hess {
+        // vertex: the constraints alone fix (x, t) and the step; the multipliers follow from
+        // the transposed system. Block elimination of [[H, J^T], [J, 0]] with J square.
+        let m = D + 1;
+        let mut jm = [0.0; MAXB * MAXB];
+        for i in 0..m {
+            for c in 0..m {
+                jm[i * m + c] = kk[(m + i) * n + c];
+            }
+        }
+        let lu = Lu::new(&jm[..m * m], m)?;
+        let mut dz = [0.0; MAXB];
+        dz[..m].copy_from_slice(&rhs[m..n]);
+        if !lu.solve(&mut dz[..m]) {
+            return None;
+        }
+        // J^T nu_new = rhs_stat - H dz  (rhs_stat = -(grad phi + J^T nu_old) + J^T nu_old
+        // would be the full multipliers; rhs already holds -F_stat, so this gives the update)
+        let mut nu = [0.0; MAXB];
+        for r in 0..m {
+            let mut v = rhs[r];
+            for c in 0..m {
+                v -= kk[r * n + c] * dz[c];
+            }
+            nu[r] = v;
+        }
+        if !lu.solve_transposed(&mut nu[..m]) {
+            return None;
+        }
+        let mut out = [0.0; MAXN];
+        out[..m].copy_from_slice(&dz[..m]);
+        out[m..n].copy_from_slice(&nu[..m]);
+        return Some(out);
+    }
+    let lu = Lu::new(&kk[..n * n], n)?;
+    if !lu.solve(&mut rhs[..n]) {
+        return None;
+    }
     Some(rhs)
 }
 
@@ -727,6 +826,7 @@ fn line_search<const D: usize, F: Family<D>>(
     dz: &[f64; MAXN],
     res0: f64,
     exact: bool,
+    forbid: usize,
 ) -> Option<(State<D>, usize)> {
     let nf = fams.len();
     let nh = h.len();
@@ -760,6 +860,10 @@ fn line_search<const D: usize, F: Family<D>>(
         if !h.contains(&id) {
             test(id);
         }
+    }
+    if block == forbid && alpha <= 1e-12 {
+        // straight back into the halfspace just dropped: let another model try
+        return None;
     }
     // with the floor outside the working set t is reset to the level of x (below), and the
     // floor is met by that level rather than by the linearised t
@@ -1023,14 +1127,17 @@ fn enumerate<const D: usize, F: Family<D>>(
 
 /// Computes a basis of `cset` (which contains `must`, the violator, if given): the optimum of
 /// the subproblem over `cset`, verified. `prior` is the previous basis (warm start and lower
-/// bound of t), `x_warm` a point inside every halfspace. On failure returns the best verified
+/// bound of t), `keep` the halfspaces to start a re-solve with (no prior), `x_warm` a point
+/// inside every halfspace. On failure returns the best verified
 /// feasible point of the fallback, if any.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn compute_basis<const D: usize, F: Family<D>>(
     p: &Problem<D, F>,
     desc: &mut DescWs<D>,
     cset: &[usize],
     must: Option<usize>,
     prior: Option<&Cand<D>>,
+    keep: &[usize],
     x_warm: [f64; D],
     calls: &mut usize,
 ) -> Result<Cand<D>, Option<[f64; D]>> {
@@ -1054,6 +1161,18 @@ pub(crate) fn compute_basis<const D: usize, F: Family<D>>(
             x_warm[r] += theta * (p.x0[r] - x_warm[r]);
         }
         theta *= 10.0;
+    }
+    // re-solve of a basis (after the box or the floor moved): the same working set first
+    if prior.is_none() && must.is_none() && cset.len() <= D + 1 {
+        let t0 = level_of(p, cset, &x_warm);
+        if t0.is_finite() {
+            *calls += 1;
+            if let Some(c) = newton(p, cset, keep, x_warm, t0) {
+                if accepts(p, cset, &c, t_min) {
+                    return Ok(c);
+                }
+            }
+        }
     }
     // first guess: the dual simplex step of the linearised problem at the prior optimum
     if let (Some(b), Some(j)) = (prior, must) {

@@ -137,7 +137,7 @@ const MAX_BOX_GROWTHS: usize = 48;
 const MAX_AUGMENT: usize = 2;
 /// Half-width of the first bounding box relative to the largest one inside the halfspaces at
 /// x0 (small: the first bases stay near x0, where warm starts are good).
-const BOX_START: f64 = 0.25;
+const BOX_START: f64 = 0.5;
 /// Growth factor of the bounding box.
 const BOX_GROWTH: f64 = 2.0;
 
@@ -220,7 +220,7 @@ fn drive<const D: usize, F: Family<D>>(
     };
     let first = {
         let p = Problem { fams: families, hs: hs_all, x0, floor };
-        compute_basis(&p, desc, &[start], Some(start), None, x0, &mut calls)
+        compute_basis(&p, desc, &[start], Some(start), None, &[], x0, &mut calls)
     };
     let mut cur: Cand<D> = match first {
         Ok(c) => c,
@@ -296,7 +296,15 @@ fn drive<const D: usize, F: Family<D>>(
                 }
                 let set = cur;
                 let p = Problem { fams: families, hs: hs_all, x0, floor };
-                match compute_basis(&p, desc, set.fams(), None, None, set.x, &mut calls) {
+                let mut keep = [0usize; MAXB];
+                let mut nk = 0;
+                for &id in set.lins() {
+                    if id < nuser {
+                        keep[nk] = id;
+                        nk += 1;
+                    }
+                }
+                match compute_basis(&p, desc, set.fams(), None, None, &keep[..nk], set.x, &mut calls) {
                     Ok(c) => {
                         cur = c;
                         level_run = 0;
@@ -345,7 +353,7 @@ fn drive<const D: usize, F: Family<D>>(
         if TRACE {
             eprintln!("pivot: B {:?} h {:?} x {:?} t {} + j {} (q {})", cur.fams(), cur.lins(), cur.x, cur.t, jv, worst);
         }
-        let mut res = compute_basis(&p, desc, &cset[..nc], Some(jv), Some(&cur), cur.x, &mut calls);
+        let mut res = compute_basis(&p, desc, &cset[..nc], Some(jv), Some(&cur), &[], cur.x, &mut calls);
         // a subproblem whose infimum is only approached at a domain boundary has no KKT point:
         // add the family most violated where the fallback ended and retry
         for _ in 0..MAX_AUGMENT {
@@ -369,7 +377,7 @@ fn drive<const D: usize, F: Family<D>>(
             if TRACE {
                 eprintln!("  augment with {ja} (q {qa})");
             }
-            res = compute_basis(&p, desc, &cset[..nc], Some(jv), Some(&cur), cur.x, &mut calls);
+            res = compute_basis(&p, desc, &cset[..nc], Some(jv), Some(&cur), &[], cur.x, &mut calls);
         }
         match res {
             Ok(c) => {

@@ -57,6 +57,7 @@ pub mod descent;
 pub mod family;
 pub mod lp_type;
 mod minnorm;
+mod small;
 
 pub use basis::Workspace;
 pub use certificate::{verify, Solution, Status};
