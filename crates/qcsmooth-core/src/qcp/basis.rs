@@ -15,7 +15,10 @@
 //!    accepted only if Newton converged, every multiplier is nonnegative, t did not fall below
 //!    t_B, and every family of C holds at the new point; by the KKT sufficiency of
 //!    quasi-convex programs (see [`super::certificate`]) such a point is the optimum of C.
-//! 2. **Fallback**: bracket t between t_B (a lower bound: B is a subset of C) and the level of
+//! 2. **Fallback**: first the primal method of [`super::descent`] on C alone (it ends at the
+//!    optimum of C up to ~1e-9 with its support: the eps-active families and walls), polished
+//!    by Newton on that support, then on the near-active subsets. Should that fail: bracket t
+//!    between t_B (a lower bound: B is a subset of C) and the level of
 //!    x_B for C, bisect with a convex feasibility test (minimise max_i (n_i - t d_i) / d_i(x_B),
 //!    resp. max_i q_i - t, over the halfspaces by the nonsmooth descent of [`super::descent`];
 //!    feasible as soon as the max is <= 0), then polish with Newton on the near-active subsets
@@ -23,11 +26,11 @@
 //!    ever accepted.
 
 use super::descent::{descend, DescWs, Pieces};
+use super::small::Lu;
 use super::{
     Family, Halfspace, LEVEL_TOL, MAX_DIM, MULTIPLIER_TOL, NEWTON_STALL_TOL, NEWTON_TOL,
     PROX_WEIGHT, VIOLATION_TOL,
 };
-use super::small::Lu;
 use crate::geom::{dot, norm, solve_dense};
 
 /// Debug traces of the drivers and fallbacks (development only).
@@ -55,6 +58,8 @@ const EXACT_SWITCH: f64 = 1e-3;
 const MERIT_NOISE: f64 = 1e-14;
 /// Levenberg-Marquardt damping (relative to the Hessian's diagonal) of [`debias`].
 const DEBIAS_DAMPING: f64 = 1e-10;
+/// Iteration cap of the primal method in the fallback's first stage.
+const FALLBACK_DESCENT_ITERS: usize = 400;
 /// Iteration cap of one feasibility test of the fallback.
 const FEAS_MAX_ITERS: usize = 100;
 
@@ -72,7 +77,11 @@ pub struct Workspace<const D: usize> {
 impl<const D: usize> Workspace<D> {
     /// An empty workspace.
     pub fn new() -> Self {
-        Workspace { order: Vec::new(), hs: Vec::new(), desc: DescWs::default() }
+        Workspace {
+            order: Vec::new(),
+            hs: Vec::new(),
+            desc: DescWs::default(),
+        }
     }
 }
 
@@ -125,8 +134,14 @@ struct Row<const D: usize> {
 }
 
 impl<const D: usize> Row<D> {
-    const ZERO: Row<D> =
-        Row { g: 0.0, gx: [0.0; D], gt: 0.0, hxx: [[0.0; D]; D], hxt: [0.0; D], den: 1.0 };
+    const ZERO: Row<D> = Row {
+        g: 0.0,
+        gx: [0.0; D],
+        gt: 0.0,
+        hxx: [[0.0; D]; D],
+        hxt: [0.0; D],
+        den: 1.0,
+    };
 }
 
 /// Central-difference Hessian of q from its gradient (families without `hess`/`fractional`).
@@ -282,7 +297,11 @@ fn residual<const D: usize, F>(
     for &id in h {
         let (a, c, b) = lin(p, id);
         let v = dot(a, s.x) + c * s.t - b;
-        acc(if id == FLOOR { v / tt } else { v / norm(a).max(f64::MIN_POSITIVE) });
+        acc(if id == FLOOR {
+            v / tt
+        } else {
+            v / norm(a).max(f64::MIN_POSITIVE)
+        });
     }
     if !mx.is_finite() {
         return f64::INFINITY;
@@ -345,7 +364,13 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         c.mu[0] = 1.0;
         return Some(c);
     }
-    let mut s = State { x, t, lg: [0.0; MAXB], mu: [0.0; MAXB], rows: [Row::ZERO; MAXB] };
+    let mut s = State {
+        x,
+        t,
+        lg: [0.0; MAXB],
+        mu: [0.0; MAXB],
+        rows: [Row::ZERO; MAXB],
+    };
     if s.t < p.floor && !h[..nh].contains(&FLOOR) {
         // start on the floor: the level of x is below it
         s.t = p.floor;
@@ -374,7 +399,16 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         STATS[2].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let res = residual(p, &s, nf, &h[..nh], PROX_WEIGHT);
         if TRACE_NEWTON {
-            eprintln!("newton fams {:?} h {:?} x {:?} t {} res {:e} lg {:?} mu {:?}", fams, &h[..nh], s.x, s.t, res, &s.lg[..nf], &s.mu[..nh]);
+            eprintln!(
+                "newton fams {:?} h {:?} x {:?} t {} res {:e} lg {:?} mu {:?}",
+                fams,
+                &h[..nh],
+                s.x,
+                s.t,
+                res,
+                &s.lg[..nf],
+                &s.mu[..nh]
+            );
         }
         if res > 0.5 * prev {
             stall += 1;
@@ -419,8 +453,20 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         // models of the Lagrangian Hessian: exact close to convergence, the convex
         // (Dinkelbach-type) model before, and a plain metric (a projected gradient step) when
         // both fail
-        let first = if !hess || res <= EXACT_SWITCH { Model::Exact } else { Model::Convex };
-        let models = [first, if first == Model::Exact { Model::Convex } else { Model::Exact }, Model::Metric];
+        let first = if !hess || res <= EXACT_SWITCH {
+            Model::Exact
+        } else {
+            Model::Convex
+        };
+        let models = [
+            first,
+            if first == Model::Exact {
+                Model::Convex
+            } else {
+                Model::Exact
+            },
+            Model::Metric,
+        ];
         let nmodels = if hess { 3 } else { 1 };
         let mut step = None;
         let mut drop_lin = usize::MAX;
@@ -447,14 +493,16 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
                     drop_lin = wl;
                     break;
                 }
-                if let Some(st) = line_search(p, fams, &s, &h[..nh], &dz, res, exact, just_dropped) {
+                if let Some(st) = line_search(p, fams, &s, &h[..nh], &dz, res, exact, just_dropped)
+                {
                     step = Some(st);
                     dzf = dz;
                     break;
                 }
             }
         }
-        if drop_lin == usize::MAX && step.is_none() && just_dropped != usize::MAX && nf + nh < D + 1 {
+        if drop_lin == usize::MAX && step.is_none() && just_dropped != usize::MAX && nf + nh < D + 1
+        {
             // every model runs straight into the halfspace just dropped: it stays
             h[nh] = just_dropped;
             s.mu[nh] = 0.0;
@@ -580,7 +628,13 @@ fn debias<const D: usize, F: Family<D>>(
         let Some(dz) = kkt_step(p, s, nf, h, true, Model::Exact, 0.0, damp) else {
             return;
         };
-        let mut trial = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
+        let mut trial = State {
+            x: s.x,
+            t: s.t,
+            lg: s.lg,
+            mu: s.mu,
+            rows: s.rows,
+        };
         for r in 0..D {
             trial.x[r] += dz[r];
         }
@@ -631,7 +685,12 @@ fn finish<const D: usize, F: Family<D>>(
     c.h[..h.len()].copy_from_slice(h);
     c.mu[..h.len()].copy_from_slice(&s.mu[..h.len()]);
     // t-stationarity: sum lambda = 1 - mu_floor; remove the residual left by a stalled Newton
-    let target = 1.0 - h.iter().zip(&s.mu).filter(|(&id, _)| id == FLOOR).map(|(_, m)| m).sum::<f64>();
+    let target = 1.0
+        - h.iter()
+            .zip(&s.mu)
+            .filter(|(&id, _)| id == FLOOR)
+            .map(|(_, m)| m)
+            .sum::<f64>();
     let sum: f64 = c.lq[..nf].iter().sum();
     if sum > 0.0 && target > 0.0 {
         let k = target / sum;
@@ -833,7 +892,9 @@ fn line_search<const D: usize, F: Family<D>>(
     let mut dx = [0.0; D];
     dx.copy_from_slice(&dz[..D]);
     let dt = dz[D];
-    if TRACE_NEWTON { eprintln!("    line search dx {dx:?} dt {dt}"); }
+    if TRACE_NEWTON {
+        eprintln!("    line search dx {dx:?} dt {dt}");
+    }
     let sigma = sigma_of(p, s, nf, h);
     let (phi0, viol0) = merit(p, s, nf, h, sigma);
     // predicted decrease of the merit along the full step (linearised constraints hold)
@@ -869,7 +930,13 @@ fn line_search<const D: usize, F: Family<D>>(
     // floor is met by that level rather than by the linearised t
     let reset = !h.contains(&FLOOR);
     let hess_next = nf + nh < D + 1;
-    let mut trial = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
+    let mut trial = State {
+        x: s.x,
+        t: s.t,
+        lg: s.lg,
+        mu: s.mu,
+        rows: s.rows,
+    };
     for _ in 0..30 {
         for r in 0..D {
             trial.x[r] = s.x[r] + alpha * dx[r];
@@ -879,7 +946,9 @@ fn line_search<const D: usize, F: Family<D>>(
         if reset {
             // primal level update (as in Dinkelbach's method): t = max over S of q(x)
             let lvl = level_of(p, fams, &trial.x);
-            if TRACE_NEWTON && !lvl.is_finite() { eprintln!("    level inf at {:?} alpha {alpha} dx {dx:?}", trial.x); }
+            if TRACE_NEWTON && !lvl.is_finite() {
+                eprintln!("    level inf at {:?} alpha {alpha} dx {dx:?}", trial.x);
+            }
             if !lvl.is_finite() {
                 alpha *= 0.5;
                 block = usize::MAX;
@@ -920,7 +989,9 @@ fn line_search<const D: usize, F: Family<D>>(
             trial.mu[l] = s.mu[l] + alpha * dz[D + 1 + nf + l];
         }
         if !eval_rows(p, fams, &trial.x, trial.t, hess_next, &mut trial.rows) {
-            if TRACE_NEWTON { eprintln!("    eval fail at {:?} alpha {alpha}", trial.x); }
+            if TRACE_NEWTON {
+                eprintln!("    eval fail at {:?} alpha {alpha}", trial.x);
+            }
             alpha *= 0.5;
             block = usize::MAX;
             continue;
@@ -933,14 +1004,18 @@ fn line_search<const D: usize, F: Family<D>>(
             // the step to a wall is taken when it does not increase the merit (a wall may be
             // the edge of a family's domain, where its values are meaningless)
             if phi <= phi0 + 1e-12 * (1.0 + phi0.abs()) || alpha == 0.0 {
-                if TRACE_NEWTON { eprintln!("    blocked by {block} at alpha {alpha}"); }
+                if TRACE_NEWTON {
+                    eprintln!("    blocked by {block} at alpha {alpha}");
+                }
                 return Some((trial, block));
             }
             block = usize::MAX;
             alpha *= 0.5;
             continue;
         }
-        if TRACE_NEWTON { eprintln!("    ls exact {exact} alpha {alpha} x {:?} t {} phi0 {phi0} phi {phi} pred {pred} sigma {sigma}", trial.x, trial.t); }
+        if TRACE_NEWTON {
+            eprintln!("    ls exact {exact} alpha {alpha} x {:?} t {} phi0 {phi0} phi {phi} pred {pred} sigma {sigma}", trial.x, trial.t);
+        }
         // a decrease of the merit counts when it stands out of its rounding noise; near a
         // solution (and along tie sets, where only the tiny proximal term moves the merit) the
         // KKT residual decides
@@ -948,7 +1023,8 @@ fn line_search<const D: usize, F: Family<D>>(
         if phi < phi0 - 1e-4 * alpha * pred && phi < phi0 - noise {
             return Some((trial, usize::MAX));
         }
-        if (exact || res0 <= EXACT_SWITCH) && residual(p, &trial, nf, h, PROX_WEIGHT) <= 0.5 * res0 {
+        if (exact || res0 <= EXACT_SWITCH) && residual(p, &trial, nf, h, PROX_WEIGHT) <= 0.5 * res0
+        {
             return Some((trial, usize::MAX));
         }
         alpha *= 0.5;
@@ -1032,14 +1108,16 @@ fn dual_guess<const D: usize, F: Family<D>>(
             a[c * n + k] = av[c];
         }
         a[D * n + k] = cv;
-        nu[k] = b.lins().iter().position(|&h| h == id).map_or(0.0, |q| b.mu[q]);
+        nu[k] = b
+            .lins()
+            .iter()
+            .position(|&h| h == id)
+            .map_or(0.0, |q| b.mu[q]);
     }
     // A^T beta = r_j with A's rows the basis rows: the columns of `a` are the rows
     let rj = eval_row(&p.fams[j], &b.x, b.t, false)?;
     let mut beta = [0.0; MAXB];
-    for c in 0..D {
-        beta[c] = rj.gx[c];
-    }
+    beta[..D].copy_from_slice(&rj.gx);
     beta[D] = rj.gt;
     solve_dense(&mut a[..n * n], &mut beta[..n], n)?;
     let mut leave = usize::MAX;
@@ -1091,7 +1169,9 @@ fn enumerate<const D: usize, F: Family<D>>(
     if m == 0 || m > 2 * MAXB {
         return None;
     }
-    let must_bit = must.and_then(|j| pool.iter().position(|&i| i == j)).map(|k| 1u32 << k);
+    let must_bit = must
+        .and_then(|j| pool.iter().position(|&i| i == j))
+        .map(|k| 1u32 << k);
     let mut sub = [0usize; MAXB];
     for size in 1..=m.min(D + 1) {
         for mask in 1u32..(1u32 << m) {
@@ -1253,7 +1333,10 @@ fn fallback<const D: usize, F: Family<D>>(
     STATS[0].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let t0 = std::time::Instant::now();
     let r = fallback_inner(p, desc, cset, t_min, x_warm, calls);
-    STATS[4].fetch_add(t0.elapsed().as_nanos() as usize, std::sync::atomic::Ordering::Relaxed);
+    STATS[4].fetch_add(
+        t0.elapsed().as_nanos() as usize,
+        std::sync::atomic::Ordering::Relaxed,
+    );
     r
 }
 
@@ -1272,12 +1355,72 @@ fn fallback_inner<const D: usize, F: Family<D>>(
     if !hi.is_finite() {
         return Err(None);
     }
-    let mut xh = x_warm;
-    let mut lo = if t_min.is_finite() { t_min.max(p.floor) } else { p.floor };
+    // stage 1: the primal method on C, polished by Newton on its final support
+    let sub = SubPieces { p, set: cset };
+    let out = descend(
+        desc,
+        &sub,
+        p.hs,
+        x_warm,
+        p.floor,
+        FALLBACK_DESCENT_ITERS,
+        1e-10,
+    );
+    let lvl = level_of(p, cset, &out.x);
+    if lvl.is_finite() && inside(p.hs, &out.x) {
+        let mut fs = [0usize; MAXB];
+        let mut nfs = 0;
+        let mut ls = [0usize; MAXB];
+        let mut nls = 0;
+        for k in 0..out.nsupport {
+            let (hull, id, _) = out.support[k];
+            if hull && nfs < MAXB {
+                fs[nfs] = cset[id];
+                nfs += 1;
+            } else if !hull && nls < MAXB {
+                ls[nls] = id;
+                nls += 1;
+            }
+        }
+        if lvl <= p.floor + POLISH_BAND * (1.0 + p.floor.abs()) && nls < MAXB {
+            ls[nls] = FLOOR;
+            nls += 1;
+        }
+        if nfs > 0 && nfs + nls <= D + 1 {
+            *calls += 1;
+            if let Some(c) = newton(p, &fs[..nfs], &ls[..nls], out.x, lvl.max(p.floor)) {
+                if accepts(p, cset, &c, t_min) {
+                    return Ok(c);
+                }
+            }
+        }
+        if let Some(c) = polish(p, cset, t_min, out.x, lvl.max(p.floor), calls) {
+            return Ok(c);
+        }
+        if lvl < hi {
+            hi = lvl;
+        }
+    }
+    let mut xh = if lvl < level_of(p, cset, &x_warm) && inside(p.hs, &out.x) {
+        out.x
+    } else {
+        x_warm
+    };
+    let mut lo = if t_min.is_finite() {
+        t_min.max(p.floor)
+    } else {
+        p.floor
+    };
     if !lo.is_finite() || lo > hi {
         lo = hi - 1.0 - hi.abs();
     }
-    let mut feas = Feas { p, set: cset, t: hi, norm: [1.0; 2 * MAXB], frac: [false; 2 * MAXB] };
+    let mut feas = Feas {
+        p,
+        set: cset,
+        t: hi,
+        norm: [1.0; 2 * MAXB],
+        frac: [false; 2 * MAXB],
+    };
     for (k, &i) in cset.iter().enumerate() {
         if let Some(fr) = p.fams[i].fractional(&x_warm) {
             if fr.d > 0.0 && fr.d.is_finite() {
@@ -1287,7 +1430,10 @@ fn fallback_inner<const D: usize, F: Family<D>>(
         }
     }
     if TRACE {
-        eprintln!("fallback start {:?}: lo {lo} hi {hi} t_min {t_min} x_warm {:?}", cset, x_warm);
+        eprintln!(
+            "fallback start {:?}: lo {lo} hi {hi} t_min {t_min} x_warm {:?}",
+            cset, x_warm
+        );
     }
     for _ in 0..200 {
         if hi - lo <= BISECT_TOL * (1.0 + hi.abs()) {
@@ -1299,7 +1445,10 @@ fn fallback_inner<const D: usize, F: Family<D>>(
         let out = descend(desc, &feas, p.hs, xh, 0.0, FEAS_MAX_ITERS, 1e-13);
         let lvl = level_of(p, cset, &out.x);
         if TRACE {
-            eprintln!("  feas t {mid}: val {} lvl {lvl} iters {} stat {}", out.val, out.iters, out.stationary);
+            eprintln!(
+                "  feas t {mid}: val {} lvl {lvl} iters {} stat {}",
+                out.val, out.iters, out.stationary
+            );
         }
         if out.val <= 0.0 && lvl <= mid && inside(p.hs, &out.x) {
             hi = lvl.max(lo);
@@ -1311,7 +1460,21 @@ fn fallback_inner<const D: usize, F: Family<D>>(
     if TRACE {
         eprintln!("fallback {:?}: lo {lo} hi {hi} xh {:?}", cset, xh);
     }
-    // polish on the near-active subsets of the last feasible point
+    if let Some(c) = polish(p, cset, t_min, xh, hi, calls) {
+        return Ok(c);
+    }
+    Err(Some(xh))
+}
+
+/// Newton on the near-active subsets (most active first) of a point at level `hi` for `cset`.
+fn polish<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    cset: &[usize],
+    t_min: f64,
+    xh: [f64; D],
+    hi: f64,
+    calls: &mut usize,
+) -> Option<Cand<D>> {
     let band = POLISH_BAND * (1.0 + hi.abs());
     let mut pool = [0usize; 2 * MAXB];
     let mut vals = [0.0; 2 * MAXB];
@@ -1345,14 +1508,30 @@ fn fallback_inner<const D: usize, F: Family<D>>(
         lins[nl] = FLOOR;
         nl += 1;
     }
-    if let Some(c) = enumerate(p, &pool[..np], None, cset, &lins[..nl], xh, t_min, calls) {
-        return Ok(c);
+    enumerate(p, &pool[..np], None, cset, &lins[..nl], xh, t_min, calls)
+}
+
+/// The families of a subset as pieces of the max (q-form).
+struct SubPieces<'a, 'b, const D: usize, F> {
+    p: &'a Problem<'b, D, F>,
+    set: &'a [usize],
+}
+
+impl<const D: usize, F: Family<D>> Pieces<D> for SubPieces<'_, '_, D, F> {
+    fn count(&self) -> usize {
+        self.set.len()
     }
-    Err(Some(xh))
+    fn eval(&self, k: usize, x: &[f64; D]) -> Option<(f64, [f64; D])> {
+        let f = &self.p.fams[self.set[k]];
+        let q = f.value(x);
+        q.is_finite().then(|| (q, f.grad(x)))
+    }
 }
 
 /// Is x inside every halfspace (within the violation tolerance)?
 pub(crate) fn inside<const D: usize>(hs: &[Halfspace<D>], x: &[f64; D]) -> bool {
     x.iter().all(|v| v.is_finite())
-        && hs.iter().all(|h| h.violation(x) <= VIOLATION_TOL * norm(h.a))
+        && hs
+            .iter()
+            .all(|h| h.violation(x) <= VIOLATION_TOL * norm(h.a))
 }

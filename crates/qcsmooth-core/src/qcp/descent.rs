@@ -6,8 +6,8 @@
 //! minimum-norm element of conv{grad q_i : i in A} + cone{a_j / |a_j| : j in W}: every active
 //! function decreases at rate >= |v|^2 and no nearly tight wall is approached. The first trial
 //! step is the predicted crossing of the linearised active max with the nearest inactive
-//! function (capped by 90% of the distance to the nearest wall along the direction, so x stays
-//! strictly inside), then halving until an Armijo decrease. When |v| is negligible the point is
+//! function (capped just short of the nearest wall along the direction, so x stays strictly
+//! inside), then halving until an Armijo decrease. When |v| is negligible the point is
 //! eps-stationary and eps shrinks; when no step decreases F, eps grows (a nearly active function
 //! was left out). The method stops eps-stationary at the smallest eps: then 0 is (almost) in the
 //! hull of the active gradients plus the wall cone, the KKT certificate of
@@ -24,12 +24,20 @@ use crate::geom::{dot, norm};
 /// to 1 + |t| (the descent stops at an eps-stationary point, slightly above the optimum).
 pub const DESCENT_AGREEMENT: f64 = 1e-7;
 
+/// Development trace.
+const DTRACE: bool = false;
 /// Initial activity threshold, relative to 1 + |F|.
 const EPS_START: f64 = 1e-3;
 /// Largest activity threshold, relative to 1 + |F|.
 const EPS_MAX: f64 = 1e-1;
 /// |v| below STAT_TOL times the largest active gradient counts as stationary.
 const STAT_TOL: f64 = 1e-12;
+/// A failed line search ends the method (stationary) once the point was eps-stationary for an
+/// eps at most STALL_EPS times the smallest one.
+const STALL_EPS: f64 = 1e4;
+/// Steps stop at this fraction of the distance to the nearest wall along the direction (x
+/// stays strictly inside; close to 1 so that an optimum on a wall is approached quickly).
+const WALL_FRACTION: f64 = 1.0 - 1e-6;
 /// Longest trial step, as a distance in the local frame.
 const STEP_MAX: f64 = 1.0;
 
@@ -45,7 +53,10 @@ pub struct DescentOptions {
 
 impl Default for DescentOptions {
     fn default() -> Self {
-        DescentOptions { max_iters: 20_000, eps_min: 1e-13 }
+        DescentOptions {
+            max_iters: 20_000,
+            eps_min: 1e-10,
+        }
     }
 }
 
@@ -123,7 +134,14 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
     if pieces.count() == 0 {
         return out;
     }
-    let DescWs { vals, grads, tv, tg, gens, gid } = ws;
+    let DescWs {
+        vals,
+        grads,
+        tv,
+        tg,
+        gens,
+        gid,
+    } = ws;
     let Some(mut fm) = eval_all(pieces, &x, vals, grads) else {
         return out;
     };
@@ -132,6 +150,8 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
     let mut eps = EPS_START * (1.0 + fm.abs());
     let mut weps = EPS_START;
     let eps_floor = |f: f64| eps_min * (1.0 + f.abs());
+    // smallest eps for which the current point was found eps-stationary
+    let mut stat_eps = f64::INFINITY;
     while out.iters < max_iters {
         out.iters += 1;
         if fm < stop_below {
@@ -162,15 +182,22 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
         out.qps += 1;
         let mn: MinNorm<D> = min_norm(gens, np);
         let vn = norm(mn.v);
-        let small = vn <= STAT_TOL * gscale.max(1e-300);
+        // eps-stationary: 0 lies within |v| of the eps-subdifferential, so F(x) - F* is at
+        // most eps + |v| diam (diam ~ 1 in the local frame); below STAT_TOL the hull holds 0
+        let small = vn <= eps.max(STAT_TOL * gscale.max(1e-300));
+        let stationary_final = vn <= (eps_floor(fm)).max(STAT_TOL * gscale.max(1e-300));
         // record support
         out.nsupport = mn.len;
         for k in 0..mn.len {
             let g = mn.idx[k];
             out.support[k] = (g < np, gid[g], mn.w[k]);
         }
+        if DTRACE && out.iters > max_iters - 30 {
+            eprintln!("it {} fm {fm:.17} eps {eps:e} weps {weps:e} vn {vn:e} np {np} ng {} small {small} stat_eps {stat_eps:e}", out.iters, gens.len());
+        }
         if small {
-            if eps <= eps_floor(fm) && weps <= eps_min {
+            stat_eps = stat_eps.min(eps);
+            if eps <= eps_floor(fm) && weps <= eps_min && stationary_final {
                 out.stationary = true;
                 break;
             }
@@ -199,7 +226,7 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
                 }
             }
         }
-        let amax = 0.9 * aw;
+        let amax = WALL_FRACTION * aw;
         let mut alpha = ac.min(amax).min(STEP_MAX / vn);
         let mut accepted = false;
         let mut best_alpha = 0.0;
@@ -237,9 +264,16 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
             alpha *= 0.5;
         }
         if !accepted {
+            // no decrease along the eps-steepest direction: at an eps-stationary point found
+            // with a small enough eps this is the optimum up to rounding
+            if stat_eps <= STALL_EPS * eps_floor(fm) {
+                out.stationary = true;
+                break;
+            }
             if eps < EPS_MAX * (1.0 + fm.abs()) {
+                // (the wall threshold only shrinks: growing it again could trap the method
+                // between two thresholds next to a wall)
                 eps *= 10.0;
-                weps = (weps * 10.0).min(EPS_MAX);
                 // restore the current point's values (the probes may have overwritten them)
                 if let Some(m) = eval_all(pieces, &x, vals, grads) {
                     fm = m;
@@ -251,6 +285,7 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
         for r in 0..D {
             x[r] += best_alpha * dir[r];
         }
+        stat_eps = f64::INFINITY;
         match eval_all(pieces, &x, vals, grads) {
             Some(m) => fm = m,
             None => break,
@@ -290,10 +325,13 @@ pub fn solve_descent<const D: usize, F: Family<D>>(
 ) -> Solution<D> {
     let mut ws = DescWs::default();
     let mut sol = Solution::empty(x0);
-    let inside = x0.iter().all(|v| v.is_finite())
-        && halfspaces.iter().all(|h| h.violation(&x0) <= 0.0);
+    let inside =
+        x0.iter().all(|v| v.is_finite()) && halfspaces.iter().all(|h| h.violation(&x0) <= 0.0);
     if families.is_empty() || !inside {
-        sol.t = families.iter().map(|f| f.value(&x0)).fold(f64::NEG_INFINITY, f64::max);
+        sol.t = families
+            .iter()
+            .map(|f| f.value(&x0))
+            .fold(f64::NEG_INFINITY, f64::max);
         return sol;
     }
     let out = descend(

@@ -37,7 +37,11 @@ pub struct SolveOptions {
 
 impl Default for SolveOptions {
     fn default() -> Self {
-        SolveOptions { seed: DEFAULT_SEED, t_floor: f64::NEG_INFINITY, max_pivots: 1000 }
+        SolveOptions {
+            seed: DEFAULT_SEED,
+            t_floor: f64::NEG_INFINITY,
+            max_pivots: 1000,
+        }
     }
 }
 
@@ -62,7 +66,15 @@ pub fn solve<const D: usize, F: Family<D>>(
 ) -> Solution<D> {
     let mut ws = Workspace::new();
     let mut sol = Solution::empty(x0);
-    drive(&mut ws, families, halfspaces, x0, opts, Rule::Farthest, &mut sol);
+    drive(
+        &mut ws,
+        families,
+        halfspaces,
+        x0,
+        opts,
+        Rule::Farthest,
+        &mut sol,
+    );
     sol
 }
 
@@ -88,7 +100,15 @@ pub fn solve_reference<const D: usize, F: Family<D>>(
 ) -> Solution<D> {
     let mut ws = Workspace::new();
     let mut sol = Solution::empty(x0);
-    drive(&mut ws, families, halfspaces, x0, opts, Rule::MoveToFront, &mut sol);
+    drive(
+        &mut ws,
+        families,
+        halfspaces,
+        x0,
+        opts,
+        Rule::MoveToFront,
+        &mut sol,
+    );
     sol
 }
 
@@ -201,7 +221,11 @@ fn drive<const D: usize, F: Family<D>>(
     ws.hs.clear();
     ws.hs.extend_from_slice(halfspaces);
     set_box(&mut ws.hs, nuser, &x0, radius);
-    let Workspace { order, hs: hs_all, desc } = ws;
+    let Workspace {
+        order,
+        hs: hs_all,
+        desc,
+    } = ws;
 
     let mut best = (x0, t0);
     let mut calls = 0usize;
@@ -219,7 +243,12 @@ fn drive<const D: usize, F: Family<D>>(
         }
     };
     let first = {
-        let p = Problem { fams: families, hs: hs_all, x0, floor };
+        let p = Problem {
+            fams: families,
+            hs: hs_all,
+            x0,
+            floor,
+        };
         compute_basis(&p, desc, &[start], Some(start), None, &[], x0, &mut calls)
     };
     let mut cur: Cand<D> = match first {
@@ -244,7 +273,11 @@ fn drive<const D: usize, F: Family<D>>(
         let mut worst = lim;
         let mut bad = false;
         for pos in 0..n {
-            let i = if rule == Rule::MoveToFront { order[pos] } else { pos };
+            let i = if rule == Rule::MoveToFront {
+                order[pos]
+            } else {
+                pos
+            };
             let q = families[i].value(&cur.x);
             if q.is_nan() {
                 bad = true;
@@ -275,7 +308,13 @@ fn drive<const D: usize, F: Family<D>>(
             let on_box = cur.lins().iter().any(|&id| id >= nuser && id != FLOOR);
             let on_floor = cur.has_floor();
             if TRACE {
-                eprintln!("end phase: B {:?} h {:?} x {:?} t {} box {on_box} floor {on_floor}", cur.fams(), cur.lins(), cur.x, cur.t);
+                eprintln!(
+                    "end phase: B {:?} h {:?} x {:?} t {} box {on_box} floor {on_floor}",
+                    cur.fams(),
+                    cur.lins(),
+                    cur.x,
+                    cur.t
+                );
             }
             if on_box || on_floor {
                 super::basis::STATS[3].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -295,7 +334,12 @@ fn drive<const D: usize, F: Family<D>>(
                     floor = cur.t - FLOOR_SPAN * (1.0 + cur.t.abs()) * 4f64.powi(drops as i32);
                 }
                 let set = cur;
-                let p = Problem { fams: families, hs: hs_all, x0, floor };
+                let p = Problem {
+                    fams: families,
+                    hs: hs_all,
+                    x0,
+                    floor,
+                };
                 let mut keep = [0usize; MAXB];
                 let mut nk = 0;
                 for &id in set.lins() {
@@ -304,7 +348,16 @@ fn drive<const D: usize, F: Family<D>>(
                         nk += 1;
                     }
                 }
-                match compute_basis(&p, desc, set.fams(), None, None, &keep[..nk], set.x, &mut calls) {
+                match compute_basis(
+                    &p,
+                    desc,
+                    set.fams(),
+                    None,
+                    None,
+                    &keep[..nk],
+                    set.x,
+                    &mut calls,
+                ) {
                     Ok(c) => {
                         cur = c;
                         level_run = 0;
@@ -349,14 +402,36 @@ fn drive<const D: usize, F: Family<D>>(
         let mut nc = cur.nf + 1;
         cset[..cur.nf].copy_from_slice(cur.fams());
         cset[cur.nf] = jv;
-        let p = Problem { fams: families, hs: hs_all, x0, floor };
+        let p = Problem {
+            fams: families,
+            hs: hs_all,
+            x0,
+            floor,
+        };
         if TRACE {
-            eprintln!("pivot: B {:?} h {:?} x {:?} t {} + j {} (q {})", cur.fams(), cur.lins(), cur.x, cur.t, jv, worst);
+            eprintln!(
+                "pivot: B {:?} h {:?} x {:?} t {} + j {} (q {})",
+                cur.fams(),
+                cur.lins(),
+                cur.x,
+                cur.t,
+                jv,
+                worst
+            );
         }
-        let mut res = compute_basis(&p, desc, &cset[..nc], Some(jv), Some(&cur), &[], cur.x, &mut calls);
+        let mut res = compute_basis(
+            &p,
+            desc,
+            &cset[..nc],
+            Some(jv),
+            Some(&cur),
+            &[],
+            cur.x,
+            &mut calls,
+        );
         // a subproblem whose infimum is only approached at a domain boundary has no KKT point:
         // add the family most violated where the fallback ended and retry
-        for _ in 0..MAX_AUGMENT {
+        while nc < cur.nf + 1 + MAX_AUGMENT {
             let Err(Some(xf)) = res else { break };
             consider(families, Some(xf), &mut best);
             let mut ja = usize::MAX;
@@ -377,7 +452,16 @@ fn drive<const D: usize, F: Family<D>>(
             if TRACE {
                 eprintln!("  augment with {ja} (q {qa})");
             }
-            res = compute_basis(&p, desc, &cset[..nc], Some(jv), Some(&cur), &[], cur.x, &mut calls);
+            res = compute_basis(
+                &p,
+                desc,
+                &cset[..nc],
+                Some(jv),
+                Some(&cur),
+                &[],
+                cur.x,
+                &mut calls,
+            );
         }
         match res {
             Ok(c) => {

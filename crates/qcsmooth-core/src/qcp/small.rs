@@ -18,7 +18,11 @@ impl Lu {
     #[inline]
     pub(crate) fn new(m: &[f64], n: usize) -> Option<Lu> {
         debug_assert!(n <= MAXM && m.len() >= n * n);
-        let mut lu = Lu { a: [0.0; MAXM * MAXM], piv: [0; MAXM], n };
+        let mut lu = Lu {
+            a: [0.0; MAXM * MAXM],
+            piv: [0; MAXM],
+            n,
+        };
         lu.a[..n * n].copy_from_slice(&m[..n * n]);
         let a = &mut lu.a;
         for k in 0..n {

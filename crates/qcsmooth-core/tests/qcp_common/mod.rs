@@ -1,5 +1,5 @@
 //! Synthetic families and independent oracles shared by the qcp tests.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use qcsmooth_core::qcp::{Family, FamilyKind, Frac, Halfspace};
 
@@ -163,7 +163,14 @@ impl Family<2> for ApexCot {
     }
     fn fractional(&self, x: &[f64; 2]) -> Option<Frac<2>> {
         let (n, gn, d, gd) = self.nd(x);
-        Some(Frac { n, gn, hn: [[2.0, 0.0], [0.0, 2.0]], d, gd, hd: [[0.0; 2]; 2] })
+        Some(Frac {
+            n,
+            gn,
+            hn: [[2.0, 0.0], [0.0, 2.0]],
+            d,
+            gd,
+            hd: [[0.0; 2]; 2],
+        })
     }
 }
 
@@ -198,7 +205,14 @@ impl Family<2> for FixedCot {
     }
     fn fractional(&self, x: &[f64; 2]) -> Option<Frac<2>> {
         let (n, gn, d, gd) = self.nd(x);
-        Some(Frac { n, gn, hn: [[0.0; 2]; 2], d, gd, hd: [[0.0; 2]; 2] })
+        Some(Frac {
+            n,
+            gn,
+            hn: [[0.0; 2]; 2],
+            d,
+            gd,
+            hd: [[0.0; 2]; 2],
+        })
     }
 }
 
@@ -294,11 +308,18 @@ pub fn min_angle_star(link: &[[f64; 2]]) -> (Vec<Angle>, Vec<Halfspace<2>>) {
         fams.push(Angle::Apex(ApexCot { a, b }));
         fams.push(Angle::Fixed(FixedCot { a, b, ccw: true }));
         // angle at b of triangle (a, b, x): vertex b, other fixed vertex a, orientation flipped
-        fams.push(Angle::Fixed(FixedCot { a: b, b: a, ccw: false }));
+        fams.push(Angle::Fixed(FixedCot {
+            a: b,
+            b: a,
+            ccw: false,
+        }));
         let e = [b[0] - a[0], b[1] - a[1]];
         // cross(e, x - a) >= 0  <=>  (e_y, -e_x) . x <= (e_y, -e_x) . a
         let nrm = [e[1], -e[0]];
-        hs.push(Halfspace { a: nrm, b: nrm[0] * a[0] + nrm[1] * a[1] });
+        hs.push(Halfspace {
+            a: nrm,
+            b: nrm[0] * a[0] + nrm[1] * a[1],
+        });
     }
     (fams, hs)
 }
@@ -355,7 +376,11 @@ pub fn meb_brute<const D: usize>(pts: &[[f64; D]]) -> (f64, [f64; D]) {
         if !idx.is_empty() {
             if let Some(c) = circumcentre(pts, idx) {
                 let r2 = dist2(&c, &pts[idx[0]]);
-                if r2 < best.0 && pts.iter().all(|p| dist2(&c, p) <= r2 * (1.0 + 1e-12) + 1e-14) {
+                if r2 < best.0
+                    && pts
+                        .iter()
+                        .all(|p| dist2(&c, p) <= r2 * (1.0 + 1e-12) + 1e-14)
+                {
                     *best = (r2, c);
                 }
             }
@@ -416,7 +441,9 @@ fn circumcentre<const D: usize>(pts: &[[f64; D]], idx: &[usize]) -> Option<[f64;
 
 /// max_i q_i(x).
 pub fn level<const D: usize, F: Family<D>>(fams: &[F], x: &[f64; D]) -> f64 {
-    fams.iter().map(|f| f.value(x)).fold(f64::NEG_INFINITY, f64::max)
+    fams.iter()
+        .map(|f| f.value(x))
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// Is x strictly inside the halfspaces?
@@ -487,7 +514,8 @@ pub fn linfrac_oracle<const D: usize>(
                 x.copy_from_slice(&b);
                 return rows.iter().all(|(a, b)| {
                     let s: f64 = (0..D).map(|c| a[c] * x[c]).sum();
-                    let sc: f64 = (0..D).map(|c| a[c].abs()).sum::<f64>() * (1.0 + x.iter().map(|v| v.abs()).sum::<f64>());
+                    let sc: f64 = (0..D).map(|c| a[c].abs()).sum::<f64>()
+                        * (1.0 + x.iter().map(|v| v.abs()).sum::<f64>());
                     s - b <= 1e-12 * sc.max(1.0)
                 });
             }
