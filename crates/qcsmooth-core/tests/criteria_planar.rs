@@ -328,3 +328,31 @@ fn catalogue_lists_every_criterion_once() {
     names.dedup();
     assert_eq!(names.len(), cat.len());
 }
+
+#[test]
+fn level_functions_match_quality_measures() {
+    use qcsmooth_core::quality::triangle::measure;
+    use qcsmooth_core::quality::Measure;
+    let pairs = [
+        (Criterion::MinAngle, Measure::MinAngle),
+        (Criterion::MinArea, Measure::Area),
+        (Criterion::MaxArea, Measure::Area),
+        (Criterion::MinAltitude, Measure::MinAltitude),
+        (Criterion::MaxEdge, Measure::MaxEdge),
+        (Criterion::MaxAspectRatio, Measure::AspectRatio),
+        (Criterion::MaxPerimeter, Measure::Perimeter),
+        (Criterion::MaxContainingRadius, Measure::ContainingRadius),
+        (Criterion::MinInradius, Measure::Inradius),
+        (Criterion::MinAreaLengthRatio, Measure::BankSmith),
+    ];
+    let mut rng = Rng(15);
+    for _ in 0..2000 {
+        let (x, a, b) = random_triangle(&mut rng);
+        let h = rng.unif(0.3, 3.0);
+        for (c, m) in pairs {
+            let got = c.report(triangle_badness(c, x, a, b, h), h);
+            let want = measure(&[x, a, b], m).unwrap();
+            assert!((got - want).abs() <= 1e-9 * want.abs(), "{} vs {}: {got} vs {want}", c.name(), m.name());
+        }
+    }
+}
