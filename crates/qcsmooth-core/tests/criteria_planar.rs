@@ -105,11 +105,11 @@ fn level_functions_match_closed_forms() {
         let h = rng.unif(0.3, 3.0);
         for c in Criterion::ALL {
             let t = triangle_badness(c, x, a, b, h);
-            let got = c.report(t, h);
+            let got = c.absolute(t, h);
             let want = oracle_value(c, x, a, b);
             let rel = (got - want).abs() / want.abs().max(1e-300);
             assert!(rel < 1e-9, "{}: report {got} vs closed form {want} (x {x:?} a {a:?} b {b:?})", c.name());
-            let back = c.badness_of(got, h);
+            let back = c.badness_of(c.report(t));
             assert!((back - t).abs() <= 1e-9 * t.abs().max(1.0), "{}: badness_of(report(t)) = {back} != {t}", c.name());
         }
     }
@@ -350,7 +350,7 @@ fn level_functions_match_quality_measures() {
         let (x, a, b) = random_triangle(&mut rng);
         let h = rng.unif(0.3, 3.0);
         for (c, m) in pairs {
-            let got = c.report(triangle_badness(c, x, a, b, h), h);
+            let got = c.absolute(triangle_badness(c, x, a, b, h), h);
             let want = measure(&[x, a, b], m).unwrap();
             assert!((got - want).abs() <= 1e-9 * want.abs(), "{} vs {}: {got} vs {want}", c.name(), m.name());
         }

@@ -96,15 +96,17 @@ fn single_criterion_reports_in_its_unit() {
     // Right isosceles triangles of the unit grid: min angle 45 degrees, longest edge sqrt 2.
     let s = spec(&[("min-angle", 2.0)], &m);
     for c in 0..m.n_cells() {
-        let v = s.report(cell_badness(&m, c, &s), c);
+        let v = s.report(cell_badness(&m, c, &s));
         assert!((v - 45.0).abs() < 1e-10, "{v}");
     }
     let s = spec(&[("max-edge", 1.0)], &m);
     for c in 0..m.n_cells() {
-        let v = s.report(cell_badness(&m, c, &s), c);
+        let v = s.absolute(cell_badness(&m, c, &s), c);
         assert!((v - 2f64.sqrt()).abs() < 1e-12, "{v}");
+        let r = s.report(cell_badness(&m, c, &s));
+        assert!((r - 2f64.sqrt() / s.cell_scale(c)).abs() < 1e-12, "{r}");
     }
-    assert_eq!(s.unit(), "length");
+    assert_eq!(s.unit(), "rel");
     assert!(!s.higher_is_better());
     let mix = spec(&[("min-angle", 1.0), ("max-edge", 1.0)], &m);
     assert_eq!(mix.unit(), "badness");

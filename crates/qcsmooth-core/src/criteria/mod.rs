@@ -21,9 +21,12 @@
 //!
 //! # Reporting
 //!
-//! [`Criterion::report`] converts a (unweighted) badness to the user's value: degrees for
-//! angles, mesh units for sizes (using the cell's reference length), the classical ratio for
-//! aspect ratio and Bank–Smith. A [`Spec`] with one criterion reports in that criterion's unit; a
+//! [`Criterion::report`] converts an (unweighted) badness to the user's value, monotonically:
+//! degrees for angles, the classical ratio for aspect ratio and Bank–Smith, and for size
+//! criteria the size relative to the cell's reference (1 on the local equilateral triangle) —
+//! relative, so that the mesh's worst reported value is that of its worst cell and never
+//! gets worse while the badness does not. [`Criterion::absolute`] gives the quantity in mesh
+//! units for one cell. A [`Spec`] with one criterion reports in that criterion's unit; a
 //! mixture reports its badness (dimensionless, 1 = equilateral-like, larger is worse).
 //!
 //! # Scope
@@ -32,9 +35,11 @@
 //! [`crate::Error::Unsupported`] naming the criterion and the kind.
 
 pub mod mixture;
+pub mod place;
 pub mod planar;
 
 pub use mixture::{cell_badness, cell_badness_moved, star_badness, star_program, StarProgram, KERNEL_MARGIN};
+pub use place::{place_vertex, place_vertex_with, PieceId, PlaceOptions, Placement, PlacementStatus, Solver};
 pub use planar::{PlanarPiece, Role};
 
 use crate::error::{Error, Result};
@@ -136,13 +141,14 @@ impl Criterion {
         )
     }
 
-    /// Unit of the reported value.
+    /// Unit of the reported value: `deg` for angles, `ratio` for the classical shape ratios,
+    /// `rel` for size criteria (the quantity over that of the equilateral triangle of side
+    /// the cell's reference length; see the module docs).
     pub const fn unit(self) -> &'static str {
         match self {
             Criterion::MinAngle | Criterion::MaxExternalAngle => "deg",
-            Criterion::MinArea | Criterion::MaxArea => "area",
             Criterion::MaxAspectRatio | Criterion::MinAreaLengthRatio => "ratio",
-            _ => "length",
+            _ => "rel",
         }
     }
 
@@ -178,43 +184,49 @@ impl Criterion {
         }
     }
 
-    /// Converts an unweighted badness `t` to the reported value, for a cell of reference
-    /// length `h`.
-    pub fn report(self, t: f64, h: f64) -> f64 {
-        use planar::reference as r;
+    /// Converts an unweighted badness `t` to the reported value (see [`Criterion::unit`]):
+    /// degrees for angles, the aspect ratio l_max/h_min, the Bank–Smith ratio in (0, 1], and
+    /// for size criteria the relative size (1 on the local equilateral triangle; the badness
+    /// itself for `max-X`, its inverse for `min-X`). A monotone function of `t`, so the
+    /// mesh's worst badness and its worst reported value belong to the same cell.
+    pub fn report(self, t: f64) -> f64 {
         match self {
             Criterion::MinAngle => SQRT3.atan2(t) * DEG,
             Criterion::MaxExternalAngle => SQRT3.atan2(2.0 - t) * DEG,
+            Criterion::MaxAspectRatio => 2.0 * t / SQRT3,
+            Criterion::MinAreaLengthRatio => 1.0 / t,
+            Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / t,
+            _ => t,
+        }
+    }
+
+    /// Inverse of [`Criterion::report`].
+    pub fn badness_of(self, v: f64) -> f64 {
+        match self {
+            Criterion::MinAngle => SQRT3 / (v / DEG).tan(),
+            Criterion::MaxExternalAngle => 2.0 - SQRT3 / (v / DEG).tan(),
+            Criterion::MaxAspectRatio => v * SQRT3 / 2.0,
+            Criterion::MinAreaLengthRatio => 1.0 / v,
+            Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / v,
+            _ => v,
+        }
+    }
+
+    /// The quantity itself, in mesh units (degrees for angles), of a cell with unweighted
+    /// badness `t` and reference length `h`: e.g. the longest edge for `max-edge`, the smallest
+    /// area for `min-area`.
+    pub fn absolute(self, t: f64, h: f64) -> f64 {
+        use planar::reference as r;
+        match self {
             Criterion::MinArea => r::AREA * h * h / t,
             Criterion::MaxArea => t * r::AREA * h * h,
             Criterion::MinAltitude => r::ALTITUDE * h / t,
             Criterion::MaxExternalAltitude => t * r::ALTITUDE * h,
             Criterion::MaxEdge => t * h,
-            Criterion::MaxAspectRatio => 2.0 * t / SQRT3,
             Criterion::MaxPerimeter => 3.0 * t * h,
             Criterion::MaxContainingRadius => t * r::CIRCUMRADIUS * h,
             Criterion::MinInradius => r::INRADIUS * h / t,
-            Criterion::MinAreaLengthRatio => 1.0 / t,
-        }
-    }
-
-    /// Inverse of [`Criterion::report`]: the badness of a reported value `v` for a cell of
-    /// reference length `h`.
-    pub fn badness_of(self, v: f64, h: f64) -> f64 {
-        use planar::reference as r;
-        match self {
-            Criterion::MinAngle => SQRT3 / (v / DEG).tan(),
-            Criterion::MaxExternalAngle => 2.0 - SQRT3 / (v / DEG).tan(),
-            Criterion::MinArea => r::AREA * h * h / v,
-            Criterion::MaxArea => v / (r::AREA * h * h),
-            Criterion::MinAltitude => r::ALTITUDE * h / v,
-            Criterion::MaxExternalAltitude => v / (r::ALTITUDE * h),
-            Criterion::MaxEdge => v / h,
-            Criterion::MaxAspectRatio => v * SQRT3 / 2.0,
-            Criterion::MaxPerimeter => v / (3.0 * h),
-            Criterion::MaxContainingRadius => v / (r::CIRCUMRADIUS * h),
-            Criterion::MinInradius => r::INRADIUS * h / v,
-            Criterion::MinAreaLengthRatio => 1.0 / v,
+            _ => self.report(t),
         }
     }
 }
@@ -367,10 +379,19 @@ impl Spec {
         }
     }
 
-    /// Converts the (weighted) badness `t` of cell `c` to the reported value.
-    pub fn report(&self, t: f64, c: usize) -> f64 {
+    /// Converts a (weighted) badness `t` to the reported value (a monotone map).
+    pub fn report(&self, t: f64) -> f64 {
         match self.single() {
-            Some((k, w)) => k.report(t / w, self.cell_scale[c]),
+            Some((k, w)) => k.report(t / w),
+            None => t,
+        }
+    }
+
+    /// The quantity of cell `c` with (weighted) badness `t` in mesh units, for a single
+    /// criterion (see [`Criterion::absolute`]); the badness itself for a mixture.
+    pub fn absolute(&self, t: f64, c: usize) -> f64 {
+        match self.single() {
+            Some((k, w)) => k.absolute(t / w, self.cell_scale[c]),
             None => t,
         }
     }

@@ -1,0 +1,247 @@
+//! Optimal placement of one vertex: solve the star's quasi-convex program, then accept the
+//! move only if exact predicates say every element of the star stays valid and the star's
+//! worst badness does not rise (paper, section 3 and Theorem 1).
+//!
+//! Acceptance rules, in order:
+//! 1. fixed vertices never move ([`PlacementStatus::Fixed`]);
+//! 2. if the program's optimum t* (including the x-independent floor) is not below the star's
+//!    current worst badness by more than [`STAY_TOL`] (relative), the vertex is already optimal
+//!    and stays ([`PlacementStatus::Optimal`]) — so an optimal vertex never drifts;
+//! 3. the candidate is mapped back to mesh coordinates and re-evaluated from scratch: every
+//!    star element must be valid by exact orientation predicates and the star's worst badness
+//!    (computed as [`super::cell_badness`] does) must not exceed the current one; otherwise the
+//!    vertex stays ([`PlacementStatus::Rejected`]).
+//!
+//! Together these make the mesh's worst badness non-increasing move after move.
+
+use super::mixture::{star_badness, star_program, StarProgram, MARGIN_ACTIVE_TOL};
+use super::{Criterion, Role, Spec};
+use crate::mesh::validity::star_valid_at;
+use crate::mesh::Mesh;
+use crate::qcp::{self, Status};
+use crate::{Error, Result};
+
+/// A vertex stays when t* ≥ t_before − STAY_TOL (1 + |t_before|): gains below this are within
+/// the solver's tolerances and not worth a move.
+pub const STAY_TOL: f64 = 1e-9;
+
+/// What became of a vertex.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlacementStatus {
+    /// Moved to the certified optimum.
+    Moved,
+    /// Moved to an improving point that the solver could not certify as optimal (an
+    /// approximate solve; the exact acceptance checks still held).
+    MovedApproximate,
+    /// Already optimal: stays.
+    Optimal,
+    /// The solver's point failed the exact acceptance checks: stays.
+    Rejected,
+    /// A fixed vertex: never moves.
+    Fixed,
+}
+
+impl PlacementStatus {
+    /// Short name.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlacementStatus::Moved => "moved",
+            PlacementStatus::MovedApproximate => "moved-approximate",
+            PlacementStatus::Optimal => "optimal",
+            PlacementStatus::Rejected => "rejected",
+            PlacementStatus::Fixed => "fixed",
+        }
+    }
+    /// Whether the vertex moved.
+    pub fn moved(self) -> bool {
+        matches!(self, PlacementStatus::Moved | PlacementStatus::MovedApproximate)
+    }
+}
+
+/// Which solver computes the placement.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Solver {
+    /// The deterministic farthest-first LP-type driver ([`qcp::solve`]).
+    LpType,
+    /// The seeded randomised reference driver ([`qcp::solve_reference`]).
+    Reference,
+    /// The primal descent method ([`qcp::solve_descent`]).
+    Descent,
+}
+
+impl Solver {
+    /// Parses a name: `lp-type`, `reference`, `descent`.
+    pub fn from_name(s: &str) -> Option<Solver> {
+        match s {
+            "lp-type" => Some(Solver::LpType),
+            "reference" => Some(Solver::Reference),
+            "descent" => Some(Solver::Descent),
+            _ => None,
+        }
+    }
+}
+
+/// Options of [`place_vertex_with`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaceOptions {
+    /// The solver.
+    pub solver: Solver,
+    /// Seed of the reference driver.
+    pub seed: u64,
+}
+
+impl Default for PlaceOptions {
+    fn default() -> Self {
+        PlaceOptions { solver: Solver::LpType, seed: crate::options::DEFAULT_SEED }
+    }
+}
+
+/// A piece of the star program, as named in certificates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PieceId {
+    /// Mesh cell.
+    pub cell: usize,
+    /// Criterion.
+    pub criterion: Criterion,
+    /// Angle / edge / ... of the cell.
+    pub role: Role,
+}
+
+/// The placement of one vertex.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Placement {
+    /// The vertex.
+    pub vertex: usize,
+    /// Where the vertex goes: the optimum when it moves, its current position otherwise.
+    pub x: Vec<f64>,
+    /// The star's worst badness at `x`.
+    pub t: f64,
+    /// The star's worst badness at the current position.
+    pub t_before: f64,
+    /// The program's optimum: max(t*, floor of x-independent pieces) (NaN when not solved).
+    pub t_opt: f64,
+    /// The solver's optimum point in mesh coordinates (the current position when not solved).
+    pub x_opt: Vec<f64>,
+    /// What happened.
+    pub status: PlacementStatus,
+    /// The solver's optimum sits on the kernel margin (see [`super::KERNEL_MARGIN`]).
+    pub on_margin: bool,
+    /// The solver returned an optimal certificate and it verified independently.
+    pub verified: bool,
+    /// The solve was only approximate.
+    pub approximate: bool,
+    /// Basis of the certificate: indices into the star program's pieces.
+    pub basis: Vec<usize>,
+    /// The basis pieces, named.
+    pub basis_pieces: Vec<PieceId>,
+    /// Multipliers of the basis.
+    pub lambda: Vec<f64>,
+    /// Kernel halfplanes active at the optimum (indices into the star's cells).
+    pub active_halfspaces: Vec<usize>,
+    /// Multipliers of the active halfplanes.
+    pub mu: Vec<f64>,
+    /// Accepted pivots of the solver.
+    pub pivots: usize,
+    /// Distance moved, relative to the vertex's mean incident edge length.
+    pub moved_by: f64,
+}
+
+/// The global optimum placement of vertex `v` for `spec` with the default solver (the
+/// LP-type driver; `seed` only matters for the randomised reference driver).
+pub fn place_vertex(mesh: &Mesh, v: usize, spec: &Spec, seed: u64) -> Result<Placement> {
+    place_vertex_with(mesh, v, spec, &PlaceOptions { solver: Solver::LpType, seed })
+}
+
+/// Solves the star program of `v` with the chosen solver; returns the raw solution.
+pub fn solve_star(prog: &StarProgram, opts: &PlaceOptions) -> qcp::Solution<2> {
+    let x0 = [0.0, 0.0];
+    match opts.solver {
+        Solver::LpType => qcp::solve(&prog.pieces, &prog.kernel, x0, &qcp::SolveOptions::default()),
+        Solver::Reference => {
+            let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
+            qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so)
+        }
+        Solver::Descent => qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &qcp::DescentOptions::default()),
+    }
+}
+
+/// [`place_vertex`] with a choice of solver.
+pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions) -> Result<Placement> {
+    if v >= mesh.n_vertices() {
+        return Err(Error::InvalidOption(format!("vertex {v} does not exist (the mesh has {} vertices)", mesh.n_vertices())));
+    }
+    let here: [f64; 2] = mesh.point(v);
+    let t_before = star_badness(mesh, v, None, spec);
+    let mut out = Placement {
+        vertex: v,
+        x: here.to_vec(),
+        t: t_before,
+        t_before,
+        t_opt: f64::NAN,
+        x_opt: here.to_vec(),
+        status: PlacementStatus::Fixed,
+        on_margin: false,
+        verified: false,
+        approximate: false,
+        basis: Vec::new(),
+        basis_pieces: Vec::new(),
+        lambda: Vec::new(),
+        active_halfspaces: Vec::new(),
+        mu: Vec::new(),
+        pivots: 0,
+        moved_by: 0.0,
+    };
+    if mesh.is_fixed(v) || mesh.cells_of(v).is_empty() {
+        return Ok(out);
+    }
+    let prog = star_program(mesh, v, spec)?;
+    if prog.pieces.is_empty() {
+        // Only x-independent pieces: nothing the vertex can change.
+        out.status = PlacementStatus::Optimal;
+        out.t_opt = prog.floor;
+        return Ok(out);
+    }
+    let sol = solve_star(&prog, opts);
+    out.approximate = sol.status != Status::Optimal;
+    out.verified = sol.status == Status::Optimal
+        && qcp::verify(&prog.pieces, &prog.kernel, &sol, qcp::CERTIFICATE_TOL).is_ok();
+    out.pivots = sol.pivots;
+    out.basis = sol.basis.clone();
+    out.basis_pieces = sol
+        .basis
+        .iter()
+        .filter_map(|&i| prog.pieces.get(i))
+        .map(|p| PieceId { cell: p.cell as usize, criterion: p.criterion, role: p.role })
+        .collect();
+    out.lambda = sol.lambda.clone();
+    out.active_halfspaces = sol.active_halfspaces.clone();
+    out.mu = sol.mu.clone();
+    let t_opt = sol.t.max(prog.floor);
+    out.t_opt = t_opt;
+    let y = sol.x;
+    if !(y[0].is_finite() && y[1].is_finite() && t_opt.is_finite()) {
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    let cand = prog.to_global(&y);
+    out.x_opt = cand.to_vec();
+    out.on_margin = prog.kernel_slack(&y) <= MARGIN_ACTIVE_TOL;
+    if t_opt >= t_before - STAY_TOL * (1.0 + t_before.abs()) {
+        out.status = PlacementStatus::Optimal;
+        return Ok(out);
+    }
+    if !star_valid_at(mesh, v, &cand) {
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    let t_after = star_badness(mesh, v, Some(cand), spec);
+    if !(t_after <= t_before) || cand == here {
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    out.x = cand.to_vec();
+    out.t = t_after;
+    out.moved_by = (cand[0] - here[0]).hypot(cand[1] - here[1]) / prog.h;
+    out.status = if out.approximate { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
+    Ok(out)
+}
