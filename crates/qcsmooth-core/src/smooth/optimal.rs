@@ -1,0 +1,188 @@
+//! Optimal-placement sweeps (paper, section 3 and Theorem 1): each free vertex in turn moves to
+//! the global optimum of its star's quasi-convex program.
+//!
+//! Gauss-Seidel: a vertex sees its neighbours' latest positions. Each sweep visits the selected
+//! free vertices worst star first ([`super::schedule`]); a move is accepted only under the rules
+//! of [`crate::criteria::place_vertex`] (exact validity, the star's worst never rises, an
+//! optimal vertex stays), so the mesh's worst badness never rises, sweep after sweep. The run
+//! stops by the rules of [`super::stop`].
+//!
+//! `only_below`: only vertices whose star's worst value, in the criterion's reporting unit, is
+//! worse than the threshold are smoothed (re-selected every sweep): for `min-X` criteria (and
+//! `min-angle`, the default, in degrees) that is "below the threshold"; for `max-X` criteria,
+//! whose reported value grows as quality drops, it is "above"; for a mixture, whose reporting
+//! unit is its badness, also "above".
+//!
+//! [`combined`] runs smart-Laplacian sweeps first and then optimal placement on the stars that
+//! are still among the worst ([`COMBINED_WORST_FRACTION`] of the free vertices, re-selected
+//! every sweep) — Freitag and Ollivier-Gooch's recipe of optimising only where it matters.
+
+use super::schedule::{worst_first, worst_fraction};
+use super::stop::StopRule;
+use super::{Progress, SmoothReport, StopReason, SweepStats};
+use crate::criteria::{cell_badness, place_vertex, Spec};
+use crate::mesh::Mesh;
+use crate::options::SmoothOptions;
+use crate::{Error, Result};
+
+/// Fraction of the free vertices, worst stars first, that [`combined`] optimises in each sweep
+/// after the smart-Laplacian phase.
+pub const COMBINED_WORST_FRACTION: f64 = 0.2;
+
+/// Which free vertices a sweep visits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Selection {
+    /// All (subject to `only_below`).
+    All,
+    /// The given fraction with the worst stars (subject to `only_below`).
+    Worst(f64),
+}
+
+fn check_options(opts: &SmoothOptions) -> Result<()> {
+    if !(opts.tol.is_finite() && opts.tol >= 0.0) {
+        return Err(Error::InvalidOption(format!("tol must be finite and nonnegative, got {}", opts.tol)));
+    }
+    if let Some(t) = opts.only_below {
+        if t.is_nan() {
+            return Err(Error::InvalidOption("only_below is NaN".into()));
+        }
+    }
+    Ok(())
+}
+
+/// Badness of every cell (frozen cells: −inf, they are never judged).
+fn all_badness(mesh: &Mesh, spec: &Spec) -> Vec<f64> {
+    (0..mesh.n_cells())
+        .map(|c| if mesh.is_frozen_cell(c) { f64::NEG_INFINITY } else { cell_badness(mesh, c, spec) })
+        .collect()
+}
+
+/// The worst cell: (badness, cell), ties to the lowest id; (−inf, 0) when no cell is judged.
+fn worst_of(bad: &[f64]) -> (f64, usize) {
+    let mut best = (f64::NEG_INFINITY, 0);
+    for (c, &t) in bad.iter().enumerate() {
+        if t > best.0 {
+            best = (t, c);
+        }
+    }
+    best
+}
+
+/// The mesh's worst value for `spec`, in its reporting unit (NaN when no cell is judged).
+pub fn mesh_worst(mesh: &Mesh, spec: &Spec) -> f64 {
+    let (t, c) = worst_of(&all_badness(mesh, spec));
+    if t == f64::NEG_INFINITY {
+        f64::NAN
+    } else {
+        spec.report(t)
+    }
+}
+
+/// Star worst of v from the per-cell badness: (badness, cell).
+fn star_worst(mesh: &Mesh, v: usize, bad: &[f64]) -> (f64, usize) {
+    let mut best = (f64::NEG_INFINITY, usize::MAX);
+    for &c in mesh.cells_of(v) {
+        let c = c as usize;
+        if bad[c] > best.0 || best.1 == usize::MAX {
+            best = (bad[c], c);
+        }
+    }
+    best
+}
+
+/// Optimal-placement sweeps over the free vertices (see the module docs).
+pub fn optimal(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_>) -> Result<SmoothReport> {
+    check_options(opts)?;
+    let spec = Spec::parse(&opts.criterion, mesh)?;
+    run(mesh, &spec, opts, progress, Selection::All, 0)
+}
+
+fn run(
+    mesh: &mut Mesh,
+    spec: &Spec,
+    opts: &SmoothOptions,
+    progress: &mut Progress<'_>,
+    select: Selection,
+    first_sweep: usize,
+) -> Result<SmoothReport> {
+    let mut bad = all_badness(mesh, spec);
+    let (t0, c0) = worst_of(&bad);
+    let worst_before = if t0 == f64::NEG_INFINITY { f64::NAN } else { spec.report(t0) };
+    let mut report = SmoothReport {
+        sweeps: Vec::new(),
+        stop: StopReason::NothingToDo,
+        worst_before,
+        judged_by: spec.name(),
+        on_margin: Vec::new(),
+        approximate: 0,
+    };
+    let free: Vec<usize> =
+        (0..mesh.n_vertices()).filter(|&v| !mesh.is_fixed(v) && !mesh.cells_of(v).is_empty()).collect();
+    if free.is_empty() {
+        return Ok(report);
+    }
+    if opts.sweeps == 0 {
+        report.stop = StopReason::Sweeps;
+        return Ok(report);
+    }
+    let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
+    let mut margin = vec![false; mesh.n_vertices()];
+    for k in 1..=opts.sweeps {
+        let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
+        for &v in &free {
+            let (t, c) = star_worst(mesh, v, &bad);
+            if let Some(thr) = opts.only_below {
+                if !spec.worse_than(spec.report(t), thr) {
+                    continue;
+                }
+            }
+            scored.push((v, t));
+        }
+        if scored.is_empty() {
+            report.stop = if k == 1 { StopReason::NothingToDo } else { StopReason::Converged };
+            break;
+        }
+        let order = match select {
+            Selection::All => worst_first(scored),
+            Selection::Worst(f) => {
+                // The fraction is of all free vertices, not only of those below the threshold.
+                let keep = ((free.len() as f64 * f).ceil() as usize).max(1);
+                let n = scored.len();
+                worst_fraction(scored, keep as f64 / n as f64)
+            }
+        };
+        let mut stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
+        for v in order {
+            let p = place_vertex(mesh, v, spec, opts.seed)?;
+            stats.visited += 1;
+            if p.approximate {
+                report.approximate += 1;
+            }
+            if p.status.moved() {
+                mesh.set_point(v, [p.x[0], p.x[1]]);
+                for &c in mesh.cells_of(v) {
+                    let c = c as usize;
+                    bad[c] = if mesh.is_frozen_cell(c) { f64::NEG_INFINITY } else { cell_badness(mesh, c, spec) };
+                }
+                stats.moved += 1;
+                stats.max_move = stats.max_move.max(p.moved_by);
+                if p.on_margin {
+                    margin[v] = true;
+                }
+            }
+        }
+        let (t, c) = worst_of(&bad);
+        stats.worst = spec.report(t);
+        let (max_move, keep_going) = (stats.max_move, progress(&stats));
+        report.sweeps.push(stats);
+        if !keep_going {
+            return Err(Error::Interrupted);
+        }
+        if let Some(reason) = rule.after_sweep(max_move, t) {
+            report.stop = reason;
+            break;
+        }
+    }
+    report.on_margin = (0..margin.len()).filter(|&v| margin[v]).collect();
+    Ok(report)
+}
