@@ -68,6 +68,9 @@ pub struct SmoothReport {
 pub type Progress<'a> = dyn FnMut(&SweepStats) -> bool + 'a;
 
 pub mod laplace;
+pub mod optimal;
+pub mod schedule;
+pub mod stop;
 
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;

@@ -57,20 +57,14 @@ fn all_badness(mesh: &Mesh, spec: &Spec) -> Vec<f64> {
         .collect()
 }
 
-/// The worst cell: (badness, cell), ties to the lowest id; (−inf, 0) when no cell is judged.
-fn worst_of(bad: &[f64]) -> (f64, usize) {
-    let mut best = (f64::NEG_INFINITY, 0);
-    for (c, &t) in bad.iter().enumerate() {
-        if t > best.0 {
-            best = (t, c);
-        }
-    }
-    best
+/// The worst badness (−inf when no cell is judged).
+fn worst_of(bad: &[f64]) -> f64 {
+    bad.iter().copied().fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// The mesh's worst value for `spec`, in its reporting unit (NaN when no cell is judged).
 pub fn mesh_worst(mesh: &Mesh, spec: &Spec) -> f64 {
-    let (t, c) = worst_of(&all_badness(mesh, spec));
+    let t = worst_of(&all_badness(mesh, spec));
     if t == f64::NEG_INFINITY {
         f64::NAN
     } else {
@@ -78,16 +72,9 @@ pub fn mesh_worst(mesh: &Mesh, spec: &Spec) -> f64 {
     }
 }
 
-/// Star worst of v from the per-cell badness: (badness, cell).
-fn star_worst(mesh: &Mesh, v: usize, bad: &[f64]) -> (f64, usize) {
-    let mut best = (f64::NEG_INFINITY, usize::MAX);
-    for &c in mesh.cells_of(v) {
-        let c = c as usize;
-        if bad[c] > best.0 || best.1 == usize::MAX {
-            best = (bad[c], c);
-        }
-    }
-    best
+/// Star worst of v from the per-cell badness.
+fn star_worst(mesh: &Mesh, v: usize, bad: &[f64]) -> f64 {
+    mesh.cells_of(v).iter().map(|&c| bad[c as usize]).fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// Optimal-placement sweeps over the free vertices (see the module docs).
@@ -95,6 +82,21 @@ pub fn optimal(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_
     check_options(opts)?;
     let spec = Spec::parse(&opts.criterion, mesh)?;
     run(mesh, &spec, opts, progress, Selection::All, 0)
+}
+
+/// Smart-Laplacian sweeps, then optimal placement on the stars still among the worst.
+pub fn combined(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_>) -> Result<SmoothReport> {
+    check_options(opts)?;
+    let spec = Spec::parse(&opts.criterion, mesh)?;
+    let worst_before = mesh_worst(mesh, &spec);
+    let lap = super::laplace::smart_laplace(mesh, opts, progress)?;
+    let mut rep = run(mesh, &spec, opts, progress, Selection::Worst(COMBINED_WORST_FRACTION), lap.sweeps.len())?;
+    let mut sweeps = lap.sweeps;
+    sweeps.append(&mut rep.sweeps);
+    rep.sweeps = sweeps;
+    rep.worst_before = worst_before;
+    rep.approximate += lap.approximate;
+    Ok(rep)
 }
 
 fn run(
@@ -106,7 +108,7 @@ fn run(
     first_sweep: usize,
 ) -> Result<SmoothReport> {
     let mut bad = all_badness(mesh, spec);
-    let (t0, c0) = worst_of(&bad);
+    let t0 = worst_of(&bad);
     let worst_before = if t0 == f64::NEG_INFINITY { f64::NAN } else { spec.report(t0) };
     let mut report = SmoothReport {
         sweeps: Vec::new(),
@@ -130,7 +132,7 @@ fn run(
     for k in 1..=opts.sweeps {
         let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
         for &v in &free {
-            let (t, c) = star_worst(mesh, v, &bad);
+            let t = star_worst(mesh, v, &bad);
             if let Some(thr) = opts.only_below {
                 if !spec.worse_than(spec.report(t), thr) {
                     continue;
@@ -171,7 +173,7 @@ fn run(
                 }
             }
         }
-        let (t, c) = worst_of(&bad);
+        let t = worst_of(&bad);
         stats.worst = spec.report(t);
         let (max_move, keep_going) = (stats.max_move, progress(&stats));
         report.sweeps.push(stats);
