@@ -184,3 +184,30 @@ fn size_only_criteria_report_margin_vertices() {
     }
     eprintln!("max-edge alone: {hits} margin vertices over 10 meshes");
 }
+
+#[test]
+fn combined_never_inverts_and_never_lowers_the_min_angle() {
+    use qcsmooth_core::smooth::optimal::combined;
+    for seed in 0..4 {
+        let mut rng = Rng(200 + seed);
+        let mut m = jittered_grid(&mut rng, 8, 0.35);
+        let o = SmoothOptions { method: Method::Combined, ..opts(&[], 8) };
+        let spec = Spec::parse(&o.criterion, &m).unwrap();
+        let before = mesh_worst(&m, &spec);
+        let mut seen = Vec::new();
+        let rep = combined(&mut m, &o, &mut |s: &SweepStats| {
+            seen.push(s.sweep);
+            true
+        })
+        .unwrap();
+        for c in 0..m.n_cells() {
+            assert_eq!(cell_validity(&m, c), Validity::Valid);
+        }
+        let after = mesh_worst(&m, &spec);
+        assert!(after >= before, "min angle {before} -> {after}");
+        assert!((rep.worst_before - before).abs() < 1e-12);
+        // Sweep numbers run on across both phases.
+        assert_eq!(seen, (1..=seen.len()).collect::<Vec<_>>());
+        assert_eq!(rep.sweeps.len(), seen.len());
+    }
+}
