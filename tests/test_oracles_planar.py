@@ -212,7 +212,7 @@ def test_optimum_beats_sampling(crit):
         assert star.slack(x)[0] >= -1e-12 * star.h0
         t_before = float(star.badness(crit, pts[0])[0])
         assert abs(p["t_before"] - t_before) <= 1e-9 * max(1.0, abs(t_before))
-        assert t <= t_before
+        assert t <= p["t_before"]
         best = sampling_oracle(star, crit, rng)
         assert t <= best + 1e-9 * max(1.0, abs(best)), (crit, t, best, p["status"])
 

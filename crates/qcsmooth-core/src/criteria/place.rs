@@ -6,7 +6,8 @@
 //! 1. fixed vertices never move ([`PlacementStatus::Fixed`]);
 //! 2. if the program's optimum t* (including the x-independent floor) is not below the star's
 //!    current worst badness by more than [`STAY_TOL`] (relative), the vertex is already optimal
-//!    and stays ([`PlacementStatus::Optimal`]) — so an optimal vertex never drifts;
+//!    and stays ([`PlacementStatus::Optimal`]; [`PlacementStatus::Unsolved`] when the solve was
+//!    only approximate) — so an optimal vertex never drifts;
 //! 3. the candidate is mapped back to mesh coordinates and re-evaluated from scratch: every
 //!    star element must be valid by exact orientation predicates and the star's worst badness
 //!    (computed as [`super::cell_badness`] does) must not exceed the current one; otherwise the
@@ -37,6 +38,8 @@ pub enum PlacementStatus {
     Optimal,
     /// The solver's point failed the exact acceptance checks: stays.
     Rejected,
+    /// The solver could not certify an optimum and found no improving point: stays.
+    Unsolved,
     /// A fixed vertex: never moves.
     Fixed,
 }
@@ -49,6 +52,7 @@ impl PlacementStatus {
             PlacementStatus::MovedApproximate => "moved-approximate",
             PlacementStatus::Optimal => "optimal",
             PlacementStatus::Rejected => "rejected",
+            PlacementStatus::Unsolved => "unsolved",
             PlacementStatus::Fixed => "fixed",
         }
     }
@@ -227,7 +231,7 @@ pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions
     out.x_opt = cand.to_vec();
     out.on_margin = prog.kernel_slack(&y) <= MARGIN_ACTIVE_TOL;
     if t_opt >= t_before - STAY_TOL * (1.0 + t_before.abs()) {
-        out.status = PlacementStatus::Optimal;
+        out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
         return Ok(out);
     }
     if !star_valid_at(mesh, v, &cand) {
