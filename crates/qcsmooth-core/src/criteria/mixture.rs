@@ -151,7 +151,8 @@ fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, spec: &Spec, cell: u32) -> f64
     let o = p[0];
     let a = [(p[1][0] - o[0]) / hc, (p[1][1] - o[1]) / hc];
     let b = [(p[2][0] - o[0]) / hc, (p[2][1] - o[1]) / hc];
-    if !(Affine::twice_area(a, b).at(&[0.0, 0.0]) > 0.0) {
+    let area2 = Affine::twice_area(a, b).at(&[0.0, 0.0]);
+    if area2.is_nan() || area2 <= 0.0 {
         // Exact predicates said valid, but the floating-point area rounds to zero.
         return f64::INFINITY;
     }

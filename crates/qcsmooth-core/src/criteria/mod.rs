@@ -357,10 +357,12 @@ impl Spec {
 
     /// Display name: `min-angle`, or `min-angle:1+max-edge:0.5` for a mixture.
     pub fn name(&self) -> String {
-        match self.single() {
-            Some((c, w)) if w == 1.0 => c.name().to_string(),
-            _ => self.terms.iter().map(|(c, w)| format!("{}:{}", c.name(), w)).collect::<Vec<_>>().join("+"),
+        if let [(c, w)] = self.terms[..] {
+            if w == 1.0 {
+                return c.name().to_string();
+            }
         }
+        self.terms.iter().map(|(c, w)| format!("{}:{}", c.name(), w)).collect::<Vec<_>>().join("+")
     }
 
     /// Unit of reported values ("badness" for a mixture).

@@ -239,7 +239,7 @@ pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions
         return Ok(out);
     }
     let t_after = star_badness(mesh, v, Some(cand), spec);
-    if !(t_after <= t_before) || cand == here {
+    if t_after.is_nan() || t_after > t_before || cand == here {
         out.status = PlacementStatus::Rejected;
         return Ok(out);
     }

@@ -572,7 +572,8 @@ pub fn for_each_piece(
 /// +inf when the triangle is not positively oriented (floating-point test; the mesh-level
 /// functions decide validity with exact predicates).
 pub fn triangle_badness(criterion: Criterion, x: [f64; 2], a: [f64; 2], b: [f64; 2], h: f64) -> f64 {
-    if !(Affine::twice_area(a, b).at(&x) > 0.0) {
+    let area2 = Affine::twice_area(a, b).at(&x);
+    if area2.is_nan() || area2 <= 0.0 {
         return f64::INFINITY;
     }
     let mut worst = f64::NEG_INFINITY;

@@ -43,7 +43,7 @@ impl StopRule {
         } else {
             self.flat += 1;
         }
-        if !(max_move > self.tol) {
+        if max_move.is_nan() || max_move <= self.tol {
             Some(StopReason::Converged)
         } else if self.flat >= STALL_SWEEPS {
             Some(StopReason::Stalled)
