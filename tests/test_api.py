@@ -12,12 +12,13 @@ import numpy as np
 import pytest
 
 import qcsmooth
+from qcsmooth._api import optimal_available
 from conftest import DATA, boundary_mask_square, grid_quad, grid_tri, signed_areas, tet_cube, tilt, untilt
 from qcsmooth.report import corner_angles, dihedral_angles
 
 
 def _has_criterion(name):
-    return name in [c["name"] for c in qcsmooth.criteria()]
+    return optimal_available() and name in [c["name"] for c in qcsmooth.criteria()]
 
 
 def _tet_volumes(p, t):
@@ -46,8 +47,8 @@ def test_measures_and_criteria_catalogues():
 
 @pytest.mark.parametrize("method", ["laplace", "smart-laplace", "optimal", "combined"])
 def test_smooth_keeps_boundary_and_validity(method):
-    if method in ("optimal", "combined") and not qcsmooth.criteria():
-        pytest.skip("no optimisation criteria in this build")
+    if method in ("optimal", "combined") and not optimal_available():
+        pytest.skip("optimal placement not available in this build")
     pts, tri = grid_tri(6, 0.35, seed=21)
     new, rep = qcsmooth.smooth(pts, tri, method=method, sweeps=10)
     assert new.shape == pts.shape and new.dtype == np.float64
@@ -162,8 +163,9 @@ def test_progress_callback_sees_every_sweep_and_can_stop():
         calls.append(s)
         return False
 
-    new, rep = qcsmooth.smooth(pts, tri, method="laplace", sweeps=5, tol=0.0, progress=stop)
-    assert len(calls) == 1 and len(rep.sweeps) == 1
+    with pytest.raises(qcsmooth.StoppedError):
+        qcsmooth.smooth(pts, tri, method="laplace", sweeps=5, tol=0.0, progress=stop)
+    assert len(calls) == 1
 
 
 def test_equilateral_optimum(data_file):
@@ -298,8 +300,34 @@ def test_smooth_mesh_with_allow_inverted_leaves_inverted_cells_alone():
     mesh = meshio.Mesh(np.column_stack([pts, np.zeros(len(pts))]), [("triangle", tri)])
     with pytest.raises(qcsmooth.InvertedElementsError):
         qcsmooth.smooth_mesh(mesh)
-    out, rep = qcsmooth.smooth_mesh(mesh, allow_inverted=True)
+    with pytest.warns(qcsmooth.QcsmoothWarning, match="1 inverted cell"):
+        out, rep = qcsmooth.smooth_mesh(mesh, allow_inverted=True)
     assert np.array_equal(out.points[tri[20]], mesh.points[tri[20]])
     assert rep.diagnostics["inverted"] == [20]
     ok = np.delete(np.arange(len(tri)), 20)
     assert np.all(signed_areas(out.points[:, :2], tri[ok]) > 0)
+
+
+def test_unused_vertices_stay_put():
+    pts, tri = grid_tri(5, 0.3, seed=35)
+    extra = np.vstack([pts, [[0.5, 0.5], [3.0, 3.0]]])  # two vertices no cell uses
+    new, rep = qcsmooth.smooth(extra, tri, method="smart-laplace")
+    assert np.array_equal(new[-2:], extra[-2:])
+    ref, _ = qcsmooth.smooth(pts, tri, method="smart-laplace")
+    assert np.array_equal(new[:-2], ref)
+
+
+def test_smooth_mesh_with_two_coordinates():
+    pts, tri = grid_tri(5, 0.3, seed=36)
+    out, _ = qcsmooth.smooth_mesh(meshio.Mesh(pts, [("triangle", tri)]), method="smart-laplace")
+    assert out.points.shape == pts.shape
+    ref, _ = qcsmooth.smooth(pts, tri, method="smart-laplace")
+    assert np.array_equal(out.points, ref)
+
+
+def test_duplicate_cells_warn_in_the_api():
+    pts, tri = grid_tri(4, 0.2, seed=37)
+    with pytest.warns(qcsmooth.QcsmoothWarning, match="1 duplicate cell"):
+        new, rep = qcsmooth.smooth(pts, np.vstack([tri, tri[3:4]]))
+    assert rep.diagnostics["duplicates"] == [len(tri)]
+    assert np.array_equal(new[tri[3]], pts[tri[3]])

@@ -36,8 +36,12 @@ def test_readme_keeps_the_two_setup_commands():
 
 
 def test_readme_cli_examples_run(scratch, run_cli):
+    from qcsmooth._api import optimal_available
+
     lines = _cli_lines()
     assert len(lines) >= 5
+    if any("-m optimal" in ln for ln in lines) and not optimal_available():
+        pytest.skip("the README uses -m optimal, which this build does not have")
     for line in lines:
         argv = shlex.split(line)[1:]
         rc, out, err = run_cli(*argv)
@@ -61,3 +65,19 @@ def test_readme_option_table_matches_the_parser(run_cli):
         for part in re.split(r"[ ,]+", flag):
             if part.startswith("-"):
                 assert part in helptext, part
+
+
+def test_example_scripts_run(scratch):
+    import runpy
+    import sys
+
+    scripts = sorted((scratch / "examples").glob("*.py"))
+    assert scripts
+    for script in scripts:
+        argv = sys.argv
+        sys.argv = [str(script), str(scratch / "out")]
+        try:
+            runpy.run_path(str(script), run_name="__main__")
+        finally:
+            sys.argv = argv
+    assert (scratch / "out" / "plate_compare.png").is_file()
