@@ -15,10 +15,12 @@
 //!
 //! # Kernel margin
 //!
-//! Each kernel halfplane is shrunk to `dist(x, line ab) ≥ δ` with
-//! δ = min([`KERNEL_MARGIN`] · h, clearance / 2), clearance being the current position's
-//! distance to the nearest fixed-edge line; the current position therefore always satisfies
-//! the margin strictly, and no output element is ever degenerate. Size criteria alone can push
+//! Each kernel halfplane is shrunk to `dist(x, line ab) ≥ δ_ab` with
+//! δ_ab = min([`KERNEL_MARGIN`] · h_v, clearance_ab), h_v the vertex's frozen reference length
+//! ([`Spec::vertex_scale`]) and clearance_ab the current position's distance to the line: the
+//! current position always satisfies the shrunk kernel (an element that is already thinner
+//! than the margin may get fatter, never thinner), no output element is ever degenerate, and
+//! the margin does not creep: a vertex that sits on it is optimal for the next program too. Size criteria alone can push
 //! the optimum onto the kernel boundary (the paper's Fig. 1b: e.g. `max-area` shrinks the
 //! largest triangle until another one flattens); the solution then sits on the margin, which is
 //! reported (`on_margin`). The remedy is to mix in a scale-invariant criterion (e.g.
@@ -55,7 +57,8 @@ pub struct StarProgram {
     pub floor: f64,
     /// The shrunk kernel, local frame.
     pub kernel: Vec<Halfspace<2>>,
-    /// The margin δ used, in local units.
+    /// The nominal margin [`KERNEL_MARGIN`] · h_v, in local units (lines closer to the current
+    /// position use its clearance instead).
     pub margin: f64,
     /// Cells of the star.
     pub cells: Vec<u32>,
@@ -133,13 +136,13 @@ pub fn star_program(mesh: &Mesh, v: usize, spec: &Spec) -> Result<StarProgram> {
         let clearance = -(nrm[0] * a[0] + nrm[1] * a[1]);
         lines.push((nrm, a, clearance));
     }
-    let clearance = lines.iter().map(|l| l.2).fold(f64::INFINITY, f64::min);
-    let margin = KERNEL_MARGIN.min(0.5 * clearance).max(0.0);
+    let margin = KERNEL_MARGIN * spec.vertex_scale(v) / h;
     let kernel = lines
         .iter()
-        .map(|&(nrm, a, _)| {
+        .map(|&(nrm, a, clearance)| {
             // n·(y − a) ≥ δ  ⟺  (−n)·y ≤ −n·a − δ.
-            Halfspace { a: [-nrm[0], -nrm[1]], b: -(nrm[0] * a[0] + nrm[1] * a[1]) - margin }
+            let d = margin.min(clearance).max(0.0);
+            Halfspace { a: [-nrm[0], -nrm[1]], b: -(nrm[0] * a[0] + nrm[1] * a[1]) - d }
         })
         .collect();
     Ok(StarProgram { vertex: v, origin, h, pieces, floor, kernel, margin, cells })

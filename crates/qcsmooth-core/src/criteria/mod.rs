@@ -272,11 +272,13 @@ pub const DEFAULT_CRITERION: Criterion = Criterion::MinAngle;
 /// A parsed weighted mixture of criteria, bound to a mesh's frozen reference lengths.
 ///
 /// Invariants: at least one term; names distinct; weights finite and positive; the mesh holds
-/// triangles only; `cell_scale.len()` equals the mesh's cell count, every entry positive.
+/// triangles only; `cell_scale.len()` equals the mesh's cell count, every entry positive;
+/// `vertex_scale.len()` equals its vertex count.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Spec {
     terms: Vec<(Criterion, f64)>,
     cell_scale: Vec<f64>,
+    vertex_scale: Vec<f64>,
 }
 
 impl Spec {
@@ -315,7 +317,7 @@ impl Spec {
             )));
         }
         let hv: Vec<f64> = (0..mesh.n_vertices()).map(|v| mesh.mean_edge_length(v)).collect();
-        let cell_scale = (0..mesh.n_cells())
+        let cell_scale: Vec<f64> = (0..mesh.n_cells())
             .map(|c| {
                 let n = mesh.cell(c);
                 let s = n.iter().map(|&u| hv[u as usize]).sum::<f64>() / n.len() as f64;
@@ -326,7 +328,7 @@ impl Spec {
                 }
             })
             .collect();
-        Ok(Spec { terms, cell_scale })
+        Ok(Spec { terms, cell_scale, vertex_scale: hv })
     }
 
     /// The weighted criteria.
@@ -338,6 +340,13 @@ impl Spec {
     #[inline]
     pub fn cell_scale(&self, c: usize) -> f64 {
         self.cell_scale[c]
+    }
+
+    /// Frozen reference length of vertex `v`: its mean incident edge length when the spec was
+    /// parsed (the unit of its kernel margin, see [`KERNEL_MARGIN`]).
+    #[inline]
+    pub fn vertex_scale(&self, v: usize) -> f64 {
+        self.vertex_scale[v]
     }
 
     /// Whether the spec has a single criterion (then values are reported in its unit).

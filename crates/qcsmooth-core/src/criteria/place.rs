@@ -65,7 +65,8 @@ impl PlacementStatus {
 /// Which solver computes the placement.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Solver {
-    /// The deterministic farthest-first LP-type driver ([`qcp::solve`]).
+    /// The deterministic farthest-first LP-type driver ([`qcp::solve`]), retried with the
+    /// reference driver when approximate (see [`solve_star`]).
     LpType,
     /// The seeded randomised reference driver ([`qcp::solve_reference`]).
     Reference,
@@ -156,15 +157,29 @@ pub fn place_vertex(mesh: &Mesh, v: usize, spec: &Spec, seed: u64) -> Result<Pla
     place_vertex_with(mesh, v, spec, &PlaceOptions { solver: Solver::LpType, seed })
 }
 
-/// Solves the star program of `v` with the chosen solver; returns the raw solution.
+/// Solves the star program with the chosen solver; returns the raw solution.
+///
+/// With [`Solver::LpType`], an approximate result of the farthest-first driver is retried with
+/// the seeded reference driver (a different pivot order often avoids the degenerate pivots of
+/// tied optima, e.g. two angle halfplanes through one link vertex), and the better of the two
+/// is kept (an optimal one first).
 pub fn solve_star(prog: &StarProgram, opts: &PlaceOptions) -> qcp::Solution<2> {
     let x0 = [0.0, 0.0];
+    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
     match opts.solver {
-        Solver::LpType => qcp::solve(&prog.pieces, &prog.kernel, x0, &qcp::SolveOptions::default()),
-        Solver::Reference => {
-            let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
-            qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so)
+        Solver::LpType => {
+            let first = qcp::solve(&prog.pieces, &prog.kernel, x0, &so);
+            if first.status == Status::Optimal {
+                return first;
+            }
+            let second = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so);
+            if second.status == Status::Optimal || second.t < first.t {
+                second
+            } else {
+                first
+            }
         }
+        Solver::Reference => qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so),
         Solver::Descent => qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &qcp::DescentOptions::default()),
     }
 }
