@@ -62,7 +62,7 @@ fn every_certificate_verifies() {
     eprintln!("{n} placements: {moved} moved, {approx} approximate, {unverified} optimal but not verified");
     assert!(moved > n / 2, "only {moved}/{n} placements moved");
     // The solver's residual failure rate on these stars (mostly tied optima of min-altitude):
-    // a regression guard, see the report of `examples/debug_place.rs`.
+    // a regression guard, measured by `examples/placement_stats.rs`.
     assert!(approx * 50 <= n, "{approx}/{n} approximate solves");
     assert!(unverified * 200 <= n, "{unverified}/{n} optimal results whose certificate did not verify");
 }

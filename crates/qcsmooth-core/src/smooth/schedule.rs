@@ -3,7 +3,7 @@
 //! Optimal placement is Gauss-Seidel: each vertex sees its neighbours' latest positions. The
 //! drivers visit the worst stars first: the vertices that decide the mesh's worst quality move
 //! while their neighbours can still follow, and the combined method and `only_below` select by
-//! the same ranking. Measured on 10 x 10 jittered grids (`examples/debug_order.rs`): for
+//! the same ranking. Measured on 10 x 10 jittered grids (`examples/schedule_order.rs`): for
 //! `min-angle` worst-first reaches a higher minimum angle after 3 sweeps on 3 of 4 meshes
 //! (36.7, 33.4, 35.4, 36.3 degrees against 32.8, 34.8, 33.4, 33.0 in increasing id order) and
 //! ends level after 20 sweeps (within 1 degree either way); for aspect ratio, Bank–Smith and
