@@ -9,7 +9,7 @@ import pytest
 
 import qcsmooth
 from qcsmooth._api import optimal_available
-from conftest import DATA, boundary_mask_square, grid_tri, signed_areas, tet_cube, write_mesh_file
+from conftest import DATA, boundary_mask_square, grid_tri, signed_areas, tet_cube, tilt, untilt, write_mesh_file
 from qcsmooth.report import corner_angles
 
 
@@ -290,3 +290,15 @@ def test_shared_meshes(run_cli, shared_mesh, tmp_path, name):
     key = "min-dihedral" if "tetra" in after.kinds else "min-angle"
     if q["n_inverted"] == 0 and after.stats[key].count:
         assert after.stats[key].min >= q["measures"][key]["min"] - 1e-9
+
+
+def test_tilted_plane_file_is_written_back_in_its_plane(run_cli, tmp_path):
+    pts2, tri = grid_tri(6, 0.35, seed=14)
+    src = write_mesh_file(tmp_path / "tilted.vtu", tilt(pts2), [("triangle", tri)])
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.vtu", "-q")
+    assert rc == 0, err
+    res = meshio.read(tmp_path / "o.vtu").points
+    np.testing.assert_allclose(res[:, 2], res[:, 0] + res[:, 1], rtol=0, atol=1e-12)
+    flat = untilt(res)
+    assert np.all(signed_areas(flat, tri) > 0)
+    assert corner_angles(res, tri).min() > corner_angles(tilt(pts2), tri).min()
