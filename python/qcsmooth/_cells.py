@@ -104,7 +104,7 @@ def normalize_cells(cells: Any, points: np.ndarray) -> Blocks:
             shape = getattr(arr, "shape", None)
             raise InvalidOptionError(
                 "cells must be a dict {kind: array}, a list of (kind, array) pairs, or one (m, 3) "
-                f"(triangles) or (m, 4) (quads or tetrahedra) array" + (f"; got shape {shape}" if shape else "")
+                "(triangles) or (m, 4) (quads or tetrahedra) array" + (f"; got shape {shape}" if shape else "")
             )
         if arr.shape[1] == 3:
             kind = "triangle"

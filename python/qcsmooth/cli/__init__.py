@@ -11,7 +11,7 @@ import argparse
 import os
 import sys
 import warnings
-from typing import List, Optional, Sequence
+from typing import List, NoReturn, Optional, Sequence
 
 from .. import __version__
 from .._api import DEFAULT_METHOD, DEFAULT_SWEEPS, DEFAULT_TOL, METHODS
@@ -33,7 +33,7 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors: ``qcsmooth: error: ...`` and exit status 2."""
 
-    def error(self, message: str) -> "NoReturn":  # type: ignore[name-defined]  # noqa: F821
+    def error(self, message: str) -> NoReturn:
         hint = f" (see '{self.prog} --help')"
         sys.stderr.write(f"{PROG}: error: {message}{hint}\n")
         raise SystemExit(EXIT_USAGE)
@@ -79,7 +79,7 @@ def _finite_float(text: str) -> float:
     return v
 
 
-_SMOOTH_EPILOG = f"""\
+_SMOOTH_EPILOG = """\
 examples:
   qcsmooth smooth in.vtk out.vtk                      smart Laplacian (default), 20 sweeps
   qcsmooth smooth in.msh out.vtu -m optimal -c min-angle
