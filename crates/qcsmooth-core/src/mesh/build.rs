@@ -134,6 +134,13 @@ impl Mesh {
         if let Some(i) = coords.iter().position(|x| !x.is_finite()) {
             return Err(Error::NonFinite { vertex: i / dim });
         }
+        if let Some(i) = coords.iter().position(|x| x.abs() > super::MAX_COORD) {
+            return Err(Error::Unsupported(format!(
+                "vertex {} has a coordinate beyond +-{:e}",
+                i / dim,
+                super::MAX_COORD
+            )));
+        }
         let mut kinds = Vec::new();
         let mut nodes: Vec<u32> = Vec::new();
         let mut cell_offsets = vec![0usize];

@@ -41,6 +41,16 @@ impl PlaneFrame {
         if n == 0 {
             return Err(Error::Empty("no vertices".into()));
         }
+        if let Some(i) = points.iter().position(|x| !x.is_finite()) {
+            return Err(Error::NonFinite { vertex: i / 3 });
+        }
+        if let Some(i) = points.iter().position(|x| x.abs() > super::MAX_COORD) {
+            return Err(Error::Unsupported(format!(
+                "vertex {} has a coordinate beyond +-{:e}",
+                i / 3,
+                super::MAX_COORD
+            )));
+        }
         for axis in [2, 1, 0] {
             let value = points[axis];
             if (0..n).all(|i| points[3 * i + axis] == value) {

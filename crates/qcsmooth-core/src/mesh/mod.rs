@@ -24,6 +24,10 @@ pub mod validity;
 pub use build::{BuildOptions, Diagnostics};
 pub use validity::{cell_validity, Validity};
 
+/// Largest coordinate magnitude accepted: squared lengths and areas of such meshes stay
+/// finite in double precision (beyond it, a mesh is refused, never silently mismeasured).
+pub const MAX_COORD: f64 = 1e100;
+
 /// Kind of a mesh cell.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum CellKind {
