@@ -233,7 +233,7 @@ def _plot_planar(plt: Any, items: Sequence[FigureInput], colours: Sequence[str])
         coll = PolyCollection(polys, facecolors=face, edgecolors="k", linewidths=0.25)
         ax.add_collection(coll)
         ax.autoscale_view()
-        ax.set_aspect("equal")
+        ax.set_aspect("equal", adjustable="datalim")
         ax.set_xticks([])
         ax.set_yticks([])
         s = it.quality.stats.get("min-angle")
@@ -289,8 +289,10 @@ def _plot_tetra(plt: Any, items: Sequence[FigureInput], colours: Sequence[str]) 
     tab.axis("off")
     names = key_measures(items[0].quality, limit=6)
     col_labels = ["measure"]
-    for it in items:
-        col_labels += [f"{it.label} min", f"{it.label} mean", f"{it.label} max"]
+    short = len(items) == 1 or all(len(it.label) <= 8 for it in items)
+    tags = [it.label if short else str(i + 1) for i, it in enumerate(items)]
+    for tag in tags:
+        col_labels += ["min", "mean", "max"] if len(items) == 1 else [f"{tag}: min", f"{tag}: mean", f"{tag}: max"]
     rows = []
     for name in names:
         row = [name]
@@ -303,6 +305,8 @@ def _plot_tetra(plt: Any, items: Sequence[FigureInput], colours: Sequence[str]) 
     t = tab.table(cellText=rows, colLabels=col_labels, loc="center")
     t.auto_set_font_size(False)
     t.set_fontsize(8)
+    t.auto_set_column_width(col=list(range(len(col_labels))))
     t.scale(1.0, 1.4)
-    tab.set_title("key measures")
+    legend = "" if short else " (" + ", ".join(f"{t}: {it.label}" for t, it in zip(tags, items)) + ")"
+    tab.set_title("key measures" + legend, fontsize=9 if legend else None)
     return fig
