@@ -51,14 +51,20 @@ fn shrunk_kernel_is_inside_the_valid_region_and_holds_the_current_position() {
         let s = s_default(&m);
         let p = star_program(&m, 0, &s).unwrap();
         assert_eq!(p.kernel.len(), m.cells_of(0).len());
-        assert!(p.margin > 0.0 && p.margin <= KERNEL_MARGIN);
-        // The current position is always inside the shrunk kernel; lines farther than the
-        // margin are shrunk by exactly the margin.
+        assert!((p.margin - KERNEL_MARGIN).abs() <= 1e-15, "fresh spec: h_v is the current h");
+        // The current position is always inside the shrunk kernel; a line is moved in by the
+        // margin, or by the current clearance when that is smaller.
         assert!(p.kernel_slack(&[0.0, 0.0]) >= 0.0, "current position outside the shrunk kernel");
-        for hs in &p.kernel {
+        for (hs, &c) in p.kernel.iter().zip(m.cells_of(0)) {
+            let n = m.cell(c as usize);
+            let k = n.iter().position(|&u| u == 0).unwrap();
+            let (a, b): ([f64; 2], [f64; 2]) = (m.point(n[(k + 1) % 3] as usize), m.point(n[(k + 2) % 3] as usize));
+            let (a, b) = (p.to_local(&a), p.to_local(&b));
+            let l = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let clearance = ((b[0] - a[0]) * (0.0 - a[1]) - (b[1] - a[1]) * (0.0 - a[0])) / l;
             let slack = -hs.violation(&[0.0, 0.0]);
-            let clearance = slack + p.margin;
-            assert!(slack >= 0.0 && (clearance < p.margin || (slack - (clearance - p.margin)).abs() < 1e-12));
+            let want = (clearance - p.margin).max(0.0);
+            assert!((slack - want).abs() <= 1e-12, "slack {slack} vs {want}");
         }
         let mut inside = 0;
         for i in 0..400 {
