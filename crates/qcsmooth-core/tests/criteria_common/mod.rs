@@ -65,16 +65,15 @@ pub fn random_star(rng: &mut Rng) -> Mesh {
     }
 }
 
-/// An n x n grid of unit squares split into triangles (alternating diagonals), interior
-/// vertices jittered by up to `jitter` (kept valid).
+/// An n x n grid of unit squares split into triangles (alternating diagonals), each interior
+/// vertex then jittered by up to `jitter` in each coordinate (a proposal that would make a cell
+/// invalid is dropped, so the mesh stays valid).
 pub fn jittered_grid(rng: &mut Rng, n: usize, jitter: f64) -> Mesh {
     let mut coords = Vec::new();
     for j in 0..=n {
         for i in 0..=n {
-            let interior = i > 0 && j > 0 && i < n && j < n;
-            let (dx, dy) = if interior { (rng.unif(-jitter, jitter), rng.unif(-jitter, jitter)) } else { (0.0, 0.0) };
-            coords.push(i as f64 + dx);
-            coords.push(j as f64 + dy);
+            coords.push(i as f64);
+            coords.push(j as f64);
         }
     }
     let id = |i: usize, j: usize| (j * (n + 1) + i) as i64;
@@ -89,5 +88,16 @@ pub fn jittered_grid(rng: &mut Rng, n: usize, jitter: f64) -> Mesh {
             }
         }
     }
-    Mesh::build(2, coords, &[(CellKind::Triangle, &tris)], &BuildOptions::default()).unwrap().0
+    let mut m = Mesh::build(2, coords, &[(CellKind::Triangle, &tris)], &BuildOptions::default()).unwrap().0;
+    for v in 0..m.n_vertices() {
+        if m.is_fixed(v) {
+            continue;
+        }
+        let p: [f64; 2] = m.point(v);
+        let q = [p[0] + rng.unif(-jitter, jitter), p[1] + rng.unif(-jitter, jitter)];
+        if qcsmooth_core::mesh::validity::star_valid_at(&m, v, &q) {
+            m.set_point(v, q);
+        }
+    }
+    m
 }
