@@ -155,6 +155,8 @@ def tri_badness(crit, X, a, b, L, h):
             v = INR_EQ * h / (A2 / P)
         elif crit == "min-area-length-ratio":
             v = (L * L + la * la + lb * lb) / (2 * SQ3 * A2)
+        elif crit == "max-angle":
+            v = 2 - SQ3 * np.minimum(cot_x, np.minimum(cot_a, cot_b))
         else:
             raise ValueError(crit)
     return np.where(A2 > 0, v, np.inf)
@@ -346,3 +348,30 @@ def test_lp_type_and_descent_agree(crit):
         # reaches it (it may stall at kinks of the max of curved pieces).
         assert t_lp <= t_de + 1e-9 * scale, (crit, t_lp, t_de)
         assert t_de - t_lp <= 1e-2 * scale, (crit, t_lp, t_de)
+
+
+# ----------------------------------------------------------------------------- local criteria
+
+
+@pytest.mark.parametrize("items", [[("max-angle", 1.0)], [("min-angle", 1.0), ("max-angle", 1.0)]])
+def test_non_quasi_convex_criteria_never_worsen_the_star(items):
+    """max-angle is not quasi-convex: placed by local descent, it must still only improve."""
+    rng = np.random.default_rng(4000 + len(items))
+    improved = 0
+    for _ in range(60):
+        pts, tris = random_star(rng)
+        star = Star(pts, tris)
+        m = _core.Mesh(pts, [("triangle", tris)])
+        p = m.place_vertex(0, criterion=items)
+        x = np.asarray(p["x"])
+
+        def f(X):
+            return np.max([w * star.badness(c, X) for c, w in items], axis=0)
+
+        assert abs(float(f(x)[0]) - p["t"]) <= 1e-9 * max(1.0, abs(p["t"]))
+        assert p["t"] <= p["t_before"]
+        assert star.slack(x)[0] >= -1e-12 * star.h0
+        if "verified" in p:
+            assert not p["verified"]
+        improved += p["t"] < p["t_before"]
+    assert improved > 30

@@ -20,6 +20,7 @@ fn specs(m: &Mesh) -> Vec<Spec> {
     let mut out: Vec<Spec> = Criterion::ALL.iter().map(|c| spec(&[(c.name(), 1.0)], m)).collect();
     out.push(spec(&[("min-angle", 1.0), ("max-edge", 0.7), ("min-area", 0.3)], m));
     out.push(spec(&[("max-aspect-ratio", 0.5), ("max-containing-radius", 1.0)], m));
+    out.push(spec(&[("min-angle", 1.0), ("max-angle", 1.0)], m));
     out
 }
 
@@ -27,33 +28,37 @@ fn specs(m: &Mesh) -> Vec<Spec> {
 /// criterion, over `stars` random stars; every placement must respect the acceptance rules.
 fn certificate_stats(stars: usize, seed: u64) -> (usize, usize, usize, usize) {
     let mut rng = Rng(seed);
-    let (mut n, mut moved, mut approx, mut unverified) = (0, 0, 0, 0);
+    let (mut n, mut moved, mut approx, mut unverified, mut local) = (0, 0, 0, 0, 0);
     for _ in 0..stars {
         let m = random_star(&mut rng);
         for s in specs(&m) {
             let p = place_vertex(&m, 0, &s, 1).unwrap();
             n += 1;
             approx += p.approximate as usize;
-            unverified += (!p.approximate && !p.verified) as usize;
+            local += p.local as usize;
+            assert_eq!(p.local, !s.quasi_convex(), "{}: local descent exactly for non-quasi-convex specs", s.name());
+            unverified += (!p.approximate && !p.local && !p.verified) as usize;
             assert!(p.t <= p.t_before, "{}: worst rose {} -> {}", s.name(), p.t_before, p.t);
             assert!(p.basis.len() <= 3 && p.basis.len() == p.lambda.len());
             assert!(p.status != PlacementStatus::Rejected, "{}: the solver's point failed the exact checks", s.name());
             if p.status.moved() {
-                moved += 1;
+                moved += !p.local as usize;
                 assert!(star_valid_at(&m, 0, &p.x));
                 // The accepted value is the star's badness where the vertex goes.
                 let t = star_badness(&m, 0, Some([p.x[0], p.x[1]]), &s);
                 assert_eq!(t, p.t);
                 assert!((p.t - p.t_opt).abs() <= 1e-9 * (1.0 + p.t.abs()), "{}: {} vs {}", s.name(), p.t, p.t_opt);
             }
-            if p.approximate {
+            if p.approximate || p.local {
+                assert!(!p.verified);
                 assert!(matches!(p.status, PlacementStatus::MovedApproximate | PlacementStatus::Unsolved));
             } else {
                 assert!(matches!(p.status, PlacementStatus::Moved | PlacementStatus::Optimal));
             }
         }
     }
-    (n, moved, approx, unverified)
+    assert!(local > 0);
+    (n - local, moved, approx, unverified)
 }
 
 #[test]
@@ -80,7 +85,7 @@ fn optimal_vertex_does_not_move() {
             let old: [f64; 2] = m.point(0);
             m.set_point(0, [p.x[0], p.x[1]]);
             let q = place_vertex(&m, 0, &s, 1).unwrap();
-            if p.approximate {
+            if p.approximate || p.local {
                 // From an uncertified point a better one may exist; but never a worse move.
                 assert!(q.t <= q.t_before);
                 m.set_point(0, old);

@@ -4,7 +4,7 @@
 
 use qcsmooth_core::criteria::planar::{triangle_badness, triangle_pieces, PlanarPiece};
 use qcsmooth_core::criteria::{catalogue, Criterion};
-use qcsmooth_core::qcp::Family;
+use qcsmooth_core::qcp::{Family, FamilyKind};
 
 /// Small deterministic generator (splitmix64), so that every run samples the same points.
 struct Rng(u64);
@@ -80,6 +80,7 @@ fn oracle_value(c: Criterion, x: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
         Criterion::MaxContainingRadius => enclosing_radius(x, a, b),
         Criterion::MinInradius => k / ((l + la + lb) / 2.0),
         Criterion::MinAreaLengthRatio => 4.0 * 3f64.sqrt() * k / (l * l + la * la + lb * lb),
+        Criterion::MaxAngle => tx.max(ta).max(tb),
     }
 }
 
@@ -228,7 +229,11 @@ fn fractional_forms_are_consistent() {
                         assert!(((fp.gd[j] - fm.gd[j]) / (2.0 * eps) - f.hd[k][j]).abs() <= 1e-5);
                     }
                 }
-                // The numerator is convex: its Hessian is positive semi-definite.
+                // The numerator of a quasi-convex piece is convex: its Hessian is positive
+                // semi-definite.
+                if p.kind() == FamilyKind::NotQuasiConvex {
+                    continue;
+                }
                 let (h00, h01, h11) = (f.hn[0][0], f.hn[0][1], f.hn[1][1]);
                 assert!(h00 >= -1e-12 && h11 >= -1e-12 && h00 * h11 - h01 * h01 >= -1e-9 * (1.0 + h00 * h11));
             }
@@ -276,11 +281,18 @@ fn feasible_regions_are_convex() {
     for c in Criterion::ALL {
         let elem = |x: [f64; 2]| triangle_badness(c, x, a, b, 1.0);
         let (bad, n) = sampling_violations(&elem, 1500, 21 + c as u64);
+        if !c.quasi_convex() {
+            // Claimed non-quasi-convex: the sampler must see it (and the pieces say so).
+            assert!(bad > 0, "{}: no violation found although marked not quasi-convex", c.name());
+            assert!(pieces(c, a, b, 1.0, 1.0).iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex));
+            continue;
+        }
         assert_eq!(bad, 0, "{}: element badness not quasi-convex on {bad}/{n} segments", c.name());
         for (i, p) in pieces(c, a, b, 1.0, 1.0).into_iter().enumerate() {
             let f = |x: [f64; 2]| p.value(&x);
             let (bad, n) = sampling_violations(&f, 600, 100 + 16 * c as u64 + i as u64);
             assert_eq!(bad, 0, "{} piece {:?}: not quasi-convex on {bad}/{n} segments", c.name(), p.role);
+            assert_ne!(p.kind(), FamilyKind::NotQuasiConvex);
         }
     }
 }
@@ -321,7 +333,8 @@ fn catalogue_lists_every_criterion_once() {
     for (info, c) in cat.iter().zip(Criterion::ALL) {
         assert_eq!(info.name, c.name());
         assert_eq!(Criterion::from_name(info.name), Some(c));
-        assert!(info.quasi_convex && info.dim == 2 && !info.description.is_empty());
+        assert_eq!(info.quasi_convex, c.quasi_convex());
+        assert!(info.dim == 2 && !info.description.is_empty());
     }
     let mut names: Vec<_> = cat.iter().map(|i| i.name).collect();
     names.sort();
@@ -344,6 +357,7 @@ fn level_functions_match_quality_measures() {
         (Criterion::MaxContainingRadius, Measure::ContainingRadius),
         (Criterion::MinInradius, Measure::Inradius),
         (Criterion::MinAreaLengthRatio, Measure::BankSmith),
+        (Criterion::MaxAngle, Measure::MaxAngle),
     ];
     let mut rng = Rng(15);
     for _ in 0..2000 {

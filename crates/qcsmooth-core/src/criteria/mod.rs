@@ -72,6 +72,11 @@ pub enum Criterion {
     MinInradius,
     /// Raise the minimum Bank–Smith area-length ratio 4√3 A / Σ l².
     MinAreaLengthRatio,
+    /// Lower the maximum angle (all three angles). Not quasi-convex (the region where the
+    /// angle at the moving vertex is small enough is the complement of a disk; paper, section
+    /// 3 "Angle" and section 7): placed by local descent from the current position, never
+    /// certified globally optimal.
+    MaxAngle,
 }
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
@@ -79,7 +84,7 @@ const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 impl Criterion {
     /// Every criterion, in catalogue order.
-    pub const ALL: [Criterion; 12] = [
+    pub const ALL: [Criterion; 13] = [
         Criterion::MinAngle,
         Criterion::MaxExternalAngle,
         Criterion::MinArea,
@@ -92,6 +97,7 @@ impl Criterion {
         Criterion::MaxContainingRadius,
         Criterion::MinInradius,
         Criterion::MinAreaLengthRatio,
+        Criterion::MaxAngle,
     ];
 
     /// CLI name.
@@ -109,6 +115,7 @@ impl Criterion {
             Criterion::MaxContainingRadius => "max-containing-radius",
             Criterion::MinInradius => "min-inradius",
             Criterion::MinAreaLengthRatio => "min-area-length-ratio",
+            Criterion::MaxAngle => "max-angle",
         }
     }
 
@@ -126,7 +133,14 @@ impl Criterion {
                 | Criterion::MaxExternalAngle
                 | Criterion::MaxAspectRatio
                 | Criterion::MinAreaLengthRatio
+                | Criterion::MaxAngle
         )
+    }
+
+    /// Whether the criterion's families are quasi-convex, so that its placement is a global
+    /// optimum (LP-type driver with a certificate); otherwise it is placed by local descent.
+    pub const fn quasi_convex(self) -> bool {
+        !matches!(self, Criterion::MaxAngle)
     }
 
     /// Whether a larger reported value is better (`min-X` criteria) or worse (`max-X`).
@@ -146,7 +160,7 @@ impl Criterion {
     /// the cell's reference length; see the module docs).
     pub const fn unit(self) -> &'static str {
         match self {
-            Criterion::MinAngle | Criterion::MaxExternalAngle => "deg",
+            Criterion::MinAngle | Criterion::MaxExternalAngle | Criterion::MaxAngle => "deg",
             Criterion::MaxAspectRatio | Criterion::MinAreaLengthRatio => "ratio",
             _ => "rel",
         }
@@ -181,6 +195,9 @@ impl Criterion {
             Criterion::MinAreaLengthRatio => {
                 "raise the smallest Bank-Smith ratio 4 sqrt3 A/sum(l^2); badness its inverse (disks on the bisector of the fixed edge)"
             }
+            Criterion::MaxAngle => {
+                "lower the largest angle; badness 2 - sqrt3*cot(angle); NOT quasi-convex (complements of disks at the moving vertex): local descent, no global guarantee"
+            }
         }
     }
 
@@ -192,7 +209,7 @@ impl Criterion {
     pub fn report(self, t: f64) -> f64 {
         match self {
             Criterion::MinAngle => SQRT3.atan2(t) * DEG,
-            Criterion::MaxExternalAngle => SQRT3.atan2(2.0 - t) * DEG,
+            Criterion::MaxExternalAngle | Criterion::MaxAngle => SQRT3.atan2(2.0 - t) * DEG,
             Criterion::MaxAspectRatio => 2.0 * t / SQRT3,
             Criterion::MinAreaLengthRatio => 1.0 / t,
             Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / t,
@@ -204,7 +221,7 @@ impl Criterion {
     pub fn badness_of(self, v: f64) -> f64 {
         match self {
             Criterion::MinAngle => SQRT3 / (v / DEG).tan(),
-            Criterion::MaxExternalAngle => 2.0 - SQRT3 / (v / DEG).tan(),
+            Criterion::MaxExternalAngle | Criterion::MaxAngle => 2.0 - SQRT3 / (v / DEG).tan(),
             Criterion::MaxAspectRatio => v * SQRT3 / 2.0,
             Criterion::MinAreaLengthRatio => 1.0 / v,
             Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / v,
@@ -250,7 +267,8 @@ pub struct CriterionInfo {
     pub description: &'static str,
 }
 
-/// Every implemented criterion.
+/// Every implemented criterion (the non-quasi-convex ones are marked and are placed by local
+/// descent).
 pub fn catalogue() -> Vec<CriterionInfo> {
     Criterion::ALL
         .iter()
@@ -258,7 +276,7 @@ pub fn catalogue() -> Vec<CriterionInfo> {
             name: c.name(),
             kinds: &[CellKind::Triangle],
             dim: 2,
-            quasi_convex: true,
+            quasi_convex: c.quasi_convex(),
             size: c.is_size(),
             unit: c.unit(),
             description: c.description(),
@@ -356,6 +374,11 @@ impl Spec {
         } else {
             None
         }
+    }
+
+    /// Whether every criterion is quasi-convex (then placements are certified global optima).
+    pub fn quasi_convex(&self) -> bool {
+        self.terms.iter().all(|(c, _)| c.quasi_convex())
     }
 
     /// Whether every criterion measures size (alone they can put optima on the kernel margin;

@@ -2,6 +2,9 @@
 //! move only if exact predicates say every element of the star stays valid and the star's
 //! worst badness does not rise (paper, section 3 and Theorem 1).
 //!
+//! Programs with a non-quasi-convex piece (`max-angle`) are not LP-type: they are solved by
+//! the primal descent method from the current position (a local improvement, flagged `local`).
+//!
 //! Acceptance rules, in order:
 //! 1. fixed vertices never move ([`PlacementStatus::Fixed`]);
 //! 2. if the program's optimum t* (including the x-independent floor) is not below the star's
@@ -19,26 +22,33 @@ use super::mixture::{star_badness, star_program, StarProgram, MARGIN_ACTIVE_TOL}
 use super::{Criterion, Role, Spec};
 use crate::mesh::validity::star_valid_at;
 use crate::mesh::Mesh;
-use crate::qcp::{self, Status};
+use crate::qcp::{self, Family, FamilyKind, Status};
 use crate::{Error, Result};
 
 /// A vertex stays when t* ≥ t_before − STAY_TOL (1 + |t_before|): gains below this are within
 /// the solver's tolerances and not worth a move.
 pub const STAY_TOL: f64 = 1e-9;
 
+/// Iteration cap of the local descent for non-quasi-convex programs. Measured on 100 random
+/// stars (`examples/local_iters.rs`): the mean result of `min-angle + max-angle` is the same
+/// to 1e-9 with caps of 200 and 20 000, at 0.3 ms against 28 ms per solve (the descent stalls
+/// at kinks long before the larger cap).
+pub const LOCAL_DESCENT_ITERS: usize = 200;
+
 /// What became of a vertex.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PlacementStatus {
     /// Moved to the certified optimum.
     Moved,
-    /// Moved to an improving point that the solver could not certify as optimal (an
-    /// approximate solve; the exact acceptance checks still held).
+    /// Moved to an improving point that is not certified optimal (an approximate solve, or a
+    /// local descent for a non-quasi-convex criterion; the exact acceptance checks held).
     MovedApproximate,
     /// Already optimal: stays.
     Optimal,
     /// The solver's point failed the exact acceptance checks: stays.
     Rejected,
-    /// The solver could not certify an optimum and found no improving point: stays.
+    /// The solver could not certify an optimum (or, for a non-quasi-convex criterion, the
+    /// local descent) found no improving point: stays.
     Unsolved,
     /// A fixed vertex: never moves.
     Fixed,
@@ -135,6 +145,9 @@ pub struct Placement {
     pub verified: bool,
     /// The solve was only approximate.
     pub approximate: bool,
+    /// The program has non-quasi-convex pieces (e.g. `max-angle`): it was solved by local
+    /// descent from the current position, with no certificate of global optimality.
+    pub local: bool,
     /// Basis of the certificate: indices into the star program's pieces.
     pub basis: Vec<usize>,
     /// The basis pieces, named.
@@ -202,6 +215,7 @@ pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions
         on_margin: false,
         verified: false,
         approximate: false,
+        local: false,
         basis: Vec::new(),
         basis_pieces: Vec::new(),
         lambda: Vec::new(),
@@ -220,9 +234,18 @@ pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions
         out.t_opt = prog.floor;
         return Ok(out);
     }
-    let sol = solve_star(&prog, opts);
-    out.approximate = sol.status != Status::Optimal;
-    out.verified = sol.status == Status::Optimal
+    out.local = prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex);
+    let sol = if out.local {
+        // Not an LP-type problem: only a local method applies (the descent's certificate is
+        // a local stationarity statement at best, so it is not reported as verified).
+        let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
+        qcp::solve_descent(&prog.pieces, &prog.kernel, [0.0, 0.0], &o)
+    } else {
+        solve_star(&prog, opts)
+    };
+    out.approximate = !out.local && sol.status != Status::Optimal;
+    out.verified = !out.local
+        && sol.status == Status::Optimal
         && qcp::verify(&prog.pieces, &prog.kernel, &sol, qcp::CERTIFICATE_TOL).is_ok();
     out.pivots = sol.pivots;
     out.basis = sol.basis.clone();
@@ -246,7 +269,7 @@ pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions
     out.x_opt = cand.to_vec();
     out.on_margin = prog.kernel_slack(&y) <= MARGIN_ACTIVE_TOL;
     if t_opt >= t_before - STAY_TOL * (1.0 + t_before.abs()) {
-        out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
+        out.status = if out.approximate || out.local { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
         return Ok(out);
     }
     if !star_valid_at(mesh, v, &cand) {
@@ -261,6 +284,7 @@ pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions
     out.x = cand.to_vec();
     out.t = t_after;
     out.moved_by = (cand[0] - here[0]).hypot(cand[1] - here[1]) / prog.h;
-    out.status = if out.approximate { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
+    out.status =
+        if out.approximate || out.local { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
     Ok(out)
 }

@@ -33,6 +33,8 @@
 //! | max-containing-radius | triangle | R_c / (h/√3) | three arcs (2i), see below |
 //! | min-inradius | triangle | ρ_h (L + ℓ_a + ℓ_b) / 2A, ρ_h = h/(2√3) | convex (paper's f'' argument) |
 //! | min-area-length-ratio | triangle | (L² + ℓ_a² + ℓ_b²) / (2√3 · 2A) | disk centred on the bisector of ab |
+//! | max-angle | angle at x | 2 − √3 cot θ_x | complement of a disk: **not convex** |
+//! | max-angle | angle at a (b) | 2 − √3 cot θ_a | halfplane through a (2c) |
 //!
 //! The min-angle piece at x is the paper's Fig. 2e: the locus {θ_x ≥ θ} is the union (acute θ)
 //! of two disks with chord ab; with the kernel constraint only the disk on the valid side
@@ -53,6 +55,11 @@
 //! The paper's minimum-inradius argument (section 3, "Inradius") shows the regions are convex;
 //! here the same follows from the fractional form: {ρ_h P ≤ t · 2A} is a second-order cone
 //! condition (sum of norms below an affine function).
+//!
+//! `max-angle` is the one criterion here that is not quasi-convex (paper, section 3 "Angle":
+//! the region where the angle at the moving vertex is at most θ is the complement of a disk);
+//! its moving-vertex piece reports [`FamilyKind::NotQuasiConvex`] (its numerator is concave)
+//! and programs containing it are solved by local descent only.
 //!
 //! Pieces that do not depend on x (the fixed edge of max-edge, the L/2 floor of the containing
 //! circle) are [`Form::Constant`]: they count in an element's badness but are left out of the
@@ -417,6 +424,7 @@ impl Family<2> for PlanarPiece {
     }
     fn kind(&self) -> FamilyKind {
         match &self.form {
+            Form::Frac(f) if f.quad.0 < 0.0 || f.norms.iter().any(|n| n.0 < 0.0) => FamilyKind::NotQuasiConvex,
             Form::Frac(_) => FamilyKind::PseudoConvex,
             _ => FamilyKind::QuasiConvex,
         }
@@ -495,7 +503,17 @@ pub fn for_each_piece(
                 area2,
             ));
         }
-        C::MaxExternalAngle => {
+        C::MaxExternalAngle | C::MaxAngle => {
+            if criterion == C::MaxAngle {
+                // 2 - √3 cot θ_x = (2·2A − √3 (|x − m|² − L²/4)) / 2A: a concave numerator.
+                out(frac(
+                    Role::Angle(Corner::Moving),
+                    area2.scaled(2.0 * w).plus(Affine::constant(w * SQRT3 * l * l / 4.0)),
+                    [zero, zero],
+                    (-w * SQRT3, mid),
+                    area2,
+                ));
+            }
             for (corner, p, o) in [(Corner::A, a, b), (Corner::B, b, a)] {
                 let lin = area2.scaled(2.0 * w).plus(Affine::dot_from(sub2(o, p), p).scaled(-w * SQRT3));
                 out(frac(Role::Angle(corner), lin, [zero, zero], zero, area2));
