@@ -57,7 +57,8 @@ def test_smooth_keeps_boundary_and_validity(method):
     assert np.all(signed_areas(new, tri) > 0)
     assert rep.method == method and rep.n_vertices == len(pts) and rep.n_cells == len(tri)
     assert rep.moved == int(np.any(new != pts, axis=1).sum()) > 0
-    assert 1 <= len(rep.sweeps) <= 10
+    # combined runs up to 10 smart-Laplacian sweeps and then up to 10 optimal ones
+    assert 1 <= len(rep.sweeps) <= (20 if method == "combined" else 10)
     for s in rep.sweeps:
         assert set(s) >= {"sweep", "moved", "visited", "max_move", "worst"}
 

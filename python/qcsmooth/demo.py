@@ -65,11 +65,14 @@ def perturbed_plate(n_theta: int = 48, n_rings: int = 10, hole: float = 0.35, am
     def vid(j, i):
         return j * n_theta + (i % n_theta)
 
+    # Alternate the diagonals, in the phase that leaves each corner of the square in two
+    # triangles (45 degrees each) rather than four.
+    shift = (n_theta // 8 + n_rings - 1) % 2
     tris, layer = [], []
     for j in range(n_rings):
         for i in range(n_theta):
             a, b, c, d = vid(j, i), vid(j, i + 1), vid(j + 1, i + 1), vid(j + 1, i)
-            if (i + j) % 2 == 0:
+            if (i + j + shift) % 2 == 0:
                 tris += [(a, c, b), (a, d, c)]
             else:
                 tris += [(a, d, b), (b, d, c)]
