@@ -4,6 +4,7 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
+use qcsmooth_core::criteria::place::{place_vertex_with, PlaceOptions, Solver};
 use qcsmooth_core::criteria::{cell_badness, Spec};
 use qcsmooth_core::mesh::frame::PlaneFrame;
 use qcsmooth_core::mesh::{cell_validity, BuildOptions, CellKind, Diagnostics, Mesh, Validity};
@@ -199,6 +200,58 @@ impl PyMesh {
         let spec = Spec::parse(&criterion, &self.mesh).map_err(to_py)?;
         let v: Vec<f64> = py.detach(|| (0..self.mesh.n_cells()).map(|c| cell_badness(&self.mesh, c, &spec)).collect());
         Ok(PyArray1::from_vec(py, v))
+    }
+
+    /// The globally optimal placement of free vertex `v` for a criterion mixture (nothing is
+    /// moved): dict with x (the accepted position, the current one if the vertex stays), t and
+    /// t_before (star worst badness there and now), t_opt and x_opt (the program's optimum),
+    /// status, on_margin, verified, approximate, basis, lambda, active_halfspaces, mu, pivots.
+    /// solver : "lp-type" (default), "reference" (seeded move-to-front) or "descent".
+    #[pyo3(signature = (v, criterion, solver="lp-type", seed=options::DEFAULT_SEED))]
+    fn place_vertex<'py>(
+        &self,
+        py: Python<'py>,
+        v: usize,
+        criterion: Vec<(String, f64)>,
+        solver: &str,
+        seed: u64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let spec = Spec::parse(&criterion, &self.mesh).map_err(to_py)?;
+        let solver = Solver::from_name(solver).ok_or_else(|| {
+            InvalidOptionError::new_err(format!("unknown solver '{solver}' (known: lp-type, reference, descent)"))
+        })?;
+        let p = py
+            .detach(|| place_vertex_with(&self.mesh, v, &spec, &PlaceOptions { solver, seed }))
+            .map_err(to_py)?;
+        let back = |x: &[f64]| -> Vec<f64> {
+            match &self.frame {
+                Some(PlaneFrame::General { origin, u, v }) => {
+                    (0..3).map(|k| origin[k] + x[0] * u[k] + x[1] * v[k]).collect()
+                }
+                Some(PlaneFrame::Axis { axis, value }) => {
+                    let mut it = x.iter();
+                    (0..3).map(|k| if k == *axis { *value } else { *it.next().unwrap() }).collect()
+                }
+                None => x.to_vec(),
+            }
+        };
+        let d = PyDict::new(py);
+        d.set_item("x", back(&p.x))?;
+        d.set_item("t", p.t)?;
+        d.set_item("t_before", p.t_before)?;
+        d.set_item("t_opt", p.t_opt)?;
+        d.set_item("x_opt", back(&p.x_opt))?;
+        d.set_item("status", p.status.name())?;
+        d.set_item("on_margin", p.on_margin)?;
+        d.set_item("verified", p.verified)?;
+        d.set_item("approximate", p.approximate)?;
+        d.set_item("basis", p.basis.clone())?;
+        d.set_item("lambda", p.lambda.clone())?;
+        d.set_item("active_halfspaces", p.active_halfspaces.clone())?;
+        d.set_item("mu", p.mu.clone())?;
+        d.set_item("pivots", p.pivots)?;
+        d.set_item("moved_by", p.moved_by)?;
+        Ok(d)
     }
 
     /// Smooths the mesh in place; returns the run's report as a dict. On any error, or

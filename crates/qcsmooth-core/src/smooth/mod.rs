@@ -92,9 +92,7 @@ pub fn smooth(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress) ->
     match opts.method {
         Method::Laplace => laplace::laplace(mesh, opts, progress),
         Method::SmartLaplace => laplace::smart_laplace(mesh, opts, progress),
-        Method::Optimal | Method::Combined => Err(Error::InvalidOption(format!(
-            "method '{}' is not available in this build",
-            opts.method.name()
-        ))),
+        Method::Optimal => optimal::optimal(mesh, opts, progress),
+        Method::Combined => optimal::combined(mesh, opts, progress),
     }
 }
