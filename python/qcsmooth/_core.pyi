@@ -1,6 +1,6 @@
 """Type stubs of the compiled module ``qcsmooth._core`` (crates/qcsmooth-py)."""
 
-from typing import Callable, Dict, List, Optional, Sequence, Tuple, TypedDict, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -87,6 +87,16 @@ class Mesh:
         """(n_cells,) values of a measure; NaN for invalid cells and kinds it does not apply to."""
     def criterion_values(self, criterion: List[Tuple[str, float]]) -> npt.NDArray[np.float64]:
         """(n_cells,) weighted badness of a criterion mixture (lower is better; +inf if invalid)."""
+    def place_vertex(
+        self,
+        v: int,
+        criterion: List[Tuple[str, float]],
+        solver: str = "lp-type",
+        seed: int = ...,
+    ) -> Dict[str, Any]:
+        """Optimal placement of free vertex v (nothing moves): x, t, t_before, t_opt, x_opt,
+        status, on_margin, verified, approximate, basis, lambda, active_halfspaces, mu, pivots,
+        moved_by. solver: "lp-type", "reference" or "descent"."""
     def smooth(
         self,
         method: str = "smart-laplace",
