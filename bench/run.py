@@ -64,7 +64,8 @@ def sweep_section(quick: bool) -> list[str]:
         for n in ns:
             base = run_example("bench_sweeps", "laplace", kind, n, reps)
             rows.append(base)
-            for method in ("smart-laplace", "optimal"):
+            methods = ("smart-laplace", "optimal", "optimal-only-below") if kind == "tri" else ("smart-laplace",)
+            for method in methods:
                 try:
                     r = run_example("bench_sweeps", method, kind, n, reps)
                 except SystemExit as e:  # a method not available for this kind
@@ -81,6 +82,10 @@ def sweep_section(quick: bool) -> list[str]:
         "`x Laplace` is the sweep time relative to the Laplacian sweep on the same mesh in this run. "
         "Peak memory is the whole process (mesh generation included).",
         "",
+        "`optimal` is one sweep of optimal `min-angle` placement (worst-first schedule and the "
+        "per-sweep quality evaluation included); `optimal-only-below` the same with "
+        "`--only-below 30` on a mesh whose elements are mostly good (one vertex in 97 badly placed).",
+        "",
         "| method | mesh | vertices | cells | median sweep (ms) | updates/s | x Laplace | peak MiB |",
         "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
@@ -93,13 +98,56 @@ def sweep_section(quick: bool) -> list[str]:
     return lines
 
 
+def run_lines(name: str, *args: str) -> list[dict]:
+    exe = ROOT / "target" / "release" / "examples" / name
+    p = subprocess.run([str(exe), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
+    if p.returncode != 0:
+        raise SystemExit(f"bench: {name} failed:\n{p.stderr}")
+    return [json.loads(line) for line in p.stdout.splitlines() if line.startswith("{")]
+
+
+def placement_section(quick: bool) -> list[str]:
+    rows = run_lines("bench_place", 100 if quick else 400)
+    lines = [
+        "## Per-vertex optimal placement",
+        "",
+        "One `place_vertex` call (build the star's program, solve it with the LP-type driver, "
+        "verify the certificate, check the move with exact predicates) on random star-shaped "
+        "polygons around one free vertex; median over the stars. Target for `min-angle` on a "
+        "6-triangle star: under 1 microsecond.",
+        "",
+        "| criterion | triangles in star | median us / vertex |",
+        "|---|---:|---:|",
+    ]
+    for r in rows:
+        if r["bench"] in ("star-size", "criterion"):
+            lines.append(f"| {r['criterion']} | {r['triangles']} | {r['median_us']:.2f} |")
+    lines += [
+        "",
+        "### LP-type driver against primal descent",
+        "",
+        "Raw solves of the same 6-triangle star programs. For the LP-type driver `pivots` are "
+        "accepted pivots and `basis computations` the subproblems solved; for the descent "
+        "method both count iterations.",
+        "",
+        "| criterion | solver | median us / solve | mean pivots | mean basis computations |",
+        "|---|---|---:|---:|---:|",
+    ]
+    for r in rows:
+        if r["bench"] == "solver":
+            lines.append(
+                f"| {r['criterion']} | {r['solver']} | {r['median_us']:.2f} | {r['mean_pivots']:.2f} | {r['mean_basis_calls']:.2f} |"
+            )
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller meshes, fewer repeats")
     ap.add_argument("--out", default=str(ROOT / "BENCHMARKS.md"))
     args = ap.parse_args(argv)
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", "--examples"], cwd=ROOT, check=True)
-    sections = [sweep_section(args.quick)]
+    sections = [sweep_section(args.quick), placement_section(args.quick)]
     sys.path.insert(0, str(ROOT / "bench"))
     try:
         import gmsh  # noqa: F401

@@ -2,12 +2,19 @@
 //!
 //! `cargo run --release --example bench_sweeps -- METHOD KIND N_VERTICES REPEATS`
 //!
-//! METHOD: laplace | smart-laplace | optimal; KIND: tri | tet. Prints one JSON object with
-//! the median seconds per sweep and vertex updates per second (free vertices / sweep time).
+//! METHOD: laplace | smart-laplace | optimal | optimal-only-below; KIND: tri | tet. Prints one
+//! JSON object with the median seconds per sweep and vertex updates per second (free vertices
+//! / sweep time). `optimal` is one full sweep of the optimal-placement driver (min-angle,
+//! worst-first schedule and the per-sweep quality evaluation included);
+//! `optimal-only-below` runs it with `only_below = 30` degrees on a mesh whose elements are
+//! mostly good (a slightly perturbed grid with one vertex in 97 badly perturbed).
 
 use std::time::Instant;
 
-use qcsmooth_core::mesh::generate::{perturbed_cube, perturbed_square};
+use qcsmooth_core::mesh::generate::{perturb, perturbed_cube, perturbed_square};
+use qcsmooth_core::mesh::Mesh;
+use qcsmooth_core::options::{Method, SmoothOptions};
+use qcsmooth_core::smooth::smooth;
 use qcsmooth_core::smooth::laplace::{laplace_sweep, smart_laplace_sweep};
 use qcsmooth_core::quality::Measure;
 
@@ -23,6 +30,7 @@ fn main() {
     let repeats: usize = args[3].parse().expect("REPEATS");
     let t0 = Instant::now();
     let base = match kind {
+        "tri" if method == "optimal-only-below" => mostly_good(n),
         "tri" => perturbed_square(n, 0.35, 7),
         "tet" => perturbed_cube(n, 0.25, 7),
         _ => panic!("KIND must be tri or tet"),
@@ -40,6 +48,14 @@ fn main() {
             "smart-laplace" => {
                 smart_laplace_sweep(&mut mesh, measure, None);
             }
+            "optimal" | "optimal-only-below" => {
+                let only_below = if method == "optimal" { None } else { Some(30.0) };
+                let opts = SmoothOptions { method: Method::Optimal, sweeps: 1, tol: 0.0, only_below, ..Default::default() };
+                if let Err(e) = smooth(&mut mesh, &opts, &mut |_| true) {
+                    eprintln!("bench_sweeps: {method} on {kind}: {e}");
+                    std::process::exit(1);
+                }
+            }
             _ => panic!("unknown METHOD {method}"),
         }
         times.push(t.elapsed().as_secs_f64());
@@ -54,4 +70,21 @@ fn main() {
         times[0],
         free as f64 / median
     );
+}
+
+/// A slightly perturbed grid (min angle about 35 degrees) with every 97th free vertex moved a
+/// lot: most stars are good, a few are bad.
+fn mostly_good(n: usize) -> Mesh {
+    let mut m = perturbed_square(n, 0.04, 7);
+    let mut few = m.clone();
+    perturb(&mut few, 0.45, 11);
+    let d = m.dim();
+    let chosen: Vec<usize> = (0..m.n_vertices()).filter(|&v| !m.is_fixed(v)).step_by(97).collect();
+    for v in chosen {
+        let p = [few.coords()[v * d], few.coords()[v * d + 1]];
+        if qcsmooth_core::mesh::validity::star_valid_at(&m, v, &p) {
+            m.coords_mut()[v * d..v * d + d].copy_from_slice(&p);
+        }
+    }
+    m
 }

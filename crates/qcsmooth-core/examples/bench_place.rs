@@ -1,0 +1,118 @@
+//! Per-vertex optimal placement time, as JSON lines (run by `bench/run.py`):
+//!
+//! `cargo run --release --example bench_place -- [REPEATS]`
+//!
+//! For every criterion, and for `min-angle` on stars of 4 to 12 triangles: random star-shaped
+//! polygons around one free vertex (the link fixed), the median time of one `place_vertex`
+//! call over many stars; and the LP-type driver against the primal descent method (median
+//! time, accepted pivots and basis computations per solve).
+
+use std::time::Instant;
+
+use qcsmooth_core::criteria::place::{place_vertex, solve_star, PlaceOptions, Solver};
+use qcsmooth_core::criteria::{catalogue, star_program, Spec};
+use qcsmooth_core::mesh::generate::SplitMix64;
+use qcsmooth_core::mesh::{BuildOptions, CellKind, Mesh};
+
+/// A star of `k` triangles: link vertices at sorted random angles and random radii, the
+/// free vertex 0 perturbed off the centre, kept valid.
+fn star(k: usize, rng: &mut SplitMix64) -> Mesh {
+    loop {
+        let mut angles: Vec<f64> = (0..k)
+            .map(|i| (i as f64 + rng.uniform(-0.35, 0.35)) * std::f64::consts::TAU / k as f64)
+            .collect();
+        angles.sort_by(f64::total_cmp);
+        let mut c = vec![rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2)];
+        for a in &angles {
+            let r = rng.uniform(0.6, 1.4);
+            c.extend_from_slice(&[r * a.cos(), r * a.sin()]);
+        }
+        let mut t = Vec::new();
+        for i in 0..k {
+            t.extend_from_slice(&[0, 1 + i as i64, 1 + ((i + 1) % k) as i64]);
+        }
+        if let Ok((m, _)) = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()) {
+            return m;
+        }
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Median seconds of one call of `f` on each star (each timed over `inner` calls).
+fn time_per_star(stars: &[Mesh], inner: usize, mut f: impl FnMut(&Mesh)) -> f64 {
+    let mut per = Vec::with_capacity(stars.len());
+    for m in stars {
+        let t = Instant::now();
+        for _ in 0..inner {
+            f(m);
+        }
+        per.push(t.elapsed().as_secs_f64() / inner as f64);
+    }
+    median(per)
+}
+
+fn main() {
+    let n_stars: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(400);
+    let inner = 20;
+    let mut rng = SplitMix64(42);
+    // min-angle by star size.
+    for k in 4..=12 {
+        let stars: Vec<Mesh> = (0..n_stars).map(|_| star(k, &mut rng)).collect();
+        let spec = Spec::parse(&[("min-angle".into(), 1.0)], &stars[0]).unwrap();
+        let specs: Vec<Spec> = stars.iter().map(|m| Spec::parse(&[("min-angle".into(), 1.0)], m).unwrap()).collect();
+        let _ = spec;
+        let mut i = 0;
+        let s = time_per_star(&stars, inner, |m| {
+            let sp = &specs[i / inner % specs.len()];
+            i += 1;
+            std::hint::black_box(place_vertex(m, 0, sp, 1).unwrap());
+        });
+        println!("{{\"bench\":\"star-size\",\"criterion\":\"min-angle\",\"triangles\":{k},\"median_us\":{:.4}}}", s * 1e6);
+    }
+    // Every criterion on 6-triangle stars.
+    let stars: Vec<Mesh> = (0..n_stars).map(|_| star(6, &mut rng)).collect();
+    for info in catalogue() {
+        let specs: Vec<Spec> = stars.iter().map(|m| Spec::parse(&[(info.name.to_string(), 1.0)], m).unwrap()).collect();
+        let mut i = 0;
+        let s = time_per_star(&stars, inner, |m| {
+            let sp = &specs[i / inner % specs.len()];
+            i += 1;
+            std::hint::black_box(place_vertex(m, 0, sp, 1).unwrap());
+        });
+        println!("{{\"bench\":\"criterion\",\"criterion\":\"{}\",\"triangles\":6,\"median_us\":{:.4}}}", info.name, s * 1e6);
+    }
+    // LP-type driver against primal descent, on the raw star programs.
+    for name in ["min-angle", "max-aspect-ratio", "min-area-length-ratio"] {
+        for solver in [Solver::LpType, Solver::Descent] {
+            let progs: Vec<_> = stars
+                .iter()
+                .map(|m| star_program(m, 0, &Spec::parse(&[(name.to_string(), 1.0)], m).unwrap()).unwrap())
+                .collect();
+            let opts = PlaceOptions { solver, seed: 1 };
+            let (mut pivots, mut calls) = (Vec::new(), Vec::new());
+            for p in &progs {
+                let sol = solve_star(p, &opts);
+                pivots.push(sol.pivots as f64);
+                calls.push(sol.basis_calls as f64);
+            }
+            let mut i = 0;
+            let s = time_per_star(&stars, inner, |_| {
+                let p = &progs[i / inner % progs.len()];
+                i += 1;
+                std::hint::black_box(solve_star(p, &opts));
+            });
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+            println!(
+                "{{\"bench\":\"solver\",\"criterion\":\"{name}\",\"solver\":\"{}\",\"median_us\":{:.4},\"mean_pivots\":{:.2},\"mean_basis_calls\":{:.2}}}",
+                if solver == Solver::LpType { "lp-type" } else { "descent" },
+                s * 1e6,
+                mean(&pivots),
+                mean(&calls)
+            );
+        }
+    }
+}
