@@ -66,8 +66,10 @@ def sweep_section(quick: bool) -> list[str]:
             rows.append(base)
             methods = ("smart-laplace", "optimal", "optimal-only-below") if kind == "tri" else ("smart-laplace",)
             for method in methods:
+                # Optimal sweeps are far slower than the baselines: fewer repeats on big meshes.
+                r_reps = reps if method != "optimal" or n <= 10_000 else 1
                 try:
-                    r = run_example("bench_sweeps", method, kind, n, reps)
+                    r = run_example("bench_sweeps", method, kind, n, r_reps)
                 except SystemExit as e:  # a method not available for this kind
                     print(e, file=sys.stderr)
                     continue
