@@ -95,8 +95,8 @@ class Mesh:
         seed: int = ...,
     ) -> Dict[str, Any]:
         """Optimal placement of free vertex v (nothing moves): x, t, t_before, t_opt, x_opt,
-        status, on_margin, verified, approximate, basis, lambda, active_halfspaces, mu, pivots,
-        moved_by. solver: "lp-type", "reference" or "descent"."""
+        status, on_margin, verified, approximate, local, basis, basis_pieces, lambda,
+        active_halfspaces, mu, pivots, moved_by. solver: "lp-type", "reference" or "descent"."""
     def smooth(
         self,
         method: str = "smart-laplace",

@@ -57,8 +57,11 @@ pub struct SmoothOptions {
     pub sweeps: usize,
     /// Stop when no vertex moved by more than `tol` times its mean incident edge length.
     pub tol: f64,
-    /// Only smooth vertices whose star's worst quality is below this threshold (in the
-    /// measure's or criterion's reporting unit); `None` smooths every free vertex.
+    /// Only smooth vertices whose star's worst quality is worse than this threshold, in the
+    /// measure's or criterion's reporting unit: below it for measures where higher is better
+    /// (`min-angle`, in degrees) and for `min-X` criteria, above it for `max-X` criteria, for
+    /// lower-is-better measures and for mixtures (whose unit is their badness). `None`
+    /// smooths every free vertex.
     pub only_below: Option<f64>,
     /// Seed of the randomised steps.
     pub seed: u64,

@@ -205,7 +205,9 @@ impl PyMesh {
     /// The globally optimal placement of free vertex `v` for a criterion mixture (nothing is
     /// moved): dict with x (the accepted position, the current one if the vertex stays), t and
     /// t_before (star worst badness there and now), t_opt and x_opt (the program's optimum),
-    /// status, on_margin, verified, approximate, basis, lambda, active_halfspaces, mu, pivots.
+    /// status, on_margin, verified, approximate, local (non-quasi-convex criterion, local method),
+    /// basis, basis_pieces ((cell, criterion, role) per basis member), lambda,
+    /// active_halfspaces, mu, pivots, moved_by.
     /// solver : "lp-type" (default), "reference" (seeded move-to-front) or "descent".
     #[pyo3(signature = (v, criterion, solver="lp-type", seed=options::DEFAULT_SEED))]
     fn place_vertex<'py>(
@@ -245,6 +247,12 @@ impl PyMesh {
         d.set_item("on_margin", p.on_margin)?;
         d.set_item("verified", p.verified)?;
         d.set_item("approximate", p.approximate)?;
+        d.set_item("local", p.local)?;
+        let pieces = PyList::empty(py);
+        for b in &p.basis_pieces {
+            pieces.append((b.cell, b.criterion.name(), format!("{:?}", b.role)))?;
+        }
+        d.set_item("basis_pieces", pieces)?;
         d.set_item("basis", p.basis.clone())?;
         d.set_item("lambda", p.lambda.clone())?;
         d.set_item("active_halfspaces", p.active_halfspaces.clone())?;

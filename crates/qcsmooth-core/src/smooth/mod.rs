@@ -30,7 +30,7 @@ pub enum StopReason {
     Converged,
     /// The worst quality stopped improving.
     Stalled,
-    /// Nothing to do (no free vertex, or none below the `only_below` threshold).
+    /// Nothing to do (no free vertex, or none worse than the `only_below` threshold).
     NothingToDo,
 }
 
@@ -60,7 +60,9 @@ pub struct SmoothReport {
     /// Vertices whose optimum sat on the strict safety margin inside the star's kernel (the
     /// size-only criteria case of the paper's Fig. 1b); empty for the Laplacian methods.
     pub on_margin: Vec<usize>,
-    /// Vertex placements that could only be solved approximately (never accepted unverified).
+    /// Vertex placements that the solver could not certify optimal (approximate solves, and
+    /// the local method of non-quasi-convex criteria). Such a move is still accepted only if
+    /// exact predicates keep every element valid and the star's worst does not rise.
     pub approximate: usize,
 }
 
