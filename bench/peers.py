@@ -174,3 +174,49 @@ def table(cases=CASES, **kw) -> list[str]:
             cells.append(f"{ang:.2f}" + (f" ({bad} inv)" if bad else ""))
         lines.append(f"| {name} | {r['vertices']:,} | {r['input'][0]:.2f} | " + " | ".join(cells) + " |")
     return lines
+
+
+SHARED = ["equil_tri2.vtk", "bad_circle_tri.vtk", "tri_5_xz.vtk"]
+
+
+def shared_table() -> list[str]:
+    """Minimum angle on the real triangle meshes of ../shared/meshes (Mesquite's collection),
+    boundary and `fixed` vertices held, for every qcsmooth method (gmsh cannot take these
+    meshes' fixed flags, so it is not in this table)."""
+    from pathlib import Path
+
+    import qcsmooth
+
+    root = Path(__file__).resolve().parent.parent
+    dirs = [root.parent / "shared" / "meshes", root / "tests" / "data"]
+    lines = [
+        "### Real meshes",
+        "",
+        "Mesquite's test meshes (LGPL), boundary and `fixed` vertices held, 20 sweeps; minimum "
+        "angle in degrees (numpy).",
+        "",
+        "| mesh | triangles | input | laplace | smart-laplace | optimal | combined |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name in SHARED:
+        path = next((d / name for d in dirs if (d / name).exists()), None)
+        if path is None:
+            continue
+        mesh = qcsmooth.read_mesh(path)
+        tris = np.concatenate([c.data for c in mesh.cells if c.type == "triangle"])
+        row = [name, f"{len(tris):,}"]
+        pts = np.asarray(mesh.points, float)
+
+        def angle(p):
+            # Project to the mesh's plane for the angle check (angles are frame-independent).
+            q = p - p.mean(0)
+            _, _, vt = np.linalg.svd(q, full_matrices=False)
+            return min_angle_deg(q @ vt[:2].T, tris)[0] if p.shape[1] == 3 else min_angle_deg(p, tris)[0]
+
+        a0 = angle(pts)
+        row.append(f"{a0:.2f}")
+        for method in ("laplace", "smart-laplace", "optimal", "combined"):
+            out, _ = qcsmooth.smooth_mesh(mesh, method=method, sweeps=20)
+            row.append(f"{angle(np.asarray(out.points, float)):.2f}")
+        lines.append("| " + " | ".join(row) + " |")
+    return lines

@@ -158,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError as e:  # gmsh or the built package missing: say so in the report
         sections.append(["## Minimum angle against peers", "", f"Skipped: {e}."])
     else:
-        sections.append(peers.table())
+        sections.append(peers.table() + [""] + peers.shared_table())
     cmd = "make bench" + ("  (python bench/run.py --quick)" if args.quick else "")
     head = [
         "# Benchmarks",
