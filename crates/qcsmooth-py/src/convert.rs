@@ -67,5 +67,5 @@ pub(crate) fn bool_mask(a: Option<PyReadonlyArray1<'_, bool>>, n: usize) -> PyRe
 pub(crate) fn to_points<'py>(py: Python<'py>, flat: &[f64], k: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let n = flat.len() / k;
     let a = PyArray1::from_slice(py, flat);
-    Ok(a.reshape([n, k])?)
+    a.reshape([n, k])
 }

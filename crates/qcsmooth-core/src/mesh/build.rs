@@ -261,9 +261,11 @@ impl Mesh {
             roots[c] = r;
             vote[r as usize] += orientation_vote(kinds[c], &coords, cell(c)) as i64;
         }
-        let mut diag = Diagnostics::default();
-        diag.n_components = (0..nc).filter(|&c| roots[c] == c as u32).count();
-        diag.reoriented_components = (0..nc).filter(|&c| roots[c] == c as u32 && vote[c] < 0).count();
+        let mut diag = Diagnostics {
+            n_components: (0..nc).filter(|&c| roots[c] == c as u32).count(),
+            reoriented_components: (0..nc).filter(|&c| roots[c] == c as u32 && vote[c] < 0).count(),
+            ..Diagnostics::default()
+        };
         for c in 0..nc {
             if vote[roots[c] as usize] < 0 {
                 let (s, e) = (cell_offsets[c], cell_offsets[c + 1]);
