@@ -51,8 +51,21 @@ fn shrunk_kernel_is_inside_the_valid_region_and_holds_the_current_position() {
         let s = s_default(&m);
         let p = star_program(&m, 0, &s).unwrap();
         assert_eq!(p.kernel.len(), m.cells_of(0).len());
-        assert!(p.margin > 0.0 && p.margin <= KERNEL_MARGIN);
-        assert!(p.kernel_slack(&[0.0, 0.0]) >= p.margin * (1.0 - 1e-12), "current position must satisfy the margin strictly");
+        assert!((p.margin - KERNEL_MARGIN).abs() <= 1e-15, "fresh spec: h_v is the current h");
+        // The current position is always inside the shrunk kernel; a line is moved in by the
+        // margin, or by the current clearance when that is smaller.
+        assert!(p.kernel_slack(&[0.0, 0.0]) >= 0.0, "current position outside the shrunk kernel");
+        for (hs, &c) in p.kernel.iter().zip(m.cells_of(0)) {
+            let n = m.cell(c as usize);
+            let k = n.iter().position(|&u| u == 0).unwrap();
+            let (a, b): ([f64; 2], [f64; 2]) = (m.point(n[(k + 1) % 3] as usize), m.point(n[(k + 2) % 3] as usize));
+            let (a, b) = (p.to_local(&a), p.to_local(&b));
+            let l = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let clearance = ((b[0] - a[0]) * (0.0 - a[1]) - (b[1] - a[1]) * (0.0 - a[0])) / l;
+            let slack = -hs.violation(&[0.0, 0.0]);
+            let want = (clearance - p.margin).max(0.0);
+            assert!((slack - want).abs() <= 1e-12, "slack {slack} vs {want}");
+        }
         let mut inside = 0;
         for i in 0..400 {
             let r = if i % 2 == 0 { 2.5 } else { 0.1 };
@@ -96,15 +109,17 @@ fn single_criterion_reports_in_its_unit() {
     // Right isosceles triangles of the unit grid: min angle 45 degrees, longest edge sqrt 2.
     let s = spec(&[("min-angle", 2.0)], &m);
     for c in 0..m.n_cells() {
-        let v = s.report(cell_badness(&m, c, &s), c);
+        let v = s.report(cell_badness(&m, c, &s));
         assert!((v - 45.0).abs() < 1e-10, "{v}");
     }
     let s = spec(&[("max-edge", 1.0)], &m);
     for c in 0..m.n_cells() {
-        let v = s.report(cell_badness(&m, c, &s), c);
+        let v = s.absolute(cell_badness(&m, c, &s), c);
         assert!((v - 2f64.sqrt()).abs() < 1e-12, "{v}");
+        let r = s.report(cell_badness(&m, c, &s));
+        assert!((r - 2f64.sqrt() / s.cell_scale(c)).abs() < 1e-12, "{r}");
     }
-    assert_eq!(s.unit(), "length");
+    assert_eq!(s.unit(), "rel");
     assert!(!s.higher_is_better());
     let mix = spec(&[("min-angle", 1.0), ("max-edge", 1.0)], &m);
     assert_eq!(mix.unit(), "badness");

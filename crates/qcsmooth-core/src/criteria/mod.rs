@@ -21,9 +21,12 @@
 //!
 //! # Reporting
 //!
-//! [`Criterion::report`] converts a (unweighted) badness to the user's value: degrees for
-//! angles, mesh units for sizes (using the cell's reference length), the classical ratio for
-//! aspect ratio and Bank–Smith. A [`Spec`] with one criterion reports in that criterion's unit; a
+//! [`Criterion::report`] converts an (unweighted) badness to the user's value, monotonically:
+//! degrees for angles, the classical ratio for aspect ratio and Bank–Smith, and for size
+//! criteria the size relative to the cell's reference (1 on the local equilateral triangle) —
+//! relative, so that the mesh's worst reported value is that of its worst cell and never
+//! gets worse while the badness does not. [`Criterion::absolute`] gives the quantity in mesh
+//! units for one cell. A [`Spec`] with one criterion reports in that criterion's unit; a
 //! mixture reports its badness (dimensionless, 1 = equilateral-like, larger is worse).
 //!
 //! # Scope
@@ -32,9 +35,11 @@
 //! [`crate::Error::Unsupported`] naming the criterion and the kind.
 
 pub mod mixture;
+pub mod place;
 pub mod planar;
 
 pub use mixture::{cell_badness, cell_badness_moved, star_badness, star_program, StarProgram, KERNEL_MARGIN};
+pub use place::{place_vertex, place_vertex_with, PieceId, PlaceOptions, Placement, PlacementStatus, Solver};
 pub use planar::{PlanarPiece, Role};
 
 use crate::error::{Error, Result};
@@ -67,6 +72,11 @@ pub enum Criterion {
     MinInradius,
     /// Raise the minimum Bank–Smith area-length ratio 4√3 A / Σ l².
     MinAreaLengthRatio,
+    /// Lower the maximum angle (all three angles). Not quasi-convex (the region where the
+    /// angle at the moving vertex is small enough is the complement of a disk; paper, section
+    /// 3 "Angle" and section 7): placed by local descent from the current position, never
+    /// certified globally optimal.
+    MaxAngle,
 }
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
@@ -74,7 +84,7 @@ const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 impl Criterion {
     /// Every criterion, in catalogue order.
-    pub const ALL: [Criterion; 12] = [
+    pub const ALL: [Criterion; 13] = [
         Criterion::MinAngle,
         Criterion::MaxExternalAngle,
         Criterion::MinArea,
@@ -87,6 +97,7 @@ impl Criterion {
         Criterion::MaxContainingRadius,
         Criterion::MinInradius,
         Criterion::MinAreaLengthRatio,
+        Criterion::MaxAngle,
     ];
 
     /// CLI name.
@@ -104,6 +115,7 @@ impl Criterion {
             Criterion::MaxContainingRadius => "max-containing-radius",
             Criterion::MinInradius => "min-inradius",
             Criterion::MinAreaLengthRatio => "min-area-length-ratio",
+            Criterion::MaxAngle => "max-angle",
         }
     }
 
@@ -121,7 +133,14 @@ impl Criterion {
                 | Criterion::MaxExternalAngle
                 | Criterion::MaxAspectRatio
                 | Criterion::MinAreaLengthRatio
+                | Criterion::MaxAngle
         )
+    }
+
+    /// Whether the criterion's families are quasi-convex, so that its placement is a global
+    /// optimum (LP-type driver with a certificate); otherwise it is placed by local descent.
+    pub const fn quasi_convex(self) -> bool {
+        !matches!(self, Criterion::MaxAngle)
     }
 
     /// Whether a larger reported value is better (`min-X` criteria) or worse (`max-X`).
@@ -136,13 +155,14 @@ impl Criterion {
         )
     }
 
-    /// Unit of the reported value.
+    /// Unit of the reported value: `deg` for angles, `ratio` for the classical shape ratios,
+    /// `rel` for size criteria (the quantity over that of the equilateral triangle of side
+    /// the cell's reference length; see the module docs).
     pub const fn unit(self) -> &'static str {
         match self {
-            Criterion::MinAngle | Criterion::MaxExternalAngle => "deg",
-            Criterion::MinArea | Criterion::MaxArea => "area",
+            Criterion::MinAngle | Criterion::MaxExternalAngle | Criterion::MaxAngle => "deg",
             Criterion::MaxAspectRatio | Criterion::MinAreaLengthRatio => "ratio",
-            _ => "length",
+            _ => "rel",
         }
     }
 
@@ -175,46 +195,55 @@ impl Criterion {
             Criterion::MinAreaLengthRatio => {
                 "raise the smallest Bank-Smith ratio 4 sqrt3 A/sum(l^2); badness its inverse (disks on the bisector of the fixed edge)"
             }
+            Criterion::MaxAngle => {
+                "lower the largest angle; badness 2 - sqrt3*cot(angle); NOT quasi-convex (complements of disks at the moving vertex): local descent, no global guarantee"
+            }
         }
     }
 
-    /// Converts an unweighted badness `t` to the reported value, for a cell of reference
-    /// length `h`.
-    pub fn report(self, t: f64, h: f64) -> f64 {
-        use planar::reference as r;
+    /// Converts an unweighted badness `t` to the reported value (see [`Criterion::unit`]):
+    /// degrees for angles, the aspect ratio l_max/h_min, the Bank–Smith ratio in (0, 1], and
+    /// for size criteria the relative size (1 on the local equilateral triangle; the badness
+    /// itself for `max-X`, its inverse for `min-X`). A monotone function of `t`, so the
+    /// mesh's worst badness and its worst reported value belong to the same cell.
+    pub fn report(self, t: f64) -> f64 {
         match self {
             Criterion::MinAngle => SQRT3.atan2(t) * DEG,
-            Criterion::MaxExternalAngle => SQRT3.atan2(2.0 - t) * DEG,
+            Criterion::MaxExternalAngle | Criterion::MaxAngle => SQRT3.atan2(2.0 - t) * DEG,
+            Criterion::MaxAspectRatio => 2.0 * t / SQRT3,
+            Criterion::MinAreaLengthRatio => 1.0 / t,
+            Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / t,
+            _ => t,
+        }
+    }
+
+    /// Inverse of [`Criterion::report`].
+    pub fn badness_of(self, v: f64) -> f64 {
+        match self {
+            Criterion::MinAngle => SQRT3 / (v / DEG).tan(),
+            Criterion::MaxExternalAngle | Criterion::MaxAngle => 2.0 - SQRT3 / (v / DEG).tan(),
+            Criterion::MaxAspectRatio => v * SQRT3 / 2.0,
+            Criterion::MinAreaLengthRatio => 1.0 / v,
+            Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / v,
+            _ => v,
+        }
+    }
+
+    /// The quantity itself, in mesh units (degrees for angles), of a cell with unweighted
+    /// badness `t` and reference length `h`: e.g. the longest edge for `max-edge`, the smallest
+    /// area for `min-area`.
+    pub fn absolute(self, t: f64, h: f64) -> f64 {
+        use planar::reference as r;
+        match self {
             Criterion::MinArea => r::AREA * h * h / t,
             Criterion::MaxArea => t * r::AREA * h * h,
             Criterion::MinAltitude => r::ALTITUDE * h / t,
             Criterion::MaxExternalAltitude => t * r::ALTITUDE * h,
             Criterion::MaxEdge => t * h,
-            Criterion::MaxAspectRatio => 2.0 * t / SQRT3,
             Criterion::MaxPerimeter => 3.0 * t * h,
             Criterion::MaxContainingRadius => t * r::CIRCUMRADIUS * h,
             Criterion::MinInradius => r::INRADIUS * h / t,
-            Criterion::MinAreaLengthRatio => 1.0 / t,
-        }
-    }
-
-    /// Inverse of [`Criterion::report`]: the badness of a reported value `v` for a cell of
-    /// reference length `h`.
-    pub fn badness_of(self, v: f64, h: f64) -> f64 {
-        use planar::reference as r;
-        match self {
-            Criterion::MinAngle => SQRT3 / (v / DEG).tan(),
-            Criterion::MaxExternalAngle => 2.0 - SQRT3 / (v / DEG).tan(),
-            Criterion::MinArea => r::AREA * h * h / v,
-            Criterion::MaxArea => v / (r::AREA * h * h),
-            Criterion::MinAltitude => r::ALTITUDE * h / v,
-            Criterion::MaxExternalAltitude => v / (r::ALTITUDE * h),
-            Criterion::MaxEdge => v / h,
-            Criterion::MaxAspectRatio => v * SQRT3 / 2.0,
-            Criterion::MaxPerimeter => v / (3.0 * h),
-            Criterion::MaxContainingRadius => v / (r::CIRCUMRADIUS * h),
-            Criterion::MinInradius => r::INRADIUS * h / v,
-            Criterion::MinAreaLengthRatio => 1.0 / v,
+            _ => self.report(t),
         }
     }
 }
@@ -238,7 +267,8 @@ pub struct CriterionInfo {
     pub description: &'static str,
 }
 
-/// Every implemented criterion.
+/// Every implemented criterion (the non-quasi-convex ones are marked and are placed by local
+/// descent).
 pub fn catalogue() -> Vec<CriterionInfo> {
     Criterion::ALL
         .iter()
@@ -246,7 +276,7 @@ pub fn catalogue() -> Vec<CriterionInfo> {
             name: c.name(),
             kinds: &[CellKind::Triangle],
             dim: 2,
-            quasi_convex: true,
+            quasi_convex: c.quasi_convex(),
             size: c.is_size(),
             unit: c.unit(),
             description: c.description(),
@@ -260,11 +290,13 @@ pub const DEFAULT_CRITERION: Criterion = Criterion::MinAngle;
 /// A parsed weighted mixture of criteria, bound to a mesh's frozen reference lengths.
 ///
 /// Invariants: at least one term; names distinct; weights finite and positive; the mesh holds
-/// triangles only; `cell_scale.len()` equals the mesh's cell count, every entry positive.
+/// triangles only; `cell_scale.len()` equals the mesh's cell count, every entry positive;
+/// `vertex_scale.len()` equals its vertex count.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Spec {
     terms: Vec<(Criterion, f64)>,
     cell_scale: Vec<f64>,
+    vertex_scale: Vec<f64>,
 }
 
 impl Spec {
@@ -303,7 +335,7 @@ impl Spec {
             )));
         }
         let hv: Vec<f64> = (0..mesh.n_vertices()).map(|v| mesh.mean_edge_length(v)).collect();
-        let cell_scale = (0..mesh.n_cells())
+        let cell_scale: Vec<f64> = (0..mesh.n_cells())
             .map(|c| {
                 let n = mesh.cell(c);
                 let s = n.iter().map(|&u| hv[u as usize]).sum::<f64>() / n.len() as f64;
@@ -314,7 +346,7 @@ impl Spec {
                 }
             })
             .collect();
-        Ok(Spec { terms, cell_scale })
+        Ok(Spec { terms, cell_scale, vertex_scale: hv })
     }
 
     /// The weighted criteria.
@@ -328,6 +360,13 @@ impl Spec {
         self.cell_scale[c]
     }
 
+    /// Frozen reference length of vertex `v`: its mean incident edge length when the spec was
+    /// parsed (the unit of its kernel margin, see [`KERNEL_MARGIN`]).
+    #[inline]
+    pub fn vertex_scale(&self, v: usize) -> f64 {
+        self.vertex_scale[v]
+    }
+
     /// Whether the spec has a single criterion (then values are reported in its unit).
     pub fn single(&self) -> Option<(Criterion, f64)> {
         if self.terms.len() == 1 {
@@ -335,6 +374,11 @@ impl Spec {
         } else {
             None
         }
+    }
+
+    /// Whether every criterion is quasi-convex (then placements are certified global optima).
+    pub fn quasi_convex(&self) -> bool {
+        self.terms.iter().all(|(c, _)| c.quasi_convex())
     }
 
     /// Whether every criterion measures size (alone they can put optima on the kernel margin;
@@ -345,10 +389,12 @@ impl Spec {
 
     /// Display name: `min-angle`, or `min-angle:1+max-edge:0.5` for a mixture.
     pub fn name(&self) -> String {
-        match self.single() {
-            Some((c, w)) if w == 1.0 => c.name().to_string(),
-            _ => self.terms.iter().map(|(c, w)| format!("{}:{}", c.name(), w)).collect::<Vec<_>>().join("+"),
+        if let [(c, w)] = self.terms[..] {
+            if w == 1.0 {
+                return c.name().to_string();
+            }
         }
+        self.terms.iter().map(|(c, w)| format!("{}:{}", c.name(), w)).collect::<Vec<_>>().join("+")
     }
 
     /// Unit of reported values ("badness" for a mixture).
@@ -367,10 +413,19 @@ impl Spec {
         }
     }
 
-    /// Converts the (weighted) badness `t` of cell `c` to the reported value.
-    pub fn report(&self, t: f64, c: usize) -> f64 {
+    /// Converts a (weighted) badness `t` to the reported value (a monotone map).
+    pub fn report(&self, t: f64) -> f64 {
         match self.single() {
-            Some((k, w)) => k.report(t / w, self.cell_scale[c]),
+            Some((k, w)) => k.report(t / w),
+            None => t,
+        }
+    }
+
+    /// The quantity of cell `c` with (weighted) badness `t` in mesh units, for a single
+    /// criterion (see [`Criterion::absolute`]); the badness itself for a mixture.
+    pub fn absolute(&self, t: f64, c: usize) -> f64 {
+        match self.single() {
+            Some((k, w)) => k.absolute(t / w, self.cell_scale[c]),
             None => t,
         }
     }

@@ -30,7 +30,7 @@ pub enum StopReason {
     Converged,
     /// The worst quality stopped improving.
     Stalled,
-    /// Nothing to do (no free vertex, or none below the `only_below` threshold).
+    /// Nothing to do (no free vertex, or none worse than the `only_below` threshold).
     NothingToDo,
 }
 
@@ -60,7 +60,9 @@ pub struct SmoothReport {
     /// Vertices whose optimum sat on the strict safety margin inside the star's kernel (the
     /// size-only criteria case of the paper's Fig. 1b); empty for the Laplacian methods.
     pub on_margin: Vec<usize>,
-    /// Vertex placements that could only be solved approximately (never accepted unverified).
+    /// Vertex placements that the solver could not certify optimal (approximate solves, and
+    /// the local method of non-quasi-convex criteria). Such a move is still accepted only if
+    /// exact predicates keep every element valid and the star's worst does not rise.
     pub approximate: usize,
 }
 
@@ -68,6 +70,9 @@ pub struct SmoothReport {
 pub type Progress<'a> = dyn FnMut(&SweepStats) -> bool + 'a;
 
 pub mod laplace;
+pub mod optimal;
+pub mod schedule;
+pub mod stop;
 
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;
@@ -89,9 +94,7 @@ pub fn smooth(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress) ->
     match opts.method {
         Method::Laplace => laplace::laplace(mesh, opts, progress),
         Method::SmartLaplace => laplace::smart_laplace(mesh, opts, progress),
-        Method::Optimal | Method::Combined => Err(Error::InvalidOption(format!(
-            "method '{}' is not available in this build",
-            opts.method.name()
-        ))),
+        Method::Optimal => optimal::optimal(mesh, opts, progress),
+        Method::Combined => optimal::combined(mesh, opts, progress),
     }
 }
