@@ -257,3 +257,157 @@ fn invalid_input_gives_approximate_at_x0() {
     assert_eq!(s.x, [0.0, 0.0]);
     assert!(verify(&none, &h, &s, CERTIFICATE_TOL).is_err());
 }
+
+fn lin2(p: [f64; 2], p0: f64) -> LinFrac<2> {
+    LinFrac { p, p0, s: [0.0, 0.0], s0: 1.0 }
+}
+
+#[test]
+fn parallel_halfplanes_tie_breaks_to_the_point_closest_to_x0() {
+    // max(x, -x) is 0 along the whole line x = 0: the optimum closest to x0 is its projection
+    let f = vec![lin2([1.0, 0.0], 0.0), lin2([-1.0, 0.0], 0.0)];
+    let h = boxed::<2>(1.0);
+    for x0 in [[0.3, 0.4], [-0.6, -0.2], [0.05, 0.9]] {
+        for s in [solve(&f, &h, x0, &opts()), solve_reference(&f, &h, x0, &opts())] {
+            assert_certified(&f, &h, &s);
+            assert!(s.t.abs() < 1e-12, "t = {}", s.t);
+            assert!(s.x[0].abs() < 1e-9 && (s.x[1] - x0[1]).abs() < 1e-9, "x = {:?} from {x0:?}", s.x);
+        }
+    }
+}
+
+#[test]
+fn parallel_planes_tie_breaks_to_the_projection_3d() {
+    let l = |p: [f64; 3]| LinFrac { p, p0: 0.0, s: [0.0; 3], s0: 1.0 };
+    let f = vec![l([0.0, 0.0, 1.0]), l([0.0, 0.0, -1.0])];
+    let h = boxed::<3>(1.0);
+    let x0 = [0.2, -0.5, 0.3];
+    let s = solve(&f, &h, x0, &opts());
+    assert_certified(&f, &h, &s);
+    assert!(s.t.abs() < 1e-12);
+    assert!((s.x[0] - 0.2).abs() < 1e-9 && (s.x[1] + 0.5).abs() < 1e-9 && s.x[2].abs() < 1e-9, "{:?}", s.x);
+}
+
+#[test]
+fn angles_pivoting_about_a_sharp_vertex_tie_on_the_bisector() {
+    // The two angles at v = 0 between the rays to (1, 0) and (0, 1) sum to 90 degrees: the
+    // best is 45 degrees each, anywhere on the bisector; the tie-break picks the point of the
+    // bisector closest to x0 (notes, section D: the prototype's failure case).
+    let v = [0.0, 0.0];
+    let f = vec![
+        Angle::Fixed(FixedCot { a: v, b: [1.0, 0.0], ccw: true }),
+        Angle::Fixed(FixedCot { a: v, b: [0.0, 1.0], ccw: false }),
+    ];
+    let h = vec![
+        Halfspace { a: [0.0, -1.0], b: 0.0 },
+        Halfspace { a: [-1.0, 0.0], b: 0.0 },
+        Halfspace { a: [1.0, 1.0], b: 2.0 },
+    ];
+    for x0 in [[0.7, 0.2], [0.1, 0.5], [0.9, 0.95]] {
+        for s in [solve(&f, &h, x0, &opts()), solve_reference(&f, &h, x0, &opts())] {
+            assert_certified(&f, &h, &s);
+            assert!((s.t - 1.0).abs() < 1e-12, "t = {}", s.t);
+            let m = 0.5 * (x0[0] + x0[1]);
+            assert!((s.x[0] - m).abs() < 1e-9 && (s.x[1] - m).abs() < 1e-9, "x = {:?}, expected ({m}, {m})", s.x);
+        }
+    }
+}
+
+/// max_i |x - c_i|^2 restricted to the line p + s u (convex in s), by ternary search.
+fn meb_on_line(c: &[[f64; 2]], p: [f64; 2], u: [f64; 2], lo: f64, hi: f64) -> f64 {
+    let f = |s: f64| {
+        c.iter()
+            .map(|q| (p[0] + s * u[0] - q[0]).powi(2) + (p[1] + s * u[1] - q[1]).powi(2))
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let (mut a, mut b) = (lo, hi);
+    for _ in 0..300 {
+        let m1 = a + (b - a) / 3.0;
+        let m2 = b - (b - a) / 3.0;
+        if f(m1) < f(m2) {
+            b = m2;
+        } else {
+            a = m1;
+        }
+    }
+    f(0.5 * (a + b))
+}
+
+#[test]
+fn kernel_halfspace_active_at_the_optimum_matches_a_line_search_oracle() {
+    for seed in 500..530 {
+        let mut rng = Rng(seed);
+        let pts: Vec<[f64; 2]> = (0..6).map(|_| rng.point::<2>(1.0)).collect();
+        let f: Vec<Ball<2>> = pts.iter().map(|&c| Ball { c, w: 1.0 }).collect();
+        let (_, c) = meb_brute(&pts);
+        // a cut with unit normal n whose boundary passes 0.3 short of the free centre
+        let ang = rng.uni(0.0, std::f64::consts::TAU);
+        let n = [ang.cos(), ang.sin()];
+        let b = n[0] * c[0] + n[1] * c[1] - 0.3;
+        let mut h = boxed::<2>(3.0);
+        h.push(Halfspace { a: n, b });
+        let x0 = [c[0] - 0.6 * n[0], c[1] - 0.6 * n[1]];
+        let s = solve(&f, &h, x0, &opts());
+        assert_certified(&f, &h, &s);
+        assert!(s.active_halfspaces.contains(&4), "seed {seed}: the cut is not active: {s:?}");
+        let p = [b * n[0], b * n[1]];
+        let oracle = meb_on_line(&pts, p, [-n[1], n[0]], -6.0, 6.0);
+        assert!((s.t - oracle).abs() <= 1e-10 * (1.0 + oracle), "seed {seed}: {} vs {oracle}", s.t);
+    }
+}
+
+#[test]
+fn nearly_degenerate_kernel_a_thin_slab() {
+    // the kernel is the slab |y| <= 1e-5 of the box; the optimum (minimum enclosing ball
+    // centre restricted to it) lies in the slab, practically on the line y = 0
+    for seed in 600..620 {
+        let mut rng = Rng(seed);
+        let pts: Vec<[f64; 2]> = (0..5).map(|_| rng.point::<2>(1.0)).collect();
+        let f: Vec<Ball<2>> = pts.iter().map(|&c| Ball { c, w: 1.0 }).collect();
+        let w = 1e-5;
+        let h = vec![
+            Halfspace { a: [1.0, 0.0], b: 2.0 },
+            Halfspace { a: [-1.0, 0.0], b: 2.0 },
+            Halfspace { a: [0.0, 1.0], b: w },
+            Halfspace { a: [0.0, -1.0], b: w },
+        ];
+        let s = solve(&f, &h, [0.0, 0.0], &opts());
+        assert_certified(&f, &h, &s);
+        assert!(s.x[1].abs() <= w * (1.0 + 1e-9));
+        // on the line y = 0 the optimum is within |grad| * w of the slab's
+        let on_line = meb_on_line(&pts, [0.0, 0.0], [1.0, 0.0], -2.0, 2.0);
+        assert!(s.t <= on_line + 1e-12 && s.t >= on_line - 10.0 * w, "seed {seed}: {} vs {on_line}", s.t);
+        let d = solve_descent(&f, &h, [0.0, 0.0], &DescentOptions::default());
+        assert!((d.t - s.t).abs() <= qcsmooth_core::qcp::descent::DESCENT_AGREEMENT * (1.0 + s.t));
+    }
+}
+
+#[test]
+fn user_floor_that_binds_is_lowered() {
+    // a floor above the optimum (a wrong bound) costs time, not correctness
+    let (f, h) = min_angle_star(&hexagon());
+    let o = SolveOptions { t_floor: 0.9, ..SolveOptions::default() };
+    let s = solve(&f, &h, [0.2, 0.1], &o);
+    assert_certified(&f, &h, &s);
+    assert!((s.t - 1.0 / 3f64.sqrt()).abs() < 1e-12);
+    // and a correct floor gives the same answer
+    let o = SolveOptions { t_floor: 0.0, ..SolveOptions::default() };
+    let s2 = solve(&f, &h, [0.2, 0.1], &o);
+    assert_certified(&f, &h, &s2);
+    assert!((s2.t - s.t).abs() < 1e-12);
+}
+
+#[test]
+fn workspace_reuse_gives_identical_results() {
+    let mut ws = Workspace::new();
+    let mut out = Solution::empty([0.0; 2]);
+    for seed in 700..720 {
+        let mut rng = Rng(seed);
+        let pts: Vec<[f64; 2]> = (0..8).map(|_| rng.point::<2>(1.0)).collect();
+        let f: Vec<Ball<2>> = pts.iter().map(|&c| Ball { c, w: 1.0 }).collect();
+        let h = boxed::<2>(3.0);
+        solve_into(&mut ws, &f, &h, [0.1, 0.1], &opts(), &mut out);
+        let fresh = solve(&f, &h, [0.1, 0.1], &opts());
+        assert_eq!(out, fresh);
+    }
+}

@@ -79,7 +79,6 @@ fn stress_min_angle() {
 #[test]
 #[ignore]
 fn stats_6star() {
-    use std::sync::atomic::Ordering;
     let mut rng = Rng(2024);
     let n: usize = std::env::var("NSOLVE")
         .ok()
@@ -103,16 +102,23 @@ fn stats_6star() {
     let t = std::time::Instant::now();
     let mut calls = 0;
     let mut piv = 0;
-    for (f, h, x0) in &probs {
+    let mut bad = 0;
+    let only: Option<usize> = std::env::var("STAR").ok().and_then(|s| s.parse().ok());
+    for (k, (f, h, x0)) in probs.iter().enumerate() {
+        if only.is_some_and(|o| o != k) {
+            continue;
+        }
         let s = solve(f, h, *x0, &SolveOptions::default());
-        assert_eq!(s.status, Status::Optimal);
+        if s.status != Status::Optimal {
+            bad += 1;
+            println!("star {k} approximate");
+        }
         calls += s.basis_calls;
         piv += s.pivots;
     }
     let el = t.elapsed();
-    let st = &qcsmooth_core::qcp::basis::STATS;
-    println!("per solve: {:.2} us, calls {:.2}, pivots {:.2}, fallbacks {:.3}, newton {:.2}, iters {:.2}, phases {:.2}, fallback us {:.2}", el.as_secs_f64() * 1e6 / n as f64, calls as f64 / n as f64, piv as f64 / n as f64,
-        st[0].load(Ordering::Relaxed) as f64 / n as f64, st[1].load(Ordering::Relaxed) as f64 / n as f64, st[2].load(Ordering::Relaxed) as f64 / n as f64, st[3].load(Ordering::Relaxed) as f64 / n as f64, st[4].load(Ordering::Relaxed) as f64 / n as f64 / 1000.0);
+    println!("per solve: {:.2} us, basis computations {:.2}, pivots {:.2}", el.as_secs_f64() * 1e6 / n as f64, calls as f64 / n as f64, piv as f64 / n as f64);
+    assert_eq!(bad, 0);
 }
 
 #[test]

@@ -54,6 +54,9 @@ const POLISH_BAND: f64 = 1e-3;
 /// Scaled KKT residual below which Newton uses the exact Hessian of the Lagrangian (before:
 /// the convex model without the t-x cross terms, a Dinkelbach-type step that decreases t).
 const EXACT_SWITCH: f64 = 1e-3;
+/// Relative curvature of the Lagrangian below which a direction of the optimal set counts as
+/// flat (a tie) in [`tie_step`].
+const TIE_CURVATURE: f64 = 1e-9;
 /// Relative rounding noise of the merit function (changes below it are not progress).
 const MERIT_NOISE: f64 = 1e-14;
 /// Levenberg-Marquardt damping (relative to the Hessian's diagonal) of [`debias`].
@@ -394,9 +397,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
     let mut just_dropped = usize::MAX;
     let mut sticky = [0usize; MAXB];
     let mut nsticky = 0;
-    STATS[1].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     for _it in 0..NEWTON_MAX_ITERS {
-        STATS[2].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let res = residual(p, &s, nf, &h[..nh], PROX_WEIGHT);
         if TRACE_NEWTON {
             eprintln!(
@@ -447,6 +448,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
                 continue;
             }
             debias(p, fams, &mut s, &h[..nh]);
+            tie_step(p, fams, &mut s, &h[..nh]);
             return finish(p, fams, &s, &h[..nh]);
         }
         let hess = nf + nh < D + 1;
@@ -555,6 +557,27 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
             return None;
         };
         let mu_before = s.mu;
+        if block != usize::MAX && nh == 0 && nf > D {
+            // a vertex of families only, whose Newton step runs into a wall: the wall cannot
+            // enter; go half way towards it and let Newton continue
+            let mut half = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
+            for r in 0..D {
+                half.x[r] = 0.5 * (s.x[r] + trial.x[r]);
+            }
+            half.t = 0.5 * (s.t + trial.t);
+            for k in 0..nf {
+                half.lg[k] = 0.5 * (s.lg[k] + trial.lg[k]);
+            }
+            if swaps >= 4 * MAXB
+                || !eval_rows(p, fams, &half.x, half.t, false, &mut half.rows)
+            {
+                return None;
+            }
+            swaps += 1;
+            s = half;
+            prev = f64::INFINITY;
+            continue;
+        }
         s = trial;
         if block != usize::MAX {
             if nf + nh > D {
@@ -655,6 +678,114 @@ fn debias<const D: usize, F: Family<D>>(
             return;
         }
     }
+}
+
+/// Exact lexicographic tie-break: when the optimal set of the working set is flat through the
+/// converged point (directions orthogonal to every active gradient along which the Lagrangian
+/// has no curvature and the constraints stay exactly active, e.g. linear-fractional families
+/// pivoting about a line), move along it to the point closest to x0 (stopping at a wall). The
+/// proximal term alone locates that point only to about 1e-6.
+fn tie_step<const D: usize, F: Family<D>>(
+    p: &Problem<D, F>,
+    fams: &[usize],
+    s: &mut State<D>,
+    h: &[usize],
+) {
+    let nf = fams.len();
+    if nf + h.len() > D {
+        return;
+    }
+    // orthonormal basis of the span of the active x-gradients
+    let mut q = [[0.0; D]; MAXB];
+    let mut nq = 0;
+    let push = |v: [f64; D], q: &mut [[f64; D]; MAXB], nq: &mut usize| {
+        let n0 = norm(v);
+        if !(n0 > 0.0) {
+            return;
+        }
+        let mut w = v;
+        for k in 0..*nq {
+            let c = dot(w, q[k]);
+            for r in 0..D {
+                w[r] -= c * q[k][r];
+            }
+        }
+        let nw = norm(w);
+        if nw > 1e-9 * n0 && *nq < MAXB {
+            for r in 0..D {
+                w[r] /= nw;
+            }
+            q[*nq] = w;
+            *nq += 1;
+        }
+    };
+    for k in 0..nf {
+        push(s.rows[k].gx, &mut q, &mut nq);
+    }
+    for &id in h {
+        let (a, _, _) = lin(p, id);
+        push(a, &mut q, &mut nq);
+    }
+    if nq >= D {
+        return;
+    }
+    let mut d = [0.0; D];
+    for r in 0..D {
+        d[r] = p.x0[r] - s.x[r];
+    }
+    for k in 0..nq {
+        let c = dot(d, q[k]);
+        for r in 0..D {
+            d[r] -= c * q[k][r];
+        }
+    }
+    let dd = dot(d, d);
+    if !(dd > 1e-30) {
+        return;
+    }
+    // no curvature along d
+    let mut curv = 0.0;
+    let mut mag = 0.0;
+    for k in 0..nf {
+        let hx = &s.rows[k].hxx;
+        for a in 0..D {
+            for b in 0..D {
+                curv += s.lg[k] * d[a] * hx[a][b] * d[b];
+                mag += (s.lg[k] * hx[a][b]).abs() * dd;
+            }
+        }
+    }
+    if curv.abs() > TIE_CURVATURE * (dd + mag) {
+        return;
+    }
+    // stop at the first wall outside the working set
+    let mut alpha: f64 = 1.0;
+    for (j, hs) in p.hs.iter().enumerate() {
+        if h.contains(&j) {
+            continue;
+        }
+        let rate = dot(hs.a, d);
+        if rate > 0.0 {
+            alpha = alpha.min((-hs.violation(&s.x)).max(0.0) / rate);
+        }
+    }
+    let mut xn = s.x;
+    for r in 0..D {
+        xn[r] += alpha * d[r];
+    }
+    let mut rows = s.rows;
+    if !eval_rows(p, fams, &xn, s.t, true, &mut rows) {
+        return;
+    }
+    // the constraints must stay active (a flat set, not a curved one)
+    let tt = 1.0 + s.t.abs();
+    for k in 0..nf {
+        if (rows[k].g / rows[k].den).abs() > 10.0 * NEWTON_TOL * tt + (s.rows[k].g / s.rows[k].den).abs() {
+            return;
+        }
+    }
+    s.x = xn;
+    s.rows = rows;
 }
 
 /// The KKT point as a candidate, with sign and feasibility checks.
@@ -1312,35 +1443,8 @@ impl<const D: usize, F: Family<D>> Pieces<D> for Feas<'_, '_, D, F> {
     }
 }
 
-/// Development counters (fallbacks, Newton calls, Newton iterations).
-pub static STATS: [std::sync::atomic::AtomicUsize; 5] = [
-    std::sync::atomic::AtomicUsize::new(0),
-    std::sync::atomic::AtomicUsize::new(0),
-    std::sync::atomic::AtomicUsize::new(0),
-    std::sync::atomic::AtomicUsize::new(0),
-    std::sync::atomic::AtomicUsize::new(0),
-];
-
 /// Bracket-and-bisect fallback with a Newton polish.
 fn fallback<const D: usize, F: Family<D>>(
-    p: &Problem<D, F>,
-    desc: &mut DescWs<D>,
-    cset: &[usize],
-    t_min: f64,
-    x_warm: [f64; D],
-    calls: &mut usize,
-) -> Result<Cand<D>, Option<[f64; D]>> {
-    STATS[0].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let t0 = std::time::Instant::now();
-    let r = fallback_inner(p, desc, cset, t_min, x_warm, calls);
-    STATS[4].fetch_add(
-        t0.elapsed().as_nanos() as usize,
-        std::sync::atomic::Ordering::Relaxed,
-    );
-    r
-}
-
-fn fallback_inner<const D: usize, F: Family<D>>(
     p: &Problem<D, F>,
     desc: &mut DescWs<D>,
     cset: &[usize],

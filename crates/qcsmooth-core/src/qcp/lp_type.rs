@@ -317,7 +317,6 @@ fn drive<const D: usize, F: Family<D>>(
                 );
             }
             if on_box || on_floor {
-                super::basis::STATS[3].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 if on_box {
                     growths += 1;
                     if growths > MAX_BOX_GROWTHS {
