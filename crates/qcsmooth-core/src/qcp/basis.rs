@@ -559,7 +559,11 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         let mu_before = s.mu;
         if block != usize::MAX && nh == 0 && nf > D {
             // a vertex of families only, whose Newton step runs into a wall: the wall cannot
-            // enter; go half way towards it and let Newton continue
+            // enter; go half way towards it and let Newton continue (when already on the wall
+            // this working set is not the answer)
+            if (0..D).all(|r| (trial.x[r] - s.x[r]).abs() <= 1e-15 * (1.0 + s.x[r].abs())) {
+                return None;
+            }
             let mut half = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
             for r in 0..D {
                 half.x[r] = 0.5 * (s.x[r] + trial.x[r]);

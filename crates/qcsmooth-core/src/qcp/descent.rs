@@ -210,9 +210,11 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
             *c = -*c;
         }
         let mut aw = f64::INFINITY;
+        let dn = norm(dir);
         for h in hs {
             let rate = dot(h.a, dir);
-            if rate > 0.0 {
+            // walls in the cone are not approached (up to rounding in the direction)
+            if rate > 1e-12 * dn * norm(h.a) {
                 aw = aw.min((-h.violation(&x)).max(0.0) / rate);
             }
         }
