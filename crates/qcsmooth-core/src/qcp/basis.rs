@@ -5,25 +5,32 @@
 //! j, find a basis of C = B + {j}: the optimum of
 //! `min t + (PROX_WEIGHT/2)|x - x0|^2  s.t.  g_i(x, t) <= 0 (i in C), a . x <= b, t >= floor`.
 //!
-//! 1. **Newton on KKT systems over subsets** S of C containing j, smallest first, warm-started
-//!    at x_B. All members of S are treated as active (equalities); the halfspaces (and the
-//!    floor, a halfspace of (x, t)-space) are handled by a primal active set: a Newton step
-//!    blocked by a halfspace stops on it and adds it, a converged point drops the halfspace with
-//!    the most negative multiplier. When |S| + #halfspaces = d+1 the point is a vertex and no
-//!    second derivatives are needed; otherwise the Lagrangian Hessian enters (from the
-//!    fractional form, `Family::hess`, or central differences of the gradient). A subset is
-//!    accepted only if Newton converged, every multiplier is nonnegative, t did not fall below
-//!    t_B, and every family of C holds at the new point; by the KKT sufficiency of
-//!    quasi-convex programs (see [`super::certificate`]) such a point is the optimum of C.
+//! 1. **Newton on KKT systems over subsets** S of C containing j, warm-started at x_B: first
+//!    the working set predicted by a dual simplex step of the linearisation at x_B (B + {j}
+//!    when there is room, else B + {j} minus the member leaving by the ratio test), then all
+//!    subsets smallest first. All members of S are treated as active (equalities); the
+//!    halfspaces (and the floor, a halfspace of (x, t)-space) are handled by a primal active
+//!    set: a Newton step blocked by a halfspace stops on it and adds it (one in, one out when
+//!    the working set is full), a halfspace whose multiplier turns negative leaves. When
+//!    |S| + #halfspaces = d+1 the point is a vertex: the step comes from the constraints alone
+//!    (a (d+1) x (d+1) solve) and the multipliers from the transposed system; otherwise the
+//!    Lagrangian Hessian enters (from the fractional form, `Family::hess`, or central
+//!    differences of the gradient): exact close to convergence, before that a convex model
+//!    without the t-x cross terms of the fractional forms (a Dinkelbach-type step), and a
+//!    plain metric when both fail. Steps are globalised by a line search on an exact-penalty
+//!    merit with t reset to the level of the new x (as Dinkelbach's method does), which keeps
+//!    Newton from climbing from poor starts. A subset is accepted only if Newton converged,
+//!    every multiplier is nonnegative, t did not fall below t_B, and every family of C holds
+//!    at the new point; by the KKT sufficiency of quasi-convex programs (see
+//!    [`super::certificate`]) such a point is the optimum of C.
 //! 2. **Fallback**: first the primal method of [`super::descent`] on C alone (it ends at the
 //!    optimum of C up to ~1e-9 with its support: the eps-active families and walls), polished
 //!    by Newton on that support, then on the near-active subsets. Should that fail: bracket t
-//!    between t_B (a lower bound: B is a subset of C) and the level of
-//!    x_B for C, bisect with a convex feasibility test (minimise max_i (n_i - t d_i) / d_i(x_B),
-//!    resp. max_i q_i - t, over the halfspaces by the nonsmooth descent of [`super::descent`];
-//!    feasible as soon as the max is <= 0), then polish with Newton on the near-active subsets
-//!    of the last feasible point. If that fails too the pivot is refused: nothing unverified is
-//!    ever accepted.
+//!    between t_B (a lower bound: B is a subset of C) and the level of x_B for C, bisect with a
+//!    convex feasibility test (minimise max_i (n_i - t d_i) / d_i(x_B), resp. max_i q_i - t,
+//!    over the halfspaces by the nonsmooth descent; feasible as soon as the max is <= 0), then
+//!    polish with Newton on the near-active subsets of the last feasible point. If that fails
+//!    too the pivot is refused: nothing unverified is ever accepted.
 
 use super::descent::{descend, DescWs, Pieces};
 use super::small::Lu;

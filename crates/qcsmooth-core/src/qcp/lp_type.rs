@@ -12,10 +12,24 @@
 //!
 //! A pivot is accepted when t strictly rises (t' > t + PIVOT_TOL (1 + |t|)). A pivot with t
 //! level within LEVEL_TOL (1 + |t|) is a tie move (the optimal set of B is not a single point and
-//! the violator cuts it; the proximal tie-break moves along it) and is accepted too, at most
-//! `2 n + 8` times in a row; every other outcome ends the solve with status `Approximate` and
-//! the best verified feasible point met. When the final basis rests on the floor (the optimum
-//! may lie lower) the floor is lowered and pivoting resumes from that basis.
+//! the violator cuts it; the tie-break moves along it) and is accepted too, at most `2 n + 8`
+//! times in a row; every other outcome ends the solve with status `Approximate` and the best
+//! verified feasible point met.
+//!
+//! **Bounding box** (the classic device of Seidel's LP, and the paper's bounding ball of
+//! section 3): subproblems of a few families are often unbounded or have their optimum at an
+//! extreme place (the cotangent of the angle at the moving apex decreases without bound towards
+//! the opposite edge; a fixed-vertex angle alone is optimal at a kernel vertex). All subproblems
+//! therefore live in the box |x_i - x0_i| <= r, first inside the ball inscribed in the
+//! halfspaces at x0 (half of it: `BOX_START`), so that early bases sit near x0 where Newton
+//! warm starts are good. When the final basis leans on the box the box doubles and pivoting
+//! resumes from that basis (phases); when it leans on the floor (the optimum may lie lower) the
+//! floor drops. The answer of the last phase does not involve either: its certificate is the
+//! caller's problem's.
+//!
+//! A basis computation that fails even in its fallback (the subproblem's infimum may be
+//! approached only at the edge of a family's domain, without a KKT point) is retried with the
+//! family most violated where the fallback ended (at most `MAX_AUGMENT` times).
 
 use super::basis::{compute_basis, inside, Cand, Problem, Workspace, FLOOR, MAXB, TRACE};
 use super::certificate::{Solution, Status};

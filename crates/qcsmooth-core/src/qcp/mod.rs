@@ -4,48 +4,53 @@
 //!
 //! # Drivers
 //!
-//! - [`solve`]: the production driver, a deterministic farthest-first pivot (dual simplex in
-//!   the GLP sense): keep a basis B (at most d+1 families) and its optimum (x_B, t_B); add the
-//!   most violated family j; replace B by a basis of B + {j} ([`basis`]); stop when nothing is
-//!   violated. A pivot is accepted only when t strictly rises (or, for a tie move along a flat
-//!   optimal set, when t stays level and the violator becomes satisfied; such level pivots are
-//!   capped), which guarantees termination under rounding.
+//! - [`solve`] / [`solve_into`]: the production driver, a deterministic farthest-first pivot
+//!   (dual simplex in the GLP sense): keep a basis B (at most d+1 families) and its optimum
+//!   (x_B, t_B); add the most violated family j; replace B by a basis of B + {j}
+//!   ([`basis`]); stop when nothing is violated. Pivots are accepted only when t strictly
+//!   rises (or stays level for a tie move, a capped number of times): termination under
+//!   rounding. Details, including the bounding box that keeps subproblems bounded and local, in
+//!   [`lp_type`].
 //! - [`solve_reference`]: a seeded randomised incremental driver (random order, first violator,
 //!   move-to-front) over the same basis computation; the tests compare it with [`solve`].
 //! - [`solve_descent`]: the primal method mentioned at the end of the paper's section 2 and used
 //!   by Freitag, Jones and Plassmann: steepest descent on the max of the epsilon-active
-//!   functions. Slower, independent of the combinatorics, an oracle for the tests.
+//!   functions. Slower, independent of the combinatorics, an oracle for the tests; it is also
+//!   the first stage of the basis computation's fallback.
 //!
 //! Every result carries a [`Solution`] certificate (x*, t*, basis, lambda, mu) that
 //! [`verify`] checks without trusting the combinatorics.
 //!
 //! # Subproblem and tie-break
 //!
-//! Basis computations solve, for a small set S of families and all halfspaces,
+//! Basis computations solve, for a small set S of families and all halfspaces (the caller's,
+//! the bounding box's),
 //! `min t + (PROX_WEIGHT/2) |x - x0|^2` subject to `g_i(x, t) <= 0` (i in S), `a . x <= b` and
-//! `t >= floor`. The tiny proximal term breaks ties (a whole segment of optimal points, e.g. two
-//! linear-fractional families pivoting about a line) towards the current position x0: the vertex
-//! moves as little as possible. Where the level t grows linearly away from the tie set (the
-//! usual case: the optimal set is cut out by families that are active along all of it) the
-//! proximal solution is the exact lexicographic optimum (t*, closest to x0); otherwise it moves
-//! t by at most `PROX_WEIGHT/2 |x - x0|^2`.
+//! `t >= floor`, by Newton on the KKT system ([`basis`]). The tiny proximal term breaks ties (a
+//! whole segment of optimal points, e.g. two linear-fractional families pivoting about a line)
+//! towards the current position x0: the vertex moves as little as possible. At convergence the
+//! proximal term's O(PROX_WEIGHT) shift is removed (damped Newton without it), and along a flat
+//! optimal set the point is moved exactly to the one closest to x0: ties are broken to the
+//! lexicographic optimum (t*, distance to x0) up to rounding.
 //!
 //! A family giving a fractional form q = n/d enters as g = n - t d (better conditioned, convex
-//! in x for convex n and affine d), otherwise as g = q - t. The floor (`SolveOptions::t_floor`
-//! or, when unknown, `max_i q_i(x0) - FLOOR_SPAN (1 + |max_i q_i(x0)|)`, lowered again when it
-//! binds at the end) keeps subproblems bounded: a single family may decrease without bound
-//! towards the edge of its domain (the cotangent of the angle at the moving apex tends to -inf
-//! near the opposite edge); the paper's families are defined for t >= 0 for the same reason.
+//! in x for convex n and affine d), otherwise as g = q - t (Hessians from `Family::hess`, else
+//! central differences of the gradient). The floor (`SolveOptions::t_floor` or, when unknown,
+//! `max_i q_i(x0) - FLOOR_SPAN (1 + |max_i q_i(x0)|)`, lowered again when it binds at the end)
+//! keeps subproblems bounded below; the paper's families are defined for t >= 0 for the same
+//! reason.
 //!
 //! # Numeric policy
 //!
 //! Callers work in a local frame centred on the vertex and scaled by its mean incident edge
 //! length h, so x is O(1) and the kernel has diameter O(1); level values should be normalised
-//! qualities (radians, cotangents, ratios), O(1) for decent elements. Every tolerance is named
-//! once below; tolerances on t are relative to (1 + |t|), tolerances on halfspaces are distances
-//! (the violation divided by |a|), both in the local frame. Dimensions up to [`MAX_DIM`] are
-//! supported (all storage is fixed-size; a solve performs no heap allocation apart from the
-//! returned [`Solution`], and none at all through [`Workspace`] + [`solve_into`]).
+//! qualities (radians, cotangents, ratios), O(1) for decent elements. The halfspaces must keep
+//! x inside every family's domain (e.g. the kernel shrunk by a small margin). Every tolerance
+//! is named once below (module-private ones are documented where they are used); tolerances on
+//! t are relative to (1 + |t|), tolerances on halfspaces are distances (the violation divided
+//! by |a|), both in the local frame. Dimensions up to [`MAX_DIM`] are supported (all storage is
+//! fixed-size; a solve performs no heap allocation apart from the returned [`Solution`], and
+//! none at all through [`Workspace`] + [`solve_into`] once both are warm).
 
 // Index loops over fixed-size coordinates read best in numeric code; NaN-aware negated
 // comparisons (`!(v <= tol)`) are deliberate: a NaN must fail every check.
@@ -93,7 +98,8 @@ pub const NEWTON_STALL_TOL: f64 = 1e-9;
 /// Multipliers (lambda in q units, mu times |a|) above -MULTIPLIER_TOL count as nonnegative.
 pub const MULTIPLIER_TOL: f64 = 1e-11;
 
-/// Weight of the proximal tie-break term (PROX_WEIGHT/2) |x - x0|^2 in every subproblem.
+/// Weight of the proximal tie-break term (PROX_WEIGHT/2) |x - x0|^2 in every subproblem
+/// (removed again at convergence, see the module docs).
 pub const PROX_WEIGHT: f64 = 1e-10;
 
 /// Span of the automatic floor below max_i q_i(x0), relative to 1 + |max_i q_i(x0)|.
