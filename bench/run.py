@@ -80,7 +80,7 @@ def sweep_section(quick: bool) -> list[str]:
         "",
         "One Gauss-Seidel sweep over every free vertex of a randomly perturbed structured mesh "
         "(unit square of triangles, unit cube of Kuhn tetrahedra), median over "
-        f"{reps} sweeps. `updates/s` counts free vertices visited per second on one core; "
+        f"{reps} sweeps (one sweep for `optimal` on meshes above 10^4 vertices). `updates/s` counts free vertices visited per second on one core; "
         "`x Laplace` is the sweep time relative to the Laplacian sweep on the same mesh in this run. "
         "Peak memory is the whole process (mesh generation included).",
         "",
