@@ -325,9 +325,14 @@ def cmd_demo(args: Any) -> int:
     mesh = demo_mesh()
     names = [c["name"] for c in _api.criteria()]
     if _api.optimal_available():
-        method = "optimal"
+        # combined: smart-Laplacian sweeps, then optimal placement on the worst stars (on this
+        # mesh it ends a few degrees above plain optimal sweeps).
+        method = "combined"
         criterion = "min-angle" if "min-angle" in names else None
-        console.print(f"demo: optimal placement ({criterion or 'default criterion'}) on a perturbed plate with a hole")
+        console.print(
+            f"demo: smart Laplacian, then optimal placement ({criterion or 'default criterion'}) "
+            "on the worst stars of a perturbed plate with a hole"
+        )
     else:
         method, criterion = "smart-laplace", None
         console.print("demo: optimal placement is not available in this build, so the demo falls back on smart-laplace")
