@@ -33,7 +33,7 @@
 //!    too the pivot is refused: nothing unverified is ever accepted.
 
 use super::descent::{descend, DescWs, Pieces};
-use super::small::Lu;
+use super::small;
 use super::{
     Family, Halfspace, LEVEL_TOL, MAX_DIM, MULTIPLIER_TOL, NEWTON_STALL_TOL, NEWTON_TOL,
     PROX_WEIGHT, VIOLATION_TOL,
@@ -984,14 +984,16 @@ fn kkt_step<const D: usize, F>(
                 jm[i * m + c] = kk[(m + i) * n + c];
             }
         }
-        let lu = Lu::new(&jm[..m * m], m)?;
-        let mut dz = [0.0; MAXB];
-        dz[..m].copy_from_slice(&rhs[m..n]);
-        if !lu.solve(&mut dz[..m]) {
+        let mut piv = [0usize; small::MAXM];
+        if !small::factor(&mut jm[..m * m], m, &mut piv) {
             return None;
         }
-        // J^T nu_new = rhs_stat - H dz  (rhs_stat = -(grad phi + J^T nu_old) + J^T nu_old
-        // would be the full multipliers; rhs already holds -F_stat, so this gives the update)
+        let mut dz = [0.0; MAXB];
+        dz[..m].copy_from_slice(&rhs[m..n]);
+        if !small::solve(&jm[..m * m], m, &piv, &mut dz[..m]) {
+            return None;
+        }
+        // J^T nu_new = rhs_stat - H dz (rhs holds -F_stat, so this gives the update)
         let mut nu = [0.0; MAXB];
         for r in 0..m {
             let mut v = rhs[r];
@@ -1000,7 +1002,7 @@ fn kkt_step<const D: usize, F>(
             }
             nu[r] = v;
         }
-        if !lu.solve_transposed(&mut nu[..m]) {
+        if !small::solve_transposed(&jm[..m * m], m, &piv, &mut nu[..m]) {
             return None;
         }
         let mut out = [0.0; MAXN];
@@ -1008,8 +1010,8 @@ fn kkt_step<const D: usize, F>(
         out[m..n].copy_from_slice(&nu[..m]);
         return Some(out);
     }
-    let lu = Lu::new(&kk[..n * n], n)?;
-    if !lu.solve(&mut rhs[..n]) {
+    let mut piv = [0usize; small::MAXM];
+    if !small::factor(&mut kk[..n * n], n, &mut piv) || !small::solve(&kk[..n * n], n, &piv, &mut rhs[..n]) {
         return None;
     }
     Some(rhs)
