@@ -63,7 +63,8 @@ fn main() {
     for k in 4..=12 {
         let stars: Vec<Mesh> = (0..n_stars).map(|_| star(k, &mut rng)).collect();
         let spec = Spec::parse(&[("min-angle".into(), 1.0)], &stars[0]).unwrap();
-        let specs: Vec<Spec> = stars.iter().map(|m| Spec::parse(&[("min-angle".into(), 1.0)], m).unwrap()).collect();
+        let specs: Vec<Spec> =
+            stars.iter().map(|m| Spec::parse(&[("min-angle".into(), 1.0)], m).unwrap()).collect();
         let _ = spec;
         let mut i = 0;
         let s = time_per_star(&stars, inner, |m| {
@@ -71,19 +72,27 @@ fn main() {
             i += 1;
             std::hint::black_box(place_vertex(m, 0, sp, 1).unwrap());
         });
-        println!("{{\"bench\":\"star-size\",\"criterion\":\"min-angle\",\"triangles\":{k},\"median_us\":{:.4}}}", s * 1e6);
+        println!(
+            "{{\"bench\":\"star-size\",\"criterion\":\"min-angle\",\"triangles\":{k},\"median_us\":{:.4}}}",
+            s * 1e6
+        );
     }
     // Every criterion on 6-triangle stars.
     let stars: Vec<Mesh> = (0..n_stars).map(|_| star(6, &mut rng)).collect();
     for info in catalogue() {
-        let specs: Vec<Spec> = stars.iter().map(|m| Spec::parse(&[(info.name.to_string(), 1.0)], m).unwrap()).collect();
+        let specs: Vec<Spec> =
+            stars.iter().map(|m| Spec::parse(&[(info.name.to_string(), 1.0)], m).unwrap()).collect();
         let mut i = 0;
         let s = time_per_star(&stars, inner, |m| {
             let sp = &specs[i / inner % specs.len()];
             i += 1;
             std::hint::black_box(place_vertex(m, 0, sp, 1).unwrap());
         });
-        println!("{{\"bench\":\"criterion\",\"criterion\":\"{}\",\"triangles\":6,\"median_us\":{:.4}}}", info.name, s * 1e6);
+        println!(
+            "{{\"bench\":\"criterion\",\"criterion\":\"{}\",\"triangles\":6,\"median_us\":{:.4}}}",
+            info.name,
+            s * 1e6
+        );
     }
     // LP-type driver against primal descent, on the raw star programs.
     for name in ["min-angle", "max-aspect-ratio", "min-area-length-ratio"] {

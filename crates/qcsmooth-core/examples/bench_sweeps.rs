@@ -14,9 +14,9 @@ use std::time::Instant;
 use qcsmooth_core::mesh::generate::{perturb, perturbed_cube, perturbed_square};
 use qcsmooth_core::mesh::Mesh;
 use qcsmooth_core::options::{Method, SmoothOptions};
-use qcsmooth_core::smooth::smooth;
-use qcsmooth_core::smooth::laplace::{laplace_sweep, smart_laplace_sweep};
 use qcsmooth_core::quality::Measure;
+use qcsmooth_core::smooth::laplace::{laplace_sweep, smart_laplace_sweep};
+use qcsmooth_core::smooth::smooth;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -50,7 +50,13 @@ fn main() {
             }
             "optimal" | "optimal-only-below" => {
                 let only_below = if method == "optimal" { None } else { Some(30.0) };
-                let opts = SmoothOptions { method: Method::Optimal, sweeps: 1, tol: 0.0, only_below, ..Default::default() };
+                let opts = SmoothOptions {
+                    method: Method::Optimal,
+                    sweeps: 1,
+                    tol: 0.0,
+                    only_below,
+                    ..Default::default()
+                };
                 if let Err(e) = smooth(&mut mesh, &opts, &mut |_| true) {
                     eprintln!("bench_sweeps: {method} on {kind}: {e}");
                     std::process::exit(1);

@@ -6,8 +6,11 @@ use qcsmooth_core::criteria::*;
 fn main() {
     let mut rng = Rng(41);
     let mut stars = Vec::new();
-    for _ in 0..300 { stars.push(random_star(&mut rng)); }
-    let mut specs: Vec<Vec<(String, f64)>> = Criterion::ALL.iter().map(|c| vec![(c.name().to_string(), 1.0)]).collect();
+    for _ in 0..300 {
+        stars.push(random_star(&mut rng));
+    }
+    let mut specs: Vec<Vec<(String, f64)>> =
+        Criterion::ALL.iter().map(|c| vec![(c.name().to_string(), 1.0)]).collect();
     specs.push(vec![("min-angle".into(), 1.0), ("max-edge".into(), 0.7), ("min-area".into(), 0.3)]);
     specs.push(vec![("min-angle".into(), 1.0), ("max-angle".into(), 1.0)]);
     for items in specs {
@@ -22,6 +25,10 @@ fn main() {
             approx += p.approximate as usize;
             unver += (!p.approximate && !p.local && !p.verified) as usize;
         }
-        println!("{:40} approx {approx}/{n} unverified-optimal {unver}  {:.1} us/solve", name, t0.elapsed().as_secs_f64() * 1e6 / n as f64);
+        println!(
+            "{:40} approx {approx}/{n} unverified-optimal {unver}  {:.1} us/solve",
+            name,
+            t0.elapsed().as_secs_f64() * 1e6 / n as f64
+        );
     }
 }

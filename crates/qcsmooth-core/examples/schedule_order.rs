@@ -14,13 +14,16 @@ fn run(mut m: Mesh, s: &Spec, worst_first: bool, sweeps: usize) -> Vec<f64> {
     for _ in 0..sweeps {
         let mut order: Vec<usize> = (0..m.n_vertices()).filter(|&v| !m.is_fixed(v)).collect();
         if worst_first {
-            let mut sc: Vec<(usize, f64)> = order.iter().map(|&v| (v, star_badness(&m, v, None, s))).collect();
+            let mut sc: Vec<(usize, f64)> =
+                order.iter().map(|&v| (v, star_badness(&m, v, None, s))).collect();
             sc.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
             order = sc.into_iter().map(|p| p.0).collect();
         }
         for v in order {
             let p = place_vertex(&m, v, s, 1).unwrap();
-            if p.status.moved() { m.set_point(v, [p.x[0], p.x[1]]); }
+            if p.status.moved() {
+                m.set_point(v, [p.x[0], p.x[1]]);
+            }
         }
         out.push(worst(&m, s));
     }

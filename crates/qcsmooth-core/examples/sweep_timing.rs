@@ -11,11 +11,26 @@ fn main() {
     for c in Criterion::ALL {
         let mut rng = Rng(9);
         let mut m = jittered_grid(&mut rng, n, 0.35);
-        let o = SmoothOptions { method: Method::Optimal, criterion: vec![(c.name().into(), 1.0)], sweeps: 3, ..Default::default() };
+        let o = SmoothOptions {
+            method: Method::Optimal,
+            criterion: vec![(c.name().into(), 1.0)],
+            sweeps: 3,
+            ..Default::default()
+        };
         let t0 = std::time::Instant::now();
         let rep = optimal(&mut m, &o, &mut |_: &SweepStats| true).unwrap();
         let visits: usize = rep.sweeps.iter().map(|s| s.visited).sum();
         let dt = t0.elapsed().as_secs_f64();
-        println!("{:24} {} visits in {:.3} s: {:.1} us/vertex, approximate {}, worst {:.4} -> {:.4} {}", c.name(), visits, dt, dt * 1e6 / visits as f64, rep.approximate, rep.worst_before, rep.sweeps.last().unwrap().worst, c.unit());
+        println!(
+            "{:24} {} visits in {:.3} s: {:.1} us/vertex, approximate {}, worst {:.4} -> {:.4} {}",
+            c.name(),
+            visits,
+            dt,
+            dt * 1e6 / visits as f64,
+            rep.approximate,
+            rep.worst_before,
+            rep.sweeps.last().unwrap().worst,
+            c.unit()
+        );
     }
 }

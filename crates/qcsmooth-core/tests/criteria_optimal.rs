@@ -31,7 +31,13 @@ fn worst_badness(m: &Mesh, s: &Spec) -> f64 {
 }
 
 fn criterion_name() -> impl Strategy<Value = &'static str> {
-    (0..Criterion::ALL.len() + 1).prop_map(|i| if i < Criterion::ALL.len() { Criterion::ALL[i].name() } else { "mix" })
+    (0..Criterion::ALL.len() + 1).prop_map(|i| {
+        if i < Criterion::ALL.len() {
+            Criterion::ALL[i].name()
+        } else {
+            "mix"
+        }
+    })
 }
 
 fn items(name: &str) -> Vec<(&'static str, f64)> {
@@ -129,7 +135,10 @@ fn only_below_leaves_good_stars_alone() {
     let rep = optimal(&mut m, &o, &mut |_: &SweepStats| true).unwrap();
     assert!(rep.sweeps[0].moved > 0);
     let star_min = |mm: &Mesh, v: usize| {
-        mm.cells_of(v).iter().map(|&c| spec.report(cell_badness(mm, c as usize, &spec))).fold(f64::INFINITY, f64::min)
+        mm.cells_of(v)
+            .iter()
+            .map(|&c| spec.report(cell_badness(mm, c as usize, &spec)))
+            .fold(f64::INFINITY, f64::min)
     };
     for v in 0..m.n_vertices() {
         let moved = m.point::<2>(v) != m0.point::<2>(v);
@@ -179,7 +188,9 @@ fn size_only_criteria_report_margin_vertices() {
             assert!(!m.is_fixed(v));
         }
         let mut m = m0.clone();
-        let rep = optimal(&mut m, &opts(&[("max-edge", 1.0), ("min-angle", 1.0)], 3), &mut |_: &SweepStats| true).unwrap();
+        let rep =
+            optimal(&mut m, &opts(&[("max-edge", 1.0), ("min-angle", 1.0)], 3), &mut |_: &SweepStats| true)
+                .unwrap();
         assert!(rep.on_margin.is_empty(), "mixture on the margin at {:?}", rep.on_margin);
     }
     eprintln!("max-edge alone: {hits} margin vertices over 10 meshes");

@@ -5,8 +5,8 @@ mod criteria_common;
 use criteria_common::{random_star, Rng};
 
 use qcsmooth_core::criteria::{
-    place_vertex, place_vertex_with, star_badness, star_program, Criterion, PlaceOptions, PlacementStatus, Solver,
-    Spec,
+    place_vertex, place_vertex_with, star_badness, star_program, Criterion, PlaceOptions, PlacementStatus,
+    Solver, Spec,
 };
 use qcsmooth_core::mesh::validity::star_valid_at;
 use qcsmooth_core::Mesh;
@@ -36,18 +36,33 @@ fn certificate_stats(stars: usize, seed: u64) -> (usize, usize, usize, usize) {
             n += 1;
             approx += p.approximate as usize;
             local += p.local as usize;
-            assert_eq!(p.local, !s.quasi_convex(), "{}: local descent exactly for non-quasi-convex specs", s.name());
+            assert_eq!(
+                p.local,
+                !s.quasi_convex(),
+                "{}: local descent exactly for non-quasi-convex specs",
+                s.name()
+            );
             unverified += (!p.approximate && !p.local && !p.verified) as usize;
             assert!(p.t <= p.t_before, "{}: worst rose {} -> {}", s.name(), p.t_before, p.t);
             assert!(p.basis.len() <= 3 && p.basis.len() == p.lambda.len());
-            assert!(p.status != PlacementStatus::Rejected, "{}: the solver's point failed the exact checks", s.name());
+            assert!(
+                p.status != PlacementStatus::Rejected,
+                "{}: the solver's point failed the exact checks",
+                s.name()
+            );
             if p.status.moved() {
                 moved += !p.local as usize;
                 assert!(star_valid_at(&m, 0, &p.x));
                 // The accepted value is the star's badness where the vertex goes.
                 let t = star_badness(&m, 0, Some([p.x[0], p.x[1]]), &s);
                 assert_eq!(t, p.t);
-                assert!((p.t - p.t_opt).abs() <= 1e-9 * (1.0 + p.t.abs()), "{}: {} vs {}", s.name(), p.t, p.t_opt);
+                assert!(
+                    (p.t - p.t_opt).abs() <= 1e-9 * (1.0 + p.t.abs()),
+                    "{}: {} vs {}",
+                    s.name(),
+                    p.t,
+                    p.t_opt
+                );
             }
             if p.approximate || p.local {
                 assert!(!p.verified);
@@ -91,7 +106,14 @@ fn optimal_vertex_does_not_move() {
                 m.set_point(0, old);
                 continue;
             }
-            assert!(!q.status.moved(), "{}: placed again it {:?} (t {} -> {})", s.name(), q.status, q.t_before, q.t_opt);
+            assert!(
+                !q.status.moved(),
+                "{}: placed again it {:?} (t {} -> {})",
+                s.name(),
+                q.status,
+                q.t_before,
+                q.t_opt
+            );
             assert_eq!(q.x, p.x, "an optimal vertex must not move");
             m.set_point(0, old);
         }
@@ -127,7 +149,12 @@ fn optimum_beats_sampling_of_the_shrunk_kernel() {
                     continue;
                 }
                 let f = prog.objective(&y);
-                assert!(p.t_opt <= f + 1e-9 * (1.0 + f.abs()), "{}: sample {f} beats optimum {}", s.name(), p.t_opt);
+                assert!(
+                    p.t_opt <= f + 1e-9 * (1.0 + f.abs()),
+                    "{}: sample {f} beats optimum {}",
+                    s.name(),
+                    p.t_opt
+                );
             }
         }
     }
@@ -141,17 +168,31 @@ fn drivers_agree() {
         let m = random_star(&mut rng);
         for s in specs(&m) {
             let lp = place_vertex(&m, 0, &s, 1).unwrap();
-            let rf = place_vertex_with(&m, 0, &s, &PlaceOptions { solver: Solver::Reference, seed: 7 }).unwrap();
-            let de = place_vertex_with(&m, 0, &s, &PlaceOptions { solver: Solver::Descent, seed: 7 }).unwrap();
+            let rf =
+                place_vertex_with(&m, 0, &s, &PlaceOptions { solver: Solver::Reference, seed: 7 }).unwrap();
+            let de =
+                place_vertex_with(&m, 0, &s, &PlaceOptions { solver: Solver::Descent, seed: 7 }).unwrap();
             let scale = 1.0 + lp.t_opt.abs();
             if !lp.verified {
                 continue;
             }
             if rf.verified {
-                assert!((lp.t_opt - rf.t_opt).abs() <= 1e-9 * scale, "{}: lp {} vs reference {}", s.name(), lp.t_opt, rf.t_opt);
+                assert!(
+                    (lp.t_opt - rf.t_opt).abs() <= 1e-9 * scale,
+                    "{}: lp {} vs reference {}",
+                    s.name(),
+                    lp.t_opt,
+                    rf.t_opt
+                );
             }
             // A certified optimum is global: the descent method can never beat it ...
-            assert!(lp.t_opt <= de.t_opt + 1e-9 * scale, "{}: descent {} below lp {}", s.name(), de.t_opt, lp.t_opt);
+            assert!(
+                lp.t_opt <= de.t_opt + 1e-9 * scale,
+                "{}: descent {} below lp {}",
+                s.name(),
+                de.t_opt,
+                lp.t_opt
+            );
             // ... and usually reaches it (it can stall at kinks of the max of curved pieces).
             let gap = (de.t_opt - lp.t_opt) / scale;
             worst_gap = worst_gap.max(gap);

@@ -53,8 +53,12 @@ fn enclosing_radius(x: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     // Circumcentre.
     let (ax, ay, bx, by, cx, cy) = (x[0], x[1], a[0], a[1], b[0], b[1]);
     let dd = 2.0 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by));
-    let ux = ((ax * ax + ay * ay) * (by - cy) + (bx * bx + by * by) * (cy - ay) + (cx * cx + cy * cy) * (ay - by)) / dd;
-    let uy = ((ax * ax + ay * ay) * (cx - bx) + (bx * bx + by * by) * (ax - cx) + (cx * cx + cy * cy) * (bx - ax)) / dd;
+    let ux =
+        ((ax * ax + ay * ay) * (by - cy) + (bx * bx + by * by) * (cy - ay) + (cx * cx + cy * cy) * (ay - by))
+            / dd;
+    let uy =
+        ((ax * ax + ay * ay) * (cx - bx) + (bx * bx + by * by) * (ax - cx) + (cx * cx + cy * cy) * (bx - ax))
+            / dd;
     let r = d([ux, uy], x);
     if contains([ux, uy], r) {
         best = best.min(r);
@@ -111,7 +115,11 @@ fn level_functions_match_closed_forms() {
             let rel = (got - want).abs() / want.abs().max(1e-300);
             assert!(rel < 1e-9, "{}: report {got} vs closed form {want} (x {x:?} a {a:?} b {b:?})", c.name());
             let back = c.badness_of(c.report(t));
-            assert!((back - t).abs() <= 1e-9 * t.abs().max(1.0), "{}: badness_of(report(t)) = {back} != {t}", c.name());
+            assert!(
+                (back - t).abs() <= 1e-9 * t.abs().max(1.0),
+                "{}: badness_of(report(t)) = {back} != {t}",
+                c.name()
+            );
         }
     }
 }
@@ -132,8 +140,18 @@ fn equilateral_triangle_of_side_h_has_badness_one() {
 #[test]
 fn inverted_triangle_has_infinite_badness() {
     for c in Criterion::ALL {
-        assert_eq!(triangle_badness(c, [0.5, -0.5], [0.0, 0.0], [1.0, 0.0], 1.0), f64::INFINITY, "{}", c.name());
-        assert_eq!(triangle_badness(c, [0.5, 0.0], [0.0, 0.0], [1.0, 0.0], 1.0), f64::INFINITY, "{}", c.name());
+        assert_eq!(
+            triangle_badness(c, [0.5, -0.5], [0.0, 0.0], [1.0, 0.0], 1.0),
+            f64::INFINITY,
+            "{}",
+            c.name()
+        );
+        assert_eq!(
+            triangle_badness(c, [0.5, 0.0], [0.0, 0.0], [1.0, 0.0], 1.0),
+            f64::INFINITY,
+            "{}",
+            c.name()
+        );
     }
 }
 
@@ -214,7 +232,12 @@ fn fractional_forms_are_consistent() {
                 seen += 1;
                 assert!(f.d > 0.0, "{}: denominator {} must be positive on the valid side", c.name(), f.d);
                 let q = p.value(&x);
-                assert!((f.n / f.d - q).abs() <= 1e-12 * q.abs().max(1.0), "{}: n/d {} vs value {q}", c.name(), f.n / f.d);
+                assert!(
+                    (f.n / f.d - q).abs() <= 1e-12 * q.abs().max(1.0),
+                    "{}: n/d {} vs value {q}",
+                    c.name(),
+                    f.n / f.d
+                );
                 for k in 0..2 {
                     let mut xp = x;
                     let mut xm = x;
@@ -225,7 +248,10 @@ fn fractional_forms_are_consistent() {
                     assert!(((fp.n - fm.n) / (2.0 * eps) - f.gn[k]).abs() <= tol, "{}: gn", c.name());
                     assert!(((fp.d - fm.d) / (2.0 * eps) - f.gd[k]).abs() <= tol, "{}: gd", c.name());
                     for j in 0..2 {
-                        assert!(((fp.gn[j] - fm.gn[j]) / (2.0 * eps) - f.hn[k][j]).abs() <= 1e-5 * (1.0 + f.hn[k][j].abs()));
+                        assert!(
+                            ((fp.gn[j] - fm.gn[j]) / (2.0 * eps) - f.hn[k][j]).abs()
+                                <= 1e-5 * (1.0 + f.hn[k][j].abs())
+                        );
                         assert!(((fp.gd[j] - fm.gd[j]) / (2.0 * eps) - f.hd[k][j]).abs() <= 1e-5);
                     }
                 }

@@ -35,7 +35,11 @@ fn program_objective_equals_star_badness() {
                 if star_valid_at(&m, 0, &x) {
                     let want = star_badness(&m, 0, Some(x), &s);
                     let got = p.objective(&y);
-                    assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{}: {got} vs {want}", s.name());
+                    assert!(
+                        (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+                        "{}: {got} vs {want}",
+                        s.name()
+                    );
                 }
             }
         }
@@ -58,7 +62,8 @@ fn shrunk_kernel_is_inside_the_valid_region_and_holds_the_current_position() {
         for (hs, &c) in p.kernel.iter().zip(m.cells_of(0)) {
             let n = m.cell(c as usize);
             let k = n.iter().position(|&u| u == 0).unwrap();
-            let (a, b): ([f64; 2], [f64; 2]) = (m.point(n[(k + 1) % 3] as usize), m.point(n[(k + 2) % 3] as usize));
+            let (a, b): ([f64; 2], [f64; 2]) =
+                (m.point(n[(k + 1) % 3] as usize), m.point(n[(k + 2) % 3] as usize));
             let (a, b) = (p.to_local(&a), p.to_local(&b));
             let l = (b[0] - a[0]).hypot(b[1] - a[1]);
             let clearance = ((b[0] - a[0]) * (0.0 - a[1]) - (b[1] - a[1]) * (0.0 - a[0])) / l;
@@ -137,7 +142,12 @@ fn spec_parse_rejects_bad_input_with_clear_messages() {
         Spec::parse(&v, &m)
     };
     let e = parse(&[("min-angel", 1.0)]).unwrap_err();
-    assert!(matches!(e, Error::InvalidOption(_)) && e.to_string().contains("min-angel") && e.to_string().contains("min-angle"), "{e}");
+    assert!(
+        matches!(e, Error::InvalidOption(_))
+            && e.to_string().contains("min-angel")
+            && e.to_string().contains("min-angle"),
+        "{e}"
+    );
     for w in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let e = parse(&[("min-angle", w)]).unwrap_err();
         assert!(e.to_string().contains("weight"), "{e}");

@@ -81,7 +81,8 @@ proptest! {
 #[test]
 fn laplace_moves_interior_vertex_to_centroid_and_keeps_boundary() {
     let (c, t) = square_triangles(2, 2);
-    let (mut m, _) = Mesh::build(2, c.clone(), &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap();
+    let (mut m, _) =
+        Mesh::build(2, c.clone(), &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap();
     m.coords_mut()[8] = 0.3;
     m.coords_mut()[9] = 0.6;
     let opts = SmoothOptions { method: Method::Laplace, sweeps: 1, ..SmoothOptions::default() };
@@ -114,10 +115,20 @@ fn plain_laplace_can_invert_but_smart_laplace_refuses() {
     let (m0, _) = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap();
     m0.check_invariants().unwrap();
     let mut lap = m0.clone();
-    smooth(&mut lap, &SmoothOptions { method: Method::Laplace, sweeps: 1, ..Default::default() }, &mut |_| true).unwrap();
+    smooth(
+        &mut lap,
+        &SmoothOptions { method: Method::Laplace, sweeps: 1, ..Default::default() },
+        &mut |_| true,
+    )
+    .unwrap();
     assert!(lap.check_invariants().is_err(), "the centroid inverts an element of this star");
     let mut smart = m0.clone();
-    smooth(&mut smart, &SmoothOptions { method: Method::SmartLaplace, sweeps: 3, ..Default::default() }, &mut |_| true).unwrap();
+    smooth(
+        &mut smart,
+        &SmoothOptions { method: Method::SmartLaplace, sweeps: 3, ..Default::default() },
+        &mut |_| true,
+    )
+    .unwrap();
     smart.check_invariants().unwrap();
 }
 

@@ -88,7 +88,9 @@ impl PyMesh {
                 InvalidOptionError::new_err("blocks must be a list of (kind, connectivity) pairs")
             })?;
             if tup.len() != 2 {
-                return Err(InvalidOptionError::new_err("blocks must be a list of (kind, connectivity) pairs"));
+                return Err(InvalidOptionError::new_err(
+                    "blocks must be a list of (kind, connectivity) pairs",
+                ));
             }
             let name: String = tup.get_item(0)?.extract()?;
             let kind = CellKind::from_name(&name).ok_or_else(|| {
@@ -198,7 +200,8 @@ impl PyMesh {
         criterion: Vec<(String, f64)>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let spec = Spec::parse(&criterion, &self.mesh).map_err(to_py)?;
-        let v: Vec<f64> = py.detach(|| (0..self.mesh.n_cells()).map(|c| cell_badness(&self.mesh, c, &spec)).collect());
+        let v: Vec<f64> =
+            py.detach(|| (0..self.mesh.n_cells()).map(|c| cell_badness(&self.mesh, c, &spec)).collect());
         Ok(PyArray1::from_vec(py, v))
     }
 
@@ -220,7 +223,9 @@ impl PyMesh {
     ) -> PyResult<Bound<'py, PyDict>> {
         let spec = Spec::parse(&criterion, &self.mesh).map_err(to_py)?;
         let solver = Solver::from_name(solver).ok_or_else(|| {
-            InvalidOptionError::new_err(format!("unknown solver '{solver}' (known: lp-type, reference, descent)"))
+            InvalidOptionError::new_err(format!(
+                "unknown solver '{solver}' (known: lp-type, reference, descent)"
+            ))
         })?;
         let p = py
             .detach(|| place_vertex_with(&self.mesh, v, &spec, &PlaceOptions { solver, seed }))

@@ -15,7 +15,12 @@ create_exception!(_core, NotPlanarError, QcsmoothError, "A surface mesh that is 
 create_exception!(_core, NonManifoldError, QcsmoothError, "Edges or faces shared by more than two cells.");
 create_exception!(_core, InvertedElementsError, QcsmoothError, "Inverted elements in the input.");
 create_exception!(_core, InvalidOptionError, QcsmoothError, "An invalid option value.");
-create_exception!(_core, StoppedError, QcsmoothError, "The progress callback asked to stop; coordinates were restored.");
+create_exception!(
+    _core,
+    StoppedError,
+    QcsmoothError,
+    "The progress callback asked to stop; coordinates were restored."
+);
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -46,6 +51,8 @@ pub(crate) fn to_py(e: Error) -> PyErr {
         Error::InvalidOption(_) => InvalidOptionError::new_err(msg),
         // Ctrl-C arrives as the KeyboardInterrupt raised by check_signals (kept by the caller);
         // an Interrupted without it means the progress callback returned False.
-        Error::Interrupted => StoppedError::new_err("stopped by the progress callback; the mesh is unchanged"),
+        Error::Interrupted => {
+            StoppedError::new_err("stopped by the progress callback; the mesh is unchanged")
+        }
     }
 }

@@ -193,14 +193,19 @@ pub fn solve_star(prog: &StarProgram, opts: &PlaceOptions) -> qcp::Solution<2> {
             }
         }
         Solver::Reference => qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so),
-        Solver::Descent => qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &qcp::DescentOptions::default()),
+        Solver::Descent => {
+            qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &qcp::DescentOptions::default())
+        }
     }
 }
 
 /// [`place_vertex`] with a choice of solver.
 pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions) -> Result<Placement> {
     if v >= mesh.n_vertices() {
-        return Err(Error::InvalidOption(format!("vertex {v} does not exist (the mesh has {} vertices)", mesh.n_vertices())));
+        return Err(Error::InvalidOption(format!(
+            "vertex {v} does not exist (the mesh has {} vertices)",
+            mesh.n_vertices()
+        )));
     }
     let here: [f64; 2] = mesh.point(v);
     let t_before = star_badness(mesh, v, None, spec);
@@ -269,7 +274,8 @@ pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions
     out.x_opt = cand.to_vec();
     out.on_margin = prog.kernel_slack(&y) <= MARGIN_ACTIVE_TOL;
     if t_opt >= t_before - STAY_TOL * (1.0 + t_before.abs()) {
-        out.status = if out.approximate || out.local { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
+        out.status =
+            if out.approximate || out.local { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
         return Ok(out);
     }
     if !star_valid_at(mesh, v, &cand) {

@@ -352,10 +352,7 @@ impl ContainingForm {
                 let ua = [da[0] / la, da[1] / la];
                 let ub = [db[0] / lb, db[1] / lb];
                 let g = area2.g;
-                let glog = [
-                    ua[0] / la + ub[0] / lb - g[0] / d2,
-                    ua[1] / la + ub[1] / lb - g[1] / d2,
-                ];
+                let glog = [ua[0] / la + ub[0] / lb - g[0] / d2, ua[1] / la + ub[1] / lb - g[1] / d2];
                 let mut h = [[0.0; 2]; 2];
                 for i in 0..2 {
                     for j in 0..2 {
@@ -424,7 +421,9 @@ impl Family<2> for PlanarPiece {
     }
     fn kind(&self) -> FamilyKind {
         match &self.form {
-            Form::Frac(f) if f.quad.0 < 0.0 || f.norms.iter().any(|n| n.0 < 0.0) => FamilyKind::NotQuasiConvex,
+            Form::Frac(f) if f.quad.0 < 0.0 || f.norms.iter().any(|n| n.0 < 0.0) => {
+                FamilyKind::NotQuasiConvex
+            }
             Form::Frac(_) => FamilyKind::PseudoConvex,
             _ => FamilyKind::QuasiConvex,
         }
@@ -529,7 +528,13 @@ pub fn for_each_piece(
         }
         C::MinAltitude => {
             let al = reference::ALTITUDE * h;
-            out(frac(Role::Altitude(Corner::Moving), Affine::constant(w * al * l), [zero, zero], zero, area2));
+            out(frac(
+                Role::Altitude(Corner::Moving),
+                Affine::constant(w * al * l),
+                [zero, zero],
+                zero,
+                area2,
+            ));
             // Altitude from a lands on xb: 2A / ℓ_b; from b on xa: 2A / ℓ_a.
             out(frac(Role::Altitude(Corner::A), Affine::constant(0.0), [(w * al, b), zero], zero, area2));
             out(frac(Role::Altitude(Corner::B), Affine::constant(0.0), [(w * al, a), zero], zero, area2));
@@ -557,7 +562,13 @@ pub fn for_each_piece(
         }
         C::MaxPerimeter => {
             let s = w / (3.0 * h);
-            out(frac(Role::Perimeter, Affine::constant(s * l), [(s, a), (s, b)], zero, Affine::constant(1.0)));
+            out(frac(
+                Role::Perimeter,
+                Affine::constant(s * l),
+                [(s, a), (s, b)],
+                zero,
+                Affine::constant(1.0),
+            ));
         }
         C::MaxContainingRadius => {
             let s = w / (reference::CIRCUMRADIUS * h);
@@ -567,7 +578,12 @@ pub fn for_each_piece(
                 role: Role::ContainingCircle,
                 form: Form::Containing(ContainingForm { a, b, scale: s }),
             });
-            out(PlanarPiece { cell, criterion, role: Role::ContainingCircle, form: Form::Constant(s * l / 2.0) });
+            out(PlanarPiece {
+                cell,
+                criterion,
+                role: Role::ContainingCircle,
+                form: Form::Constant(s * l / 2.0),
+            });
         }
         C::MinInradius => {
             let s = w * reference::INRADIUS * h;

@@ -4,7 +4,11 @@
 use super::CellKind;
 
 /// Builds (offsets, cells): the cells incident to each vertex, in increasing cell order.
-pub(crate) fn vertex_cells(n_vertices: usize, cell_offsets: &[usize], nodes: &[u32]) -> (Vec<usize>, Vec<u32>) {
+pub(crate) fn vertex_cells(
+    n_vertices: usize,
+    cell_offsets: &[usize],
+    nodes: &[u32],
+) -> (Vec<usize>, Vec<u32>) {
     let mut count = vec![0usize; n_vertices + 1];
     for &v in nodes {
         count[v as usize + 1] += 1;

@@ -71,13 +71,22 @@ fn bad_input_errors() {
     ));
     let mut nan = c.clone();
     nan[3] = f64::NAN;
-    assert!(matches!(Mesh::build(2, nan, &[(CellKind::Triangle, &t)], &o), Err(Error::NonFinite { vertex: 1 })));
+    assert!(matches!(
+        Mesh::build(2, nan, &[(CellKind::Triangle, &t)], &o),
+        Err(Error::NonFinite { vertex: 1 })
+    ));
     assert!(matches!(Mesh::build(2, c.clone(), &[(CellKind::Triangle, &[][..])], &o), Err(Error::Empty(_))));
-    assert!(matches!(Mesh::build(2, c.clone(), &[(CellKind::Tetra, &[0, 1, 2, 3][..])], &o), Err(Error::Unsupported(_))));
+    assert!(matches!(
+        Mesh::build(2, c.clone(), &[(CellKind::Tetra, &[0, 1, 2, 3][..])], &o),
+        Err(Error::Unsupported(_))
+    ));
     // Three triangles on one edge.
     let mut nm = t.clone();
     nm.extend_from_slice(&[0, 4, 2]);
-    assert!(matches!(Mesh::build(2, c.clone(), &[(CellKind::Triangle, &nm)], &o), Err(Error::NonManifold(_))));
+    assert!(matches!(
+        Mesh::build(2, c.clone(), &[(CellKind::Triangle, &nm)], &o),
+        Err(Error::NonManifold(_))
+    ));
 }
 
 #[test]

@@ -57,11 +57,9 @@ pub fn tetra_validity(a: [f64; 3], b: [f64; 3], c: [f64; 3], d: [f64; 3]) -> Val
 pub fn cell_validity(mesh: &Mesh, c: usize) -> Validity {
     let n = mesh.cell(c);
     match mesh.kind(c) {
-        CellKind::Triangle => triangle_validity(
-            mesh.point(n[0] as usize),
-            mesh.point(n[1] as usize),
-            mesh.point(n[2] as usize),
-        ),
+        CellKind::Triangle => {
+            triangle_validity(mesh.point(n[0] as usize), mesh.point(n[1] as usize), mesh.point(n[2] as usize))
+        }
         CellKind::Quad => quad_validity([
             mesh.point(n[0] as usize),
             mesh.point(n[1] as usize),

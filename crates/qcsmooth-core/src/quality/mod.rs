@@ -150,13 +150,7 @@ const INFO: [Info; 24] = [
     info("inradius", "length", true, SIMPLEX, "radius of the inscribed circle or sphere"),
     info("radius-ratio", "", true, SIMPLEX, "2r/R (triangle) or 3r/R (tetra): 1 when regular"),
     info("bank-smith", "", true, TRI, "4 sqrt(3) area / sum of squared edges (1 when equilateral)"),
-    info(
-        "width",
-        "length",
-        true,
-        QUAD,
-        "smallest distance from a vertex to a non-incident edge line",
-    ),
+    info("width", "length", true, QUAD, "smallest distance from a vertex to a non-incident edge line"),
     info("diameter", "length", false, QUAD, "longest edge or diagonal"),
     info("min-dihedral", "deg", true, TET, "smallest dihedral angle"),
     info("max-dihedral", "deg", false, TET, "largest dihedral angle"),
@@ -164,13 +158,7 @@ const INFO: [Info; 24] = [
     info("max-solid-angle", "sr", false, TET, "largest vertex solid angle"),
     info("min-face-area", "area", true, TET, "smallest face area"),
     info("max-face-area", "area", false, TET, "largest face area"),
-    info(
-        "mean-ratio",
-        "",
-        true,
-        TET,
-        "12 (3 volume)^(2/3) / sum of squared edges (1 when regular)",
-    ),
+    info("mean-ratio", "", true, TET, "12 (3 volume)^(2/3) / sum of squared edges (1 when regular)"),
 ];
 
 const ALL: [Measure; 24] = [
@@ -362,9 +350,7 @@ mod tests {
             assert!(["deg", "", "length", "area", "volume", "sr"].contains(&m.unit()));
             assert!(!m.description().is_empty());
             assert!(
-                [CellKind::Triangle, CellKind::Quad, CellKind::Tetra]
-                    .iter()
-                    .any(|k| m.applies_to(*k)),
+                [CellKind::Triangle, CellKind::Quad, CellKind::Tetra].iter().any(|k| m.applies_to(*k)),
                 "{m} applies to nothing"
             );
             assert_eq!(m.to_string(), m.name());
@@ -493,8 +479,7 @@ mod tests {
 
         let coords = vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
         let tet = [0i64, 1, 2, 3];
-        let (m, _) =
-            Mesh::build(3, coords, &[(CellKind::Tetra, &tet)], &BuildOptions::default()).unwrap();
+        let (m, _) = Mesh::build(3, coords, &[(CellKind::Tetra, &tet)], &BuildOptions::default()).unwrap();
         let d = cell_measure(&m, 0, Measure::MinDihedral).unwrap();
         assert!((d - (1.0 / 3f64.sqrt()).acos().to_degrees()).abs() < 1e-12);
         assert!((cell_measure(&m, 0, Measure::Volume).unwrap() - 1.0 / 6.0).abs() < 1e-15);

@@ -430,9 +430,7 @@ pub fn measure(p: &Tet, m: Measure) -> Option<f64> {
             lmax * max_of(&face_area_vectors(p).map(norm)) / det()
         }
         Circumradius => norm(circum_w(p)) / (2.0 * det()),
-        ContainingRadius => {
-            containing_radius_fast(p, &squared_edge_lengths(p), &face_area_vectors(p), det())
-        }
+        ContainingRadius => containing_radius_fast(p, &squared_edge_lengths(p), &face_area_vectors(p), det()),
         Inradius => det() / face_area_vectors(p).iter().map(|n| norm(*n)).sum::<f64>(),
         RadiusRatio => {
             // 3r/R = 6 det^2 / (sum |N_k| * |w|).
@@ -590,8 +588,7 @@ mod tests {
     fn cap_tetrahedron_has_a_large_solid_angle() {
         // Apex just above the centroid of a wide base: the apex solid angle approaches 2 pi
         // and the Van Oosterom-Strackee denominator goes negative.
-        let p: Tet =
-            [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0 / 3.0, 1.0 / 3.0, 0.01]];
+        let p: Tet = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0 / 3.0, 1.0 / 3.0, 0.01]];
         let m = measures(&p).unwrap();
         assert!(m.solid_angles[3] > PI, "{}", m.solid_angles[3]);
         assert!(m.solid_angles[3] < 2.0 * PI);

@@ -90,7 +90,8 @@ pub fn combined(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'
     let spec = Spec::parse(&opts.criterion, mesh)?;
     let worst_before = mesh_worst(mesh, &spec);
     let lap = super::laplace::smart_laplace(mesh, opts, progress)?;
-    let mut rep = run(mesh, &spec, opts, progress, Selection::Worst(COMBINED_WORST_FRACTION), lap.sweeps.len())?;
+    let mut rep =
+        run(mesh, &spec, opts, progress, Selection::Worst(COMBINED_WORST_FRACTION), lap.sweeps.len())?;
     let mut sweeps = lap.sweeps;
     sweeps.append(&mut rep.sweeps);
     rep.sweeps = sweeps;
@@ -164,7 +165,8 @@ fn run(
                 mesh.set_point(v, [p.x[0], p.x[1]]);
                 for &c in mesh.cells_of(v) {
                     let c = c as usize;
-                    bad[c] = if mesh.is_frozen_cell(c) { f64::NEG_INFINITY } else { cell_badness(mesh, c, spec) };
+                    bad[c] =
+                        if mesh.is_frozen_cell(c) { f64::NEG_INFINITY } else { cell_badness(mesh, c, spec) };
                 }
                 stats.moved += 1;
                 stats.max_move = stats.max_move.max(p.moved_by);

@@ -37,7 +37,9 @@ impl StopRule {
     /// Records a sweep (largest relative move, worst badness after it) and says whether to stop.
     pub fn after_sweep(&mut self, max_move: f64, worst: f64) -> Option<StopReason> {
         self.done += 1;
-        if worst < self.best - STALL_TOL * (1.0 + self.best.abs()) || (self.best.is_infinite() && worst < self.best) {
+        if worst < self.best - STALL_TOL * (1.0 + self.best.abs())
+            || (self.best.is_infinite() && worst < self.best)
+        {
             self.best = worst;
             self.flat = 0;
         } else {
