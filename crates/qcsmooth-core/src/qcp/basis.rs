@@ -40,10 +40,6 @@ use super::{
 };
 use crate::geom::{dot, norm, solve_dense};
 
-/// Debug traces of the drivers and fallbacks (development only).
-pub(crate) const TRACE: bool = false;
-/// Debug traces of every Newton iteration (development only).
-const TRACE_NEWTON: bool = false;
 /// Largest working set: d+1 constraints.
 pub(crate) const MAXB: usize = MAX_DIM + 1;
 /// Largest KKT system: x, t, and d+1 multipliers.
@@ -406,18 +402,6 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
     let mut nsticky = 0;
     for _it in 0..NEWTON_MAX_ITERS {
         let res = residual(p, &s, nf, &h[..nh], PROX_WEIGHT);
-        if TRACE_NEWTON {
-            eprintln!(
-                "newton fams {:?} h {:?} x {:?} t {} res {:e} lg {:?} mu {:?}",
-                fams,
-                &h[..nh],
-                s.x,
-                s.t,
-                res,
-                &s.lg[..nf],
-                &s.mu[..nh]
-            );
-        }
         if res > 0.5 * prev {
             stall += 1;
         } else {
@@ -1036,9 +1020,6 @@ fn line_search<const D: usize, F: Family<D>>(
     let mut dx = [0.0; D];
     dx.copy_from_slice(&dz[..D]);
     let dt = dz[D];
-    if TRACE_NEWTON {
-        eprintln!("    line search dx {dx:?} dt {dt}");
-    }
     let sigma = sigma_of(p, s, nf, h);
     let (phi0, viol0) = merit(p, s, nf, h, sigma);
     // predicted decrease of the merit along the full step (linearised constraints hold)
@@ -1090,9 +1071,6 @@ fn line_search<const D: usize, F: Family<D>>(
         if reset {
             // primal level update (as in Dinkelbach's method): t = max over S of q(x)
             let lvl = level_of(p, fams, &trial.x);
-            if TRACE_NEWTON && !lvl.is_finite() {
-                eprintln!("    level inf at {:?} alpha {alpha} dx {dx:?}", trial.x);
-            }
             if !lvl.is_finite() {
                 alpha *= 0.5;
                 block = usize::MAX;
@@ -1133,9 +1111,6 @@ fn line_search<const D: usize, F: Family<D>>(
             trial.mu[l] = s.mu[l] + alpha * dz[D + 1 + nf + l];
         }
         if !eval_rows(p, fams, &trial.x, trial.t, hess_next, &mut trial.rows) {
-            if TRACE_NEWTON {
-                eprintln!("    eval fail at {:?} alpha {alpha}", trial.x);
-            }
             alpha *= 0.5;
             block = usize::MAX;
             continue;
@@ -1148,17 +1123,11 @@ fn line_search<const D: usize, F: Family<D>>(
             // the step to a wall is taken when it does not increase the merit (a wall may be
             // the edge of a family's domain, where its values are meaningless)
             if phi <= phi0 + 1e-12 * (1.0 + phi0.abs()) || alpha == 0.0 {
-                if TRACE_NEWTON {
-                    eprintln!("    blocked by {block} at alpha {alpha}");
-                }
                 return Some((trial, block));
             }
             block = usize::MAX;
             alpha *= 0.5;
             continue;
-        }
-        if TRACE_NEWTON {
-            eprintln!("    ls exact {exact} alpha {alpha} x {:?} t {} phi0 {phi0} phi {phi} pred {pred} sigma {sigma}", trial.x, trial.t);
         }
         // a decrease of the merit counts when it stands out of its rounding noise; near a
         // solution (and along tie sets, where only the tiny proximal term moves the merit) the
@@ -1546,12 +1515,6 @@ fn fallback<const D: usize, F: Family<D>>(
             }
         }
     }
-    if TRACE {
-        eprintln!(
-            "fallback start {:?}: lo {lo} hi {hi} t_min {t_min} x_warm {:?}",
-            cset, x_warm
-        );
-    }
     for _ in 0..200 {
         if hi - lo <= BISECT_TOL * (1.0 + hi.abs()) {
             break;
@@ -1561,21 +1524,12 @@ fn fallback<const D: usize, F: Family<D>>(
         *calls += 1;
         let out = descend(desc, &feas, p.hs, xh, 0.0, FEAS_MAX_ITERS, 1e-13);
         let lvl = level_of(p, cset, &out.x);
-        if TRACE {
-            eprintln!(
-                "  feas t {mid}: val {} lvl {lvl} iters {} stat {}",
-                out.val, out.iters, out.stationary
-            );
-        }
         if out.val <= 0.0 && lvl <= mid && inside(p.hs, &out.x) {
             hi = lvl.max(lo);
             xh = out.x;
         } else {
             lo = mid;
         }
-    }
-    if TRACE {
-        eprintln!("fallback {:?}: lo {lo} hi {hi} xh {:?}", cset, xh);
     }
     if let Some(c) = polish(p, cset, t_min, xh, hi, calls) {
         return Ok(c);

@@ -24,8 +24,6 @@ use crate::geom::{dot, norm};
 /// to 1 + |t| (the descent stops at an eps-stationary point, slightly above the optimum).
 pub const DESCENT_AGREEMENT: f64 = 1e-7;
 
-/// Development trace.
-const DTRACE: bool = false;
 /// Initial activity threshold, relative to 1 + |F|.
 const EPS_START: f64 = 1e-3;
 /// Largest activity threshold, relative to 1 + |F|.
@@ -191,9 +189,6 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
         for k in 0..mn.len {
             let g = mn.idx[k];
             out.support[k] = (g < np, gid[g], mn.w[k]);
-        }
-        if DTRACE && out.iters > max_iters - 30 {
-            eprintln!("it {} fm {fm:.17} eps {eps:e} weps {weps:e} vn {vn:e} np {np} ng {} small {small} stat_eps {stat_eps:e}", out.iters, gens.len());
         }
         if small {
             stat_eps = stat_eps.min(eps);

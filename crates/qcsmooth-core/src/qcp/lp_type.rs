@@ -31,7 +31,7 @@
 //! approached only at the edge of a family's domain, without a KKT point) is retried with the
 //! family most violated where the fallback ended (at most `MAX_AUGMENT` times).
 
-use super::basis::{compute_basis, inside, Cand, Problem, Workspace, FLOOR, MAXB, TRACE};
+use super::basis::{compute_basis, inside, Cand, Problem, Workspace, FLOOR, MAXB};
 use super::certificate::{Solution, Status};
 use super::{Family, Halfspace, DEFAULT_SEED, FLOOR_SPAN, MAX_DIM, PIVOT_TOL, VIOLATION_TOL};
 
@@ -321,15 +321,6 @@ fn drive<const D: usize, F: Family<D>>(
             // no violator: optimal unless the floor or the box binds
             let on_box = cur.lins().iter().any(|&id| id >= nuser && id != FLOOR);
             let on_floor = cur.has_floor();
-            if TRACE {
-                eprintln!(
-                    "end phase: B {:?} h {:?} x {:?} t {} box {on_box} floor {on_floor}",
-                    cur.fams(),
-                    cur.lins(),
-                    cur.x,
-                    cur.t
-                );
-            }
             if on_box || on_floor {
                 if on_box {
                     growths += 1;
@@ -421,17 +412,6 @@ fn drive<const D: usize, F: Family<D>>(
             x0,
             floor,
         };
-        if TRACE {
-            eprintln!(
-                "pivot: B {:?} h {:?} x {:?} t {} + j {} (q {})",
-                cur.fams(),
-                cur.lins(),
-                cur.x,
-                cur.t,
-                jv,
-                worst
-            );
-        }
         let mut res = compute_basis(
             &p,
             desc,
@@ -462,9 +442,6 @@ fn drive<const D: usize, F: Family<D>>(
             }
             cset[nc] = ja;
             nc += 1;
-            if TRACE {
-                eprintln!("  augment with {ja} (q {qa})");
-            }
             res = compute_basis(
                 &p,
                 desc,
