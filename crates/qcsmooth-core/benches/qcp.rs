@@ -90,12 +90,7 @@ fn bench_meb(c: &mut Criterion) {
     let mut rng = Rng(7);
     let probs: Vec<(Vec<Ball<2>>, Vec<Halfspace<2>>)> = (0..64)
         .map(|_| {
-            let f = (0..12)
-                .map(|_| Ball {
-                    c: rng.point::<2>(1.0),
-                    w: 1.0,
-                })
-                .collect();
+            let f = (0..12).map(|_| Ball { c: rng.point::<2>(1.0), w: 1.0 }).collect();
             (f, boxed::<2>(4.0))
         })
         .collect();
@@ -105,14 +100,7 @@ fn bench_meb(c: &mut Criterion) {
     g.bench_function(BenchmarkId::new("solve_into", 64), |b| {
         b.iter(|| {
             for (f, h) in &probs {
-                solve_into(
-                    &mut ws,
-                    f,
-                    h,
-                    [0.0, 0.0],
-                    &SolveOptions::default(),
-                    &mut out,
-                );
+                solve_into(&mut ws, f, h, [0.0, 0.0], &SolveOptions::default(), &mut out);
                 black_box(out.t);
             }
         })

@@ -18,12 +18,7 @@ use qcsmooth_core::qcp::descent::DESCENT_AGREEMENT;
 use qcsmooth_core::qcp::*;
 
 fn config(cases: u32, seed: u64) -> Config {
-    Config {
-        cases,
-        rng_seed: RngSeed::Fixed(seed),
-        failure_persistence: None,
-        ..Config::default()
-    }
+    Config { cases, rng_seed: RngSeed::Fixed(seed), failure_persistence: None, ..Config::default() }
 }
 
 /// A program: families, halfspaces, start, and the box |x_i| <= r that contains the kernel
@@ -57,18 +52,8 @@ fn star(seed: u64) -> Prog<2, Angle> {
 fn meb<const D: usize>(seed: u64) -> Prog<D, Ball<D>> {
     let mut rng = Rng(seed);
     let n = 3 + (rng.next_u64() % 10) as usize;
-    let f = (0..n)
-        .map(|_| Ball {
-            c: rng.point::<D>(1.0),
-            w: 1.0,
-        })
-        .collect();
-    Prog {
-        f,
-        h: boxed::<D>(2.0),
-        x0: rng.point::<D>(0.5),
-        r: 2.0,
-    }
+    let f = (0..n).map(|_| Ball { c: rng.point::<D>(1.0), w: 1.0 }).collect();
+    Prog { f, h: boxed::<D>(2.0), x0: rng.point::<D>(0.5), r: 2.0 }
 }
 
 fn linfrac<const D: usize>(seed: u64) -> Prog<D, LinFrac<D>> {
@@ -83,16 +68,8 @@ fn linfrac<const D: usize>(seed: u64) -> Prog<D, LinFrac<D>> {
         })
         .collect();
     let mut h = boxed::<D>(1.0);
-    h.push(Halfspace {
-        a: rng.point::<D>(1.0),
-        b: rng.uni(0.2, 0.8),
-    });
-    Prog {
-        f,
-        h,
-        x0: [0.0; D],
-        r: 1.0,
-    }
+    h.push(Halfspace { a: rng.point::<D>(1.0), b: rng.uni(0.2, 0.8) });
+    Prog { f, h, x0: [0.0; D], r: 1.0 }
 }
 
 /// Weighted balls (exact and finite-difference Hessians) and linear-fractional families, with
@@ -101,15 +78,8 @@ fn mix<const D: usize>(seed: u64) -> Prog<D, Mix<D>> {
     let mut rng = Rng(seed);
     let mut f = Vec::new();
     for k in 0..(3 + rng.next_u64() % 5) {
-        let b = Ball {
-            c: rng.point::<D>(1.0),
-            w: rng.uni(0.5, 2.0),
-        };
-        f.push(if k % 2 == 0 {
-            Mix::Ball(b)
-        } else {
-            Mix::QBall(QForm { f: b, hess: false })
-        });
+        let b = Ball { c: rng.point::<D>(1.0), w: rng.uni(0.5, 2.0) };
+        f.push(if k % 2 == 0 { Mix::Ball(b) } else { Mix::QBall(QForm { f: b, hess: false }) });
     }
     for k in 0..(1 + rng.next_u64() % 3) {
         let l = LinFrac {
@@ -118,11 +88,7 @@ fn mix<const D: usize>(seed: u64) -> Prog<D, Mix<D>> {
             s: rng.point::<D>(0.3),
             s0: rng.uni(1.0, 2.0),
         };
-        f.push(if k % 2 == 0 {
-            Mix::Lf(l)
-        } else {
-            Mix::QLf(QForm { f: l, hess: true })
-        });
+        f.push(if k % 2 == 0 { Mix::Lf(l) } else { Mix::QLf(QForm { f: l, hess: true }) });
     }
     let mut h = boxed::<D>(1.5);
     // a unit normal; the cut passes near the origin (the centroid of the centres) and the
@@ -136,10 +102,7 @@ fn mix<const D: usize>(seed: u64) -> Prog<D, Mix<D>> {
     for r in 0..D {
         x0[r] = -0.3 * a[r];
     }
-    h.push(Halfspace {
-        a,
-        b: rng.uni(-0.05, 0.1),
-    });
+    h.push(Halfspace { a, b: rng.uni(-0.05, 0.1) });
     Prog { f, h, x0, r: 1.5 }
 }
 
@@ -155,64 +118,30 @@ fn check_certificate<const D: usize, F: Family<D>>(p: &Prog<D, F>) -> Result<(),
     Ok(())
 }
 
-fn check_agree<const D: usize, F: Family<D>>(
-    p: &Prog<D, F>,
-    seed: u64,
-) -> Result<(), TestCaseError> {
+fn check_agree<const D: usize, F: Family<D>>(p: &Prog<D, F>, seed: u64) -> Result<(), TestCaseError> {
     let s = solve(&p.f, &p.h, p.x0, &SolveOptions::default());
-    let r = solve_reference(
-        &p.f,
-        &p.h,
-        p.x0,
-        &SolveOptions {
-            seed,
-            ..SolveOptions::default()
-        },
-    );
+    let r = solve_reference(&p.f, &p.h, p.x0, &SolveOptions { seed, ..SolveOptions::default() });
     let d = solve_descent(&p.f, &p.h, p.x0, &DescentOptions::default());
     prop_assert_eq!(r.status, Status::Optimal);
     prop_assert!(verify(&p.f, &p.h, &r, CERTIFICATE_TOL).is_ok());
     let sc = 1.0 + s.t.abs();
-    prop_assert!(
-        (s.t - r.t).abs() <= 1e-9 * sc,
-        "solve {} vs reference {}",
-        s.t,
-        r.t
-    );
+    prop_assert!((s.t - r.t).abs() <= 1e-9 * sc, "solve {} vs reference {}", s.t, r.t);
     prop_assert_eq!(d.status, Status::Optimal);
     prop_assert!(
         verify(&p.f, &p.h, &d, DESCENT_AGREEMENT).is_ok(),
         "{:?}",
         verify(&p.f, &p.h, &d, DESCENT_AGREEMENT)
     );
-    prop_assert!(
-        d.t - s.t <= DESCENT_AGREEMENT * sc,
-        "descent {} vs solve {}",
-        d.t,
-        s.t
-    );
-    prop_assert!(
-        d.t >= s.t - 1e-9 * sc,
-        "descent {} beats the certified optimum {}",
-        d.t,
-        s.t
-    );
+    prop_assert!(d.t - s.t <= DESCENT_AGREEMENT * sc, "descent {} vs solve {}", d.t, s.t);
+    prop_assert!(d.t >= s.t - 1e-9 * sc, "descent {} beats the certified optimum {}", d.t, s.t);
     Ok(())
 }
 
-fn check_sampling<const D: usize, F: Family<D>>(
-    p: &Prog<D, F>,
-    seed: u64,
-) -> Result<(), TestCaseError> {
+fn check_sampling<const D: usize, F: Family<D>>(p: &Prog<D, F>, seed: u64) -> Result<(), TestCaseError> {
     let s = solve(&p.f, &p.h, p.x0, &SolveOptions::default());
     let mut rng = Rng(seed ^ 0xabcdef);
     let best = sample_best(&p.f, &p.h, p.r, 3000, &mut rng).min(level(&p.f, &p.x0));
-    prop_assert!(
-        s.t <= best + 1e-12 * (1.0 + best.abs()),
-        "t* {} worse than a sample {}",
-        s.t,
-        best
-    );
+    prop_assert!(s.t <= best + 1e-12 * (1.0 + best.abs()), "t* {} worse than a sample {}", s.t, best);
     Ok(())
 }
 

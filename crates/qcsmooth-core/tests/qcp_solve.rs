@@ -32,21 +32,11 @@ fn hexagon() -> Vec<[f64; 2]> {
 fn hexagon_min_angle_optimum_is_the_centre_with_cot_60() {
     let (f, h) = min_angle_star(&hexagon());
     let cot60 = 1.0 / 3f64.sqrt();
-    for x0 in [
-        [0.0, 0.0],
-        [0.2, 0.1],
-        [-0.3, 0.4],
-        [0.6, -0.1],
-        [0.05, -0.7],
-    ] {
+    for x0 in [[0.0, 0.0], [0.2, 0.1], [-0.3, 0.4], [0.6, -0.1], [0.05, -0.7]] {
         let s = solve(&f, &h, x0, &opts());
         assert_certified(&f, &h, &s);
         assert!((s.t - cot60).abs() < 1e-12, "t = {} from {x0:?}", s.t);
-        assert!(
-            s.x[0].abs() < 1e-9 && s.x[1].abs() < 1e-9,
-            "x = {:?} from {x0:?}",
-            s.x
-        );
+        assert!(s.x[0].abs() < 1e-9 && s.x[1].abs() < 1e-9, "x = {:?} from {x0:?}", s.x);
     }
 }
 
@@ -55,11 +45,7 @@ fn hexagon_from_the_centre_needs_no_move() {
     let (f, h) = min_angle_star(&hexagon());
     let s = solve(&f, &h, [0.0, 0.0], &opts());
     assert_certified(&f, &h, &s);
-    assert!(
-        s.x[0].abs() < 1e-12 && s.x[1].abs() < 1e-12,
-        "x = {:?}",
-        s.x
-    );
+    assert!(s.x[0].abs() < 1e-12 && s.x[1].abs() < 1e-12, "x = {:?}", s.x);
 }
 
 fn meb_case<const D: usize>(seed: u64, n: usize) {
@@ -71,11 +57,7 @@ fn meb_case<const D: usize>(seed: u64, n: usize) {
     let s = solve(&fams, &hs, x0, &opts());
     assert_certified(&fams, &hs, &s);
     let (r2, c) = meb_brute(&pts);
-    assert!(
-        (s.t - r2).abs() <= 1e-11 * (1.0 + r2),
-        "seed {seed}: t {} vs brute force {r2}",
-        s.t
-    );
+    assert!((s.t - r2).abs() <= 1e-11 * (1.0 + r2), "seed {seed}: t {} vs brute force {r2}", s.t);
     let d = dist2(&s.x, &c).sqrt();
     assert!(d < 1e-6, "seed {seed}: centre {:?} vs {c:?}", s.x);
     assert!(s.basis.len() <= D + 1);
@@ -100,25 +82,14 @@ fn q_form_with_and_without_hessians_agrees_with_exact_hessians() {
     for seed in 200..220 {
         let mut rng = Rng(seed);
         let pts: Vec<[f64; 2]> = (0..7).map(|_| rng.point::<2>(1.0)).collect();
-        let exact: Vec<Ball<2>> = pts
-            .iter()
-            .map(|&c| Ball {
-                c,
-                w: rng.uni(0.5, 2.0),
-            })
-            .collect();
+        let exact: Vec<Ball<2>> = pts.iter().map(|&c| Ball { c, w: rng.uni(0.5, 2.0) }).collect();
         let fd: Vec<QForm<Ball<2>>> = exact.iter().map(|&f| QForm { f, hess: false }).collect();
         let hs = boxed::<2>(4.0);
         let a = solve(&exact, &hs, [0.1, 0.0], &opts());
         let b = solve(&fd, &hs, [0.1, 0.0], &opts());
         assert_certified(&exact, &hs, &a);
         assert_certified(&fd, &hs, &b);
-        assert!(
-            (a.t - b.t).abs() < 1e-10 * (1.0 + a.t),
-            "seed {seed}: {} vs {}",
-            a.t,
-            b.t
-        );
+        assert!((a.t - b.t).abs() < 1e-10 * (1.0 + a.t), "seed {seed}: {} vs {}", a.t, b.t);
     }
 }
 
@@ -137,10 +108,7 @@ fn linfrac_case<const D: usize>(seed: u64, n: usize) -> (Vec<LinFrac<D>>, Vec<Ha
     let mut hs = boxed::<D>(1.0);
     for _ in 0..2 {
         let a = rng.point::<D>(1.0);
-        hs.push(Halfspace {
-            a,
-            b: rng.uni(0.3, 1.0),
-        });
+        hs.push(Halfspace { a, b: rng.uni(0.3, 1.0) });
     }
     (fams, hs)
 }
@@ -175,68 +143,36 @@ fn linear_fractional_programs_match_the_lp_oracle_3d() {
 
 #[test]
 fn verify_rejects_tampered_certificates() {
-    let (f, h) = min_angle_star(&[
-        [1.0, 0.1],
-        [0.2, 0.9],
-        [-0.8, 0.5],
-        [-0.6, -0.7],
-        [0.5, -0.8],
-    ]);
+    let (f, h) = min_angle_star(&[[1.0, 0.1], [0.2, 0.9], [-0.8, 0.5], [-0.6, -0.7], [0.5, -0.8]]);
     let s = solve(&f, &h, [0.1, -0.05], &opts());
     assert_certified(&f, &h, &s);
     let mut bad = s.clone();
     bad.t += 1e-6;
-    assert!(
-        verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(),
-        "wrong t accepted"
-    );
+    assert!(verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(), "wrong t accepted");
     let mut bad = s.clone();
     bad.x[0] += 1e-4;
-    assert!(
-        verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(),
-        "moved x accepted"
-    );
+    assert!(verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(), "moved x accepted");
     let mut bad = s.clone();
     bad.lambda[0] += 0.1;
-    assert!(
-        verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(),
-        "lambda not summing to 1 accepted"
-    );
+    assert!(verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(), "lambda not summing to 1 accepted");
     let mut bad = s.clone();
     let n = bad.lambda.len();
     bad.lambda = vec![0.0; n];
     bad.lambda[0] = 1.0;
-    assert!(
-        verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(),
-        "non-stationary lambda accepted"
-    );
+    assert!(verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(), "non-stationary lambda accepted");
     let mut bad = s.clone();
-    let inactive = (0..f.len())
-        .find(|&i| f[i].value(&s.x) < s.t - 1e-3)
-        .unwrap();
+    let inactive = (0..f.len()).find(|&i| f[i].value(&s.x) < s.t - 1e-3).unwrap();
     bad.basis[0] = inactive;
-    assert!(
-        verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(),
-        "inactive basis member accepted"
-    );
+    assert!(verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(), "inactive basis member accepted");
     // a point outside the kernel
     let mut bad = s.clone();
     bad.x = [2.0, 0.0];
-    assert!(
-        verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(),
-        "infeasible x accepted"
-    );
+    assert!(verify(&f, &h, &bad, CERTIFICATE_TOL).is_err(), "infeasible x accepted");
 }
 
 #[test]
 fn deterministic() {
-    let (f, h) = min_angle_star(&[
-        [1.0, 0.1],
-        [0.2, 0.9],
-        [-0.8, 0.5],
-        [-0.6, -0.7],
-        [0.5, -0.8],
-    ]);
+    let (f, h) = min_angle_star(&[[1.0, 0.1], [0.2, 0.9], [-0.8, 0.5], [-0.6, -0.7], [0.5, -0.8]]);
     let a = solve(&f, &h, [0.1, -0.05], &opts());
     let b = solve(&f, &h, [0.1, -0.05], &opts());
     assert_eq!(a, b);
@@ -308,7 +244,11 @@ fn angles_pivoting_about_a_sharp_vertex_tie_on_the_bisector() {
             assert_certified(&f, &h, &s);
             assert!((s.t - 1.0).abs() < 1e-12, "t = {}", s.t);
             let m = 0.5 * (x0[0] + x0[1]);
-            assert!((s.x[0] - m).abs() < 1e-9 && (s.x[1] - m).abs() < 1e-9, "x = {:?}, expected ({m}, {m})", s.x);
+            assert!(
+                (s.x[0] - m).abs() < 1e-9 && (s.x[1] - m).abs() < 1e-9,
+                "x = {:?}, expected ({m}, {m})",
+                s.x
+            );
         }
     }
 }

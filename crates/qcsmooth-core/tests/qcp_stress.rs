@@ -20,10 +20,7 @@ fn random_star(rng: &mut Rng, m: usize) -> Vec<[f64; 2]> {
 fn stress_min_angle() {
     let mut rng = Rng(12345);
     let (mut ok, mut bad, mut approx, mut calls, mut piv) = (0, 0, 0, 0, 0);
-    let ncase = std::env::var("NCASE")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(200);
+    let ncase = std::env::var("NCASE").ok().and_then(|s| s.parse().ok()).unwrap_or(200);
     let reference = std::env::var("REF").is_ok();
     for case in 0..ncase {
         let m = 4 + (rng.next_u64() % 9) as usize;
@@ -52,18 +49,12 @@ fn stress_min_angle() {
         let v = verify(&f, &h, &s, CERTIFICATE_TOL);
         if s.status != Status::Optimal {
             approx += 1;
-            println!(
-                "case {case} m {m}: approx t {} desc {} ({:?})",
-                s.t, d.t, d.status
-            );
+            println!("case {case} m {m}: approx t {} desc {} ({:?})", s.t, d.t, d.status);
             continue;
         }
         if v.is_err() || s.t > d.t + 1e-9 * (1.0 + d.t.abs()) || d.t < s.t - 1e-7 {
             bad += 1;
-            println!(
-                "case {case} m {m}: t {} desc {} {:?} {v:?}",
-                s.t, d.t, d.status
-            );
+            println!("case {case} m {m}: t {} desc {} {:?} {v:?}", s.t, d.t, d.status);
         } else {
             ok += 1;
         }
@@ -80,10 +71,7 @@ fn stress_min_angle() {
 #[ignore]
 fn stats_6star() {
     let mut rng = Rng(2024);
-    let n: usize = std::env::var("NSOLVE")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(200);
+    let n: usize = std::env::var("NSOLVE").ok().and_then(|s| s.parse().ok()).unwrap_or(200);
     let mut probs = Vec::new();
     while probs.len() < n {
         let link: Vec<[f64; 2]> = (0..6)
@@ -117,7 +105,12 @@ fn stats_6star() {
         piv += s.pivots;
     }
     let el = t.elapsed();
-    println!("per solve: {:.2} us, basis computations {:.2}, pivots {:.2}", el.as_secs_f64() * 1e6 / n as f64, calls as f64 / n as f64, piv as f64 / n as f64);
+    println!(
+        "per solve: {:.2} us, basis computations {:.2}, pivots {:.2}",
+        el.as_secs_f64() * 1e6 / n as f64,
+        calls as f64 / n as f64,
+        piv as f64 / n as f64
+    );
     println!("approximate: {bad} of {n}");
     // the measured rate on 20 000 stars is 0.045 %
     assert!(bad * 1000 <= n, "{bad} approximate solves of {n}");
@@ -127,10 +120,7 @@ fn stats_6star() {
 #[ignore]
 fn descent_quality() {
     let mut rng = Rng(12345);
-    let ncase = std::env::var("NCASE")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(200);
+    let ncase = std::env::var("NCASE").ok().and_then(|s| s.parse().ok()).unwrap_or(200);
     let (mut ok, mut worst, mut iters, mut nonstat) = (0, 0.0f64, 0usize, 0);
     let mut vt = [0usize; 4];
     let t = std::time::Instant::now();

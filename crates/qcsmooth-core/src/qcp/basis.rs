@@ -35,8 +35,8 @@
 use super::descent::{descend, DescWs, Pieces};
 use super::small;
 use super::{
-    Family, Halfspace, LEVEL_TOL, MAX_DIM, MULTIPLIER_TOL, NEWTON_STALL_TOL, NEWTON_TOL,
-    PROX_WEIGHT, VIOLATION_TOL,
+    Family, Halfspace, LEVEL_TOL, MAX_DIM, MULTIPLIER_TOL, NEWTON_STALL_TOL, NEWTON_TOL, PROX_WEIGHT,
+    VIOLATION_TOL,
 };
 use crate::geom::{dot, norm, solve_dense};
 
@@ -83,11 +83,7 @@ pub struct Workspace<const D: usize> {
 impl<const D: usize> Workspace<D> {
     /// An empty workspace.
     pub fn new() -> Self {
-        Workspace {
-            order: Vec::new(),
-            hs: Vec::new(),
-            desc: DescWs::default(),
-        }
+        Workspace { order: Vec::new(), hs: Vec::new(), desc: DescWs::default() }
     }
 }
 
@@ -140,14 +136,7 @@ struct Row<const D: usize> {
 }
 
 impl<const D: usize> Row<D> {
-    const ZERO: Row<D> = Row {
-        g: 0.0,
-        gx: [0.0; D],
-        gt: 0.0,
-        hxx: [[0.0; D]; D],
-        hxt: [0.0; D],
-        den: 1.0,
-    };
+    const ZERO: Row<D> = Row { g: 0.0, gx: [0.0; D], gt: 0.0, hxx: [[0.0; D]; D], hxt: [0.0; D], den: 1.0 };
 }
 
 /// Central-difference Hessian of q from its gradient (families without `hess`/`fractional`).
@@ -180,12 +169,7 @@ fn fd_hess<const D: usize, F: Family<D>>(f: &F, x: &[f64; D]) -> [[f64; D]; D] {
 }
 
 #[inline]
-fn eval_row<const D: usize, F: Family<D>>(
-    f: &F,
-    x: &[f64; D],
-    t: f64,
-    hess: bool,
-) -> Option<Row<D>> {
+fn eval_row<const D: usize, F: Family<D>>(f: &F, x: &[f64; D], t: f64, hess: bool) -> Option<Row<D>> {
     if let Some(fr) = f.fractional(x) {
         if !(fr.d > 0.0) || !fr.n.is_finite() || !fr.d.is_finite() {
             return None;
@@ -258,13 +242,7 @@ struct State<const D: usize> {
 }
 
 /// Scaled KKT residual: max norm of the scaled rows.
-fn residual<const D: usize, F>(
-    p: &Problem<D, F>,
-    s: &State<D>,
-    nf: usize,
-    h: &[usize],
-    rho: f64,
-) -> f64 {
+fn residual<const D: usize, F>(p: &Problem<D, F>, s: &State<D>, nf: usize, h: &[usize], rho: f64) -> f64 {
     let mut fx = [0.0; D];
     let mut scale = 1.0;
     for r in 0..D {
@@ -303,11 +281,7 @@ fn residual<const D: usize, F>(
     for &id in h {
         let (a, c, b) = lin(p, id);
         let v = dot(a, s.x) + c * s.t - b;
-        acc(if id == FLOOR {
-            v / tt
-        } else {
-            v / norm(a).max(f64::MIN_POSITIVE)
-        });
+        acc(if id == FLOOR { v / tt } else { v / norm(a).max(f64::MIN_POSITIVE) });
     }
     if !mx.is_finite() {
         return f64::INFINITY;
@@ -370,13 +344,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         c.mu[0] = 1.0;
         return Some(c);
     }
-    let mut s = State {
-        x,
-        t,
-        lg: [0.0; MAXB],
-        mu: [0.0; MAXB],
-        rows: [Row::ZERO; MAXB],
-    };
+    let mut s = State { x, t, lg: [0.0; MAXB], mu: [0.0; MAXB], rows: [Row::ZERO; MAXB] };
     if s.t < p.floor && !h[..nh].contains(&FLOOR) {
         // start on the floor: the level of x is below it
         s.t = p.floor;
@@ -446,20 +414,8 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         // models of the Lagrangian Hessian: exact close to convergence, the convex
         // (Dinkelbach-type) model before, and a plain metric (a projected gradient step) when
         // both fail
-        let first = if !hess || res <= EXACT_SWITCH {
-            Model::Exact
-        } else {
-            Model::Convex
-        };
-        let models = [
-            first,
-            if first == Model::Exact {
-                Model::Convex
-            } else {
-                Model::Exact
-            },
-            Model::Metric,
-        ];
+        let first = if !hess || res <= EXACT_SWITCH { Model::Exact } else { Model::Convex };
+        let models = [first, if first == Model::Exact { Model::Convex } else { Model::Exact }, Model::Metric];
         let nmodels = if hess { 3 } else { 1 };
         let mut step = None;
         let mut drop_lin = usize::MAX;
@@ -486,16 +442,14 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
                     drop_lin = wl;
                     break;
                 }
-                if let Some(st) = line_search(p, fams, &s, &h[..nh], &dz, res, exact, just_dropped)
-                {
+                if let Some(st) = line_search(p, fams, &s, &h[..nh], &dz, res, exact, just_dropped) {
                     step = Some(st);
                     dzf = dz;
                     break;
                 }
             }
         }
-        if drop_lin == usize::MAX && step.is_none() && just_dropped != usize::MAX && nf + nh < D + 1
-        {
+        if drop_lin == usize::MAX && step.is_none() && just_dropped != usize::MAX && nf + nh < D + 1 {
             // every model runs straight into the halfspace just dropped: it stays
             h[nh] = just_dropped;
             s.mu[nh] = 0.0;
@@ -563,9 +517,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
             for k in 0..nf {
                 half.lg[k] = 0.5 * (s.lg[k] + trial.lg[k]);
             }
-            if swaps >= 4 * MAXB
-                || !eval_rows(p, fams, &half.x, half.t, false, &mut half.rows)
-            {
+            if swaps >= 4 * MAXB || !eval_rows(p, fams, &half.x, half.t, false, &mut half.rows) {
                 return None;
             }
             swaps += 1;
@@ -611,12 +563,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
 /// steps on the KKT system without the proximal term (the damping keeps the point still along
 /// a tie set, where that system is singular). Steps that do not lower the residual or leave a
 /// halfspace are refused.
-fn debias<const D: usize, F: Family<D>>(
-    p: &Problem<D, F>,
-    fams: &[usize],
-    s: &mut State<D>,
-    h: &[usize],
-) {
+fn debias<const D: usize, F: Family<D>>(p: &Problem<D, F>, fams: &[usize], s: &mut State<D>, h: &[usize]) {
     let nf = fams.len();
     let hess = nf + h.len() < D + 1;
     if !hess {
@@ -646,13 +593,7 @@ fn debias<const D: usize, F: Family<D>>(
         let Some(dz) = kkt_step(p, s, nf, h, true, Model::Exact, 0.0, damp) else {
             return;
         };
-        let mut trial = State {
-            x: s.x,
-            t: s.t,
-            lg: s.lg,
-            mu: s.mu,
-            rows: s.rows,
-        };
+        let mut trial = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
         for r in 0..D {
             trial.x[r] += dz[r];
         }
@@ -663,8 +604,7 @@ fn debias<const D: usize, F: Family<D>>(
         for l in 0..h.len() {
             trial.mu[l] += dz[D + 1 + nf + l];
         }
-        if !inside(p.hs, &trial.x) || !eval_rows(p, fams, &trial.x, trial.t, true, &mut trial.rows)
-        {
+        if !inside(p.hs, &trial.x) || !eval_rows(p, fams, &trial.x, trial.t, true, &mut trial.rows) {
             return;
         }
         if residual(p, &trial, nf, h, 0.0) < r0 {
@@ -680,12 +620,7 @@ fn debias<const D: usize, F: Family<D>>(
 /// has no curvature and the constraints stay exactly active, e.g. linear-fractional families
 /// pivoting about a line), move along it to the point closest to x0 (stopping at a wall). The
 /// proximal term alone locates that point only to about 1e-6.
-fn tie_step<const D: usize, F: Family<D>>(
-    p: &Problem<D, F>,
-    fams: &[usize],
-    s: &mut State<D>,
-    h: &[usize],
-) {
+fn tie_step<const D: usize, F: Family<D>>(p: &Problem<D, F>, fams: &[usize], s: &mut State<D>, h: &[usize]) {
     let nf = fams.len();
     if nf + h.len() > D {
         return;
@@ -811,12 +746,7 @@ fn finish<const D: usize, F: Family<D>>(
     c.h[..h.len()].copy_from_slice(h);
     c.mu[..h.len()].copy_from_slice(&s.mu[..h.len()]);
     // t-stationarity: sum lambda = 1 - mu_floor; remove the residual left by a stalled Newton
-    let target = 1.0
-        - h.iter()
-            .zip(&s.mu)
-            .filter(|(&id, _)| id == FLOOR)
-            .map(|(_, m)| m)
-            .sum::<f64>();
+    let target = 1.0 - h.iter().zip(&s.mu).filter(|(&id, _)| id == FLOOR).map(|(_, m)| m).sum::<f64>();
     let sum: f64 = c.lq[..nf].iter().sum();
     if sum > 0.0 && target > 0.0 {
         let k = target / sum;
@@ -1055,13 +985,7 @@ fn line_search<const D: usize, F: Family<D>>(
     // floor is met by that level rather than by the linearised t
     let reset = !h.contains(&FLOOR);
     let hess_next = nf + nh < D + 1;
-    let mut trial = State {
-        x: s.x,
-        t: s.t,
-        lg: s.lg,
-        mu: s.mu,
-        rows: s.rows,
-    };
+    let mut trial = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
     for _ in 0..30 {
         for r in 0..D {
             trial.x[r] = s.x[r] + alpha * dx[r];
@@ -1136,8 +1060,7 @@ fn line_search<const D: usize, F: Family<D>>(
         if phi < phi0 - 1e-4 * alpha * pred && phi < phi0 - noise {
             return Some((trial, usize::MAX));
         }
-        if (exact || res0 <= EXACT_SWITCH) && residual(p, &trial, nf, h, PROX_WEIGHT) <= 0.5 * res0
-        {
+        if (exact || res0 <= EXACT_SWITCH) && residual(p, &trial, nf, h, PROX_WEIGHT) <= 0.5 * res0 {
             return Some((trial, usize::MAX));
         }
         alpha *= 0.5;
@@ -1157,12 +1080,7 @@ fn level_of<const D: usize, F: Family<D>>(p: &Problem<D, F>, set: &[usize], x: &
 }
 
 /// Does the candidate satisfy every family of `cset` (and is its t not below `t_min`)?
-fn accepts<const D: usize, F: Family<D>>(
-    p: &Problem<D, F>,
-    cset: &[usize],
-    c: &Cand<D>,
-    t_min: f64,
-) -> bool {
+fn accepts<const D: usize, F: Family<D>>(p: &Problem<D, F>, cset: &[usize], c: &Cand<D>, t_min: f64) -> bool {
     if c.t < t_min - LEVEL_TOL * (1.0 + t_min.abs()) {
         return false;
     }
@@ -1221,11 +1139,7 @@ fn dual_guess<const D: usize, F: Family<D>>(
             a[c * n + k] = av[c];
         }
         a[D * n + k] = cv;
-        nu[k] = b
-            .lins()
-            .iter()
-            .position(|&h| h == id)
-            .map_or(0.0, |q| b.mu[q]);
+        nu[k] = b.lins().iter().position(|&h| h == id).map_or(0.0, |q| b.mu[q]);
     }
     // A^T beta = r_j with A's rows the basis rows: the columns of `a` are the rows
     let rj = eval_row(&p.fams[j], &b.x, b.t, false)?;
@@ -1282,9 +1196,7 @@ fn enumerate<const D: usize, F: Family<D>>(
     if m == 0 || m > 2 * MAXB {
         return None;
     }
-    let must_bit = must
-        .and_then(|j| pool.iter().position(|&i| i == j))
-        .map(|k| 1u32 << k);
+    let must_bit = must.and_then(|j| pool.iter().position(|&i| i == j)).map(|k| 1u32 << k);
     let mut sub = [0usize; MAXB];
     for size in 1..=m.min(D + 1) {
         for mask in 1u32..(1u32 << m) {
@@ -1443,15 +1355,7 @@ fn fallback<const D: usize, F: Family<D>>(
     }
     // stage 1: the primal method on C, polished by Newton on its final support
     let sub = SubPieces { p, set: cset };
-    let out = descend(
-        desc,
-        &sub,
-        p.hs,
-        x_warm,
-        p.floor,
-        FALLBACK_DESCENT_ITERS,
-        1e-10,
-    );
+    let out = descend(desc, &sub, p.hs, x_warm, p.floor, FALLBACK_DESCENT_ITERS, 1e-10);
     let lvl = level_of(p, cset, &out.x);
     if lvl.is_finite() && inside(p.hs, &out.x) {
         let mut fs = [0usize; MAXB];
@@ -1487,26 +1391,12 @@ fn fallback<const D: usize, F: Family<D>>(
             hi = lvl;
         }
     }
-    let mut xh = if lvl < level_of(p, cset, &x_warm) && inside(p.hs, &out.x) {
-        out.x
-    } else {
-        x_warm
-    };
-    let mut lo = if t_min.is_finite() {
-        t_min.max(p.floor)
-    } else {
-        p.floor
-    };
+    let mut xh = if lvl < level_of(p, cset, &x_warm) && inside(p.hs, &out.x) { out.x } else { x_warm };
+    let mut lo = if t_min.is_finite() { t_min.max(p.floor) } else { p.floor };
     if !lo.is_finite() || lo > hi {
         lo = hi - 1.0 - hi.abs();
     }
-    let mut feas = Feas {
-        p,
-        set: cset,
-        t: hi,
-        norm: [1.0; 2 * MAXB],
-        frac: [false; 2 * MAXB],
-    };
+    let mut feas = Feas { p, set: cset, t: hi, norm: [1.0; 2 * MAXB], frac: [false; 2 * MAXB] };
     for (k, &i) in cset.iter().enumerate() {
         if let Some(fr) = p.fams[i].fractional(&x_warm) {
             if fr.d > 0.0 && fr.d.is_finite() {
@@ -1601,8 +1491,5 @@ impl<const D: usize, F: Family<D>> Pieces<D> for SubPieces<'_, '_, D, F> {
 
 /// Is x inside every halfspace (within the violation tolerance)?
 pub(crate) fn inside<const D: usize>(hs: &[Halfspace<D>], x: &[f64; D]) -> bool {
-    x.iter().all(|v| v.is_finite())
-        && hs
-            .iter()
-            .all(|h| h.violation(x) <= VIOLATION_TOL * norm(h.a))
+    x.iter().all(|v| v.is_finite()) && hs.iter().all(|h| h.violation(x) <= VIOLATION_TOL * norm(h.a))
 }

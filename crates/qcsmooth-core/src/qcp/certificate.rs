@@ -85,11 +85,7 @@ pub fn verify<const D: usize, F: Family<D>>(
     sol: &Solution<D>,
     tol: f64,
 ) -> Result<(), String> {
-    let tol = if tol.is_finite() && tol > 0.0 {
-        tol
-    } else {
-        CERTIFICATE_TOL
-    };
+    let tol = if tol.is_finite() && tol > 0.0 { tol } else { CERTIFICATE_TOL };
     let x = &sol.x;
     if !x.iter().all(|v| v.is_finite()) {
         return Err("certificate: x is not finite".into());
@@ -137,30 +133,20 @@ pub fn verify<const D: usize, F: Family<D>>(
     }
     let scale_t = 1.0 + sol.t.abs();
     if !((tmax - sol.t).abs() <= tol * scale_t) {
-        return Err(format!(
-            "certificate: max_i q_i(x) = {tmax} (family {arg}) differs from t = {}",
-            sol.t
-        ));
+        return Err(format!("certificate: max_i q_i(x) = {tmax} (family {arg}) differs from t = {}", sol.t));
     }
     let mut lsum = 0.0;
     let mut resid = [0.0; D];
     let mut mag = 0.0;
     for (k, &i) in sol.basis.iter().enumerate() {
-        let f = families
-            .get(i)
-            .ok_or_else(|| format!("certificate: basis member {i} out of range"))?;
+        let f = families.get(i).ok_or_else(|| format!("certificate: basis member {i} out of range"))?;
         let q = f.value(x);
         if !((q - sol.t).abs() <= tol * scale_t) {
-            return Err(format!(
-                "certificate: basis member {i} inactive (q = {q}, t = {})",
-                sol.t
-            ));
+            return Err(format!("certificate: basis member {i} inactive (q = {q}, t = {})", sol.t));
         }
         let l = sol.lambda[k];
         if !(l >= -tol) {
-            return Err(format!(
-                "certificate: lambda of family {i} is negative ({l:.3e})"
-            ));
+            return Err(format!("certificate: lambda of family {i} is negative ({l:.3e})"));
         }
         lsum += l;
         let g = f.grad(x);
@@ -177,21 +163,15 @@ pub fn verify<const D: usize, F: Family<D>>(
     }
     // 3. halfspace multipliers
     for (k, &j) in sol.active_halfspaces.iter().enumerate() {
-        let h = halfspaces
-            .get(j)
-            .ok_or_else(|| format!("certificate: active halfspace {j} out of range"))?;
+        let h = halfspaces.get(j).ok_or_else(|| format!("certificate: active halfspace {j} out of range"))?;
         let m = sol.mu[k];
         let na = norm(h.a);
         if !(m * na >= -tol) {
-            return Err(format!(
-                "certificate: mu of halfspace {j} is negative ({m:.3e})"
-            ));
+            return Err(format!("certificate: mu of halfspace {j} is negative ({m:.3e})"));
         }
         let gap = h.violation(x).abs() / na.max(f64::MIN_POSITIVE);
         if !(gap <= tol) {
-            return Err(format!(
-                "certificate: halfspace {j} listed active but slack {gap:.3e}"
-            ));
+            return Err(format!("certificate: halfspace {j} listed active but slack {gap:.3e}"));
         }
         for r in 0..D {
             resid[r] += m * h.a[r];
@@ -201,9 +181,7 @@ pub fn verify<const D: usize, F: Family<D>>(
     // 4. stationarity
     let res = dot(resid, resid).sqrt() / mag.max(1.0);
     if !(res <= tol) {
-        return Err(format!(
-            "certificate: stationarity residual {res:.3e} exceeds {tol:.1e}"
-        ));
+        return Err(format!("certificate: stationarity residual {res:.3e} exceeds {tol:.1e}"));
     }
     Ok(())
 }

@@ -51,10 +51,7 @@ pub struct DescentOptions {
 
 impl Default for DescentOptions {
     fn default() -> Self {
-        DescentOptions {
-            max_iters: 20_000,
-            eps_min: 1e-10,
-        }
+        DescentOptions { max_iters: 20_000, eps_min: 1e-10 }
     }
 }
 
@@ -132,14 +129,7 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
     if pieces.count() == 0 {
         return out;
     }
-    let DescWs {
-        vals,
-        grads,
-        tv,
-        tg,
-        gens,
-        gid,
-    } = ws;
+    let DescWs { vals, grads, tv, tg, gens, gid } = ws;
     let Some(mut fm) = eval_all(pieces, &x, vals, grads) else {
         return out;
     };
@@ -322,13 +312,9 @@ pub fn solve_descent<const D: usize, F: Family<D>>(
 ) -> Solution<D> {
     let mut ws = DescWs::default();
     let mut sol = Solution::empty(x0);
-    let inside =
-        x0.iter().all(|v| v.is_finite()) && halfspaces.iter().all(|h| h.violation(&x0) <= 0.0);
+    let inside = x0.iter().all(|v| v.is_finite()) && halfspaces.iter().all(|h| h.violation(&x0) <= 0.0);
     if families.is_empty() || !inside {
-        sol.t = families
-            .iter()
-            .map(|f| f.value(&x0))
-            .fold(f64::NEG_INFINITY, f64::max);
+        sol.t = families.iter().map(|f| f.value(&x0)).fold(f64::NEG_INFINITY, f64::max);
         return sol;
     }
     let out = descend(
@@ -360,10 +346,6 @@ pub fn solve_descent<const D: usize, F: Family<D>>(
     sol.lambda = fam.iter().map(|e| e.1).collect();
     sol.active_halfspaces = wal.iter().map(|e| e.0).collect();
     sol.mu = wal.iter().map(|e| e.1).collect();
-    sol.status = if out.stationary && !sol.basis.is_empty() {
-        Status::Optimal
-    } else {
-        Status::Approximate
-    };
+    sol.status = if out.stationary && !sol.basis.is_empty() { Status::Optimal } else { Status::Approximate };
     sol
 }

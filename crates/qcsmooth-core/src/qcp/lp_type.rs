@@ -51,11 +51,7 @@ pub struct SolveOptions {
 
 impl Default for SolveOptions {
     fn default() -> Self {
-        SolveOptions {
-            seed: DEFAULT_SEED,
-            t_floor: f64::NEG_INFINITY,
-            max_pivots: 1000,
-        }
+        SolveOptions { seed: DEFAULT_SEED, t_floor: f64::NEG_INFINITY, max_pivots: 1000 }
     }
 }
 
@@ -80,15 +76,7 @@ pub fn solve<const D: usize, F: Family<D>>(
 ) -> Solution<D> {
     let mut ws = Workspace::new();
     let mut sol = Solution::empty(x0);
-    drive(
-        &mut ws,
-        families,
-        halfspaces,
-        x0,
-        opts,
-        Rule::Farthest,
-        &mut sol,
-    );
+    drive(&mut ws, families, halfspaces, x0, opts, Rule::Farthest, &mut sol);
     sol
 }
 
@@ -114,15 +102,7 @@ pub fn solve_reference<const D: usize, F: Family<D>>(
 ) -> Solution<D> {
     let mut ws = Workspace::new();
     let mut sol = Solution::empty(x0);
-    drive(
-        &mut ws,
-        families,
-        halfspaces,
-        x0,
-        opts,
-        Rule::MoveToFront,
-        &mut sol,
-    );
+    drive(&mut ws, families, halfspaces, x0, opts, Rule::MoveToFront, &mut sol);
     sol
 }
 
@@ -235,11 +215,7 @@ fn drive<const D: usize, F: Family<D>>(
     ws.hs.clear();
     ws.hs.extend_from_slice(halfspaces);
     set_box(&mut ws.hs, nuser, &x0, radius);
-    let Workspace {
-        order,
-        hs: hs_all,
-        desc,
-    } = ws;
+    let Workspace { order, hs: hs_all, desc } = ws;
 
     let mut best = (x0, t0);
     let mut calls = 0usize;
@@ -257,12 +233,7 @@ fn drive<const D: usize, F: Family<D>>(
         }
     };
     let first = {
-        let p = Problem {
-            fams: families,
-            hs: hs_all,
-            x0,
-            floor,
-        };
+        let p = Problem { fams: families, hs: hs_all, x0, floor };
         compute_basis(&p, desc, &[start], Some(start), None, &[], x0, &mut calls)
     };
     let mut cur: Cand<D> = match first {
@@ -287,11 +258,7 @@ fn drive<const D: usize, F: Family<D>>(
         let mut worst = lim;
         let mut bad = false;
         for pos in 0..n {
-            let i = if rule == Rule::MoveToFront {
-                order[pos]
-            } else {
-                pos
-            };
+            let i = if rule == Rule::MoveToFront { order[pos] } else { pos };
             let q = families[i].value(&cur.x);
             if q.is_nan() {
                 bad = true;
@@ -338,12 +305,7 @@ fn drive<const D: usize, F: Family<D>>(
                     floor = cur.t - FLOOR_SPAN * (1.0 + cur.t.abs()) * 4f64.powi(drops as i32);
                 }
                 let set = cur;
-                let p = Problem {
-                    fams: families,
-                    hs: hs_all,
-                    x0,
-                    floor,
-                };
+                let p = Problem { fams: families, hs: hs_all, x0, floor };
                 let mut keep = [0usize; MAXB];
                 let mut nk = 0;
                 for &id in set.lins() {
@@ -352,16 +314,7 @@ fn drive<const D: usize, F: Family<D>>(
                         nk += 1;
                     }
                 }
-                match compute_basis(
-                    &p,
-                    desc,
-                    set.fams(),
-                    None,
-                    None,
-                    &keep[..nk],
-                    set.x,
-                    &mut calls,
-                ) {
+                match compute_basis(&p, desc, set.fams(), None, None, &keep[..nk], set.x, &mut calls) {
                     Ok(c) => {
                         cur = c;
                         level_run = 0;
@@ -406,22 +359,8 @@ fn drive<const D: usize, F: Family<D>>(
         let mut nc = cur.nf + 1;
         cset[..cur.nf].copy_from_slice(cur.fams());
         cset[cur.nf] = jv;
-        let p = Problem {
-            fams: families,
-            hs: hs_all,
-            x0,
-            floor,
-        };
-        let mut res = compute_basis(
-            &p,
-            desc,
-            &cset[..nc],
-            Some(jv),
-            Some(&cur),
-            &[],
-            cur.x,
-            &mut calls,
-        );
+        let p = Problem { fams: families, hs: hs_all, x0, floor };
+        let mut res = compute_basis(&p, desc, &cset[..nc], Some(jv), Some(&cur), &[], cur.x, &mut calls);
         // a subproblem whose infimum is only approached at a domain boundary has no KKT point:
         // add the family most violated where the fallback ended and retry
         while nc < cur.nf + 1 + MAX_AUGMENT {
@@ -442,16 +381,7 @@ fn drive<const D: usize, F: Family<D>>(
             }
             cset[nc] = ja;
             nc += 1;
-            res = compute_basis(
-                &p,
-                desc,
-                &cset[..nc],
-                Some(jv),
-                Some(&cur),
-                &[],
-                cur.x,
-                &mut calls,
-            );
+            res = compute_basis(&p, desc, &cset[..nc], Some(jv), Some(&cur), &[], cur.x, &mut calls);
         }
         match res {
             Ok(c) => {
@@ -483,11 +413,7 @@ fn drive<const D: usize, F: Family<D>>(
 }
 
 /// Updates the best verified feasible point with a fallback point, if any.
-fn consider<const D: usize, F: Family<D>>(
-    families: &[F],
-    pt: Option<[f64; D]>,
-    best: &mut ([f64; D], f64),
-) {
+fn consider<const D: usize, F: Family<D>>(families: &[F], pt: Option<[f64; D]>, best: &mut ([f64; D], f64)) {
     if let Some(x) = pt {
         let (m, _) = level(families, &x);
         if m < best.1 {

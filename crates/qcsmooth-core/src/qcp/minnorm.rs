@@ -36,12 +36,7 @@ pub(crate) fn min_norm<const D: usize>(gens: &[[f64; D]], np: usize) -> MinNorm<
             best = i;
         }
     }
-    let mut s = MinNorm {
-        v: gens[best],
-        idx: [0; MAXS],
-        w: [0.0; MAXS],
-        len: 1,
-    };
+    let mut s = MinNorm { v: gens[best], idx: [0; MAXS], w: [0.0; MAXS], len: 1 };
     s.idx[0] = best;
     s.w[0] = 1.0;
     let cap = (D + 1).min(MAXS);

@@ -163,14 +163,7 @@ impl Family<2> for ApexCot {
     }
     fn fractional(&self, x: &[f64; 2]) -> Option<Frac<2>> {
         let (n, gn, d, gd) = self.nd(x);
-        Some(Frac {
-            n,
-            gn,
-            hn: [[2.0, 0.0], [0.0, 2.0]],
-            d,
-            gd,
-            hd: [[0.0; 2]; 2],
-        })
+        Some(Frac { n, gn, hn: [[2.0, 0.0], [0.0, 2.0]], d, gd, hd: [[0.0; 2]; 2] })
     }
 }
 
@@ -180,11 +173,7 @@ impl FixedCot {
         let e = [b[0] - a[0], b[1] - a[1]];
         let w = [x[0] - a[0], x[1] - a[1]];
         let n = e[0] * w[0] + e[1] * w[1];
-        let (d, gd) = if self.ccw {
-            (cross(e, w), [-e[1], e[0]])
-        } else {
-            (-cross(e, w), [e[1], -e[0]])
-        };
+        let (d, gd) = if self.ccw { (cross(e, w), [-e[1], e[0]]) } else { (-cross(e, w), [e[1], -e[0]]) };
         (n, e, d, gd)
     }
 }
@@ -205,14 +194,7 @@ impl Family<2> for FixedCot {
     }
     fn fractional(&self, x: &[f64; 2]) -> Option<Frac<2>> {
         let (n, gn, d, gd) = self.nd(x);
-        Some(Frac {
-            n,
-            gn,
-            hn: [[0.0; 2]; 2],
-            d,
-            gd,
-            hd: [[0.0; 2]; 2],
-        })
+        Some(Frac { n, gn, hn: [[0.0; 2]; 2], d, gd, hd: [[0.0; 2]; 2] })
     }
 }
 
@@ -308,18 +290,11 @@ pub fn min_angle_star(link: &[[f64; 2]]) -> (Vec<Angle>, Vec<Halfspace<2>>) {
         fams.push(Angle::Apex(ApexCot { a, b }));
         fams.push(Angle::Fixed(FixedCot { a, b, ccw: true }));
         // angle at b of triangle (a, b, x): vertex b, other fixed vertex a, orientation flipped
-        fams.push(Angle::Fixed(FixedCot {
-            a: b,
-            b: a,
-            ccw: false,
-        }));
+        fams.push(Angle::Fixed(FixedCot { a: b, b: a, ccw: false }));
         let e = [b[0] - a[0], b[1] - a[1]];
         // cross(e, x - a) >= 0  <=>  (e_y, -e_x) . x <= (e_y, -e_x) . a
         let nrm = [e[1], -e[0]];
-        hs.push(Halfspace {
-            a: nrm,
-            b: nrm[0] * a[0] + nrm[1] * a[1],
-        });
+        hs.push(Halfspace { a: nrm, b: nrm[0] * a[0] + nrm[1] * a[1] });
     }
     (fams, hs)
 }
@@ -367,20 +342,11 @@ pub fn meb_brute<const D: usize>(pts: &[[f64; D]]) -> (f64, [f64; D]) {
     let n = pts.len();
     let mut best = (f64::INFINITY, [0.0; D]);
     let mut idx = Vec::new();
-    fn rec<const D: usize>(
-        pts: &[[f64; D]],
-        start: usize,
-        idx: &mut Vec<usize>,
-        best: &mut (f64, [f64; D]),
-    ) {
+    fn rec<const D: usize>(pts: &[[f64; D]], start: usize, idx: &mut Vec<usize>, best: &mut (f64, [f64; D])) {
         if !idx.is_empty() {
             if let Some(c) = circumcentre(pts, idx) {
                 let r2 = dist2(&c, &pts[idx[0]]);
-                if r2 < best.0
-                    && pts
-                        .iter()
-                        .all(|p| dist2(&c, p) <= r2 * (1.0 + 1e-12) + 1e-14)
-                {
+                if r2 < best.0 && pts.iter().all(|p| dist2(&c, p) <= r2 * (1.0 + 1e-12) + 1e-14) {
                     *best = (r2, c);
                 }
             }
@@ -441,9 +407,7 @@ fn circumcentre<const D: usize>(pts: &[[f64; D]], idx: &[usize]) -> Option<[f64;
 
 /// max_i q_i(x).
 pub fn level<const D: usize, F: Family<D>>(fams: &[F], x: &[f64; D]) -> f64 {
-    fams.iter()
-        .map(|f| f.value(x))
-        .fold(f64::NEG_INFINITY, f64::max)
+    fams.iter().map(|f| f.value(x)).fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// Is x strictly inside the halfspaces?
@@ -473,12 +437,7 @@ pub fn sample_best<const D: usize, F: Family<D>>(
 /// Independent oracle for linear-fractional programs with halfspaces: bisection on t, each
 /// level tested for feasibility of the linear system {n_i - t d_i <= 0} + halfspaces by
 /// enumerating the vertices of its arrangement (all D-subsets of boundary hyperplanes).
-pub fn linfrac_oracle<const D: usize>(
-    fams: &[LinFrac<D>],
-    hs: &[Halfspace<D>],
-    lo: f64,
-    hi: f64,
-) -> f64 {
+pub fn linfrac_oracle<const D: usize>(fams: &[LinFrac<D>], hs: &[Halfspace<D>], lo: f64, hi: f64) -> f64 {
     let feasible = |t: f64| -> bool {
         // rows a . x <= b
         let mut rows: Vec<([f64; D], f64)> = hs.iter().map(|h| (h.a, h.b)).collect();
