@@ -5,7 +5,9 @@
 //! ordinary floating-point construction.
 
 pub mod predicates;
+pub mod rng;
 pub mod vec;
 
 pub use predicates::{orient2d, orient3d, Sign};
+pub use rng::SplitMix64;
 pub use vec::*;

@@ -106,22 +106,6 @@ pub fn solve_reference<const D: usize, F: Family<D>>(
     sol
 }
 
-/// SplitMix64: a small deterministic generator for the reference permutation.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        ((self.next() >> 11) as f64 / (1u64 << 53) as f64 * n as f64) as usize % n.max(1)
-    }
-}
-
 fn finish_approx<const D: usize>(best: ([f64; D], f64), out: &mut Solution<D>) {
     out.status = Status::Approximate;
     out.x = best.0;
@@ -224,7 +208,7 @@ fn drive<const D: usize, F: Family<D>>(
         Rule::MoveToFront => {
             order.clear();
             order.extend(0..n);
-            let mut rng = SplitMix(opts.seed);
+            let mut rng = crate::geom::SplitMix64(opts.seed);
             for i in (1..n).rev() {
                 let j = rng.below(i + 1);
                 order.swap(i, j);
