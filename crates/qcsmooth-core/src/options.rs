@@ -80,3 +80,22 @@ impl Default for SmoothOptions {
         }
     }
 }
+
+impl SmoothOptions {
+    /// Checks the option values that do not depend on the mesh (every driver calls this).
+    pub fn validate(&self) -> crate::Result<()> {
+        use crate::Error;
+        if self.sweeps == 0 {
+            return Err(Error::InvalidOption("sweeps must be at least 1".into()));
+        }
+        if !(self.tol >= 0.0) || !self.tol.is_finite() {
+            return Err(Error::InvalidOption(format!("tol must be a finite number >= 0, got {}", self.tol)));
+        }
+        if let Some(t) = self.only_below {
+            if !t.is_finite() {
+                return Err(Error::InvalidOption(format!("only_below must be finite, got {t}")));
+            }
+        }
+        Ok(())
+    }
+}

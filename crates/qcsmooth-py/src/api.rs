@@ -232,13 +232,7 @@ impl PyMesh {
             .map_err(to_py)?;
         let back = |x: &[f64]| -> Vec<f64> {
             match &self.frame {
-                Some(PlaneFrame::General { origin, u, v }) => {
-                    (0..3).map(|k| origin[k] + x[0] * u[k] + x[1] * v[k]).collect()
-                }
-                Some(PlaneFrame::Axis { axis, value }) => {
-                    let mut it = x.iter();
-                    (0..3).map(|k| if k == *axis { *value } else { *it.next().unwrap() }).collect()
-                }
+                Some(f) => f.point_to_space([x[0], x[1]]).to_vec(),
                 None => x.to_vec(),
             }
         };

@@ -120,6 +120,27 @@ impl PlaneFrame {
         out
     }
 
+    /// Maps one point of plane coordinates to 3D.
+    pub fn point_to_space(&self, p: [f64; 2]) -> [f64; 3] {
+        match self {
+            PlaneFrame::Axis { axis, value } => {
+                let mut out = [0.0; 3];
+                let mut it = p.iter();
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = if k == *axis { *value } else { *it.next().unwrap() };
+                }
+                out
+            }
+            PlaneFrame::General { origin, u, v } => {
+                let mut out = [0.0; 3];
+                for k in 0..3 {
+                    out[k] = origin[k] + p[0] * u[k] + p[1] * v[k];
+                }
+                out
+            }
+        }
+    }
+
     /// Maps plane coordinates back to 3D. Points whose plane coordinates equal those of
     /// `to_plane(original)` keep their original coordinates bit for bit.
     pub fn to_space(&self, plane: &[f64], original: &[f64]) -> Vec<f64> {
@@ -132,24 +153,7 @@ impl PlaneFrame {
                 out.extend_from_slice(&original[3 * i..3 * i + 3]);
                 continue;
             }
-            match self {
-                PlaneFrame::Axis { axis, value } => {
-                    let mut k2 = 0;
-                    for k in 0..3 {
-                        if k == *axis {
-                            out.push(*value);
-                        } else {
-                            out.push(if k2 == 0 { s } else { t });
-                            k2 += 1;
-                        }
-                    }
-                }
-                PlaneFrame::General { origin, u, v } => {
-                    for k in 0..3 {
-                        out.push(origin[k] + s * u[k] + t * v[k]);
-                    }
-                }
-            }
+            out.extend_from_slice(&self.point_to_space([s, t]));
         }
         out
     }

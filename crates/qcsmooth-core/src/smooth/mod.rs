@@ -74,23 +74,13 @@ pub mod optimal;
 pub mod schedule;
 pub mod stop;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::mesh::Mesh;
 use crate::options::{Method, SmoothOptions};
 
 /// Runs the smoothing method of `opts` on `mesh` (coordinates change, topology does not).
 pub fn smooth(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress) -> Result<SmoothReport> {
-    if opts.sweeps == 0 {
-        return Err(Error::InvalidOption("sweeps must be at least 1".into()));
-    }
-    if !(opts.tol >= 0.0) || !opts.tol.is_finite() {
-        return Err(Error::InvalidOption(format!("tol must be a finite number >= 0, got {}", opts.tol)));
-    }
-    if let Some(t) = opts.only_below {
-        if !t.is_finite() {
-            return Err(Error::InvalidOption(format!("only_below must be finite, got {t}")));
-        }
-    }
+    opts.validate()?;
     match opts.method {
         Method::Laplace => laplace::laplace(mesh, opts, progress),
         Method::SmartLaplace => laplace::smart_laplace(mesh, opts, progress),

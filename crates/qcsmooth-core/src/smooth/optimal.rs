@@ -38,18 +38,6 @@ enum Selection {
     Worst(f64),
 }
 
-fn check_options(opts: &SmoothOptions) -> Result<()> {
-    if !(opts.tol.is_finite() && opts.tol >= 0.0) {
-        return Err(Error::InvalidOption(format!("tol must be finite and nonnegative, got {}", opts.tol)));
-    }
-    if let Some(t) = opts.only_below {
-        if t.is_nan() {
-            return Err(Error::InvalidOption("only_below is NaN".into()));
-        }
-    }
-    Ok(())
-}
-
 /// Badness of every cell (frozen cells: −inf, they are never judged).
 fn all_badness(mesh: &Mesh, spec: &Spec) -> Vec<f64> {
     (0..mesh.n_cells())
@@ -79,14 +67,14 @@ fn star_worst(mesh: &Mesh, v: usize, bad: &[f64]) -> f64 {
 
 /// Optimal-placement sweeps over the free vertices (see the module docs).
 pub fn optimal(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_>) -> Result<SmoothReport> {
-    check_options(opts)?;
+    opts.validate()?;
     let spec = Spec::parse(&opts.criterion, mesh)?;
     run(mesh, &spec, opts, progress, Selection::All, 0)
 }
 
 /// Smart-Laplacian sweeps, then optimal placement on the stars still among the worst.
 pub fn combined(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_>) -> Result<SmoothReport> {
-    check_options(opts)?;
+    opts.validate()?;
     let spec = Spec::parse(&opts.criterion, mesh)?;
     let worst_before = mesh_worst(mesh, &spec);
     let lap = super::laplace::smart_laplace(mesh, opts, progress)?;
@@ -122,10 +110,6 @@ fn run(
     let free: Vec<usize> =
         (0..mesh.n_vertices()).filter(|&v| !mesh.is_fixed(v) && !mesh.cells_of(v).is_empty()).collect();
     if free.is_empty() {
-        return Ok(report);
-    }
-    if opts.sweeps == 0 {
-        report.stop = StopReason::Sweeps;
         return Ok(report);
     }
     let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
