@@ -181,6 +181,9 @@ pub fn solve_star(prog: &StarProgram, opts: &PlaceOptions) -> qcp::Solution<2> {
     let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
     match opts.solver {
         Solver::LpType => {
+            if let Some(sol) = solve_star_circles(prog) {
+                return sol;
+            }
             let first = qcp::solve(&prog.pieces, &prog.kernel, x0, &so);
             if first.status == Status::Optimal {
                 return first;
@@ -197,6 +200,44 @@ pub fn solve_star(prog: &StarProgram, opts: &PlaceOptions) -> qcp::Solution<2> {
             qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &qcp::DescentOptions::default())
         }
     }
+}
+
+/// Half-width of the box of the circle solver, in the star's local units (mean incident edge
+/// lengths): it must contain the star's kernel; a star reaching farther goes to the general
+/// solver (the box then shows in the support).
+const CIRCLE_BOX: f64 = 64.0;
+
+thread_local! {
+    static CIRCLES: std::cell::RefCell<(Vec<qcp::CircleFamily>, qcp::CircleWorkspace)> =
+        std::cell::RefCell::new((Vec::new(), qcp::CircleWorkspace::new()));
+}
+
+/// The dedicated solver of [`qcp::circles`] for programs whose pieces are all circle families
+/// (min-angle, aspect ratio, Bank–Smith, areas, ...): `None` when some piece is not, or when it
+/// does not certify an optimum (the general driver then solves the program).
+pub fn solve_star_circles(prog: &StarProgram) -> Option<qcp::Solution<2>> {
+    CIRCLES.with(|cell| {
+        let mut guard = cell.borrow_mut();
+        let (fams, ws) = &mut *guard;
+        fams.clear();
+        let mut k = 0;
+        for p in &prog.pieces {
+            // Pieces come cell by cell in the order of `prog.cells` (= kernel halfplanes).
+            while k < prog.cells.len() && prog.cells[k] != p.cell {
+                k += 1;
+            }
+            if k == prog.cells.len() {
+                k = prog.cells.iter().position(|&c| c == p.cell)?;
+            }
+            fams.push(p.circle(k)?);
+        }
+        let mut sol = qcp::Solution::empty([0.0, 0.0]);
+        if qcp::solve_circles(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, ws, &mut sol) {
+            Some(sol)
+        } else {
+            None
+        }
+    })
 }
 
 /// [`place_vertex`] with a choice of solver.

@@ -66,7 +66,7 @@
 //! program (they bound the optimum from below and never move the vertex).
 
 use super::Criterion;
-use crate::qcp::{Family, FamilyKind, Frac};
+use crate::qcp::{CircleFamily, Family, FamilyKind, Frac};
 
 const SQRT3: f64 = 1.732_050_807_568_877_2;
 
@@ -376,6 +376,28 @@ impl PlanarPiece {
     /// Whether the piece does not depend on x (left out of the program).
     pub fn is_constant(&self) -> bool {
         matches!(self.form, Form::Constant(_))
+    }
+}
+
+impl PlanarPiece {
+    /// The piece as a circle family (sublevel sets disks or halfplanes, see
+    /// [`crate::qcp::circles`]) with guard halfspace `guard`, when its form allows: a fractional
+    /// form without norm terms and with a nonnegative quadratic term.
+    pub fn circle(&self, guard: usize) -> Option<CircleFamily> {
+        let Form::Frac(f) = &self.form else { return None };
+        if f.norms.iter().any(|n| n.0 != 0.0) || !(f.quad.0 >= 0.0) {
+            return None;
+        }
+        // s |x − m|² + lin = s |x|² + (lin.g − 2 s m) · x + (s |m|² + lin.c).
+        let (s, m) = f.quad;
+        Some(CircleFamily {
+            s,
+            p: [f.lin.g[0] - 2.0 * s * m[0], f.lin.g[1] - 2.0 * s * m[1]],
+            c: s * dot2(m, m) + f.lin.c,
+            g: f.den.g,
+            e: f.den.c,
+            guard,
+        })
     }
 }
 

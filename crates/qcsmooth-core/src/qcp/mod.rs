@@ -58,6 +58,7 @@
 
 pub mod basis;
 pub mod certificate;
+pub mod circles;
 pub mod descent;
 pub mod family;
 pub mod lp_type;
@@ -66,6 +67,7 @@ mod small;
 
 pub use basis::Workspace;
 pub use certificate::{verify, Solution, Status};
+pub use circles::{solve_circles, CircleFamily, CircleWorkspace};
 pub use descent::{solve_descent, DescentOptions};
 pub use family::{Family, FamilyKind, Frac, Halfspace};
 pub use lp_type::{solve, solve_into, solve_reference, SolveOptions};

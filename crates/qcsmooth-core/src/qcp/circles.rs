@@ -1,0 +1,1047 @@
+//! A dedicated LP-type solver for planar programs whose sublevel sets are disks and halfplanes.
+//!
+//! Most planar triangle criteria of the paper's section 3 have level functions
+//! q(x) = N(x) / D(x) with N = s |x|² + p · x + c (s ≥ 0) and D = g · x + e affine and positive
+//! on the family's domain: the angle at the moving vertex (Fig. 2e, a disk through the fixed
+//! edge), the angles at fixed vertices (Fig. 2c, d, halfplanes through a vertex), areas and the
+//! altitude from the moving vertex (Fig. 2a, b, halfplanes parallel to the fixed edge), the
+//! aspect ratio (Fig. 2f, disks tangent to the fixed edge) and Bank and Smith's ratio (disks
+//! centred on the bisector). For such a *circle family*, {q ≤ t} = {N − t D ≤ 0} is, at every
+//! level t, a disk (s > 0) or a halfplane (s = 0) whose centre, radius or offset are explicit
+//! functions of t. This module exploits that to make a basis computation a handful of closed
+//! forms and one-dimensional root finds instead of a general Newton/KKT solve.
+//!
+//! # The program
+//!
+//! Minimise t subject to q_i(x) ≤ t for the families, a_j · x ≤ b_j for the halfspaces (the
+//! kernel of the star), and |x_k − x0_k| ≤ R (a box that contains the kernel; it keeps the
+//! subproblems of a few constraints bounded and is never active at the answer). Each family
+//! names a *guard*: a halfspace inside its domain (the kernel halfplane of its triangle, on
+//! which D > 0). A family is always considered together with its guard, so that every
+//! subproblem stays inside the domains of its families and has an attained optimum.
+//!
+//! # Driver
+//!
+//! Farthest-first pivoting like [`super::solve`], halfspaces first: at the basis optimum
+//! (x_B, t_B) the most violated halfspace or box face, if any, else the most violated family,
+//! joins the basis; the new basis is the support T (at most three constraints, at least one
+//! family) of the optimum of B ∪ {j} with its guards and the box. It is found by enumerating the
+//! supports that contain the violator j, smallest first, each solved for its *all-active point*:
+//!
+//! | support | all-active point |
+//! |---|---|
+//! | one disk | centre of the disk at the level where its radius vanishes (a quadratic in t) |
+//! | disk + line | the tangency of the disk with the line (a quadratic in t) |
+//! | family + two lines | their corner; t = q there |
+//! | disk + disk, disk + halfplane | external tangency: a sign change of the gap in t |
+//! | three constraints, two of them families | Newton on the three equations N_i − t D_i = 0 |
+//!
+//! A support is accepted when its point lies in the domains of its families, its KKT
+//! multipliers are nonnegative (0 in the convex hull of the active family gradients plus the
+//! cone of the active normals) and every other constraint of the subproblem holds. For these
+//! pseudo-convex families that makes it the subproblem's optimum (the certificate argument of
+//! [`super::certificate`]). When no support of the first kind qualifies, all supports over the
+//! subproblem's constraints, guards and box faces are tried. Anything else (ties: a whole
+//! segment of optimal points, as two angle halfplanes through one link vertex produce; a failed
+//! root find; too many pivots) makes [`solve_circles`] return `false`, and the caller uses the
+//! general solver; a `true` result is an optimal certificate in the sense of [`super::verify`].
+
+use super::certificate::{Solution, Status};
+use super::{Halfspace, VIOLATION_TOL};
+
+/// A circle family: q(x) = (s |x|² + p · x + c) / (g · x + e), s ≥ 0, with a guard halfspace on
+/// which g · x + e > 0 (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CircleFamily {
+    /// Quadratic coefficient of the numerator (≥ 0).
+    pub s: f64,
+    /// Linear part of the numerator.
+    pub p: [f64; 2],
+    /// Constant of the numerator.
+    pub c: f64,
+    /// Gradient of the denominator.
+    pub g: [f64; 2],
+    /// Constant of the denominator.
+    pub e: f64,
+    /// Index of the guard halfspace (a halfspace of the program inside this family's domain).
+    pub guard: usize,
+}
+
+impl CircleFamily {
+    /// The numerator N(x).
+    #[inline]
+    pub fn num(&self, x: &[f64; 2]) -> f64 {
+        self.s * (x[0] * x[0] + x[1] * x[1]) + self.p[0] * x[0] + self.p[1] * x[1] + self.c
+    }
+    /// The denominator D(x).
+    #[inline]
+    pub fn den(&self, x: &[f64; 2]) -> f64 {
+        self.g[0] * x[0] + self.g[1] * x[1] + self.e
+    }
+    /// q(x); +inf where D(x) ≤ 0 (outside the domain) or NaN.
+    #[inline]
+    pub fn value(&self, x: &[f64; 2]) -> f64 {
+        let d = self.den(x);
+        if d > 0.0 {
+            self.num(x) / d
+        } else {
+            f64::INFINITY
+        }
+    }
+    /// Gradient of q at x (x in the domain).
+    #[inline]
+    pub fn grad(&self, x: &[f64; 2]) -> [f64; 2] {
+        let d = self.den(x);
+        let q = self.num(x) / d;
+        [
+            (2.0 * self.s * x[0] + self.p[0] - q * self.g[0]) / d,
+            (2.0 * self.s * x[1] + self.p[1] - q * self.g[1]) / d,
+        ]
+    }
+}
+
+/// Reusable storage of [`solve_circles`] (no heap allocation once warm).
+#[derive(Clone, Debug, Default)]
+pub struct CircleWorkspace {
+    /// Unit normals and offsets of the halfspaces, then the four box faces.
+    lines: Vec<([f64; 2], f64)>,
+}
+
+impl CircleWorkspace {
+    /// An empty workspace.
+    pub fn new() -> Self {
+        CircleWorkspace::default()
+    }
+}
+
+/// Most pivots before giving up (the general solver takes over).
+const MAX_PIVOTS: usize = 64;
+/// Multipliers above −KKT_SIGN_TOL count as nonnegative (relative to the largest one).
+const KKT_SIGN_TOL: f64 = 1e-10;
+/// Largest accepted stationarity residual of a support (relative to its terms).
+const KKT_RESIDUAL_TOL: f64 = 1e-10;
+/// A support member counts as active at its point when its residual (q − t relative to
+/// 1 + |t|, or the distance to a line) is below this.
+const ACTIVE_TOL: f64 = 1e-11;
+/// Newton on the all-active equations has converged at this scaled residual.
+const NEWTON_TOL: f64 = 1e-14;
+/// Iteration cap of the Newton and root-finding loops.
+const MAX_ITERS: usize = 60;
+
+/// Constraint ids: families `0..nf`, halfspaces `nf..nf+nh`, box faces after them.
+struct Ctx<'a> {
+    fams: &'a [CircleFamily],
+    lines: &'a [([f64; 2], f64)],
+    nf: usize,
+}
+
+/// A support and its all-active point with multipliers (q units for families, sum 1).
+#[derive(Clone, Copy, Debug)]
+struct Cand {
+    x: [f64; 2],
+    t: f64,
+    ids: [usize; 3],
+    n: usize,
+    w: [f64; 3],
+}
+
+impl Cand {
+    fn ids(&self) -> &[usize] {
+        &self.ids[..self.n]
+    }
+}
+
+#[inline]
+fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+/// Larger root of a t² + b t + c = 0 (a ≥ 0), None when there is none.
+fn larger_root(a: f64, b: f64, c: f64) -> Option<f64> {
+    let scale = a.abs().max(b.abs()).max(c.abs());
+    if !(scale > 0.0) || !scale.is_finite() {
+        return None;
+    }
+    if a <= 1e-14 * scale {
+        // Linear (the quadratic term vanishes: a constant denominator).
+        if b.abs() <= 1e-14 * scale {
+            return None;
+        }
+        return Some(-c / b);
+    }
+    let disc = b * b - 4.0 * a * c;
+    if !(disc >= 0.0) {
+        return None;
+    }
+    let sq = disc.sqrt();
+    // Stable form of (−b + sq) / 2a.
+    if b <= 0.0 {
+        Some((-b + sq) / (2.0 * a))
+    } else {
+        let den = -b - sq;
+        if den == 0.0 {
+            return None;
+        }
+        Some(2.0 * c / den)
+    }
+}
+
+impl<'a> Ctx<'a> {
+    #[inline]
+    fn is_fam(&self, id: usize) -> bool {
+        id < self.nf
+    }
+    #[inline]
+    fn line(&self, id: usize) -> ([f64; 2], f64) {
+        self.lines[id - self.nf]
+    }
+    /// Whether constraint `id` holds at (x, t) within the violation tolerance.
+    #[inline]
+    fn holds(&self, id: usize, x: &[f64; 2], t: f64) -> bool {
+        if self.is_fam(id) {
+            self.fams[id].value(x) <= t + VIOLATION_TOL * (1.0 + t.abs())
+        } else {
+            let (a, b) = self.line(id);
+            dot(a, *x) - b <= VIOLATION_TOL
+        }
+    }
+    /// Residual of the all-active equation of `id` at (x, t): q − t for a family (relative to
+    /// 1 + |t|), the signed distance for a line.
+    fn active_residual(&self, id: usize, x: &[f64; 2], t: f64) -> f64 {
+        if self.is_fam(id) {
+            (self.fams[id].value(x) - t) / (1.0 + t.abs())
+        } else {
+            let (a, b) = self.line(id);
+            dot(a, *x) - b
+        }
+    }
+
+    /// One disk alone: the level where it shrinks to a point.
+    fn one(&self, f: &CircleFamily) -> Option<([f64; 2], f64)> {
+        if !(f.s > 0.0) {
+            return None;
+        }
+        // Radius² ∝ |p − t g|² − 4 s (c − t e).
+        let a = dot(f.g, f.g);
+        let b = 4.0 * f.s * f.e - 2.0 * dot(f.p, f.g);
+        let c = dot(f.p, f.p) - 4.0 * f.s * f.c;
+        let t = larger_root(a, b, c)?;
+        let x = [(t * f.g[0] - f.p[0]) / (2.0 * f.s), (t * f.g[1] - f.p[1]) / (2.0 * f.s)];
+        Some((x, t))
+    }
+
+    /// A disk tangent to the line a · x = b (a unit).
+    fn one_line(&self, f: &CircleFamily, a: [f64; 2], b: f64) -> Option<([f64; 2], f64)> {
+        if !(f.s > 0.0) {
+            return None;
+        }
+        let xh = [a[0] * b, a[1] * b];
+        let tau = [-a[1], a[0]];
+        // Along x = xh + u tau: N − tD = s u² + (β0 − t β1) u + (γ0 − t γ1).
+        let b0 = dot(f.p, tau);
+        let b1 = dot(f.g, tau);
+        let g0 = f.s * b * b + dot(f.p, xh) + f.c;
+        let g1 = dot(f.g, xh) + f.e;
+        // Tangency: 4 s γ(t) = β(t)².
+        let t = larger_root(b1 * b1, 4.0 * f.s * g1 - 2.0 * b0 * b1, b0 * b0 - 4.0 * f.s * g0)?;
+        let u = -(b0 - t * b1) / (2.0 * f.s);
+        Some(([xh[0] + u * tau[0], xh[1] + u * tau[1]], t))
+    }
+
+    /// A family at the corner of two lines.
+    fn one_corner(
+        &self,
+        f: &CircleFamily,
+        l1: ([f64; 2], f64),
+        l2: ([f64; 2], f64),
+    ) -> Option<([f64; 2], f64)> {
+        let det = l1.0[0] * l2.0[1] - l1.0[1] * l2.0[0];
+        if !(det.abs() > 1e-12) {
+            return None;
+        }
+        let x = [(l1.1 * l2.0[1] - l2.1 * l1.0[1]) / det, (l1.0[0] * l2.1 - l2.0[0] * l1.1) / det];
+        let t = f.value(&x);
+        if !t.is_finite() {
+            return None;
+        }
+        Some((x, t))
+    }
+
+    /// External tangency of a disk `f` and a disk or halfplane `h` at level t: the gap (> 0
+    /// while the regions are disjoint) and the touching point.
+    fn gap(f: &CircleFamily, h: &CircleFamily, t: f64) -> (f64, [f64; 2]) {
+        let cf = [(t * f.g[0] - f.p[0]) / (2.0 * f.s), (t * f.g[1] - f.p[1]) / (2.0 * f.s)];
+        let rf2 = dot(cf, cf) - (f.c - t * f.e) / f.s;
+        if !(rf2 >= 0.0) {
+            return (f64::INFINITY, cf);
+        }
+        let rf = rf2.sqrt();
+        if h.s > 0.0 {
+            let ch = [(t * h.g[0] - h.p[0]) / (2.0 * h.s), (t * h.g[1] - h.p[1]) / (2.0 * h.s)];
+            let rh2 = dot(ch, ch) - (h.c - t * h.e) / h.s;
+            if !(rh2 >= 0.0) {
+                return (f64::INFINITY, cf);
+            }
+            let rh = rh2.sqrt();
+            let d = [ch[0] - cf[0], ch[1] - cf[1]];
+            let l = dot(d, d).sqrt();
+            let x = if l > 0.0 { [cf[0] + rf * d[0] / l, cf[1] + rf * d[1] / l] } else { cf };
+            (l - rf - rh, x)
+        } else {
+            // Halfplane n · x + o ≤ 0.
+            let n = [h.p[0] - t * h.g[0], h.p[1] - t * h.g[1]];
+            let o = h.c - t * h.e;
+            let ln = dot(n, n).sqrt();
+            if !(ln > 0.0) {
+                return (f64::NAN, cf);
+            }
+            let dist = (dot(n, cf) + o) / ln;
+            (dist - rf, [cf[0] - rf * n[0] / ln, cf[1] - rf * n[1] / ln])
+        }
+    }
+
+    /// [`Ctx::gap`] restricted to the domains: an overlap whose deepest point lies outside
+    /// either family's domain belongs to the other branch of the conics (where D < 0) and does
+    /// not count.
+    fn domain_gap(f: &CircleFamily, h: &CircleFamily, t: f64) -> (f64, [f64; 2]) {
+        let (g, x) = Ctx::gap(f, h, t);
+        if g <= 0.0 && !(f.den(&x) > 0.0 && h.den(&x) > 0.0) {
+            return (f64::INFINITY, x);
+        }
+        (g, x)
+    }
+
+    /// Two families touching (see [`Ctx::gap`]) at a level in [t_lo, ∞), bracketed from above
+    /// by their level at `xh`.
+    fn two(&self, f: &CircleFamily, h: &CircleFamily, t_lo: f64, xh: &[f64; 2]) -> Option<([f64; 2], f64)> {
+        let (f, h) = if f.s > 0.0 { (f, h) } else { (h, f) };
+        if !(f.s > 0.0) {
+            return None;
+        }
+        let mut hi = f.value(xh).max(h.value(xh));
+        if !hi.is_finite() {
+            return None;
+        }
+        let (mut ghi, _) = Ctx::domain_gap(f, h, hi);
+        if ghi.is_nan() {
+            return None;
+        }
+        if ghi > 0.0 {
+            // Rounding at a point where both are nearly active: nudge up.
+            hi += 1e-12 * (1.0 + hi.abs());
+            ghi = Ctx::domain_gap(f, h, hi).0;
+            if !(ghi <= 0.0) {
+                return None;
+            }
+        }
+        let (mut lo, mut glo);
+        if t_lo.is_finite() {
+            lo = t_lo.min(hi);
+            glo = Ctx::domain_gap(f, h, lo).0;
+            if !(glo > 0.0) {
+                // Already touching below t_lo: not a support of this subproblem.
+                return None;
+            }
+        } else {
+            let mut span = 1.0 + hi.abs();
+            let mut k = 0;
+            loop {
+                lo = hi - span;
+                glo = Ctx::domain_gap(f, h, lo).0;
+                if glo > 0.0 {
+                    break;
+                }
+                k += 1;
+                if k > 40 || glo.is_nan() {
+                    return None;
+                }
+                span *= 4.0;
+            }
+        }
+        // Illinois regula falsi on the gap, with infinite gaps (empty disk) bisected.
+        let mut side = 0i32;
+        let mut best = (hi, Ctx::domain_gap(f, h, hi).1);
+        let mut best_lo = (lo, best.1);
+        for _ in 0..MAX_ITERS {
+            let t = if glo.is_finite() && ghi.is_finite() && glo != ghi {
+                let t = hi - ghi * (hi - lo) / (ghi - glo);
+                if t > lo && t < hi {
+                    t
+                } else {
+                    0.5 * (lo + hi)
+                }
+            } else {
+                0.5 * (lo + hi)
+            };
+            let (g, x) = Ctx::domain_gap(f, h, t);
+            if g.is_nan() {
+                return None;
+            }
+            if g <= 0.0 {
+                hi = t;
+                ghi = g;
+                best = (t, x);
+                if side == -1 && glo.is_finite() {
+                    glo *= 0.5;
+                }
+                side = -1;
+            } else {
+                lo = t;
+                glo = g;
+                best_lo = (t, x);
+                if side == 1 {
+                    ghi *= 0.5;
+                }
+                side = 1;
+            }
+            if hi - lo <= 1e-15 * (1.0 + hi.abs()) || g.abs() <= 1e-16 {
+                break;
+            }
+        }
+        // The end nearer to touching (the gap, unlike the Illinois weights, is not rescaled).
+        let g_lo = Ctx::domain_gap(f, h, best_lo.0).0;
+        let g_hi = Ctx::domain_gap(f, h, best.0).0;
+        if g_lo.abs() < g_hi.abs() {
+            return Some((best_lo.1, best_lo.0));
+        }
+        Some((best.1, best.0))
+    }
+
+    /// Residuals of the all-active equations of three constraints at (x, t) (families: q − t,
+    /// lines: signed distance) and their Jacobian; None outside a member's domain.
+    fn residuals(&self, ids: &[usize], x: &[f64; 2], t: f64) -> Option<([f64; 3], [[f64; 3]; 3], f64)> {
+        let mut jac = [[0.0; 3]; 3];
+        let mut r = [0.0; 3];
+        let mut merit: f64 = 0.0;
+        for (k, &id) in ids.iter().enumerate() {
+            if self.is_fam(id) {
+                let f = &self.fams[id];
+                let d = f.den(x);
+                if !(d > 0.0) {
+                    return None;
+                }
+                // (N − t D) / D = q − t; its derivative (∇N − t ∇D) / D at a root (the term
+                // from 1/D vanishes there).
+                r[k] = f.num(x) / d - t;
+                jac[k] = [
+                    (2.0 * f.s * x[0] + f.p[0] - t * f.g[0]) / d,
+                    (2.0 * f.s * x[1] + f.p[1] - t * f.g[1]) / d,
+                    -1.0,
+                ];
+                merit = merit.max(r[k].abs() / (1.0 + t.abs()));
+            } else {
+                let (a, b) = self.line(id);
+                r[k] = dot(a, *x) - b;
+                jac[k] = [a[0], a[1], 0.0];
+                merit = merit.max(r[k].abs());
+            }
+        }
+        if !merit.is_finite() {
+            return None;
+        }
+        Some((r, jac, merit))
+    }
+
+    /// Damped Newton on the three all-active equations from (x, t): full steps while they
+    /// reduce the largest scaled residual and stay in the members' domains, halved otherwise.
+    fn three(&self, ids: &[usize], mut x: [f64; 2], mut t: f64) -> Option<([f64; 2], f64)> {
+        let (mut r, mut jac, mut merit) = self.residuals(ids, &x, t)?;
+        for _ in 0..MAX_ITERS {
+            if merit <= NEWTON_TOL {
+                return Some((x, t));
+            }
+            let step = solve3(&jac, &r)?;
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            for _ in 0..40 {
+                let xn = [x[0] - alpha * step[0], x[1] - alpha * step[1]];
+                let tn = t - alpha * step[2];
+                if let Some((rn, jn, mn)) = self.residuals(ids, &xn, tn) {
+                    if mn < merit {
+                        x = xn;
+                        t = tn;
+                        r = rn;
+                        jac = jn;
+                        let stalled = mn > 0.5 * merit && merit < 1e-10;
+                        merit = mn;
+                        accepted = true;
+                        if stalled {
+                            // Rounding floor: converged as far as it goes.
+                            return Some((x, t));
+                        }
+                        break;
+                    }
+                }
+                alpha *= 0.5;
+            }
+            if !accepted {
+                return if merit < 1e-10 { Some((x, t)) } else { None };
+            }
+        }
+        None
+    }
+
+    /// Two families equal on the line a · x = b (a unit): along x = xh + u τ each q is a
+    /// quadratic over an affine function of u, so q_f = q_h is a cubic in u. Returns its roots
+    /// inside both domains as (x, t).
+    fn two_line(
+        &self,
+        f: &CircleFamily,
+        h: &CircleFamily,
+        a: [f64; 2],
+        b: f64,
+    ) -> ([([f64; 2], f64); 3], usize) {
+        let xh = [a[0] * b, a[1] * b];
+        let tau = [-a[1], a[0]];
+        let along = |f: &CircleFamily| {
+            (f.s, dot(f.p, tau), f.s * b * b + dot(f.p, xh) + f.c, dot(f.g, tau), dot(f.g, xh) + f.e)
+        };
+        let (a2, a1, a0, e1, e0) = along(f);
+        let (c2, c1, c0, d1, d0) = along(h);
+        let poly = [
+            a2 * d1 - c2 * e1,
+            a2 * d0 + a1 * d1 - c2 * e0 - c1 * e1,
+            a1 * d0 + a0 * d1 - c1 * e0 - c0 * e1,
+            a0 * d0 - c0 * e0,
+        ];
+        let (roots, nr) = cubic_roots(poly);
+        let mut out = [([0.0; 2], 0.0); 3];
+        let mut n = 0;
+        for &u0 in &roots[..nr] {
+            // Polish on q_f − q_h itself (the polynomial form loses digits to cancellation).
+            let mut u = u0;
+            for _ in 0..3 {
+                let x = [xh[0] + u * tau[0], xh[1] + u * tau[1]];
+                let phi = f.value(&x) - h.value(&x);
+                if !phi.is_finite() || phi == 0.0 {
+                    break;
+                }
+                let (gf, gh) = (f.grad(&x), h.grad(&x));
+                let dphi = dot([gf[0] - gh[0], gf[1] - gh[1]], tau);
+                if !(dphi != 0.0) {
+                    break;
+                }
+                let un = u - phi / dphi;
+                if !un.is_finite() {
+                    break;
+                }
+                u = un;
+            }
+            let x = [xh[0] + u * tau[0], xh[1] + u * tau[1]];
+            let (qf, qh) = (f.value(&x), h.value(&x));
+            if qf.is_finite() && qh.is_finite() {
+                out[n] = (x, 0.5 * (qf + qh));
+                n += 1;
+            }
+        }
+        (out, n)
+    }
+
+    /// The all-active points of a support (families first in `ids`): up to three.
+    fn points(&self, ids: &[usize], t_lo: f64, hint: &([f64; 2], f64)) -> ([([f64; 2], f64); 3], usize) {
+        let nfam = ids.iter().filter(|&&i| self.is_fam(i)).count();
+        let mut out = [([0.0; 2], 0.0); 3];
+        let single = match (ids.len(), nfam) {
+            (1, 1) => self.one(&self.fams[ids[0]]),
+            (2, 1) => {
+                let (a, b) = self.line(ids[1]);
+                self.one_line(&self.fams[ids[0]], a, b)
+            }
+            (3, 1) => self.one_corner(&self.fams[ids[0]], self.line(ids[1]), self.line(ids[2])),
+            (2, 2) => self.two(&self.fams[ids[0]], &self.fams[ids[1]], t_lo, &hint.0),
+            (3, 2) => {
+                let (a, b) = self.line(ids[2]);
+                return self.two_line(&self.fams[ids[0]], &self.fams[ids[1]], a, b);
+            }
+            (3, 3) => {
+                let x = hint.0;
+                let mut t = hint.1;
+                if !t.is_finite() {
+                    return (out, 0);
+                }
+                // Start at the level of the first family there.
+                let q = self.fams[ids[0]].value(&x);
+                if q.is_finite() {
+                    t = t.max(q.min(t + 1.0 + t.abs()));
+                }
+                self.three(ids, x, t)
+            }
+            _ => None,
+        };
+        match single {
+            Some(p) => {
+                out[0] = p;
+                (out, 1)
+            }
+            None => (out, 0),
+        }
+    }
+
+    /// KKT multipliers of a support at (x, t): nonnegative, families summing to 1, stationary.
+    fn multipliers(&self, ids: &[usize], x: &[f64; 2]) -> Option<[f64; 3]> {
+        let mut v = [[0.0; 2]; 3];
+        for (k, &id) in ids.iter().enumerate() {
+            v[k] = if self.is_fam(id) { self.fams[id].grad(x) } else { self.line(id).0 };
+        }
+        let fam = |k: usize| if self.is_fam(ids[k]) { 1.0 } else { 0.0 };
+        let w = match ids.len() {
+            1 => [1.0, 0.0, 0.0],
+            2 => {
+                if self.is_fam(ids[1]) {
+                    let d = [v[1][0] - v[0][0], v[1][1] - v[0][1]];
+                    let dd = dot(d, d);
+                    if !(dd > 0.0) {
+                        return None;
+                    }
+                    let l = dot(v[1], d) / dd;
+                    [l, 1.0 - l, 0.0]
+                } else {
+                    [1.0, -dot(v[0], v[1]), 0.0]
+                }
+            }
+            3 => {
+                let m = [[v[0][0], v[1][0], v[2][0]], [v[0][1], v[1][1], v[2][1]], [fam(0), fam(1), fam(2)]];
+                solve3(&m, &[0.0, 0.0, 1.0])?
+            }
+            _ => return None,
+        };
+        let wmax = w.iter().fold(0.0f64, |m, &a| m.max(a.abs()));
+        let mut res = [0.0; 2];
+        let mut mag = 0.0;
+        for k in 0..ids.len() {
+            if !(w[k] >= -KKT_SIGN_TOL * wmax.max(1.0)) {
+                return None;
+            }
+            res[0] += w[k] * v[k][0];
+            res[1] += w[k] * v[k][1];
+            mag += w[k].abs() * dot(v[k], v[k]).sqrt();
+        }
+        if !(dot(res, res).sqrt() <= KKT_RESIDUAL_TOL * mag.max(1.0)) {
+            return None;
+        }
+        Some(w)
+    }
+
+    /// Tries one support: its point, domains, activity, multipliers, then every constraint in
+    /// `others`.
+    fn try_support(
+        &self,
+        ids: &[usize],
+        t_lo: f64,
+        hint: &([f64; 2], f64),
+        others: &[usize],
+    ) -> Option<Cand> {
+        let (pts, np) = self.points(ids, t_lo, hint);
+        'point: for &(x, t) in &pts[..np] {
+            if !(x[0].is_finite() && x[1].is_finite() && t.is_finite()) {
+                continue;
+            }
+            if t_lo.is_finite() && t < t_lo - VIOLATION_TOL * (1.0 + t_lo.abs()) {
+                continue;
+            }
+            for &id in ids {
+                if self.is_fam(id) && !(self.fams[id].den(&x) > 0.0) {
+                    continue 'point;
+                }
+                if !(self.active_residual(id, &x, t).abs() <= ACTIVE_TOL) {
+                    continue 'point;
+                }
+            }
+            for &o in others {
+                if !ids.contains(&o) && !self.holds(o, &x, t) {
+                    continue 'point;
+                }
+            }
+            let Some(w) = self.multipliers(ids, &x) else { continue };
+            let mut c = Cand { x, t, ids: [0; 3], n: ids.len(), w };
+            c.ids[..ids.len()].copy_from_slice(ids);
+            return Some(c);
+        }
+        None
+    }
+}
+
+/// Real roots of p3 u³ + p2 u² + p1 u + p0 (up to three, each polished by Newton steps).
+fn cubic_roots(p: [f64; 4]) -> ([f64; 3], usize) {
+    let [p3, p2, p1, p0] = p;
+    let scale = p3.abs().max(p2.abs()).max(p1.abs()).max(p0.abs());
+    let mut out = [0.0; 3];
+    let mut n = 0;
+    if !(scale > 0.0) || !scale.is_finite() {
+        return (out, 0);
+    }
+    let push = |u: f64, out: &mut [f64; 3], n: &mut usize| {
+        if u.is_finite() && *n < 3 {
+            out[*n] = u;
+            *n += 1;
+        }
+    };
+    if p3.abs() <= 1e-12 * scale {
+        if p2.abs() <= 1e-12 * scale {
+            if p1.abs() > 1e-12 * scale {
+                push(-p0 / p1, &mut out, &mut n);
+            }
+        } else {
+            let disc = p1 * p1 - 4.0 * p2 * p0;
+            if disc >= 0.0 {
+                let q = -0.5 * (p1 + p1.signum() * disc.sqrt());
+                if q != 0.0 {
+                    push(q / p2, &mut out, &mut n);
+                    push(p0 / q, &mut out, &mut n);
+                } else {
+                    push(0.0, &mut out, &mut n);
+                }
+            }
+        }
+    } else {
+        // Depressed cubic y³ + P y + Q with u = y − b/3.
+        let (b, c, d) = (p2 / p3, p1 / p3, p0 / p3);
+        let pp = c - b * b / 3.0;
+        let qq = 2.0 * b * b * b / 27.0 - b * c / 3.0 + d;
+        let disc = qq * qq / 4.0 + pp * pp * pp / 27.0;
+        let shift = -b / 3.0;
+        if disc > 0.0 {
+            let sq = disc.sqrt();
+            let y = (-qq / 2.0 + sq).cbrt() + (-qq / 2.0 - sq).cbrt();
+            push(y + shift, &mut out, &mut n);
+        } else if pp < 0.0 {
+            let r = (-pp / 3.0).sqrt();
+            let arg = (-qq / (2.0 * r * r * r)).clamp(-1.0, 1.0);
+            let phi = arg.acos();
+            for k in 0..3 {
+                let y = 2.0 * r * ((phi + 2.0 * std::f64::consts::PI * k as f64) / 3.0).cos();
+                push(y + shift, &mut out, &mut n);
+            }
+        } else {
+            push(shift, &mut out, &mut n);
+        }
+    }
+    // Newton polish on the original polynomial.
+    for u in out[..n].iter_mut() {
+        for _ in 0..3 {
+            let f = ((p3 * *u + p2) * *u + p1) * *u + p0;
+            let df = (3.0 * p3 * *u + 2.0 * p2) * *u + p1;
+            if df == 0.0 {
+                break;
+            }
+            let un = *u - f / df;
+            if !un.is_finite() {
+                break;
+            }
+            *u = un;
+        }
+    }
+    (out, n)
+}
+
+/// Solves the 3 × 3 system m y = r (Cramer, with a relative singularity test).
+fn solve3(m: &[[f64; 3]; 3], r: &[f64; 3]) -> Option<[f64; 3]> {
+    let det = |a: &[[f64; 3]; 3]| {
+        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    };
+    let d = det(m);
+    // Hadamard bounds by rows and by columns: |det| is far below both only when singular.
+    let norm_row = |i: usize| (m[i][0] * m[i][0] + m[i][1] * m[i][1] + m[i][2] * m[i][2]).sqrt();
+    let norm_col = |j: usize| (m[0][j] * m[0][j] + m[1][j] * m[1][j] + m[2][j] * m[2][j]).sqrt();
+    let scale = (norm_row(0) * norm_row(1) * norm_row(2)).min(norm_col(0) * norm_col(1) * norm_col(2));
+    if !(d.abs() > 1e-13 * scale) {
+        return None;
+    }
+    let mut y = [0.0; 3];
+    for k in 0..3 {
+        let mut a = *m;
+        for i in 0..3 {
+            a[i][k] = r[i];
+        }
+        y[k] = det(&a) / d;
+    }
+    Some(y)
+}
+
+/// Families first, then lines, each ascending (the order [`Ctx::point`] expects).
+fn sorted(ids: &mut [usize], nf: usize) {
+    ids.sort_by_key(|&i| (i >= nf, i));
+}
+
+/// The optimum of the subproblem over `members` (plus the guards of its families and the box),
+/// whose support must contain `j`: first the supports made of j and previous basis members,
+/// then every support over the whole subproblem.
+fn basis_of(
+    ctx: &Ctx<'_>,
+    prev: &[usize],
+    j: usize,
+    t_lo: f64,
+    hint: &([f64; 2], f64),
+    nbox: usize,
+    calls: &mut usize,
+) -> Option<Cand> {
+    // The subproblem's constraints: j, prev, guards of the families, box faces.
+    let mut all = [0usize; 16];
+    let mut na = 0;
+    let push = |all: &mut [usize; 16], na: &mut usize, id: usize| {
+        if !all[..*na].contains(&id) && *na < 16 {
+            all[*na] = id;
+            *na += 1;
+        }
+    };
+    push(&mut all, &mut na, j);
+    for &b in prev {
+        push(&mut all, &mut na, b);
+    }
+    // The guards of the members (the guards themselves have none).
+    let members = na;
+    for k in 0..members {
+        let id = all[k];
+        if ctx.is_fam(id) {
+            push(&mut all, &mut na, ctx.nf + ctx.fams[id].guard);
+        }
+    }
+    let box0 = ctx.nf + ctx.lines.len() - nbox;
+    for b in 0..nbox {
+        push(&mut all, &mut na, box0 + b);
+    }
+    let all = &all[..na];
+    // Quick path: j with subsets of prev, smallest first.
+    let np = prev.len();
+    let mut tried = [[usize::MAX; 3]; 8];
+    let mut nt = 0;
+    for size in 0..=np.min(2) {
+        for mask in 0u32..(1 << np) {
+            if mask.count_ones() as usize != size {
+                continue;
+            }
+            let mut ids = [j, 0, 0];
+            let mut n = 1;
+            for (k, &b) in prev.iter().enumerate() {
+                if mask & (1 << k) != 0 {
+                    ids[n] = b;
+                    n += 1;
+                }
+            }
+            sorted(&mut ids[..n], ctx.nf);
+            if nt < tried.len() {
+                tried[nt] = [
+                    ids[0],
+                    if n > 1 { ids[1] } else { usize::MAX },
+                    if n > 2 { ids[2] } else { usize::MAX },
+                ];
+                nt += 1;
+            }
+            *calls += 1;
+            if let Some(c) = ctx.try_support(&ids[..n], t_lo, hint, all) {
+                return Some(c);
+            }
+        }
+    }
+    // Every support over the subproblem, smallest first.
+    let attempt = |ids: &mut [usize], calls: &mut usize| -> Option<Cand> {
+        if !ids.iter().any(|&i| ctx.is_fam(i)) {
+            return None;
+        }
+        sorted(ids, ctx.nf);
+        let n = ids.len();
+        let key = [ids[0], if n > 1 { ids[1] } else { usize::MAX }, if n > 2 { ids[2] } else { usize::MAX }];
+        if tried[..nt].contains(&key) {
+            return None;
+        }
+        *calls += 1;
+        ctx.try_support(ids, t_lo, hint, all)
+    };
+    for a in 0..na {
+        if let Some(c) = attempt(&mut [all[a]], calls) {
+            return Some(c);
+        }
+    }
+    for a in 0..na {
+        for b in a + 1..na {
+            if let Some(c) = attempt(&mut [all[a], all[b]], calls) {
+                return Some(c);
+            }
+        }
+    }
+    for a in 0..na {
+        for b in a + 1..na {
+            for c in b + 1..na {
+                if let Some(c) = attempt(&mut [all[a], all[b], all[c]], calls) {
+                    return Some(c);
+                }
+            }
+        }
+    }
+    None
+}
+
+/// Solves the program of circle families `fams` and halfspaces `hs` (which must contain x0
+/// strictly, and each family's guard), inside the box |x − x0|_∞ ≤ `box_radius` (which must
+/// contain the halfspaces' intersection). Returns `true` with an optimal certificate in `out`
+/// (family ids into `fams`, halfspace ids into `hs`), or `false` when the dedicated method does
+/// not apply (see the module docs); `out` is then unspecified.
+pub fn solve_circles(
+    fams: &[CircleFamily],
+    hs: &[Halfspace<2>],
+    x0: [f64; 2],
+    box_radius: f64,
+    ws: &mut CircleWorkspace,
+    out: &mut Solution<2>,
+) -> bool {
+    out.status = Status::Approximate;
+    out.basis.clear();
+    out.lambda.clear();
+    out.active_halfspaces.clear();
+    out.mu.clear();
+    out.pivots = 0;
+    out.basis_calls = 0;
+    out.x = x0;
+    let nf = fams.len();
+    let nh = hs.len();
+    if nf == 0 || !(box_radius > 0.0) || fams.iter().any(|f| f.guard >= nh || !(f.s >= 0.0)) {
+        return false;
+    }
+    ws.lines.clear();
+    for h in hs {
+        let l = dot(h.a, h.a).sqrt();
+        if !(l > 0.0) {
+            return false;
+        }
+        ws.lines.push(([h.a[0] / l, h.a[1] / l], h.b / l));
+    }
+    for (a, b) in [
+        ([1.0, 0.0], x0[0] + box_radius),
+        ([-1.0, 0.0], box_radius - x0[0]),
+        ([0.0, 1.0], x0[1] + box_radius),
+        ([0.0, -1.0], box_radius - x0[1]),
+    ] {
+        ws.lines.push((a, b));
+    }
+    let ctx = Ctx { fams, lines: &ws.lines, nf };
+    let nl = ws.lines.len();
+    // Start: the three worst families at x0. Any support whose all-active point satisfies its
+    // own guards and the box with valid multipliers is the optimum of its own subproblem, so
+    // it is a valid starting basis; the highest such level among these few is usually close
+    // to the answer (few pivots). Otherwise: the worst family alone.
+    let mut top = [(f64::NEG_INFINITY, usize::MAX); 3];
+    for (i, f) in fams.iter().enumerate() {
+        let q = f.value(&x0);
+        if q.is_nan() {
+            return false;
+        }
+        if q > top[2].0 {
+            top[2] = (q, i);
+            if top[2].0 > top[1].0 {
+                top.swap(1, 2);
+                if top[1].0 > top[0].0 {
+                    top.swap(0, 1);
+                }
+            }
+        }
+    }
+    let (t0, j0) = top[0];
+    if !t0.is_finite() {
+        return false;
+    }
+    let mut calls = 0;
+    let box0 = nf + nh;
+    let mut start: Option<Cand> = None;
+    if top[2].1 != usize::MAX {
+        let (a, b, c) = (top[0].1, top[1].1, top[2].1);
+        for ids in [[a, b, c], [a, b, usize::MAX], [a, c, usize::MAX], [b, c, usize::MAX]] {
+            let n = if ids[2] == usize::MAX { 2 } else { 3 };
+            let mut ids = ids;
+            sorted(&mut ids[..n], nf);
+            let mut others = [0usize; 7];
+            for k in 0..n {
+                others[k] = nf + fams[ids[k]].guard;
+            }
+            for k in 0..4 {
+                others[n + k] = box0 + k;
+            }
+            calls += 1;
+            if let Some(c) = ctx.try_support(&ids[..n], f64::NEG_INFINITY, &(x0, t0), &others[..n + 4]) {
+                if start.is_none_or(|s| c.t > s.t) {
+                    start = Some(c);
+                }
+            }
+        }
+    }
+    let first = match start {
+        Some(c) => Some(c),
+        None => basis_of(&ctx, &[], j0, f64::NEG_INFINITY, &(x0, t0), 4, &mut calls),
+    };
+    let Some(mut cur) = first else {
+        out.basis_calls = calls;
+        return false;
+    };
+    let mut pivots = 0;
+    loop {
+        // Halfspaces and box faces first: families are only evaluated inside the kernel.
+        let mut jv = usize::MAX;
+        let mut worst = VIOLATION_TOL;
+        for k in 0..nl {
+            let id = nf + k;
+            if cur.ids().contains(&id) {
+                continue;
+            }
+            let (a, b) = ws.lines[k];
+            let v = dot(a, cur.x) - b;
+            if v > worst {
+                worst = v;
+                jv = id;
+            }
+        }
+        let mut tmax = f64::NEG_INFINITY;
+        if jv == usize::MAX {
+            let lim = cur.t + VIOLATION_TOL * (1.0 + cur.t.abs());
+            let mut wq = lim;
+            for (i, f) in fams.iter().enumerate() {
+                let q = f.value(&cur.x);
+                if q.is_nan() {
+                    return false;
+                }
+                tmax = tmax.max(q);
+                if q > wq && !cur.ids().contains(&i) {
+                    wq = q;
+                    jv = i;
+                }
+            }
+        }
+        if jv == usize::MAX {
+            // Optimal; box faces must not be part of the answer.
+            if cur.ids().iter().any(|&id| id >= nf + nh) {
+                return false;
+            }
+            out.status = Status::Optimal;
+            out.x = cur.x;
+            out.t = tmax;
+            let ids = cur.ids;
+            let mut ord = [0usize, 1, 2];
+            ord[..cur.n].sort_by_key(|&k| ids[k]);
+            for &k in &ord[..cur.n] {
+                let id = ids[k];
+                if id < nf {
+                    out.basis.push(id);
+                    out.lambda.push(cur.w[k]);
+                } else {
+                    out.active_halfspaces.push(id - nf);
+                    out.mu.push(cur.w[k]);
+                }
+            }
+            out.pivots = pivots;
+            out.basis_calls = calls;
+            return true;
+        }
+        pivots += 1;
+        if pivots > MAX_PIVOTS {
+            out.basis_calls = calls;
+            return false;
+        }
+        let hint = (cur.x, cur.t);
+        match basis_of(&ctx, cur.ids(), jv, cur.t, &hint, 4, &mut calls) {
+            Some(c) => cur = c,
+            None => {
+                out.basis_calls = calls;
+                return false;
+            }
+        }
+    }
+}

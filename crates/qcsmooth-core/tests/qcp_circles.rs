@@ -1,0 +1,81 @@
+//! The dedicated disk/halfplane solver (`qcp::circles`) against the general LP-type driver on
+//! random stars: same optimal level, certificates that verify independently, and a fallback
+//! (return `false`) only rarely.
+mod criteria_common;
+
+use criteria_common::{random_star, Rng};
+use qcsmooth_core::criteria::place::solve_star_circles;
+use qcsmooth_core::criteria::{star_program, Spec};
+use qcsmooth_core::qcp::{self, Status};
+
+/// Criteria whose pieces are all circle families.
+const CIRCLE_CRITERIA: [&str; 7] = [
+    "min-angle",
+    "max-external-angle",
+    "min-area",
+    "max-area",
+    "max-external-altitude",
+    "max-aspect-ratio",
+    "min-area-length-ratio",
+];
+
+fn check(criteria: &[(String, f64)], stars: usize, seed: u64, max_fallback: f64) {
+    let mut rng = Rng(seed);
+    let mut fallback = 0;
+    let mut compared = 0;
+    for _ in 0..stars {
+        let m = random_star(&mut rng);
+        let spec = Spec::parse(criteria, &m).unwrap();
+        let prog = star_program(&m, 0, &spec).unwrap();
+        let general = qcp::solve(&prog.pieces, &prog.kernel, [0.0, 0.0], &Default::default());
+        let Some(fast) = solve_star_circles(&prog) else {
+            fallback += 1;
+            continue;
+        };
+        assert_eq!(fast.status, Status::Optimal);
+        qcp::verify(&prog.pieces, &prog.kernel, &fast, qcp::CERTIFICATE_TOL)
+            .unwrap_or_else(|e| panic!("{criteria:?}: {e} ({fast:?})"));
+        if general.status == Status::Optimal {
+            compared += 1;
+            let tol = 1e-8 * (1.0 + general.t.abs());
+            assert!(
+                (fast.t - general.t).abs() <= tol,
+                "{criteria:?}: circle solver t = {} but general t = {}",
+                fast.t,
+                general.t
+            );
+        }
+    }
+    let rate = fallback as f64 / stars as f64;
+    assert!(rate <= max_fallback, "{criteria:?}: fallback on {fallback} of {stars} stars");
+    assert!(compared > stars / 2, "{criteria:?}: only {compared} comparisons");
+}
+
+#[test]
+fn agrees_with_general_driver_min_angle() {
+    check(&[("min-angle".into(), 1.0)], 3000, 11, 0.02);
+}
+
+#[test]
+fn agrees_with_general_driver_every_circle_criterion() {
+    for (k, c) in CIRCLE_CRITERIA.iter().enumerate() {
+        check(&[(c.to_string(), 1.0)], 400, 100 + k as u64, 0.2);
+    }
+}
+
+#[test]
+fn agrees_with_general_driver_mixtures() {
+    check(&[("min-angle".into(), 1.0), ("max-aspect-ratio".into(), 0.5)], 400, 7, 0.1);
+    check(&[("min-angle".into(), 1.0), ("max-area".into(), 1.0)], 400, 8, 0.2);
+}
+
+#[test]
+fn refuses_programs_outside_its_class() {
+    let mut rng = Rng(3);
+    let m = random_star(&mut rng);
+    for c in ["max-edge", "min-altitude", "max-perimeter", "min-inradius", "max-containing-radius"] {
+        let spec = Spec::parse(&[(c.into(), 1.0)], &m).unwrap();
+        let prog = star_program(&m, 0, &spec).unwrap();
+        assert!(solve_star_circles(&prog).is_none(), "{c} is not a circle criterion");
+    }
+}
