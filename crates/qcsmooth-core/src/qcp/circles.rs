@@ -114,6 +114,8 @@ impl CircleWorkspace {
     }
 }
 
+/// The starting basis is sought among the families this high in the ranking at x0.
+const START_RANK: usize = 5;
 /// Most pivots before giving up (the general solver takes over).
 const MAX_PIVOTS: usize = 64;
 /// Multipliers above −KKT_SIGN_TOL count as nonnegative (relative to the largest one).
@@ -125,7 +127,11 @@ const KKT_RESIDUAL_TOL: f64 = 1e-10;
 const ACTIVE_TOL: f64 = 1e-11;
 /// Newton on the all-active equations has converged at this scaled residual.
 const NEWTON_TOL: f64 = 1e-14;
-/// Iteration cap of the Newton and root-finding loops.
+/// Iteration cap of the damped Newton on three all-active equations, and of its step halvings
+/// (a start far from a solution fails fast; the driver then tries other supports).
+const NEWTON_ITERS: usize = 20;
+const NEWTON_HALVINGS: usize = 8;
+/// Iteration cap of the root-finding loops.
 const MAX_ITERS: usize = 60;
 
 /// Constraint ids: families `0..nf`, halfspaces `nf..nf+nh`, box faces after them.
@@ -268,51 +274,69 @@ impl<'a> Ctx<'a> {
     }
 
     /// External tangency of a disk `f` and a disk or halfplane `h` at level t: the gap (> 0
-    /// while the regions are disjoint) and the touching point.
-    fn gap(f: &CircleFamily, h: &CircleFamily, t: f64) -> (f64, [f64; 2]) {
-        let cf = [(t * f.g[0] - f.p[0]) / (2.0 * f.s), (t * f.g[1] - f.p[1]) / (2.0 * f.s)];
-        let rf2 = dot(cf, cf) - (f.c - t * f.e) / f.s;
+    /// while the regions are disjoint, +inf while the disk is empty), its derivative in t and
+    /// the point of the disk nearest to `h`.
+    fn gap(f: &CircleFamily, h: &CircleFamily, t: f64) -> (f64, f64, [f64; 2]) {
+        // Centre c(t) = (t g − p) / 2s, radius² r²(t) = |c|² − (c0 − t e) / s.
+        let disk = |f: &CircleFamily| {
+            let c = [(t * f.g[0] - f.p[0]) / (2.0 * f.s), (t * f.g[1] - f.p[1]) / (2.0 * f.s)];
+            let dc = [f.g[0] / (2.0 * f.s), f.g[1] / (2.0 * f.s)];
+            let r2 = dot(c, c) - (f.c - t * f.e) / f.s;
+            let dr2 = 2.0 * dot(c, dc) + f.e / f.s;
+            (c, dc, r2, dr2)
+        };
+        let (cf, dcf, rf2, drf2) = disk(f);
         if !(rf2 >= 0.0) {
-            return (f64::INFINITY, cf);
+            return (f64::INFINITY, 0.0, cf);
         }
         let rf = rf2.sqrt();
+        let drf = if rf > 0.0 { drf2 / (2.0 * rf) } else { f64::INFINITY };
         if h.s > 0.0 {
-            let ch = [(t * h.g[0] - h.p[0]) / (2.0 * h.s), (t * h.g[1] - h.p[1]) / (2.0 * h.s)];
-            let rh2 = dot(ch, ch) - (h.c - t * h.e) / h.s;
+            let (ch, dch, rh2, drh2) = disk(h);
             if !(rh2 >= 0.0) {
-                return (f64::INFINITY, cf);
+                return (f64::INFINITY, 0.0, cf);
             }
             let rh = rh2.sqrt();
+            let drh = if rh > 0.0 { drh2 / (2.0 * rh) } else { f64::INFINITY };
             let d = [ch[0] - cf[0], ch[1] - cf[1]];
+            let dd = [dch[0] - dcf[0], dch[1] - dcf[1]];
             let l = dot(d, d).sqrt();
-            let x = if l > 0.0 { [cf[0] + rf * d[0] / l, cf[1] + rf * d[1] / l] } else { cf };
-            (l - rf - rh, x)
+            if !(l > 0.0) {
+                return (-rf - rh, f64::NAN, cf);
+            }
+            let x = [cf[0] + rf * d[0] / l, cf[1] + rf * d[1] / l];
+            (l - rf - rh, dot(d, dd) / l - drf - drh, x)
         } else {
-            // Halfplane n · x + o ≤ 0.
+            // Halfplane n · x + o ≤ 0 with n = p − t g, o = c0 − t e.
             let n = [h.p[0] - t * h.g[0], h.p[1] - t * h.g[1]];
+            let dn = [-h.g[0], -h.g[1]];
             let o = h.c - t * h.e;
             let ln = dot(n, n).sqrt();
             if !(ln > 0.0) {
-                return (f64::NAN, cf);
+                return (f64::NAN, f64::NAN, cf);
             }
-            let dist = (dot(n, cf) + o) / ln;
-            (dist - rf, [cf[0] - rf * n[0] / ln, cf[1] - rf * n[1] / ln])
+            let num = dot(n, cf) + o;
+            let dnum = dot(dn, cf) + dot(n, dcf) - h.e;
+            let dln = dot(n, dn) / ln;
+            let dist = num / ln;
+            let ddist = (dnum * ln - num * dln) / (ln * ln);
+            (dist - rf, ddist - drf, [cf[0] - rf * n[0] / ln, cf[1] - rf * n[1] / ln])
         }
     }
 
     /// [`Ctx::gap`] restricted to the domains: an overlap whose deepest point lies outside
     /// either family's domain belongs to the other branch of the conics (where D < 0) and does
     /// not count.
-    fn domain_gap(f: &CircleFamily, h: &CircleFamily, t: f64) -> (f64, [f64; 2]) {
-        let (g, x) = Ctx::gap(f, h, t);
+    fn domain_gap(f: &CircleFamily, h: &CircleFamily, t: f64) -> (f64, f64, [f64; 2]) {
+        let (g, dg, x) = Ctx::gap(f, h, t);
         if g <= 0.0 && !(f.den(&x) > 0.0 && h.den(&x) > 0.0) {
-            return (f64::INFINITY, x);
+            return (f64::INFINITY, 0.0, x);
         }
-        (g, x)
+        (g, dg, x)
     }
 
     /// Two families touching (see [`Ctx::gap`]) at a level in [t_lo, ∞), bracketed from above
-    /// by their level at `xh`.
+    /// by their level at `xh`: Newton on the gap, safeguarded by bisection of the bracket.
     fn two(&self, f: &CircleFamily, h: &CircleFamily, t_lo: f64, xh: &[f64; 2]) -> Option<([f64; 2], f64)> {
         let (f, h) = if f.s > 0.0 { (f, h) } else { (h, f) };
         if !(f.s > 0.0) {
@@ -322,22 +346,22 @@ impl<'a> Ctx<'a> {
         if !hi.is_finite() {
             return None;
         }
-        let (mut ghi, _) = Ctx::domain_gap(f, h, hi);
+        let (mut ghi, mut dhi, mut xhi) = Ctx::domain_gap(f, h, hi);
         if ghi.is_nan() {
             return None;
         }
         if ghi > 0.0 {
             // Rounding at a point where both are nearly active: nudge up.
             hi += 1e-12 * (1.0 + hi.abs());
-            ghi = Ctx::domain_gap(f, h, hi).0;
+            (ghi, dhi, xhi) = Ctx::domain_gap(f, h, hi);
             if !(ghi <= 0.0) {
                 return None;
             }
         }
-        let (mut lo, mut glo);
+        let (mut lo, mut glo, mut dlo, mut xlo);
         if t_lo.is_finite() {
             lo = t_lo.min(hi);
-            glo = Ctx::domain_gap(f, h, lo).0;
+            (glo, dlo, xlo) = Ctx::domain_gap(f, h, lo);
             if !(glo > 0.0) {
                 // Already touching below t_lo: not a support of this subproblem.
                 return None;
@@ -347,7 +371,7 @@ impl<'a> Ctx<'a> {
             let mut k = 0;
             loop {
                 lo = hi - span;
-                glo = Ctx::domain_gap(f, h, lo).0;
+                (glo, dlo, xlo) = Ctx::domain_gap(f, h, lo);
                 if glo > 0.0 {
                     break;
                 }
@@ -358,53 +382,42 @@ impl<'a> Ctx<'a> {
                 span *= 4.0;
             }
         }
-        // Illinois regula falsi on the gap, with infinite gaps (empty disk) bisected.
-        let mut side = 0i32;
-        let mut best = (hi, Ctx::domain_gap(f, h, hi).1);
-        let mut best_lo = (lo, best.1);
+        // Newton from the end with the smaller finite gap; bisection when a step leaves the
+        // bracket.
+        let (mut t, mut g, mut dg) =
+            if glo.is_finite() && glo < -ghi { (lo, glo, dlo) } else { (hi, ghi, dhi) };
         for _ in 0..MAX_ITERS {
-            let t = if glo.is_finite() && ghi.is_finite() && glo != ghi {
-                let t = hi - ghi * (hi - lo) / (ghi - glo);
-                if t > lo && t < hi {
-                    t
-                } else {
-                    0.5 * (lo + hi)
-                }
-            } else {
-                0.5 * (lo + hi)
-            };
-            let (g, x) = Ctx::domain_gap(f, h, t);
-            if g.is_nan() {
+            let mut tn = if dg.is_finite() && dg != 0.0 { t - g / dg } else { f64::NAN };
+            if !(tn > lo && tn < hi) {
+                tn = 0.5 * (lo + hi);
+            }
+            let (gn, dgn, xn) = Ctx::domain_gap(f, h, tn);
+            if gn.is_nan() {
                 return None;
             }
-            if g <= 0.0 {
-                hi = t;
-                ghi = g;
-                best = (t, x);
-                if side == -1 && glo.is_finite() {
-                    glo *= 0.5;
-                }
-                side = -1;
+            if gn <= 0.0 {
+                hi = tn;
+                ghi = gn;
+                xhi = xn;
             } else {
-                lo = t;
-                glo = g;
-                best_lo = (t, x);
-                if side == 1 {
-                    ghi *= 0.5;
-                }
-                side = 1;
+                lo = tn;
+                glo = gn;
+                xlo = xn;
             }
-            if hi - lo <= 1e-15 * (1.0 + hi.abs()) || g.abs() <= 1e-16 {
+            t = tn;
+            g = gn;
+            dg = dgn;
+            if hi - lo <= 1e-15 * (1.0 + hi.abs()) || gn.abs() <= 1e-16 {
                 break;
             }
         }
-        // The end nearer to touching (the gap, unlike the Illinois weights, is not rescaled).
-        let g_lo = Ctx::domain_gap(f, h, best_lo.0).0;
-        let g_hi = Ctx::domain_gap(f, h, best.0).0;
-        if g_lo.abs() < g_hi.abs() {
-            return Some((best_lo.1, best_lo.0));
+        let _ = dlo;
+        // The end nearer to touching.
+        if glo.abs() < ghi.abs() {
+            Some((xlo, lo))
+        } else {
+            Some((xhi, hi))
         }
-        Some((best.1, best.0))
     }
 
     /// Residuals of the all-active equations of three constraints at (x, t) (families: q − t,
@@ -446,14 +459,14 @@ impl<'a> Ctx<'a> {
     /// reduce the largest scaled residual and stay in the members' domains, halved otherwise.
     fn three(&self, ids: &[usize], mut x: [f64; 2], mut t: f64) -> Option<([f64; 2], f64)> {
         let (mut r, mut jac, mut merit) = self.residuals(ids, &x, t)?;
-        for _ in 0..MAX_ITERS {
+        for _ in 0..NEWTON_ITERS {
             if merit <= NEWTON_TOL {
                 return Some((x, t));
             }
             let step = solve3(&jac, &r)?;
             let mut alpha = 1.0;
             let mut accepted = false;
-            for _ in 0..40 {
+            for _ in 0..NEWTON_HALVINGS {
                 let xn = [x[0] - alpha * step[0], x[1] - alpha * step[1]];
                 let tn = t - alpha * step[2];
                 if let Some((rn, jn, mn)) = self.residuals(ids, &xn, tn) {
@@ -806,7 +819,7 @@ fn basis_of(
     let np = prev.len();
     let mut tried = [[usize::MAX; 3]; 8];
     let mut nt = 0;
-    for size in 0..=np.min(2) {
+    for size in (0..=np.min(2)).rev() {
         for mask in 0u32..(1 << np) {
             if mask.count_ones() as usize != size {
                 continue;
@@ -920,19 +933,18 @@ pub fn solve_circles(
     // own guards and the box with valid multipliers is the optimum of its own subproblem, so
     // it is a valid starting basis; the highest such level among these few is usually close
     // to the answer (few pivots). Otherwise: the worst family alone.
-    let mut top = [(f64::NEG_INFINITY, usize::MAX); 3];
+    let mut top = [(f64::NEG_INFINITY, usize::MAX); START_RANK];
     for (i, f) in fams.iter().enumerate() {
         let q = f.value(&x0);
         if q.is_nan() {
             return false;
         }
-        if q > top[2].0 {
-            top[2] = (q, i);
-            if top[2].0 > top[1].0 {
-                top.swap(1, 2);
-                if top[1].0 > top[0].0 {
-                    top.swap(0, 1);
-                }
+        if q > top[START_RANK - 1].0 {
+            let mut k = START_RANK - 1;
+            top[k] = (q, i);
+            while k > 0 && top[k].0 > top[k - 1].0 {
+                top.swap(k, k - 1);
+                k -= 1;
             }
         }
     }
@@ -943,23 +955,36 @@ pub fn solve_circles(
     let mut calls = 0;
     let box0 = nf + nh;
     let mut start: Option<Cand> = None;
-    if top[2].1 != usize::MAX {
-        let (a, b, c) = (top[0].1, top[1].1, top[2].1);
-        for ids in [[a, b, c], [a, b, usize::MAX], [a, c, usize::MAX], [b, c, usize::MAX]] {
-            let n = if ids[2] == usize::MAX { 2 } else { 3 };
-            let mut ids = ids;
-            sorted(&mut ids[..n], nf);
-            let mut others = [0usize; 7];
-            for k in 0..n {
-                others[k] = nf + fams[ids[k]].guard;
+    let ranked = top.iter().take_while(|e| e.1 != usize::MAX).count();
+    let try_start = |ids: &mut [usize], calls: &mut usize| {
+        let n = ids.len();
+        sorted(ids, nf);
+        let mut others = [0usize; 7];
+        for k in 0..n {
+            others[k] = nf + fams[ids[k]].guard;
+        }
+        for k in 0..4 {
+            others[n + k] = box0 + k;
+        }
+        *calls += 1;
+        ctx.try_support(ids, f64::NEG_INFINITY, &(x0, t0), &others[..n + 4])
+    };
+    'search: for c in 2..ranked {
+        for b in 1..c {
+            for a in 0..b {
+                if let Some(cand) = try_start(&mut [top[a].1, top[b].1, top[c].1], &mut calls) {
+                    start = Some(cand);
+                    break 'search;
+                }
             }
-            for k in 0..4 {
-                others[n + k] = box0 + k;
-            }
-            calls += 1;
-            if let Some(c) = ctx.try_support(&ids[..n], f64::NEG_INFINITY, &(x0, t0), &others[..n + 4]) {
-                if start.is_none_or(|s| c.t > s.t) {
-                    start = Some(c);
+        }
+    }
+    if start.is_none() {
+        'pairs: for b in 1..ranked.min(3) {
+            for a in 0..b {
+                if let Some(cand) = try_start(&mut [top[a].1, top[b].1], &mut calls) {
+                    start = Some(cand);
+                    break 'pairs;
                 }
             }
         }
