@@ -79,3 +79,37 @@ fn refuses_programs_outside_its_class() {
         assert!(solve_star_circles(&prog).is_none(), "{c} is not a circle criterion");
     }
 }
+
+/// Warm starts: the support of a solve, given back as a hint, gives the same certified
+/// optimum with no pivot; a wrong hint (another star's support) still gives the optimum.
+#[test]
+fn warm_start_from_support() {
+    use qcsmooth_core::criteria::place::{solve_star_circles_from, support_of};
+    let mut rng = Rng(21);
+    let mut zero_pivot = 0;
+    let mut total = 0;
+    let mut last: Option<([usize; 3], usize)> = None;
+    for _ in 0..500 {
+        let m = random_star(&mut rng);
+        let spec = Spec::parse(&[("min-angle".into(), 1.0)], &m).unwrap();
+        let prog = star_program(&m, 0, &spec).unwrap();
+        let Some(cold) = solve_star_circles(&prog) else { continue };
+        let (ids, n) = support_of(&prog, &cold);
+        let warm = solve_star_circles_from(&prog, &ids[..n]).expect("the optimal support as hint");
+        qcp::verify(&prog.pieces, &prog.kernel, &warm, qcp::CERTIFICATE_TOL).unwrap();
+        assert!((warm.t - cold.t).abs() <= 1e-10 * (1.0 + cold.t.abs()), "{} vs {}", warm.t, cold.t);
+        total += 1;
+        if warm.pivots == 0 {
+            zero_pivot += 1;
+        }
+        if let Some((wids, wn)) = last {
+            // A hint from another program (ids possibly out of range or meaningless here).
+            if let Some(other) = solve_star_circles_from(&prog, &wids[..wn]) {
+                qcp::verify(&prog.pieces, &prog.kernel, &other, qcp::CERTIFICATE_TOL).unwrap();
+                assert!((other.t - cold.t).abs() <= 1e-8 * (1.0 + cold.t.abs()));
+            }
+        }
+        last = Some((ids, n));
+    }
+    assert!(zero_pivot * 10 >= total * 9, "only {zero_pivot} of {total} warm solves took no pivot");
+}

@@ -216,6 +216,13 @@ thread_local! {
 /// (min-angle, aspect ratio, Bank–Smith, areas, ...): `None` when some piece is not, or when it
 /// does not certify an optimum (the general driver then solves the program).
 pub fn solve_star_circles(prog: &StarProgram) -> Option<qcp::Solution<2>> {
+    solve_star_circles_from(prog, &[])
+}
+
+/// [`solve_star_circles`] warm-started from a guessed support (see
+/// [`qcp::circles::solve_circles_from`]: piece ids, then kernel halfplane k as
+/// `prog.pieces.len() + k`); [`support_of`] gives a solution's support in that numbering.
+pub fn solve_star_circles_from(prog: &StarProgram, hint: &[usize]) -> Option<qcp::Solution<2>> {
     CIRCLES.with(|cell| {
         let mut guard = cell.borrow_mut();
         let (fams, ws) = &mut *guard;
@@ -232,12 +239,28 @@ pub fn solve_star_circles(prog: &StarProgram) -> Option<qcp::Solution<2>> {
             fams.push(p.circle(k)?);
         }
         let mut sol = qcp::Solution::empty([0.0, 0.0]);
-        if qcp::solve_circles(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, ws, &mut sol) {
+        if qcp::circles::solve_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, hint, ws, &mut sol) {
             Some(sol)
         } else {
             None
         }
     })
+}
+
+/// The support of a solution of `prog` (basis pieces, then active kernel halfplanes offset by
+/// the number of pieces), the hint format of [`solve_star_circles_from`]; at most 3 ids.
+pub fn support_of(prog: &StarProgram, sol: &qcp::Solution<2>) -> ([usize; 3], usize) {
+    let mut ids = [0usize; 3];
+    let mut n = 0;
+    let np = prog.pieces.len();
+    for id in sol.basis.iter().copied().chain(sol.active_halfspaces.iter().map(|&k| np + k)) {
+        if n == 3 {
+            break;
+        }
+        ids[n] = id;
+        n += 1;
+    }
+    (ids, n)
 }
 
 /// [`place_vertex`] with a choice of solver.

@@ -898,6 +898,25 @@ pub fn solve_circles(
     ws: &mut CircleWorkspace,
     out: &mut Solution<2>,
 ) -> bool {
+    solve_circles_from(fams, hs, x0, box_radius, &[], ws, out)
+}
+
+/// [`solve_circles`] warm-started from a guessed support `hint`: constraint ids with families
+/// `0..fams.len()` and halfspace k as `fams.len() + k` (e.g. the support of the previous
+/// solve of the same program shape, `out.basis` and `out.active_halfspaces` offset so). When
+/// the hint's all-active point is a valid KKT point of its own constraints it is the starting
+/// basis (a still-optimal hint then costs one support computation and one scan); otherwise, or
+/// for an empty hint, the usual start. The answer does not depend on the hint beyond rounding
+/// and, where the optimum is not unique, the choice among optimal points.
+pub fn solve_circles_from(
+    fams: &[CircleFamily],
+    hs: &[Halfspace<2>],
+    x0: [f64; 2],
+    box_radius: f64,
+    hint: &[usize],
+    ws: &mut CircleWorkspace,
+    out: &mut Solution<2>,
+) -> bool {
     out.status = Status::Approximate;
     out.basis.clear();
     out.lambda.clear();
@@ -955,6 +974,28 @@ pub fn solve_circles(
     let mut calls = 0;
     let box0 = nf + nh;
     let mut start: Option<Cand> = None;
+    if (1..=3).contains(&hint.len()) && hint.iter().all(|&i| i < nf + nh) && hint.iter().any(|&i| i < nf) {
+        let mut ids = [0usize; 3];
+        let n = hint.len();
+        ids[..n].copy_from_slice(hint);
+        sorted(&mut ids[..n], nf);
+        let distinct = (1..n).all(|k| ids[k] != ids[k - 1]);
+        if distinct {
+            let mut others = [0usize; 7];
+            let mut no = 0;
+            for &id in &ids[..n] {
+                if id < nf {
+                    others[no] = nf + fams[id].guard;
+                    no += 1;
+                }
+            }
+            for k in 0..4 {
+                others[no + k] = box0 + k;
+            }
+            calls += 1;
+            start = ctx.try_support(&ids[..n], f64::NEG_INFINITY, &(x0, t0), &others[..no + 4]);
+        }
+    }
     let ranked = top.iter().take_while(|e| e.1 != usize::MAX).count();
     let try_start = |ids: &mut [usize], calls: &mut usize| {
         let n = ids.len();
@@ -969,7 +1010,7 @@ pub fn solve_circles(
         *calls += 1;
         ctx.try_support(ids, f64::NEG_INFINITY, &(x0, t0), &others[..n + 4])
     };
-    'search: for c in 2..ranked {
+    'search: for c in if start.is_some() { 0..0 } else { 2..ranked } {
         for b in 1..c {
             for a in 0..b {
                 if let Some(cand) = try_start(&mut [top[a].1, top[b].1, top[c].1], &mut calls) {
