@@ -5,12 +5,19 @@
 //! For every criterion, and for `min-angle` on stars of 4 to 12 triangles: random star-shaped
 //! polygons around one free vertex (the link fixed), the median time of one `place_vertex`
 //! call over many stars; and the LP-type driver against the primal descent method (median
-//! time, accepted pivots and basis computations per solve).
+//! time, accepted pivots and basis computations per solve); and, for `min-angle` on
+//! 6-triangle stars, the parts of one placement (`"bench":"parts"`): `place_vertex`, the
+//! sweep driver's entry `place_vertex_in` (given the star's current worst, reusing a
+//! workspace), `solve_star` alone, `around_solve` (`place_vertex_in` with the solve replaced
+//! by a copy of its precomputed solution: program, certificate check, exact acceptance) and
+//! `solution_copy` (that copy alone, to be subtracted).
 
 use std::time::Instant;
 
-use qcsmooth_core::criteria::place::{place_vertex, solve_star, PlaceOptions, Solver};
-use qcsmooth_core::criteria::{catalogue, star_program, Spec};
+use qcsmooth_core::criteria::place::{
+    place_vertex, place_vertex_in, place_vertex_solved_by, solve_star, PlaceOptions, PlaceWorkspace, Solver,
+};
+use qcsmooth_core::criteria::{catalogue, star_badness, star_program, Spec};
 use qcsmooth_core::mesh::generate::SplitMix64;
 use qcsmooth_core::mesh::{BuildOptions, CellKind, Mesh};
 
@@ -94,6 +101,7 @@ fn main() {
             s * 1e6
         );
     }
+    parts(&stars, inner);
     // LP-type driver against primal descent, on the raw star programs.
     for name in ["min-angle", "max-aspect-ratio", "min-area-length-ratio"] {
         for solver in [Solver::LpType, Solver::Descent] {
@@ -124,4 +132,58 @@ fn main() {
             );
         }
     }
+}
+
+/// The parts of one `min-angle` placement on the given stars (see the module docs).
+fn parts(stars: &[Mesh], inner: usize) {
+    let specs: Vec<Spec> = stars.iter().map(|m| Spec::parse(&[("min-angle".into(), 1.0)], m).unwrap()).collect();
+    let opts = PlaceOptions { solver: Solver::LpType, seed: 1 };
+    let t_before: Vec<f64> = stars.iter().zip(&specs).map(|(m, s)| star_badness(m, 0, None, s)).collect();
+    let progs: Vec<_> = stars.iter().zip(&specs).map(|(m, s)| star_program(m, 0, s).unwrap()).collect();
+    let sols: Vec<_> = progs.iter().map(|p| solve_star(p, &opts)).collect();
+    let mut ws = PlaceWorkspace::new();
+    let print = |part: &str, s: f64| {
+        println!(
+            "{{\"bench\":\"parts\",\"criterion\":\"min-angle\",\"triangles\":6,\"part\":\"{part}\",\"median_us\":{:.4}}}",
+            s * 1e6
+        );
+    };
+    let mut i = 0;
+    let s = time_per_star(stars, inner, |m| {
+        let k = i / inner % stars.len();
+        i += 1;
+        std::hint::black_box(place_vertex(m, 0, &specs[k], 1).unwrap());
+    });
+    print("place_vertex", s);
+    let mut i = 0;
+    let s = time_per_star(stars, inner, |m| {
+        let k = i / inner % stars.len();
+        i += 1;
+        std::hint::black_box(place_vertex_in(m, 0, &specs[k], &opts, &mut ws, t_before[k]).unwrap());
+    });
+    print("place_vertex_in", s);
+    let mut i = 0;
+    let s = time_per_star(stars, inner, |_| {
+        let k = i / inner % stars.len();
+        i += 1;
+        std::hint::black_box(solve_star(&progs[k], &opts));
+    });
+    print("solve_star", s);
+    let mut i = 0;
+    let s = time_per_star(stars, inner, |m| {
+        let k = i / inner % stars.len();
+        i += 1;
+        let sol = &sols[k];
+        std::hint::black_box(
+            place_vertex_solved_by(m, 0, &specs[k], &mut ws, t_before[k], |_, _| sol.clone()).unwrap(),
+        );
+    });
+    print("around_solve", s);
+    let mut i = 0;
+    let s = time_per_star(stars, inner, |_| {
+        let k = i / inner % stars.len();
+        i += 1;
+        std::hint::black_box(sols[k].clone());
+    });
+    print("solution_copy", s);
 }

@@ -10,8 +10,9 @@
 //!
 //! Everything is expressed in a frame centred on v's current position and scaled by its mean
 //! incident edge length h (so the current position is the origin, typical distances are 1).
-//! Cell reference lengths are converted to that frame, so the program's t is exactly the mesh
-//! badness of [`cell_badness`].
+//! Cell reference lengths are converted to that frame, so the program's t is the mesh badness
+//! of [`cell_badness`] (up to rounding: the mesh-level badness is one closed-form evaluation
+//! per cell, used for every acceptance decision, see [`cell_badness`]).
 //!
 //! # Kernel margin
 //!
@@ -27,9 +28,9 @@
 //! `min-angle:1, max-area:1`): its badness grows without bound as an element flattens, so the
 //! optimum stays strictly inside.
 
-use super::planar::{for_each_piece, Affine, PlanarPiece};
-use super::Spec;
-use crate::mesh::validity::{cell_validity, cell_validity_moved, Validity};
+use super::planar::{for_each_piece, PlanarPiece};
+use super::{Criterion, Spec};
+use crate::mesh::validity::{triangle_validity, Validity};
 use crate::mesh::{CellKind, Mesh};
 use crate::qcp::{Family, Halfspace};
 use crate::{Error, Result};
@@ -43,7 +44,7 @@ pub const KERNEL_MARGIN: f64 = 1e-3;
 pub const MARGIN_ACTIVE_TOL: f64 = 1e-9;
 
 /// The program of one vertex star in its local frame.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct StarProgram {
     /// The vertex.
     pub vertex: usize,
@@ -95,6 +96,14 @@ fn fixed_pair(n: &[u32], v: usize) -> Option<(usize, usize)> {
 
 /// Builds the program of vertex `v` (which must have a star of triangles).
 pub fn star_program(mesh: &Mesh, v: usize, spec: &Spec) -> Result<StarProgram> {
+    let mut prog = StarProgram::default();
+    star_program_into(mesh, v, spec, &mut prog)?;
+    Ok(prog)
+}
+
+/// [`star_program`] into an existing program, reusing its buffers (no allocation once they
+/// have grown to the largest star). On error `prog` holds no meaningful program.
+pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProgram) -> Result<()> {
     if mesh.dim() != 2 {
         return Err(Error::Unsupported("planar criteria need a planar mesh".into()));
     }
@@ -104,11 +113,18 @@ pub fn star_program(mesh: &Mesh, v: usize, spec: &Spec) -> Result<StarProgram> {
         return Err(Error::InvalidOption(format!("vertex {v} has no incident edge")));
     }
     let local = |p: [f64; 2]| [(p[0] - origin[0]) / h, (p[1] - origin[1]) / h];
-    let cells: Vec<u32> = mesh.cells_of(v).to_vec();
-    let mut pieces = Vec::with_capacity(cells.len() * 3 * spec.terms().len());
+    let margin = KERNEL_MARGIN * spec.vertex_scale(v) / h;
+    prog.vertex = v;
+    prog.origin = origin;
+    prog.h = h;
+    prog.margin = margin;
+    prog.pieces.clear();
+    prog.kernel.clear();
+    prog.cells.clear();
+    prog.cells.extend_from_slice(mesh.cells_of(v));
+    let (pieces, kernel) = (&mut prog.pieces, &mut prog.kernel);
     let mut floor = f64::NEG_INFINITY;
-    let mut lines = Vec::with_capacity(cells.len());
-    for &c in &cells {
+    for &c in &prog.cells {
         let cu = c as usize;
         if mesh.kind(cu) != CellKind::Triangle {
             return Err(Error::Unsupported(format!(
@@ -129,63 +145,124 @@ pub fn star_program(mesh: &Mesh, v: usize, spec: &Spec) -> Result<StarProgram> {
                 }
             });
         }
-        // Unit inward normal of a→b (left side) and the current clearance.
+        // Unit inward normal of a→b (left side) and the current clearance; the halfplane
+        // n·(y − a) ≥ δ  ⟺  (−n)·y ≤ −n·a − δ.
         let e = [b[0] - a[0], b[1] - a[1]];
         let l = e[0].hypot(e[1]);
         let nrm = [-e[1] / l, e[0] / l];
         let clearance = -(nrm[0] * a[0] + nrm[1] * a[1]);
-        lines.push((nrm, a, clearance));
+        let d = margin.min(clearance).max(0.0);
+        kernel.push(Halfspace { a: [-nrm[0], -nrm[1]], b: -(nrm[0] * a[0] + nrm[1] * a[1]) - d });
     }
-    let margin = KERNEL_MARGIN * spec.vertex_scale(v) / h;
-    let kernel = lines
-        .iter()
-        .map(|&(nrm, a, clearance)| {
-            // n·(y − a) ≥ δ  ⟺  (−n)·y ≤ −n·a − δ.
-            let d = margin.min(clearance).max(0.0);
-            Halfspace { a: [-nrm[0], -nrm[1]], b: -(nrm[0] * a[0] + nrm[1] * a[1]) - d }
-        })
-        .collect();
-    Ok(StarProgram { vertex: v, origin, h, pieces, floor, kernel, margin, cells })
+    prog.floor = floor;
+    Ok(())
+}
+
+/// The weighted badness of `crit` (weight `w`) on the triangle (x, a, b) with x at the origin,
+/// in units of the cell's reference length, `area2` = 2A > 0 its doubled area. The closed
+/// form of the maximum of the criterion's pieces at x (see [`super::planar`]; equal to it up
+/// to rounding, which `tests/criteria_badness.rs` checks), without building the pieces.
+#[inline]
+fn criterion_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64) -> f64 {
+    use super::planar::reference as r;
+    use Criterion as C;
+    const SQRT3: f64 = 1.732_050_807_568_877_2;
+    let e = [b[0] - a[0], b[1] - a[1]];
+    // Dot products of the edges meeting at each corner: √3 times each over 2A is √3 cot θ.
+    let dot_x = a[0] * b[0] + a[1] * b[1];
+    let dot_a = -(e[0] * a[0] + e[1] * a[1]);
+    let dot_b = e[0] * b[0] + e[1] * b[1];
+    let (la2, lb2, l2) = (a[0] * a[0] + a[1] * a[1], b[0] * b[0] + b[1] * b[1], e[0] * e[0] + e[1] * e[1]);
+    match crit {
+        C::MinAngle => w * SQRT3 * dot_x.max(dot_a).max(dot_b) / area2,
+        C::MaxExternalAngle => w * (2.0 - SQRT3 * dot_a.min(dot_b) / area2),
+        C::MaxAngle => w * (2.0 - SQRT3 * dot_x.min(dot_a).min(dot_b) / area2),
+        C::MinArea => w * (2.0 * r::AREA) / area2,
+        C::MaxArea => w * area2 / (2.0 * r::AREA),
+        C::MinAltitude => w * r::ALTITUDE * la2.max(lb2).max(l2).sqrt() / area2,
+        C::MaxExternalAltitude => w * area2 / (r::ALTITUDE * l2.sqrt()),
+        C::MaxEdge => w * la2.max(lb2).max(l2).sqrt(),
+        C::MaxAspectRatio => w * (SQRT3 / 2.0) * la2.max(lb2).max(l2) / area2,
+        C::MaxPerimeter => w * (l2.sqrt() + la2.sqrt() + lb2.sqrt()) / 3.0,
+        C::MaxContainingRadius => {
+            // The smallest containing circle: half the longest side when some angle is at
+            // least 90 degrees, the circumradius otherwise.
+            let l = l2.sqrt();
+            let radius = if dot_x <= 0.0 {
+                l / 2.0
+            } else if dot_a <= 0.0 {
+                (lb2.sqrt() / 2.0).max(l / 2.0)
+            } else if dot_b <= 0.0 {
+                (la2.sqrt() / 2.0).max(l / 2.0)
+            } else {
+                (l * la2.sqrt() * lb2.sqrt() / (2.0 * area2)).max(l / 2.0)
+            };
+            w * radius / r::CIRCUMRADIUS
+        }
+        C::MinInradius => w * r::INRADIUS * (l2.sqrt() + la2.sqrt() + lb2.sqrt()) / area2,
+        C::MinAreaLengthRatio => w * (l2 + la2 + lb2) / (2.0 * SQRT3 * area2),
+    }
 }
 
 /// Badness of a triangle with vertices p (in the cell's node order), reference length `hc`:
-/// evaluated in a frame centred on p[0] and scaled by hc.
-fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, spec: &Spec, cell: u32) -> f64 {
+/// evaluated in a frame centred on p[0] and scaled by hc. The one function behind every
+/// mesh-level badness ([`cell_badness`], [`cell_badness_moved`], [`star_badness`] and the
+/// placement's acceptance test), so that a cell's badness is a fixed function of its geometry.
+#[inline]
+fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, spec: &Spec) -> f64 {
     let o = p[0];
     let a = [(p[1][0] - o[0]) / hc, (p[1][1] - o[1]) / hc];
     let b = [(p[2][0] - o[0]) / hc, (p[2][1] - o[1]) / hc];
-    let area2 = Affine::twice_area(a, b).at(&[0.0, 0.0]);
+    let area2 = a[0] * b[1] - a[1] * b[0];
     if area2.is_nan() || area2 <= 0.0 {
         // Exact predicates said valid, but the floating-point area rounds to zero.
         return f64::INFINITY;
     }
     let mut worst = f64::NEG_INFINITY;
     for &(crit, w) in spec.terms() {
-        for_each_piece(crit, a, b, 1.0, w, cell, &mut |pc| worst = worst.max(pc.value(&[0.0, 0.0])));
+        worst = worst.max(criterion_badness(crit, w, a, b, area2));
     }
     worst
+}
+
+/// The badness of triangle cell `c` with its nodes at `p` (in the cell's node order), or
+/// `None` when exact predicates say the triangle is not valid.
+#[inline]
+fn judged_triangle(p: [[f64; 2]; 3], c: usize, spec: &Spec) -> Option<f64> {
+    if triangle_validity(p[0], p[1], p[2]) != Validity::Valid {
+        return None;
+    }
+    Some(triangle_badness_at(p, spec.cell_scale(c), spec))
 }
 
 /// The weighted badness of cell `c` (max over criteria and pieces); +inf when the exact
 /// predicates say the cell is not valid.
 pub fn cell_badness(mesh: &Mesh, c: usize, spec: &Spec) -> f64 {
-    if mesh.kind(c) != CellKind::Triangle || cell_validity(mesh, c) != Validity::Valid {
+    if mesh.kind(c) != CellKind::Triangle {
         return f64::INFINITY;
     }
     let n = mesh.cell(c);
     let p = [mesh.point(n[0] as usize), mesh.point(n[1] as usize), mesh.point(n[2] as usize)];
-    triangle_badness_at(p, spec.cell_scale(c), spec, c as u32)
+    judged_triangle(p, c, spec).unwrap_or(f64::INFINITY)
 }
 
-/// The badness of cell `c` if vertex `v` (one of its nodes) stood at `x`.
-pub fn cell_badness_moved(mesh: &Mesh, c: usize, v: usize, x: [f64; 2], spec: &Spec) -> f64 {
-    if mesh.kind(c) != CellKind::Triangle || cell_validity_moved(mesh, c, v, &x) != Validity::Valid {
-        return f64::INFINITY;
+/// The badness of cell `c` if vertex `v` (one of its nodes) stood at `x`, or `None` when the
+/// cell would not be a valid triangle (exact predicates). [`cell_badness_moved`] is this
+/// with +inf for `None`; once v is at x, [`cell_badness`] returns the same value bit for bit.
+#[inline]
+pub fn moved_triangle_badness(mesh: &Mesh, c: usize, v: usize, x: [f64; 2], spec: &Spec) -> Option<f64> {
+    if mesh.kind(c) != CellKind::Triangle {
+        return None;
     }
     let n = mesh.cell(c);
     let pt = |u: u32| if u as usize == v { x } else { mesh.point(u as usize) };
-    let p = [pt(n[0]), pt(n[1]), pt(n[2])];
-    triangle_badness_at(p, spec.cell_scale(c), spec, c as u32)
+    judged_triangle([pt(n[0]), pt(n[1]), pt(n[2])], c, spec)
+}
+
+/// The badness of cell `c` if vertex `v` (one of its nodes) stood at `x`; +inf when the
+/// exact predicates say it would not be valid.
+pub fn cell_badness_moved(mesh: &Mesh, c: usize, v: usize, x: [f64; 2], spec: &Spec) -> f64 {
+    moved_triangle_badness(mesh, c, v, x, spec).unwrap_or(f64::INFINITY)
 }
 
 /// The worst badness over the star of `v`, with `v` at `x` (or where it is, for `None`).

@@ -17,10 +17,15 @@
 //!    vertex stays ([`PlacementStatus::Rejected`]).
 //!
 //! Together these make the mesh's worst badness non-increasing move after move.
+//!
+//! The sweep driver places vertices through [`place_vertex_in`]: the same rules, given the
+//! star's current worst (which the driver keeps per cell) and reusing a [`PlaceWorkspace`];
+//! the accepted move's per-cell badness comes back from the acceptance test, so the driver
+//! does not evaluate the star again. Rule 3 decides validity of each cell once, by exact
+//! predicates, and evaluates its badness with the one mesh-level function.
 
-use super::mixture::{star_badness, star_program, StarProgram, MARGIN_ACTIVE_TOL};
+use super::mixture::{moved_triangle_badness, star_badness, star_program_into, StarProgram, MARGIN_ACTIVE_TOL};
 use super::{Criterion, Role, Spec};
-use crate::mesh::validity::star_valid_at;
 use crate::mesh::Mesh;
 use crate::qcp::{self, Family, FamilyKind, Status};
 use crate::{Error, Result};
@@ -201,38 +206,182 @@ pub fn solve_star(prog: &StarProgram, opts: &PlaceOptions) -> qcp::Solution<2> {
 
 /// [`place_vertex`] with a choice of solver.
 pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions) -> Result<Placement> {
-    if v >= mesh.n_vertices() {
-        return Err(Error::InvalidOption(format!(
-            "vertex {v} does not exist (the mesh has {} vertices)",
-            mesh.n_vertices()
-        )));
-    }
-    let here: [f64; 2] = mesh.point(v);
+    check_vertex(mesh, v)?;
     let t_before = star_badness(mesh, v, None, spec);
+    let mut ws = PlaceWorkspace::default();
+    let o = place_vertex_in(mesh, v, spec, opts, &mut ws, t_before)?;
     let mut out = Placement {
         vertex: v,
-        x: here.to_vec(),
-        t: t_before,
-        t_before,
-        t_opt: f64::NAN,
-        x_opt: here.to_vec(),
-        status: PlacementStatus::Fixed,
-        on_margin: false,
-        verified: false,
-        approximate: false,
-        local: false,
+        x: o.x.to_vec(),
+        t: o.t,
+        t_before: o.t_before,
+        t_opt: o.t_opt,
+        x_opt: o.x_opt.to_vec(),
+        status: o.status,
+        on_margin: o.on_margin,
+        verified: o.verified,
+        approximate: o.approximate,
+        local: o.local,
         basis: Vec::new(),
         basis_pieces: Vec::new(),
         lambda: Vec::new(),
         active_halfspaces: Vec::new(),
         mu: Vec::new(),
         pivots: 0,
+        moved_by: o.moved_by,
+    };
+    if let Some(sol) = ws.solution.take() {
+        let prog = &ws.prog;
+        out.pivots = sol.pivots;
+        out.basis_pieces = sol
+            .basis
+            .iter()
+            .filter_map(|&i| prog.pieces.get(i))
+            .map(|p| PieceId { cell: p.cell as usize, criterion: p.criterion, role: p.role })
+            .collect();
+        out.basis = sol.basis;
+        out.lambda = sol.lambda;
+        out.active_halfspaces = sol.active_halfspaces;
+        out.mu = sol.mu;
+    }
+    Ok(out)
+}
+
+fn check_vertex(mesh: &Mesh, v: usize) -> Result<()> {
+    if v >= mesh.n_vertices() {
+        return Err(Error::InvalidOption(format!(
+            "vertex {v} does not exist (the mesh has {} vertices)",
+            mesh.n_vertices()
+        )));
+    }
+    Ok(())
+}
+
+/// Reusable state of [`place_vertex_in`]: the star program's buffers, the last solution and
+/// the star's per-cell badness at an accepted position. Sweeps keep one and place every
+/// vertex through it, so that no buffer of the placement itself is allocated per vertex.
+#[derive(Clone, Debug, Default)]
+pub struct PlaceWorkspace {
+    /// The program of the last vertex placed (meaningful when that vertex was free).
+    pub prog: StarProgram,
+    /// The solver's raw solution for the last vertex, when it was solved.
+    pub solution: Option<qcp::Solution<2>>,
+    /// Badness of each cell of the last vertex's star (in [`Mesh::cells_of`] order; −inf for
+    /// frozen cells) at its new position; filled only when the vertex moved.
+    cell_badness: Vec<f64>,
+}
+
+impl PlaceWorkspace {
+    /// A workspace with no buffers yet.
+    pub fn new() -> PlaceWorkspace {
+        PlaceWorkspace::default()
+    }
+
+    /// After a placement that moved its vertex: the badness of each cell of its star at the
+    /// new position, in [`Mesh::cells_of`] order (−inf for frozen cells). Bit for bit what
+    /// [`super::cell_badness`] returns for those cells once the vertex is moved there.
+    pub fn moved_cell_badness(&self) -> &[f64] {
+        &self.cell_badness
+    }
+}
+
+/// The outcome of [`place_vertex_in`]: a [`Placement`] without the certificate's details
+/// (those stay in [`PlaceWorkspace::solution`] and [`PlaceWorkspace::prog`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaceOutcome {
+    /// Where the vertex goes: the optimum when it moves, its current position otherwise.
+    pub x: [f64; 2],
+    /// The star's worst badness at `x`.
+    pub t: f64,
+    /// The star's worst badness at the current position (as given).
+    pub t_before: f64,
+    /// The program's optimum: max(t*, floor of x-independent pieces) (NaN when not solved).
+    pub t_opt: f64,
+    /// The solver's optimum point in mesh coordinates (the current position when not solved).
+    pub x_opt: [f64; 2],
+    /// What happened.
+    pub status: PlacementStatus,
+    /// The solver's optimum sits on the kernel margin.
+    pub on_margin: bool,
+    /// The solver returned an optimal certificate and it verified independently.
+    pub verified: bool,
+    /// The solve was only approximate.
+    pub approximate: bool,
+    /// The program has non-quasi-convex pieces and was solved by local descent.
+    pub local: bool,
+    /// Distance moved, relative to the vertex's mean incident edge length.
+    pub moved_by: f64,
+}
+
+/// The placement of vertex `v` as [`place_vertex_with`] computes it, for callers that keep
+/// the star's current worst badness: `t_before` must be the star's worst badness at the
+/// current position — the maximum of [`super::cell_badness`] over the non-frozen cells of
+/// v's star, which is what [`star_badness`]`(mesh, v, None, spec)` returns — and the buffers
+/// of `ws` are reused. Same acceptance rules and, for the same `t_before`, bit-identical
+/// results to [`place_vertex_with`] (which is this function with `t_before` computed).
+pub fn place_vertex_in(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    ws: &mut PlaceWorkspace,
+    t_before: f64,
+) -> Result<PlaceOutcome> {
+    place_vertex_solved_by(mesh, v, spec, ws, t_before, |prog, local| {
+        if local {
+            // Not an LP-type problem: only a local method applies (the descent's certificate
+            // is a local stationarity statement at best, so it is not reported as verified).
+            let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
+            qcp::solve_descent(&prog.pieces, &prog.kernel, [0.0, 0.0], &o)
+        } else {
+            solve_star(prog, opts)
+        }
+    })
+}
+
+/// [`place_vertex_in`] with the solve supplied by the caller: `solve(prog, local)` returns the
+/// solution of the star program `prog` (`local`: it has non-quasi-convex pieces, see
+/// [`Placement::local`]). Everything around the solve — the program, the certificate check,
+/// the exact acceptance rules — is as in [`place_vertex_in`], so whatever `solve` returns,
+/// a move is accepted only if every star element stays valid and the star's worst badness
+/// does not rise. Used to time that part alone (`examples/bench_place.rs`).
+pub fn place_vertex_solved_by(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    ws: &mut PlaceWorkspace,
+    t_before: f64,
+    solve: impl FnOnce(&StarProgram, bool) -> qcp::Solution<2>,
+) -> Result<PlaceOutcome> {
+    check_vertex(mesh, v)?;
+    debug_assert!(
+        {
+            let t = star_badness(mesh, v, None, spec);
+            t.to_bits() == t_before.to_bits() || (t.is_nan() && t_before.is_nan())
+        },
+        "t_before is not the star's current worst badness"
+    );
+    ws.solution = None;
+    ws.cell_badness.clear();
+    let here: [f64; 2] = mesh.point(v);
+    let mut out = PlaceOutcome {
+        x: here,
+        t: t_before,
+        t_before,
+        t_opt: f64::NAN,
+        x_opt: here,
+        status: PlacementStatus::Fixed,
+        on_margin: false,
+        verified: false,
+        approximate: false,
+        local: false,
         moved_by: 0.0,
     };
     if mesh.is_fixed(v) || mesh.cells_of(v).is_empty() {
         return Ok(out);
     }
-    let prog = star_program(mesh, v, spec)?;
+    star_program_into(mesh, v, spec, &mut ws.prog)?;
+    let prog = &ws.prog;
     if prog.pieces.is_empty() {
         // Only x-independent pieces: nothing the vertex can change.
         out.status = PlacementStatus::Optimal;
@@ -240,54 +389,50 @@ pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions
         return Ok(out);
     }
     out.local = prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex);
-    let sol = if out.local {
-        // Not an LP-type problem: only a local method applies (the descent's certificate is
-        // a local stationarity statement at best, so it is not reported as verified).
-        let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
-        qcp::solve_descent(&prog.pieces, &prog.kernel, [0.0, 0.0], &o)
-    } else {
-        solve_star(&prog, opts)
-    };
+    let sol = solve(prog, out.local);
     out.approximate = !out.local && sol.status != Status::Optimal;
     out.verified = !out.local
         && sol.status == Status::Optimal
         && qcp::verify(&prog.pieces, &prog.kernel, &sol, qcp::CERTIFICATE_TOL).is_ok();
-    out.pivots = sol.pivots;
-    out.basis = sol.basis.clone();
-    out.basis_pieces = sol
-        .basis
-        .iter()
-        .filter_map(|&i| prog.pieces.get(i))
-        .map(|p| PieceId { cell: p.cell as usize, criterion: p.criterion, role: p.role })
-        .collect();
-    out.lambda = sol.lambda.clone();
-    out.active_halfspaces = sol.active_halfspaces.clone();
-    out.mu = sol.mu.clone();
     let t_opt = sol.t.max(prog.floor);
     out.t_opt = t_opt;
     let y = sol.x;
+    ws.solution = Some(sol);
     if !(y[0].is_finite() && y[1].is_finite() && t_opt.is_finite()) {
         out.status = PlacementStatus::Rejected;
         return Ok(out);
     }
     let cand = prog.to_global(&y);
-    out.x_opt = cand.to_vec();
+    out.x_opt = cand;
     out.on_margin = prog.kernel_slack(&y) <= MARGIN_ACTIVE_TOL;
     if t_opt >= t_before - STAY_TOL * (1.0 + t_before.abs()) {
         out.status =
             if out.approximate || out.local { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
         return Ok(out);
     }
-    if !star_valid_at(mesh, v, &cand) {
-        out.status = PlacementStatus::Rejected;
-        return Ok(out);
+    // The star at the candidate, from scratch: exact validity of every judged cell, then its
+    // badness by the mesh-level function (the values are kept for the caller).
+    let mut t_after = f64::NEG_INFINITY;
+    for &c in mesh.cells_of(v) {
+        let c = c as usize;
+        if mesh.is_frozen_cell(c) {
+            ws.cell_badness.push(f64::NEG_INFINITY);
+            continue;
+        }
+        let Some(b) = moved_triangle_badness(mesh, c, v, cand, spec) else {
+            ws.cell_badness.clear();
+            out.status = PlacementStatus::Rejected;
+            return Ok(out);
+        };
+        ws.cell_badness.push(b);
+        t_after = t_after.max(b);
     }
-    let t_after = star_badness(mesh, v, Some(cand), spec);
     if t_after.is_nan() || t_after > t_before || cand == here {
+        ws.cell_badness.clear();
         out.status = PlacementStatus::Rejected;
         return Ok(out);
     }
-    out.x = cand.to_vec();
+    out.x = cand;
     out.t = t_after;
     out.moved_by = (cand[0] - here[0]).hypot(cand[1] - here[1]) / prog.h;
     out.status =

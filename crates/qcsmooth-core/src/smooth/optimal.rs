@@ -17,10 +17,10 @@
 //! are still among the worst ([`COMBINED_WORST_FRACTION`] of the free vertices, re-selected
 //! every sweep) — Freitag and Ollivier-Gooch's recipe of optimising only where it matters.
 
-use super::schedule::{worst_first, worst_fraction};
+use super::schedule::{fraction_count, sort_worst_first};
 use super::stop::StopRule;
 use super::{Progress, SmoothReport, StopReason, SweepStats};
-use crate::criteria::{cell_badness, place_vertex, Spec};
+use crate::criteria::{cell_badness, place_vertex_in, PlaceOptions, PlaceWorkspace, Solver, Spec};
 use crate::mesh::Mesh;
 use crate::options::SmoothOptions;
 use crate::{Error, Result};
@@ -114,8 +114,11 @@ fn run(
     }
     let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
     let mut margin = vec![false; mesh.n_vertices()];
+    let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
+    let mut ws = PlaceWorkspace::new();
+    let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     for k in 1..=opts.sweeps {
-        let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
+        scored.clear();
         for &v in &free {
             let t = star_worst(mesh, v, &bad);
             if let Some(thr) = opts.only_below {
@@ -129,28 +132,30 @@ fn run(
             report.stop = if k == 1 { StopReason::NothingToDo } else { StopReason::Converged };
             break;
         }
-        let order = match select {
-            Selection::All => worst_first(scored),
+        let n_visit = match select {
+            Selection::All => scored.len(),
             Selection::Worst(f) => {
                 // The fraction is of all free vertices, not only of those below the threshold.
                 let keep = ((free.len() as f64 * f).ceil() as usize).max(1);
-                let n = scored.len();
-                worst_fraction(scored, keep as f64 / n as f64)
+                fraction_count(scored.len(), keep as f64 / scored.len() as f64)
             }
         };
+        sort_worst_first(&mut scored);
         let mut stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
-        for v in order {
-            let p = place_vertex(mesh, v, spec, opts.seed)?;
+        for &(v, _) in &scored[..n_visit] {
+            // The star's current worst from the maintained per-cell badness (neighbours that
+            // moved earlier in the sweep have updated their cells).
+            let t_before = star_worst(mesh, v, &bad);
+            let p = place_vertex_in(mesh, v, spec, &place_opts, &mut ws, t_before)?;
             stats.visited += 1;
             if p.approximate {
                 report.approximate += 1;
             }
             if p.status.moved() {
-                mesh.set_point(v, [p.x[0], p.x[1]]);
-                for &c in mesh.cells_of(v) {
-                    let c = c as usize;
-                    bad[c] =
-                        if mesh.is_frozen_cell(c) { f64::NEG_INFINITY } else { cell_badness(mesh, c, spec) };
+                mesh.set_point(v, p.x);
+                // The accepted move's per-cell badness, computed by its acceptance test.
+                for (&c, &b) in mesh.cells_of(v).iter().zip(ws.moved_cell_badness()) {
+                    bad[c as usize] = b;
                 }
                 stats.moved += 1;
                 stats.max_move = stats.max_move.max(p.moved_by);

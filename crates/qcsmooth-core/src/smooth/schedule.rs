@@ -18,16 +18,26 @@ pub fn star_worsts(mesh: &Mesh, spec: &Spec, candidates: &[usize]) -> Vec<(usize
     candidates.iter().map(|&v| (v, star_badness(mesh, v, None, spec))).collect()
 }
 
+/// Sorts `(vertex, badness)` pairs worst first, ties by vertex id, in place.
+pub fn sort_worst_first(scored: &mut [(usize, f64)]) {
+    scored.sort_unstable_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+}
+
 /// Sorts `(vertex, badness)` pairs worst first (ties by vertex id) and returns the vertices.
 pub fn worst_first(mut scored: Vec<(usize, f64)>) -> Vec<usize> {
-    scored.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    sort_worst_first(&mut scored);
     scored.into_iter().map(|(v, _)| v).collect()
+}
+
+/// How many of `n` candidates [`worst_fraction`] keeps for `fraction`: ⌈n · fraction⌉,
+/// at least one (when n > 0) and at most n.
+pub fn fraction_count(n: usize, fraction: f64) -> usize {
+    ((n as f64 * fraction).ceil() as usize).clamp(n.min(1), n)
 }
 
 /// The `fraction` (at least one) of `scored` with the largest badness, worst first.
 pub fn worst_fraction(scored: Vec<(usize, f64)>, fraction: f64) -> Vec<usize> {
-    let n = scored.len();
-    let keep = ((n as f64 * fraction).ceil() as usize).clamp(n.min(1), n);
+    let keep = fraction_count(scored.len(), fraction);
     let mut order = worst_first(scored);
     order.truncate(keep);
     order
