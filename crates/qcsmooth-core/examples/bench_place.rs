@@ -136,7 +136,8 @@ fn main() {
 
 /// The parts of one `min-angle` placement on the given stars (see the module docs).
 fn parts(stars: &[Mesh], inner: usize) {
-    let specs: Vec<Spec> = stars.iter().map(|m| Spec::parse(&[("min-angle".into(), 1.0)], m).unwrap()).collect();
+    let specs: Vec<Spec> =
+        stars.iter().map(|m| Spec::parse(&[("min-angle".into(), 1.0)], m).unwrap()).collect();
     let opts = PlaceOptions { solver: Solver::LpType, seed: 1 };
     let t_before: Vec<f64> = stars.iter().zip(&specs).map(|(m, s)| star_badness(m, 0, None, s)).collect();
     let progs: Vec<_> = stars.iter().zip(&specs).map(|(m, s)| star_program(m, 0, s).unwrap()).collect();

@@ -7,7 +7,8 @@ use criteria_common::{jittered_grid, Rng};
 
 use qcsmooth_core::criteria::planar::triangle_badness;
 use qcsmooth_core::criteria::{
-    cell_badness, place_vertex, place_vertex_in, star_badness, Criterion, PlaceOptions, PlaceWorkspace, Solver, Spec,
+    cell_badness, place_vertex, place_vertex_in, star_badness, Criterion, PlaceOptions, PlaceWorkspace,
+    Solver, Spec,
 };
 use qcsmooth_core::mesh::BuildOptions;
 use qcsmooth_core::options::{Method, SmoothOptions};
@@ -23,7 +24,8 @@ fn spec(items: &[(&str, f64)], m: &Mesh) -> Spec {
 
 /// Every single criterion, and a three-term mixture.
 fn all_items() -> Vec<Vec<(&'static str, f64)>> {
-    let mut out: Vec<Vec<(&'static str, f64)>> = Criterion::ALL.iter().map(|c| vec![(c.name(), 1.0)]).collect();
+    let mut out: Vec<Vec<(&'static str, f64)>> =
+        Criterion::ALL.iter().map(|c| vec![(c.name(), 1.0)]).collect();
     out.push(vec![("min-angle", 1.0), ("max-edge", 0.7), ("max-aspect-ratio", 0.3)]);
     out
 }
@@ -110,7 +112,11 @@ fn cell_badness_matches_closed_forms_and_the_pieces() {
                 .iter()
                 .map(|&(c, w)| w * triangle_badness(c, p[0], p[1], p[2], hc))
                 .fold(f64::NEG_INFINITY, f64::max);
-            assert!((t - want).abs() <= 1e-12 * want.abs().max(1.0), "{}: {t} vs pieces {want} on {p:?}", s.name());
+            assert!(
+                (t - want).abs() <= 1e-12 * want.abs().max(1.0),
+                "{}: {t} vs pieces {want} on {p:?}",
+                s.name()
+            );
             if let Some((c, _)) = s.single() {
                 let got = if c.unit() == "rel" { s.absolute(t, 0) } else { s.report(t) };
                 let want = closed_form(c, p);
@@ -197,7 +203,8 @@ fn fast_entry_matches_place_vertex_bit_for_bit() {
 /// `sweeps` sweeps of the driver's schedule written plainly: worst star first by
 /// `star_badness`, each vertex placed by `place_vertex`. Returns the moves per sweep.
 fn reference_sweeps(m: &mut Mesh, s: &Spec, sweeps: usize, only_below: Option<f64>) -> Vec<usize> {
-    let free: Vec<usize> = (0..m.n_vertices()).filter(|&v| !m.is_fixed(v) && !m.cells_of(v).is_empty()).collect();
+    let free: Vec<usize> =
+        (0..m.n_vertices()).filter(|&v| !m.is_fixed(v) && !m.cells_of(v).is_empty()).collect();
     let mut moved = Vec::new();
     for _ in 0..sweeps {
         let scored: Vec<(usize, f64)> = star_worsts(m, s, &free)

@@ -39,12 +39,12 @@ pub mod place;
 pub mod planar;
 
 pub use mixture::{
-    cell_badness, cell_badness_moved, moved_triangle_badness, star_badness, star_program, star_program_into, StarProgram,
-    KERNEL_MARGIN,
+    cell_badness, cell_badness_moved, moved_triangle_badness, star_badness, star_program, star_program_into,
+    StarProgram, KERNEL_MARGIN,
 };
 pub use place::{
-    place_vertex, place_vertex_in, place_vertex_solved_by, place_vertex_with, PieceId, PlaceOptions, PlaceOutcome, PlaceWorkspace, Placement,
-    PlacementStatus, Solver,
+    place_vertex, place_vertex_in, place_vertex_solved_by, place_vertex_with, PieceId, PlaceOptions,
+    PlaceOutcome, PlaceWorkspace, Placement, PlacementStatus, Solver,
 };
 pub use planar::{PlanarPiece, Role};
 

@@ -24,7 +24,9 @@
 //! does not evaluate the star again. Rule 3 decides validity of each cell once, by exact
 //! predicates, and evaluates its badness with the one mesh-level function.
 
-use super::mixture::{moved_triangle_badness, star_badness, star_program_into, StarProgram, MARGIN_ACTIVE_TOL};
+use super::mixture::{
+    moved_triangle_badness, star_badness, star_program_into, StarProgram, MARGIN_ACTIVE_TOL,
+};
 use super::{Criterion, Role, Spec};
 use crate::mesh::Mesh;
 use crate::qcp::{self, Family, FamilyKind, Status};
