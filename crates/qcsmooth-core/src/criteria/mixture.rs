@@ -148,7 +148,8 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
         // Unit inward normal of a→b (left side) and the current clearance; the halfplane
         // n·(y − a) ≥ δ  ⟺  (−n)·y ≤ −n·a − δ.
         let e = [b[0] - a[0], b[1] - a[1]];
-        let l = e[0].hypot(e[1]);
+        // (Local coordinates are of order 1: no overflow, so no need for hypot.)
+        let l = (e[0] * e[0] + e[1] * e[1]).sqrt();
         let nrm = [-e[1] / l, e[0] / l];
         let clearance = -(nrm[0] * a[0] + nrm[1] * a[1]);
         let d = margin.min(clearance).max(0.0);
@@ -166,19 +167,33 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
 fn criterion_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64) -> f64 {
     use super::planar::reference as r;
     use Criterion as C;
-    const SQRT3: f64 = 1.732_050_807_568_877_2;
     let e = [b[0] - a[0], b[1] - a[1]];
-    // Dot products of the edges meeting at each corner: √3 times each over 2A is √3 cot θ.
+    // Dot products of the edges meeting at each corner: each over 2A is the corner's cot θ.
     let dot_x = a[0] * b[0] + a[1] * b[1];
     let dot_a = -(e[0] * a[0] + e[1] * a[1]);
     let dot_b = e[0] * b[0] + e[1] * b[1];
-    let (la2, lb2, l2) = (a[0] * a[0] + a[1] * a[1], b[0] * b[0] + b[1] * b[1], e[0] * e[0] + e[1] * e[1]);
     match crit {
         C::MinAngle => w * SQRT3 * dot_x.max(dot_a).max(dot_b) / area2,
         C::MaxExternalAngle => w * (2.0 - SQRT3 * dot_a.min(dot_b) / area2),
         C::MaxAngle => w * (2.0 - SQRT3 * dot_x.min(dot_a).min(dot_b) / area2),
         C::MinArea => w * (2.0 * r::AREA) / area2,
         C::MaxArea => w * area2 / (2.0 * r::AREA),
+        _ => length_badness(crit, w, a, b, area2),
+    }
+}
+
+const SQRT3: f64 = 1.732_050_807_568_877_2;
+
+/// [`criterion_badness`] for the criteria that need edge lengths. Kept out of line: inlined,
+/// the compiler computes the square roots for every criterion, `min-angle` included.
+#[inline(never)]
+fn length_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64) -> f64 {
+    use super::planar::reference as r;
+    use Criterion as C;
+    let e = [b[0] - a[0], b[1] - a[1]];
+    // Squared lengths of xa, xb and ab.
+    let (la2, lb2, l2) = (a[0] * a[0] + a[1] * a[1], b[0] * b[0] + b[1] * b[1], e[0] * e[0] + e[1] * e[1]);
+    match crit {
         C::MinAltitude => w * r::ALTITUDE * la2.max(lb2).max(l2).sqrt() / area2,
         C::MaxExternalAltitude => w * area2 / (r::ALTITUDE * l2.sqrt()),
         C::MaxEdge => w * la2.max(lb2).max(l2).sqrt(),
@@ -188,6 +203,8 @@ fn criterion_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f
             // The smallest containing circle: half the longest side when some angle is at
             // least 90 degrees, the circumradius otherwise.
             let l = l2.sqrt();
+            let (dot_x, dot_a, dot_b) =
+                (a[0] * b[0] + a[1] * b[1], -(e[0] * a[0] + e[1] * a[1]), e[0] * b[0] + e[1] * b[1]);
             let radius = if dot_x <= 0.0 {
                 l / 2.0
             } else if dot_a <= 0.0 {
@@ -201,6 +218,10 @@ fn criterion_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f
         }
         C::MinInradius => w * r::INRADIUS * (l2.sqrt() + la2.sqrt() + lb2.sqrt()) / area2,
         C::MinAreaLengthRatio => w * (l2 + la2 + lb2) / (2.0 * SQRT3 * area2),
+        // The others need no lengths.
+        C::MinAngle | C::MaxExternalAngle | C::MaxAngle | C::MinArea | C::MaxArea => {
+            criterion_badness(crit, w, a, b, area2)
+        }
     }
 }
 

@@ -390,7 +390,10 @@ pub fn place_vertex_solved_by(
         out.t_opt = prog.floor;
         return Ok(out);
     }
-    out.local = prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex);
+    // Only the non-quasi-convex criteria make non-quasi-convex pieces (and they always make
+    // some), so the spec decides without scanning the pieces.
+    out.local = !spec.quasi_convex();
+    debug_assert_eq!(out.local, prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex));
     let sol = solve(prog, out.local);
     out.approximate = !out.local && sol.status != Status::Optimal;
     out.verified = !out.local
@@ -436,7 +439,9 @@ pub fn place_vertex_solved_by(
     }
     out.x = cand;
     out.t = t_after;
-    out.moved_by = (cand[0] - here[0]).hypot(cand[1] - here[1]) / prog.h;
+    // In local units the move is of order 1 (inside the star's kernel): no overflow.
+    let d = [(cand[0] - here[0]) / prog.h, (cand[1] - here[1]) / prog.h];
+    out.moved_by = (d[0] * d[0] + d[1] * d[1]).sqrt();
     out.status =
         if out.approximate || out.local { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
     Ok(out)
