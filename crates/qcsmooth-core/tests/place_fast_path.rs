@@ -242,7 +242,7 @@ fn driver_matches_a_plain_gauss_seidel_loop() {
         let o = SmoothOptions {
             method: Method::Optimal,
             criterion: items.iter().map(|(n, w)| (n.to_string(), *w)).collect(),
-            sweeps: 3,
+            sweeps: 8,
             tol: 0.0,
             only_below,
             seed: 1,

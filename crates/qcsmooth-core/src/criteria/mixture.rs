@@ -112,8 +112,10 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
     if !(h > 0.0 && h.is_finite()) {
         return Err(Error::InvalidOption(format!("vertex {v} has no incident edge")));
     }
-    let local = |p: [f64; 2]| [(p[0] - origin[0]) / h, (p[1] - origin[1]) / h];
-    let margin = KERNEL_MARGIN * spec.vertex_scale(v) / h;
+    // One division; the frame's points are then scaled by multiplication.
+    let inv_h = 1.0 / h;
+    let local = |p: [f64; 2]| [(p[0] - origin[0]) * inv_h, (p[1] - origin[1]) * inv_h];
+    let margin = KERNEL_MARGIN * spec.vertex_scale(v) * inv_h;
     prog.vertex = v;
     prog.origin = origin;
     prog.h = h;
@@ -135,7 +137,7 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
         }
         let (ia, ib) = fixed_pair(mesh.cell(cu), v).expect("star cell contains its vertex");
         let (a, b) = (local(mesh.point(ia)), local(mesh.point(ib)));
-        let hc = spec.cell_scale(cu) / h;
+        let hc = spec.cell_scale(cu) * inv_h;
         for &(crit, w) in spec.terms() {
             for_each_piece(crit, a, b, hc, w, c, &mut |p| {
                 if p.is_constant() {
@@ -149,8 +151,8 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
         // n·(y − a) ≥ δ  ⟺  (−n)·y ≤ −n·a − δ.
         let e = [b[0] - a[0], b[1] - a[1]];
         // (Local coordinates are of order 1: no overflow, so no need for hypot.)
-        let l = (e[0] * e[0] + e[1] * e[1]).sqrt();
-        let nrm = [-e[1] / l, e[0] / l];
+        let inv_l = 1.0 / (e[0] * e[0] + e[1] * e[1]).sqrt();
+        let nrm = [-e[1] * inv_l, e[0] * inv_l];
         let clearance = -(nrm[0] * a[0] + nrm[1] * a[1]);
         let d = margin.min(clearance).max(0.0);
         kernel.push(Halfspace { a: [-nrm[0], -nrm[1]], b: -(nrm[0] * a[0] + nrm[1] * a[1]) - d });
@@ -162,7 +164,7 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
 /// The weighted badness of `crit` (weight `w`) on the triangle (x, a, b) with x at the origin,
 /// in units of the cell's reference length, `area2` = 2A > 0 its doubled area. The closed
 /// form of the maximum of the criterion's pieces at x (see [`super::planar`]; equal to it up
-/// to rounding, which `tests/criteria_badness.rs` checks), without building the pieces.
+/// to rounding, which `tests/place_fast_path.rs` checks), without building the pieces.
 #[inline]
 fn criterion_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64) -> f64 {
     use super::planar::reference as r;

@@ -7,6 +7,13 @@
 //! optimal vertex stays), so the mesh's worst badness never rises, sweep after sweep. The run
 //! stops by the rules of [`super::stop`].
 //!
+//! The driver keeps every cell's badness: a vertex is placed by
+//! [`crate::criteria::place_vertex_in`] given its star's current worst, and an accepted move
+//! hands back the star's new per-cell values. A vertex that stayed at its last placement and
+//! whose star has not moved since is not placed again (its outcome would be the same, bit for
+//! bit). `tests/place_fast_path.rs` checks the driver against a plain loop of
+//! [`crate::criteria::place_vertex`] calls.
+//!
 //! `only_below`: only vertices whose star's worst value, in the criterion's reporting unit, is
 //! worse than the threshold are smoothed (re-selected every sweep): for `min-X` criteria (and
 //! `min-angle`, the default, in degrees) that is "below the threshold"; for `max-X` criteria,
@@ -65,6 +72,56 @@ fn star_worst(mesh: &Mesh, v: usize, bad: &[f64]) -> f64 {
     mesh.cells_of(v).iter().map(|&c| bad[c as usize]).fold(f64::NEG_INFINITY, f64::max)
 }
 
+/// Which vertices would certainly stay again: a placement is a deterministic function of the
+/// positions of the vertex and of the nodes of its star (the program, the star's current
+/// worst, the seeded solve and the acceptance test read nothing else; the spec is frozen), so
+/// a vertex that stayed and whose star has not moved since would stay again with the same
+/// outcome. Placing it again is skipped; the sweep's statistics count it as before.
+struct StayMemo {
+    /// Placements so far (the clock).
+    clock: u64,
+    /// Clock of each vertex's last move (0: never moved).
+    moved_at: Vec<u64>,
+    /// Clock of each vertex's last placement when it stayed (0: none, or it moved since).
+    stayed_at: Vec<u64>,
+    /// Whether that placement was an approximate solve.
+    approximate: Vec<bool>,
+}
+
+impl StayMemo {
+    fn new(n: usize) -> StayMemo {
+        StayMemo { clock: 0, moved_at: vec![0; n], stayed_at: vec![0; n], approximate: vec![false; n] }
+    }
+
+    /// If v stayed at its last placement and neither it nor any node of its star nor any
+    /// neighbour has moved since, the approximate flag of that placement.
+    fn unchanged_stay(&self, mesh: &Mesh, v: usize) -> Option<bool> {
+        let s = self.stayed_at[v];
+        if s == 0 {
+            return None;
+        }
+        let moved_since = |u: u32| self.moved_at[u as usize] >= s;
+        if mesh.neighbors(v).iter().any(|&u| moved_since(u))
+            || mesh.cells_of(v).iter().any(|&c| mesh.cell(c as usize).iter().any(|&u| moved_since(u)))
+        {
+            return None;
+        }
+        Some(self.approximate[v])
+    }
+
+    /// Records a placement of v.
+    fn record(&mut self, v: usize, moved: bool, approximate: bool) {
+        self.clock += 1;
+        if moved {
+            self.moved_at[v] = self.clock;
+            self.stayed_at[v] = 0;
+        } else {
+            self.stayed_at[v] = self.clock;
+            self.approximate[v] = approximate;
+        }
+    }
+}
+
 /// Optimal-placement sweeps over the free vertices (see the module docs).
 pub fn optimal(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_>) -> Result<SmoothReport> {
     opts.validate()?;
@@ -116,6 +173,7 @@ fn run(
     let mut margin = vec![false; mesh.n_vertices()];
     let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
     let mut ws = PlaceWorkspace::new();
+    let mut memo = StayMemo::new(mesh.n_vertices());
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     for k in 1..=opts.sweeps {
         scored.clear();
@@ -143,11 +201,17 @@ fn run(
         sort_worst_first(&mut scored);
         let mut stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
         for &(v, _) in &scored[..n_visit] {
+            stats.visited += 1;
+            if let Some(approximate) = memo.unchanged_stay(mesh, v) {
+                // Same star as when it last stayed: the same program, the same outcome.
+                report.approximate += approximate as usize;
+                continue;
+            }
             // The star's current worst from the maintained per-cell badness (neighbours that
             // moved earlier in the sweep have updated their cells).
             let t_before = star_worst(mesh, v, &bad);
             let p = place_vertex_in(mesh, v, spec, &place_opts, &mut ws, t_before)?;
-            stats.visited += 1;
+            memo.record(v, p.status.moved(), p.approximate);
             if p.approximate {
                 report.approximate += 1;
             }
