@@ -7,8 +7,8 @@ use criteria_common::{jittered_grid, Rng};
 
 use qcsmooth_core::criteria::planar::triangle_badness;
 use qcsmooth_core::criteria::{
-    cell_badness, place_vertex, place_vertex_in, star_badness, Criterion, PlaceOptions, PlaceWorkspace,
-    Solver, Spec,
+    cell_badness, place_vertex, place_vertex_in, star_badness, star_program, star_program_into, Criterion,
+    PlaceOptions, PlaceWorkspace, Solver, Spec, StarProgram,
 };
 use qcsmooth_core::mesh::BuildOptions;
 use qcsmooth_core::options::{Method, SmoothOptions};
@@ -198,6 +198,30 @@ fn fast_entry_matches_place_vertex_bit_for_bit() {
         }
     }
     assert!(moves > 100, "only {moves} moves: the comparison saw too few accepted placements");
+}
+
+#[test]
+fn program_built_into_a_used_workspace_equals_a_fresh_one() {
+    let mut rng = Rng(74);
+    let mut prog = StarProgram::default();
+    for _ in 0..3 {
+        let m = jittered_grid(&mut rng, 5, 0.3);
+        for items in all_items() {
+            let s = spec(&items, &m);
+            for v in (0..m.n_vertices()).filter(|&v| !m.is_fixed(v)) {
+                star_program_into(&m, v, &s, &mut prog).unwrap();
+                let fresh = star_program(&m, v, &s).unwrap();
+                assert_eq!(
+                    (prog.vertex, prog.origin, prog.h, prog.margin),
+                    (fresh.vertex, fresh.origin, fresh.h, fresh.margin)
+                );
+                assert!(same(prog.floor, fresh.floor));
+                assert_eq!(prog.pieces, fresh.pieces, "{} vertex {v}", s.name());
+                assert_eq!(prog.kernel, fresh.kernel);
+                assert_eq!(prog.cells, fresh.cells);
+            }
+        }
+    }
 }
 
 /// `sweeps` sweeps of the driver's schedule written plainly: worst star first by
