@@ -124,6 +124,9 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
     prog.kernel.clear();
     prog.cells.clear();
     prog.cells.extend_from_slice(mesh.cells_of(v));
+    // No-ops once the buffers have grown (at most three pieces per criterion and triangle).
+    prog.pieces.reserve(prog.cells.len() * 3 * spec.terms().len());
+    prog.kernel.reserve(prog.cells.len());
     let (pieces, kernel) = (&mut prog.pieces, &mut prog.kernel);
     let mut floor = f64::NEG_INFINITY;
     for &c in &prog.cells {

@@ -210,8 +210,28 @@ pub fn solve_star(prog: &StarProgram, opts: &PlaceOptions) -> qcp::Solution<2> {
 pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions) -> Result<Placement> {
     check_vertex(mesh, v)?;
     let t_before = star_badness(mesh, v, None, spec);
-    let mut ws = PlaceWorkspace::default();
-    let o = place_vertex_in(mesh, v, spec, opts, &mut ws, t_before)?;
+    // One workspace per thread, so that single placements reuse their buffers too (the
+    // workspace holds no state that affects a result); a fresh one if it is in use.
+    WORKSPACE.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut ws) => placement(mesh, v, spec, opts, &mut ws, t_before),
+        Err(_) => placement(mesh, v, spec, opts, &mut PlaceWorkspace::new(), t_before),
+    })
+}
+
+thread_local! {
+    static WORKSPACE: std::cell::RefCell<PlaceWorkspace> = std::cell::RefCell::new(PlaceWorkspace::new());
+}
+
+/// [`place_vertex_in`], with the certificate's details, as a [`Placement`].
+fn placement(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    ws: &mut PlaceWorkspace,
+    t_before: f64,
+) -> Result<Placement> {
+    let o = place_vertex_in(mesh, v, spec, opts, ws, t_before)?;
     let mut out = Placement {
         vertex: v,
         x: o.x.to_vec(),
