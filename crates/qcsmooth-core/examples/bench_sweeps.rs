@@ -39,7 +39,32 @@ fn main() {
     let measure = Measure::default_for_dim(base.dim());
     let mut times = Vec::with_capacity(repeats);
     let mut mesh = base.clone();
-    for _ in 0..repeats {
+    let mut first_s = f64::NAN;
+    if method.starts_with("optimal") {
+        // One run of `repeats` sweeps, each timed by the progress callback: the first sweep
+        // starts cold, later ones warm-start each vertex from its previous support.
+        let only_below = if method == "optimal" { None } else { Some(30.0) };
+        let opts = SmoothOptions {
+            method: Method::Optimal,
+            sweeps: repeats,
+            tol: 0.0,
+            only_below,
+            ..Default::default()
+        };
+        let mut last = Instant::now();
+        let res = smooth(&mut mesh, &opts, &mut |_| {
+            let now = Instant::now();
+            times.push((now - last).as_secs_f64());
+            last = now;
+            true
+        });
+        if let Err(e) = res {
+            eprintln!("bench_sweeps: {method} on {kind}: {e}");
+            std::process::exit(1);
+        }
+        first_s = times[0];
+    }
+    for _ in 0..if method.starts_with("optimal") { 0 } else { repeats } {
         let t = Instant::now();
         match method {
             "laplace" => {
@@ -70,11 +95,13 @@ fn main() {
     let median = times[times.len() / 2];
     let free = base.n_free();
     println!(
-        "{{\"method\":\"{method}\",\"kind\":\"{kind}\",\"n_vertices\":{},\"n_cells\":{},\"free\":{free},\"repeats\":{repeats},\"median_s\":{median:.6e},\"min_s\":{:.6e},\"updates_per_s\":{:.6e},\"build_s\":{build_s:.3}}}",
+        "{{\"method\":\"{method}\",\"kind\":\"{kind}\",\"n_vertices\":{},\"n_cells\":{},\"free\":{free},\"repeats\":{repeats},\"median_s\":{median:.6e},\"min_s\":{:.6e},\"updates_per_s\":{:.6e},\"build_s\":{build_s:.3},\"first_s\":{},\"sweeps\":{}}}",
         base.n_vertices(),
         base.n_cells(),
         times[0],
-        free as f64 / median
+        free as f64 / median,
+        if first_s.is_nan() { "null".to_string() } else { format!("{first_s:.6e}") },
+        times.len()
     );
 }
 

@@ -184,13 +184,53 @@ pub fn place_vertex(mesh: &Mesh, v: usize, spec: &Spec, seed: u64) -> Result<Pla
 /// tied optima, e.g. two angle halfplanes through one link vertex), and the better of the two
 /// is kept (an optimal one first).
 pub fn solve_star(prog: &StarProgram, opts: &PlaceOptions) -> qcp::Solution<2> {
+    solve_star_hinted(prog, opts, &mut SupportHint::default())
+}
+
+/// A guessed support of a vertex's star program (see [`solve_star_circles_from`]): the
+/// support of its previous solve, kept by sweep drivers between visits of the vertex.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SupportHint {
+    ids: [u32; 3],
+    n: u8,
+}
+
+impl SupportHint {
+    /// The guessed support (empty: no guess).
+    pub fn ids(&self) -> ([usize; 3], usize) {
+        (self.ids.map(|i| i as usize), self.n as usize)
+    }
+    /// Remembers the support of `sol` (a solution of `prog`); forgets it when `sol` is not
+    /// optimal.
+    pub fn remember(&mut self, prog: &StarProgram, sol: &qcp::Solution<2>) {
+        *self = SupportHint::default();
+        if sol.status == Status::Optimal {
+            let (ids, n) = support_of(prog, sol);
+            if ids[..n].iter().all(|&i| i < u32::MAX as usize) {
+                self.ids = ids.map(|i| i as u32);
+                self.n = n as u8;
+            }
+        }
+    }
+}
+
+/// [`solve_star`] warm-started from `hint` (circle programs only; the answer is the same
+/// certified optimum up to rounding), which it then updates to the new support.
+pub fn solve_star_hinted(
+    prog: &StarProgram,
+    opts: &PlaceOptions,
+    hint: &mut SupportHint,
+) -> qcp::Solution<2> {
     let x0 = [0.0, 0.0];
     let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
     match opts.solver {
         Solver::LpType => {
-            if let Some(sol) = solve_star_circles(prog) {
+            let (ids, n) = hint.ids();
+            if let Some(sol) = solve_star_circles_from(prog, &ids[..n]) {
+                hint.remember(prog, &sol);
                 return sol;
             }
+            *hint = SupportHint::default();
             let first = qcp::solve(&prog.pieces, &prog.kernel, x0, &so);
             if first.status == Status::Optimal {
                 return first;
@@ -355,12 +395,22 @@ pub struct PlaceWorkspace {
     /// Badness of each cell of the last vertex's star (in [`Mesh::cells_of`] order; −inf for
     /// frozen cells) at its new position; filled only when the vertex moved.
     cell_badness: Vec<f64>,
+    /// Per-vertex support hints (warm starts), when enabled by [`PlaceWorkspace::with_hints`].
+    hints: Vec<SupportHint>,
 }
 
 impl PlaceWorkspace {
     /// A workspace with no buffers yet.
     pub fn new() -> PlaceWorkspace {
         PlaceWorkspace::default()
+    }
+
+    /// A workspace that remembers, for each of `n_vertices` vertices, the support of its last
+    /// solve and warm-starts the next solve of that vertex from it (see [`SupportHint`]).
+    /// Sweep drivers use one per run: placements then depend on the run's history only
+    /// through rounding and the choice among tied optima, deterministically.
+    pub fn with_hints(n_vertices: usize) -> PlaceWorkspace {
+        PlaceWorkspace { hints: vec![SupportHint::default(); n_vertices], ..PlaceWorkspace::default() }
     }
 
     /// After a placement that moved its vertex: the badness of each cell of its star at the
@@ -413,16 +463,21 @@ pub fn place_vertex_in(
     ws: &mut PlaceWorkspace,
     t_before: f64,
 ) -> Result<PlaceOutcome> {
-    place_vertex_solved_by(mesh, v, spec, ws, t_before, |prog, local| {
+    let mut hint = ws.hints.get(v).copied().unwrap_or_default();
+    let out = place_vertex_solved_by(mesh, v, spec, ws, t_before, |prog, local| {
         if local {
             // Not an LP-type problem: only a local method applies (the descent's certificate
             // is a local stationarity statement at best, so it is not reported as verified).
             let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
             qcp::solve_descent(&prog.pieces, &prog.kernel, [0.0, 0.0], &o)
         } else {
-            solve_star(prog, opts)
+            solve_star_hinted(prog, opts, &mut hint)
         }
-    })
+    });
+    if let Some(h) = ws.hints.get_mut(v) {
+        *h = hint;
+    }
+    out
 }
 
 /// [`place_vertex_in`] with the solve supplied by the caller: `solve(prog, local)` returns the

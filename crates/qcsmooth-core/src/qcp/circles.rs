@@ -754,11 +754,12 @@ fn solve3(m: &[[f64; 3]; 3], r: &[f64; 3]) -> Option<[f64; 3]> {
             + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
     };
     let d = det(m);
-    // Hadamard bounds by rows and by columns: |det| is far below both only when singular.
-    let norm_row = |i: usize| (m[i][0] * m[i][0] + m[i][1] * m[i][1] + m[i][2] * m[i][2]).sqrt();
-    let norm_col = |j: usize| (m[0][j] * m[0][j] + m[1][j] * m[1][j] + m[2][j] * m[2][j]).sqrt();
-    let scale = (norm_row(0) * norm_row(1) * norm_row(2)).min(norm_col(0) * norm_col(1) * norm_col(2));
-    if !(d.abs() > 1e-13 * scale) {
+    // Hadamard bounds by rows and by columns (squared): |det| is far below both only when
+    // the matrix is singular to working precision.
+    let row2 = |i: usize| m[i][0] * m[i][0] + m[i][1] * m[i][1] + m[i][2] * m[i][2];
+    let col2 = |j: usize| m[0][j] * m[0][j] + m[1][j] * m[1][j] + m[2][j] * m[2][j];
+    let scale2 = (row2(0) * row2(1) * row2(2)).min(col2(0) * col2(1) * col2(2));
+    if !(d * d > 1e-26 * scale2) {
         return None;
     }
     let mut y = [0.0; 3];
@@ -819,11 +820,53 @@ fn basis_of(
     let np = prev.len();
     let mut tried = [[usize::MAX; 3]; 8];
     let mut nt = 0;
+    // Order: triples (j and two of prev), most promising first — the one whose multipliers,
+    // from the gradients at the old optimum, are most nearly nonnegative (the ratio test of a
+    // dual simplex step on the linearised program) — then pairs, then j alone.
+    let mut masks = [0u32; 7];
+    let mut nm = 0;
     for size in (0..=np.min(2)).rev() {
+        let first = nm;
         for mask in 0u32..(1 << np) {
-            if mask.count_ones() as usize != size {
-                continue;
+            if mask.count_ones() as usize == size {
+                masks[nm] = mask;
+                nm += 1;
             }
+        }
+        if size == 2 && nm - first > 1 && ctx.is_fam(j) {
+            let grad = |id: usize| if ctx.is_fam(id) { ctx.fams[id].grad(&hint.0) } else { ctx.line(id).0 };
+            let fam = |id: usize| if ctx.is_fam(id) { 1.0 } else { 0.0 };
+            let gj = grad(j);
+            let mut score = [f64::NEG_INFINITY; 3];
+            for (slot, &mask) in masks[first..nm].iter().enumerate() {
+                let mut o = [0usize; 2];
+                let mut no = 0;
+                for (k, &b) in prev.iter().enumerate() {
+                    if mask & (1 << k) != 0 {
+                        o[no] = b;
+                        no += 1;
+                    }
+                }
+                let (g1, g2) = (grad(o[0]), grad(o[1]));
+                let m = [[gj[0], g1[0], g2[0]], [gj[1], g1[1], g2[1]], [1.0, fam(o[0]), fam(o[1])]];
+                if let Some(w) = solve3(&m, &[0.0, 0.0, 1.0]) {
+                    let wmax = w.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+                    if wmax > 0.0 {
+                        score[slot] = w.iter().fold(f64::INFINITY, |a, &b| a.min(b)) / wmax;
+                    }
+                }
+            }
+            let k = nm - first;
+            let mut order = [0usize, 1, 2];
+            order[..k].sort_by(|&a, &b| score[b].total_cmp(&score[a]));
+            let orig = [masks[first], masks[first + 1], masks[(first + 2).min(nm - 1)]];
+            for (slot, &o) in order[..k].iter().enumerate() {
+                masks[first + slot] = orig[o];
+            }
+        }
+    }
+    for &mask in &masks[..nm] {
+        {
             let mut ids = [j, 0, 0];
             let mut n = 1;
             for (k, &b) in prev.iter().enumerate() {
@@ -1010,12 +1053,28 @@ pub fn solve_circles_from(
         *calls += 1;
         ctx.try_support(ids, f64::NEG_INFINITY, &(x0, t0), &others[..n + 4])
     };
-    'search: for c in if start.is_some() { 0..0 } else { 2..ranked } {
-        for b in 1..c {
-            for a in 0..b {
-                if let Some(cand) = try_start(&mut [top[a].1, top[b].1, top[c].1], &mut calls) {
-                    start = Some(cand);
-                    break 'search;
+    // Triples whose gradients at x0 surround the origin first (their all-active point is
+    // then likely a KKT point), the others after.
+    let mut grads = [[0.0; 2]; START_RANK];
+    for k in 0..ranked {
+        grads[k] = fams[top[k].1].grad(&x0);
+    }
+    let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
+    let surrounds = |a: usize, b: usize, c: usize| {
+        let (s1, s2, s3) = (cross(grads[a], grads[b]), cross(grads[b], grads[c]), cross(grads[c], grads[a]));
+        (s1 >= 0.0 && s2 >= 0.0 && s3 >= 0.0) || (s1 <= 0.0 && s2 <= 0.0 && s3 <= 0.0)
+    };
+    'search: for pass in if start.is_some() { 0..0 } else { 0..2 } {
+        for c in 2..ranked {
+            for b in 1..c {
+                for a in 0..b {
+                    if surrounds(a, b, c) != (pass == 0) {
+                        continue;
+                    }
+                    if let Some(cand) = try_start(&mut [top[a].1, top[b].1, top[c].1], &mut calls) {
+                        start = Some(cand);
+                        break 'search;
+                    }
                 }
             }
         }
@@ -1034,6 +1093,7 @@ pub fn solve_circles_from(
         Some(c) => Some(c),
         None => basis_of(&ctx, &[], j0, f64::NEG_INFINITY, &(x0, t0), 4, &mut calls),
     };
+    STARTC.fetch_add(calls, std::sync::atomic::Ordering::Relaxed);
     let Some(mut cur) = first else {
         out.basis_calls = calls;
         return false;
@@ -1111,3 +1171,5 @@ pub fn solve_circles_from(
         }
     }
 }
+/// debug
+pub static STARTC: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);

@@ -172,7 +172,7 @@ fn run(
     let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
     let mut margin = vec![false; mesh.n_vertices()];
     let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
-    let mut ws = PlaceWorkspace::new();
+    let mut ws = PlaceWorkspace::with_hints(mesh.n_vertices());
     let mut memo = StayMemo::new(mesh.n_vertices());
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     for k in 1..=opts.sweeps {
