@@ -225,11 +225,15 @@ fn program_built_into_a_used_workspace_equals_a_fresh_one() {
 }
 
 /// `sweeps` sweeps of the driver's schedule written plainly: worst star first by
-/// `star_badness`, each vertex placed by `place_vertex`. Returns the moves per sweep.
+/// `star_badness`, each vertex placed by `place_vertex_in` from its `star_badness` through one
+/// workspace that keeps per-vertex support hints (the driver's warm starts). Returns the moves
+/// per sweep.
 fn reference_sweeps(m: &mut Mesh, s: &Spec, sweeps: usize, only_below: Option<f64>) -> Vec<usize> {
     let free: Vec<usize> =
         (0..m.n_vertices()).filter(|&v| !m.is_fixed(v) && !m.cells_of(v).is_empty()).collect();
     let mut moved = Vec::new();
+    let mut ws = PlaceWorkspace::with_hints(m.n_vertices());
+    let opts = PlaceOptions { solver: Solver::LpType, seed: 1 };
     for _ in 0..sweeps {
         let scored: Vec<(usize, f64)> = star_worsts(m, s, &free)
             .into_iter()
@@ -237,7 +241,8 @@ fn reference_sweeps(m: &mut Mesh, s: &Spec, sweeps: usize, only_below: Option<f6
             .collect();
         let mut n = 0;
         for v in worst_first(scored) {
-            let p = place_vertex(m, v, s, 1).unwrap();
+            let t_before = star_badness(m, v, None, s);
+            let p = place_vertex_in(m, v, s, &opts, &mut ws, t_before).unwrap();
             if p.status.moved() {
                 m.set_point(v, [p.x[0], p.x[1]]);
                 n += 1;
