@@ -32,11 +32,6 @@ fn main() {
     let dt = t.elapsed().as_secs_f64() / (n * reps) as f64;
     let ok = (n * reps - fails).max(1) as f64;
     println!(
-        "start calls per solve {:.2}",
-        qcsmooth_core::qcp::circles::STARTC.load(std::sync::atomic::Ordering::Relaxed) as f64
-            / (n * reps) as f64
-    );
-    println!(
         "{:.3} us/solve, fallback {:.2}%, pivots {:.2}, attempts {:.2}",
         dt * 1e6,
         100.0 * fails as f64 / (n * reps) as f64,

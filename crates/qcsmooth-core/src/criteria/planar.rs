@@ -218,6 +218,49 @@ fn dot2(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 impl FracForm {
+    /// N(x) alone (the same sums, in the same order, as [`Self::numerator`]).
+    #[inline]
+    fn numerator_value(&self, x: &[f64; 2]) -> f64 {
+        let mut n = self.lin.at(x);
+        for &(c, p) in &self.norms {
+            if c != 0.0 {
+                n += c * norm2(sub2(*x, p));
+            }
+        }
+        let (s, m) = self.quad;
+        if s != 0.0 {
+            let d = sub2(*x, m);
+            n += s * dot2(d, d);
+        }
+        n
+    }
+    /// N(x) and ∇N(x) (as [`Self::numerator`], without the Hessian).
+    #[inline]
+    fn numerator_grad(&self, x: &[f64; 2]) -> (f64, [f64; 2]) {
+        let mut n = self.lin.at(x);
+        let mut g = self.lin.g;
+        for &(c, p) in &self.norms {
+            if c == 0.0 {
+                continue;
+            }
+            let d = sub2(*x, p);
+            let l = norm2(d);
+            n += c * l;
+            if l > 0.0 {
+                g[0] += c * (d[0] / l);
+                g[1] += c * (d[1] / l);
+            }
+        }
+        let (s, m) = self.quad;
+        if s != 0.0 {
+            let d = sub2(*x, m);
+            n += s * dot2(d, d);
+            g[0] += 2.0 * s * d[0];
+            g[1] += 2.0 * s * d[1];
+        }
+        (n, g)
+    }
+    /// N(x), ∇N(x) and ∇²N(x).
     fn numerator(&self, x: &[f64; 2]) -> (f64, [f64; 2], [[f64; 2]; 2]) {
         let mut n = self.lin.at(x);
         let mut g = self.lin.g;
@@ -261,15 +304,17 @@ impl FracForm {
             None
         }
     }
+    #[inline]
     fn value(&self, x: &[f64; 2]) -> f64 {
         match self.in_domain(x) {
-            Some(d) => self.numerator(x).0 / d,
+            Some(d) => self.numerator_value(x) / d,
             None => f64::INFINITY,
         }
     }
+    #[inline]
     fn grad(&self, x: &[f64; 2]) -> [f64; 2] {
         let d = self.den.at(x);
-        let (n, gn, _) = self.numerator(x);
+        let (n, gn) = self.numerator_grad(x);
         let q = n / d;
         [(gn[0] - q * self.den.g[0]) / d, (gn[1] - q * self.den.g[1]) / d]
     }
@@ -318,6 +363,50 @@ impl ContainingForm {
             Regime::ObtuseB
         } else {
             Regime::Acute
+        }
+    }
+    /// Unscaled value of the shrinking part (2A > 0 assumed): as [`Self::eval`], without
+    /// the derivatives.
+    fn radius(&self, x: &[f64; 2]) -> f64 {
+        let (a, b) = (self.a, self.b);
+        match self.regime(x) {
+            Regime::Inside => norm2(sub2(*x, [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0])),
+            Regime::ObtuseA => 0.5 * norm2(sub2(*x, b)),
+            Regime::ObtuseB => 0.5 * norm2(sub2(*x, a)),
+            Regime::Acute => {
+                let d2 = Affine::twice_area(a, b).at(x);
+                let (la, lb) = (norm2(sub2(*x, a)), norm2(sub2(*x, b)));
+                norm2(sub2(b, a)) * la * lb / (2.0 * d2)
+            }
+        }
+    }
+    /// Unscaled value and gradient of the shrinking part (2A > 0 assumed): as
+    /// [`Self::eval`], without the Hessian.
+    fn radius_grad(&self, x: &[f64; 2]) -> (f64, [f64; 2]) {
+        let (a, b) = (self.a, self.b);
+        let half_norm = |p: [f64; 2], c: f64| {
+            let d = sub2(*x, p);
+            let l = norm2(d);
+            let u = if l > 0.0 { [d[0] / l, d[1] / l] } else { [0.0, 0.0] };
+            (c * l, [c * u[0], c * u[1]])
+        };
+        match self.regime(x) {
+            Regime::Inside => half_norm([(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0], 1.0),
+            Regime::ObtuseA => half_norm(b, 0.5),
+            Regime::ObtuseB => half_norm(a, 0.5),
+            Regime::Acute => {
+                let area2 = Affine::twice_area(a, b);
+                let d2 = area2.at(x);
+                let (da, db) = (sub2(*x, a), sub2(*x, b));
+                let (la, lb) = (norm2(da), norm2(db));
+                let r = norm2(sub2(b, a)) * la * lb / (2.0 * d2);
+                let g = area2.g;
+                let glog = [
+                    da[0] / la / la + db[0] / lb / lb - g[0] / d2,
+                    da[1] / la / la + db[1] / lb / lb - g[1] / d2,
+                ];
+                (r, [r * glog[0], r * glog[1]])
+            }
         }
     }
     /// Unscaled value, gradient and Hessian of the shrinking part (2A > 0 assumed).
@@ -402,12 +491,13 @@ impl PlanarPiece {
 }
 
 impl Family<2> for PlanarPiece {
+    #[inline]
     fn value(&self, x: &[f64; 2]) -> f64 {
         match &self.form {
             Form::Frac(f) => f.value(x),
             Form::Containing(c) => {
                 if c.valid(x) {
-                    c.scale * c.eval(x).0
+                    c.scale * c.radius(x)
                 } else {
                     f64::INFINITY
                 }
@@ -415,11 +505,12 @@ impl Family<2> for PlanarPiece {
             Form::Constant(v) => *v,
         }
     }
+    #[inline]
     fn grad(&self, x: &[f64; 2]) -> [f64; 2] {
         match &self.form {
             Form::Frac(f) => f.grad(x),
             Form::Containing(c) => {
-                let g = c.eval(x).1;
+                let g = c.radius_grad(x).1;
                 [c.scale * g[0], c.scale * g[1]]
             }
             Form::Constant(_) => [0.0, 0.0],

@@ -433,14 +433,10 @@ impl<'a> Ctx<'a> {
                 if !(d > 0.0) {
                     return None;
                 }
-                // (N − t D) / D = q − t; its derivative (∇N − t ∇D) / D at a root (the term
-                // from 1/D vanishes there).
-                r[k] = f.num(x) / d - t;
-                jac[k] = [
-                    (2.0 * f.s * x[0] + f.p[0] - t * f.g[0]) / d,
-                    (2.0 * f.s * x[1] + f.p[1] - t * f.g[1]) / d,
-                    -1.0,
-                ];
+                // q − t and its exact derivative (∇q = (∇N − q ∇D) / D, −1).
+                let q = f.num(x) / d;
+                r[k] = q - t;
+                jac[k] = [(2.0 * f.s * x[0] + f.p[0] - q * f.g[0]) / d, (2.0 * f.s * x[1] + f.p[1] - q * f.g[1]) / d, -1.0];
                 merit = merit.max(r[k].abs() / (1.0 + t.abs()));
             } else {
                 let (a, b) = self.line(id);
@@ -1093,7 +1089,6 @@ pub fn solve_circles_from(
         Some(c) => Some(c),
         None => basis_of(&ctx, &[], j0, f64::NEG_INFINITY, &(x0, t0), 4, &mut calls),
     };
-    STARTC.fetch_add(calls, std::sync::atomic::Ordering::Relaxed);
     let Some(mut cur) = first else {
         out.basis_calls = calls;
         return false;
@@ -1171,5 +1166,3 @@ pub fn solve_circles_from(
         }
     }
 }
-/// debug
-pub static STARTC: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
