@@ -59,6 +59,11 @@ def sweep_section(quick: bool) -> list[str]:
     sizes = [10_000, 100_000] if quick else [10_000, 100_000, 1_000_000]
     tet = 30_000 if quick else 110_000
     reps = 5 if quick else 9
+    # Optimal runs: one smoothing run of this many sweeps per mesh size (its first sweep starts
+    # cold; later sweeps warm-start each vertex from its previous support).
+    opt_sweeps = {10_000: 20, 100_000: 8, 1_000_000: 4}
+    if quick:
+        opt_sweeps = {10_000: 8, 100_000: 3}
     rows = []
     for kind, ns in (("tri", sizes), ("tet", [tet])):
         for n in ns:
@@ -66,36 +71,42 @@ def sweep_section(quick: bool) -> list[str]:
             rows.append(base)
             methods = ("smart-laplace", "optimal", "optimal-only-below") if kind == "tri" else ("smart-laplace",)
             for method in methods:
-                # Optimal sweeps are far slower than the baselines: fewer repeats on big meshes.
-                r_reps = reps if method != "optimal" or n <= 10_000 else 1
+                r_reps = opt_sweeps[n] if method == "optimal" else reps
                 try:
                     r = run_example("bench_sweeps", method, kind, n, r_reps)
                 except SystemExit as e:  # a method not available for this kind
                     print(e, file=sys.stderr)
                     continue
                 r["ratio"] = r["median_s"] / base["median_s"]
+                if r.get("first_s") is not None:
+                    r["first_ratio"] = r["first_s"] / base["median_s"]
                 rows.append(r)
     lines = [
         "## Sweep throughput",
         "",
-        "One Gauss-Seidel sweep over every free vertex of a randomly perturbed structured mesh "
-        "(unit square of triangles, unit cube of Kuhn tetrahedra), median over "
-        f"{reps} sweeps (one sweep for `optimal` on meshes above 10^4 vertices). `updates/s` counts free vertices visited per second on one core; "
-        "`x Laplace` is the sweep time relative to the Laplacian sweep on the same mesh in this run. "
-        "Peak memory is the whole process (mesh generation included).",
+        "Gauss-Seidel sweeps over every free vertex of a randomly perturbed structured mesh "
+        "(unit square of triangles, unit cube of Kuhn tetrahedra) on one core. Laplacian and smart "
+        f"Laplacian: median over {reps} sweeps. `optimal`: one optimal `min-angle` smoothing run "
+        "(worst-first schedule and the per-sweep quality evaluation included) of "
+        + ", ".join(f"{v} sweeps on {k:,} vertices" for k, v in opt_sweeps.items())
+        + "; `first sweep` is its first sweep, which starts every vertex cold, `median sweep` the "
+        "median over all its sweeps (later sweeps warm-start each vertex from the support of its "
+        "previous solve). `optimal-only-below` is the same with `--only-below 30` on a mesh whose "
+        "elements are mostly good (one vertex in 97 badly placed); it stops once no star is below "
+        "the threshold. `updates/s` counts free vertices per second at the median sweep; `x Laplace` "
+        "is a sweep's time relative to the Laplacian sweep on the same mesh in this run. Peak memory "
+        "is the whole process (mesh generation included).",
         "",
-        "`optimal` is one sweep of optimal `min-angle` placement (worst-first schedule and the "
-        "per-sweep quality evaluation included); `optimal-only-below` the same with "
-        "`--only-below 30` on a mesh whose elements are mostly good (one vertex in 97 badly placed).",
-        "",
-        "| method | mesh | vertices | cells | median sweep (ms) | updates/s | x Laplace | peak MiB |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| method | mesh | vertices | cells | sweeps | first sweep (ms) | median sweep (ms) | updates/s | x Laplace (first) | x Laplace (median) | peak MiB |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         ratio = f"{r['ratio']:.1f}" if "ratio" in r else "1.0"
+        first = f"{r['first_s'] * 1e3:.2f}" if r.get("first_s") is not None else ""
+        first_ratio = f"{r['first_ratio']:.1f}" if "first_ratio" in r else ""
         lines.append(
-            f"| {r['method']} | {r['kind']} | {r['n_vertices']:,} | {r['n_cells']:,} | "
-            f"{r['median_s'] * 1e3:.2f} | {r['updates_per_s'] / 1e6:.1f} M | {ratio} | {r['peak_mib']:.0f} |"
+            f"| {r['method']} | {r['kind']} | {r['n_vertices']:,} | {r['n_cells']:,} | {r['sweeps']} | {first} | "
+            f"{r['median_s'] * 1e3:.2f} | {r['updates_per_s'] / 1e6:.2f} M | {first_ratio} | {ratio} | {r['peak_mib']:.0f} |"
         )
     return lines
 

@@ -175,7 +175,7 @@ fn fast_entry_matches_place_vertex_bit_for_bit() {
                     (q.on_margin, q.verified, q.approximate, q.local),
                     "{ctx}"
                 );
-                if let Some(sol) = &ws.solution {
+                if let Some(sol) = ws.solution() {
                     assert_eq!(p.basis, sol.basis, "{ctx}");
                     assert_eq!(p.pivots, sol.pivots, "{ctx}");
                 } else {

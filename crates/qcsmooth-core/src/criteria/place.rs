@@ -221,30 +221,39 @@ pub fn solve_star_hinted(
     opts: &PlaceOptions,
     hint: &mut SupportHint,
 ) -> qcp::Solution<2> {
+    let mut out = qcp::Solution::empty([0.0, 0.0]);
+    solve_star_hinted_into(prog, opts, hint, &mut out);
+    out
+}
+
+/// [`solve_star_hinted`] writing into `out` (whose buffers are reused).
+pub fn solve_star_hinted_into(
+    prog: &StarProgram,
+    opts: &PlaceOptions,
+    hint: &mut SupportHint,
+    out: &mut qcp::Solution<2>,
+) {
     let x0 = [0.0, 0.0];
     let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
     match opts.solver {
         Solver::LpType => {
             let (ids, n) = hint.ids();
-            if let Some(sol) = solve_star_circles_from(prog, &ids[..n]) {
-                hint.remember(prog, &sol);
-                return sol;
+            if solve_star_circles_into(prog, &ids[..n], out) {
+                hint.remember(prog, out);
+                return;
             }
             *hint = SupportHint::default();
             let first = qcp::solve(&prog.pieces, &prog.kernel, x0, &so);
             if first.status == Status::Optimal {
-                return first;
+                *out = first;
+                return;
             }
             let second = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so);
-            if second.status == Status::Optimal || second.t < first.t {
-                second
-            } else {
-                first
-            }
+            *out = if second.status == Status::Optimal || second.t < first.t { second } else { first };
         }
-        Solver::Reference => qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so),
+        Solver::Reference => *out = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so),
         Solver::Descent => {
-            qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &qcp::DescentOptions::default())
+            *out = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &qcp::DescentOptions::default())
         }
     }
 }
@@ -270,6 +279,14 @@ pub fn solve_star_circles(prog: &StarProgram) -> Option<qcp::Solution<2>> {
 /// [`qcp::circles::solve_circles_from`]: piece ids, then kernel halfplane k as
 /// `prog.pieces.len() + k`); [`support_of`] gives a solution's support in that numbering.
 pub fn solve_star_circles_from(prog: &StarProgram, hint: &[usize]) -> Option<qcp::Solution<2>> {
+    let mut sol = qcp::Solution::empty([0.0, 0.0]);
+    solve_star_circles_into(prog, hint, &mut sol).then_some(sol)
+}
+
+/// [`solve_star_circles_from`] writing into `out` (whose buffers are reused): `true` when it
+/// certified an optimum, `false` (with `out` unspecified) when the general driver must solve
+/// the program.
+pub fn solve_star_circles_into(prog: &StarProgram, hint: &[usize], out: &mut qcp::Solution<2>) -> bool {
     CIRCLES.with(|cell| {
         let mut guard = cell.borrow_mut();
         let (fams, ws) = &mut *guard;
@@ -281,16 +298,17 @@ pub fn solve_star_circles_from(prog: &StarProgram, hint: &[usize]) -> Option<qcp
                 k += 1;
             }
             if k == prog.cells.len() {
-                k = prog.cells.iter().position(|&c| c == p.cell)?;
+                match prog.cells.iter().position(|&c| c == p.cell) {
+                    Some(i) => k = i,
+                    None => return false,
+                }
             }
-            fams.push(p.circle(k)?);
+            match p.circle(k) {
+                Some(f) => fams.push(f),
+                None => return false,
+            }
         }
-        let mut sol = qcp::Solution::empty([0.0, 0.0]);
-        if qcp::circles::solve_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, hint, ws, &mut sol) {
-            Some(sol)
-        } else {
-            None
-        }
+        qcp::circles::solve_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, hint, ws, out)
     })
 }
 
@@ -356,7 +374,7 @@ fn placement(
         pivots: 0,
         moved_by: o.moved_by,
     };
-    if let Some(sol) = ws.solution.take() {
+    if let Some(sol) = ws.solution().cloned() {
         let prog = &ws.prog;
         out.pivots = sol.pivots;
         out.basis_pieces = sol
@@ -386,12 +404,14 @@ fn check_vertex(mesh: &Mesh, v: usize) -> Result<()> {
 /// Reusable state of [`place_vertex_in`]: the star program's buffers, the last solution and
 /// the star's per-cell badness at an accepted position. Sweeps keep one and place every
 /// vertex through it, so that no buffer of the placement itself is allocated per vertex.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct PlaceWorkspace {
     /// The program of the last vertex placed (meaningful when that vertex was free).
     pub prog: StarProgram,
-    /// The solver's raw solution for the last vertex, when it was solved.
-    pub solution: Option<qcp::Solution<2>>,
+    /// The solver's raw solution for the last vertex (meaningful when `solved`).
+    solution: qcp::Solution<2>,
+    /// The last vertex was solved.
+    solved: bool,
     /// Badness of each cell of the last vertex's star (in [`Mesh::cells_of`] order; −inf for
     /// frozen cells) at its new position; filled only when the vertex moved.
     cell_badness: Vec<f64>,
@@ -399,10 +419,27 @@ pub struct PlaceWorkspace {
     hints: Vec<SupportHint>,
 }
 
+impl Default for PlaceWorkspace {
+    fn default() -> Self {
+        PlaceWorkspace {
+            prog: StarProgram::default(),
+            solution: qcp::Solution::empty([0.0, 0.0]),
+            solved: false,
+            cell_badness: Vec::new(),
+            hints: Vec::new(),
+        }
+    }
+}
+
 impl PlaceWorkspace {
     /// A workspace with no buffers yet.
     pub fn new() -> PlaceWorkspace {
         PlaceWorkspace::default()
+    }
+
+    /// The solver's raw solution for the last vertex placed, when it was solved.
+    pub fn solution(&self) -> Option<&qcp::Solution<2>> {
+        self.solved.then_some(&self.solution)
     }
 
     /// A workspace that remembers, for each of `n_vertices` vertices, the support of its last
@@ -464,14 +501,14 @@ pub fn place_vertex_in(
     t_before: f64,
 ) -> Result<PlaceOutcome> {
     let mut hint = ws.hints.get(v).copied().unwrap_or_default();
-    let out = place_vertex_solved_by(mesh, v, spec, ws, t_before, |prog, local| {
+    let out = place_vertex_solved_by(mesh, v, spec, ws, t_before, |prog, local, sol| {
         if local {
             // Not an LP-type problem: only a local method applies (the descent's certificate
             // is a local stationarity statement at best, so it is not reported as verified).
             let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
-            qcp::solve_descent(&prog.pieces, &prog.kernel, [0.0, 0.0], &o)
+            *sol = qcp::solve_descent(&prog.pieces, &prog.kernel, [0.0, 0.0], &o)
         } else {
-            solve_star_hinted(prog, opts, &mut hint)
+            solve_star_hinted_into(prog, opts, &mut hint, sol)
         }
     });
     if let Some(h) = ws.hints.get_mut(v) {
@@ -480,8 +517,8 @@ pub fn place_vertex_in(
     out
 }
 
-/// [`place_vertex_in`] with the solve supplied by the caller: `solve(prog, local)` returns the
-/// solution of the star program `prog` (`local`: it has non-quasi-convex pieces, see
+/// [`place_vertex_in`] with the solve supplied by the caller: `solve(prog, local, out)` writes
+/// the solution of the star program `prog` into `out` (`local`: it has non-quasi-convex pieces, see
 /// [`Placement::local`]). Everything around the solve — the program, the certificate check,
 /// the exact acceptance rules — is as in [`place_vertex_in`], so whatever `solve` returns,
 /// a move is accepted only if every star element stays valid and the star's worst badness
@@ -492,7 +529,7 @@ pub fn place_vertex_solved_by(
     spec: &Spec,
     ws: &mut PlaceWorkspace,
     t_before: f64,
-    solve: impl FnOnce(&StarProgram, bool) -> qcp::Solution<2>,
+    solve: impl FnOnce(&StarProgram, bool, &mut qcp::Solution<2>),
 ) -> Result<PlaceOutcome> {
     check_vertex(mesh, v)?;
     debug_assert!(
@@ -502,7 +539,7 @@ pub fn place_vertex_solved_by(
         },
         "t_before is not the star's current worst badness"
     );
-    ws.solution = None;
+    ws.solved = false;
     ws.cell_badness.clear();
     let here: [f64; 2] = mesh.point(v);
     let mut out = PlaceOutcome {
@@ -533,15 +570,16 @@ pub fn place_vertex_solved_by(
     // some), so the spec decides without scanning the pieces.
     out.local = !spec.quasi_convex();
     debug_assert_eq!(out.local, prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex));
-    let sol = solve(prog, out.local);
+    solve(prog, out.local, &mut ws.solution);
+    ws.solved = true;
+    let sol = &ws.solution;
     out.approximate = !out.local && sol.status != Status::Optimal;
     out.verified = !out.local
         && sol.status == Status::Optimal
-        && qcp::verify(&prog.pieces, &prog.kernel, &sol, qcp::CERTIFICATE_TOL).is_ok();
+        && qcp::verify(&prog.pieces, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok();
     let t_opt = sol.t.max(prog.floor);
     out.t_opt = t_opt;
     let y = sol.x;
-    ws.solution = Some(sol);
     if !(y[0].is_finite() && y[1].is_finite() && t_opt.is_finite()) {
         out.status = PlacementStatus::Rejected;
         return Ok(out);

@@ -987,39 +987,20 @@ pub fn solve_circles_from(
     }
     let ctx = Ctx { fams, lines: &ws.lines, nf };
     let nl = ws.lines.len();
-    // Start: the three worst families at x0. Any support whose all-active point satisfies its
-    // own guards and the box with valid multipliers is the optimum of its own subproblem, so
-    // it is a valid starting basis; the highest such level among these few is usually close
-    // to the answer (few pivots). Otherwise: the worst family alone.
-    let mut top = [(f64::NEG_INFINITY, usize::MAX); START_RANK];
-    for (i, f) in fams.iter().enumerate() {
-        let q = f.value(&x0);
-        if q.is_nan() {
-            return false;
-        }
-        if q > top[START_RANK - 1].0 {
-            let mut k = START_RANK - 1;
-            top[k] = (q, i);
-            while k > 0 && top[k].0 > top[k - 1].0 {
-                top.swap(k, k - 1);
-                k -= 1;
-            }
-        }
-    }
-    let (t0, j0) = top[0];
-    if !t0.is_finite() {
-        return false;
-    }
     let mut calls = 0;
     let box0 = nf + nh;
     let mut start: Option<Cand> = None;
+    // Warm start: the hint's all-active point, if it is a KKT point of its own constraints
+    // (its guards and the box), is the optimum of its own subproblem — a valid starting basis.
+    // Newton starts from x0 at the hint families' worst level there.
     if (1..=3).contains(&hint.len()) && hint.iter().all(|&i| i < nf + nh) && hint.iter().any(|&i| i < nf) {
         let mut ids = [0usize; 3];
         let n = hint.len();
         ids[..n].copy_from_slice(hint);
         sorted(&mut ids[..n], nf);
         let distinct = (1..n).all(|k| ids[k] != ids[k - 1]);
-        if distinct {
+        let th = ids[..n].iter().filter(|&&i| i < nf).fold(f64::NEG_INFINITY, |m, &i| m.max(fams[i].value(&x0)));
+        if distinct && th.is_finite() {
             let mut others = [0usize; 7];
             let mut no = 0;
             for &id in &ids[..n] {
@@ -1032,64 +1013,88 @@ pub fn solve_circles_from(
                 others[no + k] = box0 + k;
             }
             calls += 1;
-            start = ctx.try_support(&ids[..n], f64::NEG_INFINITY, &(x0, t0), &others[..no + 4]);
+            start = ctx.try_support(&ids[..n], f64::NEG_INFINITY, &(x0, th), &others[..no + 4]);
         }
     }
-    let ranked = top.iter().take_while(|e| e.1 != usize::MAX).count();
-    let try_start = |ids: &mut [usize], calls: &mut usize| {
-        let n = ids.len();
-        sorted(ids, nf);
-        let mut others = [0usize; 7];
-        for k in 0..n {
-            others[k] = nf + fams[ids[k]].guard;
-        }
-        for k in 0..4 {
-            others[n + k] = box0 + k;
-        }
-        *calls += 1;
-        ctx.try_support(ids, f64::NEG_INFINITY, &(x0, t0), &others[..n + 4])
-    };
-    // Triples whose gradients at x0 surround the origin first (their all-active point is
-    // then likely a KKT point), the others after.
-    let mut grads = [[0.0; 2]; START_RANK];
-    for k in 0..ranked {
-        grads[k] = fams[top[k].1].grad(&x0);
-    }
-    let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
-    let surrounds = |a: usize, b: usize, c: usize| {
-        let (s1, s2, s3) = (cross(grads[a], grads[b]), cross(grads[b], grads[c]), cross(grads[c], grads[a]));
-        (s1 >= 0.0 && s2 >= 0.0 && s3 >= 0.0) || (s1 <= 0.0 && s2 <= 0.0 && s3 <= 0.0)
-    };
-    'search: for pass in if start.is_some() { 0..0 } else { 0..2 } {
-        for c in 2..ranked {
-            for b in 1..c {
-                for a in 0..b {
-                    if surrounds(a, b, c) != (pass == 0) {
-                        continue;
-                    }
-                    if let Some(cand) = try_start(&mut [top[a].1, top[b].1, top[c].1], &mut calls) {
-                        start = Some(cand);
-                        break 'search;
-                    }
-                }
-            }
-        }
-    }
+    // Cold start: the worst families at x0. Any support whose all-active point satisfies its
+    // own guards and the box with valid multipliers is the optimum of its own subproblem, so
+    // it is a valid starting basis; the highest such level among these few is usually close
+    // to the answer (few pivots). Otherwise: the worst family alone.
     if start.is_none() {
-        'pairs: for b in 1..ranked.min(3) {
-            for a in 0..b {
-                if let Some(cand) = try_start(&mut [top[a].1, top[b].1], &mut calls) {
-                    start = Some(cand);
-                    break 'pairs;
+        let mut top = [(f64::NEG_INFINITY, usize::MAX); START_RANK];
+        for (i, f) in fams.iter().enumerate() {
+            let q = f.value(&x0);
+            if q.is_nan() {
+                return false;
+            }
+            if q > top[START_RANK - 1].0 {
+                let mut k = START_RANK - 1;
+                top[k] = (q, i);
+                while k > 0 && top[k].0 > top[k - 1].0 {
+                    top.swap(k, k - 1);
+                    k -= 1;
                 }
             }
         }
+        let (t0, j0) = top[0];
+        if !t0.is_finite() {
+            return false;
+        }
+        let ranked = top.iter().take_while(|e| e.1 != usize::MAX).count();
+        let try_start = |ids: &mut [usize], calls: &mut usize| {
+            let n = ids.len();
+            sorted(ids, nf);
+            let mut others = [0usize; 7];
+            for k in 0..n {
+                others[k] = nf + fams[ids[k]].guard;
+            }
+            for k in 0..4 {
+                others[n + k] = box0 + k;
+            }
+            *calls += 1;
+            ctx.try_support(ids, f64::NEG_INFINITY, &(x0, t0), &others[..n + 4])
+        };
+        // Triples whose gradients at x0 surround the origin first (their all-active point is
+        // then likely a KKT point), the others after.
+        let mut grads = [[0.0; 2]; START_RANK];
+        for k in 0..ranked {
+            grads[k] = fams[top[k].1].grad(&x0);
+        }
+        let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
+        let surrounds = |a: usize, b: usize, c: usize| {
+            let (s1, s2, s3) = (cross(grads[a], grads[b]), cross(grads[b], grads[c]), cross(grads[c], grads[a]));
+            (s1 >= 0.0 && s2 >= 0.0 && s3 >= 0.0) || (s1 <= 0.0 && s2 <= 0.0 && s3 <= 0.0)
+        };
+        'search: for pass in 0..2 {
+            for c in 2..ranked {
+                for b in 1..c {
+                    for a in 0..b {
+                        if surrounds(a, b, c) != (pass == 0) {
+                            continue;
+                        }
+                        if let Some(cand) = try_start(&mut [top[a].1, top[b].1, top[c].1], &mut calls) {
+                            start = Some(cand);
+                            break 'search;
+                        }
+                    }
+                }
+            }
+        }
+        if start.is_none() {
+            'pairs: for b in 1..ranked.min(3) {
+                for a in 0..b {
+                    if let Some(cand) = try_start(&mut [top[a].1, top[b].1], &mut calls) {
+                        start = Some(cand);
+                        break 'pairs;
+                    }
+                }
+            }
+        }
+        if start.is_none() {
+            start = basis_of(&ctx, &[], j0, f64::NEG_INFINITY, &(x0, t0), 4, &mut calls);
+        }
     }
-    let first = match start {
-        Some(c) => Some(c),
-        None => basis_of(&ctx, &[], j0, f64::NEG_INFINITY, &(x0, t0), 4, &mut calls),
-    };
-    let Some(mut cur) = first else {
+    let Some(mut cur) = start else {
         out.basis_calls = calls;
         return false;
     };
@@ -1166,3 +1171,5 @@ pub fn solve_circles_from(
         }
     }
 }
+
+
