@@ -176,7 +176,8 @@ fn parts(stars: &[Mesh], inner: usize) {
         i += 1;
         let sol = &sols[k];
         std::hint::black_box(
-            place_vertex_solved_by(m, 0, &specs[k], &mut ws, t_before[k], |_, _, out| out.clone_from(sol)).unwrap(),
+            place_vertex_solved_by(m, 0, &specs[k], &mut ws, t_before[k], |_, _, out| out.clone_from(sol))
+                .unwrap(),
         );
     });
     print("around_solve", s);

@@ -290,3 +290,36 @@ fn driver_matches_a_plain_gauss_seidel_loop() {
         );
     }
 }
+
+/// The driver's `only_below` pre-filter compares badness against `Spec::badness_threshold`:
+/// away from the threshold, "badness t exceeds it" must be exactly "the reported value of t is
+/// worse than the threshold", for every criterion, weighted, and for mixtures.
+#[test]
+fn badness_threshold_orders_like_reported_values() {
+    let mut rng = Rng(74);
+    let m = jittered_grid(&mut rng, 4, 0.2);
+    let mut cases = all_items();
+    cases.extend(Criterion::ALL.iter().map(|c| vec![(c.name(), 0.35)]));
+    for items in cases {
+        let s = spec(&items, &m);
+        // Thresholds and badness values from real cells (both sides of each threshold).
+        let values: Vec<f64> =
+            (0..m.n_cells()).map(|c| cell_badness(&m, c, &s)).filter(|t| t.is_finite()).collect();
+        assert!(values.len() > 10);
+        for &t_thr in &values {
+            let thr = s.report(t_thr);
+            let tb = s.badness_threshold(thr);
+            for &t in &values {
+                if (t - tb).abs() <= 1e-9 * (1.0 + tb.abs()) {
+                    continue;
+                }
+                assert_eq!(
+                    t > tb,
+                    s.worse_than(s.report(t), thr),
+                    "{}: t {t}, threshold {thr} ({tb})",
+                    s.name()
+                );
+            }
+        }
+    }
+}

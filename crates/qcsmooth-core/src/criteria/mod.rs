@@ -411,6 +411,16 @@ impl Spec {
         }
     }
 
+    /// The (weighted) badness of a reported value: the inverse of [`Spec::report`]. Since
+    /// `report` is monotone, a badness t is worse than the reported threshold `value`
+    /// (see [`Spec::worse_than`]) exactly when t exceeds this, up to rounding at the threshold.
+    pub fn badness_threshold(&self, value: f64) -> f64 {
+        match self.single() {
+            Some((k, w)) => w * k.badness_of(value),
+            None => value,
+        }
+    }
+
     /// Whether a larger reported value is better.
     pub fn higher_is_better(&self) -> bool {
         match self.single() {

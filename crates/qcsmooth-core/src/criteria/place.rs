@@ -417,6 +417,8 @@ pub struct PlaceWorkspace {
     cell_badness: Vec<f64>,
     /// Per-vertex support hints (warm starts), when enabled by [`PlaceWorkspace::with_hints`].
     hints: Vec<SupportHint>,
+    /// Whether certificates are verified independently (see [`PlaceOutcome::verified`]).
+    check_certificates: bool,
 }
 
 impl Default for PlaceWorkspace {
@@ -427,6 +429,7 @@ impl Default for PlaceWorkspace {
             solved: false,
             cell_badness: Vec::new(),
             hints: Vec::new(),
+            check_certificates: true,
         }
     }
 }
@@ -435,6 +438,15 @@ impl PlaceWorkspace {
     /// A workspace with no buffers yet.
     pub fn new() -> PlaceWorkspace {
         PlaceWorkspace::default()
+    }
+
+    /// This workspace without the independent check of each certificate: placements then
+    /// report `verified = false`. Sweep drivers use it: a move's safety never rests on the
+    /// certificate (exact predicates and the star's recomputed worst accept or reject it), and
+    /// the solvers' certificates are checked by the test suite.
+    pub fn without_certificate_checks(mut self) -> PlaceWorkspace {
+        self.check_certificates = false;
+        self
     }
 
     /// The solver's raw solution for the last vertex placed, when it was solved.
@@ -476,7 +488,8 @@ pub struct PlaceOutcome {
     pub status: PlacementStatus,
     /// The solver's optimum sits on the kernel margin.
     pub on_margin: bool,
-    /// The solver returned an optimal certificate and it verified independently.
+    /// The solver returned an optimal certificate and it verified independently (always
+    /// false with a workspace made [`PlaceWorkspace::without_certificate_checks`]).
     pub verified: bool,
     /// The solve was only approximate.
     pub approximate: bool,
@@ -574,7 +587,8 @@ pub fn place_vertex_solved_by(
     ws.solved = true;
     let sol = &ws.solution;
     out.approximate = !out.local && sol.status != Status::Optimal;
-    out.verified = !out.local
+    out.verified = ws.check_certificates
+        && !out.local
         && sol.status == Status::Optimal
         && qcp::verify(&prog.pieces, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok();
     let t_opt = sol.t.max(prog.floor);

@@ -436,7 +436,11 @@ impl<'a> Ctx<'a> {
                 // q − t and its exact derivative (∇q = (∇N − q ∇D) / D, −1).
                 let q = f.num(x) / d;
                 r[k] = q - t;
-                jac[k] = [(2.0 * f.s * x[0] + f.p[0] - q * f.g[0]) / d, (2.0 * f.s * x[1] + f.p[1] - q * f.g[1]) / d, -1.0];
+                jac[k] = [
+                    (2.0 * f.s * x[0] + f.p[0] - q * f.g[0]) / d,
+                    (2.0 * f.s * x[1] + f.p[1] - q * f.g[1]) / d,
+                    -1.0,
+                ];
                 merit = merit.max(r[k].abs() / (1.0 + t.abs()));
             } else {
                 let (a, b) = self.line(id);
@@ -999,7 +1003,8 @@ pub fn solve_circles_from(
         ids[..n].copy_from_slice(hint);
         sorted(&mut ids[..n], nf);
         let distinct = (1..n).all(|k| ids[k] != ids[k - 1]);
-        let th = ids[..n].iter().filter(|&&i| i < nf).fold(f64::NEG_INFINITY, |m, &i| m.max(fams[i].value(&x0)));
+        let th =
+            ids[..n].iter().filter(|&&i| i < nf).fold(f64::NEG_INFINITY, |m, &i| m.max(fams[i].value(&x0)));
         if distinct && th.is_finite() {
             let mut others = [0usize; 7];
             let mut no = 0;
@@ -1062,7 +1067,8 @@ pub fn solve_circles_from(
         }
         let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
         let surrounds = |a: usize, b: usize, c: usize| {
-            let (s1, s2, s3) = (cross(grads[a], grads[b]), cross(grads[b], grads[c]), cross(grads[c], grads[a]));
+            let (s1, s2, s3) =
+                (cross(grads[a], grads[b]), cross(grads[b], grads[c]), cross(grads[c], grads[a]));
             (s1 >= 0.0 && s2 >= 0.0 && s3 >= 0.0) || (s1 <= 0.0 && s2 <= 0.0 && s3 <= 0.0)
         };
         'search: for pass in 0..2 {
@@ -1171,5 +1177,3 @@ pub fn solve_circles_from(
         }
     }
 }
-
-

@@ -10,8 +10,8 @@
 //! The driver keeps every cell's badness: a vertex is placed by
 //! [`crate::criteria::place_vertex_in`] given its star's current worst, and an accepted move
 //! hands back the star's new per-cell values. A vertex that stayed at its last placement and
-//! whose star has not moved since is not placed again (its outcome would be the same, bit for
-//! bit). `tests/place_fast_path.rs` checks the driver against a plain loop of
+//! whose star has not moved since is not placed again (the same program: it would stay again,
+//! up to the rounding of a warm-started solve). `tests/place_fast_path.rs` checks the driver against a plain loop of
 //! [`crate::criteria::place_vertex`] calls.
 //!
 //! `only_below`: only vertices whose star's worst value, in the criterion's reporting unit, is
@@ -74,9 +74,10 @@ fn star_worst(mesh: &Mesh, v: usize, bad: &[f64]) -> f64 {
 
 /// Which vertices would certainly stay again: a placement is a deterministic function of the
 /// positions of the vertex and of the nodes of its star (the program, the star's current
-/// worst, the seeded solve and the acceptance test read nothing else; the spec is frozen), so
-/// a vertex that stayed and whose star has not moved since would stay again with the same
-/// outcome. Placing it again is skipped; the sweep's statistics count it as before.
+/// worst, the seeded solve and the acceptance test read nothing else; the spec is frozen)
+/// and, through its warm start, of the support its last solve found — which changes the
+/// optimum only by rounding. So a vertex that stayed and whose star has not moved since would
+/// stay again. Placing it again is skipped; the sweep's statistics count it as before.
 struct StayMemo {
     /// Placements so far (the clock).
     clock: u64,
@@ -172,15 +173,24 @@ fn run(
     let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
     let mut margin = vec![false; mesh.n_vertices()];
     let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
-    let mut ws = PlaceWorkspace::with_hints(mesh.n_vertices());
+    let mut ws = PlaceWorkspace::with_hints(mesh.n_vertices()).without_certificate_checks();
     let mut memo = StayMemo::new(mesh.n_vertices());
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
+    // The threshold in badness units, converted once and padded by far more than the
+    // rounding of the conversion: stars whose worst badness is below it are certainly not
+    // worse than the threshold (no inverse trigonometry for them).
+    let below = opts.only_below.map(|thr| {
+        let tb = spec.badness_threshold(thr);
+        tb - 1e-9 * (1.0 + tb.abs())
+    });
     for k in 1..=opts.sweeps {
         scored.clear();
         for &v in &free {
             let t = star_worst(mesh, v, &bad);
-            if let Some(thr) = opts.only_below {
-                if !spec.worse_than(spec.report(t), thr) {
+            if let (Some(thr), Some(lo)) = (opts.only_below, below) {
+                // Cheap reject well below the threshold, the exact test in reported units
+                // near and past it.
+                if !(t >= lo) || !spec.worse_than(spec.report(t), thr) {
                     continue;
                 }
             }
