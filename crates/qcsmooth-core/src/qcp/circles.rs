@@ -45,6 +45,18 @@
 //! segment of optimal points, as two angle halfplanes through one link vertex produce; a failed
 //! root find; too many pivots) makes [`solve_circles`] return `false`, and the caller uses the
 //! general solver; a `true` result is an optimal certificate in the sense of [`super::verify`].
+//!
+//! # Start
+//!
+//! Any support whose all-active point is a KKT point of its own constraints (with their guards
+//! and the box) is the optimum of its own subproblem, so it is a valid starting basis; the
+//! closer its level to the answer, the fewer pivots follow. Cold ([`solve_circles`]): the
+//! triples among the five worst families at x0 whose gradients there surround the
+//! origin, then pairs of the three worst, then the worst family alone. Warm
+//! ([`solve_circles_from`]): the support of a previous solve of the same program shape — a
+//! sweep driver keeps each vertex's support and hands it back at the vertex's next visit; when
+//! it is still valid (the usual case once a mesh settles) the solve is one support computation
+//! from x0 and one scan of the constraints.
 
 use super::certificate::{Solution, Status};
 use super::{Halfspace, VIOLATION_TOL};
@@ -115,7 +127,7 @@ impl CircleWorkspace {
 }
 
 /// The starting basis is sought among the families this high in the ranking at x0.
-const START_RANK: usize = 5;
+const START_RANK: usize = 5; // (the module docs say "five")
 /// Most pivots before giving up (the general solver takes over).
 const MAX_PIVOTS: usize = 64;
 /// Multipliers above −KKT_SIGN_TOL count as nonnegative (relative to the largest one).
@@ -1059,8 +1071,9 @@ pub fn solve_circles_from(
             *calls += 1;
             ctx.try_support(ids, f64::NEG_INFINITY, &(x0, t0), &others[..n + 4])
         };
-        // Triples whose gradients at x0 surround the origin first (their all-active point is
-        // then likely a KKT point), the others after.
+        // Only the triples whose gradients at x0 surround the origin (their all-active point
+        // is then likely a KKT point): trying the others too costs more Newton solves than the
+        // pivots they save.
         let mut grads = [[0.0; 2]; START_RANK];
         for k in 0..ranked {
             grads[k] = fams[top[k].1].grad(&x0);
@@ -1071,17 +1084,15 @@ pub fn solve_circles_from(
                 (cross(grads[a], grads[b]), cross(grads[b], grads[c]), cross(grads[c], grads[a]));
             (s1 >= 0.0 && s2 >= 0.0 && s3 >= 0.0) || (s1 <= 0.0 && s2 <= 0.0 && s3 <= 0.0)
         };
-        'search: for pass in 0..2 {
-            for c in 2..ranked {
-                for b in 1..c {
-                    for a in 0..b {
-                        if surrounds(a, b, c) != (pass == 0) {
-                            continue;
-                        }
-                        if let Some(cand) = try_start(&mut [top[a].1, top[b].1, top[c].1], &mut calls) {
-                            start = Some(cand);
-                            break 'search;
-                        }
+        'search: for c in 2..ranked {
+            for b in 1..c {
+                for a in 0..b {
+                    if !surrounds(a, b, c) {
+                        continue;
+                    }
+                    if let Some(cand) = try_start(&mut [top[a].1, top[b].1, top[c].1], &mut calls) {
+                        start = Some(cand);
+                        break 'search;
                     }
                 }
             }
