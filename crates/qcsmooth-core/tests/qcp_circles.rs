@@ -113,3 +113,49 @@ fn warm_start_from_support() {
     }
     assert!(zero_pivot * 10 >= total * 9, "only {zero_pivot} of {total} warm solves took no pivot");
 }
+
+/// `Criterion::circle_pieces` names exactly the criteria whose pieces all convert to circle
+/// families, and the circle-only program builder (`star_circles_into`, the sweeps' fast path)
+/// gives, bit for bit, the conversions of the general program's pieces with the same frame,
+/// kernel and floor; for the other criteria it reports that it cannot.
+#[test]
+fn circle_only_programs_equal_the_converted_general_program() {
+    use qcsmooth_core::criteria::{star_circles_into, Criterion, StarProgram};
+    let mut rng = Rng(5);
+    let mut fast = StarProgram::default();
+    let mut fams = Vec::new();
+    for round in 0..60 {
+        let m = random_star(&mut rng);
+        let mut items: Vec<Vec<(String, f64)>> =
+            Criterion::ALL.iter().map(|c| vec![(c.name().to_string(), 0.8)]).collect();
+        items.push(vec![("min-angle".into(), 1.0), ("max-aspect-ratio".into(), 0.5)]);
+        items.push(vec![("min-angle".into(), 1.0), ("max-edge".into(), 0.5)]);
+        for it in items {
+            let spec = Spec::parse(&it, &m).unwrap();
+            let general = star_program(&m, 0, &spec).unwrap();
+            let converted: Option<Vec<_>> = general
+                .pieces
+                .iter()
+                .map(|p| p.circle(general.cells.iter().position(|&c| c == p.cell).unwrap()))
+                .collect();
+            if round == 0 && it.len() == 1 {
+                assert_eq!(spec.circle_pieces(), CIRCLE_CRITERIA.contains(&it[0].0.as_str()), "{it:?}");
+            }
+            let complete = star_circles_into(&m, 0, &spec, &mut fast, &mut fams).unwrap();
+            assert_eq!(complete, converted.is_some(), "{it:?}");
+            if spec.circle_pieces() {
+                assert!(complete, "{it:?}");
+            }
+            if let Some(conv) = converted {
+                assert_eq!(fams, conv, "{it:?}");
+                assert!(fast.pieces.is_empty());
+                assert_eq!(fast.kernel, general.kernel);
+                assert_eq!(fast.cells, general.cells);
+                assert_eq!(
+                    (fast.origin, fast.h, fast.margin, fast.floor.to_bits()),
+                    (general.origin, general.h, general.margin, general.floor.to_bits())
+                );
+            }
+        }
+    }
+}

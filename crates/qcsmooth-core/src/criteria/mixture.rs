@@ -32,7 +32,7 @@ use super::planar::{for_each_piece, PlanarPiece};
 use super::{Criterion, Spec};
 use crate::mesh::validity::{triangle_validity, Validity};
 use crate::mesh::{CellKind, Mesh};
-use crate::qcp::{Family, Halfspace};
+use crate::qcp::{CircleFamily, Family, Halfspace};
 use crate::{Error, Result};
 
 /// Kernel margin, relative to the vertex's mean incident edge length: the moving vertex stays
@@ -104,6 +104,57 @@ pub fn star_program(mesh: &Mesh, v: usize, spec: &Spec) -> Result<StarProgram> {
 /// [`star_program`] into an existing program, reusing its buffers (no allocation once they
 /// have grown to the largest star). On error `prog` holds no meaningful program.
 pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProgram) -> Result<()> {
+    // The pieces buffer is moved out while the frame is filled (no allocation).
+    let mut pieces = std::mem::take(&mut prog.pieces);
+    pieces.clear();
+    // No-op once the buffer has grown (at most three pieces per criterion and triangle).
+    pieces.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
+    let r = build_star(mesh, v, spec, prog, |p, _| {
+        pieces.push(p);
+        true
+    });
+    prog.pieces = pieces;
+    if r.is_err() {
+        prog.pieces.clear();
+    }
+    r.map(|_| ())
+}
+
+/// The program of vertex `v` with its pieces as circle families in `circles` (guards: the
+/// index of their cell's kernel halfplane) instead of in `prog.pieces`, which is left empty —
+/// the input of [`crate::qcp::circles`], without the general pieces. Each family is
+/// [`PlanarPiece::circle`] of the piece [`star_program_into`] builds at the same index, bit for
+/// bit. `Ok(false)` when some piece is not a circle family (`circles` is then incomplete).
+pub fn star_circles_into(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    prog: &mut StarProgram,
+    circles: &mut Vec<CircleFamily>,
+) -> Result<bool> {
+    prog.pieces.clear();
+    circles.clear();
+    circles.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
+    build_star(mesh, v, spec, prog, |p, k| match p.circle(k) {
+        Some(f) => {
+            circles.push(f);
+            true
+        }
+        None => false,
+    })
+}
+
+/// Fills the frame, kernel, cells and floor of `prog` and hands each x-dependent piece, with
+/// the index of its cell in `prog.cells`, to `piece` (which returns `false` to stop: the
+/// result is then `Ok(false)`).
+#[inline]
+fn build_star(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    prog: &mut StarProgram,
+    mut piece: impl FnMut(PlanarPiece, usize) -> bool,
+) -> Result<bool> {
     if mesh.dim() != 2 {
         return Err(Error::Unsupported("planar criteria need a planar mesh".into()));
     }
@@ -120,16 +171,15 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
     prog.origin = origin;
     prog.h = h;
     prog.margin = margin;
-    prog.pieces.clear();
     prog.kernel.clear();
     prog.cells.clear();
     prog.cells.extend_from_slice(mesh.cells_of(v));
-    // No-ops once the buffers have grown (at most three pieces per criterion and triangle).
-    prog.pieces.reserve(prog.cells.len() * 3 * spec.terms().len());
+    // No-op once the buffer has grown.
     prog.kernel.reserve(prog.cells.len());
-    let (pieces, kernel) = (&mut prog.pieces, &mut prog.kernel);
+    let (cells, kernel) = (&prog.cells, &mut prog.kernel);
     let mut floor = f64::NEG_INFINITY;
-    for &c in &prog.cells {
+    let mut complete = true;
+    for (k, &c) in cells.iter().enumerate() {
         let cu = c as usize;
         if mesh.kind(cu) != CellKind::Triangle {
             return Err(Error::Unsupported(format!(
@@ -141,14 +191,16 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
         let (ia, ib) = fixed_pair(mesh.cell(cu), v).expect("star cell contains its vertex");
         let (a, b) = (local(mesh.point(ia)), local(mesh.point(ib)));
         let hc = spec.cell_scale(cu) * inv_h;
-        for &(crit, w) in spec.terms() {
-            for_each_piece(crit, a, b, hc, w, c, &mut |p| {
-                if p.is_constant() {
-                    floor = floor.max(p.value(&[0.0, 0.0]));
-                } else {
-                    pieces.push(p);
-                }
-            });
+        if complete {
+            for &(crit, w) in spec.terms() {
+                for_each_piece(crit, a, b, hc, w, c, &mut |p| {
+                    if p.is_constant() {
+                        floor = floor.max(p.value(&[0.0, 0.0]));
+                    } else if complete {
+                        complete = piece(p, k);
+                    }
+                });
+            }
         }
         // Unit inward normal of a→b (left side) and the current clearance; the halfplane
         // n·(y − a) ≥ δ  ⟺  (−n)·y ≤ −n·a − δ.
@@ -161,7 +213,7 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
         kernel.push(Halfspace { a: [-nrm[0], -nrm[1]], b: -(nrm[0] * a[0] + nrm[1] * a[1]) - d });
     }
     prog.floor = floor;
-    Ok(())
+    Ok(complete)
 }
 
 /// The weighted badness of `crit` (weight `w`) on the triangle (x, a, b) with x at the origin,

@@ -39,8 +39,8 @@ pub mod place;
 pub mod planar;
 
 pub use mixture::{
-    cell_badness, cell_badness_moved, moved_triangle_badness, star_badness, star_program, star_program_into,
-    StarProgram, KERNEL_MARGIN,
+    cell_badness, cell_badness_moved, moved_triangle_badness, star_badness, star_circles_into, star_program,
+    star_program_into, StarProgram, KERNEL_MARGIN,
 };
 pub use place::{
     place_vertex, place_vertex_in, place_vertex_solved_by, place_vertex_with, PieceId, PlaceOptions,
@@ -140,6 +140,22 @@ impl Criterion {
                 | Criterion::MaxAspectRatio
                 | Criterion::MinAreaLengthRatio
                 | Criterion::MaxAngle
+        )
+    }
+
+    /// Whether every piece of the criterion is a circle family (sublevel sets disks or
+    /// halfplanes at every level, see [`planar::PlanarPiece::circle`]), so that its programs
+    /// go to the dedicated solver of [`crate::qcp::circles`].
+    pub const fn circle_pieces(self) -> bool {
+        matches!(
+            self,
+            Criterion::MinAngle
+                | Criterion::MaxExternalAngle
+                | Criterion::MinArea
+                | Criterion::MaxArea
+                | Criterion::MaxExternalAltitude
+                | Criterion::MaxAspectRatio
+                | Criterion::MinAreaLengthRatio
         )
     }
 
@@ -380,6 +396,11 @@ impl Spec {
         } else {
             None
         }
+    }
+
+    /// Whether every criterion's pieces are circle families ([`Criterion::circle_pieces`]).
+    pub fn circle_pieces(&self) -> bool {
+        self.terms.iter().all(|(c, _)| c.circle_pieces())
     }
 
     /// Whether every criterion is quasi-convex (then placements are certified global optima).

@@ -25,7 +25,8 @@
 //! predicates, and evaluates its badness with the one mesh-level function.
 
 use super::mixture::{
-    moved_triangle_badness, star_badness, star_program_into, StarProgram, MARGIN_ACTIVE_TOL,
+    moved_triangle_badness, star_badness, star_circles_into, star_program_into, StarProgram,
+    MARGIN_ACTIVE_TOL,
 };
 use super::{Criterion, Role, Spec};
 use crate::mesh::Mesh;
@@ -203,9 +204,14 @@ impl SupportHint {
     /// Remembers the support of `sol` (a solution of `prog`); forgets it when `sol` is not
     /// optimal.
     pub fn remember(&mut self, prog: &StarProgram, sol: &qcp::Solution<2>) {
+        self.remember_among(prog.pieces.len(), sol);
+    }
+
+    /// [`Self::remember`] for a program of `n_pieces` pieces.
+    fn remember_among(&mut self, n_pieces: usize, sol: &qcp::Solution<2>) {
         *self = SupportHint::default();
         if sol.status == Status::Optimal {
-            let (ids, n) = support_of(prog, sol);
+            let (ids, n) = support_among(n_pieces, sol);
             if ids[..n].iter().all(|&i| i < u32::MAX as usize) {
                 self.ids = ids.map(|i| i as u32);
                 self.n = n as u8;
@@ -315,9 +321,12 @@ pub fn solve_star_circles_into(prog: &StarProgram, hint: &[usize], out: &mut qcp
 /// The support of a solution of `prog` (basis pieces, then active kernel halfplanes offset by
 /// the number of pieces), the hint format of [`solve_star_circles_from`]; at most 3 ids.
 pub fn support_of(prog: &StarProgram, sol: &qcp::Solution<2>) -> ([usize; 3], usize) {
+    support_among(prog.pieces.len(), sol)
+}
+
+fn support_among(np: usize, sol: &qcp::Solution<2>) -> ([usize; 3], usize) {
     let mut ids = [0usize; 3];
     let mut n = 0;
-    let np = prog.pieces.len();
     for id in sol.basis.iter().copied().chain(sol.active_halfspaces.iter().map(|&k| np + k)) {
         if n == 3 {
             break;
@@ -419,6 +428,10 @@ pub struct PlaceWorkspace {
     hints: Vec<SupportHint>,
     /// Whether certificates are verified independently (see [`PlaceOutcome::verified`]).
     check_certificates: bool,
+    /// The circle families of the last program built by the circle fast path.
+    circles: Vec<qcp::CircleFamily>,
+    /// The circle solver's buffers.
+    circle_ws: qcp::CircleWorkspace,
 }
 
 impl Default for PlaceWorkspace {
@@ -430,6 +443,8 @@ impl Default for PlaceWorkspace {
             cell_badness: Vec::new(),
             hints: Vec::new(),
             check_certificates: true,
+            circles: Vec::new(),
+            circle_ws: qcp::CircleWorkspace::new(),
         }
     }
 }
@@ -443,7 +458,10 @@ impl PlaceWorkspace {
     /// This workspace without the independent check of each certificate: placements then
     /// report `verified = false`. Sweep drivers use it: a move's safety never rests on the
     /// certificate (exact predicates and the star's recomputed worst accept or reject it), and
-    /// the solvers' certificates are checked by the test suite.
+    /// the solvers' certificates are checked by the test suite. Programs of circle criteria
+    /// ([`Spec::circle_pieces`]) are then built as circle families only (no general pieces,
+    /// which the check would need; [`PlaceWorkspace::prog`] then has none), unless the circle
+    /// solver declines; the placement is the same, bit for bit.
     pub fn without_certificate_checks(mut self) -> PlaceWorkspace {
         self.check_certificates = false;
         self
@@ -514,6 +532,14 @@ pub fn place_vertex_in(
     t_before: f64,
 ) -> Result<PlaceOutcome> {
     let mut hint = ws.hints.get(v).copied().unwrap_or_default();
+    if !ws.check_certificates && opts.solver == Solver::LpType && spec.circle_pieces() {
+        if let Some(out) = place_by_circles(mesh, v, spec, ws, t_before, &mut hint)? {
+            if let Some(h) = ws.hints.get_mut(v) {
+                *h = hint;
+            }
+            return Ok(out);
+        }
+    }
     let out = place_vertex_solved_by(mesh, v, spec, ws, t_before, |prog, local, sol| {
         if local {
             // Not an LP-type problem: only a local method applies (the descent's certificate
@@ -554,20 +580,7 @@ pub fn place_vertex_solved_by(
     );
     ws.solved = false;
     ws.cell_badness.clear();
-    let here: [f64; 2] = mesh.point(v);
-    let mut out = PlaceOutcome {
-        x: here,
-        t: t_before,
-        t_before,
-        t_opt: f64::NAN,
-        x_opt: here,
-        status: PlacementStatus::Fixed,
-        on_margin: false,
-        verified: false,
-        approximate: false,
-        local: false,
-        moved_by: 0.0,
-    };
+    let mut out = unplaced(mesh, v, t_before);
     if mesh.is_fixed(v) || mesh.cells_of(v).is_empty() {
         return Ok(out);
     }
@@ -586,11 +599,95 @@ pub fn place_vertex_solved_by(
     solve(prog, out.local, &mut ws.solution);
     ws.solved = true;
     let sol = &ws.solution;
-    out.approximate = !out.local && sol.status != Status::Optimal;
     out.verified = ws.check_certificates
         && !out.local
         && sol.status == Status::Optimal
         && qcp::verify(&prog.pieces, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok();
+    accept(mesh, v, spec, ws, out)
+}
+
+/// The outcome of a vertex that is not (yet) placed: where it is, with its current worst.
+fn unplaced(mesh: &Mesh, v: usize, t_before: f64) -> PlaceOutcome {
+    let here: [f64; 2] = mesh.point(v);
+    PlaceOutcome {
+        x: here,
+        t: t_before,
+        t_before,
+        t_opt: f64::NAN,
+        x_opt: here,
+        status: PlacementStatus::Fixed,
+        on_margin: false,
+        verified: false,
+        approximate: false,
+        local: false,
+        moved_by: 0.0,
+    }
+}
+
+/// The placement of a free vertex of a circle-criterion spec from circle families alone (see
+/// [`PlaceWorkspace::without_certificate_checks`]): `None` when the circle solver declines
+/// (the caller then builds the general program).
+fn place_by_circles(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    ws: &mut PlaceWorkspace,
+    t_before: f64,
+    hint: &mut SupportHint,
+) -> Result<Option<PlaceOutcome>> {
+    check_vertex(mesh, v)?;
+    debug_assert!(
+        {
+            let t = star_badness(mesh, v, None, spec);
+            t.to_bits() == t_before.to_bits() || (t.is_nan() && t_before.is_nan())
+        },
+        "t_before is not the star's current worst badness"
+    );
+    ws.solved = false;
+    ws.cell_badness.clear();
+    let mut out = unplaced(mesh, v, t_before);
+    if mesh.is_fixed(v) || mesh.cells_of(v).is_empty() {
+        return Ok(Some(out));
+    }
+    if !star_circles_into(mesh, v, spec, &mut ws.prog, &mut ws.circles)? {
+        return Ok(None);
+    }
+    if ws.circles.is_empty() {
+        out.status = PlacementStatus::Optimal;
+        out.t_opt = ws.prog.floor;
+        return Ok(Some(out));
+    }
+    let (ids, n) = hint.ids();
+    let prog = &ws.prog;
+    if !qcp::circles::solve_circles_from(
+        &ws.circles,
+        &prog.kernel,
+        [0.0, 0.0],
+        CIRCLE_BOX,
+        &ids[..n],
+        &mut ws.circle_ws,
+        &mut ws.solution,
+    ) {
+        return Ok(None);
+    }
+    hint.remember_among(ws.circles.len(), &ws.solution);
+    ws.solved = true;
+    accept(mesh, v, spec, ws, out).map(Some)
+}
+
+/// The acceptance test of a solved placement (`ws.solution`, of `ws.prog`), shared by every
+/// path: a move only if every star element stays valid and the star's worst does not rise.
+fn accept(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    ws: &mut PlaceWorkspace,
+    mut out: PlaceOutcome,
+) -> Result<PlaceOutcome> {
+    let prog = &ws.prog;
+    let sol = &ws.solution;
+    let (here, t_before) = (out.x, out.t_before);
+    out.approximate = !out.local && sol.status != Status::Optimal;
     let t_opt = sol.t.max(prog.floor);
     out.t_opt = t_opt;
     let y = sol.x;
