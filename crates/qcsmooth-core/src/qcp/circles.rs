@@ -916,23 +916,28 @@ fn basis_of(
         *calls += 1;
         ctx.try_support(ids, t_lo, hint, all)
     };
-    for a in 0..na {
-        if let Some(c) = attempt(&mut [all[a]], calls) {
-            return Some(c);
-        }
-    }
-    for a in 0..na {
-        for b in a + 1..na {
-            if let Some(c) = attempt(&mut [all[a], all[b]], calls) {
+    // The violator j (= all[0]) is active at the new optimum (the old optimum satisfies every
+    // line of the subproblem and violates j), so the supports containing it come first; the
+    // others only guard against rounding at degenerate optima.
+    for first in [0..1, 1..na] {
+        for a in first.clone() {
+            if let Some(c) = attempt(&mut [all[a]], calls) {
                 return Some(c);
             }
         }
-    }
-    for a in 0..na {
-        for b in a + 1..na {
-            for c in b + 1..na {
-                if let Some(c) = attempt(&mut [all[a], all[b], all[c]], calls) {
+        for a in first.clone() {
+            for b in a + 1..na {
+                if let Some(c) = attempt(&mut [all[a], all[b]], calls) {
                     return Some(c);
+                }
+            }
+        }
+        for a in first.clone() {
+            for b in a + 1..na {
+                for c in b + 1..na {
+                    if let Some(c) = attempt(&mut [all[a], all[b], all[c]], calls) {
+                        return Some(c);
+                    }
                 }
             }
         }
