@@ -61,9 +61,9 @@ def sweep_section(quick: bool) -> list[str]:
     reps = 5 if quick else 9
     # Optimal runs: one smoothing run of this many sweeps per mesh size (its first sweep starts
     # cold; later sweeps warm-start each vertex from its previous support).
-    opt_sweeps = {10_000: 20, 100_000: 8, 1_000_000: 4}
-    if quick:
-        opt_sweeps = {10_000: 8, 100_000: 3}
+    # The same number of sweeps at every size, so that medians compare across sizes (early
+    # sweeps cost more than later ones: supports change more while the mesh improves).
+    opt_sweeps = {n: (4 if quick else 12) for n in sizes}
     rows = []
     for kind, ns in (("tri", sizes), ("tet", [tet])):
         for n in ns:
@@ -88,7 +88,7 @@ def sweep_section(quick: bool) -> list[str]:
         "(unit square of triangles, unit cube of Kuhn tetrahedra) on one core. Laplacian and smart "
         f"Laplacian: median over {reps} sweeps. `optimal`: one optimal `min-angle` smoothing run "
         "(worst-first schedule and the per-sweep quality evaluation included) of "
-        + ", ".join(f"{v} sweeps on {k:,} vertices" for k, v in opt_sweeps.items())
+        + f"{opt_sweeps[sizes[0]]} sweeps at every size"
         + "; `first sweep` is its first sweep, which starts every vertex cold, `median sweep` the "
         "median over all its sweeps (later sweeps warm-start each vertex from the support of its "
         "previous solve). `optimal-only-below` is the same with `--only-below 30` on a mesh whose "

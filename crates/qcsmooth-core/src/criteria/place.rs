@@ -415,7 +415,8 @@ fn check_vertex(mesh: &Mesh, v: usize) -> Result<()> {
 /// vertex through it, so that no buffer of the placement itself is allocated per vertex.
 #[derive(Clone, Debug)]
 pub struct PlaceWorkspace {
-    /// The program of the last vertex placed (meaningful when that vertex was free).
+    /// The program of the last vertex placed (meaningful when that vertex was free; without
+    /// pieces after a circle-only build, see [`PlaceWorkspace::without_certificate_checks`]).
     pub prog: StarProgram,
     /// The solver's raw solution for the last vertex (meaningful when `solved`).
     solution: qcp::Solution<2>,
