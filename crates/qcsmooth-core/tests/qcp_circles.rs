@@ -80,36 +80,35 @@ fn refuses_programs_outside_its_class() {
     }
 }
 
-/// Warm starts: the support of a solve, given back as a hint, gives the same certified
+/// Warm starts: the warm support of a solve, given back as a hint, gives the same certified
 /// optimum with no pivot; a wrong hint (another star's support) still gives the optimum.
 #[test]
 fn warm_start_from_support() {
-    use qcsmooth_core::criteria::place::{solve_star_circles_from, support_of};
+    use qcsmooth_core::criteria::place::{solve_star_circles_from, solve_star_circles_warm};
     let mut rng = Rng(21);
     let mut zero_pivot = 0;
     let mut total = 0;
-    let mut last: Option<([usize; 3], usize)> = None;
+    let mut last: Option<Vec<usize>> = None;
     for _ in 0..500 {
         let m = random_star(&mut rng);
         let spec = Spec::parse(&[("min-angle".into(), 1.0)], &m).unwrap();
         let prog = star_program(&m, 0, &spec).unwrap();
-        let Some(cold) = solve_star_circles(&prog) else { continue };
-        let (ids, n) = support_of(&prog, &cold);
-        let warm = solve_star_circles_from(&prog, &ids[..n]).expect("the optimal support as hint");
+        let Some((cold, ids)) = solve_star_circles_warm(&prog, &[]) else { continue };
+        let warm = solve_star_circles_from(&prog, &ids).expect("the optimal support as hint");
         qcp::verify(&prog.pieces, &prog.kernel, &warm, qcp::CERTIFICATE_TOL).unwrap();
         assert!((warm.t - cold.t).abs() <= 1e-10 * (1.0 + cold.t.abs()), "{} vs {}", warm.t, cold.t);
         total += 1;
         if warm.pivots == 0 {
             zero_pivot += 1;
         }
-        if let Some((wids, wn)) = last {
+        if let Some(wids) = last {
             // A hint from another program (ids possibly out of range or meaningless here).
-            if let Some(other) = solve_star_circles_from(&prog, &wids[..wn]) {
+            if let Some(other) = solve_star_circles_from(&prog, &wids) {
                 qcp::verify(&prog.pieces, &prog.kernel, &other, qcp::CERTIFICATE_TOL).unwrap();
                 assert!((other.t - cold.t).abs() <= 1e-8 * (1.0 + cold.t.abs()));
             }
         }
-        last = Some((ids, n));
+        last = Some(ids);
     }
     assert!(zero_pivot * 10 >= total * 9, "only {zero_pivot} of {total} warm solves took no pivot");
 }
@@ -158,4 +157,50 @@ fn circle_only_programs_equal_the_converted_general_program() {
             }
         }
     }
+}
+
+/// Ties: two angles at one link vertex sum to a constant, so when both are active the optimum
+/// is a whole segment of the bisector. The circle solver then answers the optimal point nearest
+/// to the current position (the least move): along the segment, a nearer point is not optimal.
+#[test]
+fn tied_optimum_is_the_nearest_optimal_point() {
+    use qcsmooth_core::qcp::Family;
+    let mut rng = Rng(31);
+    let mut slid = 0;
+    for _ in 0..3000 {
+        let m = random_star(&mut rng);
+        let spec = Spec::parse(&[("min-angle".into(), 1.0)], &m).unwrap();
+        let prog = star_program(&m, 0, &spec).unwrap();
+        let Some(sol) = solve_star_circles(&prog) else { continue };
+        if sol.basis.len() != 2 || !sol.active_halfspaces.is_empty() {
+            continue;
+        }
+        // Both halfplane families (angles at fixed vertices: s = 0), as a tie has.
+        let halfplane = |i: usize| prog.pieces[i].circle(0).is_some_and(|f| f.s == 0.0);
+        if !(halfplane(sol.basis[0]) && halfplane(sol.basis[1])) {
+            continue;
+        }
+        let (g0, g1) = (prog.pieces[sol.basis[0]].grad(&sol.x), prog.pieces[sol.basis[1]].grad(&sol.x));
+        let cross = g0[0] * g1[1] - g0[1] * g1[0];
+        let n0 = g0[0].hypot(g0[1]);
+        if !(cross.abs() <= 1e-9 * n0 * g1[0].hypot(g1[1]) && g0[0] * g1[0] + g0[1] * g1[1] < 0.0) {
+            continue;
+        }
+        slid += 1;
+        qcp::verify(&prog.pieces, &prog.kernel, &sol, qcp::CERTIFICATE_TOL).unwrap();
+        let general = qcp::solve(&prog.pieces, &prog.kernel, [0.0, 0.0], &Default::default());
+        assert!((sol.t - general.t).abs() <= 1e-9 * (1.0 + general.t.abs()));
+        // Along the segment, the direction towards the origin leaves the optimal set.
+        let d = [-g0[1] / n0, g0[0] / n0];
+        let r = sol.x[0].hypot(sol.x[1]);
+        for eps in [1e-6, -1e-6] {
+            let y = [sol.x[0] + eps * d[0], sol.x[1] + eps * d[1]];
+            let optimal = prog.objective(&y) <= sol.t + 1e-12 * (1.0 + sol.t.abs())
+                && prog.kernel.iter().all(|h| h.violation(&y) <= 1e-12);
+            if optimal {
+                assert!(y[0].hypot(y[1]) >= r - 1e-12, "a nearer optimal point: {y:?} vs {:?}", sol.x);
+            }
+        }
+    }
+    assert!(slid >= 20, "only {slid} tied optima among the stars");
 }

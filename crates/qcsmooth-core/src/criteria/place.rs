@@ -196,7 +196,36 @@ pub struct SupportHint {
     n: u8,
 }
 
+/// A support of at most three constraint ids (see [`SupportHint`]).
+#[derive(Clone, Copy, Debug)]
+struct WarmSupport {
+    ids: [usize; 3],
+    n: usize,
+}
+
+impl WarmSupport {
+    fn of(ids: &[usize]) -> WarmSupport {
+        let mut w = WarmSupport { ids: [0; 3], n: ids.len().min(3) };
+        w.ids[..w.n].copy_from_slice(&ids[..w.n]);
+        w
+    }
+    fn to_vec(self) -> Vec<usize> {
+        self.ids[..self.n].to_vec()
+    }
+}
+
 impl SupportHint {
+    /// Remembers `w` (forgets when an id does not fit).
+    fn set(&mut self, w: &WarmSupport) {
+        *self = SupportHint::default();
+        if w.ids[..w.n].iter().all(|&i| i < u32::MAX as usize) {
+            for k in 0..w.n {
+                self.ids[k] = w.ids[k] as u32;
+            }
+            self.n = w.n as u8;
+        }
+    }
+
     /// The guessed support (empty: no guess).
     pub fn ids(&self) -> ([usize; 3], usize) {
         (self.ids.map(|i| i as usize), self.n as usize)
@@ -244,8 +273,8 @@ pub fn solve_star_hinted_into(
     match opts.solver {
         Solver::LpType => {
             let (ids, n) = hint.ids();
-            if solve_star_circles_into(prog, &ids[..n], out) {
-                hint.remember(prog, out);
+            if let Some(warm) = solve_star_circles_warm_into(prog, &ids[..n], out) {
+                hint.set(&warm);
                 return;
             }
             *hint = SupportHint::default();
@@ -293,6 +322,23 @@ pub fn solve_star_circles_from(prog: &StarProgram, hint: &[usize]) -> Option<qcp
 /// certified an optimum, `false` (with `out` unspecified) when the general driver must solve
 /// the program.
 pub fn solve_star_circles_into(prog: &StarProgram, hint: &[usize], out: &mut qcp::Solution<2>) -> bool {
+    solve_star_circles_warm_into(prog, hint, out).is_some()
+}
+
+/// [`solve_star_circles_from`] that also returns the support to warm-start the next solve of
+/// the same star from (see [`qcp::CircleWorkspace::warm_support`]; the certificate's support
+/// except after a slide along a segment of optima).
+pub fn solve_star_circles_warm(prog: &StarProgram, hint: &[usize]) -> Option<(qcp::Solution<2>, Vec<usize>)> {
+    let mut sol = qcp::Solution::empty([0.0, 0.0]);
+    let warm = solve_star_circles_warm_into(prog, hint, &mut sol)?;
+    Some((sol, warm.to_vec()))
+}
+
+fn solve_star_circles_warm_into(
+    prog: &StarProgram,
+    hint: &[usize],
+    out: &mut qcp::Solution<2>,
+) -> Option<WarmSupport> {
     CIRCLES.with(|cell| {
         let mut guard = cell.borrow_mut();
         let (fams, ws) = &mut *guard;
@@ -304,17 +350,12 @@ pub fn solve_star_circles_into(prog: &StarProgram, hint: &[usize], out: &mut qcp
                 k += 1;
             }
             if k == prog.cells.len() {
-                match prog.cells.iter().position(|&c| c == p.cell) {
-                    Some(i) => k = i,
-                    None => return false,
-                }
+                k = prog.cells.iter().position(|&c| c == p.cell)?;
             }
-            match p.circle(k) {
-                Some(f) => fams.push(f),
-                None => return false,
-            }
+            fams.push(p.circle(k)?);
         }
         qcp::circles::solve_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, hint, ws, out)
+            .then(|| WarmSupport::of(ws.warm_support()))
     })
 }
 
@@ -671,7 +712,7 @@ fn place_by_circles(
     ) {
         return Ok(None);
     }
-    hint.remember_among(ws.circles.len(), &ws.solution);
+    hint.set(&WarmSupport::of(ws.circle_ws.warm_support()));
     ws.solved = true;
     accept(mesh, v, spec, ws, out).map(Some)
 }

@@ -41,10 +41,19 @@
 //! cone of the active normals) and every other constraint of the subproblem holds. For these
 //! pseudo-convex families that makes it the subproblem's optimum (the certificate argument of
 //! [`super::certificate`]). When no support of the first kind qualifies, all supports over the
-//! subproblem's constraints, guards and box faces are tried. Anything else (ties: a whole
-//! segment of optimal points, as two angle halfplanes through one link vertex produce; a failed
-//! root find; too many pivots) makes [`solve_circles`] return `false`, and the caller uses the
-//! general solver; a `true` result is an optimal certificate in the sense of [`super::verify`].
+//! subproblem's constraints, guards and box faces are tried (those containing the violator
+//! first). Anything else (a failed root find, too many pivots) makes [`solve_circles`] return
+//! `false`, and the caller uses the general solver; a `true` result is an optimal certificate in
+//! the sense of [`super::verify`].
+//!
+//! # Ties
+//!
+//! The two angles at one link vertex (one in each triangle sharing it) sum to a constant, so
+//! when both are active the optimum is a whole segment of their bisector, and the driver would
+//! stop at whichever end its pivots reach — a choice that depends on the start and that, sweep
+//! after sweep, can hold Gauss–Seidel smoothing at a poorer configuration. The answer is then
+//! moved along the segment to the optimal point nearest to the start x0 (the least move, the
+//! choice of the general solver's proximal term), with the pair as its support.
 //!
 //! # Start
 //!
@@ -117,12 +126,25 @@ impl CircleFamily {
 pub struct CircleWorkspace {
     /// Unit normals and offsets of the halfspaces, then the four box faces.
     lines: Vec<([f64; 2], f64)>,
+    /// The support to warm-start the next solve of the same program shape from (see
+    /// [`CircleWorkspace::warm_support`]).
+    warm: [usize; 3],
+    warm_n: usize,
 }
 
 impl CircleWorkspace {
     /// An empty workspace.
     pub fn new() -> Self {
         CircleWorkspace::default()
+    }
+
+    /// After a successful solve: the support to pass as the hint of the next solve of a
+    /// program of the same shape (ids as in [`solve_circles_from`]). It is the certificate's
+    /// support, except when the optimum was a segment and the answer slid along it (see the
+    /// module docs): then the support at the end of the segment, which the next solve can
+    /// compute directly.
+    pub fn warm_support(&self) -> &[usize] {
+        &self.warm[..self.warm_n]
     }
 }
 
@@ -600,6 +622,89 @@ impl<'a> Ctx<'a> {
             }
             None => (out, 0),
         }
+    }
+
+    /// Tie-break at an optimum (x, t) with support `ids`: when two halfplane families of the
+    /// support have opposite gradients (two angles at one link vertex, whose sum does not
+    /// depend on x: their lines coincide at level t, so every point of that line satisfying the
+    /// other constraints is optimal too), the point of that optimal segment nearest to the
+    /// start x0 = 0 (the least move, as the general solver's proximal term chooses), with the
+    /// pair as its support. `None` when the optimum is not such a segment, or the slide fails.
+    fn slide(&self, c: &Cand) -> Option<Cand> {
+        let ids = c.ids();
+        let (x, t) = (c.x, c.t);
+        let mut pair = None;
+        'find: for a in 0..ids.len() {
+            for b in a + 1..ids.len() {
+                let (i, k) = (ids[a], ids[b]);
+                if !(self.is_fam(i) && self.is_fam(k)) || self.fams[i].s != 0.0 || self.fams[k].s != 0.0 {
+                    continue;
+                }
+                let (gi, gk) = (self.fams[i].grad(&x), self.fams[k].grad(&x));
+                let (ni, nk) = (dot(gi, gi).sqrt(), dot(gk, gk).sqrt());
+                let cross = gi[0] * gk[1] - gi[1] * gk[0];
+                if ni > 0.0 && nk > 0.0 && dot(gi, gk) < 0.0 && cross.abs() <= 1e-9 * ni * nk {
+                    pair = Some((i, k, [-gi[1] / ni, gi[0] / ni]));
+                    break 'find;
+                }
+            }
+        }
+        let (i, k, d) = pair?;
+        // The optimal segment x + τ d, τ in [lo, hi]: every other constraint at level t.
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        for &(a, b) in self.lines {
+            let (ad, slack) = (dot(a, d), (b - dot(a, x)).max(0.0));
+            if ad > 0.0 {
+                hi = hi.min(slack / ad);
+            } else if ad < 0.0 {
+                lo = lo.max(slack / ad);
+            }
+        }
+        for (j, f) in self.fams.iter().enumerate() {
+            if j == i || j == k {
+                continue;
+            }
+            // N − t D along the line: A τ² + B τ + C ≤ 0 with C ≤ 0 at τ = 0.
+            let qa = f.s;
+            let qb = 2.0 * f.s * dot(x, d) + dot(f.p, d) - t * dot(f.g, d);
+            let qc = (f.num(&x) - t * f.den(&x)).min(0.0);
+            if qa > 0.0 {
+                let disc = (qb * qb - 4.0 * qa * qc).max(0.0).sqrt();
+                // Roots of a τ² + b τ + c with c ≤ 0: one ≤ 0 ≤ the other (stable forms).
+                let q = -0.5 * (qb + qb.signum() * disc);
+                let (r1, r2) = if q != 0.0 { (q / qa, qc / q) } else { (0.0, 0.0) };
+                lo = lo.max(r1.min(r2));
+                hi = hi.min(r1.max(r2));
+            } else if qb > 0.0 {
+                hi = hi.min(-qc / qb);
+            } else if qb < 0.0 {
+                lo = lo.max(-qc / qb);
+            }
+        }
+        if !(lo <= 0.0 && 0.0 <= hi) {
+            return None;
+        }
+        let tau = (-dot(x, d)).clamp(lo, hi);
+        let y = [x[0] + tau * d[0], x[1] + tau * d[1]];
+        if tau.abs() <= 1e-12 {
+            return None;
+        }
+        // The slid point must still be optimal: every family at most t, the pair at t.
+        let lim = t + VIOLATION_TOL * (1.0 + t.abs());
+        if self.fams.iter().any(|f| !(f.value(&y) <= lim))
+            || self.lines.iter().any(|&(a, b)| dot(a, y) - b > VIOLATION_TOL)
+        {
+            return None;
+        }
+        for id in [i, k] {
+            if !(self.active_residual(id, &y, t).abs() <= ACTIVE_TOL) {
+                return None;
+            }
+        }
+        let mut two = [i, k];
+        sorted(&mut two, self.nf);
+        let w = self.multipliers(&two, &y)?;
+        Some(Cand { x: y, t, ids: [two[0], two[1], 0], n: 2, w })
     }
 
     /// KKT multipliers of a support at (x, t): nonnegative, families summing to 1, stationary.
@@ -1157,6 +1262,12 @@ pub fn solve_circles_from(
             // Optimal; box faces must not be part of the answer.
             if cur.ids().iter().any(|&id| id >= nf + nh) {
                 return false;
+            }
+            ws.warm[..cur.n].copy_from_slice(cur.ids());
+            ws.warm_n = cur.n;
+            if let Some(c) = ctx.slide(&cur) {
+                cur = c;
+                tmax = fams.iter().fold(f64::NEG_INFINITY, |m, f| m.max(f.value(&cur.x)));
             }
             out.status = Status::Optimal;
             out.x = cur.x;
