@@ -261,6 +261,19 @@ pub fn solve_star_hinted(
     out
 }
 
+/// The general LP-type driver on `prog`, retried with the seeded reference driver when
+/// approximate (see [`solve_star`]).
+fn solve_general_into(prog: &StarProgram, so: &qcp::SolveOptions, out: &mut qcp::Solution<2>) {
+    let x0 = [0.0, 0.0];
+    let first = qcp::solve(&prog.pieces, &prog.kernel, x0, so);
+    if first.status == Status::Optimal {
+        *out = first;
+        return;
+    }
+    let second = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, so);
+    *out = if second.status == Status::Optimal || second.t < first.t { second } else { first };
+}
+
 /// [`solve_star_hinted`] writing into `out` (whose buffers are reused).
 pub fn solve_star_hinted_into(
     prog: &StarProgram,
@@ -278,13 +291,7 @@ pub fn solve_star_hinted_into(
                 return;
             }
             *hint = SupportHint::default();
-            let first = qcp::solve(&prog.pieces, &prog.kernel, x0, &so);
-            if first.status == Status::Optimal {
-                *out = first;
-                return;
-            }
-            let second = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so);
-            *out = if second.status == Status::Optimal || second.t < first.t { second } else { first };
+            solve_general_into(prog, &so, out);
         }
         Solver::Reference => *out = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so),
         Solver::Descent => {
@@ -574,6 +581,7 @@ pub fn place_vertex_in(
     t_before: f64,
 ) -> Result<PlaceOutcome> {
     let mut hint = ws.hints.get(v).copied().unwrap_or_default();
+    let mut circles_declined = false;
     if !ws.check_certificates && opts.solver == Solver::LpType && spec.circle_pieces() {
         if let Some(out) = place_by_circles(mesh, v, spec, ws, t_before, &mut hint)? {
             if let Some(h) = ws.hints.get_mut(v) {
@@ -581,6 +589,7 @@ pub fn place_vertex_in(
             }
             return Ok(out);
         }
+        circles_declined = true;
     }
     let out = place_vertex_solved_by(mesh, v, spec, ws, t_before, |prog, local, sol| {
         if local {
@@ -588,6 +597,10 @@ pub fn place_vertex_in(
             // is a local stationarity statement at best, so it is not reported as verified).
             let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
             *sol = qcp::solve_descent(&prog.pieces, &prog.kernel, [0.0, 0.0], &o)
+        } else if circles_declined {
+            // The circle solver has just declined this very program: straight to the general one.
+            hint = SupportHint::default();
+            solve_general_into(prog, &qcp::SolveOptions { seed: opts.seed, ..Default::default() }, sol)
         } else {
             solve_star_hinted_into(prog, opts, &mut hint, sol)
         }

@@ -53,7 +53,12 @@
 //! stop at whichever end its pivots reach — a choice that depends on the start and that, sweep
 //! after sweep, can hold Gauss–Seidel smoothing at a poorer configuration. The answer is then
 //! moved along the segment to the optimal point nearest to the start x0 (the least move, the
-//! choice of the general solver's proximal term), with the pair as its support.
+//! choice of the general solver's proximal term), with the pair as its support. Inside the
+//! driver, such a pair has no isolated all-active point for Newton to find: `Ctx::tie`
+//! detects it (both pivot about the same point; their level lines coincide at one level) and
+//! the supports containing it are solved on the tie line instead (the pair alone: the point
+//! nearest the previous optimum; with a line: the crossing; with a third family: a quadratic
+//! along the line).
 //!
 //! # Start
 //!
@@ -595,12 +600,59 @@ impl<'a> Ctx<'a> {
                 self.one_line(&self.fams[ids[0]], a, b)
             }
             (3, 1) => self.one_corner(&self.fams[ids[0]], self.line(ids[1]), self.line(ids[2])),
-            (2, 2) => self.two(&self.fams[ids[0]], &self.fams[ids[1]], t_lo, &hint.0),
+            (2, 2) => match self.tie(ids[0], ids[1]) {
+                // A tied pair: every point of the tie line is all-active; the one nearest to
+                // the hint (the least move from the previous optimum).
+                Some((tt, a, u)) => {
+                    let tau = dot([hint.0[0] - a[0], hint.0[1] - a[1]], u);
+                    Some(([a[0] + tau * u[0], a[1] + tau * u[1]], tt))
+                }
+                None => self.two(&self.fams[ids[0]], &self.fams[ids[1]], t_lo, &hint.0),
+            },
             (3, 2) => {
                 let (a, b) = self.line(ids[2]);
+                if let Some((tt, p, u)) = self.tie(ids[0], ids[1]) {
+                    // The tie line meets the line.
+                    let au = dot(a, u);
+                    if au == 0.0 {
+                        return (out, 0);
+                    }
+                    let tau = (b - dot(a, p)) / au;
+                    out[0] = ([p[0] + tau * u[0], p[1] + tau * u[1]], tt);
+                    return (out, 1);
+                }
                 return self.two_line(&self.fams[ids[0]], &self.fams[ids[1]], a, b);
             }
             (3, 3) => {
+                for (i, k, j) in
+                    [(ids[0], ids[1], ids[2]), (ids[0], ids[2], ids[1]), (ids[1], ids[2], ids[0])]
+                {
+                    if let Some((tt, p, u)) = self.tie(i, k) {
+                        // The third family at the tie level along the tie line p + τ u:
+                        // s τ² + B τ + C = 0 (u a unit vector).
+                        let f = &self.fams[j];
+                        let qb = 2.0 * f.s * dot(p, u) + dot(f.p, u) - tt * dot(f.g, u);
+                        let qc = f.num(&p) - tt * f.den(&p);
+                        let mut n = 0;
+                        let mut push = |tau: f64| {
+                            if tau.is_finite() && n < 3 {
+                                out[n] = ([p[0] + tau * u[0], p[1] + tau * u[1]], tt);
+                                n += 1;
+                            }
+                        };
+                        if f.s > 0.0 {
+                            if let Some(r) = larger_root(f.s, qb, qc) {
+                                push(r);
+                                if r != 0.0 {
+                                    push(qc / (f.s * r));
+                                }
+                            }
+                        } else if qb != 0.0 {
+                            push(-qc / qb);
+                        }
+                        return (out, n);
+                    }
+                }
                 let x = hint.0;
                 let mut t = hint.1;
                 if !t.is_finite() {
@@ -705,6 +757,60 @@ impl<'a> Ctx<'a> {
         sorted(&mut two, self.nf);
         let w = self.multipliers(&two, &y)?;
         Some(Cand { x: y, t, ids: [two[0], two[1], 0], n: 2, w })
+    }
+
+    /// Two halfplane families (s = 0) that pivot about one point A (where their numerator and
+    /// denominator both vanish, as for the two angles at one link vertex) and whose level lines
+    /// coincide, with opposite sides, at one level t: their tie. Returns (t, A, unit direction
+    /// of the tie line); at level t both are active on the whole line.
+    fn tie(&self, i: usize, k: usize) -> Option<(f64, [f64; 2], [f64; 2])> {
+        let (f, h) = (&self.fams[i], &self.fams[k]);
+        if f.s != 0.0 || h.s != 0.0 {
+            return None;
+        }
+        let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
+        // p · A = −c and g · A = −e.
+        let pivot = |f: &CircleFamily| {
+            let det = cross(f.p, f.g);
+            let scale = dot(f.p, f.p).sqrt() * dot(f.g, f.g).sqrt();
+            if !(det.abs() > 1e-12 * scale) {
+                return None;
+            }
+            Some([(-f.c * f.g[1] + f.e * f.p[1]) / det, (f.c * f.g[0] - f.e * f.p[0]) / det])
+        };
+        let (a, b) = (pivot(f)?, pivot(h)?);
+        let d = [a[0] - b[0], a[1] - b[1]];
+        if !(dot(d, d).sqrt() <= 1e-9 * (1.0 + dot(a, a).sqrt())) {
+            return None;
+        }
+        // Normals p − t g parallel: cross(p_f − t g_f, p_h − t g_h) = 0, a quadratic in t.
+        let (mut c2, mut c1, mut c0) =
+            (cross(f.g, h.g), -(cross(f.p, h.g) + cross(f.g, h.p)), cross(f.p, h.p));
+        if c2 < 0.0 {
+            (c2, c1, c0) = (-c2, -c1, -c0);
+        }
+        let scale = c2.max(c1.abs()).max(c0.abs());
+        let mut roots = [f64::NAN; 2];
+        if c2 > 1e-12 * scale {
+            if let Some(r) = larger_root(c2, c1, c0) {
+                // The other root from the product of the roots (stable).
+                roots = [r, if r != 0.0 { c0 / (c2 * r) } else { -c1 / c2 }];
+            }
+        } else if c1 != 0.0 {
+            roots[0] = -c0 / c1;
+        }
+        for t in roots {
+            if !t.is_finite() {
+                continue;
+            }
+            let (nf, nh) =
+                ([f.p[0] - t * f.g[0], f.p[1] - t * f.g[1]], [h.p[0] - t * h.g[0], h.p[1] - t * h.g[1]]);
+            let l = dot(nf, nf).sqrt();
+            if dot(nf, nh) < 0.0 && l > 0.0 {
+                return Some((t, a, [-nf[1] / l, nf[0] / l]));
+            }
+        }
+        None
     }
 
     /// KKT multipliers of a support at (x, t): nonnegative, families summing to 1, stationary.
@@ -1302,5 +1408,52 @@ pub fn solve_circles_from(
                 return false;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::criteria::planar::{triangle_pieces, Corner, Role};
+    use crate::criteria::Criterion;
+    use crate::qcp::Family;
+
+    /// The two angles at a link vertex A of triangles (x, P, A) and (x, A, Q) tie on their
+    /// bisector at A: `tie` finds A, the level, and the line, on which both pieces equal it.
+    #[test]
+    fn tie_of_two_angles_at_one_link_vertex() {
+        for (p, a, q) in [
+            ([1.0, -0.2], [0.3, 0.9], [-0.8, 0.1]),
+            ([0.9, 0.4], [-0.1, 1.2], [-1.1, 0.3]),
+            ([1.3, 0.0], [0.6, 0.7], [-0.5, 0.9]),
+        ] {
+            let mut pieces = Vec::new();
+            triangle_pieces(Criterion::MinAngle, p, a, 1.0, 1.0, 0, &mut pieces);
+            let first = pieces.iter().find(|x| x.role == Role::Angle(Corner::B)).copied().unwrap();
+            pieces.clear();
+            triangle_pieces(Criterion::MinAngle, a, q, 1.0, 1.0, 1, &mut pieces);
+            let second = pieces.iter().find(|x| x.role == Role::Angle(Corner::A)).copied().unwrap();
+            let fams = [first.circle(0).unwrap(), second.circle(1).unwrap()];
+            let lines = [([1.0, 0.0], 64.0)];
+            let ctx = Ctx { fams: &fams, lines: &lines, nf: 2 };
+            let (t, pivot, u) = ctx.tie(0, 1).expect("a tie");
+            assert!((pivot[0] - a[0]).abs() < 1e-12 && (pivot[1] - a[1]).abs() < 1e-12, "{pivot:?}");
+            // Points of the tie line on the star's side of A (towards x = 0).
+            let tau = -(dot(a, u)).signum() * 0.3;
+            let y = [a[0] + tau * u[0], a[1] + tau * u[1]];
+            for piece in [&first, &second] {
+                assert!((piece.value(&y) - t).abs() < 1e-9 * (1.0 + t.abs()), "{} vs {t}", piece.value(&y));
+            }
+            // Off the line one of the two is worse than t.
+            let off = [y[0] - 0.01 * u[1], y[1] + 0.01 * u[0]];
+            assert!(first.value(&off).max(second.value(&off)) > t);
+        }
+        // Two angles at different link vertices do not tie.
+        let mut pieces = Vec::new();
+        triangle_pieces(Criterion::MinAngle, [1.0, -0.2], [0.3, 0.9], 1.0, 1.0, 0, &mut pieces);
+        let fams: Vec<CircleFamily> = pieces.iter().skip(1).map(|x| x.circle(0).unwrap()).collect();
+        let lines = [([1.0, 0.0], 64.0)];
+        let ctx = Ctx { fams: &fams, lines: &lines, nf: 2 };
+        assert!(ctx.tie(0, 1).is_none());
     }
 }
