@@ -625,18 +625,8 @@ pub fn place_vertex_solved_by(
     t_before: f64,
     solve: impl FnOnce(&StarProgram, bool, &mut qcp::Solution<2>),
 ) -> Result<PlaceOutcome> {
-    check_vertex(mesh, v)?;
-    debug_assert!(
-        {
-            let t = star_badness(mesh, v, None, spec);
-            t.to_bits() == t_before.to_bits() || (t.is_nan() && t_before.is_nan())
-        },
-        "t_before is not the star's current worst badness"
-    );
-    ws.solved = false;
-    ws.cell_badness.clear();
-    let mut out = unplaced(mesh, v, t_before);
-    if mesh.is_fixed(v) || mesh.cells_of(v).is_empty() {
+    let (mut out, free) = start(mesh, v, spec, ws, t_before)?;
+    if !free {
         return Ok(out);
     }
     star_program_into(mesh, v, spec, &mut ws.prog)?;
@@ -659,6 +649,29 @@ pub fn place_vertex_solved_by(
         && sol.status == Status::Optimal
         && qcp::verify(&prog.pieces, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok();
     accept(mesh, v, spec, ws, out)
+}
+
+/// The common start of a placement: checks the vertex, clears the last placement from `ws`
+/// and returns the outcome of staying, with whether the vertex is free (not fixed, with cells).
+fn start(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    ws: &mut PlaceWorkspace,
+    t_before: f64,
+) -> Result<(PlaceOutcome, bool)> {
+    check_vertex(mesh, v)?;
+    debug_assert!(
+        {
+            let t = star_badness(mesh, v, None, spec);
+            t.to_bits() == t_before.to_bits() || (t.is_nan() && t_before.is_nan())
+        },
+        "t_before is not the star's current worst badness"
+    );
+    ws.solved = false;
+    ws.cell_badness.clear();
+    let free = !(mesh.is_fixed(v) || mesh.cells_of(v).is_empty());
+    Ok((unplaced(mesh, v, t_before), free))
 }
 
 /// The outcome of a vertex that is not (yet) placed: where it is, with its current worst.
@@ -690,18 +703,8 @@ fn place_by_circles(
     t_before: f64,
     hint: &mut SupportHint,
 ) -> Result<Option<PlaceOutcome>> {
-    check_vertex(mesh, v)?;
-    debug_assert!(
-        {
-            let t = star_badness(mesh, v, None, spec);
-            t.to_bits() == t_before.to_bits() || (t.is_nan() && t_before.is_nan())
-        },
-        "t_before is not the star's current worst badness"
-    );
-    ws.solved = false;
-    ws.cell_badness.clear();
-    let mut out = unplaced(mesh, v, t_before);
-    if mesh.is_fixed(v) || mesh.cells_of(v).is_empty() {
+    let (mut out, free) = start(mesh, v, spec, ws, t_before)?;
+    if !free {
         return Ok(Some(out));
     }
     if !star_circles_into(mesh, v, spec, &mut ws.prog, &mut ws.circles)? {
