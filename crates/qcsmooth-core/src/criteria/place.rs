@@ -230,23 +230,6 @@ impl SupportHint {
     pub fn ids(&self) -> ([usize; 3], usize) {
         (self.ids.map(|i| i as usize), self.n as usize)
     }
-    /// Remembers the support of `sol` (a solution of `prog`); forgets it when `sol` is not
-    /// optimal.
-    pub fn remember(&mut self, prog: &StarProgram, sol: &qcp::Solution<2>) {
-        self.remember_among(prog.pieces.len(), sol);
-    }
-
-    /// [`Self::remember`] for a program of `n_pieces` pieces.
-    fn remember_among(&mut self, n_pieces: usize, sol: &qcp::Solution<2>) {
-        *self = SupportHint::default();
-        if sol.status == Status::Optimal {
-            let (ids, n) = support_among(n_pieces, sol);
-            if ids[..n].iter().all(|&i| i < u32::MAX as usize) {
-                self.ids = ids.map(|i| i as u32);
-                self.n = n as u8;
-            }
-        }
-    }
 }
 
 /// [`solve_star`] warm-started from `hint` (circle programs only; the answer is the same
@@ -319,17 +302,10 @@ pub fn solve_star_circles(prog: &StarProgram) -> Option<qcp::Solution<2>> {
 
 /// [`solve_star_circles`] warm-started from a guessed support (see
 /// [`qcp::circles::solve_circles_from`]: piece ids, then kernel halfplane k as
-/// `prog.pieces.len() + k`); [`support_of`] gives a solution's support in that numbering.
+/// `prog.pieces.len() + k`), e.g. the warm support [`solve_star_circles_warm`] returns.
 pub fn solve_star_circles_from(prog: &StarProgram, hint: &[usize]) -> Option<qcp::Solution<2>> {
     let mut sol = qcp::Solution::empty([0.0, 0.0]);
-    solve_star_circles_into(prog, hint, &mut sol).then_some(sol)
-}
-
-/// [`solve_star_circles_from`] writing into `out` (whose buffers are reused): `true` when it
-/// certified an optimum, `false` (with `out` unspecified) when the general driver must solve
-/// the program.
-pub fn solve_star_circles_into(prog: &StarProgram, hint: &[usize], out: &mut qcp::Solution<2>) -> bool {
-    solve_star_circles_warm_into(prog, hint, out).is_some()
+    solve_star_circles_warm_into(prog, hint, &mut sol).map(|_| sol)
 }
 
 /// [`solve_star_circles_from`] that also returns the support to warm-start the next solve of
@@ -364,25 +340,6 @@ fn solve_star_circles_warm_into(
         qcp::circles::solve_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, hint, ws, out)
             .then(|| WarmSupport::of(ws.warm_support()))
     })
-}
-
-/// The support of a solution of `prog` (basis pieces, then active kernel halfplanes offset by
-/// the number of pieces), the hint format of [`solve_star_circles_from`]; at most 3 ids.
-pub fn support_of(prog: &StarProgram, sol: &qcp::Solution<2>) -> ([usize; 3], usize) {
-    support_among(prog.pieces.len(), sol)
-}
-
-fn support_among(np: usize, sol: &qcp::Solution<2>) -> ([usize; 3], usize) {
-    let mut ids = [0usize; 3];
-    let mut n = 0;
-    for id in sol.basis.iter().copied().chain(sol.active_halfspaces.iter().map(|&k| np + k)) {
-        if n == 3 {
-            break;
-        }
-        ids[n] = id;
-        n += 1;
-    }
-    (ids, n)
 }
 
 /// [`place_vertex`] with a choice of solver.
