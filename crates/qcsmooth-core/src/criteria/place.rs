@@ -196,34 +196,17 @@ pub struct SupportHint {
     n: u8,
 }
 
-/// A support of at most three constraint ids (see [`SupportHint`]).
-#[derive(Clone, Copy, Debug)]
-struct WarmSupport {
-    ids: [usize; 3],
-    n: usize,
-}
-
-impl WarmSupport {
-    fn of(ids: &[usize]) -> WarmSupport {
-        let mut w = WarmSupport { ids: [0; 3], n: ids.len().min(3) };
-        w.ids[..w.n].copy_from_slice(&ids[..w.n]);
-        w
-    }
-    fn to_vec(self) -> Vec<usize> {
-        self.ids[..self.n].to_vec()
-    }
-}
-
 impl SupportHint {
-    /// Remembers `w` (forgets when an id does not fit).
-    fn set(&mut self, w: &WarmSupport) {
-        *self = SupportHint::default();
-        if w.ids[..w.n].iter().all(|&i| i < u32::MAX as usize) {
-            for k in 0..w.n {
-                self.ids[k] = w.ids[k] as u32;
+    /// The hint of the support `ids` (at most three; empty when an id does not fit).
+    fn of(ids: &[usize]) -> SupportHint {
+        let mut h = SupportHint::default();
+        if ids.len() <= 3 && ids.iter().all(|&i| i < u32::MAX as usize) {
+            for (k, &i) in ids.iter().enumerate() {
+                h.ids[k] = i as u32;
             }
-            self.n = w.n as u8;
+            h.n = ids.len() as u8;
         }
+        h
     }
 
     /// The guessed support (empty: no guess).
@@ -270,7 +253,7 @@ pub fn solve_star_hinted_into(
         Solver::LpType => {
             let (ids, n) = hint.ids();
             if let Some(warm) = solve_star_circles_warm_into(prog, &ids[..n], out) {
-                hint.set(&warm);
+                *hint = warm;
                 return;
             }
             *hint = SupportHint::default();
@@ -314,14 +297,15 @@ pub fn solve_star_circles_from(prog: &StarProgram, hint: &[usize]) -> Option<qcp
 pub fn solve_star_circles_warm(prog: &StarProgram, hint: &[usize]) -> Option<(qcp::Solution<2>, Vec<usize>)> {
     let mut sol = qcp::Solution::empty([0.0, 0.0]);
     let warm = solve_star_circles_warm_into(prog, hint, &mut sol)?;
-    Some((sol, warm.to_vec()))
+    let (ids, n) = warm.ids();
+    Some((sol, ids[..n].to_vec()))
 }
 
 fn solve_star_circles_warm_into(
     prog: &StarProgram,
     hint: &[usize],
     out: &mut qcp::Solution<2>,
-) -> Option<WarmSupport> {
+) -> Option<SupportHint> {
     CIRCLES.with(|cell| {
         let mut guard = cell.borrow_mut();
         let (fams, ws) = &mut *guard;
@@ -338,7 +322,7 @@ fn solve_star_circles_warm_into(
             fams.push(p.circle(k)?);
         }
         qcp::circles::solve_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, hint, ws, out)
-            .then(|| WarmSupport::of(ws.warm_support()))
+            .then(|| SupportHint::of(ws.warm_support()))
     })
 }
 
@@ -605,7 +589,7 @@ pub fn place_vertex_solved_by(
         && !out.local
         && sol.status == Status::Optimal
         && qcp::verify(&prog.pieces, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok();
-    accept(mesh, v, spec, ws, out)
+    Ok(accept(mesh, v, spec, ws, out))
 }
 
 /// The common start of a placement: checks the vertex, clears the last placement from `ws`
@@ -685,9 +669,9 @@ fn place_by_circles(
     ) {
         return Ok(None);
     }
-    hint.set(&WarmSupport::of(ws.circle_ws.warm_support()));
+    *hint = SupportHint::of(ws.circle_ws.warm_support());
     ws.solved = true;
-    accept(mesh, v, spec, ws, out).map(Some)
+    Ok(Some(accept(mesh, v, spec, ws, out)))
 }
 
 /// The acceptance test of a solved placement (`ws.solution`, of `ws.prog`), shared by every
@@ -698,7 +682,7 @@ fn accept(
     spec: &Spec,
     ws: &mut PlaceWorkspace,
     mut out: PlaceOutcome,
-) -> Result<PlaceOutcome> {
+) -> PlaceOutcome {
     let prog = &ws.prog;
     let sol = &ws.solution;
     let (here, t_before) = (out.x, out.t_before);
@@ -708,7 +692,7 @@ fn accept(
     let y = sol.x;
     if !(y[0].is_finite() && y[1].is_finite() && t_opt.is_finite()) {
         out.status = PlacementStatus::Rejected;
-        return Ok(out);
+        return out;
     }
     let cand = prog.to_global(&y);
     out.x_opt = cand;
@@ -716,7 +700,7 @@ fn accept(
     if t_opt >= t_before - STAY_TOL * (1.0 + t_before.abs()) {
         out.status =
             if out.approximate || out.local { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
-        return Ok(out);
+        return out;
     }
     // The star at the candidate, from scratch: exact validity of every judged cell, then its
     // badness by the mesh-level function (the values are kept for the caller).
@@ -730,7 +714,7 @@ fn accept(
         let Some(b) = moved_triangle_badness(mesh, c, v, cand, spec) else {
             ws.cell_badness.clear();
             out.status = PlacementStatus::Rejected;
-            return Ok(out);
+            return out;
         };
         ws.cell_badness.push(b);
         t_after = t_after.max(b);
@@ -738,7 +722,7 @@ fn accept(
     if t_after.is_nan() || t_after > t_before || cand == here {
         ws.cell_badness.clear();
         out.status = PlacementStatus::Rejected;
-        return Ok(out);
+        return out;
     }
     out.x = cand;
     out.t = t_after;
@@ -747,5 +731,5 @@ fn accept(
     out.moved_by = (d[0] * d[0] + d[1] * d[1]).sqrt();
     out.status =
         if out.approximate || out.local { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
-    Ok(out)
+    out
 }

@@ -154,7 +154,7 @@ impl CircleWorkspace {
 }
 
 /// The starting basis is sought among the families this high in the ranking at x0.
-const START_RANK: usize = 5; // (the module docs say "five")
+const START_RANK: usize = 5;
 /// Most pivots before giving up (the general solver takes over).
 const MAX_PIVOTS: usize = 64;
 /// Multipliers above −KKT_SIGN_TOL count as nonnegative (relative to the largest one).
@@ -681,8 +681,9 @@ impl<'a> Ctx<'a> {
     /// depend on x: their lines coincide at level t, so every point of that line satisfying the
     /// other constraints is optimal too), the point of that optimal segment nearest to the
     /// start x0 = 0 (the least move, as the general solver's proximal term chooses), with the
-    /// pair as its support. `None` when the optimum is not such a segment, or the slide fails.
-    fn slide(&self, c: &Cand) -> Option<Cand> {
+    /// pair as its support, and the largest family value there. `None` when the optimum is not
+    /// such a segment, or the slide fails.
+    fn slide(&self, c: &Cand) -> Option<(Cand, f64)> {
         let ids = c.ids();
         let (x, t) = (c.x, c.t);
         let mut pair = None;
@@ -743,9 +744,15 @@ impl<'a> Ctx<'a> {
         }
         // The slid point must still be optimal: every family at most t, the pair at t.
         let lim = t + VIOLATION_TOL * (1.0 + t.abs());
-        if self.fams.iter().any(|f| !(f.value(&y) <= lim))
-            || self.lines.iter().any(|&(a, b)| dot(a, y) - b > VIOLATION_TOL)
-        {
+        let mut tmax = f64::NEG_INFINITY;
+        for f in self.fams {
+            let q = f.value(&y);
+            if !(q <= lim) {
+                return None;
+            }
+            tmax = tmax.max(q);
+        }
+        if self.lines.iter().any(|&(a, b)| dot(a, y) - b > VIOLATION_TOL) {
             return None;
         }
         for id in [i, k] {
@@ -756,7 +763,7 @@ impl<'a> Ctx<'a> {
         let mut two = [i, k];
         sorted(&mut two, self.nf);
         let w = self.multipliers(&two, &y)?;
-        Some(Cand { x: y, t, ids: [two[0], two[1], 0], n: 2, w })
+        Some((Cand { x: y, t, ids: [two[0], two[1], 0], n: 2, w }, tmax))
     }
 
     /// Two halfplane families (s = 0) that pivot about one point A (where their numerator and
@@ -1371,9 +1378,8 @@ pub fn solve_circles_from(
             }
             ws.warm[..cur.n].copy_from_slice(cur.ids());
             ws.warm_n = cur.n;
-            if let Some(c) = ctx.slide(&cur) {
-                cur = c;
-                tmax = fams.iter().fold(f64::NEG_INFINITY, |m, f| m.max(f.value(&cur.x)));
+            if let Some((c, t)) = ctx.slide(&cur) {
+                (cur, tmax) = (c, t);
             }
             out.status = Status::Optimal;
             out.x = cur.x;
