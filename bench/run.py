@@ -95,18 +95,20 @@ def sweep_section(quick: bool) -> list[str]:
         "elements are mostly good (one vertex in 97 badly placed); it stops once no star is below "
         "the threshold. `updates/s` counts free vertices per second at the median sweep; `x Laplace` "
         "is a sweep's time relative to the Laplacian sweep on the same mesh in this run. Peak memory "
-        "is the whole process (mesh generation included).",
+        "is the whole process (mesh generation included). `min angle` is the mesh's minimum angle "
+        "(degrees) after an optimal run.",
         "",
-        "| method | mesh | vertices | cells | sweeps | first sweep (ms) | median sweep (ms) | updates/s | x Laplace (first) | x Laplace (median) | peak MiB |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| method | mesh | vertices | cells | sweeps | first sweep (ms) | median sweep (ms) | updates/s | x Laplace (first) | x Laplace (median) | min angle | peak MiB |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         ratio = f"{r['ratio']:.1f}" if "ratio" in r else "1.0"
         first = f"{r['first_s'] * 1e3:.2f}" if r.get("first_s") is not None else ""
         first_ratio = f"{r['first_ratio']:.1f}" if "first_ratio" in r else ""
+        worst = f"{r['worst']:.2f}" if r.get("worst") is not None else ""
         lines.append(
             f"| {r['method']} | {r['kind']} | {r['n_vertices']:,} | {r['n_cells']:,} | {r['sweeps']} | {first} | "
-            f"{r['median_s'] * 1e3:.2f} | {r['updates_per_s'] / 1e6:.2f} M | {first_ratio} | {ratio} | {r['peak_mib']:.0f} |"
+            f"{r['median_s'] * 1e3:.2f} | {r['updates_per_s'] / 1e6:.2f} M | {first_ratio} | {ratio} | {worst} | {r['peak_mib']:.0f} |"
         )
     return lines
 

@@ -5,7 +5,8 @@
 //! METHOD: laplace | smart-laplace | optimal | optimal-only-below; KIND: tri | tet. Prints one
 //! JSON object with the median seconds per sweep and vertex updates per second (free vertices
 //! / sweep time). `optimal` is one full sweep of the optimal-placement driver (min-angle,
-//! worst-first schedule and the per-sweep quality evaluation included);
+//! worst-first schedule and the per-sweep quality evaluation included; `worst` is the mesh's
+//! minimum angle in degrees after the run);
 //! `optimal-only-below` runs it with `only_below = 30` degrees on a mesh whose elements are
 //! mostly good (a slightly perturbed grid with one vertex in 97 badly perturbed).
 
@@ -40,6 +41,7 @@ fn main() {
     let mut times = Vec::with_capacity(repeats);
     let mut mesh = base.clone();
     let mut first_s = f64::NAN;
+    let mut worst: Vec<f64> = Vec::new();
     if method.starts_with("optimal") {
         // One run of `repeats` sweeps, each timed by the progress callback: the first sweep
         // starts cold, later ones warm-start each vertex from its previous support.
@@ -52,8 +54,9 @@ fn main() {
             ..Default::default()
         };
         let mut last = Instant::now();
-        let res = smooth(&mut mesh, &opts, &mut |_| {
+        let res = smooth(&mut mesh, &opts, &mut |st| {
             let now = Instant::now();
+            worst.push(st.worst);
             times.push((now - last).as_secs_f64());
             last = now;
             true
@@ -95,13 +98,14 @@ fn main() {
     let median = times[times.len() / 2];
     let free = base.n_free();
     println!(
-        "{{\"method\":\"{method}\",\"kind\":\"{kind}\",\"n_vertices\":{},\"n_cells\":{},\"free\":{free},\"repeats\":{repeats},\"median_s\":{median:.6e},\"min_s\":{:.6e},\"updates_per_s\":{:.6e},\"build_s\":{build_s:.3},\"first_s\":{},\"sweeps\":{}}}",
+        "{{\"method\":\"{method}\",\"kind\":\"{kind}\",\"n_vertices\":{},\"n_cells\":{},\"free\":{free},\"repeats\":{repeats},\"median_s\":{median:.6e},\"min_s\":{:.6e},\"updates_per_s\":{:.6e},\"build_s\":{build_s:.3},\"first_s\":{},\"sweeps\":{},\"worst\":{}}}",
         base.n_vertices(),
         base.n_cells(),
         times[0],
         free as f64 / median,
         if first_s.is_nan() { "null".to_string() } else { format!("{first_s:.6e}") },
-        times.len()
+        times.len(),
+        worst.last().map_or("null".to_string(), |w| format!("{w:.4}"))
     );
 }
 

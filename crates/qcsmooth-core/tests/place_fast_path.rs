@@ -13,7 +13,7 @@ use qcsmooth_core::criteria::{
 use qcsmooth_core::mesh::BuildOptions;
 use qcsmooth_core::options::{Method, SmoothOptions};
 use qcsmooth_core::smooth::optimal::optimal;
-use qcsmooth_core::smooth::schedule::{star_worsts, worst_first};
+use qcsmooth_core::smooth::schedule::{star_worsts, sweep_order_of};
 use qcsmooth_core::smooth::SweepStats;
 use qcsmooth_core::{CellKind, Mesh};
 
@@ -224,7 +224,7 @@ fn program_built_into_a_used_workspace_equals_a_fresh_one() {
     }
 }
 
-/// `sweeps` sweeps of the driver's schedule written plainly: worst star first by
+/// `sweeps` sweeps of the driver's schedule written plainly: the sweep order of the stars'
 /// `star_badness`, each vertex placed by `place_vertex_in` from its `star_badness` through one
 /// workspace that keeps per-vertex support hints (the driver's warm starts). Returns the moves
 /// per sweep.
@@ -240,7 +240,7 @@ fn reference_sweeps(m: &mut Mesh, s: &Spec, sweeps: usize, only_below: Option<f6
             .filter(|&(_, t)| only_below.is_none_or(|thr| s.worse_than(s.report(t), thr)))
             .collect();
         let mut n = 0;
-        for v in worst_first(scored) {
+        for v in sweep_order_of(scored) {
             let t_before = star_badness(m, v, None, s);
             let p = place_vertex_in(m, v, s, &opts, &mut ws, t_before).unwrap();
             if p.status.moved() {

@@ -2,7 +2,7 @@
 //! the global optimum of its star's quasi-convex program.
 //!
 //! Gauss-Seidel: a vertex sees its neighbours' latest positions. Each sweep visits the selected
-//! free vertices worst star first ([`super::schedule`]); a move is accepted only under the rules
+//! free vertices, the worst stars first ([`super::schedule::sweep_order`]); a move is accepted only under the rules
 //! of [`crate::criteria::place_vertex`] (exact validity, the star's worst never rises, an
 //! optimal vertex stays), so the mesh's worst badness never rises, sweep after sweep. The run
 //! stops by the rules of [`super::stop`].
@@ -24,7 +24,7 @@
 //! are still among the worst ([`COMBINED_WORST_FRACTION`] of the free vertices, re-selected
 //! every sweep) — Freitag and Ollivier-Gooch's recipe of optimising only where it matters.
 
-use super::schedule::{fraction_count, sort_worst_first};
+use super::schedule::{fraction_count, sweep_order};
 use super::stop::StopRule;
 use super::{Progress, SmoothReport, StopReason, SweepStats};
 use crate::criteria::{cell_badness, place_vertex_in, PlaceOptions, PlaceWorkspace, Solver, Spec};
@@ -208,7 +208,7 @@ fn run(
                 fraction_count(scored.len(), keep as f64 / scored.len() as f64)
             }
         };
-        sort_worst_first(&mut scored);
+        sweep_order(&mut scored, n_visit);
         let mut stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
         for &(v, _) in &scored[..n_visit] {
             stats.visited += 1;

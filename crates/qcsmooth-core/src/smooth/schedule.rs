@@ -3,42 +3,110 @@
 //! Optimal placement is Gauss-Seidel: each vertex sees its neighbours' latest positions. The
 //! drivers visit the worst stars first: the vertices that decide the mesh's worst quality move
 //! while their neighbours can still follow, and the combined method and `only_below` select by
-//! the same ranking. Measured on 10 x 10 jittered grids (`examples/schedule_order.rs`): for
-//! `min-angle` worst-first reaches a higher minimum angle after 3 sweeps on 3 of 4 meshes
-//! (36.7, 33.4, 35.4, 36.3 degrees against 32.8, 34.8, 33.4, 33.0 in increasing id order) and
-//! ends level after 20 sweeps (within 1 degree either way); for aspect ratio, Bank–Smith and
-//! edge length neither order dominates. The order is deterministic: by decreasing star badness,
-//! ties broken by increasing vertex id.
+//! the same ranking.
+//!
+//! Only the head of a sweep is strictly worst first ([`sweep_order`]): the worst
+//! [`WORST_FIRST_HEAD`] of the visited vertices, in ranking order, then the rest of the visited
+//! vertices in increasing id. Past the head the order hardly matters for the mesh's worst
+//! quality, but a ranking order visits the mesh in random memory order, and on large meshes
+//! every placement then waits on cache misses. Measured with `bench_sweeps optimal tri N 12`
+//! (min-angle, the benchmark's perturbed grids): the minimum angle after 12 sweeps is
+//! 37.99 / 36.59 / 35.57 degrees for 10^4 / 10^5 / 10^6 vertices with a 5% head, against
+//! 37.15 / 36.20 / 34.72 fully worst first and 37.42 / 37.00 / — in plain id order (whose first
+//! sweeps lag: 14.3 against 17.3 degrees after one sweep at 10^4); the median sweep at 10^6
+//! takes 2.0 s against 5.0 s fully worst first. On 10 x 10 jittered grids
+//! (`examples/schedule_order.rs`, four seeds, 20 sweeps, every vertex placed by
+//! `place_vertex`) the minimum angle reached is 42.66, 41.85, 41.50, 42.30 degrees with the
+//! sweep order against 41.38, 42.33, 40.40, 40.56 fully worst first and 41.74, 42.08, 42.89,
+//! 41.22 by id; for aspect ratio, Bank–Smith and edge length no order dominates.
+//!
+//! Both parts are deterministic: the head by decreasing star badness, ties broken by
+//! increasing vertex id; the rest by vertex id.
+
+use std::cmp::Ordering;
 
 use crate::criteria::{star_badness, Spec};
 use crate::mesh::Mesh;
+
+/// Fraction of a sweep's visits (at least one) made strictly worst star first; see the
+/// module docs.
+pub const WORST_FIRST_HEAD: f64 = 0.05;
 
 /// Star badness of each candidate vertex, paired with the vertex.
 pub fn star_worsts(mesh: &Mesh, spec: &Spec, candidates: &[usize]) -> Vec<(usize, f64)> {
     candidates.iter().map(|&v| (v, star_badness(mesh, v, None, spec))).collect()
 }
 
-/// Sorts `(vertex, badness)` pairs worst first, ties by vertex id, in place.
-pub fn sort_worst_first(scored: &mut [(usize, f64)]) {
-    scored.sort_unstable_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+/// The ranking: worse stars first, ties by increasing vertex id.
+fn ranking(a: &(usize, f64), b: &(usize, f64)) -> Ordering {
+    b.1.total_cmp(&a.1).then(a.0.cmp(&b.0))
 }
 
-/// Sorts `(vertex, badness)` pairs worst first (ties by vertex id) and returns the vertices.
-pub fn worst_first(mut scored: Vec<(usize, f64)>) -> Vec<usize> {
-    sort_worst_first(&mut scored);
+/// Puts a sweep's visiting order in the first `n_visit` entries of `scored` (`(vertex,
+/// badness)` pairs, `n_visit` at most their number): the `n_visit` worst stars, of which the
+/// worst [`WORST_FIRST_HEAD`] (at least one) come first in ranking order and the others
+/// follow by increasing vertex id (see the module docs). The entries past `n_visit` are left
+/// in some order.
+pub fn sweep_order(scored: &mut [(usize, f64)], n_visit: usize) {
+    let n_visit = n_visit.min(scored.len());
+    if n_visit == 0 {
+        return;
+    }
+    if n_visit < scored.len() {
+        scored.select_nth_unstable_by(n_visit - 1, ranking);
+    }
+    let visit = &mut scored[..n_visit];
+    let head = fraction_count(n_visit, WORST_FIRST_HEAD);
+    if head < n_visit {
+        visit.select_nth_unstable_by(head - 1, ranking);
+    }
+    let (head, tail) = visit.split_at_mut(head);
+    head.sort_unstable_by(ranking);
+    tail.sort_unstable_by_key(|e| e.0);
+}
+
+/// The vertices of `scored` in a sweep's visiting order ([`sweep_order`] over all of them).
+pub fn sweep_order_of(mut scored: Vec<(usize, f64)>) -> Vec<usize> {
+    let n = scored.len();
+    sweep_order(&mut scored, n);
     scored.into_iter().map(|(v, _)| v).collect()
 }
 
-/// How many of `n` candidates [`worst_fraction`] keeps for `fraction`: ⌈n · fraction⌉,
+/// How many of `n` candidates a `fraction` of them keeps: ⌈n · fraction⌉,
 /// at least one (when n > 0) and at most n.
 pub fn fraction_count(n: usize, fraction: f64) -> usize {
     ((n as f64 * fraction).ceil() as usize).clamp(n.min(1), n)
 }
 
-/// The `fraction` (at least one) of `scored` with the largest badness, worst first.
-pub fn worst_fraction(scored: Vec<(usize, f64)>, fraction: f64) -> Vec<usize> {
-    let keep = fraction_count(scored.len(), fraction);
-    let mut order = worst_first(scored);
-    order.truncate(keep);
-    order
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sweep_order_is_the_worst_head_ranked_then_the_rest_by_id() {
+        // Badness decreasing with a pseudo-random permutation of the ids, with ties.
+        let n = 200;
+        let scored: Vec<(usize, f64)> = (0..n).map(|v| (v, ((v * 37) % 101) as f64)).collect();
+        for n_visit in [0, 1, 7, 20, 41, 150, 200] {
+            let mut s = scored.clone();
+            sweep_order(&mut s, n_visit);
+            let mut by_rank = scored.clone();
+            by_rank.sort_by(ranking);
+            let visit = &s[..n_visit];
+            // The visited set is the n_visit worst.
+            let mut set: Vec<usize> = visit.iter().map(|e| e.0).collect();
+            set.sort_unstable();
+            let mut want: Vec<usize> = by_rank[..n_visit].iter().map(|e| e.0).collect();
+            want.sort_unstable();
+            assert_eq!(set, want, "n_visit {n_visit}");
+            if n_visit == 0 {
+                continue;
+            }
+            let head = fraction_count(n_visit, WORST_FIRST_HEAD);
+            assert!(head >= 1 && head <= n_visit);
+            assert_eq!(&visit[..head], &by_rank[..head], "head of {n_visit}");
+            assert!(visit[head..].windows(2).all(|w| w[0].0 < w[1].0), "tail of {n_visit} not by id");
+        }
+        assert_eq!(sweep_order_of(scored.clone()).len(), n);
+    }
 }
