@@ -34,7 +34,8 @@
 //! | disk + line | the tangency of the disk with the line (a quadratic in t) |
 //! | family + two lines | their corner; t = q there |
 //! | disk + disk, disk + halfplane | external tangency: a sign change of the gap in t |
-//! | three constraints, two of them families | Newton on the three equations N_i − t D_i = 0 |
+//! | two families + line | the roots of a cubic along the line |
+//! | three families | damped Newton on q_i(x) − t = 0 (each step a 2 × 2 solve once t is eliminated) |
 //!
 //! A support is accepted when its point lies in the domains of its families, its KKT
 //! multipliers are nonnegative (0 in the convex hull of the active family gradients plus the
@@ -459,50 +460,65 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    /// Residuals of the all-active equations of three constraints at (x, t) (families: q − t,
-    /// lines: signed distance) and their Jacobian; None outside a member's domain.
-    fn residuals(&self, ids: &[usize], x: &[f64; 2], t: f64) -> Option<([f64; 3], [[f64; 3]; 3], f64)> {
-        let mut jac = [[0.0; 3]; 3];
+    /// Residuals q_k − t of three families at (x, t), their gradients and the largest
+    /// residual relative to 1 + |t|; None outside a member's domain.
+    #[inline]
+    fn residuals(&self, ids: &[usize], x: &[f64; 2], t: f64) -> Option<([f64; 3], [[f64; 2]; 3], f64)> {
+        let mut g = [[0.0; 2]; 3];
         let mut r = [0.0; 3];
-        let mut merit: f64 = 0.0;
-        for (k, &id) in ids.iter().enumerate() {
-            if self.is_fam(id) {
-                let f = &self.fams[id];
-                let d = f.den(x);
-                if !(d > 0.0) {
-                    return None;
-                }
-                // q − t and its exact derivative (∇q = (∇N − q ∇D) / D, −1).
-                let q = f.num(x) / d;
-                r[k] = q - t;
-                jac[k] = [
-                    (2.0 * f.s * x[0] + f.p[0] - q * f.g[0]) / d,
-                    (2.0 * f.s * x[1] + f.p[1] - q * f.g[1]) / d,
-                    -1.0,
-                ];
-                merit = merit.max(r[k].abs() / (1.0 + t.abs()));
-            } else {
-                let (a, b) = self.line(id);
-                r[k] = dot(a, *x) - b;
-                jac[k] = [a[0], a[1], 0.0];
-                merit = merit.max(r[k].abs());
+        let mut worst: f64 = 0.0;
+        for k in 0..3 {
+            let f = &self.fams[ids[k]];
+            let d = f.den(x);
+            if !(d > 0.0) {
+                return None;
             }
+            // q − t and ∇q = (∇N − q ∇D) / D.
+            let inv = 1.0 / d;
+            let q = f.num(x) * inv;
+            r[k] = q - t;
+            g[k] = [
+                (2.0 * f.s * x[0] + f.p[0] - q * f.g[0]) * inv,
+                (2.0 * f.s * x[1] + f.p[1] - q * f.g[1]) * inv,
+            ];
+            worst = worst.max(r[k].abs());
         }
+        let merit = worst / (1.0 + t.abs());
         if !merit.is_finite() {
             return None;
         }
-        Some((r, jac, merit))
+        Some((r, g, merit))
     }
 
-    /// Damped Newton on the three all-active equations from (x, t): full steps while they
-    /// reduce the largest scaled residual and stay in the members' domains, halved otherwise.
+    /// The Newton step (δx, δt) of q_k(x) − t = 0, k = 0, 1, 2, from residuals `r` and gradients
+    /// `g`: rows g_k · δx − δt = r_k, solved by eliminating δt (differences of the rows, a 2 × 2
+    /// system), with the relative singularity test of [`weights3`] on the full matrix.
+    #[inline]
+    fn newton_step(r: &[f64; 3], g: &[[f64; 2]; 3]) -> Option<[f64; 3]> {
+        let (u, v) = ([g[1][0] - g[0][0], g[1][1] - g[0][1]], [g[2][0] - g[0][0], g[2][1] - g[0][1]]);
+        let det = u[0] * v[1] - u[1] * v[0];
+        let row2 = |k: usize| g[k][0] * g[k][0] + g[k][1] * g[k][1] + 1.0;
+        let col2 = |i: usize| g[0][i] * g[0][i] + g[1][i] * g[1][i] + g[2][i] * g[2][i];
+        let scale2 = (row2(0) * row2(1) * row2(2)).min(col2(0) * col2(1) * 3.0);
+        if !(det * det > 1e-26 * scale2) {
+            return None;
+        }
+        let (b0, b1) = (r[1] - r[0], r[2] - r[0]);
+        let dx = [(b0 * v[1] - b1 * u[1]) / det, (u[0] * b1 - v[0] * b0) / det];
+        Some([dx[0], dx[1], g[0][0] * dx[0] + g[0][1] * dx[1] - r[0]])
+    }
+
+    /// Damped Newton on the all-active equations of three families from (x, t): full steps
+    /// while they reduce the largest scaled residual and stay in the members' domains, halved
+    /// otherwise.
     fn three(&self, ids: &[usize], mut x: [f64; 2], mut t: f64) -> Option<([f64; 2], f64)> {
+        debug_assert!(ids.len() == 3 && ids.iter().all(|&i| self.is_fam(i)));
         let (mut r, mut jac, mut merit) = self.residuals(ids, &x, t)?;
         for _ in 0..NEWTON_ITERS {
             if merit <= NEWTON_TOL {
                 return Some((x, t));
             }
-            let step = solve3(&jac, &r)?;
+            let step = Self::newton_step(&r, &jac)?;
             let mut alpha = 1.0;
             let mut accepted = false;
             for _ in 0..NEWTON_HALVINGS {
@@ -842,10 +858,7 @@ impl<'a> Ctx<'a> {
                     [1.0, -dot(v[0], v[1]), 0.0]
                 }
             }
-            3 => {
-                let m = [[v[0][0], v[1][0], v[2][0]], [v[0][1], v[1][1], v[2][1]], [fam(0), fam(1), fam(2)]];
-                solve3(&m, &[0.0, 0.0, 1.0])?
-            }
+            3 => weights3(&[v[0], v[1], v[2]], [fam(0), fam(1), fam(2)])?,
             _ => return None,
         };
         let wmax = w.iter().fold(0.0f64, |m, &a| m.max(a.abs()));
@@ -977,30 +990,24 @@ fn cubic_roots(p: [f64; 4]) -> ([f64; 3], usize) {
     (out, n)
 }
 
-/// Solves the 3 × 3 system m y = r (Cramer, with a relative singularity test).
-fn solve3(m: &[[f64; 3]; 3], r: &[f64; 3]) -> Option<[f64; 3]> {
-    let det = |a: &[[f64; 3]; 3]| {
-        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
-    };
-    let d = det(m);
-    // Hadamard bounds by rows and by columns (squared): |det| is far below both only when
-    // the matrix is singular to working precision.
-    let row2 = |i: usize| m[i][0] * m[i][0] + m[i][1] * m[i][1] + m[i][2] * m[i][2];
-    let col2 = |j: usize| m[0][j] * m[0][j] + m[1][j] * m[1][j] + m[2][j] * m[2][j];
-    let scale2 = (row2(0) * row2(1) * row2(2)).min(col2(0) * col2(1) * col2(2));
-    if !(d * d > 1e-26 * scale2) {
+/// The weights w of three support members with Σ w_k v_k = 0 and Σ f_k w_k = 1 (v_k: the
+/// gradient of a family or the normal of a line; f_k: 1 for a family, 0 for a line): the 3 × 3
+/// system with rows (v_kx), (v_ky), (f_k) and right-hand side (0, 0, 1). Its solution is the
+/// third row of the inverse: the cofactors (v_1 × v_2, v_2 × v_0, v_0 × v_1) over the
+/// determinant Σ f_k (cofactor k). None when the matrix is singular to working precision
+/// (|det| far below the Hadamard bounds of its rows and of its columns).
+fn weights3(v: &[[f64; 2]; 3], f: [f64; 3]) -> Option<[f64; 3]> {
+    let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+    let c = [cross(v[1], v[2]), cross(v[2], v[0]), cross(v[0], v[1])];
+    let det = f[0] * c[0] + f[1] * c[1] + f[2] * c[2];
+    let row2 = |i: usize| v[0][i] * v[0][i] + v[1][i] * v[1][i] + v[2][i] * v[2][i];
+    let col2 = |k: usize| v[k][0] * v[k][0] + v[k][1] * v[k][1] + f[k] * f[k];
+    let scale2 =
+        (row2(0) * row2(1) * (f[0] * f[0] + f[1] * f[1] + f[2] * f[2])).min(col2(0) * col2(1) * col2(2));
+    if !(det * det > 1e-26 * scale2) {
         return None;
     }
-    let mut y = [0.0; 3];
-    for k in 0..3 {
-        let mut a = *m;
-        for i in 0..3 {
-            a[i][k] = r[i];
-        }
-        y[k] = det(&a) / d;
-    }
-    Some(y)
+    Some([c[0] / det, c[1] / det, c[2] / det])
 }
 
 /// Families first, then lines, each ascending (the order [`Ctx::point`] expects).
@@ -1078,8 +1085,7 @@ fn basis_of(
                     }
                 }
                 let (g1, g2) = (grad(o[0]), grad(o[1]));
-                let m = [[gj[0], g1[0], g2[0]], [gj[1], g1[1], g2[1]], [1.0, fam(o[0]), fam(o[1])]];
-                if let Some(w) = solve3(&m, &[0.0, 0.0, 1.0]) {
+                if let Some(w) = weights3(&[gj, g1, g2], [1.0, fam(o[0]), fam(o[1])]) {
                     let wmax = w.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
                     if wmax > 0.0 {
                         score[slot] = w.iter().fold(f64::INFINITY, |a, &b| a.min(b)) / wmax;
@@ -1422,7 +1428,61 @@ mod tests {
     use super::*;
     use crate::criteria::planar::{triangle_pieces, Corner, Role};
     use crate::criteria::Criterion;
+    use crate::geom::rng::SplitMix64;
     use crate::qcp::Family;
+
+    /// Gaussian elimination with partial pivoting (the oracle of the closed forms).
+    fn gauss3(mut m: [[f64; 3]; 3], mut r: [f64; 3]) -> [f64; 3] {
+        for c in 0..3 {
+            let p = (c..3).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs())).unwrap();
+            m.swap(c, p);
+            r.swap(c, p);
+            for i in c + 1..3 {
+                let f = m[i][c] / m[c][c];
+                for k in c..3 {
+                    m[i][k] -= f * m[c][k];
+                }
+                r[i] -= f * r[c];
+            }
+        }
+        let mut y = [0.0; 3];
+        for c in (0..3).rev() {
+            y[c] = (r[c] - (c + 1..3).map(|k| m[c][k] * y[k]).sum::<f64>()) / m[c][c];
+        }
+        y
+    }
+
+    /// `weights3` and `Ctx::newton_step` solve their 3 × 3 systems (checked against Gaussian
+    /// elimination) and refuse singular ones.
+    #[test]
+    fn closed_form_small_solves_match_elimination() {
+        let mut rng = SplitMix64(5);
+        let mut u = || rng.uniform(-1.0, 1.0);
+        for _ in 0..2000 {
+            let v = [[u(), u()], [u(), u()], [u(), u()]];
+            for f in [[1.0, 1.0, 1.0], [1.0, 1.0, 0.0], [1.0, 0.0, 0.0]] {
+                let m = [[v[0][0], v[1][0], v[2][0]], [v[0][1], v[1][1], v[2][1]], f];
+                let want = gauss3(m, [0.0, 0.0, 1.0]);
+                let Some(w) = weights3(&v, f) else { continue };
+                let scale = want.iter().fold(1.0f64, |a, &b| a.max(b.abs()));
+                for k in 0..3 {
+                    assert!((w[k] - want[k]).abs() <= 1e-9 * scale, "{w:?} vs {want:?}");
+                }
+            }
+            let r = [u(), u(), u()];
+            let jac = [[v[0][0], v[0][1], -1.0], [v[1][0], v[1][1], -1.0], [v[2][0], v[2][1], -1.0]];
+            let want = gauss3(jac, r);
+            let step = Ctx::newton_step(&r, &v).expect("a random matrix is regular");
+            let scale = want.iter().fold(1.0f64, |a, &b| a.max(b.abs()));
+            for k in 0..3 {
+                assert!((step[k] - want[k]).abs() <= 1e-8 * scale, "{step:?} vs {want:?}");
+            }
+        }
+        // Singular: two equal gradients, or gradients on a line through the origin.
+        let g = [[1.0, 2.0], [1.0, 2.0], [0.5, -1.0]];
+        assert!(Ctx::newton_step(&[1.0, 0.0, 0.0], &g).is_none());
+        assert!(weights3(&[[1.0, 0.0], [2.0, 0.0], [-1.0, 0.0]], [1.0, 1.0, 1.0]).is_none());
+    }
 
     /// The two angles at a link vertex A of triangles (x, P, A) and (x, A, Q) tie on their
     /// bisector at A: `tie` finds A, the level, and the line, on which both pieces equal it.
