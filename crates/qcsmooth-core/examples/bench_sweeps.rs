@@ -4,7 +4,9 @@
 //!
 //! METHOD: laplace | smart-laplace | optimal | optimal-only-below; KIND: tri | tet. Prints one
 //! JSON object with the median seconds per sweep and vertex updates per second (free vertices
-//! / sweep time). `optimal` is one full sweep of the optimal-placement driver (min-angle,
+//! / sweep time). `optimal` is one smoothing run of REPEATS sweeps of the optimal-placement
+//! driver: `first_s` is its first sweep (setup included: the spec, every cell's badness), the
+//! median is over the later sweeps (min-angle,
 //! worst-first schedule and the per-sweep quality evaluation included; `worst` is the mesh's
 //! minimum angle in degrees after the run);
 //! `optimal-only-below` runs it with `only_below = 30` degrees on a mesh whose elements are
@@ -41,6 +43,7 @@ fn main() {
     let mut times = Vec::with_capacity(repeats);
     let mut mesh = base.clone();
     let mut first_s = f64::NAN;
+    let mut n_sweeps = repeats;
     let mut worst: Vec<f64> = Vec::new();
     if method.starts_with("optimal") {
         // One run of `repeats` sweeps, each timed by the progress callback: the first sweep
@@ -66,6 +69,11 @@ fn main() {
             std::process::exit(1);
         }
         first_s = times[0];
+        // The median is over the later (warm) sweeps; the first is reported on its own.
+        n_sweeps = times.len();
+        if times.len() > 1 {
+            times.remove(0);
+        }
     }
     for _ in 0..if method.starts_with("optimal") { 0 } else { repeats } {
         let t = Instant::now();
@@ -104,7 +112,7 @@ fn main() {
         times[0],
         free as f64 / median,
         if first_s.is_nan() { "null".to_string() } else { format!("{first_s:.6e}") },
-        times.len(),
+        n_sweeps,
         worst.last().map_or("null".to_string(), |w| format!("{w:.4}"))
     );
 }
