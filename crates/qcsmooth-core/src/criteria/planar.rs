@@ -208,9 +208,17 @@ pub struct PlanarPiece {
 fn sub2(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
     [a[0] - b[0], a[1] - b[1]]
 }
+/// |a|: the square root of the sum of squares while that is a normal number (no overflow or
+/// underflow: within a few ulps of the exact norm, several times cheaper than `hypot`),
+/// `hypot` otherwise.
 #[inline]
 fn norm2(a: [f64; 2]) -> f64 {
-    a[0].hypot(a[1])
+    let s = a[0] * a[0] + a[1] * a[1];
+    if s.is_normal() && s < 1e300 {
+        s.sqrt()
+    } else {
+        a[0].hypot(a[1])
+    }
 }
 #[inline]
 fn dot2(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -579,7 +587,7 @@ pub fn for_each_piece(
     h: f64,
     weight: f64,
     cell: u32,
-    out: &mut dyn FnMut(PlanarPiece),
+    out: &mut impl FnMut(PlanarPiece),
 ) {
     use Criterion as C;
     let area2 = Affine::twice_area(a, b);
