@@ -218,6 +218,15 @@ impl Mesh {
             return 0.0;
         }
         let mut s = 0.0;
+        if d == 2 {
+            // The planar case without the loop over coordinates (same arithmetic).
+            let p: [f64; 2] = self.point(v);
+            for &u in nb {
+                let q: [f64; 2] = self.point(u as usize);
+                s += ((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1])).sqrt();
+            }
+            return s / nb.len() as f64;
+        }
         for &u in nb {
             let q = &self.coords[u as usize * d..u as usize * d + d];
             let mut l2 = 0.0;

@@ -1055,6 +1055,7 @@ fn basis_of(
     let all = &all[..na];
     // Quick path: j with subsets of prev, smallest first.
     let np = prev.len();
+    debug_assert!(np <= 3, "a basis has at most three members");
     let mut tried = [[usize::MAX; 3]; 8];
     let mut nt = 0;
     // Order: triples (j and two of prev), most promising first — the one whose multipliers,
@@ -1064,8 +1065,10 @@ fn basis_of(
     let mut nm = 0;
     for size in (0..=np.min(2)).rev() {
         let first = nm;
-        for mask in 0u32..(1 << np) {
-            if mask.count_ones() as usize == size {
+        // The subsets of prev (at most three members) of this size, as bit masks.
+        const BY_SIZE: [&[u32]; 3] = [&[0], &[1, 2, 4], &[3, 5, 6]];
+        for &mask in BY_SIZE[size] {
+            if mask < (1 << np) {
                 masks[nm] = mask;
                 nm += 1;
             }
