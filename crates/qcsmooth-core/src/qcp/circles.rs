@@ -993,8 +993,8 @@ fn cubic_roots(p: [f64; 4]) -> ([f64; 3], usize) {
 /// The weights w of three support members with Σ w_k v_k = 0 and Σ f_k w_k = 1 (v_k: the
 /// gradient of a family or the normal of a line; f_k: 1 for a family, 0 for a line): the 3 × 3
 /// system with rows (v_kx), (v_ky), (f_k) and right-hand side (0, 0, 1). Its solution is the
-/// third row of the inverse: the cofactors (v_1 × v_2, v_2 × v_0, v_0 × v_1) over the
-/// determinant Σ f_k (cofactor k). None when the matrix is singular to working precision
+/// third column of the inverse: the cofactors of the third row, (v_1 × v_2, v_2 × v_0,
+/// v_0 × v_1), over the determinant Σ f_k (cofactor k). None when the matrix is singular to working precision
 /// (|det| far below the Hadamard bounds of its rows and of its columns).
 fn weights3(v: &[[f64; 2]; 3], f: [f64; 3]) -> Option<[f64; 3]> {
     let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
