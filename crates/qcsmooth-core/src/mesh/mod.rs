@@ -211,26 +211,25 @@ impl Mesh {
     }
     /// Mean length of the edges from `v` to its neighbours (the local length scale h).
     pub fn mean_edge_length(&self, v: usize) -> f64 {
-        let d = self.dim;
-        let p = &self.coords[v * d..v * d + d];
+        // One routine for every dimension, specialised at compile time (the working dimension
+        // is 2 or 3, see the type's invariants).
+        match self.dim {
+            2 => self.mean_edge_length_in::<2>(v),
+            _ => self.mean_edge_length_in::<3>(v),
+        }
+    }
+
+    fn mean_edge_length_in<const D: usize>(&self, v: usize) -> f64 {
         let nb = self.neighbors(v);
         if nb.is_empty() {
             return 0.0;
         }
+        let p: [f64; D] = self.point(v);
         let mut s = 0.0;
-        if d == 2 {
-            // The planar case without the loop over coordinates (same arithmetic).
-            let p: [f64; 2] = self.point(v);
-            for &u in nb {
-                let q: [f64; 2] = self.point(u as usize);
-                s += ((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1])).sqrt();
-            }
-            return s / nb.len() as f64;
-        }
         for &u in nb {
-            let q = &self.coords[u as usize * d..u as usize * d + d];
+            let q: [f64; D] = self.point(u as usize);
             let mut l2 = 0.0;
-            for i in 0..d {
+            for i in 0..D {
                 l2 += (p[i] - q[i]) * (p[i] - q[i]);
             }
             s += l2.sqrt();
