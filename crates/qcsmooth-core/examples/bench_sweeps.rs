@@ -44,7 +44,7 @@ fn main() {
     let mut mesh = base.clone();
     let mut first_s = f64::NAN;
     let mut n_sweeps = repeats;
-    let mut worst: Vec<f64> = Vec::new();
+    let mut worst: Option<f64> = None;
     if method.starts_with("optimal") {
         // One run of `repeats` sweeps, each timed by the progress callback: the first sweep
         // starts cold, later ones warm-start each vertex from its previous support.
@@ -59,7 +59,7 @@ fn main() {
         let mut last = Instant::now();
         let res = smooth(&mut mesh, &opts, &mut |st| {
             let now = Instant::now();
-            worst.push(st.worst);
+            worst = Some(st.worst);
             times.push((now - last).as_secs_f64());
             last = now;
             true
@@ -113,7 +113,7 @@ fn main() {
         free as f64 / median,
         if first_s.is_nan() { "null".to_string() } else { format!("{first_s:.6e}") },
         n_sweeps,
-        worst.last().map_or("null".to_string(), |w| format!("{w:.4}"))
+        worst.map_or("null".to_string(), |w| format!("{w:.4}"))
     );
 }
 
