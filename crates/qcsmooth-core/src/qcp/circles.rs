@@ -67,7 +67,10 @@
 //! and the box) is the optimum of its own subproblem, so it is a valid starting basis; the
 //! closer its level to the answer, the fewer pivots follow. Cold ([`solve_circles`]): the
 //! triples among the five worst families at x0 whose gradients there surround the
-//! origin, then pairs of the three worst, then the worst family alone. Warm
+//! origin, then pairs of the three worst, then the worst disk family among the five alone (its
+//! subproblem with its guard is bounded; a halfplane family alone is bounded only by the box,
+//! and walking back from a box corner costs more pivots), or the worst family if none is a
+//! disk. Warm
 //! ([`solve_circles_from`]): the support of a previous solve of the same program shape — a
 //! sweep driver keeps each vertex's support and hands it back at the vertex's next visit; when
 //! it is still valid (the usual case once a mesh settles) the solve is one support computation
@@ -1340,7 +1343,11 @@ pub fn solve_circles_from(
             }
         }
         if start.is_none() {
-            start = basis_of(&ctx, &[], j0, f64::NEG_INFINITY, &(x0, t0), 4, &mut calls);
+            // The worst disk family alone (with its guard, a bounded subproblem), else the
+            // worst family: a halfplane family alone is bounded only by the box, and the
+            // pivots back from the box corner cost more than a start at a lower level.
+            let jd = top[..ranked].iter().find(|e| fams[e.1].s > 0.0).map_or(j0, |e| e.1);
+            start = basis_of(&ctx, &[], jd, f64::NEG_INFINITY, &(x0, t0), 4, &mut calls);
         }
     }
     let Some(mut cur) = start else {
