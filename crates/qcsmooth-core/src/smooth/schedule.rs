@@ -11,7 +11,7 @@
 //! quality, but a ranking order visits the mesh in random memory order, and on large meshes
 //! every placement then waits on cache misses. Measured with `bench_sweeps optimal tri N 12`
 //! (min-angle, the benchmark's perturbed grids): the minimum angle after 12 sweeps is
-//! 37.99 / 36.58 / 35.57 degrees for 10^4 / 10^5 / 10^6 vertices with a 5% head, against
+//! 38.14 / 36.59 / 35.57 degrees for 10^4 / 10^5 / 10^6 vertices with a 5% head, against
 //! 37.15 / 36.20 / 34.72 fully worst first and 37.42 / 37.00 / — in plain id order (whose first
 //! sweeps lag: 14.3 against 17.3 degrees after one sweep at 10^4); the median sweep at 10^6
 //! takes 2.0 s against 5.0 s fully worst first. On 10 x 10 jittered grids
