@@ -16,8 +16,8 @@
 //! sweeps lag: 14.3 against 17.3 degrees after one sweep at 10^4); the median sweep at 10^6
 //! takes 2.0 s against 5.0 s fully worst first. On 10 x 10 jittered grids
 //! (`examples/schedule_order.rs`, four seeds, 20 sweeps, every vertex placed by
-//! `place_vertex`) the minimum angle reached is 42.66, 41.85, 41.50, 42.30 degrees with the
-//! sweep order against 41.38, 42.33, 40.40, 40.56 fully worst first and 41.74, 42.08, 42.89,
+//! `place_vertex`) the minimum angle reached is 42.43, 41.75, 41.45, 42.74 degrees with the
+//! sweep order against 41.33, 42.17, 40.86, 40.50 fully worst first and 41.74, 42.08, 42.89,
 //! 41.22 by id; for aspect ratio, Bank–Smith and edge length no order dominates.
 //!
 //! Both parts are deterministic: the head by decreasing star badness, ties broken by
