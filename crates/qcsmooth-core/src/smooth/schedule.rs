@@ -47,22 +47,50 @@ fn ranking(a: &(usize, f64), b: &(usize, f64)) -> Ordering {
 /// worst [`WORST_FIRST_HEAD`] (at least one) come first in ranking order and the others
 /// follow by increasing vertex id (see the module docs). The entries past `n_visit` are left
 /// in some order.
+///
+/// Linear time when `scored` is already in increasing vertex id (as the drivers build it):
+/// the two cuts are found by selection and the tail keeps the input's order; any other input
+/// is first sorted by id.
 pub fn sweep_order(scored: &mut [(usize, f64)], n_visit: usize) {
     let n_visit = n_visit.min(scored.len());
     if n_visit == 0 {
         return;
     }
-    if n_visit < scored.len() {
-        scored.select_nth_unstable_by(n_visit - 1, ranking);
+    if !scored.windows(2).all(|w| w[0].0 < w[1].0) {
+        scored.sort_unstable_by_key(|e| e.0);
     }
-    let visit = &mut scored[..n_visit];
-    let head = fraction_count(n_visit, WORST_FIRST_HEAD);
-    if head < n_visit {
-        visit.select_nth_unstable_by(head - 1, ranking);
+    let head_n = fraction_count(n_visit, WORST_FIRST_HEAD);
+    // The last visited entry and the last entry of the head, in ranking order.
+    let mut ranked = scored.to_vec();
+    let visit_cut = if n_visit < ranked.len() {
+        *ranked.select_nth_unstable_by(n_visit - 1, ranking).1
+    } else {
+        (usize::MAX, f64::NEG_INFINITY)
+    };
+    let head = &mut ranked[..n_visit];
+    if head_n < n_visit {
+        head.select_nth_unstable_by(head_n - 1, ranking);
     }
-    let (head, tail) = visit.split_at_mut(head);
+    let head = &mut head[..head_n];
     head.sort_unstable_by(ranking);
-    tail.sort_unstable_by_key(|e| e.0);
+    let head_cut = head[head_n - 1];
+    // The head, then the visited entries in the input's (id) order, then the others.
+    let mut order = Vec::with_capacity(scored.len());
+    order.extend_from_slice(head);
+    let mut rest = Vec::with_capacity(scored.len() - n_visit);
+    for &e in scored.iter() {
+        if ranking(&e, &head_cut) != Ordering::Greater {
+            continue;
+        }
+        if n_visit == scored.len() || ranking(&e, &visit_cut) != Ordering::Greater {
+            order.push(e);
+        } else {
+            rest.push(e);
+        }
+    }
+    debug_assert_eq!(order.len(), n_visit);
+    order.append(&mut rest);
+    scored.copy_from_slice(&order);
 }
 
 /// The vertices of `scored` in a sweep's visiting order ([`sweep_order`] over all of them).
@@ -108,5 +136,12 @@ mod tests {
             assert!(visit[head..].windows(2).all(|w| w[0].0 < w[1].0), "tail of {n_visit} not by id");
         }
         assert_eq!(sweep_order_of(scored.clone()).len(), n);
+        // Input in another order: the same visiting order.
+        let mut shuffled: Vec<(usize, f64)> = (0..n).map(|k| scored[(k * 73) % n]).collect();
+        assert_ne!(shuffled, scored);
+        let mut s = scored.clone();
+        sweep_order(&mut s, 41);
+        sweep_order(&mut shuffled, 41);
+        assert_eq!(&s[..41], &shuffled[..41]);
     }
 }
