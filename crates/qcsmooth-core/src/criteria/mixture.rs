@@ -28,7 +28,7 @@
 //! `min-angle:1, max-area:1`): its badness grows without bound as an element flattens, so the
 //! optimum stays strictly inside.
 
-use super::planar::{for_each_piece, PlanarPiece};
+use super::planar::{for_each_piece, min_angle_circles, PlanarPiece};
 use super::{Criterion, Spec};
 use crate::mesh::validity::{triangle_validity, Validity};
 use crate::mesh::{CellKind, Mesh};
@@ -90,8 +90,17 @@ impl StarProgram {
 /// Rotates the triangle `n` so that `v` comes first; returns the two others (a, b) in order.
 #[inline]
 fn fixed_pair(n: &[u32], v: usize) -> Option<(usize, usize)> {
-    let k = n.iter().position(|&u| u as usize == v)?;
-    Some((n[(k + 1) % 3] as usize, n[(k + 2) % 3] as usize))
+    let &[p, q, r, ..] = n else { return None };
+    let (p, q, r) = (p as usize, q as usize, r as usize);
+    if p == v {
+        Some((q, r))
+    } else if q == v {
+        Some((r, p))
+    } else if r == v {
+        Some((p, q))
+    } else {
+        None
+    }
 }
 
 /// Builds the program of vertex `v` (which must have a star of triangles).
@@ -109,9 +118,11 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
     pieces.clear();
     // No-op once the buffer has grown (at most three pieces per criterion and triangle).
     pieces.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
-    let r = build_star(mesh, v, spec, prog, |p, _| {
-        pieces.push(p);
-        true
+    let r = build_star(mesh, v, spec, prog, |a, b, hc, c, _, floor| {
+        for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
+            pieces.push(p);
+            true
+        })
     });
     prog.pieces = pieces;
     if r.is_err() {
@@ -135,25 +146,67 @@ pub fn star_circles_into(
     prog.pieces.clear();
     circles.clear();
     circles.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
-    build_star(mesh, v, spec, prog, |p, k| match p.circle(k) {
-        Some(f) => {
-            circles.push(f);
-            true
-        }
-        None => false,
+    if let [(Criterion::MinAngle, w)] = *spec.terms() {
+        // The common case, without the general pieces (the same families, bit for bit).
+        return build_star(mesh, v, spec, prog, |a, b, _, _, k, _| match min_angle_circles(a, b, w, k) {
+            Some(f) => {
+                circles.extend_from_slice(&f);
+                true
+            }
+            None => false,
+        });
+    }
+    build_star(mesh, v, spec, prog, |a, b, hc, c, k, floor| {
+        for_each_cell_piece(spec, a, b, hc, c, floor, |p| match p.circle(k) {
+            Some(f) => {
+                circles.push(f);
+                true
+            }
+            None => false,
+        })
     })
 }
 
-/// Fills the frame, kernel, cells and floor of `prog` and hands each x-dependent piece, with
-/// the index of its cell in `prog.cells`, to `piece` (which returns `false` to stop: the
-/// result is then `Ok(false)`).
+/// Hands each x-dependent piece of the triangle (x, a, b) of cell `c` (reference length `hc`)
+/// to `piece`, criterion by criterion, until it returns `false` (then `false`); the
+/// x-independent pieces raise `floor`.
+#[inline]
+fn for_each_cell_piece(
+    spec: &Spec,
+    a: [f64; 2],
+    b: [f64; 2],
+    hc: f64,
+    c: u32,
+    floor: &mut f64,
+    mut piece: impl FnMut(PlanarPiece) -> bool,
+) -> bool {
+    let mut complete = true;
+    for &(crit, w) in spec.terms() {
+        for_each_piece(crit, a, b, hc, w, c, &mut |p| {
+            if p.is_constant() {
+                *floor = floor.max(p.value(&[0.0, 0.0]));
+            } else if complete {
+                complete = piece(p);
+            }
+        });
+        if !complete {
+            break;
+        }
+    }
+    complete
+}
+
+/// Fills the frame, kernel, cells and floor of `prog` and hands each cell to `cell(a, b, hc,
+/// c, k, floor)`: its fixed nodes a, b in the local frame, its reference length, its id, its
+/// index in `prog.cells` and the floor of x-independent pieces to raise. `cell` returns `false`
+/// to stop (the result is then `Ok(false)`).
 #[inline]
 fn build_star(
     mesh: &Mesh,
     v: usize,
     spec: &Spec,
     prog: &mut StarProgram,
-    mut piece: impl FnMut(PlanarPiece, usize) -> bool,
+    mut cell: impl FnMut([f64; 2], [f64; 2], f64, u32, usize, &mut f64) -> bool,
 ) -> Result<bool> {
     if mesh.dim() != 2 {
         return Err(Error::Unsupported("planar criteria need a planar mesh".into()));
@@ -192,15 +245,7 @@ fn build_star(
         let (a, b) = (local(mesh.point(ia)), local(mesh.point(ib)));
         let hc = spec.cell_scale(cu) * inv_h;
         if complete {
-            for &(crit, w) in spec.terms() {
-                for_each_piece(crit, a, b, hc, w, c, &mut |p| {
-                    if p.is_constant() {
-                        floor = floor.max(p.value(&[0.0, 0.0]));
-                    } else if complete {
-                        complete = piece(p, k);
-                    }
-                });
-            }
+            complete = cell(a, b, hc, c, k, &mut floor);
         }
         // Unit inward normal of a→b (left side) and the current clearance; the halfplane
         // n·(y − a) ≥ δ  ⟺  (−n)·y ≤ −n·a − δ.

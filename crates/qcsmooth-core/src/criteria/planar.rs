@@ -578,6 +578,45 @@ pub fn triangle_pieces(
     for_each_piece(criterion, a, b, h, weight, cell, &mut |p| out.push(p));
 }
 
+/// The three `min-angle` circle families of the triangle (x, a, b), weighted by `weight`,
+/// with guard `guard`: [`PlanarPiece::circle`] of the pieces [`for_each_piece`] makes, bit for
+/// bit and in the same order (the angle at x, at a, at b), computed without the pieces.
+/// `None` when the weight is not ≥ 0 (the pieces are then not circle families).
+#[inline]
+pub fn min_angle_circles(a: [f64; 2], b: [f64; 2], weight: f64, guard: usize) -> Option<[CircleFamily; 3]> {
+    // Each expression is the one of the general path (the piece, then its conversion), so
+    // that the rounding is the same.
+    let area2 = Affine::twice_area(a, b);
+    let l = norm2(sub2(b, a));
+    let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+    let k = weight * SQRT3;
+    if !(k >= 0.0) {
+        return None;
+    }
+    let moving = CircleFamily {
+        s: k,
+        p: [0.0 - 2.0 * k * mid[0], 0.0 - 2.0 * k * mid[1]],
+        c: k * dot2(mid, mid) + -weight * SQRT3 * l * l / 4.0,
+        g: area2.g,
+        e: area2.c,
+        guard,
+    };
+    // A halfplane family: quad (0, 0), so p = lin.g − 0 and c = 0 + lin.c.
+    let half = |lin: Affine| CircleFamily {
+        s: 0.0,
+        p: [lin.g[0] - 2.0 * 0.0 * 0.0, lin.g[1] - 2.0 * 0.0 * 0.0],
+        c: 0.0 * 0.0 + lin.c,
+        g: area2.g,
+        e: area2.c,
+        guard,
+    };
+    Some([
+        moving,
+        half(Affine::dot_from(sub2(b, a), a).scaled(k)),
+        half(Affine::dot_from(sub2(a, b), b).scaled(k)),
+    ])
+}
+
 /// Calls `f` on each piece of `criterion` on the triangle (x, a, b) (see [`triangle_pieces`]),
 /// without allocating.
 pub fn for_each_piece(
