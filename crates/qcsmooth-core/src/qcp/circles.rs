@@ -722,7 +722,32 @@ impl<'a> Ctx<'a> {
             }
         }
         let (i, k, d) = pair?;
-        // The optimal segment x + τ d, τ in [lo, hi]: every other constraint at level t.
+        // The point of the tie line nearest to x0 = 0; when it is not on the optimal segment,
+        // the nearest end of the segment.
+        let tau = -dot(x, d);
+        if tau.abs() <= 1e-12 {
+            return None;
+        }
+        let (y, tmax) = match self.slid_to(c, i, k, tau, d) {
+            Some(r) => r,
+            None => {
+                let (lo, hi) = self.segment(x, t, d, i, k)?;
+                let tau = tau.clamp(lo, hi);
+                if tau.abs() <= 1e-12 {
+                    return None;
+                }
+                self.slid_to(c, i, k, tau, d)?
+            }
+        };
+        let mut two = [i, k];
+        sorted(&mut two, self.nf);
+        let w = self.multipliers(&two, &y)?;
+        Some((Cand { x: y, t, ids: [two[0], two[1], 0], n: 2, w }, tmax))
+    }
+
+    /// The optimal segment x + τ d, τ in [lo, hi], of a tied pair (i, k) at level t: every
+    /// other constraint holds at level t. `None` when x is not on it.
+    fn segment(&self, x: [f64; 2], t: f64, d: [f64; 2], i: usize, k: usize) -> Option<(f64, f64)> {
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for &(a, b) in self.lines {
             let (ad, slack) = (dot(a, d), (b - dot(a, x)).max(0.0));
@@ -753,15 +778,15 @@ impl<'a> Ctx<'a> {
                 lo = lo.max(-qc / qb);
             }
         }
-        if !(lo <= 0.0 && 0.0 <= hi) {
-            return None;
-        }
-        let tau = (-dot(x, d)).clamp(lo, hi);
+        (lo <= 0.0 && 0.0 <= hi).then_some((lo, hi))
+    }
+
+    /// The optimum `c` moved to x + τ d along the tie line of its pair (i, k): the new point
+    /// and the largest family value there, when it is still optimal (every family at most
+    /// c.t, every line holds, the pair active).
+    fn slid_to(&self, c: &Cand, i: usize, k: usize, tau: f64, d: [f64; 2]) -> Option<([f64; 2], f64)> {
+        let (x, t) = (c.x, c.t);
         let y = [x[0] + tau * d[0], x[1] + tau * d[1]];
-        if tau.abs() <= 1e-12 {
-            return None;
-        }
-        // The slid point must still be optimal: every family at most t, the pair at t.
         let lim = t + VIOLATION_TOL * (1.0 + t.abs());
         let mut tmax = f64::NEG_INFINITY;
         for f in self.fams {
@@ -779,10 +804,7 @@ impl<'a> Ctx<'a> {
                 return None;
             }
         }
-        let mut two = [i, k];
-        sorted(&mut two, self.nf);
-        let w = self.multipliers(&two, &y)?;
-        Some((Cand { x: y, t, ids: [two[0], two[1], 0], n: 2, w }, tmax))
+        Some((y, tmax))
     }
 
     /// Two halfplane families (s = 0) that pivot about one point A (where their numerator and
@@ -1237,7 +1259,6 @@ pub fn solve_circles_from(
         ws.lines.push((a, b));
     }
     let ctx = Ctx { fams, lines: &ws.lines, nf };
-    let nl = ws.lines.len();
     let mut calls = 0;
     let box0 = nf + nh;
     let mut start: Option<Cand> = None;
@@ -1359,16 +1380,11 @@ pub fn solve_circles_from(
         // Halfspaces and box faces first: families are only evaluated inside the kernel.
         let mut jv = usize::MAX;
         let mut worst = VIOLATION_TOL;
-        for k in 0..nl {
-            let id = nf + k;
-            if cur.ids().contains(&id) {
-                continue;
-            }
-            let (a, b) = ws.lines[k];
+        for (k, &(a, b)) in ws.lines.iter().enumerate() {
             let v = dot(a, cur.x) - b;
-            if v > worst {
+            if v > worst && !cur.ids().contains(&(nf + k)) {
                 worst = v;
-                jv = id;
+                jv = nf + k;
             }
         }
         let mut tmax = f64::NEG_INFINITY;
