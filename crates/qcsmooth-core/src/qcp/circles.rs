@@ -170,6 +170,9 @@ const KKT_RESIDUAL_TOL: f64 = 1e-10;
 const ACTIVE_TOL: f64 = 1e-11;
 /// Newton on the all-active equations has converged at this scaled residual.
 const NEWTON_TOL: f64 = 1e-14;
+/// Below this scaled residual, the last Newton step is taken without evaluating its point
+/// (the next residual is of the order of its square).
+const NEWTON_BLIND: f64 = 1e-8;
 /// Iteration cap of the damped Newton on three all-active equations, and of its step halvings
 /// (a start far from a solution fails fast; the driver then tries other supports).
 const NEWTON_ITERS: usize = 20;
@@ -522,6 +525,11 @@ impl<'a> Ctx<'a> {
                 return Some((x, t));
             }
             let step = Self::newton_step(&r, &jac)?;
+            if merit <= NEWTON_BLIND {
+                // Quadratic convergence: the full step lands at the rounding floor. It is not
+                // evaluated here: the caller checks every member's activity at the point.
+                return Some(([x[0] - step[0], x[1] - step[1]], t - step[2]));
+            }
             let mut alpha = 1.0;
             let mut accepted = false;
             for _ in 0..NEWTON_HALVINGS {
