@@ -177,6 +177,10 @@ const NEWTON_BLIND: f64 = 1e-8;
 /// (a start far from a solution fails fast; the driver then tries other supports).
 const NEWTON_ITERS: usize = 20;
 const NEWTON_HALVINGS: usize = 8;
+/// Two regions touch when their gap (in the program's local units, of order 1) is below this:
+/// a few roundings of their centres and radii. Newton on the gap reaches it in two or three
+/// steps; iterating on would only bisect rounding noise.
+const GAP_TOL: f64 = 1e-15;
 /// Iteration cap of the root-finding loops.
 const MAX_ITERS: usize = 60;
 
@@ -453,7 +457,7 @@ impl<'a> Ctx<'a> {
             t = tn;
             g = gn;
             dg = dgn;
-            if hi - lo <= 1e-15 * (1.0 + hi.abs()) || gn.abs() <= 1e-16 {
+            if hi - lo <= 1e-15 * (1.0 + hi.abs()) || gn.abs() <= GAP_TOL {
                 break;
             }
         }
