@@ -121,11 +121,12 @@ impl CircleFamily {
     /// Gradient of q at x (x in the domain).
     #[inline]
     pub fn grad(&self, x: &[f64; 2]) -> [f64; 2] {
-        let d = self.den(x);
-        let q = self.num(x) / d;
+        // (∇N − q ∇D) / D, with one division.
+        let inv = 1.0 / self.den(x);
+        let q = self.num(x) * inv;
         [
-            (2.0 * self.s * x[0] + self.p[0] - q * self.g[0]) / d,
-            (2.0 * self.s * x[1] + self.p[1] - q * self.g[1]) / d,
+            (2.0 * self.s * x[0] + self.p[0] - q * self.g[0]) * inv,
+            (2.0 * self.s * x[1] + self.p[1] - q * self.g[1]) * inv,
         ]
     }
 }
@@ -900,6 +901,7 @@ impl<'a> Ctx<'a> {
         };
         let wmax = w.iter().fold(0.0f64, |m, &a| m.max(a.abs()));
         let mut res = [0.0; 2];
+        // The size of the terms (1-norms: within √2 of the Euclidean sizes, without roots).
         let mut mag = 0.0;
         for k in 0..ids.len() {
             if !(w[k] >= -KKT_SIGN_TOL * wmax.max(1.0)) {
@@ -907,9 +909,10 @@ impl<'a> Ctx<'a> {
             }
             res[0] += w[k] * v[k][0];
             res[1] += w[k] * v[k][1];
-            mag += w[k].abs() * dot(v[k], v[k]).sqrt();
+            mag += w[k].abs() * (v[k][0].abs() + v[k][1].abs());
         }
-        if !(dot(res, res).sqrt() <= KKT_RESIDUAL_TOL * mag.max(1.0)) {
+        let lim = KKT_RESIDUAL_TOL * mag.max(1.0);
+        if !(dot(res, res) <= lim * lim) {
             return None;
         }
         Some(w)
