@@ -182,6 +182,10 @@ const NEWTON_HALVINGS: usize = 8;
 /// a few roundings of their centres and radii. Newton on the gap reaches it in two or three
 /// steps; iterating on would only bisect rounding noise.
 const GAP_TOL: f64 = 1e-15;
+/// The optimality scan divides out the value of a family only when it is above
+/// t − SCAN_BELOW (1 + |t|) at the basis point (far more than the activity tolerance of
+/// the support, which therefore always is).
+const SCAN_BELOW: f64 = 1e-6;
 /// Iteration cap of the root-finding loops.
 const MAX_ITERS: usize = 60;
 
@@ -801,9 +805,16 @@ impl<'a> Ctx<'a> {
         let (x, t) = (c.x, c.t);
         let y = [x[0] + tau * d[0], x[1] + tau * d[1]];
         let lim = t + VIOLATION_TOL * (1.0 + t.abs());
+        // As in the optimality scan: families well below t need no division (the pair is
+        // active at t, or the slide fails below).
+        let low = t - SCAN_BELOW * (1.0 + t.abs());
         let mut tmax = f64::NEG_INFINITY;
         for f in self.fams {
-            let q = f.value(&y);
+            let (n, d) = (f.num(&y), f.den(&y));
+            if d > 0.0 && n <= low * d {
+                continue;
+            }
+            let q = if d > 0.0 { n / d } else { f64::INFINITY };
             if !(q <= lim) {
                 return None;
             }
@@ -1405,9 +1416,17 @@ pub fn solve_circles_from(
         let mut tmax = f64::NEG_INFINITY;
         if jv == usize::MAX {
             let lim = cur.t + VIOLATION_TOL * (1.0 + cur.t.abs());
+            // A family well below the level (q < low) is neither violated nor the largest
+            // value (a support family is active at cur.t): it is passed without a division.
+            let low = cur.t - SCAN_BELOW * (1.0 + cur.t.abs());
             let mut wq = lim;
             for (i, f) in fams.iter().enumerate() {
-                let q = f.value(&cur.x);
+                let (n, d) = (f.num(&cur.x), f.den(&cur.x));
+                if d > 0.0 && n <= low * d {
+                    continue;
+                }
+                // As `value`.
+                let q = if d > 0.0 { n / d } else { f64::INFINITY };
                 if q.is_nan() {
                     return false;
                 }
