@@ -334,8 +334,13 @@ fn length_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64)
 #[inline]
 fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, spec: &Spec) -> f64 {
     let o = p[0];
-    let a = [(p[1][0] - o[0]) / hc, (p[1][1] - o[1]) / hc];
-    let b = [(p[2][0] - o[0]) / hc, (p[2][1] - o[1]) / hc];
+    // In units of hc (no overflow or underflow), by one division when its inverse is finite.
+    let inv = 1.0 / hc;
+    let (a, b) = if inv.is_finite() {
+        ([(p[1][0] - o[0]) * inv, (p[1][1] - o[1]) * inv], [(p[2][0] - o[0]) * inv, (p[2][1] - o[1]) * inv])
+    } else {
+        ([(p[1][0] - o[0]) / hc, (p[1][1] - o[1]) / hc], [(p[2][0] - o[0]) / hc, (p[2][1] - o[1]) / hc])
+    };
     let area2 = a[0] * b[1] - a[1] * b[0];
     if area2.is_nan() || area2 <= 0.0 {
         // Exact predicates said valid, but the floating-point area rounds to zero.

@@ -266,14 +266,15 @@ impl<'a> Ctx<'a> {
             dot(a, *x) - b <= VIOLATION_TOL
         }
     }
-    /// Residual of the all-active equation of `id` at (x, t): q − t for a family (relative to
-    /// 1 + |t|), the signed distance for a line.
-    fn active_residual(&self, id: usize, x: &[f64; 2], t: f64) -> f64 {
+    /// Whether constraint `id` is active at (x, t): |q − t| ≤ [`ACTIVE_TOL`] (1 + |t|) for a
+    /// family, a distance to the line of at most [`ACTIVE_TOL`] for a line.
+    #[inline]
+    fn is_active(&self, id: usize, x: &[f64; 2], t: f64) -> bool {
         if self.is_fam(id) {
-            (self.fams[id].value(x) - t) / (1.0 + t.abs())
+            (self.fams[id].value(x) - t).abs() <= ACTIVE_TOL * (1.0 + t.abs())
         } else {
             let (a, b) = self.line(id);
-            dot(a, *x) - b
+            (dot(a, *x) - b).abs() <= ACTIVE_TOL
         }
     }
 
@@ -824,7 +825,7 @@ impl<'a> Ctx<'a> {
             return None;
         }
         for id in [i, k] {
-            if !(self.active_residual(id, &y, t).abs() <= ACTIVE_TOL) {
+            if !self.is_active(id, &y, t) {
                 return None;
             }
         }
@@ -950,7 +951,7 @@ impl<'a> Ctx<'a> {
                 if self.is_fam(id) && !(self.fams[id].den(&x) > 0.0) {
                     continue 'point;
                 }
-                if !(self.active_residual(id, &x, t).abs() <= ACTIVE_TOL) {
+                if !self.is_active(id, &x, t) {
                     continue 'point;
                 }
             }
