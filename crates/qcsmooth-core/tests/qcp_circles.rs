@@ -113,6 +113,67 @@ fn warm_start_from_support() {
     assert!(zero_pivot * 10 >= total * 9, "only {zero_pivot} of {total} warm solves took no pivot");
 }
 
+/// A cold solve started at the star's centre (the centroid of its link) finds the same optimum
+/// as one started at the vertex, with certificates that verify; the centre is inside the
+/// kernel of most random stars (so that path is the one exercised) and then the search needs
+/// fewer support computations on average.
+#[test]
+fn centre_start_gives_the_same_optimum() {
+    use qcsmooth_core::qcp::circles::{solve_circles_from, Start};
+    use qcsmooth_core::qcp::{CircleFamily, CircleWorkspace, Solution};
+    let mut rng = Rng(33);
+    let mut ws = CircleWorkspace::new();
+    let (mut inside, mut total) = (0, 0);
+    let (mut calls_centre, mut calls_vertex) = (0, 0);
+    for round in 0..400 {
+        let m = random_star(&mut rng);
+        let name = CIRCLE_CRITERIA[round % CIRCLE_CRITERIA.len()];
+        let spec = Spec::parse(&[(name.into(), 1.0)], &m).unwrap();
+        let prog = star_program(&m, 0, &spec).unwrap();
+        let fams: Vec<CircleFamily> = prog
+            .pieces
+            .iter()
+            .map(|p| p.circle(prog.cells.iter().position(|&c| c == p.cell).unwrap()).unwrap())
+            .collect();
+        let solve = |centre: Option<[f64; 2]>, ws: &mut CircleWorkspace| {
+            let mut out = Solution::empty([0.0, 0.0]);
+            solve_circles_from(
+                &fams,
+                &prog.kernel,
+                [0.0, 0.0],
+                64.0,
+                &Start { hint: &[], centre },
+                ws,
+                &mut out,
+            )
+            .then_some(out)
+        };
+        let (Some(a), Some(b)) = (solve(None, &mut ws), solve(Some(prog.centre), &mut ws)) else { continue };
+        for s in [&a, &b] {
+            qcp::verify(&prog.pieces, &prog.kernel, s, qcp::CERTIFICATE_TOL)
+                .unwrap_or_else(|e| panic!("{name}: {e} ({s:?})"));
+        }
+        assert!(
+            (a.t - b.t).abs() <= 1e-9 * (1.0 + a.t.abs()),
+            "{name}: {} from the vertex, {} from the centre",
+            a.t,
+            b.t
+        );
+        total += 1;
+        if prog.kernel.iter().all(|h| h.a[0] * prog.centre[0] + h.a[1] * prog.centre[1] < h.b - 1e-6) {
+            inside += 1;
+            calls_centre += b.basis_calls;
+            calls_vertex += a.basis_calls;
+        }
+    }
+    assert!(total >= 350, "only {total} stars solved");
+    assert!(inside * 2 >= total, "the centre was inside the kernel of only {inside} of {total} stars");
+    assert!(
+        calls_centre < calls_vertex,
+        "{calls_centre} support computations from the centre, {calls_vertex} from the vertex"
+    );
+}
+
 /// `Criterion::circle_pieces` names exactly the criteria whose pieces all convert to circle
 /// families, and the circle-only program builder (`star_circles_into`, the sweeps' fast path)
 /// gives, bit for bit, the conversions of the general program's pieces with the same frame,

@@ -63,6 +63,10 @@ pub struct StarProgram {
     pub margin: f64,
     /// Cells of the star.
     pub cells: Vec<u32>,
+    /// The centroid of the star's link (the mean of its cells' fixed nodes), local frame: the
+    /// Laplacian position, where a cold solve starts its search when it lies inside the kernel
+    /// (it may not, for a star that is not convex).
+    pub centre: [f64; 2],
 }
 
 impl StarProgram {
@@ -232,6 +236,7 @@ fn build_star(
     let (cells, kernel) = (&prog.cells, &mut prog.kernel);
     let mut floor = f64::NEG_INFINITY;
     let mut complete = true;
+    let mut centre = [0.0, 0.0];
     for (k, &c) in cells.iter().enumerate() {
         let cu = c as usize;
         if mesh.kind(cu) != CellKind::Triangle {
@@ -243,6 +248,7 @@ fn build_star(
         }
         let (ia, ib) = fixed_pair(mesh.cell(cu), v).expect("star cell contains its vertex");
         let (a, b) = (local(mesh.point(ia)), local(mesh.point(ib)));
+        centre = [centre[0] + a[0] + b[0], centre[1] + a[1] + b[1]];
         let hc = spec.cell_scale(cu) * inv_h;
         if complete {
             complete = cell(a, b, hc, c, k, &mut floor);
@@ -258,6 +264,8 @@ fn build_star(
         kernel.push(Halfspace { a: [-nrm[0], -nrm[1]], b: -(nrm[0] * a[0] + nrm[1] * a[1]) - d });
     }
     prog.floor = floor;
+    let n2 = 2.0 * cells.len() as f64;
+    prog.centre = [centre[0] / n2, centre[1] / n2];
     Ok(complete)
 }
 

@@ -321,8 +321,16 @@ fn solve_star_circles_warm_into(
             }
             fams.push(p.circle(k)?);
         }
-        qcp::circles::solve_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, hint, ws, out)
-            .then(|| SupportHint::of(ws.warm_support()))
+        qcp::circles::solve_circles_from(
+            fams,
+            &prog.kernel,
+            [0.0, 0.0],
+            CIRCLE_BOX,
+            &qcp::circles::Start { hint, centre: Some(prog.centre) },
+            ws,
+            out,
+        )
+        .then(|| SupportHint::of(ws.warm_support()))
     })
 }
 
@@ -663,7 +671,7 @@ fn place_by_circles(
         &prog.kernel,
         [0.0, 0.0],
         CIRCLE_BOX,
-        &ids[..n],
+        &qcp::circles::Start { hint: &ids[..n], centre: Some(prog.centre) },
         &mut ws.circle_ws,
         &mut ws.solution,
     ) {
