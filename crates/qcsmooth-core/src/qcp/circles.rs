@@ -849,17 +849,19 @@ impl<'a> Ctx<'a> {
         }
         let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
         // p · A = −c and g · A = −e.
+        // (Squared sizes: no square roots on this path, which most pairs leave here.)
         let pivot = |f: &CircleFamily| {
             let det = cross(f.p, f.g);
-            let scale = dot(f.p, f.p).sqrt() * dot(f.g, f.g).sqrt();
-            if !(det.abs() > 1e-12 * scale) {
+            if !(det * det > 1e-24 * dot(f.p, f.p) * dot(f.g, f.g)) {
                 return None;
             }
-            Some([(-f.c * f.g[1] + f.e * f.p[1]) / det, (f.c * f.g[0] - f.e * f.p[0]) / det])
+            let inv = 1.0 / det;
+            Some([(-f.c * f.g[1] + f.e * f.p[1]) * inv, (f.c * f.g[0] - f.e * f.p[0]) * inv])
         };
         let (a, b) = (pivot(f)?, pivot(h)?);
         let d = [a[0] - b[0], a[1] - b[1]];
-        if !(dot(d, d).sqrt() <= 1e-9 * (1.0 + dot(a, a).sqrt())) {
+        // |d| ≤ 1e-9 (1 + |a|), to within a factor √2.
+        if !(dot(d, d) <= 1e-18 * (1.0 + dot(a, a))) {
             return None;
         }
         // Normals p − t g parallel: cross(p_f − t g_f, p_h − t g_h) = 0, a quadratic in t.
