@@ -1137,18 +1137,24 @@ fn basis_of(
             let grad = |id: usize| if ctx.is_fam(id) { ctx.fams[id].grad(&hint.0) } else { ctx.line(id).0 };
             let fam = |id: usize| if ctx.is_fam(id) { 1.0 } else { 0.0 };
             let gj = grad(j);
+            // The gradients of the previous members, once each.
+            let mut gp = [[0.0; 2]; 3];
+            for (k, &b) in prev.iter().enumerate() {
+                gp[k] = grad(b);
+            }
             let mut score = [f64::NEG_INFINITY; 3];
             for (slot, &mask) in masks[first..nm].iter().enumerate() {
                 let mut o = [0usize; 2];
+                let mut go = [[0.0; 2]; 2];
                 let mut no = 0;
                 for (k, &b) in prev.iter().enumerate() {
                     if mask & (1 << k) != 0 {
                         o[no] = b;
+                        go[no] = gp[k];
                         no += 1;
                     }
                 }
-                let (g1, g2) = (grad(o[0]), grad(o[1]));
-                if let Some(w) = weights3(&[gj, g1, g2], [1.0, fam(o[0]), fam(o[1])]) {
+                if let Some(w) = weights3(&[gj, go[0], go[1]], [1.0, fam(o[0]), fam(o[1])]) {
                     let wmax = w.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
                     if wmax > 0.0 {
                         score[slot] = w.iter().fold(f64::INFINITY, |a, &b| a.min(b)) / wmax;
@@ -1292,11 +1298,17 @@ pub fn solve_circles_from(
     }
     ws.lines.clear();
     for h in hs {
-        let l = dot(h.a, h.a).sqrt();
-        if !(l > 0.0) {
+        let l2 = dot(h.a, h.a);
+        if !(l2 > 0.0) {
             return false;
         }
-        ws.lines.push(([h.a[0] / l, h.a[1] / l], h.b / l));
+        if (l2 - 1.0).abs() <= 4.0 * f64::EPSILON {
+            // Already a unit normal (to rounding), as the star programs build them.
+            ws.lines.push((h.a, h.b));
+        } else {
+            let l = l2.sqrt();
+            ws.lines.push(([h.a[0] / l, h.a[1] / l], h.b / l));
+        }
     }
     for (a, b) in [
         ([1.0, 0.0], x0[0] + box_radius),
