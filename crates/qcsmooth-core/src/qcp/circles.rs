@@ -192,6 +192,10 @@ const GAP_TOL: f64 = 1e-15;
 /// t − SCAN_BELOW (1 + |t|) at the basis point (far more than the activity tolerance of
 /// the support, which therefore always is).
 const SCAN_BELOW: f64 = 1e-6;
+/// Once Newton on three families is this close (scaled residual), multipliers below
+/// −EARLY_SIGN (relative to the largest) at the current point end it: not a support.
+const NEWTON_EARLY: f64 = 1e-3;
+const EARLY_SIGN: f64 = 0.05;
 /// Iteration cap of the root-finding loops.
 const MAX_ITERS: usize = 60;
 
@@ -539,6 +543,17 @@ impl<'a> Ctx<'a> {
         for _ in 0..NEWTON_ITERS {
             if merit <= NEWTON_TOL {
                 return Some((x, t));
+            }
+            if merit <= NEWTON_EARLY {
+                // Near the all-active point the multipliers are those of the gradients here:
+                // clearly negative ones mean these three are not a support (the caller would
+                // reject the point for them), so the remaining steps are not worth taking.
+                if let Some(w) = weights3(&jac, [1.0; 3]) {
+                    let wmax = w.iter().fold(0.0f64, |m, &a| m.max(a.abs()));
+                    if w.iter().any(|&a| a < -EARLY_SIGN * wmax) {
+                        return None;
+                    }
+                }
             }
             let step = Self::newton_step(&r, &jac)?;
             if merit <= NEWTON_BLIND {
