@@ -1087,7 +1087,23 @@ fn weights3(v: &[[f64; 2]; 3], f: [f64; 3]) -> Option<[f64; 3]> {
 
 /// Families first, then lines, each ascending (the order [`Ctx::point`] expects).
 fn sorted(ids: &mut [usize], nf: usize) {
-    ids.sort_by_key(|&i| (i >= nf, i));
+    let key = |i: usize| (i >= nf, i);
+    // At most three ids (a support): compare and swap.
+    let swap_if = |ids: &mut [usize], a: usize, b: usize| {
+        if key(ids[b]) < key(ids[a]) {
+            ids.swap(a, b);
+        }
+    };
+    match ids.len() {
+        0 | 1 => {}
+        2 => swap_if(ids, 0, 1),
+        3 => {
+            swap_if(ids, 0, 1);
+            swap_if(ids, 1, 2);
+            swap_if(ids, 0, 1);
+        }
+        _ => ids.sort_by_key(|&i| key(i)),
+    }
 }
 
 /// The optimum of the subproblem over `members` (plus the guards of its families and the box),
