@@ -9,16 +9,23 @@
 //! [`WORST_FIRST_HEAD`] of the visited vertices, in ranking order, then the rest of the visited
 //! vertices in increasing id. Past the head the order hardly matters for the mesh's worst
 //! quality, but a ranking order visits the mesh in random memory order, and on large meshes
-//! every placement then waits on cache misses. Measured with `bench_sweeps optimal tri N 12`
-//! (min-angle, the benchmark's perturbed grids): the minimum angle after 12 sweeps is
-//! 38.14 / 36.59 / 35.57 degrees for 10^4 / 10^5 / 10^6 vertices with a 5% head, against
-//! 37.15 / 36.20 / 34.72 fully worst first and 37.42 / 37.00 / — in plain id order (whose first
-//! sweeps lag: 14.3 against 17.3 degrees after one sweep at 10^4); the median sweep at 10^6
-//! takes 2.0 s against 5.0 s fully worst first. On 10 x 10 jittered grids
-//! (`examples/schedule_order.rs`, four seeds, 20 sweeps, every vertex placed by
-//! `place_vertex`) the minimum angle reached is 42.43, 41.75, 41.45, 42.74 degrees with the
-//! sweep order against 41.33, 42.17, 40.86, 40.50 fully worst first and 41.74, 42.08, 42.89,
-//! 41.22 by id; for aspect ratio, Bank–Smith and edge length no order dominates.
+//! every placement then waits on cache misses. Measured with `bench_sweeps optimal tri N S`
+//! (min-angle, the benchmark's perturbed grids; 10^4 / 10^5 / 10^6 vertices):
+//!
+//! | order | after 1 sweep | after 12 sweeps | median sweep at 10^6 |
+//! |---|---|---|---|
+//! | 5% head, then by id | 14.34 / 12.83 / 11.88 | 38.52 / 36.70 / 35.57 | 1.33 s |
+//! | fully worst first | 17.31 / 11.89 / 13.59 | 36.88 / 36.20 / 34.73 | 2.77 s |
+//! | by id | 14.34 / 11.63 / 10.92 | 37.43 / 37.00 / 35.96 | 1.25 s |
+//!
+//! (minimum angles in degrees). No order dominates: the head gains about a degree on the
+//! first sweep of the large meshes over plain id order (which matters to short runs and to
+//! `combined`) and is ahead at 10^4, while by id is ahead by 0.3 to 0.4 degrees after 12
+//! sweeps at 10^5 and 10^6. On 10 x 10 jittered grids (`examples/schedule_order.rs`, four
+//! seeds, 20 sweeps, every vertex placed by `place_vertex`) the minimum angle reached is
+//! 42.65, 41.76, 41.37, 41.98 degrees with the sweep order, 41.61, 42.06, 40.63, 40.53 fully
+//! worst first and 41.74, 42.08, 42.89, 41.45 by id; for aspect ratio, Bank–Smith and edge
+//! length no order dominates either.
 //!
 //! Both parts are deterministic: the head by decreasing star badness, ties broken by
 //! increasing vertex id; the rest by vertex id.
