@@ -41,6 +41,15 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores{mem}; {platform.system()} {platform.release()}; {rustc}; Python {platform.python_version()}"
 
 
+def pin_to_one_core() -> None:
+    """Pins this process (and so the examples it runs) to one allowed core, where the
+    platform can: the timings are single-core, and migrations between cores add noise."""
+    if hasattr(os, "sched_setaffinity"):
+        cores = sorted(os.sched_getaffinity(0))
+        if cores:
+            os.sched_setaffinity(0, {cores[-1]})
+
+
 def run_example(name: str, *args: str) -> dict:
     """Runs a release example under /usr/bin/time -v; returns its JSON plus peak RSS (MiB)."""
     exe = ROOT / "target" / "release" / "examples" / name
@@ -67,8 +76,14 @@ def sweep_section(quick: bool) -> list[str]:
     rows = []
     for kind, ns in (("tri", sizes), ("tet", [tet])):
         for n in ns:
-            base = run_example("bench_sweeps", "laplace", kind, n, reps)
+            # The baseline is short (a tenth of a millisecond at 10^4 vertices), so one
+            # hiccup of the machine moves a median of a few sweeps: more sweeps on small
+            # meshes, and measured both before and after the other methods (the mean of the
+            # two medians is the baseline).
+            lap_reps = max(reps, 1_000_000 // n)
+            base = run_example("bench_sweeps", "laplace", kind, n, lap_reps)
             rows.append(base)
+            pending = []
             methods = ("smart-laplace", "optimal", "optimal-only-below") if kind == "tri" else ("smart-laplace",)
             for method in methods:
                 r_reps = opt_sweeps[n] if method == "optimal" else reps
@@ -77,6 +92,13 @@ def sweep_section(quick: bool) -> list[str]:
                 except SystemExit as e:  # a method not available for this kind
                     print(e, file=sys.stderr)
                     continue
+                pending.append(r)
+            after = run_example("bench_sweeps", "laplace", kind, n, lap_reps)
+            base["median_s"] = 0.5 * (base["median_s"] + after["median_s"])
+            base["min_s"] = min(base["min_s"], after["min_s"])
+            base["updates_per_s"] = base["free"] / base["median_s"]
+            base["repeats"] = base["sweeps"] = 2 * lap_reps
+            for r in pending:
                 r["ratio"] = r["median_s"] / base["median_s"]
                 if r.get("first_s") is not None:
                     r["first_ratio"] = r["first_s"] / base["median_s"]
@@ -85,8 +107,11 @@ def sweep_section(quick: bool) -> list[str]:
         "## Sweep throughput",
         "",
         "Gauss-Seidel sweeps over every free vertex of a randomly perturbed structured mesh "
-        "(unit square of triangles, unit cube of Kuhn tetrahedra) on one core. Laplacian and smart "
-        f"Laplacian: median over {reps} sweeps. `optimal`: one optimal `min-angle` smoothing run "
+        "(unit square of triangles, unit cube of Kuhn tetrahedra) on one core (the whole benchmark "
+        f"is pinned to one core where the platform allows it). Smart Laplacian: median over {reps} "
+        "sweeps. Laplacian, the baseline: the mean of two medians of max(9, 10^6 / vertices) sweeps, "
+        "measured before and after the other methods on the same mesh (its `sweeps` column counts "
+        "both). `optimal`: one optimal `min-angle` smoothing run "
         "(worst-first schedule and the per-sweep quality evaluation included) of "
         + f"{opt_sweeps[sizes[0]]} sweeps at every size"
         + "; `first sweep` is its first sweep, which starts every vertex cold and includes the run's "
@@ -162,6 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(ROOT / "BENCHMARKS.md"))
     args = ap.parse_args(argv)
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", "--examples"], cwd=ROOT, check=True)
+    pin_to_one_core()
     sections = [sweep_section(args.quick), placement_section(args.quick)]
     sys.path.insert(0, str(ROOT / "bench"))
     try:
