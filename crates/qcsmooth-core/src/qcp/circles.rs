@@ -73,7 +73,7 @@
 //! a disk. The start point is x0, or a centre the caller names when it lies strictly inside
 //! the halfspaces: for a star, the centroid of its link (the Laplacian position), where the
 //! worst families are far more often the optimum's support than at a badly placed vertex
-//! (random 6-triangle min-angle stars: 0.68 pivots and 2.99 support computations per solve
+//! (random 6-triangle min-angle stars: 0.68 pivots and 3.00 support computations per solve
 //! against 1.68 and 5.25 from x0). Warm
 //! ([`solve_circles_from`]): the support of a previous solve of the same program shape — a
 //! sweep driver keeps each vertex's support and hands it back at the vertex's next visit; when
@@ -1380,10 +1380,11 @@ pub fn solve_circles_from(
             basis0 = ctx.try_support(&ids[..n], f64::NEG_INFINITY, &(x0, th), &others[..no + 4]);
         }
     }
-    // Cold start: the worst families at x0. Any support whose all-active point satisfies its
-    // own guards and the box with valid multipliers is the optimum of its own subproblem, so
-    // it is a valid starting basis; the highest such level among these few is usually close
-    // to the answer (few pivots). Otherwise: the worst family alone.
+    // Cold start: the worst families at the start point (the centre, or x0). Any support
+    // whose all-active point satisfies its own guards and the box with valid multipliers is
+    // the optimum of its own subproblem, so it is a valid starting basis; the highest such
+    // level among these few is usually close to the answer (few pivots). Otherwise: the
+    // worst family alone.
     if basis0.is_none() {
         // The search starts at the centre when it is strictly inside every halfspace and the
         // box (so inside every family's domain); the answer's tie-break stays relative to x0.
