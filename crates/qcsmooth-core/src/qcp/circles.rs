@@ -122,6 +122,19 @@ impl CircleFamily {
             f64::INFINITY
         }
     }
+    /// q(x) as [`CircleFamily::value`] computes it, or `None` when q(x) is certainly at most
+    /// `low` (x in the domain and N(x) ≤ low D(x)): the scans pass such families without a
+    /// division.
+    #[inline]
+    fn value_above(&self, x: &[f64; 2], low: f64) -> Option<f64> {
+        let (n, d) = (self.num(x), self.den(x));
+        if d > 0.0 && n <= low * d {
+            None
+        } else {
+            // (A NaN numerator gives NaN, as `value`.)
+            Some(if d > 0.0 { n / d } else { f64::INFINITY })
+        }
+    }
     /// Gradient of q at x (x in the domain).
     #[inline]
     pub fn grad(&self, x: &[f64; 2]) -> [f64; 2] {
@@ -832,11 +845,7 @@ impl<'a> Ctx<'a> {
         let low = t - SCAN_BELOW * (1.0 + t.abs());
         let mut tmax = f64::NEG_INFINITY;
         for f in self.fams {
-            let (n, d) = (f.num(&y), f.den(&y));
-            if d > 0.0 && n <= low * d {
-                continue;
-            }
-            let q = if d > 0.0 { n / d } else { f64::INFINITY };
+            let Some(q) = f.value_above(&y, low) else { continue };
             if !(q <= lim) {
                 return None;
             }
@@ -1493,12 +1502,7 @@ pub fn solve_circles_from(
             let low = cur.t - SCAN_BELOW * (1.0 + cur.t.abs());
             let mut wq = lim;
             for (i, f) in fams.iter().enumerate() {
-                let (n, d) = (f.num(&cur.x), f.den(&cur.x));
-                if d > 0.0 && n <= low * d {
-                    continue;
-                }
-                // As `value`.
-                let q = if d > 0.0 { n / d } else { f64::INFINITY };
+                let Some(q) = f.value_above(&cur.x, low) else { continue };
                 if q.is_nan() {
                     return false;
                 }
