@@ -765,9 +765,11 @@ impl<'a> Ctx<'a> {
                     continue;
                 }
                 let (gi, gk) = (self.fams[i].grad(&x), self.fams[k].grad(&x));
-                let (ni, nk) = (dot(gi, gi).sqrt(), dot(gk, gk).sqrt());
+                let (ni2, nk2) = (dot(gi, gi), dot(gk, gk));
                 let cross = gi[0] * gk[1] - gi[1] * gk[0];
-                if ni > 0.0 && nk > 0.0 && dot(gi, gk) < 0.0 && cross.abs() <= 1e-9 * ni * nk {
+                // Opposite and parallel: |cross| ≤ 1e-9 |gi| |gk|, on squares.
+                if ni2 > 0.0 && nk2 > 0.0 && dot(gi, gk) < 0.0 && cross * cross <= 1e-18 * ni2 * nk2 {
+                    let ni = ni2.sqrt();
                     pair = Some((i, k, [-gi[1] / ni, gi[0] / ni]));
                     break 'find;
                 }
