@@ -321,17 +321,23 @@ fn solve_star_circles_warm_into(
             }
             fams.push(p.circle(k)?);
         }
-        qcp::circles::solve_circles_from(
-            fams,
-            &prog.kernel,
-            [0.0, 0.0],
-            CIRCLE_BOX,
-            &qcp::circles::Start { hint, centre: Some(prog.centre) },
-            ws,
-            out,
-        )
-        .then(|| SupportHint::of(ws.warm_support()))
+        solve_circles_of(prog, fams, hint, ws, out)
     })
+}
+
+/// The circle solver on the families `fams` of `prog` (its kernel, the box of
+/// [`CIRCLE_BOX`], a cold start at the star's centre), warm-started from `hint`: the support
+/// to warm-start the next solve from, or `None` when it declines.
+fn solve_circles_of(
+    prog: &StarProgram,
+    fams: &[qcp::CircleFamily],
+    hint: &[usize],
+    ws: &mut qcp::CircleWorkspace,
+    out: &mut qcp::Solution<2>,
+) -> Option<SupportHint> {
+    let start = qcp::circles::Start { hint, centre: Some(prog.centre) };
+    qcp::circles::solve_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, &start, ws, out)
+        .then(|| SupportHint::of(ws.warm_support()))
 }
 
 /// [`place_vertex`] with a choice of solver.
@@ -665,19 +671,11 @@ fn place_by_circles(
         return Ok(Some(out));
     }
     let (ids, n) = hint.ids();
-    let prog = &ws.prog;
-    if !qcp::circles::solve_circles_from(
-        &ws.circles,
-        &prog.kernel,
-        [0.0, 0.0],
-        CIRCLE_BOX,
-        &qcp::circles::Start { hint: &ids[..n], centre: Some(prog.centre) },
-        &mut ws.circle_ws,
-        &mut ws.solution,
-    ) {
+    let Some(warm) = solve_circles_of(&ws.prog, &ws.circles, &ids[..n], &mut ws.circle_ws, &mut ws.solution)
+    else {
         return Ok(None);
-    }
-    *hint = SupportHint::of(ws.circle_ws.warm_support());
+    };
+    *hint = warm;
     ws.solved = true;
     Ok(Some(accept(mesh, v, spec, ws, out)))
 }

@@ -138,12 +138,15 @@ impl CircleFamily {
     /// Gradient of q at x (x in the domain).
     #[inline]
     pub fn grad(&self, x: &[f64; 2]) -> [f64; 2] {
-        // (∇N − q ∇D) / D, with one division.
         let inv = 1.0 / self.den(x);
-        let q = self.num(x) * inv;
+        self.grad_from(x, self.num(x) * inv, inv)
+    }
+    /// The gradient (∇N − q ∇D) / D at x from q = q(x) and 1 / D(x).
+    #[inline]
+    fn grad_from(&self, x: &[f64; 2], q: f64, inv_den: f64) -> [f64; 2] {
         [
-            (2.0 * self.s * x[0] + self.p[0] - q * self.g[0]) * inv,
-            (2.0 * self.s * x[1] + self.p[1] - q * self.g[1]) * inv,
+            (2.0 * self.s * x[0] + self.p[0] - q * self.g[0]) * inv_den,
+            (2.0 * self.s * x[1] + self.p[1] - q * self.g[1]) * inv_den,
         ]
     }
 }
@@ -512,14 +515,11 @@ impl<'a> Ctx<'a> {
             if !(d > 0.0) {
                 return None;
             }
-            // q − t and ∇q = (∇N − q ∇D) / D.
+            // q − t and ∇q.
             let inv = 1.0 / d;
             let q = f.num(x) * inv;
             r[k] = q - t;
-            g[k] = [
-                (2.0 * f.s * x[0] + f.p[0] - q * f.g[0]) * inv,
-                (2.0 * f.s * x[1] + f.p[1] - q * f.g[1]) * inv,
-            ];
+            g[k] = f.grad_from(x, q, inv);
             worst = worst.max(r[k].abs());
         }
         let merit = worst / (1.0 + t.abs());
@@ -1001,6 +1001,23 @@ impl<'a> Ctx<'a> {
         }
         None
     }
+
+    /// [`Ctx::try_support`] of a support (sorted, families first) against its own subproblem:
+    /// the guards of its families and the box faces. A point that passes is that subproblem's
+    /// optimum, a valid starting basis.
+    fn try_on_its_own(&self, ids: &[usize], hint: &([f64; 2], f64)) -> Option<Cand> {
+        let mut others = [0usize; 7];
+        let mut no = 0;
+        for &id in ids.iter().filter(|&&id| self.is_fam(id)) {
+            others[no] = self.nf + self.fams[id].guard;
+            no += 1;
+        }
+        let box0 = self.nf + self.lines.len() - 4;
+        for k in 0..4 {
+            others[no + k] = box0 + k;
+        }
+        self.try_support(ids, f64::NEG_INFINITY, hint, &others[..no + 4])
+    }
 }
 
 /// Real roots of p3 u³ + p2 u² + p1 u + p0 (up to three, each polished by Newton steps).
@@ -1362,7 +1379,6 @@ pub fn solve_circles_from(
     }
     let ctx = Ctx { fams, lines: &ws.lines, nf };
     let mut calls = 0;
-    let box0 = nf + nh;
     let mut basis0: Option<Cand> = None;
     // Warm start: the hint's all-active point, if it is a KKT point of its own constraints
     // (its guards and the box), is the optimum of its own subproblem — a valid starting basis.
@@ -1376,19 +1392,8 @@ pub fn solve_circles_from(
         let th =
             ids[..n].iter().filter(|&&i| i < nf).fold(f64::NEG_INFINITY, |m, &i| m.max(fams[i].value(&x0)));
         if distinct && th.is_finite() {
-            let mut others = [0usize; 7];
-            let mut no = 0;
-            for &id in &ids[..n] {
-                if id < nf {
-                    others[no] = nf + fams[id].guard;
-                    no += 1;
-                }
-            }
-            for k in 0..4 {
-                others[no + k] = box0 + k;
-            }
             calls += 1;
-            basis0 = ctx.try_support(&ids[..n], f64::NEG_INFINITY, &(x0, th), &others[..no + 4]);
+            basis0 = ctx.try_on_its_own(&ids[..n], &(x0, th));
         }
     }
     // Cold start: the worst families at the start point (the centre, or x0). Any support
@@ -1424,17 +1429,9 @@ pub fn solve_circles_from(
         }
         let ranked = top.iter().take_while(|e| e.1 != usize::MAX).count();
         let try_start = |ids: &mut [usize], calls: &mut usize| {
-            let n = ids.len();
             sorted(ids, nf);
-            let mut others = [0usize; 7];
-            for k in 0..n {
-                others[k] = nf + fams[ids[k]].guard;
-            }
-            for k in 0..4 {
-                others[n + k] = box0 + k;
-            }
             *calls += 1;
-            ctx.try_support(ids, f64::NEG_INFINITY, &(x0, t0), &others[..n + 4])
+            ctx.try_on_its_own(ids, &(x0, t0))
         };
         // Only the triples whose gradients at x0 surround the origin (their all-active point
         // is then likely a KKT point): trying the others too costs more Newton solves than the

@@ -81,22 +81,14 @@ pub fn sweep_order(scored: &mut [(usize, f64)], n_visit: usize) {
     let head = &mut head[..head_n];
     head.sort_unstable_by(ranking);
     let head_cut = head[head_n - 1];
-    // The head, then the visited entries in the input's (id) order, then the others.
+    // The head, then the other visited entries in the input's (id) order, then the rest.
+    let visited = |e: &(usize, f64)| n_visit == scored.len() || ranking(e, &visit_cut) != Ordering::Greater;
+    let past_head = |e: &(usize, f64)| ranking(e, &head_cut) == Ordering::Greater;
     let mut order = Vec::with_capacity(scored.len());
     order.extend_from_slice(head);
-    let mut rest = Vec::with_capacity(scored.len() - n_visit);
-    for &e in scored.iter() {
-        if ranking(&e, &head_cut) != Ordering::Greater {
-            continue;
-        }
-        if n_visit == scored.len() || ranking(&e, &visit_cut) != Ordering::Greater {
-            order.push(e);
-        } else {
-            rest.push(e);
-        }
-    }
+    order.extend(scored.iter().filter(|e| past_head(e) && visited(e)));
     debug_assert_eq!(order.len(), n_visit);
-    order.append(&mut rest);
+    order.extend(scored.iter().filter(|e| !visited(e)));
     scored.copy_from_slice(&order);
 }
 
