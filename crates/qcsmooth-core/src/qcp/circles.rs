@@ -230,6 +230,8 @@ struct Cand {
     ids: [usize; 3],
     n: usize,
     w: [f64; 3],
+    /// The members' gradients (a family's) or normals (a line's) at x.
+    v: [[f64; 2]; 3],
 }
 
 impl Cand {
@@ -503,7 +505,7 @@ impl<'a> Ctx<'a> {
     }
 
     /// Residuals q_k − t of three families at (x, t), their gradients and the largest
-    /// residual relative to 1 + |t|; None outside a member's domain.
+    /// residual's size; None outside a member's domain.
     #[inline]
     fn residuals(&self, ids: &[usize], x: &[f64; 2], t: f64) -> Option<([f64; 3], [[f64; 2]; 3], f64)> {
         let mut g = [[0.0; 2]; 3];
@@ -522,11 +524,10 @@ impl<'a> Ctx<'a> {
             g[k] = f.grad_from(x, q, inv);
             worst = worst.max(r[k].abs());
         }
-        let merit = worst / (1.0 + t.abs());
-        if !merit.is_finite() {
+        if !(worst.is_finite() && t.is_finite()) {
             return None;
         }
-        Some((r, g, merit))
+        Some((r, g, worst))
     }
 
     /// The Newton step (δx, δt) of q_k(x) − t = 0, k = 0, 1, 2, from residuals `r` and gradients
@@ -543,21 +544,24 @@ impl<'a> Ctx<'a> {
             return None;
         }
         let (b0, b1) = (r[1] - r[0], r[2] - r[0]);
-        let dx = [(b0 * v[1] - b1 * u[1]) / det, (u[0] * b1 - v[0] * b0) / det];
+        let inv = 1.0 / det;
+        let dx = [(b0 * v[1] - b1 * u[1]) * inv, (u[0] * b1 - v[0] * b0) * inv];
         Some([dx[0], dx[1], g[0][0] * dx[0] + g[0][1] * dx[1] - r[0]])
     }
 
     /// Damped Newton on the all-active equations of three families from (x, t): full steps
-    /// while they reduce the largest scaled residual and stay in the members' domains, halved
-    /// otherwise.
+    /// while they reduce the largest residual relative to 1 + |t| (the merit; compared
+    /// without dividing) and stay in the members' domains, halved otherwise.
     fn three(&self, ids: &[usize], mut x: [f64; 2], mut t: f64) -> Option<([f64; 2], f64)> {
         debug_assert!(ids.len() == 3 && ids.iter().all(|&i| self.is_fam(i)));
-        let (mut r, mut jac, mut merit) = self.residuals(ids, &x, t)?;
+        let (mut r, mut jac, mut worst) = self.residuals(ids, &x, t)?;
         for _ in 0..NEWTON_ITERS {
-            if merit <= NEWTON_TOL {
+            // The merit is worst / scale.
+            let scale = 1.0 + t.abs();
+            if worst <= NEWTON_TOL * scale {
                 return Some((x, t));
             }
-            if merit <= NEWTON_EARLY {
+            if worst <= NEWTON_EARLY * scale {
                 // Near the all-active point the multipliers are those of the gradients here:
                 // clearly negative ones mean these three are not a support (the caller would
                 // reject the point for them), so the remaining steps are not worth taking.
@@ -569,7 +573,7 @@ impl<'a> Ctx<'a> {
                 }
             }
             let step = Self::newton_step(&r, &jac)?;
-            if merit <= NEWTON_BLIND {
+            if worst <= NEWTON_BLIND * scale {
                 // Quadratic convergence: the full step lands at the rounding floor. It is not
                 // evaluated here: the caller checks every member's activity at the point.
                 return Some(([x[0] - step[0], x[1] - step[1]], t - step[2]));
@@ -579,14 +583,16 @@ impl<'a> Ctx<'a> {
             for _ in 0..NEWTON_HALVINGS {
                 let xn = [x[0] - alpha * step[0], x[1] - alpha * step[1]];
                 let tn = t - alpha * step[2];
-                if let Some((rn, jn, mn)) = self.residuals(ids, &xn, tn) {
-                    if mn < merit {
+                if let Some((rn, jn, wn)) = self.residuals(ids, &xn, tn) {
+                    // Merits compared by cross-multiplying: wn / scale_n < worst / scale.
+                    let scale_n = 1.0 + tn.abs();
+                    if wn * scale < worst * scale_n {
+                        let stalled = wn * scale > 0.5 * worst * scale_n && worst < 1e-10 * scale;
                         x = xn;
                         t = tn;
                         r = rn;
                         jac = jn;
-                        let stalled = mn > 0.5 * merit && merit < 1e-10;
-                        merit = mn;
+                        worst = wn;
                         accepted = true;
                         if stalled {
                             // Rounding floor: converged as far as it goes.
@@ -598,7 +604,7 @@ impl<'a> Ctx<'a> {
                 alpha *= 0.5;
             }
             if !accepted {
-                return if merit < 1e-10 { Some((x, t)) } else { None };
+                return if worst < 1e-10 * (1.0 + t.abs()) { Some((x, t)) } else { None };
             }
         }
         None
@@ -764,7 +770,7 @@ impl<'a> Ctx<'a> {
                 if !(self.is_fam(i) && self.is_fam(k)) || self.fams[i].s != 0.0 || self.fams[k].s != 0.0 {
                     continue;
                 }
-                let (gi, gk) = (self.fams[i].grad(&x), self.fams[k].grad(&x));
+                let (gi, gk) = (c.v[a], c.v[b]);
                 let (ni2, nk2) = (dot(gi, gi), dot(gk, gk));
                 let cross = gi[0] * gk[1] - gi[1] * gk[0];
                 // Opposite and parallel: |cross| ≤ 1e-9 |gi| |gk|, on squares.
@@ -795,8 +801,11 @@ impl<'a> Ctx<'a> {
         };
         let mut two = [i, k];
         sorted(&mut two, self.nf);
-        let w = self.multipliers(&two, &y)?;
-        Some((Cand { x: y, t, ids: [two[0], two[1], 0], n: 2, w }, tmax))
+        let mut v = [[0.0; 2]; 3];
+        v[0] = self.fams[two[0]].grad(&y);
+        v[1] = self.fams[two[1]].grad(&y);
+        let w = self.multipliers(&two, &v)?;
+        Some((Cand { x: y, t, ids: [two[0], two[1], 0], n: 2, w, v }, tmax))
     }
 
     /// The optimal segment x + τ d, τ in [lo, hi], of a tied pair (i, k) at level t: every
@@ -876,20 +885,24 @@ impl<'a> Ctx<'a> {
         let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
         // p · A = −c and g · A = −e.
         // (Squared sizes: no square roots on this path, which most pairs leave here.)
+        // The pivot as a numerator over a determinant.
         let pivot = |f: &CircleFamily| {
             let det = cross(f.p, f.g);
             if !(det * det > 1e-24 * dot(f.p, f.p) * dot(f.g, f.g)) {
                 return None;
             }
-            let inv = 1.0 / det;
-            Some([(-f.c * f.g[1] + f.e * f.p[1]) * inv, (f.c * f.g[0] - f.e * f.p[0]) * inv])
+            Some(([-f.c * f.g[1] + f.e * f.p[1], f.c * f.g[0] - f.e * f.p[0]], det))
         };
-        let (a, b) = (pivot(f)?, pivot(h)?);
-        let d = [a[0] - b[0], a[1] - b[1]];
-        // |d| ≤ 1e-9 (1 + |a|), to within a factor √2.
-        if !(dot(d, d) <= 1e-18 * (1.0 + dot(a, a))) {
+        let ((na, da), (nb, db)) = (pivot(f)?, pivot(h)?);
+        // |a − b| ≤ 1e-9 (1 + |a|), to within a factor √2, for a = na / da and b = nb / db:
+        // multiplied through by (da db)², without dividing (most pairs fail it).
+        let dn = [na[0] * db - nb[0] * da, na[1] * db - nb[1] * da];
+        let dd = da * db;
+        if !(dot(dn, dn) <= 1e-18 * (dd * dd + dot(na, na) * db * db)) {
             return None;
         }
+        let inv = 1.0 / da;
+        let a = [na[0] * inv, na[1] * inv];
         // Normals p − t g parallel: cross(p_f − t g_f, p_h − t g_h) = 0, a quadratic in t.
         let (mut c2, mut c1, mut c0) =
             (cross(f.g, h.g), -(cross(f.p, h.g) + cross(f.g, h.p)), cross(f.p, h.p));
@@ -920,12 +933,10 @@ impl<'a> Ctx<'a> {
         None
     }
 
-    /// KKT multipliers of a support at (x, t): nonnegative, families summing to 1, stationary.
-    fn multipliers(&self, ids: &[usize], x: &[f64; 2]) -> Option<[f64; 3]> {
-        let mut v = [[0.0; 2]; 3];
-        for (k, &id) in ids.iter().enumerate() {
-            v[k] = if self.is_fam(id) { self.fams[id].grad(x) } else { self.line(id).0 };
-        }
+    /// KKT multipliers of a support from its members' gradients (a family's) or normals (a
+    /// line's) `v` at its point: nonnegative, families summing to 1, stationary.
+    #[inline]
+    fn multipliers(&self, ids: &[usize], v: &[[f64; 2]; 3]) -> Option<[f64; 3]> {
         let fam = |k: usize| if self.is_fam(ids[k]) { 1.0 } else { 0.0 };
         let w = match ids.len() {
             1 => [1.0, 0.0, 0.0],
@@ -981,12 +992,28 @@ impl<'a> Ctx<'a> {
             if t_lo.is_finite() && t < t_lo - VIOLATION_TOL * (1.0 + t_lo.abs()) {
                 continue;
             }
-            for &id in ids {
-                if self.is_fam(id) && !(self.fams[id].den(&x) > 0.0) {
-                    continue 'point;
-                }
-                if !self.is_active(id, &x, t) {
-                    continue 'point;
+            // Each member in its domain and active, with its gradient (a family's value and
+            // gradient from one division).
+            let mut v = [[0.0; 2]; 3];
+            for (k, &id) in ids.iter().enumerate() {
+                if self.is_fam(id) {
+                    let f = &self.fams[id];
+                    let d = f.den(&x);
+                    if !(d > 0.0) {
+                        continue 'point;
+                    }
+                    let inv = 1.0 / d;
+                    let q = f.num(&x) * inv;
+                    if !((q - t).abs() <= ACTIVE_TOL * (1.0 + t.abs())) {
+                        continue 'point;
+                    }
+                    v[k] = f.grad_from(&x, q, inv);
+                } else {
+                    let (a, b) = self.line(id);
+                    if !((dot(a, x) - b).abs() <= ACTIVE_TOL) {
+                        continue 'point;
+                    }
+                    v[k] = a;
                 }
             }
             for &o in others {
@@ -994,8 +1021,8 @@ impl<'a> Ctx<'a> {
                     continue 'point;
                 }
             }
-            let Some(w) = self.multipliers(ids, &x) else { continue };
-            let mut c = Cand { x, t, ids: [0; 3], n: ids.len(), w };
+            let Some(w) = self.multipliers(ids, &v) else { continue };
+            let mut c = Cand { x, t, ids: [0; 3], n: ids.len(), w, v };
             c.ids[..ids.len()].copy_from_slice(ids);
             return Some(c);
         }
