@@ -340,10 +340,10 @@ fn length_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64)
 /// mesh-level badness ([`cell_badness`], [`cell_badness_moved`], [`star_badness`] and the
 /// placement's acceptance test), so that a cell's badness is a fixed function of its geometry.
 #[inline]
-fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, spec: &Spec) -> f64 {
+fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> f64 {
     let o = p[0];
-    // In units of hc (no overflow or underflow), by one division when its inverse is finite.
-    let inv = 1.0 / hc;
+    // In units of hc (no overflow or underflow), by multiplying with inv = 1 / hc when it is
+    // finite.
     let (a, b) = if inv.is_finite() {
         ([(p[1][0] - o[0]) * inv, (p[1][1] - o[1]) * inv], [(p[2][0] - o[0]) * inv, (p[2][1] - o[1]) * inv])
     } else {
@@ -368,7 +368,7 @@ fn judged_triangle(p: [[f64; 2]; 3], c: usize, spec: &Spec) -> Option<f64> {
     if triangle_validity(p[0], p[1], p[2]) != Validity::Valid {
         return None;
     }
-    Some(triangle_badness_at(p, spec.cell_scale(c), spec))
+    Some(triangle_badness_at(p, spec.cell_scale(c), spec.cell_inv_scale(c), spec))
 }
 
 /// The weighted badness of cell `c` (max over criteria and pieces); +inf when the exact

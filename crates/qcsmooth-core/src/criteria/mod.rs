@@ -313,11 +313,12 @@ pub const DEFAULT_CRITERION: Criterion = Criterion::MinAngle;
 ///
 /// Invariants: at least one term; names distinct; weights finite and positive; the mesh holds
 /// triangles only; `cell_scale.len()` equals the mesh's cell count, every entry positive;
-/// `vertex_scale.len()` equals its vertex count.
+/// `cell_inv_scale` holds their reciprocals; `vertex_scale.len()` equals its vertex count.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Spec {
     terms: Vec<(Criterion, f64)>,
     cell_scale: Vec<f64>,
+    cell_inv_scale: Vec<f64>,
     vertex_scale: Vec<f64>,
 }
 
@@ -368,7 +369,8 @@ impl Spec {
                 }
             })
             .collect();
-        Ok(Spec { terms, cell_scale, vertex_scale: hv })
+        let cell_inv_scale = cell_scale.iter().map(|&s| 1.0 / s).collect();
+        Ok(Spec { terms, cell_scale, cell_inv_scale, vertex_scale: hv })
     }
 
     /// The weighted criteria.
@@ -380,6 +382,12 @@ impl Spec {
     #[inline]
     pub fn cell_scale(&self, c: usize) -> f64 {
         self.cell_scale[c]
+    }
+
+    /// 1 / [`Spec::cell_scale`] (computed once: +inf when the scale is that small).
+    #[inline]
+    pub fn cell_inv_scale(&self, c: usize) -> f64 {
+        self.cell_inv_scale[c]
     }
 
     /// Frozen reference length of vertex `v`: its mean incident edge length when the spec was

@@ -1029,6 +1029,45 @@ impl<'a> Ctx<'a> {
         None
     }
 
+    /// The optimality scan at a basis point: the most violated halfspace or box face, if any,
+    /// else the most violated family (`usize::MAX`: none), with the largest family value at
+    /// the point when no line is violated (−inf otherwise). `None` when a family's value is
+    /// NaN there.
+    #[inline]
+    fn violator(&self, cur: &Cand) -> Option<(usize, f64)> {
+        let nf = self.nf;
+        // Halfspaces and box faces first: families are only evaluated inside the kernel.
+        let mut jv = usize::MAX;
+        let mut worst = VIOLATION_TOL;
+        for (k, &(a, b)) in self.lines.iter().enumerate() {
+            let v = dot(a, cur.x) - b;
+            if v > worst && !cur.ids().contains(&(nf + k)) {
+                worst = v;
+                jv = nf + k;
+            }
+        }
+        let mut tmax = f64::NEG_INFINITY;
+        if jv == usize::MAX {
+            let lim = cur.t + VIOLATION_TOL * (1.0 + cur.t.abs());
+            // A family well below the level (q < low) is neither violated nor the largest
+            // value (a support family is active at cur.t): it is passed without a division.
+            let low = cur.t - SCAN_BELOW * (1.0 + cur.t.abs());
+            let mut wq = lim;
+            for (i, f) in self.fams.iter().enumerate() {
+                let Some(q) = f.value_above(&cur.x, low) else { continue };
+                if q.is_nan() {
+                    return None;
+                }
+                tmax = tmax.max(q);
+                if q > wq && !cur.ids().contains(&i) {
+                    wq = q;
+                    jv = i;
+                }
+            }
+        }
+        Some((jv, tmax))
+    }
+
     /// [`Ctx::try_support`] of a support (sorted, families first) against its own subproblem:
     /// the guards of its families and the box faces. A point that passes is that subproblem's
     /// optimum, a valid starting basis.
@@ -1510,35 +1549,7 @@ pub fn solve_circles_from(
     };
     let mut pivots = 0;
     loop {
-        // Halfspaces and box faces first: families are only evaluated inside the kernel.
-        let mut jv = usize::MAX;
-        let mut worst = VIOLATION_TOL;
-        for (k, &(a, b)) in ws.lines.iter().enumerate() {
-            let v = dot(a, cur.x) - b;
-            if v > worst && !cur.ids().contains(&(nf + k)) {
-                worst = v;
-                jv = nf + k;
-            }
-        }
-        let mut tmax = f64::NEG_INFINITY;
-        if jv == usize::MAX {
-            let lim = cur.t + VIOLATION_TOL * (1.0 + cur.t.abs());
-            // A family well below the level (q < low) is neither violated nor the largest
-            // value (a support family is active at cur.t): it is passed without a division.
-            let low = cur.t - SCAN_BELOW * (1.0 + cur.t.abs());
-            let mut wq = lim;
-            for (i, f) in fams.iter().enumerate() {
-                let Some(q) = f.value_above(&cur.x, low) else { continue };
-                if q.is_nan() {
-                    return false;
-                }
-                tmax = tmax.max(q);
-                if q > wq && !cur.ids().contains(&i) {
-                    wq = q;
-                    jv = i;
-                }
-            }
-        }
+        let Some((jv, mut tmax)) = ctx.violator(&cur) else { return false };
         if jv == usize::MAX {
             // Optimal; box faces must not be part of the answer.
             if cur.ids().iter().any(|&id| id >= nf + nh) {
