@@ -702,7 +702,9 @@ fn accept(
     }
     let cand = prog.to_global(&y);
     out.x_opt = cand;
-    out.on_margin = prog.kernel_slack(&y) <= MARGIN_ACTIVE_TOL;
+    // (Some kernel slack at most the tolerance: `prog.kernel_slack(&y) <= MARGIN_ACTIVE_TOL`,
+    // with an early exit.)
+    out.on_margin = prog.kernel.iter().any(|hs| -hs.violation(&y) <= MARGIN_ACTIVE_TOL);
     if t_opt >= t_before - STAY_TOL * (1.0 + t_before.abs()) {
         out.status =
             if out.approximate || out.local { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };

@@ -1241,7 +1241,7 @@ fn basis_of(
     // Quick path: j with subsets of prev, smallest first.
     let np = prev.len();
     debug_assert!(np <= 3, "a basis has at most three members");
-    let mut tried = [[usize::MAX; 3]; 8];
+    let mut tried = [[usize::MAX; 3]; 16];
     let mut nt = 0;
     // Order: triples (j and two of prev), most promising first — the one whose multipliers,
     // from the gradients at the old optimum, are most nearly nonnegative (the ratio test of a
@@ -1316,6 +1316,33 @@ fn basis_of(
             }
             *calls += 1;
             if let Some(c) = ctx.try_support(&ids[..n], t_lo, hint, all) {
+                return Some(c);
+            }
+        }
+    }
+    // Then j with one previous family and a guard of j's or of that family's (a kernel line):
+    // the usual new support when the optimum reaches the kernel's margin, found here in a
+    // few tries instead of the tens of the enumeration below.
+    let guard_of = |id: usize| if ctx.is_fam(id) { ctx.nf + ctx.fams[id].guard } else { usize::MAX };
+    for &b in prev {
+        if !ctx.is_fam(b) {
+            continue;
+        }
+        for g in [guard_of(j), guard_of(b)] {
+            if g == usize::MAX || g == j || prev.contains(&g) {
+                continue;
+            }
+            let mut ids = [j, b, g];
+            sorted(&mut ids, ctx.nf);
+            if tried[..nt].contains(&ids) {
+                continue;
+            }
+            if nt < tried.len() {
+                tried[nt] = ids;
+                nt += 1;
+            }
+            *calls += 1;
+            if let Some(c) = ctx.try_support(&ids, t_lo, hint, all) {
                 return Some(c);
             }
         }
