@@ -215,6 +215,37 @@ const EARLY_SIGN: f64 = 0.05;
 /// Iteration cap of the root-finding loops.
 const MAX_ITERS: usize = 60;
 
+/// A disk family's level sets in closed form: at level t, centre c(t) = t G − P and radius²
+/// r²(t) = |c(t)|² − (C − t E), with G = g / 2s, P = p / 2s, C = c / s and E = e / s
+/// (computed once per tangency search).
+struct Disk {
+    g2: [f64; 2],
+    p2: [f64; 2],
+    cs: f64,
+    es: f64,
+}
+
+impl Disk {
+    fn of(f: &CircleFamily) -> Disk {
+        let inv2s = 0.5 / f.s;
+        Disk {
+            g2: [f.g[0] * inv2s, f.g[1] * inv2s],
+            p2: [f.p[0] * inv2s, f.p[1] * inv2s],
+            cs: 2.0 * f.c * inv2s,
+            es: 2.0 * f.e * inv2s,
+        }
+    }
+
+    /// Centre, its derivative in t, radius² and its derivative at level t.
+    #[inline]
+    fn at(&self, t: f64) -> ([f64; 2], [f64; 2], f64, f64) {
+        let c = [t * self.g2[0] - self.p2[0], t * self.g2[1] - self.p2[1]];
+        let r2 = dot(c, c) - (self.cs - t * self.es);
+        let dr2 = 2.0 * dot(c, self.g2) + self.es;
+        (c, self.g2, r2, dr2)
+    }
+}
+
 /// Constraint ids: families `0..nf`, halfspaces `nf..nf+nh`, box faces after them.
 struct Ctx<'a> {
     fams: &'a [CircleFamily],
@@ -359,24 +390,17 @@ impl<'a> Ctx<'a> {
 
     /// External tangency of a disk `f` and a disk or halfplane `h` at level t: the gap (> 0
     /// while the regions are disjoint, +inf while the disk is empty), its derivative in t and
-    /// the point of the disk nearest to `h`.
-    fn gap(f: &CircleFamily, h: &CircleFamily, t: f64) -> (f64, f64, [f64; 2]) {
-        // Centre c(t) = (t g − p) / 2s, radius² r²(t) = |c|² − (c0 − t e) / s.
-        let disk = |f: &CircleFamily| {
-            let c = [(t * f.g[0] - f.p[0]) / (2.0 * f.s), (t * f.g[1] - f.p[1]) / (2.0 * f.s)];
-            let dc = [f.g[0] / (2.0 * f.s), f.g[1] / (2.0 * f.s)];
-            let r2 = dot(c, c) - (f.c - t * f.e) / f.s;
-            let dr2 = 2.0 * dot(c, dc) + f.e / f.s;
-            (c, dc, r2, dr2)
-        };
-        let (cf, dcf, rf2, drf2) = disk(f);
+    /// the point of the disk nearest to `h`; `df` and `dh` are their [`Disk`] forms (`dh`:
+    /// `None` for a halfplane).
+    fn gap(df: &Disk, h: &CircleFamily, dh: Option<&Disk>, t: f64) -> (f64, f64, [f64; 2]) {
+        let (cf, dcf, rf2, drf2) = df.at(t);
         if !(rf2 >= 0.0) {
             return (f64::INFINITY, 0.0, cf);
         }
         let rf = rf2.sqrt();
         let drf = if rf > 0.0 { drf2 / (2.0 * rf) } else { f64::INFINITY };
-        if h.s > 0.0 {
-            let (ch, dch, rh2, drh2) = disk(h);
+        if let Some(dh) = dh {
+            let (ch, dch, rh2, drh2) = dh.at(t);
             if !(rh2 >= 0.0) {
                 return (f64::INFINITY, 0.0, cf);
             }
@@ -388,8 +412,9 @@ impl<'a> Ctx<'a> {
             if !(l > 0.0) {
                 return (-rf - rh, f64::NAN, cf);
             }
-            let x = [cf[0] + rf * d[0] / l, cf[1] + rf * d[1] / l];
-            (l - rf - rh, dot(d, dd) / l - drf - drh, x)
+            let inv_l = 1.0 / l;
+            let x = [cf[0] + rf * d[0] * inv_l, cf[1] + rf * d[1] * inv_l];
+            (l - rf - rh, dot(d, dd) * inv_l - drf - drh, x)
         } else {
             // Halfplane n · x + o ≤ 0 with n = p − t g, o = c0 − t e.
             let n = [h.p[0] - t * h.g[0], h.p[1] - t * h.g[1]];
@@ -399,20 +424,27 @@ impl<'a> Ctx<'a> {
             if !(ln > 0.0) {
                 return (f64::NAN, f64::NAN, cf);
             }
+            let inv_ln = 1.0 / ln;
             let num = dot(n, cf) + o;
             let dnum = dot(dn, cf) + dot(n, dcf) - h.e;
-            let dln = dot(n, dn) / ln;
-            let dist = num / ln;
-            let ddist = (dnum * ln - num * dln) / (ln * ln);
-            (dist - rf, ddist - drf, [cf[0] - rf * n[0] / ln, cf[1] - rf * n[1] / ln])
+            let dln = dot(n, dn) * inv_ln;
+            let dist = num * inv_ln;
+            let ddist = (dnum * ln - num * dln) * (inv_ln * inv_ln);
+            (dist - rf, ddist - drf, [cf[0] - rf * n[0] * inv_ln, cf[1] - rf * n[1] * inv_ln])
         }
     }
 
     /// [`Ctx::gap`] restricted to the domains: an overlap whose deepest point lies outside
     /// either family's domain belongs to the other branch of the conics (where D < 0) and does
     /// not count.
-    fn domain_gap(f: &CircleFamily, h: &CircleFamily, t: f64) -> (f64, f64, [f64; 2]) {
-        let (g, dg, x) = Ctx::gap(f, h, t);
+    fn domain_gap(
+        f: &CircleFamily,
+        df: &Disk,
+        h: &CircleFamily,
+        dh: Option<&Disk>,
+        t: f64,
+    ) -> (f64, f64, [f64; 2]) {
+        let (g, dg, x) = Ctx::gap(df, h, dh, t);
         if g <= 0.0 && !(f.den(&x) > 0.0 && h.den(&x) > 0.0) {
             return (f64::INFINITY, 0.0, x);
         }
@@ -426,18 +458,21 @@ impl<'a> Ctx<'a> {
         if !(f.s > 0.0) {
             return None;
         }
+        let df = Disk::of(f);
+        let dh = (h.s > 0.0).then(|| Disk::of(h));
+        let dh = dh.as_ref();
         let mut hi = f.value(xh).max(h.value(xh));
         if !hi.is_finite() {
             return None;
         }
-        let (mut ghi, mut dhi, mut xhi) = Ctx::domain_gap(f, h, hi);
+        let (mut ghi, mut dhi, mut xhi) = Ctx::domain_gap(f, &df, h, dh, hi);
         if ghi.is_nan() {
             return None;
         }
         if ghi > 0.0 {
             // Rounding at a point where both are nearly active: nudge up.
             hi += 1e-12 * (1.0 + hi.abs());
-            (ghi, dhi, xhi) = Ctx::domain_gap(f, h, hi);
+            (ghi, dhi, xhi) = Ctx::domain_gap(f, &df, h, dh, hi);
             if !(ghi <= 0.0) {
                 return None;
             }
@@ -445,7 +480,7 @@ impl<'a> Ctx<'a> {
         let (mut lo, mut glo, mut dlo, mut xlo);
         if t_lo.is_finite() {
             lo = t_lo.min(hi);
-            (glo, dlo, xlo) = Ctx::domain_gap(f, h, lo);
+            (glo, dlo, xlo) = Ctx::domain_gap(f, &df, h, dh, lo);
             if !(glo > 0.0) {
                 // Already touching below t_lo: not a support of this subproblem.
                 return None;
@@ -455,7 +490,7 @@ impl<'a> Ctx<'a> {
             let mut k = 0;
             loop {
                 lo = hi - span;
-                (glo, dlo, xlo) = Ctx::domain_gap(f, h, lo);
+                (glo, dlo, xlo) = Ctx::domain_gap(f, &df, h, dh, lo);
                 if glo > 0.0 {
                     break;
                 }
@@ -475,7 +510,7 @@ impl<'a> Ctx<'a> {
             if !(tn > lo && tn < hi) {
                 tn = 0.5 * (lo + hi);
             }
-            let (gn, dgn, xn) = Ctx::domain_gap(f, h, tn);
+            let (gn, dgn, xn) = Ctx::domain_gap(f, &df, h, dh, tn);
             if gn.is_nan() {
                 return None;
             }
@@ -877,11 +912,19 @@ impl<'a> Ctx<'a> {
     /// denominator both vanish, as for the two angles at one link vertex) and whose level lines
     /// coincide, with opposite sides, at one level t: their tie. Returns (t, A, unit direction
     /// of the tie line); at level t both are active on the whole line.
+    #[inline]
     fn tie(&self, i: usize, k: usize) -> Option<(f64, [f64; 2], [f64; 2])> {
         let (f, h) = (&self.fams[i], &self.fams[k]);
+        // (Most pairs have a disk: inlined, that test costs no call.)
         if f.s != 0.0 || h.s != 0.0 {
             return None;
         }
+        Ctx::tie_of_halfplanes(f, h)
+    }
+
+    /// [`Ctx::tie`] of two halfplane families.
+    #[inline(never)]
+    fn tie_of_halfplanes(f: &CircleFamily, h: &CircleFamily) -> Option<(f64, [f64; 2], [f64; 2])> {
         let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
         // p · A = −c and g · A = −e.
         // (Squared sizes: no square roots on this path, which most pairs leave here.)
