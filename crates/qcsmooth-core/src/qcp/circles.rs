@@ -319,7 +319,10 @@ impl<'a> Ctx<'a> {
     #[inline]
     fn holds(&self, id: usize, x: &[f64; 2], t: f64) -> bool {
         if self.is_fam(id) {
-            self.fams[id].value(x) <= t + VIOLATION_TOL * (1.0 + t.abs())
+            // q(x) ≤ lim, multiplied through by D(x) > 0 (outside the domain q = +inf).
+            let f = &self.fams[id];
+            let d = f.den(x);
+            d > 0.0 && f.num(x) <= (t + VIOLATION_TOL * (1.0 + t.abs())) * d
         } else {
             let (a, b) = self.line(id);
             dot(a, *x) - b <= VIOLATION_TOL
@@ -1219,7 +1222,8 @@ fn weights3(v: &[[f64; 2]; 3], f: [f64; 3]) -> Option<[f64; 3]> {
     if !(det * det > 1e-26 * scale2) {
         return None;
     }
-    Some([c[0] / det, c[1] / det, c[2] / det])
+    let inv = 1.0 / det;
+    Some([c[0] * inv, c[1] * inv, c[2] * inv])
 }
 
 /// Families first, then lines, each ascending (the order [`Ctx::point`] expects).
