@@ -336,7 +336,8 @@ fn solve_circles_of(
     out: &mut qcp::Solution<2>,
 ) -> Option<SupportHint> {
     let start = qcp::circles::Start { hint, centre: Some(prog.centre) };
-    qcp::circles::solve_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, &start, ws, out)
+    // The builders make well-formed families (guard k < the kernel's size, s ≥ 0).
+    qcp::circles::solve_valid_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, &start, ws, out)
         .then(|| SupportHint::of(ws.warm_support()))
 }
 

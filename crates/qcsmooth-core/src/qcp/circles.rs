@@ -1481,6 +1481,27 @@ pub fn solve_circles_from(
     ws: &mut CircleWorkspace,
     out: &mut Solution<2>,
 ) -> bool {
+    // A malformed family (a guard out of range, s < 0): the method does not apply.
+    let valid = fams.iter().fold(true, |ok, f| ok & (f.guard < hs.len()) & (f.s >= 0.0));
+    if !valid {
+        out.status = Status::Approximate;
+        return false;
+    }
+    solve_valid_circles_from(fams, hs, x0, box_radius, start, ws, out)
+}
+
+/// [`solve_circles_from`] for families known to be well formed (each guard indexes `hs`,
+/// each s ≥ 0), as the star programs' builders make them: without checking them.
+pub(crate) fn solve_valid_circles_from(
+    fams: &[CircleFamily],
+    hs: &[Halfspace<2>],
+    x0: [f64; 2],
+    box_radius: f64,
+    start: &Start<'_>,
+    ws: &mut CircleWorkspace,
+    out: &mut Solution<2>,
+) -> bool {
+    debug_assert!(fams.iter().all(|f| f.guard < hs.len() && f.s >= 0.0), "malformed circle family");
     let Start { hint, centre } = *start;
     out.status = Status::Approximate;
     out.basis.clear();
@@ -1492,7 +1513,7 @@ pub fn solve_circles_from(
     out.x = x0;
     let nf = fams.len();
     let nh = hs.len();
-    if nf == 0 || !(box_radius > 0.0) || fams.iter().any(|f| f.guard >= nh || !(f.s >= 0.0)) {
+    if nf == 0 || !(box_radius > 0.0) {
         return false;
     }
     ws.lines.clear();
