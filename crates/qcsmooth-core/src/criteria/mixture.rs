@@ -28,7 +28,7 @@
 //! `min-angle:1, max-area:1`): its badness grows without bound as an element flattens, so the
 //! optimum stays strictly inside.
 
-use super::planar::{for_each_piece, min_angle_circles, PlanarPiece};
+use super::planar::{edge_length, for_each_piece, min_angle_circles, PlanarPiece};
 use super::{Criterion, Spec};
 use crate::mesh::validity::{triangle_validity, Validity};
 use crate::mesh::{CellKind, Mesh};
@@ -122,7 +122,7 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
     pieces.clear();
     // No-op once the buffer has grown (at most three pieces per criterion and triangle).
     pieces.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
-    let r = build_star(mesh, v, spec, prog, |a, b, hc, c, _, floor| {
+    let r = build_star(mesh, v, spec, prog, |a, b, _, hc, c, _, floor| {
         for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
             pieces.push(p);
             true
@@ -152,15 +152,17 @@ pub fn star_circles_into(
     circles.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
     if let [(Criterion::MinAngle, w)] = *spec.terms() {
         // The common case, without the general pieces (the same families, bit for bit).
-        return build_star(mesh, v, spec, prog, |a, b, _, _, k, _| match min_angle_circles(a, b, w, k) {
-            Some(f) => {
-                circles.extend_from_slice(&f);
-                true
+        return build_star(mesh, v, spec, prog, |a, b, l, _, _, k, _| {
+            match min_angle_circles(a, b, l, w, k) {
+                Some(f) => {
+                    circles.extend_from_slice(&f);
+                    true
+                }
+                None => false,
             }
-            None => false,
         });
     }
-    build_star(mesh, v, spec, prog, |a, b, hc, c, k, floor| {
+    build_star(mesh, v, spec, prog, |a, b, _, hc, c, k, floor| {
         for_each_cell_piece(spec, a, b, hc, c, floor, |p| match p.circle(k) {
             Some(f) => {
                 circles.push(f);
@@ -200,9 +202,10 @@ fn for_each_cell_piece(
     complete
 }
 
-/// Fills the frame, kernel, cells and floor of `prog` and hands each cell to `cell(a, b, hc,
-/// c, k, floor)`: its fixed nodes a, b in the local frame, its reference length, its id, its
-/// index in `prog.cells` and the floor of x-independent pieces to raise. `cell` returns `false`
+/// Fills the frame, kernel, cells and floor of `prog` and hands each cell to `cell(a, b, l,
+/// hc, c, k, floor)`: its fixed nodes a, b in the local frame, the edge length |b − a|
+/// ([`edge_length`]), its reference length, its id, its index in `prog.cells` and the floor
+/// of x-independent pieces to raise. `cell` returns `false`
 /// to stop (the result is then `Ok(false)`).
 #[inline]
 fn build_star(
@@ -210,7 +213,7 @@ fn build_star(
     v: usize,
     spec: &Spec,
     prog: &mut StarProgram,
-    mut cell: impl FnMut([f64; 2], [f64; 2], f64, u32, usize, &mut f64) -> bool,
+    mut cell: impl FnMut([f64; 2], [f64; 2], f64, f64, u32, usize, &mut f64) -> bool,
 ) -> Result<bool> {
     if mesh.dim() != 2 {
         return Err(Error::Unsupported("planar criteria need a planar mesh".into()));
@@ -250,14 +253,14 @@ fn build_star(
         let (a, b) = (local(mesh.point(ia)), local(mesh.point(ib)));
         centre = [centre[0] + a[0] + b[0], centre[1] + a[1] + b[1]];
         let hc = spec.cell_scale(cu) * inv_h;
+        let l = edge_length(a, b);
         if complete {
-            complete = cell(a, b, hc, c, k, &mut floor);
+            complete = cell(a, b, l, hc, c, k, &mut floor);
         }
         // Unit inward normal of a→b (left side) and the current clearance; the halfplane
         // n·(y − a) ≥ δ  ⟺  (−n)·y ≤ −n·a − δ.
         let e = [b[0] - a[0], b[1] - a[1]];
-        // (Local coordinates are of order 1: no overflow, so no need for hypot.)
-        let inv_l = 1.0 / (e[0] * e[0] + e[1] * e[1]).sqrt();
+        let inv_l = 1.0 / l;
         let nrm = [-e[1] * inv_l, e[0] * inv_l];
         let clearance = -(nrm[0] * a[0] + nrm[1] * a[1]);
         let d = margin.min(clearance).max(0.0);

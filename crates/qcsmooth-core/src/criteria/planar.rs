@@ -578,16 +578,28 @@ pub fn triangle_pieces(
     for_each_piece(criterion, a, b, h, weight, cell, &mut |p| out.push(p));
 }
 
+/// |b − a| as the planar pieces compute it (see [`norm2`]).
+#[inline]
+pub fn edge_length(a: [f64; 2], b: [f64; 2]) -> f64 {
+    norm2(sub2(b, a))
+}
+
 /// The three `min-angle` circle families of the triangle (x, a, b), weighted by `weight`,
-/// with guard `guard`: [`PlanarPiece::circle`] of the pieces [`for_each_piece`] makes, bit for
+/// with guard `guard`, given l = [`edge_length`]`(a, b)`: [`PlanarPiece::circle`] of the pieces [`for_each_piece`] makes, bit for
 /// bit and in the same order (the angle at x, at a, at b), computed without the pieces.
 /// `None` when the weight is not ≥ 0 (the pieces are then not circle families).
 #[inline]
-pub fn min_angle_circles(a: [f64; 2], b: [f64; 2], weight: f64, guard: usize) -> Option<[CircleFamily; 3]> {
+pub fn min_angle_circles(
+    a: [f64; 2],
+    b: [f64; 2],
+    l: f64,
+    weight: f64,
+    guard: usize,
+) -> Option<[CircleFamily; 3]> {
     // Each expression is the one of the general path (the piece, then its conversion), so
-    // that the rounding is the same.
+    // that the rounding is the same; l is its edge length too.
+    debug_assert_eq!(l.to_bits(), edge_length(a, b).to_bits());
     let area2 = Affine::twice_area(a, b);
-    let l = norm2(sub2(b, a));
     let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
     let k = weight * SQRT3;
     if !(k >= 0.0) {
