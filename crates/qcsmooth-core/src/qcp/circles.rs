@@ -41,9 +41,10 @@
 //! multipliers are nonnegative (0 in the convex hull of the active family gradients plus the
 //! cone of the active normals) and every other constraint of the subproblem holds. For these
 //! pseudo-convex families that makes it the subproblem's optimum (the certificate argument of
-//! [`super::certificate`]). When no support of the first kind qualifies, all supports over the
-//! subproblem's constraints, guards and box faces are tried (those containing the violator
-//! first). Anything else (a failed root find, too many pivots) makes [`solve_circles`] return
+//! [`super::certificate`]). When no support of the first kind qualifies, the violator with one
+//! previous family and a guard of either (the usual new support when the optimum reaches the
+//! kernel's margin) comes next, and then all supports over the subproblem's constraints,
+//! guards and box faces (those containing the violator first). Anything else (a failed root find, too many pivots) makes [`solve_circles`] return
 //! `false`, and the caller uses the general solver; a `true` result is an optimal certificate in
 //! the sense of [`super::verify`].
 //!
