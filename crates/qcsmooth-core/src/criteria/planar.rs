@@ -578,7 +578,8 @@ pub fn triangle_pieces(
     for_each_piece(criterion, a, b, h, weight, cell, &mut |p| out.push(p));
 }
 
-/// |b − a| as the planar pieces compute it (see [`norm2`]).
+/// |b − a| as the planar pieces compute it: the square root of the sum of squares (`hypot`
+/// when that would over- or underflow).
 #[inline]
 pub fn edge_length(a: [f64; 2], b: [f64; 2]) -> f64 {
     norm2(sub2(b, a))
