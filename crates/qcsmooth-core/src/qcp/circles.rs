@@ -1250,16 +1250,18 @@ fn sorted(ids: &mut [usize], nf: usize) {
 
 /// The optimum of the subproblem over `members` (plus the guards of its families and the box),
 /// whose support must contain `j`: first the supports made of j and previous basis members,
-/// then every support over the whole subproblem.
+/// then every support over the whole subproblem. `prev_v`: the gradients (normals for lines)
+/// of the previous members at `hint.0`, as [`Cand::v`] keeps them.
 fn basis_of(
     ctx: &Ctx<'_>,
     prev: &[usize],
+    prev_v: &[[f64; 2]; 3],
     j: usize,
     t_lo: f64,
     hint: &([f64; 2], f64),
-    nbox: usize,
     calls: &mut usize,
 ) -> Option<Cand> {
+    let nbox = 4;
     // The subproblem's constraints: j, prev, guards of the families, box faces.
     let mut all = [0usize; 16];
     let mut na = 0;
@@ -1310,11 +1312,7 @@ fn basis_of(
             let grad = |id: usize| if ctx.is_fam(id) { ctx.fams[id].grad(&hint.0) } else { ctx.line(id).0 };
             let fam = |id: usize| if ctx.is_fam(id) { 1.0 } else { 0.0 };
             let gj = grad(j);
-            // The gradients of the previous members, once each.
-            let mut gp = [[0.0; 2]; 3];
-            for (k, &b) in prev.iter().enumerate() {
-                gp[k] = grad(b);
-            }
+            let gp = prev_v;
             let mut score = [f64::NEG_INFINITY; 3];
             for (slot, &mask) in masks[first..nm].iter().enumerate() {
                 let mut o = [0usize; 2];
@@ -1636,7 +1634,7 @@ pub(crate) fn solve_valid_circles_from(
             // worst family: a halfplane family alone is bounded only by the box, and the
             // pivots back from the box corner cost more than a start at a lower level.
             let jd = top[..ranked].iter().find(|e| fams[e.1].s > 0.0).map_or(j0, |e| e.1);
-            basis0 = basis_of(&ctx, &[], jd, f64::NEG_INFINITY, &(x0, t0), 4, &mut calls);
+            basis0 = basis_of(&ctx, &[], &[[0.0; 2]; 3], jd, f64::NEG_INFINITY, &(x0, t0), &mut calls);
         }
     }
     let Some(mut cur) = basis0 else {
@@ -1682,7 +1680,7 @@ pub(crate) fn solve_valid_circles_from(
             return false;
         }
         let hint = (cur.x, cur.t);
-        match basis_of(&ctx, cur.ids(), jv, cur.t, &hint, 4, &mut calls) {
+        match basis_of(&ctx, cur.ids(), &cur.v, jv, cur.t, &hint, &mut calls) {
             Some(c) => cur = c,
             None => {
                 out.basis_calls = calls;
