@@ -213,6 +213,8 @@ const SCAN_BELOW: f64 = 1e-6;
 /// −EARLY_SIGN (relative to the largest) at the current point end it: not a support.
 const NEWTON_EARLY: f64 = 1e-3;
 const EARLY_SIGN: f64 = 0.05;
+/// Programs of at most this many families are scanned in two passes (see [`Ctx::violator`]).
+const SCAN_CHUNK: usize = 64;
 /// Iteration cap of the root-finding loops.
 const MAX_ITERS: usize = 60;
 
@@ -1076,6 +1078,41 @@ impl<'a> Ctx<'a> {
         None
     }
 
+    /// Calls `visit(i, q_i(x))` (as [`CircleFamily::value`] computes it) for each family not
+    /// certainly at most `low` at x, until it returns `false` (then `false`). The others are
+    /// passed without a division. Up to [`SCAN_CHUNK`] families, in two passes: the ones to
+    /// visit are listed without branching on each (a few of many pass, in no pattern a branch
+    /// predictor learns), then visited.
+    #[inline]
+    fn for_each_above(&self, x: &[f64; 2], low: f64, mut visit: impl FnMut(usize, f64) -> bool) -> bool {
+        if self.fams.len() > SCAN_CHUNK {
+            for (i, f) in self.fams.iter().enumerate() {
+                if let Some(q) = f.value_above(x, low) {
+                    if !visit(i, q) {
+                        return false;
+                    }
+                }
+            }
+            return true;
+        }
+        let mut listed = [0u8; SCAN_CHUNK];
+        let mut n = 0;
+        for (i, f) in self.fams.iter().enumerate() {
+            let (num, den) = (f.num(x), f.den(x));
+            listed[n] = i as u8;
+            n += !(den > 0.0 && num <= low * den) as usize;
+        }
+        for &i in &listed[..n] {
+            let f = &self.fams[i as usize];
+            let d = f.den(x);
+            let q = if d > 0.0 { f.num(x) / d } else { f64::INFINITY };
+            if !visit(i as usize, q) {
+                return false;
+            }
+        }
+        true
+    }
+
     /// The optimality scan at a basis point: the most violated halfspace or box face, if any,
     /// else the most violated family (`usize::MAX`: none), with the largest family value at
     /// the point when no line is violated (−inf otherwise). `None` when a family's value is
@@ -1100,16 +1137,19 @@ impl<'a> Ctx<'a> {
             // value (a support family is active at cur.t): it is passed without a division.
             let low = cur.t - SCAN_BELOW * (1.0 + cur.t.abs());
             let mut wq = lim;
-            for (i, f) in self.fams.iter().enumerate() {
-                let Some(q) = f.value_above(&cur.x, low) else { continue };
+            let ok = self.for_each_above(&cur.x, low, |i, q| {
                 if q.is_nan() {
-                    return None;
+                    return false;
                 }
                 tmax = tmax.max(q);
                 if q > wq && !cur.ids().contains(&i) {
                     wq = q;
                     jv = i;
                 }
+                true
+            });
+            if !ok {
+                return None;
             }
         }
         Some((jv, tmax))
