@@ -127,7 +127,7 @@ fn fixed_vertices_never_move() {
     let s = spec(&[], &m);
     let p = place_vertex(&m, 1, &s, 1).unwrap();
     assert_eq!(p.status, PlacementStatus::Fixed);
-    assert_eq!(p.x, m.point::<2>(1).to_vec());
+    assert_eq!(p.x, m.point::<2>(1));
     assert!(place_vertex(&m, 99, &s, 1).is_err());
 }
 

@@ -136,7 +136,7 @@ pub struct Placement {
     /// The vertex.
     pub vertex: usize,
     /// Where the vertex goes: the optimum when it moves, its current position otherwise.
-    pub x: Vec<f64>,
+    pub x: [f64; 2],
     /// The star's worst badness at `x`.
     pub t: f64,
     /// The star's worst badness at the current position.
@@ -144,7 +144,7 @@ pub struct Placement {
     /// The program's optimum: max(t*, floor of x-independent pieces) (NaN when not solved).
     pub t_opt: f64,
     /// The solver's optimum point in mesh coordinates (the current position when not solved).
-    pub x_opt: Vec<f64>,
+    pub x_opt: [f64; 2],
     /// What happened.
     pub status: PlacementStatus,
     /// The solver's optimum sits on the kernel margin (see [`super::KERNEL_MARGIN`]).
@@ -369,11 +369,11 @@ fn placement(
     let o = place_vertex_in(mesh, v, spec, opts, ws, t_before)?;
     let mut out = Placement {
         vertex: v,
-        x: o.x.to_vec(),
+        x: o.x,
         t: o.t,
         t_before: o.t_before,
         t_opt: o.t_opt,
-        x_opt: o.x_opt.to_vec(),
+        x_opt: o.x_opt,
         status: o.status,
         on_margin: o.on_margin,
         verified: o.verified,
