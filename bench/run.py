@@ -73,6 +73,11 @@ def sweep_section(quick: bool) -> list[str]:
     # The same number of sweeps at every size, so that medians compare across sizes (early
     # sweeps cost more than later ones: supports change more while the mesh improves).
     opt_sweeps = {n: (4 if quick else 12) for n in sizes}
+    # Optimal runs are repeated, each between two Laplacian baselines (L O L O L O L): the
+    # machine's speed drifts over tens of seconds, so a ratio is taken against the baselines
+    # measured right around its run, and the row shows the run with the median ratio.
+    # (More runs where they are short.)
+    opt_runs = {n: (2 if quick else (5 if n <= 100_000 else 3)) for n in sizes}
     rows = []
     for kind, ns in (("tri", sizes), ("tet", [tet])):
         for n in ns:
@@ -81,27 +86,49 @@ def sweep_section(quick: bool) -> list[str]:
             # meshes, and measured both before and after the other methods (the mean of the
             # two medians is the baseline).
             lap_reps = max(reps, 1_000_000 // n)
-            base = run_example("bench_sweeps", "laplace", kind, n, lap_reps)
+
+            def laplace():
+                return run_example("bench_sweeps", "laplace", kind, n, lap_reps)
+
+            base = laplace()
             rows.append(base)
             pending = []
             methods = ("smart-laplace", "optimal", "optimal-only-below") if kind == "tri" else ("smart-laplace",)
             for method in methods:
-                r_reps = opt_sweeps[n] if method == "optimal" else reps
+                if method == "optimal":
+                    runs = []
+                    before = base
+                    for _ in range(opt_runs[n]):
+                        r = run_example("bench_sweeps", method, kind, n, opt_sweeps[n])
+                        after = laplace()
+                        lap = 0.5 * (before["median_s"] + after["median_s"])
+                        r["ratio"] = r["median_s"] / lap
+                        r["first_ratio"] = r["first_s"] / lap
+                        r["ratios"] = [r["ratio"]]
+                        runs.append(r)
+                        before = after
+                    runs.sort(key=lambda r: r["ratio"])
+                    chosen = runs[len(runs) // 2]
+                    chosen["ratios"] = [r["ratio"] for r in runs]
+                    chosen["first_ratio"] = sorted(r["first_ratio"] for r in runs)[len(runs) // 2]
+                    pending.append(chosen)
+                    continue
                 try:
-                    r = run_example("bench_sweeps", method, kind, n, r_reps)
+                    r = run_example("bench_sweeps", method, kind, n, reps)
                 except SystemExit as e:  # a method not available for this kind
                     print(e, file=sys.stderr)
                     continue
                 pending.append(r)
-            after = run_example("bench_sweeps", "laplace", kind, n, lap_reps)
+            after = laplace()
             base["median_s"] = 0.5 * (base["median_s"] + after["median_s"])
             base["min_s"] = min(base["min_s"], after["min_s"])
             base["updates_per_s"] = base["free"] / base["median_s"]
             base["repeats"] = base["sweeps"] = 2 * lap_reps
             for r in pending:
-                r["ratio"] = r["median_s"] / base["median_s"]
-                if r.get("first_s") is not None:
-                    r["first_ratio"] = r["first_s"] / base["median_s"]
+                if "ratio" not in r:
+                    r["ratio"] = r["median_s"] / base["median_s"]
+                    if r.get("first_s") is not None:
+                        r["first_ratio"] = r["first_s"] / base["median_s"]
                 rows.append(r)
     lines = [
         "## Sweep throughput",
@@ -111,12 +138,17 @@ def sweep_section(quick: bool) -> list[str]:
         f"is pinned to one core where the platform allows it). Smart Laplacian: median over {reps} "
         "sweeps. Laplacian, the baseline: the mean of two medians of max(9, 10^6 / vertices) sweeps, "
         "measured before and after the other methods on the same mesh (its `sweeps` column counts "
-        "both). `optimal`: one optimal `min-angle` smoothing run "
+        "both). `optimal`: an optimal `min-angle` smoothing run "
         "(worst-first schedule and the per-sweep quality evaluation included) of "
         + f"{opt_sweeps[sizes[0]]} sweeps at every size"
         + "; `first sweep` is its first sweep, which starts every vertex cold and includes the run's "
         "setup (the criterion's frozen scales, every cell's badness), `median sweep` the median over "
         "its later sweeps (which warm-start each vertex from the support of its previous solve). "
+        + "It is run "
+        + " / ".join(str(opt_runs[n]) for n in sizes)
+        + " times (by mesh size), each between two further Laplacian baselines, and its ratios are "
+        "to the mean of those two; the row is the run with the median ratio, and `x Laplace` lists "
+        "every run's ratio (the first-sweep ratio is the median of the runs'). "
         "`optimal-only-below` is the same with `--only-below 30` on a mesh whose elements are mostly "
         "good (one vertex in 97 badly placed); it stops once no star is below the threshold. `updates/s` counts free vertices per second at the median sweep; `x Laplace` "
         "is a sweep's time relative to the Laplacian sweep on the same mesh in this run. Peak memory "
@@ -128,6 +160,8 @@ def sweep_section(quick: bool) -> list[str]:
     ]
     for r in rows:
         ratio = f"{r['ratio']:.1f}" if "ratio" in r else "1.0"
+        if len(r.get("ratios", [])) > 1:
+            ratio += " (" + " / ".join(f"{x:.1f}" for x in r["ratios"]) + ")"
         first = f"{r['first_s'] * 1e3:.2f}" if r.get("first_s") is not None else ""
         first_ratio = f"{r['first_ratio']:.1f}" if "first_ratio" in r else ""
         worst = f"{r['worst']:.2f}" if r.get("worst") is not None else ""
