@@ -14,17 +14,17 @@
 //!
 //! | order | after 1 sweep | after 12 sweeps | median sweep at 10^6 |
 //! |---|---|---|---|
-//! | 5% head, then by id | 14.34 / 12.83 / 11.88 | 38.52 / 36.70 / 35.57 | 1.33 s |
-//! | fully worst first | 17.31 / 11.89 / 13.59 | 36.88 / 36.20 / 34.73 | 2.77 s |
-//! | by id | 14.34 / 11.63 / 10.92 | 37.43 / 37.00 / 35.96 | 1.25 s |
+//! | 5% head, then by id | 14.34 / 12.83 / 11.88 | 38.33 / 36.50 / 35.57 | 1.36 s |
+//! | fully worst first | 17.31 / 11.89 / 13.59 | 37.14 / 36.20 / 34.69 | 3.04 s |
+//! | by id | 14.34 / 11.63 / 10.92 | 37.41 / 37.00 / 35.96 | 1.16 s |
 //!
 //! (minimum angles in degrees). No order dominates: the head gains about a degree on the
 //! first sweep of the large meshes over plain id order (which matters to short runs and to
-//! `combined`) and is ahead at 10^4, while by id is ahead by 0.3 to 0.4 degrees after 12
+//! `combined`) and is ahead at 10^4, while by id is ahead by 0.4 to 0.5 degrees after 12
 //! sweeps at 10^5 and 10^6. On 10 x 10 jittered grids (`examples/schedule_order.rs`, four
 //! seeds, 20 sweeps, every vertex placed by `place_vertex`) the minimum angle reached is
-//! 42.65, 41.76, 41.37, 41.98 degrees with the sweep order, 41.61, 42.06, 40.63, 40.53 fully
-//! worst first and 41.74, 42.08, 42.89, 41.45 by id; for aspect ratio, Bank–Smith and edge
+//! 42.65, 41.52, 41.46, 41.84 degrees with the sweep order, 41.85, 42.17, 41.65, 40.53 fully
+//! worst first and 41.74, 42.08, 42.89, 41.22 by id; for aspect ratio, Bank–Smith and edge
 //! length no order dominates either.
 //!
 //! Both parts are deterministic: the head by decreasing star badness, ties broken by
