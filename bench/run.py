@@ -104,7 +104,6 @@ def sweep_section(quick: bool) -> list[str]:
                         lap = 0.5 * (before["median_s"] + after["median_s"])
                         r["ratio"] = r["median_s"] / lap
                         r["first_ratio"] = r["first_s"] / lap
-                        r["ratios"] = [r["ratio"]]
                         runs.append(r)
                         before = after
                     runs.sort(key=lambda r: r["ratio"])

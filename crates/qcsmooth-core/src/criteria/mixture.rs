@@ -205,8 +205,8 @@ fn for_each_cell_piece(
 /// Fills the frame, kernel, cells and floor of `prog` and hands each cell to `cell(a, b, l,
 /// hc, c, k, floor)`: its fixed nodes a, b in the local frame, the edge length |b − a|
 /// ([`edge_length`]), its reference length, its id, its index in `prog.cells` and the floor
-/// of x-independent pieces to raise. `cell` returns `false`
-/// to stop (the result is then `Ok(false)`).
+/// of x-independent pieces to raise. `cell` returns `false` to stop (the result is then
+/// `Ok(false)`).
 #[inline]
 fn build_star(
     mesh: &Mesh,

@@ -586,9 +586,10 @@ pub fn edge_length(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 /// The three `min-angle` circle families of the triangle (x, a, b), weighted by `weight`,
-/// with guard `guard`, given l = [`edge_length`]`(a, b)`: [`PlanarPiece::circle`] of the pieces [`for_each_piece`] makes, bit for
-/// bit and in the same order (the angle at x, at a, at b), computed without the pieces.
-/// `None` when the weight is not ≥ 0 (the pieces are then not circle families).
+/// with guard `guard`, given l = [`edge_length`]`(a, b)`: [`PlanarPiece::circle`] of the
+/// pieces [`for_each_piece`] makes, bit for bit and in the same order (the angle at x, at a,
+/// at b), computed without the pieces. `None` when the weight is not ≥ 0 (the pieces are then
+/// not circle families).
 #[inline]
 pub fn min_angle_circles(
     a: [f64; 2],

@@ -44,9 +44,10 @@
 //! [`super::certificate`]). When no support of the first kind qualifies, the violator with one
 //! previous family and a guard of either (the usual new support when the optimum reaches the
 //! kernel's margin) comes next, and then all supports over the subproblem's constraints,
-//! guards and box faces (those containing the violator first). Anything else (a failed root find, too many pivots) makes [`solve_circles`] return
-//! `false`, and the caller uses the general solver; a `true` result is an optimal certificate in
-//! the sense of [`super::verify`].
+//! guards and box faces (those containing the violator first). Anything else (a failed root
+//! find, too many pivots) makes [`solve_circles`] return `false`, and the caller uses the
+//! general solver; a `true` result is an optimal certificate in the sense of
+//! [`super::verify`].
 //!
 //! # Ties
 //!
@@ -213,7 +214,8 @@ const SCAN_BELOW: f64 = 1e-6;
 /// −EARLY_SIGN (relative to the largest) at the current point end it: not a support.
 const NEWTON_EARLY: f64 = 1e-3;
 const EARLY_SIGN: f64 = 0.05;
-/// Programs of at most this many families are scanned in two passes (see [`Ctx::violator`]).
+/// Programs of at most this many families are scanned in two passes (see
+/// [`Ctx::for_each_above`]).
 const SCAN_CHUNK: usize = 64;
 /// Iteration cap of the root-finding loops.
 const MAX_ITERS: usize = 60;
@@ -1103,10 +1105,7 @@ impl<'a> Ctx<'a> {
             n += !(den > 0.0 && num <= low * den) as usize;
         }
         for &i in &listed[..n] {
-            let f = &self.fams[i as usize];
-            let d = f.den(x);
-            let q = if d > 0.0 { f.num(x) / d } else { f64::INFINITY };
-            if !visit(i as usize, q) {
+            if !visit(i as usize, self.fams[i as usize].value(x)) {
                 return false;
             }
         }
