@@ -3,9 +3,10 @@
 //! (return `false`) only rarely.
 mod criteria_common;
 
-use criteria_common::{random_star, Rng};
+use criteria_common::{random_star, star_mesh, Rng};
 use qcsmooth_core::criteria::place::solve_star_circles;
 use qcsmooth_core::criteria::{star_program, Spec};
+use qcsmooth_core::mesh::{BuildOptions, CellKind, Mesh};
 use qcsmooth_core::qcp::{self, Status};
 
 /// Criteria whose pieces are all circle families.
@@ -20,11 +21,22 @@ const CIRCLE_CRITERIA: [&str; 7] = [
 ];
 
 fn check(criteria: &[(String, f64)], stars: usize, seed: u64, max_fallback: f64) {
+    check_on(criteria, stars, seed, max_fallback, random_star);
+}
+
+/// [`check`] on the stars `star` makes.
+fn check_on(
+    criteria: &[(String, f64)],
+    stars: usize,
+    seed: u64,
+    max_fallback: f64,
+    star: fn(&mut Rng) -> Mesh,
+) {
     let mut rng = Rng(seed);
     let mut fallback = 0;
     let mut compared = 0;
     for _ in 0..stars {
-        let m = random_star(&mut rng);
+        let m = star(&mut rng);
         let spec = Spec::parse(criteria, &m).unwrap();
         let prog = star_program(&m, 0, &spec).unwrap();
         let general = qcp::solve(&prog.pieces, &prog.kernel, [0.0, 0.0], &Default::default());
@@ -67,6 +79,33 @@ fn agrees_with_general_driver_every_circle_criterion() {
 fn agrees_with_general_driver_mixtures() {
     check(&[("min-angle".into(), 1.0), ("max-aspect-ratio".into(), 0.5)], 400, 7, 0.1);
     check(&[("min-angle".into(), 1.0), ("max-area".into(), 1.0)], 400, 8, 0.2);
+}
+
+/// A star of 22 to 40 triangles (more than 64 min-angle families: the optimality scan's
+/// one-pass form; smaller programs take its two-pass form).
+fn large_star(rng: &mut Rng) -> Mesh {
+    loop {
+        let k = 22 + rng.below(19);
+        let m = star_mesh(rng, k, 0.8, 0.4, 1.6, [0.0, 0.0]);
+        let mut coords = m.coords().to_vec();
+        coords[0] = rng.unif(-0.2, 0.2);
+        coords[1] = rng.unif(-0.2, 0.2);
+        let mut tris = Vec::new();
+        for i in 0..k {
+            tris.extend_from_slice(&[0, 1 + i as i64, 1 + ((i + 1) % k) as i64]);
+        }
+        if let Ok((m, _)) = Mesh::build(2, coords, &[(CellKind::Triangle, &tris)], &BuildOptions::default()) {
+            if !m.is_fixed(0) {
+                return m;
+            }
+        }
+    }
+}
+
+#[test]
+fn agrees_with_general_driver_on_large_stars() {
+    check_on(&[("min-angle".into(), 1.0)], 200, 21, 0.05, large_star);
+    check_on(&[("min-angle".into(), 1.0), ("max-aspect-ratio".into(), 0.5)], 100, 22, 0.1, large_star);
 }
 
 #[test]
