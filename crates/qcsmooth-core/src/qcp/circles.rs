@@ -276,6 +276,18 @@ impl Cand {
     }
 }
 
+/// Whether a family value q counts as active at level t (see [`ACTIVE_TOL`]).
+#[inline]
+fn level_active(q: f64, t: f64) -> bool {
+    (q - t).abs() <= ACTIVE_TOL * (1.0 + t.abs())
+}
+
+/// Whether x lies on the line (a, b) (unit a) to within [`ACTIVE_TOL`].
+#[inline]
+fn line_active((a, b): ([f64; 2], f64), x: &[f64; 2]) -> bool {
+    (dot(a, *x) - b).abs() <= ACTIVE_TOL
+}
+
 #[inline]
 fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[0] + a[1] * b[1]
@@ -338,10 +350,9 @@ impl<'a> Ctx<'a> {
     #[inline]
     fn is_active(&self, id: usize, x: &[f64; 2], t: f64) -> bool {
         if self.is_fam(id) {
-            (self.fams[id].value(x) - t).abs() <= ACTIVE_TOL * (1.0 + t.abs())
+            level_active(self.fams[id].value(x), t)
         } else {
-            let (a, b) = self.line(id);
-            (dot(a, *x) - b).abs() <= ACTIVE_TOL
+            line_active(self.line(id), x)
         }
     }
 
@@ -1055,16 +1066,16 @@ impl<'a> Ctx<'a> {
                     }
                     let inv = 1.0 / d;
                     let q = f.num(&x) * inv;
-                    if !((q - t).abs() <= ACTIVE_TOL * (1.0 + t.abs())) {
+                    if !level_active(q, t) {
                         continue 'point;
                     }
                     v[k] = f.grad_from(&x, q, inv);
                 } else {
-                    let (a, b) = self.line(id);
-                    if !((dot(a, x) - b).abs() <= ACTIVE_TOL) {
+                    let line = self.line(id);
+                    if !line_active(line, &x) {
                         continue 'point;
                     }
-                    v[k] = a;
+                    v[k] = line.0;
                 }
             }
             for &o in others {
@@ -1287,6 +1298,39 @@ fn sorted(ids: &mut [usize], nf: usize) {
     }
 }
 
+/// The supports (sorted) a basis computation has tried, so that a later stage skips them.
+struct Tried {
+    keys: [[usize; 3]; 16],
+    n: usize,
+}
+
+impl Default for Tried {
+    fn default() -> Self {
+        Tried { keys: [[usize::MAX; 3]; 16], n: 0 }
+    }
+}
+
+impl Tried {
+    fn key(ids: &[usize]) -> [usize; 3] {
+        let mut key = [usize::MAX; 3];
+        key[..ids.len()].copy_from_slice(ids);
+        key
+    }
+
+    /// Records `ids` (at most three) while there is room.
+    fn record(&mut self, ids: &[usize]) {
+        if self.n < self.keys.len() {
+            self.keys[self.n] = Tried::key(ids);
+            self.n += 1;
+        }
+    }
+
+    /// Whether `ids` is among the recorded supports.
+    fn has(&self, ids: &[usize]) -> bool {
+        self.keys[..self.n].contains(&Tried::key(ids))
+    }
+}
+
 /// The optimum of the subproblem over `members` (plus the guards of its families and the box),
 /// whose support must contain `j`: first the supports made of j and previous basis members,
 /// then every support over the whole subproblem. `prev_v`: the gradients (normals for lines)
@@ -1330,8 +1374,7 @@ fn basis_of(
     // Quick path: j with subsets of prev, smallest first.
     let np = prev.len();
     debug_assert!(np <= 3, "a basis has at most three members");
-    let mut tried = [[usize::MAX; 3]; 16];
-    let mut nt = 0;
+    let mut tried = Tried::default();
     // Order: triples (j and two of prev), most promising first — the one whose multipliers,
     // from the gradients at the old optimum, are most nearly nonnegative (the ratio test of a
     // dual simplex step on the linearised program) — then pairs, then j alone.
@@ -1391,14 +1434,8 @@ fn basis_of(
                 }
             }
             sorted(&mut ids[..n], ctx.nf);
-            if nt < tried.len() {
-                tried[nt] = [
-                    ids[0],
-                    if n > 1 { ids[1] } else { usize::MAX },
-                    if n > 2 { ids[2] } else { usize::MAX },
-                ];
-                nt += 1;
-            }
+            // (These subsets are distinct: only recorded, for the stages below.)
+            tried.record(&ids[..n]);
             *calls += 1;
             if let Some(c) = ctx.try_support(&ids[..n], t_lo, hint, all) {
                 return Some(c);
@@ -1419,13 +1456,10 @@ fn basis_of(
             }
             let mut ids = [j, b, g];
             sorted(&mut ids, ctx.nf);
-            if tried[..nt].contains(&ids) {
+            if tried.has(&ids) {
                 continue;
             }
-            if nt < tried.len() {
-                tried[nt] = ids;
-                nt += 1;
-            }
+            tried.record(&ids);
             *calls += 1;
             if let Some(c) = ctx.try_support(&ids, t_lo, hint, all) {
                 return Some(c);
@@ -1438,9 +1472,7 @@ fn basis_of(
             return None;
         }
         sorted(ids, ctx.nf);
-        let n = ids.len();
-        let key = [ids[0], if n > 1 { ids[1] } else { usize::MAX }, if n > 2 { ids[2] } else { usize::MAX }];
-        if tried[..nt].contains(&key) {
+        if tried.has(ids) {
             return None;
         }
         *calls += 1;
