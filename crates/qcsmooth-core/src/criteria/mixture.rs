@@ -63,6 +63,8 @@ pub struct StarProgram {
     pub margin: f64,
     /// Cells of the star.
     pub cells: Vec<u32>,
+    /// Each cell of the star as the acceptance test re-evaluates it, in the order of `cells`.
+    pub ring: Vec<RingCell>,
     /// The centroid of the star's link (the mean of its cells' fixed nodes), local frame: the
     /// Laplacian position, where a cold solve starts its search when it lies inside the kernel
     /// (it may not, for a star that is not convex).
@@ -91,17 +93,59 @@ impl StarProgram {
     }
 }
 
-/// Rotates the triangle `n` so that `v` comes first; returns the two others (a, b) in order.
+/// One cell of a star in mesh coordinates, with what the acceptance test needs to evaluate it
+/// with the vertex moved, as [`cell_badness`] would (bit for bit) without looking the cell up
+/// in the mesh again.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RingCell {
+    /// The cell's fixed nodes, in the cell's cyclic order after the vertex.
+    pub a: [f64; 2],
+    /// (See `a`.)
+    pub b: [f64; 2],
+    /// The vertex's position in the cell's node list (0, 1 or 2).
+    pub slot: u8,
+    /// The cell was invalid in the input (never judged, see [`Mesh::is_frozen_cell`]).
+    pub frozen: bool,
+    /// The cell's frozen reference length ([`Spec::cell_scale`]).
+    pub scale: f64,
+    /// Its reciprocal ([`Spec::cell_inv_scale`]).
+    pub inv_scale: f64,
+}
+
+impl RingCell {
+    /// The cell's nodes in its node order, with the vertex at `x`.
+    #[inline]
+    pub fn nodes_with(&self, x: [f64; 2]) -> [[f64; 2]; 3] {
+        match self.slot {
+            0 => [x, self.a, self.b],
+            1 => [self.b, x, self.a],
+            _ => [self.a, self.b, x],
+        }
+    }
+
+    /// The cell's badness with the vertex at `x` ([`moved_triangle_badness`], bit for bit), or
+    /// `None` when exact predicates say it would not be valid; −inf for a frozen cell.
+    #[inline]
+    pub fn badness_with(&self, x: [f64; 2], spec: &Spec) -> Option<f64> {
+        if self.frozen {
+            return Some(f64::NEG_INFINITY);
+        }
+        judged_triangle(self.nodes_with(x), self.scale, self.inv_scale, spec)
+    }
+}
+
+/// Rotates the triangle `n` so that `v` comes first; returns the two others (a, b) in order
+/// and v's position in `n`.
 #[inline]
-fn fixed_pair(n: &[u32], v: usize) -> Option<(usize, usize)> {
+fn fixed_pair(n: &[u32], v: usize) -> Option<(usize, usize, u8)> {
     let &[p, q, r, ..] = n else { return None };
     let (p, q, r) = (p as usize, q as usize, r as usize);
     if p == v {
-        Some((q, r))
+        Some((q, r, 0))
     } else if q == v {
-        Some((r, p))
+        Some((r, p, 1))
     } else if r == v {
-        Some((p, q))
+        Some((p, q, 2))
     } else {
         None
     }
@@ -233,10 +277,12 @@ fn build_star(
     prog.margin = margin;
     prog.kernel.clear();
     prog.cells.clear();
+    prog.ring.clear();
     prog.cells.extend_from_slice(mesh.cells_of(v));
-    // No-op once the buffer has grown.
+    // No-ops once the buffers have grown.
     prog.kernel.reserve(prog.cells.len());
-    let (cells, kernel) = (&prog.cells, &mut prog.kernel);
+    prog.ring.reserve(prog.cells.len());
+    let (cells, kernel, ring) = (&prog.cells, &mut prog.kernel, &mut prog.ring);
     let mut floor = f64::NEG_INFINITY;
     let mut complete = true;
     let mut centre = [0.0, 0.0];
@@ -249,10 +295,20 @@ fn build_star(
                 mesh.kind(cu).name()
             )));
         }
-        let (ia, ib) = fixed_pair(mesh.cell(cu), v).expect("star cell contains its vertex");
-        let (a, b) = (local(mesh.point(ia)), local(mesh.point(ib)));
+        let (ia, ib, slot) = fixed_pair(mesh.cell(cu), v).expect("star cell contains its vertex");
+        let (ga, gb) = (mesh.point(ia), mesh.point(ib));
+        let scale = spec.cell_scale(cu);
+        ring.push(RingCell {
+            a: ga,
+            b: gb,
+            slot,
+            frozen: mesh.is_frozen_cell(cu),
+            scale,
+            inv_scale: spec.cell_inv_scale(cu),
+        });
+        let (a, b) = (local(ga), local(gb));
         centre = [centre[0] + a[0] + b[0], centre[1] + a[1] + b[1]];
-        let hc = spec.cell_scale(cu) * inv_h;
+        let hc = scale * inv_h;
         let l = edge_length(a, b);
         if complete {
             complete = cell(a, b, l, hc, c, k, &mut floor);
@@ -357,8 +413,14 @@ fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> f64 
         // Exact predicates said valid, but the floating-point area rounds to zero.
         return f64::INFINITY;
     }
+    let terms = spec.terms();
+    if let [(crit, w)] = *terms {
+        // (Kept apart from the loop: there, the compiler computes the values of other
+        // criteria ahead of the match, divisions included, for every cell.)
+        return f64::NEG_INFINITY.max(criterion_badness(crit, w, a, b, area2));
+    }
     let mut worst = f64::NEG_INFINITY;
-    for &(crit, w) in spec.terms() {
+    for &(crit, w) in terms {
         worst = worst.max(criterion_badness(crit, w, a, b, area2));
     }
     worst
@@ -367,11 +429,11 @@ fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> f64 
 /// The badness of triangle cell `c` with its nodes at `p` (in the cell's node order), or
 /// `None` when exact predicates say the triangle is not valid.
 #[inline]
-fn judged_triangle(p: [[f64; 2]; 3], c: usize, spec: &Spec) -> Option<f64> {
+fn judged_triangle(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> Option<f64> {
     if triangle_validity(p[0], p[1], p[2]) != Validity::Valid {
         return None;
     }
-    Some(triangle_badness_at(p, spec.cell_scale(c), spec.cell_inv_scale(c), spec))
+    Some(triangle_badness_at(p, hc, inv, spec))
 }
 
 /// The weighted badness of cell `c` (max over criteria and pieces); +inf when the exact
@@ -382,7 +444,7 @@ pub fn cell_badness(mesh: &Mesh, c: usize, spec: &Spec) -> f64 {
     }
     let n = mesh.cell(c);
     let p = [mesh.point(n[0] as usize), mesh.point(n[1] as usize), mesh.point(n[2] as usize)];
-    judged_triangle(p, c, spec).unwrap_or(f64::INFINITY)
+    judged_triangle(p, spec.cell_scale(c), spec.cell_inv_scale(c), spec).unwrap_or(f64::INFINITY)
 }
 
 /// The badness of cell `c` if vertex `v` (one of its nodes) stood at `x`, or `None` when the
@@ -395,7 +457,7 @@ pub fn moved_triangle_badness(mesh: &Mesh, c: usize, v: usize, x: [f64; 2], spec
     }
     let n = mesh.cell(c);
     let pt = |u: u32| if u as usize == v { x } else { mesh.point(u as usize) };
-    judged_triangle([pt(n[0]), pt(n[1]), pt(n[2])], c, spec)
+    judged_triangle([pt(n[0]), pt(n[1]), pt(n[2])], spec.cell_scale(c), spec.cell_inv_scale(c), spec)
 }
 
 /// The badness of cell `c` if vertex `v` (one of its nodes) stood at `x`; +inf when the

@@ -713,14 +713,19 @@ fn accept(
     }
     // The star at the candidate, from scratch: exact validity of every judged cell, then its
     // badness by the mesh-level function (the values are kept for the caller).
+    // (The program's ring holds each cell's fixed nodes and scales: no mesh lookups here.)
+    debug_assert!(prog.ring.len() == mesh.cells_of(v).len());
     let mut t_after = f64::NEG_INFINITY;
-    for &c in mesh.cells_of(v) {
-        let c = c as usize;
-        if mesh.is_frozen_cell(c) {
-            ws.cell_badness.push(f64::NEG_INFINITY);
-            continue;
-        }
-        let Some(b) = moved_triangle_badness(mesh, c, v, cand, spec) else {
+    for (rc, &c) in prog.ring.iter().zip(mesh.cells_of(v)) {
+        debug_assert_eq!(
+            rc.badness_with(cand, spec).map(f64::to_bits),
+            if mesh.is_frozen_cell(c as usize) {
+                Some(f64::NEG_INFINITY.to_bits())
+            } else {
+                moved_triangle_badness(mesh, c as usize, v, cand, spec).map(f64::to_bits)
+            }
+        );
+        let Some(b) = rc.badness_with(cand, spec) else {
             ws.cell_badness.clear();
             out.status = PlacementStatus::Rejected;
             return out;
