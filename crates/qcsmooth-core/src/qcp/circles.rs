@@ -268,6 +268,8 @@ struct Cand {
     w: [f64; 3],
     /// The members' gradients (a family's) or normals (a line's) at x.
     v: [[f64; 2]; 3],
+    /// The members' values at x (a family's; −inf for a line).
+    q: [f64; 3],
 }
 
 impl Cand {
@@ -855,11 +857,15 @@ impl<'a> Ctx<'a> {
         };
         let mut two = [i, k];
         sorted(&mut two, self.nf);
-        let mut v = [[0.0; 2]; 3];
-        v[0] = self.fams[two[0]].grad(&y);
-        v[1] = self.fams[two[1]].grad(&y);
+        let (mut v, mut q) = ([[0.0; 2]; 3], [f64::NEG_INFINITY; 3]);
+        for m in 0..2 {
+            let f = &self.fams[two[m]];
+            let inv = 1.0 / f.den(&y);
+            q[m] = f.num(&y) * inv;
+            v[m] = f.grad_from(&y, q[m], inv);
+        }
         let w = self.multipliers(&two, &v)?;
-        Some((Cand { x: y, t, ids: [two[0], two[1], 0], n: 2, w, v }, tmax))
+        Some((Cand { x: y, t, ids: [two[0], two[1], 0], n: 2, w, v, q }, tmax))
     }
 
     /// The optimal segment x + τ d, τ in [lo, hi], of a tied pair (i, k) at level t: every
@@ -1056,7 +1062,7 @@ impl<'a> Ctx<'a> {
             }
             // Each member in its domain and active, with its gradient (a family's value and
             // gradient from one division).
-            let mut v = [[0.0; 2]; 3];
+            let (mut v, mut qs) = ([[0.0; 2]; 3], [f64::NEG_INFINITY; 3]);
             for (k, &id) in ids.iter().enumerate() {
                 if self.is_fam(id) {
                     let f = &self.fams[id];
@@ -1069,6 +1075,7 @@ impl<'a> Ctx<'a> {
                     if !level_active(q, t) {
                         continue 'point;
                     }
+                    qs[k] = q;
                     v[k] = f.grad_from(&x, q, inv);
                 } else {
                     let line = self.line(id);
@@ -1084,7 +1091,7 @@ impl<'a> Ctx<'a> {
                 }
             }
             let Some(w) = self.multipliers(ids, &v) else { continue };
-            let mut c = Cand { x, t, ids: [0; 3], n: ids.len(), w, v };
+            let mut c = Cand { x, t, ids: [0; 3], n: ids.len(), w, v, q: qs };
             c.ids[..ids.len()].copy_from_slice(ids);
             return Some(c);
         }
@@ -1092,16 +1099,22 @@ impl<'a> Ctx<'a> {
     }
 
     /// Calls `visit(i, q_i(x))` (as [`CircleFamily::value`] computes it) for each family not
-    /// certainly at most `low` at x, until it returns `false` (then `false`). The others are
-    /// passed without a division. Up to [`SCAN_CHUNK`] families, in two passes: the ones to
+    /// certainly at most `low` at x and not `skip`ped, until it returns `false` (then
+    /// `false`). The others are passed without a division. Up to [`SCAN_CHUNK`] families, in two passes: the ones to
     /// visit are listed without branching on each (a few of many pass, in no pattern a branch
     /// predictor learns), then visited.
     #[inline]
-    fn for_each_above(&self, x: &[f64; 2], low: f64, mut visit: impl FnMut(usize, f64) -> bool) -> bool {
+    fn for_each_above(
+        &self,
+        x: &[f64; 2],
+        low: f64,
+        skip: impl Fn(usize) -> bool,
+        mut visit: impl FnMut(usize, f64) -> bool,
+    ) -> bool {
         if self.fams.len() > SCAN_CHUNK {
             for (i, f) in self.fams.iter().enumerate() {
                 if let Some(q) = f.value_above(x, low) {
-                    if !visit(i, q) {
+                    if !skip(i) && !visit(i, q) {
                         return false;
                     }
                 }
@@ -1116,7 +1129,8 @@ impl<'a> Ctx<'a> {
             n += !(den > 0.0 && num <= low * den) as usize;
         }
         for &i in &listed[..n] {
-            if !visit(i as usize, self.fams[i as usize].value(x)) {
+            let i = i as usize;
+            if !skip(i) && !visit(i, self.fams[i].value(x)) {
                 return false;
             }
         }
@@ -1145,14 +1159,16 @@ impl<'a> Ctx<'a> {
             let lim = cur.t + VIOLATION_TOL * (1.0 + cur.t.abs());
             // A family well below the level (q < low) is neither violated nor the largest
             // value (a support family is active at cur.t): it is passed without a division.
+            // The support's own values are known.
             let low = cur.t - SCAN_BELOW * (1.0 + cur.t.abs());
+            tmax = cur.q.iter().fold(tmax, |m, &q| m.max(q));
             let mut wq = lim;
-            let ok = self.for_each_above(&cur.x, low, |i, q| {
+            let ok = self.for_each_above(&cur.x, low, |i| cur.ids().contains(&i), |i, q| {
                 if q.is_nan() {
                     return false;
                 }
                 tmax = tmax.max(q);
-                if q > wq && !cur.ids().contains(&i) {
+                if q > wq {
                     wq = q;
                     jv = i;
                 }
