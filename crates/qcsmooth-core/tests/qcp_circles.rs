@@ -235,7 +235,10 @@ fn circle_only_programs_equal_the_converted_general_program() {
             let converted: Option<Vec<_>> = general
                 .pieces
                 .iter()
-                .map(|p| p.circle(general.cells.iter().position(|&c| c == p.cell).unwrap()))
+                .map(|p| {
+                    let k = general.cells.iter().position(|&c| c == p.cell).unwrap();
+                    p.circle_with_keys(k, general.ring[k].keys)
+                })
                 .collect();
             if round == 0 && it.len() == 1 {
                 assert_eq!(spec.circle_pieces(), CIRCLE_CRITERIA.contains(&it[0].0.as_str()), "{it:?}");

@@ -102,6 +102,9 @@ pub struct RingCell {
     pub a: [f64; 2],
     /// (See `a`.)
     pub b: [f64; 2],
+    /// Tie keys of a and b ([`crate::qcp::CircleFamily::pivot`]): their vertex ids + 1
+    /// (wrapping; 0 names no vertex).
+    pub keys: [u32; 2],
     /// The vertex's position in the cell's node list (0, 1 or 2).
     pub slot: u8,
     /// The cell was invalid in the input (never judged, see [`Mesh::is_frozen_cell`]).
@@ -166,7 +169,7 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
     pieces.clear();
     // No-op once the buffer has grown (at most three pieces per criterion and triangle).
     pieces.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
-    let r = build_star(mesh, v, spec, prog, |a, b, _, hc, c, _, floor| {
+    let r = build_star(mesh, v, spec, prog, |a, b, _, hc, c, _, _, floor| {
         for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
             pieces.push(p);
             true
@@ -196,8 +199,8 @@ pub fn star_circles_into(
     circles.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
     if let [(Criterion::MinAngle, w)] = *spec.terms() {
         // The common case, without the general pieces (the same families, bit for bit).
-        return build_star(mesh, v, spec, prog, |a, b, l, _, _, k, _| {
-            match min_angle_circles(a, b, l, w, k) {
+        return build_star(mesh, v, spec, prog, |a, b, l, _, _, k, keys, _| {
+            match min_angle_circles(a, b, l, w, k, keys) {
                 Some(f) => {
                     circles.extend_from_slice(&f);
                     true
@@ -206,8 +209,8 @@ pub fn star_circles_into(
             }
         });
     }
-    build_star(mesh, v, spec, prog, |a, b, _, hc, c, k, floor| {
-        for_each_cell_piece(spec, a, b, hc, c, floor, |p| match p.circle(k) {
+    build_star(mesh, v, spec, prog, |a, b, _, hc, c, k, keys, floor| {
+        for_each_cell_piece(spec, a, b, hc, c, floor, |p| match p.circle_with_keys(k, keys) {
             Some(f) => {
                 circles.push(f);
                 true
@@ -246,10 +249,10 @@ fn for_each_cell_piece(
     complete
 }
 
-/// Fills the frame, kernel, cells and floor of `prog` and hands each cell to `cell(a, b, l,
-/// hc, c, k, floor)`: its fixed nodes a, b in the local frame, the edge length |b − a|
-/// ([`edge_length`]), its reference length, its id, its index in `prog.cells` and the floor
-/// of x-independent pieces to raise. `cell` returns `false` to stop (the result is then
+/// Fills the frame, kernel, cells, ring and floor of `prog` and hands each cell to `cell(a,
+/// b, l, hc, c, k, keys, floor)`: its fixed nodes a, b in the local frame, the edge length
+/// |b − a| ([`edge_length`]), its reference length, its id, its index in `prog.cells`, the tie
+/// keys of a and b ([`RingCell::keys`]) and the floor of x-independent pieces to raise. `cell` returns `false` to stop (the result is then
 /// `Ok(false)`).
 #[inline]
 fn build_star(
@@ -257,7 +260,7 @@ fn build_star(
     v: usize,
     spec: &Spec,
     prog: &mut StarProgram,
-    mut cell: impl FnMut([f64; 2], [f64; 2], f64, f64, u32, usize, &mut f64) -> bool,
+    mut cell: impl FnMut([f64; 2], [f64; 2], f64, f64, u32, usize, [u32; 2], &mut f64) -> bool,
 ) -> Result<bool> {
     if mesh.dim() != 2 {
         return Err(Error::Unsupported("planar criteria need a planar mesh".into()));
@@ -298,9 +301,11 @@ fn build_star(
         let (ia, ib, slot) = fixed_pair(mesh.cell(cu), v).expect("star cell contains its vertex");
         let (ga, gb) = (mesh.point(ia), mesh.point(ib));
         let scale = spec.cell_scale(cu);
+        let keys = [(ia as u32).wrapping_add(1), (ib as u32).wrapping_add(1)];
         ring.push(RingCell {
             a: ga,
             b: gb,
+            keys,
             slot,
             frozen: mesh.is_frozen_cell(cu),
             scale,
@@ -311,7 +316,7 @@ fn build_star(
         let hc = scale * inv_h;
         let l = edge_length(a, b);
         if complete {
-            complete = cell(a, b, l, hc, c, k, &mut floor);
+            complete = cell(a, b, l, hc, c, k, keys, &mut floor);
         }
         // Unit inward normal of a→b (left side) and the current clearance; the halfplane
         // n·(y − a) ≥ δ  ⟺  (−n)·y ≤ −n·a − δ.

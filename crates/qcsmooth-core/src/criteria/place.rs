@@ -319,7 +319,7 @@ fn solve_star_circles_warm_into(
             if k == prog.cells.len() {
                 k = prog.cells.iter().position(|&c| c == p.cell)?;
             }
-            fams.push(p.circle(k)?);
+            fams.push(p.circle_with_keys(k, prog.ring[k].keys)?);
         }
         solve_circles_of(prog, fams, hint, ws, out)
     })

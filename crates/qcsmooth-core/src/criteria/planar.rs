@@ -481,6 +481,12 @@ impl PlanarPiece {
     /// [`crate::qcp::circles`]) with guard halfspace `guard`, when its form allows: a fractional
     /// form without norm terms and with a nonnegative quadratic term.
     pub fn circle(&self, guard: usize) -> Option<CircleFamily> {
+        self.circle_with_keys(guard, [0, 0])
+    }
+
+    /// [`PlanarPiece::circle`] with the tie keys of the fixed vertices a and b (see
+    /// [`CircleFamily::pivot`]): the angle at a fixed vertex pivots about it.
+    pub fn circle_with_keys(&self, guard: usize, keys: [u32; 2]) -> Option<CircleFamily> {
         let Form::Frac(f) = &self.form else { return None };
         if f.norms.iter().any(|n| n.0 != 0.0) || !(f.quad.0 >= 0.0) {
             return None;
@@ -493,7 +499,12 @@ impl PlanarPiece {
             c: s * dot2(m, m) + f.lin.c,
             g: f.den.g,
             e: f.den.c,
-            guard,
+            guard: guard as u32,
+            pivot: match self.role {
+                Role::Angle(Corner::A) if s == 0.0 => keys[0],
+                Role::Angle(Corner::B) if s == 0.0 => keys[1],
+                _ => 0,
+            },
         })
     }
 }
@@ -586,10 +597,11 @@ pub fn edge_length(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 /// The three `min-angle` circle families of the triangle (x, a, b), weighted by `weight`,
-/// with guard `guard`, given l = [`edge_length`]`(a, b)`: [`PlanarPiece::circle`] of the
-/// pieces [`for_each_piece`] makes, bit for bit and in the same order (the angle at x, at a,
-/// at b), computed without the pieces. `None` when the weight is not ≥ 0 (the pieces are then
-/// not circle families).
+/// with guard `guard` and the tie keys `keys` of a and b, given l =
+/// [`edge_length`]`(a, b)`: [`PlanarPiece::circle_with_keys`] of the pieces
+/// [`for_each_piece`] makes, bit for bit and in the same order (the angle at x, at a, at b),
+/// computed without the pieces. `None` when the weight is not ≥ 0 (the pieces are then not
+/// circle families).
 #[inline]
 pub fn min_angle_circles(
     a: [f64; 2],
@@ -597,6 +609,7 @@ pub fn min_angle_circles(
     l: f64,
     weight: f64,
     guard: usize,
+    keys: [u32; 2],
 ) -> Option<[CircleFamily; 3]> {
     // Each expression is the one of the general path (the piece, then its conversion), so
     // that the rounding is the same; l is its edge length too.
@@ -613,21 +626,23 @@ pub fn min_angle_circles(
         c: k * dot2(mid, mid) + -weight * SQRT3 * l * l / 4.0,
         g: area2.g,
         e: area2.c,
-        guard,
+        guard: guard as u32,
+        pivot: 0,
     };
-    // A halfplane family: quad (0, 0), so p = lin.g − 0 and c = 0 + lin.c.
-    let half = |lin: Affine| CircleFamily {
+    // A halfplane family through its pivot: quad (0, 0), so p = lin.g − 0 and c = 0 + lin.c.
+    let half = |lin: Affine, pivot: u32| CircleFamily {
         s: 0.0,
         p: [lin.g[0] - 2.0 * 0.0 * 0.0, lin.g[1] - 2.0 * 0.0 * 0.0],
         c: 0.0 * 0.0 + lin.c,
         g: area2.g,
         e: area2.c,
-        guard,
+        guard: guard as u32,
+        pivot,
     };
     Some([
         moving,
-        half(Affine::dot_from(sub2(b, a), a).scaled(k)),
-        half(Affine::dot_from(sub2(a, b), b).scaled(k)),
+        half(Affine::dot_from(sub2(b, a), a).scaled(k), keys[0]),
+        half(Affine::dot_from(sub2(a, b), b).scaled(k), keys[1]),
     ])
 }
 

@@ -100,7 +100,13 @@ pub struct CircleFamily {
     /// Constant of the denominator.
     pub e: f64,
     /// Index of the guard halfspace (a halfspace of the program inside this family's domain).
-    pub guard: usize,
+    pub guard: u32,
+    /// Tie key of a halfplane family (s = 0) that pivots about a point, where its numerator
+    /// and denominator both vanish (the fixed vertex, for the angle there): a nonzero key
+    /// names that point, so two halfplane families with different nonzero keys pivot about
+    /// different points and never tie ([`Ctx::tie`] then skips its numerical test). 0: not
+    /// named (always tested).
+    pub pivot: u32,
 }
 
 impl CircleFamily {
@@ -611,13 +617,16 @@ impl<'a> Ctx<'a> {
     fn three(&self, ids: &[usize], mut x: [f64; 2], mut t: f64) -> Option<([f64; 2], f64)> {
         debug_assert!(ids.len() == 3 && ids.iter().all(|&i| self.is_fam(i)));
         let (mut r, mut jac, mut worst) = self.residuals(ids, &x, t)?;
+        let mut signs_checked = false;
         for _ in 0..NEWTON_ITERS {
             // The merit is worst / scale.
             let scale = 1.0 + t.abs();
             if worst <= NEWTON_TOL * scale {
                 return Some((x, t));
             }
-            if worst <= NEWTON_EARLY * scale {
+            if !signs_checked && worst <= NEWTON_EARLY * scale {
+                // (Once: the multipliers change little over the remaining steps.)
+                signs_checked = true;
                 // Near the all-active point the multipliers are those of the gradients here:
                 // clearly negative ones mean these three are not a support (the caller would
                 // reject the point for them), so the remaining steps are not worth taking.
@@ -940,8 +949,9 @@ impl<'a> Ctx<'a> {
     #[inline]
     fn tie(&self, i: usize, k: usize) -> Option<(f64, [f64; 2], [f64; 2])> {
         let (f, h) = (&self.fams[i], &self.fams[k]);
-        // (Most pairs have a disk: inlined, that test costs no call.)
-        if f.s != 0.0 || h.s != 0.0 {
+        // (Most pairs have a disk, or name different pivots: inlined, these tests cost no
+        // call.)
+        if f.s != 0.0 || h.s != 0.0 || (f.pivot != h.pivot && f.pivot != 0 && h.pivot != 0) {
             return None;
         }
         Ctx::tie_of_halfplanes(f, h)
@@ -1163,17 +1173,22 @@ impl<'a> Ctx<'a> {
             let low = cur.t - SCAN_BELOW * (1.0 + cur.t.abs());
             tmax = cur.q.iter().fold(tmax, |m, &q| m.max(q));
             let mut wq = lim;
-            let ok = self.for_each_above(&cur.x, low, |i| cur.ids().contains(&i), |i, q| {
-                if q.is_nan() {
-                    return false;
-                }
-                tmax = tmax.max(q);
-                if q > wq {
-                    wq = q;
-                    jv = i;
-                }
-                true
-            });
+            let ok = self.for_each_above(
+                &cur.x,
+                low,
+                |i| cur.ids().contains(&i),
+                |i, q| {
+                    if q.is_nan() {
+                        return false;
+                    }
+                    tmax = tmax.max(q);
+                    if q > wq {
+                        wq = q;
+                        jv = i;
+                    }
+                    true
+                },
+            );
             if !ok {
                 return None;
             }
@@ -1188,7 +1203,7 @@ impl<'a> Ctx<'a> {
         let mut others = [0usize; 7];
         let mut no = 0;
         for &id in ids.iter().filter(|&&id| self.is_fam(id)) {
-            others[no] = self.nf + self.fams[id].guard;
+            others[no] = self.nf + self.fams[id].guard as usize;
             no += 1;
         }
         let box0 = self.nf + self.lines.len() - 4;
@@ -1379,7 +1394,7 @@ fn basis_of(
     for k in 0..members {
         let id = all[k];
         if ctx.is_fam(id) {
-            push(&mut all, &mut na, ctx.nf + ctx.fams[id].guard);
+            push(&mut all, &mut na, ctx.nf + ctx.fams[id].guard as usize);
         }
     }
     let box0 = ctx.nf + ctx.lines.len() - nbox;
@@ -1461,7 +1476,7 @@ fn basis_of(
     // Then j with one previous family and a guard of j's or of that family's (a kernel line):
     // the usual new support when the optimum reaches the kernel's margin, found here in a
     // few tries instead of the tens of the enumeration below.
-    let guard_of = |id: usize| if ctx.is_fam(id) { ctx.nf + ctx.fams[id].guard } else { usize::MAX };
+    let guard_of = |id: usize| if ctx.is_fam(id) { ctx.nf + ctx.fams[id].guard as usize } else { usize::MAX };
     for &b in prev {
         if !ctx.is_fam(b) {
             continue;
@@ -1568,7 +1583,7 @@ pub fn solve_circles_from(
     out: &mut Solution<2>,
 ) -> bool {
     // A malformed family (a guard out of range, s < 0): the method does not apply.
-    let valid = fams.iter().fold(true, |ok, f| ok & (f.guard < hs.len()) & (f.s >= 0.0));
+    let valid = fams.iter().fold(true, |ok, f| ok & ((f.guard as usize) < hs.len()) & (f.s >= 0.0));
     if !valid {
         out.status = Status::Approximate;
         return false;
@@ -1587,7 +1602,10 @@ pub(crate) fn solve_valid_circles_from(
     ws: &mut CircleWorkspace,
     out: &mut Solution<2>,
 ) -> bool {
-    debug_assert!(fams.iter().all(|f| f.guard < hs.len() && f.s >= 0.0), "malformed circle family");
+    debug_assert!(
+        fams.iter().all(|f| (f.guard as usize) < hs.len() && f.s >= 0.0),
+        "malformed circle family"
+    );
     let Start { hint, centre } = *start;
     out.status = Status::Approximate;
     out.basis.clear();
@@ -1840,6 +1858,53 @@ mod tests {
 
     /// The two angles at a link vertex A of triangles (x, P, A) and (x, A, Q) tie on their
     /// bisector at A: `tie` finds A, the level, and the line, on which both pieces equal it.
+    /// The tie keys the star builders give halfplane families never hide a tie: on random
+    /// stars, a pair of halfplane families ties numerically exactly when `Ctx::tie` (which
+    /// skips pairs with different keys) finds it, for every angle criterion.
+    #[test]
+    fn tie_keys_never_hide_a_tie() {
+        use crate::criteria::{star_circles_into, Spec, StarProgram};
+        use crate::mesh::{BuildOptions, CellKind, Mesh};
+        let mut rng = SplitMix64(17);
+        let (mut ties, mut skipped) = (0, 0);
+        let (mut prog, mut fams) = (StarProgram::default(), Vec::new());
+        for round in 0..200 {
+            let k = 4 + round % 8;
+            let mut c = vec![rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2)];
+            for i in 0..k {
+                let (a, r) = (
+                    (i as f64 + rng.uniform(-0.3, 0.3)) * std::f64::consts::TAU / k as f64,
+                    rng.uniform(0.6, 1.4),
+                );
+                c.extend_from_slice(&[r * a.cos(), r * a.sin()]);
+            }
+            let t: Vec<i64> = (0..k).flat_map(|i| [0, 1 + i as i64, 1 + ((i + 1) % k) as i64]).collect();
+            let Ok((m, _)) = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()) else {
+                continue;
+            };
+            for name in ["min-angle", "max-external-angle"] {
+                let spec = Spec::parse(&[(name.into(), 1.0)], &m).unwrap();
+                assert!(star_circles_into(&m, 0, &spec, &mut prog, &mut fams).unwrap());
+                let lines: Vec<([f64; 2], f64)> = prog.kernel.iter().map(|h| (h.a, h.b)).collect();
+                let ctx = Ctx { fams: &fams, lines: &lines, nf: fams.len() };
+                for i in 0..fams.len() {
+                    for j in i + 1..fams.len() {
+                        let (f, h) = (&fams[i], &fams[j]);
+                        if f.s != 0.0 || h.s != 0.0 {
+                            continue;
+                        }
+                        assert!(f.pivot != 0 && h.pivot != 0, "a fixed-vertex angle names its vertex");
+                        let numeric = Ctx::tie_of_halfplanes(f, h).is_some();
+                        assert_eq!(ctx.tie(i, j).is_some(), numeric, "{name}: families {i} and {j}");
+                        ties += numeric as usize;
+                        skipped += (f.pivot != h.pivot) as usize;
+                    }
+                }
+            }
+        }
+        assert!(ties > 200 && skipped > 10 * ties, "{ties} ties, {skipped} pairs skipped");
+    }
+
     #[test]
     fn tie_of_two_angles_at_one_link_vertex() {
         for (p, a, q) in [
