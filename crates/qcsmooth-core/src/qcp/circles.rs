@@ -1095,8 +1095,10 @@ impl<'a> Ctx<'a> {
                     v[k] = line.0;
                 }
             }
+            // (Members among `others` hold too: active within ACTIVE_TOL < VIOLATION_TOL.)
+            const _: () = assert!(ACTIVE_TOL < VIOLATION_TOL);
             for &o in others {
-                if !ids.contains(&o) && !self.holds(o, &x, t) {
+                if !self.holds(o, &x, t) {
                     continue 'point;
                 }
             }
