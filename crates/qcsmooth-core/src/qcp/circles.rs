@@ -61,7 +61,8 @@
 //! detects it (both pivot about the same point; their level lines coincide at one level) and
 //! the supports containing it are solved on the tie line instead (the pair alone: the point
 //! nearest the previous optimum; with a line: the crossing; with a third family: a quadratic
-//! along the line).
+//! along the line). Families may name the point they pivot about ([`CircleFamily::pivot`], the
+//! star builders' fixed vertex): pairs naming different points are never tested.
 //!
 //! # Start
 //!
@@ -104,7 +105,7 @@ pub struct CircleFamily {
     /// Tie key of a halfplane family (s = 0) that pivots about a point, where its numerator
     /// and denominator both vanish (the fixed vertex, for the angle there): a nonzero key
     /// names that point, so two halfplane families with different nonzero keys pivot about
-    /// different points and never tie ([`Ctx::tie`] then skips its numerical test). 0: not
+    /// different points and never tie (the solver then skips its numerical tie test). 0: not
     /// named (always tested).
     pub pivot: u32,
 }
