@@ -265,8 +265,9 @@ struct Ctx<'a> {
     nf: usize,
 }
 
-/// A support and its all-active point with multipliers (q units for families, sum 1).
-#[derive(Clone, Copy, Debug)]
+/// A support and its all-active point with multipliers (q units for families, sum 1). (The
+/// searches write it in place: returned by value, its copies cost more than the checks.)
+#[derive(Clone, Copy, Debug, Default)]
 struct Cand {
     x: [f64; 2],
     t: f64,
@@ -1055,14 +1056,15 @@ impl<'a> Ctx<'a> {
     }
 
     /// Tries one support: its point, domains, activity, multipliers, then every constraint in
-    /// `others`.
+    /// `others`; on success writes it to `out` and returns `true`.
     fn try_support(
         &self,
         ids: &[usize],
         t_lo: f64,
         hint: &([f64; 2], f64),
         others: &[usize],
-    ) -> Option<Cand> {
+        out: &mut Cand,
+    ) -> bool {
         let (pts, np) = self.points(ids, t_lo, hint);
         'point: for &(x, t) in &pts[..np] {
             if !(x[0].is_finite() && x[1].is_finite() && t.is_finite()) {
@@ -1104,11 +1106,11 @@ impl<'a> Ctx<'a> {
                 }
             }
             let Some(w) = self.multipliers(ids, &v) else { continue };
-            let mut c = Cand { x, t, ids: [0; 3], n: ids.len(), w, v, q: qs };
-            c.ids[..ids.len()].copy_from_slice(ids);
-            return Some(c);
+            (out.x, out.t, out.n, out.w, out.v, out.q) = (x, t, ids.len(), w, v, qs);
+            out.ids[..ids.len()].copy_from_slice(ids);
+            return true;
         }
-        None
+        false
     }
 
     /// Calls `visit(i, q_i(x))` (as [`CircleFamily::value`] computes it) for each family not
@@ -1202,7 +1204,7 @@ impl<'a> Ctx<'a> {
     /// [`Ctx::try_support`] of a support (sorted, families first) against its own subproblem:
     /// the guards of its families and the box faces. A point that passes is that subproblem's
     /// optimum, a valid starting basis.
-    fn try_on_its_own(&self, ids: &[usize], hint: &([f64; 2], f64)) -> Option<Cand> {
+    fn try_on_its_own(&self, ids: &[usize], hint: &([f64; 2], f64), out: &mut Cand) -> bool {
         let mut others = [0usize; 7];
         let mut no = 0;
         for &id in ids.iter().filter(|&&id| self.is_fam(id)) {
@@ -1213,7 +1215,7 @@ impl<'a> Ctx<'a> {
         for k in 0..4 {
             others[no + k] = box0 + k;
         }
-        self.try_support(ids, f64::NEG_INFINITY, hint, &others[..no + 4])
+        self.try_support(ids, f64::NEG_INFINITY, hint, &others[..no + 4], out)
     }
 }
 
@@ -1368,7 +1370,9 @@ impl Tried {
 /// The optimum of the subproblem over `members` (plus the guards of its families and the box),
 /// whose support must contain `j`: first the supports made of j and previous basis members,
 /// then every support over the whole subproblem. `prev_v`: the gradients (normals for lines)
-/// of the previous members at `hint.0`, as [`Cand::v`] keeps them.
+/// of the previous members at `hint.0`, as [`Cand::v`] keeps them. Writes the support found to
+/// `out` (`false`: none).
+#[allow(clippy::too_many_arguments)]
 fn basis_of(
     ctx: &Ctx<'_>,
     prev: &[usize],
@@ -1377,7 +1381,8 @@ fn basis_of(
     t_lo: f64,
     hint: &([f64; 2], f64),
     calls: &mut usize,
-) -> Option<Cand> {
+    out: &mut Cand,
+) -> bool {
     let nbox = 4;
     // The subproblem's constraints: j, prev, guards of the families, box faces.
     let mut all = [0usize; 16];
@@ -1471,8 +1476,8 @@ fn basis_of(
             // (These subsets are distinct: only recorded, for the stages below.)
             tried.record(&ids[..n]);
             *calls += 1;
-            if let Some(c) = ctx.try_support(&ids[..n], t_lo, hint, all) {
-                return Some(c);
+            if ctx.try_support(&ids[..n], t_lo, hint, all, out) {
+                return true;
             }
         }
     }
@@ -1495,50 +1500,50 @@ fn basis_of(
             }
             tried.record(&ids);
             *calls += 1;
-            if let Some(c) = ctx.try_support(&ids, t_lo, hint, all) {
-                return Some(c);
+            if ctx.try_support(&ids, t_lo, hint, all, out) {
+                return true;
             }
         }
     }
     // Every support over the subproblem, smallest first.
-    let attempt = |ids: &mut [usize], calls: &mut usize| -> Option<Cand> {
+    let attempt = |ids: &mut [usize], calls: &mut usize, out: &mut Cand| -> bool {
         if !ids.iter().any(|&i| ctx.is_fam(i)) {
-            return None;
+            return false;
         }
         sorted(ids, ctx.nf);
         if tried.has(ids) {
-            return None;
+            return false;
         }
         *calls += 1;
-        ctx.try_support(ids, t_lo, hint, all)
+        ctx.try_support(ids, t_lo, hint, all, out)
     };
     // The violator j (= all[0]) is active at the new optimum (the old optimum satisfies every
     // line of the subproblem and violates j), so the supports containing it come first; the
     // others only guard against rounding at degenerate optima.
     for first in [0..1, 1..na] {
         for a in first.clone() {
-            if let Some(c) = attempt(&mut [all[a]], calls) {
-                return Some(c);
+            if attempt(&mut [all[a]], calls, out) {
+                return true;
             }
         }
         for a in first.clone() {
             for b in a + 1..na {
-                if let Some(c) = attempt(&mut [all[a], all[b]], calls) {
-                    return Some(c);
+                if attempt(&mut [all[a], all[b]], calls, out) {
+                    return true;
                 }
             }
         }
         for a in first.clone() {
             for b in a + 1..na {
                 for c in b + 1..na {
-                    if let Some(c) = attempt(&mut [all[a], all[b], all[c]], calls) {
-                        return Some(c);
+                    if attempt(&mut [all[a], all[b], all[c]], calls, out) {
+                        return true;
                     }
                 }
             }
         }
     }
-    None
+    false
 }
 
 /// Solves the program of circle families `fams` and halfspaces `hs` (which must contain x0
@@ -1647,7 +1652,8 @@ pub(crate) fn solve_valid_circles_from(
     }
     let ctx = Ctx { fams, lines: &ws.lines, nf };
     let mut calls = 0;
-    let mut basis0: Option<Cand> = None;
+    let mut cur = Cand::default();
+    let mut found = false;
     // Warm start: the hint's all-active point, if it is a KKT point of its own constraints
     // (its guards and the box), is the optimum of its own subproblem — a valid starting basis.
     // Newton starts from x0 at the hint families' worst level there.
@@ -1661,7 +1667,7 @@ pub(crate) fn solve_valid_circles_from(
             ids[..n].iter().filter(|&&i| i < nf).fold(f64::NEG_INFINITY, |m, &i| m.max(fams[i].value(&x0)));
         if distinct && th.is_finite() {
             calls += 1;
-            basis0 = ctx.try_on_its_own(&ids[..n], &(x0, th));
+            found = ctx.try_on_its_own(&ids[..n], &(x0, th), &mut cur);
         }
     }
     // Cold start: the worst families at the start point (the centre, or x0). Any support
@@ -1669,7 +1675,7 @@ pub(crate) fn solve_valid_circles_from(
     // the optimum of its own subproblem, so it is a valid starting basis; the highest such
     // level among these few is usually close to the answer (few pivots). Otherwise: the
     // worst family alone.
-    if basis0.is_none() {
+    if !found {
         // The search starts at the centre when it is strictly inside every halfspace and the
         // box (so inside every family's domain); the answer's tie-break stays relative to x0.
         let x0 = match centre {
@@ -1696,10 +1702,10 @@ pub(crate) fn solve_valid_circles_from(
             return false;
         }
         let ranked = top.iter().take_while(|e| e.1 != usize::MAX).count();
-        let try_start = |ids: &mut [usize], calls: &mut usize| {
+        let try_start = |ids: &mut [usize], calls: &mut usize, cur: &mut Cand| {
             sorted(ids, nf);
             *calls += 1;
-            ctx.try_on_its_own(ids, &(x0, t0))
+            ctx.try_on_its_own(ids, &(x0, t0), cur)
         };
         // Only the triples whose gradients at x0 surround the origin (their all-active point
         // is then likely a KKT point): trying the others too costs more Newton solves than the
@@ -1720,35 +1726,36 @@ pub(crate) fn solve_valid_circles_from(
                     if !surrounds(a, b, c) {
                         continue;
                     }
-                    if let Some(cand) = try_start(&mut [top[a].1, top[b].1, top[c].1], &mut calls) {
-                        basis0 = Some(cand);
+                    if try_start(&mut [top[a].1, top[b].1, top[c].1], &mut calls, &mut cur) {
+                        found = true;
                         break 'search;
                     }
                 }
             }
         }
-        if basis0.is_none() {
+        if !found {
             'pairs: for b in 1..ranked.min(3) {
                 for a in 0..b {
-                    if let Some(cand) = try_start(&mut [top[a].1, top[b].1], &mut calls) {
-                        basis0 = Some(cand);
+                    if try_start(&mut [top[a].1, top[b].1], &mut calls, &mut cur) {
+                        found = true;
                         break 'pairs;
                     }
                 }
             }
         }
-        if basis0.is_none() {
+        if !found {
             // The worst disk family alone (with its guard, a bounded subproblem), else the
             // worst family: a halfplane family alone is bounded only by the box, and the
             // pivots back from the box corner cost more than a start at a lower level.
             let jd = top[..ranked].iter().find(|e| fams[e.1].s > 0.0).map_or(j0, |e| e.1);
-            basis0 = basis_of(&ctx, &[], &[[0.0; 2]; 3], jd, f64::NEG_INFINITY, &(x0, t0), &mut calls);
+            found =
+                basis_of(&ctx, &[], &[[0.0; 2]; 3], jd, f64::NEG_INFINITY, &(x0, t0), &mut calls, &mut cur);
         }
     }
-    let Some(mut cur) = basis0 else {
+    if !found {
         out.basis_calls = calls;
         return false;
-    };
+    }
     let mut pivots = 0;
     loop {
         let Some((jv, mut tmax)) = ctx.violator(&cur) else { return false };
@@ -1787,13 +1794,11 @@ pub(crate) fn solve_valid_circles_from(
             out.basis_calls = calls;
             return false;
         }
-        let hint = (cur.x, cur.t);
-        match basis_of(&ctx, cur.ids(), &cur.v, jv, cur.t, &hint, &mut calls) {
-            Some(c) => cur = c,
-            None => {
-                out.basis_calls = calls;
-                return false;
-            }
+        // (The previous basis, copied: the search writes the new one in its place.)
+        let (hint, prev, np, prev_v) = ((cur.x, cur.t), cur.ids, cur.n, cur.v);
+        if !basis_of(&ctx, &prev[..np], &prev_v, jv, hint.1, &hint, &mut calls, &mut cur) {
+            out.basis_calls = calls;
+            return false;
         }
     }
 }
