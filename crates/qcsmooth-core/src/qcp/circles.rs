@@ -613,12 +613,28 @@ impl<'a> Ctx<'a> {
         Some([dx[0], dx[1], g[0][0] * dx[0] + g[0][1] * dx[1] - r[0]])
     }
 
-    /// Damped Newton on the all-active equations of three families from (x, t): full steps
-    /// while they reduce the largest residual relative to 1 + |t| (the merit; compared
-    /// without dividing) and stay in the members' domains, halved otherwise.
-    fn three(&self, ids: &[usize], mut x: [f64; 2], mut t: f64) -> Option<([f64; 2], f64)> {
+    /// Damped Newton on the all-active equations of three families from x, at the level `t`
+    /// raised to the first family's value there (by at most 1 + |t|), or at the largest of the
+    /// three values for t = −inf: full steps while they reduce the largest residual relative
+    /// to 1 + |t| (the merit; compared without dividing) and stay in the members' domains,
+    /// halved otherwise.
+    fn three(&self, ids: &[usize], mut x: [f64; 2], t: f64) -> Option<([f64; 2], f64)> {
         debug_assert!(ids.len() == 3 && ids.iter().all(|&i| self.is_fam(i)));
-        let (mut r, mut jac, mut worst) = self.residuals(ids, &x, t)?;
+        // The values at x (residuals at level 0), then the start level.
+        let (mut r, mut jac, _) = self.residuals(ids, &x, 0.0)?;
+        let mut t = if t == f64::NEG_INFINITY {
+            r[0].max(r[1]).max(r[2])
+        } else {
+            t.max(r[0].min(t + 1.0 + t.abs()))
+        };
+        let mut worst: f64 = 0.0;
+        for rk in &mut r {
+            *rk -= t;
+            worst = worst.max(rk.abs());
+        }
+        if !worst.is_finite() {
+            return None;
+        }
         let mut signs_checked = false;
         for _ in 0..NEWTON_ITERS {
             // The merit is worst / scale.
@@ -797,15 +813,9 @@ impl<'a> Ctx<'a> {
                         return (out, n);
                     }
                 }
-                let x = hint.0;
-                let mut t = hint.1;
-                if !t.is_finite() {
+                let (x, t) = *hint;
+                if t.is_nan() || t == f64::INFINITY {
                     return (out, 0);
-                }
-                // Start at the level of the first family there.
-                let q = self.fams[ids[0]].value(&x);
-                if q.is_finite() {
-                    t = t.max(q.min(t + 1.0 + t.abs()));
                 }
                 self.three(ids, x, t)
             }
@@ -1663,11 +1673,10 @@ pub(crate) fn solve_valid_circles_from(
         ids[..n].copy_from_slice(hint);
         sorted(&mut ids[..n], nf);
         let distinct = (1..n).all(|k| ids[k] != ids[k - 1]);
-        let th =
-            ids[..n].iter().filter(|&&i| i < nf).fold(f64::NEG_INFINITY, |m, &i| m.max(fams[i].value(&x0)));
-        if distinct && th.is_finite() {
+        if distinct {
             calls += 1;
-            found = ctx.try_on_its_own(&ids[..n], &(x0, th), &mut cur);
+            // (Newton, for three families, starts at their largest value at x0.)
+            found = ctx.try_on_its_own(&ids[..n], &(x0, f64::NEG_INFINITY), &mut cur);
         }
     }
     // Cold start: the worst families at the start point (the centre, or x0). Any support
