@@ -252,8 +252,8 @@ fn for_each_cell_piece(
 /// Fills the frame, kernel, cells, ring and floor of `prog` and hands each cell to `cell(a,
 /// b, l, hc, c, k, keys, floor)`: its fixed nodes a, b in the local frame, the edge length
 /// |b − a| ([`edge_length`]), its reference length, its id, its index in `prog.cells`, the tie
-/// keys of a and b ([`RingCell::keys`]) and the floor of x-independent pieces to raise. `cell` returns `false` to stop (the result is then
-/// `Ok(false)`).
+/// keys of a and b ([`RingCell::keys`]) and the floor of x-independent pieces to raise.
+/// `cell` returns `false` to stop (the result is then `Ok(false)`).
 #[inline]
 fn build_star(
     mesh: &Mesh,

@@ -479,7 +479,8 @@ impl PlanarPiece {
 impl PlanarPiece {
     /// The piece as a circle family (sublevel sets disks or halfplanes, see
     /// [`crate::qcp::circles`]) with guard halfspace `guard`, when its form allows: a fractional
-    /// form without norm terms and with a nonnegative quadratic term.
+    /// form without norm terms and with a nonnegative quadratic term (and a guard index that
+    /// fits in 32 bits).
     pub fn circle(&self, guard: usize) -> Option<CircleFamily> {
         self.circle_with_keys(guard, [0, 0])
     }
@@ -499,7 +500,7 @@ impl PlanarPiece {
             c: s * dot2(m, m) + f.lin.c,
             g: f.den.g,
             e: f.den.c,
-            guard: guard as u32,
+            guard: u32::try_from(guard).ok()?,
             pivot: match self.role {
                 Role::Angle(Corner::A) if s == 0.0 => keys[0],
                 Role::Angle(Corner::B) if s == 0.0 => keys[1],
@@ -601,7 +602,7 @@ pub fn edge_length(a: [f64; 2], b: [f64; 2]) -> f64 {
 /// [`edge_length`]`(a, b)`: [`PlanarPiece::circle_with_keys`] of the pieces
 /// [`for_each_piece`] makes, bit for bit and in the same order (the angle at x, at a, at b),
 /// computed without the pieces. `None` when the weight is not ≥ 0 (the pieces are then not
-/// circle families).
+/// circle families) or the guard does not fit a family's index.
 #[inline]
 pub fn min_angle_circles(
     a: [f64; 2],
@@ -617,6 +618,7 @@ pub fn min_angle_circles(
     let area2 = Affine::twice_area(a, b);
     let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
     let k = weight * SQRT3;
+    let guard = u32::try_from(guard).ok()?;
     if !(k >= 0.0) {
         return None;
     }
@@ -626,7 +628,7 @@ pub fn min_angle_circles(
         c: k * dot2(mid, mid) + -weight * SQRT3 * l * l / 4.0,
         g: area2.g,
         e: area2.c,
-        guard: guard as u32,
+        guard,
         pivot: 0,
     };
     // A halfplane family through its pivot: quad (0, 0), so p = lin.g − 0 and c = 0 + lin.c.
@@ -636,7 +638,7 @@ pub fn min_angle_circles(
         c: 0.0 * 0.0 + lin.c,
         g: area2.g,
         e: area2.c,
-        guard: guard as u32,
+        guard,
         pivot,
     };
     Some([

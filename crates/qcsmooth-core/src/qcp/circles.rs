@@ -266,7 +266,7 @@ struct Ctx<'a> {
 }
 
 /// A support and its all-active point with multipliers (q units for families, sum 1). (The
-/// searches write it in place: returned by value, its copies cost more than the checks.)
+/// searches write it in place rather than return it: its copies were a measurable cost.)
 #[derive(Clone, Copy, Debug, Default)]
 struct Cand {
     x: [f64; 2],
@@ -1125,9 +1125,9 @@ impl<'a> Ctx<'a> {
 
     /// Calls `visit(i, q_i(x))` (as [`CircleFamily::value`] computes it) for each family not
     /// certainly at most `low` at x and not `skip`ped, until it returns `false` (then
-    /// `false`). The others are passed without a division. Up to [`SCAN_CHUNK`] families, in two passes: the ones to
-    /// visit are listed without branching on each (a few of many pass, in no pattern a branch
-    /// predictor learns), then visited.
+    /// `false`). The others are passed without a division. Up to [`SCAN_CHUNK`] families, in
+    /// two passes: the ones to visit are listed without branching on each (a few of many pass,
+    /// in no pattern a branch predictor learns), then visited.
     #[inline]
     fn for_each_above(
         &self,
