@@ -226,6 +226,9 @@ const EARLY_SIGN: f64 = 0.05;
 const SCAN_CHUNK: usize = 64;
 /// Iteration cap of the root-finding loops.
 const MAX_ITERS: usize = 60;
+/// A pivot's triple whose linearised multipliers (the smallest over the largest) are below this
+/// is tried after its pairs (see [`basis_of`]).
+const LATE_SCORE: f64 = -0.05;
 
 /// A disk family's level sets in closed form: at level t, centre c(t) = t G − P and radius²
 /// r²(t) = |c(t)|² − (C − t E), with G = g / 2s, P = p / 2s, C = c / s and E = e / s
@@ -1429,6 +1432,9 @@ fn basis_of(
     // dual simplex step on the linearised program) — then pairs, then j alone.
     let mut masks = [0u32; 7];
     let mut nm = 0;
+    // Triples whose linearised multipliers are clearly negative, tried after the pairs and j
+    // alone (on the sweep benchmark about 1 in 60 of them is the support).
+    let (mut late, mut nl) = ([0u32; 3], 0);
     for size in (0..=np.min(2)).rev() {
         let first = nm;
         // The subsets of prev (at most three members) of this size, as bit masks.
@@ -1470,7 +1476,17 @@ fn basis_of(
             for (slot, &o) in order[..k].iter().enumerate() {
                 masks[first + slot] = orig[o];
             }
+            // (Sorted: the clearly negative ones are last.) The best one stays first.
+            while nm - first > 1 && !(score[order[nm - first - 1]] >= LATE_SCORE) {
+                nm -= 1;
+                late[nl] = masks[nm];
+                nl += 1;
+            }
         }
+    }
+    for k in (0..nl).rev() {
+        masks[nm] = late[k];
+        nm += 1;
     }
     for &mask in &masks[..nm] {
         {
