@@ -1429,11 +1429,11 @@ fn basis_of(
     let mut tried = Tried::default();
     // Order: triples (j and two of prev), most promising first — the one whose multipliers,
     // from the gradients at the old optimum, are most nearly nonnegative (the ratio test of a
-    // dual simplex step on the linearised program) — then pairs, then j alone.
+    // dual simplex step on the linearised program) — then pairs, then j alone, then the other
+    // triples whose linearised multipliers are clearly negative (below LATE_SCORE; on the sweep
+    // benchmark about 1 in 60 of them is the support).
     let mut masks = [0u32; 7];
     let mut nm = 0;
-    // Triples whose linearised multipliers are clearly negative, tried after the pairs and j
-    // alone (on the sweep benchmark about 1 in 60 of them is the support).
     let (mut late, mut nl) = ([0u32; 3], 0);
     for size in (0..=np.min(2)).rev() {
         let first = nm;
