@@ -147,8 +147,20 @@ impl CircleFamily {
     /// Gradient of q at x (x in the domain).
     #[inline]
     pub fn grad(&self, x: &[f64; 2]) -> [f64; 2] {
+        // (Outside the domain too, unlike `value_grad`.)
         let inv = 1.0 / self.den(x);
         self.grad_from(x, self.num(x) * inv, inv)
+    }
+    /// q(x) and its gradient from one division; `None` outside the domain (D(x) ≤ 0, or NaN).
+    #[inline]
+    fn value_grad(&self, x: &[f64; 2]) -> Option<(f64, [f64; 2])> {
+        let d = self.den(x);
+        if !(d > 0.0) {
+            return None;
+        }
+        let inv = 1.0 / d;
+        let q = self.num(x) * inv;
+        Some((q, self.grad_from(x, q, inv)))
     }
     /// The gradient (∇N − q ∇D) / D at x from q = q(x) and 1 / D(x).
     #[inline]
@@ -579,16 +591,10 @@ impl<'a> Ctx<'a> {
         let mut r = [0.0; 3];
         let mut worst: f64 = 0.0;
         for k in 0..3 {
-            let f = &self.fams[ids[k]];
-            let d = f.den(x);
-            if !(d > 0.0) {
-                return None;
-            }
             // q − t and ∇q.
-            let inv = 1.0 / d;
-            let q = f.num(x) * inv;
+            let (q, gk) = self.fams[ids[k]].value_grad(x)?;
             r[k] = q - t;
-            g[k] = f.grad_from(x, q, inv);
+            g[k] = gk;
             worst = worst.max(r[k].abs());
         }
         if !(worst.is_finite() && t.is_finite()) {
@@ -883,10 +889,7 @@ impl<'a> Ctx<'a> {
         sorted(&mut two, self.nf);
         let (mut v, mut q) = ([[0.0; 2]; 3], [f64::NEG_INFINITY; 3]);
         for m in 0..2 {
-            let f = &self.fams[two[m]];
-            let inv = 1.0 / f.den(&y);
-            q[m] = f.num(&y) * inv;
-            v[m] = f.grad_from(&y, q[m], inv);
+            (q[m], v[m]) = self.fams[two[m]].value_grad(&y)?;
         }
         let w = self.multipliers(&two, &v)?;
         Some((Cand { x: y, t, ids: [two[0], two[1], 0], n: 2, w, v, q }, tmax))
@@ -1091,18 +1094,11 @@ impl<'a> Ctx<'a> {
             let (mut v, mut qs) = ([[0.0; 2]; 3], [f64::NEG_INFINITY; 3]);
             for (k, &id) in ids.iter().enumerate() {
                 if self.is_fam(id) {
-                    let f = &self.fams[id];
-                    let d = f.den(&x);
-                    if !(d > 0.0) {
-                        continue 'point;
-                    }
-                    let inv = 1.0 / d;
-                    let q = f.num(&x) * inv;
+                    let Some((q, g)) = self.fams[id].value_grad(&x) else { continue 'point };
                     if !level_active(q, t) {
                         continue 'point;
                     }
-                    qs[k] = q;
-                    v[k] = f.grad_from(&x, q, inv);
+                    (qs[k], v[k]) = (q, g);
                 } else {
                     let line = self.line(id);
                     if !line_active(line, &x) {
