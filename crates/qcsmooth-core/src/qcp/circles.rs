@@ -1425,7 +1425,8 @@ fn basis_of(
     let mut tried = Tried::default();
     // Order: triples (j and two of prev), most promising first — the one whose multipliers,
     // from the gradients at the old optimum, are most nearly nonnegative (the ratio test of a
-    // dual simplex step on the linearised program) — then pairs, then j alone, then the other
+    // dual simplex step on the linearised program) — then pairs (the most nearly opposite
+    // gradients first), then j alone, then the other
     // triples whose linearised multipliers are clearly negative (below LATE_SCORE; on the sweep
     // benchmark about 1 in 60 of them is the support).
     let mut masks = [0u32; 7];
@@ -1477,6 +1478,32 @@ fn basis_of(
                 nm -= 1;
                 late[nl] = masks[nm];
                 nl += 1;
+            }
+        }
+        if size == 1 && nm - first > 1 && ctx.is_fam(j) {
+            // Pairs: j with the previous member whose gradient (a line's normal) at the old
+            // optimum is most nearly opposite to j's first — at a pair's all-active point the
+            // two are opposite (on random 6-triangle stars, the first so ranked was the
+            // support in 81 of 83 pivots to a pair). Key: cos² with the cosine's sign, times
+            // |∇q_j|² (common to all).
+            let gj = ctx.fams[j].grad(&hint.0);
+            let key = |mask: u32| {
+                let g = prev_v[mask.trailing_zeros() as usize];
+                let d = dot(gj, g);
+                d * d.abs() / dot(g, g)
+            };
+            let pairs = &mut masks[first..nm];
+            for a in 1..pairs.len() {
+                let mut b = a;
+                while b > 0 && key(pairs[b]) < key(pairs[b - 1]) {
+                    pairs.swap(b, b - 1);
+                    b -= 1;
+                }
+            }
+            // The best pair right after the best triple: when that triple fails, the support
+            // is more often the pair than the next triple (there, 6 of 37 times).
+            if first > 1 {
+                masks[1..=first].rotate_right(1);
             }
         }
     }
