@@ -216,13 +216,17 @@ fn centre_start_gives_the_same_optimum() {
 /// `Criterion::circle_pieces` names exactly the criteria whose pieces all convert to circle
 /// families, and the circle-only program builder (`star_circles_into`, the sweeps' fast path)
 /// gives, bit for bit, the conversions of the general program's pieces with the same frame,
-/// kernel and floor; for the other criteria it reports that it cannot.
+/// kernel and floor; for the other criteria it reports that it cannot. The builder of both
+/// (`star_program_and_circles_into`, the certified placements' path) gives the general
+/// program itself and the same families.
 #[test]
 fn circle_only_programs_equal_the_converted_general_program() {
-    use qcsmooth_core::criteria::{star_circles_into, Criterion, StarProgram};
+    use qcsmooth_core::criteria::{star_circles_into, star_program_and_circles_into, Criterion, StarProgram};
     let mut rng = Rng(5);
     let mut fast = StarProgram::default();
+    let mut both = StarProgram::default();
     let mut fams = Vec::new();
+    let mut fams_both = Vec::new();
     for round in 0..60 {
         let m = random_star(&mut rng);
         let mut items: Vec<Vec<(String, f64)>> =
@@ -245,11 +249,25 @@ fn circle_only_programs_equal_the_converted_general_program() {
             }
             let complete = star_circles_into(&m, 0, &spec, &mut fast, &mut fams).unwrap();
             assert_eq!(complete, converted.is_some(), "{it:?}");
+            let complete_both =
+                star_program_and_circles_into(&m, 0, &spec, &mut both, &mut fams_both).unwrap();
+            assert_eq!(complete_both, complete, "{it:?}");
+            // The general program, whole (even when some piece is not a circle family).
+            assert_eq!(both.pieces, general.pieces, "{it:?}");
+            assert_eq!(
+                (both.kernel.clone(), both.cells.clone()),
+                (general.kernel.clone(), general.cells.clone())
+            );
+            assert_eq!(
+                (both.origin, both.h, both.margin, both.floor.to_bits(), both.centre),
+                (general.origin, general.h, general.margin, general.floor.to_bits(), general.centre)
+            );
             if spec.circle_pieces() {
                 assert!(complete, "{it:?}");
             }
             if let Some(conv) = converted {
                 assert_eq!(fams, conv, "{it:?}");
+                assert_eq!(fams_both, conv, "{it:?}");
                 assert!(fast.pieces.is_empty());
                 assert_eq!(fast.kernel, general.kernel);
                 assert_eq!(fast.cells, general.cells);

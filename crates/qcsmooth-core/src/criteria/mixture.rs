@@ -195,29 +195,82 @@ pub fn star_circles_into(
     circles: &mut Vec<CircleFamily>,
 ) -> Result<bool> {
     prog.pieces.clear();
+    build_circles(mesh, v, spec, prog, circles, false)
+}
+
+/// [`star_program_into`] and [`star_circles_into`] in one pass: the general pieces in
+/// `prog.pieces` (complete, as [`star_program_into`] builds them) and their circle families in
+/// `circles` (complete when the result is `Ok(true)`), for placements that solve with the
+/// circle solver and check the certificate on the general pieces.
+pub fn star_program_and_circles_into(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    prog: &mut StarProgram,
+    circles: &mut Vec<CircleFamily>,
+) -> Result<bool> {
+    // The pieces buffer is moved out while the frame is filled (no allocation).
+    let mut pieces = std::mem::take(&mut prog.pieces);
+    pieces.clear();
+    pieces.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
+    prog.pieces = pieces;
+    let r = build_circles(mesh, v, spec, prog, circles, true);
+    if r.is_err() {
+        prog.pieces.clear();
+    }
+    r
+}
+
+/// The builder of [`star_circles_into`], also pushing the general pieces onto `prog.pieces`
+/// when `with_pieces` (then every piece, even after one that is not a circle family).
+#[inline]
+fn build_circles(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    prog: &mut StarProgram,
+    circles: &mut Vec<CircleFamily>,
+    with_pieces: bool,
+) -> Result<bool> {
     circles.clear();
     circles.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
-    if let [(Criterion::MinAngle, w)] = *spec.terms() {
-        // The common case, without the general pieces (the same families, bit for bit).
-        return build_star(mesh, v, spec, prog, |a, b, l, _, _, k, keys, _| {
-            match min_angle_circles(a, b, l, w, k, keys) {
-                Some(f) => {
-                    circles.extend_from_slice(&f);
+    let mut pieces = std::mem::take(&mut prog.pieces);
+    let mut complete = true;
+    let r = if let [(Criterion::MinAngle, w)] = *spec.terms() {
+        // The common case: the families from the cell's geometry (the same, bit for bit).
+        build_star(mesh, v, spec, prog, |a, b, l, hc, c, k, keys, floor| {
+            if with_pieces {
+                for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
+                    pieces.push(p);
                     true
+                });
+            }
+            if complete {
+                match min_angle_circles(a, b, l, w, k, keys) {
+                    Some(f) => circles.extend_from_slice(&f),
+                    None => complete = false,
                 }
-                None => false,
             }
-        });
-    }
-    build_star(mesh, v, spec, prog, |a, b, _, hc, c, k, keys, floor| {
-        for_each_cell_piece(spec, a, b, hc, c, floor, |p| match p.circle_with_keys(k, keys) {
-            Some(f) => {
-                circles.push(f);
-                true
-            }
-            None => false,
+            complete || with_pieces
         })
-    })
+    } else {
+        build_star(mesh, v, spec, prog, |a, b, _, hc, c, k, keys, floor| {
+            for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
+                if complete {
+                    match p.circle_with_keys(k, keys) {
+                        Some(f) => circles.push(f),
+                        None => complete = false,
+                    }
+                }
+                if with_pieces {
+                    pieces.push(p);
+                }
+                complete || with_pieces
+            })
+        })
+    };
+    prog.pieces = pieces;
+    r.map(|done| done && complete)
 }
 
 /// Hands each x-dependent piece of the triangle (x, a, b) of cell `c` (reference length `hc`)

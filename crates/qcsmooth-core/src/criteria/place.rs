@@ -25,8 +25,8 @@
 //! predicates, and evaluates its badness with the one mesh-level function.
 
 use super::mixture::{
-    moved_triangle_badness, star_badness, star_circles_into, star_program_into, StarProgram,
-    MARGIN_ACTIVE_TOL,
+    moved_triangle_badness, star_badness, star_circles_into, star_program_and_circles_into,
+    star_program_into, StarProgram, MARGIN_ACTIVE_TOL,
 };
 use super::{Criterion, Role, Spec};
 use crate::mesh::Mesh;
@@ -538,7 +538,7 @@ pub fn place_vertex_in(
 ) -> Result<PlaceOutcome> {
     let mut hint = ws.hints.get(v).copied().unwrap_or_default();
     let mut circles_declined = false;
-    if !ws.check_certificates && opts.solver == Solver::LpType && spec.circle_pieces() {
+    if opts.solver == Solver::LpType && spec.circle_pieces() {
         if let Some(out) = place_by_circles(mesh, v, spec, ws, t_before, &mut hint)? {
             if let Some(h) = ws.hints.get_mut(v) {
                 *h = hint;
@@ -648,9 +648,11 @@ fn unplaced(mesh: &Mesh, v: usize, t_before: f64) -> PlaceOutcome {
     }
 }
 
-/// The placement of a free vertex of a circle-criterion spec from circle families alone (see
-/// [`PlaceWorkspace::without_certificate_checks`]): `None` when the circle solver declines
-/// (the caller then builds the general program).
+/// The placement of a free vertex of a circle-criterion spec by the circle solver, on circle
+/// families built straight from the star (without the general pieces when certificates are
+/// not checked, see [`PlaceWorkspace::without_certificate_checks`]; else with them, for the
+/// check): `None` when the circle solver declines (the caller then solves the general
+/// program).
 fn place_by_circles(
     mesh: &Mesh,
     v: usize,
@@ -663,7 +665,13 @@ fn place_by_circles(
     if !free {
         return Ok(Some(out));
     }
-    if !star_circles_into(mesh, v, spec, &mut ws.prog, &mut ws.circles)? {
+    let certify = ws.check_certificates;
+    let complete = if certify {
+        star_program_and_circles_into(mesh, v, spec, &mut ws.prog, &mut ws.circles)?
+    } else {
+        star_circles_into(mesh, v, spec, &mut ws.prog, &mut ws.circles)?
+    };
+    if !complete {
         return Ok(None);
     }
     if ws.circles.is_empty() {
@@ -678,6 +686,9 @@ fn place_by_circles(
     };
     *hint = warm;
     ws.solved = true;
+    out.verified = certify
+        && ws.solution.status == Status::Optimal
+        && qcp::verify(&ws.prog.pieces, &ws.prog.kernel, &ws.solution, qcp::CERTIFICATE_TOL).is_ok();
     Ok(Some(accept(mesh, v, spec, ws, out)))
 }
 
