@@ -108,6 +108,52 @@ fn agrees_with_general_driver_on_large_stars() {
     check_on(&[("min-angle".into(), 1.0), ("max-aspect-ratio".into(), 0.5)], 100, 22, 0.1, large_star);
 }
 
+/// `max-edge` alone is solved on the squares of its pieces (disks about the link vertices):
+/// the circle solver's optimum of the squares is the square of the general driver's optimum
+/// of the pieces, and a placement through that path (the squares' solution converted back)
+/// has a certificate that verifies on the pieces themselves.
+#[test]
+fn max_edge_on_squares_agrees_with_general_driver() {
+    use qcsmooth_core::criteria::place::place_vertex;
+    use qcsmooth_core::criteria::{star_circles_into, StarProgram};
+    let mut rng = Rng(41);
+    let (mut fast, mut fams) = (StarProgram::default(), Vec::new());
+    let mut ws = qcp::CircleWorkspace::new();
+    let mut out = qcp::Solution::empty([0.0, 0.0]);
+    let (mut compared, mut solved) = (0, 0);
+    let stars = 1500;
+    for _ in 0..stars {
+        let m = random_star(&mut rng);
+        let spec = Spec::parse(&[("max-edge".into(), 1.0)], &m).unwrap();
+        let prog = star_program(&m, 0, &spec).unwrap();
+        let general = qcp::solve(&prog.pieces, &prog.kernel, [0.0, 0.0], &Default::default());
+        assert!(star_circles_into(&m, 0, &spec, &mut fast, &mut fams).unwrap());
+        if qcp::circles::solve_circles(&fams, &fast.kernel, [0.0, 0.0], 64.0, &mut ws, &mut out) {
+            solved += 1;
+            assert_eq!(out.status, Status::Optimal);
+            if general.status == Status::Optimal {
+                compared += 1;
+                let tol = 1e-8 * (1.0 + general.t.abs());
+                assert!(
+                    (out.t.sqrt() - general.t).abs() <= tol,
+                    "squares: t = {} (√ {}) but general t = {}",
+                    out.t,
+                    out.t.sqrt(),
+                    general.t
+                );
+            }
+        }
+        let p = place_vertex(&m, 0, &spec, 1).unwrap();
+        assert!(p.verified, "max-edge placement not verified: {p:?}");
+        if general.status == Status::Optimal {
+            let want = general.t.max(prog.floor);
+            assert!((p.t_opt - want).abs() <= 1e-8 * (1.0 + want.abs()), "t_opt {} against {want}", p.t_opt);
+        }
+    }
+    assert!(solved >= stars * 95 / 100, "the circle solver declined {} of {stars} stars", stars - solved);
+    assert!(compared > stars / 2, "only {compared} comparisons");
+}
+
 #[test]
 fn refuses_programs_outside_its_class() {
     let mut rng = Rng(3);
@@ -247,6 +293,20 @@ fn circle_only_programs_equal_the_converted_general_program() {
             if round == 0 && it.len() == 1 {
                 assert_eq!(spec.circle_pieces(), CIRCLE_CRITERIA.contains(&it[0].0.as_str()), "{it:?}");
             }
+            // (`max-edge` alone is solved on the squares of its pieces.)
+            let squared: Option<Vec<_>> = spec
+                .squared_circles()
+                .then(|| {
+                    general
+                        .pieces
+                        .iter()
+                        .map(|p| p.squared_circle(general.cells.iter().position(|&c| c == p.cell).unwrap()))
+                        .collect()
+                })
+                .flatten();
+            assert_eq!(spec.squared_circles(), it.len() == 1 && it[0].0 == "max-edge", "{it:?}");
+            assert_eq!(squared.is_some(), spec.squared_circles(), "{it:?}");
+            let converted = converted.or(squared);
             let complete = star_circles_into(&m, 0, &spec, &mut fast, &mut fams).unwrap();
             assert_eq!(complete, converted.is_some(), "{it:?}");
             let complete_both =
@@ -262,7 +322,7 @@ fn circle_only_programs_equal_the_converted_general_program() {
                 (both.origin, both.h, both.margin, both.floor.to_bits(), both.centre),
                 (general.origin, general.h, general.margin, general.floor.to_bits(), general.centre)
             );
-            if spec.circle_pieces() {
+            if spec.circle_solvable() {
                 assert!(complete, "{it:?}");
             }
             if let Some(conv) = converted {

@@ -186,7 +186,9 @@ pub fn star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProg
 /// index of their cell's kernel halfplane) instead of in `prog.pieces`, which is left empty —
 /// the input of [`crate::qcp::circles`], without the general pieces. Each family is
 /// [`PlanarPiece::circle`] of the piece [`star_program_into`] builds at the same index, bit for
-/// bit. `Ok(false)` when some piece is not a circle family (`circles` is then incomplete).
+/// bit (for [`Spec::squared_circles`], [`PlanarPiece::squared_circle`]: the program is then
+/// solved on the squares of the pieces). `Ok(false)` when some piece is not a circle family
+/// (`circles` is then incomplete).
 pub fn star_circles_into(
     mesh: &Mesh,
     v: usize,
@@ -254,10 +256,12 @@ fn build_circles(
             complete || with_pieces
         })
     } else {
+        let squared = spec.squared_circles();
         build_star(mesh, v, spec, prog, |a, b, _, hc, c, k, keys, floor| {
             for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
                 if complete {
-                    match p.circle_with_keys(k, keys) {
+                    let f = if squared { p.squared_circle(k) } else { p.circle_with_keys(k, keys) };
+                    match f {
                         Some(f) => circles.push(f),
                         None => complete = false,
                     }

@@ -411,6 +411,20 @@ impl Spec {
         self.terms.iter().all(|(c, _)| c.circle_pieces())
     }
 
+    /// Whether the spec is `max-edge` alone, whose pieces are weighted distances to the link
+    /// vertices: their squares are circle families (disks about the link vertices,
+    /// [`PlanarPiece::squared_circle`]), and the maximum of the squares is the square of the
+    /// maximum, so its programs are solved by the circle solver on the squares.
+    pub fn squared_circles(&self) -> bool {
+        matches!(self.terms[..], [(Criterion::MaxEdge, _)])
+    }
+
+    /// Whether the programs of this spec go to the circle solver ([`Spec::circle_pieces`] or
+    /// [`Spec::squared_circles`]).
+    pub fn circle_solvable(&self) -> bool {
+        self.circle_pieces() || self.squared_circles()
+    }
+
     /// Whether every criterion is quasi-convex (then placements are certified global optima).
     pub fn quasi_convex(&self) -> bool {
         self.terms.iter().all(|(c, _)| c.quasi_convex())

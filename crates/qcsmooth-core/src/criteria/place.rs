@@ -538,7 +538,7 @@ pub fn place_vertex_in(
 ) -> Result<PlaceOutcome> {
     let mut hint = ws.hints.get(v).copied().unwrap_or_default();
     let mut circles_declined = false;
-    if opts.solver == Solver::LpType && spec.circle_pieces() {
+    if opts.solver == Solver::LpType && spec.circle_solvable() {
         if let Some(out) = place_by_circles(mesh, v, spec, ws, t_before, &mut hint)? {
             if let Some(h) = ws.hints.get_mut(v) {
                 *h = hint;
@@ -684,12 +684,32 @@ fn place_by_circles(
     else {
         return Ok(None);
     };
+    if spec.squared_circles() && !unsquare(&mut ws.solution) {
+        return Ok(None);
+    }
     *hint = warm;
     ws.solved = true;
     out.verified = certify
         && ws.solution.status == Status::Optimal
         && qcp::verify(&ws.prog.pieces, &ws.prog.kernel, &ws.solution, qcp::CERTIFICATE_TOL).is_ok();
     Ok(Some(accept(mesh, v, spec, ws, out)))
+}
+
+/// The solution of a program solved on the squares of its pieces ([`Spec::squared_circles`])
+/// as a solution of the program itself: the level t = √t², the same point, basis and family
+/// multipliers (at the optimum every active square has the gradient 2t ∇q, a common factor
+/// that the multipliers' normalisation to sum 1 removes), and the halfspace multipliers
+/// divided by 2t. `false` when t² is not positive (no such optimum inside a kernel).
+fn unsquare(sol: &mut qcp::Solution<2>) -> bool {
+    if !(sol.t > 0.0) {
+        return false;
+    }
+    sol.t = sol.t.sqrt();
+    let inv = 0.5 / sol.t;
+    for m in &mut sol.mu {
+        *m *= inv;
+    }
+    true
 }
 
 /// The acceptance test of a solved placement (`ws.solution`, of `ws.prog`), shared by every

@@ -508,6 +508,32 @@ impl PlanarPiece {
             },
         })
     }
+
+    /// The square of the piece as a circle family with guard halfspace `guard`, when the piece
+    /// is a weighted distance w |x − p| / h (the `max-edge` pieces: a fractional form with one
+    /// norm term, no other term of x and a positive constant denominator): (w / h)² |x − p|²,
+    /// whose sublevel sets are the disks about p. The maximum of such pieces is the square
+    /// root of the maximum of their squares, so a program of them alone is solved on the
+    /// squares (see [`crate::criteria::Spec::squared_circles`]).
+    pub fn squared_circle(&self, guard: usize) -> Option<CircleFamily> {
+        let Form::Frac(f) = &self.form else { return None };
+        let [(w, p), (0.0, _)] = f.norms else { return None };
+        let plain = f.lin.g == [0.0, 0.0] && f.lin.c == 0.0 && f.quad.0 == 0.0 && f.den.g == [0.0, 0.0];
+        if !(plain && w > 0.0 && f.den.c > 0.0) {
+            return None;
+        }
+        let k = w / f.den.c;
+        let s = k * k;
+        Some(CircleFamily {
+            s,
+            p: [-2.0 * s * p[0], -2.0 * s * p[1]],
+            c: s * dot2(p, p),
+            g: [0.0, 0.0],
+            e: 1.0,
+            guard: u32::try_from(guard).ok()?,
+            pivot: 0,
+        })
+    }
 }
 
 impl Family<2> for PlanarPiece {

@@ -6,7 +6,10 @@
 //! edge), the angles at fixed vertices (Fig. 2c, d, halfplanes through a vertex), areas and the
 //! altitude from the moving vertex (Fig. 2a, b, halfplanes parallel to the fixed edge), the
 //! aspect ratio (Fig. 2f, disks tangent to the fixed edge) and Bank and Smith's ratio (disks
-//! centred on the bisector). For such a *circle family*, {q ≤ t} = {N − t D ≤ 0} is, at every
+//! centred on the bisector); and the squares of the edge lengths from the moving vertex
+//! (disks about the link vertices, with D = 1: a program of `max-edge` alone is solved on the
+//! squares, whose maximum is the square of the maximum). For such a *circle family*,
+//! {q ≤ t} = {N − t D ≤ 0} is, at every
 //! level t, a disk (s > 0) or a halfplane (s = 0) whose centre, radius or offset are explicit
 //! functions of t. This module exploits that to make a basis computation a handful of closed
 //! forms and one-dimensional root finds instead of a general Newton/KKT solve.
