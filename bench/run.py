@@ -171,6 +171,47 @@ def sweep_section(quick: bool) -> list[str]:
     return lines
 
 
+def criterion_sweep_section(quick: bool, names: list[str]) -> list[str]:
+    """Optimal sweeps of each criterion on one mesh, as ratios to Laplacian sweeps around them."""
+    n, sweeps = 10_000, (4 if quick else 6)
+    lap_reps = max(9, 1_000_000 // n)
+
+    def laplace():
+        return run_example("bench_sweeps", "laplace", "tri", n, lap_reps)
+
+    before = laplace()
+    rows = []
+    for name in names:
+        r = run_example("bench_sweeps", "optimal", "tri", n, sweeps, name)
+        after = laplace()
+        lap = 0.5 * (before["median_s"] + after["median_s"])
+        r["ratio"], r["first_ratio"] = r["median_s"] / lap, r["first_s"] / lap
+        rows.append(r)
+        before = after
+    lines = [
+        "### Optimal sweeps by criterion",
+        "",
+        f"An optimal smoothing run of {sweeps} sweeps with each criterion alone on the perturbed "
+        f"unit square of {n:,} vertices above, each run between two Laplacian baselines (medians of "
+        f"{lap_reps} sweeps; its ratios are to their mean). `first sweep` and `median sweep` as above; "
+        "`worst` is the mesh's worst value of the criterion after the run, in its reporting unit "
+        "(degrees for angles, multiples of the equilateral triangle's value otherwise). The circle "
+        "solver takes the criteria whose pieces are disks and halfplanes, and `max-edge` (on the "
+        "squares of its pieces); the others go to the general LP-type driver, and `max-angle`, not "
+        "quasi-convex, to local descent.",
+        "",
+        "| criterion | first sweep (ms) | median sweep (ms) | x Laplace (first) | x Laplace (median) | worst |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        worst = f"{r['worst']:.4g}" if r.get("worst") is not None else ""
+        lines.append(
+            f"| {r['criterion']} | {r['first_s'] * 1e3:.2f} | {r['median_s'] * 1e3:.2f} | "
+            f"{r['first_ratio']:.1f} | {r['ratio']:.1f} | {worst} |"
+        )
+    return lines
+
+
 def run_lines(name: str, *args: str) -> list[dict]:
     exe = ROOT / "target" / "release" / "examples" / name
     p = subprocess.run([str(exe), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
@@ -179,8 +220,10 @@ def run_lines(name: str, *args: str) -> list[dict]:
     return [json.loads(line) for line in p.stdout.splitlines() if line.startswith("{")]
 
 
-def placement_section(quick: bool) -> list[str]:
+def placement_section(quick: bool) -> tuple[list[str], list[str]]:
+    """The per-vertex placement tables, and the names of every criterion (from its rows)."""
     rows = run_lines("bench_place", 100 if quick else 400)
+    names = [r["criterion"] for r in rows if r["bench"] == "criterion"]
     lines = [
         "## Per-vertex optimal placement",
         "",
@@ -211,7 +254,7 @@ def placement_section(quick: bool) -> list[str]:
             lines.append(
                 f"| {r['criterion']} | {r['solver']} | {r['median_us']:.2f} | {r['mean_pivots']:.2f} | {r['mean_basis_calls']:.2f} |"
             )
-    return lines
+    return lines, names
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -221,7 +264,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", "--examples"], cwd=ROOT, check=True)
     pin_to_one_core()
-    sections = [sweep_section(args.quick), placement_section(args.quick)]
+    sweeps = sweep_section(args.quick)
+    placement, names = placement_section(args.quick)
+    sections = [sweeps + [""] + criterion_sweep_section(args.quick, names), placement]
     sys.path.insert(0, str(ROOT / "bench"))
     try:
         import gmsh  # noqa: F401

@@ -1,14 +1,15 @@
 //! Sweep throughput at scale, as JSON lines (run by `bench/run.py`, which adds peak memory):
 //!
-//! `cargo run --release --example bench_sweeps -- METHOD KIND N_VERTICES REPEATS`
+//! `cargo run --release --example bench_sweeps -- METHOD KIND N_VERTICES REPEATS [CRITERION]`
 //!
 //! METHOD: laplace | smart-laplace | optimal | optimal-only-below; KIND: tri | tet. Prints one
 //! JSON object with the median seconds per sweep and vertex updates per second (free vertices
 //! / sweep time). `optimal` is one smoothing run of REPEATS sweeps of the optimal-placement
 //! driver: `first_s` is its first sweep (setup included: the spec, every cell's badness), the
-//! median is over the later sweeps (min-angle,
+//! median is over the later sweeps (CRITERION, `min-angle` by default,
 //! worst-first schedule and the per-sweep quality evaluation included; `worst` is the mesh's
-//! minimum angle in degrees after the run);
+//! worst value after the run in the criterion's unit, the minimum angle in degrees for
+//! `min-angle`);
 //! `optimal-only-below` runs it with `only_below = 30` degrees on a mesh whose elements are
 //! mostly good (a slightly perturbed grid with one vertex in 97 badly perturbed).
 
@@ -24,13 +25,14 @@ use qcsmooth_core::smooth::smooth;
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.len() < 4 {
-        eprintln!("usage: bench_sweeps METHOD KIND N_VERTICES REPEATS");
+        eprintln!("usage: bench_sweeps METHOD KIND N_VERTICES REPEATS [CRITERION]");
         std::process::exit(2);
     }
     let method = args[0].as_str();
     let kind = args[1].as_str();
     let n: usize = args[2].parse().expect("N_VERTICES");
     let repeats: usize = args[3].parse().expect("REPEATS");
+    let criterion = args.get(4).map_or("min-angle", |c| c.as_str());
     let t0 = Instant::now();
     let base = match kind {
         "tri" if method == "optimal-only-below" => mostly_good(n),
@@ -54,6 +56,7 @@ fn main() {
             sweeps: repeats,
             tol: 0.0,
             only_below,
+            criterion: vec![(criterion.to_string(), 1.0)],
             ..Default::default()
         };
         let mut last = Instant::now();
@@ -106,7 +109,7 @@ fn main() {
     let median = times[times.len() / 2];
     let free = base.n_free();
     println!(
-        "{{\"method\":\"{method}\",\"kind\":\"{kind}\",\"n_vertices\":{},\"n_cells\":{},\"free\":{free},\"repeats\":{repeats},\"median_s\":{median:.6e},\"min_s\":{:.6e},\"updates_per_s\":{:.6e},\"build_s\":{build_s:.3},\"first_s\":{},\"sweeps\":{},\"worst\":{}}}",
+        "{{\"method\":\"{method}\",\"criterion\":\"{criterion}\",\"kind\":\"{kind}\",\"n_vertices\":{},\"n_cells\":{},\"free\":{free},\"repeats\":{repeats},\"median_s\":{median:.6e},\"min_s\":{:.6e},\"updates_per_s\":{:.6e},\"build_s\":{build_s:.3},\"first_s\":{},\"sweeps\":{},\"worst\":{}}}",
         base.n_vertices(),
         base.n_cells(),
         times[0],
