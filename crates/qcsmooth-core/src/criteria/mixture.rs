@@ -197,7 +197,32 @@ pub fn star_circles_into(
     circles: &mut Vec<CircleFamily>,
 ) -> Result<bool> {
     prog.pieces.clear();
-    build_circles(mesh, v, spec, prog, circles, false)
+    circles.clear();
+    circles.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
+    if let [(Criterion::MinAngle, w)] = *spec.terms() {
+        // The common case, without the general pieces (the same families, bit for bit).
+        return build_star(mesh, v, spec, prog, |a, b, l, _, _, k, keys, _| {
+            match min_angle_circles(a, b, l, w, k, keys) {
+                Some(f) => {
+                    circles.extend_from_slice(&f);
+                    true
+                }
+                None => false,
+            }
+        });
+    }
+    let squared = spec.squared_circles();
+    build_star(mesh, v, spec, prog, |a, b, _, hc, c, k, keys, floor| {
+        for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
+            match if squared { p.squared_circle(k) } else { p.circle_with_keys(k, keys) } {
+                Some(f) => {
+                    circles.push(f);
+                    true
+                }
+                None => false,
+            }
+        })
+    })
 }
 
 /// [`star_program_into`] and [`star_circles_into`] in one pass: the general pieces in
@@ -216,15 +241,17 @@ pub fn star_program_and_circles_into(
     pieces.clear();
     pieces.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
     prog.pieces = pieces;
-    let r = build_circles(mesh, v, spec, prog, circles, true);
+    let r = build_circles(mesh, v, spec, prog, circles);
     if r.is_err() {
         prog.pieces.clear();
     }
     r
 }
 
-/// The builder of [`star_circles_into`], also pushing the general pieces onto `prog.pieces`
-/// when `with_pieces` (then every piece, even after one that is not a circle family).
+/// The builder of [`star_program_and_circles_into`]: every general piece onto `prog.pieces`
+/// (even after one that is not a circle family) and the circle families onto `circles` while
+/// each piece has one. (Kept apart from [`star_circles_into`]: with the pieces' branches in
+/// its closure, the sweeps' circle-only build took 2% more instructions per sweep.)
 #[inline]
 fn build_circles(
     mesh: &Mesh,
@@ -232,7 +259,6 @@ fn build_circles(
     spec: &Spec,
     prog: &mut StarProgram,
     circles: &mut Vec<CircleFamily>,
-    with_pieces: bool,
 ) -> Result<bool> {
     circles.clear();
     circles.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
@@ -241,35 +267,30 @@ fn build_circles(
     let r = if let [(Criterion::MinAngle, w)] = *spec.terms() {
         // The common case: the families from the cell's geometry (the same, bit for bit).
         build_star(mesh, v, spec, prog, |a, b, l, hc, c, k, keys, floor| {
-            if with_pieces {
-                for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
-                    pieces.push(p);
-                    true
-                });
-            }
+            for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
+                pieces.push(p);
+                true
+            });
             if complete {
                 match min_angle_circles(a, b, l, w, k, keys) {
                     Some(f) => circles.extend_from_slice(&f),
                     None => complete = false,
                 }
             }
-            complete || with_pieces
+            true
         })
     } else {
         let squared = spec.squared_circles();
         build_star(mesh, v, spec, prog, |a, b, _, hc, c, k, keys, floor| {
             for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
                 if complete {
-                    let f = if squared { p.squared_circle(k) } else { p.circle_with_keys(k, keys) };
-                    match f {
+                    match if squared { p.squared_circle(k) } else { p.circle_with_keys(k, keys) } {
                         Some(f) => circles.push(f),
                         None => complete = false,
                     }
                 }
-                if with_pieces {
-                    pieces.push(p);
-                }
-                complete || with_pieces
+                pieces.push(p);
+                true
             })
         })
     };
