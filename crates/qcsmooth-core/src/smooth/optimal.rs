@@ -20,6 +20,20 @@
 //! whose reported value grows as quality drops, it is "above"; for a mixture, whose reporting
 //! unit is its badness, also "above".
 //!
+//! The sweeps end at a Gauss–Seidel fixed point of the worst stars: every vertex of the
+//! critical elements at its own optimum, none able to improve its star alone. From a badly
+//! distorted start that point can be worse than a Laplacian start reaches. On the demo plate
+//! (`examples/perturbed_plate.vtk`) plain optimal sweeps stop at 26.29 degrees: a chain of
+//! triangles at that angle, each free vertex on the bisector of an angle at a neighbour (the
+//! two angles there sum to a constant, a tie), so that only a joint move of the chain could
+//! widen it; the acceptance rule (a move must improve the star) and the rule that an optimal
+//! vertex stays keep every single vertex where it is. The visiting order only picks which
+//! fixed point is reached (a worst-first head of 5 / 10 / 20 / 30% of the visits ends at
+//! 26.29 / 26.73 / 29.78 / 31.25 degrees on the plate, but at 38.33 / 38.20 / 37.39 / 37.57 on
+//! the 10^4 benchmark grid), so no order fixes it. Starting from the smart-Laplacian basin does:
+//! [`combined`] reaches 32.68 degrees there. On the gmsh peer meshes (`bench/peers.py`, even
+//! with 45% perturbations) plain optimal sweeps reach 42.4 to 45.0 degrees, above every peer.
+//!
 //! [`combined`] runs smart-Laplacian sweeps first and then optimal placement on the stars that
 //! are still among the worst ([`COMBINED_WORST_FRACTION`] of the free vertices, re-selected
 //! every sweep) — Freitag and Ollivier-Gooch's recipe of optimising only where it matters.
