@@ -236,11 +236,9 @@ pub fn star_program_and_circles_into(
     prog: &mut StarProgram,
     circles: &mut Vec<CircleFamily>,
 ) -> Result<bool> {
-    // The pieces buffer is moved out while the frame is filled (no allocation).
-    let mut pieces = std::mem::take(&mut prog.pieces);
-    pieces.clear();
-    pieces.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
-    prog.pieces = pieces;
+    // No-op once the buffer has grown (at most three pieces per criterion and triangle).
+    prog.pieces.clear();
+    prog.pieces.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
     let r = build_circles(mesh, v, spec, prog, circles);
     if r.is_err() {
         prog.pieces.clear();
@@ -262,6 +260,7 @@ fn build_circles(
 ) -> Result<bool> {
     circles.clear();
     circles.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
+    // The pieces buffer is moved out while the frame is filled (no allocation).
     let mut pieces = std::mem::take(&mut prog.pieces);
     let mut complete = true;
     let r = if let [(Criterion::MinAngle, w)] = *spec.terms() {
