@@ -30,9 +30,10 @@
 //! vertex stays keep every single vertex where it is. The visiting order only picks which
 //! fixed point is reached (a worst-first head of 5 / 10 / 20 / 30% of the visits ends at
 //! 26.29 / 26.73 / 29.78 / 31.25 degrees on the plate, but at 38.33 / 38.20 / 37.39 / 37.57 on
-//! the 10^4 benchmark grid), so no order fixes it. Starting from the smart-Laplacian basin does:
-//! [`combined`] reaches 32.68 degrees there. On the gmsh peer meshes (`bench/peers.py`, even
-//! with 45% perturbations) plain optimal sweeps reach 42.4 to 45.0 degrees, above every peer.
+//! the 10^4 benchmark grid; 200 and 12 sweeps), so no order fixes it. Starting from the
+//! smart-Laplacian basin does: [`combined`] reaches 32.68 degrees there (50 sweeps, against
+//! 26.29 for plain optimal sweeps). On the gmsh peer meshes (`bench/peers.py`, even with 45%
+//! perturbations) plain optimal sweeps reach 42.4 to 45.0 degrees, above every peer.
 //!
 //! [`combined`] runs smart-Laplacian sweeps first and then optimal placement on the stars that
 //! are still among the worst ([`COMBINED_WORST_FRACTION`] of the free vertices, re-selected
