@@ -342,12 +342,13 @@ fn circle_only_programs_equal_the_converted_general_program() {
 
 /// Ties: two angles at one link vertex sum to a constant, so when both are active the optimum
 /// is a whole segment of the bisector. The circle solver then answers the optimal point nearest
-/// to the current position (the least move): along the segment, a nearer point is not optimal.
+/// to the star's centre (the centroid of its link, when strictly inside the kernel; else the
+/// current position): along the segment, a nearer point is not optimal.
 #[test]
 fn tied_optimum_is_the_nearest_optimal_point() {
     use qcsmooth_core::qcp::Family;
     let mut rng = Rng(31);
-    let mut slid = 0;
+    let (mut slid, mut centred) = (0, 0);
     for _ in 0..3000 {
         let m = random_star(&mut rng);
         let spec = Spec::parse(&[("min-angle".into(), 1.0)], &m).unwrap();
@@ -371,17 +372,25 @@ fn tied_optimum_is_the_nearest_optimal_point() {
         qcp::verify(&prog.pieces, &prog.kernel, &sol, qcp::CERTIFICATE_TOL).unwrap();
         let general = qcp::solve(&prog.pieces, &prog.kernel, [0.0, 0.0], &Default::default());
         assert!((sol.t - general.t).abs() <= 1e-9 * (1.0 + general.t.abs()));
-        // Along the segment, the direction towards the origin leaves the optimal set.
+        // The reference: the centre when strictly inside the kernel (the solver's box is far
+        // away), else the origin (the current position).
+        let c = prog.centre;
+        let inside = prog.kernel.iter().all(|h| h.violation(&c) < -1e-9 * h.a[0].hypot(h.a[1]));
+        let reference = if inside { c } else { [0.0, 0.0] };
+        centred += inside as usize;
+        // Along the segment, the direction towards the reference leaves the optimal set.
         let d = [-g0[1] / n0, g0[0] / n0];
-        let r = sol.x[0].hypot(sol.x[1]);
+        let dist = |y: [f64; 2]| (y[0] - reference[0]).hypot(y[1] - reference[1]);
+        let r = dist(sol.x);
         for eps in [1e-6, -1e-6] {
             let y = [sol.x[0] + eps * d[0], sol.x[1] + eps * d[1]];
             let optimal = prog.objective(&y) <= sol.t + 1e-12 * (1.0 + sol.t.abs())
                 && prog.kernel.iter().all(|h| h.violation(&y) <= 1e-12);
             if optimal {
-                assert!(y[0].hypot(y[1]) >= r - 1e-12, "a nearer optimal point: {y:?} vs {:?}", sol.x);
+                assert!(dist(y) >= r - 1e-12, "a nearer optimal point: {y:?} vs {:?}", sol.x);
             }
         }
     }
     assert!(slid >= 20, "only {slid} tied optima among the stars");
+    assert!(centred >= slid / 2, "the centre was the reference for only {centred} of {slid} ties");
 }

@@ -58,8 +58,13 @@
 //! when both are active the optimum is a whole segment of their bisector, and the driver would
 //! stop at whichever end its pivots reach — a choice that depends on the start and that, sweep
 //! after sweep, can hold Gauss–Seidel smoothing at a poorer configuration. The answer is then
-//! moved along the segment to the optimal point nearest to the start x0 (the least move, the
-//! choice of the general solver's proximal term), with the pair as its support. Inside the
+//! moved along the segment to the optimal point nearest to the centre the caller names (for a
+//! star, the centroid of its link), or to the start x0 when there is no centre strictly inside
+//! the halfspaces, with the pair as its support. Among equally good placements that is the
+//! most central, which leaves the neighbours the most room: with the point nearest x0 instead
+//! (the least move), plain min-angle sweeps stopped at 38.33 / 36.72 degrees on the 10^4 /
+//! 10^5 benchmark grids after 12 sweeps and at 26.29 on the demo plate; towards the centre
+//! they reach 40.54 / 39.21 and 32.69 (50 sweeps). Inside the
 //! driver, such a pair has no isolated all-active point for Newton to find: `Ctx::tie`
 //! detects it (both pivot about the same point; their level lines coincide at one level) and
 //! the supports containing it are solved on the tie line instead (the pair alone: the point
@@ -845,11 +850,11 @@ impl<'a> Ctx<'a> {
     /// Tie-break at an optimum (x, t) with support `ids`: when two halfplane families of the
     /// support have opposite gradients (two angles at one link vertex, whose sum does not
     /// depend on x: their lines coincide at level t, so every point of that line satisfying the
-    /// other constraints is optimal too), the point of that optimal segment nearest to the
-    /// start x0 = 0 (the least move, as the general solver's proximal term chooses), with the
-    /// pair as its support, and the largest family value there. `None` when the optimum is not
-    /// such a segment, or the slide fails.
-    fn slide(&self, c: &Cand) -> Option<(Cand, f64)> {
+    /// other constraints is optimal too), the point of that optimal segment nearest to `r`
+    /// (the reference: the centre, see the module docs), with the pair as its support, and the
+    /// largest family value there. `None` when the optimum is not such a segment, or the slide
+    /// fails.
+    fn slide(&self, c: &Cand, r: [f64; 2]) -> Option<(Cand, f64)> {
         let ids = c.ids();
         let (x, t) = (c.x, c.t);
         let mut pair = None;
@@ -871,9 +876,9 @@ impl<'a> Ctx<'a> {
             }
         }
         let (i, k, d) = pair?;
-        // The point of the tie line nearest to x0 = 0; when it is not on the optimal segment,
-        // the nearest end of the segment.
-        let tau = -dot(x, d);
+        // The point of the tie line nearest to r; when it is not on the optimal segment, the
+        // nearest end of the segment.
+        let tau = dot([r[0] - x[0], r[1] - x[1]], d);
         if tau.abs() <= 1e-12 {
             return None;
         }
@@ -1619,8 +1624,9 @@ pub fn solve_circles(
 pub struct Start<'a> {
     /// A guessed support (empty: none), e.g. that of the previous solve of the same program.
     pub hint: &'a [usize],
-    /// A central point of the program for a cold start (used when strictly inside every
-    /// halfspace), e.g. the centroid of a star's link.
+    /// A central point of the program (used when strictly inside every halfspace), e.g. the
+    /// centroid of a star's link: where a cold start begins and what a tied segment of optima
+    /// is resolved towards (see the module docs).
     pub centre: Option<[f64; 2]>,
 }
 
@@ -1630,9 +1636,9 @@ pub struct Start<'a> {
 /// the hint's all-active point is a valid KKT point of its own constraints it is the starting
 /// basis (a still-optimal hint then costs one support computation and one scan); otherwise, or
 /// for an empty hint, the usual start, at `start.centre` when it is given and strictly inside every
-/// halfspace (see the module docs), else at x0. The answer does not depend on the hint or the
-/// centre beyond rounding and, where the optimum is not unique, the choice among optimal
-/// points (a tied segment is still resolved towards x0).
+/// halfspace (see the module docs), else at x0. The answer does not depend on the hint
+/// beyond rounding and, where the optimum is not unique, the choice among optimal points; a
+/// tied segment is resolved towards that centre (else x0).
 pub fn solve_circles_from(
     fams: &[CircleFamily],
     hs: &[Halfspace<2>],
@@ -1702,6 +1708,12 @@ pub(crate) fn solve_valid_circles_from(
     ] {
         ws.lines.push((a, b));
     }
+    // The centre, when it is strictly inside every halfspace and the box, else x0: where a
+    // cold search starts and what a tied segment of optima is resolved towards.
+    let reference = match centre {
+        Some(c) if ws.lines.iter().all(|&(a, b)| dot(a, c) - b < -CENTRE_CLEARANCE) => c,
+        _ => x0,
+    };
     let ctx = Ctx { fams, lines: &ws.lines, nf };
     let mut calls = 0;
     let mut cur = Cand::default();
@@ -1728,11 +1740,8 @@ pub(crate) fn solve_valid_circles_from(
     // worst family alone.
     if !found {
         // The search starts at the centre when it is strictly inside every halfspace and the
-        // box (so inside every family's domain); the answer's tie-break stays relative to x0.
-        let x0 = match centre {
-            Some(c) if ws.lines.iter().all(|&(a, b)| dot(a, c) - b < -CENTRE_CLEARANCE) => c,
-            _ => x0,
-        };
+        // box (so inside every family's domain).
+        let x0 = reference;
         let mut top = [(f64::NEG_INFINITY, usize::MAX); START_RANK];
         for (i, f) in fams.iter().enumerate() {
             let q = f.value(&x0);
@@ -1817,7 +1826,7 @@ pub(crate) fn solve_valid_circles_from(
             }
             ws.warm[..cur.n].copy_from_slice(cur.ids());
             ws.warm_n = cur.n;
-            if let Some((c, t)) = ctx.slide(&cur) {
+            if let Some((c, t)) = ctx.slide(&cur, reference) {
                 (cur, tmax) = (c, t);
             }
             out.status = Status::Optimal;

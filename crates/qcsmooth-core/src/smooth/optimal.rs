@@ -21,19 +21,20 @@
 //! unit is its badness, also "above".
 //!
 //! The sweeps end at a Gauss–Seidel fixed point of the worst stars: every vertex of the
-//! critical elements at its own optimum, none able to improve its star alone. From a badly
-//! distorted start that point can be worse than a Laplacian start reaches. On the demo plate
-//! (`examples/perturbed_plate.vtk`) plain optimal sweeps stop at 26.29 degrees: a chain of
-//! triangles at that angle, each free vertex on the bisector of an angle at a neighbour (the
-//! two angles there sum to a constant, a tie), so that only a joint move of the chain could
-//! widen it; the acceptance rule (a move must improve the star) and the rule that an optimal
-//! vertex stays keep every single vertex where it is. The visiting order only picks which
-//! fixed point is reached (a worst-first head of 5 / 10 / 20 / 30% of the visits ends at
-//! 26.29 / 26.73 / 29.78 / 31.25 degrees on the plate, but at 38.33 / 38.20 / 37.39 / 37.57 on
-//! the 10^4 benchmark grid; 200 and 12 sweeps), so no order fixes it. Starting from the
-//! smart-Laplacian basin does: [`combined`] reaches 32.68 degrees there (50 sweeps, against
-//! 26.29 for plain optimal sweeps). On the gmsh peer meshes (`bench/peers.py`, even with 45%
-//! perturbations) plain optimal sweeps reach 42.4 to 45.0 degrees, above every peer.
+//! critical elements at its own optimum, none able to improve its star alone. Which fixed
+//! point is reached depends on where tied optima are resolved. When a star's optimum is a
+//! segment (two angles at a neighbour that sum to a constant), the placement takes its point
+//! nearest the star's centre (see [`crate::qcp::circles`]). With the point nearest the
+//! current position instead, plain sweeps on the demo plate (`examples/perturbed_plate.vtk`)
+//! stopped at 26.29 degrees, below a Laplacian start (26.32 after 50 sweeps): a chain of
+//! triangles at that angle, each free vertex on the bisector of an angle at a neighbour, so
+//! that only a joint move of the chain could widen it, while the acceptance rule (a move must
+//! improve the star) and the rule that an optimal vertex stays kept every vertex where it
+//! was. Towards the centre the same sweeps reach 32.69 degrees (50 sweeps; [`combined`]
+//! 32.72), and the 10^4 / 10^5 benchmark grids 40.54 / 39.21 instead of 38.33 / 36.72 after 12
+//! sweeps. The visiting order only picks among fixed points and did not fix the chain (a
+//! worst-first head of 5 / 10 / 20 / 30% of the visits ended at 26.29 / 26.73 / 29.78 / 31.25
+//! degrees on the plate with the earlier tie rule).
 //!
 //! [`combined`] runs smart-Laplacian sweeps first and then optimal placement on the stars that
 //! are still among the worst ([`COMBINED_WORST_FRACTION`] of the free vertices, re-selected
