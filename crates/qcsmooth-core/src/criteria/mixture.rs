@@ -213,14 +213,12 @@ pub fn star_circles_into(
     }
     let squared = spec.squared_circles();
     build_star(mesh, v, spec, prog, |a, b, _, hc, c, k, keys, floor| {
-        for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
-            match if squared { p.squared_circle(k) } else { p.circle_with_keys(k, keys) } {
-                Some(f) => {
-                    circles.push(f);
-                    true
-                }
-                None => false,
+        for_each_cell_piece(spec, a, b, hc, c, floor, |p| match piece_circle(&p, squared, k, keys) {
+            Some(f) => {
+                circles.push(f);
+                true
             }
+            None => false,
         })
     })
 }
@@ -283,7 +281,7 @@ fn build_circles(
         build_star(mesh, v, spec, prog, |a, b, _, hc, c, k, keys, floor| {
             for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
                 if complete {
-                    match if squared { p.squared_circle(k) } else { p.circle_with_keys(k, keys) } {
+                    match piece_circle(&p, squared, k, keys) {
                         Some(f) => circles.push(f),
                         None => complete = false,
                     }
@@ -295,6 +293,18 @@ fn build_circles(
     };
     prog.pieces = pieces;
     r.map(|done| done && complete)
+}
+
+/// A piece's circle family for the circle solver (guard `k`, tie keys `keys`): the piece's
+/// own ([`PlanarPiece::circle_with_keys`]), or its square when the program is solved on
+/// squares ([`PlanarPiece::squared_circle`], see [`Spec::squared_circles`]).
+#[inline]
+fn piece_circle(p: &PlanarPiece, squared: bool, k: usize, keys: [u32; 2]) -> Option<CircleFamily> {
+    if squared {
+        p.squared_circle(k)
+    } else {
+        p.circle_with_keys(k, keys)
+    }
 }
 
 /// Hands each x-dependent piece of the triangle (x, a, b) of cell `c` (reference length `hc`)

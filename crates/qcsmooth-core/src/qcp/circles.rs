@@ -61,10 +61,8 @@
 //! moved along the segment to the optimal point nearest to the centre the caller names (for a
 //! star, the centroid of its link), or to the start x0 when there is no centre strictly inside
 //! the halfspaces, with the pair as its support. Among equally good placements that is the
-//! most central, which leaves the neighbours the most room: with the point nearest x0 instead
-//! (the least move), plain min-angle sweeps stopped at 38.33 / 36.72 degrees on the 10^4 /
-//! 10^5 benchmark grids after 12 sweeps and at 26.29 on the demo plate; towards the centre
-//! they reach 40.54 / 39.21 and 32.69 (50 sweeps). Inside the
+//! most central, which leaves the neighbours the most room (the point nearest x0, the least
+//! move, held plain sweeps at poorer fixed points: see [`crate::smooth::optimal`]). Inside the
 //! driver, such a pair has no isolated all-active point for Newton to find: `Ctx::tie`
 //! detects it (both pivot about the same point; their level lines coincide at one level) and
 //! the supports containing it are solved on the tie line instead (the pair alone: the point
