@@ -1350,35 +1350,34 @@ fn sorted(ids: &mut [usize], nf: usize) {
 }
 
 /// The supports (sorted) a basis computation has tried, so that a later stage skips them.
+/// (Ids as u32: a smaller array to clear per basis computation; an id that does not fit is
+/// not recorded, and is then merely tried again.)
+#[derive(Default)]
 struct Tried {
-    keys: [[usize; 3]; 16],
+    keys: [[u32; 3]; 16],
     n: usize,
 }
 
-impl Default for Tried {
-    fn default() -> Self {
-        Tried { keys: [[usize::MAX; 3]; 16], n: 0 }
-    }
-}
-
 impl Tried {
-    fn key(ids: &[usize]) -> [usize; 3] {
-        let mut key = [usize::MAX; 3];
-        key[..ids.len()].copy_from_slice(ids);
-        key
+    fn key(ids: &[usize]) -> Option<[u32; 3]> {
+        let mut key = [u32::MAX; 3];
+        for (k, &id) in ids.iter().enumerate() {
+            key[k] = u32::try_from(id).ok().filter(|&i| i != u32::MAX)?;
+        }
+        Some(key)
     }
 
     /// Records `ids` (at most three) while there is room.
     fn record(&mut self, ids: &[usize]) {
-        if self.n < self.keys.len() {
-            self.keys[self.n] = Tried::key(ids);
+        if let (true, Some(key)) = (self.n < self.keys.len(), Tried::key(ids)) {
+            self.keys[self.n] = key;
             self.n += 1;
         }
     }
 
     /// Whether `ids` is among the recorded supports.
     fn has(&self, ids: &[usize]) -> bool {
-        self.keys[..self.n].contains(&Tried::key(ids))
+        Tried::key(ids).is_some_and(|key| self.keys[..self.n].contains(&key))
     }
 }
 
@@ -1408,10 +1407,11 @@ fn basis_of(
             *na += 1;
         }
     };
-    push(&mut all, &mut na, j);
-    for &b in prev {
-        push(&mut all, &mut na, b);
-    }
+    // (j is not in prev, which holds distinct ids: a basis.)
+    debug_assert!(prev.len() <= 3 && !prev.contains(&j));
+    all[0] = j;
+    all[1..=prev.len()].copy_from_slice(prev);
+    na += 1 + prev.len();
     // The guards of the members (the guards themselves have none).
     let members = na;
     for k in 0..members {
@@ -1421,8 +1421,12 @@ fn basis_of(
         }
     }
     let box0 = ctx.nf + ctx.lines.len() - nbox;
-    for b in 0..nbox {
-        push(&mut all, &mut na, box0 + b);
+    // (The guards are kernel lines: only j or a previous member can be a box face.)
+    for b in box0..box0 + nbox {
+        if b != j && !prev.contains(&b) {
+            all[na] = b;
+            na += 1;
+        }
     }
     let all = &all[..na];
     // Quick path: j with subsets of prev, smallest first.
@@ -1437,6 +1441,8 @@ fn basis_of(
     // benchmark about 1 in 60 of them is the support).
     let mut masks = [0u32; 7];
     let mut nm = 0;
+    // The violator's gradient at the old optimum (for the rankings below; unused for a line).
+    let gj = if ctx.is_fam(j) { ctx.fams[j].grad(&hint.0) } else { [0.0; 2] };
     let (mut late, mut nl) = ([0u32; 3], 0);
     for size in (0..=np.min(2)).rev() {
         let first = nm;
@@ -1449,9 +1455,7 @@ fn basis_of(
             }
         }
         if size == 2 && nm - first > 1 && ctx.is_fam(j) {
-            let grad = |id: usize| if ctx.is_fam(id) { ctx.fams[id].grad(&hint.0) } else { ctx.line(id).0 };
             let fam = |id: usize| if ctx.is_fam(id) { 1.0 } else { 0.0 };
-            let gj = grad(j);
             let gp = prev_v;
             let mut score = [f64::NEG_INFINITY; 3];
             for (slot, &mask) in masks[first..nm].iter().enumerate() {
@@ -1473,8 +1477,15 @@ fn basis_of(
                 }
             }
             let k = nm - first;
+            // Highest score first (a stable sort of at most three).
             let mut order = [0usize, 1, 2];
-            order[..k].sort_by(|&a, &b| score[b].total_cmp(&score[a]));
+            for a in 1..k {
+                let mut b = a;
+                while b > 0 && score[order[b]].total_cmp(&score[order[b - 1]]).is_gt() {
+                    order.swap(b, b - 1);
+                    b -= 1;
+                }
+            }
             let orig = [masks[first], masks[first + 1], masks[(first + 2).min(nm - 1)]];
             for (slot, &o) in order[..k].iter().enumerate() {
                 masks[first + slot] = orig[o];
@@ -1492,17 +1503,21 @@ fn basis_of(
             // two are opposite (on random 6-triangle stars, the first so ranked was the
             // support in 81 of 83 pivots to a pair). Key: cos² with the cosine's sign, times
             // |∇q_j|² (common to all).
-            let gj = ctx.fams[j].grad(&hint.0);
             let key = |mask: u32| {
                 let g = prev_v[mask.trailing_zeros() as usize];
                 let d = dot(gj, g);
                 d * d.abs() / dot(g, g)
             };
             let pairs = &mut masks[first..nm];
+            let mut keys = [0.0; 3];
+            for (k, &m) in pairs.iter().enumerate() {
+                keys[k] = key(m);
+            }
             for a in 1..pairs.len() {
                 let mut b = a;
-                while b > 0 && key(pairs[b]) < key(pairs[b - 1]) {
+                while b > 0 && keys[b] < keys[b - 1] {
                     pairs.swap(b, b - 1);
+                    keys.swap(b, b - 1);
                     b -= 1;
                 }
             }
