@@ -319,6 +319,17 @@ fn line_active((a, b): ([f64; 2], f64), x: &[f64; 2]) -> bool {
     (dot(a, *x) - b).abs() <= ACTIVE_TOL
 }
 
+/// The larger of an accumulator that is never NaN and x: `acc.max(x)` there (a NaN x leaves
+/// acc), without the NaN handling of `f64::max` (one instruction instead of several).
+#[inline]
+fn acc_max(acc: f64, x: f64) -> f64 {
+    if x > acc {
+        x
+    } else {
+        acc
+    }
+}
+
 #[inline]
 fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[0] + a[1] * b[1]
@@ -601,7 +612,7 @@ impl<'a> Ctx<'a> {
             let (q, gk) = self.fams[ids[k]].value_grad(x)?;
             r[k] = q - t;
             g[k] = gk;
-            worst = worst.max(r[k].abs());
+            worst = acc_max(worst, r[k].abs());
         }
         if !(worst.is_finite() && t.is_finite()) {
             return None;
@@ -645,7 +656,7 @@ impl<'a> Ctx<'a> {
         let mut worst: f64 = 0.0;
         for rk in &mut r {
             *rk -= t;
-            worst = worst.max(rk.abs());
+            worst = acc_max(worst, rk.abs());
         }
         if !worst.is_finite() {
             return None;
@@ -664,7 +675,7 @@ impl<'a> Ctx<'a> {
                 // clearly negative ones mean these three are not a support (the caller would
                 // reject the point for them), so the remaining steps are not worth taking.
                 if let Some(w) = weights3(&jac, [1.0; 3]) {
-                    let wmax = w.iter().fold(0.0f64, |m, &a| m.max(a.abs()));
+                    let wmax = w.iter().fold(0.0f64, |m, &a| acc_max(m, a.abs()));
                     if w.iter().any(|&a| a < -EARLY_SIGN * wmax) {
                         return None;
                     }
@@ -953,7 +964,7 @@ impl<'a> Ctx<'a> {
             if !(q <= lim) {
                 return None;
             }
-            tmax = tmax.max(q);
+            tmax = acc_max(tmax, q);
         }
         if self.lines.iter().any(|&(a, b)| dot(a, y) - b > VIOLATION_TOL) {
             return None;
@@ -1058,7 +1069,7 @@ impl<'a> Ctx<'a> {
             3 => weights3(&[v[0], v[1], v[2]], [fam(0), fam(1), fam(2)])?,
             _ => return None,
         };
-        let wmax = w.iter().fold(0.0f64, |m, &a| m.max(a.abs()));
+        let wmax = w.iter().fold(0.0f64, |m, &a| acc_max(m, a.abs()));
         let mut res = [0.0; 2];
         // The size of the terms (1-norms: within √2 of the Euclidean sizes, without roots).
         let mut mag = 0.0;
@@ -1191,7 +1202,7 @@ impl<'a> Ctx<'a> {
             // value (a support family is active at cur.t): it is passed without a division.
             // The support's own values are known.
             let low = cur.t - SCAN_BELOW * (1.0 + cur.t.abs());
-            tmax = cur.q.iter().fold(tmax, |m, &q| m.max(q));
+            tmax = cur.q.iter().fold(tmax, |m, &q| acc_max(m, q));
             let mut wq = lim;
             let ok = self.for_each_above(
                 &cur.x,
@@ -1201,7 +1212,7 @@ impl<'a> Ctx<'a> {
                     if q.is_nan() {
                         return false;
                     }
-                    tmax = tmax.max(q);
+                    tmax = acc_max(tmax, q);
                     if q > wq {
                         wq = q;
                         jv = i;
@@ -1470,7 +1481,7 @@ fn basis_of(
                     }
                 }
                 if let Some(w) = weights3(&[gj, go[0], go[1]], [1.0, fam(o[0]), fam(o[1])]) {
-                    let wmax = w.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+                    let wmax = w.iter().fold(0.0f64, |a, &b| acc_max(a, b.abs()));
                     if wmax > 0.0 {
                         score[slot] = w.iter().fold(f64::INFINITY, |a, &b| a.min(b)) / wmax;
                     }
