@@ -1452,8 +1452,9 @@ fn basis_of(
     // benchmark about 1 in 60 of them is the support).
     let mut masks = [0u32; 7];
     let mut nm = 0;
-    // The violator's gradient at the old optimum (for the rankings below; unused for a line).
-    let gj = if ctx.is_fam(j) { ctx.fams[j].grad(&hint.0) } else { [0.0; 2] };
+    // The violator's gradient at the old optimum, for the rankings below (which rank only
+    // a family's pairs and triples with at least two previous members).
+    let gj = if np >= 2 && ctx.is_fam(j) { ctx.fams[j].grad(&hint.0) } else { [0.0; 2] };
     let (mut late, mut nl) = ([0u32; 3], 0);
     for size in (0..=np.min(2)).rev() {
         let first = nm;
