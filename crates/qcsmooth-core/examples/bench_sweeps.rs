@@ -6,10 +6,9 @@
 //! JSON object with the median seconds per sweep and vertex updates per second (free vertices
 //! / sweep time). `optimal` is one smoothing run of REPEATS sweeps of the optimal-placement
 //! driver: `first_s` is its first sweep (setup included: the spec, every cell's badness), the
-//! median is over the later sweeps (CRITERION, `min-angle` by default,
-//! worst-first schedule and the per-sweep quality evaluation included; `worst` is the mesh's
-//! worst value after the run in the criterion's unit, the minimum angle in degrees for
-//! `min-angle`);
+//! median is over the later sweeps (CRITERION, `min-angle` by default, worst-first schedule
+//! and the per-sweep quality evaluation included; `worst` is the mesh's worst value after the
+//! run in the criterion's unit, the minimum angle in degrees for `min-angle`);
 //! `optimal-only-below` runs it with `only_below = 30` degrees on a mesh whose elements are
 //! mostly good (a slightly perturbed grid with one vertex in 97 badly perturbed).
 

@@ -8,10 +8,9 @@
 //! aspect ratio (Fig. 2f, disks tangent to the fixed edge) and Bank and Smith's ratio (disks
 //! centred on the bisector); and the squares of the edge lengths from the moving vertex
 //! (disks about the link vertices, with D = 1: a program of `max-edge` alone is solved on the
-//! squares, whose maximum is the square of the maximum). For such a *circle family*,
-//! {q ≤ t} = {N − t D ≤ 0} is, at every
-//! level t, a disk (s > 0) or a halfplane (s = 0) whose centre, radius or offset are explicit
-//! functions of t. This module exploits that to make a basis computation a handful of closed
+//! squares, whose maximum is the square of the maximum). For such a *circle family*, {q ≤ t} =
+//! {N − t D ≤ 0} is, at every level t, a disk (s > 0) or a halfplane (s = 0) whose centre,
+//! radius or offset are explicit functions of t. This module exploits that to make a basis computation a handful of closed
 //! forms and one-dimensional root finds instead of a general Newton/KKT solve.
 //!
 //! # The program
@@ -859,11 +858,11 @@ impl<'a> Ctx<'a> {
     /// Tie-break at an optimum (x, t) with support `ids`: when two halfplane families of the
     /// support have opposite gradients (two angles at one link vertex, whose sum does not
     /// depend on x: their lines coincide at level t, so every point of that line satisfying the
-    /// other constraints is optimal too), the point of that optimal segment nearest to `r`
-    /// (the reference: the centre, see the module docs), with the pair as its support, and the
+    /// other constraints is optimal too), the point of that optimal segment nearest to `r()`
+    /// (the reference: the centre, see the module docs; called only for such a segment), with the pair as its support, and the
     /// largest family value there. `None` when the optimum is not such a segment, or the slide
     /// fails.
-    fn slide(&self, c: &Cand, r: [f64; 2]) -> Option<(Cand, f64)> {
+    fn slide(&self, c: &Cand, r: impl FnOnce() -> [f64; 2]) -> Option<(Cand, f64)> {
         let ids = c.ids();
         let (x, t) = (c.x, c.t);
         let mut pair = None;
@@ -885,6 +884,7 @@ impl<'a> Ctx<'a> {
             }
         }
         let (i, k, d) = pair?;
+        let r = r();
         // The point of the tie line nearest to r; when it is not on the optimal segment, the
         // nearest end of the segment.
         let tau = dot([r[0] - x[0], r[1] - x[1]], d);
@@ -1447,9 +1447,9 @@ fn basis_of(
     // Order: triples (j and two of prev), most promising first — the one whose multipliers,
     // from the gradients at the old optimum, are most nearly nonnegative (the ratio test of a
     // dual simplex step on the linearised program) — then pairs (the most nearly opposite
-    // gradients first), then j alone, then the other
-    // triples whose linearised multipliers are clearly negative (below LATE_SCORE; on the sweep
-    // benchmark about 1 in 60 of them is the support).
+    // gradients first), then j alone, then the other triples whose linearised multipliers are
+    // clearly negative (below LATE_SCORE; on the sweep benchmark about 1 in 60 of them is the
+    // support).
     let mut masks = [0u32; 7];
     let mut nm = 0;
     // The violator's gradient at the old optimum, for the rankings below (which rank only
@@ -1734,9 +1734,11 @@ pub(crate) fn solve_valid_circles_from(
         ws.lines.push((a, b));
     }
     // The centre, when it is strictly inside every halfspace and the box, else x0: where a
-    // cold search starts and what a tied segment of optima is resolved towards.
-    let reference = match centre {
-        Some(c) if ws.lines.iter().all(|&(a, b)| dot(a, c) - b < -CENTRE_CLEARANCE) => c,
+    // cold search starts and what a tied segment of optima is resolved towards. (Tested only
+    // when needed: most warm solves neither start cold nor slide.)
+    let lines = &ws.lines;
+    let reference = || match centre {
+        Some(c) if lines.iter().all(|&(a, b)| dot(a, c) - b < -CENTRE_CLEARANCE) => c,
         _ => x0,
     };
     let ctx = Ctx { fams, lines: &ws.lines, nf };
@@ -1766,7 +1768,7 @@ pub(crate) fn solve_valid_circles_from(
     if !found {
         // The search starts at the centre when it is strictly inside every halfspace and the
         // box (so inside every family's domain).
-        let x0 = reference;
+        let x0 = reference();
         let mut top = [(f64::NEG_INFINITY, usize::MAX); START_RANK];
         for (i, f) in fams.iter().enumerate() {
             let q = f.value(&x0);
