@@ -2,7 +2,7 @@
 //! sampling, the kernel margin.
 
 mod criteria_common;
-use criteria_common::{random_star, Rng};
+use criteria_common::{place_and_verify_on_pieces, random_star, Rng};
 
 use qcsmooth_core::criteria::{
     place_vertex, place_vertex_with, star_badness, star_program, Criterion, PlaceOptions, PlacementStatus,
@@ -43,6 +43,14 @@ fn certificate_stats(stars: usize, seed: u64) -> (usize, usize, usize, usize) {
                 s.name()
             );
             unverified += (!p.approximate && !p.local && !p.verified) as usize;
+            // The certificate also holds on the general pieces (the circle solver's is checked
+            // at run time on the circle families it was given).
+            let (o, on_pieces) = place_and_verify_on_pieces(&m, 0, &s);
+            assert_eq!((o.x, o.verified), (p.x, p.verified), "{}", s.name());
+            if p.verified {
+                let r = on_pieces.expect("a verified placement has an optimal solution");
+                assert!(r.is_ok(), "{}: not a certificate of the general program: {r:?}", s.name());
+            }
             assert!(p.t <= p.t_before, "{}: worst rose {} -> {}", s.name(), p.t_before, p.t);
             assert!(p.basis.len() <= 3 && p.basis.len() == p.lambda.len());
             assert!(

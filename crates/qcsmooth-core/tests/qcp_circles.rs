@@ -145,6 +145,10 @@ fn max_edge_on_squares_agrees_with_general_driver() {
         }
         let p = place_vertex(&m, 0, &spec, 1).unwrap();
         assert!(p.verified, "max-edge placement not verified: {p:?}");
+        // (The run-time check is on the squares; this one on the pieces themselves.)
+        let (_, on_pieces) = criteria_common::place_and_verify_on_pieces(&m, 0, &spec);
+        let r = on_pieces.expect("an optimal solution");
+        assert!(r.is_ok(), "max-edge certificate fails on the pieces: {r:?}");
         if general.status == Status::Optimal {
             let want = general.t.max(prog.floor);
             assert!((p.t_opt - want).abs() <= 1e-8 * (1.0 + want.abs()), "t_opt {} against {want}", p.t_opt);
@@ -262,17 +266,14 @@ fn centre_start_gives_the_same_optimum() {
 /// `Criterion::circle_pieces` names exactly the criteria whose pieces all convert to circle
 /// families, and the circle-only program builder (`star_circles_into`, the sweeps' fast path)
 /// gives, bit for bit, the conversions of the general program's pieces with the same frame,
-/// kernel and floor; for the other criteria it reports that it cannot. The builder of both
-/// (`star_program_and_circles_into`, the certified placements' path) gives the general
-/// program itself and the same families.
+/// kernel and floor; for the other criteria it reports that it cannot. Each family names the
+/// piece it was converted from (`circle_family_role`, how placements report their basis).
 #[test]
 fn circle_only_programs_equal_the_converted_general_program() {
-    use qcsmooth_core::criteria::{star_circles_into, star_program_and_circles_into, Criterion, StarProgram};
+    use qcsmooth_core::criteria::{circle_family_role, star_circles_into, Criterion, StarProgram};
     let mut rng = Rng(5);
     let mut fast = StarProgram::default();
-    let mut both = StarProgram::default();
     let mut fams = Vec::new();
-    let mut fams_both = Vec::new();
     for round in 0..60 {
         let m = random_star(&mut rng);
         let mut items: Vec<Vec<(String, f64)>> =
@@ -309,31 +310,22 @@ fn circle_only_programs_equal_the_converted_general_program() {
             let converted = converted.or(squared);
             let complete = star_circles_into(&m, 0, &spec, &mut fast, &mut fams).unwrap();
             assert_eq!(complete, converted.is_some(), "{it:?}");
-            let complete_both =
-                star_program_and_circles_into(&m, 0, &spec, &mut both, &mut fams_both).unwrap();
-            assert_eq!(complete_both, complete, "{it:?}");
-            // The general program, whole (even when some piece is not a circle family).
-            assert_eq!(both.pieces, general.pieces, "{it:?}");
-            assert_eq!(
-                (both.kernel.clone(), both.cells.clone()),
-                (general.kernel.clone(), general.cells.clone())
-            );
-            assert_eq!(
-                (both.origin, both.h, both.margin, both.floor.to_bits(), both.centre),
-                (general.origin, general.h, general.margin, general.floor.to_bits(), general.centre)
-            );
             if spec.circle_solvable() {
                 assert!(complete, "{it:?}");
             }
             if let Some(conv) = converted {
                 assert_eq!(fams, conv, "{it:?}");
-                assert_eq!(fams_both, conv, "{it:?}");
                 assert!(fast.pieces.is_empty());
+                for (i, p) in general.pieces.iter().enumerate() {
+                    let role = circle_family_role(&spec, &fast, &fams, i);
+                    assert_eq!(role, Some((p.cell, p.criterion, p.role)), "{it:?} {i}");
+                }
+                assert_eq!(circle_family_role(&spec, &fast, &fams, fams.len()), None);
                 assert_eq!(fast.kernel, general.kernel);
                 assert_eq!(fast.cells, general.cells);
                 assert_eq!(
-                    (fast.origin, fast.h, fast.margin, fast.floor.to_bits()),
-                    (general.origin, general.h, general.margin, general.floor.to_bits())
+                    (fast.origin, fast.h, fast.margin, fast.floor.to_bits(), fast.centre),
+                    (general.origin, general.h, general.margin, general.floor.to_bits(), general.centre)
                 );
             }
         }

@@ -28,7 +28,7 @@
 //! `min-angle:1, max-area:1`): its badness grows without bound as an element flattens, so the
 //! optimum stays strictly inside.
 
-use super::planar::{edge_length, for_each_piece, min_angle_circles, PlanarPiece};
+use super::planar::{edge_length, for_each_piece, min_angle_circles, Corner, PlanarPiece, Role};
 use super::{Criterion, Spec};
 use crate::mesh::validity::{triangle_validity, Validity};
 use crate::mesh::{CellKind, Mesh};
@@ -223,76 +223,39 @@ pub fn star_circles_into(
     })
 }
 
-/// [`star_program_into`] and [`star_circles_into`] in one pass: the general pieces in
-/// `prog.pieces` (complete, as [`star_program_into`] builds them) and their circle families in
-/// `circles` (complete when the result is `Ok(true)`), for placements that solve with the
-/// circle solver and check the certificate on the general pieces.
-pub fn star_program_and_circles_into(
-    mesh: &Mesh,
-    v: usize,
+/// What the general piece behind circle family `i` of `circles` measures — its cell, criterion
+/// and role — for a program `prog` and its families as [`star_circles_into`] built them for
+/// `spec` (`None` when `i` is out of range). The families of one cell are consecutive, in the
+/// order of its pieces: `min-angle` alone makes three per cell (the angles at x, a and b);
+/// otherwise the cell's pieces are rebuilt from its geometry.
+pub fn circle_family_role(
     spec: &Spec,
-    prog: &mut StarProgram,
-    circles: &mut Vec<CircleFamily>,
-) -> Result<bool> {
-    // No-op once the buffer has grown (at most three pieces per criterion and triangle).
-    prog.pieces.clear();
-    prog.pieces.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
-    let r = build_circles(mesh, v, spec, prog, circles);
-    if r.is_err() {
-        prog.pieces.clear();
+    prog: &StarProgram,
+    circles: &[CircleFamily],
+    i: usize,
+) -> Option<(u32, Criterion, Role)> {
+    let k = circles.get(i)?.guard;
+    let c = *prog.cells.get(k as usize)?;
+    if let [(Criterion::MinAngle, _)] = *spec.terms() {
+        const ROLES: [Role; 3] =
+            [Role::Angle(Corner::Moving), Role::Angle(Corner::A), Role::Angle(Corner::B)];
+        return Some((c, Criterion::MinAngle, ROLES[i % 3]));
     }
-    r
-}
-
-/// The builder of [`star_program_and_circles_into`]: every general piece onto `prog.pieces`
-/// (even after one that is not a circle family) and the circle families onto `circles` while
-/// each piece has one. (Kept apart from [`star_circles_into`]: with the pieces' branches in
-/// its closure, the sweeps' circle-only build took 2% more instructions per sweep.)
-#[inline]
-fn build_circles(
-    mesh: &Mesh,
-    v: usize,
-    spec: &Spec,
-    prog: &mut StarProgram,
-    circles: &mut Vec<CircleFamily>,
-) -> Result<bool> {
-    circles.clear();
-    circles.reserve(mesh.cells_of(v).len() * 3 * spec.terms().len());
-    // The pieces buffer is moved out while the frame is filled (no allocation).
-    let mut pieces = std::mem::take(&mut prog.pieces);
-    let mut complete = true;
-    let r = if let [(Criterion::MinAngle, w)] = *spec.terms() {
-        // The common case: the families from the cell's geometry (the same, bit for bit).
-        build_star(mesh, v, spec, prog, |a, b, l, hc, c, k, keys, floor| {
-            for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
-                pieces.push(p);
-                true
-            });
-            if complete {
-                match min_angle_circles(a, b, l, w, k, keys) {
-                    Some(f) => circles.extend_from_slice(&f),
-                    None => complete = false,
-                }
-            }
-            true
-        })
-    } else {
-        let squared = spec.squared_circles();
-        build_star(mesh, v, spec, prog, |a, b, _, hc, c, k, keys, floor| {
-            for_each_cell_piece(spec, a, b, hc, c, floor, |p| {
-                if complete {
-                    match piece_circle(&p, squared, k, keys) {
-                        Some(f) => circles.push(f),
-                        None => complete = false,
-                    }
-                }
-                pieces.push(p);
-                true
-            })
-        })
-    };
-    prog.pieces = pieces;
-    r.map(|done| done && complete)
+    let first = circles[..i].iter().rposition(|f| f.guard != k).map_or(0, |j| j + 1);
+    let ring = prog.ring.get(k as usize)?;
+    // The frame of `build_star`.
+    let inv_h = 1.0 / prog.h;
+    let local = |p: [f64; 2]| [(p[0] - prog.origin[0]) * inv_h, (p[1] - prog.origin[1]) * inv_h];
+    let (mut n, mut found, mut floor) = (first, None, f64::NEG_INFINITY);
+    for_each_cell_piece(spec, local(ring.a), local(ring.b), ring.scale * inv_h, c, &mut floor, |p| {
+        if n == i {
+            found = Some((p.cell, p.criterion, p.role));
+            return false;
+        }
+        n += 1;
+        true
+    });
+    found
 }
 
 /// A piece's circle family for the circle solver (guard `k`, tie keys `keys`): the piece's

@@ -39,8 +39,8 @@ pub mod place;
 pub mod planar;
 
 pub use mixture::{
-    cell_badness, cell_badness_moved, moved_triangle_badness, star_badness, star_circles_into, star_program,
-    star_program_and_circles_into, star_program_into, StarProgram, KERNEL_MARGIN,
+    cell_badness, cell_badness_moved, circle_family_role, moved_triangle_badness, star_badness,
+    star_circles_into, star_program, star_program_into, StarProgram, KERNEL_MARGIN,
 };
 pub use place::{
     place_vertex, place_vertex_in, place_vertex_solved_by, place_vertex_with, PieceId, PlaceOptions,

@@ -25,8 +25,8 @@
 //! predicates, and evaluates its badness with the one mesh-level function.
 
 use super::mixture::{
-    moved_triangle_badness, star_badness, star_circles_into, star_program_and_circles_into,
-    star_program_into, StarProgram, MARGIN_ACTIVE_TOL,
+    circle_family_role, moved_triangle_badness, star_badness, star_circles_into, star_program_into,
+    StarProgram, MARGIN_ACTIVE_TOL,
 };
 use super::{Criterion, Role, Spec};
 use crate::mesh::Mesh;
@@ -149,7 +149,9 @@ pub struct Placement {
     pub status: PlacementStatus,
     /// The solver's optimum sits on the kernel margin (see [`super::KERNEL_MARGIN`]).
     pub on_margin: bool,
-    /// The solver returned an optimal certificate and it verified independently.
+    /// The solver returned an optimal certificate and it verified independently ([`qcp::verify`],
+    /// against the program the solver was given: the general pieces, or for a program solved
+    /// by the circle solver its circle families, which are the pieces' own conversions).
     pub verified: bool,
     /// The solve was only approximate.
     pub approximate: bool,
@@ -390,11 +392,18 @@ fn placement(
     if let Some(sol) = ws.solution().cloned() {
         let prog = &ws.prog;
         out.pivots = sol.pivots;
+        // (A program solved by the circle solver has no general pieces: each basis family
+        // names the piece it was converted from.)
+        let piece = |i: usize| match prog.pieces.get(i) {
+            Some(p) => Some((p.cell, p.criterion, p.role)),
+            None if prog.pieces.is_empty() => circle_family_role(spec, prog, &ws.circles, i),
+            None => None,
+        };
         out.basis_pieces = sol
             .basis
             .iter()
-            .filter_map(|&i| prog.pieces.get(i))
-            .map(|p| PieceId { cell: p.cell as usize, criterion: p.criterion, role: p.role })
+            .filter_map(|&i| piece(i))
+            .map(|(cell, criterion, role)| PieceId { cell: cell as usize, criterion, role })
             .collect();
         out.basis = sol.basis;
         out.lambda = sol.lambda;
@@ -420,7 +429,7 @@ fn check_vertex(mesh: &Mesh, v: usize) -> Result<()> {
 #[derive(Clone, Debug)]
 pub struct PlaceWorkspace {
     /// The program of the last vertex placed (meaningful when that vertex was free; without
-    /// pieces after a circle-only build, see [`PlaceWorkspace::without_certificate_checks`]).
+    /// pieces when the circle solver solved it: its families are then in `circles`).
     pub prog: StarProgram,
     /// The solver's raw solution for the last vertex (meaningful when `solved`).
     solution: qcp::Solution<2>,
@@ -433,7 +442,8 @@ pub struct PlaceWorkspace {
     hints: Vec<SupportHint>,
     /// Whether certificates are verified independently (see [`PlaceOutcome::verified`]).
     check_certificates: bool,
-    /// The circle families of the last program built by the circle fast path.
+    /// The circle families of the last program built by the circle fast path (piece i's
+    /// conversion at index i, see [`super::star_circles_into`]).
     circles: Vec<qcp::CircleFamily>,
     /// The circle solver's buffers.
     circle_ws: qcp::CircleWorkspace,
@@ -463,10 +473,8 @@ impl PlaceWorkspace {
     /// This workspace without the independent check of each certificate: placements then
     /// report `verified = false`. Sweep drivers use it: a move's safety never rests on the
     /// certificate (exact predicates and the star's recomputed worst accept or reject it), and
-    /// the solvers' certificates are checked by the test suite. Programs of circle criteria
-    /// ([`Spec::circle_pieces`]) are then built as circle families only (no general pieces,
-    /// which the check would need; [`PlaceWorkspace::prog`] then has none), unless the circle
-    /// solver declines; the placement is the same, bit for bit.
+    /// the solvers' certificates are checked by the test suite. The placements are the same,
+    /// bit for bit.
     pub fn without_certificate_checks(mut self) -> PlaceWorkspace {
         self.check_certificates = false;
         self
@@ -649,10 +657,9 @@ fn unplaced(mesh: &Mesh, v: usize, t_before: f64) -> PlaceOutcome {
 }
 
 /// The placement of a free vertex of a circle-criterion spec by the circle solver, on circle
-/// families built straight from the star (without the general pieces when certificates are
-/// not checked, see [`PlaceWorkspace::without_certificate_checks`]; else with them, for the
-/// check): `None` when the circle solver declines (the caller then solves the general
-/// program).
+/// families built straight from the star, without the general pieces (the certificate, when
+/// checked, is checked on the families): `None` when the circle solver declines (the caller
+/// then builds and solves the general program).
 fn place_by_circles(
     mesh: &Mesh,
     v: usize,
@@ -666,11 +673,7 @@ fn place_by_circles(
         return Ok(Some(out));
     }
     let certify = ws.check_certificates;
-    let complete = if certify {
-        star_program_and_circles_into(mesh, v, spec, &mut ws.prog, &mut ws.circles)?
-    } else {
-        star_circles_into(mesh, v, spec, &mut ws.prog, &mut ws.circles)?
-    };
+    let complete = star_circles_into(mesh, v, spec, &mut ws.prog, &mut ws.circles)?;
     if !complete {
         return Ok(None);
     }
@@ -684,14 +687,16 @@ fn place_by_circles(
     else {
         return Ok(None);
     };
+    // The certificate of the program solved (on squares: before converting back).
+    let verified = certify
+        && ws.solution.status == Status::Optimal
+        && qcp::verify(&ws.circles, &ws.prog.kernel, &ws.solution, qcp::CERTIFICATE_TOL).is_ok();
     if spec.squared_circles() && !unsquare(&mut ws.solution) {
         return Ok(None);
     }
     *hint = warm;
     ws.solved = true;
-    out.verified = certify
-        && ws.solution.status == Status::Optimal
-        && qcp::verify(&ws.prog.pieces, &ws.prog.kernel, &ws.solution, qcp::CERTIFICATE_TOL).is_ok();
+    out.verified = verified;
     Ok(Some(accept(mesh, v, spec, ws, out)))
 }
 

@@ -177,6 +177,20 @@ impl CircleFamily {
     }
 }
 
+/// A circle family is a family of the general solvers too (its value and gradient as above),
+/// so that [`super::verify`] checks the circle solver's certificates on the families it was
+/// given.
+impl super::Family<2> for CircleFamily {
+    #[inline]
+    fn value(&self, x: &[f64; 2]) -> f64 {
+        CircleFamily::value(self, x)
+    }
+    #[inline]
+    fn grad(&self, x: &[f64; 2]) -> [f64; 2] {
+        CircleFamily::grad(self, x)
+    }
+}
+
 /// Reusable storage of [`solve_circles`] (no heap allocation once warm).
 #[derive(Clone, Debug, Default)]
 pub struct CircleWorkspace {

@@ -101,3 +101,26 @@ pub fn jittered_grid(rng: &mut Rng, n: usize, jitter: f64) -> Mesh {
     }
     m
 }
+
+/// Places vertex `v` (the LP-type driver, seed 1, as `place_vertex(m, v, spec, 1)`) and checks
+/// the solver's raw certificate against the general program of its star, the pieces
+/// themselves, whatever program the solver was given (circle families, or their squares for
+/// `max-edge`): the outcome, and the check's result when the solve claimed an optimum.
+pub fn place_and_verify_on_pieces(
+    m: &Mesh,
+    v: usize,
+    spec: &qcsmooth_core::criteria::Spec,
+) -> (qcsmooth_core::criteria::PlaceOutcome, Option<Result<(), String>>) {
+    use qcsmooth_core::criteria::{
+        place_vertex_in, star_badness, star_program, PlaceOptions, PlaceWorkspace, Solver,
+    };
+    use qcsmooth_core::qcp;
+    let mut ws = PlaceWorkspace::new();
+    let opts = PlaceOptions { solver: Solver::LpType, seed: 1 };
+    let o = place_vertex_in(m, v, spec, &opts, &mut ws, star_badness(m, v, None, spec)).unwrap();
+    let check = ws.solution().filter(|s| s.status == qcp::Status::Optimal).map(|sol| {
+        let prog = star_program(m, v, spec).map_err(|e| e.to_string())?;
+        qcp::verify(&prog.pieces, &prog.kernel, sol, qcp::CERTIFICATE_TOL)
+    });
+    (o, check)
+}
