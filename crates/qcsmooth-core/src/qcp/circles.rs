@@ -1783,26 +1783,32 @@ pub(crate) fn solve_valid_circles_from(
         // The search starts at the centre when it is strictly inside every halfspace and the
         // box (so inside every family's domain).
         let x0 = reference();
-        let mut top = [(f64::NEG_INFINITY, usize::MAX); START_RANK];
+        // The values and ids of the worst families, largest first (an insertion that shifts
+        // the smaller ones down; in two arrays, so that no shift reloads a value stored half
+        // by half).
+        let mut top_q = [f64::NEG_INFINITY; START_RANK];
+        let mut top = [usize::MAX; START_RANK];
         for (i, f) in fams.iter().enumerate() {
             let q = f.value(&x0);
             if q.is_nan() {
                 return false;
             }
-            if q > top[START_RANK - 1].0 {
+            if q > top_q[START_RANK - 1] {
                 let mut k = START_RANK - 1;
-                top[k] = (q, i);
-                while k > 0 && top[k].0 > top[k - 1].0 {
-                    top.swap(k, k - 1);
+                while k > 0 && q > top_q[k - 1] {
+                    top_q[k] = top_q[k - 1];
+                    top[k] = top[k - 1];
                     k -= 1;
                 }
+                top_q[k] = q;
+                top[k] = i;
             }
         }
-        let (t0, j0) = top[0];
+        let (t0, j0) = (top_q[0], top[0]);
         if !t0.is_finite() {
             return false;
         }
-        let ranked = top.iter().take_while(|e| e.1 != usize::MAX).count();
+        let ranked = top.iter().take_while(|&&i| i != usize::MAX).count();
         let try_start = |ids: &mut [usize], calls: &mut usize, cur: &mut Cand| {
             sorted(ids, nf);
             *calls += 1;
@@ -1813,7 +1819,7 @@ pub(crate) fn solve_valid_circles_from(
         // pivots they save.
         let mut grads = [[0.0; 2]; START_RANK];
         for k in 0..ranked {
-            grads[k] = fams[top[k].1].grad(&x0);
+            grads[k] = fams[top[k]].grad(&x0);
         }
         let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
         let surrounds = |a: usize, b: usize, c: usize| {
@@ -1827,7 +1833,7 @@ pub(crate) fn solve_valid_circles_from(
                     if !surrounds(a, b, c) {
                         continue;
                     }
-                    if try_start(&mut [top[a].1, top[b].1, top[c].1], &mut calls, &mut cur) {
+                    if try_start(&mut [top[a], top[b], top[c]], &mut calls, &mut cur) {
                         found = true;
                         break 'search;
                     }
@@ -1837,7 +1843,7 @@ pub(crate) fn solve_valid_circles_from(
         if !found {
             'pairs: for b in 1..ranked.min(3) {
                 for a in 0..b {
-                    if try_start(&mut [top[a].1, top[b].1], &mut calls, &mut cur) {
+                    if try_start(&mut [top[a], top[b]], &mut calls, &mut cur) {
                         found = true;
                         break 'pairs;
                     }
@@ -1848,7 +1854,7 @@ pub(crate) fn solve_valid_circles_from(
             // The worst disk family alone (with its guard, a bounded subproblem), else the
             // worst family: a halfplane family alone is bounded only by the box, and the
             // pivots back from the box corner cost more than a start at a lower level.
-            let jd = top[..ranked].iter().find(|e| fams[e.1].s > 0.0).map_or(j0, |e| e.1);
+            let jd = top[..ranked].iter().copied().find(|&i| fams[i].s > 0.0).unwrap_or(j0);
             found =
                 basis_of(&ctx, &[], &[[0.0; 2]; 3], jd, f64::NEG_INFINITY, &(x0, t0), &mut calls, &mut cur);
         }
