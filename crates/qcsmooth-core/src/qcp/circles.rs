@@ -615,7 +615,7 @@ impl<'a> Ctx<'a> {
 
     /// Residuals q_k − t of three families at (x, t), their gradients and the largest
     /// residual's size; None outside a member's domain.
-    #[inline]
+    #[inline(always)]
     fn residuals(&self, ids: &[usize], x: &[f64; 2], t: f64) -> Option<([f64; 3], [[f64; 2]; 3], f64)> {
         let mut g = [[0.0; 2]; 3];
         let mut r = [0.0; 3];
@@ -1485,17 +1485,12 @@ fn basis_of(
             let gp = prev_v;
             let mut score = [f64::NEG_INFINITY; 3];
             for (slot, &mask) in masks[first..nm].iter().enumerate() {
-                let mut o = [0usize; 2];
-                let mut go = [[0.0; 2]; 2];
-                let mut no = 0;
-                for (k, &b) in prev.iter().enumerate() {
-                    if mask & (1 << k) != 0 {
-                        o[no] = b;
-                        go[no] = gp[k];
-                        no += 1;
-                    }
-                }
-                if let Some(w) = weights3(&[gj, go[0], go[1]], [1.0, fam(o[0]), fam(o[1])]) {
+                // The two previous members of the mask, in order (their gradients read
+                // straight from `prev_v`: copied into a local array first, they were stored
+                // and reloaded at an offset, a store-forwarding stall).
+                let (k0, k1) =
+                    (mask.trailing_zeros() as usize, (mask & (mask - 1)).trailing_zeros() as usize);
+                if let Some(w) = weights3(&[gj, gp[k0], gp[k1]], [1.0, fam(prev[k0]), fam(prev[k1])]) {
                     let wmax = w.iter().fold(0.0f64, |a, &b| acc_max(a, b.abs()));
                     if wmax > 0.0 {
                         score[slot] = w.iter().fold(f64::INFINITY, |a, &b| a.min(b)) / wmax;
