@@ -642,8 +642,10 @@ impl<'a> Ctx<'a> {
         let det = u[0] * v[1] - u[1] * v[0];
         let row2 = |k: usize| g[k][0] * g[k][0] + g[k][1] * g[k][1] + 1.0;
         let col2 = |i: usize| g[0][i] * g[0][i] + g[1][i] * g[1][i] + g[2][i] * g[2][i];
-        let scale2 = (row2(0) * row2(1) * row2(2)).min(col2(0) * col2(1) * 3.0);
-        if !(det * det > 1e-26 * scale2) {
+        // det² > 1e-26 min(rows, columns), as two comparisons (the same for NaNs too, without
+        // the NaN handling of `f64::min`).
+        let d2 = det * det;
+        if !(d2 > 1e-26 * (row2(0) * row2(1) * row2(2)) || d2 > 1e-26 * (col2(0) * col2(1) * 3.0)) {
             return None;
         }
         let (b0, b1) = (r[1] - r[0], r[2] - r[0]);
@@ -1344,9 +1346,11 @@ fn weights3(v: &[[f64; 2]; 3], f: [f64; 3]) -> Option<[f64; 3]> {
     let det = f[0] * c[0] + f[1] * c[1] + f[2] * c[2];
     let row2 = |i: usize| v[0][i] * v[0][i] + v[1][i] * v[1][i] + v[2][i] * v[2][i];
     let col2 = |k: usize| v[k][0] * v[k][0] + v[k][1] * v[k][1] + f[k] * f[k];
-    let scale2 =
-        (row2(0) * row2(1) * (f[0] * f[0] + f[1] * f[1] + f[2] * f[2])).min(col2(0) * col2(1) * col2(2));
-    if !(det * det > 1e-26 * scale2) {
+    // det² > 1e-26 min(rows, columns), as in `Ctx::newton_step`.
+    let d2 = det * det;
+    if !(d2 > 1e-26 * (row2(0) * row2(1) * (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]))
+        || d2 > 1e-26 * (col2(0) * col2(1) * col2(2)))
+    {
         return None;
     }
     let inv = 1.0 / det;
