@@ -349,9 +349,21 @@ pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions
     let t_before = star_badness(mesh, v, None, spec);
     // One workspace per thread, so that single placements reuse their buffers too (the
     // workspace holds no state that affects a result); a fresh one if it is in use.
-    WORKSPACE.with(|cell| match cell.try_borrow_mut() {
-        Ok(mut ws) => placement(mesh, v, spec, opts, &mut ws, t_before),
-        Err(_) => placement(mesh, v, spec, opts, &mut PlaceWorkspace::new(), t_before),
+    // (One call of `placement`, as the closure's tail: its result is then written where the
+    // caller wants it, not copied from one arm's temporary.)
+    WORKSPACE.with(|cell| {
+        let (mut guard, mut fresh);
+        let ws: &mut PlaceWorkspace = match cell.try_borrow_mut() {
+            Ok(g) => {
+                guard = g;
+                &mut guard
+            }
+            Err(_) => {
+                fresh = PlaceWorkspace::new();
+                &mut fresh
+            }
+        };
+        placement(mesh, v, spec, opts, ws, t_before)
     })
 }
 
@@ -369,7 +381,32 @@ fn placement(
     t_before: f64,
 ) -> Result<Placement> {
     let o = place_vertex_in(mesh, v, spec, opts, ws, t_before)?;
-    let mut out = Placement {
+    // The certificate's parts, copied out of the workspace one by one; the result is then
+    // built in one piece (no copies of a half-written struct).
+    let (mut basis, mut basis_pieces, mut lambda) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut active_halfspaces, mut mu, mut pivots) = (Vec::new(), Vec::new(), 0);
+    if let Some(sol) = ws.solution() {
+        let prog = &ws.prog;
+        pivots = sol.pivots;
+        // (A program solved by the circle solver has no general pieces: each basis family
+        // names the piece it was converted from.)
+        let piece = |i: usize| match prog.pieces.get(i) {
+            Some(p) => Some((p.cell, p.criterion, p.role)),
+            None if prog.pieces.is_empty() => circle_family_role(spec, prog, &ws.circles, i),
+            None => None,
+        };
+        basis_pieces = sol
+            .basis
+            .iter()
+            .filter_map(|&i| piece(i))
+            .map(|(cell, criterion, role)| PieceId { cell: cell as usize, criterion, role })
+            .collect();
+        basis.clone_from(&sol.basis);
+        lambda.clone_from(&sol.lambda);
+        active_halfspaces.clone_from(&sol.active_halfspaces);
+        mu.clone_from(&sol.mu);
+    }
+    Ok(Placement {
         vertex: v,
         x: o.x,
         t: o.t,
@@ -381,36 +418,14 @@ fn placement(
         verified: o.verified,
         approximate: o.approximate,
         local: o.local,
-        basis: Vec::new(),
-        basis_pieces: Vec::new(),
-        lambda: Vec::new(),
-        active_halfspaces: Vec::new(),
-        mu: Vec::new(),
-        pivots: 0,
+        basis,
+        basis_pieces,
+        lambda,
+        active_halfspaces,
+        mu,
+        pivots,
         moved_by: o.moved_by,
-    };
-    if let Some(sol) = ws.solution().cloned() {
-        let prog = &ws.prog;
-        out.pivots = sol.pivots;
-        // (A program solved by the circle solver has no general pieces: each basis family
-        // names the piece it was converted from.)
-        let piece = |i: usize| match prog.pieces.get(i) {
-            Some(p) => Some((p.cell, p.criterion, p.role)),
-            None if prog.pieces.is_empty() => circle_family_role(spec, prog, &ws.circles, i),
-            None => None,
-        };
-        out.basis_pieces = sol
-            .basis
-            .iter()
-            .filter_map(|&i| piece(i))
-            .map(|(cell, criterion, role)| PieceId { cell: cell as usize, criterion, role })
-            .collect();
-        out.basis = sol.basis;
-        out.lambda = sol.lambda;
-        out.active_halfspaces = sol.active_halfspaces;
-        out.mu = sol.mu;
-    }
-    Ok(out)
+    })
 }
 
 fn check_vertex(mesh: &Mesh, v: usize) -> Result<()> {
