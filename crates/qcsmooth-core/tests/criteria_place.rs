@@ -5,8 +5,8 @@ mod criteria_common;
 use criteria_common::{place_and_verify_on_pieces, random_star, Rng};
 
 use qcsmooth_core::criteria::{
-    place_vertex, place_vertex_with, star_badness, star_program, Criterion, PlaceOptions, PlacementStatus,
-    Solver, Spec,
+    place_vertex, place_vertex_with, star_badness, star_program, Criterion, PieceId, PlaceOptions,
+    PlacementStatus, Solver, Spec,
 };
 use qcsmooth_core::mesh::validity::star_valid_at;
 use qcsmooth_core::Mesh;
@@ -53,6 +53,19 @@ fn certificate_stats(stars: usize, seed: u64) -> (usize, usize, usize, usize) {
             }
             assert!(p.t <= p.t_before, "{}: worst rose {} -> {}", s.name(), p.t_before, p.t);
             assert!(p.basis.len() <= 3 && p.basis.len() == p.lambda.len());
+            // The basis is named by the general program's pieces at its indices, whichever
+            // solver served it (the circle solver builds no pieces).
+            let prog = star_program(&m, 0, &s).unwrap();
+            let named: Vec<PieceId> = p
+                .basis
+                .iter()
+                .map(|&i| PieceId {
+                    cell: prog.pieces[i].cell as usize,
+                    criterion: prog.pieces[i].criterion,
+                    role: prog.pieces[i].role,
+                })
+                .collect();
+            assert_eq!(p.basis_pieces, named, "{}", s.name());
             assert!(
                 p.status != PlacementStatus::Rejected,
                 "{}: the solver's point failed the exact checks",
