@@ -614,7 +614,9 @@ impl<'a> Ctx<'a> {
     }
 
     /// Residuals q_k − t of three families at (x, t), their gradients and the largest
-    /// residual's size; None outside a member's domain.
+    /// residual's size; None outside a member's domain. (Always inlined: returned through
+    /// memory, its 80-byte result was reloaded before its stores had landed, a
+    /// store-forwarding stall on every Newton step.)
     #[inline(always)]
     fn residuals(&self, ids: &[usize], x: &[f64; 2], t: f64) -> Option<([f64; 3], [[f64; 2]; 3], f64)> {
         let mut g = [[0.0; 2]; 3];
