@@ -228,9 +228,10 @@ def placement_section(quick: bool) -> tuple[list[str], list[str]]:
         "## Per-vertex optimal placement",
         "",
         "One `place_vertex` call (build the star's program, solve it with the LP-type driver, "
-        "verify the certificate, check the move with exact predicates) on random star-shaped "
-        "polygons around one free vertex; median over the stars. Target for `min-angle` on a "
-        "6-triangle star: under 1 microsecond.",
+        "verify the certificate on the program solved — the circle families for the criteria "
+        "the circle solver takes, the general pieces otherwise —, check the move with exact "
+        "predicates) on random star-shaped polygons around one free vertex; median over the "
+        "stars. Target for `min-angle` on a 6-triangle star: under 1 microsecond.",
         "",
         "| criterion | triangles in star | median us / vertex |",
         "|---|---:|---:|",
