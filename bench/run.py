@@ -64,6 +64,17 @@ def run_example(name: str, *args: str) -> dict:
     return out
 
 
+def between_baselines(run, laplace, before: dict) -> tuple[dict, dict]:
+    """Runs `run()` (an optimal smoothing run) and then the Laplacian baseline `laplace()`; the
+    run's ratios are to the mean of that baseline and `before`, the one measured just before
+    it. Returns the run and the new baseline (the next run's `before`)."""
+    r = run()
+    after = laplace()
+    lap = 0.5 * (before["median_s"] + after["median_s"])
+    r["ratio"], r["first_ratio"] = r["median_s"] / lap, r["first_s"] / lap
+    return r, after
+
+
 def sweep_section(quick: bool) -> list[str]:
     sizes = [10_000, 100_000] if quick else [10_000, 100_000, 1_000_000]
     tet = 30_000 if quick else 110_000
@@ -99,13 +110,10 @@ def sweep_section(quick: bool) -> list[str]:
                     runs = []
                     before = base
                     for _ in range(opt_runs[n]):
-                        r = run_example("bench_sweeps", method, kind, n, opt_sweeps[n])
-                        after = laplace()
-                        lap = 0.5 * (before["median_s"] + after["median_s"])
-                        r["ratio"] = r["median_s"] / lap
-                        r["first_ratio"] = r["first_s"] / lap
+                        r, before = between_baselines(
+                            lambda: run_example("bench_sweeps", method, kind, n, opt_sweeps[n]), laplace, before
+                        )
                         runs.append(r)
-                        before = after
                     runs.sort(key=lambda r: r["ratio"])
                     chosen = runs[len(runs) // 2]
                     chosen["ratios"] = [r["ratio"] for r in runs]
@@ -182,12 +190,10 @@ def criterion_sweep_section(quick: bool, names: list[str]) -> list[str]:
     before = laplace()
     rows = []
     for name in names:
-        r = run_example("bench_sweeps", "optimal", "tri", n, sweeps, name)
-        after = laplace()
-        lap = 0.5 * (before["median_s"] + after["median_s"])
-        r["ratio"], r["first_ratio"] = r["median_s"] / lap, r["first_s"] / lap
+        r, before = between_baselines(
+            lambda: run_example("bench_sweeps", "optimal", "tri", n, sweeps, name), laplace, before
+        )
         rows.append(r)
-        before = after
     lines = [
         "### Optimal sweeps by criterion",
         "",

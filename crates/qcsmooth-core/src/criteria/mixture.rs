@@ -21,12 +21,12 @@
 //! ([`Spec::vertex_scale`]) and clearance_ab the current position's distance to the line: the
 //! current position always satisfies the shrunk kernel (an element that is already thinner
 //! than the margin may get fatter, never thinner), no output element is ever degenerate, and
-//! the margin does not creep: a vertex that sits on it is optimal for the next program too. Size criteria alone can push
-//! the optimum onto the kernel boundary (the paper's Fig. 1b: e.g. `max-area` shrinks the
-//! largest triangle until another one flattens); the solution then sits on the margin, which is
-//! reported (`on_margin`). The remedy is to mix in a scale-invariant criterion (e.g.
-//! `min-angle:1, max-area:1`): its badness grows without bound as an element flattens, so the
-//! optimum stays strictly inside.
+//! the margin does not creep: a vertex that sits on it is optimal for the next program too.
+//! Size criteria alone can push the optimum onto the kernel boundary (the paper's Fig. 1b:
+//! e.g. `max-area` shrinks the largest triangle until another one flattens); the solution then
+//! sits on the margin, which is reported (`on_margin`). The remedy is to mix in a
+//! scale-invariant criterion (e.g. `min-angle:1, max-area:1`): its badness grows without bound
+//! as an element flattens, so the optimum stays strictly inside.
 
 use super::planar::{edge_length, for_each_piece, min_angle_circles, Corner, PlanarPiece, Role};
 use super::{Criterion, Spec};
@@ -243,11 +243,11 @@ pub fn circle_family_role(
     }
     let first = circles[..i].iter().rposition(|f| f.guard != k).map_or(0, |j| j + 1);
     let ring = prog.ring.get(k as usize)?;
-    // The frame of `build_star`.
-    let inv_h = 1.0 / prog.h;
-    let local = |p: [f64; 2]| [(p[0] - prog.origin[0]) * inv_h, (p[1] - prog.origin[1]) * inv_h];
+    // (Which pieces a cell has depends on the criteria alone, not on the rounding of its
+    // geometry: the program's own frame map serves.)
+    let (a, b) = (prog.to_local(&ring.a), prog.to_local(&ring.b));
     let (mut n, mut found, mut floor) = (first, None, f64::NEG_INFINITY);
-    for_each_cell_piece(spec, local(ring.a), local(ring.b), ring.scale * inv_h, c, &mut floor, |p| {
+    for_each_cell_piece(spec, a, b, ring.scale / prog.h, c, &mut floor, |p| {
         if n == i {
             found = Some((p.cell, p.criterion, p.role));
             return false;

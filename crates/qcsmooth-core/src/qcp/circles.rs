@@ -10,8 +10,9 @@
 //! (disks about the link vertices, with D = 1: a program of `max-edge` alone is solved on the
 //! squares, whose maximum is the square of the maximum). For such a *circle family*, {q ≤ t} =
 //! {N − t D ≤ 0} is, at every level t, a disk (s > 0) or a halfplane (s = 0) whose centre,
-//! radius or offset are explicit functions of t. This module exploits that to make a basis computation a handful of closed
-//! forms and one-dimensional root finds instead of a general Newton/KKT solve.
+//! radius or offset are explicit functions of t. This module exploits that to make a basis
+//! computation a handful of closed forms and one-dimensional root finds instead of a general
+//! Newton/KKT solve.
 //!
 //! # The program
 //!
@@ -877,9 +878,9 @@ impl<'a> Ctx<'a> {
     /// support have opposite gradients (two angles at one link vertex, whose sum does not
     /// depend on x: their lines coincide at level t, so every point of that line satisfying the
     /// other constraints is optimal too), the point of that optimal segment nearest to `r()`
-    /// (the reference: the centre, see the module docs; called only for such a segment), with the pair as its support, and the
-    /// largest family value there. `None` when the optimum is not such a segment, or the slide
-    /// fails.
+    /// (the reference: the centre, see the module docs; called only for such a segment), with
+    /// the pair as its support, and the largest family value there. `None` when the optimum is
+    /// not such a segment, or the slide fails.
     fn slide(&self, c: &Cand, r: impl FnOnce() -> [f64; 2]) -> Option<(Cand, f64)> {
         let ids = c.ids();
         let (x, t) = (c.x, c.t);
@@ -1340,8 +1341,8 @@ fn cubic_roots(p: [f64; 4]) -> ([f64; 3], usize) {
 /// gradient of a family or the normal of a line; f_k: 1 for a family, 0 for a line): the 3 × 3
 /// system with rows (v_kx), (v_ky), (f_k) and right-hand side (0, 0, 1). Its solution is the
 /// third column of the inverse: the cofactors of the third row, (v_1 × v_2, v_2 × v_0,
-/// v_0 × v_1), over the determinant Σ f_k (cofactor k). None when the matrix is singular to working precision
-/// (|det| far below the Hadamard bounds of its rows and of its columns).
+/// v_0 × v_1), over the determinant Σ f_k (cofactor k). None when the matrix is singular to
+/// working precision (|det| far below the Hadamard bounds of its rows and of its columns).
 fn weights3(v: &[[f64; 2]; 3], f: [f64; 3]) -> Option<[f64; 3]> {
     let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
     let c = [cross(v[1], v[2]), cross(v[2], v[0]), cross(v[0], v[1])];

@@ -2,8 +2,8 @@
 //! the global optimum of its star's quasi-convex program.
 //!
 //! Gauss-Seidel: a vertex sees its neighbours' latest positions. Each sweep visits the selected
-//! free vertices, the worst stars first ([`super::schedule::sweep_order`]); a move is accepted only under the rules
-//! of [`crate::criteria::place_vertex`] (exact validity, the star's worst never rises, an
+//! free vertices, the worst stars first ([`super::schedule::sweep_order`]); a move is accepted
+//! only under the rules of [`crate::criteria::place_vertex`] (exact validity, the star's worst never rises, an
 //! optimal vertex stays), so the mesh's worst badness never rises, sweep after sweep. The run
 //! stops by the rules of [`super::stop`].
 //!
@@ -11,8 +11,8 @@
 //! [`crate::criteria::place_vertex_in`] given its star's current worst, and an accepted move
 //! hands back the star's new per-cell values. A vertex that stayed at its last placement and
 //! whose star has not moved since is not placed again (the same program: it would stay again,
-//! up to the rounding of a warm-started solve). `tests/place_fast_path.rs` checks the driver against a plain loop of
-//! [`crate::criteria::place_vertex`] calls.
+//! up to the rounding of a warm-started solve). `tests/place_fast_path.rs` checks the driver
+//! against a plain loop of [`crate::criteria::place_vertex`] calls.
 //!
 //! `only_below`: only vertices whose star's worst value, in the criterion's reporting unit, is
 //! worse than the threshold are smoothed (re-selected every sweep): for `min-X` criteria (and
