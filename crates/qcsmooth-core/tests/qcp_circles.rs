@@ -202,6 +202,41 @@ fn warm_start_from_support() {
     assert!(zero_pivot * 10 >= total * 9, "only {zero_pivot} of {total} warm solves took no pivot");
 }
 
+/// Warm starts as a sweep makes them: the vertex at its last optimum, then its link moved by
+/// up to 3% of the star's unit length, and the last solve's support as the hint. The warm
+/// solve certifies the optimum that a cold one finds; the prediction from the program
+/// linearised at the vertex (see `qcp::circles`, "Start") keeps the pivots after it few
+/// (here 66 in 498 solves; 117 without it).
+#[test]
+fn warm_start_after_small_moves() {
+    use qcsmooth_core::criteria::place::{solve_star_circles_from, solve_star_circles_warm};
+    let mut rng = Rng(33);
+    let (mut pivots, mut total) = (0, 0);
+    for _ in 0..500 {
+        let mut m = random_star(&mut rng);
+        let spec = Spec::parse(&[("min-angle".into(), 1.0)], &m).unwrap();
+        let prog = star_program(&m, 0, &spec).unwrap();
+        let Some((sol, ids)) = solve_star_circles_warm(&prog, &[]) else { continue };
+        m.set_point(0, prog.to_global(&sol.x));
+        for v in 1..m.n_vertices() {
+            let p: [f64; 2] = m.point(v);
+            let d = [rng.unif(-0.03, 0.03) * prog.h, rng.unif(-0.03, 0.03) * prog.h];
+            m.set_point(v, [p[0] + d[0], p[1] + d[1]]);
+        }
+        let Ok(moved) = star_program(&m, 0, &spec) else { continue };
+        let (Some(cold), Some(warm)) = (solve_star_circles(&moved), solve_star_circles_from(&moved, &ids))
+        else {
+            continue;
+        };
+        qcp::verify(&moved.pieces, &moved.kernel, &warm, qcp::CERTIFICATE_TOL).unwrap();
+        assert!((warm.t - cold.t).abs() <= 1e-9 * (1.0 + cold.t.abs()), "{} vs {}", warm.t, cold.t);
+        pivots += warm.pivots;
+        total += 1;
+    }
+    assert!(total >= 400, "only {total} stars solved");
+    assert!(pivots * 5 <= total, "{pivots} pivots in {total} warm solves");
+}
+
 /// A cold solve started at the star's centre (the centroid of its link) finds the same optimum
 /// as one started at the vertex, with certificates that verify; the centre is inside the
 /// kernel of most random stars (so that path is the one exercised) and then the search needs

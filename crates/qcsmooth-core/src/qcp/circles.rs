@@ -87,7 +87,18 @@
 //! ([`solve_circles_from`]): the support of a previous solve of the same program shape — a
 //! sweep driver keeps each vertex's support and hands it back at the vertex's next visit; when
 //! it is still valid (the usual case once a mesh settles) the solve is one support computation
-//! from x0 and one scan of the constraints.
+//! from x0 and one scan of the constraints. Between two visits the neighbours have moved,
+//! though, and the old support is often no longer the optimum's: a hint of three families is
+//! first brought up to date by a prediction (`Ctx::predict`). The families near the hint's
+//! level at x0 are linearised there, and the linear program of the largest of these planes
+//! (d, t ↦ max_i q_i(x0) + ∇q_i(x0) · d) is solved by a few exact pivots from the hint's
+//! vertex. Its basis is tried first (Newton starting at its vertex), the hint itself if it
+//! fails. When x0 is where the hint's solve put the vertex, the linearisation is accurate to
+//! the square of the neighbours' moves. On the sweep benchmark (10^4 vertices, sweep 7 of 12)
+//! this nearly halves the pivots per solve (0.98 to 0.54), the support computations go from
+//! 2.68 to 2.15 per solve and the cold restarts from 12% to 9% of the solves. It is made
+//! only when x0 is near the hint's linearised vertex (`PREDICT_RADIUS`), and any support it
+//! proposes is checked as every starting support is.
 
 use super::certificate::{Solution, Status};
 use super::{Halfspace, VIOLATION_TOL};
@@ -261,6 +272,17 @@ const MAX_ITERS: usize = 60;
 /// A pivot's triple whose linearised multipliers (the smallest over the largest) are below this
 /// is tried after its pairs (see [`basis_of`]).
 const LATE_SCORE: f64 = -0.05;
+/// The prediction linearises the families above q − PREDICT_BAND (1 + |q|) at x0, q the
+/// lowest of the hint's values there, up to [`PREDICT_PLANES`] of them.
+const PREDICT_BAND: f64 = 0.003;
+const PREDICT_PLANES: usize = 12;
+/// Most pivots of the linearised program in a prediction.
+const PREDICT_PIVOTS: usize = 6;
+/// A prediction is made only when the hint's linearised vertex, and then the predicted one,
+/// lie within this distance of x0 (in either coordinate, in the program's local units): x0
+/// near the hint's all-active point, as when the vertex stands where the hint's solve put
+/// it, so that the linearisation at x0 is close.
+const PREDICT_RADIUS: f64 = 0.15;
 
 /// A disk family's level sets in closed form: at level t, centre c(t) = t G − P and radius²
 /// r²(t) = |c(t)|² − (C − t E), with G = g / 2s, P = p / 2s, C = c / s and E = e / s
@@ -1262,7 +1284,114 @@ impl<'a> Ctx<'a> {
         }
         self.try_support(ids, f64::NEG_INFINITY, hint, &others[..no + 4], out)
     }
+
+    /// The support that the program linearised at x0 predicts from a previous support `hint`
+    /// (three families): each family q_i near the hint's level becomes the plane
+    /// q_i(x0) + ∇q_i(x0) · d (see [`PREDICT_BAND`]), and the basis of the largest of these
+    /// planes over d — a linear program in (d, t) — is found by pivoting from the hint's
+    /// vertex: the most violated plane enters the triple whose gradients still surround the
+    /// origin and whose vertex the leaving plane does not violate. `None` when no prediction
+    /// is made: a family outside its domain at x0, a singular vertex, the hint's vertex or the
+    /// predicted one off by more than [`PREDICT_RADIUS`], too many planes, no such triple,
+    /// no optimum within [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is only a guess: the caller tries it as any starting support.
+    fn predict(&self, hint: &[usize; 3], x0: &[f64; 2]) -> Option<Prediction> {
+        const N: usize = PREDICT_PLANES;
+        // The planes (value and gradient at x0, family id): the hint's three first.
+        let (mut a, mut g, mut id) = ([0.0; N], [[0.0; 2]; N], [0usize; N]);
+        for k in 0..3 {
+            (a[k], g[k]) = self.fams[hint[k]].value_grad(x0)?;
+            id[k] = hint[k];
+        }
+        let qmin = a[0].min(a[1]).min(a[2]);
+        let low = qmin - PREDICT_BAND * (1.0 + qmin.abs());
+        // The vertex (d, t) of three planes, g_k · d − t = −a_k: by differences of the rows.
+        let vertex = |a: &[f64; N], g: &[[f64; 2]; N], b: [usize; 3]| -> Option<([f64; 2], f64)> {
+            let u = [g[b[1]][0] - g[b[0]][0], g[b[1]][1] - g[b[0]][1]];
+            let v = [g[b[2]][0] - g[b[0]][0], g[b[2]][1] - g[b[0]][1]];
+            let det = u[0] * v[1] - u[1] * v[0];
+            if !(det.abs() > 1e-12 * (dot(u, u) + dot(v, v))) {
+                return None;
+            }
+            let (r1, r2) = (a[b[0]] - a[b[1]], a[b[0]] - a[b[2]]);
+            let inv = 1.0 / det;
+            let d = [(r1 * v[1] - r2 * u[1]) * inv, (u[0] * r2 - v[0] * r1) * inv];
+            Some((d, a[b[0]] + dot(g[b[0]], d)))
+        };
+        // The hint's own vertex first: farther than the radius, the linearisation at x0 is not
+        // to be trusted (x0 is not near the hint's all-active point).
+        let (mut d, mut t) = vertex(&a, &g, [0, 1, 2])?;
+        if !(d[0].abs() <= PREDICT_RADIUS && d[1].abs() <= PREDICT_RADIUS) {
+            return None;
+        }
+        // The other families not certainly at most `low` (no division for the others),
+        // listed without branching on each, as in the scans.
+        if self.fams.len() > SCAN_CHUNK {
+            return None;
+        }
+        let mut listed = [0u8; SCAN_CHUNK];
+        let mut m = 0;
+        for (i, f) in self.fams.iter().enumerate() {
+            let (num, den) = (f.num(x0), f.den(x0));
+            listed[m] = i as u8;
+            m += !(den > 0.0 && num <= low * den) as usize;
+        }
+        let mut np = 3;
+        for &i in &listed[..m] {
+            let i = i as usize;
+            if hint.contains(&i) {
+                continue;
+            }
+            if np == N {
+                return None;
+            }
+            (a[np], g[np]) = self.fams[i].value_grad(x0)?;
+            id[np] = i;
+            np += 1;
+        }
+        // How far plane k lies above level t at d.
+        let above = |k: usize, d: [f64; 2], t: f64| a[k] + dot(g[k], d) - t;
+        let mut b = [0, 1, 2];
+        let mut optimal = false;
+        for _ in 0..=PREDICT_PIVOTS {
+            let (mut jv, mut worst) = (usize::MAX, 1e-9 * (1.0 + t.abs()));
+            for k in 0..np {
+                let v = above(k, d, t);
+                if v > worst && !b.contains(&k) {
+                    (jv, worst) = (k, v);
+                }
+            }
+            if jv == usize::MAX {
+                optimal = true;
+                break;
+            }
+            let mut next = None;
+            for leave in 0..3 {
+                let mut tri = b;
+                tri[leave] = jv;
+                let Some(w) = weights3(&[g[tri[0]], g[tri[1]], g[tri[2]]], [1.0; 3]) else { continue };
+                if w.iter().any(|&wk| wk < 0.0) {
+                    continue;
+                }
+                let Some((dn, tn)) = vertex(&a, &g, tri) else { continue };
+                if above(b[leave], dn, tn) <= 1e-9 * (1.0 + tn.abs()) {
+                    next = Some((tri, dn, tn));
+                    break;
+                }
+            }
+            (b, d, t) = next?;
+        }
+        let x = [x0[0] + d[0], x0[1] + d[1]];
+        if !(optimal && d[0].abs() <= PREDICT_RADIUS && d[1].abs() <= PREDICT_RADIUS)
+            || self.lines.iter().any(|&(n, o)| dot(n, x) - o > 0.0)
+        {
+            return None;
+        }
+        Some(([id[b[0]], id[b[1]], id[b[2]]], (x, t)))
+    }
 }
+
+/// A predicted support ([`Ctx::predict`]) and its linearised all-active point (x, t).
+type Prediction = ([usize; 3], ([f64; 2], f64));
 
 /// Real roots of p3 u³ + p2 u² + p1 u + p0 (up to three, each polished by Newton steps).
 fn cubic_roots(p: [f64; 4]) -> ([f64; 3], usize) {
@@ -1771,9 +1900,23 @@ pub(crate) fn solve_valid_circles_from(
         sorted(&mut ids[..n], nf);
         let distinct = (1..n).all(|k| ids[k] != ids[k - 1]);
         if distinct {
-            calls += 1;
+            // A hint of three families: first the support that the program linearised at x0
+            // predicts (the program has changed since the hint was found: on the sweep
+            // benchmark this saves about half of the pivots that would follow), else the hint.
             // (Newton, for three families, starts at their largest value at x0.)
-            found = ctx.try_on_its_own(&ids[..n], &(x0, f64::NEG_INFINITY), &mut cur);
+            if n == 3 && ids[2] < nf {
+                if let Some((mut p, start)) = ctx.predict(&ids, &x0) {
+                    sorted(&mut p, nf);
+                    calls += 1;
+                    // (Newton starts at the linearised optimum, also when the prediction is
+                    // the hint itself.)
+                    found = ctx.try_on_its_own(&p, &start, &mut cur);
+                }
+            }
+            if !found {
+                calls += 1;
+                found = ctx.try_on_its_own(&ids[..n], &(x0, f64::NEG_INFINITY), &mut cur);
+            }
         }
     }
     // Cold start: the worst families at the start point (the centre, or x0). Any support
@@ -1943,6 +2086,65 @@ mod tests {
 
     /// `weights3` and `Ctx::newton_step` solve their 3 × 3 systems (checked against Gaussian
     /// elimination) and refuse singular ones.
+    /// A warm start's prediction is the basis of the linearised program: on affine families
+    /// (q = p · x + c, which their linearisation is), from another triple whose gradients
+    /// surround the origin, it finds the optimum that enumerating every triple finds (each
+    /// vertex by Gaussian elimination), with its point and level.
+    #[test]
+    fn prediction_is_the_basis_of_the_linearised_program() {
+        let mut rng = SplitMix64(5);
+        let (mut made, mut trials) = (0, 0);
+        let nf = 8;
+        let mut triples = vec![];
+        for a in 0..nf {
+            for b in a + 1..nf {
+                for c in b + 1..nf {
+                    triples.push([a, b, c]);
+                }
+            }
+        }
+        for _ in 0..400 {
+            let fams: Vec<CircleFamily> = (0..nf)
+                .map(|_| {
+                    let (a, r) = (rng.uniform(0.0, std::f64::consts::TAU), rng.uniform(0.5, 2.0));
+                    let p = [r * a.cos(), r * a.sin()];
+                    CircleFamily {
+                        s: 0.0,
+                        p,
+                        c: rng.uniform(0.0, 0.002),
+                        g: [0.0; 2],
+                        e: 1.0,
+                        guard: 0,
+                        pivot: 0,
+                    }
+                })
+                .collect();
+            let lines = [([1.0, 0.0], 1.0), ([-1.0, 0.0], 1.0), ([0.0, 1.0], 1.0), ([0.0, -1.0], 1.0)];
+            let ctx = Ctx { fams: &fams, lines: &lines, nf };
+            let vertex =
+                |t: [usize; 3]| gauss3(t.map(|i| [fams[i].p[0], fams[i].p[1], -1.0]), t.map(|i| -fams[i].c));
+            let surrounds = |t: [usize; 3]| {
+                weights3(&t.map(|i| fams[i].p), [1.0; 3]).is_some_and(|w| w.iter().all(|&wk| wk >= 0.0))
+            };
+            let optimal = |t: [usize; 3]| {
+                let v = vertex(t);
+                surrounds(t) && fams.iter().all(|f| dot(f.p, [v[0], v[1]]) + f.c <= v[2] + 1e-12)
+            };
+            let Some(best) = triples.iter().copied().find(|&t| optimal(t)) else { continue };
+            for &hint in triples.iter().filter(|&&t| t != best && surrounds(t)).take(3) {
+                trials += 1;
+                let Some((mut p, (x, t))) = ctx.predict(&hint, &[0.0, 0.0]) else { continue };
+                made += 1;
+                p.sort();
+                assert_eq!(p, best, "predicted from {hint:?}");
+                let v = vertex(best);
+                assert!((x[0] - v[0]).abs() <= 1e-12 && (x[1] - v[1]).abs() <= 1e-12, "{x:?} vs {v:?}");
+                assert!((t - v[2]).abs() <= 1e-12, "{t} vs {}", v[2]);
+            }
+        }
+        assert!(trials >= 300 && made * 10 >= trials * 9, "{made} predictions in {trials} trials");
+    }
+
     #[test]
     fn closed_form_small_solves_match_elimination() {
         let mut rng = SplitMix64(5);
