@@ -205,7 +205,9 @@ def test_shipped_demo_mesh_matches_its_generator():
         if not path.is_file():
             continue
         shipped = meshio.read(path)
-        np.testing.assert_array_equal(shipped.points, gen.points)
+        # The same points up to the rounding of numpy's trigonometry, which differs between
+        # numpy releases by an ulp (2.4.6 against the release the file was written with).
+        np.testing.assert_allclose(shipped.points, gen.points, rtol=0.0, atol=1e-12)
         np.testing.assert_array_equal(shipped.cells[0].data, gen.cells[0].data)
     # Poor, but valid: no inverted triangle.
     assert np.all(signed_areas(gen.points[:, :2], gen.cells[0].data) > 0)
