@@ -273,8 +273,9 @@ const MAX_ITERS: usize = 60;
 /// is tried after its pairs (see [`basis_of`]).
 const LATE_SCORE: f64 = -0.05;
 /// The prediction linearises the families above q − PREDICT_BAND (1 + |q|) at x0, q the
-/// lowest of the hint's values there, up to [`PREDICT_PLANES`] of them.
+/// lowest of the hint's values there.
 const PREDICT_BAND: f64 = 0.003;
+/// At most this many (the hint's three included); with more, no prediction is made.
 const PREDICT_PLANES: usize = 12;
 /// Most pivots of the linearised program in a prediction.
 const PREDICT_PIVOTS: usize = 6;
@@ -1293,7 +1294,9 @@ impl<'a> Ctx<'a> {
     /// origin and whose vertex the leaving plane does not violate. `None` when no prediction
     /// is made: a family outside its domain at x0, a singular vertex, the hint's vertex or the
     /// predicted one off by more than [`PREDICT_RADIUS`], too many planes, no such triple,
-    /// no optimum within [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is only a guess: the caller tries it as any starting support.
+    /// no optimum within [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is
+    /// only a guess: the caller tries it as any starting support, and Newton starts at the
+    /// predicted all-active point (x, t) returned with it.
     fn predict(&self, hint: &[usize; 3], x0: &[f64; 2]) -> Option<Prediction> {
         const N: usize = PREDICT_PLANES;
         // The planes (value and gradient at x0, family id): the hint's three first.
@@ -1903,7 +1906,6 @@ pub(crate) fn solve_valid_circles_from(
             // A hint of three families: first the support that the program linearised at x0
             // predicts (the program has changed since the hint was found: on the sweep
             // benchmark this saves about half of the pivots that would follow), else the hint.
-            // (Newton, for three families, starts at their largest value at x0.)
             if n == 3 && ids[2] < nf {
                 if let Some((mut p, start)) = ctx.predict(&ids, &x0) {
                     sorted(&mut p, nf);
@@ -1914,6 +1916,7 @@ pub(crate) fn solve_valid_circles_from(
                 }
             }
             if !found {
+                // (Newton, for three families, starts at their largest value at x0.)
                 calls += 1;
                 found = ctx.try_on_its_own(&ids[..n], &(x0, f64::NEG_INFINITY), &mut cur);
             }
@@ -2084,8 +2087,6 @@ mod tests {
         y
     }
 
-    /// `weights3` and `Ctx::newton_step` solve their 3 × 3 systems (checked against Gaussian
-    /// elimination) and refuse singular ones.
     /// A warm start's prediction is the basis of the linearised program: on affine families
     /// (q = p · x + c, which their linearisation is), from another triple whose gradients
     /// surround the origin, it finds the optimum that enumerating every triple finds (each
@@ -2145,6 +2146,8 @@ mod tests {
         assert!(trials >= 300 && made * 10 >= trials * 9, "{made} predictions in {trials} trials");
     }
 
+    /// `weights3` and `Ctx::newton_step` solve their 3 × 3 systems (checked against Gaussian
+    /// elimination) and refuse singular ones.
     #[test]
     fn closed_form_small_solves_match_elimination() {
         let mut rng = SplitMix64(5);
