@@ -1906,16 +1906,18 @@ pub(crate) fn solve_valid_circles_from(
             // A hint of three families: first the support that the program linearised at x0
             // predicts (the program has changed since the hint was found: on the sweep
             // benchmark this saves about half of the pivots that would follow), else the hint.
+            let mut hint_tried = false;
             if n == 3 && ids[2] < nf {
                 if let Some((mut p, start)) = ctx.predict(&ids, &x0) {
                     sorted(&mut p, nf);
+                    hint_tried = p == ids;
                     calls += 1;
                     // (Newton starts at the linearised optimum, also when the prediction is
                     // the hint itself.)
                     found = ctx.try_on_its_own(&p, &start, &mut cur);
                 }
             }
-            if !found {
+            if !found && !hint_tried {
                 // (Newton, for three families, starts at their largest value at x0.)
                 calls += 1;
                 found = ctx.try_on_its_own(&ids[..n], &(x0, f64::NEG_INFINITY), &mut cur);
