@@ -92,8 +92,8 @@
 //! first brought up to date by a prediction (`Ctx::predict`). The families near the hint's
 //! level at x0 are linearised there, and the linear program of the largest of these planes
 //! (d, t ↦ max_i q_i(x0) + ∇q_i(x0) · d) is solved by a few exact pivots from the hint's
-//! vertex. Its basis is tried first (Newton starting at its vertex), the hint itself if it
-//! fails. When x0 is where the hint's solve put the vertex, the linearisation is accurate to
+//! vertex. Its basis is tried first (Newton starting at its vertex), then the hint itself if
+//! that fails and the prediction was another support. When x0 is where the hint's solve put the vertex, the linearisation is accurate to
 //! the square of the neighbours' moves. On the sweep benchmark (10^4 vertices, sweep 7 of 12)
 //! this nearly halves the pivots per solve (0.98 to 0.54), the support computations go from
 //! 2.68 to 2.15 per solve and the cold restarts from 12% to 9% of the solves. It is made
