@@ -266,7 +266,7 @@ fn centre_start_gives_the_same_optimum() {
                 &prog.kernel,
                 [0.0, 0.0],
                 64.0,
-                &Start { hint: &[], centre },
+                &Start { hint: &[], centre, predict: false },
                 ws,
                 &mut out,
             )

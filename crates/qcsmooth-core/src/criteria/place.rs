@@ -323,21 +323,23 @@ fn solve_star_circles_warm_into(
             }
             fams.push(p.circle_with_keys(k, prog.ring[k].keys)?);
         }
-        solve_circles_of(prog, fams, hint, ws, out)
+        solve_circles_of(prog, fams, hint, true, ws, out)
     })
 }
 
 /// The circle solver on the families `fams` of `prog` (its kernel, the box of
-/// [`CIRCLE_BOX`], a cold start at the star's centre), warm-started from `hint`: the support
+/// [`CIRCLE_BOX`], a cold start at the star's centre), warm-started from `hint` (first
+/// updated by a prediction when `predict`: see [`qcp::circles::Start::predict`]): the support
 /// to warm-start the next solve from, or `None` when it declines.
 fn solve_circles_of(
     prog: &StarProgram,
     fams: &[qcp::CircleFamily],
     hint: &[usize],
+    predict: bool,
     ws: &mut qcp::CircleWorkspace,
     out: &mut qcp::Solution<2>,
 ) -> Option<SupportHint> {
-    let start = qcp::circles::Start { hint, centre: Some(prog.centre) };
+    let start = qcp::circles::Start { hint, centre: Some(prog.centre), predict };
     // The builders make well-formed families (guard k < the kernel's size, s ≥ 0).
     qcp::circles::solve_valid_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, &start, ws, out)
         .then(|| SupportHint::of(ws.warm_support()))
@@ -698,7 +700,10 @@ fn place_by_circles(
         return Ok(Some(out));
     }
     let (ids, n) = hint.ids();
-    let Some(warm) = solve_circles_of(&ws.prog, &ws.circles, &ids[..n], &mut ws.circle_ws, &mut ws.solution)
+    // (No prediction for the squares of `max-edge`: see `qcp::circles::Start::predict`.)
+    let predict = !spec.squared_circles();
+    let Some(warm) =
+        solve_circles_of(&ws.prog, &ws.circles, &ids[..n], predict, &mut ws.circle_ws, &mut ws.solution)
     else {
         return Ok(None);
     };

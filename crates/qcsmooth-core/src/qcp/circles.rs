@@ -1801,6 +1801,11 @@ pub struct Start<'a> {
     /// centroid of a star's link: where a cold start begins and what a tied segment of optima
     /// is resolved towards (see the module docs).
     pub centre: Option<[f64; 2]>,
+    /// Whether a hint of three families is first updated by a prediction (see the module
+    /// docs). The sweeps ask for it for every criterion but `max-edge`, whose supports (disks
+    /// about the link vertices) change too rarely for it to pay: there it added 1.8% to a
+    /// sweep's instructions, where it saves 1% to 4% for the other circle criteria.
+    pub predict: bool,
 }
 
 /// [`solve_circles`] warm-started from a guessed support `start.hint`: constraint ids with families
@@ -1845,7 +1850,7 @@ pub(crate) fn solve_valid_circles_from(
         fams.iter().all(|f| (f.guard as usize) < hs.len() && f.s >= 0.0),
         "malformed circle family"
     );
-    let Start { hint, centre } = *start;
+    let Start { hint, centre, predict } = *start;
     out.status = Status::Approximate;
     out.basis.clear();
     out.lambda.clear();
@@ -1907,7 +1912,7 @@ pub(crate) fn solve_valid_circles_from(
             // predicts (the program has changed since the hint was found: on the sweep
             // benchmark this saves about half of the pivots that would follow), else the hint.
             let mut hint_tried = false;
-            if n == 3 && ids[2] < nf {
+            if predict && n == 3 && ids[2] < nf {
                 if let Some((mut p, start)) = ctx.predict(&ids, &x0) {
                     sorted(&mut p, nf);
                     hint_tried = p == ids;
