@@ -89,7 +89,8 @@
 //! it is still valid (the usual case once a mesh settles) the solve is one support computation
 //! from x0 and one scan of the constraints. Between two visits the neighbours have moved,
 //! though, and the old support is often no longer the optimum's: a hint of three families is
-//! first brought up to date by a prediction (`Ctx::predict`). The families near the hint's
+//! first brought up to date by a prediction (`Ctx::predict`; when the caller asks for it,
+//! [`Start::predict`]). The families near the hint's
 //! level at x0 are linearised there, and the linear program of the largest of these planes
 //! (d, t ↦ max_i q_i(x0) + ∇q_i(x0) · d) is solved by a few exact pivots from the hint's
 //! vertex. Its basis is tried first (Newton starting at its vertex), then the hint itself if
