@@ -1803,9 +1803,9 @@ pub struct Start<'a> {
     /// is resolved towards (see the module docs).
     pub centre: Option<[f64; 2]>,
     /// Whether a hint of three families is first updated by a prediction (see the module
-    /// docs). The sweeps ask for it for every criterion but `max-edge`, whose supports (disks
-    /// about the link vertices) change too rarely for it to pay: there it added 1.8% to a
-    /// sweep's instructions, where it saves 1% to 4% for the other circle criteria.
+    /// docs). The sweeps ask for it for every criterion but `max-edge` (on the squares of its
+    /// pieces, disks about the link vertices), where it added 1.8% to a sweep's instructions;
+    /// it saves 1% to 4% for the other circle criteria.
     pub predict: bool,
 }
 
