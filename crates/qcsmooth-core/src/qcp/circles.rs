@@ -90,12 +90,12 @@
 //! from x0 and one scan of the constraints. Between two visits the neighbours have moved,
 //! though, and the old support is often no longer the optimum's: a hint of three families is
 //! first brought up to date by a prediction (`Ctx::predict`; when the caller asks for it,
-//! [`Start::predict`]). The families near the hint's
-//! level at x0 are linearised there, and the linear program of the largest of these planes
-//! (d, t ↦ max_i q_i(x0) + ∇q_i(x0) · d) is solved by a few exact pivots from the hint's
-//! vertex. Its basis is tried first (Newton starting at its vertex), then the hint itself if
-//! that fails and the prediction was another support. When x0 is where the hint's solve put the vertex, the linearisation is accurate to
-//! the square of the neighbours' moves. On the sweep benchmark (10^4 vertices, sweep 7 of 12)
+//! [`Start::predict`]). The families near the hint's level at x0 are linearised there, and
+//! the linear program of the largest of these planes (d, t ↦ max_i q_i(x0) + ∇q_i(x0) · d) is
+//! solved by a few exact pivots from the hint's vertex. Its basis is tried first (Newton
+//! starting at its vertex), then the hint itself if that fails and the prediction was another
+//! support. When x0 is where the hint's solve put the vertex, the linearisation is accurate
+//! to the square of the neighbours' moves. On the sweep benchmark (10^4 vertices, sweep 7 of 12)
 //! this nearly halves the pivots per solve (0.98 to 0.54), the support computations go from
 //! 2.68 to 2.15 per solve and the cold restarts from 12% to 9% of the solves. It is made
 //! only when x0 is near the hint's linearised vertex (`PREDICT_RADIUS`), and any support it
@@ -1182,11 +1182,26 @@ impl<'a> Ctx<'a> {
         false
     }
 
+    /// Lists in `listed` the families (at most [`SCAN_CHUNK`]) not certainly at most `low` at
+    /// x — outside their domain, or N(x) > low D(x) — and returns how many: without a division,
+    /// and without branching on each family (a few of many pass, in no pattern a branch
+    /// predictor learns).
+    #[inline]
+    fn list_above(&self, x: &[f64; 2], low: f64, listed: &mut [u8; SCAN_CHUNK]) -> usize {
+        debug_assert!(self.fams.len() <= SCAN_CHUNK);
+        let mut n = 0;
+        for (i, f) in self.fams.iter().enumerate() {
+            let (num, den) = (f.num(x), f.den(x));
+            listed[n] = i as u8;
+            n += !(den > 0.0 && num <= low * den) as usize;
+        }
+        n
+    }
+
     /// Calls `visit(i, q_i(x))` (as [`CircleFamily::value`] computes it) for each family not
     /// certainly at most `low` at x and not `skip`ped, until it returns `false` (then
     /// `false`). The others are passed without a division. Up to [`SCAN_CHUNK`] families, in
-    /// two passes: the ones to visit are listed without branching on each (a few of many pass,
-    /// in no pattern a branch predictor learns), then visited.
+    /// two passes: the ones to visit are listed ([`Ctx::list_above`]), then visited.
     #[inline]
     fn for_each_above(
         &self,
@@ -1206,12 +1221,7 @@ impl<'a> Ctx<'a> {
             return true;
         }
         let mut listed = [0u8; SCAN_CHUNK];
-        let mut n = 0;
-        for (i, f) in self.fams.iter().enumerate() {
-            let (num, den) = (f.num(x), f.den(x));
-            listed[n] = i as u8;
-            n += !(den > 0.0 && num <= low * den) as usize;
-        }
+        let n = self.list_above(x, low, &mut listed);
         for &i in &listed[..n] {
             let i = i as usize;
             if !skip(i) && !visit(i, self.fams[i].value(x)) {
@@ -1308,18 +1318,11 @@ impl<'a> Ctx<'a> {
         }
         let qmin = a[0].min(a[1]).min(a[2]);
         let low = qmin - PREDICT_BAND * (1.0 + qmin.abs());
-        // The vertex (d, t) of three planes, g_k · d − t = −a_k: by differences of the rows.
+        // The vertex (d, t) of three planes, g_k · d − t = −a_k: the Newton step's system
+        // (rows g_k · δx − δt = r_k) with r_k = −a_k.
         let vertex = |a: &[f64; N], g: &[[f64; 2]; N], b: [usize; 3]| -> Option<([f64; 2], f64)> {
-            let u = [g[b[1]][0] - g[b[0]][0], g[b[1]][1] - g[b[0]][1]];
-            let v = [g[b[2]][0] - g[b[0]][0], g[b[2]][1] - g[b[0]][1]];
-            let det = u[0] * v[1] - u[1] * v[0];
-            if !(det.abs() > 1e-12 * (dot(u, u) + dot(v, v))) {
-                return None;
-            }
-            let (r1, r2) = (a[b[0]] - a[b[1]], a[b[0]] - a[b[2]]);
-            let inv = 1.0 / det;
-            let d = [(r1 * v[1] - r2 * u[1]) * inv, (u[0] * r2 - v[0] * r1) * inv];
-            Some((d, a[b[0]] + dot(g[b[0]], d)))
+            let s = Self::newton_step(&b.map(|k| -a[k]), &b.map(|k| g[k]))?;
+            Some(([s[0], s[1]], s[2]))
         };
         // The hint's own vertex first: farther than the radius, the linearisation at x0 is not
         // to be trusted (x0 is not near the hint's all-active point).
@@ -1327,18 +1330,12 @@ impl<'a> Ctx<'a> {
         if !(d[0].abs() <= PREDICT_RADIUS && d[1].abs() <= PREDICT_RADIUS) {
             return None;
         }
-        // The other families not certainly at most `low` (no division for the others),
-        // listed without branching on each, as in the scans.
+        // The other families not certainly at most `low` (no division for the others).
         if self.fams.len() > SCAN_CHUNK {
             return None;
         }
         let mut listed = [0u8; SCAN_CHUNK];
-        let mut m = 0;
-        for (i, f) in self.fams.iter().enumerate() {
-            let (num, den) = (f.num(x0), f.den(x0));
-            listed[m] = i as u8;
-            m += !(den > 0.0 && num <= low * den) as usize;
-        }
+        let m = self.list_above(x0, low, &mut listed);
         let mut np = 3;
         for &i in &listed[..m] {
             let i = i as usize;
