@@ -276,8 +276,10 @@ const LATE_SCORE: f64 = -0.05;
 /// The prediction linearises the families above q − PREDICT_BAND (1 + |q|) at x0, q the
 /// lowest of the hint's values there.
 const PREDICT_BAND: f64 = 0.003;
-/// At most this many (the hint's three included); with more, no prediction is made.
-const PREDICT_PLANES: usize = 12;
+/// At most this many (the hint's three included); with more, no prediction is made. (12 left
+/// 3.5% of the solves at sweep 7 of the sweep benchmark without a prediction; 16 saves 0.8%
+/// of a run's instructions over 12, 24 only 0.6%.)
+const PREDICT_PLANES: usize = 16;
 /// Most pivots of the linearised program in a prediction.
 const PREDICT_PIVOTS: usize = 6;
 /// A prediction is made only when the hint's linearised vertex, and then the predicted one,
