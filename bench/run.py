@@ -64,15 +64,24 @@ def run_example(name: str, *args: str) -> dict:
     return out
 
 
+def paired(r: dict) -> dict:
+    """An optimal run's ratios from its paired baselines (Laplacian sweeps timed right after
+    each of its sweeps, see `examples/bench_sweeps.rs`), when it has them."""
+    if r.get("paired_ratio") is not None:
+        r["ratio"], r["first_ratio"] = r["paired_ratio"], r["paired_first_ratio"]
+    return r
+
+
 def between_baselines(run, laplace, before: dict) -> tuple[dict, dict]:
-    """Runs `run()` (an optimal smoothing run) and then the Laplacian baseline `laplace()`; the
-    run's ratios are to the mean of that baseline and `before`, the one measured just before
-    it. Returns the run and the new baseline (the next run's `before`)."""
+    """Runs `run()` (an optimal smoothing run) and then the Laplacian baseline `laplace()`.
+    `around_ratio` is the run's median sweep over the mean of that baseline and `before`, the
+    one measured just before it; its ratios are the paired ones. Returns the run and the new
+    baseline (the next run's `before`)."""
     r = run()
     after = laplace()
     lap = 0.5 * (before["median_s"] + after["median_s"])
-    r["ratio"], r["first_ratio"] = r["median_s"] / lap, r["first_s"] / lap
-    return r, after
+    r["around_ratio"] = r["median_s"] / lap
+    return paired(r), after
 
 
 def sweep_section(quick: bool) -> list[str]:
@@ -90,6 +99,8 @@ def sweep_section(quick: bool) -> list[str]:
     # (More runs where they are short.)
     opt_runs = {n: (2 if quick else (5 if n <= 100_000 else 3)) for n in sizes}
     rows = []
+    # The median over the runs of the ratio to the baselines around each run, by mesh size.
+    around: dict[int, float] = {}
     for kind, ns in (("tri", sizes), ("tet", [tet])):
         for n in ns:
             # The baseline is short (a tenth of a millisecond at 10^4 vertices), so one
@@ -117,6 +128,7 @@ def sweep_section(quick: bool) -> list[str]:
                     runs.sort(key=lambda r: r["ratio"])
                     chosen = runs[len(runs) // 2]
                     chosen["ratios"] = [r["ratio"] for r in runs]
+                    around[n] = sorted(r["around_ratio"] for r in runs)[len(runs) // 2]
                     chosen["first_ratio"] = sorted(r["first_ratio"] for r in runs)[len(runs) // 2]
                     pending.append(chosen)
                     continue
@@ -125,7 +137,7 @@ def sweep_section(quick: bool) -> list[str]:
                 except SystemExit as e:  # a method not available for this kind
                     print(e, file=sys.stderr)
                     continue
-                pending.append(r)
+                pending.append(paired(r))
             after = laplace()
             base["median_s"] = 0.5 * (base["median_s"] + after["median_s"])
             base["min_s"] = min(base["min_s"], after["min_s"])
@@ -153,12 +165,19 @@ def sweep_section(quick: bool) -> list[str]:
         "its later sweeps (which warm-start each vertex from the support of its previous solve). "
         + "It is run "
         + " / ".join(str(opt_runs[n]) for n in sizes)
-        + " times (by mesh size), each between two further Laplacian baselines, and its ratios are "
-        "to the mean of those two; the row is the run with the median ratio, and `x Laplace` lists "
-        "every run's ratio (the first-sweep ratio is the median of the runs'). "
-        "`optimal-only-below` is the same with `--only-below 30` on a mesh whose elements are mostly "
-        "good (one vertex in 97 badly placed); it stops once no star is below the threshold. `updates/s` counts free vertices per second at the median sweep; `x Laplace` "
-        "is a sweep's time relative to the Laplacian sweep on the same mesh in this run. Peak memory "
+        + " times (by mesh size), each between two further Laplacian baselines. Its ratios are paired: "
+        "right after each of its sweeps (outside that sweep's timing) a few Laplacian sweeps of a copy "
+        "of the input mesh are timed (at least 5, about 2·10^5 vertex updates), and a sweep's ratio is "
+        "to their median; `x Laplace (median)` is the median of the later sweeps' ratios, `x Laplace "
+        "(first)` the first sweep's. (This machine's speed can change by a factor of two from one "
+        "second to the next; measured next to each other, a sweep and its baseline see the same "
+        "state.) The row is the run with the median ratio, and `x Laplace` lists every run's ratio "
+        "(the first-sweep ratio is the median of the runs'). "
+        "`optimal-only-below` is the same (one run, paired ratios) with `--only-below 30` on a mesh "
+        "whose elements are mostly good (one vertex in 97 badly placed); it stops once no star is "
+        "below the threshold. `updates/s` counts free vertices per second at the median sweep; "
+        "`x Laplace` is otherwise a sweep's time relative to the Laplacian sweep on the same mesh in "
+        "this run. Peak memory "
         "is the whole process (mesh generation included). `min angle` is the mesh's minimum angle "
         "(degrees) after an optimal run.",
         "",
@@ -176,30 +195,27 @@ def sweep_section(quick: bool) -> list[str]:
             f"| {r['method']} | {r['kind']} | {r['n_vertices']:,} | {r['n_cells']:,} | {r['sweeps']} | {first} | "
             f"{r['median_s'] * 1e3:.2f} | {r['updates_per_s'] / 1e6:.2f} M | {first_ratio} | {ratio} | {worst} | {r['peak_mib']:.0f} |"
         )
+    if around:
+        lines += [
+            "",
+            "The optimal runs' median sweeps against the mean of the two baselines around each run "
+            "instead (the median over the runs): "
+            + ", ".join(f"{around[n]:.1f}x at {n:,} vertices" for n in sizes if n in around)
+            + ".",
+        ]
     return lines
 
 
 def criterion_sweep_section(quick: bool, names: list[str]) -> list[str]:
-    """Optimal sweeps of each criterion on one mesh, as ratios to Laplacian sweeps around them."""
+    """Optimal sweeps of each criterion on one mesh, as ratios to paired Laplacian sweeps."""
     n, sweeps = 10_000, (4 if quick else 6)
-    lap_reps = max(9, 1_000_000 // n)
-
-    def laplace():
-        return run_example("bench_sweeps", "laplace", "tri", n, lap_reps)
-
-    before = laplace()
-    rows = []
-    for name in names:
-        r, before = between_baselines(
-            lambda: run_example("bench_sweeps", "optimal", "tri", n, sweeps, name), laplace, before
-        )
-        rows.append(r)
+    rows = [paired(run_example("bench_sweeps", "optimal", "tri", n, sweeps, name)) for name in names]
     lines = [
         "### Optimal sweeps by criterion",
         "",
         f"An optimal smoothing run of {sweeps} sweeps with each criterion alone on the perturbed "
-        f"unit square of {n:,} vertices above, each run between two Laplacian baselines (medians of "
-        f"{lap_reps} sweeps; its ratios are to their mean). `first sweep` and `median sweep` as above; "
+        f"unit square of {n:,} vertices above, its ratios paired as above. `first sweep` and `median "
+        "sweep` as above; "
         "`worst` is the mesh's worst value of the criterion after the run, in its reporting unit "
         "(degrees for angles, multiples of the equilateral triangle's value otherwise). The circle "
         "solver takes the criteria whose pieces are disks and halfplanes, and `max-edge` (on the "

@@ -10,7 +10,12 @@
 //! and the per-sweep quality evaluation included; `worst` is the mesh's worst value after the
 //! run in the criterion's unit, the minimum angle in degrees for `min-angle`);
 //! `optimal-only-below` runs it with `only_below = 30` degrees on a mesh whose elements are
-//! mostly good (a slightly perturbed grid with one vertex in 97 badly perturbed).
+//! mostly good (a slightly perturbed grid with one vertex in 97 badly perturbed). After each
+//! optimal sweep (outside its timing) a few Laplacian sweeps of a copy of the input are timed,
+//! their median the sweep's paired baseline: `paired_first_ratio` is the first sweep over its
+//! baseline, `paired_ratio` the median of the later sweeps' ratios. Measured next to each
+//! other, the two see the same state of a shared machine, whose speed can change by a factor
+//! of two from one second to the next.
 
 use std::time::Instant;
 
@@ -46,6 +51,9 @@ fn main() {
     let mut first_s = f64::NAN;
     let mut n_sweeps = repeats;
     let mut worst: Option<f64> = None;
+    // The paired Laplacian baselines of the optimal sweeps (see the module docs).
+    let mut paired: Vec<f64> = Vec::new();
+    let (mut paired_first, mut paired_ratio): (Option<f64>, Option<f64>) = (None, None);
     if method.starts_with("optimal") {
         // One run of `repeats` sweeps, each timed by the progress callback: the first sweep
         // starts cold, later ones warm-start each vertex from its previous support.
@@ -58,12 +66,23 @@ fn main() {
             criterion: vec![(criterion.to_string(), 1.0)],
             ..Default::default()
         };
+        let mut lap = base.clone();
+        // An odd count (a median without averaging), at least 5 and about 2·10^5 vertex updates.
+        let k_lap = (200_000 / n.max(1)).max(5) | 1;
+        let mut lap_times = Vec::with_capacity(k_lap);
         let mut last = Instant::now();
         let res = smooth(&mut mesh, &opts, &mut |st| {
-            let now = Instant::now();
+            times.push(last.elapsed().as_secs_f64());
             worst = Some(st.worst);
-            times.push((now - last).as_secs_f64());
-            last = now;
+            lap_times.clear();
+            for _ in 0..k_lap {
+                let t = Instant::now();
+                laplace_sweep(&mut lap);
+                lap_times.push(t.elapsed().as_secs_f64());
+            }
+            lap_times.sort_by(f64::total_cmp);
+            paired.push(lap_times[k_lap / 2]);
+            last = Instant::now();
             true
         });
         if let Err(e) = res {
@@ -73,9 +92,14 @@ fn main() {
         first_s = times[0];
         // The median is over the later (warm) sweeps; the first is reported on its own.
         n_sweeps = times.len();
+        let mut ratios: Vec<f64> = times.iter().zip(&paired).map(|(t, l)| t / l).collect();
+        paired_first = Some(ratios[0]);
         if times.len() > 1 {
             times.remove(0);
+            ratios.remove(0);
         }
+        ratios.sort_by(f64::total_cmp);
+        paired_ratio = Some(ratios[ratios.len() / 2]);
     }
     for _ in 0..if method.starts_with("optimal") { 0 } else { repeats } {
         let t = Instant::now();
@@ -108,14 +132,16 @@ fn main() {
     let median = times[times.len() / 2];
     let free = base.n_free();
     println!(
-        "{{\"method\":\"{method}\",\"criterion\":\"{criterion}\",\"kind\":\"{kind}\",\"n_vertices\":{},\"n_cells\":{},\"free\":{free},\"repeats\":{repeats},\"median_s\":{median:.6e},\"min_s\":{:.6e},\"updates_per_s\":{:.6e},\"build_s\":{build_s:.3},\"first_s\":{},\"sweeps\":{},\"worst\":{}}}",
+        "{{\"method\":\"{method}\",\"criterion\":\"{criterion}\",\"kind\":\"{kind}\",\"n_vertices\":{},\"n_cells\":{},\"free\":{free},\"repeats\":{repeats},\"median_s\":{median:.6e},\"min_s\":{:.6e},\"updates_per_s\":{:.6e},\"build_s\":{build_s:.3},\"first_s\":{},\"sweeps\":{},\"worst\":{},\"paired_first_ratio\":{},\"paired_ratio\":{}}}",
         base.n_vertices(),
         base.n_cells(),
         times[0],
         free as f64 / median,
         if first_s.is_nan() { "null".to_string() } else { format!("{first_s:.6e}") },
         n_sweeps,
-        worst.map_or("null".to_string(), |w| format!("{w:.4}"))
+        worst.map_or("null".to_string(), |w| format!("{w:.4}")),
+        paired_first.map_or("null".to_string(), |r| format!("{r:.4}")),
+        paired_ratio.map_or("null".to_string(), |r| format!("{r:.4}"))
     );
 }
 
