@@ -92,14 +92,15 @@
 //! first brought up to date by a prediction (`Ctx::predict`; when the caller asks for it,
 //! [`Start::predict`]). The families near the hint's level at x0 are linearised there, and
 //! the linear program of the largest of these planes (d, t ↦ max_i q_i(x0) + ∇q_i(x0) · d) is
-//! solved by a few exact pivots from the hint's vertex. Its basis is tried first (Newton
-//! starting at its vertex), then the hint itself if that fails and the prediction was another
-//! support. When x0 is where the hint's solve put the vertex, the linearisation is accurate
-//! to the square of the neighbours' moves. On the sweep benchmark (10^4 vertices, sweep 7 of 12)
-//! this nearly halves the pivots per solve (0.98 to 0.54), the support computations go from
-//! 2.68 to 2.15 per solve and the cold restarts from 12% to 9% of the solves. It is made
-//! only when x0 is near the hint's linearised vertex (`PREDICT_RADIUS`), and any support it
-//! proposes is checked as every starting support is.
+//! solved by a few exact pivots from the hint's vertex (a dual simplex: first made dual
+//! feasible when the hint's gradients no longer surround the origin at x0). Its basis is tried
+//! first (Newton starting at its vertex), then the hint itself if that fails and the
+//! prediction was another support. When x0 is where the hint's solve put the vertex, the
+//! linearisation is accurate to the square of the neighbours' moves. On the sweep benchmark
+//! (10^4 vertices, sweep 7 of 12) this more than halves the pivots per solve (0.98 to 0.43),
+//! the support computations go from 2.68 to 1.98 per solve and the cold restarts from 12% to
+//! 7% of the solves. It is made only when x0 is near the hint's linearised vertex
+//! (`PREDICT_RADIUS`), and any support it proposes is checked as every starting support is.
 
 use super::certificate::{Solution, Status};
 use super::{Halfspace, VIOLATION_TOL};
@@ -1304,10 +1305,12 @@ impl<'a> Ctx<'a> {
     /// q_i(x0) + ∇q_i(x0) · d (see [`PREDICT_BAND`]), and the basis of the largest of these
     /// planes over d — a linear program in (d, t) — is found by pivoting from the hint's
     /// vertex: the most violated plane enters the triple whose gradients still surround the
-    /// origin and whose vertex the leaving plane does not violate. `None` when no prediction
-    /// is made: a family outside its domain at x0, a singular vertex, the hint's vertex or the
-    /// predicted one off by more than [`PREDICT_RADIUS`], too many planes, no such triple,
-    /// no optimum within [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is
+    /// origin and whose vertex the leaving plane does not violate (when there is no such
+    /// triple at the first pivot, the hint is first made dual feasible,
+    /// [`Ctx::refeasible`]). `None` when no prediction is made: a family outside its domain
+    /// at x0, a singular vertex, the hint's vertex or the predicted one off by more than
+    /// [`PREDICT_RADIUS`], too many planes, no such triple, no optimum within
+    /// [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is
     /// only a guess: the caller tries it as any starting support, and Newton starts at the
     /// predicted all-active point (x, t) returned with it.
     fn predict(&self, hint: &[usize; 3], x0: &[f64; 2]) -> Option<Prediction> {
@@ -1355,7 +1358,7 @@ impl<'a> Ctx<'a> {
         let above = |k: usize, d: [f64; 2], t: f64| a[k] + dot(g[k], d) - t;
         let mut b = [0, 1, 2];
         let mut optimal = false;
-        for _ in 0..=PREDICT_PIVOTS {
+        for pivot in 0..=PREDICT_PIVOTS {
             let (mut jv, mut worst) = (usize::MAX, 1e-9 * (1.0 + t.abs()));
             for k in 0..np {
                 let v = above(k, d, t);
@@ -1364,6 +1367,10 @@ impl<'a> Ctx<'a> {
                 }
             }
             if jv == usize::MAX {
+                // (Also the hint when no plane lies above its vertex, whatever its weights at
+                // x0: those are of the gradients at x0, not at its all-active point, and the
+                // hint, tried as is, costs fewer instructions on the sweep benchmark than a
+                // re-solve of the linearised program from a dual feasible basis.)
                 optimal = true;
                 break;
             }
@@ -1381,6 +1388,13 @@ impl<'a> Ctx<'a> {
                     break;
                 }
             }
+            if next.is_none() && pivot == 0 {
+                // No dual pivot from the hint: it is not dual feasible at x0 (its gradients no
+                // longer surround the origin). The member with a negative weight is replaced
+                // by the plane that makes the triple dual feasible with the highest vertex
+                // level (a dual pivot keeps that feasibility).
+                next = Self::refeasible(&a, &g, np, b, &vertex);
+            }
             (b, d, t) = next?;
         }
         let x = [x0[0] + d[0], x0[1] + d[1]];
@@ -1390,6 +1404,50 @@ impl<'a> Ctx<'a> {
             return None;
         }
         Some(([id[b[0]], id[b[1]], id[b[2]]], (x, t)))
+    }
+
+    /// A dual feasible triple for [`Ctx::predict`] from a basis `b` that is not: its member
+    /// with a negative weight (exactly one) replaced by the plane (of the first `np`) for
+    /// which the triple's weights are nonnegative and its vertex highest. `None` when there is
+    /// no such member or plane.
+    #[inline(never)]
+    fn refeasible<const N: usize>(
+        a: &[f64; N],
+        g: &[[f64; 2]; N],
+        np: usize,
+        b: [usize; 3],
+        vertex: &impl Fn(&[f64; N], &[[f64; 2]; N], [usize; 3]) -> Option<([f64; 2], f64)>,
+    ) -> Option<([usize; 3], [f64; 2], f64)> {
+        let w = weights3(&[g[b[0]], g[b[1]], g[b[2]]], [1.0; 3])?;
+        let mut neg = usize::MAX;
+        for (k, &wk) in w.iter().enumerate() {
+            if wk < 0.0 {
+                if neg != usize::MAX {
+                    return None;
+                }
+                neg = k;
+            }
+        }
+        if neg == usize::MAX {
+            return None;
+        }
+        let mut best: Option<([usize; 3], [f64; 2], f64)> = None;
+        for p in 0..np {
+            if b.contains(&p) {
+                continue;
+            }
+            let mut tri = b;
+            tri[neg] = p;
+            let Some(w) = weights3(&[g[tri[0]], g[tri[1]], g[tri[2]]], [1.0; 3]) else { continue };
+            if w.iter().any(|&wk| wk < 0.0) {
+                continue;
+            }
+            let Some((dn, tn)) = vertex(a, g, tri) else { continue };
+            if best.is_none_or(|(_, _, tb)| tn > tb) {
+                best = Some((tri, dn, tn));
+            }
+        }
+        best
     }
 }
 
@@ -2095,13 +2153,29 @@ mod tests {
     }
 
     /// A warm start's prediction is the basis of the linearised program: on affine families
-    /// (q = p · x + c, which their linearisation is), from another triple whose gradients
-    /// surround the origin, it finds the optimum that enumerating every triple finds (each
-    /// vertex by Gaussian elimination), with its point and level.
+    /// (q = p · x + c, which their linearisation is), from another triple, whose gradients
+    /// surround the origin or not, it finds the optimum that enumerating every triple finds
+    /// (each vertex by Gaussian elimination), with its point and level.
     #[test]
     fn prediction_is_the_basis_of_the_linearised_program() {
+        // From hints whose gradients surround the origin (dual feasible bases), and from hints
+        // with one negative weight, which the prediction first makes dual feasible.
+        for feasible in [true, false] {
+            let (made, trials, kept) = predictions_on_affine_programs(feasible);
+            assert!(trials >= 300 && made * 10 >= trials * 9, "{made} predictions in {trials} trials");
+            // (From the hints with a negative weight, a few are kept as they are: 86 of 1089.)
+            assert!((made - kept) * 10 >= trials * 8, "{kept} of {made} predictions kept the hint");
+        }
+    }
+
+    /// [`prediction_is_the_basis_of_the_linearised_program`] on 400 random programs of 8 affine
+    /// families, from up to three hints each (dual `feasible` ones, or ones with exactly one
+    /// negative weight): every prediction made is the optimal basis, with its vertex to 1e-12,
+    /// or the hint itself when no plane lies above its vertex. Returns how many were made, how
+    /// many tried, and how many kept the hint.
+    fn predictions_on_affine_programs(feasible: bool) -> (usize, usize, usize) {
         let mut rng = SplitMix64(5);
-        let (mut made, mut trials) = (0, 0);
+        let (mut made, mut trials, mut kept) = (0, 0, 0);
         let nf = 8;
         let mut triples = vec![];
         for a in 0..nf {
@@ -2131,26 +2205,35 @@ mod tests {
             let ctx = Ctx { fams: &fams, lines: &lines, nf };
             let vertex =
                 |t: [usize; 3]| gauss3(t.map(|i| [fams[i].p[0], fams[i].p[1], -1.0]), t.map(|i| -fams[i].c));
-            let surrounds = |t: [usize; 3]| {
-                weights3(&t.map(|i| fams[i].p), [1.0; 3]).is_some_and(|w| w.iter().all(|&wk| wk >= 0.0))
+            let negatives = |t: [usize; 3]| {
+                weights3(&t.map(|i| fams[i].p), [1.0; 3]).map(|w| w.iter().filter(|&&wk| wk < 0.0).count())
             };
+            let surrounds = |t: [usize; 3]| negatives(t) == Some(0);
             let optimal = |t: [usize; 3]| {
                 let v = vertex(t);
                 surrounds(t) && fams.iter().all(|f| dot(f.p, [v[0], v[1]]) + f.c <= v[2] + 1e-12)
             };
             let Some(best) = triples.iter().copied().find(|&t| optimal(t)) else { continue };
-            for &hint in triples.iter().filter(|&&t| t != best && surrounds(t)).take(3) {
+            let start = |t: [usize; 3]| negatives(t) == Some(if feasible { 0 } else { 1 });
+            for &hint in triples.iter().filter(|&&t| t != best && start(t)).take(3) {
                 trials += 1;
                 let Some((mut p, (x, t))) = ctx.predict(&hint, &[0.0, 0.0]) else { continue };
                 made += 1;
                 p.sort();
+                if !feasible && p == hint {
+                    // Kept as it is: no plane lies above its vertex (see `Ctx::predict`).
+                    let v = vertex(hint);
+                    assert!(fams.iter().all(|f| dot(f.p, [v[0], v[1]]) + f.c <= v[2] + 1e-9));
+                    kept += 1;
+                    continue;
+                }
                 assert_eq!(p, best, "predicted from {hint:?}");
                 let v = vertex(best);
                 assert!((x[0] - v[0]).abs() <= 1e-12 && (x[1] - v[1]).abs() <= 1e-12, "{x:?} vs {v:?}");
                 assert!((t - v[2]).abs() <= 1e-12, "{t} vs {}", v[2]);
             }
         }
-        assert!(trials >= 300 && made * 10 >= trials * 9, "{made} predictions in {trials} trials");
+        (made, trials, kept)
     }
 
     /// `weights3` and `Ctx::newton_step` solve their 3 × 3 systems (checked against Gaussian
