@@ -92,14 +92,14 @@
 //! first brought up to date by a prediction (`Ctx::predict`; when the caller asks for it,
 //! [`Start::predict`]). The families near the hint's level at x0 are linearised there, and
 //! the linear program of the largest of these planes (d, t ↦ max_i q_i(x0) + ∇q_i(x0) · d) is
-//! solved by a few exact pivots from the hint's vertex (a dual simplex: first made dual
-//! feasible when the hint's gradients no longer surround the origin at x0). Its basis is tried
-//! first (Newton starting at its vertex), then the hint itself if that fails and the
-//! prediction was another support. When x0 is where the hint's solve put the vertex, the
-//! linearisation is accurate to the square of the neighbours' moves. On the sweep benchmark
-//! (10^4 vertices, sweep 7 of 12) this more than halves the pivots per solve (0.98 to 0.43),
-//! the support computations go from 2.68 to 1.98 per solve and the cold restarts from 12% to
-//! 7% of the solves. It is made only when x0 is near the hint's linearised vertex
+//! solved by a few exact pivots from the hint's vertex (a dual simplex; a hint whose gradients
+//! no longer surround the origin at x0 and that admits no pivot is first made dual feasible).
+//! Its basis is tried first (Newton starting at its vertex), then the hint itself if that
+//! fails and the prediction was another support. When x0 is where the hint's solve put the
+//! vertex, the linearisation is accurate to the square of the neighbours' moves. On the sweep
+//! benchmark (10^4 vertices, sweep 7 of 12) this more than halves the pivots per solve (0.98
+//! to 0.43), the support computations go from 2.68 to 1.98 per solve and the cold restarts
+//! from 12% to 7% of the solves. It is made only when x0 is near the hint's linearised vertex
 //! (`PREDICT_RADIUS`), and any support it proposes is checked as every starting support is.
 
 use super::certificate::{Solution, Status};
@@ -1409,7 +1409,8 @@ impl<'a> Ctx<'a> {
     /// A dual feasible triple for [`Ctx::predict`] from a basis `b` that is not: its member
     /// with a negative weight (exactly one) replaced by the plane (of the first `np`) for
     /// which the triple's weights are nonnegative and its vertex highest. `None` when there is
-    /// no such member or plane.
+    /// no such member or plane. (Out of line: a rare path, 6% of the predictions on the sweep
+    /// benchmark.)
     #[inline(never)]
     fn refeasible<const N: usize>(
         a: &[f64; N],
