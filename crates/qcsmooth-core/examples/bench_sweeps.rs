@@ -46,6 +46,7 @@ fn main() {
     };
     let build_s = t0.elapsed().as_secs_f64();
     let measure = Measure::default_for_dim(base.dim());
+    let (n_vertices, n_cells, free) = (base.n_vertices(), base.n_cells(), base.n_free());
     let mut times = Vec::with_capacity(repeats);
     let mut mesh = base.clone();
     let mut first_s = f64::NAN;
@@ -66,7 +67,8 @@ fn main() {
             criterion: vec![(criterion.to_string(), 1.0)],
             ..Default::default()
         };
-        let mut lap = base.clone();
+        // (The input itself: no third copy of the mesh in the peak memory.)
+        let mut lap = base;
         // An odd count (a median without averaging), at least 5 and about 2·10^5 vertex updates.
         let k_lap = (200_000 / n.max(1)).max(5) | 1;
         let mut lap_times = Vec::with_capacity(k_lap);
@@ -130,11 +132,10 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
-    let free = base.n_free();
     println!(
         "{{\"method\":\"{method}\",\"criterion\":\"{criterion}\",\"kind\":\"{kind}\",\"n_vertices\":{},\"n_cells\":{},\"free\":{free},\"repeats\":{repeats},\"median_s\":{median:.6e},\"min_s\":{:.6e},\"updates_per_s\":{:.6e},\"build_s\":{build_s:.3},\"first_s\":{},\"sweeps\":{},\"worst\":{},\"paired_first_ratio\":{},\"paired_ratio\":{}}}",
-        base.n_vertices(),
-        base.n_cells(),
+        n_vertices,
+        n_cells,
         times[0],
         free as f64 / median,
         if first_s.is_nan() { "null".to_string() } else { format!("{first_s:.6e}") },
