@@ -303,9 +303,12 @@ fn centre_start_gives_the_same_optimum() {
 /// gives, bit for bit, the conversions of the general program's pieces with the same frame,
 /// kernel and floor; for the other criteria it reports that it cannot. Each family names the
 /// piece it was converted from (`circle_family_role`, how placements report their basis).
+/// `min-angle`'s families share their denominators by triples, as `Spec::angle_triples` tells
+/// the solver.
 #[test]
 fn circle_only_programs_equal_the_converted_general_program() {
     use qcsmooth_core::criteria::{circle_family_role, star_circles_into, Criterion, StarProgram};
+    use qcsmooth_core::qcp::circles::shares_denominators;
     let mut rng = Rng(5);
     let mut fast = StarProgram::default();
     let mut fams = Vec::new();
@@ -347,6 +350,13 @@ fn circle_only_programs_equal_the_converted_general_program() {
             assert_eq!(complete, converted.is_some(), "{it:?}");
             if spec.circle_solvable() {
                 assert!(complete, "{it:?}");
+            }
+            if round == 0 {
+                assert_eq!(spec.angle_triples(), it.len() == 1 && it[0].0 == "min-angle", "{it:?}");
+            }
+            if spec.angle_triples() {
+                // The solver's scans take this on the builder's word.
+                assert!(shares_denominators(&fams), "{it:?}");
             }
             if let Some(conv) = converted {
                 assert_eq!(fams, conv, "{it:?}");

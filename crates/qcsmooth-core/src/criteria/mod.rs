@@ -419,6 +419,13 @@ impl Spec {
         matches!(self.terms[..], [(Criterion::MaxEdge, _)])
     }
 
+    /// Whether the circle families [`star_circles_into`] builds come in triples with one
+    /// denominator each, bit for bit ([`crate::qcp::circles::shares_denominators`]):
+    /// `min-angle` alone, whose three families of a cell are its angles over its doubled area.
+    pub fn angle_triples(&self) -> bool {
+        matches!(self.terms[..], [(Criterion::MinAngle, _)])
+    }
+
     /// Whether the programs of this spec go to the circle solver ([`Spec::circle_pieces`] or
     /// [`Spec::squared_circles`]).
     pub fn circle_solvable(&self) -> bool {

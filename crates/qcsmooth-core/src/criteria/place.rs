@@ -323,26 +323,38 @@ fn solve_star_circles_warm_into(
             }
             fams.push(p.circle_with_keys(k, prog.ring[k].keys)?);
         }
-        solve_circles_of(prog, fams, hint, true, ws, out)
+        let shared = qcp::circles::shares_denominators(fams);
+        solve_circles_of(prog, fams, hint, true, shared, ws, out)
     })
 }
 
 /// The circle solver on the families `fams` of `prog` (its kernel, the box of
 /// [`CIRCLE_BOX`], a cold start at the star's centre), warm-started from `hint` (first
-/// updated by a prediction when `predict`: see [`qcp::circles::Start::predict`]): the support
-/// to warm-start the next solve from, or `None` when it declines.
+/// updated by a prediction when `predict`: see [`qcp::circles::Start::predict`]; `shared`:
+/// the families share denominators by triples, [`qcp::circles::shares_denominators`]): the
+/// support to warm-start the next solve from, or `None` when it declines.
 fn solve_circles_of(
     prog: &StarProgram,
     fams: &[qcp::CircleFamily],
     hint: &[usize],
     predict: bool,
+    shared: bool,
     ws: &mut qcp::CircleWorkspace,
     out: &mut qcp::Solution<2>,
 ) -> Option<SupportHint> {
     let start = qcp::circles::Start { hint, centre: Some(prog.centre), predict };
     // The builders make well-formed families (guard k < the kernel's size, s ≥ 0).
-    qcp::circles::solve_valid_circles_from(fams, &prog.kernel, [0.0, 0.0], CIRCLE_BOX, &start, ws, out)
-        .then(|| SupportHint::of(ws.warm_support()))
+    qcp::circles::solve_valid_circles_from(
+        fams,
+        &prog.kernel,
+        [0.0, 0.0],
+        CIRCLE_BOX,
+        &start,
+        shared,
+        ws,
+        out,
+    )
+    .then(|| SupportHint::of(ws.warm_support()))
 }
 
 /// [`place_vertex`] with a choice of solver.
@@ -702,9 +714,16 @@ fn place_by_circles(
     let (ids, n) = hint.ids();
     // (No prediction for the squares of `max-edge`: see `qcp::circles::Start::predict`.)
     let predict = !spec.squared_circles();
-    let Some(warm) =
-        solve_circles_of(&ws.prog, &ws.circles, &ids[..n], predict, &mut ws.circle_ws, &mut ws.solution)
-    else {
+    let shared = spec.angle_triples();
+    let Some(warm) = solve_circles_of(
+        &ws.prog,
+        &ws.circles,
+        &ids[..n],
+        predict,
+        shared,
+        &mut ws.circle_ws,
+        &mut ws.solution,
+    ) else {
         return Ok(None);
     };
     // The certificate of the program solved (on squares: before converting back).

@@ -325,6 +325,10 @@ struct Ctx<'a> {
     fams: &'a [CircleFamily],
     lines: &'a [([f64; 2], f64)],
     nf: usize,
+    /// Whether the families come in consecutive triples with one denominator each (bit for
+    /// bit), as the star builders make them for `min-angle` (the three angles of a triangle
+    /// over its doubled area): the scans then evaluate each denominator once.
+    triples: bool,
 }
 
 /// A support and its all-active point with multipliers (q units for families, sum 1). (The
@@ -407,6 +411,13 @@ fn larger_root(a: f64, b: f64, c: f64) -> Option<f64> {
 }
 
 impl<'a> Ctx<'a> {
+    /// The context of a solve over `fams` (the first `nf` constraint ids) and `lines`;
+    /// `triples` as [`shares_denominators`] finds it.
+    fn new(fams: &'a [CircleFamily], lines: &'a [([f64; 2], f64)], nf: usize, triples: bool) -> Ctx<'a> {
+        debug_assert!(!triples || shares_denominators(fams));
+        Ctx { fams, lines, nf, triples }
+    }
+
     #[inline]
     fn is_fam(&self, id: usize) -> bool {
         id < self.nf
@@ -1193,6 +1204,16 @@ impl<'a> Ctx<'a> {
     fn list_above(&self, x: &[f64; 2], low: f64, listed: &mut [u8; SCAN_CHUNK]) -> usize {
         debug_assert!(self.fams.len() <= SCAN_CHUNK);
         let mut n = 0;
+        if self.triples {
+            for (k, tri) in self.fams.chunks_exact(3).enumerate() {
+                let den = tri[0].den(x);
+                for (j, f) in tri.iter().enumerate() {
+                    listed[n] = (3 * k + j) as u8;
+                    n += !(den > 0.0 && f.num(x) <= low * den) as usize;
+                }
+            }
+            return n;
+        }
         for (i, f) in self.fams.iter().enumerate() {
             let (num, den) = (f.num(x), f.den(x));
             listed[n] = i as u8;
@@ -1454,6 +1475,18 @@ impl<'a> Ctx<'a> {
 
 /// A predicted support ([`Ctx::predict`]) and its linearised all-active point (x, t).
 type Prediction = ([usize; 3], ([f64; 2], f64));
+
+/// Whether `fams` come in consecutive triples whose denominators are equal bit for bit, as
+/// the star builders make `min-angle`'s (the three angles of a triangle over its doubled
+/// area): the scans then evaluate each denominator once.
+pub fn shares_denominators(fams: &[CircleFamily]) -> bool {
+    let same = |a: &CircleFamily, b: &CircleFamily| {
+        a.g[0].to_bits() == b.g[0].to_bits()
+            && a.g[1].to_bits() == b.g[1].to_bits()
+            && a.e.to_bits() == b.e.to_bits()
+    };
+    fams.len() % 3 == 0 && fams.chunks_exact(3).all(|t| same(&t[0], &t[1]) && same(&t[0], &t[2]))
+}
 
 /// Real roots of p3 u³ + p2 u² + p1 u + p0 (up to three, each polished by Newton steps).
 fn cubic_roots(p: [f64; 4]) -> ([f64; 3], usize) {
@@ -1891,17 +1924,22 @@ pub fn solve_circles_from(
         out.status = Status::Approximate;
         return false;
     }
-    solve_valid_circles_from(fams, hs, x0, box_radius, start, ws, out)
+    solve_valid_circles_from(fams, hs, x0, box_radius, start, shares_denominators(fams), ws, out)
 }
 
 /// [`solve_circles_from`] for families known to be well formed (each guard indexes `hs`,
-/// each s ≥ 0), as the star programs' builders make them: without checking them.
+/// each s ≥ 0), as the star programs' builders make them: without checking them; `shared`
+/// is [`shares_denominators`]`(fams)`, which the builder knows without the test (a solve
+/// costs 1% fewer instructions without it on the sweep benchmark). (One argument more than
+/// the lint's default: the public [`solve_circles_from`] has the usual seven.)
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn solve_valid_circles_from(
     fams: &[CircleFamily],
     hs: &[Halfspace<2>],
     x0: [f64; 2],
     box_radius: f64,
     start: &Start<'_>,
+    shared: bool,
     ws: &mut CircleWorkspace,
     out: &mut Solution<2>,
 ) -> bool {
@@ -1953,7 +1991,7 @@ pub(crate) fn solve_valid_circles_from(
         Some(c) if lines.iter().all(|&(a, b)| dot(a, c) - b < -CENTRE_CLEARANCE) => c,
         _ => x0,
     };
-    let ctx = Ctx { fams, lines: &ws.lines, nf };
+    let ctx = Ctx::new(fams, &ws.lines, nf, shared);
     let mut calls = 0;
     let mut cur = Cand::default();
     let mut found = false;
@@ -2203,7 +2241,7 @@ mod tests {
                 })
                 .collect();
             let lines = [([1.0, 0.0], 1.0), ([-1.0, 0.0], 1.0), ([0.0, 1.0], 1.0), ([0.0, -1.0], 1.0)];
-            let ctx = Ctx { fams: &fams, lines: &lines, nf };
+            let ctx = Ctx::new(&fams, &lines, nf, shares_denominators(&fams));
             let vertex =
                 |t: [usize; 3]| gauss3(t.map(|i| [fams[i].p[0], fams[i].p[1], -1.0]), t.map(|i| -fams[i].c));
             let negatives = |t: [usize; 3]| {
@@ -2299,7 +2337,7 @@ mod tests {
                 let spec = Spec::parse(&[(name.into(), 1.0)], &m).unwrap();
                 assert!(star_circles_into(&m, 0, &spec, &mut prog, &mut fams).unwrap());
                 let lines: Vec<([f64; 2], f64)> = prog.kernel.iter().map(|h| (h.a, h.b)).collect();
-                let ctx = Ctx { fams: &fams, lines: &lines, nf: fams.len() };
+                let ctx = Ctx::new(&fams, &lines, fams.len(), shares_denominators(&fams));
                 for i in 0..fams.len() {
                     for j in i + 1..fams.len() {
                         let (f, h) = (&fams[i], &fams[j]);
@@ -2333,7 +2371,7 @@ mod tests {
             let second = pieces.iter().find(|x| x.role == Role::Angle(Corner::A)).copied().unwrap();
             let fams = [first.circle(0).unwrap(), second.circle(1).unwrap()];
             let lines = [([1.0, 0.0], 64.0)];
-            let ctx = Ctx { fams: &fams, lines: &lines, nf: 2 };
+            let ctx = Ctx::new(&fams, &lines, 2, shares_denominators(&fams));
             let (t, pivot, u) = ctx.tie(0, 1).expect("a tie");
             assert!((pivot[0] - a[0]).abs() < 1e-12 && (pivot[1] - a[1]).abs() < 1e-12, "{pivot:?}");
             // Points of the tie line on the star's side of A (towards x = 0).
@@ -2351,7 +2389,7 @@ mod tests {
         triangle_pieces(Criterion::MinAngle, [1.0, -0.2], [0.3, 0.9], 1.0, 1.0, 0, &mut pieces);
         let fams: Vec<CircleFamily> = pieces.iter().skip(1).map(|x| x.circle(0).unwrap()).collect();
         let lines = [([1.0, 0.0], 64.0)];
-        let ctx = Ctx { fams: &fams, lines: &lines, nf: 2 };
+        let ctx = Ctx::new(&fams, &lines, 2, shares_denominators(&fams));
         assert!(ctx.tie(0, 1).is_none());
     }
 }
