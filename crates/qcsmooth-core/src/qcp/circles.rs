@@ -1344,16 +1344,11 @@ impl<'a> Ctx<'a> {
         }
         let qmin = a[0].min(a[1]).min(a[2]);
         let low = qmin - PREDICT_BAND * (1.0 + qmin.abs());
-        // The vertex (d, t) of three planes, g_k · d − t = −a_k: the Newton step's system
-        // (rows g_k · δx − δt = r_k) with r_k = −a_k.
-        let vertex = |a: &[f64; N], g: &[[f64; 2]; N], b: [usize; 3]| -> Option<([f64; 2], f64)> {
-            let s = Self::newton_step(&b.map(|k| -a[k]), &b.map(|k| g[k]))?;
-            Some(([s[0], s[1]], s[2]))
-        };
+        let near = |d: [f64; 2]| d[0].abs() <= PREDICT_RADIUS && d[1].abs() <= PREDICT_RADIUS;
         // The hint's own vertex first: farther than the radius, the linearisation at x0 is not
         // to be trusted (x0 is not near the hint's all-active point).
-        let (mut d, mut t) = vertex(&a, &g, [0, 1, 2])?;
-        if !(d[0].abs() <= PREDICT_RADIUS && d[1].abs() <= PREDICT_RADIUS) {
+        let (mut d, mut t) = Self::plane_vertex(&a, &g, [0, 1, 2])?;
+        if !near(d) {
             return None;
         }
         // The other families not certainly at most `low` (no division for the others).
@@ -1399,11 +1394,10 @@ impl<'a> Ctx<'a> {
             for leave in 0..3 {
                 let mut tri = b;
                 tri[leave] = jv;
-                let Some(w) = weights3(&[g[tri[0]], g[tri[1]], g[tri[2]]], [1.0; 3]) else { continue };
-                if w.iter().any(|&wk| wk < 0.0) {
+                if !Self::dual_feasible(&g, tri) {
                     continue;
                 }
-                let Some((dn, tn)) = vertex(&a, &g, tri) else { continue };
+                let Some((dn, tn)) = Self::plane_vertex(&a, &g, tri) else { continue };
                 if above(b[leave], dn, tn) <= 1e-9 * (1.0 + tn.abs()) {
                     next = Some((tri, dn, tn));
                     break;
@@ -1414,14 +1408,12 @@ impl<'a> Ctx<'a> {
                 // longer surround the origin). The member with a negative weight is replaced
                 // by the plane that makes the triple dual feasible with the highest vertex
                 // level (a dual pivot keeps that feasibility).
-                next = Self::refeasible(&a, &g, np, b, &vertex);
+                next = Self::refeasible(&a, &g, np, b);
             }
             (b, d, t) = next?;
         }
         let x = [x0[0] + d[0], x0[1] + d[1]];
-        if !(optimal && d[0].abs() <= PREDICT_RADIUS && d[1].abs() <= PREDICT_RADIUS)
-            || self.lines.iter().any(|&(n, o)| dot(n, x) - o > 0.0)
-        {
+        if !(optimal && near(d)) || self.lines.iter().any(|&(n, o)| dot(n, x) - o > 0.0) {
             return None;
         }
         Some(([id[b[0]], id[b[1]], id[b[2]]], (x, t)))
@@ -1438,7 +1430,6 @@ impl<'a> Ctx<'a> {
         g: &[[f64; 2]; N],
         np: usize,
         b: [usize; 3],
-        vertex: &impl Fn(&[f64; N], &[[f64; 2]; N], [usize; 3]) -> Option<([f64; 2], f64)>,
     ) -> Option<([usize; 3], [f64; 2], f64)> {
         let w = weights3(&[g[b[0]], g[b[1]], g[b[2]]], [1.0; 3])?;
         let mut neg = usize::MAX;
@@ -1460,16 +1451,34 @@ impl<'a> Ctx<'a> {
             }
             let mut tri = b;
             tri[neg] = p;
-            let Some(w) = weights3(&[g[tri[0]], g[tri[1]], g[tri[2]]], [1.0; 3]) else { continue };
-            if w.iter().any(|&wk| wk < 0.0) {
+            if !Self::dual_feasible(g, tri) {
                 continue;
             }
-            let Some((dn, tn)) = vertex(a, g, tri) else { continue };
+            let Some((dn, tn)) = Self::plane_vertex(a, g, tri) else { continue };
             if best.is_none_or(|(_, _, tb)| tn > tb) {
                 best = Some((tri, dn, tn));
             }
         }
         best
+    }
+
+    /// The vertex (d, t) of the planes `b` of [`Ctx::predict`], g_k · d − t = −a_k: the Newton
+    /// step's system (rows g_k · δx − δt = r_k) with r_k = −a_k.
+    #[inline]
+    fn plane_vertex<const N: usize>(
+        a: &[f64; N],
+        g: &[[f64; 2]; N],
+        b: [usize; 3],
+    ) -> Option<([f64; 2], f64)> {
+        let s = Self::newton_step(&b.map(|k| -a[k]), &b.map(|k| g[k]))?;
+        Some(([s[0], s[1]], s[2]))
+    }
+
+    /// Whether the planes `b` make a dual feasible basis: no negative weight (gradients that
+    /// surround the origin; `false` when singular).
+    #[inline]
+    fn dual_feasible<const N: usize>(g: &[[f64; 2]; N], b: [usize; 3]) -> bool {
+        weights3(&[g[b[0]], g[b[1]], g[b[2]]], [1.0; 3]).is_some_and(|w| !w.iter().any(|&wk| wk < 0.0))
     }
 }
 
