@@ -205,8 +205,9 @@ fn warm_start_from_support() {
 /// Warm starts as a sweep makes them: the vertex at its last optimum, then its link moved by
 /// up to 3% of the star's unit length, and the last solve's support as the hint. The warm
 /// solve certifies the optimum that a cold one finds; the prediction from the program
-/// linearised at the vertex (see `qcp::circles`, "Start") keeps the pivots after it few
-/// (here 66 in 498 solves; 117 without it).
+/// linearised at the vertex (see `qcp::circles`, "Start") keeps the pivots after it few:
+/// here 54 in 498 solves; 66 without the pair tried when a predicted triple fails, 117
+/// without the prediction.
 #[test]
 fn warm_start_after_small_moves() {
     use qcsmooth_core::criteria::place::{solve_star_circles_from, solve_star_circles_warm};
@@ -234,7 +235,7 @@ fn warm_start_after_small_moves() {
         total += 1;
     }
     assert!(total >= 400, "only {total} stars solved");
-    assert!(pivots * 5 <= total, "{pivots} pivots in {total} warm solves");
+    assert!(pivots * 8 <= total, "{pivots} pivots in {total} warm solves");
 }
 
 /// A cold solve started at the star's centre (the centroid of its link) finds the same optimum

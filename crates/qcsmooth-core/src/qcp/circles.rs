@@ -94,12 +94,18 @@
 //! the linear program of the largest of these planes (d, t ↦ max_i q_i(x0) + ∇q_i(x0) · d) is
 //! solved by a few exact pivots from the hint's vertex (a dual simplex; a hint whose gradients
 //! no longer surround the origin at x0 and that admits no pivot is first made dual feasible).
-//! Its basis is tried first (Newton starting at its vertex), then the hint itself if that
-//! fails and the prediction was another support. When x0 is where the hint's solve put the
-//! vertex, the linearisation is accurate to the square of the neighbours' moves. On the sweep
-//! benchmark (10^4 vertices, sweep 7 of 12) this more than halves the pivots per solve (0.98
-//! to 0.43), the support computations go from 2.68 to 1.98 per solve and the cold restarts
-//! from 12% to 7% of the solves. It is made only when x0 is near the hint's linearised vertex
+//! Its basis is tried first (Newton starting at its vertex). When x0 is where the hint's
+//! solve put the vertex, the linearisation is accurate to the square of the neighbours'
+//! moves. When the predicted triple fails all the same, the new optimum is often a pair of it
+//! (a linear program cannot model a pair's optimum, which needs the families' curvature): the
+//! pair left by dropping the member whose multiplier for the gradients at the predicted
+//! vertex is negative (`Ctx::pair_within`) is tried next. Then the hint itself, if the
+//! prediction was another support. On the sweep benchmark (10^4 vertices, sweep 7 of 12) the
+//! prediction more than halves the pivots per solve (0.98 to 0.43), the support computations
+//! go from 2.68 to 1.98 per solve and the cold restarts from 12% to 7% of the solves; the
+//! pair takes the pivots to 0.37 (1,009 of the 1,041 failed predictions have a member with a
+//! negative multiplier, and 602 of those pairs are a valid start). The prediction is made
+//! only when x0 is near the hint's linearised vertex
 //! (`PREDICT_RADIUS`), and any support it proposes is checked as every starting support is.
 
 use super::certificate::{Solution, Status};
@@ -1419,6 +1425,23 @@ impl<'a> Ctx<'a> {
         Some(([id[b[0]], id[b[1]], id[b[2]]], (x, t)))
     }
 
+    /// The pair of a triple of families `p` (sorted) left when the member with the most
+    /// negative multiplier for their gradients at `x` is dropped: the likely support when the
+    /// triple's all-active point is not a KKT point. `None` when no multiplier is negative.
+    #[inline(never)]
+    fn pair_within(&self, p: &[usize; 3], x: &[f64; 2]) -> Option<[usize; 2]> {
+        let w = weights3(&p.map(|i| self.fams[i].grad(x)), [1.0; 3])?;
+        let k = if w[0] <= w[1] && w[0] <= w[2] {
+            0
+        } else if w[1] <= w[2] {
+            1
+        } else {
+            2
+        };
+        // (Dropping one member of a sorted triple leaves a sorted pair.)
+        (w[k] < 0.0).then(|| [p[(k + 1) % 3].min(p[(k + 2) % 3]), p[(k + 1) % 3].max(p[(k + 2) % 3])])
+    }
+
     /// A dual feasible triple for [`Ctx::predict`] from a basis `b` that is not: its member
     /// with a negative weight (exactly one) replaced by the plane (of the first `np`) for
     /// which the triple's weights are nonnegative and its vertex highest. `None` when there is
@@ -2026,6 +2049,14 @@ pub(crate) fn solve_valid_circles_from(
                     // (Newton starts at the linearised optimum, also when the prediction is
                     // the hint itself.)
                     found = ctx.try_on_its_own(&p, &start, &mut cur);
+                    if !found {
+                        // Often the new optimum is a pair of the predicted triple (the LP
+                        // cannot model a pair's optimum: that needs the families' curvature).
+                        if let Some(pair) = ctx.pair_within(&p, &start.0) {
+                            calls += 1;
+                            found = ctx.try_on_its_own(&pair, &start, &mut cur);
+                        }
+                    }
                 }
             }
             if !found && !hint_tried {
@@ -2282,6 +2313,53 @@ mod tests {
             }
         }
         (made, trials, kept)
+    }
+
+    /// `Ctx::pair_within` drops the member whose barycentric coordinate of the origin in the
+    /// triangle of the three gradients is the most negative (each coordinate a ratio of signed
+    /// areas), and returns nothing when the gradients surround the origin.
+    #[test]
+    fn pair_within_drops_the_most_negative_member() {
+        let mut rng = SplitMix64(11);
+        let nf = 5;
+        let (mut pairs, mut none) = (0, 0);
+        for _ in 0..2000 {
+            let fams: Vec<CircleFamily> = (0..nf)
+                .map(|_| CircleFamily {
+                    s: 0.0,
+                    p: [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)],
+                    c: 0.0,
+                    g: [0.0; 2],
+                    e: 1.0,
+                    guard: 0,
+                    pivot: 0,
+                })
+                .collect();
+            let lines = [([1.0, 0.0], 1.0)];
+            let ctx = Ctx::new(&fams, &lines, nf, false);
+            let p = [0, 2, 4];
+            let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
+            let g = p.map(|i| fams[i].p);
+            let total = cross([g[1][0] - g[0][0], g[1][1] - g[0][1]], [g[2][0] - g[0][0], g[2][1] - g[0][1]]);
+            if total.abs() < 1e-3 {
+                continue;
+            }
+            // The origin's barycentric coordinates: the area of the origin with the other two
+            // gradients over the whole.
+            let bary = [0, 1, 2].map(|k| cross(g[(k + 1) % 3], g[(k + 2) % 3]) / total);
+            let got = ctx.pair_within(&p, &[0.3, -0.2]);
+            let k = (0..3).min_by(|&a, &b| bary[a].total_cmp(&bary[b])).unwrap();
+            if bary[k] >= -1e-9 {
+                assert!(bary[k] < 1e-9 || got.is_none(), "{bary:?}: {got:?}");
+                none += got.is_none() as usize;
+                continue;
+            }
+            let mut want = [p[(k + 1) % 3], p[(k + 2) % 3]];
+            want.sort();
+            assert_eq!(got, Some(want), "{bary:?}");
+            pairs += 1;
+        }
+        assert!(pairs > 500 && none > 100, "{pairs} pairs, {none} without");
     }
 
     /// `weights3` and `Ctx::newton_step` solve their 3 × 3 systems (checked against Gaussian
