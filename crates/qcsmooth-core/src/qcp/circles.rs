@@ -88,12 +88,13 @@
 //! sweep driver keeps each vertex's support and hands it back at the vertex's next visit; when
 //! it is still valid (the usual case once a mesh settles) the solve is one support computation
 //! from x0 and one scan of the constraints. Between two visits the neighbours have moved,
-//! though, and the old support is often no longer the optimum's: a hint of three families is
-//! first brought up to date by a prediction (`Ctx::predict`; when the caller asks for it,
-//! [`Start::predict`]). The families near the hint's level at x0 are linearised there, and
-//! the linear program of the largest of these planes (d, t ↦ max_i q_i(x0) + ∇q_i(x0) · d) is
-//! solved by a few exact pivots from the hint's vertex (a dual simplex; a hint whose gradients
-//! no longer surround the origin at x0 and that admits no pivot is first made dual feasible).
+//! though, and the old support is often no longer the optimum's: a hint of two or three
+//! families is first brought up to date by a prediction (`Ctx::predict`; when the caller asks
+//! for it, [`Start::predict`]). The families near the hint's level at x0 are linearised there,
+//! and the linear program of the largest of these planes (d, t ↦ max_i q_i(x0) + ∇q_i(x0) · d)
+//! is solved by a few exact pivots from the hint's vertex (a dual simplex; a hint whose
+//! gradients no longer surround the origin at x0 and that admits no pivot is first made dual
+//! feasible, and a pair is first completed to a dual feasible triple by a third plane).
 //! Its basis is tried first (Newton starting at its vertex). When x0 is where the hint's
 //! solve put the vertex, the linearisation is accurate to the square of the neighbours'
 //! moves. When the predicted triple fails all the same, the new optimum is often a pair of it
@@ -104,9 +105,10 @@
 //! prediction more than halves the pivots per solve (0.98 to 0.43), the support computations
 //! go from 2.68 to 1.98 per solve and the cold restarts from 12% to 7% of the solves; the
 //! pair takes the pivots to 0.37 (1,009 of the 1,041 failed predictions have a member with a
-//! negative multiplier, and 602 of those pairs are a valid start). The prediction is made
-//! only when x0 is near the hint's linearised vertex
-//! (`PREDICT_RADIUS`), and any support it proposes is checked as every starting support is.
+//! negative multiplier, and 602 of those pairs are a valid start), and predictions from pairs
+//! (11% of the solves; 538 made, 403 of them a valid start) to 0.27. The prediction is made
+//! only when x0 is near the hint's linearised vertex (`PREDICT_RADIUS`), and any support it
+//! proposes is checked as every starting support is.
 
 use super::certificate::{Solution, Status};
 use super::{Halfspace, VIOLATION_TOL};
@@ -1328,34 +1330,40 @@ impl<'a> Ctx<'a> {
     }
 
     /// The support that the program linearised at x0 predicts from a previous support `hint`
-    /// (three families): each family q_i near the hint's level becomes the plane
+    /// (two or three families): each family q_i near the hint's level becomes the plane
     /// q_i(x0) + ∇q_i(x0) · d (see [`PREDICT_BAND`]), and the basis of the largest of these
     /// planes over d — a linear program in (d, t) — is found by pivoting from the hint's
     /// vertex: the most violated plane enters the triple whose gradients still surround the
     /// origin and whose vertex the leaving plane does not violate (when there is no such
     /// triple at the first pivot, the hint is first made dual feasible,
-    /// [`Ctx::refeasible`]). `None` when no prediction is made: a family outside its domain
+    /// [`Ctx::refeasible`]); a pair is first completed to such a triple, the one with the
+    /// highest vertex ([`Ctx::completion`]). `None` when no prediction is made: a family outside its domain
     /// at x0, a singular vertex, the hint's vertex or the predicted one off by more than
     /// [`PREDICT_RADIUS`], too many planes, no such triple, no optimum within
     /// [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is
     /// only a guess: the caller tries it as any starting support, and Newton starts at the
     /// predicted all-active point (x, t) returned with it.
-    fn predict(&self, hint: &[usize; 3], x0: &[f64; 2]) -> Option<Prediction> {
+    fn predict(&self, hint: &[usize], x0: &[f64; 2]) -> Option<Prediction> {
         const N: usize = PREDICT_PLANES;
-        // The planes (value and gradient at x0, family id): the hint's three first.
+        let nh = hint.len();
+        // The planes (value and gradient at x0, family id): the hint's first.
         let (mut a, mut g, mut id) = ([0.0; N], [[0.0; 2]; N], [0usize; N]);
-        for k in 0..3 {
+        let mut qmin = f64::INFINITY;
+        for k in 0..nh {
             (a[k], g[k]) = self.fams[hint[k]].value_grad(x0)?;
             id[k] = hint[k];
+            qmin = qmin.min(a[k]);
         }
-        let qmin = a[0].min(a[1]).min(a[2]);
         let low = qmin - PREDICT_BAND * (1.0 + qmin.abs());
         let near = |d: [f64; 2]| d[0].abs() <= PREDICT_RADIUS && d[1].abs() <= PREDICT_RADIUS;
         // The hint's own vertex first: farther than the radius, the linearisation at x0 is not
         // to be trusted (x0 is not near the hint's all-active point).
-        let (mut d, mut t) = Self::plane_vertex(&a, &g, [0, 1, 2])?;
-        if !near(d) {
-            return None;
+        let (mut d, mut t) = ([0.0; 2], 0.0);
+        if nh == 3 {
+            (d, t) = Self::plane_vertex(&a, &g, [0, 1, 2])?;
+            if !near(d) {
+                return None;
+            }
         }
         // The other families not certainly at most `low` (no division for the others).
         if self.fams.len() > SCAN_CHUNK {
@@ -1363,7 +1371,7 @@ impl<'a> Ctx<'a> {
         }
         let mut listed = [0u8; SCAN_CHUNK];
         let m = self.list_above(x0, low, &mut listed);
-        let mut np = 3;
+        let mut np = nh;
         for &i in &listed[..m] {
             let i = i as usize;
             if hint.contains(&i) {
@@ -1380,7 +1388,17 @@ impl<'a> Ctx<'a> {
         let above = |k: usize, d: [f64; 2], t: f64| a[k] + dot(g[k], d) - t;
         let mut b = [0, 1, 2];
         let mut optimal = false;
-        for pivot in 0..=PREDICT_PIVOTS {
+        let mut first = 0;
+        if nh == 2 {
+            // A pair: completed by the plane that makes the triple dual feasible with the
+            // highest vertex, which must lie near x0 (as the vertex of a triple hint must).
+            (b, d, t) = Self::completion(&a, &g, np, [0, 1, usize::MAX], 2)?;
+            if !near(d) {
+                return None;
+            }
+            first = 1;
+        }
+        for pivot in first..=PREDICT_PIVOTS {
             let (mut jv, mut worst) = (usize::MAX, 1e-9 * (1.0 + t.abs()));
             for k in 0..np {
                 let v = above(k, d, t);
@@ -1467,13 +1485,27 @@ impl<'a> Ctx<'a> {
         if neg == usize::MAX {
             return None;
         }
+        Self::completion(a, g, np, b, neg)
+    }
+
+    /// The triple `b` with its member in `slot` replaced by the plane (of the first `np`, not
+    /// in `b`) for which the triple's weights are nonnegative and its vertex highest (the
+    /// largest lower bound on the linear program's optimum that such a triple gives). `None`
+    /// when there is no such plane. (Its member in `slot` may be a placeholder.)
+    fn completion<const N: usize>(
+        a: &[f64; N],
+        g: &[[f64; 2]; N],
+        np: usize,
+        b: [usize; 3],
+        slot: usize,
+    ) -> Option<([usize; 3], [f64; 2], f64)> {
         let mut best: Option<([usize; 3], [f64; 2], f64)> = None;
         for p in 0..np {
             if b.contains(&p) {
                 continue;
             }
             let mut tri = b;
-            tri[neg] = p;
+            tri[slot] = p;
             if !Self::dual_feasible(g, tri) {
                 continue;
             }
@@ -1925,7 +1957,7 @@ pub struct Start<'a> {
     /// centroid of a star's link: where a cold start begins and what a tied segment of optima
     /// is resolved towards (see the module docs).
     pub centre: Option<[f64; 2]>,
-    /// Whether a hint of three families is first updated by a prediction (see the module
+    /// Whether a hint of two or three families is first updated by a prediction (see the module
     /// docs). The sweeps ask for it for every criterion but `max-edge` (on the squares of its
     /// pieces, disks about the link vertices), where it added 1.8% to a sweep's instructions;
     /// it saves 1% to 4% for the other circle criteria.
@@ -2037,14 +2069,14 @@ pub(crate) fn solve_valid_circles_from(
         sorted(&mut ids[..n], nf);
         let distinct = (1..n).all(|k| ids[k] != ids[k - 1]);
         if distinct {
-            // A hint of three families: first the support that the program linearised at x0
+            // A hint of two or three families: first the support that the program linearised at x0
             // predicts (the program has changed since the hint was found: on the sweep
             // benchmark this saves about half of the pivots that would follow), else the hint.
             let mut hint_tried = false;
-            if predict && n == 3 && ids[2] < nf {
-                if let Some((mut p, start)) = ctx.predict(&ids, &x0) {
+            if predict && n >= 2 && ids[n - 1] < nf {
+                if let Some((mut p, start)) = ctx.predict(&ids[..n], &x0) {
                     sorted(&mut p, nf);
-                    hint_tried = p == ids;
+                    hint_tried = p[..] == ids[..n];
                     calls += 1;
                     // (Newton starts at the linearised optimum, also when the prediction is
                     // the hint itself.)
@@ -2240,19 +2272,29 @@ mod tests {
         // From hints whose gradients surround the origin (dual feasible bases), and from hints
         // with one negative weight, which the prediction first makes dual feasible.
         for feasible in [true, false] {
-            let (made, trials, kept) = predictions_on_affine_programs(feasible);
+            let (made, trials, kept) = predictions_on_affine_programs(feasible, 3);
             assert!(trials >= 300 && made * 10 >= trials * 9, "{made} predictions in {trials} trials");
             // (From the hints with a negative weight, a few are kept as they are: 86 of 1089.)
             assert!((made - kept) * 10 >= trials * 8, "{kept} of {made} predictions kept the hint");
         }
+        // From pairs, first completed to a dual feasible triple: 822 of 1089 give a
+        // prediction. The other 267 have no completion: no third gradient lies in the cone
+        // opposite to the pair's two (narrow when they point alike, as random pairs may; at
+        // a pair's optimum they are opposite).
+        let (made, trials, kept) = predictions_on_affine_programs(true, 2);
+        assert!(
+            trials >= 300 && made * 10 >= trials * 7 && kept == 0,
+            "{made} predictions in {trials} trials"
+        );
     }
 
     /// [`prediction_is_the_basis_of_the_linearised_program`] on 400 random programs of 8 affine
-    /// families, from up to three hints each (dual `feasible` ones, or ones with exactly one
-    /// negative weight): every prediction made is the optimal basis, with its vertex to 1e-12,
-    /// or the hint itself when no plane lies above its vertex. Returns how many were made, how
-    /// many tried, and how many kept the hint.
-    fn predictions_on_affine_programs(feasible: bool) -> (usize, usize, usize) {
+    /// families, from up to three hints each (triples, `n_hint` = 3, dual `feasible` ones or
+    /// ones with exactly one negative weight; or pairs, `n_hint` = 2, not in the optimal
+    /// basis): every prediction made is the optimal basis, with its vertex to 1e-12, or the
+    /// hint itself when no plane lies above its vertex. Returns how many were made, how many
+    /// tried, and how many kept the hint.
+    fn predictions_on_affine_programs(feasible: bool, n_hint: usize) -> (usize, usize, usize) {
         let mut rng = SplitMix64(5);
         let (mut made, mut trials, mut kept) = (0, 0, 0);
         let nf = 8;
@@ -2294,12 +2336,20 @@ mod tests {
             };
             let Some(best) = triples.iter().copied().find(|&t| optimal(t)) else { continue };
             let start = |t: [usize; 3]| negatives(t) == Some(if feasible { 0 } else { 1 });
-            for &hint in triples.iter().filter(|&&t| t != best && start(t)).take(3) {
+            // (Pairs: the first two of triples that share at most one member with the best.)
+            let hints = triples.iter().filter(|&&t| {
+                if n_hint == 3 {
+                    t != best && start(t)
+                } else {
+                    t[2] == nf - 1 && !(best.contains(&t[0]) && best.contains(&t[1]))
+                }
+            });
+            for &hint in hints.take(3) {
                 trials += 1;
-                let Some((mut p, (x, t))) = ctx.predict(&hint, &[0.0, 0.0]) else { continue };
+                let Some((mut p, (x, t))) = ctx.predict(&hint[..n_hint], &[0.0, 0.0]) else { continue };
                 made += 1;
                 p.sort();
-                if !feasible && p == hint {
+                if !feasible && p == hint && n_hint == 3 {
                     // Kept as it is: no plane lies above its vertex (see `Ctx::predict`).
                     let v = vertex(hint);
                     assert!(fams.iter().all(|f| dot(f.p, [v[0], v[1]]) + f.c <= v[2] + 1e-9));
