@@ -107,8 +107,9 @@
 //! pair takes the pivots to 0.37 (1,009 of the 1,041 failed predictions have a member with a
 //! negative multiplier, and 602 of those pairs are a valid start), and predictions from pairs
 //! (11% of the solves; 538 made, 403 of them a valid start) to 0.27. The prediction is made
-//! only when x0 is near the hint's linearised vertex (`PREDICT_RADIUS`), and any support it
-//! proposes is checked as every starting support is.
+//! from a triple only when x0 is near the hint's linearised vertex (`PREDICT_RADIUS`; with the
+//! predicted vertex no longer held to that radius, 0.23 pivots and 1.65 support computations
+//! per solve), and any support it proposes is checked as every starting support is.
 
 use super::certificate::{Solution, Status};
 use super::{Halfspace, VIOLATION_TOL};
@@ -291,10 +292,15 @@ const PREDICT_BAND: f64 = 0.003;
 const PREDICT_PLANES: usize = 16;
 /// Most pivots of the linearised program in a prediction.
 const PREDICT_PIVOTS: usize = 6;
-/// A prediction is made only when the hint's linearised vertex, and then the predicted one,
-/// lie within this distance of x0 (in either coordinate, in the program's local units): x0
-/// near the hint's all-active point, as when the vertex stands where the hint's solve put
-/// it, so that the linearisation at x0 is close.
+/// A prediction from a triple is made only when the hint's linearised vertex lies within this
+/// distance of x0 (in either coordinate, in the program's local units): x0 near the hint's
+/// all-active point, as when the vertex stands where the hint's solve put it. Farther, the
+/// hint itself is the better start when it is still the optimum's support (as
+/// `tests/qcp_circles.rs` `warm_start_from_support` checks: with no limit, 382 of its 499
+/// solves take no pivot instead of 452). The predicted vertex is not limited: limiting it
+/// (and a pair's completion) to the same radius cost 3.0% more instructions on the sweep
+/// benchmark (10^4 vertices, 12 sweeps), whose predictions are more often right than the
+/// hints even far from x0.
 const PREDICT_RADIUS: f64 = 0.15;
 
 /// A disk family's level sets in closed form: at level t, centre c(t) = t G − P and radius²
@@ -1338,7 +1344,7 @@ impl<'a> Ctx<'a> {
     /// triple at the first pivot, the hint is first made dual feasible,
     /// [`Ctx::refeasible`]); a pair is first completed to such a triple, the one with the
     /// highest vertex ([`Ctx::completion`]). `None` when no prediction is made: a family outside its domain
-    /// at x0, a singular vertex, the hint's vertex or the predicted one off by more than
+    /// at x0, a singular vertex, a triple hint's vertex off by more than
     /// [`PREDICT_RADIUS`], too many planes, no such triple, no optimum within
     /// [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is
     /// only a guess: the caller tries it as any starting support, and Newton starts at the
@@ -1391,11 +1397,8 @@ impl<'a> Ctx<'a> {
         let mut first = 0;
         if nh == 2 {
             // A pair: completed by the plane that makes the triple dual feasible with the
-            // highest vertex, which must lie near x0 (as the vertex of a triple hint must).
+            // highest vertex.
             (b, d, t) = Self::completion(&a, &g, np, [0, 1, usize::MAX], 2)?;
-            if !near(d) {
-                return None;
-            }
             first = 1;
         }
         for pivot in first..=PREDICT_PIVOTS {
@@ -1437,7 +1440,7 @@ impl<'a> Ctx<'a> {
             (b, d, t) = next?;
         }
         let x = [x0[0] + d[0], x0[1] + d[1]];
-        if !(optimal && near(d)) || self.lines.iter().any(|&(n, o)| dot(n, x) - o > 0.0) {
+        if !optimal || self.lines.iter().any(|&(n, o)| dot(n, x) - o > 0.0) {
             return None;
         }
         Some(([id[b[0]], id[b[1]], id[b[2]]], (x, t)))
