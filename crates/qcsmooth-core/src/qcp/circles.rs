@@ -272,9 +272,13 @@ const GAP_TOL: f64 = 1e-15;
 /// the support, which therefore always is).
 const SCAN_BELOW: f64 = 1e-6;
 /// Once Newton on three families is this close (scaled residual), multipliers below
-/// −EARLY_SIGN (relative to the largest) at the current point end it: not a support.
+/// −EARLY_SIGN (relative to the largest) at the current point end it: not a support. (The
+/// multipliers still change by about the residual before the all-active point; a member
+/// with a clearly negative one is almost never in the support. On the sweep benchmark,
+/// 10^4 vertices and 12 sweeps, 0.05 cost 0.9% more instructions than 0.001, with the same
+/// minimum angle there; 0, which ends on rounding-level negatives, 14% more.)
 const NEWTON_EARLY: f64 = 1e-3;
-const EARLY_SIGN: f64 = 0.05;
+const EARLY_SIGN: f64 = 0.001;
 /// Programs of at most this many families are scanned in two passes (see
 /// [`Ctx::for_each_above`]).
 const SCAN_CHUNK: usize = 64;
