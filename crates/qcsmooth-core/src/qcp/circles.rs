@@ -1347,12 +1347,12 @@ impl<'a> Ctx<'a> {
     /// origin and whose vertex the leaving plane does not violate (when there is no such
     /// triple at the first pivot, the hint is first made dual feasible,
     /// [`Ctx::refeasible`]); a pair is first completed to such a triple, the one with the
-    /// highest vertex ([`Ctx::completion`]). `None` when no prediction is made: a family outside its domain
-    /// at x0, a singular vertex, a triple hint's vertex off by more than
-    /// [`PREDICT_RADIUS`], too many planes, no such triple, no optimum within
-    /// [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is
-    /// only a guess: the caller tries it as any starting support, and Newton starts at the
-    /// predicted all-active point (x, t) returned with it.
+    /// highest vertex ([`Ctx::completion`]). `None` when no prediction is made: a family
+    /// outside its domain at x0, a singular vertex, a triple hint's vertex off by more than
+    /// [`PREDICT_RADIUS`], too many planes, no such triple or completion, no optimum within
+    /// [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is only a guess: the
+    /// caller tries it as any starting support, and Newton starts at the predicted all-active
+    /// point (x, t) returned with it.
     fn predict(&self, hint: &[usize], x0: &[f64; 2]) -> Option<Prediction> {
         const N: usize = PREDICT_PLANES;
         let nh = hint.len();
@@ -1964,10 +1964,10 @@ pub struct Start<'a> {
     /// centroid of a star's link: where a cold start begins and what a tied segment of optima
     /// is resolved towards (see the module docs).
     pub centre: Option<[f64; 2]>,
-    /// Whether a hint of two or three families is first updated by a prediction (see the module
-    /// docs). The sweeps ask for it for every criterion but `max-edge` (on the squares of its
-    /// pieces, disks about the link vertices), where it added 1.8% to a sweep's instructions;
-    /// it saves 1% to 4% for the other circle criteria.
+    /// Whether a hint of two or three families is first updated by a prediction (see the
+    /// module docs). The sweeps ask for it for every criterion but `max-edge` (on the squares
+    /// of its pieces, disks about the link vertices), where it added 1.8% to a sweep's
+    /// instructions; it saves 1% to 4% for the other circle criteria.
     pub predict: bool,
 }
 
@@ -2076,9 +2076,10 @@ pub(crate) fn solve_valid_circles_from(
         sorted(&mut ids[..n], nf);
         let distinct = (1..n).all(|k| ids[k] != ids[k - 1]);
         if distinct {
-            // A hint of two or three families: first the support that the program linearised at x0
-            // predicts (the program has changed since the hint was found: on the sweep
-            // benchmark this saves about half of the pivots that would follow), else the hint.
+            // A hint of two or three families: first the support that the program linearised
+            // at x0 predicts (the program has changed since the hint was found: on the sweep
+            // benchmark this saves about half of the pivots that would follow), then the pair
+            // within it, else the hint.
             let mut hint_tried = false;
             if predict && n >= 2 && ids[n - 1] < nf {
                 if let Some((mut p, start)) = ctx.predict(&ids[..n], &x0) {
