@@ -1365,13 +1365,12 @@ impl<'a> Ctx<'a> {
             qmin = qmin.min(a[k]);
         }
         let low = qmin - PREDICT_BAND * (1.0 + qmin.abs());
-        let near = |d: [f64; 2]| d[0].abs() <= PREDICT_RADIUS && d[1].abs() <= PREDICT_RADIUS;
         // The hint's own vertex first: farther than the radius, the linearisation at x0 is not
         // to be trusted (x0 is not near the hint's all-active point).
         let (mut d, mut t) = ([0.0; 2], 0.0);
         if nh == 3 {
             (d, t) = Self::plane_vertex(&a, &g, [0, 1, 2])?;
-            if !near(d) {
+            if !(d[0].abs() <= PREDICT_RADIUS && d[1].abs() <= PREDICT_RADIUS) {
                 return None;
             }
         }
@@ -1450,7 +1449,7 @@ impl<'a> Ctx<'a> {
         Some(([id[b[0]], id[b[1]], id[b[2]]], (x, t)))
     }
 
-    /// The pair of a triple of families `p` (sorted) left when the member with the most
+    /// The pair (sorted) of a triple of families `p` left when the member with the most
     /// negative multiplier for their gradients at `x` is dropped: the likely support when the
     /// triple's all-active point is not a KKT point. `None` when no multiplier is negative.
     #[inline(never)]
@@ -1463,8 +1462,11 @@ impl<'a> Ctx<'a> {
         } else {
             2
         };
-        // (Dropping one member of a sorted triple leaves a sorted pair.)
-        (w[k] < 0.0).then(|| [p[(k + 1) % 3].min(p[(k + 2) % 3]), p[(k + 1) % 3].max(p[(k + 2) % 3])])
+        (w[k] < 0.0).then(|| {
+            let mut pair = [p[(k + 1) % 3], p[(k + 2) % 3]];
+            sorted(&mut pair, self.nf);
+            pair
+        })
     }
 
     /// A dual feasible triple for [`Ctx::predict`] from a basis `b` that is not: its member
