@@ -409,16 +409,19 @@ fn placement(
             None if prog.pieces.is_empty() => circle_family_role(spec, prog, &ws.circles, i),
             None => None,
         };
-        basis_pieces = sol
-            .basis
-            .iter()
-            .filter_map(|&i| piece(i))
-            .map(|(cell, criterion, role)| PieceId { cell: cell as usize, criterion, role })
-            .collect();
-        basis.clone_from(&sol.basis);
-        lambda.clone_from(&sol.lambda);
-        active_halfspaces.clone_from(&sol.active_halfspaces);
-        mu.clone_from(&sol.mu);
+        // (Each allocated at its size: no growth path.)
+        basis_pieces = Vec::with_capacity(sol.basis.len());
+        basis_pieces.extend(
+            sol.basis.iter().filter_map(|&i| piece(i)).map(|(cell, criterion, role)| PieceId {
+                cell: cell as usize,
+                criterion,
+                role,
+            }),
+        );
+        basis = sol.basis.to_vec();
+        lambda = sol.lambda.to_vec();
+        active_halfspaces = sol.active_halfspaces.to_vec();
+        mu = sol.mu.to_vec();
     }
     Ok(Placement {
         vertex: v,
