@@ -432,3 +432,68 @@ fn tied_optimum_is_the_nearest_optimal_point() {
     assert!(slid >= 20, "only {slid} tied optima among the stars");
     assert!(centred >= slid / 2, "the centre was the reference for only {centred} of {slid} ties");
 }
+
+/// A cold start's prediction (see `qcp::circles`, "Start"): with it, a cold solve from the
+/// centre finds the optimum that the search without it finds, with certificates that verify,
+/// and with fewer pivots and support computations for every circle criterion.
+#[test]
+fn cold_start_prediction() {
+    use qcsmooth_core::qcp::circles::{solve_circles_from, Start};
+    use qcsmooth_core::qcp::{CircleFamily, CircleWorkspace, Solution};
+    let mut ws = CircleWorkspace::new();
+    for name in CIRCLE_CRITERIA {
+        let mut rng = Rng(57);
+        let (mut pivots_with, mut pivots_without, mut total) = (0, 0, 0);
+        let (mut calls_with, mut calls_without) = (0, 0);
+        for _ in 0..400 {
+            let m = random_star(&mut rng);
+            let spec = Spec::parse(&[(name.into(), 1.0)], &m).unwrap();
+            let prog = star_program(&m, 0, &spec).unwrap();
+            let fams: Vec<CircleFamily> = prog
+                .pieces
+                .iter()
+                .map(|p| p.circle(prog.cells.iter().position(|&c| c == p.cell).unwrap()).unwrap())
+                .collect();
+            let solve = |predict: bool, ws: &mut CircleWorkspace| {
+                let mut out = Solution::empty([0.0, 0.0]);
+                solve_circles_from(
+                    &fams,
+                    &prog.kernel,
+                    [0.0, 0.0],
+                    64.0,
+                    &Start { hint: &[], centre: Some(prog.centre), predict },
+                    ws,
+                    &mut out,
+                )
+                .then_some(out)
+            };
+            let (Some(a), Some(b)) = (solve(true, &mut ws), solve(false, &mut ws)) else { continue };
+            for s in [&a, &b] {
+                qcp::verify(&prog.pieces, &prog.kernel, s, qcp::CERTIFICATE_TOL)
+                    .unwrap_or_else(|e| panic!("{name}: {e} ({s:?})"));
+            }
+            assert!(
+                (a.t - b.t).abs() <= 1e-9 * (1.0 + a.t.abs()),
+                "{name}: {} with the prediction, {} without",
+                a.t,
+                b.t
+            );
+            total += 1;
+            (pivots_with, pivots_without) = (pivots_with + a.pivots, pivots_without + b.pivots);
+            (calls_with, calls_without) = (calls_with + a.basis_calls, calls_without + b.basis_calls);
+        }
+        assert!(total >= 350, "{name}: only {total} stars solved");
+        // (Pivots with / without, support computations with / without, in 400 stars:
+        // min-angle 245 / 354, 915 / 1212; max-external-altitude, the least gain, 390 / 479,
+        // 1566 / 1655.)
+        let msg = format!("{name}: {pivots_with} pivots with the prediction, {pivots_without} without");
+        assert!(pivots_with < pivots_without, "{msg}");
+        assert!(
+            calls_with < calls_without,
+            "{name}: {calls_with} support computations, {calls_without} without"
+        );
+        if name == "min-angle" {
+            assert!(pivots_with * 4 <= pivots_without * 3, "{msg}");
+        }
+    }
+}

@@ -74,7 +74,11 @@
 //!
 //! Any support whose all-active point is a KKT point of its own constraints (with their guards
 //! and the box) is the optimum of its own subproblem, so it is a valid starting basis; the
-//! closer its level to the answer, the fewer pivots follow. Cold ([`solve_circles`]): the
+//! closer its level to the answer, the fewer pivots follow. Cold ([`solve_circles`]): when
+//! the caller asks for predictions ([`Start::predict`]), first the support that the program
+//! linearised at the start point predicts from the first of the triples below (the same
+//! prediction as a warm start's, from the planes of the families within `COLD_BAND` of that
+//! triple's level and with no radius, then the pair within it); then the
 //! triples among the five worst families at the start point whose gradients there surround
 //! the origin, then pairs of the three worst, then the worst disk family among the five alone
 //! (its subproblem with its guard is bounded; a halfplane family alone is bounded only by the
@@ -83,7 +87,9 @@
 //! the halfspaces: for a star, the centroid of its link (the Laplacian position), where the
 //! worst families are far more often the optimum's support than at a badly placed vertex
 //! (random 6-triangle min-angle stars: 0.68 pivots and 3.00 support computations per solve
-//! against 1.68 and 5.25 from x0). Warm
+//! against 1.68 and 5.25 from x0, without the prediction; with it, on the stars of
+//! `tests/qcp_circles.rs`, 0.61 pivots and 2.29 support computations per solve instead of
+//! 0.89 and 3.04, and fewer of both for every circle criterion). Warm
 //! ([`solve_circles_from`]): the support of a previous solve of the same program shape — a
 //! sweep driver keeps each vertex's support and hands it back at the vertex's next visit; when
 //! it is still valid (the usual case once a mesh settles) the solve is one support computation
@@ -296,6 +302,14 @@ const PREDICT_BAND: f64 = 0.003;
 const PREDICT_PLANES: usize = 16;
 /// Most pivots of the linearised program in a prediction.
 const PREDICT_PIVOTS: usize = 6;
+/// A cold start's prediction linearises the families above q − COLD_BAND (1 + |q|) at its
+/// start point, q the lowest value there of the triple it starts from. (Median / mean
+/// instructions of a `place_vertex` call on 400 random 6-triangle `min-angle` stars of the
+/// per-vertex benchmark, 14,057 / 14,848 without the prediction: 0.1: 12,594 / 14,486, one
+/// star then falling back to the general solver; 0.2: 12,653 / 13,973; 0.35: 13,200 /
+/// 14,426; 0.5 and more list more planes than [`PREDICT_PLANES`] and often predict nothing.
+/// On the sweep benchmark, where few solves start cold, 0.2 saves 1.3% of the instructions.)
+const COLD_BAND: f64 = 0.2;
 /// A prediction from a triple is made only when the hint's linearised vertex lies within this
 /// distance of x0 (in either coordinate, in the program's local units): x0 near the hint's
 /// all-active point, as when the vertex stands where the hint's solve put it. Farther, the
@@ -1339,6 +1353,21 @@ impl<'a> Ctx<'a> {
         self.try_support(ids, f64::NEG_INFINITY, hint, &others[..no + 4], out)
     }
 
+    /// Tries a prediction `pred` (its triple sorted), Newton starting at its linearised
+    /// optimum, then the pair within it ([`Ctx::pair_within`]): often the new optimum is a
+    /// pair of the predicted triple (a linear program cannot model a pair's optimum, which
+    /// needs the families' curvature). Counts the support computations in `calls`.
+    fn try_predicted(&self, pred: &Prediction, calls: &mut usize, out: &mut Cand) -> bool {
+        let (p, start) = pred;
+        *calls += 1;
+        if self.try_on_its_own(p, start, out) {
+            return true;
+        }
+        let Some(pair) = self.pair_within(p, &start.0) else { return false };
+        *calls += 1;
+        self.try_on_its_own(&pair, start, out)
+    }
+
     /// The support that the program linearised at x0 predicts from a previous support `hint`
     /// (two or three families): each family q_i near the hint's level becomes the plane
     /// q_i(x0) + ∇q_i(x0) · d (see [`PREDICT_BAND`]), and the basis of the largest of these
@@ -1353,7 +1382,7 @@ impl<'a> Ctx<'a> {
     /// [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is only a guess: the
     /// caller tries it as any starting support, and Newton starts at the predicted all-active
     /// point (x, t) returned with it.
-    fn predict(&self, hint: &[usize], x0: &[f64; 2]) -> Option<Prediction> {
+    fn predict(&self, hint: &[usize], x0: &[f64; 2], band: f64, radius: f64) -> Option<Prediction> {
         const N: usize = PREDICT_PLANES;
         let nh = hint.len();
         // The planes (value and gradient at x0, family id): the hint's first.
@@ -1364,13 +1393,13 @@ impl<'a> Ctx<'a> {
             id[k] = hint[k];
             qmin = qmin.min(a[k]);
         }
-        let low = qmin - PREDICT_BAND * (1.0 + qmin.abs());
+        let low = qmin - band * (1.0 + qmin.abs());
         // The hint's own vertex first: farther than the radius, the linearisation at x0 is not
         // to be trusted (x0 is not near the hint's all-active point).
         let (mut d, mut t) = ([0.0; 2], 0.0);
         if nh == 3 {
             (d, t) = Self::plane_vertex(&a, &g, [0, 1, 2])?;
-            if !(d[0].abs() <= PREDICT_RADIUS && d[1].abs() <= PREDICT_RADIUS) {
+            if !(d[0].abs() <= radius && d[1].abs() <= radius) {
                 return None;
             }
         }
@@ -1443,7 +1472,9 @@ impl<'a> Ctx<'a> {
             (b, d, t) = next?;
         }
         let x = [x0[0] + d[0], x0[1] + d[1]];
-        if !optimal || self.lines.iter().any(|&(n, o)| dot(n, x) - o > 0.0) {
+        // (The halfspaces only: the box contains their intersection.)
+        let halfspaces = &self.lines[..self.lines.len() - 4];
+        if !optimal || halfspaces.iter().any(|&(n, o)| dot(n, x) - o > 0.0) {
             return None;
         }
         Some(([id[b[0]], id[b[1]], id[b[2]]], (x, t)))
@@ -2084,21 +2115,12 @@ pub(crate) fn solve_valid_circles_from(
             // within it, else the hint.
             let mut hint_tried = false;
             if predict && n >= 2 && ids[n - 1] < nf {
-                if let Some((mut p, start)) = ctx.predict(&ids[..n], &x0) {
-                    sorted(&mut p, nf);
-                    hint_tried = p[..] == ids[..n];
-                    calls += 1;
+                if let Some(mut pred) = ctx.predict(&ids[..n], &x0, PREDICT_BAND, PREDICT_RADIUS) {
+                    sorted(&mut pred.0, nf);
+                    hint_tried = pred.0[..] == ids[..n];
                     // (Newton starts at the linearised optimum, also when the prediction is
                     // the hint itself.)
-                    found = ctx.try_on_its_own(&p, &start, &mut cur);
-                    if !found {
-                        // Often the new optimum is a pair of the predicted triple (the LP
-                        // cannot model a pair's optimum: that needs the families' curvature).
-                        if let Some(pair) = ctx.pair_within(&p, &start.0) {
-                            calls += 1;
-                            found = ctx.try_on_its_own(&pair, &start, &mut cur);
-                        }
-                    }
+                    found = ctx.try_predicted(&pred, &mut calls, &mut cur);
                 }
             }
             if !found && !hint_tried {
@@ -2161,7 +2183,26 @@ pub(crate) fn solve_valid_circles_from(
                 (cross(grads[a], grads[b]), cross(grads[b], grads[c]), cross(grads[c], grads[a]));
             (s1 >= 0.0 && s2 >= 0.0 && s3 >= 0.0) || (s1 <= 0.0 && s2 <= 0.0 && s3 <= 0.0)
         };
+        // First the support that the program linearised at x0 predicts from the first of
+        // these triples (from the planes of the families within COLD_BAND of its level, and
+        // at any distance: a cold start may be far from the optimum).
+        if predict {
+            let first = (2..ranked)
+                .flat_map(|c| (1..c).flat_map(move |b| (0..b).map(move |a| (a, b, c))))
+                .find(|&(a, b, c)| surrounds(a, b, c));
+            if let Some((a, b, c)) = first {
+                let mut tri = [top[a], top[b], top[c]];
+                sorted(&mut tri, nf);
+                if let Some(mut pred) = ctx.predict(&tri, &x0, COLD_BAND, f64::INFINITY) {
+                    sorted(&mut pred.0, nf);
+                    found = ctx.try_predicted(&pred, &mut calls, &mut cur);
+                }
+            }
+        }
         'search: for c in 2..ranked {
+            if found {
+                break;
+            }
             for b in 1..c {
                 for a in 0..b {
                     if !surrounds(a, b, c) {
@@ -2356,7 +2397,11 @@ mod tests {
             });
             for &hint in hints.take(3) {
                 trials += 1;
-                let Some((mut p, (x, t))) = ctx.predict(&hint[..n_hint], &[0.0, 0.0]) else { continue };
+                let Some((mut p, (x, t))) =
+                    ctx.predict(&hint[..n_hint], &[0.0, 0.0], PREDICT_BAND, PREDICT_RADIUS)
+                else {
+                    continue;
+                };
                 made += 1;
                 p.sort();
                 if !feasible && p == hint && n_hint == 3 {
