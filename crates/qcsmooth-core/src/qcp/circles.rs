@@ -106,8 +106,10 @@
 //! moves. When the predicted triple fails all the same, the new optimum is often a pair of it
 //! (a linear program cannot model a pair's optimum, which needs the families' curvature): the
 //! pair left by dropping the member whose multiplier for the gradients at the predicted
-//! vertex is negative (`Ctx::pair_within`) is tried next. Then the hint itself, if the
-//! prediction was another support. On the sweep benchmark (10^4 vertices, sweep 7 of 12) the
+//! vertex is negative (`Ctx::pair_within`) is tried next. The hint itself is tried only when
+//! no prediction is made: after a failed prediction and its pair, a cold start (with its own
+//! prediction, from the centre) costs fewer instructions than the hint and the pivots that
+//! usually follow it. On the sweep benchmark (10^4 vertices, sweep 7 of 12) the
 //! prediction more than halves the pivots per solve (0.98 to 0.43), the support computations
 //! go from 2.68 to 1.98 per solve and the cold restarts from 12% to 7% of the solves; the
 //! pair takes the pivots to 0.37 (1,009 of the 1,041 failed predictions have a member with a
@@ -115,7 +117,9 @@
 //! (11% of the solves; 538 made, 403 of them a valid start) to 0.27. The prediction is made
 //! from a triple only when x0 is near the hint's linearised vertex (`PREDICT_RADIUS`; with the
 //! predicted vertex no longer held to that radius, 0.23 pivots and 1.65 support computations
-//! per solve), and any support it proposes is checked as every starting support is.
+//! per solve; with the cold starts' prediction and no hint after a failed prediction, 0.17
+//! and 1.54, 6.3% of the solves then starting cold), and any support it proposes is checked
+//! as every starting support is.
 
 use super::certificate::{Solution, Status};
 use super::{Halfspace, VIOLATION_TOL};
@@ -2112,18 +2116,20 @@ pub(crate) fn solve_valid_circles_from(
             // A hint of two or three families: first the support that the program linearised
             // at x0 predicts (the program has changed since the hint was found: on the sweep
             // benchmark this saves about half of the pivots that would follow), then the pair
-            // within it, else the hint.
-            let mut hint_tried = false;
+            // within it; the hint itself only when no prediction is made. (When both fail,
+            // the hint too is usually no longer a support, or one that the pivots must leave:
+            // a cold start from the centre costs fewer instructions.)
+            let mut predicted = false;
             if predict && n >= 2 && ids[n - 1] < nf {
                 if let Some(mut pred) = ctx.predict(&ids[..n], &x0, PREDICT_BAND, PREDICT_RADIUS) {
                     sorted(&mut pred.0, nf);
-                    hint_tried = pred.0[..] == ids[..n];
+                    predicted = true;
                     // (Newton starts at the linearised optimum, also when the prediction is
                     // the hint itself.)
                     found = ctx.try_predicted(&pred, &mut calls, &mut cur);
                 }
             }
-            if !found && !hint_tried {
+            if !found && !predicted {
                 // (Newton, for three families, starts at their largest value at x0.)
                 calls += 1;
                 found = ctx.try_on_its_own(&ids[..n], &(x0, f64::NEG_INFINITY), &mut cur);
