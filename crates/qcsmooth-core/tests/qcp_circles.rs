@@ -206,8 +206,9 @@ fn warm_start_from_support() {
 /// up to 3% of the star's unit length, and the last solve's support as the hint. The warm
 /// solve certifies the optimum that a cold one finds; the prediction from the program
 /// linearised at the vertex (see `qcp::circles`, "Start") keeps the pivots after it few:
-/// here 54 in 498 solves; 66 without the pair tried when a predicted triple fails, 117
-/// without the prediction.
+/// here 47 in 499 solves; 54 when a failed prediction still went on to the hint (instead of
+/// a cold start), 66 without the pair tried when a predicted triple fails, 117 without the
+/// prediction.
 #[test]
 fn warm_start_after_small_moves() {
     use qcsmooth_core::criteria::place::{solve_star_circles_from, solve_star_circles_warm};

@@ -1373,8 +1373,9 @@ impl<'a> Ctx<'a> {
     }
 
     /// The support that the program linearised at x0 predicts from a previous support `hint`
-    /// (two or three families): each family q_i near the hint's level becomes the plane
-    /// q_i(x0) + ∇q_i(x0) · d (see [`PREDICT_BAND`]), and the basis of the largest of these
+    /// (two or three families): each family q_i within `band` of the hint's level becomes the
+    /// plane q_i(x0) + ∇q_i(x0) · d ([`PREDICT_BAND`] for a warm start, [`COLD_BAND`] for a
+    /// cold one), and the basis of the largest of these
     /// planes over d — a linear program in (d, t) — is found by pivoting from the hint's
     /// vertex: the most violated plane enters the triple whose gradients still surround the
     /// origin and whose vertex the leaving plane does not violate (when there is no such
@@ -1382,7 +1383,7 @@ impl<'a> Ctx<'a> {
     /// [`Ctx::refeasible`]); a pair is first completed to such a triple, the one with the
     /// highest vertex ([`Ctx::completion`]). `None` when no prediction is made: a family
     /// outside its domain at x0, a singular vertex, a triple hint's vertex off by more than
-    /// [`PREDICT_RADIUS`], too many planes, no such triple or completion, no optimum within
+    /// `radius` ([`PREDICT_RADIUS`] for a warm start, none for a cold one), too many planes, no such triple or completion, no optimum within
     /// [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is only a guess: the
     /// caller tries it as any starting support, and Newton starts at the predicted all-active
     /// point (x, t) returned with it.
@@ -2001,8 +2002,9 @@ pub struct Start<'a> {
     /// centroid of a star's link: where a cold start begins and what a tied segment of optima
     /// is resolved towards (see the module docs).
     pub centre: Option<[f64; 2]>,
-    /// Whether a hint of two or three families is first updated by a prediction (see the
-    /// module docs). The sweeps ask for it for every criterion but `max-edge` (on the squares
+    /// Whether a hint of two or three families is first updated by a prediction, and whether
+    /// a cold start begins with one (see the module docs). The sweeps ask for it for every
+    /// criterion but `max-edge` (on the squares
     /// of its pieces, disks about the link vertices), where it added 1.8% to a sweep's
     /// instructions; it saves 1% to 4% for the other circle criteria.
     pub predict: bool,
