@@ -208,12 +208,19 @@ fn warm_start_from_support() {
 /// linearised at the vertex (see `qcp::circles`, "Start") keeps the pivots after it few:
 /// here 47 in 499 solves; 54 when a failed prediction still went on to the hint (instead of
 /// a cold start), 66 without the pair tried when a predicted triple fails, 117 without the
-/// prediction.
+/// prediction. Told that the vertex stands where the hint's solve put it
+/// ([`Start::at_hint`](qcsmooth_core::qcp::circles::Start::at_hint), as the sweeps say it),
+/// the solver predicts at any distance from the hint's linearised vertex: the same optimum,
+/// with as few pivots (48 here: these hints' vertices lie near x0, where the radius does not
+/// apply anyway).
 #[test]
 fn warm_start_after_small_moves() {
     use qcsmooth_core::criteria::place::{solve_star_circles_from, solve_star_circles_warm};
+    use qcsmooth_core::qcp::circles::{solve_circles_from, Start};
+    use qcsmooth_core::qcp::{CircleFamily, CircleWorkspace, Solution};
     let mut rng = Rng(33);
-    let (mut pivots, mut total) = (0, 0);
+    let mut ws = CircleWorkspace::new();
+    let (mut pivots, mut pivots_at, mut total) = (0, 0, 0);
     for _ in 0..500 {
         let mut m = random_star(&mut rng);
         let spec = Spec::parse(&[("min-angle".into(), 1.0)], &m).unwrap();
@@ -232,11 +239,27 @@ fn warm_start_after_small_moves() {
         };
         qcp::verify(&moved.pieces, &moved.kernel, &warm, qcp::CERTIFICATE_TOL).unwrap();
         assert!((warm.t - cold.t).abs() <= 1e-9 * (1.0 + cold.t.abs()), "{} vs {}", warm.t, cold.t);
+        // The same hint, the vertex said to stand at its solve's point.
+        let fams: Vec<CircleFamily> = moved
+            .pieces
+            .iter()
+            .map(|p| p.circle(moved.cells.iter().position(|&c| c == p.cell).unwrap()).unwrap())
+            .collect();
+        let start = Start { hint: &ids, centre: Some(moved.centre), predict: true, at_hint: true };
+        let mut at = Solution::empty([0.0, 0.0]);
+        assert!(solve_circles_from(&fams, &moved.kernel, [0.0, 0.0], 64.0, &start, &mut ws, &mut at));
+        qcp::verify(&moved.pieces, &moved.kernel, &at, qcp::CERTIFICATE_TOL).unwrap();
+        assert!((at.t - cold.t).abs() <= 1e-9 * (1.0 + cold.t.abs()), "{} vs {}", at.t, cold.t);
         pivots += warm.pivots;
+        pivots_at += at.pivots;
         total += 1;
     }
     assert!(total >= 400, "only {total} stars solved");
     assert!(pivots * 8 <= total, "{pivots} pivots in {total} warm solves");
+    assert!(
+        pivots_at * 8 <= total,
+        "{pivots_at} pivots in {total} warm solves told the vertex is at the hint's point"
+    );
 }
 
 /// A cold solve started at the star's centre (the centroid of its link) finds the same optimum
@@ -268,7 +291,7 @@ fn centre_start_gives_the_same_optimum() {
                 &prog.kernel,
                 [0.0, 0.0],
                 64.0,
-                &Start { hint: &[], centre, predict: false },
+                &Start { hint: &[], centre, predict: false, at_hint: false },
                 ws,
                 &mut out,
             )
@@ -462,7 +485,7 @@ fn cold_start_prediction() {
                     &prog.kernel,
                     [0.0, 0.0],
                     64.0,
-                    &Start { hint: &[], centre: Some(prog.centre), predict },
+                    &Start { hint: &[], centre: Some(prog.centre), predict, at_hint: false },
                     ws,
                     &mut out,
                 )

@@ -196,6 +196,10 @@ pub fn solve_star(prog: &StarProgram, opts: &PlaceOptions) -> qcp::Solution<2> {
 pub struct SupportHint {
     ids: [u32; 3],
     n: u8,
+    /// The placement that found this support moved the vertex to the solve's point, where
+    /// the next solve's x0 then is (see [`qcp::circles::Start::at_hint`]). Set by
+    /// [`place_vertex_in`]; a hint made from a bare support has it unset.
+    at: bool,
 }
 
 impl SupportHint {
@@ -324,25 +328,26 @@ fn solve_star_circles_warm_into(
             fams.push(p.circle_with_keys(k, prog.ring[k].keys)?);
         }
         let shared = qcp::circles::shares_denominators(fams);
-        solve_circles_of(prog, fams, hint, true, shared, ws, out)
+        solve_circles_of(prog, fams, (hint, false), true, shared, ws, out)
     })
 }
 
 /// The circle solver on the families `fams` of `prog` (its kernel, the box of
-/// [`CIRCLE_BOX`], a cold start at the star's centre), warm-started from `hint` (first
-/// updated by a prediction when `predict`: see [`qcp::circles::Start::predict`]; `shared`:
+/// [`CIRCLE_BOX`], a cold start at the star's centre), warm-started from `hint.0` (first
+/// updated by a prediction when `predict`: see [`qcp::circles::Start::predict`]; `hint.1`:
+/// x0 is where the solve that found it put the point, [`qcp::circles::Start::at_hint`]; `shared`:
 /// the families share denominators by triples, [`qcp::circles::shares_denominators`]): the
 /// support to warm-start the next solve from, or `None` when it declines.
 fn solve_circles_of(
     prog: &StarProgram,
     fams: &[qcp::CircleFamily],
-    hint: &[usize],
+    (hint, at_hint): (&[usize], bool),
     predict: bool,
     shared: bool,
     ws: &mut qcp::CircleWorkspace,
     out: &mut qcp::Solution<2>,
 ) -> Option<SupportHint> {
-    let start = qcp::circles::Start { hint, centre: Some(prog.centre), predict };
+    let start = qcp::circles::Start { hint, centre: Some(prog.centre), predict, at_hint };
     // The builders make well-formed families (guard k < the kernel's size, s ≥ 0).
     qcp::circles::solve_valid_circles_from(
         fams,
@@ -581,7 +586,8 @@ pub fn place_vertex_in(
     if opts.solver == Solver::LpType && spec.circle_solvable() {
         if let Some(out) = place_by_circles(mesh, v, spec, ws, t_before, &mut hint)? {
             if let Some(h) = ws.hints.get_mut(v) {
-                *h = hint;
+                // (A moved vertex stands at the solve's point: the next solve's x0.)
+                *h = SupportHint { at: out.status.moved(), ..hint };
             }
             return Ok(out);
         }
@@ -721,7 +727,7 @@ fn place_by_circles(
     let Some(warm) = solve_circles_of(
         &ws.prog,
         &ws.circles,
-        &ids[..n],
+        (&ids[..n], hint.at),
         predict,
         shared,
         &mut ws.circle_ws,

@@ -115,11 +115,12 @@
 //! pair takes the pivots to 0.37 (1,009 of the 1,041 failed predictions have a member with a
 //! negative multiplier, and 602 of those pairs are a valid start), and predictions from pairs
 //! (11% of the solves; 538 made, 403 of them a valid start) to 0.27. The prediction is made
-//! from a triple only when x0 is near the hint's linearised vertex (`PREDICT_RADIUS`; with the
-//! predicted vertex no longer held to that radius, 0.23 pivots and 1.65 support computations
-//! per solve; with the cold starts' prediction and no hint after a failed prediction, 0.17
-//! and 1.54, 6.3% of the solves then starting cold), and any support it proposes is checked
-//! as every starting support is.
+//! from a triple only when x0 is near the hint's linearised vertex (`PREDICT_RADIUS`), unless
+//! the caller says that x0 is where the hint's solve put the point ([`Start::at_hint`]); with
+//! the predicted vertex no longer held to that radius, 0.23 pivots and 1.65 support
+//! computations per solve; with the cold starts' prediction and no hint after a failed
+//! prediction, 0.17 and 1.54, 6.3% of the solves then starting cold. Any support it proposes
+//! is checked as every starting support is.
 
 use super::certificate::{Solution, Status};
 use super::{Halfspace, VIOLATION_TOL};
@@ -315,14 +316,16 @@ const PREDICT_PIVOTS: usize = 6;
 /// On the sweep benchmark, where few solves start cold, 0.2 saves 1.3% of the instructions.)
 const COLD_BAND: f64 = 0.2;
 /// A prediction from a triple is made only when the hint's linearised vertex lies within this
-/// distance of x0 (in either coordinate, in the program's local units): x0 near the hint's
-/// all-active point, as when the vertex stands where the hint's solve put it. Farther, the
-/// hint itself is the better start when it is still the optimum's support (as
-/// `tests/qcp_circles.rs` `warm_start_from_support` checks: with no limit, 382 of its 499
-/// solves take no pivot instead of 452). The predicted vertex is not limited: limiting it
-/// (and a pair's completion) to the same radius cost 3.0% more instructions on the sweep
-/// benchmark (10^4 vertices, 12 sweeps), whose predictions are more often right than the
-/// hints even far from x0.
+/// distance of x0 (in either coordinate, in the program's local units), unless the caller
+/// says that x0 is where the hint's solve put the point ([`Start::at_hint`], as the sweeps do
+/// for a vertex that moved to its last optimum). Without that word, a far hint vertex means
+/// x0 is not near the hint's all-active point, and the hint itself is the better start when
+/// it is still the optimum's support (as `tests/qcp_circles.rs` `warm_start_from_support`
+/// checks, with hints from solves that left the vertex where it was: with no limit, 381 of
+/// its 499 solves take no pivot instead of 452). With it, the sweeps' predictions are more
+/// often right than their hints even far from x0: -1.5% instructions on the sweep benchmark
+/// (10^4 and 10^5 vertices, 12 sweeps). The predicted vertex is never limited: limiting it
+/// (and a pair's completion) to the same radius cost 3.0% more.
 const PREDICT_RADIUS: f64 = 0.15;
 
 /// A disk family's level sets in closed form: at level t, centre c(t) = t G − P and radius²
@@ -2008,6 +2011,10 @@ pub struct Start<'a> {
     /// of its pieces, disks about the link vertices), where it added 1.8% to a sweep's
     /// instructions; it saves 1% to 4% for the other circle criteria.
     pub predict: bool,
+    /// Whether x0 is where the hint's solve put the point (a sweep's vertex that moved to its
+    /// last optimum): the prediction from a triple hint is then made however far the hint's
+    /// linearised vertex lies from x0 (see `PREDICT_RADIUS`).
+    pub at_hint: bool,
 }
 
 /// [`solve_circles`] warm-started from a guessed support `start.hint`: constraint ids with families
@@ -2057,7 +2064,7 @@ pub(crate) fn solve_valid_circles_from(
         fams.iter().all(|f| (f.guard as usize) < hs.len() && f.s >= 0.0),
         "malformed circle family"
     );
-    let Start { hint, centre, predict } = *start;
+    let Start { hint, centre, predict, at_hint } = *start;
     out.status = Status::Approximate;
     out.basis.clear();
     out.lambda.clear();
@@ -2122,8 +2129,9 @@ pub(crate) fn solve_valid_circles_from(
             // the hint too is usually no longer a support, or one that the pivots must leave:
             // a cold start from the centre costs fewer instructions.)
             let mut predicted = false;
+            let radius = if at_hint { f64::INFINITY } else { PREDICT_RADIUS };
             if predict && n >= 2 && ids[n - 1] < nf {
-                if let Some(mut pred) = ctx.predict(&ids[..n], &x0, PREDICT_BAND, PREDICT_RADIUS) {
+                if let Some(mut pred) = ctx.predict(&ids[..n], &x0, PREDICT_BAND, radius) {
                     sorted(&mut pred.0, nf);
                     predicted = true;
                     // (Newton starts at the linearised optimum, also when the prediction is
