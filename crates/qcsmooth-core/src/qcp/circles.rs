@@ -2199,32 +2199,29 @@ pub(crate) fn solve_valid_circles_from(
                 (cross(grads[a], grads[b]), cross(grads[b], grads[c]), cross(grads[c], grads[a]));
             (s1 >= 0.0 && s2 >= 0.0 && s3 >= 0.0) || (s1 <= 0.0 && s2 <= 0.0 && s3 <= 0.0)
         };
-        // First the support that the program linearised at x0 predicts from the first of
-        // these triples (from the planes of the families within COLD_BAND of its level, and
-        // at any distance: a cold start may be far from the optimum).
-        if predict {
-            let first = (2..ranked)
-                .flat_map(|c| (1..c).flat_map(move |b| (0..b).map(move |a| (a, b, c))))
-                .find(|&(a, b, c)| surrounds(a, b, c));
-            if let Some((a, b, c)) = first {
-                let mut tri = [top[a], top[b], top[c]];
-                sorted(&mut tri, nf);
-                if let Some(mut pred) = ctx.predict(&tri, &x0, COLD_BAND, f64::INFINITY) {
-                    sorted(&mut pred.0, nf);
-                    found = ctx.try_predicted(&pred, &mut calls, &mut cur);
-                }
-            }
-        }
+        // Before the first of these triples, the support that the program linearised at x0
+        // predicts from it (from the planes of the families within COLD_BAND of its level,
+        // and at any distance: a cold start may be far from the optimum).
+        let mut to_predict = predict;
         'search: for c in 2..ranked {
-            if found {
-                break;
-            }
             for b in 1..c {
                 for a in 0..b {
                     if !surrounds(a, b, c) {
                         continue;
                     }
-                    if try_start(&mut [top[a], top[b], top[c]], &mut calls, &mut cur) {
+                    let mut tri = [top[a], top[b], top[c]];
+                    if to_predict {
+                        to_predict = false;
+                        sorted(&mut tri, nf);
+                        if let Some(mut pred) = ctx.predict(&tri, &x0, COLD_BAND, f64::INFINITY) {
+                            sorted(&mut pred.0, nf);
+                            if ctx.try_predicted(&pred, &mut calls, &mut cur) {
+                                found = true;
+                                break 'search;
+                            }
+                        }
+                    }
+                    if try_start(&mut tri, &mut calls, &mut cur) {
                         found = true;
                         break 'search;
                     }
