@@ -1386,10 +1386,11 @@ impl<'a> Ctx<'a> {
     /// [`Ctx::refeasible`]); a pair is first completed to such a triple, the one with the
     /// highest vertex ([`Ctx::completion`]). `None` when no prediction is made: a family
     /// outside its domain at x0, a singular vertex, a triple hint's vertex off by more than
-    /// `radius` ([`PREDICT_RADIUS`] for a warm start, none for a cold one), too many planes, no such triple or completion, no optimum within
-    /// [`PREDICT_PIVOTS`] pivots, or one outside a halfspace. The answer is only a guess: the
-    /// caller tries it as any starting support, and Newton starts at the predicted all-active
-    /// point (x, t) returned with it.
+    /// `radius` ([`PREDICT_RADIUS`] for a warm start, none for a cold one), too many planes,
+    /// no such triple or completion, no optimum within [`PREDICT_PIVOTS`] pivots, or (with a
+    /// finite radius) one outside a halfspace. The
+    /// answer is only a guess: the caller tries it as any starting support, and Newton starts
+    /// at the predicted all-active point (x, t) returned with it.
     fn predict(&self, hint: &[usize], x0: &[f64; 2], band: f64, radius: f64) -> Option<Prediction> {
         const N: usize = PREDICT_PLANES;
         let nh = hint.len();
@@ -1480,9 +1481,14 @@ impl<'a> Ctx<'a> {
             (b, d, t) = next?;
         }
         let x = [x0[0] + d[0], x0[1] + d[1]];
-        // (The halfspaces only: the box contains their intersection.)
+        // A vertex outside a halfspace (which the linear program leaves out) is refused only
+        // when the radius applies: x0 not known to be near the hint's point, where the hint
+        // itself is the better start. Otherwise Newton may still find the triple's all-active
+        // point inside, and a violated halfspace is then the next pivot: refusing such
+        // predictions too cost 0.8% more instructions on the sweep benchmark. (The box
+        // contains the halfspaces' intersection: its faces are not tested.)
         let halfspaces = &self.lines[..self.lines.len() - 4];
-        if !optimal || halfspaces.iter().any(|&(n, o)| dot(n, x) - o > 0.0) {
+        if !optimal || (radius.is_finite() && halfspaces.iter().any(|&(n, o)| dot(n, x) - o > 0.0)) {
             return None;
         }
         Some(([id[b[0]], id[b[1]], id[b[2]]], (x, t)))
