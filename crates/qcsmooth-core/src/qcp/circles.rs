@@ -1385,13 +1385,13 @@ impl<'a> Ctx<'a> {
     /// triple at the first pivot, the hint is first made dual feasible,
     /// [`Ctx::refeasible`]); a pair is first completed to such a triple, the one with the
     /// highest vertex ([`Ctx::completion`]). `None` when no prediction is made: a family
-    /// outside its domain at x0, a singular vertex, a triple hint's vertex off by more than
-    /// `radius` ([`PREDICT_RADIUS`] for a warm start, none for a cold one), too many planes,
-    /// no such triple or completion, no optimum within [`PREDICT_PIVOTS`] pivots, or (with a
-    /// finite radius) one outside a halfspace. The
+    /// outside its domain at x0, a singular vertex, too many planes, no such triple or
+    /// completion, no optimum within [`PREDICT_PIVOTS`] pivots, or, with `near_only` (x0 not
+    /// known to be near the hint's point: a warm start without [`Start::at_hint`]), a triple
+    /// hint's vertex off by more than [`PREDICT_RADIUS`] or an optimum outside a halfspace. The
     /// answer is only a guess: the caller tries it as any starting support, and Newton starts
     /// at the predicted all-active point (x, t) returned with it.
-    fn predict(&self, hint: &[usize], x0: &[f64; 2], band: f64, radius: f64) -> Option<Prediction> {
+    fn predict(&self, hint: &[usize], x0: &[f64; 2], band: f64, near_only: bool) -> Option<Prediction> {
         const N: usize = PREDICT_PLANES;
         let nh = hint.len();
         // The planes (value and gradient at x0, family id): the hint's first.
@@ -1408,7 +1408,7 @@ impl<'a> Ctx<'a> {
         let (mut d, mut t) = ([0.0; 2], 0.0);
         if nh == 3 {
             (d, t) = Self::plane_vertex(&a, &g, [0, 1, 2])?;
-            if !(d[0].abs() <= radius && d[1].abs() <= radius) {
+            if near_only && !(d[0].abs() <= PREDICT_RADIUS && d[1].abs() <= PREDICT_RADIUS) {
                 return None;
             }
         }
@@ -1482,13 +1482,13 @@ impl<'a> Ctx<'a> {
         }
         let x = [x0[0] + d[0], x0[1] + d[1]];
         // A vertex outside a halfspace (which the linear program leaves out) is refused only
-        // when the radius applies: x0 not known to be near the hint's point, where the hint
+        // with `near_only`: x0 not known to be near the hint's point, where the hint
         // itself is the better start. Otherwise Newton may still find the triple's all-active
         // point inside, and a violated halfspace is then the next pivot: refusing such
         // predictions too cost 0.8% more instructions on the sweep benchmark. (The box
         // contains the halfspaces' intersection: its faces are not tested.)
         let halfspaces = &self.lines[..self.lines.len() - 4];
-        if !optimal || (radius.is_finite() && halfspaces.iter().any(|&(n, o)| dot(n, x) - o > 0.0)) {
+        if !optimal || (near_only && halfspaces.iter().any(|&(n, o)| dot(n, x) - o > 0.0)) {
             return None;
         }
         Some(([id[b[0]], id[b[1]], id[b[2]]], (x, t)))
@@ -2135,9 +2135,8 @@ pub(crate) fn solve_valid_circles_from(
             // the hint too is usually no longer a support, or one that the pivots must leave:
             // a cold start from the centre costs fewer instructions.)
             let mut predicted = false;
-            let radius = if at_hint { f64::INFINITY } else { PREDICT_RADIUS };
             if predict && n >= 2 && ids[n - 1] < nf {
-                if let Some(mut pred) = ctx.predict(&ids[..n], &x0, PREDICT_BAND, radius) {
+                if let Some(mut pred) = ctx.predict(&ids[..n], &x0, PREDICT_BAND, !at_hint) {
                     sorted(&mut pred.0, nf);
                     predicted = true;
                     // (Newton starts at the linearised optimum, also when the prediction is
@@ -2219,7 +2218,7 @@ pub(crate) fn solve_valid_circles_from(
                     if to_predict {
                         to_predict = false;
                         sorted(&mut tri, nf);
-                        if let Some(mut pred) = ctx.predict(&tri, &x0, COLD_BAND, f64::INFINITY) {
+                        if let Some(mut pred) = ctx.predict(&tri, &x0, COLD_BAND, false) {
                             sorted(&mut pred.0, nf);
                             if ctx.try_predicted(&pred, &mut calls, &mut cur) {
                                 found = true;
@@ -2416,8 +2415,7 @@ mod tests {
             });
             for &hint in hints.take(3) {
                 trials += 1;
-                let Some((mut p, (x, t))) =
-                    ctx.predict(&hint[..n_hint], &[0.0, 0.0], PREDICT_BAND, PREDICT_RADIUS)
+                let Some((mut p, (x, t))) = ctx.predict(&hint[..n_hint], &[0.0, 0.0], PREDICT_BAND, true)
                 else {
                     continue;
                 };
