@@ -65,7 +65,7 @@ fn certificate_stats(stars: usize, seed: u64) -> (usize, usize, usize, usize) {
                     role: prog.pieces[i].role,
                 })
                 .collect();
-            assert_eq!(p.basis_pieces, named, "{}", s.name());
+            assert_eq!(p.basis_pieces[..], named[..], "{}", s.name());
             assert!(
                 p.status != PlacementStatus::Rejected,
                 "{}: the solver's point failed the exact checks",

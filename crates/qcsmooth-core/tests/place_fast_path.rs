@@ -176,7 +176,7 @@ fn fast_entry_matches_place_vertex_bit_for_bit() {
                     "{ctx}"
                 );
                 if let Some(sol) = ws.solution() {
-                    assert_eq!(p.basis, sol.basis, "{ctx}");
+                    assert_eq!(p.basis[..], sol.basis[..], "{ctx}");
                     assert_eq!(p.pivots, sol.pivots, "{ctx}");
                 } else {
                     assert!(p.basis.is_empty(), "{ctx}");

@@ -130,6 +130,10 @@ pub struct PieceId {
     pub role: Role,
 }
 
+/// A list of a [`Placement`]'s certificate: up to three entries inline (more, which no
+/// planar optimum has, spill to the heap); a slice by dereference.
+pub type Certificate<T> = smallvec::SmallVec<[T; 3]>;
+
 /// The placement of one vertex.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Placement {
@@ -158,16 +162,18 @@ pub struct Placement {
     /// The program has non-quasi-convex pieces (e.g. `max-angle`): it was solved by local
     /// descent from the current position, with no certificate of global optimality.
     pub local: bool,
-    /// Basis of the certificate: indices into the star program's pieces.
-    pub basis: Vec<usize>,
+    /// Basis of the certificate: indices into the star program's pieces. (The certificate's
+    /// lists hold at most three entries, the dimension plus one, for an optimum: stored
+    /// inline, a placement allocates nothing.)
+    pub basis: Certificate<usize>,
     /// The basis pieces, named.
-    pub basis_pieces: Vec<PieceId>,
+    pub basis_pieces: Certificate<PieceId>,
     /// Multipliers of the basis.
-    pub lambda: Vec<f64>,
+    pub lambda: Certificate<f64>,
     /// Kernel halfplanes active at the optimum (indices into the star's cells).
-    pub active_halfspaces: Vec<usize>,
+    pub active_halfspaces: Certificate<usize>,
     /// Multipliers of the active halfplanes.
-    pub mu: Vec<f64>,
+    pub mu: Certificate<f64>,
     /// Accepted pivots of the solver.
     pub pivots: usize,
     /// Distance moved, relative to the vertex's mean incident edge length.
@@ -402,8 +408,9 @@ fn placement(
     let o = place_vertex_in(mesh, v, spec, opts, ws, t_before)?;
     // The certificate's parts, copied out of the workspace one by one; the result is then
     // built in one piece (no copies of a half-written struct).
-    let (mut basis, mut basis_pieces, mut lambda) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut active_halfspaces, mut mu, mut pivots) = (Vec::new(), Vec::new(), 0);
+    let (mut basis, mut basis_pieces, mut lambda) =
+        (Certificate::new(), Certificate::new(), Certificate::new());
+    let (mut active_halfspaces, mut mu, mut pivots) = (Certificate::new(), Certificate::new(), 0);
     if let Some(sol) = ws.solution() {
         let prog = &ws.prog;
         pivots = sol.pivots;
@@ -414,8 +421,6 @@ fn placement(
             None if prog.pieces.is_empty() => circle_family_role(spec, prog, &ws.circles, i),
             None => None,
         };
-        // (Each allocated at its size: no growth path.)
-        basis_pieces = Vec::with_capacity(sol.basis.len());
         basis_pieces.extend(
             sol.basis.iter().filter_map(|&i| piece(i)).map(|(cell, criterion, role)| PieceId {
                 cell: cell as usize,
@@ -423,10 +428,10 @@ fn placement(
                 role,
             }),
         );
-        basis = sol.basis.to_vec();
-        lambda = sol.lambda.to_vec();
-        active_halfspaces = sol.active_halfspaces.to_vec();
-        mu = sol.mu.to_vec();
+        basis = Certificate::from_slice(&sol.basis);
+        lambda = Certificate::from_slice(&sol.lambda);
+        active_halfspaces = Certificate::from_slice(&sol.active_halfspaces);
+        mu = Certificate::from_slice(&sol.mu);
     }
     Ok(Placement {
         vertex: v,
