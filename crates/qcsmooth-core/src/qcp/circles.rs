@@ -478,6 +478,13 @@ impl<'a> Ctx<'a> {
             dot(a, *x) - b <= VIOLATION_TOL
         }
     }
+    /// Whether x lies in the bounding box (its four faces, the last lines) within the
+    /// violation tolerance: [`Ctx::holds`] of each face.
+    #[inline]
+    fn in_box(&self, x: &[f64; 2]) -> bool {
+        let faces = &self.lines[self.lines.len() - 4..];
+        faces.iter().fold(true, |ok, &(a, b)| ok & (dot(a, *x) - b <= VIOLATION_TOL))
+    }
     /// Whether constraint `id` is active at (x, t): |q − t| ≤ [`ACTIVE_TOL`] (1 + |t|) for a
     /// family, a distance to the line of at most [`ACTIVE_TOL`] for a line.
     #[inline]
@@ -1185,7 +1192,8 @@ impl<'a> Ctx<'a> {
     }
 
     /// Tries one support: its point, domains, activity, multipliers, then every constraint in
-    /// `others`; on success writes it to `out` and returns `true`.
+    /// `others` and the bounding box ([`Ctx::in_box`]: its faces need not be among `others`);
+    /// on success writes it to `out` and returns `true`.
     fn try_support(
         &self,
         ids: &[usize],
@@ -1226,6 +1234,9 @@ impl<'a> Ctx<'a> {
                 if !self.holds(o, &x, t) {
                     continue 'point;
                 }
+            }
+            if !self.in_box(&x) {
+                continue 'point;
             }
             let Some(w) = self.multipliers(ids, &v) else { continue };
             (out.x, out.t, out.n, out.w, out.v, out.q) = (x, t, ids.len(), w, v, qs);
@@ -1347,17 +1358,13 @@ impl<'a> Ctx<'a> {
     /// the guards of its families and the box faces. A point that passes is that subproblem's
     /// optimum, a valid starting basis.
     fn try_on_its_own(&self, ids: &[usize], hint: &([f64; 2], f64), out: &mut Cand) -> bool {
-        let mut others = [0usize; 7];
+        let mut others = [0usize; 3];
         let mut no = 0;
         for &id in ids.iter().filter(|&&id| self.is_fam(id)) {
             others[no] = self.nf + self.fams[id].guard as usize;
             no += 1;
         }
-        let box0 = self.nf + self.lines.len() - 4;
-        for k in 0..4 {
-            others[no + k] = box0 + k;
-        }
-        self.try_support(ids, f64::NEG_INFINITY, hint, &others[..no + 4], out)
+        self.try_support(ids, f64::NEG_INFINITY, hint, &others[..no], out)
     }
 
     /// Tries a prediction `pred` (its triple sorted), Newton starting at its linearised
@@ -1443,11 +1450,25 @@ impl<'a> Ctx<'a> {
             first = 1;
         }
         for pivot in first..=PREDICT_PIVOTS {
-            let (mut jv, mut worst) = (usize::MAX, 1e-9 * (1.0 + t.abs()));
+            // The most violated plane not in the basis, the first of equals. (The basis's
+            // planes pass through its vertex, so they lie below the threshold unless rounding
+            // at huge values lifts one above it: only then is the scan repeated without them.
+            // Either way the same plane as a scan that skips them.)
+            let lim = 1e-9 * (1.0 + t.abs());
+            let (mut jv, mut worst) = (usize::MAX, lim);
             for k in 0..np {
                 let v = above(k, d, t);
-                if v > worst && !b.contains(&k) {
+                if v > worst {
                     (jv, worst) = (k, v);
+                }
+            }
+            if b.contains(&jv) {
+                (jv, worst) = (usize::MAX, lim);
+                for k in 0..np {
+                    let v = above(k, d, t);
+                    if v > worst && !b.contains(&k) {
+                        (jv, worst) = (k, v);
+                    }
                 }
             }
             if jv == usize::MAX {
@@ -1794,6 +1815,8 @@ fn basis_of(
             push(&mut all, &mut na, ctx.nf + ctx.fams[id].guard as usize);
         }
     }
+    // (What the support computations check besides the box, which they always check.)
+    let checked = na;
     let box0 = ctx.nf + ctx.lines.len() - nbox;
     // (The guards are kernel lines: only j or a previous member can be a box face.)
     for b in box0..box0 + nbox {
@@ -1802,7 +1825,7 @@ fn basis_of(
             na += 1;
         }
     }
-    let all = &all[..na];
+    let (all, others) = (&all[..na], &all[..checked]);
     // Quick path: j with subsets of prev, smallest first.
     let np = prev.len();
     debug_assert!(np <= 3, "a basis has at most three members");
@@ -1916,7 +1939,7 @@ fn basis_of(
             // (These subsets are distinct: only recorded, for the stages below.)
             tried.record(&ids[..n]);
             *calls += 1;
-            if ctx.try_support(&ids[..n], t_lo, hint, all, out) {
+            if ctx.try_support(&ids[..n], t_lo, hint, others, out) {
                 return true;
             }
         }
@@ -1940,7 +1963,7 @@ fn basis_of(
             }
             tried.record(&ids);
             *calls += 1;
-            if ctx.try_support(&ids, t_lo, hint, all, out) {
+            if ctx.try_support(&ids, t_lo, hint, others, out) {
                 return true;
             }
         }
@@ -1955,7 +1978,7 @@ fn basis_of(
             return false;
         }
         *calls += 1;
-        ctx.try_support(ids, t_lo, hint, all, out)
+        ctx.try_support(ids, t_lo, hint, others, out)
     };
     // The violator j (= all[0]) is active at the new optimum (the old optimum satisfies every
     // line of the subproblem and violates j), so the supports containing it come first; the
