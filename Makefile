@@ -7,7 +7,7 @@ STAMP := $(VENV)/.deps-stamp
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: demo test test-rust test-python build bench lint clean
+.PHONY: demo test test-rust test-python build pgo bench lint clean
 
 $(VPY):
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,14 @@ $(STAMP): pyproject.toml requirements-dev.txt | $(VPY)
 
 build: $(STAMP)
 	$(VENV)/bin/maturin develop --release -q
+
+# The package built with the core's profile-guided optimisation (bench/pgo.py: needs the
+# llvm-profdata of rustc's LLVM version, e.g. `apt-get install llvm-22`); its own target folder,
+# so that the plain build's cache stays valid.
+pgo: $(STAMP)
+	$(VPY) bench/pgo.py examples
+	RUSTFLAGS="-Cprofile-use=$(abspath target/pgo/qcsmooth.profdata)" CARGO_TARGET_DIR=target/pgo/py \
+		$(VENV)/bin/maturin develop --release -q
 
 demo: build
 	$(VENV)/bin/qcsmooth demo --out out/demo

@@ -5,7 +5,9 @@ comparison) and writes BENCHMARKS.md with the machine, the command and the figur
 Usage: python bench/run.py [--quick] [--out BENCHMARKS.md]
 
 Every figure is a median over repeats measured in this run; ratios are to a baseline measured
-in the same run (this machine is shared and noisy, absolute numbers drift).
+in the same run (this machine is shared and noisy, absolute numbers drift). The binaries are the
+profile-guided build of `bench/pgo.py` when it can be made (the report then also compares it with
+the plain release build), the plain release build otherwise.
 """
 from __future__ import annotations
 
@@ -20,6 +22,10 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+# The folder of the benchmark binaries: the plain release build's, or the profile-guided
+# build's (bench/pgo.py) when one can be made.
+PLAIN = ROOT / "target" / "release" / "examples"
+EXAMPLES = PLAIN
 
 
 def machine() -> str:
@@ -52,7 +58,7 @@ def pin_to_one_core() -> None:
 
 def run_example(name: str, *args: str) -> dict:
     """Runs a release example under /usr/bin/time -v; returns its JSON plus peak RSS (MiB)."""
-    exe = ROOT / "target" / "release" / "examples" / name
+    exe = EXAMPLES / name
     cmd = [str(exe), *map(str, args)]
     timer = ["/usr/bin/time", "-v"] if Path("/usr/bin/time").exists() else []
     p = subprocess.run(timer + cmd, capture_output=True, text=True, cwd=ROOT)
@@ -235,7 +241,7 @@ def criterion_sweep_section(quick: bool, names: list[str]) -> list[str]:
 
 
 def run_lines(name: str, *args: str) -> list[dict]:
-    exe = ROOT / "target" / "release" / "examples" / name
+    exe = EXAMPLES / name
     p = subprocess.run([str(exe), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
     if p.returncode != 0:
         raise SystemExit(f"bench: {name} failed:\n{p.stderr}")
@@ -280,17 +286,82 @@ def placement_section(quick: bool) -> tuple[list[str], list[str]]:
     return lines, names
 
 
+def build_comparison(quick: bool) -> list[str]:
+    """The headline figures of the plain and the profile-guided build, measured alternately."""
+    global EXAMPLES
+    pgo_dir = EXAMPLES
+    sizes = [10_000, 100_000] if quick else [10_000, 100_000, 1_000_000]
+    builds = (("plain", PLAIN), ("profile-guided", pgo_dir))
+    sweep: dict[tuple[str, int], list[float]] = {}
+    place: dict[str, list[float]] = {}
+    for k in range(2 if quick else 3):
+        for name, folder in builds if k % 2 == 0 else builds[::-1]:
+            EXAMPLES = folder
+            for n in sizes:
+                if n < 1_000_000 or k < 2:
+                    r = run_example("bench_sweeps", "optimal", "tri", n, 4 if quick else 12)
+                    sweep.setdefault((name, n), []).append(r["paired_ratio"])
+            rows = run_lines("bench_place", 100)
+            place.setdefault(name, []).extend(
+                r["median_us"] for r in rows if r["bench"] == "star-size" and r["triangles"] == 6
+            )
+    EXAMPLES = pgo_dir
+
+    def med(v: list[float]) -> str:
+        v = sorted(v)
+        m = v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
+        return f"{m:.1f}" if m > 5 else f"{m:.2f}"
+
+    lines = [
+        "## Profile-guided and plain builds",
+        "",
+        "The figures above are of the profile-guided build (`bench/pgo.py`: the release build "
+        "optimised with the profile of `examples/pgo_train.rs`, a workload on inputs of its own, "
+        "not the benchmarks'; `make pgo` builds the Python package the same way). Its results are "
+        "bit-identical to the plain release build's. The two builds' headline figures, measured "
+        "alternately (the median over the runs; every run's value in brackets): an optimal "
+        "`min-angle` run's median later sweep against its paired Laplacian sweeps (both built "
+        "the same way), and the per-vertex `min-angle` time on 6-triangle stars (100 stars).",
+        "",
+        "| figure | plain | profile-guided |",
+        "|---|---:|---:|",
+    ]
+    for n in sizes:
+        a, b = sweep[("plain", n)], sweep[("profile-guided", n)]
+        lines.append(
+            f"| optimal sweep, {n:,} vertices (x Laplace) | {med(a)} ({' / '.join(f'{x:.1f}' for x in a)}) "
+            f"| {med(b)} ({' / '.join(f'{x:.1f}' for x in b)}) |"
+        )
+    a, b = place["plain"], place["profile-guided"]
+    lines.append(
+        f"| `place_vertex`, min-angle, 6 triangles (us) | {med(a)} ({' / '.join(f'{x:.2f}' for x in a)}) "
+        f"| {med(b)} ({' / '.join(f'{x:.2f}' for x in b)}) |"
+    )
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller meshes, fewer repeats")
     ap.add_argument("--out", default=str(ROOT / "BENCHMARKS.md"))
     args = ap.parse_args(argv)
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", "--examples"], cwd=ROOT, check=True)
+    global EXAMPLES
+    sys.path.insert(0, str(ROOT / "bench"))
+    import pgo
+
+    try:
+        EXAMPLES = pgo.examples()
+        build = (
+            "the core's release build, profile-guided (`bench/pgo.py`, see the last section), "
+            f"with `{pgo.profdata()}`"
+        )
+    except pgo.Unavailable as e:
+        build = f"the core's plain release build (no profile-guided build: {e})"
     pin_to_one_core()
     sweeps = sweep_section(args.quick)
     placement, names = placement_section(args.quick)
     sections = [sweeps + [""] + criterion_sweep_section(args.quick, names), placement]
-    sys.path.insert(0, str(ROOT / "bench"))
     try:
         import gmsh  # noqa: F401
 
@@ -299,6 +370,8 @@ def main(argv: list[str] | None = None) -> int:
         sections.append(["## Minimum angle against peers", "", f"Skipped: {e}."])
     else:
         sections.append(peers.table() + [""] + peers.shared_table())
+    if EXAMPLES != PLAIN:
+        sections.append(build_comparison(args.quick))
     cmd = "make bench" + ("  (python bench/run.py --quick)" if args.quick else "")
     head = [
         "# Benchmarks",
@@ -306,6 +379,8 @@ def main(argv: list[str] | None = None) -> int:
         f"Produced by `{cmd}` on {_dt.date.today().isoformat()}.",
         "",
         f"Machine: {machine()}.",
+        "",
+        f"Build: {build}.",
         "",
         "This machine is shared and noisy: figures are medians, and the ratios to a baseline "
         "measured in the same run are what to compare across runs.",

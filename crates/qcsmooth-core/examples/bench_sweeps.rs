@@ -19,7 +19,7 @@
 
 use std::time::Instant;
 
-use qcsmooth_core::mesh::generate::{perturb, perturbed_cube, perturbed_square};
+use qcsmooth_core::mesh::generate::{perturb_some, perturbed_cube, perturbed_square};
 use qcsmooth_core::mesh::Mesh;
 use qcsmooth_core::options::{Method, SmoothOptions};
 use qcsmooth_core::quality::Measure;
@@ -150,15 +150,6 @@ fn main() {
 /// lot: most stars are good, a few are bad.
 fn mostly_good(n: usize) -> Mesh {
     let mut m = perturbed_square(n, 0.04, 7);
-    let mut few = m.clone();
-    perturb(&mut few, 0.45, 11);
-    let d = m.dim();
-    let chosen: Vec<usize> = (0..m.n_vertices()).filter(|&v| !m.is_fixed(v)).step_by(97).collect();
-    for v in chosen {
-        let p = [few.coords()[v * d], few.coords()[v * d + 1]];
-        if qcsmooth_core::mesh::validity::star_valid_at(&m, v, &p) {
-            m.coords_mut()[v * d..v * d + d].copy_from_slice(&p);
-        }
-    }
+    perturb_some(&mut m, 0.45, 11, 97);
     m
 }

@@ -34,6 +34,23 @@ pub fn perturb(mesh: &mut Mesh, amount: f64, seed: u64) {
     }
 }
 
+/// Moves every `every`-th free vertex (counting from the first) to where [`perturb`]`(mesh,
+/// amount, seed)` would put it, where its star stays valid there (the others stay): on a good
+/// mesh, a few bad stars among good ones.
+pub fn perturb_some(mesh: &mut Mesh, amount: f64, seed: u64, every: usize) {
+    let mut moved = mesh.clone();
+    perturb(&mut moved, amount, seed);
+    let d = mesh.dim();
+    let chosen: Vec<usize> =
+        (0..mesh.n_vertices()).filter(|&v| !mesh.is_fixed(v)).step_by(every.max(1)).collect();
+    for v in chosen {
+        let p = &moved.coords[v * d..v * d + d];
+        if star_valid_at(mesh, v, p) {
+            mesh.coords[v * d..v * d + d].copy_from_slice(p);
+        }
+    }
+}
+
 /// Unit square split into `nx * ny` squares, each cut into two triangles along alternating
 /// diagonals: `(nx+1)(ny+1)` vertices. Returns (coords, connectivity).
 pub fn square_triangles(nx: usize, ny: usize) -> (Vec<f64>, Vec<i64>) {

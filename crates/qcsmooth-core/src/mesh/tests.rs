@@ -148,3 +148,31 @@ fn planar_frame_round_trip() {
     let bent = vec![1., 0., 0., 0., 1., 0., 0., 0., 1., 0., 0., 0.];
     assert!(matches!(frame::PlaneFrame::detect(&bent), Err(Error::NotPlanar(_))));
 }
+
+#[test]
+fn perturb_some_moves_only_every_kth_free_vertex_and_keeps_the_mesh_valid() {
+    use super::generate::{perturb, perturb_some, perturbed_square};
+    use super::validity::{cell_validity, Validity};
+    let base = perturbed_square(400, 0.05, 3);
+    let mut some = base.clone();
+    perturb_some(&mut some, 0.45, 5, 7);
+    let mut all = base.clone();
+    perturb(&mut all, 0.45, 5);
+    let free: Vec<usize> = (0..base.n_vertices()).filter(|&v| !base.is_fixed(v)).collect();
+    let (d, mut moved) = (base.dim(), 0);
+    for (k, &v) in free.iter().enumerate() {
+        let (b, s, a) = (
+            &base.coords()[v * d..v * d + d],
+            &some.coords()[v * d..v * d + d],
+            &all.coords()[v * d..v * d + d],
+        );
+        if s != b {
+            // Only the chosen vertices move, and only to perturb's position.
+            assert_eq!(k % 7, 0, "vertex {v} moved");
+            assert_eq!(s, a, "vertex {v}");
+            moved += 1;
+        }
+    }
+    assert!(moved * 2 > free.len() / 7, "only {moved} of {} chosen vertices moved", free.len() / 7);
+    assert!((0..some.n_cells()).all(|c| cell_validity(&some, c) == Validity::Valid));
+}

@@ -1,0 +1,117 @@
+#!/usr/bin/env python3
+"""Profile-guided build of the core crate: an instrumented build runs the training workload
+(`crates/qcsmooth-core/examples/pgo_train.rs`, inputs of its own, not the benchmarks'), its
+profile is merged with the `llvm-profdata` of the LLVM version rustc uses, and the release
+build then uses that profile.
+
+Usage: python bench/pgo.py profile    (writes target/pgo/qcsmooth.profdata, prints its path)
+       python bench/pgo.py examples   (also builds the core's examples with it, prints their folder)
+
+Needs `llvm-profdata` of rustc's LLVM major version (`rustc -vV`), e.g. from the `llvm-22`
+Debian package for LLVM 22; without it the commands exit with status 2 and say what is
+missing. The profile changes which code is inlined and how it is laid out, not what it
+computes: `examples` checks that the training workload's digest of its results, bit for bit,
+is the plain release build's, and fails otherwise.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PGO = ROOT / "target" / "pgo"
+PROFILE = PGO / "qcsmooth.profdata"
+
+
+class Unavailable(Exception):
+    """A profile-guided build is not possible here (the reason is the message)."""
+
+
+def llvm_major() -> str:
+    try:
+        out = subprocess.run(["rustc", "-vV"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as e:
+        raise Unavailable(f"rustc -vV failed: {e}") from e
+    m = re.search(r"^LLVM version: (\d+)\.", out, re.M)
+    if not m:
+        raise Unavailable("rustc -vV names no LLVM version")
+    return m.group(1)
+
+
+def profdata() -> str:
+    """The llvm-profdata whose LLVM major version is rustc's (profiles are version-specific)."""
+    major = llvm_major()
+    for cand in (f"llvm-profdata-{major}", "llvm-profdata", f"/usr/lib/llvm-{major}/bin/llvm-profdata"):
+        exe = shutil.which(cand) or (cand if Path(cand).is_file() else None)
+        if not exe:
+            continue
+        v = subprocess.run([exe, "--version"], capture_output=True, text=True).stdout
+        if re.search(rf"LLVM version {major}\.", v):
+            return exe
+    raise Unavailable(f"no llvm-profdata of LLVM {major}, the version rustc uses (e.g. apt-get install llvm-{major})")
+
+
+def cargo(args: list[str], target: Path, rustflags: str) -> None:
+    env = dict(os.environ, CARGO_TARGET_DIR=str(target), RUSTFLAGS=rustflags)
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", *args], cwd=ROOT, env=env, check=True)
+
+
+def profile() -> Path:
+    """Builds the instrumented training workload, runs it and merges its profile."""
+    tool = profdata()
+    raw = PGO / "raw"
+    shutil.rmtree(raw, ignore_errors=True)
+    cargo(["--example", "pgo_train"], PGO / "gen", f"-Cprofile-generate={raw}")
+    subprocess.run([str(PGO / "gen" / "release" / "examples" / "pgo_train")], cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    tmp = PROFILE.with_suffix(".tmp")
+    subprocess.run([tool, "merge", "-o", str(tmp), str(raw)], check=True)
+    os.replace(tmp, PROFILE)
+    return PROFILE
+
+
+def rustflags() -> str:
+    """The RUSTFLAGS of a build that uses the profile."""
+    return f"-Cprofile-use={PROFILE}"
+
+
+def digest(folder: Path) -> str:
+    """The training workload's digest of its results, from the examples in `folder`."""
+    out = subprocess.run([str(folder / "pgo_train")], cwd=ROOT, capture_output=True, text=True, check=True)
+    return out.stdout.split()[-1]
+
+
+def examples() -> Path:
+    """The core's examples built with a fresh profile, checked against the plain release
+    build (built here too); returns their folder."""
+    profile()
+    target = PGO / "use"
+    cargo(["--examples"], target, rustflags())
+    folder = target / "release" / "examples"
+    cargo(["--example", "pgo_train"], ROOT / "target", os.environ.get("RUSTFLAGS", ""))
+    plain, guided = digest(ROOT / "target" / "release" / "examples"), digest(folder)
+    if plain != guided:
+        raise RuntimeError(f"pgo: the profile-guided build's results differ from the plain build's ({guided} != {plain})")
+    return folder
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) != 1 or argv[0] not in ("profile", "examples"):
+        print("usage: python bench/pgo.py profile|examples", file=sys.stderr)
+        return 2
+    try:
+        print(profile() if argv[0] == "profile" else examples())
+    except Unavailable as e:
+        print(f"pgo: {e}", file=sys.stderr)
+        return 2
+    except RuntimeError as e:
+        print(e, file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
