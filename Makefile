@@ -20,13 +20,11 @@ $(STAMP): pyproject.toml requirements-dev.txt | $(VPY)
 build: $(STAMP)
 	$(VENV)/bin/maturin develop --release -q
 
-# The package built with the core's profile-guided optimisation (bench/pgo.py: needs the
-# llvm-profdata of rustc's LLVM version, e.g. `apt-get install llvm-22`); its own target folder,
-# so that the plain build's cache stays valid.
+# The package built with profile-guided optimisation (bench/pgo.py package: needs the
+# llvm-profdata of rustc's LLVM version, e.g. `apt-get install llvm-22`), in target folders of
+# its own, so that the plain build's cache stays valid.
 pgo: $(STAMP)
-	$(VPY) bench/pgo.py examples
-	RUSTFLAGS="-Cprofile-use=$(abspath target/pgo/qcsmooth.profdata)" CARGO_TARGET_DIR=target/pgo/py \
-		$(VENV)/bin/maturin develop --release -q
+	$(VPY) bench/pgo.py package
 
 demo: build
 	$(VENV)/bin/qcsmooth demo --out out/demo

@@ -6,6 +6,15 @@ build then uses that profile.
 
 Usage: python bench/pgo.py profile    (writes target/pgo/qcsmooth.profdata, prints its path)
        python bench/pgo.py examples   (also builds the core's examples with it, prints their folder)
+       python bench/pgo.py package    (the Python package, trained on bench/pgo_train.py)
+
+`package` installs the package into the environment of the Python that runs it, with that
+environment's maturin: an instrumented build runs the package's own training workload
+(`bench/pgo_train.py`, through its public API), and the package is rebuilt with that profile
+(a profile of the core's examples does not apply there: cargo builds the core with other
+dependency features for the examples, so its symbols differ). It checks the training
+workload's digest of its results against the plain build's, and reinstalls the plain build if
+they differ.
 
 Needs `llvm-profdata` of rustc's LLVM major version (`rustc -vV`), e.g. from the `llvm-22`
 Debian package for LLVM 22; without it the commands exit with status 2 and say what is
@@ -98,12 +107,56 @@ def examples() -> Path:
     return folder
 
 
+def maturin(target: Path | None, rustflags: str) -> None:
+    """Builds and installs the package into this Python's environment."""
+    env = dict(os.environ, RUSTFLAGS=rustflags)
+    if target is not None:
+        env["CARGO_TARGET_DIR"] = str(target)
+    exe = Path(sys.executable).parent / "maturin"
+    subprocess.run([str(exe), "develop", "--release", "-q"], cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
+
+
+def train_package() -> str:
+    """Runs the package's training workload; returns its digest."""
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "pgo_train.py")], cwd=ROOT, capture_output=True, text=True, check=True
+    )
+    return out.stdout.split()[-1]
+
+
+def package() -> Path:
+    """The Python package built with a profile of its own training workload; returns the
+    profile's path."""
+    tool = profdata()
+    plain_flags = os.environ.get("RUSTFLAGS", "")
+    maturin(None, plain_flags)
+    plain = train_package()
+    raw = PGO / "py-raw"
+    shutil.rmtree(raw, ignore_errors=True)
+    maturin(PGO / "py-gen", f"-Cprofile-generate={raw}")
+    train_package()
+    prof = PGO / "python.profdata"
+    tmp = prof.with_suffix(".tmp")
+    subprocess.run([tool, "merge", "-o", str(tmp), str(raw)], check=True)
+    os.replace(tmp, prof)
+    maturin(PGO / "py", f"-Cprofile-use={prof}")
+    guided = train_package()
+    if guided != plain:
+        maturin(None, plain_flags)
+        raise RuntimeError(
+            f"pgo: the profile-guided package's results differ from the plain build's ({guided} != {plain}); "
+            "the plain build is installed"
+        )
+    return prof
+
+
 def main(argv: list[str]) -> int:
-    if len(argv) != 1 or argv[0] not in ("profile", "examples"):
-        print("usage: python bench/pgo.py profile|examples", file=sys.stderr)
+    commands = {"profile": profile, "examples": examples, "package": package}
+    if len(argv) != 1 or argv[0] not in commands:
+        print("usage: python bench/pgo.py profile|examples|package", file=sys.stderr)
         return 2
     try:
-        print(profile() if argv[0] == "profile" else examples())
+        print(commands[argv[0]]())
     except Unavailable as e:
         print(f"pgo: {e}", file=sys.stderr)
         return 2
