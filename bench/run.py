@@ -317,8 +317,9 @@ def build_comparison(quick: bool) -> list[str]:
         "",
         "The figures above are of the profile-guided build (`bench/pgo.py`: the release build "
         "optimised with the profile of `examples/pgo_train.rs`, a workload on inputs of its own, "
-        "not the benchmarks'; `make pgo` builds the Python package the same way). Its results are "
-        "bit-identical to the plain release build's. The two builds' headline figures, measured "
+        "not the benchmarks'; `make pgo` builds the Python package with a profile of its own, from "
+        "`bench/pgo_train.py`). Its results are bit-identical to the plain release build's "
+        "(`bench/pgo.py` checks the training workload's results against it). The two builds' headline figures, measured "
         "alternately (the median over the runs; every run's value in brackets): an optimal "
         "`min-angle` run's median later sweep against its paired Laplacian sweeps (both built "
         "the same way), and the per-vertex `min-angle` time on 6-triangle stars (100 stars).",
