@@ -10,22 +10,25 @@
 //! vertices in increasing id. Past the head the order hardly matters for the mesh's worst
 //! quality, but a ranking order visits the mesh in random memory order, and on large meshes
 //! every placement then waits on cache misses. Measured with `bench_sweeps optimal tri N S`
-//! (min-angle, the benchmark's perturbed grids; 10^4 / 10^5 / 10^6 vertices):
+//! (min-angle, the benchmark's perturbed grids; 10^4 / 10^5 / 10^6 vertices; plain release
+//! build):
 //!
-//! | order | after 1 sweep | after 12 sweeps | median sweep at 10^6 |
+//! | order | after 1 sweep | after 12 sweeps | median sweep at 10^6 (x Laplace) |
 //! |---|---|---|---|
-//! | 5% head, then by id | 14.34 / 12.83 / 11.88 | 38.33 / 36.50 / 35.57 | 1.36 s |
-//! | fully worst first | 17.31 / 11.89 / 13.59 | 37.14 / 36.20 / 34.69 | 3.04 s |
-//! | by id | 14.34 / 11.63 / 10.92 | 37.41 / 37.00 / 35.96 | 1.16 s |
+//! | 5% head, then by id | 14.38 / 13.04 / 12.14 | 40.49 / 39.10 / 38.38 | 1.27, 1.62 s (52.8x, 61.5x) |
+//! | fully worst first | 18.10 / 15.28 / 14.74 | 39.41 / 38.61 / 38.03 | 2.82, 2.65 s (108.5x, 109.4x) |
+//! | by id (after the single worst) | 14.38 / 10.96 / 9.96 | 40.84 / 39.03 / 38.39 | 1.36, 1.41 s (53.0x, 56.6x) |
 //!
-//! (minimum angles in degrees). No order dominates: the head gains about a degree on the
-//! first sweep of the large meshes over plain id order (which matters to short runs and to
-//! `combined`) and is ahead at 10^4, while by id is ahead by 0.4 to 0.5 degrees after 12
-//! sweeps at 10^5 and 10^6. On 10 x 10 jittered grids (`examples/schedule_order.rs`, four
-//! seeds, 20 sweeps, every vertex placed by `place_vertex`) the minimum angle reached is
-//! 42.65, 41.52, 41.46, 41.84 degrees with the sweep order, 41.85, 42.17, 41.65, 40.53 fully
-//! worst first and 41.74, 42.08, 42.89, 41.22 by id; for aspect ratio, Bank–Smith and edge
-//! length no order dominates either.
+//! (minimum angles in degrees; two runs at 10^6, in turn, with their paired Laplacian ratios).
+//! No order dominates. Fully worst first is best after one sweep but last after 12 and
+//! twice as slow on large meshes. The head gains about two degrees on the first sweep of the
+//! large meshes over plain id order (which matters to short runs and to `combined`) at no
+//! measurable cost in time, while after 12 sweeps id order is ahead by 0.35 degrees at 10^4
+//! and the two are level at 10^5 and 10^6. On 10 x 10 jittered grids
+//! (`examples/schedule_order.rs`, four seeds, 20 sweeps, every vertex placed by
+//! `place_vertex`) the minimum angle reached is 44.29, 43.55, 43.77, 43.34 degrees with the
+//! sweep order, 43.37, 43.36, 43.22, 41.44 fully worst first and 43.35, 43.93, 43.56, 43.22 by
+//! id; for aspect ratio, Bank–Smith and edge length no order dominates.
 //!
 //! Both parts are deterministic: the head by decreasing star badness, ties broken by
 //! increasing vertex id; the rest by vertex id.
