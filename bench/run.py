@@ -56,9 +56,10 @@ def pin_to_one_core() -> None:
             os.sched_setaffinity(0, {cores[-1]})
 
 
-def run_example(name: str, *args: str) -> dict:
-    """Runs a release example under /usr/bin/time -v; returns its JSON plus peak RSS (MiB)."""
-    exe = EXAMPLES / name
+def run_example(name: str, *args: str, folder: Path | None = None) -> dict:
+    """Runs a release example (from `folder`, by default EXAMPLES) under /usr/bin/time -v;
+    returns its JSON plus peak RSS (MiB)."""
+    exe = (folder or EXAMPLES) / name
     cmd = [str(exe), *map(str, args)]
     timer = ["/usr/bin/time", "-v"] if Path("/usr/bin/time").exists() else []
     p = subprocess.run(timer + cmd, capture_output=True, text=True, cwd=ROOT)
@@ -240,8 +241,8 @@ def criterion_sweep_section(quick: bool, names: list[str]) -> list[str]:
     return lines
 
 
-def run_lines(name: str, *args: str) -> list[dict]:
-    exe = EXAMPLES / name
+def run_lines(name: str, *args: str, folder: Path | None = None) -> list[dict]:
+    exe = (folder or EXAMPLES) / name
     p = subprocess.run([str(exe), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
     if p.returncode != 0:
         raise SystemExit(f"bench: {name} failed:\n{p.stderr}")
@@ -288,24 +289,20 @@ def placement_section(quick: bool) -> tuple[list[str], list[str]]:
 
 def build_comparison(quick: bool) -> list[str]:
     """The headline figures of the plain and the profile-guided build, measured alternately."""
-    global EXAMPLES
-    pgo_dir = EXAMPLES
     sizes = [10_000, 100_000] if quick else [10_000, 100_000, 1_000_000]
-    builds = (("plain", PLAIN), ("profile-guided", pgo_dir))
+    builds = (("plain", PLAIN), ("profile-guided", EXAMPLES))
     sweep: dict[tuple[str, int], list[float]] = {}
     place: dict[str, list[float]] = {}
     for k in range(2 if quick else 3):
         for name, folder in builds if k % 2 == 0 else builds[::-1]:
-            EXAMPLES = folder
             for n in sizes:
                 if n < 1_000_000 or k < 2:
-                    r = run_example("bench_sweeps", "optimal", "tri", n, 4 if quick else 12)
+                    r = run_example("bench_sweeps", "optimal", "tri", n, 4 if quick else 12, folder=folder)
                     sweep.setdefault((name, n), []).append(r["paired_ratio"])
-            rows = run_lines("bench_place", 100)
+            rows = run_lines("bench_place", 100, folder=folder)
             place.setdefault(name, []).extend(
                 r["median_us"] for r in rows if r["bench"] == "star-size" and r["triangles"] == 6
             )
-    EXAMPLES = pgo_dir
 
     def med(v: list[float]) -> str:
         v = sorted(v)
