@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Profile-guided build of the core crate: an instrumented build runs the training workload
-(`crates/qcsmooth-core/examples/pgo_train.rs`, inputs of its own, not the benchmarks'), its
+"""Profile-guided builds of the core's examples (for the benchmarks) and of the Python package:
+an instrumented build runs a training workload (for the examples
+`crates/qcsmooth-core/examples/pgo_train.rs`, inputs of its own, not the benchmarks'), its
 profile is merged with the `llvm-profdata` of the LLVM version rustc uses, and the release
 build then uses that profile.
 
@@ -14,7 +15,7 @@ environment's maturin: an instrumented build runs the package's own training wor
 (a profile of the core's examples does not apply there: cargo builds the core with other
 dependency features for the examples, so its symbols differ). It checks the training
 workload's digest of its results against the plain build's, and reinstalls the plain build if
-they differ.
+they differ or any step fails.
 
 Needs `llvm-profdata` of rustc's LLVM major version (`rustc -vV`), e.g. from the `llvm-22`
 Debian package for LLVM 22; without it the commands exit with status 2 and say what is
@@ -131,22 +132,26 @@ def package() -> Path:
     plain_flags = os.environ.get("RUSTFLAGS", "")
     maturin(None, plain_flags)
     plain = train_package()
-    raw = PGO / "py-raw"
-    shutil.rmtree(raw, ignore_errors=True)
-    maturin(PGO / "py-gen", f"-Cprofile-generate={raw}")
-    train_package()
-    prof = PGO / "python.profdata"
-    tmp = prof.with_suffix(".tmp")
-    subprocess.run([tool, "merge", "-o", str(tmp), str(raw)], check=True)
-    os.replace(tmp, prof)
-    maturin(PGO / "py", f"-Cprofile-use={prof}")
-    guided = train_package()
-    if guided != plain:
+    try:
+        raw = PGO / "py-raw"
+        shutil.rmtree(raw, ignore_errors=True)
+        maturin(PGO / "py-gen", f"-Cprofile-generate={raw}")
+        train_package()
+        prof = PGO / "python.profdata"
+        tmp = prof.with_suffix(".tmp")
+        subprocess.run([tool, "merge", "-o", str(tmp), str(raw)], check=True)
+        os.replace(tmp, prof)
+        maturin(PGO / "py", f"-Cprofile-use={prof}")
+        guided = train_package()
+        if guided != plain:
+            raise RuntimeError(
+                f"pgo: the profile-guided package's results differ from the plain build's ({guided} != {plain}); "
+                "the plain build is installed"
+            )
+    except BaseException:
+        # (Never leave the instrumented or a mismatching build installed.)
         maturin(None, plain_flags)
-        raise RuntimeError(
-            f"pgo: the profile-guided package's results differ from the plain build's ({guided} != {plain}); "
-            "the plain build is installed"
-        )
+        raise
     return prof
 
 
