@@ -17,6 +17,7 @@ import json
 import os
 import platform
 import re
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -304,10 +305,9 @@ def build_comparison(quick: bool) -> list[str]:
                 r["median_us"] for r in rows if r["bench"] == "star-size" and r["triangles"] == 6
             )
 
-    def med(v: list[float]) -> str:
-        v = sorted(v)
-        m = v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
-        return f"{m:.1f}" if m > 5 else f"{m:.2f}"
+    def cell(v: list[float], digits: int) -> str:
+        """The median over the runs, then every run's value."""
+        return f"{statistics.median(v):.{digits}f} (" + " / ".join(f"{x:.{digits}f}" for x in v) + ")"
 
     lines = [
         "## Profile-guided and plain builds",
@@ -326,15 +326,9 @@ def build_comparison(quick: bool) -> list[str]:
     ]
     for n in sizes:
         a, b = sweep[("plain", n)], sweep[("profile-guided", n)]
-        lines.append(
-            f"| optimal sweep, {n:,} vertices (x Laplace) | {med(a)} ({' / '.join(f'{x:.1f}' for x in a)}) "
-            f"| {med(b)} ({' / '.join(f'{x:.1f}' for x in b)}) |"
-        )
+        lines.append(f"| optimal sweep, {n:,} vertices (x Laplace) | {cell(a, 1)} | {cell(b, 1)} |")
     a, b = place["plain"], place["profile-guided"]
-    lines.append(
-        f"| `place_vertex`, min-angle, 6 triangles (us) | {med(a)} ({' / '.join(f'{x:.2f}' for x in a)}) "
-        f"| {med(b)} ({' / '.join(f'{x:.2f}' for x in b)}) |"
-    )
+    lines.append(f"| `place_vertex`, min-angle, 6 triangles (us) | {cell(a, 2)} | {cell(b, 2)} |")
     return lines
 
 

@@ -254,6 +254,8 @@ impl CircleWorkspace {
 
 /// A centre given to [`solve_circles_from`] is used when it is this far inside every halfspace.
 const CENTRE_CLEARANCE: f64 = 1e-9;
+/// The bounding box's faces: the last lines of a solve, after the halfspaces.
+const BOX_FACES: usize = 4;
 /// The starting basis is sought among the families this high in the ranking at x0.
 const START_RANK: usize = 5;
 /// Most pivots before giving up (the general solver takes over).
@@ -478,11 +480,16 @@ impl<'a> Ctx<'a> {
             dot(a, *x) - b <= VIOLATION_TOL
         }
     }
-    /// Whether x lies in the bounding box (its four faces, the last lines) within the
-    /// violation tolerance: [`Ctx::holds`] of each face.
+    /// The halfspaces' lines, without the box faces.
+    #[inline]
+    fn halfspace_lines(&self) -> &[([f64; 2], f64)] {
+        &self.lines[..self.lines.len() - BOX_FACES]
+    }
+    /// Whether x lies in the bounding box within the violation tolerance: [`Ctx::holds`] of
+    /// each of its faces ([`BOX_FACES`], the last lines).
     #[inline]
     fn in_box(&self, x: &[f64; 2]) -> bool {
-        let faces = &self.lines[self.lines.len() - 4..];
+        let faces = &self.lines[self.lines.len() - BOX_FACES..];
         faces.iter().fold(true, |ok, &(a, b)| ok & (dot(a, *x) - b <= VIOLATION_TOL))
     }
     /// Whether constraint `id` is active at (x, t): |q − t| ≤ [`ACTIVE_TOL`] (1 + |t|) for a
@@ -1508,8 +1515,7 @@ impl<'a> Ctx<'a> {
         // point inside, and a violated halfspace is then the next pivot: refusing such
         // predictions too cost 0.8% more instructions on the sweep benchmark. (The box
         // contains the halfspaces' intersection: its faces are not tested.)
-        let halfspaces = &self.lines[..self.lines.len() - 4];
-        if !optimal || (near_only && halfspaces.iter().any(|&(n, o)| dot(n, x) - o > 0.0)) {
+        if !optimal || (near_only && self.halfspace_lines().iter().any(|&(n, o)| dot(n, x) - o > 0.0)) {
             return None;
         }
         Some(([id[b[0]], id[b[1]], id[b[2]]], (x, t)))
@@ -1792,7 +1798,6 @@ fn basis_of(
     calls: &mut usize,
     out: &mut Cand,
 ) -> bool {
-    let nbox = 4;
     // The subproblem's constraints: j, prev, guards of the families, box faces.
     let mut all = [0usize; 16];
     let mut na = 0;
@@ -1817,9 +1822,9 @@ fn basis_of(
     }
     // (What the support computations check besides the box, which they always check.)
     let checked = na;
-    let box0 = ctx.nf + ctx.lines.len() - nbox;
+    let box0 = ctx.nf + ctx.lines.len() - BOX_FACES;
     // (The guards are kernel lines: only j or a previous member can be a box face.)
-    for b in box0..box0 + nbox {
+    for b in box0..box0 + BOX_FACES {
         if b != j && !prev.contains(&b) {
             all[na] = b;
             na += 1;
@@ -2121,6 +2126,7 @@ pub(crate) fn solve_valid_circles_from(
             ws.lines.push(([h.a[0] / l, h.a[1] / l], h.b / l));
         }
     }
+    // The box's BOX_FACES faces, last.
     for (a, b) in [
         ([1.0, 0.0], x0[0] + box_radius),
         ([-1.0, 0.0], box_radius - x0[0]),
