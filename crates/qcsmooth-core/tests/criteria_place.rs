@@ -52,6 +52,10 @@ fn certificate_stats(stars: usize, seed: u64) -> (usize, usize, usize, usize) {
                 assert!(r.is_ok(), "{}: not a certificate of the general program: {r:?}", s.name());
             }
             assert!(p.t <= p.t_before, "{}: worst rose {} -> {}", s.name(), p.t_before, p.t);
+            // The star's worst before the move, taken from the program's ring: the mesh-level
+            // value, bit for bit.
+            let t_mesh = star_badness(&m, 0, None, &s);
+            assert_eq!(p.t_before.to_bits(), t_mesh.to_bits(), "{}: t_before", s.name());
             assert!(p.basis.len() <= 3 && p.basis.len() == p.lambda.len());
             // The basis is named by the general program's pieces at its indices, whichever
             // solver served it (the circle solver builds no pieces).
@@ -149,6 +153,7 @@ fn fixed_vertices_never_move() {
     let p = place_vertex(&m, 1, &s, 1).unwrap();
     assert_eq!(p.status, PlacementStatus::Fixed);
     assert_eq!(p.x, m.point::<2>(1));
+    assert_eq!(p.t_before.to_bits(), star_badness(&m, 1, None, &s).to_bits());
     assert!(place_vertex(&m, 99, &s, 1).is_err());
 }
 

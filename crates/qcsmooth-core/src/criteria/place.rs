@@ -371,7 +371,6 @@ fn solve_circles_of(
 /// [`place_vertex`] with a choice of solver.
 pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions) -> Result<Placement> {
     check_vertex(mesh, v)?;
-    let t_before = star_badness(mesh, v, None, spec);
     // One workspace per thread, so that single placements reuse their buffers too (the
     // workspace holds no state that affects a result); a fresh one if it is in use.
     // (One call of `placement`, as the closure's tail: its result is then written where the
@@ -388,7 +387,7 @@ pub fn place_vertex_with(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions
                 &mut fresh
             }
         };
-        placement(mesh, v, spec, opts, ws, t_before)
+        placement(mesh, v, spec, opts, ws)
     })
 }
 
@@ -396,16 +395,16 @@ thread_local! {
     static WORKSPACE: std::cell::RefCell<PlaceWorkspace> = std::cell::RefCell::new(PlaceWorkspace::new());
 }
 
-/// [`place_vertex_in`], with the certificate's details, as a [`Placement`].
+/// [`place_vertex_in`] with the star's current worst computed, and with the certificate's
+/// details, as a [`Placement`].
 fn placement(
     mesh: &Mesh,
     v: usize,
     spec: &Spec,
     opts: &PlaceOptions,
     ws: &mut PlaceWorkspace,
-    t_before: f64,
 ) -> Result<Placement> {
-    let o = place_vertex_in(mesh, v, spec, opts, ws, t_before)?;
+    let o = place_vertex_at(mesh, v, spec, opts, ws, None)?;
     // The certificate's parts, copied out of the workspace one by one; the result is then
     // built in one piece (no copies of a half-written struct).
     let (mut basis, mut basis_pieces, mut lambda) =
@@ -586,6 +585,20 @@ pub fn place_vertex_in(
     ws: &mut PlaceWorkspace,
     t_before: f64,
 ) -> Result<PlaceOutcome> {
+    place_vertex_at(mesh, v, spec, opts, ws, Some(t_before))
+}
+
+/// [`place_vertex_in`] given the star's current worst (`Some`), or computing it (`None`):
+/// from the program's ring once it is built ([`ring_badness`]: the same value, without
+/// looking the star up in the mesh again), else by [`star_badness`].
+fn place_vertex_at(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    ws: &mut PlaceWorkspace,
+    t_before: Option<f64>,
+) -> Result<PlaceOutcome> {
     let mut hint = ws.hints.get(v).copied().unwrap_or_default();
     let mut circles_declined = false;
     if opts.solver == Solver::LpType && spec.circle_solvable() {
@@ -598,7 +611,7 @@ pub fn place_vertex_in(
         }
         circles_declined = true;
     }
-    let out = place_vertex_solved_by(mesh, v, spec, ws, t_before, |prog, local, sol| {
+    let out = solved_by_at(mesh, v, spec, ws, t_before, |prog, local, sol| {
         if local {
             // Not an LP-type problem: only a local method applies (the descent's certificate
             // is a local stationarity statement at best, so it is not reported as verified).
@@ -632,12 +645,28 @@ pub fn place_vertex_solved_by(
     t_before: f64,
     solve: impl FnOnce(&StarProgram, bool, &mut qcp::Solution<2>),
 ) -> Result<PlaceOutcome> {
+    solved_by_at(mesh, v, spec, ws, Some(t_before), solve)
+}
+
+/// [`place_vertex_solved_by`] given the star's current worst, or computing it (`None`, see
+/// [`place_vertex_at`]).
+fn solved_by_at(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    ws: &mut PlaceWorkspace,
+    t_before: Option<f64>,
+    solve: impl FnOnce(&StarProgram, bool, &mut qcp::Solution<2>),
+) -> Result<PlaceOutcome> {
     let (mut out, free) = start(mesh, v, spec, ws, t_before)?;
     if !free {
         return Ok(out);
     }
     star_program_into(mesh, v, spec, &mut ws.prog)?;
     let prog = &ws.prog;
+    if t_before.is_none() {
+        set_t_before(&mut out, ring_badness(mesh, v, prog, spec));
+    }
     if prog.pieces.is_empty() {
         // Only x-independent pieces: nothing the vertex can change.
         out.status = PlacementStatus::Optimal;
@@ -660,25 +689,51 @@ pub fn place_vertex_solved_by(
 
 /// The common start of a placement: checks the vertex, clears the last placement from `ws`
 /// and returns the outcome of staying, with whether the vertex is free (not fixed, with cells).
+/// Without `t_before`, the outcome of a free vertex holds NaN for it until the caller has
+/// built the program and set it ([`set_t_before`]); that of a vertex that is not free, the
+/// value of [`star_badness`].
 fn start(
     mesh: &Mesh,
     v: usize,
     spec: &Spec,
     ws: &mut PlaceWorkspace,
-    t_before: f64,
+    t_before: Option<f64>,
 ) -> Result<(PlaceOutcome, bool)> {
     check_vertex(mesh, v)?;
     debug_assert!(
-        {
+        t_before.is_none_or(|t_before| {
             let t = star_badness(mesh, v, None, spec);
             t.to_bits() == t_before.to_bits() || (t.is_nan() && t_before.is_nan())
-        },
+        }),
         "t_before is not the star's current worst badness"
     );
     ws.solved = false;
     ws.cell_badness.clear();
     let free = !(mesh.is_fixed(v) || mesh.cells_of(v).is_empty());
+    let t_before = match t_before {
+        Some(t) => t,
+        None if free => f64::NAN,
+        None => star_badness(mesh, v, None, spec),
+    };
     Ok((unplaced(mesh, v, t_before), free))
+}
+
+/// The star's worst badness with the vertex where it is, from the program's ring:
+/// [`star_badness`]`(mesh, v, None, spec)` bit for bit (each ring cell is judged as
+/// [`super::cell_badness_moved`] judges it, frozen cells at −inf).
+fn ring_badness(mesh: &Mesh, v: usize, prog: &StarProgram, spec: &Spec) -> f64 {
+    let t = prog
+        .ring
+        .iter()
+        .map(|rc| rc.badness_with(prog.origin, spec).unwrap_or(f64::INFINITY))
+        .fold(f64::NEG_INFINITY, f64::max);
+    debug_assert_eq!(t.to_bits(), star_badness(mesh, v, None, spec).to_bits());
+    t
+}
+
+/// Sets the star's current worst of an outcome that has not moved yet.
+fn set_t_before(out: &mut PlaceOutcome, t_before: f64) {
+    (out.t, out.t_before) = (t_before, t_before);
 }
 
 /// The outcome of a vertex that is not (yet) placed: where it is, with its current worst.
@@ -708,7 +763,7 @@ fn place_by_circles(
     v: usize,
     spec: &Spec,
     ws: &mut PlaceWorkspace,
-    t_before: f64,
+    t_before: Option<f64>,
     hint: &mut SupportHint,
 ) -> Result<Option<PlaceOutcome>> {
     let (mut out, free) = start(mesh, v, spec, ws, t_before)?;
@@ -719,6 +774,9 @@ fn place_by_circles(
     let complete = star_circles_into(mesh, v, spec, &mut ws.prog, &mut ws.circles)?;
     if !complete {
         return Ok(None);
+    }
+    if t_before.is_none() {
+        set_t_before(&mut out, ring_badness(mesh, v, &ws.prog, spec));
     }
     if ws.circles.is_empty() {
         out.status = PlacementStatus::Optimal;
