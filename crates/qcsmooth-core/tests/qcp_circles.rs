@@ -521,3 +521,51 @@ fn cold_start_prediction() {
         }
     }
 }
+
+/// The certificate check on circle families (which tests the level without dividing,
+/// `Family::exceeds`) accepts the circle solver's certificates and rejects tampered ones: a
+/// level above or below the optimum, a moved point; and `exceeds` agrees with the quotient's
+/// comparison wherever the two are not within rounding of each other.
+#[test]
+fn circle_certificates_reject_tampering() {
+    use qcsmooth_core::criteria::{star_circles_into, StarProgram};
+    use qcsmooth_core::qcp::Family;
+    let mut rng = Rng(17);
+    let (mut prog, mut fams) = (StarProgram::default(), Vec::new());
+    let (mut checked, mut compared) = (0, 0);
+    for _ in 0..300 {
+        let m = random_star(&mut rng);
+        let spec = Spec::parse(&[("min-angle".into(), 1.0)], &m).unwrap();
+        assert!(star_circles_into(&m, 0, &spec, &mut prog, &mut fams).unwrap());
+        let mut ws = qcp::CircleWorkspace::new();
+        let mut sol = qcp::Solution::empty([0.0, 0.0]);
+        if !qcp::solve_circles(&fams, &prog.kernel, [0.0, 0.0], 64.0, &mut ws, &mut sol) {
+            continue;
+        }
+        let tol = qcp::CERTIFICATE_TOL;
+        qcp::verify(&fams, &prog.kernel, &sol, tol).unwrap();
+        checked += 1;
+        let scale = 1.0 + sol.t.abs();
+        for dt in [-1e-6, 1e-6] {
+            let mut bad = sol.clone();
+            bad.t += dt * scale;
+            assert!(qcp::verify(&fams, &prog.kernel, &bad, tol).is_err(), "t {dt:+e} accepted");
+        }
+        let mut bad = sol.clone();
+        bad.x[0] += 1e-4;
+        assert!(qcp::verify(&fams, &prog.kernel, &bad, tol).is_err(), "moved x accepted");
+        // `exceeds` against the quotient, at random points and levels near each value.
+        for _ in 0..20 {
+            let x = [rng.unif(-1.5, 1.5), rng.unif(-1.5, 1.5)];
+            for f in &fams {
+                let q = f.value(&x);
+                let level = if q.is_finite() { q + rng.unif(-1e-3, 1e-3) * (1.0 + q.abs()) } else { 1.0 };
+                if (q - level).abs() > 1e-12 * (1.0 + level.abs()) {
+                    compared += 1;
+                    assert_eq!(f.exceeds(&x, level), !(q <= level), "q = {q}, level = {level}");
+                }
+            }
+        }
+    }
+    assert!(checked > 250 && compared > 50_000, "{checked} certificates, {compared} comparisons");
+}

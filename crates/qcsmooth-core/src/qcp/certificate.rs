@@ -71,7 +71,8 @@ impl<const D: usize> Solution<D> {
 /// tolerance `tol` (use [`CERTIFICATE_TOL`]):
 ///
 /// 1. x is finite and every halfspace holds: (a . x - b) / |a| <= tol;
-/// 2. t = max_i q_i(x) within tol (1 + |t|), and each basis member is active within the same;
+/// 2. every q_i(x) <= t + tol (1 + |t|) ([`Family::exceeds`]) and each basis member is active
+///    within the same tolerance, so that t = max_i q_i(x) within it;
 /// 3. lambda_i >= -tol, |sum lambda - 1| <= tol, mu_j >= -tol, each active halfspace tight
 ///    within tol (as a distance);
 /// 4. the scaled stationarity residual
@@ -112,28 +113,29 @@ pub fn verify<const D: usize, F: Family<D>>(
     }
     // 1. halfspaces
     for (j, h) in halfspaces.iter().enumerate() {
-        let na = norm(h.a).max(f64::MIN_POSITIVE);
-        let v = h.violation(x) / na;
+        let raw = h.violation(x);
+        // (Inside: a distance of at most 0 whatever the normal's length.)
+        if raw <= 0.0 {
+            continue;
+        }
+        let v = raw / norm(h.a).max(f64::MIN_POSITIVE);
         if !(v <= tol) {
             return Err(format!("certificate: halfspace {j} violated by {v:.3e}"));
         }
     }
-    // 2. level
-    let mut tmax = f64::NEG_INFINITY;
-    let mut arg = 0;
-    for (i, f) in families.iter().enumerate() {
-        let q = f.value(x);
-        if q.is_nan() {
-            return Err(format!("certificate: family {i} is NaN at x"));
-        }
-        if q > tmax {
-            tmax = q;
-            arg = i;
-        }
-    }
+    // 2. level: no family above t (each tested by `Family::exceeds`, which for fractional
+    // families needs no division); that the largest is not below t follows from the active
+    // basis members checked next.
     let scale_t = 1.0 + sol.t.abs();
-    if !((tmax - sol.t).abs() <= tol * scale_t) {
-        return Err(format!("certificate: max_i q_i(x) = {tmax} (family {arg}) differs from t = {}", sol.t));
+    let lim = sol.t + tol * scale_t;
+    for (i, f) in families.iter().enumerate() {
+        if f.exceeds(x, lim) {
+            let q = f.value(x);
+            if q.is_nan() {
+                return Err(format!("certificate: family {i} is NaN at x"));
+            }
+            return Err(format!("certificate: family {i} has q = {q} at x, above t = {}", sol.t));
+        }
     }
     let mut lsum = 0.0;
     let mut resid = [0.0; D];
@@ -178,10 +180,13 @@ pub fn verify<const D: usize, F: Family<D>>(
         }
         mag += m.abs() * na;
     }
-    // 4. stationarity
-    let res = dot(resid, resid).sqrt() / mag.max(1.0);
-    if !(res <= tol) {
-        return Err(format!("certificate: stationarity residual {res:.3e} exceeds {tol:.1e}"));
+    // 4. stationarity (compared on squares; the root only for the message)
+    let (r2, lim) = (dot(resid, resid), tol * mag.max(1.0));
+    if !(r2 <= lim * lim) {
+        let res = r2.sqrt() / mag.max(1.0);
+        if !(res <= tol) {
+            return Err(format!("certificate: stationarity residual {res:.3e} exceeds {tol:.1e}"));
+        }
     }
     Ok(())
 }

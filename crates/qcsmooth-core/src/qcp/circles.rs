@@ -223,6 +223,11 @@ impl super::Family<2> for CircleFamily {
     fn grad(&self, x: &[f64; 2]) -> [f64; 2] {
         CircleFamily::grad(self, x)
     }
+    #[inline]
+    fn exceeds(&self, x: &[f64; 2], level: f64) -> bool {
+        let d = self.den(x);
+        !(d > 0.0 && self.num(x) <= level * d)
+    }
 }
 
 /// Reusable storage of [`solve_circles`] (no heap allocation once warm).

@@ -50,6 +50,13 @@ pub trait Family<const D: usize> {
     fn kind(&self) -> FamilyKind {
         FamilyKind::QuasiConvex
     }
+    /// Whether q(x) ≤ `level` fails: `!(value(x) <= level)`, so true outside the domain and
+    /// for NaN. A family with a fractional form q = n / d may answer without dividing, as
+    /// `!(d > 0 && n <= level d)` (which can differ from the quotient's comparison only by
+    /// its rounding).
+    fn exceeds(&self, x: &[f64; D], level: f64) -> bool {
+        !(self.value(x) <= level)
+    }
 }
 
 /// A constant halfspace constraint a . x <= b (kernel of the star, or any linear constraint).
