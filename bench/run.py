@@ -269,6 +269,27 @@ def placement_section(quick: bool) -> tuple[list[str], list[str]]:
     for r in rows:
         if r["bench"] in ("star-size", "criterion"):
             lines.append(f"| {r['criterion']} | {r['triangles']} | {r['median_us']:.2f} |")
+    parts = {r["part"]: r["median_us"] for r in rows if r["bench"] == "parts"}
+    lines += [
+        "",
+        "### Where a `min-angle` placement's time goes",
+        "",
+        "The same 6-triangle stars, measured in turn in one run (so the first row differs a little "
+        "from the table above): the public call; the sweep driver's entry `place_vertex_in`, "
+        "given the star's current worst and reusing one workspace; and that entry without the "
+        "independent certificate check, as the sweeps run it (their moves are accepted by the "
+        "exact acceptance test alone; the test suite checks the certificates).",
+        "",
+        "| call | median us / vertex |",
+        "|---|---:|",
+    ]
+    for part, label in (
+        ("place_vertex", "`place_vertex` (computes the star's current worst, checks the certificate)"),
+        ("place_vertex_in", "`place_vertex_in` (the worst given, the certificate checked)"),
+        ("place_vertex_in_unchecked", "`place_vertex_in`, no certificate check (as in a sweep)"),
+    ):
+        if part in parts:
+            lines.append(f"| {label} | {parts[part]:.2f} |")
     lines += [
         "",
         "### LP-type driver against primal descent",

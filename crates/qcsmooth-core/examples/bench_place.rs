@@ -8,9 +8,11 @@
 //! time, accepted pivots and basis computations per solve); and, for `min-angle` on
 //! 6-triangle stars, the parts of one placement (`"bench":"parts"`): `place_vertex`, the
 //! sweep driver's entry `place_vertex_in` (given the star's current worst, reusing a
-//! workspace), `solve_star` alone, `around_solve` (`place_vertex_in` with the solve replaced
-//! by a copy of its precomputed solution: program, certificate check, exact acceptance) and
-//! `solution_copy` (that copy alone, to be subtracted).
+//! workspace), the same without the certificate check (`place_vertex_in_unchecked`, a
+//! workspace made `without_certificate_checks`, as the sweeps use), `solve_star` alone (on
+//! the general program), `around_solve` (`place_vertex_solved_by`, the general program's
+//! path, with the solve replaced by a copy of its precomputed solution: program, certificate
+//! check, exact acceptance) and `solution_copy` (that copy alone, to be subtracted).
 
 use std::time::Instant;
 
@@ -163,6 +165,14 @@ fn parts(stars: &[Mesh], inner: usize) {
         std::hint::black_box(place_vertex_in(m, 0, &specs[k], &opts, &mut ws, t_before[k]).unwrap());
     });
     print("place_vertex_in", s);
+    let mut unchecked = PlaceWorkspace::new().without_certificate_checks();
+    let mut i = 0;
+    let s = time_per_star(stars, inner, |m| {
+        let k = i / inner % stars.len();
+        i += 1;
+        std::hint::black_box(place_vertex_in(m, 0, &specs[k], &opts, &mut unchecked, t_before[k]).unwrap());
+    });
+    print("place_vertex_in_unchecked", s);
     let mut i = 0;
     let s = time_per_star(stars, inner, |_| {
         let k = i / inner % stars.len();
