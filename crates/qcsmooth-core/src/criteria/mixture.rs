@@ -397,7 +397,14 @@ fn criterion_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f
     let dot_a = -(e[0] * a[0] + e[1] * a[1]);
     let dot_b = e[0] * b[0] + e[1] * b[1];
     match crit {
-        C::MinAngle => w * SQRT3 * dot_x.max(dot_a).max(dot_b) / area2,
+        C::MinAngle => {
+            // The largest of the three, by comparisons: the dots of a valid triangle are
+            // finite and the largest is positive (two of its angles are acute), so this is
+            // `dot_x.max(dot_a).max(dot_b)` bit for bit, without its NaN handling.
+            let m = if dot_a > dot_x { dot_a } else { dot_x };
+            let m = if dot_b > m { dot_b } else { m };
+            w * SQRT3 * m / area2
+        }
         C::MaxExternalAngle => w * (2.0 - SQRT3 * dot_a.min(dot_b) / area2),
         C::MaxAngle => w * (2.0 - SQRT3 * dot_x.min(dot_a).min(dot_b) / area2),
         C::MinArea => w * (2.0 * r::AREA) / area2,
