@@ -51,13 +51,13 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Median seconds of one call of `f` on each star (each timed over `inner` calls).
-fn time_per_star(stars: &[Mesh], inner: usize, mut f: impl FnMut(&Mesh)) -> f64 {
+/// Median seconds of one call of `f(k, star)` on each star `k` (each timed over `inner` calls).
+fn time_per_star(stars: &[Mesh], inner: usize, mut f: impl FnMut(usize, &Mesh)) -> f64 {
     let mut per = Vec::with_capacity(stars.len());
-    for m in stars {
+    for (k, m) in stars.iter().enumerate() {
         let t = Instant::now();
         for _ in 0..inner {
-            f(m);
+            f(k, m);
         }
         per.push(t.elapsed().as_secs_f64() / inner as f64);
     }
@@ -71,15 +71,10 @@ fn main() {
     // min-angle by star size.
     for k in 4..=12 {
         let stars: Vec<Mesh> = (0..n_stars).map(|_| star(k, &mut rng)).collect();
-        let spec = Spec::parse(&[("min-angle".into(), 1.0)], &stars[0]).unwrap();
         let specs: Vec<Spec> =
             stars.iter().map(|m| Spec::parse(&[("min-angle".into(), 1.0)], m).unwrap()).collect();
-        let _ = spec;
-        let mut i = 0;
-        let s = time_per_star(&stars, inner, |m| {
-            let sp = &specs[i / inner % specs.len()];
-            i += 1;
-            std::hint::black_box(place_vertex(m, 0, sp, 1).unwrap());
+        let s = time_per_star(&stars, inner, |j, m| {
+            std::hint::black_box(place_vertex(m, 0, &specs[j], 1).unwrap());
         });
         println!(
             "{{\"bench\":\"star-size\",\"criterion\":\"min-angle\",\"triangles\":{k},\"median_us\":{:.4}}}",
@@ -91,11 +86,8 @@ fn main() {
     for info in catalogue() {
         let specs: Vec<Spec> =
             stars.iter().map(|m| Spec::parse(&[(info.name.to_string(), 1.0)], m).unwrap()).collect();
-        let mut i = 0;
-        let s = time_per_star(&stars, inner, |m| {
-            let sp = &specs[i / inner % specs.len()];
-            i += 1;
-            std::hint::black_box(place_vertex(m, 0, sp, 1).unwrap());
+        let s = time_per_star(&stars, inner, |k, m| {
+            std::hint::black_box(place_vertex(m, 0, &specs[k], 1).unwrap());
         });
         println!(
             "{{\"bench\":\"criterion\",\"criterion\":\"{}\",\"triangles\":6,\"median_us\":{:.4}}}",
@@ -118,11 +110,8 @@ fn main() {
                 pivots.push(sol.pivots as f64);
                 calls.push(sol.basis_calls as f64);
             }
-            let mut i = 0;
-            let s = time_per_star(&stars, inner, |_| {
-                let p = &progs[i / inner % progs.len()];
-                i += 1;
-                std::hint::black_box(solve_star(p, &opts));
+            let s = time_per_star(&stars, inner, |k, _| {
+                std::hint::black_box(solve_star(&progs[k], &opts));
             });
             let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
             println!(
@@ -151,39 +140,24 @@ fn parts(stars: &[Mesh], inner: usize) {
             s * 1e6
         );
     };
-    let mut i = 0;
-    let s = time_per_star(stars, inner, |m| {
-        let k = i / inner % stars.len();
-        i += 1;
+    let s = time_per_star(stars, inner, |k, m| {
         std::hint::black_box(place_vertex(m, 0, &specs[k], 1).unwrap());
     });
     print("place_vertex", s);
-    let mut i = 0;
-    let s = time_per_star(stars, inner, |m| {
-        let k = i / inner % stars.len();
-        i += 1;
+    let s = time_per_star(stars, inner, |k, m| {
         std::hint::black_box(place_vertex_in(m, 0, &specs[k], &opts, &mut ws, t_before[k]).unwrap());
     });
     print("place_vertex_in", s);
     let mut unchecked = PlaceWorkspace::new().without_certificate_checks();
-    let mut i = 0;
-    let s = time_per_star(stars, inner, |m| {
-        let k = i / inner % stars.len();
-        i += 1;
+    let s = time_per_star(stars, inner, |k, m| {
         std::hint::black_box(place_vertex_in(m, 0, &specs[k], &opts, &mut unchecked, t_before[k]).unwrap());
     });
     print("place_vertex_in_unchecked", s);
-    let mut i = 0;
-    let s = time_per_star(stars, inner, |_| {
-        let k = i / inner % stars.len();
-        i += 1;
+    let s = time_per_star(stars, inner, |k, _| {
         std::hint::black_box(solve_star(&progs[k], &opts));
     });
     print("solve_star", s);
-    let mut i = 0;
-    let s = time_per_star(stars, inner, |m| {
-        let k = i / inner % stars.len();
-        i += 1;
+    let s = time_per_star(stars, inner, |k, m| {
         let sol = &sols[k];
         std::hint::black_box(
             place_vertex_solved_by(m, 0, &specs[k], &mut ws, t_before[k], |_, _, out| out.clone_from(sol))
@@ -191,10 +165,7 @@ fn parts(stars: &[Mesh], inner: usize) {
         );
     });
     print("around_solve", s);
-    let mut i = 0;
-    let s = time_per_star(stars, inner, |_| {
-        let k = i / inner % stars.len();
-        i += 1;
+    let s = time_per_star(stars, inner, |k, _| {
         std::hint::black_box(sols[k].clone());
     });
     print("solution_copy", s);

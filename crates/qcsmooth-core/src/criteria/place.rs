@@ -597,12 +597,14 @@ fn place_vertex_at(
     spec: &Spec,
     opts: &PlaceOptions,
     ws: &mut PlaceWorkspace,
-    t_before: Option<f64>,
+    mut t_before: Option<f64>,
 ) -> Result<PlaceOutcome> {
     let mut hint = ws.hints.get(v).copied().unwrap_or_default();
     let mut circles_declined = false;
+    // (Once computed, the star's current worst serves the general path too, should the
+    // circle solver decline.)
     if opts.solver == Solver::LpType && spec.circle_solvable() {
-        if let Some(out) = place_by_circles(mesh, v, spec, ws, t_before, &mut hint)? {
+        if let Some(out) = place_by_circles(mesh, v, spec, ws, &mut t_before, &mut hint)? {
             if let Some(h) = ws.hints.get_mut(v) {
                 // (A moved vertex stands at the solve's point: the next solve's x0.)
                 *h = SupportHint { at: out.status.moved(), ..hint };
@@ -655,7 +657,7 @@ fn solved_by_at(
     v: usize,
     spec: &Spec,
     ws: &mut PlaceWorkspace,
-    t_before: Option<f64>,
+    mut t_before: Option<f64>,
     solve: impl FnOnce(&StarProgram, bool, &mut qcp::Solution<2>),
 ) -> Result<PlaceOutcome> {
     let (mut out, free) = start(mesh, v, spec, ws, t_before)?;
@@ -664,9 +666,7 @@ fn solved_by_at(
     }
     star_program_into(mesh, v, spec, &mut ws.prog)?;
     let prog = &ws.prog;
-    if t_before.is_none() {
-        set_t_before(&mut out, ring_badness(mesh, v, prog, spec));
-    }
+    settle_t_before(&mut t_before, &mut out, mesh, v, prog, spec);
     if prog.pieces.is_empty() {
         // Only x-independent pieces: nothing the vertex can change.
         out.status = PlacementStatus::Optimal;
@@ -690,7 +690,7 @@ fn solved_by_at(
 /// The common start of a placement: checks the vertex, clears the last placement from `ws`
 /// and returns the outcome of staying, with whether the vertex is free (not fixed, with cells).
 /// Without `t_before`, the outcome of a free vertex holds NaN for it until the caller has
-/// built the program and set it ([`set_t_before`]); that of a vertex that is not free, the
+/// built the program and set it ([`settle_t_before`]); that of a vertex that is not free, the
 /// value of [`star_badness`].
 fn start(
     mesh: &Mesh,
@@ -731,9 +731,22 @@ fn ring_badness(mesh: &Mesh, v: usize, prog: &StarProgram, spec: &Spec) -> f64 {
     t
 }
 
-/// Sets the star's current worst of an outcome that has not moved yet.
-fn set_t_before(out: &mut PlaceOutcome, t_before: f64) {
-    (out.t, out.t_before) = (t_before, t_before);
+/// Once the program `prog` is built: the star's current worst of an outcome that has not
+/// moved yet, when it was not given ([`start`] left NaN there), from the program's ring; it
+/// is then kept in `t_before` for any later path of the same placement.
+fn settle_t_before(
+    t_before: &mut Option<f64>,
+    out: &mut PlaceOutcome,
+    mesh: &Mesh,
+    v: usize,
+    prog: &StarProgram,
+    spec: &Spec,
+) {
+    if t_before.is_none() {
+        let t = ring_badness(mesh, v, prog, spec);
+        (out.t, out.t_before) = (t, t);
+        *t_before = Some(t);
+    }
 }
 
 /// The outcome of a vertex that is not (yet) placed: where it is, with its current worst.
@@ -757,16 +770,17 @@ fn unplaced(mesh: &Mesh, v: usize, t_before: f64) -> PlaceOutcome {
 /// The placement of a free vertex of a circle-criterion spec by the circle solver, on circle
 /// families built straight from the star, without the general pieces (the certificate, when
 /// checked, is checked on the families): `None` when the circle solver declines (the caller
-/// then builds and solves the general program).
+/// then builds and solves the general program). `t_before`: the star's current worst when
+/// known, else computed here once the families are built ([`settle_t_before`]).
 fn place_by_circles(
     mesh: &Mesh,
     v: usize,
     spec: &Spec,
     ws: &mut PlaceWorkspace,
-    t_before: Option<f64>,
+    t_before: &mut Option<f64>,
     hint: &mut SupportHint,
 ) -> Result<Option<PlaceOutcome>> {
-    let (mut out, free) = start(mesh, v, spec, ws, t_before)?;
+    let (mut out, free) = start(mesh, v, spec, ws, *t_before)?;
     if !free {
         return Ok(Some(out));
     }
@@ -775,9 +789,7 @@ fn place_by_circles(
     if !complete {
         return Ok(None);
     }
-    if t_before.is_none() {
-        set_t_before(&mut out, ring_badness(mesh, v, &ws.prog, spec));
-    }
+    settle_t_before(t_before, &mut out, mesh, v, &ws.prog, spec);
     if ws.circles.is_empty() {
         out.status = PlacementStatus::Optimal;
         out.t_opt = ws.prog.floor;

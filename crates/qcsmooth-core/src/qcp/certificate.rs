@@ -127,9 +127,9 @@ pub fn verify<const D: usize, F: Family<D>>(
     // families needs no division); that the largest is not below t follows from the active
     // basis members checked next.
     let scale_t = 1.0 + sol.t.abs();
-    let lim = sol.t + tol * scale_t;
+    let level = sol.t + tol * scale_t;
     for (i, f) in families.iter().enumerate() {
-        if f.exceeds(x, lim) {
+        if f.exceeds(x, level) {
             let q = f.value(x);
             if q.is_nan() {
                 return Err(format!("certificate: family {i} is NaN at x"));
