@@ -142,7 +142,7 @@ pub fn verify<const D: usize, F: Family<D>>(
     let mut mag = 0.0;
     for (k, &i) in sol.basis.iter().enumerate() {
         let f = families.get(i).ok_or_else(|| format!("certificate: basis member {i} out of range"))?;
-        let q = f.value(x);
+        let (q, g) = f.value_grad(x);
         if !((q - sol.t).abs() <= tol * scale_t) {
             return Err(format!("certificate: basis member {i} inactive (q = {q}, t = {})", sol.t));
         }
@@ -151,7 +151,6 @@ pub fn verify<const D: usize, F: Family<D>>(
             return Err(format!("certificate: lambda of family {i} is negative ({l:.3e})"));
         }
         lsum += l;
-        let g = f.grad(x);
         if !g.iter().all(|v| v.is_finite()) {
             return Err(format!("certificate: gradient of family {i} is not finite"));
         }

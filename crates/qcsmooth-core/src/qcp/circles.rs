@@ -228,6 +228,14 @@ impl super::Family<2> for CircleFamily {
         let d = self.den(x);
         !(d > 0.0 && self.num(x) <= level * d)
     }
+    #[inline]
+    fn value_grad(&self, x: &[f64; 2]) -> (f64, [f64; 2]) {
+        // One division inside the domain.
+        match CircleFamily::value_grad(self, x) {
+            Some(vg) => vg,
+            None => (CircleFamily::value(self, x), CircleFamily::grad(self, x)),
+        }
+    }
 }
 
 /// Reusable storage of [`solve_circles`] (no heap allocation once warm).
@@ -2199,11 +2207,7 @@ pub(crate) fn solve_valid_circles_from(
         // by half).
         let mut top_q = [f64::NEG_INFINITY; START_RANK];
         let mut top = [usize::MAX; START_RANK];
-        for (i, f) in fams.iter().enumerate() {
-            let q = f.value(&x0);
-            if q.is_nan() {
-                return false;
-            }
+        let mut rank = |i: usize, q: f64| {
             if q > top_q[START_RANK - 1] {
                 let mut k = START_RANK - 1;
                 while k > 0 && q > top_q[k - 1] {
@@ -2213,6 +2217,29 @@ pub(crate) fn solve_valid_circles_from(
                 }
                 top_q[k] = q;
                 top[k] = i;
+            }
+        };
+        if ctx.triples {
+            // Families sharing a denominator by triples: one division per triple, its
+            // inverse then multiplies each numerator (the ranking needs no more precision).
+            for (k, tri) in fams.chunks_exact(3).enumerate() {
+                let d = tri[0].den(&x0);
+                let inv = 1.0 / d;
+                for (j, f) in tri.iter().enumerate() {
+                    let q = if d > 0.0 { f.num(&x0) * inv } else { f64::INFINITY };
+                    if q.is_nan() {
+                        return false;
+                    }
+                    rank(3 * k + j, q);
+                }
+            }
+        } else {
+            for (i, f) in fams.iter().enumerate() {
+                let q = f.value(&x0);
+                if q.is_nan() {
+                    return false;
+                }
+                rank(i, q);
             }
         }
         let (t0, j0) = (top_q[0], top[0]);
@@ -2364,6 +2391,40 @@ mod tests {
             y[c] = (r[c] - (c + 1..3).map(|k| m[c][k] * y[k]).sum::<f64>()) / m[c][c];
         }
         y
+    }
+
+    /// The certificate check's value and gradient of a circle family together
+    /// ([`Family::value_grad`], one division) are its value and gradient (to rounding) inside
+    /// the domain, and exactly the separate ones outside it (+inf and the gradient formula).
+    #[test]
+    fn value_grad_of_the_family_trait_is_value_and_grad() {
+        use crate::qcp::Family;
+        let mut rng = SplitMix64(17);
+        let (mut inside, mut outside) = (0, 0);
+        for _ in 0..2000 {
+            let f = CircleFamily {
+                s: if rng.uniform(0.0, 1.0) < 0.5 { 0.0 } else { rng.uniform(0.0, 2.0) },
+                p: [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)],
+                c: rng.uniform(-2.0, 2.0),
+                g: [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)],
+                e: rng.uniform(-0.5, 1.0),
+                guard: 0,
+                pivot: 0,
+            };
+            let x = [rng.uniform(-1.5, 1.5), rng.uniform(-1.5, 1.5)];
+            let (q, g) = Family::value_grad(&f, &x);
+            let (qv, gv) = (f.value(&x), f.grad(&x));
+            if f.den(&x) > 0.0 {
+                inside += 1;
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
+                assert!(close(q, qv) && close(g[0], gv[0]) && close(g[1], gv[1]), "{f:?} at {x:?}");
+            } else {
+                outside += 1;
+                assert!(q == f64::INFINITY && qv == q, "{f:?} at {x:?}");
+                assert!(g[0].to_bits() == gv[0].to_bits() && g[1].to_bits() == gv[1].to_bits());
+            }
+        }
+        assert!(inside >= 500 && outside >= 200, "{inside} inside, {outside} outside");
     }
 
     /// A warm start's prediction is the basis of the linearised program: on affine families

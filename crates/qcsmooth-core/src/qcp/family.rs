@@ -57,6 +57,12 @@ pub trait Family<const D: usize> {
     fn exceeds(&self, x: &[f64; D], level: f64) -> bool {
         !(self.value(x) <= level)
     }
+    /// q(x) and its gradient together, `(value(x), grad(x))`; a family may share work
+    /// between the two (a fractional one, its division), so that the value can differ from
+    /// [`Family::value`]'s by its rounding.
+    fn value_grad(&self, x: &[f64; D]) -> (f64, [f64; D]) {
+        (self.value(x), self.grad(x))
+    }
 }
 
 /// A constant halfspace constraint a . x <= b (kernel of the star, or any linear constraint).
