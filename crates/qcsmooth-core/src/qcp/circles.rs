@@ -247,6 +247,9 @@ pub struct CircleWorkspace {
     /// [`CircleWorkspace::warm_support`]).
     warm: [usize; 3],
     warm_n: usize,
+    /// A cold start's values at its start point: (q, 1 / D) of each family (NaN for 1 / D
+    /// outside the family's domain), which its prediction reuses.
+    at_start: Vec<(f64, f64)>,
 }
 
 impl CircleWorkspace {
@@ -1418,14 +1421,21 @@ impl<'a> Ctx<'a> {
     /// hint's vertex off by more than [`PREDICT_RADIUS`] or an optimum outside a halfspace. The
     /// answer is only a guess: the caller tries it as any starting support, and Newton starts
     /// at the predicted all-active point (x, t) returned with it.
-    fn predict(&self, hint: &[usize], x0: &[f64; 2], band: f64, near_only: bool) -> Option<Prediction> {
+    fn predict(
+        &self,
+        hint: &[usize],
+        x0: &[f64; 2],
+        band: f64,
+        near_only: bool,
+        known: Option<&[(f64, f64)]>,
+    ) -> Option<Prediction> {
         const N: usize = PREDICT_PLANES;
         let nh = hint.len();
         // The planes (value and gradient at x0, family id): the hint's first.
         let (mut a, mut g, mut id) = ([0.0; N], [[0.0; 2]; N], [0usize; N]);
         let mut qmin = f64::INFINITY;
         for k in 0..nh {
-            (a[k], g[k]) = self.fams[hint[k]].value_grad(x0)?;
+            (a[k], g[k]) = self.value_grad_at(hint[k], x0, known)?;
             id[k] = hint[k];
             qmin = qmin.min(a[k]);
         }
@@ -1444,7 +1454,18 @@ impl<'a> Ctx<'a> {
             return None;
         }
         let mut listed = [0u8; SCAN_CHUNK];
-        let m = self.list_above(x0, low, &mut listed);
+        let m = match known {
+            // (The known values compared: the same families but for rounding.)
+            Some(kv) => {
+                let mut n = 0;
+                for (i, &(q, _)) in kv.iter().enumerate() {
+                    listed[n] = i as u8;
+                    n += !(q <= low) as usize;
+                }
+                n
+            }
+            None => self.list_above(x0, low, &mut listed),
+        };
         let mut np = nh;
         for &i in &listed[..m] {
             let i = i as usize;
@@ -1454,7 +1475,7 @@ impl<'a> Ctx<'a> {
             if np == N {
                 return None;
             }
-            (a[np], g[np]) = self.fams[i].value_grad(x0)?;
+            (a[np], g[np]) = self.value_grad_at(i, x0, known)?;
             id[np] = i;
             np += 1;
         }
@@ -1532,6 +1553,28 @@ impl<'a> Ctx<'a> {
             return None;
         }
         Some(([id[b[0]], id[b[1]], id[b[2]]], (x, t)))
+    }
+
+    /// Family `i`'s value and gradient at x0 (`None` outside its domain), from its value and
+    /// 1 / D there (NaN outside the domain) in `known` when given.
+    #[inline(always)]
+    fn value_grad_at(
+        &self,
+        i: usize,
+        x0: &[f64; 2],
+        known: Option<&[(f64, f64)]>,
+    ) -> Option<(f64, [f64; 2])> {
+        match known {
+            Some(kv) => {
+                let (q, inv) = kv[i];
+                if inv > 0.0 {
+                    Some((q, self.fams[i].grad_from(x0, q, inv)))
+                } else {
+                    None
+                }
+            }
+            None => self.fams[i].value_grad(x0),
+        }
     }
 
     /// The pair (sorted) of a triple of families `p` left when the member with the most
@@ -2178,7 +2221,7 @@ pub(crate) fn solve_valid_circles_from(
             // a cold start from the centre costs fewer instructions.)
             let mut predicted = false;
             if predict && n >= 2 && ids[n - 1] < nf {
-                if let Some(mut pred) = ctx.predict(&ids[..n], &x0, PREDICT_BAND, !at_hint) {
+                if let Some(mut pred) = ctx.predict(&ids[..n], &x0, PREDICT_BAND, !at_hint, None) {
                     sorted(&mut pred.0, nf);
                     predicted = true;
                     // (Newton starts at the linearised optimum, also when the prediction is
@@ -2219,29 +2262,39 @@ pub(crate) fn solve_valid_circles_from(
                 top[k] = i;
             }
         };
+        // (Each family's value and 1 / D kept for the prediction below.)
+        let known = &mut ws.at_start;
+        known.clear();
+        known.resize(nf, (0.0, 0.0));
         if ctx.triples {
             // Families sharing a denominator by triples: one division per triple, its
             // inverse then multiplies each numerator (the ranking needs no more precision).
-            for (k, tri) in fams.chunks_exact(3).enumerate() {
+            for ((k, tri), kept) in fams.chunks_exact(3).enumerate().zip(known.chunks_exact_mut(3)) {
                 let d = tri[0].den(&x0);
                 let inv = 1.0 / d;
-                for (j, f) in tri.iter().enumerate() {
+                let inv_kept = if d > 0.0 { inv } else { f64::NAN };
+                for (j, (f, kept)) in tri.iter().zip(kept).enumerate() {
                     let q = if d > 0.0 { f.num(&x0) * inv } else { f64::INFINITY };
                     if q.is_nan() {
                         return false;
                     }
+                    *kept = (q, inv_kept);
                     rank(3 * k + j, q);
                 }
             }
         } else {
-            for (i, f) in fams.iter().enumerate() {
-                let q = f.value(&x0);
+            for (i, (f, kept)) in fams.iter().zip(known.iter_mut()).enumerate() {
+                let d = f.den(&x0);
+                let inv = 1.0 / d;
+                let q = if d > 0.0 { f.num(&x0) * inv } else { f64::INFINITY };
                 if q.is_nan() {
                     return false;
                 }
+                *kept = (q, if d > 0.0 { inv } else { f64::NAN });
                 rank(i, q);
             }
         }
+        let known = &known[..];
         let (t0, j0) = (top_q[0], top[0]);
         if !t0.is_finite() {
             return false;
@@ -2257,7 +2310,8 @@ pub(crate) fn solve_valid_circles_from(
         // pivots they save.
         let mut grads = [[0.0; 2]; START_RANK];
         for k in 0..ranked {
-            grads[k] = fams[top[k]].grad(&x0);
+            let (q, inv) = known[top[k]];
+            grads[k] = if inv > 0.0 { fams[top[k]].grad_from(&x0, q, inv) } else { fams[top[k]].grad(&x0) };
         }
         let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
         let surrounds = |a: usize, b: usize, c: usize| {
@@ -2279,7 +2333,7 @@ pub(crate) fn solve_valid_circles_from(
                     if to_predict {
                         to_predict = false;
                         sorted(&mut tri, nf);
-                        if let Some(mut pred) = ctx.predict(&tri, &x0, COLD_BAND, false) {
+                        if let Some(mut pred) = ctx.predict(&tri, &x0, COLD_BAND, false, Some(known)) {
                             sorted(&mut pred.0, nf);
                             if ctx.try_predicted(&pred, &mut calls, &mut cur) {
                                 found = true;
@@ -2510,7 +2564,8 @@ mod tests {
             });
             for &hint in hints.take(3) {
                 trials += 1;
-                let Some((mut p, (x, t))) = ctx.predict(&hint[..n_hint], &[0.0, 0.0], PREDICT_BAND, true)
+                let Some((mut p, (x, t))) =
+                    ctx.predict(&hint[..n_hint], &[0.0, 0.0], PREDICT_BAND, true, None)
                 else {
                     continue;
                 };
