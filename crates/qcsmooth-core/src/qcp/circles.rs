@@ -201,6 +201,18 @@ impl CircleFamily {
         let q = self.num(x) * inv;
         Some((q, self.grad_from(x, q, inv)))
     }
+    /// [`CircleFamily::value_grad`] at the origin, where N = c and D = e (the same values,
+    /// without the products by zero).
+    #[inline]
+    fn value_grad_at_origin(&self) -> Option<(f64, [f64; 2])> {
+        let d = self.e;
+        if !(d > 0.0) {
+            return None;
+        }
+        let inv = 1.0 / d;
+        let q = self.c * inv;
+        Some((q, [(self.p[0] - q * self.g[0]) * inv, (self.p[1] - q * self.g[1]) * inv]))
+    }
     /// The gradient (∇N − q ∇D) / D at x from q = q(x) and 1 / D(x).
     #[inline]
     fn grad_from(&self, x: &[f64; 2], q: f64, inv_den: f64) -> [f64; 2] {
@@ -1276,21 +1288,38 @@ impl<'a> Ctx<'a> {
     #[inline]
     fn list_above(&self, x: &[f64; 2], low: f64, listed: &mut [u8; SCAN_CHUNK]) -> usize {
         debug_assert!(self.fams.len() <= SCAN_CHUNK);
+        if x[0] == 0.0 && x[1] == 0.0 {
+            // At the origin (where a warm solve starts: the vertex in its program's frame), N
+            // and D are the constants c and e, bit for bit.
+            return self.list_above_by(low, listed, |f| f.c, |f| f.e);
+        }
+        self.list_above_by(low, listed, |f| f.num(x), |f| f.den(x))
+    }
+
+    /// [`Ctx::list_above`] with the numerators and denominators at x given by `num`, `den`.
+    #[inline(always)]
+    fn list_above_by(
+        &self,
+        low: f64,
+        listed: &mut [u8; SCAN_CHUNK],
+        num: impl Fn(&CircleFamily) -> f64,
+        den: impl Fn(&CircleFamily) -> f64,
+    ) -> usize {
         let mut n = 0;
         if self.triples {
             for (k, tri) in self.fams.chunks_exact(3).enumerate() {
-                let den = tri[0].den(x);
+                let d = den(&tri[0]);
                 for (j, f) in tri.iter().enumerate() {
                     listed[n] = (3 * k + j) as u8;
-                    n += !(den > 0.0 && f.num(x) <= low * den) as usize;
+                    n += !(d > 0.0 && num(f) <= low * d) as usize;
                 }
             }
             return n;
         }
         for (i, f) in self.fams.iter().enumerate() {
-            let (num, den) = (f.num(x), f.den(x));
+            let (nu, d) = (num(f), den(f));
             listed[n] = i as u8;
-            n += !(den > 0.0 && num <= low * den) as usize;
+            n += !(d > 0.0 && nu <= low * d) as usize;
         }
         n
     }
@@ -1573,6 +1602,8 @@ impl<'a> Ctx<'a> {
                     None
                 }
             }
+            // (At the origin, where a warm solve starts, N = c and D = e.)
+            None if x0[0] == 0.0 && x0[1] == 0.0 => self.fams[i].value_grad_at_origin(),
             None => self.fams[i].value_grad(x0),
         }
     }
@@ -2445,6 +2476,48 @@ mod tests {
             y[c] = (r[c] - (c + 1..3).map(|k| m[c][k] * y[k]).sum::<f64>()) / m[c][c];
         }
         y
+    }
+
+    /// At the origin, where a warm solve starts, the scans take N = c and D = e: the same
+    /// families listed as evaluating N and D there, and the same values and gradients, for
+    /// families sharing denominators by triples and not.
+    #[test]
+    fn scans_at_the_origin_match_the_evaluated_ones() {
+        let mut rng = SplitMix64(23);
+        let lines = [([1.0, 0.0], 1.0)];
+        let (mut listed_some, mut listed_not) = (0, 0);
+        for trial in 0..400 {
+            let triples = trial % 2 == 0;
+            let mut fams = Vec::new();
+            for _ in 0..6 {
+                let (g, e) = ([rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)], rng.uniform(-0.3, 1.0));
+                for j in 0..3 {
+                    let (g, e) =
+                        if triples || j == 0 { (g, e) } else { ([rng.uniform(-1.0, 1.0), 0.5], 0.4) };
+                    fams.push(CircleFamily {
+                        s: if j == 0 { rng.uniform(0.0, 2.0) } else { 0.0 },
+                        p: [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)],
+                        c: rng.uniform(-2.0, 2.0),
+                        g,
+                        e,
+                        guard: 0,
+                        pivot: 0,
+                    });
+                }
+            }
+            let ctx = Ctx::new(&fams, &lines, fams.len(), triples);
+            let o = [0.0, 0.0];
+            let low = rng.uniform(-2.0, 2.0);
+            let (mut fast, mut slow) = ([0u8; SCAN_CHUNK], [0u8; SCAN_CHUNK]);
+            let n = ctx.list_above(&o, low, &mut fast);
+            let m = ctx.list_above_by(low, &mut slow, |f| f.num(&o), |f| f.den(&o));
+            assert_eq!(fast[..n], slow[..m]);
+            (listed_some, listed_not) = (listed_some + n, listed_not + fams.len() - n);
+            for (i, f) in fams.iter().enumerate() {
+                assert_eq!(ctx.value_grad_at(i, &o, None), f.value_grad(&o), "family {i}: {f:?}");
+            }
+        }
+        assert!(listed_some > 1000 && listed_not > 1000, "{listed_some} listed, {listed_not} not");
     }
 
     /// The certificate check's value and gradient of a circle family together
