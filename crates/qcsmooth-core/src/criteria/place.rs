@@ -427,10 +427,10 @@ fn placement(
                 role,
             }),
         );
-        basis = Certificate::from_slice(&sol.basis);
-        lambda = Certificate::from_slice(&sol.lambda);
-        active_halfspaces = Certificate::from_slice(&sol.active_halfspaces);
-        mu = Certificate::from_slice(&sol.mu);
+        basis = certificate_of(&sol.basis);
+        lambda = certificate_of(&sol.lambda);
+        active_halfspaces = certificate_of(&sol.active_halfspaces);
+        mu = certificate_of(&sol.mu);
     }
     Ok(Placement {
         vertex: v,
@@ -452,6 +452,18 @@ fn placement(
         pivots,
         moved_by: o.moved_by,
     })
+}
+
+/// A certificate list holding `s`: up to three entries by element, not by a copy of a
+/// variable length (a call of `memcpy` for each list, more than the copy itself).
+#[inline]
+fn certificate_of<T: Copy + Default>(s: &[T]) -> Certificate<T> {
+    if s.len() <= 3 {
+        let at = |k: usize| s.get(k).copied().unwrap_or_default();
+        Certificate::from_buf_and_len([at(0), at(1), at(2)], s.len())
+    } else {
+        Certificate::from_slice(s)
+    }
 }
 
 fn check_vertex(mesh: &Mesh, v: usize) -> Result<()> {
@@ -905,4 +917,22 @@ fn accept(
     out.status =
         if out.approximate || out.local { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A certificate list made by element holds the slice it was made from, at every length
+    /// (inline up to three entries, on the heap beyond).
+    #[test]
+    fn certificate_lists_hold_their_slices() {
+        for n in 0..=6 {
+            let ids: Vec<usize> = (0..n).map(|k| 7 * k + 3).collect();
+            let ws: Vec<f64> = (0..n).map(|k| 0.25 * k as f64 - 0.5).collect();
+            let (c, d) = (certificate_of(&ids), certificate_of(&ws));
+            assert_eq!((&c[..], &d[..]), (&ids[..], &ws[..]));
+            assert_eq!(c.spilled(), n > 3);
+        }
+    }
 }
