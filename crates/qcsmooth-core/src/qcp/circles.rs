@@ -1275,7 +1275,7 @@ impl<'a> Ctx<'a> {
             }
             let Some(w) = self.multipliers(ids, &v) else { continue };
             (out.x, out.t, out.n, out.w, out.v, out.q) = (x, t, ids.len(), w, v, qs);
-            out.ids[..ids.len()].copy_from_slice(ids);
+            out.ids = first_three(ids);
             return true;
         }
         false
@@ -1814,6 +1814,15 @@ fn weights3(v: &[[f64; 2]; 3], f: [f64; 3]) -> Option<[f64; 3]> {
     }
     let inv = 1.0 / det;
     Some([c[0] * inv, c[1] * inv, c[2] * inv])
+}
+
+/// The first three ids of `ids` (at most three), 0 after its end: element by element, not
+/// by a copy of a variable length (a call of `memcpy`).
+#[inline]
+fn first_three(ids: &[usize]) -> [usize; 3] {
+    debug_assert!(ids.len() <= 3, "a support of more than three members");
+    let at = |k: usize| ids.get(k).copied().unwrap_or(0);
+    [at(0), at(1), at(2)]
 }
 
 /// Families first, then lines, each ascending (the order [`Ctx::point`] expects).
@@ -2410,7 +2419,7 @@ pub(crate) fn solve_valid_circles_from(
             if cur.ids().iter().any(|&id| id >= nf + nh) {
                 return false;
             }
-            ws.warm[..cur.n].copy_from_slice(cur.ids());
+            ws.warm = cur.ids;
             ws.warm_n = cur.n;
             if let Some((c, t)) = ctx.slide(&cur, reference) {
                 (cur, tmax) = (c, t);
