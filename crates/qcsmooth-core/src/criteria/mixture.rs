@@ -490,7 +490,7 @@ fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> f64 
 
 /// The badness of triangle cell `c` with its nodes at `p` (in the cell's node order), or
 /// `None` when exact predicates say the triangle is not valid.
-#[inline]
+#[inline(always)]
 fn judged_triangle(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> Option<f64> {
     if triangle_validity(p[0], p[1], p[2]) != Validity::Valid {
         return None;
