@@ -1699,9 +1699,19 @@ impl<'a> Ctx<'a> {
 
     /// Whether the planes `b` make a dual feasible basis: no negative weight (gradients that
     /// surround the origin; `false` when singular).
+    /// (The weights are the cofactors over their sum: a cofactor of the opposite sign to the
+    /// sum rejects the triple before the singularity test of [`weights3`] and its division,
+    /// as most candidates are rejected.)
     #[inline]
     fn dual_feasible<const N: usize>(g: &[[f64; 2]; N], b: [usize; 3]) -> bool {
-        weights3(&[g[b[0]], g[b[1]], g[b[2]]], [1.0; 3]).is_some_and(|w| !w.iter().any(|&wk| wk < 0.0))
+        let v = [g[b[0]], g[b[1]], g[b[2]]];
+        let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+        let c = [cross(v[1], v[2]), cross(v[2], v[0]), cross(v[0], v[1])];
+        let det = c[0] + c[1] + c[2];
+        if c.iter().any(|&ck| ck * det < 0.0) {
+            return false;
+        }
+        weights3(&v, [1.0; 3]).is_some_and(|w| !w.iter().any(|&wk| wk < 0.0))
     }
 }
 
@@ -2485,6 +2495,33 @@ mod tests {
             y[c] = (r[c] - (c + 1..3).map(|k| m[c][k] * y[k]).sum::<f64>()) / m[c][c];
         }
         y
+    }
+
+    /// The prediction's dual feasibility test, which rejects by the cofactors' signs first, is
+    /// the test on the weights themselves (nonsingular, none negative), on random triples of
+    /// gradients (nearly parallel ones among them).
+    #[test]
+    fn dual_feasibility_by_signs_is_the_weights_test() {
+        let mut rng = SplitMix64(29);
+        let (mut yes, mut no) = (0, 0);
+        for trial in 0..20_000 {
+            let mut g = [[0.0; 2]; 3];
+            for v in &mut g {
+                *v = [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)];
+            }
+            if trial % 4 == 0 {
+                // Nearly parallel members (singular or nearly so).
+                g[2] = [g[0][0] * rng.uniform(-2.0, 2.0), g[0][1] * (1.0 + 1e-15)];
+            }
+            let want = weights3(&g, [1.0; 3]).is_some_and(|w| !w.iter().any(|&wk| wk < 0.0));
+            assert_eq!(Ctx::dual_feasible(&g, [0, 1, 2]), want, "{g:?}");
+            if want {
+                yes += 1;
+            } else {
+                no += 1;
+            }
+        }
+        assert!(yes > 2000 && no > 2000, "{yes} feasible, {no} not");
     }
 
     /// At the origin, where a warm solve starts, the scans take N = c and D = e: the same
