@@ -1449,7 +1449,9 @@ impl<'a> Ctx<'a> {
     /// known to be near the hint's point: a warm start without [`Start::at_hint`]), a triple
     /// hint's vertex off by more than [`PREDICT_RADIUS`] or an optimum outside a halfspace. The
     /// answer is only a guess: the caller tries it as any starting support, and Newton starts
-    /// at the predicted all-active point (x, t) returned with it.
+    /// at the predicted all-active point (x, t) returned with it. `known`: each family's value
+    /// and 1 / D at x0 when the caller has them ([`CircleWorkspace::at_start`], a cold start's),
+    /// which the planes are then made from instead of evaluating the families again.
     fn predict(
         &self,
         hint: &[usize],
@@ -1699,6 +1701,7 @@ impl<'a> Ctx<'a> {
 
     /// Whether the planes `b` make a dual feasible basis: no negative weight (gradients that
     /// surround the origin; `false` when singular).
+    ///
     /// (The weights are the cofactors over their sum: a cofactor of the opposite sign to the
     /// sum rejects the triple before the singularity test of [`weights3`] and its division,
     /// as most candidates are rejected.)
