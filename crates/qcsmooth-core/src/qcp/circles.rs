@@ -2317,34 +2317,23 @@ pub(crate) fn solve_valid_circles_from(
         };
         // (Each family's value and 1 / D kept for the prediction below.)
         let known = &mut ws.at_start;
-        known.clear();
+        // (Every entry is written below before it is read.)
         known.resize(nf, (0.0, 0.0));
-        if ctx.triples {
-            // Families sharing a denominator by triples: one division per triple, its
-            // inverse then multiplies each numerator (the ranking needs no more precision).
-            for ((k, tri), kept) in fams.chunks_exact(3).enumerate().zip(known.chunks_exact_mut(3)) {
-                let d = tri[0].den(&x0);
-                let inv = 1.0 / d;
-                let inv_kept = if d > 0.0 { inv } else { f64::NAN };
-                for (j, (f, kept)) in tri.iter().zip(kept).enumerate() {
-                    let q = if d > 0.0 { f.num(&x0) * inv } else { f64::INFINITY };
-                    if q.is_nan() {
-                        return false;
-                    }
-                    *kept = (q, inv_kept);
-                    rank(3 * k + j, q);
-                }
-            }
-        } else {
-            for (i, (f, kept)) in fams.iter().zip(known.iter_mut()).enumerate() {
-                let d = f.den(&x0);
-                let inv = 1.0 / d;
+        // Families sharing a denominator by triples: one division per triple, its inverse
+        // then multiplies each numerator (the ranking needs no more precision); otherwise one
+        // per family.
+        let group = if ctx.triples { 3 } else { 1 };
+        for ((k, fs), kept) in fams.chunks_exact(group).enumerate().zip(known.chunks_exact_mut(group)) {
+            let d = fs[0].den(&x0);
+            let inv = 1.0 / d;
+            let inv_kept = if d > 0.0 { inv } else { f64::NAN };
+            for (j, (f, kept)) in fs.iter().zip(kept).enumerate() {
                 let q = if d > 0.0 { f.num(&x0) * inv } else { f64::INFINITY };
                 if q.is_nan() {
                     return false;
                 }
-                *kept = (q, if d > 0.0 { inv } else { f64::NAN });
-                rank(i, q);
+                *kept = (q, inv_kept);
+                rank(group * k + j, q);
             }
         }
         let known = &known[..];
