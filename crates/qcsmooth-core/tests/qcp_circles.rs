@@ -403,34 +403,46 @@ fn circle_only_programs_equal_the_converted_general_program() {
 }
 
 /// Ties: two angles at one link vertex sum to a constant, so when both are active the optimum
-/// is a whole segment of the bisector. The circle solver then answers the optimal point nearest
-/// to the star's centre (the centroid of its link, when strictly inside the kernel; else the
-/// current position): along the segment, a nearer point is not optimal.
+/// can be a whole segment of the bisector. The circle solver then answers the optimal point
+/// nearest to the star's centre (the centroid of its link, when strictly inside the kernel;
+/// else the current position): along the segment, a nearer point is not optimal. That holds
+/// too where a third family of the support ends the segment at the answer (the solver then
+/// keeps the triple without scanning along the line: the third family rises towards the
+/// reference).
 #[test]
 fn tied_optimum_is_the_nearest_optimal_point() {
     use qcsmooth_core::qcp::Family;
     let mut rng = Rng(31);
-    let (mut slid, mut centred) = (0, 0);
+    let (mut slid, mut kept, mut centred) = (0, 0, 0);
     for _ in 0..3000 {
         let m = random_star(&mut rng);
         let spec = Spec::parse(&[("min-angle".into(), 1.0)], &m).unwrap();
         let prog = star_program(&m, 0, &spec).unwrap();
         let Some(sol) = solve_star_circles(&prog) else { continue };
-        if sol.basis.len() != 2 || !sol.active_halfspaces.is_empty() {
+        if !(2..=3).contains(&sol.basis.len()) || !sol.active_halfspaces.is_empty() {
             continue;
         }
-        // Both halfplane families (angles at fixed vertices: s = 0), as a tie has.
+        // Two halfplane families (angles at fixed vertices: s = 0) with opposite, parallel
+        // gradients, as a tie has.
         let halfplane = |i: usize| prog.pieces[i].circle(0).is_some_and(|f| f.s == 0.0);
-        if !(halfplane(sol.basis[0]) && halfplane(sol.basis[1])) {
-            continue;
+        let b = &sol.basis;
+        let pairs: &[(usize, usize)] = if b.len() == 2 { &[(0, 1)] } else { &[(0, 1), (0, 2), (1, 2)] };
+        let tied = pairs.iter().find_map(|&(i, k)| {
+            if !(halfplane(b[i]) && halfplane(b[k])) {
+                return None;
+            }
+            let (g0, g1) = (prog.pieces[b[i]].grad(&sol.x), prog.pieces[b[k]].grad(&sol.x));
+            let cross = g0[0] * g1[1] - g0[1] * g1[0];
+            let n0 = g0[0].hypot(g0[1]);
+            (cross.abs() <= 1e-9 * n0 * g1[0].hypot(g1[1]) && g0[0] * g1[0] + g0[1] * g1[1] < 0.0)
+                .then_some([-g0[1] / n0, g0[0] / n0])
+        });
+        let Some(d) = tied else { continue };
+        if b.len() == 2 {
+            slid += 1;
+        } else {
+            kept += 1;
         }
-        let (g0, g1) = (prog.pieces[sol.basis[0]].grad(&sol.x), prog.pieces[sol.basis[1]].grad(&sol.x));
-        let cross = g0[0] * g1[1] - g0[1] * g1[0];
-        let n0 = g0[0].hypot(g0[1]);
-        if !(cross.abs() <= 1e-9 * n0 * g1[0].hypot(g1[1]) && g0[0] * g1[0] + g0[1] * g1[1] < 0.0) {
-            continue;
-        }
-        slid += 1;
         qcp::verify(&prog.pieces, &prog.kernel, &sol, qcp::CERTIFICATE_TOL).unwrap();
         let general = qcp::solve(&prog.pieces, &prog.kernel, [0.0, 0.0], &Default::default());
         assert!((sol.t - general.t).abs() <= 1e-9 * (1.0 + general.t.abs()));
@@ -441,7 +453,6 @@ fn tied_optimum_is_the_nearest_optimal_point() {
         let reference = if inside { c } else { [0.0, 0.0] };
         centred += inside as usize;
         // Along the segment, the direction towards the reference leaves the optimal set.
-        let d = [-g0[1] / n0, g0[0] / n0];
         let dist = |y: [f64; 2]| (y[0] - reference[0]).hypot(y[1] - reference[1]);
         let r = dist(sol.x);
         for eps in [1e-6, -1e-6] {
@@ -454,7 +465,12 @@ fn tied_optimum_is_the_nearest_optimal_point() {
         }
     }
     assert!(slid >= 20, "only {slid} tied optima among the stars");
-    assert!(centred >= slid / 2, "the centre was the reference for only {centred} of {slid} ties");
+    assert!(kept >= 20, "only {kept} tied pairs in triple supports among the stars");
+    assert!(
+        centred >= (slid + kept) / 2,
+        "the centre was the reference for only {centred} of {} ties",
+        slid + kept
+    );
 }
 
 /// A cold start's prediction (see `qcp::circles`, "Start"): with it, a cold solve from the

@@ -60,7 +60,8 @@
 //! after sweep, can hold Gauss–Seidel smoothing at a poorer configuration. The answer is then
 //! moved along the segment to the optimal point nearest to the centre the caller names (for a
 //! star, the centroid of its link), or to the start x0 when there is no centre strictly inside
-//! the halfspaces, with the pair as its support. Among equally good placements that is the
+//! the halfspaces, with the pair as its support (unless the support's third member rises
+//! along the way: it then ends the segment at the answer). Among equally good placements that is the
 //! most central, which leaves the neighbours the most room (the point nearest x0, the least
 //! move, held plain sweeps at poorer fixed points: see [`crate::smooth::optimal`]). Inside the
 //! driver, such a pair has no isolated all-active point for Newton to find: `Ctx::tie`
@@ -323,6 +324,9 @@ const EARLY_SIGN: f64 = 0.001;
 /// Programs of at most this many families are scanned in two passes (see
 /// [`Ctx::for_each_above`]).
 const SCAN_CHUNK: usize = 64;
+/// A slide along a tie is blocked by the support's third member when the member's slope along
+/// it is above this, relative to the size of its gradient (see [`Ctx::slide`]).
+const SLIDE_BLOCKED: f64 = 1e-9;
 /// Iteration cap of the root-finding loops.
 const MAX_ITERS: usize = 60;
 /// A pivot's triple whose linearised multipliers (the smallest over the largest) are below this
@@ -1016,18 +1020,29 @@ impl<'a> Ctx<'a> {
                 // Opposite and parallel: |cross| ≤ 1e-9 |gi| |gk|, on squares.
                 if ni2 > 0.0 && nk2 > 0.0 && dot(gi, gk) < 0.0 && cross * cross <= 1e-18 * ni2 * nk2 {
                     let ni = ni2.sqrt();
-                    pair = Some((i, k, [-gi[1] / ni, gi[0] / ni]));
+                    // (The support's third member, if any: the one that is neither.)
+                    pair = Some((i, k, [-gi[1] / ni, gi[0] / ni], 3 - a - b));
                     break 'find;
                 }
             }
         }
-        let (i, k, d) = pair?;
+        let (i, k, d, third) = pair?;
         let r = r();
         // The point of the tie line nearest to r; when it is not on the optimal segment, the
         // nearest end of the segment.
         let tau = dot([r[0] - x[0], r[1] - x[1]], d);
         if tau.abs() <= 1e-12 {
             return None;
+        }
+        if ids.len() == 3 {
+            // The third member rising along the way to r blocks the slide from its start: a
+            // family is quasi-convex along the tie line, so once its slope is positive it rises
+            // all the way (a line, exactly), and the optimum stays where it is. Tested on its
+            // gradient (or normal) at x, without the scans below.
+            let g = c.v[third];
+            if tau * dot(g, d) > SLIDE_BLOCKED * tau.abs() * (g[0].abs() + g[1].abs()) {
+                return None;
+            }
         }
         let (y, tmax) = match self.slid_to(c, i, k, tau, d) {
             Some(r) => r,
