@@ -2268,6 +2268,8 @@ pub(crate) fn solve_valid_circles_from(
         _ => x0,
     };
     let ctx = Ctx::new(fams, &ws.lines, nf, shared);
+    // The reference, once a cold start has tested it.
+    let mut start_ref = None;
     let mut calls = 0;
     let mut cur = Cand::default();
     let mut found = false;
@@ -2313,6 +2315,8 @@ pub(crate) fn solve_valid_circles_from(
         // The search starts at the centre when it is strictly inside every halfspace and the
         // box (so inside every family's domain).
         let x0 = reference();
+        // (Kept for a slide at the end: the test is not repeated.)
+        start_ref = Some(x0);
         // The values and ids of the worst families, largest first (an insertion that shifts
         // the smaller ones down; in two arrays, so that no shift reloads a value stored half
         // by half).
@@ -2438,7 +2442,7 @@ pub(crate) fn solve_valid_circles_from(
             }
             ws.warm = cur.ids;
             ws.warm_n = cur.n;
-            if let Some((c, t)) = ctx.slide(&cur, reference) {
+            if let Some((c, t)) = ctx.slide(&cur, || start_ref.unwrap_or_else(reference)) {
                 (cur, tmax) = (c, t);
             }
             out.status = Status::Optimal;
