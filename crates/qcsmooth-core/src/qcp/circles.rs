@@ -60,9 +60,9 @@
 //! after sweep, can hold Gauss–Seidel smoothing at a poorer configuration. The answer is then
 //! moved along the segment to the optimal point nearest to the centre the caller names (for a
 //! star, the centroid of its link), or to the start x0 when there is no centre strictly inside
-//! the halfspaces, with the pair as its support (unless the support's third member rises
-//! along the way: it then ends the segment at the answer). Among equally good placements that is the
-//! most central, which leaves the neighbours the most room (the point nearest x0, the least
+//! the halfspaces, with the pair as its support (unless the support's third member rises along
+//! the way: it then ends the segment at the answer). Among equally good placements that is
+//! the most central, which leaves the neighbours the most room (the point nearest x0, the least
 //! move, held plain sweeps at poorer fixed points: see [`crate::smooth::optimal`]). Inside the
 //! driver, such a pair has no isolated all-active point for Newton to find: `Ctx::tie`
 //! detects it (both pivot about the same point; their level lines coincide at one level) and
