@@ -135,6 +135,23 @@ impl RingCell {
         }
         judged_triangle(self.nodes_with(x), self.scale, self.inv_scale, spec)
     }
+
+    /// [`Self::badness_with`] for a spec of `min-angle` alone, of weight `w` (bit for bit the
+    /// same value): without the dispatch over the spec's criteria.
+    #[inline(always)]
+    pub fn min_angle_badness_with(&self, x: [f64; 2], w: f64) -> Option<f64> {
+        if self.frozen {
+            return Some(f64::NEG_INFINITY);
+        }
+        let p = self.nodes_with(x);
+        if triangle_validity(p[0], p[1], p[2]) != Validity::Valid {
+            return None;
+        }
+        Some(match cell_frame(p, self.scale, self.inv_scale) {
+            Some((a, b, area2)) => f64::NEG_INFINITY.max(min_angle_badness(w, a, b, area2)),
+            None => f64::INFINITY,
+        })
+    }
 }
 
 /// Rotates the triangle `n` so that `v` comes first; returns the two others (a, b) in order
@@ -397,14 +414,7 @@ fn criterion_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f
     let dot_a = -(e[0] * a[0] + e[1] * a[1]);
     let dot_b = e[0] * b[0] + e[1] * b[1];
     match crit {
-        C::MinAngle => {
-            // The largest of the three, by comparisons: the dots of a valid triangle are
-            // finite and the largest is positive (two of its angles are acute), so this is
-            // `dot_x.max(dot_a).max(dot_b)` bit for bit, without its NaN handling.
-            let m = if dot_a > dot_x { dot_a } else { dot_x };
-            let m = if dot_b > m { dot_b } else { m };
-            w * SQRT3 * m / area2
-        }
+        C::MinAngle => min_angle_badness(w, a, b, area2),
         C::MaxExternalAngle => w * (2.0 - SQRT3 * dot_a.min(dot_b) / area2),
         C::MaxAngle => w * (2.0 - SQRT3 * dot_x.min(dot_a).min(dot_b) / area2),
         C::MinArea => w * (2.0 * r::AREA) / area2,
@@ -414,6 +424,22 @@ fn criterion_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f
 }
 
 const SQRT3: f64 = 1.732_050_807_568_877_2;
+
+/// [`criterion_badness`] of `min-angle`: √3 w times the largest cot of the triangle's angles.
+#[inline(always)]
+fn min_angle_badness(w: f64, a: [f64; 2], b: [f64; 2], area2: f64) -> f64 {
+    let e = [b[0] - a[0], b[1] - a[1]];
+    // Each dot product of the edges meeting at a corner, over 2A, is the corner's cot θ.
+    let dot_x = a[0] * b[0] + a[1] * b[1];
+    let dot_a = -(e[0] * a[0] + e[1] * a[1]);
+    let dot_b = e[0] * b[0] + e[1] * b[1];
+    // The largest of the three, by comparisons: the dots of a valid triangle are finite and
+    // the largest is positive (two of its angles are acute), so this is
+    // `dot_x.max(dot_a).max(dot_b)` bit for bit, without its NaN handling.
+    let m = if dot_a > dot_x { dot_a } else { dot_x };
+    let m = if dot_b > m { dot_b } else { m };
+    w * SQRT3 * m / area2
+}
 
 /// [`criterion_badness`] for the criteria that need edge lengths. Kept out of line: inlined,
 /// the compiler computes the square roots for every criterion, `min-angle` included.
@@ -456,15 +482,13 @@ fn length_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64)
     }
 }
 
-/// Badness of a triangle with vertices p (in the cell's node order), reference length `hc`:
-/// evaluated in a frame centred on p[0] and scaled by hc. The one function behind every
-/// mesh-level badness ([`cell_badness`], [`cell_badness_moved`], [`star_badness`] and the
-/// placement's acceptance test), so that a cell's badness is a fixed function of its geometry.
-#[inline]
-fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> f64 {
+/// The frame of [`triangle_badness_at`]: the nodes p[1] and p[2] relative to p[0] in units of
+/// hc (by multiplying with inv = 1 / hc when it is finite), and the doubled area of the
+/// triangle there; `None` when that area is not positive.
+#[inline(always)]
+fn cell_frame(p: [[f64; 2]; 3], hc: f64, inv: f64) -> Option<([f64; 2], [f64; 2], f64)> {
     let o = p[0];
-    // In units of hc (no overflow or underflow), by multiplying with inv = 1 / hc when it is
-    // finite.
+    // (In units of hc: no overflow or underflow.)
     let (a, b) = if inv.is_finite() {
         ([(p[1][0] - o[0]) * inv, (p[1][1] - o[1]) * inv], [(p[2][0] - o[0]) * inv, (p[2][1] - o[1]) * inv])
     } else {
@@ -472,9 +496,23 @@ fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> f64 
     };
     let area2 = a[0] * b[1] - a[1] * b[0];
     if area2.is_nan() || area2 <= 0.0 {
+        return None;
+    }
+    Some((a, b, area2))
+}
+
+/// Badness of a triangle with vertices p (in the cell's node order), reference length `hc`:
+/// evaluated in a frame centred on p[0] and scaled by hc. The one function behind every
+/// mesh-level badness ([`cell_badness`], [`cell_badness_moved`], [`star_badness`] and the
+/// placement's acceptance test), so that a cell's badness is a fixed function of its geometry
+/// ([`RingCell::min_angle_badness_with`] runs the same arithmetic for `min-angle` alone: this
+/// frame, then [`min_angle_badness`]).
+#[inline]
+fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> f64 {
+    let Some((a, b, area2)) = cell_frame(p, hc, inv) else {
         // Exact predicates said valid, but the floating-point area rounds to zero.
         return f64::INFINITY;
-    }
+    };
     let terms = spec.terms();
     if let [(crit, w)] = *terms {
         // (Kept apart from the loop: there, the compiler computes the values of other
