@@ -5,6 +5,7 @@
 mod criteria_common;
 use criteria_common::{jittered_grid, Rng};
 
+use qcsmooth_core::criteria::mixture::RingCell;
 use qcsmooth_core::criteria::planar::triangle_badness;
 use qcsmooth_core::criteria::{
     cell_badness, place_vertex, place_vertex_in, star_badness, star_program, star_program_into, Criterion,
@@ -147,6 +148,53 @@ fn cell_badness_is_infinite_when_not_valid() {
 
 fn same(a: f64, b: f64) -> bool {
     a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+}
+
+/// The acceptance test's evaluation of a `min-angle` ring cell without the dispatch over
+/// criteria gives the general evaluation's value bit for bit: on random triangles at scales
+/// from 1e-3 to 1e3, with the vertex in each of the cell's three slots, at random points
+/// (which also make inverted and, on the fixed edge's line, degenerate cells), for several
+/// weights and reference lengths (one so small that its reciprocal overflows), and frozen.
+#[test]
+fn min_angle_ring_cells_judge_as_the_general_evaluation() {
+    let mut rng = Rng(75);
+    let (mut invalid, mut valid) = (0, 0);
+    for n in 0..3000 {
+        let p = random_triangle(&mut rng);
+        let m = one_triangle(p);
+        let w = [1.0, 0.7, 2.5][n % 3];
+        let s = spec(&[("min-angle", w)], &m);
+        let scale = match n % 7 {
+            0 => 1e-310,
+            1 => 3.0 * s.cell_scale(0),
+            _ => s.cell_scale(0),
+        };
+        for slot in 0..3u8 {
+            // The fixed nodes a, b follow the vertex in the cell's cyclic order.
+            let (a, b) = (p[(slot as usize + 1) % 3], p[(slot as usize + 2) % 3]);
+            let rc =
+                RingCell { a, b, keys: [1, 2], slot, frozen: n % 11 == 0, scale, inv_scale: 1.0 / scale };
+            let l = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let on_line = rng.unif(-1.0, 2.0);
+            for x in [
+                p[slot as usize],
+                [
+                    p[slot as usize][0] + rng.unif(-1.0, 1.0) * l,
+                    p[slot as usize][1] + rng.unif(-1.0, 1.0) * l,
+                ],
+                [a[0] + on_line * (b[0] - a[0]), a[1] + on_line * (b[1] - a[1])],
+            ] {
+                let (fast, general) = (rc.min_angle_badness_with(x, w), rc.badness_with(x, &s));
+                assert_eq!(fast.map(f64::to_bits), general.map(f64::to_bits), "{p:?} slot {slot} at {x:?}");
+                if general.is_some() {
+                    valid += 1;
+                } else {
+                    invalid += 1;
+                }
+            }
+        }
+    }
+    assert!(valid > 10_000 && invalid > 5_000, "{valid} valid and {invalid} invalid cells");
 }
 
 #[test]

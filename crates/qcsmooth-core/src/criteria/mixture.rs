@@ -135,6 +135,23 @@ impl RingCell {
         }
         judged_triangle(self.nodes_with(x), self.scale, self.inv_scale, spec)
     }
+
+    /// [`Self::badness_with`] for a spec of `min-angle` alone, of weight `w` (bit for bit the
+    /// same value): without the dispatch over the spec's criteria.
+    #[inline(always)]
+    pub fn min_angle_badness_with(&self, x: [f64; 2], w: f64) -> Option<f64> {
+        if self.frozen {
+            return Some(f64::NEG_INFINITY);
+        }
+        let p = self.nodes_with(x);
+        if triangle_validity(p[0], p[1], p[2]) != Validity::Valid {
+            return None;
+        }
+        Some(match cell_frame(p, self.scale, self.inv_scale) {
+            Some((a, b, area2)) => f64::NEG_INFINITY.max(min_angle_badness(w, a, b, area2)),
+            None => f64::INFINITY,
+        })
+    }
 }
 
 /// Rotates the triangle `n` so that `v` comes first; returns the two others (a, b) in order
@@ -465,18 +482,13 @@ fn length_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64)
     }
 }
 
-/// Badness of a triangle with vertices p (in the cell's node order), reference length `hc`:
-/// evaluated in a frame centred on p[0] and scaled by hc. The one function behind every
-/// mesh-level badness ([`cell_badness`], [`cell_badness_moved`], [`star_badness`] and the
-/// placement's acceptance test), so that a cell's badness is a fixed function of its geometry.
-/// `min-angle` alone, the common case, is evaluated inline; other specs by a call
-/// ([`terms_badness`]: inlined, their dispatch over criteria cost every caller a call, a jump
-/// table and the registers they save).
+/// The frame of [`triangle_badness_at`]: the nodes p[1] and p[2] relative to p[0] in units of
+/// hc (by multiplying with inv = 1 / hc when it is finite), and the doubled area of the
+/// triangle there; `None` when that area is not positive.
 #[inline(always)]
-fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> f64 {
+fn cell_frame(p: [[f64; 2]; 3], hc: f64, inv: f64) -> Option<([f64; 2], [f64; 2], f64)> {
     let o = p[0];
-    // In units of hc (no overflow or underflow), by multiplying with inv = 1 / hc when it is
-    // finite.
+    // (In units of hc: no overflow or underflow.)
     let (a, b) = if inv.is_finite() {
         ([(p[1][0] - o[0]) * inv, (p[1][1] - o[1]) * inv], [(p[2][0] - o[0]) * inv, (p[2][1] - o[1]) * inv])
     } else {
@@ -484,18 +496,23 @@ fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> f64 
     };
     let area2 = a[0] * b[1] - a[1] * b[0];
     if area2.is_nan() || area2 <= 0.0 {
-        // Exact predicates said valid, but the floating-point area rounds to zero.
-        return f64::INFINITY;
+        return None;
     }
-    if let [(Criterion::MinAngle, w)] = *spec.terms() {
-        return f64::NEG_INFINITY.max(min_angle_badness(w, a, b, area2));
-    }
-    terms_badness(a, b, area2, spec)
+    Some((a, b, area2))
 }
 
-/// [`triangle_badness_at`] of a spec other than `min-angle` alone, in its frame.
-#[inline(never)]
-fn terms_badness(a: [f64; 2], b: [f64; 2], area2: f64, spec: &Spec) -> f64 {
+/// Badness of a triangle with vertices p (in the cell's node order), reference length `hc`:
+/// evaluated in a frame centred on p[0] and scaled by hc. The one function behind every
+/// mesh-level badness ([`cell_badness`], [`cell_badness_moved`], [`star_badness`] and the
+/// placement's acceptance test), so that a cell's badness is a fixed function of its geometry
+/// ([`RingCell::min_angle_badness_with`] runs the same arithmetic for `min-angle` alone: this
+/// frame, then [`min_angle_badness`]).
+#[inline]
+fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> f64 {
+    let Some((a, b, area2)) = cell_frame(p, hc, inv) else {
+        // Exact predicates said valid, but the floating-point area rounds to zero.
+        return f64::INFINITY;
+    };
     let terms = spec.terms();
     if let [(crit, w)] = *terms {
         // (Kept apart from the loop: there, the compiler computes the values of other

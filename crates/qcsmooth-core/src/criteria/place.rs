@@ -25,7 +25,7 @@
 //! predicates, and evaluates its badness with the one mesh-level function.
 
 use super::mixture::{
-    circle_family_role, moved_triangle_badness, star_badness, star_circles_into, star_program_into,
+    circle_family_role, moved_triangle_badness, star_badness, star_circles_into, star_program_into, RingCell,
     StarProgram, MARGIN_ACTIVE_TOL,
 };
 use super::{Criterion, Role, Spec};
@@ -734,11 +734,15 @@ fn start(
 /// [`star_badness`]`(mesh, v, None, spec)` bit for bit (each ring cell is judged as
 /// [`super::cell_badness_moved`] judges it, frozen cells at −inf).
 fn ring_badness(mesh: &Mesh, v: usize, prog: &StarProgram, spec: &Spec) -> f64 {
-    let t = prog
-        .ring
-        .iter()
-        .map(|rc| rc.badness_with(prog.origin, spec).unwrap_or(f64::INFINITY))
-        .fold(f64::NEG_INFINITY, f64::max);
+    #[inline(always)]
+    fn worst(ring: &[RingCell], judge: impl Fn(&RingCell) -> Option<f64>) -> f64 {
+        ring.iter().map(|rc| judge(rc).unwrap_or(f64::INFINITY)).fold(f64::NEG_INFINITY, f64::max)
+    }
+    let x = prog.origin;
+    let t = match spec.single() {
+        Some((Criterion::MinAngle, w)) => worst(&prog.ring, |rc| rc.min_angle_badness_with(x, w)),
+        _ => worst(&prog.ring, |rc| rc.badness_with(x, spec)),
+    };
     debug_assert_eq!(t.to_bits(), star_badness(mesh, v, None, spec).to_bits());
     t
 }
@@ -886,24 +890,17 @@ fn accept(
     // badness by the mesh-level function (the values are kept for the caller).
     // (The program's ring holds each cell's fixed nodes and scales: no mesh lookups here.)
     debug_assert!(prog.ring.len() == mesh.cells_of(v).len());
-    let mut t_after = f64::NEG_INFINITY;
-    for (rc, &c) in prog.ring.iter().zip(mesh.cells_of(v)) {
-        debug_assert_eq!(
-            rc.badness_with(cand, spec).map(f64::to_bits),
-            if mesh.is_frozen_cell(c as usize) {
-                Some(f64::NEG_INFINITY.to_bits())
-            } else {
-                moved_triangle_badness(mesh, c as usize, v, cand, spec).map(f64::to_bits)
-            }
-        );
-        let Some(b) = rc.badness_with(cand, spec) else {
-            ws.cell_badness.clear();
-            out.status = PlacementStatus::Rejected;
-            return out;
-        };
-        ws.cell_badness.push(b);
-        t_after = t_after.max(b);
-    }
+    let judged = match spec.single() {
+        Some((Criterion::MinAngle, w)) => judge_ring(mesh, v, prog, cand, spec, &mut ws.cell_badness, |rc| {
+            rc.min_angle_badness_with(cand, w)
+        }),
+        _ => judge_ring(mesh, v, prog, cand, spec, &mut ws.cell_badness, |rc| rc.badness_with(cand, spec)),
+    };
+    let Some(t_after) = judged else {
+        ws.cell_badness.clear();
+        out.status = PlacementStatus::Rejected;
+        return out;
+    };
     if t_after.is_nan() || t_after > t_before || cand == here {
         ws.cell_badness.clear();
         out.status = PlacementStatus::Rejected;
@@ -917,6 +914,36 @@ fn accept(
     out.status =
         if out.approximate || out.local { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
     out
+}
+
+/// The badness of each ring cell of `prog` with the vertex at `cand`, by `judge` (the ring
+/// cell's own evaluation), pushed onto `badness`; their maximum, or `None` as soon as a cell
+/// would not be valid.
+#[inline(always)]
+fn judge_ring(
+    mesh: &Mesh,
+    v: usize,
+    prog: &StarProgram,
+    cand: [f64; 2],
+    spec: &Spec,
+    badness: &mut Vec<f64>,
+    judge: impl Fn(&RingCell) -> Option<f64>,
+) -> Option<f64> {
+    let mut t_after = f64::NEG_INFINITY;
+    for (rc, &c) in prog.ring.iter().zip(mesh.cells_of(v)) {
+        debug_assert_eq!(
+            judge(rc).map(f64::to_bits),
+            if mesh.is_frozen_cell(c as usize) {
+                Some(f64::NEG_INFINITY.to_bits())
+            } else {
+                moved_triangle_badness(mesh, c as usize, v, cand, spec).map(f64::to_bits)
+            }
+        );
+        let b = judge(rc)?;
+        badness.push(b);
+        t_after = t_after.max(b);
+    }
+    Some(t_after)
 }
 
 #[cfg(test)]
