@@ -130,27 +130,27 @@ impl RingCell {
     /// `None` when exact predicates say it would not be valid; −inf for a frozen cell.
     #[inline]
     pub fn badness_with(&self, x: [f64; 2], spec: &Spec) -> Option<f64> {
-        if self.frozen {
-            return Some(f64::NEG_INFINITY);
-        }
-        judged_triangle(self.nodes_with(x), self.scale, self.inv_scale, spec)
+        self.judged(x, |p, hc, inv| triangle_badness_at(p, hc, inv, spec))
     }
 
     /// [`Self::badness_with`] for a spec of `min-angle` alone, of weight `w` (bit for bit the
     /// same value): without the dispatch over the spec's criteria.
     #[inline(always)]
     pub fn min_angle_badness_with(&self, x: [f64; 2], w: f64) -> Option<f64> {
-        if self.frozen {
-            return Some(f64::NEG_INFINITY);
-        }
-        let p = self.nodes_with(x);
-        if triangle_validity(p[0], p[1], p[2]) != Validity::Valid {
-            return None;
-        }
-        Some(match cell_frame(p, self.scale, self.inv_scale) {
+        self.judged(x, |p, hc, inv| match cell_frame(p, hc, inv) {
             Some((a, b, area2)) => f64::NEG_INFINITY.max(min_angle_badness(w, a, b, area2)),
             None => f64::INFINITY,
         })
+    }
+
+    /// −inf for a frozen cell, else [`judged_by`] `badness(nodes, scale, 1 / scale)` with the
+    /// vertex at `x`.
+    #[inline(always)]
+    fn judged(&self, x: [f64; 2], badness: impl FnOnce([[f64; 2]; 3], f64, f64) -> f64) -> Option<f64> {
+        if self.frozen {
+            return Some(f64::NEG_INFINITY);
+        }
+        judged_by(self.nodes_with(x), |p| badness(p, self.scale, self.inv_scale))
     }
 }
 
@@ -530,10 +530,17 @@ fn triangle_badness_at(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> f64 
 /// `None` when exact predicates say the triangle is not valid.
 #[inline(always)]
 fn judged_triangle(p: [[f64; 2]; 3], hc: f64, inv: f64, spec: &Spec) -> Option<f64> {
+    judged_by(p, |p| triangle_badness_at(p, hc, inv, spec))
+}
+
+/// `badness(p)` of the triangle with nodes `p`, or `None` when exact predicates say it is not
+/// valid.
+#[inline(always)]
+fn judged_by(p: [[f64; 2]; 3], badness: impl FnOnce([[f64; 2]; 3]) -> f64) -> Option<f64> {
     if triangle_validity(p[0], p[1], p[2]) != Validity::Valid {
         return None;
     }
-    Some(triangle_badness_at(p, hc, inv, spec))
+    Some(badness(p))
 }
 
 /// The weighted badness of cell `c` (max over criteria and pieces); +inf when the exact
