@@ -138,7 +138,7 @@ impl RingCell {
     #[inline(always)]
     pub fn min_angle_badness_with(&self, x: [f64; 2], w: f64) -> Option<f64> {
         self.judged(x, |p, hc, inv| match cell_frame(p, hc, inv) {
-            Some((a, b, area2)) => f64::NEG_INFINITY.max(min_angle_badness(w, a, b, area2)),
+            Some((a, b, area2)) => f64::NEG_INFINITY.max(min_angle_badness(w, corner_dots(a, b), area2)),
             None => f64::INFINITY,
         })
     }
@@ -408,13 +408,10 @@ fn build_star(
 fn criterion_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64) -> f64 {
     use super::planar::reference as r;
     use Criterion as C;
-    let e = [b[0] - a[0], b[1] - a[1]];
-    // Dot products of the edges meeting at each corner: each over 2A is the corner's cot θ.
-    let dot_x = a[0] * b[0] + a[1] * b[1];
-    let dot_a = -(e[0] * a[0] + e[1] * a[1]);
-    let dot_b = e[0] * b[0] + e[1] * b[1];
+    let dots = corner_dots(a, b);
+    let [dot_x, dot_a, dot_b] = dots;
     match crit {
-        C::MinAngle => min_angle_badness(w, a, b, area2),
+        C::MinAngle => min_angle_badness(w, dots, area2),
         C::MaxExternalAngle => w * (2.0 - SQRT3 * dot_a.min(dot_b) / area2),
         C::MaxAngle => w * (2.0 - SQRT3 * dot_x.min(dot_a).min(dot_b) / area2),
         C::MinArea => w * (2.0 * r::AREA) / area2,
@@ -425,14 +422,18 @@ fn criterion_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f
 
 const SQRT3: f64 = 1.732_050_807_568_877_2;
 
-/// [`criterion_badness`] of `min-angle`: √3 w times the largest cot of the triangle's angles.
+/// The dot products of the edges meeting at each corner of the triangle (x, a, b) with x at
+/// the origin, at x, a and b: each over 2A is the corner's cot θ.
 #[inline(always)]
-fn min_angle_badness(w: f64, a: [f64; 2], b: [f64; 2], area2: f64) -> f64 {
+fn corner_dots(a: [f64; 2], b: [f64; 2]) -> [f64; 3] {
     let e = [b[0] - a[0], b[1] - a[1]];
-    // Each dot product of the edges meeting at a corner, over 2A, is the corner's cot θ.
-    let dot_x = a[0] * b[0] + a[1] * b[1];
-    let dot_a = -(e[0] * a[0] + e[1] * a[1]);
-    let dot_b = e[0] * b[0] + e[1] * b[1];
+    [a[0] * b[0] + a[1] * b[1], -(e[0] * a[0] + e[1] * a[1]), e[0] * b[0] + e[1] * b[1]]
+}
+
+/// [`criterion_badness`] of `min-angle` from the [`corner_dots`]: √3 w times the largest cot
+/// of the triangle's angles.
+#[inline(always)]
+fn min_angle_badness(w: f64, [dot_x, dot_a, dot_b]: [f64; 3], area2: f64) -> f64 {
     // The largest of the three, by comparisons: the dots of a valid triangle are finite and
     // the largest is positive (two of its angles are acute), so this is
     // `dot_x.max(dot_a).max(dot_b)` bit for bit, without its NaN handling.
@@ -460,8 +461,7 @@ fn length_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64)
             // The smallest containing circle: half the longest side when some angle is at
             // least 90 degrees, the circumradius otherwise.
             let l = l2.sqrt();
-            let (dot_x, dot_a, dot_b) =
-                (a[0] * b[0] + a[1] * b[1], -(e[0] * a[0] + e[1] * a[1]), e[0] * b[0] + e[1] * b[1]);
+            let [dot_x, dot_a, dot_b] = corner_dots(a, b);
             let radius = if dot_x <= 0.0 {
                 l / 2.0
             } else if dot_a <= 0.0 {
