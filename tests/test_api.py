@@ -38,8 +38,11 @@ def test_measures_and_criteria_catalogues():
         assert set(m["kinds"]) <= {"triangle", "quad", "tetra"} and m["kinds"]
         assert isinstance(m["higher_is_better"], bool)
     for c in qcsmooth.criteria():
-        assert set(c) >= {"name", "kinds", "dim", "quasi_convex", "description"}
-        assert c["dim"] in (2, 3)
+        assert set(c) >= {"name", "kinds", "dims", "quasi_convex", "description"}
+        assert c["dims"] and all(d >= 2 for d in c["dims"])
+        # Each kind matches a dimension it lists: triangles 2, tetrahedra 3.
+        assert ("triangle" in c["kinds"]) == (2 in c["dims"])
+        assert ("tetra" in c["kinds"]) == (3 in c["dims"])
 
 
 # ---------------------------------------------------------------- smooth

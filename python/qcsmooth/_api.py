@@ -33,7 +33,7 @@ def measures() -> List[Dict[str, Any]]:
 
 
 def criteria() -> List[Dict[str, Any]]:
-    """The optimisation criteria of the core: dicts with name, kinds, dim, quasi_convex, description."""
+    """The optimisation criteria of the core: dicts with name, kinds, dims, quasi_convex, description."""
     return [dict(c) for c in _core.criteria()]
 
 

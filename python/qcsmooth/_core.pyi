@@ -50,7 +50,7 @@ class MeasureInfo(TypedDict):
 class CriterionInfo(TypedDict):
     name: str
     kinds: List[str]
-    dim: int
+    dims: List[int]
     quasi_convex: bool
     size: bool
     unit: str

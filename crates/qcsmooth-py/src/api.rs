@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
 use qcsmooth_core::criteria::place::{place_vertex_with, PlaceOptions, Solver};
+use qcsmooth_core::criteria::spatial::place::place_simplex_vertex;
 use qcsmooth_core::criteria::{cell_badness, Spec};
 use qcsmooth_core::mesh::frame::PlaneFrame;
 use qcsmooth_core::mesh::{cell_validity, BuildOptions, CellKind, Diagnostics, Mesh, Validity};
@@ -60,6 +61,41 @@ fn report_dict<'py>(py: Python<'py>, r: &SmoothReport) -> PyResult<Bound<'py, Py
     out.set_item("on_margin", r.on_margin.clone())?;
     out.set_item("approximate", r.approximate)?;
     Ok(out)
+}
+
+impl PyMesh {
+    /// `place_vertex` on a simplex mesh of dimension 3: the same keys as in the plane.
+    fn place_simplex_vertex<'py>(
+        &self,
+        py: Python<'py>,
+        v: usize,
+        spec: &Spec,
+        opts: &PlaceOptions,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let p = py.detach(|| place_simplex_vertex::<3>(&self.mesh, v, spec, opts)).map_err(to_py)?;
+        let d = PyDict::new(py);
+        d.set_item("x", p.x.to_vec())?;
+        d.set_item("t", p.t)?;
+        d.set_item("t_before", p.t_before)?;
+        d.set_item("t_opt", p.t_opt)?;
+        d.set_item("x_opt", p.x_opt.to_vec())?;
+        d.set_item("status", p.status.name())?;
+        d.set_item("on_margin", p.on_margin)?;
+        d.set_item("verified", p.verified)?;
+        d.set_item("approximate", p.approximate)?;
+        d.set_item("local", false)?;
+        let pieces = PyList::empty(py);
+        for (cell, crit, role) in &p.basis_pieces {
+            pieces.append((*cell, crit.name(), format!("{role:?}")))?;
+        }
+        d.set_item("basis_pieces", pieces)?;
+        d.set_item("lambda", p.lambda.clone())?;
+        d.set_item("active_halfspaces", p.active_halfspaces.clone())?;
+        d.set_item("mu", p.mu.clone())?;
+        d.set_item("pivots", p.pivots)?;
+        d.set_item("moved_by", p.moved_by)?;
+        Ok(d)
+    }
 }
 
 #[pymethods]
@@ -227,6 +263,9 @@ impl PyMesh {
                 "unknown solver '{solver}' (known: lp-type, reference, descent)"
             ))
         })?;
+        if self.mesh.dim() == 3 {
+            return self.place_simplex_vertex(py, v, &spec, &PlaceOptions { solver, seed });
+        }
         let p = py
             .detach(|| place_vertex_with(&self.mesh, v, &spec, &PlaceOptions { solver, seed }))
             .map_err(to_py)?;
@@ -378,7 +417,7 @@ fn criteria(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
         let d = PyDict::new(py);
         d.set_item("name", c.name)?;
         d.set_item("kinds", c.kinds.iter().map(|k| k.name()).collect::<Vec<_>>())?;
-        d.set_item("dim", c.dim)?;
+        d.set_item("dims", c.dims.clone())?;
         d.set_item("quasi_convex", c.quasi_convex)?;
         d.set_item("size", c.size)?;
         d.set_item("unit", c.unit)?;

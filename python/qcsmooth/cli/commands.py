@@ -284,10 +284,10 @@ def cmd_criteria(args: Any) -> int:
     from rich.table import Table
 
     t = Table(box=box.SIMPLE_HEAD, pad_edge=False)
-    for col in ("criterion", "kinds", "dim", "quasi-convex", "description"):
+    for col in ("criterion", "kinds", "dims", "quasi-convex", "description"):
         t.add_column(col)
     for c in crits:
-        t.add_row(str(c["name"]), ", ".join(c.get("kinds", [])), str(c.get("dim", "")),
+        t.add_row(str(c["name"]), ", ".join(c.get("kinds", [])), ", ".join(str(d) for d in c.get("dims", [])),
                   "yes" if c.get("quasi_convex") else "no (local optimum)", str(c.get("description", "")))
     console.print(t)
     console.print("Use them as `qcsmooth smooth IN OUT -m optimal -c NAME[:WEIGHT][,NAME:WEIGHT...]`; "

@@ -479,6 +479,8 @@ fn length_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64)
         C::MinAngle | C::MaxExternalAngle | C::MaxAngle | C::MinArea | C::MaxArea => {
             criterion_badness(crit, w, a, b, area2)
         }
+        // Simplex criteria never reach a triangle mesh (`Spec::parse` refuses them).
+        _ => f64::NAN,
     }
 }
 
@@ -546,6 +548,9 @@ fn judged_by(p: [[f64; 2]; 3], badness: impl FnOnce([[f64; 2]; 3]) -> f64) -> Op
 /// The weighted badness of cell `c` (max over criteria and pieces); +inf when the exact
 /// predicates say the cell is not valid.
 pub fn cell_badness(mesh: &Mesh, c: usize, spec: &Spec) -> f64 {
+    if mesh.dim() == 3 {
+        return super::spatial::simplex_cell_badness::<3>(mesh, c, spec, None);
+    }
     if mesh.kind(c) != CellKind::Triangle {
         return f64::INFINITY;
     }

@@ -37,6 +37,7 @@
 pub mod mixture;
 pub mod place;
 pub mod planar;
+pub mod spatial;
 
 pub use mixture::{
     cell_badness, cell_badness_moved, circle_family_role, moved_triangle_badness, star_badness,
@@ -83,6 +84,28 @@ pub enum Criterion {
     /// 3 "Angle" and section 7): placed by local descent from the current position, never
     /// certified globally optimal.
     MaxAngle,
+    /// Raise the minimum volume of the simplices (tetrahedra and d-simplices).
+    MinVolume,
+    /// Lower the maximum volume.
+    MaxVolume,
+    /// Lower the maximum measure of the faces (facets) of every simplex.
+    MaxFaceArea,
+    /// Lower the maximum sum of the edge lengths of a simplex.
+    MaxTotalEdgeLength,
+    /// Lower the maximum sum of the facet measures of a simplex.
+    MaxTotalFaceArea,
+    /// Raise the minimum dihedral angle about the axes made of fixed vertices only.
+    MinExternalDihedral,
+    /// Lower the maximum dihedral angle about the axes made of fixed vertices only.
+    MaxExternalDihedral,
+    /// Raise the minimum solid angle (all four vertices of every tetrahedron).
+    MinSolidAngle,
+    /// Raise the minimum solid angle at the moving vertex.
+    MinInteriorSolidAngle,
+    /// Raise the minimum mean ratio (1 on the regular simplex).
+    MinMeanRatio,
+    /// Raise the minimum volume-length ratio V / l_rms^d (1 on the regular simplex).
+    MinVolumeLength,
 }
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
@@ -90,7 +113,7 @@ const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 impl Criterion {
     /// Every criterion, in catalogue order.
-    pub const ALL: [Criterion; 13] = [
+    pub const ALL: [Criterion; 24] = [
         Criterion::MinAngle,
         Criterion::MaxExternalAngle,
         Criterion::MinArea,
@@ -104,6 +127,17 @@ impl Criterion {
         Criterion::MinInradius,
         Criterion::MinAreaLengthRatio,
         Criterion::MaxAngle,
+        Criterion::MinVolume,
+        Criterion::MaxVolume,
+        Criterion::MaxFaceArea,
+        Criterion::MaxTotalEdgeLength,
+        Criterion::MaxTotalFaceArea,
+        Criterion::MinExternalDihedral,
+        Criterion::MaxExternalDihedral,
+        Criterion::MinSolidAngle,
+        Criterion::MinInteriorSolidAngle,
+        Criterion::MinMeanRatio,
+        Criterion::MinVolumeLength,
     ];
 
     /// CLI name.
@@ -122,6 +156,17 @@ impl Criterion {
             Criterion::MinInradius => "min-inradius",
             Criterion::MinAreaLengthRatio => "min-area-length-ratio",
             Criterion::MaxAngle => "max-angle",
+            Criterion::MinVolume => "min-volume",
+            Criterion::MaxVolume => "max-volume",
+            Criterion::MaxFaceArea => "max-face-area",
+            Criterion::MaxTotalEdgeLength => "max-total-edge-length",
+            Criterion::MaxTotalFaceArea => "max-total-face-area",
+            Criterion::MinExternalDihedral => "min-external-dihedral",
+            Criterion::MaxExternalDihedral => "max-external-dihedral",
+            Criterion::MinSolidAngle => "min-solid-angle",
+            Criterion::MinInteriorSolidAngle => "min-interior-solid-angle",
+            Criterion::MinMeanRatio => "min-mean-ratio",
+            Criterion::MinVolumeLength => "min-volume-length",
         }
     }
 
@@ -140,7 +185,35 @@ impl Criterion {
                 | Criterion::MaxAspectRatio
                 | Criterion::MinAreaLengthRatio
                 | Criterion::MaxAngle
+                | Criterion::MinExternalDihedral
+                | Criterion::MaxExternalDihedral
+                | Criterion::MinSolidAngle
+                | Criterion::MinInteriorSolidAngle
+                | Criterion::MinMeanRatio
+                | Criterion::MinVolumeLength
         )
+    }
+
+    /// Whether the criterion applies to planar triangles (`dim == 2`) or to simplices of
+    /// dimension `dim` ≥ 3 (tetrahedra, d-simplices; see [`spatial`]).
+    pub const fn applies_to_dim(self, dim: usize) -> bool {
+        use Criterion as C;
+        match self {
+            C::MinAltitude | C::MaxExternalAltitude | C::MaxEdge | C::MaxContainingRadius => dim >= 2,
+            C::MinVolume
+            | C::MaxVolume
+            | C::MaxFaceArea
+            | C::MaxTotalEdgeLength
+            | C::MaxTotalFaceArea
+            | C::MinExternalDihedral
+            | C::MaxExternalDihedral
+            | C::MinInteriorSolidAngle
+            | C::MinMeanRatio
+            | C::MinVolumeLength => dim >= 3,
+            // Exterior solid angles: quasi-convex in 3D (paper, section 6); open beyond.
+            C::MinSolidAngle => dim == 3,
+            _ => dim == 2,
+        }
     }
 
     /// Whether every piece of the criterion is a circle family (sublevel sets disks or
@@ -174,6 +247,12 @@ impl Criterion {
                 | Criterion::MinAltitude
                 | Criterion::MinInradius
                 | Criterion::MinAreaLengthRatio
+                | Criterion::MinVolume
+                | Criterion::MinExternalDihedral
+                | Criterion::MinSolidAngle
+                | Criterion::MinInteriorSolidAngle
+                | Criterion::MinMeanRatio
+                | Criterion::MinVolumeLength
         )
     }
 
@@ -182,8 +261,16 @@ impl Criterion {
     /// the cell's reference length; see the module docs).
     pub const fn unit(self) -> &'static str {
         match self {
-            Criterion::MinAngle | Criterion::MaxExternalAngle | Criterion::MaxAngle => "deg",
-            Criterion::MaxAspectRatio | Criterion::MinAreaLengthRatio => "ratio",
+            Criterion::MinAngle
+            | Criterion::MaxExternalAngle
+            | Criterion::MaxAngle
+            | Criterion::MinExternalDihedral
+            | Criterion::MaxExternalDihedral => "deg",
+            Criterion::MinSolidAngle | Criterion::MinInteriorSolidAngle => "sr",
+            Criterion::MaxAspectRatio
+            | Criterion::MinAreaLengthRatio
+            | Criterion::MinMeanRatio
+            | Criterion::MinVolumeLength => "ratio",
             _ => "rel",
         }
     }
@@ -200,18 +287,18 @@ impl Criterion {
             Criterion::MinArea => "raise the smallest area; badness A_h/A with A_h the equilateral area of side h (halfplanes; Fig. 2b)",
             Criterion::MaxArea => "lower the largest area; badness A/A_h (halfplanes; Fig. 2a)",
             Criterion::MinAltitude => {
-                "raise the smallest of the three altitudes; badness (sqrt3/2)h/altitude (halfplanes; Fig. 2b, 2d)"
+                "raise the smallest altitude (every vertex); badness H_h/altitude with H_h the regular simplex's (halfplanes; Fig. 2b, 2d; in d >= 3 a halfspace for the moving vertex's and a wedge of two halfspaces through the fixed points of each other facet)"
             }
             Criterion::MaxExternalAltitude => {
-                "lower the largest altitude from the moving vertex onto the fixed edge; badness altitude/((sqrt3/2)h) (halfplanes; Fig. 2a)"
+                "lower the largest altitude from the moving vertex onto the fixed edge or facet; badness altitude/H_h (halfplanes / halfspaces parallel to the fixed facet; Fig. 2a)"
             }
-            Criterion::MaxEdge => "lower the longest edge; badness length/h (disks about the fixed vertices; Fig. 2h)",
+            Criterion::MaxEdge => "lower the longest edge; badness length/h (disks or balls about the fixed vertices; Fig. 2h)",
             Criterion::MaxAspectRatio => {
                 "lower the aspect ratio longest side / shortest altitude, split per side; badness (sqrt3/2)l^2/(2A) (disks tangent to the fixed edge, halfplanes; Fig. 2f, 2b)"
             }
             Criterion::MaxPerimeter => "lower the largest perimeter; badness P/(3h) (ellipses; Fig. 2g)",
             Criterion::MaxContainingRadius => {
-                "lower the radius of the smallest containing circle; badness R/(h/sqrt3) (three tangent arcs; Fig. 2i)"
+                "lower the radius of the smallest containing circle or sphere; badness R/R_h (three tangent arcs; in 3D 7 patches of spheres and tori; Fig. 2i, section 5)"
             }
             Criterion::MinInradius => "raise the smallest inradius; badness (h/(2 sqrt3))/r (convex, section 3 'Inradius')",
             Criterion::MinAreaLengthRatio => {
@@ -219,6 +306,31 @@ impl Criterion {
             }
             Criterion::MaxAngle => {
                 "lower the largest angle; badness 2 - sqrt3*cot(angle); NOT quasi-convex (complements of disks at the moving vertex): local descent, no global guarantee"
+            }
+            Criterion::MinVolume => "raise the smallest volume; badness V_h/V with V_h the regular simplex's of side h (halfspaces parallel to the fixed facet; section 5)",
+            Criterion::MaxVolume => "lower the largest volume; badness V/V_h (halfspaces parallel to the fixed facet; section 5)",
+            Criterion::MaxFaceArea => {
+                "lower the largest face (facet) measure; badness A/A_h (cylinders about the lines of the fixed edges in 3D, a ball times the affine hull of the fixed points in d dimensions; section 5)"
+            }
+            Criterion::MaxTotalEdgeLength => "lower the largest sum of edge lengths of a simplex; badness sum/(E h) (a sum of distances: convex)",
+            Criterion::MaxTotalFaceArea => "lower the largest sum of facet measures of a simplex; badness sum/((d+1) A_h) (a sum of norms: convex)",
+            Criterion::MinExternalDihedral => {
+                "raise the smallest dihedral angle about an axis of fixed vertices; badness cot(angle)/cot(angle_reg) (halfspaces through the axis; section 5)"
+            }
+            Criterion::MaxExternalDihedral => {
+                "lower the largest dihedral angle about an axis of fixed vertices; badness 2 - cot(angle)/cot(angle_reg) (halfspaces through the axis; section 5)"
+            }
+            Criterion::MinSolidAngle => {
+                "raise the smallest solid angle of every tetrahedron (3D only); badness cot(omega/2)/cot(omega_reg/2) (Theorem 4 at the moving vertex, circular cones at the fixed ones; section 6)"
+            }
+            Criterion::MinInteriorSolidAngle => {
+                "raise the smallest solid angle at the moving vertex; badness cot(omega/2)/cot(omega_reg/2) (quasi-convex by Theorem 4)"
+            }
+            Criterion::MinMeanRatio => {
+                "raise the smallest mean ratio (V/V_reg(l_rms))^(2/d); badness its inverse ({l_rms^2 <= c t V^(2/d)}: convex below concave)"
+            }
+            Criterion::MinVolumeLength => {
+                "raise the smallest volume-length ratio V/V_reg(l_rms); badness its inverse ({l_rms^d <= c t V}: convex below affine)"
             }
         }
     }
@@ -235,6 +347,12 @@ impl Criterion {
             Criterion::MaxAspectRatio => 2.0 * t / SQRT3,
             Criterion::MinAreaLengthRatio => 1.0 / t,
             Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / t,
+            Criterion::MinVolume | Criterion::MinMeanRatio | Criterion::MinVolumeLength => 1.0 / t,
+            Criterion::MinExternalDihedral => spatial::reference::TAN_DIHEDRAL_3.atan2(t) * DEG,
+            Criterion::MaxExternalDihedral => spatial::reference::TAN_DIHEDRAL_3.atan2(2.0 - t) * DEG,
+            Criterion::MinSolidAngle | Criterion::MinInteriorSolidAngle => {
+                2.0 * spatial::reference::TAN_HALF_SOLID_3.atan2(t)
+            }
             _ => t,
         }
     }
@@ -247,6 +365,12 @@ impl Criterion {
             Criterion::MaxAspectRatio => v * SQRT3 / 2.0,
             Criterion::MinAreaLengthRatio => 1.0 / v,
             Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / v,
+            Criterion::MinVolume | Criterion::MinMeanRatio | Criterion::MinVolumeLength => 1.0 / v,
+            Criterion::MinExternalDihedral => spatial::reference::TAN_DIHEDRAL_3 / (v / DEG).tan(),
+            Criterion::MaxExternalDihedral => 2.0 - spatial::reference::TAN_DIHEDRAL_3 / (v / DEG).tan(),
+            Criterion::MinSolidAngle | Criterion::MinInteriorSolidAngle => {
+                spatial::reference::TAN_HALF_SOLID_3 / (v / 2.0).tan()
+            }
             _ => v,
         }
     }
@@ -268,6 +392,39 @@ impl Criterion {
             _ => self.report(t),
         }
     }
+
+    /// [`Criterion::absolute`] for cells of dimension `dim` (2: triangles; 3 and more:
+    /// simplices, measured against the regular simplex of side `h`, see [`spatial::reference`]).
+    pub fn absolute_in(self, t: f64, h: f64, dim: usize) -> f64 {
+        if dim == 2 {
+            return self.absolute(t, h);
+        }
+        use spatial::reference as r;
+        let d = dim as i32;
+        match self {
+            Criterion::MinVolume => r::volume(dim) * h.powi(d) / t,
+            Criterion::MaxVolume => t * r::volume(dim) * h.powi(d),
+            Criterion::MinAltitude => r::altitude(dim) * h / t,
+            Criterion::MaxExternalAltitude => t * r::altitude(dim) * h,
+            Criterion::MaxEdge => t * h,
+            Criterion::MaxFaceArea => t * r::volume(dim - 1) * h.powi(d - 1),
+            Criterion::MaxTotalEdgeLength => t * (dim * (dim + 1) / 2) as f64 * h,
+            Criterion::MaxTotalFaceArea => t * (dim + 1) as f64 * r::volume(dim - 1) * h.powi(d - 1),
+            Criterion::MaxContainingRadius => t * r::circumradius(dim) * h,
+            _ => self.report(t),
+        }
+    }
+
+    /// Cell kinds the criterion applies to.
+    pub const fn kinds(self) -> &'static [CellKind] {
+        if self.applies_to_dim(2) && self.applies_to_dim(3) {
+            &[CellKind::Triangle, CellKind::Tetra]
+        } else if self.applies_to_dim(2) {
+            &[CellKind::Triangle]
+        } else {
+            &[CellKind::Tetra]
+        }
+    }
 }
 
 /// Catalogue entry of a criterion (for `qcsmooth criteria [--json]`).
@@ -277,8 +434,9 @@ pub struct CriterionInfo {
     pub name: &'static str,
     /// Cell kinds it applies to.
     pub kinds: &'static [CellKind],
-    /// Dimension of the cells (2 or 3).
-    pub dim: usize,
+    /// Dimensions of the cells it applies to: 2 (triangles), 3 (tetrahedra), and the larger
+    /// dimensions of d-simplex meshes given through the API.
+    pub dims: Vec<usize>,
     /// Whether its families are quasi-convex (globally optimal placement).
     pub quasi_convex: bool,
     /// Whether it measures size (alone, its optimum can sit on the kernel margin).
@@ -296,8 +454,8 @@ pub fn catalogue() -> Vec<CriterionInfo> {
         .iter()
         .map(|&c| CriterionInfo {
             name: c.name(),
-            kinds: &[CellKind::Triangle],
-            dim: 2,
+            kinds: c.kinds(),
+            dims: (2..=crate::criteria::spatial::MAX_SIMPLEX_DIM).filter(|&d| c.applies_to_dim(d)).collect(),
             quasi_convex: c.quasi_convex(),
             size: c.is_size(),
             unit: c.unit(),
@@ -309,14 +467,29 @@ pub fn catalogue() -> Vec<CriterionInfo> {
 /// The default criterion when none is given.
 pub const DEFAULT_CRITERION: Criterion = Criterion::MinAngle;
 
+/// The default criterion of simplex meshes of dimension 3 and more (see the README for the
+/// measurements behind the choice).
+pub const DEFAULT_SPATIAL_CRITERION: Criterion = Criterion::MinMeanRatio;
+
+/// The default criterion for meshes of dimension `dim`.
+pub const fn default_criterion(dim: usize) -> Criterion {
+    if dim == 2 {
+        DEFAULT_CRITERION
+    } else {
+        DEFAULT_SPATIAL_CRITERION
+    }
+}
+
 /// A parsed weighted mixture of criteria, bound to a mesh's frozen reference lengths.
 ///
-/// Invariants: at least one term; names distinct; weights finite and positive; the mesh holds
+/// Invariants: at least one term; names distinct; weights finite and positive; every term
+/// applies to the mesh's dimension ([`Criterion::applies_to_dim`]); a planar mesh holds
 /// triangles only; `cell_scale.len()` equals the mesh's cell count, every entry positive;
 /// `cell_inv_scale` holds their reciprocals; `vertex_scale.len()` equals its vertex count.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Spec {
     terms: Vec<(Criterion, f64)>,
+    dim: usize,
     cell_scale: Vec<f64>,
     cell_inv_scale: Vec<f64>,
     vertex_scale: Vec<f64>,
@@ -341,19 +514,29 @@ impl Spec {
             }
             terms.push((c, *w));
         }
+        let dim = mesh.dim();
         if terms.is_empty() {
-            terms.push((DEFAULT_CRITERION, 1.0));
+            terms.push((default_criterion(dim), 1.0));
         }
-        if mesh.dim() != 2 {
+        if let Some((c, _)) = terms.iter().find(|(c, _)| !c.applies_to_dim(dim)) {
+            let what = if dim == 2 { "triangle meshes".to_string() } else { format!("{dim}-simplex meshes") };
+            let hint = if *c == Criterion::MinSolidAngle && dim > 3 {
+                " (the convexity of exterior solid angles is open beyond 3D; use min-interior-solid-angle)"
+            } else {
+                ""
+            };
+            let here = if dim == 2 { "the mesh has triangle cells" } else { "the mesh has simplex cells" };
             return Err(Error::Unsupported(format!(
-                "criterion '{}' applies to triangle cells only; the mesh has tetra cells",
-                terms[0].0.name()
+                "criterion '{}' does not apply to {what}; {here}{hint}",
+                c.name()
             )));
         }
-        if let Some(k) = mesh.kinds_present().into_iter().find(|k| *k != CellKind::Triangle) {
+        let want = if dim == 2 { CellKind::Triangle } else { CellKind::Tetra };
+        if let Some(k) = mesh.kinds_present().into_iter().find(|k| *k != want) {
             return Err(Error::Unsupported(format!(
-                "criterion '{}' applies to triangle cells only; the mesh has {} cells",
+                "criterion '{}' applies to {} cells only; the mesh has {} cells",
                 terms[0].0.name(),
+                want.name(),
                 k.name()
             )));
         }
@@ -370,7 +553,13 @@ impl Spec {
             })
             .collect();
         let cell_inv_scale = cell_scale.iter().map(|&s| 1.0 / s).collect();
-        Ok(Spec { terms, cell_scale, cell_inv_scale, vertex_scale: hv })
+        Ok(Spec { terms, dim, cell_scale, cell_inv_scale, vertex_scale: hv })
+    }
+
+    /// Dimension of the mesh the spec was parsed for (2: triangles; 3 and more: simplices).
+    #[inline]
+    pub fn dim(&self) -> usize {
+        self.dim
     }
 
     /// The weighted criteria.
@@ -491,7 +680,7 @@ impl Spec {
     /// criterion (see [`Criterion::absolute`]); the badness itself for a mixture.
     pub fn absolute(&self, t: f64, c: usize) -> f64 {
         match self.single() {
-            Some((k, w)) => k.absolute(t / w, self.cell_scale[c]),
+            Some((k, w)) => k.absolute_in(t / w, self.cell_scale[c], self.dim),
             None => t,
         }
     }

@@ -816,6 +816,8 @@ pub fn for_each_piece(
                 area2.scaled(2.0 * SQRT3),
             ));
         }
+        // Simplex criteria never reach a triangle mesh (`Spec::parse` refuses them).
+        _ => {}
     }
 }
 

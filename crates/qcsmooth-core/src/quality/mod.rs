@@ -16,6 +16,7 @@
 //! as `NaN` (never as a number that merely looks bad), and [`score`] maps it to `-inf`.
 
 pub mod quad;
+pub mod simplex;
 pub mod tetra;
 pub mod triangle;
 

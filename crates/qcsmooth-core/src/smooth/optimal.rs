@@ -43,6 +43,7 @@
 use super::schedule::{fraction_count, sweep_order};
 use super::stop::StopRule;
 use super::{Progress, SmoothReport, StopReason, SweepStats};
+use crate::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
 use crate::criteria::{cell_badness, place_vertex_in, PlaceOptions, PlaceWorkspace, Solver, Spec};
 use crate::mesh::Mesh;
 use crate::options::SmoothOptions;
@@ -59,6 +60,69 @@ enum Selection {
     All,
     /// The given fraction with the worst stars (subject to `only_below`).
     Worst(f64),
+}
+
+/// The placement machinery of one mesh kind: planar triangles or simplices in 3D.
+enum Placer {
+    Planar(Box<PlaceWorkspace>),
+    Spatial3(Box<SpatialWorkspace<3>>),
+}
+
+/// What a placement did (the move, if any, is already applied to the mesh).
+struct Placed {
+    moved: bool,
+    approximate: bool,
+    on_margin: bool,
+    moved_by: f64,
+}
+
+impl Placer {
+    fn new(mesh: &Mesh) -> Placer {
+        if mesh.dim() == 3 {
+            Placer::Spatial3(Box::new(SpatialWorkspace::default().without_certificate_checks()))
+        } else {
+            Placer::Planar(Box::new(
+                PlaceWorkspace::with_hints(mesh.n_vertices()).without_certificate_checks(),
+            ))
+        }
+    }
+
+    /// Places `v` and applies an accepted move.
+    fn place(
+        &mut self,
+        mesh: &mut Mesh,
+        v: usize,
+        spec: &Spec,
+        opts: &PlaceOptions,
+        t_before: f64,
+    ) -> Result<Placed> {
+        match self {
+            Placer::Planar(ws) => {
+                let p = place_vertex_in(mesh, v, spec, opts, ws, t_before)?;
+                let moved = p.status.moved();
+                if moved {
+                    mesh.set_point(v, p.x);
+                }
+                Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
+            }
+            Placer::Spatial3(ws) => {
+                let p = place_simplex_vertex_in::<3>(mesh, v, spec, opts, ws, t_before)?;
+                let moved = p.status.moved();
+                if moved {
+                    mesh.set_point(v, p.x);
+                }
+                Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
+            }
+        }
+    }
+
+    /// The star's per-cell badness after the last accepted move.
+    fn moved_cell_badness(&self) -> &[f64] {
+        match self {
+            Placer::Planar(ws) => ws.moved_cell_badness(),
+            Placer::Spatial3(ws) => ws.moved_cell_badness(),
+        }
+    }
 }
 
 /// Badness of every cell (frozen cells: −inf, they are never judged).
@@ -189,7 +253,7 @@ fn run(
     let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
     let mut margin = vec![false; mesh.n_vertices()];
     let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
-    let mut ws = PlaceWorkspace::with_hints(mesh.n_vertices()).without_certificate_checks();
+    let mut placer = Placer::new(mesh);
     let mut memo = StayMemo::new(mesh.n_vertices());
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     // The threshold in badness units, converted once and padded by far more than the
@@ -236,15 +300,14 @@ fn run(
             // The star's current worst from the maintained per-cell badness (neighbours that
             // moved earlier in the sweep have updated their cells).
             let t_before = star_worst(mesh, v, &bad);
-            let p = place_vertex_in(mesh, v, spec, &place_opts, &mut ws, t_before)?;
-            memo.record(v, p.status.moved(), p.approximate);
+            let p = placer.place(mesh, v, spec, &place_opts, t_before)?;
+            memo.record(v, p.moved, p.approximate);
             if p.approximate {
                 report.approximate += 1;
             }
-            if p.status.moved() {
-                mesh.set_point(v, p.x);
+            if p.moved {
                 // The accepted move's per-cell badness, computed by its acceptance test.
-                for (&c, &b) in mesh.cells_of(v).iter().zip(ws.moved_cell_badness()) {
+                for (&c, &b) in mesh.cells_of(v).iter().zip(placer.moved_cell_badness()) {
                     bad[c as usize] = b;
                 }
                 stats.moved += 1;

@@ -1,0 +1,612 @@
+//! The pieces of one simplex of a star, as families of the quasi-convex program (see the
+//! table in [`super`]).
+//!
+//! Most pieces have one fractional form q = N / D: a numerator
+//! N(x) = c0 + g·x + q_s (α |x − m|² + β)^p + Σ_j w_j |P_j (x − p_j)| — affine, plus a power
+//! of a convex quadratic (edge sums), plus weighted distances to points or affine subspaces
+//! (P_j the orthogonal projector onto the complement of the subspace's directions) — convex
+//! whenever p ≥ 1 (or p = 1), and a denominator D(x) = (k·x + k0)^r, a power 0 < r ≤ 1 of an
+//! affine function (d! V, or V^(2/d) for the mean ratio): concave and positive on the
+//! domain. So N − t D is convex for t ≥ 0 and its sublevel set {q ≤ t} convex. Two pieces have
+//! no such form and give value and gradient only: the radius of the smallest containing ball
+//! (its gradient in x is λ_x (x − o) / R, o the centre and λ_x the barycentric weight of x in
+//! the support: the envelope theorem) and the solid angle at the moving vertex (Theorem 4).
+
+use super::super::Criterion;
+use crate::geom::{dot, sub};
+use crate::qcp::{Family, FamilyKind, Frac};
+use crate::quality::simplex as sx;
+
+/// Which part of its simplex a piece measures (for naming certificates).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SpatialRole {
+    /// The whole simplex (volume, mean ratio, totals, containing radius).
+    Cell,
+    /// A vertex: 0 the moving one, j + 1 the fixed vertex j (altitudes, solid angles).
+    Corner(u8),
+    /// The edge from the moving vertex to fixed vertex j.
+    Edge(u8),
+    /// The facet through the moving vertex opposite fixed vertex j.
+    Facet(u8),
+    /// The ridge of the fixed facet that misses fixed vertex j (external dihedrals).
+    Ridge(u8),
+}
+
+/// A weighted distance w |P (x − p)| to a point (P = I) or an affine subspace.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NormTerm<const D: usize> {
+    /// Weight.
+    pub w: f64,
+    /// A point of the subspace.
+    pub p: [f64; D],
+    /// Projector onto the orthogonal complement of its directions (`None`: the identity).
+    pub proj: Option<[[f64; D]; D]>,
+}
+
+/// A fractional piece N / D (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FracPiece<const D: usize> {
+    /// Constant of N.
+    pub c0: f64,
+    /// Linear part of N.
+    pub g: [f64; D],
+    /// q_s, α, m, β, p of the quadratic term q_s (α |x − m|² + β)^p (q_s = 0: none).
+    pub quad: (f64, f64, [f64; D], f64, f64),
+    /// The distance terms; only the first `n_norms` are used.
+    pub norms: [NormTerm<D>; D],
+    /// Number of distance terms.
+    pub n_norms: usize,
+    /// k, k0, r of the denominator (k·x + k0)^r.
+    pub den: ([f64; D], f64, f64),
+}
+
+/// The shape of a piece.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape<const D: usize> {
+    /// A fractional piece.
+    Frac(FracPiece<D>),
+    /// w R(x), R the radius of the smallest ball containing x and the fixed vertices.
+    Ball {
+        /// Weight (over the reference radius).
+        w: f64,
+        /// The fixed vertices.
+        fixed: [[f64; D]; D],
+    },
+    /// w cot(Ω/2), Ω the solid angle at x of the tetrahedron (x, f0, f1, f2) with
+    /// det[f0 − x, f1 − x, f2 − x] > 0 (3D only).
+    SolidAtMoving {
+        /// Weight (times tan of the regular half solid angle).
+        w: f64,
+        /// The fixed vertices, positively ordered.
+        fixed: [[f64; 3]; 3],
+    },
+}
+
+/// One piece of one simplex of a star program (local frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpatialPiece<const D: usize> {
+    /// Mesh cell.
+    pub cell: u32,
+    /// Criterion.
+    pub criterion: Criterion,
+    /// What it measures.
+    pub role: SpatialRole,
+    /// Its level function.
+    pub shape: Shape<D>,
+}
+
+const TINY: f64 = 1e-300;
+
+fn apply<const D: usize>(p: &[[f64; D]; D], y: [f64; D]) -> [f64; D] {
+    let mut z = [0.0; D];
+    for i in 0..D {
+        z[i] = dot(p[i], y);
+    }
+    z
+}
+
+impl<const D: usize> FracPiece<D> {
+    /// The denominator's affine part k·x + k0.
+    #[inline]
+    fn lin(&self, x: &[f64; D]) -> f64 {
+        dot(self.den.0, *x) + self.den.1
+    }
+
+    /// (N, D) at x, or `None` outside the domain.
+    #[inline]
+    fn nd(&self, x: &[f64; D]) -> Option<(f64, f64)> {
+        let l = self.lin(x);
+        if !(l > 0.0) {
+            return None;
+        }
+        let d = if self.den.2 == 1.0 { l } else { l.powf(self.den.2) };
+        let mut n = self.c0 + dot(self.g, *x);
+        let (qs, al, m, be, pw) = self.quad;
+        if qs != 0.0 {
+            let y = sub(*x, m);
+            let s = al * dot(y, y) + be;
+            n += qs * if pw == 1.0 { s } else { s.max(0.0).powf(pw) };
+        }
+        for t in &self.norms[..self.n_norms] {
+            let y = sub(*x, t.p);
+            let z = match &t.proj {
+                Some(p) => apply(p, y),
+                None => y,
+            };
+            n += t.w * dot(z, z).sqrt();
+        }
+        Some((n, d))
+    }
+
+    /// The full fractional form.
+    fn frac(&self, x: &[f64; D]) -> Option<Frac<D>> {
+        let l = self.lin(x);
+        if !(l > 0.0) {
+            return None;
+        }
+        let (k, _, r) = self.den;
+        let mut f = Frac {
+            n: self.c0 + dot(self.g, *x),
+            gn: self.g,
+            hn: [[0.0; D]; D],
+            d: 0.0,
+            gd: [0.0; D],
+            hd: [[0.0; D]; D],
+        };
+        // Denominator L^r.
+        if r == 1.0 {
+            f.d = l;
+            f.gd = k;
+        } else {
+            f.d = l.powf(r);
+            let g1 = r * l.powf(r - 1.0);
+            let h1 = r * (r - 1.0) * l.powf(r - 2.0);
+            for i in 0..D {
+                f.gd[i] = g1 * k[i];
+                for j in 0..D {
+                    f.hd[i][j] = h1 * k[i] * k[j];
+                }
+            }
+        }
+        let (qs, al, m, be, pw) = self.quad;
+        if qs != 0.0 {
+            let y = sub(*x, m);
+            let s = (al * dot(y, y) + be).max(0.0);
+            let (v, g1, h1) = if pw == 1.0 {
+                (s, 1.0, 0.0)
+            } else {
+                (s.powf(pw), pw * s.powf(pw - 1.0), pw * (pw - 1.0) * s.powf(pw - 2.0))
+            };
+            f.n += qs * v;
+            for i in 0..D {
+                f.gn[i] += qs * g1 * 2.0 * al * y[i];
+                f.hn[i][i] += qs * g1 * 2.0 * al;
+                if h1 != 0.0 {
+                    for j in 0..D {
+                        f.hn[i][j] += qs * h1 * 4.0 * al * al * y[i] * y[j];
+                    }
+                }
+            }
+        }
+        for t in &self.norms[..self.n_norms] {
+            let y = sub(*x, t.p);
+            let z = match &t.proj {
+                Some(p) => apply(p, y),
+                None => y,
+            };
+            let rr = dot(z, z).sqrt();
+            f.n += t.w * rr;
+            if rr > TINY {
+                for i in 0..D {
+                    f.gn[i] += t.w * z[i] / rr;
+                    for j in 0..D {
+                        let pij = match &t.proj {
+                            Some(p) => p[i][j],
+                            None => (i == j) as u8 as f64,
+                        };
+                        f.hn[i][j] += t.w * (pij - z[i] * z[j] / (rr * rr)) / rr;
+                    }
+                }
+            }
+        }
+        Some(f)
+    }
+}
+
+impl<const D: usize> SpatialPiece<D> {
+    fn ball(w: f64, fixed: &[[f64; D]; D], x: &[f64; D]) -> (f64, [f64; D]) {
+        let mut q = [[0.0; D]; 8];
+        q[0] = *x;
+        q[1..=D].copy_from_slice(fixed);
+        let (o, r, lam) = sx::containing_ball(&q[..D + 1]);
+        let mut g = [0.0; D];
+        if r > TINY && lam[0] != 0.0 {
+            for i in 0..D {
+                g[i] = w * lam[0] * (x[i] - o[i]) / r;
+            }
+        }
+        (w * r, g)
+    }
+
+    fn solid(w: f64, f: &[[f64; 3]; 3], x: &[f64; D], want_grad: bool) -> (f64, [f64; D]) {
+        let xs = [x[0], x[1], x[2]];
+        let (a, b, c) = (sub(f[0], xs), sub(f[1], xs), sub(f[2], xs));
+        let bc = cross(b, c);
+        let num = dot(a, bc);
+        let mut g = [0.0; D];
+        if !(num > 0.0) {
+            return (f64::INFINITY, g);
+        }
+        let (la, lb, lc) = (dot(a, a).sqrt(), dot(b, b).sqrt(), dot(c, c).sqrt());
+        let (ab, ac, bcd) = (dot(a, b), dot(a, c), dot(b, c));
+        let den = la * lb * lc + ab * lc + ac * lb + bcd * la;
+        let q = den / num;
+        if want_grad {
+            // Both are functions of a = f0 − x etc.: d/dx = −(d/da + d/db + d/dc).
+            let (ua, ub, uc) = (scale(a, 1.0 / la), scale(b, 1.0 / lb), scale(c, 1.0 / lc));
+            let mut gden = [0.0; 3];
+            let mut gnum = [0.0; 3];
+            let ca = cross(c, a);
+            let abx = cross(a, b);
+            for i in 0..3 {
+                gden[i] = -(ua[i] * lb * lc
+                    + la * ub[i] * lc
+                    + la * lb * uc[i]
+                    + (a[i] + b[i]) * lc
+                    + ab * uc[i]
+                    + (a[i] + c[i]) * lb
+                    + ac * ub[i]
+                    + (b[i] + c[i]) * la
+                    + bcd * ua[i]);
+                gnum[i] = -(bc[i] + ca[i] + abx[i]);
+            }
+            for i in 0..3 {
+                g[i] = w * (gden[i] - q * gnum[i]) / num;
+            }
+        }
+        (w * q, g)
+    }
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+impl<const D: usize> Family<D> for SpatialPiece<D> {
+    fn value(&self, x: &[f64; D]) -> f64 {
+        match &self.shape {
+            Shape::Frac(f) => match f.nd(x) {
+                Some((n, d)) => n / d,
+                None => f64::INFINITY,
+            },
+            Shape::Ball { w, fixed } => Self::ball(*w, fixed, x).0,
+            Shape::SolidAtMoving { w, fixed } => Self::solid(*w, fixed, x, false).0,
+        }
+    }
+
+    fn grad(&self, x: &[f64; D]) -> [f64; D] {
+        self.value_grad(x).1
+    }
+
+    fn value_grad(&self, x: &[f64; D]) -> (f64, [f64; D]) {
+        match &self.shape {
+            Shape::Frac(f) => match f.frac(x) {
+                Some(fr) => {
+                    let q = fr.n / fr.d;
+                    let mut g = [0.0; D];
+                    for i in 0..D {
+                        g[i] = (fr.gn[i] - q * fr.gd[i]) / fr.d;
+                    }
+                    (q, g)
+                }
+                None => (f64::INFINITY, [0.0; D]),
+            },
+            Shape::Ball { w, fixed } => Self::ball(*w, fixed, x),
+            Shape::SolidAtMoving { w, fixed } => Self::solid(*w, fixed, x, true),
+        }
+    }
+
+    fn fractional(&self, x: &[f64; D]) -> Option<Frac<D>> {
+        match &self.shape {
+            Shape::Frac(f) => f.frac(x),
+            _ => None,
+        }
+    }
+
+    fn exceeds(&self, x: &[f64; D], level: f64) -> bool {
+        match &self.shape {
+            Shape::Frac(f) => match f.nd(x) {
+                Some((n, d)) => !(n <= level * d),
+                None => true,
+            },
+            _ => !(self.value(x) <= level),
+        }
+    }
+
+    fn kind(&self) -> FamilyKind {
+        FamilyKind::QuasiConvex
+    }
+}
+
+/// The orthogonal projector onto the complement of the span of `dirs` (modified Gram–Schmidt,
+/// twice); directions that are dependent to rounding are dropped.
+pub fn complement_projector<const D: usize>(dirs: &[[f64; D]]) -> [[f64; D]; D] {
+    let mut basis: [[f64; D]; 8] = [[0.0; D]; 8];
+    let mut k = 0;
+    for v in dirs {
+        let scale = dot(*v, *v).sqrt();
+        let mut u = *v;
+        for _ in 0..2 {
+            for b in &basis[..k] {
+                let c = dot(u, *b);
+                for i in 0..D {
+                    u[i] -= c * b[i];
+                }
+            }
+        }
+        let n = dot(u, u).sqrt();
+        if n > 1e-12 * scale && n > 0.0 {
+            basis[k] = u.map(|c| c / n);
+            k += 1;
+        }
+    }
+    let mut p = [[0.0; D]; D];
+    for i in 0..D {
+        p[i][i] = 1.0;
+        for b in &basis[..k] {
+            for j in 0..D {
+                p[i][j] -= b[i] * b[j];
+            }
+        }
+    }
+    p
+}
+
+/// Builds the pieces of criterion `crit` (weight `w`) for the simplex of cell `cell` with the
+/// moving vertex and the fixed vertices `f` (local frame, ordered so that
+/// F(x) = det[f_1 − x, …, f_d − x] > 0 on the valid side), reference length `hc` (local
+/// units). x-independent parts (fixed edges and facets) raise `floor`.
+pub fn push_pieces<const D: usize>(
+    crit: Criterion,
+    w: f64,
+    f: &[[f64; D]],
+    hc: f64,
+    cell: u32,
+    out: &mut Vec<SpatialPiece<D>>,
+    floor: &mut f64,
+) {
+    use super::reference as r;
+    use Criterion as C;
+    debug_assert_eq!(f.len(), D);
+    let d = D as i32;
+    let fact = sx::factorial(D);
+    // F(x) = N·(f_1 − x): gradient −N, constant N·f_1.
+    let mut dirs = [[0.0; D]; 8];
+    for k in 1..D {
+        dirs[k - 1] = sub(f[k], f[0]);
+    }
+    let nrm = sx::cross_nd::<D>(&dirs[..D - 1]);
+    let (k_lin, k0) = (nrm.map(|c| -c), dot(nrm, f[0]));
+    let vol_den = (k_lin, k0, 1.0);
+    let zero_norm = NormTerm { w: 0.0, p: [0.0; D], proj: None };
+    let frac = |c0: f64, g: [f64; D], den: ([f64; D], f64, f64)| FracPiece {
+        c0,
+        g,
+        quad: (0.0, 0.0, [0.0; D], 0.0, 1.0),
+        norms: [zero_norm; D],
+        n_norms: 0,
+        den,
+    };
+    let constant_den = ([0.0; D], 1.0, 1.0);
+    let piece = |role: SpatialRole, fp: FracPiece<D>| SpatialPiece {
+        cell,
+        criterion: crit,
+        role,
+        shape: Shape::Frac(fp),
+    };
+    // The facet through x opposite fixed vertex j: its fixed points are f but f_j; its measure
+    // is meas_{d−2}(those) dist(x, their hull) / (d − 1).
+    let facet_term = |j: usize, weight: f64| -> NormTerm<D> {
+        let mut pts = [[0.0; D]; 8];
+        let mut m = 0;
+        for (i, q) in f.iter().enumerate() {
+            if i != j {
+                pts[m] = *q;
+                m += 1;
+            }
+        }
+        let mut ds = [[0.0; D]; 8];
+        for i in 1..m {
+            ds[i - 1] = sub(pts[i], pts[0]);
+        }
+        let base = sx::measure_of(&pts[..m]);
+        NormTerm {
+            w: weight * base / (D - 1) as f64,
+            p: pts[0],
+            proj: Some(complement_projector(&ds[..m - 1])),
+        }
+    };
+    let fixed_facet = sx::measure_of(f);
+    let a_h = r::volume(D - 1) * hc.powi(d - 1);
+    match crit {
+        C::MinVolume => {
+            out.push(piece(SpatialRole::Cell, frac(w * r::volume(D) * hc.powi(d) * fact, [0.0; D], vol_den)));
+        }
+        C::MaxVolume => {
+            let s = w / (fact * r::volume(D) * hc.powi(d));
+            out.push(piece(SpatialRole::Cell, frac(s * k0, k_lin.map(|c| s * c), constant_den)));
+        }
+        C::MinAltitude => {
+            let hh = r::altitude(D) * hc;
+            // At x: H_h |fixed facet| (d−1)! / F(x).
+            out.push(piece(
+                SpatialRole::Corner(0),
+                frac(w * hh * fixed_facet * sx::factorial(D - 1), [0.0; D], vol_den),
+            ));
+            // At f_j: H_h |facet_j(x)| (d−1)! / F(x).
+            for j in 0..D {
+                let mut fp = frac(0.0, [0.0; D], vol_den);
+                fp.norms[0] = facet_term(j, w * hh * sx::factorial(D - 1));
+                fp.n_norms = 1;
+                out.push(piece(SpatialRole::Corner(j as u8 + 1), fp));
+            }
+        }
+        C::MaxExternalAltitude => {
+            // d V / |fixed facet| / H_h = F(x) / ((d−1)! |fixed facet| H_h).
+            let s = w / (sx::factorial(D - 1) * fixed_facet * r::altitude(D) * hc);
+            out.push(piece(SpatialRole::Corner(0), frac(s * k0, k_lin.map(|c| s * c), constant_den)));
+        }
+        C::MaxEdge => {
+            for (j, q) in f.iter().enumerate() {
+                let mut fp = frac(0.0, [0.0; D], constant_den);
+                fp.norms[0] = NormTerm { w: w / hc, p: *q, proj: None };
+                fp.n_norms = 1;
+                out.push(piece(SpatialRole::Edge(j as u8), fp));
+            }
+            for i in 0..D {
+                for j in i + 1..D {
+                    *floor = floor.max(w * crate::geom::dist(f[i], f[j]) / hc);
+                }
+            }
+        }
+        C::MaxFaceArea => {
+            for j in 0..D {
+                let mut fp = frac(0.0, [0.0; D], constant_den);
+                fp.norms[0] = facet_term(j, w / a_h);
+                fp.n_norms = 1;
+                out.push(piece(SpatialRole::Facet(j as u8), fp));
+            }
+            *floor = floor.max(w * fixed_facet / a_h);
+        }
+        C::MaxTotalEdgeLength => {
+            let s = w / ((D * (D + 1) / 2) as f64 * hc);
+            let mut fixed_sum = 0.0;
+            for i in 0..D {
+                for j in i + 1..D {
+                    fixed_sum += crate::geom::dist(f[i], f[j]);
+                }
+            }
+            let mut fp = frac(s * fixed_sum, [0.0; D], constant_den);
+            for (j, q) in f.iter().enumerate() {
+                fp.norms[j] = NormTerm { w: s, p: *q, proj: None };
+            }
+            fp.n_norms = D;
+            out.push(piece(SpatialRole::Cell, fp));
+        }
+        C::MaxTotalFaceArea => {
+            let s = w / ((D + 1) as f64 * a_h);
+            let mut fp = frac(s * fixed_facet, [0.0; D], constant_den);
+            for j in 0..D {
+                fp.norms[j] = facet_term(j, s);
+            }
+            fp.n_norms = D;
+            out.push(piece(SpatialRole::Cell, fp));
+        }
+        C::MaxContainingRadius => {
+            let mut fixed = [[0.0; D]; D];
+            fixed.copy_from_slice(f);
+            let w = w / (r::circumradius(D) * hc);
+            out.push(SpatialPiece {
+                cell,
+                criterion: crit,
+                role: SpatialRole::Cell,
+                shape: Shape::Ball { w, fixed },
+            });
+        }
+        C::MinExternalDihedral | C::MaxExternalDihedral => {
+            // The ridge of the fixed facet missing f_j; u = the component of f_j − a0
+            // orthogonal to the ridge: cot θ = u·(x − a0) (d−2)! |ridge| / F(x).
+            for j in 0..D {
+                let mut pts = [[0.0; D]; 8];
+                let mut m = 0;
+                for (i, q) in f.iter().enumerate() {
+                    if i != j {
+                        pts[m] = *q;
+                        m += 1;
+                    }
+                }
+                let mut ds = [[0.0; D]; 8];
+                for i in 1..m {
+                    ds[i - 1] = sub(pts[i], pts[0]);
+                }
+                let pr = complement_projector(&ds[..m - 1]);
+                let u = apply(&pr, sub(f[j], pts[0]));
+                let kk = sx::factorial(D - 2) * sx::measure_of(&pts[..m]) / r::cot_dihedral(D);
+                let fp = if crit == C::MinExternalDihedral {
+                    frac(-w * kk * dot(u, pts[0]), u.map(|c| w * kk * c), vol_den)
+                } else {
+                    // 2 − cot/cot_reg = (2 F(x) − kk u·(x − a0)) / F(x).
+                    let mut g = [0.0; D];
+                    for i in 0..D {
+                        g[i] = w * (2.0 * k_lin[i] - kk * u[i]);
+                    }
+                    frac(w * (2.0 * k0 + kk * dot(u, pts[0])), g, vol_den)
+                };
+                out.push(piece(SpatialRole::Ridge(j as u8), fp));
+            }
+        }
+        C::MinSolidAngle | C::MinInteriorSolidAngle => {
+            // 3D only (`Criterion::applies_to_dim`).
+            let tw = w * r::TAN_HALF_SOLID_3;
+            let f3 = |q: [f64; D]| [q[0], q[1], q[2]];
+            out.push(SpatialPiece {
+                cell,
+                criterion: crit,
+                role: SpatialRole::Corner(0),
+                shape: Shape::SolidAtMoving { w: tw, fixed: [f3(f[0]), f3(f[1]), f3(f[2])] },
+            });
+            if crit == C::MinSolidAngle {
+                for j in 0..3 {
+                    let (a, b) = (sub(f[(j + 1) % 3], f[j]), sub(f[(j + 2) % 3], f[j]));
+                    let (la, lb) = (dot(a, a).sqrt(), dot(b, b).sqrt());
+                    let kappa = la * lb + dot(a, b);
+                    let mut pv = [0.0; D];
+                    for i in 0..D {
+                        pv[i] = lb * a[i] + la * b[i];
+                    }
+                    let mut fp = frac(-tw * dot(pv, f[j]), pv.map(|c| tw * c), vol_den);
+                    fp.norms[0] = NormTerm { w: tw * kappa, p: f[j], proj: None };
+                    fp.n_norms = 1;
+                    out.push(piece(SpatialRole::Corner(j as u8 + 1), fp));
+                }
+            }
+        }
+        C::MinMeanRatio | C::MinVolumeLength => {
+            let e = (D * (D + 1) / 2) as f64;
+            let mut m = [0.0; D];
+            for q in f {
+                for i in 0..D {
+                    m[i] += q[i] / D as f64;
+                }
+            }
+            let mut beta = 0.0;
+            for q in f {
+                let y = sub(*q, m);
+                beta += dot(y, y);
+            }
+            for i in 0..D {
+                for j in i + 1..D {
+                    let y = sub(f[i], f[j]);
+                    beta += dot(y, y);
+                }
+            }
+            let kv = (k_lin.map(|c| c / fact), k0 / fact);
+            let fp = if crit == C::MinMeanRatio {
+                let mut fp = frac(0.0, [0.0; D], (kv.0, kv.1, 2.0 / D as f64));
+                fp.quad = (w * r::volume(D).powf(2.0 / D as f64) / e, D as f64, m, beta, 1.0);
+                fp
+            } else {
+                let mut fp = frac(0.0, [0.0; D], (kv.0, kv.1, 1.0));
+                fp.quad = (w * r::volume(D) * e.powf(-(D as f64) / 2.0), D as f64, m, beta, D as f64 / 2.0);
+                fp
+            };
+            out.push(piece(SpatialRole::Cell, fp));
+        }
+        // Planar criteria never reach a simplex mesh (`Spec::parse` refuses them).
+        _ => {}
+    }
+}

@@ -1,0 +1,250 @@
+//! Optimal placement of one vertex of a simplex mesh: solve the star's quasi-convex program
+//! (LP-type driver of combinatorial dimension d+1), verify its certificate, and accept the
+//! move under the same rules as in the plane ([`crate::criteria::place`]): fixed vertices
+//! never move; a vertex whose optimum does not beat its star's current worst by more than
+//! [`STAY_TOL`] stays; a candidate is accepted only if exact predicates say every simplex of
+//! the star stays valid and the star's worst badness, by the mesh-level function
+//! ([`super::simplex_badness`]), does not rise.
+
+use super::program::{simplex_star_program_into, SimplexProgram};
+use super::{simplex_cell_badness, SpatialRole};
+use crate::criteria::mixture::MARGIN_ACTIVE_TOL;
+use crate::criteria::place::{PlaceOptions, PlacementStatus, Solver, STAY_TOL};
+use crate::criteria::{Criterion, Spec};
+use crate::mesh::Mesh;
+use crate::qcp::{self, Status};
+use crate::{Error, Result};
+
+/// Reusable buffers of spatial placements.
+#[derive(Debug)]
+pub struct SpatialWorkspace<const D: usize> {
+    prog: SimplexProgram<D>,
+    solution: qcp::Solution<D>,
+    qws: qcp::Workspace<D>,
+    cell_badness: Vec<f64>,
+    check_certificates: bool,
+}
+
+impl<const D: usize> Default for SpatialWorkspace<D> {
+    fn default() -> Self {
+        SpatialWorkspace {
+            prog: SimplexProgram::default(),
+            solution: qcp::Solution::empty([0.0; D]),
+            qws: qcp::Workspace::new(),
+            cell_badness: Vec::new(),
+            check_certificates: true,
+        }
+    }
+}
+
+impl<const D: usize> SpatialWorkspace<D> {
+    /// A workspace that does not re-verify certificates (sweeps: every move is judged by the
+    /// exact acceptance test anyway).
+    pub fn without_certificate_checks(mut self) -> Self {
+        self.check_certificates = false;
+        self
+    }
+    /// The star's per-cell badness after the last accepted move, in the order of
+    /// `mesh.cells_of(v)` (frozen cells: −inf).
+    pub fn moved_cell_badness(&self) -> &[f64] {
+        &self.cell_badness
+    }
+    /// The program of the last placement.
+    pub fn program(&self) -> &SimplexProgram<D> {
+        &self.prog
+    }
+    /// The solution of the last placement's solve.
+    pub fn solution(&self) -> &qcp::Solution<D> {
+        &self.solution
+    }
+}
+
+/// The placement of one vertex of a simplex mesh.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpatialPlacement<const D: usize> {
+    /// The vertex.
+    pub vertex: usize,
+    /// Where it goes (its current position unless it moved).
+    pub x: [f64; D],
+    /// The star's worst badness at `x`.
+    pub t: f64,
+    /// The star's worst badness at the current position.
+    pub t_before: f64,
+    /// The program's optimum max(t*, floor) (NaN when not solved).
+    pub t_opt: f64,
+    /// The solver's optimum in mesh coordinates.
+    pub x_opt: [f64; D],
+    /// What happened.
+    pub status: PlacementStatus,
+    /// The optimum sits on the kernel margin.
+    pub on_margin: bool,
+    /// The certificate verified independently ([`qcp::verify`]).
+    pub verified: bool,
+    /// The solve was only approximate.
+    pub approximate: bool,
+    /// Basis pieces: (cell, criterion, role).
+    pub basis_pieces: Vec<(usize, Criterion, SpatialRole)>,
+    /// Multipliers of the basis.
+    pub lambda: Vec<f64>,
+    /// Active kernel halfspaces (indices into the star's judged cells).
+    pub active_halfspaces: Vec<usize>,
+    /// Their multipliers.
+    pub mu: Vec<f64>,
+    /// Accepted pivots.
+    pub pivots: usize,
+    /// Distance moved, relative to the vertex's mean incident edge length.
+    pub moved_by: f64,
+}
+
+/// The worst badness of the star of `v` with `v` at `x` (or where it is), by the mesh-level
+/// function; frozen cells skipped; +inf when a cell would not be valid.
+pub fn simplex_star_badness<const D: usize>(mesh: &Mesh, v: usize, x: Option<[f64; D]>, spec: &Spec) -> f64 {
+    mesh.cells_of(v)
+        .iter()
+        .filter(|&&c| !mesh.is_frozen_cell(c as usize))
+        .map(|&c| simplex_cell_badness::<D>(mesh, c as usize, spec, x.map(|x| (v, x))))
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// The placement of vertex `v` (global optimum of its star's program, accepted under the
+/// rules of the module docs).
+pub fn place_simplex_vertex<const D: usize>(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+) -> Result<SpatialPlacement<D>> {
+    if v >= mesh.n_vertices() {
+        return Err(Error::InvalidOption(format!(
+            "vertex {v} does not exist (the mesh has {} vertices)",
+            mesh.n_vertices()
+        )));
+    }
+    let mut ws = SpatialWorkspace::default();
+    let t_before = simplex_star_badness::<D>(mesh, v, None, spec);
+    place_simplex_vertex_in(mesh, v, spec, opts, &mut ws, t_before)
+}
+
+/// [`place_simplex_vertex`] given the star's current worst `t_before` and a workspace.
+pub fn place_simplex_vertex_in<const D: usize>(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    ws: &mut SpatialWorkspace<D>,
+    t_before: f64,
+) -> Result<SpatialPlacement<D>> {
+    debug_assert_eq!(mesh.dim(), D);
+    let here: [f64; D] = mesh.point(v);
+    let mut out = SpatialPlacement {
+        vertex: v,
+        x: here,
+        t: t_before,
+        t_before,
+        t_opt: f64::NAN,
+        x_opt: here,
+        status: PlacementStatus::Fixed,
+        on_margin: false,
+        verified: false,
+        approximate: false,
+        basis_pieces: Vec::new(),
+        lambda: Vec::new(),
+        active_halfspaces: Vec::new(),
+        mu: Vec::new(),
+        pivots: 0,
+        moved_by: 0.0,
+    };
+    ws.cell_badness.clear();
+    if mesh.is_fixed(v) || mesh.cells_of(v).is_empty() {
+        return Ok(out);
+    }
+    simplex_star_program_into(mesh, v, spec, &mut ws.prog);
+    let prog = &ws.prog;
+    if prog.pieces.is_empty() {
+        // Only x-independent pieces: nothing to optimise.
+        out.status = PlacementStatus::Optimal;
+        out.t_opt = prog.floor;
+        return Ok(out);
+    }
+    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
+    let x0 = [0.0; D];
+    match opts.solver {
+        Solver::LpType => {
+            qcp::solve_into(&mut ws.qws, &prog.pieces, &prog.kernel, x0, &so, &mut ws.solution);
+            if ws.solution.status != Status::Optimal {
+                let r = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so);
+                if r.status == Status::Optimal || r.t < ws.solution.t {
+                    ws.solution = r;
+                }
+            }
+        }
+        Solver::Reference => ws.solution = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so),
+        Solver::Descent => {
+            ws.solution = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &Default::default())
+        }
+    }
+    let sol = &ws.solution;
+    out.pivots = sol.pivots;
+    out.approximate = sol.status != Status::Optimal;
+    if ws.check_certificates && sol.status == Status::Optimal {
+        out.verified = qcp::verify(&prog.pieces, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok();
+    }
+    out.basis_pieces = sol
+        .basis
+        .iter()
+        .filter_map(|&i| prog.pieces.get(i))
+        .map(|p| (p.cell as usize, p.criterion, p.role))
+        .collect();
+    out.lambda = sol.lambda.clone();
+    out.active_halfspaces = sol.active_halfspaces.clone();
+    out.mu = sol.mu.clone();
+    let t_opt = sol.t.max(prog.floor);
+    out.t_opt = t_opt;
+    let y = sol.x;
+    if !(y.iter().all(|c| c.is_finite()) && t_opt.is_finite()) {
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    let cand = prog.to_global(&y);
+    out.x_opt = cand;
+    out.on_margin = prog.kernel.iter().any(|hs| {
+        let n = crate::geom::dot(hs.a, hs.a).sqrt();
+        -hs.violation(&y) <= MARGIN_ACTIVE_TOL * n
+    });
+    if t_opt >= t_before - STAY_TOL * (1.0 + t_before.abs()) {
+        out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
+        return Ok(out);
+    }
+    // The star at the candidate, from scratch: exact validity and the mesh-level badness.
+    let mut t_after = f64::NEG_INFINITY;
+    for &c in mesh.cells_of(v) {
+        let c = c as usize;
+        let b = if mesh.is_frozen_cell(c) {
+            f64::NEG_INFINITY
+        } else {
+            simplex_cell_badness::<D>(mesh, c, spec, Some((v, cand)))
+        };
+        if b == f64::INFINITY || b.is_nan() {
+            ws.cell_badness.clear();
+            out.status = PlacementStatus::Rejected;
+            return Ok(out);
+        }
+        ws.cell_badness.push(b);
+        t_after = t_after.max(b);
+    }
+    if t_after > t_before || cand == here {
+        ws.cell_badness.clear();
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    out.x = cand;
+    out.t = t_after;
+    let mut d2 = 0.0;
+    for i in 0..D {
+        let d = (cand[i] - here[i]) / prog.h;
+        d2 += d * d;
+    }
+    out.moved_by = d2.sqrt();
+    out.status = if out.approximate { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
+    Ok(out)
+}

@@ -1,0 +1,154 @@
+//! The program of one free vertex of a simplex mesh (tetrahedra, d-simplices), in its local
+//! frame: the pieces of every criterion on every simplex of the star and the star's kernel,
+//! shrunk by the strict margin (as in the plane, [`crate::criteria::mixture`]).
+
+use super::pieces::{push_pieces, SpatialPiece};
+use crate::criteria::{Spec, KERNEL_MARGIN};
+use crate::geom::{dot, sub};
+use crate::mesh::Mesh;
+use crate::qcp::{Family, Halfspace};
+use crate::quality::simplex as sx;
+
+/// The program of one simplex-mesh vertex star (local frame: origin at the vertex, unit its
+/// mean incident edge length).
+#[derive(Clone, Debug)]
+pub struct SimplexProgram<const D: usize> {
+    /// The vertex.
+    pub vertex: usize,
+    /// Frame origin (the vertex's position when the program was built).
+    pub origin: [f64; D],
+    /// Frame scale.
+    pub h: f64,
+    /// The x-dependent pieces (weighted, local frame).
+    pub pieces: Vec<SpatialPiece<D>>,
+    /// The largest x-independent piece, −inf when none.
+    pub floor: f64,
+    /// The shrunk kernel: one halfspace per simplex of the star, in the order of `cells`.
+    pub kernel: Vec<Halfspace<D>>,
+    /// Cells of the star (judged ones: frozen cells are left out).
+    pub cells: Vec<u32>,
+    /// The centroid of the star's link vertices (local frame).
+    pub centre: [f64; D],
+}
+
+impl<const D: usize> Default for SimplexProgram<D> {
+    fn default() -> Self {
+        SimplexProgram {
+            vertex: 0,
+            origin: [0.0; D],
+            h: 1.0,
+            pieces: Vec::new(),
+            floor: f64::NEG_INFINITY,
+            kernel: Vec::new(),
+            cells: Vec::new(),
+            centre: [0.0; D],
+        }
+    }
+}
+
+impl<const D: usize> SimplexProgram<D> {
+    /// Maps a local point to mesh coordinates.
+    pub fn to_global(&self, y: &[f64; D]) -> [f64; D] {
+        let mut x = self.origin;
+        for i in 0..D {
+            x[i] += self.h * y[i];
+        }
+        x
+    }
+    /// The program's objective at local y (max over pieces and the floor).
+    pub fn objective(&self, y: &[f64; D]) -> f64 {
+        self.pieces.iter().map(|p| p.value(y)).fold(self.floor, f64::max)
+    }
+    /// The smallest kernel slack at local y, as a distance (negative outside).
+    pub fn kernel_slack(&self, y: &[f64; D]) -> f64 {
+        self.kernel.iter().map(|hs| -hs.violation(y) / dot(hs.a, hs.a).sqrt()).fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Builds the program of vertex `v` of a simplex mesh of dimension D into `prog` (buffers
+/// reused).
+pub fn simplex_star_program_into<const D: usize>(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    prog: &mut SimplexProgram<D>,
+) {
+    let origin: [f64; D] = mesh.point(v);
+    let h = {
+        let s = spec.vertex_scale(v);
+        if s > 0.0 && s.is_finite() {
+            s
+        } else {
+            1.0
+        }
+    };
+    prog.vertex = v;
+    prog.origin = origin;
+    prog.h = h;
+    prog.pieces.clear();
+    prog.kernel.clear();
+    prog.cells.clear();
+    prog.floor = f64::NEG_INFINITY;
+    let margin = KERNEL_MARGIN * spec.vertex_scale(v) / h;
+    let mut centre = [0.0; D];
+    let mut n_link = 0usize;
+    for &c in mesh.cells_of(v) {
+        let c = c as usize;
+        if mesh.is_frozen_cell(c) {
+            continue;
+        }
+        let nodes = mesh.cell(c);
+        let slot = nodes.iter().position(|&u| u as usize == v).unwrap_or(0);
+        let mut f = [[0.0; D]; 8];
+        let mut k = 0;
+        for &u in nodes {
+            if u as usize != v {
+                let p: [f64; D] = mesh.point(u as usize);
+                for i in 0..D {
+                    f[k][i] = (p[i] - origin[i]) / h;
+                }
+                for i in 0..D {
+                    centre[i] += f[k][i];
+                }
+                n_link += 1;
+                k += 1;
+            }
+        }
+        // Moving v to the front of a positively oriented node list is `slot` transpositions:
+        // swap two fixed nodes when that is odd, so that det[f_i − x] > 0 on the valid side.
+        if slot % 2 == 1 {
+            f.swap(0, 1);
+        }
+        let fixed = &f[..D];
+        let hc = spec.cell_scale(c) / h;
+        for &(crit, w) in spec.terms() {
+            push_pieces(crit, w, fixed, hc, c as u32, &mut prog.pieces, &mut prog.floor);
+        }
+        // Kernel: F(x) = N·(f_1 − x) > 0, shrunk to a distance of min(margin, clearance).
+        let mut dirs = [[0.0; D]; 8];
+        for i in 1..D {
+            dirs[i - 1] = sub(f[i], f[0]);
+        }
+        let nrm = sx::cross_nd::<D>(&dirs[..D - 1]);
+        let len = dot(nrm, nrm).sqrt();
+        let f0 = dot(nrm, f[0]);
+        let clearance = if len > 0.0 { f0 / len } else { 0.0 };
+        let delta = margin.min(clearance).max(0.0);
+        // −N·x ≤ −(δ |N| − N·f_1)  ⇔  N·x ≤ N·f_1 − δ |N|.
+        prog.kernel.push(Halfspace { a: nrm, b: f0 - delta * len });
+        prog.cells.push(c as u32);
+    }
+    if n_link > 0 {
+        for c in centre.iter_mut() {
+            *c /= n_link as f64;
+        }
+    }
+    prog.centre = centre;
+}
+
+/// The program of vertex `v` (see [`simplex_star_program_into`]).
+pub fn simplex_star_program<const D: usize>(mesh: &Mesh, v: usize, spec: &Spec) -> SimplexProgram<D> {
+    let mut p = SimplexProgram::default();
+    simplex_star_program_into(mesh, v, spec, &mut p);
+    p
+}
