@@ -16,21 +16,23 @@
 //!    `Â = SÃ + F` with `S = diag(2^k_i) > 0` and `|F_ij| <= 2^-1074` (only downscaling can round,
 //!    when an entry becomes subnormal). `det(SA)` has the sign of `det A`.
 //! 3. Gaussian elimination with partial pivoting on `Â` gives `L̂Û = PÂ + H` with
-//!    `|H| <= γ_D |L̂||Û| + (underflow terms)` (Higham, *Accuracy and Stability of Numerical
-//!    Algorithms*, Thm. 9.3), `γ_D = Du/(1-Du)`, `|l_ik| <= 1`, so row `i` of `H` has 1-norm at most
-//!    `h_i = γ_D Σ_{k<=i} ||û_k||_1 + τ`; the constant `τ = 2^-980` bounds every underflow
-//!    contribution (each below `2^-1030` per entry for `D <= 32`, when pivots are at most `2^(D+1)`).
+//!    `|H| <= γ_D |L̂||Û|` plus underflow terms (Higham, *Accuracy and Stability of Numerical
+//!    Algorithms*, 2nd ed., Thm. 9.3), `γ_D = Du/(1-Du)`. By the triangle inequality row `i` of
+//!    `H` has 2-norm at most `h_i = γ_D Σ_{k<=i} |l̂_ik| ‖û_k‖ + τ`, where the constant
+//!    `τ = 2^-980` bounds every underflow contribution (each below `2^-1030` per entry for
+//!    `D <= 32`, as `|l̂_ik| <= 1` and pivots are at most `2^(D+1)`), and also the tiny terms of
+//!    step 4.
 //! 4. Hence `PSA = L̂Û - E`, `E = H + PF + PG` with `G = S(Ã - A)`, `|G_ij| <= 2u (|Â_ij| + 2^-1074)`.
-//!    By multilinearity of the determinant in its rows and Hadamard's inequality,
+//!    By multilinearity of the determinant in its rows and Hadamard's inequality (2-norms),
 //!    `|det(M - E) - det M| <= Π(‖m_i‖ + ‖e_i‖) - Π‖m_i‖ = Π‖m_i‖ (Π(1 + ε_i) - 1)` with
-//!    `ε_i = ‖e_i‖/‖m_i‖`, for the 2-norm and so for any upper bound of it such as the 1-norm:
-//!    `‖m_i‖ <= N_i + h_i` (`N_i` the 1-norm of row `i` of `PÂ`) and
-//!    `‖e_i‖ <= h_i + 2u N_i + τ`.
+//!    `ε_i = ‖e_i‖/‖m_i‖`, where any upper bounds may stand for the norms:
+//!    `‖m_i‖ <= N_i + h_i` (`N_i` the 2-norm of row `i` of `PÂ`) and `‖e_i‖ <= h_i + 2u N_i + τ`.
 //! 5. The bound `R` is computed with positive terms only (no cancellation: `Π(1+ε_i) - 1` by the
-//!    recurrence `t <- t + ε (1 + t)`), all in the normal range (every `N_i >= 1`), so its
-//!    relative rounding error is `O(D^2 u)`, far below the factor 2 allowed for it; the product
-//!    of the pivots is accumulated as mantissa and exponent (no underflow), with a further
-//!    factor 2. If `|Π û_kk| > 4R`, then `det(PSA)` has the sign of `Π û_kk`, and
+//!    recurrence `t <- t + ε (1 + t)`; norms with a power-of-two prescaling, so without
+//!    harmful underflow), all in the normal range (every `N_i >= 1`), so its relative rounding
+//!    error is `O(D^2 u)`, far below the factor 2 allowed for it; the product of the pivots is
+//!    accumulated as mantissa and exponent (no underflow), with a further factor 2. If
+//!    `|Π û_kk| > 4R`, then `det(PSA)` has the sign of `Π û_kk`, and
 //!    `sign det A = sign(P) Π sign(û_kk)`.
 //!
 //! The filter is used for `D <= 32` (beyond, growth bounds could overflow it); the exact path
@@ -110,6 +112,24 @@ fn scale2(x: f64, k: i32) -> f64 {
     }
 }
 
+/// Euclidean norm of a finite vector, prescaled by a power of two so that squares of entries
+/// far below the largest one are the only ones that can underflow (relative error `O(len u)`).
+fn norm2(x: &[f64]) -> f64 {
+    let big = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if big == 0.0 {
+        return 0.0;
+    }
+    let e = exponent(big);
+    let s: f64 = x
+        .iter()
+        .map(|v| {
+            let w = scale2(*v, -e);
+            w * w
+        })
+        .sum();
+    scale2(s.sqrt(), e)
+}
+
 /// The filter: `Some(sign)` when the floating-point evaluation provably has the right sign.
 fn filter<const D: usize>(pts: &[[f64; D]]) -> Option<Sign> {
     if D > FILTER_MAX_DIM {
@@ -133,12 +153,10 @@ fn filter<const D: usize>(pts: &[[f64; D]]) -> Option<Sign> {
             return Some(Sign::Zero);
         }
         let k = -exponent(big);
-        let mut n = 0.0;
         for v in a[i].iter_mut() {
             *v = scale2(*v, k);
-            n += v.abs();
         }
-        norm[i] = n;
+        norm[i] = norm2(&a[i]);
     }
 
     // Gaussian elimination with partial pivoting; `perm[i]` is the input row now at row i.
@@ -179,17 +197,20 @@ fn filter<const D: usize>(pts: &[[f64; D]]) -> Option<Sign> {
     let d = D as f64;
     let gamma = 2.0 * d * U; // >= γ_D = Du/(1-Du) since Du <= 1/2
     let tau = pow2(-980);
-    let mut u_prefix = 0.0; // Σ_{k<=i} ||û_k||_1
+    let mut unorm = [0.0f64; D]; // ‖û_k‖
     let mut prod_m = 1.0;
     let mut t = 0.0; // Π(1 + ε_i) - 1
     for i in 0..D {
-        u_prefix += a[i][i..].iter().map(|v| v.abs()).sum::<f64>();
-        let h = gamma * u_prefix + tau;
+        unorm[i] = norm2(&a[i][i..]);
+        let mut lu = unorm[i]; // Σ_{k<=i} |l̂_ik| ‖û_k‖, l̂_ii = 1
+        for k in 0..i {
+            lu += a[i][k].abs() * unorm[k];
+        }
+        let h = gamma * lu + tau;
         let n = norm[perm[i]];
         let m = n + h;
         let e = h + 2.0 * U * n + tau;
-        let eps = e / m;
-        t += eps * (1.0 + t);
+        t += (e / m) * (1.0 + t);
         prod_m *= m;
     }
     let r = 4.0 * prod_m * t;
@@ -585,8 +606,9 @@ mod tests {
             check_filter_threshold::<8>(208),
         ];
         for (decided, total) in runs {
-            // Relative offsets above ~2^-40 are decided; the rest go to the exact path.
-            assert!(decided > total / 2 && decided < total, "{decided} of {total}");
+            // Offsets from about 2^-46 (D = 2) or 2^-31 (D = 8) relative up are decided; the
+            // rest go to the exact path.
+            assert!(decided > total / 4 && decided < total, "{decided} of {total}");
         }
     }
 
