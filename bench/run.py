@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Benchmark harness: runs the Rust throughput examples (and, when present, the peer
-comparison) and writes BENCHMARKS.md with the machine, the command and the figures.
+"""Benchmark harness: runs the Rust throughput examples (and, when present, the planar and
+tetrahedral peer comparisons) and writes BENCHMARKS.md with the machine, the command and the
+figures.
 
 Usage: python bench/run.py [--quick] [--out BENCHMARKS.md]
 
@@ -383,6 +384,9 @@ def main(argv: list[str] | None = None) -> int:
         sections.append(["## Minimum angle against peers", "", f"Skipped: {e}."])
     else:
         sections.append(peers.table() + [""] + peers.shared_table())
+    import peers3d  # meshes whose generator (gmsh, tetgen) is missing are left out
+
+    sections.append(peers3d.table(args.quick))
     if EXAMPLES != PLAIN:
         sections.append(build_comparison(args.quick))
     cmd = "make bench" + ("  (python bench/run.py --quick)" if args.quick else "")
