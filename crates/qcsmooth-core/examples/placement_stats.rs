@@ -10,7 +10,7 @@ fn main() {
         stars.push(random_star(&mut rng));
     }
     let mut specs: Vec<Vec<(String, f64)>> =
-        Criterion::ALL.iter().map(|c| vec![(c.name().to_string(), 1.0)]).collect();
+        Criterion::for_dim(2).map(|c| vec![(c.name().to_string(), 1.0)]).collect();
     specs.push(vec![("min-angle".into(), 1.0), ("max-edge".into(), 0.7), ("min-area".into(), 0.3)]);
     specs.push(vec![("min-angle".into(), 1.0), ("max-angle".into(), 1.0)]);
     for items in specs {

@@ -8,7 +8,7 @@ use qcsmooth_core::smooth::optimal::optimal;
 use qcsmooth_core::smooth::SweepStats;
 fn main() {
     let n: usize = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(40);
-    for c in Criterion::ALL {
+    for c in Criterion::for_dim(2) {
         let mut rng = Rng(9);
         let mut m = jittered_grid(&mut rng, n, 0.35);
         let o = SmoothOptions {

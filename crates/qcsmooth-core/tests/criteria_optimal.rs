@@ -31,13 +31,8 @@ fn worst_badness(m: &Mesh, s: &Spec) -> f64 {
 }
 
 fn criterion_name() -> impl Strategy<Value = &'static str> {
-    (0..Criterion::ALL.len() + 1).prop_map(|i| {
-        if i < Criterion::ALL.len() {
-            Criterion::ALL[i].name()
-        } else {
-            "mix"
-        }
-    })
+    let planar: Vec<Criterion> = Criterion::for_dim(2).collect();
+    (0..planar.len() + 1).prop_map(move |i| if i < planar.len() { planar[i].name() } else { "mix" })
 }
 
 fn items(name: &str) -> Vec<(&'static str, f64)> {

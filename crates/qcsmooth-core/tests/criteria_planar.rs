@@ -85,6 +85,8 @@ fn oracle_value(c: Criterion, x: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
         Criterion::MinInradius => k / ((l + la + lb) / 2.0),
         Criterion::MinAreaLengthRatio => 4.0 * 3f64.sqrt() * k / (l * l + la * la + lb * lb),
         Criterion::MaxAngle => tx.max(ta).max(tb),
+        // Simplex criteria: not planar (the loops above take `Criterion::for_dim(2)`).
+        _ => unreachable!("{} is not a planar criterion", c.name()),
     }
 }
 
@@ -108,7 +110,7 @@ fn level_functions_match_closed_forms() {
     for _ in 0..2000 {
         let (x, a, b) = random_triangle(&mut rng);
         let h = rng.unif(0.3, 3.0);
-        for c in Criterion::ALL {
+        for c in Criterion::for_dim(2) {
             let t = triangle_badness(c, x, a, b, h);
             let got = c.absolute(t, h);
             let want = oracle_value(c, x, a, b);
@@ -130,7 +132,7 @@ fn equilateral_triangle_of_side_h_has_badness_one() {
         let a = [0.0, 0.0];
         let b = [h, 0.0];
         let x = [h / 2.0, h * 3f64.sqrt() / 2.0];
-        for c in Criterion::ALL {
+        for c in Criterion::for_dim(2) {
             let t = triangle_badness(c, x, a, b, h);
             assert!((t - 1.0).abs() < 1e-12, "{}: {t}", c.name());
         }
@@ -139,7 +141,7 @@ fn equilateral_triangle_of_side_h_has_badness_one() {
 
 #[test]
 fn inverted_triangle_has_infinite_badness() {
-    for c in Criterion::ALL {
+    for c in Criterion::for_dim(2) {
         assert_eq!(
             triangle_badness(c, [0.5, -0.5], [0.0, 0.0], [1.0, 0.0], 1.0),
             f64::INFINITY,
@@ -182,7 +184,7 @@ fn gradients_and_hessians_match_finite_differences() {
         }
         let h = rng.unif(0.3, 3.0);
         let w = rng.unif(0.2, 5.0);
-        for c in Criterion::ALL {
+        for c in Criterion::for_dim(2) {
             for p in pieces(c, a, b, h, w) {
                 let g = p.grad(&x);
                 let hs = p.hess(&x).expect("every planar piece gives its Hessian");
@@ -226,7 +228,7 @@ fn fractional_forms_are_consistent() {
     for _ in 0..500 {
         let (x, a, b) = random_triangle(&mut rng);
         let h = rng.unif(0.3, 3.0);
-        for c in Criterion::ALL {
+        for c in Criterion::for_dim(2) {
             for p in pieces(c, a, b, h, 1.7) {
                 let Some(f) = p.fractional(&x) else { continue };
                 seen += 1;
@@ -304,7 +306,7 @@ fn sampling_violations(f: &dyn Fn([f64; 2]) -> f64, segments: usize, seed: u64) 
 #[test]
 fn feasible_regions_are_convex() {
     let (a, b) = ([0.0, 0.0], [1.0, 0.0]);
-    for c in Criterion::ALL {
+    for c in Criterion::for_dim(2) {
         let elem = |x: [f64; 2]| triangle_badness(c, x, a, b, 1.0);
         let (bad, n) = sampling_violations(&elem, 1500, 21 + c as u64);
         if !c.quasi_convex() {
@@ -341,7 +343,7 @@ fn weights_scale_pieces_linearly() {
     let mut rng = Rng(14);
     for _ in 0..200 {
         let (x, a, b) = random_triangle(&mut rng);
-        for c in Criterion::ALL {
+        for c in Criterion::for_dim(2) {
             let p1 = pieces(c, a, b, 1.3, 1.0);
             let p2 = pieces(c, a, b, 1.3, 2.5);
             for (u, v) in p1.iter().zip(&p2) {
@@ -360,7 +362,9 @@ fn catalogue_lists_every_criterion_once() {
         assert_eq!(info.name, c.name());
         assert_eq!(Criterion::from_name(info.name), Some(c));
         assert_eq!(info.quasi_convex, c.quasi_convex());
-        assert!(info.dim == 2 && !info.description.is_empty());
+        assert!(!info.description.is_empty());
+        assert_eq!(info.dims.contains(&2), c.applies_to_dim(2));
+        assert_eq!(info.dims.contains(&3), c.applies_to_dim(3));
     }
     let mut names: Vec<_> = cat.iter().map(|i| i.name).collect();
     names.sort();

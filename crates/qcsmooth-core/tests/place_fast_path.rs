@@ -26,7 +26,7 @@ fn spec(items: &[(&str, f64)], m: &Mesh) -> Spec {
 /// Every single criterion, and a three-term mixture.
 fn all_items() -> Vec<Vec<(&'static str, f64)>> {
     let mut out: Vec<Vec<(&'static str, f64)>> =
-        Criterion::ALL.iter().map(|c| vec![(c.name(), 1.0)]).collect();
+        Criterion::for_dim(2).map(|c| vec![(c.name(), 1.0)]).collect();
     out.push(vec![("min-angle", 1.0), ("max-edge", 0.7), ("max-aspect-ratio", 0.3)]);
     out
 }
@@ -93,6 +93,8 @@ fn closed_form(c: Criterion, p: [[f64; 2]; 3]) -> f64 {
         }
         Criterion::MinInradius => 2.0 * area / perim,
         Criterion::MinAreaLengthRatio => 4.0 * 3f64.sqrt() * area / (l0 * l0 + l1 * l1 + l2 * l2),
+        // Simplex criteria: not planar (the cases take `Criterion::for_dim(2)`).
+        _ => unreachable!("{} is not a planar criterion", c.name()),
     }
 }
 
@@ -347,7 +349,7 @@ fn badness_threshold_orders_like_reported_values() {
     let mut rng = Rng(74);
     let m = jittered_grid(&mut rng, 4, 0.2);
     let mut cases = all_items();
-    cases.extend(Criterion::ALL.iter().map(|c| vec![(c.name(), 0.35)]));
+    cases.extend(Criterion::for_dim(2).map(|c| vec![(c.name(), 0.35)]));
     for items in cases {
         let s = spec(&items, &m);
         // Thresholds and badness values from real cells (both sides of each threshold).

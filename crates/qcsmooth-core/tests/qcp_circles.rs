@@ -340,7 +340,7 @@ fn circle_only_programs_equal_the_converted_general_program() {
     for round in 0..60 {
         let m = random_star(&mut rng);
         let mut items: Vec<Vec<(String, f64)>> =
-            Criterion::ALL.iter().map(|c| vec![(c.name().to_string(), 0.8)]).collect();
+            Criterion::for_dim(2).map(|c| vec![(c.name().to_string(), 0.8)]).collect();
         items.push(vec![("min-angle".into(), 1.0), ("max-aspect-ratio".into(), 0.5)]);
         items.push(vec![("min-angle".into(), 1.0), ("max-edge".into(), 0.5)]);
         for it in items {

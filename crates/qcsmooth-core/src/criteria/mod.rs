@@ -140,6 +140,11 @@ impl Criterion {
         Criterion::MinVolumeLength,
     ];
 
+    /// The criteria that apply to meshes of dimension `dim`, in catalogue order.
+    pub fn for_dim(dim: usize) -> impl Iterator<Item = Criterion> {
+        Criterion::ALL.into_iter().filter(move |c| c.applies_to_dim(dim))
+    }
+
     /// CLI name.
     pub const fn name(self) -> &'static str {
         match self {

@@ -72,9 +72,9 @@ pub mod reference {
     use crate::quality::simplex::regular_volume;
 
     /// tan of the regular tetrahedron's dihedral angle arccos(1/3): 2√2.
-    pub const TAN_DIHEDRAL_3: f64 = 2.828_427_124_746_190;
+    pub const TAN_DIHEDRAL_3: f64 = 2.0 * std::f64::consts::SQRT_2;
     /// tan of half the regular tetrahedron's solid angle arccos(23/27): √2 / 5.
-    pub const TAN_HALF_SOLID_3: f64 = 0.282_842_712_474_619;
+    pub const TAN_HALF_SOLID_3: f64 = std::f64::consts::SQRT_2 / 5.0;
 
     /// Volume of the regular d-simplex of unit side.
     pub fn volume(d: usize) -> f64 {
@@ -199,6 +199,6 @@ pub fn simplex_valid<const D: usize>(p: &[[f64; D]]) -> bool {
             let q = |i: usize| [p[i][0], p[i][1], p[i][2]];
             crate::geom::orient3d(q(0), q(1), q(2), q(3)) == Sign::Positive
         }
-        _ => sx::det_volume(p) > 0.0,
+        _ => crate::geom::orient_nd(p) == Sign::Positive,
     }
 }

@@ -1,8 +1,8 @@
 //! Optimal placement of one vertex of a simplex mesh: solve the star's quasi-convex program
 //! (LP-type driver of combinatorial dimension d+1), verify its certificate, and accept the
 //! move under the same rules as in the plane ([`crate::criteria::place`]): fixed vertices
-//! never move; a vertex whose optimum does not beat its star's current worst by more than
-//! [`STAY_TOL`] stays; a candidate is accepted only if exact predicates say every simplex of
+//! never move; a vertex whose optimum does not beat its star's current worst (or the
+//! program's value where it stands, when that is lower) by more than [`STAY_TOL`] stays; a candidate is accepted only if exact predicates say every simplex of
 //! the star stays valid and the star's worst badness, by the mesh-level function
 //! ([`super::simplex_badness`]), does not rise.
 
@@ -211,7 +211,11 @@ pub fn place_simplex_vertex_in<const D: usize>(
         let n = crate::geom::dot(hs.a, hs.a).sqrt();
         -hs.violation(&y) <= MARGIN_ACTIVE_TOL * n
     });
-    if t_opt >= t_before - STAY_TOL * (1.0 + t_before.abs()) {
+    // The gain is judged against the program's own value at the current position too: for
+    // the external criteria the mesh-level worst counts every vertex or ridge, the program
+    // only the moving vertex's, so a vertex at its program's optimum stays.
+    let t_here = t_before.min(prog.objective(&x0));
+    if t_opt >= t_here - STAY_TOL * (1.0 + t_here.abs()) {
         out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
         return Ok(out);
     }
