@@ -344,43 +344,24 @@ def star_case(crit: str, k: int):
 #: which the oracles fail; each maps to its reason, and the tests it fails are xfail(strict).
 _APPROX = "lp-type and reference answer moved-approximate (uncertified) with a t_opt above the optimum"
 FOUND: dict[tuple[str, int], dict[str, str]] = {
-    ("min-altitude", 94): dict.fromkeys(
-        ("sampling", "solvers", "cvx"), f"{_APPROX}: 10.83196487443149 vs 9.279655191937119 (descent, verified)"
-    ),
-    ("min-altitude", 460): dict.fromkeys(
-        ("sampling", "solvers", "cvx"), f"{_APPROX}: 19.237654947188062 vs 16.38064239863924 (descent, verified)"
-    ),
-    ("min-altitude", 450): {
-        "sampling": "lp-type status 'moved' with verified False (approximate False, one-piece basis Corner(1), "
-        "pivots 0), while reference verifies the same basis and t_opt 6.880150611478864",
+    # Stars on which the LP-type drivers alone end uncertified (a basis computation fails);
+    # the placement then falls back to the reference driver and the primal descent, and keeps
+    # the first certified answer (these cases check that fallback).
+    ("min-altitude", 94): {},
+    ("min-altitude", 460): {},
+    ("min-altitude", 450): {},
+    ("max-total-face-area", 963): {},
+    ("max-total-face-area", 235): {},
+    ("max-total-face-area", 85): {},
+    ("max-containing-radius", 119): {},
+    ("max-external-dihedral", 1180): {},
+    ("min-interior-solid-angle", 1021): {},
+    ("min-interior-solid-angle", 261): {},
+    # No solver certifies this one: the answer (descent, on the margin) is 6e-9 above the
+    # best sample.
+    ("max-total-face-area", 49): {
+        "sampling": "uncertified (moved-approximate): 0.9049023126475324 vs sampled 0.9049023063552425",
     },
-    ("max-total-face-area", 49): dict.fromkeys(
-        ("sampling", "solvers"), f"{_APPROX}: 0.9120303789274463 vs 0.9049023126475324 (descent, unverified, on the margin)"
-    ),
-    ("max-total-face-area", 963): dict.fromkeys(
-        ("sampling", "solvers"), f"{_APPROX}: 0.9400035304200507 vs 0.9183283359726419 (descent, verified)"
-    ),
-    ("max-total-face-area", 235): {
-        "sampling": f"{_APPROX}: 0.7797712659503991 vs 0.7797712343142931 (descent, verified; on the margin)",
-    },
-    ("max-total-face-area", 85): {
-        "solvers": "descent answers 'unsolved' at the start (t_opt = t_before 1.1739142270372795) where lp-type and "
-        "reference certify 1.096027595007672",
-    },
-    ("max-containing-radius", 119): dict.fromkeys(
-        ("sampling", "solvers"), f"{_APPROX}: 1.2050229769271417 vs 1.1758334392424719 (descent, verified)"
-    ),
-    ("max-external-dihedral", 1180): dict.fromkeys(
-        ("sampling", "solvers", "cvx"), f"{_APPROX}: 2.393560936893062 vs 2.349337732731715 (descent, verified)"
-    ),
-    ("min-interior-solid-angle", 1021): dict.fromkeys(
-        ("sampling", "solvers"), f"{_APPROX}: 55.87910827020334 vs 4.689776619344458 (descent, verified)"
-    ),
-    ("min-interior-solid-angle", 261): dict.fromkeys(
-        ("sampling", "solvers"),
-        "status 'rejected' (approximate) with the program's t_opt 4.374390876255114 (lp-type and reference) "
-        "vs 3.7088636499248477 (descent)",
-    ),
 }
 
 
@@ -595,8 +576,15 @@ def test_lp_type_and_descent_agree(crit, k):
     de = place(pts, tets, crit, solver="descent")
     t_lp, t_ref, t_de = lp["t_opt"], ref["t_opt"], de["t_opt"]
     where = (crit, k, lp["status"], ref["status"], de["status"])
-    assert close(t_lp, t_ref, 1e-9), (where, t_lp, t_ref)
-    assert close(t_lp, t_de, 1e-6), (where, t_lp, t_de)
+    # The production solve (LP-type, falling back to the reference driver and the descent when
+    # it cannot certify) is never worse than either alone, and equal to each that certifies.
+    assert t_lp <= t_ref + 1e-9 * max(1.0, abs(t_ref)), (where, t_lp, t_ref)
+    assert t_lp <= t_de + 1e-9 * max(1.0, abs(t_de)), (where, t_lp, t_de)
+    if not ref["approximate"]:
+        assert close(t_lp, t_ref, 1e-9), (where, t_lp, t_ref)
+    if not de["approximate"] and de["status"] in ("moved", "optimal"):
+        assert close(t_lp, t_de, 1e-6), (where, t_lp, t_de)
+    assert not lp["approximate"] or ref["approximate"], where
 
 
 # ----------------------------------------------------------------------------- oracle 4

@@ -137,7 +137,7 @@ fn pieces_reproduce_the_mesh_level_badness() {
             let prog = simplex_star_program::<3>(&m, 0, &s);
             for _ in 0..20 {
                 let y = kernel_point(&mut rng, &prog);
-                let obj = prog.objective(&y);
+                let obj = prog.objective_badness(&y);
                 let mesh_level = simplex_star_badness::<3>(&m, 0, Some(prog.to_global(&y)), &s);
                 if external(c) {
                     assert!(obj <= mesh_level * (1.0 + 1e-9) + 1e-12, "{}: {obj} > {mesh_level}", c.name());
@@ -246,7 +246,11 @@ fn optima_are_certified_and_the_solvers_agree() {
             let prog = simplex_star_program::<3>(&m, 0, &s);
             for _ in 0..400 {
                 let y = kernel_point(&mut rng, &prog);
-                assert!(prog.objective(&y) >= lp.t_opt - 1e-9 * (1.0 + lp.t_opt.abs()), "{}", c.name());
+                assert!(
+                    prog.objective_badness(&y) >= lp.t_opt - 1e-9 * (1.0 + lp.t_opt.abs()),
+                    "{}",
+                    c.name()
+                );
             }
         }
     }
@@ -267,9 +271,9 @@ fn mixtures_are_one_program_of_weighted_pieces() {
         let want = singles
             .iter()
             .zip(&items)
-            .map(|(p, (_, w))| w * p.objective(&y))
+            .map(|(p, (_, w))| w * p.objective_badness(&y))
             .fold(f64::NEG_INFINITY, f64::max);
-        assert!(rel(prog.objective(&y), want) < 1e-12);
+        assert!(rel(prog.objective_badness(&y), want) < 1e-12);
     }
     let p = place(&m, &s, Solver::LpType);
     assert!(p.verified && matches!(p.status, PlacementStatus::Moved | PlacementStatus::Optimal));

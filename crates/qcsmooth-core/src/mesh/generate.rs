@@ -164,6 +164,96 @@ pub fn perturbed_cube(n_vertices: usize, amount: f64, seed: u64) -> Mesh {
     m
 }
 
+/// The 12 vertices and 20 faces (outward, counter-clockwise) of the icosahedron.
+fn icosahedron() -> (Vec<[f64; 3]>, Vec<[usize; 3]>) {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let v = vec![
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ];
+    let f = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    (v, f)
+}
+
+/// A star-shaped polyhedron for tests and benchmarks: a perturbed icosahedron (20 tets) or its subdivision (80 tets
+/// when `fine`), link radii in [rmin, rmax], around one free vertex near the origin (vertex
+/// 0). `thin`: one link vertex pulled far in, for a nearly degenerate kernel. Every tet
+/// (x, a, b, c) positively oriented.
+pub fn icosahedral_star(seed: u64, fine: bool, thin: bool) -> Mesh {
+    let mut rng = SplitMix64(seed);
+    loop {
+        let (mut v, mut f) = icosahedron();
+        if fine {
+            // Split every face in four (edge midpoints projected to the sphere).
+            let mut mids = std::collections::HashMap::new();
+            let mut nf = Vec::new();
+            for &[a, b, c] in &f {
+                let mut mid = |i: usize, j: usize, v: &mut Vec<[f64; 3]>| -> usize {
+                    let key = (i.min(j), i.max(j));
+                    *mids.entry(key).or_insert_with(|| {
+                        let m = [0, 1, 2].map(|k| (v[i][k] + v[j][k]) / 2.0);
+                        v.push(m);
+                        v.len() - 1
+                    })
+                };
+                let (ab, bc, ca) = (mid(a, b, &mut v), mid(b, c, &mut v), mid(c, a, &mut v));
+                nf.extend_from_slice(&[[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+            }
+            f = nf;
+        }
+        let mut coords = vec![rng.uniform(-0.15, 0.15), rng.uniform(-0.15, 0.15), rng.uniform(-0.15, 0.15)];
+        let n = v.len();
+        for (i, p) in v.iter().enumerate() {
+            let len = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+            let mut r = rng.uniform(0.6, 1.4);
+            if thin && i == n / 2 {
+                r = 0.12;
+            }
+            for k in 0..3 {
+                coords.push(r * (p[k] / len + rng.uniform(-0.12, 0.12)));
+            }
+        }
+        let tets: Vec<i64> =
+            f.iter().flat_map(|&[a, b, c]| [0i64, 1 + a as i64, 1 + b as i64, 1 + c as i64]).collect();
+        if let Ok((m, _)) = Mesh::build(3, coords, &[(CellKind::Tetra, &tets)], &BuildOptions::default()) {
+            if m.n_free() == 1 && !m.is_fixed(0) {
+                return m;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -314,7 +314,16 @@ pub fn containing_radius<const D: usize>(p: &[[f64; D]]) -> f64 {
 
 /// Mean ratio (V / V_reg(l_rms))^(2/d): 1 on the regular simplex (positive volume assumed).
 pub fn mean_ratio<const D: usize>(p: &[[f64; D]]) -> f64 {
-    volume_length(p).powf(2.0 / D as f64)
+    let v = volume_length(p);
+    match D {
+        2 => v,
+        3 => {
+            let c = v.cbrt();
+            c * c
+        }
+        4 => v.sqrt(),
+        _ => v.powf(2.0 / D as f64),
+    }
 }
 
 /// Volume-length ratio V / V_reg(l_rms): 1 on the regular simplex.

@@ -97,6 +97,29 @@ pub struct SpatialPiece<const D: usize> {
 
 const TINY: f64 = 1e-300;
 
+/// (s^p, p s^(p−1), p (p−1) s^(p−2)) for s > 0, with the powers of the tetrahedral criteria
+/// (2/3 for the mean ratio's V^(2/3), 3/2 for the volume-length's (Σl²)^(3/2)) by cube and
+/// square roots instead of `powf`.
+#[inline]
+fn pow_parts(s: f64, p: f64) -> (f64, f64, f64) {
+    if p == 2.0 / 3.0 {
+        let c = s.cbrt();
+        let v = c * c;
+        (v, (2.0 / 3.0) * v / s, -(2.0 / 9.0) * v / (s * s))
+    } else if p == 1.5 {
+        let r = s.sqrt();
+        (s * r, 1.5 * r, 0.75 / r)
+    } else if p == 0.5 {
+        let r = s.sqrt();
+        (r, 0.5 / r, -0.25 / (r * s))
+    } else if p == 2.0 {
+        (s * s, 2.0 * s, 2.0)
+    } else {
+        let v = s.powf(p);
+        (v, p * v / s, p * (p - 1.0) * v / (s * s))
+    }
+}
+
 fn apply<const D: usize>(p: &[[f64; D]; D], y: [f64; D]) -> [f64; D] {
     let mut z = [0.0; D];
     for i in 0..D {
@@ -119,13 +142,13 @@ impl<const D: usize> FracPiece<D> {
         if !(l > 0.0) {
             return None;
         }
-        let d = if self.den.2 == 1.0 { l } else { l.powf(self.den.2) };
+        let d = if self.den.2 == 1.0 { l } else { pow_parts(l, self.den.2).0 };
         let mut n = self.c0 + dot(self.g, *x);
         let (qs, al, m, be, pw) = self.quad;
         if qs != 0.0 {
             let y = sub(*x, m);
             let s = al * dot(y, y) + be;
-            n += qs * if pw == 1.0 { s } else { s.max(0.0).powf(pw) };
+            n += qs * if pw == 1.0 { s } else { pow_parts(s.max(0.0), pw).0 };
         }
         for t in &self.norms[..self.n_norms] {
             let y = sub(*x, t.p);
@@ -158,9 +181,9 @@ impl<const D: usize> FracPiece<D> {
             f.d = l;
             f.gd = k;
         } else {
-            f.d = l.powf(r);
-            let g1 = r * l.powf(r - 1.0);
-            let h1 = r * (r - 1.0) * l.powf(r - 2.0);
+            let (v, d1, d2) = pow_parts(l, r);
+            f.d = v;
+            let (g1, h1) = (d1, d2);
             for i in 0..D {
                 f.gd[i] = g1 * k[i];
                 for j in 0..D {
@@ -172,11 +195,7 @@ impl<const D: usize> FracPiece<D> {
         if qs != 0.0 {
             let y = sub(*x, m);
             let s = (al * dot(y, y) + be).max(0.0);
-            let (v, g1, h1) = if pw == 1.0 {
-                (s, 1.0, 0.0)
-            } else {
-                (s.powf(pw), pw * s.powf(pw - 1.0), pw * (pw - 1.0) * s.powf(pw - 2.0))
-            };
+            let (v, g1, h1) = if pw == 1.0 { (s, 1.0, 0.0) } else { pow_parts(s, pw) };
             f.n += qs * v;
             for i in 0..D {
                 f.gn[i] += qs * g1 * 2.0 * al * y[i];

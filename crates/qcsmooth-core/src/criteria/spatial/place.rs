@@ -171,10 +171,25 @@ pub fn place_simplex_vertex_in<const D: usize>(
     match opts.solver {
         Solver::LpType => {
             qcp::solve_into(&mut ws.qws, &prog.pieces, &prog.kernel, x0, &so, &mut ws.solution);
-            if ws.solution.status != Status::Optimal {
+            // A solve that could not be certified (degenerate pivots, a basis computation that
+            // failed) is retried with the reference driver's pivot order, then with the primal
+            // descent from x0; the first certified answer wins, else the lowest level met.
+            // (Each is a feasible point: the exact acceptance test judges it like any other.)
+            let good = |s: &qcp::Solution<D>| {
+                s.status == Status::Optimal
+                    && (!ws.check_certificates
+                        || qcp::verify(&prog.pieces, &prog.kernel, s, qcp::CERTIFICATE_TOL).is_ok())
+            };
+            if !good(&ws.solution) {
                 let r = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so);
-                if r.status == Status::Optimal || r.t < ws.solution.t {
+                if good(&r) || (!good(&ws.solution) && r.t < ws.solution.t) {
                     ws.solution = r;
+                }
+            }
+            if !good(&ws.solution) {
+                let d = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &Default::default());
+                if good(&d) || d.t < ws.solution.t {
+                    ws.solution = d;
                 }
             }
         }
@@ -198,7 +213,7 @@ pub fn place_simplex_vertex_in<const D: usize>(
     out.lambda = sol.lambda.clone();
     out.active_halfspaces = sol.active_halfspaces.clone();
     out.mu = sol.mu.clone();
-    let t_opt = sol.t.max(prog.floor);
+    let t_opt = prog.badness_of(sol.t.max(prog.floor));
     out.t_opt = t_opt;
     let y = sol.x;
     if !(y.iter().all(|c| c.is_finite()) && t_opt.is_finite()) {
@@ -214,7 +229,7 @@ pub fn place_simplex_vertex_in<const D: usize>(
     // The gain is judged against the program's own value at the current position too: for
     // the external criteria the mesh-level worst counts every vertex or ridge, the program
     // only the moving vertex's, so a vertex at its program's optimum stays.
-    let t_here = t_before.min(prog.objective(&x0));
+    let t_here = t_before.min(prog.objective_badness(&x0));
     if t_opt >= t_here - STAY_TOL * (1.0 + t_here.abs()) {
         out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
         return Ok(out);

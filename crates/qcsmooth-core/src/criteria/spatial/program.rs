@@ -3,7 +3,7 @@
 //! shrunk by the strict margin (as in the plane, [`crate::criteria::mixture`]).
 
 use super::pieces::{push_pieces, SpatialPiece};
-use crate::criteria::{Spec, KERNEL_MARGIN};
+use crate::criteria::{Criterion, Spec, KERNEL_MARGIN};
 use crate::geom::{dot, sub};
 use crate::mesh::Mesh;
 use crate::qcp::{Family, Halfspace};
@@ -29,6 +29,11 @@ pub struct SimplexProgram<const D: usize> {
     pub cells: Vec<u32>,
     /// The centroid of the star's link vertices (local frame).
     pub centre: [f64; D],
+    /// The program's level is the badness to this power (1 but for `min-mean-ratio` alone,
+    /// solved as `min-volume-length`: the mean ratio is the volume-length ratio to the power
+    /// 2/d, so both have the same optimal point, and the volume-length pieces need no
+    /// fractional powers).
+    pub exponent: f64,
 }
 
 impl<const D: usize> Default for SimplexProgram<D> {
@@ -42,6 +47,7 @@ impl<const D: usize> Default for SimplexProgram<D> {
             kernel: Vec::new(),
             cells: Vec::new(),
             centre: [0.0; D],
+            exponent: 1.0,
         }
     }
 }
@@ -58,6 +64,20 @@ impl<const D: usize> SimplexProgram<D> {
     /// The program's objective at local y (max over pieces and the floor).
     pub fn objective(&self, y: &[f64; D]) -> f64 {
         self.pieces.iter().map(|p| p.value(y)).fold(self.floor, f64::max)
+    }
+    /// The badness of a program level `t` (undoes [`Self::exponent`]).
+    pub fn badness_of(&self, t: f64) -> f64 {
+        if self.exponent == 1.0 {
+            t
+        } else if t > 0.0 {
+            t.powf(1.0 / self.exponent)
+        } else {
+            t
+        }
+    }
+    /// The program's objective at local y in badness units.
+    pub fn objective_badness(&self, y: &[f64; D]) -> f64 {
+        self.badness_of(self.objective(y))
     }
     /// The smallest kernel slack at local y, as a distance (negative outside).
     pub fn kernel_slack(&self, y: &[f64; D]) -> f64 {
@@ -89,6 +109,7 @@ pub fn simplex_star_program_into<const D: usize>(
     prog.kernel.clear();
     prog.cells.clear();
     prog.floor = f64::NEG_INFINITY;
+    prog.exponent = 1.0;
     let margin = KERNEL_MARGIN * spec.vertex_scale(v) / h;
     let mut centre = [0.0; D];
     let mut n_link = 0usize;
@@ -121,8 +142,26 @@ pub fn simplex_star_program_into<const D: usize>(
         }
         let fixed = &f[..D];
         let hc = spec.cell_scale(c) / h;
-        for &(crit, w) in spec.terms() {
-            push_pieces(crit, w, fixed, hc, c as u32, &mut prog.pieces, &mut prog.floor);
+        match spec.terms() {
+            [(Criterion::MinMeanRatio, w)] => {
+                let e = D as f64 / 2.0;
+                prog.exponent = e;
+                push_pieces(
+                    Criterion::MinVolumeLength,
+                    w.powf(e),
+                    fixed,
+                    hc,
+                    c as u32,
+                    &mut prog.pieces,
+                    &mut prog.floor,
+                );
+            }
+            terms => {
+                prog.exponent = 1.0;
+                for &(crit, w) in terms {
+                    push_pieces(crit, w, fixed, hc, c as u32, &mut prog.pieces, &mut prog.floor);
+                }
+            }
         }
         // Kernel: F(x) = N·(f_1 − x) > 0, shrunk to a distance of min(margin, clearance).
         let mut dirs = [[0.0; D]; 8];
