@@ -3,7 +3,10 @@
 qcsmooth smooths one family of cells per mesh:
 
 * planar meshes: ``triangle`` and ``quad`` cells (mixed meshes are fine);
-* solid meshes: ``tetra`` cells.
+* solid meshes: ``tetra`` cells;
+* d-simplex meshes, 4 <= d <= 6 (through the API only: files hold triangles and tetrahedra):
+  points of shape (n, d) and cells of shape (m, d + 1), kind ``simplex4``, ``simplex5`` or
+  ``simplex6``.
 
 Lower-dimensional cells of a file (``vertex`` and ``line`` cells of a planar mesh; ``vertex``,
 ``line``, ``triangle`` and ``quad`` cells of a tetrahedral mesh) mark features such as boundary
@@ -21,7 +24,9 @@ import numpy as np
 from .errors import InvalidOptionError, UnsupportedCellError
 
 #: Cell kinds the smoother works on, with their node counts.
-NODES_PER_KIND = {"triangle": 3, "quad": 4, "tetra": 4}
+NODES_PER_KIND = {"triangle": 3, "quad": 4, "tetra": 4, "simplex4": 5, "simplex5": 6, "simplex6": 7}
+#: Largest simplex dimension.
+MAX_DIM = 6
 #: Cell kinds of planar meshes.
 PLANAR_KINDS = ("triangle", "quad")
 #: Cell kinds carried through (vertices fixed) next to planar cells.
@@ -42,13 +47,13 @@ def _is_planar(points: np.ndarray) -> bool:
 
 
 def as_points(points: Any) -> np.ndarray:
-    """``points`` as a C-contiguous float64 array of shape (n, 2) or (n, 3)."""
+    """``points`` as a C-contiguous float64 array of shape (n, d), 2 <= d <= 6."""
     try:
         arr = np.ascontiguousarray(points, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise InvalidOptionError(f"points must be an (n, 2) or (n, 3) array of numbers ({exc})") from None
-    if arr.ndim != 2 or arr.shape[1] not in (2, 3):
-        raise InvalidOptionError(f"points must have shape (n, 2) or (n, 3), got {arr.shape}")
+        raise InvalidOptionError(f"points must be an (n, d) array of numbers, 2 <= d <= {MAX_DIM} ({exc})") from None
+    if arr.ndim != 2 or not 2 <= arr.shape[1] <= MAX_DIM:
+        raise InvalidOptionError(f"points must have shape (n, d) with 2 <= d <= {MAX_DIM}, got {arr.shape}")
     return arr
 
 
@@ -81,8 +86,8 @@ def normalize_cells(cells: Any, points: np.ndarray) -> Blocks:
     Accepts a dict ``{kind: array}``, a list of ``(kind, array)`` pairs (or meshio
     ``CellBlock`` objects), or a single array: (m, 3) means triangles; (m, 4) means quads when
     the points are planar (two coordinates, or three coordinates in one plane) and tetrahedra
-    otherwise. Kinds other than triangle, quad and tetra raise
-    :class:`~qcsmooth.UnsupportedCellError`.
+    otherwise; with points of shape (n, d), d >= 4, (m, d + 1) means d-simplices. Kinds other
+    than triangle, quad, tetra and simplex4..6 raise :class:`~qcsmooth.UnsupportedCellError`.
     """
     blocks: list[tuple[str, Any]]
 
@@ -100,24 +105,30 @@ def normalize_cells(cells: Any, points: np.ndarray) -> Blocks:
             arr = np.asarray(cells)
         except (TypeError, ValueError):
             arr = None
-        if arr is None or arr.dtype == object or arr.ndim != 2 or arr.shape[1] not in (3, 4):
+        d = points.shape[1]
+        if d >= 4 and arr is not None and arr.dtype != object and arr.ndim == 2 and arr.shape[1] == d + 1:
+            blocks = [(f"simplex{d}", arr)]
+        elif arr is None or arr.dtype == object or arr.ndim != 2 or arr.shape[1] not in (3, 4) or d >= 4:
             shape = getattr(arr, "shape", None)
-            raise InvalidOptionError(
-                "cells must be a dict {kind: array}, a list of (kind, array) pairs, or one (m, 3) "
-                "(triangles) or (m, 4) (quads or tetrahedra) array" + (f"; got shape {shape}" if shape else "")
+            want = f"one (m, {d + 1}) array of {d}-simplices" if d >= 4 else (
+                "one (m, 3) (triangles) or (m, 4) (quads or tetrahedra) array"
             )
-        if arr.shape[1] == 3:
-            kind = "triangle"
+            raise InvalidOptionError(
+                "cells must be a dict {kind: array}, a list of (kind, array) pairs, or " + want
+                + (f"; got shape {shape}" if shape else "")
+            )
+        elif arr.shape[1] == 3:
+            blocks = [("triangle", arr)]
         else:
             kind = "quad" if points.shape[1] == 2 or _is_planar(points) else "tetra"
-        blocks = [(kind, arr)]
+            blocks = [(kind, arr)]
     else:
         raise InvalidOptionError("cells must be a dict {kind: array}, a list of (kind, array) pairs or one array")
     out: Blocks = []
     for kind, data in blocks:
         if kind not in NODES_PER_KIND:
             raise UnsupportedCellError(
-                f"unsupported cell type '{kind}': qcsmooth smooths triangle, quad and tetra cells"
+                f"unsupported cell type '{kind}': qcsmooth smooths triangle, quad, tetra and simplex4..6 cells"
             )
         out.append((kind, _as_connectivity(kind, data)))
     return out

@@ -64,15 +64,15 @@ fn report_dict<'py>(py: Python<'py>, r: &SmoothReport) -> PyResult<Bound<'py, Py
 }
 
 impl PyMesh {
-    /// `place_vertex` on a simplex mesh of dimension 3: the same keys as in the plane.
-    fn place_simplex_vertex<'py>(
+    /// `place_vertex` on a simplex mesh of dimension D ≥ 3: the same keys as in the plane.
+    fn place_simplex_vertex<'py, const D: usize>(
         &self,
         py: Python<'py>,
         v: usize,
         spec: &Spec,
         opts: &PlaceOptions,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let p = py.detach(|| place_simplex_vertex::<3>(&self.mesh, v, spec, opts)).map_err(to_py)?;
+        let p = py.detach(|| place_simplex_vertex::<D>(&self.mesh, v, spec, opts)).map_err(to_py)?;
         let d = PyDict::new(py);
         d.set_item("x", p.x.to_vec())?;
         d.set_item("t", p.t)?;
@@ -131,7 +131,7 @@ impl PyMesh {
             let name: String = tup.get_item(0)?.extract()?;
             let kind = CellKind::from_name(&name).ok_or_else(|| {
                 UnsupportedCellError::new_err(format!(
-                    "unsupported cell type '{name}' (supported: triangle, quad, tetra)"
+                    "unsupported cell type '{name}' (supported: triangle, quad, tetra, simplex4, simplex5, simplex6)"
                 ))
             })?;
             let conn = conn_flat(&tup.get_item(1)?, kind.n_nodes(), &name)?;
@@ -263,8 +263,13 @@ impl PyMesh {
                 "unknown solver '{solver}' (known: lp-type, reference, descent)"
             ))
         })?;
-        if self.mesh.dim() == 3 {
-            return self.place_simplex_vertex(py, v, &spec, &PlaceOptions { solver, seed });
+        let po = PlaceOptions { solver, seed };
+        match self.mesh.dim() {
+            3 => return self.place_simplex_vertex::<3>(py, v, &spec, &po),
+            4 => return self.place_simplex_vertex::<4>(py, v, &spec, &po),
+            5 => return self.place_simplex_vertex::<5>(py, v, &spec, &po),
+            6 => return self.place_simplex_vertex::<6>(py, v, &spec, &po),
+            _ => {}
         }
         let p = py
             .detach(|| place_vertex_with(&self.mesh, v, &spec, &PlaceOptions { solver, seed }))
@@ -394,11 +399,18 @@ fn measures(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     for m in Measure::all() {
         let d = PyDict::new(py);
         d.set_item("name", m.name())?;
-        let kinds: Vec<&str> = [CellKind::Triangle, CellKind::Quad, CellKind::Tetra]
-            .into_iter()
-            .filter(|k| m.applies_to(*k))
-            .map(|k| k.name())
-            .collect();
+        let kinds: Vec<&str> = [
+            CellKind::Triangle,
+            CellKind::Quad,
+            CellKind::Tetra,
+            CellKind::Simplex4,
+            CellKind::Simplex5,
+            CellKind::Simplex6,
+        ]
+        .into_iter()
+        .filter(|k| m.applies_to(*k))
+        .map(|k| k.name())
+        .collect();
         d.set_item("kinds", kinds)?;
         d.set_item("higher_is_better", m.higher_is_better())?;
         d.set_item("unit", m.unit())?;

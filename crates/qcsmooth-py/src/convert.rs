@@ -10,9 +10,10 @@ use crate::error::InvalidOptionError;
 pub(crate) fn points_flat(a: &PyReadonlyArray2<'_, f64>) -> PyResult<(Vec<f64>, usize)> {
     let shape = a.shape();
     let k = shape[1];
-    if k != 2 && k != 3 {
+    let max = qcsmooth_core::mesh::MAX_MESH_DIM;
+    if !(2..=max).contains(&k) {
         return Err(InvalidOptionError::new_err(format!(
-            "points must have 2 or 3 columns, got shape ({}, {k})",
+            "points must have 2 to {max} columns, got shape ({}, {k})",
             shape[0]
         )));
     }

@@ -548,8 +548,12 @@ fn judged_by(p: [[f64; 2]; 3], badness: impl FnOnce([[f64; 2]; 3]) -> f64) -> Op
 /// The weighted badness of cell `c` (max over criteria and pieces); +inf when the exact
 /// predicates say the cell is not valid.
 pub fn cell_badness(mesh: &Mesh, c: usize, spec: &Spec) -> f64 {
-    if mesh.dim() == 3 {
-        return super::spatial::simplex_cell_badness::<3>(mesh, c, spec, None);
+    match mesh.dim() {
+        3 => return super::spatial::simplex_cell_badness::<3>(mesh, c, spec, None),
+        4 => return super::spatial::simplex_cell_badness::<4>(mesh, c, spec, None),
+        5 => return super::spatial::simplex_cell_badness::<5>(mesh, c, spec, None),
+        6 => return super::spatial::simplex_cell_badness::<6>(mesh, c, spec, None),
+        _ => {}
     }
     if mesh.kind(c) != CellKind::Triangle {
         return f64::INFINITY;

@@ -204,7 +204,9 @@ impl Criterion {
     pub const fn applies_to_dim(self, dim: usize) -> bool {
         use Criterion as C;
         match self {
-            C::MinAltitude | C::MaxExternalAltitude | C::MaxEdge | C::MaxContainingRadius => dim >= 2,
+            C::MinAltitude | C::MaxExternalAltitude | C::MaxEdge | C::MaxContainingRadius => {
+                dim >= 2 && dim <= spatial::MAX_SIMPLEX_DIM
+            }
             C::MinVolume
             | C::MaxVolume
             | C::MaxFaceArea
@@ -212,11 +214,12 @@ impl Criterion {
             | C::MaxTotalFaceArea
             | C::MinExternalDihedral
             | C::MaxExternalDihedral
-            | C::MinInteriorSolidAngle
             | C::MinMeanRatio
-            | C::MinVolumeLength => dim >= 3,
-            // Exterior solid angles: quasi-convex in 3D (paper, section 6); open beyond.
-            C::MinSolidAngle => dim == 3,
+            | C::MinVolumeLength => dim >= 3 && dim <= spatial::MAX_SIMPLEX_DIM,
+            // Exterior solid angles: quasi-convex in 3D (paper, section 6); open beyond. The
+            // interior one is quasi-convex in every dimension (Theorem 4), but beyond 3D the
+            // solid angle has no closed form, and this build computes it in 3D only.
+            C::MinSolidAngle | C::MinInteriorSolidAngle => dim == 3,
             _ => dim == 2,
         }
     }
@@ -525,10 +528,14 @@ impl Spec {
         }
         if let Some((c, _)) = terms.iter().find(|(c, _)| !c.applies_to_dim(dim)) {
             let what = if dim == 2 { "triangle meshes".to_string() } else { format!("{dim}-simplex meshes") };
-            let hint = if *c == Criterion::MinSolidAngle && dim > 3 {
-                " (the convexity of exterior solid angles is open beyond 3D; use min-interior-solid-angle)"
-            } else {
-                ""
+            let hint = match c {
+                Criterion::MinSolidAngle if dim > 3 => {
+                    " (the convexity of exterior solid angles is open beyond 3D, and solid angles are computed in 3D only; use min-mean-ratio)"
+                }
+                Criterion::MinInteriorSolidAngle if dim > 3 => {
+                    " (solid angles are computed in 3D only; use min-mean-ratio)"
+                }
+                _ => "",
             };
             let here = if dim == 2 { "the mesh has triangle cells" } else { "the mesh has simplex cells" };
             return Err(Error::Unsupported(format!(
@@ -536,7 +543,7 @@ impl Spec {
                 c.name()
             )));
         }
-        let want = if dim == 2 { CellKind::Triangle } else { CellKind::Tetra };
+        let want = CellKind::simplex(dim).unwrap_or(CellKind::Tetra);
         if let Some(k) = mesh.kinds_present().into_iter().find(|k| *k != want) {
             return Err(Error::Unsupported(format!(
                 "criterion '{}' applies to {} cells only; the mesh has {} cells",

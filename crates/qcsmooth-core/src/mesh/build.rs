@@ -57,10 +57,14 @@ impl Dsu {
     }
 }
 
+/// Largest number of nodes of a cell (a 6-simplex).
+const MAXK: usize = super::MAX_MESH_DIM + 1;
+
 fn reverse_cell(kind: CellKind, n: &mut [u32]) {
     match kind {
-        CellKind::Triangle | CellKind::Tetra => n.swap(1, 2),
         CellKind::Quad => n.swap(1, 3),
+        // Simplices: one transposition reverses the orientation.
+        _ => n.swap(1, 2),
     }
 }
 
@@ -79,6 +83,9 @@ fn orientation_vote(kind: CellKind, coords: &[f64], n: &[u32]) -> i32 {
             point::<3>(coords, n[2] as usize),
             point::<3>(coords, n[3] as usize),
         ),
+        CellKind::Simplex4 => simplex_orientation::<4>(coords, n),
+        CellKind::Simplex5 => simplex_orientation::<5>(coords, n),
+        CellKind::Simplex6 => simplex_orientation::<6>(coords, n),
         CellKind::Quad => {
             // Shoelace area: the sign of a (possibly non-convex) quad's orientation.
             let mut a = 0.0;
@@ -103,6 +110,15 @@ fn orientation_vote(kind: CellKind, coords: &[f64], n: &[u32]) -> i32 {
     }
 }
 
+/// Exact orientation of the simplex with nodes `n` (D+1 of them).
+fn simplex_orientation<const D: usize>(coords: &[f64], n: &[u32]) -> crate::geom::Sign {
+    let mut p = [[0.0; D]; 8];
+    for (k, &u) in n.iter().enumerate() {
+        p[k] = crate::geom::point::<D>(coords, u as usize);
+    }
+    crate::geom::orient_nd(&p[..D + 1])
+}
+
 impl Mesh {
     /// Builds and validates a mesh.
     ///
@@ -118,8 +134,11 @@ impl Mesh {
         blocks: &[(CellKind, &[i64])],
         opts: &BuildOptions,
     ) -> Result<(Mesh, Diagnostics)> {
-        if dim != 2 && dim != 3 {
-            return Err(Error::Unsupported(format!("{dim}-dimensional coordinates")));
+        if !(2..=super::MAX_MESH_DIM).contains(&dim) {
+            return Err(Error::Unsupported(format!(
+                "{dim}-dimensional coordinates (supported: 2 to {})",
+                super::MAX_MESH_DIM
+            )));
         }
         if coords.is_empty() {
             return Err(Error::Empty("no vertices".into()));
@@ -146,7 +165,10 @@ impl Mesh {
         let mut cell_offsets = vec![0usize];
         for (kind, conn) in blocks {
             if kind.dim() != dim {
-                let want = if dim == 2 { "triangle and quad" } else { "tetra" };
+                let want = match dim {
+                    2 => "triangle and quad".to_string(),
+                    d => CellKind::simplex(d).map_or("simplex".to_string(), |k| k.name().to_string()),
+                };
                 return Err(Error::Unsupported(format!(
                     "{} cells in a {dim}-dimensional mesh (expected {want} cells)",
                     kind.name()
@@ -188,9 +210,9 @@ impl Mesh {
         let cell = |c: usize| &nodes[cell_offsets[c]..cell_offsets[c + 1]];
 
         // Duplicates: identical vertex sets.
-        let mut keys: Vec<([u32; 4], u32)> = (0..nc)
+        let mut keys: Vec<([u32; MAXK], u32)> = (0..nc)
             .map(|c| {
-                let mut k = [u32::MAX; 4];
+                let mut k = [u32::MAX; MAXK];
                 k[..cell(c).len()].copy_from_slice(cell(c));
                 k.sort_unstable();
                 (k, c as u32)
@@ -206,14 +228,14 @@ impl Mesh {
         drop(keys);
 
         // Facets: boundary, non-manifold, components.
-        let mut facets: Vec<([u32; 3], u32)> = Vec::with_capacity(nc * 4);
+        let mut facets: Vec<([u32; MAXK - 1], u32)> = Vec::with_capacity(nc * (dim + 1));
         for c in 0..nc {
             if duplicate[c] {
                 continue;
             }
             let cn = cell(c);
             for f in kinds[c].facets() {
-                let mut k = [u32::MAX; 3];
+                let mut k = [u32::MAX; MAXK - 1];
                 for (i, &l) in f.iter().enumerate() {
                     k[i] = cn[l];
                 }

@@ -6,7 +6,8 @@
 //! # Invariants (checked by [`Mesh::check_invariants`])
 //! - `coords.len() == n_vertices * dim`, every coordinate finite;
 //! - every cell has `kind.n_nodes()` distinct vertex ids `< n_vertices`;
-//! - planar meshes (`dim == 2`) hold triangles and quads only, solid meshes (`dim == 3`) tets only;
+//! - planar meshes (`dim == 2`) hold triangles and quads only, solid meshes (`dim == 3`) tets
+//!   only, and meshes of dimension 4 to [`MAX_MESH_DIM`] simplices of their dimension only;
 //! - every cell that was valid in the input is positively oriented (exact predicates), after the
 //!   per-component normalisation done by `build`;
 //! - the vertex-to-cell CSR lists each cell exactly once under each of its vertices, in
@@ -37,7 +38,78 @@ pub enum CellKind {
     Quad,
     /// 4-node tetrahedron.
     Tetra,
+    /// 5-node 4-simplex (meshes given through the API: meshio has no such cell).
+    Simplex4,
+    /// 6-node 5-simplex.
+    Simplex5,
+    /// 7-node 6-simplex.
+    Simplex6,
 }
+
+const SIMPLEX4_EDGES: &[[usize; 2]] =
+    &[[0, 1], [0, 2], [0, 3], [0, 4], [1, 2], [1, 3], [1, 4], [2, 3], [2, 4], [3, 4]];
+const SIMPLEX4_FACETS: &[&[usize]] =
+    &[&[1, 2, 3, 4], &[0, 2, 3, 4], &[0, 1, 3, 4], &[0, 1, 2, 4], &[0, 1, 2, 3]];
+const SIMPLEX5_EDGES: &[[usize; 2]] = &[
+    [0, 1],
+    [0, 2],
+    [0, 3],
+    [0, 4],
+    [0, 5],
+    [1, 2],
+    [1, 3],
+    [1, 4],
+    [1, 5],
+    [2, 3],
+    [2, 4],
+    [2, 5],
+    [3, 4],
+    [3, 5],
+    [4, 5],
+];
+const SIMPLEX5_FACETS: &[&[usize]] = &[
+    &[1, 2, 3, 4, 5],
+    &[0, 2, 3, 4, 5],
+    &[0, 1, 3, 4, 5],
+    &[0, 1, 2, 4, 5],
+    &[0, 1, 2, 3, 5],
+    &[0, 1, 2, 3, 4],
+];
+const SIMPLEX6_EDGES: &[[usize; 2]] = &[
+    [0, 1],
+    [0, 2],
+    [0, 3],
+    [0, 4],
+    [0, 5],
+    [0, 6],
+    [1, 2],
+    [1, 3],
+    [1, 4],
+    [1, 5],
+    [1, 6],
+    [2, 3],
+    [2, 4],
+    [2, 5],
+    [2, 6],
+    [3, 4],
+    [3, 5],
+    [3, 6],
+    [4, 5],
+    [4, 6],
+    [5, 6],
+];
+const SIMPLEX6_FACETS: &[&[usize]] = &[
+    &[1, 2, 3, 4, 5, 6],
+    &[0, 2, 3, 4, 5, 6],
+    &[0, 1, 3, 4, 5, 6],
+    &[0, 1, 2, 4, 5, 6],
+    &[0, 1, 2, 3, 5, 6],
+    &[0, 1, 2, 3, 4, 6],
+    &[0, 1, 2, 3, 4, 5],
+];
+
+/// Largest simplex dimension of a mesh.
+pub const MAX_MESH_DIM: usize = 6;
 
 impl CellKind {
     /// Number of nodes of a cell of this kind.
@@ -45,6 +117,21 @@ impl CellKind {
         match self {
             CellKind::Triangle => 3,
             CellKind::Quad | CellKind::Tetra => 4,
+            CellKind::Simplex4 => 5,
+            CellKind::Simplex5 => 6,
+            CellKind::Simplex6 => 7,
+        }
+    }
+    /// The simplex kind of dimension `dim` (2: triangles, 3: tetrahedra, up to
+    /// [`MAX_MESH_DIM`]).
+    pub const fn simplex(dim: usize) -> Option<CellKind> {
+        match dim {
+            2 => Some(CellKind::Triangle),
+            3 => Some(CellKind::Tetra),
+            4 => Some(CellKind::Simplex4),
+            5 => Some(CellKind::Simplex5),
+            6 => Some(CellKind::Simplex6),
+            _ => None,
         }
     }
     /// Dimension of the space the cell lives in (2 for planar cells, 3 for tets).
@@ -52,6 +139,9 @@ impl CellKind {
         match self {
             CellKind::Triangle | CellKind::Quad => 2,
             CellKind::Tetra => 3,
+            CellKind::Simplex4 => 4,
+            CellKind::Simplex5 => 5,
+            CellKind::Simplex6 => 6,
         }
     }
     /// The meshio name of the kind.
@@ -60,6 +150,9 @@ impl CellKind {
             CellKind::Triangle => "triangle",
             CellKind::Quad => "quad",
             CellKind::Tetra => "tetra",
+            CellKind::Simplex4 => "simplex4",
+            CellKind::Simplex5 => "simplex5",
+            CellKind::Simplex6 => "simplex6",
         }
     }
     /// Parses a meshio cell-type name.
@@ -68,6 +161,9 @@ impl CellKind {
             "triangle" => Some(CellKind::Triangle),
             "quad" => Some(CellKind::Quad),
             "tetra" => Some(CellKind::Tetra),
+            "simplex4" => Some(CellKind::Simplex4),
+            "simplex5" => Some(CellKind::Simplex5),
+            "simplex6" => Some(CellKind::Simplex6),
             _ => None,
         }
     }
@@ -77,6 +173,9 @@ impl CellKind {
             CellKind::Triangle => &[[0, 1], [1, 2], [2, 0]],
             CellKind::Quad => &[[0, 1], [1, 2], [2, 3], [3, 0]],
             CellKind::Tetra => &[[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]],
+            CellKind::Simplex4 => SIMPLEX4_EDGES,
+            CellKind::Simplex5 => SIMPLEX5_EDGES,
+            CellKind::Simplex6 => SIMPLEX6_EDGES,
         }
     }
     /// Local facets (boundary pieces of codimension one: edges in 2D, faces in 3D).
@@ -85,6 +184,9 @@ impl CellKind {
             CellKind::Triangle => &[&[0, 1], &[1, 2], &[2, 0]],
             CellKind::Quad => &[&[0, 1], &[1, 2], &[2, 3], &[3, 0]],
             CellKind::Tetra => &[&[1, 2, 3], &[0, 3, 2], &[0, 1, 3], &[0, 2, 1]],
+            CellKind::Simplex4 => SIMPLEX4_FACETS,
+            CellKind::Simplex5 => SIMPLEX5_FACETS,
+            CellKind::Simplex6 => SIMPLEX6_FACETS,
         }
     }
 }
@@ -115,7 +217,7 @@ pub struct Mesh {
 }
 
 impl Mesh {
-    /// Working dimension (2 or 3).
+    /// Working dimension (2 planar, 3 tetrahedra, 4 to [`MAX_MESH_DIM`] simplices).
     #[inline]
     pub fn dim(&self) -> usize {
         self.dim
@@ -202,7 +304,14 @@ impl Mesh {
     /// The distinct cell kinds present, in [`CellKind`] order.
     pub fn kinds_present(&self) -> Vec<CellKind> {
         let mut out = Vec::new();
-        for k in [CellKind::Triangle, CellKind::Quad, CellKind::Tetra] {
+        for k in [
+            CellKind::Triangle,
+            CellKind::Quad,
+            CellKind::Tetra,
+            CellKind::Simplex4,
+            CellKind::Simplex5,
+            CellKind::Simplex6,
+        ] {
             if self.kinds.contains(&k) {
                 out.push(k);
             }
@@ -211,11 +320,13 @@ impl Mesh {
     }
     /// Mean length of the edges from `v` to its neighbours (the local length scale h).
     pub fn mean_edge_length(&self, v: usize) -> f64 {
-        // One routine for every dimension, specialised at compile time (the working dimension
-        // is 2 or 3, see the type's invariants).
+        // One routine for every dimension, specialised at compile time.
         match self.dim {
             2 => self.mean_edge_length_in::<2>(v),
-            _ => self.mean_edge_length_in::<3>(v),
+            3 => self.mean_edge_length_in::<3>(v),
+            4 => self.mean_edge_length_in::<4>(v),
+            5 => self.mean_edge_length_in::<5>(v),
+            _ => self.mean_edge_length_in::<6>(v),
         }
     }
 

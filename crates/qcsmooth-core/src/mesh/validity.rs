@@ -72,7 +72,35 @@ pub fn cell_validity(mesh: &Mesh, c: usize) -> Validity {
             mesh.point(n[2] as usize),
             mesh.point(n[3] as usize),
         ),
+        CellKind::Simplex4 => simplex_cell_validity::<4>(mesh, n, None),
+        CellKind::Simplex5 => simplex_cell_validity::<5>(mesh, n, None),
+        CellKind::Simplex6 => simplex_cell_validity::<6>(mesh, n, None),
     }
+}
+
+/// Exact validity of a d-simplex: positive orientation (`orient_nd`).
+pub fn simplex_validity<const D: usize>(p: &[[f64; D]]) -> Validity {
+    match crate::geom::orient_nd(p) {
+        Sign::Positive => Validity::Valid,
+        Sign::Zero => Validity::Degenerate,
+        Sign::Negative => Validity::Inverted,
+    }
+}
+
+/// Validity of the simplex with nodes `n`, with vertex `moved.0` at `moved.1` when given.
+fn simplex_cell_validity<const D: usize>(mesh: &Mesh, n: &[u32], moved: Option<(usize, &[f64])>) -> Validity {
+    let mut p = [[0.0; D]; 8];
+    for (k, &u) in n.iter().enumerate() {
+        p[k] = match moved {
+            Some((v, x)) if u as usize == v => {
+                let mut q = [0.0; D];
+                q.copy_from_slice(&x[..D]);
+                q
+            }
+            _ => mesh.point(u as usize),
+        };
+    }
+    simplex_validity(&p[..D + 1])
 }
 
 /// Exact validity of cell `c` if vertex `v` (one of its nodes) stood at `x` (length `dim`).
@@ -99,6 +127,9 @@ pub fn cell_validity_moved(mesh: &Mesh, c: usize, v: usize, x: &[f64]) -> Validi
         CellKind::Triangle => triangle_validity(p2(0), p2(1), p2(2)),
         CellKind::Quad => quad_validity([p2(0), p2(1), p2(2), p2(3)]),
         CellKind::Tetra => tetra_validity(p3(0), p3(1), p3(2), p3(3)),
+        CellKind::Simplex4 => simplex_cell_validity::<4>(mesh, n, Some((v, x))),
+        CellKind::Simplex5 => simplex_cell_validity::<5>(mesh, n, Some((v, x))),
+        CellKind::Simplex6 => simplex_cell_validity::<6>(mesh, n, Some((v, x))),
     }
 }
 

@@ -74,7 +74,7 @@ pub use lp_type::{solve, solve_into, solve_reference, SolveOptions};
 
 /// Largest supported dimension d (fixed-size storage: bases of at most d+1 members, KKT
 /// systems of at most 2d+2 unknowns).
-pub const MAX_DIM: usize = 3;
+pub const MAX_DIM: usize = 6;
 
 /// A family is violated at (x, t) when q(x) > t + VIOLATION_TOL (1 + |t|); a halfspace when
 /// (a . x - b) / |a| > VIOLATION_TOL. Also the activity tolerance of the certificate's basis

@@ -24,11 +24,17 @@ macro_rules! by_order {
             6 => $f::<6>($($arg),*),
             7 => $f::<7>($($arg),*),
             8 => $f::<8>($($arg),*),
+            9 => $f::<9>($($arg),*),
+            10 => $f::<10>($($arg),*),
+            11 => $f::<11>($($arg),*),
+            12 => $f::<12>($($arg),*),
+            13 => $f::<13>($($arg),*),
+            14 => $f::<14>($($arg),*),
             _ => false,
         }
     };
 }
-const _: () = assert!(MAXM == 8, "by_order covers the orders up to MAXM");
+const _: () = assert!(MAXM == 14, "by_order covers the orders up to MAXM");
 
 /// Factorises the row-major n x n matrix `a` in place (P A = L U, unit L below the diagonal);
 /// `false` when a pivot is below `1e-300` or not finite.

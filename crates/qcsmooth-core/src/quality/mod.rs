@@ -102,12 +102,13 @@ pub enum Measure {
     MeanRatio,
 }
 
-/// Static description of a measure: name, unit, direction, kinds (tri, quad, tet), text.
+/// Static description of a measure: name, unit, direction, kinds (tri, quad, tet, d-simplex
+/// with d >= 4), text.
 struct Info {
     name: &'static str,
     unit: &'static str,
     higher: bool,
-    kinds: [bool; 3],
+    kinds: [bool; 4],
     text: &'static str,
 }
 
@@ -115,29 +116,32 @@ const fn info(
     name: &'static str,
     unit: &'static str,
     higher: bool,
-    kinds: [bool; 3],
+    kinds: [bool; 4],
     text: &'static str,
 ) -> Info {
     Info { name, unit, higher, kinds, text }
 }
 
-const TRI: [bool; 3] = [true, false, false];
-const QUAD: [bool; 3] = [false, true, false];
-const TET: [bool; 3] = [false, false, true];
-const PLANAR: [bool; 3] = [true, true, false];
-const SIMPLEX: [bool; 3] = [true, false, true];
-const ALL_KINDS: [bool; 3] = [true, true, true];
+const TRI: [bool; 4] = [true, false, false, false];
+const QUAD: [bool; 4] = [false, true, false, false];
+const TET: [bool; 4] = [false, false, true, false];
+const PLANAR: [bool; 4] = [true, true, false, false];
+const SIMPLEX: [bool; 4] = [true, false, true, false];
+const ALL_KINDS: [bool; 4] = [true, true, true, true];
+/// Measures of simplices in any dimension (see [`simplex::measure`]).
+const SIMPLEX_ANY: [bool; 4] = [true, false, true, true];
+const TET_AND_UP: [bool; 4] = [false, false, true, true];
 
 /// Indexed by `Measure as usize`.
 const INFO: [Info; 24] = [
     info("min-angle", "deg", true, PLANAR, "smallest interior angle"),
     info("max-angle", "deg", false, PLANAR, "largest interior angle"),
     info("area", "area", true, PLANAR, "element area"),
-    info("volume", "volume", true, TET, "element volume"),
+    info("volume", "volume", true, TET_AND_UP, "element volume"),
     info("min-edge", "length", true, ALL_KINDS, "shortest edge"),
     info("max-edge", "length", false, ALL_KINDS, "longest edge"),
     info("edge-ratio", "", false, ALL_KINDS, "longest edge over shortest edge"),
-    info("min-altitude", "length", true, SIMPLEX, "shortest altitude (vertex to opposite facet)"),
+    info("min-altitude", "length", true, SIMPLEX_ANY, "shortest altitude (vertex to opposite facet)"),
     info("aspect-ratio", "", false, SIMPLEX, "longest edge over shortest altitude"),
     info("perimeter", "length", false, PLANAR, "sum of the edge lengths"),
     info("circumradius", "length", false, SIMPLEX, "radius of the circumscribed circle or sphere"),
@@ -153,13 +157,13 @@ const INFO: [Info; 24] = [
     info("bank-smith", "", true, TRI, "4 sqrt(3) area / sum of squared edges (1 when equilateral)"),
     info("width", "length", true, QUAD, "smallest distance from a vertex to a non-incident edge line"),
     info("diameter", "length", false, QUAD, "longest edge or diagonal"),
-    info("min-dihedral", "deg", true, TET, "smallest dihedral angle"),
-    info("max-dihedral", "deg", false, TET, "largest dihedral angle"),
+    info("min-dihedral", "deg", true, TET_AND_UP, "smallest dihedral angle"),
+    info("max-dihedral", "deg", false, TET_AND_UP, "largest dihedral angle"),
     info("min-solid-angle", "sr", true, TET, "smallest vertex solid angle"),
     info("max-solid-angle", "sr", false, TET, "largest vertex solid angle"),
-    info("min-face-area", "area", true, TET, "smallest face area"),
-    info("max-face-area", "area", false, TET, "largest face area"),
-    info("mean-ratio", "", true, TET, "12 (3 volume)^(2/3) / sum of squared edges (1 when regular)"),
+    info("min-face-area", "area", true, TET_AND_UP, "smallest face area"),
+    info("max-face-area", "area", false, TET_AND_UP, "largest face area"),
+    info("mean-ratio", "", true, TET_AND_UP, "12 (3 volume)^(2/3) / sum of squared edges (1 when regular)"),
 ];
 
 const ALL: [Measure; 24] = [
@@ -220,6 +224,7 @@ impl Measure {
             CellKind::Triangle => 0,
             CellKind::Quad => 1,
             CellKind::Tetra => 2,
+            CellKind::Simplex4 | CellKind::Simplex5 | CellKind::Simplex6 => 3,
         };
         self.info().kinds[k]
     }
@@ -266,12 +271,58 @@ where
         CellKind::Triangle => triangle::measure(&[p2(0), p2(1), p2(2)], m),
         CellKind::Quad => quad::measure(&[p2(0), p2(1), p2(2), p2(3)], m),
         CellKind::Tetra => tetra::measure(&[p3(0), p3(1), p3(2), p3(3)], m),
+        // Simplices of dimension 4 and more are measured by `simplex_cell_measure`.
+        _ => None,
     }
+}
+
+/// Measure `m` of the simplex cell `c` of a mesh of dimension D, with vertex `v` at `x` when
+/// given (`None` when `m` does not apply, `Some(NaN)` for an invalid cell).
+fn simplex_cell_measure<const D: usize>(
+    mesh: &Mesh,
+    c: usize,
+    moved: Option<(usize, &[f64])>,
+    m: Measure,
+) -> Option<f64> {
+    if !m.applies_to(mesh.kind(c)) {
+        return None;
+    }
+    let mut p = [[0.0; D]; 8];
+    for (k, &u) in mesh.cell(c).iter().enumerate() {
+        p[k] = match moved {
+            Some((v, x)) if u as usize == v => {
+                let mut q = [0.0; D];
+                q.copy_from_slice(&x[..D]);
+                q
+            }
+            _ => mesh.point(u as usize),
+        };
+    }
+    simplex::measure(&p[..D + 1], m)
+}
+
+/// [`simplex_cell_measure`] for the mesh's dimension, or `None` when `c` is not a simplex of
+/// dimension 4 or more.
+fn high_simplex_measure(
+    mesh: &Mesh,
+    c: usize,
+    moved: Option<(usize, &[f64])>,
+    m: Measure,
+) -> Option<Option<f64>> {
+    Some(match mesh.kind(c) {
+        CellKind::Simplex4 => simplex_cell_measure::<4>(mesh, c, moved, m),
+        CellKind::Simplex5 => simplex_cell_measure::<5>(mesh, c, moved, m),
+        CellKind::Simplex6 => simplex_cell_measure::<6>(mesh, c, moved, m),
+        _ => return None,
+    })
 }
 
 /// Measure `m` of cell `c`: `None` when `m` does not apply to the cell's kind, `Some(NaN)` when
 /// the cell is inverted or degenerate at the current coordinates (exact predicates).
 pub fn cell_measure(mesh: &Mesh, c: usize, m: Measure) -> Option<f64> {
+    if mesh.dim() > 3 {
+        return high_simplex_measure(mesh, c, None, m).flatten();
+    }
     let n = mesh.cell(c);
     let co = mesh.coords();
     eval_with(
@@ -287,6 +338,9 @@ pub fn cell_measure(mesh: &Mesh, c: usize, m: Measure) -> Option<f64> {
 /// allocation.
 #[inline]
 pub fn cell_measure_moved(mesh: &Mesh, c: usize, v: usize, x: &[f64], m: Measure) -> Option<f64> {
+    if mesh.dim() > 3 {
+        return high_simplex_measure(mesh, c, Some((v, x)), m).flatten();
+    }
     let n = mesh.cell(c);
     let co = mesh.coords();
     eval_with(

@@ -21,7 +21,36 @@
 //!   root mean square edge length and V_reg(l) the volume of the regular simplex of side l:
 //!   both 1 on the regular simplex.
 
+use super::Measure;
 use crate::geom::{dot, sub};
+
+/// Measure `m` of the simplex `p` (D+1 vertices, any dimension): `None` when the measure is
+/// not defined for simplices here, `Some(NaN)` when exact predicates say the simplex is not
+/// positively oriented. Angles in degrees.
+pub fn measure<const D: usize>(p: &[[f64; D]], m: Measure) -> Option<f64> {
+    if crate::geom::orient_nd(p) != crate::geom::Sign::Positive {
+        return Some(f64::NAN);
+    }
+    let n = p.len();
+    let pairs = || (0..n).flat_map(move |i| (i + 1..n).map(move |j| (i, j)));
+    let edges = || pairs().map(|(i, j)| crate::geom::dist(p[i], p[j]));
+    let facets = || (0..n).map(|i| facet_measure(p, i));
+    let dihedrals = || pairs().map(|(i, j)| dihedral_angle(p, i, j).to_degrees());
+    Some(match m {
+        Measure::Volume => signed_volume(p),
+        Measure::MinEdge => edges().fold(f64::INFINITY, f64::min),
+        Measure::MaxEdge => edges().fold(0.0, f64::max),
+        Measure::EdgeRatio => edges().fold(0.0, f64::max) / edges().fold(f64::INFINITY, f64::min),
+        Measure::MinAltitude => D as f64 * signed_volume(p) / facets().fold(0.0, f64::max),
+        Measure::ContainingRadius => containing_radius(p),
+        Measure::MinDihedral => dihedrals().fold(f64::INFINITY, f64::min),
+        Measure::MaxDihedral => dihedrals().fold(0.0, f64::max),
+        Measure::MinFaceArea => facets().fold(f64::INFINITY, f64::min),
+        Measure::MaxFaceArea => facets().fold(0.0, f64::max),
+        Measure::MeanRatio => mean_ratio(p),
+        _ => return None,
+    })
+}
 
 /// d! as a float.
 pub fn factorial(d: usize) -> f64 {

@@ -21,7 +21,10 @@ const SMART_STEPS: [f64; 3] = [1.0, 0.5, 0.25];
 pub fn laplace_sweep(mesh: &mut Mesh) -> (usize, f64) {
     match mesh.dim() {
         2 => laplace_sweep_d::<2>(mesh),
-        _ => laplace_sweep_d::<3>(mesh),
+        3 => laplace_sweep_d::<3>(mesh),
+        4 => laplace_sweep_d::<4>(mesh),
+        5 => laplace_sweep_d::<5>(mesh),
+        _ => laplace_sweep_d::<6>(mesh),
     }
 }
 
@@ -190,14 +193,14 @@ pub fn laplace(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress) -
 /// One smart-Laplacian sweep; returns (moved, visited, largest relative move).
 pub fn smart_laplace_sweep(mesh: &mut Mesh, m: Measure, only_below: Option<f64>) -> (usize, usize, f64) {
     let d = mesh.dim();
-    let mut c = [0.0f64; 3];
-    let mut x = [0.0f64; 3];
+    let mut c = [0.0f64; crate::mesh::MAX_MESH_DIM];
+    let mut x = [0.0f64; crate::mesh::MAX_MESH_DIM];
     let (mut moved, mut visited, mut max_move) = (0, 0, 0.0f64);
     for v in 0..mesh.n_vertices() {
         if mesh.fixed[v] || !centroid(mesh, v, &mut c[..d]) {
             continue;
         }
-        let mut p = [0.0f64; 3];
+        let mut p = [0.0f64; crate::mesh::MAX_MESH_DIM];
         p[..d].copy_from_slice(&mesh.coords[v * d..v * d + d]);
         let p = &p[..d];
         let s0 = star_score(mesh, v, p, m);

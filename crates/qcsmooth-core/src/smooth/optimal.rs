@@ -66,6 +66,26 @@ enum Selection {
 enum Placer {
     Planar(Box<PlaceWorkspace>),
     Spatial3(Box<SpatialWorkspace<3>>),
+    Spatial4(Box<SpatialWorkspace<4>>),
+    Spatial5(Box<SpatialWorkspace<5>>),
+    Spatial6(Box<SpatialWorkspace<6>>),
+}
+
+/// A spatial placement of `v`, its move applied.
+fn place_spatial<const D: usize>(
+    ws: &mut SpatialWorkspace<D>,
+    mesh: &mut Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    t_before: f64,
+) -> Result<Placed> {
+    let p = place_simplex_vertex_in::<D>(mesh, v, spec, opts, ws, t_before)?;
+    let moved = p.status.moved();
+    if moved {
+        mesh.set_point(v, p.x);
+    }
+    Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
 }
 
 /// What a placement did (the move, if any, is already applied to the mesh).
@@ -78,12 +98,14 @@ struct Placed {
 
 impl Placer {
     fn new(mesh: &Mesh) -> Placer {
-        if mesh.dim() == 3 {
-            Placer::Spatial3(Box::new(SpatialWorkspace::default().without_certificate_checks()))
-        } else {
-            Placer::Planar(Box::new(
+        match mesh.dim() {
+            3 => Placer::Spatial3(Box::new(SpatialWorkspace::default().without_certificate_checks())),
+            4 => Placer::Spatial4(Box::new(SpatialWorkspace::default().without_certificate_checks())),
+            5 => Placer::Spatial5(Box::new(SpatialWorkspace::default().without_certificate_checks())),
+            6 => Placer::Spatial6(Box::new(SpatialWorkspace::default().without_certificate_checks())),
+            _ => Placer::Planar(Box::new(
                 PlaceWorkspace::with_hints(mesh.n_vertices()).without_certificate_checks(),
-            ))
+            )),
         }
     }
 
@@ -105,14 +127,10 @@ impl Placer {
                 }
                 Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
             }
-            Placer::Spatial3(ws) => {
-                let p = place_simplex_vertex_in::<3>(mesh, v, spec, opts, ws, t_before)?;
-                let moved = p.status.moved();
-                if moved {
-                    mesh.set_point(v, p.x);
-                }
-                Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
-            }
+            Placer::Spatial3(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
+            Placer::Spatial4(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
+            Placer::Spatial5(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
+            Placer::Spatial6(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
         }
     }
 
@@ -121,6 +139,9 @@ impl Placer {
         match self {
             Placer::Planar(ws) => ws.moved_cell_badness(),
             Placer::Spatial3(ws) => ws.moved_cell_badness(),
+            Placer::Spatial4(ws) => ws.moved_cell_badness(),
+            Placer::Spatial5(ws) => ws.moved_cell_badness(),
+            Placer::Spatial6(ws) => ws.moved_cell_badness(),
         }
     }
 }

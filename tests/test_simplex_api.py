@@ -1,0 +1,117 @@
+"""d-simplex meshes (d = 4, 5) through the Python API: points (n, d), cells (m, d + 1).
+
+The oracle is independent of the core: the mean ratio (V / V_reg(l_rms))^(2/d) of every
+simplex computed with numpy, and dense sampling of one vertex's star refined by scipy.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+import qcsmooth
+from qcsmooth import _core
+
+
+def kuhn(d: int, n: int):
+    """The Kuhn triangulation of the unit d-cube with n cells per side (positively oriented)."""
+    g = np.linspace(0.0, 1.0, n + 1)
+    pts = np.array(list(itertools.product(g, repeat=d)))[:, ::-1].copy()
+
+    def idx(c):
+        return sum(int(c[k]) * (n + 1) ** k for k in range(d))
+
+    cells = []
+    for base in itertools.product(range(n), repeat=d):
+        for perm in itertools.permutations(range(d)):
+            v = list(base)
+            path = [idx(v)]
+            for ax in perm:
+                v[ax] += 1
+                path.append(idx(v))
+            if np.linalg.det(pts[path[1:]] - pts[path[0]]) < 0:
+                path[1], path[2] = path[2], path[1]
+            cells.append(path)
+    return pts, np.array(cells, dtype=np.int64)
+
+
+def perturbed(d: int, n: int, amount: float, seed: int):
+    pts, cells = kuhn(d, n)
+    rng = np.random.default_rng(seed)
+    inner = np.all((pts > 1e-12) & (pts < 1 - 1e-12), axis=1)
+    while True:
+        p = pts.copy()
+        p[inner] += rng.uniform(-amount, amount, (inner.sum(), d)) / n
+        if volumes(p, cells).min() > 0:
+            return p, cells, inner
+
+
+def volumes(p, cells):
+    d = p.shape[1]
+    return np.linalg.det(p[cells[:, 1:]] - p[cells[:, :1]]) / math.factorial(d)
+
+
+def mean_ratio(p, cells):
+    d = p.shape[1]
+    vreg1 = math.sqrt((d + 1) / 2**d) / math.factorial(d)
+    e = [(i, j) for i in range(d + 1) for j in range(i + 1, d + 1)]
+    l2 = sum(((p[cells[:, i]] - p[cells[:, j]]) ** 2).sum(1) for i, j in e) / len(e)
+    v = volumes(p, cells)
+    with np.errstate(invalid="ignore"):
+        return np.where(v > 0, (np.maximum(v, 0) / (vreg1 * l2 ** (d / 2))) ** (2 / d), 0.0)
+
+
+@pytest.mark.parametrize("d", [4, 5])
+def test_smoothing_simplex_meshes_never_inverts_and_raises_the_worst_mean_ratio(d):
+    p, cells, inner = perturbed(d, 3 if d == 4 else 2, 0.35, 2)
+    before = mean_ratio(p, cells).min()
+    out, rep = qcsmooth.smooth(p, cells, method="optimal", criterion="min-mean-ratio", sweeps=5)
+    assert out.shape == p.shape
+    assert volumes(out, cells).min() > 0
+    after = mean_ratio(out, cells).min()
+    assert after > before
+    # The report's worst is the same quantity, computed by the core.
+    assert rep.worst_after == pytest.approx(after, rel=1e-9)
+    # Boundary points do not move.
+    assert np.array_equal(out[~inner], p[~inner])
+    q = qcsmooth.quality(out, cells)
+    assert q.kinds == [f"simplex{d}"] and q.n_inverted == 0
+    assert q.stats["mean-ratio"].min == pytest.approx(after, rel=1e-9)
+
+
+def test_placement_in_4d_beats_sampling_of_the_star():
+    optimize = pytest.importorskip("scipy.optimize")
+    p, cells, inner = perturbed(4, 3, 0.35, 4)
+    m = _core.Mesh(p, [("simplex4", cells)])
+    rng = np.random.default_rng(9)
+    for v in np.nonzero(inner)[0][::4]:
+        r = m.place_vertex(int(v), [("min-mean-ratio", 1.0)], "lp-type", 1)
+        assert r["verified"] and r["status"] in ("moved", "optimal")
+        star = cells[np.any(cells == v, axis=1)]
+
+        def worst(x):
+            q = p.copy()
+            q[v] = x
+            return -mean_ratio(q, star).min()
+
+        # The core's value at its point, by the oracle.
+        assert -worst(np.array(r["x"])) == pytest.approx(1.0 / r["t"], rel=1e-9)
+        h = 1.0 / 3
+        samples = p[v] + rng.uniform(-0.5 * h, 0.5 * h, (3000, 4))
+        vals = np.array([worst(x) for x in samples])
+        best = samples[np.argsort(vals)[:3]]
+        for x0 in best:
+            res = optimize.minimize(worst, x0, method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-12})
+            assert -res.fun <= 1.0 / r["t_opt"] * (1 + 1e-9)
+
+
+def test_simplex_errors_are_one_line():
+    p, cells, _ = perturbed(4, 2, 0.1, 1)
+    with pytest.raises(qcsmooth.QcsmoothError, match="min-solid-angle.*does not apply"):
+        qcsmooth.smooth(p, cells, method="optimal", criterion="min-solid-angle")
+    with pytest.raises(qcsmooth.InvalidOptionError, match="4-simplices"):
+        qcsmooth.smooth(p, cells[:, :4])
+    with pytest.raises(qcsmooth.InvalidOptionError, match="2 <= d <= 6"):
+        qcsmooth.smooth(np.zeros((10, 7)), cells)
