@@ -310,6 +310,64 @@ def placement_section(quick: bool) -> tuple[list[str], list[str]]:
     return lines, names
 
 
+def spatial_section(quick: bool) -> list[str]:
+    """Tetrahedra and 4-simplices: per-vertex placement by criterion, and optimal sweeps on a
+    perturbed cube of Kuhn tetrahedra against a Laplacian sweep of the same mesh."""
+    rows = run_lines("bench_place_tet", 2 if quick else 5)
+    lines = [
+        "## Tetrahedra and d-simplices",
+        "",
+        "### Per-vertex optimal placement",
+        "",
+        "One placement as a sweep makes it (`place_simplex_vertex_in`: build the star's program, "
+        "solve it with the LP-type driver, check the move with exact predicates; certificates "
+        "not re-verified) on random star-shaped polyhedra around one free vertex (a perturbed "
+        "icosahedron, 20 tets, and its subdivision, 80 tets), on the interior vertices of a "
+        "perturbed cube of Kuhn tetrahedra (24 tets each) and of a perturbed Kuhn triangulation "
+        "of a 4-cube grid (120 4-simplices each); median over the stars, with the mean accepted "
+        "pivots and basis computations (Newton solves of small KKT systems) per solve. Target "
+        "for `min-solid-angle` and `min-mean-ratio` on a 20-tet star: under 5 us (not met: the "
+        "general KKT driver serves these programs; see the closing notes of the tetrahedra issue "
+        "for what would close the gap).",
+        "",
+        "| criterion | stars | cells per star | median us / vertex | pivots | basis computations |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['criterion']} | {r['stars']} | {r['cells']:.0f} | {r['median_us']:.1f} | "
+            f"{r['pivots']:.2f} | {r['basis_calls']:.2f} |"
+        )
+    sizes = [10_000] if quick else [10_000, 100_000]
+    lines += [
+        "",
+        "### Optimal sweeps on tetrahedral meshes",
+        "",
+        "Optimal smoothing runs of 4 sweeps on a perturbed cube of Kuhn tetrahedra (boundary "
+        "fixed), one core, each sweep's time paired with Laplacian sweeps of the input measured "
+        "right after it (as in the sweep table above); `optimal-only-below` runs "
+        "`--only-below 0.5` (mean ratio) on a mesh whose elements are mostly good (one vertex in "
+        "97 badly placed). `worst` is the mesh's worst value after the run in the criterion's "
+        "unit (mean ratio; solid angle in steradians). Target: within 100x of a Laplacian "
+        "sweep for `min-solid-angle` and `min-mean-ratio`, linear in mesh size (the ratio is "
+        "not met; the linearity is).",
+        "",
+        "| method | criterion | vertices | cells | first sweep (s) | median sweep (s) | updates/s | x Laplace (first) | x Laplace (median) | worst |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    runs = [("optimal", n, c) for n in sizes for c in ("min-mean-ratio", "min-solid-angle")]
+    runs += [("optimal-only-below", sizes[-1], "min-mean-ratio")]
+    for method, n, crit in runs:
+        r = paired(run_example("bench_sweeps", method, "tet", n, 4, crit))
+        worst = r.get("worst")
+        lines.append(
+            f"| {method} | {crit} | {r['n_vertices']:,} | {r['n_cells']:,} | {r['first_s']:.3f} | "
+            f"{r['median_s']:.3f} | {r['updates_per_s'] / 1e3:.1f} k | {r.get('paired_first_ratio') or float('nan'):.0f} | "
+            f"{r.get('paired_ratio') or float('nan'):.0f} | {'' if worst is None else f'{worst:.4f}'} |"
+        )
+    return lines
+
+
 def build_comparison(quick: bool) -> list[str]:
     """The headline figures of the plain and the profile-guided build, measured alternately."""
     sizes = [10_000, 100_000] if quick else [10_000, 100_000, 1_000_000]
@@ -375,7 +433,7 @@ def main(argv: list[str] | None = None) -> int:
     pin_to_one_core()
     sweeps = sweep_section(args.quick)
     placement, names = placement_section(args.quick)
-    sections = [sweeps + [""] + criterion_sweep_section(args.quick, names), placement]
+    sections = [sweeps + [""] + criterion_sweep_section(args.quick, names), placement, spatial_section(args.quick)]
     try:
         import gmsh  # noqa: F401
 

@@ -9,8 +9,8 @@
 //! median is over the later sweeps (CRITERION, `min-angle` by default, worst-first schedule
 //! and the per-sweep quality evaluation included; `worst` is the mesh's worst value after the
 //! run in the criterion's unit, the minimum angle in degrees for `min-angle`);
-//! `optimal-only-below` runs it with `only_below = 30` degrees on a mesh whose elements are
-//! mostly good (a slightly perturbed grid with one vertex in 97 badly perturbed). After each
+//! `optimal-only-below` runs it with `only_below = 30` degrees (tetrahedra: a mean ratio of
+//! 0.5) on a mesh whose elements are mostly good (a slightly perturbed grid with one vertex in 97 badly perturbed). After each
 //! optimal sweep (outside its timing) a few Laplacian sweeps of a copy of the input are timed,
 //! their median the sweep's paired baseline: `paired_first_ratio` is the first sweep over its
 //! baseline, `paired_ratio` the median of the later sweeps' ratios. Measured next to each
@@ -36,10 +36,12 @@ fn main() {
     let kind = args[1].as_str();
     let n: usize = args[2].parse().expect("N_VERTICES");
     let repeats: usize = args[3].parse().expect("REPEATS");
-    let criterion = args.get(4).map_or("min-angle", |c| c.as_str());
+    let criterion =
+        args.get(4).map_or(if kind == "tet" { "min-mean-ratio" } else { "min-angle" }, |c| c.as_str());
     let t0 = Instant::now();
     let base = match kind {
         "tri" if method == "optimal-only-below" => mostly_good(n),
+        "tet" if method == "optimal-only-below" => mostly_good_cube(n),
         "tri" => perturbed_square(n, 0.35, 7),
         "tet" => perturbed_cube(n, 0.25, 7),
         _ => panic!("KIND must be tri or tet"),
@@ -58,7 +60,7 @@ fn main() {
     if method.starts_with("optimal") {
         // One run of `repeats` sweeps, each timed by the progress callback: the first sweep
         // starts cold, later ones warm-start each vertex from its previous support.
-        let only_below = if method == "optimal" { None } else { Some(30.0) };
+        let only_below = if method == "optimal" { None } else { Some(threshold(kind)) };
         let opts = SmoothOptions {
             method: Method::Optimal,
             sweeps: repeats,
@@ -113,7 +115,7 @@ fn main() {
                 smart_laplace_sweep(&mut mesh, measure, None);
             }
             "optimal" | "optimal-only-below" => {
-                let only_below = if method == "optimal" { None } else { Some(30.0) };
+                let only_below = if method == "optimal" { None } else { Some(threshold(kind)) };
                 let opts = SmoothOptions {
                     method: Method::Optimal,
                     sweeps: 1,
@@ -148,6 +150,23 @@ fn main() {
 
 /// A slightly perturbed grid (min angle about 35 degrees) with every 97th free vertex moved a
 /// lot: most stars are good, a few are bad.
+/// A slightly perturbed cube of Kuhn tetrahedra with one vertex in 97 badly perturbed.
+fn mostly_good_cube(n: usize) -> Mesh {
+    let mut m = perturbed_cube(n, 0.04, 7);
+    perturb_some(&mut m, 0.3, 11, 97);
+    m
+}
+
+/// The `only_below` threshold of `optimal-only-below`: 30 degrees for `min-angle`, a mean ratio
+/// of 0.5 for tetrahedra (the default criterion there).
+fn threshold(kind: &str) -> f64 {
+    if kind == "tet" {
+        0.5
+    } else {
+        30.0
+    }
+}
+
 fn mostly_good(n: usize) -> Mesh {
     let mut m = perturbed_square(n, 0.04, 7);
     perturb_some(&mut m, 0.45, 11, 97);
