@@ -16,7 +16,7 @@
 
 use std::time::Instant;
 
-use qcsmooth_core::criteria::place::{
+use qcsmooth_core::criteria::planar::place::{
     place_vertex, place_vertex_in, place_vertex_solved_by, solve_star, PlaceOptions, PlaceWorkspace, Solver,
 };
 use qcsmooth_core::criteria::{catalogue, star_badness, star_program, Spec};

@@ -13,7 +13,7 @@
 
 use std::time::Instant;
 
-use qcsmooth_core::criteria::place::{PlaceOptions, Solver};
+use qcsmooth_core::criteria::planar::place::{PlaceOptions, Solver};
 use qcsmooth_core::criteria::spatial::place::simplex_star_badness;
 use qcsmooth_core::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
 use qcsmooth_core::criteria::{Criterion, Spec};

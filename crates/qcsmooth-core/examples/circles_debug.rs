@@ -2,7 +2,7 @@
 #[path = "../tests/criteria_common/mod.rs"]
 mod criteria_common;
 use criteria_common::{random_star, Rng};
-use qcsmooth_core::criteria::place::solve_star_circles;
+use qcsmooth_core::criteria::planar::place::solve_star_circles;
 use qcsmooth_core::criteria::{star_program, Spec};
 fn main() {
     let n: usize = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(1000);

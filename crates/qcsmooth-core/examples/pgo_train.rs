@@ -12,7 +12,7 @@
 //! coordinates, each placement's point and level, each solve's level): `bench/pgo.py` checks
 //! that the profile-guided build prints the plain build's.
 
-use qcsmooth_core::criteria::place::{place_vertex, solve_star, PlaceOptions, Solver};
+use qcsmooth_core::criteria::planar::place::{place_vertex, solve_star, PlaceOptions, Solver};
 use qcsmooth_core::criteria::{catalogue, star_program, Spec};
 use qcsmooth_core::mesh::generate::{perturb_some, perturbed_cube, perturbed_square, SplitMix64};
 use qcsmooth_core::mesh::{BuildOptions, CellKind, Mesh};

@@ -6,7 +6,7 @@
 mod spatial_common;
 use spatial_common::{external, spatial_criteria, star, Rng};
 
-use qcsmooth_core::criteria::place::{PlaceOptions, PlacementStatus, Solver};
+use qcsmooth_core::criteria::planar::place::{PlaceOptions, PlacementStatus, Solver};
 use qcsmooth_core::criteria::spatial::place::simplex_star_badness;
 use qcsmooth_core::criteria::spatial::{
     place_simplex_vertex, simplex_badness, simplex_star_program, SimplexProgram,

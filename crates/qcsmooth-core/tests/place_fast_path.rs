@@ -5,7 +5,7 @@
 mod criteria_common;
 use criteria_common::{jittered_grid, Rng};
 
-use qcsmooth_core::criteria::mixture::RingCell;
+use qcsmooth_core::criteria::planar::program::RingCell;
 use qcsmooth_core::criteria::planar::triangle_badness;
 use qcsmooth_core::criteria::{
     cell_badness, place_vertex, place_vertex_in, star_badness, star_program, star_program_into, Criterion,

@@ -4,7 +4,7 @@
 mod criteria_common;
 
 use criteria_common::{random_star, star_mesh, Rng};
-use qcsmooth_core::criteria::place::solve_star_circles;
+use qcsmooth_core::criteria::planar::place::solve_star_circles;
 use qcsmooth_core::criteria::{star_program, Spec};
 use qcsmooth_core::mesh::{BuildOptions, CellKind, Mesh};
 use qcsmooth_core::qcp::{self, Status};
@@ -114,7 +114,7 @@ fn agrees_with_general_driver_on_large_stars() {
 /// has a certificate that verifies on the pieces themselves.
 #[test]
 fn max_edge_on_squares_agrees_with_general_driver() {
-    use qcsmooth_core::criteria::place::place_vertex;
+    use qcsmooth_core::criteria::planar::place::place_vertex;
     use qcsmooth_core::criteria::{star_circles_into, StarProgram};
     let mut rng = Rng(41);
     let (mut fast, mut fams) = (StarProgram::default(), Vec::new());
@@ -173,7 +173,7 @@ fn refuses_programs_outside_its_class() {
 /// optimum with no pivot; a wrong hint (another star's support) still gives the optimum.
 #[test]
 fn warm_start_from_support() {
-    use qcsmooth_core::criteria::place::{solve_star_circles_from, solve_star_circles_warm};
+    use qcsmooth_core::criteria::planar::place::{solve_star_circles_from, solve_star_circles_warm};
     let mut rng = Rng(21);
     let mut zero_pivot = 0;
     let mut total = 0;
@@ -215,7 +215,7 @@ fn warm_start_from_support() {
 /// apply anyway).
 #[test]
 fn warm_start_after_small_moves() {
-    use qcsmooth_core::criteria::place::{solve_star_circles_from, solve_star_circles_warm};
+    use qcsmooth_core::criteria::planar::place::{solve_star_circles_from, solve_star_circles_warm};
     use qcsmooth_core::qcp::circles::{solve_circles_from, Start};
     use qcsmooth_core::qcp::{CircleFamily, CircleWorkspace, Solution};
     let mut rng = Rng(33);

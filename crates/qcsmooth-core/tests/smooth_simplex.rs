@@ -2,7 +2,7 @@
 //! the mesh model (boundary, validity, invariants), certified placements that agree with the
 //! other solvers and beat sampling, and sweeps that never invert and never lower the worst.
 
-use qcsmooth_core::criteria::place::{PlaceOptions, Solver};
+use qcsmooth_core::criteria::planar::place::{PlaceOptions, Solver};
 use qcsmooth_core::criteria::spatial::{place_simplex_vertex, simplex_star_program};
 use qcsmooth_core::criteria::{cell_badness, Spec};
 use qcsmooth_core::geom::SplitMix64;

@@ -5,7 +5,7 @@ use spatial_common::{spatial_criteria, star, Rng};
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
-use qcsmooth_core::criteria::place::{PlaceOptions, PlacementStatus, Solver};
+use qcsmooth_core::criteria::planar::place::{PlaceOptions, PlacementStatus, Solver};
 use qcsmooth_core::criteria::spatial::place_simplex_vertex;
 use qcsmooth_core::criteria::{cell_badness, Spec};
 use qcsmooth_core::mesh::generate::perturbed_cube;

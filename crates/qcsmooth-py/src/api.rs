@@ -4,7 +4,7 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
-use qcsmooth_core::criteria::place::{place_vertex_with, PlaceOptions, Solver};
+use qcsmooth_core::criteria::planar::place::{place_vertex_with, PlaceOptions, Solver};
 use qcsmooth_core::criteria::spatial::place::place_simplex_vertex;
 use qcsmooth_core::criteria::{cell_badness, Spec};
 use qcsmooth_core::mesh::frame::PlaneFrame;

@@ -34,18 +34,18 @@
 //! Triangles only (paper, section 3); meshes with other cell kinds are refused with
 //! [`crate::Error::Unsupported`] naming the criterion and the kind.
 
-pub mod mixture;
-pub mod place;
+pub mod placement;
 pub mod planar;
 pub mod spatial;
 
-pub use mixture::{
-    cell_badness, cell_badness_moved, circle_family_role, moved_triangle_badness, star_badness,
-    star_circles_into, star_program, star_program_into, StarProgram, KERNEL_MARGIN,
+pub use placement::{PlaceOptions, PlacementStatus, Solver, KERNEL_MARGIN, MARGIN_ACTIVE_TOL, STAY_TOL};
+pub use planar::place::{
+    place_vertex, place_vertex_in, place_vertex_solved_by, place_vertex_with, PieceId, PlaceOutcome,
+    PlaceWorkspace, Placement,
 };
-pub use place::{
-    place_vertex, place_vertex_in, place_vertex_solved_by, place_vertex_with, PieceId, PlaceOptions,
-    PlaceOutcome, PlaceWorkspace, Placement, PlacementStatus, Solver,
+pub use planar::program::{
+    cell_badness, cell_badness_moved, circle_family_role, moved_triangle_badness, star_badness,
+    star_circles_into, star_program, star_program_into, StarProgram,
 };
 pub use planar::{PlanarPiece, Role};
 

@@ -387,7 +387,7 @@ pub fn grid_boundary(d: usize, n: usize) -> Vec<bool> {
 /// Moves every point not flagged in `boundary` (and used by some cell) by a uniform random
 /// offset of at most `amount * h` per coordinate, `h` its shortest incident edge in the input
 /// (the spacing `1/n` on a [`kuhn_grid`]); a move that would leave any of its cells not
-/// positively oriented (exact [`orient_nd`]) is halved, up to 8 times, then dropped. Cells that
+/// positively oriented (exact [`fn@orient_nd`]) is halved, up to 8 times, then dropped. Cells that
 /// are positively oriented stay so, whatever `amount`; points are visited in id order, the
 /// offsets drawn from `SplitMix64(seed)`.
 ///

@@ -14,7 +14,7 @@
 //! As in the plane, every criterion is a badness (smaller is better). Shape criteria equal 1
 //! on the regular simplex; size criteria equal 1 on the regular simplex whose side is the
 //! cell's frozen reference length h_c ([`crate::criteria::Spec::cell_scale`]): V_h, A_h (facet
-//! measure), H_h (altitude) and R_h (circumradius) of [`reference`]. The pieces and the
+//! measure), H_h (altitude) and R_h (circumradius) of [`mod@reference`]. The pieces and the
 //! geometry of their sublevel sets (x moving, f fixed):
 //!
 //! | criterion | pieces of one simplex | sublevel sets |

@@ -1,6 +1,6 @@
 //! Optimal placement of one vertex of a simplex mesh: solve the star's quasi-convex program
 //! (LP-type driver of combinatorial dimension d+1), verify its certificate, and accept the
-//! move under the same rules as in the plane ([`crate::criteria::place`]): fixed vertices
+//! move under the same rules as in the plane ([`crate::criteria::planar::place`]): fixed vertices
 //! never move; a vertex whose optimum does not beat its star's current worst (or the
 //! program's value where it stands, when that is lower) by more than [`STAY_TOL`] stays; a candidate is accepted only if exact predicates say every simplex of
 //! the star stays valid and the star's worst badness, by the mesh-level function
@@ -8,8 +8,7 @@
 
 use super::program::{simplex_star_program_into, SimplexProgram};
 use super::{simplex_cell_badness, SpatialRole};
-use crate::criteria::mixture::MARGIN_ACTIVE_TOL;
-use crate::criteria::place::{PlaceOptions, PlacementStatus, Solver, STAY_TOL};
+use crate::criteria::placement::{PlaceOptions, PlacementStatus, Solver, MARGIN_ACTIVE_TOL, STAY_TOL};
 use crate::criteria::{Criterion, Spec};
 use crate::mesh::Mesh;
 use crate::qcp::{self, Status};

@@ -1,6 +1,6 @@
 //! The program of one free vertex of a simplex mesh (tetrahedra, d-simplices), in its local
 //! frame: the pieces of every criterion on every simplex of the star and the star's kernel,
-//! shrunk by the strict margin (as in the plane, [`crate::criteria::mixture`]).
+//! shrunk by the strict margin (as in the plane, [`crate::criteria::planar::program`]).
 
 use super::pieces::{push_pieces, SpatialPiece};
 use crate::criteria::{Criterion, Spec, KERNEL_MARGIN};

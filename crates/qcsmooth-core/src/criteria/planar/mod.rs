@@ -10,7 +10,7 @@
 //! # Level functions (badness: smaller is better) and their feasible regions
 //!
 //! Notation: L = |b − a|, m = (a + b)/2, ℓ_a = |x − a|, ℓ_b = |x − b|, 2A = 2A(x) (affine in x),
-//! h = the cell's reference length (see [`super::Spec`]) in the frame's units. Shape criteria are
+//! h = the cell's reference length (see [`crate::criteria::Spec`]) in the frame's units. Shape criteria are
 //! normalised to 1 on the equilateral triangle, size criteria to 1 on the equilateral triangle of
 //! side h. All fractional pieces have the form q = N/D with N convex and D affine and positive on
 //! the valid side, so they are pseudo-convex there and {q ≤ t} = {N − tD ≤ 0} is convex.
@@ -65,7 +65,10 @@
 //! circle) are [`Form::Constant`]: they count in an element's badness but are left out of the
 //! program (they bound the optimum from below and never move the vertex).
 
-use super::Criterion;
+pub mod place;
+pub mod program;
+
+use crate::criteria::Criterion;
 use crate::qcp::{CircleFamily, Family, FamilyKind, Frac};
 
 const SQRT3: f64 = 1.732_050_807_568_877_2;

@@ -13,7 +13,7 @@
 //!    only approximate) — so an optimal vertex never drifts;
 //! 3. the candidate is mapped back to mesh coordinates and re-evaluated from scratch: every
 //!    star element must be valid by exact orientation predicates and the star's worst badness
-//!    (computed as [`super::cell_badness`] does) must not exceed the current one; otherwise the
+//!    (computed as [`crate::criteria::cell_badness`] does) must not exceed the current one; otherwise the
 //!    vertex stays ([`PlacementStatus::Rejected`]).
 //!
 //! Together these make the mesh's worst badness non-increasing move after move.
@@ -24,18 +24,16 @@
 //! does not evaluate the star again. Rule 3 decides validity of each cell once, by exact
 //! predicates, and evaluates its badness with the one mesh-level function.
 
-use super::mixture::{
+use super::program::{
     circle_family_role, moved_triangle_badness, star_badness, star_circles_into, star_program_into, RingCell,
-    StarProgram, MARGIN_ACTIVE_TOL,
+    StarProgram,
 };
-use super::{Criterion, Role, Spec};
+use super::Role;
+use crate::criteria::placement::MARGIN_ACTIVE_TOL;
+use crate::criteria::{Criterion, Spec};
 use crate::mesh::Mesh;
 use crate::qcp::{self, Family, FamilyKind, Status};
 use crate::{Error, Result};
-
-/// A vertex stays when t* ≥ t_before − STAY_TOL (1 + |t_before|): gains below this are within
-/// the solver's tolerances and not worth a move.
-pub const STAY_TOL: f64 = 1e-9;
 
 /// Iteration cap of the local descent for non-quasi-convex programs. Measured on 100 random
 /// stars (`examples/local_iters.rs`): the mean result of `min-angle + max-angle` is the same
@@ -43,81 +41,7 @@ pub const STAY_TOL: f64 = 1e-9;
 /// at kinks long before the larger cap).
 pub const LOCAL_DESCENT_ITERS: usize = 200;
 
-/// What became of a vertex.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PlacementStatus {
-    /// Moved to the certified optimum.
-    Moved,
-    /// Moved to an improving point that is not certified optimal (an approximate solve, or a
-    /// local descent for a non-quasi-convex criterion; the exact acceptance checks held).
-    MovedApproximate,
-    /// Already optimal: stays.
-    Optimal,
-    /// The solver's point failed the exact acceptance checks: stays.
-    Rejected,
-    /// The solver could not certify an optimum (or, for a non-quasi-convex criterion, the
-    /// local descent) found no improving point: stays.
-    Unsolved,
-    /// A fixed vertex: never moves.
-    Fixed,
-}
-
-impl PlacementStatus {
-    /// Short name.
-    pub fn name(self) -> &'static str {
-        match self {
-            PlacementStatus::Moved => "moved",
-            PlacementStatus::MovedApproximate => "moved-approximate",
-            PlacementStatus::Optimal => "optimal",
-            PlacementStatus::Rejected => "rejected",
-            PlacementStatus::Unsolved => "unsolved",
-            PlacementStatus::Fixed => "fixed",
-        }
-    }
-    /// Whether the vertex moved.
-    pub fn moved(self) -> bool {
-        matches!(self, PlacementStatus::Moved | PlacementStatus::MovedApproximate)
-    }
-}
-
-/// Which solver computes the placement.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Solver {
-    /// The deterministic farthest-first LP-type driver ([`qcp::solve`]), retried with the
-    /// reference driver when approximate (see [`solve_star`]).
-    LpType,
-    /// The seeded randomised reference driver ([`qcp::solve_reference`]).
-    Reference,
-    /// The primal descent method ([`qcp::solve_descent`]).
-    Descent,
-}
-
-impl Solver {
-    /// Parses a name: `lp-type`, `reference`, `descent`.
-    pub fn from_name(s: &str) -> Option<Solver> {
-        match s {
-            "lp-type" => Some(Solver::LpType),
-            "reference" => Some(Solver::Reference),
-            "descent" => Some(Solver::Descent),
-            _ => None,
-        }
-    }
-}
-
-/// Options of [`place_vertex_with`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PlaceOptions {
-    /// The solver.
-    pub solver: Solver,
-    /// Seed of the reference driver.
-    pub seed: u64,
-}
-
-impl Default for PlaceOptions {
-    fn default() -> Self {
-        PlaceOptions { solver: Solver::LpType, seed: crate::options::DEFAULT_SEED }
-    }
-}
+pub use crate::criteria::placement::{PlaceOptions, PlacementStatus, Solver, STAY_TOL};
 
 /// A piece of the star program, as named in certificates.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -151,7 +75,7 @@ pub struct Placement {
     pub x_opt: [f64; 2],
     /// What happened.
     pub status: PlacementStatus,
-    /// The solver's optimum sits on the kernel margin (see [`super::KERNEL_MARGIN`]).
+    /// The solver's optimum sits on the kernel margin (see [`crate::criteria::KERNEL_MARGIN`]).
     pub on_margin: bool,
     /// The solver returned an optimal certificate and it verified independently ([`qcp::verify`],
     /// against the program the solver was given: the general pieces, or for a program solved
@@ -496,7 +420,7 @@ pub struct PlaceWorkspace {
     /// Whether certificates are verified independently (see [`PlaceOutcome::verified`]).
     check_certificates: bool,
     /// The circle families of the last program built by the circle fast path (piece i's
-    /// conversion at index i, see [`super::star_circles_into`]).
+    /// conversion at index i, see [`super::program::star_circles_into`]).
     circles: Vec<qcp::CircleFamily>,
     /// The circle solver's buffers.
     circle_ws: qcp::CircleWorkspace,
@@ -548,7 +472,7 @@ impl PlaceWorkspace {
 
     /// After a placement that moved its vertex: the badness of each cell of its star at the
     /// new position, in [`Mesh::cells_of`] order (−inf for frozen cells). Bit for bit what
-    /// [`super::cell_badness`] returns for those cells once the vertex is moved there.
+    /// [`crate::criteria::cell_badness`] returns for those cells once the vertex is moved there.
     pub fn moved_cell_badness(&self) -> &[f64] {
         &self.cell_badness
     }
@@ -585,7 +509,7 @@ pub struct PlaceOutcome {
 
 /// The placement of vertex `v` as [`place_vertex_with`] computes it, for callers that keep
 /// the star's current worst badness: `t_before` must be the star's worst badness at the
-/// current position — the maximum of [`super::cell_badness`] over the non-frozen cells of
+/// current position — the maximum of [`crate::criteria::cell_badness`] over the non-frozen cells of
 /// v's star, which is what [`star_badness`]`(mesh, v, None, spec)` returns — and the buffers
 /// of `ws` are reused. Same acceptance rules and, for the same `t_before`, bit-identical
 /// results to [`place_vertex_with`] (which is this function with `t_before` computed).
@@ -732,7 +656,7 @@ fn start(
 
 /// The star's worst badness with the vertex where it is, from the program's ring:
 /// [`star_badness`]`(mesh, v, None, spec)` bit for bit (each ring cell is judged as
-/// [`super::cell_badness_moved`] judges it, frozen cells at −inf).
+/// [`crate::criteria::cell_badness_moved`] judges it, frozen cells at −inf).
 fn ring_badness(mesh: &Mesh, v: usize, prog: &StarProgram, spec: &Spec) -> f64 {
     #[inline(always)]
     fn worst(ring: &[RingCell], judge: impl Fn(&RingCell) -> Option<f64>) -> f64 {

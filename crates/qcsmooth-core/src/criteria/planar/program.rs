@@ -28,20 +28,13 @@
 //! scale-invariant criterion (e.g. `min-angle:1, max-area:1`): its badness grows without bound
 //! as an element flattens, so the optimum stays strictly inside.
 
-use super::planar::{edge_length, for_each_piece, min_angle_circles, Corner, PlanarPiece, Role};
-use super::{Criterion, Spec};
+use super::{edge_length, for_each_piece, min_angle_circles, Corner, PlanarPiece, Role};
+use crate::criteria::placement::KERNEL_MARGIN;
+use crate::criteria::{Criterion, Spec};
 use crate::mesh::validity::{triangle_validity, Validity};
 use crate::mesh::{CellKind, Mesh};
 use crate::qcp::{CircleFamily, Family, Halfspace};
 use crate::{Error, Result};
-
-/// Kernel margin, relative to the vertex's mean incident edge length: the moving vertex stays
-/// at least this far from every line through a fixed edge of its star (see the module docs).
-pub const KERNEL_MARGIN: f64 = 1e-3;
-
-/// Slack (in local units, i.e. relative to h) below which a kernel halfplane counts as active
-/// at the optimum, i.e. the optimum sits on the margin.
-pub const MARGIN_ACTIVE_TOL: f64 = 1e-9;
 
 /// The program of one vertex star in its local frame.
 #[derive(Clone, Debug, Default)]
@@ -402,11 +395,11 @@ fn build_star(
 
 /// The weighted badness of `crit` (weight `w`) on the triangle (x, a, b) with x at the origin,
 /// in units of the cell's reference length, `area2` = 2A > 0 its doubled area. The closed
-/// form of the maximum of the criterion's pieces at x (see [`super::planar`]; equal to it up
+/// form of the maximum of the criterion's pieces at x (see [`super`]; equal to it up
 /// to rounding, which `tests/place_fast_path.rs` checks), without building the pieces.
 #[inline]
 fn criterion_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64) -> f64 {
-    use super::planar::reference as r;
+    use super::reference as r;
     use Criterion as C;
     let dots = corner_dots(a, b);
     let [dot_x, dot_a, dot_b] = dots;
@@ -446,7 +439,7 @@ fn min_angle_badness(w: f64, [dot_x, dot_a, dot_b]: [f64; 3], area2: f64) -> f64
 /// the compiler computes the square roots for every criterion, `min-angle` included.
 #[inline(never)]
 fn length_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64) -> f64 {
-    use super::planar::reference as r;
+    use super::reference as r;
     use Criterion as C;
     let e = [b[0] - a[0], b[1] - a[1]];
     // Squared lengths of xa, xb and ab.
@@ -549,10 +542,10 @@ fn judged_by(p: [[f64; 2]; 3], badness: impl FnOnce([[f64; 2]; 3]) -> f64) -> Op
 /// predicates say the cell is not valid.
 pub fn cell_badness(mesh: &Mesh, c: usize, spec: &Spec) -> f64 {
     match mesh.dim() {
-        3 => return super::spatial::simplex_cell_badness::<3>(mesh, c, spec, None),
-        4 => return super::spatial::simplex_cell_badness::<4>(mesh, c, spec, None),
-        5 => return super::spatial::simplex_cell_badness::<5>(mesh, c, spec, None),
-        6 => return super::spatial::simplex_cell_badness::<6>(mesh, c, spec, None),
+        3 => return crate::criteria::spatial::simplex_cell_badness::<3>(mesh, c, spec, None),
+        4 => return crate::criteria::spatial::simplex_cell_badness::<4>(mesh, c, spec, None),
+        5 => return crate::criteria::spatial::simplex_cell_badness::<5>(mesh, c, spec, None),
+        6 => return crate::criteria::spatial::simplex_cell_badness::<6>(mesh, c, spec, None),
         _ => {}
     }
     if mesh.kind(c) != CellKind::Triangle {
