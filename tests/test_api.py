@@ -35,14 +35,16 @@ def test_measures_and_criteria_catalogues():
     assert len(names) == len(set(names)) and "min-angle" in names
     for m in ms:
         assert set(m) >= {"name", "kinds", "higher_is_better", "unit", "description"}
-        assert set(m["kinds"]) <= {"triangle", "quad", "tetra"} and m["kinds"]
+        assert set(m["kinds"]) <= {"triangle", "quad", "tetra", "simplex4", "simplex5", "simplex6"} and m["kinds"]
         assert isinstance(m["higher_is_better"], bool)
     for c in qcsmooth.criteria():
         assert set(c) >= {"name", "kinds", "dims", "quasi_convex", "description"}
         assert c["dims"] and all(d >= 2 for d in c["dims"])
-        # Each kind matches a dimension it lists: triangles 2, tetrahedra 3.
+        # Each kind matches a dimension it lists: triangles 2, tetrahedra 3, d-simplices d.
         assert ("triangle" in c["kinds"]) == (2 in c["dims"])
         assert ("tetra" in c["kinds"]) == (3 in c["dims"])
+        for d in (4, 5, 6):
+            assert (f"simplex{d}" in c["kinds"]) == (d in c["dims"])
 
 
 # ---------------------------------------------------------------- smooth

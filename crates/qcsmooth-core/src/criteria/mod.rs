@@ -425,12 +425,12 @@ impl Criterion {
 
     /// Cell kinds the criterion applies to.
     pub const fn kinds(self) -> &'static [CellKind] {
-        if self.applies_to_dim(2) && self.applies_to_dim(3) {
-            &[CellKind::Triangle, CellKind::Tetra]
-        } else if self.applies_to_dim(2) {
-            &[CellKind::Triangle]
-        } else {
-            &[CellKind::Tetra]
+        use CellKind as K;
+        match (self.applies_to_dim(2), self.applies_to_dim(4)) {
+            (true, true) => &[K::Triangle, K::Tetra, K::Simplex4, K::Simplex5, K::Simplex6],
+            (false, true) => &[K::Tetra, K::Simplex4, K::Simplex5, K::Simplex6],
+            (true, false) => &[K::Triangle],
+            (false, false) => &[K::Tetra],
         }
     }
 }
