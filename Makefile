@@ -30,7 +30,7 @@ demo: build
 	$(VENV)/bin/qcsmooth demo --out out/demo
 
 test-rust:
-	cargo test -p qcsmooth-core --release
+	cargo test -p qcsmooth-core --profile test-release
 
 test-python: build
 	$(VPY) -m pytest -q

@@ -83,7 +83,7 @@ fn main() {
     }
     // Every criterion on 6-triangle stars.
     let stars: Vec<Mesh> = (0..n_stars).map(|_| star(6, &mut rng)).collect();
-    for info in catalogue() {
+    for info in catalogue().into_iter().filter(|i| i.dims.contains(&2)) {
         let specs: Vec<Spec> =
             stars.iter().map(|m| Spec::parse(&[(info.name.to_string(), 1.0)], m).unwrap()).collect();
         let s = time_per_star(&stars, inner, |k, m| {

@@ -64,7 +64,7 @@ fn main() {
     // Optimal smoothing: min-angle at length on a larger mesh, every criterion briefly, a
     // mixture, the combined method, and only_below on a mostly good mesh.
     run(&mut perturbed_square(30_000, 0.3, 101), &optimal(vec![("min-angle".into(), 1.0)], 12), &mut digest);
-    for info in catalogue() {
+    for info in catalogue().into_iter().filter(|i| i.dims.contains(&2)) {
         run(
             &mut perturbed_square(3_000, 0.33, 103),
             &optimal(vec![(info.name.to_string(), 1.0)], 4),
@@ -102,7 +102,7 @@ fn main() {
         }
     }
     let fans: Vec<Mesh> = (0..150).map(|_| fan(6, &mut rng)).collect();
-    for info in catalogue() {
+    for info in catalogue().into_iter().filter(|i| i.dims.contains(&2)) {
         for m in &fans {
             let spec = Spec::parse(&[(info.name.to_string(), 1.0)], m).expect("spec");
             let p = place_vertex(m, 0, &spec, 1).expect("placement");

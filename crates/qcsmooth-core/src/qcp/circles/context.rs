@@ -131,7 +131,7 @@ pub(super) fn first_three(ids: &[usize]) -> [usize; 3] {
     [at(0), at(1), at(2)]
 }
 
-/// Families first, then lines, each ascending (the order [`Ctx::point`] expects).
+/// Families first, then lines, each ascending (the order [`Ctx::points`] expects).
 pub(super) fn sorted(ids: &mut [usize], nf: usize) {
     let key = |i: usize| (i >= nf, i);
     // At most three ids (a support): compare and swap.
