@@ -186,3 +186,23 @@ def test_mmg_required_vertices_hold_interior_vertices(tmp_path, small_case):
     out, _ = peers3d.mmg_optim(c.points, c.tets, fixed, tmp_path)
     assert np.all(np.abs(out[fixed] - c.points[fixed]) <= np.spacing(np.abs(c.points[fixed])))
     assert np.abs(out[~fixed] - c.points[~fixed]).max() > 0
+
+
+@pytest.mark.parametrize("name,kind,h", [("holed-block", "gmsh", 0.2), ("tetgen-box", "tetgen", 0.25)])
+def test_optimal_placement_beats_every_peer_on_the_minimum_dihedral(name, kind, h):
+    # The property the tetrahedral criteria are for: with the same input and the same fixed
+    # vertices, qcsmooth's default tetrahedral criterion reaches a minimum dihedral angle at
+    # least as high as gmsh's Relocate3D and mmg3d moving vertices only, inverting nothing
+    # (all measured here with numpy).
+    pytest.importorskip("gmsh")
+    pytest.importorskip(kind)
+    case = peers3d.make_case(name, kind, h)
+    skip = [] if peers3d.mmg3d_executable() is not None else ["mmg3d-optim"]
+    rows = peers3d.run_case(case, criteria=["min-mean-ratio"], skip=skip, repeats=1)
+    by = {r["method"]: r for r in rows}
+    ours = by["optimal min-mean-ratio"]
+    assert ours["error"] is None, ours["error"]
+    assert ours["inverted"] == 0 and ours["fixed_moved"] == 0.0
+    for peer in ("gmsh-Relocate3D", "mmg3d-optim", "smart-laplace", "laplace-numpy"):
+        if peer in by and by[peer]["error"] is None:
+            assert ours["min_dihedral"] >= by[peer]["min_dihedral"], (peer, ours["min_dihedral"], by[peer]["min_dihedral"])
