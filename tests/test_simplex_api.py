@@ -115,3 +115,63 @@ def test_simplex_errors_are_one_line():
         qcsmooth.smooth(p, cells[:, :4])
     with pytest.raises(qcsmooth.InvalidOptionError, match="2 <= d <= 6"):
         qcsmooth.smooth(np.zeros((10, 7)), cells)
+
+
+@pytest.mark.parametrize("crit", ["max-edge", "min-volume"])
+def test_placement_in_4d_matches_convex_bisection(crit):
+    """In d = 4 the balls and halfspaces of max-edge and min-volume make each level set a
+    second-order-cone feasibility problem: bisection on t with cvxpy/Clarabel over the star's
+    shrunk kernel agrees with the core's optimum within 1e-7 (relative)."""
+    cp = pytest.importorskip("cvxpy")
+    p, cells, inner = perturbed(4, 3, 0.35, 12)
+    m = _core.Mesh(p, [("simplex4", cells)])
+    n = len(p)
+    nbrs = [set() for _ in range(n)]
+    for c in cells:
+        for i in c:
+            nbrs[i].update(int(j) for j in c if j != i)
+    hv = np.array([np.mean([np.linalg.norm(p[v] - p[u]) for u in nbrs[v]]) for v in range(n)])
+    vreg = math.sqrt(5 / 16) / math.factorial(4)
+    for v in np.nonzero(inner)[0][::5]:
+        r = m.place_vertex(int(v), [(crit, 1.0)], "lp-type", 1)
+        assert r["verified"]
+        star = cells[np.any(cells == v, axis=1)]
+        x = cp.Variable(4)
+        slack = cp.Variable()
+        t = cp.Parameter(nonneg=True)
+        cons = []
+        for c in star:
+            hc = hv[c].mean()
+            fixed = [int(u) for u in c if u != v]
+            # d! V(x) = sign * det[f - x]: affine in x, through the cofactors of the fixed facet.
+            k = list(c).index(v)
+            sign = (-1) ** k
+            f = p[fixed]
+            normal = np.array([np.linalg.det(np.vstack([np.eye(4)[i], f[1:] - f[0]])) for i in range(4)])
+            vol = lambda y, f=f, normal=normal, sign=sign: sign * normal @ (f[0] - y) / 24.0
+            clearance = vol(p[v]) * 24.0 / np.linalg.norm(normal)
+            delta = min(1e-3 * hv[v], clearance)
+            cons.append(vol(x) * 24.0 / np.linalg.norm(normal) >= delta)
+            # Each level constraint relaxed by a common slack: the level t is feasible exactly
+            # when the smallest slack is <= 0 (always a well-posed problem).
+            if crit == "max-edge":
+                cons += [cp.norm(x - p[u]) - t * hc <= slack for u in fixed]
+            else:
+                cons.append((vreg * hc**4 - t * vol(x)) / hc**4 <= slack)
+        prob = cp.Problem(cp.Minimize(slack), cons)
+        floor = 0.0
+        if crit == "max-edge":
+            floor = max(np.linalg.norm(p[a] - p[b]) / hv[c].mean() for c in star for a in c for b in c if v not in (a, b))
+        lo, hi = 0.0, r["t_before"] * (1 + 1e-9) + 1e-12
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            t.value = mid
+            prob.solve(solver=cp.CLARABEL)
+            if prob.value <= 1e-12:
+                hi = mid
+            else:
+                lo = mid
+            if hi - lo <= 1e-9 * hi:
+                break
+        best = max(hi, floor)
+        assert r["t_opt"] == pytest.approx(best, rel=1e-7), (int(v), r["t_opt"], best)
