@@ -229,9 +229,9 @@ pub fn squared_edge_sum<const D: usize>(p: &[[f64; D]]) -> f64 {
     s
 }
 
-/// Cotangent of the dihedral angle at the ridge shared by facets `i` and `j` (positively
-/// oriented simplex; see the module docs).
-pub fn dihedral_cot<const D: usize>(p: &[[f64; D]], i: usize, j: usize) -> f64 {
+/// (cos θ, sin θ) of the dihedral angle θ at the ridge shared by facets `i` and `j` of a
+/// positively oriented simplex (see the module docs).
+fn dihedral_cos_sin<const D: usize>(p: &[[f64; D]], i: usize, j: usize) -> (f64, f64) {
     let (ni, nj) = (facet_normal(p, i), facet_normal(p, j));
     let (li, lj) = (dot(ni, ni).sqrt(), dot(nj, nj).sqrt());
     let cos = -dot(ni, nj) / (li * lj);
@@ -239,18 +239,19 @@ pub fn dihedral_cot<const D: usize>(p: &[[f64; D]], i: usize, j: usize) -> f64 {
     let fi = li / factorial(D - 1);
     let fj = lj / factorial(D - 1);
     let sin = d * signed_volume(p) * ridge_measure(p, i, j) / ((d - 1.0) * fi * fj);
+    (cos, sin)
+}
+
+/// Cotangent of the dihedral angle at the ridge shared by facets `i` and `j` (positively
+/// oriented simplex; see the module docs).
+pub fn dihedral_cot<const D: usize>(p: &[[f64; D]], i: usize, j: usize) -> f64 {
+    let (cos, sin) = dihedral_cos_sin(p, i, j);
     cos / sin
 }
 
 /// Dihedral angle (radians) at the ridge shared by facets `i` and `j`.
 pub fn dihedral_angle<const D: usize>(p: &[[f64; D]], i: usize, j: usize) -> f64 {
-    let (ni, nj) = (facet_normal(p, i), facet_normal(p, j));
-    let (li, lj) = (dot(ni, ni).sqrt(), dot(nj, nj).sqrt());
-    let cos = -dot(ni, nj) / (li * lj);
-    let d = D as f64;
-    let fi = li / factorial(D - 1);
-    let fj = lj / factorial(D - 1);
-    let sin = d * signed_volume(p) * ridge_measure(p, i, j) / ((d - 1.0) * fi * fj);
+    let (cos, sin) = dihedral_cos_sin(p, i, j);
     sin.atan2(cos)
 }
 

@@ -5,23 +5,10 @@
 use qcsmooth_core::criteria::Criterion;
 use qcsmooth_core::Mesh;
 
-/// Small deterministic generator (splitmix64).
-pub struct Rng(pub u64);
-impl Rng {
-    pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    pub fn unif(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next() >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-}
+#[path = "../criteria_common/mod.rs"]
+mod criteria_common;
+/// The tests' small deterministic generator (splitmix64).
+pub use criteria_common::Rng;
 
 /// A star-shaped polyhedron around free vertex 0 (see `mesh::generate::icosahedral_star`).
 pub fn star(rng: &mut Rng, fine: bool, thin: bool) -> Mesh {

@@ -385,6 +385,24 @@ pub fn complement_projector<const D: usize>(dirs: &[[f64; D]]) -> [[f64; D]; D] 
     p
 }
 
+/// The fixed points `f` but `f[j]` (in order, their count) and the projector onto the
+/// orthogonal complement of their affine hull's directions.
+fn all_but<const D: usize>(f: &[[f64; D]], j: usize) -> ([[f64; D]; 8], usize, [[f64; D]; D]) {
+    let mut pts = [[0.0; D]; 8];
+    let mut m = 0;
+    for (i, q) in f.iter().enumerate() {
+        if i != j {
+            pts[m] = *q;
+            m += 1;
+        }
+    }
+    let mut ds = [[0.0; D]; 8];
+    for i in 1..m {
+        ds[i - 1] = sub(pts[i], pts[0]);
+    }
+    (pts, m, complement_projector(&ds[..m - 1]))
+}
+
 /// Builds the pieces of criterion `crit` (weight `w`) for the simplex of cell `cell` with the
 /// moving vertex and the fixed vertices `f` (local frame, ordered so that
 /// F(x) = det[f_1 − x, …, f_d − x] > 0 on the valid side), reference length `hc` (local
@@ -430,24 +448,9 @@ pub fn push_pieces<const D: usize>(
     // The facet through x opposite fixed vertex j: its fixed points are f but f_j; its measure
     // is meas_{d−2}(those) dist(x, their hull) / (d − 1).
     let facet_term = |j: usize, weight: f64| -> NormTerm<D> {
-        let mut pts = [[0.0; D]; 8];
-        let mut m = 0;
-        for (i, q) in f.iter().enumerate() {
-            if i != j {
-                pts[m] = *q;
-                m += 1;
-            }
-        }
-        let mut ds = [[0.0; D]; 8];
-        for i in 1..m {
-            ds[i - 1] = sub(pts[i], pts[0]);
-        }
+        let (pts, m, proj) = all_but(f, j);
         let base = sx::measure_of(&pts[..m]);
-        NormTerm {
-            w: weight * base / (D - 1) as f64,
-            p: pts[0],
-            proj: Some(complement_projector(&ds[..m - 1])),
-        }
+        NormTerm { w: weight * base / (D - 1) as f64, p: pts[0], proj: Some(proj) }
     };
     let fixed_facet = sx::measure_of(f);
     let a_h = r::volume(D - 1) * hc.powi(d - 1);
@@ -540,19 +543,7 @@ pub fn push_pieces<const D: usize>(
             // The ridge of the fixed facet missing f_j; u = the component of f_j − a0
             // orthogonal to the ridge: cot θ = u·(x − a0) (d−2)! |ridge| / F(x).
             for j in 0..D {
-                let mut pts = [[0.0; D]; 8];
-                let mut m = 0;
-                for (i, q) in f.iter().enumerate() {
-                    if i != j {
-                        pts[m] = *q;
-                        m += 1;
-                    }
-                }
-                let mut ds = [[0.0; D]; 8];
-                for i in 1..m {
-                    ds[i - 1] = sub(pts[i], pts[0]);
-                }
-                let pr = complement_projector(&ds[..m - 1]);
+                let (pts, m, pr) = all_but(f, j);
                 let u = apply(&pr, sub(f[j], pts[0]));
                 let kk = sx::factorial(D - 2) * sx::measure_of(&pts[..m]) / r::cot_dihedral(D);
                 let fp = if crit == C::MinExternalDihedral {
