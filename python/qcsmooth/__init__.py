@@ -14,7 +14,7 @@ ever inverted.
 >>> q.stats["min-angle"].min  # doctest: +SKIP
 
 Main entry points: :func:`smooth`, :func:`quality`, :func:`smooth_mesh`, :func:`quality_mesh`
-(meshio meshes), :func:`read_mesh` / :func:`write_mesh` (files), :func:`measures`,
+(meshio meshes, pyvista ``UnstructuredGrid`` / ``PolyData``), :func:`read_mesh` / :func:`write_mesh` (files), :func:`measures`,
 :func:`criteria`; the command line is ``qcsmooth --help``.
 """
 

@@ -9,7 +9,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from . import _core
+from . import _core, _pyvista
 from ._cells import Blocks, as_points, normalize_cells, parse_criterion, split_blocks
 from ._reports import MeasureStats, QualityReport, SmoothReport
 from .errors import EmptyMeshError, InvalidOptionError, QcsmoothError, QcsmoothWarning
@@ -149,6 +149,13 @@ def _build(points: np.ndarray, blocks: Blocks, fixed: Optional[np.ndarray], allo
     return _core.Mesh(points, blocks, fixed=fixed, allow_inverted=allow_inverted)
 
 
+def _criterion_worst(points: np.ndarray, blocks: Blocks, crit: Optional[List[Tuple[str, float]]]) -> float:
+    """The mesh's worst value of ``crit`` (None: the default criterion) in the criterion's
+    reported unit, over the cells a run judges, as the core computes it when a run starts."""
+    probe = _core.Mesh(points, blocks, fixed=np.ones(len(points), dtype=bool), allow_inverted=True)
+    return float(dict(probe.smooth(method="optimal", criterion=crit, sweeps=1)).get("worst_before", float("nan")))
+
+
 def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: str, measure: Optional[str],
                  criterion: CriterionSpec, sweeps: int, tol: float, fixed: Optional[np.ndarray],
                  only_below: Optional[float], allow_inverted: bool, progress: Optional[Progress],
@@ -170,6 +177,10 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: str, measure: Op
     sweeps_out = [dict(s) for s in raw.get("sweeps", [])]
     worst_before = float(raw.get("worst_before", float("nan")))
     worst_after = float(sweeps_out[-1]["worst"]) if sweeps_out else worst_before
+    if method == "combined" and sweeps_out and str(raw.get("stop", "")) == "nothing-to-do":
+        # The optimal stage found nothing to do, so every sweep reported is a smart-Laplacian
+        # one, whose worst is in the unit of the measure, not of the criterion.
+        worst_after = _criterion_worst(new, blocks, crit)
     if cell_ids is not None:
         for key in ("duplicates", "degenerate", "inverted"):
             diag[key] = [int(cell_ids[i]) for i in diag.get(key, [])]
@@ -339,6 +350,24 @@ def _mesh_points(mesh: Any) -> np.ndarray:
     return as_points(mesh.points)
 
 
+def _smooth_split(pts: np.ndarray, split: Any, mask: np.ndarray, fixed: Any,
+                  **kwargs: Any) -> Tuple[np.ndarray, SmoothReport]:
+    """Smooths the split cells of a mesh: ``mask`` (the ``fixed`` point-data array), the
+    vertices of carried cells and the user's ``fixed`` do not move."""
+    feature = split.feature_vertices()
+    bad = feature[(feature < 0) | (feature >= len(pts))]
+    if bad.size:
+        kinds = ", ".join(sorted({k for _, k, _ in split.carried}))
+        raise _core.IndexRangeError(
+            f"a {kinds} cell refers to vertex {int(bad[0])}, but the mesh has {len(pts)} vertices"
+        )
+    mask[feature] = True
+    user = _fixed_mask(fixed, len(pts))
+    if user is not None:
+        mask |= user
+    return _smooth_core(pts, split.blocks, fixed=mask, cell_ids=split.cell_ids, **kwargs)
+
+
 def smooth_mesh(
     mesh: Any,
     method: str = DEFAULT_METHOD,
@@ -352,38 +381,37 @@ def smooth_mesh(
     progress: Optional[Progress] = None,
     seed: Optional[int] = None,
 ) -> Tuple[Any, SmoothReport]:
-    """Smooths a :class:`meshio.Mesh`; returns a new mesh with the same cells and data.
+    """Smooths a :class:`meshio.Mesh`, or a ``pyvista.UnstructuredGrid`` / ``pyvista.PolyData``;
+    returns a new mesh of the same type with the same cells and data.
 
     The triangle / quad cells (or, if present, the tetrahedra) are smoothed. Lower-dimensional
-    cells (vertex and line cells; triangle and quad cells next to tetrahedra) are kept and their
-    vertices fixed; any other cell type raises :class:`UnsupportedCellError`. Vertices with a
-    nonzero entry in a point-data array named ``fixed`` do not move, nor do those in ``fixed``
-    (bool mask (n,) or vertex indices). Point data, cell data, field data and sets are carried
-    over unchanged. Cell ids in the report count all cells of all blocks. Other parameters as
-    for :func:`smooth`.
+    cells (vertex and line cells, for pyvista also poly-vertex and poly-line cells; triangle and
+    quad cells next to tetrahedra) are kept and their vertices fixed; any other cell type raises
+    :class:`UnsupportedCellError`. Vertices with a nonzero entry in a point-data array named
+    ``fixed`` do not move, nor do those in ``fixed`` (bool mask (n,) or vertex indices). Point
+    data, cell data, field data and sets are carried over unchanged; the input mesh is not
+    modified. Cell ids in the report count all cells of all blocks (for pyvista meshes, its
+    cell ids). Other parameters as for :func:`smooth`.
     """
-    import meshio
-
     from .io import fixed_vertices
+
+    kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=criterion, sweeps=sweeps, tol=tol,
+                                  only_below=only_below, allow_inverted=allow_inverted, progress=progress,
+                                  seed=seed)
+    if _pyvista.is_pyvista(mesh):
+        _pyvista.check(mesh)
+        pts = as_points(_pyvista.points(mesh))
+        split = _pyvista.split(mesh)
+        mask = fixed_vertices(_pyvista.PointDataView(mesh))
+        new, report = _smooth_split(pts, split, mask, fixed, **kwargs)
+        return _pyvista.with_points(mesh, new), report
+
+    import meshio
 
     pts = _mesh_points(mesh)
     split = split_blocks(mesh.cells)
     mask = fixed_vertices(mesh)
-    feature = split.feature_vertices()
-    bad = feature[(feature < 0) | (feature >= len(pts))]
-    if bad.size:
-        kinds = ", ".join(sorted({k for _, k, _ in split.carried}))
-        raise _core.IndexRangeError(
-            f"a {kinds} cell refers to vertex {int(bad[0])}, but the mesh has {len(pts)} vertices"
-        )
-    mask[feature] = True
-    user = _fixed_mask(fixed, len(pts))
-    if user is not None:
-        mask |= user
-    new, report = _smooth_core(pts, split.blocks, method=method, measure=measure, criterion=criterion,
-                               sweeps=sweeps, tol=tol, fixed=mask, only_below=only_below,
-                               allow_inverted=allow_inverted, progress=progress, seed=seed,
-                               cell_ids=split.cell_ids)
+    new, report = _smooth_split(pts, split, mask, fixed, **kwargs)
     out = meshio.Mesh(
         new,
         [meshio.CellBlock(b.type, np.asarray(b.data)) for b in mesh.cells],
@@ -397,12 +425,19 @@ def smooth_mesh(
 
 
 def quality_mesh(mesh: Any) -> QualityReport:
-    """Element quality of a :class:`meshio.Mesh` (the cells :func:`smooth_mesh` would smooth).
+    """Element quality of a :class:`meshio.Mesh` or a ``pyvista.UnstructuredGrid`` /
+    ``pyvista.PolyData`` (the cells :func:`smooth_mesh` would smooth).
 
-    Cell ids in the report count all cells of all blocks (meshio / VTK order).
+    Cell ids in the report count all cells of all blocks (meshio / VTK order; for pyvista
+    meshes, its cell ids).
     """
-    pts = _mesh_points(mesh)
-    split = split_blocks(mesh.cells)
+    if _pyvista.is_pyvista(mesh):
+        _pyvista.check(mesh)
+        pts = as_points(_pyvista.points(mesh))
+        split = _pyvista.split(mesh)
+    else:
+        pts = _mesh_points(mesh)
+        split = split_blocks(mesh.cells)
     return _quality_core(pts, split.blocks, split.cell_ids)
 
 

@@ -86,6 +86,7 @@ examples:
   qcsmooth smooth in.vtk out.vtk -m optimal -c "min-angle,max-aspect-ratio:0.5"
   qcsmooth smooth in.mesh out.mesh --fixed corners.txt --report before_after.png
   qcsmooth smooth tangled.vtk out.vtk --allow-inverted -q
+  qcsmooth smooth in.vtk out.vtk -m optimal --json > run.json
 
 The boundary never moves; neither do vertices with a nonzero point-data value 'fixed',
 those named by --fixed, and the vertices of vertex/line cells (and of triangles next to
@@ -146,6 +147,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="accept inverted input elements and leave them (and their vertices) alone")
     s.add_argument("-r", "--report", metavar="PNG", help="also write a before/after figure")
     s.add_argument("-q", "--quiet", action="store_true", help="print nothing but warnings and errors")
+    s.add_argument("--json", action="store_true",
+                   help="print the run summary (sweeps, time, moves, worst before/after, placements, quality) "
+                        "as JSON on stdout instead of tables")
 
     q = sub.add_parser(
         "quality",

@@ -149,18 +149,17 @@ def _figure_input(label: str, mesh: Any, q: Any) -> Any:
     return FigureInput(label=label, points=np.asarray(mesh.points, dtype=np.float64), blocks=split.blocks, quality=q)
 
 
-def _print_summary(console: Any, report: Any, before: Any, after: Any, title: str) -> None:
+def _print_summary(console: Any, report: Any, before: Any, after: Any, title: str,
+                   summary: Optional[Dict[str, Any]] = None) -> None:
     from ..report import quality_table
+    from .summary import run_summary, summary_lines
 
     extra = report.judged_by if report.judged_by in before.values else None
     console.print(quality_table(before, after, title=title, extra=extra))
-    n = len(report.sweeps)
-    msg = (f"{report.method}: {n} sweep{'s' if n != 1 else ''} ({report.stop}), "
-           f"{report.moved} of {report.n_vertices} vertices moved, {report.n_fixed} fixed, "
-           f"{report.seconds:.2f} s")
-    if report.judged_by and np.isfinite(report.worst_before):
-        msg += f"; worst {report.judged_by} {report.worst_before:.4g} -> {report.worst_after:.4g}"
-    console.print(msg)
+    if summary is None:
+        summary = run_summary(report, before, after)
+    for line in summary_lines(summary):
+        console.print(line)
     if report.on_margin:
         ids = ", ".join(str(v) for v in report.on_margin[:10])
         more = f" ... ({len(report.on_margin)} in all)" if len(report.on_margin) > 10 else ""
@@ -175,7 +174,10 @@ def _print_summary(console: Any, report: Any, before: Any, after: Any, title: st
 
 
 def cmd_smooth(args: Any) -> int:
-    console = _console(args.quiet)
+    t_start = time.perf_counter()
+    as_json = bool(getattr(args, "json", False))
+    # With --json, stdout carries the JSON alone (warnings and errors go to stderr).
+    console = _console(args.quiet or as_json)
     _check_output(args.input, args.output)
     if args.report:
         _check_figure_path(args.report)
@@ -185,7 +187,7 @@ def cmd_smooth(args: Any) -> int:
     mesh = read_mesh(args.input)
     extra_fixed = fixed_vertices(mesh, args.fixed)
     before = _api.quality_mesh(mesh)
-    with _progress(console, args.sweeps, args.quiet, f"{args.method}") as bar:
+    with _progress(console, args.sweeps, args.quiet or as_json, f"{args.method}") as bar:
         out, report = _api.smooth_mesh(
             mesh, method=args.method, measure=args.measure, criterion=criterion, sweeps=args.sweeps,
             tol=args.tol, fixed=extra_fixed, only_below=args.only_below, allow_inverted=args.allow_inverted,
@@ -195,8 +197,15 @@ def cmd_smooth(args: Any) -> int:
     write_mesh(args.output, out)
     if args.report:
         _write_figure([_figure_input("before", mesh, before), _figure_input("after", out, after)], args.report)
-    _print_summary(console, report, before, after, title=f"{args.input} -> {args.output}")
     written = [str(p) for p in companion_files(args.output)] + ([args.report] if args.report else [])
+    from .summary import run_summary
+
+    summary = run_summary(report, before, after, input=str(args.input), output=str(args.output), written=written,
+                          seconds_total=time.perf_counter() - t_start)
+    if as_json:
+        sys.stdout.write(json.dumps(summary, indent=2) + "\n")
+        return 0
+    _print_summary(console, report, before, after, title=f"{args.input} -> {args.output}", summary=summary)
     console.print(f"wrote {', '.join(written)}")
     return 0
 

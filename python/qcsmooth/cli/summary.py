@@ -1,0 +1,191 @@
+"""The run summary of ``qcsmooth smooth``: what the run did, as a JSON-ready dict
+(:func:`run_summary`, printed by ``smooth --json``) and as text (:func:`summary_lines`).
+
+Everything comes from the :class:`~qcsmooth.SmoothReport` of the run and the quality of the mesh
+before and after. What the core's report does not give is said, not estimated:
+
+* ``placements.solved`` counts the vertex visits of optimal sweeps (the sum of ``visited`` over
+  the sweeps of ``-m optimal``; a vertex whose star has not changed since it last stayed reuses
+  that outcome). For ``-m combined`` the core's sweep log does not tell the smart-Laplacian
+  sweeps from the optimal ones, so the count is ``None`` (except when the optimal stage had
+  nothing to do: then it is 0).
+* ``placements.approximate_or_local`` is the core's ``approximate`` count (solves that could
+  not be certified optimal), or all placements when the criterion is not quasi-convex (those
+  programs are solved by local descent, which the planar core does not count as approximate).
+* ``placements.global_certified`` is the rest: global optima returned with the solver's
+  certificate (basis and multipliers; sweeps do not re-check them, the test suite does).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Dict, List, Optional, Tuple
+
+from .. import _api
+
+#: Methods that solve optimal placements.
+OPTIMAL_METHODS = ("optimal", "combined")
+
+
+def _num(x: Any) -> Optional[float]:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _criterion_terms(report: Any) -> List[Tuple[str, float]]:
+    """The (name, weight) terms the run optimised: the given criterion, else its judged_by
+    (``name`` or ``name:w+name:w``)."""
+    if report.criterion:
+        return [(str(n), float(w)) for n, w in report.criterion]
+    terms = []
+    for part in str(report.judged_by).split("+"):
+        name, _, w = part.partition(":")
+        try:
+            weight = float(w) if w else 1.0
+        except ValueError:
+            weight = 1.0
+        if name:
+            terms.append((name, weight))
+    return terms
+
+
+def judged_unit(report: Any) -> Tuple[str, Optional[bool], str]:
+    """(unit, higher_is_better, what) of the worst values of ``report``; ``what`` is
+    ``"measure"``, ``"criterion"`` or ``"mixture"`` (weighted badness, lower is better)."""
+    if report.method not in OPTIMAL_METHODS:
+        for m in _api.measures():
+            if m["name"] == report.judged_by:
+                return str(m.get("unit", "")), bool(m.get("higher_is_better", True)), "measure"
+        return "", None, "measure"
+    terms = _criterion_terms(report)
+    if len(terms) != 1:
+        return "", False, "mixture"
+    name = terms[0][0]
+    for c in _api.criteria():
+        if c["name"] == name:
+            # min-X raises the minimum of X (higher is better), max-X lowers its maximum.
+            return str(c.get("unit", "")), name.startswith("min-"), "criterion"
+    return "", None, "criterion"
+
+
+def _quasi_convex(report: Any) -> Optional[bool]:
+    known = {c["name"]: bool(c.get("quasi_convex")) for c in _api.criteria()}
+    flags = [known.get(name) for name, _ in _criterion_terms(report)]
+    if not flags or any(f is None for f in flags):
+        return None
+    return all(flags)
+
+
+def placements(report: Any) -> Dict[str, Any]:
+    """Counts of optimal placements (see the module docstring); ``None`` where the core's
+    report does not say."""
+    out: Dict[str, Any] = {"solved": 0, "global_certified": 0, "approximate_or_local": 0,
+                           "approximate": int(report.approximate), "quasi_convex": None,
+                           "on_margin": len(report.on_margin), "note": ""}
+    if report.method not in OPTIMAL_METHODS:
+        out["note"] = f"{report.method} makes no optimal placements: it moves vertices towards their neighbours' centroid"
+        return out
+    qc = _quasi_convex(report)
+    out["quasi_convex"] = qc
+    if report.method == "optimal":
+        solved: Optional[int] = sum(int(s.get("visited", 0)) for s in report.sweeps)
+    elif report.stop == "nothing-to-do":
+        solved = 0  # the optimal stage of combined ran no sweep
+    else:
+        solved = None
+    out["solved"] = solved
+    if qc is False:
+        # Not quasi-convex: every placement is a local descent.
+        out["approximate_or_local"] = solved
+        out["global_certified"] = 0 if solved is not None else None
+        if solved is None:
+            out["note"] = ("the criterion is not quasi-convex: every placement is a local descent; the core's report "
+                           "does not count the placements of combined (its sweep log does not tell the "
+                           "smart-Laplacian sweeps from the optimal ones)")
+        else:
+            out["note"] = "the criterion is not quasi-convex: every placement is a local descent"
+        return out
+    out["approximate_or_local"] = int(report.approximate)
+    out["global_certified"] = None if solved is None else max(solved - int(report.approximate), 0)
+    if solved is None:
+        out["note"] = ("the core's report does not count the placements of combined (its sweep log does not tell "
+                       "the smart-Laplacian sweeps from the optimal ones); approximate or local placements are "
+                       "counted")
+    elif qc is None:
+        out["note"] = "criterion not in this build's list: quasi-convexity unknown"
+    return out
+
+
+def run_summary(report: Any, before: Any, after: Any, *, input: Optional[str] = None,
+                output: Optional[str] = None, written: Optional[List[str]] = None,
+                seconds_total: Optional[float] = None) -> Dict[str, Any]:
+    """The JSON-ready summary of a smoothing run (printed by ``qcsmooth smooth --json``)."""
+    unit, hib, what = judged_unit(report)
+    return {
+        "input": input,
+        "output": output,
+        "written": list(written or []),
+        "method": report.method,
+        "criterion": [list(c) for c in report.criterion] if report.criterion else None,
+        "measure": report.measure,
+        "judged_by": report.judged_by,
+        "judged_kind": what,
+        "unit": unit,
+        "higher_is_better": hib,
+        "worst_before": _num(report.worst_before),
+        "worst_after": _num(report.worst_after),
+        "sweeps": len(report.sweeps),
+        "stop": report.stop,
+        "seconds": _num(report.seconds),
+        "seconds_total": _num(seconds_total),
+        "vertices": int(report.n_vertices),
+        "cells": int(report.n_cells),
+        "fixed": int(report.n_fixed),
+        "moved": int(report.moved),
+        "max_displacement": _num(report.max_displacement),
+        "placements": placements(report),
+        "on_margin": [int(v) for v in report.on_margin],
+        "sweep_log": report.to_dict()["sweeps"],
+        "diagnostics": {k: report.diagnostics[k] for k in sorted(report.diagnostics)},
+        "quality": {"before": before.to_dict(), "after": after.to_dict()},
+    }
+
+
+def _g(x: Optional[float]) -> str:
+    return "n/a" if x is None else f"{x:.4g}"
+
+
+def summary_lines(s: Dict[str, Any]) -> List[str]:
+    """The summary as text lines (what ``qcsmooth smooth`` prints under the quality table)."""
+    n = s["sweeps"]
+    lines = [
+        f"{s['method']}: {n} sweep{'s' if n != 1 else ''} ({s['stop']}), {s['seconds']:.2f} s; "
+        f"{s['moved']} of {s['vertices']} vertices moved, {s['fixed']} fixed, "
+        f"largest move {_g(s['max_displacement'])}"
+    ]
+    if s["judged_by"] and s["worst_before"] is not None:
+        unit = f" {s['unit']}" if s["unit"] else ""
+        better = {True: "higher is better", False: "lower is better"}.get(s["higher_is_better"])
+        if s["judged_kind"] == "mixture":
+            better = "weighted badness, lower is better"
+        lines.append(f"worst {s['judged_by']}: {_g(s['worst_before'])} -> {_g(s['worst_after'])}{unit}"
+                     + (f" ({better})" if better else ""))
+    p = s["placements"]
+    if s["method"] not in OPTIMAL_METHODS:
+        lines.append(f"placements: none; {s['method']} moves vertices towards their neighbours' centroid")
+        return lines
+    al = str(p["approximate_or_local"])
+    if p["solved"] is None:
+        counted = f"{al} approximate or local; the others " if p["approximate_or_local"] is not None else ""
+        line = (f"placements: {counted}not counted (the core's report of combined does not tell its "
+                "smart-Laplacian sweeps from its optimal ones)")
+    else:
+        line = f"placements: {p['solved']} solved, {p['global_certified']} global optima with a certificate, {al} approximate or local"
+    if p["quasi_convex"] is False:
+        line += "; the criterion is not quasi-convex, so every placement is a local descent"
+    elif p["quasi_convex"] is None:
+        line += "; quasi-convexity of the criterion unknown"
+    lines.append(line)
+    return lines
