@@ -304,3 +304,27 @@ def test_tilted_plane_file_is_written_back_in_its_plane(run_cli, tmp_path):
     flat = untilt(res)
     assert np.all(signed_areas(flat, tri) > 0)
     assert corner_angles(res, tri).min() > corner_angles(tilt(pts2), tri).min()
+
+
+def test_quality_counts_vertices_by_boundary_feature(tmp_path):
+    # A structured square: 4 corners, straight sides, interior; the counts come from exact
+    # predicates and are in the JSON output.
+    from qcsmooth.cli import main
+
+    n = 6
+    g = np.linspace(0.0, 1.0, n + 1)
+    pts = np.array([[x, y, 0.0] for y in g for x in g])
+    tris = []
+    for j in range(n):
+        for i in range(n):
+            a = j * (n + 1) + i
+            tris += [[a, a + 1, a + n + 2], [a, a + n + 2, a + n + 1]]
+    path = tmp_path / "square.vtk"
+    meshio.write(path, meshio.Mesh(pts, [("triangle", np.array(tris))]))
+    import contextlib
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["quality", str(path), "--json"]) == 0
+    kinds = json.loads(buf.getvalue())["vertex_kinds"]
+    assert kinds == {"interior": 25, "segment": 20, "facet": 0, "feature-edge": 0, "corner": 4}

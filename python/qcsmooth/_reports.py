@@ -99,6 +99,11 @@ class QualityReport:
         all cells of all blocks, which is what VTK / ParaView call the cell id).
     inverted, degenerate, duplicates : list of int
         Cell ids (same numbering as ``cell_ids``).
+    diagnostics : dict
+        What the core found in the input; ``diagnostics["vertex_kinds"]`` counts the vertices
+        by what the boundary looks like around them (exact predicates): interior, segment (on
+        a straight side, 2D), facet (in a flat face, 3D), feature-edge (on a straight crease
+        between two flat faces, 3D) and corner (every other boundary vertex).
     """
 
     n_vertices: int
@@ -150,6 +155,7 @@ class QualityReport:
             "dim": self.dim,
             "kinds": list(self.kinds),
             "kind_counts": dict(self.kind_counts),
+            "vertex_kinds": dict(self.diagnostics.get("vertex_kinds", {})),
             "n_inverted": self.n_inverted,
             "n_degenerate": self.n_degenerate,
             "n_duplicates": len(self.duplicates),

@@ -35,6 +35,11 @@ fn diag_dict<'py>(py: Python<'py>, d: &Diagnostics) -> PyResult<Bound<'py, PyDic
     out.set_item("degenerate", d.degenerate.clone())?;
     out.set_item("inverted", d.inverted.clone())?;
     out.set_item("n_boundary_vertices", d.n_boundary_vertices)?;
+    let kinds = PyDict::new(py);
+    for (k, n) in qcsmooth_core::mesh::VertexKind::ALL.iter().zip(d.vertex_kinds) {
+        kinds.set_item(k.name(), n)?;
+    }
+    out.set_item("vertex_kinds", kinds)?;
     Ok(out)
 }
 

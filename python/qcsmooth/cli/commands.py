@@ -246,6 +246,9 @@ def cmd_quality(args: Any) -> int:
     console = _console()
     kinds = ", ".join(f"{n} {k}" for k, n in q.kind_counts.items())
     console.print(f"{args.input}: {q.n_vertices} vertices, {q.n_cells} cells ({kinds}), dimension {q.dim}")
+    vk = q.diagnostics.get("vertex_kinds", {})
+    if vk:
+        console.print("vertices: " + ", ".join(f"{n} {k}" for k, n in vk.items() if n))
     console.print(_stats_table(q, title="element quality"))
     console.print(f"inverted: {q.n_inverted}" + (f" (cells {_ids(q.inverted)})" if q.inverted else ""))
     console.print(f"degenerate: {q.n_degenerate}" + (f" (cells {_ids(q.degenerate)})" if q.degenerate else ""))

@@ -36,6 +36,9 @@ pub struct Diagnostics {
     pub inverted: Vec<usize>,
     /// Number of boundary vertices.
     pub n_boundary_vertices: usize,
+    /// Number of vertices of each [`super::VertexKind`], in the order of
+    /// [`super::VertexKind::ALL`] (interior, segment, facet, feature-edge, corner).
+    pub vertex_kinds: [usize; 5],
 }
 
 struct Dsu(Vec<u32>);
@@ -273,6 +276,21 @@ impl Mesh {
             }
             i = j;
         }
+        let boundary_facets: Vec<[u32; MAXK - 1]> = {
+            let mut out = Vec::new();
+            let mut i = 0;
+            while i < facets.len() {
+                let mut j = i + 1;
+                while j < facets.len() && facets[j].0 == facets[i].0 {
+                    j += 1;
+                }
+                if j - i == 1 {
+                    out.push(facets[i].0);
+                }
+                i = j;
+            }
+            out
+        };
         drop(facets);
 
         // Orientation: vote per component, normalise uniformly reversed ones.
@@ -314,7 +332,13 @@ impl Mesh {
             fixed: boundary.clone(),
             boundary,
             frozen_cell: duplicate.clone(),
+            vertex_kind: Vec::new(),
         };
+        mesh.vertex_kind = super::features::classify(dim, &mesh.coords, &boundary_facets);
+        drop(boundary_facets);
+        for k in &mesh.vertex_kind {
+            diag.vertex_kinds[*k as usize] += 1;
+        }
         for c in 0..nc {
             match cell_validity(&mesh, c) {
                 Validity::Valid => {}

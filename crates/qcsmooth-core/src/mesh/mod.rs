@@ -17,12 +17,14 @@
 
 mod adjacency;
 mod build;
+pub mod features;
 pub mod frame;
 pub mod generate;
 mod invariants;
 pub mod validity;
 
 pub use build::{BuildOptions, Diagnostics};
+pub use features::VertexKind;
 pub use validity::{cell_validity, Validity};
 
 /// Largest coordinate magnitude accepted: squared lengths and areas of such meshes stay
@@ -214,6 +216,8 @@ pub struct Mesh {
     /// Cells that were not valid in the input (degenerate, inverted or duplicated): never
     /// judged by their quality, their vertices never move.
     pub(crate) frozen_cell: Vec<bool>,
+    /// What the boundary looks like around each vertex ([`features`]).
+    pub(crate) vertex_kind: Vec<VertexKind>,
 }
 
 impl Mesh {
@@ -288,6 +292,11 @@ impl Mesh {
     #[inline]
     pub fn is_frozen_cell(&self, c: usize) -> bool {
         self.frozen_cell[c]
+    }
+    /// What the boundary looks like around vertex `v` (exact predicates, see [`features`]).
+    #[inline]
+    pub fn vertex_kind(&self, v: usize) -> VertexKind {
+        self.vertex_kind[v]
     }
     /// Fixed flags of all vertices.
     pub fn fixed_flags(&self) -> &[bool] {
