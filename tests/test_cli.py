@@ -328,3 +328,53 @@ def test_quality_counts_vertices_by_boundary_feature(tmp_path):
         assert main(["quality", str(path), "--json"]) == 0
     kinds = json.loads(buf.getvalue())["vertex_kinds"]
     assert kinds == {"interior": 25, "segment": 20, "facet": 0, "feature-edge": 0, "corner": 4}
+
+
+def test_boundary_slide_keeps_the_square_and_lifts_the_worst_angle(tmp_path):
+    # A square whose side vertices sit unevenly on the sides: sliding them along the sides
+    # raises the minimum angle above what a fixed boundary allows, keeps every side vertex on
+    # its side exactly (axis-aligned), leaves the corners and the area as they were.
+    from qcsmooth.cli import main
+
+    n = 8
+    g = np.linspace(0.0, 1.0, n + 1)
+    rng = np.random.default_rng(5)
+    pts = []
+    for y in g:
+        for x in g:
+            px, py = x, y
+            if y in (0.0, 1.0) and 0 < x < 1:
+                px = x + rng.uniform(-0.4, 0.4) / n
+            if x in (0.0, 1.0) and 0 < y < 1:
+                py = y + rng.uniform(-0.4, 0.4) / n
+            pts.append([px, py, 0.0])
+    pts = np.array(pts)
+    tris = []
+    for j in range(n):
+        for i in range(n):
+            a = j * (n + 1) + i
+            tris += [[a, a + 1, a + n + 2], [a, a + n + 2, a + n + 1]]
+    tris = np.array(tris)
+    src = tmp_path / "square.vtk"
+    meshio.write(src, meshio.Mesh(pts, [("triangle", tris)]))
+    worst = {}
+    for mode in ("fixed", "slide"):
+        out = tmp_path / f"{mode}.vtk"
+        assert main(["smooth", str(src), str(out), "-m", "optimal", "--boundary", mode, "-q"]) == 0
+        p = meshio.read(out).points
+        worst[mode] = qcsmooth.quality(p[:, :2], tris).stats["min-angle"].min
+        side_x = (np.isin(pts[:, 1], (0.0, 1.0)))
+        side_y = (np.isin(pts[:, 0], (0.0, 1.0)))
+        assert np.array_equal(p[side_x, 1], pts[side_x, 1]) and np.array_equal(p[side_y, 0], pts[side_y, 0])
+        corners = side_x & side_y
+        assert np.array_equal(p[corners], pts[corners])
+        a = p[tris]
+        area = 0.5 * np.cross(a[:, 1, :2] - a[:, 0, :2], a[:, 2, :2] - a[:, 0, :2]).sum()
+        assert area == pytest.approx(1.0, abs=1e-13)
+    assert worst["slide"] > worst["fixed"] + 0.5
+    # Tetrahedral meshes refuse it with a one-line error.
+    tet = tmp_path / "cube.vtk"
+    tp, tt = tet_cube(3)
+    write_mesh_file(tet, tp, [("tetra", tt)])
+    r = main(["smooth", str(tet), str(tmp_path / "o.vtk"), "-m", "optimal", "--boundary", "slide", "-q"])
+    assert r == 1

@@ -159,15 +159,19 @@ def _criterion_worst(points: np.ndarray, blocks: Blocks, crit: Optional[List[Tup
 def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: str, measure: Optional[str],
                  criterion: CriterionSpec, sweeps: int, tol: float, fixed: Optional[np.ndarray],
                  only_below: Optional[float], allow_inverted: bool, progress: Optional[Progress],
-                 seed: Optional[int], cell_ids: Optional[np.ndarray]) -> Tuple[np.ndarray, SmoothReport]:
+                 seed: Optional[int], cell_ids: Optional[np.ndarray],
+                 boundary: str = "fixed") -> Tuple[np.ndarray, SmoothReport]:
     crit = parse_criterion(criterion)
     _check_options(method, measure, crit, sweeps, tol, only_below)
+    if boundary not in ("fixed", "slide"):
+        raise InvalidOptionError(f"unknown boundary '{boundary}' (known: fixed, slide)")
     t0 = time.perf_counter()
     mesh = _build(points, blocks, fixed, allow_inverted)
     diag = dict(mesh.diagnostics)
     _warn_diagnostics(diag, cell_ids)
     kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=crit, sweeps=int(sweeps),
-                                  tol=float(tol), only_below=only_below, progress=progress)
+                                  tol=float(tol), only_below=only_below, progress=progress,
+                                  boundary=boundary)
     if seed is not None:
         kwargs["seed"] = int(seed)
     raw = dict(mesh.smooth(**kwargs))
@@ -219,8 +223,9 @@ def smooth(
     allow_inverted: bool = False,
     progress: Optional[Progress] = None,
     seed: Optional[int] = None,
+    boundary: str = "fixed",
 ) -> Tuple[np.ndarray, SmoothReport]:
-    """Smooths a triangle / quad / tetrahedral mesh; the boundary never moves.
+    """Smooths a triangle / quad / tetrahedral (or d-simplex) mesh; the domain never changes.
 
     Parameters
     ----------
@@ -248,7 +253,7 @@ def smooth(
     tol : float
         Stop when no vertex moves by more than ``tol`` times its mean incident edge length.
     fixed : (n,) bool | (k,) int, optional
-        Extra vertices that must not move (the boundary is always fixed).
+        Extra vertices that must not move, not even along the boundary.
     only_below : float, optional
         Only smooth vertices whose star's worst quality is below this value (in the judged
         measure's unit, e.g. degrees).
@@ -261,6 +266,12 @@ def smooth(
         Ctrl-C raises ``KeyboardInterrupt`` the same way (checked between sweeps).
     seed : int, optional
         Seed of the randomised steps (the default is fixed, so runs are reproducible).
+    boundary : {"fixed", "slide"}
+        ``fixed``: every boundary vertex stays. ``slide``: ``optimal`` and ``combined`` also
+        move the boundary vertices of a planar mesh that lie on a straight side (exact
+        predicates), along that side, to the optimum of their star restricted to it: the
+        domain is unchanged (corners and fixed vertices never move). Tetrahedral meshes keep
+        their boundary fixed for now (``slide`` is refused there).
 
     Returns
     -------
@@ -278,7 +289,7 @@ def smooth(
     mask = _fixed_mask(fixed, len(pts))
     return _smooth_core(pts, blocks, method=method, measure=measure, criterion=criterion, sweeps=sweeps,
                         tol=tol, fixed=mask, only_below=only_below, allow_inverted=allow_inverted,
-                        progress=progress, seed=seed, cell_ids=None)
+                        progress=progress, seed=seed, cell_ids=None, boundary=boundary)
 
 
 def _quality_core(points: np.ndarray, blocks: Blocks, cell_ids: np.ndarray) -> QualityReport:
@@ -380,6 +391,7 @@ def smooth_mesh(
     allow_inverted: bool = False,
     progress: Optional[Progress] = None,
     seed: Optional[int] = None,
+    boundary: str = "fixed",
 ) -> Tuple[Any, SmoothReport]:
     """Smooths a :class:`meshio.Mesh`, or a ``pyvista.UnstructuredGrid`` / ``pyvista.PolyData``;
     returns a new mesh of the same type with the same cells and data.
@@ -397,7 +409,7 @@ def smooth_mesh(
 
     kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=criterion, sweeps=sweeps, tol=tol,
                                   only_below=only_below, allow_inverted=allow_inverted, progress=progress,
-                                  seed=seed)
+                                  seed=seed, boundary=boundary)
     if _pyvista.is_pyvista(mesh):
         _pyvista.check(mesh)
         pts = as_points(_pyvista.points(mesh))

@@ -107,6 +107,7 @@ class Mesh:
         only_below: Optional[float] = None,
         seed: int = ...,
         progress: Optional[Callable[[SweepStats], Union[bool, None]]] = None,
+        boundary: str = "fixed",
     ) -> SmoothResult:
         """Smooths in place and returns the report. If the progress callback returns False
         (StoppedError), on Ctrl-C (KeyboardInterrupt) or any error, the coordinates are restored."""

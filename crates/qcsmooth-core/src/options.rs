@@ -35,6 +35,36 @@ impl Method {
     }
 }
 
+/// What optimal placement may do with boundary vertices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Boundary {
+    /// Every boundary vertex stays where it is.
+    #[default]
+    Fixed,
+    /// Boundary vertices on a straight segment of a planar mesh's boundary slide along it
+    /// (the domain is unchanged; corners, held and feature vertices never move). Tetrahedral
+    /// meshes keep their boundary fixed for now; the Laplacian methods always do.
+    Slide,
+}
+
+impl Boundary {
+    /// Parses a CLI name: `fixed`, `slide`.
+    pub fn from_name(s: &str) -> Option<Boundary> {
+        match s {
+            "fixed" => Some(Boundary::Fixed),
+            "slide" => Some(Boundary::Slide),
+            _ => None,
+        }
+    }
+    /// CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Boundary::Fixed => "fixed",
+            Boundary::Slide => "slide",
+        }
+    }
+}
+
 /// Default number of sweeps.
 pub const DEFAULT_SWEEPS: usize = 20;
 /// Default move tolerance, relative to the vertex's mean incident edge length.
@@ -65,6 +95,8 @@ pub struct SmoothOptions {
     pub only_below: Option<f64>,
     /// Seed of the randomised steps.
     pub seed: u64,
+    /// What optimal placement does with boundary vertices ([`Boundary`]).
+    pub boundary: Boundary,
 }
 
 impl Default for SmoothOptions {
@@ -77,6 +109,7 @@ impl Default for SmoothOptions {
             tol: DEFAULT_TOL,
             only_below: None,
             seed: DEFAULT_SEED,
+            boundary: Boundary::Fixed,
         }
     }
 }

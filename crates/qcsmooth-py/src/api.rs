@@ -312,7 +312,7 @@ impl PyMesh {
 
     /// Smooths the mesh in place; returns the run's report as a dict. On any error, or
     /// Ctrl-C (KeyboardInterrupt), the coordinates are restored to what they were.
-    #[pyo3(signature = (method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None))]
+    #[pyo3(signature = (method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None, boundary="fixed"))]
     #[allow(clippy::too_many_arguments)]
     fn smooth<'py>(
         &mut self,
@@ -325,7 +325,11 @@ impl PyMesh {
         only_below: Option<f64>,
         seed: u64,
         progress: Option<Py<PyAny>>,
+        boundary: &str,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let boundary = options::Boundary::from_name(boundary).ok_or_else(|| {
+            InvalidOptionError::new_err(format!("unknown boundary '{boundary}' (known: fixed, slide)"))
+        })?;
         let method = Method::from_name(method).ok_or_else(|| {
             InvalidOptionError::new_err(format!(
                 "unknown method '{method}' (known: laplace, smart-laplace, optimal, combined)"
@@ -339,6 +343,7 @@ impl PyMesh {
             tol,
             only_below,
             seed,
+            boundary,
         };
         let saved = self.mesh.coords().to_vec();
         let mut py_err: Option<PyErr> = None;

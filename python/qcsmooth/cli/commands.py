@@ -191,7 +191,7 @@ def cmd_smooth(args: Any) -> int:
         out, report = _api.smooth_mesh(
             mesh, method=args.method, measure=args.measure, criterion=criterion, sweeps=args.sweeps,
             tol=args.tol, fixed=extra_fixed, only_below=args.only_below, allow_inverted=args.allow_inverted,
-            progress=bar,
+            progress=bar, boundary=args.boundary,
         )
     after = _api.quality_mesh(out)
     write_mesh(args.output, out)

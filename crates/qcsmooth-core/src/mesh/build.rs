@@ -333,6 +333,7 @@ impl Mesh {
             boundary,
             frozen_cell: duplicate.clone(),
             vertex_kind: Vec::new(),
+            held: vec![false; nv],
         };
         mesh.vertex_kind = super::features::classify(dim, &mesh.coords, &boundary_facets);
         drop(boundary_facets);
@@ -360,6 +361,7 @@ impl Mesh {
             for i in s..e {
                 let v = mesh.nodes[i] as usize;
                 mesh.fixed[v] = true;
+                mesh.held[v] = true;
             }
         }
         for &v in &opts.fixed {
@@ -369,6 +371,7 @@ impl Mesh {
                 )));
             }
             mesh.fixed[v] = true;
+            mesh.held[v] = true;
         }
         diag.n_boundary_vertices = mesh.boundary.iter().filter(|b| **b).count();
         Ok((mesh, diag))

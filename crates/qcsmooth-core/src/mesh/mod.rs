@@ -218,6 +218,10 @@ pub struct Mesh {
     pub(crate) frozen_cell: Vec<bool>,
     /// What the boundary looks like around each vertex ([`features`]).
     pub(crate) vertex_kind: Vec<VertexKind>,
+    /// Vertices fixed for a reason other than lying on the boundary: given fixed by the
+    /// caller (or a `fixed` array, or the vertices of lower-dimensional cells), or vertices of
+    /// an invalid input cell. They never move, not even along a boundary feature.
+    pub(crate) held: Vec<bool>,
 }
 
 impl Mesh {
@@ -302,9 +306,21 @@ impl Mesh {
     pub fn fixed_flags(&self) -> &[bool] {
         &self.fixed
     }
-    /// Marks vertex `v` fixed.
+    /// Marks vertex `v` fixed (held: it never moves, not even along a boundary feature).
     pub fn fix_vertex(&mut self, v: usize) {
         self.fixed[v] = true;
+        self.held[v] = true;
+    }
+    /// Whether `v` is fixed for a reason other than lying on the boundary (see the field).
+    #[inline]
+    pub fn is_held(&self, v: usize) -> bool {
+        self.held[v]
+    }
+    /// Whether boundary vertex `v` may slide along its straight boundary segment (a planar
+    /// mesh's segment vertex that is not held).
+    #[inline]
+    pub fn can_slide(&self, v: usize) -> bool {
+        self.vertex_kind[v] == VertexKind::Segment && !self.held[v]
     }
     /// Number of free (movable) vertices.
     pub fn n_free(&self) -> usize {

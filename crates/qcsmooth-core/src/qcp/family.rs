@@ -85,3 +85,90 @@ impl<const D: usize> Halfspace<D> {
         s
     }
 }
+
+/// A family restricted to an affine subspace: q(p0 + B s) for s in R^K, with B the D×K matrix
+/// whose columns are `basis` (for instance a boundary vertex sliding along its straight
+/// segment, K = 1, or within its flat facet, K = 2). The restriction of a quasi-convex family
+/// to an affine subspace is quasi-convex, and its fractional form restricts likewise, so the
+/// restricted program is LP-type of dimension K+1 with the same solvers and certificates.
+#[derive(Clone, Copy, Debug)]
+pub struct OnAffine<'a, F, const D: usize, const K: usize> {
+    /// The family in the full space.
+    pub family: &'a F,
+    /// A point of the subspace.
+    pub p0: [f64; D],
+    /// Directions of the subspace (the columns of B).
+    pub basis: [[f64; D]; K],
+}
+
+impl<F, const D: usize, const K: usize> OnAffine<'_, F, D, K> {
+    /// The point p0 + B s of the full space.
+    #[inline]
+    pub fn lift(&self, s: &[f64; K]) -> [f64; D] {
+        let mut x = self.p0;
+        for k in 0..K {
+            for i in 0..D {
+                x[i] += self.basis[k][i] * s[k];
+            }
+        }
+        x
+    }
+    #[inline]
+    fn project(&self, g: &[f64; D]) -> [f64; K] {
+        let mut r = [0.0; K];
+        for k in 0..K {
+            for i in 0..D {
+                r[k] += self.basis[k][i] * g[i];
+            }
+        }
+        r
+    }
+    #[inline]
+    fn project2(&self, h: &[[f64; D]; D]) -> [[f64; K]; K] {
+        let mut r = [[0.0; K]; K];
+        for a in 0..K {
+            for b in 0..K {
+                let mut s = 0.0;
+                for i in 0..D {
+                    for j in 0..D {
+                        s += self.basis[a][i] * h[i][j] * self.basis[b][j];
+                    }
+                }
+                r[a][b] = s;
+            }
+        }
+        r
+    }
+}
+
+impl<F: Family<D>, const D: usize, const K: usize> Family<K> for OnAffine<'_, F, D, K> {
+    fn value(&self, s: &[f64; K]) -> f64 {
+        self.family.value(&self.lift(s))
+    }
+    fn grad(&self, s: &[f64; K]) -> [f64; K] {
+        self.project(&self.family.grad(&self.lift(s)))
+    }
+    fn hess(&self, s: &[f64; K]) -> Option<[[f64; K]; K]> {
+        self.family.hess(&self.lift(s)).map(|h| self.project2(&h))
+    }
+    fn fractional(&self, s: &[f64; K]) -> Option<Frac<K>> {
+        self.family.fractional(&self.lift(s)).map(|f| Frac {
+            n: f.n,
+            gn: self.project(&f.gn),
+            hn: self.project2(&f.hn),
+            d: f.d,
+            gd: self.project(&f.gd),
+            hd: self.project2(&f.hd),
+        })
+    }
+    fn kind(&self) -> FamilyKind {
+        self.family.kind()
+    }
+    fn exceeds(&self, s: &[f64; K], level: f64) -> bool {
+        self.family.exceeds(&self.lift(s), level)
+    }
+    fn value_grad(&self, s: &[f64; K]) -> (f64, [f64; K]) {
+        let (v, g) = self.family.value_grad(&self.lift(s));
+        (v, self.project(&g))
+    }
+}

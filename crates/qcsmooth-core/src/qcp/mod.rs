@@ -69,7 +69,7 @@ pub use basis::Workspace;
 pub use certificate::{verify, Solution, Status};
 pub use circles::{solve_circles, CircleFamily, CircleWorkspace};
 pub use descent::{solve_descent, DescentOptions};
-pub use family::{Family, FamilyKind, Frac, Halfspace};
+pub use family::{Family, FamilyKind, Frac, Halfspace, OnAffine};
 pub use lp_type::{solve, solve_into, solve_reference, SolveOptions};
 
 /// Largest supported dimension d (fixed-size storage: bases of at most d+1 members, KKT

@@ -43,10 +43,11 @@
 use super::schedule::{fraction_count, sweep_order};
 use super::stop::StopRule;
 use super::{Progress, SmoothReport, StopReason, SweepStats};
+use crate::criteria::planar::slide::slide_vertex;
 use crate::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
 use crate::criteria::{cell_badness, place_vertex_in, PlaceOptions, PlaceWorkspace, Solver, Spec};
 use crate::mesh::Mesh;
-use crate::options::SmoothOptions;
+use crate::options::{Boundary, SmoothOptions};
 use crate::{Error, Result};
 
 /// Fraction of the free vertices, worst stars first, that [`combined`] optimises in each sweep
@@ -144,6 +145,25 @@ impl Placer {
             Placer::Spatial6(ws) => ws.moved_cell_badness(),
         }
     }
+}
+
+/// The slide of boundary vertex `v` along its segment, its move applied; the star's new
+/// per-cell badness in `cell_badness`.
+fn slide_on_boundary(
+    mesh: &mut Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    t_before: f64,
+    cell_badness: &mut Vec<f64>,
+) -> Result<Placed> {
+    let p = slide_vertex(mesh, v, spec, opts, t_before, false)?;
+    let moved = p.status.moved();
+    if moved {
+        mesh.set_point(v, p.x);
+    }
+    *cell_badness = p.cell_badness;
+    Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
 }
 
 /// Badness of every cell (frozen cells: −inf, they are never judged).
@@ -266,8 +286,17 @@ fn run(
         on_margin: Vec::new(),
         approximate: 0,
     };
-    let free: Vec<usize> =
-        (0..mesh.n_vertices()).filter(|&v| !mesh.is_fixed(v) && !mesh.cells_of(v).is_empty()).collect();
+    // With `Boundary::Slide`, the planar mesh's segment vertices take part too: they slide
+    // along their boundary line ([`crate::criteria::planar::slide`]).
+    let slide = opts.boundary == Boundary::Slide;
+    if slide && mesh.dim() != 2 {
+        return Err(Error::Unsupported(
+            "boundary = slide moves the boundary vertices of planar meshes only for now; use boundary = fixed".into(),
+        ));
+    }
+    let free: Vec<usize> = (0..mesh.n_vertices())
+        .filter(|&v| (!mesh.is_fixed(v) || (slide && mesh.can_slide(v))) && !mesh.cells_of(v).is_empty())
+        .collect();
     if free.is_empty() {
         return Ok(report);
     }
@@ -275,6 +304,7 @@ fn run(
     let mut margin = vec![false; mesh.n_vertices()];
     let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
     let mut placer = Placer::new(mesh);
+    let mut slid_badness: Vec<f64> = Vec::new();
     let mut memo = StayMemo::new(mesh.n_vertices());
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     // The threshold in badness units, converted once and padded by far more than the
@@ -321,14 +351,20 @@ fn run(
             // The star's current worst from the maintained per-cell badness (neighbours that
             // moved earlier in the sweep have updated their cells).
             let t_before = star_worst(mesh, v, &bad);
-            let p = placer.place(mesh, v, spec, &place_opts, t_before)?;
+            let p = if mesh.is_fixed(v) {
+                slide_on_boundary(mesh, v, spec, &place_opts, t_before, &mut slid_badness)?
+            } else {
+                placer.place(mesh, v, spec, &place_opts, t_before)?
+            };
             memo.record(v, p.moved, p.approximate);
             if p.approximate {
                 report.approximate += 1;
             }
             if p.moved {
                 // The accepted move's per-cell badness, computed by its acceptance test.
-                for (&c, &b) in mesh.cells_of(v).iter().zip(placer.moved_cell_badness()) {
+                let moved_bad =
+                    if mesh.is_fixed(v) { &slid_badness[..] } else { placer.moved_cell_badness() };
+                for (&c, &b) in mesh.cells_of(v).iter().zip(moved_bad) {
                     bad[c as usize] = b;
                 }
                 stats.moved += 1;

@@ -67,6 +67,7 @@
 
 pub mod place;
 pub mod program;
+pub mod slide;
 
 use crate::criteria::Criterion;
 use crate::qcp::{CircleFamily, Family, FamilyKind, Frac};
