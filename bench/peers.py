@@ -121,17 +121,29 @@ def run_case(name: str, h: float, amount: float = 0.35, seed: int = 1, sweeps: i
         result = {"case": name, "vertices": len(pts), "triangles": len(tris), "free": int(free.sum())}
         result["input"] = min_angle_deg(start, tris)
 
-        for method in ("laplace", "smart-laplace", "optimal", "combined"):
-            m = core.Mesh(start[:, :2].copy(), [("triangle", tris)], fixed=~free)
+        for method in ("laplace", "smart-laplace", "optimal", "combined", "optimal-slide", "combined-slide"):
+            # The slide rows let the core find the boundary (and slide its straight sides);
+            # the others hold gmsh's boundary nodes, as the peers do.
+            slide = method.endswith("-slide")
+            base = method.removesuffix("-slide")
+            m = core.Mesh(start[:, :2].copy(), [("triangle", tris)], fixed=None if slide else ~free)
             t0 = time.perf_counter()
             try:
-                m.smooth(method=method, sweeps=sweeps, criterion=[("min-angle", 1.0)] if method in ("optimal", "combined") else None)
+                m.smooth(method=base, sweeps=sweeps, criterion=[("min-angle", 1.0)] if base in ("optimal", "combined") else None,
+                         boundary="slide" if slide else "fixed")
             except core.QcsmoothError as e:
                 result[method] = (float("nan"), -1)
                 result[method + "_error"] = str(e)
                 continue
             result[method + "_s"] = time.perf_counter() - t0
             result[method] = min_angle_deg(m.points(), tris)
+            if slide:
+                # The domain change: the total area before and after (equal to rounding).
+                def area(p):
+                    a, b, c = p[tris[:, 0]], p[tris[:, 1]], p[tris[:, 2]]
+                    return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])).sum()
+
+                result[method + "_area_change"] = abs(area(m.points()) - area(start[:, :2])) / area(start[:, :2])
 
         for algo in ("Laplace2D", "Relocate2D"):
             for t, p in zip(tags, start):
@@ -150,7 +162,8 @@ def run_case(name: str, h: float, amount: float = 0.35, seed: int = 1, sweeps: i
         gmsh.finalize()
 
 
-METHODS = ["laplace", "smart-laplace", "optimal", "combined", "gmsh-Laplace2D", "gmsh-Relocate2D"]
+METHODS = ["laplace", "smart-laplace", "optimal", "combined", "optimal-slide", "combined-slide", "gmsh-Laplace2D",
+           "gmsh-Relocate2D"]
 CASES = [("holed-plate", 0.05), ("l-shape", 0.04), ("graded-disk", 0.08)]
 
 
@@ -161,10 +174,13 @@ def table(cases=CASES, **kw) -> list[str]:
         "gmsh meshes (graded, non-convex, holed) with interior vertices randomly perturbed "
         "(35% of the local edge length, no inversion), boundary fixed, 20 sweeps/iterations each. "
         "Minimum angle in degrees over the whole mesh, computed independently with numpy; "
-        "`inv` counts inverted or degenerate triangles in the result.",
+        "`inv` counts inverted or degenerate triangles in the result. The `-slide` columns let "
+        "the boundary vertices on straight sides slide along them (`--boundary slide`; the "
+        "relative change of the total area is in the last column: rounding only); the others "
+        "hold every boundary vertex.",
         "",
-        "| mesh | vertices | input | " + " | ".join(METHODS) + " |",
-        "|---|---:|---:|" + "---:|" * len(METHODS),
+        "| mesh | vertices | input | " + " | ".join(METHODS) + " | area change (slide) |",
+        "|---|---:|---:|" + "---:|" * len(METHODS) + "---:|",
     ]
     for name, h in cases:
         r = run_case(name, h, **kw)
@@ -172,7 +188,8 @@ def table(cases=CASES, **kw) -> list[str]:
         for m in METHODS:
             ang, bad = r[m]
             cells.append(f"{ang:.2f}" + (f" ({bad} inv)" if bad else ""))
-        lines.append(f"| {name} | {r['vertices']:,} | {r['input'][0]:.2f} | " + " | ".join(cells) + " |")
+        change = max(r.get("optimal-slide_area_change", float("nan")), r.get("combined-slide_area_change", float("nan")))
+        lines.append(f"| {name} | {r['vertices']:,} | {r['input'][0]:.2f} | " + " | ".join(cells) + f" | {change:.1e} |")
     return lines
 
 
