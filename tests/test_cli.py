@@ -330,7 +330,7 @@ def test_quality_counts_vertices_by_boundary_feature(tmp_path):
     assert kinds == {"interior": 25, "segment": 20, "facet": 0, "feature-edge": 0, "corner": 4}
 
 
-def test_boundary_slide_keeps_the_square_and_lifts_the_worst_angle(tmp_path):
+def test_boundary_slide_keeps_the_domain_and_lifts_the_worst(tmp_path):
     # A square whose side vertices sit unevenly on the sides: sliding them along the sides
     # raises the minimum angle above what a fixed boundary allows, keeps every side vertex on
     # its side exactly (axis-aligned), leaves the corners and the area as they were.
@@ -372,9 +372,16 @@ def test_boundary_slide_keeps_the_square_and_lifts_the_worst_angle(tmp_path):
         area = 0.5 * np.cross(a[:, 1, :2] - a[:, 0, :2], a[:, 2, :2] - a[:, 0, :2]).sum()
         assert area == pytest.approx(1.0, abs=1e-13)
     assert worst["slide"] > worst["fixed"] + 0.5
-    # Tetrahedral meshes refuse it with a one-line error.
+    # Tetrahedral meshes slide their facet and feature-edge vertices: the cube's faces keep
+    # their coordinate, its volume stays 1.
     tet = tmp_path / "cube.vtk"
     tp, tt = tet_cube(3)
     write_mesh_file(tet, tp, [("tetra", tt)])
-    r = main(["smooth", str(tet), str(tmp_path / "o.vtk"), "-m", "optimal", "--boundary", "slide", "-q"])
-    assert r == 1
+    out = tmp_path / "o.vtk"
+    assert main(["smooth", str(tet), str(out), "-m", "optimal", "--boundary", "slide", "-q"]) == 0
+    q = meshio.read(out).points
+    on_face = np.isin(tp, (0.0, 1.0))
+    assert np.array_equal(q[on_face], tp[on_face])
+    e = q[tt]
+    vol = np.einsum("ij,ij->i", e[:, 1] - e[:, 0], np.cross(e[:, 2] - e[:, 0], e[:, 3] - e[:, 0])).sum() / 6
+    assert vol == pytest.approx(1.0, abs=1e-13)

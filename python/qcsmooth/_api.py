@@ -268,10 +268,10 @@ def smooth(
         Seed of the randomised steps (the default is fixed, so runs are reproducible).
     boundary : {"fixed", "slide"}
         ``fixed``: every boundary vertex stays. ``slide``: ``optimal`` and ``combined`` also
-        move the boundary vertices of a planar mesh that lie on a straight side (exact
-        predicates), along that side, to the optimum of their star restricted to it: the
-        domain is unchanged (corners and fixed vertices never move). Tetrahedral meshes keep
-        their boundary fixed for now (``slide`` is refused there).
+        move the boundary vertices on flat features (exact predicates): along their straight
+        side (planar meshes), within their flat facet or along their straight feature edge
+        (tetrahedra), to the optimum of their star restricted to it. The domain is unchanged;
+        corners and fixed vertices never move.
 
     Returns
     -------

@@ -41,9 +41,10 @@ pub enum Boundary {
     /// Every boundary vertex stays where it is.
     #[default]
     Fixed,
-    /// Boundary vertices on a straight segment of a planar mesh's boundary slide along it
-    /// (the domain is unchanged; corners, held and feature vertices never move). Tetrahedral
-    /// meshes keep their boundary fixed for now; the Laplacian methods always do.
+    /// Boundary vertices on flat features slide within them: along a straight segment of a
+    /// planar mesh's boundary, within a flat facet or along a straight feature edge of a
+    /// tetrahedral mesh's (the domain is unchanged; corners and held vertices never move).
+    /// The Laplacian methods keep the boundary fixed.
     Slide,
 }
 

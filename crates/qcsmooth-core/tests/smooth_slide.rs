@@ -117,7 +117,7 @@ fn sliding_beats_a_fixed_boundary_where_the_worst_touches_it() {
 }
 
 #[test]
-fn held_vertices_and_tetrahedra_do_not_slide() {
+fn held_vertices_do_not_slide() {
     let m0 = square(6, 4);
     let held: Vec<usize> =
         (0..m0.n_vertices()).filter(|&v| m0.vertex_kind(v) == VertexKind::Segment).collect();
@@ -136,10 +136,93 @@ fn held_vertices_and_tetrahedra_do_not_slide() {
     for &v in &held {
         assert_eq!(m.point::<2>(v), m0.point::<2>(v));
     }
-    let mut cube = qcsmooth_core::mesh::generate::perturbed_cube(64, 0.2, 1);
-    let e =
-        optimal(&mut cube, &opts(Boundary::Slide, Method::Optimal), &mut |_: &SweepStats| true).unwrap_err();
-    assert!(e.to_string().contains("planar meshes only"), "{e}");
+}
+
+/// A unit cube of Kuhn tetrahedra whose boundary vertices are moved within their faces and
+/// along their edges (exactly: the constant coordinates are kept), interior perturbed.
+fn cube(n: usize, seed: u64) -> Mesh {
+    let (mut c, t) = qcsmooth_core::mesh::generate::cube_tets(n);
+    let mut rng = SplitMix64(seed);
+    let h = 1.0 / n as f64;
+    for i in 0..c.len() / 3 {
+        let on: Vec<bool> = (0..3).map(|k| c[3 * i + k] == 0.0 || c[3 * i + k] == 1.0).collect();
+        let n_on = on.iter().filter(|&&b| b).count();
+        if n_on == 1 || n_on == 2 {
+            for k in 0..3 {
+                if !on[k] {
+                    c[3 * i + k] += rng.uniform(-0.25, 0.25) * h;
+                }
+            }
+        }
+    }
+    let (mut m, _) = Mesh::build(3, c, &[(CellKind::Tetra, &t)], &BuildOptions::default()).unwrap();
+    perturb(&mut m, 0.25, seed + 1);
+    m
+}
+
+fn volume(m: &Mesh) -> f64 {
+    (0..m.n_cells())
+        .map(|c| {
+            let n = m.cell(c);
+            let p: Vec<[f64; 3]> = n.iter().map(|&u| m.point::<3>(u as usize)).collect();
+            qcsmooth_core::quality::tetra::signed_volume(&[p[0], p[1], p[2], p[3]])
+        })
+        .sum()
+}
+
+#[test]
+fn tetrahedral_boundary_vertices_slide_within_facets_and_along_edges() {
+    let mut better = 0;
+    for seed in 0..4 {
+        let m0 = cube(5, seed);
+        let mut m = m0.clone();
+        let o = SmoothOptions {
+            method: Method::Optimal,
+            boundary: Boundary::Slide,
+            sweeps: 6,
+            ..Default::default()
+        };
+        let mut worst = Vec::new();
+        optimal(&mut m, &o, &mut |s: &SweepStats| {
+            worst.push(s.worst);
+            true
+        })
+        .unwrap();
+        for w in worst.windows(2) {
+            assert!(w[1] >= w[0], "worst dropped: {worst:?}");
+        }
+        for c in 0..m.n_cells() {
+            assert_eq!(cell_validity(&m, c), Validity::Valid);
+        }
+        let (mut facet, mut edge) = (0, 0);
+        for v in 0..m.n_vertices() {
+            let (p, q) = (m0.point::<3>(v), m.point::<3>(v));
+            let kept = (0..3).filter(|&k| p[k] == 0.0 || p[k] == 1.0).all(|k| q[k] == p[k]);
+            match m0.vertex_kind(v) {
+                VertexKind::Corner => assert_eq!(p, q, "corner {v} moved"),
+                VertexKind::Facet => {
+                    assert!(kept, "facet vertex {v} left its face: {p:?} -> {q:?}");
+                    facet += (p != q) as usize;
+                }
+                VertexKind::FeatureEdge => {
+                    assert!(kept, "edge vertex {v} left its edge: {p:?} -> {q:?}");
+                    edge += (p != q) as usize;
+                }
+                _ => {}
+            }
+        }
+        assert!(facet > 0 && edge > 0, "facet {facet}, edge {edge} vertices slid");
+        assert!((volume(&m) - 1.0).abs() < 1e-13, "volume {}", volume(&m));
+        m.check_invariants().unwrap();
+        let mut f = m0.clone();
+        let of = SmoothOptions { boundary: Boundary::Fixed, ..o.clone() };
+        optimal(&mut f, &of, &mut |_: &SweepStats| true).unwrap();
+        let s = Spec::parse(&[], &m).unwrap();
+        let (wf, ws) = (mesh_worst(&f, &s), mesh_worst(&m, &s));
+        assert!(ws >= wf - 1e-9, "seed {seed}: slide {ws} < fixed {wf}");
+        better += (ws > wf * 1.02) as usize;
+    }
+    assert!(better >= 3, "sliding lifted the worst mean ratio on {better} of 4 cubes");
 }
 
 #[test]

@@ -144,8 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--only-below", type=_finite_float, metavar="X",
                    help="only smooth vertices whose star's worst quality is below X (in the measure's unit)")
     s.add_argument("--boundary", choices=("fixed", "slide"), default="fixed",
-                   help="fixed: the boundary stays; slide: optimal/combined also slide planar boundary vertices "
-                   "along their straight sides (the domain is unchanged) (default: fixed)")
+                   help="fixed: the boundary stays; slide: optimal/combined also slide boundary vertices within "
+                   "their flat sides, facets and straight feature edges (the domain is unchanged) (default: fixed)")
     s.add_argument("--allow-inverted", action="store_true",
                    help="accept inverted input elements and leave them (and their vertices) alone")
     s.add_argument("-r", "--report", metavar="PNG", help="also write a before/after figure")

@@ -316,11 +316,13 @@ impl Mesh {
     pub fn is_held(&self, v: usize) -> bool {
         self.held[v]
     }
-    /// Whether boundary vertex `v` may slide along its straight boundary segment (a planar
-    /// mesh's segment vertex that is not held).
+    /// Whether boundary vertex `v` may slide within its boundary feature without changing the
+    /// domain: a segment vertex of a planar mesh, a facet or feature-edge vertex of a
+    /// tetrahedral one, that is not held.
     #[inline]
     pub fn can_slide(&self, v: usize) -> bool {
-        self.vertex_kind[v] == VertexKind::Segment && !self.held[v]
+        matches!(self.vertex_kind[v], VertexKind::Segment | VertexKind::Facet | VertexKind::FeatureEdge)
+            && !self.held[v]
     }
     /// Number of free (movable) vertices.
     pub fn n_free(&self) -> usize {

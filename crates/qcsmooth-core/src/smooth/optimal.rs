@@ -44,6 +44,7 @@ use super::schedule::{fraction_count, sweep_order};
 use super::stop::StopRule;
 use super::{Progress, SmoothReport, StopReason, SweepStats};
 use crate::criteria::planar::slide::slide_vertex;
+use crate::criteria::spatial::slide::slide_simplex_vertex;
 use crate::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
 use crate::criteria::{cell_badness, place_vertex_in, PlaceOptions, PlaceWorkspace, Solver, Spec};
 use crate::mesh::Mesh;
@@ -157,6 +158,20 @@ fn slide_on_boundary(
     t_before: f64,
     cell_badness: &mut Vec<f64>,
 ) -> Result<Placed> {
+    if mesh.dim() == 3 {
+        let p = slide_simplex_vertex(mesh, v, spec, opts, t_before, false)?;
+        let moved = p.status.moved();
+        if moved {
+            mesh.set_point(v, p.x);
+        }
+        *cell_badness = p.cell_badness;
+        return Ok(Placed {
+            moved,
+            approximate: p.approximate,
+            on_margin: p.on_margin,
+            moved_by: p.moved_by,
+        });
+    }
     let p = slide_vertex(mesh, v, spec, opts, t_before, false)?;
     let moved = p.status.moved();
     if moved {
@@ -286,14 +301,10 @@ fn run(
         on_margin: Vec::new(),
         approximate: 0,
     };
-    // With `Boundary::Slide`, the planar mesh's segment vertices take part too: they slide
-    // along their boundary line ([`crate::criteria::planar::slide`]).
+    // With `Boundary::Slide`, boundary vertices on flat features take part too: they slide
+    // along their segment (planar meshes, [`crate::criteria::planar::slide`]) or within their
+    // facet or along their feature edge (tetrahedra, [`crate::criteria::spatial::slide`]).
     let slide = opts.boundary == Boundary::Slide;
-    if slide && mesh.dim() != 2 {
-        return Err(Error::Unsupported(
-            "boundary = slide moves the boundary vertices of planar meshes only for now; use boundary = fixed".into(),
-        ));
-    }
     let free: Vec<usize> = (0..mesh.n_vertices())
         .filter(|&v| (!mesh.is_fixed(v) || (slide && mesh.can_slide(v))) && !mesh.cells_of(v).is_empty())
         .collect();

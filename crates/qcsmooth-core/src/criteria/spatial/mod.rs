@@ -55,6 +55,7 @@
 pub mod pieces;
 pub mod place;
 pub mod program;
+pub mod slide;
 
 pub use pieces::{SpatialPiece, SpatialRole};
 pub use place::{place_simplex_vertex, place_simplex_vertex_in, SpatialPlacement, SpatialWorkspace};

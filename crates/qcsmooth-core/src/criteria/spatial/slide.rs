@@ -1,0 +1,266 @@
+//! Sliding a boundary vertex of a tetrahedral mesh within its flat facet or along its straight
+//! feature edge: the star's program restricted to the plane or the line.
+//!
+//! A facet vertex ([`crate::mesh::VertexKind::Facet`]: its boundary triangles in one plane,
+//! decided exactly) moves within that plane, a feature-edge vertex (two planes) along their
+//! line, so the domain is unchanged. Its program is the star's program
+//! ([`super::program::simplex_star_program_into`]: the same pieces and shrunk kernel) on
+//! x = B s with B an orthonormal basis of the plane (K = 2) or the line's direction (K = 1)
+//! ([`crate::qcp::OnAffine`]); a feature-edge vertex also stays strictly between its two
+//! neighbours on the edge. The kernel keeps every tetrahedron of the star valid, and with them
+//! the boundary triangles, which are their faces. Solved to its global optimum with a
+//! certificate (LP-type of dimension K+1) and accepted by the rules of every placement.
+
+use super::program::{simplex_star_program_into, SimplexProgram};
+use super::simplex_cell_badness;
+use crate::criteria::placement::{
+    PlaceOptions, PlacementStatus, Solver, KERNEL_MARGIN, MARGIN_ACTIVE_TOL, STAY_TOL,
+};
+use crate::criteria::Spec;
+use crate::geom::{orient3d, Sign};
+use crate::mesh::{Mesh, VertexKind};
+use crate::qcp::{self, Halfspace, OnAffine, Status};
+use crate::Result;
+
+/// What a slide did (as [`crate::criteria::planar::slide::SlidePlacement`], in 3D).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpatialSlide {
+    /// Where the vertex goes (its current position unless it moved).
+    pub x: [f64; 3],
+    /// The star's worst badness at `x`.
+    pub t: f64,
+    /// The program's optimum (NaN when not solved).
+    pub t_opt: f64,
+    /// What happened.
+    pub status: PlacementStatus,
+    /// The certificate verified (when checked).
+    pub verified: bool,
+    /// The solve was only approximate.
+    pub approximate: bool,
+    /// The optimum sits on a margin.
+    pub on_margin: bool,
+    /// Distance moved, relative to the vertex's mean incident edge length.
+    pub moved_by: f64,
+    /// The star's per-cell badness at `x` when it moved (the order of `mesh.cells_of(v)`).
+    pub cell_badness: Vec<f64>,
+}
+
+/// The boundary triangles around `v` (faces of its star used by one tetrahedron of it).
+fn boundary_faces(mesh: &Mesh, v: usize) -> Vec<[u32; 3]> {
+    let mut faces: Vec<[u32; 3]> = Vec::new();
+    for &c in mesh.cells_of(v) {
+        let n = mesh.cell(c as usize);
+        for f in crate::mesh::CellKind::Tetra.facets() {
+            let t = [n[f[0]], n[f[1]], n[f[2]]];
+            if t.contains(&(v as u32)) {
+                let mut k = t;
+                k.sort_unstable();
+                faces.push(k);
+            }
+        }
+    }
+    faces.sort_unstable();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < faces.len() {
+        let mut j = i + 1;
+        while j < faces.len() && faces[j] == faces[i] {
+            j += 1;
+        }
+        if j - i == 1 {
+            out.push(faces[i]);
+        }
+        i = j;
+    }
+    out
+}
+
+/// The neighbours of feature-edge vertex `v` on its edge: the other ends of the boundary edges
+/// shared by two boundary triangles in different planes (exact predicates).
+fn crease_neighbours(mesh: &Mesh, v: usize, faces: &[[u32; 3]]) -> Vec<usize> {
+    let p = |u: u32| mesh.point::<3>(u as usize);
+    let mut out = Vec::new();
+    for &u in mesh.neighbors(v) {
+        let on: Vec<&[u32; 3]> = faces.iter().filter(|f| f.contains(&u)).collect();
+        if on.len() != 2 {
+            continue;
+        }
+        let (f, g) = (on[0], on[1]);
+        let coplanar = g.iter().all(|&w| orient3d(p(f[0]), p(f[1]), p(f[2]), p(w)) == Sign::Zero);
+        if !coplanar {
+            out.push(u as usize);
+        }
+    }
+    out
+}
+
+fn unit(a: [f64; 3]) -> [f64; 3] {
+    let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    [a[0] / n, a[1] / n, a[2] / n]
+}
+
+/// Solves the restricted program on x = B s (K columns) with extra halfspaces in s: the
+/// solution, whether its certificate verified (when `check`), whether it sits on a margin.
+fn solve_on<const K: usize>(
+    prog: &SimplexProgram<3>,
+    basis: [[f64; 3]; K],
+    extra: &[Halfspace<K>],
+    opts: &PlaceOptions,
+    check: bool,
+) -> (qcp::Solution<K>, bool, bool) {
+    let fams: Vec<OnAffine<'_, _, 3, K>> =
+        prog.pieces.iter().map(|p| OnAffine { family: p, p0: [0.0; 3], basis }).collect();
+    let mut hs: Vec<Halfspace<K>> = Vec::with_capacity(prog.kernel.len() + extra.len());
+    for k in &prog.kernel {
+        let mut a = [0.0; K];
+        for (j, b) in basis.iter().enumerate() {
+            a[j] = k.a[0] * b[0] + k.a[1] * b[1] + k.a[2] * b[2];
+        }
+        if a.iter().any(|&c| c != 0.0) {
+            hs.push(Halfspace { a, b: k.b });
+        }
+    }
+    hs.extend_from_slice(extra);
+    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
+    let x0 = [0.0; K];
+    let mut sol = match opts.solver {
+        Solver::Descent => qcp::solve_descent(&fams, &hs, x0, &Default::default()),
+        Solver::Reference => qcp::solve_reference(&fams, &hs, x0, &so),
+        Solver::LpType => qcp::solve(&fams, &hs, x0, &so),
+    };
+    if opts.solver == Solver::LpType && sol.status != Status::Optimal {
+        for alt in [
+            qcp::solve_reference(&fams, &hs, x0, &so),
+            qcp::solve_descent(&fams, &hs, x0, &Default::default()),
+        ] {
+            if alt.status == Status::Optimal || alt.t < sol.t {
+                sol = alt;
+                if sol.status == Status::Optimal {
+                    break;
+                }
+            }
+        }
+    }
+    let on_margin = hs.iter().any(|h| {
+        let n = h.a.iter().map(|c| c * c).sum::<f64>().sqrt();
+        -h.violation(&sol.x) <= MARGIN_ACTIVE_TOL * n
+    });
+    let verified =
+        check && sol.status == Status::Optimal && qcp::verify(&fams, &hs, &sol, qcp::CERTIFICATE_TOL).is_ok();
+    (sol, verified, on_margin)
+}
+
+/// The placement of facet or feature-edge vertex `v` of a tetrahedral mesh within its plane or
+/// along its line, given its star's current worst `t_before` (see the module docs).
+pub fn slide_simplex_vertex(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    t_before: f64,
+    check_certificate: bool,
+) -> Result<SpatialSlide> {
+    let here: [f64; 3] = mesh.point(v);
+    let mut out = SpatialSlide {
+        x: here,
+        t: t_before,
+        t_opt: f64::NAN,
+        status: PlacementStatus::Fixed,
+        verified: false,
+        approximate: false,
+        on_margin: false,
+        moved_by: 0.0,
+        cell_badness: Vec::new(),
+    };
+    if !mesh.can_slide(v) || mesh.dim() != 3 {
+        return Ok(out);
+    }
+    let faces = boundary_faces(mesh, v);
+    let Some(first) = faces.first() else { return Ok(out) };
+    let mut prog = SimplexProgram::<3>::default();
+    simplex_star_program_into(mesh, v, spec, &mut prog);
+    let margin = KERNEL_MARGIN * spec.vertex_scale(v) / prog.h;
+    let local = |u: usize| {
+        let p: [f64; 3] = mesh.point(u);
+        [(p[0] - prog.origin[0]) / prog.h, (p[1] - prog.origin[1]) / prog.h, (p[2] - prog.origin[2]) / prog.h]
+    };
+    let (sol_x, t, approximate, verified, on_margin, dir): (Vec<f64>, f64, bool, bool, bool, Vec<[f64; 3]>) =
+        match mesh.vertex_kind(v) {
+            VertexKind::Facet => {
+                let others: Vec<usize> = first.iter().map(|&u| u as usize).filter(|&u| u != v).collect();
+                let (a, b) = (local(others[0]), local(others[1]));
+                // An orthonormal basis of the plane: the vertex is the frame's origin, a and b
+                // two other vertices of one of its boundary triangles.
+                let e1 = unit(a);
+                let bd = b[0] * e1[0] + b[1] * e1[1] + b[2] * e1[2];
+                let e2 = unit([b[0] - bd * e1[0], b[1] - bd * e1[1], b[2] - bd * e1[2]]);
+                let (sol, ver, m) = solve_on::<2>(&prog, [e1, e2], &[], opts, check_certificate);
+                (sol.x.to_vec(), sol.t, sol.status != Status::Optimal, ver, m, vec![e1, e2])
+            }
+            VertexKind::FeatureEdge => {
+                let ends = crease_neighbours(mesh, v, &faces);
+                if ends.len() != 2 {
+                    return Ok(out);
+                }
+                let (a, b) = (local(ends[0]), local(ends[1]));
+                let u = unit([b[0] - a[0], b[1] - a[1], b[2] - a[2]]);
+                let sa = a[0] * u[0] + a[1] * u[1] + a[2] * u[2];
+                let sb = b[0] * u[0] + b[1] * u[1] + b[2] * u[2];
+                // Strictly between the two neighbours on the edge (sa < 0 < sb), by the margin.
+                let extra = [
+                    Halfspace { a: [1.0], b: sb - margin.min(sb).max(0.0) },
+                    Halfspace { a: [-1.0], b: -sa - margin.min(-sa).max(0.0) },
+                ];
+                let (sol, ver, m) = solve_on::<1>(&prog, [u], &extra, opts, check_certificate);
+                (sol.x.to_vec(), sol.t, sol.status != Status::Optimal, ver, m, vec![u])
+            }
+            _ => return Ok(out),
+        };
+    out.approximate = approximate;
+    out.verified = verified;
+    out.on_margin = on_margin;
+    let t_opt = prog.badness_of(t.max(prog.floor));
+    out.t_opt = t_opt;
+    if !(sol_x.iter().all(|c| c.is_finite()) && t_opt.is_finite()) {
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    let t_here = t_before.min(prog.objective_badness(&[0.0; 3]));
+    if t_opt >= t_here - STAY_TOL * (1.0 + t_here.abs()) {
+        out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
+        return Ok(out);
+    }
+    let mut y = [0.0; 3];
+    for (s, d) in sol_x.iter().zip(&dir) {
+        for i in 0..3 {
+            y[i] += s * d[i];
+        }
+    }
+    let cand = prog.to_global(&y);
+    let mut t_after = f64::NEG_INFINITY;
+    for &c in mesh.cells_of(v) {
+        let c = c as usize;
+        let bad = if mesh.is_frozen_cell(c) {
+            f64::NEG_INFINITY
+        } else {
+            simplex_cell_badness::<3>(mesh, c, spec, Some((v, cand)))
+        };
+        if bad == f64::INFINITY || bad.is_nan() {
+            out.cell_badness.clear();
+            out.status = PlacementStatus::Rejected;
+            return Ok(out);
+        }
+        out.cell_badness.push(bad);
+        t_after = t_after.max(bad);
+    }
+    if t_after > t_before || cand == here {
+        out.cell_badness.clear();
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    out.x = cand;
+    out.t = t_after;
+    out.moved_by = (0..3).map(|i| ((cand[i] - here[i]) / prog.h).powi(2)).sum::<f64>().sqrt();
+    out.status = if out.approximate { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
+    Ok(out)
+}
