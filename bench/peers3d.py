@@ -583,21 +583,25 @@ def qcsmooth_executable() -> str:
 
 
 def qcsmooth_cli(points, tets, fixed, workdir: Path, method: str, criterion: str | None = None,
-                 sweeps: int = SWEEPS) -> tuple[np.ndarray, float]:
+                 sweeps: int = SWEEPS, boundary: str = "fixed") -> tuple[np.ndarray, float]:
     """`qcsmooth smooth IN OUT -m METHOD [-c CRITERION] -s SWEEPS -f FIXEDFILE -q` on a VTK
     file: (new points, wall time of the process). Raises RuntimeError with the tool's message
     when it fails."""
     import meshio
 
-    src, dst, fixed_file = workdir / "qc_in.vtk", workdir / "qc_out.vtk", workdir / "fixed.txt"
+    src, dst = workdir / "qc_in.vtk", workdir / "qc_out.vtk"
+    fixed_file = workdir / f"fixed-{boundary}.txt"
     if not src.exists():
         meshio.write(src, meshio.Mesh(np.asarray(points, float), [("tetra", tets)]))
+    if not fixed_file.exists():
         np.savetxt(fixed_file, np.flatnonzero(fixed), fmt="%d")
     if dst.exists():
         dst.unlink()
     cmd = [qcsmooth_executable(), "smooth", str(src), str(dst), "-m", method, "-s", str(sweeps), "-f", str(fixed_file), "-q"]
     if criterion:
         cmd[6:6] = ["-c", criterion]
+    if boundary != "fixed":
+        cmd[6:6] = ["--boundary", boundary]
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True)
     dt = time.perf_counter() - t0
@@ -641,6 +645,9 @@ def smoothers(criteria=CRITERIA) -> list[tuple[str, str | None]]:
     rows = [("input", None), ("laplace-numpy", None), ("gmsh-Relocate3D", None), ("mmg3d-optim", None),
             ("laplace", None), ("smart-laplace", None)]
     rows += [(m, c) for m in ("optimal", "combined") for c in criteria]
+    # Boundary vertices that move: qcsmooth sliding on flat facets and feature edges (the
+    # domain kept), mmg3d moving them on its own surface model (the domain changes).
+    rows += [("mmg3d-optim-surface", None), ("optimal-slide", criteria[0]), ("combined-slide", criteria[0])]
     return rows
 
 
@@ -651,6 +658,10 @@ def run_case(case: Case, criteria=CRITERIA, sweeps: int = SWEEPS, skip=(), repea
     repeated, `repeats` runs in all, for the median time."""
     rows = []
     n, m = len(case.points), len(case.tets)
+    # The vertices held for another reason than lying on the boundary (the `fixed` array):
+    # the rows that move boundary vertices hold these only.
+    held = case.fixed & ~boundary_vertices(case.tets, n)
+    volume0 = signed_volumes(case.points, case.tets).sum()
     with tempfile.TemporaryDirectory(prefix="peers3d-") as tmp:
         work = Path(tmp)
         for method, criterion in smoothers(criteria):
@@ -672,6 +683,12 @@ def run_case(case: Case, criteria=CRITERIA, sweeps: int = SWEEPS, skip=(), repea
                     pts, dt = _timed(lambda: gmsh_relocate(case.points, case.tets, case.fixed, sweeps), repeats)
                 elif method == "mmg3d-optim":
                     pts, dt = _timed(lambda: mmg_optim(case.points, case.tets, case.fixed, work), repeats)
+                elif method == "mmg3d-optim-surface":
+                    pts, dt = _timed(lambda: mmg_optim(case.points, case.tets, held, work, options=()), repeats)
+                elif method.endswith("-slide"):
+                    base = method.removesuffix("-slide")
+                    pts, dt = _timed(lambda: qcsmooth_cli(case.points, case.tets, held, work, base, criterion, sweeps,
+                                                          boundary="slide"), repeats)
                 else:
                     pts, dt = _timed(lambda: qcsmooth_cli(case.points, case.tets, case.fixed, work, method, criterion, sweeps), repeats)
             except Exception as e:  # noqa: BLE001  (a failing peer is a row, not a crash)
@@ -681,7 +698,9 @@ def run_case(case: Case, criteria=CRITERIA, sweeps: int = SWEEPS, skip=(), repea
             q = quality(pts, case.tets)
             row.update(min_dihedral=q.min_dihedral, min_solid_angle=q.min_solid_angle,
                        min_radius_ratio=q.min_radius_ratio, inverted=q.inverted, time_s=dt,
-                       fixed_moved=float(np.linalg.norm(pts[case.fixed] - case.points[case.fixed], axis=1).max(initial=0.0)))
+                       volume_change=abs(signed_volumes(pts, case.tets).sum() - volume0) / volume0)
+            keep = held if method.endswith("-slide") or method == "mmg3d-optim-surface" else case.fixed
+            row["fixed_moved"] = float(np.linalg.norm(pts[keep] - case.points[keep], axis=1).max(initial=0.0))
             rows.append(row)
     return rows
 
@@ -723,11 +742,15 @@ def markdown(rows: list[dict], startup: float | None = None) -> list[str]:
         "angle (steradians), radius ratio 3r/R; `inv` counts tets of volume <= 0; `fixed moved` "
         "is the largest displacement of a fixed vertex (mmg3d's 1e-16 are one-ulp changes of "
         "coordinates, from its scaling of the mesh into the unit box and back). Time: wall seconds, median of 3 when under "
-        "1 s; qcsmooth and mmg3d rows are separate processes, file I/O included"
+        "1 s; qcsmooth and mmg3d rows are separate processes, file I/O included. The last three "
+        "rows of a mesh move boundary vertices: mmg3d on its surface model (without `-nosurf`; "
+        "the domain changes), qcsmooth with `--boundary slide` (within flat facets and along "
+        "straight feature edges; the domain is kept); for them `fixed moved` counts only the "
+        "vertices of the `fixed` array. `vol change` is the relative change of the total volume"
         + (f" (Python start and import of qcsmooth: {startup:.2f} s)." if startup else "."),
         "",
-        "| mesh | vertices / tets | method | min dihedral | min solid angle | min radius ratio | inv | fixed moved | time (s) |",
-        "|---|---:|---|---:|---:|---:|---:|---:|---:|",
+        "| mesh | vertices / tets | method | min dihedral | min solid angle | min radius ratio | inv | fixed moved | vol change | time (s) |",
+        "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     last = None
     for r in rows:
@@ -736,18 +759,19 @@ def markdown(rows: list[dict], startup: float | None = None) -> list[str]:
         last = r["mesh"]
         if r["error"]:
             msg = short_error(r["error"])
-            lines.append(f"| {mesh} | {size} | {r['method']} | n/a ({msg}) | | | | | |")
+            lines.append(f"| {mesh} | {size} | {r['method']} | n/a ({msg}) | | | | | | |")
             continue
         t = "" if np.isnan(r["time_s"]) else f"{r['time_s']:.2f}"
         moved = "" if r["method"] == "input" else ("0" if r["fixed_moved"] == 0 else f"{r['fixed_moved']:.1e}")
+        vol = "" if r["method"] == "input" else f"{r['volume_change']:.1e}"
         lines.append(
             f"| {mesh} | {size} | {r['method']} | {r['min_dihedral']:.2f} | {r['min_solid_angle']:.4f} | "
-            f"{r['min_radius_ratio']:.4f} | {r['inverted']} | {moved} | {t} |"
+            f"{r['min_radius_ratio']:.4f} | {r['inverted']} | {moved} | {vol} | {t} |"
         )
     caps = {r["mesh"]: (r["source"], r["frozen_tets"], r["cap_dihedral"]) for r in rows}
     lines += ["", "Meshes: " + "; ".join(
         f"{name}: {src}, {k:,} tets with all four vertices fixed"
-        + (f" (min dihedral {d:.2f}, which no smoother can exceed)" if k else "")
+        + (f" (min dihedral {d:.2f}, which no smoother with a fixed boundary can exceed)" if k else "")
         for name, (src, k, d) in caps.items()) + "."]
     return lines
 
