@@ -338,6 +338,23 @@ def spatial_section(quick: bool) -> list[str]:
             f"| {r['criterion']} | {r['stars']} | {r['cells']:.0f} | {r['median_us']:.1f} | "
             f"{r['pivots']:.2f} | {r['basis_calls']:.2f} |"
         )
+    slides = run_lines("bench_slide", 2 if quick else 5)
+    lines += [
+        "",
+        "### Boundary slides against interior placements",
+        "",
+        "One placement with `--boundary slide` (`min-mean-ratio` on a perturbed cube of Kuhn "
+        "tetrahedra, `min-angle` on a perturbed square of triangles): an interior vertex against "
+        "a facet vertex (sliding in its plane), a feature-edge vertex (along its edge) and a "
+        "planar segment vertex (along its side); median over the vertices of each kind, with "
+        "their median star size. (Interior planar placements take the dedicated circle solver, "
+        "slides the general driver.)",
+        "",
+        "| mesh | vertex kind | cells per star | median us / vertex |",
+        "|---|---|---:|---:|",
+    ]
+    for r in slides:
+        lines.append(f"| {r['mesh']} | {r['kind']} | {r['cells']:.0f} | {r['median_us']:.2f} |")
     sizes = [10_000] if quick else [10_000, 100_000]
     lines += [
         "",
