@@ -88,3 +88,77 @@ impl Default for PlaceOptions {
         PlaceOptions { solver: Solver::LpType, seed: crate::options::DEFAULT_SEED }
     }
 }
+
+/// What a boundary slide did ([`super::planar::slide`], [`super::spatial::slide`]), in D
+/// dimensions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SlidePlacement<const D: usize> {
+    /// Where the vertex goes (its current position unless it moved).
+    pub x: [f64; D],
+    /// The star's worst badness at `x`.
+    pub t: f64,
+    /// The program's optimum (NaN when not solved).
+    pub t_opt: f64,
+    /// What happened.
+    pub status: PlacementStatus,
+    /// The certificate verified (when checked).
+    pub verified: bool,
+    /// The solve was only approximate.
+    pub approximate: bool,
+    /// The optimum sits on a margin (the kernel's or an end of the feature's).
+    pub on_margin: bool,
+    /// Distance moved, relative to the vertex's mean incident edge length.
+    pub moved_by: f64,
+    /// The star's per-cell badness at `x` when it moved (the order of `mesh.cells_of(v)`).
+    pub cell_badness: Vec<f64>,
+}
+
+impl<const D: usize> SlidePlacement<D> {
+    /// A vertex that stays at `here` with its star's worst `t_before` (status `Fixed` until
+    /// told otherwise).
+    pub fn staying(here: [f64; D], t_before: f64) -> Self {
+        SlidePlacement {
+            x: here,
+            t: t_before,
+            t_opt: f64::NAN,
+            status: PlacementStatus::Fixed,
+            verified: false,
+            approximate: false,
+            on_margin: false,
+            moved_by: 0.0,
+            cell_badness: Vec::new(),
+        }
+    }
+}
+
+/// Solves a program with the chosen solver; with [`Solver::LpType`] a solve that cannot be
+/// certified is retried with the reference driver, then with the primal descent from x0, and
+/// the first certified answer wins (else the lowest level met). Every answer is a feasible
+/// point: the caller's exact acceptance test judges it like any other.
+pub fn solve_with_fallbacks<const K: usize, F: crate::qcp::Family<K>>(
+    fams: &[F],
+    hs: &[crate::qcp::Halfspace<K>],
+    x0: [f64; K],
+    opts: &PlaceOptions,
+) -> crate::qcp::Solution<K> {
+    use crate::qcp::{self, Status};
+    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
+    let mut sol = match opts.solver {
+        Solver::Descent => return qcp::solve_descent(fams, hs, x0, &Default::default()),
+        Solver::Reference => return qcp::solve_reference(fams, hs, x0, &so),
+        Solver::LpType => qcp::solve(fams, hs, x0, &so),
+    };
+    if sol.status != Status::Optimal {
+        let r = qcp::solve_reference(fams, hs, x0, &so);
+        if r.status == Status::Optimal || r.t < sol.t {
+            sol = r;
+        }
+    }
+    if sol.status != Status::Optimal {
+        let d = qcp::solve_descent(fams, hs, x0, &Default::default());
+        if d.status == Status::Optimal || d.t < sol.t {
+            sol = d;
+        }
+    }
+    sol
+}

@@ -12,34 +12,16 @@
 //! star, its worst badness does not rise, an optimal vertex stays).
 
 use super::program::{cell_badness_moved, star_program_into, StarProgram};
-use crate::criteria::placement::{PlaceOptions, PlacementStatus, Solver, MARGIN_ACTIVE_TOL, STAY_TOL};
+use crate::criteria::placement::{
+    solve_with_fallbacks, PlaceOptions, PlacementStatus, MARGIN_ACTIVE_TOL, STAY_TOL,
+};
 use crate::criteria::Spec;
 use crate::mesh::Mesh;
 use crate::qcp::{self, Halfspace, OnAffine, Status};
 use crate::{Error, Result};
 
-/// What a slide did.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SlidePlacement {
-    /// Where the vertex goes (its current position unless it moved).
-    pub x: [f64; 2],
-    /// The star's worst badness at `x`.
-    pub t: f64,
-    /// The program's optimum (NaN when not solved).
-    pub t_opt: f64,
-    /// What happened.
-    pub status: PlacementStatus,
-    /// The certificate verified (when checked).
-    pub verified: bool,
-    /// The solve was only approximate.
-    pub approximate: bool,
-    /// The optimum sits on a margin (the kernel's or a segment end's).
-    pub on_margin: bool,
-    /// Distance moved, relative to the vertex's mean incident edge length.
-    pub moved_by: f64,
-    /// The star's per-cell badness at `x` when it moved (the order of `mesh.cells_of(v)`).
-    pub cell_badness: Vec<f64>,
-}
+/// What a slide of a planar vertex did.
+pub type SlidePlacement = crate::criteria::placement::SlidePlacement<2>;
 
 /// The two boundary neighbours of `v` (the other ends of its boundary edges), when it has
 /// exactly two.
@@ -71,17 +53,7 @@ pub fn slide_vertex(
     check_certificate: bool,
 ) -> Result<SlidePlacement> {
     let here: [f64; 2] = mesh.point(v);
-    let mut out = SlidePlacement {
-        x: here,
-        t: t_before,
-        t_opt: f64::NAN,
-        status: PlacementStatus::Fixed,
-        verified: false,
-        approximate: false,
-        on_margin: false,
-        moved_by: 0.0,
-        cell_badness: Vec::new(),
-    };
+    let mut out = SlidePlacement::staying(here, t_before);
     if !mesh.can_slide(v) {
         return Ok(out);
     }
@@ -109,25 +81,7 @@ pub fn slide_vertex(
     let (sa, sb) = (la[0] * u[0] + la[1] * u[1], lb[0] * u[0] + lb[1] * u[1]);
     hs.push(Halfspace { a: [1.0], b: sb - prog.margin.min(sb).max(0.0) });
     hs.push(Halfspace { a: [-1.0], b: -sa - prog.margin.min(-sa).max(0.0) });
-    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
-    let mut sol = match opts.solver {
-        Solver::Descent => qcp::solve_descent(&fams, &hs, [0.0], &Default::default()),
-        Solver::Reference => qcp::solve_reference(&fams, &hs, [0.0], &so),
-        Solver::LpType => qcp::solve(&fams, &hs, [0.0], &so),
-    };
-    if opts.solver == Solver::LpType && sol.status != Status::Optimal {
-        for alt in [
-            qcp::solve_reference(&fams, &hs, [0.0], &so),
-            qcp::solve_descent(&fams, &hs, [0.0], &Default::default()),
-        ] {
-            if alt.status == Status::Optimal || alt.t < sol.t {
-                sol = alt;
-                if sol.status == Status::Optimal {
-                    break;
-                }
-            }
-        }
-    }
+    let sol = solve_with_fallbacks(&fams, &hs, [0.0], opts);
     out.approximate = sol.status != Status::Optimal;
     if check_certificate && sol.status == Status::Optimal {
         out.verified = qcp::verify(&fams, &hs, &sol, qcp::CERTIFICATE_TOL).is_ok();

@@ -14,7 +14,7 @@
 use super::program::{simplex_star_program_into, SimplexProgram};
 use super::simplex_cell_badness;
 use crate::criteria::placement::{
-    PlaceOptions, PlacementStatus, Solver, KERNEL_MARGIN, MARGIN_ACTIVE_TOL, STAY_TOL,
+    solve_with_fallbacks, PlaceOptions, PlacementStatus, KERNEL_MARGIN, MARGIN_ACTIVE_TOL, STAY_TOL,
 };
 use crate::criteria::Spec;
 use crate::geom::{orient3d, Sign};
@@ -22,28 +22,8 @@ use crate::mesh::{Mesh, VertexKind};
 use crate::qcp::{self, Halfspace, OnAffine, Status};
 use crate::Result;
 
-/// What a slide did (as [`crate::criteria::planar::slide::SlidePlacement`], in 3D).
-#[derive(Clone, Debug, PartialEq)]
-pub struct SpatialSlide {
-    /// Where the vertex goes (its current position unless it moved).
-    pub x: [f64; 3],
-    /// The star's worst badness at `x`.
-    pub t: f64,
-    /// The program's optimum (NaN when not solved).
-    pub t_opt: f64,
-    /// What happened.
-    pub status: PlacementStatus,
-    /// The certificate verified (when checked).
-    pub verified: bool,
-    /// The solve was only approximate.
-    pub approximate: bool,
-    /// The optimum sits on a margin.
-    pub on_margin: bool,
-    /// Distance moved, relative to the vertex's mean incident edge length.
-    pub moved_by: f64,
-    /// The star's per-cell badness at `x` when it moved (the order of `mesh.cells_of(v)`).
-    pub cell_badness: Vec<f64>,
-}
+/// What a slide of a tetrahedral mesh's vertex did.
+pub type SpatialSlide = crate::criteria::placement::SlidePlacement<3>;
 
 /// The boundary triangles around `v` (faces of its star used by one tetrahedron of it).
 fn boundary_faces(mesh: &Mesh, v: usize) -> Vec<[u32; 3]> {
@@ -121,26 +101,7 @@ fn solve_on<const K: usize>(
         }
     }
     hs.extend_from_slice(extra);
-    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
-    let x0 = [0.0; K];
-    let mut sol = match opts.solver {
-        Solver::Descent => qcp::solve_descent(&fams, &hs, x0, &Default::default()),
-        Solver::Reference => qcp::solve_reference(&fams, &hs, x0, &so),
-        Solver::LpType => qcp::solve(&fams, &hs, x0, &so),
-    };
-    if opts.solver == Solver::LpType && sol.status != Status::Optimal {
-        for alt in [
-            qcp::solve_reference(&fams, &hs, x0, &so),
-            qcp::solve_descent(&fams, &hs, x0, &Default::default()),
-        ] {
-            if alt.status == Status::Optimal || alt.t < sol.t {
-                sol = alt;
-                if sol.status == Status::Optimal {
-                    break;
-                }
-            }
-        }
-    }
+    let sol = solve_with_fallbacks(&fams, &hs, [0.0; K], opts);
     let on_margin = hs.iter().any(|h| {
         let n = h.a.iter().map(|c| c * c).sum::<f64>().sqrt();
         -h.violation(&sol.x) <= MARGIN_ACTIVE_TOL * n
@@ -161,17 +122,7 @@ pub fn slide_simplex_vertex(
     check_certificate: bool,
 ) -> Result<SpatialSlide> {
     let here: [f64; 3] = mesh.point(v);
-    let mut out = SpatialSlide {
-        x: here,
-        t: t_before,
-        t_opt: f64::NAN,
-        status: PlacementStatus::Fixed,
-        verified: false,
-        approximate: false,
-        on_margin: false,
-        moved_by: 0.0,
-        cell_badness: Vec::new(),
-    };
+    let mut out = SpatialSlide::staying(here, t_before);
     if !mesh.can_slide(v) || mesh.dim() != 3 {
         return Ok(out);
     }
