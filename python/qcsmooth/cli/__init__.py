@@ -88,9 +88,11 @@ examples:
   qcsmooth smooth tangled.vtk out.vtk --allow-inverted -q
   qcsmooth smooth in.vtk out.vtk -m optimal --json > run.json
 
-The boundary never moves; neither do vertices with a nonzero point-data value 'fixed',
-those named by --fixed, and the vertices of vertex/line cells (and of triangles next to
-tetrahedra), which are carried through unchanged. Point and cell data are kept.
+The domain never changes: the boundary stays (with --boundary slide, its vertices on flat
+sides, facets and straight feature edges slide within them). Vertices with a nonzero
+point-data value 'fixed', those named by --fixed, and the vertices of vertex/line cells (and
+of triangles next to tetrahedra), which are carried through unchanged, never move. Point and
+cell data are kept.
 The output format follows the extension of OUTPUT; OUTPUT is written atomically.
 Methods: laplace, smart-laplace, optimal, combined; `qcsmooth criteria` lists the
 criteria of -c, `qcsmooth measures` the measures of --measure.
