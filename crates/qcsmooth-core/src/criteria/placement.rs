@@ -131,6 +131,44 @@ impl<const D: usize> SlidePlacement<D> {
     }
 }
 
+impl<const D: usize> SlidePlacement<D> {
+    /// Judges the candidate `cand` of a vertex now at `here` (frame scale `h`), its star's
+    /// worst before `t_before`: `badness` gives each star cell's badness with the vertex at
+    /// `cand` (+inf or NaN when exact predicates say the cell would not be valid, −inf for a
+    /// frozen cell), in the order of the star. The move is accepted when every cell stays
+    /// valid and the star's worst does not rise; otherwise the vertex stays (`Rejected`).
+    pub fn judge(
+        mut self,
+        here: [f64; D],
+        cand: [f64; D],
+        h: f64,
+        t_before: f64,
+        badness: impl Iterator<Item = f64>,
+    ) -> Self {
+        let mut t_after = f64::NEG_INFINITY;
+        for bad in badness {
+            if bad == f64::INFINITY || bad.is_nan() {
+                self.cell_badness.clear();
+                self.status = PlacementStatus::Rejected;
+                return self;
+            }
+            self.cell_badness.push(bad);
+            t_after = t_after.max(bad);
+        }
+        if t_after > t_before || cand == here {
+            self.cell_badness.clear();
+            self.status = PlacementStatus::Rejected;
+            return self;
+        }
+        self.x = cand;
+        self.t = t_after;
+        self.moved_by = (0..D).map(|i| ((cand[i] - here[i]) / h).powi(2)).sum::<f64>().sqrt();
+        self.status =
+            if self.approximate { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
+        self
+    }
+}
+
 /// Solves a program with the chosen solver; with [`Solver::LpType`] a solve that cannot be
 /// certified is retried with the reference driver, then with the primal descent from x0, and
 /// the first certified answer wins (else the lowest level met). Every answer is a feasible

@@ -100,30 +100,13 @@ pub fn slide_vertex(
         return Ok(out);
     }
     let cand = prog.to_global(&[s * u[0], s * u[1]]);
-    let mut t_after = f64::NEG_INFINITY;
-    for &c in mesh.cells_of(v) {
+    let badness = mesh.cells_of(v).iter().map(|&c| {
         let c = c as usize;
-        let bad = if mesh.is_frozen_cell(c) {
+        if mesh.is_frozen_cell(c) {
             f64::NEG_INFINITY
         } else {
             cell_badness_moved(mesh, c, v, cand, spec)
-        };
-        if bad == f64::INFINITY || bad.is_nan() {
-            out.cell_badness.clear();
-            out.status = PlacementStatus::Rejected;
-            return Ok(out);
         }
-        out.cell_badness.push(bad);
-        t_after = t_after.max(bad);
-    }
-    if t_after > t_before || cand == here {
-        out.cell_badness.clear();
-        out.status = PlacementStatus::Rejected;
-        return Ok(out);
-    }
-    out.x = cand;
-    out.t = t_after;
-    out.moved_by = (((cand[0] - here[0]) / prog.h).powi(2) + ((cand[1] - here[1]) / prog.h).powi(2)).sqrt();
-    out.status = if out.approximate { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
-    Ok(out)
+    });
+    Ok(out.judge(here, cand, prog.h, t_before, badness))
 }

@@ -188,30 +188,13 @@ pub fn slide_simplex_vertex(
         }
     }
     let cand = prog.to_global(&y);
-    let mut t_after = f64::NEG_INFINITY;
-    for &c in mesh.cells_of(v) {
+    let badness = mesh.cells_of(v).iter().map(|&c| {
         let c = c as usize;
-        let bad = if mesh.is_frozen_cell(c) {
+        if mesh.is_frozen_cell(c) {
             f64::NEG_INFINITY
         } else {
             simplex_cell_badness::<3>(mesh, c, spec, Some((v, cand)))
-        };
-        if bad == f64::INFINITY || bad.is_nan() {
-            out.cell_badness.clear();
-            out.status = PlacementStatus::Rejected;
-            return Ok(out);
         }
-        out.cell_badness.push(bad);
-        t_after = t_after.max(bad);
-    }
-    if t_after > t_before || cand == here {
-        out.cell_badness.clear();
-        out.status = PlacementStatus::Rejected;
-        return Ok(out);
-    }
-    out.x = cand;
-    out.t = t_after;
-    out.moved_by = (0..3).map(|i| ((cand[i] - here[i]) / prog.h).powi(2)).sum::<f64>().sqrt();
-    out.status = if out.approximate { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
-    Ok(out)
+    });
+    Ok(out.judge(here, cand, prog.h, t_before, badness))
 }
