@@ -31,8 +31,11 @@
 //!
 //! # Scope
 //!
-//! Triangles only (paper, section 3); meshes with other cell kinds are refused with
-//! [`crate::Error::Unsupported`] naming the criterion and the kind.
+//! Triangles ([`planar`], the paper's section 3) and simplices of dimension 3 to 6
+//! ([`spatial`], sections 5 and 6); each criterion names the dimensions it applies to
+//! ([`Criterion::applies_to_dim`]). Quads and mixed meshes are refused with
+//! [`crate::Error::Unsupported`] naming the criterion and the kind, and so is a criterion on a
+//! mesh of a dimension it does not apply to.
 
 pub mod placement;
 pub mod planar;
