@@ -50,15 +50,25 @@ def test_measures_and_criteria_catalogues():
 # ---------------------------------------------------------------- smooth
 
 
+@pytest.mark.parametrize("boundary", ["fixed", "slide"])
 @pytest.mark.parametrize("method", ["laplace", "smart-laplace", "optimal", "combined"])
-def test_smooth_keeps_boundary_and_validity(method):
+def test_smooth_keeps_boundary_and_validity(method, boundary):
     if method in ("optimal", "combined") and not optimal_available():
         pytest.skip("optimal placement not available in this build")
     pts, tri = grid_tri(6, 0.35, seed=21)
-    new, rep = qcsmooth.smooth(pts, tri, method=method, sweeps=10)
+    new, rep = qcsmooth.smooth(pts, tri, method=method, sweeps=10, boundary=boundary)
     assert new.shape == pts.shape and new.dtype == np.float64
     b = boundary_mask_square(pts)
-    assert np.array_equal(new[b], pts[b])  # bit-identical
+    if boundary == "fixed" or method in ("laplace", "smart-laplace"):
+        assert np.array_equal(new[b], pts[b])  # bit-identical
+    else:
+        # Sliding: every side vertex keeps its side's coordinate bit for bit, inside the side;
+        # the corners stay.
+        on_x = np.isin(pts[:, 1], (0.0, 1.0))
+        on_y = np.isin(pts[:, 0], (0.0, 1.0))
+        assert np.array_equal(new[on_x, 1], pts[on_x, 1]) and np.array_equal(new[on_y, 0], pts[on_y, 0])
+        assert np.array_equal(new[on_x & on_y], pts[on_x & on_y])
+        assert np.all((new[b] >= 0.0) & (new[b] <= 1.0))
     assert np.all(signed_areas(new, tri) > 0)
     assert rep.method == method and rep.n_vertices == len(pts) and rep.n_cells == len(tri)
     assert rep.moved == int(np.any(new != pts, axis=1).sum()) > 0

@@ -3,8 +3,9 @@
 Moves the free vertices of a triangle, quad or tetrahedral mesh so that the worst element of
 each vertex's star gets as good as possible -- the global optimum of a quasi-convex program
 (Amenta, Bern & Eppstein, "Optimal point placement for mesh smoothing", J. Algorithms 1999) --
-or, more cheaply, by (smart) Laplacian smoothing. The boundary never moves and no element is
-ever inverted.
+or, more cheaply, by (smart) Laplacian smoothing. The domain never changes (boundary vertices
+only slide within flat sides, facets and straight feature edges; ``boundary="fixed"`` holds
+them) and no element is ever inverted.
 
 >>> import numpy as np, qcsmooth
 >>> pts = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.8, 0.7]], float)

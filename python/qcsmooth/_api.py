@@ -223,7 +223,7 @@ def smooth(
     allow_inverted: bool = False,
     progress: Optional[Progress] = None,
     seed: Optional[int] = None,
-    boundary: str = "fixed",
+    boundary: str = "slide",
 ) -> Tuple[np.ndarray, SmoothReport]:
     """Smooths a triangle / quad / tetrahedral (or d-simplex) mesh; the domain never changes.
 
@@ -266,12 +266,12 @@ def smooth(
         Ctrl-C raises ``KeyboardInterrupt`` the same way (checked between sweeps).
     seed : int, optional
         Seed of the randomised steps (the default is fixed, so runs are reproducible).
-    boundary : {"fixed", "slide"}
-        ``fixed``: every boundary vertex stays. ``slide``: ``optimal`` and ``combined`` also
-        move the boundary vertices on flat features (exact predicates): along their straight
-        side (planar meshes), within their flat facet or along their straight feature edge
-        (tetrahedra), to the optimum of their star restricted to it. The domain is unchanged;
-        corners and fixed vertices never move.
+    boundary : {"slide", "fixed"}
+        ``slide`` (the default): ``optimal`` and ``combined`` also move the boundary vertices on
+        flat features (exact predicates): along their straight side (planar meshes), within
+        their flat facet or along their straight feature edge (tetrahedra), to the optimum of
+        their star restricted to it. The domain is unchanged; corners and fixed vertices never
+        move. ``fixed``: every boundary vertex stays, bit for bit.
 
     Returns
     -------
@@ -391,7 +391,7 @@ def smooth_mesh(
     allow_inverted: bool = False,
     progress: Optional[Progress] = None,
     seed: Optional[int] = None,
-    boundary: str = "fixed",
+    boundary: str = "slide",
 ) -> Tuple[Any, SmoothReport]:
     """Smooths a :class:`meshio.Mesh`, or a ``pyvista.UnstructuredGrid`` / ``pyvista.PolyData``;
     returns a new mesh of the same type with the same cells and data.

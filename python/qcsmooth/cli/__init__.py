@@ -145,9 +145,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="more fixed vertices: a text file of vertex indices, or the name of a point-data array (nonzero = fixed)")
     s.add_argument("--only-below", type=_finite_float, metavar="X",
                    help="only smooth vertices whose star's worst quality is below X (in the measure's unit)")
-    s.add_argument("--boundary", choices=("fixed", "slide"), default="fixed",
+    s.add_argument("--boundary", choices=("fixed", "slide"), default="slide",
                    help="fixed: the boundary stays; slide: optimal/combined also slide boundary vertices within "
-                   "their flat sides, facets and straight feature edges (the domain is unchanged) (default: fixed)")
+                   "their flat sides, facets and straight feature edges (the domain is unchanged) (default: slide)")
     s.add_argument("--allow-inverted", action="store_true",
                    help="accept inverted input elements and leave them (and their vertices) alone")
     s.add_argument("-r", "--report", metavar="PNG", help="also write a before/after figure")
