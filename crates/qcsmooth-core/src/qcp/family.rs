@@ -75,6 +75,22 @@ pub struct Halfspace<const D: usize> {
 }
 
 impl<const D: usize> Halfspace<D> {
+    /// The halfspace on the affine subspace x = p0 + B s (the columns of B are `basis`, as
+    /// in [`OnAffine`]): (Bᵀa)·s ≤ b − a·p0; `None` when it does not depend on s (a ⟂ B).
+    pub fn on_affine<const K: usize>(&self, p0: &[f64; D], basis: &[[f64; D]; K]) -> Option<Halfspace<K>> {
+        let mut a = [0.0; K];
+        for (k, col) in basis.iter().enumerate() {
+            for i in 0..D {
+                a[k] += self.a[i] * col[i];
+            }
+        }
+        let mut b = self.b;
+        for i in 0..D {
+            b -= self.a[i] * p0[i];
+        }
+        a.iter().any(|&c| c != 0.0).then_some(Halfspace { a, b })
+    }
+
     /// a . x - b: positive when violated.
     #[inline]
     pub fn violation(&self, x: &[f64; D]) -> f64 {

@@ -71,13 +71,8 @@ pub fn slide_vertex(
     let fams: Vec<OnAffine<'_, _, 2, 1>> =
         prog.pieces.iter().map(|p| OnAffine { family: p, p0: [0.0, 0.0], basis: [u] }).collect();
     // The kernel on the line, and the segment's ends moved inside by the margin.
-    let mut hs: Vec<Halfspace<1>> = Vec::with_capacity(prog.kernel.len() + 2);
-    for k in &prog.kernel {
-        let a1 = k.a[0] * u[0] + k.a[1] * u[1];
-        if a1 != 0.0 {
-            hs.push(Halfspace { a: [a1], b: k.b });
-        }
-    }
+    let mut hs: Vec<Halfspace<1>> =
+        prog.kernel.iter().filter_map(|k| k.on_affine(&[0.0, 0.0], &[u])).collect();
     let (sa, sb) = (la[0] * u[0] + la[1] * u[1], lb[0] * u[0] + lb[1] * u[1]);
     hs.push(Halfspace { a: [1.0], b: sb - prog.margin.min(sb).max(0.0) });
     hs.push(Halfspace { a: [-1.0], b: -sa - prog.margin.min(-sa).max(0.0) });

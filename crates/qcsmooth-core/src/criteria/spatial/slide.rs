@@ -90,16 +90,8 @@ fn solve_on<const K: usize>(
 ) -> (qcp::Solution<K>, bool, bool) {
     let fams: Vec<OnAffine<'_, _, 3, K>> =
         prog.pieces.iter().map(|p| OnAffine { family: p, p0: [0.0; 3], basis }).collect();
-    let mut hs: Vec<Halfspace<K>> = Vec::with_capacity(prog.kernel.len() + extra.len());
-    for k in &prog.kernel {
-        let mut a = [0.0; K];
-        for (j, b) in basis.iter().enumerate() {
-            a[j] = k.a[0] * b[0] + k.a[1] * b[1] + k.a[2] * b[2];
-        }
-        if a.iter().any(|&c| c != 0.0) {
-            hs.push(Halfspace { a, b: k.b });
-        }
-    }
+    let mut hs: Vec<Halfspace<K>> =
+        prog.kernel.iter().filter_map(|k| k.on_affine(&[0.0; 3], &basis)).collect();
     hs.extend_from_slice(extra);
     let sol = solve_with_fallbacks(&fams, &hs, [0.0; K], opts);
     let on_margin = hs.iter().any(|h| {
