@@ -175,3 +175,71 @@ def test_placement_in_4d_matches_convex_bisection(crit):
                 break
         best = max(hi, floor)
         assert r["t_opt"] == pytest.approx(best, rel=1e-7), (int(v), r["t_opt"], best)
+
+
+def cross_star(d: int, seed: int):
+    """A perturbed cross-polytope star in R^d: free vertex 0 off centre, and the 2^d simplices
+    (x, +-r_1 e_1, .., +-r_d e_d), positively oriented."""
+    rng = np.random.default_rng(seed)
+    x0 = rng.uniform(-0.05, 0.05, d)
+    x0[0] += 0.3
+    link = []
+    for i in range(2 * d):
+        q = rng.uniform(-0.2, 0.2, d)
+        q[i // 2] += (1 if i % 2 == 0 else -1) * rng.uniform(0.7, 1.3)
+        link.append(q)
+    pts = np.vstack([x0, np.array(link)])
+    cells = []
+    for signs in itertools.product((0, 1), repeat=d):
+        c = [0] + [1 + 2 * k + s for k, s in enumerate(signs)]
+        if np.linalg.det(pts[c[1:]] - pts[c[0]]) < 0:
+            c[1], c[2] = c[2], c[1]
+        cells.append(c)
+    return pts, np.array(cells, dtype=np.int64)
+
+
+def cone_fraction_mvn(e):
+    """The solid angle of the cone spanned by the rows of e, as a fraction of the sphere, by
+    scipy's multivariate normal CDF (Genz): P(lambda >= 0), lambda ~ N(0, (V^T V)^-1)."""
+    from scipy.stats import multivariate_normal
+
+    v = e.T
+    cov = np.linalg.inv(v.T @ v)
+    return multivariate_normal(mean=np.zeros(len(e)), cov=cov, abseps=1e-7, releps=0, maxpts=10**6).cdf(np.zeros(len(e)))
+
+
+def test_interior_solid_angle_beyond_3d_matches_scipy_and_beats_sampling():
+    """min-interior-solid-angle in 4D (5D in the Rust tests): the core's optimum, judged by an independent
+    solid angle (scipy's Gaussian orthant probability), is where the core says and no sampled
+    point of the kernel does better."""
+    pytest.importorskip("scipy.stats")
+    d = 4
+    p, cells = cross_star(d, 3)
+    m = _core.Mesh(p, [(f"simplex{d}", cells)])
+    r = m.place_vertex(0, [("min-interior-solid-angle", 1.0)], "lp-type", 1)
+    assert r["verified"] and r["status"] == "moved"
+    reg_corr = np.full((d, d), -1.0 / d) + (1 + 1.0 / d) * np.eye(d)
+    from scipy.stats import multivariate_normal
+
+    reg = multivariate_normal(mean=np.zeros(d), cov=reg_corr, abseps=1e-7, releps=0, maxpts=10**6).cdf(np.zeros(d))
+
+    def badness(x):
+        worst = 0.0
+        for c in cells:
+            e = p[c[1:]] - x
+            if np.linalg.det(e) <= 0:
+                return np.inf
+            worst = max(worst, reg / cone_fraction_mvn(e))
+        return worst
+
+    start = badness(p[0])
+    at_opt = badness(np.array(r["x_opt"]))
+    # scipy's CDF is good to about 1e-7 absolute, 1e-4 relative on these fractions.
+    assert at_opt == pytest.approx(r["t_opt"], rel=1e-3)
+    assert at_opt < 0.9 * start
+    rng = np.random.default_rng(5)
+    x_opt = np.array(r["x_opt"])
+    near = [x_opt + rng.uniform(-0.02, 0.02, d) for _ in range(3)]
+    far = [p[0] + rng.uniform(-0.4, 0.4, d) for _ in range(3)]
+    for x in near + far:
+        assert badness(x) >= r["t_opt"] * (1 - 1e-3)

@@ -137,10 +137,118 @@ fn sweeps_in_4d_and_5d_never_invert_and_never_lower_the_worst() {
 #[test]
 fn criteria_without_a_higher_dimensional_form_are_refused_with_a_pointer() {
     let m = grid(4, 2, 0.1, 1);
-    for name in ["min-solid-angle", "min-interior-solid-angle", "min-angle"] {
+    for name in ["min-solid-angle", "min-angle"] {
         let e = Spec::parse(&[(name.to_string(), 1.0)], &m).unwrap_err().to_string();
         assert!(e.contains(name) && e.contains("does not apply"), "{e}");
     }
     let e = Spec::parse(&[("min-solid-angle".to_string(), 1.0)], &m).unwrap_err().to_string();
-    assert!(e.contains("min-mean-ratio"), "{e}");
+    assert!(e.contains("min-interior-solid-angle") && e.contains("min-mean-ratio"), "{e}");
+    // The interior solid angle applies up to 5D; a 6-simplex refuses it with a pointer.
+    let mut c = vec![0.0; 7 * 6];
+    for i in 0..6 {
+        c[6 * (i + 1) + i] = 1.0;
+    }
+    let tri: Vec<i64> = (0..7).collect();
+    let m6 = Mesh::build(6, c, &[(CellKind::Simplex6, &tri)], &BuildOptions::default()).unwrap().0;
+    let e = Spec::parse(&[("min-interior-solid-angle".to_string(), 1.0)], &m6).unwrap_err().to_string();
+    assert!(e.contains("does not apply") && e.contains("min-mean-ratio"), "{e}");
+}
+
+/// A perturbed cross-polytope star in R^D: a free vertex near the origin and the 2^D
+/// simplices (x, ±r_1 e_1, .., ±r_D e_D), positively oriented.
+fn cross_star<const D: usize>(seed: u64) -> Mesh {
+    let mut rng = SplitMix64(seed);
+    let mut c = vec![0.0; D];
+    for x in c.iter_mut() {
+        *x = rng.uniform(-0.05, 0.05);
+    }
+    // Off centre, so that the free vertex's own solid angles are poor.
+    c[0] += 0.3;
+    for i in 0..2 * D {
+        let mut p = [0.0; D];
+        for (k, pk) in p.iter_mut().enumerate() {
+            *pk = rng.uniform(-0.2, 0.2);
+            if k == i / 2 {
+                *pk += if i % 2 == 0 { 1.0 } else { -1.0 } * rng.uniform(0.7, 1.3);
+            }
+        }
+        c.extend_from_slice(&p);
+    }
+    let pt = |i: usize| -> [f64; D] { std::array::from_fn(|k| c[D * i + k]) };
+    let mut cells: Vec<i64> = Vec::new();
+    for mask in 0..(1usize << D) {
+        let mut t: Vec<usize> = std::iter::once(0).chain((0..D).map(|k| 1 + 2 * k + (mask >> k & 1))).collect();
+        let p: Vec<[f64; D]> = t.iter().map(|&i| pt(i)).collect();
+        if qcsmooth_core::quality::simplex::signed_volume(&p) < 0.0 {
+            t.swap(1, 2);
+        }
+        cells.extend(t.iter().map(|&i| i as i64));
+    }
+    let kind = CellKind::simplex(D).unwrap();
+    Mesh::build(D, c, &[(kind, &cells)], &BuildOptions::default()).unwrap().0
+}
+
+/// The interior solid angle beyond 3D (an orthant probability by quadrature): its regions are
+/// convex (Theorem 4; sampled), its placements certified, equal to the descent's and never
+/// beaten by sampling the kernel, and its sweeps never invert nor lower the worst.
+fn interior_solid_angle_star<const D: usize>(seed: u64) {
+    let m = cross_star::<D>(seed);
+    let s = spec("min-interior-solid-angle", &m);
+    let mut rng = SplitMix64(seed + 100);
+    let po = |solver| PlaceOptions { solver, seed: 3 };
+    let lp = place_simplex_vertex::<D>(&m, 0, &s, &po(Solver::LpType)).unwrap();
+    assert!(lp.verified, "d = {D}: not certified");
+    assert!(lp.t <= lp.t_before, "d = {D}: {} -> {}", lp.t_before, lp.t);
+    let de = place_simplex_vertex::<D>(&m, 0, &s, &po(Solver::Descent)).unwrap();
+    let rel = (lp.t_opt - de.t_opt).abs() / (1.0 + lp.t_opt.abs());
+    assert!(rel < 1e-5, "d = {D}: {} vs descent {}", lp.t_opt, de.t_opt);
+    let prog = simplex_star_program::<D>(&m, 0, &s);
+    let start = prog.objective_badness(&[0.0; D]);
+    assert!(lp.t_opt < 0.9 * start, "d = {D}: the optimum {} does not beat the start {start}", lp.t_opt);
+    let mut inside = Vec::new();
+    while inside.len() < 100 {
+        let y: [f64; D] = std::array::from_fn(|_| rng.uniform(-0.6, 0.6));
+        if prog.kernel_slack(&y) <= 0.0 {
+            continue;
+        }
+        let f = prog.objective_badness(&y);
+        assert!(f >= lp.t_opt - 1e-9 * (1.0 + lp.t_opt.abs()), "d = {D}: sample {f} < {}", lp.t_opt);
+        inside.push(y);
+    }
+    // Convex sublevel sets, piece by piece: the midpoint of two points of {q <= t} is in it.
+    use qcsmooth_core::qcp::Family;
+    for piece in &prog.pieces {
+        for k in 0..inside.len() - 1 {
+            let (a, b) = (inside[k], inside[k + 1]);
+            let (qa, qb) = (piece.value(&a), piece.value(&b));
+            let mid: [f64; D] = std::array::from_fn(|i| 0.5 * (a[i] + b[i]));
+            assert!(piece.value(&mid) <= qa.max(qb) * (1.0 + 1e-12), "d = {D}: not quasi-convex");
+        }
+    }
+    // A sweep: valid, the worst not lower, the free vertex's own angles better, deterministic.
+    let o = SmoothOptions {
+        method: Method::Optimal,
+        criterion: vec![("min-interior-solid-angle".to_string(), 1.0)],
+        sweeps: 2,
+        ..Default::default()
+    };
+    let mut a = cross_star::<D>(seed);
+    let before = worst(&a, &s);
+    optimal(&mut a, &o, &mut |_: &SweepStats| true).unwrap();
+    for c in 0..a.n_cells() {
+        assert_eq!(cell_validity(&a, c), Validity::Valid);
+    }
+    assert!(worst(&a, &s) <= before, "d = {D}: the worst got worse");
+    let own = |m: &Mesh| simplex_star_program::<D>(m, 0, &s).objective_badness(&[0.0; D]);
+    assert!(own(&a) < 0.9 * start, "d = {D}: the sweep did not improve the free vertex's angles");
+    let mut b = cross_star::<D>(seed);
+    optimal(&mut b, &o, &mut |_: &SweepStats| true).unwrap();
+    assert!(a.coords().iter().zip(b.coords()).all(|(x, y)| x.to_bits() == y.to_bits()));
+}
+
+#[test]
+fn interior_solid_angle_in_4d_and_5d() {
+    interior_solid_angle_star::<4>(1);
+    interior_solid_angle_star::<4>(2);
+    interior_solid_angle_star::<5>(3);
 }

@@ -220,9 +220,10 @@ impl Criterion {
             | C::MinMeanRatio
             | C::MinVolumeLength => dim >= 3 && dim <= spatial::MAX_SIMPLEX_DIM,
             // Exterior solid angles: quasi-convex in 3D (paper, section 6); open beyond. The
-            // interior one is quasi-convex in every dimension (Theorem 4), but beyond 3D the
-            // solid angle has no closed form, and this build computes it in 3D only.
-            C::MinSolidAngle | C::MinInteriorSolidAngle => dim == 3,
+            // interior one is quasi-convex in every dimension (Theorem 4); beyond 3D it is an
+            // integral (`quality::solid_angle`), nested twice in 6D: too slow to place by.
+            C::MinSolidAngle => dim == 3,
+            C::MinInteriorSolidAngle => dim >= 3 && dim <= 5,
             _ => dim == 2,
         }
     }
@@ -335,7 +336,7 @@ impl Criterion {
                 "raise the smallest solid angle of every tetrahedron (3D only); badness cot(omega/2)/cot(omega_reg/2) (Theorem 4 at the moving vertex, circular cones at the fixed ones; section 6)"
             }
             Criterion::MinInteriorSolidAngle => {
-                "raise the smallest solid angle at the moving vertex; badness cot(omega/2)/cot(omega_reg/2) (quasi-convex by Theorem 4)"
+                "raise the smallest solid angle at the moving vertex; badness cot(omega/2)/cot(omega_reg/2) in 3D, omega_reg/omega in 4D and 5D (an orthant probability by quadrature) (quasi-convex by Theorem 4)"
             }
             Criterion::MinMeanRatio => {
                 "raise the smallest mean ratio (V/V_reg(l_rms))^(2/d); badness its inverse ({l_rms^2 <= c t V^(2/d)}: convex below concave)"
@@ -365,6 +366,24 @@ impl Criterion {
                 2.0 * spatial::reference::TAN_HALF_SOLID_3.atan2(t)
             }
             _ => t,
+        }
+    }
+
+    /// [`Criterion::report`] on a mesh of dimension `dim`: the same but for the solid angle
+    /// at the moving vertex beyond 3D, whose badness there is Ω_reg / Ω (reported in
+    /// hypersteradians: the measure of the cone's trace on the unit sphere).
+    pub fn report_in(self, t: f64, dim: usize) -> f64 {
+        match self {
+            Criterion::MinInteriorSolidAngle if dim > 3 => spatial::reference::solid_angle(dim) / t,
+            _ => self.report(t),
+        }
+    }
+
+    /// Inverse of [`Criterion::report_in`].
+    pub fn badness_of_in(self, v: f64, dim: usize) -> f64 {
+        match self {
+            Criterion::MinInteriorSolidAngle if dim > 3 => spatial::reference::solid_angle(dim) / v,
+            _ => self.badness_of(v),
         }
     }
 
@@ -422,13 +441,16 @@ impl Criterion {
             Criterion::MaxTotalEdgeLength => t * (dim * (dim + 1) / 2) as f64 * h,
             Criterion::MaxTotalFaceArea => t * (dim + 1) as f64 * r::volume(dim - 1) * h.powi(d - 1),
             Criterion::MaxContainingRadius => t * r::circumradius(dim) * h,
-            _ => self.report(t),
+            _ => self.report_in(t, dim),
         }
     }
 
     /// Cell kinds the criterion applies to.
     pub const fn kinds(self) -> &'static [CellKind] {
         use CellKind as K;
+        if matches!(self, Criterion::MinInteriorSolidAngle) {
+            return &[K::Tetra, K::Simplex4, K::Simplex5];
+        }
         match (self.applies_to_dim(2), self.applies_to_dim(4)) {
             (true, true) => &[K::Triangle, K::Tetra, K::Simplex4, K::Simplex5, K::Simplex6],
             (false, true) => &[K::Tetra, K::Simplex4, K::Simplex5, K::Simplex6],
@@ -533,10 +555,10 @@ impl Spec {
             let what = if dim == 2 { "triangle meshes".to_string() } else { format!("{dim}-simplex meshes") };
             let hint = match c {
                 Criterion::MinSolidAngle if dim > 3 => {
-                    " (the convexity of exterior solid angles is open beyond 3D, and solid angles are computed in 3D only; use min-mean-ratio)"
+                    " (the convexity of exterior solid angles is open beyond 3D; use min-interior-solid-angle, quasi-convex in every dimension, or min-mean-ratio)"
                 }
-                Criterion::MinInteriorSolidAngle if dim > 3 => {
-                    " (solid angles are computed in 3D only; use min-mean-ratio)"
+                Criterion::MinInteriorSolidAngle if dim > 5 => {
+                    " (a 6-dimensional solid angle is a doubly nested integral, too slow to place by; use min-mean-ratio)"
                 }
                 _ => "",
             };
@@ -670,7 +692,7 @@ impl Spec {
     /// (see [`Spec::worse_than`]) exactly when t exceeds this, up to rounding at the threshold.
     pub fn badness_threshold(&self, value: f64) -> f64 {
         match self.single() {
-            Some((k, w)) => w * k.badness_of(value),
+            Some((k, w)) => w * k.badness_of_in(value, self.dim),
             None => value,
         }
     }
@@ -686,7 +708,7 @@ impl Spec {
     /// Converts a (weighted) badness `t` to the reported value (a monotone map).
     pub fn report(&self, t: f64) -> f64 {
         match self.single() {
-            Some((k, w)) => k.report(t / w),
+            Some((k, w)) => k.report_in(t / w, self.dim),
             None => t,
         }
     }

@@ -17,6 +17,7 @@
 
 pub mod quad;
 pub mod simplex;
+pub mod solid_angle;
 pub mod tetra;
 pub mod triangle;
 

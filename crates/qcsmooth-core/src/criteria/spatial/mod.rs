@@ -31,7 +31,7 @@
 //! | `min-external-dihedral` | cot θ / cot θ_reg at each ridge of the fixed facet | halfspaces through the ridge (linear-fractional) |
 //! | `max-external-dihedral` | 2 − cot θ / cot θ_reg at the same ridges | halfspaces through the ridge |
 //! | `min-solid-angle` (3D) | cot(Ω/2) / cot(Ω_reg/2), every vertex | at x: convex by Theorem 4; at f_j: circular cones about an axis through f_j (section 6) |
-//! | `min-interior-solid-angle` (3D) | the same at x only | convex by Theorem 4 |
+//! | `min-interior-solid-angle` (3D–5D) | the same at x only in 3D; Ω_reg / Ω beyond (Ω by quadrature, `quality::solid_angle`) | convex by Theorem 4 |
 //! | `min-mean-ratio` | (V_reg(l_rms) / V)^(2/d) | {c Σl² ≤ t V^(2/d)}: a convex quadratic below a concave function |
 //! | `min-volume-length` | V_reg(l_rms) / V | {c (Σl²)^(d/2) ≤ t V}: a convex function below an affine one |
 //!
@@ -89,6 +89,11 @@ pub mod reference {
     pub fn circumradius(d: usize) -> f64 {
         ((d as f64) / (2.0 * (d + 1) as f64)).sqrt()
     }
+    /// Its solid angle at a vertex (in (hyper)steradians: the measure of the vertex cone's
+    /// trace on the unit sphere; arccos(23/27) in 3D).
+    pub fn solid_angle(d: usize) -> f64 {
+        crate::quality::solid_angle::regular_fraction(d) * crate::quality::solid_angle::sphere_measure(d)
+    }
     /// Cotangent of its dihedral angle arccos(1/d): 1 / sqrt(d² − 1).
     pub fn cot_dihedral(d: usize) -> f64 {
         1.0 / ((d * d - 1) as f64).sqrt()
@@ -133,8 +138,15 @@ pub fn simplex_badness<const D: usize>(crit: Criterion, p: &[[f64; D]], hc: f64)
             let c = pairs().map(|(i, j)| sx::dihedral_cot(p, i, j)).fold(f64::INFINITY, f64::min);
             2.0 - c / reference::cot_dihedral(D)
         }
+        C::MinInteriorSolidAngle if D > 3 => {
+            // Every vertex (the external rule of the module docs): Ω_reg / Ω.
+            let reg = crate::quality::solid_angle::regular_fraction(D);
+            (0..n)
+                .map(|i| reg / crate::quality::solid_angle::simplex_vertex_fraction(p, i))
+                .fold(f64::NEG_INFINITY, f64::max)
+        }
         C::MinSolidAngle | C::MinInteriorSolidAngle => {
-            // 3D only (see `Criterion::applies_to_dim`): cot(Ω/2) = den / 6V.
+            // 3D (see `Criterion::applies_to_dim`): cot(Ω/2) = den / 6V.
             let mut q = [[0.0; 3]; 4];
             for (i, qi) in q.iter_mut().enumerate() {
                 qi.copy_from_slice(&p[i][..3]);

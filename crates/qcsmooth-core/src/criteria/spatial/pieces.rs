@@ -72,6 +72,19 @@ pub enum Shape<const D: usize> {
         /// The fixed vertices.
         fixed: [[f64; D]; D],
     },
+    /// w / Ω, Ω the fraction of the sphere of the solid angle at x of the simplex
+    /// (x, f_0, .., f_(D−1)) of dimension D = 4 or 5 (by quadrature,
+    /// [`crate::quality::solid_angle`]); +inf unless k·x + k0 > 0 (the simplex valid).
+    SolidAtMovingNd {
+        /// Weight (times the regular simplex's fraction).
+        w: f64,
+        /// The fixed vertices.
+        fixed: [[f64; D]; D],
+        /// The affine function k·x + k0 = d! V of the simplex.
+        k: [f64; D],
+        /// Its constant.
+        k0: f64,
+    },
     /// w cot(Ω/2), Ω the solid angle at x of the tetrahedron (x, f0, f1, f2) with
     /// det[f0 − x, f1 − x, f2 − x] > 0 (3D only).
     SolidAtMoving {
@@ -304,6 +317,7 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
             },
             Shape::Ball { w, fixed } => Self::ball(*w, fixed, x).0,
             Shape::SolidAtMoving { w, fixed } => Self::solid(*w, fixed, x, false).0,
+            Shape::SolidAtMovingNd { .. } => self.value_grad(x).0,
         }
     }
 
@@ -326,6 +340,15 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
             },
             Shape::Ball { w, fixed } => Self::ball(*w, fixed, x),
             Shape::SolidAtMoving { w, fixed } => Self::solid(*w, fixed, x, true),
+            Shape::SolidAtMovingNd { w, fixed, k, k0 } => {
+                if !(dot(*k, *x) + k0 > 0.0) {
+                    return (f64::INFINITY, [0.0; D]);
+                }
+                match crate::quality::solid_angle::apex_fraction_grad(fixed, x) {
+                    Some((om, g)) if om > 0.0 => (w / om, g.map(|c| -w * c / (om * om))),
+                    _ => (f64::INFINITY, [0.0; D]),
+                }
+            }
         }
     }
 
@@ -559,8 +582,23 @@ pub fn push_pieces<const D: usize>(
                 out.push(piece(SpatialRole::Ridge(j as u8), fp));
             }
         }
+        C::MinInteriorSolidAngle if D > 3 => {
+            let mut fixed = [[0.0; D]; D];
+            fixed.copy_from_slice(f);
+            out.push(SpatialPiece {
+                cell,
+                criterion: crit,
+                role: SpatialRole::Corner(0),
+                shape: Shape::SolidAtMovingNd {
+                    w: w * crate::quality::solid_angle::regular_fraction(D),
+                    fixed,
+                    k: k_lin,
+                    k0,
+                },
+            });
+        }
         C::MinSolidAngle | C::MinInteriorSolidAngle => {
-            // 3D only (`Criterion::applies_to_dim`).
+            // 3D (`Criterion::applies_to_dim`).
             let tw = w * r::TAN_HALF_SOLID_3;
             let f3 = |q: [f64; D]| [q[0], q[1], q[2]];
             out.push(SpatialPiece {
