@@ -47,13 +47,16 @@ def test_package_reexports_every_error():
 
 
 def test_python_defaults_match_the_core():
+    """The Python API uses the core's sweep budget and tolerance; its method and boundary
+    defaults are its own (combined with sliding boundaries on triangles)."""
     pts, tri = grid_tri(4, 0.3, seed=1)
     run = _core.Mesh(pts, [("triangle", tri)]).smooth(method="laplace", tol=0.0)
     assert run["stop"] == "sweeps" and len(run["sweeps"]) == qcsmooth.DEFAULT_SWEEPS
     a = _core.Mesh(pts, [("triangle", tri)])
-    a.smooth()
+    a.smooth(method=qcsmooth.default_method(["triangle"]), boundary="slide")
     b, _ = qcsmooth.smooth(pts, tri)
-    assert np.array_equal(a.points(), b)  # same method, sweeps and tol by default
+    assert np.array_equal(a.points(), b)  # same sweeps and tol by default
     c = _core.Mesh(pts, [("triangle", tri)])
-    c.smooth(method=qcsmooth.DEFAULT_METHOD, sweeps=qcsmooth.DEFAULT_SWEEPS, tol=qcsmooth.DEFAULT_TOL)
+    c.smooth(method=qcsmooth.default_method(["triangle"]), sweeps=qcsmooth.DEFAULT_SWEEPS,
+             tol=qcsmooth.DEFAULT_TOL, boundary="slide")
     assert np.array_equal(a.points(), c.points())

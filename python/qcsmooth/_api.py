@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import difflib
+import functools
 import time
 import warnings
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -16,9 +17,16 @@ from .errors import EmptyMeshError, InvalidOptionError, QcsmoothError, QcsmoothW
 
 #: Smoothing methods, fastest first.
 METHODS = ("laplace", "smart-laplace", "optimal", "combined")
-#: Default method (the core's default: see crates/qcsmooth-core/src/options.rs).
-DEFAULT_METHOD = "smart-laplace"
-#: Default sweep budget (same source).
+#: Default method where optimal placement handles every element kind of the mesh: on the
+#: benchmark meshes of BENCHMARKS.md it reaches the best worst element for its time (README,
+#: "Defaults"). The Rust core's own default stays smart-laplace; :func:`default_method` decides.
+DEFAULT_METHOD = "combined"
+#: Default method of the meshes with other kinds of cells (today: quads).
+FALLBACK_METHOD = "smart-laplace"
+#: The element kinds whose vertices optimal placement places. Quads are not among them yet;
+#: once they are, add "quad" here and quad and mixed meshes get DEFAULT_METHOD too.
+OPTIMAL_KINDS = frozenset({"triangle", "tetra", "simplex4", "simplex5", "simplex6"})
+#: Default sweep budget (the core's: see crates/qcsmooth-core/src/options.rs).
 DEFAULT_SWEEPS = 20
 #: Default move tolerance relative to the local edge length (same source).
 DEFAULT_TOL = 1e-6
@@ -37,6 +45,7 @@ def criteria() -> List[Dict[str, Any]]:
     return [dict(c) for c in _core.criteria()]
 
 
+@functools.lru_cache(maxsize=None)
 def optimal_available() -> bool:
     """Whether this build can run ``method="optimal"`` (criteria present and the solver built in)."""
     if not _core.criteria():
@@ -50,6 +59,22 @@ def optimal_available() -> bool:
             return False
         raise
     return True
+
+
+def default_method(kinds: Iterable[str], criterion: CriterionSpec = None) -> str:
+    """The method a run uses when none is given, for a mesh whose smoothed cells are of ``kinds``.
+
+    ``combined`` (:data:`DEFAULT_METHOD`) where optimal placement handles every kind and the
+    build has it; smart Laplacian (:data:`FALLBACK_METHOD`) otherwise (quads, for now). A
+    ``criterion`` asks for optimal placement, so it gets ``combined`` whatever the kinds (a
+    kind the criterion does not apply to is then refused with a one-line error, not ignored).
+    """
+    if criterion is not None:
+        return DEFAULT_METHOD
+    kinds = set(kinds)
+    if kinds and kinds <= OPTIMAL_KINDS and optimal_available():
+        return DEFAULT_METHOD
+    return FALLBACK_METHOD
 
 
 def _suggest(name: str, known: Sequence[str]) -> str:
@@ -156,12 +181,14 @@ def _criterion_worst(points: np.ndarray, blocks: Blocks, crit: Optional[List[Tup
     return float(dict(probe.smooth(method="optimal", criterion=crit, sweeps=1)).get("worst_before", float("nan")))
 
 
-def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: str, measure: Optional[str],
+def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], measure: Optional[str],
                  criterion: CriterionSpec, sweeps: int, tol: float, fixed: Optional[np.ndarray],
                  only_below: Optional[float], allow_inverted: bool, progress: Optional[Progress],
                  seed: Optional[int], cell_ids: Optional[np.ndarray],
                  boundary: str = "fixed") -> Tuple[np.ndarray, SmoothReport]:
     crit = parse_criterion(criterion)
+    if method is None:
+        method = default_method((k for k, d in blocks if len(d)), crit)
     _check_options(method, measure, crit, sweeps, tol, only_below)
     if boundary not in ("fixed", "slide"):
         raise InvalidOptionError(f"unknown boundary '{boundary}' (known: fixed, slide)")
@@ -213,7 +240,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: str, measure: Op
 def smooth(
     points: Any,
     cells: Any,
-    method: str = DEFAULT_METHOD,
+    method: Optional[str] = None,
     measure: Optional[str] = None,
     criterion: CriterionSpec = None,
     sweeps: int = DEFAULT_SWEEPS,
@@ -235,8 +262,11 @@ def smooth(
     cells : dict {kind: (m, k) int} | list of (kind, (m, k) int) | (m, 3|4) int
         Cell blocks of kinds ``"triangle"``, ``"quad"``, ``"tetra"``. A single (m, 3) array means
         triangles; a single (m, 4) array means quads if the points are planar, else tetrahedra.
-    method : {"laplace", "smart-laplace", "optimal", "combined"}
-        ``laplace`` moves each free vertex to the centroid of its neighbours; ``smart-laplace``
+    method : {"laplace", "smart-laplace", "optimal", "combined"}, optional
+        Default (None): :func:`default_method` of the mesh's kinds, ``combined`` for triangle,
+        tetrahedral and simplex meshes (the best worst element for its time on the benchmark
+        meshes), ``smart-laplace`` for meshes with quads (optimal placement does not handle
+        them yet), ``combined`` whenever a ``criterion`` is given. ``laplace`` moves each free vertex to the centroid of its neighbours; ``smart-laplace``
         accepts such a move only if no element of the star inverts or gets worse (by
         ``measure``); ``optimal`` puts each vertex where the worst element of its star is best
         (by ``criterion``), the global optimum of a quasi-convex program; ``combined`` runs
@@ -381,7 +411,7 @@ def _smooth_split(pts: np.ndarray, split: Any, mask: np.ndarray, fixed: Any,
 
 def smooth_mesh(
     mesh: Any,
-    method: str = DEFAULT_METHOD,
+    method: Optional[str] = None,
     measure: Optional[str] = None,
     criterion: CriterionSpec = None,
     sweeps: int = DEFAULT_SWEEPS,
@@ -453,5 +483,5 @@ def quality_mesh(mesh: Any) -> QualityReport:
     return _quality_core(pts, split.blocks, split.cell_ids)
 
 
-__all__ = ["smooth", "quality", "smooth_mesh", "quality_mesh", "measures", "criteria", "METHODS"]
+__all__ = ["smooth", "quality", "smooth_mesh", "quality_mesh", "measures", "criteria", "default_method", "METHODS"]
 _ = QcsmoothError  # re-exported by the package

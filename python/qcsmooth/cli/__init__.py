@@ -14,7 +14,7 @@ import warnings
 from typing import List, NoReturn, Optional, Sequence
 
 from .. import __version__
-from .._api import DEFAULT_METHOD, DEFAULT_SWEEPS, DEFAULT_TOL, METHODS
+from .._api import DEFAULT_METHOD, DEFAULT_SWEEPS, DEFAULT_TOL, FALLBACK_METHOD, METHODS
 from ..errors import InvalidOptionError, QcsmoothError, QcsmoothWarning
 
 PROG = "qcsmooth"
@@ -81,7 +81,7 @@ def _finite_float(text: str) -> float:
 
 _SMOOTH_EPILOG = """\
 examples:
-  qcsmooth smooth in.vtk out.vtk                      smart Laplacian (default), 20 sweeps
+  qcsmooth smooth in.vtk out.vtk                      combined (default), 20 sweeps
   qcsmooth smooth in.msh out.vtu -m optimal -c min-angle
   qcsmooth smooth in.vtk out.vtk -m optimal -c "min-angle,max-aspect-ratio:0.5"
   qcsmooth smooth in.mesh out.mesh --fixed corners.txt --report before_after.png
@@ -96,6 +96,7 @@ cell data are kept.
 The output format follows the extension of OUTPUT; OUTPUT is written atomically.
 Methods: laplace, smart-laplace, optimal, combined; `qcsmooth criteria` lists the
 criteria of -c, `qcsmooth measures` the measures of --measure.
+Default: combined (smart-laplace on quads), the best worst element for its time on the benchmarks.
 """
 
 _MAIN_EPILOG = """\
@@ -131,12 +132,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("input", metavar="INPUT", help="mesh file (any format meshio reads)")
     s.add_argument("output", metavar="OUTPUT", help="mesh file to write (format from the extension)")
-    s.add_argument("-m", "--method", choices=METHODS, default=DEFAULT_METHOD, metavar="METHOD",
-                   help=f"{', '.join(METHODS)} (default: {DEFAULT_METHOD})")
+    s.add_argument("-m", "--method", choices=METHODS, default=None, metavar="METHOD",
+                   help=f"{', '.join(METHODS)} (default: {DEFAULT_METHOD}; {FALLBACK_METHOD} on meshes with quads)")
     s.add_argument("--measure", metavar="NAME",
                    help="quality measure judged by smart-laplace (default: min-angle, or min-dihedral for tets)")
     s.add_argument("-c", "--criterion", metavar="SPEC",
-                   help="criterion of optimal/combined: NAME or NAME:WEIGHT,NAME:WEIGHT (default: min-angle)")
+                   help="criterion of optimal/combined: NAME or NAME:WEIGHT,NAME:WEIGHT (default: min-angle, "
+                   "min-mean-ratio for tets)")
     s.add_argument("-s", "--sweeps", type=_pos_int, default=DEFAULT_SWEEPS, metavar="N",
                    help=f"maximum number of sweeps (default: {DEFAULT_SWEEPS})")
     s.add_argument("--tol", type=_nonneg_float, default=DEFAULT_TOL, metavar="T",

@@ -187,9 +187,10 @@ def cmd_smooth(args: Any) -> int:
     mesh = read_mesh(args.input)
     extra_fixed = fixed_vertices(mesh, args.fixed)
     before = _api.quality_mesh(mesh)
-    with _progress(console, args.sweeps, args.quiet or as_json, f"{args.method}") as bar:
+    method = args.method or _api.default_method(before.kinds, criterion)
+    with _progress(console, args.sweeps, args.quiet or as_json, method) as bar:
         out, report = _api.smooth_mesh(
-            mesh, method=args.method, measure=args.measure, criterion=criterion, sweeps=args.sweeps,
+            mesh, method=method, measure=args.measure, criterion=criterion, sweeps=args.sweeps,
             tol=args.tol, fixed=extra_fixed, only_below=args.only_below, allow_inverted=args.allow_inverted,
             progress=bar, boundary=args.boundary,
         )
