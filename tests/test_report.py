@@ -1,6 +1,7 @@
 """Figures and tables: the geometry behind the histograms against closed forms, and the
 figures written for planar / tetrahedral meshes from synthetic quality data."""
 
+import itertools
 import math
 
 import matplotlib.image as mpimg
@@ -11,6 +12,7 @@ from conftest import grid_quad, grid_tri, tet_cube, tilt
 from qcsmooth._reports import MeasureStats, QualityReport
 from qcsmooth.report import (
     FigureInput,
+    build_figure,
     corner_angles,
     dihedral_angles,
     key_measures,
@@ -164,3 +166,125 @@ def test_measure_stats_against_numpy():
     assert s2.worst == (order + 1000).tolist()
     empty = MeasureStats.of("x", {}, np.full(3, np.nan), np.arange(3))
     assert empty.count == 0 and math.isnan(empty.min) and empty.worst == []
+
+
+# ---------------------------------------------------------------------------------------------
+# What the figures show, inspected on the matplotlib objects (headless, Agg): the worst cells
+# drawn are the worst ones computed here with numpy by other formulas, axes labelled, log scale.
+
+
+def _oracle_min_dihedral(p, t):
+    """Smallest dihedral angle (degrees) of each tet: at each edge, the angle between the other
+    two vertices projected onto the plane orthogonal to the edge."""
+    out = np.full(len(t), np.inf)
+    for a, b in itertools.combinations(range(4), 2):
+        c, d = [x for x in range(4) if x not in (a, b)]
+        e = p[t[:, b]] - p[t[:, a]]
+        e /= np.linalg.norm(e, axis=1)[:, None]
+        u = p[t[:, c]] - p[t[:, a]]
+        v = p[t[:, d]] - p[t[:, a]]
+        u -= np.einsum("ij,ij->i", u, e)[:, None] * e
+        v -= np.einsum("ij,ij->i", v, e)[:, None] * e
+        cos = np.einsum("ij,ij->i", u, v) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
+        out = np.minimum(out, np.degrees(np.arccos(np.clip(cos, -1, 1))))
+    return out
+
+
+def _oracle_min_angle(p, tri):
+    """Smallest angle (degrees) of each triangle by the law of cosines on its edge lengths."""
+    a = np.linalg.norm(p[tri[:, 1]] - p[tri[:, 2]], axis=1)
+    b = np.linalg.norm(p[tri[:, 2]] - p[tri[:, 0]], axis=1)
+    c = np.linalg.norm(p[tri[:, 0]] - p[tri[:, 1]], axis=1)
+    angles = [np.arccos((y * y + z * z - x * x) / (2 * y * z)) for x, y, z in ((a, b, c), (b, c, a), (c, a, b))]
+    return np.degrees(np.min(angles, axis=0))
+
+
+def _worst_k(values):
+    k = max(1, math.ceil(0.01 * len(values)))
+    return np.argsort(values, kind="stable")[:k]
+
+
+def _by_gid(ax, gid):
+    return [c for c in ax.collections if c.get_gid() == gid]
+
+
+def _real_item(label, points, kind, cells):
+    import qcsmooth
+
+    return FigureInput(label, points, [(kind, cells)], qcsmooth.quality(points, {kind: cells}))
+
+
+def test_tetra_figure_shows_the_worst_tets_before_and_after():
+    import matplotlib.pyplot as plt
+    import qcsmooth
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    p, t = tet_cube(5, 0.3, seed=8)  # 750 tets: the worst 1% are 8
+    new, _ = qcsmooth.smooth(p, t, method="smart-laplace")
+    fig = build_figure([_real_item("before", p, "tetra", t), _real_item("after", new, "tetra", t)])
+    try:
+        fig.canvas.draw()
+        worst = _worst_k(_oracle_min_dihedral(p, t))
+        assert len(worst) == 8
+        hist = [ax for ax in fig.axes if ax.get_xlabel() == "dihedral angle (°)"]
+        assert len(hist) == 1 and hist[0].get_yscale() == "log" and "log" in hist[0].get_ylabel()
+        cuts = sorted(ln.get_xdata()[0] for ln in hist[0].lines)
+        expect = sorted([_oracle_min_dihedral(p, t)[worst].max(), np.sort(_oracle_min_dihedral(new, t))[7]])
+        np.testing.assert_allclose(cuts, expect, atol=1e-9)
+        panels = [ax for ax in fig.axes if ax.name == "3d"]
+        assert len(panels) == 2
+        near_expected = {i for i in range(len(t)) if set(t[i]) & set(t[worst].ravel())} - set(worst.tolist())
+        edges = {tuple(sorted(e)) for i in near_expected for e in itertools.combinations(t[i], 2)}
+        for ax in panels:
+            assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()) == ("x", "y", "z")
+            (poly,) = _by_gid(ax, "worst-cells")
+            assert isinstance(poly, Poly3DCollection)
+            # The worst tets of the input, the same cells in both panels, four faces each.
+            assert sorted(poly.cell_index.tolist()) == sorted(worst.tolist())
+            assert len(poly.get_paths()) == 4 * len(worst)
+            (lines,) = _by_gid(ax, "neighbourhood")
+            assert set(lines.cell_index.tolist()) == near_expected
+            assert len(lines.get_segments()) == len(edges)
+        assert "worst" in panels[0].get_title() and "same" in panels[1].get_title()
+        assert any("smallest dihedral" in ax.get_ylabel() for ax in fig.axes)  # the colour bar
+    finally:
+        plt.close(fig)
+
+
+def test_planar_figure_outlines_the_worst_cells():
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import to_rgba
+
+    pts, tri = grid_tri(15, 0.35, seed=13)  # 450 triangles: the worst 1% are 5
+    good, _ = grid_tri(15, 0.1, seed=14)
+    fig = build_figure([_real_item("before", pts, "triangle", tri), _real_item("after", good, "triangle", tri)])
+    try:
+        fig.canvas.draw()
+        meshes = [ax for ax in fig.axes if _by_gid(ax, "worst-cells")]
+        assert len(meshes) == 2
+        for ax, p in zip(meshes, (pts, good)):
+            (outline,) = _by_gid(ax, "worst-cells")
+            worst = _worst_k(_oracle_min_angle(p, tri))
+            assert len(worst) == 5
+            assert outline.cell_index.tolist() == worst.tolist()
+            assert len(outline.get_paths()) == 5
+            for path, cell in zip(outline.get_paths(), worst):  # the outlines are those triangles
+                np.testing.assert_allclose(path.vertices[:3], p[tri[cell]], atol=1e-12)
+            assert np.allclose(outline.get_edgecolor()[0], to_rgba("red"))
+            assert (ax.get_xlabel(), ax.get_ylabel()) == ("x", "y") and "worst 1%" in ax.get_title()
+        (hist,) = [ax for ax in fig.axes if ax.get_xlabel() == "smallest angle of the element (°)"]
+        assert hist.get_ylabel() == "elements"
+        cuts = sorted(ln.get_xdata()[0] for ln in hist.lines)
+        expect = sorted(_oracle_min_angle(p, tri)[_worst_k(_oracle_min_angle(p, tri))].max() for p in (pts, good))
+        np.testing.assert_allclose(cuts, expect, atol=1e-9)
+    finally:
+        plt.close(fig)
+
+
+def test_worst_cells_puts_invalid_cells_first():
+    v = np.array([5.0, np.nan, 1.0, 3.0] + [50.0] * 196)
+    from qcsmooth.report import worst_cells
+
+    assert worst_cells(v).tolist() == [1, 2]  # ceil(1% of 200) = 2: the invalid cell, then the smallest
+    assert worst_cells(-v, higher_is_better=False).tolist() == [1, 2]
+    assert worst_cells(np.zeros(0)).tolist() == []

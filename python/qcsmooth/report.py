@@ -1,11 +1,16 @@
 """Quality tables (rich) and before/after figures (matplotlib, Agg backend).
 
-Figures:
+Figures (:func:`build_figure` makes the matplotlib Figure, :func:`plot_report` writes it):
 
-* planar meshes: the mesh drawn with each element coloured by its smallest angle, and
-  histograms of all corner angles and of the per-element smallest angle (before and after
-  overlaid when two meshes are given);
-* tetrahedral meshes: a histogram of all dihedral angles and a table of key measures.
+* planar meshes: the mesh drawn with each element coloured by its smallest angle and the worst
+  1% of the elements outlined in red, and histograms of all corner angles and of the
+  per-element smallest angle with the worst 1% marked (before and after overlaid when two
+  meshes are given);
+* tetrahedral meshes: a histogram of all dihedral angles on a logarithmic count axis with the
+  worst 1% of the tetrahedra (by smallest dihedral) marked, a table of key measures, and a 3D
+  picture of the worst tetrahedra and their neighbourhoods (the tetrahedra sharing a vertex
+  with them), before and after: the same cells in both, so that one sees where the slivers
+  were and what became of them.
 
 The angles in the histograms are computed here directly from the coordinates (plain vector
 geometry); the per-element measures in the tables come from the core.
@@ -134,6 +139,26 @@ def corner_angles(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
 
 
 _TET_EDGES = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+_TET_FACES = ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3))
+
+#: The share of the elements a figure marks as the worst.
+WORST_FRACTION = 0.01
+#: At most this many of the worst tetrahedra are drawn in 3D (worst first).
+WORST_TETS_DRAWN = 12
+#: The dihedral angle of the regular tetrahedron (degrees): the top of the 3D colour scale.
+REGULAR_DIHEDRAL = math.degrees(math.acos(1.0 / 3.0))
+
+
+def worst_cells(values: np.ndarray, fraction: float = WORST_FRACTION, higher_is_better: bool = True) -> np.ndarray:
+    """Indices of the worst ``ceil(fraction * n)`` cells (at least one), worst first, by a
+    per-cell measure; cells without a value (NaN: inverted or degenerate) are the worst of
+    all. Ties keep the lower index first."""
+    v = np.asarray(values, dtype=np.float64)
+    if len(v) == 0:
+        return np.zeros(0, dtype=np.int64)
+    k = max(1, math.ceil(fraction * len(v)))
+    key = np.where(np.isfinite(v), v if higher_is_better else -v, -np.inf)
+    return np.argsort(key, kind="stable")[:k].astype(np.int64)
 
 
 def dihedral_angles(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
@@ -181,8 +206,10 @@ def _min_angle_per_cell(item: FigureInput) -> np.ndarray:
     return out
 
 
-def plot_report(items: Sequence[FigureInput], path: Any, title: Optional[str] = None) -> None:
-    """Writes the figure for one mesh or a before/after pair to ``path`` (PNG, via Agg)."""
+def build_figure(items: Sequence[FigureInput], title: Optional[str] = None) -> Any:
+    """The matplotlib Figure for one mesh or a before/after pair (Agg backend; the caller
+    closes it). The marked worst cells are on their collections (``gid`` ``"worst-cells"``,
+    attribute ``cell_index``: positions in the concatenated blocks)."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -198,6 +225,14 @@ def plot_report(items: Sequence[FigureInput], path: Any, title: Optional[str] = 
         fig = _plot_planar(plt, items, colours)
     if title:
         fig.suptitle(title)
+    return fig
+
+
+def plot_report(items: Sequence[FigureInput], path: Any, title: Optional[str] = None) -> None:
+    """Writes the figure for one mesh or a before/after pair to ``path`` (PNG, via Agg)."""
+    import matplotlib.pyplot as plt
+
+    fig = build_figure(items, title)
     try:
         ext = str(path).rsplit(".", 1)[-1].lower()
         # Leave out dates and versions so that the same input gives the same bytes.
@@ -232,13 +267,21 @@ def _plot_planar(plt: Any, items: Sequence[FigureInput], colours: Sequence[str])
         face[~np.isfinite(ma)] = (1.0, 0.0, 0.0, 1.0)
         coll = PolyCollection(polys, facecolors=face, edgecolors="k", linewidths=0.25)
         ax.add_collection(coll)
+        worst_ids = worst_cells(ma)
+        outline = PolyCollection([polys[j] for j in worst_ids], facecolors="none", edgecolors="red",
+                                 linewidths=1.6, zorder=3)
+        outline.set_gid("worst-cells")
+        outline.cell_index = worst_ids
+        ax.add_collection(outline)
         ax.autoscale_view()
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xticks([])
         ax.set_yticks([])
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
         s = it.quality.stats.get("min-angle")
         worst = f", min angle {s.min:.2f}°" if s is not None and s.count else ""
-        ax.set_title(f"{it.label}: {it.quality.n_cells} cells{worst}")
+        ax.set_title(f"{it.label}: {it.quality.n_cells} cells{worst}\nworst 1% outlined in red ({len(worst_ids)} cells)")
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     fig.colorbar(sm, ax=mesh_axes, shrink=0.85, label="smallest angle of the element (°)", location="right")
     ax1 = fig.add_subplot(gs[1, 0])
@@ -259,6 +302,10 @@ def _plot_planar(plt: Any, items: Sequence[FigureInput], colours: Sequence[str])
         ax1.hist(a, bins=bins, **kw)
         m = mins[i]
         ax2.hist(m[np.isfinite(m)], bins=bins_min, **kw)
+        cut = _worst_threshold(m)
+        if cut is not None:
+            ax2.axvline(cut, color=colours[i % len(colours)], linestyle="--", linewidth=1.2,
+                        label=f"{it.label}: worst 1%, ≤ {cut:.2f}°")
     ax1.set_xlabel("corner angle (°)")
     ax1.set_ylabel("corners")
     ax1.set_title("all corner angles")
@@ -270,22 +317,65 @@ def _plot_planar(plt: Any, items: Sequence[FigureInput], colours: Sequence[str])
     return fig
 
 
+def _worst_threshold(per_cell: np.ndarray) -> Optional[float]:
+    """The largest per-cell value among the worst 1% of the cells (NaN cells count among the
+    worst but have no value), or None when none of the worst has one."""
+    ids = worst_cells(per_cell)
+    vals = np.asarray(per_cell, dtype=np.float64)[ids]
+    vals = vals[np.isfinite(vals)]
+    return float(vals.max()) if len(vals) else None
+
+
+def _tets(item: FigureInput) -> np.ndarray:
+    blocks = [np.asarray(d) for k, d in item.blocks if k == "tetra"]
+    return np.concatenate(blocks) if blocks else np.zeros((0, 4), dtype=np.int64)
+
+
+def _min_dihedral_per_cell(item: FigureInput, tets: np.ndarray) -> np.ndarray:
+    if "min-dihedral" in item.quality.values and len(item.quality.values["min-dihedral"]) == len(tets):
+        return np.asarray(item.quality.values["min-dihedral"], dtype=np.float64)
+    out = dihedral_angles(item.points, tets).min(axis=1) if len(tets) else np.zeros(0)
+    out[item.quality.validity[: len(tets)] != 0] = np.nan
+    return out
+
+
+def neighbourhood(tets: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Indices of the tetrahedra that share a vertex with ``cells`` (``cells`` excluded)."""
+    if len(cells) == 0:
+        return np.zeros(0, dtype=np.int64)
+    touch = np.isin(tets, np.unique(tets[cells])).any(axis=1)
+    touch[cells] = False
+    return np.flatnonzero(touch)
+
+
 def _plot_tetra(plt: Any, items: Sequence[FigureInput], colours: Sequence[str]) -> Any:
-    fig = plt.figure(figsize=(12.0, 5.0), layout="constrained")
-    gs = fig.add_gridspec(1, 2, width_ratios=[1.2, 1.0])
+    from matplotlib.colors import Normalize
+
+    n = len(items)
+    fig = plt.figure(figsize=(12.0, 11.0), layout="constrained")
+    gs = fig.add_gridspec(2, max(n, 2), height_ratios=[1.0, 1.25])
     ax = fig.add_subplot(gs[0, 0])
     bins = np.linspace(0, 180, 73)
+    tets_of = [_tets(it) for it in items]
+    mins = [_min_dihedral_per_cell(it, t) for it, t in zip(items, tets_of)]
     for i, it in enumerate(items):
         valid = it.quality.validity == 0
-        tets = np.concatenate([np.asarray(d) for k, d in it.blocks if k == "tetra"])
+        tets = tets_of[i]
         ang = dihedral_angles(it.points, tets[valid[: len(tets)]]).ravel()
-        ax.hist(ang, bins=bins, histtype="stepfilled", alpha=0.35, color=colours[i % len(colours)],
-                label=f"{it.label} ({len(tets)} tets)")
+        colour = colours[i % len(colours)]
+        ax.hist(ang, bins=bins, histtype="stepfilled", alpha=0.35, color=colour, label=f"{it.label} ({len(tets)} tets)")
+        cut = _worst_threshold(mins[i])
+        if cut is not None:
+            ax.axvline(cut, color=colour, linestyle="--", linewidth=1.2,
+                       label=f"{it.label}: worst 1% of tets, smallest dihedral ≤ {cut:.2f}°")
+            ax.axvspan(0.0, cut, color=colour, alpha=0.08)
+    ax.set_yscale("log", nonpositive="clip")
+    ax.set_xlim(0, 180)
     ax.set_xlabel("dihedral angle (°)")
-    ax.set_ylabel("edges of tetrahedra")
+    ax.set_ylabel("edges of tetrahedra (log scale)")
     ax.set_title("dihedral angles")
-    ax.legend()
-    tab = fig.add_subplot(gs[0, 1])
+    ax.legend(fontsize=7, loc="upper right")
+    tab = fig.add_subplot(gs[0, 1:])
     tab.axis("off")
     names = key_measures(items[0].quality, limit=6)
     col_labels = ["measure"]
@@ -309,4 +399,72 @@ def _plot_tetra(plt: Any, items: Sequence[FigureInput], colours: Sequence[str]) 
     t.scale(1.0, 1.4)
     legend = "" if short else " (" + ", ".join(f"{t}: {it.label}" for t, it in zip(tags, items)) + ")"
     tab.set_title("key measures" + legend, fontsize=9 if legend else None)
+
+    # The worst tets of the first mesh, drawn in every mesh of the same cells (what became of
+    # them); a mesh with other cells shows its own worst.
+    first = tets_of[0]
+    shown = worst_cells(mins[0])[:WORST_TETS_DRAWN]
+    norm = Normalize(vmin=0.0, vmax=REGULAR_DIHEDRAL)
+    cmap = plt.get_cmap("viridis")
+    axes3d = []
+    patches = []
+    for i, it in enumerate(items):
+        same = tets_of[i].shape == first.shape and np.array_equal(tets_of[i], first)
+        cells = shown if same else worst_cells(mins[i])[:WORST_TETS_DRAWN]
+        patches.append((cells, neighbourhood(tets_of[i], cells), same and i > 0))
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for it, tets, (cells, near, _) in zip(items, tets_of, patches):
+        if len(cells):
+            pts = np.asarray(it.points, dtype=np.float64)[np.unique(tets[np.concatenate([cells, near])])]
+            lo, hi = np.minimum(lo, pts.min(axis=0)), np.maximum(hi, pts.max(axis=0))
+    for i, it in enumerate(items):
+        ax3 = fig.add_subplot(gs[1, i] if n > 1 else gs[1, :], projection="3d")
+        axes3d.append(ax3)
+        cells, near, followed = patches[i]
+        _draw_patch(ax3, np.asarray(it.points, dtype=np.float64), tets_of[i], cells, near, mins[i], norm, cmap)
+        if np.all(np.isfinite(lo)):
+            span = np.maximum(hi - lo, 1e-12 * max(1.0, float(np.abs(hi).max())))
+            ax3.set_xlim(lo[0], lo[0] + span[0])
+            ax3.set_ylim(lo[1], lo[1] + span[1])
+            ax3.set_zlim(lo[2], lo[2] + span[2])
+            ax3.set_box_aspect(tuple(span / span.max()))
+        ax3.set_xlabel("x")
+        ax3.set_ylabel("y")
+        ax3.set_zlabel("z")
+        vals = mins[i][cells] if len(cells) else np.zeros(0)
+        worst_txt = f"{np.nanmin(vals):.2f}°" if np.isfinite(vals).any() else "inverted or degenerate"
+        if followed:
+            s = it.quality.stats.get("min-dihedral")
+            mesh_worst = f"; the mesh's worst: {s.min:.2f}°" if s is not None and s.count else ""
+            what = f"the same {len(cells)} tets, now at {worst_txt}{mesh_worst}"
+        else:
+            what = f"the {len(cells)} worst tets ({worst_txt}) and their {len(near)} neighbours"
+        ax3.set_title(f"{it.label}: {what}", fontsize=9)
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(sm, ax=axes3d, shrink=0.6, label="smallest dihedral angle of the tet (°)", location="right")
     return fig
+
+
+def _draw_patch(ax: Any, pts: np.ndarray, tets: np.ndarray, cells: np.ndarray, near: np.ndarray,
+                per_cell: np.ndarray, norm: Any, cmap: Any) -> None:
+    """The worst tets filled (four faces each, coloured by their smallest dihedral; red when
+    invalid) and the edges of their neighbourhood as a grey wireframe."""
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+
+    faces = [pts[tets[c][list(f)]] for c in cells for f in _TET_FACES]
+    vals = np.asarray(per_cell, dtype=np.float64)[cells] if len(cells) else np.zeros(0)
+    colour = cmap(norm(np.nan_to_num(vals, nan=0.0)))
+    colour[~np.isfinite(vals)] = (1.0, 0.0, 0.0, 1.0)
+    poly = Poly3DCollection(faces, facecolors=np.repeat(colour, len(_TET_FACES), axis=0), edgecolors="darkred",
+                            linewidths=0.8, alpha=0.85)
+    poly.set_gid("worst-cells")
+    poly.cell_index = np.asarray(cells, dtype=np.int64)
+    ax.add_collection3d(poly)
+    if len(near):
+        e = np.concatenate([tets[near][:, list(pair)] for pair in _TET_EDGES])
+        e = np.unique(np.sort(e, axis=1), axis=0)
+        lines = Line3DCollection(pts[e], colors="0.55", linewidths=0.4, alpha=0.6)
+        lines.set_gid("neighbourhood")
+        lines.cell_index = np.asarray(near, dtype=np.int64)
+        ax.add_collection3d(lines)

@@ -172,9 +172,11 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser(
         "report",
         help="draw a quality figure of one mesh or a before/after pair",
-        description="Planar meshes: the mesh coloured by each element's smallest angle and angle histograms; "
-                    "tetrahedral meshes: a dihedral-angle histogram and a table of key measures. "
-                    "With two inputs, both are shown and the histograms overlaid.",
+        description="Planar meshes: the mesh coloured by each element's smallest angle with the worst 1% "
+                    "outlined, and angle histograms; tetrahedral meshes: a dihedral-angle histogram (log counts, "
+                    "the worst 1% marked), a table of key measures and a 3D picture of the worst tets and their "
+                    "neighbourhoods. With two inputs, both are shown, the histograms overlaid, and the 3D "
+                    "pictures show the first input's worst tets in both.",
         epilog="examples:\n  qcsmooth report mesh.vtk -o mesh.png\n  qcsmooth report before.vtk after.vtk -o compare.png\n",
         formatter_class=fmt,
     )
