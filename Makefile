@@ -7,7 +7,7 @@ STAMP := $(VENV)/.deps-stamp
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: demo test test-rust test-python build pgo bench lint clean
+.PHONY: demo test test-rust test-python build wheel pgo bench lint clean
 
 $(VPY):
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,13 @@ $(STAMP): pyproject.toml requirements-dev.txt | $(VPY)
 
 build: $(STAMP)
 	$(VENV)/bin/maturin develop --release -q
+
+# A wheel for the stable ABI of CPython >= 3.9 (abi3) in dist/, which installs with pip on any
+# x86_64 Linux of glibc 2.17 or later, no Rust toolchain needed: zig (the ziglang package of
+# requirements-dev.txt) links it against glibc 2.17, hence the manylinux2014 tag.
+wheel: $(STAMP)
+	rm -f dist/qcsmooth-*.whl
+	$(VENV)/bin/maturin build --release --strip --zig --compatibility manylinux2014 -o dist
 
 # The package built with profile-guided optimisation (bench/pgo.py package: needs the
 # llvm-profdata of rustc's LLVM version, e.g. `apt-get install llvm-22`), in target folders of
@@ -45,4 +52,4 @@ lint:
 	cargo fmt --all --check
 
 clean:
-	rm -rf target $(VENV) out
+	rm -rf target $(VENV) out dist
