@@ -266,18 +266,20 @@ def smooth(
         Default (None): :func:`default_method` of the mesh's kinds, ``combined`` for triangle,
         tetrahedral and simplex meshes (the best worst element for its time on the benchmark
         meshes), ``smart-laplace`` for meshes with quads (optimal placement does not handle
-        them yet), ``combined`` whenever a ``criterion`` is given. ``laplace`` moves each free vertex to the centroid of its neighbours; ``smart-laplace``
-        accepts such a move only if no element of the star inverts or gets worse (by
-        ``measure``); ``optimal`` puts each vertex where the worst element of its star is best
-        (by ``criterion``), the global optimum of a quasi-convex program; ``combined`` runs
-        smart Laplacian sweeps, then optimal placement on the worst stars.
+        them yet), ``combined`` whenever a ``criterion`` is given. ``laplace`` moves each
+        free vertex to the centroid of its neighbours; ``smart-laplace`` accepts such a move
+        only if no element of the star inverts or gets worse (by ``measure``); ``optimal``
+        puts each vertex where the worst element of its star is best (by ``criterion``), the
+        global optimum of a quasi-convex program; ``combined`` runs smart Laplacian sweeps,
+        then optimal placement on the worst stars.
     measure : str, optional
         Quality measure judged by ``smart-laplace`` (see :func:`measures`); default
         ``min-angle`` for planar meshes and ``min-dihedral`` for tetrahedra.
     criterion : str | list of (str, float), optional
         What ``optimal`` / ``combined`` optimise: ``"min-angle"``,
         ``"min-angle,max-aspect-ratio:0.5"`` (name:weight) or ``[("min-angle", 1.0), ...]``;
-        see :func:`criteria`. Default ``min-angle`` for planar meshes.
+        see :func:`criteria`. Default ``min-angle`` for planar meshes, ``min-mean-ratio`` for
+        tetrahedra and d-simplices.
     sweeps : int
         Maximum number of sweeps over the free vertices.
     tol : float
