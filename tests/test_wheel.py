@@ -13,7 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 WHEELS = sorted((ROOT / "dist").glob("qcsmooth-*.whl"), key=lambda p: p.stat().st_mtime)
 
-pytestmark = pytest.mark.skipif(not WHEELS, reason="no wheel in dist/ (run `make wheel`)")
+needs_wheel = pytest.mark.skipif(not WHEELS, reason="no wheel in dist/ (run `make wheel`)")
 
 
 def _wheel() -> Path:
@@ -26,6 +26,22 @@ def _metadata(whl: Path) -> str:
         return z.read(name).decode()
 
 
+def test_requires_python_is_the_abi3_minimum():
+    """pyproject's requires-python is the stable-ABI version pyo3 builds the extension for."""
+    import re
+
+    tomllib = pytest.importorskip("tomllib")
+    cargo = tomllib.loads((ROOT / "Cargo.toml").read_text())
+    features = cargo["workspace"]["dependencies"]["pyo3"]["features"]
+    (abi3,) = [f for f in features if f.startswith("abi3-py")]
+    minor = int(re.fullmatch(r"abi3-py3(\d+)", abi3).group(1))
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert project["requires-python"] == f">=3.{minor}"
+    for lic in project["license-files"]:
+        assert (ROOT / lic).is_file(), lic
+
+
+@needs_wheel
 def test_wheel_tags_and_metadata():
     whl = _wheel()
     name, version, py, abi, platform = whl.stem.split("-")
@@ -59,6 +75,7 @@ def _path_without_rust() -> str:
     return os.pathsep.join(keep)
 
 
+@needs_wheel
 def test_wheel_installs_and_runs_without_rust(tmp_path):
     path = _path_without_rust()
     assert shutil.which("cargo", path=path) is None and shutil.which("rustc", path=path) is None
