@@ -66,6 +66,10 @@ impl Boundary {
     }
 }
 
+/// Largest accepted surface tolerance ([`SmoothOptions::surface_tolerance`]), relative to the
+/// local edge length.
+pub const MAX_SURFACE_TOLERANCE: f64 = 0.5;
+
 /// Default number of sweeps.
 pub const DEFAULT_SWEEPS: usize = 20;
 /// Default move tolerance, relative to the vertex's mean incident edge length.
@@ -98,6 +102,11 @@ pub struct SmoothOptions {
     pub seed: u64,
     /// What optimal placement does with boundary vertices ([`Boundary`]).
     pub boundary: Boundary,
+    /// Curved boundaries (needs [`Boundary::Slide`]): a boundary vertex on a smooth curved part
+    /// of the boundary may leave the input surface by at most this much, relative to its
+    /// frozen local edge length, bounded by its quadric error
+    /// ([`crate::criteria::curved`]). `None`: curved boundaries stay.
+    pub surface_tolerance: Option<f64>,
 }
 
 impl Default for SmoothOptions {
@@ -111,6 +120,7 @@ impl Default for SmoothOptions {
             only_below: None,
             seed: DEFAULT_SEED,
             boundary: Boundary::Fixed,
+            surface_tolerance: None,
         }
     }
 }
@@ -128,6 +138,18 @@ impl SmoothOptions {
         if let Some(t) = self.only_below {
             if !t.is_finite() {
                 return Err(Error::InvalidOption(format!("only_below must be finite, got {t}")));
+            }
+        }
+        if let Some(eps) = self.surface_tolerance {
+            if !(eps > 0.0 && eps <= MAX_SURFACE_TOLERANCE) {
+                return Err(Error::InvalidOption(format!(
+                    "surface tolerance must be in (0, {MAX_SURFACE_TOLERANCE}], got {eps}"
+                )));
+            }
+            if self.boundary != Boundary::Slide {
+                return Err(Error::InvalidOption(
+                    "a surface tolerance needs the sliding boundary (boundary slide)".into(),
+                ));
             }
         }
         Ok(())

@@ -37,6 +37,7 @@
 //! [`crate::Error::Unsupported`] naming the criterion and the kind, and so is a criterion on a
 //! mesh of a dimension it does not apply to.
 
+pub mod curved;
 pub mod placement;
 pub mod planar;
 pub mod spatial;

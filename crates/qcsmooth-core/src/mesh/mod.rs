@@ -21,6 +21,7 @@ pub mod features;
 pub mod frame;
 pub mod generate;
 mod invariants;
+pub mod surface;
 pub mod validity;
 
 pub use build::{BuildOptions, Diagnostics};

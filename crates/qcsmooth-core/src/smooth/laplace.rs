@@ -158,6 +158,7 @@ fn run_sweeps(
         judged_by: m.name().to_string(),
         on_margin: Vec::new(),
         approximate: 0,
+        domain: None,
     };
     if mesh.n_free() == 0 {
         report.stop = StopReason::NothingToDo;

@@ -64,6 +64,28 @@ pub struct SmoothReport {
     /// the local method of non-quasi-convex criteria). Such a move is still accepted only if
     /// exact predicates keep every element valid and the star's worst does not rise.
     pub approximate: usize,
+    /// What the run did to the domain (optimal placement and combined runs; `None` for the
+    /// Laplacian methods, which keep the boundary fixed).
+    pub domain: Option<DomainChange>,
+}
+
+/// What a run did to the domain: its area or volume, and how far vertices left the input
+/// boundary surface under a surface tolerance.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DomainChange {
+    /// Area (planar) or volume (tetrahedra) of the judged cells before the run.
+    pub measure_before: f64,
+    /// The same after.
+    pub measure_after: f64,
+    /// Boundary vertices that a surface tolerance let leave the surface (eligible ones,
+    /// [`crate::mesh::surface::InputSurface::curved`]); 0 without one.
+    pub curved_vertices: usize,
+    /// Largest distance of such a vertex from its input boundary facets (an upper bound of its
+    /// distance to the input surface), in mesh units; 0 when none moved. Vertices that slide
+    /// on flat features stay on them to rounding and are not counted.
+    pub max_surface_distance: f64,
+    /// The same relative to each vertex's frozen local edge length (the unit of the tolerance).
+    pub max_surface_distance_rel: f64,
 }
 
 /// Progress callback: called after every sweep; return `false` to interrupt.

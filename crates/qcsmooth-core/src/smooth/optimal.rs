@@ -42,11 +42,13 @@
 
 use super::schedule::{fraction_count, sweep_order};
 use super::stop::StopRule;
-use super::{Progress, SmoothReport, StopReason, SweepStats};
+use super::{DomainChange, Progress, SmoothReport, StopReason, SweepStats};
+use crate::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
 use crate::criteria::planar::slide::slide_vertex;
 use crate::criteria::spatial::slide::slide_simplex_vertex;
 use crate::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
 use crate::criteria::{cell_badness, place_vertex_in, PlaceOptions, PlaceWorkspace, Solver, Spec};
+use crate::mesh::surface::InputSurface;
 use crate::mesh::Mesh;
 use crate::options::{Boundary, SmoothOptions};
 use crate::{Error, Result};
@@ -181,6 +183,69 @@ fn slide_on_boundary(
     Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
 }
 
+/// The placement of curved boundary vertex `v` under the surface bound
+/// ([`crate::criteria::curved`]), its move applied; the star's new per-cell badness in
+/// `cell_badness`.
+fn place_on_curved(
+    mesh: &mut Mesh,
+    bound: &SurfaceBound<'_>,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    t_before: f64,
+    cell_badness: &mut Vec<f64>,
+) -> Result<Placed> {
+    let (moved, approximate, on_margin, moved_by) = if mesh.dim() == 3 {
+        let p = place_curved_spatial(mesh, bound, v, spec, opts, t_before, false)?;
+        if p.status.moved() {
+            mesh.set_point(v, p.x);
+        }
+        *cell_badness = p.cell_badness;
+        (p.status.moved(), p.approximate, p.on_margin, p.moved_by)
+    } else {
+        let p = place_curved_planar(mesh, bound, v, spec, opts, t_before, false)?;
+        if p.status.moved() {
+            mesh.set_point(v, p.x);
+        }
+        *cell_badness = p.cell_badness;
+        (p.status.moved(), p.approximate, p.on_margin, p.moved_by)
+    };
+    Ok(Placed { moved, approximate, on_margin, moved_by })
+}
+
+/// Area (planar) or volume of the judged cells.
+pub fn domain_measure(mesh: &Mesh) -> f64 {
+    use crate::quality::{quad, simplex::signed_volume};
+    fn simplex_sum<const D: usize>(mesh: &Mesh) -> f64 {
+        let mut s = 0.0;
+        for c in 0..mesh.n_cells() {
+            let n = mesh.cell(c);
+            if mesh.is_frozen_cell(c) || n.len() != D + 1 {
+                continue;
+            }
+            let p: Vec<[f64; D]> = n.iter().map(|&u| mesh.point::<D>(u as usize)).collect();
+            s += signed_volume::<D>(&p);
+        }
+        s
+    }
+    match mesh.dim() {
+        2 => {
+            let quads: f64 = (0..mesh.n_cells())
+                .filter(|&c| !mesh.is_frozen_cell(c) && mesh.cell(c).len() == 4)
+                .map(|c| {
+                    let n = mesh.cell(c);
+                    quad::signed_area(&[0, 1, 2, 3].map(|i| mesh.point::<2>(n[i] as usize)))
+                })
+                .sum();
+            simplex_sum::<2>(mesh) + quads
+        }
+        3 => simplex_sum::<3>(mesh),
+        4 => simplex_sum::<4>(mesh),
+        5 => simplex_sum::<5>(mesh),
+        _ => simplex_sum::<6>(mesh),
+    }
+}
+
 /// Badness of every cell (frozen cells: −inf, they are never judged).
 fn all_badness(mesh: &Mesh, spec: &Spec) -> Vec<f64> {
     (0..mesh.n_cells())
@@ -300,15 +365,50 @@ fn run(
         judged_by: spec.name(),
         on_margin: Vec::new(),
         approximate: 0,
+        domain: None,
+    };
+    let measure_before = domain_measure(mesh);
+    // With a surface tolerance, the boundary vertices of smooth curved parts take part too,
+    // bounded by their quadric error about the input surface frozen here
+    // ([`crate::criteria::curved`]).
+    let surface = opts.surface_tolerance.map(|eps| (eps, InputSurface::new(mesh)));
+    let curved: Vec<bool> = match &surface {
+        Some((_, s)) if opts.boundary == Boundary::Slide => {
+            (0..mesh.n_vertices()).map(|v| mesh.is_boundary(v) && s.curved(mesh, v)).collect()
+        }
+        _ => vec![false; mesh.n_vertices()],
+    };
+    let n_curved = curved.iter().filter(|&&c| c).count();
+    let finish = |mesh: &Mesh, report: &mut SmoothReport| {
+        let mut d = DomainChange {
+            measure_before,
+            measure_after: domain_measure(mesh),
+            curved_vertices: n_curved,
+            ..Default::default()
+        };
+        if let Some((_, s)) = &surface {
+            for v in (0..mesh.n_vertices()).filter(|&v| curved[v]) {
+                let dist = match mesh.dim() {
+                    3 => s.distance::<3>(mesh, v, &mesh.point::<3>(v)),
+                    _ => s.distance::<2>(mesh, v, &mesh.point::<2>(v)),
+                };
+                d.max_surface_distance = d.max_surface_distance.max(dist);
+                d.max_surface_distance_rel = d.max_surface_distance_rel.max(dist / spec.vertex_scale(v));
+            }
+        }
+        report.domain = Some(d);
     };
     // With `Boundary::Slide`, boundary vertices on flat features take part too: they slide
     // along their segment (planar meshes, [`crate::criteria::planar::slide`]) or within their
     // facet or along their feature edge (tetrahedra, [`crate::criteria::spatial::slide`]).
     let slide = opts.boundary == Boundary::Slide;
     let free: Vec<usize> = (0..mesh.n_vertices())
-        .filter(|&v| (!mesh.is_fixed(v) || (slide && mesh.can_slide(v))) && !mesh.cells_of(v).is_empty())
+        .filter(|&v| {
+            (!mesh.is_fixed(v) || (slide && mesh.can_slide(v)) || curved[v]) && !mesh.cells_of(v).is_empty()
+        })
         .collect();
     if free.is_empty() {
+        finish(mesh, &mut report);
         return Ok(report);
     }
     let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
@@ -362,7 +462,11 @@ fn run(
             // The star's current worst from the maintained per-cell badness (neighbours that
             // moved earlier in the sweep have updated their cells).
             let t_before = star_worst(mesh, v, &bad);
-            let p = if mesh.is_fixed(v) {
+            let p = if curved[v] {
+                let (eps, s) = surface.as_ref().expect("curved vertices need a surface");
+                let bound = SurfaceBound { surface: s, eps: *eps };
+                place_on_curved(mesh, &bound, v, spec, &place_opts, t_before, &mut slid_badness)?
+            } else if mesh.is_fixed(v) {
                 slide_on_boundary(mesh, v, spec, &place_opts, t_before, &mut slid_badness)?
             } else {
                 placer.place(mesh, v, spec, &place_opts, t_before)?
@@ -398,5 +502,6 @@ fn run(
         }
     }
     report.on_margin = (0..margin.len()).filter(|&v| margin[v]).collect();
+    finish(mesh, &mut report);
     Ok(report)
 }

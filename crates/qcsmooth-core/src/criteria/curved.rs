@@ -1,0 +1,310 @@
+//! A boundary vertex on a curved part of the boundary, under a surface tolerance: the star's
+//! program with the vertex's quadric error bounded, Q(x) ≤ (ε h)².
+//!
+//! Which vertices are eligible and what Q is: [`crate::mesh::surface`] (corner-classified
+//! boundary vertices whose input facets are all within 45° of each other; Q the sum of squared
+//! distances to the planes, lines in 2D, of the vertex's input boundary facets, frozen when the
+//! run starts; h the vertex's frozen length scale). The set E = {Q ≤ (ε h)²} is an ellipsoid,
+//! or a degenerate one (a slab or an elliptic cylinder) when the facet normals do not span the
+//! space (a vertex of a ruled part, e.g. a cylinder's side, whose normals all lie in one plane).
+//! E is convex and t-independent, so the program min max_i q_i over kernel ∩ E stays
+//! quasi-convex: every sublevel set is convex, and a KKT point is a global optimum.
+//!
+//! **How it is solved: outer approximation by supporting halfspaces** (Kelley's cutting
+//! planes, with the cut taken where the segment from the current position to the candidate
+//! leaves E). Solve the program over kernel ∩ P, P a polytope containing E' (E shrunk by
+//! [`SHELL`]; at first P is the whole space). If the optimum x̄ lies in E, it is optimal for E'
+//! (P ⊇ E'), feasible for E, and its certificate (that of the polytope program) stands.
+//! Otherwise the current position x₀ is inside E' (it met the bound before), so the segment
+//! x₀x̄ crosses ∂E' at a point y (a quadratic equation), and the halfspace ∇Q(y)·(x − y) ≤ 0
+//! contains E' (Q convex): add it to P (dropping the cuts that do not hold the last optimum:
+//! each contains E' alone) and solve again. Each y is feasible (in E and in the kernel, convex,
+//! which contains x₀ and x̄); when [`MAX_CUTS`] cuts do not settle the solve the best y is
+//! proposed as an approximate move. The qcp solver is unchanged: cuts are ordinary halfspaces.
+//! (A position accepted in the shell between E' and E is handled by cutting the ellipsoid
+//! halfway between its level and E's instead of E'.)
+//!
+//! **Tangential motion** is not bounded by E when it is degenerate (along a cylinder's axis E
+//! is unbounded): there the star's kernel bounds it (moving a boundary vertex past its boundary
+//! neighbours inverts the cells on their boundary facets, and the kernel intersected with the
+//! slab of half-width ε h is bounded), as does the solver's bounding box. The bound on the
+//! distance to the surface is checked at acceptance, not only through Q (Q bounds distances to
+//! planes, not to the facets themselves): a move is accepted only when the distance from the
+//! new position to the union of the vertex's input facets ([`crate::mesh::surface::distance_to_facets`],
+//! an upper bound of its distance to the input surface) is at most ε h, besides the acceptance
+//! rules of every placement (exact validity, the star's worst not rising).
+
+use super::placement::{
+    solve_with_fallbacks, PlaceOptions, PlacementStatus, SlidePlacement, MARGIN_ACTIVE_TOL, STAY_TOL,
+};
+use super::planar::program::{cell_badness_moved, star_program_into, StarProgram};
+use super::spatial::program::{simplex_star_program_into, SimplexProgram};
+use super::spatial::simplex_cell_badness;
+use super::Spec;
+use crate::mesh::surface::{distance_to_facets, InputSurface, Quadric};
+use crate::mesh::Mesh;
+use crate::qcp::{self, Family, Halfspace, Status};
+use crate::Result;
+
+/// The program bounds Q by (1 − SHELL)² (ε h)²: a solve stops when its point meets the full
+/// bound, and the cuts close the shell in a few rounds.
+pub const SHELL: f64 = 1e-3;
+
+/// A cut counts as holding the optimum when its slack there is below this (local units).
+const CUT_ACTIVE_TOL: f64 = 1e-9;
+
+/// Most cuts per placement.
+pub const MAX_CUTS: usize = 24;
+
+/// The outcome of an ellipsoid-constrained solve (local frame).
+#[derive(Clone, Debug)]
+pub struct InEllipsoid<const D: usize> {
+    /// The point (a feasible one: in the kernel and in E).
+    pub x: [f64; D],
+    /// The program's level there (max of the families).
+    pub t: f64,
+    /// Optimal for the program over kernel ∩ E' with a certificate (that of the last
+    /// polytope program).
+    pub optimal: bool,
+    /// The final polytope program's solution.
+    pub solution: qcp::Solution<D>,
+    /// Its halfspaces (kernel and cuts), for verification.
+    pub halfspaces: Vec<Halfspace<D>>,
+    /// Number of cuts added.
+    pub cuts: usize,
+}
+
+/// Minimises max_i q_i over `kernel` ∩ {Q ≤ r2} from the current position 0 (which must meet
+/// Q(0) ≤ r2; `None` otherwise), by supporting cuts (see the module docs).
+pub fn solve_in_ellipsoid<const D: usize, F: Family<D>>(
+    fams: &[F],
+    kernel: &[Halfspace<D>],
+    q: &Quadric<D>,
+    r2: f64,
+    opts: &PlaceOptions,
+) -> Option<InEllipsoid<D>> {
+    let inner = r2 * (1.0 - SHELL) * (1.0 - SHELL);
+    let x0 = [0.0; D];
+    let c = q.value(&x0);
+    // Cuts support E' while the current position is inside it; from a position accepted in
+    // the shell between E' and E, they support the ellipsoid halfway between it and E: either
+    // contains E', keeps x₀ strictly feasible, and lies inside E, whose bound ends the loop.
+    let target = if c < inner {
+        inner
+    } else if c < r2 {
+        0.5 * (c + r2)
+    } else {
+        return None;
+    };
+    let level = |x: &[f64; D]| fams.iter().map(|f| f.value(x)).fold(f64::NEG_INFINITY, f64::max);
+    let mut hs = kernel.to_vec();
+    let mut best: Option<([f64; D], f64)> = None;
+    for cuts in 0..=MAX_CUTS {
+        let sol = solve_with_fallbacks(fams, &hs, x0, opts);
+        let xb = sol.x;
+        if !xb.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if q.value(&xb) <= r2 {
+            let optimal = sol.status == Status::Optimal;
+            let t = if optimal { sol.t } else { level(&xb) };
+            if let Some((y, ty)) = best {
+                if !optimal && ty < t {
+                    return Some(InEllipsoid {
+                        x: y,
+                        t: ty,
+                        optimal: false,
+                        solution: sol,
+                        halfspaces: hs,
+                        cuts,
+                    });
+                }
+            }
+            return Some(InEllipsoid { x: xb, t, optimal, solution: sol, halfspaces: hs, cuts });
+        }
+        if cuts == MAX_CUTS {
+            let (y, ty) = best?;
+            return Some(InEllipsoid { x: y, t: ty, optimal: false, solution: sol, halfspaces: hs, cuts });
+        }
+        // Where the segment 0 → xb leaves the cut ellipsoid: α λ² − 2 β λ − k = 0, k ≥ 0.
+        let ax = {
+            let mut s = 0.0;
+            for i in 0..D {
+                for j in 0..D {
+                    s += xb[i] * q.a[i][j] * xb[j];
+                }
+            }
+            s
+        };
+        let beta: f64 = (0..D).map(|i| q.b[i] * xb[i]).sum();
+        let k = target - c;
+        let disc = (beta * beta + ax * k).max(0.0).sqrt();
+        let lambda = if beta >= 0.0 { (beta + disc) / ax } else { k / (disc - beta) };
+        if !(lambda.is_finite() && lambda >= 0.0) {
+            return None;
+        }
+        let lambda = lambda.min(1.0);
+        let mut y = [0.0; D];
+        for i in 0..D {
+            y[i] = lambda * xb[i];
+        }
+        let ty = level(&y);
+        if best.is_none_or(|(_, tb)| ty < tb) {
+            best = Some((y, ty));
+        }
+        let g = q.half_grad(&y);
+        let n = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(n > 0.0 && n.is_finite()) {
+            return None;
+        }
+        let mut a = [0.0; D];
+        for i in 0..D {
+            a[i] = g[i] / n;
+        }
+        let b: f64 = (0..D).map(|i| a[i] * y[i]).sum();
+        // Cuts that do not hold the last optimum are dropped (each one contains E' on its
+        // own, so what is left is still an outer approximation): fewer, less parallel
+        // halfspaces for the next solve.
+        let nk = kernel.len();
+        let mut keep = nk;
+        for i in nk..hs.len() {
+            if -hs[i].violation(&xb) <= CUT_ACTIVE_TOL {
+                hs[keep] = hs[i];
+                keep += 1;
+            }
+        }
+        hs.truncate(keep);
+        hs.push(Halfspace { a, b });
+    }
+    None
+}
+
+/// The input surface and the tolerance ε (relative to each vertex's frozen length scale) of a
+/// run with curved boundaries.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceBound<'a> {
+    /// The input surface, frozen when the run started.
+    pub surface: &'a InputSurface,
+    /// The tolerance ε.
+    pub eps: f64,
+}
+
+/// Whether the solve's point sits on one of its halfspaces (kernel margin or a cut).
+fn on_some_halfspace<const D: usize>(hs: &[Halfspace<D>], x: &[f64; D]) -> bool {
+    hs.iter().any(|h| {
+        let n = h.a.iter().map(|c| c * c).sum::<f64>().sqrt();
+        -h.violation(x) <= MARGIN_ACTIVE_TOL * n
+    })
+}
+
+/// The placement of curved boundary vertex `v` of a planar mesh (eligible by
+/// [`InputSurface::curved`]) under the surface bound, given its star's current worst.
+pub fn place_curved_planar(
+    mesh: &Mesh,
+    bound: &SurfaceBound<'_>,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    t_before: f64,
+    check_certificate: bool,
+) -> Result<SlidePlacement<2>> {
+    let here: [f64; 2] = mesh.point(v);
+    let mut out = SlidePlacement::staying(here, t_before);
+    let (eps, facets) = (bound.eps, bound.surface.facets_of::<2>(mesh, v));
+    if facets.is_empty() {
+        return Ok(out);
+    }
+    let mut prog = StarProgram::default();
+    star_program_into(mesh, v, spec, &mut prog)?;
+    let hv = spec.vertex_scale(v);
+    let q = Quadric::local(&facets, &prog.origin, prog.h);
+    let r2 = (eps * hv / prog.h).powi(2);
+    let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, r2, opts) else { return Ok(out) };
+    out.approximate = !sol.optimal;
+    if check_certificate && sol.optimal {
+        out.verified =
+            qcp::verify(&prog.pieces, &sol.halfspaces, &sol.solution, qcp::CERTIFICATE_TOL).is_ok();
+    }
+    out.on_margin = on_some_halfspace(&sol.halfspaces, &sol.x);
+    let t_opt = sol.t.max(prog.floor);
+    out.t_opt = t_opt;
+    if !t_opt.is_finite() {
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    let t_here = t_before.min(prog.objective(&[0.0, 0.0]));
+    if t_opt >= t_here - STAY_TOL * (1.0 + t_here.abs()) {
+        out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
+        return Ok(out);
+    }
+    let cand = prog.to_global(&sol.x);
+    if !(distance_to_facets(&cand, &facets) <= eps * hv) {
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    let badness = mesh.cells_of(v).iter().map(|&c| {
+        let c = c as usize;
+        if mesh.is_frozen_cell(c) {
+            f64::NEG_INFINITY
+        } else {
+            cell_badness_moved(mesh, c, v, cand, spec)
+        }
+    });
+    Ok(out.judge(here, cand, prog.h, t_before, badness))
+}
+
+/// The placement of curved boundary vertex `v` of a tetrahedral mesh (eligible by
+/// [`InputSurface::curved`]) under the surface bound, given its star's current worst.
+pub fn place_curved_spatial(
+    mesh: &Mesh,
+    bound: &SurfaceBound<'_>,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    t_before: f64,
+    check_certificate: bool,
+) -> Result<SlidePlacement<3>> {
+    let here: [f64; 3] = mesh.point(v);
+    let mut out = SlidePlacement::staying(here, t_before);
+    let (eps, facets) = (bound.eps, bound.surface.facets_of::<3>(mesh, v));
+    if facets.is_empty() || mesh.dim() != 3 {
+        return Ok(out);
+    }
+    let mut prog = SimplexProgram::<3>::default();
+    simplex_star_program_into(mesh, v, spec, &mut prog);
+    let hv = spec.vertex_scale(v);
+    let q = Quadric::local(&facets, &prog.origin, prog.h);
+    let r2 = (eps * hv / prog.h).powi(2);
+    let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, r2, opts) else { return Ok(out) };
+    out.approximate = !sol.optimal;
+    if check_certificate && sol.optimal {
+        out.verified =
+            qcp::verify(&prog.pieces, &sol.halfspaces, &sol.solution, qcp::CERTIFICATE_TOL).is_ok();
+    }
+    out.on_margin = on_some_halfspace(&sol.halfspaces, &sol.x);
+    let t_opt = prog.badness_of(sol.t.max(prog.floor));
+    out.t_opt = t_opt;
+    if !t_opt.is_finite() {
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    let t_here = t_before.min(prog.objective_badness(&[0.0; 3]));
+    if t_opt >= t_here - STAY_TOL * (1.0 + t_here.abs()) {
+        out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
+        return Ok(out);
+    }
+    let cand = prog.to_global(&sol.x);
+    if !(distance_to_facets(&cand, &facets) <= eps * hv) {
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    let badness = mesh.cells_of(v).iter().map(|&c| {
+        let c = c as usize;
+        if mesh.is_frozen_cell(c) {
+            f64::NEG_INFINITY
+        } else {
+            simplex_cell_badness::<3>(mesh, c, spec, Some((v, cand)))
+        }
+    });
+    Ok(out.judge(here, cand, prog.h, t_before, badness))
+}

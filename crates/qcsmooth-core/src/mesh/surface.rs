@@ -1,0 +1,302 @@
+//! The input boundary surface, frozen at the start of a run, for the boundary vertices that a
+//! surface tolerance lets leave it (curved boundaries, [`crate::criteria::curved`]).
+//!
+//! - **Facets of a vertex**: the boundary facets around it (edges of a planar mesh, triangles of
+//!   a tetrahedral one: facets of its star used by one cell), with the input coordinates and
+//!   the outward unit normal (pointing away from the cell's opposite vertex).
+//! - **Eligible vertices** ([`InputSurface::curved`]): boundary vertices classified `Corner`
+//!   ([`super::features`]; flat features slide instead) that are not held, of a planar or
+//!   tetrahedral mesh, whose input facets are all within [`SMOOTH_SURFACE_ANGLE_DEG`] of each
+//!   other (every pair of outward normals, not only neighbouring ones, so that the tip of a
+//!   cone stays too); a planar vertex also needs exactly two boundary edges. Real corners and
+//!   ridges of CAD-like models (angles between faces sharper than that) stay put. The test is
+//!   on floating-point normals: it only picks which vertices may move; the exact classification
+//!   of [`super::features`] is not touched.
+//! - **Quadric error** ([`Quadric`]): Q(x) = Σ_f (n_f·(x − p_f))², the sum of squared distances
+//!   to the planes (lines) of the vertex's input facets, a convex quadratic; 0 at the input
+//!   position.
+//! - **Distance** ([`distance_to_facets`]): the distance from a point to the union of the
+//!   vertex's input facets, an upper bound of its distance to the whole input surface; the
+//!   acceptance test of a curved move and the run's report use it.
+
+use super::Mesh;
+
+/// Boundary vertices whose input facets' outward normals differ by more than this angle
+/// (degrees; any two of them) are real corners or ridges and never leave the surface, whatever
+/// the tolerance. 45° is mmg's default ridge angle.
+pub const SMOOTH_SURFACE_ANGLE_DEG: f64 = 45.0;
+
+/// One input boundary facet around a vertex: its nodes' input coordinates (a segment in 2D, a
+/// triangle in 3D; the first D rows of `p`) and its outward unit normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Facet<const D: usize> {
+    /// Input coordinates of the facet's D nodes.
+    pub p: [[f64; D]; D],
+    /// Outward unit normal.
+    pub n: [f64; D],
+}
+
+/// The quadric error of a vertex, Q(y) = yᵀAy − 2b·y + c = Σ_f (n_f·y − δ_f)², in whatever
+/// frame it was built for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quadric<const D: usize> {
+    /// Σ n nᵀ (symmetric, positive semi-definite).
+    pub a: [[f64; D]; D],
+    /// Σ δ n.
+    pub b: [f64; D],
+    /// Σ δ².
+    pub c: f64,
+}
+
+impl<const D: usize> Quadric<D> {
+    /// The quadric of `facets` in the frame y = (x − origin) / h.
+    pub fn local(facets: &[Facet<D>], origin: &[f64; D], h: f64) -> Quadric<D> {
+        let mut q = Quadric { a: [[0.0; D]; D], b: [0.0; D], c: 0.0 };
+        for f in facets {
+            let mut delta = 0.0;
+            for i in 0..D {
+                delta += f.n[i] * (f.p[0][i] - origin[i]);
+            }
+            delta /= h;
+            for i in 0..D {
+                for j in 0..D {
+                    q.a[i][j] += f.n[i] * f.n[j];
+                }
+                q.b[i] += delta * f.n[i];
+            }
+            q.c += delta * delta;
+        }
+        q
+    }
+
+    /// Q(y).
+    pub fn value(&self, y: &[f64; D]) -> f64 {
+        let mut s = self.c;
+        for i in 0..D {
+            let mut ay = 0.0;
+            for j in 0..D {
+                ay += self.a[i][j] * y[j];
+            }
+            s += y[i] * ay - 2.0 * self.b[i] * y[i];
+        }
+        s
+    }
+
+    /// ∇Q(y) / 2 = Ay − b.
+    pub fn half_grad(&self, y: &[f64; D]) -> [f64; D] {
+        let mut g = [0.0; D];
+        for i in 0..D {
+            g[i] = -self.b[i];
+            for j in 0..D {
+                g[i] += self.a[i][j] * y[j];
+            }
+        }
+        g
+    }
+}
+
+/// The input coordinates of a mesh, copied when a run starts.
+#[derive(Clone, Debug)]
+pub struct InputSurface {
+    dim: usize,
+    coords: Vec<f64>,
+}
+
+impl InputSurface {
+    /// Freezes the current coordinates of `mesh` as the input surface.
+    pub fn new(mesh: &Mesh) -> InputSurface {
+        InputSurface { dim: mesh.dim(), coords: mesh.coords().to_vec() }
+    }
+
+    fn point<const D: usize>(&self, v: usize) -> [f64; D] {
+        crate::geom::point::<D>(&self.coords, v)
+    }
+
+    /// The input boundary facets around `v` (empty unless the mesh is planar, D = 2, or
+    /// tetrahedral, D = 3), in a fixed order.
+    pub fn facets_of<const D: usize>(&self, mesh: &Mesh, v: usize) -> Vec<Facet<D>> {
+        if self.dim != D || !(D == 2 || D == 3) || !mesh.is_boundary(v) {
+            return Vec::new();
+        }
+        // (sorted facet nodes, opposite node) of every facet of the star containing v.
+        let mut all: Vec<([u32; 3], u32)> = Vec::new();
+        for &c in mesh.cells_of(v) {
+            let nodes = mesh.cell(c as usize);
+            if nodes.len() != D + 1 {
+                return Vec::new();
+            }
+            for &w in nodes {
+                if w as usize == v {
+                    continue;
+                }
+                let mut key = [u32::MAX; 3];
+                for (k, &u) in nodes.iter().filter(|&&u| u != w).enumerate() {
+                    key[k] = u;
+                }
+                key[..D].sort_unstable();
+                all.push((key, w));
+            }
+        }
+        all.sort_unstable();
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < all.len() {
+            let mut j = i + 1;
+            while j < all.len() && all[j].0 == all[i].0 {
+                j += 1;
+            }
+            if j - i == 1 {
+                let (key, w) = all[i];
+                let mut p = [[0.0; D]; D];
+                for k in 0..D {
+                    p[k] = self.point::<D>(key[k] as usize);
+                }
+                if let Some(n) = outward_normal(&p, &self.point::<D>(w as usize)) {
+                    out.push(Facet { p, n });
+                }
+            }
+            i = j;
+        }
+        out
+    }
+
+    /// Whether boundary vertex `v` may leave the surface under a tolerance (see the module docs).
+    pub fn curved(&self, mesh: &Mesh, v: usize) -> bool {
+        if mesh.vertex_kind(v) != super::VertexKind::Corner || mesh.is_held(v) || mesh.cells_of(v).is_empty()
+        {
+            return false;
+        }
+        match self.dim {
+            2 => smooth_enough(&self.facets_of::<2>(mesh, v), 2),
+            3 => smooth_enough(&self.facets_of::<3>(mesh, v), 0),
+            _ => false,
+        }
+    }
+
+    /// Distance from `x` to the input facets around `v` (+inf when it has none).
+    pub fn distance<const D: usize>(&self, mesh: &Mesh, v: usize, x: &[f64; D]) -> f64 {
+        distance_to_facets(x, &self.facets_of::<D>(mesh, v))
+    }
+}
+
+/// Every pair of facet normals within [`SMOOTH_SURFACE_ANGLE_DEG`]; `count` > 0 demands exactly
+/// that many facets.
+fn smooth_enough<const D: usize>(facets: &[Facet<D>], count: usize) -> bool {
+    if facets.is_empty() || (count > 0 && facets.len() != count) {
+        return false;
+    }
+    let cos_max = SMOOTH_SURFACE_ANGLE_DEG.to_radians().cos();
+    facets
+        .iter()
+        .enumerate()
+        .all(|(i, f)| facets[i + 1..].iter().all(|g| (0..D).map(|k| f.n[k] * g.n[k]).sum::<f64>() >= cos_max))
+}
+
+/// The unit normal of the facet `p` (D nodes) pointing away from `opp`; `None` when degenerate.
+fn outward_normal<const D: usize>(p: &[[f64; D]; D], opp: &[f64; D]) -> Option<[f64; D]> {
+    let mut n = [0.0; D];
+    match D {
+        2 => {
+            let e = [p[1][0] - p[0][0], p[1][1] - p[0][1]];
+            n[0] = e[1];
+            n[1] = -e[0];
+        }
+        3 => {
+            let a = [p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]];
+            let b = [p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]];
+            n[0] = a[1] * b[2] - a[2] * b[1];
+            n[1] = a[2] * b[0] - a[0] * b[2];
+            n[2] = a[0] * b[1] - a[1] * b[0];
+        }
+        _ => return None,
+    }
+    let len = n.iter().map(|c| c * c).sum::<f64>().sqrt();
+    if !(len > 0.0 && len.is_finite()) {
+        return None;
+    }
+    let side: f64 = (0..D).map(|i| n[i] * (opp[i] - p[0][i])).sum();
+    let s = if side > 0.0 { -1.0 / len } else { 1.0 / len };
+    for c in &mut n {
+        *c *= s;
+    }
+    Some(n)
+}
+
+/// Distance from `x` to the union of `facets` (+inf when empty).
+pub fn distance_to_facets<const D: usize>(x: &[f64; D], facets: &[Facet<D>]) -> f64 {
+    facets.iter().map(|f| distance_to_simplex(x, &f.p)).fold(f64::INFINITY, f64::min)
+}
+
+/// Distance from `x` to the segment (D = 2) or triangle (D = 3) with nodes `p`.
+fn distance_to_simplex<const D: usize>(x: &[f64; D], p: &[[f64; D]; D]) -> f64 {
+    let sub = |a: &[f64; D], b: &[f64; D]| -> [f64; D] {
+        let mut r = [0.0; D];
+        for i in 0..D {
+            r[i] = a[i] - b[i];
+        }
+        r
+    };
+    let dot = |a: &[f64; D], b: &[f64; D]| -> f64 { (0..D).map(|i| a[i] * b[i]).sum() };
+    let seg = |a: &[f64; D], b: &[f64; D]| -> f64 {
+        let e = sub(b, a);
+        let ee = dot(&e, &e);
+        let t = if ee > 0.0 { (dot(&sub(x, a), &e) / ee).clamp(0.0, 1.0) } else { 0.0 };
+        let mut q = *a;
+        for i in 0..D {
+            q[i] += t * e[i];
+        }
+        let d = sub(x, &q);
+        dot(&d, &d).sqrt()
+    };
+    if D == 2 {
+        return seg(&p[0], &p[1]);
+    }
+    // Triangle: the closest point of its plane when it falls inside (barycentric
+    // coordinates from the Gram system), else the closest point of an edge.
+    let (e1, e2, w) = (sub(&p[1], &p[0]), sub(&p[2], &p[0]), sub(x, &p[0]));
+    let (a11, a12, a22) = (dot(&e1, &e1), dot(&e1, &e2), dot(&e2, &e2));
+    let (r1, r2) = (dot(&w, &e1), dot(&w, &e2));
+    let det = a11 * a22 - a12 * a12;
+    if det > 0.0 {
+        let s = (r1 * a22 - r2 * a12) / det;
+        let t = (r2 * a11 - r1 * a12) / det;
+        if s >= 0.0 && t >= 0.0 && s + t <= 1.0 {
+            let mut d = w;
+            for i in 0..D {
+                d[i] -= s * e1[i] + t * e2[i];
+            }
+            return dot(&d, &d).sqrt();
+        }
+    }
+    seg(&p[0], &p[1]).min(seg(&p[1], &p[2])).min(seg(&p[0], &p[2]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn distance_to_a_triangle() {
+        let p = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        assert!((distance_to_simplex(&[0.25, 0.25, 0.5], &p) - 0.5).abs() < 1e-15);
+        // Beyond the hypotenuse: its closest point (0.5, 0.5, 0).
+        assert!((distance_to_simplex(&[1.0, 1.0, 0.0], &p) - 0.5f64.sqrt()).abs() < 1e-15);
+        assert!((distance_to_simplex(&[-1.0, 0.0, 0.0], &p) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn quadric_is_the_sum_of_squared_plane_distances() {
+        let f = |n: [f64; 3], p: [f64; 3]| {
+            let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            Facet { p: [p, p, p], n: [n[0] / l, n[1] / l, n[2] / l] }
+        };
+        let fs = [f([0.0, 0.0, 1.0], [0.0, 0.0, 1.0]), f([1.0, 1.0, 0.0], [1.0, 0.0, 0.0])];
+        let (o, h) = ([0.5, -0.5, 2.0], 2.0);
+        let q = Quadric::local(&fs, &o, h);
+        let y = [0.3, -0.7, 0.2];
+        let x = [o[0] + h * y[0], o[1] + h * y[1], o[2] + h * y[2]];
+        let want: f64 =
+            fs.iter().map(|f| ((0..3).map(|i| f.n[i] * (x[i] - f.p[0][i])).sum::<f64>() / h).powi(2)).sum();
+        assert!((q.value(&y) - want).abs() < 1e-14);
+    }
+}

@@ -1,0 +1,352 @@
+//! Curved boundaries under a surface tolerance (`SmoothOptions::surface_tolerance`): no
+//! boundary vertex ends farther than ε h from the input boundary surface (distances computed
+//! here, independently, to every input boundary facet), nothing inverts, the worst never drops,
+//! runs are deterministic, real corners stay, `slide` and `fixed` are unchanged where nothing
+//! is curved; and the ellipsoid-constrained program of one star against dense sampling.
+
+use qcsmooth_core::criteria::curved::{solve_in_ellipsoid, SHELL};
+use qcsmooth_core::criteria::planar::program::star_program;
+use qcsmooth_core::criteria::spatial::program::simplex_star_program;
+use qcsmooth_core::criteria::{PlaceOptions, Spec};
+use qcsmooth_core::geom::SplitMix64;
+use qcsmooth_core::mesh::generate::{cube_tets, perturb, square_triangles};
+use qcsmooth_core::mesh::surface::{InputSurface, Quadric};
+use qcsmooth_core::mesh::validity::{cell_validity, Validity};
+use qcsmooth_core::mesh::BuildOptions;
+use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
+use qcsmooth_core::qcp::Family;
+use qcsmooth_core::smooth::optimal::{mesh_worst, optimal};
+use qcsmooth_core::smooth::{SmoothReport, SweepStats};
+use qcsmooth_core::{CellKind, Mesh};
+
+/// The unit square with its top side bulged to the parabola y = 1 + 4β x(1 − x); the top
+/// side's vertices are moved along it at random and the interior perturbed.
+fn bulged_square(n: usize, beta: f64, seed: u64) -> Mesh {
+    let (mut c, t) = square_triangles(n, n);
+    let mut rng = SplitMix64(seed);
+    let h = 1.0 / n as f64;
+    for i in 0..c.len() / 2 {
+        let (mut x, y) = (c[2 * i], c[2 * i + 1]);
+        if y == 1.0 && x > 0.0 && x < 1.0 {
+            x += rng.uniform(-0.4, 0.4) * h;
+        }
+        c[2 * i] = x;
+        c[2 * i + 1] = y + 4.0 * beta * x * (1.0 - x) * y;
+    }
+    let (mut m, _) = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap();
+    perturb(&mut m, 0.3, seed + 1);
+    m
+}
+
+/// The unit cube with its top face bulged to z = 1 + 16β x(1 − x) y(1 − y), its vertices
+/// moved along it at random, the interior perturbed.
+fn bulged_cube(n: usize, beta: f64, seed: u64) -> Mesh {
+    let (mut c, t) = cube_tets(n);
+    let mut rng = SplitMix64(seed);
+    let h = 1.0 / n as f64;
+    for i in 0..c.len() / 3 {
+        let (mut x, mut y, z) = (c[3 * i], c[3 * i + 1], c[3 * i + 2]);
+        if z == 1.0 && x > 0.0 && x < 1.0 && y > 0.0 && y < 1.0 {
+            x += rng.uniform(-0.3, 0.3) * h;
+            y += rng.uniform(-0.3, 0.3) * h;
+        }
+        c[3 * i] = x;
+        c[3 * i + 1] = y;
+        c[3 * i + 2] = z + 16.0 * beta * x * (1.0 - x) * y * (1.0 - y) * z;
+    }
+    let (mut m, _) = Mesh::build(3, c, &[(CellKind::Tetra, &t)], &BuildOptions::default()).unwrap();
+    perturb(&mut m, 0.25, seed + 1);
+    m
+}
+
+fn opts(eps: Option<f64>, boundary: Boundary, _dim: usize) -> SmoothOptions {
+    SmoothOptions {
+        method: Method::Optimal,
+        boundary,
+        surface_tolerance: eps,
+        sweeps: 8,
+        ..Default::default()
+    }
+}
+
+fn run(m: &mut Mesh, o: &SmoothOptions) -> (SmoothReport, Vec<f64>) {
+    let mut worst = Vec::new();
+    let rep = optimal(m, o, &mut |s: &SweepStats| {
+        worst.push(s.worst);
+        true
+    })
+    .unwrap();
+    (rep, worst)
+}
+
+/// Every boundary facet of the mesh (facets used by one cell), as node ids.
+fn boundary_facets(m: &Mesh) -> Vec<Vec<usize>> {
+    let mut all: Vec<Vec<usize>> = Vec::new();
+    for c in 0..m.n_cells() {
+        let n = m.cell(c);
+        for skip in 0..n.len() {
+            let mut f: Vec<usize> = (0..n.len()).filter(|&i| i != skip).map(|i| n[i] as usize).collect();
+            f.sort_unstable();
+            all.push(f);
+        }
+    }
+    all.sort();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < all.len() {
+        let j = (i..all.len()).find(|&j| all[j] != all[i]).unwrap_or(all.len());
+        if j - i == 1 {
+            out.push(all[i].clone());
+        }
+        i = j;
+    }
+    out
+}
+
+fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Closest point of triangle abc to p by Voronoi regions (Ericson, Real-Time Collision
+/// Detection, 5.1.5): a different construction from the library's.
+fn closest_on_triangle(p: [f64; 3], a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> [f64; 3] {
+    let lerp = |u: [f64; 3], w: [f64; 3], t: f64| [u[0] + t * w[0], u[1] + t * w[1], u[2] + t * w[2]];
+    let (ab, ac, ap) = (sub3(b, a), sub3(c, a), sub3(p, a));
+    let (d1, d2) = (dot3(ab, ap), dot3(ac, ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = sub3(p, b);
+    let (d3, d4) = (dot3(ab, bp), dot3(ac, bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return lerp(a, ab, d1 / (d1 - d3));
+    }
+    let cp = sub3(p, c);
+    let (d5, d6) = (dot3(ab, cp), dot3(ac, cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return lerp(a, ac, d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return lerp(b, sub3(c, b), (d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let den = 1.0 / (va + vb + vc);
+    let (v, w) = (vb * den, vc * den);
+    let q = lerp(a, ab, v);
+    lerp(q, ac, w)
+}
+
+/// Distance from p to the input boundary (every boundary facet of `m0`).
+fn surface_distance(m0: &Mesh, facets: &[Vec<usize>], p: &[f64]) -> f64 {
+    let mut best = f64::INFINITY;
+    for f in facets {
+        let d = if m0.dim() == 2 {
+            let (a, b) = (m0.point::<2>(f[0]), m0.point::<2>(f[1]));
+            let e = [b[0] - a[0], b[1] - a[1]];
+            let t =
+                (((p[0] - a[0]) * e[0] + (p[1] - a[1]) * e[1]) / (e[0] * e[0] + e[1] * e[1])).clamp(0.0, 1.0);
+            ((p[0] - a[0] - t * e[0]).powi(2) + (p[1] - a[1] - t * e[1]).powi(2)).sqrt()
+        } else {
+            let q = closest_on_triangle([p[0], p[1], p[2]], m0.point(f[0]), m0.point(f[1]), m0.point(f[2]));
+            dot3(sub3([p[0], p[1], p[2]], q), sub3([p[0], p[1], p[2]], q)).sqrt()
+        };
+        best = best.min(d);
+    }
+    best
+}
+
+/// The properties of one run under tolerance `eps`; returns (worst with the tolerance, with
+/// slide alone, curved vertices that moved).
+fn check_run(m0: &Mesh, eps: f64) -> (f64, f64, usize) {
+    let d = m0.dim();
+    let o = opts(Some(eps), Boundary::Slide, d);
+    let spec = Spec::parse(&o.criterion, m0).unwrap();
+    let before = mesh_worst(m0, &spec);
+    let mut m = m0.clone();
+    let (rep, worst) = run(&mut m, &o);
+    // The worst never drops, sweep after sweep.
+    assert!(worst[0] >= before, "{worst:?} from {before}");
+    for w in worst.windows(2) {
+        assert!(w[1] >= w[0], "worst dropped: {worst:?}");
+    }
+    for c in 0..m.n_cells() {
+        assert_eq!(cell_validity(&m, c), Validity::Valid, "cell {c}");
+    }
+    m.check_invariants().unwrap();
+    // No boundary vertex farther than ε h from the input surface; real corners unmoved.
+    let facets = boundary_facets(m0);
+    let mut moved_off = 0;
+    let mut max_rel: f64 = 0.0;
+    for v in (0..m.n_vertices()).filter(|&v| m0.is_boundary(v)) {
+        let (p0, p) = (&m0.coords()[v * d..v * d + d], &m.coords()[v * d..v * d + d]);
+        let h = m0.mean_edge_length(v);
+        let dist = surface_distance(m0, &facets, p);
+        assert!(dist <= eps * h * (1.0 + 1e-12), "vertex {v}: {dist} from the surface, bound {}", eps * h);
+        max_rel = max_rel.max(dist / h);
+        if dist > 1e-9 * h {
+            moved_off += 1;
+        }
+        // A vertex where the bulge meets a flat side is a ridge of about 90°, and a corner of the
+        // box is a corner: they stay.
+        let on_ridge = if d == 2 {
+            (p0[0] == 0.0 || p0[0] == 1.0) && (p0[1] == 0.0 || p0[1] >= 1.0)
+        } else {
+            let sides = p0.iter().take(2).filter(|&&c| c == 0.0 || c == 1.0).count();
+            sides >= 1 && p0[2] >= 1.0 || sides == 2 && p0[2] == 0.0
+        };
+        if on_ridge {
+            assert_eq!(p0, p, "ridge vertex {v} moved");
+        }
+    }
+    // The report's largest distance is an upper bound of the true one, itself within ε.
+    let dom = rep.domain.clone().unwrap();
+    assert!(dom.curved_vertices > 0);
+    assert!(dom.max_surface_distance_rel <= eps * (1.0 + 1e-12));
+    assert!(dom.max_surface_distance_rel >= max_rel * (1.0 - 1e-9) - 1e-15);
+    // Deterministic.
+    let mut again = m0.clone();
+    run(&mut again, &o);
+    assert_eq!(again.coords(), m.coords());
+    let mut slid = m0.clone();
+    run(&mut slid, &opts(None, Boundary::Slide, d));
+    (mesh_worst(&m, &spec), mesh_worst(&slid, &spec), moved_off)
+}
+
+#[test]
+fn planar_curved_sides_stay_within_the_tolerance() {
+    let mut lifted = 0;
+    for seed in 0..4 {
+        let m0 = bulged_square(8, 0.15, seed);
+        let (with, slide, off) = check_run(&m0, 0.05);
+        assert!(off > 0, "seed {seed}: no vertex left the surface");
+        assert!(with >= slide - 1e-9, "seed {seed}: tolerance {with} < slide {slide}");
+        lifted += (with > slide + 1e-6) as usize;
+    }
+    assert!(lifted >= 2, "the tolerance lifted the worst angle on {lifted} of 4 meshes");
+}
+
+#[test]
+fn curved_faces_of_tetrahedra_stay_within_the_tolerance() {
+    let mut lifted = 0;
+    for seed in 0..2 {
+        let m0 = bulged_cube(4, 0.1, seed);
+        let (with, slide, off) = check_run(&m0, 0.05);
+        assert!(off > 0, "seed {seed}: no vertex left the surface");
+        lifted += (with > slide + 1e-6) as usize;
+    }
+    assert!(lifted >= 1, "the tolerance lifted the worst dihedral on {lifted} of 2 meshes");
+}
+
+#[test]
+fn without_curved_vertices_a_tolerance_changes_nothing() {
+    // A square and a cube have no curved boundary vertex: slide with and without a tolerance
+    // give the same bits, and fixed stays fixed.
+    let (c, t) = square_triangles(6, 6);
+    let (mut sq, _) = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap();
+    perturb(&mut sq, 0.3, 5);
+    let (c, t) = cube_tets(3);
+    let (mut cu, _) = Mesh::build(3, c, &[(CellKind::Tetra, &t)], &BuildOptions::default()).unwrap();
+    perturb(&mut cu, 0.25, 5);
+    for m0 in [sq, cu] {
+        let d = m0.dim();
+        let (mut a, mut b) = (m0.clone(), m0.clone());
+        let (ra, _) = run(&mut a, &opts(Some(0.1), Boundary::Slide, d));
+        run(&mut b, &opts(None, Boundary::Slide, d));
+        assert_eq!(a.coords(), b.coords());
+        assert_eq!(ra.domain.unwrap().curved_vertices, 0);
+    }
+    // A tolerance needs the sliding boundary.
+    let mut m = bulged_square(4, 0.15, 1);
+    assert!(optimal(&mut m, &opts(Some(0.1), Boundary::Fixed, 2), &mut |_: &SweepStats| true).is_err());
+    assert!(optimal(&mut m, &opts(Some(0.0), Boundary::Slide, 2), &mut |_: &SweepStats| true).is_err());
+    assert!(optimal(&mut m, &opts(Some(f64::NAN), Boundary::Slide, 2), &mut |_: &SweepStats| true).is_err());
+}
+
+/// The program over kernel ∩ {Q ≤ r²} against dense sampling: the solve's point is feasible
+/// for the full bound, no sample of the set with the shrunk bound ([`SHELL`]) beats it, and the
+/// best sample comes close.
+#[test]
+fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
+    let po = PlaceOptions::default();
+    let mut checked = 0;
+    // Planar stars of curved boundary vertices.
+    for seed in 0..6 {
+        let m = bulged_square(6, 0.2, 100 + seed);
+        let spec = Spec::parse(&[], &m).unwrap();
+        let surf = InputSurface::new(&m);
+        let mut rng = SplitMix64(seed);
+        for v in (0..m.n_vertices()).filter(|&v| m.is_boundary(v) && surf.curved(&m, v)) {
+            let prog = star_program(&m, v, &spec).unwrap();
+            let q = Quadric::local(&surf.facets_of::<2>(&m, v), &prog.origin, prog.h);
+            let r2 = rng.uniform(0.02, 0.2).powi(2);
+            let sol = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, r2, &po).unwrap();
+            assert!(sol.optimal, "seed {seed} vertex {v}: not certified ({} cuts)", sol.cuts);
+            assert!(q.value(&sol.x) <= r2 * (1.0 + 1e-12));
+            assert!(prog.kernel.iter().all(|k| k.violation(&sol.x) <= 1e-12));
+            let obj = |y: &[f64; 2]| prog.pieces.iter().map(|p| p.value(y)).fold(f64::NEG_INFINITY, f64::max);
+            let t_sol = obj(&sol.x);
+            // The program bounds Q by the shrunk radius: samples of that set cannot beat it.
+            let inner = r2 * (1.0 - SHELL).powi(2);
+            let (n, span) = (400, 1.2);
+            let mut best = f64::INFINITY;
+            for i in 0..=n {
+                for j in 0..=n {
+                    let y =
+                        [span * (2.0 * i as f64 / n as f64 - 1.0), span * (2.0 * j as f64 / n as f64 - 1.0)];
+                    if q.value(&y) <= inner && prog.kernel.iter().all(|k| k.violation(&y) <= 0.0) {
+                        best = best.min(obj(&y));
+                    }
+                }
+            }
+            assert!(t_sol <= best + 1e-9 * (1.0 + best.abs()), "v {v}: optimum {t_sol} > sample {best}");
+            assert!(best - t_sol <= 2e-2 * (1.0 + t_sol.abs()), "v {v}: sample {best} far above {t_sol}");
+            checked += 1;
+        }
+    }
+    // Stars of curved boundary vertices of tetrahedra.
+    for seed in 0..2 {
+        let m = bulged_cube(3, 0.12, 200 + seed);
+        let spec = Spec::parse(&[], &m).unwrap();
+        let surf = InputSurface::new(&m);
+        for v in (0..m.n_vertices()).filter(|&v| m.is_boundary(v) && surf.curved(&m, v)) {
+            let prog = simplex_star_program::<3>(&m, v, &spec);
+            let q = Quadric::local(&surf.facets_of::<3>(&m, v), &prog.origin, prog.h);
+            let r2 = 0.08f64.powi(2);
+            let sol = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, r2, &po).unwrap();
+            assert!(sol.optimal, "seed {seed} vertex {v}: not certified ({} cuts)", sol.cuts);
+            assert!(q.value(&sol.x) <= r2 * (1.0 + 1e-12));
+            let obj = |y: &[f64; 3]| prog.pieces.iter().map(|p| p.value(y)).fold(f64::NEG_INFINITY, f64::max);
+            let t_sol = obj(&sol.x);
+            // The program bounds Q by the shrunk radius: samples of that set cannot beat it.
+            let inner = r2 * (1.0 - SHELL).powi(2);
+            let (n, span) = (60, 0.6);
+            let mut best = f64::INFINITY;
+            for i in 0..=n {
+                for j in 0..=n {
+                    for k in 0..=n {
+                        let g = |a: usize| span * (2.0 * a as f64 / n as f64 - 1.0);
+                        let y = [g(i), g(j), g(k)];
+                        if q.value(&y) <= inner && prog.kernel.iter().all(|h| h.violation(&y) <= 0.0) {
+                            best = best.min(obj(&y));
+                        }
+                    }
+                }
+            }
+            assert!(t_sol <= best + 1e-9 * (1.0 + best.abs()), "v {v}: optimum {t_sol} > sample {best}");
+            assert!(best - t_sol <= 5e-2 * (1.0 + t_sol.abs()), "v {v}: sample {best} far above {t_sol}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 10, "{checked} stars checked");
+}
