@@ -22,6 +22,8 @@ DEFAULT_METHOD = "smart-laplace"
 DEFAULT_SWEEPS = 20
 #: Default move tolerance relative to the local edge length (same source).
 DEFAULT_TOL = 1e-6
+#: Largest surface tolerance, relative to the local edge length (same source).
+MAX_SURFACE_TOLERANCE = 0.5
 
 Progress = Callable[[Dict[str, Any]], Optional[bool]]
 CriterionSpec = Union[str, Sequence[Union[str, Tuple[str, float]]], None]
@@ -160,18 +162,27 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: str, measure: Op
                  criterion: CriterionSpec, sweeps: int, tol: float, fixed: Optional[np.ndarray],
                  only_below: Optional[float], allow_inverted: bool, progress: Optional[Progress],
                  seed: Optional[int], cell_ids: Optional[np.ndarray],
-                 boundary: str = "fixed") -> Tuple[np.ndarray, SmoothReport]:
+                 boundary: str = "fixed",
+                 surface_tolerance: Optional[float] = None) -> Tuple[np.ndarray, SmoothReport]:
     crit = parse_criterion(criterion)
     _check_options(method, measure, crit, sweeps, tol, only_below)
     if boundary not in ("fixed", "slide"):
         raise InvalidOptionError(f"unknown boundary '{boundary}' (known: fixed, slide)")
+    if surface_tolerance is not None:
+        if isinstance(surface_tolerance, bool) or not isinstance(surface_tolerance, (int, float, np.number)) \
+                or not (0 < float(surface_tolerance) <= MAX_SURFACE_TOLERANCE):
+            raise InvalidOptionError(
+                f"surface_tolerance must be a number in (0, {MAX_SURFACE_TOLERANCE}], got {surface_tolerance!r}")
+        if boundary != "slide":
+            raise InvalidOptionError("surface_tolerance needs boundary='slide'")
+        surface_tolerance = float(surface_tolerance)
     t0 = time.perf_counter()
     mesh = _build(points, blocks, fixed, allow_inverted)
     diag = dict(mesh.diagnostics)
     _warn_diagnostics(diag, cell_ids)
     kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=crit, sweeps=int(sweeps),
                                   tol=float(tol), only_below=only_below, progress=progress,
-                                  boundary=boundary)
+                                  boundary=boundary, surface_tolerance=surface_tolerance)
     if seed is not None:
         kwargs["seed"] = int(seed)
     raw = dict(mesh.smooth(**kwargs))
@@ -197,6 +208,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: str, measure: Op
         worst_after=worst_after,
         on_margin=[int(v) for v in raw.get("on_margin", [])],
         approximate=int(raw.get("approximate", 0)),
+        domain=dict(raw["domain"]) if raw.get("domain") is not None else None,
         moved=int(moved_mask.sum()),
         max_displacement=disp,
         n_vertices=int(mesh.n_vertices),
@@ -224,6 +236,7 @@ def smooth(
     progress: Optional[Progress] = None,
     seed: Optional[int] = None,
     boundary: str = "slide",
+    surface_tolerance: Optional[float] = None,
 ) -> Tuple[np.ndarray, SmoothReport]:
     """Smooths a triangle / quad / tetrahedral (or d-simplex) mesh; the domain never changes.
 
@@ -272,6 +285,14 @@ def smooth(
         their flat facet or along their straight feature edge (tetrahedra), to the optimum of
         their star restricted to it. The domain is unchanged; corners and fixed vertices never
         move. ``fixed``: every boundary vertex stays, bit for bit.
+    surface_tolerance : float, optional
+        Curved boundaries (with ``boundary="slide"``): a boundary vertex on a smooth curved
+        part of the boundary (no two of its boundary faces more than 45° apart; sharper corners
+        and ridges stay) may leave the input surface by at most this fraction of its local edge
+        length, bounded by its quadric error about the planes of its input boundary faces (a
+        convex constraint: the placement stays a global optimum). The area or volume then
+        changes slightly; ``report.domain`` gives the change and the largest distance from the
+        input surface. At most 0.5; default: curved boundaries stay.
 
     Returns
     -------
@@ -289,7 +310,8 @@ def smooth(
     mask = _fixed_mask(fixed, len(pts))
     return _smooth_core(pts, blocks, method=method, measure=measure, criterion=criterion, sweeps=sweeps,
                         tol=tol, fixed=mask, only_below=only_below, allow_inverted=allow_inverted,
-                        progress=progress, seed=seed, cell_ids=None, boundary=boundary)
+                        progress=progress, seed=seed, cell_ids=None, boundary=boundary,
+                        surface_tolerance=surface_tolerance)
 
 
 def _quality_core(points: np.ndarray, blocks: Blocks, cell_ids: np.ndarray) -> QualityReport:
@@ -392,6 +414,7 @@ def smooth_mesh(
     progress: Optional[Progress] = None,
     seed: Optional[int] = None,
     boundary: str = "slide",
+    surface_tolerance: Optional[float] = None,
 ) -> Tuple[Any, SmoothReport]:
     """Smooths a :class:`meshio.Mesh`, or a ``pyvista.UnstructuredGrid`` / ``pyvista.PolyData``;
     returns a new mesh of the same type with the same cells and data.
@@ -409,7 +432,7 @@ def smooth_mesh(
 
     kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=criterion, sweeps=sweeps, tol=tol,
                                   only_below=only_below, allow_inverted=allow_inverted, progress=progress,
-                                  seed=seed, boundary=boundary)
+                                  seed=seed, boundary=boundary, surface_tolerance=surface_tolerance)
     if _pyvista.is_pyvista(mesh):
         _pyvista.check(mesh)
         pts = as_points(_pyvista.points(mesh))

@@ -108,6 +108,7 @@ class Mesh:
         seed: int = ...,
         progress: Optional[Callable[[SweepStats], Union[bool, None]]] = None,
         boundary: str = "fixed",
+        surface_tolerance: Optional[float] = None,
     ) -> SmoothResult:
         """Smooths in place and returns the report. If the progress callback returns False
         (StoppedError), on Ctrl-C (KeyboardInterrupt) or any error, the coordinates are restored."""

@@ -175,7 +175,13 @@ class SmoothReport:
     ``judged_by`` (the measure or criterion the run optimised); ``on_margin`` lists vertices
     whose optimum sat on the safety margin inside their star's kernel; ``moved`` counts the
     vertices whose coordinates changed and ``max_displacement`` is the largest move in the
-    input's length unit. Items are also reachable as ``report["stop"]``.
+    input's length unit. ``domain`` (optimal and combined runs; None for the Laplacian
+    methods) holds the area or volume before and after (``measure_before``,
+    ``measure_after``), the number of boundary vertices a surface tolerance let leave the
+    surface (``curved_vertices``) and the largest distance of one from its input boundary
+    faces (``max_surface_distance`` in the input's unit, ``max_surface_distance_rel`` relative
+    to its local edge length, the unit of the tolerance). Items are also reachable as
+    ``report["stop"]``.
     """
 
     method: str
@@ -195,6 +201,7 @@ class SmoothReport:
     seconds: float = 0.0
     criterion: Optional[List[Any]] = None
     measure: Optional[str] = None
+    domain: Optional[Dict[str, Any]] = None
 
     def __getitem__(self, key: str) -> Any:
         if key not in self.__dataclass_fields__:

@@ -65,6 +65,15 @@ fn report_dict<'py>(py: Python<'py>, r: &SmoothReport) -> PyResult<Bound<'py, Py
     out.set_item("judged_by", r.judged_by.clone())?;
     out.set_item("on_margin", r.on_margin.clone())?;
     out.set_item("approximate", r.approximate)?;
+    if let Some(d) = &r.domain {
+        let dom = PyDict::new(py);
+        dom.set_item("measure_before", d.measure_before)?;
+        dom.set_item("measure_after", d.measure_after)?;
+        dom.set_item("curved_vertices", d.curved_vertices)?;
+        dom.set_item("max_surface_distance", d.max_surface_distance)?;
+        dom.set_item("max_surface_distance_rel", d.max_surface_distance_rel)?;
+        out.set_item("domain", dom)?;
+    }
     Ok(out)
 }
 
@@ -312,7 +321,7 @@ impl PyMesh {
 
     /// Smooths the mesh in place; returns the run's report as a dict. On any error, or
     /// Ctrl-C (KeyboardInterrupt), the coordinates are restored to what they were.
-    #[pyo3(signature = (method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None, boundary="fixed"))]
+    #[pyo3(signature = (method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None, boundary="fixed", surface_tolerance=None))]
     #[allow(clippy::too_many_arguments)]
     fn smooth<'py>(
         &mut self,
@@ -326,6 +335,7 @@ impl PyMesh {
         seed: u64,
         progress: Option<Py<PyAny>>,
         boundary: &str,
+        surface_tolerance: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let boundary = options::Boundary::from_name(boundary).ok_or_else(|| {
             InvalidOptionError::new_err(format!("unknown boundary '{boundary}' (known: fixed, slide)"))
@@ -344,6 +354,7 @@ impl PyMesh {
             only_below,
             seed,
             boundary,
+            surface_tolerance,
         };
         let saved = self.mesh.coords().to_vec();
         let mut py_err: Option<PyErr> = None;

@@ -14,7 +14,7 @@ import warnings
 from typing import List, NoReturn, Optional, Sequence
 
 from .. import __version__
-from .._api import DEFAULT_METHOD, DEFAULT_SWEEPS, DEFAULT_TOL, METHODS
+from .._api import DEFAULT_METHOD, DEFAULT_SWEEPS, DEFAULT_TOL, MAX_SURFACE_TOLERANCE, METHODS
 from ..errors import InvalidOptionError, QcsmoothError, QcsmoothWarning
 
 PROG = "qcsmooth"
@@ -69,6 +69,16 @@ def _nonneg_float(text: str) -> float:
     return v
 
 
+def _surface_tolerance(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (0 < v <= MAX_SURFACE_TOLERANCE):
+        raise argparse.ArgumentTypeError(f"must be in (0, {MAX_SURFACE_TOLERANCE:g}], got {text}")
+    return v
+
+
 def _finite_float(text: str) -> float:
     try:
         v = float(text)
@@ -88,8 +98,10 @@ examples:
   qcsmooth smooth tangled.vtk out.vtk --allow-inverted -q
   qcsmooth smooth in.vtk out.vtk -m optimal --json > run.json
 
-The domain never changes: the boundary stays (with --boundary slide, its vertices on flat
-sides, facets and straight feature edges slide within them). Vertices with a nonzero
+The domain never changes unless --surface-tolerance allows it: the boundary stays (with
+--boundary slide, the default, its vertices on flat sides, facets and straight feature edges
+slide within them; with --surface-tolerance EPS, vertices of smooth curved boundary parts may
+also leave the surface by at most EPS times their local edge length). Vertices with a nonzero
 point-data value 'fixed', those named by --fixed, and the vertices of vertex/line cells (and
 of triangles next to tetrahedra), which are carried through unchanged, never move. Point and
 cell data are kept.
@@ -148,6 +160,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--boundary", choices=("fixed", "slide"), default="slide",
                    help="fixed: the boundary stays; slide: optimal/combined also slide boundary vertices within "
                    "their flat sides, facets and straight feature edges (the domain is unchanged) (default: slide)")
+    s.add_argument("--surface-tolerance", type=_surface_tolerance, metavar="EPS",
+                   help="curved boundaries (with --boundary slide): a boundary vertex on a smooth curved part "
+                   "(no two of its boundary faces more than 45 degrees apart) may leave the input surface by at "
+                   f"most EPS times its local edge length, EPS in (0, {MAX_SURFACE_TOLERANCE:g}]; "
+                   "corners and ridges stay (default: curved boundaries stay)")
     s.add_argument("--allow-inverted", action="store_true",
                    help="accept inverted input elements and leave them (and their vertices) alone")
     s.add_argument("-r", "--report", metavar="PNG", help="also write a before/after figure")

@@ -184,6 +184,11 @@ def cmd_smooth(args: Any) -> int:
     criterion = parse_criterion(args.criterion)
     if criterion is not None and args.method in ("laplace", "smart-laplace"):
         raise UsageError(f"--criterion is used by -m optimal and -m combined, not by -m {args.method} (use --measure)")
+    if args.surface_tolerance is not None:
+        if args.method in ("laplace", "smart-laplace"):
+            raise UsageError(f"--surface-tolerance is used by -m optimal and -m combined, not by -m {args.method}")
+        if args.boundary != "slide":
+            raise UsageError("--surface-tolerance needs --boundary slide")
     mesh = read_mesh(args.input)
     extra_fixed = fixed_vertices(mesh, args.fixed)
     before = _api.quality_mesh(mesh)
@@ -191,7 +196,7 @@ def cmd_smooth(args: Any) -> int:
         out, report = _api.smooth_mesh(
             mesh, method=args.method, measure=args.measure, criterion=criterion, sweeps=args.sweeps,
             tol=args.tol, fixed=extra_fixed, only_below=args.only_below, allow_inverted=args.allow_inverted,
-            progress=bar, boundary=args.boundary,
+            progress=bar, boundary=args.boundary, surface_tolerance=args.surface_tolerance,
         )
     after = _api.quality_mesh(out)
     write_mesh(args.output, out)

@@ -147,9 +147,28 @@ def run_summary(report: Any, before: Any, after: Any, *, input: Optional[str] = 
         "max_displacement": _num(report.max_displacement),
         "placements": placements(report),
         "on_margin": [int(v) for v in report.on_margin],
+        "domain": domain(report),
         "sweep_log": report.to_dict()["sweeps"],
         "diagnostics": {k: report.diagnostics[k] for k in sorted(report.diagnostics)},
         "quality": {"before": before.to_dict(), "after": after.to_dict()},
+    }
+
+
+def domain(report: Any) -> Optional[Dict[str, Any]]:
+    """The run's domain change (optimal and combined runs): area or volume before and after,
+    their relative change, and how far vertices left the input boundary surface under a
+    surface tolerance (absolute and relative to the local edge length); None otherwise."""
+    d = getattr(report, "domain", None)
+    if not d:
+        return None
+    before, after = float(d["measure_before"]), float(d["measure_after"])
+    return {
+        "measure_before": before,
+        "measure_after": after,
+        "measure_change_rel": (after - before) / abs(before) if before else None,
+        "curved_vertices": int(d["curved_vertices"]),
+        "max_surface_distance": float(d["max_surface_distance"]),
+        "max_surface_distance_rel": float(d["max_surface_distance_rel"]),
     }
 
 
@@ -188,4 +207,11 @@ def summary_lines(s: Dict[str, Any]) -> List[str]:
     elif p["quasi_convex"] is None:
         line += "; quasi-convexity of the criterion unknown"
     lines.append(line)
+    d = s.get("domain")
+    if d and d["curved_vertices"]:
+        lines.append(
+            f"surface: {d['curved_vertices']} curved boundary vertices free within the tolerance; "
+            f"largest distance from the input surface {d['max_surface_distance']:.3g} "
+            f"({d['max_surface_distance_rel']:.3g} of the local edge length); "
+            f"area/volume {d['measure_before']:.6g} -> {d['measure_after']:.6g} ({d['measure_change_rel']:+.2e})")
     return lines
