@@ -583,7 +583,8 @@ def qcsmooth_executable() -> str:
 
 
 def qcsmooth_cli(points, tets, fixed, workdir: Path, method: str, criterion: str | None = None,
-                 sweeps: int = SWEEPS, boundary: str = "fixed") -> tuple[np.ndarray, float]:
+                 sweeps: int = SWEEPS, boundary: str = "fixed",
+                 surface_tolerance: float | None = None) -> tuple[np.ndarray, float]:
     """`qcsmooth smooth IN OUT -m METHOD [-c CRITERION] -s SWEEPS -f FIXEDFILE -q` on a VTK
     file: (new points, wall time of the process). Raises RuntimeError with the tool's message
     when it fails."""
@@ -602,6 +603,8 @@ def qcsmooth_cli(points, tets, fixed, workdir: Path, method: str, criterion: str
         cmd[6:6] = ["-c", criterion]
     if boundary != "fixed":
         cmd[6:6] = ["--boundary", boundary]
+    if surface_tolerance is not None:
+        cmd[6:6] = ["--surface-tolerance", str(surface_tolerance)]
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True)
     dt = time.perf_counter() - t0
@@ -774,6 +777,173 @@ def markdown(rows: list[dict], startup: float | None = None) -> list[str]:
         + (f" (min dihedral {d:.2f}, which no smoother with a fixed boundary can exceed)" if k else "")
         for name, (src, k, d) in caps.items()) + "."]
     return lines
+
+
+# --------------------------------------------------------------------------------------------
+# Curved boundaries
+
+
+def boundary_triangles(tets: np.ndarray) -> np.ndarray:
+    """The faces used by one tetrahedron, as (k, 3) vertex ids."""
+    faces = np.concatenate([tets[:, [1, 2, 3]], tets[:, [0, 2, 3]], tets[:, [0, 1, 3]], tets[:, [0, 1, 2]]])
+    key = np.sort(faces, axis=1)
+    uniq, count = np.unique(key, axis=0, return_counts=True)
+    return uniq[count == 1]
+
+
+def _segment_distances(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    e = b - a
+    w = p[:, None, :] - a[None]
+    t = np.clip((w * e[None]).sum(-1) / (e * e).sum(-1)[None], 0.0, 1.0)
+    return np.linalg.norm(w - t[..., None] * e[None], axis=-1)
+
+
+def _triangle_distances(q: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Distance from the point q (3,) to each triangle of tri (m, 3, 3)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    h = ((q[None] - a) * n).sum(-1)
+    foot = q[None] - h[:, None] * n
+    inside = np.ones(len(tri), dtype=bool)
+    for u, v in ((a, b), (b, c), (c, a)):
+        inside &= (np.cross(v - u, foot - u) * n).sum(-1) >= 0
+    d = np.where(inside, np.abs(h), np.inf)
+    for u, v in ((a, b), (b, c), (c, a)):
+        d = np.minimum(d, _segment_distances(q[None], u, v)[0])
+    return d
+
+
+def surface_distances(p: np.ndarray, p0: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Distance from each point of p (n, 3) to the nearest triangle of tri (m, 3, 3), where
+    p0 holds the points' input positions, on the surface: a point within |p − p0| of the
+    surface meets it in a triangle whose centroid lies within |p − p0| plus the largest
+    centroid-to-node distance, so only those triangles (a k-d tree query) are measured."""
+    from scipy.spatial import cKDTree
+
+    cen = tri.mean(axis=1)
+    reach = float(np.linalg.norm(tri - cen[:, None], axis=2).max(initial=0.0))
+    tree = cKDTree(cen)
+    disp = np.linalg.norm(p - p0, axis=1)
+    out = np.zeros(len(p))
+    for i in np.flatnonzero(disp > 0):
+        near = tree.query_ball_point(p[i], disp[i] * (1 + 1e-9) + reach)
+        out[i] = _triangle_distances(p[i], tri[near]).min(initial=disp[i])
+    return out
+
+
+def mean_edge_lengths(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Mean length of the edges at each vertex."""
+    e = edges_of(tets)
+    length = np.linalg.norm(points[e[:, 0]] - points[e[:, 1]], axis=1)
+    s, cnt = np.zeros(len(points)), np.zeros(len(points))
+    np.add.at(s, e[:, 0], length)
+    np.add.at(s, e[:, 1], length)
+    np.add.at(cnt, e.ravel(), 1)
+    return s / np.maximum(cnt, 1)
+
+
+#: The cases of the curved-boundary table: meshes with curved boundary parts.
+CURVED_CASES = [("tetgen-sphere", "tetgen", 0.15), ("cub_wedge_like", "file", None)]
+#: The surface tolerances of its rows.
+SURFACE_TOLERANCES = (0.05, 0.2)
+
+
+def curved_rows(cases=CURVED_CASES, criterion: str = CRITERIA[0], sweeps: int = SWEEPS,
+                repeats: int = 3, seed: int = 1) -> list[dict]:
+    """One case per mesh with curved boundary parts: qcsmooth optimal with `fixed`, `slide`
+    and each surface tolerance, and mmg3d moving vertices on its surface model; the quality,
+    the change of volume and the largest distance of a vertex from the input boundary surface
+    (relative to its input mean edge length, and absolute), computed here with numpy."""
+    rows = []
+    for name, kind, h in cases:
+        try:
+            case = make_case(name, kind, h, seed=seed)
+        except ImportError:
+            continue
+        if case is None:
+            continue
+        n = len(case.points)
+        bnd = boundary_vertices(case.tets, n)
+        held = case.fixed & ~bnd
+        tri = case.points[boundary_triangles(case.tets)]
+        scale = mean_edge_lengths(case.points, case.tets)
+        volume0 = signed_volumes(case.points, case.tets).sum()
+        runs = [("input", None), ("optimal", "fixed"), ("optimal", "slide")]
+        runs += [("optimal", eps) for eps in SURFACE_TOLERANCES] + [("mmg3d-optim-surface", None)]
+        with tempfile.TemporaryDirectory(prefix="curved-") as tmp:
+            work = Path(tmp)
+            for method, mode in runs:
+                if method == "input":
+                    label = "input"
+                elif method == "optimal":
+                    label = f"optimal {criterion} " + (f"--boundary {mode}" if isinstance(mode, str)
+                                                       else f"--surface-tolerance {mode:g}")
+                else:
+                    label = method
+                row = {"mesh": name, "vertices": n, "tets": len(case.tets), "method": label, "error": None}
+                try:
+                    if method == "input":
+                        pts, dt = case.points, float("nan")
+                    elif method == "mmg3d-optim-surface":
+                        pts, dt = _timed(lambda: mmg_optim(case.points, case.tets, held, work, options=()), repeats)
+                    elif isinstance(mode, str):
+                        keep = case.fixed if mode == "fixed" else held
+                        pts, dt = _timed(lambda: qcsmooth_cli(case.points, case.tets, keep, work, method, criterion,
+                                                              sweeps, boundary=mode), repeats)
+                    else:
+                        pts, dt = _timed(lambda: qcsmooth_cli(case.points, case.tets, held, work, method, criterion,
+                                                              sweeps, boundary="slide", surface_tolerance=mode), repeats)
+                except Exception as e:  # noqa: BLE001
+                    row["error"] = " ".join(str(e).split()) or type(e).__name__
+                    rows.append(row)
+                    continue
+                q = quality(pts, case.tets)
+                d = surface_distances(pts[bnd], case.points[bnd], tri)
+                row.update(min_dihedral=q.min_dihedral, min_radius_ratio=q.min_radius_ratio, inverted=q.inverted,
+                           time_s=dt, volume_change=(signed_volumes(pts, case.tets).sum() - volume0) / volume0,
+                           dist=float(d.max(initial=0.0)), dist_rel=float((d / scale[bnd]).max(initial=0.0)),
+                           moved_off=int(np.count_nonzero(d > 1e-12 * scale[bnd])))
+                rows.append(row)
+    return rows
+
+
+def curved_markdown(rows: list[dict]) -> list[str]:
+    lines = [
+        "### Curved boundaries",
+        "",
+        "Meshes with curved boundary parts (the perturbed TetGen sphere and Mesquite's "
+        f"cub_wedge_like.vtk as above), {SWEEPS} sweeps of `optimal min-mean-ratio` with the "
+        "boundary fixed, sliding (flat features only: a sphere has none), or with a surface "
+        "tolerance (boundary vertices of smooth curved parts may leave the surface by that "
+        "fraction of their local edge length), against mmg3d moving vertices only on its own "
+        "surface model. Computed with numpy: the signed change of the total volume, and the "
+        "largest distance of a boundary vertex from the input boundary triangles (absolute, and "
+        "relative to the vertex's input mean edge length); `off` counts the boundary vertices "
+        "that left the input surface.",
+        "",
+        "| mesh | vertices / tets | method | min dihedral | min radius ratio | inv | vol change | largest distance (rel) | largest distance | off | time (s) |",
+        "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    last = None
+    for r in rows:
+        mesh = r["mesh"] if r["mesh"] != last else ""
+        size = f"{r['vertices']:,} / {r['tets']:,}" if r["mesh"] != last else ""
+        last = r["mesh"]
+        if r["error"]:
+            lines.append(f"| {mesh} | {size} | {r['method']} | n/a ({short_error(r['error'])}) | | | | | | | |")
+            continue
+        t = "" if np.isnan(r["time_s"]) else f"{r['time_s']:.2f}"
+        lines.append(
+            f"| {mesh} | {size} | {r['method']} | {r['min_dihedral']:.2f} | {r['min_radius_ratio']:.4f} | "
+            f"{r['inverted']} | {r['volume_change']:+.1e} | {r['dist_rel']:.3f} | {r['dist']:.1e} | "
+            f"{r['moved_off']} | {t} |")
+    return lines
+
+
+def curved_table(quick: bool = False) -> list[str]:
+    """The curved-boundary section of bench/run.py."""
+    return curved_markdown(curved_rows(repeats=1 if quick else 3))
 
 
 def table(quick: bool = False) -> list[str]:

@@ -462,6 +462,7 @@ def main(argv: list[str] | None = None) -> int:
     import peers3d  # meshes whose generator (gmsh, tetgen) is missing are left out
 
     sections.append(peers3d.table(args.quick))
+    sections.append(peers3d.curved_table(args.quick))
     if EXAMPLES != PLAIN:
         sections.append(build_comparison(args.quick))
     cmd = "make bench" + ("  (python bench/run.py --quick)" if args.quick else "")

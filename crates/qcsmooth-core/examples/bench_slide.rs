@@ -7,6 +7,8 @@
 //! plane) and of a feature-edge vertex (6 tets, along its edge), with the median star size of
 //! each; and on a perturbed square of triangles (`min-angle`), interior (6 triangles) against
 //! a segment vertex (3 triangles, along its side). Certificates not re-verified (as in sweeps).
+//! Last, a curved boundary vertex under a surface tolerance of 0.1 ([`qcsmooth_core::criteria::curved`])
+//! on the same meshes with one side (face) bulged, against the interior vertices of that mesh.
 
 use std::time::Instant;
 
@@ -15,8 +17,75 @@ use qcsmooth_core::criteria::spatial::place::simplex_star_badness;
 use qcsmooth_core::criteria::spatial::slide::slide_simplex_vertex;
 use qcsmooth_core::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
 use qcsmooth_core::criteria::{place_vertex_in, star_badness, PlaceOptions, PlaceWorkspace, Spec};
-use qcsmooth_core::mesh::generate::{perturbed_cube, perturbed_square};
-use qcsmooth_core::mesh::VertexKind;
+use qcsmooth_core::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
+use qcsmooth_core::mesh::generate::{cube_tets, perturb, perturbed_cube, perturbed_square, square_triangles};
+use qcsmooth_core::mesh::surface::InputSurface;
+use qcsmooth_core::mesh::{BuildOptions, VertexKind};
+use qcsmooth_core::{CellKind, Mesh};
+
+/// The unit square (d = 2, n×n cells) or cube (d = 3) with its top side (face) bulged by 0.1
+/// at its middle, the interior perturbed.
+fn bulged(d: usize, n: usize) -> Mesh {
+    let (mut c, t, kind) = if d == 2 {
+        let (c, t) = square_triangles(n, n);
+        (c, t, CellKind::Triangle)
+    } else {
+        let (c, t) = cube_tets(n);
+        (c, t, CellKind::Tetra)
+    };
+    for i in 0..c.len() / d {
+        let p = &mut c[d * i..d * i + d];
+        let bump: f64 = p[..d - 1].iter().map(|&x| 4.0 * x * (1.0 - x)).product();
+        p[d - 1] += 0.1 * bump * p[d - 1];
+    }
+    let (mut m, _) = Mesh::build(d, c, &[(kind, &t)], &BuildOptions::default()).unwrap();
+    perturb(&mut m, 0.25, 3);
+    m
+}
+
+/// Median time and star size of interior placements and of curved placements (tolerance 0.1)
+/// on a bulged mesh of dimension d.
+fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
+    let m = bulged(d, if d == 2 { 50 } else { 10 });
+    let s = Spec::parse(&[], &m).unwrap();
+    let surface = InputSurface::new(&m);
+    let bound = SurfaceBound { surface: &surface, eps: 0.1 };
+    let mut ws3 = SpatialWorkspace::<3>::default().without_certificate_checks();
+    let mut ws2 = PlaceWorkspace::new().without_certificate_checks();
+    for curved in [false, true] {
+        let (mut times, mut cells) = (Vec::new(), Vec::new());
+        let pick = |v: usize| if curved { m.is_boundary(v) && surface.curved(&m, v) } else { !m.is_boundary(v) };
+        for v in (0..m.n_vertices()).filter(|&v| pick(v)) {
+            let t = Instant::now();
+            for _ in 0..repeats {
+                if d == 3 {
+                    let tb = simplex_star_badness::<3>(&m, v, None, &s);
+                    if curved {
+                        std::hint::black_box(place_curved_spatial(&m, &bound, v, &s, opts, tb, false).unwrap());
+                    } else {
+                        std::hint::black_box(place_simplex_vertex_in::<3>(&m, v, &s, opts, &mut ws3, tb).unwrap());
+                    }
+                } else {
+                    let tb = star_badness(&m, v, None, &s);
+                    if curved {
+                        std::hint::black_box(place_curved_planar(&m, &bound, v, &s, opts, tb, false).unwrap());
+                    } else {
+                        std::hint::black_box(place_vertex_in(&m, v, &s, opts, &mut ws2, tb).unwrap());
+                    }
+                }
+            }
+            times.push(t.elapsed().as_secs_f64() / repeats as f64);
+            cells.push(m.cells_of(v).len() as f64);
+        }
+        println!(
+            "{{\"bench\":\"slide\",\"mesh\":\"{} (bulged)\",\"kind\":\"{}\",\"cells\":{:.0},\"median_us\":{:.2}}}",
+            if d == 3 { "tet" } else { "tri" },
+            if curved { "curved, tolerance 0.1" } else { "interior" },
+            median(cells),
+            median(times) * 1e6
+        );
+    }
+}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -78,4 +147,6 @@ fn main() {
             median(times) * 1e6
         );
     }
+    curved_rows(3, repeats, &opts);
+    curved_rows(2, repeats, &opts);
 }
