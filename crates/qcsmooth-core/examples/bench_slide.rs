@@ -12,12 +12,12 @@
 
 use std::time::Instant;
 
+use qcsmooth_core::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
 use qcsmooth_core::criteria::planar::slide::slide_vertex;
 use qcsmooth_core::criteria::spatial::place::simplex_star_badness;
 use qcsmooth_core::criteria::spatial::slide::slide_simplex_vertex;
 use qcsmooth_core::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
 use qcsmooth_core::criteria::{place_vertex_in, star_badness, PlaceOptions, PlaceWorkspace, Spec};
-use qcsmooth_core::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
 use qcsmooth_core::mesh::generate::{cube_tets, perturb, perturbed_cube, perturbed_square, square_triangles};
 use qcsmooth_core::mesh::surface::InputSurface;
 use qcsmooth_core::mesh::{BuildOptions, VertexKind};
@@ -54,21 +54,28 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
     let mut ws2 = PlaceWorkspace::new().without_certificate_checks();
     for curved in [false, true] {
         let (mut times, mut cells) = (Vec::new(), Vec::new());
-        let pick = |v: usize| if curved { m.is_boundary(v) && surface.curved(&m, v) } else { !m.is_boundary(v) };
+        let pick =
+            |v: usize| if curved { m.is_boundary(v) && surface.curved(&m, v) } else { !m.is_boundary(v) };
         for v in (0..m.n_vertices()).filter(|&v| pick(v)) {
             let t = Instant::now();
             for _ in 0..repeats {
                 if d == 3 {
                     let tb = simplex_star_badness::<3>(&m, v, None, &s);
                     if curved {
-                        std::hint::black_box(place_curved_spatial(&m, &bound, v, &s, opts, tb, false).unwrap());
+                        std::hint::black_box(
+                            place_curved_spatial(&m, &bound, v, &s, opts, tb, false).unwrap(),
+                        );
                     } else {
-                        std::hint::black_box(place_simplex_vertex_in::<3>(&m, v, &s, opts, &mut ws3, tb).unwrap());
+                        std::hint::black_box(
+                            place_simplex_vertex_in::<3>(&m, v, &s, opts, &mut ws3, tb).unwrap(),
+                        );
                     }
                 } else {
                     let tb = star_badness(&m, v, None, &s);
                     if curved {
-                        std::hint::black_box(place_curved_planar(&m, &bound, v, &s, opts, tb, false).unwrap());
+                        std::hint::black_box(
+                            place_curved_planar(&m, &bound, v, &s, opts, tb, false).unwrap(),
+                        );
                     } else {
                         std::hint::black_box(place_vertex_in(&m, v, &s, opts, &mut ws2, tb).unwrap());
                     }

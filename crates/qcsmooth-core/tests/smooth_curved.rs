@@ -248,6 +248,36 @@ fn curved_faces_of_tetrahedra_stay_within_the_tolerance() {
     assert!(lifted >= 1, "the tolerance lifted the worst dihedral on {lifted} of 2 meshes");
 }
 
+/// The unit square whose top side is straight for x ≤ 1/2 and bends smoothly down to the
+/// parabola y = 1 − β (2x − 1)² beyond: segment vertices next to curved ones.
+fn half_curved_square(n: usize, beta: f64, seed: u64) -> Mesh {
+    let (mut c, t) = square_triangles(n, n);
+    for i in 0..c.len() / 2 {
+        let (x, y) = (c[2 * i], c[2 * i + 1]);
+        let dx = (2.0 * x - 1.0).max(0.0);
+        c[2 * i + 1] = y - beta * dx * dx * y;
+    }
+    let (mut m, _) = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap();
+    perturb(&mut m, 0.3, seed);
+    m
+}
+
+#[test]
+fn flat_features_next_to_curved_parts_keep_their_lines() {
+    for seed in 0..3 {
+        let m0 = half_curved_square(10, 0.2, 40 + seed);
+        // The straight half of the top side slides, the curved half may leave the surface;
+        // the vertices of the straight half stay on y = 1 exactly.
+        let (with, slide, off) = check_run(&m0, 0.1);
+        assert!(off > 0 && with >= slide - 1e-9);
+        let mut m = m0.clone();
+        run(&mut m, &opts(Some(0.1), Boundary::Slide, 2));
+        for v in (0..m.n_vertices()).filter(|&v| m0.coords()[2 * v + 1] == 1.0) {
+            assert_eq!(m.coords()[2 * v + 1], 1.0, "vertex {v} left the straight side");
+        }
+    }
+}
+
 #[test]
 fn without_curved_vertices_a_tolerance_changes_nothing() {
     // A square and a cube have no curved boundary vertex: slide with and without a tolerance

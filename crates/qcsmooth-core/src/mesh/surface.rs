@@ -8,7 +8,9 @@
 //!   ([`super::features`]; flat features slide instead) that are not held, of a planar or
 //!   tetrahedral mesh, whose input facets are all within [`SMOOTH_SURFACE_ANGLE_DEG`] of each
 //!   other (every pair of outward normals, not only neighbouring ones, so that the tip of a
-//!   cone stays too); a planar vertex also needs exactly two boundary edges. Real corners and
+//!   cone stays too); a planar vertex also needs exactly two boundary edges; and none of the
+//!   nodes of its boundary facets may slide on a flat feature (a slide takes its line or plane
+//!   from those neighbours, so they must keep to it). Real corners and
 //!   ridges of CAD-like models (angles between faces sharper than that) stay put. The test is
 //!   on floating-point normals: it only picks which vertices may move; the exact classification
 //!   of [`super::features`] is not touched.
@@ -30,6 +32,8 @@ pub const SMOOTH_SURFACE_ANGLE_DEG: f64 = 45.0;
 /// triangle in 3D; the first D rows of `p`) and its outward unit normal.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Facet<const D: usize> {
+    /// The facet's nodes (sorted; unused entries `u32::MAX`).
+    pub nodes: [u32; 3],
     /// Input coordinates of the facet's D nodes.
     pub p: [[f64; D]; D],
     /// Outward unit normal.
@@ -152,7 +156,7 @@ impl InputSurface {
                     p[k] = self.point::<D>(key[k] as usize);
                 }
                 if let Some(n) = outward_normal(&p, &self.point::<D>(w as usize)) {
-                    out.push(Facet { p, n });
+                    out.push(Facet { nodes: key, p, n });
                 }
             }
             i = j;
@@ -166,9 +170,28 @@ impl InputSurface {
         {
             return false;
         }
-        match self.dim {
+        // Next to a vertex that slides on a flat feature, a vertex stays: the slide takes its
+        // line or plane from its neighbours, which must keep to it.
+        let next_to_slide = |mesh: &Mesh| {
+            mesh.cells_of(v).iter().flat_map(|&c| mesh.cell(c as usize).iter()).any(|&u| {
+                let u = u as usize;
+                u != v && mesh.can_slide(u) && self.shares_facet(mesh, v, u)
+            })
+        };
+        let smooth = match self.dim {
             2 => smooth_enough(&self.facets_of::<2>(mesh, v), 2),
             3 => smooth_enough(&self.facets_of::<3>(mesh, v), 0),
+            _ => false,
+        };
+        smooth && !next_to_slide(mesh)
+    }
+
+    /// Whether `u` is a node of one of the boundary facets around `v`.
+    fn shares_facet(&self, mesh: &Mesh, v: usize, u: usize) -> bool {
+        let u = u as u32;
+        match self.dim {
+            2 => self.facets_of::<2>(mesh, v).iter().any(|f| f.nodes.contains(&u)),
+            3 => self.facets_of::<3>(mesh, v).iter().any(|f| f.nodes.contains(&u)),
             _ => false,
         }
     }
@@ -288,7 +311,7 @@ mod tests {
     fn quadric_is_the_sum_of_squared_plane_distances() {
         let f = |n: [f64; 3], p: [f64; 3]| {
             let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-            Facet { p: [p, p, p], n: [n[0] / l, n[1] / l, n[2] / l] }
+            Facet { nodes: [0, 1, 2], p: [p, p, p], n: [n[0] / l, n[1] / l, n[2] / l] }
         };
         let fs = [f([0.0, 0.0, 1.0], [0.0, 0.0, 1.0]), f([1.0, 1.0, 0.0], [1.0, 0.0, 0.0])];
         let (o, h) = ([0.5, -0.5, 2.0], 2.0);
