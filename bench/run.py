@@ -348,7 +348,10 @@ def spatial_section(quick: bool) -> list[str]:
         "a facet vertex (sliding in its plane), a feature-edge vertex (along its edge) and a "
         "planar segment vertex (along its side); median over the vertices of each kind, with "
         "their median star size. (Interior planar placements take the dedicated circle solver, "
-        "slides the general driver.)",
+        "slides the general driver.) The `bulged` rows: the same meshes with the top side (face) "
+        "bulged, a curved boundary vertex there placed under `--surface-tolerance 0.1` from its "
+        "input position (one or more solves of its program in the full space, one supporting cut "
+        "of its quadric ellipsoid per extra solve), against the interior vertices of that mesh.",
         "",
         "| mesh | vertex kind | cells per star | median us / vertex |",
         "|---|---|---:|---:|",
@@ -462,6 +465,7 @@ def main(argv: list[str] | None = None) -> int:
     import peers3d  # meshes whose generator (gmsh, tetgen) is missing are left out
 
     sections.append(peers3d.table(args.quick))
+    sections.append(peers3d.curved_table(args.quick))
     if EXAMPLES != PLAIN:
         sections.append(build_comparison(args.quick))
     cmd = "make bench" + ("  (python bench/run.py --quick)" if args.quick else "")
