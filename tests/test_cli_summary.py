@@ -18,7 +18,7 @@ KEYS = {"input", "output", "written", "method", "criterion", "measure", "judged_
         "vertices", "cells", "fixed", "moved", "max_displacement", "placements", "on_margin", "sweep_log",
         "diagnostics", "quality"}
 PLACEMENT_KEYS = {"solved", "global_certified", "approximate_or_local", "approximate", "quasi_convex", "on_margin",
-                  "note"}
+                  "local", "note"}
 
 
 def _smooth_json(run_cli, src, dst, *opts):
@@ -125,6 +125,7 @@ def test_json_mixture_and_non_quasi_convex(run_cli, tri_src, tmp_path):
     data, _ = _smooth_json(run_cli, tri_src, tmp_path / "b.vtu", "-m", "optimal", "-c", "max-angle", "-s", "2")
     p = data["placements"]
     assert p["quasi_convex"] is False and p["global_certified"] == 0 and p["approximate_or_local"] == p["solved"] > 0
+    assert p["local"] == p["solved"]
     assert data["higher_is_better"] is False and data["unit"] == "deg"
     assert data["worst_after"] == pytest.approx(
         qcsmooth.quality_mesh(meshio.read(tmp_path / "b.vtu")).stats["max-angle"].max, rel=1e-12)

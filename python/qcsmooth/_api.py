@@ -197,6 +197,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: str, measure: Op
         worst_after=worst_after,
         on_margin=[int(v) for v in raw.get("on_margin", [])],
         approximate=int(raw.get("approximate", 0)),
+        local=int(raw.get("local", 0)),
         moved=int(moved_mask.sum()),
         max_displacement=disp,
         n_vertices=int(mesh.n_vertices),

@@ -30,6 +30,7 @@ class SmoothResult(TypedDict):
     judged_by: str
     on_margin: List[int]
     approximate: int
+    local: int
 
 class Diagnostics(TypedDict):
     n_components: int

@@ -195,6 +195,9 @@ class SmoothReport:
     seconds: float = 0.0
     criterion: Optional[List[Any]] = None
     measure: Optional[str] = None
+    #: Placements made by a local method (a criterion that is not quasi-convex: ``max-angle``,
+    #: ``min-dihedral``, ...): local improvements, never certified globally optimal.
+    local: int = 0
 
     def __getitem__(self, key: str) -> Any:
         if key not in self.__dataclass_fields__:

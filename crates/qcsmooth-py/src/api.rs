@@ -65,6 +65,7 @@ fn report_dict<'py>(py: Python<'py>, r: &SmoothReport) -> PyResult<Bound<'py, Py
     out.set_item("judged_by", r.judged_by.clone())?;
     out.set_item("on_margin", r.on_margin.clone())?;
     out.set_item("approximate", r.approximate)?;
+    out.set_item("local", r.local)?;
     Ok(out)
 }
 
@@ -88,7 +89,7 @@ impl PyMesh {
         d.set_item("on_margin", p.on_margin)?;
         d.set_item("verified", p.verified)?;
         d.set_item("approximate", p.approximate)?;
-        d.set_item("local", false)?;
+        d.set_item("local", p.local)?;
         let pieces = PyList::empty(py);
         for (cell, crit, role) in &p.basis_pieces {
             pieces.append((*cell, crit.name(), format!("{role:?}")))?;

@@ -10,8 +10,9 @@ before and after. What the core's report does not give is said, not estimated:
   sweeps from the optimal ones, so the count is ``None`` (except when the optimal stage had
   nothing to do: then it is 0).
 * ``placements.approximate_or_local`` is the core's ``approximate`` count (solves that could
-  not be certified optimal), or all placements when the criterion is not quasi-convex (those
-  programs are solved by local descent, which the planar core does not count as approximate).
+  not be certified optimal) plus its ``local`` count (placements made by a local method because
+  the criterion is not quasi-convex: every placement of such a run, in ``-m combined`` too).
+* ``placements.local`` is the core's ``local`` count alone.
 * ``placements.global_certified`` is the rest: global optima returned with the solver's
   certificate (basis and multipliers; sweeps do not re-check them, the test suite does).
 """
@@ -83,7 +84,8 @@ def placements(report: Any) -> Dict[str, Any]:
     report does not say."""
     out: Dict[str, Any] = {"solved": 0, "global_certified": 0, "approximate_or_local": 0,
                            "approximate": int(report.approximate), "quasi_convex": None,
-                           "on_margin": len(report.on_margin), "note": ""}
+                           "on_margin": len(report.on_margin), "local": int(getattr(report, "local", 0)),
+                           "note": ""}
     if report.method not in OPTIMAL_METHODS:
         out["note"] = f"{report.method} makes no optimal placements: it moves vertices towards their neighbours' centroid"
         return out
@@ -97,15 +99,12 @@ def placements(report: Any) -> Dict[str, Any]:
         solved = None
     out["solved"] = solved
     if qc is False:
-        # Not quasi-convex: every placement is a local descent.
-        out["approximate_or_local"] = solved
-        out["global_certified"] = 0 if solved is not None else None
+        # Not quasi-convex: every placement is a local method's (the core counts them).
+        out["approximate_or_local"] = int(report.approximate) + out["local"]
+        out["global_certified"] = 0
         if solved is None:
-            out["note"] = ("the criterion is not quasi-convex: every placement is a local descent; the core's report "
-                           "does not count the placements of combined (its sweep log does not tell the "
-                           "smart-Laplacian sweeps from the optimal ones)")
-        else:
-            out["note"] = "the criterion is not quasi-convex: every placement is a local descent"
+            out["solved"] = solved = out["approximate_or_local"]
+        out["note"] = "the criterion is not quasi-convex: every placement is a local method's, never certified"
         return out
     out["approximate_or_local"] = int(report.approximate)
     out["global_certified"] = None if solved is None else max(solved - int(report.approximate), 0)
@@ -183,8 +182,10 @@ def summary_lines(s: Dict[str, Any]) -> List[str]:
                 "smart-Laplacian sweeps from its optimal ones)")
     else:
         line = f"placements: {p['solved']} solved, {p['global_certified']} global optima with a certificate, {al} approximate or local"
+    if p.get("local"):
+        line += f" ({p['local']} by a local method)"
     if p["quasi_convex"] is False:
-        line += "; the criterion is not quasi-convex, so every placement is a local descent"
+        line += "; the criterion is not quasi-convex, so every placement is a local method's, never certified"
     elif p["quasi_convex"] is None:
         line += "; quasi-convexity of the criterion unknown"
     lines.append(line)

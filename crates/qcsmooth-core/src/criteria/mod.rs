@@ -109,6 +109,17 @@ pub enum Criterion {
     MinMeanRatio,
     /// Raise the minimum volume-length ratio V / l_rms^d (1 on the regular simplex).
     MinVolumeLength,
+    // Local spatial criteria (not quasi-convex; see `spatial::local`).
+    /// Raise the minimum dihedral angle (every ridge of every simplex). Not quasi-convex:
+    /// placed by local descent.
+    MinDihedral,
+    /// Raise the minimum sine of the dihedral angles (penalises small and large ones). Not
+    /// quasi-convex: placed by local descent.
+    MinSineDihedral,
+    /// Lower the maximum dihedral angle (every ridge). Not quasi-convex: local descent.
+    MaxDihedral,
+    /// Raise the minimum radius ratio d r / R. Not quasi-convex: local descent.
+    MinRadiusRatio,
 }
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
@@ -116,7 +127,7 @@ const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 impl Criterion {
     /// Every criterion, in catalogue order.
-    pub const ALL: [Criterion; 24] = [
+    pub const ALL: [Criterion; 28] = [
         Criterion::MinAngle,
         Criterion::MaxExternalAngle,
         Criterion::MinArea,
@@ -141,6 +152,11 @@ impl Criterion {
         Criterion::MinInteriorSolidAngle,
         Criterion::MinMeanRatio,
         Criterion::MinVolumeLength,
+        // Local spatial criteria.
+        Criterion::MinDihedral,
+        Criterion::MinSineDihedral,
+        Criterion::MaxDihedral,
+        Criterion::MinRadiusRatio,
     ];
 
     /// The criteria that apply to meshes of dimension `dim`, in catalogue order.
@@ -175,6 +191,11 @@ impl Criterion {
             Criterion::MinInteriorSolidAngle => "min-interior-solid-angle",
             Criterion::MinMeanRatio => "min-mean-ratio",
             Criterion::MinVolumeLength => "min-volume-length",
+            // Local spatial criteria.
+            Criterion::MinDihedral => "min-dihedral",
+            Criterion::MinSineDihedral => "min-sine-dihedral",
+            Criterion::MaxDihedral => "max-dihedral",
+            Criterion::MinRadiusRatio => "min-radius-ratio",
         }
     }
 
@@ -199,6 +220,10 @@ impl Criterion {
                 | Criterion::MinInteriorSolidAngle
                 | Criterion::MinMeanRatio
                 | Criterion::MinVolumeLength
+                | Criterion::MinDihedral
+                | Criterion::MinSineDihedral
+                | Criterion::MaxDihedral
+                | Criterion::MinRadiusRatio
         )
     }
 
@@ -218,7 +243,12 @@ impl Criterion {
             | C::MinExternalDihedral
             | C::MaxExternalDihedral
             | C::MinMeanRatio
-            | C::MinVolumeLength => dim >= 3 && dim <= spatial::MAX_SIMPLEX_DIM,
+            | C::MinVolumeLength
+            // Local spatial criteria.
+            | C::MinDihedral
+            | C::MinSineDihedral
+            | C::MaxDihedral
+            | C::MinRadiusRatio => dim >= 3 && dim <= spatial::MAX_SIMPLEX_DIM,
             // Exterior solid angles: quasi-convex in 3D (paper, section 6); open beyond. The
             // interior one is quasi-convex in every dimension (Theorem 4), but beyond 3D the
             // solid angle has no closed form, and this build computes it in 3D only.
@@ -246,7 +276,15 @@ impl Criterion {
     /// Whether the criterion's families are quasi-convex, so that its placement is a global
     /// optimum (LP-type driver with a certificate); otherwise it is placed by local descent.
     pub const fn quasi_convex(self) -> bool {
-        !matches!(self, Criterion::MaxAngle)
+        !matches!(
+            self,
+            Criterion::MaxAngle
+                // Local spatial criteria.
+                | Criterion::MinDihedral
+                | Criterion::MinSineDihedral
+                | Criterion::MaxDihedral
+                | Criterion::MinRadiusRatio
+        )
     }
 
     /// Whether a larger reported value is better (`min-X` criteria) or worse (`max-X`).
@@ -264,6 +302,9 @@ impl Criterion {
                 | Criterion::MinInteriorSolidAngle
                 | Criterion::MinMeanRatio
                 | Criterion::MinVolumeLength
+                | Criterion::MinDihedral
+                | Criterion::MinSineDihedral
+                | Criterion::MinRadiusRatio
         )
     }
 
@@ -276,7 +317,10 @@ impl Criterion {
             | Criterion::MaxExternalAngle
             | Criterion::MaxAngle
             | Criterion::MinExternalDihedral
-            | Criterion::MaxExternalDihedral => "deg",
+            | Criterion::MaxExternalDihedral
+            | Criterion::MinDihedral
+            | Criterion::MaxDihedral => "deg",
+            Criterion::MinSineDihedral | Criterion::MinRadiusRatio => "ratio",
             Criterion::MinSolidAngle | Criterion::MinInteriorSolidAngle => "sr",
             Criterion::MaxAspectRatio
             | Criterion::MinAreaLengthRatio
@@ -343,6 +387,19 @@ impl Criterion {
             Criterion::MinVolumeLength => {
                 "raise the smallest volume-length ratio V/V_reg(l_rms); badness its inverse ({l_rms^d <= c t V}: convex below affine)"
             }
+            // Local spatial criteria.
+            Criterion::MinDihedral => {
+                "raise the smallest dihedral angle (every ridge); badness cot(angle)/cot(angle_reg); NOT quasi-convex (ridges through the moving vertex): local descent, no global guarantee"
+            }
+            Criterion::MinSineDihedral => {
+                "raise the smallest sine of the dihedral angles (small and large angles alike); badness sin(angle_reg)/sin(angle); NOT quasi-convex: local descent, no global guarantee"
+            }
+            Criterion::MaxDihedral => {
+                "lower the largest dihedral angle (every ridge); badness 2 - cot(angle)/cot(angle_reg); NOT quasi-convex: local descent, no global guarantee"
+            }
+            Criterion::MinRadiusRatio => {
+                "raise the smallest radius ratio d r/R (inradius over circumradius); badness its inverse; NOT quasi-convex (the circumradius): local descent, no global guarantee"
+            }
         }
     }
 
@@ -364,6 +421,10 @@ impl Criterion {
             Criterion::MinSolidAngle | Criterion::MinInteriorSolidAngle => {
                 2.0 * spatial::reference::TAN_HALF_SOLID_3.atan2(t)
             }
+            Criterion::MinDihedral
+            | Criterion::MaxDihedral
+            | Criterion::MinSineDihedral
+            | Criterion::MinRadiusRatio => self.report_in(t, 3),
             _ => t,
         }
     }
@@ -382,7 +443,38 @@ impl Criterion {
             Criterion::MinSolidAngle | Criterion::MinInteriorSolidAngle => {
                 spatial::reference::TAN_HALF_SOLID_3 / (v / 2.0).tan()
             }
+            Criterion::MinDihedral
+            | Criterion::MaxDihedral
+            | Criterion::MinSineDihedral
+            | Criterion::MinRadiusRatio => self.badness_of_in(v, 3),
             _ => v,
+        }
+    }
+
+    // Local spatial criteria: their reported values depend on the dimension (the regular
+    // simplex's dihedral angle arccos(1/d)).
+    /// [`Criterion::report`] on simplices of dimension `dim` (the same for every criterion but
+    /// the dihedral ones of the local block, whose reference angle is arccos(1/dim)).
+    pub fn report_in(self, t: f64, dim: usize) -> f64 {
+        use spatial::reference as r;
+        match self {
+            Criterion::MinDihedral if dim >= 3 => 1.0f64.atan2(t * r::cot_dihedral(dim)) * DEG,
+            Criterion::MaxDihedral if dim >= 3 => 1.0f64.atan2((2.0 - t) * r::cot_dihedral(dim)) * DEG,
+            Criterion::MinSineDihedral if dim >= 3 => r::sin_dihedral(dim) / t,
+            Criterion::MinRadiusRatio => 1.0 / t,
+            _ => self.report(t),
+        }
+    }
+
+    /// Inverse of [`Criterion::report_in`].
+    pub fn badness_of_in(self, v: f64, dim: usize) -> f64 {
+        use spatial::reference as r;
+        match self {
+            Criterion::MinDihedral if dim >= 3 => 1.0 / ((v / DEG).tan() * r::cot_dihedral(dim)),
+            Criterion::MaxDihedral if dim >= 3 => 2.0 - 1.0 / ((v / DEG).tan() * r::cot_dihedral(dim)),
+            Criterion::MinSineDihedral if dim >= 3 => r::sin_dihedral(dim) / v,
+            Criterion::MinRadiusRatio => 1.0 / v,
+            _ => self.badness_of(v),
         }
     }
 
@@ -670,7 +762,7 @@ impl Spec {
     /// (see [`Spec::worse_than`]) exactly when t exceeds this, up to rounding at the threshold.
     pub fn badness_threshold(&self, value: f64) -> f64 {
         match self.single() {
-            Some((k, w)) => w * k.badness_of(value),
+            Some((k, w)) => w * k.badness_of_in(value, self.dim),
             None => value,
         }
     }
@@ -686,7 +778,7 @@ impl Spec {
     /// Converts a (weighted) badness `t` to the reported value (a monotone map).
     pub fn report(&self, t: f64) -> f64 {
         match self.single() {
-            Some((k, w)) => k.report(t / w),
+            Some((k, w)) => k.report_in(t / w, self.dim),
             None => t,
         }
     }

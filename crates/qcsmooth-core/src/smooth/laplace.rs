@@ -152,6 +152,7 @@ fn run_sweeps(
 ) -> Result<SmoothReport> {
     let worst_before = mesh_worst(mesh, m);
     let mut report = SmoothReport {
+        local: 0,
         sweeps: Vec::new(),
         stop: StopReason::Sweeps,
         worst_before,

@@ -64,6 +64,11 @@ pub struct SmoothReport {
     /// the local method of non-quasi-convex criteria). Such a move is still accepted only if
     /// exact predicates keep every element valid and the star's worst does not rise.
     pub approximate: usize,
+    /// Vertex placements made by a local method because the spec has a criterion that is not
+    /// quasi-convex (`max-angle`, `min-dihedral`, ...): a local improvement, never certified
+    /// globally optimal (not counted in `approximate`). Visits that reuse an unchanged star's
+    /// last outcome count like the placement they reuse.
+    pub local: usize,
 }
 
 /// Progress callback: called after every sweep; return `false` to interrupt.

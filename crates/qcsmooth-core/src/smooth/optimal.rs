@@ -300,7 +300,12 @@ fn run(
         judged_by: spec.name(),
         on_margin: Vec::new(),
         approximate: 0,
+        local: 0,
     };
+    // Every placement of a spec with a non-quasi-convex criterion is made by a local method
+    // (the planar `max-angle`'s descent, the spatial multi-start descent of
+    // [`crate::criteria::spatial::local`]); boundary slides included.
+    let local = !spec.quasi_convex();
     // With `Boundary::Slide`, boundary vertices on flat features take part too: they slide
     // along their segment (planar meshes, [`crate::criteria::planar::slide`]) or within their
     // facet or along their feature edge (tetrahedra, [`crate::criteria::spatial::slide`]).
@@ -354,6 +359,7 @@ fn run(
         let mut stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
         for &(v, _) in &scored[..n_visit] {
             stats.visited += 1;
+            report.local += local as usize;
             if let Some(approximate) = memo.unchanged_stay(mesh, v) {
                 // Same star as when it last stayed: the same program, the same outcome.
                 report.approximate += approximate as usize;

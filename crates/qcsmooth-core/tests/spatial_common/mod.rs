@@ -15,9 +15,15 @@ pub fn star(rng: &mut Rng, fine: bool, thin: bool) -> Mesh {
     qcsmooth_core::mesh::generate::icosahedral_star(rng.next(), fine, thin)
 }
 
-/// The criteria of tetrahedral meshes.
+/// The quasi-convex criteria of tetrahedral meshes (the local ones, `min-dihedral` and the
+/// like, have their own tests: `criteria_local.rs`).
 pub fn spatial_criteria() -> Vec<Criterion> {
-    Criterion::for_dim(3).collect()
+    Criterion::for_dim(3).filter(|c| c.quasi_convex()).collect()
+}
+
+/// The local (not quasi-convex) criteria of tetrahedral meshes.
+pub fn local_criteria() -> Vec<Criterion> {
+    Criterion::for_dim(3).filter(|c| !c.quasi_convex()).collect()
 }
 
 /// Whether the criterion's mesh-level badness takes every vertex / ridge while its pieces

@@ -52,6 +52,7 @@
 //! angles, all solid angles): the program optimises the quasi-convex external pieces, and a
 //! move is accepted only if the full measure of the star does not get worse.
 
+pub mod local;
 pub mod pieces;
 pub mod place;
 pub mod program;
@@ -92,6 +93,10 @@ pub mod reference {
     /// Cotangent of its dihedral angle arccos(1/d): 1 / sqrt(d² − 1).
     pub fn cot_dihedral(d: usize) -> f64 {
         1.0 / ((d * d - 1) as f64).sqrt()
+    }
+    /// Sine of its dihedral angle: sqrt(d² − 1) / d.
+    pub fn sin_dihedral(d: usize) -> f64 {
+        ((d * d - 1) as f64).sqrt() / d as f64
     }
 }
 
@@ -148,6 +153,11 @@ pub fn simplex_badness<const D: usize>(crit: Criterion, p: &[[f64; D]], hc: f64)
         }
         C::MinMeanRatio => 1.0 / sx::mean_ratio(p),
         C::MinVolumeLength => 1.0 / sx::volume_length(p),
+        // Local spatial criteria (see `local`): closed forms from `quality`, independent of
+        // the pieces.
+        C::MinDihedral | C::MaxDihedral | C::MinSineDihedral | C::MinRadiusRatio => {
+            local::cell_badness(crit, p)
+        }
         // Planar criteria never reach a simplex mesh (`Spec::parse` refuses them).
         _ => f64::NAN,
     }

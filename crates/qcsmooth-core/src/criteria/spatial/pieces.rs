@@ -80,6 +80,10 @@ pub enum Shape<const D: usize> {
         /// The fixed vertices, positively ordered.
         fixed: [[f64; 3]; 3],
     },
+    /// A dihedral angle at one ridge (not quasi-convex; [`super::local`]).
+    Dihedral(super::local::DihedralPiece<D>),
+    /// The inverse radius ratio of the simplex (not quasi-convex; [`super::local`]).
+    Radius(super::local::RadiusPiece<D>),
 }
 
 /// One piece of one simplex of a star program (local frame).
@@ -304,6 +308,8 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
             },
             Shape::Ball { w, fixed } => Self::ball(*w, fixed, x).0,
             Shape::SolidAtMoving { w, fixed } => Self::solid(*w, fixed, x, false).0,
+            Shape::Dihedral(p) => p.eval(x, false).0,
+            Shape::Radius(p) => p.eval(x, false).0,
         }
     }
 
@@ -326,6 +332,8 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
             },
             Shape::Ball { w, fixed } => Self::ball(*w, fixed, x),
             Shape::SolidAtMoving { w, fixed } => Self::solid(*w, fixed, x, true),
+            Shape::Dihedral(p) => p.eval(x, true),
+            Shape::Radius(p) => p.eval(x, true),
         }
     }
 
@@ -347,7 +355,10 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
     }
 
     fn kind(&self) -> FamilyKind {
-        FamilyKind::QuasiConvex
+        match self.shape {
+            Shape::Dihedral(_) | Shape::Radius(_) => FamilyKind::NotQuasiConvex,
+            _ => FamilyKind::QuasiConvex,
+        }
     }
 }
 
@@ -615,6 +626,10 @@ pub fn push_pieces<const D: usize>(
                 fp
             };
             out.push(piece(SpatialRole::Cell, fp));
+        }
+        // Local spatial criteria (not quasi-convex).
+        C::MinDihedral | C::MinSineDihedral | C::MaxDihedral | C::MinRadiusRatio => {
+            super::local::push_local_pieces(crit, w, f, hc, cell, out, floor)
         }
         // Planar criteria never reach a simplex mesh (`Spec::parse` refuses them).
         _ => {}

@@ -6,7 +6,7 @@
 //! the star stays valid and the star's worst badness, by the mesh-level function
 //! ([`super::simplex_badness`]), does not rise.
 
-use super::program::{simplex_star_program_into, SimplexProgram};
+use super::program::{simplex_star_program_into, simplex_star_program_terms_into, SimplexProgram};
 use super::{simplex_cell_badness, SpatialRole};
 use crate::criteria::placement::{PlaceOptions, PlacementStatus, Solver, MARGIN_ACTIVE_TOL, STAY_TOL};
 use crate::criteria::{Criterion, Spec};
@@ -22,6 +22,9 @@ pub struct SpatialWorkspace<const D: usize> {
     qws: qcp::Workspace<D>,
     cell_badness: Vec<f64>,
     check_certificates: bool,
+    /// The surrogate program of a local spec ([`super::local`]) and its terms.
+    surrogate: SimplexProgram<D>,
+    surrogate_terms: Vec<(Criterion, f64)>,
 }
 
 impl<const D: usize> Default for SpatialWorkspace<D> {
@@ -32,6 +35,8 @@ impl<const D: usize> Default for SpatialWorkspace<D> {
             qws: qcp::Workspace::new(),
             cell_badness: Vec::new(),
             check_certificates: true,
+            surrogate: SimplexProgram::default(),
+            surrogate_terms: Vec::new(),
         }
     }
 }
@@ -81,6 +86,9 @@ pub struct SpatialPlacement<const D: usize> {
     pub verified: bool,
     /// The solve was only approximate.
     pub approximate: bool,
+    /// The program has non-quasi-convex pieces (`min-dihedral`, ...): it was solved by the
+    /// local method of [`super::local`], with no certificate of global optimality.
+    pub local: bool,
     /// Basis pieces: (cell, criterion, role).
     pub basis_pieces: Vec<(usize, Criterion, SpatialRole)>,
     /// Multipliers of the basis.
@@ -146,6 +154,7 @@ pub fn place_simplex_vertex_in<const D: usize>(
         on_margin: false,
         verified: false,
         approximate: false,
+        local: !spec.quasi_convex(),
         basis_pieces: Vec::new(),
         lambda: Vec::new(),
         active_halfspaces: Vec::new(),
@@ -158,16 +167,38 @@ pub fn place_simplex_vertex_in<const D: usize>(
         return Ok(out);
     }
     simplex_star_program_into(mesh, v, spec, &mut ws.prog);
-    let prog = &ws.prog;
-    if prog.pieces.is_empty() {
+    if ws.prog.pieces.is_empty() {
         // Only x-independent pieces: nothing to optimise.
         out.status = PlacementStatus::Optimal;
-        out.t_opt = prog.floor;
+        out.t_opt = ws.prog.floor;
         return Ok(out);
     }
     let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
     let x0 = [0.0; D];
+    if out.local {
+        // Not LP-type: the multi-start local method, one start the optimum of the
+        // quasi-convex surrogate program (solved by the LP-type driver, not certified: it is
+        // only a start).
+        super::local::surrogate_terms(spec.terms(), D, &mut ws.surrogate_terms);
+        simplex_star_program_terms_into(mesh, v, spec, &ws.surrogate_terms, &mut ws.surrogate);
+        let ys = if ws.surrogate.pieces.is_empty() {
+            None
+        } else {
+            qcp::solve_into(
+                &mut ws.qws,
+                &ws.surrogate.pieces,
+                &ws.surrogate.kernel,
+                x0,
+                &so,
+                &mut ws.solution,
+            );
+            Some(ws.solution.x)
+        };
+        ws.solution = super::local::solve_local(&ws.prog, ys);
+    }
+    let prog = &ws.prog;
     match opts.solver {
+        _ if out.local => {}
         Solver::LpType => {
             qcp::solve_into(&mut ws.qws, &prog.pieces, &prog.kernel, x0, &so, &mut ws.solution);
             // A solve that could not be certified (degenerate pivots, a basis computation that
@@ -199,8 +230,8 @@ pub fn place_simplex_vertex_in<const D: usize>(
     }
     let sol = &ws.solution;
     out.pivots = sol.pivots;
-    out.approximate = sol.status != Status::Optimal;
-    if ws.check_certificates && sol.status == Status::Optimal {
+    out.approximate = !out.local && sol.status != Status::Optimal;
+    if ws.check_certificates && !out.local && sol.status == Status::Optimal {
         out.verified = qcp::verify(&prog.pieces, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok();
     }
     out.basis_pieces = sol
@@ -230,7 +261,8 @@ pub fn place_simplex_vertex_in<const D: usize>(
     // only the moving vertex's, so a vertex at its program's optimum stays.
     let t_here = t_before.min(prog.objective_badness(&x0));
     if t_opt >= t_here - STAY_TOL * (1.0 + t_here.abs()) {
-        out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
+        out.status =
+            if out.approximate || out.local { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
         return Ok(out);
     }
     // The star at the candidate, from scratch: exact validity and the mesh-level badness.
@@ -263,6 +295,7 @@ pub fn place_simplex_vertex_in<const D: usize>(
         d2 += d * d;
     }
     out.moved_by = d2.sqrt();
-    out.status = if out.approximate { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
+    out.status =
+        if out.approximate || out.local { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
     Ok(out)
 }

@@ -93,6 +93,19 @@ pub fn simplex_star_program_into<const D: usize>(
     spec: &Spec,
     prog: &mut SimplexProgram<D>,
 ) {
+    simplex_star_program_terms_into(mesh, v, spec, spec.terms(), prog)
+}
+
+/// [`simplex_star_program_into`] with the weighted criteria `terms` in place of the spec's
+/// (its frozen scales kept): the surrogate programs of the local criteria
+/// ([`super::local::surrogate_terms`]).
+pub fn simplex_star_program_terms_into<const D: usize>(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    terms: &[(Criterion, f64)],
+    prog: &mut SimplexProgram<D>,
+) {
     let origin: [f64; D] = mesh.point(v);
     let h = {
         let s = spec.vertex_scale(v);
@@ -142,7 +155,7 @@ pub fn simplex_star_program_into<const D: usize>(
         }
         let fixed = &f[..D];
         let hc = spec.cell_scale(c) / h;
-        match spec.terms() {
+        match terms {
             [(Criterion::MinMeanRatio, w)] => {
                 let e = D as f64 / 2.0;
                 prog.exponent = e;

@@ -93,7 +93,17 @@ fn solve_on<const K: usize>(
     let mut hs: Vec<Halfspace<K>> =
         prog.kernel.iter().filter_map(|k| k.on_affine(&[0.0; 3], &basis)).collect();
     hs.extend_from_slice(extra);
-    let sol = solve_with_fallbacks(&fams, &hs, [0.0; K], opts);
+    // A program with non-quasi-convex pieces (`criteria::spatial::local`) is not LP-type:
+    // the local descent from the current position, never certified.
+    let local = prog.pieces.iter().any(|p| p.is_local());
+    let sol = if local {
+        let o = qcp::DescentOptions { max_iters: super::local::LOCAL_ITERS, ..Default::default() };
+        let mut s = qcp::solve_descent(&fams, &hs, [0.0; K], &o);
+        s.status = Status::Approximate;
+        s
+    } else {
+        solve_with_fallbacks(&fams, &hs, [0.0; K], opts)
+    };
     let on_margin = hs.iter().any(|h| {
         let n = h.a.iter().map(|c| c * c).sum::<f64>().sqrt();
         -h.violation(&sol.x) <= MARGIN_ACTIVE_TOL * n

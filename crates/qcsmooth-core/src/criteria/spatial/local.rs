@@ -1,0 +1,638 @@
+//! The simplex criteria that are not quasi-convex, placed by a local method: `min-dihedral`,
+//! `min-sine-dihedral`, `max-dihedral` and `min-radius-ratio` (paper, section 7: "other
+//! quality measures").
+//!
+//! # Geometry
+//!
+//! For the moving vertex x and fixed vertices f_1, …, f_d of one simplex, let N_k(x) be the
+//! outward normal of the facet opposite vertex k, of length (d−1)! times its measure, and
+//! F(x) = d! V(x) > 0 on the valid side. Every N_k is *affine* in x (a generalised cross
+//! product of d−1 edge vectors, at most one of which involves x, after subtracting), and so
+//! is F. The dihedral angle θ_rs at the ridge shared by facets r and s satisfies
+//!
+//! - cos θ_rs = −N_r·N_s / (|N_r| |N_s|),
+//! - sin θ_rs = (d−2)! F R_rs / (|N_r| |N_s|), R_rs the (d−2)-measure of the ridge,
+//! - so cot θ_rs = −N_r·N_s / ((d−2)! F R_rs).
+//!
+//! | criterion | pieces of one simplex | badness (1 on the regular simplex) |
+//! |---|---|---|
+//! | `min-dihedral` | every ridge (d(d+1)/2) | cot θ / cot θ_reg |
+//! | `max-dihedral` | every ridge | 2 − cot θ / cot θ_reg |
+//! | `min-sine-dihedral` | every ridge | sin θ_reg / sin θ |
+//! | `min-radius-ratio` | the cell | R / (d r) = R Σ_k A_k / (d² V), R the circumradius |
+//!
+//! (θ_reg = arccos(1/d).) The ridges of the fixed facet (those that miss x) are the external
+//! dihedrals of [`super::pieces`]: −N_0·N_j is then affine in x and R constant, so cot θ is
+//! linear-fractional and those pieces of `min-dihedral` and `max-dihedral` reuse the
+//! quasi-convex fractional forms. The other ridges pass through x.
+//!
+//! # Why they are not quasi-convex
+//!
+//! - At a ridge through x (in 3D the edge from x to a fixed vertex f), the sublevel set
+//!   {θ ≥ α} is not convex: with the two other fixed vertices a, b, the angle is that
+//!   between the half-planes through the line xf towards a and towards b; moving x along a line
+//!   parallel to ab far from the edge the angle first grows then shrinks, and two positions
+//!   where the angle is α can have a midpoint where it is smaller (the set {θ ≥ α} about the
+//!   axis f is bounded by a non-convex quartic surface; the tests sample such a midpoint).
+//! - The sine penalises both small and large angles: {sin θ ≥ s} is the intersection of
+//!   {θ ≥ arcsin s} and {θ ≤ π − arcsin s}, and already the external ridge's second set (an
+//!   upper bound on a linear-fractional function) is the complement of a halfspace within
+//!   the kernel — but only once we leave the fixed facet's side; at ridges through x both
+//!   fail.
+//! - The circumradius R(x) of the simplex through x and fixed points grows without bound as x
+//!   approaches the circumsphere's "equator" degeneracies and has sublevel sets bounded by
+//!   two spheres (the complement of a lens); the radius ratio inherits that.
+//!
+//! So these programs are not LP-type: their stars are placed by the primal method
+//! ([`crate::qcp::solve_descent`]'s nonsmooth active-set descent on the max of the pieces, with a
+//! line search that never leaves the shrunk kernel), from several starts, the best result
+//! winning ([`solve_local`]); no certificate of global optimality, and placements are
+//! flagged `local`. The exact acceptance test (valid star, worst not rising, by the
+//! mesh-level [`cell_badness`] written here from [`crate::quality`]'s closed forms) is the same
+//! as for every placement.
+//!
+//! # Starts
+//!
+//! 1. The current position.
+//! 2. The optimum of a quasi-convex surrogate program ([`surrogate`]): the same star, each
+//!    local criterion replaced by a quasi-convex one with the same weight, solved to its
+//!    global optimum by the LP-type driver. The choice was measured on random stars
+//!    (`examples/local_surrogate.rs`, the numbers in its header).
+//! 3. A few deterministic points inside the kernel: the centroid of the link (when inside)
+//!    and the midpoints of the segments from the current position to the other starts.
+
+use super::pieces::{NormTerm, Shape, SpatialPiece, SpatialRole};
+use super::program::SimplexProgram;
+use super::reference as r;
+use crate::criteria::Criterion;
+use crate::geom::{dot, sub};
+use crate::qcp::{self, Status};
+use crate::quality::simplex as sx;
+use crate::quality::tetra;
+
+/// The mesh-level badness of a local criterion on the positively oriented simplex `p`
+/// (closed forms of [`crate::quality`]: [`tetra`] in 3D, [`sx`] beyond; independent of the
+/// pieces).
+pub fn cell_badness<const D: usize>(crit: Criterion, p: &[[f64; D]]) -> f64 {
+    use Criterion as C;
+    let n = D + 1;
+    let cref = r::cot_dihedral(D);
+    let sref = r::sin_dihedral(D);
+    let mut angles = [0.0f64; 28];
+    let mut m = 0;
+    if D == 3 {
+        let mut q: tetra::Tet = [[0.0; 3]; 4];
+        for (i, qi) in q.iter_mut().enumerate() {
+            qi.copy_from_slice(&p[i][..3]);
+        }
+        if crit == C::MinRadiusRatio {
+            return 1.0 / tetra::radius_ratio(&q);
+        }
+        for a in tetra::dihedral_angles(&q) {
+            angles[m] = a;
+            m += 1;
+        }
+    } else {
+        if crit == C::MinRadiusRatio {
+            let inr = D as f64 * sx::signed_volume(p) / (0..n).map(|i| sx::facet_measure(p, i)).sum::<f64>();
+            return circumradius(p) / (D as f64 * inr);
+        }
+        for i in 0..n {
+            for j in i + 1..n {
+                angles[m] = sx::dihedral_angle(p, i, j);
+                m += 1;
+            }
+        }
+    }
+    let cot = |a: f64| a.cos() / a.sin();
+    let a = &angles[..m];
+    match crit {
+        C::MinDihedral => a.iter().map(|&t| cot(t)).fold(f64::NEG_INFINITY, f64::max) / cref,
+        C::MaxDihedral => 2.0 - a.iter().map(|&t| cot(t)).fold(f64::INFINITY, f64::min) / cref,
+        C::MinSineDihedral => a.iter().map(|&t| sref / t.sin()).fold(f64::NEG_INFINITY, f64::max),
+        _ => f64::NAN,
+    }
+}
+
+/// Circumradius of the simplex `p` (D+1 points in R^D): the centre o = p_0 + Σ β_i e_i with
+/// e_i = p_i − p_0 solves the Gram system G β = diag(G) / 2.
+fn circumradius<const D: usize>(p: &[[f64; D]]) -> f64 {
+    let mut e = [[0.0; D]; D];
+    for i in 0..D {
+        e[i] = sub(p[i + 1], p[0]);
+    }
+    let mut g = [[0.0; D]; D];
+    let mut b = [0.0; D];
+    for i in 0..D {
+        for j in 0..D {
+            g[i][j] = dot(e[i], e[j]);
+        }
+        b[i] = 0.5 * g[i][i];
+    }
+    match solve_dense(g, b) {
+        Some(beta) => {
+            let mut c = [0.0; D];
+            for i in 0..D {
+                for k in 0..D {
+                    c[k] += beta[i] * e[i][k];
+                }
+            }
+            dot(c, c).sqrt()
+        }
+        None => f64::INFINITY,
+    }
+}
+
+/// Solves A y = b by Gaussian elimination with partial pivoting (`None` when singular).
+fn solve_dense<const D: usize>(mut a: [[f64; D]; D], mut b: [f64; D]) -> Option<[f64; D]> {
+    for col in 0..D {
+        let piv = (col..D).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if !(a[piv][col].abs() > 0.0) {
+            return None;
+        }
+        a.swap(col, piv);
+        b.swap(col, piv);
+        for row in col + 1..D {
+            let f = a[row][col] / a[col][col];
+            for k in col..D {
+                a[row][k] -= f * a[col][k];
+            }
+            b[row] -= f * b[col];
+        }
+    }
+    let mut y = [0.0; D];
+    for i in (0..D).rev() {
+        let mut s = b[i];
+        for k in i + 1..D {
+            s -= a[i][k] * y[k];
+        }
+        y[i] = s / a[i][i];
+    }
+    Some(y)
+}
+
+/// Which function of a dihedral angle a [`DihedralPiece`] measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DihedralForm {
+    /// cot θ / cot θ_reg (`min-dihedral`).
+    Cot,
+    /// 2 − cot θ / cot θ_reg (`max-dihedral`).
+    TwoMinusCot,
+    /// sin θ_reg / sin θ (`min-sine-dihedral`).
+    InvSine,
+}
+
+/// An affine vector function n0 + M x.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AffineVec<const D: usize> {
+    /// Value at 0.
+    pub n0: [f64; D],
+    /// Jacobian (rows: components).
+    pub m: [[f64; D]; D],
+}
+
+impl<const D: usize> AffineVec<D> {
+    #[inline]
+    fn at(&self, x: &[f64; D]) -> [f64; D] {
+        let mut v = self.n0;
+        for i in 0..D {
+            v[i] += dot(self.m[i], *x);
+        }
+        v
+    }
+    /// Mᵀ u.
+    #[inline]
+    fn t_apply(&self, u: &[f64; D]) -> [f64; D] {
+        let mut g = [0.0; D];
+        for i in 0..D {
+            for j in 0..D {
+                g[j] += self.m[i][j] * u[i];
+            }
+        }
+        g
+    }
+}
+
+/// The dihedral angle at one ridge of a simplex, as a function of the moving vertex x (local
+/// frame; see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DihedralPiece<const D: usize> {
+    /// Weight.
+    pub w: f64,
+    /// What the piece measures.
+    pub form: DihedralForm,
+    /// The outward normals N_r(x), N_s(x) of the two facets.
+    pub nr: AffineVec<D>,
+    /// See `nr`.
+    pub ns: AffineVec<D>,
+    /// F(x) = k·x + k0 (d! V).
+    pub k: [f64; D],
+    /// See `k`.
+    pub k0: f64,
+    /// The ridge's measure: `ridge_c` times |P (x − p)| (the ridge through x: base measure
+    /// over d − 2 times the distance to the hull of its fixed points) when `ridge` is given,
+    /// else the constant `ridge_c`.
+    pub ridge: Option<NormTerm<D>>,
+    /// See `ridge`.
+    pub ridge_c: f64,
+    /// (d − 2)!.
+    pub sigma: f64,
+}
+
+impl<const D: usize> DihedralPiece<D> {
+    /// The piece's value and (when `want_grad`) its gradient; +inf off the domain.
+    pub fn eval(&self, x: &[f64; D], want_grad: bool) -> (f64, [f64; D]) {
+        let mut g = [0.0; D];
+        let f = dot(self.k, *x) + self.k0;
+        let (rr, z) = match &self.ridge {
+            Some(t) => {
+                let y = sub(*x, t.p);
+                let z = match &t.proj {
+                    Some(p) => {
+                        let mut z = [0.0; D];
+                        for i in 0..D {
+                            z[i] = dot(p[i], y);
+                        }
+                        z
+                    }
+                    None => y,
+                };
+                (t.w * dot(z, z).sqrt(), z)
+            }
+            None => (self.ridge_c, [0.0; D]),
+        };
+        let gg = self.sigma * f * rr;
+        if !(f > 0.0 && gg > 0.0 && gg.is_finite()) {
+            return (f64::INFINITY, g);
+        }
+        let (a, b) = (self.nr.at(x), self.ns.at(x));
+        let cref = r::cot_dihedral(D);
+        let (q, num_grad) = match self.form {
+            DihedralForm::Cot | DihedralForm::TwoMinusCot => {
+                let c = dot(a, b);
+                let cot = -c / gg;
+                let q = if self.form == DihedralForm::Cot { cot / cref } else { 2.0 - cot / cref };
+                (self.w * q, (c, cot))
+            }
+            DihedralForm::InvSine => {
+                let s = (dot(a, a) * dot(b, b)).sqrt();
+                (self.w * r::sin_dihedral(D) * s / gg, (s, 0.0))
+            }
+        };
+        if !want_grad {
+            return (q, g);
+        }
+        // ∇g = σ (R k + F ∇R), ∇R = w P z / |z| (P z = z: P is a projector).
+        let mut dg = [0.0; D];
+        let zn = dot(z, z).sqrt();
+        for i in 0..D {
+            dg[i] = self.sigma * rr * self.k[i];
+        }
+        if let Some(t) = &self.ridge {
+            if zn > 0.0 {
+                for i in 0..D {
+                    dg[i] += self.sigma * f * t.w * z[i] / zn;
+                }
+            }
+        }
+        let (ga, gb) = (self.nr.t_apply(&b), self.ns.t_apply(&a));
+        match self.form {
+            DihedralForm::Cot | DihedralForm::TwoMinusCot => {
+                let cot = num_grad.1;
+                let sgn = if self.form == DihedralForm::Cot { 1.0 } else { -1.0 };
+                for i in 0..D {
+                    // ∇c = M_rᵀ N_s + M_sᵀ N_r; ∇cot = (−∇c − cot ∇g) / g.
+                    g[i] = sgn * self.w * (-(ga[i] + gb[i]) - cot * dg[i]) / (gg * cref);
+                }
+            }
+            DihedralForm::InvSine => {
+                let s = num_grad.0;
+                let (aa, bb) = (dot(a, a), dot(b, b));
+                let (gaa, gbb) = (self.nr.t_apply(&a), self.ns.t_apply(&b));
+                let k = self.w * r::sin_dihedral(D);
+                for i in 0..D {
+                    // ∇s = (|b|² M_rᵀ a + |a|² M_sᵀ b) / s.
+                    let ds = (bb * gaa[i] + aa * gbb[i]) / s;
+                    g[i] = k * (ds - s / gg * dg[i]) / gg;
+                }
+            }
+        }
+        (q, g)
+    }
+}
+
+/// The inverse radius ratio R Σ A_k / (d² V) of one simplex as a function of x.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RadiusPiece<const D: usize> {
+    /// Weight.
+    pub w: f64,
+    /// The fixed vertices (local frame).
+    pub fixed: [[f64; D]; D],
+    /// F(x) = k·x + k0 (d! V).
+    pub k: [f64; D],
+    /// See `k`.
+    pub k0: f64,
+    /// The measures of the facets through x (one distance term each).
+    pub facets: [NormTerm<D>; D],
+    /// The measure of the fixed facet.
+    pub fixed_facet: f64,
+}
+
+impl<const D: usize> RadiusPiece<D> {
+    /// The piece's value and (when `want_grad`) its gradient; +inf off the domain.
+    pub fn eval(&self, x: &[f64; D], want_grad: bool) -> (f64, [f64; D]) {
+        let mut g = [0.0; D];
+        let f = dot(self.k, *x) + self.k0;
+        if !(f > 0.0) {
+            return (f64::INFINITY, g);
+        }
+        // Circumcentre o = x + c: 2 e_k·c = |e_k|², e_k = f_k − x.
+        let mut e = [[0.0; D]; D];
+        let mut rhs = [0.0; D];
+        for k in 0..D {
+            e[k] = sub(self.fixed[k], *x);
+            rhs[k] = 0.5 * dot(e[k], e[k]);
+        }
+        let Some(c) = solve_dense(e, rhs) else {
+            return (f64::INFINITY, g);
+        };
+        let rad = dot(c, c).sqrt();
+        let mut s = self.fixed_facet;
+        let mut ds = [0.0; D];
+        for t in &self.facets {
+            let y = sub(*x, t.p);
+            let z = match &t.proj {
+                Some(p) => {
+                    let mut z = [0.0; D];
+                    for i in 0..D {
+                        z[i] = dot(p[i], y);
+                    }
+                    z
+                }
+                None => y,
+            };
+            let zn = dot(z, z).sqrt();
+            s += t.w * zn;
+            if want_grad && zn > 0.0 {
+                for i in 0..D {
+                    ds[i] += t.w * z[i] / zn;
+                }
+            }
+        }
+        let scale = sx::factorial(D) / (D * D) as f64;
+        let q = self.w * scale * rad * s / f;
+        if !(q.is_finite()) {
+            return (f64::INFINITY, g);
+        }
+        if want_grad && rad > 0.0 {
+            // ∇R = β_0 (x − o) / R = −β_0 c / R, β_0 = F(o) / F(x) the barycentric weight of x.
+            let mut o = *x;
+            for i in 0..D {
+                o[i] += c[i];
+            }
+            let beta0 = (dot(self.k, o) + self.k0) / f;
+            for i in 0..D {
+                let dr = -beta0 * c[i] / rad;
+                g[i] = q * (dr / rad + ds[i] / s - self.k[i] / f);
+            }
+        }
+        (q, g)
+    }
+}
+
+/// The affine function x ↦ `fun`(simplex (x, f_1, …, f_d)), sampled at 0 and the unit vectors
+/// (exact for an affine `fun` up to rounding).
+fn affine_of<const D: usize, const M: usize>(
+    f: &[[f64; D]],
+    fun: impl Fn(&[[f64; D]]) -> [f64; M],
+) -> ([f64; M], [[f64; M]; D]) {
+    let mut p = [[0.0; D]; 8];
+    p[1..=D].copy_from_slice(f);
+    let v0 = fun(&p[..D + 1]);
+    let mut cols = [[0.0; M]; D];
+    for (i, col) in cols.iter_mut().enumerate() {
+        p[0] = [0.0; D];
+        p[0][i] = 1.0;
+        let v = fun(&p[..D + 1]);
+        for k in 0..M {
+            col[k] = v[k] - v0[k];
+        }
+    }
+    (v0, cols)
+}
+
+/// The outward normal of facet `i` of (x, f) as an affine function of x.
+fn normal_of<const D: usize>(f: &[[f64; D]], i: usize) -> AffineVec<D> {
+    let (n0, cols) = affine_of::<D, D>(f, |p| sx::facet_normal(p, i));
+    let mut m = [[0.0; D]; D];
+    for (j, col) in cols.iter().enumerate() {
+        for k in 0..D {
+            m[k][j] = col[k];
+        }
+    }
+    AffineVec { n0, m }
+}
+
+/// The fixed points of `f` but those of indices `skip`, with the projector onto the
+/// orthogonal complement of their affine hull's directions.
+fn hull_term<const D: usize>(f: &[[f64; D]], skip: &[usize], w: f64) -> NormTerm<D> {
+    let mut pts = [[0.0; D]; 8];
+    let mut m = 0;
+    for (i, q) in f.iter().enumerate() {
+        if !skip.contains(&i) {
+            pts[m] = *q;
+            m += 1;
+        }
+    }
+    let mut ds = [[0.0; D]; 8];
+    for i in 1..m {
+        ds[i - 1] = sub(pts[i], pts[0]);
+    }
+    let base = sx::measure_of(&pts[..m]);
+    let proj = if m > 1 { Some(super::pieces::complement_projector(&ds[..m - 1])) } else { None };
+    NormTerm { w: w * base / (m as f64).max(1.0), p: pts[0], proj }
+}
+
+/// Pushes the pieces of local criterion `crit` (weight `w`) of the simplex (x, `f`) of cell
+/// `cell` (see [`super::pieces::push_pieces`] for the frame and the orientation).
+pub fn push_local_pieces<const D: usize>(
+    crit: Criterion,
+    w: f64,
+    f: &[[f64; D]],
+    hc: f64,
+    cell: u32,
+    out: &mut Vec<SpatialPiece<D>>,
+    floor: &mut f64,
+) {
+    use Criterion as C;
+    let (k0a, kcols) = affine_of::<D, 1>(f, |p| [sx::det_volume(p)]);
+    let k0 = k0a[0];
+    let k = kcols.map(|c| c[0]);
+    match crit {
+        C::MinRadiusRatio => {
+            let mut fixed = [[0.0; D]; D];
+            fixed.copy_from_slice(f);
+            let mut facets = [NormTerm { w: 0.0, p: [0.0; D], proj: None }; D];
+            for (j, t) in facets.iter_mut().enumerate() {
+                // The facet through x opposite f_j: base × distance / (d − 1).
+                *t = hull_term(f, &[j], 1.0);
+            }
+            out.push(SpatialPiece {
+                cell,
+                criterion: crit,
+                role: SpatialRole::Cell,
+                shape: Shape::Radius(RadiusPiece { w, fixed, k, k0, facets, fixed_facet: sx::measure_of(f) }),
+            });
+        }
+        C::MinDihedral | C::MaxDihedral | C::MinSineDihedral => {
+            let form = match crit {
+                C::MinDihedral => DihedralForm::Cot,
+                C::MaxDihedral => DihedralForm::TwoMinusCot,
+                _ => DihedralForm::InvSine,
+            };
+            if form != DihedralForm::InvSine {
+                // The ridges of the fixed facet: the external dihedrals' linear-fractional
+                // pieces (the same badness), relabelled.
+                let ext =
+                    if form == DihedralForm::Cot { C::MinExternalDihedral } else { C::MaxExternalDihedral };
+                let start = out.len();
+                super::pieces::push_pieces(ext, w, f, hc, cell, out, floor);
+                for p in &mut out[start..] {
+                    p.criterion = crit;
+                }
+            }
+            let first = if form == DihedralForm::InvSine { 0 } else { 1 };
+            for rr in first..=D {
+                for s in rr + 1..=D {
+                    let (ridge, ridge_c, role) = if rr == 0 {
+                        let mut p = [[0.0; D]; 8];
+                        p[1..=D].copy_from_slice(f);
+                        (None, sx::ridge_measure(&p[..D + 1], 0, s), SpatialRole::Ridge((s - 1) as u8))
+                    } else {
+                        // (A (d−2)-simplex through x: its fixed points' measure times the
+                        // distance to their hull over d − 2, as `hull_term` gives.)
+                        (
+                            Some(hull_term(f, &[rr - 1, s - 1], 1.0)),
+                            1.0,
+                            SpatialRole::Edge(edge_code(D, rr, s)),
+                        )
+                    };
+                    out.push(SpatialPiece {
+                        cell,
+                        criterion: crit,
+                        role,
+                        shape: Shape::Dihedral(DihedralPiece {
+                            w,
+                            form,
+                            nr: normal_of(f, rr),
+                            ns: normal_of(f, s),
+                            k,
+                            k0,
+                            ridge,
+                            ridge_c,
+                            sigma: sx::factorial(D - 2),
+                        }),
+                    });
+                }
+            }
+        }
+        _ => {}
+    }
+}
+
+/// The role code of the ridge through x that misses fixed vertices r−1 and s−1: in 3D the
+/// edge from x to the third fixed vertex; beyond, (r−1) d + (s−1).
+fn edge_code(d: usize, r: usize, s: usize) -> u8 {
+    if d == 3 {
+        (3 - (r - 1) - (s - 1)) as u8
+    } else {
+        ((r - 1) * d + (s - 1)) as u8
+    }
+}
+
+/// The quasi-convex criterion standing in for local criterion `crit` in the surrogate program
+/// whose optimum is one of the starts (see the module docs); quasi-convex criteria stand for
+/// themselves.
+pub fn surrogate(crit: Criterion, dim: usize) -> Criterion {
+    use Criterion as C;
+    match crit {
+        C::MinDihedral | C::MinSineDihedral | C::MaxDihedral | C::MinRadiusRatio => {
+            if dim == 3 {
+                C::MinSolidAngle
+            } else {
+                C::MinMeanRatio
+            }
+        }
+        c => c,
+    }
+}
+
+/// The terms of the surrogate program of `terms` in dimension `dim` (each local criterion
+/// replaced by its [`surrogate`], weights kept; a criterion met twice keeps its largest weight).
+pub fn surrogate_terms(terms: &[(Criterion, f64)], dim: usize, out: &mut Vec<(Criterion, f64)>) {
+    out.clear();
+    for &(c, w) in terms {
+        let s = surrogate(c, dim);
+        match out.iter_mut().find(|(d, _)| *d == s) {
+            Some(e) => e.1 = e.1.max(w),
+            None => out.push((s, w)),
+        }
+    }
+}
+
+/// Iteration cap of each local descent (see [`solve_local`]).
+pub const LOCAL_ITERS: usize = 100;
+
+/// Minimises the local program `prog` (non-quasi-convex pieces) by the primal descent from
+/// several starts (the current position x = 0, the surrogate optimum `y_surrogate` when given
+/// and inside the kernel, the link centroid when inside, the midpoints of 0 and each of
+/// those), keeping the lowest objective; ties go to the earlier start. Deterministic. The
+/// result is marked [`Status::Approximate`]: a local optimum, never certified.
+pub fn solve_local<const D: usize>(
+    prog: &SimplexProgram<D>,
+    y_surrogate: Option<[f64; D]>,
+) -> qcp::Solution<D> {
+    let inside =
+        |y: &[f64; D]| y.iter().all(|c| c.is_finite()) && prog.kernel.iter().all(|h| h.violation(y) <= 0.0);
+    let mut starts: [[f64; D]; 6] = [[0.0; D]; 6];
+    let mut n = 1;
+    let push = |y: [f64; D], starts: &mut [[f64; D]; 6], n: &mut usize| {
+        if *n < 6 && inside(&y) && !starts[..*n].contains(&y) {
+            starts[*n] = y;
+            *n += 1;
+        }
+    };
+    if let Some(y) = y_surrogate {
+        push(y, &mut starts, &mut n);
+    }
+    push(prog.centre, &mut starts, &mut n);
+    let m = n;
+    for i in 1..m {
+        let mid = starts[i].map(|c| 0.5 * c);
+        push(mid, &mut starts, &mut n);
+    }
+    let opts = qcp::DescentOptions { max_iters: LOCAL_ITERS, ..Default::default() };
+    let mut best: Option<qcp::Solution<D>> = None;
+    for y0 in &starts[..n] {
+        let s = qcp::solve_descent(&prog.pieces, &prog.kernel, *y0, &opts);
+        let t = prog.objective(&s.x);
+        let better = match &best {
+            None => true,
+            Some(b) => t < prog.objective(&b.x),
+        };
+        if better {
+            best = Some(s);
+        }
+    }
+    let mut sol = best.unwrap_or_else(|| qcp::Solution::empty([0.0; D]));
+    sol.t = prog.objective(&sol.x);
+    sol.status = Status::Approximate;
+    sol
+}
+
+impl<const D: usize> SpatialPiece<D> {
+    /// Whether the piece is one of the non-quasi-convex shapes of this module.
+    pub fn is_local(&self) -> bool {
+        matches!(self.shape, Shape::Dihedral(_) | Shape::Radius(_))
+    }
+}
