@@ -1,7 +1,11 @@
 //! Per-vertex optimal placement time on tetrahedral and 4-simplex stars, as JSON lines (run by
 //! `bench/run.py`):
 //!
-//! `cargo run --release --example bench_place_tet -- [REPEATS]`
+//! `cargo run --release --example bench_place_tet -- [REPEATS] [CRITERION...]`
+//!
+//! With criterion names, only those are timed (e.g. `min-dihedral min-sine-dihedral`, the
+//! local criteria, whose lines say `"local":true`: the multi-start descent of
+//! `criteria::spatial::local`, surrogate solve included).
 //!
 //! For every criterion of tetrahedra: the median time of one placement as a sweep makes it
 //! (`place_simplex_vertex_in` with a reused workspace, certificates not re-verified) over
@@ -62,16 +66,19 @@ fn main() {
     let cube = vec![perturbed_cube(512, 0.3, 7)];
     let print = |crit: Criterion, name: &str, (t, piv, calls, cells): (f64, f64, f64, f64)| {
         println!(
-            "{{\"bench\":\"place_tet\",\"criterion\":\"{}\",\"stars\":\"{}\",\"cells\":{:.1},\"median_us\":{:.3},\"pivots\":{:.2},\"basis_calls\":{:.2}}}",
+            "{{\"bench\":\"place_tet\",\"criterion\":\"{}\",\"stars\":\"{}\",\"cells\":{:.1},\"median_us\":{:.3},\"pivots\":{:.2},\"basis_calls\":{:.2},\"local\":{}}}",
             crit.name(),
             name,
             cells,
             t * 1e6,
             piv,
-            calls
+            calls,
+            !crit.quasi_convex()
         );
     };
-    for crit in Criterion::for_dim(3) {
+    let only: Vec<String> = std::env::args().skip(2).collect();
+    let chosen = |c: &Criterion| only.is_empty() || only.iter().any(|n| n == c.name());
+    for crit in Criterion::for_dim(3).filter(chosen) {
         for (name, set) in [("icosahedral-20", &ico), ("icosahedral-80", &fine), ("cube-24", &cube)] {
             print(crit, name, time_stars::<3>(set, crit, repeats));
         }
@@ -79,7 +86,7 @@ fn main() {
     let (mut c4, t4) = kuhn_grid(4, 4);
     perturb_points(&mut c4, 4, &t4, &grid_boundary(4, 4), 0.3, 5);
     let k4 = vec![Mesh::build(4, c4, &[(CellKind::Simplex4, &t4)], &BuildOptions::default()).unwrap().0];
-    for crit in Criterion::for_dim(4) {
+    for crit in Criterion::for_dim(4).filter(chosen) {
         print(crit, "kuhn4-120", time_stars::<4>(&k4, crit, repeats.div_ceil(2)));
     }
 }

@@ -581,51 +581,74 @@ pub fn surrogate_terms(terms: &[(Criterion, f64)], dim: usize, out: &mut Vec<(Cr
 }
 
 /// Iteration cap of each local descent (see [`solve_local`]).
-pub const LOCAL_ITERS: usize = 100;
+pub const LOCAL_ITERS: usize = 40;
+
+/// Smallest activity threshold of each local descent (relative, see
+/// [`qcp::DescentOptions::eps_min`]): a local optimum to about this accuracy is all the
+/// acceptance test needs.
+pub const LOCAL_EPS: f64 = 1e-7;
+
+/// The starts of [`solve_local`] (at most 6; the first is the current position x = 0): the
+/// surrogate optimum `y_surrogate` when given, the link centroid, then the midpoints of 0 and
+/// each of those; each only when inside the kernel and not already listed.
+pub fn local_starts<const D: usize>(
+    prog: &SimplexProgram<D>,
+    y_surrogate: Option<[f64; D]>,
+) -> Vec<[f64; D]> {
+    let inside =
+        |y: &[f64; D]| y.iter().all(|c| c.is_finite()) && prog.kernel.iter().all(|h| h.violation(y) <= 0.0);
+    let mut starts: Vec<[f64; D]> = vec![[0.0; D]];
+    let push = |y: [f64; D], starts: &mut Vec<[f64; D]>| {
+        if starts.len() < 6 && inside(&y) && !starts.contains(&y) {
+            starts.push(y);
+        }
+    };
+    if let Some(y) = y_surrogate {
+        push(y, &mut starts);
+    }
+    push(prog.centre, &mut starts);
+    for i in 1..starts.len() {
+        let mid = starts[i].map(|c| 0.5 * c);
+        push(mid, &mut starts);
+    }
+    starts
+}
 
 /// Minimises the local program `prog` (non-quasi-convex pieces) by the primal descent from
-/// several starts (the current position x = 0, the surrogate optimum `y_surrogate` when given
-/// and inside the kernel, the link centroid when inside, the midpoints of 0 and each of
-/// those), keeping the lowest objective; ties go to the earlier start. Deterministic. The
+/// [`local_starts`], keeping the lowest objective ([`solve_local_from`]). Deterministic. The
 /// result is marked [`Status::Approximate`]: a local optimum, never certified.
 pub fn solve_local<const D: usize>(
     prog: &SimplexProgram<D>,
     y_surrogate: Option<[f64; D]>,
 ) -> qcp::Solution<D> {
-    let inside =
-        |y: &[f64; D]| y.iter().all(|c| c.is_finite()) && prog.kernel.iter().all(|h| h.violation(y) <= 0.0);
-    let mut starts: [[f64; D]; 6] = [[0.0; D]; 6];
-    let mut n = 1;
-    let push = |y: [f64; D], starts: &mut [[f64; D]; 6], n: &mut usize| {
-        if *n < 6 && inside(&y) && !starts[..*n].contains(&y) {
-            starts[*n] = y;
-            *n += 1;
-        }
-    };
-    if let Some(y) = y_surrogate {
-        push(y, &mut starts, &mut n);
-    }
-    push(prog.centre, &mut starts, &mut n);
-    let m = n;
-    for i in 1..m {
-        let mid = starts[i].map(|c| 0.5 * c);
-        push(mid, &mut starts, &mut n);
-    }
-    let opts = qcp::DescentOptions { max_iters: LOCAL_ITERS, ..Default::default() };
-    let mut best: Option<qcp::Solution<D>> = None;
-    for y0 in &starts[..n] {
-        let s = qcp::solve_descent(&prog.pieces, &prog.kernel, *y0, &opts);
+    solve_local_from(prog, &local_starts(prog, y_surrogate), LOCAL_DESCENTS)
+}
+
+/// How many of the starts, the best first by the program's objective, [`solve_local`]
+/// descends from.
+pub const LOCAL_DESCENTS: usize = 2;
+
+/// The primal descent from the `descents` best of `starts` (by the program's objective, ties
+/// to the earlier start), the lowest result winning (ties to the earlier descent).
+pub fn solve_local_from<const D: usize>(
+    prog: &SimplexProgram<D>,
+    starts: &[[f64; D]],
+    descents: usize,
+) -> qcp::Solution<D> {
+    let mut order: Vec<(f64, usize)> =
+        starts.iter().enumerate().map(|(i, y)| (prog.objective(y), i)).collect();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let opts = qcp::DescentOptions { max_iters: LOCAL_ITERS, eps_min: LOCAL_EPS };
+    let mut best: Option<(f64, qcp::Solution<D>)> = None;
+    for &(_, i) in order.iter().take(descents.max(1)) {
+        let s = qcp::solve_descent(&prog.pieces, &prog.kernel, starts[i], &opts);
         let t = prog.objective(&s.x);
-        let better = match &best {
-            None => true,
-            Some(b) => t < prog.objective(&b.x),
-        };
-        if better {
-            best = Some(s);
+        if best.as_ref().is_none_or(|b| t < b.0) {
+            best = Some((t, s));
         }
     }
-    let mut sol = best.unwrap_or_else(|| qcp::Solution::empty([0.0; D]));
-    sol.t = prog.objective(&sol.x);
+    let (t, mut sol) = best.unwrap_or_else(|| (f64::INFINITY, qcp::Solution::empty([0.0; D])));
+    sol.t = t;
     sol.status = Status::Approximate;
     sol
 }
