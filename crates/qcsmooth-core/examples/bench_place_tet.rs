@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release --example bench_place_tet -- [REPEATS] [CRITERION...]`
 //!
-//! With criterion names, only those are timed (e.g. `min-dihedral min-sine-dihedral`, the
+//! Without criterion names, the quasi-convex criteria are timed; with names, only those (e.g. `min-dihedral min-sine-dihedral`, the
 //! local criteria, whose lines say `"local":true`: the multi-start descent of
 //! `criteria::spatial::local`, surrogate solve included).
 //!
@@ -77,7 +77,14 @@ fn main() {
         );
     };
     let only: Vec<String> = std::env::args().skip(2).collect();
-    let chosen = |c: &Criterion| only.is_empty() || only.iter().any(|n| n == c.name());
+    // Without names: the quasi-convex criteria (the local ones are timed when named).
+    let chosen = |c: &Criterion| {
+        if only.is_empty() {
+            c.quasi_convex()
+        } else {
+            only.iter().any(|n| n == c.name())
+        }
+    };
     for crit in Criterion::for_dim(3).filter(chosen) {
         for (name, set) in [("icosahedral-20", &ico), ("icosahedral-80", &fine), ("cube-24", &cube)] {
             print(crit, name, time_stars::<3>(set, crit, repeats));

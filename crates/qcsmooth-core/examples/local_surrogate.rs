@@ -6,6 +6,15 @@
 //! (within 1e-9 relative).
 //!
 //! `cargo run --release --example local_surrogate -- [STARS]`
+//!
+//! Measured with 40 stars (`-- 40`): for every local criterion all candidates (no
+//! surrogate, `min-solid-angle`, `min-mean-ratio`, `min-external-dihedral`, the solid angle
+//! mixed with the external dihedral; six descents each) end at the same mean objective to six
+//! digits (min-dihedral 4.471167, min-sine-dihedral 1.810415, max-dihedral 2.894401,
+//! min-radius-ratio 2.154822). Descending from the two best starts only (`solve_local`, 40
+//! iterations to 1e-7) keeps those means (max-dihedral 2.895063: one star of 40 lands in a
+//! worse basin) and reaches the best of all candidates within 1e-9 relative on 72-88% of the
+//! stars (the others differ by the looser stopping threshold).
 
 use qcsmooth_core::criteria::spatial::local::{local_starts, solve_local, solve_local_from};
 use qcsmooth_core::criteria::spatial::program::simplex_star_program_terms_into;

@@ -54,12 +54,18 @@
 //! # Starts
 //!
 //! 1. The current position.
-//! 2. The optimum of a quasi-convex surrogate program ([`surrogate`]): the same star, each
-//!    local criterion replaced by a quasi-convex one with the same weight, solved to its
+//! 2. The optimum of a quasi-convex surrogate program ([`surrogate`]: `min-mean-ratio`): the
+//!    same star, each local criterion replaced by it with the same weight, solved to its
 //!    global optimum by the LP-type driver. The choice was measured on random stars
 //!    (`examples/local_surrogate.rs`, the numbers in its header).
 //! 3. A few deterministic points inside the kernel: the centroid of the link (when inside)
 //!    and the midpoints of the segments from the current position to the other starts.
+//!
+//! The descent runs from the two best starts by the program's objective
+//! ([`LOCAL_DESCENTS`]), at most [`LOCAL_ITERS`] iterations each, to the activity threshold
+//! [`LOCAL_EPS`]: on the random stars of `examples/local_surrogate.rs` descending from all six
+//! starts, 100 iterations each to 1e-10, gave the same mean objective to six digits at about
+//! seven times the cost.
 
 use super::pieces::{NormTerm, Shape, SpatialPiece, SpatialRole};
 use super::program::SimplexProgram;
@@ -552,16 +558,16 @@ fn edge_code(d: usize, r: usize, s: usize) -> u8 {
 
 /// The quasi-convex criterion standing in for local criterion `crit` in the surrogate program
 /// whose optimum is one of the starts (see the module docs); quasi-convex criteria stand for
-/// themselves.
+/// themselves. `min-mean-ratio` in every dimension: on random stars every candidate gave the
+/// same final objectives (`examples/local_surrogate.rs`), and it is the cheapest to solve
+/// (as `min-volume-length`, no fractional powers) and the quasi-convex criterion with the
+/// highest minimum dihedral on the comparison meshes (README).
 pub fn surrogate(crit: Criterion, dim: usize) -> Criterion {
     use Criterion as C;
     match crit {
         C::MinDihedral | C::MinSineDihedral | C::MaxDihedral | C::MinRadiusRatio => {
-            if dim == 3 {
-                C::MinSolidAngle
-            } else {
-                C::MinMeanRatio
-            }
+            let _ = dim;
+            C::MinMeanRatio
         }
         c => c,
     }
