@@ -130,24 +130,25 @@ def mesh_table(quick: bool) -> list[str]:
     return lines
 
 
-def timing_table(repeats: int) -> list[str]:
-    exe = ROOT / "target" / "release" / "examples" / "bench_place_tet"
-    subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", "--example", "bench_place_tet"],
+def timing_table(repeats: int, profile: str = "release") -> list[str]:
+    exe = ROOT / "target" / profile / "examples" / "bench_place_tet"
+    subprocess.run(["cargo", "build", "--profile", profile, "-q", "-p", "qcsmooth-core", "--example", "bench_place_tet"],
                    cwd=ROOT, check=True)
-    out = subprocess.run([str(exe), str(repeats), "min-solid-angle", "min-dihedral", "min-sine-dihedral"],
+    out = subprocess.run([str(exe), str(repeats), "min-mean-ratio", "min-solid-angle", "min-dihedral", "min-sine-dihedral"],
                          capture_output=True, text=True, check=True).stdout
     rows = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     rows = [r for r in rows if r["stars"] != "kuhn4-120"]
-    base = {r["stars"]: r["median_us"] for r in rows if r["criterion"] == "min-solid-angle"}
+    base = {r["stars"]: r["median_us"] for r in rows if r["criterion"] == "min-mean-ratio"}
     lines = [
         "### Per-vertex time of the local criteria",
         "",
         "`examples/bench_place_tet.rs` (one placement as a sweep makes it, surrogate solve and "
-        "every descent included), median over the stars, against `min-solid-angle` (the "
-        "surrogate, a global LP-type solve) measured in the same run. Target for `min-dihedral` "
-        "and `min-sine-dihedral` on 20-tet stars: under 25 us.",
+        "every descent included), median over the stars, against `min-mean-ratio` (the "
+        "surrogate, a global LP-type solve) measured in the same run"
+        + ("" if profile == "release" else f" (cargo profile `{profile}`)")
+        + ". Target for `min-dihedral` and `min-sine-dihedral` on 20-tet stars: under 25 us.",
         "",
-        "| criterion | stars | median us / vertex | x min-solid-angle |",
+        "| criterion | stars | median us / vertex | x min-mean-ratio |",
         "|---|---|---:|---:|",
     ]
     for r in rows:
@@ -169,12 +170,13 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--only", choices=["oracle", "timing", "meshes"])
+    ap.add_argument("--profile", default="release", help="cargo profile of the timing example")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     if args.only == "oracle":
         lines = oracle_table(6 if args.quick else 20)
     elif args.only == "timing":
-        lines = timing_table(2 if args.quick else 5)
+        lines = timing_table(2 if args.quick else 5, args.profile)
     elif args.only == "meshes":
         lines = mesh_table(args.quick)
     else:

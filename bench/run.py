@@ -462,6 +462,9 @@ def main(argv: list[str] | None = None) -> int:
     import peers3d  # meshes whose generator (gmsh, tetgen) is missing are left out
 
     sections.append(peers3d.table(args.quick))
+    import local3d  # the criteria that are not quasi-convex: oracle, real meshes, time
+
+    sections.append(local3d.section(args.quick))
     if EXAMPLES != PLAIN:
         sections.append(build_comparison(args.quick))
     cmd = "make bench" + ("  (python bench/run.py --quick)" if args.quick else "")

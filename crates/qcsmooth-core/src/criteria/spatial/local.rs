@@ -28,20 +28,22 @@
 //!
 //! # Why they are not quasi-convex
 //!
-//! - At a ridge through x (in 3D the edge from x to a fixed vertex f), the sublevel set
-//!   {θ ≥ α} is not convex: with the two other fixed vertices a, b, the angle is that
-//!   between the half-planes through the line xf towards a and towards b; moving x along a line
-//!   parallel to ab far from the edge the angle first grows then shrinks, and two positions
-//!   where the angle is α can have a midpoint where it is smaller (the set {θ ≥ α} about the
-//!   axis f is bounded by a non-convex quartic surface; the tests sample such a midpoint).
-//! - The sine penalises both small and large angles: {sin θ ≥ s} is the intersection of
-//!   {θ ≥ arcsin s} and {θ ≤ π − arcsin s}, and already the external ridge's second set (an
-//!   upper bound on a linear-fractional function) is the complement of a halfspace within
-//!   the kernel — but only once we leave the fixed facet's side; at ridges through x both
-//!   fail.
-//! - The circumradius R(x) of the simplex through x and fixed points grows without bound as x
-//!   approaches the circumsphere's "equator" degeneracies and has sublevel sets bounded by
-//!   two spheres (the complement of a lens); the radius ratio inherits that.
+//! - At a ridge through x (in 3D the edge from x to a fixed vertex f, with the two other fixed
+//!   vertices a and b), θ is the angle between the half-planes through the line xf towards a
+//!   and towards b: it depends on the direction of x − f only, so {θ ≥ α} is a cone with apex
+//!   f. Its cross-section (directions u) misses a band about the great circle of the plane
+//!   fab, where a and b project onto u⊥ on the same side of the line (θ near 0), and such a
+//!   cone is not convex. (At the ridges of the fixed facet the regions are halfspaces: the
+//!   external dihedrals are quasi-convex.)
+//! - The sine: {sin θ ≥ s} = {arcsin s ≤ θ ≤ π − arcsin s}. At the ridges of the fixed facet
+//!   that is |cot θ| ≤ c, two halfspaces (convex); at the ridges through x the cones above
+//!   return, from both sides.
+//! - The circumradius of the simplex (x, a, b, c) (3D): x lies on exactly one sphere of the
+//!   pencil through the circle abc, of radius √(r² + z²) with z the height of its centre on the
+//!   circle's axis, so {R ≤ ρ} is swept by the spheres with |z| ≤ z_ρ: the symmetric
+//!   difference of the two extreme balls, not convex; the radius ratio inherits that.
+//!
+//! The tests sample, for every criterion, two kernel points whose midpoint is worse than both.
 //!
 //! So these programs are not LP-type: their stars are placed by the primal method
 //! ([`crate::qcp::solve_descent`]'s nonsmooth active-set descent on the max of the pieces, with a
@@ -562,13 +564,10 @@ fn edge_code(d: usize, r: usize, s: usize) -> u8 {
 /// same final objectives (`examples/local_surrogate.rs`), and it is the cheapest to solve
 /// (as `min-volume-length`, no fractional powers) and the quasi-convex criterion with the
 /// highest minimum dihedral on the comparison meshes (README).
-pub fn surrogate(crit: Criterion, dim: usize) -> Criterion {
+pub fn surrogate(crit: Criterion, _dim: usize) -> Criterion {
     use Criterion as C;
     match crit {
-        C::MinDihedral | C::MinSineDihedral | C::MaxDihedral | C::MinRadiusRatio => {
-            let _ = dim;
-            C::MinMeanRatio
-        }
+        C::MinDihedral | C::MinSineDihedral | C::MaxDihedral | C::MinRadiusRatio => C::MinMeanRatio,
         c => c,
     }
 }
