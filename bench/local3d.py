@@ -127,6 +127,10 @@ def mesh_table(quick: bool) -> list[str]:
             f"{cell(m.get('optimal min-dihedral'))} | {cell(m.get('combined min-dihedral'))} | "
             f"{cell(m.get('optimal min-sine-dihedral'))} | {cell(m.get('combined min-sine-dihedral'))} |"
         )
+    caps = {mesh: next(iter(m.values())).get("cap_dihedral") for mesh, m in by_mesh.items()}
+    lines += ["", "Caps (the minimum dihedral of the tets whose four vertices are all fixed, which no "
+              "smoother with a fixed boundary can exceed): "
+              + "; ".join(f"{k} {v:.2f}" for k, v in caps.items() if v is not None and v == v) + "."]
     return lines
 
 
