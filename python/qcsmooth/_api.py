@@ -236,6 +236,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
         on_margin=[int(v) for v in raw.get("on_margin", [])],
         approximate=int(raw.get("approximate", 0)),
         domain=dict(raw["domain"]) if raw.get("domain") is not None else None,
+        local=int(raw.get("local", 0)),
         moved=int(moved_mask.sum()),
         max_displacement=disp,
         n_vertices=int(mesh.n_vertices),

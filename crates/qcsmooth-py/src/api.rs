@@ -74,6 +74,7 @@ fn report_dict<'py>(py: Python<'py>, r: &SmoothReport) -> PyResult<Bound<'py, Py
         dom.set_item("max_surface_distance_rel", d.max_surface_distance_rel)?;
         out.set_item("domain", dom)?;
     }
+    out.set_item("local", r.local)?;
     Ok(out)
 }
 
@@ -97,7 +98,7 @@ impl PyMesh {
         d.set_item("on_margin", p.on_margin)?;
         d.set_item("verified", p.verified)?;
         d.set_item("approximate", p.approximate)?;
-        d.set_item("local", false)?;
+        d.set_item("local", p.local)?;
         let pieces = PyList::empty(py);
         for (cell, crit, role) in &p.basis_pieces {
             pieces.append((*cell, crit.name(), format!("{role:?}")))?;
