@@ -291,6 +291,23 @@ def placement_section(quick: bool) -> tuple[list[str], list[str]]:
     ):
         if part in parts:
             lines.append(f"| {label} | {parts[part]:.2f} |")
+    lift = [r for r in rows if r["bench"] == "lifting"]
+    if lift:
+        lines += [
+            "",
+            "### Exact `max-angle` by the lifting (Theorem 5)",
+            "",
+            "`place_vertex_in` on random stars of 6 and 12 triangles: the exact placement by the "
+            "lifting (search on t with the exact power-cell test; `tests`: mean feasibility tests "
+            "per solve) without and with the independent certificate check, and the local descent "
+            "it replaces, in the same run.",
+            "",
+            "| criterion | triangles | method | median us / vertex | tests |",
+            "|---|---:|---|---:|---:|",
+        ]
+        for r in lift:
+            lines.append(f"| {r['criterion']} | {r['triangles']} | {r['method']} | {r['median_us']:.2f} | "
+                         f"{r['mean_tests']:.1f} |")
     lines += [
         "",
         "### LP-type driver against primal descent",

@@ -96,6 +96,7 @@ fn main() {
         );
     }
     parts(&stars, inner);
+    lifting(n_stars, inner, &mut rng);
     // LP-type driver against primal descent, on the raw star programs.
     for name in ["min-angle", "max-aspect-ratio", "min-area-length-ratio"] {
         for solver in [Solver::LpType, Solver::Descent] {
@@ -121,6 +122,48 @@ fn main() {
                 mean(&pivots),
                 mean(&calls)
             );
+        }
+    }
+}
+
+/// The exact placement by the lifting (`max-angle`, and mixed with `min-angle`) on stars of
+/// 6 and 12 triangles (`"bench":"lifting"`): the sweep driver's entry without the certificate
+/// check (as the sweeps run it), with it, and the local descent it replaces
+/// (`Solver::Descent`, certificate unchecked), with the mean number of feasibility tests of the
+/// lifting's search on t.
+fn lifting(n_stars: usize, inner: usize, rng: &mut SplitMix64) {
+    for k in [6, 12] {
+        let stars: Vec<Mesh> = (0..n_stars).map(|_| star(k, rng)).collect();
+        for items in [vec![("max-angle", 1.0)], vec![("max-angle", 1.0), ("min-angle", 1.0)]] {
+            let name = items.iter().map(|(n, _)| *n).collect::<Vec<_>>().join("+");
+            let items: Vec<(String, f64)> = items.iter().map(|(n, w)| (n.to_string(), *w)).collect();
+            let specs: Vec<Spec> = stars.iter().map(|m| Spec::parse(&items, m).unwrap()).collect();
+            let t_before: Vec<f64> =
+                stars.iter().zip(&specs).map(|(m, s)| star_badness(m, 0, None, s)).collect();
+            let mut tests = Vec::new();
+            let mut ws = PlaceWorkspace::new();
+            for (j, m) in stars.iter().enumerate() {
+                let opts = PlaceOptions { solver: Solver::LpType, seed: 1 };
+                place_vertex_in(m, 0, &specs[j], &opts, &mut ws, t_before[j]).unwrap();
+                tests.push(ws.lifted().map_or(f64::NAN, |l| l.3.tests as f64));
+            }
+            let mean_tests = tests.iter().sum::<f64>() / tests.len() as f64;
+            for (method, solver, checked) in [
+                ("exact", Solver::LpType, false),
+                ("exact_checked", Solver::LpType, true),
+                ("local", Solver::Descent, false),
+            ] {
+                let opts = PlaceOptions { solver, seed: 1 };
+                let mut ws =
+                    if checked { PlaceWorkspace::new() } else { PlaceWorkspace::new().without_certificate_checks() };
+                let s = time_per_star(&stars, inner, |j, m| {
+                    std::hint::black_box(place_vertex_in(m, 0, &specs[j], &opts, &mut ws, t_before[j]).unwrap());
+                });
+                println!(
+                    "{{\"bench\":\"lifting\",\"criterion\":\"{name}\",\"triangles\":{k},\"method\":\"{method}\",\"median_us\":{:.4},\"mean_tests\":{mean_tests:.2}}}",
+                    s * 1e6
+                );
+            }
         }
     }
 }

@@ -21,6 +21,8 @@ fn specs(m: &Mesh) -> Vec<Spec> {
     out.push(spec(&[("min-angle", 1.0), ("max-edge", 0.7), ("min-area", 0.3)], m));
     out.push(spec(&[("max-aspect-ratio", 0.5), ("max-containing-radius", 1.0)], m));
     out.push(spec(&[("min-angle", 1.0), ("max-angle", 1.0)], m));
+    // Not quasi-convex and not all circles: local descent.
+    out.push(spec(&[("max-angle", 1.0), ("min-inradius", 0.5)], m));
     out
 }
 
@@ -38,8 +40,8 @@ fn certificate_stats(stars: usize, seed: u64) -> (usize, usize, usize, usize) {
             local += p.local as usize;
             assert_eq!(
                 p.local,
-                !s.quasi_convex(),
-                "{}: local descent exactly for non-quasi-convex specs",
+                !s.global(),
+                "{}: local descent exactly for the specs that are neither quasi-convex nor lifted",
                 s.name()
             );
             unverified += (!p.approximate && !p.local && !p.verified) as usize;
@@ -47,7 +49,12 @@ fn certificate_stats(stars: usize, seed: u64) -> (usize, usize, usize, usize) {
             // at run time on the circle families it was given).
             let (o, on_pieces) = place_and_verify_on_pieces(&m, 0, &s);
             assert_eq!((o.x, o.verified), (p.x, p.verified), "{}", s.name());
-            if p.verified {
+            // (A lifted optimum at the program's floor, e.g. a circumradius at its least value L/2,
+            // is certified by the floor: there the gradient of the piece is the rounding of
+            // its vanishing part, not a stationarity residual.)
+            let floor = star_program(&m, 0, &s).unwrap().floor;
+            let at_floor = s.lifted() && (p.t_opt - floor).abs() <= 1e-9 * (1.0 + floor.abs());
+            if p.verified && !at_floor {
                 let r = on_pieces.expect("a verified placement has an optimal solution");
                 assert!(r.is_ok(), "{}: not a certificate of the general program: {r:?}", s.name());
             }
@@ -219,7 +226,11 @@ fn drivers_agree() {
                 de.t_opt,
                 lp.t_opt
             );
-            // ... and usually reaches it (it can stall at kinks of the max of curved pieces).
+            // ... and, on a quasi-convex program, usually reaches it (it can stall at kinks of the
+            // max of curved pieces; on the lifted ones it is a local method).
+            if !s.quasi_convex() {
+                continue;
+            }
             let gap = (de.t_opt - lp.t_opt) / scale;
             worst_gap = worst_gap.max(gap);
             n += 1;

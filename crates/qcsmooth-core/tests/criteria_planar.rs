@@ -85,6 +85,7 @@ fn oracle_value(c: Criterion, x: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
         Criterion::MinInradius => k / ((l + la + lb) / 2.0),
         Criterion::MinAreaLengthRatio => 4.0 * 3f64.sqrt() * k / (l * l + la * la + lb * lb),
         Criterion::MaxAngle => tx.max(ta).max(tb),
+        Criterion::MaxCircumradius => l * la * lb / (4.0 * k),
         // Simplex criteria: not planar (the loops above take `Criterion::for_dim(2)`).
         _ => unreachable!("{} is not a planar criterion", c.name()),
     }

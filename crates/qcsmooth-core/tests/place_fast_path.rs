@@ -92,6 +92,7 @@ fn closed_form(c: Criterion, p: [[f64; 2]; 3]) -> f64 {
             }
         }
         Criterion::MinInradius => 2.0 * area / perim,
+        Criterion::MaxCircumradius => l0 * l1 * l2 / (4.0 * area),
         Criterion::MinAreaLengthRatio => 4.0 * 3f64.sqrt() * area / (l0 * l0 + l1 * l1 + l2 * l2),
         // Simplex criteria: not planar (the cases take `Criterion::for_dim(2)`).
         _ => unreachable!("{} is not a planar criterion", c.name()),

@@ -109,6 +109,11 @@ pub enum Criterion {
     MinMeanRatio,
     /// Raise the minimum volume-length ratio V / l_rms^d (1 on the regular simplex).
     MinVolumeLength,
+    // -- Regions bounded by lines and circles, solved by the lifting (paper, Theorem 5).
+    /// Lower the maximum circumradius. Not quasi-convex (the region where the circumradius is
+    /// small enough is a disk minus a disk, a lune; paper, section 3): solved exactly by the
+    /// lifting of [`crate::qcp::lifting`], like `max-angle`.
+    MaxCircumradius,
 }
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
@@ -116,7 +121,7 @@ const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 impl Criterion {
     /// Every criterion, in catalogue order.
-    pub const ALL: [Criterion; 24] = [
+    pub const ALL: [Criterion; 25] = [
         Criterion::MinAngle,
         Criterion::MaxExternalAngle,
         Criterion::MinArea,
@@ -141,6 +146,8 @@ impl Criterion {
         Criterion::MinInteriorSolidAngle,
         Criterion::MinMeanRatio,
         Criterion::MinVolumeLength,
+        // -- Solved by the lifting.
+        Criterion::MaxCircumradius,
     ];
 
     /// The criteria that apply to meshes of dimension `dim`, in catalogue order.
@@ -175,6 +182,8 @@ impl Criterion {
             Criterion::MinInteriorSolidAngle => "min-interior-solid-angle",
             Criterion::MinMeanRatio => "min-mean-ratio",
             Criterion::MinVolumeLength => "min-volume-length",
+            // -- Solved by the lifting.
+            Criterion::MaxCircumradius => "max-circumradius",
         }
     }
 
@@ -244,9 +253,19 @@ impl Criterion {
     }
 
     /// Whether the criterion's families are quasi-convex, so that its placement is a global
-    /// optimum (LP-type driver with a certificate); otherwise it is placed by local descent.
+    /// optimum (LP-type driver with a certificate); otherwise it is placed by the lifting when
+    /// [`Criterion::liftable`], else by local descent.
     pub const fn quasi_convex(self) -> bool {
-        !matches!(self, Criterion::MaxAngle)
+        !matches!(self, Criterion::MaxAngle | Criterion::MaxCircumradius)
+    }
+
+    /// Whether every region {badness ≤ t} of the criterion is, on each triangle, an
+    /// intersection of halfplanes, disks and complements of disks (the paper's remark after
+    /// Theorem 5): then a program of such criteria only, quasi-convex or not, is solved to its
+    /// global optimum by the lifting of [`crate::qcp::lifting`] (`max-angle` and
+    /// `max-circumradius`, alone or mixed with the circle criteria and `max-edge`).
+    pub const fn liftable(self) -> bool {
+        self.circle_pieces() || matches!(self, Criterion::MaxEdge | Criterion::MaxAngle | Criterion::MaxCircumradius)
     }
 
     /// Whether a larger reported value is better (`min-X` criteria) or worse (`max-X`).
@@ -316,7 +335,7 @@ impl Criterion {
                 "raise the smallest Bank-Smith ratio 4 sqrt3 A/sum(l^2); badness its inverse (disks on the bisector of the fixed edge)"
             }
             Criterion::MaxAngle => {
-                "lower the largest angle; badness 2 - sqrt3*cot(angle); NOT quasi-convex (complements of disks at the moving vertex): local descent, no global guarantee"
+                "lower the largest angle; badness 2 - sqrt3*cot(angle); NOT quasi-convex (complements of disks at the moving vertex, halfplanes at the fixed ones): solved exactly by the lifting (Theorem 5)"
             }
             Criterion::MinVolume => "raise the smallest volume; badness V_h/V with V_h the regular simplex's of side h (halfspaces parallel to the fixed facet; section 5)",
             Criterion::MaxVolume => "lower the largest volume; badness V/V_h (halfspaces parallel to the fixed facet; section 5)",
@@ -342,6 +361,10 @@ impl Criterion {
             }
             Criterion::MinVolumeLength => {
                 "raise the smallest volume-length ratio V/V_reg(l_rms); badness its inverse ({l_rms^d <= c t V}: convex below affine)"
+            }
+            // -- Solved by the lifting.
+            Criterion::MaxCircumradius => {
+                "lower the largest circumradius; badness R/R_h with R_h = h/sqrt3; NOT quasi-convex (a disk minus a disk through the fixed edge): solved exactly by the lifting (Theorem 5)"
             }
         }
     }
@@ -398,7 +421,7 @@ impl Criterion {
             Criterion::MaxExternalAltitude => t * r::ALTITUDE * h,
             Criterion::MaxEdge => t * h,
             Criterion::MaxPerimeter => 3.0 * t * h,
-            Criterion::MaxContainingRadius => t * r::CIRCUMRADIUS * h,
+            Criterion::MaxContainingRadius | Criterion::MaxCircumradius => t * r::CIRCUMRADIUS * h,
             Criterion::MinInradius => r::INRADIUS * h / t,
             _ => self.report(t),
         }
@@ -450,6 +473,9 @@ pub struct CriterionInfo {
     pub dims: Vec<usize>,
     /// Whether its families are quasi-convex (globally optimal placement).
     pub quasi_convex: bool,
+    /// Whether its regions are lines, disks and complements of disks, so that alone or mixed
+    /// with such criteria it is solved exactly by the lifting ([`Criterion::liftable`]).
+    pub liftable: bool,
     /// Whether it measures size (alone, its optimum can sit on the kernel margin).
     pub size: bool,
     /// Unit of the reported value.
@@ -468,6 +494,7 @@ pub fn catalogue() -> Vec<CriterionInfo> {
             kinds: c.kinds(),
             dims: (2..=crate::criteria::spatial::MAX_SIMPLEX_DIM).filter(|&d| c.applies_to_dim(d)).collect(),
             quasi_convex: c.quasi_convex(),
+            liftable: c.liftable(),
             size: c.is_size(),
             unit: c.unit(),
             description: c.description(),
@@ -639,6 +666,18 @@ impl Spec {
     /// Whether every criterion is quasi-convex (then placements are certified global optima).
     pub fn quasi_convex(&self) -> bool {
         self.terms.iter().all(|(c, _)| c.quasi_convex())
+    }
+
+    /// Whether the programs are not quasi-convex but every criterion is
+    /// [`Criterion::liftable`]: then they are solved to their global optimum by the lifting
+    /// ([`crate::qcp::lifting`]), and by local descent only where it cannot decide.
+    pub fn lifted(&self) -> bool {
+        !self.quasi_convex() && self.terms.iter().all(|(c, _)| c.liftable())
+    }
+
+    /// Whether placements are global optima (quasi-convex, or solved by the lifting).
+    pub fn global(&self) -> bool {
+        self.quasi_convex() || self.lifted()
     }
 
     /// Whether every criterion measures size (alone they can put optima on the kernel margin;

@@ -70,7 +70,7 @@ pub mod program;
 pub mod slide;
 
 use crate::criteria::Criterion;
-use crate::qcp::{CircleFamily, Family, FamilyKind, Frac};
+use crate::qcp::{CircleFamily, Family, FamilyKind, Frac, Level, LiftedFamily};
 
 const SQRT3: f64 = 1.732_050_807_568_877_2;
 
@@ -117,6 +117,8 @@ pub enum Role {
     Inradius,
     /// Bank and Smith's area over the sum of squared edge lengths.
     AreaLengthRatio,
+    /// The circumcircle (`max-circumradius`: the radius, or its x-independent floor L/2).
+    Circumcircle,
 }
 
 /// An affine function c + g · x.
@@ -190,6 +192,8 @@ pub enum Form {
     Frac(FracForm),
     /// The containing circle's shrinking part.
     Containing(ContainingForm),
+    /// The circumradius (`max-circumradius`; not quasi-convex, see the module docs).
+    Circumradius(ContainingForm),
     /// A constant (independent of x): never passed to the solver.
     Constant(f64),
 }
@@ -443,30 +447,34 @@ impl ContainingForm {
             Regime::Inside => half_norm([(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0], 1.0),
             Regime::ObtuseA => half_norm(b, 0.5),
             Regime::ObtuseB => half_norm(a, 0.5),
-            Regime::Acute => {
-                let area2 = Affine::twice_area(a, b);
-                let d2 = area2.at(x);
-                let (da, db) = (sub2(*x, a), sub2(*x, b));
-                let (la, lb) = (norm2(da), norm2(db));
-                let l = norm2(sub2(b, a));
-                let r = l * la * lb / (2.0 * d2);
-                let ua = [da[0] / la, da[1] / la];
-                let ub = [db[0] / lb, db[1] / lb];
-                let g = area2.g;
-                let glog = [ua[0] / la + ub[0] / lb - g[0] / d2, ua[1] / la + ub[1] / lb - g[1] / d2];
-                let mut h = [[0.0; 2]; 2];
-                for i in 0..2 {
-                    for j in 0..2 {
-                        let id = if i == j { 1.0 } else { 0.0 };
-                        let hlog = (id - 2.0 * ua[i] * ua[j]) / (la * la)
-                            + (id - 2.0 * ub[i] * ub[j]) / (lb * lb)
-                            + g[i] * g[j] / (d2 * d2);
-                        h[i][j] = r * (hlog + glog[i] * glog[j]);
-                    }
-                }
-                (r, [r * glog[0], r * glog[1]], h)
+            Regime::Acute => self.circumradius(x),
+        }
+    }
+    /// Unscaled circumradius L ℓ_a ℓ_b / (2 · 2A), its gradient and Hessian (2A > 0 assumed):
+    /// the acute regime of the containing circle, and the `max-circumradius` piece everywhere.
+    fn circumradius(&self, x: &[f64; 2]) -> (f64, [f64; 2], [[f64; 2]; 2]) {
+        let (a, b) = (self.a, self.b);
+        let area2 = Affine::twice_area(a, b);
+        let d2 = area2.at(x);
+        let (da, db) = (sub2(*x, a), sub2(*x, b));
+        let (la, lb) = (norm2(da), norm2(db));
+        let l = norm2(sub2(b, a));
+        let r = l * la * lb / (2.0 * d2);
+        let ua = [da[0] / la, da[1] / la];
+        let ub = [db[0] / lb, db[1] / lb];
+        let g = area2.g;
+        let glog = [ua[0] / la + ub[0] / lb - g[0] / d2, ua[1] / la + ub[1] / lb - g[1] / d2];
+        let mut h = [[0.0; 2]; 2];
+        for i in 0..2 {
+            for j in 0..2 {
+                let id = if i == j { 1.0 } else { 0.0 };
+                let hlog = (id - 2.0 * ua[i] * ua[j]) / (la * la)
+                    + (id - 2.0 * ub[i] * ub[j]) / (lb * lb)
+                    + g[i] * g[j] / (d2 * d2);
+                h[i][j] = r * (hlog + glog[i] * glog[j]);
             }
         }
+        (r, [r * glog[0], r * glog[1]], h)
     }
     fn valid(&self, x: &[f64; 2]) -> bool {
         Affine::twice_area(self.a, self.b).at(x) > 0.0
@@ -540,6 +548,67 @@ impl PlanarPiece {
     }
 }
 
+impl PlanarPiece {
+    /// The piece as families of the lifted program of [`crate::qcp::lifting`] (regions
+    /// halfplanes, disks or complements of disks at every level), handed to `out` with guard
+    /// halfspace `guard`: a fractional form without norm terms (any sign of its quadratic term:
+    /// the angle at the moving vertex of `max-angle` is a complement), the square of a weighted
+    /// distance ([`PlanarPiece::squared_circle`], level map t ↦ t²), or the circumradius as two
+    /// families in the signed distance d of the circumcentre from the midpoint m of ab,
+    /// d = L (|x − m|² − L²/4) / (2 · 2A): R = √(d² + L²/4) ≤ ρ ⟺ −√(ρ² − L²/4) ≤ d ≤
+    /// √(ρ² − L²/4), a disk (the upper bound) and the complement of one (the lower). Constant
+    /// pieces hand nothing (they are the program's floor). `false` when the piece has none of
+    /// these forms.
+    pub fn lifted(&self, guard: usize, out: &mut impl FnMut(LiftedFamily)) -> bool {
+        let Ok(guard) = u32::try_from(guard) else { return false };
+        match &self.form {
+            Form::Constant(_) => true,
+            Form::Frac(f) if f.norms.iter().all(|n| n.0 == 0.0) => {
+                let (s, m) = f.quad;
+                out(LiftedFamily {
+                    s,
+                    p: [f.lin.g[0] - 2.0 * s * m[0], f.lin.g[1] - 2.0 * s * m[1]],
+                    c: s * dot2(m, m) + f.lin.c,
+                    g: f.den.g,
+                    e: f.den.c,
+                    guard,
+                    level: Level::Linear,
+                });
+                true
+            }
+            Form::Frac(_) => match self.squared_circle(guard as usize) {
+                Some(c) => {
+                    out(LiftedFamily { s: c.s, p: c.p, c: c.c, g: c.g, e: c.e, guard, level: Level::Square });
+                    true
+                }
+                None => false,
+            },
+            Form::Circumradius(cf) => {
+                let (a, b) = (cf.a, cf.b);
+                let l = norm2(sub2(b, a));
+                let m = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+                let area2 = Affine::twice_area(a, b);
+                let q = l * l / 4.0;
+                let level = Level::Circum { k: 1.0 / cf.scale, q };
+                for sign in [1.0, -1.0] {
+                    let s = sign * l / 2.0;
+                    out(LiftedFamily {
+                        s,
+                        p: [-2.0 * s * m[0], -2.0 * s * m[1]],
+                        c: s * (dot2(m, m) - q),
+                        g: area2.g,
+                        e: area2.c,
+                        guard,
+                        level,
+                    });
+                }
+                true
+            }
+            Form::Containing(_) => false,
+        }
+    }
+}
+
 impl Family<2> for PlanarPiece {
     #[inline]
     fn value(&self, x: &[f64; 2]) -> f64 {
@@ -548,6 +617,13 @@ impl Family<2> for PlanarPiece {
             Form::Containing(c) => {
                 if c.valid(x) {
                     c.scale * c.radius(x)
+                } else {
+                    f64::INFINITY
+                }
+            }
+            Form::Circumradius(c) => {
+                if c.valid(x) {
+                    c.scale * c.circumradius(x).0
                 } else {
                     f64::INFINITY
                 }
@@ -563,6 +639,10 @@ impl Family<2> for PlanarPiece {
                 let g = c.radius_grad(x).1;
                 [c.scale * g[0], c.scale * g[1]]
             }
+            Form::Circumradius(c) => {
+                let g = c.circumradius(x).1;
+                [c.scale * g[0], c.scale * g[1]]
+            }
             Form::Constant(_) => [0.0, 0.0],
         }
     }
@@ -571,6 +651,10 @@ impl Family<2> for PlanarPiece {
             Form::Frac(f) => Some(f.hess(x)),
             Form::Containing(c) => {
                 let h = c.eval(x).2;
+                Some([[c.scale * h[0][0], c.scale * h[0][1]], [c.scale * h[1][0], c.scale * h[1][1]]])
+            }
+            Form::Circumradius(c) => {
+                let h = c.circumradius(x).2;
                 Some([[c.scale * h[0][0], c.scale * h[0][1]], [c.scale * h[1][0], c.scale * h[1][1]]])
             }
             Form::Constant(_) => Some([[0.0; 2]; 2]),
@@ -588,6 +672,7 @@ impl Family<2> for PlanarPiece {
                 FamilyKind::NotQuasiConvex
             }
             Form::Frac(_) => FamilyKind::PseudoConvex,
+            Form::Circumradius(_) => FamilyKind::NotQuasiConvex,
             _ => FamilyKind::QuasiConvex,
         }
     }
@@ -805,6 +890,16 @@ pub fn for_each_piece(
                 role: Role::ContainingCircle,
                 form: Form::Constant(s * l / 2.0),
             });
+        }
+        C::MaxCircumradius => {
+            let s = w / (reference::CIRCUMRADIUS * h);
+            out(PlanarPiece {
+                cell,
+                criterion,
+                role: Role::Circumcircle,
+                form: Form::Circumradius(ContainingForm { a, b, scale: s }),
+            });
+            out(PlanarPiece { cell, criterion, role: Role::Circumcircle, form: Form::Constant(s * l / 2.0) });
         }
         C::MinInradius => {
             let s = w * reference::INRADIUS * h;

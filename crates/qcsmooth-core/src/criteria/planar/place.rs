@@ -2,8 +2,12 @@
 //! move only if exact predicates say every element of the star stays valid and the star's
 //! worst badness does not rise (paper, section 3 and Theorem 1).
 //!
-//! Programs with a non-quasi-convex piece (`max-angle`) are not LP-type: they are solved by
-//! the primal descent method from the current position (a local improvement, flagged `local`).
+//! Programs with a non-quasi-convex piece (`max-angle`, `max-circumradius`) are not LP-type.
+//! When every piece's regions are halfplanes, disks or complements of disks
+//! ([`Spec::lifted`]), they are solved to their global optimum by the lifting of
+//! [`qcp::lifting`] (the paper's Theorem 5), with a certificate checked by
+//! [`qcp::verify_lifted`]; otherwise, or when the lifting cannot decide, by the primal descent
+//! method from the current position (a local improvement, flagged `local`).
 //!
 //! Acceptance rules, in order:
 //! 1. fixed vertices never move ([`PlacementStatus::Fixed`]);
@@ -83,8 +87,10 @@ pub struct Placement {
     pub verified: bool,
     /// The solve was only approximate.
     pub approximate: bool,
-    /// The program has non-quasi-convex pieces (e.g. `max-angle`): it was solved by local
-    /// descent from the current position, with no certificate of global optimality.
+    /// The program has non-quasi-convex pieces (e.g. `max-angle` mixed with `min-inradius`) and
+    /// was solved by local descent from the current position, with no certificate of global
+    /// optimality (a program of [`Spec::lifted`] is solved exactly by the lifting instead, and
+    /// locally only where that cannot decide).
     pub local: bool,
     /// Basis of the certificate: indices into the star program's pieces. (The certificate's
     /// lists hold at most three entries, the dimension plus one, for an optimum: stored
@@ -206,6 +212,10 @@ pub fn solve_star_hinted_into(
 /// lengths): it must contain the star's kernel; a star reaching farther goes to the general
 /// solver (the box then shows in the support).
 const CIRCLE_BOX: f64 = 64.0;
+
+/// Half-width of the box of the lifted programs ([`qcp::solve_lifted`]), in local units: the
+/// circle solver's.
+pub const LIFT_BOX: f64 = CIRCLE_BOX;
 
 thread_local! {
     static CIRCLES: std::cell::RefCell<(Vec<qcp::CircleFamily>, qcp::CircleWorkspace)> =
@@ -424,6 +434,17 @@ pub struct PlaceWorkspace {
     circles: Vec<qcp::CircleFamily>,
     /// The circle solver's buffers.
     circle_ws: qcp::CircleWorkspace,
+    /// The lifted families of the last program solved by the lifting, and the piece of each.
+    lifted: Vec<qcp::LiftedFamily>,
+    lifted_piece: Vec<u32>,
+    /// The lifting's buffers.
+    lift_ws: qcp::LiftWorkspace,
+    /// The lower level of the last lifted solve (`None`: not solved by the lifting).
+    lift_cert: Option<qcp::LiftedCertificate>,
+    /// The last lifted solve's certificate verified.
+    lift_verified: bool,
+    /// The last lifted solve's solution, its basis naming the lifted families.
+    lift_solution: qcp::Solution<2>,
 }
 
 impl Default for PlaceWorkspace {
@@ -437,6 +458,12 @@ impl Default for PlaceWorkspace {
             check_certificates: true,
             circles: Vec::new(),
             circle_ws: qcp::CircleWorkspace::new(),
+            lifted: Vec::new(),
+            lifted_piece: Vec::new(),
+            lift_ws: qcp::LiftWorkspace::new(),
+            lift_cert: None,
+            lift_verified: false,
+            lift_solution: qcp::Solution::empty([0.0, 0.0]),
         }
     }
 }
@@ -460,6 +487,15 @@ impl PlaceWorkspace {
     /// The solver's raw solution for the last vertex placed, when it was solved.
     pub fn solution(&self) -> Option<&qcp::Solution<2>> {
         self.solved.then_some(&self.solution)
+    }
+
+    /// When the last vertex placed was solved by the lifting ([`Spec::lifted`]): its lifted
+    /// families, the program piece of each, the solution with its basis naming the families
+    /// ([`PlaceWorkspace::solution`] names the pieces) and the lower level of its certificate:
+    /// the input of [`qcp::verify_lifted`] (with the kernel of [`PlaceWorkspace::prog`] and
+    /// the box [`LIFT_BOX`]).
+    pub fn lifted(&self) -> Option<(&[qcp::LiftedFamily], &[u32], &qcp::Solution<2>, qcp::LiftedCertificate)> {
+        self.lift_cert.map(|c| (&self.lifted[..], &self.lifted_piece[..], &self.lift_solution, c))
     }
 
     /// A workspace that remembers, for each of `n_vertices` vertices, the support of its last
@@ -549,7 +585,8 @@ fn place_vertex_at(
         }
         circles_declined = true;
     }
-    let out = solved_by_at(mesh, v, spec, ws, t_before, |prog, local, sol| {
+    let exact = opts.solver == Solver::LpType;
+    let out = solved_by_at(mesh, v, spec, ws, t_before, exact, |prog, local, sol| {
         if local {
             // Not an LP-type problem: only a local method applies (the descent's certificate
             // is a local stationarity statement at best, so it is not reported as verified).
@@ -583,17 +620,19 @@ pub fn place_vertex_solved_by(
     t_before: f64,
     solve: impl FnOnce(&StarProgram, bool, &mut qcp::Solution<2>),
 ) -> Result<PlaceOutcome> {
-    solved_by_at(mesh, v, spec, ws, Some(t_before), solve)
+    solved_by_at(mesh, v, spec, ws, Some(t_before), false, solve)
 }
 
 /// [`place_vertex_solved_by`] given the star's current worst, or computing it (`None`, see
-/// [`place_vertex_at`]).
+/// [`place_vertex_at`]); with `exact`, a program of [`Spec::lifted`] is first solved by the
+/// lifting ([`place_lifted`]), and `solve` runs only when that cannot decide.
 fn solved_by_at(
     mesh: &Mesh,
     v: usize,
     spec: &Spec,
     ws: &mut PlaceWorkspace,
     mut t_before: Option<f64>,
+    exact: bool,
     solve: impl FnOnce(&StarProgram, bool, &mut qcp::Solution<2>),
 ) -> Result<PlaceOutcome> {
     let (mut out, free) = start(mesh, v, spec, ws, t_before)?;
@@ -613,6 +652,12 @@ fn solved_by_at(
     // some), so the spec decides without scanning the pieces.
     out.local = !spec.quasi_convex();
     debug_assert_eq!(out.local, prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex));
+    if exact && out.local && spec.lifted() && place_lifted(ws) {
+        out.local = false;
+        out.verified = ws.lift_verified;
+        return Ok(accept(mesh, v, spec, ws, out));
+    }
+    let prog = &ws.prog;
     solve(prog, out.local, &mut ws.solution);
     ws.solved = true;
     let sol = &ws.solution;
@@ -621,6 +666,66 @@ fn solved_by_at(
         && sol.status == Status::Optimal
         && qcp::verify(&prog.pieces, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok();
     Ok(accept(mesh, v, spec, ws, out))
+}
+
+/// Solves the program in `ws.prog` by the lifting ([`qcp::solve_lifted`]) into
+/// `ws.solution`, its basis named by the program's pieces, and checks its certificate
+/// ([`qcp::verify_lifted`], when the workspace checks certificates; the result in
+/// `ws.lift_verified`). `false` when some piece has no lifted form or the search cannot
+/// decide (the caller then solves locally).
+fn place_lifted(ws: &mut PlaceWorkspace) -> bool {
+    let PlaceWorkspace { prog, solution, lifted, lifted_piece, lift_ws, .. } = ws;
+    lifted.clear();
+    lifted_piece.clear();
+    let mut k = 0;
+    for (i, p) in prog.pieces.iter().enumerate() {
+        // Pieces come cell by cell in the order of `prog.cells` (= kernel halfplanes).
+        while k < prog.cells.len() && prog.cells[k] != p.cell {
+            k += 1;
+        }
+        if k == prog.cells.len() {
+            match prog.cells.iter().position(|&c| c == p.cell) {
+                Some(j) => k = j,
+                None => return false,
+            }
+        }
+        let complete = p.lifted(k, &mut |f| {
+            lifted.push(f);
+            lifted_piece.push(i as u32);
+        });
+        if !complete {
+            return false;
+        }
+    }
+    let Some(cert) =
+        qcp::solve_lifted(lifted, &prog.kernel, [0.0, 0.0], prog.floor, LIFT_BOX, lift_ws, solution)
+    else {
+        return false;
+    };
+    ws.lift_verified = ws.check_certificates
+        && qcp::verify_lifted(&ws.lifted, &ws.prog.kernel, LIFT_BOX, &ws.solution, &cert, qcp::CERTIFICATE_TOL)
+            .is_ok();
+    ws.lift_solution.clone_from(&ws.solution);
+    // The basis as piece ids (the two families of a circumradius are one piece).
+    let sol = &mut ws.solution;
+    let mut named: Certificate<(usize, f64)> = Certificate::new();
+    for (&f, &l) in sol.basis.iter().zip(&sol.lambda) {
+        let i = ws.lifted_piece[f] as usize;
+        match named.iter_mut().find(|e| e.0 == i) {
+            Some(e) => e.1 += l,
+            None => named.push((i, l)),
+        }
+    }
+    named.sort_by_key(|e| e.0);
+    sol.basis.clear();
+    sol.lambda.clear();
+    for (i, l) in named {
+        sol.basis.push(i);
+        sol.lambda.push(l);
+    }
+    ws.lift_cert = Some(cert);
+    ws.solved = true;
+    true
 }
 
 /// The common start of a placement: checks the vertex, clears the last placement from `ws`
@@ -644,6 +749,7 @@ fn start(
         "t_before is not the star's current worst badness"
     );
     ws.solved = false;
+    ws.lift_cert = None;
     ws.cell_badness.clear();
     let free = !(mesh.is_fixed(v) || mesh.cells_of(v).is_empty());
     let t_before = match t_before {
@@ -792,7 +898,9 @@ fn accept(
     let prog = &ws.prog;
     let sol = &ws.solution;
     let (here, t_before) = (out.x, out.t_before);
-    out.approximate = !out.local && sol.status != Status::Optimal;
+    // (A lifted program that fell back to the local descent is an approximate solve: its
+    // spec promises global optima.)
+    out.approximate = (!out.local && sol.status != Status::Optimal) || (out.local && spec.lifted());
     let t_opt = sol.t.max(prog.floor);
     out.t_opt = t_opt;
     let y = sol.x;

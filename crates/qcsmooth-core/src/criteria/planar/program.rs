@@ -467,6 +467,7 @@ fn length_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64)
             w * radius / r::CIRCUMRADIUS
         }
         C::MinInradius => w * r::INRADIUS * (l2.sqrt() + la2.sqrt() + lb2.sqrt()) / area2,
+        C::MaxCircumradius => w * (l2.sqrt() * la2.sqrt() * lb2.sqrt() / (2.0 * area2)) / r::CIRCUMRADIUS,
         C::MinAreaLengthRatio => w * (l2 + la2 + lb2) / (2.0 * SQRT3 * area2),
         // The others need no lengths.
         C::MinAngle | C::MaxExternalAngle | C::MaxAngle | C::MinArea | C::MaxArea => {
