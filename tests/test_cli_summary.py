@@ -17,8 +17,8 @@ KEYS = {"input", "output", "written", "method", "criterion", "measure", "judged_
         "higher_is_better", "worst_before", "worst_after", "sweeps", "stop", "seconds", "seconds_total",
         "vertices", "cells", "fixed", "moved", "max_displacement", "placements", "on_margin", "sweep_log",
         "diagnostics", "quality"}
-PLACEMENT_KEYS = {"solved", "global_certified", "approximate_or_local", "approximate", "quasi_convex", "on_margin",
-                  "note"}
+PLACEMENT_KEYS = {"solved", "global_certified", "approximate_or_local", "approximate", "quasi_convex", "lifted",
+                  "on_margin", "note"}
 
 
 def _smooth_json(run_cli, src, dst, *opts):
@@ -124,10 +124,18 @@ def test_json_mixture_and_non_quasi_convex(run_cli, tri_src, tmp_path):
     assert data["placements"]["quasi_convex"] is True
     data, _ = _smooth_json(run_cli, tri_src, tmp_path / "b.vtu", "-m", "optimal", "-c", "max-angle", "-s", "2")
     p = data["placements"]
-    assert p["quasi_convex"] is False and p["global_certified"] == 0 and p["approximate_or_local"] == p["solved"] > 0
+    # max-angle is not quasi-convex, and solved exactly by the lifting.
+    assert p["quasi_convex"] is False and p["lifted"] is True and p["solved"] > 0
+    assert p["global_certified"] == p["solved"] - p["approximate"] and p["approximate_or_local"] == p["approximate"]
     assert data["higher_is_better"] is False and data["unit"] == "deg"
     assert data["worst_after"] == pytest.approx(
         qcsmooth.quality_mesh(meshio.read(tmp_path / "b.vtu")).stats["max-angle"].max, rel=1e-12)
+    # Mixed with a criterion whose regions are not circles: local descent.
+    data, _ = _smooth_json(run_cli, tri_src, tmp_path / "c.vtu", "-m", "optimal", "-c", "max-angle,min-inradius",
+                           "-s", "2")
+    p = data["placements"]
+    assert p["quasi_convex"] is False and p["lifted"] is False
+    assert p["global_certified"] == 0 and p["approximate_or_local"] == p["solved"] > 0
 
 
 def test_text_summary_keeps_the_quality_table(run_cli, tri_src, tmp_path):

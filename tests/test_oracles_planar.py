@@ -157,6 +157,8 @@ def tri_badness(crit, X, a, b, L, h):
             v = (L * L + la * la + lb * lb) / (2 * SQ3 * A2)
         elif crit == "max-angle":
             v = 2 - SQ3 * np.minimum(cot_x, np.minimum(cot_a, cot_b))
+        elif crit == "max-circumradius":
+            v = (L * la * lb / (2 * A2)) / (CIRC_EQ * h)
         else:
             raise ValueError(crit)
     return np.where(A2 > 0, v, np.inf)
@@ -350,15 +352,29 @@ def test_lp_type_and_descent_agree(crit):
         assert t_de - t_lp <= 1e-2 * scale, (crit, t_lp, t_de)
 
 
-# ----------------------------------------------------------------------------- local criteria
+# ----------------------------------------------------------------------------- not quasi-convex
 
 
-@pytest.mark.parametrize("items", [[("max-angle", 1.0)], [("min-angle", 1.0), ("max-angle", 1.0)]])
-def test_non_quasi_convex_criteria_never_worsen_the_star(items):
-    """max-angle is not quasi-convex: placed by local descent, it must still only improve."""
-    rng = np.random.default_rng(4000 + len(items))
+LIFTED = [
+    [("max-angle", 1.0)],
+    [("max-circumradius", 1.0)],
+    [("min-angle", 1.0), ("max-angle", 1.0)],
+    [("max-angle", 1.0), ("max-edge", 0.6)],
+]
+
+
+@pytest.mark.parametrize("items", LIFTED + [[("max-angle", 1.0), ("min-inradius", 1.0)]])
+def test_non_quasi_convex_criteria(items):
+    """max-angle and max-circumradius are not quasi-convex. Alone or mixed with circle criteria
+    they are solved exactly by the lifting: certified, and never worse than dense sampling of
+    the shrunk kernel refined by Nelder-Mead (computed here from the definitions). Mixed with
+    min-inradius they are placed by local descent, which must still only improve."""
+    from scipy.optimize import minimize
+
+    exact = items in LIFTED
+    rng = np.random.default_rng(4000 + (LIFTED.index(items) if exact else 99))
     improved = 0
-    for _ in range(60):
+    for _ in range(40):
         pts, tris = random_star(rng)
         star = Star(pts, tris)
         m = _core.Mesh(pts, [("triangle", tris)])
@@ -371,7 +387,24 @@ def test_non_quasi_convex_criteria_never_worsen_the_star(items):
         assert abs(float(f(x)[0]) - p["t"]) <= 1e-9 * max(1.0, abs(p["t"]))
         assert p["t"] <= p["t_before"]
         assert star.slack(x)[0] >= -1e-12 * star.h0
-        if "verified" in p:
-            assert not p["verified"]
         improved += p["t"] < p["t_before"]
-    assert improved > 30
+        assert p["local"] is (not exact)
+        if not exact:
+            assert not p["verified"]
+            continue
+        assert p["verified"]
+        lo, hi = star.pts[1:].min(axis=0), star.pts[1:].max(axis=0)
+        X = np.vstack([rng.uniform(lo, hi, (3000, 2)), star.pts[0] + rng.normal(0, 0.2 * star.h0, (1000, 2))])
+        X = np.vstack([X[star.slack(X) >= 0], star.pts[0]])
+        fx = f(X)
+        best = float(fx.min())
+
+        def obj(y):
+            return np.inf if star.slack(y)[0] < 0 else float(f(y)[0])
+
+        for i in np.argsort(fx)[:3]:
+            r = minimize(obj, X[i], method="Nelder-Mead", options={"xatol": 1e-12, "fatol": 1e-14, "maxiter": 400})
+            if np.isfinite(r.fun):
+                best = min(best, float(r.fun))
+        assert p["t_opt"] <= best + 1e-9 * max(1.0, abs(best)), (items, p["t_opt"], best)
+    assert improved > 20

@@ -52,6 +52,7 @@ class CriterionInfo(TypedDict):
     kinds: List[str]
     dims: List[int]
     quasi_convex: bool
+    liftable: bool
     size: bool
     unit: str
     description: str

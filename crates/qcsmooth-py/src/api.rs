@@ -430,8 +430,8 @@ fn measures(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     Ok(out)
 }
 
-/// The optimisation criteria: list of dicts (name, kinds, dim, quasi_convex, size, unit,
-/// description).
+/// The optimisation criteria: list of dicts (name, kinds, dim, quasi_convex, liftable, size,
+/// unit, description).
 #[pyfunction]
 fn criteria(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     let out = PyList::empty(py);
@@ -441,6 +441,7 @@ fn criteria(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
         d.set_item("kinds", c.kinds.iter().map(|k| k.name()).collect::<Vec<_>>())?;
         d.set_item("dims", c.dims.clone())?;
         d.set_item("quasi_convex", c.quasi_convex)?;
+        d.set_item("liftable", c.liftable)?;
         d.set_item("size", c.size)?;
         d.set_item("unit", c.unit)?;
         d.set_item("description", c.description)?;

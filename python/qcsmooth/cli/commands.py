@@ -300,7 +300,8 @@ def cmd_criteria(args: Any) -> int:
         t.add_column(col)
     for c in crits:
         t.add_row(str(c["name"]), ", ".join(c.get("kinds", [])), ", ".join(str(d) for d in c.get("dims", [])),
-                  "yes" if c.get("quasi_convex") else "no (local optimum)", str(c.get("description", "")))
+                  "yes" if c.get("quasi_convex") else ("no (exact by lifting)" if c.get("liftable") else "no (local optimum)"),
+                  str(c.get("description", "")))
     console.print(t)
     console.print("Use them as `qcsmooth smooth IN OUT -m optimal -c NAME[:WEIGHT][,NAME:WEIGHT...]`; "
                   "quasi-convex criteria are solved to their global optimum.")

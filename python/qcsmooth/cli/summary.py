@@ -70,25 +70,31 @@ def judged_unit(report: Any) -> Tuple[str, Optional[bool], str]:
     return "", None, "criterion"
 
 
-def _quasi_convex(report: Any) -> Optional[bool]:
-    known = {c["name"]: bool(c.get("quasi_convex")) for c in _api.criteria()}
-    flags = [known.get(name) for name, _ in _criterion_terms(report)]
-    if not flags or any(f is None for f in flags):
-        return None
-    return all(flags)
+def _quasi_convex(report: Any) -> Tuple[Optional[bool], Optional[bool]]:
+    """Whether the report's criterion is quasi-convex, and whether it is instead solved by the
+    lifting (not quasi-convex, every term liftable: regions of lines, disks and complements of
+    disks, which the core solves exactly by the lifting of Theorem 5, ``max-angle`` among
+    them); ``None`` when a term is unknown."""
+    cat = {c["name"]: c for c in _api.criteria()}
+    terms = [cat.get(name) for name, _ in _criterion_terms(report)]
+    if not terms or any(c is None for c in terms):
+        return None, None
+    qc = all(bool(c.get("quasi_convex")) for c in terms)
+    return qc, (not qc) and all(bool(c.get("liftable")) for c in terms)
 
 
 def placements(report: Any) -> Dict[str, Any]:
     """Counts of optimal placements (see the module docstring); ``None`` where the core's
     report does not say."""
     out: Dict[str, Any] = {"solved": 0, "global_certified": 0, "approximate_or_local": 0,
-                           "approximate": int(report.approximate), "quasi_convex": None,
+                           "approximate": int(report.approximate), "quasi_convex": None, "lifted": None,
                            "on_margin": len(report.on_margin), "note": ""}
     if report.method not in OPTIMAL_METHODS:
         out["note"] = f"{report.method} makes no optimal placements: it moves vertices towards their neighbours' centroid"
         return out
-    qc = _quasi_convex(report)
+    qc, lifted = _quasi_convex(report)
     out["quasi_convex"] = qc
+    out["lifted"] = lifted
     if report.method == "optimal":
         solved: Optional[int] = sum(int(s.get("visited", 0)) for s in report.sweeps)
     elif report.stop == "nothing-to-do":
@@ -96,8 +102,8 @@ def placements(report: Any) -> Dict[str, Any]:
     else:
         solved = None
     out["solved"] = solved
-    if qc is False:
-        # Not quasi-convex: every placement is a local descent.
+    if qc is False and lifted is False:
+        # Not quasi-convex, not lifted: every placement is a local descent.
         out["approximate_or_local"] = solved
         out["global_certified"] = 0 if solved is not None else None
         if solved is None:
@@ -115,6 +121,9 @@ def placements(report: Any) -> Dict[str, Any]:
                        "counted")
     elif qc is None:
         out["note"] = "criterion not in this build's list: quasi-convexity unknown"
+    elif lifted:
+        out["note"] = ("the criterion is not quasi-convex; its programs are solved exactly by the lifting "
+                       "(Theorem 5), the approximate ones by local descent where the lifting could not decide")
     return out
 
 
@@ -183,7 +192,9 @@ def summary_lines(s: Dict[str, Any]) -> List[str]:
                 "smart-Laplacian sweeps from its optimal ones)")
     else:
         line = f"placements: {p['solved']} solved, {p['global_certified']} global optima with a certificate, {al} approximate or local"
-    if p["quasi_convex"] is False:
+    if p["quasi_convex"] is False and p.get("lifted"):
+        line += "; the criterion is not quasi-convex and is solved exactly by the lifting"
+    elif p["quasi_convex"] is False:
         line += "; the criterion is not quasi-convex, so every placement is a local descent"
     elif p["quasi_convex"] is None:
         line += "; quasi-convexity of the criterion unknown"
