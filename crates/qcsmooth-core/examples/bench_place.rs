@@ -154,10 +154,15 @@ fn lifting(n_stars: usize, inner: usize, rng: &mut SplitMix64) {
                 ("local", Solver::Descent, false),
             ] {
                 let opts = PlaceOptions { solver, seed: 1 };
-                let mut ws =
-                    if checked { PlaceWorkspace::new() } else { PlaceWorkspace::new().without_certificate_checks() };
+                let mut ws = if checked {
+                    PlaceWorkspace::new()
+                } else {
+                    PlaceWorkspace::new().without_certificate_checks()
+                };
                 let s = time_per_star(&stars, inner, |j, m| {
-                    std::hint::black_box(place_vertex_in(m, 0, &specs[j], &opts, &mut ws, t_before[j]).unwrap());
+                    std::hint::black_box(
+                        place_vertex_in(m, 0, &specs[j], &opts, &mut ws, t_before[j]).unwrap(),
+                    );
                 });
                 println!(
                     "{{\"bench\":\"lifting\",\"criterion\":\"{name}\",\"triangles\":{k},\"method\":\"{method}\",\"median_us\":{:.4},\"mean_tests\":{mean_tests:.2}}}",

@@ -8,7 +8,8 @@ use criteria_common::{random_star, Rng};
 
 use qcsmooth_core::criteria::planar::place::LIFT_BOX;
 use qcsmooth_core::criteria::{
-    place_vertex_in, place_vertex_with, star_badness, star_program, PlaceOptions, PlaceWorkspace, Solver, Spec,
+    place_vertex_in, place_vertex_with, star_badness, star_program, PlaceOptions, PlaceWorkspace, Solver,
+    Spec,
 };
 use qcsmooth_core::qcp::{self, LiftedCertificate};
 use qcsmooth_core::Mesh;
@@ -70,7 +71,16 @@ fn oracle(m: &Mesh, s: &Spec, n: usize) -> f64 {
         let (mut v, mut y, mut h) = (v0, y0, step0);
         while h > 1e-10 {
             let mut moved = false;
-            for d in [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [0.7, 0.7], [-0.7, 0.7], [0.7, -0.7], [-0.7, -0.7]] {
+            for d in [
+                [1.0, 0.0],
+                [-1.0, 0.0],
+                [0.0, 1.0],
+                [0.0, -1.0],
+                [0.7, 0.7],
+                [-0.7, 0.7],
+                [0.7, -0.7],
+                [-0.7, -0.7],
+            ] {
                 let z = [y[0] + h * d[0], y[1] + h * d[1]];
                 let w = f(&z);
                 if w < v {
@@ -109,6 +119,8 @@ struct Stats {
     local_worse: usize,
     /// Largest (exact − oracle), negative when the lifting beats the sampling.
     worst_gap: f64,
+    /// Feasibility tests of the searches, in all.
+    tests: usize,
 }
 
 /// One placement by the lifting, checked: exact (not local), never worse than the sampling
@@ -123,6 +135,7 @@ fn check_star(m: &Mesh, s: &Spec, grid: usize, st: &mut Stats) {
     assert!(o.t <= o.t_before, "{}: worst rose", s.name());
     st.n += 1;
     let (fams, _, sol, cert) = ws.lifted().expect("solved by the lifting");
+    st.tests += cert.tests;
     let kernel = &ws.prog.kernel;
     let verified = qcp::verify_lifted(fams, kernel, LIFT_BOX, sol, &cert, qcp::CERTIFICATE_TOL);
     assert_eq!(verified.is_ok(), o.verified, "{}", s.name());

@@ -265,7 +265,8 @@ impl Criterion {
     /// global optimum by the lifting of [`crate::qcp::lifting`] (`max-angle` and
     /// `max-circumradius`, alone or mixed with the circle criteria and `max-edge`).
     pub const fn liftable(self) -> bool {
-        self.circle_pieces() || matches!(self, Criterion::MaxEdge | Criterion::MaxAngle | Criterion::MaxCircumradius)
+        self.circle_pieces()
+            || matches!(self, Criterion::MaxEdge | Criterion::MaxAngle | Criterion::MaxCircumradius)
     }
 
     /// Whether a larger reported value is better (`min-X` criteria) or worse (`max-X`).

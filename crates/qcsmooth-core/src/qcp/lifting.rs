@@ -53,9 +53,13 @@
 //! lower end at the program's floor or below the upper end by a span doubled until the test
 //! fails. The bracket [lo, hi] (lo infeasible, hi feasible) is then narrowed by regula falsi
 //! on the margin with the Illinois modification, falling back to bisection where the margin is
-//! not finite (an empty polygon) or the step does not shrink the bracket, until
-//! hi − lo ≤ [`LEVEL_GAP`] (1 + |hi|). The answer is the witness of the last feasible test: a
-//! candidate point x* at level hi. Its certificate ([`LiftedCertificate`]) is the point, its
+//! not finite (an empty polygon) or the step does not shrink the bracket. At a bracket of
+//! 1e-5 (1 + |hi|) the witness is polished onto the optimum of its support (Newton on the
+//! first-order system of the families and halfspaces nearly active there) and the level just
+//! below the polished one, [`LEVEL_GAP`] (1 + |t|) under it, is tested: when it is empty the
+//! search is over (on random `max-angle` stars, 24 tests per solve instead of 37 for the
+//! plain search); otherwise the search goes on until hi − lo ≤ [`LEVEL_GAP`] (1 + |hi|). The
+//! answer is the witness of the last feasible test (polished again): a point x* at level hi. Its certificate ([`LiftedCertificate`]) is the point, its
 //! level t = max_i q_i(x*), the active families and halfspaces with the multipliers of the
 //! first-order condition (the min-norm point of the active gradients and normals; a global
 //! optimum is also a local one, so these hold as a necessary condition), and the lower level
@@ -75,6 +79,10 @@ pub const MEMBER_TOL: f64 = 1e-12;
 
 /// The search on t stops when hi − lo ≤ LEVEL_GAP (1 + |hi|).
 pub const LEVEL_GAP: f64 = 1e-11;
+
+/// The bracket at which the search polishes its witness and tries to close the bracket just
+/// below the polished level (see [`solve_lifted`]).
+const COARSE_GAP: f64 = 1e-5;
 
 /// Tolerance of the exhaustive test of [`crossing_point_at`]: a constraint holds at a
 /// candidate when its value is at most CROSSING_TOL times the sum of the magnitudes of its
@@ -459,9 +467,9 @@ fn test_level(
         // With disks: the extreme points of the cell cut by the disks (module docs).
         let in_cell = |v: &[f64; 2]| {
             let (pj, cj) = anti[j];
-            anti.iter().all(|&(pk, ck)| {
-                (pj[0] - pk[0]) * v[0] + (pj[1] - pk[1]) * v[1] + (cj - ck) <= MEMBER_TOL
-            }) && q_contains(q, v)
+            anti.iter()
+                .all(|&(pk, ck)| (pj[0] - pk[0]) * v[0] + (pj[1] - pk[1]) * v[1] + (cj - ck) <= MEMBER_TOL)
+                && q_contains(q, v)
         };
         for &v in cell.iter() {
             consider(v);
@@ -519,7 +527,8 @@ fn min_power_on(q: &[[f64; 2]], circ: &([f64; 2], f64)) -> f64 {
         let (a, b) = (q[e], q[(e + 1) % n]);
         let d = [b[0] - a[0], b[1] - a[1]];
         let dd = d[0] * d[0] + d[1] * d[1];
-        let s = if dd > 0.0 { (((o[0] - a[0]) * d[0] + (o[1] - a[1]) * d[1]) / dd).clamp(0.0, 1.0) } else { 0.0 };
+        let s =
+            if dd > 0.0 { (((o[0] - a[0]) * d[0] + (o[1] - a[1]) * d[1]) / dd).clamp(0.0, 1.0) } else { 0.0 };
         let p = [a[0] + s * d[0] - o[0], a[1] + s * d[1] - o[1]];
         best = best.min(p[0] * p[0] + p[1] * p[1]);
     }
@@ -616,10 +625,27 @@ pub fn solve_lifted(
             }
         }
     }
-    // Regula falsi (Illinois) on the margin, bisection where it is not finite or slow.
+    // Regula falsi (Illinois) on the margin, bisection where it is not finite or slow: first
+    // to COARSE_GAP, where the witness is polished onto its support and one test just below
+    // the polished level usually closes the bracket; else on to LEVEL_GAP.
     let mut side = 0i8;
+    let mut coarse = true;
     for _ in 0..200 {
         let width = hi - lo;
+        if coarse && !(width > COARSE_GAP * (1.0 + hi.abs())) {
+            coarse = false;
+            let t_w = level_at(fams, &w_hi);
+            let (xp, tp) = polish(fams, halfspaces, w_hi, t_w, COARSE_GUESS_TOL);
+            let below = tp - LEVEL_GAP * (1.0 + tp.abs());
+            if tp <= hi && below > lo {
+                let r = test(below, ws);
+                if !r.feasible() {
+                    return finish(fams, halfspaces, xp, below, tests, out);
+                }
+                (hi, w_hi, f_hi) = (below, r.witness, r.margin.min(f64::MAX));
+            }
+            continue;
+        }
         if !(width > LEVEL_GAP * (1.0 + hi.abs())) {
             break;
         }
@@ -673,7 +699,7 @@ fn finish(
     if !t.is_finite() {
         return None;
     }
-    let (x, t) = polish(fams, halfspaces, x, t);
+    let (x, t) = polish(fams, halfspaces, x, t, GUESS_TOL);
     first_order(fams, halfspaces, x, t, out);
     out.pivots = tests;
     out.basis_calls = tests;
@@ -690,6 +716,9 @@ const ACTIVE_TOL: f64 = 1e-9;
 /// optimum is a tangency, the witness at a level LEVEL_GAP above it is about √LEVEL_GAP away.
 const GUESS_TOL: f64 = 1e-5;
 
+/// The same for the witness at [`COARSE_GAP`], farther from the optimum.
+const COARSE_GUESS_TOL: f64 = 1e-3;
+
 /// The witness x (level t) moved onto the optimum of its support: the support is the min-norm
 /// point's of the gradients of the families and the normals of the halfspaces within
 /// [`GUESS_TOL`] of active there, and Newton solves its first-order system (the families at
@@ -699,11 +728,17 @@ const GUESS_TOL: f64 = 1e-5;
 /// its level is not above the witness's; where the witness is a crossing of three curves it is
 /// already on the optimum up to the level gap, and where the optimum is a tangency it is
 /// √LEVEL_GAP away from it, which the certificate's stationarity would not forgive.
-fn polish(fams: &[LiftedFamily], halfspaces: &[Halfspace<2>], x: [f64; 2], t: f64) -> ([f64; 2], f64) {
+fn polish(
+    fams: &[LiftedFamily],
+    halfspaces: &[Halfspace<2>],
+    x: [f64; 2],
+    t: f64,
+    guess: f64,
+) -> ([f64; 2], f64) {
     let mut gens: Vec<[f64; 2]> = Vec::new();
     let mut ids: Vec<(bool, usize)> = Vec::new();
     for (i, f) in fams.iter().enumerate() {
-        if (f.value(&x) - t).abs() <= GUESS_TOL * (1.0 + t.abs()) {
+        if (f.value(&x) - t).abs() <= guess * (1.0 + t.abs()) {
             gens.push(f.grad(&x));
             ids.push((true, i));
         }
@@ -711,7 +746,7 @@ fn polish(fams: &[LiftedFamily], halfspaces: &[Halfspace<2>], x: [f64; 2], t: f6
     let np = gens.len();
     for (j, h) in halfspaces.iter().enumerate() {
         let na = (h.a[0] * h.a[0] + h.a[1] * h.a[1]).sqrt();
-        if h.violation(&x).abs() <= GUESS_TOL * na {
+        if h.violation(&x).abs() <= guess * na {
             gens.push(h.a);
             ids.push((false, j));
         }
@@ -832,7 +867,13 @@ fn polish(fams: &[LiftedFamily], halfspaces: &[Halfspace<2>], x: [f64; 2], t: f6
 
 /// The certificate at (x, t): the active families and halfspaces, and the multipliers of the
 /// min-norm point of the active gradients (hull) and normals (cone), its support as basis.
-fn first_order(fams: &[LiftedFamily], halfspaces: &[Halfspace<2>], x: [f64; 2], t: f64, out: &mut Solution<2>) {
+fn first_order(
+    fams: &[LiftedFamily],
+    halfspaces: &[Halfspace<2>],
+    x: [f64; 2],
+    t: f64,
+    out: &mut Solution<2>,
+) {
     out.status = Status::Optimal;
     out.x = x;
     out.t = t;
@@ -904,7 +945,9 @@ pub fn verify_lifted(
         return Err(format!("lifted certificate: lower level {lo} does not bracket t = {t}"));
     }
     match crossing_point_at(fams, halfspaces, box_r, lo) {
-        Some(x) => Err(format!("lifted certificate: ({}, {}) is feasible at the lower level {lo}", x[0], x[1])),
+        Some(x) => {
+            Err(format!("lifted certificate: ({}, {}) is feasible at the lower level {lo}", x[0], x[1]))
+        }
         None => Ok(()),
     }
 }
@@ -930,7 +973,9 @@ pub fn crossing_point_at(
     let mut lines: Vec<([f64; 2], f64, usize)> =
         halfspaces.iter().enumerate().map(|(k, h)| (h.a, -h.b, k)).collect();
     for (k, (a, b)) in
-        [([1.0, 0.0], -box_r), ([-1.0, 0.0], -box_r), ([0.0, 1.0], -box_r), ([0.0, -1.0], -box_r)].into_iter().enumerate()
+        [([1.0, 0.0], -box_r), ([-1.0, 0.0], -box_r), ([0.0, 1.0], -box_r), ([0.0, -1.0], -box_r)]
+            .into_iter()
+            .enumerate()
     {
         lines.push((a, b, nh + k));
     }
@@ -955,7 +1000,9 @@ pub fn crossing_point_at(
     // the candidate is made from, at most their rounding noise.
     let holds = |v: f64, scale: f64, own: bool| v <= if own { CROSSING_TOL * scale } else { 0.0 };
     let satisfies = |x: &[f64; 2], on: [usize; 2]| {
-        let line = |a: [f64; 2], b: f64| (a[0] * x[0] + a[1] * x[1] + b, (a[0] * x[0]).abs() + (a[1] * x[1]).abs() + b.abs());
+        let line = |a: [f64; 2], b: f64| {
+            (a[0] * x[0] + a[1] * x[1] + b, (a[0] * x[0]).abs() + (a[1] * x[1]).abs() + b.abs())
+        };
         (0..4).all(|k| {
             let (a, b, _) = lines[nh + k];
             let (v, sc) = line(a, b);
@@ -963,9 +1010,10 @@ pub fn crossing_point_at(
         }) && halfspaces.iter().enumerate().all(|(k, h)| {
             let (v, sc) = line(h.a, -h.b);
             holds(v, sc, on.contains(&k))
-        }) && fams.iter().enumerate().all(|(i, f)| {
-            holds(f.slack_at(x, lo), f.slack_scale(x, lo), on.contains(&(nh + 4 + i)))
-        })
+        }) && fams
+            .iter()
+            .enumerate()
+            .all(|(i, f)| holds(f.slack_at(x, lo), f.slack_scale(x, lo), on.contains(&(nh + 4 + i))))
     };
     let mut bad: Option<[f64; 2]> = None;
     let mut check = |x: [f64; 2], on: [usize; 2]| {

@@ -71,7 +71,9 @@ pub use certificate::{verify, Solution, Status};
 pub use circles::{solve_circles, CircleFamily, CircleWorkspace};
 pub use descent::{solve_descent, DescentOptions};
 pub use family::{Family, FamilyKind, Frac, Halfspace, OnAffine};
-pub use lifting::{crossing_point_at, solve_lifted, verify_lifted, Level, LiftWorkspace, LiftedCertificate, LiftedFamily};
+pub use lifting::{
+    crossing_point_at, solve_lifted, verify_lifted, Level, LiftWorkspace, LiftedCertificate, LiftedFamily,
+};
 pub use lp_type::{solve, solve_into, solve_reference, SolveOptions};
 
 /// Largest supported dimension d (fixed-size storage: bases of at most d+1 members, KKT

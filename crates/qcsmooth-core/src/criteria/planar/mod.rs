@@ -35,6 +35,7 @@
 //! | min-area-length-ratio | triangle | (L² + ℓ_a² + ℓ_b²) / (2√3 · 2A) | disk centred on the bisector of ab |
 //! | max-angle | angle at x | 2 − √3 cot θ_x | complement of a disk: **not convex** |
 //! | max-angle | angle at a (b) | 2 − √3 cot θ_a | halfplane through a (2c) |
+//! | max-circumradius | triangle | R / (h/√3), R = L ℓ_a ℓ_b / (2 · 2A) | disk minus disk: **not convex** |
 //!
 //! The min-angle piece at x is the paper's Fig. 2e: the locus {θ_x ≥ θ} is the union (acute θ)
 //! of two disks with chord ab; with the kernel constraint only the disk on the valid side
@@ -56,10 +57,16 @@
 //! here the same follows from the fractional form: {ρ_h P ≤ t · 2A} is a second-order cone
 //! condition (sum of norms below an affine function).
 //!
-//! `max-angle` is the one criterion here that is not quasi-convex (paper, section 3 "Angle":
-//! the region where the angle at the moving vertex is at most θ is the complement of a disk);
-//! its moving-vertex piece reports [`FamilyKind::NotQuasiConvex`] (its numerator is concave)
-//! and programs containing it are solved by local descent only.
+//! `max-angle` and `max-circumradius` are the criteria here that are not quasi-convex (paper,
+//! section 3 "Angle": the region where the angle at the moving vertex is at most θ is the
+//! complement of a disk; "Circumradius": {R ≤ ρ} is a disk minus a disk, both through a and
+//! b). Their pieces report [`FamilyKind::NotQuasiConvex`] (the angle's numerator is concave; the
+//! circumradius piece is the radius L ℓ_a ℓ_b / (2 · 2A) itself, with its x-independent floor
+//! L/2 as a constant piece). Their regions, like the circle criteria's and `max-edge`'s, are
+//! halfplanes, disks and complements of disks at every level ([`PlanarPiece::lifted`]), so a
+//! program of such pieces is solved exactly by the lifting of [`crate::qcp::lifting`]
+//! (Theorem 5); mixed with any other criterion, by local descent.
+
 //!
 //! Pieces that do not depend on x (the fixed edge of max-edge, the L/2 floor of the containing
 //! circle) are [`Form::Constant`]: they count in an element's badness but are left out of the

@@ -494,7 +494,9 @@ impl PlaceWorkspace {
     /// ([`PlaceWorkspace::solution`] names the pieces) and the lower level of its certificate:
     /// the input of [`qcp::verify_lifted`] (with the kernel of [`PlaceWorkspace::prog`] and
     /// the box [`LIFT_BOX`]).
-    pub fn lifted(&self) -> Option<(&[qcp::LiftedFamily], &[u32], &qcp::Solution<2>, qcp::LiftedCertificate)> {
+    pub fn lifted(
+        &self,
+    ) -> Option<(&[qcp::LiftedFamily], &[u32], &qcp::Solution<2>, qcp::LiftedCertificate)> {
         self.lift_cert.map(|c| (&self.lifted[..], &self.lifted_piece[..], &self.lift_solution, c))
     }
 
@@ -703,8 +705,15 @@ fn place_lifted(ws: &mut PlaceWorkspace) -> bool {
         return false;
     };
     ws.lift_verified = ws.check_certificates
-        && qcp::verify_lifted(&ws.lifted, &ws.prog.kernel, LIFT_BOX, &ws.solution, &cert, qcp::CERTIFICATE_TOL)
-            .is_ok();
+        && qcp::verify_lifted(
+            &ws.lifted,
+            &ws.prog.kernel,
+            LIFT_BOX,
+            &ws.solution,
+            &cert,
+            qcp::CERTIFICATE_TOL,
+        )
+        .is_ok();
     ws.lift_solution.clone_from(&ws.solution);
     // The basis as piece ids (the two families of a circumradius are one piece).
     let sol = &mut ws.solution;
