@@ -399,10 +399,12 @@ fn run(
         }
         report.domain = Some(d);
     };
-    // Every placement of a spec with a non-quasi-convex criterion is made by a local method
-    // (the planar `max-angle`'s descent, the spatial multi-start descent of
-    // [`crate::criteria::spatial::local`]); boundary slides included.
-    let local = !spec.quasi_convex();
+    // Every placement of a spec with a non-quasi-convex criterion that the lifting does not
+    // solve is made by a local method (the planar descent, the spatial multi-start descent of
+    // [`crate::criteria::spatial::local`]); boundary slides included. Lifted specs
+    // (`max-angle`, `max-circumradius`) are global optima; where the lifting cannot decide,
+    // the placement counts as approximate instead.
+    let local = !spec.global();
     // With `Boundary::Slide`, boundary vertices on flat features take part too: they slide
     // along their segment (planar meshes, [`crate::criteria::planar::slide`]) or within their
     // facet or along their feature edge (tetrahedra, [`crate::criteria::spatial::slide`]).
