@@ -159,12 +159,13 @@ fn progress_can_interrupt() {
 }
 
 #[test]
-fn quads_are_refused() {
+fn quads_take_quad_criteria_and_refuse_the_others() {
     let coords = vec![0.0, 0.0, 1.0, 0.0, 2.0, 0.0, 0.0, 1.0, 1.0, 1.0, 2.0, 1.0];
     let quads = [0i64, 1, 4, 3, 1, 2, 5, 4];
     let (mut m, _) = Mesh::build(2, coords, &[(CellKind::Quad, &quads)], &BuildOptions::default()).unwrap();
-    let e = optimal(&mut m, &opts(&[("min-angle", 1.0)], 3), &mut |_: &SweepStats| true).unwrap_err();
+    let e = optimal(&mut m, &opts(&[("max-aspect-ratio", 1.0)], 3), &mut |_: &SweepStats| true).unwrap_err();
     assert!(matches!(e, Error::Unsupported(_)), "{e}");
+    optimal(&mut m, &opts(&[("min-angle", 1.0)], 3), &mut |_: &SweepStats| true).unwrap();
 }
 
 #[test]

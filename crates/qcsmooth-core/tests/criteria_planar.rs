@@ -363,7 +363,8 @@ fn catalogue_lists_every_criterion_once() {
         assert_eq!(Criterion::from_name(info.name), Some(c));
         assert_eq!(info.quasi_convex, c.quasi_convex());
         assert!(!info.description.is_empty());
-        assert_eq!(info.dims.contains(&2), c.applies_to_dim(2));
+        assert_eq!(info.dims.contains(&2), c.applies_to_dim(2) || c.applies_to_quads());
+        assert_eq!(info.kinds.contains(&qcsmooth_core::CellKind::Quad), c.applies_to_quads());
         assert_eq!(info.dims.contains(&3), c.applies_to_dim(3));
     }
     let mut names: Vec<_> = cat.iter().map(|i| i.name).collect();

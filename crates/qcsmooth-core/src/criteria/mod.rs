@@ -31,14 +31,16 @@
 //!
 //! # Scope
 //!
-//! Triangles ([`planar`], the paper's section 3) and simplices of dimension 3 to 6
-//! ([`spatial`], sections 5 and 6); each criterion names the dimensions it applies to
-//! ([`Criterion::applies_to_dim`]). Quads and mixed meshes are refused with
-//! [`crate::Error::Unsupported`] naming the criterion and the kind, and so is a criterion on a
-//! mesh of a dimension it does not apply to.
+//! Triangles ([`planar`], the paper's section 3), quadrilaterals and mixed triangle/quad
+//! meshes ([`quad`], section 4) and simplices of dimension 3 to 6 ([`spatial`], sections 5
+//! and 6); each criterion names the dimensions it applies to ([`Criterion::applies_to_dim`])
+//! and whether it has a quad meaning ([`Criterion::applies_to_quads`]). A criterion on a mesh
+//! of a kind or dimension it does not apply to is refused with [`crate::Error::Unsupported`]
+//! naming the criterion and the kind.
 
 pub mod placement;
 pub mod planar;
+pub mod quad;
 pub mod spatial;
 
 pub use placement::{PlaceOptions, PlacementStatus, Solver, KERNEL_MARGIN, MARGIN_ACTIVE_TOL, STAY_TOL};
@@ -109,6 +111,16 @@ pub enum Criterion {
     MinMeanRatio,
     /// Raise the minimum volume-length ratio V / l_rms^d (1 on the regular simplex).
     MinVolumeLength,
+    // Quadrilateral criteria (paper, section 4; see [`quad`]).
+    /// Raise the minimum width of the quads: the smallest distance from a vertex to the line
+    /// of an edge not incident to it.
+    MinWidth,
+    /// Lower the maximum diameter of the quads (longest edge or diagonal).
+    MaxDiameter,
+    /// Raise the minimum scaled Jacobian of the quads (Verdict's: the smallest sine of a
+    /// corner angle, 1 on the rectangle). Not quasi-convex at the moving corner: placed by
+    /// local descent.
+    MinScaledJacobian,
 }
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
@@ -116,7 +128,7 @@ const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 impl Criterion {
     /// Every criterion, in catalogue order.
-    pub const ALL: [Criterion; 24] = [
+    pub const ALL: [Criterion; 27] = [
         Criterion::MinAngle,
         Criterion::MaxExternalAngle,
         Criterion::MinArea,
@@ -141,6 +153,9 @@ impl Criterion {
         Criterion::MinInteriorSolidAngle,
         Criterion::MinMeanRatio,
         Criterion::MinVolumeLength,
+        Criterion::MinWidth,
+        Criterion::MaxDiameter,
+        Criterion::MinScaledJacobian,
     ];
 
     /// The criteria that apply to meshes of dimension `dim`, in catalogue order.
@@ -175,6 +190,9 @@ impl Criterion {
             Criterion::MinInteriorSolidAngle => "min-interior-solid-angle",
             Criterion::MinMeanRatio => "min-mean-ratio",
             Criterion::MinVolumeLength => "min-volume-length",
+            Criterion::MinWidth => "min-width",
+            Criterion::MaxDiameter => "max-diameter",
+            Criterion::MinScaledJacobian => "min-scaled-jacobian",
         }
     }
 
@@ -199,7 +217,14 @@ impl Criterion {
                 | Criterion::MinInteriorSolidAngle
                 | Criterion::MinMeanRatio
                 | Criterion::MinVolumeLength
+                | Criterion::MinScaledJacobian
         )
+    }
+
+    /// Whether the criterion applies to quadrilaterals (the quad meaning of the name, see
+    /// [`quad`]); on a mixed mesh each cell is judged by its own kind's meaning.
+    pub const fn applies_to_quads(self) -> bool {
+        quad::applies(self)
     }
 
     /// Whether the criterion applies to planar triangles (`dim == 2`) or to simplices of
@@ -223,6 +248,8 @@ impl Criterion {
             // interior one is quasi-convex in every dimension (Theorem 4), but beyond 3D the
             // solid angle has no closed form, and this build computes it in 3D only.
             C::MinSolidAngle | C::MinInteriorSolidAngle => dim == 3,
+            // Quad-only criteria (see [`Criterion::applies_to_quads`]).
+            C::MinWidth | C::MaxDiameter | C::MinScaledJacobian => false,
             _ => dim == 2,
         }
     }
@@ -246,7 +273,7 @@ impl Criterion {
     /// Whether the criterion's families are quasi-convex, so that its placement is a global
     /// optimum (LP-type driver with a certificate); otherwise it is placed by local descent.
     pub const fn quasi_convex(self) -> bool {
-        !matches!(self, Criterion::MaxAngle)
+        !matches!(self, Criterion::MaxAngle | Criterion::MinScaledJacobian)
     }
 
     /// Whether a larger reported value is better (`min-X` criteria) or worse (`max-X`).
@@ -264,6 +291,8 @@ impl Criterion {
                 | Criterion::MinInteriorSolidAngle
                 | Criterion::MinMeanRatio
                 | Criterion::MinVolumeLength
+                | Criterion::MinWidth
+                | Criterion::MinScaledJacobian
         )
     }
 
@@ -281,7 +310,8 @@ impl Criterion {
             Criterion::MaxAspectRatio
             | Criterion::MinAreaLengthRatio
             | Criterion::MinMeanRatio
-            | Criterion::MinVolumeLength => "ratio",
+            | Criterion::MinVolumeLength
+            | Criterion::MinScaledJacobian => "ratio",
             _ => "rel",
         }
     }
@@ -343,6 +373,15 @@ impl Criterion {
             Criterion::MinVolumeLength => {
                 "raise the smallest volume-length ratio V/V_reg(l_rms); badness its inverse ({l_rms^d <= c t V}: convex below affine)"
             }
+            Criterion::MinWidth => {
+                "quads: raise the smallest width (vertex to the line of a non-incident edge); badness h/width (six halfplane families through the fixed points; section 4)"
+            }
+            Criterion::MaxDiameter => {
+                "quads: lower the longest edge or diagonal; badness diameter/(sqrt2 h) (disks about the two neighbours and the opposite vertex; section 4)"
+            }
+            Criterion::MinScaledJacobian => {
+                "quads: raise the smallest scaled Jacobian (Verdict: min sine of a corner); badness its inverse; NOT quasi-convex at the moving corner: local descent"
+            }
         }
     }
 
@@ -359,6 +398,7 @@ impl Criterion {
             Criterion::MinAreaLengthRatio => 1.0 / t,
             Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / t,
             Criterion::MinVolume | Criterion::MinMeanRatio | Criterion::MinVolumeLength => 1.0 / t,
+            Criterion::MinWidth | Criterion::MinScaledJacobian => 1.0 / t,
             Criterion::MinExternalDihedral => spatial::reference::TAN_DIHEDRAL_3.atan2(t) * DEG,
             Criterion::MaxExternalDihedral => spatial::reference::TAN_DIHEDRAL_3.atan2(2.0 - t) * DEG,
             Criterion::MinSolidAngle | Criterion::MinInteriorSolidAngle => {
@@ -377,6 +417,7 @@ impl Criterion {
             Criterion::MinAreaLengthRatio => 1.0 / v,
             Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / v,
             Criterion::MinVolume | Criterion::MinMeanRatio | Criterion::MinVolumeLength => 1.0 / v,
+            Criterion::MinWidth | Criterion::MinScaledJacobian => 1.0 / v,
             Criterion::MinExternalDihedral => spatial::reference::TAN_DIHEDRAL_3 / (v / DEG).tan(),
             Criterion::MaxExternalDihedral => 2.0 - spatial::reference::TAN_DIHEDRAL_3 / (v / DEG).tan(),
             Criterion::MinSolidAngle | Criterion::MinInteriorSolidAngle => {
@@ -429,11 +470,14 @@ impl Criterion {
     /// Cell kinds the criterion applies to.
     pub const fn kinds(self) -> &'static [CellKind] {
         use CellKind as K;
-        match (self.applies_to_dim(2), self.applies_to_dim(4)) {
-            (true, true) => &[K::Triangle, K::Tetra, K::Simplex4, K::Simplex5, K::Simplex6],
-            (false, true) => &[K::Tetra, K::Simplex4, K::Simplex5, K::Simplex6],
-            (true, false) => &[K::Triangle],
-            (false, false) => &[K::Tetra],
+        match (self.applies_to_dim(2), self.applies_to_dim(4), self.applies_to_quads()) {
+            (true, true, true) => &[K::Triangle, K::Quad, K::Tetra, K::Simplex4, K::Simplex5, K::Simplex6],
+            (true, true, false) => &[K::Triangle, K::Tetra, K::Simplex4, K::Simplex5, K::Simplex6],
+            (false, true, _) => &[K::Tetra, K::Simplex4, K::Simplex5, K::Simplex6],
+            (true, false, true) => &[K::Triangle, K::Quad],
+            (true, false, false) => &[K::Triangle],
+            (false, false, true) => &[K::Quad],
+            (false, false, false) => &[K::Tetra],
         }
     }
 }
@@ -466,7 +510,9 @@ pub fn catalogue() -> Vec<CriterionInfo> {
         .map(|&c| CriterionInfo {
             name: c.name(),
             kinds: c.kinds(),
-            dims: (2..=crate::criteria::spatial::MAX_SIMPLEX_DIM).filter(|&d| c.applies_to_dim(d)).collect(),
+            dims: (2..=crate::criteria::spatial::MAX_SIMPLEX_DIM)
+                .filter(|&d| c.applies_to_dim(d) || (d == 2 && c.applies_to_quads()))
+                .collect(),
             quasi_convex: c.quasi_convex(),
             size: c.is_size(),
             unit: c.unit(),
@@ -494,13 +540,17 @@ pub const fn default_criterion(dim: usize) -> Criterion {
 /// A parsed weighted mixture of criteria, bound to a mesh's frozen reference lengths.
 ///
 /// Invariants: at least one term; names distinct; weights finite and positive; every term
-/// applies to the mesh's dimension ([`Criterion::applies_to_dim`]); a planar mesh holds
-/// triangles only; `cell_scale.len()` equals the mesh's cell count, every entry positive;
+/// applies to the mesh's dimension ([`Criterion::applies_to_dim`]) and, on a mesh with quads,
+/// to quads ([`Criterion::applies_to_quads`]) and, when it has triangles too, to triangles; `cell_scale.len()` equals the mesh's cell count, every entry positive;
 /// `cell_inv_scale` holds their reciprocals; `vertex_scale.len()` equals its vertex count.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Spec {
     terms: Vec<(Criterion, f64)>,
     dim: usize,
+    /// Which planar cell kinds the mesh holds (see [`quad::Cells`]).
+    cells: quad::Cells,
+    /// Per cell, whether it is a quad (empty when the mesh has none).
+    quad_cell: Vec<bool>,
     cell_scale: Vec<f64>,
     cell_inv_scale: Vec<f64>,
     vertex_scale: Vec<f64>,
@@ -529,7 +579,10 @@ impl Spec {
         if terms.is_empty() {
             terms.push((default_criterion(dim), 1.0));
         }
-        if let Some((c, _)) = terms.iter().find(|(c, _)| !c.applies_to_dim(dim)) {
+        let cells = quad::Cells::of(mesh);
+        if cells != quad::Cells::Simplices {
+            quad::check_terms(&terms, cells)?;
+        } else if let Some((c, _)) = terms.iter().find(|(c, _)| !c.applies_to_dim(dim)) {
             let what = if dim == 2 { "triangle meshes".to_string() } else { format!("{dim}-simplex meshes") };
             let hint = match c {
                 Criterion::MinSolidAngle if dim > 3 => {
@@ -547,7 +600,9 @@ impl Spec {
             )));
         }
         let want = CellKind::simplex(dim).unwrap_or(CellKind::Tetra);
-        if let Some(k) = mesh.kinds_present().into_iter().find(|k| *k != want) {
+        if let Some(k) =
+            mesh.kinds_present().into_iter().find(|k| *k != want && cells == quad::Cells::Simplices)
+        {
             return Err(Error::Unsupported(format!(
                 "criterion '{}' applies to {} cells only; the mesh has {} cells",
                 terms[0].0.name(),
@@ -568,7 +623,41 @@ impl Spec {
             })
             .collect();
         let cell_inv_scale = cell_scale.iter().map(|&s| 1.0 / s).collect();
-        Ok(Spec { terms, dim, cell_scale, cell_inv_scale, vertex_scale: hv })
+        let quad_cell = if cells == quad::Cells::Simplices {
+            Vec::new()
+        } else {
+            (0..mesh.n_cells()).map(|c| mesh.kind(c) == CellKind::Quad).collect()
+        };
+        Ok(Spec { terms, dim, cells, quad_cell, cell_scale, cell_inv_scale, vertex_scale: hv })
+    }
+
+    /// Which planar cell kinds the mesh holds: simplices only (triangles or d-simplices),
+    /// quads only, or both triangles and quads.
+    #[inline]
+    pub fn cells(&self) -> quad::Cells {
+        self.cells
+    }
+
+    /// Whether cell `c` is a quad.
+    #[inline]
+    pub fn is_quad_cell(&self, c: usize) -> bool {
+        self.quad_cell.get(c).copied().unwrap_or(false)
+    }
+
+    /// The single criterion whose unit the spec reports in, its weight, and whether the quad
+    /// meaning of its value is reported ([`quad::report`]); `None` for a mixture, and for an
+    /// angle criterion on a mesh of triangles and quads (whose two meanings have different
+    /// ideal angles: the badness is reported, 1 on the ideal element of each kind).
+    fn reporting(&self) -> Option<(Criterion, f64, bool)> {
+        let (c, w) = self.single()?;
+        if !quad::kind_dependent_report(c) {
+            return Some((c, w, false));
+        }
+        match self.cells {
+            quad::Cells::Simplices => Some((c, w, false)),
+            quad::Cells::Quads => Some((c, w, true)),
+            quad::Cells::Mixed => None,
+        }
     }
 
     /// Dimension of the mesh the spec was parsed for (2: triangles; 3 and more: simplices).
@@ -659,8 +748,8 @@ impl Spec {
 
     /// Unit of reported values ("badness" for a mixture).
     pub fn unit(&self) -> &'static str {
-        match self.single() {
-            Some((c, _)) => c.unit(),
+        match self.reporting() {
+            Some((c, _, _)) => c.unit(),
             None => "badness",
         }
     }
@@ -669,24 +758,26 @@ impl Spec {
     /// `report` is monotone, a badness t is worse than the reported threshold `value`
     /// (see [`Spec::worse_than`]) exactly when t exceeds this, up to rounding at the threshold.
     pub fn badness_threshold(&self, value: f64) -> f64 {
-        match self.single() {
-            Some((k, w)) => w * k.badness_of(value),
+        match self.reporting() {
+            Some((k, w, true)) => w * quad::badness_of(k, value),
+            Some((k, w, false)) => w * k.badness_of(value),
             None => value,
         }
     }
 
     /// Whether a larger reported value is better.
     pub fn higher_is_better(&self) -> bool {
-        match self.single() {
-            Some((c, _)) => c.higher_is_better(),
+        match self.reporting() {
+            Some((c, _, _)) => c.higher_is_better(),
             None => false,
         }
     }
 
     /// Converts a (weighted) badness `t` to the reported value (a monotone map).
     pub fn report(&self, t: f64) -> f64 {
-        match self.single() {
-            Some((k, w)) => k.report(t / w),
+        match self.reporting() {
+            Some((k, w, true)) => quad::report(k, t / w),
+            Some((k, w, false)) => k.report(t / w),
             None => t,
         }
     }
@@ -694,8 +785,9 @@ impl Spec {
     /// The quantity of cell `c` with (weighted) badness `t` in mesh units, for a single
     /// criterion (see [`Criterion::absolute`]); the badness itself for a mixture.
     pub fn absolute(&self, t: f64, c: usize) -> f64 {
-        match self.single() {
-            Some((k, w)) => k.absolute_in(t / w, self.cell_scale[c], self.dim),
+        match self.reporting() {
+            Some((k, w, _)) if self.is_quad_cell(c) => quad::absolute(k, t / w, self.cell_scale[c]),
+            Some((k, w, _)) => k.absolute_in(t / w, self.cell_scale[c], self.dim),
             None => t,
         }
     }

@@ -46,6 +46,8 @@ use super::{Progress, SmoothReport, StopReason, SweepStats};
 use crate::criteria::planar::slide::slide_vertex;
 use crate::criteria::spatial::slide::slide_simplex_vertex;
 use crate::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
+use crate::criteria::quad::place::{place_quad_vertex_in, QuadWorkspace};
+use crate::criteria::quad::Cells;
 use crate::criteria::{cell_badness, place_vertex_in, PlaceOptions, PlaceWorkspace, Solver, Spec};
 use crate::mesh::Mesh;
 use crate::options::{Boundary, SmoothOptions};
@@ -67,6 +69,8 @@ enum Selection {
 /// The placement machinery of one mesh kind: planar triangles or simplices in 3D.
 enum Placer {
     Planar(Box<PlaceWorkspace>),
+    /// Quad and mixed triangle/quad meshes ([`crate::criteria::quad`]).
+    Quad(Box<QuadWorkspace>),
     Spatial3(Box<SpatialWorkspace<3>>),
     Spatial4(Box<SpatialWorkspace<4>>),
     Spatial5(Box<SpatialWorkspace<5>>),
@@ -99,7 +103,10 @@ struct Placed {
 }
 
 impl Placer {
-    fn new(mesh: &Mesh) -> Placer {
+    fn new(mesh: &Mesh, spec: &Spec) -> Placer {
+        if spec.cells() != Cells::Simplices {
+            return Placer::Quad(Box::new(QuadWorkspace::default().without_certificate_checks()));
+        }
         match mesh.dim() {
             3 => Placer::Spatial3(Box::new(SpatialWorkspace::default().without_certificate_checks())),
             4 => Placer::Spatial4(Box::new(SpatialWorkspace::default().without_certificate_checks())),
@@ -129,6 +136,14 @@ impl Placer {
                 }
                 Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
             }
+            Placer::Quad(ws) => {
+                let p = place_quad_vertex_in(mesh, v, spec, opts, ws, t_before)?;
+                let moved = p.status.moved();
+                if moved {
+                    mesh.set_point(v, p.x);
+                }
+                Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
+            }
             Placer::Spatial3(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
             Placer::Spatial4(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
             Placer::Spatial5(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
@@ -140,6 +155,7 @@ impl Placer {
     fn moved_cell_badness(&self) -> &[f64] {
         match self {
             Placer::Planar(ws) => ws.moved_cell_badness(),
+            Placer::Quad(ws) => ws.moved_cell_badness(),
             Placer::Spatial3(ws) => ws.moved_cell_badness(),
             Placer::Spatial4(ws) => ws.moved_cell_badness(),
             Placer::Spatial5(ws) => ws.moved_cell_badness(),
@@ -304,7 +320,8 @@ fn run(
     // With `Boundary::Slide`, boundary vertices on flat features take part too: they slide
     // along their segment (planar meshes, [`crate::criteria::planar::slide`]) or within their
     // facet or along their feature edge (tetrahedra, [`crate::criteria::spatial::slide`]).
-    let slide = opts.boundary == Boundary::Slide;
+    // (Quad and mixed meshes hold their boundary vertices: their slide is not written yet.)
+    let slide = opts.boundary == Boundary::Slide && spec.cells() == Cells::Simplices;
     let free: Vec<usize> = (0..mesh.n_vertices())
         .filter(|&v| (!mesh.is_fixed(v) || (slide && mesh.can_slide(v))) && !mesh.cells_of(v).is_empty())
         .collect();
@@ -314,7 +331,7 @@ fn run(
     let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
     let mut margin = vec![false; mesh.n_vertices()];
     let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
-    let mut placer = Placer::new(mesh);
+    let mut placer = Placer::new(mesh, spec);
     let mut slid_badness: Vec<f64> = Vec::new();
     let mut memo = StayMemo::new(mesh.n_vertices());
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());

@@ -539,7 +539,8 @@ fn judged_by(p: [[f64; 2]; 3], badness: impl FnOnce([[f64; 2]; 3]) -> f64) -> Op
 }
 
 /// The weighted badness of cell `c` (max over criteria and pieces); +inf when the exact
-/// predicates say the cell is not valid.
+/// predicates say the cell is not valid. Quad cells are judged by
+/// [`crate::criteria::quad::program::quad_cell_badness`].
 pub fn cell_badness(mesh: &Mesh, c: usize, spec: &Spec) -> f64 {
     match mesh.dim() {
         3 => return crate::criteria::spatial::simplex_cell_badness::<3>(mesh, c, spec, None),
@@ -548,8 +549,10 @@ pub fn cell_badness(mesh: &Mesh, c: usize, spec: &Spec) -> f64 {
         6 => return crate::criteria::spatial::simplex_cell_badness::<6>(mesh, c, spec, None),
         _ => {}
     }
-    if mesh.kind(c) != CellKind::Triangle {
-        return f64::INFINITY;
+    match mesh.kind(c) {
+        CellKind::Triangle => {}
+        CellKind::Quad => return crate::criteria::quad::program::quad_cell_badness(mesh, c, spec),
+        _ => return f64::INFINITY,
     }
     let n = mesh.cell(c);
     let p = [mesh.point(n[0] as usize), mesh.point(n[1] as usize), mesh.point(n[2] as usize)];

@@ -1,0 +1,288 @@
+//! Optimal placement of one vertex of a quad or mixed mesh, under the rules of the triangle
+//! placements ([`crate::criteria::planar::place`]):
+//!
+//! 1. fixed vertices never move;
+//! 2. the star's program is solved: by the circle solver ([`crate::qcp::circles`]) when every
+//!    piece is a circle family (`min-angle`, `min-area`, `max-area`; `max-edge` and
+//!    `max-diameter` on the squares of their distances), else — or when it declines — by the
+//!    general LP-type driver with the fallbacks of [`solve_with_fallbacks`]; programs with a
+//!    non-quasi-convex piece (`max-angle`, `min-scaled-jacobian`) by the local descent from
+//!    the current position (flagged `local`; the hook for an exact method);
+//! 3. when the optimum does not improve on the star's current worst by more than
+//!    [`STAY_TOL`], the vertex stays (an optimal vertex never moves);
+//! 4. otherwise the candidate is judged by exact predicates (every triangle positively
+//!    oriented, every quad strictly convex) and the mesh-level badness of each cell
+//!    ([`super::program::moved_cell_badness`]); it moves only when all cells are valid and the
+//!    star's worst does not rise.
+
+use super::program::{moved_cell_badness, quad_star_program_into, star_badness, QuadStarProgram};
+use super::PieceRole;
+use crate::criteria::placement::{solve_with_fallbacks, MARGIN_ACTIVE_TOL};
+use crate::criteria::planar::place::LOCAL_DESCENT_ITERS;
+use crate::criteria::{Criterion, PlaceOptions, PlacementStatus, Solver, Spec, STAY_TOL};
+use crate::mesh::Mesh;
+use crate::qcp::{self, CircleFamily, Family, FamilyKind, Status};
+use crate::{Error, Result};
+
+/// Half-width of the circle solver's box in local units (as the triangles').
+const CIRCLE_BOX: f64 = 64.0;
+
+/// Which solver produced a placement's optimum.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QuadSolver {
+    /// Not solved (fixed vertex).
+    None,
+    /// The dedicated circle solver, on the pieces' circle families.
+    Circles,
+    /// The circle solver on the squares of distance pieces.
+    SquaredCircles,
+    /// The general LP-type driver (with its fallbacks).
+    General,
+    /// Local descent (non-quasi-convex program).
+    Local,
+}
+
+/// The placement of one vertex of a quad or mixed mesh.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QuadPlacement {
+    /// The vertex.
+    pub vertex: usize,
+    /// Where the vertex goes (its current position unless it moved).
+    pub x: [f64; 2],
+    /// The star's worst badness at `x`.
+    pub t: f64,
+    /// The star's worst badness at the current position.
+    pub t_before: f64,
+    /// The program's optimum, max(objective at the solver's point, floor) (NaN if unsolved).
+    pub t_opt: f64,
+    /// The solver's point in mesh coordinates.
+    pub x_opt: [f64; 2],
+    /// What happened.
+    pub status: PlacementStatus,
+    /// Which solver.
+    pub solver: QuadSolver,
+    /// The solver's point sits on a margin of the kernel or convexity halfplanes.
+    pub on_margin: bool,
+    /// The certificate verified independently ([`qcp::verify`]; single placements only).
+    pub verified: bool,
+    /// The solve was approximate.
+    pub approximate: bool,
+    /// Solved by local descent (no global guarantee).
+    pub local: bool,
+    /// The basis pieces (cell, criterion, role).
+    pub basis_pieces: Vec<(u32, Criterion, PieceRole)>,
+    /// Distance moved relative to the vertex's mean incident edge length.
+    pub moved_by: f64,
+}
+
+/// Reusable buffers of [`place_quad_vertex_in`].
+#[derive(Clone, Debug)]
+pub struct QuadWorkspace {
+    /// The program of the last vertex placed.
+    pub prog: QuadStarProgram,
+    /// The raw solution of the last solve.
+    pub solution: qcp::Solution<2>,
+    /// The circle families of the last circle solve.
+    pub circles: Vec<CircleFamily>,
+    circle_ws: qcp::CircleWorkspace,
+    cell_badness: Vec<f64>,
+    check_certificates: bool,
+}
+
+impl Default for QuadWorkspace {
+    fn default() -> Self {
+        QuadWorkspace {
+            prog: QuadStarProgram::default(),
+            solution: qcp::Solution::empty([0.0, 0.0]),
+            circles: Vec::new(),
+            circle_ws: qcp::CircleWorkspace::new(),
+            cell_badness: Vec::new(),
+            check_certificates: true,
+        }
+    }
+}
+
+impl QuadWorkspace {
+    /// This workspace without the independent certificate check (sweeps: moves are judged
+    /// by the exact acceptance test; the placements are the same).
+    pub fn without_certificate_checks(mut self) -> Self {
+        self.check_certificates = false;
+        self
+    }
+    /// After a move: each star cell's badness at the new position (order of
+    /// [`Mesh::cells_of`], −inf for frozen cells).
+    pub fn moved_cell_badness(&self) -> &[f64] {
+        &self.cell_badness
+    }
+}
+
+/// Whether every term's pieces are distances (their squares are circle families).
+fn distance_terms(spec: &Spec) -> bool {
+    spec.terms().iter().all(|(c, _)| matches!(c, Criterion::MaxEdge | Criterion::MaxDiameter))
+}
+
+/// The circle families of `prog` (squared distances when `squared`), or `None` when some
+/// piece is not one.
+fn circles_of(prog: &QuadStarProgram, squared: bool, out: &mut Vec<CircleFamily>) -> bool {
+    out.clear();
+    for (k, p) in prog.pieces.iter().enumerate() {
+        let g = prog.guards[k] as usize;
+        let f = if squared { p.squared_circle(g) } else { p.circle(g, prog.keys[k]) };
+        match f {
+            Some(f) => out.push(f),
+            None => return false,
+        }
+    }
+    true
+}
+
+/// The global optimum placement of `v` (local for non-quasi-convex criteria), with the
+/// certificate verified.
+pub fn place_quad_vertex(mesh: &Mesh, v: usize, spec: &Spec, opts: &PlaceOptions) -> Result<QuadPlacement> {
+    let mut ws = QuadWorkspace::default();
+    place_quad_vertex_at(mesh, v, spec, opts, &mut ws, None)
+}
+
+/// [`place_quad_vertex`] given the star's current worst `t_before` (the maximum of the
+/// mesh-level badness over its non-frozen cells), reusing `ws`.
+pub fn place_quad_vertex_in(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    ws: &mut QuadWorkspace,
+    t_before: f64,
+) -> Result<QuadPlacement> {
+    place_quad_vertex_at(mesh, v, spec, opts, ws, Some(t_before))
+}
+
+fn place_quad_vertex_at(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    ws: &mut QuadWorkspace,
+    t_before: Option<f64>,
+) -> Result<QuadPlacement> {
+    if v >= mesh.n_vertices() {
+        return Err(Error::InvalidOption(format!(
+            "vertex {v} does not exist (the mesh has {} vertices)",
+            mesh.n_vertices()
+        )));
+    }
+    let here: [f64; 2] = mesh.point(v);
+    let t_before = t_before.unwrap_or_else(|| star_badness(mesh, v, None, spec));
+    let mut out = QuadPlacement {
+        vertex: v,
+        x: here,
+        t: t_before,
+        t_before,
+        t_opt: f64::NAN,
+        x_opt: here,
+        status: PlacementStatus::Fixed,
+        solver: QuadSolver::None,
+        on_margin: false,
+        verified: false,
+        approximate: false,
+        local: false,
+        basis_pieces: Vec::new(),
+        moved_by: 0.0,
+    };
+    ws.cell_badness.clear();
+    if mesh.is_fixed(v) || mesh.cells_of(v).is_empty() {
+        return Ok(out);
+    }
+    quad_star_program_into(mesh, v, spec, &mut ws.prog)?;
+    let prog = &ws.prog;
+    let x0 = [0.0, 0.0];
+    let local = prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex);
+    let mut solver = QuadSolver::General;
+    let mut by_circles = false;
+    if local {
+        solver = QuadSolver::Local;
+        let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
+        ws.solution = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &o);
+    } else {
+        if opts.solver == Solver::LpType && !prog.pieces.is_empty() {
+            let squared = distance_terms(spec);
+            if circles_of(prog, squared, &mut ws.circles) {
+                let start = qcp::circles::Start { hint: &[], centre: Some(prog.centre), predict: true, at_hint: false };
+                if qcp::circles::solve_circles_from(
+                    &ws.circles,
+                    &prog.kernel,
+                    x0,
+                    CIRCLE_BOX,
+                    &start,
+                    &mut ws.circle_ws,
+                    &mut ws.solution,
+                ) {
+                    by_circles = true;
+                    solver = if squared { QuadSolver::SquaredCircles } else { QuadSolver::Circles };
+                }
+            }
+        }
+        if !by_circles {
+            ws.solution = if prog.pieces.is_empty() {
+                qcp::Solution { status: Status::Optimal, t: f64::NEG_INFINITY, ..qcp::Solution::empty(x0) }
+            } else {
+                solve_with_fallbacks(&prog.pieces, &prog.kernel, x0, opts)
+            };
+        }
+    }
+    let sol = &ws.solution;
+    out.solver = solver;
+    out.local = local;
+    out.approximate = sol.status != Status::Optimal && !local;
+    if ws.check_certificates && sol.status == Status::Optimal && !local && !prog.pieces.is_empty() {
+        out.verified = if by_circles {
+            qcp::verify(&ws.circles, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok()
+        } else {
+            qcp::verify(&prog.pieces, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok()
+        };
+    }
+    out.basis_pieces = if by_circles || !local {
+        sol.basis.iter().filter_map(|&i| prog.pieces.get(i)).map(|p| (p.cell, p.criterion, p.role)).collect()
+    } else {
+        Vec::new()
+    };
+    let y = sol.x;
+    let t_opt = prog.objective(&y).max(prog.floor);
+    out.t_opt = t_opt;
+    out.x_opt = prog.to_global(&y);
+    out.on_margin = prog.kernel_slack(&y) <= MARGIN_ACTIVE_TOL;
+    let stay = |approx: bool| if approx { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
+    if !(t_opt < t_before - STAY_TOL * (1.0 + t_before.abs())) {
+        out.status = stay(out.approximate || local);
+        return Ok(out);
+    }
+    // The exact acceptance test, cell by cell.
+    let cand = out.x_opt;
+    let mut t_after = f64::NEG_INFINITY;
+    for &c in mesh.cells_of(v) {
+        let cu = c as usize;
+        let b = if mesh.is_frozen_cell(cu) {
+            f64::NEG_INFINITY
+        } else {
+            match moved_cell_badness(mesh, cu, v, cand, spec) {
+                Some(b) if !b.is_nan() && b != f64::INFINITY => b,
+                _ => {
+                    ws.cell_badness.clear();
+                    out.status = PlacementStatus::Rejected;
+                    return Ok(out);
+                }
+            }
+        };
+        ws.cell_badness.push(b);
+        t_after = t_after.max(b);
+    }
+    if t_after > t_before || cand == here {
+        ws.cell_badness.clear();
+        out.status = PlacementStatus::Rejected;
+        return Ok(out);
+    }
+    out.x = cand;
+    out.t = t_after;
+    out.moved_by = ((cand[0] - here[0]) / prog.h).hypot((cand[1] - here[1]) / prog.h);
+    out.status = if out.approximate || local { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
+    Ok(out)
+}

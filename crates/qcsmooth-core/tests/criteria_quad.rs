@@ -1,0 +1,416 @@
+//! Quad and mixed triangle/quad criteria (paper, section 4): pieces against the independent
+//! mesh-level badness and against finite differences, sampled convexity of the regions (and
+//! the inradius conjecture), placements against dense sampling, certificates.
+
+mod criteria_common;
+use criteria_common::Rng;
+
+use qcsmooth_core::criteria::quad::place::{place_quad_vertex, QuadSolver};
+use qcsmooth_core::criteria::quad::program::{quad_badness, quad_star_program, star_badness};
+use qcsmooth_core::criteria::quad::{inradius, quad_piece_badness, quad_pieces};
+use qcsmooth_core::criteria::{Criterion, PlaceOptions, PlacementStatus, Spec};
+use qcsmooth_core::mesh::validity::{quad_validity, Validity};
+use qcsmooth_core::mesh::BuildOptions;
+use qcsmooth_core::qcp::{Family, FamilyKind};
+use qcsmooth_core::{CellKind, Mesh};
+
+fn quad_criteria() -> Vec<Criterion> {
+    Criterion::ALL.into_iter().filter(|c| c.applies_to_quads()).collect()
+}
+
+/// A random strictly convex quad (x, a, c, b), counter-clockwise: four angles on a jittered
+/// circle, radii jittered.
+fn random_quad(rng: &mut Rng) -> [[f64; 2]; 4] {
+    loop {
+        let base = rng.unif(0.0, 6.3);
+        let mut t = [0.0; 4];
+        for (k, v) in t.iter_mut().enumerate() {
+            *v = base + k as f64 * std::f64::consts::FRAC_PI_2 + rng.unif(-0.6, 0.6);
+        }
+        let q = t.map(|a| {
+            let r = rng.unif(0.5, 1.5);
+            [r * a.cos(), r * a.sin()]
+        });
+        if quad_validity(q) == Validity::Valid {
+            return q;
+        }
+    }
+}
+
+#[test]
+fn pieces_match_the_mesh_level_badness() {
+    let mut rng = Rng(1);
+    for _ in 0..2000 {
+        let [x, a, c, b] = random_quad(&mut rng);
+        let h = rng.unif(0.5, 2.0);
+        for crit in quad_criteria() {
+            let from_pieces = quad_piece_badness(crit, x, a, c, b, h);
+            // The mesh-level closed form takes lengths in units of h, relative to a node.
+            let q = [x, a, c, b].map(|p| [(p[0] - x[0]) / h, (p[1] - x[1]) / h]);
+            let closed = quad_badness(crit, 1.0, &q);
+            assert!(
+                (from_pieces - closed).abs() <= 1e-9 * closed.abs().max(1.0),
+                "{}: pieces {from_pieces} vs closed form {closed}",
+                crit.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn one_on_the_square_of_side_h() {
+    let h = 0.7;
+    let sq = [[0.0, 0.0], [h, 0.0], [h, h], [0.0, h]];
+    for crit in quad_criteria() {
+        let [x, a, c, b] = sq;
+        let t = quad_piece_badness(crit, x, a, c, b, h);
+        assert!((t - 1.0).abs() < 1e-12, "{}: {t}", crit.name());
+        let rep = qcsmooth_core::criteria::quad::report(crit, t);
+        let back = qcsmooth_core::criteria::quad::badness_of(crit, rep);
+        assert!((back - t).abs() < 1e-12, "{}: report round trip {t} -> {rep} -> {back}", crit.name());
+    }
+    // The angles report degrees: 90 on the square.
+    assert!((qcsmooth_core::criteria::quad::report(Criterion::MinAngle, 1.0) - 90.0).abs() < 1e-12);
+}
+
+#[test]
+fn gradients_match_finite_differences() {
+    let mut rng = Rng(2);
+    let mut checked = 0;
+    for _ in 0..300 {
+        let [x, a, c, b] = random_quad(&mut rng);
+        for crit in quad_criteria() {
+            for p in quad_pieces(crit, a, c, b, 1.1, 1.3) {
+                if p.is_constant() {
+                    continue;
+                }
+                let g = p.grad(&x);
+                let eps = 1e-6;
+                for k in 0..2 {
+                    let (mut xp, mut xm) = (x, x);
+                    xp[k] += eps;
+                    xm[k] -= eps;
+                    let (fp, fm) = (p.value(&xp), p.value(&xm));
+                    if !(fp.is_finite() && fm.is_finite()) {
+                        continue;
+                    }
+                    let fd = (fp - fm) / (2.0 * eps);
+                    let scale = 1.0 + fd.abs() + g[k].abs();
+                    // (Kinks: the inradius changes its touching triple, the containing circle
+                    // its regime; a central difference across one is not a derivative.)
+                    if (fd - g[k]).abs() > 1e-5 * scale {
+                        let kink = matches!(crit, Criterion::MinInradius | Criterion::MaxContainingRadius);
+                        assert!(kink, "{} {:?}: grad {} vs fd {fd}", crit.name(), p.role, g[k]);
+                        continue;
+                    }
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 5000, "{checked}");
+}
+
+/// The largest relative excess of a piece at a chord's midpoint over its ends, for chords of
+/// the convex domain of the quad (x free; a, c, b fixed).
+fn worst_midpoint_excess(p: &impl Family<2>, a: [f64; 2], c: [f64; 2], b: [f64; 2], rng: &mut Rng, chords: usize) -> f64 {
+    let inside = |x: [f64; 2]| quad_validity([x, a, c, b]) == Validity::Valid;
+    let mut worst: f64 = 0.0;
+    let mut n = 0;
+    let mut tries = 0;
+    while n < chords && tries < chords * 200 {
+        tries += 1;
+        let x1 = [rng.unif(-3.0, 3.0), rng.unif(-3.0, 3.0)];
+        let x2 = [rng.unif(-3.0, 3.0), rng.unif(-3.0, 3.0)];
+        if !(inside(x1) && inside(x2)) {
+            continue;
+        }
+        n += 1;
+        let m = [(x1[0] + x2[0]) / 2.0, (x1[1] + x2[1]) / 2.0];
+        let (q1, q2, qm) = (p.value(&x1), p.value(&x2), p.value(&m));
+        let hi = q1.max(q2);
+        worst = worst.max((qm - hi) / (1.0 + hi.abs()));
+    }
+    worst
+}
+
+#[test]
+fn regions_are_convex_where_claimed_and_not_where_not() {
+    let mut rng = Rng(3);
+    let mut nonconvex_seen = std::collections::HashSet::new();
+    for _ in 0..300 {
+        let [_, a, c, b] = random_quad(&mut rng);
+        for crit in quad_criteria() {
+            for p in quad_pieces(crit, a, c, b, 1.0, 1.0) {
+                if p.is_constant() {
+                    continue;
+                }
+                let e = worst_midpoint_excess(&p, a, c, b, &mut rng, 30);
+                if p.kind() == FamilyKind::NotQuasiConvex {
+                    if e > 1e-6 {
+                        nonconvex_seen.insert(crit.name());
+                    }
+                } else {
+                    assert!(e <= 1e-10, "{} {:?}: midpoint above both ends by {e}", crit.name(), p.role);
+                }
+            }
+        }
+    }
+    // The test can fail: it finds the non-convex regions of the two local criteria.
+    assert!(nonconvex_seen.contains("max-angle"), "{nonconvex_seen:?}");
+    assert!(nonconvex_seen.contains("min-scaled-jacobian"), "{nonconvex_seen:?}");
+}
+
+/// The paper's conjecture (section 4): the quad inradius has convex regions. 4000 random
+/// quads, 40 chords each.
+#[test]
+fn inradius_conjecture_sampled() {
+    let mut rng = Rng(4);
+    let mut worst: f64 = 0.0;
+    for _ in 0..4000 {
+        let [_, a, c, b] = random_quad(&mut rng);
+        let p = quad_pieces(Criterion::MinInradius, a, c, b, 1.0, 1.0)[0];
+        worst = worst.max(worst_midpoint_excess(&p, a, c, b, &mut rng, 40));
+    }
+    assert!(worst <= 1e-12, "counterexample to the inradius conjecture: midpoint excess {worst}");
+}
+
+#[test]
+fn inradius_matches_dense_sampling() {
+    let mut rng = Rng(5);
+    for _ in 0..200 {
+        let q = random_quad(&mut rng);
+        let (r, y, _) = inradius(&q).unwrap();
+        let dist = |p: [f64; 2]| {
+            (0..4)
+                .map(|i| {
+                    let (s, e) = (q[i], q[(i + 1) % 4]);
+                    let d = [e[0] - s[0], e[1] - s[1]];
+                    (d[0] * (p[1] - s[1]) - d[1] * (p[0] - s[0])) / d[0].hypot(d[1])
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        // The centre is inside and at distance r from the nearest line...
+        assert!((dist(y) - r).abs() < 1e-12 * (1.0 + r), "{} vs {r}", dist(y));
+        // ... and no sampled centre does better (grid, then a local refinement).
+        let mut best = (f64::NEG_INFINITY, [0.0, 0.0]);
+        for i in 0..=80 {
+            for j in 0..=80 {
+                let p = [-1.6 + 3.2 * i as f64 / 80.0, -1.6 + 3.2 * j as f64 / 80.0];
+                let d = dist(p);
+                if d > best.0 {
+                    best = (d, p);
+                }
+            }
+        }
+        let mut step = 0.04;
+        while step > 1e-10 {
+            let mut improved = false;
+            for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (0.7, 0.7), (-0.7, -0.7), (0.7, -0.7), (-0.7, 0.7)] {
+                let p = [best.1[0] + step * dx, best.1[1] + step * dy];
+                let d = dist(p);
+                if d > best.0 {
+                    best = (d, p);
+                    improved = true;
+                }
+            }
+            if !improved {
+                step /= 2.0;
+            }
+        }
+        // (With the centre's check above, r is attained and never beaten. A pattern search
+        // stalls on the ridges of the min of four distances, so it bounds r from below only
+        // loosely.)
+        assert!(best.0 <= r + 1e-9, "sampled {} > inradius {r}", best.0);
+        assert!(best.0 >= r - 0.03, "sampled {} far below inradius {r} (grid step 0.04)", best.0);
+    }
+}
+
+/// A star of k cells around a free vertex near the origin: neighbours n_i on a jittered
+/// circle, and between n_i and n_{i+1} either a quad (0, n_i, c_i, n_{i+1}) with c_i farther
+/// out, or (when `mixed` picks it) a triangle (0, n_i, n_{i+1}).
+fn quad_star(rng: &mut Rng, k: usize, mixed: bool) -> Mesh {
+    loop {
+        let mut coords = vec![rng.unif(-0.25, 0.25), rng.unif(-0.25, 0.25)];
+        let step = std::f64::consts::TAU / k as f64;
+        let base = rng.unif(0.0, 6.3);
+        for i in 0..k {
+            let t = base + step * i as f64 + rng.unif(-0.2, 0.2) * step;
+            let r = rng.unif(0.7, 1.3);
+            coords.extend_from_slice(&[r * t.cos(), r * t.sin()]);
+        }
+        let mut quads = Vec::new();
+        let mut tris = Vec::new();
+        for i in 0..k {
+            let j = (i + 1) % k;
+            if mixed && rng.below(3) == 0 {
+                tris.extend_from_slice(&[0i64, 1 + i as i64, 1 + j as i64]);
+                continue;
+            }
+            let (pi, pj) = ([coords[2 + 2 * i], coords[3 + 2 * i]], [coords[2 + 2 * j], coords[3 + 2 * j]]);
+            let m = [(pi[0] + pj[0]) / 2.0, (pi[1] + pj[1]) / 2.0];
+            let l = m[0].hypot(m[1]);
+            let out = rng.unif(1.3, 2.2) / l.max(1e-9);
+            let id = (coords.len() / 2) as i64;
+            coords.extend_from_slice(&[m[0] * out + rng.unif(-0.2, 0.2), m[1] * out + rng.unif(-0.2, 0.2)]);
+            quads.extend_from_slice(&[0i64, 1 + i as i64, id, 1 + j as i64]);
+        }
+        if mixed && (tris.is_empty() || quads.is_empty()) {
+            continue;
+        }
+        let mut blocks: Vec<(CellKind, &[i64])> = Vec::new();
+        if !tris.is_empty() {
+            blocks.push((CellKind::Triangle, &tris));
+        }
+        if !quads.is_empty() {
+            blocks.push((CellKind::Quad, &quads));
+        }
+        let Ok((m, d)) = Mesh::build(2, coords, &blocks, &BuildOptions::default()) else { continue };
+        if d.inverted.is_empty() && d.degenerate.is_empty() && !m.is_fixed(0) && m.n_free() == 1 {
+            return m;
+        }
+    }
+}
+
+/// min over the program's (shrunk) kernel of the mesh-level star badness, by a grid over the
+/// star's bounding box and a pattern-search refinement from the best few samples.
+fn sampled_optimum(m: &Mesh, spec: &Spec) -> f64 {
+    let prog = quad_star_program(m, 0, spec).unwrap();
+    let eval = |y: [f64; 2]| {
+        if prog.kernel_slack(&y) < 0.0 {
+            return f64::INFINITY;
+        }
+        star_badness(m, 0, Some(prog.to_global(&y)), spec)
+    };
+    let mut samples = Vec::new();
+    let n = 120;
+    for i in 0..=n {
+        for j in 0..=n {
+            let y = [-2.0 + 4.0 * i as f64 / n as f64, -2.0 + 4.0 * j as f64 / n as f64];
+            let t = eval(y);
+            if t.is_finite() {
+                samples.push((t, y));
+            }
+        }
+    }
+    samples.sort_by(|p, q| p.0.total_cmp(&q.0));
+    let mut best = f64::INFINITY;
+    for &(t0, y0) in samples.iter().take(8) {
+        let (mut t, mut y) = (t0, y0);
+        let mut step = 4.0 / n as f64;
+        while step > 1e-9 {
+            let mut improved = false;
+            for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (0.7, 0.7), (-0.7, -0.7), (0.7, -0.7), (-0.7, 0.7)] {
+                let z = [y[0] + step * dx, y[1] + step * dy];
+                let tz = eval(z);
+                if tz < t {
+                    (t, y) = (tz, z);
+                    improved = true;
+                }
+            }
+            if !improved {
+                step /= 2.0;
+            }
+        }
+        best = best.min(t);
+    }
+    best
+}
+
+fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
+    let mut rng = Rng(seed);
+    let mut crits = quad_criteria();
+    if mixed {
+        crits.retain(|c| c.applies_to_dim(2));
+    }
+    let mut terms: Vec<Vec<(String, f64)>> = crits.iter().map(|c| vec![(c.name().to_string(), 1.0)]).collect();
+    terms.push(vec![("min-angle".into(), 1.0), ("max-edge".into(), 0.5)]);
+    terms.push(vec![("min-area".into(), 1.0), ("min-angle".into(), 0.7)]);
+    let mut inradius_uncertified = 0;
+    for items in &terms {
+        for _ in 0..per_criterion {
+            let k = 3 + rng.below(4);
+            let m = quad_star(&mut rng, k, mixed);
+            let spec = Spec::parse(items, &m).unwrap();
+            let p = place_quad_vertex(&m, 0, &spec, &PlaceOptions::default()).unwrap();
+            let name = spec.name();
+            // Never worse than where it was, and valid.
+            assert!(p.t <= p.t_before, "{name}: {} -> {}", p.t_before, p.t);
+            let after = star_badness(&m, 0, Some(p.x), &spec);
+            assert!(after.is_finite() && after == p.t, "{name}: star at x {after} vs {}", p.t);
+            if !spec.quasi_convex() {
+                assert!(p.local && p.solver == QuadSolver::Local, "{name}");
+                continue;
+            }
+            assert!(!p.local, "{name}");
+            let s = sampled_optimum(&m, &spec);
+            if items[0].0 == "min-inradius" && !p.verified {
+                // The inradius optimum often sits on a kink (a tangential quad: the touching
+                // triple changes there), where the general driver's smooth basis computations
+                // may fail to certify: the fallback's point must still be close to the best
+                // sample.
+                inradius_uncertified += 1;
+                assert!(p.t <= s + 1e-3 * (1.0 + s.abs()), "{name}: approximate {} vs sampled {s}", p.t);
+                continue;
+            }
+            assert!(p.verified, "{name}: certificate not verified ({:?}, {:?})", p.status, p.solver);
+            // The certified optimum is no worse than any sampled point of the kernel.
+            assert!(p.t_opt <= s + 1e-7 * (1.0 + s.abs()), "{name} (k = {k}): optimum {} above sampled {s}", p.t_opt);
+            // ... and the placement reaches it (or the vertex was already there).
+            assert!(p.t <= s + 1e-6 * (1.0 + s.abs()), "{name}: placed at {} vs sampled {s} ({:?})", p.t, p.status);
+        }
+    }
+    assert!(inradius_uncertified < per_criterion, "min-inradius never certified");
+}
+
+#[test]
+fn quad_stars_against_sampling() {
+    check_stars(false, 6, 4);
+}
+
+#[test]
+fn mixed_stars_against_sampling() {
+    check_stars(true, 7, 4);
+}
+
+#[test]
+fn an_optimal_vertex_stays() {
+    let mut rng = Rng(8);
+    for crit in quad_criteria() {
+        for _ in 0..5 {
+            let k = 3 + rng.below(4);
+            let mut m = quad_star(&mut rng, k, false);
+            let spec = Spec::parse(&[(crit.name().to_string(), 1.0)], &m).unwrap();
+            let p = place_quad_vertex(&m, 0, &spec, &PlaceOptions::default()).unwrap();
+            if !p.status.moved() {
+                continue;
+            }
+            m.set_point(0, p.x);
+            let q = place_quad_vertex(&m, 0, &spec, &PlaceOptions::default()).unwrap();
+            // (min-inradius: see `check_stars`; an uncertified solve may still improve.)
+            if crit.quasi_convex() && crit != Criterion::MinInradius {
+                assert!(
+                    matches!(q.status, PlacementStatus::Optimal),
+                    "{}: placed again: {:?} ({} -> {})",
+                    crit.name(),
+                    q.status,
+                    q.t_before,
+                    q.t
+                );
+            }
+            assert!(q.t <= q.t_before);
+        }
+    }
+}
+
+#[test]
+fn criteria_without_a_quad_meaning_are_refused() {
+    let mut rng = Rng(9);
+    let m = quad_star(&mut rng, 4, false);
+    let e = Spec::parse(&[("max-aspect-ratio".into(), 1.0)], &m).unwrap_err().to_string();
+    assert!(e.contains("max-aspect-ratio") && e.contains("quad") && !e.contains('\n'), "{e}");
+    let m = quad_star(&mut rng, 5, true);
+    let e = Spec::parse(&[("min-width".into(), 1.0)], &m).unwrap_err().to_string();
+    assert!(e.contains("min-width") && e.contains("triangle"), "{e}");
+    assert!(Spec::parse(&[("min-width".into(), 1.0)], &quad_star(&mut rng, 4, false)).is_ok());
+}
