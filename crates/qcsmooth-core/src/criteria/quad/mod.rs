@@ -60,9 +60,13 @@
 //! random convex quads with 40 random chords each (a region is convex when the badness at
 //! every chord's midpoint is at most the larger badness at its ends); it found no
 //! counterexample (every midpoint within 1e-12 relative). The placement treats the piece as
-//! quasi-convex, solves it with the general LP-type driver and, in single placements, verifies
-//! each certificate ([`crate::qcp::verify`]); in sweeps the exact acceptance test judges every
-//! move as for any criterion, so a wrong conjecture could cost optimality, never safety.
+//! quasi-convex; the function is not smooth where the touching triple changes, which is where
+//! its optimum tends to sit (a tangential quad), and there the general LP-type driver's smooth
+//! basis computations stall (up to a second per solve, often uncertified), so its programs are
+//! solved by the primal descent method, whose KKT certificate single placements verify
+//! ([`crate::qcp::verify`]; see [`place::INRADIUS_DESCENT_ITERS`]). In sweeps the exact
+//! acceptance test judges every move as for any criterion, so a wrong conjecture could cost
+//! optimality, never safety.
 //!
 //! # Not quasi-convex: `max-angle`, `min-scaled-jacobian`
 //!

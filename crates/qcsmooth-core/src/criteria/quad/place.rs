@@ -40,7 +40,19 @@ pub enum QuadSolver {
     General,
     /// Local descent (non-quasi-convex program).
     Local,
+    /// The primal descent method, certified by its KKT point (programs with the inradius
+    /// piece, see [`INRADIUS_DESCENT_ITERS`]).
+    Descent,
 }
+
+/// Iteration cap of the primal descent on programs with a quad inradius piece. That piece is
+/// not smooth where the three edge lines touching the largest circle change (a tangential
+/// quad, where its optimum tends to sit): there the LP-type drivers' smooth basis
+/// computations stall. Measured on 40 random 4-quad stars (`examples/bench_quad.rs`
+/// `min-inradius`): the farthest-first driver took up to 1.07 s per solve and left 16 of 40
+/// uncertified; the descent capped at 200 iterations took at most 0.05 s, certified 31 and
+/// reached a lower level on every uncertified one but two (within 1e-4).
+pub const INRADIUS_DESCENT_ITERS: usize = 200;
 
 /// The placement of one vertex of a quad or mixed mesh.
 #[derive(Clone, Debug, PartialEq)]
@@ -196,9 +208,14 @@ fn place_quad_vertex_at(
     let prog = &ws.prog;
     let x0 = [0.0, 0.0];
     let local = prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex);
+    let kinked = prog.pieces.iter().any(|p| matches!(p.form, super::StarForm::Inradius(_)));
     let mut solver = QuadSolver::General;
     let mut by_circles = false;
-    if local {
+    if kinked && !local && opts.solver == Solver::LpType {
+        solver = QuadSolver::Descent;
+        let o = qcp::DescentOptions { max_iters: INRADIUS_DESCENT_ITERS, ..Default::default() };
+        ws.solution = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &o);
+    } else if local {
         solver = QuadSolver::Local;
         let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
         ws.solution = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &o);

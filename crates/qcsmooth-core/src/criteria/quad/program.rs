@@ -74,11 +74,13 @@ impl QuadStarProgram {
     }
 }
 
-/// The fixed nodes of star cell `n` of vertex `v`, in the cell's cyclic order after v: (a, b)
-/// for a triangle, (a, c, b) for a quad, with v's slot.
-fn around(n: &[u32], v: usize) -> Option<(Vec<usize>, usize)> {
+/// The fixed nodes of star cell `n` of vertex `v`, in the cell's cyclic order after v: a, the
+/// opposite node c (a quad's; a triangle's b) and b.
+#[inline]
+fn around(n: &[u32], v: usize) -> Option<[usize; 3]> {
     let i = n.iter().position(|&u| u as usize == v)?;
-    Some(((1..n.len()).map(|k| n[(i + k) % n.len()] as usize).collect(), i))
+    let k = n.len();
+    Some([n[(i + 1) % k] as usize, n[(i + 2) % k] as usize, n[(i + k - 1) % k] as usize])
 }
 
 /// The halfplane left of the line p→q (local frame) shrunk to distance ≥ min(margin,
@@ -130,10 +132,10 @@ pub fn quad_star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut Qua
     let mut n_centre = 0.0;
     for &c in mesh.cells_of(v) {
         let cu = c as usize;
-        let (fixed, _) = around(mesh.cell(cu), v).expect("star cell contains its vertex");
+        let fixed = around(mesh.cell(cu), v).expect("star cell contains its vertex");
         let hc = spec.cell_scale(cu) * inv_h;
         let base = prog.kernel.len() as u32;
-        let (ia, ib) = (fixed[0], *fixed.last().expect("a cell has at least three nodes"));
+        let (ia, ib) = (fixed[0], fixed[2]);
         let keys = [(ia as u32).wrapping_add(1), (ib as u32).wrapping_add(1)];
         let (a, b) = (local(ia), local(ib));
         centre = [centre[0] + a[0] + b[0], centre[1] + a[1] + b[1]];
