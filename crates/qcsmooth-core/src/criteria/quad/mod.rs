@@ -387,9 +387,16 @@ fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
 fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[1] - a[1] * b[0]
 }
+/// |a|: the square root of the sum of squares while that is a normal number (several times
+/// cheaper than `hypot`, within a few ulps), `hypot` otherwise.
 #[inline]
 fn norm(a: [f64; 2]) -> f64 {
-    a[0].hypot(a[1])
+    let s = a[0] * a[0] + a[1] * a[1];
+    if s.is_normal() && s < 1e300 {
+        s.sqrt()
+    } else {
+        a[0].hypot(a[1])
+    }
 }
 
 impl JacobianForm {

@@ -187,7 +187,7 @@ pub fn quad_star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut Qua
 pub fn quad_badness(crit: Criterion, w: f64, p: &[[f64; 2]; 4]) -> f64 {
     use Criterion as C;
     let e = [0, 1, 2, 3].map(|i| [p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]]);
-    let len = e.map(|d| d[0].hypot(d[1]));
+    let len = || e.map(|d| (d[0] * d[0] + d[1] * d[1]).sqrt());
     // Corner i: the edges to p[i+1] (e[i]) and to p[i−1] (−e[i−1]).
     let corner = |i: usize| {
         let (u, v) = (e[i], [-e[(i + 3) % 4][0], -e[(i + 3) % 4][1]]);
@@ -203,8 +203,8 @@ pub fn quad_badness(crit: Criterion, w: f64, p: &[[f64; 2]; 4]) -> f64 {
         C::MaxAngle => 1.0 - cots.iter().copied().fold(f64::INFINITY, f64::min),
         C::MinArea => 1.0 / qq::signed_area(p),
         C::MaxArea => qq::signed_area(p),
-        C::MaxEdge => len.iter().copied().fold(0.0, f64::max),
-        C::MaxPerimeter => len.iter().sum::<f64>() / 4.0,
+        C::MaxEdge => len().iter().copied().fold(0.0, f64::max),
+        C::MaxPerimeter => len().iter().sum::<f64>() / 4.0,
         C::MinWidth => 1.0 / qq::width(p),
         C::MaxDiameter => qq::diameter(p) / super::reference::DIAMETER,
         C::MaxContainingRadius => qq::containing_radius(p) / super::reference::CIRCUMRADIUS,
@@ -213,6 +213,7 @@ pub fn quad_badness(crit: Criterion, w: f64, p: &[[f64; 2]; 4]) -> f64 {
             None => f64::INFINITY,
         },
         C::MinScaledJacobian => {
+            let len = len();
             let sj = (0..4).map(|i| sc[i].0 / (len[i] * len[(i + 3) % 4])).fold(f64::INFINITY, f64::min);
             1.0 / sj
         }
