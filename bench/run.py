@@ -385,6 +385,40 @@ def spatial_section(quick: bool) -> list[str]:
     return lines
 
 
+def quad_section(quick: bool) -> list[str]:
+    """Quad placements (`examples/bench_quad.rs`) and the quad peer tables (bench/peers_quad.py)."""
+    rows = run_lines("bench_quad", 100 if quick else 300, 100 if quick else 1000)
+    base = next(r for r in rows if r["bench"] == "quad-place" and r.get("triangles") == 6)
+    lines = [
+        "## Quad meshes",
+        "",
+        "Per-vertex placement on random 4-quad stars (the sweeps' entry, no certificate check), "
+        f"median over the stars, against `min-angle` on random 6-triangle stars in the same run "
+        f"({base['median_us']:.2f} us):",
+        "",
+        "| criterion | us per vertex | ratio to 6-triangle min-angle | solver |",
+        "|---|---:|---:|---|",
+    ]
+    for r in rows:
+        if r["bench"] == "quad-place" and "quads" in r:
+            lines.append(f"| {r['criterion']} | {r['median_us']:.2f} | {r['ratio_to_tri6']:.2f} | {r['solver']} |")
+    for r in rows:
+        if r["bench"] == "quad-sweep":
+            lines += [
+                "",
+                f"One `min-angle` optimal sweep of a perturbed quad grid of {r['vertices']:,} vertices: "
+                f"{r['optimal_min_angle_s']:.3f} s, {r['ratio']:.0f} times a Laplacian sweep "
+                f"({r['laplace_s']:.4f} s); worst angle {r['worst_before_deg']:.2f} -> {r['worst_after_deg']:.2f} degrees.",
+            ]
+    try:
+        import gmsh  # noqa: F401
+
+        import peers_quad
+    except ImportError as e:
+        return lines + ["", f"Quad peers skipped: {e}."]
+    return lines + [""] + peers_quad.table() + [""] + peers_quad.shared_table()
+
+
 def build_comparison(quick: bool) -> list[str]:
     """The headline figures of the plain and the profile-guided build, measured alternately."""
     sizes = [10_000, 100_000] if quick else [10_000, 100_000, 1_000_000]
@@ -462,6 +496,7 @@ def main(argv: list[str] | None = None) -> int:
     import peers3d  # meshes whose generator (gmsh, tetgen) is missing are left out
 
     sections.append(peers3d.table(args.quick))
+    sections.append(quad_section(args.quick))
     if EXAMPLES != PLAIN:
         sections.append(build_comparison(args.quick))
     cmd = "make bench" + ("  (python bench/run.py --quick)" if args.quick else "")
