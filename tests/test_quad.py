@@ -1,0 +1,92 @@
+"""Optimal placement on quad and mixed meshes through the API and the CLI, checked with numpy."""
+
+import json
+
+import numpy as np
+import pytest
+
+import qcsmooth
+from qcsmooth._api import optimal_available
+
+pytestmark = pytest.mark.skipif(not optimal_available(), reason="optimal placement not built")
+
+
+def quad_grid(n=6, amount=0.3, seed=0):
+    """An n x n grid of unit-square quads with interior vertices perturbed (every quad stays
+    convex: a perturbation below half the spacing keeps each corner turning the same way)."""
+    rng = np.random.default_rng(seed)
+    xs = np.linspace(0.0, 1.0, n + 1)
+    pts = np.array([[x, y] for y in xs for x in xs])
+    interior = (pts[:, 0] > 0) & (pts[:, 0] < 1) & (pts[:, 1] > 0) & (pts[:, 1] < 1)
+    pts[interior] += rng.uniform(-amount, amount, (interior.sum(), 2)) / n
+    idx = lambda i, j: j * (n + 1) + i  # noqa: E731
+    quads = np.array([[idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)] for j in range(n) for i in range(n)])
+    return pts, quads
+
+
+def corners(pts, quads):
+    """(min angle in degrees, min scaled Jacobian, number of quads with a non-positive corner)."""
+    q = pts[quads]
+    nxt = np.roll(q, -1, axis=1) - q
+    prv = np.roll(q, 1, axis=1) - q
+    cross = nxt[..., 0] * prv[..., 1] - nxt[..., 1] * prv[..., 0]
+    dot = (nxt * prv).sum(-1)
+    sj = cross / (np.linalg.norm(nxt, axis=-1) * np.linalg.norm(prv, axis=-1))
+    return float(np.degrees(np.arctan2(cross, dot)).min()), float(sj.min()), int((cross <= 0).any(1).sum())
+
+
+@pytest.mark.parametrize("method", ["optimal", "combined"])
+@pytest.mark.parametrize("crit", ["min-angle", "min-scaled-jacobian", "max-edge", "min-width,min-angle:0.5"])
+def test_quads_stay_convex_and_improve(method, crit):
+    pts, quads = quad_grid()
+    a0, sj0, bad0 = corners(pts, quads)
+    assert bad0 == 0
+    new, rep = qcsmooth.smooth(pts, {"quad": quads}, method=method, criterion=crit, sweeps=8)
+    a1, sj1, bad1 = corners(new, quads)
+    assert bad1 == 0, f"{crit}: {bad1} non-convex quads"
+    if crit == "min-angle":
+        assert a1 >= a0 - 1e-9 and a1 > a0 + 5, (a0, a1)
+    if crit == "min-scaled-jacobian":
+        assert sj1 >= sj0 - 1e-12, (sj0, sj1)
+    # Deterministic, bit for bit.
+    again, _ = qcsmooth.smooth(pts, {"quad": quads}, method=method, criterion=crit, sweeps=8)
+    assert np.array_equal(new, again)
+
+
+def test_mixed_mesh_uses_each_kind_meaning():
+    pts, quads = quad_grid(5)
+    tris = np.concatenate([quads[::3][:, [0, 1, 2]], quads[::3][:, [0, 2, 3]]])
+    keep = np.ones(len(quads), bool)
+    keep[::3] = False
+    cells = {"triangle": tris, "quad": quads[keep]}
+    new, rep = qcsmooth.smooth(pts, cells, method="optimal", criterion="min-angle", sweeps=6)
+    assert corners(new, quads[keep])[2] == 0
+    t = new[tris]
+    cr = (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
+    assert (cr > 0).all()
+    # Angle criteria on a mixed mesh report their badness (1 on the ideal element of each kind).
+    assert rep.worst_after <= rep.worst_before
+
+
+def test_criteria_list_shows_quad_kinds(run_cli):
+    rc, out, _ = run_cli("criteria", "--json")
+    assert rc == 0
+    by_name = {c["name"]: c for c in json.loads(out)}
+    assert "quad" in by_name["min-angle"]["kinds"] and "triangle" in by_name["min-angle"]["kinds"]
+    assert by_name["min-width"]["kinds"] == ["quad"]
+    assert by_name["min-scaled-jacobian"]["quasi_convex"] is False
+    assert "quad" not in by_name["max-aspect-ratio"]["kinds"]
+
+
+def test_quad_cli_optimal_and_clear_refusal(run_cli, tmp_path):
+    import meshio
+
+    pts, quads = quad_grid(4)
+    src = tmp_path / "q.vtk"
+    meshio.write(src, meshio.Mesh(np.c_[pts, np.zeros(len(pts))], [("quad", quads)]))
+    out = tmp_path / "o.vtk"
+    rc, _, err = run_cli("smooth", str(src), str(out), "-m", "optimal", "-c", "min-angle", "-q")
+    assert rc == 0, err
+    rc, _, err = run_cli("smooth", str(src), str(out), "-m", "optimal", "-c", "max-aspect-ratio", "-q")
+    assert rc == 1 and "max-aspect-ratio" in err and "quad" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
