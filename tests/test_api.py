@@ -40,8 +40,9 @@ def test_measures_and_criteria_catalogues():
     for c in qcsmooth.criteria():
         assert set(c) >= {"name", "kinds", "dims", "quasi_convex", "description"}
         assert c["dims"] and all(d >= 2 for d in c["dims"])
-        # Each kind matches a dimension it lists: triangles 2, tetrahedra 3, d-simplices d.
-        assert ("triangle" in c["kinds"]) == (2 in c["dims"])
+        # Each kind matches a dimension it lists: triangles and quads 2, tetrahedra 3,
+        # d-simplices d.
+        assert ("triangle" in c["kinds"] or "quad" in c["kinds"]) == (2 in c["dims"])
         assert ("tetra" in c["kinds"]) == (3 in c["dims"])
         for d in (4, 5, 6):
             assert (f"simplex{d}" in c["kinds"]) == (d in c["dims"])
