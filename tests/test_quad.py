@@ -90,3 +90,20 @@ def test_quad_cli_optimal_and_clear_refusal(run_cli, tmp_path):
     rc, _, err = run_cli("smooth", str(src), str(out), "-m", "optimal", "-c", "max-aspect-ratio", "-q")
     assert rc == 1 and "max-aspect-ratio" in err and "quad" in err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+
+
+@pytest.mark.parametrize("name", ["square_quad_10_rand.vtk", "hybrid_3quad_1tri.vtk"])
+def test_real_quad_meshes(name):
+    from conftest import DATA
+
+    mesh = qcsmooth.read_mesh(DATA / name)
+    quads = np.concatenate([c.data for c in mesh.cells if c.type == "quad"])
+    pts = np.asarray(mesh.points, float)[:, :2]
+    a0, sj0, bad0 = corners(pts, quads)
+    assert bad0 == 0
+    out, rep = qcsmooth.smooth_mesh(mesh, method="combined", criterion="min-angle", sweeps=10, boundary="fixed")
+    a1, sj1, bad1 = corners(np.asarray(out.points, float)[:, :2], quads)
+    assert bad1 == 0 and a1 >= a0 - 1e-9, (a0, a1)
+    if name.startswith("square"):
+        # Mesquite's perturbed 10 x 10 grid: from 42 degrees to nearly square.
+        assert a1 > 85, a1
