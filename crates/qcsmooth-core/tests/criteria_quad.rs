@@ -329,7 +329,8 @@ fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
     let mut inradius_uncertified = 0;
     for items in &terms {
         for _ in 0..per_criterion {
-            let k = 3 + rng.below(4);
+            // 3 to 8 cells around the vertex (valences 3 to 6 and beyond).
+            let k = 3 + rng.below(6);
             let m = quad_star(&mut rng, k, mixed);
             let spec = Spec::parse(items, &m).unwrap();
             let p = place_quad_vertex(&m, 0, &spec, &PlaceOptions::default()).unwrap();
