@@ -92,7 +92,10 @@ fn main() {
         per.push(t.elapsed().as_secs_f64() / inner as f64);
     }
     let base = median(per);
-    println!("{{\"bench\":\"quad-place\",\"criterion\":\"min-angle\",\"triangles\":6,\"median_us\":{:.3}}}", base * 1e6);
+    println!(
+        "{{\"bench\":\"quad-place\",\"criterion\":\"min-angle\",\"triangles\":6,\"median_us\":{:.3}}}",
+        base * 1e6
+    );
     let quads: Vec<Mesh> = (0..n_stars).map(|_| quad_star(4, &mut rng)).collect();
     let mut qws = QuadWorkspace::default().without_certificate_checks();
     let only = std::env::args().nth(3);

@@ -113,7 +113,14 @@ fn gradients_match_finite_differences() {
 
 /// The largest relative excess of a piece at a chord's midpoint over its ends, for chords of
 /// the convex domain of the quad (x free; a, c, b fixed).
-fn worst_midpoint_excess(p: &impl Family<2>, a: [f64; 2], c: [f64; 2], b: [f64; 2], rng: &mut Rng, chords: usize) -> f64 {
+fn worst_midpoint_excess(
+    p: &impl Family<2>,
+    a: [f64; 2],
+    c: [f64; 2],
+    b: [f64; 2],
+    rng: &mut Rng,
+    chords: usize,
+) -> f64 {
     let inside = |x: [f64; 2]| quad_validity([x, a, c, b]) == Validity::Valid;
     let mut worst: f64 = 0.0;
     let mut n = 0;
@@ -206,7 +213,16 @@ fn inradius_matches_dense_sampling() {
         let mut step = 0.04;
         while step > 1e-10 {
             let mut improved = false;
-            for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (0.7, 0.7), (-0.7, -0.7), (0.7, -0.7), (-0.7, 0.7)] {
+            for (dx, dy) in [
+                (1.0, 0.0),
+                (-1.0, 0.0),
+                (0.0, 1.0),
+                (0.0, -1.0),
+                (0.7, 0.7),
+                (-0.7, -0.7),
+                (0.7, -0.7),
+                (-0.7, 0.7),
+            ] {
                 let p = [best.1[0] + step * dx, best.1[1] + step * dy];
                 let d = dist(p);
                 if d > best.0 {
@@ -300,7 +316,16 @@ fn sampled_optimum(m: &Mesh, spec: &Spec) -> f64 {
         let mut step = 4.0 / n as f64;
         while step > 1e-9 {
             let mut improved = false;
-            for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (0.7, 0.7), (-0.7, -0.7), (0.7, -0.7), (-0.7, 0.7)] {
+            for (dx, dy) in [
+                (1.0, 0.0),
+                (-1.0, 0.0),
+                (0.0, 1.0),
+                (0.0, -1.0),
+                (0.7, 0.7),
+                (-0.7, -0.7),
+                (0.7, -0.7),
+                (-0.7, 0.7),
+            ] {
                 let z = [y[0] + step * dx, y[1] + step * dy];
                 let tz = eval(z);
                 if tz < t {
@@ -323,7 +348,8 @@ fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
     if mixed {
         crits.retain(|c| c.applies_to_dim(2));
     }
-    let mut terms: Vec<Vec<(String, f64)>> = crits.iter().map(|c| vec![(c.name().to_string(), 1.0)]).collect();
+    let mut terms: Vec<Vec<(String, f64)>> =
+        crits.iter().map(|c| vec![(c.name().to_string(), 1.0)]).collect();
     terms.push(vec![("min-angle".into(), 1.0), ("max-edge".into(), 0.5)]);
     terms.push(vec![("min-area".into(), 1.0), ("min-angle".into(), 0.7)]);
     let mut inradius_uncertified = 0;
@@ -356,9 +382,18 @@ fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
             }
             assert!(p.verified, "{name}: certificate not verified ({:?}, {:?})", p.status, p.solver);
             // The certified optimum is no worse than any sampled point of the kernel.
-            assert!(p.t_opt <= s + 1e-7 * (1.0 + s.abs()), "{name} (k = {k}): optimum {} above sampled {s}", p.t_opt);
+            assert!(
+                p.t_opt <= s + 1e-7 * (1.0 + s.abs()),
+                "{name} (k = {k}): optimum {} above sampled {s}",
+                p.t_opt
+            );
             // ... and the placement reaches it (or the vertex was already there).
-            assert!(p.t <= s + 1e-6 * (1.0 + s.abs()), "{name}: placed at {} vs sampled {s} ({:?})", p.t, p.status);
+            assert!(
+                p.t <= s + 1e-6 * (1.0 + s.abs()),
+                "{name}: placed at {} vs sampled {s} ({:?})",
+                p.t,
+                p.status
+            );
         }
     }
     assert!(inradius_uncertified < per_criterion, "min-inradius never certified");

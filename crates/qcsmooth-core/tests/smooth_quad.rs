@@ -21,7 +21,9 @@ fn config(cases: u32, seed: u64) -> Config {
 fn grid(n: usize, mixed: bool, amount: f64, seed: u64) -> Mesh {
     let mut m = if mixed {
         let (c, t, q) = square_mixed(n, n);
-        Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default()).unwrap().0
+        Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default())
+            .unwrap()
+            .0
     } else {
         let (c, q) = square_quads(n, n);
         Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default()).unwrap().0
@@ -57,7 +59,12 @@ fn worst_badness(m: &Mesh, s: &Spec) -> f64 {
     (0..m.n_cells()).map(|c| cell_badness(m, c, s)).fold(f64::NEG_INFINITY, f64::max)
 }
 
-fn run(method: Method, m: &mut Mesh, o: &SmoothOptions, seen: &mut Vec<f64>) -> qcsmooth_core::smooth::SmoothReport {
+fn run(
+    method: Method,
+    m: &mut Mesh,
+    o: &SmoothOptions,
+    seen: &mut Vec<f64>,
+) -> qcsmooth_core::smooth::SmoothReport {
     let o = SmoothOptions { method, ..o.clone() };
     let mut cb = |s: &SweepStats| {
         seen.push(s.worst);
@@ -142,7 +149,12 @@ fn min_angle_sweeps_improve_a_perturbed_quad_grid() {
         if !mixed {
             // A quad mesh reports degrees.
             assert_eq!(spec.unit(), "deg");
-            assert!(mesh_worst(&m, &spec) > rep.worst_before + 5.0, "{} -> {}", rep.worst_before, mesh_worst(&m, &spec));
+            assert!(
+                mesh_worst(&m, &spec) > rep.worst_before + 5.0,
+                "{} -> {}",
+                rep.worst_before,
+                mesh_worst(&m, &spec)
+            );
         } else {
             assert_eq!(spec.unit(), "badness");
         }

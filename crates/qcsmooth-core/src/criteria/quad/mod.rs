@@ -136,7 +136,8 @@ pub const fn applies(c: Criterion) -> bool {
 pub fn check_terms(terms: &[(Criterion, f64)], cells: Cells) -> Result<()> {
     for &(c, _) in terms {
         if !c.applies_to_quads() {
-            let quads: Vec<&str> = Criterion::ALL.iter().filter(|k| k.applies_to_quads()).map(|k| k.name()).collect();
+            let quads: Vec<&str> =
+                Criterion::ALL.iter().filter(|k| k.applies_to_quads()).map(|k| k.name()).collect();
             return Err(Error::Unsupported(format!(
                 "criterion '{}' does not apply to quad cells; the mesh has quad cells (quad criteria: {})",
                 c.name(),
@@ -448,7 +449,7 @@ pub fn inradius(p: &[[f64; 2]; 4]) -> Option<(f64, [f64; 2], [usize; 3])> {
         let Some(z) = solve3(&m, &rhs) else { continue };
         let y = [z[0], z[1]];
         let r = z[2].min(dot(lines[skip].0, y) + lines[skip].1);
-        if best.map_or(true, |(rb, _, _)| r > rb) {
+        if best.is_none_or(|(rb, _, _)| r > rb) {
             best = Some((r, y, t));
         }
     }
@@ -580,7 +581,12 @@ pub fn for_each_quad_piece(
     let ab = Affine::twice_area(c, b);
     let zero = (0.0, [0.0, 0.0]);
     let area2 = [ax, aa, ab];
-    let frac = |role: QuadRole, guard: u8, lin: Affine, norms: [(f64, [f64; 2]); 2], quad: (f64, [f64; 2]), den: Affine| StarPiece {
+    let frac = |role: QuadRole,
+                guard: u8,
+                lin: Affine,
+                norms: [(f64, [f64; 2]); 2],
+                quad: (f64, [f64; 2]),
+                den: Affine| StarPiece {
         cell,
         criterion,
         role: PieceRole::Quad(role),
@@ -611,8 +617,22 @@ pub fn for_each_quad_piece(
                 (s * w, mab),
                 ax,
             ));
-            out(frac(QuadRole::AngleA, 1, plus(scaled(aa, w), scaled(Affine::dot_from(sub(c, a), a), s * w)), [zero, zero], zero, aa));
-            out(frac(QuadRole::AngleB, 2, plus(scaled(ab, w), scaled(Affine::dot_from(sub(c, b), b), s * w)), [zero, zero], zero, ab));
+            out(frac(
+                QuadRole::AngleA,
+                1,
+                plus(scaled(aa, w), scaled(Affine::dot_from(sub(c, a), a), s * w)),
+                [zero, zero],
+                zero,
+                aa,
+            ));
+            out(frac(
+                QuadRole::AngleB,
+                2,
+                plus(scaled(ab, w), scaled(Affine::dot_from(sub(c, b), b), s * w)),
+                [zero, zero],
+                zero,
+                ab,
+            ));
             out(constant(QuadRole::AngleX, w * (1.0 + s * dot_c / k_acb)));
         }
         C::MinArea => {
@@ -633,12 +653,26 @@ pub fn for_each_quad_piece(
             let hd = reference::DIAMETER * h;
             out(frac(QuadRole::EdgeXA, 0, Affine::constant(0.0), [(w, a), zero], zero, Affine::constant(hd)));
             out(frac(QuadRole::EdgeXB, 0, Affine::constant(0.0), [(w, b), zero], zero, Affine::constant(hd)));
-            out(frac(QuadRole::DiagonalXC, 0, Affine::constant(0.0), [(w, c), zero], zero, Affine::constant(hd)));
+            out(frac(
+                QuadRole::DiagonalXC,
+                0,
+                Affine::constant(0.0),
+                [(w, c), zero],
+                zero,
+                Affine::constant(hd),
+            ));
             out(constant(QuadRole::DiagonalXC, w * lac.max(lcb).max(lab) / hd));
         }
         C::MaxPerimeter => {
             let s = w / (4.0 * h);
-            out(frac(QuadRole::Perimeter, 0, Affine::constant(s * (lac + lcb)), [(s, a), (s, b)], zero, Affine::constant(1.0)));
+            out(frac(
+                QuadRole::Perimeter,
+                0,
+                Affine::constant(s * (lac + lcb)),
+                [(s, a), (s, b)],
+                zero,
+                Affine::constant(1.0),
+            ));
         }
         C::MinWidth => {
             let s = w * h;
@@ -705,12 +739,25 @@ pub fn for_each_triangle_piece(
     out: &mut impl FnMut(StarPiece),
 ) {
     planar::for_each_piece(criterion, a, b, h, weight, cell, &mut |p| {
-        out(StarPiece { cell, criterion, role: PieceRole::Triangle(p.role), guard: 0, form: StarForm::Planar(p.form) })
+        out(StarPiece {
+            cell,
+            criterion,
+            role: PieceRole::Triangle(p.role),
+            guard: 0,
+            form: StarForm::Planar(p.form),
+        })
     });
 }
 
 /// The pieces of `criterion` on the quad (x, a, c, b) (see [`for_each_quad_piece`]).
-pub fn quad_pieces(criterion: Criterion, a: [f64; 2], c: [f64; 2], b: [f64; 2], h: f64, weight: f64) -> Vec<StarPiece> {
+pub fn quad_pieces(
+    criterion: Criterion,
+    a: [f64; 2],
+    c: [f64; 2],
+    b: [f64; 2],
+    h: f64,
+    weight: f64,
+) -> Vec<StarPiece> {
     let mut out = Vec::new();
     for_each_quad_piece(criterion, a, c, b, h, weight, u32::MAX, &mut |p| out.push(p));
     out
@@ -719,7 +766,14 @@ pub fn quad_pieces(criterion: Criterion, a: [f64; 2], c: [f64; 2], b: [f64; 2], 
 /// The unweighted badness of `criterion` on the quad (x, a, c, b) as the maximum of its
 /// pieces (+inf when not strictly convex, floating point). The mesh-level badness
 /// ([`program::quad_badness`]) is written independently; the tests compare the two.
-pub fn quad_piece_badness(criterion: Criterion, x: [f64; 2], a: [f64; 2], c: [f64; 2], b: [f64; 2], h: f64) -> f64 {
+pub fn quad_piece_badness(
+    criterion: Criterion,
+    x: [f64; 2],
+    a: [f64; 2],
+    c: [f64; 2],
+    b: [f64; 2],
+    h: f64,
+) -> f64 {
     let convex = [Affine::twice_area(a, b), Affine::twice_area(a, c), Affine::twice_area(c, b)]
         .iter()
         .all(|f| f.at(&x) > 0.0);

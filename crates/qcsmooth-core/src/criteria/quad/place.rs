@@ -223,7 +223,12 @@ fn place_quad_vertex_at(
         if opts.solver == Solver::LpType && !prog.pieces.is_empty() {
             let squared = distance_terms(spec);
             if circles_of(prog, squared, &mut ws.circles) {
-                let start = qcp::circles::Start { hint: &[], centre: Some(prog.centre), predict: true, at_hint: false };
+                let start = qcp::circles::Start {
+                    hint: &[],
+                    centre: Some(prog.centre),
+                    predict: true,
+                    at_hint: false,
+                };
                 if qcp::circles::solve_circles_from(
                     &ws.circles,
                     &prog.kernel,
@@ -300,6 +305,7 @@ fn place_quad_vertex_at(
     out.x = cand;
     out.t = t_after;
     out.moved_by = ((cand[0] - here[0]) / prog.h).hypot((cand[1] - here[1]) / prog.h);
-    out.status = if out.approximate || local { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
+    out.status =
+        if out.approximate || local { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
     Ok(out)
 }
