@@ -8,7 +8,8 @@
 //!   `"triangles":6` line is the planar `min-angle` placement (`place_vertex_in`) on random
 //!   6-triangle stars, measured in the same run (`ratio_to_tri6`).
 //! - `"bench":"quad-sweep"`: one optimal `min-angle` sweep and one Laplacian sweep of a
-//!   perturbed GRID × GRID quad grid (default 300: 9·10⁴ vertices), seconds and their ratio.
+//!   perturbed GRID × GRID quad grid (default 300: 9·10⁴ vertices), medians of 3 and 5 runs from
+//!   the same start, seconds and their ratio.
 
 use std::time::Instant;
 
@@ -133,10 +134,17 @@ fn main() {
     let (c, q) = square_quads(grid, grid);
     let (mut m, _) = Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default()).unwrap();
     perturb(&mut m, 0.35, 7);
-    let mut lap = m.clone();
-    let t = Instant::now();
-    laplace_sweep(&mut lap);
-    let t_lap = t.elapsed().as_secs_f64();
+    // Medians of 5 Laplacian sweeps and 3 optimal sweeps, each from the same start.
+    let t_lap = median(
+        (0..5)
+            .map(|_| {
+                let mut lap = m.clone();
+                let t = Instant::now();
+                laplace_sweep(&mut lap);
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    );
     let o = SmoothOptions {
         method: Method::Optimal,
         criterion: vec![("min-angle".into(), 1.0)],
@@ -144,9 +152,18 @@ fn main() {
         boundary: Boundary::Fixed,
         ..Default::default()
     };
-    let t = Instant::now();
-    let rep = optimal(&mut m, &o, &mut |_: &SweepStats| true).unwrap();
-    let t_opt = t.elapsed().as_secs_f64();
+    let mut rep = None;
+    let t_opt = median(
+        (0..3)
+            .map(|_| {
+                let mut mm = m.clone();
+                let t = Instant::now();
+                rep = Some(optimal(&mut mm, &o, &mut |_: &SweepStats| true).unwrap());
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    );
+    let rep = rep.unwrap();
     println!(
         "{{\"bench\":\"quad-sweep\",\"vertices\":{},\"laplace_s\":{:.4},\"optimal_min_angle_s\":{:.4},\"ratio\":{:.1},\"worst_before_deg\":{:.3},\"worst_after_deg\":{:.3}}}",
         m.n_vertices(),
