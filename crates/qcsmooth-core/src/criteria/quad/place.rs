@@ -268,7 +268,10 @@ fn place_quad_vertex_at(
         Vec::new()
     };
     let y = sol.x;
-    let t_opt = prog.objective(&y).max(prog.floor);
+    // (A circle solve's level is the pieces' maximum at its point; on squares, and for the
+    // other solvers, the pieces are evaluated there.)
+    let level = if solver == QuadSolver::Circles { sol.t } else { prog.objective(&y) };
+    let t_opt = level.max(prog.floor);
     out.t_opt = t_opt;
     out.x_opt = prog.to_global(&y);
     out.on_margin = prog.kernel_slack(&y) <= MARGIN_ACTIVE_TOL;
