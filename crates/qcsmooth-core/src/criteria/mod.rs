@@ -27,7 +27,9 @@
 //! relative, so that the mesh's worst reported value is that of its worst cell and never
 //! gets worse while the badness does not. [`Criterion::absolute`] gives the quantity in mesh
 //! units for one cell. A [`Spec`] with one criterion reports in that criterion's unit; a
-//! mixture reports its badness (dimensionless, 1 = equilateral-like, larger is worse).
+//! mixture reports its badness (dimensionless, 1 = equilateral-like, larger is worse). Quads
+//! are normalised on the square ([`quad`]); an angle criterion on a mesh of triangles and
+//! quads reports its badness too (the two kinds' ideal angles differ).
 //!
 //! # Scope
 //!
