@@ -1,5 +1,5 @@
 """The default method per element kind: combined where optimal placement places the vertices
-(triangles, tetrahedra, d-simplices), smart Laplacian on meshes with quads; the API and the
+(triangles, quads and mixed meshes, tetrahedra, d-simplices); the API and the
 CLI resolve it the same way, and a run with the default is the run with that method named."""
 
 import json
@@ -10,7 +10,7 @@ import pytest
 
 import qcsmooth
 from conftest import DATA, grid_quad, grid_tri, tet_cube, write_mesh_file
-from qcsmooth._api import FALLBACK_METHOD, OPTIMAL_KINDS, optimal_available
+from qcsmooth._api import OPTIMAL_KINDS, optimal_available
 from qcsmooth.report import corner_angles
 
 needs_optimal = pytest.mark.skipif(not optimal_available(), reason="this build has no optimal placement")
@@ -35,8 +35,8 @@ def test_default_method_per_kind():
     assert qcsmooth.default_method(["triangle"]) == "combined"
     assert qcsmooth.default_method(["tetra"]) == "combined"
     assert qcsmooth.default_method(["simplex4"]) == "combined"
-    assert qcsmooth.default_method(["quad"]) == "smart-laplace"
-    assert qcsmooth.default_method(["triangle", "quad"]) == "smart-laplace"
+    assert qcsmooth.default_method(["quad"]) == "combined"
+    assert qcsmooth.default_method(["triangle", "quad"]) == "combined"
     assert qcsmooth.default_method([]) == "smart-laplace"
     # A criterion asks for optimal placement whatever the kinds.
     assert qcsmooth.default_method(["quad"], "min-angle") == "combined"
@@ -44,7 +44,7 @@ def test_default_method_per_kind():
 
 def test_optimal_kinds_match_what_the_core_places():
     """OPTIMAL_KINDS says which kinds optimal placement handles; this checks it against the
-    core, so that the day quads are placed this test says to add them (and the default flips)."""
+    core: every kind it names is placed by optimal placement."""
     if not optimal_available():
         pytest.skip("this build has no optimal placement")
     pts, tri = grid_tri(4, 0.3, seed=3)
@@ -55,13 +55,9 @@ def test_optimal_kinds_match_what_the_core_places():
         _, rep = qcsmooth.smooth(points, {kind: cells}, method="optimal", sweeps=1)
         assert rep.method == "optimal"
     qp, quad = grid_quad(4, 0.2, seed=3)
-    try:
-        qcsmooth.smooth(qp, quad, method="optimal", sweeps=1)
-    except qcsmooth.UnsupportedCellError as exc:
-        assert "quad" in str(exc)
-    else:
-        pytest.fail("optimal placement now handles quads: add 'quad' to qcsmooth._api.OPTIMAL_KINDS")
-    assert "quad" not in OPTIMAL_KINDS
+    assert "quad" in OPTIMAL_KINDS
+    _, rep = qcsmooth.smooth(qp, quad, method="optimal", sweeps=1)
+    assert rep.method == "optimal"
 
 
 @needs_optimal
@@ -82,19 +78,21 @@ def test_api_default_is_combined(kind):
     assert rep.worst_after > rep.worst_before
 
 
+@needs_optimal
 @pytest.mark.parametrize("which", ["quad", "mixed"])
-def test_api_default_on_quads_runs_smart_laplace(which):
+def test_api_default_on_quads_is_combined(which):
     if which == "quad":
         pts, quad = grid_quad(5, 0.25, seed=25)
         new, rep = qcsmooth.smooth(pts, quad)
-        ref, _ = qcsmooth.smooth(pts, quad, method=FALLBACK_METHOD)
+        ref, _ = qcsmooth.smooth(pts, quad, method="combined")
         assert np.array_equal(new, ref) and np.any(new != pts)
+        assert corner_angles(new, quad).max() < 180
     else:
         mesh = meshio.read(DATA / "hybrid_3quad_1tri.vtk")
         out, rep = qcsmooth.smooth_mesh(mesh)
-        ref, _ = qcsmooth.smooth_mesh(mesh, method=FALLBACK_METHOD)
+        ref, _ = qcsmooth.smooth_mesh(mesh, method="combined")
         assert np.array_equal(out.points, ref.points)
-    assert rep.method == "smart-laplace"
+    assert rep.method == "combined"
     assert rep.worst_after >= rep.worst_before
 
 
@@ -125,22 +123,20 @@ def test_cli_default_is_combined(run_cli, tmp_path, kind):
     assert np.array_equal(meshio.read(tmp_path / "a.vtu").points, meshio.read(tmp_path / "b.vtu").points)
 
 
+@needs_optimal
 def test_cli_default_on_quads(run_cli, tmp_path):
     pts, quad = grid_quad(5, 0.25, seed=25)
     src = write_mesh_file(tmp_path / "q.vtu", pts, [("quad", quad)])
     data = _json(run_cli, src, tmp_path / "o.vtu")
-    assert data["method"] == "smart-laplace"
+    assert data["method"] == "combined" and data["judged_by"] == "min-angle"
     res = meshio.read(tmp_path / "o.vtu")
     assert np.any(res.points[:, :2] != pts) and corner_angles(res.points, quad).max() < 180
-    # A criterion asks for optimal placement: refused in one line, not silently dropped.
-    if optimal_available():
-        rc, out, err = run_cli("smooth", src, tmp_path / "c.vtu", "-c", "min-angle")
-        assert rc == 1 and err.count("\n") == 1 and "quad" in err
-        assert not (tmp_path / "c.vtu").exists()
+    _json(run_cli, src, tmp_path / "b.vtu", "-m", "combined")
+    assert np.array_equal(res.points, meshio.read(tmp_path / "b.vtu").points)
 
 
 def test_cli_help_names_the_default_and_why(run_cli):
     rc, out, _ = run_cli("smooth", "--help")
     assert rc == 0
     (line,) = [ln for ln in out.splitlines() if ln.startswith("Default:")]
-    assert "combined" in line and "smart-laplace on quads" in line and "benchmark" in line
+    assert "combined" in line and "benchmark" in line

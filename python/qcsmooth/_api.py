@@ -21,11 +21,12 @@ METHODS = ("laplace", "smart-laplace", "optimal", "combined")
 #: benchmark meshes of BENCHMARKS.md it reaches the best worst element for its time (README,
 #: "Defaults"). The Rust core's own default stays smart-laplace; :func:`default_method` decides.
 DEFAULT_METHOD = "combined"
-#: Default method of the meshes with other kinds of cells (today: quads).
+#: Default method of the meshes with kinds of cells that optimal placement does not place (none
+#: today), and of builds without optimal placement.
 FALLBACK_METHOD = "smart-laplace"
-#: The element kinds whose vertices optimal placement places. Quads are not among them yet;
-#: once they are, add "quad" here and quad and mixed meshes get DEFAULT_METHOD too.
-OPTIMAL_KINDS = frozenset({"triangle", "tetra", "simplex4", "simplex5", "simplex6"})
+#: The element kinds whose vertices optimal placement places (quads and mixed triangle/quad
+#: meshes included).
+OPTIMAL_KINDS = frozenset({"triangle", "quad", "tetra", "simplex4", "simplex5", "simplex6"})
 #: Default sweep budget (the core's: see crates/qcsmooth-core/src/options.rs).
 DEFAULT_SWEEPS = 20
 #: Default move tolerance relative to the local edge length (same source).
@@ -67,7 +68,7 @@ def default_method(kinds: Iterable[str], criterion: CriterionSpec = None) -> str
     """The method a run uses when none is given, for a mesh whose smoothed cells are of ``kinds``.
 
     ``combined`` (:data:`DEFAULT_METHOD`) where optimal placement handles every kind and the
-    build has it; smart Laplacian (:data:`FALLBACK_METHOD`) otherwise (quads, for now). A
+    build has it; smart Laplacian (:data:`FALLBACK_METHOD`) otherwise. A
     ``criterion`` asks for optimal placement, so it gets ``combined`` whatever the kinds (a
     kind the criterion does not apply to is then refused with a one-line error, not ignored).
     """

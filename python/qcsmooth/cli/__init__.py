@@ -108,7 +108,7 @@ cell data are kept.
 The output format follows the extension of OUTPUT; OUTPUT is written atomically.
 Methods: laplace, smart-laplace, optimal, combined; `qcsmooth criteria` lists the
 criteria of -c, `qcsmooth measures` the measures of --measure.
-Default: combined (smart-laplace on quads), the best worst element for its time on the benchmarks.
+Default: combined, the best worst element for its time on the benchmarks (BENCHMARKS.md, README "Defaults").
 """
 
 _MAIN_EPILOG = """\
@@ -145,7 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("input", metavar="INPUT", help="mesh file (any format meshio reads)")
     s.add_argument("output", metavar="OUTPUT", help="mesh file to write (format from the extension)")
     s.add_argument("-m", "--method", choices=METHODS, default=None, metavar="METHOD",
-                   help=f"{', '.join(METHODS)} (default: {DEFAULT_METHOD}; {FALLBACK_METHOD} on meshes with quads)")
+                   help=f"{', '.join(METHODS)} (default: {DEFAULT_METHOD}; {FALLBACK_METHOD} in builds without optimal placement)")
     s.add_argument("--measure", metavar="NAME",
                    help="quality measure judged by smart-laplace (default: min-angle, or min-dihedral for tets)")
     s.add_argument("-c", "--criterion", metavar="SPEC",
