@@ -6,14 +6,14 @@
 //! placement of an interior vertex (24 tets), of a facet vertex (12 tets, sliding in its
 //! plane) and of a feature-edge vertex (6 tets, along its edge), with the median star size of
 //! each; and on a perturbed square of triangles (`min-angle`), interior (6 triangles) against
-//! a segment vertex (3 triangles, along its side). Certificates not re-verified (as in sweeps).
+//! a segment vertex (3 triangles, along its side; its buffers reused as a sweep reuses them). Certificates not re-verified (as in sweeps).
 //! Last, a curved boundary vertex under a surface tolerance of 0.1 ([`qcsmooth_core::criteria::curved`])
 //! on the same meshes with one side (face) bulged, against the interior vertices of that mesh.
 
 use std::time::Instant;
 
 use qcsmooth_core::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
-use qcsmooth_core::criteria::planar::slide::slide_vertex;
+use qcsmooth_core::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
 use qcsmooth_core::criteria::spatial::place::simplex_star_badness;
 use qcsmooth_core::criteria::spatial::slide::slide_simplex_vertex;
 use qcsmooth_core::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
@@ -132,6 +132,7 @@ fn main() {
     let m = perturbed_square(2500, 0.3, 3);
     let s = Spec::parse(&[], &m).unwrap();
     let mut ws = PlaceWorkspace::new().without_certificate_checks();
+    let mut sws = SlideWorkspace::default();
     for kind in [VertexKind::Interior, VertexKind::Segment] {
         let (mut times, mut cells) = (Vec::new(), Vec::new());
         for v in (0..m.n_vertices()).filter(|&v| m.vertex_kind(v) == kind) {
@@ -141,7 +142,7 @@ fn main() {
                 if kind == VertexKind::Interior {
                     std::hint::black_box(place_vertex_in(&m, v, &s, &opts, &mut ws, tb).unwrap());
                 } else {
-                    std::hint::black_box(slide_vertex(&m, v, &s, &opts, tb, false).unwrap());
+                    std::hint::black_box(slide_vertex_in(&m, v, &s, &opts, tb, false, &mut sws).unwrap());
                 }
             }
             times.push(t.elapsed().as_secs_f64() / repeats as f64);

@@ -44,7 +44,7 @@ use super::schedule::{fraction_count, sweep_order};
 use super::stop::StopRule;
 use super::{DomainChange, Progress, SmoothReport, StopReason, SweepStats};
 use crate::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
-use crate::criteria::planar::slide::slide_vertex;
+use crate::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
 use crate::criteria::quad::place::{place_quad_vertex_in, QuadWorkspace};
 use crate::criteria::quad::Cells;
 use crate::criteria::spatial::slide::slide_simplex_vertex;
@@ -175,6 +175,7 @@ fn slide_on_boundary(
     opts: &PlaceOptions,
     t_before: f64,
     cell_badness: &mut Vec<f64>,
+    ws: &mut SlideWorkspace,
 ) -> Result<Placed> {
     if mesh.dim() == 3 {
         let p = slide_simplex_vertex(mesh, v, spec, opts, t_before, false)?;
@@ -190,7 +191,7 @@ fn slide_on_boundary(
             moved_by: p.moved_by,
         });
     }
-    let p = slide_vertex(mesh, v, spec, opts, t_before, false)?;
+    let p = slide_vertex_in(mesh, v, spec, opts, t_before, false, ws)?;
     let moved = p.status.moved();
     if moved {
         mesh.set_point(v, p.x);
@@ -440,6 +441,8 @@ fn run(
     let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
     let mut placer = Placer::new(mesh, spec);
     let mut slid_badness: Vec<f64> = Vec::new();
+    // (The planar slides' buffers, reused from vertex to vertex.)
+    let mut slide_ws = SlideWorkspace::default();
     let mut memo = StayMemo::new(mesh.n_vertices());
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     // The threshold in badness units, converted once and padded by far more than the
@@ -492,7 +495,7 @@ fn run(
                 let bound = SurfaceBound { surface: s, eps: *eps };
                 place_on_curved(mesh, &bound, v, spec, &place_opts, t_before, &mut slid_badness)?
             } else if mesh.is_fixed(v) {
-                slide_on_boundary(mesh, v, spec, &place_opts, t_before, &mut slid_badness)?
+                slide_on_boundary(mesh, v, spec, &place_opts, t_before, &mut slid_badness, &mut slide_ws)?
             } else {
                 placer.place(mesh, v, spec, &place_opts, t_before)?
             };

@@ -152,6 +152,7 @@
 mod basis;
 mod context;
 mod driver;
+pub mod line;
 mod newton;
 mod points;
 mod predict;
