@@ -365,7 +365,8 @@ def spatial_section(quick: bool) -> list[str]:
         "a facet vertex (sliding in its plane), a feature-edge vertex (along its edge) and a "
         "planar segment vertex (along its side); median over the vertices of each kind, with "
         "their median star size. (Interior planar placements take the dedicated circle solver, "
-        "slides the general driver.) The `bulged` rows: the same meshes with the top side (face) "
+        "planar segment slides its direct solver on the line, spatial slides the general "
+        "driver.) The `bulged` rows: the same meshes with the top side (face) "
         "bulged, a curved boundary vertex there placed under `--surface-tolerance 0.1` from its "
         "input position (one or more solves of its program in the full space, one supporting cut "
         "of its quadric ellipsoid per extra solve), against the interior vertices of that mesh.",

@@ -117,6 +117,44 @@ fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// A root of the continuous `f` with f(lo) < 0 < f(hi), to a few ulps, by the Illinois
+/// variant of regula falsi (bisection steps when an interpolation leaves the bracket).
+fn illinois(f: impl Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
+    let (mut a, mut b) = (lo, hi);
+    let (mut fa, mut fb) = (f(a), f(b));
+    let mut side = 0i8;
+    for _ in 0..100 {
+        let mut c = (a * fb - b * fa) / (fb - fa);
+        if !(c > a && c < b) {
+            c = 0.5 * (a + b);
+            if !(c > a && c < b) {
+                break;
+            }
+        }
+        let fc = f(c);
+        if fc == 0.0 {
+            return c;
+        }
+        if fc < 0.0 {
+            (a, fa) = (c, fc);
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        } else {
+            (b, fb) = (c, fc);
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        }
+        if b - a <= 4.0 * f64::EPSILON * a.abs().max(b.abs()).max(1.0) {
+            break;
+        }
+    }
+    0.5 * (a + b)
+}
+
 /// Buffers of [`solve_on_line`], reused between calls.
 #[derive(Clone, Debug, Default)]
 pub struct LineWorkspace {
@@ -159,7 +197,7 @@ fn solve_subset(fams: &[LineFamily], ids: &[usize], lo: f64, hi: f64) -> Option<
             if !(h(mi) < 0.0 && h(mj) > 0.0) {
                 continue;
             }
-            let s = bisect(h, mi, mj);
+            let s = illinois(h, mi, mj);
             let t = level(s);
             if best.map_or(true, |b| t < b.t) {
                 let basis = if i < j { [i, j] } else { [j, i] };
