@@ -80,7 +80,7 @@ fn oracle_value(c: Criterion, x: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
         Criterion::MaxExternalAltitude => 2.0 * k / l,
         Criterion::MaxEdge => lmax,
         Criterion::MaxAspectRatio => lmax / (2.0 * k / lmax),
-        Criterion::MaxPerimeter => l + la + lb,
+        Criterion::MaxPerimeter | Criterion::MinTotalEdgeLength => l + la + lb,
         Criterion::MaxContainingRadius => enclosing_radius(x, a, b),
         Criterion::MinInradius => k / ((l + la + lb) / 2.0),
         Criterion::MinAreaLengthRatio => 4.0 * 3f64.sqrt() * k / (l * l + la * la + lb * lb),

@@ -45,6 +45,7 @@ pub mod placement;
 pub mod planar;
 pub mod quad;
 pub mod spatial;
+pub mod weber;
 
 pub use placement::{PlaceOptions, PlacementStatus, Solver, KERNEL_MARGIN, MARGIN_ACTIVE_TOL, STAY_TOL};
 pub use planar::place::{
@@ -140,6 +141,11 @@ pub enum Criterion {
     /// corner angle, 1 on the rectangle). Not quasi-convex at the moving corner: placed by
     /// local descent.
     MinScaledJacobian,
+    // -- A sum, not a maximum (see [`weber`]).
+    /// Lower the sum of the lengths of the edges at the moving vertex (the mesh's total edge
+    /// length): the Weber problem with the kernel as constraints, convex, solved to its global
+    /// optimum by [`weber`]. Not a max-type program: never mixed with other criteria.
+    MinTotalEdgeLength,
 }
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
@@ -147,7 +153,7 @@ const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 impl Criterion {
     /// Every criterion, in catalogue order.
-    pub const ALL: [Criterion; 32] = [
+    pub const ALL: [Criterion; 33] = [
         Criterion::MinAngle,
         Criterion::MaxExternalAngle,
         Criterion::MinArea,
@@ -182,6 +188,8 @@ impl Criterion {
         Criterion::MinWidth,
         Criterion::MaxDiameter,
         Criterion::MinScaledJacobian,
+        // -- A sum (see [`weber`]).
+        Criterion::MinTotalEdgeLength,
     ];
 
     /// The criteria that apply to meshes of dimension `dim`, in catalogue order.
@@ -226,6 +234,7 @@ impl Criterion {
             Criterion::MinWidth => "min-width",
             Criterion::MaxDiameter => "max-diameter",
             Criterion::MinScaledJacobian => "min-scaled-jacobian",
+            Criterion::MinTotalEdgeLength => "min-total-edge-length",
         }
     }
 
@@ -269,7 +278,11 @@ impl Criterion {
     pub const fn applies_to_dim(self, dim: usize) -> bool {
         use Criterion as C;
         match self {
-            C::MinAltitude | C::MaxExternalAltitude | C::MaxEdge | C::MaxContainingRadius => {
+            C::MinAltitude
+            | C::MaxExternalAltitude
+            | C::MaxEdge
+            | C::MaxContainingRadius
+            | C::MinTotalEdgeLength => {
                 dim >= 2 && dim <= spatial::MAX_SIMPLEX_DIM
             }
             C::MinVolume
@@ -469,6 +482,9 @@ impl Criterion {
             Criterion::MinScaledJacobian => {
                 "quads: raise the smallest scaled Jacobian (Verdict: min sine of a corner); badness its inverse; NOT quasi-convex at the moving corner: local descent"
             }
+            Criterion::MinTotalEdgeLength => {
+                "lower the mesh's total edge length: each vertex at the minimum of the sum of its edge lengths in its kernel (Weber problem, convex, barrier Newton with a KKT certificate); reported as the total over its value at the start; a sum, not mixable"
+            }
         }
     }
 
@@ -570,7 +586,7 @@ impl Criterion {
             Criterion::MinAltitude => r::ALTITUDE * h / t,
             Criterion::MaxExternalAltitude => t * r::ALTITUDE * h,
             Criterion::MaxEdge => t * h,
-            Criterion::MaxPerimeter => 3.0 * t * h,
+            Criterion::MaxPerimeter | Criterion::MinTotalEdgeLength => 3.0 * t * h,
             Criterion::MaxContainingRadius | Criterion::MaxCircumradius => t * r::CIRCUMRADIUS * h,
             Criterion::MinInradius => r::INRADIUS * h / t,
             _ => self.report(t),
@@ -592,7 +608,7 @@ impl Criterion {
             Criterion::MaxExternalAltitude => t * r::altitude(dim) * h,
             Criterion::MaxEdge => t * h,
             Criterion::MaxFaceArea => t * r::volume(dim - 1) * h.powi(d - 1),
-            Criterion::MaxTotalEdgeLength => t * (dim * (dim + 1) / 2) as f64 * h,
+            Criterion::MaxTotalEdgeLength | Criterion::MinTotalEdgeLength => t * (dim * (dim + 1) / 2) as f64 * h,
             Criterion::MaxTotalFaceArea => t * (dim + 1) as f64 * r::volume(dim - 1) * h.powi(d - 1),
             Criterion::MaxContainingRadius => t * r::circumradius(dim) * h,
             _ => self.report_in(t, dim),
@@ -713,6 +729,11 @@ impl Spec {
                 return Err(Error::InvalidOption(format!("criterion '{name}' is given more than once")));
             }
             terms.push((c, *w));
+        }
+        if terms.len() > 1 && terms.iter().any(|(c, _)| *c == Criterion::MinTotalEdgeLength) {
+            return Err(Error::InvalidOption(
+                "criterion 'min-total-edge-length' is a sum of edge lengths, not a maximum: it cannot be mixed with other criteria".into(),
+            ));
         }
         let dim = mesh.dim();
         if terms.is_empty() {
@@ -836,6 +857,12 @@ impl Spec {
         } else {
             None
         }
+    }
+
+    /// Whether the spec is `min-total-edge-length` (alone: it is never mixed), placed by
+    /// [`weber`] and swept by its own loop rather than as a max-type program.
+    pub fn total_edge_length(&self) -> bool {
+        matches!(self.terms[..], [(Criterion::MinTotalEdgeLength, _)])
     }
 
     /// Whether every criterion's pieces are circle families ([`Criterion::circle_pieces`]).

@@ -344,6 +344,9 @@ impl StayMemo {
 pub fn optimal(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_>) -> Result<SmoothReport> {
     opts.validate()?;
     let spec = Spec::parse(&opts.criterion, mesh)?;
+    if spec.total_edge_length() {
+        return total_edge_length_run(mesh, &spec, opts, progress);
+    }
     run(mesh, &spec, opts, progress, Selection::All, 0)
 }
 
@@ -351,6 +354,11 @@ pub fn optimal(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_
 pub fn combined(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_>) -> Result<SmoothReport> {
     opts.validate()?;
     let spec = Spec::parse(&opts.criterion, mesh)?;
+    if spec.total_edge_length() {
+        // A Laplacian phase would not respect this criterion's acceptance (its sum may rise),
+        // and every placement is cheap: combined is the plain loop.
+        return total_edge_length_run(mesh, &spec, opts, progress);
+    }
     let worst_before = mesh_worst(mesh, &spec);
     let lap = super::laplace::smart_laplace(mesh, opts, progress)?;
     let mut rep =
@@ -361,6 +369,90 @@ pub fn combined(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'
     rep.worst_before = worst_before;
     rep.approximate += lap.approximate;
     Ok(rep)
+}
+
+/// The sweeps of `min-total-edge-length` ([`crate::criteria::weber`]): every free vertex in
+/// index order (Gauss–Seidel) moves to the minimum of its edge-length sum in its star's shrunk
+/// kernel when that lowers the sum and every cell of the star stays valid (exact predicates),
+/// so the mesh's total edge length never rises. The reported value ([`SweepStats::worst`],
+/// [`SmoothReport::worst_before`]) is the mesh's total edge length over its value at the
+/// start (1 before the run). Vertices whose optimum has an active kernel halfspace are
+/// listed in `on_margin`; placements whose certificate did not verify stay and count as
+/// approximate. Stops when no vertex moves by more than `tol` (relative to its mean edge
+/// length) or after `sweeps` sweeps; `only_below` and surface tolerances do not apply.
+fn total_edge_length_run(
+    mesh: &mut Mesh,
+    spec: &Spec,
+    opts: &SmoothOptions,
+    progress: &mut Progress<'_>,
+) -> Result<SmoothReport> {
+    use crate::criteria::weber::{place_weber_vertex, total_edge_length};
+    if opts.only_below.is_some() {
+        return Err(Error::InvalidOption(
+            "only_below does not apply to min-total-edge-length (it has no per-star worst value)".into(),
+        ));
+    }
+    if opts.surface_tolerance.is_some() {
+        return Err(Error::InvalidOption(
+            "a surface tolerance does not apply to min-total-edge-length (it moves interior vertices only)".into(),
+        ));
+    }
+    let total0 = total_edge_length(mesh);
+    let rel = |mesh: &Mesh| if total0 > 0.0 { total_edge_length(mesh) / total0 } else { f64::NAN };
+    let measure_before = domain_measure(mesh);
+    let mut report = SmoothReport {
+        sweeps: Vec::new(),
+        stop: StopReason::NothingToDo,
+        worst_before: rel(mesh),
+        judged_by: spec.name(),
+        on_margin: Vec::new(),
+        approximate: 0,
+        local: 0,
+        domain: None,
+    };
+    let free: Vec<usize> = (0..mesh.n_vertices())
+        .filter(|&v| !mesh.is_fixed(v) && !mesh.is_boundary(v) && !mesh.cells_of(v).is_empty())
+        .collect();
+    let mut margin = vec![false; mesh.n_vertices()];
+    if !free.is_empty() {
+        for k in 1..=opts.sweeps {
+            let mut stats = SweepStats { sweep: k, ..Default::default() };
+            for &v in &free {
+                stats.visited += 1;
+                let p = place_weber_vertex(mesh, v, spec)?;
+                if !p.verified {
+                    report.approximate += 1;
+                }
+                if p.moved {
+                    let h = mesh.mean_edge_length(v);
+                    let d = p.x.iter().zip(mesh.coords()[v * mesh.dim()..].iter()).map(|(a, b)| (a - b) * (a - b));
+                    let moved_by = d.sum::<f64>().sqrt() / h;
+                    let dim = mesh.dim();
+                    mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&p.x);
+                    stats.moved += 1;
+                    stats.max_move = stats.max_move.max(moved_by);
+                    if !p.active.is_empty() {
+                        margin[v] = true;
+                    }
+                }
+            }
+            stats.worst = rel(mesh);
+            let max_move = stats.max_move;
+            let keep_going = progress(&stats);
+            report.sweeps.push(stats);
+            if !keep_going {
+                return Err(Error::Interrupted);
+            }
+            if max_move <= opts.tol {
+                report.stop = StopReason::Converged;
+                break;
+            }
+            report.stop = StopReason::Sweeps;
+        }
+    }
+    report.on_margin = (0..margin.len()).filter(|&v| margin[v]).collect();
+    report.domain = Some(DomainChange { measure_before, measure_after: domain_measure(mesh), ..Default::default() });
+    Ok(report)
 }
 
 fn run(

@@ -873,7 +873,9 @@ pub fn for_each_piece(
             out(frac(Role::Aspect(Side::XB), Affine::constant(0.0), [zero, zero], (k, b), area2));
             out(frac(Role::Aspect(Side::AB), Affine::constant(k * l * l), [zero, zero], zero, area2));
         }
-        C::MaxPerimeter => {
+        // `min-total-edge-length` per cell has the perimeter's value (its placement is by the
+        // vertex's sum, [`crate::criteria::weber`], not by these pieces).
+        C::MaxPerimeter | C::MinTotalEdgeLength => {
             let s = w / (3.0 * h);
             out(frac(
                 Role::Perimeter,

@@ -309,6 +309,14 @@ fn for_each_cell_piece(
     complete
 }
 
+/// Fills the frame, shrunk kernel, cells and ring of `prog` only, without any piece (the
+/// kernel of criteria that are not programs of pieces, such as
+/// [`crate::criteria::weber`]).
+pub fn star_kernel_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut StarProgram) -> Result<()> {
+    prog.pieces.clear();
+    build_star(mesh, v, spec, prog, |_, _, _, _, _, _, _, _| true).map(|_| ())
+}
+
 /// Fills the frame, kernel, cells, ring and floor of `prog` and hands each cell to `cell(a,
 /// b, l, hc, c, k, keys, floor)`: its fixed nodes a, b in the local frame, the edge length
 /// |b − a| ([`edge_length`]), its reference length, its id, its index in `prog.cells`, the tie
@@ -449,7 +457,9 @@ fn length_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64)
         C::MaxExternalAltitude => w * area2 / (r::ALTITUDE * l2.sqrt()),
         C::MaxEdge => w * la2.max(lb2).max(l2).sqrt(),
         C::MaxAspectRatio => w * (SQRT3 / 2.0) * la2.max(lb2).max(l2) / area2,
-        C::MaxPerimeter => w * (l2.sqrt() + la2.sqrt() + lb2.sqrt()) / 3.0,
+        // The per-cell value of `min-total-edge-length` (which places by the vertex's sum,
+        // [`crate::criteria::weber`]): the cell's perimeter over 3 h_c, like `max-perimeter`.
+        C::MaxPerimeter | C::MinTotalEdgeLength => w * (l2.sqrt() + la2.sqrt() + lb2.sqrt()) / 3.0,
         C::MaxContainingRadius => {
             // The smallest containing circle: half the longest side when some angle is at
             // least 90 degrees, the circumradius otherwise.

@@ -128,7 +128,9 @@ pub fn simplex_badness<const D: usize>(crit: Criterion, p: &[[f64; D]], hc: f64)
             D as f64 * vol() / fmin / (reference::altitude(D) * hc)
         }
         C::MaxEdge => pairs().map(|(i, j)| crate::geom::dist(p[i], p[j])).fold(0.0, f64::max) / hc,
-        C::MaxTotalEdgeLength => {
+        // `min-total-edge-length` per cell (it places by the vertex's sum, see
+        // [`crate::criteria::weber`]): the same sum over the regular simplex's.
+        C::MaxTotalEdgeLength | C::MinTotalEdgeLength => {
             let s: f64 = pairs().map(|(i, j)| crate::geom::dist(p[i], p[j])).sum();
             s / ((D * (D + 1) / 2) as f64 * hc)
         }

@@ -538,7 +538,8 @@ pub fn push_pieces<const D: usize>(
             }
             *floor = floor.max(w * fixed_facet / a_h);
         }
-        C::MaxTotalEdgeLength => {
+        // `min-total-edge-length` per cell (placed by [`crate::criteria::weber`] instead).
+        C::MaxTotalEdgeLength | C::MinTotalEdgeLength => {
             let s = w / ((D * (D + 1) / 2) as f64 * hc);
             let mut fixed_sum = 0.0;
             for i in 0..D {
