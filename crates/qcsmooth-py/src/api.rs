@@ -6,6 +6,7 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 
 use qcsmooth_core::criteria::planar::place::{place_vertex_with, PlaceOptions, Solver};
 use qcsmooth_core::criteria::spatial::place::place_simplex_vertex;
+use qcsmooth_core::criteria::weber::place_weber_vertex;
 use qcsmooth_core::criteria::{cell_badness, Spec};
 use qcsmooth_core::mesh::frame::PlaneFrame;
 use qcsmooth_core::mesh::{cell_validity, BuildOptions, CellKind, Diagnostics, Mesh, Validity};
@@ -79,6 +80,32 @@ fn report_dict<'py>(py: Python<'py>, r: &SmoothReport) -> PyResult<Bound<'py, Py
 }
 
 impl PyMesh {
+    /// `place_vertex` for `min-total-edge-length` (any dimension): x, x_opt, t_before / t (the
+    /// vertex's edge-length sum now and at x), moved, verified, active_halfspaces (indices
+    /// into the star's cells, in `cells_of` order), mu (their multipliers, local frame),
+    /// lower_bound (the certificate's bound of the sum).
+    fn place_weber<'py>(&self, py: Python<'py>, v: usize, spec: &Spec) -> PyResult<Bound<'py, PyDict>> {
+        let p = py.detach(|| place_weber_vertex(&self.mesh, v, spec)).map_err(to_py)?;
+        let back = |x: &[f64]| -> Vec<f64> {
+            match &self.frame {
+                Some(f) if x.len() == 2 => f.point_to_space([x[0], x[1]]).to_vec(),
+                _ => x.to_vec(),
+            }
+        };
+        let d = PyDict::new(py);
+        d.set_item("x", back(&p.x))?;
+        d.set_item("x_opt", back(&p.x_opt))?;
+        d.set_item("t_before", p.before)?;
+        d.set_item("t", p.after)?;
+        d.set_item("moved", p.moved)?;
+        d.set_item("verified", p.verified)?;
+        d.set_item("local", false)?;
+        d.set_item("active_halfspaces", p.active.clone())?;
+        d.set_item("mu", p.mu.clone())?;
+        d.set_item("lower_bound", p.lower_bound)?;
+        Ok(d)
+    }
+
     /// `place_vertex` on a simplex mesh of dimension D ≥ 3: the same keys as in the plane.
     fn place_simplex_vertex<'py, const D: usize>(
         &self,
@@ -279,6 +306,9 @@ impl PyMesh {
             ))
         })?;
         let po = PlaceOptions { solver, seed };
+        if spec.total_edge_length() {
+            return self.place_weber(py, v, &spec);
+        }
         match self.mesh.dim() {
             3 => return self.place_simplex_vertex::<3>(py, v, &spec, &po),
             4 => return self.place_simplex_vertex::<4>(py, v, &spec, &po),
