@@ -67,7 +67,10 @@ def judged_unit(report: Any) -> Tuple[str, Optional[bool], str]:
     for c in _api.criteria():
         if c["name"] == name:
             # min-X raises the minimum of X (higher is better), max-X lowers its maximum.
-            return str(c.get("unit", "")), name.startswith("min-"), "criterion"
+            # (min-total-edge-length reports the total edge length over its start value:
+            # lower is better.)
+            higher = name.startswith("min-") and name != "min-total-edge-length"
+            return str(c.get("unit", "")), higher, "criterion"
     return "", None, "criterion"
 
 
