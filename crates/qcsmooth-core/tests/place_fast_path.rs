@@ -26,7 +26,9 @@ fn spec(items: &[(&str, f64)], m: &Mesh) -> Spec {
 /// Every single criterion, and a three-term mixture.
 fn all_items() -> Vec<Vec<(&'static str, f64)>> {
     let mut out: Vec<Vec<(&'static str, f64)>> =
-        Criterion::for_dim(2).map(|c| vec![(c.name(), 1.0)]).collect();
+        // `min-total-edge-length` is a sum, placed and swept by its own loop
+        // (`criteria::weber`, tested in `criteria_weber.rs`), not by the max-type driver.
+        Criterion::for_dim(2).filter(|&c| c != Criterion::MinTotalEdgeLength).map(|c| vec![(c.name(), 1.0)]).collect();
     out.push(vec![("min-angle", 1.0), ("max-edge", 0.7), ("max-aspect-ratio", 0.3)]);
     out
 }
