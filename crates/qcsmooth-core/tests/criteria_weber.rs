@@ -29,7 +29,8 @@ fn check_against_sampling<const D: usize>(m: &Mesh, seed: u64) {
         let here: [f64; D] = m.point(v);
         for _ in 0..400 {
             let y: Vec<f64> = (0..D).map(|k| here[k] + h * rng.uniform(-0.6, 0.6)).collect();
-            let valid = m.cells_of(v).iter().all(|&c| cell_validity_moved(m, c as usize, v, &y) == Validity::Valid);
+            let valid =
+                m.cells_of(v).iter().all(|&c| cell_validity_moved(m, c as usize, v, &y) == Validity::Valid);
             if valid {
                 // The kernel is shrunk by 1e-3 h: a valid sample may beat the shrunk optimum
                 // by at most that much per edge.
@@ -39,7 +40,10 @@ fn check_against_sampling<const D: usize>(m: &Mesh, seed: u64) {
         }
         if p.moved {
             assert!(p.after < p.before);
-            assert!(m.cells_of(v).iter().all(|&c| cell_validity_moved(m, c as usize, v, &p.x) == Validity::Valid));
+            assert!(m
+                .cells_of(v)
+                .iter()
+                .all(|&c| cell_validity_moved(m, c as usize, v, &p.x) == Validity::Valid));
         }
         checked += 1;
     }

@@ -608,7 +608,9 @@ impl Criterion {
             Criterion::MaxExternalAltitude => t * r::altitude(dim) * h,
             Criterion::MaxEdge => t * h,
             Criterion::MaxFaceArea => t * r::volume(dim - 1) * h.powi(d - 1),
-            Criterion::MaxTotalEdgeLength | Criterion::MinTotalEdgeLength => t * (dim * (dim + 1) / 2) as f64 * h,
+            Criterion::MaxTotalEdgeLength | Criterion::MinTotalEdgeLength => {
+                t * (dim * (dim + 1) / 2) as f64 * h
+            }
             Criterion::MaxTotalFaceArea => t * (dim + 1) as f64 * r::volume(dim - 1) * h.powi(d - 1),
             Criterion::MaxContainingRadius => t * r::circumradius(dim) * h,
             _ => self.report_in(t, dim),

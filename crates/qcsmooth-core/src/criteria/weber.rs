@@ -125,10 +125,13 @@ fn slack<const D: usize>(h: &Halfspace<D>, x: &[f64]) -> f64 {
     h.b - (0..D).map(|k| h.a[k] * x[k]).sum::<f64>()
 }
 
+/// A function's value, gradient and row-major Hessian at a point.
+type Eval = (f64, Vec<f64>, Vec<f64>);
+
 /// Damped Newton on a smooth convex function given by `eval(x, with_hessian)` → (value,
 /// gradient, row-major Hessian), `None` outside its domain; stops when half the squared
 /// Newton decrement is below `tol`.
-fn newton(x: &mut Vec<f64>, tol: f64, eval: &dyn Fn(&[f64]) -> Option<(f64, Vec<f64>, Vec<f64>)>) -> bool {
+fn newton(x: &mut Vec<f64>, tol: f64, eval: &dyn Fn(&[f64]) -> Option<Eval>) -> bool {
     let n = x.len();
     let Some((mut fx, mut g, mut h)) = eval(x) else { return false };
     for _ in 0..MAX_NEWTON {
@@ -169,10 +172,10 @@ fn newton(x: &mut Vec<f64>, tol: f64, eval: &dyn Fn(&[f64]) -> Option<(f64, Vec<
 /// a_j·x + s |a_j| ≤ b_j, s ≤ 1, by a barrier path from `start`); `None` when the kernel has
 /// no interior.
 fn interior_point<const D: usize>(kernel: &[Halfspace<D>], start: [f64; D]) -> Option<[f64; D]> {
-    let norms: Vec<f64> = kernel.iter().map(|h| (0..D).map(|k| h.a[k] * h.a[k]).sum::<f64>().sqrt()).collect();
-    let s_of = |x: &[f64]| {
-        kernel.iter().zip(&norms).map(|(h, &l)| slack(h, x) / l).fold(f64::INFINITY, f64::min)
-    };
+    let norms: Vec<f64> =
+        kernel.iter().map(|h| (0..D).map(|k| h.a[k] * h.a[k]).sum::<f64>().sqrt()).collect();
+    let s_of =
+        |x: &[f64]| kernel.iter().zip(&norms).map(|(h, &l)| slack(h, x) / l).fold(f64::INFINITY, f64::min);
     let s0 = s_of(&start);
     if s0 > 1e-9 {
         return Some(start);
@@ -181,7 +184,7 @@ fn interior_point<const D: usize>(kernel: &[Halfspace<D>], start: [f64; D]) -> O
     z.push(s0 - 1.0);
     let mut t = 1.0;
     for _ in 0..40 {
-        let eval = |z: &[f64]| -> Option<(f64, Vec<f64>, Vec<f64>)> {
+        let eval = |z: &[f64]| -> Option<Eval> {
             let n = D + 1;
             let s = z[D];
             let mut val = -t * s;
@@ -249,7 +252,7 @@ pub fn solve<const D: usize>(
     let m = kernel.len() as f64;
     let mut t = 1.0;
     loop {
-        let eval = |y: &[f64]| -> Option<(f64, Vec<f64>, Vec<f64>)> {
+        let eval = |y: &[f64]| -> Option<Eval> {
             let mut val = 0.0;
             let mut g = vec![0.0; D];
             let mut hs = vec![0.0; D * D];
@@ -370,11 +373,9 @@ fn kkt_polish<const D: usize>(
             mu[c] += rhs[D + c];
         }
     }
-    let feasible = kernel
-        .iter()
-        .enumerate()
-        .all(|(j, h)| active.contains(&j) || slack(h, &x) > 0.0);
-    (feasible && mu.iter().all(|m| m.is_finite() && *m >= 0.0) && x.iter().all(|v| v.is_finite())).then_some((x, mu))
+    let feasible = kernel.iter().enumerate().all(|(j, h)| active.contains(&j) || slack(h, &x) > 0.0);
+    (feasible && mu.iter().all(|m| m.is_finite() && *m >= 0.0) && x.iter().all(|v| v.is_finite()))
+        .then_some((x, mu))
 }
 
 /// Completes a certificate for (x, active set, μ): value, stationarity residual, lower bound.
@@ -518,7 +519,8 @@ fn place_dim<const D: usize>(mesh: &Mesh, v: usize, spec: &Spec) -> Result<Weber
     let (origin, h, kernel): ([f64; D], f64, Vec<Halfspace<D>>) = if D == 2 {
         let mut prog = StarProgram::default();
         star_kernel_into(mesh, v, spec, &mut prog)?;
-        let k = prog.kernel.iter().map(|hs| Halfspace { a: std::array::from_fn(|i| hs.a[i]), b: hs.b }).collect();
+        let k =
+            prog.kernel.iter().map(|hs| Halfspace { a: std::array::from_fn(|i| hs.a[i]), b: hs.b }).collect();
         (std::array::from_fn(|i| prog.origin[i]), prog.h, k)
     } else {
         let mut prog = SimplexProgram::<D>::default();
@@ -542,7 +544,8 @@ fn place_dim<const D: usize>(mesh: &Mesh, v: usize, spec: &Spec) -> Result<Weber
     out.mu = sol.mu.clone();
     out.lower_bound = sol.lower_bound * h;
     let after = vertex_edge_sum(mesh, v, &x_opt);
-    let valid = mesh.cells_of(v).iter().all(|&c| cell_validity_moved(mesh, c as usize, v, &x_opt) == Validity::Valid);
+    let valid =
+        mesh.cells_of(v).iter().all(|&c| cell_validity_moved(mesh, c as usize, v, &x_opt) == Validity::Valid);
     if after < before && valid {
         out.x = x_opt.to_vec();
         out.after = after;
@@ -635,7 +638,14 @@ mod tests {
     #[test]
     fn optimum_beats_dense_sampling_in_3d() {
         // An octahedral star: links ±e_k, slightly perturbed; kernel = the 8 face halfspaces.
-        let p = vec![[1.1, 0.0, 0.0], [-0.9, 0.05, 0.0], [0.0, 1.0, 0.1], [0.0, -1.2, 0.0], [0.1, 0.0, 0.8], [0.0, 0.0, -1.0]];
+        let p = vec![
+            [1.1, 0.0, 0.0],
+            [-0.9, 0.05, 0.0],
+            [0.0, 1.0, 0.1],
+            [0.0, -1.2, 0.0],
+            [0.1, 0.0, 0.8],
+            [0.0, 0.0, -1.0],
+        ];
         let mut k = Vec::new();
         for sx in [0usize, 1] {
             for sy in [2usize, 3] {
@@ -643,7 +653,8 @@ mod tests {
                     let (a, b, c) = (p[sx], p[sy], p[sz]);
                     let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
                     let w = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-                    let mut n: [f64; 3] = [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]];
+                    let mut n: [f64; 3] =
+                        [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]];
                     let off = n[0] * a[0] + n[1] * a[1] + n[2] * a[2];
                     if off < 0.0 {
                         n = [-n[0], -n[1], -n[2]];

@@ -394,7 +394,8 @@ fn total_edge_length_run(
     }
     if opts.surface_tolerance.is_some() {
         return Err(Error::InvalidOption(
-            "a surface tolerance does not apply to min-total-edge-length (it moves interior vertices only)".into(),
+            "a surface tolerance does not apply to min-total-edge-length (it moves interior vertices only)"
+                .into(),
         ));
     }
     let total0 = total_edge_length(mesh);
@@ -425,9 +426,10 @@ fn total_edge_length_run(
                 }
                 if p.moved {
                     let h = mesh.mean_edge_length(v);
-                    let d = p.x.iter().zip(mesh.coords()[v * mesh.dim()..].iter()).map(|(a, b)| (a - b) * (a - b));
-                    let moved_by = d.sum::<f64>().sqrt() / h;
                     let dim = mesh.dim();
+                    let here = &mesh.coords()[v * dim..v * dim + dim];
+                    let moved_by =
+                        p.x.iter().zip(here).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt() / h;
                     mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&p.x);
                     stats.moved += 1;
                     stats.max_move = stats.max_move.max(moved_by);
@@ -451,7 +453,8 @@ fn total_edge_length_run(
         }
     }
     report.on_margin = (0..margin.len()).filter(|&v| margin[v]).collect();
-    report.domain = Some(DomainChange { measure_before, measure_after: domain_measure(mesh), ..Default::default() });
+    report.domain =
+        Some(DomainChange { measure_before, measure_after: domain_measure(mesh), ..Default::default() });
     Ok(report)
 }
 
