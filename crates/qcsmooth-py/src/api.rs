@@ -290,6 +290,9 @@ impl PyMesh {
     /// basis, basis_pieces ((cell, criterion, role) per basis member), lambda,
     /// active_halfspaces, mu, pivots, moved_by.
     /// solver : "lp-type" (default), "reference" (seeded move-to-front) or "descent".
+    /// For `min-total-edge-length` (a sum, its own solver) the keys are those of
+    /// `place_weber` instead: x, x_opt, t_before, t, moved, verified, local,
+    /// active_halfspaces, mu, lower_bound.
     #[pyo3(signature = (v, criterion, solver="lp-type", seed=options::DEFAULT_SEED))]
     fn place_vertex<'py>(
         &self,
