@@ -132,7 +132,11 @@ fn adaptive_quadrature_reaches_its_tolerance() {
             let p = orthant_probability(d, &r);
             // A fixed rule of order 120 (converged to rounding on these cones) as reference.
             let fine = orthant_probability_order(d, &r, 120);
-            assert!((p - fine).abs() < 1e-10 * fine, "d = {d}: {p} vs {fine}, relative error {}", (p - fine).abs() / fine);
+            assert!(
+                (p - fine).abs() < 1e-10 * fine,
+                "d = {d}: {p} vs {fine}, relative error {}",
+                (p - fine).abs() / fine
+            );
         }
     }
 }
@@ -208,7 +212,8 @@ fn check_gradient<const D: usize>(seed: u64) {
             let mut xm = x;
             xp[k] += h;
             xm[k] -= h;
-            let fd = (apex_fraction_grad(&f, &xp).unwrap().0 - apex_fraction_grad(&f, &xm).unwrap().0) / (2.0 * h);
+            let fd =
+                (apex_fraction_grad(&f, &xp).unwrap().0 - apex_fraction_grad(&f, &xm).unwrap().0) / (2.0 * h);
             assert!((fd - g[k]).abs() < 1e-7 * (1.0 + g[k].abs()), "d = {D}, k = {k}: fd {fd} vs {}", g[k]);
         }
     }

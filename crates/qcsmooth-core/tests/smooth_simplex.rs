@@ -177,7 +177,8 @@ fn cross_star<const D: usize>(seed: u64) -> Mesh {
     let pt = |i: usize| -> [f64; D] { std::array::from_fn(|k| c[D * i + k]) };
     let mut cells: Vec<i64> = Vec::new();
     for mask in 0..(1usize << D) {
-        let mut t: Vec<usize> = std::iter::once(0).chain((0..D).map(|k| 1 + 2 * k + (mask >> k & 1))).collect();
+        let mut t: Vec<usize> =
+            std::iter::once(0).chain((0..D).map(|k| 1 + 2 * k + (mask >> k & 1))).collect();
         let p: Vec<[f64; D]> = t.iter().map(|&i| pt(i)).collect();
         if qcsmooth_core::quality::simplex::signed_volume(&p) < 0.0 {
             t.swap(1, 2);

@@ -65,7 +65,13 @@ pub fn gauss_legendre01(n: usize) -> Vec<(f64, f64)> {
                 p0 = p1;
                 p1 = p2;
             }
-            let pn = if n == 0 { 1.0 } else if n == 1 { x } else { p1 };
+            let pn = if n == 0 {
+                1.0
+            } else if n == 1 {
+                x
+            } else {
+                p1
+            };
             let pm = if n == 1 { 1.0 } else { p0 };
             dp = n as f64 * (x * pn - pm) / (x * x - 1.0);
             let dx = pn / dp;
@@ -114,7 +120,8 @@ fn conditional(n: usize, r: &Mat, s: f64, i: usize, j: usize, out: &mut Mat) {
         out[a][a] = 1.0;
         for b in a + 1..m {
             let (k, l) = (idx[a], idx[b]);
-            let cov = s * r[k][l] - inv * (ai[a] * ai[b] - c * ai[a] * aj[b] - c * aj[a] * ai[b] + aj[a] * aj[b]);
+            let cov =
+                s * r[k][l] - inv * (ai[a] * ai[b] - c * ai[a] * aj[b] - c * aj[a] * ai[b] + aj[a] * aj[b]);
             let v = (cov * diag[a] * diag[b]).clamp(-1.0, 1.0);
             out[a][b] = v;
             out[b][a] = v;
@@ -177,7 +184,8 @@ const WGK: [f64; 8] = [
     0.204_432_940_075_298_9,
     0.209_482_141_084_727_8,
 ];
-const WG: [f64; 4] = [0.129_484_966_168_869_7, 0.279_705_391_489_276_7, 0.381_830_050_505_118_9, 0.417_959_183_673_469_4];
+const WG: [f64; 4] =
+    [0.129_484_966_168_869_7, 0.279_705_391_489_276_7, 0.381_830_050_505_118_9, 0.417_959_183_673_469_4];
 
 /// Target relative accuracy of [`orthant_probability`] (see the module docs).
 pub const RELATIVE_TOLERANCE: f64 = 1e-11;
@@ -303,7 +311,10 @@ fn inverse_of_columns<const D: usize>(e: &[[f64; D]; D]) -> Option<[[f64; D]; D]
 }
 
 /// The normals N = V⁻¹ (rows), their Gram matrix Σ = N Nᵀ and the correlations.
-fn cone_parts<const D: usize>(e: &[[f64; D]; D]) -> Option<([[f64; D]; D], [[f64; D]; D], Mat)> {
+type ConeParts<const D: usize> = ([[f64; D]; D], [[f64; D]; D], Mat);
+
+/// [`ConeParts`] of the cone spanned by `e`.
+fn cone_parts<const D: usize>(e: &[[f64; D]; D]) -> Option<ConeParts<D>> {
     let nrm = inverse_of_columns(e)?;
     let mut g = [[0.0; D]; D];
     for i in 0..D {
@@ -357,7 +368,8 @@ pub fn apex_fraction_grad<const D: usize>(f: &[[f64; D]; D], x: &[f64; D]) -> Op
         for j in i + 1..D {
             let rho = r[i][j];
             conditional(D, &r, 1.0, i, j, &mut cond);
-            let dp = orthant_probability(D - 2, &cond) / (2.0 * PI * (1.0 - rho * rho).max(f64::MIN_POSITIVE).sqrt());
+            let dp = orthant_probability(D - 2, &cond)
+                / (2.0 * PI * (1.0 - rho * rho).max(f64::MIN_POSITIVE).sqrt());
             let sij = (g[i][i] * g[j][j]).sqrt();
             for k in 0..D {
                 let d_ij = nrm[i][k] * w[j] + w[i] * nrm[j][k];

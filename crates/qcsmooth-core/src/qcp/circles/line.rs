@@ -180,7 +180,7 @@ fn solve_subset(fams: &[LineFamily], ids: &[usize], lo: f64, hi: f64) -> Option<
         let m = fams[i].argmin(lo, hi);
         mins[k] = m;
         let t = level(m);
-        if best.map_or(true, |b| t < b.t) {
+        if best.is_none_or(|b| t < b.t) {
             best = Some(Cand { s: m, t, basis: [i, usize::MAX], n: 1 });
         }
     }
@@ -199,7 +199,7 @@ fn solve_subset(fams: &[LineFamily], ids: &[usize], lo: f64, hi: f64) -> Option<
             }
             let s = illinois(h, mi, mj);
             let t = level(s);
-            if best.map_or(true, |b| t < b.t) {
+            if best.is_none_or(|b| t < b.t) {
                 let basis = if i < j { [i, j] } else { [j, i] };
                 best = Some(Cand { s, t, basis, n: 2 });
             }
