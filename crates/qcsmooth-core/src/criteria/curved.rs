@@ -41,7 +41,7 @@ use super::planar::program::{cell_badness_moved, star_program_into, StarProgram}
 use super::spatial::program::{simplex_star_program_into, SimplexProgram};
 use super::spatial::simplex_cell_badness;
 use super::Spec;
-use crate::mesh::surface::{distance_to_facets, InputSurface, Quadric};
+use crate::mesh::surface::{distance_to_facets, Facet, InputSurface, Quadric};
 use crate::mesh::Mesh;
 use crate::qcp::{self, Family, Halfspace, Status};
 use crate::Result;
@@ -209,7 +209,7 @@ pub fn place_curved_planar(
     check_certificate: bool,
 ) -> Result<SlidePlacement<2>> {
     let here: [f64; 2] = mesh.point(v);
-    let mut out = SlidePlacement::staying(here, t_before);
+    let out = SlidePlacement::staying(here, t_before);
     let (eps, facets) = (bound.eps, bound.surface.facets_of::<2>(mesh, v));
     if facets.is_empty() {
         return Ok(out);
@@ -220,37 +220,29 @@ pub fn place_curved_planar(
     let q = Quadric::local(&facets, &prog.origin, prog.h);
     let r2 = (eps * hv / prog.h).powi(2);
     let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, r2, opts) else { return Ok(out) };
-    out.approximate = !sol.optimal;
-    if check_certificate && sol.optimal {
-        out.verified =
-            qcp::verify(&prog.pieces, &sol.halfspaces, &sol.solution, qcp::CERTIFICATE_TOL).is_ok();
-    }
-    out.on_margin = on_some_halfspace(&sol.halfspaces, &sol.x);
     let t_opt = sol.t.max(prog.floor);
-    out.t_opt = t_opt;
-    if !t_opt.is_finite() {
-        out.status = PlacementStatus::Rejected;
-        return Ok(out);
-    }
     let t_here = t_before.min(prog.objective(&[0.0, 0.0]));
-    if t_opt >= t_here - STAY_TOL * (1.0 + t_here.abs()) {
-        out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
-        return Ok(out);
-    }
     let cand = prog.to_global(&sol.x);
-    if !(distance_to_facets(&cand, &facets) <= eps * hv) {
-        out.status = PlacementStatus::Rejected;
-        return Ok(out);
-    }
-    let badness = mesh.cells_of(v).iter().map(|&c| {
-        let c = c as usize;
-        if mesh.is_frozen_cell(c) {
-            f64::NEG_INFINITY
-        } else {
-            cell_badness_moved(mesh, c, v, cand, spec)
-        }
-    });
-    Ok(out.judge(here, cand, prog.h, t_before, badness))
+    Ok(conclude(
+        out,
+        &prog.pieces,
+        &sol,
+        check_certificate,
+        t_opt,
+        t_here,
+        cand,
+        &facets,
+        eps * hv,
+        prog.h,
+        |c| {
+            if mesh.is_frozen_cell(c) {
+                f64::NEG_INFINITY
+            } else {
+                cell_badness_moved(mesh, c, v, cand, spec)
+            }
+        },
+        mesh.cells_of(v),
+    ))
 }
 
 /// The placement of curved boundary vertex `v` of a tetrahedral mesh (eligible by
@@ -265,7 +257,7 @@ pub fn place_curved_spatial(
     check_certificate: bool,
 ) -> Result<SlidePlacement<3>> {
     let here: [f64; 3] = mesh.point(v);
-    let mut out = SlidePlacement::staying(here, t_before);
+    let out = SlidePlacement::staying(here, t_before);
     let (eps, facets) = (bound.eps, bound.surface.facets_of::<3>(mesh, v));
     if facets.is_empty() || mesh.dim() != 3 {
         return Ok(out);
@@ -276,35 +268,68 @@ pub fn place_curved_spatial(
     let q = Quadric::local(&facets, &prog.origin, prog.h);
     let r2 = (eps * hv / prog.h).powi(2);
     let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, r2, opts) else { return Ok(out) };
+    let t_opt = prog.badness_of(sol.t.max(prog.floor));
+    let t_here = t_before.min(prog.objective_badness(&[0.0; 3]));
+    let cand = prog.to_global(&sol.x);
+    Ok(conclude(
+        out,
+        &prog.pieces,
+        &sol,
+        check_certificate,
+        t_opt,
+        t_here,
+        cand,
+        &facets,
+        eps * hv,
+        prog.h,
+        |c| {
+            if mesh.is_frozen_cell(c) {
+                f64::NEG_INFINITY
+            } else {
+                simplex_cell_badness::<3>(mesh, c, spec, Some((v, cand)))
+            }
+        },
+        mesh.cells_of(v),
+    ))
+}
+
+/// What both placements do once the bounded program is solved (`t_opt` and `t_here` in
+/// badness units, `cand` the optimum in mesh coordinates): the certificate check, the stay
+/// rule, the surface bound on the candidate, then the shared acceptance
+/// ([`SlidePlacement::judge`]) with `cell_badness` of each star cell at the candidate.
+#[allow(clippy::too_many_arguments)]
+fn conclude<const D: usize, F: Family<D>>(
+    mut out: SlidePlacement<D>,
+    pieces: &[F],
+    sol: &InEllipsoid<D>,
+    check_certificate: bool,
+    t_opt: f64,
+    t_here: f64,
+    cand: [f64; D],
+    facets: &[Facet<D>],
+    bound: f64,
+    h: f64,
+    cell_badness: impl Fn(usize) -> f64,
+    cells: &[u32],
+) -> SlidePlacement<D> {
     out.approximate = !sol.optimal;
     if check_certificate && sol.optimal {
-        out.verified =
-            qcp::verify(&prog.pieces, &sol.halfspaces, &sol.solution, qcp::CERTIFICATE_TOL).is_ok();
+        out.verified = qcp::verify(pieces, &sol.halfspaces, &sol.solution, qcp::CERTIFICATE_TOL).is_ok();
     }
     out.on_margin = on_some_halfspace(&sol.halfspaces, &sol.x);
-    let t_opt = prog.badness_of(sol.t.max(prog.floor));
     out.t_opt = t_opt;
     if !t_opt.is_finite() {
         out.status = PlacementStatus::Rejected;
-        return Ok(out);
+        return out;
     }
-    let t_here = t_before.min(prog.objective_badness(&[0.0; 3]));
     if t_opt >= t_here - STAY_TOL * (1.0 + t_here.abs()) {
         out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
-        return Ok(out);
+        return out;
     }
-    let cand = prog.to_global(&sol.x);
-    if !(distance_to_facets(&cand, &facets) <= eps * hv) {
+    if !(distance_to_facets(&cand, facets) <= bound) {
         out.status = PlacementStatus::Rejected;
-        return Ok(out);
+        return out;
     }
-    let badness = mesh.cells_of(v).iter().map(|&c| {
-        let c = c as usize;
-        if mesh.is_frozen_cell(c) {
-            f64::NEG_INFINITY
-        } else {
-            simplex_cell_badness::<3>(mesh, c, spec, Some((v, cand)))
-        }
-    });
-    Ok(out.judge(here, cand, prog.h, t_before, badness))
+    let (here, t_before) = (out.x, out.t);
+    out.judge(here, cand, h, t_before, cells.iter().map(|&c| cell_badness(c as usize)))
 }
