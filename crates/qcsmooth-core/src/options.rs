@@ -107,6 +107,8 @@ pub struct SmoothOptions {
     /// frozen local edge length, bounded by its quadric error
     /// ([`crate::criteria::curved`]). `None`: curved boundaries stay.
     pub surface_tolerance: Option<f64>,
+    /// Threads of the sweeps (0: one per core). The output does not depend on it.
+    pub threads: usize,
 }
 
 impl Default for SmoothOptions {
@@ -121,6 +123,7 @@ impl Default for SmoothOptions {
             seed: DEFAULT_SEED,
             boundary: Boundary::Fixed,
             surface_tolerance: None,
+            threads: 0,
         }
     }
 }

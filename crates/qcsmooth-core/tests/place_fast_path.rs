@@ -14,7 +14,8 @@ use qcsmooth_core::criteria::{
 use qcsmooth_core::mesh::BuildOptions;
 use qcsmooth_core::options::{Method, SmoothOptions};
 use qcsmooth_core::smooth::optimal::optimal;
-use qcsmooth_core::smooth::schedule::{star_worsts, sweep_order_of};
+use qcsmooth_core::smooth::colour::colour_vertices;
+use qcsmooth_core::smooth::schedule::star_worsts;
 use qcsmooth_core::smooth::SweepStats;
 use qcsmooth_core::{CellKind, Mesh};
 
@@ -277,23 +278,49 @@ fn program_built_into_a_used_workspace_equals_a_fresh_one() {
     }
 }
 
-/// `sweeps` sweeps of the driver's schedule written plainly: the sweep order of the stars'
-/// `star_badness`, each vertex placed by `place_vertex_in` from its `star_badness` through one
-/// workspace that keeps per-vertex support hints (the driver's warm starts). Returns the moves
-/// per sweep.
+/// `sweeps` sweeps of the driver's schedule written plainly: the stars ranked by
+/// `star_badness` (worst first, ties by id); the worst 5% (at least one) first, then the
+/// others; each part colour by colour (`colour_vertices`), the colours in decreasing order of
+/// their worst star in that part (ties by colour), the vertices of a colour by id; each vertex
+/// placed by `place_vertex_in` from its `star_badness` through one workspace that keeps
+/// per-vertex support hints (the driver's warm starts). The vertices of one colour share no
+/// cell, so placing them one after the other is placing them at once. Returns the moves per
+/// sweep.
 fn reference_sweeps(m: &mut Mesh, s: &Spec, sweeps: usize, only_below: Option<f64>) -> Vec<usize> {
     let free: Vec<usize> =
         (0..m.n_vertices()).filter(|&v| !m.is_fixed(v) && !m.cells_of(v).is_empty()).collect();
+    let colours = colour_vertices(m, None);
     let mut moved = Vec::new();
     let mut ws = PlaceWorkspace::with_hints(m.n_vertices());
     let opts = PlaceOptions { solver: Solver::LpType, seed: 1 };
     for _ in 0..sweeps {
-        let scored: Vec<(usize, f64)> = star_worsts(m, s, &free)
+        let mut scored: Vec<(usize, f64)> = star_worsts(m, s, &free)
             .into_iter()
             .filter(|&(_, t)| only_below.is_none_or(|thr| s.worse_than(s.report(t), thr)))
             .collect();
+        scored.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        let n_head = ((scored.len() as f64 * 0.05).ceil() as usize).clamp(scored.len().min(1), scored.len());
+        let mut order = Vec::new();
+        for part in [&scored[..n_head], &scored[n_head..]] {
+            let mut groups: Vec<(u32, f64, Vec<usize>)> = Vec::new();
+            for &(v, t) in part {
+                let c = colours.colour[v];
+                match groups.iter_mut().find(|g| g.0 == c) {
+                    Some(g) => {
+                        g.1 = g.1.max(t);
+                        g.2.push(v);
+                    }
+                    None => groups.push((c, t, vec![v])),
+                }
+            }
+            groups.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+            for (_, _, mut vs) in groups {
+                vs.sort_unstable();
+                order.extend(vs);
+            }
+        }
         let mut n = 0;
-        for v in sweep_order_of(scored) {
+        for v in order {
             let t_before = star_badness(m, v, None, s);
             let p = place_vertex_in(m, v, s, &opts, &mut ws, t_before).unwrap();
             if p.status.moved() {

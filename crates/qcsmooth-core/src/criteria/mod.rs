@@ -716,6 +716,14 @@ pub struct Spec {
 impl Spec {
     /// Parses `(name, weight)` pairs for `mesh` (an empty list means `min-angle`).
     pub fn parse(items: &[(String, f64)], mesh: &Mesh) -> Result<Spec> {
+        let hv: Vec<f64> = (0..mesh.n_vertices()).map(|v| mesh.mean_edge_length(v)).collect();
+        Spec::parse_with(items, mesh, quad::Cells::of(mesh), hv)
+    }
+
+    /// [`Spec::parse`] for a piece of a larger mesh: `cells`, the cell kinds of the whole
+    /// mesh, and `hv`, every local vertex's mean incident edge length in the whole mesh (its
+    /// frozen length scale), replace what the piece alone would give.
+    pub fn parse_with(items: &[(String, f64)], mesh: &Mesh, cells: quad::Cells, hv: Vec<f64>) -> Result<Spec> {
         let mut terms: Vec<(Criterion, f64)> = Vec::new();
         for (name, w) in items {
             let c = Criterion::from_name(name.trim()).ok_or_else(|| {
@@ -741,7 +749,6 @@ impl Spec {
         if terms.is_empty() {
             terms.push((default_criterion(dim), 1.0));
         }
-        let cells = quad::Cells::of(mesh);
         if cells != quad::Cells::Simplices {
             quad::check_terms(&terms, cells)?;
         } else if let Some((c, _)) = terms.iter().find(|(c, _)| !c.applies_to_dim(dim)) {
@@ -772,7 +779,6 @@ impl Spec {
                 k.name()
             )));
         }
-        let hv: Vec<f64> = (0..mesh.n_vertices()).map(|v| mesh.mean_edge_length(v)).collect();
         let cell_scale: Vec<f64> = (0..mesh.n_cells())
             .map(|c| {
                 let n = mesh.cell(c);

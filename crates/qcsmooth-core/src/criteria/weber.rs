@@ -480,6 +480,24 @@ pub fn total_edge_length(mesh: &Mesh) -> f64 {
     s
 }
 
+/// The part of [`total_edge_length`] a piece of a mesh counts: the edges from each `owned`
+/// vertex to the neighbours of larger global id (`gids`), so that the pieces' parts add up
+/// to the whole (one piece with ids in index order: the same sum, in the same order).
+pub fn total_edge_length_of(mesh: &Mesh, owned: &[bool], gids: &[u64]) -> f64 {
+    let d = mesh.dim();
+    let mut s = 0.0;
+    for v in (0..mesh.n_vertices()).filter(|&v| owned[v]) {
+        let x = &mesh.coords()[v * d..v * d + d];
+        for &u in mesh.neighbors(v) {
+            if gids[u as usize] > gids[v] {
+                let c = &mesh.coords()[u as usize * d..u as usize * d + d];
+                s += (0..d).map(|k| (x[k] - c[k]) * (x[k] - c[k])).sum::<f64>().sqrt();
+            }
+        }
+    }
+    s
+}
+
 /// Places free interior vertex `v` at the minimum of its edge-length sum over its star's
 /// shrunk kernel (nothing is moved). Boundary and held vertices stay.
 pub fn place_weber_vertex(mesh: &Mesh, v: usize, spec: &Spec) -> Result<WeberPlacement> {

@@ -1,4 +1,10 @@
-//! The baselines: Laplacian and smart Laplacian smoothing (Gauss-Seidel sweeps).
+//! The baselines: Laplacian and smart Laplacian smoothing.
+//!
+//! The drivers ([`laplace`], [`smart_laplace`]) sweep colour by colour
+//! ([`super::colour`]): the vertices of one colour share no cell, so their moves are computed
+//! at once (in parallel) from the same positions and applied together, and the result does
+//! not depend on the number of threads. [`laplace_sweep`] and [`smart_laplace_sweep`] are the
+//! plain serial Gauss–Seidel sweeps in vertex order (benchmark baselines).
 //!
 //! - Laplacian: each free vertex moves to the centroid of its edge neighbours. Nothing is
 //!   checked; elements can invert (that is the baseline's known weakness).
@@ -6,10 +12,10 @@
 //!   way there) is accepted only if exact predicates say every element of the star stays valid
 //!   and the star's worst quality under the judged measure does not drop.
 
-use super::{Progress, SmoothReport, StopReason, SweepStats};
+use super::{Ctx, Progress, SmoothReport, StopReason, SweepStats};
 use crate::error::{Error, Result};
 use crate::mesh::validity::star_valid_at;
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, MAX_MESH_DIM};
 use crate::options::SmoothOptions;
 use crate::quality::{cell_measure, cell_measure_moved, score, Measure};
 
@@ -112,6 +118,16 @@ pub fn mesh_worst(mesh: &Mesh, m: Measure) -> f64 {
     worst
 }
 
+/// The lowest score ([`score`]: higher is better) of the judged cells: +inf when there is
+/// none, −inf when one is invalid.
+pub(crate) fn worst_score(mesh: &Mesh, m: Measure) -> f64 {
+    (0..mesh.n_cells())
+        .filter(|&c| !mesh.is_frozen_cell(c))
+        .filter_map(|c| cell_measure(mesh, c, m))
+        .map(|val| score(m, val))
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Worst score (higher is better) of the star of `v` with `v` at `x`.
 fn star_score(mesh: &Mesh, v: usize, x: &[f64], m: Measure) -> f64 {
     let mut s = f64::INFINITY;
@@ -143,14 +159,86 @@ fn centroid(mesh: &Mesh, v: usize, out: &mut [f64]) -> bool {
     true
 }
 
-fn run_sweeps(
+/// Where Laplacian smoothing puts free vertex `v` (the centroid of its edge neighbours) and
+/// the move relative to its mean incident edge length; `None` when it stays.
+fn laplace_move(mesh: &Mesh, v: usize) -> Option<([f64; MAX_MESH_DIM], f64)> {
+    let d = mesh.dim();
+    let nb = mesh.neighbors(v);
+    if nb.is_empty() {
+        return None;
+    }
+    let mut c = [0.0; MAX_MESH_DIM];
+    let mut len = 0.0;
+    let p = &mesh.coords[v * d..v * d + d];
+    for &u in nb {
+        let q = &mesh.coords[u as usize * d..u as usize * d + d];
+        let mut l2 = 0.0;
+        for k in 0..d {
+            c[k] += q[k];
+            l2 += (q[k] - p[k]) * (q[k] - p[k]);
+        }
+        len += l2.sqrt();
+    }
+    let inv = 1.0 / nb.len() as f64;
+    let mut m2 = 0.0;
+    for k in 0..d {
+        c[k] *= inv;
+        m2 += (c[k] - p[k]) * (c[k] - p[k]);
+    }
+    (m2 > 0.0).then(|| (c, m2.sqrt() / (len * inv)))
+}
+
+/// The smart-Laplacian move of free vertex `v`: `None` when it is not visited (`only_below`),
+/// else whether and where it moves (and by how much, relative to its mean edge length).
+fn smart_move(mesh: &Mesh, v: usize, m: Measure, only_below: Option<f64>) -> Option<Option<([f64; MAX_MESH_DIM], f64)>> {
+    let d = mesh.dim();
+    let mut c = [0.0f64; MAX_MESH_DIM];
+    if !centroid(mesh, v, &mut c[..d]) {
+        return None;
+    }
+    let mut p = [0.0f64; MAX_MESH_DIM];
+    p[..d].copy_from_slice(&mesh.coords[v * d..v * d + d]);
+    let p = &p[..d];
+    let s0 = star_score(mesh, v, p, m);
+    if let Some(th) = only_below {
+        // Worst value of the star in the measure's unit, compared with the threshold.
+        let worst_val = if m.higher_is_better() { s0 } else { -s0 };
+        let below = if m.higher_is_better() { worst_val < th } else { worst_val > th };
+        if !below {
+            return None;
+        }
+    }
+    let mut x = [0.0f64; MAX_MESH_DIM];
+    for &f in &SMART_STEPS {
+        for k in 0..d {
+            x[k] = p[k] + f * (c[k] - p[k]);
+        }
+        if x[..d] == *p {
+            break;
+        }
+        if !star_valid_at(mesh, v, &x[..d]) {
+            continue;
+        }
+        if star_score(mesh, v, &x[..d], m) >= s0 {
+            let h = mesh.mean_edge_length(v);
+            let m2: f64 = (0..d).map(|k| (x[k] - p[k]) * (x[k] - p[k])).sum();
+            return Some(Some((x, if h > 0.0 { m2.sqrt() / h } else { 0.0 })));
+        }
+    }
+    Some(None)
+}
+
+/// Coloured sweeps of Laplacian (`smart`: false) or smart-Laplacian moves on a piece of a
+/// mesh (see the module docs).
+fn run_coloured(
     mesh: &mut Mesh,
     opts: &SmoothOptions,
     m: Measure,
+    smart: bool,
+    ctx: &mut Ctx<'_>,
     progress: &mut Progress,
-    mut sweep: impl FnMut(&mut Mesh) -> (usize, usize, f64),
 ) -> Result<SmoothReport> {
-    let worst_before = mesh_worst(mesh, m);
+    let worst_before = ctx.worst_measure(mesh, m)?;
     let mut report = SmoothReport {
         local: 0,
         sweeps: Vec::new(),
@@ -161,14 +249,44 @@ fn run_sweeps(
         approximate: 0,
         domain: None,
     };
-    if mesh.n_free() == 0 {
+    let free: Vec<u32> = (0..mesh.n_vertices())
+        .filter(|&v| ctx.part.owned[v] && !mesh.fixed[v] && !mesh.neighbors(v).is_empty())
+        .map(|v| v as u32)
+        .collect();
+    let steps = ctx.colour_steps(&free)?;
+    if steps.is_empty() {
         report.stop = StopReason::NothingToDo;
         return Ok(report);
     }
+    let only_below = opts.only_below;
+    let d = mesh.dim();
+    let mut changed = Vec::new();
     for k in 1..=opts.sweeps {
-        let (moved, visited, max_move) = sweep(mesh);
-        let stats = SweepStats { sweep: k, moved, visited, max_move, worst: mesh_worst(mesh, m) };
-        let go_on = progress(&stats);
+        let mut stats = SweepStats { sweep: k, ..Default::default() };
+        for (colour, verts) in &steps {
+            let moves = ctx.par_map(verts, || (), |_, v| {
+                if smart {
+                    smart_move(mesh, v, m, only_below)
+                } else {
+                    Some(laplace_move(mesh, v))
+                }
+            });
+            for (&v, mv) in verts.iter().zip(moves) {
+                let v = v as usize;
+                let Some(mv) = mv else { continue };
+                stats.visited += 1;
+                if let Some((x, by)) = mv {
+                    mesh.coords[v * d..v * d + d].copy_from_slice(&x[..d]);
+                    stats.moved += 1;
+                    stats.max_move = stats.max_move.max(by);
+                }
+            }
+            ctx.exchange_positions(mesh, *colour, &mut changed)?;
+        }
+        ctx.reduce_stats(&mut stats)?;
+        stats.worst = ctx.worst_measure(mesh, m)?;
+        let max_move = stats.max_move;
+        let go_on = ctx.keep_going(progress(&stats))?;
         report.sweeps.push(stats);
         if !go_on {
             return Err(Error::Interrupted);
@@ -184,60 +302,34 @@ fn run_sweeps(
 /// Plain Laplacian smoothing; the report's worst values use the measure of
 /// [`judged_measure`] (for comparison only: Laplacian does not look at quality).
 pub fn laplace(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress) -> Result<SmoothReport> {
+    super::with_whole(mesh, opts, |mesh, ctx| laplace_in(mesh, opts, ctx, progress))
+}
+
+/// [`laplace`] on a piece of a mesh.
+pub(crate) fn laplace_in(
+    mesh: &mut Mesh,
+    opts: &SmoothOptions,
+    ctx: &mut Ctx<'_>,
+    progress: &mut Progress,
+) -> Result<SmoothReport> {
     let m = judged_measure(mesh, opts)?;
-    let free = mesh.n_free();
-    run_sweeps(mesh, opts, m, progress, |mesh| {
-        let (moved, mm) = laplace_sweep(mesh);
-        (moved, free, mm)
-    })
+    run_coloured(mesh, opts, m, false, ctx, progress)
 }
 
 /// One smart-Laplacian sweep; returns (moved, visited, largest relative move).
 pub fn smart_laplace_sweep(mesh: &mut Mesh, m: Measure, only_below: Option<f64>) -> (usize, usize, f64) {
     let d = mesh.dim();
-    let mut c = [0.0f64; crate::mesh::MAX_MESH_DIM];
-    let mut x = [0.0f64; crate::mesh::MAX_MESH_DIM];
     let (mut moved, mut visited, mut max_move) = (0, 0, 0.0f64);
     for v in 0..mesh.n_vertices() {
-        if mesh.fixed[v] || !centroid(mesh, v, &mut c[..d]) {
+        if mesh.fixed[v] {
             continue;
         }
-        let mut p = [0.0f64; crate::mesh::MAX_MESH_DIM];
-        p[..d].copy_from_slice(&mesh.coords[v * d..v * d + d]);
-        let p = &p[..d];
-        let s0 = star_score(mesh, v, p, m);
-        if let Some(th) = only_below {
-            // Worst value of the star in the measure's unit, compared with the threshold.
-            let worst_val = if m.higher_is_better() { s0 } else { -s0 };
-            let below = if m.higher_is_better() { worst_val < th } else { worst_val > th };
-            if !below {
-                continue;
-            }
-        }
+        let Some(mv) = smart_move(mesh, v, m, only_below) else { continue };
         visited += 1;
-        for &f in &SMART_STEPS {
-            for k in 0..d {
-                x[k] = p[k] + f * (c[k] - p[k]);
-            }
-            if x[..d] == *p {
-                break;
-            }
-            if !star_valid_at(mesh, v, &x[..d]) {
-                continue;
-            }
-            if star_score(mesh, v, &x[..d], m) >= s0 {
-                let h = mesh.mean_edge_length(v);
-                let mut m2 = 0.0;
-                for k in 0..d {
-                    m2 += (x[k] - p[k]) * (x[k] - p[k]);
-                }
-                mesh.coords[v * d..v * d + d].copy_from_slice(&x[..d]);
-                moved += 1;
-                if h > 0.0 {
-                    max_move = max_move.max(m2.sqrt() / h);
-                }
-                break;
-            }
+        if let Some((x, by)) = mv {
+            mesh.coords[v * d..v * d + d].copy_from_slice(&x[..d]);
+            moved += 1;
+            max_move = max_move.max(by);
         }
     }
     (moved, visited, max_move)
@@ -245,7 +337,16 @@ pub fn smart_laplace_sweep(mesh: &mut Mesh, m: Measure, only_below: Option<f64>)
 
 /// Smart Laplacian smoothing under the measure of [`judged_measure`].
 pub fn smart_laplace(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress) -> Result<SmoothReport> {
+    super::with_whole(mesh, opts, |mesh, ctx| smart_laplace_in(mesh, opts, ctx, progress))
+}
+
+/// [`smart_laplace`] on a piece of a mesh.
+pub(crate) fn smart_laplace_in(
+    mesh: &mut Mesh,
+    opts: &SmoothOptions,
+    ctx: &mut Ctx<'_>,
+    progress: &mut Progress,
+) -> Result<SmoothReport> {
     let m = judged_measure(mesh, opts)?;
-    let only_below = opts.only_below;
-    run_sweeps(mesh, opts, m, progress, |mesh| smart_laplace_sweep(mesh, m, only_below))
+    run_coloured(mesh, opts, m, true, ctx, progress)
 }

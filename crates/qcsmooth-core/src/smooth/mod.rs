@@ -1,9 +1,15 @@
 //! Sweep drivers: Laplacian, smart Laplacian, optimal placement, combined.
 //!
-//! Every driver runs Gauss-Seidel sweeps over the free vertices in increasing id order (unless
-//! a schedule says otherwise), calls the progress callback after each sweep (returning `false`
-//! there stops the run with [`crate::Error::Interrupted`]), and stops after `sweeps` sweeps or
-//! when no vertex moved by more than `tol` times its mean incident edge length.
+//! Every driver sweeps colour by colour ([`colour`]): no two vertices of one colour share a
+//! cell, so the moves of a colour step are computed in parallel from the same positions
+//! (rayon, [`SmoothOptions::threads`] threads) and then applied in a fixed order; each step
+//! sees the moves of the steps before it (Gauss–Seidel between colours). Nothing depends on
+//! the number of threads, so the output is the same bit for bit for any number, 1 included.
+//! The same steps run on a piece of a mesh ([`partition`]): a distributed run gives the
+//! single-process result. Each driver calls the progress callback after each sweep
+//! (returning `false` there stops the run with [`crate::Error::Interrupted`]) and stops after
+//! `sweeps` sweeps or when no vertex moved by more than `tol` times its mean incident edge
+//! length.
 
 /// Statistics of one sweep.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -96,22 +102,288 @@ pub struct DomainChange {
 /// Progress callback: called after every sweep; return `false` to interrupt.
 pub type Progress<'a> = dyn FnMut(&SweepStats) -> bool + 'a;
 
+pub mod colour;
 pub mod laplace;
 pub mod optimal;
+pub mod partition;
 pub mod schedule;
 pub mod stop;
 
-use crate::error::Result;
+use rayon::prelude::*;
+
+use crate::criteria::Spec;
+use crate::error::{Error, Result};
 use crate::mesh::Mesh;
 use crate::options::{Method, SmoothOptions};
+use crate::quality::Measure;
+use partition::{kth_key, rank_key, Collective, Partition, SingleProcess};
 
 /// Runs the smoothing method of `opts` on `mesh` (coordinates change, topology does not).
 pub fn smooth(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress) -> Result<SmoothReport> {
     opts.validate()?;
+    with_whole(mesh, opts, |mesh, ctx| smooth_in(mesh, opts, ctx, progress))
+}
+
+/// [`smooth`] on one piece of a distributed mesh: `part` says which vertices this process
+/// owns and how it exchanges positions; `coll` performs the collective operations. Every
+/// process of the run calls this with its piece and the same options; the owned vertices end
+/// where the single-process run puts them (see [`partition`]). The report's counts and worst
+/// values are global; [`SmoothReport::on_margin`] lists local (owned) vertices.
+pub fn smooth_partitioned(
+    mesh: &mut Mesh,
+    opts: &SmoothOptions,
+    part: &Partition,
+    coll: &mut dyn Collective,
+    progress: &mut Progress,
+) -> Result<SmoothReport> {
+    opts.validate()?;
+    part.validate(mesh)?;
+    let mut ctx = Ctx { part, coll, pool: thread_pool(opts.threads)? };
+    smooth_in(mesh, opts, &mut ctx, progress)
+}
+
+fn smooth_in(mesh: &mut Mesh, opts: &SmoothOptions, ctx: &mut Ctx<'_>, progress: &mut Progress) -> Result<SmoothReport> {
     match opts.method {
-        Method::Laplace => laplace::laplace(mesh, opts, progress),
-        Method::SmartLaplace => laplace::smart_laplace(mesh, opts, progress),
-        Method::Optimal => optimal::optimal(mesh, opts, progress),
-        Method::Combined => optimal::combined(mesh, opts, progress),
+        Method::Laplace => laplace::laplace_in(mesh, opts, ctx, progress),
+        Method::SmartLaplace => laplace::smart_laplace_in(mesh, opts, ctx, progress),
+        Method::Optimal => optimal::optimal_in(mesh, opts, ctx, progress),
+        Method::Combined => optimal::combined_in(mesh, opts, ctx, progress),
+    }
+}
+
+/// Runs `f` with the single-process context of the whole mesh.
+pub(crate) fn with_whole<R>(
+    mesh: &mut Mesh,
+    opts: &SmoothOptions,
+    f: impl FnOnce(&mut Mesh, &mut Ctx<'_>) -> Result<R>,
+) -> Result<R> {
+    let part = Partition::whole(mesh);
+    let mut single = SingleProcess;
+    let mut ctx = Ctx { part: &part, coll: &mut single, pool: thread_pool(opts.threads)? };
+    f(mesh, &mut ctx)
+}
+
+/// The pool of `threads` threads (0: one per core); `None` for one thread (the steps then run
+/// on the caller's thread).
+fn thread_pool(threads: usize) -> Result<Option<rayon::ThreadPool>> {
+    let n = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
+    if n <= 1 {
+        return Ok(None);
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map(Some)
+        .map_err(|e| Error::InvalidOption(format!("cannot start {n} threads: {e}")))
+}
+
+/// What the sweep drivers run in: the piece of the mesh, the collective, the threads.
+pub(crate) struct Ctx<'a> {
+    pub(crate) part: &'a Partition,
+    coll: &'a mut dyn Collective,
+    pool: Option<rayon::ThreadPool>,
+}
+
+/// One colour step: the colour and its vertices, in increasing local id.
+pub(crate) type Step = (usize, Vec<u32>);
+
+impl Ctx<'_> {
+    /// `f(worker, v)` for every vertex of `verts`, in parallel when there is a pool; each
+    /// thread's `worker` comes from `init` (scratch space only: results must not depend on
+    /// which worker computes them). The results are in the order of `verts`.
+    pub(crate) fn par_map<T, W>(
+        &self,
+        verts: &[u32],
+        init: impl Fn() -> W + Sync + Send,
+        f: impl Fn(&mut W, usize) -> T + Sync + Send,
+    ) -> Vec<T>
+    where
+        T: Send,
+    {
+        match &self.pool {
+            Some(pool) if verts.len() > 1 => pool.install(|| {
+                verts.par_iter().with_min_len(4).map_init(&init, |w, &v| f(w, v as usize)).collect()
+            }),
+            _ => {
+                let mut w = init();
+                verts.iter().map(|&v| f(&mut w, v as usize)).collect()
+            }
+        }
+    }
+
+    /// The global maximum of `x`.
+    pub(crate) fn max(&mut self, x: f64) -> Result<f64> {
+        let mut a = [x];
+        self.coll.max_f64(&mut a)?;
+        Ok(a[0])
+    }
+
+    /// The global sum of `x`.
+    pub(crate) fn sum(&mut self, x: u64) -> Result<u64> {
+        let mut a = [x];
+        self.coll.sum_u64(&mut a)?;
+        Ok(a[0])
+    }
+
+    /// The global sum of `x` (a reported figure).
+    pub(crate) fn sum_f64(&mut self, x: f64) -> Result<f64> {
+        let mut a = [x];
+        self.coll.sum_f64(&mut a)?;
+        Ok(a[0])
+    }
+
+    /// A sweep's counts and largest move over every process.
+    pub(crate) fn reduce_stats(&mut self, s: &mut SweepStats) -> Result<()> {
+        if self.coll.is_single() {
+            return Ok(());
+        }
+        let mut c = [s.moved as u64, s.visited as u64];
+        self.coll.sum_u64(&mut c)?;
+        (s.moved, s.visited) = (c[0] as usize, c[1] as usize);
+        s.max_move = self.max(s.max_move)?;
+        Ok(())
+    }
+
+    /// Whether every process goes on (any one's `false`, an interruption, stops all).
+    pub(crate) fn keep_going(&mut self, mine: bool) -> Result<bool> {
+        Ok(self.max(if mine { 0.0 } else { 1.0 })? == 0.0)
+    }
+
+    /// Area or volume of the mesh (each cell counted by one process).
+    pub(crate) fn domain_measure(&mut self, mesh: &Mesh) -> Result<f64> {
+        let cells = (!self.coll.is_single()).then_some(&self.part.owned_cells[..]);
+        let x = optimal::domain_measure_of(mesh, cells);
+        self.sum_f64(x)
+    }
+
+    /// The mesh's worst value of `spec` in its reporting unit (NaN when no cell is judged).
+    pub(crate) fn worst_report(&mut self, mesh: &Mesh, spec: &Spec) -> Result<f64> {
+        let t = self.max(optimal::worst_badness(mesh, spec))?;
+        Ok(if t == f64::NEG_INFINITY { f64::NAN } else { spec.report(t) })
+    }
+
+    /// The mesh's worst value of measure `m` (as [`laplace::mesh_worst`]: NaN when no cell
+    /// is judged or one is invalid).
+    pub(crate) fn worst_measure(&mut self, mesh: &Mesh, m: Measure) -> Result<f64> {
+        if self.coll.is_single() {
+            return Ok(laplace::mesh_worst(mesh, m));
+        }
+        let s = -self.max(-laplace::worst_score(mesh, m))?;
+        Ok(if !s.is_finite() {
+            f64::NAN
+        } else if m.higher_is_better() {
+            s
+        } else {
+            -s
+        })
+    }
+
+    /// The spec of `items` for this piece: on one process [`Spec::parse`]; on several, the
+    /// cell kinds of the whole mesh and the owners' reference lengths of every local vertex,
+    /// so that every piece judges its cells as the whole mesh would.
+    pub(crate) fn spec(&mut self, items: &[(String, f64)], mesh: &Mesh) -> Result<Spec> {
+        if self.coll.is_single() {
+            return Spec::parse(items, mesh);
+        }
+        use crate::mesh::CellKind;
+        let kinds = mesh.kinds_present();
+        let mut has = [kinds.contains(&CellKind::Quad) as u8 as f64, kinds.contains(&CellKind::Triangle) as u8 as f64];
+        self.coll.max_f64(&mut has)?;
+        let cells = match (has[0] > 0.0, has[1] > 0.0) {
+            (true, true) => crate::criteria::quad::Cells::Mixed,
+            (true, false) => crate::criteria::quad::Cells::Quads,
+            _ => crate::criteria::quad::Cells::Simplices,
+        };
+        let mut hv: Vec<f64> = (0..mesh.n_vertices()).map(|v| mesh.mean_edge_length(v)).collect();
+        self.exchange_values(&mut hv)?;
+        Spec::parse_with(items, mesh, cells, hv)
+    }
+
+    /// The vertices of `verts` (increasing local id) grouped by colour, the colours in
+    /// increasing order; colours no process has a vertex of are left out.
+    pub(crate) fn colour_steps(&mut self, verts: &[u32]) -> Result<Vec<Step>> {
+        let k = self.part.colouring.n_colours;
+        let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); k];
+        for &v in verts {
+            buckets[self.part.colouring.colour[v as usize] as usize].push(v);
+        }
+        let mut counts: Vec<u64> = buckets.iter().map(|b| b.len() as u64).collect();
+        self.coll.sum_u64(&mut counts)?;
+        Ok(buckets.into_iter().enumerate().filter(|(c, _)| counts[*c] > 0).collect())
+    }
+
+    /// A sweep's colour steps (see [`schedule`]): of the candidates `scored` (vertex, star
+    /// badness; increasing vertex id), the `n_visit` worst over every process; the worst
+    /// `n_head` of them first, colour by colour, then the others; within each part the colours
+    /// in decreasing order of their worst vertex (ties by colour). Rankings break ties by
+    /// global id.
+    pub(crate) fn sweep_steps(&mut self, scored: &[(usize, f64)], n_visit: u64, n_head: u64) -> Result<Vec<Step>> {
+        let gid = &self.part.global_ids;
+        let keys: Vec<u128> = scored.iter().map(|&(v, t)| rank_key(t, gid[v])).collect();
+        let n_scored = self.sum(scored.len() as u64)?;
+        let visit_cut = if n_visit < n_scored { kth_key(&keys, n_visit, self.coll)? } else { u128::MAX };
+        let head_cut = kth_key(&keys, n_head.max(1), self.coll)?;
+        let k = self.part.colouring.n_colours;
+        // Buckets 0..k: the head's colours; k..2k: the rest's.
+        let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); 2 * k];
+        let mut worst = vec![f64::NEG_INFINITY; 2 * k];
+        for (&(v, t), &key) in scored.iter().zip(&keys) {
+            if key > visit_cut {
+                continue;
+            }
+            let b = self.part.colouring.colour[v] as usize + if key <= head_cut { 0 } else { k };
+            buckets[b].push(v as u32);
+            worst[b] = worst[b].max(t);
+        }
+        let mut counts: Vec<u64> = buckets.iter().map(|b| b.len() as u64).collect();
+        self.coll.sum_u64(&mut counts)?;
+        self.coll.max_f64(&mut worst)?;
+        let mut order: Vec<usize> = (0..2 * k).filter(|&b| counts[b] > 0).collect();
+        order.sort_by(|&a, &b| (a >= k).cmp(&(b >= k)).then(worst[b].total_cmp(&worst[a])).then(a.cmp(&b)));
+        let mut buckets: Vec<Option<Vec<u32>>> = buckets.into_iter().map(Some).collect();
+        Ok(order.into_iter().map(|b| (b % k, buckets[b].take().unwrap_or_default())).collect())
+    }
+
+    /// After a step of `colour`: sends the owned interface vertices' positions, updates the
+    /// local copies of the vertices moved elsewhere, and lists those that changed in
+    /// `changed`.
+    pub(crate) fn exchange_positions(&mut self, mesh: &mut Mesh, colour: usize, changed: &mut Vec<u32>) -> Result<()> {
+        changed.clear();
+        if self.coll.is_single() {
+            return Ok(());
+        }
+        let d = mesh.dim();
+        let (send, recv) = (&self.part.send[colour], &self.part.recv[colour]);
+        let mut out = Vec::with_capacity(send.len() * d);
+        for &v in send {
+            out.extend_from_slice(&mesh.coords()[v as usize * d..v as usize * d + d]);
+        }
+        let mut inc = vec![0.0; recv.len() * d];
+        self.coll.exchange(colour, d, &out, &mut inc)?;
+        for (&v, x) in recv.iter().zip(inc.chunks_exact(d)) {
+            let here = &mut mesh.coords_mut()[v as usize * d..v as usize * d + d];
+            if here.iter().zip(x).any(|(a, b)| a.to_bits() != b.to_bits()) {
+                here.copy_from_slice(x);
+                changed.push(v);
+            }
+        }
+        Ok(())
+    }
+
+    /// Overwrites the value of every local copy in `vals` (one per local vertex) with its
+    /// owner's.
+    pub(crate) fn exchange_values(&mut self, vals: &mut [f64]) -> Result<()> {
+        if self.coll.is_single() {
+            return Ok(());
+        }
+        for c in 0..self.part.colouring.n_colours {
+            let out: Vec<f64> = self.part.send[c].iter().map(|&v| vals[v as usize]).collect();
+            let mut inc = vec![0.0; self.part.recv[c].len()];
+            self.coll.exchange(c, 1, &out, &mut inc)?;
+            for (&v, x) in self.part.recv[c].iter().zip(inc) {
+                vals[v as usize] = x;
+            }
+        }
+        Ok(())
     }
 }

@@ -40,18 +40,21 @@
 //! are still among the worst ([`COMBINED_WORST_FRACTION`] of the free vertices, re-selected
 //! every sweep) — Freitag and Ollivier-Gooch's recipe of optimising only where it matters.
 
-use super::schedule::{fraction_count, sweep_order};
+use smallvec::SmallVec;
+
+use super::schedule::{fraction_count, WORST_FIRST_HEAD};
 use super::stop::StopRule;
-use super::{DomainChange, Progress, SmoothReport, StopReason, SweepStats};
+use super::{Ctx, DomainChange, Progress, SmoothReport, StopReason, SweepStats};
 use crate::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
+use crate::criteria::planar::place::{place_vertex_hinted, SupportHint};
 use crate::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
 use crate::criteria::quad::place::{place_quad_vertex_in, QuadWorkspace};
 use crate::criteria::quad::Cells;
 use crate::criteria::spatial::slide::slide_simplex_vertex;
 use crate::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
-use crate::criteria::{cell_badness, place_vertex_in, PlaceOptions, PlaceWorkspace, Solver, Spec};
+use crate::criteria::{cell_badness, PlaceOptions, PlaceWorkspace, Solver, Spec};
 use crate::mesh::surface::InputSurface;
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, MAX_MESH_DIM};
 use crate::options::{Boundary, SmoothOptions};
 use crate::{Error, Result};
 
@@ -68,7 +71,8 @@ enum Selection {
     Worst(f64),
 }
 
-/// The placement machinery of one mesh kind: planar triangles or simplices in 3D.
+/// The placement machinery of one mesh kind (one per thread: buffers only, no state that
+/// carries from one vertex to the next).
 enum Placer {
     Planar(Box<PlaceWorkspace>),
     /// Quad and mixed triangle/quad meshes ([`crate::criteria::quad`]).
@@ -79,10 +83,42 @@ enum Placer {
     Spatial6(Box<SpatialWorkspace<6>>),
 }
 
-/// A spatial placement of `v`, its move applied.
+/// The badness values of one star (inline up to the size of most tetrahedral stars).
+type StarBadness = SmallVec<[f64; 32]>;
+
+/// What one placement found (nothing applied yet: the moves of a colour step are applied
+/// after all of them are computed, in the step's order).
+struct Placed {
+    moved: bool,
+    approximate: bool,
+    on_margin: bool,
+    moved_by: f64,
+    /// The new position (the first `dim` entries) when moved.
+    x: [f64; MAX_MESH_DIM],
+    /// The star's per-cell badness at `x` when moved (the order of `mesh.cells_of(v)`).
+    bad: StarBadness,
+}
+
+impl Placed {
+    fn new<const D: usize>(
+        moved: bool,
+        approximate: bool,
+        on_margin: bool,
+        moved_by: f64,
+        x: [f64; D],
+        bad: &[f64],
+    ) -> Placed {
+        let mut xx = [0.0; MAX_MESH_DIM];
+        xx[..D].copy_from_slice(&x);
+        let bad = if moved { SmallVec::from_slice(bad) } else { SmallVec::new() };
+        Placed { moved, approximate, on_margin, moved_by, x: xx, bad }
+    }
+}
+
+/// A spatial placement of `v`.
 fn place_spatial<const D: usize>(
     ws: &mut SpatialWorkspace<D>,
-    mesh: &mut Mesh,
+    mesh: &Mesh,
     v: usize,
     spec: &Spec,
     opts: &PlaceOptions,
@@ -90,18 +126,7 @@ fn place_spatial<const D: usize>(
 ) -> Result<Placed> {
     let p = place_simplex_vertex_in::<D>(mesh, v, spec, opts, ws, t_before)?;
     let moved = p.status.moved();
-    if moved {
-        mesh.set_point(v, p.x);
-    }
-    Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
-}
-
-/// What a placement did (the move, if any, is already applied to the mesh).
-struct Placed {
-    moved: bool,
-    approximate: bool,
-    on_margin: bool,
-    moved_by: f64,
+    Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, ws.moved_cell_badness()))
 }
 
 impl Placer {
@@ -114,37 +139,30 @@ impl Placer {
             4 => Placer::Spatial4(Box::new(SpatialWorkspace::default().without_certificate_checks())),
             5 => Placer::Spatial5(Box::new(SpatialWorkspace::default().without_certificate_checks())),
             6 => Placer::Spatial6(Box::new(SpatialWorkspace::default().without_certificate_checks())),
-            _ => Placer::Planar(Box::new(
-                PlaceWorkspace::with_hints(mesh.n_vertices()).without_certificate_checks(),
-            )),
+            _ => Placer::Planar(Box::new(PlaceWorkspace::new().without_certificate_checks())),
         }
     }
 
-    /// Places `v` and applies an accepted move.
+    /// Places `v` (planar triangles: warm-started from, and updating, `hint`).
     fn place(
         &mut self,
-        mesh: &mut Mesh,
+        mesh: &Mesh,
         v: usize,
         spec: &Spec,
         opts: &PlaceOptions,
         t_before: f64,
+        hint: &mut SupportHint,
     ) -> Result<Placed> {
         match self {
             Placer::Planar(ws) => {
-                let p = place_vertex_in(mesh, v, spec, opts, ws, t_before)?;
+                let p = place_vertex_hinted(mesh, v, spec, opts, ws, t_before, hint)?;
                 let moved = p.status.moved();
-                if moved {
-                    mesh.set_point(v, p.x);
-                }
-                Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
+                Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, ws.moved_cell_badness()))
             }
             Placer::Quad(ws) => {
                 let p = place_quad_vertex_in(mesh, v, spec, opts, ws, t_before)?;
                 let moved = p.status.moved();
-                if moved {
-                    mesh.set_point(v, p.x);
-                }
-                Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
+                Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, ws.moved_cell_badness()))
             }
             Placer::Spatial3(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
             Placer::Spatial4(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
@@ -152,92 +170,62 @@ impl Placer {
             Placer::Spatial6(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
         }
     }
-
-    /// The star's per-cell badness after the last accepted move.
-    fn moved_cell_badness(&self) -> &[f64] {
-        match self {
-            Placer::Planar(ws) => ws.moved_cell_badness(),
-            Placer::Quad(ws) => ws.moved_cell_badness(),
-            Placer::Spatial3(ws) => ws.moved_cell_badness(),
-            Placer::Spatial4(ws) => ws.moved_cell_badness(),
-            Placer::Spatial5(ws) => ws.moved_cell_badness(),
-            Placer::Spatial6(ws) => ws.moved_cell_badness(),
-        }
-    }
 }
 
-/// The slide of boundary vertex `v` along its segment, its move applied; the star's new
-/// per-cell badness in `cell_badness`.
+/// The slide of boundary vertex `v` along its segment (planar), within its facet or along
+/// its feature edge (tetrahedra).
 fn slide_on_boundary(
-    mesh: &mut Mesh,
+    mesh: &Mesh,
     v: usize,
     spec: &Spec,
     opts: &PlaceOptions,
     t_before: f64,
-    cell_badness: &mut Vec<f64>,
     ws: &mut SlideWorkspace,
 ) -> Result<Placed> {
     if mesh.dim() == 3 {
         let p = slide_simplex_vertex(mesh, v, spec, opts, t_before, false)?;
         let moved = p.status.moved();
-        if moved {
-            mesh.set_point(v, p.x);
-        }
-        *cell_badness = p.cell_badness;
-        return Ok(Placed {
-            moved,
-            approximate: p.approximate,
-            on_margin: p.on_margin,
-            moved_by: p.moved_by,
-        });
+        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness));
     }
     let p = slide_vertex_in(mesh, v, spec, opts, t_before, false, ws)?;
     let moved = p.status.moved();
-    if moved {
-        mesh.set_point(v, p.x);
-    }
-    *cell_badness = p.cell_badness;
-    Ok(Placed { moved, approximate: p.approximate, on_margin: p.on_margin, moved_by: p.moved_by })
+    Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness))
 }
 
 /// The placement of curved boundary vertex `v` under the surface bound
-/// ([`crate::criteria::curved`]), its move applied; the star's new per-cell badness in
-/// `cell_badness`.
+/// ([`crate::criteria::curved`]).
 fn place_on_curved(
-    mesh: &mut Mesh,
+    mesh: &Mesh,
     bound: &SurfaceBound<'_>,
     v: usize,
     spec: &Spec,
     opts: &PlaceOptions,
     t_before: f64,
-    cell_badness: &mut Vec<f64>,
 ) -> Result<Placed> {
-    let (moved, approximate, on_margin, moved_by) = if mesh.dim() == 3 {
+    if mesh.dim() == 3 {
         let p = place_curved_spatial(mesh, bound, v, spec, opts, t_before, false)?;
-        if p.status.moved() {
-            mesh.set_point(v, p.x);
-        }
-        *cell_badness = p.cell_badness;
-        (p.status.moved(), p.approximate, p.on_margin, p.moved_by)
-    } else {
-        let p = place_curved_planar(mesh, bound, v, spec, opts, t_before, false)?;
-        if p.status.moved() {
-            mesh.set_point(v, p.x);
-        }
-        *cell_badness = p.cell_badness;
-        (p.status.moved(), p.approximate, p.on_margin, p.moved_by)
-    };
-    Ok(Placed { moved, approximate, on_margin, moved_by })
+        let moved = p.status.moved();
+        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness));
+    }
+    let p = place_curved_planar(mesh, bound, v, spec, opts, t_before, false)?;
+    let moved = p.status.moved();
+    Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness))
 }
 
 /// Area (planar) or volume of the judged cells.
 pub fn domain_measure(mesh: &Mesh) -> f64 {
+    domain_measure_of(mesh, None)
+}
+
+/// [`domain_measure`] over the cells of `cells` (`None`: all).
+pub(crate) fn domain_measure_of(mesh: &Mesh, cells: Option<&[bool]>) -> f64 {
     use crate::quality::{quad, simplex::signed_volume};
-    fn simplex_sum<const D: usize>(mesh: &Mesh) -> f64 {
+    let counted = |c: usize| !mesh.is_frozen_cell(c) && cells.is_none_or(|m| m[c]);
+    fn simplex_sum<const D: usize>(mesh: &Mesh, counted: &dyn Fn(usize) -> bool) -> f64 {
         let mut s = 0.0;
         for c in 0..mesh.n_cells() {
             let n = mesh.cell(c);
-            if mesh.is_frozen_cell(c) || n.len() != D + 1 {
+            if !counted(c) || n.len() != D + 1 {
                 continue;
             }
             let p: Vec<[f64; D]> = n.iter().map(|&u| mesh.point::<D>(u as usize)).collect();
@@ -248,26 +236,33 @@ pub fn domain_measure(mesh: &Mesh) -> f64 {
     match mesh.dim() {
         2 => {
             let quads: f64 = (0..mesh.n_cells())
-                .filter(|&c| !mesh.is_frozen_cell(c) && mesh.cell(c).len() == 4)
+                .filter(|&c| counted(c) && mesh.cell(c).len() == 4)
                 .map(|c| {
                     let n = mesh.cell(c);
                     quad::signed_area(&[0, 1, 2, 3].map(|i| mesh.point::<2>(n[i] as usize)))
                 })
                 .sum();
-            simplex_sum::<2>(mesh) + quads
+            simplex_sum::<2>(mesh, &counted) + quads
         }
-        3 => simplex_sum::<3>(mesh),
-        4 => simplex_sum::<4>(mesh),
-        5 => simplex_sum::<5>(mesh),
-        _ => simplex_sum::<6>(mesh),
+        3 => simplex_sum::<3>(mesh, &counted),
+        4 => simplex_sum::<4>(mesh, &counted),
+        5 => simplex_sum::<5>(mesh, &counted),
+        _ => simplex_sum::<6>(mesh, &counted),
     }
 }
 
 /// Badness of every cell (frozen cells: −inf, they are never judged).
 fn all_badness(mesh: &Mesh, spec: &Spec) -> Vec<f64> {
-    (0..mesh.n_cells())
-        .map(|c| if mesh.is_frozen_cell(c) { f64::NEG_INFINITY } else { cell_badness(mesh, c, spec) })
-        .collect()
+    (0..mesh.n_cells()).map(|c| one_badness(mesh, c, spec)).collect()
+}
+
+/// Badness of cell `c` (frozen: −inf).
+fn one_badness(mesh: &Mesh, c: usize, spec: &Spec) -> f64 {
+    if mesh.is_frozen_cell(c) {
+        f64::NEG_INFINITY
+    } else {
+        cell_badness(mesh, c, spec)
+    }
 }
 
 /// The worst badness (−inf when no cell is judged).
@@ -275,9 +270,14 @@ fn worst_of(bad: &[f64]) -> f64 {
     bad.iter().copied().fold(f64::NEG_INFINITY, f64::max)
 }
 
+/// The mesh's worst badness for `spec` (−inf when no cell is judged).
+pub(crate) fn worst_badness(mesh: &Mesh, spec: &Spec) -> f64 {
+    worst_of(&all_badness(mesh, spec))
+}
+
 /// The mesh's worst value for `spec`, in its reporting unit (NaN when no cell is judged).
 pub fn mesh_worst(mesh: &Mesh, spec: &Spec) -> f64 {
-    let t = worst_of(&all_badness(mesh, spec));
+    let t = worst_badness(mesh, spec);
     if t == f64::NEG_INFINITY {
         f64::NAN
     } else {
@@ -296,12 +296,13 @@ fn star_worst(mesh: &Mesh, v: usize, bad: &[f64]) -> f64 {
 /// and, through its warm start, of the support its last solve found — which changes the
 /// optimum only by rounding. So a vertex that stayed and whose star has not moved since would
 /// stay again. Placing it again is skipped; the sweep's statistics count it as before.
+///
+/// The clock counts colour steps (the same on every process): no two vertices of one step
+/// share a cell, so "moved since" is well defined between steps.
 struct StayMemo {
-    /// Placements so far (the clock).
-    clock: u64,
-    /// Clock of each vertex's last move (0: never moved).
+    /// Step of each vertex's last move (0: never moved).
     moved_at: Vec<u64>,
-    /// Clock of each vertex's last placement when it stayed (0: none, or it moved since).
+    /// Step of each vertex's last placement when it stayed (0: none, or it moved since).
     stayed_at: Vec<u64>,
     /// Whether that placement was an approximate solve.
     approximate: Vec<bool>,
@@ -309,7 +310,7 @@ struct StayMemo {
 
 impl StayMemo {
     fn new(n: usize) -> StayMemo {
-        StayMemo { clock: 0, moved_at: vec![0; n], stayed_at: vec![0; n], approximate: vec![false; n] }
+        StayMemo { moved_at: vec![0; n], stayed_at: vec![0; n], approximate: vec![false; n] }
     }
 
     /// If v stayed at its last placement and neither it nor any node of its star nor any
@@ -328,14 +329,13 @@ impl StayMemo {
         Some(self.approximate[v])
     }
 
-    /// Records a placement of v.
-    fn record(&mut self, v: usize, moved: bool, approximate: bool) {
-        self.clock += 1;
+    /// Records a placement of v in step `step`.
+    fn record(&mut self, v: usize, step: u64, moved: bool, approximate: bool) {
         if moved {
-            self.moved_at[v] = self.clock;
+            self.moved_at[v] = step;
             self.stayed_at[v] = 0;
         } else {
-            self.stayed_at[v] = self.clock;
+            self.stayed_at[v] = step;
             self.approximate[v] = approximate;
         }
     }
@@ -343,27 +343,47 @@ impl StayMemo {
 
 /// Optimal-placement sweeps over the free vertices (see the module docs).
 pub fn optimal(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_>) -> Result<SmoothReport> {
+    super::with_whole(mesh, opts, |mesh, ctx| optimal_in(mesh, opts, ctx, progress))
+}
+
+/// [`optimal`] on a piece of a mesh.
+pub(crate) fn optimal_in(
+    mesh: &mut Mesh,
+    opts: &SmoothOptions,
+    ctx: &mut Ctx<'_>,
+    progress: &mut Progress<'_>,
+) -> Result<SmoothReport> {
     opts.validate()?;
-    let spec = Spec::parse(&opts.criterion, mesh)?;
+    let spec = ctx.spec(&opts.criterion, mesh)?;
     if spec.total_edge_length() {
-        return total_edge_length_run(mesh, &spec, opts, progress);
+        return total_edge_length_run(mesh, &spec, opts, ctx, progress);
     }
-    run(mesh, &spec, opts, progress, Selection::All, 0)
+    run(mesh, &spec, opts, ctx, progress, Selection::All, 0)
 }
 
 /// Smart-Laplacian sweeps, then optimal placement on the stars still among the worst.
 pub fn combined(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_>) -> Result<SmoothReport> {
+    super::with_whole(mesh, opts, |mesh, ctx| combined_in(mesh, opts, ctx, progress))
+}
+
+/// [`combined`] on a piece of a mesh.
+pub(crate) fn combined_in(
+    mesh: &mut Mesh,
+    opts: &SmoothOptions,
+    ctx: &mut Ctx<'_>,
+    progress: &mut Progress<'_>,
+) -> Result<SmoothReport> {
     opts.validate()?;
-    let spec = Spec::parse(&opts.criterion, mesh)?;
+    let spec = ctx.spec(&opts.criterion, mesh)?;
     if spec.total_edge_length() {
         // A Laplacian phase would not respect this criterion's acceptance (its sum may rise),
         // and every placement is cheap: combined is the plain loop.
-        return total_edge_length_run(mesh, &spec, opts, progress);
+        return total_edge_length_run(mesh, &spec, opts, ctx, progress);
     }
-    let worst_before = mesh_worst(mesh, &spec);
-    let lap = super::laplace::smart_laplace(mesh, opts, progress)?;
+    let worst_before = ctx.worst_report(mesh, &spec)?;
+    let lap = super::laplace::smart_laplace_in(mesh, opts, ctx, progress)?;
     let mut rep =
-        run(mesh, &spec, opts, progress, Selection::Worst(COMBINED_WORST_FRACTION), lap.sweeps.len())?;
+        run(mesh, &spec, opts, ctx, progress, Selection::Worst(COMBINED_WORST_FRACTION), lap.sweeps.len())?;
     let mut sweeps = lap.sweeps;
     sweeps.append(&mut rep.sweeps);
     rep.sweeps = sweeps;
@@ -372,8 +392,8 @@ pub fn combined(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'
     Ok(rep)
 }
 
-/// The sweeps of `min-total-edge-length` ([`crate::criteria::weber`]): every free vertex in
-/// index order (Gauss–Seidel) moves to the minimum of its edge-length sum in its star's shrunk
+/// The sweeps of `min-total-edge-length` ([`crate::criteria::weber`]): every free vertex,
+/// colour by colour, moves to the minimum of its edge-length sum in its star's shrunk
 /// kernel when that lowers the sum and every cell of the star stays valid (exact predicates),
 /// so the mesh's total edge length never rises. The reported value ([`SweepStats::worst`],
 /// [`SmoothReport::worst_before`]) is the mesh's total edge length over its value at the
@@ -385,9 +405,10 @@ fn total_edge_length_run(
     mesh: &mut Mesh,
     spec: &Spec,
     opts: &SmoothOptions,
+    ctx: &mut Ctx<'_>,
     progress: &mut Progress<'_>,
 ) -> Result<SmoothReport> {
-    use crate::criteria::weber::{place_weber_vertex, total_edge_length};
+    use crate::criteria::weber::{place_weber_vertex, total_edge_length_of};
     if opts.only_below.is_some() {
         return Err(Error::InvalidOption(
             "only_below does not apply to min-total-edge-length (it has no per-star worst value)".into(),
@@ -399,49 +420,62 @@ fn total_edge_length_run(
                 .into(),
         ));
     }
-    let total0 = total_edge_length(mesh);
-    let rel = |mesh: &Mesh| if total0 > 0.0 { total_edge_length(mesh) / total0 } else { f64::NAN };
-    let measure_before = domain_measure(mesh);
+    let (owned, gids) = (ctx.part.owned.clone(), ctx.part.global_ids.clone());
+    let total = |mesh: &Mesh, ctx: &mut Ctx<'_>| ctx.sum_f64(total_edge_length_of(mesh, &owned, &gids));
+    let total0 = total(mesh, ctx)?;
+    let rel = |t: f64| if total0 > 0.0 { t / total0 } else { f64::NAN };
+    let measure_before = ctx.domain_measure(mesh)?;
     let mut report = SmoothReport {
         sweeps: Vec::new(),
         stop: StopReason::NothingToDo,
-        worst_before: rel(mesh),
+        worst_before: rel(total0),
         judged_by: spec.name(),
         on_margin: Vec::new(),
         approximate: 0,
         local: 0,
         domain: None,
     };
-    let free: Vec<usize> = (0..mesh.n_vertices())
-        .filter(|&v| !mesh.is_fixed(v) && !mesh.is_boundary(v) && !mesh.cells_of(v).is_empty())
+    let free: Vec<u32> = (0..mesh.n_vertices())
+        .filter(|&v| {
+            ctx.part.owned[v] && !mesh.is_fixed(v) && !mesh.is_boundary(v) && !mesh.cells_of(v).is_empty()
+        })
+        .map(|v| v as u32)
         .collect();
+    let steps = ctx.colour_steps(&free)?;
     let mut margin = vec![false; mesh.n_vertices()];
-    if !free.is_empty() {
+    let dim = mesh.dim();
+    if !steps.is_empty() {
         for k in 1..=opts.sweeps {
             let mut stats = SweepStats { sweep: k, ..Default::default() };
-            for &v in &free {
-                stats.visited += 1;
-                let p = place_weber_vertex(mesh, v, spec)?;
-                if !p.verified {
-                    report.approximate += 1;
-                }
-                if p.moved {
-                    let h = mesh.mean_edge_length(v);
-                    let dim = mesh.dim();
-                    let here = &mesh.coords()[v * dim..v * dim + dim];
-                    let moved_by =
-                        p.x.iter().zip(here).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt() / h;
-                    mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&p.x);
-                    stats.moved += 1;
-                    stats.max_move = stats.max_move.max(moved_by);
-                    if !p.active.is_empty() {
-                        margin[v] = true;
+            let mut approximate = 0u64;
+            for (colour, verts) in &steps {
+                let placed = ctx.par_map(verts, || (), |_, v| place_weber_vertex(mesh, v, spec));
+                for (&v, p) in verts.iter().zip(placed) {
+                    let (v, p) = (v as usize, p?);
+                    stats.visited += 1;
+                    if !p.verified {
+                        approximate += 1;
+                    }
+                    if p.moved {
+                        let h = mesh.mean_edge_length(v);
+                        let here = &mesh.coords()[v * dim..v * dim + dim];
+                        let moved_by =
+                            p.x.iter().zip(here).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt() / h;
+                        mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&p.x);
+                        stats.moved += 1;
+                        stats.max_move = stats.max_move.max(moved_by);
+                        if !p.active.is_empty() {
+                            margin[v] = true;
+                        }
                     }
                 }
+                ctx.exchange_positions(mesh, *colour, &mut Vec::new())?;
             }
-            stats.worst = rel(mesh);
+            ctx.reduce_stats(&mut stats)?;
+            report.approximate += ctx.sum(approximate)? as usize;
+            stats.worst = rel(total(mesh, ctx)?);
             let max_move = stats.max_move;
-            let keep_going = progress(&stats);
+            let keep_going = ctx.keep_going(progress(&stats))?;
             report.sweeps.push(stats);
             if !keep_going {
                 return Err(Error::Interrupted);
@@ -455,20 +489,35 @@ fn total_edge_length_run(
     }
     report.on_margin = (0..margin.len()).filter(|&v| margin[v]).collect();
     report.domain =
-        Some(DomainChange { measure_before, measure_after: domain_measure(mesh), ..Default::default() });
+        Some(DomainChange { measure_before, measure_after: ctx.domain_measure(mesh)?, ..Default::default() });
     Ok(report)
+}
+
+/// One thread's placement buffers.
+struct Worker {
+    placer: Placer,
+    slide: SlideWorkspace,
+}
+
+/// The outcome of one visit in a colour step.
+enum Visit {
+    /// The star is as when the vertex last stayed: it stays again (approximate flag of then).
+    Reused(bool),
+    /// A placement, and the vertex's warm-start hint after it (planar triangles).
+    Placed(Box<Placed>, SupportHint),
 }
 
 fn run(
     mesh: &mut Mesh,
     spec: &Spec,
     opts: &SmoothOptions,
+    ctx: &mut Ctx<'_>,
     progress: &mut Progress<'_>,
     select: Selection,
     first_sweep: usize,
 ) -> Result<SmoothReport> {
     let mut bad = all_badness(mesh, spec);
-    let t0 = worst_of(&bad);
+    let t0 = ctx.max(worst_of(&bad))?;
     let worst_before = if t0 == f64::NEG_INFINITY { f64::NAN } else { spec.report(t0) };
     let mut report = SmoothReport {
         sweeps: Vec::new(),
@@ -480,22 +529,23 @@ fn run(
         local: 0,
         domain: None,
     };
-    let measure_before = domain_measure(mesh);
+    let measure_before = ctx.domain_measure(mesh)?;
     // With a surface tolerance, the boundary vertices of smooth curved parts take part too,
     // bounded by their quadric error about the input surface frozen here
     // ([`crate::criteria::curved`]).
     let surface = opts.surface_tolerance.map(|eps| (eps, InputSurface::new(mesh)));
+    let owned = ctx.part.owned.clone();
     let curved: Vec<bool> = match &surface {
         Some((_, s)) if opts.boundary == Boundary::Slide => {
-            (0..mesh.n_vertices()).map(|v| mesh.is_boundary(v) && s.curved(mesh, v)).collect()
+            (0..mesh.n_vertices()).map(|v| owned[v] && mesh.is_boundary(v) && s.curved(mesh, v)).collect()
         }
         _ => vec![false; mesh.n_vertices()],
     };
-    let n_curved = curved.iter().filter(|&&c| c).count();
-    let finish = |mesh: &Mesh, report: &mut SmoothReport| {
+    let n_curved = ctx.sum(curved.iter().filter(|&&c| c).count() as u64)? as usize;
+    let finish = |mesh: &Mesh, ctx: &mut Ctx<'_>, report: &mut SmoothReport| -> Result<()> {
         let mut d = DomainChange {
             measure_before,
-            measure_after: domain_measure(mesh),
+            measure_after: ctx.domain_measure(mesh)?,
             curved_vertices: n_curved,
             ..Default::default()
         };
@@ -509,7 +559,10 @@ fn run(
                 d.max_surface_distance_rel = d.max_surface_distance_rel.max(dist / spec.vertex_scale(v));
             }
         }
+        d.max_surface_distance = ctx.max(d.max_surface_distance)?;
+        d.max_surface_distance_rel = ctx.max(d.max_surface_distance_rel)?;
         report.domain = Some(d);
+        Ok(())
     };
     // Every placement of a spec with a non-quasi-convex criterion that the lifting does not
     // solve is made by a local method (the planar descent, the spatial multi-start descent of
@@ -524,22 +577,29 @@ fn run(
     let slide = opts.boundary == Boundary::Slide && spec.cells() == Cells::Simplices;
     let free: Vec<usize> = (0..mesh.n_vertices())
         .filter(|&v| {
-            (!mesh.is_fixed(v) || (slide && mesh.can_slide(v)) || curved[v]) && !mesh.cells_of(v).is_empty()
+            owned[v]
+                && (!mesh.is_fixed(v) || (slide && mesh.can_slide(v)) || curved[v])
+                && !mesh.cells_of(v).is_empty()
         })
         .collect();
-    if free.is_empty() {
-        finish(mesh, &mut report);
+    let n_free = ctx.sum(free.len() as u64)?;
+    if n_free == 0 {
+        finish(mesh, ctx, &mut report)?;
         return Ok(report);
     }
     let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
     let mut margin = vec![false; mesh.n_vertices()];
     let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
-    let mut placer = Placer::new(mesh, spec);
-    let mut slid_badness: Vec<f64> = Vec::new();
-    // (The planar slides' buffers, reused from vertex to vertex.)
-    let mut slide_ws = SlideWorkspace::default();
+    // The warm-start hints of planar placements, one per vertex.
+    let mut hints = if matches!(Placer::new(mesh, spec), Placer::Planar(_)) {
+        vec![SupportHint::default(); mesh.n_vertices()]
+    } else {
+        Vec::new()
+    };
     let mut memo = StayMemo::new(mesh.n_vertices());
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
+    let mut changed: Vec<u32> = Vec::new();
+    let mut step_clock = 0u64;
     // The threshold in badness units, converted once and padded by far more than the
     // rounding of the conversion: stars whose worst badness is below it are certainly not
     // worse than the threshold (no inverse trigonometry for them).
@@ -547,6 +607,7 @@ fn run(
         let tb = spec.badness_threshold(thr);
         tb - 1e-9 * (1.0 + tb.abs())
     });
+    let bound = surface.as_ref().map(|(eps, s)| SurfaceBound { surface: s, eps: *eps });
     for k in 1..=opts.sweeps {
         scored.clear();
         for &v in &free {
@@ -560,61 +621,91 @@ fn run(
             }
             scored.push((v, t));
         }
-        if scored.is_empty() {
+        let n_scored = ctx.sum(scored.len() as u64)?;
+        if n_scored == 0 {
             report.stop = if k == 1 { StopReason::NothingToDo } else { StopReason::Converged };
             break;
         }
         let n_visit = match select {
-            Selection::All => scored.len(),
+            Selection::All => n_scored,
             Selection::Worst(f) => {
                 // The fraction is of all free vertices, not only of those below the threshold.
-                let keep = ((free.len() as f64 * f).ceil() as usize).max(1);
-                fraction_count(scored.len(), keep as f64 / scored.len() as f64)
+                let keep = ((n_free as f64 * f).ceil() as u64).max(1);
+                fraction_count(n_scored as usize, keep as f64 / n_scored as f64) as u64
             }
         };
-        sweep_order(&mut scored, n_visit);
+        let steps = ctx.sweep_steps(&scored, n_visit, fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64)?;
         let mut stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
-        for &(v, _) in &scored[..n_visit] {
-            stats.visited += 1;
-            report.local += local as usize;
-            if let Some(approximate) = memo.unchanged_stay(mesh, v) {
-                // Same star as when it last stayed: the same program, the same outcome.
-                report.approximate += approximate as usize;
-                continue;
-            }
-            // The star's current worst from the maintained per-cell badness (neighbours that
-            // moved earlier in the sweep have updated their cells).
-            let t_before = star_worst(mesh, v, &bad);
-            let p = if curved[v] {
-                let (eps, s) = surface.as_ref().expect("curved vertices need a surface");
-                let bound = SurfaceBound { surface: s, eps: *eps };
-                place_on_curved(mesh, &bound, v, spec, &place_opts, t_before, &mut slid_badness)?
-            } else if mesh.is_fixed(v) {
-                slide_on_boundary(mesh, v, spec, &place_opts, t_before, &mut slid_badness, &mut slide_ws)?
-            } else {
-                placer.place(mesh, v, spec, &place_opts, t_before)?
-            };
-            memo.record(v, p.moved, p.approximate);
-            if p.approximate {
-                report.approximate += 1;
-            }
-            if p.moved {
-                // The accepted move's per-cell badness, computed by its acceptance test.
-                let moved_bad =
-                    if mesh.is_fixed(v) { &slid_badness[..] } else { placer.moved_cell_badness() };
-                for (&c, &b) in mesh.cells_of(v).iter().zip(moved_bad) {
-                    bad[c as usize] = b;
+        let (mut n_local, mut n_approx) = (0u64, 0u64);
+        for (colour, verts) in &steps {
+            step_clock += 1;
+            let (bad_ref, memo_ref, hints_ref) = (&bad, &memo, &hints);
+            let visits = ctx.par_map(
+                verts,
+                || Worker { placer: Placer::new(mesh, spec), slide: SlideWorkspace::default() },
+                |w, v| -> Result<Visit> {
+                    if let Some(approximate) = memo_ref.unchanged_stay(mesh, v) {
+                        return Ok(Visit::Reused(approximate));
+                    }
+                    // The star's current worst from the maintained per-cell badness (earlier
+                    // steps have updated the cells of the vertices they moved).
+                    let t_before = star_worst(mesh, v, bad_ref);
+                    let mut hint = hints_ref.get(v).copied().unwrap_or_default();
+                    let p = if curved[v] {
+                        place_on_curved(mesh, bound.as_ref().expect("curved vertices need a surface"), v, spec, &place_opts, t_before)?
+                    } else if mesh.is_fixed(v) {
+                        slide_on_boundary(mesh, v, spec, &place_opts, t_before, &mut w.slide)?
+                    } else {
+                        w.placer.place(mesh, v, spec, &place_opts, t_before, &mut hint)?
+                    };
+                    Ok(Visit::Placed(Box::new(p), hint))
+                },
+            );
+            let dim = mesh.dim();
+            for (&v, visit) in verts.iter().zip(visits) {
+                let v = v as usize;
+                stats.visited += 1;
+                n_local += local as u64;
+                let (p, hint) = match visit? {
+                    Visit::Reused(approximate) => {
+                        n_approx += approximate as u64;
+                        continue;
+                    }
+                    Visit::Placed(p, hint) => (p, hint),
+                };
+                if let Some(h) = hints.get_mut(v) {
+                    *h = hint;
                 }
-                stats.moved += 1;
-                stats.max_move = stats.max_move.max(p.moved_by);
-                if p.on_margin {
-                    margin[v] = true;
+                memo.record(v, step_clock, p.moved, p.approximate);
+                n_approx += p.approximate as u64;
+                if p.moved {
+                    mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&p.x[..dim]);
+                    for (&c, &b) in mesh.cells_of(v).iter().zip(&p.bad) {
+                        bad[c as usize] = b;
+                    }
+                    stats.moved += 1;
+                    stats.max_move = stats.max_move.max(p.moved_by);
+                    if p.on_margin {
+                        margin[v] = true;
+                    }
+                }
+            }
+            // Copies of vertices moved elsewhere: their cells' badness, their move clock.
+            ctx.exchange_positions(mesh, *colour, &mut changed)?;
+            for &u in &changed {
+                memo.moved_at[u as usize] = step_clock;
+                for &c in mesh.cells_of(u as usize) {
+                    bad[c as usize] = one_badness(mesh, c as usize, spec);
                 }
             }
         }
-        let t = worst_of(&bad);
+        ctx.reduce_stats(&mut stats)?;
+        report.local += ctx.sum(n_local)? as usize;
+        report.approximate += ctx.sum(n_approx)? as usize;
+        let t = ctx.max(worst_of(&bad))?;
         stats.worst = spec.report(t);
-        let (max_move, keep_going) = (stats.max_move, progress(&stats));
+        let max_move = stats.max_move;
+        let keep_going = ctx.keep_going(progress(&stats))?;
         report.sweeps.push(stats);
         if !keep_going {
             return Err(Error::Interrupted);
@@ -625,6 +716,6 @@ fn run(
         }
     }
     report.on_margin = (0..margin.len()).filter(|&v| margin[v]).collect();
-    finish(mesh, &mut report);
+    finish(mesh, ctx, &mut report)?;
     Ok(report)
 }

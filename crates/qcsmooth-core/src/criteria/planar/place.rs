@@ -562,6 +562,22 @@ pub fn place_vertex_in(
     place_vertex_at(mesh, v, spec, opts, ws, Some(t_before))
 }
 
+/// [`place_vertex_in`] warm-started from, and updating, the caller's `hint` for `v` instead
+/// of the workspace's per-vertex hints (the parallel sweeps keep one per vertex and run one
+/// workspace per thread). With the hint a [`PlaceWorkspace::with_hints`] workspace would hold
+/// for `v`, the same result bit for bit.
+pub fn place_vertex_hinted(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    ws: &mut PlaceWorkspace,
+    t_before: f64,
+    hint: &mut SupportHint,
+) -> Result<PlaceOutcome> {
+    place_vertex_with_hint(mesh, v, spec, opts, ws, Some(t_before), hint)
+}
+
 /// [`place_vertex_in`] given the star's current worst (`Some`), or computing it (`None`):
 /// from the program's ring once it is built ([`ring_badness`]: the same value, without
 /// looking the star up in the mesh again), else by [`star_badness`].
@@ -571,24 +587,39 @@ fn place_vertex_at(
     spec: &Spec,
     opts: &PlaceOptions,
     ws: &mut PlaceWorkspace,
-    mut t_before: Option<f64>,
+    t_before: Option<f64>,
 ) -> Result<PlaceOutcome> {
     let mut hint = ws.hints.get(v).copied().unwrap_or_default();
+    let out = place_vertex_with_hint(mesh, v, spec, opts, ws, t_before, &mut hint);
+    if let Some(h) = ws.hints.get_mut(v) {
+        *h = hint;
+    }
+    out
+}
+
+/// [`place_vertex_at`] with the hint of `v` given.
+fn place_vertex_with_hint(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    ws: &mut PlaceWorkspace,
+    mut t_before: Option<f64>,
+    hint: &mut SupportHint,
+) -> Result<PlaceOutcome> {
     let mut circles_declined = false;
     // (Once computed, the star's current worst serves the general path too, should the
     // circle solver decline.)
     if opts.solver == Solver::LpType && spec.circle_solvable() {
-        if let Some(out) = place_by_circles(mesh, v, spec, ws, &mut t_before, &mut hint)? {
-            if let Some(h) = ws.hints.get_mut(v) {
-                // (A moved vertex stands at the solve's point: the next solve's x0.)
-                *h = SupportHint { at: out.status.moved(), ..hint };
-            }
+        if let Some(out) = place_by_circles(mesh, v, spec, ws, &mut t_before, hint)? {
+            // (A moved vertex stands at the solve's point: the next solve's x0.)
+            *hint = SupportHint { at: out.status.moved(), ..*hint };
             return Ok(out);
         }
         circles_declined = true;
     }
     let exact = opts.solver == Solver::LpType;
-    let out = solved_by_at(mesh, v, spec, ws, t_before, exact, |prog, local, sol| {
+    solved_by_at(mesh, v, spec, ws, t_before, exact, |prog, local, sol| {
         if local {
             // Not an LP-type problem: only a local method applies (the descent's certificate
             // is a local stationarity statement at best, so it is not reported as verified).
@@ -596,16 +627,12 @@ fn place_vertex_at(
             *sol = qcp::solve_descent(&prog.pieces, &prog.kernel, [0.0, 0.0], &o)
         } else if circles_declined {
             // The circle solver has just declined this very program: straight to the general one.
-            hint = SupportHint::default();
+            *hint = SupportHint::default();
             solve_general_into(prog, &qcp::SolveOptions { seed: opts.seed, ..Default::default() }, sol)
         } else {
-            solve_star_hinted_into(prog, opts, &mut hint, sol)
+            solve_star_hinted_into(prog, opts, hint, sol)
         }
-    });
-    if let Some(h) = ws.hints.get_mut(v) {
-        *h = hint;
-    }
-    out
+    })
 }
 
 /// [`place_vertex_in`] with the solve supplied by the caller: `solve(prog, local, out)` writes
