@@ -189,8 +189,12 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
                  only_below: Optional[float], allow_inverted: bool, progress: Optional[Progress],
                  seed: Optional[int], cell_ids: Optional[np.ndarray],
                  boundary: str = "fixed",
-                 surface_tolerance: Optional[float] = None) -> Tuple[np.ndarray, SmoothReport]:
+                 surface_tolerance: Optional[float] = None,
+                 threads: Optional[int] = None) -> Tuple[np.ndarray, SmoothReport]:
     crit = parse_criterion(criterion)
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
+                                or threads < 1):
+        raise InvalidOptionError(f"threads must be a whole number >= 1 (or None: every core), got {threads!r}")
     if method is None:
         method = default_method((k for k, d in blocks if len(d)), crit)
     _check_options(method, measure, crit, sweeps, tol, only_below)
@@ -210,7 +214,8 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
     _warn_diagnostics(diag, cell_ids)
     kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=crit, sweeps=int(sweeps),
                                   tol=float(tol), only_below=only_below, progress=progress,
-                                  boundary=boundary, surface_tolerance=surface_tolerance)
+                                  boundary=boundary, surface_tolerance=surface_tolerance,
+                                  threads=int(threads or 0))
     if seed is not None:
         kwargs["seed"] = int(seed)
     raw = dict(mesh.smooth(**kwargs))
@@ -266,6 +271,7 @@ def smooth(
     seed: Optional[int] = None,
     boundary: str = "slide",
     surface_tolerance: Optional[float] = None,
+    threads: Optional[int] = None,
 ) -> Tuple[np.ndarray, SmoothReport]:
     """Smooths a triangle / quad / tetrahedral (or d-simplex) mesh; the domain never changes.
 
@@ -327,6 +333,10 @@ def smooth(
         convex constraint: the placement stays a global optimum). The area or volume then
         changes slightly; ``report.domain`` gives the change and the largest distance from the
         input surface. At most 0.5; default: curved boundaries stay.
+    threads : int, optional
+        Threads of the sweeps (default: one per core). The sweeps go colour by colour (no two
+        vertices of a colour share a cell) and the output is the same, bit for bit, for any
+        number of threads.
 
     Returns
     -------
@@ -345,7 +355,7 @@ def smooth(
     return _smooth_core(pts, blocks, method=method, measure=measure, criterion=criterion, sweeps=sweeps,
                         tol=tol, fixed=mask, only_below=only_below, allow_inverted=allow_inverted,
                         progress=progress, seed=seed, cell_ids=None, boundary=boundary,
-                        surface_tolerance=surface_tolerance)
+                        surface_tolerance=surface_tolerance, threads=threads)
 
 
 def _quality_core(points: np.ndarray, blocks: Blocks, cell_ids: np.ndarray) -> QualityReport:
@@ -449,6 +459,7 @@ def smooth_mesh(
     seed: Optional[int] = None,
     boundary: str = "slide",
     surface_tolerance: Optional[float] = None,
+    threads: Optional[int] = None,
 ) -> Tuple[Any, SmoothReport]:
     """Smooths a :class:`meshio.Mesh`, or a ``pyvista.UnstructuredGrid`` / ``pyvista.PolyData``;
     returns a new mesh of the same type with the same cells and data.
@@ -466,7 +477,8 @@ def smooth_mesh(
 
     kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=criterion, sweeps=sweeps, tol=tol,
                                   only_below=only_below, allow_inverted=allow_inverted, progress=progress,
-                                  seed=seed, boundary=boundary, surface_tolerance=surface_tolerance)
+                                  seed=seed, boundary=boundary, surface_tolerance=surface_tolerance,
+                                  threads=threads)
     if _pyvista.is_pyvista(mesh):
         _pyvista.check(mesh)
         pts = as_points(_pyvista.points(mesh))

@@ -111,9 +111,38 @@ class Mesh:
         progress: Optional[Callable[[SweepStats], Union[bool, None]]] = None,
         boundary: str = "fixed",
         surface_tolerance: Optional[float] = None,
+        threads: int = 0,
     ) -> SmoothResult:
         """Smooths in place and returns the report. If the progress callback returns False
-        (StoppedError), on Ctrl-C (KeyboardInterrupt) or any error, the coordinates are restored."""
+        (StoppedError), on Ctrl-C (KeyboardInterrupt) or any error, the coordinates are restored.
+        threads: 0 for one per core; the output does not depend on it."""
+    def smooth_partition(
+        self,
+        comm: Any,
+        global_ids: np.ndarray,
+        owned: np.ndarray,
+        owned_cells: np.ndarray,
+        colours: np.ndarray,
+        send: List[np.ndarray],
+        recv: List[np.ndarray],
+        method: str = "smart-laplace",
+        measure: Optional[str] = None,
+        criterion: Optional[List[Tuple[str, float]]] = None,
+        sweeps: int = 20,
+        tol: float = 1e-6,
+        only_below: Optional[float] = None,
+        seed: int = ...,
+        progress: Optional[Callable[[SweepStats], Union[bool, None]]] = None,
+        boundary: str = "fixed",
+        surface_tolerance: Optional[float] = None,
+        threads: int = 0,
+    ) -> SmoothResult:
+        """Smooths this mesh as one piece of a distributed mesh: comm has allreduce_max,
+        allreduce_sum, allreduce_sum_f64 and exchange(colour, rows); global_ids, owned,
+        colours per local vertex, owned_cells per local cell, send / recv per colour."""
 
 def measures() -> List[MeasureInfo]: ...
+def colour_vertices(n_vertices: int, blocks: List[Tuple[str, np.ndarray]],
+                    global_ids: Optional[np.ndarray] = None) -> Tuple[np.ndarray, int]: ...
+def colour_key(global_ids: np.ndarray) -> np.ndarray: ...
 def criteria() -> List[CriterionInfo]: ...

@@ -16,6 +16,9 @@
 //! baseline, `paired_ratio` the median of the later sweeps' ratios. Measured next to each
 //! other, the two see the same state of a shared machine, whose speed can change by a factor
 //! of two from one second to the next.
+//!
+//! The optimal runs use `QCSMOOTH_THREADS` threads (default: every core the process may run
+//! on; `bench/run.py` pins itself to one core).
 
 use std::time::Instant;
 
@@ -67,6 +70,7 @@ fn main() {
             tol: 0.0,
             only_below,
             criterion: vec![(criterion.to_string(), 1.0)],
+            threads: std::env::var("QCSMOOTH_THREADS").ok().and_then(|t| t.parse().ok()).unwrap_or(0),
             ..Default::default()
         };
         // (The input itself: no third copy of the mesh in the peak memory.)

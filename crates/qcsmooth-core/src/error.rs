@@ -40,6 +40,10 @@ pub enum Error {
     /// Invalid option value.
     #[error("invalid option: {0}")]
     InvalidOption(String),
+    /// A collective operation of a distributed run failed (a process gave arrays of the
+    /// wrong size, or its communication layer raised).
+    #[error("collective operation failed: {0}")]
+    Collective(String),
     /// The run was interrupted by the progress callback (e.g. Ctrl-C).
     #[error("interrupted")]
     Interrupted,

@@ -13,8 +13,8 @@ use qcsmooth_core::criteria::{
 };
 use qcsmooth_core::mesh::BuildOptions;
 use qcsmooth_core::options::{Method, SmoothOptions};
-use qcsmooth_core::smooth::optimal::optimal;
 use qcsmooth_core::smooth::colour::colour_vertices;
+use qcsmooth_core::smooth::optimal::optimal;
 use qcsmooth_core::smooth::schedule::star_worsts;
 use qcsmooth_core::smooth::SweepStats;
 use qcsmooth_core::{CellKind, Mesh};

@@ -1,6 +1,6 @@
 //! The `Mesh` class and module-level functions of `qcsmooth._core`.
 
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
@@ -12,10 +12,14 @@ use qcsmooth_core::mesh::frame::PlaneFrame;
 use qcsmooth_core::mesh::{cell_validity, BuildOptions, CellKind, Diagnostics, Mesh, Validity};
 use qcsmooth_core::options::{self, Method, SmoothOptions};
 use qcsmooth_core::quality::{mesh_measure, Measure};
-use qcsmooth_core::smooth::{smooth, SmoothReport, SweepStats};
+use qcsmooth_core::smooth::colour::{
+    colour_blocks as core_colour_blocks, colour_key as core_colour_key, Colouring,
+};
+use qcsmooth_core::smooth::partition::{Collective, Partition};
+use qcsmooth_core::smooth::{smooth, smooth_partitioned, SmoothReport, SweepStats};
 
 use crate::convert::{bool_mask, conn_flat, points_flat, to_points};
-use crate::error::{to_py, InvalidOptionError, UnsupportedCellError};
+use crate::error::{to_py, IndexRangeError, InvalidOptionError, UnsupportedCellError};
 
 /// A validated mesh: planar triangles/quads (2 or 3 input coordinates) or tetrahedra.
 #[pyclass(name = "Mesh", module = "qcsmooth._core")]
@@ -137,6 +141,154 @@ impl PyMesh {
         d.set_item("pivots", p.pivots)?;
         d.set_item("moved_by", p.moved_by)?;
         Ok(d)
+    }
+}
+
+/// The core's options from the keywords of `smooth`.
+#[allow(clippy::too_many_arguments)]
+fn smooth_options(
+    method: &str,
+    measure: Option<String>,
+    criterion: Option<Vec<(String, f64)>>,
+    sweeps: usize,
+    tol: f64,
+    only_below: Option<f64>,
+    seed: u64,
+    boundary: &str,
+    surface_tolerance: Option<f64>,
+    threads: usize,
+) -> PyResult<SmoothOptions> {
+    let boundary = options::Boundary::from_name(boundary).ok_or_else(|| {
+        InvalidOptionError::new_err(format!("unknown boundary '{boundary}' (known: fixed, slide)"))
+    })?;
+    let method = Method::from_name(method).ok_or_else(|| {
+        InvalidOptionError::new_err(format!(
+            "unknown method '{method}' (known: laplace, smart-laplace, optimal, combined)"
+        ))
+    })?;
+    Ok(SmoothOptions {
+        method,
+        measure,
+        criterion: criterion.unwrap_or_default(),
+        sweeps,
+        tol,
+        only_below,
+        seed,
+        boundary,
+        surface_tolerance,
+        threads,
+    })
+}
+
+/// Calls the Python progress callback (if any) after a sweep, with the GIL; `false` stops the
+/// run (the callback said so, raised, or Ctrl-C arrived: the exception is kept in `py_err`).
+fn progress_call(progress: Option<&Py<PyAny>>, s: &SweepStats, py_err: &mut Option<PyErr>) -> bool {
+    Python::attach(|py| {
+        if let Err(e) = py.check_signals() {
+            *py_err = Some(e);
+            return false;
+        }
+        if let Some(p) = progress {
+            let arg = match sweep_dict(py, s) {
+                Ok(d) => d,
+                Err(e) => {
+                    *py_err = Some(e);
+                    return false;
+                }
+            };
+            match p.call1(py, (arg,)) {
+                Ok(r) => {
+                    let r = r.bind(py);
+                    if !r.is_none() && !r.is_truthy().unwrap_or(true) {
+                        return false;
+                    }
+                }
+                Err(e) => {
+                    *py_err = Some(e);
+                    return false;
+                }
+            }
+        }
+        true
+    })
+}
+
+/// The collective operations of a distributed run, performed by a Python object (mpi4py
+/// underneath); a Python exception is kept in `err` and ends the run.
+struct PyCollective<'a> {
+    comm: &'a Py<PyAny>,
+    err: &'a mut Option<PyErr>,
+}
+
+impl PyCollective<'_> {
+    /// Calls `method(array, *extra)` and copies the returned array (of `out.len()` values)
+    /// into `out`.
+    fn call<T: numpy::Element + Copy>(
+        &mut self,
+        method: &str,
+        head: Option<usize>,
+        data: &[T],
+        shape: Option<[usize; 2]>,
+        out: &mut [T],
+    ) -> qcsmooth_core::Result<()> {
+        let comm = self.comm;
+        let r: PyResult<()> = Python::attach(|py| {
+            let a = PyArray1::from_slice(py, data);
+            let a = match shape {
+                Some(s) => a.reshape(s)?.into_any(),
+                None => a.into_any(),
+            };
+            let res = match head {
+                Some(c) => comm.call_method1(py, method, (c, a))?,
+                None => comm.call_method1(py, method, (a,))?,
+            };
+            let np = py.import("numpy")?;
+            let flat = np.call_method1("ravel", (res.bind(py),))?;
+            let flat: PyReadonlyArray1<'_, T> = flat.extract().map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(format!(
+                    "comm.{method} returned an array of another dtype than it was given"
+                ))
+            })?;
+            let got = flat.as_slice()?;
+            if got.len() != out.len() {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "comm.{method} returned {} values, {} expected",
+                    got.len(),
+                    out.len()
+                )));
+            }
+            out.copy_from_slice(got);
+            Ok(())
+        });
+        r.map_err(|e| {
+            let msg = e.to_string();
+            *self.err = Some(e);
+            qcsmooth_core::Error::Collective(msg)
+        })
+    }
+}
+
+impl Collective for PyCollective<'_> {
+    fn max_f64(&mut self, xs: &mut [f64]) -> qcsmooth_core::Result<()> {
+        let d = xs.to_vec();
+        self.call("allreduce_max", None, &d, None, xs)
+    }
+    fn sum_u64(&mut self, xs: &mut [u64]) -> qcsmooth_core::Result<()> {
+        let d = xs.to_vec();
+        self.call("allreduce_sum", None, &d, None, xs)
+    }
+    fn sum_f64(&mut self, xs: &mut [f64]) -> qcsmooth_core::Result<()> {
+        let d = xs.to_vec();
+        self.call("allreduce_sum_f64", None, &d, None, xs)
+    }
+    fn exchange(
+        &mut self,
+        colour: usize,
+        width: usize,
+        send: &[f64],
+        recv: &mut [f64],
+    ) -> qcsmooth_core::Result<()> {
+        self.call("exchange", Some(colour), send, Some([send.len() / width.max(1), width]), recv)
     }
 }
 
@@ -355,7 +507,8 @@ impl PyMesh {
 
     /// Smooths the mesh in place; returns the run's report as a dict. On any error, or
     /// Ctrl-C (KeyboardInterrupt), the coordinates are restored to what they were.
-    #[pyo3(signature = (method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None, boundary="fixed", surface_tolerance=None))]
+    /// `threads`: threads of the sweeps (0: one per core); the output does not depend on it.
+    #[pyo3(signature = (method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None, boundary="fixed", surface_tolerance=None, threads=0))]
     #[allow(clippy::too_many_arguments)]
     fn smooth<'py>(
         &mut self,
@@ -370,60 +523,25 @@ impl PyMesh {
         progress: Option<Py<PyAny>>,
         boundary: &str,
         surface_tolerance: Option<f64>,
+        threads: usize,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let boundary = options::Boundary::from_name(boundary).ok_or_else(|| {
-            InvalidOptionError::new_err(format!("unknown boundary '{boundary}' (known: fixed, slide)"))
-        })?;
-        let method = Method::from_name(method).ok_or_else(|| {
-            InvalidOptionError::new_err(format!(
-                "unknown method '{method}' (known: laplace, smart-laplace, optimal, combined)"
-            ))
-        })?;
-        let opts = SmoothOptions {
+        let opts = smooth_options(
             method,
             measure,
-            criterion: criterion.unwrap_or_default(),
+            criterion,
             sweeps,
             tol,
             only_below,
             seed,
             boundary,
             surface_tolerance,
-        };
+            threads,
+        )?;
         let saved = self.mesh.coords().to_vec();
         let mut py_err: Option<PyErr> = None;
         let mesh = &mut self.mesh;
         let result = py.detach(|| {
-            let mut cb = |s: &SweepStats| -> bool {
-                Python::attach(|py| {
-                    if let Err(e) = py.check_signals() {
-                        py_err = Some(e);
-                        return false;
-                    }
-                    if let Some(p) = &progress {
-                        let arg = match sweep_dict(py, s) {
-                            Ok(d) => d,
-                            Err(e) => {
-                                py_err = Some(e);
-                                return false;
-                            }
-                        };
-                        match p.call1(py, (arg,)) {
-                            Ok(r) => {
-                                let r = r.bind(py);
-                                if !r.is_none() && !r.is_truthy().unwrap_or(true) {
-                                    return false;
-                                }
-                            }
-                            Err(e) => {
-                                py_err = Some(e);
-                                return false;
-                            }
-                        }
-                    }
-                    true
-                })
-            };
+            let mut cb = |s: &SweepStats| progress_call(progress.as_ref(), s, &mut py_err);
             smooth(mesh, &opts, &mut cb)
         });
         match result {
@@ -431,6 +549,86 @@ impl PyMesh {
             Err(e) => {
                 self.mesh.coords_mut().copy_from_slice(&saved);
                 Err(py_err.unwrap_or_else(|| to_py(e)))
+            }
+        }
+    }
+
+    /// Smooths this mesh as one piece of a distributed mesh (see the core's
+    /// `smooth::partition`): `comm` has methods `allreduce_max(float64 array)`,
+    /// `allreduce_sum(uint64 array)`, `allreduce_sum_f64(float64 array)` (elementwise global
+    /// reductions returning arrays of the same length) and `exchange(colour, values)` (the
+    /// `(len(send[colour]), w)` float64 rows of the owned interface vertices of that colour
+    /// in; the `(len(recv[colour]), w)` rows of the local copies out). `global_ids`, `owned`
+    /// (per local vertex), `owned_cells` (per local cell), `colours` (the global colouring,
+    /// per local vertex), `send` and `recv` (one uint32 array of local ids per colour) describe
+    /// the piece. The other keywords are those of `smooth`. Every process must call this with
+    /// its piece and the same options.
+    #[pyo3(signature = (comm, global_ids, owned, owned_cells, colours, send, recv, method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None, boundary="fixed", surface_tolerance=None, threads=0))]
+    #[allow(clippy::too_many_arguments)]
+    fn smooth_partition<'py>(
+        &mut self,
+        py: Python<'py>,
+        comm: Py<PyAny>,
+        global_ids: PyReadonlyArray1<'_, u64>,
+        owned: PyReadonlyArray1<'_, bool>,
+        owned_cells: PyReadonlyArray1<'_, bool>,
+        colours: PyReadonlyArray1<'_, u32>,
+        send: Vec<PyReadonlyArray1<'_, u32>>,
+        recv: Vec<PyReadonlyArray1<'_, u32>>,
+        method: &str,
+        measure: Option<String>,
+        criterion: Option<Vec<(String, f64)>>,
+        sweeps: usize,
+        tol: f64,
+        only_below: Option<f64>,
+        seed: u64,
+        progress: Option<Py<PyAny>>,
+        boundary: &str,
+        surface_tolerance: Option<f64>,
+        threads: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let opts = smooth_options(
+            method,
+            measure,
+            criterion,
+            sweeps,
+            tol,
+            only_below,
+            seed,
+            boundary,
+            surface_tolerance,
+            threads,
+        )?;
+        let colour: Vec<u32> = colours.as_array().to_vec();
+        let n_colours = send.len();
+        if recv.len() != n_colours {
+            return Err(InvalidOptionError::new_err(format!(
+                "send has {n_colours} lists, recv {}: one per colour each",
+                recv.len()
+            )));
+        }
+        let part = Partition {
+            global_ids: global_ids.as_array().to_vec(),
+            owned: owned.as_array().to_vec(),
+            owned_cells: owned_cells.as_array().to_vec(),
+            colouring: Colouring { colour, n_colours },
+            send: send.iter().map(|a| a.as_array().to_vec()).collect(),
+            recv: recv.iter().map(|a| a.as_array().to_vec()).collect(),
+        };
+        let saved = self.mesh.coords().to_vec();
+        let mut py_err: Option<PyErr> = None;
+        let mut comm_err: Option<PyErr> = None;
+        let mesh = &mut self.mesh;
+        let result = py.detach(|| {
+            let mut coll = PyCollective { comm: &comm, err: &mut comm_err };
+            let mut cb = |s: &SweepStats| progress_call(progress.as_ref(), s, &mut py_err);
+            smooth_partitioned(mesh, &opts, &part, &mut coll, &mut cb)
+        });
+        match result {
+            Ok(r) => report_dict(py, &r),
+            Err(e) => {
+                self.mesh.coords_mut().copy_from_slice(&saved);
+                Err(comm_err.or(py_err).unwrap_or_else(|| to_py(e)))
             }
         }
     }
@@ -495,8 +693,61 @@ fn criteria(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     Ok(out)
 }
 
+/// The colouring priority of each global vertex id (see the core's `smooth::colour`): the
+/// sweeps' greedy colouring takes the vertices in increasing (key, id).
+#[pyfunction]
+fn colour_key<'py>(py: Python<'py>, global_ids: PyReadonlyArray1<'_, u64>) -> Bound<'py, PyArray1<u64>> {
+    let k: Vec<u64> = global_ids.as_array().iter().map(|&g| core_colour_key(g)).collect();
+    PyArray1::from_vec(py, k)
+}
+
+/// The sweeps' vertex colouring of the mesh with `n_vertices` vertices and cell `blocks`
+/// (list of (kind, (m, k) int array)), the vertices with global ids `global_ids` (default:
+/// their indices): (colours uint32 array, number of colours). The same as the colouring a
+/// single-process run of that mesh uses.
+#[pyfunction]
+#[pyo3(signature = (n_vertices, blocks, global_ids=None))]
+fn colour_vertices<'py>(
+    py: Python<'py>,
+    n_vertices: usize,
+    blocks: &Bound<'_, PyAny>,
+    global_ids: Option<PyReadonlyArray1<'_, u64>>,
+) -> PyResult<(Bound<'py, PyArray1<u32>>, usize)> {
+    let mut conns: Vec<(usize, Vec<i64>)> = Vec::new();
+    for item in blocks.try_iter()? {
+        let item = item?;
+        let tup = item.cast::<PyTuple>().map_err(|_| {
+            InvalidOptionError::new_err("blocks must be a list of (kind, connectivity) pairs")
+        })?;
+        let name: String = tup.get_item(0)?.extract()?;
+        let kind = CellKind::from_name(&name)
+            .ok_or_else(|| UnsupportedCellError::new_err(format!("unsupported cell type '{name}'")))?;
+        let conn = conn_flat(&tup.get_item(1)?, kind.n_nodes(), &name)?;
+        if let Some(&bad) = conn.iter().find(|&&u| u < 0 || u as usize >= n_vertices) {
+            return Err(IndexRangeError::new_err(format!(
+                "a {name} cell refers to vertex {bad}, but the mesh has {n_vertices} vertices"
+            )));
+        }
+        conns.push((kind.n_nodes(), conn));
+    }
+    let gids: Option<Vec<u64>> = global_ids.map(|g| g.as_array().to_vec());
+    if let Some(g) = &gids {
+        if g.len() != n_vertices {
+            return Err(InvalidOptionError::new_err(format!(
+                "global_ids has {} entries, the mesh {n_vertices} vertices",
+                g.len()
+            )));
+        }
+    }
+    let refs: Vec<(usize, &[i64])> = conns.iter().map(|(k, c)| (*k, c.as_slice())).collect();
+    let col = py.detach(|| core_colour_blocks(n_vertices, &refs, gids.as_deref()));
+    Ok((PyArray1::from_vec(py, col.colour), col.n_colours))
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMesh>()?;
+    m.add_function(wrap_pyfunction!(colour_vertices, m)?)?;
+    m.add_function(wrap_pyfunction!(colour_key, m)?)?;
     m.add_function(wrap_pyfunction!(measures, m)?)?;
     m.add_function(wrap_pyfunction!(criteria, m)?)?;
     Ok(())

@@ -49,6 +49,7 @@ pub(crate) fn to_py(e: Error) -> PyErr {
         Error::NonManifold(_) => NonManifoldError::new_err(msg),
         Error::Inverted(_) => InvertedElementsError::new_err(msg),
         Error::InvalidOption(_) => InvalidOptionError::new_err(msg),
+        Error::Collective(_) => QcsmoothError::new_err(msg),
         // Ctrl-C arrives as the KeyboardInterrupt raised by check_signals (kept by the caller);
         // an Interrupted without it means the progress callback returned False.
         Error::Interrupted => {

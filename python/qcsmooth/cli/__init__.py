@@ -167,6 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "(no two of its boundary faces more than 45 degrees apart) may leave the input surface by at "
                    f"most EPS times its local edge length, EPS in (0, {MAX_SURFACE_TOLERANCE:g}]; "
                    "corners and ridges stay (default: curved boundaries stay)")
+    s.add_argument("--threads", type=_pos_int, metavar="N",
+                   help="threads of the sweeps (default: every core); the output is the same for any N")
     s.add_argument("--allow-inverted", action="store_true",
                    help="accept inverted input elements and leave them (and their vertices) alone")
     s.add_argument("-r", "--report", metavar="PNG", help="also write a before/after figure")

@@ -723,7 +723,12 @@ impl Spec {
     /// [`Spec::parse`] for a piece of a larger mesh: `cells`, the cell kinds of the whole
     /// mesh, and `hv`, every local vertex's mean incident edge length in the whole mesh (its
     /// frozen length scale), replace what the piece alone would give.
-    pub fn parse_with(items: &[(String, f64)], mesh: &Mesh, cells: quad::Cells, hv: Vec<f64>) -> Result<Spec> {
+    pub fn parse_with(
+        items: &[(String, f64)],
+        mesh: &Mesh,
+        cells: quad::Cells,
+        hv: Vec<f64>,
+    ) -> Result<Spec> {
         let mut terms: Vec<(Criterion, f64)> = Vec::new();
         for (name, w) in items {
             let c = Criterion::from_name(name.trim()).ok_or_else(|| {

@@ -42,9 +42,9 @@ impl Colouring {
     pub fn is_proper(&self, mesh: &Mesh) -> bool {
         (0..mesh.n_cells()).all(|c| {
             let n = mesh.cell(c);
-            n.iter().enumerate().all(|(i, &a)| {
-                n[i + 1..].iter().all(|&b| self.colour[a as usize] != self.colour[b as usize])
-            })
+            n.iter()
+                .enumerate()
+                .all(|(i, &a)| n[i + 1..].iter().all(|&b| self.colour[a as usize] != self.colour[b as usize]))
         })
     }
 }
@@ -52,7 +52,46 @@ impl Colouring {
 /// The greedy colouring of `mesh` in the order of [`colour_key`] (see the module docs);
 /// `gids` are the vertices' global ids (`None`: their indices).
 pub fn colour_vertices(mesh: &Mesh, gids: Option<&[u64]>) -> Colouring {
-    let n = mesh.n_vertices();
+    greedy(mesh.n_vertices(), gids, |v, f| {
+        for &c in mesh.cells_of(v) {
+            mesh.cell(c as usize).iter().for_each(|&u| f(u));
+        }
+    })
+}
+
+/// [`colour_vertices`] of the mesh whose cells are the rows of `blocks` (`(nodes per cell,
+/// flat connectivity)`) over `n` vertices, without building the mesh (the same colours:
+/// they depend only on which vertices share a cell). Node ids must be in `0..n`.
+pub fn colour_blocks(n: usize, blocks: &[(usize, &[i64])], gids: Option<&[u64]>) -> Colouring {
+    // Vertex -> cells, as CSR over the concatenated rows.
+    let rows: Vec<&[i64]> = blocks.iter().flat_map(|&(k, c)| c.chunks_exact(k.max(1))).collect();
+    let mut off = vec![0usize; n + 1];
+    for r in &rows {
+        for &u in *r {
+            off[u as usize + 1] += 1;
+        }
+    }
+    for v in 0..n {
+        off[v + 1] += off[v];
+    }
+    let mut fill = off.clone();
+    let mut of = vec![0u32; off[n]];
+    for (c, r) in rows.iter().enumerate() {
+        for &u in *r {
+            of[fill[u as usize]] = c as u32;
+            fill[u as usize] += 1;
+        }
+    }
+    greedy(n, gids, |v, f| {
+        for &c in &of[off[v]..off[v + 1]] {
+            rows[c as usize].iter().for_each(|&u| f(u as u32));
+        }
+    })
+}
+
+/// The greedy colouring of `n` vertices in the order of [`colour_key`]; `conflicts(v, f)`
+/// calls `f` on every vertex sharing a cell with v (v itself and repeats allowed).
+fn greedy(n: usize, gids: Option<&[u64]>, conflicts: impl Fn(usize, &mut dyn FnMut(u32))) -> Colouring {
     let gid = |v: usize| gids.map_or(v as u64, |g| g[v]);
     let mut order: Vec<(u64, u64, u32)> = (0..n).map(|v| (colour_key(gid(v)), gid(v), v as u32)).collect();
     order.sort_unstable();
@@ -64,24 +103,21 @@ pub fn colour_vertices(mesh: &Mesh, gids: Option<&[u64]>) -> Colouring {
         let v = v as usize;
         let mut small: u64 = 0;
         taken.clear();
-        for &c in mesh.cells_of(v) {
-            for &u in mesh.cell(c as usize) {
-                let k = colour[u as usize];
-                if k == NONE || u as usize == v {
-                    continue;
-                }
-                if k < 64 {
-                    small |= 1 << k;
-                } else {
-                    taken.push(k);
-                }
+        conflicts(v, &mut |u| {
+            let k = colour[u as usize];
+            if k == NONE || u as usize == v {
+                return;
             }
-        }
+            if k < 64 {
+                small |= 1 << k;
+            } else {
+                taken.push(k);
+            }
+        });
         let mut k = (!small).trailing_zeros();
         if k == 64 {
             taken.sort_unstable();
             taken.dedup();
-            k = 64;
             for &t in &taken {
                 if t == k {
                     k += 1;
@@ -125,5 +161,10 @@ mod tests {
         let gids: Vec<u64> = (0..mesh.n_vertices() as u64).map(|v| v * 7 + 3).collect();
         let col2 = colour_vertices(&mesh, Some(&gids));
         assert!(col2.is_proper(&mesh));
+        // From the bare connectivity: the same colours.
+        let conn: Vec<i64> =
+            (0..mesh.n_cells()).flat_map(|c| mesh.cell(c).iter().map(|&u| u as i64)).collect();
+        assert_eq!(colour_blocks(mesh.n_vertices(), &[(3, &conn)], None), col);
+        assert_eq!(colour_blocks(mesh.n_vertices(), &[(3, &conn)], Some(&gids)), col2);
     }
 }

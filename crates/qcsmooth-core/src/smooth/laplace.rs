@@ -190,7 +190,12 @@ fn laplace_move(mesh: &Mesh, v: usize) -> Option<([f64; MAX_MESH_DIM], f64)> {
 
 /// The smart-Laplacian move of free vertex `v`: `None` when it is not visited (`only_below`),
 /// else whether and where it moves (and by how much, relative to its mean edge length).
-fn smart_move(mesh: &Mesh, v: usize, m: Measure, only_below: Option<f64>) -> Option<Option<([f64; MAX_MESH_DIM], f64)>> {
+fn smart_move(
+    mesh: &Mesh,
+    v: usize,
+    m: Measure,
+    only_below: Option<f64>,
+) -> Option<Option<([f64; MAX_MESH_DIM], f64)>> {
     let d = mesh.dim();
     let mut c = [0.0f64; MAX_MESH_DIM];
     if !centroid(mesh, v, &mut c[..d]) {
@@ -264,13 +269,17 @@ fn run_coloured(
     for k in 1..=opts.sweeps {
         let mut stats = SweepStats { sweep: k, ..Default::default() };
         for (colour, verts) in &steps {
-            let moves = ctx.par_map(verts, || (), |_, v| {
-                if smart {
-                    smart_move(mesh, v, m, only_below)
-                } else {
-                    Some(laplace_move(mesh, v))
-                }
-            });
+            let moves = ctx.par_map(
+                verts,
+                || (),
+                |_, v| {
+                    if smart {
+                        smart_move(mesh, v, m, only_below)
+                    } else {
+                        Some(laplace_move(mesh, v))
+                    }
+                },
+            );
             for (&v, mv) in verts.iter().zip(moves) {
                 let v = v as usize;
                 let Some(mv) = mv else { continue };

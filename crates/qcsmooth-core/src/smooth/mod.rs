@@ -142,7 +142,12 @@ pub fn smooth_partitioned(
     smooth_in(mesh, opts, &mut ctx, progress)
 }
 
-fn smooth_in(mesh: &mut Mesh, opts: &SmoothOptions, ctx: &mut Ctx<'_>, progress: &mut Progress) -> Result<SmoothReport> {
+fn smooth_in(
+    mesh: &mut Mesh,
+    opts: &SmoothOptions,
+    ctx: &mut Ctx<'_>,
+    progress: &mut Progress,
+) -> Result<SmoothReport> {
     match opts.method {
         Method::Laplace => laplace::laplace_in(mesh, opts, ctx, progress),
         Method::SmartLaplace => laplace::smart_laplace_in(mesh, opts, ctx, progress),
@@ -287,7 +292,8 @@ impl Ctx<'_> {
         }
         use crate::mesh::CellKind;
         let kinds = mesh.kinds_present();
-        let mut has = [kinds.contains(&CellKind::Quad) as u8 as f64, kinds.contains(&CellKind::Triangle) as u8 as f64];
+        let mut has =
+            [kinds.contains(&CellKind::Quad) as u8 as f64, kinds.contains(&CellKind::Triangle) as u8 as f64];
         self.coll.max_f64(&mut has)?;
         let cells = match (has[0] > 0.0, has[1] > 0.0) {
             (true, true) => crate::criteria::quad::Cells::Mixed,
@@ -317,7 +323,12 @@ impl Ctx<'_> {
     /// `n_head` of them first, colour by colour, then the others; within each part the colours
     /// in decreasing order of their worst vertex (ties by colour). Rankings break ties by
     /// global id.
-    pub(crate) fn sweep_steps(&mut self, scored: &[(usize, f64)], n_visit: u64, n_head: u64) -> Result<Vec<Step>> {
+    pub(crate) fn sweep_steps(
+        &mut self,
+        scored: &[(usize, f64)],
+        n_visit: u64,
+        n_head: u64,
+    ) -> Result<Vec<Step>> {
         let gid = &self.part.global_ids;
         let keys: Vec<u128> = scored.iter().map(|&(v, t)| rank_key(t, gid[v])).collect();
         let n_scored = self.sum(scored.len() as u64)?;
@@ -347,7 +358,12 @@ impl Ctx<'_> {
     /// After a step of `colour`: sends the owned interface vertices' positions, updates the
     /// local copies of the vertices moved elsewhere, and lists those that changed in
     /// `changed`.
-    pub(crate) fn exchange_positions(&mut self, mesh: &mut Mesh, colour: usize, changed: &mut Vec<u32>) -> Result<()> {
+    pub(crate) fn exchange_positions(
+        &mut self,
+        mesh: &mut Mesh,
+        colour: usize,
+        changed: &mut Vec<u32>,
+    ) -> Result<()> {
         changed.clear();
         if self.coll.is_single() {
             return Ok(());

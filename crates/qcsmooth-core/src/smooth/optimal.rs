@@ -499,12 +499,13 @@ struct Worker {
     slide: SlideWorkspace,
 }
 
-/// The outcome of one visit in a colour step.
+/// The outcome of one visit in a colour step (inline, no allocation per vertex).
+#[allow(clippy::large_enum_variant)]
 enum Visit {
     /// The star is as when the vertex last stayed: it stays again (approximate flag of then).
     Reused(bool),
     /// A placement, and the vertex's warm-start hint after it (planar triangles).
-    Placed(Box<Placed>, SupportHint),
+    Placed(Placed, SupportHint),
 }
 
 fn run(
@@ -634,7 +635,8 @@ fn run(
                 fraction_count(n_scored as usize, keep as f64 / n_scored as f64) as u64
             }
         };
-        let steps = ctx.sweep_steps(&scored, n_visit, fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64)?;
+        let steps =
+            ctx.sweep_steps(&scored, n_visit, fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64)?;
         let mut stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
         let (mut n_local, mut n_approx) = (0u64, 0u64);
         for (colour, verts) in &steps {
@@ -652,13 +654,20 @@ fn run(
                     let t_before = star_worst(mesh, v, bad_ref);
                     let mut hint = hints_ref.get(v).copied().unwrap_or_default();
                     let p = if curved[v] {
-                        place_on_curved(mesh, bound.as_ref().expect("curved vertices need a surface"), v, spec, &place_opts, t_before)?
+                        place_on_curved(
+                            mesh,
+                            bound.as_ref().expect("curved vertices need a surface"),
+                            v,
+                            spec,
+                            &place_opts,
+                            t_before,
+                        )?
                     } else if mesh.is_fixed(v) {
                         slide_on_boundary(mesh, v, spec, &place_opts, t_before, &mut w.slide)?
                     } else {
                         w.placer.place(mesh, v, spec, &place_opts, t_before, &mut hint)?
                     };
-                    Ok(Visit::Placed(Box::new(p), hint))
+                    Ok(Visit::Placed(p, hint))
                 },
             );
             let dim = mesh.dim();

@@ -231,7 +231,8 @@ mod tests {
     #[test]
     fn ranking_keys_order_worse_first_then_by_id() {
         let vals = [3.0, -1.0, f64::NEG_INFINITY, 0.0, -0.0, 7.5, 3.0, 1e-300, -1e300];
-        let mut entries: Vec<(f64, u64)> = vals.iter().enumerate().map(|(i, &t)| (t, 10 - i as u64)).collect();
+        let mut entries: Vec<(f64, u64)> =
+            vals.iter().enumerate().map(|(i, &t)| (t, 10 - i as u64)).collect();
         entries.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         let keys: Vec<u128> = entries.iter().map(|&(t, g)| rank_key(t, g)).collect();
         assert!(keys.windows(2).all(|w| w[0] < w[1]));
@@ -253,7 +254,13 @@ mod tests {
             let handles: Vec<_> = (0..n_proc)
                 .map(|p| {
                     // Uneven parts, one of them empty for the first process.
-                    let part: Vec<u128> = all.iter().copied().enumerate().filter(|(i, _)| p > 0 && i % 2 == p - 1).map(|(_, x)| x).collect();
+                    let part: Vec<u128> = all
+                        .iter()
+                        .copied()
+                        .enumerate()
+                        .filter(|(i, _)| p > 0 && i % 2 == p - 1)
+                        .map(|(_, x)| x)
+                        .collect();
                     let mut coll = Threads { acc: acc.clone(), barrier: barrier.clone() };
                     std::thread::spawn(move || kth_key(&part, k, &mut coll).unwrap())
                 })

@@ -1,0 +1,97 @@
+"""Threads: the coloured sweeps on 1 and 2 threads, and against the serial Gauss–Seidel
+driver they replaced (same machine, same run, runs interleaved).
+
+    python bench/threads.py [--baseline-rev REV] [--quick]
+
+Runs `examples/bench_sweeps optimal KIND N SWEEPS` (one optimal smoothing run, its later
+sweeps' median time and the worst value after the run) with QCSMOOTH_THREADS=1 and =2, and,
+with --baseline-rev, the same example built from that revision (the serial driver) in a
+worktree of its own under target/bench-baseline. Each configuration runs REPEATS times, in
+turn, and the medians are compared. Prints a Markdown section for BENCHMARKS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "target" / "release" / "examples"
+
+
+def build_baseline(rev: str) -> Path:
+    """The bench_sweeps example of revision `rev`, built in a worktree of its own."""
+    wt = ROOT / "target" / "bench-baseline" / rev
+    if not wt.exists():
+        subprocess.run(["git", "worktree", "add", "--detach", "-f", str(wt), rev], cwd=ROOT, check=True,
+                       capture_output=True)
+    env = dict(os.environ, CARGO_TARGET_DIR=str(ROOT / "target" / "bench-baseline" / "target"))
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", "--example", "bench_sweeps"],
+                   cwd=wt, env=env, check=True)
+    return ROOT / "target" / "bench-baseline" / "target" / "release" / "examples" / "bench_sweeps"
+
+
+def run(exe: Path, threads: int, *args: str) -> dict:
+    env = dict(os.environ, QCSMOOTH_THREADS=str(threads))
+    p = subprocess.run([str(exe), *args], capture_output=True, text=True, env=env, cwd=ROOT)
+    if p.returncode != 0:
+        raise SystemExit(f"threads bench: {exe} {' '.join(args)} failed:\n{p.stderr}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline-rev", help="revision of the serial driver to compare with")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--repeats", type=int, default=3)
+    a = ap.parse_args(argv)
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", "--example", "bench_sweeps"],
+                   cwd=ROOT, check=True)
+    new = EXAMPLES / "bench_sweeps"
+    old = build_baseline(a.baseline_rev) if a.baseline_rev else None
+    cases = [("tri", 100_000, 8), ("tet", 30_000, 6)] if a.quick else \
+        [("tri", 10_000, 12), ("tri", 1_000_000, 8), ("tet", 110_592, 6)]
+    rows = []
+    for kind, n, sweeps in cases:
+        configs = [("coloured, 1 thread", new, 1), ("coloured, 2 threads", new, 2)]
+        if old is not None:
+            configs.insert(0, ("serial (before colouring)", old, 1))
+        res: dict[str, list[dict]] = {name: [] for name, _, _ in configs}
+        for _ in range(a.repeats):
+            for name, exe, t in configs:
+                res[name].append(run(exe, t, "optimal", kind, str(n), str(sweeps)))
+        med = {name: statistics.median(r["median_s"] for r in rs) for name, rs in res.items()}
+        base1 = med["coloured, 1 thread"]
+        for name, _, _ in configs:
+            r0 = res[name][0]
+            rows.append((kind, r0["n_vertices"], r0["n_cells"], sweeps, name, med[name] * 1e3,
+                         base1 / med[name], r0["worst"], r0["criterion"]))
+        print(f"# {kind} {n}: " + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in med.items()), file=sys.stderr)
+    lines = [
+        "## Threads",
+        "",
+        "One optimal smoothing run (`min-angle` on triangles, `min-mean-ratio` on tetrahedra; the perturbed "
+        "unit square and cube of the sweep benchmark) per configuration, each repeated "
+        f"{a.repeats} times in turn; `median sweep` is the median over the repeats of each run's median "
+        "later sweep. `speed-up` is relative to the coloured sweeps on one thread in the same run; "
+        "`worst` is the mesh's worst value after the run (degrees for `min-angle`, the mean ratio's badness "
+        "for tetrahedra: lower is better). The coloured output is the same for every thread count "
+        "(tests/smooth_threads.rs). Command: `python bench/threads.py"
+        + (f" --baseline-rev {a.baseline_rev}" if a.baseline_rev else "") + "`.",
+        "",
+        "| mesh | vertices | cells | sweeps | driver | median sweep (ms) | speed-up | worst |",
+        "|---|---:|---:|---:|---|---:|---:|---:|",
+    ]
+    for kind, nv, nc, sw, name, ms, sp, worst, crit in rows:
+        lines.append(f"| {kind} | {nv:,} | {nc:,} | {sw} | {name} | {ms:.2f} | {sp:.2f} | {worst:.4g} |")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
