@@ -47,13 +47,22 @@ def run(exe: Path, threads: int, *args: str) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline-rev", help="revision of the serial driver to compare with")
+    ap.add_argument("--baseline-bin", help="its bench_sweeps example, already built")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args(argv)
+    print("\n".join(section(a.quick, a.repeats, a.baseline_rev, a.baseline_bin)))
+    return 0
+
+
+def section(quick: bool = False, repeats: int = 3, baseline_rev: str | None = None,
+            baseline_bin: str | None = None) -> list[str]:
+    """The Markdown section (see the module docs)."""
+    a = argparse.Namespace(quick=quick, repeats=repeats, baseline_rev=baseline_rev, baseline_bin=baseline_bin)
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", "--example", "bench_sweeps"],
                    cwd=ROOT, check=True)
     new = EXAMPLES / "bench_sweeps"
-    old = build_baseline(a.baseline_rev) if a.baseline_rev else None
+    old = Path(a.baseline_bin) if a.baseline_bin else build_baseline(a.baseline_rev) if a.baseline_rev else None
     cases = [("tri", 100_000, 8), ("tet", 30_000, 6)] if a.quick else \
         [("tri", 10_000, 12), ("tri", 1_000_000, 8), ("tet", 110_592, 6)]
     rows = []
@@ -89,8 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     for kind, nv, nc, sw, name, ms, sp, worst, crit in rows:
         lines.append(f"| {kind} | {nv:,} | {nc:,} | {sw} | {name} | {ms:.2f} | {sp:.2f} | {worst:.4g} |")
-    print("\n".join(lines))
-    return 0
+    return lines
 
 
 if __name__ == "__main__":

@@ -266,20 +266,17 @@ fn run_coloured(
     let only_below = opts.only_below;
     let d = mesh.dim();
     let mut changed = Vec::new();
+    let none = ctx.workers(|| ());
     for k in 1..=opts.sweeps {
         let mut stats = SweepStats { sweep: k, ..Default::default() };
         for (colour, verts) in &steps {
-            let moves = ctx.par_map(
-                verts,
-                || (),
-                |_, v| {
-                    if smart {
-                        smart_move(mesh, v, m, only_below)
-                    } else {
-                        Some(laplace_move(mesh, v))
-                    }
-                },
-            );
+            let moves = ctx.par_map(verts, &none, |_, v| {
+                if smart {
+                    smart_move(mesh, v, m, only_below)
+                } else {
+                    Some(laplace_move(mesh, v))
+                }
+            });
             for (&v, mv) in verts.iter().zip(moves) {
                 let v = v as usize;
                 let Some(mv) = mv else { continue };

@@ -109,6 +109,8 @@ pub mod partition;
 pub mod schedule;
 pub mod stop;
 
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 
 use crate::criteria::Spec;
@@ -193,26 +195,35 @@ pub(crate) struct Ctx<'a> {
 pub(crate) type Step = (usize, Vec<u32>);
 
 impl Ctx<'_> {
+    /// One `W` per thread of the run (scratch space for [`Ctx::par_map`]).
+    pub(crate) fn workers<W>(&self, init: impl Fn() -> W) -> Vec<Mutex<W>> {
+        let n = self.pool.as_ref().map_or(1, |p| p.current_num_threads());
+        (0..n).map(|_| Mutex::new(init())).collect()
+    }
+
     /// `f(worker, v)` for every vertex of `verts`, in parallel when there is a pool; each
-    /// thread's `worker` comes from `init` (scratch space only: results must not depend on
-    /// which worker computes them). The results are in the order of `verts`.
+    /// thread uses its own of `workers` ([`Ctx::workers`]: scratch space only, results must
+    /// not depend on which worker computes them). The results are in the order of `verts`.
     pub(crate) fn par_map<T, W>(
         &self,
         verts: &[u32],
-        init: impl Fn() -> W + Sync + Send,
+        workers: &[Mutex<W>],
         f: impl Fn(&mut W, usize) -> T + Sync + Send,
     ) -> Vec<T>
     where
         T: Send,
+        W: Send,
     {
+        let with = |v: u32| {
+            let i = rayon::current_thread_index().unwrap_or(0) % workers.len();
+            let mut w = workers[i].lock().unwrap_or_else(|e| e.into_inner());
+            f(&mut w, v as usize)
+        };
         match &self.pool {
-            Some(pool) if verts.len() > 1 => pool.install(|| {
-                verts.par_iter().with_min_len(4).map_init(&init, |w, &v| f(w, v as usize)).collect()
-            }),
-            _ => {
-                let mut w = init();
-                verts.iter().map(|&v| f(&mut w, v as usize)).collect()
+            Some(pool) if verts.len() > 1 => {
+                pool.install(|| verts.par_iter().with_min_len(16).map(|&v| with(v)).collect())
             }
+            _ => verts.iter().map(|&v| with(v)).collect(),
         }
     }
 

@@ -442,6 +442,7 @@ fn total_edge_length_run(
         .map(|v| v as u32)
         .collect();
     let steps = ctx.colour_steps(&free)?;
+    let none = ctx.workers(|| ());
     let mut margin = vec![false; mesh.n_vertices()];
     let dim = mesh.dim();
     if !steps.is_empty() {
@@ -449,7 +450,7 @@ fn total_edge_length_run(
             let mut stats = SweepStats { sweep: k, ..Default::default() };
             let mut approximate = 0u64;
             for (colour, verts) in &steps {
-                let placed = ctx.par_map(verts, || (), |_, v| place_weber_vertex(mesh, v, spec));
+                let placed = ctx.par_map(verts, &none, |_, v| place_weber_vertex(mesh, v, spec));
                 for (&v, p) in verts.iter().zip(placed) {
                     let (v, p) = (v as usize, p?);
                     stats.visited += 1;
@@ -598,6 +599,8 @@ fn run(
         Vec::new()
     };
     let mut memo = StayMemo::new(mesh.n_vertices());
+    let workers =
+        ctx.workers(|| Worker { placer: Placer::new(mesh, spec), slide: SlideWorkspace::default() });
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     let mut changed: Vec<u32> = Vec::new();
     let mut step_clock = 0u64;
@@ -642,34 +645,30 @@ fn run(
         for (colour, verts) in &steps {
             step_clock += 1;
             let (bad_ref, memo_ref, hints_ref) = (&bad, &memo, &hints);
-            let visits = ctx.par_map(
-                verts,
-                || Worker { placer: Placer::new(mesh, spec), slide: SlideWorkspace::default() },
-                |w, v| -> Result<Visit> {
-                    if let Some(approximate) = memo_ref.unchanged_stay(mesh, v) {
-                        return Ok(Visit::Reused(approximate));
-                    }
-                    // The star's current worst from the maintained per-cell badness (earlier
-                    // steps have updated the cells of the vertices they moved).
-                    let t_before = star_worst(mesh, v, bad_ref);
-                    let mut hint = hints_ref.get(v).copied().unwrap_or_default();
-                    let p = if curved[v] {
-                        place_on_curved(
-                            mesh,
-                            bound.as_ref().expect("curved vertices need a surface"),
-                            v,
-                            spec,
-                            &place_opts,
-                            t_before,
-                        )?
-                    } else if mesh.is_fixed(v) {
-                        slide_on_boundary(mesh, v, spec, &place_opts, t_before, &mut w.slide)?
-                    } else {
-                        w.placer.place(mesh, v, spec, &place_opts, t_before, &mut hint)?
-                    };
-                    Ok(Visit::Placed(p, hint))
-                },
-            );
+            let visits = ctx.par_map(verts, &workers, |w, v| -> Result<Visit> {
+                if let Some(approximate) = memo_ref.unchanged_stay(mesh, v) {
+                    return Ok(Visit::Reused(approximate));
+                }
+                // The star's current worst from the maintained per-cell badness (earlier
+                // steps have updated the cells of the vertices they moved).
+                let t_before = star_worst(mesh, v, bad_ref);
+                let mut hint = hints_ref.get(v).copied().unwrap_or_default();
+                let p = if curved[v] {
+                    place_on_curved(
+                        mesh,
+                        bound.as_ref().expect("curved vertices need a surface"),
+                        v,
+                        spec,
+                        &place_opts,
+                        t_before,
+                    )?
+                } else if mesh.is_fixed(v) {
+                    slide_on_boundary(mesh, v, spec, &place_opts, t_before, &mut w.slide)?
+                } else {
+                    w.placer.place(mesh, v, spec, &place_opts, t_before, &mut hint)?
+                };
+                Ok(Visit::Placed(p, hint))
+            });
             let dim = mesh.dim();
             for (&v, visit) in verts.iter().zip(visits) {
                 let v = v as usize;
