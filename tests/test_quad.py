@@ -76,6 +76,41 @@ def test_criteria_list_shows_quad_kinds(run_cli):
     assert by_name["min-width"]["kinds"] == ["quad"]
     assert by_name["min-scaled-jacobian"]["quasi_convex"] is False
     assert "quad" not in by_name["max-aspect-ratio"]["kinds"]
+    # Local (neither quasi-convex nor liftable), quads only.
+    for name in ("max-cross-ratio", "max-opposite-angle-sum"):
+        c = by_name[name]
+        assert c["kinds"] == ["quad"] and c["quasi_convex"] is False and c["liftable"] is False, c
+    # Exact by the lifting on quads as on triangles.
+    assert by_name["max-angle"]["liftable"] is True and by_name["max-diameter"]["liftable"] is True
+    rc, out, _ = run_cli("criteria")
+    assert rc == 0 and "max-cross-ratio" in out and "max-opposite-angle-sum" in out
+
+
+def opposite_and_cross(pts, quads):
+    """(largest sum of two opposite angles in degrees, largest max(rho, 1/rho)) over the quads,
+    rho = |p0p1||p2p3| / (|p1p2||p3p0|)."""
+    q = pts[quads]
+    nxt = np.roll(q, -1, axis=1) - q
+    prv = np.roll(q, 1, axis=1) - q
+    cross = nxt[..., 0] * prv[..., 1] - nxt[..., 1] * prv[..., 0]
+    ang = np.degrees(np.arctan2(cross, (nxt * prv).sum(-1)))
+    s = np.maximum(ang[:, 0] + ang[:, 2], ang[:, 1] + ang[:, 3])
+    side = np.linalg.norm(nxt, axis=-1)
+    rho = side[:, 0] * side[:, 2] / (side[:, 1] * side[:, 3])
+    return float(s.max()), float(np.maximum(rho, 1 / rho).max())
+
+
+@pytest.mark.parametrize("crit", ["max-opposite-angle-sum", "max-cross-ratio"])
+def test_local_quad_criteria_improve_their_measure(crit):
+    pts, quads = quad_grid(6, 0.35, 3)
+    s0, r0 = opposite_and_cross(pts, quads)
+    new, rep = qcsmooth.smooth(pts, {"quad": quads}, method="optimal", criterion=crit, sweeps=8)
+    s1, r1 = opposite_and_cross(new, quads)
+    assert corners(new, quads)[2] == 0
+    if crit == "max-opposite-angle-sum":
+        assert s1 < s0 - 1 and rep.worst_before == pytest.approx(s0) and rep.worst_after == pytest.approx(s1), (s0, s1, rep)
+    else:
+        assert r1 < r0 and rep.worst_after == pytest.approx(r1), (r0, r1, rep)
 
 
 def test_quad_cli_optimal_and_clear_refusal(run_cli, tmp_path):

@@ -8,7 +8,7 @@ use criteria_common::Rng;
 use qcsmooth_core::criteria::quad::place::{place_quad_vertex, QuadSolver};
 use qcsmooth_core::criteria::quad::program::{quad_badness, quad_star_program, star_badness};
 use qcsmooth_core::criteria::quad::{inradius, quad_piece_badness, quad_pieces};
-use qcsmooth_core::criteria::{Criterion, PlaceOptions, PlacementStatus, Spec};
+use qcsmooth_core::criteria::{Criterion, PlaceOptions, PlacementStatus, Solver, Spec};
 use qcsmooth_core::mesh::validity::{quad_validity, Validity};
 use qcsmooth_core::mesh::BuildOptions;
 use qcsmooth_core::qcp::{Family, FamilyKind};
@@ -163,9 +163,10 @@ fn regions_are_convex_where_claimed_and_not_where_not() {
             }
         }
     }
-    // The test can fail: it finds the non-convex regions of the two local criteria.
-    assert!(nonconvex_seen.contains("max-angle"), "{nonconvex_seen:?}");
-    assert!(nonconvex_seen.contains("min-scaled-jacobian"), "{nonconvex_seen:?}");
+    // The test can fail: it finds the non-convex regions of the criteria marked so.
+    for name in ["max-angle", "min-scaled-jacobian", "max-cross-ratio", "max-opposite-angle-sum"] {
+        assert!(nonconvex_seen.contains(name), "{name} not seen non-convex: {nonconvex_seen:?}");
+    }
 }
 
 /// The paper's conjecture (section 4): the quad inradius has convex regions. 4000 random
@@ -342,6 +343,80 @@ fn sampled_optimum(m: &Mesh, spec: &Spec) -> f64 {
     best
 }
 
+/// The best mesh-level star badness found near the start (the local frame's origin): a grid
+/// over the disk of radius `r` local units about it and a compass search from the start and
+/// from the best few samples, never leaving the (shrunk) kernel. What a local method that
+/// descends from the start should match or beat; independent of the code's solvers.
+fn sampled_near_start(m: &Mesh, spec: &Spec, r: f64) -> f64 {
+    let prog = quad_star_program(m, 0, spec).unwrap();
+    let eval = |y: [f64; 2]| {
+        if prog.kernel_slack(&y) < 0.0 {
+            return f64::INFINITY;
+        }
+        star_badness(m, 0, Some(prog.to_global(&y)), spec)
+    };
+    let n = 40;
+    let mut samples = vec![(eval([0.0, 0.0]), [0.0, 0.0])];
+    for i in 0..=n {
+        for j in 0..=n {
+            let y = [r * (2.0 * i as f64 / n as f64 - 1.0), r * (2.0 * j as f64 / n as f64 - 1.0)];
+            if y[0].hypot(y[1]) <= r {
+                let t = eval(y);
+                if t.is_finite() {
+                    samples.push((t, y));
+                }
+            }
+        }
+    }
+    let start = samples[0];
+    samples.sort_by(|p, q| p.0.total_cmp(&q.0));
+    let mut best = f64::INFINITY;
+    for &(t0, y0) in std::iter::once(&start).chain(samples.iter().take(4)) {
+        let (mut t, mut y) = (t0, y0);
+        let mut step = 2.0 * r / n as f64;
+        while step > 1e-10 {
+            let mut improved = false;
+            for (dx, dy) in [
+                (1.0, 0.0),
+                (-1.0, 0.0),
+                (0.0, 1.0),
+                (0.0, -1.0),
+                (0.7, 0.7),
+                (-0.7, -0.7),
+                (0.7, -0.7),
+                (-0.7, 0.7),
+            ] {
+                let z = [y[0] + step * dx, y[1] + step * dy];
+                let tz = eval(z);
+                if tz < t {
+                    (t, y) = (tz, z);
+                    improved = true;
+                }
+            }
+            if !improved {
+                step /= 2.0;
+            }
+        }
+        best = best.min(t);
+    }
+    best
+}
+
+/// Relative tolerance of a local placement against [`sampled_near_start`]. The descent stops
+/// at an eps-stationary point of the max of its pieces ([`qcsmooth_core::qcp::DESCENT_AGREEMENT`]
+/// above the optimum of its basin, 1e-7), and the sampling's compass search stops at a step of
+/// 1e-10 (at a kink of the max it may stall above the bottom, which only loosens the oracle);
+/// 1e-6 is ten times the descent's documented agreement and still fails a placement that
+/// stops short of the bottom of its basin by more than that.
+const LOCAL_TOL: f64 = 1e-6;
+
+/// Radius (local units: mean incident edge lengths) of the disk sampled about the start for a
+/// local placement. A local method promises the bottom of the start's basin, not the best
+/// point of a wider disk: at radius 0.15 the sampling found a deeper basin than the one the
+/// descent slid into on some `max-cross-ratio` stars (whose Apollonius regions make several
+/// basins), which `local_criteria_against_sampling_near_the_start` counts and prints.
+const NEAR: f64 = 0.05;
+
 fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
     let mut rng = Rng(seed);
     let mut crits = quad_criteria();
@@ -353,6 +428,7 @@ fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
     terms.push(vec![("min-angle".into(), 1.0), ("max-edge".into(), 0.5)]);
     terms.push(vec![("min-area".into(), 1.0), ("min-angle".into(), 0.7)]);
     let mut inradius_uncertified = 0;
+    let mut local_worst_gap = f64::NEG_INFINITY;
     for items in &terms {
         for _ in 0..per_criterion {
             // 3 to 8 cells around the vertex (valences 3 to 6 and beyond).
@@ -365,11 +441,19 @@ fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
             assert!(p.t <= p.t_before, "{name}: {} -> {}", p.t_before, p.t);
             let after = star_badness(&m, 0, Some(p.x), &spec);
             assert!(after.is_finite() && after == p.t, "{name}: star at x {after} vs {}", p.t);
-            if !spec.quasi_convex() {
+            if !spec.quasi_convex() && !spec.lifted() {
                 assert!(p.local && p.solver == QuadSolver::Local, "{name}");
+                // A local method: no worse than what sampling finds near the start.
+                let s = sampled_near_start(&m, &spec, NEAR);
+                let gap = (p.t - s) / (1.0 + s.abs());
+                local_worst_gap = local_worst_gap.max(gap);
+                assert!(gap <= LOCAL_TOL, "{name} (k = {k}): local {} above sampled near start {s}", p.t);
                 continue;
             }
             assert!(!p.local, "{name}");
+            if spec.lifted() {
+                assert_eq!(p.solver, QuadSolver::Lifted, "{name}");
+            }
             let s = sampled_optimum(&m, &spec);
             if items[0].0 == "min-inradius" && !p.verified {
                 // The inradius optimum often sits on a kink (a tangential quad: the touching
@@ -397,6 +481,9 @@ fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
         }
     }
     assert!(inradius_uncertified < per_criterion, "min-inradius never certified");
+    if local_worst_gap.is_finite() {
+        eprintln!("local placements: largest excess over sampling near the start {local_worst_gap:e}");
+    }
 }
 
 #[test]
@@ -407,6 +494,90 @@ fn quad_stars_against_sampling() {
 #[test]
 fn mixed_stars_against_sampling() {
     check_stars(true, 7, 4);
+}
+
+/// The local criteria on more stars: never worse than the start, no worse than sampling near
+/// the start (see [`LOCAL_TOL`]), and they do move (the test could fail by staying put).
+#[test]
+fn local_criteria_against_sampling_near_the_start() {
+    let mut rng = Rng(28);
+    for crit in quad_criteria().into_iter().filter(|c| !c.quasi_convex() && !c.liftable()) {
+        let (mut n, mut improved, mut beat, mut deeper) = (0, 0, 0, 0);
+        let mut worst_gap = f64::NEG_INFINITY;
+        for _ in 0..25 {
+            let k = 3 + rng.below(6);
+            let m = quad_star(&mut rng, k, false);
+            let spec = Spec::parse(&[(crit.name().to_string(), 1.0)], &m).unwrap();
+            let p = place_quad_vertex(&m, 0, &spec, &PlaceOptions::default()).unwrap();
+            assert!(p.local && !p.verified, "{}", crit.name());
+            assert!(p.t <= p.t_before, "{}: {} -> {}", crit.name(), p.t_before, p.t);
+            let s = sampled_near_start(&m, &spec, NEAR);
+            let gap = (p.t - s) / (1.0 + s.abs());
+            let wide = sampled_near_start(&m, &spec, 3.0 * NEAR);
+            deeper += (p.t > wide + LOCAL_TOL * (1.0 + wide.abs())) as usize;
+            assert!(
+                gap <= LOCAL_TOL,
+                "{} (k = {k}): local {} above sampled near start {s}",
+                crit.name(),
+                p.t
+            );
+            worst_gap = worst_gap.max(gap);
+            n += 1;
+            improved += (p.t < p.t_before - 1e-6 * (1.0 + p.t_before)) as usize;
+            beat += (gap < -1e-9) as usize;
+        }
+        eprintln!(
+            "{}: {n} stars, {improved} improved, {beat} beat the sampling near the start, largest excess \
+             {worst_gap:e}; a deeper basin within {:.2} on {deeper}",
+            crit.name(),
+            3.0 * NEAR
+        );
+        assert!(improved * 2 >= n, "{}: only {improved} of {n} placements improved", crit.name());
+    }
+}
+
+/// Quad `max-angle` is solved by the lifting: its certificate verifies, and it is never worse
+/// than the local descent (the cross-check) nor than dense sampling of the kernel.
+#[test]
+fn quad_max_angle_lifted_against_local_and_sampling() {
+    let mut rng = Rng(29);
+    let (mut n, mut verified, mut local_worse) = (0, 0, 0);
+    for mixed in [false, true] {
+        for items in [
+            vec![("max-angle", 1.0)],
+            vec![("max-angle", 1.0), ("min-angle", 0.5)],
+            vec![("max-angle", 1.0), ("max-edge", 0.5)],
+        ] {
+            for _ in 0..12 {
+                let k = 3 + rng.below(6);
+                let m = quad_star(&mut rng, k, mixed);
+                let v: Vec<(String, f64)> = items.iter().map(|(c, w)| (c.to_string(), *w)).collect();
+                let spec = Spec::parse(&v, &m).unwrap();
+                assert!(spec.lifted());
+                let p = place_quad_vertex(&m, 0, &spec, &PlaceOptions::default()).unwrap();
+                assert!(!p.local && p.solver == QuadSolver::Lifted, "{}", spec.name());
+                assert!(p.t <= p.t_before);
+                n += 1;
+                verified += p.verified as usize;
+                let opts = PlaceOptions { solver: Solver::Descent, ..PlaceOptions::default() };
+                let l = place_quad_vertex(&m, 0, &spec, &opts).unwrap();
+                assert!(l.local && l.solver == QuadSolver::Local);
+                let tol = 1e-9 * (1.0 + p.t_opt.abs());
+                assert!(
+                    p.t_opt <= l.t_opt + tol,
+                    "{}: lifted {} above local {}",
+                    spec.name(),
+                    p.t_opt,
+                    l.t_opt
+                );
+                local_worse += (l.t_opt > p.t_opt + 1e-7 * (1.0 + p.t_opt)) as usize;
+                let s = sampled_optimum(&m, &spec);
+                assert!(p.t_opt <= s + tol, "{}: lifted {} above sampled {s}", spec.name(), p.t_opt);
+            }
+        }
+    }
+    eprintln!("quad max-angle: {n} placements, {verified} verified, local descent worse on {local_worse}");
+    assert!(verified * 100 >= 99 * n, "{verified} of {n} certificates verified");
 }
 
 #[test]
@@ -424,7 +595,7 @@ fn an_optimal_vertex_stays() {
             m.set_point(0, p.x);
             let q = place_quad_vertex(&m, 0, &spec, &PlaceOptions::default()).unwrap();
             // (min-inradius: see `check_stars`; an uncertified solve may still improve.)
-            if crit.quasi_convex() && crit != Criterion::MinInradius {
+            if spec.global() && crit != Criterion::MinInradius {
                 assert!(
                     matches!(q.status, PlacementStatus::Optimal),
                     "{}: placed again: {:?} ({} -> {})",

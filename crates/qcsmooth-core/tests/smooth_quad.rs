@@ -160,3 +160,30 @@ fn min_angle_sweeps_improve_a_perturbed_quad_grid() {
         }
     }
 }
+
+#[test]
+fn the_local_and_lifted_quad_criteria_sweep_safely_and_improve() {
+    for name in ["max-cross-ratio", "max-opposite-angle-sum", "max-angle"] {
+        for method in [Method::Optimal, Method::Combined] {
+            let m0 = grid(6, false, 0.35, 11);
+            let mut m = m0.clone();
+            let o = opts(method, name, 6);
+            let spec = Spec::parse(&o.criterion, &m).unwrap();
+            let before = worst_badness(&m, &spec);
+            let rep = run(method, &mut m, &o, &mut Vec::new());
+            for c in 0..m.n_cells() {
+                assert_eq!(cell_validity(&m, c), Validity::Valid, "{name}: cell {c}");
+            }
+            let after = worst_badness(&m, &spec);
+            assert!(after < before, "{name} {method:?}: worst {before} -> {after}");
+            // Deterministic, bit for bit.
+            let mut again = m0.clone();
+            assert_eq!(run(method, &mut again, &o, &mut Vec::new()), rep);
+            assert_eq!(again.coords(), m.coords());
+            // max-angle is exact (the lifting), the other two local.
+            if method == Method::Optimal {
+                assert_eq!(rep.local == 0, name == "max-angle", "{name}: {} local placements", rep.local);
+            }
+        }
+    }
+}

@@ -141,6 +141,17 @@ pub enum Criterion {
     /// corner angle, 1 on the rectangle). Not quasi-convex at the moving corner: placed by
     /// local descent.
     MinScaledJacobian,
+    /// Lower the maximum cross ratio of the quads: max(ρ, 1/ρ) with ρ = |p0p1| |p2p3| /
+    /// (|p1p2| |p3p0|), the modulus of the complex cross ratio of the four corners (products
+    /// of opposite sides; 1 wherever the two products agree: squares, rectangles, rhombi,
+    /// kites). Not quasi-convex (its regions are bounded by Apollonius circles about the
+    /// moving vertex's neighbours): placed by local descent.
+    MaxCrossRatio,
+    /// Lower the maximum sum of two opposite angles of the quads (the larger of the two sums,
+    /// ≥ 180°, exactly 180° on cyclic quads: how far from cyclic the quad is). Not
+    /// quasi-convex (a disk's complement through the moving vertex's neighbours): placed by
+    /// local descent.
+    MaxOppositeAngleSum,
     // -- A sum, not a maximum (see [`weber`]).
     /// Lower the sum of the lengths of the edges at the moving vertex (the mesh's total edge
     /// length): the Weber problem with the kernel as constraints, convex, solved to its global
@@ -153,7 +164,7 @@ const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 impl Criterion {
     /// Every criterion, in catalogue order.
-    pub const ALL: [Criterion; 33] = [
+    pub const ALL: [Criterion; 35] = [
         Criterion::MinAngle,
         Criterion::MaxExternalAngle,
         Criterion::MinArea,
@@ -188,6 +199,8 @@ impl Criterion {
         Criterion::MinWidth,
         Criterion::MaxDiameter,
         Criterion::MinScaledJacobian,
+        Criterion::MaxCrossRatio,
+        Criterion::MaxOppositeAngleSum,
         // -- A sum (see [`weber`]).
         Criterion::MinTotalEdgeLength,
     ];
@@ -234,6 +247,8 @@ impl Criterion {
             Criterion::MinWidth => "min-width",
             Criterion::MaxDiameter => "max-diameter",
             Criterion::MinScaledJacobian => "min-scaled-jacobian",
+            Criterion::MaxCrossRatio => "max-cross-ratio",
+            Criterion::MaxOppositeAngleSum => "max-opposite-angle-sum",
             Criterion::MinTotalEdgeLength => "min-total-edge-length",
         }
     }
@@ -264,6 +279,8 @@ impl Criterion {
                 | Criterion::MaxDihedral
                 | Criterion::MinRadiusRatio
                 | Criterion::MinScaledJacobian
+                | Criterion::MaxCrossRatio
+                | Criterion::MaxOppositeAngleSum
         )
     }
 
@@ -305,7 +322,9 @@ impl Criterion {
             C::MinSolidAngle => dim == 3,
             C::MinInteriorSolidAngle => dim >= 3 && dim <= 5,
             // Quad-only criteria (see [`Criterion::applies_to_quads`]).
-            C::MinWidth | C::MaxDiameter | C::MinScaledJacobian => false,
+            C::MinWidth | C::MaxDiameter | C::MinScaledJacobian | C::MaxCrossRatio | C::MaxOppositeAngleSum => {
+                false
+            }
             _ => dim == 2,
         }
     }
@@ -335,6 +354,8 @@ impl Criterion {
             Criterion::MaxAngle
                 | Criterion::MaxCircumradius
                 | Criterion::MinScaledJacobian
+                | Criterion::MaxCrossRatio
+                | Criterion::MaxOppositeAngleSum
                 // Local spatial criteria.
                 | Criterion::MinDihedral
                 | Criterion::MinSineDihedral
@@ -347,10 +368,18 @@ impl Criterion {
     /// intersection of halfplanes, disks and complements of disks (the paper's remark after
     /// Theorem 5): then a program of such criteria only, quasi-convex or not, is solved to its
     /// global optimum by the lifting of [`crate::qcp::lifting`] (`max-angle` and
-    /// `max-circumradius`, alone or mixed with the circle criteria and `max-edge`).
+    /// `max-circumradius`, alone or mixed with the circle criteria and `max-edge`; on quads
+    /// `max-angle` with the quad circle criteria, `max-edge` and `max-diameter`, whose pieces
+    /// are squared distances).
     pub const fn liftable(self) -> bool {
         self.circle_pieces()
-            || matches!(self, Criterion::MaxEdge | Criterion::MaxAngle | Criterion::MaxCircumradius)
+            || matches!(
+                self,
+                Criterion::MaxEdge
+                    | Criterion::MaxAngle
+                    | Criterion::MaxCircumradius
+                    | Criterion::MaxDiameter
+            )
     }
 
     /// Whether a larger reported value is better (`min-X` criteria) or worse (`max-X`).
@@ -387,14 +416,16 @@ impl Criterion {
             | Criterion::MinExternalDihedral
             | Criterion::MaxExternalDihedral
             | Criterion::MinDihedral
-            | Criterion::MaxDihedral => "deg",
+            | Criterion::MaxDihedral
+            | Criterion::MaxOppositeAngleSum => "deg",
             Criterion::MinSineDihedral | Criterion::MinRadiusRatio => "ratio",
             Criterion::MinSolidAngle | Criterion::MinInteriorSolidAngle => "sr",
             Criterion::MaxAspectRatio
             | Criterion::MinAreaLengthRatio
             | Criterion::MinMeanRatio
             | Criterion::MinVolumeLength
-            | Criterion::MinScaledJacobian => "ratio",
+            | Criterion::MinScaledJacobian
+            | Criterion::MaxCrossRatio => "ratio",
             _ => "rel",
         }
     }
@@ -482,6 +513,12 @@ impl Criterion {
             Criterion::MinScaledJacobian => {
                 "quads: raise the smallest scaled Jacobian (Verdict: min sine of a corner); badness its inverse; NOT quasi-convex at the moving corner: local descent"
             }
+            Criterion::MaxCrossRatio => {
+                "quads: lower the cross ratio max(rho, 1/rho), rho = |p0p1||p2p3|/(|p1p2||p3p0|) (products of opposite sides); badness that ratio, 1 on the square; NOT quasi-convex (Apollonius circles about the neighbours): local descent"
+            }
+            Criterion::MaxOppositeAngleSum => {
+                "quads: lower the larger sum of two opposite angles (180 deg exactly on cyclic quads); badness 1 - cot(sum/2); NOT quasi-convex (a disk's complement through the neighbours): local descent"
+            }
             Criterion::MinTotalEdgeLength => {
                 "lower the mesh's total edge length: each vertex at the minimum of the sum of its edge lengths in its kernel (Weber problem, convex, barrier Newton with a KKT certificate); reported as the total over its value at the start; a sum, not mixable"
             }
@@ -502,6 +539,8 @@ impl Criterion {
             Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / t,
             Criterion::MinVolume | Criterion::MinMeanRatio | Criterion::MinVolumeLength => 1.0 / t,
             Criterion::MinWidth | Criterion::MinScaledJacobian => 1.0 / t,
+            // t = 1 − cot(S/2), S/2 in [90°, 180°).
+            Criterion::MaxOppositeAngleSum => 2.0 * 1f64.atan2(1.0 - t) * DEG,
             Criterion::MinExternalDihedral => spatial::reference::TAN_DIHEDRAL_3.atan2(t) * DEG,
             Criterion::MaxExternalDihedral => spatial::reference::TAN_DIHEDRAL_3.atan2(2.0 - t) * DEG,
             Criterion::MinSolidAngle | Criterion::MinInteriorSolidAngle => {
@@ -525,6 +564,7 @@ impl Criterion {
             Criterion::MinArea | Criterion::MinAltitude | Criterion::MinInradius => 1.0 / v,
             Criterion::MinVolume | Criterion::MinMeanRatio | Criterion::MinVolumeLength => 1.0 / v,
             Criterion::MinWidth | Criterion::MinScaledJacobian => 1.0 / v,
+            Criterion::MaxOppositeAngleSum => 1.0 - 1.0 / (v / (2.0 * DEG)).tan(),
             Criterion::MinExternalDihedral => spatial::reference::TAN_DIHEDRAL_3 / (v / DEG).tan(),
             Criterion::MaxExternalDihedral => 2.0 - spatial::reference::TAN_DIHEDRAL_3 / (v / DEG).tan(),
             Criterion::MinSolidAngle | Criterion::MinInteriorSolidAngle => {

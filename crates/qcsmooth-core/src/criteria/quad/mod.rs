@@ -41,6 +41,9 @@
 //! | max-angle | corner a (b) | 1 − cot θ_a | halfplane through a |
 //! | min-scaled-jacobian | corner x | ℓ_a ℓ_b / 2A_x = 1 / sin θ_x | **not convex** (θ_x ≤ π − θ₀ is a disk's complement) |
 //! | min-scaled-jacobian | corner a (b) | |ac| ℓ_a / 2A_a = 1 / sin θ_a | wedge at a (convex) |
+//! | max-cross-ratio | sides | ρ = ℓ_a |cb| / (|ac| ℓ_b) and 1/ρ | Apollonius circles: a disk about a, or the complement of one about b: **not convex** |
+//! | max-opposite-angle-sum | pair x, c | 1 − cot((θ_x + θ_c)/2) | θ_x ≤ β: complement of a disk through a, b: **not convex** |
+//! | max-opposite-angle-sum | pair a, b | 1 − cot((θ_a + θ_b)/2) = 1 + cot((θ_x + θ_c)/2) | θ_x ≥ α: disk through a, b |
 //!
 //! Corners, edges and vertex–edge pairs made of fixed vertices only are x-independent floors.
 //! Width is measured to an edge's supporting line (the paper's halfplanes; as
@@ -68,17 +71,38 @@
 //! acceptance test judges every move as for any criterion, so a wrong conjecture could cost
 //! optimality, never safety.
 //!
-//! # Not quasi-convex: `max-angle`, `min-scaled-jacobian`
+//! # The cross ratio and the sums of opposite angles
 //!
-//! Their moving-corner pieces report [`FamilyKind::NotQuasiConvex`]; programs containing them
-//! are solved by the local descent of the planar `max-angle` (from the current position,
-//! labelled `local`, never certified globally optimal). An exact method for the planar maximum
-//! angle (a lifting of its circular regions, paper, section 7) would apply to the quad corner
-//! at x too, whose regions are also bounded by circular arcs: the hook is the local branch of
-//! [`place`].
+//! `max-cross-ratio` judges a quad p0 p1 p2 p3 by max(ρ, 1/ρ), ρ = |p0p1| |p2p3| / (|p1p2|
+//! |p3p0|), the modulus of the complex cross ratio (p1 − p0)(p3 − p2) / ((p1 − p2)(p3 − p0)):
+//! the products of its opposite sides compared, 1 when they agree. For x it is ℓ_a |cb| /
+//! (|ac| ℓ_b) and its inverse: {ρ ≤ t} is {ℓ_a ≤ k ℓ_b}, bounded by an Apollonius circle of a
+//! and b, a disk about a when k < 1 and the complement of a disk about b when k > 1.
+//!
+//! `max-opposite-angle-sum` judges it by the larger sum S of two opposite angles, in [180°,
+//! 360°) and 180° exactly on cyclic quads (how far from cyclic the quad is), as the badness
+//! 1 − cot(S/2) (1 on every cyclic quad, the square included; the `max-angle` badness of the
+//! pair's mean angle). The angle at c is fixed, so both pieces depend on the angle at x alone:
+//! the pair (x, c) bounds it from above (a disk's complement), the pair (a, b) from below (a
+//! disk through a and b).
+//!
+//! # Not quasi-convex: `min-scaled-jacobian`, `max-cross-ratio`, `max-opposite-angle-sum`
+//!
+//! Their non-convex pieces report [`FamilyKind::NotQuasiConvex`]; programs containing them are
+//! solved by the local descent from the current position (labelled `local`, never certified
+//! globally optimal). `max-angle` is not quasi-convex either, but each of its regions is a
+//! halfplane or a disk's complement, as the triangles', so its programs (alone or with the
+//! circle criteria, `max-edge` and `max-diameter`) are solved exactly by the lifting
+//! ([`crate::qcp::lifting`], see [`place`]). The others are not: the Jacobian's region at x,
+//! {ℓ_a ℓ_b ≤ t 2A_x}, is bounded by a quartic; the cross ratio's Apollonius circle has a
+//! curvature that changes with the level (|x − a|² − k² |x − b|² ≤ 0: the lifted families'
+//! quadratic coefficient is fixed); the opposite-angle pieces are circles through a and b with
+//! a level map that the lifting's [`crate::qcp::Level`] does not have (a new level map,
+//! u(t) = cot of the angle bound, would make them exact).
 
 pub mod place;
 pub mod program;
+pub mod slide;
 
 use crate::criteria::planar::{self, Affine, ContainingForm, Form, FracForm, PlanarPiece, Role};
 use crate::criteria::Criterion;
@@ -128,6 +152,8 @@ pub const fn applies(c: Criterion) -> bool {
             | C::MinInradius
             | C::MaxAngle
             | C::MinScaledJacobian
+            | C::MaxCrossRatio
+            | C::MaxOppositeAngleSum
     )
 }
 
@@ -237,6 +263,14 @@ pub enum QuadRole {
     JacobianA,
     /// The scaled Jacobian at b.
     JacobianB,
+    /// The cross ratio ℓ_a |cb| / (|ac| ℓ_b).
+    CrossRatioA,
+    /// Its inverse ℓ_b |ac| / (|cb| ℓ_a).
+    CrossRatioB,
+    /// The sum of the angles at x and c (its piece 1 − cot(S/2)).
+    OppositeXC,
+    /// The sum of the angles at a and b (1 − cot(S/2) = 1 + cot of the half sum at x and c).
+    OppositeAB,
 }
 
 /// What a piece of a mixed star measures: a triangle's part or a quad's.
@@ -272,6 +306,34 @@ pub struct JacobianForm {
     pub scale: f64,
 }
 
+/// A cross-ratio piece: `scale` |x − p| / |x − q| (p, q the neighbours a and b, one way
+/// round or the other).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CrossRatioForm {
+    /// The neighbour whose side is in the numerator.
+    pub p: [f64; 2],
+    /// The neighbour whose side is in the denominator.
+    pub q: [f64; 2],
+    /// The weight times the ratio of the fixed sides.
+    pub scale: f64,
+}
+
+/// An opposite-angle piece: `scale` (1 − `sign` cot((θ_x + θ_c)/2)), θ_x the angle at x of
+/// the quad (x, a, c, b), θ_c its fixed angle at c.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OppositeForm {
+    /// The neighbours a and b.
+    pub a: [f64; 2],
+    /// (See `a`.)
+    pub b: [f64; 2],
+    /// The angle at c (radians).
+    pub theta_c: f64,
+    /// +1: the pair (x, c); −1: the pair (a, b).
+    pub sign: f64,
+    /// The weight.
+    pub scale: f64,
+}
+
 /// Level function of a star piece.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StarForm {
@@ -281,6 +343,10 @@ pub enum StarForm {
     Inradius(InradiusForm),
     /// The scaled Jacobian at the moving corner.
     Jacobian(JacobianForm),
+    /// A side ratio of the cross ratio.
+    CrossRatio(CrossRatioForm),
+    /// A sum of opposite angles.
+    Opposite(OppositeForm),
 }
 
 /// One piece of one criterion on one cell (triangle or quad) of a star: a [`Family<2>`]
@@ -308,7 +374,7 @@ impl StarPiece {
 
     /// The planar piece of a planar form (its role is not used by the level function).
     #[inline]
-    fn planar(&self) -> Option<PlanarPiece> {
+    pub fn planar(&self) -> Option<PlanarPiece> {
         match self.form {
             StarForm::Planar(form) => Some(PlanarPiece {
                 cell: self.cell,
@@ -350,6 +416,8 @@ impl Family<2> for StarPiece {
         match &self.form {
             StarForm::Inradius(f) => f.value(x),
             StarForm::Jacobian(f) => f.value(x),
+            StarForm::CrossRatio(f) => f.value_grad(x).0,
+            StarForm::Opposite(f) => f.value_grad(x).0,
             StarForm::Planar(_) => self.planar().map_or(f64::NAN, |p| p.value(x)),
         }
     }
@@ -358,6 +426,8 @@ impl Family<2> for StarPiece {
         match &self.form {
             StarForm::Inradius(f) => f.value_grad(x).1,
             StarForm::Jacobian(f) => f.value_grad(x).1,
+            StarForm::CrossRatio(f) => f.value_grad(x).1,
+            StarForm::Opposite(f) => f.value_grad(x).1,
             StarForm::Planar(_) => self.planar().map_or([f64::NAN; 2], |p| p.grad(x)),
         }
     }
@@ -370,7 +440,11 @@ impl Family<2> for StarPiece {
     fn kind(&self) -> FamilyKind {
         match &self.form {
             StarForm::Inradius(_) => FamilyKind::QuasiConvex,
-            StarForm::Jacobian(_) => FamilyKind::NotQuasiConvex,
+            StarForm::Jacobian(_) | StarForm::CrossRatio(_) => FamilyKind::NotQuasiConvex,
+            // 1 − cot of the half sum at x and c rises with θ_x: {θ_x ≤ β}, a disk's
+            // complement; the other piece's regions {θ_x ≥ α} are disks through a and b.
+            StarForm::Opposite(f) if f.sign > 0.0 => FamilyKind::NotQuasiConvex,
+            StarForm::Opposite(_) => FamilyKind::QuasiConvex,
             StarForm::Planar(_) => self.planar().map_or(FamilyKind::QuasiConvex, |p| p.kind()),
         }
     }
@@ -417,6 +491,43 @@ impl JacobianForm {
         // ∇ log q = (x − a)/ℓ_a² + (x − b)/ℓ_b² − ∇2A / 2A.
         let g = [0, 1].map(|i| q * (da[i] / (la * la) + db[i] / (lb * lb) - area.g[i] / d2));
         (q, g)
+    }
+}
+
+impl CrossRatioForm {
+    fn value_grad(&self, x: &[f64; 2]) -> (f64, [f64; 2]) {
+        let (dp, dq) = (sub(*x, self.p), sub(*x, self.q));
+        let (lp, lq) = (norm(dp), norm(dq));
+        if !(lq > 0.0) {
+            return (f64::INFINITY, [f64::NAN; 2]);
+        }
+        let r = self.scale * lp / lq;
+        if !(lp > 0.0) {
+            return (r, [f64::NAN; 2]);
+        }
+        // ∇ log r = (x − p)/ℓ_p² − (x − q)/ℓ_q².
+        (r, [0, 1].map(|i| r * (dp[i] / (lp * lp) - dq[i] / (lq * lq))))
+    }
+}
+
+impl OppositeForm {
+    /// Value and gradient: θ_x = atan2(2A_x, (a − x)·(b − x)), φ = (θ_x + θ_c)/2, q = scale
+    /// (1 − sign cot φ), ∇q = scale sign / (2 sin² φ) ∇θ_x with ∇θ_x = (C ∇S − S ∇C) / (S² +
+    /// C²), S = 2A_x, C = (a − x)·(b − x), ∇C = 2x − a − b. +inf where 2A_x ≤ 0.
+    fn value_grad(&self, x: &[f64; 2]) -> (f64, [f64; 2]) {
+        let area = Affine::twice_area(self.a, self.b);
+        let s = area.at(x);
+        if !(s > 0.0) {
+            return (f64::INFINITY, [f64::NAN; 2]);
+        }
+        let c = dot(sub(self.a, *x), sub(self.b, *x));
+        let phi = 0.5 * (s.atan2(c) + self.theta_c);
+        let (sn, cs) = phi.sin_cos();
+        let q = self.scale * (1.0 - self.sign * cs / sn);
+        let r2 = s * s + c * c;
+        let gc = [2.0 * x[0] - self.a[0] - self.b[0], 2.0 * x[1] - self.a[1] - self.b[1]];
+        let k = self.scale * self.sign / (2.0 * sn * sn * r2);
+        (q, [0, 1].map(|i| k * (c * area.g[i] - s * gc[i])))
     }
 }
 
@@ -722,6 +833,32 @@ pub fn for_each_quad_piece(
             out(frac(QuadRole::JacobianA, 1, o, [(w * lac, a), zero], zero, aa));
             out(frac(QuadRole::JacobianB, 2, o, [(w * lcb, b), zero], zero, ab));
             out(constant(QuadRole::JacobianX, w * lac * lcb / k_acb));
+        }
+        C::MaxCrossRatio => {
+            // ρ = ℓ_a |cb| / (|ac| ℓ_b): the sides xa and cb are opposite, and ac and bx.
+            let mut side = |role, p, q, scale| {
+                out(StarPiece {
+                    cell,
+                    criterion,
+                    role: PieceRole::Quad(role),
+                    guard: 0,
+                    form: StarForm::CrossRatio(CrossRatioForm { p, q, scale }),
+                })
+            };
+            side(QuadRole::CrossRatioA, a, b, w * lcb / lac);
+            side(QuadRole::CrossRatioB, b, a, w * lac / lcb);
+        }
+        C::MaxOppositeAngleSum => {
+            let theta_c = k_acb.atan2(dot_c);
+            for (role, sign) in [(QuadRole::OppositeXC, 1.0), (QuadRole::OppositeAB, -1.0)] {
+                out(StarPiece {
+                    cell,
+                    criterion,
+                    role: PieceRole::Quad(role),
+                    guard: 0,
+                    form: StarForm::Opposite(OppositeForm { a, b, theta_c, sign, scale: w }),
+                });
+            }
         }
         _ => {}
     }

@@ -5,9 +5,14 @@
 //! 2. the star's program is solved: by the circle solver ([`crate::qcp::circles`]) when every
 //!    piece is a circle family (`min-angle`, `min-area`, `max-area`; `max-edge` and
 //!    `max-diameter` on the squares of their distances), else — or when it declines — by the
-//!    general LP-type driver with the fallbacks of [`solve_with_fallbacks`]; programs with a
-//!    non-quasi-convex piece (`max-angle`, `min-scaled-jacobian`) by the local descent from
-//!    the current position (flagged `local`; the hook for an exact method);
+//!    general LP-type driver with the fallbacks of [`solve_with_fallbacks`]; programs that are
+//!    not quasi-convex but whose every region is a halfplane, a disk or a disk's complement
+//!    ([`Spec::lifted`]: `max-angle`, alone or with the circle criteria, `max-edge` and
+//!    `max-diameter`) by the lifting ([`qcp::solve_lifted`], the triangles' exact method, its
+//!    certificate checked by [`qcp::verify_lifted`]); the other programs with a
+//!    non-quasi-convex piece (`min-scaled-jacobian`, `max-cross-ratio`,
+//!    `max-opposite-angle-sum`), and a lifted program whose search cannot decide, by the local
+//!    descent from the current position (flagged `local`);
 //! 3. when the optimum does not improve on the star's current worst by more than
 //!    [`STAY_TOL`], the vertex stays (an optimal vertex never moves);
 //! 4. otherwise the candidate is judged by exact predicates (every triangle positively
@@ -18,7 +23,7 @@
 use super::program::{moved_cell_badness, quad_star_program_into, star_badness, QuadStarProgram};
 use super::PieceRole;
 use crate::criteria::placement::{solve_with_fallbacks, MARGIN_ACTIVE_TOL};
-use crate::criteria::planar::place::LOCAL_DESCENT_ITERS;
+use crate::criteria::planar::place::{LIFT_BOX, LOCAL_DESCENT_ITERS};
 use crate::criteria::{Criterion, PlaceOptions, PlacementStatus, Solver, Spec, STAY_TOL};
 use crate::mesh::Mesh;
 use crate::qcp::{self, CircleFamily, Family, FamilyKind, Status};
@@ -40,6 +45,8 @@ pub enum QuadSolver {
     General,
     /// Local descent (non-quasi-convex program).
     Local,
+    /// The lifting of [`qcp::lifting`] (exact, non-quasi-convex program of circles).
+    Lifted,
     /// The primal descent method, certified by its KKT point (programs with the inradius
     /// piece, see [`INRADIUS_DESCENT_ITERS`]).
     Descent,
@@ -97,6 +104,11 @@ pub struct QuadWorkspace {
     /// The circle families of the last circle solve.
     pub circles: Vec<CircleFamily>,
     circle_ws: qcp::CircleWorkspace,
+    /// The lifted families of the last program solved by the lifting (one per piece).
+    pub lifted: Vec<qcp::LiftedFamily>,
+    lift_ws: qcp::LiftWorkspace,
+    /// The lower level of the last lifted solve (`None`: not solved by the lifting).
+    pub lift_cert: Option<qcp::LiftedCertificate>,
     cell_badness: Vec<f64>,
     check_certificates: bool,
 }
@@ -108,6 +120,9 @@ impl Default for QuadWorkspace {
             solution: qcp::Solution::empty([0.0, 0.0]),
             circles: Vec::new(),
             circle_ws: qcp::CircleWorkspace::new(),
+            lifted: Vec::new(),
+            lift_ws: qcp::LiftWorkspace::new(),
+            lift_cert: None,
             cell_badness: Vec::new(),
             check_certificates: true,
         }
@@ -143,6 +158,20 @@ fn circles_of(prog: &QuadStarProgram, squared: bool, out: &mut Vec<CircleFamily>
         match f {
             Some(f) => out.push(f),
             None => return false,
+        }
+    }
+    true
+}
+
+/// The lifted families of `prog` (one per piece, guarded by its guard halfplane), or `None`
+/// when some piece has no lifted form ([`crate::criteria::PlanarPiece::lifted`]).
+fn lifted_of(prog: &QuadStarProgram, out: &mut Vec<qcp::LiftedFamily>) -> bool {
+    out.clear();
+    for (k, p) in prog.pieces.iter().enumerate() {
+        let Some(pp) = p.planar() else { return false };
+        let before = out.len();
+        if !pp.lifted(prog.guards[k] as usize, &mut |f| out.push(f)) || out.len() != before + 1 {
+            return false;
         }
     }
     true
@@ -201,17 +230,54 @@ fn place_quad_vertex_at(
         moved_by: 0.0,
     };
     ws.cell_badness.clear();
+    ws.lift_cert = None;
     if mesh.is_fixed(v) || mesh.cells_of(v).is_empty() {
         return Ok(out);
     }
     quad_star_program_into(mesh, v, spec, &mut ws.prog)?;
     let prog = &ws.prog;
     let x0 = [0.0, 0.0];
-    let local = prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex);
+    let mut local = prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex);
+    let mut lift_verified = false;
+    if local && spec.lifted() && opts.solver == Solver::LpType && lifted_of(prog, &mut ws.lifted) {
+        ws.lift_cert = qcp::solve_lifted(
+            &ws.lifted,
+            &prog.kernel,
+            x0,
+            prog.floor,
+            LIFT_BOX,
+            &mut ws.lift_ws,
+            &mut ws.solution,
+        );
+        if let Some(cert) = &ws.lift_cert {
+            local = false;
+            // A point of the kernel whose level is at most the floor (an x-independent piece,
+            // a lower bound of every point's) is optimal without further proof: there the
+            // first-order part of the lifted certificate is about a level below the optimum.
+            // (Within the certificates' tolerance, as `qcp::verify` judges levels.)
+            let y = ws.solution.x;
+            let at_floor = prog.objective(&y) <= prog.floor + qcp::CERTIFICATE_TOL * (1.0 + prog.floor.abs())
+                && prog.kernel_slack(&y) >= 0.0;
+            lift_verified = ws.check_certificates
+                && (at_floor
+                    || qcp::verify_lifted(
+                        &ws.lifted,
+                        &prog.kernel,
+                        LIFT_BOX,
+                        &ws.solution,
+                        cert,
+                        qcp::CERTIFICATE_TOL,
+                    )
+                    .is_ok());
+        }
+    }
+    let lifted = ws.lift_cert.is_some();
     let kinked = prog.pieces.iter().any(|p| matches!(p.form, super::StarForm::Inradius(_)));
     let mut solver = QuadSolver::General;
     let mut by_circles = false;
-    if kinked && !local && opts.solver == Solver::LpType {
+    if lifted {
+        solver = QuadSolver::Lifted;
+    } else if kinked && !local && opts.solver == Solver::LpType {
         solver = QuadSolver::Descent;
         let o = qcp::DescentOptions { max_iters: INRADIUS_DESCENT_ITERS, ..Default::default() };
         ws.solution = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &o);
@@ -254,8 +320,11 @@ fn place_quad_vertex_at(
     let sol = &ws.solution;
     out.solver = solver;
     out.local = local;
-    out.approximate = sol.status != Status::Optimal && !local;
-    if ws.check_certificates && sol.status == Status::Optimal && !local && !prog.pieces.is_empty() {
+    // (A lifted program that fell back to the local descent is an approximate solve.)
+    out.approximate = (sol.status != Status::Optimal && !local) || (local && spec.lifted());
+    if lifted {
+        out.verified = lift_verified;
+    } else if ws.check_certificates && sol.status == Status::Optimal && !local && !prog.pieces.is_empty() {
         out.verified = if by_circles {
             qcp::verify(&ws.circles, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok()
         } else {

@@ -217,6 +217,16 @@ pub fn quad_badness(crit: Criterion, w: f64, p: &[[f64; 2]; 4]) -> f64 {
             let sj = (0..4).map(|i| sc[i].0 / (len[i] * len[(i + 3) % 4])).fold(f64::INFINITY, f64::min);
             1.0 / sj
         }
+        C::MaxCrossRatio => {
+            let len = len();
+            let rho = (len[0] * len[2]) / (len[1] * len[3]);
+            rho.max(1.0 / rho)
+        }
+        C::MaxOppositeAngleSum => {
+            let th = sc.map(|(s, c)| s.atan2(c));
+            let sum = (th[0] + th[2]).max(th[1] + th[3]);
+            1.0 - 1.0 / (sum / 2.0).tan()
+        }
         _ => f64::NAN,
     };
     w * v
