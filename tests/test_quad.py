@@ -68,6 +68,35 @@ def test_mixed_mesh_uses_each_kind_meaning():
     assert rep.worst_after <= rep.worst_before
 
 
+@pytest.mark.parametrize("crit", ["min-width", "max-diameter", "min-scaled-jacobian"])
+def test_mixed_mesh_takes_quad_criteria_with_a_triangle_meaning(crit):
+    pts, quads = quad_grid(5, 0.3, 1)
+    tris = np.concatenate([quads[::3][:, [0, 1, 2]], quads[::3][:, [0, 2, 3]]])
+    keep = np.ones(len(quads), bool)
+    keep[::3] = False
+    cells = {"triangle": tris, "quad": quads[keep]}
+    new, rep = qcsmooth.smooth(pts, cells, method="optimal", criterion=crit, sweeps=6)
+    assert corners(new, quads[keep])[2] == 0
+    t = new[tris]
+    cr = (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
+    assert (cr > 0).all()
+    # Reported relative to each kind's ideal (higher is better for the min- criteria).
+    worse = rep.worst_after < rep.worst_before if crit.startswith("min") else rep.worst_after > rep.worst_before
+    assert not worse, rep
+
+
+def test_mixed_mesh_refuses_quad_only_criteria(run_cli, tmp_path):
+    import meshio
+
+    pts, quads = quad_grid(4)
+    tris = np.concatenate([quads[:1][:, [0, 1, 2]], quads[:1][:, [0, 2, 3]]])
+    src = tmp_path / "m.vtk"
+    meshio.write(src, meshio.Mesh(np.c_[pts, np.zeros(len(pts))], [("triangle", tris), ("quad", quads[1:])]))
+    rc, _, err = run_cli("smooth", str(src), str(tmp_path / "o.vtk"), "-m", "optimal", "-c", "max-cross-ratio", "-q")
+    assert rc == 1 and "max-cross-ratio" in err and "triangle" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+
+
 def test_criteria_list_shows_quad_kinds(run_cli):
     rc, out, _ = run_cli("criteria", "--json")
     assert rc == 0

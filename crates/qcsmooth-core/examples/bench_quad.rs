@@ -16,7 +16,7 @@ use std::time::Instant;
 use qcsmooth_core::criteria::planar::place::{place_vertex_in, PlaceOptions, PlaceWorkspace};
 use qcsmooth_core::criteria::quad::place::{place_quad_vertex_in, QuadWorkspace};
 use qcsmooth_core::criteria::quad::program::star_badness as quad_star_badness;
-use qcsmooth_core::criteria::{star_badness, Criterion, Spec};
+use qcsmooth_core::criteria::{star_badness, Criterion, Solver, Spec};
 use qcsmooth_core::mesh::generate::{perturb, square_quads, SplitMix64};
 use qcsmooth_core::mesh::{BuildOptions, CellKind, Mesh};
 use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
@@ -129,6 +129,28 @@ fn main() {
             s / base,
             solver.unwrap()
         );
+        if crit.liftable() && !crit.quasi_convex() {
+            // The exact lifting against the local descent it replaced, on the same stars.
+            let local = PlaceOptions { solver: Solver::Descent, ..opts };
+            let mut per = Vec::new();
+            for m in &quads {
+                let spec = Spec::parse(&[(crit.name().into(), 1.0)], m).unwrap();
+                let tb = quad_star_badness(m, 0, None, &spec);
+                let t = Instant::now();
+                for _ in 0..inner {
+                    std::hint::black_box(place_quad_vertex_in(m, 0, &spec, &local, &mut qws, tb).unwrap());
+                }
+                per.push(t.elapsed().as_secs_f64() / inner as f64);
+            }
+            let l = median(per);
+            println!(
+                "{{\"bench\":\"quad-place\",\"criterion\":\"{}\",\"quads\":4,\"median_us\":{:.3},\"ratio_to_tri6\":{:.3},\"solver\":\"Local\",\"lifted_over_local\":{:.3}}}",
+                crit.name(),
+                l * 1e6,
+                l / base,
+                s / l
+            );
+        }
     }
     // Sweeps on a perturbed quad grid.
     let (c, q) = square_quads(grid, grid);

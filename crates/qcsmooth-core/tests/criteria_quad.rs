@@ -7,7 +7,9 @@ use criteria_common::Rng;
 
 use qcsmooth_core::criteria::quad::place::{place_quad_vertex, QuadSolver};
 use qcsmooth_core::criteria::quad::program::{quad_badness, quad_star_program, star_badness};
-use qcsmooth_core::criteria::quad::{inradius, quad_piece_badness, quad_pieces};
+use qcsmooth_core::criteria::quad::{
+    for_each_triangle_piece, has_triangle_meaning, inradius, quad_piece_badness, quad_pieces,
+};
 use qcsmooth_core::criteria::{Criterion, PlaceOptions, PlacementStatus, Solver, Spec};
 use qcsmooth_core::mesh::validity::{quad_validity, Validity};
 use qcsmooth_core::mesh::BuildOptions;
@@ -55,6 +57,95 @@ fn pieces_match_the_mesh_level_badness() {
             );
         }
     }
+}
+
+/// A random counter-clockwise triangle (x, a, b) of reasonable shape.
+fn random_triangle(rng: &mut Rng) -> [[f64; 2]; 3] {
+    loop {
+        let p = [0; 3].map(|_| [rng.unif(-1.0, 1.0), rng.unif(-1.0, 1.0)]);
+        let cr = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
+        if cr > 0.05 {
+            return p;
+        }
+    }
+}
+
+/// The triangle meanings of `min-width`, `max-diameter` and `min-scaled-jacobian` (mixed
+/// meshes): the maximum of the pieces is the classical measure, computed here from the
+/// corners' angles and the sides, normalised on the equilateral triangle of side h; and the
+/// pieces' gradients match finite differences.
+#[test]
+fn triangle_meanings_of_quad_criteria_are_the_classical_measures() {
+    let mut rng = Rng(30);
+    let s60 = 3f64.sqrt() / 2.0;
+    for _ in 0..2000 {
+        let [x, a, b] = random_triangle(&mut rng);
+        let h = rng.unif(0.5, 2.0);
+        let p = [x, a, b];
+        let side = |i: usize, j: usize| (p[j][0] - p[i][0]).hypot(p[j][1] - p[i][1]);
+        let (lxa, lab, lbx) = (side(0, 1), side(1, 2), side(2, 0));
+        let area2 = (a[0] - x[0]) * (b[1] - x[1]) - (a[1] - x[1]) * (b[0] - x[0]);
+        let longest = lxa.max(lab).max(lbx);
+        let sine = |i: usize| {
+            let (u, v) = (p[(i + 1) % 3], p[(i + 2) % 3]);
+            let (du, dv) = ([u[0] - p[i][0], u[1] - p[i][1]], [v[0] - p[i][0], v[1] - p[i][1]]);
+            (du[0] * dv[1] - du[1] * dv[0]).atan2(du[0] * dv[0] + du[1] * dv[1]).sin()
+        };
+        let want = [
+            (Criterion::MinWidth, s60 * h / (area2 / longest)),
+            (Criterion::MaxDiameter, longest / h),
+            (Criterion::MinScaledJacobian, s60 / sine(0).min(sine(1)).min(sine(2))),
+        ];
+        for (c, w) in want {
+            let mut got = f64::NEG_INFINITY;
+            for_each_triangle_piece(c, a, b, h, 1.0, 0, &mut |pc| {
+                got = got.max(pc.value(&x));
+                if !pc.is_constant() {
+                    let g = pc.grad(&x);
+                    for k in 0..2 {
+                        let (mut xp, mut xm) = (x, x);
+                        xp[k] += 1e-6;
+                        xm[k] -= 1e-6;
+                        let fd = (pc.value(&xp) - pc.value(&xm)) / 2e-6;
+                        assert!(
+                            (fd - g[k]).abs() <= 1e-5 * (1.0 + fd.abs()),
+                            "{}: grad {} vs fd {fd}",
+                            c.name(),
+                            g[k]
+                        );
+                    }
+                }
+            });
+            assert!((got - w).abs() <= 1e-9 * w, "{}: pieces {got} vs measure {w}", c.name());
+        }
+    }
+}
+
+/// On mixed stars, the program's objective (pieces and floor, local frame) equals the
+/// mesh-level star badness (closed forms of each kind) at random points of the kernel, for
+/// every criterion with both meanings.
+#[test]
+fn mixed_programs_match_the_mesh_level_badness() {
+    let mut rng = Rng(31);
+    let mut n = 0;
+    for _ in 0..40 {
+        let k = 3 + rng.below(6);
+        let m = quad_star(&mut rng, k, true);
+        for crit in quad_criteria().into_iter().filter(|&c| has_triangle_meaning(c)) {
+            let spec = Spec::parse(&[(crit.name().to_string(), 1.0)], &m).unwrap();
+            let prog = quad_star_program(&m, 0, &spec).unwrap();
+            for _ in 0..20 {
+                let y = [rng.unif(-0.5, 0.5), rng.unif(-0.5, 0.5)];
+                if prog.kernel_slack(&y) <= 0.0 {
+                    continue;
+                }
+                let (o, s) = (prog.objective(&y), star_badness(&m, 0, Some(prog.to_global(&y)), &spec));
+                assert!((o - s).abs() <= 1e-9 * (1.0 + s.abs()), "{}: program {o} vs mesh {s}", crit.name());
+                n += 1;
+            }
+        }
+    }
+    assert!(n > 2000, "{n}");
 }
 
 #[test]
@@ -421,7 +512,7 @@ fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
     let mut rng = Rng(seed);
     let mut crits = quad_criteria();
     if mixed {
-        crits.retain(|c| c.applies_to_dim(2));
+        crits.retain(|&c| has_triangle_meaning(c));
     }
     let mut terms: Vec<Vec<(String, f64)>> =
         crits.iter().map(|c| vec![(c.name().to_string(), 1.0)]).collect();
@@ -617,7 +708,16 @@ fn criteria_without_a_quad_meaning_are_refused() {
     let e = Spec::parse(&[("max-aspect-ratio".into(), 1.0)], &m).unwrap_err().to_string();
     assert!(e.contains("max-aspect-ratio") && e.contains("quad") && !e.contains('\n'), "{e}");
     let m = quad_star(&mut rng, 5, true);
-    let e = Spec::parse(&[("min-width".into(), 1.0)], &m).unwrap_err().to_string();
-    assert!(e.contains("min-width") && e.contains("triangle"), "{e}");
-    assert!(Spec::parse(&[("min-width".into(), 1.0)], &quad_star(&mut rng, 4, false)).is_ok());
+    for name in ["max-cross-ratio", "max-opposite-angle-sum"] {
+        let e = Spec::parse(&[(name.into(), 1.0)], &m).unwrap_err().to_string();
+        assert!(e.contains(name) && e.contains("triangle") && !e.contains('\n'), "{e}");
+    }
+    // The quad criteria with a triangle meaning apply to mixed meshes, not to triangle ones.
+    for name in ["min-width", "max-diameter", "min-scaled-jacobian"] {
+        assert!(Spec::parse(&[(name.into(), 1.0)], &m).is_ok(), "{name}");
+        assert!(Spec::parse(&[(name.into(), 1.0)], &quad_star(&mut rng, 4, false)).is_ok());
+    }
+    let (c, t) = qcsmooth_core::mesh::generate::square_triangles(3, 3);
+    let tri = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap().0;
+    assert!(Spec::parse(&[("min-width".into(), 1.0)], &tri).is_err());
 }

@@ -44,7 +44,9 @@ fn opts(method: Method, name: &str, sweeps: usize) -> SmoothOptions {
 fn names(mixed: bool) -> Vec<&'static str> {
     let mut v: Vec<&'static str> = Criterion::ALL
         .into_iter()
-        .filter(|c| c.applies_to_quads() && (!mixed || c.applies_to_dim(2)))
+        .filter(|&c| {
+            c.applies_to_quads() && (!mixed || qcsmooth_core::criteria::quad::has_triangle_meaning(c))
+        })
         .map(|c| c.name())
         .collect();
     v.push("mix");

@@ -505,13 +505,13 @@ impl Criterion {
                 "lower the largest circumradius; badness R/R_h with R_h = h/sqrt3; NOT quasi-convex (a disk minus a disk through the fixed edge): solved exactly by the lifting (Theorem 5)"
             }
             Criterion::MinWidth => {
-                "quads: raise the smallest width (vertex to the line of a non-incident edge); badness h/width (six halfplane families through the fixed points; section 4)"
+                "quads: raise the smallest width (vertex to the line of a non-incident edge); badness h/width (six halfplane families through the fixed points; section 4); the triangles of a mixed mesh by their smallest altitude"
             }
             Criterion::MaxDiameter => {
-                "quads: lower the longest edge or diagonal; badness diameter/(sqrt2 h) (disks about the two neighbours and the opposite vertex; section 4)"
+                "quads: lower the longest edge or diagonal; badness diameter/(sqrt2 h) (disks about the two neighbours and the opposite vertex; section 4); the triangles of a mixed mesh by their longest edge"
             }
             Criterion::MinScaledJacobian => {
-                "quads: raise the smallest scaled Jacobian (Verdict: min sine of a corner); badness its inverse; NOT quasi-convex at the moving corner: local descent"
+                "quads: raise the smallest scaled Jacobian (Verdict: min sine of a corner); badness its inverse; the triangles of a mixed mesh by Verdict's triangle one (min sine over sin 60 deg); NOT quasi-convex at the moving corner: local descent"
             }
             Criterion::MaxCrossRatio => {
                 "quads: lower the cross ratio max(rho, 1/rho), rho = |p0p1||p2p3|/(|p1p2||p3p0|) (products of opposite sides); badness that ratio, 1 on the square; NOT quasi-convex (Apollonius circles about the neighbours): local descent"
@@ -623,9 +623,11 @@ impl Criterion {
         match self {
             Criterion::MinArea => r::AREA * h * h / t,
             Criterion::MaxArea => t * r::AREA * h * h,
-            Criterion::MinAltitude => r::ALTITUDE * h / t,
+            // (A triangle's width is its smallest altitude, its diameter its longest edge: the
+            // triangle meanings of the quad criteria on a mixed mesh.)
+            Criterion::MinAltitude | Criterion::MinWidth => r::ALTITUDE * h / t,
             Criterion::MaxExternalAltitude => t * r::ALTITUDE * h,
-            Criterion::MaxEdge => t * h,
+            Criterion::MaxEdge | Criterion::MaxDiameter => t * h,
             Criterion::MaxPerimeter | Criterion::MinTotalEdgeLength => 3.0 * t * h,
             Criterion::MaxContainingRadius | Criterion::MaxCircumradius => t * r::CIRCUMRADIUS * h,
             Criterion::MinInradius => r::INRADIUS * h / t,

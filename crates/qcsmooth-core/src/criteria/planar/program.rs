@@ -453,9 +453,17 @@ fn length_badness(crit: Criterion, w: f64, a: [f64; 2], b: [f64; 2], area2: f64)
     // Squared lengths of xa, xb and ab.
     let (la2, lb2, l2) = (a[0] * a[0] + a[1] * a[1], b[0] * b[0] + b[1] * b[1], e[0] * e[0] + e[1] * e[1]);
     match crit {
-        C::MinAltitude => w * r::ALTITUDE * la2.max(lb2).max(l2).sqrt() / area2,
+        // (`min-width` and `max-diameter` on the triangles of a mixed mesh: a triangle's width
+        // is its smallest altitude, its diameter its longest edge; see `criteria::quad`.)
+        C::MinAltitude | C::MinWidth => w * r::ALTITUDE * la2.max(lb2).max(l2).sqrt() / area2,
         C::MaxExternalAltitude => w * area2 / (r::ALTITUDE * l2.sqrt()),
-        C::MaxEdge => w * la2.max(lb2).max(l2).sqrt(),
+        C::MaxEdge | C::MaxDiameter => w * la2.max(lb2).max(l2).sqrt(),
+        // Verdict's triangle scaled Jacobian, sin θ / sin 60° at the worst corner (mixed meshes):
+        // the largest product of two sides over 2A.
+        C::MinScaledJacobian => {
+            let (la, lb, l) = (la2.sqrt(), lb2.sqrt(), l2.sqrt());
+            w * r::ALTITUDE * (la * lb).max(la * l).max(lb * l) / area2
+        }
         C::MaxAspectRatio => w * (SQRT3 / 2.0) * la2.max(lb2).max(l2) / area2,
         // The per-cell value of `min-total-edge-length` (which places by the vertex's sum,
         // [`crate::criteria::weber`]): the cell's perimeter over 3 h_c, like `max-perimeter`.

@@ -19,7 +19,12 @@
 //! Shape criteria equal 1 on the square, size criteria on the square of side h (the cell's
 //! frozen reference length, as for triangles): a quad of badness 1 is as good as the local
 //! ideal element, as a triangle of badness 1 is. On a mixed mesh each cell is judged by its
-//! own kind's meaning of the criterion.
+//! own kind's meaning of the criterion: the planar criteria's on triangles, and for three
+//! quad criteria a triangle meaning normalised on the equilateral triangle
+//! ([`has_triangle_meaning`]): `min-width` is a triangle's smallest altitude, `max-diameter`
+//! its longest edge, `min-scaled-jacobian` Verdict's triangle scaled Jacobian (the smallest
+//! sine of a corner over sin 60°). `max-cross-ratio` and `max-opposite-angle-sum` have none (a
+//! triangle has no opposite sides or angles) and are refused on mixed meshes.
 //!
 //! # Level functions (badness) and regions {q ≤ t}
 //!
@@ -157,6 +162,15 @@ pub const fn applies(c: Criterion) -> bool {
     )
 }
 
+/// Whether `c` has a triangle meaning on the triangles of a mixed mesh: every planar
+/// triangle criterion, and `min-width` (a triangle's smallest altitude), `max-diameter` (its
+/// longest edge) and `min-scaled-jacobian` (Verdict's triangle scaled Jacobian, the smallest
+/// sine of a corner over sin 60°), each normalised on the equilateral triangle.
+pub const fn has_triangle_meaning(c: Criterion) -> bool {
+    c.applies_to_dim(2)
+        || matches!(c, Criterion::MinWidth | Criterion::MaxDiameter | Criterion::MinScaledJacobian)
+}
+
 /// Refuses the terms that do not apply to a mesh of quads (`Cells::Quads`) or of triangles
 /// and quads (`Cells::Mixed`: each term needs both meanings).
 pub fn check_terms(terms: &[(Criterion, f64)], cells: Cells) -> Result<()> {
@@ -170,9 +184,9 @@ pub fn check_terms(terms: &[(Criterion, f64)], cells: Cells) -> Result<()> {
                 quads.join(", ")
             )));
         }
-        if cells == Cells::Mixed && !c.applies_to_dim(2) {
+        if cells == Cells::Mixed && !has_triangle_meaning(c) {
             return Err(Error::Unsupported(format!(
-                "criterion '{}' applies to quad cells only; the mesh has triangle and quad cells",
+                "criterion '{}' applies to quad cells only (it has no triangle meaning); the mesh has triangle and quad cells",
                 c.name()
             )));
         }
@@ -865,7 +879,11 @@ pub fn for_each_quad_piece(
 }
 
 /// Calls `out` on each piece of `criterion` on the triangle (x, a, b) (the planar pieces of
-/// [`planar::for_each_piece`], as star pieces).
+/// [`planar::for_each_piece`], as star pieces; for the quad criteria with a triangle meaning,
+/// see [`has_triangle_meaning`]: `min-width` has the pieces of `min-altitude`, `max-diameter`
+/// those of `max-edge`, and `min-scaled-jacobian` (√3/2) ℓ_a ℓ_b / 2A at x — not
+/// quasi-convex, as the quad's — and (√3/2) |ab| ℓ_a / 2A, (√3/2) |ab| ℓ_b / 2A at a and b,
+/// wedges).
 pub fn for_each_triangle_piece(
     criterion: Criterion,
     a: [f64; 2],
@@ -875,7 +893,43 @@ pub fn for_each_triangle_piece(
     cell: u32,
     out: &mut impl FnMut(StarPiece),
 ) {
-    planar::for_each_piece(criterion, a, b, h, weight, cell, &mut |p| {
+    let meaning = match criterion {
+        Criterion::MinWidth => Criterion::MinAltitude,
+        Criterion::MaxDiameter => Criterion::MaxEdge,
+        Criterion::MinScaledJacobian => {
+            use planar::Corner;
+            let s = weight * planar::reference::ALTITUDE;
+            let area = Affine::twice_area(a, b);
+            let lab = norm(sub(b, a));
+            let zero = (0.0, [0.0, 0.0]);
+            out(StarPiece {
+                cell,
+                criterion,
+                role: PieceRole::Triangle(Role::Angle(Corner::Moving)),
+                guard: 0,
+                form: StarForm::Jacobian(JacobianForm { a, b, scale: s }),
+            });
+            for (corner, p) in [(Corner::A, a), (Corner::B, b)] {
+                let f = FracForm {
+                    lin: Affine::constant(0.0),
+                    norms: [(s * lab, p), zero],
+                    quad: zero,
+                    den: area,
+                    area2: area,
+                };
+                out(StarPiece {
+                    cell,
+                    criterion,
+                    role: PieceRole::Triangle(Role::Angle(corner)),
+                    guard: 0,
+                    form: StarForm::Planar(Form::Frac(f)),
+                });
+            }
+            return;
+        }
+        c => c,
+    };
+    planar::for_each_piece(meaning, a, b, h, weight, cell, &mut |p| {
         out(StarPiece {
             cell,
             criterion,
