@@ -145,21 +145,10 @@ impl<const D: usize> SlidePlacement<D> {
         t_before: f64,
         badness: impl Iterator<Item = f64>,
     ) -> Self {
-        let mut t_after = f64::NEG_INFINITY;
-        for bad in badness {
-            if bad == f64::INFINITY || bad.is_nan() {
-                self.cell_badness.clear();
-                self.status = PlacementStatus::Rejected;
-                return self;
-            }
-            self.cell_badness.push(bad);
-            t_after = t_after.max(bad);
-        }
-        if t_after > t_before || cand == here {
-            self.cell_badness.clear();
+        let Some(t_after) = judge_cells(here, cand, t_before, badness, &mut self.cell_badness) else {
             self.status = PlacementStatus::Rejected;
             return self;
-        }
+        };
         self.x = cand;
         self.t = t_after;
         self.moved_by = (0..D).map(|i| ((cand[i] - here[i]) / h).powi(2)).sum::<f64>().sqrt();
@@ -167,6 +156,36 @@ impl<const D: usize> SlidePlacement<D> {
             if self.approximate { PlacementStatus::MovedApproximate } else { PlacementStatus::Moved };
         self
     }
+}
+
+/// The acceptance test every placement ends with: `badness` gives each star cell's badness
+/// with the vertex at `cand` (+inf or NaN when exact predicates say the cell would not be
+/// valid, −inf for a frozen cell), in the order of the star, and is collected into
+/// `cell_badness`. The star's new worst when every cell stays valid, the worst does not rise
+/// above `t_before` and the vertex moves (`cand` ≠ `here`); otherwise `None`, with
+/// `cell_badness` cleared.
+pub fn judge_cells<const D: usize>(
+    here: [f64; D],
+    cand: [f64; D],
+    t_before: f64,
+    badness: impl Iterator<Item = f64>,
+    cell_badness: &mut Vec<f64>,
+) -> Option<f64> {
+    cell_badness.clear();
+    let mut t_after = f64::NEG_INFINITY;
+    for bad in badness {
+        if bad == f64::INFINITY || bad.is_nan() {
+            cell_badness.clear();
+            return None;
+        }
+        cell_badness.push(bad);
+        t_after = t_after.max(bad);
+    }
+    if t_after > t_before || cand == here {
+        cell_badness.clear();
+        return None;
+    }
+    Some(t_after)
 }
 
 /// Solves a program with the chosen solver; with [`Solver::LpType`] a solve that cannot be

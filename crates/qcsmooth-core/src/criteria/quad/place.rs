@@ -22,7 +22,7 @@
 
 use super::program::{moved_cell_badness, quad_star_program_into, star_badness, QuadStarProgram};
 use super::PieceRole;
-use crate::criteria::placement::{solve_with_fallbacks, MARGIN_ACTIVE_TOL};
+use crate::criteria::placement::{judge_cells, solve_with_fallbacks, MARGIN_ACTIVE_TOL};
 use crate::criteria::planar::place::{LIFT_BOX, LOCAL_DESCENT_ITERS};
 use crate::criteria::{Criterion, PlaceOptions, PlacementStatus, Solver, Spec, STAY_TOL};
 use crate::mesh::Mesh;
@@ -351,29 +351,18 @@ fn place_quad_vertex_at(
     }
     // The exact acceptance test, cell by cell.
     let cand = out.x_opt;
-    let mut t_after = f64::NEG_INFINITY;
-    for &c in mesh.cells_of(v) {
+    let badness = mesh.cells_of(v).iter().map(|&c| {
         let cu = c as usize;
-        let b = if mesh.is_frozen_cell(cu) {
+        if mesh.is_frozen_cell(cu) {
             f64::NEG_INFINITY
         } else {
-            match moved_cell_badness(mesh, cu, v, cand, spec) {
-                Some(b) if !b.is_nan() && b != f64::INFINITY => b,
-                _ => {
-                    ws.cell_badness.clear();
-                    out.status = PlacementStatus::Rejected;
-                    return Ok(out);
-                }
-            }
-        };
-        ws.cell_badness.push(b);
-        t_after = t_after.max(b);
-    }
-    if t_after > t_before || cand == here {
-        ws.cell_badness.clear();
+            moved_cell_badness(mesh, cu, v, cand, spec).unwrap_or(f64::INFINITY)
+        }
+    });
+    let Some(t_after) = judge_cells(here, cand, t_before, badness, &mut ws.cell_badness) else {
         out.status = PlacementStatus::Rejected;
         return Ok(out);
-    }
+    };
     out.x = cand;
     out.t = t_after;
     out.moved_by = ((cand[0] - here[0]) / prog.h).hypot((cand[1] - here[1]) / prog.h);
