@@ -7,8 +7,10 @@ use criteria_common::Rng;
 
 use qcsmooth_core::criteria::quad::place::{place_quad_vertex, QuadSolver};
 use qcsmooth_core::criteria::quad::program::{quad_badness, quad_star_program, star_badness};
-use qcsmooth_core::criteria::quad::{inradius, quad_piece_badness, quad_pieces};
-use qcsmooth_core::criteria::{Criterion, PlaceOptions, PlacementStatus, Spec};
+use qcsmooth_core::criteria::quad::{
+    for_each_triangle_piece, has_triangle_meaning, inradius, quad_piece_badness, quad_pieces,
+};
+use qcsmooth_core::criteria::{Criterion, PlaceOptions, PlacementStatus, Solver, Spec};
 use qcsmooth_core::mesh::validity::{quad_validity, Validity};
 use qcsmooth_core::mesh::BuildOptions;
 use qcsmooth_core::qcp::{Family, FamilyKind};
@@ -55,6 +57,95 @@ fn pieces_match_the_mesh_level_badness() {
             );
         }
     }
+}
+
+/// A random counter-clockwise triangle (x, a, b) of reasonable shape.
+fn random_triangle(rng: &mut Rng) -> [[f64; 2]; 3] {
+    loop {
+        let p = [0; 3].map(|_| [rng.unif(-1.0, 1.0), rng.unif(-1.0, 1.0)]);
+        let cr = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
+        if cr > 0.05 {
+            return p;
+        }
+    }
+}
+
+/// The triangle meanings of `min-width`, `max-diameter` and `min-scaled-jacobian` (mixed
+/// meshes): the maximum of the pieces is the classical measure, computed here from the
+/// corners' angles and the sides, normalised on the equilateral triangle of side h; and the
+/// pieces' gradients match finite differences.
+#[test]
+fn triangle_meanings_of_quad_criteria_are_the_classical_measures() {
+    let mut rng = Rng(30);
+    let s60 = 3f64.sqrt() / 2.0;
+    for _ in 0..2000 {
+        let [x, a, b] = random_triangle(&mut rng);
+        let h = rng.unif(0.5, 2.0);
+        let p = [x, a, b];
+        let side = |i: usize, j: usize| (p[j][0] - p[i][0]).hypot(p[j][1] - p[i][1]);
+        let (lxa, lab, lbx) = (side(0, 1), side(1, 2), side(2, 0));
+        let area2 = (a[0] - x[0]) * (b[1] - x[1]) - (a[1] - x[1]) * (b[0] - x[0]);
+        let longest = lxa.max(lab).max(lbx);
+        let sine = |i: usize| {
+            let (u, v) = (p[(i + 1) % 3], p[(i + 2) % 3]);
+            let (du, dv) = ([u[0] - p[i][0], u[1] - p[i][1]], [v[0] - p[i][0], v[1] - p[i][1]]);
+            (du[0] * dv[1] - du[1] * dv[0]).atan2(du[0] * dv[0] + du[1] * dv[1]).sin()
+        };
+        let want = [
+            (Criterion::MinWidth, s60 * h / (area2 / longest)),
+            (Criterion::MaxDiameter, longest / h),
+            (Criterion::MinScaledJacobian, s60 / sine(0).min(sine(1)).min(sine(2))),
+        ];
+        for (c, w) in want {
+            let mut got = f64::NEG_INFINITY;
+            for_each_triangle_piece(c, a, b, h, 1.0, 0, &mut |pc| {
+                got = got.max(pc.value(&x));
+                if !pc.is_constant() {
+                    let g = pc.grad(&x);
+                    for k in 0..2 {
+                        let (mut xp, mut xm) = (x, x);
+                        xp[k] += 1e-6;
+                        xm[k] -= 1e-6;
+                        let fd = (pc.value(&xp) - pc.value(&xm)) / 2e-6;
+                        assert!(
+                            (fd - g[k]).abs() <= 1e-5 * (1.0 + fd.abs()),
+                            "{}: grad {} vs fd {fd}",
+                            c.name(),
+                            g[k]
+                        );
+                    }
+                }
+            });
+            assert!((got - w).abs() <= 1e-9 * w, "{}: pieces {got} vs measure {w}", c.name());
+        }
+    }
+}
+
+/// On mixed stars, the program's objective (pieces and floor, local frame) equals the
+/// mesh-level star badness (closed forms of each kind) at random points of the kernel, for
+/// every criterion with both meanings.
+#[test]
+fn mixed_programs_match_the_mesh_level_badness() {
+    let mut rng = Rng(31);
+    let mut n = 0;
+    for _ in 0..40 {
+        let k = 3 + rng.below(6);
+        let m = quad_star(&mut rng, k, true);
+        for crit in quad_criteria().into_iter().filter(|&c| has_triangle_meaning(c)) {
+            let spec = Spec::parse(&[(crit.name().to_string(), 1.0)], &m).unwrap();
+            let prog = quad_star_program(&m, 0, &spec).unwrap();
+            for _ in 0..20 {
+                let y = [rng.unif(-0.5, 0.5), rng.unif(-0.5, 0.5)];
+                if prog.kernel_slack(&y) <= 0.0 {
+                    continue;
+                }
+                let (o, s) = (prog.objective(&y), star_badness(&m, 0, Some(prog.to_global(&y)), &spec));
+                assert!((o - s).abs() <= 1e-9 * (1.0 + s.abs()), "{}: program {o} vs mesh {s}", crit.name());
+                n += 1;
+            }
+        }
+    }
+    assert!(n > 2000, "{n}");
 }
 
 #[test]
@@ -163,9 +254,10 @@ fn regions_are_convex_where_claimed_and_not_where_not() {
             }
         }
     }
-    // The test can fail: it finds the non-convex regions of the two local criteria.
-    assert!(nonconvex_seen.contains("max-angle"), "{nonconvex_seen:?}");
-    assert!(nonconvex_seen.contains("min-scaled-jacobian"), "{nonconvex_seen:?}");
+    // The test can fail: it finds the non-convex regions of the criteria marked so.
+    for name in ["max-angle", "min-scaled-jacobian", "max-cross-ratio", "max-opposite-angle-sum"] {
+        assert!(nonconvex_seen.contains(name), "{name} not seen non-convex: {nonconvex_seen:?}");
+    }
 }
 
 /// The paper's conjecture (section 4): the quad inradius has convex regions. 4000 random
@@ -342,17 +434,92 @@ fn sampled_optimum(m: &Mesh, spec: &Spec) -> f64 {
     best
 }
 
+/// The best mesh-level star badness found near the start (the local frame's origin): a grid
+/// over the disk of radius `r` local units about it and a compass search from the start and
+/// from the best few samples, never leaving the (shrunk) kernel. What a local method that
+/// descends from the start should match or beat; independent of the code's solvers.
+fn sampled_near_start(m: &Mesh, spec: &Spec, r: f64) -> f64 {
+    let prog = quad_star_program(m, 0, spec).unwrap();
+    let eval = |y: [f64; 2]| {
+        if prog.kernel_slack(&y) < 0.0 {
+            return f64::INFINITY;
+        }
+        star_badness(m, 0, Some(prog.to_global(&y)), spec)
+    };
+    let n = 40;
+    let mut samples = vec![(eval([0.0, 0.0]), [0.0, 0.0])];
+    for i in 0..=n {
+        for j in 0..=n {
+            let y = [r * (2.0 * i as f64 / n as f64 - 1.0), r * (2.0 * j as f64 / n as f64 - 1.0)];
+            if y[0].hypot(y[1]) <= r {
+                let t = eval(y);
+                if t.is_finite() {
+                    samples.push((t, y));
+                }
+            }
+        }
+    }
+    let start = samples[0];
+    samples.sort_by(|p, q| p.0.total_cmp(&q.0));
+    let mut best = f64::INFINITY;
+    for &(t0, y0) in std::iter::once(&start).chain(samples.iter().take(4)) {
+        let (mut t, mut y) = (t0, y0);
+        let mut step = 2.0 * r / n as f64;
+        while step > 1e-10 {
+            let mut improved = false;
+            for (dx, dy) in [
+                (1.0, 0.0),
+                (-1.0, 0.0),
+                (0.0, 1.0),
+                (0.0, -1.0),
+                (0.7, 0.7),
+                (-0.7, -0.7),
+                (0.7, -0.7),
+                (-0.7, 0.7),
+            ] {
+                let z = [y[0] + step * dx, y[1] + step * dy];
+                let tz = eval(z);
+                if tz < t {
+                    (t, y) = (tz, z);
+                    improved = true;
+                }
+            }
+            if !improved {
+                step /= 2.0;
+            }
+        }
+        best = best.min(t);
+    }
+    best
+}
+
+/// Relative tolerance of a local placement against [`sampled_near_start`]. The descent stops
+/// at an eps-stationary point of the max of its pieces ([`qcsmooth_core::qcp::DESCENT_AGREEMENT`]
+/// above the optimum of its basin, 1e-7), and the sampling's compass search stops at a step of
+/// 1e-10 (at a kink of the max it may stall above the bottom, which only loosens the oracle);
+/// 1e-6 is ten times the descent's documented agreement and still fails a placement that
+/// stops short of the bottom of its basin by more than that.
+const LOCAL_TOL: f64 = 1e-6;
+
+/// Radius (local units: mean incident edge lengths) of the disk sampled about the start for a
+/// local placement. A local method promises the bottom of the start's basin, not the best
+/// point of a wider disk: at radius 0.15 the sampling found a deeper basin than the one the
+/// descent slid into on some `max-cross-ratio` stars (whose Apollonius regions make several
+/// basins), which `local_criteria_against_sampling_near_the_start` counts and prints.
+const NEAR: f64 = 0.05;
+
 fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
     let mut rng = Rng(seed);
     let mut crits = quad_criteria();
     if mixed {
-        crits.retain(|c| c.applies_to_dim(2));
+        crits.retain(|&c| has_triangle_meaning(c));
     }
     let mut terms: Vec<Vec<(String, f64)>> =
         crits.iter().map(|c| vec![(c.name().to_string(), 1.0)]).collect();
     terms.push(vec![("min-angle".into(), 1.0), ("max-edge".into(), 0.5)]);
     terms.push(vec![("min-area".into(), 1.0), ("min-angle".into(), 0.7)]);
     let mut inradius_uncertified = 0;
+    let mut local_worst_gap = f64::NEG_INFINITY;
     for items in &terms {
         for _ in 0..per_criterion {
             // 3 to 8 cells around the vertex (valences 3 to 6 and beyond).
@@ -365,11 +532,19 @@ fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
             assert!(p.t <= p.t_before, "{name}: {} -> {}", p.t_before, p.t);
             let after = star_badness(&m, 0, Some(p.x), &spec);
             assert!(after.is_finite() && after == p.t, "{name}: star at x {after} vs {}", p.t);
-            if !spec.quasi_convex() {
+            if !spec.quasi_convex() && !spec.lifted() {
                 assert!(p.local && p.solver == QuadSolver::Local, "{name}");
+                // A local method: no worse than what sampling finds near the start.
+                let s = sampled_near_start(&m, &spec, NEAR);
+                let gap = (p.t - s) / (1.0 + s.abs());
+                local_worst_gap = local_worst_gap.max(gap);
+                assert!(gap <= LOCAL_TOL, "{name} (k = {k}): local {} above sampled near start {s}", p.t);
                 continue;
             }
             assert!(!p.local, "{name}");
+            if spec.lifted() {
+                assert_eq!(p.solver, QuadSolver::Lifted, "{name}");
+            }
             let s = sampled_optimum(&m, &spec);
             if items[0].0 == "min-inradius" && !p.verified {
                 // The inradius optimum often sits on a kink (a tangential quad: the touching
@@ -397,6 +572,9 @@ fn check_stars(mixed: bool, seed: u64, per_criterion: usize) {
         }
     }
     assert!(inradius_uncertified < per_criterion, "min-inradius never certified");
+    if local_worst_gap.is_finite() {
+        eprintln!("local placements: largest excess over sampling near the start {local_worst_gap:e}");
+    }
 }
 
 #[test]
@@ -407,6 +585,90 @@ fn quad_stars_against_sampling() {
 #[test]
 fn mixed_stars_against_sampling() {
     check_stars(true, 7, 4);
+}
+
+/// The local criteria on more stars: never worse than the start, no worse than sampling near
+/// the start (see [`LOCAL_TOL`]), and they do move (the test could fail by staying put).
+#[test]
+fn local_criteria_against_sampling_near_the_start() {
+    let mut rng = Rng(28);
+    for crit in quad_criteria().into_iter().filter(|c| !c.quasi_convex() && !c.liftable()) {
+        let (mut n, mut improved, mut beat, mut deeper) = (0, 0, 0, 0);
+        let mut worst_gap = f64::NEG_INFINITY;
+        for _ in 0..25 {
+            let k = 3 + rng.below(6);
+            let m = quad_star(&mut rng, k, false);
+            let spec = Spec::parse(&[(crit.name().to_string(), 1.0)], &m).unwrap();
+            let p = place_quad_vertex(&m, 0, &spec, &PlaceOptions::default()).unwrap();
+            assert!(p.local && !p.verified, "{}", crit.name());
+            assert!(p.t <= p.t_before, "{}: {} -> {}", crit.name(), p.t_before, p.t);
+            let s = sampled_near_start(&m, &spec, NEAR);
+            let gap = (p.t - s) / (1.0 + s.abs());
+            let wide = sampled_near_start(&m, &spec, 3.0 * NEAR);
+            deeper += (p.t > wide + LOCAL_TOL * (1.0 + wide.abs())) as usize;
+            assert!(
+                gap <= LOCAL_TOL,
+                "{} (k = {k}): local {} above sampled near start {s}",
+                crit.name(),
+                p.t
+            );
+            worst_gap = worst_gap.max(gap);
+            n += 1;
+            improved += (p.t < p.t_before - 1e-6 * (1.0 + p.t_before)) as usize;
+            beat += (gap < -1e-9) as usize;
+        }
+        eprintln!(
+            "{}: {n} stars, {improved} improved, {beat} beat the sampling near the start, largest excess \
+             {worst_gap:e}; a deeper basin within {:.2} on {deeper}",
+            crit.name(),
+            3.0 * NEAR
+        );
+        assert!(improved * 2 >= n, "{}: only {improved} of {n} placements improved", crit.name());
+    }
+}
+
+/// Quad `max-angle` is solved by the lifting: its certificate verifies, and it is never worse
+/// than the local descent (the cross-check) nor than dense sampling of the kernel.
+#[test]
+fn quad_max_angle_lifted_against_local_and_sampling() {
+    let mut rng = Rng(29);
+    let (mut n, mut verified, mut local_worse) = (0, 0, 0);
+    for mixed in [false, true] {
+        for items in [
+            vec![("max-angle", 1.0)],
+            vec![("max-angle", 1.0), ("min-angle", 0.5)],
+            vec![("max-angle", 1.0), ("max-edge", 0.5)],
+        ] {
+            for _ in 0..12 {
+                let k = 3 + rng.below(6);
+                let m = quad_star(&mut rng, k, mixed);
+                let v: Vec<(String, f64)> = items.iter().map(|(c, w)| (c.to_string(), *w)).collect();
+                let spec = Spec::parse(&v, &m).unwrap();
+                assert!(spec.lifted());
+                let p = place_quad_vertex(&m, 0, &spec, &PlaceOptions::default()).unwrap();
+                assert!(!p.local && p.solver == QuadSolver::Lifted, "{}", spec.name());
+                assert!(p.t <= p.t_before);
+                n += 1;
+                verified += p.verified as usize;
+                let opts = PlaceOptions { solver: Solver::Descent, ..PlaceOptions::default() };
+                let l = place_quad_vertex(&m, 0, &spec, &opts).unwrap();
+                assert!(l.local && l.solver == QuadSolver::Local);
+                let tol = 1e-9 * (1.0 + p.t_opt.abs());
+                assert!(
+                    p.t_opt <= l.t_opt + tol,
+                    "{}: lifted {} above local {}",
+                    spec.name(),
+                    p.t_opt,
+                    l.t_opt
+                );
+                local_worse += (l.t_opt > p.t_opt + 1e-7 * (1.0 + p.t_opt)) as usize;
+                let s = sampled_optimum(&m, &spec);
+                assert!(p.t_opt <= s + tol, "{}: lifted {} above sampled {s}", spec.name(), p.t_opt);
+            }
+        }
+    }
+    eprintln!("quad max-angle: {n} placements, {verified} verified, local descent worse on {local_worse}");
+    assert!(verified * 100 >= 99 * n, "{verified} of {n} certificates verified");
 }
 
 #[test]
@@ -424,7 +686,7 @@ fn an_optimal_vertex_stays() {
             m.set_point(0, p.x);
             let q = place_quad_vertex(&m, 0, &spec, &PlaceOptions::default()).unwrap();
             // (min-inradius: see `check_stars`; an uncertified solve may still improve.)
-            if crit.quasi_convex() && crit != Criterion::MinInradius {
+            if spec.global() && crit != Criterion::MinInradius {
                 assert!(
                     matches!(q.status, PlacementStatus::Optimal),
                     "{}: placed again: {:?} ({} -> {})",
@@ -446,7 +708,16 @@ fn criteria_without_a_quad_meaning_are_refused() {
     let e = Spec::parse(&[("max-aspect-ratio".into(), 1.0)], &m).unwrap_err().to_string();
     assert!(e.contains("max-aspect-ratio") && e.contains("quad") && !e.contains('\n'), "{e}");
     let m = quad_star(&mut rng, 5, true);
-    let e = Spec::parse(&[("min-width".into(), 1.0)], &m).unwrap_err().to_string();
-    assert!(e.contains("min-width") && e.contains("triangle"), "{e}");
-    assert!(Spec::parse(&[("min-width".into(), 1.0)], &quad_star(&mut rng, 4, false)).is_ok());
+    for name in ["max-cross-ratio", "max-opposite-angle-sum"] {
+        let e = Spec::parse(&[(name.into(), 1.0)], &m).unwrap_err().to_string();
+        assert!(e.contains(name) && e.contains("triangle") && !e.contains('\n'), "{e}");
+    }
+    // The quad criteria with a triangle meaning apply to mixed meshes, not to triangle ones.
+    for name in ["min-width", "max-diameter", "min-scaled-jacobian"] {
+        assert!(Spec::parse(&[(name.into(), 1.0)], &m).is_ok(), "{name}");
+        assert!(Spec::parse(&[(name.into(), 1.0)], &quad_star(&mut rng, 4, false)).is_ok());
+    }
+    let (c, t) = qcsmooth_core::mesh::generate::square_triangles(3, 3);
+    let tri = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap().0;
+    assert!(Spec::parse(&[("min-width".into(), 1.0)], &tri).is_err());
 }

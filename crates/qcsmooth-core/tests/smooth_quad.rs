@@ -44,7 +44,9 @@ fn opts(method: Method, name: &str, sweeps: usize) -> SmoothOptions {
 fn names(mixed: bool) -> Vec<&'static str> {
     let mut v: Vec<&'static str> = Criterion::ALL
         .into_iter()
-        .filter(|c| c.applies_to_quads() && (!mixed || c.applies_to_dim(2)))
+        .filter(|&c| {
+            c.applies_to_quads() && (!mixed || qcsmooth_core::criteria::quad::has_triangle_meaning(c))
+        })
         .map(|c| c.name())
         .collect();
     v.push("mix");
@@ -157,6 +159,33 @@ fn min_angle_sweeps_improve_a_perturbed_quad_grid() {
             );
         } else {
             assert_eq!(spec.unit(), "badness");
+        }
+    }
+}
+
+#[test]
+fn the_local_and_lifted_quad_criteria_sweep_safely_and_improve() {
+    for name in ["max-cross-ratio", "max-opposite-angle-sum", "max-angle"] {
+        for method in [Method::Optimal, Method::Combined] {
+            let m0 = grid(6, false, 0.35, 11);
+            let mut m = m0.clone();
+            let o = opts(method, name, 6);
+            let spec = Spec::parse(&o.criterion, &m).unwrap();
+            let before = worst_badness(&m, &spec);
+            let rep = run(method, &mut m, &o, &mut Vec::new());
+            for c in 0..m.n_cells() {
+                assert_eq!(cell_validity(&m, c), Validity::Valid, "{name}: cell {c}");
+            }
+            let after = worst_badness(&m, &spec);
+            assert!(after < before, "{name} {method:?}: worst {before} -> {after}");
+            // Deterministic, bit for bit.
+            let mut again = m0.clone();
+            assert_eq!(run(method, &mut again, &o, &mut Vec::new()), rep);
+            assert_eq!(again.coords(), m.coords());
+            // max-angle is exact (the lifting), the other two local.
+            if method == Method::Optimal {
+                assert_eq!(rep.local == 0, name == "max-angle", "{name}: {} local placements", rep.local);
+            }
         }
     }
 }
