@@ -189,3 +189,62 @@ fn the_local_and_lifted_quad_criteria_sweep_safely_and_improve() {
         }
     }
 }
+
+/// The driver slides quad and mixed meshes' side vertices along their sides: they stay on
+/// them exactly (axis-aligned sides keep their coordinate), the area is unchanged to
+/// rounding, every cell stays valid, and the worst does not rise. (Sliding does not always
+/// end better than a fixed boundary: on the first of these meshes the fixed run reaches
+/// 77.56 degrees and the sliding one stops at 70.54, with the bottom row's side vertices
+/// each at the optimum of its own star, a Gauss–Seidel fixed point.)
+#[test]
+fn quad_side_vertices_slide_along_their_sides() {
+    for mixed in [false, true] {
+        let n = 6;
+        let mut m = grid(n, mixed, 0.3, 11);
+        // Bunch the side vertices up along their sides (corners stay).
+        let h = 1.0 / n as f64;
+        for v in 0..m.n_vertices() {
+            let [x, y] = m.point::<2>(v);
+            let on = |t: f64| t == 0.0 || t == 1.0;
+            let shift = 0.35 * h * if v % 2 == 0 { 1.0 } else { -1.0 };
+            if on(y) && !on(x) {
+                m.set_point(v, [x + shift, y]);
+            } else if on(x) && !on(y) {
+                m.set_point(v, [x, y + shift]);
+            }
+        }
+        let area = |m: &Mesh| qcsmooth_core::smooth::optimal::domain_measure(m);
+        let spec = Spec::parse(&[("min-angle".to_string(), 1.0)], &m).unwrap();
+        let before = worst_badness(&m, &spec);
+        for boundary in [Boundary::Fixed, Boundary::Slide] {
+            let mut out = m.clone();
+            let o = SmoothOptions { boundary, ..opts(Method::Optimal, "min-angle", 8) };
+            optimal(&mut out, &o, &mut |_: &SweepStats| true).unwrap();
+            for c in 0..out.n_cells() {
+                assert_eq!(cell_validity(&out, c), Validity::Valid, "cell {c}");
+            }
+            let mut slid = 0;
+            for v in 0..m.n_vertices() {
+                let ([x0, y0], [x1, y1]) = (m.point::<2>(v), out.point::<2>(v));
+                let on = |t: f64| t == 0.0 || t == 1.0;
+                if on(x0) || on(y0) {
+                    // On its side to the bit: the side's coordinate is kept.
+                    assert!((on(x0) && x1 == x0) || (on(y0) && y1 == y0), "vertex {v} left its side");
+                    assert!((0.0..=1.0).contains(&x1) && (0.0..=1.0).contains(&y1));
+                    slid += (x1 != x0 || y1 != y0) as usize;
+                }
+            }
+            assert!((area(&out) - area(&m)).abs() <= 1e-12, "area changed");
+            let after = worst_badness(&out, &spec);
+            assert!(after <= before);
+            if boundary == Boundary::Fixed {
+                assert_eq!(slid, 0);
+            } else {
+                assert!(slid > 0, "no side vertex slid (mixed: {mixed})");
+            }
+            // (In badness: a mixed mesh's triangles and quads are normalised apart, so one
+            // reported angle would not compare them.)
+            assert!(after < before, "{boundary:?} (mixed: {mixed}): {before} -> {after}");
+        }
+    }
+}

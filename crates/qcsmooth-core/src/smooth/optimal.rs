@@ -49,6 +49,7 @@ use crate::criteria::curved::{place_curved_planar, place_curved_spatial, Surface
 use crate::criteria::planar::place::{place_vertex_hinted, SupportHint};
 use crate::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
 use crate::criteria::quad::place::{place_quad_vertex_in, QuadWorkspace};
+use crate::criteria::quad::slide::{slide_quad_vertex_in, QuadSlideWorkspace};
 use crate::criteria::quad::Cells;
 use crate::criteria::spatial::slide::slide_simplex_vertex;
 use crate::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
@@ -172,16 +173,22 @@ impl Placer {
     }
 }
 
-/// The slide of boundary vertex `v` along its segment (planar), within its facet or along
-/// its feature edge (tetrahedra).
+/// The slide of boundary vertex `v` along its segment (planar: triangles, quads, mixed),
+/// within its facet or along its feature edge (tetrahedra).
 fn slide_on_boundary(
     mesh: &Mesh,
     v: usize,
     spec: &Spec,
     opts: &PlaceOptions,
     t_before: f64,
-    ws: &mut SlideWorkspace,
+    w: &mut Worker,
 ) -> Result<Placed> {
+    if spec.cells() != Cells::Simplices {
+        let p = slide_quad_vertex_in(mesh, v, spec, opts, t_before, false, &mut w.quad_slide)?;
+        let moved = p.status.moved();
+        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness));
+    }
+    let ws = &mut w.slide;
     if mesh.dim() == 3 {
         let p = slide_simplex_vertex(mesh, v, spec, opts, t_before, false)?;
         let moved = p.status.moved();
@@ -498,6 +505,7 @@ fn total_edge_length_run(
 struct Worker {
     placer: Placer,
     slide: SlideWorkspace,
+    quad_slide: QuadSlideWorkspace,
 }
 
 /// The outcome of one visit in a colour step (inline, no allocation per vertex).
@@ -535,6 +543,11 @@ fn run(
     // With a surface tolerance, the boundary vertices of smooth curved parts take part too,
     // bounded by their quadric error about the input surface frozen here
     // ([`crate::criteria::curved`]).
+    if opts.surface_tolerance.is_some() && spec.cells() != Cells::Simplices {
+        return Err(Error::Unsupported(
+            "a surface tolerance applies to triangle and tetrahedral meshes; quad and mixed meshes keep curved boundaries fixed (their straight sides slide)".into(),
+        ));
+    }
     let surface = opts.surface_tolerance.map(|eps| (eps, InputSurface::new(mesh)));
     let owned = ctx.part.owned.clone();
     let curved: Vec<bool> = match &surface {
@@ -574,9 +587,9 @@ fn run(
     let local = !spec.global();
     // With `Boundary::Slide`, boundary vertices on flat features take part too: they slide
     // along their segment (planar meshes, [`crate::criteria::planar::slide`]) or within their
-    // facet or along their feature edge (tetrahedra, [`crate::criteria::spatial::slide`]).
-    // (Quad and mixed meshes hold their boundary vertices: their slide is not written yet.)
-    let slide = opts.boundary == Boundary::Slide && spec.cells() == Cells::Simplices;
+    // facet or along their feature edge (tetrahedra, [`crate::criteria::spatial::slide`]);
+    // on quad and mixed meshes along their segment ([`crate::criteria::quad::slide`]).
+    let slide = opts.boundary == Boundary::Slide;
     let free: Vec<usize> = (0..mesh.n_vertices())
         .filter(|&v| {
             owned[v]
@@ -599,8 +612,11 @@ fn run(
         Vec::new()
     };
     let mut memo = StayMemo::new(mesh.n_vertices());
-    let workers =
-        ctx.workers(|| Worker { placer: Placer::new(mesh, spec), slide: SlideWorkspace::default() });
+    let workers = ctx.workers(|| Worker {
+        placer: Placer::new(mesh, spec),
+        slide: SlideWorkspace::default(),
+        quad_slide: QuadSlideWorkspace::default(),
+    });
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     let mut changed: Vec<u32> = Vec::new();
     let mut step_clock = 0u64;
@@ -663,7 +679,7 @@ fn run(
                         t_before,
                     )?
                 } else if mesh.is_fixed(v) {
-                    slide_on_boundary(mesh, v, spec, &place_opts, t_before, &mut w.slide)?
+                    slide_on_boundary(mesh, v, spec, &place_opts, t_before, w)?
                 } else {
                     w.placer.place(mesh, v, spec, &place_opts, t_before, &mut hint)?
                 };
