@@ -265,30 +265,33 @@ fn run_coloured(
     }
     let only_below = opts.only_below;
     let d = mesh.dim();
-    let mut changed = Vec::new();
     let none = ctx.workers(|| ());
     for k in 1..=opts.sweeps {
         let mut stats = SweepStats { sweep: k, ..Default::default() };
-        for (colour, verts) in &steps {
-            let moves = ctx.par_map(verts, &none, |_, v| {
+        ctx.run_steps(
+            mesh,
+            &steps,
+            &mut stats,
+            &none,
+            |mesh, _, _, v| {
                 if smart {
                     smart_move(mesh, v, m, only_below)
                 } else {
                     Some(laplace_move(mesh, v))
                 }
-            });
-            for (&v, mv) in verts.iter().zip(moves) {
-                let v = v as usize;
-                let Some(mv) = mv else { continue };
+            },
+            |mesh, stats, _, v, _, mv| {
+                let Some(mv) = mv else { return Ok(()) };
                 stats.visited += 1;
                 if let Some((x, by)) = mv {
                     mesh.coords[v * d..v * d + d].copy_from_slice(&x[..d]);
                     stats.moved += 1;
                     stats.max_move = stats.max_move.max(by);
                 }
-            }
-            ctx.exchange_positions(mesh, *colour, &mut changed)?;
-        }
+                Ok(())
+            },
+            |_, _, _, _| {},
+        )?;
         ctx.reduce_stats(&mut stats)?;
         stats.worst = ctx.worst_measure(mesh, m)?;
         let max_move = stats.max_move;

@@ -184,6 +184,76 @@ fn thread_pool(threads: usize) -> Result<Option<rayon::ThreadPool>> {
         .map_err(|e| Error::InvalidOption(format!("cannot start {n} threads: {e}")))
 }
 
+/// Locks a worker (a poisoned lock only means a placement panicked on another thread: its
+/// scratch space is still usable).
+fn lock<W>(w: &Mutex<W>) -> std::sync::MutexGuard<'_, W> {
+    w.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A thread's scratch space in [`Ctx::run_steps`].
+pub(crate) trait Scratch {
+    /// Clears what one step left (called at the start of every step, and before every vertex
+    /// on one thread).
+    fn reset(&mut self) {}
+}
+
+impl Scratch for () {}
+
+/// A sweep's vertices in an order that keeps every dependency of its colour steps (a vertex
+/// after the vertices of earlier steps that share a cell with it, before those of later
+/// steps), as close to increasing vertex id as that allows: the vertices in id order, each
+/// preceded by those of its earlier-step star nodes not yet placed (depth first; the depth is
+/// at most the number of steps). Each vertex with its step's index.
+pub(crate) fn dependency_order(mesh: &Mesh, steps: &[Step]) -> Vec<(usize, usize)> {
+    const NONE: u32 = u32::MAX;
+    let mut step_of = vec![NONE; mesh.n_vertices()];
+    let mut n = 0;
+    for (s, (_, vs)) in steps.iter().enumerate() {
+        for &v in vs {
+            step_of[v as usize] = s as u32;
+        }
+        n += vs.len();
+    }
+    let mut done = vec![false; mesh.n_vertices()];
+    let mut order = Vec::with_capacity(n);
+    // (vertex, next cell of its star to look at)
+    let mut stack: Vec<(u32, u32)> = Vec::new();
+    for v0 in 0..mesh.n_vertices() {
+        if step_of[v0] == NONE || done[v0] {
+            continue;
+        }
+        stack.push((v0 as u32, 0));
+        while let Some(&(v, ci)) = stack.last() {
+            let (vu, sv) = (v as usize, step_of[v as usize]);
+            let cells = mesh.cells_of(vu);
+            let mut next = None;
+            let mut k = ci as usize;
+            while k < cells.len() && next.is_none() {
+                next = mesh.cell(cells[k] as usize).iter().copied().find(|&u| {
+                    let su = step_of[u as usize];
+                    u != v && su < sv && !done[u as usize]
+                });
+                if next.is_none() {
+                    k += 1;
+                }
+            }
+            match next {
+                Some(u) => {
+                    stack.last_mut().expect("on the stack").1 = k as u32;
+                    stack.push((u, 0));
+                }
+                None => {
+                    stack.pop();
+                    done[vu] = true;
+                    order.push((vu, sv as usize));
+                }
+            }
+        }
+    }
+    debug_assert_eq!(order.len(), n);
+    order
+}
+
 /// What the sweep drivers run in: the piece of the mesh, the collective, the threads.
 pub(crate) struct Ctx<'a> {
     pub(crate) part: &'a Partition,
@@ -195,36 +265,89 @@ pub(crate) struct Ctx<'a> {
 pub(crate) type Step = (usize, Vec<u32>);
 
 impl Ctx<'_> {
-    /// One `W` per thread of the run (scratch space for [`Ctx::par_map`]).
+    /// One `W` per thread of the run (scratch space for [`Ctx::run_steps`]).
     pub(crate) fn workers<W>(&self, init: impl Fn() -> W) -> Vec<Mutex<W>> {
         let n = self.pool.as_ref().map_or(1, |p| p.current_num_threads());
         (0..n).map(|_| Mutex::new(init())).collect()
     }
 
-    /// `f(worker, v)` for every vertex of `verts`, in parallel when there is a pool; each
-    /// thread uses its own of `workers` ([`Ctx::workers`]: scratch space only, results must
-    /// not depend on which worker computes them). The results are in the order of `verts`.
-    pub(crate) fn par_map<T, W>(
-        &self,
-        verts: &[u32],
+    /// Runs one sweep's colour `steps`: `compute(mesh, state, worker, v)` finds what vertex
+    /// v does (reading only its star and `state`), `apply(mesh, state, worker, v, step, what)`
+    /// applies it, with the worker that computed it (whose scratch, cleared at the start of
+    /// every step, may hold part of the result). Every vertex sees the applied moves of the
+    /// vertices of earlier steps that share a cell with it, and none of later steps.
+    ///
+    /// On several threads (or processes) the steps run one after the other, the vertices of a
+    /// step computed in parallel and then applied in order; after each step the copies of
+    /// vertices owned elsewhere are updated ([`Ctx::exchange_positions`]) and handed to
+    /// `after_exchange(mesh, state, step, changed)`. On one thread of one process the vertices
+    /// run in a dependency order instead ([`dependency_order`]), each applied as soon as it is
+    /// computed: close to vertex order, so that a vertex's star is still in the cache from its
+    /// neighbours' visits, where a colour step would visit the whole mesh once per colour. A
+    /// vertex's outcome depends only on the states of the vertices that share a cell with it,
+    /// and in both orders those of earlier steps have moved and those of later steps have
+    /// not, so both give the same result bit for bit.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn run_steps<S, W, T>(
+        &mut self,
+        mesh: &mut Mesh,
+        steps: &[Step],
+        state: &mut S,
         workers: &[Mutex<W>],
-        f: impl Fn(&mut W, usize) -> T + Sync + Send,
-    ) -> Vec<T>
+        compute: impl Fn(&Mesh, &S, &mut W, usize) -> T + Sync + Send,
+        mut apply: impl FnMut(&mut Mesh, &mut S, &mut W, usize, usize, T) -> Result<()>,
+        mut after_exchange: impl FnMut(&Mesh, &mut S, usize, &[u32]),
+    ) -> Result<()>
     where
+        S: Sync,
+        W: Send + Scratch,
         T: Send,
-        W: Send,
     {
-        let with = |v: u32| {
-            let i = rayon::current_thread_index().unwrap_or(0) % workers.len();
-            let mut w = workers[i].lock().unwrap_or_else(|e| e.into_inner());
-            f(&mut w, v as usize)
-        };
-        match &self.pool {
-            Some(pool) if verts.len() > 1 => {
-                pool.install(|| verts.par_iter().with_min_len(16).map(|&v| with(v)).collect())
+        if self.pool.is_none() && self.coll.is_single() {
+            let mut w = lock(&workers[0]);
+            for (v, step) in dependency_order(mesh, steps) {
+                w.reset();
+                let what = compute(mesh, state, &mut w, v);
+                apply(mesh, state, &mut w, v, step, what)?;
             }
-            _ => verts.iter().map(|&v| with(v)).collect(),
+            return Ok(());
         }
+        let mut changed = Vec::new();
+        for (step, (colour, verts)) in steps.iter().enumerate() {
+            workers.iter().for_each(|w| lock(w).reset());
+            let results: Vec<(usize, T)> = match &self.pool {
+                Some(pool) if verts.len() > 1 => {
+                    let n = pool.current_num_threads();
+                    let chunk = (verts.len() / (8 * n)).clamp(8, 512);
+                    let st: &S = state;
+                    let m: &Mesh = mesh;
+                    pool.install(|| {
+                        verts
+                            .par_chunks(chunk)
+                            .flat_map_iter(|ch| {
+                                let i = rayon::current_thread_index().unwrap_or(0) % workers.len();
+                                let mut w = lock(&workers[i]);
+                                ch.iter()
+                                    .map(|&v| (i, compute(m, st, &mut w, v as usize)))
+                                    .collect::<Vec<_>>()
+                            })
+                            .collect()
+                    })
+                }
+                _ => {
+                    let mut w = lock(&workers[0]);
+                    verts.iter().map(|&v| (0, compute(mesh, state, &mut w, v as usize))).collect()
+                }
+            };
+            let mut guards: Vec<_> = workers.iter().map(lock).collect();
+            for (&v, (i, what)) in verts.iter().zip(results) {
+                apply(mesh, state, &mut guards[i], v as usize, step, what)?;
+            }
+            drop(guards);
+            self.exchange_positions(mesh, *colour, &mut changed)?;
+            after_exchange(mesh, state, step, &changed);
+        }
+        Ok(())
     }
 
     /// The global maximum of `x`.

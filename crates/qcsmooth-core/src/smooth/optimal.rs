@@ -40,11 +40,9 @@
 //! are still among the worst ([`COMBINED_WORST_FRACTION`] of the free vertices, re-selected
 //! every sweep) — Freitag and Ollivier-Gooch's recipe of optimising only where it matters.
 
-use smallvec::SmallVec;
-
 use super::schedule::{fraction_count, WORST_FIRST_HEAD};
 use super::stop::StopRule;
-use super::{Ctx, DomainChange, Progress, SmoothReport, StopReason, SweepStats};
+use super::{Ctx, DomainChange, Progress, Scratch, SmoothReport, StopReason, SweepStats};
 use crate::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
 use crate::criteria::planar::place::{place_vertex_hinted, SupportHint};
 use crate::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
@@ -84,9 +82,6 @@ enum Placer {
     Spatial6(Box<SpatialWorkspace<6>>),
 }
 
-/// The badness values of one star (inline up to the size of most tetrahedral stars).
-type StarBadness = SmallVec<[f64; 32]>;
-
 /// What one placement found (nothing applied yet: the moves of a colour step are applied
 /// after all of them are computed, in the step's order).
 struct Placed {
@@ -96,8 +91,9 @@ struct Placed {
     moved_by: f64,
     /// The new position (the first `dim` entries) when moved.
     x: [f64; MAX_MESH_DIM],
-    /// The star's per-cell badness at `x` when moved (the order of `mesh.cells_of(v)`).
-    bad: StarBadness,
+    /// Where the star's per-cell badness at `x` is in the worker's arena when moved (the
+    /// order of `mesh.cells_of(v)`).
+    bad: (u32, u32),
 }
 
 impl Placed {
@@ -108,11 +104,15 @@ impl Placed {
         moved_by: f64,
         x: [f64; D],
         bad: &[f64],
+        arena: &mut Vec<f64>,
     ) -> Placed {
         let mut xx = [0.0; MAX_MESH_DIM];
         xx[..D].copy_from_slice(&x);
-        let bad = if moved { SmallVec::from_slice(bad) } else { SmallVec::new() };
-        Placed { moved, approximate, on_margin, moved_by, x: xx, bad }
+        let at = arena.len() as u32;
+        if moved {
+            arena.extend_from_slice(bad);
+        }
+        Placed { moved, approximate, on_margin, moved_by, x: xx, bad: (at, arena.len() as u32 - at) }
     }
 }
 
@@ -124,10 +124,11 @@ fn place_spatial<const D: usize>(
     spec: &Spec,
     opts: &PlaceOptions,
     t_before: f64,
+    arena: &mut Vec<f64>,
 ) -> Result<Placed> {
     let p = place_simplex_vertex_in::<D>(mesh, v, spec, opts, ws, t_before)?;
     let moved = p.status.moved();
-    Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, ws.moved_cell_badness()))
+    Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, ws.moved_cell_badness(), arena))
 }
 
 impl Placer {
@@ -144,7 +145,9 @@ impl Placer {
         }
     }
 
-    /// Places `v` (planar triangles: warm-started from, and updating, `hint`).
+    /// Places `v` (planar triangles: warm-started from, and updating, `hint`); a move's
+    /// per-cell badness goes to `arena`.
+    #[allow(clippy::too_many_arguments)]
     fn place(
         &mut self,
         mesh: &Mesh,
@@ -153,22 +156,39 @@ impl Placer {
         opts: &PlaceOptions,
         t_before: f64,
         hint: &mut SupportHint,
+        arena: &mut Vec<f64>,
     ) -> Result<Placed> {
         match self {
             Placer::Planar(ws) => {
                 let p = place_vertex_hinted(mesh, v, spec, opts, ws, t_before, hint)?;
                 let moved = p.status.moved();
-                Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, ws.moved_cell_badness()))
+                Ok(Placed::new(
+                    moved,
+                    p.approximate,
+                    p.on_margin,
+                    p.moved_by,
+                    p.x,
+                    ws.moved_cell_badness(),
+                    arena,
+                ))
             }
             Placer::Quad(ws) => {
                 let p = place_quad_vertex_in(mesh, v, spec, opts, ws, t_before)?;
                 let moved = p.status.moved();
-                Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, ws.moved_cell_badness()))
+                Ok(Placed::new(
+                    moved,
+                    p.approximate,
+                    p.on_margin,
+                    p.moved_by,
+                    p.x,
+                    ws.moved_cell_badness(),
+                    arena,
+                ))
             }
-            Placer::Spatial3(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
-            Placer::Spatial4(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
-            Placer::Spatial5(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
-            Placer::Spatial6(ws) => place_spatial(ws, mesh, v, spec, opts, t_before),
+            Placer::Spatial3(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, arena),
+            Placer::Spatial4(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, arena),
+            Placer::Spatial5(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, arena),
+            Placer::Spatial6(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, arena),
         }
     }
 }
@@ -183,20 +203,20 @@ fn slide_on_boundary(
     t_before: f64,
     w: &mut Worker,
 ) -> Result<Placed> {
+    let arena = &mut w.arena;
     if spec.cells() != Cells::Simplices {
         let p = slide_quad_vertex_in(mesh, v, spec, opts, t_before, false, &mut w.quad_slide)?;
         let moved = p.status.moved();
-        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness));
+        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena));
     }
-    let ws = &mut w.slide;
     if mesh.dim() == 3 {
         let p = slide_simplex_vertex(mesh, v, spec, opts, t_before, false)?;
         let moved = p.status.moved();
-        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness));
+        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena));
     }
-    let p = slide_vertex_in(mesh, v, spec, opts, t_before, false, ws)?;
+    let p = slide_vertex_in(mesh, v, spec, opts, t_before, false, &mut w.slide)?;
     let moved = p.status.moved();
-    Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness))
+    Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena))
 }
 
 /// The placement of curved boundary vertex `v` under the surface bound
@@ -208,15 +228,16 @@ fn place_on_curved(
     spec: &Spec,
     opts: &PlaceOptions,
     t_before: f64,
+    arena: &mut Vec<f64>,
 ) -> Result<Placed> {
     if mesh.dim() == 3 {
         let p = place_curved_spatial(mesh, bound, v, spec, opts, t_before, false)?;
         let moved = p.status.moved();
-        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness));
+        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena));
     }
     let p = place_curved_planar(mesh, bound, v, spec, opts, t_before, false)?;
     let moved = p.status.moved();
-    Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness))
+    Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena))
 }
 
 /// Area (planar) or volume of the judged cells.
@@ -456,13 +477,18 @@ fn total_edge_length_run(
         for k in 1..=opts.sweeps {
             let mut stats = SweepStats { sweep: k, ..Default::default() };
             let mut approximate = 0u64;
-            for (colour, verts) in &steps {
-                let placed = ctx.par_map(verts, &none, |_, v| place_weber_vertex(mesh, v, spec));
-                for (&v, p) in verts.iter().zip(placed) {
-                    let (v, p) = (v as usize, p?);
+            let mut state = (stats, approximate, margin);
+            ctx.run_steps(
+                mesh,
+                &steps,
+                &mut state,
+                &none,
+                |mesh, _, _, v| place_weber_vertex(mesh, v, spec),
+                |mesh, (stats, approximate, margin), _, v, _, p| {
+                    let p = p?;
                     stats.visited += 1;
                     if !p.verified {
-                        approximate += 1;
+                        *approximate += 1;
                     }
                     if p.moved {
                         let h = mesh.mean_edge_length(v);
@@ -476,9 +502,11 @@ fn total_edge_length_run(
                             margin[v] = true;
                         }
                     }
-                }
-                ctx.exchange_positions(mesh, *colour, &mut Vec::new())?;
-            }
+                    Ok(())
+                },
+                |_, _, _, _| {},
+            )?;
+            (stats, approximate, margin) = state;
             ctx.reduce_stats(&mut stats)?;
             report.approximate += ctx.sum(approximate)? as usize;
             stats.worst = rel(total(mesh, ctx)?);
@@ -506,6 +534,30 @@ struct Worker {
     placer: Placer,
     slide: SlideWorkspace,
     quad_slide: QuadSlideWorkspace,
+    /// The per-cell badness of the moves computed since the last reset.
+    arena: Vec<f64>,
+}
+
+impl Scratch for Worker {
+    fn reset(&mut self) {
+        self.arena.clear();
+    }
+}
+
+/// What a sweep of [`run`] updates as its vertices are applied.
+struct SweepState {
+    /// Every cell's badness.
+    bad: Vec<f64>,
+    memo: StayMemo,
+    /// Warm-start hints of planar placements, one per vertex (empty otherwise).
+    hints: Vec<SupportHint>,
+    /// Vertices whose optimum sat on the kernel margin.
+    margin: Vec<bool>,
+    stats: SweepStats,
+    n_local: u64,
+    n_approx: u64,
+    /// The memo's clock of the sweep's first step.
+    clock0: u64,
 }
 
 /// The outcome of one visit in a colour step (inline, no allocation per vertex).
@@ -526,7 +578,7 @@ fn run(
     select: Selection,
     first_sweep: usize,
 ) -> Result<SmoothReport> {
-    let mut bad = all_badness(mesh, spec);
+    let bad = all_badness(mesh, spec);
     let t0 = ctx.max(worst_of(&bad))?;
     let worst_before = if t0 == f64::NEG_INFINITY { f64::NAN } else { spec.report(t0) };
     let mut report = SmoothReport {
@@ -603,23 +655,30 @@ fn run(
         return Ok(report);
     }
     let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
-    let mut margin = vec![false; mesh.n_vertices()];
     let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
-    // The warm-start hints of planar placements, one per vertex.
-    let mut hints = if matches!(Placer::new(mesh, spec), Placer::Planar(_)) {
-        vec![SupportHint::default(); mesh.n_vertices()]
-    } else {
-        Vec::new()
+    let mut st = SweepState {
+        bad,
+        memo: StayMemo::new(mesh.n_vertices()),
+        // The warm-start hints of planar placements, one per vertex.
+        hints: if matches!(Placer::new(mesh, spec), Placer::Planar(_)) {
+            vec![SupportHint::default(); mesh.n_vertices()]
+        } else {
+            Vec::new()
+        },
+        margin: vec![false; mesh.n_vertices()],
+        stats: SweepStats::default(),
+        n_local: 0,
+        n_approx: 0,
+        // (0 means "never" in the memo.)
+        clock0: 1,
     };
-    let mut memo = StayMemo::new(mesh.n_vertices());
     let workers = ctx.workers(|| Worker {
         placer: Placer::new(mesh, spec),
         slide: SlideWorkspace::default(),
         quad_slide: QuadSlideWorkspace::default(),
+        arena: Vec::new(),
     });
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
-    let mut changed: Vec<u32> = Vec::new();
-    let mut step_clock = 0u64;
     // The threshold in badness units, converted once and padded by far more than the
     // rounding of the conversion: stars whose worst badness is below it are certainly not
     // worse than the threshold (no inverse trigonometry for them).
@@ -631,7 +690,7 @@ fn run(
     for k in 1..=opts.sweeps {
         scored.clear();
         for &v in &free {
-            let t = star_worst(mesh, v, &bad);
+            let t = star_worst(mesh, v, &st.bad);
             if let (Some(thr), Some(lo)) = (opts.only_below, below) {
                 // Cheap reject well below the threshold, the exact test in reported units
                 // near and past it.
@@ -656,77 +715,77 @@ fn run(
         };
         let steps =
             ctx.sweep_steps(&scored, n_visit, fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64)?;
-        let mut stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
-        let (mut n_local, mut n_approx) = (0u64, 0u64);
-        for (colour, verts) in &steps {
-            step_clock += 1;
-            let (bad_ref, memo_ref, hints_ref) = (&bad, &memo, &hints);
-            let visits = ctx.par_map(verts, &workers, |w, v| -> Result<Visit> {
-                if let Some(approximate) = memo_ref.unchanged_stay(mesh, v) {
-                    return Ok(Visit::Reused(approximate));
+        st.stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
+        (st.n_local, st.n_approx) = (0, 0);
+        let compute = |mesh: &Mesh, st: &SweepState, w: &mut Worker, v: usize| -> Result<Visit> {
+            if let Some(approximate) = st.memo.unchanged_stay(mesh, v) {
+                return Ok(Visit::Reused(approximate));
+            }
+            // The star's current worst from the maintained per-cell badness (earlier steps
+            // have updated the cells of the vertices they moved).
+            let t_before = star_worst(mesh, v, &st.bad);
+            let mut hint = st.hints.get(v).copied().unwrap_or_default();
+            let p = if curved[v] {
+                let b = bound.as_ref().expect("curved vertices need a surface");
+                place_on_curved(mesh, b, v, spec, &place_opts, t_before, &mut w.arena)?
+            } else if mesh.is_fixed(v) {
+                slide_on_boundary(mesh, v, spec, &place_opts, t_before, w)?
+            } else {
+                w.placer.place(mesh, v, spec, &place_opts, t_before, &mut hint, &mut w.arena)?
+            };
+            Ok(Visit::Placed(p, hint))
+        };
+        let apply = |mesh: &mut Mesh,
+                     st: &mut SweepState,
+                     w: &mut Worker,
+                     v: usize,
+                     step: usize,
+                     visit: Result<Visit>| {
+            st.stats.visited += 1;
+            st.n_local += local as u64;
+            let (p, hint) = match visit? {
+                Visit::Reused(approximate) => {
+                    st.n_approx += approximate as u64;
+                    return Ok(());
                 }
-                // The star's current worst from the maintained per-cell badness (earlier
-                // steps have updated the cells of the vertices they moved).
-                let t_before = star_worst(mesh, v, bad_ref);
-                let mut hint = hints_ref.get(v).copied().unwrap_or_default();
-                let p = if curved[v] {
-                    place_on_curved(
-                        mesh,
-                        bound.as_ref().expect("curved vertices need a surface"),
-                        v,
-                        spec,
-                        &place_opts,
-                        t_before,
-                    )?
-                } else if mesh.is_fixed(v) {
-                    slide_on_boundary(mesh, v, spec, &place_opts, t_before, w)?
-                } else {
-                    w.placer.place(mesh, v, spec, &place_opts, t_before, &mut hint)?
-                };
-                Ok(Visit::Placed(p, hint))
-            });
-            let dim = mesh.dim();
-            for (&v, visit) in verts.iter().zip(visits) {
-                let v = v as usize;
-                stats.visited += 1;
-                n_local += local as u64;
-                let (p, hint) = match visit? {
-                    Visit::Reused(approximate) => {
-                        n_approx += approximate as u64;
-                        continue;
-                    }
-                    Visit::Placed(p, hint) => (p, hint),
-                };
-                if let Some(h) = hints.get_mut(v) {
-                    *h = hint;
+                Visit::Placed(p, hint) => (p, hint),
+            };
+            if let Some(h) = st.hints.get_mut(v) {
+                *h = hint;
+            }
+            st.memo.record(v, st.clock0 + step as u64, p.moved, p.approximate);
+            st.n_approx += p.approximate as u64;
+            if p.moved {
+                let dim = mesh.dim();
+                mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&p.x[..dim]);
+                let (at, n) = (p.bad.0 as usize, p.bad.1 as usize);
+                for (&c, &b) in mesh.cells_of(v).iter().zip(&w.arena[at..at + n]) {
+                    st.bad[c as usize] = b;
                 }
-                memo.record(v, step_clock, p.moved, p.approximate);
-                n_approx += p.approximate as u64;
-                if p.moved {
-                    mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&p.x[..dim]);
-                    for (&c, &b) in mesh.cells_of(v).iter().zip(&p.bad) {
-                        bad[c as usize] = b;
-                    }
-                    stats.moved += 1;
-                    stats.max_move = stats.max_move.max(p.moved_by);
-                    if p.on_margin {
-                        margin[v] = true;
-                    }
+                st.stats.moved += 1;
+                st.stats.max_move = st.stats.max_move.max(p.moved_by);
+                if p.on_margin {
+                    st.margin[v] = true;
                 }
             }
-            // Copies of vertices moved elsewhere: their cells' badness, their move clock.
-            ctx.exchange_positions(mesh, *colour, &mut changed)?;
-            for &u in &changed {
-                memo.moved_at[u as usize] = step_clock;
+            Ok(())
+        };
+        // Copies of vertices moved elsewhere: their cells' badness, their move clock.
+        let after_exchange = |mesh: &Mesh, st: &mut SweepState, step: usize, changed: &[u32]| {
+            for &u in changed {
+                st.memo.moved_at[u as usize] = st.clock0 + step as u64;
                 for &c in mesh.cells_of(u as usize) {
-                    bad[c as usize] = one_badness(mesh, c as usize, spec);
+                    st.bad[c as usize] = one_badness(mesh, c as usize, spec);
                 }
             }
-        }
+        };
+        ctx.run_steps(mesh, &steps, &mut st, &workers, compute, apply, after_exchange)?;
+        st.clock0 += steps.len() as u64;
+        let mut stats = std::mem::take(&mut st.stats);
         ctx.reduce_stats(&mut stats)?;
-        report.local += ctx.sum(n_local)? as usize;
-        report.approximate += ctx.sum(n_approx)? as usize;
-        let t = ctx.max(worst_of(&bad))?;
+        report.local += ctx.sum(st.n_local)? as usize;
+        report.approximate += ctx.sum(st.n_approx)? as usize;
+        let t = ctx.max(worst_of(&st.bad))?;
         stats.worst = spec.report(t);
         let max_move = stats.max_move;
         let keep_going = ctx.keep_going(progress(&stats))?;
@@ -739,7 +798,7 @@ fn run(
             break;
         }
     }
-    report.on_margin = (0..margin.len()).filter(|&v| margin[v]).collect();
+    report.on_margin = (0..st.margin.len()).filter(|&v| st.margin[v]).collect();
     finish(mesh, ctx, &mut report)?;
     Ok(report)
 }
