@@ -140,7 +140,7 @@ pub fn smooth_partitioned(
 ) -> Result<SmoothReport> {
     opts.validate()?;
     part.validate(mesh)?;
-    let mut ctx = Ctx { part, coll, pool: thread_pool(opts.threads)? };
+    let mut ctx = Ctx { part, coll, pool: thread_pool(opts.threads)?, block_span: None };
     smooth_in(mesh, opts, &mut ctx, progress)
 }
 
@@ -166,7 +166,7 @@ pub(crate) fn with_whole<R>(
 ) -> Result<R> {
     let part = Partition::whole(mesh);
     let mut single = SingleProcess;
-    let mut ctx = Ctx { part: &part, coll: &mut single, pool: thread_pool(opts.threads)? };
+    let mut ctx = Ctx { part: &part, coll: &mut single, pool: thread_pool(opts.threads)?, block_span: None };
     f(mesh, &mut ctx)
 }
 
@@ -198,6 +198,46 @@ pub(crate) trait Scratch {
 }
 
 impl Scratch for () {}
+
+/// Vertices per block of the parallel waves ([`waves`]).
+const WAVE_BLOCK: usize = 2048;
+
+/// The largest difference between the blocks (vertex id / `block`) of two vertices of one
+/// cell.
+fn block_span(mesh: &Mesh, block: usize) -> usize {
+    (0..mesh.n_cells())
+        .map(|c| {
+            let n = mesh.cell(c);
+            let lo = n.iter().map(|&u| u as usize / block).min().unwrap_or(0);
+            let hi = n.iter().map(|&u| u as usize / block).max().unwrap_or(0);
+            hi - lo
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+/// A sweep's colour steps regrouped into waves of independent vertices that move through the
+/// mesh in vertex order, for threads: the vertices of step s in block b (ids
+/// `b·block..(b+1)·block`) go to wave `s·(span+1) + b`, where `span` is [`block_span`]. A
+/// vertex's earlier-step cell neighbours lie in blocks at most `span` before its own, so
+/// they are in earlier waves, and two vertices of one wave that share a cell would be of one
+/// step (one colour, impossible): the waves keep every dependency of the steps (the same
+/// result), while each touches only a window of about `(steps + 1)·(span + 1)` blocks of
+/// the mesh, which stays in the cache, where a colour step sweeps the whole mesh. Each
+/// vertex with its step's index; a wave's vertices by step, then id.
+fn waves(steps: &[Step], block: usize, span: usize, n_vertices: usize) -> Vec<Vec<(u32, u32)>> {
+    let w = span + 1;
+    let n_blocks = n_vertices.div_ceil(block).max(1);
+    let n_waves = steps.len().saturating_sub(1) * w + n_blocks;
+    let mut out: Vec<Vec<(u32, u32)>> = vec![Vec::new(); n_waves];
+    for (s, (_, vs)) in steps.iter().enumerate() {
+        for &v in vs {
+            out[s * w + v as usize / block].push((v, s as u32));
+        }
+    }
+    out.retain(|wave| !wave.is_empty());
+    out
+}
 
 /// A sweep's vertices in an order that keeps every dependency of its colour steps (a vertex
 /// after the vertices of earlier steps that share a cell with it, before those of later
@@ -259,6 +299,8 @@ pub(crate) struct Ctx<'a> {
     pub(crate) part: &'a Partition,
     coll: &'a mut dyn Collective,
     pool: Option<rayon::ThreadPool>,
+    /// [`block_span`] of the mesh, once needed.
+    block_span: Option<usize>,
 }
 
 /// One colour step: the colour and its vertices, in increasing local id.
@@ -277,16 +319,17 @@ impl Ctx<'_> {
     /// every step, may hold part of the result). Every vertex sees the applied moves of the
     /// vertices of earlier steps that share a cell with it, and none of later steps.
     ///
-    /// On several threads (or processes) the steps run one after the other, the vertices of a
-    /// step computed in parallel and then applied in order; after each step the copies of
-    /// vertices owned elsewhere are updated ([`Ctx::exchange_positions`]) and handed to
-    /// `after_exchange(mesh, state, step, changed)`. On one thread of one process the vertices
-    /// run in a dependency order instead ([`dependency_order`]), each applied as soon as it is
-    /// computed: close to vertex order, so that a vertex's star is still in the cache from its
-    /// neighbours' visits, where a colour step would visit the whole mesh once per colour. A
-    /// vertex's outcome depends only on the states of the vertices that share a cell with it,
-    /// and in both orders those of earlier steps have moved and those of later steps have
-    /// not, so both give the same result bit for bit.
+    /// Three executions, the same result bit for bit. A vertex's outcome depends only on the
+    /// states of the vertices that share a cell with it, and in each of them those of earlier
+    /// steps have moved and those of later steps have not:
+    /// - several processes: the steps one after the other, the vertices of a step computed in
+    ///   parallel and then applied in order; after each step the copies of vertices owned
+    ///   elsewhere are updated ([`Ctx::exchange_positions`]) and handed to
+    ///   `after_exchange(mesh, state, step, changed)`;
+    /// - threads of one process: the same for the waves of [`waves`], which sweep the mesh in
+    ///   vertex order (a colour step would visit the whole mesh once per colour, out of the
+    ///   cache);
+    /// - one thread: the vertices in [`dependency_order`], each applied as soon as computed.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn run_steps<S, W, T>(
         &mut self,
@@ -312,40 +355,67 @@ impl Ctx<'_> {
             }
             return Ok(());
         }
+        if self.coll.is_single() {
+            // Threads of one process: waves of independent vertices that sweep the mesh in
+            // vertex order (see [`waves`]).
+            let span = *self.block_span.get_or_insert_with(|| block_span(mesh, WAVE_BLOCK));
+            for wave in waves(steps, WAVE_BLOCK, span, mesh.n_vertices()) {
+                self.run_batch(mesh, state, workers, &wave, &compute, &mut apply)?;
+            }
+            return Ok(());
+        }
         let mut changed = Vec::new();
         for (step, (colour, verts)) in steps.iter().enumerate() {
-            workers.iter().for_each(|w| lock(w).reset());
-            let results: Vec<(usize, T)> = match &self.pool {
-                Some(pool) if verts.len() > 1 => {
-                    let n = pool.current_num_threads();
-                    let chunk = (verts.len() / (8 * n)).clamp(8, 512);
-                    let st: &S = state;
-                    let m: &Mesh = mesh;
-                    pool.install(|| {
-                        verts
-                            .par_chunks(chunk)
-                            .flat_map_iter(|ch| {
-                                let i = rayon::current_thread_index().unwrap_or(0) % workers.len();
-                                let mut w = lock(&workers[i]);
-                                ch.iter()
-                                    .map(|&v| (i, compute(m, st, &mut w, v as usize)))
-                                    .collect::<Vec<_>>()
-                            })
-                            .collect()
-                    })
-                }
-                _ => {
-                    let mut w = lock(&workers[0]);
-                    verts.iter().map(|&v| (0, compute(mesh, state, &mut w, v as usize))).collect()
-                }
-            };
-            let mut guards: Vec<_> = workers.iter().map(lock).collect();
-            for (&v, (i, what)) in verts.iter().zip(results) {
-                apply(mesh, state, &mut guards[i], v as usize, step, what)?;
-            }
-            drop(guards);
+            let batch: Vec<(u32, u32)> = verts.iter().map(|&v| (v, step as u32)).collect();
+            self.run_batch(mesh, state, workers, &batch, &compute, &mut apply)?;
             self.exchange_positions(mesh, *colour, &mut changed)?;
             after_exchange(mesh, state, step, &changed);
+        }
+        Ok(())
+    }
+
+    /// One batch of independent vertices (no two share a cell; each with its step): computed
+    /// in parallel from the same state, then applied in order.
+    fn run_batch<S, W, T>(
+        &self,
+        mesh: &mut Mesh,
+        state: &mut S,
+        workers: &[Mutex<W>],
+        batch: &[(u32, u32)],
+        compute: &(impl Fn(&Mesh, &S, &mut W, usize) -> T + Sync + Send),
+        apply: &mut impl FnMut(&mut Mesh, &mut S, &mut W, usize, usize, T) -> Result<()>,
+    ) -> Result<()>
+    where
+        S: Sync,
+        W: Send + Scratch,
+        T: Send,
+    {
+        workers.iter().for_each(|w| lock(w).reset());
+        let results: Vec<(usize, T)> = match &self.pool {
+            Some(pool) if batch.len() > 1 => {
+                let n = pool.current_num_threads();
+                let chunk = (batch.len() / (8 * n)).clamp(4, 512);
+                let st: &S = state;
+                let m: &Mesh = mesh;
+                pool.install(|| {
+                    batch
+                        .par_chunks(chunk)
+                        .flat_map_iter(|ch| {
+                            let i = rayon::current_thread_index().unwrap_or(0) % workers.len();
+                            let mut w = lock(&workers[i]);
+                            ch.iter().map(|&(v, _)| (i, compute(m, st, &mut w, v as usize))).collect::<Vec<_>>()
+                        })
+                        .collect()
+                })
+            }
+            _ => {
+                let mut w = lock(&workers[0]);
+                batch.iter().map(|&(v, _)| (0, compute(mesh, state, &mut w, v as usize))).collect()
+            }
+        };
+        let mut guards: Vec<_> = workers.iter().map(lock).collect();
+        for (&(v, step), (i, what)) in batch.iter().zip(results) {
+            apply(mesh, state, &mut guards[i], v as usize, step as usize, what)?;
         }
         Ok(())
     }
