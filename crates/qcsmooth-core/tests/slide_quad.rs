@@ -85,14 +85,11 @@ fn criteria(mixed: bool) -> Vec<Vec<(String, f64)>> {
         vec![("max-angle", 1.0)],
         vec![("min-angle", 1.0), ("max-edge", 0.5)],
     ];
+    // (Quad criteria with a triangle meaning apply to mixed meshes too; the cross ratio and
+    // the opposite angles have none.)
+    names.extend([vec![("min-width", 1.0)], vec![("max-diameter", 1.0)], vec![("min-scaled-jacobian", 1.0)]]);
     if !mixed {
-        names.extend([
-            vec![("min-width", 1.0)],
-            vec![("max-diameter", 1.0)],
-            vec![("min-scaled-jacobian", 1.0)],
-            vec![("max-cross-ratio", 1.0)],
-            vec![("max-opposite-angle-sum", 1.0)],
-        ]);
+        names.extend([vec![("max-cross-ratio", 1.0)], vec![("max-opposite-angle-sum", 1.0)]]);
     }
     names.into_iter().map(|v| v.into_iter().map(|(n, w)| (n.to_string(), w)).collect()).collect()
 }
