@@ -4,8 +4,8 @@
 //! kind (circle, general, inradius, lifted and local), each slide keeps the vertex on its line
 //! between its boundary neighbours, the domain's area to rounding, every cell valid (quads
 //! strictly convex), is never worse than staying, and is no worse than dense sampling of the
-//! line (the exact optima) or than a compass search along the line from the start (the local
-//! ones).
+//! line (the exact optima, the lifted `max-angle` included) or than a compass search along the
+//! line from the start (the local ones).
 
 use qcsmooth_core::criteria::quad::program::{quad_star_program, star_badness};
 use qcsmooth_core::criteria::quad::slide::{
@@ -141,7 +141,7 @@ fn check(mixed: bool, seed: u64) -> (usize, usize, usize) {
     let m = grid(5, mixed, 0.3, seed);
     let a0 = area(&m);
     let mut ws = QuadSlideWorkspace::default();
-    let (mut checked, mut moved, mut exact) = (0, 0, 0);
+    let (mut checked, mut moved, mut exact, mut lifted) = (0, 0, 0, 0);
     for items in criteria(mixed) {
         let spec = Spec::parse(&items, &m).unwrap();
         let name = spec.name();
@@ -154,10 +154,13 @@ fn check(mixed: bool, seed: u64) -> (usize, usize, usize) {
             checked += 1;
             let (global, from_start) = sampled_on_line(&m, v, &spec);
             let tol = 1e-7 * (1.0 + global.abs());
-            let local = !spec.quasi_convex();
-            if local {
-                // A local method on the line (or the lifted criterion, which the line's
-                // program solves locally too): no worse than a compass search from the start.
+            if spec.lifted() {
+                // Exact on the line (the lifting's level search with an interval test).
+                assert!(!p.approximate, "{name} vertex {v}: the lifted slide fell back");
+                lifted += 1;
+            }
+            if !spec.global() {
+                // A local method on the line: no worse than a compass search from the start.
                 assert!(p.approximate, "{name}: a local slide is marked approximate");
                 assert!(
                     p.t <= from_start + 1e-6 * (1.0 + from_start.abs()),
@@ -167,7 +170,7 @@ fn check(mixed: bool, seed: u64) -> (usize, usize, usize) {
             } else if !p.approximate {
                 exact += 1;
                 assert!(p.t <= global + tol, "{name} vertex {v}: slide {} vs sampled {global}", p.t);
-                if p.status == PlacementStatus::Moved {
+                if p.status == PlacementStatus::Moved && !spec.lifted() {
                     assert!(p.verified, "{name} vertex {v}: certificate");
                 }
             }
@@ -196,6 +199,7 @@ fn check(mixed: bool, seed: u64) -> (usize, usize, usize) {
             assert_eq!(p.cell_badness.len(), m.cells_of(v).len());
         }
     }
+    assert!(lifted > 10, "{lifted} lifted slides");
     (checked, moved, exact)
 }
 

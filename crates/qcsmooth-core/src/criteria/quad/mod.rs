@@ -546,7 +546,7 @@ impl OppositeForm {
 }
 
 /// The largest circle inside the convex polygon p (counter-clockwise, four vertices): its
-/// radius, centre, and the three edges it touches (the edge i runs from p[i] to p[i+1]).
+/// radius, centre, and the three edges it touches (the edge i runs from `p[i]` to `p[i + 1]`).
 ///
 /// The linear program "maximise r with every edge line at signed distance ≥ r from y" has an
 /// optimal vertex where three edge lines are tight: for each triple of edges the point

@@ -165,7 +165,7 @@ fn circles_of(prog: &QuadStarProgram, squared: bool, out: &mut Vec<CircleFamily>
 
 /// The lifted families of `prog` (one per piece, guarded by its guard halfplane), or `None`
 /// when some piece has no lifted form ([`crate::criteria::PlanarPiece::lifted`]).
-fn lifted_of(prog: &QuadStarProgram, out: &mut Vec<qcp::LiftedFamily>) -> bool {
+pub(super) fn lifted_of(prog: &QuadStarProgram, out: &mut Vec<qcp::LiftedFamily>) -> bool {
     out.clear();
     for (k, p) in prog.pieces.iter().enumerate() {
         let Some(pp) = p.planar() else { return false };

@@ -13,7 +13,7 @@
 //!
 //! [`quad_badness`] is the closed-form badness of a quad (from its corners' sines and cosines,
 //! edge lengths and the measures of [`crate::quality::quad`]), written independently of the
-//! pieces; [`cell_badness`] judges any planar cell with it or the triangles' closed forms,
+//! pieces; [`crate::criteria::cell_badness`] judges any planar cell with it or the triangles' closed forms,
 //! after exact validity (strict convexity for quads).
 
 use super::{for_each_quad_piece, for_each_triangle_piece, inradius, StarPiece};

@@ -10,17 +10,19 @@
 //! past the current position): a program in one variable. It is solved as the star's own
 //! program would be ([`super::place`]): quasi-convex programs by the general LP-type driver
 //! with its fallbacks (LP-type of dimension 2, certified), programs with the inradius piece by
-//! the primal descent, the others (not quasi-convex: `max-angle`, `min-scaled-jacobian`,
-//! `max-cross-ratio`, `max-opposite-angle-sum`) by the local descent from the current position
-//! (marked approximate: on a line the lifting has nothing to lift, and the descent is a local
-//! method). The candidate is accepted by the rules of every placement: exact validity of every
-//! cell of the star (triangles positively oriented, quads strictly convex), its worst badness
-//! does not rise, and an optimal vertex stays.
+//! the primal descent, the lifted programs ([`Spec::lifted`]: `max-angle`, alone or with the
+//! circle criteria, `max-edge`, `max-diameter`) exactly on the line ([`solve_lifted_on_line`]:
+//! not approximate, but without an independently verified certificate), the others (not
+//! quasi-convex: `min-scaled-jacobian`, `max-cross-ratio`, `max-opposite-angle-sum`) by the
+//! local descent from the current position (marked approximate: a local method). The
+//! candidate is accepted by the rules of every placement: exact validity of every cell of the
+//! star (triangles positively oriented, quads strictly convex), its worst badness does not
+//! rise, and an optimal vertex stays.
 //!
 //! The mesh is not modified: the caller applies the move ([`Mesh::set_point`]) and takes the
 //! star's new per-cell badness from [`SlidePlacement::cell_badness`].
 
-use super::place::INRADIUS_DESCENT_ITERS;
+use super::place::{lifted_of, INRADIUS_DESCENT_ITERS};
 use super::program::{moved_cell_badness, quad_star_program_into, QuadStarProgram};
 use super::StarForm;
 use crate::criteria::placement::{
@@ -29,7 +31,7 @@ use crate::criteria::placement::{
 use crate::criteria::planar::place::LOCAL_DESCENT_ITERS;
 use crate::criteria::{Solver, Spec};
 use crate::mesh::Mesh;
-use crate::qcp::{self, Family, FamilyKind, Halfspace, OnAffine, Status};
+use crate::qcp::{self, Family, FamilyKind, Halfspace, LiftedFamily, OnAffine, Status};
 use crate::{Error, Result};
 
 /// Buffers of [`slide_quad_vertex_in`], reused from vertex to vertex (a sweep keeps one).
@@ -37,6 +39,7 @@ use crate::{Error, Result};
 pub struct QuadSlideWorkspace {
     prog: QuadStarProgram,
     hs: Vec<Halfspace<1>>,
+    lifted: Vec<LiftedFamily>,
 }
 
 impl QuadSlideWorkspace {
@@ -97,7 +100,7 @@ pub fn slide_quad_vertex_in(
         return Ok(out);
     }
     let Some([a, b]) = quad_boundary_neighbours(mesh, v) else { return Ok(out) };
-    let QuadSlideWorkspace { prog, hs } = ws;
+    let QuadSlideWorkspace { prog, hs, lifted } = ws;
     quad_star_program_into(mesh, v, spec, prog)?;
     // The line in the local frame: direction u, abscissae sa < sb of the neighbours.
     let (la, lb) = (prog.to_local(&mesh.point(a)), prog.to_local(&mesh.point(b)));
@@ -119,9 +122,18 @@ pub fn slide_quad_vertex_in(
     }
     let fams: Vec<OnAffine<'_, _, 2, 1>> =
         prog.pieces.iter().map(|p| OnAffine { family: p, p0: [0.0, 0.0], basis: [u] }).collect();
-    let local = prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex);
+    let mut local = prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex);
     let kinked = prog.pieces.iter().any(|p| matches!(p.form, StarForm::Inradius(_)));
-    let sol = if local {
+    let exact = if local && spec.lifted() && opts.solver == Solver::LpType && lifted_of(prog, lifted) {
+        let (lo, hi) = interval_of(hs);
+        solve_lifted_on_line(lifted, u, lo, hi, prog.floor)
+    } else {
+        None
+    };
+    let sol = if let Some((s, t, _)) = exact {
+        local = false;
+        qcp::Solution { status: Status::Optimal, t, ..qcp::Solution::empty([s]) }
+    } else if local {
         let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
         qcp::solve_descent(&fams, hs, [0.0], &o)
     } else if kinked && opts.solver == Solver::LpType {
@@ -130,8 +142,9 @@ pub fn slide_quad_vertex_in(
     } else {
         solve_with_fallbacks(&fams, hs, [0.0], opts)
     };
+    // (A lifted program whose search could not decide fell back to the local descent.)
     out.approximate = local || sol.status != Status::Optimal;
-    if check_certificate && !local && sol.status == Status::Optimal {
+    if check_certificate && exact.is_none() && !local && sol.status == Status::Optimal {
         out.verified = qcp::verify(&fams, hs, &sol, qcp::CERTIFICATE_TOL).is_ok();
     }
     let s = sol.x[0];
@@ -158,4 +171,153 @@ pub fn slide_quad_vertex_in(
         }
     });
     Ok(out.judge(here, cand, prog.h, t_before, badness))
+}
+
+/// The interval [lo, hi] of the halfspaces a σ ≤ b of a program on a line.
+fn interval_of(hs: &[Halfspace<1>]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for h in hs {
+        let a = h.a[0];
+        if a > 0.0 {
+            hi = hi.min(h.b / a);
+        } else if a < 0.0 {
+            lo = lo.max(h.b / a);
+        }
+    }
+    (lo, hi)
+}
+
+/// The points σ of [lo, hi] where A σ² + B σ + C ≤ 0: at most two intervals, into `out`.
+fn allowed(a: f64, b: f64, c: f64, lo: f64, hi: f64, out: &mut Vec<(f64, f64)>) {
+    out.clear();
+    let mut push = |l: f64, h: f64| {
+        let (l, h) = (l.max(lo), h.min(hi));
+        if l <= h {
+            out.push((l, h));
+        }
+    };
+    if a == 0.0 {
+        if b > 0.0 {
+            push(lo, -c / b);
+        } else if b < 0.0 {
+            push(-c / b, hi);
+        } else if c <= 0.0 {
+            push(lo, hi);
+        }
+        return;
+    }
+    let disc = b * b - 4.0 * a * c;
+    if !(disc >= 0.0) {
+        // No real root: the sign of A everywhere.
+        if a < 0.0 {
+            push(lo, hi);
+        }
+        return;
+    }
+    // Roots without cancellation.
+    let q = -0.5 * (b + b.signum() * disc.sqrt());
+    let (r1, r2) = if q == 0.0 { (0.0, 0.0) } else { (q / a, c / q) };
+    let (r1, r2) = (r1.min(r2), r1.max(r2));
+    if a > 0.0 {
+        push(r1, r2);
+    } else {
+        push(lo, r1);
+        push(r2, hi);
+    }
+}
+
+/// A point of [lo, hi] on the line x = σ d where every lifted family holds at level t, or
+/// `None`: the intersection of each family's set on the line (at a fixed level a disk, the
+/// complement of one or a halfplane meets the line in at most two intervals), exact up to the
+/// rounding of the roots.
+fn feasible_on_line(fams: &[LiftedFamily], d: [f64; 2], lo: f64, hi: f64, t: f64) -> Option<f64> {
+    let mut cur: Vec<(f64, f64)> = vec![(lo, hi)];
+    let (mut next, mut one) = (Vec::new(), Vec::new());
+    for f in fams {
+        // s |x|² + (p − u g)·x + (c − u e) on x = σ d, |d| = 1.
+        let w = f.level.u(t);
+        let pd = (f.p[0] - w * f.g[0]) * d[0] + (f.p[1] - w * f.g[1]) * d[1];
+        allowed(f.s, pd, f.c - w * f.e, lo, hi, &mut one);
+        next.clear();
+        for &(a, b) in &cur {
+            for &(c, e) in &one {
+                let (l, h) = (a.max(c), b.min(e));
+                if l <= h {
+                    next.push((l, h));
+                }
+            }
+        }
+        std::mem::swap(&mut cur, &mut next);
+        if cur.is_empty() {
+            return None;
+        }
+    }
+    // The widest piece's midpoint (clear of the rounding of its ends).
+    cur.iter().copied().max_by(|p, q| (p.1 - p.0).total_cmp(&(q.1 - q.0))).map(|(a, b)| 0.5 * (a + b))
+}
+
+/// The exact optimum of a lifted program ([`crate::qcp::lifting`]) restricted to the line
+/// x = σ d, σ in [lo, hi] (0 inside it: the current position), with x-independent floor
+/// `floor`: (σ*, its level, a level at which no point of the line is feasible), or `None`
+/// when the search cannot decide (the caller then solves locally). A bisection on the level
+/// with an exact test on the line (the feasible sets grow with t), to
+/// [`qcp::lifting::LEVEL_GAP`]; the answer's level is evaluated at its point.
+pub fn solve_lifted_on_line(
+    fams: &[LiftedFamily],
+    d: [f64; 2],
+    lo: f64,
+    hi: f64,
+    floor: f64,
+) -> Option<(f64, f64, f64)> {
+    let level = |s: f64| fams.iter().map(|f| f.value(&[s * d[0], s * d[1]])).fold(floor, f64::max);
+    let t0 = level(0.0);
+    if !(t0.is_finite() && lo <= 0.0 && 0.0 <= hi) || fams.is_empty() {
+        return None;
+    }
+    // (The current position lies on the boundary of its worst family at t0: the rounding of
+    // that family's roots may shave it off, so the first level is a hair above t0.)
+    let mut t_hi = t0;
+    let mut s_hi = None;
+    for k in 0..8 {
+        s_hi = feasible_on_line(fams, d, lo, hi, t_hi);
+        if s_hi.is_some() {
+            break;
+        }
+        t_hi = t0 + qcp::lifting::LEVEL_GAP * 10f64.powi(k) * (1.0 + t0.abs());
+    }
+    let mut s_hi = s_hi?;
+    let mut t_lo;
+    if floor.is_finite() {
+        if let Some(s) = feasible_on_line(fams, d, lo, hi, floor) {
+            return Some((s, level(s), floor));
+        }
+        t_lo = floor;
+    } else {
+        let mut span = 1.0 + t0.abs();
+        loop {
+            t_lo = t0 - span;
+            match feasible_on_line(fams, d, lo, hi, t_lo) {
+                Some(s) => {
+                    (t_hi, s_hi) = (t_lo, s);
+                    span *= 2.0;
+                    if span > 1e30 {
+                        return None;
+                    }
+                }
+                None => break,
+            }
+        }
+    }
+    while t_hi - t_lo > qcp::lifting::LEVEL_GAP * (1.0 + t_hi.abs()) {
+        let mid = 0.5 * (t_lo + t_hi);
+        if !(mid > t_lo && mid < t_hi) {
+            break;
+        }
+        match feasible_on_line(fams, d, lo, hi, mid) {
+            Some(s) => (t_hi, s_hi) = (mid, s),
+            None => t_lo = mid,
+        }
+    }
+    let t = level(s_hi);
+    t.is_finite().then_some((s_hi, t, t_lo))
 }
