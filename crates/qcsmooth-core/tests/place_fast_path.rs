@@ -280,8 +280,9 @@ fn program_built_into_a_used_workspace_equals_a_fresh_one() {
 
 /// `sweeps` sweeps of the driver's schedule written plainly: the stars ranked by
 /// `star_badness` (worst first, ties by id); the worst 5% (at least one) first, then the
-/// others; each part colour by colour (`colour_vertices`), the colours in decreasing order of
-/// their worst star in that part (ties by colour), the vertices of a colour by id; each vertex
+/// others, then the worst 5% of the same vertices ranked anew; each part colour by colour
+/// (`colour_vertices`), the colours in decreasing order of their worst star in that part
+/// (ties by colour), the vertices of a colour by id; each vertex
 /// placed by `place_vertex_in` from its `star_badness` through one workspace that keeps
 /// per-vertex support hints (the driver's warm starts). The vertices of one colour share no
 /// cell, so placing them one after the other is placing them at once. Returns the moves per
@@ -300,8 +301,8 @@ fn reference_sweeps(m: &mut Mesh, s: &Spec, sweeps: usize, only_below: Option<f6
             .collect();
         scored.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         let n_head = ((scored.len() as f64 * 0.05).ceil() as usize).clamp(scored.len().min(1), scored.len());
-        let mut order = Vec::new();
-        for part in [&scored[..n_head], &scored[n_head..]] {
+        // Colour by colour, the colours by their worst star (ties by colour), ids within.
+        let by_colour = |part: &[(usize, f64)]| -> Vec<usize> {
             let mut groups: Vec<(u32, f64, Vec<usize>)> = Vec::new();
             for &(v, t) in part {
                 let c = colours.colour[v];
@@ -314,19 +315,34 @@ fn reference_sweeps(m: &mut Mesh, s: &Spec, sweeps: usize, only_below: Option<f6
                 }
             }
             groups.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-            for (_, _, mut vs) in groups {
-                vs.sort_unstable();
-                order.extend(vs);
-            }
-        }
+            groups
+                .into_iter()
+                .flat_map(|(_, _, mut vs)| {
+                    vs.sort_unstable();
+                    vs
+                })
+                .collect()
+        };
+        let mut order = by_colour(&scored[..n_head]);
+        order.extend(by_colour(&scored[n_head..]));
         let mut n = 0;
-        for v in order {
+        let mut place = |m: &mut Mesh, v: usize| {
             let t_before = star_badness(m, v, None, s);
             let p = place_vertex_in(m, v, s, &opts, &mut ws, t_before).unwrap();
             if p.status.moved() {
                 m.set_point(v, [p.x[0], p.x[1]]);
                 n += 1;
             }
+        };
+        for &v in &order {
+            place(m, v);
+        }
+        // The worst 5% of the visited stars once more, ranked anew.
+        let mut again: Vec<(usize, f64)> =
+            scored.iter().map(|&(v, _)| (v, star_badness(m, v, None, s))).collect();
+        again.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        for v in by_colour(&again[..n_head]) {
+            place(m, v);
         }
         moved.push(n);
     }

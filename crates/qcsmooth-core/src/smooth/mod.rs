@@ -403,7 +403,9 @@ impl Ctx<'_> {
                         .flat_map_iter(|ch| {
                             let i = rayon::current_thread_index().unwrap_or(0) % workers.len();
                             let mut w = lock(&workers[i]);
-                            ch.iter().map(|&(v, _)| (i, compute(m, st, &mut w, v as usize))).collect::<Vec<_>>()
+                            ch.iter()
+                                .map(|&(v, _)| (i, compute(m, st, &mut w, v as usize)))
+                                .collect::<Vec<_>>()
                         })
                         .collect()
                 })

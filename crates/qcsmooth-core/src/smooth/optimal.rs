@@ -529,6 +529,13 @@ fn total_edge_length_run(
     Ok(report)
 }
 
+/// The vertices of a sweep's steps, in increasing id.
+fn visited_now(steps: &[super::Step]) -> impl Iterator<Item = usize> {
+    let mut all: Vec<u32> = steps.iter().flat_map(|(_, vs)| vs.iter().copied()).collect();
+    all.sort_unstable();
+    all.into_iter().map(|v| v as usize)
+}
+
 /// One thread's placement buffers.
 struct Worker {
     placer: Placer,
@@ -779,8 +786,18 @@ fn run(
                 }
             }
         };
-        ctx.run_steps(mesh, &steps, &mut st, &workers, compute, apply, after_exchange)?;
+        let (mut apply, mut after_exchange) = (apply, after_exchange);
+        ctx.run_steps(mesh, &steps, &mut st, &workers, &compute, &mut apply, &mut after_exchange)?;
         st.clock0 += steps.len() as u64;
+        // Then the worst stars once more, ranked anew (see [`super::schedule`]): a colour
+        // step moves the worst vertices of one colour together, before their neighbours of
+        // later colours have moved, and this second pass lets them answer those moves.
+        scored.clear();
+        scored.extend(visited_now(&steps).map(|v| (v, star_worst(mesh, v, &st.bad))));
+        let n_again = fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64;
+        let again = ctx.sweep_steps(&scored, n_again, n_again)?;
+        ctx.run_steps(mesh, &again, &mut st, &workers, &compute, &mut apply, &mut after_exchange)?;
+        st.clock0 += again.len() as u64;
         let mut stats = std::mem::take(&mut st.stats);
         ctx.reduce_stats(&mut stats)?;
         report.local += ctx.sum(st.n_local)? as usize;

@@ -32,6 +32,16 @@
 //!
 //! Both parts are deterministic: the head by decreasing star badness, ties broken by
 //! increasing vertex id; the rest by vertex id.
+//!
+//! (The table above measured the serial Gauss–Seidel driver. The sweeps now go colour by
+//! colour, [`super::colour`]: the head's colours first, each colour's vertices at once, the
+//! colours by their worst star, then the rest's colours, then the worst 5% of the visited
+//! stars once more, ranked anew ([`super::Ctx::sweep_steps`]). With the same benchmark grids,
+//! one thread, 12 sweeps (8 at 10^6): 40.05 / 38.55 / 37.47 degrees at 10^4 / 10^5 / 10^6
+//! against the serial driver's 40.49 / 39.10 / 36.80; without the second pass of the worst
+//! stars 39.31 / 37.11 / 36.15. Other orders of the colours (by index, no head, a 1% or 20%
+//! head) stayed within 38.2 to 39.0 at 10^4 and 37.1 to 38.2 at 10^5; after 50 sweeps at
+//! 10^4, 41.72 with the second pass against the serial 42.48.)
 
 use std::cmp::Ordering;
 
