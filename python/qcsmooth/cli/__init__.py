@@ -169,6 +169,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "corners and ridges stay (default: curved boundaries stay)")
     s.add_argument("--allow-inverted", action="store_true",
                    help="accept inverted input elements and leave them (and their vertices) alone")
+    s.add_argument("--distributed", action="store_true",
+                   help="run on every rank of an MPI job (mpirun -n P qcsmooth smooth IN OUT --distributed): "
+                   "the mesh is cut with METIS, the output is bit-identical to the one-process run; a .pvtu "
+                   "INPUT/OUTPUT is read and written piece by piece (needs the mpi extra)")
     s.add_argument("-r", "--report", metavar="PNG", help="also write a before/after figure")
     s.add_argument("-q", "--quiet", action="store_true", help="print nothing but warnings and errors")
     s.add_argument("--json", action="store_true",
@@ -258,6 +262,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return EXIT_USAGE
     from . import commands
 
+    if getattr(args, "distributed", False):
+        return _distributed(args)
     original = _install_warning_printer(sys.stderr)
     try:
         with warnings.catch_warnings():
@@ -292,6 +298,53 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             f"{PROG}: internal error: {type(exc).__name__}: {_line(exc)} "
             "(please report it; QCSMOOTH_DEBUG=1 shows the traceback)\n"
         )
+        return EXIT_INTERNAL
+    finally:
+        warnings.showwarning = original  # type: ignore[assignment]
+
+
+def _distributed(args: argparse.Namespace) -> int:
+    """``smooth --distributed``: the same statuses, messages from rank 0 only."""
+    from ..distributed.cli import cmd_smooth_distributed, quiet_rank
+
+    class _Quiet:
+        def write(self, text: str) -> int:
+            return len(text)
+
+        def flush(self) -> None:
+            pass
+
+    stderr = sys.stderr
+    return _run_guarded(lambda: cmd_smooth_distributed(args), lambda: _Quiet() if quiet_rank() else stderr)
+
+
+def _run_guarded(fn, stream) -> int:
+    """Runs ``fn`` with the error handling of :func:`main`; messages go to ``stream()``."""
+    original = _install_warning_printer(sys.stderr)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", QcsmoothWarning)
+            return fn()
+    except KeyboardInterrupt:
+        stream().write(f"{PROG}: interrupted; nothing was written\n")
+        return EXIT_INTERRUPTED
+    except UsageError as exc:
+        stream().write(f"{PROG}: error: {exc}\n")
+        return EXIT_USAGE
+    except InvalidOptionError as exc:
+        stream().write(f"{PROG}: error: {_line(exc)}\n")
+        return EXIT_USAGE
+    except QcsmoothError as exc:
+        stream().write(f"{PROG}: error: {_line(exc)}\n")
+        return EXIT_INPUT
+    except MemoryError:
+        stream().write(f"{PROG}: error: out of memory\n")
+        return EXIT_INPUT
+    except Exception as exc:  # a bug: one line; QCSMOOTH_DEBUG=1 shows the traceback
+        if os.environ.get("QCSMOOTH_DEBUG"):
+            raise
+        stream().write(f"{PROG}: internal error: {type(exc).__name__}: {_line(exc)} "
+                       "(please report it; QCSMOOTH_DEBUG=1 shows the traceback)\n")
         return EXIT_INTERNAL
     finally:
         warnings.showwarning = original  # type: ignore[assignment]

@@ -1,0 +1,87 @@
+"""``qcsmooth smooth IN OUT --distributed`` (under ``mpirun -n P``): rank 0 prints, every rank
+returns the same exit status."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from typing import Any
+
+from ..errors import QcsmoothError
+
+
+def quiet_rank() -> bool:
+    """True on the ranks other than 0 of a running MPI job (they print nothing)."""
+    mpi = sys.modules.get("mpi4py.MPI")
+    if mpi is None:
+        return False
+    try:
+        return bool(mpi.Is_initialized() and not mpi.Is_finalized() and mpi.COMM_WORLD.Get_rank() != 0)
+    except Exception:  # noqa: BLE001
+        return False
+
+
+def cmd_smooth_distributed(args: Any) -> int:
+    from ..cli import UsageError
+    from ..cli.commands import _check_output, _console, _print_summary, _progress
+    from .run import mpi_comm, smooth_file
+
+    comm = mpi_comm()
+    rank = comm.Get_rank()
+    t_start = time.perf_counter()
+    as_json = bool(getattr(args, "json", False))
+    quiet = args.quiet or as_json or rank != 0
+    console = _console(quiet)
+    if args.report:
+        raise UsageError("--report is not available with --distributed (draw it afterwards with `qcsmooth report`)")
+    if args.criterion is not None and args.method in ("laplace", "smart-laplace"):
+        raise UsageError(f"--criterion is used by -m optimal and -m combined, not by -m {args.method} (use --measure)")
+    if args.surface_tolerance is not None and args.boundary != "slide":
+        raise UsageError("--surface-tolerance needs --boundary slide")
+    if rank == 0:
+        _check_output(args.input, args.output)
+    from .run import agree
+
+    agree(comm, None)
+    with _progress(console, args.sweeps, quiet, args.method or "smooth") as bar:
+        result = smooth_file(
+            args.input, args.output, method=args.method, measure=args.measure, criterion=args.criterion,
+            sweeps=args.sweeps, tol=args.tol, fixed=args.fixed, only_below=args.only_below,
+            allow_inverted=args.allow_inverted, boundary=args.boundary, surface_tolerance=args.surface_tolerance,
+            progress=bar if rank == 0 else None, comm=comm,
+        )
+    if rank != 0:
+        return 0
+    report = result.report
+    written = [str(args.output)]
+    if result.mesh_in is None:  # .pvtu: no whole mesh on rank 0
+        line = {"input": str(args.input), "output": str(args.output), "ranks": comm.Get_size(),
+                "method": report.method, "worst_before": report.worst_before, "worst_after": report.worst_after,
+                "sweeps": len(report.sweeps), "stop": report.stop, "seconds_total": time.perf_counter() - t_start}
+        if as_json:
+            sys.stdout.write(json.dumps(line, indent=2) + "\n")
+        else:
+            console.print(f"{args.input} -> {args.output} on {comm.Get_size()} ranks: {report.method}, worst "
+                          f"{report.worst_before:.4g} -> {report.worst_after:.4g} in {len(report.sweeps)} sweeps")
+            console.print(f"wrote {args.output}")
+        return 0
+    from .. import _api
+    from ..cli.summary import run_summary
+
+    before = _api.quality_mesh(result.mesh_in)
+    after = _api.quality_mesh(result.mesh_out)
+    summary = run_summary(report, before, after, input=str(args.input), output=str(args.output), written=written,
+                          seconds_total=time.perf_counter() - t_start)
+    summary["ranks"] = comm.Get_size()
+    if as_json:
+        sys.stdout.write(json.dumps(summary, indent=2) + "\n")
+        return 0
+    _print_summary(console, report, before, after, title=f"{args.input} -> {args.output} ({comm.Get_size()} ranks)",
+                   summary=summary)
+    console.print(f"wrote {', '.join(written)}")
+    return 0
+
+
+__all__ = ["cmd_smooth_distributed", "quiet_rank"]
+_ = QcsmoothError

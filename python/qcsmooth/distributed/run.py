@@ -1,0 +1,370 @@
+"""Distributed smoothing of one mesh file: rank 0 reads, cuts and scatters; every rank smooths
+its piece with the core's coloured sweeps (``Mesh.smooth_partition``), exchanging its interface
+vertices after each colour; rank 0 gathers the owned vertices and writes the result atomically.
+
+Errors are agreed on collectively: whatever fails on one rank (bad input, a refused option, an
+interrupted run) is raised, with the same one-line message, on every rank, so that every rank
+exits with the same status. Ctrl-C sets a flag that the ranks compare after each sweep; they
+then stop together and nothing is written.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+import time
+import warnings
+from typing import Any, Callable, Dict, Iterator, List, Optional, Tuple
+
+import numpy as np
+
+from .. import _api, _core, errors
+from .._cells import as_points, parse_criterion, split_blocks
+from .._reports import SmoothReport
+from ..errors import QcsmoothError
+from . import frame as _frame
+from .colouring import colour_vertices
+from .comm import MpiComm
+from .partition import Piece, metis_parts, partition
+
+
+class DistributedError(QcsmoothError):
+    """A distributed run could not go on (an MPI problem, a rank that failed, a missing engine)."""
+
+
+def mpi_comm() -> Any:
+    """``MPI.COMM_WORLD``, or a one-line error when mpi4py or its MPI library is missing."""
+    try:
+        from mpi4py import MPI
+    except ImportError:
+        raise DistributedError(
+            "--distributed needs mpi4py and an MPI library: pip install 'qcsmooth[mpi]' (mpi4py, mpich, pymetis)"
+        ) from None
+    except Exception as exc:  # the MPI library itself did not load or start
+        raise DistributedError(f"MPI did not start: {' '.join(str(exc).split())}") from None
+    return MPI.COMM_WORLD
+
+
+def have_engine() -> bool:
+    """Whether this build has the core's distributed sweeps."""
+    return hasattr(_core.Mesh, "smooth_partition")
+
+
+# --- errors agreed on by every rank -------------------------------------------------------
+
+def _error_class(name: str) -> type:
+    for mod in (errors, _core):
+        cls = getattr(mod, name, None)
+        if isinstance(cls, type) and issubclass(cls, BaseException):
+            return cls
+    return DistributedError if name != "KeyboardInterrupt" else KeyboardInterrupt
+
+
+def agree(comm: Any, exc: Optional[BaseException]) -> None:
+    """Collective: raises, on every rank, the first failing rank's error (if any rank failed)."""
+    mine = None if exc is None else (type(exc).__name__, " ".join(str(exc).split()))
+    all_ = comm.allgather(mine)
+    for item in all_:
+        if item is not None:
+            if exc is not None and (type(exc).__name__, " ".join(str(exc).split())) == item:
+                raise exc
+            cls = _error_class(item[0])
+            if cls is KeyboardInterrupt:
+                raise KeyboardInterrupt
+            raise cls(item[1])
+
+
+@contextlib.contextmanager
+def collective(comm: Any) -> Iterator[None]:
+    """A block that either succeeds on every rank or raises the same error on every rank."""
+    try:
+        yield
+    except BaseException as exc:  # noqa: BLE001 -- re-raised on every rank
+        agree(comm, exc)
+        raise
+    agree(comm, None)
+
+
+class _Interrupt:
+    """Ctrl-C sets a flag (no exception mid-exchange); the ranks compare it after each sweep."""
+
+    def __init__(self) -> None:
+        self.hit = False
+        self.previous: Any = None
+
+    def __enter__(self) -> "_Interrupt":
+        if threading.current_thread() is threading.main_thread():
+            with contextlib.suppress(ValueError, OSError):
+                self.previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:  # noqa: ARG002
+        self.hit = True
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+
+
+# --- rank 0: reading and cutting ------------------------------------------------------------
+
+class Setup:
+    """What rank 0 decides on the whole mesh before the run (also kept for the output)."""
+
+    def __init__(self, mesh: Any, points: np.ndarray, split: Any, blocks: List[Tuple[str, np.ndarray]],
+                 fixed: np.ndarray, method: str, crit: Any, frame: Optional[_frame.Frame],
+                 work: np.ndarray, diag: Dict[str, Any], n_fixed: int, validity: np.ndarray):
+        self.mesh, self.points, self.split, self.blocks = mesh, points, split, blocks
+        self.fixed, self.method, self.crit, self.frame, self.work = fixed, method, crit, frame, work
+        self.diag, self.n_fixed, self.validity = diag, n_fixed, validity
+
+
+def check_options(method: Optional[str], measure: Optional[str], criterion: Any, sweeps: int, tol: float,
+                  only_below: Optional[float], boundary: str, surface_tolerance: Optional[float],
+                  kinds: List[str]) -> Tuple[str, Any, Optional[float]]:
+    """The serial API's option checks; returns (method, parsed criterion, surface tolerance)."""
+    crit = parse_criterion(criterion)
+    if method is None:
+        method = _api.default_method(kinds, crit)
+    _api._check_options(method, measure, crit, sweeps, tol, only_below)
+    if boundary not in ("fixed", "slide"):
+        raise errors.InvalidOptionError(f"unknown boundary '{boundary}' (known: fixed, slide)")
+    if surface_tolerance is not None:
+        if not (0 < float(surface_tolerance) <= _api.MAX_SURFACE_TOLERANCE):
+            raise errors.InvalidOptionError(
+                f"surface_tolerance must be a number in (0, {_api.MAX_SURFACE_TOLERANCE}], got {surface_tolerance!r}")
+        if boundary != "slide":
+            raise errors.InvalidOptionError("surface_tolerance needs boundary='slide'")
+        surface_tolerance = float(surface_tolerance)
+    return method, crit, surface_tolerance
+
+
+def prepare(mesh: Any, extra_fixed: Optional[np.ndarray], allow_inverted: bool, **opts: Any) -> Setup:
+    """Rank 0: what :func:`qcsmooth.smooth_mesh` decides before it calls the core, on the whole
+    mesh (kinds, fixed vertices, validation, orientation, the plane frame)."""
+    from ..io import fixed_vertices
+
+    pts = as_points(mesh.points)
+    split = split_blocks(mesh.cells)
+    blocks = split.blocks
+    mask = fixed_vertices(mesh)
+    feature = split.feature_vertices()
+    bad = feature[(feature < 0) | (feature >= len(pts))]
+    if bad.size:
+        raise _core.IndexRangeError(f"a carried cell refers to vertex {int(bad[0])}, but the mesh has {len(pts)} vertices")
+    mask[feature] = True
+    if extra_fixed is not None:
+        mask |= _api._fixed_mask(extra_fixed, len(pts))
+    method, crit, _ = check_options(kinds=[k for k, d in blocks if len(d)], **opts)
+    whole = _api._build(pts, blocks, mask, allow_inverted)  # the serial validation and errors
+    diag = dict(whole.diagnostics)
+    _api._warn_diagnostics(diag, split.cell_ids)
+    for key in ("duplicates", "degenerate", "inverted"):
+        diag[key] = [int(split.cell_ids[i]) for i in diag.get(key, [])]
+    used = _api._used_mask(blocks, len(pts))
+    fixed = mask | ~used
+    tetra = any(k != "triangle" and k != "quad" for k, d in blocks if len(d))
+    work, fr = _frame.working_points(pts, tetra)
+    return Setup(mesh, pts, split, blocks, fixed, method, crit, fr, np.ascontiguousarray(work), diag,
+                 int(np.count_nonzero(whole.fixed())), np.asarray(whole.validity(), dtype=np.int8))
+
+
+def cut(setup: Setup, n_ranks: int) -> List[Piece]:
+    """Rank 0: the global colouring, METIS parts and the pieces."""
+    n = len(setup.work)
+    colours, n_colours = colour_vertices(n, setup.blocks)
+    parts = metis_parts(n, setup.blocks, n_ranks)
+    pieces = partition(setup.work, setup.blocks, setup.fixed, colours, n_colours, parts, n_ranks)
+    for pc in pieces:
+        pc.validity = setup.validity[pc.cell_ids]
+    return pieces
+
+
+# --- every rank: the run --------------------------------------------------------------------
+
+def local_mesh(piece: Piece, allow_inverted: bool) -> "_core.Mesh":
+    """The core mesh of a piece; its cells must be judged as in the whole mesh."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = _core.Mesh(piece.points, piece.blocks, fixed=piece.fixed, allow_inverted=allow_inverted)
+    validity = getattr(piece, "validity", None)
+    if validity is not None and not np.array_equal(np.asarray(m.validity(), dtype=np.int8), validity):
+        raise DistributedError(
+            "a piece orients its cells differently from the whole mesh (components with cells of both "
+            "orientations); smooth this mesh on one process"
+        )
+    return m
+
+
+def run_piece(comm: Any, piece: Piece, mesh: "_core.Mesh", pycomm: MpiComm, stop: _Interrupt,
+              progress: Optional[Callable[[Dict[str, Any]], Optional[bool]]], **kw: Any) -> Dict[str, Any]:
+    """Smooths one piece with the core's distributed sweeps (collective)."""
+    rank = comm.Get_rank()
+    state = {"user_stop": False, "interrupted": False}
+
+    def cb(stats: Dict[str, Any]) -> Optional[bool]:
+        want = False
+        if rank == 0 and progress is not None:
+            want = progress(dict(stats)) is False
+        agreed = pycomm.allreduce_max(np.array([1.0 if stop.hit else 0.0, 1.0 if want else 0.0]))
+        if agreed[0] > 0:
+            state["interrupted"] = True
+            return False
+        if agreed[1] > 0:
+            state["user_stop"] = True
+            return False
+        return None
+
+    if not have_engine():
+        raise DistributedError("this build of qcsmooth has no distributed sweeps (Mesh.smooth_partition)")
+    try:
+        raw = mesh.smooth_partition(
+            pycomm, piece.global_ids, piece.owned, piece.owned_cells, piece.colours,
+            piece.send, piece.recv, progress=cb, **kw)
+    except errors.StoppedError:
+        if state["interrupted"]:
+            raise KeyboardInterrupt from None
+        raise
+    return dict(raw)
+
+
+def smooth_file(input: str, output: str, *, method: Optional[str] = None, measure: Optional[str] = None,
+                criterion: Any = None, sweeps: int = _api.DEFAULT_SWEEPS, tol: float = _api.DEFAULT_TOL,
+                fixed: Any = None, only_below: Optional[float] = None, allow_inverted: bool = False,
+                seed: Optional[int] = None, boundary: str = "slide", surface_tolerance: Optional[float] = None,
+                progress: Optional[Callable[[Dict[str, Any]], Optional[bool]]] = None,
+                comm: Any = None, on_read: Optional[Callable[[Any], None]] = None) -> "DistributedResult":
+    """Smooths ``input`` into ``output`` on every rank of ``comm`` (default ``MPI.COMM_WORLD``);
+    collective. The output is bit-identical to ``qcsmooth.smooth_mesh`` of the same file with
+    the same options, whatever the number of ranks. ``fixed``: a vertex-index file or a
+    point-data array name (as ``qcsmooth smooth --fixed``) or a mask / indices. ``progress`` is
+    called on rank 0 after each sweep with the global figures; returning False stops every
+    rank (:class:`~qcsmooth.StoppedError`). A ``.pvtu`` input is read piece by piece
+    (:mod:`qcsmooth.distributed.pvtu`). Returns a :class:`DistributedResult` on every rank
+    (its ``report`` on rank 0 only).
+    """
+    from ..io import fixed_vertices, read_mesh, write_mesh
+
+    comm = comm if comm is not None else mpi_comm()
+    if str(input).lower().endswith(".pvtu") or str(output).lower().endswith(".pvtu"):
+        from .pvtu import smooth_pvtu
+
+        return smooth_pvtu(input, output, method=method, measure=measure, criterion=criterion, sweeps=sweeps,
+                           tol=tol, only_below=only_below, allow_inverted=allow_inverted, seed=seed,
+                           boundary=boundary, surface_tolerance=surface_tolerance, progress=progress, comm=comm)
+    rank, size = comm.Get_rank(), comm.Get_size()
+    t0 = time.perf_counter()
+    opts = dict(method=method, measure=measure, criterion=criterion, sweeps=sweeps, tol=tol,
+                only_below=only_below, boundary=boundary, surface_tolerance=surface_tolerance)
+    with _Interrupt() as stop:
+        setup: Optional[Setup] = None
+        pieces: Optional[List[Piece]] = None
+        with collective(comm):
+            if not have_engine():
+                raise DistributedError("this build of qcsmooth has no distributed sweeps (Mesh.smooth_partition)")
+            if rank == 0:
+                mesh = read_mesh(input)
+                if on_read is not None:
+                    on_read(mesh)
+                extra = None
+                if fixed is not None:
+                    if isinstance(fixed, (str, bytes)) or hasattr(fixed, "__fspath__"):
+                        extra = fixed_vertices(mesh, fixed)
+                    else:
+                        extra = _api._fixed_mask(fixed, len(mesh.points))
+                setup = prepare(mesh, extra, allow_inverted, **opts)
+                pieces = cut(setup, size)
+            if stop.hit:
+                raise KeyboardInterrupt
+        t_setup = time.perf_counter() - t0
+        head = comm.bcast((setup.method, setup.crit) if rank == 0 else None, root=0)
+        piece: Piece = comm.scatter(pieces, root=0)
+        pieces = None
+        with collective(comm):
+            lmesh = local_mesh(piece, allow_inverted)
+        pycomm = MpiComm(comm, piece.plans, piece.all_plan)
+        kw: Dict[str, Any] = dict(method=head[0], measure=measure, criterion=head[1], sweeps=int(sweeps),
+                                  tol=float(tol), only_below=only_below, boundary=boundary,
+                                  surface_tolerance=None if surface_tolerance is None else float(surface_tolerance))
+        if seed is not None:
+            kw["seed"] = int(seed)
+        t1 = time.perf_counter()
+        with collective(comm):
+            raw = run_piece(comm, piece, lmesh, pycomm, stop, progress, **kw)
+        t_run = time.perf_counter() - t1
+        own = piece.owned
+        new_local = np.asarray(lmesh.points(), dtype=np.float64)
+        margin = [int(piece.global_ids[int(v)]) for v in raw.get("on_margin", [])]
+        got = comm.gather((piece.global_ids[own], new_local[own], margin), root=0)
+        result = DistributedResult(rank=rank, size=size, bytes_sent=dict(pycomm.bytes_sent),
+                                   calls=dict(pycomm.calls), n_local=piece.n_local,
+                                   n_owned=int(np.count_nonzero(own)), seconds_setup=t_setup, seconds_run=t_run)
+        with collective(comm):
+            if rank == 0:
+                assert setup is not None
+                work = setup.work.copy()
+                margins: List[int] = []
+                for gids, pts, mg in got:
+                    work[gids.astype(np.int64)] = pts
+                    margins.extend(mg)
+                new = setup.frame.to_space(work, setup.points) if setup.frame is not None else work
+                out = output_mesh(setup.mesh, new)
+                result.report = make_report(setup, raw, new, sorted(margins), measure, time.perf_counter() - t0)
+                result.mesh_in, result.mesh_out = setup.mesh, out
+                if stop.hit:
+                    raise KeyboardInterrupt
+                write_mesh(output, out)
+    return result
+
+
+def output_mesh(mesh: Any, new: np.ndarray) -> Any:
+    """The input mesh with new points, data and cells unchanged (as :func:`qcsmooth.smooth_mesh`)."""
+    import meshio
+
+    return meshio.Mesh(
+        new,
+        [meshio.CellBlock(b.type, np.asarray(b.data)) for b in mesh.cells],
+        point_data=dict(mesh.point_data),
+        cell_data={k: list(v) for k, v in mesh.cell_data.items()},
+        field_data=dict(mesh.field_data),
+        point_sets=dict(getattr(mesh, "point_sets", {}) or {}),
+        cell_sets={k: list(v) for k, v in (getattr(mesh, "cell_sets", {}) or {}).items()},
+    )
+
+
+def make_report(setup: Setup, raw: Dict[str, Any], new: np.ndarray, on_margin: List[int],
+                measure: Optional[str], seconds: float) -> SmoothReport:
+    """The run's :class:`SmoothReport`, as the serial API makes it."""
+    pts = setup.points
+    sweeps_out = [dict(s) for s in raw.get("sweeps", [])]
+    worst_before = float(raw.get("worst_before", float("nan")))
+    worst_after = float(sweeps_out[-1]["worst"]) if sweeps_out else worst_before
+    if setup.method == "combined" and sweeps_out and str(raw.get("stop", "")) == "nothing-to-do":
+        worst_after = _api._criterion_worst(new, setup.blocks, setup.crit)
+    moved = np.any(new != pts, axis=1)
+    disp = float(np.sqrt(((new - pts) ** 2).sum(axis=1)).max()) if len(pts) else 0.0
+    return SmoothReport(
+        method=setup.method, judged_by=str(raw.get("judged_by", "")), stop=str(raw.get("stop", "")),
+        sweeps=sweeps_out, worst_before=worst_before, worst_after=worst_after, on_margin=on_margin,
+        approximate=int(raw.get("approximate", 0)),
+        domain=dict(raw["domain"]) if raw.get("domain") is not None else None,
+        local=int(raw.get("local", 0)), moved=int(moved.sum()), max_displacement=disp,
+        n_vertices=len(pts), n_cells=sum(len(d) for _, d in setup.blocks), n_fixed=setup.n_fixed,
+        diagnostics=setup.diag, seconds=seconds,
+        criterion=[list(c) for c in setup.crit] if setup.crit else None, measure=measure,
+    )
+
+
+class DistributedResult:
+    """What one rank did: its share, the bytes it sent, timings; ``report`` on rank 0."""
+
+    def __init__(self, **kw: Any):
+        self.report: Optional[SmoothReport] = None
+        self.mesh_in: Any = None
+        self.mesh_out: Any = None
+        self.__dict__.update(kw)
+
+
+__all__ = ["smooth_file", "DistributedError", "DistributedResult", "mpi_comm", "have_engine", "agree",
+           "collective", "prepare", "cut", "local_mesh"]
