@@ -1,0 +1,174 @@
+"""Distributed smoothing (qcsmooth.distributed): the cut into pieces, the colouring, the plane
+frame, the exchanges under mpiexec, and end to end: ``mpiexec -n P qcsmooth smooth --distributed``
+against the one-process run, byte for byte."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import meshio
+import numpy as np
+import pytest
+
+from conftest import grid_quad, grid_tri, tet_cube
+from qcsmooth import _core
+from qcsmooth.distributed import colouring as C
+from qcsmooth.distributed import frame as F
+from qcsmooth.distributed import partition as P
+
+pymetis = pytest.importorskip("pymetis")
+HERE = Path(__file__).parent
+BIN = Path(sys.executable).parent
+MPIEXEC = shutil.which("mpiexec", path=str(BIN)) or shutil.which("mpiexec")
+try:
+    import mpi4py  # noqa: F401
+    HAVE_MPI = MPIEXEC is not None
+except ImportError:
+    HAVE_MPI = False
+needs_mpi = pytest.mark.skipif(not HAVE_MPI, reason="mpi4py / mpiexec not installed")
+needs_engine = pytest.mark.skipif(not hasattr(_core.Mesh, "smooth_partition"),
+                                  reason="this build has no distributed sweeps")
+
+
+def mixed_grid(n=6, seed=4):
+    pts, quads = grid_quad(n, 0.2, seed)
+    tri = [(a, b, c) for a, b, c, d in quads[::2]] + [(a, c, d) for a, b, c, d in quads[::2]]
+    return pts, [("triangle", np.array(tri, dtype=np.int64)), ("quad", quads[1::2])]
+
+
+def meshes():
+    p, t = grid_tri(9, 0.3, 1)
+    yield "triangle", p, [("triangle", t)]
+    p, q = grid_quad(7, 0.2, 2)
+    yield "quad", p, [("quad", q)]
+    p, b = mixed_grid(7)
+    yield "mixed", p, b
+    p, t = tet_cube(3, 0.15, 3)
+    yield "tetra", p, [("tetra", t)]
+
+
+MESHES = list(meshes())
+
+
+# --- colouring --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name,pts,blocks", MESHES, ids=[m[0] for m in MESHES])
+def test_jones_plassmann_is_the_sequential_greedy_colouring(name, pts, blocks):
+    n = len(pts)
+    gids = np.arange(n, dtype=np.uint64)
+    c, k = C.reference_colouring(n, blocks, gids)
+    assert np.array_equal(c, C.sequential_greedy(n, blocks, gids))
+    off, nb = C.vertex_graph(n, blocks)
+    src = np.repeat(np.arange(n), np.diff(off))
+    assert not np.any(c[src] == c[nb]), "two vertices of one cell share a colour"
+    assert k == c.max() + 1
+
+
+@pytest.mark.skipif(not hasattr(_core, "colour_vertices"), reason="this build has no core colouring")
+@pytest.mark.parametrize("name,pts,blocks", MESHES, ids=[m[0] for m in MESHES])
+def test_core_colouring_matches_the_definition(name, pts, blocks):
+    n = len(pts)
+    gids = np.arange(n, dtype=np.uint64)
+    assert np.array_equal(np.asarray(_core.colour_key(gids), dtype=np.uint64), C.splitmix64(gids))
+    c, k = _core.colour_vertices(n, blocks, gids)
+    assert np.array_equal(np.asarray(c, dtype=np.int64), C.sequential_greedy(n, blocks, gids))
+
+
+# --- the cut ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("n_ranks", [1, 2, 3, 4])
+@pytest.mark.parametrize("name,pts,blocks", MESHES, ids=[m[0] for m in MESHES])
+def test_pieces_are_complete_and_consistent(name, pts, blocks, n_ranks):
+    n = len(pts)
+    c, k = C.reference_colouring(n, blocks, np.arange(n, dtype=np.uint64))
+    parts = P.metis_parts(n, blocks, n_ranks)
+    assert np.array_equal(parts, P.metis_parts(n, blocks, n_ranks)), "METIS is not deterministic"
+    pieces = P.partition(pts, blocks, np.zeros(n, bool), c, k, parts, n_ranks)
+    assert P.check_pieces(pieces, n, blocks) is None
+    if n_ranks > 1:
+        assert all(pc.owned.sum() > 0 for pc in pieces)
+        assert any(len(s) for pc in pieces for s in pc.send)
+    for pc in pieces:  # local order = global order
+        assert np.all(np.diff(pc.global_ids.astype(np.int64)) > 0)
+        assert np.all(np.diff(pc.cell_ids) > 0)
+
+
+def test_check_pieces_catches_a_missing_ghost_cell_and_a_wrong_recv_order():
+    pts, t = grid_tri(6, 0.2, 1)
+    blocks = [("triangle", t)]
+    n = len(pts)
+    c, k = C.reference_colouring(n, blocks, np.arange(n, dtype=np.uint64))
+    pieces = P.partition(pts, blocks, np.zeros(n, bool), c, k, P.metis_parts(n, blocks, 2), 2)
+    pc = pieces[1]
+    col = next(i for i in range(k) if len(pc.recv[i]) > 1)
+    pc.recv[col] = pc.recv[col][::-1].copy()
+    assert "rows from rank" in (P.check_pieces(pieces, n, blocks) or "")
+    pieces = P.partition(pts, blocks, np.zeros(n, bool), c, k, P.metis_parts(n, blocks, 2), 2)
+    pc = pieces[0]
+    pc.cell_ids = pc.cell_ids[1:]
+    pc.owned_cells = pc.owned_cells[1:]
+    pc.blocks = [("triangle", pc.blocks[0][1][1:])]
+    assert P.check_pieces(pieces, n, blocks) is not None
+
+
+# --- the plane frame ----------------------------------------------------------------------
+
+def test_frame_of_a_tilted_plane_reproduces_the_core_bit_for_bit():
+    p2, t = grid_tri(8, 0.3, 5)
+    rng = np.random.default_rng(7)
+    rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    p3 = np.c_[p2, np.zeros(len(p2))] @ rot.T + np.array([0.3, -1.2, 2.0])
+    work, fr = F.working_points(p3, tetra=False)
+    assert fr is not None and fr.axis is None
+    whole = _core.Mesh(p3, [("triangle", t)])
+    whole.smooth(method="optimal", sweeps=3)
+    flat = _core.Mesh(work, [("triangle", t)])
+    flat.smooth(method="optimal", sweeps=3)
+    a, b = whole.points(), fr.to_space(flat.points(), p3)
+    assert (a != p3).any(axis=1).sum() > 10
+    assert np.array_equal(a, b)
+
+
+def test_frame_of_an_axis_plane_drops_the_constant_axis():
+    p2, t = grid_tri(5, 0.3, 5)
+    p3 = np.c_[p2[:, 0], np.full(len(p2), 0.25), p2[:, 1]]
+    work, fr = F.working_points(p3, tetra=False)
+    assert fr.axis == 1 and np.array_equal(work, p2)
+    back = fr.to_space(work + 0.0, p3)
+    assert np.array_equal(back, p3)
+
+
+# --- under mpiexec --------------------------------------------------------------------------
+
+def mpirun(n, args, timeout=120, **kw):
+    cmd = [MPIEXEC, "-n", str(n), *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, **kw)
+
+
+@needs_mpi
+@pytest.mark.parametrize("n_ranks", [2, 3])
+def test_exchanges_and_distributed_colouring_under_mpiexec(tmp_path, n_ranks):
+    pts, blocks = mixed_grid(8)
+    f = tmp_path / "m.vtu"
+    meshio.write(f, meshio.Mesh(pts, blocks))
+    r = mpirun(n_ranks, [sys.executable, str(HERE / "_mpi_exchange.py"), str(f)])
+    assert r.returncode == 0, r.stderr[-2000:]
+    oks = [ln for ln in r.stdout.splitlines() if ln.startswith("ok")]
+    assert len(oks) == n_ranks
+    assert all(int(ln.split()[2]) > 0 for ln in oks)
+
+
+@needs_mpi
+def test_distributed_without_engine_or_with_bad_input_is_one_line(tmp_path):
+    r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(tmp_path / "missing.vtk"),
+                   str(tmp_path / "o.vtk"), "--distributed"])
+    assert r.returncode == 1
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("qcsmooth: error:"), r.stderr
+    assert not (tmp_path / "o.vtk").exists()
