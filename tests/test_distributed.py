@@ -172,3 +172,41 @@ def test_distributed_without_engine_or_with_bad_input_is_one_line(tmp_path):
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("qcsmooth: error:"), r.stderr
     assert not (tmp_path / "o.vtk").exists()
+
+
+# --- partitioned files ----------------------------------------------------------------------
+
+def test_split_and_merge_round_trip_and_vtk_reads_the_set(tmp_path):
+    from qcsmooth.distributed import pvtu
+
+    pts, blocks = mixed_grid(6)
+    mesh = meshio.Mesh(pts, blocks, point_data={"fixed": (np.arange(len(pts)) % 7 == 0).astype(np.uint8)})
+    files = pvtu.split(mesh, str(tmp_path / "set.pvtu"), 3)
+    assert files[-1].name == "set.pvtu" and len(files) == 4
+    back = pvtu.merge(str(tmp_path / "set.pvtu"))
+    assert np.array_equal(back.points[:, :2], pts)
+    assert [(b.type, b.data.tolist()) for b in back.cells] == [(k, d.tolist()) for k, d in blocks]
+    assert np.array_equal(back.point_data["fixed"], mesh.point_data["fixed"])
+    vtk = pytest.importorskip("vtk")
+    r = vtk.vtkXMLPUnstructuredGridReader()
+    r.SetFileName(str(tmp_path / "set.pvtu"))
+    r.Update()
+    grid = r.GetOutput()
+    assert grid.GetNumberOfCells() == sum(len(d) for _, d in blocks)
+    ids = grid.GetPointData().GetArray("GlobalIds")
+    assert ids is not None and len({int(ids.GetValue(i)) for i in range(ids.GetNumberOfTuples())}) == len(pts)
+
+
+@needs_mpi
+@pytest.mark.parametrize("name,n_ranks", [("mixed", 3), ("tetra", 2), ("triangle", 4)])
+def test_pvtu_pieces_ghosts_and_parallel_colouring_under_mpiexec(tmp_path, name, n_ranks):
+    from qcsmooth.distributed import pvtu
+
+    _, pts, blocks = next(m for m in MESHES if m[0] == name)
+    mesh = meshio.Mesh(pts, blocks)
+    meshio.write(tmp_path / "whole.vtu", mesh)
+    pvtu.split(mesh, str(tmp_path / "set.pvtu"), n_ranks)
+    r = mpirun(n_ranks, [sys.executable, str(HERE / "_mpi_pvtu.py"), str(tmp_path / "set.pvtu"),
+                         str(tmp_path / "whole.vtu")])
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert r.stdout.startswith("ok"), r.stdout
