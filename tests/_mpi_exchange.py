@@ -2,7 +2,7 @@
 global ids (and a second column derived from them) of its send vertices colour by colour and
 checks that it receives exactly the global ids of its copies, in recv order; then the
 all-vertex exchange and the distributed Jones--Plassmann colouring against the whole-mesh one.
-Prints "ok RANK BYTES" per rank."""
+Rank 0 prints "ok RANK BYTES" per rank."""
 
 import sys
 
@@ -44,4 +44,7 @@ col = jones_plassmann(off, nb, piece.global_ids, piece.owned,
 assert np.array_equal(col.astype(np.uint32), piece.colours), (rank, "colouring")
 s = pc.allreduce_sum(np.array([piece.owned.sum()], dtype=np.uint64))
 assert int(s[0]) == comm.bcast(None if rank else int(len(np.unique(np.concatenate([d.ravel() for _, d in blocks])))))
-print("ok", rank, pc.bytes_sent["exchange"], flush=True)
+sent = comm.gather(pc.bytes_sent["exchange"], root=0)
+if rank == 0:
+    for r, b in enumerate(sent):
+        print("ok", r, b, flush=True)

@@ -210,3 +210,166 @@ def test_pvtu_pieces_ghosts_and_parallel_colouring_under_mpiexec(tmp_path, name,
                          str(tmp_path / "whole.vtu")])
     assert r.returncode == 0, r.stderr[-3000:]
     assert r.stdout.startswith("ok"), r.stdout
+
+
+# --- end to end: bit-identical to one process ---------------------------------------------------
+
+METHODS = ("laplace", "smart-laplace", "optimal", "combined")
+
+
+def _write_cases(tmp_path):
+    """The meshes as files, and the serial outputs (qcsmooth.smooth_mesh, as `qcsmooth smooth`)."""
+    import qcsmooth
+    from qcsmooth.io import write_mesh
+
+    cases, expected = [], {}
+    for name, pts, blocks in MESHES:
+        src = tmp_path / f"{name}.vtu"
+        meshio.write(src, meshio.Mesh(pts, blocks))
+        mesh = meshio.read(src)
+        for method in METHODS:
+            ref, rep = qcsmooth.smooth_mesh(mesh, method=method, sweeps=4)
+            out = tmp_path / f"{name}-{method}-serial.vtu"
+            write_mesh(out, ref)
+            expected[(name, method)] = (out, rep)
+            cases.append(dict(input=str(src), output=str(tmp_path / f"{name}-{method}-P.vtu"), method=method,
+                              sweeps=4))
+    return cases, expected
+
+
+@needs_mpi
+@needs_engine
+def test_distributed_output_is_bit_identical_to_one_process(tmp_path):
+    import json
+
+    from qcsmooth import quality_mesh
+
+    cases, expected = _write_cases(tmp_path)
+    for n_ranks in (1, 2, 3, 4):
+        for c in cases:
+            c["output"] = c["output"].rsplit("-", 1)[0] + f"-{n_ranks}.vtu"
+        (tmp_path / "cases.json").write_text(json.dumps(cases))
+        r = mpirun(n_ranks, [sys.executable, str(HERE / "_mpi_smooth_cases.py"), str(tmp_path / "cases.json")],
+                   timeout=300)
+        assert r.returncode == 0, r.stderr[-3000:]
+        lines = [json.loads(ln) for ln in r.stdout.splitlines() if ln.startswith("{")]
+        assert len(lines) == len(cases)
+        for c, got in zip(cases, lines):
+            name, method = Path(c["output"]).name.split("-", 1)[0], c["method"]
+            ref, rep = expected[(name, method)]
+            a, b = meshio.read(ref), meshio.read(c["output"])
+            assert np.array_equal(a.points, b.points), (name, method, n_ranks)
+            assert Path(ref).read_bytes() == Path(c["output"]).read_bytes(), (name, method, n_ranks)
+            assert got["worst_before"] == rep.worst_before and got["worst_after"] == rep.worst_after
+            q = quality_mesh(b)
+            assert q.n_inverted == 0 and q.n_degenerate == 0
+            higher = not got["judged_by"].startswith("max")
+            w = [got["worst_before"]] + got["worsts"]
+            assert all((y >= x) if higher else (y <= x) for x, y in zip(w, w[1:])), (name, method, w)
+            if n_ranks > 1:
+                assert all(s > 0 for s in got["sent"]), "every rank has interface vertices to send"
+
+
+@needs_mpi
+@needs_engine
+def test_pvtu_set_smoothed_in_parallel_equals_one_process(tmp_path):
+    import qcsmooth
+    from qcsmooth.distributed import pvtu
+
+    for name, n_ranks in (("triangle", 3), ("tetra", 2)):
+        _, pts, blocks = next(m for m in MESHES if m[0] == name)
+        mesh = meshio.Mesh(pts, blocks, point_data={"fixed": (np.arange(len(pts)) == 5).astype(np.uint8)})
+        meshio.write(tmp_path / "whole.vtu", mesh)
+        pvtu.split(mesh, str(tmp_path / f"{name}.pvtu"), n_ranks)
+        r = mpirun(n_ranks, [sys.executable, "-m", "qcsmooth", "smooth", str(tmp_path / f"{name}.pvtu"),
+                             str(tmp_path / f"{name}-out.pvtu"), "--distributed", "-m", "optimal", "-s", "4", "-q"])
+        assert r.returncode == 0, r.stderr[-3000:]
+        ref, _ = qcsmooth.smooth_mesh(meshio.read(tmp_path / "whole.vtu"), method="optimal", sweeps=4)
+        got = pvtu.merge(str(tmp_path / f"{name}-out.pvtu"))
+        assert np.array_equal(got.points, ref.points), name
+        assert not np.array_equal(got.points, meshio.read(tmp_path / "whole.vtu").points)
+        assert not list(tmp_path.glob(".qcsmooth-tmp-*"))
+
+
+# --- failures -------------------------------------------------------------------------------
+
+def _descendants(pid):
+    kids = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            kids.setdefault(ppid, []).append(int(d.name))
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        for k in kids.get(p, []):
+            out.append(k)
+            todo.append(k)
+    return out
+
+
+def _python_ranks(pid):
+    ranks = []
+    for p in _descendants(pid):
+        try:
+            cmd = (Path("/proc") / str(p) / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if any(b"qcsmooth" in c for c in cmd) and any(c.endswith(b"python") or b"python3" in c for c in cmd[:1]):
+            ranks.append(p)
+    return sorted(ranks)
+
+
+def _long_run(tmp_path, n_ranks=3):
+    pts, t = grid_tri(120, 0.3, 9)
+    src = tmp_path / "big.vtu"
+    meshio.write(src, meshio.Mesh(pts, [("triangle", t)]))
+    out = tmp_path / "big-out.vtu"
+    cmd = [MPIEXEC, "-n", str(n_ranks), sys.executable, "-m", "qcsmooth", "smooth", str(src), str(out),
+           "--distributed", "-m", "optimal", "-s", "200", "--tol", "0", "-q"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return proc, out
+
+
+@needs_mpi
+@needs_engine
+def test_a_killed_rank_stops_every_rank_and_leaves_no_output(tmp_path):
+    proc, out = _long_run(tmp_path)
+    try:
+        time.sleep(6.0)
+        assert proc.poll() is None, proc.communicate()[1][-2000:]
+        ranks = _python_ranks(proc.pid)
+        assert len(ranks) == 3, ranks
+        os.kill(ranks[1], signal.SIGKILL)
+        t0 = time.monotonic()
+        _, err = proc.communicate(timeout=30)
+        assert time.monotonic() - t0 < 10.0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode != 0
+    assert "KILLED" in err.upper() or "killed" in err or "signal 9" in err, err[-2000:]
+    assert not out.exists()
+    assert not list(tmp_path.glob(".qcsmooth-tmp-*"))
+    time.sleep(0.5)
+    assert not _python_ranks(proc.pid)
+
+
+@needs_mpi
+@needs_engine
+def test_ctrl_c_stops_every_rank_cleanly(tmp_path):
+    proc, out = _long_run(tmp_path)
+    try:
+        time.sleep(6.0)
+        assert proc.poll() is None, proc.communicate()[1][-2000:]
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err[-2000:]
+    assert err.count("qcsmooth: interrupted; nothing was written") == 1, err
+    assert not out.exists()
