@@ -458,7 +458,8 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
         margin = comm.gather([int(piece.global_ids[int(v)]) for v in raw.get("on_margin", [])], root=0)
         result = DistributedResult(rank=rank, size=size, bytes_sent=dict(pycomm.bytes_sent), calls=dict(pycomm.calls),
                                    n_local=piece.n_local, n_owned=int(piece.owned.sum()), seconds_setup=t1 - t0,
-                                   seconds_run=t_run)
+                                   seconds_run=t_run, sweep_log=list(getattr(pycomm, "sweep_log", [])),
+                                   n_colours=piece.n_colours)
         tmpdir = comm.bcast(tempfile.mkdtemp(prefix=".qcsmooth-tmp-", dir=out_path.parent) if rank == 0 else None)
         try:
             with collective(comm):

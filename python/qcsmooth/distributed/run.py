@@ -203,7 +203,11 @@ def run_piece(comm: Any, piece: Piece, mesh: "_core.Mesh", pycomm: MpiComm, stop
     rank = comm.Get_rank()
     state = {"user_stop": False, "interrupted": False}
 
+    pycomm.sweep_log = []  # (seconds since the start, exchange bytes sent so far) per sweep
+    t0 = time.perf_counter()
+
     def cb(stats: Dict[str, Any]) -> Optional[bool]:
+        pycomm.sweep_log.append((time.perf_counter() - t0, pycomm.bytes_sent["exchange"]))
         want = False
         if rank == 0 and progress is not None:
             want = progress(dict(stats)) is False
@@ -299,6 +303,7 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
         got = comm.gather((piece.global_ids[own], new_local[own], margin), root=0)
         result = DistributedResult(rank=rank, size=size, bytes_sent=dict(pycomm.bytes_sent),
                                    calls=dict(pycomm.calls), n_local=piece.n_local,
+                                   sweep_log=list(getattr(pycomm, "sweep_log", [])), n_colours=piece.n_colours,
                                    n_owned=int(np.count_nonzero(own)), seconds_setup=t_setup, seconds_run=t_run)
         with collective(comm):
             if rank == 0:
