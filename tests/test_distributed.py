@@ -373,3 +373,31 @@ def test_ctrl_c_stops_every_rank_cleanly(tmp_path):
     assert proc.returncode == 130, err[-2000:]
     assert err.count("qcsmooth: interrupted; nothing was written") == 1, err
     assert not out.exists()
+
+
+def test_distributed_without_mpi4py_is_a_one_line_error(tmp_path):
+    pts, t = grid_tri(4, 0.2, 1)
+    src = tmp_path / "m.vtu"
+    meshio.write(src, meshio.Mesh(pts, [("triangle", t)]))
+    code = ("import sys; sys.modules['mpi4py'] = None; from qcsmooth.cli import main; "
+            f"sys.exit(main(['smooth', {str(src)!r}, {str(tmp_path / 'o.vtu')!r}, '--distributed']))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1
+    assert r.stderr.strip().splitlines() == [
+        "qcsmooth: error: --distributed needs mpi4py and an MPI library: pip install 'qcsmooth[mpi]' "
+        "(mpi4py, mpich, pymetis)"]
+    assert not (tmp_path / "o.vtu").exists()
+
+
+@needs_mpi
+def test_pvtu_on_the_wrong_number_of_ranks_is_a_one_line_error(tmp_path):
+    from qcsmooth.distributed import pvtu
+
+    pts, t = grid_tri(6, 0.2, 1)
+    pvtu.split(meshio.Mesh(pts, [("triangle", t)]), str(tmp_path / "s.pvtu"), 3)
+    r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(tmp_path / "s.pvtu"), str(tmp_path / "o.pvtu"),
+                   "--distributed"])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2, r.stderr
+    assert lines == [f"qcsmooth: error: '{tmp_path / 's.pvtu'}' has 3 pieces: run it on 3 ranks (mpirun -n 3)"]
+    assert not (tmp_path / "o.pvtu").exists()

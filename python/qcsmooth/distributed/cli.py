@@ -39,11 +39,15 @@ def cmd_smooth_distributed(args: Any) -> int:
         raise UsageError(f"--criterion is used by -m optimal and -m combined, not by -m {args.method} (use --measure)")
     if args.surface_tolerance is not None and args.boundary != "slide":
         raise UsageError("--surface-tolerance needs --boundary slide")
-    if rank == 0:
-        _check_output(args.input, args.output)
-    from .run import agree
+    from .run import collective
 
-    agree(comm, None)
+    with collective(comm):
+        if rank == 0:
+            pvtu = [str(x).lower().endswith(".pvtu") for x in (args.input, args.output)]
+            if any(pvtu) and not all(pvtu):
+                raise UsageError("a .pvtu set is smoothed into a .pvtu set: give both INPUT and OUTPUT as .pvtu")
+            if not any(pvtu):
+                _check_output(args.input, args.output)
     with _progress(console, args.sweeps, quiet, args.method or "smooth") as bar:
         result = smooth_file(
             args.input, args.output, method=args.method, measure=args.measure, criterion=args.criterion,

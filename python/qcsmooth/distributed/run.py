@@ -54,7 +54,9 @@ def have_engine() -> bool:
 # --- errors agreed on by every rank -------------------------------------------------------
 
 def _error_class(name: str) -> type:
-    for mod in (errors, _core):
+    from .. import cli
+
+    for mod in (errors, _core, cli):
         cls = getattr(mod, name, None)
         if isinstance(cls, type) and issubclass(cls, BaseException):
             return cls
