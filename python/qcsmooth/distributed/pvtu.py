@@ -224,9 +224,17 @@ def _owners(comm: Any, gids: np.ndarray) -> np.ndarray:
 def read_piece(comm: Any, path: str) -> Tuple[Piece, Dict[str, Any]]:
     """This rank's piece of a ``.pvtu`` set, with its ghost layer, the exchange plans and the
     global colouring (collective)."""
-    from ..io import read_mesh
+    from .run import collective
 
     size, rank = comm.Get_size(), comm.Get_rank()
+    with collective(comm):  # what one rank finds wrong with its file, every rank raises
+        sources, mesh, sb = _read_local(path, rank, size)
+    return _assemble(comm, sources, mesh, sb)
+
+
+def _read_local(path: str, rank: int, size: int) -> Tuple[List[Path], meshio.Mesh, Any]:
+    from ..io import read_mesh
+
     sources = piece_paths(path)
     if len(sources) != size:
         raise errors.InvalidOptionError(
@@ -237,6 +245,11 @@ def read_piece(comm: Any, path: str) -> Tuple[Piece, Dict[str, Any]]:
     sb = split_blocks(mesh.cells)
     if sb.carried:
         raise errors.UnsupportedCellError(f"piece '{sources[rank]}' has vertex or line cells; a .pvtu set holds the smoothed cells only")
+    return sources, mesh, sb
+
+
+def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any) -> Tuple[Piece, Dict[str, Any]]:
+    size, rank = comm.Get_size(), comm.Get_rank()
     gid_file = np.asarray(mesh.point_data[GLOBAL_IDS], dtype=np.int64).ravel()
     pts_file = np.asarray(mesh.points, dtype=np.float64)
     fixed_file = np.zeros(len(gid_file), dtype=bool)
@@ -250,9 +263,10 @@ def read_piece(comm: Any, path: str) -> Tuple[Piece, Dict[str, Any]]:
         gcid = np.concatenate([np.asarray(mesh.cell_data[GLOBAL_CELL_IDS][i], dtype=np.int64).ravel()
                                for i, _, _ in sb.smoothed])
     counts = comm.allgather((m_file, gcid is not None, [k for k, d in blocks if len(d)], pts_file.shape[1]))
+    if any(c[1] for c in counts) and not all(c[1] for c in counts):  # decided alike on every rank
+        lacking = next(q for q, c in enumerate(counts) if not c[1])
+        raise MeshFileError(f"piece '{sources[lacking]}' has no cell data '{GLOBAL_CELL_IDS}' while others do")
     if gcid is None:
-        if any(c[1] for c in counts):
-            raise MeshFileError(f"piece '{sources[rank]}' has no cell data '{GLOBAL_CELL_IDS}' while others do")
         gcid = sum(c[0] for c in counts[:rank]) + np.arange(m_file, dtype=np.int64)
     kinds = {k for c in counts for k in c[2]}
     tetra = "tetra" in kinds
