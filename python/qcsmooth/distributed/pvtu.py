@@ -102,6 +102,8 @@ def split(mesh: meshio.Mesh, path: str, n_pieces: int) -> List[Path]:
 
     p = Path(path)
     sb = split_blocks(mesh.cells)
+    if not sum(len(d) for _, d in sb.blocks):
+        raise errors.EmptyMeshError(f"piece '{sources[rank]}' has no cells")
     if sb.carried:
         raise errors.UnsupportedCellError("a .pvtu set holds the smoothed cells only (no vertex or line cells)")
     blocks = sb.blocks
@@ -243,6 +245,8 @@ def _read_local(path: str, rank: int, size: int) -> Tuple[List[Path], meshio.Mes
     if GLOBAL_IDS not in mesh.point_data:
         raise MeshFileError(f"piece '{sources[rank]}' has no point data '{GLOBAL_IDS}' (global vertex ids)")
     sb = split_blocks(mesh.cells)
+    if not sum(len(d) for _, d in sb.blocks):
+        raise errors.EmptyMeshError(f"piece '{sources[rank]}' has no cells")
     if sb.carried:
         raise errors.UnsupportedCellError(f"piece '{sources[rank]}' has vertex or line cells; a .pvtu set holds the smoothed cells only")
     return sources, mesh, sb

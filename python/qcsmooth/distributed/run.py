@@ -178,6 +178,10 @@ def cut(setup: Setup, n_ranks: int) -> List[Piece]:
     colours, n_colours = colour_vertices(n, setup.blocks)
     parts = metis_parts(n, setup.blocks, n_ranks)
     pieces = partition(setup.work, setup.blocks, setup.fixed, colours, n_colours, parts, n_ranks)
+    empty = [pc.rank for pc in pieces if not np.any(pc.owned)]
+    if empty:
+        raise errors.InvalidOptionError(
+            f"the mesh is too small for {n_ranks} ranks (rank {empty[0]} would own no vertex); use fewer ranks")
     for pc in pieces:
         pc.validity = setup.validity[pc.cell_ids]
     return pieces
