@@ -318,24 +318,27 @@ def _python_ranks(pid):
             cmd = (Path("/proc") / str(p) / "cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if any(b"qcsmooth" in c for c in cmd) and any(c.endswith(b"python") or b"python3" in c for c in cmd[:1]):
+        if b"python" in cmd[0] and any(b"qcsmooth" in c or b"_mpi_fake_engine" in c for c in cmd):
             ranks.append(p)
     return sorted(ranks)
 
 
 def _long_run(tmp_path, n_ranks=3):
-    pts, t = grid_tri(120, 0.3, 9)
+    """A run of a minute or more: the core's optimal sweeps when the build has them, the
+    stand-in engine's (tests/_mpi_fake_engine.py) otherwise."""
+    real = hasattr(_core.Mesh, "smooth_partition")
+    pts, t = grid_tri(120 if real else 40, 0.3, 9)
     src = tmp_path / "big.vtu"
     meshio.write(src, meshio.Mesh(pts, [("triangle", t)]))
     out = tmp_path / "big-out.vtu"
-    cmd = [MPIEXEC, "-n", str(n_ranks), sys.executable, "-m", "qcsmooth", "smooth", str(src), str(out),
-           "--distributed", "-m", "optimal", "-s", "200", "--tol", "0", "-q"]
+    head = ["-m", "qcsmooth"] if real else [str(HERE / "_mpi_fake_engine.py"), "--cli"]
+    cmd = [MPIEXEC, "-n", str(n_ranks), sys.executable, *head, "smooth", str(src), str(out),
+           "--distributed", "-m", "optimal" if real else "laplace", "-s", "1000", "--tol", "0", "-q"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     return proc, out
 
 
 @needs_mpi
-@needs_engine
 def test_a_killed_rank_stops_every_rank_and_leaves_no_output(tmp_path):
     proc, out = _long_run(tmp_path)
     try:
@@ -345,8 +348,9 @@ def test_a_killed_rank_stops_every_rank_and_leaves_no_output(tmp_path):
         assert len(ranks) == 3, ranks
         os.kill(ranks[1], signal.SIGKILL)
         t0 = time.monotonic()
-        _, err = proc.communicate(timeout=30)
+        outs, err = proc.communicate(timeout=30)
         assert time.monotonic() - t0 < 10.0
+        err = outs + err  # mpiexec reports the killed process on stdout
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -359,7 +363,6 @@ def test_a_killed_rank_stops_every_rank_and_leaves_no_output(tmp_path):
 
 
 @needs_mpi
-@needs_engine
 def test_ctrl_c_stops_every_rank_cleanly(tmp_path):
     proc, out = _long_run(tmp_path)
     try:
@@ -401,3 +404,35 @@ def test_pvtu_on_the_wrong_number_of_ranks_is_a_one_line_error(tmp_path):
     assert r.returncode == 2, r.stderr
     assert lines == [f"qcsmooth: error: '{tmp_path / 's.pvtu'}' has 3 pieces: run it on 3 ranks (mpirun -n 3)"]
     assert not (tmp_path / "o.pvtu").exists()
+
+
+@needs_mpi
+@pytest.mark.parametrize("tilted", [False, True])
+def test_driver_with_a_stand_in_engine_matches_the_whole_mesh_sweeps(tmp_path, tilted):
+    sys.path.insert(0, str(HERE))
+    try:
+        import _mpi_fake_engine as fake
+    finally:
+        sys.path.remove(str(HERE))
+    pts, blocks = mixed_grid(7)
+    fixed = (np.arange(len(pts)) % 11 == 3).astype(np.uint8)
+    p3 = np.c_[pts, np.zeros(len(pts))]
+    if tilted:
+        rot = np.linalg.qr(np.random.default_rng(3).normal(size=(3, 3)))[0]
+        p3 = p3 @ rot.T + 0.5
+    src = tmp_path / "in.vtu"
+    meshio.write(src, meshio.Mesh(p3, blocks, point_data={"fixed": fixed}))
+    mesh = meshio.read(src)
+    work, fr = F.working_points(np.asarray(mesh.points), tetra=False)
+    bl = [(k, np.asarray(d, dtype=np.int64)) for k, d in blocks]
+    colours, k = C.colour_vertices(len(work), bl)
+    ref = serial = fake.serial_laplace(work, bl, fixed.astype(bool), colours, k, 3)
+    ref = fr.to_space(serial, np.asarray(mesh.points))
+    for n_ranks in (1, 3):
+        out = tmp_path / f"out{n_ranks}.vtu"
+        r = mpirun(n_ranks, [sys.executable, str(HERE / "_mpi_fake_engine.py"), str(src), str(out), "3"])
+        assert r.returncode == 0, r.stderr[-3000:]
+        got = meshio.read(out)
+        assert np.array_equal(got.points, ref), n_ranks
+        assert np.array_equal(got.point_data["fixed"], fixed)
+        assert int(r.stdout.split()[1]) == int(np.any(ref != np.asarray(mesh.points), axis=1).sum()) > 0
