@@ -436,3 +436,31 @@ def test_driver_with_a_stand_in_engine_matches_the_whole_mesh_sweeps(tmp_path, t
         assert np.array_equal(got.points, ref), n_ranks
         assert np.array_equal(got.point_data["fixed"], fixed)
         assert int(r.stdout.split()[1]) == int(np.any(ref != np.asarray(mesh.points), axis=1).sum()) > 0
+
+
+@needs_mpi
+@pytest.mark.parametrize("n_ranks", [2, 4])
+def test_pvtu_driver_with_a_stand_in_engine_matches_the_whole_mesh_sweeps(tmp_path, n_ranks):
+    from qcsmooth.distributed import pvtu
+
+    sys.path.insert(0, str(HERE))
+    try:
+        import _mpi_fake_engine as fake
+    finally:
+        sys.path.remove(str(HERE))
+    pts, blocks = mixed_grid(8)
+    fixed = (np.arange(len(pts)) % 13 == 5).astype(np.uint8)
+    mesh = meshio.Mesh(pts, blocks, point_data={"fixed": fixed})
+    pvtu.split(mesh, str(tmp_path / "in.pvtu"), n_ranks)
+    bl = [(k, np.asarray(d, dtype=np.int64)) for k, d in blocks]
+    colours, k = C.colour_vertices(len(pts), bl)
+    ref = fake.serial_laplace(pts, bl, fixed.astype(bool), colours, k, 3)
+    r = mpirun(n_ranks, [sys.executable, str(HERE / "_mpi_fake_engine.py"), str(tmp_path / "in.pvtu"),
+                         str(tmp_path / "out.pvtu"), "3"])
+    assert r.returncode == 0, r.stderr[-3000:]
+    got = pvtu.merge(str(tmp_path / "out.pvtu"))
+    assert np.array_equal(got.points[:, :2], ref) and not np.array_equal(ref, pts)
+    assert np.all(got.points[:, 2] == 0.0)
+    assert np.array_equal(got.point_data["fixed"], fixed)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [f"in_{i}.vtu" for i in range(n_ranks)] + [f"out_{i}.vtu" for i in range(n_ranks)] + ["in.pvtu", "out.pvtu"])

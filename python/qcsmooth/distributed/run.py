@@ -260,6 +260,10 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
     if str(input).lower().endswith(".pvtu") or str(output).lower().endswith(".pvtu"):
         from .pvtu import smooth_pvtu
 
+        if fixed is not None:
+            with collective(comm):
+                raise errors.InvalidOptionError(
+                    "fixed vertices of a .pvtu set come from its pieces' 'fixed' point data (no --fixed)")
         return smooth_pvtu(input, output, method=method, measure=measure, criterion=criterion, sweeps=sweeps,
                            tol=tol, only_below=only_below, allow_inverted=allow_inverted, seed=seed,
                            boundary=boundary, surface_tolerance=surface_tolerance, progress=progress, comm=comm)
