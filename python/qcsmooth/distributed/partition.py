@@ -60,6 +60,7 @@ class Piece:
     all_send: np.ndarray = None     # every owned vertex with copies (all colours)
     all_recv: np.ndarray = None     # every copy
     all_plan: Plan = None
+    validity: Optional[np.ndarray] = None  # (m_local,) int8: the whole mesh's verdict on each cell
 
     @property
     def n_local(self) -> int:

@@ -203,7 +203,7 @@ def _alltoall(comm: Any, per_rank: List[Any]) -> List[Any]:
 
 def _owners(comm: Any, gids: np.ndarray) -> np.ndarray:
     """Owner (lowest rank holding it) of each of this rank's global ids (collective)."""
-    size, rank = comm.Get_size(), comm.Get_rank()
+    size = comm.Get_size()
     home = (gids % size).astype(np.int64)
     got = _alltoall(comm, [gids[home == q] for q in range(size)])
     # Directory: for each gid it is home for, the lowest rank that sent it (ranks in order).
@@ -219,7 +219,6 @@ def _owners(comm: Any, gids: np.ndarray) -> np.ndarray:
     owner = np.empty(len(gids), dtype=np.int64)
     for q in range(size):
         owner[home == q] = back[q]
-    del rank
     return owner
 
 
@@ -384,7 +383,6 @@ def colour_piece(comm: Any, piece: Piece) -> None:
     n_colours = comm.allreduce(int(col.max()) + 1 if len(col) else 0, op=_max_op())
     piece.colours = col.astype(np.uint32)
     piece.n_colours = n_colours
-    gids = piece.global_ids
     send_g = piece.all_send
     plans, send, recv = [], [], []
     for c in range(n_colours):
@@ -407,7 +405,6 @@ def colour_piece(comm: Any, piece: Piece) -> None:
             start += k
         plans.append(plan)
     piece.send, piece.recv, piece.plans = send, recv, plans
-    del gids
 
 
 def _max_op() -> Any:
