@@ -27,8 +27,8 @@ HERE = Path(__file__).parent
 BIN = Path(sys.executable).parent
 MPIEXEC = shutil.which("mpiexec", path=str(BIN)) or shutil.which("mpiexec")
 try:
-    import mpi4py  # noqa: F401
-    HAVE_MPI = MPIEXEC is not None
+    import mpi4py
+    HAVE_MPI = MPIEXEC is not None and mpi4py is not None
 except ImportError:
     HAVE_MPI = False
 needs_mpi = pytest.mark.skipif(not HAVE_MPI, reason="mpi4py / mpiexec not installed")

@@ -103,7 +103,7 @@ def split(mesh: meshio.Mesh, path: str, n_pieces: int) -> List[Path]:
     p = Path(path)
     sb = split_blocks(mesh.cells)
     if not sum(len(d) for _, d in sb.blocks):
-        raise errors.EmptyMeshError(f"piece '{sources[rank]}' has no cells")
+        raise errors.EmptyMeshError("empty mesh: no triangle, quad or tetra cells")
     if sb.carried:
         raise errors.UnsupportedCellError("a .pvtu set holds the smoothed cells only (no vertex or line cells)")
     blocks = sb.blocks
