@@ -180,9 +180,9 @@ def main() -> None:
         return
     ranks = [int(x) for x in args.ranks.split(",")]
     reps = 1 if args.quick else args.repeats
-    n_strong = 120 if args.quick else 300
-    n_weak = 80 if args.quick else 160
-    sweeps = 4 if args.quick else 6
+    n_strong = 100 if args.quick else 200
+    n_weak = 60 if args.quick else 110
+    sweeps = 4 if args.quick else 5
     lines = []
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(td)
@@ -205,7 +205,7 @@ def main() -> None:
             src = write_mesh(tmp, f"weak{p}", pts, t, "triangle")
             rows[("weak", "optimal", p)] = measure(p, dict(input=src, output=str(tmp / "o.vtu"), method="optimal",
                                                            sweeps=sweeps), tmp, reps)
-        nt = 8 if args.quick else 14
+        nt = 8 if args.quick else 12
         pts, t = tet_cube(nt)
         src = write_mesh(tmp, "tets", pts, t, "tetra")
         tet_cells = len(t)
