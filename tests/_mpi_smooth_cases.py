@@ -8,6 +8,7 @@ import sys
 
 from mpi4py import MPI
 
+from qcsmooth.cli.summary import judged_unit
 from qcsmooth.distributed import smooth_file
 
 comm = MPI.COMM_WORLD
@@ -19,5 +20,5 @@ for case in cases:
     if comm.Get_rank() == 0:
         r = res.report
         print(json.dumps({"worst_before": r.worst_before, "worst_after": r.worst_after, "stop": r.stop,
-                          "judged_by": r.judged_by, "moved": r.moved, "sent": sent,
+                          "judged_by": r.judged_by, "higher": judged_unit(r)[1], "moved": r.moved, "sent": sent,
                           "worsts": [s["worst"] for s in r.sweeps]}), flush=True)

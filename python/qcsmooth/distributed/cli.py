@@ -53,7 +53,7 @@ def cmd_smooth_distributed(args: Any) -> int:
             args.input, args.output, method=args.method, measure=args.measure, criterion=args.criterion,
             sweeps=args.sweeps, tol=args.tol, fixed=args.fixed, only_below=args.only_below,
             allow_inverted=args.allow_inverted, boundary=args.boundary, surface_tolerance=args.surface_tolerance,
-            progress=bar if rank == 0 else None, comm=comm,
+            progress=bar if rank == 0 else None, threads=getattr(args, "threads", None) or 1, comm=comm,
         )
     if rank != 0:
         return 0

@@ -417,11 +417,11 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
                 criterion: Any = None, sweeps: int = _api.DEFAULT_SWEEPS, tol: float = _api.DEFAULT_TOL,
                 only_below: Optional[float] = None, allow_inverted: bool = False, seed: Optional[int] = None,
                 boundary: str = "slide", surface_tolerance: Optional[float] = None, progress: Any = None,
-                comm: Any = None) -> Any:
+                threads: Optional[int] = 1, comm: Any = None) -> Any:
     """:func:`qcsmooth.distributed.smooth_file` for ``.pvtu`` sets (collective)."""
     from ..io import write_mesh
     from .comm import MpiComm
-    from .run import DistributedResult, _Interrupt, check_options, collective, local_mesh, run_piece
+    from .run import DistributedResult, _Interrupt, check_options, check_threads, collective, local_mesh, run_piece
 
     rank, size = comm.Get_rank(), comm.Get_size()
     t0 = time.perf_counter()
@@ -443,7 +443,8 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
             lmesh = local_mesh(piece, allow_inverted)
         pycomm = MpiComm(comm, piece.plans, piece.all_plan)
         kw: Dict[str, Any] = dict(method=m, measure=measure, criterion=crit, sweeps=int(sweeps), tol=float(tol),
-                                  only_below=only_below, boundary=boundary, surface_tolerance=st)
+                                  only_below=only_below, boundary=boundary, surface_tolerance=st,
+                                  threads=check_threads(threads))
         if seed is not None:
             kw["seed"] = int(seed)
         t1 = time.perf_counter()

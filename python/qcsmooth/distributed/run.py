@@ -142,6 +142,15 @@ def check_options(method: Optional[str], measure: Optional[str], criterion: Any,
     return method, crit, surface_tolerance
 
 
+def check_threads(threads: Optional[int]) -> int:
+    """The core's ``threads`` (0: every core) from the API's (None: every core)."""
+    if threads is None:
+        return 0
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise errors.InvalidOptionError(f"threads must be a whole number >= 1 (or None: every core), got {threads!r}")
+    return int(threads)
+
+
 def prepare(mesh: Any, extra_fixed: Optional[np.ndarray], allow_inverted: bool, **opts: Any) -> Setup:
     """Rank 0: what :func:`qcsmooth.smooth_mesh` decides before it calls the core, on the whole
     mesh (kinds, fixed vertices, validation, orientation, the plane frame)."""
@@ -244,13 +253,15 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
                 fixed: Any = None, only_below: Optional[float] = None, allow_inverted: bool = False,
                 seed: Optional[int] = None, boundary: str = "slide", surface_tolerance: Optional[float] = None,
                 progress: Optional[Callable[[Dict[str, Any]], Optional[bool]]] = None,
-                comm: Any = None, on_read: Optional[Callable[[Any], None]] = None) -> "DistributedResult":
+                threads: Optional[int] = 1, comm: Any = None,
+                on_read: Optional[Callable[[Any], None]] = None) -> "DistributedResult":
     """Smooths ``input`` into ``output`` on every rank of ``comm`` (default ``MPI.COMM_WORLD``);
     collective. The output is bit-identical to ``qcsmooth.smooth_mesh`` of the same file with
     the same options, whatever the number of ranks. ``fixed``: a vertex-index file or a
     point-data array name (as ``qcsmooth smooth --fixed``) or a mask / indices. ``progress`` is
     called on rank 0 after each sweep with the global figures; returning False stops every
-    rank (:class:`~qcsmooth.StoppedError`). A ``.pvtu`` input is read piece by piece
+    rank (:class:`~qcsmooth.StoppedError`). ``threads``: threads of each rank's sweeps
+    (default 1: one rank per core; None: every core). A ``.pvtu`` input is read piece by piece
     (:mod:`qcsmooth.distributed.pvtu`). Returns a :class:`DistributedResult` on every rank
     (its ``report`` on rank 0 only).
     """
@@ -266,7 +277,8 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
                     "fixed vertices of a .pvtu set come from its pieces' 'fixed' point data (no --fixed)")
         return smooth_pvtu(input, output, method=method, measure=measure, criterion=criterion, sweeps=sweeps,
                            tol=tol, only_below=only_below, allow_inverted=allow_inverted, seed=seed,
-                           boundary=boundary, surface_tolerance=surface_tolerance, progress=progress, comm=comm)
+                           boundary=boundary, surface_tolerance=surface_tolerance, progress=progress,
+                           threads=threads, comm=comm)
     rank, size = comm.Get_rank(), comm.Get_size()
     t0 = time.perf_counter()
     opts = dict(method=method, measure=measure, criterion=criterion, sweeps=sweeps, tol=tol,
@@ -300,7 +312,8 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
         pycomm = MpiComm(comm, piece.plans, piece.all_plan)
         kw: Dict[str, Any] = dict(method=head[0], measure=measure, criterion=head[1], sweeps=int(sweeps),
                                   tol=float(tol), only_below=only_below, boundary=boundary,
-                                  surface_tolerance=None if surface_tolerance is None else float(surface_tolerance))
+                                  surface_tolerance=None if surface_tolerance is None else float(surface_tolerance),
+                                  threads=check_threads(threads))
         if seed is not None:
             kw["seed"] = int(seed)
         t1 = time.perf_counter()
