@@ -234,6 +234,21 @@ def _write_cases(tmp_path):
             expected[(name, method)] = (out, rep)
             cases.append(dict(input=str(src), output=str(tmp_path / f"{name}-{method}-P.vtu"), method=method,
                               sweeps=4))
+    # A planar mesh in a tilted plane (the frame is the whole mesh's), and user-fixed vertices
+    # with a criterion mixture and a seed.
+    p2, t = grid_tri(8, 0.3, 6)
+    rot = np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))[0]
+    extra = [("tilted", np.c_[p2, np.zeros(len(p2))] @ rot.T + 0.25, t, dict(method="optimal")),
+             ("trifixed", p2, t, dict(method="combined", fixed=[3, 10, 11, 40], seed=7,
+                                      criterion="min-angle,max-aspect-ratio:0.5"))]
+    for name, pts, tri, opts in extra:
+        src = tmp_path / f"{name}.vtu"
+        meshio.write(src, meshio.Mesh(pts, [("triangle", tri)]))
+        ref, rep = qcsmooth.smooth_mesh(meshio.read(src), sweeps=4, **opts)
+        out = tmp_path / f"{name}-{opts['method']}-serial.vtu"
+        write_mesh(out, ref)
+        expected[(name, opts["method"])] = (out, rep)
+        cases.append(dict(input=str(src), output=str(tmp_path / f"{name}-{opts['method']}-P.vtu"), sweeps=4, **opts))
     return cases, expected
 
 
