@@ -29,7 +29,7 @@ HERE = Path(__file__).resolve().parent
 BIN = Path(sys.executable).parent
 
 
-def grid_tri(n: int, perturb: float = 0.3, seed: int = 1):
+def grid_tri(n: int, perturb: float = 0.2, seed: int = 1):
     xs = np.linspace(0.0, 1.0, n + 1)
     X, Y = np.meshgrid(xs, xs, indexing="xy")
     pts = np.column_stack([X.ravel(), Y.ravel()])
@@ -147,14 +147,18 @@ def per_sweep(ranks: list) -> tuple:
     bytes_ = [[lg[i][1] - lg[i - 1][1] for i in range(1, k)] for lg in logs]
     busiest = statistics.median(max(b[i] for b in bytes_) for i in range(k - 1)) if k > 1 else 0
     mean = statistics.mean(statistics.median(b) for b in bytes_) if k > 1 else 0
-    return statistics.median(times), busiest, mean
+    lg = logs[0]
+    ex = statistics.median(lg[i][2] - lg[i - 1][2] for i in range(1, k)) if k > 1 else 0
+    red = statistics.median(lg[i][3] - lg[i - 1][3] for i in range(1, k)) if k > 1 else 0
+    return statistics.median(times), busiest, mean, ex, red
 
 
 def measure(n_ranks: int, cfg: dict, tmp: Path, repeats: int) -> dict:
     runs = [run(n_ranks, cfg, tmp) for _ in range(repeats)]
     sweeps = [per_sweep(r) for r in runs]
     return dict(t=statistics.median(s[0] for s in sweeps), bytes_max=statistics.median(s[1] for s in sweeps),
-                bytes_mean=statistics.median(s[2] for s in sweeps), setup=statistics.median(r[0]["setup"] for r in runs),
+                bytes_mean=statistics.median(s[2] for s in sweeps), exchanges=sweeps[0][3], reductions=sweeps[0][4],
+                setup=statistics.median(r[0]["setup"] for r in runs),
                 owned=[x["n_owned"] for x in runs[0]], local=[x["n_local"] for x in runs[0]],
                 colours=runs[0][0]["n_colours"])
 
@@ -163,6 +167,8 @@ def write_mesh(tmp: Path, name: str, pts, cells, kind: str) -> str:
     import meshio
 
     p = tmp / f"{name}.vtu"
+    if pts.shape[1] == 2:  # VTK points have three coordinates
+        pts = np.column_stack([pts, np.zeros(len(pts))])
     meshio.write(p, meshio.Mesh(pts, [(kind, cells)]))
     return str(p)
 
@@ -223,11 +229,13 @@ def main() -> None:
     def table(title, key, method, cells_of):
         base = rows[(key, method, ranks[0])]["t"]
         out = [f"**{title}**\n", "| ranks | cells | owned vertices per rank | colours | s / sweep | speed-up | "
-               "bytes / sweep (busiest rank) | bytes / sweep (mean) |", "|---|---|---|---|---|---|---|---|"]
+               "bytes / sweep (busiest rank) | bytes / sweep (mean) | exchanges + reductions / sweep |",
+               "|---|---|---|---|---|---|---|---|---|"]
         for p in ranks:
             r = rows[(key, method, p)]
             out.append(f"| {p} | {cells_of(p)} | {min(r['owned'])}-{max(r['owned'])} | {r['colours']} | {r['t']:.3f} | "
-                       f"{base / r['t']:.2f} | {int(r['bytes_max'])} | {int(r['bytes_mean'])} |")
+                       f"{base / r['t']:.2f} | {int(r['bytes_max'])} | {int(r['bytes_mean'])} | "
+                       f"{r['exchanges']:.0f} + {r['reductions']:.0f} |")
         return "\n".join(out) + "\n"
 
     lines.append(table(f"Strong scaling, planar triangles ({n_cells} cells), laplace", "strong", "laplace",
@@ -249,16 +257,19 @@ def main() -> None:
     b_model = b * (per_rank / cells_per) ** (2 / 3)
     neighbours = 14  # a METIS part of a 3D mesh touches ~10-20 others
     t_comp = t1 * per_rank
-    t_msg = colours * neighbours * lat * 2 + b_model / bw
-    t_red = 4 * 10 * red  # a few reductions per sweep, log2(1000) ~ 10 steps each
+    n_ex = rows[("tets", "optimal", p2)]["exchanges"]
+    n_red = rows[("tets", "optimal", p2)]["reductions"]
+    t_msg = n_ex * neighbours * lat + b_model / bw
+    t_red = n_red * red * 10  # log2(1000) ~ 10 steps where the 2-rank allreduce takes one
     lines.append(
         "**Model: 10^9 tetrahedra on 1,000 ranks** (10^6 cells per rank, one rank per core). Compute: "
         f"{t1 * 1e6:.2f} µs per tetrahedron per optimal sweep on one rank here ({t1p * 1e6:.2f} µs per triangle), so "
         f"{t_comp:.1f} s per sweep. Exchange: {p2} ranks here send {int(b)} bytes per sweep from the busiest rank "
         f"for {cells_per:.0f} cells; interfaces grow as (cells per rank)^(2/3), so {b_model / 1e6:.1f} MB per sweep "
-        f"per rank at 10^6 cells, in {colours} colour steps to ~{neighbours} neighbours each: with this loopback's "
-        f"latency and bandwidth {t_msg * 1e3:.1f} ms per sweep (a network of 1-2 µs and 10 GB/s is of the same "
-        f"order), plus the reductions (~40 allreduces of {red * 1e6:.0f} µs scaled by log2 P, {t_red * 1e3:.1f} ms). "
+        f"per rank at 10^6 cells, in {n_ex:.0f} exchanges per sweep ({colours} colours) to ~{neighbours} "
+        f"neighbours each: with this loopback's latency and bandwidth {t_msg * 1e3:.1f} ms per sweep (a network "
+        f"of 1-2 µs and 10 GB/s is of the same order), plus {n_red:.0f} reductions per sweep at "
+        f"{red * 1e6:.0f} µs times log2 P: {t_red * 1e3:.1f} ms. "
         f"Time per sweep: about {t_comp + t_msg + t_red:.1f} s, compute-bound (communication "
         f"{100 * (t_msg + t_red) / (t_comp + t_msg + t_red):.2f}%), as long as the parts are balanced; the load "
         "imbalance of the worst-first rankings (the combined method's head) is the term to watch.\n")

@@ -218,11 +218,12 @@ def run_piece(comm: Any, piece: Piece, mesh: "_core.Mesh", pycomm: MpiComm, stop
     rank = comm.Get_rank()
     state = {"user_stop": False, "interrupted": False}
 
-    pycomm.sweep_log = []  # (seconds since the start, exchange bytes sent so far) per sweep
+    pycomm.sweep_log = []  # per sweep: seconds since the start, exchange bytes, exchanges, allreduces so far
     t0 = time.perf_counter()
 
     def cb(stats: Dict[str, Any]) -> Optional[bool]:
-        pycomm.sweep_log.append((time.perf_counter() - t0, pycomm.bytes_sent["exchange"]))
+        pycomm.sweep_log.append((time.perf_counter() - t0, pycomm.bytes_sent["exchange"],
+                                 pycomm.calls["exchange"], pycomm.calls["allreduce"]))
         want = False
         if rank == 0 and progress is not None:
             want = progress(dict(stats)) is False
