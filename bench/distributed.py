@@ -190,6 +190,7 @@ def main() -> None:
     n_weak = 60 if args.quick else 110
     sweeps = 4 if args.quick else 5
     lines = []
+    load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(td)
         pp = run(2, {"pingpong": True}, tmp)
@@ -224,7 +225,9 @@ def main() -> None:
                  "so 3 and 4 ranks share them). Time per sweep: the slowest rank's wall time between sweep ends; "
                  "bytes: positions sent to neighbour ranks per sweep (float64 rows, all colours), the busiest rank "
                  "and the mean over ranks. Loopback: latency %.1f µs (8-byte ping-pong), bandwidth %.2f GB/s "
-                 "(1 MiB messages), a 2-value allreduce on 2 ranks %.1f µs.\n" % (lat * 1e6, bw / 1e9, red * 1e6))
+                 "(1 MiB messages), a 2-value allreduce on 2 ranks %.1f µs. Load average (1 min) %.1f at the start, "
+                 "%.1f at the end: above 2, other work shared the cores and the speed-ups understate.\n"
+                 % (lat * 1e6, bw / 1e9, red * 1e6, load0, os.getloadavg()[0]))
 
     def table(title, key, method, cells_of):
         base = rows[(key, method, ranks[0])]["t"]

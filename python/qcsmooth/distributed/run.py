@@ -291,6 +291,14 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
             if not have_engine():
                 raise DistributedError("this build of qcsmooth has no distributed sweeps (Mesh.smooth_partition)")
             if rank == 0:
+                from pathlib import Path
+
+                from ..io import output_format
+
+                output_format(output)  # an unknown extension or a missing folder fails now, not after the run
+                if not Path(output).parent.is_dir():
+                    raise errors.MeshFileError(
+                        f"cannot write '{output}': directory '{Path(output).parent}' does not exist")
                 mesh = read_mesh(input)
                 if on_read is not None:
                     on_read(mesh)
