@@ -24,7 +24,7 @@ def quiet_rank() -> bool:
 
 def cmd_smooth_distributed(args: Any) -> int:
     from ..cli import UsageError
-    from ..cli.commands import _check_output, _console, _print_summary, _progress
+    from ..cli.commands import _check_figure_path, _check_output, _console, _figure_input, _print_summary, _progress, _write_figure
     from .run import mpi_comm, smooth_file
 
     comm = mpi_comm()
@@ -33,8 +33,6 @@ def cmd_smooth_distributed(args: Any) -> int:
     as_json = bool(getattr(args, "json", False))
     quiet = args.quiet or as_json or rank != 0
     console = _console(quiet)
-    if args.report:
-        raise UsageError("--report is not available with --distributed (draw it afterwards with `qcsmooth report`)")
     if args.criterion is not None and args.method in ("laplace", "smart-laplace"):
         raise UsageError(f"--criterion is used by -m optimal and -m combined, not by -m {args.method} (use --measure)")
     if args.surface_tolerance is not None and args.boundary != "slide":
@@ -48,6 +46,10 @@ def cmd_smooth_distributed(args: Any) -> int:
                 raise UsageError("a .pvtu set is smoothed into a .pvtu set: give both INPUT and OUTPUT as .pvtu")
             if not any(pvtu):
                 _check_output(args.input, args.output)
+            if args.report:
+                if any(pvtu):
+                    raise UsageError("--report needs one mesh file, not a .pvtu set (draw it with `qcsmooth report`)")
+                _check_figure_path(args.report)
     with _progress(console, args.sweeps, quiet, args.method or "smooth") as bar:
         result = smooth_file(
             args.input, args.output, method=args.method, measure=args.measure, criterion=args.criterion,
@@ -75,6 +77,10 @@ def cmd_smooth_distributed(args: Any) -> int:
 
     before = _api.quality_mesh(result.mesh_in)
     after = _api.quality_mesh(result.mesh_out)
+    if args.report:
+        _write_figure([_figure_input("before", result.mesh_in, before), _figure_input("after", result.mesh_out, after)],
+                      args.report)
+        written.append(str(args.report))
     summary = run_summary(report, before, after, input=str(args.input), output=str(args.output), written=written,
                           seconds_total=time.perf_counter() - t_start)
     summary["ranks"] = comm.Get_size()
