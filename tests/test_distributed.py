@@ -486,3 +486,30 @@ def test_pvtu_driver_with_a_stand_in_engine_matches_the_whole_mesh_sweeps(tmp_pa
     assert np.array_equal(got.point_data["fixed"], fixed)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         [f"in_{i}.vtu" for i in range(n_ranks)] + [f"out_{i}.vtu" for i in range(n_ranks)] + ["in.pvtu", "out.pvtu"])
+
+
+@needs_mpi
+@needs_engine
+def test_cli_json_summary_is_printed_once_and_matches_one_process(tmp_path):
+    import json
+
+    from qcsmooth.cli import main
+
+    pts, t = grid_tri(8, 0.3, 2)
+    src = tmp_path / "m.vtu"
+    meshio.write(src, meshio.Mesh(np.c_[pts, np.zeros(len(pts))], [("triangle", t)]))
+    r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(tmp_path / "d.vtu"), "--distributed",
+                   "-s", "3", "--json", "-r", str(tmp_path / "d.png")])
+    assert r.returncode == 0, r.stderr[-2000:]
+    got = json.loads(r.stdout)
+    assert got["ranks"] == 2 and (tmp_path / "d.png").stat().st_size > 0
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["smooth", str(src), str(tmp_path / "s.vtu"), "-s", "3", "--json"]) == 0
+    ref = json.loads(buf.getvalue())
+    for key in ("method", "worst_before", "worst_after", "sweeps", "moved", "fixed", "vertices", "cells", "stop"):
+        assert got[key] == ref[key], key
+    assert (tmp_path / "d.vtu").read_bytes() == (tmp_path / "s.vtu").read_bytes()
