@@ -364,7 +364,7 @@ def _long_run(tmp_path, n_ranks=3):
 def test_a_killed_rank_stops_every_rank_and_leaves_no_output(tmp_path):
     proc, out = _long_run(tmp_path)
     try:
-        time.sleep(6.0)
+        time.sleep(4.0)
         assert proc.poll() is None, proc.communicate()[1][-2000:]
         ranks = _python_ranks(proc.pid)
         assert len(ranks) == 3, ranks
@@ -388,7 +388,7 @@ def test_a_killed_rank_stops_every_rank_and_leaves_no_output(tmp_path):
 def test_ctrl_c_stops_every_rank_cleanly(tmp_path):
     proc, out = _long_run(tmp_path)
     try:
-        time.sleep(6.0)
+        time.sleep(4.0)
         assert proc.poll() is None, proc.communicate()[1][-2000:]
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
