@@ -513,3 +513,19 @@ def test_cli_json_summary_is_printed_once_and_matches_one_process(tmp_path):
     for key in ("method", "worst_before", "worst_after", "sweeps", "moved", "fixed", "vertices", "cells", "stop"):
         assert got[key] == ref[key], key
     assert (tmp_path / "d.vtu").read_bytes() == (tmp_path / "s.vtu").read_bytes()
+
+
+@needs_mpi
+@needs_engine
+def test_pvtu_set_with_inverted_cells_is_refused_in_one_line(tmp_path):
+    from qcsmooth.distributed import pvtu
+
+    pts, t = grid_tri(6, 0.2, 1)
+    t = t.copy()
+    t[7] = t[7][[0, 2, 1]]
+    pvtu.split(meshio.Mesh(pts, [("triangle", t)]), str(tmp_path / "s.pvtu"), 2)
+    r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(tmp_path / "s.pvtu"), str(tmp_path / "o.pvtu"),
+                   "--distributed", "--allow-inverted"])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 1 and len(lines) == 1 and "inverted" in lines[0], r.stderr
+    assert not (tmp_path / "o.pvtu").exists() and not list(tmp_path.glob("o_*.vtu"))

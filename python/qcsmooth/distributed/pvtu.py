@@ -441,6 +441,14 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
             m, crit, st = check_options(method, measure, criterion, sweeps, tol, only_below, boundary,
                                         surface_tolerance, allk)
             lmesh = local_mesh(piece, allow_inverted)
+        # Orientation is decided per component by a vote: a piece decides on its part of a
+        # component alone, which agrees with the whole's vote unless cells disagree.
+        n_inv = comm.allreduce(len(dict(getattr(lmesh, "diagnostics", {})).get("inverted", [])))
+        with collective(comm):
+            if n_inv:
+                raise errors.InvertedElementsError(
+                    f"{n_inv} cell(s) of the set are inverted relative to their neighbours; with inverted cells, "
+                    "smooth the mesh as one file (the pieces could orient their parts differently)")
         pycomm = MpiComm(comm, piece.plans, piece.all_plan)
         kw: Dict[str, Any] = dict(method=m, measure=measure, criterion=crit, sweeps=int(sweeps), tol=float(tol),
                                   only_below=only_below, boundary=boundary, surface_tolerance=st,
