@@ -787,7 +787,7 @@ fn run(
             }
         };
         let (mut apply, mut after_exchange) = (apply, after_exchange);
-        ctx.run_steps(mesh, &steps, &mut st, &workers, &compute, &mut apply, &mut after_exchange)?;
+        ctx.run_steps(mesh, &steps, &mut st, &workers, compute, &mut apply, &mut after_exchange)?;
         st.clock0 += steps.len() as u64;
         // Then the worst stars once more, ranked anew (see [`super::schedule`]): a colour
         // step moves the worst vertices of one colour together, before their neighbours of
@@ -796,7 +796,7 @@ fn run(
         scored.extend(visited_now(&steps).map(|v| (v, star_worst(mesh, v, &st.bad))));
         let n_again = fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64;
         let again = ctx.sweep_steps(&scored, n_again, n_again)?;
-        ctx.run_steps(mesh, &again, &mut st, &workers, &compute, &mut apply, &mut after_exchange)?;
+        ctx.run_steps(mesh, &again, &mut st, &workers, compute, &mut apply, &mut after_exchange)?;
         st.clock0 += again.len() as u64;
         let mut stats = std::mem::take(&mut st.stats);
         ctx.reduce_stats(&mut stats)?;
