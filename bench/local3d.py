@@ -12,6 +12,12 @@ with `python bench/local3d.py [--quick]`, which prints the markdown).
     comparison meshes of bench/peers3d.py.
 (c) Per-vertex time of `min-dihedral` and `min-sine-dihedral` on 20-tet stars
     (examples/bench_place_tet.rs), against `min-solid-angle` measured in the same run.
+(d) `--only sweeps`: the sweep time of each local criterion on a perturbed cube of 110,592
+    vertices, one thread, over a Laplacian sweep of the same mesh timed next to it
+    (examples/bench_sweeps.rs's paired ratios). Not part of `section()`: about ten minutes.
+(e) `--only weber`: the per-vertex time of `min-total-edge-length` on 6- and 12-triangle
+    and 20-tet stars against `min-angle` / `min-mean-ratio` on the same stars
+    (examples/bench_weber.rs).
 """
 
 from __future__ import annotations
@@ -160,6 +166,53 @@ def timing_table(repeats: int, profile: str = "release") -> list[str]:
     return lines
 
 
+def _example(name: str, args: list[str], profile: str, env: dict | None = None) -> list[dict]:
+    import os
+
+    subprocess.run(["cargo", "build", "--profile", profile, "-q", "-p", "qcsmooth-core", "--example", name],
+                   cwd=ROOT, check=True)
+    out = subprocess.run([str(ROOT / "target" / profile / "examples" / name), *args], capture_output=True, text=True,
+                         check=True, env={**os.environ, **(env or {})}).stdout
+    return [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+
+
+def sweep_table(n_vertices: int = 110592, repeats: int = 3, profile: str = "release") -> list[str]:
+    lines = [
+        "### Sweep time of the local criteria",
+        "",
+        f"`examples/bench_sweeps.rs optimal tet {n_vertices} {repeats} CRITERION` with `QCSMOOTH_THREADS=1`: "
+        "one smoothing run on a perturbed cube of Kuhn tets, the median of the sweeps after the first, "
+        "and each sweep over the median of a few Laplacian sweeps of the same mesh timed right after it "
+        "(`paired_ratio`: the median of the later sweeps' ratios; `first`: the first sweep's, setup included).",
+        "",
+        "| criterion | vertices | free | s / sweep | vertex updates / s | x Laplacian (first) | x Laplacian (later) |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for crit in LOCAL:
+        (r,) = _example("bench_sweeps", ["optimal", "tet", str(n_vertices), str(repeats), crit], profile,
+                        {"QCSMOOTH_THREADS": "1"})
+        lines.append(f"| {crit} | {r['n_vertices']:,} | {r['free']:,} | {r['median_s']:.2f} | {r['updates_per_s']:,.0f} | "
+                     f"{r['paired_first_ratio']:.0f} | {r['paired_ratio']:.0f} |")
+    return lines
+
+
+def weber_table(repeats: int = 10, profile: str = "release") -> list[str]:
+    rows = _example("bench_weber", [str(repeats)], profile)
+    lines = [
+        "### Per-vertex time of min-total-edge-length",
+        "",
+        "`examples/bench_weber.rs`: `place_weber_vertex` (the kernel-constrained Weber problem, a barrier "
+        "method) against the optimal placement of `min-angle` (triangles) or `min-mean-ratio` (tets) on "
+        "the same stars in the same run, medians over the stars.",
+        "",
+        "| stars | min-total-edge-length us / vertex | baseline | baseline us / vertex | ratio |",
+        "|---|---:|---|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['stars']} | {r['median_us']:.1f} | {r['baseline']} | {r['baseline_us']:.1f} | {r['ratio']:.1f} |")
+    return lines
+
+
 def section(quick: bool = False) -> list[str]:
     lines = ["## Local criteria (not quasi-convex)", ""]
     lines += oracle_table(6 if quick else 20) + [""]
@@ -173,7 +226,7 @@ def main(argv=None) -> None:
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--only", choices=["oracle", "timing", "meshes"])
+    ap.add_argument("--only", choices=["oracle", "timing", "meshes", "sweeps", "weber"])
     ap.add_argument("--profile", default="release", help="cargo profile of the timing example")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
@@ -183,6 +236,10 @@ def main(argv=None) -> None:
         lines = timing_table(2 if args.quick else 5, args.profile)
     elif args.only == "meshes":
         lines = mesh_table(args.quick)
+    elif args.only == "sweeps":
+        lines = sweep_table(profile=args.profile)
+    elif args.only == "weber":
+        lines = weber_table(profile=args.profile)
     else:
         lines = section(args.quick)
     print("\n".join(lines))

@@ -59,6 +59,11 @@ impl Default for DescentOptions {
 pub(crate) trait Pieces<const D: usize> {
     fn count(&self) -> usize;
     fn eval(&self, k: usize, x: &[f64; D]) -> Option<(f64, [f64; D])>;
+    /// The value alone (`None` where [`Pieces::eval`] gives `None`), for the line search's
+    /// trial points; a piece may skip its gradient here.
+    fn value(&self, k: usize, x: &[f64; D]) -> Option<f64> {
+        self.eval(k, x).filter(|(_, g)| g.iter().all(|c| c.is_finite())).map(|e| e.0)
+    }
 }
 
 /// Reusable scratch of [`descend`].
@@ -66,8 +71,6 @@ pub(crate) trait Pieces<const D: usize> {
 pub(crate) struct DescWs<const D: usize> {
     vals: Vec<f64>,
     grads: Vec<[f64; D]>,
-    tv: Vec<f64>,
-    tg: Vec<[f64; D]>,
     gens: Vec<[f64; D]>,
     /// Generator -> piece id (hull) or wall id (cone).
     gid: Vec<usize>,
@@ -106,6 +109,32 @@ fn eval_all<const D: usize, P: Pieces<D>>(
     Some(m)
 }
 
+/// The max of the pieces at x when it is below `below` (`None` otherwise, or outside the
+/// domain), trying the pieces of `first` (the active set at the current point, the likeliest
+/// to reject a trial) before the others: a rejected trial usually costs a few values, and no
+/// gradient is computed.
+fn max_below<const D: usize, P: Pieces<D>>(p: &P, x: &[f64; D], below: f64, first: &[usize]) -> Option<f64> {
+    let mut m = f64::NEG_INFINITY;
+    for &k in first {
+        let v = p.value(k, x)?;
+        if !(v < below) {
+            return None;
+        }
+        m = m.max(v);
+    }
+    for k in 0..p.count() {
+        if first.contains(&k) {
+            continue;
+        }
+        let v = p.value(k, x)?;
+        if !(v < below) {
+            return None;
+        }
+        m = m.max(v);
+    }
+    Some(m)
+}
+
 /// Minimises max_k piece_k over the halfspaces from x (inside), stopping early once the max is
 /// below `stop_below`.
 pub(crate) fn descend<const D: usize, P: Pieces<D>>(
@@ -129,7 +158,7 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
     if pieces.count() == 0 {
         return out;
     }
-    let DescWs { vals, grads, tv, tg, gens, gid } = ws;
+    let DescWs { vals, grads, gens, gid } = ws;
     let Some(mut fm) = eval_all(pieces, &x, vals, grads) else {
         return out;
     };
@@ -222,8 +251,10 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
             for r in 0..D {
                 xt[r] += alpha * dir[r];
             }
-            if let Some(mt) = eval_all(pieces, &xt, tv, tg) {
-                if mt < fm - 1e-4 * alpha * vv {
+            // (an accepted trial's max is the full max of the pieces: the decisions are those
+            // of evaluating every piece with its gradient)
+            if let Some(mt) = max_below(pieces, &xt, fm - 1e-4 * alpha * vv, &gid[..np]) {
+                {
                     accepted = true;
                     best_alpha = alpha;
                     // try longer steps while they keep improving
@@ -237,8 +268,8 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
                         for r in 0..D {
                             x2[r] += a2 * dir[r];
                         }
-                        match eval_all(pieces, &x2, vals, grads) {
-                            Some(m2) if m2 < cur => {
+                        match max_below(pieces, &x2, cur, &gid[..np]) {
+                            Some(m2) => {
                                 cur = m2;
                                 best_alpha = a2;
                             }
@@ -261,21 +292,26 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
                 // (the wall threshold only shrinks: growing it again could trap the method
                 // between two thresholds next to a wall)
                 eps *= 10.0;
-                // restore the current point's values (the probes may have overwritten them)
-                if let Some(m) = eval_all(pieces, &x, vals, grads) {
-                    fm = m;
-                }
+                // (the probes computed values only: the current point's are intact)
                 continue;
             }
             break;
         }
+        let mut xn = x;
         for r in 0..D {
-            x[r] += best_alpha * dir[r];
+            xn[r] += best_alpha * dir[r];
         }
         stat_eps = f64::INFINITY;
-        match eval_all(pieces, &x, vals, grads) {
-            Some(m) => fm = m,
-            None => break,
+        match eval_all(pieces, &xn, vals, grads) {
+            Some(m) => {
+                fm = m;
+                x = xn;
+            }
+            None => {
+                // (a gradient failed where the values passed: stay at the last good point)
+                let _ = eval_all(pieces, &x, vals, grads);
+                break;
+            }
         }
     }
     out.x = x;
@@ -291,12 +327,15 @@ impl<const D: usize, F: Family<D>> Pieces<D> for FamPieces<'_, F> {
         self.0.len()
     }
     fn eval(&self, k: usize, x: &[f64; D]) -> Option<(f64, [f64; D])> {
-        let f = &self.0[k];
-        let v = f.value(x);
+        let (v, g) = self.0[k].value_grad(x);
         if !v.is_finite() {
             return None;
         }
-        Some((v, f.grad(x)))
+        Some((v, g))
+    }
+    fn value(&self, k: usize, x: &[f64; D]) -> Option<f64> {
+        let v = self.0[k].value(x);
+        v.is_finite().then_some(v)
     }
 }
 

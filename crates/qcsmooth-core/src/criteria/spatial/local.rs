@@ -303,9 +303,9 @@ impl<const D: usize> DihedralPiece<D> {
                 }
             }
         }
-        let (ga, gb) = (self.nr.t_apply(&b), self.ns.t_apply(&a));
         match self.form {
             DihedralForm::Cot | DihedralForm::TwoMinusCot => {
+                let (ga, gb) = (self.nr.t_apply(&b), self.ns.t_apply(&a));
                 let cot = num_grad.1;
                 let sgn = if self.form == DihedralForm::Cot { 1.0 } else { -1.0 };
                 for i in 0..D {
@@ -510,6 +510,11 @@ pub fn push_local_pieces<const D: usize>(
                 }
             }
             let first = if form == DihedralForm::InvSine { 0 } else { 1 };
+            // The D + 1 facet normals, each shared by the D ridges of its facet.
+            let mut normals = [AffineVec { n0: [0.0; D], m: [[0.0; D]; D] }; 8];
+            for (i, n) in normals.iter_mut().enumerate().take(D + 1).skip(first) {
+                *n = normal_of(f, i);
+            }
             for rr in first..=D {
                 for s in rr + 1..=D {
                     let (ridge, ridge_c, role) = if rr == 0 {
@@ -532,8 +537,8 @@ pub fn push_local_pieces<const D: usize>(
                         shape: Shape::Dihedral(DihedralPiece {
                             w,
                             form,
-                            nr: normal_of(f, rr),
-                            ns: normal_of(f, s),
+                            nr: normals[rr],
+                            ns: normals[s],
                             k,
                             k0,
                             ridge,
