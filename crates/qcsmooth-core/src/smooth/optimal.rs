@@ -529,13 +529,6 @@ fn total_edge_length_run(
     Ok(report)
 }
 
-/// The vertices of a sweep's steps, in increasing id.
-fn visited_now(steps: &[super::Step]) -> impl Iterator<Item = usize> {
-    let mut all: Vec<u32> = steps.iter().flat_map(|(_, vs)| vs.iter().copied()).collect();
-    all.sort_unstable();
-    all.into_iter().map(|v| v as usize)
-}
-
 /// One thread's placement buffers.
 struct Worker {
     placer: Placer,
@@ -686,6 +679,8 @@ fn run(
         arena: Vec::new(),
     });
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
+    // The vertices of the current sweep's steps (cleared as they are read).
+    let mut in_sweep = vec![false; mesh.n_vertices()];
     // The threshold in badness units, converted once and padded by far more than the
     // rounding of the conversion: stars whose worst badness is below it are certainly not
     // worse than the threshold (no inverse trigonometry for them).
@@ -792,8 +787,17 @@ fn run(
         // Then the worst stars once more, ranked anew (see [`super::schedule`]): a colour
         // step moves the worst vertices of one colour together, before their neighbours of
         // later colours have moved, and this second pass lets them answer those moves.
-        scored.clear();
-        scored.extend(visited_now(&steps).map(|v| (v, star_worst(mesh, v, &st.bad))));
+        for (_, vs) in &steps {
+            vs.iter().for_each(|&v| in_sweep[v as usize] = true);
+        }
+        scored.retain_mut(|e| {
+            let keep = in_sweep[e.0];
+            in_sweep[e.0] = false;
+            if keep {
+                e.1 = star_worst(mesh, e.0, &st.bad);
+            }
+            keep
+        });
         let n_again = fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64;
         let again = ctx.sweep_steps(&scored, n_again, n_again)?;
         ctx.run_steps(mesh, &again, &mut st, &workers, compute, &mut apply, &mut after_exchange)?;
