@@ -88,10 +88,12 @@ def section(quick: bool = False, repeats: int = 3, baseline_rev: str | None = No
         "unit square and cube of the sweep benchmark) per configuration, each repeated "
         f"{a.repeats} times in turn; `median sweep` is the median over the repeats of each run's median "
         "later sweep. `speed-up` is relative to the coloured sweeps on one thread in the same run; "
-        "`worst` is the mesh's worst value after the run (degrees for `min-angle`, the mean ratio's badness "
-        "for tetrahedra: lower is better). The coloured output is the same for every thread count "
+        "`worst` is the mesh's worst value after the run (the minimum angle in degrees on triangles, the "
+        "smallest mean ratio on tetrahedra: higher is better for both). The coloured output is the same for every thread count "
         "(tests/smooth_threads.rs). Command: `python bench/threads.py"
-        + (f" --baseline-rev {a.baseline_rev}" if a.baseline_rev else "") + "`.",
+        + (" --quick" if a.quick else "")
+        + (f" --baseline-rev {a.baseline_rev}" if a.baseline_rev else " --baseline-bin BIN" if a.baseline_bin else "")
+        + "`" + (" (BIN: `examples/bench_sweeps` built before the colouring)" if a.baseline_bin else "") + ".",
         "",
         "| mesh | vertices | cells | sweeps | driver | median sweep (ms) | speed-up | worst |",
         "|---|---:|---:|---:|---|---:|---:|---:|",
