@@ -10,8 +10,8 @@
 //! rounds (Jones–Plassmann: a vertex is coloured once every earlier neighbour is, and then
 //! takes the colour the greedy would) and get the same colours; random priorities also keep
 //! the number of such rounds logarithmic, where id order on a structured mesh would make it
-//! grow like the mesh's diameter. On the benchmark meshes it uses 7 to 9 colours for
-//! triangles and 20 to 30 for tetrahedra, about what id order gives.
+//! grow like the mesh's diameter. It uses about 7 colours on triangle grids and real planar
+//! meshes, 10 to 12 on tetrahedral cubes (Delaunay and Kuhn).
 //!
 //! Linear time: one pass over the cells of each vertex, a per-vertex bit set of the colours
 //! taken (more than 64 colours fall back to a scan).
