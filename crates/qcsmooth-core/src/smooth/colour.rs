@@ -13,8 +13,8 @@
 //! grow like the mesh's diameter. It uses about 7 colours on triangle grids and real planar
 //! meshes, 10 to 12 on tetrahedral cubes (Delaunay and Kuhn).
 //!
-//! Linear time: one pass over the cells of each vertex, a per-vertex bit set of the colours
-//! taken (more than 64 colours fall back to a scan).
+//! One sort of the n keys, then one pass over the cells of each vertex with a bit set of the
+//! colours taken (more than 64 colours fall back to a scan).
 
 use crate::mesh::Mesh;
 
