@@ -346,8 +346,9 @@ def _python_ranks(pid):
 
 
 def _long_run(tmp_path, n_ranks=3):
-    """A run of a minute or more: the core's optimal sweeps when the build has them, the
-    stand-in engine's (tests/_mpi_fake_engine.py) otherwise."""
+    """A run of a minute or more: Laplacian sweeps (no stall rule ends them early; with
+    `--tol 0` only an exact fixed point would) of the core when the build has the
+    distributed sweeps, of the stand-in engine (tests/_mpi_fake_engine.py) otherwise."""
     real = hasattr(_core.Mesh, "smooth_partition")
     pts, t = grid_tri(120 if real else 40, 0.2, 9)
     src = tmp_path / "big.vtu"
@@ -355,7 +356,7 @@ def _long_run(tmp_path, n_ranks=3):
     out = tmp_path / "big-out.vtu"
     head = ["-m", "qcsmooth"] if real else [str(HERE / "_mpi_fake_engine.py"), "--cli"]
     cmd = [MPIEXEC, "-n", str(n_ranks), sys.executable, *head, "smooth", str(src), str(out),
-           "--distributed", "-m", "optimal" if real else "laplace", "-s", "1000", "--tol", "0", "-q"]
+           "--distributed", "-m", "laplace", "-s", "100000", "--tol", "0", "-q"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     return proc, out
 
