@@ -721,3 +721,42 @@ fn criteria_without_a_quad_meaning_are_refused() {
     let tri = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap().0;
     assert!(Spec::parse(&[("min-width".into(), 1.0)], &tri).is_err());
 }
+
+/// A star whose worst corner is one the vertex cannot change (the corner opposite it in a
+/// quad): the vertex still moves to improve its other corners, and the star's worst stays
+/// exactly what it was.
+#[test]
+fn a_vertex_improves_its_corners_when_the_worst_is_opposite_it() {
+    // 2 x 2 quads around vertex 4 (free); corner 8 pulled out along the diagonal, which makes
+    // the angle at 8 about 53 degrees, and vertex 4 off centre, which makes its own corners
+    // worse than 90 but better than that.
+    let mut coords = Vec::new();
+    for j in 0..3 {
+        for i in 0..3 {
+            coords.extend_from_slice(&[i as f64, j as f64]);
+        }
+    }
+    coords[16] = 2.9;
+    coords[17] = 2.9;
+    coords[8] = 1.15;
+    coords[9] = 0.9;
+    let quads: Vec<i64> = vec![0, 1, 4, 3, 1, 2, 5, 4, 3, 4, 7, 6, 4, 5, 8, 7];
+    let (m, d) = Mesh::build(2, coords, &[(CellKind::Quad, &quads)], &BuildOptions::default()).unwrap();
+    assert!(d.inverted.is_empty() && m.n_free() == 1 && !m.is_fixed(4));
+    let spec = Spec::parse(&[("min-angle".into(), 1.0)], &m).unwrap();
+    let prog = quad_star_program(&m, 4, &spec).unwrap();
+    assert!(prog.floor > prog.movable(&[0.0, 0.0]), "the opposite corner must be the star's worst");
+    let p = place_quad_vertex(&m, 4, &spec, &PlaceOptions::default()).unwrap();
+    assert_eq!(p.status, PlacementStatus::Moved, "{p:?}");
+    assert_eq!(p.t, p.t_before, "the star's worst is the fixed corner's, unchanged bit for bit");
+    // Its movable corners improved: every corner but the one at 8 is now better.
+    let mut moved = m.clone();
+    moved.set_point(4, p.x);
+    let prog_after = quad_star_program(&moved, 4, &spec).unwrap();
+    assert!(
+        prog_after.movable(&[0.0, 0.0]) < prog.movable(&[0.0, 0.0]) - 1e-3,
+        "{} -> {}",
+        prog.movable(&[0.0, 0.0]),
+        prog_after.movable(&[0.0, 0.0])
+    );
+}

@@ -339,13 +339,22 @@ fn place_quad_vertex_at(
     let y = sol.x;
     // (A circle solve's level is the pieces' maximum at its point; on squares, and for the
     // other solvers, the pieces are evaluated there.)
-    let level = if solver == QuadSolver::Circles { sol.t } else { prog.objective(&y) };
+    let level = if solver == QuadSolver::Circles { sol.t } else { prog.movable(&y) };
     let t_opt = level.max(prog.floor);
     out.t_opt = t_opt;
     out.x_opt = prog.to_global(&y);
     out.on_margin = prog.kernel_slack(&y) <= MARGIN_ACTIVE_TOL;
     let stay = |approx: bool| if approx { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
-    if !(t_opt < t_before - STAY_TOL * (1.0 + t_before.abs())) {
+    // The star's worst may be an x-independent piece (the floor: a quad's corner opposite the
+    // vertex). No placement can lower it, but the vertex still improves what it moves: it is
+    // placed when the pieces' maximum falls below their maximum where it stands, and the
+    // exact judgement below keeps the star's worst from rising.
+    let movable_before = prog.movable(&x0);
+    let improves = t_opt < t_before - STAY_TOL * (1.0 + t_before.abs())
+        || (prog.floor > f64::NEG_INFINITY
+            && prog.floor >= movable_before
+            && level < movable_before - STAY_TOL * (1.0 + movable_before.abs()));
+    if !improves {
         out.status = stay(out.approximate || local);
         return Ok(out);
     }

@@ -68,6 +68,10 @@ impl QuadStarProgram {
     pub fn objective(&self, y: &[f64; 2]) -> f64 {
         self.pieces.iter().map(|p| p.value(y)).fold(self.floor, f64::max)
     }
+    /// The largest value of the x-dependent pieces at y (the objective without its floor).
+    pub fn movable(&self, y: &[f64; 2]) -> f64 {
+        self.pieces.iter().map(|p| p.value(y)).fold(f64::NEG_INFINITY, f64::max)
+    }
     /// The smallest halfplane slack at y (negative when outside).
     pub fn kernel_slack(&self, y: &[f64; 2]) -> f64 {
         self.kernel.iter().map(|hs| -hs.violation(y)).fold(f64::INFINITY, f64::min)
@@ -185,8 +189,15 @@ pub fn quad_star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut Qua
 /// [`crate::quality::quad`], independent of the pieces. +inf when a corner's floating-point
 /// sine is not positive.
 pub fn quad_badness(crit: Criterion, w: f64, p: &[[f64; 2]; 4]) -> f64 {
-    use Criterion as C;
     let e = [0, 1, 2, 3].map(|i| [p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]]);
+    quad_badness_edges(crit, w, p, &e)
+}
+
+/// [`quad_badness`] given the quad's edge vectors too (e[i] from p[i] to p[i+1]): the corner
+/// measures read only `e`, so a corner's value depends on its own two edges alone.
+fn quad_badness_edges(crit: Criterion, w: f64, p: &[[f64; 2]; 4], e: &[[f64; 2]; 4]) -> f64 {
+    use Criterion as C;
+    let e = *e;
     let len = || e.map(|d| (d[0] * d[0] + d[1] * d[1]).sqrt());
     // Corner i: the edges to p[i+1] (e[i]) and to p[i−1] (−e[i−1]).
     let corner = |i: usize| {
@@ -234,10 +245,22 @@ pub fn quad_badness(crit: Criterion, w: f64, p: &[[f64; 2]; 4]) -> f64 {
 
 /// The weighted badness of the quad with nodes `p` (cell order) for `spec`, in a frame
 /// centred on p[0] and scaled by the reference length `hc`.
+///
+/// The edge vectors are differences of the input coordinates, so a corner whose two edges do
+/// not touch a moving vertex keeps its value bit for bit wherever that vertex goes (the frame's
+/// origin p[0] may be the moving vertex): a placement that improves the other corners of the
+/// quad, the opposite corner being the star's worst, is then judged against it exactly.
 fn quad_badness_at(p: [[f64; 2]; 4], hc: f64, spec: &Spec) -> f64 {
     let o = p[0];
     let q = p.map(|u| [(u[0] - o[0]) / hc, (u[1] - o[1]) / hc]);
-    spec.terms().iter().map(|&(crit, w)| quad_badness(crit, w, &q)).fold(f64::NEG_INFINITY, f64::max)
+    let e = [0, 1, 2, 3].map(|i| {
+        let (a, b) = (p[i], p[(i + 1) % 4]);
+        [(b[0] - a[0]) / hc, (b[1] - a[1]) / hc]
+    });
+    spec.terms()
+        .iter()
+        .map(|&(crit, w)| quad_badness_edges(crit, w, &q, &e))
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// The badness of the quad with nodes `p`, or `None` when exact predicates say it is not

@@ -157,7 +157,14 @@ pub fn slide_quad_vertex_in(
     }
     out.on_margin = hs.iter().any(|h| -h.violation(&sol.x) <= MARGIN_ACTIVE_TOL * h.a[0].abs());
     let t_here = t_before.min(prog.objective(&[0.0, 0.0]));
-    if t_opt >= t_here - STAY_TOL * (1.0 + t_here.abs()) {
+    // As for a free vertex: when the star's worst is an x-independent piece (the floor),
+    // the slide still improves the pieces it moves.
+    let (moved_opt, moved_here) = (prog.movable(&y), prog.movable(&[0.0, 0.0]));
+    let improves = t_opt < t_here - STAY_TOL * (1.0 + t_here.abs())
+        || (prog.floor > f64::NEG_INFINITY
+            && prog.floor >= moved_here
+            && moved_opt < moved_here - STAY_TOL * (1.0 + moved_here.abs()));
+    if !improves {
         out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
         return Ok(out);
     }
