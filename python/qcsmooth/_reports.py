@@ -60,8 +60,15 @@ class MeasureStats:
         v = values[finite]
         p5, p50, p95 = (float(x) for x in np.percentile(v, PERCENTILES))
         idx = np.flatnonzero(finite)
-        # Stable sort so that ties keep cell order (deterministic worst lists).
-        order = np.argsort(v if hib else -v, kind="stable")[:N_WORST]
+        # The N_WORST worst, ties in cell order (deterministic worst lists): every value up to
+        # the N_WORST-th smallest key, then a stable sort of those few.
+        key = v if hib else -v
+        if key.size > N_WORST:
+            cut = np.partition(key, N_WORST - 1)[N_WORST - 1]
+            few = np.flatnonzero(key <= cut)
+            order = few[np.argsort(key[few], kind="stable")][:N_WORST]
+        else:
+            order = np.argsort(key, kind="stable")
         worst = [int(cell_ids[idx[i]]) for i in order]
         return cls(name, str(info.get("unit", "")), hib, n, float(v.min()), float(v.max()), float(v.mean()), p5, p50, p95, worst)
 

@@ -154,3 +154,56 @@ fn optimal_sweeps_improve_a_perturbed_cube_and_only_below_leaves_good_stars() {
         assert_eq!(&m.coords()[3 * v..3 * v + 3], &start[3 * v..3 * v + 3], "vertex {v} moved");
     }
 }
+
+#[test]
+fn combined_ends_its_smart_laplacian_phase_when_the_worst_stalls() {
+    use qcsmooth_core::mesh::BuildOptions;
+    use qcsmooth_core::quality::{cell_measure, Measure};
+    use qcsmooth_core::smooth::laplace::smart_laplace;
+    use qcsmooth_core::smooth::stop::{STALL_SWEEPS, STALL_TOL};
+    use qcsmooth_core::CellKind;
+    // A perturbed cube whose worst tet (by the phase's measure, the minimum dihedral) has
+    // all four vertices held: the mesh's worst is then pinned, as on real meshes whose worst
+    // elements touch the fixed boundary.
+    let cube = perturbed_cube(1000, 0.3, 7);
+    let dihedral = |c: usize| cell_measure(&cube, c, Measure::MinDihedral).unwrap();
+    let worst_tet = (0..cube.n_cells()).min_by(|&a, &b| dihedral(a).total_cmp(&dihedral(b))).unwrap();
+    let tets: Vec<i64> = (0..cube.n_cells()).flat_map(|c| cube.cell(c).iter().map(|&u| u as i64)).collect();
+    let held = BuildOptions {
+        fixed: cube.cell(worst_tet).iter().map(|&u| u as usize).collect(),
+        ..Default::default()
+    };
+    let (m0, _) = Mesh::build(3, cube.coords().to_vec(), &[(CellKind::Tetra, &tets)], &held).unwrap();
+    let free = (0..m0.n_vertices()).filter(|&v| !m0.is_fixed(v)).count();
+    let o = SmoothOptions { tol: 0.0, ..opts(&[("min-mean-ratio", 1.0)], 40, Method::Combined) };
+    // Smart Laplacian alone runs to its budget (tol 0: no convergence), its worst flat long
+    // before that.
+    let mut alone = m0.clone();
+    let lap = smart_laplace(&mut alone, &o, &mut |_: &SweepStats| true).unwrap();
+    assert_eq!(lap.sweeps.len(), 40);
+    // Combined's smart-Laplacian phase (the sweeps that visit every free vertex) stops after
+    // STALL_SWEEPS sweeps without a better worst, with the same sweeps as smart Laplacian's.
+    let mut m = m0.clone();
+    let rep = combined(&mut m, &o, &mut |_: &SweepStats| true).unwrap();
+    let phase = rep.sweeps.iter().take_while(|s| s.visited == free).count();
+    assert!(phase < 40 && phase >= STALL_SWEEPS, "{phase} smart-Laplacian sweeps: {:?}", rep.sweeps);
+    assert!(rep.sweeps.len() > phase, "the optimal phase ran");
+    for (a, b) in rep.sweeps[..phase].iter().zip(&lap.sweeps) {
+        assert_eq!((a.moved, a.worst.to_bits()), (b.moved, b.worst.to_bits()));
+    }
+    // The phase ended at the first sweep that made STALL_SWEEPS in a row without raising the
+    // worst (by more than the rule's relative tolerance).
+    let (mut best, mut flat) = (lap.worst_before, 0);
+    let mut first_stall = None;
+    for (k, sw) in lap.sweeps.iter().enumerate() {
+        if sw.worst > best + STALL_TOL * (1.0 + best.abs()) {
+            (best, flat) = (sw.worst, 0);
+        } else {
+            flat += 1;
+        }
+        if flat >= STALL_SWEEPS && first_stall.is_none() {
+            first_stall = Some(k + 1);
+        }
+    }
+    assert_eq!(first_stall, Some(phase));
+}

@@ -191,8 +191,11 @@ def cmd_smooth(args: Any) -> int:
             raise UsageError("--surface-tolerance needs --boundary slide")
     mesh = read_mesh(args.input)
     extra_fixed = fixed_vertices(mesh, args.fixed)
-    before = _api.quality_mesh(mesh)
-    method = args.method or _api.default_method(before.kinds, criterion)
+    # A quiet run without --json or a figure prints nothing: the quality reports are skipped.
+    reported = not args.quiet or as_json or bool(args.report)
+    before = _api.quality_mesh(mesh) if reported else None
+    kinds = before.kinds if before is not None else [k for k, d in split_blocks(mesh.cells).blocks if len(d)]
+    method = args.method or _api.default_method(kinds, criterion)
     with _progress(console, args.sweeps, args.quiet or as_json, method) as bar:
         out, report = _api.smooth_mesh(
             mesh, method=method, measure=args.measure, criterion=criterion, sweeps=args.sweeps,
@@ -200,8 +203,10 @@ def cmd_smooth(args: Any) -> int:
             progress=bar, boundary=args.boundary, surface_tolerance=args.surface_tolerance,
             threads=args.threads,
         )
-    after = _api.quality_mesh(out)
     write_mesh(args.output, out)
+    if before is None:
+        return 0
+    after = _api.quality_mesh(out)
     if args.report:
         _write_figure([_figure_input("before", mesh, before), _figure_input("after", out, after)], args.report)
     written = [str(p) for p in companion_files(args.output)] + ([args.report] if args.report else [])

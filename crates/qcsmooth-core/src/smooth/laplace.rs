@@ -12,6 +12,7 @@
 //!   way there) is accepted only if exact predicates say every element of the star stays valid
 //!   and the star's worst quality under the judged measure does not drop.
 
+use super::stop::StopRule;
 use super::{Ctx, Progress, SmoothReport, StopReason, SweepStats};
 use crate::error::{Error, Result};
 use crate::mesh::validity::star_valid_at;
@@ -235,11 +236,15 @@ fn smart_move(
 
 /// Coloured sweeps of Laplacian (`smart`: false) or smart-Laplacian moves on a piece of a
 /// mesh (see the module docs).
+///
+/// With `stall`, the sweeps also end when the mesh's worst measure has not improved for
+/// [`super::stop::STALL_SWEEPS`] sweeps ([`StopRule`]), as the optimal sweeps do.
 fn run_coloured(
     mesh: &mut Mesh,
     opts: &SmoothOptions,
     m: Measure,
     smart: bool,
+    stall: bool,
     ctx: &mut Ctx<'_>,
     progress: &mut Progress,
 ) -> Result<SmoothReport> {
@@ -266,6 +271,9 @@ fn run_coloured(
     let only_below = opts.only_below;
     let d = mesh.dim();
     let none = ctx.workers(|| ());
+    // The rule reads a badness (lower is better).
+    let badness = |w: f64| if m.higher_is_better() { -w } else { w };
+    let mut rule = StopRule::new(opts.sweeps, opts.tol, badness(worst_before));
     for k in 1..=opts.sweeps {
         let mut stats = SweepStats { sweep: k, ..Default::default() };
         ctx.run_steps(
@@ -294,7 +302,7 @@ fn run_coloured(
         )?;
         ctx.reduce_stats(&mut stats)?;
         stats.worst = ctx.worst_measure(mesh, m)?;
-        let max_move = stats.max_move;
+        let (max_move, worst) = (stats.max_move, stats.worst);
         let go_on = ctx.keep_going(progress(&stats))?;
         report.sweeps.push(stats);
         if !go_on {
@@ -303,6 +311,12 @@ fn run_coloured(
         if max_move <= opts.tol {
             report.stop = StopReason::Converged;
             break;
+        }
+        if let Some(StopReason::Stalled) = rule.after_sweep(max_move, badness(worst)) {
+            if stall {
+                report.stop = StopReason::Stalled;
+                break;
+            }
         }
     }
     Ok(report)
@@ -322,7 +336,7 @@ pub(crate) fn laplace_in(
     progress: &mut Progress,
 ) -> Result<SmoothReport> {
     let m = judged_measure(mesh, opts)?;
-    run_coloured(mesh, opts, m, false, ctx, progress)
+    run_coloured(mesh, opts, m, false, false, ctx, progress)
 }
 
 /// One smart-Laplacian sweep; returns (moved, visited, largest relative move).
@@ -357,5 +371,19 @@ pub(crate) fn smart_laplace_in(
     progress: &mut Progress,
 ) -> Result<SmoothReport> {
     let m = judged_measure(mesh, opts)?;
-    run_coloured(mesh, opts, m, true, ctx, progress)
+    run_coloured(mesh, opts, m, true, false, ctx, progress)
+}
+
+/// The smart-Laplacian phase of [`super::optimal::combined`]: [`smart_laplace_in`] that also
+/// ends when the mesh's worst measure has stalled. The optimal phase after it decides the worst
+/// elements; further smart-Laplacian sweeps would only polish the others, at the cost of a
+/// sweep each.
+pub(crate) fn smart_laplace_start_in(
+    mesh: &mut Mesh,
+    opts: &SmoothOptions,
+    ctx: &mut Ctx<'_>,
+    progress: &mut Progress,
+) -> Result<SmoothReport> {
+    let m = judged_measure(mesh, opts)?;
+    run_coloured(mesh, opts, m, true, true, ctx, progress)
 }

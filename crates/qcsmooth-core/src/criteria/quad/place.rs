@@ -349,11 +349,11 @@ fn place_quad_vertex_at(
     // vertex). No placement can lower it, but the vertex still improves what it moves: it is
     // placed when the pieces' maximum falls below their maximum where it stands, and the
     // exact judgement below keeps the star's worst from rising.
-    let movable_before = prog.movable(&x0);
     let improves = t_opt < t_before - STAY_TOL * (1.0 + t_before.abs())
-        || (prog.floor > f64::NEG_INFINITY
-            && prog.floor >= movable_before
-            && level < movable_before - STAY_TOL * (1.0 + movable_before.abs()));
+        || (prog.floor > f64::NEG_INFINITY && {
+            let movable_before = prog.movable(&x0);
+            prog.floor >= movable_before && level < movable_before - STAY_TOL * (1.0 + movable_before.abs())
+        });
     if !improves {
         out.status = stay(out.approximate || local);
         return Ok(out);

@@ -159,11 +159,11 @@ pub fn slide_quad_vertex_in(
     let t_here = t_before.min(prog.objective(&[0.0, 0.0]));
     // As for a free vertex: when the star's worst is an x-independent piece (the floor),
     // the slide still improves the pieces it moves.
-    let (moved_opt, moved_here) = (prog.movable(&y), prog.movable(&[0.0, 0.0]));
     let improves = t_opt < t_here - STAY_TOL * (1.0 + t_here.abs())
-        || (prog.floor > f64::NEG_INFINITY
-            && prog.floor >= moved_here
-            && moved_opt < moved_here - STAY_TOL * (1.0 + moved_here.abs()));
+        || (prog.floor > f64::NEG_INFINITY && {
+            let (moved_opt, moved_here) = (prog.movable(&y), prog.movable(&[0.0, 0.0]));
+            prog.floor >= moved_here && moved_opt < moved_here - STAY_TOL * (1.0 + moved_here.abs())
+        });
     if !improves {
         out.status = if out.approximate { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
         return Ok(out);
