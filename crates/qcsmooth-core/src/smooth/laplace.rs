@@ -15,7 +15,7 @@
 use super::stop::StopRule;
 use super::{Ctx, Progress, SmoothReport, StopReason, SweepStats};
 use crate::error::{Error, Result};
-use crate::mesh::validity::star_valid_at;
+use crate::mesh::validity::{cell_validity_moved, Validity};
 use crate::mesh::{Mesh, MAX_MESH_DIM};
 use crate::options::SmoothOptions;
 use crate::quality::{cell_measure, cell_measure_moved, score, Measure};
@@ -144,6 +144,19 @@ fn star_score(mesh: &Mesh, v: usize, x: &[f64], m: Measure) -> f64 {
     s
 }
 
+/// Whether every cell of the star of `v`, with `v` at `x`, is valid (exact predicates) and
+/// scores at least `s0` (a NaN score does not count, as in [`star_score`]): `star_valid_at(..)
+/// && star_score(..) >= s0`, cell by cell, stopping
+/// at the first cell that fails either.
+fn star_valid_and_at_least(mesh: &Mesh, v: usize, x: &[f64], m: Measure, s0: f64) -> bool {
+    mesh.cells_of(v).iter().all(|&c| {
+        let c = c as usize;
+        mesh.is_frozen_cell(c)
+            || (cell_validity_moved(mesh, c, v, x) == Validity::Valid
+                && cell_measure_moved(mesh, c, v, x, m).is_none_or(|val| !(score(m, val) < s0)))
+    })
+}
+
 fn centroid(mesh: &Mesh, v: usize, out: &mut [f64]) -> bool {
     let d = mesh.dim();
     let nb = mesh.neighbors(v);
@@ -222,10 +235,7 @@ fn smart_move(
         if x[..d] == *p {
             break;
         }
-        if !star_valid_at(mesh, v, &x[..d]) {
-            continue;
-        }
-        if star_score(mesh, v, &x[..d], m) >= s0 {
+        if star_valid_and_at_least(mesh, v, &x[..d], m, s0) {
             let h = mesh.mean_edge_length(v);
             let m2: f64 = (0..d).map(|k| (x[k] - p[k]) * (x[k] - p[k])).sum();
             return Some(Some((x, if h > 0.0 { m2.sqrt() / h } else { 0.0 })));
