@@ -38,7 +38,12 @@
 //!
 //! [`combined`] runs smart-Laplacian sweeps first and then optimal placement on the stars that
 //! are still among the worst ([`COMBINED_WORST_FRACTION`] of the free vertices, re-selected
-//! every sweep) — Freitag and Ollivier-Gooch's recipe of optimising only where it matters.
+//! every sweep) — Freitag and Ollivier-Gooch's recipe of optimising only where it matters. The
+//! smart-Laplacian phase ends by the optimal sweeps' rules (converged, or the mesh's worst
+//! stalled for [`super::stop::STALL_SWEEPS`] sweeps): on Mesquite's cub_wedge_like, whose worst
+//! tets touch the fixed boundary, it ran 17 sweeps to convergence with its worst flat after
+//! the second; it now ends after the fifth, at the same optimal result in 1.9 instead of
+//! 5.0 s of sweeps.
 
 use super::schedule::{fraction_count, WORST_FIRST_HEAD};
 use super::stop::StopRule;
