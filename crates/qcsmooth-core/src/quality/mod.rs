@@ -366,6 +366,33 @@ pub fn cell_measure_moved(mesh: &Mesh, c: usize, v: usize, x: &[f64], m: Measure
     )
 }
 
+/// The exact validity of cell `c` with vertex `v` at `x` and, when it is valid, its measure `m`
+/// (`None` when `m` does not apply or the cell is not valid): [`crate::mesh::validity::cell_validity_moved`]
+/// and [`cell_measure_moved`] in one pass, a tetrahedron's orientation decided once.
+pub fn cell_validity_and_measure_moved(
+    mesh: &Mesh,
+    c: usize,
+    v: usize,
+    x: &[f64],
+    m: Measure,
+) -> (Validity, Option<f64>) {
+    if mesh.kind(c) == CellKind::Tetra {
+        let (n, co) = (mesh.cell(c), mesh.coords());
+        let p = [0, 1, 2, 3].map(|i| {
+            let u = n[i] as usize;
+            if u == v {
+                [x[0], x[1], x[2]]
+            } else {
+                crate::geom::point::<3>(co, u)
+            }
+        });
+        let valid = crate::mesh::validity::tetra_validity(p[0], p[1], p[2], p[3]);
+        return (valid, if valid == Validity::Valid { tetra::measure_of_valid(&p, m) } else { None });
+    }
+    let valid = crate::mesh::validity::cell_validity_moved(mesh, c, v, x);
+    (valid, if valid == Validity::Valid { cell_measure_moved(mesh, c, v, x, m) } else { None })
+}
+
 /// Measure `m` of every cell, `NaN` for invalid cells and for cells `m` does not apply to.
 pub fn mesh_measure(mesh: &Mesh, m: Measure) -> Vec<f64> {
     let f = |c: usize| cell_measure(mesh, c, m).unwrap_or(f64::NAN);

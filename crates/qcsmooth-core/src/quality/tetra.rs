@@ -408,12 +408,21 @@ fn extreme_dihedral(l: &[f64; 6], n: &[[f64; 3]; 4], want_min: bool) -> usize {
 /// angles): `None` when `m` does not apply to tetrahedra, `Some(NaN)` when the tetrahedron is
 /// inverted or flat (exact predicate).
 pub fn measure(p: &Tet, m: Measure) -> Option<f64> {
-    use Measure::*;
     if !m.applies_to(CellKind::Tetra) {
         return None;
     }
     if tetra_validity(p[0], p[1], p[2], p[3]) != Validity::Valid {
         return Some(f64::NAN);
+    }
+    measure_of_valid(p, m)
+}
+
+/// [`measure`] of a tetrahedron the caller has found valid by [`tetra_validity`] (its
+/// orientation is not decided again).
+pub fn measure_of_valid(p: &Tet, m: Measure) -> Option<f64> {
+    use Measure::*;
+    if !m.applies_to(CellKind::Tetra) {
+        return None;
     }
     let det = || six_signed_volume(p).max(0.0);
     let v = match m {

@@ -15,10 +15,10 @@
 use super::stop::StopRule;
 use super::{Ctx, Progress, SmoothReport, StopReason, SweepStats};
 use crate::error::{Error, Result};
-use crate::mesh::validity::{cell_validity_moved, Validity};
+use crate::mesh::validity::Validity;
 use crate::mesh::{Mesh, MAX_MESH_DIM};
 use crate::options::SmoothOptions;
-use crate::quality::{cell_measure, cell_measure_moved, score, Measure};
+use crate::quality::{cell_measure, cell_measure_moved, cell_validity_and_measure_moved, score, Measure};
 
 /// Step fractions tried by smart Laplacian, in order.
 const SMART_STEPS: [f64; 3] = [1.0, 0.5, 0.25];
@@ -151,9 +151,10 @@ fn star_score(mesh: &Mesh, v: usize, x: &[f64], m: Measure) -> f64 {
 fn star_valid_and_at_least(mesh: &Mesh, v: usize, x: &[f64], m: Measure, s0: f64) -> bool {
     mesh.cells_of(v).iter().all(|&c| {
         let c = c as usize;
-        mesh.is_frozen_cell(c)
-            || (cell_validity_moved(mesh, c, v, x) == Validity::Valid
-                && cell_measure_moved(mesh, c, v, x, m).is_none_or(|val| !(score(m, val) < s0)))
+        mesh.is_frozen_cell(c) || {
+            let (valid, val) = cell_validity_and_measure_moved(mesh, c, v, x, m);
+            valid == Validity::Valid && val.is_none_or(|val| !(score(m, val) < s0))
+        }
     })
 }
 
