@@ -89,7 +89,7 @@ pub struct QuadPlacement {
     /// Solved by local descent (no global guarantee).
     pub local: bool,
     /// The basis pieces (cell, criterion, role).
-    pub basis_pieces: Vec<(u32, Criterion, PieceRole)>,
+    pub basis_pieces: crate::criteria::planar::place::Certificate<(u32, Criterion, PieceRole)>,
     /// Distance moved relative to the vertex's mean incident edge length.
     pub moved_by: f64,
 }
@@ -226,7 +226,7 @@ fn place_quad_vertex_at(
         verified: false,
         approximate: false,
         local: false,
-        basis_pieces: Vec::new(),
+        basis_pieces: Default::default(),
         moved_by: 0.0,
     };
     ws.cell_badness.clear();
@@ -334,7 +334,7 @@ fn place_quad_vertex_at(
     out.basis_pieces = if by_circles || !local {
         sol.basis.iter().filter_map(|&i| prog.pieces.get(i)).map(|p| (p.cell, p.criterion, p.role)).collect()
     } else {
-        Vec::new()
+        Default::default()
     };
     let y = sol.x;
     // (A circle solve's level is the pieces' maximum at its point; on squares, and for the

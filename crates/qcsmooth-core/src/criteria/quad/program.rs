@@ -251,11 +251,11 @@ fn quad_badness_edges(crit: Criterion, w: f64, p: &[[f64; 2]; 4], e: &[[f64; 2];
 /// origin p[0] may be the moving vertex): a placement that improves the other corners of the
 /// quad, the opposite corner being the star's worst, is then judged against it exactly.
 fn quad_badness_at(p: [[f64; 2]; 4], hc: f64, spec: &Spec) -> f64 {
-    let o = p[0];
-    let q = p.map(|u| [(u[0] - o[0]) / hc, (u[1] - o[1]) / hc]);
+    let (o, inv) = (p[0], 1.0 / hc);
+    let q = p.map(|u| [(u[0] - o[0]) * inv, (u[1] - o[1]) * inv]);
     let e = [0, 1, 2, 3].map(|i| {
         let (a, b) = (p[i], p[(i + 1) % 4]);
-        [(b[0] - a[0]) / hc, (b[1] - a[1]) / hc]
+        [(b[0] - a[0]) * inv, (b[1] - a[1]) * inv]
     });
     spec.terms()
         .iter()
