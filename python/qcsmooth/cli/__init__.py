@@ -152,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="criterion of optimal/combined: NAME or NAME:WEIGHT,NAME:WEIGHT (default: min-angle, "
                    "min-mean-ratio for tets)")
     s.add_argument("-s", "--sweeps", type=_pos_int, default=DEFAULT_SWEEPS, metavar="N",
-                   help=f"maximum number of sweeps (default: {DEFAULT_SWEEPS})")
+                   help=f"maximum number of sweeps (default: {DEFAULT_SWEEPS}; combined: of each of its two phases)")
     s.add_argument("--tol", type=_nonneg_float, default=DEFAULT_TOL, metavar="T",
                    help=f"stop when no vertex moves more than T times its local edge length (default: {DEFAULT_TOL:g})")
     s.add_argument("-f", "--fixed", metavar="ARRAY_OR_FILE",
