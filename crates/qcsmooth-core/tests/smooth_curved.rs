@@ -4,7 +4,7 @@
 //! runs are deterministic, real corners stay, `slide` and `fixed` are unchanged where nothing
 //! is curved; and the ellipsoid-constrained program of one star against dense sampling.
 
-use qcsmooth_core::criteria::curved::{solve_in_ellipsoid, SHELL};
+use qcsmooth_core::criteria::curved::{solve_in_ellipsoid, SHELL, WARM_CUT};
 use qcsmooth_core::criteria::planar::program::star_program;
 use qcsmooth_core::criteria::spatial::program::simplex_star_program;
 use qcsmooth_core::criteria::{PlaceOptions, Spec};
@@ -14,7 +14,7 @@ use qcsmooth_core::mesh::surface::{InputSurface, Quadric};
 use qcsmooth_core::mesh::validity::{cell_validity, Validity};
 use qcsmooth_core::mesh::BuildOptions;
 use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
-use qcsmooth_core::qcp::Family;
+use qcsmooth_core::qcp::{verify, Family, Halfspace, CERTIFICATE_TOL};
 use qcsmooth_core::smooth::optimal::{mesh_worst, optimal};
 use qcsmooth_core::smooth::{SmoothReport, SweepStats};
 use qcsmooth_core::{CellKind, Mesh};
@@ -303,80 +303,141 @@ fn without_curved_vertices_a_tolerance_changes_nothing() {
     assert!(optimal(&mut m, &opts(Some(f64::NAN), Boundary::Slide, 2), &mut |_: &SweepStats| true).is_err());
 }
 
-/// The program over kernel ∩ {Q ≤ r²} against dense sampling: the solve's point is feasible
-/// for the full bound, no sample of the set with the shrunk bound ([`SHELL`]) beats it, and the
-/// best sample comes close.
+/// `x` in the frame y = (x − origin) / h.
+fn local<const D: usize>(x: &[f64; D], origin: &[f64; D], h: f64) -> [f64; D] {
+    std::array::from_fn(|i| (x[i] - origin[i]) / h)
+}
+
+/// A copy of `m` with boundary vertex `v` moved by a random step of about `size` times its
+/// mean edge length (`None` when a cell of its star would not stay valid).
+fn moved(m: &Mesh, v: usize, size: f64, rng: &mut SplitMix64) -> Option<Mesh> {
+    let d = m.dim();
+    let h = m.mean_edge_length(v);
+    let mut out = m.clone();
+    for i in 0..d {
+        out.coords_mut()[v * d + i] += rng.uniform(-size, size) * h;
+    }
+    m.cells_of(v).iter().all(|&c| cell_validity(&out, c as usize) == Validity::Valid).then_some(out)
+}
+
+/// One star of a curved boundary vertex against dense sampling (`n` samples per axis over
+/// [−span, span]^D): the solve is certified, its point feasible for the full bound and in the
+/// kernel, no sample of the set with the shrunk bound ([`SHELL`]) beats it, and the best sample
+/// comes within `gap`. Returns the number of cuts made.
+#[allow(clippy::too_many_arguments)]
+fn check_star<const D: usize, F: Family<D>>(
+    pieces: &[F],
+    kernel: &[Halfspace<D>],
+    q: &Quadric<D>,
+    centre: &[f64; D],
+    r2: f64,
+    n: usize,
+    span: f64,
+    gap: f64,
+    what: &str,
+) -> usize {
+    let po = PlaceOptions::default();
+    let sol = solve_in_ellipsoid(pieces, kernel, q, centre, r2, &po).unwrap();
+    assert!(sol.optimal, "{what}: not certified ({} cuts)", sol.cuts);
+    assert!(verify(pieces, &sol.halfspaces, &sol.solution, CERTIFICATE_TOL).is_ok(), "{what}: certificate");
+    assert!(q.value(&sol.x) <= r2 * (1.0 + 1e-12), "{what}: outside the bound");
+    assert!(kernel.iter().all(|k| k.violation(&sol.x) <= 1e-12), "{what}: outside the kernel");
+    let obj = |y: &[f64; D]| pieces.iter().map(|p| p.value(y)).fold(f64::NEG_INFINITY, f64::max);
+    let t_sol = obj(&sol.x);
+    // The program bounds Q by the shrunk radius: samples of that set cannot beat it.
+    let inner = r2 * (1.0 - SHELL).powi(2);
+    let mut best = f64::INFINITY;
+    let mut idx = [0usize; D];
+    'grid: loop {
+        let y: [f64; D] = std::array::from_fn(|i| span * (2.0 * idx[i] as f64 / n as f64 - 1.0));
+        if q.value(&y) <= inner && kernel.iter().all(|k| k.violation(&y) <= 0.0) {
+            best = best.min(obj(&y));
+        }
+        for i in 0..D {
+            idx[i] += 1;
+            if idx[i] <= n {
+                continue 'grid;
+            }
+            idx[i] = 0;
+        }
+        break;
+    }
+    assert!(t_sol <= best + 1e-9 * (1.0 + best.abs()), "{what}: optimum {t_sol} > sample {best}");
+    assert!(best - t_sol <= gap * (1.0 + t_sol.abs()), "{what}: sample {best} far above {t_sol}");
+    sol.cuts
+}
+
+/// The program over kernel ∩ {Q ≤ r²} against dense sampling (see [`check_star`]), from the
+/// input position (Q = 0 there) and from positions off the surface close to the bound (where
+/// the solve starts with a cut, [`WARM_CUT`], and cuts radially from the input position).
 #[test]
 fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
-    let po = PlaceOptions::default();
-    let mut checked = 0;
+    let (mut checked, mut warm) = (0, 0);
     // Planar stars of curved boundary vertices.
     for seed in 0..6 {
-        let m = bulged_square(6, 0.2, 100 + seed);
-        let spec = Spec::parse(&[], &m).unwrap();
-        let surf = InputSurface::new(&m);
+        let m0 = bulged_square(6, 0.2, 100 + seed);
+        let spec = Spec::parse(&[], &m0).unwrap();
+        let surf = InputSurface::new(&m0);
         let mut rng = SplitMix64(seed);
-        for v in (0..m.n_vertices()).filter(|&v| m.is_boundary(v) && surf.curved(&m, v)) {
-            let prog = star_program(&m, v, &spec).unwrap();
-            let q = Quadric::local(&surf.facets_of::<2>(&m, v), &prog.origin, prog.h);
-            let r2 = rng.uniform(0.02, 0.2).powi(2);
-            let sol = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, r2, &po).unwrap();
-            assert!(sol.optimal, "seed {seed} vertex {v}: not certified ({} cuts)", sol.cuts);
-            assert!(q.value(&sol.x) <= r2 * (1.0 + 1e-12));
-            assert!(prog.kernel.iter().all(|k| k.violation(&sol.x) <= 1e-12));
-            let obj = |y: &[f64; 2]| prog.pieces.iter().map(|p| p.value(y)).fold(f64::NEG_INFINITY, f64::max);
-            let t_sol = obj(&sol.x);
-            // The program bounds Q by the shrunk radius: samples of that set cannot beat it.
-            let inner = r2 * (1.0 - SHELL).powi(2);
-            let (n, span) = (400, 1.2);
-            let mut best = f64::INFINITY;
-            for i in 0..=n {
-                for j in 0..=n {
-                    let y =
-                        [span * (2.0 * i as f64 / n as f64 - 1.0), span * (2.0 * j as f64 / n as f64 - 1.0)];
-                    if q.value(&y) <= inner && prog.kernel.iter().all(|k| k.violation(&y) <= 0.0) {
-                        best = best.min(obj(&y));
-                    }
-                }
+        for v in (0..m0.n_vertices()).filter(|&v| m0.is_boundary(v) && surf.curved(&m0, v)) {
+            let off = moved(&m0, v, 0.05, &mut rng);
+            for m in std::iter::once(&m0).chain(off.as_ref()) {
+                let prog = star_program(m, v, &spec).unwrap();
+                let q = Quadric::local(&surf.facets_of::<2>(m, v), &prog.origin, prog.h);
+                let centre = local(&surf.input_point::<2>(v), &prog.origin, prog.h);
+                // From the input position a random bound; off the surface one that the
+                // current position meets at 60% to 97% of its radius.
+                let c = q.value(&[0.0; 2]);
+                let r2 = if c == 0.0 {
+                    rng.uniform(0.02, 0.2).powi(2)
+                } else {
+                    c / rng.uniform(0.6, 0.97).powi(2)
+                };
+                warm += (c > WARM_CUT * r2) as usize;
+                check_star(
+                    &prog.pieces,
+                    &prog.kernel,
+                    &q,
+                    &centre,
+                    r2,
+                    400,
+                    1.2,
+                    2e-2,
+                    &format!("planar {seed} v {v}"),
+                );
+                checked += 1;
             }
-            assert!(t_sol <= best + 1e-9 * (1.0 + best.abs()), "v {v}: optimum {t_sol} > sample {best}");
-            assert!(best - t_sol <= 2e-2 * (1.0 + t_sol.abs()), "v {v}: sample {best} far above {t_sol}");
-            checked += 1;
         }
     }
     // Stars of curved boundary vertices of tetrahedra.
     for seed in 0..2 {
-        let m = bulged_cube(3, 0.12, 200 + seed);
-        let spec = Spec::parse(&[], &m).unwrap();
-        let surf = InputSurface::new(&m);
-        for v in (0..m.n_vertices()).filter(|&v| m.is_boundary(v) && surf.curved(&m, v)) {
-            let prog = simplex_star_program::<3>(&m, v, &spec);
-            let q = Quadric::local(&surf.facets_of::<3>(&m, v), &prog.origin, prog.h);
-            let r2 = 0.08f64.powi(2);
-            let sol = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, r2, &po).unwrap();
-            assert!(sol.optimal, "seed {seed} vertex {v}: not certified ({} cuts)", sol.cuts);
-            assert!(q.value(&sol.x) <= r2 * (1.0 + 1e-12));
-            let obj = |y: &[f64; 3]| prog.pieces.iter().map(|p| p.value(y)).fold(f64::NEG_INFINITY, f64::max);
-            let t_sol = obj(&sol.x);
-            // The program bounds Q by the shrunk radius: samples of that set cannot beat it.
-            let inner = r2 * (1.0 - SHELL).powi(2);
-            let (n, span) = (60, 0.6);
-            let mut best = f64::INFINITY;
-            for i in 0..=n {
-                for j in 0..=n {
-                    for k in 0..=n {
-                        let g = |a: usize| span * (2.0 * a as f64 / n as f64 - 1.0);
-                        let y = [g(i), g(j), g(k)];
-                        if q.value(&y) <= inner && prog.kernel.iter().all(|h| h.violation(&y) <= 0.0) {
-                            best = best.min(obj(&y));
-                        }
-                    }
-                }
+        let m0 = bulged_cube(3, 0.12, 200 + seed);
+        let spec = Spec::parse(&[], &m0).unwrap();
+        let surf = InputSurface::new(&m0);
+        let mut rng = SplitMix64(seed + 7);
+        for v in (0..m0.n_vertices()).filter(|&v| m0.is_boundary(v) && surf.curved(&m0, v)) {
+            let off = moved(&m0, v, 0.05, &mut rng);
+            for m in std::iter::once(&m0).chain(off.as_ref()) {
+                let prog = simplex_star_program::<3>(m, v, &spec);
+                let q = Quadric::local(&surf.facets_of::<3>(m, v), &prog.origin, prog.h);
+                let centre = local(&surf.input_point::<3>(v), &prog.origin, prog.h);
+                let c = q.value(&[0.0; 3]);
+                let r2 = if c == 0.0 { 0.08f64.powi(2) } else { c / rng.uniform(0.6, 0.97).powi(2) };
+                warm += (c > WARM_CUT * r2) as usize;
+                check_star(
+                    &prog.pieces,
+                    &prog.kernel,
+                    &q,
+                    &centre,
+                    r2,
+                    60,
+                    0.6,
+                    5e-2,
+                    &format!("tet {seed} v {v}"),
+                );
+                checked += 1;
             }
-            assert!(t_sol <= best + 1e-9 * (1.0 + best.abs()), "v {v}: optimum {t_sol} > sample {best}");
-            assert!(best - t_sol <= 5e-2 * (1.0 + t_sol.abs()), "v {v}: sample {best} far above {t_sol}");
-            checked += 1;
         }
     }
-    assert!(checked >= 10, "{checked} stars checked");
+    assert!(checked >= 20 && warm >= 8, "{checked} stars checked, {warm} from off the surface");
 }

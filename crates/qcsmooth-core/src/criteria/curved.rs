@@ -11,18 +11,35 @@
 //! quasi-convex: every sublevel set is convex, and a KKT point is a global optimum.
 //!
 //! **How it is solved: outer approximation by supporting halfspaces** (Kelley's cutting
-//! planes, with the cut taken where the segment from the current position to the candidate
-//! leaves E). Solve the program over kernel ∩ P, P a polytope containing E' (E shrunk by
-//! [`SHELL`]; at first P is the whole space). If the optimum x̄ lies in E, it is optimal for E'
-//! (P ⊇ E'), feasible for E, and its certificate (that of the polytope program) stands.
-//! Otherwise the current position x₀ is inside E' (it met the bound before), so the segment
-//! x₀x̄ crosses ∂E' at a point y (a quadratic equation), and the halfspace ∇Q(y)·(x − y) ≤ 0
-//! contains E' (Q convex): add it to P (dropping the cuts that do not hold the last optimum:
-//! each contains E' alone) and solve again. Each y is feasible (in E and in the kernel, convex,
-//! which contains x₀ and x̄); when [`MAX_CUTS`] cuts do not settle the solve the best y is
+//! planes). Solve the program over kernel ∩ P, P a polytope containing E' (E shrunk by
+//! [`SHELL`]). If the optimum x̄ lies in E, it is optimal for E' (P ⊇ E'), feasible for E, and
+//! its certificate (that of the polytope program) stands. Otherwise add to P the halfspace
+//! ∇Q(y)·(x − y) ≤ 0 supporting E' at a point y of its boundary (it contains E', Q being
+//! convex, and it cuts x̄ off), drop the cuts that do not hold the last optimum (each contains
+//! E' alone) and solve again. Any supporting cuts keep the guarantee; what they are decides the
+//! number of solves:
+//! - **Radial cuts**: y is where the segment from the input position (Q = 0 there: every input
+//!   facet passes through it; the centre of E when its normals span the space) to x̄ leaves
+//!   E'. A cut at the point of the segment from the current position x₀ instead, as at first,
+//!   lies next to x₀ once the vertex sits on the bound, and the solves then creep along it.
+//! - **A first cut before any solve** ([`WARM_CUT`]): a vertex already near the bound (its Q
+//!   above a quarter of E''s) starts with the radial cut through its own position, since its
+//!   optimum usually stays on the bound; one whose optimum lies inside E is not hindered (the cut
+//!   contains E'). Other vertices start with the unconstrained program, which settles those whose
+//!   optimum is inside E in one solve.
+//! - **The first bounding box** of the LP-type driver is sized by the kernel alone
+//!   ([`crate::qcp::SolveOptions::box_walls`]): a cut may pass close to x₀, and a box shrunk to
+//!   that clearance takes many doublings to reach the optimum.
+//!
+//! Each point where the segment x₀x̄ crosses ∂E' is feasible (in E, and in the kernel, convex,
+//! which contains x₀ and x̄); when [`MAX_CUTS`] cuts do not settle the solve the best of them is
 //! proposed as an approximate move. The qcp solver is unchanged: cuts are ordinary halfspaces.
 //! (A position accepted in the shell between E' and E is handled by cutting the ellipsoid
-//! halfway between its level and E's instead of E'.)
+//! halfway between its level and E's instead of E'.) A single solve with the bound as one
+//! more family, τ + K (Q/r² − 1) (a convex quadratic whose region at the level τ of x₀ is E),
+//! gives the same guarantee only when K is steep enough that its region at the optimum still
+//! holds E' (K ≈ 1000 (1 + |τ|)); the driver's Newton steps then fail on most stars, and its
+//! fallbacks cost a hundred solves.
 //!
 //! **Tangential motion** is not bounded by E when it is degenerate (along a cylinder's axis E
 //! is unbounded): there the star's kernel bounds it (moving a boundary vertex past its boundary
@@ -35,7 +52,7 @@
 //! rules of every placement (exact validity, the star's worst not rising).
 
 use super::placement::{
-    solve_with_fallbacks, PlaceOptions, PlacementStatus, SlidePlacement, MARGIN_ACTIVE_TOL, STAY_TOL,
+    solve_with_fallbacks_walls, PlaceOptions, PlacementStatus, SlidePlacement, MARGIN_ACTIVE_TOL, STAY_TOL,
 };
 use super::planar::program::{cell_badness_moved, star_program_into, StarProgram};
 use super::spatial::program::{simplex_star_program_into, SimplexProgram};
@@ -70,16 +87,60 @@ pub struct InEllipsoid<const D: usize> {
     pub solution: qcp::Solution<D>,
     /// Its halfspaces (kernel and cuts), for verification.
     pub halfspaces: Vec<Halfspace<D>>,
-    /// Number of cuts added.
+    /// Number of cuts added (the first one before any solve when the vertex starts near the
+    /// bound, see [`WARM_CUT`]).
     pub cuts: usize,
+    /// Solves of the star's program.
+    pub solves: usize,
+}
+
+/// A vertex whose quadric error is above this fraction of the cut ellipsoid's bound (it has
+/// left the surface by about half of what it may) starts with the cut at its radial point
+/// (see the module docs): near the bound, the optimum usually stays on it.
+pub const WARM_CUT: f64 = 0.25;
+
+/// The smallest λ ≥ 0 with Q(p + λ d) = `target`, given Q(p) < `target` (`None` when the ray
+/// does not reach it).
+fn crossing<const D: usize>(q: &Quadric<D>, p: &[f64; D], d: &[f64; D], target: f64) -> Option<f64> {
+    // Q(p + λ d) = Q(p) + 2 β λ + α λ², β = ∇Q(p)/2 · d, α = dᵀAd; k = target − Q(p) > 0.
+    let g = q.half_grad(p);
+    let beta: f64 = (0..D).map(|i| g[i] * d[i]).sum();
+    let mut alpha = 0.0;
+    for i in 0..D {
+        for j in 0..D {
+            alpha += d[i] * q.a[i][j] * d[j];
+        }
+    }
+    let k = target - q.value(p);
+    if !(k > 0.0) {
+        return None;
+    }
+    let disc = (beta * beta + alpha * k).max(0.0).sqrt();
+    let lambda = if beta >= 0.0 { k / (beta + disc) } else { (disc - beta) / alpha };
+    (lambda.is_finite() && lambda >= 0.0).then_some(lambda)
+}
+
+/// The supporting halfspace of {Q ≤ Q(y)} at y, unit normal (`None` at a minimum of Q).
+fn cut_at<const D: usize>(q: &Quadric<D>, y: &[f64; D]) -> Option<Halfspace<D>> {
+    let g = q.half_grad(y);
+    let n = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if !(n > 0.0 && n.is_finite()) {
+        return None;
+    }
+    let a = g.map(|v| v / n);
+    let b: f64 = (0..D).map(|i| a[i] * y[i]).sum();
+    Some(Halfspace { a, b })
 }
 
 /// Minimises max_i q_i over `kernel` ∩ {Q ≤ r2} from the current position 0 (which must meet
-/// Q(0) ≤ r2; `None` otherwise), by supporting cuts (see the module docs).
+/// Q(0) < r2; `None` otherwise), by supporting cuts (see the module docs). `centre` is a point
+/// where Q is smallest (the input position: Q = 0 there); the cuts are taken where the
+/// segment from it to the candidate leaves the cut ellipsoid.
 pub fn solve_in_ellipsoid<const D: usize, F: Family<D>>(
     fams: &[F],
     kernel: &[Halfspace<D>],
     q: &Quadric<D>,
+    centre: &[f64; D],
     r2: f64,
     opts: &PlaceOptions,
 ) -> Option<InEllipsoid<D>> {
@@ -96,11 +157,25 @@ pub fn solve_in_ellipsoid<const D: usize, F: Family<D>>(
     } else {
         return None;
     };
+    // Radial cuts from the centre, when it is inside the cut ellipsoid (else from x₀).
+    let from = if q.value(centre) < target { *centre } else { x0 };
+    let radial = |x: &[f64; D]| -> Option<[f64; D]> {
+        let d: [f64; D] = std::array::from_fn(|i| x[i] - from[i]);
+        let l = crossing(q, &from, &d, target)?;
+        Some(std::array::from_fn(|i| from[i] + l * d[i]))
+    };
     let level = |x: &[f64; D]| fams.iter().map(|f| f.value(x)).fold(f64::NEG_INFINITY, f64::max);
     let mut hs = kernel.to_vec();
+    let mut cuts = 0;
+    if c > WARM_CUT * target && from != x0 {
+        if let Some(h) = radial(&x0).and_then(|y| cut_at(q, &y)) {
+            hs.push(h);
+            cuts += 1;
+        }
+    }
     let mut best: Option<([f64; D], f64)> = None;
-    for cuts in 0..=MAX_CUTS {
-        let sol = solve_with_fallbacks(fams, &hs, x0, opts);
+    for solves in 1..=MAX_CUTS + 1 {
+        let sol = solve_with_fallbacks_walls(fams, &hs, kernel.len(), x0, opts);
         let xb = sol.x;
         if !xb.iter().all(|v| v.is_finite()) {
             return None;
@@ -108,60 +183,33 @@ pub fn solve_in_ellipsoid<const D: usize, F: Family<D>>(
         if q.value(&xb) <= r2 {
             let optimal = sol.status == Status::Optimal;
             let t = if optimal { sol.t } else { level(&xb) };
-            if let Some((y, ty)) = best {
-                if !optimal && ty < t {
-                    return Some(InEllipsoid {
-                        x: y,
-                        t: ty,
-                        optimal: false,
-                        solution: sol,
-                        halfspaces: hs,
-                        cuts,
-                    });
-                }
-            }
-            return Some(InEllipsoid { x: xb, t, optimal, solution: sol, halfspaces: hs, cuts });
+            let (x, t, optimal) = match best {
+                Some((y, ty)) if !optimal && ty < t => (y, ty, false),
+                _ => (xb, t, optimal),
+            };
+            return Some(InEllipsoid { x, t, optimal, solution: sol, halfspaces: hs, cuts, solves });
         }
-        if cuts == MAX_CUTS {
-            let (y, ty) = best?;
-            return Some(InEllipsoid { x: y, t: ty, optimal: false, solution: sol, halfspaces: hs, cuts });
-        }
-        // Where the segment 0 → xb leaves the cut ellipsoid: α λ² − 2 β λ − k = 0, k ≥ 0.
-        let ax = {
-            let mut s = 0.0;
-            for i in 0..D {
-                for j in 0..D {
-                    s += xb[i] * q.a[i][j] * xb[j];
-                }
-            }
-            s
-        };
-        let beta: f64 = (0..D).map(|i| q.b[i] * xb[i]).sum();
-        let k = target - c;
-        let disc = (beta * beta + ax * k).max(0.0).sqrt();
-        let lambda = if beta >= 0.0 { (beta + disc) / ax } else { k / (disc - beta) };
-        if !(lambda.is_finite() && lambda >= 0.0) {
-            return None;
-        }
-        let lambda = lambda.min(1.0);
-        let mut y = [0.0; D];
-        for i in 0..D {
-            y[i] = lambda * xb[i];
-        }
+        // The feasible point where the segment x₀ → xb leaves the cut ellipsoid (in the
+        // kernel, which is convex and holds both ends): the answer if the cuts do not settle.
+        let lambda = crossing(q, &x0, &xb, target)?.min(1.0);
+        let y = xb.map(|v| lambda * v);
         let ty = level(&y);
         if best.is_none_or(|(_, tb)| ty < tb) {
             best = Some((y, ty));
         }
-        let g = q.half_grad(&y);
-        let n = g.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(n > 0.0 && n.is_finite()) {
-            return None;
+        if solves > MAX_CUTS {
+            let (y, ty) = best?;
+            return Some(InEllipsoid {
+                x: y,
+                t: ty,
+                optimal: false,
+                solution: sol,
+                halfspaces: hs,
+                cuts,
+                solves,
+            });
         }
-        let mut a = [0.0; D];
-        for i in 0..D {
-            a[i] = g[i] / n;
-        }
-        let b: f64 = (0..D).map(|i| a[i] * y[i]).sum();
+        let h = radial(&xb).and_then(|yc| cut_at(q, &yc)).or_else(|| cut_at(q, &y))?;
         // Cuts that do not hold the last optimum are dropped (each one contains E' on its
         // own, so what is left is still an outer approximation): fewer, less parallel
         // halfspaces for the next solve.
@@ -174,7 +222,8 @@ pub fn solve_in_ellipsoid<const D: usize, F: Family<D>>(
             }
         }
         hs.truncate(keep);
-        hs.push(Halfspace { a, b });
+        hs.push(h);
+        cuts += 1;
     }
     None
 }
@@ -187,6 +236,11 @@ pub struct SurfaceBound<'a> {
     pub surface: &'a InputSurface,
     /// The tolerance ε.
     pub eps: f64,
+}
+
+/// `x` in the frame y = (x − origin) / h.
+fn local_point<const D: usize>(x: &[f64; D], origin: &[f64; D], h: f64) -> [f64; D] {
+    std::array::from_fn(|i| (x[i] - origin[i]) / h)
 }
 
 /// Whether the solve's point sits on one of its halfspaces (kernel margin or a cut).
@@ -219,7 +273,10 @@ pub fn place_curved_planar(
     let hv = spec.vertex_scale(v);
     let q = Quadric::local(&facets, &prog.origin, prog.h);
     let r2 = (eps * hv / prog.h).powi(2);
-    let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, r2, opts) else { return Ok(out) };
+    let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
+    let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, &centre, r2, opts) else {
+        return Ok(out);
+    };
     let t_opt = sol.t.max(prog.floor);
     let t_here = t_before.min(prog.objective(&[0.0, 0.0]));
     let cand = prog.to_global(&sol.x);
@@ -267,7 +324,10 @@ pub fn place_curved_spatial(
     let hv = spec.vertex_scale(v);
     let q = Quadric::local(&facets, &prog.origin, prog.h);
     let r2 = (eps * hv / prog.h).powi(2);
-    let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, r2, opts) else { return Ok(out) };
+    let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
+    let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, &centre, r2, opts) else {
+        return Ok(out);
+    };
     let t_opt = prog.badness_of(sol.t.max(prog.floor));
     let t_here = t_before.min(prog.objective_badness(&[0.0; 3]));
     let cand = prog.to_global(&sol.x);

@@ -198,8 +198,20 @@ pub fn solve_with_fallbacks<const K: usize, F: crate::qcp::Family<K>>(
     x0: [f64; K],
     opts: &PlaceOptions,
 ) -> crate::qcp::Solution<K> {
+    solve_with_fallbacks_walls(fams, hs, usize::MAX, x0, opts)
+}
+
+/// [`solve_with_fallbacks`] where only the first `walls` halfspaces size the LP-type
+/// driver's first bounding box ([`crate::qcp::SolveOptions::box_walls`]).
+pub fn solve_with_fallbacks_walls<const K: usize, F: crate::qcp::Family<K>>(
+    fams: &[F],
+    hs: &[crate::qcp::Halfspace<K>],
+    walls: usize,
+    x0: [f64; K],
+    opts: &PlaceOptions,
+) -> crate::qcp::Solution<K> {
     use crate::qcp::{self, Status};
-    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
+    let so = qcp::SolveOptions { seed: opts.seed, box_walls: walls, ..Default::default() };
     let mut sol = match opts.solver {
         Solver::Descent => return qcp::solve_descent(fams, hs, x0, &Default::default()),
         Solver::Reference => return qcp::solve_reference(fams, hs, x0, &so),

@@ -116,6 +116,11 @@ impl InputSurface {
         crate::geom::point::<D>(&self.coords, v)
     }
 
+    /// The input position of vertex `v` (where its quadric error is 0).
+    pub fn input_point<const D: usize>(&self, v: usize) -> [f64; D] {
+        self.point::<D>(v)
+    }
+
     /// The input boundary facets around `v` (empty unless the mesh is planar, D = 2, or
     /// tetrahedral, D = 3), in a fixed order.
     pub fn facets_of<const D: usize>(&self, mesh: &Mesh, v: usize) -> Vec<Facet<D>> {

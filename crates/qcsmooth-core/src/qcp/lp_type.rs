@@ -47,11 +47,20 @@ pub struct SolveOptions {
     pub t_floor: f64,
     /// Maximum number of pivots.
     pub max_pivots: usize,
+    /// How many of the leading halfspaces size the first bounding box (the walls that keep x
+    /// inside the families' domains: a star's kernel); the others (e.g. cuts of a convex
+    /// constraint, which may pass close to x0) only constrain. `usize::MAX`: all of them.
+    pub box_walls: usize,
 }
 
 impl Default for SolveOptions {
     fn default() -> Self {
-        SolveOptions { seed: DEFAULT_SEED, t_floor: f64::NEG_INFINITY, max_pivots: 1000 }
+        SolveOptions {
+            seed: DEFAULT_SEED,
+            t_floor: f64::NEG_INFINITY,
+            max_pivots: 1000,
+            box_walls: usize::MAX,
+        }
     }
 }
 
@@ -186,7 +195,7 @@ fn drive<const D: usize, F: Family<D>>(
     // domain boundary) lies in the first box
     let nuser = halfspaces.len();
     let mut rk = f64::INFINITY;
-    for h in halfspaces {
+    for h in &halfspaces[..opts.box_walls.min(nuser)] {
         let na = crate::geom::norm(h.a);
         if na > 0.0 {
             rk = rk.min(-h.violation(&x0) / na);
