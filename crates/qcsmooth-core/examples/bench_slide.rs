@@ -8,19 +8,29 @@
 //! each; and on a perturbed square of triangles (`min-angle`), interior (6 triangles) against
 //! a segment vertex (3 triangles, along its side; its buffers reused as a sweep reuses them). Certificates not re-verified (as in sweeps).
 //! Last, a curved boundary vertex under a surface tolerance of 0.1 ([`qcsmooth_core::criteria::curved`])
-//! on the same meshes with one side (face) bulged, against the interior vertices of that mesh.
+//! on the same meshes with one side (face) bulged, against the interior vertices of that mesh
+//! and against the same star's program without the bound (like for like: the same star size,
+//! built and solved as an interior vertex's program is), from the input position and from
+//! where 3 optimal sweeps under the tolerance put the vertex.
 
 use std::time::Instant;
 
 use qcsmooth_core::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
+use qcsmooth_core::criteria::planar::place::solve_star;
+use qcsmooth_core::criteria::planar::program::star_program;
 use qcsmooth_core::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
 use qcsmooth_core::criteria::spatial::place::simplex_star_badness;
+use qcsmooth_core::criteria::spatial::program::simplex_star_program;
 use qcsmooth_core::criteria::spatial::slide::slide_simplex_vertex;
 use qcsmooth_core::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
 use qcsmooth_core::criteria::{place_vertex_in, star_badness, PlaceOptions, PlaceWorkspace, Spec};
 use qcsmooth_core::mesh::generate::{cube_tets, perturb, perturbed_cube, perturbed_square, square_triangles};
 use qcsmooth_core::mesh::surface::InputSurface;
 use qcsmooth_core::mesh::{BuildOptions, VertexKind};
+use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
+use qcsmooth_core::qcp;
+use qcsmooth_core::smooth::optimal::optimal;
+use qcsmooth_core::smooth::SweepStats;
 use qcsmooth_core::{CellKind, Mesh};
 
 /// The unit square (d = 2, n×n cells) or cube (d = 3) with its top side (face) bulged by 0.1
@@ -44,52 +54,94 @@ fn bulged(d: usize, n: usize) -> Mesh {
 }
 
 /// Median time and star size of interior placements and of curved placements (tolerance 0.1)
-/// on a bulged mesh of dimension d.
+/// on a bulged mesh of dimension d, the curved ones against the same star's program without
+/// the bound (built and solved as an interior vertex's is: the circle solver in 2D, the
+/// general driver in 3D; no acceptance test), from the input and from where 3 sweeps put them.
 fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
-    let m = bulged(d, if d == 2 { 50 } else { 10 });
-    let s = Spec::parse(&[], &m).unwrap();
-    let surface = InputSurface::new(&m);
+    let m0 = bulged(d, if d == 2 { 50 } else { 10 });
+    let s = Spec::parse(&[], &m0).unwrap();
+    let surface = InputSurface::new(&m0);
     let bound = SurfaceBound { surface: &surface, eps: 0.1 };
     let mut ws3 = SpatialWorkspace::<3>::default().without_certificate_checks();
     let mut ws2 = PlaceWorkspace::new().without_certificate_checks();
-    for curved in [false, true] {
-        let (mut times, mut cells) = (Vec::new(), Vec::new());
-        let pick =
-            |v: usize| if curved { m.is_boundary(v) && surface.curved(&m, v) } else { !m.is_boundary(v) };
-        for v in (0..m.n_vertices()).filter(|&v| pick(v)) {
-            let t = Instant::now();
-            for _ in 0..repeats {
-                if d == 3 {
-                    let tb = simplex_star_badness::<3>(&m, v, None, &s);
-                    if curved {
-                        std::hint::black_box(
-                            place_curved_spatial(&m, &bound, v, &s, opts, tb, false).unwrap(),
-                        );
-                    } else {
-                        std::hint::black_box(
-                            place_simplex_vertex_in::<3>(&m, v, &s, opts, &mut ws3, tb).unwrap(),
-                        );
-                    }
-                } else {
-                    let tb = star_badness(&m, v, None, &s);
-                    if curved {
-                        std::hint::black_box(
-                            place_curved_planar(&m, &bound, v, &s, opts, tb, false).unwrap(),
-                        );
-                    } else {
-                        std::hint::black_box(place_vertex_in(&m, v, &s, opts, &mut ws2, tb).unwrap());
-                    }
-                }
-            }
-            times.push(t.elapsed().as_secs_f64() / repeats as f64);
+    let mesh_name = if d == 3 { "tet (bulged)" } else { "tri (bulged)" };
+    let time = |f: &mut dyn FnMut()| {
+        let t = Instant::now();
+        for _ in 0..repeats {
+            f();
+        }
+        t.elapsed().as_secs_f64() / repeats as f64
+    };
+    // Interior vertices.
+    let (mut times, mut cells) = (Vec::new(), Vec::new());
+    for v in (0..m0.n_vertices()).filter(|&v| !m0.is_boundary(v)) {
+        let m = &m0;
+        times.push(if d == 3 {
+            let tb = simplex_star_badness::<3>(m, v, None, &s);
+            time(&mut || {
+                std::hint::black_box(place_simplex_vertex_in::<3>(m, v, &s, opts, &mut ws3, tb).unwrap());
+            })
+        } else {
+            let tb = star_badness(m, v, None, &s);
+            time(&mut || {
+                std::hint::black_box(place_vertex_in(m, v, &s, opts, &mut ws2, tb).unwrap());
+            })
+        });
+        cells.push(m.cells_of(v).len() as f64);
+    }
+    println!(
+        "{{\"bench\":\"slide\",\"mesh\":\"{mesh_name}\",\"kind\":\"interior\",\"cells\":{:.0},\"median_us\":{:.2}}}",
+        median(cells),
+        median(times) * 1e6
+    );
+    // Curved vertices, from the input and from where 3 optimal sweeps under the tolerance put
+    // them (most then sit on their bound).
+    let mut run = m0.clone();
+    let o = SmoothOptions {
+        method: Method::Optimal,
+        boundary: Boundary::Slide,
+        surface_tolerance: Some(0.1),
+        sweeps: 3,
+        threads: 1,
+        ..Default::default()
+    };
+    optimal(&mut run, &o, &mut |_: &SweepStats| true).unwrap();
+    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
+    for (state, m) in [("from the input", &m0), ("after 3 sweeps", &run)] {
+        let (mut times, mut same, mut ratio, mut cells) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for v in (0..m.n_vertices()).filter(|&v| m.is_boundary(v) && surface.curved(m, v)) {
+            let (tc, tf) = if d == 3 {
+                let tb = simplex_star_badness::<3>(m, v, None, &s);
+                let tc = time(&mut || {
+                    std::hint::black_box(place_curved_spatial(m, &bound, v, &s, opts, tb, false).unwrap());
+                });
+                let tf = time(&mut || {
+                    let prog = simplex_star_program::<3>(m, v, &s);
+                    std::hint::black_box(qcp::solve(&prog.pieces, &prog.kernel, [0.0; 3], &so));
+                });
+                (tc, tf)
+            } else {
+                let tb = star_badness(m, v, None, &s);
+                let tc = time(&mut || {
+                    std::hint::black_box(place_curved_planar(m, &bound, v, &s, opts, tb, false).unwrap());
+                });
+                let tf = time(&mut || {
+                    let prog = star_program(m, v, &s).unwrap();
+                    std::hint::black_box(solve_star(&prog, opts));
+                });
+                (tc, tf)
+            };
+            times.push(tc);
+            same.push(tf);
+            ratio.push(tc / tf);
             cells.push(m.cells_of(v).len() as f64);
         }
         println!(
-            "{{\"bench\":\"slide\",\"mesh\":\"{} (bulged)\",\"kind\":\"{}\",\"cells\":{:.0},\"median_us\":{:.2}}}",
-            if d == 3 { "tet" } else { "tri" },
-            if curved { "curved, tolerance 0.1" } else { "interior" },
+            "{{\"bench\":\"slide\",\"mesh\":\"{mesh_name}\",\"kind\":\"curved, tolerance 0.1, {state}\",\"cells\":{:.0},\"median_us\":{:.2},\"same_star_unbounded_us\":{:.2},\"median_ratio\":{:.2}}}",
             median(cells),
-            median(times) * 1e6
+            median(times) * 1e6,
+            median(same) * 1e6,
+            median(ratio)
         );
     }
 }
