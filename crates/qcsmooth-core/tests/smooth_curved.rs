@@ -4,7 +4,9 @@
 //! runs are deterministic, real corners stay, `slide` and `fixed` are unchanged where nothing
 //! is curved; and the ellipsoid-constrained program of one star against dense sampling.
 
-use qcsmooth_core::criteria::curved::{solve_in_ellipsoid, SHELL, WARM_CUT};
+use qcsmooth_core::criteria::curved::{
+    planar_solver, solve_in_ellipsoid, solve_in_ellipsoid_by, SHELL, WARM_CUT,
+};
 use qcsmooth_core::criteria::planar::program::star_program;
 use qcsmooth_core::criteria::spatial::program::simplex_star_program;
 use qcsmooth_core::criteria::{PlaceOptions, Spec};
@@ -14,7 +16,7 @@ use qcsmooth_core::mesh::surface::{InputSurface, Quadric};
 use qcsmooth_core::mesh::validity::{cell_validity, Validity};
 use qcsmooth_core::mesh::BuildOptions;
 use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
-use qcsmooth_core::qcp::{verify, Family, Halfspace, CERTIFICATE_TOL};
+use qcsmooth_core::qcp::{verify, Family, Halfspace, Solution, CERTIFICATE_TOL};
 use qcsmooth_core::smooth::optimal::{mesh_worst, optimal};
 use qcsmooth_core::smooth::{SmoothReport, SweepStats};
 use qcsmooth_core::{CellKind, Mesh};
@@ -323,21 +325,24 @@ fn moved(m: &Mesh, v: usize, size: f64, rng: &mut SplitMix64) -> Option<Mesh> {
 /// One star of a curved boundary vertex against dense sampling (`n` samples per axis over
 /// [−span, span]^D): the solve is certified, its point feasible for the full bound and in the
 /// kernel, no sample of the set with the shrunk bound ([`SHELL`]) beats it, and the best sample
-/// comes within `gap`. Returns the number of cuts made.
-#[allow(clippy::too_many_arguments)]
+/// comes within `gap`. `solve` solves the polytope programs (`None`: the general driver, as
+/// [`solve_in_ellipsoid`]). Returns the optimum's level.
 fn check_star<const D: usize, F: Family<D>>(
     pieces: &[F],
     kernel: &[Halfspace<D>],
     q: &Quadric<D>,
     centre: &[f64; D],
     r2: f64,
-    n: usize,
-    span: f64,
-    gap: f64,
+    (n, span, gap): (usize, f64, f64),
+    solve: Option<&mut dyn FnMut(&[Halfspace<D>]) -> Solution<D>>,
     what: &str,
-) -> usize {
+) -> f64 {
     let po = PlaceOptions::default();
-    let sol = solve_in_ellipsoid(pieces, kernel, q, centre, r2, &po).unwrap();
+    let sol = match solve {
+        Some(s) => solve_in_ellipsoid_by(pieces, kernel, q, centre, r2, s),
+        None => solve_in_ellipsoid(pieces, kernel, q, centre, r2, &po),
+    }
+    .unwrap();
     assert!(sol.optimal, "{what}: not certified ({} cuts)", sol.cuts);
     assert!(verify(pieces, &sol.halfspaces, &sol.solution, CERTIFICATE_TOL).is_ok(), "{what}: certificate");
     assert!(q.value(&sol.x) <= r2 * (1.0 + 1e-12), "{what}: outside the bound");
@@ -364,7 +369,7 @@ fn check_star<const D: usize, F: Family<D>>(
     }
     assert!(t_sol <= best + 1e-9 * (1.0 + best.abs()), "{what}: optimum {t_sol} > sample {best}");
     assert!(best - t_sol <= gap * (1.0 + t_sol.abs()), "{what}: sample {best} far above {t_sol}");
-    sol.cuts
+    t_sol
 }
 
 /// The program over kernel ∩ {Q ≤ r²} against dense sampling (see [`check_star`]), from the
@@ -373,6 +378,7 @@ fn check_star<const D: usize, F: Family<D>>(
 #[test]
 fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
     let (mut checked, mut warm) = (0, 0);
+    let po = PlaceOptions::default();
     // Planar stars of curved boundary vertices.
     for seed in 0..6 {
         let m0 = bulged_square(6, 0.2, 100 + seed);
@@ -394,16 +400,20 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                     c / rng.uniform(0.6, 0.97).powi(2)
                 };
                 warm += (c > WARM_CUT * r2) as usize;
-                check_star(
-                    &prog.pieces,
-                    &prog.kernel,
-                    &q,
-                    &centre,
-                    r2,
-                    400,
-                    1.2,
-                    2e-2,
-                    &format!("planar {seed} v {v}"),
+                let what = format!("planar {seed} v {v}");
+                let grid = (400, 1.2, 2e-2);
+                let t_general = check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, grid, None, &what);
+                // The same bounded program solved as the sweeps solve it (the circle solver
+                // first, [`planar_solver`]): the same optimum up to the shell between E' and
+                // E (each is optimal over E' and feasible in E: both lie between the two
+                // optima).
+                let mut solve = planar_solver(&prog, &spec, &po);
+                let what = format!("{what} (circles first)");
+                let t_sweep =
+                    check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, grid, Some(&mut solve), &what);
+                assert!(
+                    (t_sweep - t_general).abs() <= 2.0 * SHELL * (1.0 + t_general.abs()),
+                    "{what}: {t_sweep} vs {t_general}"
                 );
                 checked += 1;
             }
@@ -424,17 +434,8 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 let c = q.value(&[0.0; 3]);
                 let r2 = if c == 0.0 { 0.08f64.powi(2) } else { c / rng.uniform(0.6, 0.97).powi(2) };
                 warm += (c > WARM_CUT * r2) as usize;
-                check_star(
-                    &prog.pieces,
-                    &prog.kernel,
-                    &q,
-                    &centre,
-                    r2,
-                    60,
-                    0.6,
-                    5e-2,
-                    &format!("tet {seed} v {v}"),
-                );
+                let what = format!("tet {seed} v {v}");
+                check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, (60, 0.6, 5e-2), None, &what);
                 checked += 1;
             }
         }

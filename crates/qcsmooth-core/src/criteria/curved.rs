@@ -54,6 +54,7 @@
 use super::placement::{
     solve_with_fallbacks_walls, PlaceOptions, PlacementStatus, SlidePlacement, MARGIN_ACTIVE_TOL, STAY_TOL,
 };
+use super::planar::place::solve_star_circles;
 use super::planar::program::{cell_badness_moved, star_program_into, StarProgram};
 use super::spatial::program::{simplex_star_program_into, SimplexProgram};
 use super::spatial::simplex_cell_badness;
@@ -144,6 +145,22 @@ pub fn solve_in_ellipsoid<const D: usize, F: Family<D>>(
     r2: f64,
     opts: &PlaceOptions,
 ) -> Option<InEllipsoid<D>> {
+    let walls = kernel.len();
+    let solve = |hs: &[Halfspace<D>]| solve_with_fallbacks_walls(fams, hs, walls, [0.0; D], opts);
+    solve_in_ellipsoid_by(fams, kernel, q, centre, r2, solve)
+}
+
+/// [`solve_in_ellipsoid`] with the solver of the polytope programs given: `solve(hs)` solves
+/// the star's program `fams` over the halfspaces `hs` (the kernel first, then the cuts) from
+/// x₀ = 0, with a certificate for `fams` and `hs` when optimal.
+pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
+    fams: &[F],
+    kernel: &[Halfspace<D>],
+    q: &Quadric<D>,
+    centre: &[f64; D],
+    r2: f64,
+    mut solve: impl FnMut(&[Halfspace<D>]) -> qcp::Solution<D>,
+) -> Option<InEllipsoid<D>> {
     let inner = r2 * (1.0 - SHELL) * (1.0 - SHELL);
     let x0 = [0.0; D];
     let c = q.value(&x0);
@@ -175,7 +192,7 @@ pub fn solve_in_ellipsoid<const D: usize, F: Family<D>>(
     }
     let mut best: Option<([f64; D], f64)> = None;
     for solves in 1..=MAX_CUTS + 1 {
-        let sol = solve_with_fallbacks_walls(fams, &hs, kernel.len(), x0, opts);
+        let sol = solve(&hs);
         let xb = sol.x;
         if !xb.iter().all(|v| v.is_finite()) {
             return None;
@@ -251,6 +268,31 @@ fn on_some_halfspace<const D: usize>(hs: &[Halfspace<D>], x: &[f64; D]) -> bool 
     })
 }
 
+/// The solver of the polytope programs of a planar star `prog` (see [`solve_in_ellipsoid_by`]):
+/// a program of circle families goes first to the circle solver, as an interior vertex's does
+/// (the cuts are halfplanes like the kernel's), which settles the vertices whose optimum lies
+/// in E at the cost of an interior placement. Later solves, after a cut, take the general
+/// driver: its tie-break towards x₀ keeps the cuts converging where the circle solver's
+/// (towards the link's centroid) would walk a segment of optima one cut at a time.
+pub fn planar_solver<'a>(
+    prog: &'a StarProgram,
+    spec: &Spec,
+    opts: &'a PlaceOptions,
+) -> impl FnMut(&[Halfspace<2>]) -> qcp::Solution<2> + 'a {
+    let mut circles = (spec.circle_solvable() && !spec.squared_circles()).then(|| prog.clone());
+    let nk = prog.kernel.len();
+    move |hs: &[Halfspace<2>]| {
+        if let Some(mut c) = circles.take() {
+            c.kernel.clear();
+            c.kernel.extend_from_slice(hs);
+            if let Some(sol) = solve_star_circles(&c) {
+                return sol;
+            }
+        }
+        solve_with_fallbacks_walls(&prog.pieces, hs, nk, [0.0; 2], opts)
+    }
+}
+
 /// The placement of curved boundary vertex `v` of a planar mesh (eligible by
 /// [`InputSurface::curved`]) under the surface bound, given its star's current worst.
 pub fn place_curved_planar(
@@ -274,7 +316,8 @@ pub fn place_curved_planar(
     let q = Quadric::local(&facets, &prog.origin, prog.h);
     let r2 = (eps * hv / prog.h).powi(2);
     let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
-    let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, &centre, r2, opts) else {
+    let solve = planar_solver(&prog, spec, opts);
+    let Some(sol) = solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, solve) else {
         return Ok(out);
     };
     let t_opt = sol.t.max(prog.floor);
