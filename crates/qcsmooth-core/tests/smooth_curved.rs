@@ -322,11 +322,15 @@ fn moved(m: &Mesh, v: usize, size: f64, rng: &mut SplitMix64) -> Option<Mesh> {
     m.cells_of(v).iter().all(|&c| cell_validity(&out, c as usize) == Validity::Valid).then_some(out)
 }
 
+/// A solver of the polytope programs of [`solve_in_ellipsoid_by`].
+type PolytopeSolver<'a, const D: usize> = &'a mut dyn FnMut(&[Halfspace<D>]) -> Solution<D>;
+
 /// One star of a curved boundary vertex against dense sampling (`n` samples per axis over
 /// [−span, span]^D): the solve is certified, its point feasible for the full bound and in the
 /// kernel, no sample of the set with the shrunk bound ([`SHELL`]) beats it, and the best sample
 /// comes within `gap`. `solve` solves the polytope programs (`None`: the general driver, as
 /// [`solve_in_ellipsoid`]). Returns the optimum's level.
+#[allow(clippy::too_many_arguments)]
 fn check_star<const D: usize, F: Family<D>>(
     pieces: &[F],
     kernel: &[Halfspace<D>],
@@ -334,7 +338,7 @@ fn check_star<const D: usize, F: Family<D>>(
     centre: &[f64; D],
     r2: f64,
     (n, span, gap): (usize, f64, f64),
-    solve: Option<&mut dyn FnMut(&[Halfspace<D>]) -> Solution<D>>,
+    solve: Option<PolytopeSolver<'_, D>>,
     what: &str,
 ) -> f64 {
     let po = PlaceOptions::default();
