@@ -216,6 +216,13 @@ fn check_run(m0: &Mesh, eps: f64) -> (f64, f64, usize) {
     assert!(dom.curved_vertices > 0);
     assert!(dom.max_surface_distance_rel <= eps * (1.0 + 1e-12));
     assert!(dom.max_surface_distance_rel >= max_rel * (1.0 - 1e-9) - 1e-15);
+    // A vertex reported on the kernel's margin sits close to the facet opposite it in some
+    // cell of its star (the margin is 1e-3 of its length scale), not merely on its surface
+    // bound.
+    for &v in &rep.on_margin {
+        let slack = kernel_slack(&m, v as usize) / m.mean_edge_length(v as usize);
+        assert!(slack < 1e-2, "vertex {v} reported on the margin with a kernel slack of {slack} h");
+    }
     // Deterministic.
     let mut again = m0.clone();
     run(&mut again, &o);
@@ -223,6 +230,34 @@ fn check_run(m0: &Mesh, eps: f64) -> (f64, f64, usize) {
     let mut slid = m0.clone();
     run(&mut slid, &opts(None, Boundary::Slide, d));
     (mesh_worst(&m, &spec), mesh_worst(&slid, &spec), moved_off)
+}
+
+/// The smallest distance from vertex `v` to the line (plane) through the other nodes of a cell
+/// of its star.
+fn kernel_slack(m: &Mesh, v: usize) -> f64 {
+    let d = m.dim();
+    let p = |u: usize| -> [f64; 3] {
+        let c = &m.coords()[u * d..u * d + d];
+        [c[0], c[1], if d == 3 { c[2] } else { 0.0 }]
+    };
+    let x = p(v);
+    m.cells_of(v)
+        .iter()
+        .map(|&c| {
+            let others: Vec<[f64; 3]> =
+                m.cell(c as usize).iter().map(|&u| u as usize).filter(|&u| u != v).map(p).collect();
+            if d == 2 {
+                let (a, b) = (others[0], others[1]);
+                let e = sub3(b, a);
+                let w = sub3(x, a);
+                (e[0] * w[1] - e[1] * w[0]).abs() / dot3(e, e).sqrt()
+            } else {
+                let (a, b, c) = (others[0], sub3(others[1], others[0]), sub3(others[2], others[0]));
+                let n = [b[1] * c[2] - b[2] * c[1], b[2] * c[0] - b[0] * c[2], b[0] * c[1] - b[1] * c[0]];
+                dot3(n, sub3(x, a)).abs() / dot3(n, n).sqrt()
+            }
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 #[test]

@@ -88,6 +88,8 @@ pub struct InEllipsoid<const D: usize> {
     pub solution: qcp::Solution<D>,
     /// Its halfspaces (kernel and cuts), for verification.
     pub halfspaces: Vec<Halfspace<D>>,
+    /// How many of `halfspaces` come first from the kernel (the rest are cuts).
+    pub kernel_len: usize,
     /// Number of cuts added (the first one before any solve when the vertex starts near the
     /// bound, see [`WARM_CUT`]).
     pub cuts: usize,
@@ -204,7 +206,17 @@ pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
                 Some((y, ty)) if !optimal && ty < t => (y, ty, false),
                 _ => (xb, t, optimal),
             };
-            return Some(InEllipsoid { x, t, optimal, solution: sol, halfspaces: hs, cuts, solves });
+            let kernel_len = kernel.len();
+            return Some(InEllipsoid {
+                x,
+                t,
+                optimal,
+                solution: sol,
+                halfspaces: hs,
+                kernel_len,
+                cuts,
+                solves,
+            });
         }
         // The feasible point where the segment x₀ → xb leaves the cut ellipsoid (in the
         // kernel, which is convex and holds both ends): the answer if the cuts do not settle.
@@ -222,6 +234,7 @@ pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
                 optimal: false,
                 solution: sol,
                 halfspaces: hs,
+                kernel_len: kernel.len(),
                 cuts,
                 solves,
             });
@@ -260,7 +273,7 @@ fn local_point<const D: usize>(x: &[f64; D], origin: &[f64; D], h: f64) -> [f64;
     std::array::from_fn(|i| (x[i] - origin[i]) / h)
 }
 
-/// Whether the solve's point sits on one of its halfspaces (kernel margin or a cut).
+/// Whether the solve's point sits on one of the halfspaces `hs`.
 fn on_some_halfspace<const D: usize>(hs: &[Halfspace<D>], x: &[f64; D]) -> bool {
     hs.iter().any(|h| {
         let n = h.a.iter().map(|c| c * c).sum::<f64>().sqrt();
@@ -419,7 +432,9 @@ fn conclude<const D: usize, F: Family<D>>(
     if check_certificate && sol.optimal {
         out.verified = qcp::verify(pieces, &sol.halfspaces, &sol.solution, qcp::CERTIFICATE_TOL).is_ok();
     }
-    out.on_margin = on_some_halfspace(&sol.halfspaces, &sol.x);
+    // On the kernel's margin only: a point on a cut rests on its surface bound, not near an
+    // element that would be flat.
+    out.on_margin = on_some_halfspace(&sol.halfspaces[..sol.kernel_len], &sol.x);
     out.t_opt = t_opt;
     if !t_opt.is_finite() {
         out.status = PlacementStatus::Rejected;
