@@ -220,7 +220,7 @@ fn check_run(m0: &Mesh, eps: f64) -> (f64, f64, usize) {
     // cell of its star (the margin is 1e-3 of its length scale), not merely on its surface
     // bound.
     for &v in &rep.on_margin {
-        let slack = kernel_slack(&m, v as usize) / m.mean_edge_length(v as usize);
+        let slack = kernel_slack(&m, v) / m.mean_edge_length(v);
         assert!(slack < 1e-2, "vertex {v} reported on the margin with a kernel slack of {slack} h");
     }
     // Deterministic.

@@ -186,7 +186,7 @@ fn combined_ends_its_smart_laplacian_phase_when_the_worst_stalls() {
     let mut m = m0.clone();
     let rep = combined(&mut m, &o, &mut |_: &SweepStats| true).unwrap();
     let phase = rep.sweeps.iter().take_while(|s| s.visited == free).count();
-    assert!(phase < 40 && phase >= STALL_SWEEPS, "{phase} smart-Laplacian sweeps: {:?}", rep.sweeps);
+    assert!((STALL_SWEEPS..40).contains(&phase), "{phase} smart-Laplacian sweeps: {:?}", rep.sweeps);
     assert!(rep.sweeps.len() > phase, "the optimal phase ran");
     for (a, b) in rep.sweeps[..phase].iter().zip(&lap.sweeps) {
         assert_eq!((a.moved, a.worst.to_bits()), (b.moved, b.worst.to_bits()));
