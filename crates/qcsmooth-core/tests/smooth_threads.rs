@@ -150,6 +150,23 @@ fn other_criteria_and_options_are_thread_independent_too() {
     }
 }
 
+/// Meshes of several blocks of the parallel waves (2048 vertex ids each; the meshes above fit
+/// in one), where a wave holds the vertices of several steps, each in its own block.
+#[test]
+fn meshes_of_several_wave_blocks_are_thread_independent_too() {
+    let tris = perturbed_square(7000, 0.35, 3);
+    let tets = perturbed_cube(4500, 0.3, 4);
+    for (mesh, method, sweeps, boundary) in [
+        (&tris, Method::Optimal, 3, Boundary::Slide),
+        (&tris, Method::Combined, 3, Boundary::Fixed),
+        (&tets, Method::Optimal, 2, Boundary::Slide),
+    ] {
+        let opts = SmoothOptions { method, sweeps, tol: 0.0, boundary, ..Default::default() };
+        let (_, rep) = same_for_every_thread_count(mesh, &opts);
+        assert!(rep.sweeps.iter().all(|s| s.moved > 0), "{method:?}: a sweep moved nothing");
+    }
+}
+
 #[test]
 fn the_default_colouring_is_proper_on_every_kind() {
     for kind in [Kind::Triangles, Kind::Quads, Kind::Mixed, Kind::Tetrahedra, Kind::Simplex4] {

@@ -273,14 +273,14 @@ fn run_coloured(
             &steps,
             &mut stats,
             &none,
-            |mesh, _, _, v| {
+            |mesh, _, _, v, _| {
                 if smart {
                     smart_move(mesh, v, m, only_below)
                 } else {
                     Some(laplace_move(mesh, v))
                 }
             },
-            |mesh, stats, _, v, _, mv| {
+            |mesh, stats, v, _, mv| {
                 let Some(mv) = mv else { return Ok(()) };
                 stats.visited += 1;
                 if let Some((x, by)) = mv {

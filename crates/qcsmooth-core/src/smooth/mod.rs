@@ -190,14 +190,8 @@ fn lock<W>(w: &Mutex<W>) -> std::sync::MutexGuard<'_, W> {
     w.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// A thread's scratch space in [`Ctx::run_steps`].
-pub(crate) trait Scratch {
-    /// Clears what one step left (called at the start of every step, and before every vertex
-    /// on one thread).
-    fn reset(&mut self) {}
-}
-
-impl Scratch for () {}
+/// Lists shorter than this are ranked and scored on one thread ([`Ctx::filter_map_into`]).
+const PAR_MIN: usize = 8192;
 
 /// Vertices per block of the parallel waves ([`waves`]).
 const WAVE_BLOCK: usize = 2048;
@@ -294,6 +288,44 @@ pub(crate) fn dependency_order(mesh: &Mesh, steps: &[Step]) -> Vec<(usize, usize
     order
 }
 
+/// One wave of independent vertices (no two share a cell; each with its step): computed in
+/// parallel from the same state on the current thread pool (in place on one thread), then
+/// applied in order. `results` is a buffer kept from wave to wave.
+fn run_wave<S, W, T>(
+    mesh: &mut Mesh,
+    state: &mut S,
+    workers: &[Mutex<W>],
+    wave: &[(u32, u32)],
+    compute: &(impl Fn(&Mesh, &S, &mut W, usize, usize) -> T + Sync + Send),
+    apply: &mut impl FnMut(&mut Mesh, &mut S, usize, usize, T) -> Result<()>,
+    results: &mut Vec<T>,
+) -> Result<()>
+where
+    S: Sync,
+    W: Send,
+    T: Send,
+{
+    let (m, st): (&Mesh, &S) = (mesh, state);
+    if wave.len() > 1 && rayon::current_num_threads() > 1 {
+        // Rayon splits the wave adaptively (halves go to idle threads); each piece locks its
+        // thread's worker once.
+        wave.par_iter()
+            .map_init(
+                || lock(&workers[rayon::current_thread_index().unwrap_or(0) % workers.len()]),
+                |w, &(v, step)| compute(m, st, w, v as usize, step as usize),
+            )
+            .collect_into_vec(results);
+    } else {
+        let mut w = lock(&workers[0]);
+        results.clear();
+        results.extend(wave.iter().map(|&(v, step)| compute(m, st, &mut w, v as usize, step as usize)));
+    }
+    for (&(v, step), what) in wave.iter().zip(results.drain(..)) {
+        apply(mesh, state, v as usize, step as usize, what)?;
+    }
+    Ok(())
+}
+
 /// What the sweep drivers run in: the piece of the mesh, the collective, the threads.
 pub(crate) struct Ctx<'a> {
     pub(crate) part: &'a Partition,
@@ -313,11 +345,17 @@ impl Ctx<'_> {
         (0..n).map(|_| Mutex::new(init())).collect()
     }
 
-    /// Runs one sweep's colour `steps`: `compute(mesh, state, worker, v)` finds what vertex
-    /// v does (reading only its star and `state`), `apply(mesh, state, worker, v, step, what)`
-    /// applies it, with the worker that computed it (whose scratch, cleared at the start of
-    /// every step, may hold part of the result). Every vertex sees the applied moves of the
-    /// vertices of earlier steps that share a cell with it, and none of later steps.
+    /// Runs one sweep's colour `steps`: `compute(mesh, state, worker, v, step)` finds what
+    /// vertex v of step `step` does, `apply(mesh, state, v, step, what)` applies it. Every
+    /// vertex sees the applied moves of the vertices of earlier steps that share a cell with
+    /// it, and none of later steps.
+    ///
+    /// `compute` runs on any thread, at once with the vertices of its batch (see below): it
+    /// reads the mesh and the state of v's star, and it may write v's own entries of `state`
+    /// through atomics (those of v and of the cells of v's star), which no other vertex of
+    /// its batch reads (two vertices of a batch share no cell); later batches see them. The
+    /// drivers do everything there but the move of the coordinates, which `apply` makes
+    /// (after the batch, in order, on one thread).
     ///
     /// Three executions, the same result bit for bit. A vertex's outcome depends only on the
     /// states of the vertices that share a cell with it, and in each of them those of earlier
@@ -337,89 +375,93 @@ impl Ctx<'_> {
         steps: &[Step],
         state: &mut S,
         workers: &[Mutex<W>],
-        compute: impl Fn(&Mesh, &S, &mut W, usize) -> T + Sync + Send,
-        mut apply: impl FnMut(&mut Mesh, &mut S, &mut W, usize, usize, T) -> Result<()>,
+        compute: impl Fn(&Mesh, &S, &mut W, usize, usize) -> T + Sync + Send,
+        mut apply: impl FnMut(&mut Mesh, &mut S, usize, usize, T) -> Result<()> + Send,
         mut after_exchange: impl FnMut(&Mesh, &mut S, usize, &[u32]),
     ) -> Result<()>
     where
-        S: Sync,
-        W: Send + Scratch,
+        S: Sync + Send,
+        W: Send,
         T: Send,
     {
         if self.pool.is_none() && self.coll.is_single() {
             let mut w = lock(&workers[0]);
             for (v, step) in dependency_order(mesh, steps) {
-                w.reset();
-                let what = compute(mesh, state, &mut w, v);
-                apply(mesh, state, &mut w, v, step, what)?;
+                let what = compute(mesh, state, &mut w, v, step);
+                apply(mesh, state, v, step, what)?;
             }
             return Ok(());
         }
         if self.coll.is_single() {
             // Threads of one process: waves of independent vertices that sweep the mesh in
-            // vertex order (see [`waves`]).
+            // vertex order (see [`waves`]), the whole sweep on the pool's threads (one of
+            // them applies each wave's moves while the others wait for the next).
             let span = *self.block_span.get_or_insert_with(|| block_span(mesh, WAVE_BLOCK));
-            for wave in waves(steps, WAVE_BLOCK, span, mesh.n_vertices()) {
-                self.run_batch(mesh, state, workers, &wave, &compute, &mut apply)?;
-            }
-            return Ok(());
+            let ws = waves(steps, WAVE_BLOCK, span, mesh.n_vertices());
+            let pool = self.pool.as_ref().expect("threads without a pool");
+            return pool.install(|| {
+                let mut results = Vec::new();
+                for wave in &ws {
+                    run_wave(mesh, state, workers, wave, &compute, &mut apply, &mut results)?;
+                }
+                Ok(())
+            });
         }
         let mut changed = Vec::new();
         for (step, (colour, verts)) in steps.iter().enumerate() {
             let batch: Vec<(u32, u32)> = verts.iter().map(|&v| (v, step as u32)).collect();
-            self.run_batch(mesh, state, workers, &batch, &compute, &mut apply)?;
+            let mut results = Vec::new();
+            match &self.pool {
+                Some(pool) => pool
+                    .install(|| run_wave(mesh, state, workers, &batch, &compute, &mut apply, &mut results))?,
+                None => run_wave(mesh, state, workers, &batch, &compute, &mut apply, &mut results)?,
+            }
             self.exchange_positions(mesh, *colour, &mut changed)?;
             after_exchange(mesh, state, step, &changed);
         }
         Ok(())
     }
 
-    /// One batch of independent vertices (no two share a cell; each with its step): computed
-    /// in parallel from the same state, then applied in order.
-    fn run_batch<S, W, T>(
+    /// `out` becomes the `Some` values of `f` over `items`, in order: on the run's threads
+    /// for long lists, in place on one thread (the same values either way).
+    pub(crate) fn filter_map_into<I: Sync, U: Send>(
         &self,
-        mesh: &mut Mesh,
-        state: &mut S,
-        workers: &[Mutex<W>],
-        batch: &[(u32, u32)],
-        compute: &(impl Fn(&Mesh, &S, &mut W, usize) -> T + Sync + Send),
-        apply: &mut impl FnMut(&mut Mesh, &mut S, &mut W, usize, usize, T) -> Result<()>,
-    ) -> Result<()>
-    where
-        S: Sync,
-        W: Send + Scratch,
-        T: Send,
-    {
-        workers.iter().for_each(|w| lock(w).reset());
-        let results: Vec<(usize, T)> = match &self.pool {
-            Some(pool) if batch.len() > 1 => {
-                let n = pool.current_num_threads();
-                let chunk = (batch.len() / (8 * n)).clamp(4, 512);
-                let st: &S = state;
-                let m: &Mesh = mesh;
-                pool.install(|| {
-                    batch
-                        .par_chunks(chunk)
+        items: &[I],
+        f: impl Fn(&I) -> Option<U> + Sync + Send,
+        out: &mut Vec<U>,
+    ) {
+        out.clear();
+        match &self.pool {
+            Some(pool) if items.len() >= PAR_MIN => {
+                pool.install(|| out.par_extend(items.par_iter().with_min_len(PAR_MIN / 2).filter_map(f)))
+            }
+            _ => out.extend(items.iter().filter_map(f)),
+        }
+    }
+
+    /// The `k`-th smallest (from 1) of this process's `keys` (1 ≤ k ≤ their number): each
+    /// thread's share selects its k smallest, then the union of those its k-th.
+    fn kth_smallest_here(&self, keys: &[u128], k: usize) -> u128 {
+        let select = |mut v: Vec<u128>| *v.select_nth_unstable(k - 1).1;
+        match &self.pool {
+            Some(pool) if keys.len() >= PAR_MIN => {
+                let part = keys.len().div_ceil(pool.current_num_threads());
+                let cands: Vec<u128> = pool.install(|| {
+                    keys.par_chunks(part)
                         .flat_map_iter(|ch| {
-                            let i = rayon::current_thread_index().unwrap_or(0) % workers.len();
-                            let mut w = lock(&workers[i]);
-                            ch.iter()
-                                .map(|&(v, _)| (i, compute(m, st, &mut w, v as usize)))
-                                .collect::<Vec<_>>()
+                            let mut v = ch.to_vec();
+                            if k < v.len() {
+                                v.select_nth_unstable(k - 1);
+                                v.truncate(k);
+                            }
+                            v
                         })
                         .collect()
-                })
+                });
+                select(cands)
             }
-            _ => {
-                let mut w = lock(&workers[0]);
-                batch.iter().map(|&(v, _)| (0, compute(mesh, state, &mut w, v as usize))).collect()
-            }
-        };
-        let mut guards: Vec<_> = workers.iter().map(lock).collect();
-        for (&(v, step), (i, what)) in batch.iter().zip(results) {
-            apply(mesh, state, &mut guards[i], v as usize, step as usize, what)?;
+            _ => select(keys.to_vec()),
         }
-        Ok(())
     }
 
     /// The global maximum of `x`.
@@ -536,10 +578,19 @@ impl Ctx<'_> {
         n_head: u64,
     ) -> Result<Vec<Step>> {
         let gid = &self.part.global_ids;
-        let keys: Vec<u128> = scored.iter().map(|&(v, t)| rank_key(t, gid[v])).collect();
+        let mut keys: Vec<u128> = Vec::new();
+        self.filter_map_into(scored, |&(v, t)| Some(rank_key(t, gid[v])), &mut keys);
         let n_scored = self.sum(scored.len() as u64)?;
-        let visit_cut = if n_visit < n_scored { kth_key(&keys, n_visit, self.coll)? } else { u128::MAX };
-        let head_cut = kth_key(&keys, n_head.max(1), self.coll)?;
+        let single = self.coll.is_single();
+        let mut kth = |k: u64| -> Result<u128> {
+            if single {
+                Ok(self.kth_smallest_here(&keys, k as usize))
+            } else {
+                kth_key(&keys, k, self.coll)
+            }
+        };
+        let visit_cut = if n_visit < n_scored { kth(n_visit)? } else { u128::MAX };
+        let head_cut = kth(n_head.max(1))?;
         let k = self.part.colouring.n_colours;
         // Buckets 0..k: the head's colours; k..2k: the rest's.
         let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); 2 * k];

@@ -42,7 +42,7 @@
 
 use super::schedule::{fraction_count, WORST_FIRST_HEAD};
 use super::stop::StopRule;
-use super::{Ctx, DomainChange, Progress, Scratch, SmoothReport, StopReason, SweepStats};
+use super::{Ctx, DomainChange, Progress, SmoothReport, StopReason, SweepStats};
 use crate::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
 use crate::criteria::planar::place::{place_vertex_hinted, SupportHint};
 use crate::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
@@ -56,6 +56,7 @@ use crate::mesh::surface::InputSurface;
 use crate::mesh::{Mesh, MAX_MESH_DIM};
 use crate::options::{Boundary, SmoothOptions};
 use crate::{Error, Result};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
 
 /// Fraction of the free vertices, worst stars first, that [`combined`] optimises in each sweep
 /// after the smart-Laplacian phase.
@@ -313,11 +314,6 @@ pub fn mesh_worst(mesh: &Mesh, spec: &Spec) -> f64 {
     }
 }
 
-/// Star worst of v from the per-cell badness.
-fn star_worst(mesh: &Mesh, v: usize, bad: &[f64]) -> f64 {
-    mesh.cells_of(v).iter().map(|&c| bad[c as usize]).fold(f64::NEG_INFINITY, f64::max)
-}
-
 /// Which vertices would certainly stay again: a placement is a deterministic function of the
 /// positions of the vertex and of the nodes of its star (the program, the star's current
 /// worst, the seeded solve and the acceptance test read nothing else; the spec is frozen)
@@ -327,45 +323,83 @@ fn star_worst(mesh: &Mesh, v: usize, bad: &[f64]) -> f64 {
 ///
 /// The clock counts colour steps (the same on every process): no two vertices of one step
 /// share a cell, so "moved since" is well defined between steps.
+///
+/// The entries are atomics: a vertex's placement records its own entries on the thread that
+/// made it, while the other vertices of its batch, which share no cell with it, read only
+/// theirs and their stars' (see [`super::Ctx::run_steps`]).
 struct StayMemo {
     /// Step of each vertex's last move (0: never moved).
-    moved_at: Vec<u64>,
+    moved_at: Vec<AtomicU64>,
     /// Step of each vertex's last placement when it stayed (0: none, or it moved since).
-    stayed_at: Vec<u64>,
+    stayed_at: Vec<AtomicU64>,
     /// Whether that placement was an approximate solve.
-    approximate: Vec<bool>,
+    approximate: Vec<AtomicBool>,
 }
 
 impl StayMemo {
     fn new(n: usize) -> StayMemo {
-        StayMemo { moved_at: vec![0; n], stayed_at: vec![0; n], approximate: vec![false; n] }
+        StayMemo {
+            moved_at: (0..n).map(|_| AtomicU64::new(0)).collect(),
+            stayed_at: (0..n).map(|_| AtomicU64::new(0)).collect(),
+            approximate: (0..n).map(|_| AtomicBool::new(false)).collect(),
+        }
     }
 
     /// If v stayed at its last placement and neither it nor any node of its star nor any
     /// neighbour has moved since, the approximate flag of that placement.
     fn unchanged_stay(&self, mesh: &Mesh, v: usize) -> Option<bool> {
-        let s = self.stayed_at[v];
+        let s = self.stayed_at[v].load(Relaxed);
         if s == 0 {
             return None;
         }
-        let moved_since = |u: u32| self.moved_at[u as usize] >= s;
+        let moved_since = |u: u32| self.moved_at[u as usize].load(Relaxed) >= s;
         if mesh.neighbors(v).iter().any(|&u| moved_since(u))
             || mesh.cells_of(v).iter().any(|&c| mesh.cell(c as usize).iter().any(|&u| moved_since(u)))
         {
             return None;
         }
-        Some(self.approximate[v])
+        Some(self.approximate[v].load(Relaxed))
     }
 
     /// Records a placement of v in step `step`.
-    fn record(&mut self, v: usize, step: u64, moved: bool, approximate: bool) {
+    fn record(&self, v: usize, step: u64, moved: bool, approximate: bool) {
         if moved {
-            self.moved_at[v] = step;
-            self.stayed_at[v] = 0;
+            self.moved_at[v].store(step, Relaxed);
+            self.stayed_at[v].store(0, Relaxed);
         } else {
-            self.stayed_at[v] = step;
-            self.approximate[v] = approximate;
+            self.stayed_at[v].store(step, Relaxed);
+            self.approximate[v].store(approximate, Relaxed);
         }
+    }
+}
+
+/// Every cell's badness, kept by the sweeps as in [`StayMemo`]: a move writes the cells of
+/// its star, which no other vertex of its batch reads.
+struct Badness(Vec<AtomicU64>);
+
+impl Badness {
+    fn new(bad: Vec<f64>) -> Badness {
+        Badness(bad.into_iter().map(|b| AtomicU64::new(b.to_bits())).collect())
+    }
+
+    #[inline]
+    fn get(&self, c: usize) -> f64 {
+        f64::from_bits(self.0[c].load(Relaxed))
+    }
+
+    #[inline]
+    fn set(&self, c: usize, b: f64) {
+        self.0[c].store(b.to_bits(), Relaxed)
+    }
+
+    /// Star worst of v.
+    fn star_worst(&self, mesh: &Mesh, v: usize) -> f64 {
+        mesh.cells_of(v).iter().map(|&c| self.get(c as usize)).fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The worst badness (−inf when no cell is judged).
+    fn worst(&self) -> f64 {
+        (0..self.0.len()).map(|c| self.get(c)).fold(f64::NEG_INFINITY, f64::max)
     }
 }
 
@@ -483,8 +517,8 @@ fn total_edge_length_run(
                 &steps,
                 &mut state,
                 &none,
-                |mesh, _, _, v| place_weber_vertex(mesh, v, spec),
-                |mesh, (stats, approximate, margin), _, v, _, p| {
+                |mesh, _, _, v, _| place_weber_vertex(mesh, v, spec),
+                |mesh, (stats, approximate, margin), v, _, p| {
                     let p = p?;
                     stats.visited += 1;
                     if !p.verified {
@@ -534,40 +568,55 @@ struct Worker {
     placer: Placer,
     slide: SlideWorkspace,
     quad_slide: QuadSlideWorkspace,
-    /// The per-cell badness of the moves computed since the last reset.
+    /// The per-cell badness of the last placement's move.
     arena: Vec<f64>,
+    /// What this thread's visits of the sweep did.
+    tally: Tally,
 }
 
-impl Scratch for Worker {
-    fn reset(&mut self) {
-        self.arena.clear();
-    }
-}
-
-/// What a sweep of [`run`] updates as its vertices are applied.
-struct SweepState {
-    /// Every cell's badness.
-    bad: Vec<f64>,
-    memo: StayMemo,
-    /// Warm-start hints of planar placements, one per vertex (empty otherwise).
-    hints: Vec<SupportHint>,
-    /// Vertices whose optimum sat on the kernel margin.
-    margin: Vec<bool>,
-    stats: SweepStats,
+/// Counts of a thread's visits (summed over the threads after each sweep; integers and a
+/// maximum, the same in any order).
+#[derive(Default)]
+struct Tally {
+    visited: usize,
+    moved: usize,
+    max_move: f64,
     n_local: u64,
     n_approx: u64,
-    /// The memo's clock of the sweep's first step.
+}
+
+/// What the sweeps of [`run`] keep per vertex and per cell (atomics written by the placing
+/// thread; see [`StayMemo`]).
+struct SweepState {
+    bad: Badness,
+    memo: StayMemo,
+    /// Warm-start hints of planar placements, one per vertex (empty otherwise), as
+    /// [`SupportHint::to_words`].
+    hints: Vec<[AtomicU64; 2]>,
+    /// Vertices whose optimum sat on the kernel margin.
+    margin: Vec<AtomicBool>,
+    /// The memo's clock of the current [`super::Ctx::run_steps`]'s first step.
     clock0: u64,
 }
 
-/// The outcome of one visit in a colour step (inline, no allocation per vertex).
-#[allow(clippy::large_enum_variant)]
-enum Visit {
-    /// The star is as when the vertex last stayed: it stays again (approximate flag of then).
-    Reused(bool),
-    /// A placement, and the vertex's warm-start hint after it (planar triangles).
-    Placed(Placed, SupportHint),
+impl SweepState {
+    fn hint(&self, v: usize) -> SupportHint {
+        self.hints.get(v).map_or_else(SupportHint::default, |h| {
+            SupportHint::from_words([h[0].load(Relaxed), h[1].load(Relaxed)])
+        })
+    }
+
+    fn set_hint(&self, v: usize, hint: SupportHint) {
+        if let Some(h) = self.hints.get(v) {
+            let w = hint.to_words();
+            h[0].store(w[0], Relaxed);
+            h[1].store(w[1], Relaxed);
+        }
+    }
 }
+
+/// A visit's move, applied after its batch: the new position (the first `dim` entries).
+type Moved = Option<[f64; MAX_MESH_DIM]>;
 
 fn run(
     mesh: &mut Mesh,
@@ -656,19 +705,17 @@ fn run(
     }
     let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
     let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
+    let no_hint = SupportHint::default().to_words();
     let mut st = SweepState {
-        bad,
+        bad: Badness::new(bad),
         memo: StayMemo::new(mesh.n_vertices()),
         // The warm-start hints of planar placements, one per vertex.
         hints: if matches!(Placer::new(mesh, spec), Placer::Planar(_)) {
-            vec![SupportHint::default(); mesh.n_vertices()]
+            (0..mesh.n_vertices()).map(|_| no_hint.map(AtomicU64::new)).collect()
         } else {
             Vec::new()
         },
-        margin: vec![false; mesh.n_vertices()],
-        stats: SweepStats::default(),
-        n_local: 0,
-        n_approx: 0,
+        margin: (0..mesh.n_vertices()).map(|_| AtomicBool::new(false)).collect(),
         // (0 means "never" in the memo.)
         clock0: 1,
     };
@@ -677,8 +724,10 @@ fn run(
         slide: SlideWorkspace::default(),
         quad_slide: QuadSlideWorkspace::default(),
         arena: Vec::new(),
+        tally: Tally::default(),
     });
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
+    let mut again_scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     // The vertices of the current sweep's steps (cleared as they are read).
     let mut in_sweep = vec![false; mesh.n_vertices()];
     // The threshold in badness units, converted once and padded by far more than the
@@ -690,18 +739,22 @@ fn run(
     });
     let bound = surface.as_ref().map(|(eps, s)| SurfaceBound { surface: s, eps: *eps });
     for k in 1..=opts.sweeps {
-        scored.clear();
-        for &v in &free {
-            let t = star_worst(mesh, v, &st.bad);
-            if let (Some(thr), Some(lo)) = (opts.only_below, below) {
-                // Cheap reject well below the threshold, the exact test in reported units
-                // near and past it.
-                if !(t >= lo) || !spec.worse_than(spec.report(t), thr) {
-                    continue;
+        let bad = &st.bad;
+        ctx.filter_map_into(
+            &free,
+            |&v| {
+                let t = bad.star_worst(mesh, v);
+                if let (Some(thr), Some(lo)) = (opts.only_below, below) {
+                    // Cheap reject well below the threshold, the exact test in reported units
+                    // near and past it.
+                    if !(t >= lo) || !spec.worse_than(spec.report(t), thr) {
+                        return None;
+                    }
                 }
-            }
-            scored.push((v, t));
-        }
+                Some((v, t))
+            },
+            &mut scored,
+        );
         let n_scored = ctx.sum(scored.len() as u64)?;
         if n_scored == 0 {
             report.stop = if k == 1 { StopReason::NothingToDo } else { StopReason::Converged };
@@ -717,72 +770,64 @@ fn run(
         };
         let steps =
             ctx.sweep_steps(&scored, n_visit, fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64)?;
-        st.stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
-        (st.n_local, st.n_approx) = (0, 0);
-        let compute = |mesh: &Mesh, st: &SweepState, w: &mut Worker, v: usize| -> Result<Visit> {
-            if let Some(approximate) = st.memo.unchanged_stay(mesh, v) {
-                return Ok(Visit::Reused(approximate));
-            }
-            // The star's current worst from the maintained per-cell badness (earlier steps
-            // have updated the cells of the vertices they moved).
-            let t_before = star_worst(mesh, v, &st.bad);
-            let mut hint = st.hints.get(v).copied().unwrap_or_default();
-            let p = if curved[v] {
-                let b = bound.as_ref().expect("curved vertices need a surface");
-                place_on_curved(mesh, b, v, spec, &place_opts, t_before, &mut w.arena)?
-            } else if mesh.is_fixed(v) {
-                slide_on_boundary(mesh, v, spec, &place_opts, t_before, w)?
-            } else {
-                w.placer.place(mesh, v, spec, &place_opts, t_before, &mut hint, &mut w.arena)?
-            };
-            Ok(Visit::Placed(p, hint))
-        };
-        let apply = |mesh: &mut Mesh,
-                     st: &mut SweepState,
-                     w: &mut Worker,
-                     v: usize,
-                     step: usize,
-                     visit: Result<Visit>| {
-            st.stats.visited += 1;
-            st.n_local += local as u64;
-            let (p, hint) = match visit? {
-                Visit::Reused(approximate) => {
-                    st.n_approx += approximate as u64;
-                    return Ok(());
+        // A visit places the vertex and records all but its move (see [`StayMemo`]); the
+        // move is applied after its batch.
+        let compute =
+            |mesh: &Mesh, st: &SweepState, w: &mut Worker, v: usize, step: usize| -> Result<Moved> {
+                w.tally.visited += 1;
+                w.tally.n_local += local as u64;
+                if let Some(approximate) = st.memo.unchanged_stay(mesh, v) {
+                    w.tally.n_approx += approximate as u64;
+                    return Ok(None);
                 }
-                Visit::Placed(p, hint) => (p, hint),
-            };
-            if let Some(h) = st.hints.get_mut(v) {
-                *h = hint;
-            }
-            st.memo.record(v, st.clock0 + step as u64, p.moved, p.approximate);
-            st.n_approx += p.approximate as u64;
-            if p.moved {
-                let dim = mesh.dim();
-                mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&p.x[..dim]);
+                // The star's current worst from the maintained per-cell badness (earlier steps
+                // have updated the cells of the vertices they moved).
+                let t_before = st.bad.star_worst(mesh, v);
+                let mut hint = st.hint(v);
+                w.arena.clear();
+                let p = if curved[v] {
+                    let b = bound.as_ref().expect("curved vertices need a surface");
+                    place_on_curved(mesh, b, v, spec, &place_opts, t_before, &mut w.arena)?
+                } else if mesh.is_fixed(v) {
+                    slide_on_boundary(mesh, v, spec, &place_opts, t_before, w)?
+                } else {
+                    w.placer.place(mesh, v, spec, &place_opts, t_before, &mut hint, &mut w.arena)?
+                };
+                st.set_hint(v, hint);
+                st.memo.record(v, st.clock0 + step as u64, p.moved, p.approximate);
+                w.tally.n_approx += p.approximate as u64;
+                if !p.moved {
+                    return Ok(None);
+                }
                 let (at, n) = (p.bad.0 as usize, p.bad.1 as usize);
                 for (&c, &b) in mesh.cells_of(v).iter().zip(&w.arena[at..at + n]) {
-                    st.bad[c as usize] = b;
+                    st.bad.set(c as usize, b);
                 }
-                st.stats.moved += 1;
-                st.stats.max_move = st.stats.max_move.max(p.moved_by);
+                w.tally.moved += 1;
+                w.tally.max_move = w.tally.max_move.max(p.moved_by);
                 if p.on_margin {
-                    st.margin[v] = true;
+                    st.margin[v].store(true, Relaxed);
                 }
+                Ok(Some(p.x))
+            };
+        let apply = |mesh: &mut Mesh, _: &mut SweepState, v: usize, _: usize, moved: Result<Moved>| {
+            if let Some(x) = moved? {
+                let dim = mesh.dim();
+                mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&x[..dim]);
             }
             Ok(())
         };
         // Copies of vertices moved elsewhere: their cells' badness, their move clock.
         let after_exchange = |mesh: &Mesh, st: &mut SweepState, step: usize, changed: &[u32]| {
             for &u in changed {
-                st.memo.moved_at[u as usize] = st.clock0 + step as u64;
+                st.memo.moved_at[u as usize].store(st.clock0 + step as u64, Relaxed);
                 for &c in mesh.cells_of(u as usize) {
-                    st.bad[c as usize] = one_badness(mesh, c as usize, spec);
+                    st.bad.set(c as usize, one_badness(mesh, c as usize, spec));
                 }
             }
         };
-        let (mut apply, mut after_exchange) = (apply, after_exchange);
-        ctx.run_steps(mesh, &steps, &mut st, &workers, compute, &mut apply, &mut after_exchange)?;
+        let mut after_exchange = after_exchange;
+        ctx.run_steps(mesh, &steps, &mut st, &workers, compute, apply, &mut after_exchange)?;
         st.clock0 += steps.len() as u64;
         // Then the worst stars once more, ranked anew (see [`super::schedule`]): a colour
         // step moves the worst vertices of one colour together, before their neighbours of
@@ -790,23 +835,34 @@ fn run(
         for (_, vs) in &steps {
             vs.iter().for_each(|&v| in_sweep[v as usize] = true);
         }
-        scored.retain_mut(|e| {
-            let keep = in_sweep[e.0];
-            in_sweep[e.0] = false;
-            if keep {
-                e.1 = star_worst(mesh, e.0, &st.bad);
-            }
-            keep
-        });
+        let bad = &st.bad;
+        ctx.filter_map_into(
+            &scored,
+            |&(v, _)| in_sweep[v].then(|| (v, bad.star_worst(mesh, v))),
+            &mut again_scored,
+        );
+        for (_, vs) in &steps {
+            vs.iter().for_each(|&v| in_sweep[v as usize] = false);
+        }
+        std::mem::swap(&mut scored, &mut again_scored);
         let n_again = fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64;
         let again = ctx.sweep_steps(&scored, n_again, n_again)?;
-        ctx.run_steps(mesh, &again, &mut st, &workers, compute, &mut apply, &mut after_exchange)?;
+        ctx.run_steps(mesh, &again, &mut st, &workers, compute, apply, &mut after_exchange)?;
         st.clock0 += again.len() as u64;
-        let mut stats = std::mem::take(&mut st.stats);
+        let mut stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
+        let (mut n_local, mut n_approx) = (0, 0);
+        for w in &workers {
+            let tally = std::mem::take(&mut super::lock(w).tally);
+            stats.visited += tally.visited;
+            stats.moved += tally.moved;
+            stats.max_move = stats.max_move.max(tally.max_move);
+            n_local += tally.n_local;
+            n_approx += tally.n_approx;
+        }
         ctx.reduce_stats(&mut stats)?;
-        report.local += ctx.sum(st.n_local)? as usize;
-        report.approximate += ctx.sum(st.n_approx)? as usize;
-        let t = ctx.max(worst_of(&st.bad))?;
+        report.local += ctx.sum(n_local)? as usize;
+        report.approximate += ctx.sum(n_approx)? as usize;
+        let t = ctx.max(st.bad.worst())?;
         stats.worst = spec.report(t);
         let max_move = stats.max_move;
         let keep_going = ctx.keep_going(progress(&stats))?;
@@ -819,7 +875,7 @@ fn run(
             break;
         }
     }
-    report.on_margin = (0..st.margin.len()).filter(|&v| st.margin[v]).collect();
+    report.on_margin = (0..st.margin.len()).filter(|&v| st.margin[v].load(Relaxed)).collect();
     finish(mesh, ctx, &mut report)?;
     Ok(report)
 }

@@ -155,6 +155,22 @@ impl SupportHint {
     pub fn ids(&self) -> ([usize; 3], usize) {
         (self.ids.map(|i| i as usize), self.n as usize)
     }
+
+    /// The hint as two words (for drivers that keep hints in atomics);
+    /// [`SupportHint::from_words`] gives it back.
+    pub fn to_words(&self) -> [u64; 2] {
+        let [a, b, c] = self.ids.map(u64::from);
+        [a | b << 32, c | u64::from(self.n) << 32 | u64::from(self.at) << 40]
+    }
+
+    /// The hint of [`SupportHint::to_words`].
+    pub fn from_words(w: [u64; 2]) -> SupportHint {
+        SupportHint {
+            ids: [w[0] as u32, (w[0] >> 32) as u32, w[1] as u32],
+            n: (w[1] >> 32) as u8,
+            at: (w[1] >> 40) & 1 == 1,
+        }
+    }
 }
 
 /// [`solve_star`] warm-started from `hint` (circle programs only; the answer is the same
@@ -1028,6 +1044,18 @@ mod tests {
             let (c, d) = (certificate_of(&ids), certificate_of(&ws));
             assert_eq!((&c[..], &d[..]), (&ids[..], &ws[..]));
             assert_eq!(c.spilled(), n > 3);
+        }
+    }
+
+    /// A hint comes back from its two words unchanged, whatever its ids and flags.
+    #[test]
+    fn support_hints_round_trip_through_words() {
+        for ids in [vec![], vec![0], vec![5, u32::MAX as usize - 1], vec![1 << 31, 7, (1 << 32) - 2]] {
+            for at in [false, true] {
+                let h = SupportHint { at, ..SupportHint::of(&ids) };
+                assert_eq!(h.ids().1, ids.len());
+                assert_eq!(SupportHint::from_words(h.to_words()), h, "{ids:?} {at}");
+            }
         }
     }
 }
