@@ -140,7 +140,7 @@ pub fn smooth_partitioned(
 ) -> Result<SmoothReport> {
     opts.validate()?;
     part.validate(mesh)?;
-    let mut ctx = Ctx { part, coll, pool: thread_pool(opts.threads)?, block_span: None };
+    let mut ctx = Ctx { part, coll, pool: thread_pool(opts.threads)?, bandwidth: None };
     smooth_in(mesh, opts, &mut ctx, progress)
 }
 
@@ -166,7 +166,7 @@ pub(crate) fn with_whole<R>(
 ) -> Result<R> {
     let part = Partition::whole(mesh);
     let mut single = SingleProcess;
-    let mut ctx = Ctx { part: &part, coll: &mut single, pool: thread_pool(opts.threads)?, block_span: None };
+    let mut ctx = Ctx { part: &part, coll: &mut single, pool: thread_pool(opts.threads)?, bandwidth: None };
     f(mesh, &mut ctx)
 }
 
@@ -193,18 +193,21 @@ fn lock<W>(w: &Mutex<W>) -> std::sync::MutexGuard<'_, W> {
 /// Lists shorter than this are ranked and scored on one thread ([`Ctx::filter_map_into`]).
 const PAR_MIN: usize = 8192;
 
-/// Vertices per block of the parallel waves ([`waves`]).
+/// Pieces per thread of a parallel wave (at most; the threads take them as they go).
+const PIECES_PER_THREAD: usize = 64;
+
+/// Visited vertices per block of the parallel waves ([`waves`]): a pass that visits a
+/// fraction f of the vertices takes blocks of `WAVE_BLOCK / f` ids.
 const WAVE_BLOCK: usize = 2048;
 
-/// The largest difference between the blocks (vertex id / `block`) of two vertices of one
-/// cell.
-fn block_span(mesh: &Mesh, block: usize) -> usize {
+/// The largest difference between the ids of two vertices of one cell.
+fn bandwidth(mesh: &Mesh) -> usize {
     (0..mesh.n_cells())
         .map(|c| {
             let n = mesh.cell(c);
-            let lo = n.iter().map(|&u| u as usize / block).min().unwrap_or(0);
-            let hi = n.iter().map(|&u| u as usize / block).max().unwrap_or(0);
-            hi - lo
+            let lo = n.iter().copied().min().unwrap_or(0);
+            let hi = n.iter().copied().max().unwrap_or(0);
+            (hi - lo) as usize
         })
         .max()
         .unwrap_or(0)
@@ -212,8 +215,9 @@ fn block_span(mesh: &Mesh, block: usize) -> usize {
 
 /// A sweep's colour steps regrouped into waves of independent vertices that move through the
 /// mesh in vertex order, for threads: the vertices of step s in block b (ids
-/// `b·block..(b+1)·block`) go to wave `s·(span+1) + b`, where `span` is [`block_span`]. A
-/// vertex's earlier-step cell neighbours lie in blocks at most `span` before its own, so
+/// `b·block..(b+1)·block`) go to wave `s·(span+1) + b`, where `span` is at least the largest
+/// difference between the blocks of two vertices of one cell (⌈[`bandwidth`] / block⌉ is).
+/// A vertex's earlier-step cell neighbours lie in blocks at most `span` before its own, so
 /// they are in earlier waves, and two vertices of one wave that share a cell would be of one
 /// step (one colour, impossible): the waves keep every dependency of the steps (the same
 /// result), while each touches only a window of about `(steps + 1)·(span + 1)` blocks of
@@ -307,9 +311,11 @@ where
 {
     let (m, st): (&Mesh, &S) = (mesh, state);
     if wave.len() > 1 && rayon::current_num_threads() > 1 {
-        // Rayon splits the wave adaptively (halves go to idle threads); each piece locks its
-        // thread's worker once.
+        // Pieces small enough that the threads finish a wave together (a vertex's cost
+        // varies widely); each piece locks its thread's worker once.
+        let max_len = (wave.len() / (PIECES_PER_THREAD * rayon::current_num_threads())).max(1);
         wave.par_iter()
+            .with_max_len(max_len)
             .map_init(
                 || lock(&workers[rayon::current_thread_index().unwrap_or(0) % workers.len()]),
                 |w, &(v, step)| compute(m, st, w, v as usize, step as usize),
@@ -331,8 +337,8 @@ pub(crate) struct Ctx<'a> {
     pub(crate) part: &'a Partition,
     coll: &'a mut dyn Collective,
     pool: Option<rayon::ThreadPool>,
-    /// [`block_span`] of the mesh, once needed.
-    block_span: Option<usize>,
+    /// [`bandwidth`] of the mesh, once needed.
+    bandwidth: Option<usize>,
 }
 
 /// One colour step: the colour and its vertices, in increasing local id.
@@ -396,8 +402,11 @@ impl Ctx<'_> {
             // Threads of one process: waves of independent vertices that sweep the mesh in
             // vertex order (see [`waves`]), the whole sweep on the pool's threads (one of
             // them applies each wave's moves while the others wait for the next).
-            let span = *self.block_span.get_or_insert_with(|| block_span(mesh, WAVE_BLOCK));
-            let ws = waves(steps, WAVE_BLOCK, span, mesh.n_vertices());
+            let bw = *self.bandwidth.get_or_insert_with(|| bandwidth(mesh));
+            let n_in: usize = steps.iter().map(|(_, vs)| vs.len()).sum();
+            let block = WAVE_BLOCK * (mesh.n_vertices() / n_in.max(1)).max(1);
+            let span = bw.div_ceil(block);
+            let ws = waves(steps, block, span, mesh.n_vertices());
             let pool = self.pool.as_ref().expect("threads without a pool");
             return pool.install(|| {
                 let mut results = Vec::new();
@@ -590,7 +599,7 @@ impl Ctx<'_> {
             }
         };
         let visit_cut = if n_visit < n_scored { kth(n_visit)? } else { u128::MAX };
-        let head_cut = kth(n_head.max(1))?;
+        let head_cut = if n_head >= n_visit { visit_cut } else { kth(n_head.max(1))? };
         let k = self.part.colouring.n_colours;
         // Buckets 0..k: the head's colours; k..2k: the rest's.
         let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); 2 * k];
