@@ -1,13 +1,15 @@
 """Threads: the coloured sweeps on 1 and 2 threads, and against the serial Gauss–Seidel
 driver they replaced (same machine, same run, runs interleaved).
 
-    python bench/threads.py [--baseline-rev REV] [--quick]
+    python bench/threads.py [--baseline-rev REV] [--quick] [--wait-idle PCT]
 
 Runs `examples/bench_sweeps optimal KIND N SWEEPS` (one optimal smoothing run, its later
 sweeps' median time and the worst value after the run) with QCSMOOTH_THREADS=1 and =2, and,
 with --baseline-rev, the same example built from that revision (the serial driver) in a
 worktree of its own under target/bench-baseline. Each configuration runs REPEATS times, in
-turn, and the medians are compared. Prints a Markdown section for BENCHMARKS.md.
+turn, and the medians are compared. With --wait-idle, each run starts only once the machine's
+cores have been idle for at least PCT percent of two seconds (on a shared machine a run
+beside a compile measures the compile). Prints a Markdown section for BENCHMARKS.md.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import os
 import statistics
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -36,11 +39,52 @@ def build_baseline(rev: str) -> Path:
     return ROOT / "target" / "bench-baseline" / "target" / "release" / "examples" / "bench_sweeps"
 
 
-def run(exe: Path, threads: int, *args: str) -> dict:
+def idle_percent(seconds: float) -> float:
+    """The share of the cores' time spent idle over the next `seconds` (/proc/stat)."""
+    def read() -> tuple[int, int]:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:9]]
+        return sum(v), v[3] + v[4]
+    t1, i1 = read()
+    time.sleep(seconds)
+    t2, i2 = read()
+    return 100.0 * (i2 - i1) / max(1, t2 - t1)
+
+
+LOADS: list[float] = []
+
+
+def busy_ticks() -> tuple[int, int]:
+    """(busy, total) clock ticks of every core so far (/proc/stat)."""
+    with open("/proc/stat") as f:
+        v = [int(x) for x in f.readline().split()[1:9]]
+    return sum(v) - v[3] - v[4], sum(v)
+
+
+def run(exe: Path, threads: int, *args: str, wait_idle: float | None = None) -> dict:
+    """One run; with `wait_idle`, started on idle cores and repeated while other processes
+    took more than a tenth of the cores' time during it."""
     env = dict(os.environ, QCSMOOTH_THREADS=str(threads))
-    p = subprocess.run([str(exe), *args], capture_output=True, text=True, env=env, cwd=ROOT)
-    if p.returncode != 0:
-        raise SystemExit(f"threads bench: {exe} {' '.join(args)} failed:\n{p.stderr}")
+    while True:
+        if wait_idle is not None:
+            while idle_percent(2.0) < wait_idle:
+                pass
+        with open("/proc/loadavg") as f:
+            load = float(f.read().split()[0])
+        b0, t0 = busy_ticks()
+        own0 = os.times()
+        p = subprocess.run([str(exe), *args], capture_output=True, text=True, env=env, cwd=ROOT)
+        own1 = os.times()
+        b1, t1 = busy_ticks()
+        if p.returncode != 0:
+            raise SystemExit(f"threads bench: {exe} {' '.join(args)} failed:\n{p.stderr}")
+        tick = os.sysconf("SC_CLK_TCK")
+        own = (own1.children_user + own1.children_system - own0.children_user - own0.children_system) * tick
+        others = max(0.0, (b1 - b0) - own) / max(1, t1 - t0)
+        if wait_idle is None or others <= 0.1:
+            break
+        print(f"# rerun: other processes took {100 * others:.0f}% of the cores", file=sys.stderr)
+    LOADS.append(load)
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
@@ -50,21 +94,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline-bin", help="its bench_sweeps example, already built")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--wait-idle", type=float, metavar="PCT",
+                    help="start each run once the cores are this idle; repeat runs that others disturbed")
+    ap.add_argument("--kinds", nargs="+", choices=["tri", "tet"], help="only these meshes")
     a = ap.parse_args(argv)
-    print("\n".join(section(a.quick, a.repeats, a.baseline_rev, a.baseline_bin)))
+    print("\n".join(section(a.quick, a.repeats, a.baseline_rev, a.baseline_bin, a.wait_idle, a.kinds)))
     return 0
 
 
 def section(quick: bool = False, repeats: int = 3, baseline_rev: str | None = None,
-            baseline_bin: str | None = None) -> list[str]:
+            baseline_bin: str | None = None, wait_idle: float | None = None,
+            kinds: list[str] | None = None) -> list[str]:
     """The Markdown section (see the module docs)."""
-    a = argparse.Namespace(quick=quick, repeats=repeats, baseline_rev=baseline_rev, baseline_bin=baseline_bin)
+    a = argparse.Namespace(quick=quick, repeats=repeats, baseline_rev=baseline_rev, baseline_bin=baseline_bin,
+                           wait_idle=wait_idle, kinds=kinds)
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "qcsmooth-core", "--example", "bench_sweeps"],
                    cwd=ROOT, check=True)
     new = EXAMPLES / "bench_sweeps"
     old = Path(a.baseline_bin) if a.baseline_bin else build_baseline(a.baseline_rev) if a.baseline_rev else None
     cases = [("tri", 100_000, 8), ("tet", 30_000, 6)] if a.quick else \
         [("tri", 10_000, 12), ("tri", 1_000_000, 8), ("tet", 110_592, 6)]
+    if a.kinds:
+        cases = [c for c in cases if c[0] in a.kinds]
     rows = []
     for kind, n, sweeps in cases:
         configs = [("coloured, 1 thread", new, 1), ("coloured, 2 threads", new, 2)]
@@ -73,7 +124,7 @@ def section(quick: bool = False, repeats: int = 3, baseline_rev: str | None = No
         res: dict[str, list[dict]] = {name: [] for name, _, _ in configs}
         for _ in range(a.repeats):
             for name, exe, t in configs:
-                res[name].append(run(exe, t, "optimal", kind, str(n), str(sweeps)))
+                res[name].append(run(exe, t, "optimal", kind, str(n), str(sweeps), wait_idle=wait_idle))
         med = {name: statistics.median(r["median_s"] for r in rs) for name, rs in res.items()}
         base1 = med["coloured, 1 thread"]
         for name, _, _ in configs:
@@ -84,6 +135,10 @@ def section(quick: bool = False, repeats: int = 3, baseline_rev: str | None = No
     lines = [
         "## Threads",
         "",
+        f"Load average {min(LOADS):.1f} to {max(LOADS):.1f} at the starts of the runs"
+        + (f" (each run started once the cores were {wait_idle:g}% idle over two seconds, and was repeated "
+           "when other processes took more than 10% of the cores' time during it)." if wait_idle else "."),
+        "",
         "One optimal smoothing run (`min-angle` on triangles, `min-mean-ratio` on tetrahedra; the perturbed "
         "unit square and cube of the sweep benchmark) per configuration, each repeated "
         f"{a.repeats} times in turn; `median sweep` is the median over the repeats of each run's median "
@@ -93,6 +148,9 @@ def section(quick: bool = False, repeats: int = 3, baseline_rev: str | None = No
         "(tests/smooth_threads.rs). Command: `python bench/threads.py"
         + (" --quick" if a.quick else "")
         + (f" --baseline-rev {a.baseline_rev}" if a.baseline_rev else " --baseline-bin BIN" if a.baseline_bin else "")
+        + (f" --repeats {a.repeats}" if a.repeats != 3 else "")
+        + (f" --wait-idle {a.wait_idle:g}" if a.wait_idle else "")
+        + (f" --kinds {' '.join(a.kinds)}" if a.kinds else "")
         + "`" + (" (BIN: `examples/bench_sweeps` built before the colouring)" if a.baseline_bin else "") + ".",
         "",
         "| mesh | vertices | cells | sweeps | driver | median sweep (ms) | speed-up | worst |",

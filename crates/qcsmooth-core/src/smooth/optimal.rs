@@ -83,8 +83,8 @@ enum Placer {
     Spatial6(Box<SpatialWorkspace<6>>),
 }
 
-/// What one placement found (nothing applied yet: the moves of a colour step are applied
-/// after all of them are computed, in the step's order).
+/// What one placement found (nothing recorded yet: the visit records it in the sweep's
+/// state, and the move of the coordinates waits for the end of its batch).
 struct Placed {
     moved: bool,
     approximate: bool,
