@@ -140,7 +140,7 @@ pub fn smooth_partitioned(
 ) -> Result<SmoothReport> {
     opts.validate()?;
     part.validate(mesh)?;
-    let mut ctx = Ctx { part, coll, pool: thread_pool(opts.threads)?, block_span: None };
+    let mut ctx = Ctx { part, coll, pool: thread_pool(opts.threads)?, bandwidth: None };
     smooth_in(mesh, opts, &mut ctx, progress)
 }
 
@@ -166,7 +166,7 @@ pub(crate) fn with_whole<R>(
 ) -> Result<R> {
     let part = Partition::whole(mesh);
     let mut single = SingleProcess;
-    let mut ctx = Ctx { part: &part, coll: &mut single, pool: thread_pool(opts.threads)?, block_span: None };
+    let mut ctx = Ctx { part: &part, coll: &mut single, pool: thread_pool(opts.threads)?, bandwidth: None };
     f(mesh, &mut ctx)
 }
 
@@ -190,27 +190,24 @@ fn lock<W>(w: &Mutex<W>) -> std::sync::MutexGuard<'_, W> {
     w.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// A thread's scratch space in [`Ctx::run_steps`].
-pub(crate) trait Scratch {
-    /// Clears what one step left (called at the start of every step, and before every vertex
-    /// on one thread).
-    fn reset(&mut self) {}
-}
+/// Lists shorter than this are ranked and scored on one thread ([`Ctx::filter_map_into`]).
+const PAR_MIN: usize = 8192;
 
-impl Scratch for () {}
+/// Pieces per thread of a parallel wave (at most; the threads take them as they go).
+const PIECES_PER_THREAD: usize = 64;
 
-/// Vertices per block of the parallel waves ([`waves`]).
+/// Visited vertices per block of the parallel waves ([`waves`]): a pass that visits a
+/// fraction f of the vertices takes blocks of `WAVE_BLOCK / f` ids.
 const WAVE_BLOCK: usize = 2048;
 
-/// The largest difference between the blocks (vertex id / `block`) of two vertices of one
-/// cell.
-fn block_span(mesh: &Mesh, block: usize) -> usize {
+/// The largest difference between the ids of two vertices of one cell.
+fn bandwidth(mesh: &Mesh) -> usize {
     (0..mesh.n_cells())
         .map(|c| {
             let n = mesh.cell(c);
-            let lo = n.iter().map(|&u| u as usize / block).min().unwrap_or(0);
-            let hi = n.iter().map(|&u| u as usize / block).max().unwrap_or(0);
-            hi - lo
+            let lo = n.iter().copied().min().unwrap_or(0);
+            let hi = n.iter().copied().max().unwrap_or(0);
+            (hi - lo) as usize
         })
         .max()
         .unwrap_or(0)
@@ -218,8 +215,9 @@ fn block_span(mesh: &Mesh, block: usize) -> usize {
 
 /// A sweep's colour steps regrouped into waves of independent vertices that move through the
 /// mesh in vertex order, for threads: the vertices of step s in block b (ids
-/// `b·block..(b+1)·block`) go to wave `s·(span+1) + b`, where `span` is [`block_span`]. A
-/// vertex's earlier-step cell neighbours lie in blocks at most `span` before its own, so
+/// `b·block..(b+1)·block`) go to wave `s·(span+1) + b`, where `span` is at least the largest
+/// difference between the blocks of two vertices of one cell (⌈[`bandwidth`] / block⌉ is).
+/// A vertex's earlier-step cell neighbours lie in blocks at most `span` before its own, so
 /// they are in earlier waves, and two vertices of one wave that share a cell would be of one
 /// step (one colour, impossible): the waves keep every dependency of the steps (the same
 /// result), while each touches only a window of about `(steps + 1)·(span + 1)` blocks of
@@ -294,13 +292,53 @@ pub(crate) fn dependency_order(mesh: &Mesh, steps: &[Step]) -> Vec<(usize, usize
     order
 }
 
+/// One wave of independent vertices (no two share a cell; each with its step): computed in
+/// parallel from the same state on the current thread pool (in place on one thread), then
+/// applied in order. `results` is a buffer kept from wave to wave.
+fn run_wave<S, W, T>(
+    mesh: &mut Mesh,
+    state: &mut S,
+    workers: &[Mutex<W>],
+    wave: &[(u32, u32)],
+    compute: &(impl Fn(&Mesh, &S, &mut W, usize, usize) -> T + Sync + Send),
+    apply: &mut impl FnMut(&mut Mesh, &mut S, usize, usize, T) -> Result<()>,
+    results: &mut Vec<T>,
+) -> Result<()>
+where
+    S: Sync,
+    W: Send,
+    T: Send,
+{
+    let (m, st): (&Mesh, &S) = (mesh, state);
+    if wave.len() > 1 && rayon::current_num_threads() > 1 {
+        // Pieces small enough that the threads finish a wave together (a vertex's cost
+        // varies widely); each piece locks its thread's worker once.
+        let max_len = (wave.len() / (PIECES_PER_THREAD * rayon::current_num_threads())).max(1);
+        wave.par_iter()
+            .with_max_len(max_len)
+            .map_init(
+                || lock(&workers[rayon::current_thread_index().unwrap_or(0) % workers.len()]),
+                |w, &(v, step)| compute(m, st, w, v as usize, step as usize),
+            )
+            .collect_into_vec(results);
+    } else {
+        let mut w = lock(&workers[0]);
+        results.clear();
+        results.extend(wave.iter().map(|&(v, step)| compute(m, st, &mut w, v as usize, step as usize)));
+    }
+    for (&(v, step), what) in wave.iter().zip(results.drain(..)) {
+        apply(mesh, state, v as usize, step as usize, what)?;
+    }
+    Ok(())
+}
+
 /// What the sweep drivers run in: the piece of the mesh, the collective, the threads.
 pub(crate) struct Ctx<'a> {
     pub(crate) part: &'a Partition,
     coll: &'a mut dyn Collective,
     pool: Option<rayon::ThreadPool>,
-    /// [`block_span`] of the mesh, once needed.
-    block_span: Option<usize>,
+    /// [`bandwidth`] of the mesh, once needed.
+    bandwidth: Option<usize>,
 }
 
 /// One colour step: the colour and its vertices, in increasing local id.
@@ -313,11 +351,17 @@ impl Ctx<'_> {
         (0..n).map(|_| Mutex::new(init())).collect()
     }
 
-    /// Runs one sweep's colour `steps`: `compute(mesh, state, worker, v)` finds what vertex
-    /// v does (reading only its star and `state`), `apply(mesh, state, worker, v, step, what)`
-    /// applies it, with the worker that computed it (whose scratch, cleared at the start of
-    /// every step, may hold part of the result). Every vertex sees the applied moves of the
-    /// vertices of earlier steps that share a cell with it, and none of later steps.
+    /// Runs one sweep's colour `steps`: `compute(mesh, state, worker, v, step)` finds what
+    /// vertex v of step `step` does, `apply(mesh, state, v, step, what)` applies it. Every
+    /// vertex sees the applied moves of the vertices of earlier steps that share a cell with
+    /// it, and none of later steps.
+    ///
+    /// `compute` runs on any thread, at once with the vertices of its batch (see below): it
+    /// reads the mesh and the state of v's star, and it may write v's own entries of `state`
+    /// through atomics (those of v and of the cells of v's star), which no other vertex of
+    /// its batch reads (two vertices of a batch share no cell); later batches see them. The
+    /// drivers do everything there but the move of the coordinates, which `apply` makes
+    /// (after the batch, in order, on one thread).
     ///
     /// Three executions, the same result bit for bit. A vertex's outcome depends only on the
     /// states of the vertices that share a cell with it, and in each of them those of earlier
@@ -337,89 +381,96 @@ impl Ctx<'_> {
         steps: &[Step],
         state: &mut S,
         workers: &[Mutex<W>],
-        compute: impl Fn(&Mesh, &S, &mut W, usize) -> T + Sync + Send,
-        mut apply: impl FnMut(&mut Mesh, &mut S, &mut W, usize, usize, T) -> Result<()>,
+        compute: impl Fn(&Mesh, &S, &mut W, usize, usize) -> T + Sync + Send,
+        mut apply: impl FnMut(&mut Mesh, &mut S, usize, usize, T) -> Result<()> + Send,
         mut after_exchange: impl FnMut(&Mesh, &mut S, usize, &[u32]),
     ) -> Result<()>
     where
-        S: Sync,
-        W: Send + Scratch,
+        S: Sync + Send,
+        W: Send,
         T: Send,
     {
         if self.pool.is_none() && self.coll.is_single() {
             let mut w = lock(&workers[0]);
             for (v, step) in dependency_order(mesh, steps) {
-                w.reset();
-                let what = compute(mesh, state, &mut w, v);
-                apply(mesh, state, &mut w, v, step, what)?;
+                let what = compute(mesh, state, &mut w, v, step);
+                apply(mesh, state, v, step, what)?;
             }
             return Ok(());
         }
         if self.coll.is_single() {
             // Threads of one process: waves of independent vertices that sweep the mesh in
-            // vertex order (see [`waves`]).
-            let span = *self.block_span.get_or_insert_with(|| block_span(mesh, WAVE_BLOCK));
-            for wave in waves(steps, WAVE_BLOCK, span, mesh.n_vertices()) {
-                self.run_batch(mesh, state, workers, &wave, &compute, &mut apply)?;
-            }
-            return Ok(());
+            // vertex order (see [`waves`]), the whole sweep on the pool's threads (one of
+            // them applies each wave's moves while the others wait for the next).
+            let bw = *self.bandwidth.get_or_insert_with(|| bandwidth(mesh));
+            let n_in: usize = steps.iter().map(|(_, vs)| vs.len()).sum();
+            let block = WAVE_BLOCK * (mesh.n_vertices() / n_in.max(1)).max(1);
+            let span = bw.div_ceil(block);
+            let ws = waves(steps, block, span, mesh.n_vertices());
+            let pool = self.pool.as_ref().expect("threads without a pool");
+            return pool.install(|| {
+                let mut results = Vec::new();
+                for wave in &ws {
+                    run_wave(mesh, state, workers, wave, &compute, &mut apply, &mut results)?;
+                }
+                Ok(())
+            });
         }
         let mut changed = Vec::new();
         for (step, (colour, verts)) in steps.iter().enumerate() {
             let batch: Vec<(u32, u32)> = verts.iter().map(|&v| (v, step as u32)).collect();
-            self.run_batch(mesh, state, workers, &batch, &compute, &mut apply)?;
+            let mut results = Vec::new();
+            match &self.pool {
+                Some(pool) => pool
+                    .install(|| run_wave(mesh, state, workers, &batch, &compute, &mut apply, &mut results))?,
+                None => run_wave(mesh, state, workers, &batch, &compute, &mut apply, &mut results)?,
+            }
             self.exchange_positions(mesh, *colour, &mut changed)?;
             after_exchange(mesh, state, step, &changed);
         }
         Ok(())
     }
 
-    /// One batch of independent vertices (no two share a cell; each with its step): computed
-    /// in parallel from the same state, then applied in order.
-    fn run_batch<S, W, T>(
+    /// `out` becomes the `Some` values of `f` over `items`, in order: on the run's threads
+    /// for long lists, in place on one thread (the same values either way).
+    pub(crate) fn filter_map_into<I: Sync, U: Send>(
         &self,
-        mesh: &mut Mesh,
-        state: &mut S,
-        workers: &[Mutex<W>],
-        batch: &[(u32, u32)],
-        compute: &(impl Fn(&Mesh, &S, &mut W, usize) -> T + Sync + Send),
-        apply: &mut impl FnMut(&mut Mesh, &mut S, &mut W, usize, usize, T) -> Result<()>,
-    ) -> Result<()>
-    where
-        S: Sync,
-        W: Send + Scratch,
-        T: Send,
-    {
-        workers.iter().for_each(|w| lock(w).reset());
-        let results: Vec<(usize, T)> = match &self.pool {
-            Some(pool) if batch.len() > 1 => {
-                let n = pool.current_num_threads();
-                let chunk = (batch.len() / (8 * n)).clamp(4, 512);
-                let st: &S = state;
-                let m: &Mesh = mesh;
-                pool.install(|| {
-                    batch
-                        .par_chunks(chunk)
+        items: &[I],
+        f: impl Fn(&I) -> Option<U> + Sync + Send,
+        out: &mut Vec<U>,
+    ) {
+        out.clear();
+        match &self.pool {
+            Some(pool) if items.len() >= PAR_MIN => {
+                pool.install(|| out.par_extend(items.par_iter().with_min_len(PAR_MIN / 2).filter_map(f)))
+            }
+            _ => out.extend(items.iter().filter_map(f)),
+        }
+    }
+
+    /// The `k`-th smallest (from 1) of this process's `keys` (1 ≤ k ≤ their number): each
+    /// thread's share selects its k smallest, then the union of those its k-th.
+    fn kth_smallest_here(&self, keys: &[u128], k: usize) -> u128 {
+        let select = |mut v: Vec<u128>| *v.select_nth_unstable(k - 1).1;
+        match &self.pool {
+            Some(pool) if keys.len() >= PAR_MIN => {
+                let part = keys.len().div_ceil(pool.current_num_threads());
+                let cands: Vec<u128> = pool.install(|| {
+                    keys.par_chunks(part)
                         .flat_map_iter(|ch| {
-                            let i = rayon::current_thread_index().unwrap_or(0) % workers.len();
-                            let mut w = lock(&workers[i]);
-                            ch.iter()
-                                .map(|&(v, _)| (i, compute(m, st, &mut w, v as usize)))
-                                .collect::<Vec<_>>()
+                            let mut v = ch.to_vec();
+                            if k < v.len() {
+                                v.select_nth_unstable(k - 1);
+                                v.truncate(k);
+                            }
+                            v
                         })
                         .collect()
-                })
+                });
+                select(cands)
             }
-            _ => {
-                let mut w = lock(&workers[0]);
-                batch.iter().map(|&(v, _)| (0, compute(mesh, state, &mut w, v as usize))).collect()
-            }
-        };
-        let mut guards: Vec<_> = workers.iter().map(lock).collect();
-        for (&(v, step), (i, what)) in batch.iter().zip(results) {
-            apply(mesh, state, &mut guards[i], v as usize, step as usize, what)?;
+            _ => select(keys.to_vec()),
         }
-        Ok(())
     }
 
     /// The global maximum of `x`.
@@ -536,10 +587,19 @@ impl Ctx<'_> {
         n_head: u64,
     ) -> Result<Vec<Step>> {
         let gid = &self.part.global_ids;
-        let keys: Vec<u128> = scored.iter().map(|&(v, t)| rank_key(t, gid[v])).collect();
+        let mut keys: Vec<u128> = Vec::new();
+        self.filter_map_into(scored, |&(v, t)| Some(rank_key(t, gid[v])), &mut keys);
         let n_scored = self.sum(scored.len() as u64)?;
-        let visit_cut = if n_visit < n_scored { kth_key(&keys, n_visit, self.coll)? } else { u128::MAX };
-        let head_cut = kth_key(&keys, n_head.max(1), self.coll)?;
+        let single = self.coll.is_single();
+        let mut kth = |k: u64| -> Result<u128> {
+            if single {
+                Ok(self.kth_smallest_here(&keys, k as usize))
+            } else {
+                kth_key(&keys, k, self.coll)
+            }
+        };
+        let visit_cut = if n_visit < n_scored { kth(n_visit)? } else { u128::MAX };
+        let head_cut = if n_head >= n_visit { visit_cut } else { kth(n_head.max(1))? };
         let k = self.part.colouring.n_colours;
         // Buckets 0..k: the head's colours; k..2k: the rest's.
         let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); 2 * k];
