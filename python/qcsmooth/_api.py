@@ -487,13 +487,18 @@ def smooth_mesh(
         new, report = _smooth_split(pts, split, mask, fixed, **kwargs)
         return _pyvista.with_points(mesh, new), report
 
-    import meshio
-
     pts = _mesh_points(mesh)
     split = split_blocks(mesh.cells)
     mask = fixed_vertices(mesh)
     new, report = _smooth_split(pts, split, mask, fixed, **kwargs)
-    out = meshio.Mesh(
+    return with_points(mesh, new), report
+
+
+def with_points(mesh: Any, new: np.ndarray) -> Any:
+    """A :class:`meshio.Mesh` like ``mesh`` (cells, data and sets copied) with the points ``new``."""
+    import meshio
+
+    return meshio.Mesh(
         new,
         [meshio.CellBlock(b.type, np.asarray(b.data)) for b in mesh.cells],
         point_data=dict(mesh.point_data),
@@ -502,7 +507,6 @@ def smooth_mesh(
         point_sets=dict(getattr(mesh, "point_sets", {}) or {}),
         cell_sets={k: list(v) for k, v in (getattr(mesh, "cell_sets", {}) or {}).items()},
     )
-    return out, report
 
 
 def quality_mesh(mesh: Any) -> QualityReport:

@@ -421,7 +421,7 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
     """:func:`qcsmooth.distributed.smooth_file` for ``.pvtu`` sets (collective)."""
     from ..io import write_mesh
     from .comm import MpiComm
-    from .run import DistributedResult, _Interrupt, check_options, check_threads, collective, local_mesh, run_piece
+    from .run import DistributedResult, _Interrupt, check_options, collective, local_mesh, piece_options, run_piece
 
     rank, size = comm.Get_rank(), comm.Get_size()
     t0 = time.perf_counter()
@@ -450,11 +450,7 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
                     f"{n_inv} cell(s) of the set are inverted relative to their neighbours; with inverted cells, "
                     "smooth the mesh as one file (the pieces could orient their parts differently)")
         pycomm = MpiComm(comm, piece.plans, piece.all_plan)
-        kw: Dict[str, Any] = dict(method=m, measure=measure, criterion=crit, sweeps=int(sweeps), tol=float(tol),
-                                  only_below=only_below, boundary=boundary, surface_tolerance=st,
-                                  threads=check_threads(threads))
-        if seed is not None:
-            kw["seed"] = int(seed)
+        kw = piece_options(m, measure, crit, sweeps, tol, only_below, boundary, st, threads, seed)
         t1 = time.perf_counter()
         with collective(comm):
             raw = run_piece(comm, piece, lmesh, pycomm, stop, progress, **kw)

@@ -151,6 +151,19 @@ def check_threads(threads: Optional[int]) -> int:
     return int(threads)
 
 
+def piece_options(method: str, measure: Optional[str], criterion: Any, sweeps: int, tol: float,
+                  only_below: Optional[float], boundary: str, surface_tolerance: Optional[float],
+                  threads: Optional[int], seed: Optional[int]) -> Dict[str, Any]:
+    """The keyword options of a piece's run (:func:`run_piece`), in the core's types."""
+    kw: Dict[str, Any] = dict(method=method, measure=measure, criterion=criterion, sweeps=int(sweeps),
+                              tol=float(tol), only_below=only_below, boundary=boundary,
+                              surface_tolerance=None if surface_tolerance is None else float(surface_tolerance),
+                              threads=check_threads(threads))
+    if seed is not None:
+        kw["seed"] = int(seed)
+    return kw
+
+
 def prepare(mesh: Any, extra_fixed: Optional[np.ndarray], allow_inverted: bool, **opts: Any) -> Setup:
     """Rank 0: what :func:`qcsmooth.smooth_mesh` decides before it calls the core, on the whole
     mesh (kinds, fixed vertices, validation, orientation, the plane frame)."""
@@ -319,12 +332,8 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
         with collective(comm):
             lmesh = local_mesh(piece, allow_inverted)
         pycomm = MpiComm(comm, piece.plans, piece.all_plan)
-        kw: Dict[str, Any] = dict(method=head[0], measure=measure, criterion=head[1], sweeps=int(sweeps),
-                                  tol=float(tol), only_below=only_below, boundary=boundary,
-                                  surface_tolerance=None if surface_tolerance is None else float(surface_tolerance),
-                                  threads=check_threads(threads))
-        if seed is not None:
-            kw["seed"] = int(seed)
+        kw = piece_options(head[0], measure, head[1], sweeps, tol, only_below, boundary, surface_tolerance,
+                           threads, seed)
         t1 = time.perf_counter()
         with collective(comm):
             raw = run_piece(comm, piece, lmesh, pycomm, stop, progress, **kw)
@@ -357,17 +366,7 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
 
 def output_mesh(mesh: Any, new: np.ndarray) -> Any:
     """The input mesh with new points, data and cells unchanged (as :func:`qcsmooth.smooth_mesh`)."""
-    import meshio
-
-    return meshio.Mesh(
-        new,
-        [meshio.CellBlock(b.type, np.asarray(b.data)) for b in mesh.cells],
-        point_data=dict(mesh.point_data),
-        cell_data={k: list(v) for k, v in mesh.cell_data.items()},
-        field_data=dict(mesh.field_data),
-        point_sets=dict(getattr(mesh, "point_sets", {}) or {}),
-        cell_sets={k: list(v) for k, v in (getattr(mesh, "cell_sets", {}) or {}).items()},
-    )
+    return _api.with_points(mesh, new)
 
 
 def make_report(setup: Setup, raw: Dict[str, Any], new: np.ndarray, on_margin: List[int],

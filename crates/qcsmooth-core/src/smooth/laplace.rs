@@ -323,11 +323,9 @@ fn run_coloured(
             report.stop = StopReason::Converged;
             break;
         }
-        if let Some(StopReason::Stalled) = rule.after_sweep(max_move, badness(worst)) {
-            if stall {
-                report.stop = StopReason::Stalled;
-                break;
-            }
+        if stall && rule.after_sweep(max_move, badness(worst)) == Some(StopReason::Stalled) {
+            report.stop = StopReason::Stalled;
+            break;
         }
     }
     Ok(report)
@@ -371,30 +369,20 @@ pub fn smart_laplace_sweep(mesh: &mut Mesh, m: Measure, only_below: Option<f64>)
 
 /// Smart Laplacian smoothing under the measure of [`judged_measure`].
 pub fn smart_laplace(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress) -> Result<SmoothReport> {
-    super::with_whole(mesh, opts, |mesh, ctx| smart_laplace_in(mesh, opts, ctx, progress))
+    super::with_whole(mesh, opts, |mesh, ctx| smart_laplace_in(mesh, opts, false, ctx, progress))
 }
 
-/// [`smart_laplace`] on a piece of a mesh.
+/// [`smart_laplace`] on a piece of a mesh. With `stall` (the smart-Laplacian phase of
+/// [`super::optimal::combined`]) the sweeps also end when the mesh's worst measure has
+/// stalled: the optimal phase after it decides the worst elements, and further
+/// smart-Laplacian sweeps would only polish the others, at the cost of a sweep each.
 pub(crate) fn smart_laplace_in(
     mesh: &mut Mesh,
     opts: &SmoothOptions,
+    stall: bool,
     ctx: &mut Ctx<'_>,
     progress: &mut Progress,
 ) -> Result<SmoothReport> {
     let m = judged_measure(mesh, opts)?;
-    run_coloured(mesh, opts, m, true, false, ctx, progress)
-}
-
-/// The smart-Laplacian phase of [`super::optimal::combined`]: [`smart_laplace_in`] that also
-/// ends when the mesh's worst measure has stalled. The optimal phase after it decides the worst
-/// elements; further smart-Laplacian sweeps would only polish the others, at the cost of a
-/// sweep each.
-pub(crate) fn smart_laplace_start_in(
-    mesh: &mut Mesh,
-    opts: &SmoothOptions,
-    ctx: &mut Ctx<'_>,
-    progress: &mut Progress,
-) -> Result<SmoothReport> {
-    let m = judged_measure(mesh, opts)?;
-    run_coloured(mesh, opts, m, true, true, ctx, progress)
+    run_coloured(mesh, opts, m, true, stall, ctx, progress)
 }

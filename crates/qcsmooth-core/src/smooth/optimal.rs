@@ -448,7 +448,7 @@ pub(crate) fn combined_in(
         return total_edge_length_run(mesh, &spec, opts, ctx, progress);
     }
     let worst_before = ctx.worst_report(mesh, &spec)?;
-    let lap = super::laplace::smart_laplace_start_in(mesh, opts, ctx, progress)?;
+    let lap = super::laplace::smart_laplace_in(mesh, opts, true, ctx, progress)?;
     let mut rep =
         run(mesh, &spec, opts, ctx, progress, Selection::Worst(COMBINED_WORST_FRACTION), lap.sweeps.len())?;
     let mut sweeps = lap.sweeps;
