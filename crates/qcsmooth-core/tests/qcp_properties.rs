@@ -5,7 +5,7 @@
 //!
 //! Properties: `certificate_verifies` (the production driver ends Optimal and `verify` accepts
 //! its certificate), `drivers_agree` (reference driver to 1e-9, descent to DESCENT_AGREEMENT,
-//! never better than the certified optimum), `optimum_beats_sampling` (no dense random sample
+//! sequential linear programming to SLP_AGREEMENT, never better than the certified optimum), `optimum_beats_sampling` (no dense random sample
 //! of the feasible region is better than t*), `deterministic` (bit-identical repeats).
 #![allow(clippy::needless_range_loop)]
 
@@ -15,6 +15,7 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use qcp_common::*;
 use qcsmooth_core::qcp::descent::DESCENT_AGREEMENT;
+use qcsmooth_core::qcp::slp::SLP_AGREEMENT;
 use qcsmooth_core::qcp::*;
 
 fn config(cases: u32, seed: u64) -> Config {
@@ -134,6 +135,11 @@ fn check_agree<const D: usize, F: Family<D>>(p: &Prog<D, F>, seed: u64) -> Resul
     );
     prop_assert!(d.t - s.t <= DESCENT_AGREEMENT * sc, "descent {} vs solve {}", d.t, s.t);
     prop_assert!(d.t >= s.t - 1e-9 * sc, "descent {} beats the certified optimum {}", d.t, s.t);
+    // sequential linear programming: a local method, so at the global optimum here
+    let l = solve_slp(&p.f, &p.h, p.x0, &SlpOptions::default());
+    prop_assert!(p.h.iter().all(|h| h.violation(&l.x) <= 0.0), "slp left the halfspaces");
+    prop_assert!(l.t - s.t <= SLP_AGREEMENT * sc, "slp {} vs solve {}", l.t, s.t);
+    prop_assert!(l.t >= s.t - 1e-9 * sc, "slp {} beats the certified optimum {}", l.t, s.t);
     Ok(())
 }
 

@@ -17,6 +17,10 @@
 //!   by Freitag, Jones and Plassmann: steepest descent on the max of the epsilon-active
 //!   functions. Slower, independent of the combinatorics, an oracle for the tests; it is also
 //!   the first stage of the basis computation's fallback.
+//! - [`solve_slp`]: sequential linear programming in a trust region, a local method for
+//!   families that are not quasi-convex (the local criteria); on quasi-convex programs it
+//!   reaches the global optimum to [`slp::SLP_AGREEMENT`], without the drivers' certificate
+//!   guarantee.
 //!
 //! Every result carries a [`Solution`] certificate (x*, t*, basis, lambda, mu) that
 //! [`verify`] checks without trusting the combinatorics.
@@ -64,6 +68,7 @@ pub mod family;
 pub mod lifting;
 pub mod lp_type;
 mod minnorm;
+pub mod slp;
 mod small;
 
 pub use basis::Workspace;
@@ -75,6 +80,7 @@ pub use lifting::{
     crossing_point_at, solve_lifted, verify_lifted, Level, LiftWorkspace, LiftedCertificate, LiftedFamily,
 };
 pub use lp_type::{solve, solve_into, solve_reference, SolveOptions};
+pub use slp::{solve_slp, solve_slp_in, SlpOptions, SlpWorkspace};
 
 /// Largest supported dimension d (fixed-size storage: bases of at most d+1 members, KKT
 /// systems of at most 2d+2 unknowns).

@@ -45,10 +45,10 @@
 //!
 //! The tests sample, for every criterion, two kernel points whose midpoint is worse than both.
 //!
-//! So these programs are not LP-type: their stars are placed by the primal method
-//! ([`crate::qcp::solve_descent`]'s nonsmooth active-set descent on the max of the pieces, with a
-//! line search that never leaves the shrunk kernel), from several starts, the best result
-//! winning ([`solve_local`]); no certificate of global optimality, and placements are
+//! So these programs are not LP-type: their stars are placed by a local method on the max of
+//! the pieces inside the shrunk kernel, sequential linear programming in a trust region
+//! ([`crate::qcp::solve_slp`]), from several starts, the best result winning
+//! ([`solve_local`]); no certificate of global optimality, and placements are
 //! flagged `local`. The exact acceptance test (valid star, worst not rising, by the
 //! mesh-level [`cell_badness`] written here from [`crate::quality`]'s closed forms) is the same
 //! as for every placement.
@@ -63,11 +63,12 @@
 //! 3. A few deterministic points inside the kernel: the centroid of the link (when inside)
 //!    and the midpoints of the segments from the current position to the other starts.
 //!
-//! The descent runs from the two best starts by the program's objective
-//! ([`LOCAL_DESCENTS`]), at most [`LOCAL_ITERS`] iterations each, to the activity threshold
-//! [`LOCAL_EPS`]: on the random stars of `examples/local_surrogate.rs` descending from all six
-//! starts, 100 iterations each to 1e-10, gave the same mean objective to six digits at about
-//! seven times the cost.
+//! The method runs from the two best starts by the program's objective ([`LOCAL_DESCENTS`]),
+//! at most [`LOCAL_ITERS`] LP solves each, until the predicted decrease is below
+//! [`LOCAL_EPS`]. On the stars of `examples/local_methods.rs` it reaches the same mean
+//! objectives as the steepest descent it replaced ([`crate::qcp::solve_descent`], from the
+//! same starts) at about half its cost, and as a reference of long descents polished by it
+//! from all six starts at a sixth; the figures are in that example's header.
 
 use super::pieces::{NormTerm, Shape, SpatialPiece, SpatialRole};
 use super::program::SimplexProgram;
@@ -590,12 +591,13 @@ pub fn surrogate_terms(terms: &[(Criterion, f64)], dim: usize, out: &mut Vec<(Cr
     }
 }
 
-/// Iteration cap of each local descent (see [`solve_local`]).
+/// LP-solve cap of each local run (see [`solve_local`]); the runs on the stars of
+/// `examples/local_methods.rs` take 4 to 20.
 pub const LOCAL_ITERS: usize = 40;
 
-/// Smallest activity threshold of each local descent (relative, see
-/// [`qcp::DescentOptions::eps_min`]): a local optimum to about this accuracy is all the
-/// acceptance test needs.
+/// Each local run stops when its LP predicts a decrease below this (relative to 1 + |t|, see
+/// [`qcp::SlpOptions::tol`]): a local optimum to about this accuracy is all the acceptance
+/// test needs.
 pub const LOCAL_EPS: f64 = 1e-7;
 
 /// The starts of [`solve_local`] (at most 6; the first is the current position x = 0): the
@@ -624,43 +626,70 @@ pub fn local_starts<const D: usize>(
     starts
 }
 
-/// Minimises the local program `prog` (non-quasi-convex pieces) by the primal descent from
-/// [`local_starts`], keeping the lowest objective ([`solve_local_from`]). Deterministic. The
-/// result is marked [`Status::Approximate`]: a local optimum, never certified.
+/// Minimises the local program `prog` (non-quasi-convex pieces) by sequential linear
+/// programming from [`local_starts`], keeping the lowest objective ([`solve_local_from`]).
+/// Deterministic. The result is marked [`Status::Approximate`]: a local optimum, never
+/// certified.
 pub fn solve_local<const D: usize>(
     prog: &SimplexProgram<D>,
     y_surrogate: Option<[f64; D]>,
 ) -> qcp::Solution<D> {
-    solve_local_from(prog, &local_starts(prog, y_surrogate), LOCAL_DESCENTS)
+    let mut out = qcp::Solution::empty([0.0; D]);
+    solve_local_in(&mut qcp::SlpWorkspace::default(), prog, y_surrogate, &mut out);
+    out
+}
+
+/// [`solve_local`] with reused storage, into `out`.
+pub fn solve_local_in<const D: usize>(
+    ws: &mut qcp::SlpWorkspace<D>,
+    prog: &SimplexProgram<D>,
+    y_surrogate: Option<[f64; D]>,
+    out: &mut qcp::Solution<D>,
+) {
+    solve_local_from_in(ws, prog, &local_starts(prog, y_surrogate), LOCAL_DESCENTS, out)
 }
 
 /// How many of the starts, the best first by the program's objective, [`solve_local`]
-/// descends from.
+/// runs from.
 pub const LOCAL_DESCENTS: usize = 2;
 
-/// The primal descent from the `descents` best of `starts` (by the program's objective, ties
-/// to the earlier start), the lowest result winning (ties to the earlier descent).
+/// The local method from the `descents` best of `starts` (by the program's objective, ties
+/// to the earlier start), the lowest result winning (ties to the earlier run).
 pub fn solve_local_from<const D: usize>(
     prog: &SimplexProgram<D>,
     starts: &[[f64; D]],
     descents: usize,
 ) -> qcp::Solution<D> {
+    let mut out = qcp::Solution::empty([0.0; D]);
+    solve_local_from_in(&mut qcp::SlpWorkspace::default(), prog, starts, descents, &mut out);
+    out
+}
+
+/// [`solve_local_from`] with reused storage, into `out`.
+pub fn solve_local_from_in<const D: usize>(
+    ws: &mut qcp::SlpWorkspace<D>,
+    prog: &SimplexProgram<D>,
+    starts: &[[f64; D]],
+    descents: usize,
+    out: &mut qcp::Solution<D>,
+) {
     let mut order: Vec<(f64, usize)> =
         starts.iter().enumerate().map(|(i, y)| (prog.objective(y), i)).collect();
     order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let opts = qcp::DescentOptions { max_iters: LOCAL_ITERS, eps_min: LOCAL_EPS };
-    let mut best: Option<(f64, qcp::Solution<D>)> = None;
+    let opts = qcp::SlpOptions { max_iters: LOCAL_ITERS, tol: LOCAL_EPS, ..Default::default() };
+    let mut best_t = f64::INFINITY;
+    let mut run = qcp::Solution::empty([0.0; D]);
+    *out = qcp::Solution::empty([0.0; D]);
     for &(_, i) in order.iter().take(descents.max(1)) {
-        let s = qcp::solve_descent(&prog.pieces, &prog.kernel, starts[i], &opts);
-        let t = prog.objective(&s.x);
-        if best.as_ref().is_none_or(|b| t < b.0) {
-            best = Some((t, s));
+        qcp::solve_slp_in(ws, &prog.pieces, &prog.kernel, starts[i], &opts, &mut run);
+        let t = prog.objective(&run.x);
+        if t < best_t {
+            best_t = t;
+            std::mem::swap(out, &mut run);
         }
     }
-    let (t, mut sol) = best.unwrap_or_else(|| (f64::INFINITY, qcp::Solution::empty([0.0; D])));
-    sol.t = t;
-    sol.status = Status::Approximate;
-    sol
+    out.t = best_t;
+    out.status = Status::Approximate;
 }
 
 impl<const D: usize> SpatialPiece<D> {

@@ -25,6 +25,8 @@ pub struct SpatialWorkspace<const D: usize> {
     /// The surrogate program of a local spec ([`super::local`]) and its terms.
     surrogate: SimplexProgram<D>,
     surrogate_terms: Vec<(Criterion, f64)>,
+    /// Storage of the local method.
+    slp: qcp::SlpWorkspace<D>,
 }
 
 impl<const D: usize> Default for SpatialWorkspace<D> {
@@ -37,6 +39,7 @@ impl<const D: usize> Default for SpatialWorkspace<D> {
             check_certificates: true,
             surrogate: SimplexProgram::default(),
             surrogate_terms: Vec::new(),
+            slp: qcp::SlpWorkspace::default(),
         }
     }
 }
@@ -177,24 +180,25 @@ pub fn place_simplex_vertex_in<const D: usize>(
     let x0 = [0.0; D];
     if out.local {
         // Not LP-type: the multi-start local method, one start the optimum of the
-        // quasi-convex surrogate program (solved by the LP-type driver, not certified: it is
-        // only a start).
+        // quasi-convex surrogate program (solved by the same local method, which reaches the
+        // global optimum of a quasi-convex program; not certified: it is only a start).
         super::local::surrogate_terms(spec.terms(), D, &mut ws.surrogate_terms);
         simplex_star_program_terms_into(mesh, v, spec, &ws.surrogate_terms, &mut ws.surrogate);
         let ys = if ws.surrogate.pieces.is_empty() {
             None
         } else {
-            qcp::solve_into(
-                &mut ws.qws,
+            let o = qcp::SlpOptions::default();
+            qcp::solve_slp_in(
+                &mut ws.slp,
                 &ws.surrogate.pieces,
                 &ws.surrogate.kernel,
                 x0,
-                &so,
+                &o,
                 &mut ws.solution,
             );
             Some(ws.solution.x)
         };
-        ws.solution = super::local::solve_local(&ws.prog, ys);
+        super::local::solve_local_in(&mut ws.slp, &ws.prog, ys, &mut ws.solution);
     }
     let prog = &ws.prog;
     match opts.solver {
