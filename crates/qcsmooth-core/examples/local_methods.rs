@@ -8,6 +8,24 @@
 //! relative (a reference of many long descents included).
 //!
 //! `cargo run --release --example local_methods -- [STARS]`
+//!
+//! Methods: `surrogate` (the `min-mean-ratio` surrogate by the LP-type driver) and
+//! `surrogate-slp` (by sequential LP), alone; `descent-2` and `slp-2` from the two best starts
+//! with the LP-type surrogate, `slp-sslp-2` with the SLP surrogate (what
+//! `criteria::spatial::local` runs), `slp-nosurrogate-2` without it, and `reference` (the long
+//! descent polished by SLP from all six starts).
+//!
+//! Measured with `-- 60` (60 icosahedral-20 stars, 30 icosahedral-80, 60 cube vertices; load
+//! average 2.7 on 2 cores): mean objectives of `slp-sslp-2` equal to `descent-2`'s to six
+//! digits on the icosahedral stars for all four criteria, and within 0.4% on the cube (higher
+//! for `min-dihedral`, `min-sine-dihedral` and `min-radius-ratio`, lower for `max-dihedral`),
+//! with the same share of best results (0.92 to 1.00; the radius ratio 0.98 against 0.92).
+//! Median us, `descent-2` → `slp-sslp-2` (icosahedral-20 / -80 / cube-24): min-dihedral
+//! 121 / 754 / 309 → 84 / 290 / 127; min-sine-dihedral 203 / 1468 / 543 → 130 / 531 / 219;
+//! max-dihedral 227 / 1100 / 471 → 109 / 405 / 181; min-radius-ratio 202 / 681 / 497 → 85 /
+//! 200 / 164. The surrogate by SLP 25 / 42 / 33 us against 35 / 85 / 56 by the LP-type
+//! driver, at the same objective. Without the surrogate start the cube's share drops to 0.90
+//! (min-dihedral, min-sine-dihedral).
 
 use std::time::Instant;
 

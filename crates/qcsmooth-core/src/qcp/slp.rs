@@ -91,7 +91,8 @@ fn chol_solve(g: &mut [[f64; NM]; NM], b: &mut [f64; NM], k: usize) -> bool {
         for p in 0..j {
             s -= g[j][p] * g[j][p];
         }
-        if !(s > 1e-24) {
+        // (unit rows: a pivot this small means a nearly dependent working set)
+        if !(s > 1e-12) {
             return false;
         }
         let l = s.sqrt();
@@ -194,7 +195,7 @@ fn lp_min_last<const D: usize>(rows: &[[f64; NM]], rhs: &[f64], z: &mut [f64; NM
         let mut block = usize::MAX;
         for (i, r) in rows.iter().enumerate() {
             let rate = dotn(r, &p, n);
-            if rate > 1e-12 * pn && !out.set[..k].contains(&i) {
+            if rate > 1e-9 * pn && !out.set[..k].contains(&i) {
                 let s = (rhs[i] - dotn(r, z, n)).max(0.0) / rate;
                 if s < alpha {
                     alpha = s;
@@ -213,6 +214,9 @@ fn lp_min_last<const D: usize>(rows: &[[f64; NM]], rhs: &[f64], z: &mut [f64; NM
     }
     out
 }
+
+/// How many saddles of the max one run steps off (`negative_curvature`).
+const MAX_ESCAPES: usize = 3;
 
 /// How many pieces, beyond the largest, the first LP round of an iteration takes (the
 /// largest values).
@@ -243,6 +247,54 @@ fn newton_step<const D: usize, F: Family<D>>(
     if k == 0 || m > super::small::MAXM || !act.iter().any(|a| matches!(a.0, Tag::Piece(_))) {
         return None;
     }
+    let h = lagrangian_hessian(fams, x, act)?;
+    let mut a = [0.0; super::small::MAXM * super::small::MAXM];
+    let mut b = [0.0; super::small::MAXM];
+    for r in 0..D {
+        for c in 0..D {
+            a[r * m + c] = h[r][c];
+        }
+    }
+    for (i, &(tag, _)) in act.iter().enumerate() {
+        let col = D + 1 + i;
+        let row = D + 1 + i;
+        let (g, rhs, piece) = match tag {
+            Tag::Piece(p) => (grads[p], fm - vals[p], true),
+            Tag::Wall(j) => (hs[j].a, (-hs[j].violation(x)).max(0.0), false),
+            Tag::Bound => return None,
+        };
+        for r in 0..D {
+            a[r * m + col] = g[r];
+            a[row * m + r] = g[r];
+        }
+        if piece {
+            a[D * m + col] = 1.0;
+            a[row * m + D] = -1.0;
+        }
+        b[row] = rhs;
+    }
+    b[D] = 1.0;
+    let mut piv = [0usize; super::small::MAXM];
+    if !super::small::factor(&mut a[..m * m], m, &mut piv)
+        || !super::small::solve(&a[..m * m], m, &piv, &mut b)
+    {
+        return None;
+    }
+    if b[D + 1..m].iter().any(|&l| !(l >= -1e-12)) {
+        return None;
+    }
+    let mut d = [0.0; D];
+    d.copy_from_slice(&b[..D]);
+    (d.iter().all(|c| c.abs() <= radius)).then_some(d)
+}
+
+/// H = Σ λ_i ∇²q_i over the pieces of `act` (the families' Hessians, else central
+/// differences of their gradients); `None` where a difference leaves a domain.
+fn lagrangian_hessian<const D: usize, F: Family<D>>(
+    fams: &[F],
+    x: &[f64; D],
+    act: &[(Tag, f64)],
+) -> Option<[[f64; D]; D]> {
     let mut h = [[0.0; D]; D];
     for &(tag, lam) in act {
         let Tag::Piece(i) = tag else { continue };
@@ -283,44 +335,89 @@ fn newton_step<const D: usize, F: Family<D>>(
             }
         }
     }
-    let mut a = [0.0; super::small::MAXM * super::small::MAXM];
-    let mut b = [0.0; super::small::MAXM];
-    for r in 0..D {
-        for c in 0..D {
-            a[r * m + c] = h[r][c];
+    Some(h)
+}
+
+/// At a stationary point whose active set (`act`) fixes fewer than D directions, the max is
+/// flat to first order along the others (the active pieces change alike, the tight walls not
+/// at all); where the pieces are not convex it may fall along one of them to second order (a
+/// saddle of the max, which no first-order method leaves). Returns the direction of most
+/// negative curvature of H = Σ λ_i ∇²q_i in that subspace among its basis vectors and their
+/// pairwise sums and differences (unit length), when that curvature is negative.
+fn negative_curvature<const D: usize, F: Family<D>>(
+    fams: &[F],
+    hs: &[Halfspace<D>],
+    x: &[f64; D],
+    grads: &[[f64; D]],
+    act: &[(Tag, f64)],
+) -> Option<[f64; D]> {
+    // the directions the active set fixes: differences of active gradients, tight walls
+    let mut fixed: Vec<[f64; D]> = Vec::new();
+    let mut g0: Option<[f64; D]> = None;
+    for &(tag, _) in act {
+        match tag {
+            Tag::Piece(i) => match g0 {
+                None => g0 = Some(grads[i]),
+                Some(g) => fixed.push(std::array::from_fn(|c| grads[i][c] - g[c])),
+            },
+            Tag::Wall(j) => fixed.push(hs[j].a),
+            Tag::Bound => {}
         }
     }
-    for (i, &(tag, _)) in act.iter().enumerate() {
-        let col = D + 1 + i;
-        let row = D + 1 + i;
-        let (g, rhs, piece) = match tag {
-            Tag::Piece(p) => (grads[p], fm - vals[p], true),
-            Tag::Wall(j) => (hs[j].a, (-hs[j].violation(x)).max(0.0), false),
-            Tag::Bound => return None,
-        };
+    // orthonormal basis of the fixed directions, then of the rest (Gram–Schmidt)
+    let mut basis: Vec<[f64; D]> = Vec::new();
+    let mut free: Vec<[f64; D]> = Vec::new();
+    let unit = |k: usize| -> [f64; D] { std::array::from_fn(|c| if c == k { 1.0 } else { 0.0 }) };
+    for (n, v) in fixed.iter().copied().chain((0..D).map(unit)).enumerate() {
+        let mut u = v;
+        for b in &basis {
+            let p = crate::geom::dot(u, *b);
+            for c in 0..D {
+                u[c] -= p * b[c];
+            }
+        }
+        let nu = crate::geom::norm(u);
+        let scale = crate::geom::norm(v);
+        if nu > 1e-8 * scale.max(1e-300) {
+            let u = u.map(|c| c / nu);
+            basis.push(u);
+            if n >= fixed.len() {
+                free.push(u);
+            }
+        }
+    }
+    if free.is_empty() {
+        return None;
+    }
+    let h = lagrangian_hessian(fams, x, act)?;
+    let curv = |u: &[f64; D]| {
+        let mut s = 0.0;
         for r in 0..D {
-            a[r * m + col] = g[r];
-            a[row * m + r] = g[r];
+            for c in 0..D {
+                s += u[r] * h[r][c] * u[c];
+            }
         }
-        if piece {
-            a[D * m + col] = 1.0;
-            a[row * m + D] = -1.0;
+        s
+    };
+    let mut best: Option<(f64, [f64; D])> = None;
+    let mut consider = |u: [f64; D]| {
+        let nu = crate::geom::norm(u);
+        if nu > 0.0 {
+            let u = u.map(|c| c / nu);
+            let k = curv(&u);
+            if best.is_none_or(|b| k < b.0) {
+                best = Some((k, u));
+            }
         }
-        b[row] = rhs;
+    };
+    for i in 0..free.len() {
+        consider(free[i]);
+        for j in i + 1..free.len() {
+            consider(std::array::from_fn(|c| free[i][c] + free[j][c]));
+            consider(std::array::from_fn(|c| free[i][c] - free[j][c]));
+        }
     }
-    b[D] = 1.0;
-    let mut piv = [0usize; super::small::MAXM];
-    if !super::small::factor(&mut a[..m * m], m, &mut piv)
-        || !super::small::solve(&a[..m * m], m, &piv, &mut b)
-    {
-        return None;
-    }
-    if b[D + 1..m].iter().any(|&l| !(l >= -1e-12)) {
-        return None;
-    }
-    let mut d = [0.0; D];
-    d.copy_from_slice(&b[..D]);
-    (d.iter().all(|c| c.abs() <= radius)).then_some(d)
+    best.filter(|b| b.0 < 0.0).map(|b| b.1)
 }
 
 /// Moves x back inside the halfspaces it leaves by rounding (a step along a tight wall):
@@ -412,6 +509,7 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
     let mut support = LpOut { set: [0; NM], lam: [0.0; NM], k: 0, optimal: false };
     let mut support_tags = [Tag::Bound; NM];
     let mut stationary = false;
+    let mut escapes = 0;
     while sol.basis_calls < opts.max_iters {
         sol.basis_calls += 1;
         // The LP by rounds: first over the start piece (a largest one), the FIRST_ROWS pieces
@@ -520,7 +618,57 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
         for i in 0..lp.k {
             support.lam[i] /= scale[lp.set[i]];
         }
-        if !(pred > opts.tol * (1.0 + fm.abs())) {
+        if !(pred >= 0.0) {
+            // (the LP went wrong by rounding: a smaller box is a better-conditioned LP)
+            delta *= 0.25;
+            if !(delta > 1e-13) {
+                break;
+            }
+            continue;
+        }
+        if pred <= opts.tol * (1.0 + fm.abs()) {
+            // Stationary. Where the active set leaves directions free and the max curves
+            // down along one (a saddle), step along it, both ways, and go on from the
+            // better point when it is lower.
+            if lp.optimal && escapes < MAX_ESCAPES {
+                let act: Vec<(Tag, f64)> = (0..lp.k)
+                    .map(|i| (support_tags[i], support.lam[i]))
+                    .filter(|a| a.0 != Tag::Bound)
+                    .collect();
+                if let Some(u) = negative_curvature(families, halfspaces, &x, grads, &act) {
+                    escapes += 1;
+                    let mut found = None;
+                    let mut h = opts.radius;
+                    while found.is_none() && h > 1e-4 * opts.radius {
+                        for sgn in [1.0, -1.0] {
+                            let mut xe = x;
+                            for c in 0..D {
+                                xe[c] += sgn * h * u[c];
+                            }
+                            if pull_inside(halfspaces, &mut xe) {
+                                if let Some(m) = eval_all(families, &xe, tvals, tgrads) {
+                                    if m < fm - opts.tol * (1.0 + fm.abs())
+                                        && found.as_ref().is_none_or(|f: &(f64, [f64; D])| m < f.0)
+                                    {
+                                        found = Some((m, xe));
+                                    }
+                                }
+                            }
+                        }
+                        h *= 0.25;
+                    }
+                    if let Some((m, xe)) = found {
+                        if eval_all(families, &xe, vals, grads).is_some() {
+                            x = xe;
+                            fm = m;
+                            sol.pivots += 1;
+                            delta = delta.max(h * 4.0).min(opts.radius_max);
+                            continue;
+                        }
+                        let _ = eval_all(families, &x, vals, grads);
+                    }
+                }
+            }
             stationary = lp.optimal;
             break;
         }

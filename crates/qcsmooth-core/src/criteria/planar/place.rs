@@ -39,10 +39,9 @@ use crate::mesh::Mesh;
 use crate::qcp::{self, Family, FamilyKind, Status};
 use crate::{Error, Result};
 
-/// Iteration cap of the local descent for non-quasi-convex programs. Measured on 100 random
-/// stars (`examples/local_iters.rs`): the mean result of `min-angle + max-angle` is the same
-/// to 1e-9 with caps of 200 and 20 000, at 0.3 ms against 28 ms per solve (the descent stalls
-/// at kinks long before the larger cap).
+/// Iteration cap (LP solves of [`qcp::solve_slp`]) of the local method for non-quasi-convex
+/// planar and quad programs; it is seldom reached (each step solves a small LP, and the method
+/// stops when that LP predicts no decrease).
 pub const LOCAL_DESCENT_ITERS: usize = 200;
 
 pub use crate::criteria::placement::{PlaceOptions, PlacementStatus, Solver, STAY_TOL};
@@ -637,10 +636,10 @@ fn place_vertex_with_hint(
     let exact = opts.solver == Solver::LpType;
     solved_by_at(mesh, v, spec, ws, t_before, exact, |prog, local, sol| {
         if local {
-            // Not an LP-type problem: only a local method applies (the descent's certificate
-            // is a local stationarity statement at best, so it is not reported as verified).
-            let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
-            *sol = qcp::solve_descent(&prog.pieces, &prog.kernel, [0.0, 0.0], &o)
+            // Not an LP-type problem: only a local method applies (its certificate is a local
+            // stationarity statement at best, so it is not reported as verified).
+            let o = qcp::SlpOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
+            *sol = qcp::solve_slp(&prog.pieces, &prog.kernel, [0.0, 0.0], &o)
         } else if circles_declined {
             // The circle solver has just declined this very program: straight to the general one.
             *hint = SupportHint::default();

@@ -283,8 +283,8 @@ fn place_quad_vertex_at(
         ws.solution = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &o);
     } else if local {
         solver = QuadSolver::Local;
-        let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
-        ws.solution = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &o);
+        let o = qcp::SlpOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
+        ws.solution = qcp::solve_slp(&prog.pieces, &prog.kernel, x0, &o);
     } else {
         if opts.solver == Solver::LpType && !prog.pieces.is_empty() {
             let squared = distance_terms(spec);
