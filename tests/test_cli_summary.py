@@ -130,7 +130,7 @@ def test_json_mixture_and_non_quasi_convex(run_cli, tri_src, tmp_path):
     assert data["higher_is_better"] is False and data["unit"] == "deg"
     assert data["worst_after"] == pytest.approx(
         qcsmooth.quality_mesh(meshio.read(tmp_path / "b.vtu")).stats["max-angle"].max, rel=1e-12)
-    # Mixed with a criterion whose regions are not circles: local descent.
+    # Mixed with a criterion whose regions are not circles: the local method.
     data, _ = _smooth_json(run_cli, tri_src, tmp_path / "c.vtu", "-m", "optimal", "-c", "max-angle,min-inradius",
                            "-s", "2")
     p = data["placements"]

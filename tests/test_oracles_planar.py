@@ -368,7 +368,7 @@ def test_non_quasi_convex_criteria(items):
     """max-angle and max-circumradius are not quasi-convex. Alone or mixed with circle criteria
     they are solved exactly by the lifting: certified, and never worse than dense sampling of
     the shrunk kernel refined by Nelder-Mead (computed here from the definitions). Mixed with
-    min-inradius they are placed by local descent, which must still only improve."""
+    min-inradius they are placed by the local method, which must still only improve."""
     from scipy.optimize import minimize
 
     exact = items in LIFTED

@@ -125,7 +125,7 @@ def placements(report: Any) -> Dict[str, Any]:
         out["note"] = "criterion not in this build's list: quasi-convexity unknown"
     elif lifted:
         out["note"] = ("the criterion is not quasi-convex; its programs are solved exactly by the lifting "
-                       "(Theorem 5), the approximate ones by local descent where the lifting could not decide")
+                       "(Theorem 5), the approximate ones by the local method where the lifting could not decide")
     return out
 
 

@@ -949,7 +949,7 @@ fn accept(
     let prog = &ws.prog;
     let sol = &ws.solution;
     let (here, t_before) = (out.x, out.t_before);
-    // (A lifted program that fell back to the local descent is an approximate solve: its
+    // (A lifted program that fell back to the local method is an approximate solve: its
     // spec promises global optima.)
     out.approximate = (!out.local && sol.status != Status::Optimal) || (out.local && spec.lifted());
     let t_opt = sol.t.max(prog.floor);
