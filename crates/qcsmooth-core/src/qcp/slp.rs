@@ -218,6 +218,37 @@ fn lp_min_last<const D: usize>(rows: &[[f64; NM]], rhs: &[f64], z: &mut [f64; NM
 /// How many saddles of the max one run steps off (`negative_curvature`).
 const MAX_ESCAPES: usize = 3;
 
+/// The steps tried along a direction of negative curvature, each both ways: the first trust
+/// radius, then an eighth of the last.
+const ESCAPE_STEPS: usize = 3;
+
+/// The max of the families at x when it is below `cap` (`None` otherwise or outside a
+/// domain), the active pieces of `act` tried first: a probe that fails usually costs a few
+/// values.
+fn max_below<const D: usize, F: Family<D>>(
+    fams: &[F],
+    x: &[f64; D],
+    cap: f64,
+    act: &[(Tag, f64)],
+) -> Option<f64> {
+    for &(tag, _) in act {
+        if let Tag::Piece(i) = tag {
+            if !(fams[i].value(x) < cap) {
+                return None;
+            }
+        }
+    }
+    let mut m = f64::NEG_INFINITY;
+    for f in fams {
+        let v = f.value(x);
+        if !(v < cap) {
+            return None;
+        }
+        m = m.max(v);
+    }
+    Some(m)
+}
+
 /// How many pieces, beyond the largest, the first LP round of an iteration takes (the
 /// largest values).
 const FIRST_ROWS: usize = 6;
@@ -639,26 +670,27 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
                     escapes += 1;
                     let mut found = None;
                     let mut h = opts.radius;
-                    while found.is_none() && h > 1e-4 * opts.radius {
+                    let below = fm - opts.tol * (1.0 + fm.abs());
+                    for _ in 0..ESCAPE_STEPS {
                         for sgn in [1.0, -1.0] {
                             let mut xe = x;
                             for c in 0..D {
                                 xe[c] += sgn * h * u[c];
                             }
+                            let cap = found.as_ref().map_or(below, |f: &(f64, [f64; D])| f.0);
                             if pull_inside(halfspaces, &mut xe) {
-                                if let Some(m) = eval_all(families, &xe, tvals, tgrads) {
-                                    if m < fm - opts.tol * (1.0 + fm.abs())
-                                        && found.as_ref().is_none_or(|f: &(f64, [f64; D])| m < f.0)
-                                    {
-                                        found = Some((m, xe));
-                                    }
+                                if let Some(m) = max_below(families, &xe, cap, &act) {
+                                    found = Some((m, xe));
                                 }
                             }
                         }
-                        h *= 0.25;
+                        if found.is_some() {
+                            break;
+                        }
+                        h *= 0.125;
                     }
-                    if let Some((m, xe)) = found {
-                        if eval_all(families, &xe, vals, grads).is_some() {
+                    if let Some((_, xe)) = found {
+                        if let Some(m) = eval_all(families, &xe, vals, grads).filter(|&m| m < fm) {
                             x = xe;
                             fm = m;
                             sol.pivots += 1;
