@@ -168,13 +168,14 @@ fn fd_hess<const D: usize, F: Family<D>>(f: &F, x: &[f64; D]) -> [[f64; D]; D] {
     m
 }
 
+/// Evaluates family `f` as a row at (x, t) into `r` (every field written); `false` outside its
+/// domain.
 #[inline]
-fn eval_row<const D: usize, F: Family<D>>(f: &F, x: &[f64; D], t: f64, hess: bool) -> Option<Row<D>> {
+fn eval_row_into<const D: usize, F: Family<D>>(f: &F, x: &[f64; D], t: f64, hess: bool, r: &mut Row<D>) -> bool {
     if let Some(fr) = f.fractional(x) {
         if !(fr.d > 0.0) || !fr.n.is_finite() || !fr.d.is_finite() {
-            return None;
+            return false;
         }
-        let mut r = Row::ZERO;
         r.g = fr.n - t * fr.d;
         r.gt = -fr.d;
         r.den = fr.d;
@@ -182,32 +183,35 @@ fn eval_row<const D: usize, F: Family<D>>(f: &F, x: &[f64; D], t: f64, hess: boo
             r.gx[a] = fr.gn[a] - t * fr.gd[a];
             r.hxt[a] = -fr.gd[a];
         }
-        if hess {
-            for a in 0..D {
-                for b in 0..D {
-                    r.hxx[a][b] = fr.hn[a][b] - t * fr.hd[a][b];
-                }
+        for a in 0..D {
+            for b in 0..D {
+                r.hxx[a][b] = if hess { fr.hn[a][b] - t * fr.hd[a][b] } else { 0.0 };
             }
         }
-        Some(r)
+        true
     } else {
         let q = f.value(x);
         if !q.is_finite() {
-            return None;
+            return false;
         }
         let gx = f.grad(x);
         if !gx.iter().all(|v| v.is_finite()) {
-            return None;
+            return false;
         }
-        let mut r = Row::ZERO;
         r.g = q - t;
         r.gx = gx;
         r.gt = -1.0;
-        if hess {
-            r.hxx = f.hess(x).unwrap_or_else(|| fd_hess(f, x));
-        }
-        Some(r)
+        r.den = 1.0;
+        r.hxt = [0.0; D];
+        r.hxx = if hess { f.hess(x).unwrap_or_else(|| fd_hess(f, x)) } else { [[0.0; D]; D] };
+        true
     }
+}
+
+#[inline]
+fn eval_row<const D: usize, F: Family<D>>(f: &F, x: &[f64; D], t: f64, hess: bool) -> Option<Row<D>> {
+    let mut r = Row::ZERO;
+    eval_row_into(f, x, t, hess, &mut r).then_some(r)
 }
 
 /// The linear constraint a . x + c t <= b of halfspace `id` (or the floor).
@@ -239,6 +243,18 @@ struct State<const D: usize> {
     lg: [f64; MAXB],
     mu: [f64; MAXB],
     rows: [Row<D>; MAXB],
+}
+
+impl<const D: usize> State<D> {
+    /// Takes the point, multipliers and the first `nf` rows of `o` (the others are never read).
+    #[inline]
+    fn copy_from(&mut self, o: &State<D>, nf: usize) {
+        self.x = o.x;
+        self.t = o.t;
+        self.lg = o.lg;
+        self.mu = o.mu;
+        self.rows[..nf].copy_from_slice(&o.rows[..nf]);
+    }
 }
 
 /// Scaled KKT residual: max norm of the scaled rows.
@@ -298,9 +314,8 @@ fn eval_rows<const D: usize, F: Family<D>>(
     out: &mut [Row<D>; MAXB],
 ) -> bool {
     for (k, &i) in fams.iter().enumerate() {
-        match eval_row(&p.fams[i], x, t, hess) {
-            Some(r) => out[k] = r,
-            None => return false,
+        if !eval_row_into(&p.fams[i], x, t, hess, &mut out[k]) {
+            return false;
         }
     }
     true
@@ -345,6 +360,9 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         return Some(c);
     }
     let mut s = State { x, t, lg: [0.0; MAXB], mu: [0.0; MAXB], rows: [Row::ZERO; MAXB] };
+    // the line search's trial point (its rows are written before they are read)
+    let mut trial = State { x, t, lg: [0.0; MAXB], mu: [0.0; MAXB], rows: [Row::ZERO; MAXB] };
+    let mut kk = [0.0; MAXN * MAXN];
     if s.t < p.floor && !h[..nh].contains(&FLOOR) {
         // start on the floor: the level of x is below it
         s.t = p.floor;
@@ -422,7 +440,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         let mut dzf = [0.0; MAXN];
         for &model in &models[..nmodels] {
             let exact = model == Model::Exact;
-            if let Some(dz) = kkt_step(p, &s, nf, &h[..nh], hess, model, PROX_WEIGHT, 0.0) {
+            if let Some(dz) = kkt_step(p, &s, nf, &h[..nh], hess, model, PROX_WEIGHT, 0.0, &mut kk) {
                 // a halfspace whose multiplier at the linearised solution is negative leaves
                 // the working set before any step is taken (unless it came straight back)
                 let mut worst = -MULTIPLIER_TOL;
@@ -442,7 +460,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
                     drop_lin = wl;
                     break;
                 }
-                if let Some(st) = line_search(p, fams, &s, &h[..nh], &dz, res, exact, just_dropped) {
+                if let Some(st) = line_search(p, fams, &s, &mut trial, &h[..nh], &dz, res, exact, just_dropped) {
                     step = Some(st);
                     dzf = dz;
                     break;
@@ -493,7 +511,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
             prev = f64::INFINITY;
             continue;
         }
-        let Some((trial, block)) = step else {
+        let Some(block) = step else {
             // no acceptable step: at the rounding floor (or creeping along a tie set) accept
             if res <= NEWTON_STALL_TOL {
                 forced = true;
@@ -525,7 +543,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
             prev = f64::INFINITY;
             continue;
         }
-        s = trial;
+        s.copy_from(&trial, nf);
         if block != usize::MAX {
             if nf + nh > D {
                 // full working set blocked: swap out the halfspace whose multiplier at the
@@ -566,9 +584,10 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
 fn debias<const D: usize, F: Family<D>>(p: &Problem<D, F>, fams: &[usize], s: &mut State<D>, h: &[usize]) {
     let nf = fams.len();
     let hess = nf + h.len() < D + 1;
+    let mut kk = [0.0; MAXN * MAXN];
     if !hess {
         // a vertex does not depend on the proximal term; only the multipliers do
-        if let Some(dz) = kkt_step(p, s, nf, h, false, Model::Exact, 0.0, 0.0) {
+        if let Some(dz) = kkt_step(p, s, nf, h, false, Model::Exact, 0.0, 0.0, &mut kk) {
             for k in 0..nf {
                 s.lg[k] += dz[D + 1 + k];
             }
@@ -590,7 +609,7 @@ fn debias<const D: usize, F: Family<D>>(p: &Problem<D, F>, fams: &[usize], s: &m
             }
         }
         let damp = DEBIAS_DAMPING * (1.0 + wmax);
-        let Some(dz) = kkt_step(p, s, nf, h, true, Model::Exact, 0.0, damp) else {
+        let Some(dz) = kkt_step(p, s, nf, h, true, Model::Exact, 0.0, damp, &mut kk) else {
             return;
         };
         let mut trial = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
@@ -816,11 +835,14 @@ fn kkt_step<const D: usize, F>(
     model: Model,
     rho: f64,
     damp: f64,
+    kk: &mut [f64; MAXN * MAXN],
 ) -> Option<[f64; MAXN]> {
     let exact = model == Model::Exact;
     let nh = h.len();
     let n = D + 1 + nf + nh;
-    let mut kk = [0.0; MAXN * MAXN];
+    for v in &mut kk[..n * n] {
+        *v = 0.0;
+    }
     let mut rhs = [0.0; MAXN];
     for r in 0..D {
         kk[r * n + r] = rho + damp;
@@ -939,12 +961,13 @@ fn line_search<const D: usize, F: Family<D>>(
     p: &Problem<D, F>,
     fams: &[usize],
     s: &State<D>,
+    trial: &mut State<D>,
     h: &[usize],
     dz: &[f64; MAXN],
     res0: f64,
     exact: bool,
     forbid: usize,
-) -> Option<(State<D>, usize)> {
+) -> Option<usize> {
     let nf = fams.len();
     let nh = h.len();
     let mut dx = [0.0; D];
@@ -985,7 +1008,10 @@ fn line_search<const D: usize, F: Family<D>>(
     // floor is met by that level rather than by the linearised t
     let reset = !h.contains(&FLOOR);
     let hess_next = nf + nh < D + 1;
-    let mut trial = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
+    trial.x = s.x;
+    trial.t = s.t;
+    trial.lg = s.lg;
+    trial.mu = s.mu;
     for _ in 0..30 {
         for r in 0..D {
             trial.x[r] = s.x[r] + alpha * dx[r];
@@ -1040,14 +1066,14 @@ fn line_search<const D: usize, F: Family<D>>(
             continue;
         }
         if hit_floor {
-            return Some((trial, FLOOR));
+            return Some(FLOOR);
         }
-        let (phi, _) = merit(p, &trial, nf, h, sigma);
+        let (phi, _) = merit(p, trial, nf, h, sigma);
         if block != usize::MAX {
             // the step to a wall is taken when it does not increase the merit (a wall may be
             // the edge of a family's domain, where its values are meaningless)
             if phi <= phi0 + 1e-12 * (1.0 + phi0.abs()) || alpha == 0.0 {
-                return Some((trial, block));
+                return Some(block);
             }
             block = usize::MAX;
             alpha *= 0.5;
@@ -1058,10 +1084,10 @@ fn line_search<const D: usize, F: Family<D>>(
         // KKT residual decides
         let noise = MERIT_NOISE * (1.0 + phi0.abs());
         if phi < phi0 - 1e-4 * alpha * pred && phi < phi0 - noise {
-            return Some((trial, usize::MAX));
+            return Some(usize::MAX);
         }
-        if (exact || res0 <= EXACT_SWITCH) && residual(p, &trial, nf, h, PROX_WEIGHT) <= 0.5 * res0 {
-            return Some((trial, usize::MAX));
+        if (exact || res0 <= EXACT_SWITCH) && residual(p, trial, nf, h, PROX_WEIGHT) <= 0.5 * res0 {
+            return Some(usize::MAX);
         }
         alpha *= 0.5;
     }

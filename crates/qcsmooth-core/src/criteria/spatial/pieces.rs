@@ -304,6 +304,67 @@ impl<const D: usize> SpatialPiece<D> {
     }
 }
 
+/// The Hessian of w cot(Ω/2) = w den / num at x ([`SpatialPiece::solid`]'s notation): with
+/// u_i = f_i − x, L_i = |u_i| and P_ij = u_i·u_j, den = L_0 L_1 L_2 + P_01 L_2 + P_02 L_1 + P_12 L_0
+/// and num = det[u_0, u_1, u_2] (affine in x). ∇_x L_i = −u_i / L_i, ∇²L_i = (I − n_i n_iᵀ) / L_i,
+/// ∇P_ij = −(u_i + u_j), ∇²P_ij = 2I; and since num is affine,
+/// ∇²q = (∇²den − ∇q ∇numᵀ − ∇num ∇qᵀ) / num.
+fn solid_hess(w: f64, f: &[[f64; 3]; 3], x: &[f64; 3]) -> Option<[[f64; 3]; 3]> {
+    let u = [sub(f[0], *x), sub(f[1], *x), sub(f[2], *x)];
+    let num = dot(u[0], cross(u[1], u[2]));
+    if !(num > 0.0) {
+        return None;
+    }
+    let l = [dot(u[0], u[0]).sqrt(), dot(u[1], u[1]).sqrt(), dot(u[2], u[2]).sqrt()];
+    if !(l[0] > TINY && l[1] > TINY && l[2] > TINY) {
+        return None;
+    }
+    // gradients and Hessians of the lengths
+    let gl: [[f64; 3]; 3] = std::array::from_fn(|i| scale(u[i], -1.0 / l[i]));
+    let hl: [[[f64; 3]; 3]; 3] = std::array::from_fn(|i| {
+        std::array::from_fn(|r| std::array::from_fn(|c| ((r == c) as u8 as f64 + gl[i][r] * gl[i][c] * -1.0) / l[i]))
+    });
+    let pair = |i: usize, j: usize| dot(u[i], u[j]);
+    let gpair = |i: usize, j: usize| -> [f64; 3] { std::array::from_fn(|r| -(u[i][r] + u[j][r])) };
+    let mut gden = [0.0; 3];
+    let mut hden = [[0.0; 3]; 3];
+    // L_0 L_1 L_2
+    for r in 0..3 {
+        gden[r] += gl[0][r] * l[1] * l[2] + l[0] * gl[1][r] * l[2] + l[0] * l[1] * gl[2][r];
+        for c in 0..3 {
+            hden[r][c] += l[1] * l[2] * hl[0][r][c]
+                + l[0] * l[2] * hl[1][r][c]
+                + l[0] * l[1] * hl[2][r][c]
+                + l[0] * (gl[1][r] * gl[2][c] + gl[2][r] * gl[1][c])
+                + l[1] * (gl[0][r] * gl[2][c] + gl[2][r] * gl[0][c])
+                + l[2] * (gl[0][r] * gl[1][c] + gl[1][r] * gl[0][c]);
+        }
+    }
+    // P_ij L_k for (i, j, k) = (0, 1, 2), (0, 2, 1), (1, 2, 0)
+    for (i, j, k) in [(0, 1, 2), (0, 2, 1), (1, 2, 0)] {
+        let (pv, gp) = (pair(i, j), gpair(i, j));
+        for r in 0..3 {
+            gden[r] += gp[r] * l[k] + pv * gl[k][r];
+            for c in 0..3 {
+                hden[r][c] += 2.0 * (r == c) as u8 as f64 * l[k]
+                    + pv * hl[k][r][c]
+                    + gp[r] * gl[k][c]
+                    + gl[k][r] * gp[c];
+            }
+        }
+    }
+    let den = l[0] * l[1] * l[2] + pair(0, 1) * l[2] + pair(0, 2) * l[1] + pair(1, 2) * l[0];
+    let q = den / num;
+    let gnum: [f64; 3] = {
+        let (bc, ca, ab) = (cross(u[1], u[2]), cross(u[2], u[0]), cross(u[0], u[1]));
+        std::array::from_fn(|r| -(bc[r] + ca[r] + ab[r]))
+    };
+    let gq: [f64; 3] = std::array::from_fn(|r| (gden[r] - q * gnum[r]) / num);
+    let h: [[f64; 3]; 3] =
+        std::array::from_fn(|r| std::array::from_fn(|c| w * (hden[r][c] - gq[r] * gnum[c] - gnum[r] * gq[c]) / num));
+    h.iter().flatten().all(|v| v.is_finite()).then_some(h)
+}
+
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
@@ -363,6 +424,20 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
     fn fractional(&self, x: &[f64; D]) -> Option<Frac<D>> {
         match &self.shape {
             Shape::Frac(f) => f.frac(x),
+            _ => None,
+        }
+    }
+
+    fn hess(&self, x: &[f64; D]) -> Option<[[f64; D]; D]> {
+        match &self.shape {
+            Shape::SolidAtMoving { w, fixed } if D == 3 => {
+                let h3 = solid_hess(*w, fixed, &[x[0], x[1], x[2]])?;
+                let mut h = [[0.0; D]; D];
+                for r in 0..3 {
+                    h[r][..3].copy_from_slice(&h3[r]);
+                }
+                Some(h)
+            }
             _ => None,
         }
     }
@@ -672,5 +747,57 @@ pub fn push_pieces<const D: usize>(
         }
         // Planar criteria never reach a simplex mesh (`Spec::parse` refuses them).
         _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::SplitMix64;
+
+    /// The analytic Hessian of the solid-angle piece at the moving vertex against central
+    /// differences of its analytic gradient, on random valid tetrahedra.
+    #[test]
+    fn solid_hessian_matches_differences_of_the_gradient() {
+        let mut rng = SplitMix64(17);
+        let mut checked = 0;
+        while checked < 200 {
+            let f: [[f64; 3]; 3] = std::array::from_fn(|_| std::array::from_fn(|_| rng.uniform(-1.0, 1.0)));
+            let x: [f64; 3] = std::array::from_fn(|_| rng.uniform(-0.5, 0.5));
+            let u = [sub(f[0], x), sub(f[1], x), sub(f[2], x)];
+            let num = dot(u[0], cross(u[1], u[2]));
+            if num < 0.05 {
+                continue;
+            }
+            let p = SpatialPiece::<3> {
+                cell: 0,
+                criterion: Criterion::MinSolidAngle,
+                role: SpatialRole::Corner(0),
+                shape: Shape::SolidAtMoving { w: 0.7, fixed: f },
+            };
+            let h = p.hess(&x).expect("valid tetrahedron");
+            let e = 1e-6;
+            let mut scale: f64 = 1.0;
+            let mut err: f64 = 0.0;
+            for c in 0..3 {
+                let (mut xp, mut xn) = (x, x);
+                xp[c] += e;
+                xn[c] -= e;
+                let (gp, gn) = (p.grad(&xp), p.grad(&xn));
+                for r in 0..3 {
+                    let fd = (gp[r] - gn[r]) / (2.0 * e);
+                    scale = scale.max(fd.abs());
+                    err = err.max((fd - h[r][c]).abs());
+                }
+            }
+            assert!(err <= 1e-5 * scale, "Hessian off by {err} (scale {scale})");
+            // symmetric
+            for r in 0..3 {
+                for c in 0..3 {
+                    assert!((h[r][c] - h[c][r]).abs() <= 1e-12 * scale);
+                }
+            }
+            checked += 1;
+        }
     }
 }
