@@ -322,7 +322,7 @@ fn solid_hess(w: f64, f: &[[f64; 3]; 3], x: &[f64; 3]) -> Option<[[f64; 3]; 3]> 
     // gradients and Hessians of the lengths
     let gl: [[f64; 3]; 3] = std::array::from_fn(|i| scale(u[i], -1.0 / l[i]));
     let hl: [[[f64; 3]; 3]; 3] = std::array::from_fn(|i| {
-        std::array::from_fn(|r| std::array::from_fn(|c| ((r == c) as u8 as f64 + gl[i][r] * gl[i][c] * -1.0) / l[i]))
+        std::array::from_fn(|r| std::array::from_fn(|c| ((r == c) as u8 as f64 - gl[i][r] * gl[i][c]) / l[i]))
     });
     let pair = |i: usize, j: usize| dot(u[i], u[j]);
     let gpair = |i: usize, j: usize| -> [f64; 3] { std::array::from_fn(|r| -(u[i][r] + u[j][r])) };
