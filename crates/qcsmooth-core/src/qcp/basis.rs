@@ -1206,12 +1206,16 @@ fn dual_guess<const D: usize, F: Family<D>>(
     Some((sub, ns, hl, nh))
 }
 
-/// Tries the subsets of `pool` (containing `must` if given), smallest first, in mask order.
+/// Tries the subsets of `pool` (containing `must` if given) but `skip` (a mask of pool
+/// positions: a working set already tried), in mask order: smallest first, or largest first
+/// when `largest_first` (a pivot's basis usually keeps most of the previous one).
 #[allow(clippy::too_many_arguments)]
 fn enumerate<const D: usize, F: Family<D>>(
     p: &Problem<D, F>,
     pool: &[usize],
     must: Option<usize>,
+    skip: u32,
+    largest_first: bool,
     cset: &[usize],
     lins: &[usize],
     x: [f64; D],
@@ -1224,9 +1228,11 @@ fn enumerate<const D: usize, F: Family<D>>(
     }
     let must_bit = must.and_then(|j| pool.iter().position(|&i| i == j)).map(|k| 1u32 << k);
     let mut sub = [0usize; MAXB];
-    for size in 1..=m.min(D + 1) {
+    let top = m.min(D + 1);
+    for step in 0..top {
+        let size = if largest_first { top - step } else { step + 1 };
         for mask in 1u32..(1u32 << m) {
-            if mask.count_ones() as usize != size {
+            if mask.count_ones() as usize != size || (skip != 0 && mask == skip) {
                 continue;
             }
             if let Some(b) = must_bit {
@@ -1306,8 +1312,17 @@ pub(crate) fn compute_basis<const D: usize, F: Family<D>>(
         }
     }
     // first guess: the dual simplex step of the linearised problem at the prior optimum
+    let mut tried = 0u32;
     if let (Some(b), Some(j)) = (prior, must) {
         if let Some((sub, ns, hl, nhl)) = dual_guess(p, b, j, &lins[..nl]) {
+            if nhl == nl {
+                // the same halfspaces as the enumeration's: it need not try this set again
+                for &i in &sub[..ns] {
+                    if let Some(k) = cset.iter().position(|&c| c == i) {
+                        tried |= 1 << k;
+                    }
+                }
+            }
             let t0 = level_of(p, &sub[..ns], &x_warm);
             if t0.is_finite() {
                 *calls += 1;
@@ -1319,7 +1334,7 @@ pub(crate) fn compute_basis<const D: usize, F: Family<D>>(
             }
         }
     }
-    if let Some(c) = enumerate(p, cset, must, cset, &lins[..nl], x_warm, t_min, calls) {
+    if let Some(c) = enumerate(p, cset, must, tried, prior.is_some(), cset, &lins[..nl], x_warm, t_min, calls) {
         return Ok(c);
     }
     fallback(p, desc, cset, t_min, x_warm, calls)
@@ -1495,7 +1510,7 @@ fn polish<const D: usize, F: Family<D>>(
         lins[nl] = FLOOR;
         nl += 1;
     }
-    enumerate(p, &pool[..np], None, cset, &lins[..nl], xh, t_min, calls)
+    enumerate(p, &pool[..np], None, 0, false, cset, &lins[..nl], xh, t_min, calls)
 }
 
 /// The families of a subset as pieces of the max (q-form).
