@@ -22,10 +22,10 @@
 //! the opposite edge; a fixed-vertex angle alone is optimal at a kernel vertex). All subproblems
 //! therefore live in the box |x_i - x0_i| <= r, first inside the ball inscribed in the
 //! halfspaces at x0 (half of it: `BOX_START`), so that early bases sit near x0 where Newton
-//! warm starts are good. When the final basis leans on the box the box doubles and pivoting
-//! resumes from that basis (phases); when it leans on the floor (the optimum may lie lower) the
-//! floor drops. The answer of the last phase does not involve either: its certificate is the
-//! caller's problem's.
+//! warm starts are good, or as wide as the caller's `SolveOptions::first_box`. When the final
+//! basis leans on the box the box doubles and pivoting resumes from that basis (phases); when it
+//! leans on the floor (the optimum may lie lower) the floor drops. The answer of the last phase
+//! does not involve either: its certificate is the caller's problem's.
 //!
 //! A basis computation that fails even in its fallback (the subproblem's infimum may be
 //! approached only at the edge of a family's domain, without a KKT point) is retried with the
@@ -51,6 +51,10 @@ pub struct SolveOptions {
     /// inside the families' domains: a star's kernel); the others (e.g. cuts of a convex
     /// constraint, which may pass close to x0) only constrain. `usize::MAX`: all of them.
     pub box_walls: usize,
+    /// A lower bound of the first bounding box's half-width (0: the automatic size alone): a
+    /// caller that knows roughly how far the optimum may lie (a star's link centroid) saves the
+    /// box's doublings.
+    pub first_box: f64,
 }
 
 impl Default for SolveOptions {
@@ -60,6 +64,7 @@ impl Default for SolveOptions {
             t_floor: f64::NEG_INFINITY,
             max_pivots: 1000,
             box_walls: usize::MAX,
+            first_box: 0.0,
         }
     }
 }
@@ -204,6 +209,9 @@ fn drive<const D: usize, F: Family<D>>(
     let mut radius = BOX_START * (rk / (D as f64).sqrt()).min(1.0);
     if !(radius > 0.0) {
         radius = 1.0;
+    }
+    if opts.first_box > radius && opts.first_box.is_finite() {
+        radius = opts.first_box;
     }
     ws.hs.clear();
     ws.hs.extend_from_slice(halfspaces);

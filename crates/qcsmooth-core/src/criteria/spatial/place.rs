@@ -14,6 +14,10 @@ use crate::mesh::Mesh;
 use crate::qcp::{self, Status};
 use crate::{Error, Result};
 
+/// The first bounding box of a solve reaches at least this fraction of the distance from the
+/// vertex to the centroid of its link (see [`qcp::SolveOptions::first_box`]).
+const FIRST_BOX_TO_CENTRE: f64 = 0.5;
+
 /// Reusable buffers of spatial placements.
 #[derive(Debug)]
 pub struct SpatialWorkspace<const D: usize> {
@@ -173,7 +177,14 @@ pub fn place_simplex_vertex_in<const D: usize>(
         out.t_opt = ws.prog.floor;
         return Ok(out);
     }
-    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
+    // The first bounding box reaches at least half way to the link's centroid, near which
+    // the optimum of a shape criterion usually lies: fewer doublings of the box than from the
+    // ball inscribed in the kernel at the vertex alone (qcp::lp_type).
+    let so = qcp::SolveOptions {
+        seed: opts.seed,
+        first_box: FIRST_BOX_TO_CENTRE * crate::geom::norm(ws.prog.centre),
+        ..Default::default()
+    };
     let x0 = [0.0; D];
     if out.local {
         // Not LP-type: the multi-start local method, one start the optimum of the
