@@ -777,7 +777,8 @@ fn finish<const D: usize, F: Family<D>>(
         }
     }
     for hs in p.hs {
-        if hs.violation(&c.x) > VIOLATION_TOL * norm(hs.a) {
+        let v = hs.violation(&c.x);
+        if v > 0.0 && v > VIOLATION_TOL * norm(hs.a) {
             return None;
         }
     }
@@ -983,21 +984,16 @@ fn line_search<const D: usize, F: Family<D>>(
     let pred = (sigma * viol0 - slope).max(0.0);
     let mut alpha: f64 = 1.0;
     let mut block = usize::MAX;
-    let mut test = |id: usize| {
-        let (a, c, b) = lin(p, id);
-        let rate = dot(a, dx) + c * dt;
-        if rate > 0.0 {
-            let slack = (b - dot(a, s.x) - c * s.t).max(0.0);
+    // (the halfspaces have no t term: `lin` of a halfspace is (a, 0, b))
+    for (id, hs) in p.hs.iter().enumerate() {
+        let rate = dot(hs.a, dx) + 0.0 * dt;
+        if rate > 0.0 && !h.contains(&id) {
+            let slack = (hs.b - dot(hs.a, s.x) - 0.0 * s.t).max(0.0);
             let al = slack / rate;
             if al < alpha {
                 alpha = al;
                 block = id;
             }
-        }
-    };
-    for id in 0..p.hs.len() {
-        if !h.contains(&id) {
-            test(id);
         }
     }
     if block == forbid && alpha <= 1e-12 {
@@ -1532,5 +1528,10 @@ impl<const D: usize, F: Family<D>> Pieces<D> for SubPieces<'_, '_, D, F> {
 
 /// Is x inside every halfspace (within the violation tolerance)?
 pub(crate) fn inside<const D: usize>(hs: &[Halfspace<D>], x: &[f64; D]) -> bool {
-    x.iter().all(|v| v.is_finite()) && hs.iter().all(|h| h.violation(x) <= VIOLATION_TOL * norm(h.a))
+    // (the norm only where the point is outside: the same test, without most square roots)
+    x.iter().all(|v| v.is_finite())
+        && hs.iter().all(|h| {
+            let v = h.violation(x);
+            v <= 0.0 || v <= VIOLATION_TOL * norm(h.a)
+        })
 }
