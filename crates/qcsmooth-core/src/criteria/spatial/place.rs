@@ -107,6 +107,18 @@ pub struct SpatialPlacement<const D: usize> {
     pub moved_by: f64,
 }
 
+/// The options a placement solves its star's program `prog` with: the first bounding box
+/// reaches at least half way to the link's centroid, near which the optimum of a shape
+/// criterion usually lies (fewer doublings of the box than from the ball inscribed in the
+/// kernel at the vertex alone, [`qcp::lp_type`]).
+pub fn solve_options<const D: usize>(prog: &SimplexProgram<D>, seed: u64) -> qcp::SolveOptions {
+    qcp::SolveOptions {
+        seed,
+        first_box: FIRST_BOX_TO_CENTRE * crate::geom::norm(prog.centre),
+        ..Default::default()
+    }
+}
+
 /// The worst badness of the star of `v` with `v` at `x` (or where it is), by the mesh-level
 /// function; frozen cells skipped; +inf when a cell would not be valid.
 pub fn simplex_star_badness<const D: usize>(mesh: &Mesh, v: usize, x: Option<[f64; D]>, spec: &Spec) -> f64 {
@@ -177,14 +189,7 @@ pub fn place_simplex_vertex_in<const D: usize>(
         out.t_opt = ws.prog.floor;
         return Ok(out);
     }
-    // The first bounding box reaches at least half way to the link's centroid, near which
-    // the optimum of a shape criterion usually lies: fewer doublings of the box than from the
-    // ball inscribed in the kernel at the vertex alone (qcp::lp_type).
-    let so = qcp::SolveOptions {
-        seed: opts.seed,
-        first_box: FIRST_BOX_TO_CENTRE * crate::geom::norm(ws.prog.centre),
-        ..Default::default()
-    };
+    let so = solve_options(&ws.prog, opts.seed);
     let x0 = [0.0; D];
     if out.local {
         // Not LP-type: the multi-start local method, one start the optimum of the
