@@ -171,7 +171,13 @@ fn fd_hess<const D: usize, F: Family<D>>(f: &F, x: &[f64; D]) -> [[f64; D]; D] {
 /// Evaluates family `f` as a row at (x, t) into `r` (every field written); `false` outside its
 /// domain.
 #[inline]
-fn eval_row_into<const D: usize, F: Family<D>>(f: &F, x: &[f64; D], t: f64, hess: bool, r: &mut Row<D>) -> bool {
+fn eval_row_into<const D: usize, F: Family<D>>(
+    f: &F,
+    x: &[f64; D],
+    t: f64,
+    hess: bool,
+    r: &mut Row<D>,
+) -> bool {
     if let Some(fr) = f.fractional(x) {
         if !(fr.d > 0.0) || !fr.n.is_finite() || !fr.d.is_finite() {
             return false;
@@ -460,7 +466,9 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
                     drop_lin = wl;
                     break;
                 }
-                if let Some(st) = line_search(p, fams, &s, &mut trial, &h[..nh], &dz, res, exact, just_dropped) {
+                if let Some(st) =
+                    line_search(p, fams, &s, &mut trial, &h[..nh], &dz, res, exact, just_dropped)
+                {
                     step = Some(st);
                     dzf = dz;
                     break;
@@ -1330,7 +1338,8 @@ pub(crate) fn compute_basis<const D: usize, F: Family<D>>(
             }
         }
     }
-    if let Some(c) = enumerate(p, cset, must, tried, prior.is_some(), cset, &lins[..nl], x_warm, t_min, calls) {
+    if let Some(c) = enumerate(p, cset, must, tried, prior.is_some(), cset, &lins[..nl], x_warm, t_min, calls)
+    {
         return Ok(c);
     }
     fallback(p, desc, cset, t_min, x_warm, calls)

@@ -360,8 +360,9 @@ fn solid_hess(w: f64, f: &[[f64; 3]; 3], x: &[f64; 3]) -> Option<[[f64; 3]; 3]> 
         std::array::from_fn(|r| -(bc[r] + ca[r] + ab[r]))
     };
     let gq: [f64; 3] = std::array::from_fn(|r| (gden[r] - q * gnum[r]) / num);
-    let h: [[f64; 3]; 3] =
-        std::array::from_fn(|r| std::array::from_fn(|c| w * (hden[r][c] - gq[r] * gnum[c] - gnum[r] * gq[c]) / num));
+    let h: [[f64; 3]; 3] = std::array::from_fn(|r| {
+        std::array::from_fn(|c| w * (hden[r][c] - gq[r] * gnum[c] - gnum[r] * gq[c]) / num)
+    });
     h.iter().flatten().all(|v| v.is_finite()).then_some(h)
 }
 
