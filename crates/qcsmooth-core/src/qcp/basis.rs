@@ -168,13 +168,20 @@ fn fd_hess<const D: usize, F: Family<D>>(f: &F, x: &[f64; D]) -> [[f64; D]; D] {
     m
 }
 
+/// Evaluates family `f` as a row at (x, t) into `r` (every field written); `false` outside its
+/// domain.
 #[inline]
-fn eval_row<const D: usize, F: Family<D>>(f: &F, x: &[f64; D], t: f64, hess: bool) -> Option<Row<D>> {
+fn eval_row_into<const D: usize, F: Family<D>>(
+    f: &F,
+    x: &[f64; D],
+    t: f64,
+    hess: bool,
+    r: &mut Row<D>,
+) -> bool {
     if let Some(fr) = f.fractional(x) {
         if !(fr.d > 0.0) || !fr.n.is_finite() || !fr.d.is_finite() {
-            return None;
+            return false;
         }
-        let mut r = Row::ZERO;
         r.g = fr.n - t * fr.d;
         r.gt = -fr.d;
         r.den = fr.d;
@@ -182,32 +189,35 @@ fn eval_row<const D: usize, F: Family<D>>(f: &F, x: &[f64; D], t: f64, hess: boo
             r.gx[a] = fr.gn[a] - t * fr.gd[a];
             r.hxt[a] = -fr.gd[a];
         }
-        if hess {
-            for a in 0..D {
-                for b in 0..D {
-                    r.hxx[a][b] = fr.hn[a][b] - t * fr.hd[a][b];
-                }
+        for a in 0..D {
+            for b in 0..D {
+                r.hxx[a][b] = if hess { fr.hn[a][b] - t * fr.hd[a][b] } else { 0.0 };
             }
         }
-        Some(r)
+        true
     } else {
         let q = f.value(x);
         if !q.is_finite() {
-            return None;
+            return false;
         }
         let gx = f.grad(x);
         if !gx.iter().all(|v| v.is_finite()) {
-            return None;
+            return false;
         }
-        let mut r = Row::ZERO;
         r.g = q - t;
         r.gx = gx;
         r.gt = -1.0;
-        if hess {
-            r.hxx = f.hess(x).unwrap_or_else(|| fd_hess(f, x));
-        }
-        Some(r)
+        r.den = 1.0;
+        r.hxt = [0.0; D];
+        r.hxx = if hess { f.hess(x).unwrap_or_else(|| fd_hess(f, x)) } else { [[0.0; D]; D] };
+        true
     }
+}
+
+#[inline]
+fn eval_row<const D: usize, F: Family<D>>(f: &F, x: &[f64; D], t: f64, hess: bool) -> Option<Row<D>> {
+    let mut r = Row::ZERO;
+    eval_row_into(f, x, t, hess, &mut r).then_some(r)
 }
 
 /// The linear constraint a . x + c t <= b of halfspace `id` (or the floor).
@@ -239,6 +249,18 @@ struct State<const D: usize> {
     lg: [f64; MAXB],
     mu: [f64; MAXB],
     rows: [Row<D>; MAXB],
+}
+
+impl<const D: usize> State<D> {
+    /// Takes the point, multipliers and the first `nf` rows of `o` (the others are never read).
+    #[inline]
+    fn copy_from(&mut self, o: &State<D>, nf: usize) {
+        self.x = o.x;
+        self.t = o.t;
+        self.lg = o.lg;
+        self.mu = o.mu;
+        self.rows[..nf].copy_from_slice(&o.rows[..nf]);
+    }
 }
 
 /// Scaled KKT residual: max norm of the scaled rows.
@@ -298,9 +320,8 @@ fn eval_rows<const D: usize, F: Family<D>>(
     out: &mut [Row<D>; MAXB],
 ) -> bool {
     for (k, &i) in fams.iter().enumerate() {
-        match eval_row(&p.fams[i], x, t, hess) {
-            Some(r) => out[k] = r,
-            None => return false,
+        if !eval_row_into(&p.fams[i], x, t, hess, &mut out[k]) {
+            return false;
         }
     }
     true
@@ -345,6 +366,9 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         return Some(c);
     }
     let mut s = State { x, t, lg: [0.0; MAXB], mu: [0.0; MAXB], rows: [Row::ZERO; MAXB] };
+    // the line search's trial point (its rows are written before they are read)
+    let mut trial = State { x, t, lg: [0.0; MAXB], mu: [0.0; MAXB], rows: [Row::ZERO; MAXB] };
+    let mut kk = [0.0; MAXN * MAXN];
     if s.t < p.floor && !h[..nh].contains(&FLOOR) {
         // start on the floor: the level of x is below it
         s.t = p.floor;
@@ -422,7 +446,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         let mut dzf = [0.0; MAXN];
         for &model in &models[..nmodels] {
             let exact = model == Model::Exact;
-            if let Some(dz) = kkt_step(p, &s, nf, &h[..nh], hess, model, PROX_WEIGHT, 0.0) {
+            if let Some(dz) = kkt_step(p, &s, nf, &h[..nh], hess, model, PROX_WEIGHT, 0.0, &mut kk) {
                 // a halfspace whose multiplier at the linearised solution is negative leaves
                 // the working set before any step is taken (unless it came straight back)
                 let mut worst = -MULTIPLIER_TOL;
@@ -442,7 +466,9 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
                     drop_lin = wl;
                     break;
                 }
-                if let Some(st) = line_search(p, fams, &s, &h[..nh], &dz, res, exact, just_dropped) {
+                if let Some(st) =
+                    line_search(p, fams, &s, &mut trial, &h[..nh], &dz, res, exact, just_dropped)
+                {
                     step = Some(st);
                     dzf = dz;
                     break;
@@ -493,7 +519,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
             prev = f64::INFINITY;
             continue;
         }
-        let Some((trial, block)) = step else {
+        let Some(block) = step else {
             // no acceptable step: at the rounding floor (or creeping along a tie set) accept
             if res <= NEWTON_STALL_TOL {
                 forced = true;
@@ -525,7 +551,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
             prev = f64::INFINITY;
             continue;
         }
-        s = trial;
+        s.copy_from(&trial, nf);
         if block != usize::MAX {
             if nf + nh > D {
                 // full working set blocked: swap out the halfspace whose multiplier at the
@@ -566,9 +592,10 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
 fn debias<const D: usize, F: Family<D>>(p: &Problem<D, F>, fams: &[usize], s: &mut State<D>, h: &[usize]) {
     let nf = fams.len();
     let hess = nf + h.len() < D + 1;
+    let mut kk = [0.0; MAXN * MAXN];
     if !hess {
         // a vertex does not depend on the proximal term; only the multipliers do
-        if let Some(dz) = kkt_step(p, s, nf, h, false, Model::Exact, 0.0, 0.0) {
+        if let Some(dz) = kkt_step(p, s, nf, h, false, Model::Exact, 0.0, 0.0, &mut kk) {
             for k in 0..nf {
                 s.lg[k] += dz[D + 1 + k];
             }
@@ -590,7 +617,7 @@ fn debias<const D: usize, F: Family<D>>(p: &Problem<D, F>, fams: &[usize], s: &m
             }
         }
         let damp = DEBIAS_DAMPING * (1.0 + wmax);
-        let Some(dz) = kkt_step(p, s, nf, h, true, Model::Exact, 0.0, damp) else {
+        let Some(dz) = kkt_step(p, s, nf, h, true, Model::Exact, 0.0, damp, &mut kk) else {
             return;
         };
         let mut trial = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
@@ -758,7 +785,8 @@ fn finish<const D: usize, F: Family<D>>(
         }
     }
     for hs in p.hs {
-        if hs.violation(&c.x) > VIOLATION_TOL * norm(hs.a) {
+        let v = hs.violation(&c.x);
+        if v > 0.0 && v > VIOLATION_TOL * norm(hs.a) {
             return None;
         }
     }
@@ -816,11 +844,14 @@ fn kkt_step<const D: usize, F>(
     model: Model,
     rho: f64,
     damp: f64,
+    kk: &mut [f64; MAXN * MAXN],
 ) -> Option<[f64; MAXN]> {
     let exact = model == Model::Exact;
     let nh = h.len();
     let n = D + 1 + nf + nh;
-    let mut kk = [0.0; MAXN * MAXN];
+    for v in &mut kk[..n * n] {
+        *v = 0.0;
+    }
     let mut rhs = [0.0; MAXN];
     for r in 0..D {
         kk[r * n + r] = rho + damp;
@@ -939,12 +970,13 @@ fn line_search<const D: usize, F: Family<D>>(
     p: &Problem<D, F>,
     fams: &[usize],
     s: &State<D>,
+    trial: &mut State<D>,
     h: &[usize],
     dz: &[f64; MAXN],
     res0: f64,
     exact: bool,
     forbid: usize,
-) -> Option<(State<D>, usize)> {
+) -> Option<usize> {
     let nf = fams.len();
     let nh = h.len();
     let mut dx = [0.0; D];
@@ -960,21 +992,16 @@ fn line_search<const D: usize, F: Family<D>>(
     let pred = (sigma * viol0 - slope).max(0.0);
     let mut alpha: f64 = 1.0;
     let mut block = usize::MAX;
-    let mut test = |id: usize| {
-        let (a, c, b) = lin(p, id);
-        let rate = dot(a, dx) + c * dt;
-        if rate > 0.0 {
-            let slack = (b - dot(a, s.x) - c * s.t).max(0.0);
+    // (the halfspaces have no t term: `lin` of a halfspace is (a, 0, b))
+    for (id, hs) in p.hs.iter().enumerate() {
+        let rate = dot(hs.a, dx) + 0.0 * dt;
+        if rate > 0.0 && !h.contains(&id) {
+            let slack = (hs.b - dot(hs.a, s.x) - 0.0 * s.t).max(0.0);
             let al = slack / rate;
             if al < alpha {
                 alpha = al;
                 block = id;
             }
-        }
-    };
-    for id in 0..p.hs.len() {
-        if !h.contains(&id) {
-            test(id);
         }
     }
     if block == forbid && alpha <= 1e-12 {
@@ -985,7 +1012,10 @@ fn line_search<const D: usize, F: Family<D>>(
     // floor is met by that level rather than by the linearised t
     let reset = !h.contains(&FLOOR);
     let hess_next = nf + nh < D + 1;
-    let mut trial = State { x: s.x, t: s.t, lg: s.lg, mu: s.mu, rows: s.rows };
+    trial.x = s.x;
+    trial.t = s.t;
+    trial.lg = s.lg;
+    trial.mu = s.mu;
     for _ in 0..30 {
         for r in 0..D {
             trial.x[r] = s.x[r] + alpha * dx[r];
@@ -1040,14 +1070,14 @@ fn line_search<const D: usize, F: Family<D>>(
             continue;
         }
         if hit_floor {
-            return Some((trial, FLOOR));
+            return Some(FLOOR);
         }
-        let (phi, _) = merit(p, &trial, nf, h, sigma);
+        let (phi, _) = merit(p, trial, nf, h, sigma);
         if block != usize::MAX {
             // the step to a wall is taken when it does not increase the merit (a wall may be
             // the edge of a family's domain, where its values are meaningless)
             if phi <= phi0 + 1e-12 * (1.0 + phi0.abs()) || alpha == 0.0 {
-                return Some((trial, block));
+                return Some(block);
             }
             block = usize::MAX;
             alpha *= 0.5;
@@ -1058,10 +1088,10 @@ fn line_search<const D: usize, F: Family<D>>(
         // KKT residual decides
         let noise = MERIT_NOISE * (1.0 + phi0.abs());
         if phi < phi0 - 1e-4 * alpha * pred && phi < phi0 - noise {
-            return Some((trial, usize::MAX));
+            return Some(usize::MAX);
         }
-        if (exact || res0 <= EXACT_SWITCH) && residual(p, &trial, nf, h, PROX_WEIGHT) <= 0.5 * res0 {
-            return Some((trial, usize::MAX));
+        if (exact || res0 <= EXACT_SWITCH) && residual(p, trial, nf, h, PROX_WEIGHT) <= 0.5 * res0 {
+            return Some(usize::MAX);
         }
         alpha *= 0.5;
     }
@@ -1180,12 +1210,16 @@ fn dual_guess<const D: usize, F: Family<D>>(
     Some((sub, ns, hl, nh))
 }
 
-/// Tries the subsets of `pool` (containing `must` if given), smallest first, in mask order.
+/// Tries the subsets of `pool` (containing `must` if given) but `skip` (a mask of pool
+/// positions: a working set already tried), in mask order: smallest first, or largest first
+/// when `largest_first` (a pivot's basis usually keeps most of the previous one).
 #[allow(clippy::too_many_arguments)]
 fn enumerate<const D: usize, F: Family<D>>(
     p: &Problem<D, F>,
     pool: &[usize],
     must: Option<usize>,
+    skip: u32,
+    largest_first: bool,
     cset: &[usize],
     lins: &[usize],
     x: [f64; D],
@@ -1198,9 +1232,11 @@ fn enumerate<const D: usize, F: Family<D>>(
     }
     let must_bit = must.and_then(|j| pool.iter().position(|&i| i == j)).map(|k| 1u32 << k);
     let mut sub = [0usize; MAXB];
-    for size in 1..=m.min(D + 1) {
+    let top = m.min(D + 1);
+    for step in 0..top {
+        let size = if largest_first { top - step } else { step + 1 };
         for mask in 1u32..(1u32 << m) {
-            if mask.count_ones() as usize != size {
+            if mask.count_ones() as usize != size || (skip != 0 && mask == skip) {
                 continue;
             }
             if let Some(b) = must_bit {
@@ -1280,8 +1316,17 @@ pub(crate) fn compute_basis<const D: usize, F: Family<D>>(
         }
     }
     // first guess: the dual simplex step of the linearised problem at the prior optimum
+    let mut tried = 0u32;
     if let (Some(b), Some(j)) = (prior, must) {
         if let Some((sub, ns, hl, nhl)) = dual_guess(p, b, j, &lins[..nl]) {
+            if nhl == nl {
+                // the same halfspaces as the enumeration's: it need not try this set again
+                for &i in &sub[..ns] {
+                    if let Some(k) = cset.iter().position(|&c| c == i) {
+                        tried |= 1 << k;
+                    }
+                }
+            }
             let t0 = level_of(p, &sub[..ns], &x_warm);
             if t0.is_finite() {
                 *calls += 1;
@@ -1293,7 +1338,8 @@ pub(crate) fn compute_basis<const D: usize, F: Family<D>>(
             }
         }
     }
-    if let Some(c) = enumerate(p, cset, must, cset, &lins[..nl], x_warm, t_min, calls) {
+    if let Some(c) = enumerate(p, cset, must, tried, prior.is_some(), cset, &lins[..nl], x_warm, t_min, calls)
+    {
         return Ok(c);
     }
     fallback(p, desc, cset, t_min, x_warm, calls)
@@ -1469,7 +1515,7 @@ fn polish<const D: usize, F: Family<D>>(
         lins[nl] = FLOOR;
         nl += 1;
     }
-    enumerate(p, &pool[..np], None, cset, &lins[..nl], xh, t_min, calls)
+    enumerate(p, &pool[..np], None, 0, false, cset, &lins[..nl], xh, t_min, calls)
 }
 
 /// The families of a subset as pieces of the max (q-form).
@@ -1491,5 +1537,10 @@ impl<const D: usize, F: Family<D>> Pieces<D> for SubPieces<'_, '_, D, F> {
 
 /// Is x inside every halfspace (within the violation tolerance)?
 pub(crate) fn inside<const D: usize>(hs: &[Halfspace<D>], x: &[f64; D]) -> bool {
-    x.iter().all(|v| v.is_finite()) && hs.iter().all(|h| h.violation(x) <= VIOLATION_TOL * norm(h.a))
+    // (the norm only where the point is outside: the same test, without most square roots)
+    x.iter().all(|v| v.is_finite())
+        && hs.iter().all(|h| {
+            let v = h.violation(x);
+            v <= 0.0 || v <= VIOLATION_TOL * norm(h.a)
+        })
 }

@@ -14,6 +14,10 @@ use crate::mesh::Mesh;
 use crate::qcp::{self, Status};
 use crate::{Error, Result};
 
+/// The first bounding box of a solve reaches at least this fraction of the distance from the
+/// vertex to the centroid of its link (see [`qcp::SolveOptions::first_box`]).
+const FIRST_BOX_TO_CENTRE: f64 = 0.5;
+
 /// Reusable buffers of spatial placements.
 #[derive(Debug)]
 pub struct SpatialWorkspace<const D: usize> {
@@ -106,6 +110,18 @@ pub struct SpatialPlacement<const D: usize> {
     pub moved_by: f64,
 }
 
+/// The options a placement solves its star's program `prog` with: the first bounding box
+/// reaches at least half way to the link's centroid, near which the optimum of a shape
+/// criterion usually lies (fewer doublings of the box than from the ball inscribed in the
+/// kernel at the vertex alone, [`qcp::lp_type`]).
+pub fn solve_options<const D: usize>(prog: &SimplexProgram<D>, seed: u64) -> qcp::SolveOptions {
+    qcp::SolveOptions {
+        seed,
+        first_box: FIRST_BOX_TO_CENTRE * crate::geom::norm(prog.centre),
+        ..Default::default()
+    }
+}
+
 /// The worst badness of the star of `v` with `v` at `x` (or where it is), by the mesh-level
 /// function; frozen cells skipped; +inf when a cell would not be valid.
 pub fn simplex_star_badness<const D: usize>(mesh: &Mesh, v: usize, x: Option<[f64; D]>, spec: &Spec) -> f64 {
@@ -176,7 +192,7 @@ pub fn place_simplex_vertex_in<const D: usize>(
         out.t_opt = ws.prog.floor;
         return Ok(out);
     }
-    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
+    let so = solve_options(&ws.prog, opts.seed);
     let x0 = [0.0; D];
     if out.local {
         // Not LP-type: the multi-start local method, one start the optimum of the
