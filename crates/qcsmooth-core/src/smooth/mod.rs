@@ -118,7 +118,7 @@ use crate::error::{Error, Result};
 use crate::mesh::Mesh;
 use crate::options::{Method, SmoothOptions};
 use crate::quality::Measure;
-use partition::{kth_key, rank_key, Collective, Partition, SingleProcess};
+use partition::{kth_key, rank_key, worse_key, Collective, Partition, SingleProcess};
 
 /// Runs the smoothing method of `opts` on `mesh` (coordinates change, topology does not).
 pub fn smooth(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress) -> Result<SmoothReport> {
@@ -140,7 +140,7 @@ pub fn smooth_partitioned(
 ) -> Result<SmoothReport> {
     opts.validate()?;
     part.validate(mesh)?;
-    let mut ctx = Ctx { part, coll, pool: thread_pool(opts.threads)?, bandwidth: None };
+    let mut ctx = Ctx::new(part, coll, opts.threads)?;
     smooth_in(mesh, opts, &mut ctx, progress)
 }
 
@@ -166,7 +166,7 @@ pub(crate) fn with_whole<R>(
 ) -> Result<R> {
     let part = Partition::whole(mesh);
     let mut single = SingleProcess;
-    let mut ctx = Ctx { part: &part, coll: &mut single, pool: thread_pool(opts.threads)?, bandwidth: None };
+    let mut ctx = Ctx::new(&part, &mut single, opts.threads)?;
     f(mesh, &mut ctx)
 }
 
@@ -237,59 +237,116 @@ fn waves(steps: &[Step], block: usize, span: usize, n_vertices: usize) -> Vec<Ve
     out
 }
 
-/// A sweep's vertices in an order that keeps every dependency of its colour steps (a vertex
-/// after the vertices of earlier steps that share a cell with it, before those of later
-/// steps), as close to increasing vertex id as that allows: the vertices in id order, each
-/// preceded by those of its earlier-step star nodes not yet placed (depth first; the depth is
-/// at most the number of steps). Each vertex with its step's index.
-pub(crate) fn dependency_order(mesh: &Mesh, steps: &[Step]) -> Vec<(usize, usize)> {
+/// What the one-thread execution of [`Ctx::run_steps`] keeps from call to call: each
+/// vertex's step in the current call (`NONE` otherwise: all `NONE` between calls, each entry
+/// reset when its vertex is visited), the vertices that share a cell with each vertex when
+/// they are more than its edge neighbours (meshes with quads: the opposite corner), and the
+/// depth-first stack.
+#[derive(Default)]
+struct SerialOrder {
+    step_of: Vec<u32>,
+    /// CSR of the cell neighbours (empty for simplicial meshes: [`Mesh::neighbors`]).
+    offsets: Vec<usize>,
+    nodes: Vec<u32>,
+    /// (vertex, its step, next neighbour to look at).
+    stack: Vec<(u32, u32, u32)>,
+}
+
+impl SerialOrder {
     const NONE: u32 = u32::MAX;
-    let mut step_of = vec![NONE; mesh.n_vertices()];
-    let mut n = 0;
-    for (s, (_, vs)) in steps.iter().enumerate() {
-        for &v in vs {
-            step_of[v as usize] = s as u32;
+
+    fn new(mesh: &Mesh) -> SerialOrder {
+        let mut o = SerialOrder { step_of: vec![Self::NONE; mesh.n_vertices()], ..Default::default() };
+        if mesh.kinds_present().contains(&crate::mesh::CellKind::Quad) {
+            o.offsets.push(0);
+            let mut mark = vec![u32::MAX; mesh.n_vertices()];
+            for v in 0..mesh.n_vertices() {
+                for &c in mesh.cells_of(v) {
+                    for &u in mesh.cell(c as usize) {
+                        if u as usize != v && mark[u as usize] != v as u32 {
+                            mark[u as usize] = v as u32;
+                            o.nodes.push(u);
+                        }
+                    }
+                }
+                o.offsets.push(o.nodes.len());
+            }
         }
-        n += vs.len();
+        o
     }
-    let mut done = vec![false; mesh.n_vertices()];
-    let mut order = Vec::with_capacity(n);
-    // (vertex, next cell of its star to look at)
-    let mut stack: Vec<(u32, u32)> = Vec::new();
-    for v0 in 0..mesh.n_vertices() {
-        if step_of[v0] == NONE || done[v0] {
-            continue;
+
+    /// The vertices that share a cell with `v`.
+    #[inline]
+    fn around<'m>(&'m self, mesh: &'m Mesh, v: usize) -> &'m [u32] {
+        if self.offsets.is_empty() {
+            mesh.neighbors(v)
+        } else {
+            &self.nodes[self.offsets[v]..self.offsets[v + 1]]
         }
-        stack.push((v0 as u32, 0));
-        while let Some(&(v, ci)) = stack.last() {
-            let (vu, sv) = (v as usize, step_of[v as usize]);
-            let cells = mesh.cells_of(vu);
-            let mut next = None;
-            let mut k = ci as usize;
-            while k < cells.len() && next.is_none() {
-                next = mesh.cell(cells[k] as usize).iter().copied().find(|&u| {
-                    let su = step_of[u as usize];
-                    u != v && su < sv && !done[u as usize]
-                });
-                if next.is_none() {
+    }
+
+    /// Calls `visit(mesh, v, step)` for every vertex of `steps` in an order that keeps every
+    /// dependency of the steps (a vertex after the vertices of earlier steps that share a
+    /// cell with it, before those of later steps), as close to increasing vertex id as that
+    /// allows: the vertices in id order, each preceded by those of its cell neighbours of
+    /// earlier steps not yet visited (depth first; the depth is at most the number of steps).
+    /// Each vertex is visited right after the scan of its neighbours, while they are in the
+    /// cache.
+    fn visit(
+        &mut self,
+        mesh: &mut Mesh,
+        steps: &[Step],
+        mut visit: impl FnMut(&mut Mesh, usize, usize) -> Result<()>,
+    ) -> Result<()> {
+        for (s, (_, vs)) in steps.iter().enumerate() {
+            for &v in vs {
+                self.step_of[v as usize] = s as u32;
+            }
+        }
+        let r = self.visit_marked(mesh, &mut visit);
+        if r.is_err() {
+            // Back to all `NONE` for the next call.
+            for (_, vs) in steps {
+                vs.iter().for_each(|&v| self.step_of[v as usize] = Self::NONE);
+            }
+            self.stack.clear();
+        }
+        r
+    }
+
+    fn visit_marked(
+        &mut self,
+        mesh: &mut Mesh,
+        visit: &mut impl FnMut(&mut Mesh, usize, usize) -> Result<()>,
+    ) -> Result<()> {
+        for v0 in 0..self.step_of.len() {
+            let s0 = self.step_of[v0];
+            if s0 == Self::NONE {
+                continue;
+            }
+            self.stack.push((v0 as u32, s0, 0));
+            while let Some(&(v, sv, k)) = self.stack.last() {
+                // The first neighbour from the k-th on of an earlier step not yet visited
+                // (visited ones and those outside the call are `NONE`, never earlier).
+                let around = self.around(mesh, v as usize);
+                let mut k = k as usize;
+                while k < around.len() && self.step_of[around[k] as usize] >= sv {
                     k += 1;
                 }
-            }
-            match next {
-                Some(u) => {
-                    stack.last_mut().expect("on the stack").1 = k as u32;
-                    stack.push((u, 0));
-                }
-                None => {
-                    stack.pop();
-                    done[vu] = true;
-                    order.push((vu, sv as usize));
+                if k < around.len() {
+                    let u = around[k];
+                    let su = self.step_of[u as usize];
+                    self.stack.last_mut().expect("on the stack").2 = k as u32 + 1;
+                    self.stack.push((u, su, 0));
+                } else {
+                    self.stack.pop();
+                    self.step_of[v as usize] = Self::NONE;
+                    visit(mesh, v as usize, sv as usize)?;
                 }
             }
         }
+        Ok(())
     }
-    debug_assert_eq!(order.len(), n);
-    order
 }
 
 /// One wave of independent vertices (no two share a cell; each with its step): computed in
@@ -339,12 +396,28 @@ pub(crate) struct Ctx<'a> {
     pool: Option<rayon::ThreadPool>,
     /// [`bandwidth`] of the mesh, once needed.
     bandwidth: Option<usize>,
+    /// The one-thread execution's buffers, once needed.
+    serial: Option<SerialOrder>,
+    /// Whether the global ids increase with the local ones, once needed.
+    ids_increasing: Option<bool>,
 }
 
 /// One colour step: the colour and its vertices, in increasing local id.
 pub(crate) type Step = (usize, Vec<u32>);
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
+    /// The context of piece `part` with `threads` threads (0: one per core).
+    fn new(part: &'a Partition, coll: &'a mut dyn Collective, threads: usize) -> Result<Ctx<'a>> {
+        Ok(Ctx {
+            part,
+            coll,
+            pool: thread_pool(threads)?,
+            bandwidth: None,
+            serial: None,
+            ids_increasing: None,
+        })
+    }
+
     /// One `W` per thread of the run (scratch space for [`Ctx::run_steps`]).
     pub(crate) fn workers<W>(&self, init: impl Fn() -> W) -> Vec<Mutex<W>> {
         let n = self.pool.as_ref().map_or(1, |p| p.current_num_threads());
@@ -373,7 +446,8 @@ impl Ctx<'_> {
     /// - threads of one process: the same for the waves of [`waves`], which sweep the mesh in
     ///   vertex order (a colour step would visit the whole mesh once per colour, out of the
     ///   cache);
-    /// - one thread: the vertices in [`dependency_order`], each applied as soon as computed.
+    /// - one thread: the vertices in the order of [`SerialOrder::visit`], each applied as soon as
+    ///   computed.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn run_steps<S, W, T>(
         &mut self,
@@ -392,11 +466,11 @@ impl Ctx<'_> {
     {
         if self.pool.is_none() && self.coll.is_single() {
             let mut w = lock(&workers[0]);
-            for (v, step) in dependency_order(mesh, steps) {
+            let order = self.serial.get_or_insert_with(|| SerialOrder::new(mesh));
+            return order.visit(mesh, steps, |mesh, v, step| {
                 let what = compute(mesh, state, &mut w, v, step);
-                apply(mesh, state, v, step, what)?;
-            }
-            return Ok(());
+                apply(mesh, state, v, step, what)
+            });
         }
         if self.coll.is_single() {
             // Threads of one process: waves of independent vertices that sweep the mesh in
@@ -450,12 +524,12 @@ impl Ctx<'_> {
 
     /// The `k`-th smallest (from 1) of this process's `keys` (1 ≤ k ≤ their number): each
     /// thread's share selects its k smallest, then the union of those its k-th.
-    fn kth_smallest_here(&self, keys: &[u128], k: usize) -> u128 {
-        let select = |mut v: Vec<u128>| *v.select_nth_unstable(k - 1).1;
+    fn kth_smallest_here<K: Ord + Copy + Send + Sync>(&self, keys: &[K], k: usize) -> K {
+        let select = |mut v: Vec<K>| *v.select_nth_unstable(k - 1).1;
         match &self.pool {
             Some(pool) if keys.len() >= PAR_MIN => {
                 let part = keys.len().div_ceil(pool.current_num_threads());
-                let cands: Vec<u128> = pool.install(|| {
+                let cands: Vec<K> = pool.install(|| {
                     keys.par_chunks(part)
                         .flat_map_iter(|ch| {
                             let mut v = ch.to_vec();
@@ -471,6 +545,25 @@ impl Ctx<'_> {
             }
             _ => select(keys.to_vec()),
         }
+    }
+
+    /// The `k`-th smallest [`rank_key`] of `scored` (increasing vertex id) on one process
+    /// whose global ids increase with the local ones, from `worse` (their [`worse_key`]s):
+    /// the k-th smallest `worse` key, and among the entries that share it the one that
+    /// completes k in id order.
+    fn kth_rank_here(&self, scored: &[(usize, f64)], worse: &[u64], k: usize) -> u128 {
+        let w = self.kth_smallest_here(worse, k);
+        let mut need = k - worse.iter().filter(|&&x| x < w).count();
+        for (i, &x) in worse.iter().enumerate() {
+            if x == w {
+                need -= 1;
+                if need == 0 {
+                    let (v, t) = scored[i];
+                    return rank_key(t, self.part.global_ids[v]);
+                }
+            }
+        }
+        unreachable!("the k-th key is among the keys")
     }
 
     /// The global maximum of `x`.
@@ -586,29 +679,46 @@ impl Ctx<'_> {
         n_visit: u64,
         n_head: u64,
     ) -> Result<Vec<Step>> {
-        let gid = &self.part.global_ids;
-        let mut keys: Vec<u128> = Vec::new();
-        self.filter_map_into(scored, |&(v, t)| Some(rank_key(t, gid[v])), &mut keys);
+        let part = self.part;
+        let gid = &part.global_ids;
         let n_scored = self.sum(scored.len() as u64)?;
-        let single = self.coll.is_single();
-        let mut kth = |k: u64| -> Result<u128> {
-            if single {
-                Ok(self.kth_smallest_here(&keys, k as usize))
-            } else {
-                kth_key(&keys, k, self.coll)
+        // One process numbered like the whole mesh: the cuts from the badness alone (half
+        // the keys' memory, no key kept per entry), ties by id order; otherwise from the
+        // rank keys, selected across processes.
+        let by_badness = self.coll.is_single()
+            && *self.ids_increasing.get_or_insert_with(|| gid.windows(2).all(|w| w[0] < w[1]));
+        let mut keys: Vec<u128> = Vec::new();
+        let (visit_cut, head_cut) = if by_badness {
+            let mut worse: Vec<u64> = Vec::new();
+            if n_visit < n_scored || n_head < n_visit {
+                self.filter_map_into(scored, |&(_, t)| Some(worse_key(t)), &mut worse);
             }
+            let kth = |k: u64| self.kth_rank_here(scored, &worse, k as usize);
+            let visit_cut = if n_visit < n_scored { kth(n_visit) } else { u128::MAX };
+            (visit_cut, if n_head >= n_visit { visit_cut } else { kth(n_head.max(1)) })
+        } else {
+            self.filter_map_into(scored, |&(v, t)| Some(rank_key(t, gid[v])), &mut keys);
+            let single = self.coll.is_single();
+            let mut kth = |k: u64| -> Result<u128> {
+                if single {
+                    Ok(self.kth_smallest_here(&keys, k as usize))
+                } else {
+                    kth_key(&keys, k, self.coll)
+                }
+            };
+            let visit_cut = if n_visit < n_scored { kth(n_visit)? } else { u128::MAX };
+            (visit_cut, if n_head >= n_visit { visit_cut } else { kth(n_head.max(1))? })
         };
-        let visit_cut = if n_visit < n_scored { kth(n_visit)? } else { u128::MAX };
-        let head_cut = if n_head >= n_visit { visit_cut } else { kth(n_head.max(1))? };
-        let k = self.part.colouring.n_colours;
+        let k = part.colouring.n_colours;
         // Buckets 0..k: the head's colours; k..2k: the rest's.
         let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); 2 * k];
         let mut worst = vec![f64::NEG_INFINITY; 2 * k];
-        for (&(v, t), &key) in scored.iter().zip(&keys) {
+        for (i, &(v, t)) in scored.iter().enumerate() {
+            let key = if by_badness { rank_key(t, gid[v]) } else { keys[i] };
             if key > visit_cut {
                 continue;
             }
-            let b = self.part.colouring.colour[v] as usize + if key <= head_cut { 0 } else { k };
+            let b = part.colouring.colour[v] as usize + if key <= head_cut { 0 } else { k };
             buckets[b].push(v as u32);
             worst[b] = worst[b].max(t);
         }
@@ -667,5 +777,200 @@ impl Ctx<'_> {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::generate::{perturb, perturbed_cube, perturbed_square, square_mixed, square_quads};
+    use crate::mesh::{BuildOptions, CellKind};
+    use proptest::prelude::*;
+
+    fn mesh_of(kind: usize) -> Mesh {
+        match kind {
+            0 => perturbed_square(400, 0.2, 3),
+            1 | 2 => {
+                let mut m = if kind == 1 {
+                    let (c, q) = square_quads(14, 14);
+                    Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default()).unwrap().0
+                } else {
+                    let (c, t, q) = square_mixed(14, 14);
+                    Mesh::build(
+                        2,
+                        c,
+                        &[(CellKind::Triangle, &t), (CellKind::Quad, &q)],
+                        &BuildOptions::default(),
+                    )
+                    .unwrap()
+                    .0
+                };
+                perturb(&mut m, 0.2, 3);
+                m
+            }
+            _ => perturbed_cube(300, 0.2, 3),
+        }
+    }
+
+    /// Steps as a sweep builds them: a random subset of the vertices, split into a head and a
+    /// rest, each by colour, the steps in a random order within each part.
+    fn random_steps(mesh: &Mesh, seed: u64) -> Vec<Step> {
+        let col = colour::colour_vertices(mesh, None);
+        let mut x = seed | 1;
+        let mut rnd = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let k = col.n_colours;
+        let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); 2 * k];
+        for v in 0..mesh.n_vertices() {
+            match rnd() % 10 {
+                0..=1 => {}
+                2 => buckets[col.colour[v] as usize].push(v as u32),
+                _ => buckets[k + col.colour[v] as usize].push(v as u32),
+            }
+        }
+        let mut order: Vec<(u64, usize)> =
+            (0..2 * k).map(|b| ((b >= k) as u64 * (1 << 32) + rnd() % 1000, b)).collect();
+        order.sort_unstable();
+        order
+            .into_iter()
+            .filter(|&(_, b)| !buckets[b].is_empty())
+            .map(|(_, b)| (b % k, buckets[b].clone()))
+            .collect()
+    }
+
+    /// Whether `order` (vertex, step) visits every vertex of `steps` once with its step, and
+    /// every two vertices of one cell in the order of their steps.
+    fn keeps_dependencies(
+        mesh: &Mesh,
+        steps: &[Step],
+        order: &[(usize, usize)],
+    ) -> std::result::Result<(), String> {
+        let n: usize = steps.iter().map(|(_, vs)| vs.len()).sum();
+        if order.len() != n {
+            return Err(format!("{} visits for {n} vertices", order.len()));
+        }
+        let mut pos = vec![usize::MAX; mesh.n_vertices()];
+        let mut step = vec![usize::MAX; mesh.n_vertices()];
+        for (s, (_, vs)) in steps.iter().enumerate() {
+            vs.iter().for_each(|&v| step[v as usize] = s);
+        }
+        for (i, &(v, s)) in order.iter().enumerate() {
+            if pos[v] != usize::MAX || step[v] != s {
+                return Err(format!("vertex {v} visited twice or with step {s} instead of {}", step[v]));
+            }
+            pos[v] = i;
+        }
+        for c in 0..mesh.n_cells() {
+            for &a in mesh.cell(c) {
+                for &b in mesh.cell(c) {
+                    let (a, b) = (a as usize, b as usize);
+                    if step[a] != usize::MAX && step[b] != usize::MAX && step[a] < step[b] && pos[a] > pos[b]
+                    {
+                        return Err(format!(
+                            "cell {c}: vertex {a} (step {}) after {b} (step {})",
+                            step[a], step[b]
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The check above is not vacuous: visiting in plain id order breaks dependencies.
+    #[test]
+    fn plain_id_order_breaks_dependencies() {
+        for kind in 0..4 {
+            let mesh = mesh_of(kind);
+            let steps = random_steps(&mesh, 11);
+            let mut by_id: Vec<(usize, usize)> = steps
+                .iter()
+                .enumerate()
+                .flat_map(|(s, (_, vs))| vs.iter().map(move |&v| (v as usize, s)))
+                .collect();
+            by_id.sort_unstable();
+            assert!(keeps_dependencies(&mesh, &steps, &by_id).is_err(), "kind {kind}");
+        }
+    }
+
+    /// The cuts of one process's sweep steps found from the badness alone (ties by id) give
+    /// the steps of the rank keys, on one thread and on two (the selection in parallel for
+    /// long lists), and visit the `n_visit` first of a plain sort by rank key.
+    #[test]
+    fn sweep_steps_from_the_badness_equal_those_of_the_rank_keys() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for (n, threads) in [(900, 1), (12_000, 2)] {
+            let mesh = perturbed_square(n, 0.2, 5);
+            let part = Partition::whole(&mesh);
+            for _ in 0..12 {
+                // Few distinct values: many ties.
+                let mut scored: Vec<(usize, f64)> = Vec::new();
+                for v in 0..mesh.n_vertices() {
+                    let r = rnd();
+                    if r % 4 != 0 {
+                        scored.push((v, ((r >> 8) % 7) as f64 * 0.25 - 0.5));
+                    }
+                }
+                let n_visit = 1 + rnd() % scored.len() as u64;
+                let n_head = 1 + rnd() % n_visit;
+                let mut steps = Vec::new();
+                for by_keys in [false, true] {
+                    let mut single = SingleProcess;
+                    let mut ctx = Ctx::new(&part, &mut single, threads).unwrap();
+                    ctx.ids_increasing = by_keys.then_some(false);
+                    steps.push(ctx.sweep_steps(&scored, n_visit, n_head).unwrap());
+                }
+                assert_eq!(steps[0], steps[1]);
+                let mut ranked: Vec<u128> = scored.iter().map(|&(v, t)| rank_key(t, v as u64)).collect();
+                ranked.sort_unstable();
+                let mut want: Vec<u32> =
+                    ranked[..n_visit as usize].iter().map(|&k| k as u64 as u32).collect();
+                want.sort_unstable();
+                let mut got: Vec<u32> = steps[0].iter().flat_map(|(_, vs)| vs.iter().copied()).collect();
+                got.sort_unstable();
+                assert_eq!(got, want);
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, failure_persistence: None, ..ProptestConfig::default() })]
+
+        /// The one-thread order keeps every dependency of the steps, on triangles, quads
+        /// (whose opposite corners share a cell without an edge), mixed meshes and
+        /// tetrahedra, call after call on the same buffers, also after a call that failed.
+        #[test]
+        fn serial_order_keeps_the_dependencies_of_the_steps(kind in 0usize..4, seed in any::<u64>()) {
+            let mut mesh = mesh_of(kind);
+            let mut order = SerialOrder::new(&mesh);
+            for round in 0..3u64 {
+                let steps = random_steps(&mesh, seed.wrapping_add(round));
+                let mut seen = Vec::new();
+                let fail_at = (round == 1).then(|| steps.iter().map(|(_, vs)| vs.len()).sum::<usize>() / 2);
+                let r = order.visit(&mut mesh, &steps, |_, v, s| {
+                    if Some(seen.len()) == fail_at {
+                        return Err(Error::Interrupted);
+                    }
+                    seen.push((v, s));
+                    Ok(())
+                });
+                prop_assert_eq!(r.is_err(), fail_at.is_some());
+                prop_assert!(order.step_of.iter().all(|&s| s == SerialOrder::NONE));
+                if fail_at.is_none() {
+                    let ok = keeps_dependencies(&mesh, &steps, &seen);
+                    prop_assert!(ok.is_ok(), "{}", ok.unwrap_err());
+                }
+            }
+        }
     }
 }

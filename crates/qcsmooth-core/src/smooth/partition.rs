@@ -146,10 +146,17 @@ impl Partition {
 /// id, as one unsigned key (smaller comes first).
 #[inline]
 pub fn rank_key(t: f64, gid: u64) -> u128 {
+    ((worse_key(t) as u128) << 64) | gid as u128
+}
+
+/// The high half of [`rank_key`]: smaller for a worse (larger) badness, in the order of
+/// `f64::total_cmp` reversed.
+#[inline]
+pub fn worse_key(t: f64) -> u64 {
     let b = t.to_bits();
     // Monotone in f64::total_cmp, then reversed (worse first).
     let ord = if b >> 63 == 1 { !b } else { b | (1 << 63) };
-    ((!ord as u128) << 64) | gid as u128
+    !ord
 }
 
 /// The key of the `k`-th entry (from 1) of the global ranking of every process's `keys`
