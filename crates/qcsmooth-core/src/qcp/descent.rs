@@ -88,7 +88,9 @@ pub(crate) struct DescOut<const D: usize> {
     pub nsupport: usize,
 }
 
-fn eval_all<const D: usize, P: Pieces<D>>(
+/// Every piece's value and gradient at x into `vals`, `grads`; their max, `None` when one is
+/// outside its domain or not finite.
+pub(crate) fn eval_all<const D: usize, P: Pieces<D>>(
     p: &P,
     x: &[f64; D],
     vals: &mut Vec<f64>,
@@ -320,7 +322,7 @@ pub(crate) fn descend<const D: usize, P: Pieces<D>>(
 }
 
 /// The families as pieces of the max.
-struct FamPieces<'a, F>(&'a [F]);
+pub(crate) struct FamPieces<'a, F>(pub(crate) &'a [F]);
 
 impl<const D: usize, F: Family<D>> Pieces<D> for FamPieces<'_, F> {
     fn count(&self) -> usize {

@@ -478,26 +478,14 @@ fn pull_inside<const D: usize>(hs: &[Halfspace<D>], x: &mut [f64; D]) -> bool {
     hs.iter().all(|h| h.violation(x) <= 0.0)
 }
 
-/// Evaluates every family with its gradient at x (`None` when one is outside its domain).
+/// Every family's value and gradient at x (`None` when one is outside its domain).
 fn eval_all<const D: usize, F: Family<D>>(
     fams: &[F],
     x: &[f64; D],
     vals: &mut Vec<f64>,
     grads: &mut Vec<[f64; D]>,
 ) -> Option<f64> {
-    vals.clear();
-    grads.clear();
-    let mut m = f64::NEG_INFINITY;
-    for f in fams {
-        let (v, g) = f.value_grad(x);
-        if !v.is_finite() || !g.iter().all(|c| c.is_finite()) {
-            return None;
-        }
-        m = m.max(v);
-        vals.push(v);
-        grads.push(g);
-    }
-    Some(m)
+    super::descent::eval_all(&super::descent::FamPieces(fams), x, vals, grads)
 }
 
 /// [`solve_slp_in`] with a fresh workspace.
