@@ -51,6 +51,26 @@ pub struct Solution<const D: usize> {
 }
 
 impl<const D: usize> Solution<D> {
+    /// Sets the support of a local method's final point, (family id, multiplier) and (halfspace
+    /// id, multiplier) in any order: sorted by id into `basis` / `lambda` and
+    /// `active_halfspaces` / `mu`; `Optimal` when the method ended `stationary` with a
+    /// nonempty basis, else `Approximate`.
+    pub(crate) fn set_support(
+        &mut self,
+        fam: &mut [(usize, f64)],
+        wal: &mut [(usize, f64)],
+        stationary: bool,
+    ) {
+        fam.sort_by_key(|e| e.0);
+        wal.sort_by_key(|e| e.0);
+        self.basis = fam.iter().map(|e| e.0).collect();
+        self.lambda = fam.iter().map(|e| e.1).collect();
+        self.active_halfspaces = wal.iter().map(|e| e.0).collect();
+        self.mu = wal.iter().map(|e| e.1).collect();
+        self.status =
+            if stationary && !self.basis.is_empty() { Status::Optimal } else { Status::Approximate };
+    }
+
     /// An empty solution at x (status Approximate, t = +inf), ready to be filled.
     pub fn empty(x: [f64; D]) -> Self {
         Solution {

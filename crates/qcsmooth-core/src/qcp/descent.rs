@@ -15,7 +15,7 @@
 //! is the global optimum. It is slower than the LP-type drivers and serves as their oracle:
 //! on the test problems it agrees with [`super::solve`] to [`DESCENT_AGREEMENT`].
 
-use super::certificate::{Solution, Status};
+use super::certificate::Solution;
 use super::minnorm::{min_norm, MinNorm};
 use super::{Family, Halfspace};
 use crate::geom::{dot, norm};
@@ -381,12 +381,6 @@ pub fn solve_descent<const D: usize, F: Family<D>>(
             wal.push((id, w / norm(halfspaces[id].a)));
         }
     }
-    fam.sort_by_key(|e| e.0);
-    wal.sort_by_key(|e| e.0);
-    sol.basis = fam.iter().map(|e| e.0).collect();
-    sol.lambda = fam.iter().map(|e| e.1).collect();
-    sol.active_halfspaces = wal.iter().map(|e| e.0).collect();
-    sol.mu = wal.iter().map(|e| e.1).collect();
-    sol.status = if out.stationary && !sol.basis.is_empty() { Status::Optimal } else { Status::Approximate };
+    sol.set_support(&mut fam, &mut wal, out.stationary);
     sol
 }

@@ -24,7 +24,7 @@
 //! over all of them, each round over a dozen rows even on stars of hundreds of pieces.
 //! Steps that leave a wall by rounding (along a tight wall) are projected back inside.
 
-use super::certificate::{Solution, Status};
+use super::certificate::Solution;
 use super::{Family, Halfspace, MAX_DIM};
 
 /// Documented agreement of [`solve_slp`] (default options) with the LP-type drivers on the
@@ -769,11 +769,5 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
             Tag::Bound => {}
         }
     }
-    fam.sort_by_key(|e| e.0);
-    wal.sort_by_key(|e| e.0);
-    sol.basis = fam.iter().map(|e| e.0).collect();
-    sol.lambda = fam.iter().map(|e| e.1).collect();
-    sol.active_halfspaces = wal.iter().map(|e| e.0).collect();
-    sol.mu = wal.iter().map(|e| e.1).collect();
-    sol.status = if stationary && !sol.basis.is_empty() { Status::Optimal } else { Status::Approximate };
+    sol.set_support(&mut fam, &mut wal, stationary);
 }
