@@ -88,12 +88,17 @@ def _domain(gmsh, name: str, h: float) -> None:
 
 
 # Methods in table order: (column, qcsmooth method, criterion) or a gmsh algorithm.
+#: How many joint steps the `--joint` columns allow (`joint=`).
+JOINT = 5
+#: (column, method, criterion, joint steps).
 QC = [
-    ("laplace", "laplace", None),
-    ("smart-laplace", "smart-laplace", None),
-    ("optimal", "optimal", "min-angle"),
-    ("combined", "combined", "min-angle"),
-    ("optimal (min-scaled-jacobian)", "optimal", "min-scaled-jacobian"),
+    ("laplace", "laplace", None, 0),
+    ("smart-laplace", "smart-laplace", None, 0),
+    ("optimal", "optimal", "min-angle", 0),
+    ("combined", "combined", "min-angle", 0),
+    (f"optimal --joint {JOINT}", "optimal", "min-angle", JOINT),
+    (f"combined --joint {JOINT}", "combined", "min-angle", JOINT),
+    ("optimal (min-scaled-jacobian)", "optimal", "min-scaled-jacobian", 0),
 ]
 GMSH = ["Laplace2D", "Relocate2D"]
 
@@ -131,10 +136,11 @@ def run_case(name: str, h: float, amount: float = 0.35, seed: int = 1) -> dict:
         start = _perturb(pts, quads, free, amount, seed)
         res = {"case": name, "vertices": len(pts), "quads": len(quads), "input": quad_measures(start, quads),
                "mesh_nonconvex": before_bad}
-        for col, method, crit in QC:
+        for col, method, crit, joint in QC:
             m = core.Mesh(start[:, :2].copy(), [("quad", quads)], fixed=~free)
             t0 = time.perf_counter()
-            m.smooth(method=method, sweeps=SWEEPS, criterion=[(crit, 1.0)] if crit else None, boundary="fixed")
+            m.smooth(method=method, sweeps=SWEEPS, criterion=[(crit, 1.0)] if crit else None, boundary="fixed",
+                     joint=joint)
             res[col + "_s"] = time.perf_counter() - t0
             res[col] = quad_measures(m.points(), quads)
         for algo in GMSH:
@@ -153,7 +159,7 @@ def run_case(name: str, h: float, amount: float = 0.35, seed: int = 1) -> dict:
 
 
 CASES = [("holed-plate", 0.08), ("l-shape", 0.05), ("disk", 0.1)]
-COLUMNS = [c for c, _, _ in QC] + ["gmsh-" + a for a in GMSH]
+COLUMNS = [c for c, _, _, _ in QC] + ["gmsh-" + a for a in GMSH]
 
 
 def _cell(m: tuple[float, float, int]) -> str:
@@ -196,7 +202,7 @@ def shared_table() -> list[str]:
         f"Mesquite's test meshes (LGPL), boundary and `fixed` vertices held, {SWEEPS} sweeps; minimum "
         "quad angle in degrees / minimum scaled Jacobian of the quads (numpy; `nc`: non-convex quads).",
         "",
-        "| mesh | cells | input | " + " | ".join(c for c, _, _ in QC) + " |",
+        "| mesh | cells | input | " + " | ".join(c for c, _, _, _ in QC) + " |",
         "|---|---:|---:|" + "---:|" * len(QC),
     ]
     for name in SHARED:
@@ -220,8 +226,9 @@ def shared_table() -> list[str]:
             return m
 
         row = [name, f"{ncells:,}", _cell(meas(mesh.points))]
-        for _, method, crit in QC:
+        for _, method, crit, joint in QC:
             kw = {"criterion": [(crit, 1.0)]} if crit else {}
+            kw["joint"] = joint
             try:
                 out, _ = qcsmooth.smooth_mesh(mesh, method=method, sweeps=SWEEPS, boundary="fixed", **kw)
                 row.append(_cell(meas(out.points)))

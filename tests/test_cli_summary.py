@@ -15,7 +15,8 @@ needs_optimal = pytest.mark.skipif(not optimal_available(), reason="this build h
 
 KEYS = {"input", "output", "written", "method", "criterion", "measure", "judged_by", "judged_kind", "unit",
         "higher_is_better", "worst_before", "worst_after", "sweeps", "stop", "seconds", "seconds_total",
-        "vertices", "cells", "fixed", "moved", "max_displacement", "placements", "on_margin", "domain", "sweep_log",
+        "vertices", "cells", "fixed", "moved", "max_displacement", "placements", "joint_steps", "on_margin", "domain",
+        "sweep_log",
         "diagnostics", "quality"}
 PLACEMENT_KEYS = {"solved", "global_certified", "approximate_or_local", "approximate", "quasi_convex", "lifted",
                   "on_margin", "local", "note"}

@@ -33,6 +33,8 @@ DEFAULT_SWEEPS = 20
 DEFAULT_TOL = 1e-6
 #: Largest surface tolerance, relative to the local edge length (same source).
 MAX_SURFACE_TOLERANCE = 0.5
+#: The most joint steps a run may ask for (the core's `options::MAX_JOINT`).
+MAX_JOINT = 1000
 
 Progress = Callable[[Dict[str, Any]], Optional[bool]]
 CriterionSpec = Union[str, Sequence[Union[str, Tuple[str, float]]], None]
@@ -190,8 +192,11 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
                  seed: Optional[int], cell_ids: Optional[np.ndarray],
                  boundary: str = "fixed",
                  surface_tolerance: Optional[float] = None,
-                 threads: Optional[int] = None) -> Tuple[np.ndarray, SmoothReport]:
+                 threads: Optional[int] = None,
+                 joint: int = 0) -> Tuple[np.ndarray, SmoothReport]:
     crit = parse_criterion(criterion)
+    if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or not (0 <= joint <= MAX_JOINT):
+        raise InvalidOptionError(f"joint must be a whole number in [0, {MAX_JOINT}], got {joint!r}")
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
                                 or threads < 1):
         raise InvalidOptionError(f"threads must be a whole number >= 1 (or None: every core), got {threads!r}")
@@ -215,7 +220,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
     kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=crit, sweeps=int(sweeps),
                                   tol=float(tol), only_below=only_below, progress=progress,
                                   boundary=boundary, surface_tolerance=surface_tolerance,
-                                  threads=int(threads or 0))
+                                  threads=int(threads or 0), joint=int(joint))
     if seed is not None:
         kwargs["seed"] = int(seed)
     raw = dict(mesh.smooth(**kwargs))
@@ -243,6 +248,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
         approximate=int(raw.get("approximate", 0)),
         domain=dict(raw["domain"]) if raw.get("domain") is not None else None,
         local=int(raw.get("local", 0)),
+        joint=int(raw.get("joint", 0)),
         moved=int(moved_mask.sum()),
         max_displacement=disp,
         n_vertices=int(mesh.n_vertices),
@@ -272,6 +278,7 @@ def smooth(
     boundary: str = "slide",
     surface_tolerance: Optional[float] = None,
     threads: Optional[int] = None,
+    joint: int = 0,
 ) -> Tuple[np.ndarray, SmoothReport]:
     """Smooths a triangle / quad / tetrahedral (or d-simplex) mesh; the domain never changes.
 
@@ -285,9 +292,8 @@ def smooth(
         triangles; a single (m, 4) array means quads if the points are planar, else tetrahedra.
     method : {"laplace", "smart-laplace", "optimal", "combined"}, optional
         Default (None): :func:`default_method` of the mesh's kinds, ``combined`` for triangle,
-        tetrahedral and simplex meshes (the best worst element for its time on the benchmark
-        meshes), ``smart-laplace`` for meshes with quads (optimal placement does not handle
-        them yet), ``combined`` whenever a ``criterion`` is given. ``laplace`` moves each
+        quad, mixed, tetrahedral and simplex meshes (the best worst element for its time on
+        the benchmark meshes), and whenever a ``criterion`` is given. ``laplace`` moves each
         free vertex to the centroid of its neighbours; ``smart-laplace`` accepts such a move
         only if no element of the star inverts or gets worse (by ``measure``); ``optimal``
         puts each vertex where the worst element of its star is best (by ``criterion``), the
@@ -337,6 +343,14 @@ def smooth(
         Threads of the sweeps (default: one per core). The sweeps go colour by colour (no two
         vertices of a colour share a cell) and the output is the same, bit for bit, for any
         number of threads.
+    joint : int, optional
+        ``optimal`` / ``combined`` only, one process: after the sweeps stop, up to this many
+        joint steps, each followed by sweeps again. A joint step moves the free interior
+        vertices around the worst cells together (a smooth maximum of their cells' pieces,
+        minimised by L-BFGS) and is kept only if the worst of the cells it changes gets
+        better, every element valid. It lifts worst elements that depend on several vertices
+        at their own stars' optimum, where one-vertex placements stall (structured quad
+        grids). Default 0: none.
 
     Returns
     -------
@@ -355,7 +369,7 @@ def smooth(
     return _smooth_core(pts, blocks, method=method, measure=measure, criterion=criterion, sweeps=sweeps,
                         tol=tol, fixed=mask, only_below=only_below, allow_inverted=allow_inverted,
                         progress=progress, seed=seed, cell_ids=None, boundary=boundary,
-                        surface_tolerance=surface_tolerance, threads=threads)
+                        surface_tolerance=surface_tolerance, threads=threads, joint=joint)
 
 
 def _quality_core(points: np.ndarray, blocks: Blocks, cell_ids: np.ndarray) -> QualityReport:
@@ -460,6 +474,7 @@ def smooth_mesh(
     boundary: str = "slide",
     surface_tolerance: Optional[float] = None,
     threads: Optional[int] = None,
+    joint: int = 0,
 ) -> Tuple[Any, SmoothReport]:
     """Smooths a :class:`meshio.Mesh`, or a ``pyvista.UnstructuredGrid`` / ``pyvista.PolyData``;
     returns a new mesh of the same type with the same cells and data.
@@ -478,7 +493,7 @@ def smooth_mesh(
     kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=criterion, sweeps=sweeps, tol=tol,
                                   only_below=only_below, allow_inverted=allow_inverted, progress=progress,
                                   seed=seed, boundary=boundary, surface_tolerance=surface_tolerance,
-                                  threads=threads)
+                                  threads=threads, joint=joint)
     if _pyvista.is_pyvista(mesh):
         _pyvista.check(mesh)
         pts = as_points(_pyvista.points(mesh))

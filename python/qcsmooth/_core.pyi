@@ -31,6 +31,7 @@ class SmoothResult(TypedDict):
     on_margin: List[int]
     approximate: int
     local: int
+    joint: int
 
 class Diagnostics(TypedDict):
     n_components: int
@@ -112,6 +113,7 @@ class Mesh:
         boundary: str = "fixed",
         surface_tolerance: Optional[float] = None,
         threads: int = 0,
+        joint: int = 0,
     ) -> SmoothResult:
         """Smooths in place and returns the report. If the progress callback returns False
         (StoppedError), on Ctrl-C (KeyboardInterrupt) or any error, the coordinates are restored.

@@ -212,6 +212,9 @@ class SmoothReport:
     #: Placements made by a local method (a criterion that is not quasi-convex: ``max-angle``,
     #: ``min-dihedral``, ...): local improvements, never certified globally optimal.
     local: int = 0
+    #: Accepted joint steps (``joint=``): moves of the free vertices around the worst cells
+    #: together, each kept only if the worst of the cells it changed got better.
+    joint: int = 0
 
     def __getitem__(self, key: str) -> Any:
         if key not in self.__dataclass_fields__:

@@ -77,6 +77,9 @@ pub const DEFAULT_TOL: f64 = 1e-6;
 /// Default seed of every randomised step (the LP-type driver's reference permutation).
 pub const DEFAULT_SEED: u64 = 0x5eed_0001;
 
+/// The most joint steps a run may ask for ([`SmoothOptions::joint`]).
+pub const MAX_JOINT: usize = 1000;
+
 /// Options of [`crate::smooth::smooth`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct SmoothOptions {
@@ -109,6 +112,10 @@ pub struct SmoothOptions {
     pub surface_tolerance: Option<f64>,
     /// Threads of the sweeps (0: one per core). The output does not depend on it.
     pub threads: usize,
+    /// Joint steps (`optimal` and `combined`, one process): after the sweeps stop, up to this
+    /// many times, the free interior vertices around the worst cells move together
+    /// ([`crate::smooth::joint`]); each accepted step is followed by sweeps again. 0: none.
+    pub joint: usize,
 }
 
 impl Default for SmoothOptions {
@@ -124,6 +131,7 @@ impl Default for SmoothOptions {
             boundary: Boundary::Fixed,
             surface_tolerance: None,
             threads: 0,
+            joint: 0,
         }
     }
 }
@@ -153,6 +161,22 @@ impl SmoothOptions {
                 return Err(Error::InvalidOption(
                     "a surface tolerance needs the sliding boundary (boundary slide)".into(),
                 ));
+            }
+        }
+        if self.joint > 0 {
+            if !matches!(self.method, Method::Optimal | Method::Combined) {
+                return Err(Error::InvalidOption(
+                    "joint steps apply to the optimal and combined methods".into(),
+                ));
+            }
+            if self.only_below.is_some() {
+                return Err(Error::InvalidOption("joint steps cannot be combined with only_below".into()));
+            }
+            if self.joint > MAX_JOINT {
+                return Err(Error::InvalidOption(format!(
+                    "joint must be at most {MAX_JOINT}, got {}",
+                    self.joint
+                )));
             }
         }
         Ok(())

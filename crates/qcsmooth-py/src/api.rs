@@ -80,6 +80,7 @@ fn report_dict<'py>(py: Python<'py>, r: &SmoothReport) -> PyResult<Bound<'py, Py
         out.set_item("domain", dom)?;
     }
     out.set_item("local", r.local)?;
+    out.set_item("joint", r.joint)?;
     Ok(out)
 }
 
@@ -157,6 +158,7 @@ fn smooth_options(
     boundary: &str,
     surface_tolerance: Option<f64>,
     threads: usize,
+    joint: usize,
 ) -> PyResult<SmoothOptions> {
     let boundary = options::Boundary::from_name(boundary).ok_or_else(|| {
         InvalidOptionError::new_err(format!("unknown boundary '{boundary}' (known: fixed, slide)"))
@@ -177,6 +179,7 @@ fn smooth_options(
         boundary,
         surface_tolerance,
         threads,
+        joint,
     })
 }
 
@@ -508,7 +511,8 @@ impl PyMesh {
     /// Smooths the mesh in place; returns the run's report as a dict. On any error, or
     /// Ctrl-C (KeyboardInterrupt), the coordinates are restored to what they were.
     /// `threads`: threads of the sweeps (0: one per core); the output does not depend on it.
-    #[pyo3(signature = (method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None, boundary="fixed", surface_tolerance=None, threads=0))]
+    /// `joint`: how many joint steps may follow the sweeps (optimal and combined).
+    #[pyo3(signature = (method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None, boundary="fixed", surface_tolerance=None, threads=0, joint=0))]
     #[allow(clippy::too_many_arguments)]
     fn smooth<'py>(
         &mut self,
@@ -524,6 +528,7 @@ impl PyMesh {
         boundary: &str,
         surface_tolerance: Option<f64>,
         threads: usize,
+        joint: usize,
     ) -> PyResult<Bound<'py, PyDict>> {
         let opts = smooth_options(
             method,
@@ -536,6 +541,7 @@ impl PyMesh {
             boundary,
             surface_tolerance,
             threads,
+            joint,
         )?;
         let saved = self.mesh.coords().to_vec();
         let mut py_err: Option<PyErr> = None;
@@ -598,6 +604,7 @@ impl PyMesh {
             boundary,
             surface_tolerance,
             threads,
+            0,
         )?;
         let colour: Vec<u32> = colours.as_array().to_vec();
         let n_colours = send.len();

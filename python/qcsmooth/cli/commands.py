@@ -201,7 +201,7 @@ def cmd_smooth(args: Any) -> int:
             mesh, method=method, measure=args.measure, criterion=criterion, sweeps=args.sweeps,
             tol=args.tol, fixed=extra_fixed, only_below=args.only_below, allow_inverted=args.allow_inverted,
             progress=bar, boundary=args.boundary, surface_tolerance=args.surface_tolerance,
-            threads=args.threads,
+            threads=args.threads, joint=args.joint,
         )
     write_mesh(args.output, out)
     if before is None:

@@ -157,6 +157,7 @@ def run_summary(report: Any, before: Any, after: Any, *, input: Optional[str] = 
         "moved": int(report.moved),
         "max_displacement": _num(report.max_displacement),
         "placements": placements(report),
+        "joint_steps": int(getattr(report, "joint", 0)),
         "on_margin": [int(v) for v in report.on_margin],
         "domain": domain(report),
         "sweep_log": report.to_dict()["sweeps"],
@@ -222,6 +223,8 @@ def summary_lines(s: Dict[str, Any]) -> List[str]:
     elif p["quasi_convex"] is None:
         line += "; quasi-convexity of the criterion unknown"
     lines.append(line)
+    if s.get("joint_steps"):
+        lines.append(f"joint steps: {s['joint_steps']} accepted (the free vertices around the worst cells moved together)")
     d = s.get("domain")
     if d and d["curved_vertices"]:
         lines.append(

@@ -269,6 +269,7 @@ fn run_coloured(
         on_margin: Vec::new(),
         approximate: 0,
         domain: None,
+        joint: 0,
     };
     let free: Vec<u32> = (0..mesh.n_vertices())
         .filter(|&v| ctx.part.owned[v] && !mesh.fixed[v] && !mesh.neighbors(v).is_empty())

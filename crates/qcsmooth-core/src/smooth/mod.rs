@@ -78,6 +78,8 @@ pub struct SmoothReport {
     /// What the run did to the domain (optimal placement and combined runs; `None` for the
     /// Laplacian methods, which keep the boundary fixed).
     pub domain: Option<DomainChange>,
+    /// Accepted joint steps ([`joint`], [`crate::options::SmoothOptions::joint`]).
+    pub joint: usize,
 }
 
 /// What a run did to the domain: its area or volume, and how far vertices left the input
@@ -103,6 +105,7 @@ pub struct DomainChange {
 pub type Progress<'a> = dyn FnMut(&SweepStats) -> bool + 'a;
 
 pub mod colour;
+pub mod joint;
 pub mod laplace;
 pub mod optimal;
 pub mod partition;
@@ -139,6 +142,9 @@ pub fn smooth_partitioned(
     progress: &mut Progress,
 ) -> Result<SmoothReport> {
     opts.validate()?;
+    if opts.joint > 0 {
+        return Err(Error::InvalidOption("joint steps are not available in distributed runs".into()));
+    }
     part.validate(mesh)?;
     let mut ctx = Ctx::new(part, coll, opts.threads)?;
     smooth_in(mesh, opts, &mut ctx, progress)

@@ -501,6 +501,7 @@ fn total_edge_length_run(
         approximate: 0,
         local: 0,
         domain: None,
+        joint: 0,
     };
     let free: Vec<u32> = (0..mesh.n_vertices())
         .filter(|&v| {
@@ -644,6 +645,7 @@ fn run(
         approximate: 0,
         local: 0,
         domain: None,
+        joint: 0,
     };
     let measure_before = ctx.domain_measure(mesh)?;
     // With a surface tolerance, the boundary vertices of smooth curved parts take part too,
@@ -743,142 +745,167 @@ fn run(
         tb - 1e-9 * (1.0 + tb.abs())
     });
     let bound = surface.as_ref().map(|(eps, s)| SurfaceBound { surface: s, eps: *eps });
-    for k in 1..=opts.sweeps {
-        let bad = &st.bad;
-        ctx.filter_map_into(
-            &free,
-            |&v| {
-                let t = bad.star_worst(mesh, v);
-                if let (Some(thr), Some(lo)) = (opts.only_below, below) {
-                    // Cheap reject well below the threshold, the exact test in reported units
-                    // near and past it.
-                    if !(t >= lo) || !spec.worse_than(spec.report(t), thr) {
-                        return None;
+    let mut joint_left = opts.joint;
+    loop {
+        for k in 1..=opts.sweeps {
+            let bad = &st.bad;
+            ctx.filter_map_into(
+                &free,
+                |&v| {
+                    let t = bad.star_worst(mesh, v);
+                    if let (Some(thr), Some(lo)) = (opts.only_below, below) {
+                        // Cheap reject well below the threshold, the exact test in reported units
+                        // near and past it.
+                        if !(t >= lo) || !spec.worse_than(spec.report(t), thr) {
+                            return None;
+                        }
+                    }
+                    Some((v, t))
+                },
+                &mut scored,
+            );
+            let n_scored = ctx.sum(scored.len() as u64)?;
+            if n_scored == 0 {
+                report.stop = if k == 1 { StopReason::NothingToDo } else { StopReason::Converged };
+                break;
+            }
+            let n_visit = match select {
+                Selection::All => n_scored,
+                Selection::Worst(f) => {
+                    // The fraction is of all free vertices, not only of those below the threshold.
+                    let keep = ((n_free as f64 * f).ceil() as u64).max(1);
+                    fraction_count(n_scored as usize, keep as f64 / n_scored as f64) as u64
+                }
+            };
+            let steps =
+                ctx.sweep_steps(&scored, n_visit, fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64)?;
+            // A visit places the vertex and records all but its move (see [`StayMemo`]); the
+            // move is applied after its batch.
+            let compute =
+                |mesh: &Mesh, st: &SweepState, w: &mut Worker, v: usize, step: usize| -> Result<Moved> {
+                    w.tally.visited += 1;
+                    w.tally.n_local += local as u64;
+                    if let Some(approximate) = st.memo.unchanged_stay(mesh, v) {
+                        w.tally.n_approx += approximate as u64;
+                        return Ok(None);
+                    }
+                    // The star's current worst from the maintained per-cell badness (earlier steps
+                    // have updated the cells of the vertices they moved).
+                    let t_before = st.bad.star_worst(mesh, v);
+                    let mut hint = st.hint(v);
+                    w.arena.clear();
+                    let p = if curved[v] {
+                        let b = bound.as_ref().expect("curved vertices need a surface");
+                        place_on_curved(mesh, b, v, spec, &place_opts, t_before, &mut w.arena)?
+                    } else if mesh.is_fixed(v) {
+                        slide_on_boundary(mesh, v, spec, &place_opts, t_before, w)?
+                    } else {
+                        w.placer.place(mesh, v, spec, &place_opts, t_before, &mut hint, &mut w.arena)?
+                    };
+                    st.set_hint(v, hint);
+                    st.memo.record(v, st.clock0 + step as u64, p.moved, p.approximate);
+                    w.tally.n_approx += p.approximate as u64;
+                    if !p.moved {
+                        return Ok(None);
+                    }
+                    let (at, n) = (p.bad.0 as usize, p.bad.1 as usize);
+                    for (&c, &b) in mesh.cells_of(v).iter().zip(&w.arena[at..at + n]) {
+                        st.bad.set(c as usize, b);
+                    }
+                    w.tally.moved += 1;
+                    w.tally.max_move = w.tally.max_move.max(p.moved_by);
+                    if p.on_margin {
+                        st.margin[v].store(true, Relaxed);
+                    }
+                    Ok(Some(p.x))
+                };
+            let apply = |mesh: &mut Mesh, _: &mut SweepState, v: usize, _: usize, moved: Result<Moved>| {
+                if let Some(x) = moved? {
+                    let dim = mesh.dim();
+                    mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&x[..dim]);
+                }
+                Ok(())
+            };
+            // Copies of vertices moved elsewhere: their cells' badness, their move clock.
+            let after_exchange = |mesh: &Mesh, st: &mut SweepState, step: usize, changed: &[u32]| {
+                for &u in changed {
+                    st.memo.moved_at[u as usize].store(st.clock0 + step as u64, Relaxed);
+                    for &c in mesh.cells_of(u as usize) {
+                        st.bad.set(c as usize, one_badness(mesh, c as usize, spec));
                     }
                 }
-                Some((v, t))
-            },
-            &mut scored,
-        );
-        let n_scored = ctx.sum(scored.len() as u64)?;
-        if n_scored == 0 {
-            report.stop = if k == 1 { StopReason::NothingToDo } else { StopReason::Converged };
-            break;
-        }
-        let n_visit = match select {
-            Selection::All => n_scored,
-            Selection::Worst(f) => {
-                // The fraction is of all free vertices, not only of those below the threshold.
-                let keep = ((n_free as f64 * f).ceil() as u64).max(1);
-                fraction_count(n_scored as usize, keep as f64 / n_scored as f64) as u64
-            }
-        };
-        let steps =
-            ctx.sweep_steps(&scored, n_visit, fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64)?;
-        // A visit places the vertex and records all but its move (see [`StayMemo`]); the
-        // move is applied after its batch.
-        let compute =
-            |mesh: &Mesh, st: &SweepState, w: &mut Worker, v: usize, step: usize| -> Result<Moved> {
-                w.tally.visited += 1;
-                w.tally.n_local += local as u64;
-                if let Some(approximate) = st.memo.unchanged_stay(mesh, v) {
-                    w.tally.n_approx += approximate as u64;
-                    return Ok(None);
-                }
-                // The star's current worst from the maintained per-cell badness (earlier steps
-                // have updated the cells of the vertices they moved).
-                let t_before = st.bad.star_worst(mesh, v);
-                let mut hint = st.hint(v);
-                w.arena.clear();
-                let p = if curved[v] {
-                    let b = bound.as_ref().expect("curved vertices need a surface");
-                    place_on_curved(mesh, b, v, spec, &place_opts, t_before, &mut w.arena)?
-                } else if mesh.is_fixed(v) {
-                    slide_on_boundary(mesh, v, spec, &place_opts, t_before, w)?
-                } else {
-                    w.placer.place(mesh, v, spec, &place_opts, t_before, &mut hint, &mut w.arena)?
-                };
-                st.set_hint(v, hint);
-                st.memo.record(v, st.clock0 + step as u64, p.moved, p.approximate);
-                w.tally.n_approx += p.approximate as u64;
-                if !p.moved {
-                    return Ok(None);
-                }
-                let (at, n) = (p.bad.0 as usize, p.bad.1 as usize);
-                for (&c, &b) in mesh.cells_of(v).iter().zip(&w.arena[at..at + n]) {
-                    st.bad.set(c as usize, b);
-                }
-                w.tally.moved += 1;
-                w.tally.max_move = w.tally.max_move.max(p.moved_by);
-                if p.on_margin {
-                    st.margin[v].store(true, Relaxed);
-                }
-                Ok(Some(p.x))
             };
-        let apply = |mesh: &mut Mesh, _: &mut SweepState, v: usize, _: usize, moved: Result<Moved>| {
-            if let Some(x) = moved? {
-                let dim = mesh.dim();
-                mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&x[..dim]);
+            let mut after_exchange = after_exchange;
+            ctx.run_steps(mesh, &steps, &mut st, &workers, compute, apply, &mut after_exchange)?;
+            st.clock0 += steps.len() as u64;
+            // Then the worst stars once more, ranked anew (see [`super::schedule`]): a colour
+            // step moves the worst vertices of one colour together, before their neighbours of
+            // later colours have moved, and this second pass lets them answer those moves.
+            for (_, vs) in &steps {
+                vs.iter().for_each(|&v| in_sweep[v as usize] = true);
             }
-            Ok(())
-        };
-        // Copies of vertices moved elsewhere: their cells' badness, their move clock.
-        let after_exchange = |mesh: &Mesh, st: &mut SweepState, step: usize, changed: &[u32]| {
-            for &u in changed {
-                st.memo.moved_at[u as usize].store(st.clock0 + step as u64, Relaxed);
-                for &c in mesh.cells_of(u as usize) {
-                    st.bad.set(c as usize, one_badness(mesh, c as usize, spec));
-                }
+            let bad = &st.bad;
+            ctx.filter_map_into(
+                &scored,
+                |&(v, _)| in_sweep[v].then(|| (v, bad.star_worst(mesh, v))),
+                &mut again_scored,
+            );
+            for (_, vs) in &steps {
+                vs.iter().for_each(|&v| in_sweep[v as usize] = false);
             }
-        };
-        let mut after_exchange = after_exchange;
-        ctx.run_steps(mesh, &steps, &mut st, &workers, compute, apply, &mut after_exchange)?;
-        st.clock0 += steps.len() as u64;
-        // Then the worst stars once more, ranked anew (see [`super::schedule`]): a colour
-        // step moves the worst vertices of one colour together, before their neighbours of
-        // later colours have moved, and this second pass lets them answer those moves.
-        for (_, vs) in &steps {
-            vs.iter().for_each(|&v| in_sweep[v as usize] = true);
+            std::mem::swap(&mut scored, &mut again_scored);
+            let n_again = fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64;
+            let again = ctx.sweep_steps(&scored, n_again, n_again)?;
+            ctx.run_steps(mesh, &again, &mut st, &workers, compute, apply, &mut after_exchange)?;
+            st.clock0 += again.len() as u64;
+            let mut stats = SweepStats { sweep: first_sweep + report.sweeps.len() + 1, ..Default::default() };
+            let (mut n_local, mut n_approx) = (0, 0);
+            for w in &workers {
+                let tally = std::mem::take(&mut super::lock(w).tally);
+                stats.visited += tally.visited;
+                stats.moved += tally.moved;
+                stats.max_move = stats.max_move.max(tally.max_move);
+                n_local += tally.n_local;
+                n_approx += tally.n_approx;
+            }
+            ctx.reduce_stats(&mut stats)?;
+            report.local += ctx.sum(n_local)? as usize;
+            report.approximate += ctx.sum(n_approx)? as usize;
+            let t = ctx.max(st.bad.worst())?;
+            stats.worst = spec.report(t);
+            let max_move = stats.max_move;
+            let keep_going = ctx.keep_going(progress(&stats))?;
+            report.sweeps.push(stats);
+            if !keep_going {
+                return Err(Error::Interrupted);
+            }
+            if let Some(reason) = rule.after_sweep(max_move, t) {
+                report.stop = reason;
+                break;
+            }
         }
-        let bad = &st.bad;
-        ctx.filter_map_into(
-            &scored,
-            |&(v, _)| in_sweep[v].then(|| (v, bad.star_worst(mesh, v))),
-            &mut again_scored,
-        );
-        for (_, vs) in &steps {
-            vs.iter().for_each(|&v| in_sweep[v as usize] = false);
-        }
-        std::mem::swap(&mut scored, &mut again_scored);
-        let n_again = fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64;
-        let again = ctx.sweep_steps(&scored, n_again, n_again)?;
-        ctx.run_steps(mesh, &again, &mut st, &workers, compute, apply, &mut after_exchange)?;
-        st.clock0 += again.len() as u64;
-        let mut stats = SweepStats { sweep: first_sweep + k, ..Default::default() };
-        let (mut n_local, mut n_approx) = (0, 0);
-        for w in &workers {
-            let tally = std::mem::take(&mut super::lock(w).tally);
-            stats.visited += tally.visited;
-            stats.moved += tally.moved;
-            stats.max_move = stats.max_move.max(tally.max_move);
-            n_local += tally.n_local;
-            n_approx += tally.n_approx;
-        }
-        ctx.reduce_stats(&mut stats)?;
-        report.local += ctx.sum(n_local)? as usize;
-        report.approximate += ctx.sum(n_approx)? as usize;
-        let t = ctx.max(st.bad.worst())?;
-        stats.worst = spec.report(t);
-        let max_move = stats.max_move;
-        let keep_going = ctx.keep_going(progress(&stats))?;
-        report.sweeps.push(stats);
-        if !keep_going {
-            return Err(Error::Interrupted);
-        }
-        if let Some(reason) = rule.after_sweep(max_move, t) {
-            report.stop = reason;
+        // Joint steps (one process; [`super::joint`]): the free interior vertices around the
+        // worst cells move together, then the sweeps resume.
+        if joint_left == 0 || report.stop == StopReason::NothingToDo {
             break;
         }
+        joint_left -= 1;
+        let movable = |v: usize| owned[v] && !mesh.is_fixed(v) && !curved[v] && !mesh.cells_of(v).is_empty();
+        let movable: Vec<bool> = (0..mesh.n_vertices()).map(movable).collect();
+        let bad = &st.bad;
+        let Some(j) = super::joint::joint_step(mesh, spec, &|c| bad.get(c), &|v| movable[v]) else {
+            break;
+        };
+        for &(c, b) in &j.cells {
+            st.bad.set(c, b);
+        }
+        for &u in &j.moved {
+            st.memo.moved_at[u].store(st.clock0, Relaxed);
+            st.set_hint(u, SupportHint::default());
+        }
+        st.clock0 += 1;
+        report.joint += 1;
+        rule = StopRule::new(opts.sweeps, opts.tol, ctx.max(st.bad.worst())?);
     }
     report.on_margin = (0..st.margin.len()).filter(|&v| st.margin[v].load(Relaxed)).collect();
     finish(mesh, ctx, &mut report)?;

@@ -1,0 +1,415 @@
+//! Joint steps: the free vertices around the worst cells move together.
+//!
+//! Optimal sweeps move one vertex at a time, each to its own star's optimum. They can stall
+//! where every vertex sits at its star's optimum and the worst cells depend on several of
+//! them: no single vertex can lift those cells, but a joint move can (on a perturbed structured
+//! quad grid the sweeps stop near 88° while the grid of 90° corners is an optimum of every
+//! star). A joint step takes the free vertices of the worst cells and of their neighbours
+//! (the cluster), and minimises a smooth maximum of the pieces of every cell around them by
+//! limited-memory BFGS:
+//!
+//! F_s(X) = m + ln(Σ_j exp(s (b_j(X) − m))) / s,  m = max_j b_j(X),
+//!
+//! which lies between the worst piece and the worst plus ln(n)/s. The pieces b_j are the
+//! cell's corners for the planar angle criteria (`min-angle`, `max-angle`: each corner's term
+//! of the cell's badness) and the cell's badness for every other criterion and element kind;
+//! their gradients are central differences. The sharpness s grows over a few stages, each
+//! started where the previous one ended. The best configuration met whose exact badness
+//! ([`crate::criteria::cell_badness`]: exact validity, strict convexity of quads) has a
+//! lower worst over the cells it changes than before is kept; otherwise nothing moves. So a
+//! joint step never inverts an element and never lowers the mesh's worst quality, like a
+//! placement; unlike one, it may lower the worst of a vertex's star while the cluster's worst
+//! rises.
+
+use crate::criteria::{cell_badness, Criterion, Spec};
+use crate::mesh::{CellKind, Mesh};
+
+/// How many of the worst cells seed a cluster: this share of the judged cells, at least
+/// [`SEED_CELLS_MIN`].
+const SEED_CELLS_SHARE: f64 = 0.02;
+/// At least this many worst cells seed a cluster.
+const SEED_CELLS_MIN: usize = 32;
+/// At most this many vertices move in one joint step (the seeds' free vertices first, then
+/// their free neighbours).
+const MAX_CLUSTER: usize = 2000;
+/// A joint step that finds no better configuration is retried with this many times more seed
+/// cells, until its cluster holds every movable vertex of the worst cells' neighbourhood or
+/// [`MAX_CLUSTER`] of them.
+const GROWTH: usize = 4;
+/// The sharpness of the smooth maximum at each stage, in badness units (shape criteria are 1
+/// on the ideal element, so a change of 1/s in a piece is one unit of the smooth maximum).
+const STAGES: [f64; 4] = [4.0, 16.0, 64.0, 256.0];
+/// L-BFGS iterations per stage.
+const ITERATIONS: usize = 60;
+/// L-BFGS memory.
+const HISTORY: usize = 8;
+/// Central-difference step, relative to the vertex's frozen length scale.
+const FD_STEP: f64 = 1e-6;
+/// The first step of a stage moves the fastest-moving vertex by this much, relative to its
+/// length scale.
+const FIRST_STEP: f64 = 0.05;
+
+/// An accepted joint step.
+#[derive(Clone, Debug)]
+pub struct JointMove {
+    /// The vertices that moved (increasing ids).
+    pub moved: Vec<usize>,
+    /// The cells around them and their new badness (increasing ids).
+    pub cells: Vec<(usize, f64)>,
+    /// The worst badness of those cells before and after.
+    pub worst_before: f64,
+    /// See `worst_before`.
+    pub worst_after: f64,
+}
+
+/// One joint step on `mesh` (module docs): `bad(c)` is cell c's current badness, `movable(v)`
+/// says whether v may take part (free interior vertices). Moves the cluster's vertices and
+/// returns what changed, or leaves the mesh as it was and returns `None`.
+pub fn joint_step(
+    mesh: &mut Mesh,
+    spec: &Spec,
+    bad: &dyn Fn(usize) -> f64,
+    movable: &dyn Fn(usize) -> bool,
+) -> Option<JointMove> {
+    let mut size = 1;
+    loop {
+        let (verts, cells, all) = cluster(mesh, bad, movable, size)?;
+        if let Some(j) = joint_on(mesh, spec, bad, &verts, &cells) {
+            return Some(j);
+        }
+        if all {
+            return None;
+        }
+        size *= GROWTH;
+    }
+}
+
+/// The joint step on the cluster `verts` with the cells `cells` around them.
+fn joint_on(
+    mesh: &mut Mesh,
+    spec: &Spec,
+    bad: &dyn Fn(usize) -> f64,
+    verts: &[usize],
+    cells: &[usize],
+) -> Option<JointMove> {
+    let worst_before = cells.iter().map(|&c| bad(c)).fold(f64::NEG_INFINITY, f64::max);
+    if !worst_before.is_finite() {
+        return None;
+    }
+    let dim = mesh.dim();
+    let x0: Vec<f64> = verts.iter().flat_map(|&v| mesh.coords()[v * dim..v * dim + dim].to_vec()).collect();
+    let scale: Vec<f64> = verts.iter().map(|&v| spec.vertex_scale(v)).collect();
+    let mut prob = Cluster { spec, verts, cells, scale: &scale, dim, pieces: Vec::new() };
+    let mut x = x0.clone();
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    for &s in &STAGES {
+        lbfgs(mesh, &mut prob, s, &mut x);
+        prob.set(mesh, &x);
+        let w = cells.iter().map(|&c| cell_badness(mesh, c, spec)).fold(f64::NEG_INFINITY, f64::max);
+        if w.is_finite() && w < best.as_ref().map_or(worst_before, |b| b.1) {
+            best = Some((x.clone(), w));
+        }
+    }
+    let Some((xb, worst_after)) = best.filter(|b| b.1 < worst_before * (1.0 - 1e-12) - 1e-300) else {
+        prob.set(mesh, &x0);
+        return None;
+    };
+    prob.set(mesh, &xb);
+    let moved = verts
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| xb[i * dim..i * dim + dim] != x0[i * dim..i * dim + dim])
+        .map(|(_, &v)| v)
+        .collect();
+    let cells = cells.iter().map(|&c| (c, cell_badness(mesh, c, spec))).collect();
+    Some(JointMove { moved, cells, worst_before, worst_after })
+}
+
+/// The cluster of a joint step of `size` (1, then [`GROWTH`] times more at each retry): its
+/// vertices and the judged cells around them (both in increasing id order), and whether it
+/// holds every judged cell's movable vertices or the most a cluster may; `None` when no worst
+/// cell has a movable vertex.
+fn cluster(
+    mesh: &Mesh,
+    bad: &dyn Fn(usize) -> f64,
+    movable: &dyn Fn(usize) -> bool,
+    size: usize,
+) -> Option<(Vec<usize>, Vec<usize>, bool)> {
+    let mut judged: Vec<usize> = (0..mesh.n_cells()).filter(|&c| !mesh.is_frozen_cell(c)).collect();
+    if judged.is_empty() {
+        return None;
+    }
+    let k =
+        ((judged.len() as f64 * SEED_CELLS_SHARE).ceil() as usize).max(SEED_CELLS_MIN).saturating_mul(size);
+    let whole = k >= judged.len();
+    let k = k.min(judged.len());
+    // Worst first, ties in id order (a total order: the result does not depend on the sort).
+    let worse = |a: &usize, b: &usize| bad(*b).total_cmp(&bad(*a)).then(a.cmp(b));
+    judged.select_nth_unstable_by(k - 1, worse);
+    judged.truncate(k);
+    judged.sort_unstable_by(worse);
+    let mut verts: Vec<usize> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    let mut push = |v: usize, verts: &mut Vec<usize>| {
+        if verts.len() < MAX_CLUSTER && movable(v) && seen.insert(v) {
+            verts.push(v);
+        }
+    };
+    for &c in &judged {
+        for &v in mesh.cell(c) {
+            push(v as usize, &mut verts);
+        }
+    }
+    if verts.is_empty() {
+        return None;
+    }
+    let seeds = verts.clone();
+    for &v in &seeds {
+        for &c in mesh.cells_of(v) {
+            for &u in mesh.cell(c as usize) {
+                push(u as usize, &mut verts);
+            }
+        }
+    }
+    let full = whole || verts.len() >= MAX_CLUSTER;
+    verts.sort_unstable();
+    let mut cells: Vec<usize> = verts
+        .iter()
+        .flat_map(|&v| mesh.cells_of(v).iter().map(|&c| c as usize))
+        .filter(|&c| !mesh.is_frozen_cell(c))
+        .collect();
+    cells.sort_unstable();
+    cells.dedup();
+    Some((verts, cells, full))
+}
+
+/// The smooth-maximum program of one cluster.
+struct Cluster<'a> {
+    spec: &'a Spec,
+    verts: &'a [usize],
+    cells: &'a [usize],
+    scale: &'a [f64],
+    dim: usize,
+    /// Scratch: the pieces of one cell.
+    pieces: Vec<f64>,
+}
+
+impl Cluster<'_> {
+    /// Writes the cluster's coordinates `x` into the mesh.
+    fn set(&self, mesh: &mut Mesh, x: &[f64]) {
+        let d = self.dim;
+        let coords = mesh.coords_mut();
+        for (i, &v) in self.verts.iter().enumerate() {
+            coords[v * d..v * d + d].copy_from_slice(&x[i * d..i * d + d]);
+        }
+    }
+
+    /// F_s at `x` and its gradient (into `g`); +inf when a cell is not valid.
+    fn eval(&mut self, mesh: &mut Mesh, s: f64, x: &[f64], g: &mut [f64]) -> f64 {
+        self.set(mesh, x);
+        // The largest piece first (the shift of the log-sum-exp), then the sum.
+        let mut m = f64::NEG_INFINITY;
+        let mut all: Vec<f64> = Vec::with_capacity(self.cells.len() * 4);
+        let mut counts: Vec<usize> = Vec::with_capacity(self.cells.len());
+        for &c in self.cells {
+            cell_pieces(mesh, c, self.spec, &mut self.pieces);
+            all.extend_from_slice(&self.pieces);
+            counts.push(self.pieces.len());
+        }
+        for &b in &all {
+            if !b.is_finite() {
+                return f64::INFINITY;
+            }
+            m = m.max(b);
+        }
+        let sum: f64 = all.iter().map(|&b| (s * (b - m)).exp()).sum();
+        let f = m + sum.ln() / s;
+        // Gradient: Σ_j w_j ∇b_j, w_j = exp(s (b_j − m)) / sum, ∇b_j by central differences
+        // over the cluster's vertices of the piece's cell.
+        g.iter_mut().for_each(|v| *v = 0.0);
+        let d = self.dim;
+        let mut at = 0;
+        let mut plus = Vec::new();
+        for (&c, &n) in self.cells.iter().zip(&counts) {
+            let here = &all[at..at + n];
+            at += n;
+            let w: Vec<f64> = here.iter().map(|&b| (s * (b - m)).exp() / sum).collect();
+            if w.iter().all(|&w| w < 1e-300) {
+                continue;
+            }
+            let nodes: Vec<usize> = mesh.cell(c).iter().map(|&u| u as usize).collect();
+            for u in nodes {
+                let Ok(i) = self.verts.binary_search(&u) else { continue };
+                let h = FD_STEP * self.scale[i];
+                for r in 0..d {
+                    let k = u * d + r;
+                    let x0 = mesh.coords()[k];
+                    mesh.coords_mut()[k] = x0 + h;
+                    cell_pieces(mesh, c, self.spec, &mut plus);
+                    mesh.coords_mut()[k] = x0 - h;
+                    cell_pieces(mesh, c, self.spec, &mut self.pieces);
+                    mesh.coords_mut()[k] = x0;
+                    if plus.len() != n || self.pieces.len() != n {
+                        continue;
+                    }
+                    let mut gk = 0.0;
+                    for j in 0..n {
+                        let db = (plus[j] - self.pieces[j]) / (2.0 * h);
+                        if db.is_finite() {
+                            gk += w[j] * db;
+                        }
+                    }
+                    g[i * d + r] += gk;
+                }
+            }
+        }
+        f
+    }
+}
+
+/// The pieces of cell `c` at the mesh's coordinates, in badness units (their maximum is the
+/// cell's badness): for the planar angle criteria one per corner (that corner's term of the
+/// badness), and the cell's badness once if another criterion takes part. A single +inf when
+/// the cell is not valid (exact predicates).
+fn cell_pieces(mesh: &Mesh, c: usize, spec: &Spec, out: &mut Vec<f64>) {
+    out.clear();
+    let whole = cell_badness(mesh, c, spec);
+    if !whole.is_finite() {
+        out.push(f64::INFINITY);
+        return;
+    }
+    let kind = mesh.kind(c);
+    let cots = match kind {
+        CellKind::Triangle | CellKind::Quad => Some(corner_cotangents(mesh, c)),
+        _ => None,
+    };
+    let mut other = false;
+    for &(crit, w) in spec.terms() {
+        match (crit, &cots) {
+            (Criterion::MinAngle, Some((cot, n))) => {
+                for &ct in &cot[..*n] {
+                    out.push(if kind == CellKind::Quad { w * (1.0 + ct) } else { w * SQRT3 * ct });
+                }
+            }
+            (Criterion::MaxAngle, Some((cot, n))) => {
+                for &ct in &cot[..*n] {
+                    out.push(if kind == CellKind::Quad { w * (1.0 - ct) } else { w * (2.0 - SQRT3 * ct) });
+                }
+            }
+            _ => other = true,
+        }
+    }
+    if other {
+        out.push(whole);
+    }
+}
+
+const SQRT3: f64 = 1.732_050_807_568_877_2;
+
+/// The cotangents of the corners of planar cell `c` (triangle or quad, counter-clockwise),
+/// and how many corners it has.
+fn corner_cotangents(mesh: &Mesh, c: usize) -> ([f64; 4], usize) {
+    let nodes = mesh.cell(c);
+    let n = nodes.len().min(4);
+    let p = |k: usize| mesh.point::<2>(nodes[k % n] as usize);
+    let mut cot = [0.0; 4];
+    for (k, ct) in cot.iter_mut().enumerate().take(n) {
+        let (a, o, b) = (p(k + n - 1), p(k), p(k + 1));
+        let u = [b[0] - o[0], b[1] - o[1]];
+        let v = [a[0] - o[0], a[1] - o[1]];
+        let cross = u[0] * v[1] - u[1] * v[0];
+        *ct = (u[0] * v[0] + u[1] * v[1]) / cross;
+    }
+    (cot, n)
+}
+
+/// Minimises F_s from `x` (updated in place) by L-BFGS with a backtracking line search.
+fn lbfgs(mesh: &mut Mesh, prob: &mut Cluster<'_>, s: f64, x: &mut [f64]) {
+    let n = x.len();
+    let mut g = vec![0.0; n];
+    let mut f = prob.eval(mesh, s, x, &mut g);
+    if !f.is_finite() {
+        return;
+    }
+    let mut hist: Vec<(Vec<f64>, Vec<f64>, f64)> = Vec::new();
+    let (mut xn, mut gn) = (vec![0.0; n], vec![0.0; n]);
+    for _ in 0..ITERATIONS {
+        let mut d: Vec<f64> = g.iter().map(|v| -v).collect();
+        // Two-loop recursion.
+        let mut alpha = vec![0.0; hist.len()];
+        for (k, (sk, yk, rho)) in hist.iter().enumerate().rev() {
+            alpha[k] = rho * dot(sk, &d);
+            axpy(-alpha[k], yk, &mut d);
+        }
+        if let Some((sk, yk, _)) = hist.last() {
+            let gamma = dot(sk, yk) / dot(yk, yk);
+            d.iter_mut().for_each(|v| *v *= gamma);
+        } else {
+            // First step: the fastest vertex moves FIRST_STEP of its length scale.
+            let mut r = f64::INFINITY;
+            for (i, v) in d.iter().enumerate() {
+                if *v != 0.0 {
+                    r = r.min(FIRST_STEP * prob.scale[i / prob.dim] / v.abs());
+                }
+            }
+            if !r.is_finite() {
+                return;
+            }
+            d.iter_mut().for_each(|v| *v *= r);
+        }
+        for (k, (sk, yk, rho)) in hist.iter().enumerate() {
+            let beta = rho * dot(yk, &d);
+            axpy(alpha[k] - beta, sk, &mut d);
+        }
+        let mut slope = dot(&g, &d);
+        if !(slope < 0.0) {
+            hist.clear();
+            d = g.iter().map(|v| -v).collect();
+            slope = dot(&g, &d);
+            if !(slope < 0.0) {
+                return;
+            }
+        }
+        let mut t = 1.0;
+        let mut fnew = f64::INFINITY;
+        for _ in 0..40 {
+            for i in 0..n {
+                xn[i] = x[i] + t * d[i];
+            }
+            fnew = prob.eval(mesh, s, &xn, &mut gn);
+            if fnew <= f + 1e-4 * t * slope {
+                break;
+            }
+            t *= 0.5;
+        }
+        if !(fnew <= f + 1e-4 * t * slope) {
+            return;
+        }
+        let sk: Vec<f64> = (0..n).map(|i| xn[i] - x[i]).collect();
+        let yk: Vec<f64> = (0..n).map(|i| gn[i] - g[i]).collect();
+        let sy = dot(&sk, &yk);
+        if sy > 1e-12 * dot(&sk, &sk).sqrt() * dot(&yk, &yk).sqrt() {
+            if hist.len() == HISTORY {
+                hist.remove(0);
+            }
+            hist.push((sk, yk, 1.0 / sy));
+        }
+        let done = f - fnew <= 1e-13 * (1.0 + f.abs());
+        x.copy_from_slice(&xn);
+        g.copy_from_slice(&gn);
+        f = fnew;
+        if done {
+            return;
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
