@@ -12,21 +12,27 @@
 //!
 //! which lies between the worst piece and the worst plus ln(n)/s. The pieces b_j are the
 //! cell's corners for the planar angle criteria (`min-angle`, `max-angle`: each corner's term
-//! of the cell's badness) and the cell's badness for every other criterion and element kind;
-//! their gradients are central differences. The sharpness s grows over a few stages, each
-//! started where the previous one ended. The best configuration met whose exact badness
-//! ([`crate::criteria::cell_badness`]: exact validity, strict convexity of quads) has a
-//! lower worst over the cells it changes than before is kept; otherwise nothing moves. So a
-//! joint step never inverts an element and never lowers the mesh's worst quality, like a
-//! placement; unlike one, it may lower the worst of a vertex's star while the cluster's worst
-//! rises.
+//! of the cell's badness, with its gradient in closed form) and the cell's badness for every
+//! other criterion and element kind (gradient by central differences). The sharpness s grows
+//! over a few stages, each started where the previous one ended. The best configuration met
+//! whose exact badness ([`crate::criteria::cell_badness`]: exact validity, strict convexity
+//! of quads) has a lower worst over the cells it changes than before is kept; otherwise
+//! nothing moves, and the step is tried again with [`GROWTH`] times as many seed cells, up to
+//! every cell or [`MAX_CLUSTER`] vertices. So a joint step never inverts an element and never
+//! lowers the mesh's worst quality, like a placement; unlike one, it may lower the worst of a
+//! vertex's star while the cluster's worst rises.
+//!
+//! The seeds are the worst 10% of the judged cells (at least 32): a mesh's trapped cells are
+//! spread over it, and a cluster that holds most of them lifts them together (on a perturbed
+//! gmsh L-shape of 1,200 quads, five steps seeded by the worst 2% reach 87.7°, by the worst
+//! 10% 89.0°, by all cells 90.0° in 2.5 times the time).
 
 use crate::criteria::{cell_badness, Criterion, Spec};
 use crate::mesh::{CellKind, Mesh};
 
 /// How many of the worst cells seed a cluster: this share of the judged cells, at least
 /// [`SEED_CELLS_MIN`].
-const SEED_CELLS_SHARE: f64 = 0.02;
+const SEED_CELLS_SHARE: f64 = 0.1;
 /// At least this many worst cells seed a cluster.
 const SEED_CELLS_MIN: usize = 32;
 /// At most this many vertices move in one joint step (the seeds' free vertices first, then
@@ -99,7 +105,7 @@ fn joint_on(
     let dim = mesh.dim();
     let x0: Vec<f64> = verts.iter().flat_map(|&v| mesh.coords()[v * dim..v * dim + dim].to_vec()).collect();
     let scale: Vec<f64> = verts.iter().map(|&v| spec.vertex_scale(v)).collect();
-    let mut prob = Cluster { spec, verts, cells, scale: &scale, dim, pieces: Vec::new() };
+    let mut prob = Cluster { spec, verts, cells, scale: &scale, dim, pieces: Vec::new(), starts: Vec::new() };
     let mut x = x0.clone();
     let mut best: Option<(Vec<f64>, f64)> = None;
     for &s in &STAGES {
@@ -190,8 +196,18 @@ struct Cluster<'a> {
     cells: &'a [usize],
     scale: &'a [f64],
     dim: usize,
-    /// Scratch: the pieces of one cell.
-    pieces: Vec<f64>,
+    /// Scratch: the pieces of every cell, cell after cell, and where each cell's begin.
+    pieces: Vec<Piece>,
+    starts: Vec<usize>,
+}
+
+/// One piece of a cell: its value (badness units) and what it is.
+#[derive(Clone, Copy, Debug)]
+struct Piece {
+    value: f64,
+    /// `Some((k, slope))`: the corner k's term, `slope` times the corner's cotangent plus a
+    /// constant (gradient in closed form); `None`: the cell's badness (central differences).
+    corner: Option<(usize, f64)>,
 }
 
 impl Cluster<'_> {
@@ -207,59 +223,81 @@ impl Cluster<'_> {
     /// F_s at `x` and its gradient (into `g`); +inf when a cell is not valid.
     fn eval(&mut self, mesh: &mut Mesh, s: f64, x: &[f64], g: &mut [f64]) -> f64 {
         self.set(mesh, x);
-        // The largest piece first (the shift of the log-sum-exp), then the sum.
-        let mut m = f64::NEG_INFINITY;
-        let mut all: Vec<f64> = Vec::with_capacity(self.cells.len() * 4);
-        let mut counts: Vec<usize> = Vec::with_capacity(self.cells.len());
+        self.pieces.clear();
+        self.starts.clear();
         for &c in self.cells {
-            cell_pieces(mesh, c, self.spec, &mut self.pieces);
-            all.extend_from_slice(&self.pieces);
-            counts.push(self.pieces.len());
-        }
-        for &b in &all {
-            if !b.is_finite() {
+            self.starts.push(self.pieces.len());
+            if !cell_pieces(mesh, c, self.spec, &mut self.pieces) {
                 return f64::INFINITY;
             }
-            m = m.max(b);
         }
-        let sum: f64 = all.iter().map(|&b| (s * (b - m)).exp()).sum();
+        self.starts.push(self.pieces.len());
+        // The log-sum-exp, shifted by the largest piece.
+        let m = self.pieces.iter().map(|p| p.value).fold(f64::NEG_INFINITY, f64::max);
+        let sum: f64 = self.pieces.iter().map(|p| (s * (p.value - m)).exp()).sum();
         let f = m + sum.ln() / s;
-        // Gradient: Σ_j w_j ∇b_j, w_j = exp(s (b_j − m)) / sum, ∇b_j by central differences
-        // over the cluster's vertices of the piece's cell.
+        // Gradient: Σ_j w_j ∇b_j with w_j = exp(s (b_j − m)) / sum.
         g.iter_mut().for_each(|v| *v = 0.0);
         let d = self.dim;
-        let mut at = 0;
-        let mut plus = Vec::new();
-        for (&c, &n) in self.cells.iter().zip(&counts) {
-            let here = &all[at..at + n];
-            at += n;
-            let w: Vec<f64> = here.iter().map(|&b| (s * (b - m)).exp() / sum).collect();
-            if w.iter().all(|&w| w < 1e-300) {
-                continue;
-            }
-            let nodes: Vec<usize> = mesh.cell(c).iter().map(|&u| u as usize).collect();
-            for u in nodes {
-                let Ok(i) = self.verts.binary_search(&u) else { continue };
-                let h = FD_STEP * self.scale[i];
-                for r in 0..d {
-                    let k = u * d + r;
-                    let x0 = mesh.coords()[k];
-                    mesh.coords_mut()[k] = x0 + h;
-                    cell_pieces(mesh, c, self.spec, &mut plus);
-                    mesh.coords_mut()[k] = x0 - h;
-                    cell_pieces(mesh, c, self.spec, &mut self.pieces);
-                    mesh.coords_mut()[k] = x0;
-                    if plus.len() != n || self.pieces.len() != n {
-                        continue;
-                    }
-                    let mut gk = 0.0;
-                    for j in 0..n {
-                        let db = (plus[j] - self.pieces[j]) / (2.0 * h);
-                        if db.is_finite() {
-                            gk += w[j] * db;
+        for (ci, &c) in self.cells.iter().enumerate() {
+            let mut nodes = [0u32; 8];
+            let nn = mesh.cell(c).len().min(8);
+            nodes[..nn].copy_from_slice(&mesh.cell(c)[..nn]);
+            let slot = |k: usize| self.verts.binary_search(&(nodes[k % nn] as usize)).ok();
+            for p in &self.pieces[self.starts[ci]..self.starts[ci + 1]] {
+                let w = (s * (p.value - m)).exp() / sum;
+                if w < 1e-300 {
+                    continue;
+                }
+                match p.corner {
+                    Some((k, slope)) => {
+                        // cot = (u·v) / (u×v), u = next − o, v = prev − o.
+                        let (o, b, a) = (k, k + 1, k + nn - 1);
+                        let (po, pb, pa) = (
+                            mesh.point::<2>(nodes[o] as usize),
+                            mesh.point::<2>(nodes[b % nn] as usize),
+                            mesh.point::<2>(nodes[a % nn] as usize),
+                        );
+                        let u = [pb[0] - po[0], pb[1] - po[1]];
+                        let v = [pa[0] - po[0], pa[1] - po[1]];
+                        let (dt, cr) = (u[0] * v[0] + u[1] * v[1], u[0] * v[1] - u[1] * v[0]);
+                        let q = w * slope / (cr * cr);
+                        // d cot / du = (v cr − dt (v1, −v0)) / cr², d cot / dv = (u cr − dt (−u1, u0)) / cr².
+                        let gu = [q * (v[0] * cr - dt * v[1]), q * (v[1] * cr + dt * v[0])];
+                        let gv = [q * (u[0] * cr + dt * u[1]), q * (u[1] * cr - dt * u[0])];
+                        if let Some(i) = slot(b) {
+                            g[i * d] += gu[0];
+                            g[i * d + 1] += gu[1];
+                        }
+                        if let Some(i) = slot(a) {
+                            g[i * d] += gv[0];
+                            g[i * d + 1] += gv[1];
+                        }
+                        if let Some(i) = slot(o) {
+                            g[i * d] -= gu[0] + gv[0];
+                            g[i * d + 1] -= gu[1] + gv[1];
                         }
                     }
-                    g[i * d + r] += gk;
+                    None => {
+                        for k in 0..nn {
+                            let Some(i) = slot(k) else { continue };
+                            let u = nodes[k] as usize;
+                            let h = FD_STEP * self.scale[i];
+                            for r in 0..d {
+                                let at = u * d + r;
+                                let x0 = mesh.coords()[at];
+                                mesh.coords_mut()[at] = x0 + h;
+                                let plus = cell_badness(mesh, c, self.spec);
+                                mesh.coords_mut()[at] = x0 - h;
+                                let minus = cell_badness(mesh, c, self.spec);
+                                mesh.coords_mut()[at] = x0;
+                                let db = (plus - minus) / (2.0 * h);
+                                if db.is_finite() {
+                                    g[i * d + r] += w * db;
+                                }
+                            }
+                        }
+                    }
                 }
             }
         }
@@ -267,41 +305,40 @@ impl Cluster<'_> {
     }
 }
 
-/// The pieces of cell `c` at the mesh's coordinates, in badness units (their maximum is the
-/// cell's badness): for the planar angle criteria one per corner (that corner's term of the
-/// badness), and the cell's badness once if another criterion takes part. A single +inf when
-/// the cell is not valid (exact predicates).
-fn cell_pieces(mesh: &Mesh, c: usize, spec: &Spec, out: &mut Vec<f64>) {
-    out.clear();
+/// Appends the pieces of cell `c` at the mesh's coordinates, in badness units (their maximum
+/// is the cell's badness): for the planar angle criteria one per corner (that corner's term of
+/// the badness), and the cell's badness once if another criterion takes part. `false` when the
+/// cell is not valid (exact predicates).
+fn cell_pieces(mesh: &Mesh, c: usize, spec: &Spec, out: &mut Vec<Piece>) -> bool {
     let whole = cell_badness(mesh, c, spec);
     if !whole.is_finite() {
-        out.push(f64::INFINITY);
-        return;
+        return false;
     }
     let kind = mesh.kind(c);
-    let cots = match kind {
-        CellKind::Triangle | CellKind::Quad => Some(corner_cotangents(mesh, c)),
-        _ => None,
-    };
+    let planar = matches!(kind, CellKind::Triangle | CellKind::Quad);
+    let (cot, n) = if planar { corner_cotangents(mesh, c) } else { ([0.0; 4], 0) };
+    let quad = kind == CellKind::Quad;
     let mut other = false;
     for &(crit, w) in spec.terms() {
-        match (crit, &cots) {
-            (Criterion::MinAngle, Some((cot, n))) => {
-                for &ct in &cot[..*n] {
-                    out.push(if kind == CellKind::Quad { w * (1.0 + ct) } else { w * SQRT3 * ct });
-                }
+        // value = base + slope · cot, the corner's term of the cell's badness.
+        let (base, slope) = match crit {
+            Criterion::MinAngle if planar => (if quad { w } else { 0.0 }, if quad { w } else { w * SQRT3 }),
+            Criterion::MaxAngle if planar => {
+                (if quad { w } else { 2.0 * w }, if quad { -w } else { -w * SQRT3 })
             }
-            (Criterion::MaxAngle, Some((cot, n))) => {
-                for &ct in &cot[..*n] {
-                    out.push(if kind == CellKind::Quad { w * (1.0 - ct) } else { w * (2.0 - SQRT3 * ct) });
-                }
+            _ => {
+                other = true;
+                continue;
             }
-            _ => other = true,
+        };
+        for (k, &ct) in cot[..n].iter().enumerate() {
+            out.push(Piece { value: base + slope * ct, corner: Some((k, slope)) });
         }
     }
     if other {
-        out.push(whole);
+        out.push(Piece { value: whole, corner: None });
     }
+    true
 }
 
 const SQRT3: f64 = 1.732_050_807_568_877_2;
@@ -411,5 +448,65 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += a * xi;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::generate::{perturb, square_mixed};
+    use crate::mesh::BuildOptions;
+
+    /// The gradient of the smooth maximum (closed-form corner terms, central differences of
+    /// the other pieces) against central differences of the function itself.
+    #[test]
+    fn the_gradient_matches_differences_of_the_smooth_maximum() {
+        let (c, t, q) = square_mixed(4, 4);
+        let (mut mesh, _) =
+            Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default())
+                .unwrap();
+        perturb(&mut mesh, 0.3, 11);
+        for terms in
+            [vec![("min-angle", 1.0)], vec![("max-angle", 1.0)], vec![("min-angle", 1.0), ("max-edge", 0.7)]]
+        {
+            let terms: Vec<(String, f64)> = terms.iter().map(|&(n, w)| (n.to_string(), w)).collect();
+            let spec = Spec::parse(&terms, &mesh).unwrap();
+            let verts: Vec<usize> = (0..mesh.n_vertices()).filter(|&v| !mesh.is_fixed(v)).collect();
+            let mut cells: Vec<usize> =
+                verts.iter().flat_map(|&v| mesh.cells_of(v).iter().map(|&c| c as usize)).collect();
+            cells.sort_unstable();
+            cells.dedup();
+            let scale: Vec<f64> = verts.iter().map(|&v| spec.vertex_scale(v)).collect();
+            let mut prob = Cluster {
+                spec: &spec,
+                verts: &verts,
+                cells: &cells,
+                scale: &scale,
+                dim: 2,
+                pieces: Vec::new(),
+                starts: Vec::new(),
+            };
+            let x: Vec<f64> = verts.iter().flat_map(|&v| mesh.point::<2>(v)).collect();
+            for s in [4.0, 64.0] {
+                let mut g = vec![0.0; x.len()];
+                prob.eval(&mut mesh, s, &x, &mut g);
+                let mut scratch = vec![0.0; x.len()];
+                for i in 0..x.len() {
+                    let h = 1e-6;
+                    let (mut xp, mut xm) = (x.clone(), x.clone());
+                    xp[i] += h;
+                    xm[i] -= h;
+                    let fd = (prob.eval(&mut mesh, s, &xp, &mut scratch)
+                        - prob.eval(&mut mesh, s, &xm, &mut scratch))
+                        / (2.0 * h);
+                    assert!(
+                        (fd - g[i]).abs() <= 1e-5 * (1.0 + fd.abs()),
+                        "{terms:?} s {s} coordinate {i}: {} against {fd}",
+                        g[i]
+                    );
+                }
+            }
+            prob.set(&mut mesh, &x);
+        }
     }
 }

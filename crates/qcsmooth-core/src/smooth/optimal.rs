@@ -624,6 +624,9 @@ impl SweepState {
 /// A visit's move, applied after its batch: the new position (the first `dim` entries).
 type Moved = Option<[f64; MAX_MESH_DIM]>;
 
+/// How many accepted joint steps may follow each other before the sweeps resume.
+const JOINT_BATCH: usize = 4;
+
 fn run(
     mesh: &mut Mesh,
     spec: &Spec,
@@ -889,22 +892,31 @@ fn run(
         if joint_left == 0 || report.stop == StopReason::NothingToDo {
             break;
         }
-        joint_left -= 1;
+        // As many joint steps in a row as they are accepted, at most JOINT_BATCH.
         let movable = |v: usize| owned[v] && !mesh.is_fixed(v) && !curved[v] && !mesh.cells_of(v).is_empty();
         let movable: Vec<bool> = (0..mesh.n_vertices()).map(movable).collect();
-        let bad = &st.bad;
-        let Some(j) = super::joint::joint_step(mesh, spec, &|c| bad.get(c), &|v| movable[v]) else {
+        let mut accepted = 0;
+        while joint_left > 0 && accepted < JOINT_BATCH {
+            joint_left -= 1;
+            let bad = &st.bad;
+            let Some(j) = super::joint::joint_step(mesh, spec, &|c| bad.get(c), &|v| movable[v]) else {
+                joint_left = 0;
+                break;
+            };
+            for &(c, b) in &j.cells {
+                st.bad.set(c, b);
+            }
+            for &u in &j.moved {
+                st.memo.moved_at[u].store(st.clock0, Relaxed);
+                st.set_hint(u, SupportHint::default());
+            }
+            st.clock0 += 1;
+            accepted += 1;
+        }
+        if accepted == 0 {
             break;
-        };
-        for &(c, b) in &j.cells {
-            st.bad.set(c, b);
         }
-        for &u in &j.moved {
-            st.memo.moved_at[u].store(st.clock0, Relaxed);
-            st.set_hint(u, SupportHint::default());
-        }
-        st.clock0 += 1;
-        report.joint += 1;
+        report.joint += accepted;
         rule = StopRule::new(opts.sweeps, opts.tol, ctx.max(st.bad.worst())?);
     }
     report.on_margin = (0..st.margin.len()).filter(|&v| st.margin[v].load(Relaxed)).collect();
