@@ -18,7 +18,8 @@
 //! whose exact badness ([`crate::criteria::cell_badness`]: exact validity, strict convexity
 //! of quads) has a lower worst over the cells it changes than before is kept; otherwise
 //! nothing moves, and the step is tried again with [`GROWTH`] times as many seed cells, up to
-//! every cell or [`MAX_CLUSTER`] vertices. So a joint step never inverts an element and never
+//! every cell or [`MAX_CLUSTER`] vertices ([`MAX_CLUSTER_DIFFERENCES`] where gradients are
+//! differences). So a joint step never inverts an element and never
 //! lowers the mesh's worst quality, like a placement; unlike one, it may lower the worst of a
 //! vertex's star while the cluster's worst rises.
 //!
@@ -38,6 +39,10 @@ const SEED_CELLS_MIN: usize = 32;
 /// At most this many vertices move in one joint step (the seeds' free vertices first, then
 /// their free neighbours).
 const MAX_CLUSTER: usize = 2000;
+/// The same bound where some piece's gradient is taken by central differences (every
+/// criterion but the planar angle ones): each gradient then costs 2 D evaluations of a cell
+/// per vertex of the cell.
+const MAX_CLUSTER_DIFFERENCES: usize = 400;
 /// A joint step that finds no better configuration is retried with this many times more seed
 /// cells, until its cluster holds every movable vertex of the worst cells' neighbourhood or
 /// [`MAX_CLUSTER`] of them.
@@ -77,9 +82,18 @@ pub fn joint_step(
     bad: &dyn Fn(usize) -> f64,
     movable: &dyn Fn(usize) -> bool,
 ) -> Option<JointMove> {
+    // Joint steps lift the mesh's worst: when a cell at its level has no vertex that may move,
+    // no step can (the sweeps' stall is then not a trap).
+    let judged = || (0..mesh.n_cells()).filter(|&c| !mesh.is_frozen_cell(c));
+    let worst = judged().map(bad).fold(f64::NEG_INFINITY, f64::max);
+    if !worst.is_finite()
+        || judged().any(|c| bad(c) == worst && !mesh.cell(c).iter().any(|&u| movable(u as usize)))
+    {
+        return None;
+    }
     let mut size = 1;
     loop {
-        let (verts, cells, all) = cluster(mesh, bad, movable, size)?;
+        let (verts, cells, all) = cluster(mesh, spec, bad, movable, size)?;
         if let Some(j) = joint_on(mesh, spec, bad, &verts, &cells) {
             return Some(j);
         }
@@ -137,6 +151,7 @@ fn joint_on(
 /// cell has a movable vertex.
 fn cluster(
     mesh: &Mesh,
+    spec: &Spec,
     bad: &dyn Fn(usize) -> f64,
     movable: &dyn Fn(usize) -> bool,
     size: usize,
@@ -154,10 +169,13 @@ fn cluster(
     judged.select_nth_unstable_by(k - 1, worse);
     judged.truncate(k);
     judged.sort_unstable_by(worse);
+    let closed_form = mesh.dim() == 2
+        && spec.terms().iter().all(|&(c, _)| matches!(c, Criterion::MinAngle | Criterion::MaxAngle));
+    let cap = if closed_form { MAX_CLUSTER } else { MAX_CLUSTER_DIFFERENCES };
     let mut verts: Vec<usize> = Vec::new();
     let mut seen = std::collections::HashSet::new();
     let mut push = |v: usize, verts: &mut Vec<usize>| {
-        if verts.len() < MAX_CLUSTER && movable(v) && seen.insert(v) {
+        if verts.len() < cap && movable(v) && seen.insert(v) {
             verts.push(v);
         }
     };
@@ -177,7 +195,7 @@ fn cluster(
             }
         }
     }
-    let full = whole || verts.len() >= MAX_CLUSTER;
+    let full = whole || verts.len() >= cap;
     verts.sort_unstable();
     let mut cells: Vec<usize> = verts
         .iter()
