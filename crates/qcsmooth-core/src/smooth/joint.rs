@@ -82,13 +82,12 @@ pub fn joint_step(
     bad: &dyn Fn(usize) -> f64,
     movable: &dyn Fn(usize) -> bool,
 ) -> Option<JointMove> {
-    // Joint steps lift the mesh's worst: when a cell at its level has no vertex that may move,
-    // no step can (the sweeps' stall is then not a trap).
+    // Joint steps lift the mesh's worst: when a piece at its level depends on no vertex that
+    // may move (a cell whose vertices are all held, a corner between held vertices), no step
+    // can (the sweeps' stall is then not a trap).
     let judged = || (0..mesh.n_cells()).filter(|&c| !mesh.is_frozen_cell(c));
     let worst = judged().map(bad).fold(f64::NEG_INFINITY, f64::max);
-    if !worst.is_finite()
-        || judged().any(|c| bad(c) == worst && !mesh.cell(c).iter().any(|&u| movable(u as usize)))
-    {
+    if !worst.is_finite() || judged().any(|c| bad(c) == worst && pinned(mesh, spec, c, movable)) {
         return None;
     }
     let mut size = 1;
@@ -102,6 +101,33 @@ pub fn joint_step(
         }
         size *= GROWTH;
     }
+}
+
+/// Does cell `c` keep its badness whatever the movable vertices do: none of its vertices
+/// moves, or it is planar, its spec has only angle criteria, and a corner at its badness (to
+/// rounding) has its vertex and both neighbours held?
+fn pinned(mesh: &Mesh, spec: &Spec, c: usize, movable: &dyn Fn(usize) -> bool) -> bool {
+    let nodes = mesh.cell(c);
+    if !nodes.iter().any(|&u| movable(u as usize)) {
+        return true;
+    }
+    let angles_only =
+        spec.terms().iter().all(|&(t, _)| matches!(t, Criterion::MinAngle | Criterion::MaxAngle));
+    if !angles_only || !matches!(mesh.kind(c), CellKind::Triangle | CellKind::Quad) {
+        return false;
+    }
+    let mut pieces = Vec::new();
+    if !cell_pieces(mesh, c, spec, &mut pieces) {
+        return false;
+    }
+    let top = pieces.iter().map(|p| p.value).fold(f64::NEG_INFINITY, f64::max);
+    let n = nodes.len();
+    pieces.iter().any(|p| match p.corner {
+        Some((k, _)) if p.value >= top - 1e-12 * (1.0 + top.abs()) => {
+            ![k + n - 1, k, k + 1].iter().any(|&i| movable(nodes[i % n] as usize))
+        }
+        _ => false,
+    })
 }
 
 /// The joint step on the cluster `verts` with the cells `cells` around them.
