@@ -120,6 +120,14 @@ fn a_joint_step_keeps_what_it_reports_and_leaves_an_optimal_grid_alone() {
     }
     assert!(worst_badness(&m, &spec) <= worst_badness(&before, &spec));
 
+    // With the worst cell's vertices held, no joint step can lift the worst: none is made.
+    let bad: Vec<f64> = (0..m.n_cells()).map(|c| cell_badness(&m, c, &spec)).collect();
+    let w = (0..m.n_cells()).max_by(|&a, &b| bad[a].total_cmp(&bad[b])).unwrap();
+    let held: Vec<usize> = m.cell(w).iter().map(|&u| u as usize).collect();
+    let pinned = m.clone();
+    assert!(joint_step(&mut m, &spec, &|c| bad[c], &|v| movable[v] && !held.contains(&v)).is_none());
+    assert_eq!(m.coords(), pinned.coords());
+
     // The unperturbed grid of squares is optimal: nothing moves, bit for bit.
     let mut g = planar(1, 6, 0.0, 1);
     let g0 = g.clone();
