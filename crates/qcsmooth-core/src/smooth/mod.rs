@@ -239,21 +239,22 @@ fn waves(steps: &[Step], block: usize, span: usize, n_vertices: usize) -> Vec<Ve
 
 /// What the one-thread execution of [`Ctx::run_steps`] keeps from call to call: each
 /// vertex's step in the current call (`NONE` otherwise: all `NONE` between calls, each entry
-/// reset when its vertex is visited), the vertices that share a cell with each vertex when
-/// they are more than its edge neighbours (meshes with quads: the opposite corner), and the
+/// reset when its vertex is visited; one byte, so that the search's reads of its neighbours'
+/// entries stay in the cache), the vertices that share a cell with each vertex when they are
+/// more than its edge neighbours (meshes with quads: the opposite corner), and the
 /// depth-first stack.
 #[derive(Default)]
 struct SerialOrder {
-    step_of: Vec<u32>,
+    step_of: Vec<u8>,
     /// CSR of the cell neighbours (empty for simplicial meshes: [`Mesh::neighbors`]).
     offsets: Vec<usize>,
     nodes: Vec<u32>,
     /// (vertex, its step, next neighbour to look at).
-    stack: Vec<(u32, u32, u32)>,
+    stack: Vec<(u32, u8, u32)>,
 }
 
 impl SerialOrder {
-    const NONE: u32 = u32::MAX;
+    const NONE: u8 = u8::MAX;
 
     fn new(mesh: &Mesh) -> SerialOrder {
         let mut o = SerialOrder { step_of: vec![Self::NONE; mesh.n_vertices()], ..Default::default() };
@@ -291,16 +292,25 @@ impl SerialOrder {
     /// allows: the vertices in id order, each preceded by those of its cell neighbours of
     /// earlier steps not yet visited (depth first; the depth is at most the number of steps).
     /// Each vertex is visited right after the scan of its neighbours, while they are in the
-    /// cache.
+    /// cache. (Calls of [`Self::NONE`] steps or more, which a colouring of that many colours
+    /// would make, visit the steps one after the other instead.)
     fn visit(
         &mut self,
         mesh: &mut Mesh,
         steps: &[Step],
         mut visit: impl FnMut(&mut Mesh, usize, usize) -> Result<()>,
     ) -> Result<()> {
+        if steps.len() >= Self::NONE as usize {
+            for (s, (_, vs)) in steps.iter().enumerate() {
+                for &v in vs {
+                    visit(mesh, v as usize, s)?;
+                }
+            }
+            return Ok(());
+        }
         for (s, (_, vs)) in steps.iter().enumerate() {
             for &v in vs {
-                self.step_of[v as usize] = s as u32;
+                self.step_of[v as usize] = s as u8;
             }
         }
         let r = self.visit_marked(mesh, &mut visit);
@@ -400,6 +410,34 @@ pub(crate) struct Ctx<'a> {
     serial: Option<SerialOrder>,
     /// Whether the global ids increase with the local ones, once needed.
     ids_increasing: Option<bool>,
+    /// The selection buffer of [`Ctx::sweep_steps`], kept from call to call.
+    worse: Vec<u64>,
+}
+
+/// A cut of a ranking by [`worse_key`] with ties in list order: the keys below `key` pass,
+/// and of those equal to it the first `ties`.
+#[derive(Clone, Copy)]
+struct Cut {
+    key: u64,
+    ties: usize,
+}
+
+impl Cut {
+    /// Every key passes.
+    const ALL: Cut = Cut { key: u64::MAX, ties: usize::MAX };
+
+    /// Whether the next key of the list, `x`, passes.
+    #[inline]
+    fn admits(&mut self, x: u64) -> bool {
+        if x < self.key {
+            true
+        } else if x == self.key && self.ties > 0 {
+            self.ties -= 1;
+            true
+        } else {
+            false
+        }
+    }
 }
 
 /// One colour step: the colour and its vertices, in increasing local id.
@@ -415,6 +453,7 @@ impl<'a> Ctx<'a> {
             bandwidth: None,
             serial: None,
             ids_increasing: None,
+            worse: Vec::new(),
         })
     }
 
@@ -547,23 +586,22 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    /// The `k`-th smallest [`rank_key`] of `scored` (increasing vertex id) on one process
-    /// whose global ids increase with the local ones, from `worse` (their [`worse_key`]s):
-    /// the k-th smallest `worse` key, and among the entries that share it the one that
-    /// completes k in id order.
-    fn kth_rank_here(&self, scored: &[(usize, f64)], worse: &[u64], k: usize) -> u128 {
-        let w = self.kth_smallest_here(worse, k);
-        let mut need = k - worse.iter().filter(|&&x| x < w).count();
-        for (i, &x) in worse.iter().enumerate() {
-            if x == w {
-                need -= 1;
-                if need == 0 {
-                    let (v, t) = scored[i];
-                    return rank_key(t, self.part.global_ids[v]);
-                }
+    /// The cut of the `k`-th smallest (from 1) of this process's `worse` keys (1 ≤ k ≤ their
+    /// number; they may be reordered): the k-th key w, and how many of the keys equal to w
+    /// are among the k smallest (the first ones in the keys' order make the cut exact).
+    fn kth_cut_here(&self, worse: &mut [u64], k: usize) -> Cut {
+        let (w, less) = match &self.pool {
+            Some(pool) if worse.len() >= PAR_MIN => {
+                let w = self.kth_smallest_here(worse, k);
+                (w, pool.install(|| worse.par_iter().with_min_len(PAR_MIN / 2).filter(|&&x| x < w).count()))
             }
-        }
-        unreachable!("the k-th key is among the keys")
+            _ => {
+                // In place (no copy): the k - 1 keys before the k-th are the smaller ones.
+                let (lo, &mut w, _) = worse.select_nth_unstable(k - 1);
+                (w, lo.iter().filter(|&&x| x < w).count())
+            }
+        };
+        Cut { key: w, ties: k - less }
     }
 
     /// The global maximum of `x`.
@@ -688,14 +726,22 @@ impl<'a> Ctx<'a> {
         let by_badness = self.coll.is_single()
             && *self.ids_increasing.get_or_insert_with(|| gid.windows(2).all(|w| w[0] < w[1]));
         let mut keys: Vec<u128> = Vec::new();
-        let (visit_cut, head_cut) = if by_badness {
-            let mut worse: Vec<u64> = Vec::new();
+        let (mut visit_cut, mut head_cut) = (Cut::ALL, Cut::ALL);
+        let (mut visit_key, mut head_key) = (u128::MAX, u128::MAX);
+        if by_badness {
+            let mut worse = std::mem::take(&mut self.worse);
             if n_visit < n_scored || n_head < n_visit {
                 self.filter_map_into(scored, |&(_, t)| Some(worse_key(t)), &mut worse);
             }
-            let kth = |k: u64| self.kth_rank_here(scored, &worse, k as usize);
-            let visit_cut = if n_visit < n_scored { kth(n_visit) } else { u128::MAX };
-            (visit_cut, if n_head >= n_visit { visit_cut } else { kth(n_head.max(1)) })
+            if n_visit < n_scored {
+                visit_cut = self.kth_cut_here(&mut worse, n_visit as usize);
+            }
+            head_cut = if n_head >= n_visit {
+                visit_cut
+            } else {
+                self.kth_cut_here(&mut worse, n_head.max(1) as usize)
+            };
+            self.worse = worse;
         } else {
             self.filter_map_into(scored, |&(v, t)| Some(rank_key(t, gid[v])), &mut keys);
             let single = self.coll.is_single();
@@ -706,19 +752,28 @@ impl<'a> Ctx<'a> {
                     kth_key(&keys, k, self.coll)
                 }
             };
-            let visit_cut = if n_visit < n_scored { kth(n_visit)? } else { u128::MAX };
-            (visit_cut, if n_head >= n_visit { visit_cut } else { kth(n_head.max(1))? })
-        };
+            if n_visit < n_scored {
+                visit_key = kth(n_visit)?;
+            }
+            head_key = if n_head >= n_visit { visit_key } else { kth(n_head.max(1))? };
+        }
         let k = part.colouring.n_colours;
         // Buckets 0..k: the head's colours; k..2k: the rest's.
         let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); 2 * k];
         let mut worst = vec![f64::NEG_INFINITY; 2 * k];
         for (i, &(v, t)) in scored.iter().enumerate() {
-            let key = if by_badness { rank_key(t, gid[v]) } else { keys[i] };
-            if key > visit_cut {
+            let (visited, head) = if by_badness {
+                // (In increasing id: ties at a cut are taken first come, as the rank keys
+                // would.)
+                let x = worse_key(t);
+                (visit_cut.admits(x), head_cut.admits(x))
+            } else {
+                (keys[i] <= visit_key, keys[i] <= head_key)
+            };
+            if !visited {
                 continue;
             }
-            let b = part.colouring.colour[v] as usize + if key <= head_cut { 0 } else { k };
+            let b = part.colouring.colour[v] as usize + if head { 0 } else { k };
             buckets[b].push(v as u32);
             worst[b] = worst[b].max(t);
         }
@@ -895,6 +950,28 @@ mod tests {
             by_id.sort_unstable();
             assert!(keeps_dependencies(&mesh, &steps, &by_id).is_err(), "kind {kind}");
         }
+    }
+
+    /// Calls of more steps than the one-byte step marks hold visit the steps one after the
+    /// other, which keeps every dependency too.
+    #[test]
+    fn serial_order_of_many_steps_keeps_the_dependencies() {
+        let mut mesh = mesh_of(0);
+        // One step per vertex, in a pseudo-random order.
+        let mut vs: Vec<u32> = (0..mesh.n_vertices() as u32).collect();
+        vs.sort_by_key(|&v| colour::colour_key(v as u64));
+        let steps: Vec<Step> = vs.into_iter().map(|v| (0, vec![v])).collect();
+        assert!(steps.len() >= SerialOrder::NONE as usize, "{} steps", steps.len());
+        let mut order = SerialOrder::new(&mesh);
+        let mut seen = Vec::new();
+        order
+            .visit(&mut mesh, &steps, |_, v, s| {
+                seen.push((v, s));
+                Ok(())
+            })
+            .unwrap();
+        keeps_dependencies(&mesh, &steps, &seen).unwrap();
+        assert!(order.step_of.iter().all(|&s| s == SerialOrder::NONE));
     }
 
     /// The cuts of one process's sweep steps found from the badness alone (ties by id) give

@@ -837,16 +837,18 @@ fn run(
         // Then the worst stars once more, ranked anew (see [`super::schedule`]): a colour
         // step moves the worst vertices of one colour together, before their neighbours of
         // later colours have moved, and this second pass lets them answer those moves.
-        for (_, vs) in &steps {
+        // (When every candidate was visited, no marks are needed.)
+        let all = n_visit == n_scored;
+        for (_, vs) in steps.iter().filter(|_| !all) {
             vs.iter().for_each(|&v| in_sweep[v as usize] = true);
         }
         let bad = &st.bad;
         ctx.filter_map_into(
             &scored,
-            |&(v, _)| in_sweep[v].then(|| (v, bad.star_worst(mesh, v))),
+            |&(v, _)| (all || in_sweep[v]).then(|| (v, bad.star_worst(mesh, v))),
             &mut again_scored,
         );
-        for (_, vs) in &steps {
+        for (_, vs) in steps.iter().filter(|_| !all) {
             vs.iter().for_each(|&v| in_sweep[v as usize] = false);
         }
         std::mem::swap(&mut scored, &mut again_scored);
