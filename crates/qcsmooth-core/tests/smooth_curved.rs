@@ -373,13 +373,14 @@ fn check_star<const D: usize, F: Family<D>>(
     centre: &[f64; D],
     r2: f64,
     (n, span, gap): (usize, f64, f64),
+    lead: Option<[f64; D]>,
     solve: Option<PolytopeSolver<'_, D>>,
     what: &str,
 ) -> f64 {
     let po = PlaceOptions::default();
     let sol = match solve {
-        Some(s) => solve_in_ellipsoid_by(pieces, kernel, q, centre, r2, s),
-        None => solve_in_ellipsoid(pieces, kernel, q, centre, r2, &po),
+        Some(s) => solve_in_ellipsoid_by(pieces, kernel, q, centre, r2, lead, s),
+        None => solve_in_ellipsoid(pieces, kernel, q, centre, r2, lead, &po),
     }
     .unwrap();
     assert!(sol.optimal, "{what}: not certified ({} cuts)", sol.cuts);
@@ -441,15 +442,26 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 warm += (c > WARM_CUT * r2) as usize;
                 let what = format!("planar {seed} v {v}");
                 let grid = (400, 1.2, 2e-2);
-                let t_general = check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, grid, None, &what);
-                // The same bounded program solved as the sweeps solve it (the circle solver
-                // first, [`planar_solver`]): the same optimum up to the shell between E' and
-                // E (each is optimal over E' and feasible in E: both lie between the two
-                // optima).
+                let t_general =
+                    check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, grid, None, None, &what);
+                // The same bounded program solved as the sweeps solve it (the circle solver,
+                // [`planar_solver`]; the first cut towards the link's centroid): the same
+                // optimum up to the shell between E' and E (each is optimal over E' and
+                // feasible in E: both lie between the two optima).
                 let mut solve = planar_solver(&prog, &spec, &po);
+                let lead = Some(prog.centre);
                 let what = format!("{what} (circles first)");
-                let t_sweep =
-                    check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, grid, Some(&mut solve), &what);
+                let t_sweep = check_star(
+                    &prog.pieces,
+                    &prog.kernel,
+                    &q,
+                    &centre,
+                    r2,
+                    grid,
+                    lead,
+                    Some(&mut solve),
+                    &what,
+                );
                 assert!(
                     (t_sweep - t_general).abs() <= 2.0 * SHELL * (1.0 + t_general.abs()),
                     "{what}: {t_sweep} vs {t_general}"
@@ -474,7 +486,18 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 let r2 = if c == 0.0 { 0.08f64.powi(2) } else { c / rng.uniform(0.6, 0.97).powi(2) };
                 warm += (c > WARM_CUT * r2) as usize;
                 let what = format!("tet {seed} v {v}");
-                check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, (60, 0.6, 5e-2), None, &what);
+                let grid = (60, 0.6, 5e-2);
+                let t_plain =
+                    check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, grid, None, None, &what);
+                // With the first cut towards the link's centroid, as the sweeps solve it: the
+                // same optimum up to the shell between E' and E.
+                let what = format!("{what} (led by the link centroid)");
+                let lead = Some(prog.centre);
+                let t_led = check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, grid, lead, None, &what);
+                assert!(
+                    (t_led - t_plain).abs() <= 2.0 * SHELL * (1.0 + t_plain.abs()),
+                    "{what}: {t_led} vs {t_plain}"
+                );
                 checked += 1;
             }
         }

@@ -25,15 +25,21 @@
 //! - **A first cut before any solve** ([`WARM_CUT`]): a vertex already near the bound (its Q
 //!   above a quarter of E''s) starts with the radial cut through its own position, since its
 //!   optimum usually stays on the bound; one whose optimum lies inside E is not hindered (the cut
-//!   contains E'). Other vertices start with the unconstrained program, which settles those whose
-//!   optimum is inside E in one solve.
+//!   contains E'). Other vertices (those at or near their input position) start with the
+//!   radial cut towards their link's centroid, the Laplacian position: the optimum tends to
+//!   leave E on that side (on the bulged benchmark meshes from the input, the solves per
+//!   placement fall from 2.5 to 1.9 for tetrahedra and from 1.6 to 1.3 for triangles; after
+//!   3 sweeps, for triangles, from 1.2 to 1.0). Where the optimum lies inside E the cut costs
+//!   nothing but one halfspace more.
 //! - **The first bounding box** of the LP-type driver is sized by the kernel alone
 //!   ([`crate::qcp::SolveOptions::box_walls`]): a cut may pass close to x₀, and a box shrunk to
 //!   that clearance takes many doublings to reach the optimum.
 //!
 //! Each point where the segment x₀x̄ crosses ∂E' is feasible (in E, and in the kernel, convex,
 //! which contains x₀ and x̄); when [`MAX_CUTS`] cuts do not settle the solve the best of them is
-//! proposed as an approximate move. The qcp solver is unchanged: cuts are ordinary halfspaces.
+//! proposed as an approximate move. The qcp solvers are unchanged: cuts are ordinary halfspaces.
+//! In the plane the circle solver solves the polytope programs of circle criteria, each solve
+//! after a cut warm-started from the last support with the new cut ([`planar_solver`]).
 //! (A position accepted in the shell between E' and E is handled by cutting the ellipsoid
 //! halfway between its level and E's instead of E'.) A single solve with the bound as one
 //! more family, τ + K (Q/r² − 1) (a convex quadratic whose region at the level τ of x₀ is E),
@@ -54,7 +60,7 @@
 use super::placement::{
     solve_with_fallbacks_walls, PlaceOptions, PlacementStatus, SlidePlacement, MARGIN_ACTIVE_TOL, STAY_TOL,
 };
-use super::planar::place::solve_star_circles;
+use super::planar::place::solve_star_circles_over;
 use super::planar::program::{cell_badness_moved, star_program_into, StarProgram};
 use super::spatial::program::{simplex_star_program_into, SimplexProgram};
 use super::spatial::simplex_cell_badness;
@@ -145,11 +151,12 @@ pub fn solve_in_ellipsoid<const D: usize, F: Family<D>>(
     q: &Quadric<D>,
     centre: &[f64; D],
     r2: f64,
+    lead: Option<[f64; D]>,
     opts: &PlaceOptions,
 ) -> Option<InEllipsoid<D>> {
     let walls = kernel.len();
     let solve = |hs: &[Halfspace<D>]| solve_with_fallbacks_walls(fams, hs, walls, [0.0; D], opts);
-    solve_in_ellipsoid_by(fams, kernel, q, centre, r2, solve)
+    solve_in_ellipsoid_by(fams, kernel, q, centre, r2, lead, solve)
 }
 
 /// [`solve_in_ellipsoid`] with the solver of the polytope programs given: `solve(hs)` solves
@@ -161,6 +168,7 @@ pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
     q: &Quadric<D>,
     centre: &[f64; D],
     r2: f64,
+    lead: Option<[f64; D]>,
     mut solve: impl FnMut(&[Halfspace<D>]) -> qcp::Solution<D>,
 ) -> Option<InEllipsoid<D>> {
     let inner = r2 * (1.0 - SHELL) * (1.0 - SHELL);
@@ -188,6 +196,12 @@ pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
     let mut cuts = 0;
     if c > WARM_CUT * target && from != x0 {
         if let Some(h) = radial(&x0).and_then(|y| cut_at(q, &y)) {
+            hs.push(h);
+            cuts += 1;
+        }
+    } else if let Some(p) = lead {
+        // (Where the segment from the centre towards the lead point leaves E'.)
+        if let Some(h) = radial(&p).and_then(|y| cut_at(q, &y)) {
             hs.push(h);
             cuts += 1;
         }
@@ -282,29 +296,64 @@ fn on_some_halfspace<const D: usize>(hs: &[Halfspace<D>], x: &[f64; D]) -> bool 
 }
 
 /// The solver of the polytope programs of a planar star `prog` (see [`solve_in_ellipsoid_by`]):
-/// a program of circle families goes first to the circle solver, as an interior vertex's does
-/// (the cuts are halfplanes like the kernel's), which settles the vertices whose optimum lies
-/// in E at the cost of an interior placement. Later solves, after a cut, take the general
-/// driver: its tie-break towards x₀ keeps the cuts converging where the circle solver's
-/// (towards the link's centroid) would walk a segment of optima one cut at a time.
+/// a program of circle families goes to the circle solver, as an interior vertex's does (the
+/// cuts are halfplanes like the kernel's). The first solve is an interior vertex's (a cold
+/// start, ties towards the link's centroid), which settles the vertices whose optimum lies in
+/// E at the cost of an interior placement. Each later solve, after a cut, starts from the last
+/// solve's support with the new cut in place of the old ones (usually the new support, or
+/// one pivot from it), and resolves a tied segment of optima towards x₀, as the general
+/// driver does: towards the link's centroid the cuts would walk such a segment one cut at a
+/// time. Programs the circle solver declines take the general driver.
 pub fn planar_solver<'a>(
     prog: &'a StarProgram,
     spec: &Spec,
     opts: &'a PlaceOptions,
 ) -> impl FnMut(&[Halfspace<2>]) -> qcp::Solution<2> + 'a {
-    let mut circles = (spec.circle_solvable() && !spec.squared_circles()).then(|| prog.clone());
-    let nk = prog.kernel.len();
+    let mut circles = spec.circle_solvable() && !spec.squared_circles();
+    let (nf, nk) = (prog.pieces.len(), prog.kernel.len());
+    // The last circle solve's support (families and kernel halfplanes), and whether one ran.
+    let mut last: Option<([usize; 3], usize)> = None;
+    let mut solves = 0;
     move |hs: &[Halfspace<2>]| {
-        if let Some(mut c) = circles.take() {
-            c.kernel.clear();
-            c.kernel.extend_from_slice(hs);
-            if let Some(sol) = solve_star_circles(&c) {
-                return sol;
+        solves += 1;
+        if circles && solves > CIRCLE_SOLVES {
+            circles = false;
+        }
+        if circles {
+            let mut hint = [0usize; 3];
+            let mut n = 0;
+            let centred = last.is_none();
+            if let Some((ids, m)) = last {
+                // The cuts are renumbered between solves (and the last one is new): the
+                // support's families and kernel halfplanes, then the newest cut.
+                for &i in ids[..m].iter().filter(|&&i| i < nf + nk) {
+                    hint[n] = i;
+                    n += 1;
+                }
+                if n < 3 && hs.len() > nk {
+                    hint[n] = nf + hs.len() - 1;
+                    n += 1;
+                }
+            }
+            let mut sol = qcp::Solution::empty([0.0, 0.0]);
+            match solve_star_circles_over(prog, hs, &hint[..n], centred, &mut sol) {
+                Some(h) => {
+                    last = Some(h.ids());
+                    return sol;
+                }
+                // (Declined: the general driver from now on.)
+                None => circles = false,
             }
         }
         solve_with_fallbacks_walls(&prog.pieces, hs, nk, [0.0; 2], opts)
     }
 }
+
+/// The circle solver's share of the solves of a planar curved placement ([`planar_solver`]);
+/// the later ones take the general driver. Where the optimum is a tied segment, its point
+/// nearest x₀ may lie outside E however much of the segment lies inside, and the cuts then
+/// walk the segment (the general driver's basis, which only leans towards x₀, stops inside).
+pub const CIRCLE_SOLVES: usize = 3;
 
 /// The placement of curved boundary vertex `v` of a planar mesh (eligible by
 /// [`InputSurface::curved`]) under the surface bound, given its star's current worst.
@@ -330,7 +379,9 @@ pub fn place_curved_planar(
     let r2 = (eps * hv / prog.h).powi(2);
     let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
     let solve = planar_solver(&prog, spec, opts);
-    let Some(sol) = solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, solve) else {
+    let Some(sol) =
+        solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), solve)
+    else {
         return Ok(out);
     };
     let t_opt = sol.t.max(prog.floor);
@@ -381,7 +432,8 @@ pub fn place_curved_spatial(
     let q = Quadric::local(&facets, &prog.origin, prog.h);
     let r2 = (eps * hv / prog.h).powi(2);
     let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
-    let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, &centre, r2, opts) else {
+    let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), opts)
+    else {
         return Ok(out);
     };
     let t_opt = prog.badness_of(sol.t.max(prog.floor));

@@ -267,6 +267,48 @@ fn solve_star_circles_warm_into(
     hint: &[usize],
     out: &mut qcp::Solution<2>,
 ) -> Option<SupportHint> {
+    with_circle_families(prog, |fams, shared, ws| {
+        solve_circles_of(prog, fams, (hint, false), true, shared, ws, out)
+    })
+}
+
+/// The circle solver on the families of `prog` over the halfspaces `hs` instead of its kernel
+/// (the kernel first, in the order of `prog.kernel`, which the families' guards index; then
+/// any others, e.g. the cuts of a convex constraint: [`crate::criteria::curved`]),
+/// warm-started from `hint` (ids as in [`solve_star_circles_from`], halfspace k of `hs` as
+/// `prog.pieces.len() + k`). `centred`: a cold start and a tied segment of optima go towards
+/// the centroid of the link, as in [`solve_star_circles`]; otherwise towards x0 = 0, as the
+/// general driver's tie-break. The support to warm-start the next solve from, or `None` when
+/// the solver declines (some piece is not a circle family, or no certified optimum).
+pub fn solve_star_circles_over(
+    prog: &StarProgram,
+    hs: &[qcp::Halfspace<2>],
+    hint: &[usize],
+    centred: bool,
+    out: &mut qcp::Solution<2>,
+) -> Option<SupportHint> {
+    if hs.len() < prog.kernel.len() {
+        return None;
+    }
+    with_circle_families(prog, |fams, shared, ws| {
+        let start = qcp::circles::Start {
+            hint,
+            centre: centred.then_some(prog.centre),
+            predict: true,
+            at_hint: false,
+        };
+        qcp::circles::solve_valid_circles_from(fams, hs, [0.0, 0.0], CIRCLE_BOX, &start, shared, ws, out)
+            .then(|| SupportHint::of(ws.warm_support()))
+    })
+}
+
+/// `f` on the circle families of `prog`'s pieces (guards: its kernel halfplanes), whether
+/// they share denominators, and the thread's circle workspace (`None` when a piece is not a
+/// circle family).
+fn with_circle_families<R>(
+    prog: &StarProgram,
+    f: impl FnOnce(&[qcp::CircleFamily], bool, &mut qcp::CircleWorkspace) -> Option<R>,
+) -> Option<R> {
     CIRCLES.with(|cell| {
         let mut guard = cell.borrow_mut();
         let (fams, ws) = &mut *guard;
@@ -283,7 +325,7 @@ fn solve_star_circles_warm_into(
             fams.push(p.circle_with_keys(k, prog.ring[k].keys)?);
         }
         let shared = qcp::circles::shares_denominators(fams);
-        solve_circles_of(prog, fams, (hint, false), true, shared, ws, out)
+        f(fams, shared, ws)
     })
 }
 
