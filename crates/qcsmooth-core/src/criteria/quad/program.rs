@@ -194,7 +194,10 @@ pub fn quad_badness(crit: Criterion, w: f64, p: &[[f64; 2]; 4]) -> f64 {
 }
 
 /// [`quad_badness`] given the quad's edge vectors too (e[i] from p[i] to p[i+1]): the corner
-/// measures read only `e`, so a corner's value depends on its own two edges alone.
+/// measures read only `e`, so a corner's value depends on its own two edges alone. (Not
+/// inlined: inlined into the acceptance test's loop over the spec's terms, it cost about 480
+/// instructions per `min-angle` quad instead of about 100.)
+#[inline(never)]
 fn quad_badness_edges(crit: Criterion, w: f64, p: &[[f64; 2]; 4], e: &[[f64; 2]; 4]) -> f64 {
     use Criterion as C;
     let e = *e;
@@ -252,15 +255,18 @@ fn quad_badness_edges(crit: Criterion, w: f64, p: &[[f64; 2]; 4], e: &[[f64; 2];
 /// quad, the opposite corner being the star's worst, is then judged against it exactly.
 fn quad_badness_at(p: [[f64; 2]; 4], hc: f64, spec: &Spec) -> f64 {
     let (o, inv) = (p[0], 1.0 / hc);
-    let q = p.map(|u| [(u[0] - o[0]) * inv, (u[1] - o[1]) * inv]);
-    let e = [0, 1, 2, 3].map(|i| {
+    let mut q = [[0.0; 2]; 4];
+    let mut e = [[0.0; 2]; 4];
+    for i in 0..4 {
         let (a, b) = (p[i], p[(i + 1) % 4]);
-        [(b[0] - a[0]) * inv, (b[1] - a[1]) * inv]
-    });
-    spec.terms()
-        .iter()
-        .map(|&(crit, w)| quad_badness_edges(crit, w, &q, &e))
-        .fold(f64::NEG_INFINITY, f64::max)
+        q[i] = [(a[0] - o[0]) * inv, (a[1] - o[1]) * inv];
+        e[i] = [(b[0] - a[0]) * inv, (b[1] - a[1]) * inv];
+    }
+    let mut worst = f64::NEG_INFINITY;
+    for &(crit, w) in spec.terms() {
+        worst = worst.max(quad_badness_edges(crit, w, &q, &e));
+    }
+    worst
 }
 
 /// The badness of the quad with nodes `p`, or `None` when exact predicates say it is not
@@ -286,7 +292,10 @@ pub fn moved_cell_badness(mesh: &Mesh, c: usize, v: usize, x: [f64; 2], spec: &S
         CellKind::Triangle => crate::criteria::moved_triangle_badness(mesh, c, v, x, spec),
         CellKind::Quad => {
             let n = mesh.cell(c);
-            let p = [0, 1, 2, 3].map(|k| if n[k] as usize == v { x } else { mesh.point::<2>(n[k] as usize) });
+            let mut p = [[0.0; 2]; 4];
+            for k in 0..4 {
+                p[k] = if n[k] as usize == v { x } else { mesh.point::<2>(n[k] as usize) };
+            }
             judged_quad(p, spec.cell_scale(c), spec)
         }
         _ => None,
