@@ -180,6 +180,28 @@ pub struct FracForm {
     pub area2: Affine,
 }
 
+impl FracForm {
+    /// The form as a circle family with guard halfspace `guard` and no pivot (`None` when it
+    /// has a norm term or a negative quadratic one): see [`PlanarPiece::circle_with_keys`].
+    #[inline]
+    pub fn circle(&self, guard: usize) -> Option<CircleFamily> {
+        if self.norms.iter().any(|n| n.0 != 0.0) || !(self.quad.0 >= 0.0) {
+            return None;
+        }
+        // s |x − m|² + lin = s |x|² + (lin.g − 2 s m) · x + (s |m|² + lin.c).
+        let (s, m) = self.quad;
+        Some(CircleFamily {
+            s,
+            p: [self.lin.g[0] - 2.0 * s * m[0], self.lin.g[1] - 2.0 * s * m[1]],
+            c: s * dot2(m, m) + self.lin.c,
+            g: self.den.g,
+            e: self.den.c,
+            guard: u32::try_from(guard).ok()?,
+            pivot: 0,
+        })
+    }
+}
+
 /// The containing-circle piece (see the module docs), scaled by `scale` (weight over the
 /// reference radius).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -508,24 +530,13 @@ impl PlanarPiece {
     /// [`CircleFamily::pivot`]): the angle at a fixed vertex pivots about it.
     pub fn circle_with_keys(&self, guard: usize, keys: [u32; 2]) -> Option<CircleFamily> {
         let Form::Frac(f) = &self.form else { return None };
-        if f.norms.iter().any(|n| n.0 != 0.0) || !(f.quad.0 >= 0.0) {
-            return None;
-        }
-        // s |x − m|² + lin = s |x|² + (lin.g − 2 s m) · x + (s |m|² + lin.c).
-        let (s, m) = f.quad;
-        Some(CircleFamily {
-            s,
-            p: [f.lin.g[0] - 2.0 * s * m[0], f.lin.g[1] - 2.0 * s * m[1]],
-            c: s * dot2(m, m) + f.lin.c,
-            g: f.den.g,
-            e: f.den.c,
-            guard: u32::try_from(guard).ok()?,
-            pivot: match self.role {
-                Role::Angle(Corner::A) if s == 0.0 => keys[0],
-                Role::Angle(Corner::B) if s == 0.0 => keys[1],
-                _ => 0,
-            },
-        })
+        let mut c = f.circle(guard)?;
+        c.pivot = match self.role {
+            Role::Angle(Corner::A) if c.s == 0.0 => keys[0],
+            Role::Angle(Corner::B) if c.s == 0.0 => keys[1],
+            _ => 0,
+        };
+        Some(c)
     }
 
     /// The square of the piece as a circle family with guard halfspace `guard`, when the piece

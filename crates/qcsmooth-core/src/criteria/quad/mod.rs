@@ -109,7 +109,7 @@ pub mod place;
 pub mod program;
 pub mod slide;
 
-use crate::criteria::planar::{self, Affine, ContainingForm, Form, FracForm, PlanarPiece, Role};
+use crate::criteria::planar::{self, Affine, ContainingForm, Corner, Form, FracForm, PlanarPiece, Role};
 use crate::criteria::Criterion;
 use crate::error::{Error, Result};
 use crate::mesh::{CellKind, Mesh};
@@ -406,15 +406,18 @@ impl StarPiece {
     /// The piece as a circle family ([`PlanarPiece::circle`]) with guard halfspace `guard`
     /// and pivot key `key` for a halfplane through a fixed vertex; `None` when it is not one.
     pub fn circle(&self, guard: usize, keys: [u32; 2]) -> Option<crate::qcp::CircleFamily> {
-        let p = self.planar()?;
-        let mut f = p.circle_with_keys(guard, keys)?;
-        if let PieceRole::Quad(r) = self.role {
-            f.pivot = match r {
-                QuadRole::AngleA if f.s == 0.0 => keys[0],
-                QuadRole::AngleB if f.s == 0.0 => keys[1],
-                _ => 0,
-            };
-        }
+        // (From the form in place: the planar piece's copy cost as much as the conversion.)
+        let StarForm::Planar(Form::Frac(form)) = &self.form else { return None };
+        let mut f = form.circle(guard)?;
+        f.pivot = match self.role {
+            PieceRole::Quad(QuadRole::AngleA) | PieceRole::Triangle(Role::Angle(Corner::A)) if f.s == 0.0 => {
+                keys[0]
+            }
+            PieceRole::Quad(QuadRole::AngleB) | PieceRole::Triangle(Role::Angle(Corner::B)) if f.s == 0.0 => {
+                keys[1]
+            }
+            _ => 0,
+        };
         Some(f)
     }
 

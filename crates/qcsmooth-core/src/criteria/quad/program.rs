@@ -16,8 +16,9 @@
 //! pieces; [`crate::criteria::cell_badness`] judges any planar cell with it or the triangles' closed forms,
 //! after exact validity (strict convexity for quads).
 
-use super::{for_each_quad_piece, for_each_triangle_piece, inradius, StarPiece};
+use super::{for_each_quad_piece, for_each_triangle_piece, inradius, StarForm, StarPiece};
 use crate::criteria::placement::KERNEL_MARGIN;
+use crate::criteria::planar::Form;
 use crate::criteria::{Criterion, Spec};
 use crate::mesh::validity::{quad_validity, Validity};
 use crate::mesh::{CellKind, Mesh};
@@ -146,8 +147,8 @@ pub fn quad_star_program_into(mesh: &Mesh, v: usize, spec: &Spec, prog: &mut Qua
         n_centre += 2.0;
         let (pieces, guards, kk) = (&mut prog.pieces, &mut prog.guards, &mut prog.keys);
         let mut take = |p: StarPiece| {
-            if p.is_constant() {
-                floor = floor.max(p.value(&[0.0, 0.0]));
+            if let StarForm::Planar(Form::Constant(value)) = p.form {
+                floor = floor.max(value);
             } else {
                 guards.push(base + p.guard as u32);
                 kk.push(keys);
