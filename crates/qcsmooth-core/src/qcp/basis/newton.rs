@@ -129,6 +129,14 @@ enum Model {
 }
 
 /// Newton state of one working set.
+/// Removes the `l`-th of the `nh` working halfspaces (ids `h`, multipliers `mu`), keeping the
+/// others' order.
+fn drop_halfspace(h: &mut [usize], mu: &mut [f64], nh: &mut usize, l: usize) {
+    h.copy_within(l + 1..*nh, l);
+    mu.copy_within(l + 1..*nh, l);
+    *nh -= 1;
+}
+
 struct State<const D: usize> {
     x: [f64; D],
     t: f64,
@@ -303,11 +311,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
                 if drops >= 2 * MAXB {
                     return None;
                 }
-                for l in wl..nh - 1 {
-                    h[l] = h[l + 1];
-                    s.mu[l] = s.mu[l + 1];
-                }
-                nh -= 1;
+                drop_halfspace(&mut h, &mut s.mu, &mut nh, wl);
                 drops += 1;
                 if !eval_rows(p, fams, &s.x, s.t, nf + nh < D + 1, &mut s.rows) {
                     return None;
@@ -393,11 +397,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
         }
         if drop_lin != usize::MAX {
             just_dropped = h[drop_lin];
-            for l in drop_lin..nh - 1 {
-                h[l] = h[l + 1];
-                s.mu[l] = s.mu[l + 1];
-            }
-            nh -= 1;
+            drop_halfspace(&mut h, &mut s.mu, &mut nh, drop_lin);
             drops += 1;
             if !eval_rows(p, fams, &s.x, s.t, nf + nh < D + 1, &mut s.rows) {
                 return None;
@@ -456,11 +456,7 @@ pub(crate) fn newton<const D: usize, F: Family<D>>(
                     return None;
                 }
                 swaps += 1;
-                for l in wl..nh - 1 {
-                    h[l] = h[l + 1];
-                    s.mu[l] = s.mu[l + 1];
-                }
-                nh -= 1;
+                drop_halfspace(&mut h, &mut s.mu, &mut nh, wl);
             }
             h[nh] = block;
             s.mu[nh] = 0.0;
