@@ -250,10 +250,9 @@ struct Cluster<'a> {
 #[derive(Clone, Copy, Debug)]
 struct Piece {
     value: f64,
-    /// `Some((k, g))`: the corner k's term, a constant plus a multiple of the corner's
-    /// cotangent, with `g` its gradient with respect to the corner's previous node, the
-    /// corner's own node and its next node; `None`: the cell's badness (central differences).
-    corner: Option<(usize, [[f64; 2]; 3])>,
+    /// `Some((k, slope))`: the corner k's term, `slope` times the corner's cotangent plus a
+    /// constant (gradient in closed form); `None`: the cell's badness (central differences).
+    corner: Option<(usize, f64)>,
 }
 
 impl Cluster<'_> {
@@ -296,12 +295,32 @@ impl Cluster<'_> {
                     continue;
                 }
                 match p.corner {
-                    Some((k, grad)) => {
-                        for (node, gk) in [k + nn - 1, k, k + 1].into_iter().zip(grad) {
-                            if let Some(i) = slot(node) {
-                                g[i * d] += w * gk[0];
-                                g[i * d + 1] += w * gk[1];
-                            }
+                    Some((k, slope)) => {
+                        // cot = (u·v) / (u×v), u = next − o, v = prev − o.
+                        let (o, b, a) = (k, k + 1, k + nn - 1);
+                        let (po, pb, pa) = (
+                            mesh.point::<2>(nodes[o] as usize),
+                            mesh.point::<2>(nodes[b % nn] as usize),
+                            mesh.point::<2>(nodes[a % nn] as usize),
+                        );
+                        let u = [pb[0] - po[0], pb[1] - po[1]];
+                        let v = [pa[0] - po[0], pa[1] - po[1]];
+                        let (dt, cr) = (u[0] * v[0] + u[1] * v[1], u[0] * v[1] - u[1] * v[0]);
+                        let q = w * slope / (cr * cr);
+                        // d cot / du = (v cr − dt (v1, −v0)) / cr², d cot / dv = (u cr − dt (−u1, u0)) / cr².
+                        let gu = [q * (v[0] * cr - dt * v[1]), q * (v[1] * cr + dt * v[0])];
+                        let gv = [q * (u[0] * cr + dt * u[1]), q * (u[1] * cr - dt * u[0])];
+                        if let Some(i) = slot(b) {
+                            g[i * d] += gu[0];
+                            g[i * d + 1] += gu[1];
+                        }
+                        if let Some(i) = slot(a) {
+                            g[i * d] += gv[0];
+                            g[i * d + 1] += gv[1];
+                        }
+                        if let Some(i) = slot(o) {
+                            g[i * d] -= gu[0] + gv[0];
+                            g[i * d + 1] -= gu[1] + gv[1];
                         }
                     }
                     None => {
@@ -342,7 +361,7 @@ fn cell_pieces(mesh: &Mesh, c: usize, spec: &Spec, out: &mut Vec<Piece>) -> bool
     }
     let kind = mesh.kind(c);
     let planar = matches!(kind, CellKind::Triangle | CellKind::Quad);
-    let (cot, n) = if planar { corner_cotangents(mesh, c) } else { ([([0.0; 2], 0.0, [0.0; 2]); 4], 0) };
+    let (cot, n) = if planar { corner_cotangents(mesh, c) } else { ([0.0; 4], 0) };
     let quad = kind == CellKind::Quad;
     let mut other = false;
     for &(crit, w) in spec.terms() {
@@ -357,10 +376,8 @@ fn cell_pieces(mesh: &Mesh, c: usize, spec: &Spec, out: &mut Vec<Piece>) -> bool
                 continue;
             }
         };
-        for (k, &(gv, ct, gu)) in cot[..n].iter().enumerate() {
-            // d cot / d(prev, o, next) = (gv, −gu − gv, gu).
-            let grad = [gv, [-gu[0] - gv[0], -gu[1] - gv[1]], gu].map(|g| [slope * g[0], slope * g[1]]);
-            out.push(Piece { value: base + slope * ct, corner: Some((k, grad)) });
+        for (k, &ct) in cot[..n].iter().enumerate() {
+            out.push(Piece { value: base + slope * ct, corner: Some((k, slope)) });
         }
     }
     if other {
@@ -371,30 +388,21 @@ fn cell_pieces(mesh: &Mesh, c: usize, spec: &Spec, out: &mut Vec<Piece>) -> bool
 
 const SQRT3: f64 = 1.732_050_807_568_877_2;
 
-/// A corner: d cot / d(previous node), cot, d cot / d(next node).
-type Corner = ([f64; 2], f64, [f64; 2]);
-
-/// The corners of planar cell `c` (triangle or quad, counter-clockwise), and how many it has:
-/// for each, the gradient of its cotangent with respect to its previous node, the cotangent,
-/// and its gradient with respect to its next node (the corner's own node takes minus their
-/// sum). With u = next − o, v = prev − o: cot = (u·v) / (u×v), d cot/du = (v (u×v) − (u·v)
-/// (v1, −v0)) / (u×v)², d cot/dv = (u (u×v) − (u·v) (−u1, u0)) / (u×v)².
-fn corner_cotangents(mesh: &Mesh, c: usize) -> ([Corner; 4], usize) {
+/// The cotangents of the corners of planar cell `c` (triangle or quad, counter-clockwise),
+/// and how many corners it has.
+fn corner_cotangents(mesh: &Mesh, c: usize) -> ([f64; 4], usize) {
     let nodes = mesh.cell(c);
     let n = nodes.len().min(4);
     let p = |k: usize| mesh.point::<2>(nodes[k % n] as usize);
-    let mut out: [Corner; 4] = [([0.0; 2], 0.0, [0.0; 2]); 4];
-    for (k, corner) in out.iter_mut().enumerate().take(n) {
+    let mut cot = [0.0; 4];
+    for (k, ct) in cot.iter_mut().enumerate().take(n) {
         let (a, o, b) = (p(k + n - 1), p(k), p(k + 1));
         let u = [b[0] - o[0], b[1] - o[1]];
         let v = [a[0] - o[0], a[1] - o[1]];
-        let (dt, cr) = (u[0] * v[0] + u[1] * v[1], u[0] * v[1] - u[1] * v[0]);
-        let q = 1.0 / (cr * cr);
-        let gu = [q * (v[0] * cr - dt * v[1]), q * (v[1] * cr + dt * v[0])];
-        let gv = [q * (u[0] * cr + dt * u[1]), q * (u[1] * cr - dt * u[0])];
-        *corner = (gv, dt / cr, gu);
+        let cross = u[0] * v[1] - u[1] * v[0];
+        *ct = (u[0] * v[0] + u[1] * v[1]) / cross;
     }
-    (out, n)
+    (cot, n)
 }
 
 /// Minimises F_s from `x` (updated in place) by L-BFGS with a backtracking line search.
