@@ -55,7 +55,7 @@ class FakeMesh:
     def points(self):
         return self.pts
 
-    def smooth_partition(self, comm, gids, owned, owned_cells, colours, send, recv, progress=None, sweeps=1, **kw):  # noqa: E501
+    def smooth_partition(self, comm, gids, owned, owned_cells, cell_ids, colours, send, recv, progress=None, sweeps=1, **kw):  # noqa: E501
         pc = self.piece
         off, nb = vertex_graph(pc.n_local, pc.blocks)
         free = owned & ~(pc.fixed | boundary_vertices(pc.n_local, pc.blocks))

@@ -21,4 +21,4 @@ for case in cases:
         r = res.report
         print(json.dumps({"worst_before": r.worst_before, "worst_after": r.worst_after, "stop": r.stop,
                           "judged_by": r.judged_by, "higher": judged_unit(r)[1], "moved": r.moved, "sent": sent,
-                          "worsts": [s["worst"] for s in r.sweeps]}), flush=True)
+                          "worsts": [s["worst"] for s in r.sweeps], "joint": r.joint}), flush=True)

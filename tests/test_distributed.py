@@ -42,6 +42,16 @@ def mixed_grid(n=6, seed=4):
     return pts, [("triangle", np.array(tri, dtype=np.int64)), ("quad", quads[1::2])]
 
 
+def mixed_interior(n=8, seed=6):
+    """A perturbed quad grid with every other interior quad split into two triangles (no cell
+    with all its vertices on the boundary is a triangle, so joint steps can lift the worst)."""
+    pts, quads = grid_quad(n, 0.3, seed)
+    on_boundary = np.any((pts <= 1e-12) | (pts >= 1 - 1e-12), axis=1)
+    split = ~on_boundary[quads].any(axis=1) & (np.arange(len(quads)) % 2 == 0)
+    tri = np.r_[quads[split][:, [0, 1, 2]], quads[split][:, [0, 2, 3]]]
+    return pts, [("triangle", tri), ("quad", quads[~split])]
+
+
 def meshes():
     p, t = grid_tri(9, 0.3, 1)
     yield "triangle", p, [("triangle", t)]
@@ -238,13 +248,27 @@ def _write_cases(tmp_path):
     # with a criterion mixture and a seed.
     p2, t = grid_tri(8, 0.3, 6)
     rot = np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))[0]
-    extra = [("tilted", np.c_[p2, np.zeros(len(p2))] @ rot.T + 0.25, t, dict(method="optimal")),
-             ("trifixed", p2, t, dict(method="combined", fixed=[3, 10, 11, 40], seed=7,
-                                      criterion="min-angle,max-aspect-ratio:0.5"))]
-    for name, pts, tri, opts in extra:
+    extra = [("tilted", np.c_[p2, np.zeros(len(p2))] @ rot.T + 0.25, [("triangle", t)], dict(method="optimal")),
+             ("trifixed", p2, [("triangle", t)], dict(method="combined", fixed=[3, 10, 11, 40], seed=7,
+                                                      criterion="min-angle,max-aspect-ratio:0.5"))]
+    # Joint steps: the cluster gathered on every rank (closed-form corner gradients on quads and
+    # mixed meshes, differences of the badness for a mixture and for tetrahedra), and a grid
+    # large enough that the cluster reaches its vertex bound.
+    pq, q = grid_quad(10, 0.3, 5)
+    pm, bm = mixed_interior(8, 6)
+    pt, t2 = grid_tri(30, 0.3, 8)
+    p3, t3 = tet_cube(4, 0.3, 5)
+    pb, qb = grid_quad(48, 0.3, 7)
+    extra += [("jointquad", pq, [("quad", q)], dict(method="optimal", joint=3)),
+              ("jointmixed", pm, bm, dict(method="combined", joint=2)),
+              ("jointtri", pt, [("triangle", t2)], dict(method="optimal", joint=2, criterion="min-angle,max-edge:0.5")),
+              ("jointtet", p3, [("tetra", t3)], dict(method="optimal", joint=1)),
+              ("jointbig", pb, [("quad", qb)], dict(method="optimal", joint=2))]
+    for name, pts, blocks, opts in extra:
         src = tmp_path / f"{name}.vtu"
-        meshio.write(src, meshio.Mesh(pts, [("triangle", tri)]))
+        meshio.write(src, meshio.Mesh(pts, blocks))
         ref, rep = qcsmooth.smooth_mesh(meshio.read(src), sweeps=4, **opts)
+        assert not opts.get("joint") or rep.joint > 0, f"{name}: the case should take joint steps"
         out = tmp_path / f"{name}-{opts['method']}-serial.vtu"
         write_mesh(out, ref)
         expected[(name, opts["method"])] = (out, rep)
@@ -276,9 +300,10 @@ def test_distributed_output_is_bit_identical_to_one_process(tmp_path):
             assert np.array_equal(a.points, b.points), (name, method, n_ranks)
             assert Path(ref).read_bytes() == Path(c["output"]).read_bytes(), (name, method, n_ranks)
             assert got["worst_before"] == rep.worst_before and got["worst_after"] == rep.worst_after
+            assert got["joint"] == rep.joint, (name, method, n_ranks)
             q = quality_mesh(b)
             assert q.n_inverted == 0 and q.n_degenerate == 0
-            if name == "mixed" and method in ("optimal", "combined"):
+            if "mixed" in name and method in ("optimal", "combined"):
                 # On mixed meshes the core reports the optimal sweeps' worst in another unit than
                 # its start value (the one-process run too): judge by the measure instead.
                 assert q.stats["min-angle"].min >= quality_mesh(meshio.read(c["input"])).stats["min-angle"].min
@@ -496,11 +521,11 @@ def test_cli_json_summary_is_printed_once_and_matches_one_process(tmp_path):
 
     from qcsmooth.cli import main
 
-    pts, t = grid_tri(8, 0.3, 2)
+    pts, q = grid_quad(8, 0.3, 3)
     src = tmp_path / "m.vtu"
-    meshio.write(src, meshio.Mesh(np.c_[pts, np.zeros(len(pts))], [("triangle", t)]))
+    meshio.write(src, meshio.Mesh(np.c_[pts, np.zeros(len(pts))], [("quad", q)]))
     r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(tmp_path / "d.vtu"), "--distributed",
-                   "-s", "3", "--json", "-r", str(tmp_path / "d.png")])
+                   "-s", "3", "--joint", "2", "--json", "-r", str(tmp_path / "d.png")])
     assert r.returncode == 0, r.stderr[-2000:]
     got = json.loads(r.stdout)
     assert got["ranks"] == 2 and (tmp_path / "d.png").stat().st_size > 0
@@ -509,9 +534,11 @@ def test_cli_json_summary_is_printed_once_and_matches_one_process(tmp_path):
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        assert main(["smooth", str(src), str(tmp_path / "s.vtu"), "-s", "3", "--json"]) == 0
+        assert main(["smooth", str(src), str(tmp_path / "s.vtu"), "-s", "3", "--joint", "2", "--json"]) == 0
     ref = json.loads(buf.getvalue())
-    for key in ("method", "worst_before", "worst_after", "sweeps", "moved", "fixed", "vertices", "cells", "stop"):
+    assert ref["joint_steps"] > 0
+    for key in ("method", "worst_before", "worst_after", "sweeps", "moved", "fixed", "vertices", "cells", "stop",
+                "joint_steps"):
         assert got[key] == ref[key], key
     assert (tmp_path / "d.vtu").read_bytes() == (tmp_path / "s.vtu").read_bytes()
 

@@ -101,7 +101,6 @@ def test_cli_joint_reports_its_steps(grid_file, tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["--joint", "-1"], "must be >= 0"),
     (["--joint", "x"], "is not an integer"),
-    (["--joint", "1", "--distributed"], "--joint is not available with --distributed"),
     (["--joint", "1", "-m", "laplace"], "joint steps apply to the optimal and combined methods"),
 ])
 def test_cli_refuses_bad_joint_use_in_one_line(grid_file, tmp_path, args, message):

@@ -93,24 +93,31 @@ class _OneProcess:
         self.calls += 1
         return a.copy()
 
+    def allgather_u64(self, a):
+        self.calls += 1
+        return a.copy()
+
     def exchange(self, colour, rows):
         assert rows.shape[0] == 0
         return np.zeros((0, rows.shape[1]))
 
 
-@pytest.mark.parametrize("method", ["smart-laplace", "optimal", "combined"])
-def test_one_piece_partition_equals_the_plain_run(method):
+@pytest.mark.parametrize("method,joint", [("smart-laplace", 0), ("optimal", 0), ("combined", 0), ("optimal", 3)])
+def test_one_piece_partition_equals_the_plain_run(method, joint):
     pts, tri = _perturbed_square(12, 9)
     plain = _core.Mesh(pts, [("triangle", tri)])
-    plain.smooth(method=method, criterion=[("min-angle", 1.0)], sweeps=3, boundary="slide")
+    rep = plain.smooth(method=method, criterion=[("min-angle", 1.0)], sweeps=3, boundary="slide", joint=joint)
     piece = _core.Mesh(pts, [("triangle", tri)])
     colours, k = _core.colour_vertices(len(pts), [("triangle", tri)])
     empty = [np.zeros(0, dtype=np.uint32) for _ in range(k)]
     comm = _OneProcess()
-    piece.smooth_partition(comm, np.arange(len(pts), dtype=np.uint64), np.ones(len(pts), bool),
-                           np.ones(len(tri), bool), colours, empty, empty, method=method,
-                           criterion=[("min-angle", 1.0)], sweeps=3, boundary="slide")
+    got = piece.smooth_partition(comm, np.arange(len(pts), dtype=np.uint64), np.ones(len(pts), bool),
+                                 np.ones(len(tri), bool), np.arange(len(tri), dtype=np.uint64), colours, empty,
+                                 empty, method=method, criterion=[("min-angle", 1.0)], sweeps=3, boundary="slide",
+                                 joint=joint)
     assert comm.calls > 0
+    assert got["joint"] == rep["joint"]
+    assert joint == 0 or got["joint"] > 0, "the case should take joint steps"
     assert piece.points().tobytes() == plain.points().tobytes()
 
 
@@ -123,8 +130,13 @@ def test_a_malformed_partition_is_a_clear_error():
     owned[0] = False  # a copy that no recv list holds
     with pytest.raises(qcsmooth.QcsmoothError, match="recv"):
         m.smooth_partition(_OneProcess(), np.arange(len(pts), dtype=np.uint64), owned, np.ones(len(tri), bool),
-                           colours, empty, empty, method="optimal")
+                           np.arange(len(tri), dtype=np.uint64), colours, empty, empty, method="optimal")
     same = np.zeros(len(pts), dtype=np.uint32)  # not a proper colouring
     with pytest.raises(qcsmooth.QcsmoothError, match="colour"):
         m.smooth_partition(_OneProcess(), np.arange(len(pts), dtype=np.uint64), np.ones(len(pts), bool),
-                           np.ones(len(tri), bool), same, [np.zeros(0, np.uint32)], [np.zeros(0, np.uint32)])
+                           np.ones(len(tri), bool), np.arange(len(tri), dtype=np.uint64), same,
+                           [np.zeros(0, np.uint32)], [np.zeros(0, np.uint32)])
+    backwards = np.arange(len(tri), dtype=np.uint64)[::-1].copy()  # cells out of the whole mesh's order
+    with pytest.raises(qcsmooth.QcsmoothError, match="cell_ids must increase"):
+        m.smooth_partition(_OneProcess(), np.arange(len(pts), dtype=np.uint64), np.ones(len(pts), bool),
+                           np.ones(len(tri), bool), backwards, colours, empty, empty, method="optimal")

@@ -114,6 +114,13 @@ def _check_options(method: str, measure: Optional[str], crit: Optional[List[Tupl
         raise InvalidOptionError(f"only_below must be a finite number, got {only_below!r}")
 
 
+def check_joint(joint: Any) -> int:
+    """``joint`` (the most joint steps of a run) as an int, or a one-line InvalidOptionError."""
+    if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or not (0 <= joint <= MAX_JOINT):
+        raise InvalidOptionError(f"joint must be a whole number in [0, {MAX_JOINT}], got {joint!r}")
+    return int(joint)
+
+
 def _fixed_mask(fixed: Any, n: int) -> Optional[np.ndarray]:
     """``fixed`` (None, bool mask (n,) or vertex indices) as a bool mask, or None."""
     if fixed is None:
@@ -195,8 +202,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
                  threads: Optional[int] = None,
                  joint: int = 0) -> Tuple[np.ndarray, SmoothReport]:
     crit = parse_criterion(criterion)
-    if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or not (0 <= joint <= MAX_JOINT):
-        raise InvalidOptionError(f"joint must be a whole number in [0, {MAX_JOINT}], got {joint!r}")
+    check_joint(joint)
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
                                 or threads < 1):
         raise InvalidOptionError(f"threads must be a whole number >= 1 (or None: every core), got {threads!r}")

@@ -124,6 +124,7 @@ class Mesh:
         global_ids: np.ndarray,
         owned: np.ndarray,
         owned_cells: np.ndarray,
+        cell_ids: np.ndarray,
         colours: np.ndarray,
         send: List[np.ndarray],
         recv: List[np.ndarray],
@@ -138,10 +139,12 @@ class Mesh:
         boundary: str = "fixed",
         surface_tolerance: Optional[float] = None,
         threads: int = 0,
+        joint: int = 0,
     ) -> SmoothResult:
         """Smooths this mesh as one piece of a distributed mesh: comm has allreduce_max,
-        allreduce_sum, allreduce_sum_f64 and exchange(colour, rows); global_ids, owned,
-        colours per local vertex, owned_cells per local cell, send / recv per colour."""
+        allreduce_sum, allreduce_sum_f64, allgather_u64 and exchange(colour, rows); global_ids,
+        owned, colours per local vertex, owned_cells and cell_ids (global, increasing) per
+        local cell, send / recv per colour."""
 
 def measures() -> List[MeasureInfo]: ...
 def colour_vertices(n_vertices: int, blocks: List[Tuple[str, np.ndarray]],

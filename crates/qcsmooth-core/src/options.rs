@@ -112,7 +112,7 @@ pub struct SmoothOptions {
     pub surface_tolerance: Option<f64>,
     /// Threads of the sweeps (0: one per core). The output does not depend on it.
     pub threads: usize,
-    /// Joint steps (`optimal` and `combined`, one process): after the sweeps stop, up to this
+    /// Joint steps (`optimal` and `combined`): after the sweeps stop, up to this
     /// many times, the free interior vertices around the worst cells move together
     /// ([`crate::smooth::joint`]); each accepted step is followed by sweeps again. 0: none.
     pub joint: usize,

@@ -293,6 +293,26 @@ impl Collective for PyCollective<'_> {
     ) -> qcsmooth_core::Result<()> {
         self.call("exchange", Some(colour), send, Some([send.len() / width.max(1), width]), recv)
     }
+    fn allgather_u64(&mut self, mine: &[u64]) -> qcsmooth_core::Result<Vec<u64>> {
+        let comm = self.comm;
+        let r: PyResult<Vec<u64>> = Python::attach(|py| {
+            let a = PyArray1::from_slice(py, mine);
+            let res = comm.call_method1(py, "allgather_u64", (a,))?;
+            let np = py.import("numpy")?;
+            let flat = np.call_method1("ravel", (res.bind(py),))?;
+            let flat: PyReadonlyArray1<'_, u64> = flat.extract().map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(
+                    "comm.allgather_u64 returned an array of another dtype than uint64",
+                )
+            })?;
+            Ok(flat.as_slice()?.to_vec())
+        });
+        r.map_err(|e| {
+            let msg = e.to_string();
+            *self.err = Some(e);
+            qcsmooth_core::Error::Collective(msg)
+        })
+    }
 }
 
 #[pymethods]
@@ -562,14 +582,16 @@ impl PyMesh {
     /// Smooths this mesh as one piece of a distributed mesh (see the core's
     /// `smooth::partition`): `comm` has methods `allreduce_max(float64 array)`,
     /// `allreduce_sum(uint64 array)`, `allreduce_sum_f64(float64 array)` (elementwise global
-    /// reductions returning arrays of the same length) and `exchange(colour, values)` (the
+    /// reductions returning arrays of the same length), `allgather_u64(uint64 array)` (every
+    /// rank's array concatenated in rank order) and `exchange(colour, values)` (the
     /// `(len(send[colour]), w)` float64 rows of the owned interface vertices of that colour
     /// in; the `(len(recv[colour]), w)` rows of the local copies out). `global_ids`, `owned`
-    /// (per local vertex), `owned_cells` (per local cell), `colours` (the global colouring,
+    /// (per local vertex), `owned_cells`, `cell_ids` (per local cell: owned or not, its global
+    /// id; increasing), `colours` (the global colouring,
     /// per local vertex), `send` and `recv` (one uint32 array of local ids per colour) describe
     /// the piece. The other keywords are those of `smooth`. Every process must call this with
     /// its piece and the same options.
-    #[pyo3(signature = (comm, global_ids, owned, owned_cells, colours, send, recv, method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None, boundary="fixed", surface_tolerance=None, threads=0))]
+    #[pyo3(signature = (comm, global_ids, owned, owned_cells, cell_ids, colours, send, recv, method="smart-laplace", measure=None, criterion=None, sweeps=options::DEFAULT_SWEEPS, tol=options::DEFAULT_TOL, only_below=None, seed=options::DEFAULT_SEED, progress=None, boundary="fixed", surface_tolerance=None, threads=0, joint=0))]
     #[allow(clippy::too_many_arguments)]
     fn smooth_partition<'py>(
         &mut self,
@@ -578,6 +600,7 @@ impl PyMesh {
         global_ids: PyReadonlyArray1<'_, u64>,
         owned: PyReadonlyArray1<'_, bool>,
         owned_cells: PyReadonlyArray1<'_, bool>,
+        cell_ids: PyReadonlyArray1<'_, u64>,
         colours: PyReadonlyArray1<'_, u32>,
         send: Vec<PyReadonlyArray1<'_, u32>>,
         recv: Vec<PyReadonlyArray1<'_, u32>>,
@@ -592,6 +615,7 @@ impl PyMesh {
         boundary: &str,
         surface_tolerance: Option<f64>,
         threads: usize,
+        joint: usize,
     ) -> PyResult<Bound<'py, PyDict>> {
         let opts = smooth_options(
             method,
@@ -604,7 +628,7 @@ impl PyMesh {
             boundary,
             surface_tolerance,
             threads,
-            0,
+            joint,
         )?;
         let colour: Vec<u32> = colours.as_array().to_vec();
         let n_colours = send.len();
@@ -618,6 +642,7 @@ impl PyMesh {
             global_ids: global_ids.as_array().to_vec(),
             owned: owned.as_array().to_vec(),
             owned_cells: owned_cells.as_array().to_vec(),
+            cell_ids: cell_ids.as_array().to_vec(),
             colouring: Colouring { colour, n_colours },
             send: send.iter().map(|a| a.as_array().to_vec()).collect(),
             recv: recv.iter().map(|a| a.as_array().to_vec()).collect(),

@@ -170,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--threads", type=_pos_int, metavar="N",
                    help="threads of the sweeps (default: every core); the output is the same for any N")
     s.add_argument("--joint", type=_nonneg_int, default=0, metavar="N",
-                   help="optimal/combined, one process: after the sweeps stop, up to N joint steps (the free "
+                   help="optimal/combined: after the sweeps stop, up to N joint steps (the free "
                    "vertices around the worst cells move together, kept only if those cells' worst gets better), "
                    "each followed by sweeps again; lifts worst elements on which one-vertex placements stall, as "
                    "on structured quad grids (default: 0)")
@@ -270,9 +270,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     from . import commands
 
     if getattr(args, "distributed", False):
-        if getattr(args, "joint", 0):
-            sys.stderr.write(f"{PROG}: error: --joint is not available with --distributed (joint steps run on one process)\n")
-            return EXIT_USAGE
         return _distributed(args)
     original = _install_warning_printer(sys.stderr)
     try:

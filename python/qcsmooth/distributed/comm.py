@@ -1,7 +1,8 @@
 """The communicator the core's distributed sweeps call back into (mpi4py underneath).
 
 The core calls, collectively on every rank and in the same order: ``allreduce_max`` (float64),
-``allreduce_sum`` (uint64), ``allreduce_sum_f64`` (float64) and ``exchange(colour, rows)``: the
+``allreduce_sum`` (uint64), ``allreduce_sum_f64`` (float64), ``allgather_u64`` (uint64, for
+the joint steps' clusters) and ``exchange(colour, rows)``: the
 rows of the rank's owned send-vertices of that colour go to the ranks holding copies, and the
 rows of its copies come back in recv order. Exchanges are point-to-point (``Isend``/``Irecv``
 with per-neighbour counts precomputed in :class:`~qcsmooth.distributed.partition.Plan`), so a
@@ -62,6 +63,14 @@ class MpiComm:
         for p in parts:
             out = out + p
         return out
+
+    def allgather_u64(self, a: np.ndarray) -> np.ndarray:
+        """Every rank's uint64 array (lengths may differ), concatenated in rank order."""
+        a = np.ascontiguousarray(a, dtype=np.uint64)
+        parts = self.comm.allgather(a)
+        self.bytes_sent["allreduce"] += a.nbytes * max(self.comm.Get_size() - 1, 1)
+        self.calls["allreduce"] += 1
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=np.uint64)
 
     def any(self, flag: bool) -> bool:
         """Whether ``flag`` is true on any rank."""

@@ -417,7 +417,7 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
                 criterion: Any = None, sweeps: int = _api.DEFAULT_SWEEPS, tol: float = _api.DEFAULT_TOL,
                 only_below: Optional[float] = None, allow_inverted: bool = False, seed: Optional[int] = None,
                 boundary: str = "slide", surface_tolerance: Optional[float] = None, progress: Any = None,
-                threads: Optional[int] = 1, comm: Any = None) -> Any:
+                threads: Optional[int] = 1, comm: Any = None, joint: int = 0) -> Any:
     """:func:`qcsmooth.distributed.smooth_file` for ``.pvtu`` sets (collective)."""
     from ..io import write_mesh
     from .comm import MpiComm
@@ -450,7 +450,7 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
                     f"{n_inv} cell(s) of the set are inverted relative to their neighbours; with inverted cells, "
                     "smooth the mesh as one file (the pieces could orient their parts differently)")
         pycomm = MpiComm(comm, piece.plans, piece.all_plan)
-        kw = piece_options(m, measure, crit, sweeps, tol, only_below, boundary, st, threads, seed)
+        kw = piece_options(m, measure, crit, sweeps, tol, only_below, boundary, st, threads, seed, joint)
         t1 = time.perf_counter()
         with collective(comm):
             raw = run_piece(comm, piece, lmesh, pycomm, stop, progress, **kw)
@@ -509,7 +509,7 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
                 worst_before=wb, worst_after=float(sweeps_out[-1]["worst"]) if sweeps_out else wb,
                 on_margin=sorted(v for mg in margin for v in mg), approximate=int(raw.get("approximate", 0)),
                 domain=dict(raw["domain"]) if raw.get("domain") is not None else None, local=int(raw.get("local", 0)),
-                moved=int(stats[0]), max_displacement=float(dmax), n_vertices=int(stats[1]), n_cells=int(stats[2]),
+                joint=int(raw.get("joint", 0)), moved=int(stats[0]), max_displacement=float(dmax), n_vertices=int(stats[1]), n_cells=int(stats[2]),
                 n_fixed=int(stats[3]), diagnostics={}, seconds=time.perf_counter() - t0,
                 criterion=[list(c) for c in crit] if crit else None, measure=measure)
     return result

@@ -153,12 +153,12 @@ def check_threads(threads: Optional[int]) -> int:
 
 def piece_options(method: str, measure: Optional[str], criterion: Any, sweeps: int, tol: float,
                   only_below: Optional[float], boundary: str, surface_tolerance: Optional[float],
-                  threads: Optional[int], seed: Optional[int]) -> Dict[str, Any]:
+                  threads: Optional[int], seed: Optional[int], joint: int = 0) -> Dict[str, Any]:
     """The keyword options of a piece's run (:func:`run_piece`), in the core's types."""
     kw: Dict[str, Any] = dict(method=method, measure=measure, criterion=criterion, sweeps=int(sweeps),
                               tol=float(tol), only_below=only_below, boundary=boundary,
                               surface_tolerance=None if surface_tolerance is None else float(surface_tolerance),
-                              threads=check_threads(threads))
+                              threads=check_threads(threads), joint=int(joint))
     if seed is not None:
         kw["seed"] = int(seed)
     return kw
@@ -253,7 +253,8 @@ def run_piece(comm: Any, piece: Piece, mesh: "_core.Mesh", pycomm: MpiComm, stop
         raise DistributedError("this build of qcsmooth has no distributed sweeps (Mesh.smooth_partition)")
     try:
         raw = mesh.smooth_partition(
-            pycomm, piece.global_ids, piece.owned, piece.owned_cells, piece.colours,
+            pycomm, piece.global_ids, piece.owned, piece.owned_cells,
+            np.ascontiguousarray(piece.cell_ids, dtype=np.uint64), piece.colours,
             piece.send, piece.recv, progress=cb, **kw)
     except errors.StoppedError:
         if state["interrupted"]:
@@ -268,20 +269,23 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
                 seed: Optional[int] = None, boundary: str = "slide", surface_tolerance: Optional[float] = None,
                 progress: Optional[Callable[[Dict[str, Any]], Optional[bool]]] = None,
                 threads: Optional[int] = 1, comm: Any = None,
-                on_read: Optional[Callable[[Any], None]] = None) -> "DistributedResult":
+                on_read: Optional[Callable[[Any], None]] = None, joint: int = 0) -> "DistributedResult":
     """Smooths ``input`` into ``output`` on every rank of ``comm`` (default ``MPI.COMM_WORLD``);
     collective. The output is bit-identical to ``qcsmooth.smooth_mesh`` of the same file with
     the same options, whatever the number of ranks. ``fixed``: a vertex-index file or a
     point-data array name (as ``qcsmooth smooth --fixed``) or a mask / indices. ``progress`` is
     called on rank 0 after each sweep with the global figures; returning False stops every
     rank (:class:`~qcsmooth.StoppedError`). ``threads``: threads of each rank's sweeps
-    (default 1: one rank per core; None: every core). A ``.pvtu`` input is read piece by piece
+    (default 1: one rank per core; None: every core). ``joint``: the most joint steps (as
+    ``qcsmooth.smooth_mesh``; each cluster is gathered on every rank). A ``.pvtu`` input is read piece by piece
     (:mod:`qcsmooth.distributed.pvtu`). Returns a :class:`DistributedResult` on every rank
     (its ``report`` on rank 0 only).
     """
     from ..io import fixed_vertices, read_mesh, write_mesh
 
     comm = comm if comm is not None else mpi_comm()
+    with collective(comm):
+        joint = _api.check_joint(joint)
     if str(input).lower().endswith(".pvtu") or str(output).lower().endswith(".pvtu"):
         from .pvtu import smooth_pvtu
 
@@ -292,7 +296,7 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
         return smooth_pvtu(input, output, method=method, measure=measure, criterion=criterion, sweeps=sweeps,
                            tol=tol, only_below=only_below, allow_inverted=allow_inverted, seed=seed,
                            boundary=boundary, surface_tolerance=surface_tolerance, progress=progress,
-                           threads=threads, comm=comm)
+                           threads=threads, comm=comm, joint=joint)
     rank, size = comm.Get_rank(), comm.Get_size()
     t0 = time.perf_counter()
     opts = dict(method=method, measure=measure, criterion=criterion, sweeps=sweeps, tol=tol,
@@ -333,7 +337,7 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
             lmesh = local_mesh(piece, allow_inverted)
         pycomm = MpiComm(comm, piece.plans, piece.all_plan)
         kw = piece_options(head[0], measure, head[1], sweeps, tol, only_below, boundary, surface_tolerance,
-                           threads, seed)
+                           threads, seed, joint)
         t1 = time.perf_counter()
         with collective(comm):
             raw = run_piece(comm, piece, lmesh, pycomm, stop, progress, **kw)
@@ -385,7 +389,7 @@ def make_report(setup: Setup, raw: Dict[str, Any], new: np.ndarray, on_margin: L
         sweeps=sweeps_out, worst_before=worst_before, worst_after=worst_after, on_margin=on_margin,
         approximate=int(raw.get("approximate", 0)),
         domain=dict(raw["domain"]) if raw.get("domain") is not None else None,
-        local=int(raw.get("local", 0)), moved=int(moved.sum()), max_displacement=disp,
+        local=int(raw.get("local", 0)), joint=int(raw.get("joint", 0)), moved=int(moved.sum()), max_displacement=disp,
         n_vertices=len(pts), n_cells=sum(len(d) for _, d in setup.blocks), n_fixed=setup.n_fixed,
         diagnostics=setup.diag, seconds=seconds,
         criterion=[list(c) for c in setup.crit] if setup.crit else None, measure=measure,

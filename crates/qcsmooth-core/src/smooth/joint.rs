@@ -28,7 +28,11 @@
 //! gmsh L-shape of 1,200 quads, five steps seeded by the worst 2% reach 87.7°, by the worst
 //! 10% 89.0°, by all cells 90.0° in 2.5 times the time).
 
+use std::collections::HashMap;
+
+use super::partition::{kth_key, rank_key, Collective, Partition, SingleProcess};
 use crate::criteria::{cell_badness, Criterion, Spec};
+use crate::error::Result;
 use crate::mesh::{CellKind, Mesh};
 
 /// How many of the worst cells seed a cluster: this share of the judged cells, at least
@@ -63,44 +67,86 @@ const FIRST_STEP: f64 = 0.05;
 /// An accepted joint step.
 #[derive(Clone, Debug)]
 pub struct JointMove {
-    /// The vertices that moved (increasing ids).
+    /// The (local) vertices that moved (increasing ids).
     pub moved: Vec<usize>,
-    /// The cells around them and their new badness (increasing ids).
+    /// The local cells around the cluster and their new badness (increasing ids).
     pub cells: Vec<(usize, f64)>,
-    /// The worst badness of those cells before and after.
+    /// The worst badness of the cells around the cluster before and after (over every
+    /// process).
     pub worst_before: f64,
     /// See `worst_before`.
     pub worst_after: f64,
 }
 
-/// One joint step on `mesh` (module docs): `bad(c)` is cell c's current badness, `movable(v)`
-/// says whether v may take part (free interior vertices). Moves the cluster's vertices and
-/// returns what changed, or leaves the mesh as it was and returns `None`.
+/// One joint step on the whole of `mesh` (module docs): `bad(c)` is cell c's current
+/// badness, `movable(v)` says whether v may take part (free interior vertices). Moves the
+/// cluster's vertices and returns what changed, or leaves the mesh as it was and returns
+/// `None`.
 pub fn joint_step(
     mesh: &mut Mesh,
     spec: &Spec,
     bad: &dyn Fn(usize) -> f64,
     movable: &dyn Fn(usize) -> bool,
 ) -> Option<JointMove> {
+    let part = Partition::whole(mesh);
+    joint_step_in(mesh, spec, bad, movable, &part, &mut SingleProcess).expect("one process does not fail")
+}
+
+/// [`joint_step`] on one piece of a distributed mesh: every process calls it with its piece,
+/// and `movable` must be the owners' verdict on every local vertex. The cluster is chosen and
+/// its smooth maximum minimised as on the whole mesh: every process holds the cluster's
+/// coordinates, evaluates the pieces of the cells it owns into a global layout (one slot per
+/// piece, filled by one process: the global sum is exact), and runs the same L-BFGS on the
+/// assembled values, so the step is that of the single-process run, bit for bit. Every
+/// process moves its copies of the cluster's vertices.
+pub(crate) fn joint_step_in(
+    mesh: &mut Mesh,
+    spec: &Spec,
+    bad: &dyn Fn(usize) -> f64,
+    movable: &dyn Fn(usize) -> bool,
+    part: &Partition,
+    coll: &mut dyn Collective,
+) -> Result<Option<JointMove>> {
     // Joint steps lift the mesh's worst: when a piece at its level depends on no vertex that
     // may move (a cell whose vertices are all held, a corner between held vertices), no step
     // can (the sweeps' stall is then not a trap).
-    let judged = || (0..mesh.n_cells()).filter(|&c| !mesh.is_frozen_cell(c));
-    let worst = judged().map(bad).fold(f64::NEG_INFINITY, f64::max);
-    if !worst.is_finite() || judged().any(|c| bad(c) == worst && pinned(mesh, spec, c, movable)) {
-        return None;
+    let judged = |c: usize| part.owned_cells[c] && !mesh.is_frozen_cell(c);
+    let worst =
+        gmax(coll, (0..mesh.n_cells()).filter(|&c| judged(c)).map(bad).fold(f64::NEG_INFINITY, f64::max))?;
+    if !worst.is_finite() {
+        return Ok(None);
+    }
+    let here =
+        (0..mesh.n_cells()).filter(|&c| judged(c)).any(|c| bad(c) == worst && pinned(mesh, spec, c, movable));
+    if gmax(coll, here as u8 as f64)? > 0.0 {
+        return Ok(None);
     }
     let mut size = 1;
     loop {
-        let (verts, cells, all) = cluster(mesh, spec, bad, movable, size)?;
-        if let Some(j) = joint_on(mesh, spec, bad, &verts, &cells) {
-            return Some(j);
+        let Some(cl) = cluster(mesh, spec, bad, movable, part, coll, size, None)? else { return Ok(None) };
+        if let Some(j) = joint_on(mesh, spec, bad, &cl, coll)? {
+            return Ok(Some(j));
         }
-        if all {
-            return None;
+        if cl.full {
+            return Ok(None);
         }
         size *= GROWTH;
     }
+}
+
+/// The global maximum of `x`.
+fn gmax(coll: &mut dyn Collective, x: f64) -> Result<f64> {
+    let mut a = [x];
+    coll.max_f64(&mut a)?;
+    Ok(a[0])
+}
+
+/// The global sum of `xs`, each entry filled by one process (the others' are 0, so the sum is
+/// exact), with −0 made +0 as such a sum does.
+fn assemble(coll: &mut dyn Collective, xs: &mut [f64]) -> Result<()> {
+    coll.sum_f64(xs)?;
+    xs.iter_mut().for_each(|x| *x += 0.0);
+    Ok(())
 }
 
 /// Does cell `c` keep its badness whatever the movable vertices do: none of its vertices
@@ -130,120 +176,348 @@ fn pinned(mesh: &Mesh, spec: &Spec, c: usize, movable: &dyn Fn(usize) -> bool) -
     })
 }
 
-/// The joint step on the cluster `verts` with the cells `cells` around them.
-fn joint_on(
-    mesh: &mut Mesh,
-    spec: &Spec,
-    bad: &dyn Fn(usize) -> f64,
-    verts: &[usize],
-    cells: &[usize],
-) -> Option<JointMove> {
-    let worst_before = cells.iter().map(|&c| bad(c)).fold(f64::NEG_INFINITY, f64::max);
-    if !worst_before.is_finite() {
-        return None;
-    }
-    let dim = mesh.dim();
-    let x0: Vec<f64> =
-        verts.iter().flat_map(|&v| mesh.coords()[v * dim..v * dim + dim].iter().copied()).collect();
-    let scale: Vec<f64> = verts.iter().map(|&v| spec.vertex_scale(v)).collect();
-    let mut prob = Cluster { spec, verts, cells, scale: &scale, dim, pieces: Vec::new(), starts: Vec::new() };
-    let mut x = x0.clone();
-    let mut best: Option<(Vec<f64>, f64)> = None;
-    for &s in &STAGES {
-        lbfgs(mesh, &mut prob, s, &mut x);
-        prob.set(mesh, &x);
-        let w = cells.iter().map(|&c| cell_badness(mesh, c, spec)).fold(f64::NEG_INFINITY, f64::max);
-        if w.is_finite() && w < best.as_ref().map_or(worst_before, |b| b.1) {
-            best = Some((x.clone(), w));
-        }
-    }
-    let Some((xb, worst_after)) = best.filter(|b| b.1 < worst_before * (1.0 - 1e-12) - 1e-300) else {
-        prob.set(mesh, &x0);
-        return None;
-    };
-    prob.set(mesh, &xb);
-    let moved = verts
-        .iter()
-        .enumerate()
-        .filter(|&(i, _)| xb[i * dim..i * dim + dim] != x0[i * dim..i * dim + dim])
-        .map(|(_, &v)| v)
-        .collect();
-    let cells = cells.iter().map(|&c| (c, cell_badness(mesh, c, spec))).collect();
-    Some(JointMove { moved, cells, worst_before, worst_after })
+/// A cluster, the same on every process: its vertices and the judged cells around them (by
+/// global id), and where each is on this process.
+struct ClusterData {
+    /// Global ids of the cluster's vertices, increasing.
+    verts: Vec<u64>,
+    /// Each cluster vertex's local id here, if it is local.
+    local: Vec<Option<usize>>,
+    /// Their coordinates (D per vertex) and frozen length scales.
+    x0: Vec<f64>,
+    scale: Vec<f64>,
+    /// The judged cells around them, by increasing global id.
+    cells: Vec<ClusterCell>,
+    /// Whether the cluster holds every judged cell's movable vertices or the most a cluster
+    /// may.
+    full: bool,
 }
 
-/// The cluster of a joint step of `size` (1, then [`GROWTH`] times more at each retry): its
-/// vertices and the judged cells around them (both in increasing id order), and whether it
-/// holds every judged cell's movable vertices or the most a cluster may; `None` when no worst
-/// cell has a movable vertex.
+struct ClusterCell {
+    /// Its local id if this process owns it.
+    owned_here: Option<usize>,
+    /// Each node's index in the cluster's vertices (`None`: not a cluster vertex).
+    slots: Vec<Option<usize>>,
+    /// Where its pieces' values and gradients start in the assembled layouts.
+    value_at: usize,
+    grad_at: usize,
+    n_pieces: usize,
+}
+
+/// Global id to local id of this piece's vertices.
+struct LocalIds<'a> {
+    gid: &'a [u64],
+    /// `None` when the global ids increase with the local ones (binary search).
+    map: Option<HashMap<u64, usize>>,
+}
+
+impl<'a> LocalIds<'a> {
+    fn new(part: &'a Partition) -> Self {
+        let gid = &part.global_ids[..];
+        let increasing = gid.windows(2).all(|w| w[0] < w[1]);
+        let map = (!increasing).then(|| gid.iter().enumerate().map(|(v, &g)| (g, v)).collect());
+        LocalIds { gid, map }
+    }
+    fn get(&self, g: u64) -> Option<usize> {
+        match &self.map {
+            Some(m) => m.get(&g).copied(),
+            None => self.gid.binary_search(&g).ok(),
+        }
+    }
+}
+
+/// Reads the words of every process's message, in process order: each message is
+/// `[n_entries, entries...]` with entries read by `entry`.
+fn each_entry<'w>(words: &'w [u64], mut entry: impl FnMut(&'w [u64]) -> usize) {
+    let mut at = 0;
+    while at < words.len() {
+        let n = words[at] as usize;
+        at += 1;
+        for _ in 0..n {
+            at += entry(&words[at..]);
+        }
+    }
+}
+
+/// The cluster of a joint step of `size` (1, then [`GROWTH`] times more at each retry), the
+/// same on every process; `None` when no worst cell has a movable vertex. The seeds are the
+/// worst judged cells (worst first, ties by global id); their movable vertices join in that
+/// order, each cell's in its node order, then the movable vertices of the cells around each
+/// of them (in the order they joined, each star's cells by increasing id), until the cluster
+/// has the most vertices it may. The seeds are gathered in rounds of `chunk` per process
+/// (default: the vertex bound).
+#[allow(clippy::too_many_arguments)]
 fn cluster(
     mesh: &Mesh,
     spec: &Spec,
     bad: &dyn Fn(usize) -> f64,
     movable: &dyn Fn(usize) -> bool,
+    part: &Partition,
+    coll: &mut dyn Collective,
     size: usize,
-) -> Option<(Vec<usize>, Vec<usize>, bool)> {
-    let mut judged: Vec<usize> = (0..mesh.n_cells()).filter(|&c| !mesh.is_frozen_cell(c)).collect();
-    if judged.is_empty() {
-        return None;
+    chunk: Option<usize>,
+) -> Result<Option<ClusterData>> {
+    let judged: Vec<usize> =
+        (0..mesh.n_cells()).filter(|&c| part.owned_cells[c] && !mesh.is_frozen_cell(c)).collect();
+    let mut count = [judged.len() as u64];
+    coll.sum_u64(&mut count)?;
+    let n_judged = count[0] as usize;
+    if n_judged == 0 {
+        return Ok(None);
     }
-    let k =
-        ((judged.len() as f64 * SEED_CELLS_SHARE).ceil() as usize).max(SEED_CELLS_MIN).saturating_mul(size);
-    let whole = k >= judged.len();
-    let k = k.min(judged.len());
-    // Worst first, ties in id order (a total order: the result does not depend on the sort).
-    let worse = |a: &usize, b: &usize| bad(*b).total_cmp(&bad(*a)).then(a.cmp(b));
-    judged.select_nth_unstable_by(k - 1, worse);
-    judged.truncate(k);
-    judged.sort_unstable_by(worse);
+    let k = ((n_judged as f64 * SEED_CELLS_SHARE).ceil() as usize).max(SEED_CELLS_MIN).saturating_mul(size);
+    let whole = k >= n_judged;
+    let k = k.min(n_judged);
+    // Worst first, ties by global id (a total order).
+    let key = |c: usize| rank_key(bad(c), part.cell_ids[c]);
+    let keys: Vec<u128> = judged.iter().map(|&c| key(c)).collect();
+    let kth = kth_key(&keys, k as u64, coll)?;
+    let mut seeds: Vec<(u128, usize)> =
+        judged.iter().zip(&keys).filter(|&(_, &x)| x <= kth).map(|(&c, &x)| (x, c)).collect();
+    seeds.sort_unstable();
     let closed_form = mesh.dim() == 2
         && spec.terms().iter().all(|&(c, _)| matches!(c, Criterion::MinAngle | Criterion::MaxAngle));
     let cap = if closed_form { MAX_CLUSTER } else { MAX_CLUSTER_DIFFERENCES };
-    let mut verts: Vec<usize> = Vec::new();
+    let gid = &part.global_ids;
+    let ids = LocalIds::new(part);
+    let mut verts: Vec<u64> = Vec::new();
     let mut seen = std::collections::HashSet::new();
-    let mut push = |v: usize, verts: &mut Vec<usize>| {
-        if verts.len() < cap && movable(v) && seen.insert(v) {
-            verts.push(v);
+    // A cell as words: its node count, then (global id, movable) per node.
+    let cell_words = |c: usize, out: &mut Vec<u64>| {
+        let nodes = mesh.cell(c);
+        out.push(nodes.len() as u64);
+        for &u in nodes {
+            out.push(gid[u as usize]);
+            out.push(movable(u as usize) as u64);
         }
     };
-    for &c in &judged {
-        for &v in mesh.cell(c) {
-            push(v as usize, &mut verts);
+    // The seeds' vertices, in the seeds' global order: rounds of at most `chunk` seeds per
+    // process; of the gathered ones, those up to the smallest last key of a process that has
+    // more are certainly the next in the global order.
+    let chunk = chunk.unwrap_or(cap).max(1);
+    let mut pos = 0;
+    'seeds: loop {
+        let mut msg = vec![0u64];
+        let sent = (seeds.len() - pos).min(chunk);
+        for (i, &(x, c)) in seeds[pos..pos + sent].iter().enumerate() {
+            msg.push((x >> 64) as u64);
+            msg.push(x as u64);
+            // Set on the batch's last seed when this process has more.
+            msg.push((i + 1 == sent && pos + sent < seeds.len()) as u64);
+            cell_words(c, &mut msg);
         }
+        msg[0] = sent as u64;
+        let words = coll.allgather_u64(&msg)?;
+        // (key, more after it on its process, node words)
+        let mut got: Vec<(u128, bool, &[u64])> = Vec::new();
+        each_entry(&words, |w| {
+            let nn = w[3] as usize;
+            got.push((((w[0] as u128) << 64) | w[1] as u128, w[2] == 1, &w[4..4 + 2 * nn]));
+            4 + 2 * nn
+        });
+        let bound = got.iter().filter(|e| e.1).map(|e| e.0).min();
+        got.sort_unstable_by_key(|e| e.0);
+        for &(x, _, nodes) in &got {
+            if bound.is_some_and(|b| x > b) {
+                break;
+            }
+            for pair in nodes.chunks_exact(2) {
+                if verts.len() < cap && pair[1] == 1 && seen.insert(pair[0]) {
+                    verts.push(pair[0]);
+                }
+            }
+            if verts.len() >= cap {
+                break 'seeds;
+            }
+        }
+        let Some(b) = bound else { break };
+        pos += seeds[pos..pos + sent].iter().filter(|e| e.0 <= b).count();
     }
     if verts.is_empty() {
-        return None;
+        return Ok(None);
     }
-    let seeds = verts.clone();
-    for &v in &seeds {
-        for &c in mesh.cells_of(v) {
-            for &u in mesh.cell(c as usize) {
-                push(u as usize, &mut verts);
+    // Their neighbours: each seed vertex's owner sends its star, cell by cell.
+    if verts.len() < cap {
+        let mut msg = vec![0u64];
+        for (i, &g) in verts.iter().enumerate() {
+            let Some(v) = ids.get(g).filter(|&v| part.owned[v]) else { continue };
+            msg[0] += 1;
+            msg.push(i as u64);
+            msg.push(mesh.cells_of(v).len() as u64);
+            for &c in mesh.cells_of(v) {
+                cell_words(c as usize, &mut msg);
+            }
+        }
+        let words = coll.allgather_u64(&msg)?;
+        let mut stars: Vec<(usize, Vec<(u64, bool)>)> = Vec::new();
+        each_entry(&words, |w| {
+            let (i, n_cells) = (w[0] as usize, w[1] as usize);
+            let mut at = 2;
+            let mut nodes = Vec::new();
+            for _ in 0..n_cells {
+                let nn = w[at] as usize;
+                nodes.extend(w[at + 1..at + 1 + 2 * nn].chunks_exact(2).map(|p| (p[0], p[1] == 1)));
+                at += 1 + 2 * nn;
+            }
+            stars.push((i, nodes));
+            at
+        });
+        stars.sort_unstable_by_key(|s| s.0);
+        for (_, nodes) in &stars {
+            for &(u, mov) in nodes {
+                if verts.len() < cap && mov && seen.insert(u) {
+                    verts.push(u);
+                }
             }
         }
     }
     let full = whole || verts.len() >= cap;
     verts.sort_unstable();
-    let mut cells: Vec<usize> = verts
+    let local: Vec<Option<usize>> = verts.iter().map(|&g| ids.get(g)).collect();
+    // The judged cells around the cluster (each sent by its owner) and the cluster's
+    // coordinates and scales (each vertex by its owner).
+    let dim = mesh.dim();
+    let mut around: Vec<usize> = local
         .iter()
+        .flatten()
+        .flat_map(|&v| mesh.cells_of(v).iter().map(|&c| c as usize))
+        .filter(|&c| part.owned_cells[c] && !mesh.is_frozen_cell(c))
+        .collect();
+    around.sort_unstable();
+    around.dedup();
+    let mut msg = vec![around.len() as u64];
+    for &c in &around {
+        msg.push(part.cell_ids[c]);
+        let nodes = mesh.cell(c);
+        msg.push(nodes.len() as u64);
+        msg.extend(nodes.iter().map(|&u| gid[u as usize]));
+    }
+    let words = coll.allgather_u64(&msg)?;
+    // (global id, local id if this process sent it, node global ids)
+    let mut cells: Vec<(u64, Option<usize>, Vec<u64>)> = Vec::new();
+    each_entry(&words, |w| {
+        let nn = w[1] as usize;
+        cells.push((w[0], None, w[2..2 + nn].to_vec()));
+        2 + nn
+    });
+    // `around` increases in local id, so in global id too.
+    for cell in &mut cells {
+        cell.1 = around.binary_search_by_key(&cell.0, |&c| part.cell_ids[c]).ok().map(|i| around[i]);
+    }
+    cells.sort_unstable_by_key(|c| c.0);
+    let mut msg = vec![0u64];
+    for (i, l) in local.iter().enumerate() {
+        let Some(v) = l.filter(|&v| part.owned[v]) else { continue };
+        msg[0] += 1;
+        msg.push(i as u64);
+        msg.extend(mesh.coords()[v * dim..v * dim + dim].iter().map(|x| x.to_bits()));
+        msg.push(spec.vertex_scale(v).to_bits());
+    }
+    let words = coll.allgather_u64(&msg)?;
+    let mut x0 = vec![0.0; verts.len() * dim];
+    let mut scale = vec![0.0; verts.len()];
+    each_entry(&words, |w| {
+        let i = w[0] as usize;
+        for r in 0..dim {
+            x0[i * dim + r] = f64::from_bits(w[1 + r]);
+        }
+        scale[i] = f64::from_bits(w[1 + dim]);
+        2 + dim
+    });
+    let cells = layout(spec, dim, &verts, cells.into_iter().map(|(_, here, nodes)| (here, nodes)));
+    Ok(Some(ClusterData { verts, local, x0, scale, cells, full }))
+}
+
+/// The cluster's cells (whether owned here, node global ids; in their global order) with
+/// their places in the assembled layouts.
+fn layout(
+    spec: &Spec,
+    dim: usize,
+    verts: &[u64],
+    cells: impl Iterator<Item = (Option<usize>, Vec<u64>)>,
+) -> Vec<ClusterCell> {
+    let (mut value_at, mut grad_at) = (0, 0);
+    cells
+        .map(|(owned_here, nodes)| {
+            let nn = nodes.len();
+            let n_pieces = n_pieces(spec, dim == 2, nn);
+            let slots = nodes.iter().map(|g| verts.binary_search(g).ok()).collect();
+            let cell = ClusterCell { owned_here, slots, value_at, grad_at, n_pieces };
+            value_at += n_pieces;
+            grad_at += n_pieces * nn * dim;
+            cell
+        })
+        .collect()
+}
+
+/// How many pieces [`cell_pieces`] gives a cell of `nn` nodes.
+fn n_pieces(spec: &Spec, planar: bool, nn: usize) -> usize {
+    let angles = |c: Criterion| planar && matches!(c, Criterion::MinAngle | Criterion::MaxAngle);
+    let n_angle = spec.terms().iter().filter(|&&(c, _)| angles(c)).count();
+    let other = spec.terms().iter().any(|&(c, _)| !angles(c));
+    n_angle * nn + other as usize
+}
+
+/// The joint step on the cluster `cl`.
+fn joint_on(
+    mesh: &mut Mesh,
+    spec: &Spec,
+    bad: &dyn Fn(usize) -> f64,
+    cl: &ClusterData,
+    coll: &mut dyn Collective,
+) -> Result<Option<JointMove>> {
+    let owned: Vec<usize> = cl.cells.iter().filter_map(|c| c.owned_here).collect();
+    let worst_before = gmax(coll, owned.iter().map(|&c| bad(c)).fold(f64::NEG_INFINITY, f64::max))?;
+    if !worst_before.is_finite() {
+        return Ok(None);
+    }
+    let dim = mesh.dim();
+    let mut prob = Cluster { spec, cl, dim, pieces: Vec::new(), values: Vec::new(), grads: Vec::new() };
+    let mut x = cl.x0.clone();
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    for &s in &STAGES {
+        lbfgs(mesh, &mut prob, coll, s, &mut x)?;
+        prob.set(mesh, &x);
+        let w =
+            gmax(coll, owned.iter().map(|&c| cell_badness(mesh, c, spec)).fold(f64::NEG_INFINITY, f64::max))?;
+        if w.is_finite() && w < best.as_ref().map_or(worst_before, |b| b.1) {
+            best = Some((x.clone(), w));
+        }
+    }
+    let Some((xb, worst_after)) = best.filter(|b| b.1 < worst_before * (1.0 - 1e-12) - 1e-300) else {
+        prob.set(mesh, &cl.x0);
+        return Ok(None);
+    };
+    prob.set(mesh, &xb);
+    let mut moved: Vec<usize> = (0..cl.verts.len())
+        .filter(|&i| xb[i * dim..i * dim + dim] != cl.x0[i * dim..i * dim + dim])
+        .filter_map(|i| cl.local[i])
+        .collect();
+    moved.sort_unstable();
+    let mut cells: Vec<usize> = cl
+        .local
+        .iter()
+        .flatten()
         .flat_map(|&v| mesh.cells_of(v).iter().map(|&c| c as usize))
         .filter(|&c| !mesh.is_frozen_cell(c))
         .collect();
     cells.sort_unstable();
     cells.dedup();
-    Some((verts, cells, full))
+    let cells = cells.into_iter().map(|c| (c, cell_badness(mesh, c, spec))).collect();
+    Ok(Some(JointMove { moved, cells, worst_before, worst_after }))
 }
 
 /// The smooth-maximum program of one cluster.
 struct Cluster<'a> {
     spec: &'a Spec,
-    verts: &'a [usize],
-    cells: &'a [usize],
-    scale: &'a [f64],
+    cl: &'a ClusterData,
     dim: usize,
-    /// Scratch: the pieces of every cell, cell after cell, and where each cell's begin.
+    /// Scratch: one cell's pieces.
     pieces: Vec<Piece>,
-    starts: Vec<usize>,
+    /// The assembled layouts: every piece's value, and its weighted gradient with respect to
+    /// each node of its cell (D entries per node).
+    values: Vec<f64>,
+    grads: Vec<f64>,
 }
 
 /// One piece of a cell: its value (badness units) and what it is.
@@ -256,52 +530,77 @@ struct Piece {
 }
 
 impl Cluster<'_> {
-    /// Writes the cluster's coordinates `x` into the mesh.
+    /// Writes the cluster's coordinates `x` into this process's copies.
     fn set(&self, mesh: &mut Mesh, x: &[f64]) {
         let d = self.dim;
         let coords = mesh.coords_mut();
-        for (i, &v) in self.verts.iter().enumerate() {
-            coords[v * d..v * d + d].copy_from_slice(&x[i * d..i * d + d]);
+        for (i, l) in self.cl.local.iter().enumerate() {
+            if let Some(v) = *l {
+                coords[v * d..v * d + d].copy_from_slice(&x[i * d..i * d + d]);
+            }
         }
     }
 
-    /// F_s at `x` and its gradient (into `g`); +inf when a cell is not valid.
-    fn eval(&mut self, mesh: &mut Mesh, s: f64, x: &[f64], g: &mut [f64]) -> f64 {
+    /// F_s at `x` and its gradient (into `g`); +inf when a cell is not valid. Every process
+    /// evaluates the cells it owns into the layouts, which are then assembled, and reduces
+    /// them in the cells' global order.
+    fn eval(
+        &mut self,
+        mesh: &mut Mesh,
+        coll: &mut dyn Collective,
+        s: f64,
+        x: &[f64],
+        g: &mut [f64],
+    ) -> Result<f64> {
         self.set(mesh, x);
-        self.pieces.clear();
-        self.starts.clear();
-        for &c in self.cells {
-            self.starts.push(self.pieces.len());
-            if !cell_pieces(mesh, c, self.spec, &mut self.pieces) {
-                return f64::INFINITY;
+        let cells = &self.cl.cells;
+        let n_values = cells.last().map_or(0, |c| c.value_at + c.n_pieces);
+        self.values.clear();
+        self.values.resize(n_values, 0.0);
+        for cell in cells {
+            let Some(c) = cell.owned_here else { continue };
+            self.pieces.clear();
+            let at = &mut self.values[cell.value_at..cell.value_at + cell.n_pieces];
+            if cell_pieces(mesh, c, self.spec, &mut self.pieces) {
+                at.iter_mut().zip(&self.pieces).for_each(|(v, p)| *v = p.value);
+            } else {
+                at.fill(f64::INFINITY);
             }
         }
-        self.starts.push(self.pieces.len());
+        assemble(coll, &mut self.values)?;
+        if self.values.contains(&f64::INFINITY) {
+            return Ok(f64::INFINITY);
+        }
         // The log-sum-exp, shifted by the largest piece.
-        let m = self.pieces.iter().map(|p| p.value).fold(f64::NEG_INFINITY, f64::max);
-        let sum: f64 = self.pieces.iter().map(|p| (s * (p.value - m)).exp()).sum();
+        let m = self.values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let sum: f64 = self.values.iter().map(|v| (s * (v - m)).exp()).sum();
         let f = m + sum.ln() / s;
         // Gradient: Σ_j w_j ∇b_j with w_j = exp(s (b_j − m)) / sum.
-        g.iter_mut().for_each(|v| *v = 0.0);
         let d = self.dim;
-        for (ci, &c) in self.cells.iter().enumerate() {
+        let n_grads = cells.last().map_or(0, |c| c.grad_at + c.n_pieces * c.slots.len() * d);
+        self.grads.clear();
+        self.grads.resize(n_grads, 0.0);
+        for cell in cells {
+            let Some(c) = cell.owned_here else { continue };
+            self.pieces.clear();
+            cell_pieces(mesh, c, self.spec, &mut self.pieces);
             let mut nodes = [0u32; 8];
             let nn = mesh.cell(c).len().min(8);
             nodes[..nn].copy_from_slice(&mesh.cell(c)[..nn]);
-            let slot = |k: usize| self.verts.binary_search(&(nodes[k % nn] as usize)).ok();
-            for p in &self.pieces[self.starts[ci]..self.starts[ci + 1]] {
-                let w = (s * (p.value - m)).exp() / sum;
+            for (j, p) in self.pieces.iter().enumerate() {
+                let w = (s * (self.values[cell.value_at + j] - m)).exp() / sum;
                 if w < 1e-300 {
                     continue;
                 }
+                let out = &mut self.grads[cell.grad_at + j * nn * d..cell.grad_at + (j + 1) * nn * d];
                 match p.corner {
                     Some((k, slope)) => {
                         // cot = (u·v) / (u×v), u = next − o, v = prev − o.
-                        let (o, b, a) = (k, k + 1, k + nn - 1);
+                        let (o, b, a) = (k, (k + 1) % nn, (k + nn - 1) % nn);
                         let (po, pb, pa) = (
                             mesh.point::<2>(nodes[o] as usize),
-                            mesh.point::<2>(nodes[b % nn] as usize),
-                            mesh.point::<2>(nodes[a % nn] as usize),
+                            mesh.point::<2>(nodes[b] as usize),
+                            mesh.point::<2>(nodes[a] as usize),
                         );
                         let u = [pb[0] - po[0], pb[1] - po[1]];
                         let v = [pa[0] - po[0], pa[1] - po[1]];
@@ -310,24 +609,16 @@ impl Cluster<'_> {
                         // d cot / du = (v cr − dt (v1, −v0)) / cr², d cot / dv = (u cr − dt (−u1, u0)) / cr².
                         let gu = [q * (v[0] * cr - dt * v[1]), q * (v[1] * cr + dt * v[0])];
                         let gv = [q * (u[0] * cr + dt * u[1]), q * (u[1] * cr - dt * u[0])];
-                        if let Some(i) = slot(b) {
-                            g[i * d] += gu[0];
-                            g[i * d + 1] += gu[1];
-                        }
-                        if let Some(i) = slot(a) {
-                            g[i * d] += gv[0];
-                            g[i * d + 1] += gv[1];
-                        }
-                        if let Some(i) = slot(o) {
-                            g[i * d] -= gu[0] + gv[0];
-                            g[i * d + 1] -= gu[1] + gv[1];
-                        }
+                        out[b * 2..b * 2 + 2].copy_from_slice(&gu);
+                        out[a * 2..a * 2 + 2].copy_from_slice(&gv);
+                        out[o * 2] = -(gu[0] + gv[0]);
+                        out[o * 2 + 1] = -(gu[1] + gv[1]);
                     }
                     None => {
                         for k in 0..nn {
-                            let Some(i) = slot(k) else { continue };
+                            let Some(i) = cell.slots[k] else { continue };
                             let u = nodes[k] as usize;
-                            let h = FD_STEP * self.scale[i];
+                            let h = FD_STEP * self.cl.scale[i];
                             for r in 0..d {
                                 let at = u * d + r;
                                 let x0 = mesh.coords()[at];
@@ -338,7 +629,7 @@ impl Cluster<'_> {
                                 mesh.coords_mut()[at] = x0;
                                 let db = (plus - minus) / (2.0 * h);
                                 if db.is_finite() {
-                                    g[i * d + r] += w * db;
+                                    out[k * d + r] = w * db;
                                 }
                             }
                         }
@@ -346,7 +637,21 @@ impl Cluster<'_> {
                 }
             }
         }
-        f
+        assemble(coll, &mut self.grads)?;
+        g.iter_mut().for_each(|v| *v = 0.0);
+        for cell in cells {
+            let nn = cell.slots.len();
+            for j in 0..cell.n_pieces {
+                let at = cell.grad_at + j * nn * d;
+                for (k, slot) in cell.slots.iter().enumerate() {
+                    let Some(i) = *slot else { continue };
+                    for r in 0..d {
+                        g[i * d + r] += self.grads[at + k * d + r];
+                    }
+                }
+            }
+        }
+        Ok(f)
     }
 }
 
@@ -406,12 +711,18 @@ fn corner_cotangents(mesh: &Mesh, c: usize) -> ([f64; 4], usize) {
 }
 
 /// Minimises F_s from `x` (updated in place) by L-BFGS with a backtracking line search.
-fn lbfgs(mesh: &mut Mesh, prob: &mut Cluster<'_>, s: f64, x: &mut [f64]) {
+fn lbfgs(
+    mesh: &mut Mesh,
+    prob: &mut Cluster<'_>,
+    coll: &mut dyn Collective,
+    s: f64,
+    x: &mut [f64],
+) -> Result<()> {
     let n = x.len();
     let mut g = vec![0.0; n];
-    let mut f = prob.eval(mesh, s, x, &mut g);
+    let mut f = prob.eval(mesh, coll, s, x, &mut g)?;
     if !f.is_finite() {
-        return;
+        return Ok(());
     }
     let mut hist: Vec<(Vec<f64>, Vec<f64>, f64)> = Vec::new();
     let (mut xn, mut gn) = (vec![0.0; n], vec![0.0; n]);
@@ -431,11 +742,11 @@ fn lbfgs(mesh: &mut Mesh, prob: &mut Cluster<'_>, s: f64, x: &mut [f64]) {
             let mut r = f64::INFINITY;
             for (i, v) in d.iter().enumerate() {
                 if *v != 0.0 {
-                    r = r.min(FIRST_STEP * prob.scale[i / prob.dim] / v.abs());
+                    r = r.min(FIRST_STEP * prob.cl.scale[i / prob.dim] / v.abs());
                 }
             }
             if !r.is_finite() {
-                return;
+                return Ok(());
             }
             d.iter_mut().for_each(|v| *v *= r);
         }
@@ -449,7 +760,7 @@ fn lbfgs(mesh: &mut Mesh, prob: &mut Cluster<'_>, s: f64, x: &mut [f64]) {
             d = g.iter().map(|v| -v).collect();
             slope = dot(&g, &d);
             if !(slope < 0.0) {
-                return;
+                return Ok(());
             }
         }
         let mut t = 1.0;
@@ -458,14 +769,14 @@ fn lbfgs(mesh: &mut Mesh, prob: &mut Cluster<'_>, s: f64, x: &mut [f64]) {
             for i in 0..n {
                 xn[i] = x[i] + t * d[i];
             }
-            fnew = prob.eval(mesh, s, &xn, &mut gn);
+            fnew = prob.eval(mesh, coll, s, &xn, &mut gn)?;
             if fnew <= f + 1e-4 * t * slope {
                 break;
             }
             t *= 0.5;
         }
         if !(fnew <= f + 1e-4 * t * slope) {
-            return;
+            return Ok(());
         }
         let sk: Vec<f64> = (0..n).map(|i| xn[i] - x[i]).collect();
         let yk: Vec<f64> = (0..n).map(|i| gn[i] - g[i]).collect();
@@ -481,9 +792,10 @@ fn lbfgs(mesh: &mut Mesh, prob: &mut Cluster<'_>, s: f64, x: &mut [f64]) {
         g.copy_from_slice(&gn);
         f = fnew;
         if done {
-            return;
+            return Ok(());
         }
     }
+    Ok(())
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -501,6 +813,73 @@ mod tests {
     use super::*;
     use crate::mesh::generate::{perturb, square_mixed};
     use crate::mesh::BuildOptions;
+
+    /// The cluster against a direct construction of its definition (the worst cells by
+    /// badness then id, their movable vertices in that order, then their stars' movable
+    /// vertices, up to the bound), on a grid where the bound is reached, with the seeds
+    /// gathered in one round and in many.
+    #[test]
+    fn the_cluster_follows_its_definition_in_one_round_or_many() {
+        let (c, t, q) = square_mixed(30, 30);
+        let (mut mesh, _) =
+            Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default())
+                .unwrap();
+        perturb(&mut mesh, 0.3, 5);
+        let terms = vec![("min-angle".to_string(), 1.0), ("max-edge".to_string(), 0.5)];
+        let spec = Spec::parse(&terms, &mesh).unwrap();
+        let bad: Vec<f64> = (0..mesh.n_cells()).map(|c| cell_badness(&mesh, c, &spec)).collect();
+        let movable = |v: usize| !mesh.is_fixed(v) && v % 7 != 3;
+        let part = Partition::whole(&mesh);
+        for size in [1, 4] {
+            // The definition, directly.
+            let mut order: Vec<usize> = (0..mesh.n_cells()).filter(|&c| !mesh.is_frozen_cell(c)).collect();
+            order.sort_by(|&a, &b| bad[b].total_cmp(&bad[a]).then(a.cmp(&b)));
+            let k = ((order.len() as f64 * SEED_CELLS_SHARE).ceil() as usize).max(SEED_CELLS_MIN) * size;
+            let mut verts: Vec<usize> = Vec::new();
+            for &c in &order[..k.min(order.len())] {
+                for &u in mesh.cell(c) {
+                    let u = u as usize;
+                    if verts.len() < MAX_CLUSTER_DIFFERENCES && movable(u) && !verts.contains(&u) {
+                        verts.push(u);
+                    }
+                }
+            }
+            for v in verts.clone() {
+                for &c in mesh.cells_of(v) {
+                    for &u in mesh.cell(c as usize) {
+                        let u = u as usize;
+                        if verts.len() < MAX_CLUSTER_DIFFERENCES && movable(u) && !verts.contains(&u) {
+                            verts.push(u);
+                        }
+                    }
+                }
+            }
+            assert_eq!(verts.len(), MAX_CLUSTER_DIFFERENCES, "the bound is reached (size {size})");
+            verts.sort_unstable();
+            let mut cells: Vec<usize> = verts
+                .iter()
+                .flat_map(|&v| mesh.cells_of(v).iter().map(|&c| c as usize))
+                .filter(|&c| !mesh.is_frozen_cell(c))
+                .collect();
+            cells.sort_unstable();
+            cells.dedup();
+            for chunk in [None, Some(1), Some(7)] {
+                let cl = cluster(&mesh, &spec, &|c| bad[c], &movable, &part, &mut SingleProcess, size, chunk)
+                    .unwrap()
+                    .unwrap();
+                let got: Vec<usize> = cl.verts.iter().map(|&g| g as usize).collect();
+                assert_eq!(got, verts, "size {size}, chunk {chunk:?}");
+                let got_cells: Vec<usize> = cl.cells.iter().map(|c| c.owned_here.unwrap()).collect();
+                assert_eq!(got_cells, cells);
+                assert!(cl.full);
+                for (i, &v) in verts.iter().enumerate() {
+                    assert_eq!(cl.local[i], Some(v));
+                    assert_eq!(cl.x0[2 * i..2 * i + 2], mesh.point::<2>(v));
+                    assert_eq!(cl.scale[i], spec.vertex_scale(v));
+                }
+            }
+        }
+    }
 
     /// The gradient of the smooth maximum (closed-form corner terms, central differences of
     /// the other pieces) against central differences of the function itself.
@@ -521,28 +900,37 @@ mod tests {
                 verts.iter().flat_map(|&v| mesh.cells_of(v).iter().map(|&c| c as usize)).collect();
             cells.sort_unstable();
             cells.dedup();
-            let scale: Vec<f64> = verts.iter().map(|&v| spec.vertex_scale(v)).collect();
+            let gids: Vec<u64> = verts.iter().map(|&v| v as u64).collect();
+            let x: Vec<f64> = verts.iter().flat_map(|&v| mesh.point::<2>(v)).collect();
+            let nodes = |c: usize| mesh.cell(c).iter().map(|&u| u as u64).collect::<Vec<u64>>();
+            let cl = ClusterData {
+                local: verts.iter().map(|&v| Some(v)).collect(),
+                x0: x.clone(),
+                scale: verts.iter().map(|&v| spec.vertex_scale(v)).collect(),
+                cells: layout(&spec, 2, &gids, cells.iter().map(|&c| (Some(c), nodes(c)))),
+                verts: gids,
+                full: true,
+            };
             let mut prob = Cluster {
                 spec: &spec,
-                verts: &verts,
-                cells: &cells,
-                scale: &scale,
+                cl: &cl,
                 dim: 2,
                 pieces: Vec::new(),
-                starts: Vec::new(),
+                values: Vec::new(),
+                grads: Vec::new(),
             };
-            let x: Vec<f64> = verts.iter().flat_map(|&v| mesh.point::<2>(v)).collect();
+            let one = &mut SingleProcess;
             for s in [4.0, 64.0] {
                 let mut g = vec![0.0; x.len()];
-                prob.eval(&mut mesh, s, &x, &mut g);
+                prob.eval(&mut mesh, one, s, &x, &mut g).unwrap();
                 let mut scratch = vec![0.0; x.len()];
                 for i in 0..x.len() {
                     let h = 1e-6;
                     let (mut xp, mut xm) = (x.clone(), x.clone());
                     xp[i] += h;
                     xm[i] -= h;
-                    let fd = (prob.eval(&mut mesh, s, &xp, &mut scratch)
-                        - prob.eval(&mut mesh, s, &xm, &mut scratch))
+                    let fd = (prob.eval(&mut mesh, one, s, &xp, &mut scratch).unwrap()
+                        - prob.eval(&mut mesh, one, s, &xm, &mut scratch).unwrap())
                         / (2.0 * h);
                     assert!(
                         (fd - g[i]).abs() <= 1e-5 * (1.0 + fd.abs()),

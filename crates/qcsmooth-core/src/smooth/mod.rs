@@ -142,9 +142,6 @@ pub fn smooth_partitioned(
     progress: &mut Progress,
 ) -> Result<SmoothReport> {
     opts.validate()?;
-    if opts.joint > 0 {
-        return Err(Error::InvalidOption("joint steps are not available in distributed runs".into()));
-    }
     part.validate(mesh)?;
     let mut ctx = Ctx::new(part, coll, opts.threads)?;
     smooth_in(mesh, opts, &mut ctx, progress)
@@ -408,7 +405,7 @@ where
 /// What the sweep drivers run in: the piece of the mesh, the collective, the threads.
 pub(crate) struct Ctx<'a> {
     pub(crate) part: &'a Partition,
-    coll: &'a mut dyn Collective,
+    pub(crate) coll: &'a mut dyn Collective,
     pool: Option<rayon::ThreadPool>,
     /// [`bandwidth`] of the mesh, once needed.
     bandwidth: Option<usize>,

@@ -889,19 +889,29 @@ fn run(
                 break;
             }
         }
-        // Joint steps (one process; [`super::joint`]): the free interior vertices around the
-        // worst cells move together, then the sweeps resume.
+        // Joint steps ([`super::joint`]): the free interior vertices around the worst cells
+        // move together, then the sweeps resume.
         if joint_left == 0 || report.stop == StopReason::NothingToDo {
             break;
         }
         // As many joint steps in a row as they are accepted, at most JOINT_BATCH.
+        // (The owners' verdict on every local vertex.)
         let movable = |v: usize| owned[v] && !mesh.is_fixed(v) && !curved[v] && !mesh.cells_of(v).is_empty();
-        let movable: Vec<bool> = (0..mesh.n_vertices()).map(movable).collect();
+        let mut movable: Vec<f64> = (0..mesh.n_vertices()).map(|v| movable(v) as u8 as f64).collect();
+        ctx.exchange_values(&mut movable)?;
         let mut accepted = 0;
         while joint_left > 0 && accepted < JOINT_BATCH {
             joint_left -= 1;
             let bad = &st.bad;
-            let Some(j) = super::joint::joint_step(mesh, spec, &|c| bad.get(c), &|v| movable[v]) else {
+            let j = super::joint::joint_step_in(
+                mesh,
+                spec,
+                &|c| bad.get(c),
+                &|v| movable[v] > 0.0,
+                ctx.part,
+                &mut *ctx.coll,
+            )?;
+            let Some(j) = j else {
                 joint_left = 0;
                 break;
             };

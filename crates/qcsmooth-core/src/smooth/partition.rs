@@ -34,6 +34,9 @@ pub trait Collective {
     /// [`Partition::send`]`[colour]` (in its order); fills `recv` with those of each vertex of
     /// [`Partition::recv`]`[colour]`.
     fn exchange(&mut self, colour: usize, width: usize, send: &[f64], recv: &mut [f64]) -> Result<()>;
+    /// Every process's `mine`, concatenated in process order (the same on every process; the
+    /// lengths may differ). Joint steps gather their small cluster through it.
+    fn allgather_u64(&mut self, mine: &[u64]) -> Result<Vec<u64>>;
 }
 
 /// The collective of a single process.
@@ -56,6 +59,9 @@ impl Collective for SingleProcess {
     fn exchange(&mut self, _: usize, _: usize, _: &[f64], _: &mut [f64]) -> Result<()> {
         Ok(())
     }
+    fn allgather_u64(&mut self, mine: &[u64]) -> Result<Vec<u64>> {
+        Ok(mine.to_vec())
+    }
 }
 
 /// One process's piece of a mesh (see the module docs).
@@ -67,6 +73,8 @@ pub struct Partition {
     pub owned: Vec<bool>,
     /// The cells this process counts in global sums (each global cell by one process).
     pub owned_cells: Vec<bool>,
+    /// Global id of each local cell (increasing: the local cells keep the whole mesh's order).
+    pub cell_ids: Vec<u64>,
     /// The global colouring, restricted to the local vertices.
     pub colouring: Colouring,
     /// Per colour: owned vertices of that colour held as copies elsewhere, in the order of
@@ -86,6 +94,7 @@ impl Partition {
             global_ids: (0..mesh.n_vertices() as u64).collect(),
             owned: vec![true; mesh.n_vertices()],
             owned_cells: vec![true; mesh.n_cells()],
+            cell_ids: (0..mesh.n_cells() as u64).collect(),
             colouring,
             send: vec![Vec::new(); k],
             recv: vec![Vec::new(); k],
@@ -103,8 +112,11 @@ impl Partition {
         if self.global_ids.len() != n || self.owned.len() != n || self.colouring.colour.len() != n {
             return bad(format!("global_ids, owned and colours need one entry per local vertex ({n})"));
         }
-        if self.owned_cells.len() != m {
-            return bad(format!("owned_cells needs one entry per local cell ({m})"));
+        if self.owned_cells.len() != m || self.cell_ids.len() != m {
+            return bad(format!("owned_cells and cell_ids need one entry per local cell ({m})"));
+        }
+        if let Some(c) = (1..m).find(|&c| self.cell_ids[c] <= self.cell_ids[c - 1]) {
+            return bad(format!("cell_ids must increase (local cell {c})"));
         }
         if self.send.len() != k || self.recv.len() != k {
             return bad(format!("send and recv need one list per colour ({k})"));
@@ -231,6 +243,9 @@ mod tests {
             unimplemented!()
         }
         fn exchange(&mut self, _: usize, _: usize, _: &[f64], _: &mut [f64]) -> Result<()> {
+            unimplemented!()
+        }
+        fn allgather_u64(&mut self, _: &[u64]) -> Result<Vec<u64>> {
             unimplemented!()
         }
     }
