@@ -84,7 +84,9 @@ def worker(cfg_path: str) -> None:
     if cfg.get("pingpong"):
         pingpong(comm)
         return
-    res = smooth_file(cfg["input"], cfg["output"], method=cfg["method"], sweeps=cfg["sweeps"], tol=0.0, comm=comm)
+    # (joint=0: the sweeps alone are measured.)
+    res = smooth_file(cfg["input"], cfg["output"], method=cfg["method"], sweeps=cfg["sweeps"], tol=0.0, comm=comm,
+                      joint=0)
     info = dict(log=res.sweep_log, n_local=res.n_local, n_owned=res.n_owned, bytes=res.bytes_sent,
                 calls=res.calls, setup=res.seconds_setup, run=res.seconds_run, n_colours=res.n_colours)
     allinfo = comm.gather(info, root=0)

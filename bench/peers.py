@@ -94,6 +94,7 @@ def run_case(name: str, h: float, amount: float = 0.35, seed: int = 1, sweeps: i
     """Builds one perturbed gmsh mesh and smooths it with every method; returns the figures."""
     import gmsh
 
+    import qcsmooth
     import qcsmooth._core as core
 
     gmsh.initialize(["-noenv"], readConfigFiles=False)
@@ -129,8 +130,9 @@ def run_case(name: str, h: float, amount: float = 0.35, seed: int = 1, sweeps: i
             m = core.Mesh(start[:, :2].copy(), [("triangle", tris)], fixed=None if slide else ~free)
             t0 = time.perf_counter()
             try:
+                # (joint: the package's default, as `qcsmooth smooth -m optimal` takes.)
                 m.smooth(method=base, sweeps=sweeps, criterion=[("min-angle", 1.0)] if base in ("optimal", "combined") else None,
-                         boundary="slide" if slide else "fixed")
+                         boundary="slide" if slide else "fixed", joint=qcsmooth.default_joint(base, ["triangle"]))
             except core.QcsmoothError as e:
                 result[method] = (float("nan"), -1)
                 result[method + "_error"] = str(e)

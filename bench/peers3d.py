@@ -946,6 +946,90 @@ def curved_table(quick: bool = False) -> list[str]:
     return curved_markdown(curved_rows(repeats=1 if quick else 3))
 
 
+RACE_SWEEPS = (1, 2, 3, 5, 10, 20)
+
+
+def race_rows(cases=CASES, criterion: str = "min-mean-ratio", repeats: int = 5) -> list[dict]:
+    """Time to beat mmg3d: per case, mmg3d moving vertices only (boundary held), then the fewest
+    sweeps of qcsmooth `combined CRITERION` (of RACE_SWEEPS) whose minimum dihedral exceeds
+    mmg3d's, then both timed `repeats` times in turn (alternating, so that the machine's load
+    falls on both alike); medians. Also the full 20-sweep run, timed in the same rounds."""
+    rows = []
+    for name, kind, h in cases:
+        try:
+            case = make_case(name, kind, h)
+        except ImportError:
+            continue
+        if case is None:
+            continue
+        with tempfile.TemporaryDirectory(prefix="race3d-") as tmp:
+            work = Path(tmp)
+            try:
+                mmg_pts, _ = mmg_optim(case.points, case.tets, case.fixed, work)
+            except RuntimeError as e:
+                rows.append({"mesh": case.name, "error": short_error(str(e))})
+                continue
+            target = quality(mmg_pts, case.tets).min_dihedral
+            chosen, q_chosen = None, None
+            for s in RACE_SWEEPS:
+                pts, _ = qcsmooth_cli(case.points, case.tets, case.fixed, work, "combined", criterion, s)
+                q = quality(pts, case.tets)
+                if q.min_dihedral > target and q.inverted == 0:
+                    chosen, q_chosen = s, q
+                    break
+            full_pts, _ = qcsmooth_cli(case.points, case.tets, case.fixed, work, "combined", criterion, SWEEPS)
+            q_full = quality(full_pts, case.tets)
+            t_mmg, t_qc, t_full = [], [], []
+            for _ in range(repeats):
+                t_mmg.append(mmg_optim(case.points, case.tets, case.fixed, work)[1])
+                if chosen is not None:
+                    t_qc.append(qcsmooth_cli(case.points, case.tets, case.fixed, work, "combined", criterion,
+                                             chosen)[1])
+                t_full.append(qcsmooth_cli(case.points, case.tets, case.fixed, work, "combined", criterion,
+                                           SWEEPS)[1])
+            rows.append({"mesh": case.name, "tets": len(case.tets), "mmg_dihedral": target,
+                         "mmg_time": statistics.median(t_mmg), "sweeps": chosen,
+                         "qc_dihedral": None if q_chosen is None else q_chosen.min_dihedral,
+                         "qc_time": statistics.median(t_qc) if t_qc else None,
+                         "full_dihedral": q_full.min_dihedral, "full_time": statistics.median(t_full),
+                         "error": None})
+    return rows
+
+
+def race_markdown(rows: list[dict], criterion: str = "min-mean-ratio", repeats: int = 5) -> list[str]:
+    """The race rows as a markdown subsection."""
+    lines = [
+        "### Time to beat mmg3d",
+        "",
+        f"`python -c \"import peers3d; print(chr(10).join(peers3d.race_table()))\"` in `bench/`: the same "
+        "inputs and held vertices as above; mmg3d moving vertices only, then qcsmooth `combined "
+        f"{criterion}` with the fewest sweeps (of {', '.join(map(str, RACE_SWEEPS))}, each phase) whose "
+        "minimum dihedral (numpy, as above) exceeds mmg3d's, and the full 20-sweep run; each timed "
+        f"{repeats} times in turn with the others (separate processes, file I/O and the Python start "
+        "included), medians.",
+        "",
+        "| mesh | tets | mmg3d min dihedral | mmg3d time (s) | qcsmooth sweeps | qcsmooth min dihedral | "
+        "qcsmooth time (s) | x mmg3d time | 20 sweeps: min dihedral | 20 sweeps: time (s) | x mmg3d time |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        if r.get("error"):
+            lines.append(f"| {r['mesh']} | | {r['error']} | | | | | | | | |")
+            continue
+        if r["sweeps"] is None:
+            qc = "| not reached | | | |"
+        else:
+            qc = f"| {r['sweeps']} | {r['qc_dihedral']:.2f} | {r['qc_time']:.2f} | {r['qc_time'] / r['mmg_time']:.2f} |"
+        lines.append(f"| {r['mesh']} | {r['tets']:,} | {r['mmg_dihedral']:.2f} | {r['mmg_time']:.2f} {qc} "
+                     f"{r['full_dihedral']:.2f} | {r['full_time']:.2f} | {r['full_time'] / r['mmg_time']:.2f} |")
+    return lines
+
+
+def race_table(repeats: int = 5) -> list[str]:
+    """The time-to-beat-mmg3d subsection."""
+    return race_markdown(race_rows(repeats=repeats), repeats=repeats)
+
+
 def table(quick: bool = False) -> list[str]:
     """The markdown section of bench/run.py: every case (without the 112k-tet real mesh, one
     run each, when `quick`)."""

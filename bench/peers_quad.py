@@ -94,11 +94,11 @@ JOINT = 5
 QC = [
     ("laplace", "laplace", None, 0),
     ("smart-laplace", "smart-laplace", None, 0),
-    ("optimal", "optimal", "min-angle", 0),
+    ("optimal --joint 0", "optimal", "min-angle", 0),
     ("combined", "combined", "min-angle", 0),
-    (f"optimal --joint {JOINT}", "optimal", "min-angle", JOINT),
+    (f"optimal (default: --joint {JOINT})", "optimal", "min-angle", JOINT),
     (f"combined --joint {JOINT}", "combined", "min-angle", JOINT),
-    ("optimal (min-scaled-jacobian)", "optimal", "min-scaled-jacobian", 0),
+    ("optimal (min-scaled-jacobian, --joint 0)", "optimal", "min-scaled-jacobian", 0),
 ]
 GMSH = ["Laplace2D", "Relocate2D"]
 

@@ -493,7 +493,7 @@ def _peers_planar(quick: bool) -> list[str]:
 def _peers3d(quick: bool) -> list[str]:
     import peers3d
 
-    return peers3d.table(quick)
+    return peers3d.table(quick) + [""] + peers3d.race_table(repeats=1 if quick else 5)
 
 
 def _curved(quick: bool) -> list[str]:
@@ -597,7 +597,7 @@ def main(argv: list[str] | None = None) -> int:
         sections.append(peers.table() + [""] + peers.shared_table())
     import peers3d  # meshes whose generator (gmsh, tetgen) is missing are left out
 
-    sections.append(peers3d.table(args.quick))
+    sections.append(peers3d.table(args.quick) + [""] + peers3d.race_table(repeats=1 if args.quick else 5))
     sections.append(peers3d.curved_table(args.quick))
     import local3d  # the criteria that are not quasi-convex: oracle, real meshes, time
 

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import qcsmooth
+from conftest import tet_cube
 from qcsmooth.errors import InvalidOptionError
 
 
@@ -40,7 +41,7 @@ def corner_angles(pts: np.ndarray, quads: np.ndarray) -> np.ndarray:
 
 def test_joint_steps_lift_a_quad_grid_where_the_sweeps_stall():
     pts, quads = quad_grid()
-    plain, r0 = qcsmooth.smooth(pts, {"quad": quads}, method="optimal", sweeps=200, boundary="fixed")
+    plain, r0 = qcsmooth.smooth(pts, {"quad": quads}, method="optimal", sweeps=200, boundary="fixed", joint=0)
     joint, r1 = qcsmooth.smooth(pts, {"quad": quads}, method="optimal", sweeps=200, boundary="fixed", joint=5)
     a0, a1 = corner_angles(plain, quads), corner_angles(joint, quads)
     assert r0.joint == 0 and r1.joint >= 1
@@ -57,6 +58,27 @@ def test_joint_runs_do_not_depend_on_the_thread_count():
     outs = [qcsmooth.smooth(pts, {"quad": quads}, method="optimal", sweeps=30, boundary="fixed", joint=3,
                             threads=t)[0] for t in (1, 2, 3)]
     assert all(np.array_equal(outs[0], o) for o in outs[1:])
+
+
+def test_the_default_is_five_steps_for_optimal_on_planar_meshes_and_none_otherwise():
+    pts, quads = quad_grid(8, seed=5)
+    tri = np.r_[quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]
+    mixed = {"quad": quads[1::2], "triangle": np.r_[quads[::2][:, [0, 1, 2]], quads[::2][:, [0, 2, 3]]]}
+    for cells in ({"quad": quads}, {"triangle": tri}, mixed):
+        default, r = qcsmooth.smooth(pts, cells, method="optimal", sweeps=30)
+        five, r5 = qcsmooth.smooth(pts, cells, method="optimal", sweeps=30, joint=5)
+        assert qcsmooth.default_joint("optimal", cells) == 5
+        assert np.array_equal(default, five) and r.joint == r5.joint
+    assert qcsmooth.smooth(pts, {"quad": quads}, method="optimal", sweeps=30)[1].joint >= 1
+    # combined, only_below and tetrahedra: none unless asked for.
+    assert qcsmooth.smooth(pts, {"quad": quads}, method="combined", sweeps=30)[1].joint == 0
+    assert qcsmooth.default_joint("combined", ["quad"]) == 0
+    assert qcsmooth.default_joint("optimal", ["quad"], only_below=30.0) == 0
+    assert qcsmooth.default_joint("optimal", ["tetra"]) == 0
+    assert qcsmooth.smooth(pts, {"quad": quads}, method="optimal", sweeps=30, only_below=80.0)[1].joint == 0
+    p3, t3 = tet_cube(4, 0.3, 5)
+    assert qcsmooth.smooth(p3, {"tetra": t3}, method="optimal", sweeps=3)[1].joint == 0
+    assert qcsmooth.smooth(p3, {"tetra": t3}, method="optimal", sweeps=3, joint=1)[1].joint == 1
 
 
 @pytest.mark.parametrize("bad", [-1, 1.5, True, "2", 10**6])

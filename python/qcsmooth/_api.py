@@ -35,6 +35,12 @@ DEFAULT_TOL = 1e-6
 MAX_SURFACE_TOLERANCE = 0.5
 #: The most joint steps a run may ask for (the core's `options::MAX_JOINT`).
 MAX_JOINT = 1000
+#: Joint steps of `optimal` on planar meshes when none are asked for: started from the input,
+#: its one-vertex placements stall below Laplacian smoothing on structured quad grids, and
+#: five steps lift them above every peer (BENCHMARKS.md, "Quad meshes against peers"). Not
+#: for `combined` (its Laplacian start avoids those stalls), nor for tetrahedra (differenced
+#: gradients: seconds for nothing on the benchmark meshes).
+DEFAULT_JOINT = 5
 
 Progress = Callable[[Dict[str, Any]], Optional[bool]]
 CriterionSpec = Union[str, Sequence[Union[str, Tuple[str, float]]], None]
@@ -114,11 +120,22 @@ def _check_options(method: str, measure: Optional[str], crit: Optional[List[Tupl
         raise InvalidOptionError(f"only_below must be a finite number, got {only_below!r}")
 
 
-def check_joint(joint: Any) -> int:
-    """``joint`` (the most joint steps of a run) as an int, or a one-line InvalidOptionError."""
+def check_joint(joint: Any) -> Optional[int]:
+    """``joint`` (the most joint steps of a run; None: the default) as an int or None, or a
+    one-line InvalidOptionError."""
+    if joint is None:
+        return None
     if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or not (0 <= joint <= MAX_JOINT):
         raise InvalidOptionError(f"joint must be a whole number in [0, {MAX_JOINT}], got {joint!r}")
     return int(joint)
+
+
+def default_joint(method: str, kinds: Iterable[str], only_below: Optional[float] = None) -> int:
+    """The joint steps of a run that asks for none: :data:`DEFAULT_JOINT` for ``optimal`` on a
+    planar mesh (triangles, quads or both) without ``only_below``, 0 otherwise."""
+    kinds = set(kinds)
+    planar = bool(kinds) and kinds <= {"triangle", "quad"}
+    return DEFAULT_JOINT if method == "optimal" and planar and only_below is None else 0
 
 
 def _fixed_mask(fixed: Any, n: int) -> Optional[np.ndarray]:
@@ -200,15 +217,17 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
                  boundary: str = "fixed",
                  surface_tolerance: Optional[float] = None,
                  threads: Optional[int] = None,
-                 joint: int = 0) -> Tuple[np.ndarray, SmoothReport]:
+                 joint: Optional[int] = None) -> Tuple[np.ndarray, SmoothReport]:
     crit = parse_criterion(criterion)
-    check_joint(joint)
+    joint = check_joint(joint)
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
                                 or threads < 1):
         raise InvalidOptionError(f"threads must be a whole number >= 1 (or None: every core), got {threads!r}")
     if method is None:
         method = default_method((k for k, d in blocks if len(d)), crit)
     _check_options(method, measure, crit, sweeps, tol, only_below)
+    if joint is None:
+        joint = default_joint(method, (k for k, d in blocks if len(d)), only_below)
     if boundary not in ("fixed", "slide"):
         raise InvalidOptionError(f"unknown boundary '{boundary}' (known: fixed, slide)")
     if surface_tolerance is not None:
@@ -284,7 +303,7 @@ def smooth(
     boundary: str = "slide",
     surface_tolerance: Optional[float] = None,
     threads: Optional[int] = None,
-    joint: int = 0,
+    joint: Optional[int] = None,
 ) -> Tuple[np.ndarray, SmoothReport]:
     """Smooths a triangle / quad / tetrahedral (or d-simplex) mesh; the domain never changes.
 
@@ -350,13 +369,15 @@ def smooth(
         vertices of a colour share a cell) and the output is the same, bit for bit, for any
         number of threads.
     joint : int, optional
-        ``optimal`` / ``combined`` only, one process: after the sweeps stop, up to this many
-        joint steps, each followed by sweeps again. A joint step moves the free interior
-        vertices around the worst cells together (a smooth maximum of their cells' pieces,
-        minimised by L-BFGS) and is kept only if the worst of the cells it changes gets
-        better, every element valid. It lifts worst elements that depend on several vertices
-        at their own stars' optimum, where one-vertex placements stall (structured quad
-        grids). Default 0: none.
+        ``optimal`` / ``combined`` only: after the sweeps stop, up to this many joint steps,
+        each batch followed by a new pass of up to ``sweeps`` sweeps. A joint step moves the free
+        interior vertices around
+        the worst cells together (a smooth maximum of their cells' pieces, minimised by
+        L-BFGS) and is kept only if the worst of the cells it changes gets better, every
+        element valid. It lifts worst elements that depend on several vertices at their own
+        stars' optimum, where one-vertex placements stall (structured quad grids). Default
+        (None): :func:`default_joint`, 5 for ``optimal`` on triangle, quad and mixed meshes
+        (without ``only_below``), 0 otherwise.
 
     Returns
     -------
@@ -480,7 +501,7 @@ def smooth_mesh(
     boundary: str = "slide",
     surface_tolerance: Optional[float] = None,
     threads: Optional[int] = None,
-    joint: int = 0,
+    joint: Optional[int] = None,
 ) -> Tuple[Any, SmoothReport]:
     """Smooths a :class:`meshio.Mesh`, or a ``pyvista.UnstructuredGrid`` / ``pyvista.PolyData``;
     returns a new mesh of the same type with the same cells and data.
@@ -547,5 +568,6 @@ def quality_mesh(mesh: Any) -> QualityReport:
     return _quality_core(pts, split.blocks, split.cell_ids)
 
 
-__all__ = ["smooth", "quality", "smooth_mesh", "quality_mesh", "measures", "criteria", "default_method", "METHODS"]
+__all__ = ["smooth", "quality", "smooth_mesh", "quality_mesh", "measures", "criteria", "default_method",
+           "default_joint", "METHODS"]
 _ = QcsmoothError  # re-exported by the package

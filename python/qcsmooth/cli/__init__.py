@@ -152,7 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="criterion of optimal/combined: NAME or NAME:WEIGHT,NAME:WEIGHT (default: min-angle, "
                    "min-mean-ratio for tets)")
     s.add_argument("-s", "--sweeps", type=_pos_int, default=DEFAULT_SWEEPS, metavar="N",
-                   help=f"maximum number of sweeps (default: {DEFAULT_SWEEPS}; combined: of each of its two phases)")
+                   help=f"maximum number of sweeps (default: {DEFAULT_SWEEPS}; combined: of each of its two phases; "
+                   "with joint steps: of each pass of sweeps between them)")
     s.add_argument("--tol", type=_nonneg_float, default=DEFAULT_TOL, metavar="T",
                    help=f"stop when no vertex moves more than T times its local edge length (default: {DEFAULT_TOL:g})")
     s.add_argument("-f", "--fixed", metavar="ARRAY_OR_FILE",
@@ -169,11 +170,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "corners and ridges stay (default: curved boundaries stay)")
     s.add_argument("--threads", type=_pos_int, metavar="N",
                    help="threads of the sweeps (default: every core); the output is the same for any N")
-    s.add_argument("--joint", type=_nonneg_int, default=0, metavar="N",
+    s.add_argument("--joint", type=_nonneg_int, default=None, metavar="N",
                    help="optimal/combined: after the sweeps stop, up to N joint steps (the free "
                    "vertices around the worst cells move together, kept only if those cells' worst gets better), "
-                   "each followed by sweeps again; lifts worst elements on which one-vertex placements stall, as "
-                   "on structured quad grids (default: 0)")
+                   "each followed by a new pass of up to --sweeps sweeps; lifts worst elements on which one-vertex placements stall, as "
+                   "on structured quad grids (default: 5 for -m optimal on triangle, quad and mixed meshes "
+                   "without --only-below, 0 otherwise)")
     s.add_argument("--allow-inverted", action="store_true",
                    help="accept inverted input elements and leave them (and their vertices) alone")
     s.add_argument("--distributed", action="store_true",

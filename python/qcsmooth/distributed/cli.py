@@ -56,7 +56,7 @@ def cmd_smooth_distributed(args: Any) -> int:
             sweeps=args.sweeps, tol=args.tol, fixed=args.fixed, only_below=args.only_below,
             allow_inverted=args.allow_inverted, boundary=args.boundary, surface_tolerance=args.surface_tolerance,
             progress=bar if rank == 0 else None, threads=getattr(args, "threads", None) or 1, comm=comm,
-            joint=getattr(args, "joint", 0),
+            joint=getattr(args, "joint", None),
         )
     if rank != 0:
         return 0

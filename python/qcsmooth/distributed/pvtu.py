@@ -417,7 +417,7 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
                 criterion: Any = None, sweeps: int = _api.DEFAULT_SWEEPS, tol: float = _api.DEFAULT_TOL,
                 only_below: Optional[float] = None, allow_inverted: bool = False, seed: Optional[int] = None,
                 boundary: str = "slide", surface_tolerance: Optional[float] = None, progress: Any = None,
-                threads: Optional[int] = 1, comm: Any = None, joint: int = 0) -> Any:
+                threads: Optional[int] = 1, comm: Any = None, joint: Optional[int] = None) -> Any:
     """:func:`qcsmooth.distributed.smooth_file` for ``.pvtu`` sets (collective)."""
     from ..io import write_mesh
     from .comm import MpiComm
@@ -450,6 +450,8 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
                     f"{n_inv} cell(s) of the set are inverted relative to their neighbours; with inverted cells, "
                     "smooth the mesh as one file (the pieces could orient their parts differently)")
         pycomm = MpiComm(comm, piece.plans, piece.all_plan)
+        if joint is None:
+            joint = _api.default_joint(m, allk, only_below)
         kw = piece_options(m, measure, crit, sweeps, tol, only_below, boundary, st, threads, seed, joint)
         t1 = time.perf_counter()
         with collective(comm):

@@ -153,7 +153,7 @@ def check_threads(threads: Optional[int]) -> int:
 
 def piece_options(method: str, measure: Optional[str], criterion: Any, sweeps: int, tol: float,
                   only_below: Optional[float], boundary: str, surface_tolerance: Optional[float],
-                  threads: Optional[int], seed: Optional[int], joint: int = 0) -> Dict[str, Any]:
+                  threads: Optional[int], seed: Optional[int], joint: int) -> Dict[str, Any]:
     """The keyword options of a piece's run (:func:`run_piece`), in the core's types."""
     kw: Dict[str, Any] = dict(method=method, measure=measure, criterion=criterion, sweeps=int(sweeps),
                               tol=float(tol), only_below=only_below, boundary=boundary,
@@ -269,7 +269,7 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
                 seed: Optional[int] = None, boundary: str = "slide", surface_tolerance: Optional[float] = None,
                 progress: Optional[Callable[[Dict[str, Any]], Optional[bool]]] = None,
                 threads: Optional[int] = 1, comm: Any = None,
-                on_read: Optional[Callable[[Any], None]] = None, joint: int = 0) -> "DistributedResult":
+                on_read: Optional[Callable[[Any], None]] = None, joint: Optional[int] = None) -> "DistributedResult":
     """Smooths ``input`` into ``output`` on every rank of ``comm`` (default ``MPI.COMM_WORLD``);
     collective. The output is bit-identical to ``qcsmooth.smooth_mesh`` of the same file with
     the same options, whatever the number of ranks. ``fixed``: a vertex-index file or a
@@ -277,7 +277,7 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
     called on rank 0 after each sweep with the global figures; returning False stops every
     rank (:class:`~qcsmooth.StoppedError`). ``threads``: threads of each rank's sweeps
     (default 1: one rank per core; None: every core). ``joint``: the most joint steps (as
-    ``qcsmooth.smooth_mesh``; each cluster is gathered on every rank). A ``.pvtu`` input is read piece by piece
+    ``qcsmooth.smooth_mesh``, None: its default; each cluster is gathered on every rank). A ``.pvtu`` input is read piece by piece
     (:mod:`qcsmooth.distributed.pvtu`). Returns a :class:`DistributedResult` on every rank
     (its ``report`` on rank 0 only).
     """
@@ -330,14 +330,16 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
             if stop.hit:
                 raise KeyboardInterrupt
         t_setup = time.perf_counter() - t0
-        head = comm.bcast((setup.method, setup.crit) if rank == 0 else None, root=0)
+        if rank == 0 and joint is None:
+            joint = _api.default_joint(setup.method, [k for k, d in setup.blocks if len(d)], only_below)
+        head = comm.bcast((setup.method, setup.crit, joint) if rank == 0 else None, root=0)
         piece: Piece = comm.scatter(pieces, root=0)
         pieces = None
         with collective(comm):
             lmesh = local_mesh(piece, allow_inverted)
         pycomm = MpiComm(comm, piece.plans, piece.all_plan)
         kw = piece_options(head[0], measure, head[1], sweeps, tol, only_below, boundary, surface_tolerance,
-                           threads, seed, joint)
+                           threads, seed, head[2])
         t1 = time.perf_counter()
         with collective(comm):
             raw = run_piece(comm, piece, lmesh, pycomm, stop, progress, **kw)

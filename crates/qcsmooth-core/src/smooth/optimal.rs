@@ -929,6 +929,7 @@ fn run(
             break;
         }
         report.joint += accepted;
+        // Each pass of sweeps after a batch of joint steps has the whole budget again.
         rule = StopRule::new(opts.sweeps, opts.tol, ctx.max(st.bad.worst())?);
     }
     report.on_margin = (0..st.margin.len()).filter(|&v| st.margin[v].load(Relaxed)).collect();
