@@ -98,7 +98,8 @@ QC = [
     ("combined", "combined", "min-angle", 0),
     (f"optimal (default: --joint {JOINT})", "optimal", "min-angle", JOINT),
     (f"combined --joint {JOINT}", "combined", "min-angle", JOINT),
-    ("optimal (min-scaled-jacobian, --joint 0)", "optimal", "min-scaled-jacobian", 0),
+    ("optimal (min-scaled-jacobian)", "optimal", "min-scaled-jacobian", JOINT),
+    ("combined (min-scaled-jacobian)", "combined", "min-scaled-jacobian", 0),
 ]
 GMSH = ["Laplace2D", "Relocate2D"]
 

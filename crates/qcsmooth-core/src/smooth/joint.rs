@@ -11,9 +11,10 @@
 //! F_s(X) = m + ln(Σ_j exp(s (b_j(X) − m))) / s,  m = max_j b_j(X),
 //!
 //! which lies between the worst piece and the worst plus ln(n)/s. The pieces b_j are the
-//! cell's corners for the planar angle criteria (`min-angle`, `max-angle`: each corner's term
-//! of the cell's badness, with its gradient in closed form) and the cell's badness for every
-//! other criterion and element kind (gradient by central differences). The sharpness s grows
+//! cell's corners for the planar corner criteria (`min-angle`, `max-angle`,
+//! `min-scaled-jacobian`: each corner's term of the cell's badness, with its gradient in
+//! closed form) and the cell's badness for every other criterion and element kind (gradient
+//! by central differences). The sharpness s grows
 //! over a few stages, each started where the previous one ended. The best configuration met
 //! whose exact badness ([`crate::criteria::cell_badness`]: exact validity, strict convexity
 //! of quads) has a lower worst over the cells it changes than before is kept; otherwise
@@ -157,9 +158,8 @@ fn pinned(mesh: &Mesh, spec: &Spec, c: usize, movable: &dyn Fn(usize) -> bool) -
     if !nodes.iter().any(|&u| movable(u as usize)) {
         return true;
     }
-    let angles_only =
-        spec.terms().iter().all(|&(t, _)| matches!(t, Criterion::MinAngle | Criterion::MaxAngle));
-    if !angles_only || !matches!(mesh.kind(c), CellKind::Triangle | CellKind::Quad) {
+    let corners_only = spec.terms().iter().all(|&(t, _)| corner_criterion(t));
+    if !corners_only || !matches!(mesh.kind(c), CellKind::Triangle | CellKind::Quad) {
         return false;
     }
     let mut pieces = Vec::new();
@@ -169,7 +169,7 @@ fn pinned(mesh: &Mesh, spec: &Spec, c: usize, movable: &dyn Fn(usize) -> bool) -
     let top = pieces.iter().map(|p| p.value).fold(f64::NEG_INFINITY, f64::max);
     let n = nodes.len();
     pieces.iter().any(|p| match p.corner {
-        Some((k, _)) if p.value >= top - 1e-12 * (1.0 + top.abs()) => {
+        Some((k, _, _)) if p.value >= top - 1e-12 * (1.0 + top.abs()) => {
             ![k + n - 1, k, k + 1].iter().any(|&i| movable(nodes[i % n] as usize))
         }
         _ => false,
@@ -275,8 +275,7 @@ fn cluster(
     let mut seeds: Vec<(u128, usize)> =
         judged.iter().zip(&keys).filter(|&(_, &x)| x <= kth).map(|(&c, &x)| (x, c)).collect();
     seeds.sort_unstable();
-    let closed_form = mesh.dim() == 2
-        && spec.terms().iter().all(|&(c, _)| matches!(c, Criterion::MinAngle | Criterion::MaxAngle));
+    let closed_form = mesh.dim() == 2 && spec.terms().iter().all(|&(c, _)| corner_criterion(c));
     let cap = if closed_form { MAX_CLUSTER } else { MAX_CLUSTER_DIFFERENCES };
     let gid = &part.global_ids;
     let ids = LocalIds::new(part);
@@ -452,7 +451,7 @@ fn layout(
 
 /// How many pieces [`cell_pieces`] gives a cell of `nn` nodes.
 fn n_pieces(spec: &Spec, planar: bool, nn: usize) -> usize {
-    let angles = |c: Criterion| planar && matches!(c, Criterion::MinAngle | Criterion::MaxAngle);
+    let angles = |c: Criterion| planar && corner_criterion(c);
     let n_angle = spec.terms().iter().filter(|&&(c, _)| angles(c)).count();
     let other = spec.terms().iter().any(|&(c, _)| !angles(c));
     n_angle * nn + other as usize
@@ -520,13 +519,22 @@ struct Cluster<'a> {
     grads: Vec<f64>,
 }
 
+/// What a corner piece is a multiple of: the corner's cotangent (the angle criteria) or the
+/// inverse of its sine (the scaled Jacobian).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Term {
+    Cot,
+    InvSin,
+}
+
 /// One piece of a cell: its value (badness units) and what it is.
 #[derive(Clone, Copy, Debug)]
 struct Piece {
     value: f64,
-    /// `Some((k, slope))`: the corner k's term, `slope` times the corner's cotangent plus a
-    /// constant (gradient in closed form); `None`: the cell's badness (central differences).
-    corner: Option<(usize, f64)>,
+    /// `Some((k, slope, term))`: the corner k's term, `slope` times the corner's cotangent or
+    /// inverse sine plus a constant (gradient in closed form); `None`: the cell's badness
+    /// (central differences).
+    corner: Option<(usize, f64, Term)>,
 }
 
 impl Cluster<'_> {
@@ -594,8 +602,8 @@ impl Cluster<'_> {
                 }
                 let out = &mut self.grads[cell.grad_at + j * nn * d..cell.grad_at + (j + 1) * nn * d];
                 match p.corner {
-                    Some((k, slope)) => {
-                        // cot = (u·v) / (u×v), u = next − o, v = prev − o.
+                    Some((k, slope, term)) => {
+                        // u = next − o, v = prev − o; cot = (u·v) / (u×v), 1/sin = |u||v| / (u×v).
                         let (o, b, a) = (k, (k + 1) % nn, (k + nn - 1) % nn);
                         let (po, pb, pa) = (
                             mesh.point::<2>(nodes[o] as usize),
@@ -604,11 +612,29 @@ impl Cluster<'_> {
                         );
                         let u = [pb[0] - po[0], pb[1] - po[1]];
                         let v = [pa[0] - po[0], pa[1] - po[1]];
-                        let (dt, cr) = (u[0] * v[0] + u[1] * v[1], u[0] * v[1] - u[1] * v[0]);
-                        let q = w * slope / (cr * cr);
-                        // d cot / du = (v cr − dt (v1, −v0)) / cr², d cot / dv = (u cr − dt (−u1, u0)) / cr².
-                        let gu = [q * (v[0] * cr - dt * v[1]), q * (v[1] * cr + dt * v[0])];
-                        let gv = [q * (u[0] * cr + dt * u[1]), q * (u[1] * cr - dt * u[0])];
+                        let cr = u[0] * v[1] - u[1] * v[0];
+                        let (gu, gv) = match term {
+                            Term::Cot => {
+                                let dt = u[0] * v[0] + u[1] * v[1];
+                                let q = w * slope / (cr * cr);
+                                // d cot / du = (v cr − dt (v1, −v0)) / cr², d cot / dv = (u cr − dt (−u1, u0)) / cr².
+                                (
+                                    [q * (v[0] * cr - dt * v[1]), q * (v[1] * cr + dt * v[0])],
+                                    [q * (u[0] * cr + dt * u[1]), q * (u[1] * cr - dt * u[0])],
+                                )
+                            }
+                            Term::InvSin => {
+                                let (lu, lv) =
+                                    ((u[0] * u[0] + u[1] * u[1]).sqrt(), (v[0] * v[0] + v[1] * v[1]).sqrt());
+                                let q = w * slope / cr;
+                                let f = lu * lv / cr;
+                                // d f / du = (|v| u / |u| − f (v1, −v0)) / cr, d f / dv = (|u| v / |v| − f (−u1, u0)) / cr.
+                                (
+                                    [q * (lv * u[0] / lu - f * v[1]), q * (lv * u[1] / lu + f * v[0])],
+                                    [q * (lu * v[0] / lv + f * u[1]), q * (lu * v[1] / lv - f * u[0])],
+                                )
+                            }
+                        };
                         out[b * 2..b * 2 + 2].copy_from_slice(&gu);
                         out[a * 2..a * 2 + 2].copy_from_slice(&gv);
                         out[o * 2] = -(gu[0] + gv[0]);
@@ -666,23 +692,31 @@ fn cell_pieces(mesh: &Mesh, c: usize, spec: &Spec, out: &mut Vec<Piece>) -> bool
     }
     let kind = mesh.kind(c);
     let planar = matches!(kind, CellKind::Triangle | CellKind::Quad);
-    let (cot, n) = if planar { corner_cotangents(mesh, c) } else { ([0.0; 4], 0) };
+    let (cot, inv_sin, n) = if planar { corner_terms(mesh, c) } else { ([0.0; 4], [0.0; 4], 0) };
     let quad = kind == CellKind::Quad;
     let mut other = false;
     for &(crit, w) in spec.terms() {
-        // value = base + slope · cot, the corner's term of the cell's badness.
-        let (base, slope) = match crit {
-            Criterion::MinAngle if planar => (if quad { w } else { 0.0 }, if quad { w } else { w * SQRT3 }),
+        // value = base + slope · term, the corner's term of the cell's badness.
+        let (base, slope, term) = match crit {
+            Criterion::MinAngle if planar => {
+                (if quad { w } else { 0.0 }, if quad { w } else { w * SQRT3 }, Term::Cot)
+            }
             Criterion::MaxAngle if planar => {
-                (if quad { w } else { 2.0 * w }, if quad { -w } else { -w * SQRT3 })
+                (if quad { w } else { 2.0 * w }, if quad { -w } else { -w * SQRT3 }, Term::Cot)
+            }
+            // A quad's scaled Jacobian is its smallest corner sine; a triangle's (mixed meshes)
+            // that over sin 60°: the badness is the largest inverse.
+            Criterion::MinScaledJacobian if planar => {
+                (0.0, if quad { w } else { w * SQRT3 / 2.0 }, Term::InvSin)
             }
             _ => {
                 other = true;
                 continue;
             }
         };
-        for (k, &ct) in cot[..n].iter().enumerate() {
-            out.push(Piece { value: base + slope * ct, corner: Some((k, slope)) });
+        let values = if term == Term::Cot { &cot } else { &inv_sin };
+        for (k, &t) in values[..n].iter().enumerate() {
+            out.push(Piece { value: base + slope * t, corner: Some((k, slope, term)) });
         }
     }
     if other {
@@ -691,23 +725,30 @@ fn cell_pieces(mesh: &Mesh, c: usize, spec: &Spec, out: &mut Vec<Piece>) -> bool
     true
 }
 
+/// Whether `c`'s badness on a planar cell is the largest of per-corner terms that
+/// [`cell_pieces`] gives with closed-form gradients.
+fn corner_criterion(c: Criterion) -> bool {
+    matches!(c, Criterion::MinAngle | Criterion::MaxAngle | Criterion::MinScaledJacobian)
+}
+
 const SQRT3: f64 = 1.732_050_807_568_877_2;
 
-/// The cotangents of the corners of planar cell `c` (triangle or quad, counter-clockwise),
-/// and how many corners it has.
-fn corner_cotangents(mesh: &Mesh, c: usize) -> ([f64; 4], usize) {
+/// The cotangents and the inverse sines of the corners of planar cell `c` (triangle or quad,
+/// counter-clockwise), and how many corners it has.
+fn corner_terms(mesh: &Mesh, c: usize) -> ([f64; 4], [f64; 4], usize) {
     let nodes = mesh.cell(c);
     let n = nodes.len().min(4);
     let p = |k: usize| mesh.point::<2>(nodes[k % n] as usize);
-    let mut cot = [0.0; 4];
-    for (k, ct) in cot.iter_mut().enumerate().take(n) {
+    let (mut cot, mut inv_sin) = ([0.0; 4], [0.0; 4]);
+    for k in 0..n {
         let (a, o, b) = (p(k + n - 1), p(k), p(k + 1));
         let u = [b[0] - o[0], b[1] - o[1]];
         let v = [a[0] - o[0], a[1] - o[1]];
         let cross = u[0] * v[1] - u[1] * v[0];
-        *ct = (u[0] * v[0] + u[1] * v[1]) / cross;
+        cot[k] = (u[0] * v[0] + u[1] * v[1]) / cross;
+        inv_sin[k] = (u[0] * u[0] + u[1] * u[1]).sqrt() * (v[0] * v[0] + v[1] * v[1]).sqrt() / cross;
     }
-    (cot, n)
+    (cot, inv_sin, n)
 }
 
 /// Minimises F_s from `x` (updated in place) by L-BFGS with a backtracking line search.
@@ -881,6 +922,28 @@ mod tests {
         }
     }
 
+    /// The corner pieces of the corner criteria are the terms of the cell's badness: their
+    /// largest is the badness, on triangles and quads.
+    #[test]
+    fn the_largest_corner_piece_is_the_cells_badness() {
+        let (c, t, q) = square_mixed(6, 6);
+        let (mut mesh, _) =
+            Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default())
+                .unwrap();
+        perturb(&mut mesh, 0.3, 3);
+        for name in ["min-angle", "max-angle", "min-scaled-jacobian"] {
+            let spec = Spec::parse(&[(name.to_string(), 0.7)], &mesh).unwrap();
+            for c in 0..mesh.n_cells() {
+                let mut pieces = Vec::new();
+                assert!(cell_pieces(&mesh, c, &spec, &mut pieces));
+                assert!(pieces.iter().all(|p| p.corner.is_some()), "{name}");
+                let top = pieces.iter().map(|p| p.value).fold(f64::NEG_INFINITY, f64::max);
+                let whole = cell_badness(&mesh, c, &spec);
+                assert!((top - whole).abs() <= 1e-12 * whole.abs(), "{name} cell {c}: {top} against {whole}");
+            }
+        }
+    }
+
     /// The gradient of the smooth maximum (closed-form corner terms, central differences of
     /// the other pieces) against central differences of the function itself.
     #[test]
@@ -890,9 +953,13 @@ mod tests {
             Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default())
                 .unwrap();
         perturb(&mut mesh, 0.3, 11);
-        for terms in
-            [vec![("min-angle", 1.0)], vec![("max-angle", 1.0)], vec![("min-angle", 1.0), ("max-edge", 0.7)]]
-        {
+        for terms in [
+            vec![("min-angle", 1.0)],
+            vec![("max-angle", 1.0)],
+            vec![("min-scaled-jacobian", 1.0)],
+            vec![("min-angle", 1.0), ("max-edge", 0.7)],
+            vec![("min-scaled-jacobian", 1.0), ("min-angle", 0.5)],
+        ] {
             let terms: Vec<(String, f64)> = terms.iter().map(|&(n, w)| (n.to_string(), w)).collect();
             let spec = Spec::parse(&terms, &mesh).unwrap();
             let verts: Vec<usize> = (0..mesh.n_vertices()).filter(|&v| !mesh.is_fixed(v)).collect();
