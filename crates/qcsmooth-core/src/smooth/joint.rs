@@ -922,6 +922,141 @@ mod tests {
         }
     }
 
+    /// Processes simulated by threads, in process order: every collective waits for all of
+    /// them (a barrier), reduces or concatenates their contributions, and waits again.
+    struct Threads {
+        rank: usize,
+        slots: std::sync::Arc<std::sync::Mutex<Vec<Vec<u64>>>>,
+        barrier: std::sync::Arc<std::sync::Barrier>,
+    }
+
+    impl Threads {
+        /// Every process's `mine`, in process order.
+        fn gather(&mut self, mine: Vec<u64>) -> Vec<Vec<u64>> {
+            self.slots.lock().unwrap()[self.rank] = mine;
+            self.barrier.wait();
+            let all = self.slots.lock().unwrap().clone();
+            self.barrier.wait();
+            all
+        }
+    }
+
+    impl Collective for Threads {
+        fn max_f64(&mut self, xs: &mut [f64]) -> Result<()> {
+            let all = self.gather(xs.iter().map(|x| x.to_bits()).collect());
+            for (i, x) in xs.iter_mut().enumerate() {
+                *x = all.iter().map(|a| f64::from_bits(a[i])).fold(f64::NEG_INFINITY, f64::max);
+            }
+            Ok(())
+        }
+        fn sum_u64(&mut self, xs: &mut [u64]) -> Result<()> {
+            let all = self.gather(xs.to_vec());
+            for (i, x) in xs.iter_mut().enumerate() {
+                *x = all.iter().map(|a| a[i]).sum();
+            }
+            Ok(())
+        }
+        fn sum_f64(&mut self, xs: &mut [f64]) -> Result<()> {
+            let all = self.gather(xs.iter().map(|x| x.to_bits()).collect());
+            for (i, x) in xs.iter_mut().enumerate() {
+                *x = all.iter().fold(0.0, |acc, a| acc + f64::from_bits(a[i]));
+            }
+            Ok(())
+        }
+        fn exchange(&mut self, _: usize, _: usize, _: &[f64], _: &mut [f64]) -> Result<()> {
+            unimplemented!("joint steps do not exchange")
+        }
+        fn allgather_u64(&mut self, mine: &[u64]) -> Result<Vec<u64>> {
+            Ok(self.gather(mine.to_vec()).concat())
+        }
+    }
+
+    /// On several processes (threads; each holds the whole mesh, owns every P-th vertex and
+    /// every P-th cell, P = 3), with the seeds gathered in rounds of a few: the same cluster
+    /// and the same joint step as on one process, bit for bit.
+    #[test]
+    fn a_joint_step_on_several_processes_is_the_one_process_step() {
+        let (c, t, q) = square_mixed(12, 12);
+        let (mut mesh, _) =
+            Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default())
+                .unwrap();
+        perturb(&mut mesh, 0.3, 9);
+        let n_proc = 3;
+        for terms in [
+            vec![("min-angle".to_string(), 1.0)],
+            vec![("min-angle".to_string(), 1.0), ("max-edge".to_string(), 0.5)],
+        ] {
+            let spec = Spec::parse(&terms, &mesh).unwrap();
+            let bad: Vec<f64> = (0..mesh.n_cells()).map(|c| cell_badness(&mesh, c, &spec)).collect();
+            let movable: Vec<bool> = (0..mesh.n_vertices()).map(|v| !mesh.is_fixed(v)).collect();
+            let whole = Partition::whole(&mesh);
+            let mut one = mesh.clone();
+            let reference =
+                joint_step_in(&mut one, &spec, &|c| bad[c], &|v| movable[v], &whole, &mut SingleProcess)
+                    .unwrap();
+            let j = reference.as_ref().expect("the perturbed grid admits a joint step");
+            assert!(j.worst_after < j.worst_before);
+            for chunk in [Some(2), None] {
+                let one_cluster =
+                    cluster(&mesh, &spec, &|c| bad[c], &|v| movable[v], &whole, &mut SingleProcess, 4, chunk)
+                        .unwrap()
+                        .unwrap();
+                let slots = std::sync::Arc::new(std::sync::Mutex::new(vec![Vec::new(); n_proc]));
+                let barrier = std::sync::Arc::new(std::sync::Barrier::new(n_proc));
+                let results: Vec<_> = std::thread::scope(|sc| {
+                    let handles: Vec<_> = (0..n_proc)
+                        .map(|rank| {
+                            let (mesh, spec, bad, movable) = (&mesh, &spec, &bad, &movable);
+                            let mut coll = Threads { rank, slots: slots.clone(), barrier: barrier.clone() };
+                            sc.spawn(move || {
+                                let mut part = Partition::whole(mesh);
+                                part.owned = (0..mesh.n_vertices()).map(|v| v % n_proc == rank).collect();
+                                part.owned_cells = (0..mesh.n_cells()).map(|c| c % n_proc == rank).collect();
+                                let cl = cluster(
+                                    mesh,
+                                    spec,
+                                    &|c| bad[c],
+                                    &|v| movable[v],
+                                    &part,
+                                    &mut coll,
+                                    4,
+                                    chunk,
+                                )
+                                .unwrap()
+                                .unwrap();
+                                let mut m = mesh.clone();
+                                let j = joint_step_in(
+                                    &mut m,
+                                    spec,
+                                    &|c| bad[c],
+                                    &|v| movable[v],
+                                    &part,
+                                    &mut coll,
+                                )
+                                .unwrap();
+                                (
+                                    cl.verts,
+                                    cl.x0,
+                                    cl.cells.len(),
+                                    m.coords().to_vec(),
+                                    j.map(|j| j.worst_after),
+                                )
+                            })
+                        })
+                        .collect();
+                    handles.into_iter().map(|h| h.join().unwrap()).collect()
+                });
+                for (verts, x0, n_cells, coords, worst) in results {
+                    assert_eq!(verts, one_cluster.verts, "{terms:?} chunk {chunk:?}");
+                    assert_eq!(x0, one_cluster.x0);
+                    assert_eq!(n_cells, one_cluster.cells.len());
+                    assert_eq!(worst.map(f64::to_bits), Some(j.worst_after.to_bits()));
+                    assert!(coords.iter().zip(one.coords()).all(|(a, b)| a.to_bits() == b.to_bits()));
+                }
+            }
+        }
+    }
+
     /// The corner pieces of the corner criteria are the terms of the cell's badness: their
     /// largest is the badness, on triangles and quads.
     #[test]
