@@ -74,8 +74,8 @@ def test_smooth_keeps_boundary_and_validity(method, boundary):
     assert rep.method == method and rep.n_vertices == len(pts) and rep.n_cells == len(tri)
     assert rep.moved == int(np.any(new != pts, axis=1).sum()) > 0
     # combined runs up to 10 smart-Laplacian sweeps and then up to 10 optimal ones; each batch
-    # of joint steps (optimal's default on planar meshes) is followed by up to 10 more
-    assert 1 <= len(rep.sweeps) <= (20 if method == "combined" else 10) + 10 * rep.joint
+    # of joint steps (optimal's default on planar meshes) is followed by up to 5 more
+    assert 1 <= len(rep.sweeps) <= (20 if method == "combined" else 10) + 5 * rep.joint
     for s in rep.sweeps:
         assert set(s) >= {"sweep", "moved", "visited", "max_move", "worst"}
 

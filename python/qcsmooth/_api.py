@@ -370,7 +370,7 @@ def smooth(
         number of threads.
     joint : int, optional
         ``optimal`` / ``combined`` only: after the sweeps stop, up to this many joint steps,
-        each batch followed by a new pass of up to ``sweeps`` sweeps. A joint step moves the free
+        each batch followed by a new pass of at most 5 sweeps (at most ``sweeps``). A joint step moves the free
         interior vertices around
         the worst cells together (a smooth maximum of their cells' pieces, minimised by
         L-BFGS) and is kept only if the worst of the cells it changes gets better, every

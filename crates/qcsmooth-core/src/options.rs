@@ -114,8 +114,8 @@ pub struct SmoothOptions {
     pub threads: usize,
     /// Joint steps (`optimal` and `combined`): after the sweeps stop, up to this
     /// many times, the free interior vertices around the worst cells move together
-    /// ([`crate::smooth::joint`]); each accepted batch is followed by a new pass of sweeps, with
-    /// the whole `sweeps` budget again. 0: none.
+    /// ([`crate::smooth::joint`]); each accepted batch is followed by a new pass of at most 5
+    /// sweeps (at most `sweeps`). 0: none.
     pub joint: usize,
 }
 

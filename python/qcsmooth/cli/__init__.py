@@ -153,7 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "min-mean-ratio for tets)")
     s.add_argument("-s", "--sweeps", type=_pos_int, default=DEFAULT_SWEEPS, metavar="N",
                    help=f"maximum number of sweeps (default: {DEFAULT_SWEEPS}; combined: of each of its two phases; "
-                   "with joint steps: of each pass of sweeps between them)")
+                   "joint steps add at most 5 after each of their batches)")
     s.add_argument("--tol", type=_nonneg_float, default=DEFAULT_TOL, metavar="T",
                    help=f"stop when no vertex moves more than T times its local edge length (default: {DEFAULT_TOL:g})")
     s.add_argument("-f", "--fixed", metavar="ARRAY_OR_FILE",
@@ -173,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--joint", type=_nonneg_int, default=None, metavar="N",
                    help="optimal/combined: after the sweeps stop, up to N joint steps (the free "
                    "vertices around the worst cells move together, kept only if those cells' worst gets better), "
-                   "each followed by a new pass of up to --sweeps sweeps; lifts worst elements on which one-vertex placements stall, as "
+                   "each batch followed by at most 5 more sweeps; lifts worst elements on which one-vertex placements stall, as "
                    "on structured quad grids (default: 5 for -m optimal on triangle, quad and mixed meshes "
                    "without --only-below, 0 otherwise)")
     s.add_argument("--allow-inverted", action="store_true",

@@ -627,6 +627,11 @@ type Moved = Option<[f64; MAX_MESH_DIM]>;
 /// How many accepted joint steps may follow each other before the sweeps resume.
 const JOINT_BATCH: usize = 4;
 
+/// The sweeps after a batch of joint steps: at most this many (and at most the run's
+/// `sweeps`): they settle the stars around the moved cluster, which takes a few sweeps,
+/// without running the whole budget again on a large mesh.
+const JOINT_PASS: usize = 5;
+
 fn run(
     mesh: &mut Mesh,
     spec: &Spec,
@@ -749,8 +754,9 @@ fn run(
     });
     let bound = surface.as_ref().map(|(eps, s)| SurfaceBound { surface: s, eps: *eps });
     let mut joint_left = opts.joint;
+    let mut budget = opts.sweeps;
     loop {
-        for k in 1..=opts.sweeps {
+        for k in 1..=budget {
             let bad = &st.bad;
             ctx.filter_map_into(
                 &free,
@@ -929,8 +935,8 @@ fn run(
             break;
         }
         report.joint += accepted;
-        // Each pass of sweeps after a batch of joint steps has the whole budget again.
-        rule = StopRule::new(opts.sweeps, opts.tol, ctx.max(st.bad.worst())?);
+        budget = opts.sweeps.min(JOINT_PASS);
+        rule = StopRule::new(budget, opts.tol, ctx.max(st.bad.worst())?);
     }
     report.on_margin = (0..st.margin.len()).filter(|&v| st.margin[v].load(Relaxed)).collect();
     finish(mesh, ctx, &mut report)?;
