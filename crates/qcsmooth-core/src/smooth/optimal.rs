@@ -45,6 +45,7 @@
 //! the second; it now ends after the fifth, at the same optimal result in 1.9 instead of
 //! 5.0 s of sweeps.
 
+use super::partition::worse_key;
 use super::schedule::{fraction_count, WORST_FIRST_HEAD};
 use super::stop::StopRule;
 use super::{Ctx, DomainChange, Progress, SmoothReport, StopReason, SweepStats};
@@ -637,6 +638,60 @@ impl SweepState {
 /// A visit's move, applied after its batch: the new position (the first `dim` entries).
 type Moved = Option<[f64; MAX_MESH_DIM]>;
 
+/// One cell in this many is sampled for the threshold of [`worst_stars_into`].
+const WORST_SAMPLE_STRIDE: usize = 8;
+
+/// The visited stars (`visited[v]` 1; v's entry is 2 on return when listed) that have a
+/// cell at least as bad as a threshold L, with their star worst, in increasing vertex id,
+/// in `out`; `true` when at least `k` of them have a star worst at least L (in the order of
+/// [`worse_key`]). Then the `k` worst visited stars (ties by id) are the `k` worst of the
+/// list: the k-th worst star worst T is at least L, and a star whose worst is at least T
+/// has a cell at least L. On `false` (too few), the visited marks are 1 again.
+///
+/// L: of every [`WORST_SAMPLE_STRIDE`]-th cell, the 2k / stride-th worst (about 2k cells of
+/// the mesh are as bad), so the list is a few k stars where ranking every visited star would
+/// compute all their worsts.
+fn worst_stars_into(
+    mesh: &Mesh,
+    bad: &Badness,
+    visited: &mut [u8],
+    k: usize,
+    sample: &mut Vec<u64>,
+    out: &mut Vec<(usize, f64)>,
+) -> bool {
+    let nc = bad.0.len();
+    sample.clear();
+    sample.extend((0..nc).step_by(WORST_SAMPLE_STRIDE).map(|c| worse_key(bad.get(c))));
+    let want = (2 * k).div_ceil(WORST_SAMPLE_STRIDE).max(1);
+    if k == 0 || sample.len() <= want {
+        return false;
+    }
+    let lk = *sample.select_nth_unstable(want - 1).1;
+    for c in 0..nc {
+        if worse_key(bad.get(c)) <= lk {
+            for &u in mesh.cell(c) {
+                if visited[u as usize] == 1 {
+                    visited[u as usize] = 2;
+                }
+            }
+        }
+    }
+    out.clear();
+    let mut n_in = 0;
+    for (v, m) in visited.iter().enumerate() {
+        if *m == 2 {
+            let t = bad.star_worst(mesh, v);
+            n_in += (worse_key(t) <= lk) as usize;
+            out.push((v, t));
+        }
+    }
+    if n_in < k {
+        out.iter().for_each(|&(v, _)| visited[v] = 1);
+        return false;
+    }
+    true
+}
+
 /// How many accepted joint steps may follow each other before the sweeps resume.
 const JOINT_BATCH: usize = 4;
 
@@ -752,7 +807,9 @@ fn run(
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     let mut again_scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     // The vertices of the current sweep's steps (cleared as they are read).
-    let mut in_sweep = vec![false; mesh.n_vertices()];
+    let mut in_sweep = vec![0u8; mesh.n_vertices()];
+    // The sampled keys of [`worst_stars_into`].
+    let mut sample: Vec<u64> = Vec::new();
     // The threshold in badness units, converted once and padded by far more than the
     // rounding of the conversion: stars whose worst badness is below it are certainly not
     // worse than the threshold (no inverse trigonometry for them).
@@ -857,22 +914,35 @@ fn run(
             // Then the worst stars once more, ranked anew (see [`super::schedule`]): a colour
             // step moves the worst vertices of one colour together, before their neighbours of
             // later colours have moved, and this second pass lets them answer those moves.
-            // (When every candidate was visited, no marks are needed.)
+            // One process ranks only the visited stars that have a cell among the worst
+            // ([`worst_stars_into`]: the same first `n_again`), others every visited star.
+            let n_again = fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64;
             let all = n_visit == n_scored;
-            for (_, vs) in steps.iter().filter(|_| !all) {
-                vs.iter().for_each(|&v| in_sweep[v as usize] = true);
+            let single = ctx.coll.is_single();
+            for (_, vs) in steps.iter().filter(|_| single || !all) {
+                vs.iter().for_each(|&v| in_sweep[v as usize] = 1);
             }
             let bad = &st.bad;
-            ctx.filter_map_into(
-                &scored,
-                |&(v, _)| (all || in_sweep[v]).then(|| (v, bad.star_worst(mesh, v))),
-                &mut again_scored,
-            );
-            for (_, vs) in steps.iter().filter(|_| !all) {
-                vs.iter().for_each(|&v| in_sweep[v as usize] = false);
+            if !single
+                || !worst_stars_into(
+                    mesh,
+                    bad,
+                    &mut in_sweep,
+                    n_again as usize,
+                    &mut sample,
+                    &mut again_scored,
+                )
+            {
+                ctx.filter_map_into(
+                    &scored,
+                    |&(v, _)| (all || in_sweep[v] != 0).then(|| (v, bad.star_worst(mesh, v))),
+                    &mut again_scored,
+                );
+            }
+            for (_, vs) in steps.iter().filter(|_| single || !all) {
+                vs.iter().for_each(|&v| in_sweep[v as usize] = 0);
             }
             std::mem::swap(&mut scored, &mut again_scored);
-            let n_again = fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64;
             let again = ctx.sweep_steps(&scored, n_again, n_again)?;
             ctx.run_steps(mesh, &again, &mut st, &workers, compute, apply, &mut after_exchange)?;
             st.clock0 += again.len() as u64;
@@ -937,4 +1007,60 @@ fn run(
     report.on_margin = (0..st.margin.len()).filter(|&v| st.margin[v].load(Relaxed)).collect();
     finish(mesh, ctx, &mut report)?;
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::generate::perturbed_square;
+
+    /// The short list of the second pass holds the `k` worst visited stars (ties by id) of
+    /// a full ranking, for random badness with many ties and random visited sets; when it
+    /// declines, the marks are as before.
+    #[test]
+    fn the_worst_stars_list_holds_the_k_worst_visited_stars() {
+        let mesh = perturbed_square(2500, 0.2, 9);
+        let (nv, nc) = (mesh.n_vertices(), mesh.n_cells());
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let (mut listed, mut declined) = (0, 0);
+        for round in 0..60 {
+            // Few distinct values in some rounds (ties), all distinct in others.
+            let levels = [3, 17, 1 << 30][round % 3];
+            let bad = Badness::new((0..nc).map(|_| (rnd() % levels) as f64 * 0.125 - 1.0).collect());
+            let share = 1 + rnd() % 4;
+            let mut visited: Vec<u8> = (0..nv).map(|_| (rnd() % share == 0) as u8).collect();
+            let n_vis = visited.iter().filter(|&&m| m == 1).count();
+            let k = 1 + (rnd() as usize) % (n_vis / 10).max(1);
+            let before = visited.clone();
+            let (mut sample, mut out) = (Vec::new(), Vec::new());
+            let rank = |l: &[(usize, f64)]| {
+                let mut r: Vec<(u64, usize)> = l.iter().map(|&(v, t)| (worse_key(t), v)).collect();
+                r.sort_unstable();
+                r.truncate(k);
+                r
+            };
+            let full: Vec<(usize, f64)> =
+                (0..nv).filter(|&v| before[v] == 1).map(|v| (v, bad.star_worst(&mesh, v))).collect();
+            if worst_stars_into(&mesh, &bad, &mut visited, k, &mut sample, &mut out) {
+                listed += 1;
+                assert!(out.windows(2).all(|w| w[0].0 < w[1].0), "not in id order");
+                assert!(out.iter().all(|&(v, t)| before[v] == 1 && t == bad.star_worst(&mesh, v)));
+                assert!(out.len() < full.len() || k * 2 >= full.len(), "{} of {}", out.len(), full.len());
+                assert_eq!(rank(&out), rank(&full), "round {round}");
+                for v in 0..nv {
+                    assert_eq!(visited[v] == 2, out.binary_search_by_key(&v, |e| e.0).is_ok());
+                }
+            } else {
+                declined += 1;
+                assert_eq!(visited, before);
+            }
+        }
+        assert!(listed > 40 && declined < 20, "listed {listed}, declined {declined}");
+    }
 }
