@@ -150,30 +150,18 @@ fn other_criteria_and_options_are_thread_independent_too() {
     }
 }
 
-/// Meshes long enough for a range of vertex ids per thread with 2, 3 and 8 threads (a range
-/// spans at least four bandwidths; most of the meshes above have room for two ranges or
-/// none), where the threads move their ranges at once in their own copies of the mesh and
-/// the vertices near the ranges' borders go before and after.
+/// Meshes of several blocks of the parallel waves (2048 vertex ids each; the meshes above fit
+/// in one), where a wave holds the vertices of several steps, each in its own block.
 #[test]
-fn meshes_of_several_thread_ranges_are_thread_independent_too() {
+fn meshes_of_several_wave_blocks_are_thread_independent_too() {
     let tris = perturbed_square(7000, 0.35, 3);
     let tets = perturbed_cube(4500, 0.3, 4);
-    let mut quads = {
-        let (c, q) = square_quads(40, 40);
-        Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default()).unwrap().0
-    };
-    perturb(&mut quads, 0.3, 4);
-    let edge = vec![("min-total-edge-length".to_string(), 1.0)];
-    for (mesh, method, sweeps, boundary, criterion) in [
-        (&tris, Method::Optimal, 3, Boundary::Slide, vec![]),
-        (&tris, Method::Combined, 3, Boundary::Fixed, vec![]),
-        (&tris, Method::SmartLaplace, 2, Boundary::Fixed, vec![]),
-        (&tris, Method::Optimal, 2, Boundary::Fixed, edge),
-        (&quads, Method::Optimal, 3, Boundary::Slide, vec![]),
-        (&quads, Method::Laplace, 2, Boundary::Fixed, vec![]),
-        (&tets, Method::Optimal, 2, Boundary::Slide, vec![]),
+    for (mesh, method, sweeps, boundary) in [
+        (&tris, Method::Optimal, 3, Boundary::Slide),
+        (&tris, Method::Combined, 3, Boundary::Fixed),
+        (&tets, Method::Optimal, 2, Boundary::Slide),
     ] {
-        let opts = SmoothOptions { method, sweeps, tol: 0.0, boundary, criterion, ..Default::default() };
+        let opts = SmoothOptions { method, sweeps, tol: 0.0, boundary, ..Default::default() };
         let (_, rep) = same_for_every_thread_count(mesh, &opts);
         assert!(rep.sweeps.iter().all(|s| s.moved > 0), "{method:?}: a sweep moved nothing");
     }

@@ -28,8 +28,6 @@ pub use build::{BuildOptions, Diagnostics};
 pub use features::VertexKind;
 pub use validity::{cell_validity, Validity};
 
-use std::sync::Arc;
-
 /// Largest coordinate magnitude accepted: squared lengths and areas of such meshes stay
 /// finite in double precision (beyond it, a mesh is refused, never silently mismeasured).
 pub const MAX_COORD: f64 = 1e100;
@@ -204,19 +202,16 @@ impl CellKind {
 pub struct Mesh {
     pub(crate) dim: usize,
     pub(crate) coords: Vec<f64>,
-    // The topology never changes after [`Mesh::build`]: its arrays are shared by the clones
-    // of a mesh (a clone copies the coordinates and the flags; the threads of a sweep each
-    // move their own part of the vertices in a clone, [`crate::smooth`]).
-    pub(crate) kinds: Arc<[CellKind]>,
+    pub(crate) kinds: Vec<CellKind>,
     /// CSR offsets of cells into `nodes` (`n_cells + 1` entries).
-    pub(crate) cell_offsets: Arc<[usize]>,
-    pub(crate) nodes: Arc<[u32]>,
+    pub(crate) cell_offsets: Vec<usize>,
+    pub(crate) nodes: Vec<u32>,
     /// Vertex -> incident cells.
-    pub(crate) vc_offsets: Arc<[usize]>,
-    pub(crate) vc_cells: Arc<[u32]>,
+    pub(crate) vc_offsets: Vec<usize>,
+    pub(crate) vc_cells: Vec<u32>,
     /// Vertex -> edge-neighbour vertices.
-    pub(crate) vv_offsets: Arc<[usize]>,
-    pub(crate) vv_nbrs: Arc<[u32]>,
+    pub(crate) vv_offsets: Vec<usize>,
+    pub(crate) vv_nbrs: Vec<u32>,
     pub(crate) boundary: Vec<bool>,
     pub(crate) fixed: Vec<bool>,
     /// Cells that were not valid in the input (degenerate, inverted or duplicated): never
@@ -311,11 +306,6 @@ impl Mesh {
     /// Fixed flags of all vertices.
     pub fn fixed_flags(&self) -> &[bool] {
         &self.fixed
-    }
-    /// Whether `other` is a clone of this mesh, sharing its topology (its coordinates may
-    /// differ; its flags are the same, as no flag changes during a run).
-    pub(crate) fn shares_topology(&self, other: &Mesh) -> bool {
-        Arc::ptr_eq(&self.nodes, &other.nodes) && Arc::ptr_eq(&self.vc_cells, &other.vc_cells)
     }
     /// Marks vertex `v` fixed (held: it never moves, not even along a boundary feature).
     pub fn fix_vertex(&mut self, v: usize) {

@@ -282,8 +282,7 @@ fn run_coloured(
     }
     let only_below = opts.only_below;
     let d = mesh.dim();
-    // Each thread's counts (integers and a maximum, the same in any order).
-    let workers = ctx.workers(SweepStats::default);
+    let none = ctx.workers(|| ());
     // The rule reads a badness (lower is better).
     let badness = |w: f64| if m.higher_is_better() { -w } else { w };
     let mut rule = StopRule::new(opts.sweeps, opts.tol, badness(worst_before));
@@ -292,31 +291,27 @@ fn run_coloured(
         ctx.run_steps(
             mesh,
             &steps,
-            &mut (),
-            &workers,
-            |mesh, _, stats, v, _| {
-                let mv = if smart { smart_move(mesh, v, m, only_below) } else { Some(laplace_move(mesh, v)) };
-                let mv = mv?;
-                stats.visited += 1;
-                let (x, by) = mv?;
-                stats.moved += 1;
-                stats.max_move = stats.max_move.max(by);
-                Some(x)
+            &mut stats,
+            &none,
+            |mesh, _, _, v, _| {
+                if smart {
+                    smart_move(mesh, v, m, only_below)
+                } else {
+                    Some(laplace_move(mesh, v))
+                }
             },
-            |mesh, _, v, _, x| {
-                if let Some(x) = x {
+            |mesh, stats, v, _, mv| {
+                let Some(mv) = mv else { return Ok(()) };
+                stats.visited += 1;
+                if let Some((x, by)) = mv {
                     mesh.coords[v * d..v * d + d].copy_from_slice(&x[..d]);
+                    stats.moved += 1;
+                    stats.max_move = stats.max_move.max(by);
                 }
                 Ok(())
             },
             |_, _, _, _| {},
         )?;
-        for w in &workers {
-            let s = std::mem::take(&mut *super::lock(w));
-            stats.visited += s.visited;
-            stats.moved += s.moved;
-            stats.max_move = stats.max_move.max(s.max_move);
-        }
         ctx.reduce_stats(&mut stats)?;
         stats.worst = ctx.worst_measure(mesh, m)?;
         let (max_move, worst) = (stats.max_move, stats.worst);

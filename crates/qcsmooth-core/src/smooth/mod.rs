@@ -1,11 +1,10 @@
 //! Sweep drivers: Laplacian, smart Laplacian, optimal placement, combined.
 //!
 //! Every driver sweeps colour by colour ([`colour`]): no two vertices of one colour share a
-//! cell, so the moves of a colour step can be computed at once from the same positions, and
-//! each step sees the moves of the steps before it (Gauss–Seidel between colours). The
-//! threads ([`SmoothOptions::threads`], rayon) run any order that keeps these dependencies
-//! ([`Ctx::run_steps`]: each thread a range of vertex ids). Nothing depends on the number of
-//! threads, so the output is the same bit for bit for any number, 1 included.
+//! cell, so the moves of a colour step are computed in parallel from the same positions
+//! (rayon, [`SmoothOptions::threads`] threads) and then applied in a fixed order; each step
+//! sees the moves of the steps before it (Gauss–Seidel between colours). Nothing depends on
+//! the number of threads, so the output is the same bit for bit for any number, 1 included.
 //! The same steps run on a piece of a mesh ([`partition`]): a distributed run gives the
 //! single-process result. Each driver calls the progress callback after each sweep
 //! (returning `false` there stops the run with [`crate::Error::Interrupted`]) and stops after
@@ -113,7 +112,6 @@ pub mod partition;
 pub mod schedule;
 pub mod stop;
 
-use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
 use std::sync::Mutex;
 
 use rayon::prelude::*;
@@ -204,9 +202,9 @@ const PAR_MIN: usize = 8192;
 /// Pieces per thread of a parallel wave (at most; the threads take them as they go).
 const PIECES_PER_THREAD: usize = 64;
 
-/// The ranges of the threaded execution ([`Threaded`]) span at least this many times the
-/// mesh's bandwidth (small meshes get fewer ranges than threads).
-const RANGE_MIN_BANDS: usize = 4;
+/// Visited vertices per block of the parallel waves ([`waves`]): a pass that visits a
+/// fraction f of the vertices takes blocks of `WAVE_BLOCK / f` ids.
+const WAVE_BLOCK: usize = 2048;
 
 /// The largest difference between the ids of two vertices of one cell.
 fn bandwidth(mesh: &Mesh) -> usize {
@@ -221,18 +219,51 @@ fn bandwidth(mesh: &Mesh) -> usize {
         .unwrap_or(0)
 }
 
-/// The vertices that share a cell with each vertex, when they are more than its edge
-/// neighbours (meshes with quads: the opposite corner), built once per run.
-#[derive(Default)]
-struct CellNeighbours {
-    /// CSR (empty for simplicial meshes: [`Mesh::neighbors`]).
-    offsets: Vec<usize>,
-    nodes: Vec<u32>,
+/// A sweep's colour steps regrouped into waves of independent vertices that move through the
+/// mesh in vertex order, for threads: the vertices of step s in block b (ids
+/// `b·block..(b+1)·block`) go to wave `s·(span+1) + b`, where `span` is at least the largest
+/// difference between the blocks of two vertices of one cell (⌈[`bandwidth`] / block⌉ is).
+/// A vertex's earlier-step cell neighbours lie in blocks at most `span` before its own, so
+/// they are in earlier waves, and two vertices of one wave that share a cell would be of one
+/// step (one colour, impossible): the waves keep every dependency of the steps (the same
+/// result), while each touches only a window of about `(steps + 1)·(span + 1)` blocks of
+/// the mesh, which stays in the cache, where a colour step sweeps the whole mesh. Each
+/// vertex with its step's index; a wave's vertices by step, then id.
+fn waves(steps: &[Step], block: usize, span: usize, n_vertices: usize) -> Vec<Vec<(u32, u32)>> {
+    let w = span + 1;
+    let n_blocks = n_vertices.div_ceil(block).max(1);
+    let n_waves = steps.len().saturating_sub(1) * w + n_blocks;
+    let mut out: Vec<Vec<(u32, u32)>> = vec![Vec::new(); n_waves];
+    for (s, (_, vs)) in steps.iter().enumerate() {
+        for &v in vs {
+            out[s * w + v as usize / block].push((v, s as u32));
+        }
+    }
+    out.retain(|wave| !wave.is_empty());
+    out
 }
 
-impl CellNeighbours {
-    fn new(mesh: &Mesh) -> CellNeighbours {
-        let mut o = CellNeighbours::default();
+/// What the one-thread execution of [`Ctx::run_steps`] keeps from call to call: each
+/// vertex's step in the current call (`NONE` otherwise: all `NONE` between calls, each entry
+/// reset when its vertex is visited; one byte, so that the search's reads of its neighbours'
+/// entries stay in the cache), the vertices that share a cell with each vertex when they are
+/// more than its edge neighbours (meshes with quads: the opposite corner), and the
+/// depth-first stack.
+#[derive(Default)]
+struct SerialOrder {
+    step_of: Vec<u8>,
+    /// CSR of the cell neighbours (empty for simplicial meshes: [`Mesh::neighbors`]).
+    offsets: Vec<usize>,
+    nodes: Vec<u32>,
+    /// (vertex, its step, next neighbour to look at).
+    stack: Vec<(u32, u8, u32)>,
+}
+
+impl SerialOrder {
+    const NONE: u8 = u8::MAX;
+
+    fn new(mesh: &Mesh) -> SerialOrder {
+        let mut o = SerialOrder { step_of: vec![Self::NONE; mesh.n_vertices()], ..Default::default() };
         if mesh.kinds_present().contains(&crate::mesh::CellKind::Quad) {
             o.offsets.push(0);
             let mut mark = vec![u32::MAX; mesh.n_vertices()];
@@ -260,62 +291,19 @@ impl CellNeighbours {
             &self.nodes[self.offsets[v]..self.offsets[v + 1]]
         }
     }
-}
-
-/// The depth-first stack of [`SerialOrder::visit_range`]: (vertex, its step, next neighbour
-/// to look at).
-type Stack = Vec<(u32, u8, u32)>;
-
-/// The dependency order of [`Ctx::run_steps`] on one thread and within each thread's range:
-/// each vertex's step in the current call (`NONE` otherwise: all `NONE` between calls, each
-/// entry reset when its vertex is visited; one byte, so that the search's reads of its
-/// neighbours' entries stay in the cache). Atomics (relaxed: plain byte loads and stores) so
-/// that the threads of [`Threaded`] share the marks, each writing those of its own range only.
-struct SerialOrder {
-    step_of: Vec<AtomicU8>,
-}
-
-impl SerialOrder {
-    const NONE: u8 = u8::MAX;
-
-    fn new(n: usize) -> SerialOrder {
-        SerialOrder { step_of: (0..n).map(|_| AtomicU8::new(Self::NONE)).collect() }
-    }
-
-    #[inline]
-    fn get(&self, v: usize) -> u8 {
-        self.step_of[v].load(Relaxed)
-    }
-
-    #[inline]
-    fn set(&self, v: usize, s: u8) {
-        self.step_of[v].store(s, Relaxed)
-    }
-
-    /// Marks the vertices of `steps` (fewer than [`Self::NONE`] of them) with their step.
-    fn mark(&self, steps: &[Step]) {
-        for (s, (_, vs)) in steps.iter().enumerate() {
-            vs.iter().for_each(|&v| self.set(v as usize, s as u8));
-        }
-    }
-
-    /// Every entry back to `NONE` (after a failed call).
-    fn clear(&self) {
-        self.step_of.iter().for_each(|s| s.store(Self::NONE, Relaxed));
-    }
 
     /// Calls `visit(mesh, v, step)` for every vertex of `steps` in an order that keeps every
     /// dependency of the steps (a vertex after the vertices of earlier steps that share a
     /// cell with it, before those of later steps), as close to increasing vertex id as that
-    /// allows: [`Self::visit_range`] over every id. (Calls of [`Self::NONE`] steps or more,
-    /// which a colouring of that many colours would make, visit the steps one after the
-    /// other instead.)
+    /// allows: the vertices in id order, each preceded by those of its cell neighbours of
+    /// earlier steps not yet visited (depth first; the depth is at most the number of steps).
+    /// Each vertex is visited right after the scan of its neighbours, while they are in the
+    /// cache. (Calls of [`Self::NONE`] steps or more, which a colouring of that many colours
+    /// would make, visit the steps one after the other instead.)
     fn visit(
-        &self,
-        nb: &CellNeighbours,
+        &mut self,
         mesh: &mut Mesh,
         steps: &[Step],
-        stack: &mut Stack,
         mut visit: impl FnMut(&mut Mesh, usize, usize) -> Result<()>,
     ) -> Result<()> {
         if steps.len() >= Self::NONE as usize {
@@ -326,50 +314,49 @@ impl SerialOrder {
             }
             return Ok(());
         }
-        self.mark(steps);
-        let r = self.visit_range(nb, mesh, 0..self.step_of.len(), stack, &mut visit);
+        for (s, (_, vs)) in steps.iter().enumerate() {
+            for &v in vs {
+                self.step_of[v as usize] = s as u8;
+            }
+        }
+        let r = self.visit_marked(mesh, &mut visit);
         if r.is_err() {
             // Back to all `NONE` for the next call.
-            self.clear();
+            for (_, vs) in steps {
+                vs.iter().for_each(|&v| self.step_of[v as usize] = Self::NONE);
+            }
+            self.stack.clear();
         }
         r
     }
 
-    /// Visits the marked vertices reachable from the ids of `range`: the ids in increasing
-    /// order, each preceded by those of its marked cell neighbours of earlier steps not yet
-    /// visited (depth first; the depth is at most the number of steps), each reset to `NONE`
-    /// and visited right after the scan of its neighbours, while they are in the cache.
-    fn visit_range(
-        &self,
-        nb: &CellNeighbours,
+    fn visit_marked(
+        &mut self,
         mesh: &mut Mesh,
-        range: std::ops::Range<usize>,
-        stack: &mut Stack,
         visit: &mut impl FnMut(&mut Mesh, usize, usize) -> Result<()>,
     ) -> Result<()> {
-        stack.clear();
-        for v0 in range {
-            let s0 = self.get(v0);
+        for v0 in 0..self.step_of.len() {
+            let s0 = self.step_of[v0];
             if s0 == Self::NONE {
                 continue;
             }
-            stack.push((v0 as u32, s0, 0));
-            while let Some(&(v, sv, k)) = stack.last() {
+            self.stack.push((v0 as u32, s0, 0));
+            while let Some(&(v, sv, k)) = self.stack.last() {
                 // The first neighbour from the k-th on of an earlier step not yet visited
                 // (visited ones and those outside the call are `NONE`, never earlier).
-                let around = nb.around(mesh, v as usize);
+                let around = self.around(mesh, v as usize);
                 let mut k = k as usize;
-                while k < around.len() && self.get(around[k] as usize) >= sv {
+                while k < around.len() && self.step_of[around[k] as usize] >= sv {
                     k += 1;
                 }
                 if k < around.len() {
                     let u = around[k];
-                    let su = self.get(u as usize);
-                    stack.last_mut().expect("on the stack").2 = k as u32 + 1;
-                    stack.push((u, su, 0));
+                    let su = self.step_of[u as usize];
+                    self.stack.last_mut().expect("on the stack").2 = k as u32 + 1;
+                    self.stack.push((u, su, 0));
                 } else {
-                    stack.pop();
-                    self.set(v as usize, Self::NONE);
+                    self.stack.pop();
+                    self.step_of[v as usize] = Self::NONE;
                     visit(mesh, v as usize, sv as usize)?;
                 }
             }
@@ -378,222 +365,16 @@ impl SerialOrder {
     }
 }
 
-/// The threaded execution of [`Ctx::run_steps`] in one process: each thread runs the
-/// one-thread order ([`SerialOrder::visit_range`]) on a contiguous range of vertex ids, all at
-/// once, except the vertices near the ranges' borders, which go in a part before and a part
-/// after, step by step (each step's vertices computed in parallel, [`run_wave`]).
-///
-/// Two vertices of one cell differ by at most the bandwidth `bw`, so a cell that spans a
-/// border `m` has a vertex in `m..m + bw`: without those vertices (the seeds) the ranges share
-/// no cell. A seed of a step below a threshold `h` goes *before* with every vertex of an
-/// earlier step that shares a cell with a vertex before (the closure, whose steps stay below
-/// `h`); the others go *after* with every vertex of a later step that shares a cell with a
-/// vertex after (steps at least `h`). Then a vertex in a range has every earlier-step cell
-/// neighbour before or in its range and every later-step one in its range or after, and
-/// within its range the order keeps the dependencies: the result of the colour steps.
-///
-/// The threads but the first move their ranges in their own copies of the mesh (a copy
-/// shares the topology: only the coordinates of its range, and of one bandwidth around, are
-/// brought up to date before the ranges run, and its range's copied back after), so that
-/// every thread writes only its own coordinates.
-#[derive(Default)]
-struct Threaded {
-    copies: Vec<Mesh>,
-    stacks: Vec<Stack>,
-    /// The ranges' borders (0 first, n last).
-    bounds: Vec<usize>,
-    /// (step, vertex) of the parts before and after the ranges.
-    before: Vec<(u8, u32)>,
-    after: Vec<(u8, u32)>,
-    /// A wave of [`run_wave`].
-    wave: Vec<(u32, u32)>,
-}
-
-impl Threaded {
-    /// Runs `steps` (fewer than [`SerialOrder::NONE`]) as described on [`Threaded`], on the
-    /// threads of `pool` (one range per worker at most).
-    #[allow(clippy::too_many_arguments)]
-    fn run<S, W, T>(
-        &mut self,
-        pool: &rayon::ThreadPool,
-        nb: &CellNeighbours,
-        order: &SerialOrder,
-        bw: usize,
-        mesh: &mut Mesh,
-        steps: &[Step],
-        state: &S,
-        workers: &[Mutex<W>],
-        compute: &(impl Fn(&Mesh, &S, &mut W, usize, usize) -> T + Sync + Send),
-        apply: &(impl Fn(&mut Mesh, &S, usize, usize, T) -> Result<()> + Sync + Send),
-    ) -> Result<()>
-    where
-        S: Sync,
-        W: Send,
-        T: Send,
-    {
-        let n = mesh.n_vertices();
-        let n_in: usize = steps.iter().map(|(_, vs)| vs.len()).sum();
-        let k = workers.len().min(n / (RANGE_MIN_BANDS * (bw + 1))).min(n_in);
-        let mut results = Vec::new();
-        if k <= 1 {
-            // Too small for ranges: the steps one after the other.
-            return pool.install(|| {
-                for (s, (_, vs)) in steps.iter().enumerate() {
-                    self.wave.clear();
-                    self.wave.extend(vs.iter().map(|&v| (v, s as u32)));
-                    run_wave(mesh, state, workers, &self.wave, compute, apply, &mut results)?;
-                }
-                Ok(())
-            });
-        }
-        order.mark(steps);
-        // Borders: about n_in / k of the call's vertices per range.
-        self.bounds.clear();
-        self.bounds.push(0);
-        let mut seen = 0;
-        for v in 0..n {
-            if order.get(v) != SerialOrder::NONE {
-                seen += 1;
-                while self.bounds.len() < k && seen * k >= self.bounds.len() * n_in {
-                    self.bounds.push(v + 1);
-                }
-            }
-        }
-        while self.bounds.len() <= k {
-            self.bounds.push(n);
-        }
-        *self.bounds.last_mut().expect("borders") = n;
-        // The seeds, then the closures (each vertex leaves the ranges' marks as it joins).
-        let h = (steps.len() / 2) as u8;
-        self.before.clear();
-        self.after.clear();
-        for &m in &self.bounds[1..k] {
-            for v in m..(m + bw).min(n) {
-                let s = order.get(v);
-                if s != SerialOrder::NONE {
-                    order.set(v, SerialOrder::NONE);
-                    if s < h {
-                        self.before.push((s, v as u32))
-                    } else {
-                        self.after.push((s, v as u32))
-                    }
-                }
-            }
-        }
-        let mut i = 0;
-        while i < self.before.len() {
-            let (sx, x) = self.before[i];
-            i += 1;
-            for &u in nb.around(mesh, x as usize) {
-                let su = order.get(u as usize);
-                if su < sx {
-                    order.set(u as usize, SerialOrder::NONE);
-                    self.before.push((su, u));
-                }
-            }
-        }
-        let mut i = 0;
-        while i < self.after.len() {
-            let (sx, x) = self.after[i];
-            i += 1;
-            for &u in nb.around(mesh, x as usize) {
-                let su = order.get(u as usize);
-                if su > sx && su != SerialOrder::NONE {
-                    order.set(u as usize, SerialOrder::NONE);
-                    self.after.push((su, u));
-                }
-            }
-        }
-        let r = self.run_parts(pool, nb, order, bw, k, mesh, state, workers, compute, apply);
-        if r.is_err() {
-            order.clear();
-        }
-        r
-    }
-
-    /// The part before, the ranges, the part after (see [`Threaded::run`]).
-    #[allow(clippy::too_many_arguments)]
-    fn run_parts<S, W, T>(
-        &mut self,
-        pool: &rayon::ThreadPool,
-        nb: &CellNeighbours,
-        order: &SerialOrder,
-        bw: usize,
-        k: usize,
-        mesh: &mut Mesh,
-        state: &S,
-        workers: &[Mutex<W>],
-        compute: &(impl Fn(&Mesh, &S, &mut W, usize, usize) -> T + Sync + Send),
-        apply: &(impl Fn(&mut Mesh, &S, usize, usize, T) -> Result<()> + Sync + Send),
-    ) -> Result<()>
-    where
-        S: Sync,
-        W: Send,
-        T: Send,
-    {
-        let mut results = Vec::new();
-        let mut by_step = |part: &mut Vec<(u8, u32)>, wave: &mut Vec<(u32, u32)>, mesh: &mut Mesh| {
-            part.sort_unstable();
-            pool.install(|| {
-                for group in part.chunk_by(|a, b| a.0 == b.0) {
-                    wave.clear();
-                    wave.extend(group.iter().map(|&(s, v)| (v, s as u32)));
-                    run_wave(mesh, state, workers, wave, compute, apply, &mut results)?;
-                }
-                Ok(())
-            })
-        };
-        by_step(&mut self.before, &mut self.wave, mesh)?;
-        // The copies: the same topology, the current coordinates of each range and one
-        // bandwidth around it.
-        let (n, d) = (mesh.n_vertices(), mesh.dim());
-        self.copies.retain(|c| c.shares_topology(mesh));
-        while self.copies.len() < k - 1 {
-            self.copies.push(mesh.clone());
-        }
-        let bounds = &self.bounds;
-        for (j, c) in self.copies[..k - 1].iter_mut().enumerate() {
-            let (lo, hi) = (bounds[j + 1].saturating_sub(bw), (bounds[j + 2] + bw).min(n));
-            c.coords[lo * d..hi * d].copy_from_slice(&mesh.coords[lo * d..hi * d]);
-        }
-        self.stacks.resize_with(k, Vec::new);
-        let mut targets: Vec<&mut Mesh> = Vec::with_capacity(k);
-        targets.push(&mut *mesh);
-        targets.extend(self.copies[..k - 1].iter_mut());
-        let done: Vec<Result<()>> = pool.install(|| {
-            targets
-                .into_par_iter()
-                .zip(self.stacks.par_iter_mut())
-                .enumerate()
-                .with_max_len(1)
-                .map(|(j, (m, stack))| {
-                    let mut w = lock(&workers[j]);
-                    order.visit_range(nb, m, bounds[j]..bounds[j + 1], stack, &mut |m, v, s| {
-                        let what = compute(m, state, &mut w, v, s);
-                        apply(m, state, v, s, what)
-                    })
-                })
-                .collect()
-        });
-        done.into_iter().collect::<Result<Vec<()>>>()?;
-        for (j, c) in self.copies[..k - 1].iter().enumerate() {
-            let (lo, hi) = (bounds[j + 1], bounds[j + 2]);
-            mesh.coords[lo * d..hi * d].copy_from_slice(&c.coords[lo * d..hi * d]);
-        }
-        by_step(&mut self.after, &mut self.wave, mesh)
-    }
-}
-
 /// One wave of independent vertices (no two share a cell; each with its step): computed in
 /// parallel from the same state on the current thread pool (in place on one thread), then
 /// applied in order. `results` is a buffer kept from wave to wave.
 fn run_wave<S, W, T>(
     mesh: &mut Mesh,
-    state: &S,
+    state: &mut S,
     workers: &[Mutex<W>],
     wave: &[(u32, u32)],
     compute: &(impl Fn(&Mesh, &S, &mut W, usize, usize) -> T + Sync + Send),
-    apply: &(impl Fn(&mut Mesh, &S, usize, usize, T) -> Result<()> + Sync + Send),
+    apply: &mut impl FnMut(&mut Mesh, &mut S, usize, usize, T) -> Result<()>,
     results: &mut Vec<T>,
 ) -> Result<()>
 where
@@ -631,13 +412,8 @@ pub(crate) struct Ctx<'a> {
     pool: Option<rayon::ThreadPool>,
     /// [`bandwidth`] of the mesh, once needed.
     bandwidth: Option<usize>,
-    /// The cell neighbours and the dependency order's marks, once needed.
-    around: Option<CellNeighbours>,
-    order: Option<SerialOrder>,
-    /// The one-thread execution's stack.
-    stack: Stack,
-    /// The threaded execution's buffers.
-    threaded: Threaded,
+    /// The one-thread execution's buffers, once needed.
+    serial: Option<SerialOrder>,
     /// Whether the global ids increase with the local ones, once needed.
     ids_increasing: Option<bool>,
     /// The selection buffer of [`Ctx::sweep_steps`], kept from call to call.
@@ -681,10 +457,7 @@ impl<'a> Ctx<'a> {
             coll,
             pool: thread_pool(threads)?,
             bandwidth: None,
-            around: None,
-            order: None,
-            stack: Vec::new(),
-            threaded: Threaded::default(),
+            serial: None,
             ids_increasing: None,
             worse: Vec::new(),
         })
@@ -701,12 +474,12 @@ impl<'a> Ctx<'a> {
     /// vertex sees the applied moves of the vertices of earlier steps that share a cell with
     /// it, and none of later steps.
     ///
-    /// `compute` runs on any thread, at once with vertices that share no cell with v: it
+    /// `compute` runs on any thread, at once with the vertices of its batch (see below): it
     /// reads the mesh and the state of v's star, and it may write v's own entries of `state`
-    /// (or the worker's) through atomics (those of v and of the cells of v's star), which no
-    /// vertex running at once reads; later vertices see them. `apply` writes v's coordinates
-    /// (nothing else: it may run on a thread's copy of the mesh, whose coordinates are copied
-    /// back afterwards); everything else, counts included, is done in `compute`.
+    /// through atomics (those of v and of the cells of v's star), which no other vertex of
+    /// its batch reads (two vertices of a batch share no cell); later batches see them. The
+    /// drivers do everything there but the move of the coordinates, which `apply` makes
+    /// (after the batch, in order, on one thread).
     ///
     /// Three executions, the same result bit for bit. A vertex's outcome depends only on the
     /// states of the vertices that share a cell with it, and in each of them those of earlier
@@ -715,8 +488,9 @@ impl<'a> Ctx<'a> {
     ///   parallel and then applied in order; after each step the copies of vertices owned
     ///   elsewhere are updated ([`Ctx::exchange_positions`]) and handed to
     ///   `after_exchange(mesh, state, step, changed)`;
-    /// - threads of one process: each thread the one-thread order on a range of vertex ids,
-    ///   the vertices near the ranges' borders before and after ([`Threaded`]);
+    /// - threads of one process: the same for the waves of [`waves`], which sweep the mesh in
+    ///   vertex order (a colour step would visit the whole mesh once per colour, out of the
+    ///   cache);
     /// - one thread: the vertices in the order of [`SerialOrder::visit`], each applied as soon as
     ///   computed.
     #[allow(clippy::too_many_arguments)]
@@ -727,7 +501,7 @@ impl<'a> Ctx<'a> {
         state: &mut S,
         workers: &[Mutex<W>],
         compute: impl Fn(&Mesh, &S, &mut W, usize, usize) -> T + Sync + Send,
-        apply: impl Fn(&mut Mesh, &S, usize, usize, T) -> Result<()> + Sync + Send,
+        mut apply: impl FnMut(&mut Mesh, &mut S, usize, usize, T) -> Result<()> + Send,
         mut after_exchange: impl FnMut(&Mesh, &mut S, usize, &[u32]),
     ) -> Result<()>
     where
@@ -735,34 +509,40 @@ impl<'a> Ctx<'a> {
         W: Send,
         T: Send,
     {
-        if self.coll.is_single() && steps.len() < SerialOrder::NONE as usize {
-            let nb = self.around.get_or_insert_with(|| CellNeighbours::new(mesh));
-            let order = self.order.get_or_insert_with(|| SerialOrder::new(mesh.n_vertices()));
-            let state = &*state;
-            return match &self.pool {
-                None => {
-                    let mut w = lock(&workers[0]);
-                    order.visit(nb, mesh, steps, &mut self.stack, |mesh, v, step| {
-                        let what = compute(mesh, state, &mut w, v, step);
-                        apply(mesh, state, v, step, what)
-                    })
+        if self.pool.is_none() && self.coll.is_single() {
+            let mut w = lock(&workers[0]);
+            let order = self.serial.get_or_insert_with(|| SerialOrder::new(mesh));
+            return order.visit(mesh, steps, |mesh, v, step| {
+                let what = compute(mesh, state, &mut w, v, step);
+                apply(mesh, state, v, step, what)
+            });
+        }
+        if self.coll.is_single() {
+            // Threads of one process: waves of independent vertices that sweep the mesh in
+            // vertex order (see [`waves`]), the whole sweep on the pool's threads (one of
+            // them applies each wave's moves while the others wait for the next).
+            let bw = *self.bandwidth.get_or_insert_with(|| bandwidth(mesh));
+            let n_in: usize = steps.iter().map(|(_, vs)| vs.len()).sum();
+            let block = WAVE_BLOCK * (mesh.n_vertices() / n_in.max(1)).max(1);
+            let span = bw.div_ceil(block);
+            let ws = waves(steps, block, span, mesh.n_vertices());
+            let pool = self.pool.as_ref().expect("threads without a pool");
+            return pool.install(|| {
+                let mut results = Vec::new();
+                for wave in &ws {
+                    run_wave(mesh, state, workers, wave, &compute, &mut apply, &mut results)?;
                 }
-                Some(pool) => {
-                    let bw = *self.bandwidth.get_or_insert_with(|| bandwidth(mesh));
-                    self.threaded.run(pool, nb, order, bw, mesh, steps, state, workers, &compute, &apply)
-                }
-            };
+                Ok(())
+            });
         }
         let mut changed = Vec::new();
-        let mut results = Vec::new();
         for (step, (colour, verts)) in steps.iter().enumerate() {
             let batch: Vec<(u32, u32)> = verts.iter().map(|&v| (v, step as u32)).collect();
-            let st = &*state;
+            let mut results = Vec::new();
             match &self.pool {
-                Some(pool) => {
-                    pool.install(|| run_wave(mesh, st, workers, &batch, &compute, &apply, &mut results))?
-                }
-                None => run_wave(mesh, st, workers, &batch, &compute, &apply, &mut results)?,
+                Some(pool) => pool
+                    .install(|| run_wave(mesh, state, workers, &batch, &compute, &mut apply, &mut results))?,
+                None => run_wave(mesh, state, workers, &batch, &compute, &mut apply, &mut results)?,
             }
             self.exchange_positions(mesh, *colour, &mut changed)?;
             after_exchange(mesh, state, step, &changed);
@@ -1067,7 +847,6 @@ mod tests {
     use crate::mesh::generate::{perturb, perturbed_cube, perturbed_square, square_mixed, square_quads};
     use crate::mesh::{BuildOptions, CellKind};
     use proptest::prelude::*;
-    use std::sync::atomic::{AtomicUsize, Ordering::SeqCst};
 
     fn mesh_of(kind: usize) -> Mesh {
         match kind {
@@ -1091,32 +870,6 @@ mod tests {
                 m
             }
             _ => perturbed_cube(300, 0.2, 3),
-        }
-    }
-
-    /// Meshes of each kind large enough for several threads' ranges.
-    fn big_mesh_of(kind: usize) -> Mesh {
-        match kind {
-            0 => perturbed_square(3000, 0.2, 5),
-            1 | 2 => {
-                let mut m = if kind == 1 {
-                    let (c, q) = square_quads(40, 40);
-                    Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default()).unwrap().0
-                } else {
-                    let (c, t, q) = square_mixed(40, 40);
-                    Mesh::build(
-                        2,
-                        c,
-                        &[(CellKind::Triangle, &t), (CellKind::Quad, &q)],
-                        &BuildOptions::default(),
-                    )
-                    .unwrap()
-                    .0
-                };
-                perturb(&mut m, 0.2, 5);
-                m
-            }
-            _ => perturbed_cube(4000, 0.2, 5),
         }
     }
 
@@ -1215,16 +968,16 @@ mod tests {
         vs.sort_by_key(|&v| colour::colour_key(v as u64));
         let steps: Vec<Step> = vs.into_iter().map(|v| (0, vec![v])).collect();
         assert!(steps.len() >= SerialOrder::NONE as usize, "{} steps", steps.len());
-        let (order, nb) = (SerialOrder::new(mesh.n_vertices()), CellNeighbours::new(&mesh));
+        let mut order = SerialOrder::new(&mesh);
         let mut seen = Vec::new();
         order
-            .visit(&nb, &mut mesh, &steps, &mut Vec::new(), |_, v, s| {
+            .visit(&mut mesh, &steps, |_, v, s| {
                 seen.push((v, s));
                 Ok(())
             })
             .unwrap();
         keeps_dependencies(&mesh, &steps, &seen).unwrap();
-        assert!((0..mesh.n_vertices()).all(|v| order.get(v) == SerialOrder::NONE));
+        assert!(order.step_of.iter().all(|&s| s == SerialOrder::NONE));
     }
 
     /// The cuts of one process's sweep steps found from the badness alone (ties by id) give
@@ -1282,13 +1035,12 @@ mod tests {
         #[test]
         fn serial_order_keeps_the_dependencies_of_the_steps(kind in 0usize..4, seed in any::<u64>()) {
             let mut mesh = mesh_of(kind);
-            let (order, nb) = (SerialOrder::new(mesh.n_vertices()), CellNeighbours::new(&mesh));
-            let mut stack = Vec::new();
+            let mut order = SerialOrder::new(&mesh);
             for round in 0..3u64 {
                 let steps = random_steps(&mesh, seed.wrapping_add(round));
                 let mut seen = Vec::new();
                 let fail_at = (round == 1).then(|| steps.iter().map(|(_, vs)| vs.len()).sum::<usize>() / 2);
-                let r = order.visit(&nb, &mut mesh, &steps, &mut stack, |_, v, s| {
+                let r = order.visit(&mut mesh, &steps, |_, v, s| {
                     if Some(seen.len()) == fail_at {
                         return Err(Error::Interrupted);
                     }
@@ -1296,124 +1048,11 @@ mod tests {
                     Ok(())
                 });
                 prop_assert_eq!(r.is_err(), fail_at.is_some());
-                prop_assert!((0..mesh.n_vertices()).all(|v| order.get(v) == SerialOrder::NONE));
+                prop_assert!(order.step_of.iter().all(|&s| s == SerialOrder::NONE));
                 if fail_at.is_none() {
                     let ok = keeps_dependencies(&mesh, &steps, &seen);
                     prop_assert!(ok.is_ok(), "{}", ok.unwrap_err());
                 }
-            }
-        }
-
-        /// The threaded execution (the threads' ranges, the parts before and after them) runs
-        /// every vertex once with its step, each after the moves of its earlier-step cell
-        /// neighbours were applied and before any of its later-step ones was computed (tickets
-        /// of one counter), on the threads' own copies of the mesh (more than one mesh seen);
-        /// and it moves the vertices where the one-thread order does, bit for bit (each move
-        /// reads its cell neighbours' positions), call after call on the same buffers.
-        #[test]
-        fn threaded_ranges_keep_the_dependencies_of_the_steps(
-            kind in 0usize..4, seed in any::<u64>(), threads in 2usize..5,
-        ) {
-            let mut mesh = big_mesh_of(kind);
-            let mut serial = mesh.clone();
-            let n = mesh.n_vertices();
-            let nb = CellNeighbours::new(&mesh);
-            let order = SerialOrder::new(n);
-            let bw = bandwidth(&mesh);
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let workers: Vec<Mutex<()>> = (0..threads).map(|_| Mutex::new(())).collect();
-            let mut threaded = Threaded::default();
-            struct Tickets {
-                clock: AtomicUsize,
-                start: Vec<AtomicUsize>,
-                end: Vec<AtomicUsize>,
-                step: Vec<AtomicUsize>,
-                meshes: Mutex<Vec<usize>>,
-            }
-            let d = mesh.dim();
-            // Half-way to the mean of the cell neighbours.
-            let step_to = |m: &Mesh, v: usize| -> Vec<f64> {
-                let around = nb.around(m, v);
-                (0..d)
-                    .map(|i| {
-                        let mean = around.iter().map(|&u| m.coords()[u as usize * d + i]).sum::<f64>()
-                            / around.len() as f64;
-                        0.5 * m.coords()[v * d + i] + 0.5 * mean
-                    })
-                    .collect()
-            };
-            for round in 0..2u64 {
-                let steps = random_steps(&mesh, seed.wrapping_add(round));
-                let t = Tickets {
-                    clock: AtomicUsize::new(1),
-                    start: (0..n).map(|_| AtomicUsize::new(0)).collect(),
-                    end: (0..n).map(|_| AtomicUsize::new(0)).collect(),
-                    step: (0..n).map(|_| AtomicUsize::new(usize::MAX)).collect(),
-                    meshes: Mutex::new(Vec::new()),
-                };
-                threaded
-                    .run(
-                        &pool,
-                        &nb,
-                        &order,
-                        bw,
-                        &mut mesh,
-                        &steps,
-                        &t,
-                        &workers,
-                        &|m: &Mesh, t: &Tickets, _: &mut (), v: usize, s: usize| {
-                            prop_assert_eq!(t.start[v].swap(t.clock.fetch_add(1, SeqCst), SeqCst), 0);
-                            t.step[v].store(s, SeqCst);
-                            let at = m as *const Mesh as usize;
-                            let mut ms = t.meshes.lock().unwrap();
-                            if !ms.contains(&at) {
-                                ms.push(at);
-                            }
-                            Ok(step_to(m, v))
-                        },
-                        &|m: &mut Mesh, t: &Tickets, v: usize, _: usize, x: std::result::Result<Vec<f64>, TestCaseError>| {
-                            let x = x.map_err(|e| Error::InvalidOption(e.to_string()))?;
-                            m.coords_mut()[v * d..v * d + d].copy_from_slice(&x);
-                            t.end[v].store(t.clock.fetch_add(1, SeqCst), SeqCst);
-                            Ok(())
-                        },
-                    )
-                    .unwrap();
-                prop_assert!((0..n).all(|v| order.get(v) == SerialOrder::NONE));
-                let mut step = vec![usize::MAX; n];
-                for (s, (_, vs)) in steps.iter().enumerate() {
-                    vs.iter().for_each(|&v| step[v as usize] = s);
-                }
-                for v in 0..n {
-                    prop_assert_eq!(t.step[v].load(SeqCst), step[v], "vertex {}", v);
-                    prop_assert_eq!(t.start[v].load(SeqCst) == 0, step[v] == usize::MAX);
-                }
-                for c in 0..mesh.n_cells() {
-                    for &a in mesh.cell(c) {
-                        for &b in mesh.cell(c) {
-                            let (a, b) = (a as usize, b as usize);
-                            if step[a] != usize::MAX && step[b] != usize::MAX && step[a] < step[b] {
-                                prop_assert!(
-                                    t.end[a].load(SeqCst) < t.start[b].load(SeqCst),
-                                    "cell {}: vertex {} (step {}) not applied before {} (step {})",
-                                    c, a, step[a], b, step[b]
-                                );
-                            }
-                        }
-                    }
-                }
-                if kind == 0 {
-                    prop_assert!(t.meshes.lock().unwrap().len() > 1, "one mesh only");
-                }
-                order
-                    .visit(&nb, &mut serial, &steps, &mut Vec::new(), |m, v, _| {
-                        let x = step_to(m, v);
-                        m.coords_mut()[v * d..v * d + d].copy_from_slice(&x);
-                        Ok(())
-                    })
-                    .unwrap();
-                let same = mesh.coords().iter().zip(serial.coords()).all(|(a, b)| a.to_bits() == b.to_bits());
-                prop_assert!(same, "round {}: other positions than the one-thread order's", round);
             }
         }
     }

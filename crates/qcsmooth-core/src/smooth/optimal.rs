@@ -511,56 +511,43 @@ fn total_edge_length_run(
         .map(|v| v as u32)
         .collect();
     let steps = ctx.colour_steps(&free)?;
-    // Each thread's counts (integers and a maximum, the same in any order) and the vertices
-    // on the margin.
-    let workers = ctx.workers(|| (SweepStats::default(), 0u64, Vec::<u32>::new()));
+    let none = ctx.workers(|| ());
     let mut margin = vec![false; mesh.n_vertices()];
     let dim = mesh.dim();
     if !steps.is_empty() {
         for k in 1..=opts.sweeps {
             let mut stats = SweepStats { sweep: k, ..Default::default() };
+            let mut approximate = 0u64;
+            let mut state = (stats, approximate, margin);
             ctx.run_steps(
                 mesh,
                 &steps,
-                &mut (),
-                &workers,
-                |mesh, _, (stats, approximate, margin), v, _| {
-                    let p = place_weber_vertex(mesh, v, spec)?;
+                &mut state,
+                &none,
+                |mesh, _, _, v, _| place_weber_vertex(mesh, v, spec),
+                |mesh, (stats, approximate, margin), v, _, p| {
+                    let p = p?;
                     stats.visited += 1;
                     if !p.verified {
                         *approximate += 1;
                     }
-                    if !p.moved {
-                        return Ok(None);
-                    }
-                    let h = mesh.mean_edge_length(v);
-                    let here = &mesh.coords()[v * dim..v * dim + dim];
-                    let moved_by =
-                        p.x.iter().zip(here).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt() / h;
-                    stats.moved += 1;
-                    stats.max_move = stats.max_move.max(moved_by);
-                    if !p.active.is_empty() {
-                        margin.push(v as u32);
-                    }
-                    Ok(Some(p.x))
-                },
-                |mesh, _, v, _, x: Result<Option<_>>| {
-                    if let Some(x) = x? {
-                        mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&x);
+                    if p.moved {
+                        let h = mesh.mean_edge_length(v);
+                        let here = &mesh.coords()[v * dim..v * dim + dim];
+                        let moved_by =
+                            p.x.iter().zip(here).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt() / h;
+                        mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&p.x);
+                        stats.moved += 1;
+                        stats.max_move = stats.max_move.max(moved_by);
+                        if !p.active.is_empty() {
+                            margin[v] = true;
+                        }
                     }
                     Ok(())
                 },
                 |_, _, _, _| {},
             )?;
-            let mut approximate = 0u64;
-            for w in &workers {
-                let (s, a, m) = &mut *super::lock(w);
-                stats.visited += std::mem::take(&mut s.visited);
-                stats.moved += std::mem::take(&mut s.moved);
-                stats.max_move = stats.max_move.max(std::mem::take(&mut s.max_move));
-                approximate += std::mem::take(a);
-                m.drain(..).for_each(|v| margin[v as usize] = true);
-            }
+            (stats, approximate, margin) = state;
             ctx.reduce_stats(&mut stats)?;
             report.approximate += ctx.sum(approximate)? as usize;
             stats.worst = rel(total(mesh, ctx)?);
@@ -892,7 +879,7 @@ fn run(
                     }
                     Ok(Some(p.x))
                 };
-            let apply = |mesh: &mut Mesh, _: &SweepState, v: usize, _: usize, moved: Result<Moved>| {
+            let apply = |mesh: &mut Mesh, _: &mut SweepState, v: usize, _: usize, moved: Result<Moved>| {
                 if let Some(x) = moved? {
                     let dim = mesh.dim();
                     mesh.coords_mut()[v * dim..v * dim + dim].copy_from_slice(&x[..dim]);
