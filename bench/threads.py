@@ -131,8 +131,12 @@ def section(quick: bool = False, repeats: int = 3, baseline_rev: str | None = No
         if old is not None:
             configs.insert(0, ("serial (before colouring)", old, 1))
         res: dict[str, list[dict]] = {name: [] for name, _, _ in configs}
-        for _ in range(a.repeats):
-            for name, exe, t in configs:
+        for rep in range(a.repeats):
+            # The order rotates from repeat to repeat (and runs backwards on odd ones), so that
+            # no configuration always runs first or last: the machine's speed drifts over a
+            # rotation, which would otherwise bias the ratios by position.
+            order = configs[rep % len(configs):] + configs[:rep % len(configs)]
+            for name, exe, t in (order if rep % 2 == 0 else order[::-1]):
                 res[name].append(run(exe, t, "optimal", kind, str(n), str(sweeps), wait_idle=wait_idle))
         med = {name: statistics.median(r["median_s"] for r in rs) for name, rs in res.items()}
         for name, _, _ in configs:
@@ -153,7 +157,7 @@ def section(quick: bool = False, repeats: int = 3, baseline_rev: str | None = No
         "",
         "One optimal smoothing run (`min-angle` on triangles, `min-mean-ratio` on tetrahedra; the perturbed "
         "unit square and cube of the sweep benchmark) per configuration, each repeated "
-        f"{a.repeats} times in turn; `median sweep` is the median over the repeats of each run's median "
+        f"{a.repeats} times in turn (the order rotated and reversed from repeat to repeat); `median sweep` is the median over the repeats of each run's median "
         "later sweep. `speed-up` is relative to the coloured sweeps on one thread in the same run (of "
         "the same build for the earlier coloured build's rows); "
         "`worst` is the mesh's worst value after the run (the minimum angle in degrees on triangles, the "
