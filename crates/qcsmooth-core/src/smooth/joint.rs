@@ -471,7 +471,15 @@ fn joint_on(
         return Ok(None);
     }
     let dim = mesh.dim();
-    let mut prob = Cluster { spec, cl, dim, pieces: Vec::new(), values: Vec::new(), grads: Vec::new() };
+    let mut prob = Cluster {
+        spec,
+        cl,
+        dim,
+        pieces: Vec::new(),
+        at_values: Vec::new(),
+        values: Vec::new(),
+        grads: Vec::new(),
+    };
     let mut x = cl.x0.clone();
     let mut best: Option<(Vec<f64>, f64)> = None;
     for &s in &STAGES {
@@ -511,8 +519,10 @@ struct Cluster<'a> {
     spec: &'a Spec,
     cl: &'a ClusterData,
     dim: usize,
-    /// Scratch: one cell's pieces.
+    /// Scratch: one cell's pieces, and every owned cell's at its values' place (what the
+    /// gradient pass reads).
     pieces: Vec<Piece>,
+    at_values: Vec<Piece>,
     /// The assembled layouts: every piece's value, and its weighted gradient with respect to
     /// each node of its cell (D entries per node).
     values: Vec<f64>,
@@ -565,12 +575,15 @@ impl Cluster<'_> {
         let n_values = cells.last().map_or(0, |c| c.value_at + c.n_pieces);
         self.values.clear();
         self.values.resize(n_values, 0.0);
+        self.at_values.clear();
+        self.at_values.resize(n_values, Piece { value: 0.0, corner: None });
         for cell in cells {
             let Some(c) = cell.owned_here else { continue };
             self.pieces.clear();
             let at = &mut self.values[cell.value_at..cell.value_at + cell.n_pieces];
             if cell_pieces(mesh, c, self.spec, &mut self.pieces) {
                 at.iter_mut().zip(&self.pieces).for_each(|(v, p)| *v = p.value);
+                self.at_values[cell.value_at..cell.value_at + cell.n_pieces].copy_from_slice(&self.pieces);
             } else {
                 at.fill(f64::INFINITY);
             }
@@ -590,12 +603,10 @@ impl Cluster<'_> {
         self.grads.resize(n_grads, 0.0);
         for cell in cells {
             let Some(c) = cell.owned_here else { continue };
-            self.pieces.clear();
-            cell_pieces(mesh, c, self.spec, &mut self.pieces);
             let mut nodes = [0u32; 8];
             let nn = mesh.cell(c).len().min(8);
             nodes[..nn].copy_from_slice(&mesh.cell(c)[..nn]);
-            for (j, p) in self.pieces.iter().enumerate() {
+            for (j, p) in self.at_values[cell.value_at..cell.value_at + cell.n_pieces].iter().enumerate() {
                 let w = (s * (self.values[cell.value_at + j] - m)).exp() / sum;
                 if w < 1e-300 {
                     continue;
@@ -1118,6 +1129,7 @@ mod tests {
                 cl: &cl,
                 dim: 2,
                 pieces: Vec::new(),
+                at_values: Vec::new(),
                 values: Vec::new(),
                 grads: Vec::new(),
             };

@@ -180,25 +180,48 @@ pub struct FracForm {
     pub area2: Affine,
 }
 
+/// A fractional form without norm terms, expanded: N = s |x|² + p · x + c, D = g · x + e.
+#[derive(Clone, Copy, Debug)]
+pub struct Expanded {
+    /// See the type docs.
+    pub s: f64,
+    /// See the type docs.
+    pub p: [f64; 2],
+    /// See the type docs.
+    pub c: f64,
+    /// See the type docs.
+    pub g: [f64; 2],
+    /// See the type docs.
+    pub e: f64,
+}
+
 impl FracForm {
-    /// The form as a circle family with guard halfspace `guard` and no pivot (`None` when it
-    /// has a norm term or a negative quadratic one): see [`PlanarPiece::circle_with_keys`].
+    /// N and D expanded (`None` when N has a norm term).
     #[inline]
-    pub fn circle(&self, guard: usize) -> Option<CircleFamily> {
-        if self.norms.iter().any(|n| n.0 != 0.0) || !(self.quad.0 >= 0.0) {
+    pub fn expanded(&self) -> Option<Expanded> {
+        if self.norms.iter().any(|n| n.0 != 0.0) {
             return None;
         }
         // s |x − m|² + lin = s |x|² + (lin.g − 2 s m) · x + (s |m|² + lin.c).
         let (s, m) = self.quad;
-        Some(CircleFamily {
+        Some(Expanded {
             s,
             p: [self.lin.g[0] - 2.0 * s * m[0], self.lin.g[1] - 2.0 * s * m[1]],
             c: s * dot2(m, m) + self.lin.c,
             g: self.den.g,
             e: self.den.c,
-            guard: u32::try_from(guard).ok()?,
-            pivot: 0,
         })
+    }
+
+    /// The form as a circle family with guard halfspace `guard` and no pivot (`None` when it
+    /// has a norm term or a negative quadratic one): see [`PlanarPiece::circle_with_keys`].
+    #[inline]
+    pub fn circle(&self, guard: usize) -> Option<CircleFamily> {
+        if !(self.quad.0 >= 0.0) {
+            return None;
+        }
+        let Expanded { s, p, c, g, e } = self.expanded()?;
+        Some(CircleFamily { s, p, c, g, e, guard: u32::try_from(guard).ok()?, pivot: 0 })
     }
 }
 
@@ -582,16 +605,8 @@ impl PlanarPiece {
         match &self.form {
             Form::Constant(_) => true,
             Form::Frac(f) if f.norms.iter().all(|n| n.0 == 0.0) => {
-                let (s, m) = f.quad;
-                out(LiftedFamily {
-                    s,
-                    p: [f.lin.g[0] - 2.0 * s * m[0], f.lin.g[1] - 2.0 * s * m[1]],
-                    c: s * dot2(m, m) + f.lin.c,
-                    g: f.den.g,
-                    e: f.den.c,
-                    guard,
-                    level: Level::Linear,
-                });
+                let Some(Expanded { s, p, c, g, e }) = f.expanded() else { return false };
+                out(LiftedFamily { s, p, c, g, e, guard, level: Level::Linear });
                 true
             }
             Form::Frac(_) => match self.squared_circle(guard as usize) {
