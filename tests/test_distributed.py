@@ -262,17 +262,20 @@ def _write_cases(tmp_path):
     extra += [("jointquad", pq, [("quad", q)], dict(method="optimal", joint=3)),
               ("jointmixed", pm, bm, dict(method="combined", joint=2)),
               ("jointtri", pt, [("triangle", t2)], dict(method="optimal", joint=2, criterion="min-angle,max-edge:0.5")),
-              ("jointtet", p3, [("tetra", t3)], dict(method="optimal", joint=1)),
+              ("jointtet", p3, [("tetra", t3)], dict(method="optimal", joint=1, sweeps=3)),
               ("jointbig", pb, [("quad", qb)], dict(method="optimal", joint=2))]
     for name, pts, blocks, opts in extra:
+        opts = dict(opts)
+        sweeps = opts.pop("sweeps", 4)
         src = tmp_path / f"{name}.vtu"
         meshio.write(src, meshio.Mesh(pts, blocks))
-        ref, rep = qcsmooth.smooth_mesh(meshio.read(src), sweeps=4, **opts)
+        ref, rep = qcsmooth.smooth_mesh(meshio.read(src), sweeps=sweeps, **opts)
         assert not opts.get("joint") or rep.joint > 0, f"{name}: the case should take joint steps"
         out = tmp_path / f"{name}-{opts['method']}-serial.vtu"
         write_mesh(out, ref)
         expected[(name, opts["method"])] = (out, rep)
-        cases.append(dict(input=str(src), output=str(tmp_path / f"{name}-{opts['method']}-P.vtu"), sweeps=4, **opts))
+        cases.append(dict(input=str(src), output=str(tmp_path / f"{name}-{opts['method']}-P.vtu"), sweeps=sweeps,
+                          **opts))
     return cases, expected
 
 

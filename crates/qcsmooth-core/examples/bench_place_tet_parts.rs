@@ -14,6 +14,7 @@ use std::cell::Cell;
 use std::time::Instant;
 
 use qcsmooth_core::criteria::planar::place::{PlaceOptions, Solver};
+use qcsmooth_core::criteria::spatial::pieces::as_powquad_into;
 use qcsmooth_core::criteria::spatial::place::{simplex_star_badness, solve_options};
 use qcsmooth_core::criteria::spatial::program::{simplex_star_program_into, SimplexProgram};
 use qcsmooth_core::criteria::spatial::{place_simplex_vertex_in, SpatialPiece, SpatialWorkspace};
@@ -95,6 +96,10 @@ fn main() {
             let mut qws = qcp::Workspace::new();
             let mut sol = qcp::Solution::empty([0.0; 3]);
             let mut ws = SpatialWorkspace::<3>::default().without_certificate_checks();
+            let (mut dedicated, mut pq_pivots, mut pq_newton, mut declined) =
+                (Vec::new(), 0usize, 0usize, 0usize);
+            let mut pq = Vec::new();
+            let mut pq_ws = qcp::powquad::PowQuadWorkspace::default();
             for m in set.iter() {
                 let spec = Spec::parse(&[(crit.name().to_string(), 1.0)], m).unwrap();
                 for v in (0..m.n_vertices()).filter(|&v| !m.is_fixed(v)) {
@@ -116,6 +121,24 @@ fn main() {
                         || qcp::verify(&prog.pieces, &prog.kernel, &sol, qcp::CERTIFICATE_TOL).is_err()
                     {
                         uncertified += 1;
+                    }
+                    if as_powquad_into(&prog.pieces, &mut pq) {
+                        let t = Instant::now();
+                        let mut ok = true;
+                        for _ in 0..repeats {
+                            ok = qcp::powquad::solve_powquad_into(
+                                &mut pq_ws,
+                                &pq,
+                                &prog.kernel,
+                                [0.0; 3],
+                                &[],
+                                &mut sol,
+                            );
+                        }
+                        dedicated.push(t.elapsed().as_secs_f64() / repeats as f64);
+                        pq_pivots += pq_ws.stats.pivots;
+                        pq_newton += pq_ws.stats.newton;
+                        declined += !ok as usize;
                     }
                     CALLS.with(|c| c.set([0; 4]));
                     let counted: Vec<Counted> = prog.pieces.iter().map(Counted).collect();
@@ -147,6 +170,15 @@ fn main() {
                 per(fam_calls[2]),
                 per(fam_calls[3]),
             );
+            if !dedicated.is_empty() {
+                let k = dedicated.len();
+                println!(
+                    "  dedicated solver (qcp::powquad): {:.2} us, {:.2} pivots, {:.2} Newton iterations per solve; declined {declined}/{k}",
+                    median(dedicated) * 1e6,
+                    pq_pivots as f64 / k as f64,
+                    pq_newton as f64 / k as f64,
+                );
+            }
         }
     }
 }

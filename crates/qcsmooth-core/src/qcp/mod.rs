@@ -68,6 +68,7 @@ pub mod family;
 pub mod lifting;
 pub mod lp_type;
 mod minnorm;
+pub mod powquad;
 pub mod slp;
 mod small;
 

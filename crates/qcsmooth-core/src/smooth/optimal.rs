@@ -56,7 +56,7 @@ use crate::criteria::quad::place::{place_quad_vertex_in, QuadWorkspace};
 use crate::criteria::quad::slide::{slide_quad_vertex_in, QuadSlideWorkspace};
 use crate::criteria::quad::Cells;
 use crate::criteria::spatial::slide::slide_simplex_vertex;
-use crate::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
+use crate::criteria::spatial::{place_simplex_vertex_hinted, SpatialWorkspace};
 use crate::criteria::{cell_badness, PlaceOptions, PlaceWorkspace, Solver, Spec};
 use crate::mesh::surface::InputSurface;
 use crate::mesh::{Mesh, MAX_MESH_DIM};
@@ -123,7 +123,8 @@ impl Placed {
     }
 }
 
-/// A spatial placement of `v`.
+/// A spatial placement of `v` (warm-started from, and updating, `hint`).
+#[allow(clippy::too_many_arguments)]
 fn place_spatial<const D: usize>(
     ws: &mut SpatialWorkspace<D>,
     mesh: &Mesh,
@@ -131,9 +132,10 @@ fn place_spatial<const D: usize>(
     spec: &Spec,
     opts: &PlaceOptions,
     t_before: f64,
+    hint: &mut [u64; 2],
     arena: &mut Vec<f64>,
 ) -> Result<Placed> {
-    let p = place_simplex_vertex_in::<D>(mesh, v, spec, opts, ws, t_before)?;
+    let p = place_simplex_vertex_hinted::<D>(mesh, v, spec, opts, ws, t_before, hint)?;
     let moved = p.status.moved();
     Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, ws.moved_cell_badness(), arena))
 }
@@ -152,8 +154,9 @@ impl Placer {
         }
     }
 
-    /// Places `v` (planar triangles: warm-started from, and updating, `hint`); a move's
-    /// per-cell badness goes to `arena`.
+    /// Places `v` (planar triangles and simplices: warm-started from, and updating, `hint`,
+    /// the words of a [`SupportHint`] or a [`crate::qcp::powquad::Hint`]); a move's per-cell
+    /// badness goes to `arena`.
     #[allow(clippy::too_many_arguments)]
     fn place(
         &mut self,
@@ -162,12 +165,14 @@ impl Placer {
         spec: &Spec,
         opts: &PlaceOptions,
         t_before: f64,
-        hint: &mut SupportHint,
+        hint: &mut [u64; 2],
         arena: &mut Vec<f64>,
     ) -> Result<Placed> {
         match self {
             Placer::Planar(ws) => {
-                let p = place_vertex_hinted(mesh, v, spec, opts, ws, t_before, hint)?;
+                let mut h = SupportHint::from_words(*hint);
+                let p = place_vertex_hinted(mesh, v, spec, opts, ws, t_before, &mut h)?;
+                *hint = h.to_words();
                 let moved = p.status.moved();
                 Ok(Placed::new(
                     moved,
@@ -192,10 +197,10 @@ impl Placer {
                     arena,
                 ))
             }
-            Placer::Spatial3(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, arena),
-            Placer::Spatial4(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, arena),
-            Placer::Spatial5(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, arena),
-            Placer::Spatial6(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, arena),
+            Placer::Spatial3(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, hint, arena),
+            Placer::Spatial4(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, hint, arena),
+            Placer::Spatial5(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, hint, arena),
+            Placer::Spatial6(ws) => place_spatial(ws, mesh, v, spec, opts, t_before, hint, arena),
         }
     }
 }
@@ -597,8 +602,8 @@ struct Tally {
 struct SweepState {
     bad: Badness,
     memo: StayMemo,
-    /// Warm-start hints of planar placements, one per vertex (empty otherwise), as
-    /// [`SupportHint::to_words`].
+    /// Warm-start hints of planar and simplex placements, one per vertex (empty otherwise),
+    /// as [`SupportHint::to_words`] or [`crate::qcp::powquad::Hint::to_words`].
     hints: Vec<[AtomicU64; 2]>,
     /// Vertices whose optimum sat on the kernel margin.
     margin: Vec<AtomicBool>,
@@ -607,15 +612,12 @@ struct SweepState {
 }
 
 impl SweepState {
-    fn hint(&self, v: usize) -> SupportHint {
-        self.hints.get(v).map_or_else(SupportHint::default, |h| {
-            SupportHint::from_words([h[0].load(Relaxed), h[1].load(Relaxed)])
-        })
+    fn hint(&self, v: usize) -> [u64; 2] {
+        self.hints.get(v).map_or([0; 2], |h| [h[0].load(Relaxed), h[1].load(Relaxed)])
     }
 
-    fn set_hint(&self, v: usize, hint: SupportHint) {
+    fn set_hint(&self, v: usize, w: [u64; 2]) {
         if let Some(h) = self.hints.get(v) {
-            let w = hint.to_words();
             h[0].store(w[0], Relaxed);
             h[1].store(w[1], Relaxed);
         }
@@ -776,11 +778,12 @@ fn run(
     let mut rule = StopRule::new(opts.sweeps, opts.tol, t0);
     let place_opts = PlaceOptions { solver: Solver::LpType, seed: opts.seed };
     let no_hint = SupportHint::default().to_words();
+    debug_assert_eq!(no_hint, [0; 2], "an empty hint is all zero for every placer");
     let mut st = SweepState {
         bad: Badness::new(bad),
         memo: StayMemo::new(mesh.n_vertices()),
-        // The warm-start hints of planar placements, one per vertex.
-        hints: if matches!(Placer::new(mesh, spec), Placer::Planar(_)) {
+        // The warm-start hints of planar and simplex placements, one per vertex.
+        hints: if !matches!(Placer::new(mesh, spec), Placer::Quad(_)) {
             (0..mesh.n_vertices()).map(|_| no_hint.map(AtomicU64::new)).collect()
         } else {
             Vec::new()
@@ -996,7 +999,7 @@ fn run(
             }
             for &u in &j.moved {
                 st.memo.moved_at[u].store(st.clock0, Relaxed);
-                st.set_hint(u, SupportHint::default());
+                st.set_hint(u, [0; 2]);
             }
             st.clock0 += 1;
             accepted += 1;

@@ -59,7 +59,10 @@ pub mod program;
 pub mod slide;
 
 pub use pieces::{SpatialPiece, SpatialRole};
-pub use place::{place_simplex_vertex, place_simplex_vertex_in, SpatialPlacement, SpatialWorkspace};
+pub use place::{
+    place_simplex_vertex, place_simplex_vertex_hinted, place_simplex_vertex_in, SpatialPlacement,
+    SpatialWorkspace,
+};
 pub use program::{simplex_star_program, SimplexProgram};
 
 use super::{Criterion, Spec};

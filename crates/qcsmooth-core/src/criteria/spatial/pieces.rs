@@ -249,6 +249,30 @@ impl<const D: usize> FracPiece<D> {
     }
 }
 
+/// The pieces as families of [`qcp::powquad`] (w (α|x − m|² + β)^p / (k·x + k0): the
+/// volume-length pieces) into `out`; `false` when some piece is not of that class.
+pub fn as_powquad_into<const D: usize>(
+    pieces: &[SpatialPiece<D>],
+    out: &mut Vec<crate::qcp::powquad::PowQuad<D>>,
+) -> bool {
+    out.clear();
+    for p in pieces {
+        let Shape::Frac(f) = &p.shape else {
+            return false;
+        };
+        let (qs, alpha, m, beta, pw) = f.quad;
+        if f.c0 != 0.0 || f.g.iter().any(|&c| c != 0.0) || f.n_norms != 0 || f.den.2 != 1.0 || !(pw >= 1.0) {
+            return false;
+        }
+        let q = crate::qcp::powquad::PowQuad { w: qs, alpha, m, beta, p: pw, k: f.den.0, k0: f.den.1 };
+        if !q.is_valid() {
+            return false;
+        }
+        out.push(q);
+    }
+    !out.is_empty()
+}
+
 impl<const D: usize> SpatialPiece<D> {
     fn ball(w: f64, fixed: &[[f64; D]; D], x: &[f64; D]) -> (f64, [f64; D]) {
         let mut q = [[0.0; D]; 8];

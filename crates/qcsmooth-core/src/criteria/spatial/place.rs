@@ -31,6 +31,10 @@ pub struct SpatialWorkspace<const D: usize> {
     surrogate_terms: Vec<(Criterion, f64)>,
     /// Storage of the local method.
     slp: qcp::SlpWorkspace<D>,
+    /// The program's pieces as families of the dedicated solver, when they all are of its
+    /// class ([`qcp::powquad`]: the volume-length programs).
+    powquad: Vec<qcp::powquad::PowQuad<D>>,
+    pq_ws: qcp::powquad::PowQuadWorkspace,
 }
 
 impl<const D: usize> Default for SpatialWorkspace<D> {
@@ -44,6 +48,8 @@ impl<const D: usize> Default for SpatialWorkspace<D> {
             surrogate: SimplexProgram::default(),
             surrogate_terms: Vec::new(),
             slp: qcp::SlpWorkspace::default(),
+            powquad: Vec::new(),
+            pq_ws: qcp::powquad::PowQuadWorkspace::default(),
         }
     }
 }
@@ -160,6 +166,22 @@ pub fn place_simplex_vertex_in<const D: usize>(
     ws: &mut SpatialWorkspace<D>,
     t_before: f64,
 ) -> Result<SpatialPlacement<D>> {
+    place_simplex_vertex_hinted(mesh, v, spec, opts, ws, t_before, &mut [0; 2])
+}
+
+/// [`place_simplex_vertex_in`] warm-started from `hint`, the support of the same vertex's
+/// last solve as [`qcp::powquad::Hint::to_words`] (all zero: none), which it then sets to
+/// this solve's support (all zero when it was not certified). Only the dedicated solver of
+/// the volume-length programs reads it; the optimum is the same up to rounding.
+pub fn place_simplex_vertex_hinted<const D: usize>(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    ws: &mut SpatialWorkspace<D>,
+    t_before: f64,
+    hint: &mut [u64; 2],
+) -> Result<SpatialPlacement<D>> {
     debug_assert_eq!(mesh.dim(), D);
     let here: [f64; D] = mesh.point(v);
     let mut out = SpatialPlacement {
@@ -220,7 +242,19 @@ pub fn place_simplex_vertex_in<const D: usize>(
     match opts.solver {
         _ if out.local => {}
         Solver::LpType => {
-            qcp::solve_into(&mut ws.qws, &prog.pieces, &prog.kernel, x0, &so, &mut ws.solution);
+            let guess = qcp::powquad::Hint::from_words(*hint);
+            let dedicated = super::pieces::as_powquad_into(&prog.pieces, &mut ws.powquad)
+                && qcp::powquad::solve_powquad_into(
+                    &mut ws.pq_ws,
+                    &ws.powquad,
+                    &prog.kernel,
+                    x0,
+                    guess.members(),
+                    &mut ws.solution,
+                );
+            if !dedicated {
+                qcp::solve_into(&mut ws.qws, &prog.pieces, &prog.kernel, x0, &so, &mut ws.solution);
+            }
             // A solve that could not be certified (degenerate pivots, a basis computation that
             // failed) is retried with the reference driver's pivot order, then with the primal
             // descent from x0; the first certified answer wins, else the lowest level met.
@@ -249,6 +283,11 @@ pub fn place_simplex_vertex_in<const D: usize>(
         }
     }
     let sol = &ws.solution;
+    *hint = if !out.local && sol.status == Status::Optimal {
+        qcp::powquad::Hint::of_support(&sol.basis, &sol.active_halfspaces).to_words()
+    } else {
+        [0; 2]
+    };
     out.pivots = sol.pivots;
     out.approximate = !out.local && sol.status != Status::Optimal;
     if ws.check_certificates && !out.local && sol.status == Status::Optimal {
