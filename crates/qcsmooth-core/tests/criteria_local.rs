@@ -210,6 +210,42 @@ fn pieces_match_the_mesh_level_badness_and_their_gradients_in_4d() {
     pieces_and_gradients::<4>(&m, v, &mut rng, 4);
 }
 
+/// The batched evaluation of a program's pieces (the dihedral pieces of one simplex share
+/// its facet normals) gives every piece's `value_grad` bit for bit, and their max.
+fn batched_equals_per_piece<const D: usize>(m: &Mesh, v: usize, rng: &mut Rng, samples: usize) {
+    let mut specs: Vec<Spec> = local_criteria().into_iter().map(|c| spec(&[(c, 1.0)], m)).collect();
+    specs.push(spec(&[(Criterion::MinDihedral, 1.0), (Criterion::MinSineDihedral, 0.5)], m));
+    specs.push(spec(&[(Criterion::MinSineDihedral, 1.0), (Criterion::MaxEdge, 0.3)], m));
+    for s in specs {
+        let prog: SimplexProgram<D> = simplex_star_program(m, v, &s);
+        let (mut vals, mut grads) = (Vec::new(), Vec::new());
+        for _ in 0..samples {
+            let y = kernel_point(rng, &prog);
+            let max = Family::value_grad_all(&prog.pieces, &y, &mut vals, &mut grads);
+            let each: Vec<(f64, [f64; D])> = prog.pieces.iter().map(|p| p.value_grad(&y)).collect();
+            assert_eq!(vals.len(), each.len());
+            for (i, (q, g)) in each.iter().enumerate() {
+                assert_eq!(vals[i].to_bits(), q.to_bits(), "{} ({D}D) piece {i}", s.name());
+                assert_eq!(grads[i].map(f64::to_bits), g.map(f64::to_bits), "{} ({D}D) piece {i}", s.name());
+            }
+            let want = each.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!(max.map(f64::to_bits), Some(want.to_bits()));
+        }
+    }
+}
+
+#[test]
+fn batched_piece_evaluation_equals_the_per_piece_one() {
+    let mut rng = Rng(9);
+    for k in 0..6 {
+        let m = star(&mut rng, k % 3 == 0, k % 4 == 1);
+        batched_equals_per_piece::<3>(&m, 0, &mut rng, 4);
+    }
+    let m = kuhn_mesh(4, 2, 0.25, 3);
+    let v = (0..m.n_vertices()).find(|&v| !m.is_fixed(v)).unwrap();
+    batched_equals_per_piece::<4>(&m, v, &mut rng, 3);
+}
+
 #[test]
 fn the_dihedral_pieces_are_not_quasi_convex() {
     // A witness per criterion: two kernel points whose midpoint is worse than both, for one

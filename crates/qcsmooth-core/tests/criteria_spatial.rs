@@ -180,6 +180,10 @@ fn piece_gradients_match_finite_differences() {
                     }
                     if let Some(fr) = p.fractional(&y) {
                         assert!(rel(fr.n / fr.d, v) < 1e-12);
+                        // (value_grad skips the Hessians, by the same operations)
+                        let q = fr.n / fr.d;
+                        let gq: [f64; 3] = std::array::from_fn(|i| (fr.gn[i] - q * fr.gd[i]) / fr.d);
+                        assert_eq!((v.to_bits(), g.map(f64::to_bits)), (q.to_bits(), gq.map(f64::to_bits)));
                     }
                 }
             }

@@ -63,6 +63,29 @@ pub trait Family<const D: usize> {
     fn value_grad(&self, x: &[f64; D]) -> (f64, [f64; D]) {
         (self.value(x), self.grad(x))
     }
+    /// Every family's [`Family::value_grad`] at x into `vals` and `grads` (cleared first),
+    /// returning their max; `None` when one is outside its domain or not finite (the buffers
+    /// are then unspecified). Families that share work between neighbours in a slice (the
+    /// dihedral pieces of one simplex, its facet normals) override it, with the same values
+    /// bit for bit.
+    fn value_grad_all(fams: &[Self], x: &[f64; D], vals: &mut Vec<f64>, grads: &mut Vec<[f64; D]>) -> Option<f64>
+    where
+        Self: Sized,
+    {
+        vals.clear();
+        grads.clear();
+        let mut m = f64::NEG_INFINITY;
+        for f in fams {
+            let (v, g) = f.value_grad(x);
+            if !v.is_finite() || !g.iter().all(|c| c.is_finite()) {
+                return None;
+            }
+            m = m.max(v);
+            vals.push(v);
+            grads.push(g);
+        }
+        Some(m)
+    }
 }
 
 /// A constant halfspace constraint a . x <= b (kernel of the star, or any linear constraint).

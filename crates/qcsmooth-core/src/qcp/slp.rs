@@ -485,7 +485,7 @@ fn eval_all<const D: usize, F: Family<D>>(
     vals: &mut Vec<f64>,
     grads: &mut Vec<[f64; D]>,
 ) -> Option<f64> {
-    super::descent::eval_all(&super::descent::FamPieces(fams), x, vals, grads)
+    F::value_grad_all(fams, x, vals, grads)
 }
 
 /// [`solve_slp_in`] with a fresh workspace.

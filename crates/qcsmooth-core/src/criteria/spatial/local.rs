@@ -246,11 +246,29 @@ pub struct DihedralPiece<const D: usize> {
     pub ridge_c: f64,
     /// (d − 2)!.
     pub sigma: f64,
+    /// The indices r, s in the simplex (x, f_1, …, f_d) of the vertices opposite the two
+    /// facets (`nr`, `ns`): the pieces of one simplex and criterion with the same index have
+    /// the same normal, which [`SpatialPiece::value_grad_all`] computes once.
+    pub facets: [u8; 2],
 }
 
 impl<const D: usize> DihedralPiece<D> {
     /// The piece's value and (when `want_grad`) its gradient; +inf off the domain.
     pub fn eval(&self, x: &[f64; D], want_grad: bool) -> (f64, [f64; D]) {
+        self.eval_with(x, want_grad, self.nr.at(x), self.ns.at(x), None)
+    }
+
+    /// [`Self::eval`] given the normals a = N_r(x), b = N_s(x) and, for the sine form, maybe
+    /// M_rᵀ a and M_sᵀ b (shared between the pieces of one simplex).
+    #[inline]
+    fn eval_with(
+        &self,
+        x: &[f64; D],
+        want_grad: bool,
+        a: [f64; D],
+        b: [f64; D],
+        own: Option<([f64; D], [f64; D])>,
+    ) -> (f64, [f64; D]) {
         let mut g = [0.0; D];
         let f = dot(self.k, *x) + self.k0;
         let (rr, z) = match &self.ridge {
@@ -274,7 +292,6 @@ impl<const D: usize> DihedralPiece<D> {
         if !(f > 0.0 && gg > 0.0 && gg.is_finite()) {
             return (f64::INFINITY, g);
         }
-        let (a, b) = (self.nr.at(x), self.ns.at(x));
         let cref = r::cot_dihedral(D);
         let (q, num_grad) = match self.form {
             DihedralForm::Cot | DihedralForm::TwoMinusCot => {
@@ -317,7 +334,7 @@ impl<const D: usize> DihedralPiece<D> {
             DihedralForm::InvSine => {
                 let s = num_grad.0;
                 let (aa, bb) = (dot(a, a), dot(b, b));
-                let (gaa, gbb) = (self.nr.t_apply(&a), self.ns.t_apply(&b));
+                let (gaa, gbb) = own.unwrap_or_else(|| (self.nr.t_apply(&a), self.ns.t_apply(&b)));
                 let k = self.w * r::sin_dihedral(D);
                 for i in 0..D {
                     // ∇s = (|b|² M_rᵀ a + |a|² M_sᵀ b) / s.
@@ -545,6 +562,7 @@ pub fn push_local_pieces<const D: usize>(
                             ridge,
                             ridge_c,
                             sigma: sx::factorial(D - 2),
+                            facets: [rr as u8, s as u8],
                         }),
                     });
                 }
@@ -690,6 +708,56 @@ pub fn solve_local_from_in<const D: usize>(
     }
     out.t = best_t;
     out.status = Status::Approximate;
+}
+
+/// The facet normals N_k(x) (and M_kᵀ N_k(x), for the sine form) of one simplex and criterion,
+/// computed once for all its dihedral pieces ([`SpatialPiece::value_grad_all`]).
+pub(super) struct NormalCache<const D: usize> {
+    key: Option<(u32, Criterion)>,
+    have: u8,
+    have_t: u8,
+    n: [[f64; D]; 8],
+    mtn: [[f64; D]; 8],
+}
+
+impl<const D: usize> NormalCache<D> {
+    pub(super) fn new() -> Self {
+        NormalCache { key: None, have: 0, have_t: 0, n: [[0.0; D]; 8], mtn: [[0.0; D]; 8] }
+    }
+
+    /// Piece `p` (a dihedral one, of `cell` and `crit`) at x with its gradient, the normals
+    /// of its simplex computed at most once while consecutive pieces share the key.
+    #[inline]
+    pub(super) fn eval(&mut self, cell: u32, crit: Criterion, p: &DihedralPiece<D>, x: &[f64; D]) -> (f64, [f64; D]) {
+        if self.key != Some((cell, crit)) {
+            self.key = Some((cell, crit));
+            self.have = 0;
+            self.have_t = 0;
+        }
+        let [r, s] = p.facets.map(usize::from);
+        for (k, av) in [(r, &p.nr), (s, &p.ns)] {
+            if self.have & (1 << k) == 0 {
+                self.n[k] = av.at(x);
+                self.have |= 1 << k;
+            }
+            debug_assert!(
+                self.n[k].map(f64::to_bits) == av.at(x).map(f64::to_bits),
+                "pieces of one simplex and criterion with different normals"
+            );
+        }
+        let own = if p.form == DihedralForm::InvSine {
+            for (k, av) in [(r, &p.nr), (s, &p.ns)] {
+                if self.have_t & (1 << k) == 0 {
+                    self.mtn[k] = av.t_apply(&self.n[k]);
+                    self.have_t |= 1 << k;
+                }
+            }
+            Some((self.mtn[r], self.mtn[s]))
+        } else {
+            None
+        };
+        p.eval_with(x, true, self.n[r], self.n[s], own)
+    }
 }
 
 impl<const D: usize> SpatialPiece<D> {

@@ -137,6 +137,27 @@ fn pow_parts(s: f64, p: f64) -> (f64, f64, f64) {
     }
 }
 
+/// The value and first derivative of [`pow_parts`] (the same operations).
+#[inline]
+fn pow_parts1(s: f64, p: f64) -> (f64, f64) {
+    if p == 2.0 / 3.0 {
+        let c = s.cbrt();
+        let v = c * c;
+        (v, (2.0 / 3.0) * v / s)
+    } else if p == 1.5 {
+        let r = s.sqrt();
+        (s * r, 1.5 * r)
+    } else if p == 0.5 {
+        let r = s.sqrt();
+        (r, 0.5 / r)
+    } else if p == 2.0 {
+        (s * s, 2.0 * s)
+    } else {
+        let v = s.powf(p);
+        (v, p * v / s)
+    }
+}
+
 fn apply<const D: usize>(p: &[[f64; D]; D], y: [f64; D]) -> [f64; D] {
     let mut z = [0.0; D];
     for i in 0..D {
@@ -176,6 +197,55 @@ impl<const D: usize> FracPiece<D> {
             n += t.w * dot(z, z).sqrt();
         }
         Some((n, d))
+    }
+
+    /// The value N / D and its gradient without the Hessians of [`Self::frac`] (bit for bit
+    /// what the quotient of `frac`'s form gives: the same operations in the same order).
+    #[inline]
+    fn value_grad(&self, x: &[f64; D]) -> Option<(f64, [f64; D])> {
+        let l = self.lin(x);
+        if !(l > 0.0) {
+            return None;
+        }
+        let (k, _, r) = self.den;
+        let mut n = self.c0 + dot(self.g, *x);
+        let mut gn = self.g;
+        let (d, gd) = if r == 1.0 {
+            (l, k)
+        } else {
+            let (v, g1) = pow_parts1(l, r);
+            (v, k.map(|c| g1 * c))
+        };
+        let (qs, al, m, be, pw) = self.quad;
+        if qs != 0.0 {
+            let y = sub(*x, m);
+            let s = (al * dot(y, y) + be).max(0.0);
+            let (v, g1) = if pw == 1.0 { (s, 1.0) } else { pow_parts1(s, pw) };
+            n += qs * v;
+            for i in 0..D {
+                gn[i] += qs * g1 * 2.0 * al * y[i];
+            }
+        }
+        for t in &self.norms[..self.n_norms] {
+            let y = sub(*x, t.p);
+            let z = match &t.proj {
+                Some(p) => apply(p, y),
+                None => y,
+            };
+            let rr = dot(z, z).sqrt();
+            n += t.w * rr;
+            if rr > TINY {
+                for i in 0..D {
+                    gn[i] += t.w * z[i] / rr;
+                }
+            }
+        }
+        let q = n / d;
+        let mut g = [0.0; D];
+        for i in 0..D {
+            g[i] = (gn[i] - q * gd[i]) / d;
+        }
+        Some((q, g))
     }
 
     /// The full fractional form.
@@ -395,17 +465,7 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
 
     fn value_grad(&self, x: &[f64; D]) -> (f64, [f64; D]) {
         match &self.shape {
-            Shape::Frac(f) => match f.frac(x) {
-                Some(fr) => {
-                    let q = fr.n / fr.d;
-                    let mut g = [0.0; D];
-                    for i in 0..D {
-                        g[i] = (fr.gn[i] - q * fr.gd[i]) / fr.d;
-                    }
-                    (q, g)
-                }
-                None => (f64::INFINITY, [0.0; D]),
-            },
+            Shape::Frac(f) => f.value_grad(x).unwrap_or((f64::INFINITY, [0.0; D])),
             Shape::Ball { w, fixed } => Self::ball(*w, fixed, x),
             Shape::SolidAtMoving { w, fixed } => Self::solid(*w, fixed, x, true),
             Shape::SolidAtMovingNd { w, fixed, k, k0 } => {
@@ -420,6 +480,26 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
             Shape::Dihedral(p) => p.eval(x, true),
             Shape::Radius(p) => p.eval(x, true),
         }
+    }
+
+    fn value_grad_all(fams: &[Self], x: &[f64; D], vals: &mut Vec<f64>, grads: &mut Vec<[f64; D]>) -> Option<f64> {
+        vals.clear();
+        grads.clear();
+        let mut normals = super::local::NormalCache::new();
+        let mut m = f64::NEG_INFINITY;
+        for f in fams {
+            let (v, g) = match &f.shape {
+                Shape::Dihedral(p) => normals.eval(f.cell, f.criterion, p, x),
+                _ => f.value_grad(x),
+            };
+            if !v.is_finite() || !g.iter().all(|c| c.is_finite()) {
+                return None;
+            }
+            m = m.max(v);
+            vals.push(v);
+            grads.push(g);
+        }
+        Some(m)
     }
 
     fn fractional(&self, x: &[f64; D]) -> Option<Frac<D>> {
