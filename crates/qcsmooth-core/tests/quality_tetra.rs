@@ -146,6 +146,29 @@ proptest! {
     }
 
     #[test]
+    fn dihedral_cotangents_and_sines_match_edge_orthogonal_projections(p in valid_tet()) {
+        let (cots, sines) = (tetra::dihedral_cotangents(&p), tetra::dihedral_sines(&p));
+        for (k, [i, j]) in EDGES.iter().enumerate() {
+            let [a, b] = tetra::EDGE_OTHERS[k];
+            let e = sub(p[*j], p[*i]);
+            let ee = dot(e, e);
+            let proj = |q: [f64; 3]| {
+                let w = sub(q, p[*i]);
+                let t = dot(w, e) / ee;
+                [w[0] - t * e[0], w[1] - t * e[1], w[2] - t * e[2]]
+            };
+            let (u, w) = (proj(p[a]), proj(p[b]));
+            let (lu, lw) = (dot(u, u).sqrt(), dot(w, w).sqrt());
+            let cos = dot(u, w) / (lu * lw);
+            let x = [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]];
+            let sin = dot(x, x).sqrt() / (lu * lw);
+            prop_assert!((sines[k] - sin).abs() < 1e-8, "edge {}: sine {} vs {}", k, sines[k], sin);
+            prop_assert!((cots[k] * sin - cos).abs() < 1e-8, "edge {}: cot {} vs {}", k, cots[k], cos / sin);
+            prop_assert!(sines[k] > 0.0 && sines[k] <= 1.0);
+        }
+    }
+
+    #[test]
     fn three_volumes_is_altitude_times_face_area(p in valid_tet()) {
         let m = tetra::measures(&p).unwrap();
         for k in 0..4 {

@@ -186,6 +186,31 @@ pub fn dihedral_angles(p: &Tet) -> [f64; 6] {
     })
 }
 
+/// Cotangents of the dihedral angles at the edges of [`EDGES`]: −N_k·N_l / (6V l_ij) (for a
+/// valid tetrahedron; no trigonometric function, see the module docs).
+pub fn dihedral_cotangents(p: &Tet) -> [f64; 6] {
+    let v6 = six_signed_volume(p);
+    let n = face_area_vectors(p);
+    let l = edge_lengths(p);
+    [0, 1, 2, 3, 4, 5].map(|e| {
+        let [k, m] = EDGE_OTHERS[e];
+        -dot(n[k], n[m]) / (v6 * l[e])
+    })
+}
+
+/// Sines of the dihedral angles at the edges of [`EDGES`]: 6V l_ij / |(6V l_ij, N_k·N_l)| (for
+/// a valid tetrahedron).
+pub fn dihedral_sines(p: &Tet) -> [f64; 6] {
+    let v6 = six_signed_volume(p);
+    let n = face_area_vectors(p);
+    let l = edge_lengths(p);
+    [0, 1, 2, 3, 4, 5].map(|e| {
+        let [k, m] = EDGE_OTHERS[e];
+        let y = v6 * l[e];
+        y / y.hypot(dot(n[k], n[m]))
+    })
+}
+
 /// Van Oosterom-Strackee denominator at vertex `i`: |a||b||c| + (a.b)|c| + (a.c)|b| + (b.c)|a|
 /// for the three edge vectors a, b, c leaving `p[i]`.
 #[inline]

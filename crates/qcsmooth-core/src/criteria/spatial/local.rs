@@ -94,13 +94,14 @@ pub fn cell_badness<const D: usize>(crit: Criterion, p: &[[f64; D]]) -> f64 {
         for (i, qi) in q.iter_mut().enumerate() {
             qi.copy_from_slice(&p[i][..3]);
         }
-        if crit == C::MinRadiusRatio {
-            return 1.0 / tetra::radius_ratio(&q);
-        }
-        for a in tetra::dihedral_angles(&q) {
-            angles[m] = a;
-            m += 1;
-        }
+        // (cotangents and sines without trigonometric functions)
+        return match crit {
+            C::MinRadiusRatio => 1.0 / tetra::radius_ratio(&q),
+            C::MinDihedral => tetra::dihedral_cotangents(&q).into_iter().fold(f64::NEG_INFINITY, f64::max) / cref,
+            C::MaxDihedral => 2.0 - tetra::dihedral_cotangents(&q).into_iter().fold(f64::INFINITY, f64::min) / cref,
+            C::MinSineDihedral => sref / tetra::dihedral_sines(&q).into_iter().fold(f64::INFINITY, f64::min),
+            _ => f64::NAN,
+        };
     } else {
         if crit == C::MinRadiusRatio {
             let inr = D as f64 * sx::signed_volume(p) / (0..n).map(|i| sx::facet_measure(p, i)).sum::<f64>();
