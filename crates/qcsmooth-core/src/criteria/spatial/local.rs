@@ -256,20 +256,21 @@ pub struct DihedralPiece<const D: usize> {
 impl<const D: usize> DihedralPiece<D> {
     /// The piece's value and (when `want_grad`) its gradient; +inf off the domain.
     pub fn eval(&self, x: &[f64; D], want_grad: bool) -> (f64, [f64; D]) {
-        self.eval_with(x, want_grad, self.nr.at(x), self.ns.at(x), None)
+        self.eval_with(x, want_grad, &self.nr.at(x), &self.ns.at(x), None)
     }
 
     /// [`Self::eval`] given the normals a = N_r(x), b = N_s(x) and, for the sine form, maybe
     /// M_rᵀ a and M_sᵀ b (shared between the pieces of one simplex).
-    #[inline]
+    #[inline(always)]
     fn eval_with(
         &self,
         x: &[f64; D],
         want_grad: bool,
-        a: [f64; D],
-        b: [f64; D],
-        own: Option<([f64; D], [f64; D])>,
+        a: &[f64; D],
+        b: &[f64; D],
+        own: Option<(&[f64; D], &[f64; D])>,
     ) -> (f64, [f64; D]) {
+        let (a, b) = (*a, *b);
         let mut g = [0.0; D];
         let f = dot(self.k, *x) + self.k0;
         let (rr, z) = match &self.ridge {
@@ -335,7 +336,10 @@ impl<const D: usize> DihedralPiece<D> {
             DihedralForm::InvSine => {
                 let s = num_grad.0;
                 let (aa, bb) = (dot(a, a), dot(b, b));
-                let (gaa, gbb) = own.unwrap_or_else(|| (self.nr.t_apply(&a), self.ns.t_apply(&b)));
+                let (gaa, gbb) = match own {
+                    Some((u, v)) => (*u, *v),
+                    None => (self.nr.t_apply(&a), self.ns.t_apply(&b)),
+                };
                 let k = self.w * r::sin_dihedral(D);
                 for i in 0..D {
                     // ∇s = (|b|² M_rᵀ a + |a|² M_sᵀ b) / s.
@@ -735,29 +739,33 @@ impl<const D: usize> NormalCache<D> {
             self.have = 0;
             self.have_t = 0;
         }
-        let [r, s] = p.facets.map(usize::from);
-        for (k, av) in [(r, &p.nr), (s, &p.ns)] {
-            if self.have & (1 << k) == 0 {
-                self.n[k] = av.at(x);
-                self.have |= 1 << k;
-            }
-            debug_assert!(
-                self.n[k].map(f64::to_bits) == av.at(x).map(f64::to_bits),
-                "pieces of one simplex and criterion with different normals"
-            );
+        let (r, s) = (usize::from(p.facets[0]) & 7, usize::from(p.facets[1]) & 7);
+        if self.have & (1 << r) == 0 {
+            self.n[r] = p.nr.at(x);
+            self.have |= 1 << r;
         }
-        let own = if p.form == DihedralForm::InvSine {
-            for (k, av) in [(r, &p.nr), (s, &p.ns)] {
-                if self.have_t & (1 << k) == 0 {
-                    self.mtn[k] = av.t_apply(&self.n[k]);
-                    self.have_t |= 1 << k;
-                }
+        if self.have & (1 << s) == 0 {
+            self.n[s] = p.ns.at(x);
+            self.have |= 1 << s;
+        }
+        debug_assert!(
+            self.n[r].map(f64::to_bits) == p.nr.at(x).map(f64::to_bits)
+                && self.n[s].map(f64::to_bits) == p.ns.at(x).map(f64::to_bits),
+            "pieces of one simplex and criterion with different normals"
+        );
+        if p.form == DihedralForm::InvSine {
+            if self.have_t & (1 << r) == 0 {
+                self.mtn[r] = p.nr.t_apply(&self.n[r]);
+                self.have_t |= 1 << r;
             }
-            Some((self.mtn[r], self.mtn[s]))
+            if self.have_t & (1 << s) == 0 {
+                self.mtn[s] = p.ns.t_apply(&self.n[s]);
+                self.have_t |= 1 << s;
+            }
+            p.eval_with(x, true, &self.n[r], &self.n[s], Some((&self.mtn[r], &self.mtn[s])))
         } else {
-            None
-        };
-        p.eval_with(x, true, self.n[r], self.n[s], own)
+            p.eval_with(x, true, &self.n[r], &self.n[s], None)
+        }
     }
 }
 
