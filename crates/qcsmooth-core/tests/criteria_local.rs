@@ -210,8 +210,8 @@ fn pieces_match_the_mesh_level_badness_and_their_gradients_in_4d() {
     pieces_and_gradients::<4>(&m, v, &mut rng, 4);
 }
 
-/// The batched evaluation of a program's pieces (the dihedral pieces of one simplex share
-/// its facet normals) gives every piece's `value_grad` bit for bit, and their max.
+/// The batched evaluations of a program's pieces (the dihedral pieces of one simplex share
+/// its facet normals) give every piece's `value_grad` bit for bit, and the max of the values.
 fn batched_equals_per_piece<const D: usize>(m: &Mesh, v: usize, rng: &mut Rng, samples: usize) {
     let mut specs: Vec<Spec> = local_criteria().into_iter().map(|c| spec(&[(c, 1.0)], m)).collect();
     specs.push(spec(&[(Criterion::MinDihedral, 1.0), (Criterion::MinSineDihedral, 0.5)], m));
@@ -230,6 +230,8 @@ fn batched_equals_per_piece<const D: usize>(m: &Mesh, v: usize, rng: &mut Rng, s
             }
             let want = each.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max);
             assert_eq!(max.map(f64::to_bits), Some(want.to_bits()));
+            let by_value = prog.pieces.iter().map(|p| p.value(&y)).fold(prog.floor, f64::max);
+            assert_eq!(Family::max_value(&prog.pieces, &y, prog.floor).to_bits(), by_value.to_bits());
         }
     }
 }

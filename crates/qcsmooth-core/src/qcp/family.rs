@@ -63,6 +63,14 @@ pub trait Family<const D: usize> {
     fn value_grad(&self, x: &[f64; D]) -> (f64, [f64; D]) {
         (self.value(x), self.grad(x))
     }
+    /// The max of `init` and every family's [`Family::value`] at x (the same fold; families
+    /// that share work between neighbours override it, with the same result bit for bit).
+    fn max_value(fams: &[Self], x: &[f64; D], init: f64) -> f64
+    where
+        Self: Sized,
+    {
+        fams.iter().map(|f| f.value(x)).fold(init, f64::max)
+    }
     /// Every family's [`Family::value_grad`] at x into `vals` and `grads` (cleared first),
     /// returning their max; `None` when one is outside its domain or not finite (the buffers
     /// are then unspecified). Families that share work between neighbours in a slice (the

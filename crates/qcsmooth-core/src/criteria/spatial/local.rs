@@ -705,7 +705,9 @@ pub fn solve_local_from_in<const D: usize>(
     *out = qcp::Solution::empty([0.0; D]);
     for &(_, i) in order.iter().take(descents.max(1)) {
         qcp::solve_slp_in(ws, &prog.pieces, &prog.kernel, starts[i], &opts, &mut run);
-        let t = prog.objective(&run.x);
+        // (the run's max is the objective at its point: the same values, with the floor)
+        let t = run.t.max(prog.floor);
+        debug_assert_eq!(t.to_bits(), prog.objective(&run.x).to_bits());
         if t < best_t {
             best_t = t;
             std::mem::swap(out, &mut run);
@@ -730,10 +732,9 @@ impl<const D: usize> NormalCache<D> {
         NormalCache { key: None, have: 0, have_t: 0, n: [[0.0; D]; 8], mtn: [[0.0; D]; 8] }
     }
 
-    /// Piece `p` (a dihedral one, of `cell` and `crit`) at x with its gradient, the normals
-    /// of its simplex computed at most once while consecutive pieces share the key.
-    #[inline]
-    pub(super) fn eval(&mut self, cell: u32, crit: Criterion, p: &DihedralPiece<D>, x: &[f64; D]) -> (f64, [f64; D]) {
+    /// The normals N_r(x), N_s(x) of piece `p`'s facets (indices r, s).
+    #[inline(always)]
+    fn normals(&mut self, cell: u32, crit: Criterion, p: &DihedralPiece<D>, x: &[f64; D]) -> (usize, usize) {
         if self.key != Some((cell, crit)) {
             self.key = Some((cell, crit));
             self.have = 0;
@@ -753,6 +754,21 @@ impl<const D: usize> NormalCache<D> {
                 && self.n[s].map(f64::to_bits) == p.ns.at(x).map(f64::to_bits),
             "pieces of one simplex and criterion with different normals"
         );
+        (r, s)
+    }
+
+    /// Piece `p`'s value at x ([`DihedralPiece::eval`] without the gradient).
+    #[inline]
+    pub(super) fn value(&mut self, cell: u32, crit: Criterion, p: &DihedralPiece<D>, x: &[f64; D]) -> f64 {
+        let (r, s) = self.normals(cell, crit, p, x);
+        p.eval_with(x, false, &self.n[r], &self.n[s], None).0
+    }
+
+    /// Piece `p` (a dihedral one, of `cell` and `crit`) at x with its gradient, the normals
+    /// of its simplex computed at most once while consecutive pieces share the key.
+    #[inline]
+    pub(super) fn eval(&mut self, cell: u32, crit: Criterion, p: &DihedralPiece<D>, x: &[f64; D]) -> (f64, [f64; D]) {
+        let (r, s) = self.normals(cell, crit, p, x);
         if p.form == DihedralForm::InvSine {
             if self.have_t & (1 << r) == 0 {
                 self.mtn[r] = p.nr.t_apply(&self.n[r]);

@@ -482,6 +482,19 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
         }
     }
 
+    fn max_value(fams: &[Self], x: &[f64; D], init: f64) -> f64 {
+        let mut normals = super::local::NormalCache::new();
+        let mut m = init;
+        for f in fams {
+            let v = match &f.shape {
+                Shape::Dihedral(p) => normals.value(f.cell, f.criterion, p, x),
+                _ => f.value(x),
+            };
+            m = m.max(v);
+        }
+        m
+    }
+
     fn value_grad_all(fams: &[Self], x: &[f64; D], vals: &mut Vec<f64>, grads: &mut Vec<[f64; D]>) -> Option<f64> {
         vals.clear();
         grads.clear();

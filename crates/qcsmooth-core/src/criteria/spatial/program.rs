@@ -63,7 +63,7 @@ impl<const D: usize> SimplexProgram<D> {
     }
     /// The program's objective at local y (max over pieces and the floor).
     pub fn objective(&self, y: &[f64; D]) -> f64 {
-        self.pieces.iter().map(|p| p.value(y)).fold(self.floor, f64::max)
+        Family::max_value(&self.pieces, y, self.floor)
     }
     /// The badness of a program level `t` (undoes [`Self::exponent`]).
     pub fn badness_of(&self, t: f64) -> f64 {
