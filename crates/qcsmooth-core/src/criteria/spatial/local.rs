@@ -273,7 +273,7 @@ impl<const D: usize> DihedralPiece<D> {
         let (a, b) = (*a, *b);
         let mut g = [0.0; D];
         let f = dot(self.k, *x) + self.k0;
-        let (rr, z) = match &self.ridge {
+        let (rr, z, zn) = match &self.ridge {
             Some(t) => {
                 let y = sub(*x, t.p);
                 let z = match &t.proj {
@@ -286,9 +286,10 @@ impl<const D: usize> DihedralPiece<D> {
                     }
                     None => y,
                 };
-                (t.w * dot(z, z).sqrt(), z)
+                let zn = dot(z, z).sqrt();
+                (t.w * zn, z, zn)
             }
-            None => (self.ridge_c, [0.0; D]),
+            None => (self.ridge_c, [0.0; D], 0.0),
         };
         let gg = self.sigma * f * rr;
         if !(f > 0.0 && gg > 0.0 && gg.is_finite()) {
@@ -312,7 +313,6 @@ impl<const D: usize> DihedralPiece<D> {
         }
         // ∇g = σ (R k + F ∇R), ∇R = w P z / |z| (P z = z: P is a projector).
         let mut dg = [0.0; D];
-        let zn = dot(z, z).sqrt();
         for i in 0..D {
             dg[i] = self.sigma * rr * self.k[i];
         }
