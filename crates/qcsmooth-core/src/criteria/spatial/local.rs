@@ -318,8 +318,9 @@ impl<const D: usize> DihedralPiece<D> {
         }
         if let Some(t) = &self.ridge {
             if zn > 0.0 {
+                let c = self.sigma * f * t.w / zn;
                 for i in 0..D {
-                    dg[i] += self.sigma * f * t.w * z[i] / zn;
+                    dg[i] += c * z[i];
                 }
             }
         }
@@ -328,9 +329,10 @@ impl<const D: usize> DihedralPiece<D> {
                 let (ga, gb) = (self.nr.t_apply(&b), self.ns.t_apply(&a));
                 let cot = num_grad.1;
                 let sgn = if self.form == DihedralForm::Cot { 1.0 } else { -1.0 };
+                let c = sgn * self.w / (gg * cref);
                 for i in 0..D {
                     // ∇c = M_rᵀ N_s + M_sᵀ N_r; ∇cot = (−∇c − cot ∇g) / g.
-                    g[i] = sgn * self.w * (-(ga[i] + gb[i]) - cot * dg[i]) / (gg * cref);
+                    g[i] = c * (-(ga[i] + gb[i]) - cot * dg[i]);
                 }
             }
             DihedralForm::InvSine => {
@@ -340,11 +342,12 @@ impl<const D: usize> DihedralPiece<D> {
                     Some((u, v)) => (*u, *v),
                     None => (self.nr.t_apply(&a), self.ns.t_apply(&b)),
                 };
-                let k = self.w * r::sin_dihedral(D);
+                let k = self.w * r::sin_dihedral(D) / gg;
+                let (inv_s, s_g) = (1.0 / s, s / gg);
                 for i in 0..D {
                     // ∇s = (|b|² M_rᵀ a + |a|² M_sᵀ b) / s.
-                    let ds = (bb * gaa[i] + aa * gbb[i]) / s;
-                    g[i] = k * (ds - s / gg * dg[i]) / gg;
+                    let ds = (bb * gaa[i] + aa * gbb[i]) * inv_s;
+                    g[i] = k * (ds - s_g * dg[i]);
                 }
             }
         }
