@@ -76,7 +76,12 @@ pub trait Family<const D: usize> {
     /// are then unspecified). Families that share work between neighbours in a slice (the
     /// dihedral pieces of one simplex, its facet normals) override it, with the same values
     /// bit for bit.
-    fn value_grad_all(fams: &[Self], x: &[f64; D], vals: &mut Vec<f64>, grads: &mut Vec<[f64; D]>) -> Option<f64>
+    fn value_grad_all(
+        fams: &[Self],
+        x: &[f64; D],
+        vals: &mut Vec<f64>,
+        grads: &mut Vec<[f64; D]>,
+    ) -> Option<f64>
     where
         Self: Sized,
     {

@@ -97,8 +97,12 @@ pub fn cell_badness<const D: usize>(crit: Criterion, p: &[[f64; D]]) -> f64 {
         // (cotangents and sines without trigonometric functions)
         return match crit {
             C::MinRadiusRatio => 1.0 / tetra::radius_ratio(&q),
-            C::MinDihedral => tetra::dihedral_cotangents(&q).into_iter().fold(f64::NEG_INFINITY, f64::max) / cref,
-            C::MaxDihedral => 2.0 - tetra::dihedral_cotangents(&q).into_iter().fold(f64::INFINITY, f64::min) / cref,
+            C::MinDihedral => {
+                tetra::dihedral_cotangents(&q).into_iter().fold(f64::NEG_INFINITY, f64::max) / cref
+            }
+            C::MaxDihedral => {
+                2.0 - tetra::dihedral_cotangents(&q).into_iter().fold(f64::INFINITY, f64::min) / cref
+            }
             C::MinSineDihedral => sref / tetra::dihedral_sines(&q).into_iter().fold(f64::INFINITY, f64::min),
             _ => f64::NAN,
         };
@@ -770,7 +774,13 @@ impl<const D: usize> NormalCache<D> {
     /// Piece `p` (a dihedral one, of `cell` and `crit`) at x with its gradient, the normals
     /// of its simplex computed at most once while consecutive pieces share the key.
     #[inline]
-    pub(super) fn eval(&mut self, cell: u32, crit: Criterion, p: &DihedralPiece<D>, x: &[f64; D]) -> (f64, [f64; D]) {
+    pub(super) fn eval(
+        &mut self,
+        cell: u32,
+        crit: Criterion,
+        p: &DihedralPiece<D>,
+        x: &[f64; D],
+    ) -> (f64, [f64; D]) {
         let (r, s) = self.normals(cell, crit, p, x);
         if p.form == DihedralForm::InvSine {
             if self.have_t & (1 << r) == 0 {

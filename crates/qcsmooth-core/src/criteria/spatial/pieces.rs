@@ -495,7 +495,12 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
         m
     }
 
-    fn value_grad_all(fams: &[Self], x: &[f64; D], vals: &mut Vec<f64>, grads: &mut Vec<[f64; D]>) -> Option<f64> {
+    fn value_grad_all(
+        fams: &[Self],
+        x: &[f64; D],
+        vals: &mut Vec<f64>,
+        grads: &mut Vec<[f64; D]>,
+    ) -> Option<f64> {
         vals.clear();
         grads.clear();
         let mut normals = super::local::NormalCache::new();
