@@ -94,13 +94,18 @@ pub fn cell_badness<const D: usize>(crit: Criterion, p: &[[f64; D]]) -> f64 {
         for (i, qi) in q.iter_mut().enumerate() {
             qi.copy_from_slice(&p[i][..3]);
         }
-        if crit == C::MinRadiusRatio {
-            return 1.0 / tetra::radius_ratio(&q);
-        }
-        for a in tetra::dihedral_angles(&q) {
-            angles[m] = a;
-            m += 1;
-        }
+        // (cotangents and sines without trigonometric functions)
+        return match crit {
+            C::MinRadiusRatio => 1.0 / tetra::radius_ratio(&q),
+            C::MinDihedral => {
+                tetra::dihedral_cotangents(&q).into_iter().fold(f64::NEG_INFINITY, f64::max) / cref
+            }
+            C::MaxDihedral => {
+                2.0 - tetra::dihedral_cotangents(&q).into_iter().fold(f64::INFINITY, f64::min) / cref
+            }
+            C::MinSineDihedral => sref / tetra::dihedral_sines(&q).into_iter().fold(f64::INFINITY, f64::min),
+            _ => f64::NAN,
+        };
     } else {
         if crit == C::MinRadiusRatio {
             let inr = D as f64 * sx::signed_volume(p) / (0..n).map(|i| sx::facet_measure(p, i)).sum::<f64>();
@@ -246,14 +251,33 @@ pub struct DihedralPiece<const D: usize> {
     pub ridge_c: f64,
     /// (d − 2)!.
     pub sigma: f64,
+    /// The indices r, s in the simplex (x, f_1, …, f_d) of the vertices opposite the two
+    /// facets (`nr`, `ns`): the pieces of one simplex and criterion with the same index have
+    /// the same normal, which [`SpatialPiece::value_grad_all`] computes once.
+    pub facets: [u8; 2],
 }
 
 impl<const D: usize> DihedralPiece<D> {
     /// The piece's value and (when `want_grad`) its gradient; +inf off the domain.
     pub fn eval(&self, x: &[f64; D], want_grad: bool) -> (f64, [f64; D]) {
+        self.eval_with(x, want_grad, &self.nr.at(x), &self.ns.at(x), None)
+    }
+
+    /// [`Self::eval`] given the normals a = N_r(x), b = N_s(x) and, for the sine form, maybe
+    /// M_rᵀ a and M_sᵀ b (shared between the pieces of one simplex).
+    #[inline(always)]
+    fn eval_with(
+        &self,
+        x: &[f64; D],
+        want_grad: bool,
+        a: &[f64; D],
+        b: &[f64; D],
+        own: Option<(&[f64; D], &[f64; D])>,
+    ) -> (f64, [f64; D]) {
+        let (a, b) = (*a, *b);
         let mut g = [0.0; D];
         let f = dot(self.k, *x) + self.k0;
-        let (rr, z) = match &self.ridge {
+        let (rr, z, zn) = match &self.ridge {
             Some(t) => {
                 let y = sub(*x, t.p);
                 let z = match &t.proj {
@@ -266,15 +290,15 @@ impl<const D: usize> DihedralPiece<D> {
                     }
                     None => y,
                 };
-                (t.w * dot(z, z).sqrt(), z)
+                let zn = dot(z, z).sqrt();
+                (t.w * zn, z, zn)
             }
-            None => (self.ridge_c, [0.0; D]),
+            None => (self.ridge_c, [0.0; D], 0.0),
         };
         let gg = self.sigma * f * rr;
         if !(f > 0.0 && gg > 0.0 && gg.is_finite()) {
             return (f64::INFINITY, g);
         }
-        let (a, b) = (self.nr.at(x), self.ns.at(x));
         let cref = r::cot_dihedral(D);
         let (q, num_grad) = match self.form {
             DihedralForm::Cot | DihedralForm::TwoMinusCot => {
@@ -293,14 +317,14 @@ impl<const D: usize> DihedralPiece<D> {
         }
         // ∇g = σ (R k + F ∇R), ∇R = w P z / |z| (P z = z: P is a projector).
         let mut dg = [0.0; D];
-        let zn = dot(z, z).sqrt();
         for i in 0..D {
             dg[i] = self.sigma * rr * self.k[i];
         }
         if let Some(t) = &self.ridge {
             if zn > 0.0 {
+                let c = self.sigma * f * t.w / zn;
                 for i in 0..D {
-                    dg[i] += self.sigma * f * t.w * z[i] / zn;
+                    dg[i] += c * z[i];
                 }
             }
         }
@@ -309,20 +333,25 @@ impl<const D: usize> DihedralPiece<D> {
                 let (ga, gb) = (self.nr.t_apply(&b), self.ns.t_apply(&a));
                 let cot = num_grad.1;
                 let sgn = if self.form == DihedralForm::Cot { 1.0 } else { -1.0 };
+                let c = sgn * self.w / (gg * cref);
                 for i in 0..D {
                     // ∇c = M_rᵀ N_s + M_sᵀ N_r; ∇cot = (−∇c − cot ∇g) / g.
-                    g[i] = sgn * self.w * (-(ga[i] + gb[i]) - cot * dg[i]) / (gg * cref);
+                    g[i] = c * (-(ga[i] + gb[i]) - cot * dg[i]);
                 }
             }
             DihedralForm::InvSine => {
                 let s = num_grad.0;
                 let (aa, bb) = (dot(a, a), dot(b, b));
-                let (gaa, gbb) = (self.nr.t_apply(&a), self.ns.t_apply(&b));
-                let k = self.w * r::sin_dihedral(D);
+                let (gaa, gbb) = match own {
+                    Some((u, v)) => (*u, *v),
+                    None => (self.nr.t_apply(&a), self.ns.t_apply(&b)),
+                };
+                let k = self.w * r::sin_dihedral(D) / gg;
+                let (inv_s, s_g) = (1.0 / s, s / gg);
                 for i in 0..D {
                     // ∇s = (|b|² M_rᵀ a + |a|² M_sᵀ b) / s.
-                    let ds = (bb * gaa[i] + aa * gbb[i]) / s;
-                    g[i] = k * (ds - s / gg * dg[i]) / gg;
+                    let ds = (bb * gaa[i] + aa * gbb[i]) * inv_s;
+                    g[i] = k * (ds - s_g * dg[i]);
                 }
             }
         }
@@ -545,6 +574,7 @@ pub fn push_local_pieces<const D: usize>(
                             ridge,
                             ridge_c,
                             sigma: sx::factorial(D - 2),
+                            facets: [rr as u8, s as u8],
                         }),
                     });
                 }
@@ -682,7 +712,9 @@ pub fn solve_local_from_in<const D: usize>(
     *out = qcp::Solution::empty([0.0; D]);
     for &(_, i) in order.iter().take(descents.max(1)) {
         qcp::solve_slp_in(ws, &prog.pieces, &prog.kernel, starts[i], &opts, &mut run);
-        let t = prog.objective(&run.x);
+        // (the run's max is the objective at its point: the same values, with the floor)
+        let t = run.t.max(prog.floor);
+        debug_assert_eq!(t.to_bits(), prog.objective(&run.x).to_bits());
         if t < best_t {
             best_t = t;
             std::mem::swap(out, &mut run);
@@ -690,6 +722,80 @@ pub fn solve_local_from_in<const D: usize>(
     }
     out.t = best_t;
     out.status = Status::Approximate;
+}
+
+/// The facet normals N_k(x) (and M_kᵀ N_k(x), for the sine form) of one simplex and criterion,
+/// computed once for all its dihedral pieces ([`SpatialPiece::value_grad_all`]).
+pub(super) struct NormalCache<const D: usize> {
+    key: Option<(u32, Criterion)>,
+    have: u8,
+    have_t: u8,
+    n: [[f64; D]; 8],
+    mtn: [[f64; D]; 8],
+}
+
+impl<const D: usize> NormalCache<D> {
+    pub(super) fn new() -> Self {
+        NormalCache { key: None, have: 0, have_t: 0, n: [[0.0; D]; 8], mtn: [[0.0; D]; 8] }
+    }
+
+    /// The normals N_r(x), N_s(x) of piece `p`'s facets (indices r, s).
+    #[inline(always)]
+    fn normals(&mut self, cell: u32, crit: Criterion, p: &DihedralPiece<D>, x: &[f64; D]) -> (usize, usize) {
+        if self.key != Some((cell, crit)) {
+            self.key = Some((cell, crit));
+            self.have = 0;
+            self.have_t = 0;
+        }
+        let (r, s) = (usize::from(p.facets[0]) & 7, usize::from(p.facets[1]) & 7);
+        if self.have & (1 << r) == 0 {
+            self.n[r] = p.nr.at(x);
+            self.have |= 1 << r;
+        }
+        if self.have & (1 << s) == 0 {
+            self.n[s] = p.ns.at(x);
+            self.have |= 1 << s;
+        }
+        debug_assert!(
+            self.n[r].map(f64::to_bits) == p.nr.at(x).map(f64::to_bits)
+                && self.n[s].map(f64::to_bits) == p.ns.at(x).map(f64::to_bits),
+            "pieces of one simplex and criterion with different normals"
+        );
+        (r, s)
+    }
+
+    /// Piece `p`'s value at x ([`DihedralPiece::eval`] without the gradient).
+    #[inline]
+    pub(super) fn value(&mut self, cell: u32, crit: Criterion, p: &DihedralPiece<D>, x: &[f64; D]) -> f64 {
+        let (r, s) = self.normals(cell, crit, p, x);
+        p.eval_with(x, false, &self.n[r], &self.n[s], None).0
+    }
+
+    /// Piece `p` (a dihedral one, of `cell` and `crit`) at x with its gradient, the normals
+    /// of its simplex computed at most once while consecutive pieces share the key.
+    #[inline]
+    pub(super) fn eval(
+        &mut self,
+        cell: u32,
+        crit: Criterion,
+        p: &DihedralPiece<D>,
+        x: &[f64; D],
+    ) -> (f64, [f64; D]) {
+        let (r, s) = self.normals(cell, crit, p, x);
+        if p.form == DihedralForm::InvSine {
+            if self.have_t & (1 << r) == 0 {
+                self.mtn[r] = p.nr.t_apply(&self.n[r]);
+                self.have_t |= 1 << r;
+            }
+            if self.have_t & (1 << s) == 0 {
+                self.mtn[s] = p.ns.t_apply(&self.n[s]);
+                self.have_t |= 1 << s;
+            }
+            p.eval_with(x, true, &self.n[r], &self.n[s], Some((&self.mtn[r], &self.mtn[s])))
+        } else {
+            p.eval_with(x, true, &self.n[r], &self.n[s], None)
+        }
+    }
 }
 
 impl<const D: usize> SpatialPiece<D> {
