@@ -701,6 +701,34 @@ fn predicted_leaving<const D: usize>(
     worst.map(|w| w.1)
 }
 
+/// Multipliers of the working set that best satisfy stationarity at its current point (least
+/// squares: min |Σ m_k (g_k, gt_k) + e_t|), as a start for Newton; they replace the state's
+/// when all are nonnegative.
+fn least_squares_multipliers<const D: usize>(fams: &[PowQuad<D>], hs: &[Halfspace<D>], st: &mut State<D>) {
+    let m = st.n;
+    let mut cols = [[0.0; MAXM]; MAXW];
+    for k in 0..m {
+        let (g, gt, _, _) = vertex_row(fams, hs, st.members[k], &st.x, st.t);
+        cols[k][..D].copy_from_slice(&g);
+        cols[k][D] = gt;
+    }
+    let mut a = [0.0; MAXM * MAXM];
+    let mut b = [0.0; MAXM];
+    for i in 0..m {
+        for j in 0..m {
+            a[i * m + j] = (0..=D).map(|c| cols[i][c] * cols[j][c]).sum();
+        }
+        b[i] = -cols[i][D];
+    }
+    let mut piv: Piv = [0; MAXM];
+    if small::factor(&mut a[..m * m], m, &mut piv)
+        && small::solve(&a[..m * m], m, &piv, &mut b[..m])
+        && b[..m].iter().all(|&v| v >= 0.0)
+    {
+        st.mult[..m].copy_from_slice(&b[..m]);
+    }
+}
+
 /// Removes member `k` from the working set.
 fn remove<const D: usize>(st: &mut State<D>, k: usize) {
     for i in k..st.n - 1 {
@@ -858,6 +886,9 @@ fn settle<const D: usize>(
     vtol: f64,
     stats: &mut PowQuadStats,
 ) -> Result<State<D>, u8> {
+    if guess.n <= D {
+        least_squares_multipliers(fams, hs, &mut guess);
+    }
     if shed(fams, hs, &mut guess, tol, stats) && settles(fams, hs, &guess, pool, vtol) {
         return Ok(guess);
     }

@@ -224,6 +224,18 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
         simplex_star_program_terms_into(mesh, v, spec, &ws.surrogate_terms, &mut ws.surrogate);
         let ys = if ws.surrogate.pieces.is_empty() {
             None
+        } else if super::pieces::as_powquad_into(&ws.surrogate.pieces, &mut ws.powquad)
+            && qcp::powquad::solve_powquad_into(
+                &mut ws.pq_ws,
+                &ws.powquad,
+                &ws.surrogate.kernel,
+                x0,
+                &[],
+                &mut ws.solution,
+            )
+        {
+            // The mean-ratio surrogate of a local criterion alone: the dedicated solver.
+            Some(ws.solution.x)
         } else {
             let o = qcp::SlpOptions::default();
             qcp::solve_slp_in(
