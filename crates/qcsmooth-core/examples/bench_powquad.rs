@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release --example bench_powquad -- [REPEATS] [general]`
 //!
-//! On the icosahedral-20 and cube-24 stars of `bench_place_tet`: the median time of one cold
+//! On the icosahedral-20, icosahedral-80 and cube-24 stars of `bench_place_tet`: the median time of one cold
 //! solve (no hint), of one solve hinted with its own support (the warm start a sweep gives),
 //! pivots and Newton iterations per solve, and how many solves declined; with `general`, the
 //! general driver's median on the same programs too.
@@ -28,9 +28,10 @@ fn main() {
     let repeats: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(20);
     let general = std::env::args().any(|a| a == "general");
     let ico: Vec<Mesh> = (0..60).map(|s| icosahedral_star(1000 + s, false, s % 5 == 0)).collect();
+    let ico80: Vec<Mesh> = (0..20).map(|s| icosahedral_star(2000 + s, true, s % 5 == 0)).collect();
     let cube = vec![perturbed_cube(512, 0.3, 7)];
     let crit = Criterion::MinMeanRatio;
-    for (stars, set) in [("icosahedral-20", &ico), ("cube-24", &cube)] {
+    for (stars, set) in [("icosahedral-20", &ico), ("icosahedral-80", &ico80), ("cube-24", &cube)] {
         let (mut cold, mut warm, mut gen) = (Vec::new(), Vec::new(), Vec::new());
         let (mut pivots, mut newton, mut declined, mut warm_newton, mut n) = (0, 0, 0, 0, 0);
         let mut reasons = [0usize; 8];

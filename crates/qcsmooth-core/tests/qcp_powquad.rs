@@ -9,7 +9,9 @@ use qcsmooth_core::criteria::spatial::pieces::as_powquad_into;
 use qcsmooth_core::criteria::spatial::place::solve_options;
 use qcsmooth_core::criteria::spatial::program::{simplex_star_program_into, SimplexProgram};
 use qcsmooth_core::criteria::Spec;
-use qcsmooth_core::mesh::generate::{grid_boundary, icosahedral_star, kuhn_grid, perturb_points, perturbed_cube};
+use qcsmooth_core::mesh::generate::{
+    grid_boundary, icosahedral_star, kuhn_grid, perturb_points, perturbed_cube,
+};
 use qcsmooth_core::mesh::BuildOptions;
 use qcsmooth_core::qcp::powquad::{solve_powquad_into, Hint, Member, PowQuadWorkspace};
 use qcsmooth_core::qcp::{self, Solution, Status, CERTIFICATE_TOL};
@@ -69,7 +71,10 @@ fn check<const D: usize>(meshes: &[Mesh], criterion: &str, tally: &mut Tally) {
             // nothing but the path.
             let n = pq.len() as u32;
             for wrong in [
-                vec![Member::Family((sol.basis[0] as u32 + 1) % n), Member::Family((sol.basis[0] as u32 + 2) % n)],
+                vec![
+                    Member::Family((sol.basis[0] as u32 + 1) % n),
+                    Member::Family((sol.basis[0] as u32 + 2) % n),
+                ],
                 vec![Member::Wall(0), Member::Family(0)],
                 vec![Member::Family(n + 3)],
             ] {
@@ -94,7 +99,10 @@ fn certified_solves_reach_the_general_drivers_optimum_on_tetrahedral_stars() {
     }
     assert!(tally.solves > 300);
     assert!(tally.declined * 20 <= tally.solves, "declined {} of {}", tally.declined, tally.solves);
-    eprintln!("{} solves, {} declined, {} hinted ones pivoted", tally.solves, tally.declined, tally.hint_pivoted);
+    eprintln!(
+        "{} solves, {} declined, {} hinted ones pivoted",
+        tally.solves, tally.declined, tally.hint_pivoted
+    );
     assert!(tally.hint_pivoted * 20 <= tally.solves, "{} hinted solves pivoted", tally.hint_pivoted);
 }
 
@@ -105,6 +113,9 @@ fn certified_solves_reach_the_general_drivers_optimum_in_four_and_five_dimension
     check::<5>(&[grid(5, 2, 0.3, 5)], "min-mean-ratio", &mut tally);
     assert!(tally.solves >= 9);
     assert!(tally.declined * 10 <= tally.solves, "declined {} of {}", tally.declined, tally.solves);
-    eprintln!("{} solves, {} declined, {} hinted ones pivoted", tally.solves, tally.declined, tally.hint_pivoted);
+    eprintln!(
+        "{} solves, {} declined, {} hinted ones pivoted",
+        tally.solves, tally.declined, tally.hint_pivoted
+    );
     assert!(tally.hint_pivoted * 10 <= tally.solves, "{} hinted solves pivoted", tally.hint_pivoted);
 }

@@ -327,6 +327,8 @@ pub mod decline {
     pub const RATIO: u8 = 3;
     /// Too many working-set changes.
     pub const CHANGES: u8 = 4;
+    /// The last working set could not be polished to the strict tolerance.
+    pub const POLISH: u8 = 5;
 }
 
 /// The working set and its KKT point.
@@ -464,6 +466,10 @@ fn newton<const D: usize>(
     let mut rhs = [0.0; MAXM];
     let mut wts = [0.0; MAXM];
     let mut res = residual(fams, hs, st, &mut rows, &mut rhs, &mut wts);
+    if !res.is_finite() {
+        // A family of the working set is outside its domain here.
+        return false;
+    }
     let mut a = [0.0; MAXM * MAXM];
     // The line search's merit: the largest residual weighted as at the step's start (a fixed
     // weighting, for which the Newton direction is a descent direction).
@@ -600,6 +606,9 @@ fn newton_vertex<const D: usize>(
             }
         };
     let mut res = eval(st, &mut jac, &mut f, &mut w);
+    if !res.is_finite() {
+        return false;
+    }
     let mut converged = false;
     for iter in 0..MAX_NEWTON {
         if res <= tol {
@@ -727,6 +736,36 @@ fn least_squares_multipliers<const D: usize>(fams: &[PowQuad<D>], hs: &[Halfspac
     {
         st.mult[..m].copy_from_slice(&b[..m]);
     }
+}
+
+/// The working set of `st` started at x0 (t the largest of its families there, multipliers
+/// 1 / (n L) on its n families, none on its halfspaces); `None` when x0 is outside a family's
+/// domain or the set has no family.
+fn at_start<const D: usize>(fams: &[PowQuad<D>], st: &State<D>, x0: &[f64; D]) -> Option<State<D>> {
+    let mut s = *st;
+    s.x = *x0;
+    s.t = f64::NEG_INFINITY;
+    let mut n_fam = 0;
+    for k in 0..s.n {
+        if let Member::Family(i) = s.members[k] {
+            let f = &fams[i as usize];
+            if !(f.lin(x0) > 0.0) {
+                return None;
+            }
+            s.t = s.t.max(f.value(x0));
+            n_fam += 1;
+        }
+    }
+    if n_fam == 0 || !s.t.is_finite() {
+        return None;
+    }
+    for k in 0..s.n {
+        s.mult[k] = match s.members[k] {
+            Member::Family(i) => 1.0 / (n_fam as f64 * fams[i as usize].lin(x0)),
+            Member::Wall(_) => 0.0,
+        };
+    }
+    Some(s)
 }
 
 /// Removes member `k` from the working set.
@@ -877,9 +916,11 @@ fn shed<const D: usize>(
 /// optimum of the others): first the working set `guess` refined by [`shed`], else the
 /// subsets of the pool containing the entering member, largest first (the basis computation
 /// of an LP-type pivot), each solved by Newton from the pool's point; `Err` when none settles.
+#[allow(clippy::too_many_arguments)]
 fn settle<const D: usize>(
     fams: &[PowQuad<D>],
     hs: &[Halfspace<D>],
+    x0: &[f64; D],
     pool: &State<D>,
     mut guess: State<D>,
     tol: f64,
@@ -889,8 +930,14 @@ fn settle<const D: usize>(
     if guess.n <= D {
         least_squares_multipliers(fams, hs, &mut guess);
     }
+    let first = guess;
     if shed(fams, hs, &mut guess, tol, stats) && settles(fams, hs, &guess, pool, vtol) {
         return Ok(guess);
+    }
+    if let Some(mut g) = at_start(fams, &first, x0) {
+        if shed(fams, hs, &mut g, tol, stats) && settles(fams, hs, &g, pool, vtol) {
+            return Ok(g);
+        }
     }
     let others = pool.n - 1;
     for size in (0..=others.min(D)).rev() {
@@ -910,19 +957,27 @@ fn settle<const D: usize>(
             s.members[s.n] = pool.members[others];
             s.mult[s.n] = pool.mult[others];
             s.n += 1;
+            let start = s;
             if newton(fams, hs, &mut s, tol, stats) && settles(fams, hs, &s, pool, vtol) {
                 return Ok(s);
+            }
+            // From the pool's point (on the walls of the last working set, where an entering
+            // family may be steep) Newton can fail; from x0, strictly inside, it seldom does.
+            if let Some(mut s) = at_start(fams, &start, x0) {
+                if newton(fams, hs, &mut s, tol, stats) && settles(fams, hs, &s, pool, vtol) {
+                    return Ok(s);
+                }
             }
         }
     }
     Err(decline::NEWTON)
 }
 
-/// The most violated constraint at (x, t), members of the working set skipped: the family
-/// of largest q − t while x is in every family's domain (the halfspaces, a star's kernel
-/// shrunk by a margin, seldom bind at the optimum: its families grow without bound towards
-/// their domains' edges), else the most violated halfspace (as a distance), and the most
-/// violated halfspace too when no family is violated.
+/// The most violated constraint at (x, t), members of the working set skipped: when x is
+/// outside some families' domains, the family farthest outside (as a distance: it enters as a
+/// family, its Newton then started from x0, rather than through its cell's kernel wall, which
+/// would be inactive once the family is: the family grows without bound towards it); else
+/// the family of largest q − t; else the most violated halfspace (as a distance).
 fn most_violated<const D: usize>(
     fams: &[PowQuad<D>],
     hs: &[Halfspace<D>],
@@ -932,22 +987,26 @@ fn most_violated<const D: usize>(
     let inw = |m: Member| st.members[..st.n].contains(&m);
     let tol = st.t + vtol * (1.0 + st.t.abs());
     let mut best: Option<(f64, u32)> = None;
-    let mut outside = false;
+    let mut outside: Option<(f64, u32)> = None;
     for (i, f) in fams.iter().enumerate() {
         let l = f.lin(&st.x);
         if !(l > 0.0) {
-            outside = true;
-            break;
+            let d = -l / dot(f.k, f.k).sqrt();
+            if outside.is_none_or(|(b, _)| d > b) && !inw(Member::Family(i as u32)) {
+                outside = Some((d, i as u32));
+            }
+            continue;
+        }
+        if outside.is_some() {
+            continue;
         }
         let q = f.num(&st.x) / l;
         if q > tol && best.is_none_or(|(b, _)| q > b) && !inw(Member::Family(i as u32)) {
             best = Some((q, i as u32));
         }
     }
-    if !outside {
-        if let Some((_, i)) = best {
-            return Some(Member::Family(i));
-        }
+    if let Some((_, i)) = outside.or(best) {
+        return Some(Member::Family(i));
     }
     let mut wall: Option<(f64, u32)> = None;
     for (j, h) in hs.iter().enumerate() {
@@ -996,9 +1055,7 @@ fn start_hinted<const D: usize>(
     if hint.is_empty() || hint.len() > D + 1 {
         return None;
     }
-    let mut st =
-        State { x: x0, t: f64::NEG_INFINITY, n: 0, members: [Member::Wall(0); MAXW], mult: [0.0; MAXW] };
-    let mut n_fam = 0;
+    let mut st = State { x: x0, t: 0.0, n: 0, members: [Member::Wall(0); MAXW], mult: [0.0; MAXW] };
     for (k, &m) in hint.iter().enumerate() {
         let ok = match m {
             Member::Family(i) => (i as usize) < fams.len(),
@@ -1007,21 +1064,10 @@ fn start_hinted<const D: usize>(
         if !ok || hint[..k].contains(&m) {
             return None;
         }
-        if let Member::Family(i) = m {
-            st.t = st.t.max(fams[i as usize].value(&x0));
-            n_fam += 1;
-        }
         st.members[k] = m;
     }
-    if n_fam == 0 || !st.t.is_finite() {
-        return None;
-    }
     st.n = hint.len();
-    for k in 0..st.n {
-        if let Member::Family(i) = st.members[k] {
-            st.mult[k] = 1.0 / (n_fam as f64 * fams[i as usize].lin(&x0));
-        }
-    }
+    let mut st = at_start(fams, &st, &x0)?;
     // The hint's members need not all be active any more: shed those that are not.
     if !shed(fams, hs, &mut st, LOOSE_TOL, stats) {
         return None;
@@ -1080,10 +1126,10 @@ fn drive<const D: usize>(
                 break;
             }
             strict = true;
-            if !newton(fams, hs, &mut st, NEWTON_TOL, stats)
-                || !(0..st.n).all(|k| scaled_mult(fams, hs, &st, k) >= -MULTIPLIER_TOL)
-            {
-                return Err(decline::NEWTON);
+            // (A member whose multiplier turns negative at the strict tolerance leaves; the
+            // strict scan then checks it holds.)
+            if !shed(fams, hs, &mut st, NEWTON_TOL, stats) {
+                return Err(decline::POLISH);
             }
             continue;
         };
@@ -1133,7 +1179,7 @@ fn drive<const D: usize>(
             remove(&mut guess, k);
         }
         let (tol, vtol) = if strict { (NEWTON_TOL, VIOLATION_TOL) } else { (LOOSE_TOL, LOOSE_VIOLATION) };
-        st = settle(fams, hs, &pool, guess, tol, vtol, stats)?;
+        st = settle(fams, hs, &x0, &pool, guess, tol, vtol, stats)?;
     }
     // The certificate: t the level at x, multipliers in q units.
     let mut t = f64::NEG_INFINITY;
