@@ -342,10 +342,12 @@ def spatial_section(quick: bool) -> list[str]:
         "icosahedron, 20 tets, and its subdivision, 80 tets), on the interior vertices of a "
         "perturbed cube of Kuhn tetrahedra (24 tets each) and of a perturbed Kuhn triangulation "
         "of a 4-cube grid (120 4-simplices each); median over the stars, with the mean accepted "
-        "pivots and basis computations (Newton solves of small KKT systems) per solve. Target "
-        "for `min-solid-angle` and `min-mean-ratio` on a 20-tet star: under 5 us (not met: the "
-        "general KKT driver serves these programs; see the closing notes of the tetrahedra issue "
-        "for what would close the gap).",
+        "pivots and basis computations (Newton solves of small KKT systems) per solve "
+        "(`min-mean-ratio` and `min-volume-length` go to their dedicated solver `qcp::powquad`, "
+        "whose pivots count the working sets it adds to and whose basis computations count the "
+        "working sets it solves). Target for `min-solid-angle` and `min-mean-ratio` on a 20-tet "
+        "star: under 5 us (not met: see the closing notes of the tetrahedra issue for what would "
+        "close the gap).",
         "",
         "| criterion | stars | cells per star | median us / vertex | pivots | basis computations |",
         "|---|---|---:|---:|---:|---:|",
