@@ -19,7 +19,8 @@ use qcsmooth_core::criteria::curved::{place_curved_planar, place_curved_spatial,
 use qcsmooth_core::criteria::planar::place::solve_star;
 use qcsmooth_core::criteria::planar::program::star_program;
 use qcsmooth_core::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
-use qcsmooth_core::criteria::spatial::place::simplex_star_badness;
+use qcsmooth_core::criteria::spatial::pieces::as_powquad_into;
+use qcsmooth_core::criteria::spatial::place::{simplex_star_badness, solve_options};
 use qcsmooth_core::criteria::spatial::program::simplex_star_program;
 use qcsmooth_core::criteria::spatial::slide::slide_simplex_vertex;
 use qcsmooth_core::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
@@ -56,7 +57,8 @@ fn bulged(d: usize, n: usize) -> Mesh {
 /// Median time and star size of interior placements and of curved placements (tolerance 0.1)
 /// on a bulged mesh of dimension d, the curved ones against the same star's program without
 /// the bound (built and solved as an interior vertex's is: the circle solver in 2D, the
-/// general driver in 3D; no acceptance test), from the input and from where 3 sweeps put them.
+/// dedicated solver of the volume-length programs in 3D, the general driver where it declines;
+/// no acceptance test), from the input and from where 3 sweeps put them.
 fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
     let m0 = bulged(d, if d == 2 { 50 } else { 10 });
     let s = Spec::parse(&[], &m0).unwrap();
@@ -106,7 +108,8 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
         ..Default::default()
     };
     optimal(&mut run, &o, &mut |_: &SweepStats| true).unwrap();
-    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
+    let (mut pq, mut pq_ws, mut qws) = (Vec::new(), qcp::powquad::PowQuadWorkspace::default(), qcp::Workspace::new());
+    let mut sol = qcp::Solution::empty([0.0; 3]);
     for (state, m) in [("from the input", &m0), ("after 3 sweeps", &run)] {
         let (mut times, mut same, mut ratio, mut cells) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for v in (0..m.n_vertices()).filter(|&v| m.is_boundary(v) && surface.curved(m, v)) {
@@ -116,8 +119,17 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
                     std::hint::black_box(place_curved_spatial(m, &bound, v, &s, opts, tb, false).unwrap());
                 });
                 let tf = time(&mut || {
+                    // As an interior placement solves its program: the dedicated solver of
+                    // the volume-length programs (cold), the general driver when it declines.
                     let prog = simplex_star_program::<3>(m, v, &s);
-                    std::hint::black_box(qcp::solve(&prog.pieces, &prog.kernel, [0.0; 3], &so));
+                    let x0 = [0.0; 3];
+                    let dedicated = as_powquad_into(&prog.pieces, &mut pq)
+                        && qcp::powquad::solve_powquad_into(&mut pq_ws, &pq, &prog.kernel, x0, &[], &mut sol);
+                    if !dedicated {
+                        let so = solve_options(&prog, opts.seed);
+                        qcp::solve_into(&mut qws, &prog.pieces, &prog.kernel, x0, &so, &mut sol);
+                    }
+                    std::hint::black_box(&sol);
                 });
                 (tc, tf)
             } else {
