@@ -108,7 +108,8 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
         ..Default::default()
     };
     optimal(&mut run, &o, &mut |_: &SweepStats| true).unwrap();
-    let (mut pq, mut pq_ws, mut qws) = (Vec::new(), qcp::powquad::PowQuadWorkspace::default(), qcp::Workspace::new());
+    let (mut pq, mut pq_ws, mut qws) =
+        (Vec::new(), qcp::powquad::PowQuadWorkspace::default(), qcp::Workspace::new());
     let mut sol = qcp::Solution::empty([0.0; 3]);
     for (state, m) in [("from the input", &m0), ("after 3 sweeps", &run)] {
         let (mut times, mut same, mut ratio, mut cells) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());

@@ -5,8 +5,9 @@
 //! is curved; and the ellipsoid-constrained program of one star against dense sampling.
 
 use qcsmooth_core::criteria::curved::{
-    planar_solver, solve_in_ellipsoid, solve_in_ellipsoid_by, SHELL, WARM_CUT,
+    planar_solver, solve_in_ellipsoid, solve_in_ellipsoid_by, SimplexSolver, SHELL, WARM_CUT,
 };
+use qcsmooth_core::criteria::placement::solve_with_fallbacks_walls;
 use qcsmooth_core::criteria::planar::program::star_program;
 use qcsmooth_core::criteria::spatial::program::simplex_star_program;
 use qcsmooth_core::criteria::{PlaceOptions, Spec};
@@ -498,9 +499,110 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                     (t_led - t_plain).abs() <= 2.0 * SHELL * (1.0 + t_plain.abs()),
                     "{what}: {t_led} vs {t_plain}"
                 );
+                // And solved as the sweeps solve it: the dedicated volume-length solver,
+                // warm-started after each cut ([`SimplexSolver`]).
+                let what = format!("{what} (dedicated solver)");
+                let mut solver = SimplexSolver::new(&prog, &po, true);
+                let mut solve = |hs: &[Halfspace<3>]| solver.solve(hs);
+                let t_pq = check_star(
+                    &prog.pieces,
+                    &prog.kernel,
+                    &q,
+                    &centre,
+                    r2,
+                    grid,
+                    lead,
+                    Some(&mut solve),
+                    &what,
+                );
+                assert!(
+                    (t_pq - t_plain).abs() <= 2.0 * SHELL * (1.0 + t_plain.abs()),
+                    "{what}: {t_pq} vs {t_plain}"
+                );
                 checked += 1;
             }
         }
     }
     assert!(checked >= 20 && warm >= 8, "{checked} stars checked, {warm} from off the surface");
+}
+
+/// On the stars of curved boundary vertices of bulged tetrahedral meshes (`min-mean-ratio`, a
+/// volume-length program), each polytope program of the cutting-plane loop solved as the sweeps
+/// solve it ([`SimplexSolver`]: the dedicated solver, warm-started after each cut from the last
+/// support and the new cut) has the optimum the general driver finds cold on the same
+/// halfspaces, with a certificate that verifies on the program's own pieces; and most solves
+/// are dedicated ones, most of those warm-started.
+#[test]
+fn warm_started_resolves_after_cuts_match_cold_general_solves() {
+    let po = PlaceOptions::default();
+    let (mut solves, mut warm, mut dedicated, mut general) = (0, 0, 0, 0);
+    for seed in 0..3 {
+        let m0 = bulged_cube(4, 0.12, 300 + seed);
+        let spec = Spec::parse(&[], &m0).unwrap();
+        let surf = InputSurface::new(&m0);
+        let mut rng = SplitMix64(seed + 11);
+        for v in (0..m0.n_vertices()).filter(|&v| m0.is_boundary(v) && surf.curved(&m0, v)) {
+            let off = moved(&m0, v, 0.05, &mut rng);
+            for m in std::iter::once(&m0).chain(off.as_ref()) {
+                let prog = simplex_star_program::<3>(m, v, &spec);
+                let q = Quadric::local(&surf.facets_of::<3>(m, v), &prog.origin, prog.h);
+                let centre = local(&surf.input_point::<3>(v), &prog.origin, prog.h);
+                let c = q.value(&[0.0; 3]);
+                let r2 = if c == 0.0 { 0.05f64.powi(2) } else { c / rng.uniform(0.6, 0.97).powi(2) };
+                let mut solver = SimplexSolver::new(&prog, &po, false);
+                let sol = {
+                    let mut solve = |hs: &[Halfspace<3>]| {
+                        let before = solver.warm;
+                        let s = solver.solve(hs);
+                        let cold = general_optimum(&prog.pieces, hs, prog.kernel.len());
+                        assert!(
+                            verify(&prog.pieces, hs, &s, CERTIFICATE_TOL).is_ok(),
+                            "seed {seed} v {v}: certificate ({} halfspaces)",
+                            hs.len()
+                        );
+                        assert!(
+                            (s.t - cold).abs() <= 1e-9 * (1.0 + cold.abs()),
+                            "seed {seed} v {v} ({}): {} vs the general driver's {cold}",
+                            if solver.warm > before { "warm" } else { "cold" },
+                            s.t
+                        );
+                        solves += 1;
+                        s
+                    };
+                    solve_in_ellipsoid_by(
+                        &prog.pieces,
+                        &prog.kernel,
+                        &q,
+                        &centre,
+                        r2,
+                        Some(prog.centre),
+                        &mut solve,
+                    )
+                    .unwrap()
+                };
+                assert!(sol.optimal, "seed {seed} v {v}: not certified after {} cuts", sol.cuts);
+                assert!(verify(&prog.pieces, &sol.halfspaces, &sol.solution, CERTIFICATE_TOL).is_ok());
+                assert!(q.value(&sol.x) <= r2 * (1.0 + 1e-12));
+                warm += solver.warm;
+                dedicated += solver.dedicated;
+                general += solver.general;
+            }
+        }
+    }
+    eprintln!("{solves} solves: {dedicated} dedicated ({warm} warm-started), {general} general");
+    assert_eq!(dedicated + general, solves);
+    // (The general driver takes the rest of a loop whose dedicated re-solve stalled, and the
+    // loops that stall run the most cuts.)
+    assert!(dedicated * 2 >= solves, "{dedicated} of {solves} solves by the dedicated solver");
+    assert!(warm * 2 >= dedicated, "{warm} of {dedicated} dedicated solves warm-started");
+}
+
+/// The optimal level of `pieces` over `hs` by the general driver, cold, as the placements ran it
+/// before the dedicated solver (its first box sized by the first `walls` halfspaces; it must be
+/// certified).
+fn general_optimum<const D: usize, F: Family<D>>(pieces: &[F], hs: &[Halfspace<D>], walls: usize) -> f64 {
+    let s = solve_with_fallbacks_walls(pieces, hs, walls, [0.0; D], &PlaceOptions::default());
+    assert_eq!(s.status, qcsmooth_core::qcp::Status::Optimal);
+    assert!(verify(pieces, hs, &s, CERTIFICATE_TOL).is_ok());
+    s.t
 }

@@ -39,7 +39,13 @@
 //! which contains x₀ and x̄); when [`MAX_CUTS`] cuts do not settle the solve the best of them is
 //! proposed as an approximate move. The qcp solvers are unchanged: cuts are ordinary halfspaces.
 //! In the plane the circle solver solves the polytope programs of circle criteria, each solve
-//! after a cut warm-started from the last support with the new cut ([`planar_solver`]).
+//! after a cut warm-started from the last support with the new cut ([`planar_solver`]). For
+//! simplices the dedicated solver of the volume-length programs ([`crate::qcp::powquad`]:
+//! `min-mean-ratio`, `min-volume-length`) solves them as it solves an interior vertex's, the
+//! first cold, each later one warm-started from the last support (its families, its halfspaces
+//! still there) with the new cut ([`SimplexSolver`]); a solve it declines, or one that does not
+//! move off the last point (the new cut went unfelt), hands the rest of the loop to the general
+//! driver, as do programs of other criteria. Either way a solve's certificate is its own.
 //! (A position accepted in the shell between E' and E is handled by cutting the ellipsoid
 //! halfway between its level and E's instead of E'.) A single solve with the bound as one
 //! more family, τ + K (Q/r² − 1) (a convex quadratic whose region at the level τ of x₀ is E),
@@ -58,10 +64,12 @@
 //! rules of every placement (exact validity, the star's worst not rising).
 
 use super::placement::{
-    solve_with_fallbacks_walls, PlaceOptions, PlacementStatus, SlidePlacement, MARGIN_ACTIVE_TOL, STAY_TOL,
+    solve_with_fallbacks_walls, PlaceOptions, PlacementStatus, SlidePlacement, Solver, MARGIN_ACTIVE_TOL,
+    STAY_TOL,
 };
 use super::planar::place::solve_star_circles_over;
 use super::planar::program::{cell_badness_moved, star_program_into, StarProgram};
+use super::spatial::pieces::as_powquad_into;
 use super::spatial::program::{simplex_star_program_into, SimplexProgram};
 use super::spatial::simplex_cell_badness;
 use super::Spec;
@@ -355,6 +363,115 @@ pub fn planar_solver<'a>(
 /// walk the segment (the general driver's basis, which only leans towards x₀, stops inside).
 pub const CIRCLE_SOLVES: usize = 3;
 
+/// The solver of the polytope programs of a simplex star `prog` (see [`solve_in_ellipsoid_by`]),
+/// as an interior vertex's program is solved: a volume-length program (`min-mean-ratio`,
+/// `min-volume-length`: [`qcp::powquad`]) goes to the dedicated solver, cold at the first solve
+/// (an interior placement's solve, with the first cut as one more halfspace), and after each cut
+/// warm-started from the last solve's support: its families, its active halfspaces that are
+/// still there (the kernel's, and the cuts kept because they hold the last optimum, found by
+/// value since the cuts are renumbered), and the new cut, which the new optimum lies on (the
+/// old one violates it, and the optimum is unique). When that is more than d+1 members the
+/// old cuts go first, then the new cut (the solver's pivot brings it in from the old support).
+/// A solve the dedicated solver declines, whose certificate does not verify when
+/// `check_certificate` is set, or that lands where the last one did (within [`STALL`]: the new
+/// cut went unfelt), goes to the general driver ([`solve_with_fallbacks_walls`]),
+/// as do all later ones; other programs take the general driver throughout.
+pub struct SimplexSolver<'a, const D: usize> {
+    prog: &'a SimplexProgram<D>,
+    opts: &'a PlaceOptions,
+    check_certificate: bool,
+    /// The program as families of the dedicated solver (empty: not of its class, or given up).
+    fams: Vec<qcp::powquad::PowQuad<D>>,
+    ws: qcp::powquad::PowQuadWorkspace,
+    /// The last dedicated solve's support: its families and its active halfspaces (by value).
+    last: Option<(Vec<usize>, Vec<Halfspace<D>>, [f64; D])>,
+    /// Solves the dedicated solver settled.
+    pub dedicated: usize,
+    /// Of those, the warm-started ones (after a cut).
+    pub warm: usize,
+    /// Solves the general driver took.
+    pub general: usize,
+}
+
+impl<'a, const D: usize> SimplexSolver<'a, D> {
+    /// The solver of `prog`'s polytope programs (see the type's docs).
+    pub fn new(prog: &'a SimplexProgram<D>, opts: &'a PlaceOptions, check_certificate: bool) -> Self {
+        let mut fams = Vec::new();
+        if !(opts.solver == Solver::LpType && as_powquad_into(&prog.pieces, &mut fams)) {
+            fams.clear();
+        }
+        SimplexSolver {
+            prog,
+            opts,
+            check_certificate,
+            fams,
+            ws: Default::default(),
+            last: None,
+            dedicated: 0,
+            warm: 0,
+            general: 0,
+        }
+    }
+
+    /// Solves the star's program over `hs` (the kernel first, then the cuts) from x₀ = 0.
+    pub fn solve(&mut self, hs: &[Halfspace<D>]) -> qcp::Solution<D> {
+        let (prog, nk) = (self.prog, self.prog.kernel.len());
+        if !self.fams.is_empty() {
+            let mut hint: Vec<qcp::powquad::Member> = Vec::with_capacity(D + 2);
+            let warm = self.last.is_some();
+            if let Some((fams, walls, _)) = &self.last {
+                use qcp::powquad::Member;
+                hint.extend(fams.iter().map(|&i| Member::Family(i as u32)));
+                let newest = hs.len().checked_sub(1).filter(|&j| j >= nk);
+                let mut cuts = Vec::new();
+                for w in walls {
+                    let found = hs[..newest.unwrap_or(hs.len())].iter().position(|h| h == w);
+                    match found {
+                        Some(j) if j < nk => hint.push(Member::Wall(j as u32)),
+                        Some(j) => cuts.push(j),
+                        None => {}
+                    }
+                }
+                // Old cuts first out when the support with the new cut overflows d+1.
+                let room = (D + 1).saturating_sub(hint.len());
+                let with_new = newest.is_some() && room > 0;
+                let keep = room.saturating_sub(with_new as usize).min(cuts.len());
+                hint.extend(cuts[cuts.len() - keep..].iter().map(|&j| Member::Wall(j as u32)));
+                if let (true, Some(j)) = (with_new, newest) {
+                    hint.push(Member::Wall(j as u32));
+                }
+            }
+            let mut sol = qcp::Solution::empty([0.0; D]);
+            let ok =
+                qcp::powquad::solve_powquad_into(&mut self.ws, &self.fams, hs, [0.0; D], &hint, &mut sol)
+                    && (!self.check_certificate
+                        || qcp::verify(&prog.pieces, hs, &sol, qcp::CERTIFICATE_TOL).is_ok());
+            // A re-solve that lands where the last one did has not felt the new cut (it cuts
+            // the last point off by less than the solvers' tolerance, as where Q is steep at a
+            // scale of rounding): the cuts would not progress, and the general driver takes
+            // over (its point differs by rounding).
+            let stalled = self.last.as_ref().is_some_and(|(_, _, x)| {
+                (0..D).map(|i| (sol.x[i] - x[i]).powi(2)).sum::<f64>() <= STALL * STALL
+            });
+            if ok && !stalled {
+                self.dedicated += 1;
+                self.warm += warm as usize;
+                let walls = sol.active_halfspaces.iter().map(|&j| hs[j]).collect();
+                self.last = Some((sol.basis.clone(), walls, sol.x));
+                return sol;
+            }
+            // (Declined, or stalled: the general driver from now on.)
+            self.fams.clear();
+        }
+        self.general += 1;
+        solve_with_fallbacks_walls(&prog.pieces, hs, nk, [0.0; D], self.opts)
+    }
+}
+
+/// A dedicated re-solve whose point is within this of the last one's (local units) has stalled
+/// ([`SimplexSolver`]).
+const STALL: f64 = 1e-12;
+
 /// The placement of curved boundary vertex `v` of a planar mesh (eligible by
 /// [`InputSurface::curved`]) under the surface bound, given its star's current worst.
 pub fn place_curved_planar(
@@ -432,7 +549,10 @@ pub fn place_curved_spatial(
     let q = Quadric::local(&facets, &prog.origin, prog.h);
     let r2 = (eps * hv / prog.h).powi(2);
     let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
-    let Some(sol) = solve_in_ellipsoid(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), opts)
+    let mut solver = SimplexSolver::new(&prog, opts, check_certificate);
+    let solve = |hs: &[Halfspace<3>]| solver.solve(hs);
+    let Some(sol) =
+        solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), solve)
     else {
         return Ok(out);
     };
