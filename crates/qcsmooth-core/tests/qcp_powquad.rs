@@ -119,3 +119,57 @@ fn certified_solves_reach_the_general_drivers_optimum_in_four_and_five_dimension
     );
     assert!(tally.hint_pivoted * 10 <= tally.solves, "{} hinted solves pivoted", tally.hint_pivoted);
 }
+
+/// The restriction of a star's program to a boundary facet's plane (K = 2) or a feature edge's
+/// line (K = 1), as `--boundary slide` solves it: the restricted families are again of the
+/// class, and the dedicated solve on them is certified for the restricted program (checked on
+/// the restricted pieces of the star's own program) at the general driver's optimum.
+fn check_restricted<const K: usize>(m: &Mesh, vertices: &[usize], basis: [[f64; 3]; K], tally: &mut Tally) {
+    use qcsmooth_core::qcp::OnAffine;
+    let spec = Spec::parse(&[("min-mean-ratio".to_string(), 1.0)], m).unwrap();
+    let mut prog = SimplexProgram::<3>::default();
+    let mut pq = Vec::new();
+    let mut ws = PowQuadWorkspace::default();
+    for &v in vertices {
+        simplex_star_program_into(m, v, &spec, &mut prog);
+        assert!(as_powquad_into(&prog.pieces, &mut pq));
+        let on: Vec<_> = pq.iter().map(|f| f.on_affine(&[0.0; 3], &basis)).collect();
+        if !on.iter().all(|f| f.is_valid()) {
+            continue;
+        }
+        let fams: Vec<OnAffine<'_, _, 3, K>> =
+            prog.pieces.iter().map(|p| OnAffine { family: p, p0: [0.0; 3], basis }).collect();
+        let hs: Vec<_> = prog.kernel.iter().filter_map(|k| k.on_affine(&[0.0; 3], &basis)).collect();
+        let x0 = [0.0; K];
+        tally.solves += 1;
+        let general = qcp::solve(&fams, &hs, x0, &Default::default());
+        let mut sol = Solution::empty(x0);
+        if !solve_powquad_into(&mut ws, &on, &hs, x0, &[], &mut sol) {
+            tally.declined += 1;
+            continue;
+        }
+        qcp::verify(&fams, &hs, &sol, CERTIFICATE_TOL).unwrap_or_else(|e| panic!("K = {K}, vertex {v}: {e}"));
+        assert_eq!(general.status, Status::Optimal);
+        let rel = (sol.t - general.t).abs() / (1.0 + general.t.abs());
+        assert!(rel <= 1e-9, "K = {K}, vertex {v}: level {} against {}", sol.t, general.t);
+    }
+}
+
+#[test]
+fn restricted_to_a_facet_or_a_feature_edge_the_solves_are_certified_at_the_general_optimum() {
+    let mut tally = Tally::default();
+    for seed in 1..4 {
+        let m = grid(3, 4, 0.3, seed);
+        let p = |v: usize| -> [f64; 3] { m.point(v) };
+        let inner = |c: f64| c > 1e-9 && c < 1.0 - 1e-9;
+        let face: Vec<usize> =
+            (0..m.n_vertices()).filter(|&v| p(v)[2] == 0.0 && inner(p(v)[0]) && inner(p(v)[1])).collect();
+        let edge: Vec<usize> =
+            (0..m.n_vertices()).filter(|&v| p(v)[1] == 0.0 && p(v)[2] == 0.0 && inner(p(v)[0])).collect();
+        assert!(!face.is_empty() && !edge.is_empty());
+        check_restricted::<2>(&m, &face, [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], &mut tally);
+        check_restricted::<1>(&m, &edge, [[1.0, 0.0, 0.0]], &mut tally);
+    }
+    assert!(tally.solves >= 20, "{} solves", tally.solves);
+    assert!(tally.declined * 10 <= tally.solves, "declined {} of {}", tally.declined, tally.solves);
+}

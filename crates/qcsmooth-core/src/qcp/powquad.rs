@@ -118,6 +118,36 @@ impl<const D: usize> PowQuad<D> {
             && dot(self.k, self.k) > 0.0
     }
 
+    /// The family restricted to the affine subspace x = p0 + B s, the columns of B (`basis`)
+    /// orthonormal: again of the class, with m' = Bᵀ(m − p0), β' = β + α |(I − BBᵀ)(m − p0)|²,
+    /// k' = Bᵀk and k0' = k0 + k·p0 (not [`PowQuad::is_valid`] when k' = 0: the family is then
+    /// constant on the subspace).
+    pub fn on_affine<const K: usize>(&self, p0: &[f64; D], basis: &[[f64; D]; K]) -> PowQuad<K> {
+        let mut d = [0.0; D];
+        for i in 0..D {
+            d[i] = self.m[i] - p0[i];
+        }
+        let mut m = [0.0; K];
+        let mut k = [0.0; K];
+        let mut perp = d;
+        for c in 0..K {
+            m[c] = dot(basis[c], d);
+            k[c] = dot(basis[c], self.k);
+            for i in 0..D {
+                perp[i] -= m[c] * basis[c][i];
+            }
+        }
+        PowQuad {
+            w: self.w,
+            alpha: self.alpha,
+            m,
+            beta: self.beta + self.alpha * dot(perp, perp),
+            p: self.p,
+            k,
+            k0: self.k0 + dot(self.k, *p0),
+        }
+    }
+
     /// The denominator k·x + k0.
     #[inline]
     pub fn lin(&self, x: &[f64; D]) -> f64 {
@@ -1264,6 +1294,30 @@ mod tests {
             hs.push(Halfspace { a: k.map(|v| -v), b: k0 - 1e-3 * kn });
         }
         (fams, hs)
+    }
+
+    #[test]
+    fn a_restriction_to_an_affine_subspace_is_the_family_on_it() {
+        let mut rng = SplitMix64(5);
+        for _ in 0..100 {
+            let (fams, _) = random_program(&mut rng, 1);
+            let f = &fams[0];
+            // an orthonormal pair and a point
+            let a = [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)];
+            let a = a.map(|v| v / dot(a, a).sqrt());
+            let b0 = [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)];
+            let ab = dot(a, b0);
+            let b = [b0[0] - ab * a[0], b0[1] - ab * a[1], b0[2] - ab * a[2]];
+            let b = b.map(|v| v / dot(b, b).sqrt());
+            let p0 = [rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2)];
+            let r = f.on_affine(&p0, &[a, b]);
+            for _ in 0..10 {
+                let s = [rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)];
+                let x = [0, 1, 2].map(|i| p0[i] + s[0] * a[i] + s[1] * b[i]);
+                let (u, v) = (f.value(&x), r.value(&s));
+                assert!(u == v || (u - v).abs() <= 1e-12 * (1.0 + u.abs()), "{u} against {v}");
+            }
+        }
     }
 
     #[test]

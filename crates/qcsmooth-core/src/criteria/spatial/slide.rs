@@ -11,10 +11,11 @@
 //! the boundary triangles, which are their faces. Solved to its global optimum with a
 //! certificate (LP-type of dimension K+1) and accepted by the rules of every placement.
 
+use super::pieces::as_powquad_into;
 use super::program::{simplex_star_program_into, SimplexProgram};
 use super::simplex_cell_badness;
 use crate::criteria::placement::{
-    solve_with_fallbacks, PlaceOptions, PlacementStatus, KERNEL_MARGIN, MARGIN_ACTIVE_TOL, STAY_TOL,
+    solve_with_fallbacks, PlaceOptions, PlacementStatus, Solver, KERNEL_MARGIN, MARGIN_ACTIVE_TOL, STAY_TOL,
 };
 use crate::criteria::Spec;
 use crate::geom::{orient3d, Sign};
@@ -102,7 +103,28 @@ fn solve_on<const K: usize>(
         s.status = Status::Approximate;
         s
     } else {
-        solve_with_fallbacks(&fams, &hs, [0.0; K], opts)
+        // A volume-length program restricted to the plane or line is again one
+        // (`qcp::powquad`): its dedicated solver first, as for an interior vertex.
+        let mut full = Vec::new();
+        let mut sol = qcp::Solution::empty([0.0; K]);
+        let dedicated = opts.solver == Solver::LpType && as_powquad_into(&prog.pieces, &mut full) && {
+            let on: Vec<qcp::powquad::PowQuad<K>> =
+                full.iter().map(|f| f.on_affine(&[0.0; 3], &basis)).collect();
+            on.iter().all(|f| f.is_valid())
+                && qcp::powquad::solve_powquad_into(
+                    &mut qcp::powquad::PowQuadWorkspace::default(),
+                    &on,
+                    &hs,
+                    [0.0; K],
+                    &[],
+                    &mut sol,
+                )
+        };
+        if dedicated {
+            sol
+        } else {
+            solve_with_fallbacks(&fams, &hs, [0.0; K], opts)
+        }
     };
     let on_margin = hs.iter().any(|h| {
         let n = h.a.iter().map(|c| c * c).sum::<f64>().sqrt();
