@@ -136,9 +136,9 @@ impl PyMesh {
             pieces.append((*cell, crit.name(), format!("{role:?}")))?;
         }
         d.set_item("basis_pieces", pieces)?;
-        d.set_item("lambda", p.lambda.clone())?;
-        d.set_item("active_halfspaces", p.active_halfspaces.clone())?;
-        d.set_item("mu", p.mu.clone())?;
+        d.set_item("lambda", p.lambda.to_vec())?;
+        d.set_item("active_halfspaces", p.active_halfspaces.to_vec())?;
+        d.set_item("mu", p.mu.to_vec())?;
         d.set_item("pivots", p.pivots)?;
         d.set_item("moved_by", p.moved_by)?;
         Ok(d)

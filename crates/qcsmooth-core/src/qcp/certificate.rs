@@ -63,12 +63,29 @@ impl<const D: usize> Solution<D> {
     ) {
         fam.sort_by_key(|e| e.0);
         wal.sort_by_key(|e| e.0);
-        self.basis = fam.iter().map(|e| e.0).collect();
-        self.lambda = fam.iter().map(|e| e.1).collect();
-        self.active_halfspaces = wal.iter().map(|e| e.0).collect();
-        self.mu = wal.iter().map(|e| e.1).collect();
+        self.basis.clear();
+        self.lambda.clear();
+        self.active_halfspaces.clear();
+        self.mu.clear();
+        self.basis.extend(fam.iter().map(|e| e.0));
+        self.lambda.extend(fam.iter().map(|e| e.1));
+        self.active_halfspaces.extend(wal.iter().map(|e| e.0));
+        self.mu.extend(wal.iter().map(|e| e.1));
         self.status =
             if stationary && !self.basis.is_empty() { Status::Optimal } else { Status::Approximate };
+    }
+
+    /// [`Solution::empty`] in place, keeping the vectors' storage (no allocation once warm).
+    pub fn reset(&mut self, x: [f64; D]) {
+        self.status = Status::Approximate;
+        self.t = f64::INFINITY;
+        self.x = x;
+        self.basis.clear();
+        self.active_halfspaces.clear();
+        self.lambda.clear();
+        self.mu.clear();
+        self.pivots = 0;
+        self.basis_calls = 0;
     }
 
     /// An empty solution at x (status Approximate, t = +inf), ready to be filled.

@@ -26,6 +26,7 @@
 
 use super::certificate::Solution;
 use super::{Family, Halfspace, MAX_DIM};
+use smallvec::SmallVec;
 
 /// Documented agreement of [`solve_slp`] (default options) with the LP-type drivers on the
 /// level t of quasi-convex programs, relative to 1 + |t| (where fewer than d + 1 pieces are
@@ -74,6 +75,9 @@ pub struct SlpWorkspace<const D: usize> {
     /// Values and gradients at the trial point.
     tvals: Vec<f64>,
     tgrads: Vec<[f64; D]>,
+    /// A spare solution for callers that run several solves and keep the best (its vectors'
+    /// storage reused from call to call).
+    pub spare: Option<Solution<D>>,
 }
 
 /// The result of [`lp_min_last`]: the working set at the end (row ids) and its multipliers.
@@ -383,7 +387,7 @@ fn negative_curvature<const D: usize, F: Family<D>>(
     act: &[(Tag, f64)],
 ) -> Option<[f64; D]> {
     // the directions the active set fixes: differences of active gradients, tight walls
-    let mut fixed: Vec<[f64; D]> = Vec::new();
+    let mut fixed: SmallVec<[[f64; D]; NM]> = SmallVec::new();
     let mut g0: Option<[f64; D]> = None;
     for &(tag, _) in act {
         match tag {
@@ -396,8 +400,8 @@ fn negative_curvature<const D: usize, F: Family<D>>(
         }
     }
     // orthonormal basis of the fixed directions, then of the rest (Gram–Schmidt)
-    let mut basis: Vec<[f64; D]> = Vec::new();
-    let mut free: Vec<[f64; D]> = Vec::new();
+    let mut basis: SmallVec<[[f64; D]; NM]> = SmallVec::new();
+    let mut free: SmallVec<[[f64; D]; NM]> = SmallVec::new();
     let unit = |k: usize| -> [f64; D] { std::array::from_fn(|c| if c == k { 1.0 } else { 0.0 }) };
     for (n, v) in fixed.iter().copied().chain((0..D).map(unit)).enumerate() {
         let mut u = v;
@@ -514,9 +518,9 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
     opts: &SlpOptions,
     sol: &mut Solution<D>,
 ) {
-    *sol = Solution::empty(x0);
+    sol.reset(x0);
     let inside = x0.iter().all(|v| v.is_finite()) && halfspaces.iter().all(|h| h.violation(&x0) <= 0.0);
-    let SlpWorkspace { vals, grads, rows, rhs, tags, scale, tvals, tgrads } = ws;
+    let SlpWorkspace { vals, grads, rows, rhs, tags, scale, tvals, tgrads, .. } = ws;
     let fm = if inside { eval_all(families, &x0, vals, grads) } else { None };
     let Some(mut fm) = fm.filter(|_| !families.is_empty()) else {
         sol.t = families.iter().map(|f| f.value(&x0)).fold(f64::NEG_INFINITY, f64::max);
@@ -650,7 +654,7 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
             // down along one (a saddle), step along it, both ways, and go on from the
             // better point when it is lower.
             if lp.optimal && escapes < MAX_ESCAPES {
-                let act: Vec<(Tag, f64)> = (0..lp.k)
+                let act: SmallVec<[(Tag, f64); NM]> = (0..lp.k)
                     .map(|i| (support_tags[i], support.lam[i]))
                     .filter(|a| a.0 != Tag::Bound)
                     .collect();
@@ -696,7 +700,7 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
         // LP's active set, taken when it lowers the max.
         let bound_binds = (0..lp.k).any(|i| tags[lp.set[i]] == Tag::Bound);
         if bound_binds && lp.optimal {
-            let act: Vec<(Tag, f64)> =
+            let act: SmallVec<[(Tag, f64); NM]> =
                 (0..lp.k).map(|i| (support_tags[i], support.lam[i])).filter(|a| a.0 != Tag::Bound).collect();
             if let Some(dn) = newton_step(families, halfspaces, &x, fm, vals, grads, &act, opts.radius_max) {
                 let mut xn = x;
@@ -760,14 +764,20 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
     }
     sol.x = x;
     sol.t = fm;
-    let mut fam: Vec<(usize, f64)> = Vec::new();
-    let mut wal: Vec<(usize, f64)> = Vec::new();
+    let (mut fam, mut wal) = ([(0, 0.0); NM], [(0, 0.0); NM]);
+    let (mut nf, mut nw) = (0, 0);
     for i in 0..support.k {
         match support_tags[i] {
-            Tag::Piece(p) => fam.push((p, support.lam[i])),
-            Tag::Wall(j) => wal.push((j, support.lam[i])),
+            Tag::Piece(p) => {
+                fam[nf] = (p, support.lam[i]);
+                nf += 1;
+            }
+            Tag::Wall(j) => {
+                wal[nw] = (j, support.lam[i]);
+                nw += 1;
+            }
             Tag::Bound => {}
         }
     }
-    sol.set_support(&mut fam, &mut wal, stationary);
+    sol.set_support(&mut fam[..nf], &mut wal[..nw], stationary);
 }

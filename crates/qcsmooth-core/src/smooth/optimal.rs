@@ -55,7 +55,7 @@ use crate::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
 use crate::criteria::quad::place::{place_quad_vertex_in, QuadWorkspace};
 use crate::criteria::quad::slide::{slide_quad_vertex_in, QuadSlideWorkspace};
 use crate::criteria::quad::Cells;
-use crate::criteria::spatial::slide::slide_simplex_vertex;
+use crate::criteria::spatial::slide::{slide_simplex_vertex_in, SpatialSlideWorkspace};
 use crate::criteria::spatial::{place_simplex_vertex_hinted, SpatialWorkspace};
 use crate::criteria::{cell_badness, PlaceOptions, PlaceWorkspace, Solver, Spec};
 use crate::mesh::surface::InputSurface;
@@ -222,9 +222,11 @@ fn slide_on_boundary(
         return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena));
     }
     if mesh.dim() == 3 {
-        let p = slide_simplex_vertex(mesh, v, spec, opts, t_before, false)?;
+        let p = slide_simplex_vertex_in(mesh, v, spec, opts, t_before, false, &mut w.spatial_slide)?;
         let moved = p.status.moved();
-        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena));
+        let placed = Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena);
+        w.spatial_slide.recycle(p.cell_badness);
+        return Ok(placed);
     }
     let p = slide_vertex_in(mesh, v, spec, opts, t_before, false, &mut w.slide)?;
     let moved = p.status.moved();
@@ -268,8 +270,11 @@ pub(crate) fn domain_measure_of(mesh: &Mesh, cells: Option<&[bool]>) -> f64 {
             if !counted(c) || n.len() != D + 1 {
                 continue;
             }
-            let p: Vec<[f64; D]> = n.iter().map(|&u| mesh.point::<D>(u as usize)).collect();
-            s += signed_volume::<D>(&p);
+            let mut p = [[0.0; D]; 7];
+            for (k, &u) in n.iter().enumerate() {
+                p[k] = mesh.point::<D>(u as usize);
+            }
+            s += signed_volume::<D>(&p[..D + 1]);
         }
         s
     }
@@ -579,6 +584,7 @@ fn total_edge_length_run(
 struct Worker {
     placer: Placer,
     slide: SlideWorkspace,
+    spatial_slide: SpatialSlideWorkspace,
     quad_slide: QuadSlideWorkspace,
     /// The per-cell badness of the last placement's move.
     arena: Vec<f64>,
@@ -796,6 +802,7 @@ fn run(
         placer: Placer::new(mesh, spec),
         slide: SlideWorkspace::default(),
         quad_slide: QuadSlideWorkspace::default(),
+        spatial_slide: SpatialSlideWorkspace::default(),
         arena: Vec::new(),
         tally: Tally::default(),
     });

@@ -630,17 +630,17 @@ pub const LOCAL_ITERS: usize = 40;
 /// test needs.
 pub const LOCAL_EPS: f64 = 1e-7;
 
+/// The starts of a local solve (inline: no allocation).
+pub type Starts<const D: usize> = smallvec::SmallVec<[[f64; D]; 6]>;
+
 /// The starts of [`solve_local`] (at most 6; the first is the current position x = 0): the
 /// surrogate optimum `y_surrogate` when given, the link centroid, then the midpoints of 0 and
 /// each of those; each only when inside the kernel and not already listed.
-pub fn local_starts<const D: usize>(
-    prog: &SimplexProgram<D>,
-    y_surrogate: Option<[f64; D]>,
-) -> Vec<[f64; D]> {
+pub fn local_starts<const D: usize>(prog: &SimplexProgram<D>, y_surrogate: Option<[f64; D]>) -> Starts<D> {
     let inside =
         |y: &[f64; D]| y.iter().all(|c| c.is_finite()) && prog.kernel.iter().all(|h| h.violation(y) <= 0.0);
-    let mut starts: Vec<[f64; D]> = vec![[0.0; D]];
-    let push = |y: [f64; D], starts: &mut Vec<[f64; D]>| {
+    let mut starts: Starts<D> = smallvec::smallvec![[0.0; D]];
+    let push = |y: [f64; D], starts: &mut Starts<D>| {
         if starts.len() < 6 && inside(&y) && !starts.contains(&y) {
             starts.push(y);
         }
@@ -703,13 +703,13 @@ pub fn solve_local_from_in<const D: usize>(
     descents: usize,
     out: &mut qcp::Solution<D>,
 ) {
-    let mut order: Vec<(f64, usize)> =
+    let mut order: smallvec::SmallVec<[(f64, usize); 8]> =
         starts.iter().enumerate().map(|(i, y)| (prog.objective(y), i)).collect();
     order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     let opts = qcp::SlpOptions { max_iters: LOCAL_ITERS, tol: LOCAL_EPS, ..Default::default() };
     let mut best_t = f64::INFINITY;
-    let mut run = qcp::Solution::empty([0.0; D]);
-    *out = qcp::Solution::empty([0.0; D]);
+    let mut run = ws.spare.take().unwrap_or_else(|| qcp::Solution::empty([0.0; D]));
+    out.reset([0.0; D]);
     for &(_, i) in order.iter().take(descents.max(1)) {
         qcp::solve_slp_in(ws, &prog.pieces, &prog.kernel, starts[i], &opts, &mut run);
         // (the run's max is the objective at its point: the same values, with the floor)
@@ -720,6 +720,7 @@ pub fn solve_local_from_in<const D: usize>(
             std::mem::swap(out, &mut run);
         }
     }
+    ws.spare = Some(run);
     out.t = best_t;
     out.status = Status::Approximate;
 }

@@ -14,6 +14,10 @@ use crate::mesh::Mesh;
 use crate::qcp::{self, Status};
 use crate::{Error, Result};
 
+/// A support's pieces, multipliers or halfspaces (d+1 at most): inline up to four, so that a
+/// tetrahedral placement allocates nothing.
+pub type Certificate<T> = smallvec::SmallVec<[T; 4]>;
+
 /// The first bounding box of a solve reaches at least this fraction of the distance from the
 /// vertex to the centroid of its link (see [`qcp::SolveOptions::first_box`]).
 const FIRST_BOX_TO_CENTRE: f64 = 0.5;
@@ -103,13 +107,13 @@ pub struct SpatialPlacement<const D: usize> {
     /// local method of [`super::local`], with no certificate of global optimality.
     pub local: bool,
     /// Basis pieces: (cell, criterion, role).
-    pub basis_pieces: Vec<(usize, Criterion, SpatialRole)>,
+    pub basis_pieces: Certificate<(usize, Criterion, SpatialRole)>,
     /// Multipliers of the basis.
-    pub lambda: Vec<f64>,
+    pub lambda: Certificate<f64>,
     /// Active kernel halfspaces (indices into the star's judged cells).
-    pub active_halfspaces: Vec<usize>,
+    pub active_halfspaces: Certificate<usize>,
     /// Their multipliers.
-    pub mu: Vec<f64>,
+    pub mu: Certificate<f64>,
     /// Accepted pivots.
     pub pivots: usize,
     /// Distance moved, relative to the vertex's mean incident edge length.
@@ -196,10 +200,10 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
         verified: false,
         approximate: false,
         local: !spec.quasi_convex(),
-        basis_pieces: Vec::new(),
-        lambda: Vec::new(),
-        active_halfspaces: Vec::new(),
-        mu: Vec::new(),
+        basis_pieces: Certificate::new(),
+        lambda: Certificate::new(),
+        active_halfspaces: Certificate::new(),
+        mu: Certificate::new(),
         pivots: 0,
         moved_by: 0.0,
     };
@@ -311,9 +315,9 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
         .filter_map(|&i| prog.pieces.get(i))
         .map(|p| (p.cell as usize, p.criterion, p.role))
         .collect();
-    out.lambda = sol.lambda.clone();
-    out.active_halfspaces = sol.active_halfspaces.clone();
-    out.mu = sol.mu.clone();
+    out.lambda = sol.lambda.iter().copied().collect();
+    out.active_halfspaces = sol.active_halfspaces.iter().copied().collect();
+    out.mu = sol.mu.iter().copied().collect();
     let t_opt = prog.badness_of(sol.t.max(prog.floor));
     out.t_opt = t_opt;
     let y = sol.x;

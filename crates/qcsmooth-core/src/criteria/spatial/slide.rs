@@ -27,8 +27,9 @@ use crate::Result;
 pub type SpatialSlide = crate::criteria::placement::SlidePlacement<3>;
 
 /// The boundary triangles around `v` (faces of its star used by one tetrahedron of it).
-fn boundary_faces(mesh: &Mesh, v: usize) -> Vec<[u32; 3]> {
-    let mut faces: Vec<[u32; 3]> = Vec::new();
+fn boundary_faces_into(mesh: &Mesh, v: usize, faces: &mut Vec<[u32; 3]>, out: &mut Vec<[u32; 3]>) {
+    faces.clear();
+    out.clear();
     for &c in mesh.cells_of(v) {
         let n = mesh.cell(c as usize);
         for f in crate::mesh::CellKind::Tetra.facets() {
@@ -41,7 +42,6 @@ fn boundary_faces(mesh: &Mesh, v: usize) -> Vec<[u32; 3]> {
         }
     }
     faces.sort_unstable();
-    let mut out = Vec::new();
     let mut i = 0;
     while i < faces.len() {
         let mut j = i + 1;
@@ -53,20 +53,18 @@ fn boundary_faces(mesh: &Mesh, v: usize) -> Vec<[u32; 3]> {
         }
         i = j;
     }
-    out
 }
 
 /// The neighbours of feature-edge vertex `v` on its edge: the other ends of the boundary edges
 /// shared by two boundary triangles in different planes (exact predicates).
-fn crease_neighbours(mesh: &Mesh, v: usize, faces: &[[u32; 3]]) -> Vec<usize> {
+fn crease_neighbours(mesh: &Mesh, v: usize, faces: &[[u32; 3]]) -> smallvec::SmallVec<[usize; 4]> {
     let p = |u: u32| mesh.point::<3>(u as usize);
-    let mut out = Vec::new();
+    let mut out = smallvec::SmallVec::new();
     for &u in mesh.neighbors(v) {
-        let on: Vec<&[u32; 3]> = faces.iter().filter(|f| f.contains(&u)).collect();
-        if on.len() != 2 {
+        let mut on = faces.iter().filter(|f| f.contains(&u));
+        let (Some(f), Some(g), None) = (on.next(), on.next(), on.next()) else {
             continue;
-        }
-        let (f, g) = (on[0], on[1]);
+        };
         let coplanar = g.iter().all(|&w| orient3d(p(f[0]), p(f[1]), p(f[2]), p(w)) == Sign::Zero);
         if !coplanar {
             out.push(u as usize);
@@ -82,57 +80,92 @@ fn unit(a: [f64; 3]) -> [f64; 3] {
 
 /// Solves the restricted program on x = B s (K columns) with extra halfspaces in s: the
 /// solution, whether its certificate verified (when `check`), whether it sits on a margin.
+/// The storage of the restricted programs of one subspace dimension K.
+#[derive(Debug)]
+struct OnSubspace<const K: usize> {
+    hs: Vec<Halfspace<K>>,
+    powquad: Vec<qcp::powquad::PowQuad<K>>,
+    sol: qcp::Solution<K>,
+}
+
+impl<const K: usize> Default for OnSubspace<K> {
+    fn default() -> Self {
+        OnSubspace { hs: Vec::new(), powquad: Vec::new(), sol: qcp::Solution::empty([0.0; K]) }
+    }
+}
+
+/// Reusable storage of [`slide_simplex_vertex_in`]: a sweep's slides of `min-mean-ratio` and
+/// `min-volume-length` programs (the dedicated solver) allocate nothing once it is warm.
+#[derive(Debug, Default)]
+pub struct SpatialSlideWorkspace {
+    prog: SimplexProgram<3>,
+    faces: Vec<[u32; 3]>,
+    boundary: Vec<[u32; 3]>,
+    full: Vec<qcp::powquad::PowQuad<3>>,
+    pq: qcp::powquad::PowQuadWorkspace,
+    plane: OnSubspace<2>,
+    line: OnSubspace<1>,
+    /// Storage for the next placement's per-cell badness ([`Self::recycle`]).
+    cells: Vec<f64>,
+}
+
+impl SpatialSlideWorkspace {
+    /// Hands back a placement's per-cell badness vector, whose storage the next placement
+    /// reuses.
+    pub fn recycle(&mut self, mut cell_badness: Vec<f64>) {
+        cell_badness.clear();
+        self.cells = cell_badness;
+    }
+}
+
+/// The program restricted to the subspace spanned by `basis` through the vertex, with the
+/// `extra` halfspaces, solved into `on.sol`; (verified, on_margin).
+#[allow(clippy::too_many_arguments)]
 fn solve_on<const K: usize>(
     prog: &SimplexProgram<3>,
     basis: [[f64; 3]; K],
     extra: &[Halfspace<K>],
     opts: &PlaceOptions,
     check: bool,
-) -> (qcp::Solution<K>, bool, bool) {
-    let fams: Vec<OnAffine<'_, _, 3, K>> =
-        prog.pieces.iter().map(|p| OnAffine { family: p, p0: [0.0; 3], basis }).collect();
-    let mut hs: Vec<Halfspace<K>> =
-        prog.kernel.iter().filter_map(|k| k.on_affine(&[0.0; 3], &basis)).collect();
+    full: &mut Vec<qcp::powquad::PowQuad<3>>,
+    pq: &mut qcp::powquad::PowQuadWorkspace,
+    on: &mut OnSubspace<K>,
+) -> (bool, bool) {
+    let restricted = || -> Vec<OnAffine<'_, _, 3, K>> {
+        prog.pieces.iter().map(|p| OnAffine { family: p, p0: [0.0; 3], basis }).collect()
+    };
+    let OnSubspace { hs, powquad, sol } = on;
+    hs.clear();
+    hs.extend(prog.kernel.iter().filter_map(|k| k.on_affine(&[0.0; 3], &basis)));
     hs.extend_from_slice(extra);
     // A program with non-quasi-convex pieces (`criteria::spatial::local`) is not LP-type:
     // the local descent from the current position, never certified.
     let local = prog.pieces.iter().any(|p| p.is_local());
-    let sol = if local {
+    if local {
         let o = qcp::DescentOptions { max_iters: super::local::LOCAL_ITERS, ..Default::default() };
-        let mut s = qcp::solve_descent(&fams, &hs, [0.0; K], &o);
-        s.status = Status::Approximate;
-        s
+        *sol = qcp::solve_descent(&restricted(), hs, [0.0; K], &o);
+        sol.status = Status::Approximate;
     } else {
         // A volume-length program restricted to the plane or line is again one
         // (`qcp::powquad`): its dedicated solver first, as for an interior vertex.
-        let mut full = Vec::new();
-        let mut sol = qcp::Solution::empty([0.0; K]);
-        let dedicated = opts.solver == Solver::LpType && as_powquad_into(&prog.pieces, &mut full) && {
-            let on: Vec<qcp::powquad::PowQuad<K>> =
-                full.iter().map(|f| f.on_affine(&[0.0; 3], &basis)).collect();
-            on.iter().all(|f| f.is_valid())
-                && qcp::powquad::solve_powquad_into(
-                    &mut qcp::powquad::PowQuadWorkspace::default(),
-                    &on,
-                    &hs,
-                    [0.0; K],
-                    &[],
-                    &mut sol,
-                )
+        let dedicated = opts.solver == Solver::LpType && as_powquad_into(&prog.pieces, full) && {
+            powquad.clear();
+            powquad.extend(full.iter().map(|f| f.on_affine(&[0.0; 3], &basis)));
+            powquad.iter().all(|f| f.is_valid())
+                && qcp::powquad::solve_powquad_into(pq, powquad, hs, [0.0; K], &[], sol)
         };
-        if dedicated {
-            sol
-        } else {
-            solve_with_fallbacks(&fams, &hs, [0.0; K], opts)
+        if !dedicated {
+            *sol = solve_with_fallbacks(&restricted(), hs, [0.0; K], opts);
         }
-    };
+    }
     let on_margin = hs.iter().any(|h| {
         let n = h.a.iter().map(|c| c * c).sum::<f64>().sqrt();
         -h.violation(&sol.x) <= MARGIN_ACTIVE_TOL * n
     });
-    let verified =
-        check && sol.status == Status::Optimal && qcp::verify(&fams, &hs, &sol, qcp::CERTIFICATE_TOL).is_ok();
-    (sol, verified, on_margin)
+    let verified = check
+        && sol.status == Status::Optimal
+        && qcp::verify(&restricted(), hs, sol, qcp::CERTIFICATE_TOL).is_ok();
+    (verified, on_margin)
 }
 
 /// The placement of facet or feature-edge vertex `v` of a tetrahedral mesh within its plane or
@@ -145,35 +178,53 @@ pub fn slide_simplex_vertex(
     t_before: f64,
     check_certificate: bool,
 ) -> Result<SpatialSlide> {
+    slide_simplex_vertex_in(mesh, v, spec, opts, t_before, check_certificate, &mut Default::default())
+}
+
+/// [`slide_simplex_vertex`] with reused storage.
+pub fn slide_simplex_vertex_in(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    t_before: f64,
+    check_certificate: bool,
+    ws: &mut SpatialSlideWorkspace,
+) -> Result<SpatialSlide> {
     let here: [f64; 3] = mesh.point(v);
     let mut out = SpatialSlide::staying(here, t_before);
     if !mesh.can_slide(v) || mesh.dim() != 3 {
         return Ok(out);
     }
-    let faces = boundary_faces(mesh, v);
+    out.cell_badness = std::mem::take(&mut ws.cells);
+    let SpatialSlideWorkspace { prog, faces: scratch, boundary: faces, full, pq, plane, line, .. } = ws;
+    boundary_faces_into(mesh, v, scratch, faces);
     let Some(first) = faces.first() else { return Ok(out) };
-    let mut prog = SimplexProgram::<3>::default();
-    simplex_star_program_into(mesh, v, spec, &mut prog);
+    simplex_star_program_into(mesh, v, spec, prog);
+    let prog = &*prog;
     let margin = KERNEL_MARGIN * spec.vertex_scale(v) / prog.h;
     let local = |u: usize| {
         let p: [f64; 3] = mesh.point(u);
         [(p[0] - prog.origin[0]) / prog.h, (p[1] - prog.origin[1]) / prog.h, (p[2] - prog.origin[2]) / prog.h]
     };
-    let (sol_x, t, approximate, verified, on_margin, dir): (Vec<f64>, f64, bool, bool, bool, Vec<[f64; 3]>) =
+    // (the solution's coordinates along the subspace's directions: two in a plane, one on a line)
+    let (sol_x, t, approximate, verified, on_margin, dir): ([f64; 2], f64, bool, bool, bool, [[f64; 3]; 2]) =
         match mesh.vertex_kind(v) {
             VertexKind::Facet => {
-                let others: Vec<usize> = first.iter().map(|&u| u as usize).filter(|&u| u != v).collect();
-                let (a, b) = (local(others[0]), local(others[1]));
+                let mut others = first.iter().map(|&u| u as usize).filter(|&u| u != v);
+                let (Some(oa), Some(ob)) = (others.next(), others.next()) else { return Ok(out) };
+                let (a, b) = (local(oa), local(ob));
                 // An orthonormal basis of the plane: the vertex is the frame's origin, a and b
                 // two other vertices of one of its boundary triangles.
                 let e1 = unit(a);
                 let bd = b[0] * e1[0] + b[1] * e1[1] + b[2] * e1[2];
                 let e2 = unit([b[0] - bd * e1[0], b[1] - bd * e1[1], b[2] - bd * e1[2]]);
-                let (sol, ver, m) = solve_on::<2>(&prog, [e1, e2], &[], opts, check_certificate);
-                (sol.x.to_vec(), sol.t, sol.status != Status::Optimal, ver, m, vec![e1, e2])
+                let (ver, m) = solve_on::<2>(prog, [e1, e2], &[], opts, check_certificate, full, pq, plane);
+                let sol = &plane.sol;
+                (sol.x, sol.t, sol.status != Status::Optimal, ver, m, [e1, e2])
             }
             VertexKind::FeatureEdge => {
-                let ends = crease_neighbours(mesh, v, &faces);
+                let ends = crease_neighbours(mesh, v, faces);
                 if ends.len() != 2 {
                     return Ok(out);
                 }
@@ -186,8 +237,9 @@ pub fn slide_simplex_vertex(
                     Halfspace { a: [1.0], b: sb - margin.min(sb).max(0.0) },
                     Halfspace { a: [-1.0], b: -sa - margin.min(-sa).max(0.0) },
                 ];
-                let (sol, ver, m) = solve_on::<1>(&prog, [u], &extra, opts, check_certificate);
-                (sol.x.to_vec(), sol.t, sol.status != Status::Optimal, ver, m, vec![u])
+                let (ver, m) = solve_on::<1>(prog, [u], &extra, opts, check_certificate, full, pq, line);
+                let sol = &line.sol;
+                ([sol.x[0], 0.0], sol.t, sol.status != Status::Optimal, ver, m, [u, [0.0; 3]])
             }
             _ => return Ok(out),
         };

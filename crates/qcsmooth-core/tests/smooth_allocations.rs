@@ -1,0 +1,123 @@
+//! The sweeps make no heap allocation per vertex: a smoothing run on a mesh eight times larger
+//! allocates about as often as on the small one (per-run and per-sweep buffers, the growth of a
+//! few vectors, but nothing per placement), for every method on triangles and tetrahedra, the
+//! optimal and combined methods on quad and mixed meshes, fixed and sliding boundaries, and
+//! the circle, dedicated volume-length, general and local criteria. (Not yet covered: the exact
+//! `max-angle` and `min-total-edge-length` placements and curved boundary vertices, which
+//! still allocate per placement.)
+//! Counted by `stats_alloc`'s instrumented system allocator (this test binary only; every
+//! thread's allocations count).
+
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use std::alloc::System;
+use std::sync::Mutex;
+
+use qcsmooth_core::mesh::generate::{perturb, perturbed_cube, perturbed_square, square_mixed, square_quads};
+use qcsmooth_core::mesh::BuildOptions;
+use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
+use qcsmooth_core::smooth::{smooth, SweepStats};
+use qcsmooth_core::{CellKind, Mesh};
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+/// The counts are process-wide: one test at a time (the tests of this binary run on parallel
+/// threads, and one's mesh building would count in another's runs).
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    Triangles,
+    Quads,
+    Mixed,
+    Tetrahedra,
+}
+
+/// A mesh of `kind` with about `n` vertices per unit of `scale` (the side grows with it).
+fn mesh_of(kind: Kind, scale: usize) -> Mesh {
+    match kind {
+        Kind::Triangles => perturbed_square(400 * scale, 0.3, 3),
+        Kind::Tetrahedra => perturbed_cube(200 * scale, 0.25, 3),
+        Kind::Quads | Kind::Mixed => {
+            let n = (20.0 * (scale as f64).sqrt()) as usize;
+            let mut m = if matches!(kind, Kind::Mixed) {
+                let (c, t, q) = square_mixed(n, n);
+                Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default())
+                    .unwrap()
+                    .0
+            } else {
+                let (c, q) = square_quads(n, n);
+                Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default()).unwrap().0
+            };
+            perturb(&mut m, 0.3, 5);
+            m
+        }
+    }
+}
+
+/// Allocations of one run and the vertex visits it made (placements tried, every sweep).
+fn count(mesh: &Mesh, opts: &SmoothOptions) -> (usize, usize) {
+    let mut m = mesh.clone();
+    let region = Region::new(GLOBAL);
+    let rep = smooth(&mut m, opts, &mut |_: &SweepStats| true).unwrap();
+    let c = region.change();
+    let n = c.allocations + c.reallocations;
+    let visits = rep.sweeps.iter().map(|s| s.visited).sum::<usize>();
+    (n, visits)
+}
+
+/// The extra allocations of the large run over the small one, per extra vertex visit, are
+/// far below one: a per-placement allocation would make them at least one, while the
+/// per-sweep buffers, the growth of a few vectors and the per-wave bookkeeping of the coloured
+/// sweeps (whose waves grow with the mesh's side) stay below a tenth.
+fn check(kind: Kind, method: Method, criterion: &str, boundary: Boundary) {
+    let opts = SmoothOptions {
+        method,
+        sweeps: 3,
+        tol: 0.0,
+        criterion: vec![(criterion.to_string(), 1.0)],
+        boundary,
+        threads: 1,
+        ..Default::default()
+    };
+    let (a1, v1) = count(&mesh_of(kind, 1), &opts);
+    let (a8, v8) = count(&mesh_of(kind, 8), &opts);
+    assert!(v8 > 4 * v1, "{kind:?}: the large run visits {v8} vertices, the small one {v1}");
+    let per_visit = a8.saturating_sub(a1) as f64 / (v8 - v1) as f64;
+    assert!(
+        per_visit < 0.1,
+        "{kind:?} {method:?} {criterion} {boundary:?}: {a1} allocations for {v1} \
+         visits, {a8} for {v8}: {per_visit:.3} per extra visit"
+    );
+}
+
+#[test]
+fn planar_sweeps_do_not_allocate_per_vertex() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    for method in [Method::Laplace, Method::SmartLaplace, Method::Optimal, Method::Combined] {
+        check(Kind::Triangles, method, "min-angle", Boundary::Fixed);
+    }
+    check(Kind::Triangles, Method::Optimal, "min-area", Boundary::Fixed);
+    check(Kind::Triangles, Method::Optimal, "min-angle", Boundary::Slide);
+}
+
+#[test]
+fn quad_and_mixed_sweeps_do_not_allocate_per_vertex() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    for kind in [Kind::Quads, Kind::Mixed] {
+        check(kind, Method::Optimal, "min-angle", Boundary::Fixed);
+        check(kind, Method::Combined, "min-angle", Boundary::Slide);
+    }
+}
+
+#[test]
+fn tetrahedral_sweeps_do_not_allocate_per_vertex() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    for method in [Method::SmartLaplace, Method::Optimal, Method::Combined] {
+        check(Kind::Tetrahedra, method, "min-mean-ratio", Boundary::Fixed);
+    }
+    for crit in ["min-solid-angle", "min-dihedral", "max-edge"] {
+        check(Kind::Tetrahedra, Method::Optimal, crit, Boundary::Fixed);
+    }
+    check(Kind::Tetrahedra, Method::Optimal, "min-mean-ratio", Boundary::Slide);
+}
