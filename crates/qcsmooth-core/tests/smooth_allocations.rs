@@ -2,9 +2,9 @@
 //! allocates about as often as on the small one (per-run and per-sweep buffers, the growth of a
 //! few vectors, but nothing per placement), for every method on triangles and tetrahedra, the
 //! optimal and combined methods on quad and mixed meshes, fixed and sliding boundaries, and
-//! the circle, dedicated volume-length, general and local criteria. (Not yet covered: the exact
-//! `max-angle` and `min-total-edge-length` placements and curved boundary vertices, which
-//! still allocate per placement.)
+//! the circle, lifted (`max-angle`), dedicated volume-length, general and local criteria. (Not
+//! yet covered: `min-total-edge-length` placements and curved boundary vertices, which still
+//! allocate a few times per placement.)
 //! Counted by `stats_alloc`'s instrumented system allocator (this test binary only; every
 //! thread's allocations count).
 
@@ -97,7 +97,9 @@ fn planar_sweeps_do_not_allocate_per_vertex() {
     for method in [Method::Laplace, Method::SmartLaplace, Method::Optimal, Method::Combined] {
         check(Kind::Triangles, method, "min-angle", Boundary::Fixed);
     }
-    check(Kind::Triangles, Method::Optimal, "min-area", Boundary::Fixed);
+    for crit in ["min-area", "max-angle"] {
+        check(Kind::Triangles, Method::Optimal, crit, Boundary::Fixed);
+    }
     check(Kind::Triangles, Method::Optimal, "min-angle", Boundary::Slide);
 }
 

@@ -201,6 +201,37 @@ pub fn solve_with_fallbacks<const K: usize, F: crate::qcp::Family<K>>(
     solve_with_fallbacks_walls(fams, hs, usize::MAX, x0, opts)
 }
 
+/// [`solve_with_fallbacks`] with a reused workspace of the LP-type driver, into `out` (the
+/// usual case, a certified first solve, allocates nothing once both are warm).
+pub fn solve_with_fallbacks_in<const K: usize, F: crate::qcp::Family<K>>(
+    qws: &mut crate::qcp::Workspace<K>,
+    fams: &[F],
+    hs: &[crate::qcp::Halfspace<K>],
+    x0: [f64; K],
+    opts: &PlaceOptions,
+    out: &mut crate::qcp::Solution<K>,
+) {
+    use crate::qcp::{self, Status};
+    if opts.solver != Solver::LpType {
+        *out = solve_with_fallbacks(fams, hs, x0, opts);
+        return;
+    }
+    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
+    qcp::solve_into(qws, fams, hs, x0, &so, out);
+    if out.status != Status::Optimal {
+        let r = qcp::solve_reference(fams, hs, x0, &so);
+        if r.status == Status::Optimal || r.t < out.t {
+            *out = r;
+        }
+    }
+    if out.status != Status::Optimal {
+        let d = qcp::solve_descent(fams, hs, x0, &Default::default());
+        if d.status == Status::Optimal || d.t < out.t {
+            *out = d;
+        }
+    }
+}
+
 /// [`solve_with_fallbacks`] where only the first `walls` halfspaces size the LP-type
 /// driver's first bounding box ([`crate::qcp::SolveOptions::box_walls`]).
 pub fn solve_with_fallbacks_walls<const K: usize, F: crate::qcp::Family<K>>(

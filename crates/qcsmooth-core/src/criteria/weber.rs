@@ -62,7 +62,7 @@ use crate::criteria::Spec;
 use crate::geom::vec::solve_dense;
 use crate::mesh::validity::{cell_validity_moved, Validity};
 use crate::mesh::Mesh;
-use crate::qcp::Halfspace;
+use crate::qcp::{Halfspace, MAX_DIM};
 use crate::Result;
 
 /// Factor by which the barrier parameter grows between centerings.
@@ -125,19 +125,25 @@ fn slack<const D: usize>(h: &Halfspace<D>, x: &[f64]) -> f64 {
     h.b - (0..D).map(|k| h.a[k] * x[k]).sum::<f64>()
 }
 
-/// A function's value, gradient and row-major Hessian at a point.
-type Eval = (f64, Vec<f64>, Vec<f64>);
+/// Largest number of unknowns of the Newton solves (D, or D + 1 in phase 1).
+const NMAX: usize = MAX_DIM + 1;
 
-/// Damped Newton on a smooth convex function given by `eval(x, with_hessian)` → (value,
-/// gradient, row-major Hessian), `None` outside its domain; stops when half the squared
-/// Newton decrement is below `tol`.
-fn newton(x: &mut Vec<f64>, tol: f64, eval: &dyn Fn(&[f64]) -> Option<Eval>) -> bool {
-    let n = x.len();
-    let Some((mut fx, mut g, mut h)) = eval(x) else { return false };
+/// A function's value, gradient and Hessian (row-major, stride n) at a point, in fixed
+/// storage (no allocation per evaluation).
+type Eval = (f64, [f64; NMAX], [f64; NMAX * NMAX]);
+
+/// Damped Newton on a smooth convex function of the first `n` coordinates of `x`, given by
+/// `eval(x)` → (value, gradient, Hessian), `None` outside its domain; stops when half the
+/// squared Newton decrement is below `tol`.
+fn newton(x: &mut [f64; NMAX], n: usize, tol: f64, eval: &dyn Fn(&[f64]) -> Option<Eval>) -> bool {
+    let Some((mut fx, mut g, mut h)) = eval(&x[..n]) else { return false };
     for _ in 0..MAX_NEWTON {
-        let mut step: Vec<f64> = g.iter().map(|v| -v).collect();
-        let mut hh = h.clone();
-        if solve_dense(&mut hh, &mut step, n).is_none() {
+        let mut step = [0.0; NMAX];
+        for i in 0..n {
+            step[i] = -g[i];
+        }
+        let mut hh = h;
+        if solve_dense(&mut hh[..n * n], &mut step[..n], n).is_none() {
             return false;
         }
         let dec: f64 = -(0..n).map(|i| g[i] * step[i]).sum::<f64>();
@@ -147,8 +153,11 @@ fn newton(x: &mut Vec<f64>, tol: f64, eval: &dyn Fn(&[f64]) -> Option<Eval>) -> 
         let mut a = 1.0;
         let mut done = false;
         for _ in 0..60 {
-            let y: Vec<f64> = (0..n).map(|i| x[i] + a * step[i]).collect();
-            if let Some((fy, gy, hy)) = eval(&y) {
+            let mut y = [0.0; NMAX];
+            for i in 0..n {
+                y[i] = x[i] + a * step[i];
+            }
+            if let Some((fy, gy, hy)) = eval(&y[..n]) {
                 if fy <= fx - 0.25 * a * dec {
                     *x = y;
                     fx = fy;
@@ -172,7 +181,7 @@ fn newton(x: &mut Vec<f64>, tol: f64, eval: &dyn Fn(&[f64]) -> Option<Eval>) -> 
 /// a_j·x + s |a_j| ≤ b_j, s ≤ 1, by a barrier path from `start`); `None` when the kernel has
 /// no interior.
 fn interior_point<const D: usize>(kernel: &[Halfspace<D>], start: [f64; D]) -> Option<[f64; D]> {
-    let norms: Vec<f64> =
+    let norms: smallvec::SmallVec<[f64; 32]> =
         kernel.iter().map(|h| (0..D).map(|k| h.a[k] * h.a[k]).sum::<f64>().sqrt()).collect();
     let s_of =
         |x: &[f64]| kernel.iter().zip(&norms).map(|(h, &l)| slack(h, x) / l).fold(f64::INFINITY, f64::min);
@@ -180,17 +189,18 @@ fn interior_point<const D: usize>(kernel: &[Halfspace<D>], start: [f64; D]) -> O
     if s0 > 1e-9 {
         return Some(start);
     }
-    let mut z: Vec<f64> = start.to_vec();
-    z.push(s0 - 1.0);
+    let mut z = [0.0; NMAX];
+    z[..D].copy_from_slice(&start);
+    z[D] = s0 - 1.0;
     let mut t = 1.0;
     for _ in 0..40 {
         let eval = |z: &[f64]| -> Option<Eval> {
             let n = D + 1;
             let s = z[D];
             let mut val = -t * s;
-            let mut g = vec![0.0; n];
+            let mut g = [0.0; NMAX];
             g[D] = -t;
-            let mut hs = vec![0.0; n * n];
+            let mut hs = [0.0; NMAX * NMAX];
             let mut add = |c: &[f64], sl: f64, val: &mut f64| -> bool {
                 if !(sl > 0.0) {
                     return false;
@@ -220,7 +230,7 @@ fn interior_point<const D: usize>(kernel: &[Halfspace<D>], start: [f64; D]) -> O
             }
             Some((val, g, hs))
         };
-        if !newton(&mut z, 1e-12, &eval) {
+        if !newton(&mut z, D + 1, 1e-12, &eval) {
             return None;
         }
         let mut x = [0.0; D];
@@ -248,14 +258,15 @@ pub fn solve<const D: usize>(
         return None;
     }
     let x0 = interior_point(kernel, start)?;
-    let mut x: Vec<f64> = x0.to_vec();
+    let mut x = [0.0; NMAX];
+    x[..D].copy_from_slice(&x0);
     let m = kernel.len() as f64;
     let mut t = 1.0;
     loop {
         let eval = |y: &[f64]| -> Option<Eval> {
             let mut val = 0.0;
-            let mut g = vec![0.0; D];
-            let mut hs = vec![0.0; D * D];
+            let mut g = [0.0; NMAX];
+            let mut hs = [0.0; NMAX * NMAX];
             for p in links {
                 let mut d = [0.0; D];
                 let mut r2 = 0.0;
@@ -292,7 +303,7 @@ pub fn solve<const D: usize>(
             }
             Some((val, g, hs))
         };
-        if !newton(&mut x, 1e-14, &eval) {
+        if !newton(&mut x, D, 1e-14, &eval) {
             return None;
         }
         if m / t < GAP_TOL {
@@ -301,7 +312,7 @@ pub fn solve<const D: usize>(
         t *= T_STEP;
     }
     let mut xs = [0.0; D];
-    xs.copy_from_slice(&x);
+    xs.copy_from_slice(&x[..D]);
     // Crossover: the active set of the barrier point (slack below ACTIVE_TOL, at most D of
     // them, smallest first) and Newton on its KKT system give the optimum to rounding and
     // exact multipliers; the barrier point's own multipliers 1/(t s_j) are the fallback.
@@ -336,8 +347,9 @@ fn kkt_polish<const D: usize>(
     let n = D + k;
     let mut mu = mu0.to_vec();
     for _ in 0..40 {
-        let mut hs = vec![0.0; n * n];
-        let mut rhs = vec![0.0; n];
+        let mut hs = [0.0; (2 * MAX_DIM) * (2 * MAX_DIM)];
+        let mut rhs = [0.0; 2 * MAX_DIM];
+        let (hs, rhs) = (&mut hs[..n * n], &mut rhs[..n]);
         for p in links {
             let d: [f64; D] = std::array::from_fn(|i| x[i] - p[i]);
             let r = d.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -365,7 +377,7 @@ fn kkt_polish<const D: usize>(
         if res < 1e-15 {
             break;
         }
-        solve_dense(&mut hs, &mut rhs, n)?;
+        solve_dense(hs, rhs, n)?;
         for i in 0..D {
             x[i] += rhs[i];
         }

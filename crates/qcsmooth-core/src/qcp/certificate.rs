@@ -27,7 +27,7 @@ pub enum Status {
 ///
 /// Invariants (checked by [`verify`] for `Optimal` results): `basis.len() == lambda.len()`,
 /// `active_halfspaces.len() == mu.len()`, `t == max_i q_i(x)` up to rounding.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct Solution<const D: usize> {
     /// Optimal or approximate.
     pub status: Status,
@@ -48,6 +48,35 @@ pub struct Solution<const D: usize> {
     /// Basis computations (Newton solves on KKT systems of small subsets; for the descent
     /// method: direction-finding subproblems).
     pub basis_calls: usize,
+}
+
+impl<const D: usize> Clone for Solution<D> {
+    fn clone(&self) -> Self {
+        Solution {
+            status: self.status,
+            t: self.t,
+            x: self.x,
+            basis: self.basis.clone(),
+            active_halfspaces: self.active_halfspaces.clone(),
+            lambda: self.lambda.clone(),
+            mu: self.mu.clone(),
+            pivots: self.pivots,
+            basis_calls: self.basis_calls,
+        }
+    }
+
+    /// Field by field, the vectors' storage reused (no allocation once warm).
+    fn clone_from(&mut self, o: &Self) {
+        self.status = o.status;
+        self.t = o.t;
+        self.x = o.x;
+        self.basis.clone_from(&o.basis);
+        self.active_halfspaces.clone_from(&o.active_halfspaces);
+        self.lambda.clone_from(&o.lambda);
+        self.mu.clone_from(&o.mu);
+        self.pivots = o.pivots;
+        self.basis_calls = o.basis_calls;
+    }
 }
 
 impl<const D: usize> Solution<D> {

@@ -67,7 +67,7 @@ pub(crate) trait Pieces<const D: usize> {
 }
 
 /// Reusable scratch of [`descend`].
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub(crate) struct DescWs<const D: usize> {
     vals: Vec<f64>,
     grads: Vec<[f64; D]>,

@@ -72,6 +72,7 @@
 use super::certificate::{Solution, Status};
 use super::minnorm::min_norm;
 use super::{Family, FamilyKind, Halfspace};
+use smallvec::SmallVec;
 
 /// Tolerance (squared local units) of the membership tests of a candidate point in a disk or
 /// in a power cell (the candidate's own rounding decides them; see the module docs).
@@ -735,8 +736,8 @@ fn polish(
     t: f64,
     guess: f64,
 ) -> ([f64; 2], f64) {
-    let mut gens: Vec<[f64; 2]> = Vec::new();
-    let mut ids: Vec<(bool, usize)> = Vec::new();
+    let mut gens: SmallVec<[[f64; 2]; 8]> = SmallVec::new();
+    let mut ids: SmallVec<[(bool, usize); 8]> = SmallVec::new();
     for (i, f) in fams.iter().enumerate() {
         if (f.value(&x) - t).abs() <= guess * (1.0 + t.abs()) {
             gens.push(f.grad(&x));
@@ -755,8 +756,8 @@ fn polish(
         return (x, t);
     }
     let mn = min_norm::<2>(&gens, np);
-    let (mut fs, mut hs) = (Vec::new(), Vec::new());
-    let (mut lam, mut mu) = (Vec::new(), Vec::new());
+    let (mut fs, mut hs): (SmallVec<[usize; 4]>, SmallVec<[usize; 4]>) = (SmallVec::new(), SmallVec::new());
+    let (mut lam, mut mu): (SmallVec<[f64; 4]>, SmallVec<[f64; 4]>) = (SmallVec::new(), SmallVec::new());
     for k in 0..mn.len {
         match ids[mn.idx[k]] {
             (true, i) => {
@@ -785,8 +786,8 @@ fn polish(
         }
         hm
     };
-    let mut a = vec![0.0; n * n];
-    let mut r = vec![0.0; n];
+    let mut a: SmallVec<[f64; 128]> = smallvec::smallvec![0.0; n * n];
+    let mut r: SmallVec<[f64; 16]> = smallvec::smallvec![0.0; n];
     for _ in 0..30 {
         a.iter_mut().for_each(|v| *v = 0.0);
         // Rows: m activities, h tight halfspaces, 2 stationarity, 1 sum of multipliers.
@@ -881,8 +882,8 @@ fn first_order(
     out.lambda.clear();
     out.active_halfspaces.clear();
     out.mu.clear();
-    let mut gens: Vec<[f64; 2]> = Vec::new();
-    let mut ids: Vec<(bool, usize)> = Vec::new();
+    let mut gens: SmallVec<[[f64; 2]; 8]> = SmallVec::new();
+    let mut ids: SmallVec<[(bool, usize); 8]> = SmallVec::new();
     for (i, f) in fams.iter().enumerate() {
         if (f.value(&x) - t).abs() <= ACTIVE_TOL * (1.0 + t.abs()) {
             gens.push(f.grad(&x));
@@ -901,8 +902,8 @@ fn first_order(
         return;
     }
     let mn = min_norm::<2>(&gens, np);
-    let mut fam: Vec<(usize, f64)> = Vec::new();
-    let mut hs: Vec<(usize, f64)> = Vec::new();
+    let mut fam: SmallVec<[(usize, f64); 4]> = SmallVec::new();
+    let mut hs: SmallVec<[(usize, f64); 4]> = SmallVec::new();
     for k in 0..mn.len {
         let (is_fam, i) = ids[mn.idx[k]];
         if is_fam {

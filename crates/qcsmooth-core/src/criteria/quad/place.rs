@@ -22,7 +22,7 @@
 
 use super::program::{moved_cell_badness, quad_star_program_into, star_badness, QuadStarProgram};
 use super::PieceRole;
-use crate::criteria::placement::{judge_cells, solve_with_fallbacks, MARGIN_ACTIVE_TOL};
+use crate::criteria::placement::{judge_cells, solve_with_fallbacks_in, MARGIN_ACTIVE_TOL};
 use crate::criteria::planar::place::{LIFT_BOX, LOCAL_DESCENT_ITERS};
 use crate::criteria::{Criterion, PlaceOptions, PlacementStatus, Solver, Spec, STAY_TOL};
 use crate::mesh::Mesh;
@@ -109,6 +109,7 @@ pub struct QuadWorkspace {
     lift_ws: qcp::LiftWorkspace,
     /// The lower level of the last lifted solve (`None`: not solved by the lifting).
     pub lift_cert: Option<qcp::LiftedCertificate>,
+    qws: qcp::Workspace<2>,
     cell_badness: Vec<f64>,
     check_certificates: bool,
 }
@@ -122,6 +123,7 @@ impl Default for QuadWorkspace {
             circle_ws: qcp::CircleWorkspace::new(),
             lifted: Vec::new(),
             lift_ws: qcp::LiftWorkspace::new(),
+            qws: qcp::Workspace::new(),
             lift_cert: None,
             cell_badness: Vec::new(),
             check_certificates: true,
@@ -310,11 +312,15 @@ fn place_quad_vertex_at(
             }
         }
         if !by_circles {
-            ws.solution = if prog.pieces.is_empty() {
-                qcp::Solution { status: Status::Optimal, t: f64::NEG_INFINITY, ..qcp::Solution::empty(x0) }
+            if prog.pieces.is_empty() {
+                ws.solution = qcp::Solution {
+                    status: Status::Optimal,
+                    t: f64::NEG_INFINITY,
+                    ..qcp::Solution::empty(x0)
+                };
             } else {
-                solve_with_fallbacks(&prog.pieces, &prog.kernel, x0, opts)
-            };
+                solve_with_fallbacks_in(&mut ws.qws, &prog.pieces, &prog.kernel, x0, opts, &mut ws.solution);
+            }
         }
     }
     let sol = &ws.solution;

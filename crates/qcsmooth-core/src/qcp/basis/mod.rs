@@ -70,7 +70,7 @@ const FALLBACK_DESCENT_ITERS: usize = 400;
 const FEAS_MAX_ITERS: usize = 100;
 
 /// Reusable scratch space of the solvers (no allocation once warm).
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct Workspace<const D: usize> {
     /// Move-to-front order of the reference driver.
     pub(crate) order: Vec<usize>,
