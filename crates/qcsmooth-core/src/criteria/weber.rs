@@ -135,7 +135,15 @@ type Eval = (f64, [f64; NMAX], [f64; NMAX * NMAX]);
 /// Damped Newton on a smooth convex function of the first `n` coordinates of `x`, given by
 /// `eval(x)` → (value, gradient, Hessian), `None` outside its domain; stops when half the
 /// squared Newton decrement is below `tol`.
-fn newton(x: &mut [f64; NMAX], n: usize, tol: f64, eval: &dyn Fn(&[f64]) -> Option<Eval>) -> bool {
+/// `max_step(x, d)` bounds the step along d that stays in the domain (+inf: no bound known):
+/// the line search starts below it instead of halving its way in from outside.
+fn newton(
+    x: &mut [f64; NMAX],
+    n: usize,
+    tol: f64,
+    eval: &dyn Fn(&[f64]) -> Option<Eval>,
+    max_step: &dyn Fn(&[f64], &[f64]) -> f64,
+) -> bool {
     let Some((mut fx, mut g, mut h)) = eval(&x[..n]) else { return false };
     for _ in 0..MAX_NEWTON {
         let mut step = [0.0; NMAX];
@@ -147,10 +155,14 @@ fn newton(x: &mut [f64; NMAX], n: usize, tol: f64, eval: &dyn Fn(&[f64]) -> Opti
             return false;
         }
         let dec: f64 = -(0..n).map(|i| g[i] * step[i]).sum::<f64>();
-        if !(dec >= 0.0) || dec * 0.5 <= tol {
+        // (below a few ulps of the value, no decrease is representable)
+        if !(dec >= 0.0) || dec * 0.5 <= tol.max(4.0 * f64::EPSILON * fx.abs()) {
             return dec.is_finite();
         }
-        let mut a = 1.0;
+        let mut a = (0.99 * max_step(&x[..n], &step[..n])).min(1.0);
+        if !(a > 0.0) {
+            a = 1.0;
+        }
         let mut done = false;
         for _ in 0..60 {
             let mut y = [0.0; NMAX];
@@ -230,7 +242,7 @@ fn interior_point<const D: usize>(kernel: &[Halfspace<D>], start: [f64; D]) -> O
             }
             Some((val, g, hs))
         };
-        if !newton(&mut z, D + 1, 1e-12, &eval) {
+        if !newton(&mut z, D + 1, 1e-12, &eval, &|_, _| f64::INFINITY) {
             return None;
         }
         let mut x = [0.0; D];
@@ -303,7 +315,18 @@ pub fn solve<const D: usize>(
             }
             Some((val, g, hs))
         };
-        if !newton(&mut x, D, 1e-14, &eval) {
+        // (the largest step along d inside every halfspace: slack / (a·d) over those it nears)
+        let to_wall = |y: &[f64], d: &[f64]| {
+            kernel.iter().fold(f64::INFINITY, |m, h| {
+                let ad: f64 = (0..D).map(|k| h.a[k] * d[k]).sum();
+                if ad > 0.0 {
+                    m.min(slack(h, y) / ad)
+                } else {
+                    m
+                }
+            })
+        };
+        if !newton(&mut x, D, 1e-14, &eval, &to_wall) {
             return None;
         }
         if m / t < GAP_TOL {
