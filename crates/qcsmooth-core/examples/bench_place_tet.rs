@@ -78,8 +78,12 @@ fn main() {
     };
     let only: Vec<String> = std::env::args().skip(2).collect();
     // Without names: the quasi-convex criteria (the local ones are timed when named).
+    // (`min-total-edge-length` is no max-type program: `place_weber_vertex` places it, timed by
+    // `examples/bench_weber.rs`.)
     let chosen = |c: &Criterion| {
-        if only.is_empty() {
+        if *c == Criterion::MinTotalEdgeLength {
+            false
+        } else if only.is_empty() {
             c.quasi_convex()
         } else {
             only.iter().any(|n| n == c.name())
