@@ -174,14 +174,7 @@ fn drive<const D: usize, F: Family<D>>(
     rule: Rule,
     out: &mut Solution<D>,
 ) {
-    out.status = Status::Approximate;
-    out.x = x0;
-    out.basis.clear();
-    out.lambda.clear();
-    out.active_halfspaces.clear();
-    out.mu.clear();
-    out.pivots = 0;
-    out.basis_calls = 0;
+    out.reset(x0);
     let n = families.len();
     let (t0, w) = level(families, &x0);
     out.t = t0;
