@@ -67,7 +67,7 @@ def test_cli_threads_give_the_same_file(tmp_path):
     assert not (tmp_path / "x.vtk").exists()
 
 
-@pytest.mark.parametrize("bad", [0, -2, 1.5, True, "2"])
+@pytest.mark.parametrize("bad", [0, -2, 1.5, True, "2", 1025, 10**30])
 def test_bad_thread_counts_are_refused(bad):
     pts, tri = _perturbed_square(6, 1)
     with pytest.raises(qcsmooth.InvalidOptionError, match="threads"):

@@ -35,6 +35,10 @@ DEFAULT_TOL = 1e-6
 MAX_SURFACE_TOLERANCE = 0.5
 #: The most joint steps a run may ask for (the core's `options::MAX_JOINT`).
 MAX_JOINT = 1000
+#: The most threads a run may ask for (the core's `options::MAX_THREADS`).
+MAX_THREADS = 1024
+#: The most sweeps a run may ask for: what the core's sweep counter (64 bits) holds.
+MAX_SWEEPS = 2**64 - 1
 #: Joint steps of `optimal` on planar meshes when none are asked for: started from the input,
 #: its one-vertex placements stall below Laplacian smoothing on structured quad grids, and
 #: five steps lift them above every peer (BENCHMARKS.md, "Quad meshes against peers"). Not
@@ -112,8 +116,8 @@ def _check_options(method: str, measure: Optional[str], crit: Optional[List[Tupl
                 raise InvalidOptionError(
                     f"unknown criterion '{name}'{_suggest(name, names)}; `qcsmooth criteria` lists them"
                 )
-    if isinstance(sweeps, bool) or not isinstance(sweeps, (int, np.integer)) or sweeps < 1:
-        raise InvalidOptionError(f"sweeps must be an integer >= 1, got {sweeps!r}")
+    if isinstance(sweeps, bool) or not isinstance(sweeps, (int, np.integer)) or not 1 <= sweeps <= MAX_SWEEPS:
+        raise InvalidOptionError(f"sweeps must be an integer in [1, {MAX_SWEEPS}], got {sweeps!r}")
     if not np.isfinite(tol) or tol < 0:
         raise InvalidOptionError(f"tol must be a finite number >= 0, got {tol!r}")
     if only_below is not None and not np.isfinite(only_below):
@@ -221,8 +225,9 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
     crit = parse_criterion(criterion)
     joint = check_joint(joint)
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
-                                or threads < 1):
-        raise InvalidOptionError(f"threads must be a whole number >= 1 (or None: every core), got {threads!r}")
+                                or not 1 <= threads <= MAX_THREADS):
+        raise InvalidOptionError(
+            f"threads must be a whole number in [1, {MAX_THREADS}] (or None: every core), got {threads!r}")
     if method is None:
         method = default_method((k for k, d in blocks if len(d)), crit)
     _check_options(method, measure, crit, sweeps, tol, only_below)
@@ -365,7 +370,7 @@ def smooth(
         changes slightly; ``report.domain`` gives the change and the largest distance from the
         input surface. At most 0.5; default: curved boundaries stay.
     threads : int, optional
-        Threads of the sweeps (default: one per core). The sweeps go colour by colour (no two
+        Threads of the sweeps (default: one per core; at most 1024). The sweeps go colour by colour (no two
         vertices of a colour share a cell) and the output is the same, bit for bit, for any
         number of threads.
     joint : int, optional

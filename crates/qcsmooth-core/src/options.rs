@@ -80,6 +80,11 @@ pub const DEFAULT_SEED: u64 = 0x5eed_0001;
 /// The most joint steps a run may ask for ([`SmoothOptions::joint`]).
 pub const MAX_JOINT: usize = 1000;
 
+/// The most threads a run may ask for ([`SmoothOptions::threads`]): every one is an operating
+/// system thread started for the run, and the output is the same for any number, so a larger
+/// request can only cost time (100,000 threads take minutes to start on a tiny mesh).
+pub const MAX_THREADS: usize = 1024;
+
 /// Options of [`crate::smooth::smooth`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct SmoothOptions {
@@ -110,7 +115,8 @@ pub struct SmoothOptions {
     /// frozen local edge length, bounded by its quadric error
     /// ([`crate::criteria::curved`]). `None`: curved boundaries stay.
     pub surface_tolerance: Option<f64>,
-    /// Threads of the sweeps (0: one per core). The output does not depend on it.
+    /// Threads of the sweeps (0: one per core; at most [`MAX_THREADS`]). The output does not
+    /// depend on it.
     pub threads: usize,
     /// Joint steps (`optimal` and `combined`): after the sweeps stop, up to this
     /// many times, the free interior vertices around the worst cells move together
@@ -146,6 +152,12 @@ impl SmoothOptions {
         }
         if !(self.tol >= 0.0) || !self.tol.is_finite() {
             return Err(Error::InvalidOption(format!("tol must be a finite number >= 0, got {}", self.tol)));
+        }
+        if self.threads > MAX_THREADS {
+            return Err(Error::InvalidOption(format!(
+                "threads must be at most {MAX_THREADS}, got {}",
+                self.threads
+            )));
         }
         if let Some(t) = self.only_below {
             if !t.is_finite() {

@@ -182,3 +182,28 @@ fn the_default_colouring_is_proper_on_every_kind() {
         );
     }
 }
+
+/// A thread count above `MAX_THREADS` is refused with an option error before any thread is
+/// started (a run on a tiny mesh once spent minutes starting 100,000 threads), by every
+/// method, and the mesh is left as it was.
+#[test]
+fn absurd_thread_counts_are_refused() {
+    use qcsmooth_core::options::MAX_THREADS;
+    let mesh = perturbed_square(40, 0.3, 5);
+    for method in [Method::Laplace, Method::SmartLaplace, Method::Optimal, Method::Combined] {
+        for threads in [MAX_THREADS + 1, 100_000, usize::MAX] {
+            let mut m = mesh.clone();
+            let opts = SmoothOptions { method, threads, ..SmoothOptions::default() };
+            let err = smooth(&mut m, &opts, &mut |_: &SweepStats| true).unwrap_err();
+            assert!(
+                matches!(err, qcsmooth_core::Error::InvalidOption(ref s) if s.contains("threads")),
+                "{method:?} {threads}: {err}"
+            );
+            assert_eq!(m.coords(), mesh.coords());
+        }
+    }
+    let mut m = mesh.clone();
+    let opts =
+        SmoothOptions { method: Method::Optimal, threads: MAX_THREADS.min(4), ..SmoothOptions::default() };
+    smooth(&mut m, &opts, &mut |_: &SweepStats| true).unwrap();
+}

@@ -169,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
                    f"most EPS times its local edge length, EPS in (0, {MAX_SURFACE_TOLERANCE:g}]; "
                    "corners and ridges stay (default: curved boundaries stay)")
     s.add_argument("--threads", type=_pos_int, metavar="N",
-                   help="threads of the sweeps (default: every core); the output is the same for any N")
+                   help="threads of the sweeps, at most 1024 (default: every core); the output is the same for any N")
     s.add_argument("--joint", type=_nonneg_int, default=None, metavar="N",
                    help="optimal/combined: after the sweeps stop, up to N joint steps (the free "
                    "vertices around the worst cells move together, kept only if those cells' worst gets better), "

@@ -177,6 +177,12 @@ pub(crate) fn with_whole<R>(
 /// on the caller's thread).
 fn thread_pool(threads: usize) -> Result<Option<rayon::ThreadPool>> {
     let n = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
+    if threads > crate::options::MAX_THREADS {
+        return Err(Error::InvalidOption(format!(
+            "threads must be at most {}, got {threads}",
+            crate::options::MAX_THREADS
+        )));
+    }
     if n <= 1 {
         return Ok(None);
     }
