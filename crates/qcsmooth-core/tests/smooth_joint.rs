@@ -205,3 +205,48 @@ proptest! {
         }
     }
 }
+
+/// The smallest altitude of the mesh's triangles over its mean edge length.
+fn min_relative_altitude(m: &Mesh) -> f64 {
+    let mut h = 0.0;
+    let mut edges = 0usize;
+    let mut alt = f64::INFINITY;
+    for c in 0..m.n_cells() {
+        let n = m.cell(c);
+        let p: Vec<[f64; 2]> = n.iter().map(|&u| m.point::<2>(u as usize)).collect();
+        let a2 = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
+        for k in 0..3 {
+            let (a, b) = (p[k], p[(k + 1) % 3]);
+            let l = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            h += l;
+            edges += 1;
+            alt = alt.min(a2 / l);
+        }
+    }
+    alt / (h / edges as f64)
+}
+
+/// A criterion that rewards flat cells (the largest altitude from the moving vertex) must not
+/// let a joint step flatten one: placements keep every vertex a margin inside its star's
+/// kernel, and a joint step keeps every cell as far from degenerate. (The joint step of this
+/// run once left a triangle of area 6.5e-19 in a unit square of 288 triangles, a 4e-15 degree
+/// angle, which a rotation of the plane then turned inside out.)
+#[test]
+fn a_joint_step_does_not_flatten_cells() {
+    for seed in [3, 4, 5] {
+        let mut m = planar(0, 12, 0.2, seed);
+        let before = min_relative_altitude(&m);
+        assert!(before > 0.05, "seed {seed}: {before}");
+        let o = opts(Method::Optimal, &[("max-external-altitude", 1.0)], 20, 5, 1);
+        let rep = run(&mut m, &o, &mut Vec::new());
+        let after = min_relative_altitude(&m);
+        assert!(
+            after > 1e-4,
+            "seed {seed}: smallest altitude {after} of the mean edge length (joint steps {})",
+            rep.joint
+        );
+        for c in 0..m.n_cells() {
+            assert_eq!(cell_validity(&m, c), Validity::Valid);
+        }
+    }
+}

@@ -17,7 +17,10 @@
 //! by central differences). The sharpness s grows
 //! over a few stages, each started where the previous one ended. The best configuration met
 //! whose exact badness ([`crate::criteria::cell_badness`]: exact validity, strict convexity
-//! of quads) has a lower worst over the cells it changes than before is kept; otherwise
+//! of quads) has a lower worst over the cells it changes than before, every one of them
+//! keeping a clearance (its smallest altitude; for quads, corner to edge and diagonal lines)
+//! of at least [`KERNEL_MARGIN`] of its reference length, or its clearance before if smaller,
+//! as a placement keeps its vertex inside its kernel, is kept; otherwise
 //! nothing moves, and the step is tried again with [`GROWTH`] times as many seed cells, up to
 //! every cell or [`MAX_CLUSTER`] vertices ([`MAX_CLUSTER_DIFFERENCES`] where gradients are
 //! differences). So a joint step never inverts an element and never
@@ -32,7 +35,7 @@
 use std::collections::HashMap;
 
 use super::partition::{kth_key, rank_key, Collective, Partition, SingleProcess};
-use crate::criteria::{cell_badness, Criterion, Spec};
+use crate::criteria::{cell_badness, Criterion, Spec, KERNEL_MARGIN};
 use crate::error::Result;
 use crate::mesh::{CellKind, Mesh};
 
@@ -480,6 +483,11 @@ fn joint_on(
         values: Vec::new(),
         grads: Vec::new(),
     };
+    // The clearance every cell keeps: a placement keeps its vertex KERNEL_MARGIN of its length
+    // scale inside the star's kernel (or where it is, if closer), so that no cell flattens;
+    // a joint step keeps each cell's as much (or its current clearance, if smaller).
+    let floors: Vec<f64> =
+        owned.iter().map(|&c| (KERNEL_MARGIN * spec.cell_scale(c)).min(clearance(mesh, c))).collect();
     let mut x = cl.x0.clone();
     let mut best: Option<(Vec<f64>, f64)> = None;
     for &s in &STAGES {
@@ -487,6 +495,10 @@ fn joint_on(
         prob.set(mesh, &x);
         let w =
             gmax(coll, owned.iter().map(|&c| cell_badness(mesh, c, spec)).fold(f64::NEG_INFINITY, f64::max))?;
+        let thin = owned.iter().zip(&floors).any(|(&c, &f)| !(clearance(mesh, c) >= f));
+        if gmax(coll, thin as u8 as f64)? > 0.0 {
+            continue;
+        }
         if w.is_finite() && w < best.as_ref().map_or(worst_before, |b| b.1) {
             best = Some((x.clone(), w));
         }
@@ -512,6 +524,51 @@ fn joint_on(
     cells.dedup();
     let cells = cells.into_iter().map(|c| (c, cell_badness(mesh, c, spec))).collect();
     Ok(Some(JointMove { moved, cells, worst_before, worst_after }))
+}
+
+/// The clearance of cell `c`: the smallest distance from a node to the line or hyperplane of
+/// the nodes its kernel halfspaces are built on in a placement (a simplex's altitudes; a
+/// quad's distances from each corner to the lines of the edges not incident to it and to the
+/// diagonal through its neighbours). 0 or less for a degenerate or inverted cell.
+fn clearance(mesh: &Mesh, c: usize) -> f64 {
+    fn simplex<const D: usize>(mesh: &Mesh, c: usize) -> f64 {
+        use crate::quality::simplex::{det_volume, facet_measure, factorial};
+        let n = mesh.cell(c);
+        let mut p = [[0.0; D]; 8];
+        for (k, &u) in n.iter().enumerate().take(D + 1) {
+            p[k] = mesh.point::<D>(u as usize);
+        }
+        let p = &p[..D + 1];
+        let v = det_volume(p) / factorial(D - 1);
+        (0..=D).map(|i| v / facet_measure(p, i)).fold(f64::INFINITY, f64::min)
+    }
+    match mesh.kind(c) {
+        CellKind::Quad => {
+            let n = mesh.cell(c);
+            let p = [0, 1, 2, 3].map(|k| mesh.point::<2>(n[k] as usize));
+            let cross = |a: [f64; 2], b: [f64; 2], q: [f64; 2]| {
+                let (u, w) = ([b[0] - a[0], b[1] - a[1]], [q[0] - a[0], q[1] - a[1]]);
+                (u[0] * w[1] - u[1] * w[0]) / (u[0] * u[0] + u[1] * u[1]).sqrt()
+            };
+            let mut h = f64::INFINITY;
+            for k in 0..4 {
+                let (a, b) = (p[k], p[(k + 1) % 4]);
+                // The far corners on the left of edge k, and corner k + 1 on the left of the
+                // diagonal from its successor to its predecessor.
+                h = h.min(cross(a, b, p[(k + 2) % 4])).min(cross(a, b, p[(k + 3) % 4]));
+                h = h.min(cross(p[(k + 2) % 4], a, b));
+            }
+            h
+        }
+        _ => match mesh.dim() {
+            2 => simplex::<2>(mesh, c),
+            3 => simplex::<3>(mesh, c),
+            4 => simplex::<4>(mesh, c),
+            5 => simplex::<5>(mesh, c),
+            6 => simplex::<6>(mesh, c),
+            _ => f64::INFINITY,
+        },
+    }
 }
 
 /// The smooth-maximum program of one cluster.
