@@ -171,3 +171,45 @@ def test_real_quad_meshes(name):
     if name.startswith("square"):
         # Mesquite's perturbed 10 x 10 grid: from 42 degrees to nearly square.
         assert a1 > 85, a1
+
+
+def _width_over_reference(pts, quads, hc):
+    """Each quad's width (smallest distance from a corner to the line of an edge not incident
+    to it) over its reference length ``hc``."""
+    w = np.full(len(quads), np.inf)
+    for j in range(4):
+        a, b = pts[quads[:, j]], pts[quads[:, (j + 1) % 4]]
+        e = b - a
+        length = np.linalg.norm(e, axis=1)
+        for k in (2, 3):
+            c = pts[quads[:, (j + k) % 4]] - a
+            w = np.minimum(w, np.abs(e[:, 0] * c[:, 1] - e[:, 1] * c[:, 0]) / length)
+    return w / hc
+
+
+@pytest.mark.parametrize("boundary", ["fixed", "slide"])
+def test_combined_keeps_its_criterions_worst_on_a_real_quad_mesh(boundary):
+    """`combined` judges its smart-Laplacian phase by the measure (smallest angle); its moves
+    must not lower the worst of the criterion either. On Mesquite's half disk the Laplacian
+    phase once took the smallest relative width from 0.4685 to 0.4540 and the optimal phase,
+    which visits the worst stars only, ended at 0.4555."""
+    from conftest import DATA
+
+    mesh = qcsmooth.read_mesh(DATA / "halfCirc.vtk")
+    quads = np.concatenate([c.data for c in mesh.cells if c.type == "quad"])
+    pts = np.asarray(mesh.points, float)[:, :2]
+    # Reference length of each quad (frozen on the input): the mean over its corners of each
+    # corner's mean incident edge length.
+    edges = np.unique(np.sort(np.concatenate([quads[:, [k, (k + 1) % 4]] for k in range(4)]), axis=1), axis=0)
+    lengths = np.linalg.norm(pts[edges[:, 0]] - pts[edges[:, 1]], axis=1)
+    total = np.bincount(edges.ravel(), np.repeat(lengths, 2), len(pts))
+    count = np.bincount(edges.ravel(), minlength=len(pts))
+    hc = (total / np.maximum(count, 1))[quads].mean(axis=1)
+    before = _width_over_reference(pts, quads, hc).min()
+    out, rep = qcsmooth.smooth_mesh(mesh, method="combined", criterion="min-width", boundary=boundary)
+    after = _width_over_reference(np.asarray(out.points, float)[:, :2], quads, hc).min()
+    assert rep.worst_before == pytest.approx(before, rel=1e-12)
+    assert after >= before, (before, after)
+    assert rep.worst_after == pytest.approx(after, rel=1e-12)
+    _, _, bad = corners(np.asarray(out.points, float)[:, :2], quads)
+    assert bad == 0

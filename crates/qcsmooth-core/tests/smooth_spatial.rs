@@ -181,21 +181,19 @@ fn combined_ends_its_smart_laplacian_phase_when_the_worst_stalls() {
     let mut alone = m0.clone();
     let lap = smart_laplace(&mut alone, &o, &mut |_: &SweepStats| true).unwrap();
     assert_eq!(lap.sweeps.len(), 40);
-    // Combined's smart-Laplacian phase (the sweeps that visit every free vertex) stops after
-    // STALL_SWEEPS sweeps without a better worst, with the same sweeps as smart Laplacian's.
+    // Combined's smart-Laplacian phase (the sweeps that visit every free vertex; its moves
+    // keep the criterion's worst too, so they are not smart Laplacian's alone) stops after
+    // STALL_SWEEPS sweeps without a better worst.
     let mut m = m0.clone();
     let rep = combined(&mut m, &o, &mut |_: &SweepStats| true).unwrap();
     let phase = rep.sweeps.iter().take_while(|s| s.visited == free).count();
     assert!((STALL_SWEEPS..40).contains(&phase), "{phase} smart-Laplacian sweeps: {:?}", rep.sweeps);
     assert!(rep.sweeps.len() > phase, "the optimal phase ran");
-    for (a, b) in rep.sweeps[..phase].iter().zip(&lap.sweeps) {
-        assert_eq!((a.moved, a.worst.to_bits()), (b.moved, b.worst.to_bits()));
-    }
     // The phase ended at the first sweep that made STALL_SWEEPS in a row without raising the
     // worst (by more than the rule's relative tolerance).
     let (mut best, mut flat) = (lap.worst_before, 0);
     let mut first_stall = None;
-    for (k, sw) in lap.sweeps.iter().enumerate() {
+    for (k, sw) in rep.sweeps[..phase].iter().enumerate() {
         if sw.worst > best + STALL_TOL * (1.0 + best.abs()) {
             (best, flat) = (sw.worst, 0);
         } else {

@@ -10,10 +10,14 @@
 //!   checked; elements can invert (that is the baseline's known weakness).
 //! - Smart Laplacian: the centroid move (or, failing that, the move half and a quarter of the
 //!   way there) is accepted only if exact predicates say every element of the star stays valid
-//!   and the star's worst quality under the judged measure does not drop.
+//!   and the star's worst quality under the judged measure does not drop; in the first phase
+//!   of [`super::optimal::combined`], also only if the star's worst badness under the run's
+//!   criterion does not rise (so that `combined` never lowers the criterion's worst, as
+//!   optimal placement does not, whatever measure its Laplacian phase judges).
 
 use super::stop::StopRule;
 use super::{Ctx, Progress, SmoothReport, StopReason, SweepStats};
+use crate::criteria::Spec;
 use crate::error::{Error, Result};
 use crate::mesh::validity::Validity;
 use crate::mesh::{Mesh, MAX_MESH_DIM};
@@ -158,6 +162,33 @@ fn star_valid_and_at_least(mesh: &Mesh, v: usize, x: &[f64], m: Measure, s0: f64
     })
 }
 
+/// The worst badness under `spec` of the judged cells of `v`'s star with `v` at `x` (where it
+/// is, for `None`); +inf when a cell would not be valid.
+fn star_criterion_badness(mesh: &Mesh, v: usize, x: Option<&[f64]>, spec: &Spec) -> f64 {
+    use crate::criteria::spatial::simplex_cell_badness;
+    fn at<const D: usize>(x: &[f64]) -> [f64; D] {
+        std::array::from_fn(|k| x[k])
+    }
+    let moved = |c: usize| -> f64 {
+        let Some(x) = x else { return crate::criteria::cell_badness(mesh, c, spec) };
+        match mesh.dim() {
+            2 => crate::criteria::quad::program::moved_cell_badness(mesh, c, v, at::<2>(x), spec)
+                .unwrap_or(f64::INFINITY),
+            3 => simplex_cell_badness::<3>(mesh, c, spec, Some((v, at::<3>(x)))),
+            4 => simplex_cell_badness::<4>(mesh, c, spec, Some((v, at::<4>(x)))),
+            5 => simplex_cell_badness::<5>(mesh, c, spec, Some((v, at::<5>(x)))),
+            6 => simplex_cell_badness::<6>(mesh, c, spec, Some((v, at::<6>(x)))),
+            _ => f64::INFINITY,
+        }
+    };
+    mesh.cells_of(v)
+        .iter()
+        .map(|&c| c as usize)
+        .filter(|&c| !mesh.is_frozen_cell(c))
+        .map(moved)
+        .fold(f64::NEG_INFINITY, |a, b| if b.is_nan() { f64::INFINITY } else { a.max(b) })
+}
+
 fn centroid(mesh: &Mesh, v: usize, out: &mut [f64]) -> bool {
     let d = mesh.dim();
     let nb = mesh.neighbors(v);
@@ -205,11 +236,15 @@ fn laplace_move(mesh: &Mesh, v: usize) -> Option<([f64; MAX_MESH_DIM], f64)> {
 
 /// The smart-Laplacian move of free vertex `v`: `None` when it is not visited (`only_below`),
 /// else whether and where it moves (and by how much, relative to its mean edge length).
+///
+/// With `guard`, a move is also refused when it would raise the worst badness of the star
+/// under that criterion (the Laplacian phase of `combined`).
 fn smart_move(
     mesh: &Mesh,
     v: usize,
     m: Measure,
     only_below: Option<f64>,
+    guard: Option<&Spec>,
 ) -> Option<Option<([f64; MAX_MESH_DIM], f64)>> {
     let d = mesh.dim();
     let mut c = [0.0f64; MAX_MESH_DIM];
@@ -228,6 +263,7 @@ fn smart_move(
             return None;
         }
     }
+    let b0 = guard.map(|spec| star_criterion_badness(mesh, v, None, spec));
     let mut x = [0.0f64; MAX_MESH_DIM];
     for &f in &SMART_STEPS {
         for k in 0..d {
@@ -236,7 +272,11 @@ fn smart_move(
         if x[..d] == *p {
             break;
         }
-        if star_valid_and_at_least(mesh, v, &x[..d], m, s0) {
+        if star_valid_and_at_least(mesh, v, &x[..d], m, s0)
+            && guard
+                .zip(b0)
+                .is_none_or(|(spec, b0)| star_criterion_badness(mesh, v, Some(&x[..d]), spec) <= b0)
+        {
             let h = mesh.mean_edge_length(v);
             let m2: f64 = (0..d).map(|k| (x[k] - p[k]) * (x[k] - p[k])).sum();
             return Some(Some((x, if h > 0.0 { m2.sqrt() / h } else { 0.0 })));
@@ -256,6 +296,7 @@ fn run_coloured(
     m: Measure,
     smart: bool,
     stall: bool,
+    guard: Option<&Spec>,
     ctx: &mut Ctx<'_>,
     progress: &mut Progress,
 ) -> Result<SmoothReport> {
@@ -295,7 +336,7 @@ fn run_coloured(
             &none,
             |mesh, _, _, v, _| {
                 if smart {
-                    smart_move(mesh, v, m, only_below)
+                    smart_move(mesh, v, m, only_below, guard)
                 } else {
                     Some(laplace_move(mesh, v))
                 }
@@ -346,7 +387,7 @@ pub(crate) fn laplace_in(
     progress: &mut Progress,
 ) -> Result<SmoothReport> {
     let m = judged_measure(mesh, opts)?;
-    run_coloured(mesh, opts, m, false, false, ctx, progress)
+    run_coloured(mesh, opts, m, false, false, None, ctx, progress)
 }
 
 /// One smart-Laplacian sweep; returns (moved, visited, largest relative move).
@@ -357,7 +398,7 @@ pub fn smart_laplace_sweep(mesh: &mut Mesh, m: Measure, only_below: Option<f64>)
         if mesh.fixed[v] {
             continue;
         }
-        let Some(mv) = smart_move(mesh, v, m, only_below) else { continue };
+        let Some(mv) = smart_move(mesh, v, m, only_below, None) else { continue };
         visited += 1;
         if let Some((x, by)) = mv {
             mesh.coords[v * d..v * d + d].copy_from_slice(&x[..d]);
@@ -370,20 +411,23 @@ pub fn smart_laplace_sweep(mesh: &mut Mesh, m: Measure, only_below: Option<f64>)
 
 /// Smart Laplacian smoothing under the measure of [`judged_measure`].
 pub fn smart_laplace(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress) -> Result<SmoothReport> {
-    super::with_whole(mesh, opts, |mesh, ctx| smart_laplace_in(mesh, opts, false, ctx, progress))
+    super::with_whole(mesh, opts, |mesh, ctx| smart_laplace_in(mesh, opts, false, None, ctx, progress))
 }
 
 /// [`smart_laplace`] on a piece of a mesh. With `stall` (the smart-Laplacian phase of
 /// [`super::optimal::combined`]) the sweeps also end when the mesh's worst measure has
 /// stalled: the optimal phase after it decides the worst elements, and further
-/// smart-Laplacian sweeps would only polish the others, at the cost of a sweep each.
+/// smart-Laplacian sweeps would only polish the others, at the cost of a sweep each. With
+/// `guard` (`combined`'s criterion) a move must not raise the star's worst badness under it
+/// either.
 pub(crate) fn smart_laplace_in(
     mesh: &mut Mesh,
     opts: &SmoothOptions,
     stall: bool,
+    guard: Option<&Spec>,
     ctx: &mut Ctx<'_>,
     progress: &mut Progress,
 ) -> Result<SmoothReport> {
     let m = judged_measure(mesh, opts)?;
-    run_coloured(mesh, opts, m, true, stall, ctx, progress)
+    run_coloured(mesh, opts, m, true, stall, guard, ctx, progress)
 }

@@ -155,7 +155,7 @@ fn smooth_in(
 ) -> Result<SmoothReport> {
     match opts.method {
         Method::Laplace => laplace::laplace_in(mesh, opts, ctx, progress),
-        Method::SmartLaplace => laplace::smart_laplace_in(mesh, opts, false, ctx, progress),
+        Method::SmartLaplace => laplace::smart_laplace_in(mesh, opts, false, None, ctx, progress),
         Method::Optimal => optimal::optimal_in(mesh, opts, ctx, progress),
         Method::Combined => optimal::combined_in(mesh, opts, ctx, progress),
     }

@@ -434,7 +434,9 @@ pub(crate) fn optimal_in(
     run(mesh, &spec, opts, ctx, progress, Selection::All, 0)
 }
 
-/// Smart-Laplacian sweeps, then optimal placement on the stars still among the worst.
+/// Smart-Laplacian sweeps, then optimal placement on the stars still among the worst. The
+/// smart-Laplacian moves also keep the star's worst badness under the criterion, so the
+/// criterion's worst never rises, as under [`optimal`].
 pub fn combined(mesh: &mut Mesh, opts: &SmoothOptions, progress: &mut Progress<'_>) -> Result<SmoothReport> {
     super::with_whole(mesh, opts, |mesh, ctx| combined_in(mesh, opts, ctx, progress))
 }
@@ -454,7 +456,7 @@ pub(crate) fn combined_in(
         return total_edge_length_run(mesh, &spec, opts, ctx, progress);
     }
     let worst_before = ctx.worst_report(mesh, &spec)?;
-    let lap = super::laplace::smart_laplace_in(mesh, opts, true, ctx, progress)?;
+    let lap = super::laplace::smart_laplace_in(mesh, opts, true, Some(&spec), ctx, progress)?;
     let mut rep =
         run(mesh, &spec, opts, ctx, progress, Selection::Worst(COMBINED_WORST_FRACTION), lap.sweeps.len())?;
     let mut sweeps = lap.sweeps;
