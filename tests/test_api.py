@@ -335,6 +335,30 @@ def test_unused_vertices_stay_put():
     assert np.array_equal(new[:-2], ref)
 
 
+@pytest.mark.parametrize("tilted", [False, True])
+def test_an_unused_vertex_off_the_plane_does_not_make_a_planar_mesh_non_planar(tilted):
+    """The plane of a planar mesh given with three coordinates is its cells' plane: a stray
+    vertex no cell uses (once refused as 'not planar') stays where it is, bit for bit, and the
+    cells are smoothed as without it."""
+    pts, tri = grid_tri(5, 0.3, seed=38)
+    p3 = np.column_stack([pts, np.zeros(len(pts))])
+    if tilted:
+        rot = np.linalg.qr(np.random.default_rng(4).normal(size=(3, 3)))[0]
+        p3 = p3 @ rot.T + [1.0, -2.0, 0.5]
+    extra = np.vstack([p3, [[0.5, 0.5, 7.0]]])
+    new, rep = qcsmooth.smooth(extra, tri, method="combined")
+    assert np.array_equal(new[-1], extra[-1])
+    ref, _ = qcsmooth.smooth(p3, tri, method="combined")
+    assert np.array_equal(new[:-1], ref)
+    assert rep.moved > 0
+    # A non-finite coordinate is still refused, named by its id in the input (vertex 7 of
+    # the grid, 8 once an unused vertex is inserted before it).
+    bad = extra.copy()
+    bad[7, 1] = np.nan
+    with pytest.raises(qcsmooth.NonFiniteError, match="vertex 8$"):
+        qcsmooth.smooth(np.vstack([bad[:3], [[0.0, 0.0, 9.0]], bad[3:]]), np.where(tri >= 3, tri + 1, tri))
+
+
 def test_smooth_mesh_with_two_coordinates():
     pts, tri = grid_tri(5, 0.3, seed=36)
     out, _ = qcsmooth.smooth_mesh(meshio.Mesh(pts, [("triangle", tri)]), method="smart-laplace")

@@ -364,7 +364,42 @@ impl PyMesh {
         }
         py.detach(|| {
             let (frame, coords, dim) = if input_dim == 3 && !any_tet {
-                let f = PlaneFrame::detect(&original)?;
+                // The plane is the cells' plane: a vertex used by no cell (never moved, written
+                // back bit for bit) does not make the mesh non-planar.
+                let mut used = vec![false; n];
+                for (_, conn) in &conns {
+                    for &u in conn {
+                        if u >= 0 && (u as usize) < n {
+                            used[u as usize] = true;
+                        }
+                    }
+                }
+                let f = if used.iter().all(|&u| u) || !used.iter().any(|&u| u) {
+                    PlaneFrame::detect(&original)?
+                } else {
+                    let ids: Vec<usize> = (0..n).filter(|&i| used[i]).collect();
+                    let in_cells: Vec<f64> =
+                        ids.iter().flat_map(|&i| original[3 * i..3 * i + 3].iter().copied()).collect();
+                    // Errors name the vertices by their ids in the input.
+                    PlaneFrame::detect(&in_cells).map_err(|e| match e {
+                        qcsmooth_core::Error::NonFinite { vertex } => {
+                            qcsmooth_core::Error::NonFinite { vertex: ids[vertex] }
+                        }
+                        qcsmooth_core::Error::Unsupported(m) if m.contains("has a coordinate beyond") => {
+                            let i = ids.iter().copied().find(|&i| {
+                                original[3 * i..3 * i + 3]
+                                    .iter()
+                                    .any(|x| x.abs() > qcsmooth_core::mesh::MAX_COORD)
+                            });
+                            qcsmooth_core::Error::Unsupported(format!(
+                                "vertex {} has a coordinate beyond +-{:e}",
+                                i.unwrap_or(0),
+                                qcsmooth_core::mesh::MAX_COORD
+                            ))
+                        }
+                        e => e,
+                    })?
+                };
                 let c = f.to_plane(&original);
                 (Some(f), c, 2)
             } else {
