@@ -250,6 +250,7 @@ def test_bad_fixed_spec(run_cli, good, tmp_path):
     (["-m", "optimal", "-c", "min-angle:-2"], ["weight"]),
     (["-m", "optimal", "-c", "no-such-thing"], ["criterion"]),
     (["-m", "laplace", "-c", "min-angle"], ["--criterion"]),
+    (["-m", "optimal", "--measure", "min-dihedral"], ["--measure", "-m optimal"]),
     (["--measure", "min-angel"], ["measure"]),
     (["--bogus"], ["unrecognized"]),
 ])

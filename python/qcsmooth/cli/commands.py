@@ -184,6 +184,9 @@ def cmd_smooth(args: Any) -> int:
     criterion = parse_criterion(args.criterion)
     if criterion is not None and args.method in ("laplace", "smart-laplace"):
         raise UsageError(f"--criterion is used by -m optimal and -m combined, not by -m {args.method} (use --measure)")
+    if args.measure is not None and args.method == "optimal":
+        raise UsageError("--measure is used by -m smart-laplace, -m laplace (its report) and the Laplacian phase of "
+                         "-m combined, not by -m optimal (use --criterion)")
     if args.surface_tolerance is not None:
         if args.method in ("laplace", "smart-laplace"):
             raise UsageError(f"--surface-tolerance is used by -m optimal and -m combined, not by -m {args.method}")
