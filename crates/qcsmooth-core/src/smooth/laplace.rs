@@ -289,7 +289,9 @@ fn smart_move(
 /// mesh (see the module docs).
 ///
 /// With `stall`, the sweeps also end when the mesh's worst measure has not improved for
-/// [`super::stop::STALL_SWEEPS`] sweeps ([`StopRule`]), as the optimal sweeps do.
+/// [`super::stop::STALL_SWEEPS`] sweeps ([`StopRule`]), as the optimal sweeps do. With
+/// `guard`, a smart-Laplacian move must not raise the star's worst badness under it either.
+#[allow(clippy::too_many_arguments)]
 fn run_coloured(
     mesh: &mut Mesh,
     opts: &SmoothOptions,
