@@ -240,6 +240,9 @@ def test_bad_fixed_spec(run_cli, good, tmp_path):
     (["-s", "-1"], ["sweeps", ">= 1"]),
     (["-s", "0"], ["sweeps", ">= 1"]),
     (["-s", "many"], ["sweeps"]),
+    (["-s", "1" + "0" * 21], ["sweeps"]),
+    (["--threads", "100000"], ["threads", "1024"]),
+    (["--threads", "1" + "0" * 25], ["threads"]),
     (["--tol", "abc"], ["tol"]),
     (["--tol", "nan"], ["tol"]),
     (["--only-below", "inf"], ["only-below"]),
@@ -247,6 +250,7 @@ def test_bad_fixed_spec(run_cli, good, tmp_path):
     (["-m", "optimal", "-c", "min-angle:-2"], ["weight"]),
     (["-m", "optimal", "-c", "no-such-thing"], ["criterion"]),
     (["-m", "laplace", "-c", "min-angle"], ["--criterion"]),
+    (["-m", "optimal", "--measure", "min-dihedral"], ["--measure", "-m optimal"]),
     (["--measure", "min-angel"], ["measure"]),
     (["--bogus"], ["unrecognized"]),
 ])
