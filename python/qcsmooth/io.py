@@ -1,7 +1,8 @@
 """Mesh files through meshio: reading with one-line errors, atomic writing, fixed vertices.
 
 * :func:`read_mesh` reads every format meshio reads; the format comes from the extension.
-* :func:`write_mesh` writes every format meshio writes, chosen by the extension, atomically:
+* :func:`write_mesh` writes every format meshio writes, chosen by the extension, atomically
+  (refusing STL and OFF for cells other than triangles, which their writers would drop):
   the files are written into a temporary directory next to the target and then moved into place
   with :func:`os.replace` (each file of a multi-file format such as ``.node``/``.ele``), so a
   crash or Ctrl-C never leaves a partial output and never touches the input.
@@ -208,6 +209,27 @@ def _writable(mesh: meshio.Mesh) -> meshio.Mesh:
     )
 
 
+#: meshio formats whose writers keep triangle cells only and drop every other cell with a
+#: warning (a tetrahedral mesh written as STL or OFF has no cells at all).
+TRIANGLES_ONLY = frozenset({"stl", "off"})
+
+
+def check_writable(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = None) -> None:
+    """Raises :class:`MeshFileError` when the format of ``path`` cannot hold ``mesh``'s cells:
+    a quad or tetrahedral mesh written as STL or OFF would lose them (meshio only warns)."""
+    fmt = file_format or output_format(path)
+    if fmt not in TRIANGLES_ONLY:
+        return
+    lost: dict = {}
+    for block in mesh.cells:
+        if block.type not in ("triangle", "vertex", "line") and len(block.data):
+            lost[block.type] = lost.get(block.type, 0) + len(block.data)
+    if lost:
+        what = ", ".join(f"{n} {k}" for k, n in lost.items())
+        raise MeshFileError(f"cannot write '{path}' as {fmt}: the format holds triangle cells only, and the "
+                            f"mesh has {what} cells; choose another format (.vtk, .vtu, .msh, ...)")
+
+
 def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = None) -> list[Path]:
     """Writes ``mesh`` to ``path`` atomically; returns the files written.
 
@@ -219,6 +241,7 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
     """
     p = Path(path)
     fmt = file_format or output_format(p)
+    check_writable(p, mesh, fmt)
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise MeshFileError(f"cannot write '{p}': directory '{parent}' does not exist")

@@ -17,7 +17,7 @@ import numpy as np
 from .. import _api
 from .._cells import parse_criterion, split_blocks
 from ..errors import MeshFileError, QcsmoothError, UnknownFormatError
-from ..io import companion_files, fixed_vertices, output_format, read_mesh, write_mesh
+from ..io import check_writable, companion_files, fixed_vertices, output_format, read_mesh, write_mesh
 from . import UsageError
 
 #: Runs shorter than this (seconds) get no progress bar.
@@ -193,6 +193,7 @@ def cmd_smooth(args: Any) -> int:
         if args.boundary != "slide":
             raise UsageError("--surface-tolerance needs --boundary slide")
     mesh = read_mesh(args.input)
+    check_writable(args.output, mesh)
     extra_fixed = fixed_vertices(mesh, args.fixed)
     # A quiet run without --json or a figure prints nothing: the quality reports are skipped.
     reported = not args.quiet or as_json or bool(args.report)
