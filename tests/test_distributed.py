@@ -145,6 +145,26 @@ def test_frame_of_a_tilted_plane_reproduces_the_core_bit_for_bit():
     assert np.array_equal(a, b)
 
 
+def test_frame_of_a_plane_with_a_vertex_no_cell_uses_is_the_cells_plane():
+    """A stray vertex off the plane of the cells does not tilt the frame: the pieces get the
+    plane coordinates the core works in, and the result maps back to the core's bits."""
+    p2, t = grid_tri(8, 0.3, 5)
+    rot = np.linalg.qr(np.random.default_rng(9).normal(size=(3, 3)))[0]
+    p3 = np.c_[p2, np.zeros(len(p2))] @ rot.T + np.array([0.3, -1.2, 2.0])
+    extra = np.vstack([p3, [[0.5, 0.5, 7.0]]])
+    used = np.ones(len(extra), dtype=bool)
+    used[-1] = False
+    work, fr = F.working_points(extra, tetra=False, used=used)
+    assert fr is not None and fr.axis is None
+    whole = _core.Mesh(extra, [("triangle", t)])
+    whole.smooth(method="optimal", sweeps=3)
+    flat = _core.Mesh(work, [("triangle", t)])
+    flat.smooth(method="optimal", sweeps=3)
+    a, b = whole.points(), fr.to_space(flat.points(), extra)
+    assert (a != extra).any(axis=1).sum() > 10
+    assert np.array_equal(a, b)
+
+
 def test_frame_of_an_axis_plane_drops_the_constant_axis():
     p2, t = grid_tri(5, 0.3, 5)
     p3 = np.c_[p2[:, 0], np.full(len(p2), 0.25), p2[:, 1]]

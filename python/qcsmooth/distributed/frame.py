@@ -93,10 +93,14 @@ def detect(points: np.ndarray) -> Frame:
     return Frame(origin=c, u=u, v=v)
 
 
-def working_points(points: np.ndarray, tetra: bool) -> Tuple[np.ndarray, Optional[Frame]]:
-    """The coordinates the core works in, and the frame (None when there is none)."""
+def working_points(points: np.ndarray, tetra: bool,
+                   used: Optional[np.ndarray] = None) -> Tuple[np.ndarray, Optional[Frame]]:
+    """The coordinates the core works in, and the frame (None when there is none). The frame
+    is the cells' plane, as the core's: when ``used`` (a vertex mask) leaves some vertex out,
+    only the vertices of cells decide it (an unused vertex never moves, and keeps its bits)."""
     if points.shape[1] == 3 and not tetra:
-        f = detect(points)
+        some = used is not None and used.any() and not used.all()
+        f = detect(points[used] if some else points)
         return f.to_plane(points), f
     return points, None
 

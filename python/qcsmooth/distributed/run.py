@@ -189,7 +189,7 @@ def prepare(mesh: Any, extra_fixed: Optional[np.ndarray], allow_inverted: bool, 
     used = _api._used_mask(blocks, len(pts))
     fixed = mask | ~used
     tetra = any(k != "triangle" and k != "quad" for k, d in blocks if len(d))
-    work, fr = _frame.working_points(pts, tetra)
+    work, fr = _frame.working_points(pts, tetra, used)
     return Setup(mesh, pts, split, blocks, fixed, method, crit, fr, np.ascontiguousarray(work), diag,
                  int(np.count_nonzero(whole.fixed())), np.asarray(whole.validity(), dtype=np.int8))
 
