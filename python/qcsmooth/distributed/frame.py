@@ -1,6 +1,7 @@
 """The plane frame of a planar mesh given with three coordinates, decided on the whole mesh.
 
-The core picks the frame from all the points (crates/qcsmooth-core/src/mesh/frame.rs): a
+The core picks the frame from the points of the cells (all the points when every one is in a
+cell; crates/qcsmooth-core/src/mesh/frame.rs, called by the Python API's mesh build): a
 constant axis is dropped, otherwise an orthonormal frame of the best plane is built from the
 centroid, the point farthest from it and the point farthest from that line. A piece would pick
 another frame from its own points, so rank 0 computes the whole mesh's frame here, with the
