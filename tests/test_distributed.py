@@ -129,12 +129,16 @@ def test_check_pieces_catches_a_missing_ghost_cell_and_a_wrong_recv_order():
 
 # --- the plane frame ----------------------------------------------------------------------
 
-def test_frame_of_a_tilted_plane_reproduces_the_core_bit_for_bit():
+def tilted_grid(seed):
     p2, t = grid_tri(8, 0.3, 5)
-    rng = np.random.default_rng(7)
-    rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
-    p3 = np.c_[p2, np.zeros(len(p2))] @ rot.T + np.array([0.3, -1.2, 2.0])
-    work, fr = F.working_points(p3, tetra=False)
+    rot = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))[0]
+    return np.c_[p2, np.zeros(len(p2))] @ rot.T + np.array([0.3, -1.2, 2.0]), t
+
+
+def assert_frame_reproduces_the_core(p3, t, used=None):
+    """The core smooths the 3D mesh; the frame's plane coordinates, smoothed as a 2D mesh and
+    mapped back, give the same bits."""
+    work, fr = F.working_points(p3, tetra=False, used=used)
     assert fr is not None and fr.axis is None
     whole = _core.Mesh(p3, [("triangle", t)])
     whole.smooth(method="optimal", sweeps=3)
@@ -145,24 +149,18 @@ def test_frame_of_a_tilted_plane_reproduces_the_core_bit_for_bit():
     assert np.array_equal(a, b)
 
 
+def test_frame_of_a_tilted_plane_reproduces_the_core_bit_for_bit():
+    assert_frame_reproduces_the_core(*tilted_grid(7))
+
+
 def test_frame_of_a_plane_with_a_vertex_no_cell_uses_is_the_cells_plane():
     """A stray vertex off the plane of the cells does not tilt the frame: the pieces get the
     plane coordinates the core works in, and the result maps back to the core's bits."""
-    p2, t = grid_tri(8, 0.3, 5)
-    rot = np.linalg.qr(np.random.default_rng(9).normal(size=(3, 3)))[0]
-    p3 = np.c_[p2, np.zeros(len(p2))] @ rot.T + np.array([0.3, -1.2, 2.0])
+    p3, t = tilted_grid(9)
     extra = np.vstack([p3, [[0.5, 0.5, 7.0]]])
     used = np.ones(len(extra), dtype=bool)
     used[-1] = False
-    work, fr = F.working_points(extra, tetra=False, used=used)
-    assert fr is not None and fr.axis is None
-    whole = _core.Mesh(extra, [("triangle", t)])
-    whole.smooth(method="optimal", sweeps=3)
-    flat = _core.Mesh(work, [("triangle", t)])
-    flat.smooth(method="optimal", sweeps=3)
-    a, b = whole.points(), fr.to_space(flat.points(), extra)
-    assert (a != extra).any(axis=1).sum() > 10
-    assert np.array_equal(a, b)
+    assert_frame_reproduces_the_core(extra, t, used)
 
 
 def test_frame_of_an_axis_plane_drops_the_constant_axis():

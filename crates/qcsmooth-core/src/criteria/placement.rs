@@ -211,23 +211,36 @@ pub fn solve_with_fallbacks_in<const K: usize, F: crate::qcp::Family<K>>(
     opts: &PlaceOptions,
     out: &mut crate::qcp::Solution<K>,
 ) {
-    use crate::qcp::{self, Status};
+    use crate::qcp;
     if opts.solver != Solver::LpType {
         *out = solve_with_fallbacks(fams, hs, x0, opts);
         return;
     }
     let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
     qcp::solve_into(qws, fams, hs, x0, &so, out);
-    if out.status != Status::Optimal {
-        let r = qcp::solve_reference(fams, hs, x0, &so);
-        if r.status == Status::Optimal || r.t < out.t {
-            *out = r;
+    fall_back(fams, hs, x0, &so, out);
+}
+
+/// The fallbacks of an uncertified LP-type solve `sol`: the reference driver, then the primal
+/// descent, the first certified answer winning, else the lowest level met.
+fn fall_back<const K: usize, F: crate::qcp::Family<K>>(
+    fams: &[F],
+    hs: &[crate::qcp::Halfspace<K>],
+    x0: [f64; K],
+    so: &crate::qcp::SolveOptions,
+    sol: &mut crate::qcp::Solution<K>,
+) {
+    use crate::qcp::{self, Status};
+    if sol.status != Status::Optimal {
+        let r = qcp::solve_reference(fams, hs, x0, so);
+        if r.status == Status::Optimal || r.t < sol.t {
+            *sol = r;
         }
     }
-    if out.status != Status::Optimal {
+    if sol.status != Status::Optimal {
         let d = qcp::solve_descent(fams, hs, x0, &Default::default());
-        if d.status == Status::Optimal || d.t < out.t {
-            *out = d;
+        if d.status == Status::Optimal || d.t < sol.t {
+            *sol = d;
         }
     }
 }
@@ -241,24 +254,13 @@ pub fn solve_with_fallbacks_walls<const K: usize, F: crate::qcp::Family<K>>(
     x0: [f64; K],
     opts: &PlaceOptions,
 ) -> crate::qcp::Solution<K> {
-    use crate::qcp::{self, Status};
+    use crate::qcp;
     let so = qcp::SolveOptions { seed: opts.seed, box_walls: walls, ..Default::default() };
     let mut sol = match opts.solver {
         Solver::Descent => return qcp::solve_descent(fams, hs, x0, &Default::default()),
         Solver::Reference => return qcp::solve_reference(fams, hs, x0, &so),
         Solver::LpType => qcp::solve(fams, hs, x0, &so),
     };
-    if sol.status != Status::Optimal {
-        let r = qcp::solve_reference(fams, hs, x0, &so);
-        if r.status == Status::Optimal || r.t < sol.t {
-            sol = r;
-        }
-    }
-    if sol.status != Status::Optimal {
-        let d = qcp::solve_descent(fams, hs, x0, &Default::default());
-        if d.status == Status::Optimal || d.t < sol.t {
-            sol = d;
-        }
-    }
+    fall_back(fams, hs, x0, &so, &mut sol);
     sol
 }
