@@ -385,3 +385,19 @@ def test_boundary_slide_keeps_the_domain_and_lifts_the_worst(tmp_path):
     e = q[tt]
     vol = np.einsum("ij,ij->i", e[:, 1] - e[:, 0], np.cross(e[:, 2] - e[:, 0], e[:, 3] - e[:, 0])).sum() / 6
     assert vol == pytest.approx(1.0, abs=1e-13)
+
+
+
+def test_option_values_in_exponent_notation_may_be_negative(tmp_path, run_cli):
+    """argparse takes '-1e-3' for an option (it only knows '-1' and '-0.5' as numbers): the CLI
+    passes such a value to the option before it. No star's worst is below -1e-3, so nothing
+    moves; a negative --tol reaches its own check instead of 'expected one argument'."""
+    p, t = grid_tri(6, 0.3)
+    src = write_mesh_file(tmp_path / "in.vtk", p, [("triangle", t)])
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.vtk", "--only-below", "-1e-3", "-q")
+    assert rc == 0, err
+    assert np.array_equal(meshio.read(tmp_path / "o.vtk").points[:, :2], p)
+    rc, _, err = run_cli("smooth", src, tmp_path / "o2.vtk", "--tol", "-1e-3", "-q")
+    assert rc == 2 and "--tol" in err and "expected one argument" not in err, err
+    rc, _, err = run_cli("smooth", src, tmp_path / "o3.vtk", "-s", "-2e0", "-q")
+    assert rc == 2 and "not an integer" in err, err

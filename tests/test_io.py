@@ -280,21 +280,27 @@ def test_fixed_file_errors(tmp_path):
         read_index_file(f, 10)
 
 
-@pytest.mark.parametrize("ext", [".stl", ".off"])
-def test_triangle_only_formats_refuse_other_cells(tmp_path, run_cli, ext):
-    """meshio's STL and OFF writers keep triangles only: a tetrahedral or quad mesh came out
-    with no cells (a warning, exit 0). Writing it is refused; a triangle mesh still writes."""
+@pytest.mark.parametrize("ext", [".stl", ".off", ".wkt", ".ply"])
+def test_face_only_formats_refuse_other_cells(tmp_path, run_cli, ext):
+    """meshio's STL, OFF and WKT writers keep triangles only, its PLY writer triangles and quads:
+    a tetrahedral mesh (and but for PLY a quad mesh) came out with no cells (at most a warning,
+    exit 0). Writing it is refused; a mesh of the cells the format keeps still writes."""
+    kept = "triangle and quad" if ext == ".ply" else "triangle"
     p, t = tet_cube(2)
     tets = meshio.Mesh(p, [("tetra", t)])
-    with pytest.raises(MeshFileError, match=f"{ext[1:]}.*triangle cells only.*{len(t)} tetra"):
+    with pytest.raises(MeshFileError, match=f"{ext[1:]}.*{kept} cells only.*{len(t)} tetra"):
         write_mesh(tmp_path / f"t{ext}", tets)
     quads = meshio.Mesh(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.0]]), [("quad", np.array([[0, 1, 2, 3]]))])
-    with pytest.raises(MeshFileError, match="1 quad"):
+    if ext == ".ply":
         write_mesh(tmp_path / f"q{ext}", quads)
-    assert _leftovers(tmp_path) == []
+        assert meshio.read(tmp_path / f"q{ext}").cells[0].type == "quad"
+    else:
+        with pytest.raises(MeshFileError, match="1 quad"):
+            write_mesh(tmp_path / f"q{ext}", quads)
+    assert _leftovers(tmp_path, keep=("q.ply",)) == []
     write_mesh(tmp_path / f"tri{ext}", _tri_mesh(with_data=False))
     assert len(meshio.read(tmp_path / f"tri{ext}").cells[0].data) == len(_tri_mesh().cells[0].data)
     src = write_mesh_file(tmp_path / "t.vtk", p, [("tetra", t)])
     rc, _, err = run_cli("smooth", src, tmp_path / f"o{ext}", "-q")
-    assert rc == 1 and "triangle cells only" in err and len(err.strip().splitlines()) == 1, err
+    assert rc == 1 and f"{kept} cells only" in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / f"o{ext}").exists()

@@ -209,24 +209,33 @@ def _writable(mesh: meshio.Mesh) -> meshio.Mesh:
     )
 
 
-#: meshio formats whose writers keep triangle cells only and drop every other cell with a
-#: warning (a tetrahedral mesh written as STL or OFF has no cells at all).
-TRIANGLES_ONLY = frozenset({"stl", "off"})
+#: meshio formats whose writers keep only some cell kinds and drop the others with at most a
+#: warning (a tetrahedral mesh written as STL, OFF, PLY or WKT has no cells at all): the
+#: face kinds each keeps.
+KEPT_CELLS = {
+    "stl": ("triangle",),
+    "off": ("triangle",),
+    "wkt": ("triangle",),
+    "ply": ("triangle", "quad"),
+}
 
 
 def check_writable(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = None) -> None:
     """Raises :class:`MeshFileError` when the format of ``path`` cannot hold ``mesh``'s cells:
-    a quad or tetrahedral mesh written as STL or OFF would lose them (meshio only warns)."""
+    a quad or tetrahedral mesh written as STL, OFF or WKT, or a tetrahedral one as PLY, would
+    lose them (meshio only warns, or says nothing)."""
     fmt = file_format or output_format(path)
-    if fmt not in TRIANGLES_ONLY:
+    kept = KEPT_CELLS.get(fmt)
+    if kept is None:
         return
     lost: dict = {}
     for block in mesh.cells:
-        if block.type not in ("triangle", "vertex", "line") and len(block.data):
+        if block.type not in kept + ("vertex", "line") and len(block.data):
             lost[block.type] = lost.get(block.type, 0) + len(block.data)
     if lost:
         what = ", ".join(f"{n} {k}" for k, n in lost.items())
-        raise MeshFileError(f"cannot write '{path}' as {fmt}: the format holds triangle cells only, and the "
+        holds = " and ".join(kept)
+        raise MeshFileError(f"cannot write '{path}' as {fmt}: the format holds {holds} cells only, and the "
                             f"mesh has {what} cells; choose another format (.vtk, .vtu, .msh, ...)")
 
 

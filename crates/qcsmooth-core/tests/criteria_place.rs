@@ -17,7 +17,11 @@ fn spec(items: &[(&str, f64)], m: &Mesh) -> Spec {
 }
 
 fn specs(m: &Mesh) -> Vec<Spec> {
-    let mut out: Vec<Spec> = Criterion::for_dim(2).map(|c| spec(&[(c.name(), 1.0)], m)).collect();
+    let mut out: Vec<Spec> = Criterion::for_dim(2)
+        // (a sum, placed by the Weber solver: tests/criteria_weber.rs)
+        .filter(|&c| c != Criterion::MinTotalEdgeLength)
+        .map(|c| spec(&[(c.name(), 1.0)], m))
+        .collect();
     out.push(spec(&[("min-angle", 1.0), ("max-edge", 0.7), ("min-area", 0.3)], m));
     out.push(spec(&[("max-aspect-ratio", 0.5), ("max-containing-radius", 1.0)], m));
     out.push(spec(&[("min-angle", 1.0), ("max-angle", 1.0)], m));

@@ -109,3 +109,22 @@ fn mixing_is_refused() {
         .to_string();
     assert!(e.contains("cannot be mixed"), "{e}");
 }
+
+/// The entry points of the max-type programs refuse the sum instead of solving a program it
+/// is not (the max of per-cell edge sums), with a message naming the Weber placement.
+#[test]
+fn max_type_entry_points_refuse_the_sum() {
+    use qcsmooth_core::criteria::spatial::place::place_simplex_vertex;
+    use qcsmooth_core::criteria::{place_vertex, PlaceOptions};
+    let m2 = perturbed_square(50, 0.2, 1);
+    let v2 = (0..m2.n_vertices()).find(|&v| !m2.is_boundary(v)).unwrap();
+    let e = place_vertex(&m2, v2, &spec(&m2), 1).unwrap_err().to_string();
+    assert!(e.contains("place_weber_vertex"), "{e}");
+    let m3 = perturbed_cube(100, 0.2, 1);
+    let v3 = (0..m3.n_vertices()).find(|&v| !m3.is_boundary(v)).unwrap();
+    let e = place_simplex_vertex::<3>(&m3, v3, &spec(&m3), &PlaceOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("place_weber_vertex"), "{e}");
+    // (the Weber placement itself takes both)
+    assert!(place_weber_vertex(&m2, v2, &spec(&m2)).is_ok());
+    assert!(place_weber_vertex(&m3, v3, &spec(&m3)).is_ok());
+}

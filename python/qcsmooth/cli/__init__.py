@@ -259,11 +259,38 @@ def _install_warning_printer(stream) -> object:
     return original
 
 
+def _attach_negative_numbers(argv: list[str]) -> list[str]:
+    """``--opt -1e-3`` as ``--opt=-1e-3`` (``-o -1e-3`` as ``-o-1e-3``): argparse takes a token
+    that starts with '-' for an option unless it looks like a plain negative number (``-1``,
+    ``-0.5``, not ``-1e-3``).
+    A token that parses as a float is never one of the CLI's options, so after an option it is
+    that option's value (or, after a flag, a usage error either way)."""
+    out: list[str] = []
+    for tok in argv:
+        prev = out[-1] if out else ""
+        long_opt = prev.startswith("--") and "=" not in prev and prev != "--"
+        short_opt = len(prev) == 2 and prev[0] == "-" and prev[1].isalpha()
+        if tok.startswith("-") and (long_opt or short_opt) and _is_float(tok):
+            out[-1] = f"{prev}={tok}" if long_opt else prev + tok
+        else:
+            out.append(tok)
+    return out
+
+
+def _is_float(tok: str) -> bool:
+    try:
+        float(tok)
+    except ValueError:
+        return False
+    return True
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Runs the command line with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser()
+    argv = list(argv) if argv is not None else sys.argv[1:]
     try:
-        args = parser.parse_args(list(argv) if argv is not None else None)
+        args = parser.parse_args(_attach_negative_numbers(argv))
     except SystemExit as exc:  # --help, --version, usage errors
         return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_USAGE
     if not args.command:

@@ -533,6 +533,19 @@ pub fn total_edge_length_of(mesh: &Mesh, owned: &[bool], gids: &[u64]) -> f64 {
     s
 }
 
+/// Refuses `spec` when it is `min-total-edge-length`, for the entry points of the max-type
+/// programs: a sum is placed by [`place_weber_vertex`], not as a worst-piece program.
+pub fn refuse_max_type(spec: &Spec) -> Result<()> {
+    if spec.total_edge_length() {
+        return Err(crate::Error::InvalidOption(
+            "min-total-edge-length is a sum over the star, not a max-type program: place it with \
+             criteria::weber::place_weber_vertex"
+                .into(),
+        ));
+    }
+    Ok(())
+}
+
 /// Places free interior vertex `v` at the minimum of its edge-length sum over its star's
 /// shrunk kernel (nothing is moved). Boundary and held vertices stay.
 pub fn place_weber_vertex(mesh: &Mesh, v: usize, spec: &Spec) -> Result<WeberPlacement> {

@@ -18,7 +18,8 @@ pub fn star(rng: &mut Rng, fine: bool, thin: bool) -> Mesh {
 /// The quasi-convex criteria of tetrahedral meshes (the local ones, `min-dihedral` and the
 /// like, have their own tests: `criteria_local.rs`).
 pub fn spatial_criteria() -> Vec<Criterion> {
-    Criterion::for_dim(3).filter(|c| c.quasi_convex()).collect()
+    // (`min-total-edge-length` is convex but a sum, no max-type program: tests/criteria_weber.rs)
+    Criterion::for_dim(3).filter(|&c| c.quasi_convex() && c != Criterion::MinTotalEdgeLength).collect()
 }
 
 /// The local (not quasi-convex) criteria of tetrahedral meshes.

@@ -664,6 +664,7 @@ fn place_vertex_with_hint(
     mut t_before: Option<f64>,
     hint: &mut SupportHint,
 ) -> Result<PlaceOutcome> {
+    crate::criteria::weber::refuse_max_type(spec)?;
     let mut circles_declined = false;
     // (Once computed, the star's current worst serves the general path too, should the
     // circle solver decline.)

@@ -187,6 +187,7 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
     hint: &mut [u64; 2],
 ) -> Result<SpatialPlacement<D>> {
     debug_assert_eq!(mesh.dim(), D);
+    crate::criteria::weber::refuse_max_type(spec)?;
     let here: [f64; D] = mesh.point(v);
     let mut out = SpatialPlacement {
         vertex: v,
