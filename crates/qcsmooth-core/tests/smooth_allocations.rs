@@ -2,9 +2,9 @@
 //! allocates about as often as on the small one (per-run and per-sweep buffers, the growth of a
 //! few vectors, but nothing per placement), for every method on triangles and tetrahedra, the
 //! optimal and combined methods on quad and mixed meshes, fixed and sliding boundaries, and
-//! the circle, lifted (`max-angle`), dedicated volume-length, general and local criteria. (Not
-//! yet covered: `min-total-edge-length` placements and curved boundary vertices, which still
-//! allocate a few times per placement.)
+//! the circle, lifted (`max-angle`), dedicated volume-length, general and local criteria, and
+//! the Weber placements of `min-total-edge-length`. (Not yet covered: curved boundary
+//! vertices, which still allocate a few times per placement.)
 //! Counted by `stats_alloc`'s instrumented system allocator (this test binary only; every
 //! thread's allocations count).
 
@@ -122,4 +122,12 @@ fn tetrahedral_sweeps_do_not_allocate_per_vertex() {
         check(Kind::Tetrahedra, Method::Optimal, crit, Boundary::Fixed);
     }
     check(Kind::Tetrahedra, Method::Optimal, "min-mean-ratio", Boundary::Slide);
+}
+
+#[test]
+fn total_edge_length_sweeps_do_not_allocate_per_vertex() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    for kind in [Kind::Triangles, Kind::Tetrahedra] {
+        check(kind, Method::Optimal, "min-total-edge-length", Boundary::Fixed);
+    }
 }

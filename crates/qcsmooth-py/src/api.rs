@@ -105,8 +105,8 @@ impl PyMesh {
         d.set_item("moved", p.moved)?;
         d.set_item("verified", p.verified)?;
         d.set_item("local", false)?;
-        d.set_item("active_halfspaces", p.active.clone())?;
-        d.set_item("mu", p.mu.clone())?;
+        d.set_item("active_halfspaces", p.active.to_vec())?;
+        d.set_item("mu", p.mu.to_vec())?;
         d.set_item("lower_bound", p.lower_bound)?;
         Ok(d)
     }

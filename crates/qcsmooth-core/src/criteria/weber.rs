@@ -64,6 +64,10 @@ use crate::mesh::validity::{cell_validity_moved, Validity};
 use crate::mesh::Mesh;
 use crate::qcp::{Halfspace, MAX_DIM};
 use crate::Result;
+use smallvec::SmallVec;
+
+/// A list of at most [`MAX_DIM`] entries (a certificate's active set), stored inline.
+pub type Active<T> = SmallVec<[T; MAX_DIM]>;
 
 /// Factor by which the barrier parameter grows between centerings.
 pub const T_STEP: f64 = 16.0;
@@ -87,10 +91,10 @@ pub struct WeberSolution<const D: usize> {
     pub x: [f64; D],
     /// f(x) = Σ |x − p_i|.
     pub value: f64,
-    /// Indices of the active kernel halfspaces (slack below [`ACTIVE_TOL`]).
-    pub active: Vec<usize>,
+    /// Indices of the active kernel halfspaces (slack below [`ACTIVE_TOL`]; at most D).
+    pub active: Active<usize>,
     /// Their multipliers μ_j ≥ 0, in the order of `active`.
-    pub mu: Vec<f64>,
+    pub mu: Active<f64>,
     /// |∇f(x) + Σ μ_j a_j| over the active set.
     pub residual: f64,
     /// The certified lower bound of f over the kernel (see the module docs).
@@ -192,11 +196,16 @@ fn newton(
 /// A strictly interior point of the kernel (phase 1: maximise the common slack s of
 /// a_j·x + s |a_j| ≤ b_j, s ≤ 1, by a barrier path from `start`); `None` when the kernel has
 /// no interior.
-fn interior_point<const D: usize>(kernel: &[Halfspace<D>], start: [f64; D]) -> Option<[f64; D]> {
-    let norms: smallvec::SmallVec<[f64; 32]> =
-        kernel.iter().map(|h| (0..D).map(|k| h.a[k] * h.a[k]).sum::<f64>().sqrt()).collect();
+fn interior_point<const D: usize>(
+    kernel: &[Halfspace<D>],
+    start: [f64; D],
+    norms: &mut Vec<f64>,
+) -> Option<[f64; D]> {
+    norms.clear();
+    norms.extend(kernel.iter().map(|h| (0..D).map(|k| h.a[k] * h.a[k]).sum::<f64>().sqrt()));
+    let norms = &norms[..];
     let s_of =
-        |x: &[f64]| kernel.iter().zip(&norms).map(|(h, &l)| slack(h, x) / l).fold(f64::INFINITY, f64::min);
+        |x: &[f64]| kernel.iter().zip(norms).map(|(h, &l)| slack(h, x) / l).fold(f64::INFINITY, f64::min);
     let s0 = s_of(&start);
     if s0 > 1e-9 {
         return Some(start);
@@ -226,7 +235,7 @@ fn interior_point<const D: usize>(kernel: &[Halfspace<D>], start: [f64; D]) -> O
                 }
                 true
             };
-            for (h, &l) in kernel.iter().zip(&norms) {
+            for (h, &l) in kernel.iter().zip(norms) {
                 let mut c = [0.0; 8];
                 c[..D].copy_from_slice(&h.a);
                 c[D] = l;
@@ -266,10 +275,20 @@ pub fn solve<const D: usize>(
     kernel: &[Halfspace<D>],
     start: [f64; D],
 ) -> Option<WeberSolution<D>> {
+    solve_in(links, kernel, start, &mut Vec::new())
+}
+
+/// [`solve`] with a scratch vector (of the kernel's size) that callers may reuse.
+fn solve_in<const D: usize>(
+    links: &[[f64; D]],
+    kernel: &[Halfspace<D>],
+    start: [f64; D],
+    scratch: &mut Vec<f64>,
+) -> Option<WeberSolution<D>> {
     if links.is_empty() || kernel.is_empty() {
         return None;
     }
-    let x0 = interior_point(kernel, start)?;
+    let x0 = interior_point(kernel, start, scratch)?;
     let mut x = [0.0; NMAX];
     x[..D].copy_from_slice(&x0);
     let m = kernel.len() as f64;
@@ -339,13 +358,13 @@ pub fn solve<const D: usize>(
     // Crossover: the active set of the barrier point (slack below ACTIVE_TOL, at most D of
     // them, smallest first) and Newton on its KKT system give the optimum to rounding and
     // exact multipliers; the barrier point's own multipliers 1/(t s_j) are the fallback.
-    let mut order: Vec<(f64, usize)> =
+    let mut order: SmallVec<[(f64, usize); 16]> =
         kernel.iter().enumerate().map(|(j, h)| (slack(h, &xs), j)).filter(|(s, _)| *s < ACTIVE_TOL).collect();
     order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     order.truncate(D);
-    let mut active: Vec<usize> = order.iter().map(|&(_, j)| j).collect();
+    let mut active: Active<usize> = order.iter().map(|&(_, j)| j).collect();
     active.sort_unstable();
-    let barrier_mu: Vec<f64> = active.iter().map(|&j| 1.0 / (t * slack(&kernel[j], &xs))).collect();
+    let barrier_mu: Active<f64> = active.iter().map(|&j| 1.0 / (t * slack(&kernel[j], &xs))).collect();
     if let Some((xp, mp)) = kkt_polish(links, kernel, xs, &active, &barrier_mu) {
         if let Some(sol) = certify(links, kernel, xp, active.clone(), mp) {
             if verify(links, kernel, &sol) {
@@ -365,10 +384,10 @@ fn kkt_polish<const D: usize>(
     mut x: [f64; D],
     active: &[usize],
     mu0: &[f64],
-) -> Option<([f64; D], Vec<f64>)> {
+) -> Option<([f64; D], Active<f64>)> {
     let k = active.len();
     let n = D + k;
-    let mut mu = mu0.to_vec();
+    let mut mu: Active<f64> = mu0.iter().copied().collect();
     for _ in 0..40 {
         let mut hs = [0.0; (2 * MAX_DIM) * (2 * MAX_DIM)];
         let mut rhs = [0.0; 2 * MAX_DIM];
@@ -418,8 +437,8 @@ fn certify<const D: usize>(
     links: &[[f64; D]],
     kernel: &[Halfspace<D>],
     x: [f64; D],
-    active: Vec<usize>,
-    mu: Vec<f64>,
+    active: Active<usize>,
+    mu: Active<f64>,
 ) -> Option<WeberSolution<D>> {
     let value = total_length(&x, links);
     let (residual, lower_bound) = lower_bound(links, kernel, &x, &active, &mu)?;
@@ -468,9 +487,9 @@ pub fn verify<const D: usize>(links: &[[f64; D]], kernel: &[Halfspace<D>], sol: 
 #[derive(Clone, Debug, PartialEq)]
 pub struct WeberPlacement {
     /// The accepted position (mesh coordinates; the current one when the vertex stays).
-    pub x: Vec<f64>,
+    pub x: Active<f64>,
     /// The program's optimum (mesh coordinates; the current position when there is none).
-    pub x_opt: Vec<f64>,
+    pub x_opt: Active<f64>,
     /// Σ of the vertex's edge lengths now and at `x` (mesh units).
     pub before: f64,
     /// Σ at the accepted position.
@@ -480,9 +499,9 @@ pub struct WeberPlacement {
     /// Whether the program was solved and its certificate verified.
     pub verified: bool,
     /// Active kernel halfspaces at the optimum (indices into the star's cells).
-    pub active: Vec<usize>,
+    pub active: Active<usize>,
     /// Their multipliers (local frame: lengths in units of the vertex's scale).
-    pub mu: Vec<f64>,
+    pub mu: Active<f64>,
     /// The certificate's lower bound of the sum, mesh units.
     pub lower_bound: f64,
 }
@@ -549,71 +568,122 @@ pub fn refuse_max_type(spec: &Spec) -> Result<()> {
 /// Places free interior vertex `v` at the minimum of its edge-length sum over its star's
 /// shrunk kernel (nothing is moved). Boundary and held vertices stay.
 pub fn place_weber_vertex(mesh: &Mesh, v: usize, spec: &Spec) -> Result<WeberPlacement> {
+    // One workspace per thread, so that single placements reuse their buffers too (it holds
+    // nothing that affects a result); a fresh one if it is in use.
+    WORKSPACE.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut ws) => place_weber_vertex_in(mesh, v, spec, &mut ws),
+        Err(_) => place_weber_vertex_in(mesh, v, spec, &mut WeberWorkspace::default()),
+    })
+}
+
+thread_local! {
+    static WORKSPACE: std::cell::RefCell<WeberWorkspace> = std::cell::RefCell::new(WeberWorkspace::default());
+}
+
+/// The buffers of Weber placements (the star's kernel and links, in the local frame of the
+/// vertex's dimension), kept by a sweep's thread: once they have grown to the largest star,
+/// a placement allocates nothing.
+#[derive(Default)]
+pub struct WeberWorkspace {
+    /// A [`Parts`] of the dimension of the last placement.
+    parts: Option<Box<dyn std::any::Any + Send>>,
+}
+
+/// The buffers of one dimension D.
+#[derive(Default)]
+struct Parts<const D: usize> {
+    star: StarProgram,
+    simplex: SimplexProgram<D>,
+    kernel: Vec<Halfspace<D>>,
+    links: Vec<[f64; D]>,
+    scratch: Vec<f64>,
+}
+
+impl WeberWorkspace {
+    /// The buffers of dimension D (made anew when the last placement had another dimension).
+    fn parts<const D: usize>(&mut self) -> &mut Parts<D> {
+        if !self.parts.as_ref().is_some_and(|p| p.is::<Parts<D>>()) {
+            self.parts = Some(Box::<Parts<D>>::default());
+        }
+        self.parts.as_mut().and_then(|p| p.downcast_mut::<Parts<D>>()).expect("parts of dimension D")
+    }
+}
+
+/// [`place_weber_vertex`] with the buffers of `ws` (the same result).
+pub fn place_weber_vertex_in(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    ws: &mut WeberWorkspace,
+) -> Result<WeberPlacement> {
     match mesh.dim() {
-        2 => place_dim::<2>(mesh, v, spec),
-        3 => place_dim::<3>(mesh, v, spec),
-        4 => place_dim::<4>(mesh, v, spec),
-        5 => place_dim::<5>(mesh, v, spec),
-        6 => place_dim::<6>(mesh, v, spec),
+        2 => place_dim::<2>(mesh, v, spec, ws.parts()),
+        3 => place_dim::<3>(mesh, v, spec, ws.parts()),
+        4 => place_dim::<4>(mesh, v, spec, ws.parts()),
+        5 => place_dim::<5>(mesh, v, spec, ws.parts()),
+        6 => place_dim::<6>(mesh, v, spec, ws.parts()),
         d => Err(crate::Error::Unsupported(format!(
             "criterion 'min-total-edge-length' does not apply to dimension {d}"
         ))),
     }
 }
 
-fn place_dim<const D: usize>(mesh: &Mesh, v: usize, spec: &Spec) -> Result<WeberPlacement> {
+fn place_dim<const D: usize>(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    ws: &mut Parts<D>,
+) -> Result<WeberPlacement> {
     if v >= mesh.n_vertices() {
         return Err(crate::Error::InvalidOption(format!("vertex {v} out of range")));
     }
     let here: [f64; D] = mesh.point(v);
     let before = vertex_edge_sum(mesh, v, &here);
     let mut out = WeberPlacement {
-        x: here.to_vec(),
-        x_opt: here.to_vec(),
+        x: here.into_iter().collect(),
+        x_opt: here.into_iter().collect(),
         before,
         after: before,
         moved: false,
         verified: false,
-        active: Vec::new(),
-        mu: Vec::new(),
+        active: Active::new(),
+        mu: Active::new(),
         lower_bound: f64::NAN,
     };
     if mesh.is_boundary(v) || mesh.is_held(v) || mesh.cells_of(v).is_empty() {
         return Ok(out);
     }
     // The star's shrunk kernel in its local frame (origin at v, unit h).
-    let (origin, h, kernel): ([f64; D], f64, Vec<Halfspace<D>>) = if D == 2 {
-        let mut prog = StarProgram::default();
-        star_kernel_into(mesh, v, spec, &mut prog)?;
-        let k =
-            prog.kernel.iter().map(|hs| Halfspace { a: std::array::from_fn(|i| hs.a[i]), b: hs.b }).collect();
-        (std::array::from_fn(|i| prog.origin[i]), prog.h, k)
+    let (origin, h, kernel): ([f64; D], f64, &[Halfspace<D>]) = if D == 2 {
+        let prog = &mut ws.star;
+        star_kernel_into(mesh, v, spec, prog)?;
+        ws.kernel.clear();
+        ws.kernel
+            .extend(prog.kernel.iter().map(|hs| Halfspace { a: std::array::from_fn(|i| hs.a[i]), b: hs.b }));
+        (std::array::from_fn(|i| prog.origin[i]), prog.h, &ws.kernel)
     } else {
-        let mut prog = SimplexProgram::<D>::default();
-        simplex_star_program_terms_into(mesh, v, spec, &[], &mut prog);
-        (prog.origin, prog.h, prog.kernel.clone())
+        let prog = &mut ws.simplex;
+        simplex_star_program_terms_into(mesh, v, spec, &[], prog);
+        (prog.origin, prog.h, &prog.kernel)
     };
     let inv_h = 1.0 / h;
-    let links: Vec<[f64; D]> = mesh
-        .neighbors(v)
-        .iter()
-        .map(|&u| {
-            let p: [f64; D] = mesh.point(u as usize);
-            std::array::from_fn(|k| (p[k] - origin[k]) * inv_h)
-        })
-        .collect();
-    let Some(sol) = solve(&links, &kernel, [0.0; D]) else { return Ok(out) };
+    ws.links.clear();
+    ws.links.extend(mesh.neighbors(v).iter().map(|&u| {
+        let p: [f64; D] = mesh.point(u as usize);
+        std::array::from_fn(|k| (p[k] - origin[k]) * inv_h)
+    }));
+    let Some(sol) = solve_in(&ws.links, kernel, [0.0; D], &mut ws.scratch) else { return Ok(out) };
     let x_opt: [f64; D] = std::array::from_fn(|k| origin[k] + h * sol.x[k]);
-    out.x_opt = x_opt.to_vec();
+    out.x_opt = x_opt.into_iter().collect();
     out.verified = true;
-    out.active = sol.active.clone();
-    out.mu = sol.mu.clone();
+    out.active = sol.active;
+    out.mu = sol.mu;
     out.lower_bound = sol.lower_bound * h;
     let after = vertex_edge_sum(mesh, v, &x_opt);
     let valid =
         mesh.cells_of(v).iter().all(|&c| cell_validity_moved(mesh, c as usize, v, &x_opt) == Validity::Valid);
     if after < before && valid {
-        out.x = x_opt.to_vec();
+        out.x = out.x_opt.clone();
         out.after = after;
         out.moved = true;
     }
@@ -686,7 +756,7 @@ mod tests {
         assert!((s.x[0] - 0.2).abs() < 1e-9, "{:?}", s.x);
         // The KKT crossover, not the barrier point: stationarity to rounding.
         assert!(s.residual < 1e-12, "{}", s.residual);
-        assert_eq!(s.active, vec![0]);
+        assert_eq!(s.active[..], [0]);
         assert!(s.mu[0] > 0.0);
         // The certificate: −Σ u_i = μ a (u_i unit vectors from x to the links).
         let g = gradient(&s.x, &p).unwrap();

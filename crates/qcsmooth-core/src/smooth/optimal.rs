@@ -488,7 +488,7 @@ fn total_edge_length_run(
     ctx: &mut Ctx<'_>,
     progress: &mut Progress<'_>,
 ) -> Result<SmoothReport> {
-    use crate::criteria::weber::{place_weber_vertex, total_edge_length_of};
+    use crate::criteria::weber::{place_weber_vertex_in, total_edge_length_of, WeberWorkspace};
     if opts.only_below.is_some() {
         return Err(Error::InvalidOption(
             "only_below does not apply to min-total-edge-length (it has no per-star worst value)".into(),
@@ -523,7 +523,7 @@ fn total_edge_length_run(
         .map(|v| v as u32)
         .collect();
     let steps = ctx.colour_steps(&free)?;
-    let none = ctx.workers(|| ());
+    let workers = ctx.workers(WeberWorkspace::default);
     let mut margin = vec![false; mesh.n_vertices()];
     let dim = mesh.dim();
     if !steps.is_empty() {
@@ -535,8 +535,8 @@ fn total_edge_length_run(
                 mesh,
                 &steps,
                 &mut state,
-                &none,
-                |mesh, _, _, v, _| place_weber_vertex(mesh, v, spec),
+                &workers,
+                |mesh, _, ws, v, _| place_weber_vertex_in(mesh, v, spec, ws),
                 |mesh, (stats, approximate, margin), v, _, p| {
                     let p = p?;
                     stats.visited += 1;
