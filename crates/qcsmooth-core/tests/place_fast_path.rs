@@ -280,7 +280,8 @@ fn program_built_into_a_used_workspace_equals_a_fresh_one() {
 
 /// `sweeps` sweeps of the driver's schedule written plainly: the stars ranked by
 /// `star_badness` (worst first, ties by id); the worst 5% (at least one) first, then the
-/// others, then the worst 5% of the same vertices ranked anew; each part colour by colour
+/// others, then three passes over the worst 2% of the same vertices, each ranked anew; each
+/// part colour by colour
 /// (`colour_vertices`), the colours in decreasing order of their worst star in that part
 /// (ties by colour), the vertices of a colour by id; each vertex
 /// placed by `place_vertex_in` from its `star_badness` through one workspace that keeps
@@ -337,12 +338,15 @@ fn reference_sweeps(m: &mut Mesh, s: &Spec, sweeps: usize, only_below: Option<f6
         for &v in &order {
             place(m, v);
         }
-        // The worst 5% of the visited stars once more, ranked anew.
-        let mut again: Vec<(usize, f64)> =
-            scored.iter().map(|&(v, _)| (v, star_badness(m, v, None, s))).collect();
-        again.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-        for v in by_colour(&again[..n_head]) {
-            place(m, v);
+        // Three passes over the worst 2% of the visited stars, each ranked anew.
+        let n_again = ((scored.len() as f64 * 0.02).ceil() as usize).clamp(scored.len().min(1), scored.len());
+        for _ in 0..3 {
+            let mut again: Vec<(usize, f64)> =
+                scored.iter().map(|&(v, _)| (v, star_badness(m, v, None, s))).collect();
+            again.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+            for v in by_colour(&again[..n_again]) {
+                place(m, v);
+            }
         }
         moved.push(n);
     }

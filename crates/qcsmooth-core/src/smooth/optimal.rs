@@ -46,7 +46,7 @@
 //! 5.0 s of sweeps.
 
 use super::partition::worse_key;
-use super::schedule::{fraction_count, WORST_FIRST_HEAD};
+use super::schedule::{fraction_count, WORST_FIRST_HEAD, WORST_PASSES, WORST_PASS_FRACTION};
 use super::stop::StopRule;
 use super::{Ctx, DomainChange, Progress, SmoothReport, StopReason, SweepStats};
 use crate::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
@@ -916,41 +916,43 @@ fn run(
             let mut after_exchange = after_exchange;
             ctx.run_steps(mesh, &steps, &mut st, &workers, compute, apply, &mut after_exchange)?;
             st.clock0 += steps.len() as u64;
-            // Then the worst stars once more, ranked anew (see [`super::schedule`]): a colour
-            // step moves the worst vertices of one colour together, before their neighbours of
-            // later colours have moved, and this second pass lets them answer those moves.
-            // One process ranks only the visited stars that have a cell among the worst
-            // ([`worst_stars_into`]: the same first `n_again`), others every visited star.
-            let n_again = fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64;
+            // Then the worst stars again, in [`WORST_PASSES`] short passes, each ranked anew
+            // (see [`super::schedule`]): a colour step moves the worst vertices of one colour
+            // together, before their neighbours of later colours have moved, and these passes
+            // let them answer those moves. One process ranks only the visited stars that have
+            // a cell among the worst ([`worst_stars_into`]: the same first `n_again`), others
+            // every visited star.
+            let n_again = fraction_count(n_visit as usize, WORST_PASS_FRACTION) as u64;
             let all = n_visit == n_scored;
             let single = ctx.coll.is_single();
-            for (_, vs) in steps.iter().filter(|_| single || !all) {
-                vs.iter().for_each(|&v| in_sweep[v as usize] = 1);
+            for _ in 0..WORST_PASSES {
+                for (_, vs) in steps.iter().filter(|_| single || !all) {
+                    vs.iter().for_each(|&v| in_sweep[v as usize] = 1);
+                }
+                let bad = &st.bad;
+                if !single
+                    || !worst_stars_into(
+                        mesh,
+                        bad,
+                        &mut in_sweep,
+                        n_again as usize,
+                        &mut sample,
+                        &mut again_scored,
+                    )
+                {
+                    ctx.filter_map_into(
+                        &scored,
+                        |&(v, _)| (all || in_sweep[v] != 0).then(|| (v, bad.star_worst(mesh, v))),
+                        &mut again_scored,
+                    );
+                }
+                for (_, vs) in steps.iter().filter(|_| single || !all) {
+                    vs.iter().for_each(|&v| in_sweep[v as usize] = 0);
+                }
+                let again = ctx.sweep_steps(&again_scored, n_again, n_again)?;
+                ctx.run_steps(mesh, &again, &mut st, &workers, compute, apply, &mut after_exchange)?;
+                st.clock0 += again.len() as u64;
             }
-            let bad = &st.bad;
-            if !single
-                || !worst_stars_into(
-                    mesh,
-                    bad,
-                    &mut in_sweep,
-                    n_again as usize,
-                    &mut sample,
-                    &mut again_scored,
-                )
-            {
-                ctx.filter_map_into(
-                    &scored,
-                    |&(v, _)| (all || in_sweep[v] != 0).then(|| (v, bad.star_worst(mesh, v))),
-                    &mut again_scored,
-                );
-            }
-            for (_, vs) in steps.iter().filter(|_| single || !all) {
-                vs.iter().for_each(|&v| in_sweep[v as usize] = 0);
-            }
-            std::mem::swap(&mut scored, &mut again_scored);
-            let again = ctx.sweep_steps(&scored, n_again, n_again)?;
-            ctx.run_steps(mesh, &again, &mut st, &workers, compute, apply, &mut after_exchange)?;
-            st.clock0 += again.len() as u64;
             let mut stats = SweepStats { sweep: first_sweep + report.sweeps.len() + 1, ..Default::default() };
             let (mut n_local, mut n_approx) = (0, 0);
             for w in &workers {
@@ -1030,7 +1032,7 @@ mod tests {
     use super::*;
     use crate::mesh::generate::perturbed_square;
 
-    /// The short list of the second pass holds the `k` worst visited stars (ties by id) of
+    /// The short list of a pass over the worst holds the `k` worst visited stars (ties by id) of
     /// a full ranking, for random badness with many ties and random visited sets; when it
     /// declines, the marks are as before.
     #[test]

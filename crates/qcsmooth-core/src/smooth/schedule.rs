@@ -33,15 +33,28 @@
 //! Both parts are deterministic: the head by decreasing star badness, ties broken by
 //! increasing vertex id; the rest by vertex id.
 //!
-//! (The table above measured the serial Gauss–Seidel driver. The sweeps now go colour by
+//! (The table above measured the serial Gauss–Seidel driver.) The sweeps now go colour by
 //! colour, [`super::colour`]: the head's colours first, each colour's vertices at once, the
-//! colours by their worst star, then the rest's colours, then the worst 5% of the visited
-//! stars once more, ranked anew ([`super::Ctx::sweep_steps`]). With the same benchmark grids,
-//! one thread, 12 sweeps (8 at 10^6): 40.05 / 38.55 / 37.47 degrees at 10^4 / 10^5 / 10^6
-//! against the serial driver's 40.49 / 39.10 / 36.80; without the second pass of the worst
-//! stars 39.31 / 37.11 / 36.15. Other orders of the colours (by index, no head, a 1% or 20%
-//! head) stayed within 38.2 to 39.0 at 10^4 and 37.1 to 38.2 at 10^5; after 50 sweeps at
-//! 10^4, 41.72 with the second pass against the serial 42.48.)
+//! colours by their worst star, then the rest's colours; then [`WORST_PASSES`] short passes
+//! over the worst [`WORST_PASS_FRACTION`] of the visited stars, each ranked anew
+//! ([`super::Ctx::sweep_steps`]): a colour step moves the worst vertices of one colour before
+//! their neighbours of later colours, and the passes let those answer. Against serial
+//! Gauss–Seidel sweeps in the order above (`examples/schedule_quality.rs`: ten seeds each of
+//! perturbed squares of 2,500 and 10,000 vertices, `min-angle`, and perturbed cubes of 1,000
+//! and 4,096 vertices, `min-mean-ratio`; the mean difference of the worst, coloured less
+//! serial, and the meshes where the coloured sweeps are ahead):
+//!
+//! | passes after each sweep | tri 2,500, 4 / 12 sweeps | tri 10,000, 4 / 12 | tet, 4 / 12 (both sizes) |
+//! |---|---|---|---|
+//! | none | −0.44° (1/6), −0.91° (1/6) | +0.70° (6/6), −1.13° (0/6) | +0.05 to +0.06, +0.01 to +0.04 (all) |
+//! | one over the worst 5% | +0.91° (8/10), −0.52° (1/10) | +1.62° (10/10), −0.04° (4/10) | +0.08, +0.01 to +0.04 (all) |
+//! | three over the worst 2% | +1.57° (10/10), −0.02° (6/10) | +2.33° (10/10), +0.40° (6/10) | +0.08 to +0.09, +0.01 to +0.04 (all) |
+//! | two over the worst 20% | +2.26° (6/6), +0.50° (4/6) | +2.62° (6/6), +0.47° (4/6) | +0.10, +0.02 to +0.04 (all) |
+//!
+//! (the first and last rows over six seeds). Three passes of 2% visit 6% more stars per sweep,
+//! against 5% for the single pass they replace, and bring the coloured sweeps level with or
+//! ahead of serial Gauss–Seidel on every size; two passes of 20% are better still but cost 40%
+//! more visits. The mean ratio is dimensionless (1 for the regular tetrahedron).
 
 use std::cmp::Ordering;
 
@@ -51,6 +64,13 @@ use crate::mesh::Mesh;
 /// Fraction of a sweep's visits (at least one) made strictly worst star first; see the
 /// module docs.
 pub const WORST_FIRST_HEAD: f64 = 0.05;
+
+/// Passes over the worst stars after each coloured sweep, each ranked anew; see the module
+/// docs.
+pub const WORST_PASSES: usize = 3;
+
+/// Fraction of a sweep's visits (at least one) that each of the [`WORST_PASSES`] revisits.
+pub const WORST_PASS_FRACTION: f64 = 0.02;
 
 /// Star badness of each candidate vertex, paired with the vertex.
 pub fn star_worsts(mesh: &Mesh, spec: &Spec, candidates: &[usize]) -> Vec<(usize, f64)> {
