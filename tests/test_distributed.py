@@ -275,7 +275,7 @@ def _write_cases(tmp_path):
     pq, q = grid_quad(10, 0.3, 5)
     pm, bm = mixed_interior(8, 6)
     pt, t2 = grid_tri(30, 0.3, 8)
-    p3, t3 = tet_cube(4, 0.3, 5)
+    p3, t3 = tet_cube(4, 0.3, 2)
     pb, qb = grid_quad(48, 0.3, 7)
     extra += [("jointquad", pq, [("quad", q)], dict(method="optimal", joint=3)),
               ("jointmixed", pm, bm, dict(method="combined", joint=2)),

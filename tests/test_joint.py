@@ -76,7 +76,7 @@ def test_the_default_is_five_steps_for_optimal_on_planar_meshes_and_none_otherwi
     assert qcsmooth.default_joint("optimal", ["quad"], only_below=30.0) == 0
     assert qcsmooth.default_joint("optimal", ["tetra"]) == 0
     assert qcsmooth.smooth(pts, {"quad": quads}, method="optimal", sweeps=30, only_below=80.0)[1].joint == 0
-    p3, t3 = tet_cube(4, 0.3, 5)
+    p3, t3 = tet_cube(4, 0.3, 2)
     assert qcsmooth.smooth(p3, {"tetra": t3}, method="optimal", sweeps=3)[1].joint == 0
     assert qcsmooth.smooth(p3, {"tetra": t3}, method="optimal", sweeps=3, joint=1)[1].joint == 1
 
