@@ -471,6 +471,35 @@ fn normal_of<const D: usize>(f: &[[f64; D]], i: usize) -> AffineVec<D> {
     AffineVec { n0, m }
 }
 
+/// [`normal_of`] in closed form (D = 3): facet i ≥ 1 of (x, f_1, f_2, f_3) has the fixed
+/// vertices a, b (in order) and N_i(x) = σ (a − x) × (b − x) = σ a × b + e × x with
+/// e = σ (b − a), σ = (−1)^i; so M = [e]_× (exactly skew), without the four evaluations of
+/// `sx::facet_normal` of [`normal_of`]; facet 0 is constant. n0 is `sx::facet_normal` at
+/// x = 0, bit for bit.
+fn normal_of_3d<const D: usize>(f: &[[f64; D]], i: usize) -> AffineVec<D> {
+    debug_assert_eq!(D, 3);
+    let mut p = [[0.0; D]; 8];
+    p[1..=D].copy_from_slice(f);
+    let n0 = sx::facet_normal(&p[..D + 1], i);
+    let mut m = [[0.0; D]; D];
+    if i > 0 {
+        let (a, b) = match i {
+            1 => (f[1], f[2]),
+            2 => (f[0], f[2]),
+            _ => (f[0], f[1]),
+        };
+        let sg = if i % 2 == 0 { 1.0 } else { -1.0 };
+        let e = sub(b, a).map(|c| sg * c);
+        m[0][1] = -e[2];
+        m[0][2] = e[1];
+        m[1][0] = e[2];
+        m[1][2] = -e[0];
+        m[2][0] = -e[1];
+        m[2][1] = e[0];
+    }
+    AffineVec { n0, m }
+}
+
 /// The fixed points of `f` but those of indices `skip`, with the projector onto the
 /// orthogonal complement of their affine hull's directions.
 fn hull_term<const D: usize>(f: &[[f64; D]], skip: &[usize], w: f64) -> NormTerm<D> {
@@ -503,9 +532,15 @@ pub fn push_local_pieces<const D: usize>(
     floor: &mut f64,
 ) {
     use Criterion as C;
-    let (k0a, kcols) = affine_of::<D, 1>(f, |p| [sx::det_volume(p)]);
-    let k0 = k0a[0];
-    let k = kcols.map(|c| c[0]);
+    let (k, k0) = if D == 3 {
+        // F(x) = N·(f_1 − x), N = (f_2 − f_1) × (f_3 − f_1): the kernel's and the fractional
+        // pieces' form.
+        let nrm = sx::cross_nd::<D>(&[sub(f[1], f[0]), sub(f[2], f[0])]);
+        (nrm.map(|c| -c), dot(nrm, f[0]))
+    } else {
+        let (k0a, kcols) = affine_of::<D, 1>(f, |p| [sx::det_volume(p)]);
+        (kcols.map(|c| c[0]), k0a[0])
+    };
     match crit {
         C::MinRadiusRatio => {
             let mut fixed = [[0.0; D]; D];
@@ -543,7 +578,7 @@ pub fn push_local_pieces<const D: usize>(
             // The D + 1 facet normals, each shared by the D ridges of its facet.
             let mut normals = [AffineVec { n0: [0.0; D], m: [[0.0; D]; D] }; 8];
             for (i, n) in normals.iter_mut().enumerate().take(D + 1).skip(first) {
-                *n = normal_of(f, i);
+                *n = if D == 3 { normal_of_3d(f, i) } else { normal_of(f, i) };
             }
             for rr in first..=D {
                 for s in rr + 1..=D {
@@ -669,13 +704,14 @@ pub fn solve_local<const D: usize>(
     out
 }
 
-/// [`solve_local`] with reused storage, into `out`.
+/// [`solve_local`] with reused storage, into `out`; returns the program's objective at the
+/// current position (x = 0, the first start).
 pub fn solve_local_in<const D: usize>(
     ws: &mut qcp::SlpWorkspace<D>,
     prog: &SimplexProgram<D>,
     y_surrogate: Option<[f64; D]>,
     out: &mut qcp::Solution<D>,
-) {
+) -> f64 {
     solve_local_from_in(ws, prog, &local_starts(prog, y_surrogate), LOCAL_DESCENTS, out)
 }
 
@@ -695,22 +731,37 @@ pub fn solve_local_from<const D: usize>(
     out
 }
 
-/// [`solve_local_from`] with reused storage, into `out`.
+/// [`solve_local_from`] with reused storage, into `out`; returns the program's objective at
+/// the first start.
 pub fn solve_local_from_in<const D: usize>(
     ws: &mut qcp::SlpWorkspace<D>,
     prog: &SimplexProgram<D>,
     starts: &[[f64; D]],
     descents: usize,
     out: &mut qcp::Solution<D>,
-) {
-    let mut order: smallvec::SmallVec<[(f64, usize); 8]> =
-        starts.iter().enumerate().map(|(i, y)| (prog.objective(y), i)).collect();
-    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+) -> f64 {
+    // The `descents` best starts, in order (a start's objective is only evaluated up to the
+    // worst of those kept so far: from there it cannot be chosen, ties going to the earlier).
+    let keep = descents.max(1);
+    let mut order: smallvec::SmallVec<[(f64, usize); 8]> = smallvec::SmallVec::new();
+    let mut first = f64::NAN;
+    for (i, y) in starts.iter().enumerate() {
+        let cap = if order.len() < keep { f64::INFINITY } else { order[keep - 1].0 };
+        let t = SpatialPiece::max_value_capped(&prog.pieces, y, prog.floor, cap);
+        if i == 0 {
+            first = t;
+        }
+        if order.len() < keep || t < cap {
+            let at = order.iter().position(|o| o.0.total_cmp(&t).is_gt()).unwrap_or(order.len());
+            order.insert(at, (t, i));
+            order.truncate(keep);
+        }
+    }
     let opts = qcp::SlpOptions { max_iters: LOCAL_ITERS, tol: LOCAL_EPS, ..Default::default() };
     let mut best_t = f64::INFINITY;
     let mut run = ws.spare.take().unwrap_or_else(|| qcp::Solution::empty([0.0; D]));
     out.reset([0.0; D]);
-    for &(_, i) in order.iter().take(descents.max(1)) {
+    for &(_, i) in &order {
         qcp::solve_slp_in(ws, &prog.pieces, &prog.kernel, starts[i], &opts, &mut run);
         // (the run's max is the objective at its point: the same values, with the floor)
         let t = run.t.max(prog.floor);
@@ -723,6 +774,7 @@ pub fn solve_local_from_in<const D: usize>(
     ws.spare = Some(run);
     out.t = best_t;
     out.status = Status::Approximate;
+    first
 }
 
 /// The facet normals N_k(x) (and M_kᵀ N_k(x), for the sine form) of one simplex and criterion,

@@ -468,6 +468,26 @@ fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
     [a[0] * s, a[1] * s, a[2] * s]
 }
 
+impl<const D: usize> SpatialPiece<D> {
+    /// [`Family::max_value`], stopping as soon as the max reaches `cap` (then some value
+    /// ≥ `cap` is returned; below it, the max bit for bit).
+    pub fn max_value_capped(fams: &[Self], x: &[f64; D], init: f64, cap: f64) -> f64 {
+        let mut m = init;
+        let mut normals = super::local::NormalCache::new();
+        for f in fams {
+            let v = match &f.shape {
+                Shape::Dihedral(p) => normals.value(f.cell, f.criterion, p, x),
+                _ => f.value(x),
+            };
+            m = m.max(v);
+            if m >= cap {
+                break;
+            }
+        }
+        m
+    }
+}
+
 impl<const D: usize> Family<D> for SpatialPiece<D> {
     fn value(&self, x: &[f64; D]) -> f64 {
         match &self.shape {
@@ -507,16 +527,7 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
     }
 
     fn max_value(fams: &[Self], x: &[f64; D], init: f64) -> f64 {
-        let mut normals = super::local::NormalCache::new();
-        let mut m = init;
-        for f in fams {
-            let v = match &f.shape {
-                Shape::Dihedral(p) => normals.value(f.cell, f.criterion, p, x),
-                _ => f.value(x),
-            };
-            m = m.max(v);
-        }
-        m
+        Self::max_value_capped(fams, x, init, f64::INFINITY)
     }
 
     fn value_grad_all(

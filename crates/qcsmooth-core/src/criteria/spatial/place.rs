@@ -221,6 +221,8 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
     }
     let so = solve_options(&ws.prog, opts.seed);
     let x0 = [0.0; D];
+    // The program's objective where the vertex stands (the local method evaluates it anyway).
+    let mut t_x0 = None;
     if out.local {
         // Not LP-type: the multi-start local method, one start the optimum of the
         // quasi-convex surrogate program (solved by the same local method, which reaches the
@@ -253,7 +255,7 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
             );
             Some(ws.solution.x)
         };
-        super::local::solve_local_in(&mut ws.slp, &ws.prog, ys, &mut ws.solution);
+        t_x0 = Some(super::local::solve_local_in(&mut ws.slp, &ws.prog, ys, &mut ws.solution));
     }
     let prog = &ws.prog;
     match opts.solver {
@@ -335,7 +337,7 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
     // The gain is judged against the program's own value at the current position too: for
     // the external criteria the mesh-level worst counts every vertex or ridge, the program
     // only the moving vertex's, so a vertex at its program's optimum stays.
-    let t_here = t_before.min(prog.objective_badness(&x0));
+    let t_here = t_before.min(prog.badness_of(t_x0.unwrap_or_else(|| prog.objective(&x0))));
     if t_opt >= t_here - STAY_TOL * (1.0 + t_here.abs()) {
         out.status =
             if out.approximate || out.local { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };
