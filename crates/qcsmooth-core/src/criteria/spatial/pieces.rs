@@ -536,21 +536,27 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
         vals: &mut Vec<f64>,
         grads: &mut Vec<[f64; D]>,
     ) -> Option<f64> {
-        vals.clear();
-        grads.clear();
+        // (sized once and written in place: no capacity check per piece)
+        vals.resize(fams.len(), 0.0);
+        grads.resize(fams.len(), [0.0; D]);
         let mut normals = super::local::NormalCache::new();
         let mut m = f64::NEG_INFINITY;
-        for f in fams {
+        for ((f, vo), go) in fams.iter().zip(vals.iter_mut()).zip(grads.iter_mut()) {
             let (v, g) = match &f.shape {
                 Shape::Dihedral(p) => normals.eval(f.cell, f.criterion, p, x),
                 _ => f.value_grad(x),
             };
-            if !v.is_finite() || !g.iter().all(|c| c.is_finite()) {
+            // (all finite exactly when this sum of zeros is 0: inf · 0 and NaN give NaN)
+            let mut z = v * 0.0;
+            for c in g {
+                z += c * 0.0;
+            }
+            if z != 0.0 {
                 return None;
             }
             m = m.max(v);
-            vals.push(v);
-            grads.push(g);
+            *vo = v;
+            *go = g;
         }
         Some(m)
     }
