@@ -13,7 +13,7 @@ use qcsmooth_core::criteria::spatial::local::{solve_local, surrogate_terms};
 use qcsmooth_core::criteria::spatial::place::simplex_star_badness;
 use qcsmooth_core::criteria::spatial::program::simplex_star_program_terms_into;
 use qcsmooth_core::criteria::spatial::{
-    place_simplex_vertex, simplex_badness, simplex_star_program, SimplexProgram,
+    place_simplex_vertex, simplex_badness, simplex_star_program, SimplexProgram, SpatialPiece,
 };
 use qcsmooth_core::criteria::{catalogue, Criterion, PlaceOptions, Spec};
 use qcsmooth_core::mesh::generate::{grid_boundary, kuhn_grid, perturb_points};
@@ -211,7 +211,8 @@ fn pieces_match_the_mesh_level_badness_and_their_gradients_in_4d() {
 }
 
 /// The batched evaluations of a program's pieces (the dihedral pieces of one simplex share
-/// its facet normals) give every piece's `value_grad` bit for bit, and the max of the values.
+/// its facet normals; in 3D one pass per tetrahedron) give every piece's `value_grad` bit for
+/// bit, and the max of the values (capped: exact below the cap).
 fn batched_equals_per_piece<const D: usize>(m: &Mesh, v: usize, rng: &mut Rng, samples: usize) {
     let mut specs: Vec<Spec> = local_criteria().into_iter().map(|c| spec(&[(c, 1.0)], m)).collect();
     specs.push(spec(&[(Criterion::MinDihedral, 1.0), (Criterion::MinSineDihedral, 0.5)], m));
@@ -232,6 +233,11 @@ fn batched_equals_per_piece<const D: usize>(m: &Mesh, v: usize, rng: &mut Rng, s
             assert_eq!(max.map(f64::to_bits), Some(want.to_bits()));
             let by_value = prog.pieces.iter().map(|p| p.value(&y)).fold(prog.floor, f64::max);
             assert_eq!(Family::max_value(&prog.pieces, &y, prog.floor).to_bits(), by_value.to_bits());
+            // capped: exact below the cap, at least the cap from it on
+            let capped = |cap: f64| SpatialPiece::max_value_capped(&prog.pieces, &y, prog.floor, cap);
+            let (lo, hi) = (by_value - 0.5 * by_value.abs() - 0.1, by_value + 0.5 * by_value.abs() + 0.1);
+            assert_eq!(capped(hi).to_bits(), by_value.to_bits());
+            assert!(capped(by_value) >= by_value && capped(lo) >= lo);
         }
     }
 }

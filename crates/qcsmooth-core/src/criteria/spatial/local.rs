@@ -851,6 +851,188 @@ impl<const D: usize> NormalCache<D> {
     }
 }
 
+/// The dihedral pieces of one tetrahedron, when `fams` starts with them in the layout of
+/// [`push_local_pieces`] (3D): the three ridges through x (facets (1,2), (1,3), (2,3)) of the
+/// cotangent forms, or all six ridges (facets (0,1), …, (2,3)) of the sine form; `None`
+/// otherwise (then the pieces are evaluated one by one).
+#[inline]
+pub(super) fn tet_run<const D: usize>(fams: &[SpatialPiece<D>]) -> Option<TetRun<'_, D>> {
+    if D != 3 {
+        return None;
+    }
+    let f0 = fams.first()?;
+    let Shape::Dihedral(p0) = &f0.shape else { return None };
+    let (n, lead) = if p0.form == DihedralForm::InvSine { (6, [0, 1]) } else { (3, [1, 2]) };
+    if p0.facets != lead {
+        return None;
+    }
+    let run = fams.get(..n)?;
+    let mut ps: [&DihedralPiece<D>; 6] = [p0; 6];
+    for (j, f) in run.iter().enumerate().skip(1) {
+        match &f.shape {
+            Shape::Dihedral(p) if f.cell == f0.cell && f.criterion == f0.criterion => ps[j] = p,
+            _ => return None,
+        }
+    }
+    // (the layout of `push_local_pieces`: the ridges in order, distances to points)
+    debug_assert!(ps[..n].iter().enumerate().all(|(j, p)| {
+        const ORDER: [[u8; 2]; 6] = [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]];
+        p.facets == ORDER[j + 6 - n]
+            && p.form == p0.form
+            && (p.facets[0] > 0) == p.ridge.is_some()
+            && p.ridge.is_none_or(|t| t.proj.is_none())
+    }));
+    Some(TetRun { ps, n })
+}
+
+/// A run of dihedral pieces found by [`tet_run`].
+pub(super) struct TetRun<'a, const D: usize> {
+    ps: [&'a DihedralPiece<D>; 6],
+    n: usize,
+}
+
+/// u × e.
+#[inline(always)]
+fn cross3(u: &[f64; 3], e: &[f64; 3]) -> [f64; 3] {
+    [u[1] * e[2] - u[2] * e[1], u[2] * e[0] - u[0] * e[2], u[0] * e[1] - u[1] * e[0]]
+}
+
+#[inline(always)]
+fn dot3(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+impl<const D: usize> TetRun<'_, D> {
+    /// How many pieces it covers.
+    #[inline]
+    pub(super) fn len(&self) -> usize {
+        self.n
+    }
+
+    /// The pieces' values (and with `GRAD` their gradients) at x into `vals` (and `grads`),
+    /// returning their max: the operations of [`DihedralPiece::eval`] on the same data (the
+    /// 3D build's M = [e]_× makes N(x) = n0 + e × x and Mᵀ u = u × e the same products and
+    /// sums as the matrix forms), with F(x) and each facet normal computed once per
+    /// tetrahedron and no per-piece lookups.
+    #[inline]
+    pub(super) fn eval<const GRAD: bool>(
+        &self,
+        x: &[f64; D],
+        vals: &mut [f64],
+        grads: &mut [[f64; D]],
+    ) -> f64 {
+        let x3 = [x[0], x[1], x[2]];
+        let p0 = self.ps[0];
+        let k = [p0.k[0], p0.k[1], p0.k[2]];
+        // f = k·x + k0 (the fold of `geom::dot`, then k0)
+        let f = ((0.0 + k[0] * x3[0]) + k[1] * x3[1]) + k[2] * x3[2] + p0.k0;
+        let (w, form, sigma) = (p0.w, p0.form, p0.sigma);
+        let cref = r::cot_dihedral(3);
+        let sine = form == DihedralForm::InvSine;
+        // facet normals 0..3 and the axes of their Jacobians
+        let mut nn = [[0.0; 3]; 4];
+        let mut ee = [[0.0; 3]; 4];
+        let (first, src): (usize, [(usize, bool); 4]) = if sine {
+            (0, [(0, false), (0, true), (1, true), (2, true)])
+        } else {
+            (1, [(0, false), (0, false), (0, true), (1, true)])
+        };
+        for kf in first..4 {
+            let (j, second) = src[kf];
+            let av = if second { &self.ps[j].ns } else { &self.ps[j].nr };
+            let e = [av.m[2][1], av.m[0][2], av.m[1][0]];
+            // n0[i] + dot(m[i], x) with one zero entry per row: n0 + e × x, bit for bit
+            let ex = [e[1] * x3[2] - e[2] * x3[1], e[2] * x3[0] - e[0] * x3[2], e[0] * x3[1] - e[1] * x3[0]];
+            nn[kf] = [av.n0[0] + ex[0], av.n0[1] + ex[1], av.n0[2] + ex[2]];
+            ee[kf] = e;
+        }
+        let mut mtn = [[0.0; 3]; 4];
+        let mut nsq = [0.0; 4];
+        if sine {
+            for kf in 0..4 {
+                nsq[kf] = dot3(&nn[kf], &nn[kf]);
+                if GRAD {
+                    mtn[kf] = cross3(&nn[kf], &ee[kf]);
+                }
+            }
+        }
+        let sf = sigma * f;
+        let mut m = f64::NEG_INFINITY;
+        for j in 0..self.n {
+            let p = self.ps[j];
+            let (ri, si) = (usize::from(p.facets[0]), usize::from(p.facets[1]));
+            let (a, b) = (&nn[ri], &nn[si]);
+            let (rr, z, zn, tw) = match &p.ridge {
+                Some(t) => {
+                    let z = [x3[0] - t.p[0], x3[1] - t.p[1], x3[2] - t.p[2]];
+                    let zn = (((0.0 + z[0] * z[0]) + z[1] * z[1]) + z[2] * z[2]).sqrt();
+                    (t.w * zn, z, zn, t.w)
+                }
+                None => (p.ridge_c, [0.0; 3], 0.0, 0.0),
+            };
+            let gg = sf * rr;
+            let mut g = [0.0; D];
+            if !(f > 0.0 && gg > 0.0 && gg.is_finite()) {
+                vals[j] = f64::INFINITY;
+                m = f64::INFINITY;
+                if GRAD {
+                    grads[j] = g;
+                }
+                continue;
+            }
+            let q;
+            if !sine {
+                let c = ((0.0 + a[0] * b[0]) + a[1] * b[1]) + a[2] * b[2];
+                let cot = -c / gg;
+                q = w * if form == DihedralForm::Cot { cot / cref } else { 2.0 - cot / cref };
+                if GRAD {
+                    let srr = sigma * rr;
+                    let mut dg = [srr * k[0], srr * k[1], srr * k[2]];
+                    if p.ridge.is_some() && zn > 0.0 {
+                        let cz = sf * tw / zn;
+                        for i in 0..3 {
+                            dg[i] += cz * z[i];
+                        }
+                    }
+                    let (ga, gb) = (cross3(b, &ee[ri]), cross3(a, &ee[si]));
+                    let sgn = if form == DihedralForm::Cot { 1.0 } else { -1.0 };
+                    let c = sgn * w / (gg * cref);
+                    for i in 0..3 {
+                        g[i] = c * (-(ga[i] + gb[i]) - cot * dg[i]);
+                    }
+                }
+            } else {
+                let (aa, bb) = (nsq[ri], nsq[si]);
+                let s = (aa * bb).sqrt();
+                q = w * r::sin_dihedral(3) * s / gg;
+                if GRAD {
+                    let srr = sigma * rr;
+                    let mut dg = [srr * k[0], srr * k[1], srr * k[2]];
+                    if p.ridge.is_some() && zn > 0.0 {
+                        let cz = sf * tw / zn;
+                        for i in 0..3 {
+                            dg[i] += cz * z[i];
+                        }
+                    }
+                    let (gaa, gbb) = (&mtn[ri], &mtn[si]);
+                    let kk = w * r::sin_dihedral(3) / gg;
+                    let (inv_s, s_g) = (1.0 / s, s / gg);
+                    for i in 0..3 {
+                        let ds = (bb * gaa[i] + aa * gbb[i]) * inv_s;
+                        g[i] = kk * (ds - s_g * dg[i]);
+                    }
+                }
+            }
+            vals[j] = q;
+            m = m.max(q);
+            if GRAD {
+                grads[j] = g;
+            }
+        }
+        m
+    }
+}
+
 impl<const D: usize> SpatialPiece<D> {
     /// Whether the piece is one of the non-quasi-convex shapes of this module.
     pub fn is_local(&self) -> bool {

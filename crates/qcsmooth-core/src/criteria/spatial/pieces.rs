@@ -473,6 +473,23 @@ impl<const D: usize> SpatialPiece<D> {
     /// ≥ `cap` is returned; below it, the max bit for bit).
     pub fn max_value_capped(fams: &[Self], x: &[f64; D], init: f64, cap: f64) -> f64 {
         let mut m = init;
+        if D == 3 {
+            let mut buf = [0.0; 6];
+            let mut i = 0;
+            while i < fams.len() && !(m >= cap) {
+                match super::local::tet_run(&fams[i..]) {
+                    Some(run) => {
+                        m = m.max(run.eval::<false>(x, &mut buf, &mut []));
+                        i += run.len();
+                    }
+                    None => {
+                        m = m.max(fams[i].value(x));
+                        i += 1;
+                    }
+                }
+            }
+            return m;
+        }
         let mut normals = super::local::NormalCache::new();
         for f in fams {
             let v = match &f.shape {
@@ -539,8 +556,43 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
         // (sized once and written in place: no capacity check per piece)
         vals.resize(fams.len(), 0.0);
         grads.resize(fams.len(), [0.0; D]);
-        let mut normals = super::local::NormalCache::new();
         let mut m = f64::NEG_INFINITY;
+        if D == 3 {
+            // (the dihedral pieces of one tetrahedron together: `local::tet_run`)
+            let mut i = 0;
+            while i < fams.len() {
+                let (v, g, n) = match super::local::tet_run(&fams[i..]) {
+                    Some(run) => {
+                        let n = run.len();
+                        let (vs, gs) = (&mut vals[i..i + n], &mut grads[i..i + n]);
+                        let t = run.eval::<true>(x, vs, gs);
+                        // (one non-finite value or gradient component makes the sum NaN)
+                        let mut z = 0.0;
+                        for (v, g) in vs.iter().zip(gs.iter()) {
+                            z += v * 0.0 + g[0] * 0.0 + g[1] * 0.0 + g[2] * 0.0;
+                        }
+                        (t, z, n)
+                    }
+                    None => {
+                        let (v, g) = fams[i].value_grad(x);
+                        vals[i] = v;
+                        grads[i] = g;
+                        let mut z = v * 0.0;
+                        for c in g {
+                            z += c * 0.0;
+                        }
+                        (v, z, 1)
+                    }
+                };
+                if g != 0.0 {
+                    return None;
+                }
+                m = m.max(v);
+                i += n;
+            }
+            return Some(m);
+        }
+        let mut normals = super::local::NormalCache::new();
         for ((f, vo), go) in fams.iter().zip(vals.iter_mut()).zip(grads.iter_mut()) {
             let (v, g) = match &f.shape {
                 Shape::Dihedral(p) => normals.eval(f.cell, f.criterion, p, x),
