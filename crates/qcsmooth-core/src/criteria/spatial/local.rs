@@ -26,6 +26,12 @@
 //! linear-fractional and those pieces of `min-dihedral` and `max-dihedral` reuse the
 //! quasi-convex fractional forms. The other ridges pass through x.
 //!
+//! In 3D the normals are built in closed form, N_i(x) = n0 + e × x (M = `[e]×` exactly), and
+//! the sequential LP evaluates a tetrahedron's dihedral pieces in one pass (`tet_run`: F and
+//! each normal once, Mᵀ u = u × e), with the values and gradients of the per-piece evaluation
+//! bit for bit; beyond 3D the normals come from sampling the facet normal (an affine map) and
+//! a cache shares them between the pieces of one simplex.
+//!
 //! # Why they are not quasi-convex
 //!
 //! - At a ridge through x (in 3D the edge from x to a fixed vertex f, with the two other fixed
@@ -63,7 +69,8 @@
 //! 3. A few deterministic points inside the kernel: the centroid of the link (when inside)
 //!    and the midpoints of the segments from the current position to the other starts.
 //!
-//! The method runs from the two best starts by the program's objective ([`LOCAL_DESCENTS`]),
+//! The method runs from the two best starts by the program's objective ([`LOCAL_DESCENTS`];
+//! each start's objective is only evaluated until it reaches the worst start kept so far),
 //! at most [`LOCAL_ITERS`] LP solves each, until the predicted decrease is below
 //! [`LOCAL_EPS`]. On the stars of `examples/local_methods.rs` it reaches the same mean
 //! objectives as the steepest descent it replaced ([`crate::qcp::solve_descent`], from the
@@ -473,7 +480,7 @@ fn normal_of<const D: usize>(f: &[[f64; D]], i: usize) -> AffineVec<D> {
 
 /// [`normal_of`] in closed form (D = 3): facet i ≥ 1 of (x, f_1, f_2, f_3) has the fixed
 /// vertices a, b (in order) and N_i(x) = σ (a − x) × (b − x) = σ a × b + e × x with
-/// e = σ (b − a), σ = (−1)^i; so M = [e]_× (exactly skew), without the four evaluations of
+/// e = σ (b − a), σ = (−1)^i; so M = `[e]×` (exactly skew), without the four evaluations of
 /// `sx::facet_normal` of [`normal_of`]; facet 0 is constant. n0 is `sx::facet_normal` at
 /// x = 0, bit for bit.
 fn normal_of_3d<const D: usize>(f: &[[f64; D]], i: usize) -> AffineVec<D> {
@@ -778,7 +785,8 @@ pub fn solve_local_from_in<const D: usize>(
 }
 
 /// The facet normals N_k(x) (and M_kᵀ N_k(x), for the sine form) of one simplex and criterion,
-/// computed once for all its dihedral pieces ([`SpatialPiece::value_grad_all`]).
+/// computed once for all its dihedral pieces ([`SpatialPiece::value_grad_all`]) beyond 3D (in
+/// 3D [`tet_run`] evaluates a tetrahedron's pieces in one pass).
 pub(super) struct NormalCache<const D: usize> {
     key: Option<(u32, Criterion)>,
     have: u8,
@@ -911,7 +919,7 @@ impl<const D: usize> TetRun<'_, D> {
 
     /// The pieces' values (and with `GRAD` their gradients) at x into `vals` (and `grads`),
     /// returning their max: the operations of [`DihedralPiece::eval`] on the same data (the
-    /// 3D build's M = [e]_× makes N(x) = n0 + e × x and Mᵀ u = u × e the same products and
+    /// 3D build's M = `[e]×` makes N(x) = n0 + e × x and Mᵀ u = u × e the same products and
     /// sums as the matrix forms), with F(x) and each facet normal computed once per
     /// tetrahedron and no per-piece lookups.
     #[inline]
