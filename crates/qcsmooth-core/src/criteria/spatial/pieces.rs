@@ -248,6 +248,39 @@ impl<const D: usize> FracPiece<D> {
         Some((q, g))
     }
 
+    /// Whether the piece is (c0 + g·x) / (k·x + k0): no quadratic or distance terms, the
+    /// denominator to the power 1.
+    #[inline]
+    fn is_linear_fractional(&self) -> bool {
+        self.n_norms == 0 && self.quad.0 == 0.0 && self.den.2 == 1.0
+    }
+
+    /// The value n / d of [`Self::nd`] for a linear-fractional piece (the same operations).
+    #[inline]
+    fn linear_value(&self, x: &[f64; D]) -> f64 {
+        let l = self.lin(x);
+        if !(l > 0.0) {
+            return f64::INFINITY;
+        }
+        (self.c0 + dot(self.g, *x)) / l
+    }
+
+    /// [`Self::value_grad`] of a linear-fractional piece (the same operations; +inf and a
+    /// zero gradient outside the domain, as [`Family::value_grad`] gives).
+    #[inline]
+    fn linear_value_grad(&self, x: &[f64; D]) -> (f64, [f64; D]) {
+        let l = self.lin(x);
+        let mut g = [0.0; D];
+        if !(l > 0.0) {
+            return (f64::INFINITY, g);
+        }
+        let q = (self.c0 + dot(self.g, *x)) / l;
+        for i in 0..D {
+            g[i] = (self.g[i] - q * self.den.0[i]) / l;
+        }
+        (q, g)
+    }
+
     /// The full fractional form.
     fn frac(&self, x: &[f64; D]) -> Option<Frac<D>> {
         let l = self.lin(x);
@@ -483,7 +516,11 @@ impl<const D: usize> SpatialPiece<D> {
                         i += run.len();
                     }
                     None => {
-                        m = m.max(fams[i].value(x));
+                        let v = match &fams[i].shape {
+                            Shape::Frac(fp) if fp.is_linear_fractional() => fp.linear_value(x),
+                            _ => fams[i].value(x),
+                        };
+                        m = m.max(v);
                         i += 1;
                     }
                 }
@@ -574,7 +611,10 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
                         (t, z, n)
                     }
                     None => {
-                        let (v, g) = fams[i].value_grad(x);
+                        let (v, g) = match &fams[i].shape {
+                            Shape::Frac(fp) if fp.is_linear_fractional() => fp.linear_value_grad(x),
+                            _ => fams[i].value_grad(x),
+                        };
                         vals[i] = v;
                         grads[i] = g;
                         let mut z = v * 0.0;
