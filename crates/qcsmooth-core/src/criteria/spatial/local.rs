@@ -26,6 +26,12 @@
 //! linear-fractional and those pieces of `min-dihedral` and `max-dihedral` reuse the
 //! quasi-convex fractional forms. The other ridges pass through x.
 //!
+//! In 3D the normals are built in closed form, N_i(x) = n0 + e × x (M = `[e]×` exactly), and
+//! the sequential LP evaluates a tetrahedron's dihedral pieces in one pass (`tet_run`: F and
+//! each normal once, Mᵀ u = u × e), with the values and gradients of the per-piece evaluation
+//! bit for bit; beyond 3D the normals come from sampling the facet normal (an affine map) and
+//! a cache shares them between the pieces of one simplex.
+//!
 //! # Why they are not quasi-convex
 //!
 //! - At a ridge through x (in 3D the edge from x to a fixed vertex f, with the two other fixed
@@ -63,7 +69,8 @@
 //! 3. A few deterministic points inside the kernel: the centroid of the link (when inside)
 //!    and the midpoints of the segments from the current position to the other starts.
 //!
-//! The method runs from the two best starts by the program's objective ([`LOCAL_DESCENTS`]),
+//! The method runs from the two best starts by the program's objective ([`LOCAL_DESCENTS`];
+//! each start's objective is only evaluated until it reaches the worst start kept so far),
 //! at most [`LOCAL_ITERS`] LP solves each, until the predicted decrease is below
 //! [`LOCAL_EPS`]. On the stars of `examples/local_methods.rs` it reaches the same mean
 //! objectives as the steepest descent it replaced ([`crate::qcp::solve_descent`], from the
@@ -471,6 +478,35 @@ fn normal_of<const D: usize>(f: &[[f64; D]], i: usize) -> AffineVec<D> {
     AffineVec { n0, m }
 }
 
+/// [`normal_of`] in closed form (D = 3): facet i ≥ 1 of (x, f_1, f_2, f_3) has the fixed
+/// vertices a, b (in order) and N_i(x) = σ (a − x) × (b − x) = σ a × b + e × x with
+/// e = σ (b − a), σ = (−1)^i; so M = `[e]×` (exactly skew), without the four evaluations of
+/// `sx::facet_normal` of [`normal_of`]; facet 0 is constant. n0 is `sx::facet_normal` at
+/// x = 0, bit for bit.
+fn normal_of_3d<const D: usize>(f: &[[f64; D]], i: usize) -> AffineVec<D> {
+    debug_assert_eq!(D, 3);
+    let mut p = [[0.0; D]; 8];
+    p[1..=D].copy_from_slice(f);
+    let n0 = sx::facet_normal(&p[..D + 1], i);
+    let mut m = [[0.0; D]; D];
+    if i > 0 {
+        let (a, b) = match i {
+            1 => (f[1], f[2]),
+            2 => (f[0], f[2]),
+            _ => (f[0], f[1]),
+        };
+        let sg = if i % 2 == 0 { 1.0 } else { -1.0 };
+        let e = sub(b, a).map(|c| sg * c);
+        m[0][1] = -e[2];
+        m[0][2] = e[1];
+        m[1][0] = e[2];
+        m[1][2] = -e[0];
+        m[2][0] = -e[1];
+        m[2][1] = e[0];
+    }
+    AffineVec { n0, m }
+}
+
 /// The fixed points of `f` but those of indices `skip`, with the projector onto the
 /// orthogonal complement of their affine hull's directions.
 fn hull_term<const D: usize>(f: &[[f64; D]], skip: &[usize], w: f64) -> NormTerm<D> {
@@ -503,9 +539,15 @@ pub fn push_local_pieces<const D: usize>(
     floor: &mut f64,
 ) {
     use Criterion as C;
-    let (k0a, kcols) = affine_of::<D, 1>(f, |p| [sx::det_volume(p)]);
-    let k0 = k0a[0];
-    let k = kcols.map(|c| c[0]);
+    let (k, k0) = if D == 3 {
+        // F(x) = N·(f_1 − x), N = (f_2 − f_1) × (f_3 − f_1): the kernel's and the fractional
+        // pieces' form.
+        let nrm = sx::cross_nd::<D>(&[sub(f[1], f[0]), sub(f[2], f[0])]);
+        (nrm.map(|c| -c), dot(nrm, f[0]))
+    } else {
+        let (k0a, kcols) = affine_of::<D, 1>(f, |p| [sx::det_volume(p)]);
+        (kcols.map(|c| c[0]), k0a[0])
+    };
     match crit {
         C::MinRadiusRatio => {
             let mut fixed = [[0.0; D]; D];
@@ -543,7 +585,7 @@ pub fn push_local_pieces<const D: usize>(
             // The D + 1 facet normals, each shared by the D ridges of its facet.
             let mut normals = [AffineVec { n0: [0.0; D], m: [[0.0; D]; D] }; 8];
             for (i, n) in normals.iter_mut().enumerate().take(D + 1).skip(first) {
-                *n = normal_of(f, i);
+                *n = if D == 3 { normal_of_3d(f, i) } else { normal_of(f, i) };
             }
             for rr in first..=D {
                 for s in rr + 1..=D {
@@ -669,13 +711,14 @@ pub fn solve_local<const D: usize>(
     out
 }
 
-/// [`solve_local`] with reused storage, into `out`.
+/// [`solve_local`] with reused storage, into `out`; returns the program's objective at the
+/// current position (x = 0, the first start).
 pub fn solve_local_in<const D: usize>(
     ws: &mut qcp::SlpWorkspace<D>,
     prog: &SimplexProgram<D>,
     y_surrogate: Option<[f64; D]>,
     out: &mut qcp::Solution<D>,
-) {
+) -> f64 {
     solve_local_from_in(ws, prog, &local_starts(prog, y_surrogate), LOCAL_DESCENTS, out)
 }
 
@@ -695,22 +738,37 @@ pub fn solve_local_from<const D: usize>(
     out
 }
 
-/// [`solve_local_from`] with reused storage, into `out`.
+/// [`solve_local_from`] with reused storage, into `out`; returns the program's objective at
+/// the first start.
 pub fn solve_local_from_in<const D: usize>(
     ws: &mut qcp::SlpWorkspace<D>,
     prog: &SimplexProgram<D>,
     starts: &[[f64; D]],
     descents: usize,
     out: &mut qcp::Solution<D>,
-) {
-    let mut order: smallvec::SmallVec<[(f64, usize); 8]> =
-        starts.iter().enumerate().map(|(i, y)| (prog.objective(y), i)).collect();
-    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+) -> f64 {
+    // The `descents` best starts, in order (a start's objective is only evaluated up to the
+    // worst of those kept so far: from there it cannot be chosen, ties going to the earlier).
+    let keep = descents.max(1);
+    let mut order: smallvec::SmallVec<[(f64, usize); 8]> = smallvec::SmallVec::new();
+    let mut first = f64::NAN;
+    for (i, y) in starts.iter().enumerate() {
+        let cap = if order.len() < keep { f64::INFINITY } else { order[keep - 1].0 };
+        let t = SpatialPiece::max_value_capped(&prog.pieces, y, prog.floor, cap);
+        if i == 0 {
+            first = t;
+        }
+        if order.len() < keep || t < cap {
+            let at = order.iter().position(|o| o.0.total_cmp(&t).is_gt()).unwrap_or(order.len());
+            order.insert(at, (t, i));
+            order.truncate(keep);
+        }
+    }
     let opts = qcp::SlpOptions { max_iters: LOCAL_ITERS, tol: LOCAL_EPS, ..Default::default() };
     let mut best_t = f64::INFINITY;
     let mut run = ws.spare.take().unwrap_or_else(|| qcp::Solution::empty([0.0; D]));
     out.reset([0.0; D]);
-    for &(_, i) in order.iter().take(descents.max(1)) {
+    for &(_, i) in &order {
         qcp::solve_slp_in(ws, &prog.pieces, &prog.kernel, starts[i], &opts, &mut run);
         // (the run's max is the objective at its point: the same values, with the floor)
         let t = run.t.max(prog.floor);
@@ -723,10 +781,12 @@ pub fn solve_local_from_in<const D: usize>(
     ws.spare = Some(run);
     out.t = best_t;
     out.status = Status::Approximate;
+    first
 }
 
 /// The facet normals N_k(x) (and M_kᵀ N_k(x), for the sine form) of one simplex and criterion,
-/// computed once for all its dihedral pieces ([`SpatialPiece::value_grad_all`]).
+/// computed once for all its dihedral pieces ([`SpatialPiece::value_grad_all`]) beyond 3D (in
+/// 3D [`tet_run`] evaluates a tetrahedron's pieces in one pass).
 pub(super) struct NormalCache<const D: usize> {
     key: Option<(u32, Criterion)>,
     have: u8,
@@ -796,6 +856,188 @@ impl<const D: usize> NormalCache<D> {
         } else {
             p.eval_with(x, true, &self.n[r], &self.n[s], None)
         }
+    }
+}
+
+/// The dihedral pieces of one tetrahedron, when `fams` starts with them in the layout of
+/// [`push_local_pieces`] (3D): the three ridges through x (facets (1,2), (1,3), (2,3)) of the
+/// cotangent forms, or all six ridges (facets (0,1), …, (2,3)) of the sine form; `None`
+/// otherwise (then the pieces are evaluated one by one).
+#[inline]
+pub(super) fn tet_run<const D: usize>(fams: &[SpatialPiece<D>]) -> Option<TetRun<'_, D>> {
+    if D != 3 {
+        return None;
+    }
+    let f0 = fams.first()?;
+    let Shape::Dihedral(p0) = &f0.shape else { return None };
+    let (n, lead) = if p0.form == DihedralForm::InvSine { (6, [0, 1]) } else { (3, [1, 2]) };
+    if p0.facets != lead {
+        return None;
+    }
+    let run = fams.get(..n)?;
+    let mut ps: [&DihedralPiece<D>; 6] = [p0; 6];
+    for (j, f) in run.iter().enumerate().skip(1) {
+        match &f.shape {
+            Shape::Dihedral(p) if f.cell == f0.cell && f.criterion == f0.criterion => ps[j] = p,
+            _ => return None,
+        }
+    }
+    // (the layout of `push_local_pieces`: the ridges in order, distances to points)
+    debug_assert!(ps[..n].iter().enumerate().all(|(j, p)| {
+        const ORDER: [[u8; 2]; 6] = [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]];
+        p.facets == ORDER[j + 6 - n]
+            && p.form == p0.form
+            && (p.facets[0] > 0) == p.ridge.is_some()
+            && p.ridge.is_none_or(|t| t.proj.is_none())
+    }));
+    Some(TetRun { ps, n })
+}
+
+/// A run of dihedral pieces found by [`tet_run`].
+pub(super) struct TetRun<'a, const D: usize> {
+    ps: [&'a DihedralPiece<D>; 6],
+    n: usize,
+}
+
+/// u × e.
+#[inline(always)]
+fn cross3(u: &[f64; 3], e: &[f64; 3]) -> [f64; 3] {
+    [u[1] * e[2] - u[2] * e[1], u[2] * e[0] - u[0] * e[2], u[0] * e[1] - u[1] * e[0]]
+}
+
+#[inline(always)]
+fn dot3(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+impl<const D: usize> TetRun<'_, D> {
+    /// How many pieces it covers.
+    #[inline]
+    pub(super) fn len(&self) -> usize {
+        self.n
+    }
+
+    /// The pieces' values (and with `GRAD` their gradients) at x into `vals` (and `grads`),
+    /// returning their max: the operations of [`DihedralPiece::eval`] on the same data (the
+    /// 3D build's M = `[e]×` makes N(x) = n0 + e × x and Mᵀ u = u × e the same products and
+    /// sums as the matrix forms), with F(x) and each facet normal computed once per
+    /// tetrahedron and no per-piece lookups.
+    #[inline]
+    pub(super) fn eval<const GRAD: bool>(
+        &self,
+        x: &[f64; D],
+        vals: &mut [f64],
+        grads: &mut [[f64; D]],
+    ) -> f64 {
+        let x3 = [x[0], x[1], x[2]];
+        let p0 = self.ps[0];
+        let k = [p0.k[0], p0.k[1], p0.k[2]];
+        // f = k·x + k0 (the fold of `geom::dot`, then k0)
+        let f = ((0.0 + k[0] * x3[0]) + k[1] * x3[1]) + k[2] * x3[2] + p0.k0;
+        let (w, form, sigma) = (p0.w, p0.form, p0.sigma);
+        let cref = r::cot_dihedral(3);
+        let sine = form == DihedralForm::InvSine;
+        // facet normals 0..3 and the axes of their Jacobians
+        let mut nn = [[0.0; 3]; 4];
+        let mut ee = [[0.0; 3]; 4];
+        let (first, src): (usize, [(usize, bool); 4]) = if sine {
+            (0, [(0, false), (0, true), (1, true), (2, true)])
+        } else {
+            (1, [(0, false), (0, false), (0, true), (1, true)])
+        };
+        for kf in first..4 {
+            let (j, second) = src[kf];
+            let av = if second { &self.ps[j].ns } else { &self.ps[j].nr };
+            let e = [av.m[2][1], av.m[0][2], av.m[1][0]];
+            // n0[i] + dot(m[i], x) with one zero entry per row: n0 + e × x, bit for bit
+            let ex = [e[1] * x3[2] - e[2] * x3[1], e[2] * x3[0] - e[0] * x3[2], e[0] * x3[1] - e[1] * x3[0]];
+            nn[kf] = [av.n0[0] + ex[0], av.n0[1] + ex[1], av.n0[2] + ex[2]];
+            ee[kf] = e;
+        }
+        let mut mtn = [[0.0; 3]; 4];
+        let mut nsq = [0.0; 4];
+        if sine {
+            for kf in 0..4 {
+                nsq[kf] = dot3(&nn[kf], &nn[kf]);
+                if GRAD {
+                    mtn[kf] = cross3(&nn[kf], &ee[kf]);
+                }
+            }
+        }
+        let sf = sigma * f;
+        let mut m = f64::NEG_INFINITY;
+        for j in 0..self.n {
+            let p = self.ps[j];
+            let (ri, si) = (usize::from(p.facets[0]), usize::from(p.facets[1]));
+            let (a, b) = (&nn[ri], &nn[si]);
+            let (rr, z, zn, tw) = match &p.ridge {
+                Some(t) => {
+                    let z = [x3[0] - t.p[0], x3[1] - t.p[1], x3[2] - t.p[2]];
+                    let zn = (((0.0 + z[0] * z[0]) + z[1] * z[1]) + z[2] * z[2]).sqrt();
+                    (t.w * zn, z, zn, t.w)
+                }
+                None => (p.ridge_c, [0.0; 3], 0.0, 0.0),
+            };
+            let gg = sf * rr;
+            let mut g = [0.0; D];
+            if !(f > 0.0 && gg > 0.0 && gg.is_finite()) {
+                vals[j] = f64::INFINITY;
+                m = f64::INFINITY;
+                if GRAD {
+                    grads[j] = g;
+                }
+                continue;
+            }
+            let q;
+            if !sine {
+                let c = ((0.0 + a[0] * b[0]) + a[1] * b[1]) + a[2] * b[2];
+                let cot = -c / gg;
+                q = w * if form == DihedralForm::Cot { cot / cref } else { 2.0 - cot / cref };
+                if GRAD {
+                    let srr = sigma * rr;
+                    let mut dg = [srr * k[0], srr * k[1], srr * k[2]];
+                    if p.ridge.is_some() && zn > 0.0 {
+                        let cz = sf * tw / zn;
+                        for i in 0..3 {
+                            dg[i] += cz * z[i];
+                        }
+                    }
+                    let (ga, gb) = (cross3(b, &ee[ri]), cross3(a, &ee[si]));
+                    let sgn = if form == DihedralForm::Cot { 1.0 } else { -1.0 };
+                    let c = sgn * w / (gg * cref);
+                    for i in 0..3 {
+                        g[i] = c * (-(ga[i] + gb[i]) - cot * dg[i]);
+                    }
+                }
+            } else {
+                let (aa, bb) = (nsq[ri], nsq[si]);
+                let s = (aa * bb).sqrt();
+                q = w * r::sin_dihedral(3) * s / gg;
+                if GRAD {
+                    let srr = sigma * rr;
+                    let mut dg = [srr * k[0], srr * k[1], srr * k[2]];
+                    if p.ridge.is_some() && zn > 0.0 {
+                        let cz = sf * tw / zn;
+                        for i in 0..3 {
+                            dg[i] += cz * z[i];
+                        }
+                    }
+                    let (gaa, gbb) = (&mtn[ri], &mtn[si]);
+                    let kk = w * r::sin_dihedral(3) / gg;
+                    let (inv_s, s_g) = (1.0 / s, s / gg);
+                    for i in 0..3 {
+                        let ds = (bb * gaa[i] + aa * gbb[i]) * inv_s;
+                        g[i] = kk * (ds - s_g * dg[i]);
+                    }
+                }
+            }
+            vals[j] = q;
+            m = m.max(q);
+            if GRAD {
+                grads[j] = g;
+            }
+        }
+        m
     }
 }
 

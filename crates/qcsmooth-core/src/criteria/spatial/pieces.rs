@@ -248,6 +248,39 @@ impl<const D: usize> FracPiece<D> {
         Some((q, g))
     }
 
+    /// Whether the piece is (c0 + g·x) / (k·x + k0): no quadratic or distance terms, the
+    /// denominator to the power 1.
+    #[inline]
+    fn is_linear_fractional(&self) -> bool {
+        self.n_norms == 0 && self.quad.0 == 0.0 && self.den.2 == 1.0
+    }
+
+    /// The value n / d of [`Self::nd`] for a linear-fractional piece (the same operations).
+    #[inline]
+    fn linear_value(&self, x: &[f64; D]) -> f64 {
+        let l = self.lin(x);
+        if !(l > 0.0) {
+            return f64::INFINITY;
+        }
+        (self.c0 + dot(self.g, *x)) / l
+    }
+
+    /// [`Self::value_grad`] of a linear-fractional piece (the same operations; +inf and a
+    /// zero gradient outside the domain, as [`Family::value_grad`] gives).
+    #[inline]
+    fn linear_value_grad(&self, x: &[f64; D]) -> (f64, [f64; D]) {
+        let l = self.lin(x);
+        let mut g = [0.0; D];
+        if !(l > 0.0) {
+            return (f64::INFINITY, g);
+        }
+        let q = (self.c0 + dot(self.g, *x)) / l;
+        for i in 0..D {
+            g[i] = (self.g[i] - q * self.den.0[i]) / l;
+        }
+        (q, g)
+    }
+
     /// The full fractional form.
     fn frac(&self, x: &[f64; D]) -> Option<Frac<D>> {
         let l = self.lin(x);
@@ -468,6 +501,47 @@ fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
     [a[0] * s, a[1] * s, a[2] * s]
 }
 
+impl<const D: usize> SpatialPiece<D> {
+    /// [`Family::max_value`], stopping as soon as the max reaches `cap` (then some value
+    /// ≥ `cap` is returned; below it, the max bit for bit).
+    pub fn max_value_capped(fams: &[Self], x: &[f64; D], init: f64, cap: f64) -> f64 {
+        let mut m = init;
+        if D == 3 {
+            let mut buf = [0.0; 6];
+            let mut i = 0;
+            while i < fams.len() && !(m >= cap) {
+                match super::local::tet_run(&fams[i..]) {
+                    Some(run) => {
+                        m = m.max(run.eval::<false>(x, &mut buf, &mut []));
+                        i += run.len();
+                    }
+                    None => {
+                        let v = match &fams[i].shape {
+                            Shape::Frac(fp) if fp.is_linear_fractional() => fp.linear_value(x),
+                            _ => fams[i].value(x),
+                        };
+                        m = m.max(v);
+                        i += 1;
+                    }
+                }
+            }
+            return m;
+        }
+        let mut normals = super::local::NormalCache::new();
+        for f in fams {
+            let v = match &f.shape {
+                Shape::Dihedral(p) => normals.value(f.cell, f.criterion, p, x),
+                _ => f.value(x),
+            };
+            m = m.max(v);
+            if m >= cap {
+                break;
+            }
+        }
+        m
+    }
+}
+
 impl<const D: usize> Family<D> for SpatialPiece<D> {
     fn value(&self, x: &[f64; D]) -> f64 {
         match &self.shape {
@@ -507,16 +581,7 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
     }
 
     fn max_value(fams: &[Self], x: &[f64; D], init: f64) -> f64 {
-        let mut normals = super::local::NormalCache::new();
-        let mut m = init;
-        for f in fams {
-            let v = match &f.shape {
-                Shape::Dihedral(p) => normals.value(f.cell, f.criterion, p, x),
-                _ => f.value(x),
-            };
-            m = m.max(v);
-        }
-        m
+        Self::max_value_capped(fams, x, init, f64::INFINITY)
     }
 
     fn value_grad_all(
@@ -525,21 +590,65 @@ impl<const D: usize> Family<D> for SpatialPiece<D> {
         vals: &mut Vec<f64>,
         grads: &mut Vec<[f64; D]>,
     ) -> Option<f64> {
-        vals.clear();
-        grads.clear();
-        let mut normals = super::local::NormalCache::new();
+        // (sized once and written in place: no capacity check per piece)
+        vals.resize(fams.len(), 0.0);
+        grads.resize(fams.len(), [0.0; D]);
         let mut m = f64::NEG_INFINITY;
-        for f in fams {
+        if D == 3 {
+            // (the dihedral pieces of one tetrahedron together: `local::tet_run`)
+            let mut i = 0;
+            while i < fams.len() {
+                let (v, g, n) = match super::local::tet_run(&fams[i..]) {
+                    Some(run) => {
+                        let n = run.len();
+                        let (vs, gs) = (&mut vals[i..i + n], &mut grads[i..i + n]);
+                        let t = run.eval::<true>(x, vs, gs);
+                        // (one non-finite value or gradient component makes the sum NaN)
+                        let mut z = 0.0;
+                        for (v, g) in vs.iter().zip(gs.iter()) {
+                            z += v * 0.0 + g[0] * 0.0 + g[1] * 0.0 + g[2] * 0.0;
+                        }
+                        (t, z, n)
+                    }
+                    None => {
+                        let (v, g) = match &fams[i].shape {
+                            Shape::Frac(fp) if fp.is_linear_fractional() => fp.linear_value_grad(x),
+                            _ => fams[i].value_grad(x),
+                        };
+                        vals[i] = v;
+                        grads[i] = g;
+                        let mut z = v * 0.0;
+                        for c in g {
+                            z += c * 0.0;
+                        }
+                        (v, z, 1)
+                    }
+                };
+                if g != 0.0 {
+                    return None;
+                }
+                m = m.max(v);
+                i += n;
+            }
+            return Some(m);
+        }
+        let mut normals = super::local::NormalCache::new();
+        for ((f, vo), go) in fams.iter().zip(vals.iter_mut()).zip(grads.iter_mut()) {
             let (v, g) = match &f.shape {
                 Shape::Dihedral(p) => normals.eval(f.cell, f.criterion, p, x),
                 _ => f.value_grad(x),
             };
-            if !v.is_finite() || !g.iter().all(|c| c.is_finite()) {
+            // (all finite exactly when this sum of zeros is 0: inf · 0 and NaN give NaN)
+            let mut z = v * 0.0;
+            for c in g {
+                z += c * 0.0;
+            }
+            if z != 0.0 {
                 return None;
             }
             m = m.max(v);
-            vals.push(v);
-            grads.push(g);
+            *vo = v;
+            *go = g;
         }
         Some(m)
     }
