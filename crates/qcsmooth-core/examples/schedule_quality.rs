@@ -3,10 +3,10 @@
 //!
 //! `cargo run --release -p qcsmooth-core --example schedule_quality -- [SEEDS] [SWEEPS...]`
 //!
-//! For each mesh (perturbed unit squares of triangles and unit cubes of Kuhn tetrahedra, two
-//! sizes each, `SEEDS` seeds, default 8) and each sweep count (default 4 and 12):
+//! For each mesh (perturbed unit squares of triangles and of quads and unit cubes of Kuhn
+//! tetrahedra, two sizes each, `SEEDS` seeds, default 8) and each sweep count (default 4 and 12):
 //! - `serial`: Gauss–Seidel sweeps of single-vertex placements (`place_vertex`,
-//!   `place_simplex_vertex`), each vertex moved as soon as placed, in the serial order of the
+//!   `place_quad_vertex`, `place_simplex_vertex`), each vertex moved as soon as placed, in the serial order of the
 //!   schedule (the worst 5% of the stars first, worst first, then the others by id:
 //!   `schedule::sweep_order_of`), the order of the serial driver that the colouring replaced;
 //! - `coloured`: `smooth` with the optimal method on one thread (the output of any thread
@@ -17,13 +17,16 @@
 //! angle in degrees on triangles, the smallest mean ratio on tetrahedra: higher is better).
 
 use qcsmooth_core::criteria::planar::place::PlaceOptions;
+use qcsmooth_core::criteria::quad::place::place_quad_vertex;
+use qcsmooth_core::criteria::quad::program::star_badness as quad_star_badness;
 use qcsmooth_core::criteria::spatial::place::{place_simplex_vertex, simplex_star_badness};
 use qcsmooth_core::criteria::{cell_badness, place_vertex, star_badness, Spec};
-use qcsmooth_core::mesh::generate::{perturbed_cube, perturbed_square};
+use qcsmooth_core::mesh::generate::{perturb, perturbed_cube, perturbed_square, square_quads};
+use qcsmooth_core::mesh::BuildOptions;
 use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
 use qcsmooth_core::smooth::schedule::sweep_order_of;
 use qcsmooth_core::smooth::{smooth, SweepStats};
-use qcsmooth_core::Mesh;
+use qcsmooth_core::{CellKind, Mesh};
 
 /// The mesh's worst value in the criterion's unit.
 fn worst(m: &Mesh, s: &Spec) -> f64 {
@@ -35,11 +38,14 @@ fn serial(mut m: Mesh, s: &Spec, sweeps: usize) -> f64 {
     let free: Vec<usize> =
         (0..m.n_vertices()).filter(|&v| !m.is_fixed(v) && !m.cells_of(v).is_empty()).collect();
     let po = PlaceOptions::default();
+    let quads = m.n_cells() > 0 && m.cell(0).len() == 4 && m.dim() == 2;
     for _ in 0..sweeps {
         let scored: Vec<(usize, f64)> = free
             .iter()
             .map(|&v| {
-                let t = if m.dim() == 2 {
+                let t = if quads {
+                    quad_star_badness(&m, v, None, s)
+                } else if m.dim() == 2 {
                     star_badness(&m, v, None, s)
                 } else {
                     simplex_star_badness::<3>(&m, v, None, s)
@@ -48,7 +54,12 @@ fn serial(mut m: Mesh, s: &Spec, sweeps: usize) -> f64 {
             })
             .collect();
         for v in sweep_order_of(scored) {
-            if m.dim() == 2 {
+            if quads {
+                let p = place_quad_vertex(&m, v, s, &po).unwrap();
+                if p.status.moved() {
+                    m.set_point(v, p.x);
+                }
+            } else if m.dim() == 2 {
                 let p = place_vertex(&m, v, s, 1).unwrap();
                 if p.status.moved() {
                     m.set_point(v, p.x);
@@ -89,12 +100,24 @@ fn main() {
     for (kind, n, criterion) in [
         ("tri", 2_500, "min-angle"),
         ("tri", 10_000, "min-angle"),
+        ("quad", 2_500, "min-angle"),
+        ("quad", 10_000, "min-angle"),
         ("tet", 1_000, "min-mean-ratio"),
         ("tet", 4_000, "min-mean-ratio"),
     ] {
         for seed in 1..=seeds {
-            let m =
-                if kind == "tri" { perturbed_square(n, 0.35, seed) } else { perturbed_cube(n, 0.25, seed) };
+            let m = match kind {
+                "tri" => perturbed_square(n, 0.35, seed),
+                "quad" => {
+                    let side = (n as f64).sqrt() as usize - 1;
+                    let (c, q) = square_quads(side, side);
+                    let mut m =
+                        Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default()).unwrap().0;
+                    perturb(&mut m, 0.3, seed);
+                    m
+                }
+                _ => perturbed_cube(n, 0.25, seed),
+            };
             let s = Spec::parse(&[(criterion.to_string(), 1.0)], &m).unwrap();
             let input = worst(&m, &s);
             for &k in &counts {

@@ -51,7 +51,8 @@
 //! | three over the worst 2% | +1.57° (10/10), −0.02° (6/10) | +2.33° (10/10), +0.40° (6/10) | +0.08 to +0.09, +0.01 to +0.04 (all) |
 //! | two over the worst 20% | +2.26° (6/6), +0.50° (4/6) | +2.62° (6/6), +0.47° (4/6) | +0.10, +0.02 to +0.04 (all) |
 //!
-//! (the first and last rows over six seeds). Three passes of 2% visit 6% more stars per sweep,
+//! (the first and last rows over six seeds; on perturbed quad squares the coloured sweeps are
+//! ahead in every row, by 0.5° to 2.6° with one pass and 0.7° to 3.2° with three). Three passes of 2% visit 6% more stars per sweep,
 //! against 5% for the single pass they replace, and bring the coloured sweeps level with or
 //! ahead of serial Gauss–Seidel on every size; two passes of 20% are better still but cost 40%
 //! more visits. The mean ratio is dimensionless (1 for the regular tetrahedron).
