@@ -126,6 +126,55 @@ def _meshio_chatter() -> Iterator[None]:
         warnings.warn(f"meshio: {ln}", QcsmoothWarning, stacklevel=3)
 
 
+def _significant_lines(path: Path, limit: int = 2) -> list:
+    """The first ``limit`` lines of a text file that are neither blank nor ``#`` comments."""
+    out = []
+    with open(path, "rb") as f:
+        for raw in f:
+            line = raw.strip()
+            if line and not line.startswith(b"#"):
+                out.append(line)
+                if len(out) >= limit:
+                    break
+    return out
+
+
+def _contains(path: Path, needle: bytes, chunk: int = 1 << 20) -> bool:
+    """Whether the bytes of ``needle`` occur in the file (read chunk by chunk)."""
+    tail = b""
+    with open(path, "rb") as f:
+        while True:
+            block = f.read(chunk)
+            if not block:
+                return False
+            if needle in tail + block:
+                return True
+            tail = block[-len(needle):]
+
+
+def _cut_short(path: Path, fmt: str) -> Optional[str]:
+    """Why a file of ``fmt`` ends before the part its meshio reader looks for without
+    stopping at the end of the file (the OFF, PLY, TetGen and MDPA readers then read empty
+    lines forever), or None. Only these cut-short headers are checked; the readers report
+    the rest."""
+    if fmt == "tetgen":
+        for part in (path.with_suffix(".node"), path.with_suffix(".ele")):
+            if part.exists() and not _significant_lines(part, 1):
+                return f"'{part}' has no header line"
+    elif fmt == "off":
+        lines = _significant_lines(path, 2)
+        if lines and lines[0].upper().endswith(b"OFF") and len(lines) < 2:
+            return "the file ends after its first line (no vertex and face counts)"
+    elif fmt == "ply":
+        if not _contains(path, b"end_header"):
+            return "the file ends inside its header (no end_header line)"
+    elif fmt == "mdpa":
+        for block in (b"Nodes", b"Elements", b"Conditions"):
+            if _contains(path, b"Begin " + block) and not _contains(path, b"End " + block):
+                return f"the file ends inside a 'Begin {block.decode()}' block"
+    return None
+
+
 def read_mesh(path: PathLike) -> meshio.Mesh:
     """Reads a mesh file with meshio (format from the extension).
 
@@ -147,6 +196,12 @@ def read_mesh(path: PathLike) -> meshio.Mesh:
         partner = p.with_suffix(".ele" if p.suffix.lower() == ".node" else ".node")
         if not partner.exists():
             raise MeshFileError(f"'{p}' needs its companion file '{partner}'")
+    if p.stat().st_size == 0:
+        raise MeshFileError(f"cannot read '{p}': the file is empty")
+    for fmt in formats:
+        cut = _cut_short(p, fmt)
+        if cut:
+            raise MeshFileError(f"cannot read '{p}' ({fmt}: {cut})")
     problems = []
     for fmt in formats:
         try:
