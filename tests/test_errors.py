@@ -55,6 +55,44 @@ def test_input_is_a_directory(run_cli, tmp_path):
     _one_line_error(err, "directory")
 
 
+@pytest.mark.parametrize("name, text", [
+    ("empty.node", ""),
+    ("comments.node", "# nodes to come\n\n"),
+    ("short.off", "OFF\n# counts to come\n"),
+    ("short.ply", "ply\nformat ascii 1.0\nelement vertex 3\n"),
+    ("short.mdpa", "Begin Nodes\n1 0.0 0.0 0.0\n"),
+])
+def test_empty_or_cut_short_input(tmp_path, name, text):
+    """An empty file, or one that ends inside the header its reader looks for (meshio's OFF,
+    PLY, TetGen and MDPA readers read empty lines forever there): a one-line error, promptly."""
+    import subprocess
+    import sys
+
+    p = tmp_path / name
+    p.write_text(text)
+    if p.suffix == ".node":
+        p.with_suffix(".ele").write_text("1 4 0\n1 1 2 3 4\n")
+    proc = subprocess.run([sys.executable, "-m", "qcsmooth", "quality", str(p)], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 1, proc.stderr
+    _one_line_error(proc.stderr, "cannot read", name)
+
+
+@pytest.mark.parametrize("name, text", [("empty.stl", "solid empty\nendsolid empty\n"), ("empty.obj", "# nothing\n"),
+                                        ("empty.inp", "*NODE\n")])
+def test_input_without_vertices(run_cli, tmp_path, name, text):
+    """A file meshio reads as no points at all is an empty mesh (exit 1), not a usage error."""
+    p = tmp_path / name
+    p.write_text(text)
+    rc, _, err = run_cli("quality", p)
+    assert rc == 1
+    _one_line_error(err, "empty mesh", "no vertices")
+    rc, _, err = run_cli("smooth", p, tmp_path / "o.vtk")
+    assert rc == 1
+    _one_line_error(err, "empty mesh")
+    assert not (tmp_path / "o.vtk").exists()
+
+
 def test_unknown_input_extension(run_cli, tmp_path):
     p = tmp_path / "mesh.foo"
     p.write_text("1 2 3")

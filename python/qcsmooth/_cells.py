@@ -21,7 +21,7 @@ from typing import Any, List, Mapping, Sequence, Tuple
 
 import numpy as np
 
-from .errors import InvalidOptionError, UnsupportedCellError
+from .errors import EmptyMeshError, InvalidOptionError, UnsupportedCellError
 
 #: Cell kinds the smoother works on, with their node counts.
 NODES_PER_KIND = {"triangle": 3, "quad": 4, "tetra": 4, "simplex4": 5, "simplex5": 6, "simplex6": 7}
@@ -52,6 +52,9 @@ def as_points(points: Any) -> np.ndarray:
         arr = np.ascontiguousarray(points, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise InvalidOptionError(f"points must be an (n, d) array of numbers, 2 <= d <= {MAX_DIM} ({exc})") from None
+    if arr.size == 0:
+        # No vertices at all (what meshio returns for a file without any, of shape (0,)).
+        raise EmptyMeshError("empty mesh: no vertices")
     if arr.ndim != 2 or not 2 <= arr.shape[1] <= MAX_DIM:
         raise InvalidOptionError(f"points must have shape (n, d) with 2 <= d <= {MAX_DIM}, got {arr.shape}")
     return arr
