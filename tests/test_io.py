@@ -229,6 +229,41 @@ def test_round_trip_tetra(tmp_path, ext):
     np.testing.assert_array_equal(tb.data, t)
 
 
+def test_msh_of_several_blocks_without_entities(tmp_path, run_cli):
+    """A triangle mesh with line cells read from VTK (or MSH 2.2: no gmsh:dim_tags) is written
+    as .msh: meshio's MSH 4.1 writer refused it, so qcsmooth could not write such a mesh as
+    .msh at all; it is written as MSH 2.2, cells, tags and data intact."""
+    tri_mesh = _tri_mesh()
+    tri = tri_mesh.cells[0].data
+    lines = np.array([[0, 1], [1, 2]])
+    mesh = meshio.Mesh(tri_mesh.points, [("line", lines), ("triangle", tri)], point_data=tri_mesh.point_data,
+                       cell_data={"mat": [np.array([7, 8], dtype=np.int32), tri_mesh.cell_data["mat"][0]]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", QcsmoothWarning)  # meshio: zeros for the missing gmsh tags
+        write_mesh(tmp_path / "m.msh", mesh)
+    back = read_mesh(tmp_path / "m.msh")
+    assert [(c.type, len(c.data)) for c in back.cells] == [("line", 2), ("triangle", len(tri))]
+    np.testing.assert_array_equal(back.cells[0].data, lines)
+    np.testing.assert_array_equal(back.cells[1].data, tri)
+    np.testing.assert_allclose(back.point_data["T"], mesh.point_data["T"])
+    np.testing.assert_array_equal(back.cell_data["mat"][0], [7, 8])
+    np.testing.assert_array_equal(back.cell_data["mat"][1], tri_mesh.cell_data["mat"][0])
+    src = tmp_path / "m.vtk"
+    write_mesh(src, mesh)
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.msh", "-q")
+    assert rc == 0, err
+    assert [(c.type, len(c.data)) for c in read_mesh(tmp_path / "o.msh").cells] == [("line", 2), ("triangle", len(tri))]
+    # Cell data with the triangles before the lines: meshio's MSH 2.2 reader cannot read that
+    # back, so it is refused rather than written.
+    swapped = meshio.Mesh(mesh.points, [("triangle", tri), ("line", lines)],
+                          cell_data={"mat": [np.zeros(len(tri)), np.zeros(2)]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", QcsmoothWarning)
+        with pytest.raises(MeshFileError, match="read back"):
+            write_mesh(tmp_path / "s.msh", swapped)
+    assert _leftovers(tmp_path) == ["m.msh", "m.vtk", "o.msh"]
+
+
 def test_boolean_data_is_written_as_uint8(tmp_path):
     mesh = _tri_mesh()
     flags = np.arange(len(mesh.points)) % 2 == 0

@@ -2,7 +2,8 @@
 
 * :func:`read_mesh` reads every format meshio reads; the format comes from the extension.
 * :func:`write_mesh` writes every format meshio writes, chosen by the extension, atomically
-  (refusing STL and OFF for cells other than triangles, which their writers would drop):
+  (refusing STL and OFF for cells other than triangles, which their writers would drop; a
+  ``.msh`` of several cell blocks without gmsh's node entities is written as MSH 2.2):
   the files are written into a temporary directory next to the target and then moved into place
   with :func:`os.replace` (each file of a multi-file format such as ``.node``/``.ele``), so a
   crash or Ctrl-C never leaves a partial output and never touches the input.
@@ -306,6 +307,13 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
     p = Path(path)
     fmt = file_format or output_format(p)
     check_writable(p, mesh, fmt)
+    if fmt == "gmsh" and len(mesh.cells) > 1 and "gmsh:dim_tags" not in mesh.point_data:
+        # meshio's MSH 4.1 writer needs the nodes' entities (what it reads from MSH 4.1 files)
+        # for more than one cell block; MSH 2.2 holds every block, tag and data array without.
+        fmt = "gmsh22"
+        check_back = True
+    else:
+        check_back = False
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise MeshFileError(f"cannot write '{p}': directory '{parent}' does not exist")
@@ -326,6 +334,8 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
         produced = sorted(tmpdir.iterdir())
         if not produced:
             raise MeshFileError(f"cannot write '{p}' as {fmt}: the writer produced no file")
+        if check_back:
+            _reads_back(p, tmpdir / p.name, mesh, fmt)
         targets = [parent / f.name for f in produced]
         for t in targets:
             if t.is_dir():
@@ -341,6 +351,24 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
         raise MeshFileError(f"cannot write '{p}': {exc.strerror or _one_line(exc)}") from None
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+def _reads_back(p: Path, written: Path, mesh: meshio.Mesh, fmt: str) -> None:
+    """Raises :class:`MeshFileError` unless ``written`` reads back with ``mesh``'s cells
+    (meshio's MSH 2.2 reader fails on cell data of blocks of one type that are not adjacent)."""
+    try:
+        with warnings.catch_warnings(), contextlib.redirect_stderr(_stdio.StringIO()), \
+                contextlib.redirect_stdout(_stdio.StringIO()):
+            warnings.simplefilter("ignore")
+            back = meshio.read(str(written), file_format="gmsh")
+        ok = sum(len(b.data) for b in back.cells) == sum(len(b.data) for b in mesh.cells)
+    except (KeyboardInterrupt, MemoryError):
+        raise
+    except BaseException:
+        ok = False
+    if not ok:
+        raise MeshFileError(f"cannot write '{p}' as {fmt}: meshio cannot write these cell blocks and their data "
+                            "so that they read back; choose another format (.vtu, .vtk, ...)")
 
 
 def _default_mode() -> int:
