@@ -216,6 +216,20 @@ def test_options_are_validated():
         qcsmooth.smooth(np.zeros((4, 4)), tri)
 
 
+@pytest.mark.parametrize("option, value", [
+    ("tol", "1e-3"), ("tol", None), ("tol", True), ("only_below", "30"), ("only_below", [30.0]),
+    ("seed", -1), ("seed", 2**64), ("seed", "7"), ("seed", 1.5),
+])
+def test_option_values_of_the_wrong_type_are_invalid_options(option, value):
+    """A string, None, a negative or too large seed: a one-line InvalidOptionError naming the
+    option (they raised numpy's TypeError about 'isfinite', or OverflowError, before)."""
+    pts, tri = grid_tri(3)
+    with pytest.raises(qcsmooth.InvalidOptionError, match=option):
+        qcsmooth.smooth(pts, tri, method="laplace", sweeps=1, **{option: value})
+    for seed in (0, 2**64 - 1, np.uint64(5)):
+        qcsmooth.smooth(pts, tri, method="laplace", sweeps=1, seed=seed)
+
+
 # ---------------------------------------------------------------- quality
 
 

@@ -118,10 +118,28 @@ def _check_options(method: str, measure: Optional[str], crit: Optional[List[Tupl
                 )
     if isinstance(sweeps, bool) or not isinstance(sweeps, (int, np.integer)) or not 1 <= sweeps <= MAX_SWEEPS:
         raise InvalidOptionError(f"sweeps must be an integer in [1, {MAX_SWEEPS}], got {sweeps!r}")
-    if not np.isfinite(tol) or tol < 0:
+    if not _is_real(tol) or not np.isfinite(tol) or tol < 0:
         raise InvalidOptionError(f"tol must be a finite number >= 0, got {tol!r}")
-    if only_below is not None and not np.isfinite(only_below):
+    if only_below is not None and (not _is_real(only_below) or not np.isfinite(only_below)):
         raise InvalidOptionError(f"only_below must be a finite number, got {only_below!r}")
+
+
+def _is_real(x: Any) -> bool:
+    """Whether ``x`` is a real number (int, float or numpy number; not a bool, a string or None)."""
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+
+
+#: The largest seed: what the core's seed (64 bits, unsigned) holds.
+MAX_SEED = 2**64 - 1
+
+
+def check_seed(seed: Any) -> Optional[int]:
+    """``seed`` (None: the default) as an int, or a one-line InvalidOptionError."""
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
+        raise InvalidOptionError(f"seed must be a whole number in [0, {MAX_SEED}], got {seed!r}")
+    return int(seed)
 
 
 def check_joint(joint: Any) -> Optional[int]:
@@ -224,6 +242,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
                  joint: Optional[int] = None) -> Tuple[np.ndarray, SmoothReport]:
     crit = parse_criterion(criterion)
     joint = check_joint(joint)
+    seed = check_seed(seed)
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
                                 or not 1 <= threads <= MAX_THREADS):
         raise InvalidOptionError(
@@ -252,7 +271,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
                                   boundary=boundary, surface_tolerance=surface_tolerance,
                                   threads=int(threads or 0), joint=int(joint))
     if seed is not None:
-        kwargs["seed"] = int(seed)
+        kwargs["seed"] = seed
     raw = dict(mesh.smooth(**kwargs))
     new = mesh.points()
     moved_mask = np.any(new != points, axis=1)

@@ -159,8 +159,9 @@ def piece_options(method: str, measure: Optional[str], criterion: Any, sweeps: i
                               tol=float(tol), only_below=only_below, boundary=boundary,
                               surface_tolerance=None if surface_tolerance is None else float(surface_tolerance),
                               threads=check_threads(threads), joint=int(joint))
+    seed = _api.check_seed(seed)
     if seed is not None:
-        kw["seed"] = int(seed)
+        kw["seed"] = seed
     return kw
 
 
