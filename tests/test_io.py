@@ -264,6 +264,27 @@ def test_msh_of_several_blocks_without_entities(tmp_path, run_cli):
     assert _leftovers(tmp_path) == ["m.msh", "m.vtk", "o.msh"]
 
 
+def test_medit_output_of_a_mesh_with_two_column_integer_data(tmp_path, run_cli):
+    """A mesh read from MSH 4.1 carries gmsh:dim_tags, an integer array of two columns, which
+    meshio's Medit writer took for the vertex reference and failed on ("unsupported format
+    string"): `qcsmooth smooth in.msh out.mesh` failed for every such input. The array is left
+    out with a warning; the cells and their reference are written."""
+    mesh = _tri_mesh(with_data=False)
+    n, tri = len(mesh.points), mesh.cells[0].data
+    mesh.point_data["gmsh:dim_tags"] = np.column_stack([np.full(n, 2), np.ones(n, dtype=np.int64)])
+    mesh.cell_data["gmsh:physical"] = [np.full(len(tri), 5, dtype=np.int64)]
+    mesh.cell_data["gmsh:geometrical"] = [np.ones(len(tri), dtype=np.int64)]
+    src = tmp_path / "m.msh"
+    write_mesh(src, mesh)
+    assert "gmsh:dim_tags" in read_mesh(src).point_data
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.mesh", "-q")
+    assert rc == 0, err
+    assert "gmsh:dim_tags" in err and "not written" in err
+    back = read_mesh(tmp_path / "o.mesh")
+    np.testing.assert_array_equal(back.cells[0].data, tri)
+    np.testing.assert_array_equal(back.cell_data["medit:ref"][0], 5)
+
+
 def test_boolean_data_is_written_as_uint8(tmp_path):
     mesh = _tri_mesh()
     flags = np.arange(len(mesh.points)) % 2 == 0

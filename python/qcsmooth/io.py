@@ -241,24 +241,37 @@ def _sigint_deferred() -> Iterator[None]:
             raise KeyboardInterrupt
 
 
-def _writable(mesh: meshio.Mesh) -> meshio.Mesh:
+def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
     """``mesh`` with boolean data arrays as uint8 (meshio reads VTK 'bit' arrays as bool but
-    no writer takes them back); the same object when nothing needs changing."""
+    no writer takes them back) and, for Medit, without integer arrays of several columns
+    (its writer takes the first integer array as the one reference it writes and fails on
+    rows, e.g. on the gmsh:dim_tags of every mesh read from MSH 4.1; a warning names them);
+    the same object when nothing needs changing."""
 
     def fix(a):
         a = np.asarray(a)
         return a.astype(np.uint8) if a.dtype == bool else a
 
+    def multi_int(blocks):
+        return any(np.asarray(b).dtype.kind in "iub" and np.asarray(b).ndim > 1 for b in blocks)
+
+    drop_points, drop_cells = set(), set()
+    if fmt == "medit":
+        drop_points = {k for k, v in mesh.point_data.items() if multi_int([v])}
+        drop_cells = {k for k, v in mesh.cell_data.items() if multi_int(v)}
+        for k in sorted(drop_points) + sorted(drop_cells):
+            warnings.warn(f"Medit holds one integer reference per vertex and cell: the array '{k}' of several "
+                          "columns is not written", QcsmoothWarning, stacklevel=4)
     has_bool = any(np.asarray(v).dtype == bool for v in mesh.point_data.values()) or any(
         np.asarray(b).dtype == bool for v in mesh.cell_data.values() for b in v
     )
-    if not has_bool:
+    if not has_bool and not drop_points and not drop_cells:
         return mesh
     return meshio.Mesh(
         mesh.points,
         mesh.cells,
-        point_data={k: fix(v) for k, v in mesh.point_data.items()},
-        cell_data={k: [fix(b) for b in v] for k, v in mesh.cell_data.items()},
+        point_data={k: fix(v) for k, v in mesh.point_data.items() if k not in drop_points},
+        cell_data={k: [fix(b) for b in v] for k, v in mesh.cell_data.items() if k not in drop_cells},
         field_data=mesh.field_data,
         point_sets=mesh.point_sets,
         cell_sets=mesh.cell_sets,
@@ -319,6 +332,7 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
         raise MeshFileError(f"cannot write '{p}': directory '{parent}' does not exist")
     if p.is_dir():
         raise MeshFileError(f"cannot write '{p}': it is a directory")
+    writable = _writable(mesh, fmt)
     try:
         tmpdir = Path(tempfile.mkdtemp(prefix=".qcsmooth-tmp-", dir=parent))
     except OSError as exc:
@@ -326,7 +340,7 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
     try:
         try:
             with _meshio_chatter():
-                meshio.write(str(tmpdir / p.name), _writable(mesh), file_format=fmt)
+                meshio.write(str(tmpdir / p.name), writable, file_format=fmt)
         except (KeyboardInterrupt, MemoryError):
             raise
         except BaseException as exc:
