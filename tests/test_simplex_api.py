@@ -115,6 +115,12 @@ def test_simplex_errors_are_one_line():
         qcsmooth.smooth(p, cells[:, :4])
     with pytest.raises(qcsmooth.InvalidOptionError, match="2 <= d <= 6"):
         qcsmooth.smooth(np.zeros((10, 7)), cells)
+    # simplex cells with points of another dimension: the message names the mismatch (3
+    # coordinates were taken for a planar mesh's: "simplex4 cells in a 2-dimensional mesh")
+    with pytest.raises(qcsmooth.UnsupportedCellError, match=r"simplex4 cells need points of 4 coordinates.*\(\d+, 3\)"):
+        qcsmooth.smooth(p[:, :3], {"simplex4": cells})
+    with pytest.raises(qcsmooth.UnsupportedCellError, match="simplex5 cells need points of 5 coordinates"):
+        qcsmooth.quality(p, {"simplex5": np.zeros((1, 6), dtype=np.int64)})
 
 
 @pytest.mark.parametrize("crit", ["max-edge", "min-volume"])

@@ -133,6 +133,12 @@ def normalize_cells(cells: Any, points: np.ndarray) -> Blocks:
             raise UnsupportedCellError(
                 f"unsupported cell type '{kind}': qcsmooth smooths triangle, quad, tetra and simplex4..6 cells"
             )
+        if kind.startswith("simplex") and points.shape[1] != int(kind[7:]):
+            # (3-coordinate points would otherwise be taken for a planar mesh's and the
+            # message would speak of a 2-dimensional mesh)
+            raise UnsupportedCellError(
+                f"{kind} cells need points of {kind[7:]} coordinates, got points of shape {points.shape}"
+            )
         out.append((kind, _as_connectivity(kind, data)))
     return out
 
