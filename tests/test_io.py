@@ -285,6 +285,35 @@ def test_medit_output_of_a_mesh_with_two_column_integer_data(tmp_path, run_cli):
     np.testing.assert_array_equal(back.cell_data["medit:ref"][0], 5)
 
 
+def test_tetgen_output_reads_back_or_is_refused(tmp_path, run_cli):
+    """meshio's TetGen reader takes .ele attributes for integers: float cell data (a region
+    number read from VTU as float) made an .ele that could not be read back, with exit status
+    0. Whole-number floats are written as integers; fractional ones, and arrays of several
+    columns (meshio's writer failed on them), are refused before smoothing."""
+    p, t = tet_cube(2)
+    region = (np.arange(len(t)) % 3).astype(np.float64)
+    src = tmp_path / "m.vtu"
+    write_mesh(src, meshio.Mesh(p, [("tetra", t)], point_data={"T": np.arange(len(p)) * 0.5},
+                                cell_data={"region": [region]}))
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.node", "-q")
+    assert rc == 0, err
+    back = read_mesh(tmp_path / "o.node")
+    np.testing.assert_array_equal(back.cells[0].data, t)
+    np.testing.assert_array_equal(back.cell_data["tetgen:ref"][0], region)
+    np.testing.assert_allclose(back.point_data["tetgen:ref"], np.arange(len(p)) * 0.5)
+    for name, mesh, words in [
+        ("frac", meshio.Mesh(p, [("tetra", t)], cell_data={"region": [region + 0.5]}), "fractional"),
+        ("cols", meshio.Mesh(p, [("tetra", t)], point_data={"V": np.ones((len(p), 3))}), "several columns"),
+    ]:
+        with pytest.raises(MeshFileError, match=words):
+            write_mesh(tmp_path / f"{name}.node", mesh)
+        src = tmp_path / f"{name}.vtu"
+        write_mesh(src, mesh)
+        rc, _, err = run_cli("smooth", src, tmp_path / f"{name}_out.ele", "-q")
+        assert rc == 1 and words in err and "Traceback" not in err
+    assert _leftovers(tmp_path) == ["cols.vtu", "frac.vtu", "m.vtu", "o.ele", "o.node"]
+
+
 def test_boolean_data_is_written_as_uint8(tmp_path):
     mesh = _tri_mesh()
     flags = np.arange(len(mesh.points)) % 2 == 0

@@ -245,8 +245,9 @@ def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
     """``mesh`` with boolean data arrays as uint8 (meshio reads VTK 'bit' arrays as bool but
     no writer takes them back) and, for Medit, without integer arrays of several columns
     (its writer takes the first integer array as the one reference it writes and fails on
-    rows, e.g. on the gmsh:dim_tags of every mesh read from MSH 4.1; a warning names them);
-    the same object when nothing needs changing."""
+    rows, e.g. on the gmsh:dim_tags of every mesh read from MSH 4.1; a warning names them),
+    for TetGen with whole-number float cell data as integers (its .ele attributes are read
+    as integers); the same object when nothing needs changing."""
 
     def fix(a):
         a = np.asarray(a)
@@ -256,6 +257,10 @@ def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
         return any(np.asarray(b).dtype.kind in "iub" and np.asarray(b).ndim > 1 for b in blocks)
 
     drop_points, drop_cells = set(), set()
+    cast_cells = set()
+    if fmt == "tetgen":
+        # Cell attributes are read back as integers (check_writable refused fractional ones).
+        cast_cells = {k for k, v in mesh.cell_data.items() if any(np.asarray(b).dtype.kind == "f" for b in v)}
     if fmt == "medit":
         drop_points = {k for k, v in mesh.point_data.items() if multi_int([v])}
         drop_cells = {k for k, v in mesh.cell_data.items() if multi_int(v)}
@@ -265,13 +270,14 @@ def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
     has_bool = any(np.asarray(v).dtype == bool for v in mesh.point_data.values()) or any(
         np.asarray(b).dtype == bool for v in mesh.cell_data.values() for b in v
     )
-    if not has_bool and not drop_points and not drop_cells:
+    if not has_bool and not drop_points and not drop_cells and not cast_cells:
         return mesh
     return meshio.Mesh(
         mesh.points,
         mesh.cells,
         point_data={k: fix(v) for k, v in mesh.point_data.items() if k not in drop_points},
-        cell_data={k: [fix(b) for b in v] for k, v in mesh.cell_data.items() if k not in drop_cells},
+        cell_data={k: [fix(b).astype(np.int64) if k in cast_cells else fix(b) for b in v]
+                   for k, v in mesh.cell_data.items() if k not in drop_cells},
         field_data=mesh.field_data,
         point_sets=mesh.point_sets,
         cell_sets=mesh.cell_sets,
@@ -289,11 +295,31 @@ KEPT_CELLS = {
 }
 
 
+def _check_tetgen_data(path: PathLike, mesh: meshio.Mesh) -> None:
+    """TetGen files hold one number per vertex or cell and attribute, and meshio reads the cell
+    attributes back as integers: arrays of several columns, or cell data with fractional
+    values, are refused (meshio's writer failed on the first and wrote an .ele it could not
+    read back for the second)."""
+    for what, data in (("point", {k: [v] for k, v in mesh.point_data.items()}), ("cell", mesh.cell_data)):
+        for k, v in data.items():
+            if any(np.asarray(b).ndim > 1 for b in v):
+                raise MeshFileError(f"cannot write '{path}' as tetgen: {what} data '{k}' has several columns, and "
+                                    ".node/.ele hold one number per attribute; choose another format (.vtu, .vtk, ...)")
+    for k, v in mesh.cell_data.items():
+        blocks = [np.asarray(b) for b in v]
+        if any(b.dtype.kind == "f" for b in blocks) and not all(
+                np.all(np.isfinite(b)) and np.all(b == np.round(b)) for b in blocks if b.dtype.kind == "f"):
+            raise MeshFileError(f"cannot write '{path}' as tetgen: cell data '{k}' has fractional values, and .ele "
+                                "attributes are read as integers; choose another format (.vtu, .vtk, ...)")
+
+
 def check_writable(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = None) -> None:
     """Raises :class:`MeshFileError` when the format of ``path`` cannot hold ``mesh``'s cells:
     a quad or tetrahedral mesh written as STL, OFF or WKT, or a tetrahedral one as PLY, would
     lose them (meshio only warns, or says nothing)."""
     fmt = file_format or output_format(path)
+    if fmt == "tetgen":
+        _check_tetgen_data(path, mesh)
     kept = KEPT_CELLS.get(fmt)
     if kept is None:
         return
@@ -326,7 +352,9 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
         fmt = "gmsh22"
         check_back = True
     else:
-        check_back = False
+        # meshio's TetGen reader takes the cell attributes for integers (a float written by
+        # its writer made the .ele unreadable): read the files back before they replace anything.
+        check_back = fmt == "tetgen"
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise MeshFileError(f"cannot write '{p}': directory '{parent}' does not exist")
@@ -369,12 +397,13 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
 
 def _reads_back(p: Path, written: Path, mesh: meshio.Mesh, fmt: str) -> None:
     """Raises :class:`MeshFileError` unless ``written`` reads back with ``mesh``'s cells
-    (meshio's MSH 2.2 reader fails on cell data of blocks of one type that are not adjacent)."""
+    (meshio's MSH 2.2 reader fails on cell data of blocks in some orders, its TetGen reader on
+    cell attributes that are not integers)."""
     try:
         with warnings.catch_warnings(), contextlib.redirect_stderr(_stdio.StringIO()), \
                 contextlib.redirect_stdout(_stdio.StringIO()):
             warnings.simplefilter("ignore")
-            back = meshio.read(str(written), file_format="gmsh")
+            back = meshio.read(str(written), file_format="gmsh" if fmt == "gmsh22" else fmt)
         ok = sum(len(b.data) for b in back.cells) == sum(len(b.data) for b in mesh.cells)
     except (KeyboardInterrupt, MemoryError):
         raise
