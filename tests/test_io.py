@@ -389,3 +389,18 @@ def test_face_only_formats_refuse_other_cells(tmp_path, run_cli, ext):
     rc, _, err = run_cli("smooth", src, tmp_path / f"o{ext}", "-q")
     assert rc == 1 and f"{kept} cells only" in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / f"o{ext}").exists()
+
+
+def test_tetgen_refuses_cells_other_than_tetrahedra(tmp_path, run_cli):
+    """meshio's TetGen writer keeps tetrahedra only: a triangle mesh written as .node/.ele came
+    out with no cells (and an .ele its reader never finished reading), the triangles next to
+    tetrahedra were dropped, both with exit status 0. Writing them is refused."""
+    with pytest.raises(MeshFileError, match=r"tetgen.*tetra cells only.*triangle"):
+        write_mesh(tmp_path / "tri.node", _tri_mesh(with_data=False))
+    p, t = tet_cube(2)
+    src = write_mesh_file(tmp_path / "m.vtk", p, [("tetra", t), ("triangle", t[:3, :3])])
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.ele", "-q")
+    assert rc == 1 and "tetra cells only" in err and "3 triangle" in err and len(err.strip().splitlines()) == 1, err
+    assert _leftovers(tmp_path) == ["m.vtk"]
+    write_mesh(tmp_path / "t.node", meshio.Mesh(p, [("tetra", t)]))
+    np.testing.assert_array_equal(read_mesh(tmp_path / "t.node").cells[0].data, t)

@@ -285,13 +285,14 @@ def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
 
 
 #: meshio formats whose writers keep only some cell kinds and drop the others with at most a
-#: warning (a tetrahedral mesh written as STL, OFF, PLY or WKT has no cells at all): the
-#: face kinds each keeps.
+#: warning (a tetrahedral mesh written as STL, OFF, PLY or WKT has no cells at all, a triangle
+#: mesh written as TetGen's .node/.ele neither): the cell kinds each keeps.
 KEPT_CELLS = {
     "stl": ("triangle",),
     "off": ("triangle",),
     "wkt": ("triangle",),
     "ply": ("triangle", "quad"),
+    "tetgen": ("tetra",),
 }
 
 
@@ -315,7 +316,8 @@ def _check_tetgen_data(path: PathLike, mesh: meshio.Mesh) -> None:
 
 def check_writable(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = None) -> None:
     """Raises :class:`MeshFileError` when the format of ``path`` cannot hold ``mesh``'s cells:
-    a quad or tetrahedral mesh written as STL, OFF or WKT, or a tetrahedral one as PLY, would
+    a quad or tetrahedral mesh written as STL, OFF or WKT, a tetrahedral one as PLY, or a
+    triangle or quad mesh (or the triangles next to tetrahedra) as TetGen's .node/.ele, would
     lose them (meshio only warns, or says nothing)."""
     fmt = file_format or output_format(path)
     if fmt == "tetgen":
@@ -399,11 +401,14 @@ def _reads_back(p: Path, written: Path, mesh: meshio.Mesh, fmt: str) -> None:
     """Raises :class:`MeshFileError` unless ``written`` reads back with ``mesh``'s cells
     (meshio's MSH 2.2 reader fails on cell data of blocks in some orders, its TetGen reader on
     cell attributes that are not integers)."""
+    read_fmt = "gmsh" if fmt == "gmsh22" else fmt
     try:
+        if _cut_short(written, read_fmt):
+            raise MeshFileError("cut short")  # its reader would not return
         with warnings.catch_warnings(), contextlib.redirect_stderr(_stdio.StringIO()), \
                 contextlib.redirect_stdout(_stdio.StringIO()):
             warnings.simplefilter("ignore")
-            back = meshio.read(str(written), file_format="gmsh" if fmt == "gmsh22" else fmt)
+            back = meshio.read(str(written), file_format=read_fmt)
         ok = sum(len(b.data) for b in back.cells) == sum(len(b.data) for b in mesh.cells)
     except (KeyboardInterrupt, MemoryError):
         raise
