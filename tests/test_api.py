@@ -216,6 +216,22 @@ def test_options_are_validated():
         qcsmooth.smooth(np.zeros((4, 4)), tri)
 
 
+def test_a_0_1_integer_fixed_array_is_not_taken_for_indices():
+    """A 'fixed' point-data array read as integers (VTK bit arrays come back as uint8) passed as
+    ``fixed=``: taken for vertex indices it fixed vertices 0 and 1 and left the marked ones
+    free. It is refused with a message; as bool it fixes the marked vertices."""
+    pts, tri = grid_tri(4, 0.3)
+    mask = np.zeros(len(pts), dtype=np.uint8)
+    mask[[7, 8, 12]] = 1
+    with pytest.raises(qcsmooth.InvalidOptionError, match="0s and 1s.*bool"):
+        qcsmooth.smooth(pts, tri, method="laplace", fixed=mask)
+    new, _ = qcsmooth.smooth(pts, tri, method="laplace", fixed=mask.astype(bool))
+    np.testing.assert_array_equal(new[[7, 8, 12]], pts[[7, 8, 12]])
+    assert not np.array_equal(new, pts)
+    new, _ = qcsmooth.smooth(pts, tri, method="laplace", fixed=[7, 8, 12])  # indices still work
+    np.testing.assert_array_equal(new[[7, 8, 12]], pts[[7, 8, 12]])
+
+
 @pytest.mark.parametrize("option, value", [
     ("tol", "1e-3"), ("tol", None), ("tol", True), ("only_below", "30"), ("only_below", [30.0]),
     ("seed", -1), ("seed", 2**64), ("seed", "7"), ("seed", 1.5),

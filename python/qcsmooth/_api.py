@@ -173,6 +173,11 @@ def _fixed_mask(fixed: Any, n: int) -> Optional[np.ndarray]:
         return np.zeros(n, dtype=bool)
     if arr.dtype.kind not in "iu" or arr.ndim != 1:
         raise InvalidOptionError("fixed must be a bool mask (n,) or a 1-d array of vertex indices")
+    if n > 2 and arr.shape == (n,) and np.all((arr == 0) | (arr == 1)) and np.any(arr == 0) and np.any(arr == 1):
+        # Vertex indices would fix vertices 0 and 1 only, each many times over: a 0/1 array
+        # of one entry per vertex (a 'fixed' point-data array) is a mask given as integers.
+        raise InvalidOptionError(f"fixed is an integer array of 0s and 1s with one entry per vertex ({n}): pass a mask "
+                                 "as bool (fixed.astype(bool)), or vertex indices")
     bad = arr[(arr < 0) | (arr >= n)]
     if bad.size:
         raise _core.IndexRangeError(f"fixed vertex {int(bad[0])} is out of range (the mesh has {n} vertices)")
@@ -361,7 +366,9 @@ def smooth(
     tol : float
         Stop when no vertex moves by more than ``tol`` times its mean incident edge length.
     fixed : (n,) bool | (k,) int, optional
-        Extra vertices that must not move, not even along the boundary.
+        Extra vertices that must not move, not even along the boundary: a bool mask or vertex
+        indices (an integer array of 0s and 1s with one entry per vertex is refused as
+        ambiguous: pass a mask as bool).
     only_below : float, optional
         Only smooth vertices whose star's worst quality is below this value (in the judged
         measure's unit, e.g. degrees).
