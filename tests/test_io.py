@@ -1,5 +1,6 @@
 """meshio I/O: one-line read errors, atomic writes, format round trips, fixed vertices."""
 
+import codecs
 import os
 import warnings
 from pathlib import Path
@@ -363,6 +364,21 @@ def test_fixed_file_errors(tmp_path):
     f.write_text("-1\n")
     with pytest.raises(IndexRangeError):
         read_index_file(f, 10)
+
+
+@pytest.mark.parametrize("encoding", ["utf-8-sig", "utf-16", "utf-16-le-bom", "utf-16-be-bom"])
+def test_fixed_file_with_a_byte_order_mark(tmp_path, encoding):
+    """A vertex-index file saved with a byte-order mark (Notepad's UTF-8, PowerShell's UTF-16
+    '>'): its first index was refused as "'\ufeff3' is not a vertex index", UTF-16 as undecodable."""
+    f = tmp_path / "ids.txt"
+    text = "3 4\r\n# corner\r\n7\r\n"
+    if encoding.endswith("-bom"):
+        codec = encoding[:-4]
+        data = (codecs.BOM_UTF16_LE if codec.endswith("le") else codecs.BOM_UTF16_BE) + text.encode(codec)
+    else:
+        data = text.encode(encoding)
+    f.write_bytes(data)
+    np.testing.assert_array_equal(np.flatnonzero(read_index_file(f, 10)), [3, 4, 7])
 
 
 @pytest.mark.parametrize("ext", [".stl", ".off", ".wkt", ".ply"])

@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import codecs
 import contextlib
 import io as _stdio
 import os
@@ -452,7 +453,11 @@ def read_index_file(path: PathLike, n_vertices: int) -> np.ndarray:
     ``#`` starts a comment. Returns a bool mask of length ``n_vertices``."""
     p = Path(path)
     try:
-        text = p.read_text()
+        raw = p.read_bytes()
+        # A byte-order mark (a UTF-8 file saved by Notepad, UTF-16 from PowerShell's '>')
+        # tells the encoding; otherwise UTF-8.
+        utf16 = raw.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE))
+        text = raw.decode("utf-16" if utf16 else "utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise MeshFileError(f"cannot read fixed-vertex file '{p}': {getattr(exc, 'strerror', None) or _one_line(exc)}") from None
     ids = []
