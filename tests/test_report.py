@@ -288,3 +288,23 @@ def test_worst_cells_puts_invalid_cells_first():
     assert worst_cells(v).tolist() == [1, 2]  # ceil(1% of 200) = 2: the invalid cell, then the smallest
     assert worst_cells(-v, higher_is_better=False).tolist() == [1, 2]
     assert worst_cells(np.zeros(0)).tolist() == []
+
+
+def test_tetra_figure_of_a_mesh_without_a_valid_tet_warns_nothing(tmp_path, run_cli):
+    """A tetrahedral mesh whose tets are all flat: the dihedral histogram has nothing to show,
+    and its log scale made matplotlib print a raw UserWarning (with its source line) under
+    `qcsmooth report`; the figure is drawn with a linear scale, silently."""
+    import warnings
+
+    p, t = tet_cube(2)
+    p = p.copy()
+    p[:, 2] = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        plot_report([_real_item("flat", p, "tetra", t)], tmp_path / "f.png")
+    _check_png(tmp_path / "f.png")
+    import meshio
+
+    meshio.write(tmp_path / "flat.vtk", meshio.Mesh(p, [("tetra", t)]))
+    rc, _, err = run_cli("report", tmp_path / "flat.vtk", "-o", tmp_path / "g.png")
+    assert rc == 0 and err == "", err

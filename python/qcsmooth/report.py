@@ -358,10 +358,12 @@ def _plot_tetra(plt: Any, items: Sequence[FigureInput], colours: Sequence[str]) 
     bins = np.linspace(0, 180, 73)
     tets_of = [_tets(it) for it in items]
     mins = [_min_dihedral_per_cell(it, t) for it, t in zip(items, tets_of)]
+    counted = 0
     for i, it in enumerate(items):
         valid = it.quality.validity == 0
         tets = tets_of[i]
         ang = dihedral_angles(it.points, tets[valid[: len(tets)]]).ravel()
+        counted += len(ang)
         colour = colours[i % len(colours)]
         ax.hist(ang, bins=bins, histtype="stepfilled", alpha=0.35, color=colour, label=f"{it.label} ({len(tets)} tets)")
         cut = _worst_threshold(mins[i])
@@ -369,10 +371,11 @@ def _plot_tetra(plt: Any, items: Sequence[FigureInput], colours: Sequence[str]) 
             ax.axvline(cut, color=colour, linestyle="--", linewidth=1.2,
                        label=f"{it.label}: worst 1% of tets, smallest dihedral ≤ {cut:.2f}°")
             ax.axvspan(0.0, cut, color=colour, alpha=0.08)
-    ax.set_yscale("log", nonpositive="clip")
+    if counted:  # (no valid tetrahedron: nothing to log-scale, and matplotlib would warn)
+        ax.set_yscale("log", nonpositive="clip")
     ax.set_xlim(0, 180)
     ax.set_xlabel("dihedral angle (°)")
-    ax.set_ylabel("edges of tetrahedra (log scale)")
+    ax.set_ylabel("edges of tetrahedra (log scale)" if counted else "edges of tetrahedra")
     ax.set_title("dihedral angles")
     ax.legend(fontsize=7, loc="upper right")
     tab = fig.add_subplot(gs[0, 1:])
