@@ -220,7 +220,7 @@ def read_mesh(path: PathLike) -> meshio.Mesh:
 
 @contextlib.contextmanager
 def _sigint_deferred() -> Iterator[None]:
-    """Delays Ctrl-C until the block is done (only in the main thread)."""
+    """Delays Ctrl-C and SIGTERM until the block is done (only in the main thread)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -234,10 +234,17 @@ def _sigint_deferred() -> Iterator[None]:
     except (ValueError, OSError):
         yield
         return
+    previous_term = signal.signal(signal.SIGTERM, handler)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGTERM, previous_term)
+        if signal.SIGTERM in hit:
+            if callable(previous_term):
+                previous_term(signal.SIGTERM, None)  # the CLI's handler raises
+            else:
+                signal.raise_signal(signal.SIGTERM)
         if hit:
             raise KeyboardInterrupt
 

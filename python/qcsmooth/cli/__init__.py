@@ -2,14 +2,16 @@
 
 Subcommands: ``smooth``, ``quality``, ``report``, ``criteria``, ``measures``, ``demo``.
 Exit status: 0 success, 1 bad input (file, mesh), 2 usage (options), 3 internal error,
-130 interrupted (Ctrl-C; no output is left behind).
+130 interrupted (Ctrl-C), 143 terminated (SIGTERM); no output is left behind on either.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 import warnings
 from typing import List, NoReturn, Optional, Sequence
 
@@ -24,6 +26,11 @@ EXIT_INPUT = 1
 EXIT_USAGE = 2
 EXIT_INTERNAL = 3
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived (exit status 143; like Ctrl-C, nothing is left behind)."""
 
 
 class UsageError(Exception):
@@ -119,7 +126,8 @@ examples:
   qcsmooth report mesh.vtk smoothed.vtk -o compare.png
   qcsmooth criteria                            what `-m optimal -c NAME` can optimise
 
-exit status: 0 success, 1 bad input, 2 bad usage, 3 internal error, 130 interrupted
+exit status: 0 success, 1 bad input, 2 bad usage, 3 internal error, 130 interrupted,
+143 terminated
 """
 
 
@@ -301,10 +309,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if getattr(args, "distributed", False):
         return _distributed(args)
     original = _install_warning_printer(sys.stderr)
+    previous_term = _catch_sigterm()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", QcsmoothWarning)
             return getattr(commands, f"cmd_{args.command}")(args)
+    except Terminated:
+        sys.stderr.write(f"{PROG}: terminated; nothing was written\n")
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         sys.stderr.write(f"{PROG}: interrupted; nothing was written\n")
         return EXIT_INTERRUPTED
@@ -337,6 +349,25 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return EXIT_INTERNAL
     finally:
         warnings.showwarning = original  # type: ignore[assignment]
+        if previous_term is not None:
+            signal.signal(signal.SIGTERM, previous_term)
+
+
+def _catch_sigterm() -> Optional[object]:
+    """Makes SIGTERM (``kill``, ``timeout``, a batch scheduler) raise :class:`Terminated` in the
+    main thread, so that a run stops as on Ctrl-C and leaves no temporary files behind (by
+    default the process died at once, leaving a write's temporary directory next to OUTPUT).
+    Returns the previous handler, or None when it cannot be installed."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum, frame):  # noqa: ARG001
+        raise Terminated()
+
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):
+        return None
 
 
 def _distributed(args: argparse.Namespace) -> int:
