@@ -232,6 +232,27 @@ def test_a_0_1_integer_fixed_array_is_not_taken_for_indices():
     np.testing.assert_array_equal(new[[7, 8, 12]], pts[[7, 8, 12]])
 
 
+@pytest.mark.parametrize("crit", ["min-angle", "max-angle", "min-total-edge-length", "min-mean-ratio"])
+@pytest.mark.parametrize("v", [-1, -(2**70), 10**6, 2**70])
+def test_placing_a_vertex_that_is_not_there(crit, v):
+    """place_vertex with a negative or too large vertex: a one-line InvalidOptionError, the same
+    for every criterion (a negative vertex raised OverflowError, the Weber placement said 'out
+    of range' and the others 'does not exist')."""
+    from qcsmooth import _core
+
+    if crit == "min-mean-ratio":
+        p, cells = tet_cube(2)
+        mesh = _core.Mesh(p, [("tetra", cells)])
+    else:
+        p, cells = grid_tri(3)
+        mesh = _core.Mesh(p, [("triangle", cells)])
+    with pytest.raises(qcsmooth.InvalidOptionError, match=rf"vertex {v} does not exist \(the mesh has {len(p)} vertices\)"):
+        mesh.place_vertex(v, [(crit, 1.0)])
+    with pytest.raises(qcsmooth.InvalidOptionError, match="vertex must be an integer, got 1.5"):
+        mesh.place_vertex(1.5, [(crit, 1.0)])
+    assert "x" in mesh.place_vertex(np.int64(4), [(crit, 1.0)])
+
+
 @pytest.mark.parametrize("option, value", [
     ("tol", "1e-3"), ("tol", None), ("tol", True), ("only_below", "30"), ("only_below", [30.0]),
     ("seed", -1), ("seed", 2**64), ("seed", "7"), ("seed", 1.5),

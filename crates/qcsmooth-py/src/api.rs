@@ -507,11 +507,27 @@ impl PyMesh {
     fn place_vertex<'py>(
         &self,
         py: Python<'py>,
-        v: usize,
+        v: &Bound<'py, PyAny>,
         criterion: Vec<(String, f64)>,
         solver: &str,
         seed: u64,
     ) -> PyResult<Bound<'py, PyDict>> {
+        // Any integer is taken (a negative or a huge one raised OverflowError), and every
+        // criterion gets the same message for a vertex that is not there.
+        let n = self.mesh.n_vertices();
+        let v = match v.extract::<i64>() {
+            Ok(i) => usize::try_from(i).ok().filter(|&i| i < n),
+            Err(_) if v.hasattr("__index__")? => None,
+            Err(_) => {
+                return Err(InvalidOptionError::new_err(format!(
+                    "vertex must be an integer, got {}",
+                    v.repr()?
+                )))
+            }
+        }
+        .ok_or_else(|| {
+            InvalidOptionError::new_err(format!("vertex {v} does not exist (the mesh has {n} vertices)"))
+        })?;
         let spec = Spec::parse(&criterion, &self.mesh).map_err(to_py)?;
         let solver = Solver::from_name(solver).ok_or_else(|| {
             InvalidOptionError::new_err(format!(
