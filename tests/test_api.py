@@ -216,6 +216,57 @@ def test_options_are_validated():
         qcsmooth.smooth(np.zeros((4, 4)), tri)
 
 
+def test_a_0_1_integer_fixed_array_is_not_taken_for_indices():
+    """A 'fixed' point-data array read as integers (VTK bit arrays come back as uint8) passed as
+    ``fixed=``: taken for vertex indices it fixed vertices 0 and 1 and left the marked ones
+    free. It is refused with a message; as bool it fixes the marked vertices."""
+    pts, tri = grid_tri(4, 0.3)
+    mask = np.zeros(len(pts), dtype=np.uint8)
+    mask[[7, 8, 12]] = 1
+    with pytest.raises(qcsmooth.InvalidOptionError, match="0s and 1s.*bool"):
+        qcsmooth.smooth(pts, tri, method="laplace", fixed=mask)
+    new, _ = qcsmooth.smooth(pts, tri, method="laplace", fixed=mask.astype(bool))
+    np.testing.assert_array_equal(new[[7, 8, 12]], pts[[7, 8, 12]])
+    assert not np.array_equal(new, pts)
+    new, _ = qcsmooth.smooth(pts, tri, method="laplace", fixed=[7, 8, 12])  # indices still work
+    np.testing.assert_array_equal(new[[7, 8, 12]], pts[[7, 8, 12]])
+
+
+@pytest.mark.parametrize("crit", ["min-angle", "max-angle", "min-total-edge-length", "min-mean-ratio"])
+@pytest.mark.parametrize("v", [-1, -(2**70), 10**6, 2**70])
+def test_placing_a_vertex_that_is_not_there(crit, v):
+    """place_vertex with a negative or too large vertex: a one-line InvalidOptionError, the same
+    for every criterion (a negative vertex raised OverflowError, the Weber placement said 'out
+    of range' and the others 'does not exist')."""
+    from qcsmooth import _core
+
+    if crit == "min-mean-ratio":
+        p, cells = tet_cube(2)
+        mesh = _core.Mesh(p, [("tetra", cells)])
+    else:
+        p, cells = grid_tri(3)
+        mesh = _core.Mesh(p, [("triangle", cells)])
+    with pytest.raises(qcsmooth.InvalidOptionError, match=rf"vertex {v} does not exist \(the mesh has {len(p)} vertices\)"):
+        mesh.place_vertex(v, [(crit, 1.0)])
+    with pytest.raises(qcsmooth.InvalidOptionError, match="vertex must be an integer, got 1.5"):
+        mesh.place_vertex(1.5, [(crit, 1.0)])
+    assert "x" in mesh.place_vertex(np.int64(4), [(crit, 1.0)])
+
+
+@pytest.mark.parametrize("option, value", [
+    ("tol", "1e-3"), ("tol", None), ("tol", True), ("only_below", "30"), ("only_below", [30.0]),
+    ("seed", -1), ("seed", 2**64), ("seed", "7"), ("seed", 1.5),
+])
+def test_option_values_of_the_wrong_type_are_invalid_options(option, value):
+    """A string, None, a negative or too large seed: a one-line InvalidOptionError naming the
+    option (they raised numpy's TypeError about 'isfinite', or OverflowError, before)."""
+    pts, tri = grid_tri(3)
+    with pytest.raises(qcsmooth.InvalidOptionError, match=option):
+        qcsmooth.smooth(pts, tri, method="laplace", sweeps=1, **{option: value})
+    for seed in (0, 2**64 - 1, np.uint64(5)):
+        qcsmooth.smooth(pts, tri, method="laplace", sweeps=1, seed=seed)
+
+
 # ---------------------------------------------------------------- quality
 
 

@@ -55,6 +55,44 @@ def test_input_is_a_directory(run_cli, tmp_path):
     _one_line_error(err, "directory")
 
 
+@pytest.mark.parametrize("name, text", [
+    ("empty.node", ""),
+    ("comments.node", "# nodes to come\n\n"),
+    ("short.off", "OFF\n# counts to come\n"),
+    ("short.ply", "ply\nformat ascii 1.0\nelement vertex 3\n"),
+    ("short.mdpa", "Begin Nodes\n1 0.0 0.0 0.0\n"),
+])
+def test_empty_or_cut_short_input(tmp_path, name, text):
+    """An empty file, or one that ends inside the header its reader looks for (meshio's OFF,
+    PLY, TetGen and MDPA readers read empty lines forever there): a one-line error, promptly."""
+    import subprocess
+    import sys
+
+    p = tmp_path / name
+    p.write_text(text)
+    if p.suffix == ".node":
+        p.with_suffix(".ele").write_text("1 4 0\n1 1 2 3 4\n")
+    proc = subprocess.run([sys.executable, "-m", "qcsmooth", "quality", str(p)], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 1, proc.stderr
+    _one_line_error(proc.stderr, "cannot read", name)
+
+
+@pytest.mark.parametrize("name, text", [("empty.stl", "solid empty\nendsolid empty\n"), ("empty.obj", "# nothing\n"),
+                                        ("empty.inp", "*NODE\n")])
+def test_input_without_vertices(run_cli, tmp_path, name, text):
+    """A file meshio reads as no points at all is an empty mesh (exit 1), not a usage error."""
+    p = tmp_path / name
+    p.write_text(text)
+    rc, _, err = run_cli("quality", p)
+    assert rc == 1
+    _one_line_error(err, "empty mesh", "no vertices")
+    rc, _, err = run_cli("smooth", p, tmp_path / "o.vtk")
+    assert rc == 1
+    _one_line_error(err, "empty mesh")
+    assert not (tmp_path / "o.vtk").exists()
+
+
 def test_unknown_input_extension(run_cli, tmp_path):
     p = tmp_path / "mesh.foo"
     p.write_text("1 2 3")
@@ -363,3 +401,35 @@ def test_sigint_in_a_real_process(tmp_path):
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "interrupted" in err
     assert _files(tmp_path) == ["big.vtu"]
+
+
+def test_sigterm_in_a_real_process(tmp_path):
+    """SIGTERM (kill, timeout, a batch scheduler) stops a run like Ctrl-C: exit status 143, one
+    line, nothing written and no temporaries (the process died at once, status -15, leaving
+    a write's temporary directory next to OUTPUT when it came during the write)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    pts, tri = grid_tri(120, 0.15, seed=9)
+    src = write_mesh_file(tmp_path / "big.vtu", pts, [("triangle", tri)])
+    out = tmp_path / "out.vtu"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(out), "-m", "laplace",
+         "-s", "1000000", "--tol", "0", "-q"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=dict(os.environ), text=True,
+    )
+    try:
+        time.sleep(4.0)
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err and "terminated" in err and len(err.strip().splitlines()) == 1, err
+    assert _files(tmp_path) == ["big.vtu"]
+

@@ -1,5 +1,6 @@
 """meshio I/O: one-line read errors, atomic writes, format round trips, fixed vertices."""
 
+import codecs
 import os
 import warnings
 from pathlib import Path
@@ -229,6 +230,91 @@ def test_round_trip_tetra(tmp_path, ext):
     np.testing.assert_array_equal(tb.data, t)
 
 
+def test_msh_of_several_blocks_without_entities(tmp_path, run_cli):
+    """A triangle mesh with line cells read from VTK (or MSH 2.2: no gmsh:dim_tags) is written
+    as .msh: meshio's MSH 4.1 writer refused it, so qcsmooth could not write such a mesh as
+    .msh at all; it is written as MSH 2.2, cells, tags and data intact."""
+    tri_mesh = _tri_mesh()
+    tri = tri_mesh.cells[0].data
+    lines = np.array([[0, 1], [1, 2]])
+    mesh = meshio.Mesh(tri_mesh.points, [("line", lines), ("triangle", tri)], point_data=tri_mesh.point_data,
+                       cell_data={"mat": [np.array([7, 8], dtype=np.int32), tri_mesh.cell_data["mat"][0]]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", QcsmoothWarning)  # meshio: zeros for the missing gmsh tags
+        write_mesh(tmp_path / "m.msh", mesh)
+    back = read_mesh(tmp_path / "m.msh")
+    assert [(c.type, len(c.data)) for c in back.cells] == [("line", 2), ("triangle", len(tri))]
+    np.testing.assert_array_equal(back.cells[0].data, lines)
+    np.testing.assert_array_equal(back.cells[1].data, tri)
+    np.testing.assert_allclose(back.point_data["T"], mesh.point_data["T"])
+    np.testing.assert_array_equal(back.cell_data["mat"][0], [7, 8])
+    np.testing.assert_array_equal(back.cell_data["mat"][1], tri_mesh.cell_data["mat"][0])
+    src = tmp_path / "m.vtk"
+    write_mesh(src, mesh)
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.msh", "-q")
+    assert rc == 0, err
+    assert [(c.type, len(c.data)) for c in read_mesh(tmp_path / "o.msh").cells] == [("line", 2), ("triangle", len(tri))]
+    # Cell data with the triangles before the lines: meshio's MSH 2.2 reader cannot read that
+    # back, so it is refused rather than written.
+    swapped = meshio.Mesh(mesh.points, [("triangle", tri), ("line", lines)],
+                          cell_data={"mat": [np.zeros(len(tri)), np.zeros(2)]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", QcsmoothWarning)
+        with pytest.raises(MeshFileError, match="read back"):
+            write_mesh(tmp_path / "s.msh", swapped)
+    assert _leftovers(tmp_path) == ["m.msh", "m.vtk", "o.msh"]
+
+
+def test_medit_output_of_a_mesh_with_two_column_integer_data(tmp_path, run_cli):
+    """A mesh read from MSH 4.1 carries gmsh:dim_tags, an integer array of two columns, which
+    meshio's Medit writer took for the vertex reference and failed on ("unsupported format
+    string"): `qcsmooth smooth in.msh out.mesh` failed for every such input. The array is left
+    out with a warning; the cells and their reference are written."""
+    mesh = _tri_mesh(with_data=False)
+    n, tri = len(mesh.points), mesh.cells[0].data
+    mesh.point_data["gmsh:dim_tags"] = np.column_stack([np.full(n, 2), np.ones(n, dtype=np.int64)])
+    mesh.cell_data["gmsh:physical"] = [np.full(len(tri), 5, dtype=np.int64)]
+    mesh.cell_data["gmsh:geometrical"] = [np.ones(len(tri), dtype=np.int64)]
+    src = tmp_path / "m.msh"
+    write_mesh(src, mesh)
+    assert "gmsh:dim_tags" in read_mesh(src).point_data
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.mesh", "-q")
+    assert rc == 0, err
+    assert "gmsh:dim_tags" in err and "not written" in err
+    back = read_mesh(tmp_path / "o.mesh")
+    np.testing.assert_array_equal(back.cells[0].data, tri)
+    np.testing.assert_array_equal(back.cell_data["medit:ref"][0], 5)
+
+
+def test_tetgen_output_reads_back_or_is_refused(tmp_path, run_cli):
+    """meshio's TetGen reader takes .ele attributes for integers: float cell data (a region
+    number read from VTU as float) made an .ele that could not be read back, with exit status
+    0. Whole-number floats are written as integers; fractional ones, and arrays of several
+    columns (meshio's writer failed on them), are refused before smoothing."""
+    p, t = tet_cube(2)
+    region = (np.arange(len(t)) % 3).astype(np.float64)
+    src = tmp_path / "m.vtu"
+    write_mesh(src, meshio.Mesh(p, [("tetra", t)], point_data={"T": np.arange(len(p)) * 0.5},
+                                cell_data={"region": [region]}))
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.node", "-q")
+    assert rc == 0, err
+    back = read_mesh(tmp_path / "o.node")
+    np.testing.assert_array_equal(back.cells[0].data, t)
+    np.testing.assert_array_equal(back.cell_data["tetgen:ref"][0], region)
+    np.testing.assert_allclose(back.point_data["tetgen:ref"], np.arange(len(p)) * 0.5)
+    for name, mesh, words in [
+        ("frac", meshio.Mesh(p, [("tetra", t)], cell_data={"region": [region + 0.5]}), "fractional"),
+        ("cols", meshio.Mesh(p, [("tetra", t)], point_data={"V": np.ones((len(p), 3))}), "several columns"),
+    ]:
+        with pytest.raises(MeshFileError, match=words):
+            write_mesh(tmp_path / f"{name}.node", mesh)
+        src = tmp_path / f"{name}.vtu"
+        write_mesh(src, mesh)
+        rc, _, err = run_cli("smooth", src, tmp_path / f"{name}_out.ele", "-q")
+        assert rc == 1 and words in err and "Traceback" not in err
+    assert _leftovers(tmp_path) == ["cols.vtu", "frac.vtu", "m.vtu", "o.ele", "o.node"]
+
+
 def test_boolean_data_is_written_as_uint8(tmp_path):
     mesh = _tri_mesh()
     flags = np.arange(len(mesh.points)) % 2 == 0
@@ -280,6 +366,21 @@ def test_fixed_file_errors(tmp_path):
         read_index_file(f, 10)
 
 
+@pytest.mark.parametrize("encoding", ["utf-8-sig", "utf-16", "utf-16-le-bom", "utf-16-be-bom"])
+def test_fixed_file_with_a_byte_order_mark(tmp_path, encoding):
+    """A vertex-index file saved with a byte-order mark (Notepad's UTF-8, PowerShell's UTF-16
+    '>'): its first index was refused as "'\ufeff3' is not a vertex index", UTF-16 as undecodable."""
+    f = tmp_path / "ids.txt"
+    text = "3 4\r\n# corner\r\n7\r\n"
+    if encoding.endswith("-bom"):
+        codec = encoding[:-4]
+        data = (codecs.BOM_UTF16_LE if codec.endswith("le") else codecs.BOM_UTF16_BE) + text.encode(codec)
+    else:
+        data = text.encode(encoding)
+    f.write_bytes(data)
+    np.testing.assert_array_equal(np.flatnonzero(read_index_file(f, 10)), [3, 4, 7])
+
+
 @pytest.mark.parametrize("ext", [".stl", ".off", ".wkt", ".ply"])
 def test_face_only_formats_refuse_other_cells(tmp_path, run_cli, ext):
     """meshio's STL, OFF and WKT writers keep triangles only, its PLY writer triangles and quads:
@@ -304,3 +405,18 @@ def test_face_only_formats_refuse_other_cells(tmp_path, run_cli, ext):
     rc, _, err = run_cli("smooth", src, tmp_path / f"o{ext}", "-q")
     assert rc == 1 and f"{kept} cells only" in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / f"o{ext}").exists()
+
+
+def test_tetgen_refuses_cells_other_than_tetrahedra(tmp_path, run_cli):
+    """meshio's TetGen writer keeps tetrahedra only: a triangle mesh written as .node/.ele came
+    out with no cells (and an .ele its reader never finished reading), the triangles next to
+    tetrahedra were dropped, both with exit status 0. Writing them is refused."""
+    with pytest.raises(MeshFileError, match=r"tetgen.*tetra cells only.*triangle"):
+        write_mesh(tmp_path / "tri.node", _tri_mesh(with_data=False))
+    p, t = tet_cube(2)
+    src = write_mesh_file(tmp_path / "m.vtk", p, [("tetra", t), ("triangle", t[:3, :3])])
+    rc, _, err = run_cli("smooth", src, tmp_path / "o.ele", "-q")
+    assert rc == 1 and "tetra cells only" in err and "3 triangle" in err and len(err.strip().splitlines()) == 1, err
+    assert _leftovers(tmp_path) == ["m.vtk"]
+    write_mesh(tmp_path / "t.node", meshio.Mesh(p, [("tetra", t)]))
+    np.testing.assert_array_equal(read_mesh(tmp_path / "t.node").cells[0].data, t)

@@ -118,10 +118,28 @@ def _check_options(method: str, measure: Optional[str], crit: Optional[List[Tupl
                 )
     if isinstance(sweeps, bool) or not isinstance(sweeps, (int, np.integer)) or not 1 <= sweeps <= MAX_SWEEPS:
         raise InvalidOptionError(f"sweeps must be an integer in [1, {MAX_SWEEPS}], got {sweeps!r}")
-    if not np.isfinite(tol) or tol < 0:
+    if not _is_real(tol) or not np.isfinite(tol) or tol < 0:
         raise InvalidOptionError(f"tol must be a finite number >= 0, got {tol!r}")
-    if only_below is not None and not np.isfinite(only_below):
+    if only_below is not None and (not _is_real(only_below) or not np.isfinite(only_below)):
         raise InvalidOptionError(f"only_below must be a finite number, got {only_below!r}")
+
+
+def _is_real(x: Any) -> bool:
+    """Whether ``x`` is a real number (int, float or numpy number; not a bool, a string or None)."""
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+
+
+#: The largest seed: what the core's seed (64 bits, unsigned) holds.
+MAX_SEED = 2**64 - 1
+
+
+def check_seed(seed: Any) -> Optional[int]:
+    """``seed`` (None: the default) as an int, or a one-line InvalidOptionError."""
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
+        raise InvalidOptionError(f"seed must be a whole number in [0, {MAX_SEED}], got {seed!r}")
+    return int(seed)
 
 
 def check_joint(joint: Any) -> Optional[int]:
@@ -155,6 +173,11 @@ def _fixed_mask(fixed: Any, n: int) -> Optional[np.ndarray]:
         return np.zeros(n, dtype=bool)
     if arr.dtype.kind not in "iu" or arr.ndim != 1:
         raise InvalidOptionError("fixed must be a bool mask (n,) or a 1-d array of vertex indices")
+    if n > 2 and arr.shape == (n,) and np.all((arr == 0) | (arr == 1)) and np.any(arr == 0) and np.any(arr == 1):
+        # Vertex indices would fix vertices 0 and 1 only, each many times over: a 0/1 array
+        # of one entry per vertex (a 'fixed' point-data array) is a mask given as integers.
+        raise InvalidOptionError(f"fixed is an integer array of 0s and 1s with one entry per vertex ({n}): pass a mask "
+                                 "as bool (fixed.astype(bool)), or vertex indices")
     bad = arr[(arr < 0) | (arr >= n)]
     if bad.size:
         raise _core.IndexRangeError(f"fixed vertex {int(bad[0])} is out of range (the mesh has {n} vertices)")
@@ -224,6 +247,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
                  joint: Optional[int] = None) -> Tuple[np.ndarray, SmoothReport]:
     crit = parse_criterion(criterion)
     joint = check_joint(joint)
+    seed = check_seed(seed)
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
                                 or not 1 <= threads <= MAX_THREADS):
         raise InvalidOptionError(
@@ -252,7 +276,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
                                   boundary=boundary, surface_tolerance=surface_tolerance,
                                   threads=int(threads or 0), joint=int(joint))
     if seed is not None:
-        kwargs["seed"] = int(seed)
+        kwargs["seed"] = seed
     raw = dict(mesh.smooth(**kwargs))
     new = mesh.points()
     moved_mask = np.any(new != points, axis=1)
@@ -342,7 +366,9 @@ def smooth(
     tol : float
         Stop when no vertex moves by more than ``tol`` times its mean incident edge length.
     fixed : (n,) bool | (k,) int, optional
-        Extra vertices that must not move, not even along the boundary.
+        Extra vertices that must not move, not even along the boundary: a bool mask or vertex
+        indices (an integer array of 0s and 1s with one entry per vertex is refused as
+        ambiguous: pass a mask as bool).
     only_below : float, optional
         Only smooth vertices whose star's worst quality is below this value (in the judged
         measure's unit, e.g. degrees).

@@ -2,7 +2,8 @@
 
 * :func:`read_mesh` reads every format meshio reads; the format comes from the extension.
 * :func:`write_mesh` writes every format meshio writes, chosen by the extension, atomically
-  (refusing STL and OFF for cells other than triangles, which their writers would drop):
+  (refusing STL and OFF for cells other than triangles, which their writers would drop; a
+  ``.msh`` of several cell blocks without gmsh's node entities is written as MSH 2.2):
   the files are written into a temporary directory next to the target and then moved into place
   with :func:`os.replace` (each file of a multi-file format such as ``.node``/``.ele``), so a
   crash or Ctrl-C never leaves a partial output and never touches the input.
@@ -13,6 +14,7 @@
 
 from __future__ import annotations
 
+import codecs
 import contextlib
 import io as _stdio
 import os
@@ -126,6 +128,55 @@ def _meshio_chatter() -> Iterator[None]:
         warnings.warn(f"meshio: {ln}", QcsmoothWarning, stacklevel=3)
 
 
+def _significant_lines(path: Path, limit: int = 2) -> list:
+    """The first ``limit`` lines of a text file that are neither blank nor ``#`` comments."""
+    out = []
+    with open(path, "rb") as f:
+        for raw in f:
+            line = raw.strip()
+            if line and not line.startswith(b"#"):
+                out.append(line)
+                if len(out) >= limit:
+                    break
+    return out
+
+
+def _contains(path: Path, needle: bytes, chunk: int = 1 << 20) -> bool:
+    """Whether the bytes of ``needle`` occur in the file (read chunk by chunk)."""
+    tail = b""
+    with open(path, "rb") as f:
+        while True:
+            block = f.read(chunk)
+            if not block:
+                return False
+            if needle in tail + block:
+                return True
+            tail = block[-len(needle):]
+
+
+def _cut_short(path: Path, fmt: str) -> Optional[str]:
+    """Why a file of ``fmt`` ends before the part its meshio reader looks for without
+    stopping at the end of the file (the OFF, PLY, TetGen and MDPA readers then read empty
+    lines forever), or None. Only these cut-short headers are checked; the readers report
+    the rest."""
+    if fmt == "tetgen":
+        for part in (path.with_suffix(".node"), path.with_suffix(".ele")):
+            if part.exists() and not _significant_lines(part, 1):
+                return f"'{part}' has no header line"
+    elif fmt == "off":
+        lines = _significant_lines(path, 2)
+        if lines and lines[0].upper().endswith(b"OFF") and len(lines) < 2:
+            return "the file ends after its first line (no vertex and face counts)"
+    elif fmt == "ply":
+        if not _contains(path, b"end_header"):
+            return "the file ends inside its header (no end_header line)"
+    elif fmt == "mdpa":
+        for block in (b"Nodes", b"Elements", b"Conditions"):
+            if _contains(path, b"Begin " + block) and not _contains(path, b"End " + block):
+                return f"the file ends inside a 'Begin {block.decode()}' block"
+    return None
+
+
 def read_mesh(path: PathLike) -> meshio.Mesh:
     """Reads a mesh file with meshio (format from the extension).
 
@@ -147,6 +198,12 @@ def read_mesh(path: PathLike) -> meshio.Mesh:
         partner = p.with_suffix(".ele" if p.suffix.lower() == ".node" else ".node")
         if not partner.exists():
             raise MeshFileError(f"'{p}' needs its companion file '{partner}'")
+    if p.stat().st_size == 0:
+        raise MeshFileError(f"cannot read '{p}': the file is empty")
+    for fmt in formats:
+        cut = _cut_short(p, fmt)
+        if cut:
+            raise MeshFileError(f"cannot read '{p}' ({fmt}: {cut})")
     problems = []
     for fmt in formats:
         try:
@@ -163,7 +220,7 @@ def read_mesh(path: PathLike) -> meshio.Mesh:
 
 @contextlib.contextmanager
 def _sigint_deferred() -> Iterator[None]:
-    """Delays Ctrl-C until the block is done (only in the main thread)."""
+    """Delays Ctrl-C and SIGTERM until the block is done (only in the main thread)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -177,32 +234,58 @@ def _sigint_deferred() -> Iterator[None]:
     except (ValueError, OSError):
         yield
         return
+    previous_term = signal.signal(signal.SIGTERM, handler)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGTERM, previous_term)
+        if signal.SIGTERM in hit:
+            if callable(previous_term):
+                previous_term(signal.SIGTERM, None)  # the CLI's handler raises
+            else:
+                signal.raise_signal(signal.SIGTERM)
         if hit:
             raise KeyboardInterrupt
 
 
-def _writable(mesh: meshio.Mesh) -> meshio.Mesh:
+def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
     """``mesh`` with boolean data arrays as uint8 (meshio reads VTK 'bit' arrays as bool but
-    no writer takes them back); the same object when nothing needs changing."""
+    no writer takes them back) and, for Medit, without integer arrays of several columns
+    (its writer takes the first integer array as the one reference it writes and fails on
+    rows, e.g. on the gmsh:dim_tags of every mesh read from MSH 4.1; a warning names them),
+    for TetGen with whole-number float cell data as integers (its .ele attributes are read
+    as integers); the same object when nothing needs changing."""
 
     def fix(a):
         a = np.asarray(a)
         return a.astype(np.uint8) if a.dtype == bool else a
 
+    def multi_int(blocks):
+        return any(np.asarray(b).dtype.kind in "iub" and np.asarray(b).ndim > 1 for b in blocks)
+
+    drop_points, drop_cells = set(), set()
+    cast_cells = set()
+    if fmt == "tetgen":
+        # Cell attributes are read back as integers (check_writable refused fractional ones).
+        cast_cells = {k for k, v in mesh.cell_data.items() if any(np.asarray(b).dtype.kind == "f" for b in v)}
+    if fmt == "medit":
+        drop_points = {k for k, v in mesh.point_data.items() if multi_int([v])}
+        drop_cells = {k for k, v in mesh.cell_data.items() if multi_int(v)}
+        for k in sorted(drop_points) + sorted(drop_cells):
+            warnings.warn(f"Medit holds one integer reference per vertex and cell: the array '{k}' of several "
+                          "columns is not written", QcsmoothWarning, stacklevel=4)
     has_bool = any(np.asarray(v).dtype == bool for v in mesh.point_data.values()) or any(
         np.asarray(b).dtype == bool for v in mesh.cell_data.values() for b in v
     )
-    if not has_bool:
+    if not has_bool and not drop_points and not drop_cells and not cast_cells:
         return mesh
     return meshio.Mesh(
         mesh.points,
         mesh.cells,
-        point_data={k: fix(v) for k, v in mesh.point_data.items()},
-        cell_data={k: [fix(b) for b in v] for k, v in mesh.cell_data.items()},
+        point_data={k: fix(v) for k, v in mesh.point_data.items() if k not in drop_points},
+        cell_data={k: [fix(b).astype(np.int64) if k in cast_cells else fix(b) for b in v]
+                   for k, v in mesh.cell_data.items() if k not in drop_cells},
         field_data=mesh.field_data,
         point_sets=mesh.point_sets,
         cell_sets=mesh.cell_sets,
@@ -210,21 +293,43 @@ def _writable(mesh: meshio.Mesh) -> meshio.Mesh:
 
 
 #: meshio formats whose writers keep only some cell kinds and drop the others with at most a
-#: warning (a tetrahedral mesh written as STL, OFF, PLY or WKT has no cells at all): the
-#: face kinds each keeps.
+#: warning (a tetrahedral mesh written as STL, OFF, PLY or WKT has no cells at all, a triangle
+#: mesh written as TetGen's .node/.ele neither): the cell kinds each keeps.
 KEPT_CELLS = {
     "stl": ("triangle",),
     "off": ("triangle",),
     "wkt": ("triangle",),
     "ply": ("triangle", "quad"),
+    "tetgen": ("tetra",),
 }
+
+
+def _check_tetgen_data(path: PathLike, mesh: meshio.Mesh) -> None:
+    """TetGen files hold one number per vertex or cell and attribute, and meshio reads the cell
+    attributes back as integers: arrays of several columns, or cell data with fractional
+    values, are refused (meshio's writer failed on the first and wrote an .ele it could not
+    read back for the second)."""
+    for what, data in (("point", {k: [v] for k, v in mesh.point_data.items()}), ("cell", mesh.cell_data)):
+        for k, v in data.items():
+            if any(np.asarray(b).ndim > 1 for b in v):
+                raise MeshFileError(f"cannot write '{path}' as tetgen: {what} data '{k}' has several columns, and "
+                                    ".node/.ele hold one number per attribute; choose another format (.vtu, .vtk, ...)")
+    for k, v in mesh.cell_data.items():
+        blocks = [np.asarray(b) for b in v]
+        if any(b.dtype.kind == "f" for b in blocks) and not all(
+                np.all(np.isfinite(b)) and np.all(b == np.round(b)) for b in blocks if b.dtype.kind == "f"):
+            raise MeshFileError(f"cannot write '{path}' as tetgen: cell data '{k}' has fractional values, and .ele "
+                                "attributes are read as integers; choose another format (.vtu, .vtk, ...)")
 
 
 def check_writable(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = None) -> None:
     """Raises :class:`MeshFileError` when the format of ``path`` cannot hold ``mesh``'s cells:
-    a quad or tetrahedral mesh written as STL, OFF or WKT, or a tetrahedral one as PLY, would
+    a quad or tetrahedral mesh written as STL, OFF or WKT, a tetrahedral one as PLY, or a
+    triangle or quad mesh (or the triangles next to tetrahedra) as TetGen's .node/.ele, would
     lose them (meshio only warns, or says nothing)."""
     fmt = file_format or output_format(path)
+    if fmt == "tetgen":
+        _check_tetgen_data(path, mesh)
     kept = KEPT_CELLS.get(fmt)
     if kept is None:
         return
@@ -251,11 +356,21 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
     p = Path(path)
     fmt = file_format or output_format(p)
     check_writable(p, mesh, fmt)
+    if fmt == "gmsh" and len(mesh.cells) > 1 and "gmsh:dim_tags" not in mesh.point_data:
+        # meshio's MSH 4.1 writer needs the nodes' entities (what it reads from MSH 4.1 files)
+        # for more than one cell block; MSH 2.2 holds every block, tag and data array without.
+        fmt = "gmsh22"
+        check_back = True
+    else:
+        # meshio's TetGen reader takes the cell attributes for integers (a float written by
+        # its writer made the .ele unreadable): read the files back before they replace anything.
+        check_back = fmt == "tetgen"
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise MeshFileError(f"cannot write '{p}': directory '{parent}' does not exist")
     if p.is_dir():
         raise MeshFileError(f"cannot write '{p}': it is a directory")
+    writable = _writable(mesh, fmt)
     try:
         tmpdir = Path(tempfile.mkdtemp(prefix=".qcsmooth-tmp-", dir=parent))
     except OSError as exc:
@@ -263,7 +378,7 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
     try:
         try:
             with _meshio_chatter():
-                meshio.write(str(tmpdir / p.name), _writable(mesh), file_format=fmt)
+                meshio.write(str(tmpdir / p.name), writable, file_format=fmt)
         except (KeyboardInterrupt, MemoryError):
             raise
         except BaseException as exc:
@@ -271,6 +386,8 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
         produced = sorted(tmpdir.iterdir())
         if not produced:
             raise MeshFileError(f"cannot write '{p}' as {fmt}: the writer produced no file")
+        if check_back:
+            _reads_back(p, tmpdir / p.name, mesh, fmt)
         targets = [parent / f.name for f in produced]
         for t in targets:
             if t.is_dir():
@@ -286,6 +403,28 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
         raise MeshFileError(f"cannot write '{p}': {exc.strerror or _one_line(exc)}") from None
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+def _reads_back(p: Path, written: Path, mesh: meshio.Mesh, fmt: str) -> None:
+    """Raises :class:`MeshFileError` unless ``written`` reads back with ``mesh``'s cells
+    (meshio's MSH 2.2 reader fails on cell data of blocks in some orders, its TetGen reader on
+    cell attributes that are not integers)."""
+    read_fmt = "gmsh" if fmt == "gmsh22" else fmt
+    try:
+        if _cut_short(written, read_fmt):
+            raise MeshFileError("cut short")  # its reader would not return
+        with warnings.catch_warnings(), contextlib.redirect_stderr(_stdio.StringIO()), \
+                contextlib.redirect_stdout(_stdio.StringIO()):
+            warnings.simplefilter("ignore")
+            back = meshio.read(str(written), file_format=read_fmt)
+        ok = sum(len(b.data) for b in back.cells) == sum(len(b.data) for b in mesh.cells)
+    except (KeyboardInterrupt, MemoryError):
+        raise
+    except BaseException:
+        ok = False
+    if not ok:
+        raise MeshFileError(f"cannot write '{p}' as {fmt}: meshio cannot write these cell blocks and their data "
+                            "so that they read back; choose another format (.vtu, .vtk, ...)")
 
 
 def _default_mode() -> int:
@@ -321,7 +460,11 @@ def read_index_file(path: PathLike, n_vertices: int) -> np.ndarray:
     ``#`` starts a comment. Returns a bool mask of length ``n_vertices``."""
     p = Path(path)
     try:
-        text = p.read_text()
+        raw = p.read_bytes()
+        # A byte-order mark (a UTF-8 file saved by Notepad, UTF-16 from PowerShell's '>')
+        # tells the encoding; otherwise UTF-8.
+        utf16 = raw.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE))
+        text = raw.decode("utf-16" if utf16 else "utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise MeshFileError(f"cannot read fixed-vertex file '{p}': {getattr(exc, 'strerror', None) or _one_line(exc)}") from None
     ids = []
