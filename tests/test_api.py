@@ -424,3 +424,28 @@ def test_duplicate_cells_warn_in_the_api():
         new, rep = qcsmooth.smooth(pts, np.vstack([tri, tri[3:4]]))
     assert rep.diagnostics["duplicates"] == [len(tri)]
     assert np.array_equal(new[tri[3]], pts[tri[3]])
+
+
+def test_smooth_mesh_output_shares_no_array_with_its_input():
+    """The smoothed meshio.Mesh owns its cells, data and sets: changing them leaves the input
+    as it was (they were the input's own arrays)."""
+    import meshio
+
+    p, t = grid_tri(5, 0.3)
+    mesh = meshio.Mesh(np.c_[p, np.zeros(len(p))], [("triangle", t)],
+                       point_data={"w": np.arange(len(p), dtype=float)},
+                       cell_data={"region": [np.ones(len(t), dtype=np.int64)]},
+                       field_data={"wall": np.array([1, 2])},
+                       point_sets={"corner": np.array([0])}, cell_sets={"all": [np.arange(len(t))]})
+    before = (mesh.cells[0].data.copy(), mesh.point_data["w"].copy(), mesh.cell_data["region"][0].copy(),
+              mesh.field_data["wall"].copy(), mesh.point_sets["corner"].copy(), mesh.cell_sets["all"][0].copy())
+    out, _ = qcsmooth.smooth_mesh(mesh, sweeps=2)
+    out.cells[0].data[0, 0] = 99
+    out.point_data["w"][:] = -1.0
+    out.cell_data["region"][0][:] = 7
+    out.field_data["wall"][0] = 5
+    out.point_sets["corner"][0] = 3
+    out.cell_sets["all"][0][0] = 4
+    after = (mesh.cells[0].data, mesh.point_data["w"], mesh.cell_data["region"][0], mesh.field_data["wall"],
+             mesh.point_sets["corner"], mesh.cell_sets["all"][0])
+    assert all(np.array_equal(a, b) for a, b in zip(before, after))

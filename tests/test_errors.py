@@ -329,7 +329,7 @@ def test_ctrl_c_while_smoothing(run_cli, good, tmp_path, monkeypatch):
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(_api, "smooth_mesh", interrupted)
+    monkeypatch.setattr(_api, "smooth_mesh_into", interrupted)
     rc, _, err = run_cli("smooth", good, tmp_path / "o.vtk", "--report", tmp_path / "r.png")
     assert rc == 130 and "interrupted" in err and "Traceback" not in err
     assert _files(tmp_path) == ["good.vtk"]

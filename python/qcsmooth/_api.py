@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import difflib
 import functools
 import time
@@ -542,16 +543,28 @@ def smooth_mesh(
     quad cells next to tetrahedra) are kept and their vertices fixed; any other cell type raises
     :class:`UnsupportedCellError`. Vertices with a nonzero entry in a point-data array named
     ``fixed`` do not move, nor do those in ``fixed`` (bool mask (n,) or vertex indices). Point
-    data, cell data, field data and sets are carried over unchanged; the input mesh is not
-    modified. Cell ids in the report count all cells of all blocks (for pyvista meshes, its
+    data, cell data, field data and sets are carried over unchanged, as copies: the input mesh is
+    not modified, and changing the result's arrays does not change it. Cell ids in the report count all cells of all blocks (for pyvista meshes, its
     cell ids). Other parameters as for :func:`smooth`.
     """
+    return smooth_mesh_into(mesh, True, method=method, measure=measure, criterion=criterion, sweeps=sweeps,
+                            tol=tol, fixed=fixed, only_below=only_below, allow_inverted=allow_inverted,
+                            progress=progress, seed=seed, boundary=boundary,
+                            surface_tolerance=surface_tolerance, threads=threads, joint=joint)
+
+
+def smooth_mesh_into(mesh: Any, copy_data: bool, fixed: Any = None, **kwargs: Any) -> Tuple[Any, SmoothReport]:
+    """:func:`smooth_mesh`; a meshio result shares the input's cells, data and sets unless
+    ``copy_data`` (the CLI, which writes the result and drops the input, shares them: no copy
+    of the cells of a large mesh)."""
+    import inspect
+
     from .io import fixed_vertices
 
-    kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=criterion, sweeps=sweeps, tol=tol,
-                                  only_below=only_below, allow_inverted=allow_inverted, progress=progress,
-                                  seed=seed, boundary=boundary, surface_tolerance=surface_tolerance,
-                                  threads=threads, joint=joint)
+    # (the defaults of smooth_mesh for the options not given)
+    bound = inspect.signature(smooth_mesh).bind(mesh, **kwargs)
+    bound.apply_defaults()
+    kwargs = {k: v for k, v in bound.arguments.items() if k not in ("mesh", "fixed")}
     if _pyvista.is_pyvista(mesh):
         _pyvista.check(mesh)
         pts = as_points(_pyvista.points(mesh))
@@ -564,21 +577,28 @@ def smooth_mesh(
     split = split_blocks(mesh.cells)
     mask = fixed_vertices(mesh)
     new, report = _smooth_split(pts, split, mask, fixed, **kwargs)
-    return with_points(mesh, new), report
+    return with_points(mesh, new, copy_data), report
 
 
-def with_points(mesh: Any, new: np.ndarray) -> Any:
-    """A :class:`meshio.Mesh` like ``mesh`` (cells, data and sets copied) with the points ``new``."""
+def with_points(mesh: Any, new: np.ndarray, copy_data: bool = True) -> Any:
+    """A :class:`meshio.Mesh` like ``mesh`` with the points ``new``: cells, data and sets are
+    copies (changing the result's arrays leaves ``mesh`` as it was), or with ``copy_data``
+    false the same arrays."""
     import meshio
+
+    def own(a: Any) -> Any:
+        if not copy_data:
+            return a
+        return np.array(a, copy=True) if isinstance(a, np.ndarray) else copy.deepcopy(a)
 
     return meshio.Mesh(
         new,
-        [meshio.CellBlock(b.type, np.asarray(b.data)) for b in mesh.cells],
-        point_data=dict(mesh.point_data),
-        cell_data={k: list(v) for k, v in mesh.cell_data.items()},
-        field_data=dict(mesh.field_data),
-        point_sets=dict(getattr(mesh, "point_sets", {}) or {}),
-        cell_sets={k: list(v) for k, v in (getattr(mesh, "cell_sets", {}) or {}).items()},
+        [meshio.CellBlock(b.type, own(np.asarray(b.data))) for b in mesh.cells],
+        point_data={k: own(v) for k, v in mesh.point_data.items()},
+        cell_data={k: [own(b) for b in v] for k, v in mesh.cell_data.items()},
+        field_data={k: own(v) for k, v in mesh.field_data.items()},
+        point_sets={k: own(v) for k, v in (getattr(mesh, "point_sets", {}) or {}).items()},
+        cell_sets={k: [own(b) for b in v] for k, v in (getattr(mesh, "cell_sets", {}) or {}).items()},
     )
 
 

@@ -201,8 +201,8 @@ def cmd_smooth(args: Any) -> int:
     kinds = before.kinds if before is not None else [k for k, d in split_blocks(mesh.cells).blocks if len(d)]
     method = args.method or _api.default_method(kinds, criterion)
     with _progress(console, args.sweeps, args.quiet or as_json, method) as bar:
-        out, report = _api.smooth_mesh(
-            mesh, method=method, measure=args.measure, criterion=criterion, sweeps=args.sweeps,
+        out, report = _api.smooth_mesh_into(
+            mesh, False, method=method, measure=args.measure, criterion=criterion, sweeps=args.sweeps,
             tol=args.tol, fixed=extra_fixed, only_below=args.only_below, allow_inverted=args.allow_inverted,
             progress=bar, boundary=args.boundary, surface_tolerance=args.surface_tolerance,
             threads=args.threads, joint=args.joint,
@@ -367,7 +367,7 @@ def cmd_demo(args: Any) -> int:
         console.print("demo: optimal placement is not available in this build, so the demo falls back on smart-laplace")
     before = _api.quality_mesh(mesh)
     with _progress(console, _api.DEFAULT_SWEEPS, args.quiet, method) as bar:
-        out, report = _api.smooth_mesh(mesh, method=method, criterion=criterion, progress=bar)
+        out, report = _api.smooth_mesh_into(mesh, False, method=method, criterion=criterion, progress=bar)
     after = _api.quality_mesh(out)
     smoothed = out_dir / "smoothed.vtk"
     figure = out_dir / "before_after.png"
