@@ -374,10 +374,9 @@ def test_internal_error_is_one_line(run_cli, good, monkeypatch):
     assert rc == 3 and "internal error" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
-def test_sigint_in_a_real_process(tmp_path):
-    """Ctrl-C in the middle of a long run: exit status 130, nothing written, no temporaries."""
+def _signal_a_real_run(tmp_path, sig):
+    """(exit status, stderr) of a long `qcsmooth smooth` process sent `sig` mid-run."""
     import os
-    import signal
     import subprocess
     import sys
     import time
@@ -393,12 +392,20 @@ def test_sigint_in_a_real_process(tmp_path):
     try:
         time.sleep(4.0)
         assert proc.poll() is None, proc.communicate()
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 130, err
+    return proc.returncode, err
+
+
+def test_sigint_in_a_real_process(tmp_path):
+    """Ctrl-C in the middle of a long run: exit status 130, nothing written, no temporaries."""
+    import signal
+
+    rc, err = _signal_a_real_run(tmp_path, signal.SIGINT)
+    assert rc == 130, err
     assert "Traceback" not in err and "interrupted" in err
     assert _files(tmp_path) == ["big.vtu"]
 
@@ -407,29 +414,10 @@ def test_sigterm_in_a_real_process(tmp_path):
     """SIGTERM (kill, timeout, a batch scheduler) stops a run like Ctrl-C: exit status 143, one
     line, nothing written and no temporaries (the process died at once, status -15, leaving
     a write's temporary directory next to OUTPUT when it came during the write)."""
-    import os
     import signal
-    import subprocess
-    import sys
-    import time
 
-    pts, tri = grid_tri(120, 0.15, seed=9)
-    src = write_mesh_file(tmp_path / "big.vtu", pts, [("triangle", tri)])
-    out = tmp_path / "out.vtu"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(out), "-m", "laplace",
-         "-s", "1000000", "--tol", "0", "-q"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=dict(os.environ), text=True,
-    )
-    try:
-        time.sleep(4.0)
-        assert proc.poll() is None, proc.communicate()
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 143, err
+    rc, err = _signal_a_real_run(tmp_path, signal.SIGTERM)
+    assert rc == 143, err
     assert "Traceback" not in err and "terminated" in err and len(err.strip().splitlines()) == 1, err
     assert _files(tmp_path) == ["big.vtu"]
 
