@@ -6,7 +6,7 @@
 //! the star stays valid and the star's worst badness, by the mesh-level function
 //! ([`super::simplex_badness`]), does not rise.
 
-use super::program::{simplex_star_program_into, simplex_star_program_terms_into, SimplexProgram};
+use super::program::{simplex_star_program_into, simplex_star_programs_into, SimplexProgram};
 use super::{simplex_cell_badness, SpatialRole};
 use crate::criteria::placement::{PlaceOptions, PlacementStatus, Solver, MARGIN_ACTIVE_TOL, STAY_TOL};
 use crate::criteria::{Criterion, Spec};
@@ -212,7 +212,21 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
     if mesh.is_fixed(v) || mesh.cells_of(v).is_empty() {
         return Ok(out);
     }
-    simplex_star_program_into(mesh, v, spec, &mut ws.prog);
+    if out.local {
+        // The local criterion's program and its quasi-convex surrogate's, built in one pass
+        // (the same frame, cells and kernel).
+        super::local::surrogate_terms(spec.terms(), D, &mut ws.surrogate_terms);
+        simplex_star_programs_into(
+            mesh,
+            v,
+            spec,
+            spec.terms(),
+            &mut ws.prog,
+            Some((&ws.surrogate_terms, &mut ws.surrogate)),
+        );
+    } else {
+        simplex_star_program_into(mesh, v, spec, &mut ws.prog);
+    }
     if ws.prog.pieces.is_empty() {
         // Only x-independent pieces: nothing to optimise.
         out.status = PlacementStatus::Optimal;
@@ -227,8 +241,6 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
         // Not LP-type: the multi-start local method, one start the optimum of the
         // quasi-convex surrogate program (solved by the same local method, which reaches the
         // global optimum of a quasi-convex program; not certified: it is only a start).
-        super::local::surrogate_terms(spec.terms(), D, &mut ws.surrogate_terms);
-        simplex_star_program_terms_into(mesh, v, spec, &ws.surrogate_terms, &mut ws.surrogate);
         let ys = if ws.surrogate.pieces.is_empty() {
             None
         } else if super::pieces::as_powquad_into(&ws.surrogate.pieces, &mut ws.powquad)

@@ -106,6 +106,22 @@ pub fn simplex_star_program_terms_into<const D: usize>(
     terms: &[(Criterion, f64)],
     prog: &mut SimplexProgram<D>,
 ) {
+    simplex_star_programs_into(mesh, v, spec, terms, prog, None)
+}
+
+/// [`simplex_star_program_terms_into`] of `terms` into `prog` and, when `second` is given, of
+/// its terms into its program, in one pass over the star: the frame, the cells' fixed nodes,
+/// the kernel and the centre are computed once and shared (the local criteria build their
+/// program and their surrogate's together). Each program is the same, bit for bit, as when
+/// built alone.
+pub fn simplex_star_programs_into<const D: usize>(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    terms: &[(Criterion, f64)],
+    prog: &mut SimplexProgram<D>,
+    mut second: Option<(&[(Criterion, f64)], &mut SimplexProgram<D>)>,
+) {
     let origin: [f64; D] = mesh.point(v);
     let h = {
         let s = spec.vertex_scale(v);
@@ -115,14 +131,17 @@ pub fn simplex_star_program_terms_into<const D: usize>(
             1.0
         }
     };
-    prog.vertex = v;
-    prog.origin = origin;
-    prog.h = h;
-    prog.pieces.clear();
-    prog.kernel.clear();
-    prog.cells.clear();
-    prog.floor = f64::NEG_INFINITY;
-    prog.exponent = 1.0;
+    for p in std::iter::once(&mut *prog).chain(second.as_mut().map(|(_, p)| &mut **p)) {
+        p.vertex = v;
+        p.origin = origin;
+        p.h = h;
+        p.pieces.clear();
+        p.kernel.clear();
+        p.cells.clear();
+        p.floor = f64::NEG_INFINITY;
+        p.exponent = 1.0;
+        p.centre = [0.0; D];
+    }
     let margin = KERNEL_MARGIN * spec.vertex_scale(v) / h;
     let mut centre = [0.0; D];
     let mut n_link = 0usize;
@@ -155,26 +174,9 @@ pub fn simplex_star_program_terms_into<const D: usize>(
         }
         let fixed = &f[..D];
         let hc = spec.cell_scale(c) / h;
-        match terms {
-            [(Criterion::MinMeanRatio, w)] => {
-                let e = D as f64 / 2.0;
-                prog.exponent = e;
-                push_pieces(
-                    Criterion::MinVolumeLength,
-                    w.powf(e),
-                    fixed,
-                    hc,
-                    c as u32,
-                    &mut prog.pieces,
-                    &mut prog.floor,
-                );
-            }
-            terms => {
-                prog.exponent = 1.0;
-                for &(crit, w) in terms {
-                    push_pieces(crit, w, fixed, hc, c as u32, &mut prog.pieces, &mut prog.floor);
-                }
-            }
+        push_terms(terms, fixed, hc, c as u32, prog);
+        if let Some((t2, p2)) = second.as_mut() {
+            push_terms(t2, fixed, hc, c as u32, p2);
         }
         // Kernel: F(x) = N·(f_1 − x) > 0, shrunk to a distance of min(margin, clearance).
         let mut dirs = [[0.0; D]; 8];
@@ -187,8 +189,13 @@ pub fn simplex_star_program_terms_into<const D: usize>(
         let clearance = if len > 0.0 { f0 / len } else { 0.0 };
         let delta = margin.min(clearance).max(0.0);
         // −N·x ≤ −(δ |N| − N·f_1)  ⇔  N·x ≤ N·f_1 − δ |N|.
-        prog.kernel.push(Halfspace { a: nrm, b: f0 - delta * len });
+        let hs = Halfspace { a: nrm, b: f0 - delta * len };
+        prog.kernel.push(hs);
         prog.cells.push(c as u32);
+        if let Some((_, p2)) = second.as_mut() {
+            p2.kernel.push(hs);
+            p2.cells.push(c as u32);
+        }
     }
     if n_link > 0 {
         for c in centre.iter_mut() {
@@ -196,6 +203,41 @@ pub fn simplex_star_program_terms_into<const D: usize>(
         }
     }
     prog.centre = centre;
+    if let Some((_, p2)) = second {
+        p2.centre = centre;
+    }
+}
+
+/// Pushes the pieces of the weighted criteria `terms` on one cell (fixed nodes `fixed` in the
+/// local frame, scale `hc`) into `prog` and sets its exponent.
+fn push_terms<const D: usize>(
+    terms: &[(Criterion, f64)],
+    fixed: &[[f64; D]],
+    hc: f64,
+    cell: u32,
+    prog: &mut SimplexProgram<D>,
+) {
+    match terms {
+        [(Criterion::MinMeanRatio, w)] => {
+            let e = D as f64 / 2.0;
+            prog.exponent = e;
+            push_pieces(
+                Criterion::MinVolumeLength,
+                w.powf(e),
+                fixed,
+                hc,
+                cell,
+                &mut prog.pieces,
+                &mut prog.floor,
+            );
+        }
+        terms => {
+            prog.exponent = 1.0;
+            for &(crit, w) in terms {
+                push_pieces(crit, w, fixed, hc, cell, &mut prog.pieces, &mut prog.floor);
+            }
+        }
+    }
 }
 
 /// The program of vertex `v` (see [`simplex_star_program_into`]).
