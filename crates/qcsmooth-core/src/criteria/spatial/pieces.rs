@@ -885,18 +885,39 @@ pub fn push_pieces<const D: usize>(
             // The ridge of the fixed facet missing f_j; u = the component of f_j − a0
             // orthogonal to the ridge: cot θ = u·(x − a0) (d−2)! |ridge| / F(x).
             for j in 0..D {
-                let (pts, m, pr) = all_but(f, j);
-                let u = apply(&pr, sub(f[j], pts[0]));
-                let kk = sx::factorial(D - 2) * sx::measure_of(&pts[..m]) / r::cot_dihedral(D);
+                // a0, u and the ridge's measure.
+                let (a0, u, ridge) = if D == 3 {
+                    // Closed form: the ridge is the edge a0 b, u = d − (d·e / e·e) e with
+                    // e = b − a0, d = f_j − a0 (as the projector's, to rounding).
+                    let (a, b) = match j {
+                        0 => (f[1], f[2]),
+                        1 => (f[0], f[2]),
+                        _ => (f[0], f[1]),
+                    };
+                    let e = sub(b, a);
+                    let mut u = sub(f[j], a);
+                    let ee = dot(e, e);
+                    if ee > 0.0 {
+                        let c = dot(u, e) / ee;
+                        for i in 0..D {
+                            u[i] -= c * e[i];
+                        }
+                    }
+                    (a, u, ee.sqrt())
+                } else {
+                    let (pts, m, pr) = all_but(f, j);
+                    (pts[0], apply(&pr, sub(f[j], pts[0])), sx::measure_of(&pts[..m]))
+                };
+                let kk = sx::factorial(D - 2) * ridge / r::cot_dihedral(D);
                 let fp = if crit == C::MinExternalDihedral {
-                    frac(-w * kk * dot(u, pts[0]), u.map(|c| w * kk * c), vol_den)
+                    frac(-w * kk * dot(u, a0), u.map(|c| w * kk * c), vol_den)
                 } else {
                     // 2 − cot/cot_reg = (2 F(x) − kk u·(x − a0)) / F(x).
                     let mut g = [0.0; D];
                     for i in 0..D {
                         g[i] = w * (2.0 * k_lin[i] - kk * u[i]);
                     }
-                    frac(w * (2.0 * k0 + kk * dot(u, pts[0])), g, vol_den)
+                    frac(w * (2.0 * k0 + kk * dot(u, a0)), g, vol_den)
                 };
                 out.push(piece(SpatialRole::Ridge(j as u8), fp));
             }
