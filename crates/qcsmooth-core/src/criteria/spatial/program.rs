@@ -221,15 +221,9 @@ fn push_terms<const D: usize>(
         [(Criterion::MinMeanRatio, w)] => {
             let e = D as f64 / 2.0;
             prog.exponent = e;
-            push_pieces(
-                Criterion::MinVolumeLength,
-                w.powf(e),
-                fixed,
-                hc,
-                cell,
-                &mut prog.pieces,
-                &mut prog.floor,
-            );
+            // (1^e = 1 exactly: the usual weight skips the power, once per cell.)
+            let we = if *w == 1.0 { 1.0 } else { w.powf(e) };
+            push_pieces(Criterion::MinVolumeLength, we, fixed, hc, cell, &mut prog.pieces, &mut prog.floor);
         }
         terms => {
             prog.exponent = 1.0;
