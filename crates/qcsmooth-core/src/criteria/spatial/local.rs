@@ -988,20 +988,25 @@ impl<const D: usize> TetRun<'_, D> {
                 }
                 continue;
             }
+            // ∇(σ F r): σ r k, plus σ F w z / |z| for a ridge through the moving vertex.
+            let grad_gg = || {
+                let srr = sigma * rr;
+                let mut dg = [srr * k[0], srr * k[1], srr * k[2]];
+                if p.ridge.is_some() && zn > 0.0 {
+                    let cz = sf * tw / zn;
+                    for i in 0..3 {
+                        dg[i] += cz * z[i];
+                    }
+                }
+                dg
+            };
             let q;
             if !sine {
                 let c = ((0.0 + a[0] * b[0]) + a[1] * b[1]) + a[2] * b[2];
                 let cot = -c / gg;
                 q = w * if form == DihedralForm::Cot { cot / cref } else { 2.0 - cot / cref };
                 if GRAD {
-                    let srr = sigma * rr;
-                    let mut dg = [srr * k[0], srr * k[1], srr * k[2]];
-                    if p.ridge.is_some() && zn > 0.0 {
-                        let cz = sf * tw / zn;
-                        for i in 0..3 {
-                            dg[i] += cz * z[i];
-                        }
-                    }
+                    let dg = grad_gg();
                     let (ga, gb) = (cross3(b, &ee[ri]), cross3(a, &ee[si]));
                     let sgn = if form == DihedralForm::Cot { 1.0 } else { -1.0 };
                     let c = sgn * w / (gg * cref);
@@ -1014,14 +1019,7 @@ impl<const D: usize> TetRun<'_, D> {
                 let s = (aa * bb).sqrt();
                 q = w * r::sin_dihedral(3) * s / gg;
                 if GRAD {
-                    let srr = sigma * rr;
-                    let mut dg = [srr * k[0], srr * k[1], srr * k[2]];
-                    if p.ridge.is_some() && zn > 0.0 {
-                        let cz = sf * tw / zn;
-                        for i in 0..3 {
-                            dg[i] += cz * z[i];
-                        }
-                    }
+                    let dg = grad_gg();
                     let (gaa, gbb) = (&mtn[ri], &mtn[si]);
                     let kk = w * r::sin_dihedral(3) / gg;
                     let (inv_s, s_g) = (1.0 / s, s / gg);
