@@ -372,8 +372,10 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
 
 
 def output_mesh(mesh: Any, new: np.ndarray) -> Any:
-    """The input mesh with new points, data and cells unchanged (as :func:`qcsmooth.smooth_mesh`)."""
-    return _api.with_points(mesh, new)
+    """The input mesh with new points, data and cells unchanged (as :func:`qcsmooth.smooth_mesh`),
+    sharing the input's arrays: the input was read from a file here, not given by a caller, and
+    rank 0 holds the whole mesh, whose cells are not copied."""
+    return _api.with_points(mesh, new, copy_data=False)
 
 
 def make_report(setup: Setup, raw: Dict[str, Any], new: np.ndarray, on_margin: List[int],
