@@ -21,12 +21,11 @@ use qcsmooth_core::criteria::quad::place::place_quad_vertex;
 use qcsmooth_core::criteria::quad::program::star_badness as quad_star_badness;
 use qcsmooth_core::criteria::spatial::place::{place_simplex_vertex, simplex_star_badness};
 use qcsmooth_core::criteria::{cell_badness, place_vertex, star_badness, Spec};
-use qcsmooth_core::mesh::generate::{perturb, perturbed_cube, perturbed_square, square_quads};
-use qcsmooth_core::mesh::BuildOptions;
+use qcsmooth_core::mesh::generate::{perturbed_cube, perturbed_quad_square, perturbed_square};
 use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
 use qcsmooth_core::smooth::schedule::sweep_order_of;
 use qcsmooth_core::smooth::{smooth, SweepStats};
-use qcsmooth_core::{CellKind, Mesh};
+use qcsmooth_core::Mesh;
 
 /// The mesh's worst value in the criterion's unit.
 fn worst(m: &Mesh, s: &Spec) -> f64 {
@@ -108,14 +107,7 @@ fn main() {
         for seed in 1..=seeds {
             let m = match kind {
                 "tri" => perturbed_square(n, 0.35, seed),
-                "quad" => {
-                    let side = (n as f64).sqrt() as usize - 1;
-                    let (c, q) = square_quads(side, side);
-                    let mut m =
-                        Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default()).unwrap().0;
-                    perturb(&mut m, 0.3, seed);
-                    m
-                }
+                "quad" => perturbed_quad_square((n as f64).sqrt() as usize - 1, false, 0.3, seed),
                 _ => perturbed_cube(n, 0.25, seed),
             };
             let s = Spec::parse(&[(criterion.to_string(), 1.0)], &m).unwrap();

@@ -12,25 +12,16 @@ use qcsmooth_core::criteria::quad::slide::{
     quad_boundary_neighbours, slide_quad_vertex_in, QuadSlideWorkspace,
 };
 use qcsmooth_core::criteria::{Criterion, PlaceOptions, PlacementStatus, Spec};
-use qcsmooth_core::mesh::generate::{perturb, square_mixed, square_quads};
+use qcsmooth_core::mesh::generate::perturbed_quad_square;
 use qcsmooth_core::mesh::validity::{cell_validity, Validity};
-use qcsmooth_core::mesh::{BuildOptions, VertexKind};
+use qcsmooth_core::mesh::VertexKind;
 use qcsmooth_core::quality::quad::signed_area;
-use qcsmooth_core::{CellKind, Mesh};
+use qcsmooth_core::Mesh;
 
 /// A perturbed n × n grid of the unit square (quads, or every third cell cut in two), its
 /// side vertices moved along their sides by up to `amount` of the spacing.
 fn grid(n: usize, mixed: bool, amount: f64, seed: u64) -> Mesh {
-    let mut m = if mixed {
-        let (c, t, q) = square_mixed(n, n);
-        Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default())
-            .unwrap()
-            .0
-    } else {
-        let (c, q) = square_quads(n, n);
-        Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default()).unwrap().0
-    };
-    perturb(&mut m, amount, seed);
+    let mut m = perturbed_quad_square(n, mixed, amount, seed);
     let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
     let mut unif = move || {
         s ^= s << 13;

@@ -12,11 +12,10 @@ use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 use std::alloc::System;
 use std::sync::Mutex;
 
-use qcsmooth_core::mesh::generate::{perturb, perturbed_cube, perturbed_square, square_mixed, square_quads};
-use qcsmooth_core::mesh::BuildOptions;
+use qcsmooth_core::mesh::generate::{perturbed_cube, perturbed_quad_square, perturbed_square};
 use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
 use qcsmooth_core::smooth::{smooth, SweepStats};
-use qcsmooth_core::{CellKind, Mesh};
+use qcsmooth_core::Mesh;
 
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
@@ -40,17 +39,7 @@ fn mesh_of(kind: Kind, scale: usize) -> Mesh {
         Kind::Tetrahedra => perturbed_cube(200 * scale, 0.25, 3),
         Kind::Quads | Kind::Mixed => {
             let n = (20.0 * (scale as f64).sqrt()) as usize;
-            let mut m = if matches!(kind, Kind::Mixed) {
-                let (c, t, q) = square_mixed(n, n);
-                Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default())
-                    .unwrap()
-                    .0
-            } else {
-                let (c, q) = square_quads(n, n);
-                Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default()).unwrap().0
-            };
-            perturb(&mut m, 0.3, 5);
-            m
+            perturbed_quad_square(n, matches!(kind, Kind::Mixed), 0.3, 5)
         }
     }
 }

@@ -6,8 +6,7 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use qcsmooth_core::criteria::Spec;
 use qcsmooth_core::mesh::generate::{
-    grid_boundary, kuhn_grid, perturb, perturb_points, perturbed_cube, perturbed_square, square_mixed,
-    square_quads,
+    grid_boundary, kuhn_grid, perturb_points, perturbed_cube, perturbed_quad_square, perturbed_square,
 };
 use qcsmooth_core::mesh::validity::{cell_validity, Validity};
 use qcsmooth_core::mesh::BuildOptions;
@@ -34,20 +33,7 @@ enum Kind {
 fn mesh_of(kind: Kind, seed: u64, amount: f64) -> Mesh {
     match kind {
         Kind::Triangles => perturbed_square(150, amount, seed),
-        Kind::Quads | Kind::Mixed => {
-            let n = 9;
-            let mut m = if matches!(kind, Kind::Mixed) {
-                let (c, t, q) = square_mixed(n, n);
-                Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default())
-                    .unwrap()
-                    .0
-            } else {
-                let (c, q) = square_quads(n, n);
-                Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default()).unwrap().0
-            };
-            perturb(&mut m, amount, seed);
-            m
-        }
+        Kind::Quads | Kind::Mixed => perturbed_quad_square(9, matches!(kind, Kind::Mixed), amount, seed),
         Kind::Tetrahedra => perturbed_cube(180, amount, seed),
         Kind::Simplex4 => {
             let (mut c, t) = kuhn_grid(4, 3);

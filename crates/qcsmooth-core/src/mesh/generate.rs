@@ -154,6 +154,22 @@ pub fn perturbed_square(n_vertices: usize, amount: f64, seed: u64) -> Mesh {
     m
 }
 
+/// A perturbed n × n grid of quads of the unit square ([`square_quads`]; with `mixed`, of
+/// quads and triangles, [`square_mixed`]), interior vertices moved by up to `amount` of the
+/// spacing as [`perturb`] does.
+pub fn perturbed_quad_square(n: usize, mixed: bool, amount: f64, seed: u64) -> Mesh {
+    let (mut m, _) = if mixed {
+        let (c, t, q) = square_mixed(n, n);
+        Mesh::build(2, c, &[(CellKind::Triangle, &t), (CellKind::Quad, &q)], &BuildOptions::default())
+    } else {
+        let (c, q) = square_quads(n, n);
+        Mesh::build(2, c, &[(CellKind::Quad, &q)], &BuildOptions::default())
+    }
+    .expect("generated square mesh is valid");
+    perturb(&mut m, amount, seed);
+    m
+}
+
 /// A perturbed tetrahedral mesh of the unit cube with about `n_vertices` vertices.
 pub fn perturbed_cube(n_vertices: usize, amount: f64, seed: u64) -> Mesh {
     let n = ((n_vertices as f64).cbrt().round() as usize).max(2) - 1;
