@@ -3,8 +3,8 @@
 //! few vectors, but nothing per placement), for every method on triangles and tetrahedra, the
 //! optimal and combined methods on quad and mixed meshes, fixed and sliding boundaries, and
 //! the circle, lifted (`max-angle`), dedicated volume-length, general and local criteria, and
-//! the Weber placements of `min-total-edge-length`. (Not yet covered: curved boundary
-//! vertices, which still allocate a few times per placement.)
+//! the Weber placements of `min-total-edge-length`, and the curved boundary vertices under a
+//! surface tolerance.
 //! Counted by `stats_alloc`'s instrumented system allocator (this test binary only; every
 //! thread's allocations count).
 
@@ -12,7 +12,9 @@ use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 use std::alloc::System;
 use std::sync::Mutex;
 
-use qcsmooth_core::mesh::generate::{perturbed_cube, perturbed_quad_square, perturbed_square};
+use qcsmooth_core::mesh::generate::{
+    bulged_cube, bulged_square, perturbed_cube, perturbed_quad_square, perturbed_square,
+};
 use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
 use qcsmooth_core::smooth::{smooth, SweepStats};
 use qcsmooth_core::Mesh;
@@ -30,6 +32,10 @@ enum Kind {
     Quads,
     Mixed,
     Tetrahedra,
+    /// Triangles and tetrahedra with a curved (bulged) top side, smoothed under a surface
+    /// tolerance.
+    BulgedTriangles,
+    BulgedTetrahedra,
 }
 
 /// A mesh of `kind` with about `n` vertices per unit of `scale` (the side grows with it).
@@ -37,6 +43,9 @@ fn mesh_of(kind: Kind, scale: usize) -> Mesh {
     match kind {
         Kind::Triangles => perturbed_square(400 * scale, 0.3, 3),
         Kind::Tetrahedra => perturbed_cube(200 * scale, 0.25, 3),
+        // (Thin enough that the curved side's vertices are a good share of the visits.)
+        Kind::BulgedTriangles => bulged_square((20.0 * (scale as f64).sqrt()) as usize, 0.1, 3),
+        Kind::BulgedTetrahedra => bulged_cube((6.0 * (scale as f64).cbrt()) as usize, 0.1, 3),
         Kind::Quads | Kind::Mixed => {
             let n = (20.0 * (scale as f64).sqrt()) as usize;
             perturbed_quad_square(n, matches!(kind, Kind::Mixed), 0.3, 5)
@@ -60,23 +69,51 @@ fn count(mesh: &Mesh, opts: &SmoothOptions) -> (usize, usize) {
 /// per-sweep buffers, the growth of a few vectors and the per-wave bookkeeping of the coloured
 /// sweeps (whose waves grow with the mesh's side) stay below a tenth.
 fn check(kind: Kind, method: Method, criterion: &str, boundary: Boundary) {
+    check_on(kind, method, criterion, boundary, false)
+}
+
+/// [`check`] with every interior vertex held: only boundary vertices move (they slide, or
+/// leave a curved side under the surface tolerance), so each of their placements counts in
+/// full rather than diluted among the interior ones.
+fn check_boundary(kind: Kind, method: Method, criterion: &str) {
+    check_on(kind, method, criterion, Boundary::Slide, true)
+}
+
+fn check_on(kind: Kind, method: Method, criterion: &str, boundary: Boundary, hold_interior: bool) {
     let opts = SmoothOptions {
         method,
         sweeps: 3,
         tol: 0.0,
         criterion: vec![(criterion.to_string(), 1.0)],
         boundary,
+        surface_tolerance: matches!(kind, Kind::BulgedTriangles | Kind::BulgedTetrahedra).then_some(0.1),
         threads: 1,
         ..Default::default()
     };
-    let (a1, v1) = count(&mesh_of(kind, 1), &opts);
-    let (a8, v8) = count(&mesh_of(kind, 8), &opts);
-    assert!(v8 > 4 * v1, "{kind:?}: the large run visits {v8} vertices, the small one {v1}");
+    let mesh = |scale| {
+        let mut m = mesh_of(kind, scale);
+        if hold_interior {
+            for v in 0..m.n_vertices() {
+                if !m.is_boundary(v) {
+                    m.fix_vertex(v);
+                }
+            }
+        }
+        m
+    };
+    // (The boundary grows more slowly than the mesh: a larger one for as many more visits.)
+    let (a1, v1) = count(&mesh(1), &opts);
+    let (a8, v8) = count(&mesh(if hold_interior { 27 } else { 8 }), &opts);
+    let grows = 4;
+    assert!(v8 > grows * v1, "{kind:?}: the large run visits {v8} vertices, the small one {v1}");
     let per_visit = a8.saturating_sub(a1) as f64 / (v8 - v1) as f64;
+    // (With the interior held the runs visit few vertices, and the growth of the per-run
+    // buffers comes to about a tenth of a visit: 0.04 to 0.11 measured.)
+    let bound = if hold_interior { 0.25 } else { 0.1 };
     assert!(
-        per_visit < 0.1,
-        "{kind:?} {method:?} {criterion} {boundary:?}: {a1} allocations for {v1} \
-         visits, {a8} for {v8}: {per_visit:.3} per extra visit"
+        per_visit < bound,
+        "{kind:?} {method:?} {criterion} {boundary:?} (interior held: {hold_interior}): {a1} \
+         allocations for {v1} visits, {a8} for {v8}: {per_visit:.3} per extra visit"
     );
 }
 
@@ -118,5 +155,39 @@ fn total_edge_length_sweeps_do_not_allocate_per_vertex() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     for kind in [Kind::Triangles, Kind::Tetrahedra] {
         check(kind, Method::Optimal, "min-total-edge-length", Boundary::Fixed);
+    }
+}
+
+/// Sliding boundary vertices, every solver: the circle solver and the general driver on
+/// triangles (`min-area`), the lifted one (`max-angle`), the dedicated volume-length solver on
+/// tetrahedra, the general driver (`max-edge`, `min-solid-angle`), the local descent
+/// (`min-dihedral`); on quads and mixed meshes the general driver and the lifted solver.
+#[test]
+fn boundary_slides_do_not_allocate_per_vertex() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    for crit in ["min-angle", "min-area", "max-angle"] {
+        check_boundary(Kind::Triangles, Method::Optimal, crit);
+    }
+    for kind in [Kind::Quads, Kind::Mixed] {
+        for crit in ["min-angle", "min-area", "max-edge"] {
+            check_boundary(kind, Method::Optimal, crit);
+        }
+    }
+    for crit in ["min-mean-ratio", "max-edge", "min-solid-angle", "min-dihedral"] {
+        check_boundary(Kind::Tetrahedra, Method::Optimal, crit);
+    }
+}
+
+/// Curved boundary vertices under a surface tolerance (and the flat sides' slides): the
+/// circle solver, the general driver and the lifted solver on triangles, the dedicated
+/// volume-length solver and the general driver on tetrahedra.
+#[test]
+fn curved_boundary_sweeps_do_not_allocate_per_vertex() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    for crit in ["min-angle", "min-area", "max-angle"] {
+        check_boundary(Kind::BulgedTriangles, Method::Optimal, crit);
+    }
+    for crit in ["min-mean-ratio", "max-edge", "min-solid-angle"] {
+        check_boundary(Kind::BulgedTetrahedra, Method::Optimal, crit);
     }
 }

@@ -5,14 +5,15 @@
 //! is curved; and the ellipsoid-constrained program of one star against dense sampling.
 
 use qcsmooth_core::criteria::curved::{
-    planar_solver, solve_in_ellipsoid, solve_in_ellipsoid_by, SimplexSolver, SHELL, WARM_CUT,
+    planar_solver, solve_in_ellipsoid, solve_in_ellipsoid_by, EllipsoidBuffers, SimplexSolver,
+    SimplexSolverState, SHELL, WARM_CUT,
 };
 use qcsmooth_core::criteria::placement::solve_with_fallbacks_walls;
 use qcsmooth_core::criteria::planar::program::star_program;
 use qcsmooth_core::criteria::spatial::program::simplex_star_program;
 use qcsmooth_core::criteria::{PlaceOptions, Spec};
 use qcsmooth_core::geom::SplitMix64;
-use qcsmooth_core::mesh::generate::{cube_tets, perturb, square_triangles};
+use qcsmooth_core::mesh::generate::{bulged_cube, bulged_square, cube_tets, perturb, square_triangles};
 use qcsmooth_core::mesh::surface::{InputSurface, Quadric};
 use qcsmooth_core::mesh::validity::{cell_validity, Validity};
 use qcsmooth_core::mesh::BuildOptions;
@@ -21,46 +22,6 @@ use qcsmooth_core::qcp::{verify, Family, Halfspace, Solution, CERTIFICATE_TOL};
 use qcsmooth_core::smooth::optimal::{mesh_worst, optimal};
 use qcsmooth_core::smooth::{SmoothReport, SweepStats};
 use qcsmooth_core::{CellKind, Mesh};
-
-/// The unit square with its top side bulged to the parabola y = 1 + 4β x(1 − x); the top
-/// side's vertices are moved along it at random and the interior perturbed.
-fn bulged_square(n: usize, beta: f64, seed: u64) -> Mesh {
-    let (mut c, t) = square_triangles(n, n);
-    let mut rng = SplitMix64(seed);
-    let h = 1.0 / n as f64;
-    for i in 0..c.len() / 2 {
-        let (mut x, y) = (c[2 * i], c[2 * i + 1]);
-        if y == 1.0 && x > 0.0 && x < 1.0 {
-            x += rng.uniform(-0.4, 0.4) * h;
-        }
-        c[2 * i] = x;
-        c[2 * i + 1] = y + 4.0 * beta * x * (1.0 - x) * y;
-    }
-    let (mut m, _) = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap();
-    perturb(&mut m, 0.3, seed + 1);
-    m
-}
-
-/// The unit cube with its top face bulged to z = 1 + 16β x(1 − x) y(1 − y), its vertices
-/// moved along it at random, the interior perturbed.
-fn bulged_cube(n: usize, beta: f64, seed: u64) -> Mesh {
-    let (mut c, t) = cube_tets(n);
-    let mut rng = SplitMix64(seed);
-    let h = 1.0 / n as f64;
-    for i in 0..c.len() / 3 {
-        let (mut x, mut y, z) = (c[3 * i], c[3 * i + 1], c[3 * i + 2]);
-        if z == 1.0 && x > 0.0 && x < 1.0 && y > 0.0 && y < 1.0 {
-            x += rng.uniform(-0.3, 0.3) * h;
-            y += rng.uniform(-0.3, 0.3) * h;
-        }
-        c[3 * i] = x;
-        c[3 * i + 1] = y;
-        c[3 * i + 2] = z + 16.0 * beta * x * (1.0 - x) * y * (1.0 - y) * z;
-    }
-    let (mut m, _) = Mesh::build(3, c, &[(CellKind::Tetra, &t)], &BuildOptions::default()).unwrap();
-    perturb(&mut m, 0.25, seed + 1);
-    m
-}
 
 fn opts(eps: Option<f64>, boundary: Boundary, _dim: usize) -> SmoothOptions {
     SmoothOptions {
@@ -359,7 +320,7 @@ fn moved(m: &Mesh, v: usize, size: f64, rng: &mut SplitMix64) -> Option<Mesh> {
 }
 
 /// A solver of the polytope programs of [`solve_in_ellipsoid_by`].
-type PolytopeSolver<'a, const D: usize> = &'a mut dyn FnMut(&[Halfspace<D>]) -> Solution<D>;
+type PolytopeSolver<'a, const D: usize> = &'a mut dyn FnMut(&[Halfspace<D>], &mut Solution<D>);
 
 /// One star of a curved boundary vertex against dense sampling (`n` samples per axis over
 /// [−span, span]^D): the solve is certified, its point feasible for the full bound and in the
@@ -379,13 +340,14 @@ fn check_star<const D: usize, F: Family<D>>(
     what: &str,
 ) -> f64 {
     let po = PlaceOptions::default();
+    let mut buf = EllipsoidBuffers::default();
     let sol = match solve {
-        Some(s) => solve_in_ellipsoid_by(pieces, kernel, q, centre, r2, lead, s),
-        None => solve_in_ellipsoid(pieces, kernel, q, centre, r2, lead, &po),
+        Some(s) => solve_in_ellipsoid_by(pieces, kernel, q, centre, r2, lead, &mut buf, s),
+        None => solve_in_ellipsoid(pieces, kernel, q, centre, r2, lead, &po, &mut buf),
     }
     .unwrap();
     assert!(sol.optimal, "{what}: not certified ({} cuts)", sol.cuts);
-    assert!(verify(pieces, &sol.halfspaces, &sol.solution, CERTIFICATE_TOL).is_ok(), "{what}: certificate");
+    assert!(verify(pieces, &buf.halfspaces, &buf.solution, CERTIFICATE_TOL).is_ok(), "{what}: certificate");
     assert!(q.value(&sol.x) <= r2 * (1.0 + 1e-12), "{what}: outside the bound");
     assert!(kernel.iter().all(|k| k.violation(&sol.x) <= 1e-12), "{what}: outside the kernel");
     let obj = |y: &[f64; D]| pieces.iter().map(|p| p.value(y)).fold(f64::NEG_INFINITY, f64::max);
@@ -449,7 +411,8 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 // [`planar_solver`]; the first cut towards the link's centroid): the same
                 // optimum up to the shell between E' and E (each is optimal over E' and
                 // feasible in E: both lie between the two optima).
-                let mut solve = planar_solver(&prog, &spec, &po);
+                let mut qws = Default::default();
+                let mut solve = planar_solver(&prog, &spec, &po, &mut qws);
                 let lead = Some(prog.centre);
                 let what = format!("{what} (circles first)");
                 let t_sweep = check_star(
@@ -502,8 +465,9 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 // And solved as the sweeps solve it: the dedicated volume-length solver,
                 // warm-started after each cut ([`SimplexSolver`]).
                 let what = format!("{what} (dedicated solver)");
-                let mut solver = SimplexSolver::new(&prog, &po, true);
-                let mut solve = |hs: &[Halfspace<3>]| solver.solve(hs);
+                let mut st = SimplexSolverState::default();
+                let mut solver = SimplexSolver::new(&prog, &po, true, &mut st);
+                let mut solve = |hs: &[Halfspace<3>], out: &mut Solution<3>| solver.solve_into(hs, out);
                 let t_pq = check_star(
                     &prog.pieces,
                     &prog.kernel,
@@ -549,14 +513,17 @@ fn warm_started_resolves_after_cuts_match_cold_general_solves() {
                 let centre = local(&surf.input_point::<3>(v), &prog.origin, prog.h);
                 let c = q.value(&[0.0; 3]);
                 let r2 = if c == 0.0 { 0.05f64.powi(2) } else { c / rng.uniform(0.6, 0.97).powi(2) };
-                let mut solver = SimplexSolver::new(&prog, &po, false);
+                let mut st = SimplexSolverState::default();
+                let mut solver = SimplexSolver::new(&prog, &po, false, &mut st);
+                let mut buf = EllipsoidBuffers::default();
                 let sol = {
-                    let mut solve = |hs: &[Halfspace<3>]| {
+                    let mut solve = |hs: &[Halfspace<3>], out: &mut Solution<3>| {
                         let before = solver.warm;
-                        let s = solver.solve(hs);
+                        solver.solve_into(hs, out);
+                        let s = &*out;
                         let cold = general_optimum(&prog.pieces, hs, prog.kernel.len());
                         assert!(
-                            verify(&prog.pieces, hs, &s, CERTIFICATE_TOL).is_ok(),
+                            verify(&prog.pieces, hs, s, CERTIFICATE_TOL).is_ok(),
                             "seed {seed} v {v}: certificate ({} halfspaces)",
                             hs.len()
                         );
@@ -567,7 +534,6 @@ fn warm_started_resolves_after_cuts_match_cold_general_solves() {
                             s.t
                         );
                         solves += 1;
-                        s
                     };
                     solve_in_ellipsoid_by(
                         &prog.pieces,
@@ -576,12 +542,13 @@ fn warm_started_resolves_after_cuts_match_cold_general_solves() {
                         &centre,
                         r2,
                         Some(prog.centre),
+                        &mut buf,
                         &mut solve,
                     )
                     .unwrap()
                 };
                 assert!(sol.optimal, "seed {seed} v {v}: not certified after {} cuts", sol.cuts);
-                assert!(verify(&prog.pieces, &sol.halfspaces, &sol.solution, CERTIFICATE_TOL).is_ok());
+                assert!(verify(&prog.pieces, &buf.halfspaces, &buf.solution, CERTIFICATE_TOL).is_ok());
                 assert!(q.value(&sol.x) <= r2 * (1.0 + 1e-12));
                 warm += solver.warm;
                 dedicated += solver.dedicated;

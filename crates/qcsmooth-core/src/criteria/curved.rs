@@ -64,7 +64,7 @@
 //! rules of every placement (exact validity, the star's worst not rising).
 
 use super::placement::{
-    solve_with_fallbacks_walls, PlaceOptions, PlacementStatus, SlidePlacement, Solver, MARGIN_ACTIVE_TOL,
+    solve_with_fallbacks_walls_in, PlaceOptions, PlacementStatus, SlidePlacement, Solver, MARGIN_ACTIVE_TOL,
     STAY_TOL,
 };
 use super::planar::place::solve_star_circles_over;
@@ -73,7 +73,7 @@ use super::spatial::pieces::as_powquad_into;
 use super::spatial::program::{simplex_star_program_into, SimplexProgram};
 use super::spatial::simplex_cell_badness;
 use super::Spec;
-use crate::mesh::surface::{distance_to_facets, Facet, InputSurface, Quadric};
+use crate::mesh::surface::{distance_to_facets, Facet, FacetScratch, InputSurface, Quadric};
 use crate::mesh::Mesh;
 use crate::qcp::{self, Family, Halfspace, Status};
 use crate::Result;
@@ -96,19 +96,32 @@ pub struct InEllipsoid<const D: usize> {
     /// The program's level there (max of the families).
     pub t: f64,
     /// Optimal for the program over kernel ∩ E' with a certificate (that of the last
-    /// polytope program).
+    /// polytope program, left in [`EllipsoidBuffers`]).
     pub optimal: bool,
-    /// The final polytope program's solution.
-    pub solution: qcp::Solution<D>,
-    /// Its halfspaces (kernel and cuts), for verification.
-    pub halfspaces: Vec<Halfspace<D>>,
-    /// How many of `halfspaces` come first from the kernel (the rest are cuts).
+    /// How many of the final halfspaces ([`EllipsoidBuffers::halfspaces`]) come first from the
+    /// kernel (the rest are cuts).
     pub kernel_len: usize,
     /// Number of cuts added (the first one before any solve when the vertex starts near the
     /// bound, see [`WARM_CUT`]).
     pub cuts: usize,
     /// Solves of the star's program.
     pub solves: usize,
+}
+
+/// What a cutting-plane solve ([`solve_in_ellipsoid_by`]) leaves behind, reused from one solve
+/// to the next (no allocation once grown): the final polytope program's halfspaces (the kernel,
+/// then the cuts) and its solution, whose certificate is for those halfspaces.
+pub struct EllipsoidBuffers<const D: usize> {
+    /// The final polytope program's halfspaces (kernel and cuts), for verification.
+    pub halfspaces: Vec<Halfspace<D>>,
+    /// The final polytope program's solution.
+    pub solution: qcp::Solution<D>,
+}
+
+impl<const D: usize> Default for EllipsoidBuffers<D> {
+    fn default() -> Self {
+        EllipsoidBuffers { halfspaces: Vec::new(), solution: qcp::Solution::empty([0.0; D]) }
+    }
 }
 
 /// A vertex whose quadric error is above this fraction of the cut ellipsoid's bound (it has
@@ -152,7 +165,9 @@ fn cut_at<const D: usize>(q: &Quadric<D>, y: &[f64; D]) -> Option<Halfspace<D>> 
 /// Minimises max_i q_i over `kernel` ∩ {Q ≤ r2} from the current position 0 (which must meet
 /// Q(0) < r2; `None` otherwise), by supporting cuts (see the module docs). `centre` is a point
 /// where Q is smallest (the input position: Q = 0 there); the cuts are taken where the
-/// segment from it to the candidate leaves the cut ellipsoid.
+/// segment from it to the candidate leaves the cut ellipsoid. The final polytope program's
+/// halfspaces and solution are left in `buf`.
+#[allow(clippy::too_many_arguments)]
 pub fn solve_in_ellipsoid<const D: usize, F: Family<D>>(
     fams: &[F],
     kernel: &[Halfspace<D>],
@@ -161,15 +176,20 @@ pub fn solve_in_ellipsoid<const D: usize, F: Family<D>>(
     r2: f64,
     lead: Option<[f64; D]>,
     opts: &PlaceOptions,
+    buf: &mut EllipsoidBuffers<D>,
 ) -> Option<InEllipsoid<D>> {
     let walls = kernel.len();
-    let solve = |hs: &[Halfspace<D>]| solve_with_fallbacks_walls(fams, hs, walls, [0.0; D], opts);
-    solve_in_ellipsoid_by(fams, kernel, q, centre, r2, lead, solve)
+    let mut qws = qcp::Workspace::new();
+    let solve = |hs: &[Halfspace<D>], out: &mut qcp::Solution<D>| {
+        solve_with_fallbacks_walls_in(&mut qws, fams, hs, walls, [0.0; D], opts, out)
+    };
+    solve_in_ellipsoid_by(fams, kernel, q, centre, r2, lead, buf, solve)
 }
 
-/// [`solve_in_ellipsoid`] with the solver of the polytope programs given: `solve(hs)` solves
-/// the star's program `fams` over the halfspaces `hs` (the kernel first, then the cuts) from
-/// x₀ = 0, with a certificate for `fams` and `hs` when optimal.
+/// [`solve_in_ellipsoid`] with the solver of the polytope programs given: `solve(hs, out)`
+/// solves the star's program `fams` over the halfspaces `hs` (the kernel first, then the cuts)
+/// from x₀ = 0 into `out`, with a certificate for `fams` and `hs` when optimal.
+#[allow(clippy::too_many_arguments)]
 pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
     fams: &[F],
     kernel: &[Halfspace<D>],
@@ -177,8 +197,10 @@ pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
     centre: &[f64; D],
     r2: f64,
     lead: Option<[f64; D]>,
-    mut solve: impl FnMut(&[Halfspace<D>]) -> qcp::Solution<D>,
+    buf: &mut EllipsoidBuffers<D>,
+    mut solve: impl FnMut(&[Halfspace<D>], &mut qcp::Solution<D>),
 ) -> Option<InEllipsoid<D>> {
+    let EllipsoidBuffers { halfspaces: hs, solution: sol } = buf;
     let inner = r2 * (1.0 - SHELL) * (1.0 - SHELL);
     let x0 = [0.0; D];
     let c = q.value(&x0);
@@ -200,7 +222,8 @@ pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
         Some(std::array::from_fn(|i| from[i] + l * d[i]))
     };
     let level = |x: &[f64; D]| fams.iter().map(|f| f.value(x)).fold(f64::NEG_INFINITY, f64::max);
-    let mut hs = kernel.to_vec();
+    hs.clear();
+    hs.extend_from_slice(kernel);
     let mut cuts = 0;
     if c > WARM_CUT * target && from != x0 {
         if let Some(h) = radial(&x0).and_then(|y| cut_at(q, &y)) {
@@ -216,7 +239,8 @@ pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
     }
     let mut best: Option<([f64; D], f64)> = None;
     for solves in 1..=MAX_CUTS + 1 {
-        let sol = solve(&hs);
+        sol.reset(x0);
+        solve(hs, sol);
         let xb = sol.x;
         if !xb.iter().all(|v| v.is_finite()) {
             return None;
@@ -228,17 +252,7 @@ pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
                 Some((y, ty)) if !optimal && ty < t => (y, ty, false),
                 _ => (xb, t, optimal),
             };
-            let kernel_len = kernel.len();
-            return Some(InEllipsoid {
-                x,
-                t,
-                optimal,
-                solution: sol,
-                halfspaces: hs,
-                kernel_len,
-                cuts,
-                solves,
-            });
+            return Some(InEllipsoid { x, t, optimal, kernel_len: kernel.len(), cuts, solves });
         }
         // The feasible point where the segment x₀ → xb leaves the cut ellipsoid (in the
         // kernel, which is convex and holds both ends): the answer if the cuts do not settle.
@@ -250,16 +264,7 @@ pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
         }
         if solves > MAX_CUTS {
             let (y, ty) = best?;
-            return Some(InEllipsoid {
-                x: y,
-                t: ty,
-                optimal: false,
-                solution: sol,
-                halfspaces: hs,
-                kernel_len: kernel.len(),
-                cuts,
-                solves,
-            });
+            return Some(InEllipsoid { x: y, t: ty, optimal: false, kernel_len: kernel.len(), cuts, solves });
         }
         let h = radial(&xb).and_then(|yc| cut_at(q, &yc)).or_else(|| cut_at(q, &y))?;
         // Cuts that do not hold the last optimum are dropped (each one contains E' on its
@@ -311,18 +316,19 @@ fn on_some_halfspace<const D: usize>(hs: &[Halfspace<D>], x: &[f64; D]) -> bool 
 /// solve's support with the new cut in place of the old ones (usually the new support, or
 /// one pivot from it), and resolves a tied segment of optima towards x₀, as the general
 /// driver does: towards the link's centroid the cuts would walk such a segment one cut at a
-/// time. Programs the circle solver declines take the general driver.
+/// time. Programs the circle solver declines take the general driver (with `qws`).
 pub fn planar_solver<'a>(
     prog: &'a StarProgram,
     spec: &Spec,
     opts: &'a PlaceOptions,
-) -> impl FnMut(&[Halfspace<2>]) -> qcp::Solution<2> + 'a {
+    qws: &'a mut qcp::Workspace<2>,
+) -> impl FnMut(&[Halfspace<2>], &mut qcp::Solution<2>) + 'a {
     let mut circles = spec.circle_solvable() && !spec.squared_circles();
     let (nf, nk) = (prog.pieces.len(), prog.kernel.len());
     // The last circle solve's support (families and kernel halfplanes), and whether one ran.
     let mut last: Option<([usize; 3], usize)> = None;
     let mut solves = 0;
-    move |hs: &[Halfspace<2>]| {
+    move |hs: &[Halfspace<2>], sol: &mut qcp::Solution<2>| {
         solves += 1;
         if circles && solves > CIRCLE_SOLVES {
             circles = false;
@@ -343,17 +349,17 @@ pub fn planar_solver<'a>(
                     n += 1;
                 }
             }
-            let mut sol = qcp::Solution::empty([0.0, 0.0]);
-            match solve_star_circles_over(prog, hs, &hint[..n], centred, &mut sol) {
+            sol.reset([0.0, 0.0]);
+            match solve_star_circles_over(prog, hs, &hint[..n], centred, sol) {
                 Some(h) => {
                     last = Some(h.ids());
-                    return sol;
+                    return;
                 }
                 // (Declined: the general driver from now on.)
                 None => circles = false,
             }
         }
-        solve_with_fallbacks_walls(&prog.pieces, hs, nk, [0.0; 2], opts)
+        solve_with_fallbacks_walls_in(qws, &prog.pieces, hs, nk, [0.0; 2], opts, sol)
     }
 }
 
@@ -362,6 +368,40 @@ pub fn planar_solver<'a>(
 /// nearest x₀ may lie outside E however much of the segment lies inside, and the cuts then
 /// walk the segment (the general driver's basis, which only leans towards x₀, stops inside).
 pub const CIRCLE_SOLVES: usize = 3;
+
+/// The reusable storage of a [`SimplexSolver`] (no allocation once grown).
+pub struct SimplexSolverState<const D: usize> {
+    /// The program as families of the dedicated solver (empty: not of its class, or given up).
+    fams: Vec<qcp::powquad::PowQuad<D>>,
+    ws: qcp::powquad::PowQuadWorkspace,
+    /// The general driver's workspace.
+    qws: qcp::Workspace<D>,
+    /// Whether a dedicated solve ran; then its support: its families, its active halfspaces
+    /// (by value) and its point.
+    has_last: bool,
+    last_basis: Vec<usize>,
+    last_walls: Vec<Halfspace<D>>,
+    last_x: [f64; D],
+    /// The next solve's hint, and the kept cuts of the last support (scratch).
+    hint: Vec<qcp::powquad::Member>,
+    cuts: Vec<usize>,
+}
+
+impl<const D: usize> Default for SimplexSolverState<D> {
+    fn default() -> Self {
+        SimplexSolverState {
+            fams: Vec::new(),
+            ws: Default::default(),
+            qws: qcp::Workspace::new(),
+            has_last: false,
+            last_basis: Vec::new(),
+            last_walls: Vec::new(),
+            last_x: [0.0; D],
+            hint: Vec::new(),
+            cuts: Vec::new(),
+        }
+    }
+}
 
 /// The solver of the polytope programs of a simplex star `prog` (see [`solve_in_ellipsoid_by`]),
 /// as an interior vertex's program is solved: a volume-length program (`min-mean-ratio`,
@@ -374,17 +414,14 @@ pub const CIRCLE_SOLVES: usize = 3;
 /// old cuts go first, then the new cut (the solver's pivot brings it in from the old support).
 /// A solve the dedicated solver declines, whose certificate does not verify when
 /// `check_certificate` is set, or that lands where the last one did (within [`STALL`]: the new
-/// cut went unfelt), goes to the general driver ([`solve_with_fallbacks_walls`]),
-/// as do all later ones; other programs take the general driver throughout.
+/// cut went unfelt), goes to the general driver ([`solve_with_fallbacks_walls_in`]),
+/// as do all later ones; other programs take the general driver throughout. Its storage is a
+/// [`SimplexSolverState`], reused across placements.
 pub struct SimplexSolver<'a, const D: usize> {
     prog: &'a SimplexProgram<D>,
     opts: &'a PlaceOptions,
     check_certificate: bool,
-    /// The program as families of the dedicated solver (empty: not of its class, or given up).
-    fams: Vec<qcp::powquad::PowQuad<D>>,
-    ws: qcp::powquad::PowQuadWorkspace,
-    /// The last dedicated solve's support: its families and its active halfspaces (by value).
-    last: Option<(Vec<usize>, Vec<Halfspace<D>>, [f64; D])>,
+    st: &'a mut SimplexSolverState<D>,
     /// Solves the dedicated solver settled.
     pub dedicated: usize,
     /// Of those, the warm-started ones (after a cut).
@@ -394,83 +431,113 @@ pub struct SimplexSolver<'a, const D: usize> {
 }
 
 impl<'a, const D: usize> SimplexSolver<'a, D> {
-    /// The solver of `prog`'s polytope programs (see the type's docs).
-    pub fn new(prog: &'a SimplexProgram<D>, opts: &'a PlaceOptions, check_certificate: bool) -> Self {
-        let mut fams = Vec::new();
-        if !(opts.solver == Solver::LpType && as_powquad_into(&prog.pieces, &mut fams)) {
-            fams.clear();
+    /// The solver of `prog`'s polytope programs (see the type's docs), in the storage `st`.
+    pub fn new(
+        prog: &'a SimplexProgram<D>,
+        opts: &'a PlaceOptions,
+        check_certificate: bool,
+        st: &'a mut SimplexSolverState<D>,
+    ) -> Self {
+        if !(opts.solver == Solver::LpType && as_powquad_into(&prog.pieces, &mut st.fams)) {
+            st.fams.clear();
         }
-        SimplexSolver {
-            prog,
-            opts,
-            check_certificate,
-            fams,
-            ws: Default::default(),
-            last: None,
-            dedicated: 0,
-            warm: 0,
-            general: 0,
-        }
+        st.has_last = false;
+        SimplexSolver { prog, opts, check_certificate, st, dedicated: 0, warm: 0, general: 0 }
     }
 
     /// Solves the star's program over `hs` (the kernel first, then the cuts) from x₀ = 0.
     pub fn solve(&mut self, hs: &[Halfspace<D>]) -> qcp::Solution<D> {
+        let mut sol = qcp::Solution::empty([0.0; D]);
+        self.solve_into(hs, &mut sol);
+        sol
+    }
+
+    /// [`Self::solve`] into `sol`.
+    pub fn solve_into(&mut self, hs: &[Halfspace<D>], sol: &mut qcp::Solution<D>) {
         let (prog, nk) = (self.prog, self.prog.kernel.len());
-        if !self.fams.is_empty() {
-            let mut hint: Vec<qcp::powquad::Member> = Vec::with_capacity(D + 2);
-            let warm = self.last.is_some();
-            if let Some((fams, walls, _)) = &self.last {
-                use qcp::powquad::Member;
-                hint.extend(fams.iter().map(|&i| Member::Family(i as u32)));
+        let st = &mut *self.st;
+        if !st.fams.is_empty() {
+            use qcp::powquad::Member;
+            st.hint.clear();
+            let warm = st.has_last;
+            if warm {
+                st.hint.extend(st.last_basis.iter().map(|&i| Member::Family(i as u32)));
                 let newest = hs.len().checked_sub(1).filter(|&j| j >= nk);
-                let mut cuts = Vec::new();
-                for w in walls {
+                st.cuts.clear();
+                for w in &st.last_walls {
                     let found = hs[..newest.unwrap_or(hs.len())].iter().position(|h| h == w);
                     match found {
-                        Some(j) if j < nk => hint.push(Member::Wall(j as u32)),
-                        Some(j) => cuts.push(j),
+                        Some(j) if j < nk => st.hint.push(Member::Wall(j as u32)),
+                        Some(j) => st.cuts.push(j),
                         None => {}
                     }
                 }
                 // Old cuts first out when the support with the new cut overflows d+1.
-                let room = (D + 1).saturating_sub(hint.len());
+                let room = (D + 1).saturating_sub(st.hint.len());
                 let with_new = newest.is_some() && room > 0;
-                let keep = room.saturating_sub(with_new as usize).min(cuts.len());
-                hint.extend(cuts[cuts.len() - keep..].iter().map(|&j| Member::Wall(j as u32)));
+                let keep = room.saturating_sub(with_new as usize).min(st.cuts.len());
+                st.hint.extend(st.cuts[st.cuts.len() - keep..].iter().map(|&j| Member::Wall(j as u32)));
                 if let (true, Some(j)) = (with_new, newest) {
-                    hint.push(Member::Wall(j as u32));
+                    st.hint.push(Member::Wall(j as u32));
                 }
             }
-            let mut sol = qcp::Solution::empty([0.0; D]);
-            let ok =
-                qcp::powquad::solve_powquad_into(&mut self.ws, &self.fams, hs, [0.0; D], &hint, &mut sol)
-                    && (!self.check_certificate
-                        || qcp::verify(&prog.pieces, hs, &sol, qcp::CERTIFICATE_TOL).is_ok());
+            sol.reset([0.0; D]);
+            let ok = qcp::powquad::solve_powquad_into(&mut st.ws, &st.fams, hs, [0.0; D], &st.hint, sol)
+                && (!self.check_certificate
+                    || qcp::verify(&prog.pieces, hs, sol, qcp::CERTIFICATE_TOL).is_ok());
             // A re-solve that lands where the last one did has not felt the new cut (it cuts
             // the last point off by less than the solvers' tolerance, as where Q is steep at a
             // scale of rounding): the cuts would not progress, and the general driver takes
             // over (its point differs by rounding).
-            let stalled = self.last.as_ref().is_some_and(|(_, _, x)| {
-                (0..D).map(|i| (sol.x[i] - x[i]).powi(2)).sum::<f64>() <= STALL * STALL
-            });
+            let stalled = st.has_last
+                && (0..D).map(|i| (sol.x[i] - st.last_x[i]).powi(2)).sum::<f64>() <= STALL * STALL;
             if ok && !stalled {
                 self.dedicated += 1;
                 self.warm += warm as usize;
-                let walls = sol.active_halfspaces.iter().map(|&j| hs[j]).collect();
-                self.last = Some((sol.basis.clone(), walls, sol.x));
-                return sol;
+                st.last_walls.clear();
+                st.last_walls.extend(sol.active_halfspaces.iter().map(|&j| hs[j]));
+                st.last_basis.clear();
+                st.last_basis.extend_from_slice(&sol.basis);
+                st.last_x = sol.x;
+                st.has_last = true;
+                return;
             }
             // (Declined, or stalled: the general driver from now on.)
-            self.fams.clear();
+            st.fams.clear();
         }
         self.general += 1;
-        solve_with_fallbacks_walls(&prog.pieces, hs, nk, [0.0; D], self.opts)
+        solve_with_fallbacks_walls_in(&mut st.qws, &prog.pieces, hs, nk, [0.0; D], self.opts, sol)
     }
 }
 
 /// A dedicated re-solve whose point is within this of the last one's (local units) has stalled
 /// ([`SimplexSolver`]).
 const STALL: f64 = 1e-12;
+
+/// Reusable storage of the curved placements ([`place_curved_planar_in`],
+/// [`place_curved_spatial_in`]) of one sweep thread: a placement allocates nothing once it is
+/// warm.
+#[derive(Default)]
+pub struct CurvedWorkspace {
+    planar: StarProgram,
+    spatial: SimplexProgram<3>,
+    facets: FacetScratch,
+    buf2: EllipsoidBuffers<2>,
+    buf3: EllipsoidBuffers<3>,
+    qws2: qcp::Workspace<2>,
+    simplex: SimplexSolverState<3>,
+    /// Storage for the next placement's per-cell badness ([`Self::recycle`]).
+    cells: Vec<f64>,
+}
+
+impl CurvedWorkspace {
+    /// Hands back a placement's per-cell badness vector, whose storage the next placement
+    /// reuses.
+    pub fn recycle(&mut self, mut cell_badness: Vec<f64>) {
+        cell_badness.clear();
+        self.cells = cell_badness;
+    }
+}
 
 /// The placement of curved boundary vertex `v` of a planar mesh (eligible by
 /// [`InputSurface::curved`]) under the surface bound, given its star's current worst.
@@ -483,36 +550,64 @@ pub fn place_curved_planar(
     t_before: f64,
     check_certificate: bool,
 ) -> Result<SlidePlacement<2>> {
+    let mut ws = CurvedWorkspace::default();
+    place_curved_planar_in(mesh, bound, v, spec, opts, t_before, check_certificate, &mut ws)
+}
+
+/// [`place_curved_planar`] in the reusable storage `ws` (hand the placement's `cell_badness`
+/// back with [`CurvedWorkspace::recycle`]).
+#[allow(clippy::too_many_arguments)]
+pub fn place_curved_planar_in(
+    mesh: &Mesh,
+    bound: &SurfaceBound<'_>,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    t_before: f64,
+    check_certificate: bool,
+    ws: &mut CurvedWorkspace,
+) -> Result<SlidePlacement<2>> {
     let here: [f64; 2] = mesh.point(v);
-    let out = SlidePlacement::staying(here, t_before);
-    let (eps, facets) = (bound.eps, bound.surface.facets_of::<2>(mesh, v));
+    let mut out = SlidePlacement::staying(here, t_before);
+    let CurvedWorkspace {
+        planar: prog,
+        facets: FacetScratch { keys, f2: facets, .. },
+        buf2: buf,
+        qws2,
+        cells,
+        ..
+    } = ws;
+    let eps = bound.eps;
+    bound.surface.facets_of_into::<2>(mesh, v, keys, facets);
     if facets.is_empty() {
         return Ok(out);
     }
-    let mut prog = StarProgram::default();
-    star_program_into(mesh, v, spec, &mut prog)?;
+    star_program_into(mesh, v, spec, prog)?;
+    let prog = &*prog;
     let hv = spec.vertex_scale(v);
-    let q = Quadric::local(&facets, &prog.origin, prog.h);
+    let q = Quadric::local(facets, &prog.origin, prog.h);
     let r2 = (eps * hv / prog.h).powi(2);
     let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
-    let solve = planar_solver(&prog, spec, opts);
+    let solve = planar_solver(prog, spec, opts, qws2);
     let Some(sol) =
-        solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), solve)
+        solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), buf, solve)
     else {
         return Ok(out);
     };
     let t_opt = sol.t.max(prog.floor);
     let t_here = t_before.min(prog.objective(&[0.0, 0.0]));
     let cand = prog.to_global(&sol.x);
+    out.cell_badness = std::mem::take(cells);
     Ok(conclude(
         out,
         &prog.pieces,
         &sol,
+        buf,
         check_certificate,
         t_opt,
         t_here,
         cand,
-        &facets,
+        facets,
         eps * hv,
         prog.h,
         |c| {
@@ -537,37 +632,65 @@ pub fn place_curved_spatial(
     t_before: f64,
     check_certificate: bool,
 ) -> Result<SlidePlacement<3>> {
+    let mut ws = CurvedWorkspace::default();
+    place_curved_spatial_in(mesh, bound, v, spec, opts, t_before, check_certificate, &mut ws)
+}
+
+/// [`place_curved_spatial`] in the reusable storage `ws` (hand the placement's `cell_badness`
+/// back with [`CurvedWorkspace::recycle`]).
+#[allow(clippy::too_many_arguments)]
+pub fn place_curved_spatial_in(
+    mesh: &Mesh,
+    bound: &SurfaceBound<'_>,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    t_before: f64,
+    check_certificate: bool,
+    ws: &mut CurvedWorkspace,
+) -> Result<SlidePlacement<3>> {
     let here: [f64; 3] = mesh.point(v);
-    let out = SlidePlacement::staying(here, t_before);
-    let (eps, facets) = (bound.eps, bound.surface.facets_of::<3>(mesh, v));
+    let mut out = SlidePlacement::staying(here, t_before);
+    let CurvedWorkspace {
+        spatial: prog,
+        facets: FacetScratch { keys, f3: facets, .. },
+        buf3: buf,
+        simplex,
+        cells,
+        ..
+    } = ws;
+    let eps = bound.eps;
+    bound.surface.facets_of_into::<3>(mesh, v, keys, facets);
     if facets.is_empty() || mesh.dim() != 3 {
         return Ok(out);
     }
-    let mut prog = SimplexProgram::<3>::default();
-    simplex_star_program_into(mesh, v, spec, &mut prog);
+    simplex_star_program_into(mesh, v, spec, prog);
+    let prog = &*prog;
     let hv = spec.vertex_scale(v);
-    let q = Quadric::local(&facets, &prog.origin, prog.h);
+    let q = Quadric::local(facets, &prog.origin, prog.h);
     let r2 = (eps * hv / prog.h).powi(2);
     let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
-    let mut solver = SimplexSolver::new(&prog, opts, check_certificate);
-    let solve = |hs: &[Halfspace<3>]| solver.solve(hs);
+    let mut solver = SimplexSolver::new(prog, opts, check_certificate, simplex);
+    let solve = |hs: &[Halfspace<3>], sol: &mut qcp::Solution<3>| solver.solve_into(hs, sol);
     let Some(sol) =
-        solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), solve)
+        solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), buf, solve)
     else {
         return Ok(out);
     };
     let t_opt = prog.badness_of(sol.t.max(prog.floor));
     let t_here = t_before.min(prog.objective_badness(&[0.0; 3]));
     let cand = prog.to_global(&sol.x);
+    out.cell_badness = std::mem::take(cells);
     Ok(conclude(
         out,
         &prog.pieces,
         &sol,
+        buf,
         check_certificate,
         t_opt,
         t_here,
         cand,
-        &facets,
+        facets,
         eps * hv,
         prog.h,
         |c| {
@@ -590,6 +713,7 @@ fn conclude<const D: usize, F: Family<D>>(
     mut out: SlidePlacement<D>,
     pieces: &[F],
     sol: &InEllipsoid<D>,
+    buf: &EllipsoidBuffers<D>,
     check_certificate: bool,
     t_opt: f64,
     t_here: f64,
@@ -602,11 +726,11 @@ fn conclude<const D: usize, F: Family<D>>(
 ) -> SlidePlacement<D> {
     out.approximate = !sol.optimal;
     if check_certificate && sol.optimal {
-        out.verified = qcp::verify(pieces, &sol.halfspaces, &sol.solution, qcp::CERTIFICATE_TOL).is_ok();
+        out.verified = qcp::verify(pieces, &buf.halfspaces, &buf.solution, qcp::CERTIFICATE_TOL).is_ok();
     }
     // On the kernel's margin only: a point on a cut rests on its surface bound, not near an
     // element that would be flat.
-    out.on_margin = on_some_halfspace(&sol.halfspaces[..sol.kernel_len], &sol.x);
+    out.on_margin = on_some_halfspace(&buf.halfspaces[..sol.kernel_len], &sol.x);
     out.t_opt = t_opt;
     if !t_opt.is_finite() {
         out.status = PlacementStatus::Rejected;

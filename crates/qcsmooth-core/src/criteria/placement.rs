@@ -211,12 +211,26 @@ pub fn solve_with_fallbacks_in<const K: usize, F: crate::qcp::Family<K>>(
     opts: &PlaceOptions,
     out: &mut crate::qcp::Solution<K>,
 ) {
+    solve_with_fallbacks_walls_in(qws, fams, hs, usize::MAX, x0, opts, out)
+}
+
+/// [`solve_with_fallbacks_walls`] with a reused workspace of the LP-type driver, into `out`
+/// (the usual case, a certified first solve, allocates nothing once both are warm).
+pub fn solve_with_fallbacks_walls_in<const K: usize, F: crate::qcp::Family<K>>(
+    qws: &mut crate::qcp::Workspace<K>,
+    fams: &[F],
+    hs: &[crate::qcp::Halfspace<K>],
+    walls: usize,
+    x0: [f64; K],
+    opts: &PlaceOptions,
+    out: &mut crate::qcp::Solution<K>,
+) {
     use crate::qcp;
     if opts.solver != Solver::LpType {
-        *out = solve_with_fallbacks(fams, hs, x0, opts);
+        *out = solve_with_fallbacks_walls(fams, hs, walls, x0, opts);
         return;
     }
-    let so = qcp::SolveOptions { seed: opts.seed, ..Default::default() };
+    let so = qcp::SolveOptions { seed: opts.seed, box_walls: walls, ..Default::default() };
     qcp::solve_into(qws, fams, hs, x0, &so, out);
     fall_back(fams, hs, x0, &so, out);
 }

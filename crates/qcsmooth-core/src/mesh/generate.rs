@@ -170,6 +170,49 @@ pub fn perturbed_quad_square(n: usize, mixed: bool, amount: f64, seed: u64) -> M
     m
 }
 
+/// The unit square with its top side bulged to the parabola y = 1 + 4β x(1 − x); the top
+/// side's vertices are moved along it at random and the interior perturbed (`n` × `n`
+/// squares of two triangles; a curved boundary for surface tolerances).
+pub fn bulged_square(n: usize, beta: f64, seed: u64) -> Mesh {
+    let (mut c, t) = square_triangles(n, n);
+    let mut rng = SplitMix64(seed);
+    let h = 1.0 / n as f64;
+    for i in 0..c.len() / 2 {
+        let (mut x, y) = (c[2 * i], c[2 * i + 1]);
+        if y == 1.0 && x > 0.0 && x < 1.0 {
+            x += rng.uniform(-0.4, 0.4) * h;
+        }
+        c[2 * i] = x;
+        c[2 * i + 1] = y + 4.0 * beta * x * (1.0 - x) * y;
+    }
+    let (mut m, _) = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default())
+        .expect("generated square mesh is valid");
+    perturb(&mut m, 0.3, seed + 1);
+    m
+}
+
+/// The unit cube with its top face bulged to z = 1 + 16β x(1 − x) y(1 − y), its vertices
+/// moved along it at random, the interior perturbed (`n`³ cubes of Kuhn tetrahedra).
+pub fn bulged_cube(n: usize, beta: f64, seed: u64) -> Mesh {
+    let (mut c, t) = cube_tets(n);
+    let mut rng = SplitMix64(seed);
+    let h = 1.0 / n as f64;
+    for i in 0..c.len() / 3 {
+        let (mut x, mut y, z) = (c[3 * i], c[3 * i + 1], c[3 * i + 2]);
+        if z == 1.0 && x > 0.0 && x < 1.0 && y > 0.0 && y < 1.0 {
+            x += rng.uniform(-0.3, 0.3) * h;
+            y += rng.uniform(-0.3, 0.3) * h;
+        }
+        c[3 * i] = x;
+        c[3 * i + 1] = y;
+        c[3 * i + 2] = z + 16.0 * beta * x * (1.0 - x) * y * (1.0 - y) * z;
+    }
+    let (mut m, _) = Mesh::build(3, c, &[(CellKind::Tetra, &t)], &BuildOptions::default())
+        .expect("generated cube mesh is valid");
+    perturb(&mut m, 0.25, seed + 1);
+    m
+}
+
 /// A perturbed tetrahedral mesh of the unit cube with about `n_vertices` vertices.
 pub fn perturbed_cube(n_vertices: usize, amount: f64, seed: u64) -> Mesh {
     let n = ((n_vertices as f64).cbrt().round() as usize).max(2) - 1;

@@ -124,15 +124,31 @@ impl InputSurface {
     /// The input boundary facets around `v` (empty unless the mesh is planar, D = 2, or
     /// tetrahedral, D = 3), in a fixed order.
     pub fn facets_of<const D: usize>(&self, mesh: &Mesh, v: usize) -> Vec<Facet<D>> {
+        let mut out = Vec::new();
+        self.facets_of_into(mesh, v, &mut Vec::new(), &mut out);
+        out
+    }
+
+    /// [`Self::facets_of`] into `out`, with `keys` as scratch (no allocation once both have
+    /// grown to the largest star).
+    pub fn facets_of_into<const D: usize>(
+        &self,
+        mesh: &Mesh,
+        v: usize,
+        keys: &mut Vec<([u32; 3], u32)>,
+        out: &mut Vec<Facet<D>>,
+    ) {
+        out.clear();
+        keys.clear();
         if self.dim != D || !(D == 2 || D == 3) || !mesh.is_boundary(v) {
-            return Vec::new();
+            return;
         }
         // (sorted facet nodes, opposite node) of every facet of the star containing v.
-        let mut all: Vec<([u32; 3], u32)> = Vec::new();
         for &c in mesh.cells_of(v) {
             let nodes = mesh.cell(c as usize);
             if nodes.len() != D + 1 {
-                return Vec::new();
+                keys.clear();
+                return;
             }
             for &w in nodes {
                 if w as usize == v {
@@ -143,19 +159,18 @@ impl InputSurface {
                     key[k] = u;
                 }
                 key[..D].sort_unstable();
-                all.push((key, w));
+                keys.push((key, w));
             }
         }
-        all.sort_unstable();
-        let mut out = Vec::new();
+        keys.sort_unstable();
         let mut i = 0;
-        while i < all.len() {
+        while i < keys.len() {
             let mut j = i + 1;
-            while j < all.len() && all[j].0 == all[i].0 {
+            while j < keys.len() && keys[j].0 == keys[i].0 {
                 j += 1;
             }
             if j - i == 1 {
-                let (key, w) = all[i];
+                let (key, w) = keys[i];
                 let mut p = [[0.0; D]; D];
                 for k in 0..D {
                     p[k] = self.point::<D>(key[k] as usize);
@@ -166,45 +181,72 @@ impl InputSurface {
             }
             i = j;
         }
-        out
     }
 
     /// Whether boundary vertex `v` may leave the surface under a tolerance (see the module docs).
     pub fn curved(&self, mesh: &Mesh, v: usize) -> bool {
+        self.curved_in(mesh, v, &mut FacetScratch::default())
+    }
+
+    /// [`Self::curved`] with reused storage (no allocation once it has grown).
+    pub fn curved_in(&self, mesh: &Mesh, v: usize, scratch: &mut FacetScratch) -> bool {
         if mesh.vertex_kind(v) != super::VertexKind::Corner || mesh.is_held(v) || mesh.cells_of(v).is_empty()
         {
             return false;
         }
+        let FacetScratch { keys, f2, f3 } = scratch;
+        // Whether `u` is a node of one of the boundary facets around `v`.
+        let (smooth, shares): (bool, &dyn Fn(u32) -> bool) = match self.dim {
+            2 => {
+                self.facets_of_into::<2>(mesh, v, keys, f2);
+                (smooth_enough(f2, 2), &|u| f2.iter().any(|f| f.nodes.contains(&u)))
+            }
+            3 => {
+                self.facets_of_into::<3>(mesh, v, keys, f3);
+                (smooth_enough(f3, 0), &|u| f3.iter().any(|f| f.nodes.contains(&u)))
+            }
+            _ => return false,
+        };
         // Next to a vertex that slides on a flat feature, a vertex stays: the slide takes its
         // line or plane from its neighbours, which must keep to it.
-        let next_to_slide = |mesh: &Mesh| {
-            mesh.cells_of(v).iter().flat_map(|&c| mesh.cell(c as usize).iter()).any(|&u| {
-                let u = u as usize;
-                u != v && mesh.can_slide(u) && self.shares_facet(mesh, v, u)
-            })
+        let next_to_slide = || {
+            mesh.cells_of(v)
+                .iter()
+                .flat_map(|&c| mesh.cell(c as usize).iter())
+                .any(|&u| u as usize != v && mesh.can_slide(u as usize) && shares(u))
         };
-        let smooth = match self.dim {
-            2 => smooth_enough(&self.facets_of::<2>(mesh, v), 2),
-            3 => smooth_enough(&self.facets_of::<3>(mesh, v), 0),
-            _ => false,
-        };
-        smooth && !next_to_slide(mesh)
-    }
-
-    /// Whether `u` is a node of one of the boundary facets around `v`.
-    fn shares_facet(&self, mesh: &Mesh, v: usize, u: usize) -> bool {
-        let u = u as u32;
-        match self.dim {
-            2 => self.facets_of::<2>(mesh, v).iter().any(|f| f.nodes.contains(&u)),
-            3 => self.facets_of::<3>(mesh, v).iter().any(|f| f.nodes.contains(&u)),
-            _ => false,
-        }
+        smooth && !next_to_slide()
     }
 
     /// Distance from `x` to the input facets around `v` (+inf when it has none).
     pub fn distance<const D: usize>(&self, mesh: &Mesh, v: usize, x: &[f64; D]) -> f64 {
         distance_to_facets(x, &self.facets_of::<D>(mesh, v))
     }
+
+    /// [`Self::distance`] with reused storage (no allocation once it has grown).
+    pub fn distance_in<const D: usize>(
+        &self,
+        mesh: &Mesh,
+        v: usize,
+        x: &[f64; D],
+        keys: &mut Vec<([u32; 3], u32)>,
+        facets: &mut Vec<Facet<D>>,
+    ) -> f64 {
+        self.facets_of_into::<D>(mesh, v, keys, facets);
+        distance_to_facets(x, facets)
+    }
+}
+
+/// Reusable storage of [`InputSurface::curved_in`]: the facet keys of a star and its boundary
+/// facets in 2D and 3D.
+#[derive(Clone, Debug, Default)]
+pub struct FacetScratch {
+    /// (sorted facet nodes, opposite node) of the star's facets through the vertex.
+    pub keys: Vec<([u32; 3], u32)>,
+    /// Boundary facets of a planar star.
+    pub f2: Vec<Facet<2>>,
+    /// Boundary facets of a tetrahedral star.
+    pub f3: Vec<Facet<3>>,
 }
 
 /// Every pair of facet normals within [`SMOOTH_SURFACE_ANGLE_DEG`]; `count` > 0 demands exactly

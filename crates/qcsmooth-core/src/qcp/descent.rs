@@ -351,15 +351,30 @@ pub fn solve_descent<const D: usize, F: Family<D>>(
     x0: [f64; D],
     opts: &DescentOptions,
 ) -> Solution<D> {
-    let mut ws = DescWs::default();
+    let mut ws = super::Workspace::new();
     let mut sol = Solution::empty(x0);
+    solve_descent_into(&mut ws, families, halfspaces, x0, opts, &mut sol);
+    sol
+}
+
+/// [`solve_descent`] with a reusable workspace and output (no heap allocation once both are
+/// warm).
+pub fn solve_descent_into<const D: usize, F: Family<D>>(
+    ws: &mut super::Workspace<D>,
+    families: &[F],
+    halfspaces: &[Halfspace<D>],
+    x0: [f64; D],
+    opts: &DescentOptions,
+    sol: &mut Solution<D>,
+) {
+    sol.reset(x0);
     let inside = x0.iter().all(|v| v.is_finite()) && halfspaces.iter().all(|h| h.violation(&x0) <= 0.0);
     if families.is_empty() || !inside {
         sol.t = families.iter().map(|f| f.value(&x0)).fold(f64::NEG_INFINITY, f64::max);
-        return sol;
+        return;
     }
     let out = descend(
-        &mut ws,
+        &mut ws.desc,
         &FamPieces(families),
         halfspaces,
         x0,
@@ -371,16 +386,18 @@ pub fn solve_descent<const D: usize, F: Family<D>>(
     sol.t = out.val;
     sol.pivots = out.iters;
     sol.basis_calls = out.qps;
-    let mut fam: Vec<(usize, f64)> = Vec::new();
-    let mut wal: Vec<(usize, f64)> = Vec::new();
+    let mut fam = [(0usize, 0.0f64); super::MAX_DIM + 1];
+    let mut wal = [(0usize, 0.0f64); super::MAX_DIM + 1];
+    let (mut nf, mut nw) = (0, 0);
     for k in 0..out.nsupport {
         let (hull, id, w) = out.support[k];
         if hull {
-            fam.push((id, w));
+            fam[nf] = (id, w);
+            nf += 1;
         } else {
-            wal.push((id, w / norm(halfspaces[id].a)));
+            wal[nw] = (id, w / norm(halfspaces[id].a));
+            nw += 1;
         }
     }
-    sol.set_support(&mut fam, &mut wal, out.stationary);
-    sol
+    sol.set_support(&mut fam[..nf], &mut wal[..nw], out.stationary);
 }

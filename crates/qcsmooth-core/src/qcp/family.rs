@@ -153,6 +153,54 @@ pub struct OnAffine<'a, F, const D: usize, const K: usize> {
     pub basis: [[f64; D]; K],
 }
 
+/// Storage for the restrictions of a program's families ([`OnAffine`]), kept from one
+/// placement to the next: the families are borrowed for one placement only, so the buffer is
+/// stored with the `'static` type and retyped for each use ([`RestrictBuf::take`], then
+/// [`RestrictBuf::put`]), keeping its allocation.
+#[derive(Debug)]
+pub struct RestrictBuf<F: 'static, const D: usize, const K: usize>(Vec<OnAffine<'static, F, D, K>>);
+
+impl<F, const D: usize, const K: usize> Default for RestrictBuf<F, D, K> {
+    fn default() -> Self {
+        RestrictBuf(Vec::new())
+    }
+}
+
+/// (A clone is an empty buffer: it holds storage, never families.)
+impl<F, const D: usize, const K: usize> Clone for RestrictBuf<F, D, K> {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl<F, const D: usize, const K: usize> RestrictBuf<F, D, K> {
+    /// `fams` restricted to p0 + span(`basis`), in the buffer's storage (hand it back with
+    /// [`Self::put`]).
+    pub fn take<'a>(
+        &mut self,
+        fams: &'a [F],
+        p0: [f64; D],
+        basis: [[f64; D]; K],
+    ) -> Vec<OnAffine<'a, F, D, K>> {
+        let mut v = retype(std::mem::take(&mut self.0));
+        v.extend(fams.iter().map(|family| OnAffine { family, p0, basis }));
+        v
+    }
+
+    /// Keeps the storage of `v` for the next [`Self::take`].
+    pub fn put(&mut self, v: Vec<OnAffine<'_, F, D, K>>) {
+        self.0 = retype(v);
+    }
+}
+
+/// `v` emptied, as a vector of `U`: the same allocation when `T` and `U` have one layout (as
+/// two lifetimes of one type do: the standard library collects a vector's own iterator in
+/// place).
+fn retype<T, U>(mut v: Vec<T>) -> Vec<U> {
+    v.clear();
+    v.into_iter().map(|_| unreachable!("the vector is empty")).collect()
+}
+
 impl<F, const D: usize, const K: usize> OnAffine<'_, F, D, K> {
     /// The point p0 + B s of the full space.
     #[inline]

@@ -75,8 +75,8 @@ mod small;
 pub use basis::Workspace;
 pub use certificate::{verify, Solution, Status};
 pub use circles::{solve_circles, CircleFamily, CircleWorkspace};
-pub use descent::{solve_descent, DescentOptions};
-pub use family::{Family, FamilyKind, Frac, Halfspace, OnAffine};
+pub use descent::{solve_descent, solve_descent_into, DescentOptions};
+pub use family::{Family, FamilyKind, Frac, Halfspace, OnAffine, RestrictBuf};
 pub use lifting::{
     crossing_point_at, solve_lifted, verify_lifted, Level, LiftWorkspace, LiftedCertificate, LiftedFamily,
 };

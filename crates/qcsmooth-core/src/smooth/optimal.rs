@@ -49,7 +49,9 @@ use super::partition::worse_key;
 use super::schedule::{fraction_count, WORST_FIRST_HEAD, WORST_PASSES, WORST_PASS_FRACTION};
 use super::stop::StopRule;
 use super::{Ctx, DomainChange, Progress, SmoothReport, StopReason, SweepStats};
-use crate::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
+use crate::criteria::curved::{
+    place_curved_planar_in, place_curved_spatial_in, CurvedWorkspace, SurfaceBound,
+};
 use crate::criteria::planar::place::{place_vertex_hinted, SupportHint};
 use crate::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
 use crate::criteria::quad::place::{place_quad_vertex_in, QuadWorkspace};
@@ -58,7 +60,7 @@ use crate::criteria::quad::Cells;
 use crate::criteria::spatial::slide::{slide_simplex_vertex_in, SpatialSlideWorkspace};
 use crate::criteria::spatial::{place_simplex_vertex_hinted, SpatialWorkspace};
 use crate::criteria::{cell_badness, PlaceOptions, PlaceWorkspace, Solver, Spec};
-use crate::mesh::surface::InputSurface;
+use crate::mesh::surface::{FacetScratch, InputSurface};
 use crate::mesh::{Mesh, MAX_MESH_DIM};
 use crate::options::{Boundary, SmoothOptions};
 use crate::{Error, Result};
@@ -219,7 +221,9 @@ fn slide_on_boundary(
     if spec.cells() != Cells::Simplices {
         let p = slide_quad_vertex_in(mesh, v, spec, opts, t_before, false, &mut w.quad_slide)?;
         let moved = p.status.moved();
-        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena));
+        let placed = Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena);
+        w.quad_slide.recycle(p.cell_badness);
+        return Ok(placed);
     }
     if mesh.dim() == 3 {
         let p = slide_simplex_vertex_in(mesh, v, spec, opts, t_before, false, &mut w.spatial_slide)?;
@@ -230,7 +234,9 @@ fn slide_on_boundary(
     }
     let p = slide_vertex_in(mesh, v, spec, opts, t_before, false, &mut w.slide)?;
     let moved = p.status.moved();
-    Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena))
+    let placed = Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena);
+    w.slide.recycle(p.cell_badness);
+    Ok(placed)
 }
 
 /// The placement of curved boundary vertex `v` under the surface bound
@@ -242,16 +248,21 @@ fn place_on_curved(
     spec: &Spec,
     opts: &PlaceOptions,
     t_before: f64,
-    arena: &mut Vec<f64>,
+    w: &mut Worker,
 ) -> Result<Placed> {
+    let (ws, arena) = (&mut w.curved, &mut w.arena);
     if mesh.dim() == 3 {
-        let p = place_curved_spatial(mesh, bound, v, spec, opts, t_before, false)?;
+        let p = place_curved_spatial_in(mesh, bound, v, spec, opts, t_before, false, ws)?;
         let moved = p.status.moved();
-        return Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena));
+        let placed = Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena);
+        ws.recycle(p.cell_badness);
+        return Ok(placed);
     }
-    let p = place_curved_planar(mesh, bound, v, spec, opts, t_before, false)?;
+    let p = place_curved_planar_in(mesh, bound, v, spec, opts, t_before, false, ws)?;
     let moved = p.status.moved();
-    Ok(Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena))
+    let placed = Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena);
+    ws.recycle(p.cell_badness);
+    Ok(placed)
 }
 
 /// Area (planar) or volume of the judged cells.
@@ -588,6 +599,7 @@ struct Worker {
     slide: SlideWorkspace,
     spatial_slide: SpatialSlideWorkspace,
     quad_slide: QuadSlideWorkspace,
+    curved: CurvedWorkspace,
     /// The per-cell badness of the last placement's move.
     arena: Vec<f64>,
     /// What this thread's visits of the sweep did.
@@ -733,7 +745,10 @@ fn run(
     let owned = ctx.part.owned.clone();
     let curved: Vec<bool> = match &surface {
         Some((_, s)) if opts.boundary == Boundary::Slide => {
-            (0..mesh.n_vertices()).map(|v| owned[v] && mesh.is_boundary(v) && s.curved(mesh, v)).collect()
+            let mut scratch = FacetScratch::default();
+            (0..mesh.n_vertices())
+                .map(|v| owned[v] && mesh.is_boundary(v) && s.curved_in(mesh, v, &mut scratch))
+                .collect()
         }
         _ => vec![false; mesh.n_vertices()],
     };
@@ -746,10 +761,11 @@ fn run(
             ..Default::default()
         };
         if let Some((_, s)) = &surface {
+            let FacetScratch { keys, f2, f3 } = &mut FacetScratch::default();
             for v in (0..mesh.n_vertices()).filter(|&v| curved[v]) {
                 let dist = match mesh.dim() {
-                    3 => s.distance::<3>(mesh, v, &mesh.point::<3>(v)),
-                    _ => s.distance::<2>(mesh, v, &mesh.point::<2>(v)),
+                    3 => s.distance_in::<3>(mesh, v, &mesh.point::<3>(v), keys, f3),
+                    _ => s.distance_in::<2>(mesh, v, &mesh.point::<2>(v), keys, f2),
                 };
                 d.max_surface_distance = d.max_surface_distance.max(dist);
                 d.max_surface_distance_rel = d.max_surface_distance_rel.max(dist / spec.vertex_scale(v));
@@ -805,6 +821,7 @@ fn run(
         slide: SlideWorkspace::default(),
         quad_slide: QuadSlideWorkspace::default(),
         spatial_slide: SpatialSlideWorkspace::default(),
+        curved: CurvedWorkspace::default(),
         arena: Vec::new(),
         tally: Tally::default(),
     });
@@ -874,7 +891,7 @@ fn run(
                     w.arena.clear();
                     let p = if curved[v] {
                         let b = bound.as_ref().expect("curved vertices need a surface");
-                        place_on_curved(mesh, b, v, spec, &place_opts, t_before, &mut w.arena)?
+                        place_on_curved(mesh, b, v, spec, &place_opts, t_before, w)?
                     } else if mesh.is_fixed(v) {
                         slide_on_boundary(mesh, v, spec, &place_opts, t_before, w)?
                     } else {

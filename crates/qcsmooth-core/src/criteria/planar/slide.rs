@@ -17,8 +17,9 @@
 //! general LP-type driver through [`crate::qcp::OnAffine`].
 
 use super::program::{cell_badness_moved, star_circles_into, star_program_into, StarProgram};
+use super::PlanarPiece;
 use crate::criteria::placement::{
-    solve_with_fallbacks, PlaceOptions, PlacementStatus, MARGIN_ACTIVE_TOL, STAY_TOL,
+    solve_with_fallbacks_in, PlaceOptions, PlacementStatus, MARGIN_ACTIVE_TOL, STAY_TOL,
 };
 use crate::criteria::{Solver, Spec};
 use crate::mesh::Mesh;
@@ -56,6 +57,20 @@ pub struct SlideWorkspace {
     hs: Vec<Halfspace<1>>,
     line: LineWorkspace,
     sol: Option<Solution<1>>,
+    /// The general driver's program (the pieces on the line) and workspace.
+    restricted: qcp::RestrictBuf<PlanarPiece, 2, 1>,
+    qws: qcp::Workspace<1>,
+    /// Storage for the next placement's per-cell badness ([`Self::recycle`]).
+    cells: Vec<f64>,
+}
+
+impl SlideWorkspace {
+    /// Hands back a placement's per-cell badness vector, whose storage the next placement
+    /// reuses.
+    pub fn recycle(&mut self, mut cell_badness: Vec<f64>) {
+        cell_badness.clear();
+        self.cells = cell_badness;
+    }
 }
 
 /// The placement of segment vertex `v` along its boundary line, given its star's current worst
@@ -156,6 +171,7 @@ pub fn slide_vertex_in(
         return Ok(out);
     }
     let Some([a, b]) = boundary_neighbours(mesh, v) else { return Ok(out) };
+    out.cell_badness = std::mem::take(&mut ws.cells);
     let direct = if opts.solver == Solver::LpType && spec.circle_solvable() {
         slide_by_circles(mesh, v, spec, [a, b], check_certificate, ws)?
     } else {
@@ -177,16 +193,19 @@ pub fn slide_vertex_in(
     let prog = &mut ws.prog;
     star_program_into(mesh, v, spec, prog)?;
     let Some((u, sa, sb)) = line_of(mesh, v, prog, [a, b])? else { return Ok(out) };
-    let fams: Vec<OnAffine<'_, _, 2, 1>> =
-        prog.pieces.iter().map(|p| OnAffine { family: p, p0: [0.0, 0.0], basis: [u] }).collect();
+    let fams = ws.restricted.take(&prog.pieces, [0.0, 0.0], [u]);
     // The kernel on the line, and the segment's ends moved inside by the margin.
     line_halfspaces(prog, u, sa, sb, &mut ws.hs);
-    let sol = solve_with_fallbacks(&fams, &ws.hs, [0.0], opts);
+    let mut sol = ws.sol.take().unwrap_or_else(|| Solution::empty([0.0]));
+    solve_with_fallbacks_in(&mut ws.qws, &fams, &ws.hs, [0.0], opts, &mut sol);
     if check_certificate && sol.status == Status::Optimal {
         out.verified = qcp::verify(&fams, &ws.hs, &sol, qcp::CERTIFICATE_TOL).is_ok();
     }
+    ws.restricted.put(fams);
     let obj_here = prog.objective(&[0.0, 0.0]);
-    finish(mesh, v, spec, prog, &ws.hs, &sol, u, t_before, obj_here, out)
+    let r = finish(mesh, v, spec, prog, &ws.hs, &sol, u, t_before, obj_here, out);
+    ws.sol = Some(sol);
+    r
 }
 
 /// The placement from the solution `sol` of the slide program of `prog` on the line x = s u

@@ -24,14 +24,14 @@
 
 use super::place::{lifted_of, INRADIUS_DESCENT_ITERS};
 use super::program::{moved_cell_badness, quad_star_program_into, QuadStarProgram};
-use super::StarForm;
+use super::{StarForm, StarPiece};
 use crate::criteria::placement::{
-    solve_with_fallbacks, PlaceOptions, PlacementStatus, SlidePlacement, MARGIN_ACTIVE_TOL, STAY_TOL,
+    solve_with_fallbacks_in, PlaceOptions, PlacementStatus, SlidePlacement, MARGIN_ACTIVE_TOL, STAY_TOL,
 };
 use crate::criteria::planar::place::LOCAL_DESCENT_ITERS;
 use crate::criteria::{Solver, Spec};
 use crate::mesh::Mesh;
-use crate::qcp::{self, Family, FamilyKind, Halfspace, LiftedFamily, OnAffine, Status};
+use crate::qcp::{self, Family, FamilyKind, Halfspace, LiftedFamily, Status};
 use crate::{Error, Result};
 
 /// Buffers of [`slide_quad_vertex_in`], reused from vertex to vertex (a sweep keeps one).
@@ -40,9 +40,22 @@ pub struct QuadSlideWorkspace {
     prog: QuadStarProgram,
     hs: Vec<Halfspace<1>>,
     lifted: Vec<LiftedFamily>,
+    /// The program's pieces on the line, the solvers' workspace and the solution.
+    restricted: qcp::RestrictBuf<StarPiece, 2, 1>,
+    qws: qcp::Workspace<1>,
+    sol: Option<qcp::Solution<1>>,
+    /// Storage for the next placement's per-cell badness ([`Self::recycle`]).
+    cells: Vec<f64>,
 }
 
 impl QuadSlideWorkspace {
+    /// Hands back a placement's per-cell badness vector, whose storage the next placement
+    /// reuses.
+    pub fn recycle(&mut self, mut cell_badness: Vec<f64>) {
+        cell_badness.clear();
+        self.cells = cell_badness;
+    }
+
     /// The program of the last vertex slid (its full planar program; the slide restricts it
     /// to the line).
     pub fn program(&self) -> &QuadStarProgram {
@@ -55,7 +68,7 @@ impl QuadSlideWorkspace {
 /// to one cell only, when there are exactly two. (A quad's node opposite v is no edge
 /// neighbour.)
 pub fn quad_boundary_neighbours(mesh: &Mesh, v: usize) -> Option<[usize; 2]> {
-    let mut ends: Vec<(u32, u32)> = Vec::with_capacity(2 * mesh.cells_of(v).len());
+    let mut ends: smallvec::SmallVec<[(u32, u32); 16]> = smallvec::SmallVec::new();
     for &c in mesh.cells_of(v) {
         let n = mesh.cell(c as usize);
         let i = n.iter().position(|&u| u as usize == v)?;
@@ -100,7 +113,8 @@ pub fn slide_quad_vertex_in(
         return Ok(out);
     }
     let Some([a, b]) = quad_boundary_neighbours(mesh, v) else { return Ok(out) };
-    let QuadSlideWorkspace { prog, hs, lifted } = ws;
+    out.cell_badness = std::mem::take(&mut ws.cells);
+    let QuadSlideWorkspace { prog, hs, lifted, restricted, qws, sol: sol_buf, .. } = ws;
     quad_star_program_into(mesh, v, spec, prog)?;
     // The line in the local frame: direction u, abscissae sa < sb of the neighbours.
     let (la, lb) = (prog.to_local(&mesh.point(a)), prog.to_local(&mesh.point(b)));
@@ -120,8 +134,8 @@ pub fn slide_quad_vertex_in(
         out.t_opt = prog.floor;
         return Ok(out);
     }
-    let fams: Vec<OnAffine<'_, _, 2, 1>> =
-        prog.pieces.iter().map(|p| OnAffine { family: p, p0: [0.0, 0.0], basis: [u] }).collect();
+    let fams = restricted.take(&prog.pieces, [0.0, 0.0], [u]);
+    let sol = sol_buf.get_or_insert_with(|| qcp::Solution::empty([0.0]));
     let mut local = prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex);
     let kinked = prog.pieces.iter().any(|p| matches!(p.form, StarForm::Inradius(_)));
     let exact = if local && spec.lifted() && opts.solver == Solver::LpType && lifted_of(prog, lifted) {
@@ -130,23 +144,27 @@ pub fn slide_quad_vertex_in(
     } else {
         None
     };
-    let sol = if let Some((s, t, _)) = exact {
+    if let Some((s, t, _)) = exact {
         local = false;
-        qcp::Solution { status: Status::Optimal, t, ..qcp::Solution::empty([s]) }
+        sol.reset([s]);
+        sol.status = Status::Optimal;
+        sol.t = t;
     } else if local {
         let o = qcp::DescentOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
-        qcp::solve_descent(&fams, hs, [0.0], &o)
+        qcp::solve_descent_into(qws, &fams, hs, [0.0], &o, sol);
     } else if kinked && opts.solver == Solver::LpType {
         let o = qcp::DescentOptions { max_iters: INRADIUS_DESCENT_ITERS, ..Default::default() };
-        qcp::solve_descent(&fams, hs, [0.0], &o)
+        qcp::solve_descent_into(qws, &fams, hs, [0.0], &o, sol);
     } else {
-        solve_with_fallbacks(&fams, hs, [0.0], opts)
-    };
+        solve_with_fallbacks_in(qws, &fams, hs, [0.0], opts, sol);
+    }
+    let sol = &*sol;
     // (A lifted program whose search could not decide fell back to the local descent.)
     out.approximate = local || sol.status != Status::Optimal;
     if check_certificate && exact.is_none() && !local && sol.status == Status::Optimal {
-        out.verified = qcp::verify(&fams, hs, &sol, qcp::CERTIFICATE_TOL).is_ok();
+        out.verified = qcp::verify(&fams, hs, sol, qcp::CERTIFICATE_TOL).is_ok();
     }
+    restricted.put(fams);
     let s = sol.x[0];
     let y = [s * u[0], s * u[1]];
     let t_opt = prog.objective(&y);

@@ -11,16 +11,17 @@
 //! the boundary triangles, which are their faces. Solved to its global optimum with a
 //! certificate (LP-type of dimension K+1) and accepted by the rules of every placement.
 
-use super::pieces::as_powquad_into;
+use super::pieces::{as_powquad_into, SpatialPiece};
 use super::program::{simplex_star_program_into, SimplexProgram};
 use super::simplex_cell_badness;
 use crate::criteria::placement::{
-    solve_with_fallbacks, PlaceOptions, PlacementStatus, Solver, KERNEL_MARGIN, MARGIN_ACTIVE_TOL, STAY_TOL,
+    solve_with_fallbacks_in, PlaceOptions, PlacementStatus, Solver, KERNEL_MARGIN, MARGIN_ACTIVE_TOL,
+    STAY_TOL,
 };
 use crate::criteria::Spec;
 use crate::geom::{orient3d, Sign};
 use crate::mesh::{Mesh, VertexKind};
-use crate::qcp::{self, Halfspace, OnAffine, Status};
+use crate::qcp::{self, Halfspace, Status};
 use crate::Result;
 
 /// What a slide of a tetrahedral mesh's vertex did.
@@ -85,12 +86,21 @@ fn unit(a: [f64; 3]) -> [f64; 3] {
 struct OnSubspace<const K: usize> {
     hs: Vec<Halfspace<K>>,
     powquad: Vec<qcp::powquad::PowQuad<K>>,
+    /// The program's pieces restricted to the subspace (general and local programs).
+    restricted: qcp::RestrictBuf<SpatialPiece<3>, 3, K>,
+    qws: qcp::Workspace<K>,
     sol: qcp::Solution<K>,
 }
 
 impl<const K: usize> Default for OnSubspace<K> {
     fn default() -> Self {
-        OnSubspace { hs: Vec::new(), powquad: Vec::new(), sol: qcp::Solution::empty([0.0; K]) }
+        OnSubspace {
+            hs: Vec::new(),
+            powquad: Vec::new(),
+            restricted: Default::default(),
+            qws: qcp::Workspace::new(),
+            sol: qcp::Solution::empty([0.0; K]),
+        }
     }
 }
 
@@ -131,20 +141,20 @@ fn solve_on<const K: usize>(
     pq: &mut qcp::powquad::PowQuadWorkspace,
     on: &mut OnSubspace<K>,
 ) -> (bool, bool) {
-    let restricted = || -> Vec<OnAffine<'_, _, 3, K>> {
-        prog.pieces.iter().map(|p| OnAffine { family: p, p0: [0.0; 3], basis }).collect()
-    };
-    let OnSubspace { hs, powquad, sol } = on;
+    let OnSubspace { hs, powquad, restricted, qws, sol } = on;
     hs.clear();
     hs.extend(prog.kernel.iter().filter_map(|k| k.on_affine(&[0.0; 3], &basis)));
     hs.extend_from_slice(extra);
     // A program with non-quasi-convex pieces (`criteria::spatial::local`) is not LP-type:
     // the local descent from the current position, never certified.
     let local = prog.pieces.iter().any(|p| p.is_local());
+    let mut general = None;
     if local {
         let o = qcp::DescentOptions { max_iters: super::local::LOCAL_ITERS, ..Default::default() };
-        *sol = qcp::solve_descent(&restricted(), hs, [0.0; K], &o);
+        let fams = restricted.take(&prog.pieces, [0.0; 3], basis);
+        qcp::solve_descent_into(qws, &fams, hs, [0.0; K], &o, sol);
         sol.status = Status::Approximate;
+        general = Some(fams);
     } else {
         // A volume-length program restricted to the plane or line is again one
         // (`qcp::powquad`): its dedicated solver first, as for an interior vertex.
@@ -155,16 +165,24 @@ fn solve_on<const K: usize>(
                 && qcp::powquad::solve_powquad_into(pq, powquad, hs, [0.0; K], &[], sol)
         };
         if !dedicated {
-            *sol = solve_with_fallbacks(&restricted(), hs, [0.0; K], opts);
+            let fams = restricted.take(&prog.pieces, [0.0; 3], basis);
+            solve_with_fallbacks_in(qws, &fams, hs, [0.0; K], opts, sol);
+            general = Some(fams);
         }
     }
     let on_margin = hs.iter().any(|h| {
         let n = h.a.iter().map(|c| c * c).sum::<f64>().sqrt();
         -h.violation(&sol.x) <= MARGIN_ACTIVE_TOL * n
     });
-    let verified = check
-        && sol.status == Status::Optimal
-        && qcp::verify(&restricted(), hs, sol, qcp::CERTIFICATE_TOL).is_ok();
+    let verified = check && sol.status == Status::Optimal && {
+        let fams = general.take().unwrap_or_else(|| restricted.take(&prog.pieces, [0.0; 3], basis));
+        let ok = qcp::verify(&fams, hs, sol, qcp::CERTIFICATE_TOL).is_ok();
+        general = Some(fams);
+        ok
+    };
+    if let Some(fams) = general {
+        restricted.put(fams);
+    }
     (verified, on_margin)
 }
 
