@@ -123,7 +123,8 @@ fn planar_sweeps_do_not_allocate_per_vertex() {
     for method in [Method::Laplace, Method::SmartLaplace, Method::Optimal, Method::Combined] {
         check(Kind::Triangles, method, "min-angle", Boundary::Fixed);
     }
-    for crit in ["min-area", "max-angle"] {
+    // (min-altitude: the general driver.)
+    for crit in ["min-area", "max-angle", "min-altitude"] {
         check(Kind::Triangles, Method::Optimal, crit, Boundary::Fixed);
     }
     check(Kind::Triangles, Method::Optimal, "min-angle", Boundary::Slide);
@@ -135,6 +136,9 @@ fn quad_and_mixed_sweeps_do_not_allocate_per_vertex() {
     for kind in [Kind::Quads, Kind::Mixed] {
         check(kind, Method::Optimal, "min-angle", Boundary::Fixed);
         check(kind, Method::Combined, "min-angle", Boundary::Slide);
+        // (The inradius's descent, the lifted max-angle.)
+        check(kind, Method::Optimal, "min-inradius", Boundary::Fixed);
+        check(kind, Method::Optimal, "max-angle", Boundary::Fixed);
     }
 }
 
@@ -144,7 +148,8 @@ fn tetrahedral_sweeps_do_not_allocate_per_vertex() {
     for method in [Method::SmartLaplace, Method::Optimal, Method::Combined] {
         check(Kind::Tetrahedra, method, "min-mean-ratio", Boundary::Fixed);
     }
-    for crit in ["min-solid-angle", "min-dihedral", "max-edge"] {
+    // (min-altitude: some solves take the fallbacks of an uncertified one.)
+    for crit in ["min-solid-angle", "min-dihedral", "max-edge", "min-altitude"] {
         check(Kind::Tetrahedra, Method::Optimal, crit, Boundary::Fixed);
     }
     check(Kind::Tetrahedra, Method::Optimal, "min-mean-ratio", Boundary::Slide);
@@ -161,7 +166,8 @@ fn total_edge_length_sweeps_do_not_allocate_per_vertex() {
 /// Sliding boundary vertices, every solver: the circle solver and the general driver on
 /// triangles (`min-area`), the lifted one (`max-angle`), the dedicated volume-length solver on
 /// tetrahedra, the general driver (`max-edge`, `min-solid-angle`), the local descent
-/// (`min-dihedral`); on quads and mixed meshes the general driver and the lifted solver.
+/// (`min-dihedral`); on quads and mixed meshes the general driver, the exact search on the
+/// line of the lifted `max-angle` and the inradius's descent.
 #[test]
 fn boundary_slides_do_not_allocate_per_vertex() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -169,7 +175,7 @@ fn boundary_slides_do_not_allocate_per_vertex() {
         check_boundary(Kind::Triangles, Method::Optimal, crit);
     }
     for kind in [Kind::Quads, Kind::Mixed] {
-        for crit in ["min-angle", "min-area", "max-edge"] {
+        for crit in ["min-angle", "min-area", "max-edge", "max-angle", "min-inradius"] {
             check_boundary(kind, Method::Optimal, crit);
         }
     }
@@ -180,14 +186,15 @@ fn boundary_slides_do_not_allocate_per_vertex() {
 
 /// Curved boundary vertices under a surface tolerance (and the flat sides' slides): the
 /// circle solver, the general driver and the lifted solver on triangles, the dedicated
-/// volume-length solver and the general driver on tetrahedra.
+/// volume-length solver, the general driver and a local criterion (whose uncertified solves
+/// take the fallbacks) on tetrahedra.
 #[test]
 fn curved_boundary_sweeps_do_not_allocate_per_vertex() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     for crit in ["min-angle", "min-area", "max-angle"] {
         check_boundary(Kind::BulgedTriangles, Method::Optimal, crit);
     }
-    for crit in ["min-mean-ratio", "max-edge", "min-solid-angle"] {
+    for crit in ["min-mean-ratio", "max-edge", "min-solid-angle", "min-dihedral"] {
         check_boundary(Kind::BulgedTetrahedra, Method::Optimal, crit);
     }
 }

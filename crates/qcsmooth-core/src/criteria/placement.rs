@@ -232,7 +232,34 @@ pub fn solve_with_fallbacks_walls_in<const K: usize, F: crate::qcp::Family<K>>(
     }
     let so = qcp::SolveOptions { seed: opts.seed, box_walls: walls, ..Default::default() };
     qcp::solve_into(qws, fams, hs, x0, &so, out);
-    fall_back(fams, hs, x0, &so, out);
+    fall_back_in(qws, fams, hs, x0, &so, out);
+}
+
+/// [`fall_back`] with the solvers' workspace `qws` (no allocation once it is warm).
+fn fall_back_in<const K: usize, F: crate::qcp::Family<K>>(
+    qws: &mut crate::qcp::Workspace<K>,
+    fams: &[F],
+    hs: &[crate::qcp::Halfspace<K>],
+    x0: [f64; K],
+    so: &crate::qcp::SolveOptions,
+    sol: &mut crate::qcp::Solution<K>,
+) {
+    use crate::qcp::{self, Status};
+    if sol.status == Status::Optimal {
+        return;
+    }
+    let mut other = qws.take_spare();
+    qcp::solve_reference_into(qws, fams, hs, x0, so, &mut other);
+    if other.status == Status::Optimal || other.t < sol.t {
+        std::mem::swap(sol, &mut other);
+    }
+    if sol.status != Status::Optimal {
+        qcp::solve_descent_into(qws, fams, hs, x0, &Default::default(), &mut other);
+        if other.status == Status::Optimal || other.t < sol.t {
+            std::mem::swap(sol, &mut other);
+        }
+    }
+    qws.put_spare(other);
 }
 
 /// The fallbacks of an uncertified LP-type solve `sol`: the reference driver, then the primal

@@ -120,6 +120,19 @@ pub fn solve_reference<const D: usize, F: Family<D>>(
     sol
 }
 
+/// [`solve_reference`] with a reusable workspace and output (no heap allocation once both are
+/// warm).
+pub fn solve_reference_into<const D: usize, F: Family<D>>(
+    ws: &mut Workspace<D>,
+    families: &[F],
+    halfspaces: &[Halfspace<D>],
+    x0: [f64; D],
+    opts: &SolveOptions,
+    out: &mut Solution<D>,
+) {
+    drive(ws, families, halfspaces, x0, opts, Rule::MoveToFront, out);
+}
+
 fn finish_approx<const D: usize>(best: ([f64; D], f64), out: &mut Solution<D>) {
     out.status = Status::Approximate;
     out.x = best.0;
@@ -209,7 +222,7 @@ fn drive<const D: usize, F: Family<D>>(
     ws.hs.clear();
     ws.hs.extend_from_slice(halfspaces);
     set_box(&mut ws.hs, nuser, &x0, radius);
-    let Workspace { order, hs: hs_all, desc } = ws;
+    let Workspace { order, hs: hs_all, desc, .. } = ws;
 
     let mut best = (x0, t0);
     let mut calls = 0usize;

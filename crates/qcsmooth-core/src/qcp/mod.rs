@@ -80,7 +80,7 @@ pub use family::{Family, FamilyKind, Frac, Halfspace, OnAffine, RestrictBuf};
 pub use lifting::{
     crossing_point_at, solve_lifted, verify_lifted, Level, LiftWorkspace, LiftedCertificate, LiftedFamily,
 };
-pub use lp_type::{solve, solve_into, solve_reference, SolveOptions};
+pub use lp_type::{solve, solve_into, solve_reference, solve_reference_into, SolveOptions};
 pub use slp::{solve_slp, solve_slp_in, SlpOptions, SlpWorkspace};
 
 /// Largest supported dimension d (fixed-size storage: bases of at most d+1 members, KKT

@@ -64,7 +64,7 @@ enum Tag {
 }
 
 /// Reusable storage of [`solve_slp_in`].
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct SlpWorkspace<const D: usize> {
     vals: Vec<f64>,
     grads: Vec<[f64; D]>,

@@ -188,13 +188,19 @@ pub fn solve_star_hinted(
 /// approximate (see [`solve_star`]).
 fn solve_general_into(prog: &StarProgram, so: &qcp::SolveOptions, out: &mut qcp::Solution<2>) {
     let x0 = [0.0, 0.0];
-    let first = qcp::solve(&prog.pieces, &prog.kernel, x0, so);
-    if first.status == Status::Optimal {
-        *out = first;
+    GENERAL.with(|ws| qcp::solve_into(&mut ws.borrow_mut(), &prog.pieces, &prog.kernel, x0, so, out));
+    if out.status == Status::Optimal {
         return;
     }
     let second = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, so);
-    *out = if second.status == Status::Optimal || second.t < first.t { second } else { first };
+    if second.status == Status::Optimal || second.t < out.t {
+        *out = second;
+    }
+}
+
+thread_local! {
+    /// The general LP-type driver's workspace of this thread's planar placements.
+    static GENERAL: std::cell::RefCell<qcp::Workspace<2>> = std::cell::RefCell::new(qcp::Workspace::new());
 }
 
 /// [`solve_star_hinted`] writing into `out` (whose buffers are reused).

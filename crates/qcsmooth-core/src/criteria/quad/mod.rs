@@ -569,8 +569,8 @@ pub fn inradius(p: &[[f64; 2]; 4]) -> Option<(f64, [f64; 2], [usize; 3])> {
     }
     let mut best: Option<(f64, [f64; 2], [usize; 3])> = None;
     for skip in 0..4 {
-        let t: Vec<usize> = (0..4).filter(|&i| i != skip).collect();
-        let t = [t[0], t[1], t[2]];
+        // The three sides other than `skip`, in order.
+        let t: [usize; 3] = std::array::from_fn(|k| if k < skip { k } else { k + 1 });
         // n_i · y − r = −o_i for i in t.
         let m = t.map(|i| [lines[i].0[0], lines[i].0[1], -1.0]);
         let rhs = t.map(|i| -lines[i].1);

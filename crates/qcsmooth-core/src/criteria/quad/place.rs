@@ -110,6 +110,7 @@ pub struct QuadWorkspace {
     /// The lower level of the last lifted solve (`None`: not solved by the lifting).
     pub lift_cert: Option<qcp::LiftedCertificate>,
     qws: qcp::Workspace<2>,
+    slp: qcp::SlpWorkspace<2>,
     cell_badness: Vec<f64>,
     check_certificates: bool,
 }
@@ -124,6 +125,7 @@ impl Default for QuadWorkspace {
             lifted: Vec::new(),
             lift_ws: qcp::LiftWorkspace::new(),
             qws: qcp::Workspace::new(),
+            slp: Default::default(),
             lift_cert: None,
             cell_badness: Vec::new(),
             check_certificates: true,
@@ -282,11 +284,11 @@ fn place_quad_vertex_at(
     } else if kinked && !local && opts.solver == Solver::LpType {
         solver = QuadSolver::Descent;
         let o = qcp::DescentOptions { max_iters: INRADIUS_DESCENT_ITERS, ..Default::default() };
-        ws.solution = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &o);
+        qcp::solve_descent_into(&mut ws.qws, &prog.pieces, &prog.kernel, x0, &o, &mut ws.solution);
     } else if local {
         solver = QuadSolver::Local;
         let o = qcp::SlpOptions { max_iters: LOCAL_DESCENT_ITERS, ..Default::default() };
-        ws.solution = qcp::solve_slp(&prog.pieces, &prog.kernel, x0, &o);
+        qcp::solve_slp_in(&mut ws.slp, &prog.pieces, &prog.kernel, x0, &o, &mut ws.solution);
     } else {
         if opts.solver == Solver::LpType && !prog.pieces.is_empty() {
             let squared = distance_terms(spec);

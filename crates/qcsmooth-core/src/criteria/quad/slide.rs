@@ -212,8 +212,11 @@ fn interval_of(hs: &[Halfspace<1>]) -> (f64, f64) {
     (lo, hi)
 }
 
+/// Disjoint intervals of a line (inline: there are rarely more than a few).
+type Intervals = smallvec::SmallVec<[(f64, f64); 8]>;
+
 /// The points σ of [lo, hi] where A σ² + B σ + C ≤ 0: at most two intervals, into `out`.
-fn allowed(a: f64, b: f64, c: f64, lo: f64, hi: f64, out: &mut Vec<(f64, f64)>) {
+fn allowed(a: f64, b: f64, c: f64, lo: f64, hi: f64, out: &mut Intervals) {
     out.clear();
     let mut push = |l: f64, h: f64| {
         let (l, h) = (l.max(lo), h.min(hi));
@@ -256,8 +259,9 @@ fn allowed(a: f64, b: f64, c: f64, lo: f64, hi: f64, out: &mut Vec<(f64, f64)>) 
 /// complement of one or a halfplane meets the line in at most two intervals), exact up to the
 /// rounding of the roots.
 fn feasible_on_line(fams: &[LiftedFamily], d: [f64; 2], lo: f64, hi: f64, t: f64) -> Option<f64> {
-    let mut cur: Vec<(f64, f64)> = vec![(lo, hi)];
-    let (mut next, mut one) = (Vec::new(), Vec::new());
+    let mut cur = Intervals::new();
+    cur.push((lo, hi));
+    let (mut next, mut one) = (Intervals::new(), Intervals::new());
     for f in fams {
         // s |x|² + (p − u g)·x + (c − u e) on x = σ d, |d| = 1.
         let w = f.level.u(t);

@@ -27,6 +27,8 @@ const FIRST_BOX_TO_CENTRE: f64 = 0.5;
 pub struct SpatialWorkspace<const D: usize> {
     prog: SimplexProgram<D>,
     solution: qcp::Solution<D>,
+    /// A second solution, for the fallbacks of an uncertified solve.
+    spare: qcp::Solution<D>,
     qws: qcp::Workspace<D>,
     cell_badness: Vec<f64>,
     check_certificates: bool,
@@ -46,6 +48,7 @@ impl<const D: usize> Default for SpatialWorkspace<D> {
         SpatialWorkspace {
             prog: SimplexProgram::default(),
             solution: qcp::Solution::empty([0.0; D]),
+            spare: qcp::Solution::empty([0.0; D]),
             qws: qcp::Workspace::new(),
             cell_badness: Vec::new(),
             check_certificates: true,
@@ -296,15 +299,16 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
                         || qcp::verify(&prog.pieces, &prog.kernel, s, qcp::CERTIFICATE_TOL).is_ok())
             };
             if !good(&ws.solution) {
-                let r = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so);
-                if good(&r) || (!good(&ws.solution) && r.t < ws.solution.t) {
-                    ws.solution = r;
+                qcp::solve_reference_into(&mut ws.qws, &prog.pieces, &prog.kernel, x0, &so, &mut ws.spare);
+                if good(&ws.spare) || ws.spare.t < ws.solution.t {
+                    std::mem::swap(&mut ws.solution, &mut ws.spare);
                 }
             }
             if !good(&ws.solution) {
-                let d = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &Default::default());
-                if good(&d) || d.t < ws.solution.t {
-                    ws.solution = d;
+                let o = Default::default();
+                qcp::solve_descent_into(&mut ws.qws, &prog.pieces, &prog.kernel, x0, &o, &mut ws.spare);
+                if good(&ws.spare) || ws.spare.t < ws.solution.t {
+                    std::mem::swap(&mut ws.solution, &mut ws.spare);
                 }
             }
         }

@@ -35,8 +35,8 @@
 use super::descent::{descend, DescWs, Pieces};
 use super::small;
 use super::{
-    Family, Halfspace, LEVEL_TOL, MAX_DIM, MULTIPLIER_TOL, NEWTON_STALL_TOL, NEWTON_TOL, PROX_WEIGHT,
-    VIOLATION_TOL,
+    Family, Halfspace, Solution, LEVEL_TOL, MAX_DIM, MULTIPLIER_TOL, NEWTON_STALL_TOL, NEWTON_TOL,
+    PROX_WEIGHT, VIOLATION_TOL,
 };
 use crate::geom::{dot, norm, solve_dense};
 
@@ -78,12 +78,26 @@ pub struct Workspace<const D: usize> {
     pub(crate) hs: Vec<Halfspace<D>>,
     /// Scratch of the nonsmooth descent.
     pub(crate) desc: DescWs<D>,
+    /// A second solution's storage, for callers that try several solvers and keep the best
+    /// ([`Workspace::take_spare`]).
+    spare: Option<Solution<D>>,
 }
 
 impl<const D: usize> Workspace<D> {
     /// An empty workspace.
     pub fn new() -> Self {
-        Workspace { order: Vec::new(), hs: Vec::new(), desc: DescWs::default() }
+        Workspace { order: Vec::new(), hs: Vec::new(), desc: DescWs::default(), spare: None }
+    }
+
+    /// A solution whose storage is kept in the workspace (hand it back with
+    /// [`Workspace::put_spare`]).
+    pub fn take_spare(&mut self) -> Solution<D> {
+        self.spare.take().unwrap_or_else(|| Solution::empty([0.0; D]))
+    }
+
+    /// Keeps `s`'s storage for the next [`Workspace::take_spare`].
+    pub fn put_spare(&mut self, s: Solution<D>) {
+        self.spare = Some(s);
     }
 }
 
