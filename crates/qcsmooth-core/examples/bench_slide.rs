@@ -11,17 +11,20 @@
 //! on the same meshes with one side (face) bulged, against the interior vertices of that mesh
 //! and against the same star's program without the bound (like for like: the same star size,
 //! built and solved as an interior vertex's program is), from the input position and from
-//! where 3 optimal sweeps under the tolerance put the vertex.
+//! where 3 optimal sweeps under the tolerance put the vertex; both with their buffers reused
+//! from vertex to vertex ([`CurvedWorkspace`], the programs), as a sweep reuses them.
 
 use std::time::Instant;
 
-use qcsmooth_core::criteria::curved::{place_curved_planar, place_curved_spatial, SurfaceBound};
-use qcsmooth_core::criteria::planar::place::solve_star;
-use qcsmooth_core::criteria::planar::program::star_program;
+use qcsmooth_core::criteria::curved::{
+    place_curved_planar_in, place_curved_spatial_in, CurvedWorkspace, SurfaceBound,
+};
+use qcsmooth_core::criteria::planar::place::{solve_star_hinted_into, SupportHint};
+use qcsmooth_core::criteria::planar::program::{star_program_into, StarProgram};
 use qcsmooth_core::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
 use qcsmooth_core::criteria::spatial::pieces::as_powquad_into;
 use qcsmooth_core::criteria::spatial::place::{simplex_star_badness, solve_options};
-use qcsmooth_core::criteria::spatial::program::simplex_star_program;
+use qcsmooth_core::criteria::spatial::program::{simplex_star_program_into, SimplexProgram};
 use qcsmooth_core::criteria::spatial::slide::slide_simplex_vertex;
 use qcsmooth_core::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
 use qcsmooth_core::criteria::{place_vertex_in, star_badness, PlaceOptions, PlaceWorkspace, Spec};
@@ -111,23 +114,29 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
     let (mut pq, mut pq_ws, mut qws) =
         (Vec::new(), qcp::powquad::PowQuadWorkspace::default(), qcp::Workspace::new());
     let mut sol = qcp::Solution::empty([0.0; 3]);
+    let mut sol2 = qcp::Solution::empty([0.0; 2]);
+    // (Buffers reused from vertex to vertex, as a sweep reuses them.)
+    let mut cws = CurvedWorkspace::default();
+    let (mut prog3, mut prog2) = (SimplexProgram::<3>::default(), StarProgram::default());
     for (state, m) in [("from the input", &m0), ("after 3 sweeps", &run)] {
         let (mut times, mut same, mut ratio, mut cells) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for v in (0..m.n_vertices()).filter(|&v| m.is_boundary(v) && surface.curved(m, v)) {
             let (tc, tf) = if d == 3 {
                 let tb = simplex_star_badness::<3>(m, v, None, &s);
                 let tc = time(&mut || {
-                    std::hint::black_box(place_curved_spatial(m, &bound, v, &s, opts, tb, false).unwrap());
+                    let p = place_curved_spatial_in(m, &bound, v, &s, opts, tb, false, &mut cws).unwrap();
+                    cws.recycle(std::hint::black_box(p).cell_badness);
                 });
                 let tf = time(&mut || {
                     // As an interior placement solves its program: the dedicated solver of
                     // the volume-length programs (cold), the general driver when it declines.
-                    let prog = simplex_star_program::<3>(m, v, &s);
+                    simplex_star_program_into(m, v, &s, &mut prog3);
+                    let prog = &prog3;
                     let x0 = [0.0; 3];
                     let dedicated = as_powquad_into(&prog.pieces, &mut pq)
                         && qcp::powquad::solve_powquad_into(&mut pq_ws, &pq, &prog.kernel, x0, &[], &mut sol);
                     if !dedicated {
-                        let so = solve_options(&prog, opts.seed);
+                        let so = solve_options(prog, opts.seed);
                         qcp::solve_into(&mut qws, &prog.pieces, &prog.kernel, x0, &so, &mut sol);
                     }
                     std::hint::black_box(&sol);
@@ -136,11 +145,13 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
             } else {
                 let tb = star_badness(m, v, None, &s);
                 let tc = time(&mut || {
-                    std::hint::black_box(place_curved_planar(m, &bound, v, &s, opts, tb, false).unwrap());
+                    let p = place_curved_planar_in(m, &bound, v, &s, opts, tb, false, &mut cws).unwrap();
+                    cws.recycle(std::hint::black_box(p).cell_badness);
                 });
                 let tf = time(&mut || {
-                    let prog = star_program(m, v, &s).unwrap();
-                    std::hint::black_box(solve_star(&prog, opts));
+                    star_program_into(m, v, &s, &mut prog2).unwrap();
+                    solve_star_hinted_into(&prog2, opts, &mut SupportHint::default(), &mut sol2);
+                    std::hint::black_box(&sol2);
                 });
                 (tc, tf)
             };
