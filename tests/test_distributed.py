@@ -447,6 +447,26 @@ def test_ctrl_c_stops_every_rank_cleanly(tmp_path):
     assert not out.exists()
 
 
+@needs_mpi
+def test_sigterm_stops_every_rank_cleanly(tmp_path):
+    """SIGTERM to mpiexec (a batch scheduler's stop, ``kill``), which forwards it to every rank:
+    the ranks stop together after the sweep they are in, exit status 143, one message, no
+    output and no temporary files."""
+    proc, out = _long_run(tmp_path)
+    try:
+        time.sleep(4.0)
+        assert proc.poll() is None, proc.communicate()[1][-2000:]
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, err[-2000:]
+    assert err.count("qcsmooth: terminated; nothing was written") == 1, err
+    assert not out.exists()
+    assert not list(tmp_path.glob(".qcsmooth-tmp-*"))
+
+
 def test_distributed_without_mpi4py_is_a_one_line_error(tmp_path):
     pts, t = grid_tri(4, 0.2, 1)
     src = tmp_path / "m.vtu"

@@ -392,6 +392,9 @@ def _run_guarded(fn, stream) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("always", QcsmoothWarning)
             return fn()
+    except Terminated:
+        stream().write(f"{PROG}: terminated; nothing was written\n")
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         stream().write(f"{PROG}: interrupted; nothing was written\n")
         return EXIT_INTERRUPTED

@@ -491,7 +491,7 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
                                         field_data=dict(mesh.field_data))
                 write_mesh(Path(tmpdir) / _piece_name(out_path, rank), piece_out, file_format="vtu")
                 if stop.hit:
-                    raise KeyboardInterrupt
+                    raise stop.stop()
             with collective(comm):
                 os.replace(Path(tmpdir) / _piece_name(out_path, rank), out_path.parent / _piece_name(out_path, rank))
             with collective(comm):

@@ -4,8 +4,9 @@ vertices after each colour; rank 0 gathers the owned vertices and writes the res
 
 Errors are agreed on collectively: whatever fails on one rank (bad input, a refused option, an
 interrupted run) is raised, with the same one-line message, on every rank, so that every rank
-exits with the same status. Ctrl-C sets a flag that the ranks compare after each sweep; they
-then stop together and nothing is written.
+exits with the same status. Ctrl-C and SIGTERM (``kill``, a batch scheduler, ``mpiexec``
+forwarding either) set a flag that the ranks compare after each sweep; they then stop together
+and nothing is written (exit status 130, or 143 when any rank was terminated).
 """
 
 from __future__ import annotations
@@ -89,24 +90,36 @@ def collective(comm: Any) -> Iterator[None]:
 
 
 class _Interrupt:
-    """Ctrl-C sets a flag (no exception mid-exchange); the ranks compare it after each sweep."""
+    """Ctrl-C and SIGTERM set a flag (no exception mid-exchange); the ranks compare it after
+    each sweep. ``hit``: either arrived; ``terminated``: SIGTERM did."""
 
     def __init__(self) -> None:
         self.hit = False
-        self.previous: Any = None
+        self.terminated = False
+        self.previous: Dict[int, Any] = {}
 
     def __enter__(self) -> "_Interrupt":
         if threading.current_thread() is threading.main_thread():
-            with contextlib.suppress(ValueError, OSError):
-                self.previous = signal.signal(signal.SIGINT, self._handle)
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                with contextlib.suppress(ValueError, OSError):
+                    self.previous[sig] = signal.signal(sig, self._handle)
         return self
 
     def _handle(self, signum: int, frame: Any) -> None:  # noqa: ARG002
         self.hit = True
+        self.terminated = self.terminated or signum == signal.SIGTERM
+
+    def stop(self, terminated: Optional[bool] = None) -> BaseException:
+        """The exception that stops the run (``terminated``: whether any rank got SIGTERM;
+        by default this one)."""
+        from ..cli import Terminated
+
+        return Terminated() if (self.terminated if terminated is None else terminated) else KeyboardInterrupt()
 
     def __exit__(self, *exc: Any) -> None:
-        if self.previous is not None:
-            signal.signal(signal.SIGINT, self.previous)
+        for sig, previous in self.previous.items():
+            if previous is not None:
+                signal.signal(sig, previous)
 
 
 # --- rank 0: reading and cutting ------------------------------------------------------------
@@ -230,7 +243,7 @@ def run_piece(comm: Any, piece: Piece, mesh: "_core.Mesh", pycomm: MpiComm, stop
               progress: Optional[Callable[[Dict[str, Any]], Optional[bool]]], **kw: Any) -> Dict[str, Any]:
     """Smooths one piece with the core's distributed sweeps (collective)."""
     rank = comm.Get_rank()
-    state = {"user_stop": False, "interrupted": False}
+    state = {"user_stop": False, "interrupted": False, "terminated": False}
 
     pycomm.sweep_log = []  # per sweep: seconds since the start, exchange bytes, exchanges, allreduces so far
     t0 = time.perf_counter()
@@ -241,11 +254,12 @@ def run_piece(comm: Any, piece: Piece, mesh: "_core.Mesh", pycomm: MpiComm, stop
         want = False
         if rank == 0 and progress is not None:
             want = progress(dict(stats)) is False
-        agreed = pycomm.allreduce_max(np.array([1.0 if stop.hit else 0.0, 1.0 if want else 0.0]))
+        agreed = pycomm.allreduce_max(np.array([float(stop.hit), float(stop.terminated), float(want)]))
         if agreed[0] > 0:
             state["interrupted"] = True
+            state["terminated"] = bool(agreed[1] > 0)
             return False
-        if agreed[1] > 0:
+        if agreed[2] > 0:
             state["user_stop"] = True
             return False
         return None
@@ -259,7 +273,7 @@ def run_piece(comm: Any, piece: Piece, mesh: "_core.Mesh", pycomm: MpiComm, stop
             piece.send, piece.recv, progress=cb, **kw)
     except errors.StoppedError:
         if state["interrupted"]:
-            raise KeyboardInterrupt from None
+            raise stop.stop(state["terminated"]) from None
         raise
     return dict(raw)
 
@@ -329,7 +343,7 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
                 setup = prepare(mesh, extra, allow_inverted, **opts)
                 pieces = cut(setup, size)
             if stop.hit:
-                raise KeyboardInterrupt
+                raise stop.stop()
         t_setup = time.perf_counter() - t0
         if rank == 0 and joint is None:
             joint = _api.default_joint(setup.method, [k for k, d in setup.blocks if len(d)], only_below)
@@ -366,7 +380,7 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
                 result.report = make_report(setup, raw, new, sorted(margins), measure, time.perf_counter() - t0)
                 result.mesh_in, result.mesh_out = setup.mesh, out
                 if stop.hit:
-                    raise KeyboardInterrupt
+                    raise stop.stop()
                 write_mesh(output, out)
     return result
 
