@@ -47,11 +47,16 @@ pub struct SlpOptions {
     pub radius: f64,
     /// Largest trust radius.
     pub radius_max: f64,
+    /// When an LP predicts a decrease below `finish` times the stopping threshold and its
+    /// step stays inside the box, the step's point is judged by the values alone and, when
+    /// taken, ends the method (the next LP would almost always find it stationary: its
+    /// gradients are not computed); 0 never.
+    pub finish: f64,
 }
 
 impl Default for SlpOptions {
     fn default() -> Self {
-        SlpOptions { max_iters: 60, tol: 1e-12, radius: 0.25, radius_max: 1.0 }
+        SlpOptions { max_iters: 60, tol: 1e-12, radius: 0.25, radius_max: 1.0, finish: 0.0 }
     }
 }
 
@@ -614,6 +619,10 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
                 for c in 0..D {
                     v += h.a[c] * d[c];
                 }
+                // (v > 1e-13 |a| needs v > 0: the norm only then)
+                if !(v > 0.0) {
+                    continue;
+                }
                 let na = crate::geom::norm(h.a);
                 if v > 1e-13 * na && !tags.contains(&Tag::Wall(j)) {
                     let mut r = [0.0; NM];
@@ -737,7 +746,17 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
                     fnew = fnew.max(if v.is_finite() { v } else { f64::INFINITY });
                 }
             }
-            if fnew < fm {
+            if fnew < fm && !bound_binds && pred <= opts.finish * opts.tol * (1.0 + fm.abs()) {
+                // a last step: its values only, and the method ends when it is taken
+                let m = F::max_value(families, &xt, f64::NEG_INFINITY);
+                if m < fm && (fm - m) / pred > 1e-2 {
+                    x = xt;
+                    fm = m;
+                    sol.pivots += 1;
+                    break;
+                }
+                fnew = if m < fm { m } else { f64::INFINITY };
+            } else if fnew < fm {
                 // then every piece with its gradient (kept when the step is taken)
                 fnew = match eval_all(families, &xt, tvals, tgrads) {
                     Some(m) if m < fm => m,

@@ -672,6 +672,10 @@ pub const LOCAL_ITERS: usize = 40;
 /// test needs.
 pub const LOCAL_EPS: f64 = 1e-7;
 
+/// A local run whose LP predicts a decrease below this many times [`LOCAL_EPS`] (its step
+/// inside the trust region) takes that step and ends ([`qcp::SlpOptions::finish`]).
+pub const LOCAL_FINISH: f64 = 30.0;
+
 /// The starts of a local solve (inline: no allocation).
 pub type Starts<const D: usize> = smallvec::SmallVec<[[f64; D]; 6]>;
 
@@ -752,9 +756,12 @@ pub fn solve_local_from_in<const D: usize>(
     let keep = descents.max(1);
     let mut order: smallvec::SmallVec<[(f64, usize); 8]> = smallvec::SmallVec::new();
     let mut first = f64::NAN;
+    // (each start's objective from the run of pieces that raised the last one's max on)
+    let mut from = 0;
     for (i, y) in starts.iter().enumerate() {
         let cap = if order.len() < keep { f64::INFINITY } else { order[keep - 1].0 };
-        let t = SpatialPiece::max_value_capped(&prog.pieces, y, prog.floor, cap);
+        let t;
+        (t, from) = SpatialPiece::max_value_capped_from(&prog.pieces, y, prog.floor, cap, from);
         if i == 0 {
             first = t;
         }
@@ -764,7 +771,12 @@ pub fn solve_local_from_in<const D: usize>(
             order.truncate(keep);
         }
     }
-    let opts = qcp::SlpOptions { max_iters: LOCAL_ITERS, tol: LOCAL_EPS, ..Default::default() };
+    let opts = qcp::SlpOptions {
+        max_iters: LOCAL_ITERS,
+        tol: LOCAL_EPS,
+        finish: LOCAL_FINISH,
+        ..Default::default()
+    };
     let mut best_t = f64::INFINITY;
     let mut run = ws.spare.take().unwrap_or_else(|| qcp::Solution::empty([0.0; D]));
     out.reset([0.0; D]);

@@ -505,27 +505,54 @@ impl<const D: usize> SpatialPiece<D> {
     /// [`Family::max_value`], stopping as soon as the max reaches `cap` (then some value
     /// ≥ `cap` is returned; below it, the max bit for bit).
     pub fn max_value_capped(fams: &[Self], x: &[f64; D], init: f64, cap: f64) -> f64 {
+        Self::max_value_capped_from(fams, x, init, cap, 0).0
+    }
+
+    /// [`Self::max_value_capped`] over the pieces from `from` on, then those before it (the
+    /// max does not depend on the order: a piece that reaches the cap at one point often does
+    /// at the next); also returns where the run of pieces that raised the max most recently
+    /// begins (`from` when none did), for the next call. `from` must be 0 or such a value
+    /// (in 3D, the start of a run of [`super::local::tet_run`]); beyond 3D it is ignored.
+    pub fn max_value_capped_from(
+        fams: &[Self],
+        x: &[f64; D],
+        init: f64,
+        cap: f64,
+        from: usize,
+    ) -> (f64, usize) {
         let mut m = init;
+        if fams.is_empty() {
+            return (m, 0);
+        }
         if D == 3 {
             let mut buf = [0.0; 6];
-            let mut i = 0;
-            while i < fams.len() && !(m >= cap) {
-                match super::local::tet_run(&fams[i..]) {
-                    Some(run) => {
-                        m = m.max(run.eval::<false>(x, &mut buf, &mut []));
-                        i += run.len();
-                    }
+            let from = if from < fams.len() { from } else { 0 };
+            let mut arg = from;
+            let mut i = from;
+            while !(m >= cap) {
+                let (v, n) = match super::local::tet_run(&fams[i..]) {
+                    Some(run) => (run.eval::<false>(x, &mut buf, &mut []), run.len()),
                     None => {
                         let v = match &fams[i].shape {
                             Shape::Frac(fp) if fp.is_linear_fractional() => fp.linear_value(x),
                             _ => fams[i].value(x),
                         };
-                        m = m.max(v);
-                        i += 1;
+                        (v, 1)
                     }
+                };
+                if v > m {
+                    arg = i;
+                }
+                m = m.max(v);
+                i += n;
+                if i == fams.len() {
+                    i = 0;
+                }
+                if i == from {
+                    break;
                 }
             }
-            return m;
+            return (m, arg);
         }
         let mut normals = super::local::NormalCache::new();
         for f in fams {
@@ -538,7 +565,7 @@ impl<const D: usize> SpatialPiece<D> {
                 break;
             }
         }
-        m
+        (m, 0)
     }
 }
 
