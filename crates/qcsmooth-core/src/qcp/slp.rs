@@ -52,11 +52,26 @@ pub struct SlpOptions {
     /// taken, ends the method (the next LP would almost always find it stationary: its
     /// gradients are not computed); 0 never.
     pub finish: f64,
+    /// (p, r, t): the method also ends at an accepted point within r of p (∞-norm, the
+    /// first D coordinates) whose max is at least t: a run from another start that reaches
+    /// an earlier run's result p of level t is in its basin and will not end below it.
+    pub near: Option<([f64; MAX_DIM], f64, f64)>,
+}
+
+impl SlpOptions {
+    /// Whether `near` ends the method at x, of max `fm`.
+    #[inline]
+    fn ends_near<const D: usize>(&self, x: &[f64; D], fm: f64) -> bool {
+        match &self.near {
+            Some((p, r, t)) => fm >= *t && (0..D).all(|c| (x[c] - p[c]).abs() <= *r),
+            None => false,
+        }
+    }
 }
 
 impl Default for SlpOptions {
     fn default() -> Self {
-        SlpOptions { max_iters: 60, tol: 1e-12, radius: 0.25, radius_max: 1.0, finish: 0.0 }
+        SlpOptions { max_iters: 60, tol: 1e-12, radius: 0.25, radius_max: 1.0, finish: 0.0, near: None }
     }
 }
 
@@ -723,6 +738,9 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
                         x = xn;
                         fm = m;
                         sol.pivots += 1;
+                        if opts.ends_near(&x, fm) {
+                            break;
+                        }
                         delta = delta.max(dn.iter().fold(0.0f64, |m, c| m.max(c.abs()))).min(opts.radius_max);
                         continue;
                     }
@@ -771,6 +789,9 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
             x = xt;
             fm = fnew;
             sol.pivots += 1;
+            if opts.ends_near(&x, fm) {
+                break;
+            }
         }
         if rho < 0.25 {
             delta = (0.25 * dn).min(delta);

@@ -72,7 +72,9 @@
 //! The method runs from the two best starts by the program's objective ([`LOCAL_DESCENTS`];
 //! each start's objective is only evaluated until it reaches the worst start kept so far),
 //! at most [`LOCAL_ITERS`] LP solves each, until the predicted decrease is below
-//! [`LOCAL_EPS`]. On the stars of `examples/local_methods.rs` it reaches the same mean
+//! [`LOCAL_EPS`] (a step predicted below [`LOCAL_FINISH`] times that is judged by its values
+//! alone and ends the run, without the gradients of a last, confirming LP); the second run
+//! ends where it comes within [`LOCAL_NEAR`] of the first's stationary result. On the stars of `examples/local_methods.rs` it reaches the same mean
 //! objectives as the steepest descent it replaced ([`crate::qcp::solve_descent`], from the
 //! same starts) at about half its cost, and as a reference of long descents polished by it
 //! from all six starts at a sixth; the figures are in that example's header.
@@ -676,6 +678,13 @@ pub const LOCAL_EPS: f64 = 1e-7;
 /// inside the trust region) takes that step and ends ([`qcp::SlpOptions::finish`]).
 pub const LOCAL_FINISH: f64 = 30.0;
 
+/// A later local run ends once it comes within this distance (∞-norm, local frame) of an
+/// earlier run's stationary result without being below it ([`qcp::SlpOptions::near`]): it
+/// is in that result's basin. (On `count_place_tet`'s stars the placements it changes end
+/// at most 1.4e-7 relative higher: the later run would have ended at the same point, lower
+/// by the stopping tolerance.)
+pub const LOCAL_NEAR: f64 = 1e-2;
+
 /// The starts of a local solve (inline: no allocation).
 pub type Starts<const D: usize> = smallvec::SmallVec<[[f64; D]; 6]>;
 
@@ -781,6 +790,13 @@ pub fn solve_local_from_in<const D: usize>(
     let mut run = ws.spare.take().unwrap_or_else(|| qcp::Solution::empty([0.0; D]));
     out.reset([0.0; D]);
     for &(_, i) in &order {
+        let mut opts = opts;
+        if best_t.is_finite() && out.status == Status::Optimal {
+            // (a later run that reaches a stationary earlier result ends there)
+            let mut p = [0.0; qcp::MAX_DIM];
+            p[..D].copy_from_slice(&out.x);
+            opts.near = Some((p, LOCAL_NEAR, best_t));
+        }
         qcp::solve_slp_in(ws, &prog.pieces, &prog.kernel, starts[i], &opts, &mut run);
         // (the run's max is the objective at its point: the same values, with the floor)
         let t = run.t.max(prog.floor);
