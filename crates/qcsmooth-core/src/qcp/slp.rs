@@ -17,7 +17,9 @@
 //! Hald–Madsen method) is tried first. The method stops when the predicted decrease is below
 //! the tolerance (then the LP's multipliers are a KKT certificate of a stationary point: 0 in
 //! the hull of the active gradients plus the cone of the tight walls), when Δ has collapsed, or
-//! at the iteration cap.
+//! at the iteration cap; on request (`SlpOptions::finish`, `near`) also after a step whose
+//! predicted decrease is nearly that small, judged by the values alone, or on reaching a given
+//! point's neighbourhood without being below its level.
 //!
 //! Each LP is solved by rounds: over the largest pieces and the box first, then again with
 //! every piece and wall that solution violates, until none is. That is the optimum of the LP

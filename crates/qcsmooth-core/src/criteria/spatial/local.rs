@@ -74,10 +74,11 @@
 //! at most [`LOCAL_ITERS`] LP solves each, until the predicted decrease is below
 //! [`LOCAL_EPS`] (a step predicted below [`LOCAL_FINISH`] times that is judged by its values
 //! alone and ends the run, without the gradients of a last, confirming LP); the second run
-//! ends where it comes within [`LOCAL_NEAR`] of the first's stationary result. On the stars of `examples/local_methods.rs` it reaches the same mean
-//! objectives as the steepest descent it replaced ([`crate::qcp::solve_descent`], from the
-//! same starts) at about half its cost, and as a reference of long descents polished by it
-//! from all six starts at a sixth; the figures are in that example's header.
+//! ends where it comes within [`LOCAL_NEAR`] of the first's stationary result. On the stars
+//! of `examples/local_methods.rs` it reaches the same mean objectives as the steepest descent
+//! it replaced ([`crate::qcp::solve_descent`], from the same starts) at about half its cost,
+//! and as a reference of long descents polished by it from all six starts at a sixth; the
+//! figures are in that example's header.
 
 use super::pieces::{NormTerm, Shape, SpatialPiece, SpatialRole};
 use super::program::SimplexProgram;
