@@ -17,7 +17,9 @@
 //! Hald–Madsen method) is tried first. The method stops when the predicted decrease is below
 //! the tolerance (then the LP's multipliers are a KKT certificate of a stationary point: 0 in
 //! the hull of the active gradients plus the cone of the tight walls), when Δ has collapsed, or
-//! at the iteration cap.
+//! at the iteration cap; on request (`SlpOptions::finish`, `near`) also after a step whose
+//! predicted decrease is nearly that small, judged by the values alone, or on reaching a given
+//! point's neighbourhood without being below its level.
 //!
 //! Each LP is solved by rounds: over the largest pieces and the box first, then again with
 //! every piece and wall that solution violates, until none is. That is the optimum of the LP
@@ -47,11 +49,31 @@ pub struct SlpOptions {
     pub radius: f64,
     /// Largest trust radius.
     pub radius_max: f64,
+    /// When an LP predicts a decrease below `finish` times the stopping threshold and its
+    /// step stays inside the box, the step's point is judged by the values alone and, when
+    /// taken, ends the method (the next LP would almost always find it stationary: its
+    /// gradients are not computed); 0 never.
+    pub finish: f64,
+    /// (p, r, t): the method also ends at an accepted point within r of p (∞-norm, the
+    /// first D coordinates) whose max is at least t: a run from another start that reaches
+    /// an earlier run's result p of level t is in its basin and will not end below it.
+    pub near: Option<([f64; MAX_DIM], f64, f64)>,
+}
+
+impl SlpOptions {
+    /// Whether `near` ends the method at x, of max `fm`.
+    #[inline]
+    fn ends_near<const D: usize>(&self, x: &[f64; D], fm: f64) -> bool {
+        match &self.near {
+            Some((p, r, t)) => fm >= *t && (0..D).all(|c| (x[c] - p[c]).abs() <= *r),
+            None => false,
+        }
+    }
 }
 
 impl Default for SlpOptions {
     fn default() -> Self {
-        SlpOptions { max_iters: 60, tol: 1e-12, radius: 0.25, radius_max: 1.0 }
+        SlpOptions { max_iters: 60, tol: 1e-12, radius: 0.25, radius_max: 1.0, finish: 0.0, near: None }
     }
 }
 
@@ -614,6 +636,10 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
                 for c in 0..D {
                     v += h.a[c] * d[c];
                 }
+                // (v > 1e-13 |a| needs v > 0: the norm only then)
+                if !(v > 0.0) {
+                    continue;
+                }
                 let na = crate::geom::norm(h.a);
                 if v > 1e-13 * na && !tags.contains(&Tag::Wall(j)) {
                     let mut r = [0.0; NM];
@@ -714,6 +740,9 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
                         x = xn;
                         fm = m;
                         sol.pivots += 1;
+                        if opts.ends_near(&x, fm) {
+                            break;
+                        }
                         delta = delta.max(dn.iter().fold(0.0f64, |m, c| m.max(c.abs()))).min(opts.radius_max);
                         continue;
                     }
@@ -737,7 +766,17 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
                     fnew = fnew.max(if v.is_finite() { v } else { f64::INFINITY });
                 }
             }
-            if fnew < fm {
+            if fnew < fm && !bound_binds && pred <= opts.finish * opts.tol * (1.0 + fm.abs()) {
+                // a last step: its values only, and the method ends when it is taken
+                let m = F::max_value(families, &xt, f64::NEG_INFINITY);
+                if m < fm && (fm - m) / pred > 1e-2 {
+                    x = xt;
+                    fm = m;
+                    sol.pivots += 1;
+                    break;
+                }
+                fnew = if m < fm { m } else { f64::INFINITY };
+            } else if fnew < fm {
                 // then every piece with its gradient (kept when the step is taken)
                 fnew = match eval_all(families, &xt, tvals, tgrads) {
                     Some(m) if m < fm => m,
@@ -752,6 +791,9 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
             x = xt;
             fm = fnew;
             sol.pivots += 1;
+            if opts.ends_near(&x, fm) {
+                break;
+            }
         }
         if rho < 0.25 {
             delta = (0.25 * dn).min(delta);

@@ -72,10 +72,13 @@
 //! The method runs from the two best starts by the program's objective ([`LOCAL_DESCENTS`];
 //! each start's objective is only evaluated until it reaches the worst start kept so far),
 //! at most [`LOCAL_ITERS`] LP solves each, until the predicted decrease is below
-//! [`LOCAL_EPS`]. On the stars of `examples/local_methods.rs` it reaches the same mean
-//! objectives as the steepest descent it replaced ([`crate::qcp::solve_descent`], from the
-//! same starts) at about half its cost, and as a reference of long descents polished by it
-//! from all six starts at a sixth; the figures are in that example's header.
+//! [`LOCAL_EPS`] (a step predicted below [`LOCAL_FINISH`] times that is judged by its values
+//! alone and ends the run, without the gradients of a last, confirming LP); the second run
+//! ends where it comes within [`LOCAL_NEAR`] of the first's stationary result. On the stars
+//! of `examples/local_methods.rs` it reaches the same mean objectives as the steepest descent
+//! it replaced ([`crate::qcp::solve_descent`], from the same starts) at about half its cost,
+//! and as a reference of long descents polished by it from all six starts at a sixth; the
+//! figures are in that example's header.
 
 use super::pieces::{NormTerm, Shape, SpatialPiece, SpatialRole};
 use super::program::SimplexProgram;
@@ -672,6 +675,17 @@ pub const LOCAL_ITERS: usize = 40;
 /// test needs.
 pub const LOCAL_EPS: f64 = 1e-7;
 
+/// A local run whose LP predicts a decrease below this many times [`LOCAL_EPS`] (its step
+/// inside the trust region) takes that step and ends ([`qcp::SlpOptions::finish`]).
+pub const LOCAL_FINISH: f64 = 30.0;
+
+/// A later local run ends once it comes within this distance (∞-norm, local frame) of an
+/// earlier run's stationary result without being below it ([`qcp::SlpOptions::near`]): it
+/// is in that result's basin. (On `count_place_tet`'s stars the placements it changes end
+/// at most 1.4e-7 relative higher: the later run would have ended at the same point, lower
+/// by the stopping tolerance.)
+pub const LOCAL_NEAR: f64 = 1e-2;
+
 /// The starts of a local solve (inline: no allocation).
 pub type Starts<const D: usize> = smallvec::SmallVec<[[f64; D]; 6]>;
 
@@ -752,9 +766,12 @@ pub fn solve_local_from_in<const D: usize>(
     let keep = descents.max(1);
     let mut order: smallvec::SmallVec<[(f64, usize); 8]> = smallvec::SmallVec::new();
     let mut first = f64::NAN;
+    // (each start's objective from the run of pieces that raised the last one's max on)
+    let mut from = 0;
     for (i, y) in starts.iter().enumerate() {
         let cap = if order.len() < keep { f64::INFINITY } else { order[keep - 1].0 };
-        let t = SpatialPiece::max_value_capped(&prog.pieces, y, prog.floor, cap);
+        let t;
+        (t, from) = SpatialPiece::max_value_capped_from(&prog.pieces, y, prog.floor, cap, from);
         if i == 0 {
             first = t;
         }
@@ -764,11 +781,23 @@ pub fn solve_local_from_in<const D: usize>(
             order.truncate(keep);
         }
     }
-    let opts = qcp::SlpOptions { max_iters: LOCAL_ITERS, tol: LOCAL_EPS, ..Default::default() };
+    let opts = qcp::SlpOptions {
+        max_iters: LOCAL_ITERS,
+        tol: LOCAL_EPS,
+        finish: LOCAL_FINISH,
+        ..Default::default()
+    };
     let mut best_t = f64::INFINITY;
     let mut run = ws.spare.take().unwrap_or_else(|| qcp::Solution::empty([0.0; D]));
     out.reset([0.0; D]);
     for &(_, i) in &order {
+        let mut opts = opts;
+        if best_t.is_finite() && out.status == Status::Optimal {
+            // (a later run that reaches a stationary earlier result ends there)
+            let mut p = [0.0; qcp::MAX_DIM];
+            p[..D].copy_from_slice(&out.x);
+            opts.near = Some((p, LOCAL_NEAR, best_t));
+        }
         qcp::solve_slp_in(ws, &prog.pieces, &prog.kernel, starts[i], &opts, &mut run);
         // (the run's max is the objective at its point: the same values, with the floor)
         let t = run.t.max(prog.floor);
