@@ -55,6 +55,10 @@ const VERTEX_PATIENCE: usize = 8;
 const VERTEX_HOPELESS: f64 = 1e-3;
 /// Halvings of a Newton step's line search.
 const MAX_HALVINGS: usize = 30;
+/// Halvings of a Newton step's line search from a residual already below
+/// [`NEWTON_STALL_TOL`]: there a full step that does not lower the merit has most likely met
+/// the rounding floor, and the working set counts as converged either way.
+const FLOOR_HALVINGS: usize = 3;
 /// Newton tolerance (scaled KKT residual) of the pivots before the last working set.
 const LOOSE_TOL: f64 = 1e-4;
 /// Violation tolerance (relative, as [`VIOLATION_TOL`]) of the pivots before the polish.
@@ -479,6 +483,16 @@ fn residual<const D: usize>(
     }
 }
 
+/// Halvings of the line search of a Newton step from scaled residual `res`.
+#[inline]
+fn halvings(res: f64) -> usize {
+    if res <= NEWTON_STALL_TOL {
+        FLOOR_HALVINGS
+    } else {
+        MAX_HALVINGS
+    }
+}
+
 /// Newton on the KKT system of the working set from `st` to scaled residual `tol`; `true`
 /// when it converged (or stalled below [`NEWTON_STALL_TOL`]).
 fn newton<const D: usize>(
@@ -500,7 +514,6 @@ fn newton<const D: usize>(
         // A family of the working set is outside its domain here.
         return false;
     }
-    let mut a = [0.0; MAXM * MAXM];
     // The line search's merit: the largest residual weighted as at the step's start (a fixed
     // weighting, for which the Newton direction is a descent direction).
     let merit = |rhs: &[f64; MAXM], w: &[f64; MAXM]| (0..n).fold(0.0f64, |m, i| m.max((rhs[i] * w[i]).abs()));
@@ -509,33 +522,37 @@ fn newton<const D: usize>(
             return true;
         }
         stats.newton += 1;
-        // The symmetric KKT matrix [[Σν ∇²N, −Σν k, G], [−Σν kᵀ, 0, gt], [Gᵀ, gtᵀ, 0]].
-        let a = &mut a[..n * n];
-        a.fill(0.0);
-        for k in 0..st.n {
-            let rw = &rows[k];
-            let mu = st.mult[k];
-            let col = D + 1 + k;
-            if rw.fam {
-                for i in 0..D {
-                    for j in 0..D {
-                        a[i * n + j] += mu * rw.hn[i][j];
-                    }
-                    a[i * n + D] -= mu * rw.k[i];
-                    a[D * n + i] -= mu * rw.k[i];
-                }
-            }
-            for i in 0..D {
-                a[i * n + col] = rw.g[i];
-                a[col * n + i] = rw.g[i];
-            }
-            a[D * n + col] = rw.gt;
-            a[col * n + D] = rw.gt;
-        }
-        let mut piv: Piv = [0; MAXM];
         let mut dz = rhs;
-        if !small::factor(a, n, &mut piv) || !small::solve(a, n, &piv, &mut dz[..n]) {
-            return res <= NEWTON_STALL_TOL;
+        if !range_space_step(&rows, st, &mut dz) {
+            // The symmetric KKT matrix [[Σν ∇²N, −Σν k, G], [−Σν kᵀ, 0, gt], [Gᵀ, gtᵀ, 0]],
+            // factorised whole (Σν ∇²N not positive definite: a negative multiplier).
+            let mut a = [0.0; MAXM * MAXM];
+            let a = &mut a[..n * n];
+            for k in 0..st.n {
+                let rw = &rows[k];
+                let mu = st.mult[k];
+                let col = D + 1 + k;
+                if rw.fam {
+                    for i in 0..D {
+                        for j in 0..D {
+                            a[i * n + j] += mu * rw.hn[i][j];
+                        }
+                        a[i * n + D] -= mu * rw.k[i];
+                        a[D * n + i] -= mu * rw.k[i];
+                    }
+                }
+                for i in 0..D {
+                    a[i * n + col] = rw.g[i];
+                    a[col * n + i] = rw.g[i];
+                }
+                a[D * n + col] = rw.gt;
+                a[col * n + D] = rw.gt;
+            }
+            let mut piv: Piv = [0; MAXM];
+            dz = rhs;
+            if !small::factor(a, n, &mut piv) || !small::solve(a, n, &piv, &mut dz[..n]) {
+                return res <= NEWTON_STALL_TOL;
+            }
         }
         let base = *st;
         let base_res = res;
@@ -543,7 +560,7 @@ fn newton<const D: usize>(
         let m0 = merit(&rhs, &w0);
         let mut step = 1.0;
         let mut moved = false;
-        for _ in 0..MAX_HALVINGS {
+        for _ in 0..halvings(base_res) {
             for i in 0..D {
                 st.x[i] = base.x[i] + step * dz[i];
             }
@@ -565,6 +582,117 @@ fn newton<const D: usize>(
         }
     }
     res <= NEWTON_STALL_TOL
+}
+
+/// The Newton step of a working set with fewer than d+1 members by the range space of
+/// H = Σν ∇²N (m ≤ d members): with C = [−Σν k, G] (the coupling of x to (t, ν)) and E = [[0, gtᵀ], [gt, 0]],
+/// the KKT system [[H, C], [Cᵀ, E]] (dx, u) = (b1, b2) is H dx = b1 − C u with
+/// (E − Cᵀ H⁻¹ C) u = b2 − Cᵀ H⁻¹ b1: a Cholesky factorisation of the d × d block H
+/// (Σν (c1 I + c2 y yᵀ), c1 > 0: positive definite, and well conditioned, when the family
+/// multipliers are positive) and an LU one of the (m+1) × (m+1) Schur complement, instead of
+/// an LU one of the whole (d+1+m) × (d+1+m) matrix. `dz` holds the right-hand side and
+/// receives the step; `false` (`dz` unspecified) when H is not safely positive definite or
+/// the Schur complement is singular (the caller factorises the whole matrix).
+fn range_space_step<const D: usize>(rows: &[Row<D>; MAXW], st: &State<D>, dz: &mut [f64; MAXM]) -> bool {
+    let m = st.n;
+    let nu = m + 1;
+    let mut h = [[0.0; D]; D];
+    let mut kap = [0.0; D];
+    let mut big = 0.0f64;
+    for k in 0..m {
+        let rw = &rows[k];
+        if rw.fam {
+            let mu = st.mult[k];
+            for i in 0..D {
+                for j in 0..=i {
+                    h[i][j] += mu * rw.hn[i][j];
+                }
+                kap[i] += mu * rw.k[i];
+                // (The scale of the pivots below: Σ|ν| ∇²N's diagonal.)
+                big = big.max(mu.abs() * rw.hn[i][i]);
+            }
+        }
+    }
+    // H = L Lᵀ (lower triangle of h, in place).
+    for j in 0..D {
+        let mut d = h[j][j];
+        for p in 0..j {
+            d -= h[j][p] * h[j][p];
+        }
+        if !(d > 1e-10 * big) {
+            return false;
+        }
+        let r = d.sqrt();
+        h[j][j] = r;
+        for i in j + 1..D {
+            let mut s = h[i][j];
+            for p in 0..j {
+                s -= h[i][p] * h[j][p];
+            }
+            h[i][j] = s / r;
+        }
+    }
+    let chol_solve = |v: &mut [f64; D]| {
+        for i in 0..D {
+            let mut s = v[i];
+            for p in 0..i {
+                s -= h[i][p] * v[p];
+            }
+            v[i] = s / h[i][i];
+        }
+        for i in (0..D).rev() {
+            let mut s = v[i];
+            for p in i + 1..D {
+                s -= h[p][i] * v[p];
+            }
+            v[i] = s / h[i][i];
+        }
+    };
+    // Columns of C and of Y = H⁻¹ C; yb = H⁻¹ b1.
+    let mut c = [[0.0; D]; MAXW + 1];
+    c[0] = kap.map(|v| -v);
+    for k in 0..m {
+        c[k + 1] = rows[k].g;
+    }
+    let mut y = c;
+    for col in y[..nu].iter_mut() {
+        chol_solve(col);
+    }
+    let mut yb = [0.0; D];
+    yb.copy_from_slice(&dz[..D]);
+    chol_solve(&mut yb);
+    // S = E − Cᵀ Y (symmetric), rhs b2 − Cᵀ yb.
+    let mut s = [0.0; (MAX_DIM + 1) * (MAX_DIM + 1)];
+    let mut u = [0.0; MAXM];
+    for i in 0..nu {
+        for j in 0..=i {
+            let v = -dot(c[i], y[j]);
+            s[i * nu + j] = v;
+            s[j * nu + i] = v;
+        }
+        u[i] = dz[D + i] - dot(c[i], yb);
+    }
+    for k in 0..m {
+        s[k + 1] += rows[k].gt;
+        s[(k + 1) * nu] += rows[k].gt;
+    }
+    let mut piv: Piv = [0; MAXM];
+    if !small::factor(&mut s[..nu * nu], nu, &mut piv) || !small::solve(&s[..nu * nu], nu, &piv, &mut u[..nu])
+    {
+        return false;
+    }
+    for i in 0..D {
+        let mut v = yb[i];
+        for j in 0..nu {
+            v -= y[j][i] * u[j];
+        }
+        if !v.is_finite() {
+            return false;
+        }
+        dz[i] = v;
+    }
+    dz[D..D + nu].copy_from_slice(&u[..nu]);
+    true
 }
 
 /// The constraint residual and gradient of a member in (x, t) space without ∇²N: (g, gt, r,
@@ -664,7 +792,7 @@ fn newton_vertex<const D: usize>(
         let (w0, res0) = (w, res);
         let mut step = 1.0;
         let mut moved = false;
-        for _ in 0..MAX_HALVINGS {
+        for _ in 0..halvings(res0) {
             for i in 0..D {
                 st.x[i] = base.x[i] + step * dz[i];
             }
