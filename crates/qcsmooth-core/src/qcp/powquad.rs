@@ -59,6 +59,11 @@ const MAX_HALVINGS: usize = 30;
 /// [`NEWTON_STALL_TOL`]: there a full step that does not lower the merit has most likely met
 /// the rounding floor, and the working set counts as converged either way.
 const FLOOR_HALVINGS: usize = 3;
+/// Halvings of a Newton step's line search from a residual above [`VERTEX_HOPELESS`]: a
+/// direction that lowers the merit only for steps below 1/64 there has met a working set
+/// whose Newton does not converge (a member that should leave), and further tiny steps only
+/// delay the verdict (up to [`MAX_NEWTON`] iterations of [`MAX_HALVINGS`] evaluations).
+const FAR_HALVINGS: usize = 10;
 /// Newton tolerance (scaled KKT residual) of the pivots before the last working set.
 const LOOSE_TOL: f64 = 1e-4;
 /// Violation tolerance (relative, as [`VIOLATION_TOL`]) of the pivots before the polish.
@@ -488,6 +493,8 @@ fn residual<const D: usize>(
 fn halvings(res: f64) -> usize {
     if res <= NEWTON_STALL_TOL {
         FLOOR_HALVINGS
+    } else if res > VERTEX_HOPELESS {
+        FAR_HALVINGS
     } else {
         MAX_HALVINGS
     }
@@ -1131,6 +1138,101 @@ fn settle<const D: usize>(
     Err(decline::NEWTON)
 }
 
+/// Where Newton on a working set W + {b} starts (W's optimum at x_W, b violated there).
+enum EntryStart<const D: usize> {
+    /// b's minimiser (and its level) holds W: the optimum of W + {b}, b alone.
+    Alone([f64; D], f64),
+    /// About where the level of W and q_b cross on the segment from x_W to b's minimiser,
+    /// and the level there.
+    Cross([f64; D], f64),
+    /// Neither (a domain left on the segment): Newton from x_W.
+    None,
+}
+
+/// Largest working set whose entering family starts Newton from [`entry_start`].
+const CROSS_MEMBERS: usize = 1;
+/// Evaluations of the crossing search of [`entry_start`].
+const CROSS_EVALS: usize = 8;
+
+/// The start of Newton when family b enters the working set `st` (its optimum; families
+/// only, fewer than d+1 of them), where Newton from st's point would take several more
+/// iterations: b's minimiser xb if every member holds there, else the point of the segment
+/// [x_W, xb] where max_W q = q_b (regula falsi with the Illinois modification, to about 1e-3
+/// relative: only a start), which bounds the level of W + {b} from above and is near its
+/// optimum for these nearly round families.
+fn entry_start<const D: usize>(fams: &[PowQuad<D>], st: &State<D>, b: &PowQuad<D>) -> EntryStart<D> {
+    let mut w = [0usize; MAXW];
+    for k in 0..st.n {
+        match st.members[k] {
+            Member::Family(i) => w[k] = i as usize,
+            Member::Wall(_) => return EntryStart::None,
+        }
+    }
+    let w = &w[..st.n];
+    let xa = st.x;
+    let level = |x: &[f64; D]| w.iter().fold(f64::NEG_INFINITY, |m, &i| m.max(fams[i].value(x)));
+    let xb = b.min_point();
+    let tb = b.value(&xb);
+    let ta_b = level(&xb);
+    if !tb.is_finite() {
+        return EntryStart::None;
+    }
+    if ta_b <= tb {
+        return EntryStart::Alone(xb, tb);
+    }
+    let at = |s: f64| {
+        let mut x = xa;
+        for i in 0..D {
+            x[i] += s * (xb[i] - xa[i]);
+        }
+        x
+    };
+    // φ(s) = max_W q − q_b: negative at 0 (b violated at x_W), positive at 1.
+    let phi = |s: f64| {
+        let x = at(s);
+        let (u, v) = (level(&x), b.value(&x));
+        (u - v, u.max(v))
+    };
+    let (mut s0, mut f0) = (0.0, level(&xa) - b.value(&xa));
+    let (mut s1, mut f1) = (1.0, ta_b - tb);
+    if !(f0 < 0.0) || !(f1 > 0.0) || !f1.is_finite() {
+        return EntryStart::None;
+    }
+    let mut side = 0i8;
+    let mut best = None;
+    for _ in 0..CROSS_EVALS {
+        // Regula falsi where both ends are finite, else bisection.
+        let s = if f0.is_finite() { (s0 * f1 - s1 * f0) / (f1 - f0) } else { 0.5 * (s0 + s1) };
+        let (f, t) = phi(s);
+        if !t.is_finite() {
+            return EntryStart::None;
+        }
+        best = Some((s, t));
+        if f.abs() <= 1e-3 * t.abs() {
+            break;
+        }
+        if f < 0.0 {
+            s0 = s;
+            f0 = f;
+            if side == -1 {
+                f1 *= 0.5;
+            }
+            side = -1;
+        } else {
+            s1 = s;
+            f1 = f;
+            if side == 1 && f0.is_finite() {
+                f0 *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    match best {
+        Some((s, t)) => EntryStart::Cross(at(s), t),
+        None => EntryStart::None,
+    }
+}
+
 /// The most violated constraint at (x, t), members of the working set skipped: when x is
 /// outside some families' domains, the family farthest outside (as a distance: it enters as a
 /// family, its Newton then started from x0, rather than through its cell's kernel wall, which
@@ -1306,6 +1408,24 @@ fn drive<const D: usize>(
         pool.mult[pool.n] = 0.0;
         pool.n += 1;
         let mut guess = st;
+        if let (true, Member::Family(j)) = (st.n <= CROSS_MEMBERS.min(D), e) {
+            match entry_start(fams, &st, &fams[j as usize]) {
+                EntryStart::Alone(x, t) => {
+                    // The entering family's minimiser holds the others: the pool's optimum.
+                    st.x = x;
+                    st.t = t;
+                    st.n = 1;
+                    st.members[0] = e;
+                    st.mult[0] = 1.0 / fams[j as usize].lin(&x);
+                    continue;
+                }
+                EntryStart::Cross(x, t) => {
+                    guess.x = x;
+                    guess.t = t;
+                }
+                EntryStart::None => {}
+            }
+        }
         if guess.n == D + 1 {
             let k = leaving(fams, hs, &guess, e).ok_or(decline::RATIO)?;
             remove(&mut guess, k);
