@@ -620,7 +620,8 @@ fn range_space_step<const D: usize>(rows: &[Row<D>; MAXW], st: &State<D>, dz: &m
             }
         }
     }
-    // H = L Lᵀ (lower triangle of h, in place).
+    // H = L Lᵀ (lower triangle of h, in place; the reciprocals of L's diagonal in inv).
+    let mut inv = [0.0; D];
     for j in 0..D {
         let mut d = h[j][j];
         for p in 0..j {
@@ -631,53 +632,47 @@ fn range_space_step<const D: usize>(rows: &[Row<D>; MAXW], st: &State<D>, dz: &m
         }
         let r = d.sqrt();
         h[j][j] = r;
+        inv[j] = 1.0 / r;
         for i in j + 1..D {
             let mut s = h[i][j];
             for p in 0..j {
                 s -= h[i][p] * h[j][p];
             }
-            h[i][j] = s / r;
+            h[i][j] = s * inv[j];
         }
     }
-    let chol_solve = |v: &mut [f64; D]| {
+    // v ← L⁻¹ v.
+    let forward = |v: &mut [f64; D]| {
         for i in 0..D {
             let mut s = v[i];
             for p in 0..i {
                 s -= h[i][p] * v[p];
             }
-            v[i] = s / h[i][i];
-        }
-        for i in (0..D).rev() {
-            let mut s = v[i];
-            for p in i + 1..D {
-                s -= h[p][i] * v[p];
-            }
-            v[i] = s / h[i][i];
+            v[i] = s * inv[i];
         }
     };
-    // Columns of C and of Y = H⁻¹ C; yb = H⁻¹ b1.
-    let mut c = [[0.0; D]; MAXW + 1];
-    c[0] = kap.map(|v| -v);
+    // Columns of Z = L⁻¹ C, and zb = L⁻¹ b1: Cᵀ H⁻¹ C = Zᵀ Z, Cᵀ H⁻¹ b1 = Zᵀ zb.
+    let mut z = [[0.0; D]; MAXW + 1];
+    z[0] = kap.map(|v| -v);
     for k in 0..m {
-        c[k + 1] = rows[k].g;
+        z[k + 1] = rows[k].g;
     }
-    let mut y = c;
-    for col in y[..nu].iter_mut() {
-        chol_solve(col);
+    for col in z[..nu].iter_mut() {
+        forward(col);
     }
-    let mut yb = [0.0; D];
-    yb.copy_from_slice(&dz[..D]);
-    chol_solve(&mut yb);
-    // S = E − Cᵀ Y (symmetric), rhs b2 − Cᵀ yb.
+    let mut zb = [0.0; D];
+    zb.copy_from_slice(&dz[..D]);
+    forward(&mut zb);
+    // S = E − Zᵀ Z (symmetric), rhs b2 − Zᵀ zb.
     let mut s = [0.0; (MAX_DIM + 1) * (MAX_DIM + 1)];
     let mut u = [0.0; MAXM];
     for i in 0..nu {
         for j in 0..=i {
-            let v = -dot(c[i], y[j]);
+            let v = -dot(z[i], z[j]);
             s[i * nu + j] = v;
             s[j * nu + i] = v;
         }
-        u[i] = dz[D + i] - dot(c[i], yb);
+        u[i] = dz[D + i] - dot(z[i], zb);
     }
     for k in 0..m {
         s[k + 1] += rows[k].gt;
@@ -688,16 +683,24 @@ fn range_space_step<const D: usize>(rows: &[Row<D>; MAXW], st: &State<D>, dz: &m
     {
         return false;
     }
-    for i in 0..D {
-        let mut v = yb[i];
-        for j in 0..nu {
-            v -= y[j][i] * u[j];
+    // dx = L⁻ᵀ (zb − Z u).
+    let mut w = zb;
+    for j in 0..nu {
+        for i in 0..D {
+            w[i] -= z[j][i] * u[j];
         }
-        if !v.is_finite() {
+    }
+    for i in (0..D).rev() {
+        let mut v = w[i];
+        for p in i + 1..D {
+            v -= h[p][i] * w[p];
+        }
+        w[i] = v * inv[i];
+        if !w[i].is_finite() {
             return false;
         }
-        dz[i] = v;
     }
+    dz[..D].copy_from_slice(&w);
     dz[D..D + nu].copy_from_slice(&u[..nu]);
     true
 }
