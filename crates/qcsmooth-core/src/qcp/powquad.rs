@@ -20,9 +20,16 @@
 //!    working set already has d+1 members the one leaving is chosen by the ratio test of a dual
 //!    simplex step on the linearisation;
 //! 3. Newton on the KKT system of the working set (every member an equality, the fractional form
-//!    N − t L for families); a member whose multiplier is negative where Newton converged, or
-//!    where it stalled (a member that should not be active pulls the wrong way), leaves, and a
-//!    member that left and is violated again comes back through the scan;
+//!    N − t L for families): for d+1 members root finding on the d+1 equations alone, for fewer
+//!    a step by the range space of Σν ∇²N (a d × d Cholesky factorisation and the small Schur
+//!    complement of the multipliers and the level; the whole KKT matrix by LU where Σν ∇²N is
+//!    not safely positive definite). A family entering a one-family working set starts where
+//!    the two cross on the segment to its own minimiser (or settles alone at that minimiser if
+//!    it holds the other); a line search that has to cut a step below 2⁻⁹ while the residual
+//!    is still large gives the working set up at once. A member whose multiplier is negative
+//!    where Newton converged, or where it stalled (a member that should not be active pulls the
+//!    wrong way), leaves, and a member that left and is violated again comes back through the
+//!    scan;
 //! 4. stop when nothing is violated. The pivots before the last are loose (Newton to
 //!    [`LOOSE_TOL`], violations beyond [`LOOSE_VIOLATION`]): only the last working set needs
 //!    the strict tolerances, to which it is then polished before a final strict scan.
@@ -60,7 +67,7 @@ const MAX_HALVINGS: usize = 30;
 /// the rounding floor, and the working set counts as converged either way.
 const FLOOR_HALVINGS: usize = 3;
 /// Halvings of a Newton step's line search from a residual above [`VERTEX_HOPELESS`]: a
-/// direction that lowers the merit only for steps below 1/64 there has met a working set
+/// direction that lowers the merit only for steps below 2⁻⁹ there has met a working set
 /// whose Newton does not converge (a member that should leave), and further tiny steps only
 /// delay the verdict (up to [`MAX_NEWTON`] iterations of [`MAX_HALVINGS`] evaluations).
 const FAR_HALVINGS: usize = 10;
