@@ -72,7 +72,7 @@ const FLOOR_HALVINGS: usize = 3;
 /// delay the verdict (up to [`MAX_NEWTON`] iterations of [`MAX_HALVINGS`] evaluations).
 const FAR_HALVINGS: usize = 10;
 /// Newton tolerance (scaled KKT residual) of the pivots before the last working set.
-const LOOSE_TOL: f64 = 1e-4;
+const LOOSE_TOL: f64 = 1e-3;
 /// Violation tolerance (relative, as [`VIOLATION_TOL`]) of the pivots before the polish.
 const LOOSE_VIOLATION: f64 = 1e-3;
 /// Working-set changes (pivots and leaves) per solve, beyond the number of constraints.
