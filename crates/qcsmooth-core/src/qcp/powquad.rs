@@ -20,9 +20,16 @@
 //!    working set already has d+1 members the one leaving is chosen by the ratio test of a dual
 //!    simplex step on the linearisation;
 //! 3. Newton on the KKT system of the working set (every member an equality, the fractional form
-//!    N − t L for families); a member whose multiplier is negative where Newton converged, or
-//!    where it stalled (a member that should not be active pulls the wrong way), leaves, and a
-//!    member that left and is violated again comes back through the scan;
+//!    N − t L for families): for d+1 members root finding on the d+1 equations alone, for fewer
+//!    a step by the range space of Σν ∇²N (a d × d Cholesky factorisation and the small Schur
+//!    complement of the multipliers and the level; the whole KKT matrix by LU where Σν ∇²N is
+//!    not safely positive definite). A family entering a one-family working set starts where
+//!    the two cross on the segment to its own minimiser (or settles alone at that minimiser if
+//!    it holds the other); a line search that has to cut a step below 2⁻⁹ while the residual
+//!    is still large gives the working set up at once. A member whose multiplier is negative
+//!    where Newton converged, or where it stalled (a member that should not be active pulls the
+//!    wrong way), leaves, and a member that left and is violated again comes back through the
+//!    scan;
 //! 4. stop when nothing is violated. The pivots before the last are loose (Newton to
 //!    [`LOOSE_TOL`], violations beyond [`LOOSE_VIOLATION`]): only the last working set needs
 //!    the strict tolerances, to which it is then polished before a final strict scan.
@@ -55,8 +62,17 @@ const VERTEX_PATIENCE: usize = 8;
 const VERTEX_HOPELESS: f64 = 1e-3;
 /// Halvings of a Newton step's line search.
 const MAX_HALVINGS: usize = 30;
+/// Halvings of a Newton step's line search from a residual already below
+/// [`NEWTON_STALL_TOL`]: there a full step that does not lower the merit has most likely met
+/// the rounding floor, and the working set counts as converged either way.
+const FLOOR_HALVINGS: usize = 3;
+/// Halvings of a Newton step's line search from a residual above [`VERTEX_HOPELESS`]: a
+/// direction that lowers the merit only for steps below 2⁻⁹ there has met a working set
+/// whose Newton does not converge (a member that should leave), and further tiny steps only
+/// delay the verdict (up to [`MAX_NEWTON`] iterations of [`MAX_HALVINGS`] evaluations).
+const FAR_HALVINGS: usize = 10;
 /// Newton tolerance (scaled KKT residual) of the pivots before the last working set.
-const LOOSE_TOL: f64 = 1e-4;
+const LOOSE_TOL: f64 = 1e-3;
 /// Violation tolerance (relative, as [`VIOLATION_TOL`]) of the pivots before the polish.
 const LOOSE_VIOLATION: f64 = 1e-3;
 /// Working-set changes (pivots and leaves) per solve, beyond the number of constraints.
@@ -479,6 +495,18 @@ fn residual<const D: usize>(
     }
 }
 
+/// Halvings of the line search of a Newton step from scaled residual `res`.
+#[inline]
+fn halvings(res: f64) -> usize {
+    if res <= NEWTON_STALL_TOL {
+        FLOOR_HALVINGS
+    } else if res > VERTEX_HOPELESS {
+        FAR_HALVINGS
+    } else {
+        MAX_HALVINGS
+    }
+}
+
 /// Newton on the KKT system of the working set from `st` to scaled residual `tol`; `true`
 /// when it converged (or stalled below [`NEWTON_STALL_TOL`]).
 fn newton<const D: usize>(
@@ -500,7 +528,6 @@ fn newton<const D: usize>(
         // A family of the working set is outside its domain here.
         return false;
     }
-    let mut a = [0.0; MAXM * MAXM];
     // The line search's merit: the largest residual weighted as at the step's start (a fixed
     // weighting, for which the Newton direction is a descent direction).
     let merit = |rhs: &[f64; MAXM], w: &[f64; MAXM]| (0..n).fold(0.0f64, |m, i| m.max((rhs[i] * w[i]).abs()));
@@ -509,33 +536,37 @@ fn newton<const D: usize>(
             return true;
         }
         stats.newton += 1;
-        // The symmetric KKT matrix [[Σν ∇²N, −Σν k, G], [−Σν kᵀ, 0, gt], [Gᵀ, gtᵀ, 0]].
-        let a = &mut a[..n * n];
-        a.fill(0.0);
-        for k in 0..st.n {
-            let rw = &rows[k];
-            let mu = st.mult[k];
-            let col = D + 1 + k;
-            if rw.fam {
-                for i in 0..D {
-                    for j in 0..D {
-                        a[i * n + j] += mu * rw.hn[i][j];
-                    }
-                    a[i * n + D] -= mu * rw.k[i];
-                    a[D * n + i] -= mu * rw.k[i];
-                }
-            }
-            for i in 0..D {
-                a[i * n + col] = rw.g[i];
-                a[col * n + i] = rw.g[i];
-            }
-            a[D * n + col] = rw.gt;
-            a[col * n + D] = rw.gt;
-        }
-        let mut piv: Piv = [0; MAXM];
         let mut dz = rhs;
-        if !small::factor(a, n, &mut piv) || !small::solve(a, n, &piv, &mut dz[..n]) {
-            return res <= NEWTON_STALL_TOL;
+        if !range_space_step(&rows, st, &mut dz) {
+            // The symmetric KKT matrix [[Σν ∇²N, −Σν k, G], [−Σν kᵀ, 0, gt], [Gᵀ, gtᵀ, 0]],
+            // factorised whole (Σν ∇²N not positive definite: a negative multiplier).
+            let mut a = [0.0; MAXM * MAXM];
+            let a = &mut a[..n * n];
+            for k in 0..st.n {
+                let rw = &rows[k];
+                let mu = st.mult[k];
+                let col = D + 1 + k;
+                if rw.fam {
+                    for i in 0..D {
+                        for j in 0..D {
+                            a[i * n + j] += mu * rw.hn[i][j];
+                        }
+                        a[i * n + D] -= mu * rw.k[i];
+                        a[D * n + i] -= mu * rw.k[i];
+                    }
+                }
+                for i in 0..D {
+                    a[i * n + col] = rw.g[i];
+                    a[col * n + i] = rw.g[i];
+                }
+                a[D * n + col] = rw.gt;
+                a[col * n + D] = rw.gt;
+            }
+            let mut piv: Piv = [0; MAXM];
+            dz = rhs;
+            if !small::factor(a, n, &mut piv) || !small::solve(a, n, &piv, &mut dz[..n]) {
+                return res <= NEWTON_STALL_TOL;
+            }
         }
         let base = *st;
         let base_res = res;
@@ -543,7 +574,7 @@ fn newton<const D: usize>(
         let m0 = merit(&rhs, &w0);
         let mut step = 1.0;
         let mut moved = false;
-        for _ in 0..MAX_HALVINGS {
+        for _ in 0..halvings(base_res) {
             for i in 0..D {
                 st.x[i] = base.x[i] + step * dz[i];
             }
@@ -565,6 +596,120 @@ fn newton<const D: usize>(
         }
     }
     res <= NEWTON_STALL_TOL
+}
+
+/// The Newton step of a working set with fewer than d+1 members by the range space of
+/// H = Σν ∇²N (m ≤ d members): with C = [−Σν k, G] (the coupling of x to (t, ν)) and E = [[0, gtᵀ], [gt, 0]],
+/// the KKT system [[H, C], [Cᵀ, E]] (dx, u) = (b1, b2) is H dx = b1 − C u with
+/// (E − Cᵀ H⁻¹ C) u = b2 − Cᵀ H⁻¹ b1: a Cholesky factorisation of the d × d block H
+/// (Σν (c1 I + c2 y yᵀ), c1 > 0: positive definite, and well conditioned, when the family
+/// multipliers are positive) and an LU one of the (m+1) × (m+1) Schur complement, instead of
+/// an LU one of the whole (d+1+m) × (d+1+m) matrix. `dz` holds the right-hand side and
+/// receives the step; `false` (`dz` unspecified) when H is not safely positive definite or
+/// the Schur complement is singular (the caller factorises the whole matrix).
+fn range_space_step<const D: usize>(rows: &[Row<D>; MAXW], st: &State<D>, dz: &mut [f64; MAXM]) -> bool {
+    let m = st.n;
+    let nu = m + 1;
+    let mut h = [[0.0; D]; D];
+    let mut kap = [0.0; D];
+    let mut big = 0.0f64;
+    for k in 0..m {
+        let rw = &rows[k];
+        if rw.fam {
+            let mu = st.mult[k];
+            for i in 0..D {
+                for j in 0..=i {
+                    h[i][j] += mu * rw.hn[i][j];
+                }
+                kap[i] += mu * rw.k[i];
+                // (The scale of the pivots below: Σ|ν| ∇²N's diagonal.)
+                big = big.max(mu.abs() * rw.hn[i][i]);
+            }
+        }
+    }
+    // H = L Lᵀ (lower triangle of h, in place; the reciprocals of L's diagonal in inv).
+    let mut inv = [0.0; D];
+    for j in 0..D {
+        let mut d = h[j][j];
+        for p in 0..j {
+            d -= h[j][p] * h[j][p];
+        }
+        if !(d > 1e-10 * big) {
+            return false;
+        }
+        let r = d.sqrt();
+        h[j][j] = r;
+        inv[j] = 1.0 / r;
+        for i in j + 1..D {
+            let mut s = h[i][j];
+            for p in 0..j {
+                s -= h[i][p] * h[j][p];
+            }
+            h[i][j] = s * inv[j];
+        }
+    }
+    // v ← L⁻¹ v.
+    let forward = |v: &mut [f64; D]| {
+        for i in 0..D {
+            let mut s = v[i];
+            for p in 0..i {
+                s -= h[i][p] * v[p];
+            }
+            v[i] = s * inv[i];
+        }
+    };
+    // Columns of Z = L⁻¹ C, and zb = L⁻¹ b1: Cᵀ H⁻¹ C = Zᵀ Z, Cᵀ H⁻¹ b1 = Zᵀ zb.
+    let mut z = [[0.0; D]; MAXW + 1];
+    z[0] = kap.map(|v| -v);
+    for k in 0..m {
+        z[k + 1] = rows[k].g;
+    }
+    for col in z[..nu].iter_mut() {
+        forward(col);
+    }
+    let mut zb = [0.0; D];
+    zb.copy_from_slice(&dz[..D]);
+    forward(&mut zb);
+    // S = E − Zᵀ Z (symmetric), rhs b2 − Zᵀ zb.
+    let mut s = [0.0; (MAX_DIM + 1) * (MAX_DIM + 1)];
+    let mut u = [0.0; MAXM];
+    for i in 0..nu {
+        for j in 0..=i {
+            let v = -dot(z[i], z[j]);
+            s[i * nu + j] = v;
+            s[j * nu + i] = v;
+        }
+        u[i] = dz[D + i] - dot(z[i], zb);
+    }
+    for k in 0..m {
+        s[k + 1] += rows[k].gt;
+        s[(k + 1) * nu] += rows[k].gt;
+    }
+    let mut piv: Piv = [0; MAXM];
+    if !small::factor(&mut s[..nu * nu], nu, &mut piv) || !small::solve(&s[..nu * nu], nu, &piv, &mut u[..nu])
+    {
+        return false;
+    }
+    // dx = L⁻ᵀ (zb − Z u).
+    let mut w = zb;
+    for j in 0..nu {
+        for i in 0..D {
+            w[i] -= z[j][i] * u[j];
+        }
+    }
+    for i in (0..D).rev() {
+        let mut v = w[i];
+        for p in i + 1..D {
+            v -= h[p][i] * w[p];
+        }
+        w[i] = v * inv[i];
+        if !w[i].is_finite() {
+            return false;
+        }
+    }
+    dz[..D].copy_from_slice(&w);
+    dz[D..D + nu].copy_from_slice(&u[..nu]);
+    true
 }
 
 /// The constraint residual and gradient of a member in (x, t) space without ∇²N: (g, gt, r,
@@ -664,7 +809,7 @@ fn newton_vertex<const D: usize>(
         let (w0, res0) = (w, res);
         let mut step = 1.0;
         let mut moved = false;
-        for _ in 0..MAX_HALVINGS {
+        for _ in 0..halvings(res0) {
             for i in 0..D {
                 st.x[i] = base.x[i] + step * dz[i];
             }
@@ -1003,6 +1148,101 @@ fn settle<const D: usize>(
     Err(decline::NEWTON)
 }
 
+/// Where Newton on a working set W + {b} starts (W's optimum at x_W, b violated there).
+enum EntryStart<const D: usize> {
+    /// b's minimiser (and its level) holds W: the optimum of W + {b}, b alone.
+    Alone([f64; D], f64),
+    /// About where the level of W and q_b cross on the segment from x_W to b's minimiser,
+    /// and the level there.
+    Cross([f64; D], f64),
+    /// Neither (a domain left on the segment): Newton from x_W.
+    None,
+}
+
+/// Largest working set whose entering family starts Newton from [`entry_start`].
+const CROSS_MEMBERS: usize = 1;
+/// Evaluations of the crossing search of [`entry_start`].
+const CROSS_EVALS: usize = 8;
+
+/// The start of Newton when family b enters the working set `st` (its optimum; families
+/// only, fewer than d+1 of them), where Newton from st's point would take several more
+/// iterations: b's minimiser xb if every member holds there, else the point of the segment
+/// [x_W, xb] where max_W q = q_b (regula falsi with the Illinois modification, to about 1e-3
+/// relative: only a start), which bounds the level of W + {b} from above and is near its
+/// optimum for these nearly round families.
+fn entry_start<const D: usize>(fams: &[PowQuad<D>], st: &State<D>, b: &PowQuad<D>) -> EntryStart<D> {
+    let mut w = [0usize; MAXW];
+    for k in 0..st.n {
+        match st.members[k] {
+            Member::Family(i) => w[k] = i as usize,
+            Member::Wall(_) => return EntryStart::None,
+        }
+    }
+    let w = &w[..st.n];
+    let xa = st.x;
+    let level = |x: &[f64; D]| w.iter().fold(f64::NEG_INFINITY, |m, &i| m.max(fams[i].value(x)));
+    let xb = b.min_point();
+    let tb = b.value(&xb);
+    let ta_b = level(&xb);
+    if !tb.is_finite() {
+        return EntryStart::None;
+    }
+    if ta_b <= tb {
+        return EntryStart::Alone(xb, tb);
+    }
+    let at = |s: f64| {
+        let mut x = xa;
+        for i in 0..D {
+            x[i] += s * (xb[i] - xa[i]);
+        }
+        x
+    };
+    // φ(s) = max_W q − q_b: negative at 0 (b violated at x_W), positive at 1.
+    let phi = |s: f64| {
+        let x = at(s);
+        let (u, v) = (level(&x), b.value(&x));
+        (u - v, u.max(v))
+    };
+    let (mut s0, mut f0) = (0.0, level(&xa) - b.value(&xa));
+    let (mut s1, mut f1) = (1.0, ta_b - tb);
+    if !(f0 < 0.0) || !(f1 > 0.0) || !f1.is_finite() {
+        return EntryStart::None;
+    }
+    let mut side = 0i8;
+    let mut best = None;
+    for _ in 0..CROSS_EVALS {
+        // Regula falsi where both ends are finite, else bisection.
+        let s = if f0.is_finite() { (s0 * f1 - s1 * f0) / (f1 - f0) } else { 0.5 * (s0 + s1) };
+        let (f, t) = phi(s);
+        if !t.is_finite() {
+            return EntryStart::None;
+        }
+        best = Some((s, t));
+        if f.abs() <= 1e-3 * t.abs() {
+            break;
+        }
+        if f < 0.0 {
+            s0 = s;
+            f0 = f;
+            if side == -1 {
+                f1 *= 0.5;
+            }
+            side = -1;
+        } else {
+            s1 = s;
+            f1 = f;
+            if side == 1 && f0.is_finite() {
+                f0 *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    match best {
+        Some((s, t)) => EntryStart::Cross(at(s), t),
+        None => EntryStart::None,
+    }
+}
+
 /// The most violated constraint at (x, t), members of the working set skipped: when x is
 /// outside some families' domains, the family farthest outside (as a distance: it enters as a
 /// family, its Newton then started from x0, rather than through its cell's kernel wall, which
@@ -1178,6 +1418,24 @@ fn drive<const D: usize>(
         pool.mult[pool.n] = 0.0;
         pool.n += 1;
         let mut guess = st;
+        if let (true, Member::Family(j)) = (st.n <= CROSS_MEMBERS.min(D), e) {
+            match entry_start(fams, &st, &fams[j as usize]) {
+                EntryStart::Alone(x, t) => {
+                    // The entering family's minimiser holds the others: the pool's optimum.
+                    st.x = x;
+                    st.t = t;
+                    st.n = 1;
+                    st.members[0] = e;
+                    st.mult[0] = 1.0 / fams[j as usize].lin(&x);
+                    continue;
+                }
+                EntryStart::Cross(x, t) => {
+                    guess.x = x;
+                    guess.t = t;
+                }
+                EntryStart::None => {}
+            }
+        }
         if guess.n == D + 1 {
             let k = leaving(fams, hs, &guess, e).ok_or(decline::RATIO)?;
             remove(&mut guess, k);
