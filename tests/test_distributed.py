@@ -432,37 +432,23 @@ def test_a_killed_rank_stops_every_rank_and_leaves_no_output(tmp_path):
 
 
 @needs_mpi
-def test_ctrl_c_stops_every_rank_cleanly(tmp_path):
+@pytest.mark.parametrize("sig, status, word", [(signal.SIGINT, 130, "interrupted"),
+                                              (signal.SIGTERM, 143, "terminated")])
+def test_ctrl_c_and_sigterm_stop_every_rank_cleanly(tmp_path, sig, status, word):
+    """Ctrl-C, or SIGTERM (a batch scheduler's stop, ``kill``), to mpiexec, which forwards it to
+    every rank: the ranks stop together after the sweep they are in, with the CLI's status and
+    one message, leaving no output and no temporary files."""
     proc, out = _long_run(tmp_path)
     try:
         time.sleep(4.0)
         assert proc.poll() is None, proc.communicate()[1][-2000:]
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 130, err[-2000:]
-    assert err.count("qcsmooth: interrupted; nothing was written") == 1, err
-    assert not out.exists()
-
-
-@needs_mpi
-def test_sigterm_stops_every_rank_cleanly(tmp_path):
-    """SIGTERM to mpiexec (a batch scheduler's stop, ``kill``), which forwards it to every rank:
-    the ranks stop together after the sweep they are in, exit status 143, one message, no
-    output and no temporary files."""
-    proc, out = _long_run(tmp_path)
-    try:
-        time.sleep(4.0)
-        assert proc.poll() is None, proc.communicate()[1][-2000:]
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 143, err[-2000:]
-    assert err.count("qcsmooth: terminated; nothing was written") == 1, err
+    assert proc.returncode == status, err[-2000:]
+    assert err.count(f"qcsmooth: {word}; nothing was written") == 1, err
     assert not out.exists()
     assert not list(tmp_path.glob(".qcsmooth-tmp-*"))
 

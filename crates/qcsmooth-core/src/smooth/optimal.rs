@@ -123,6 +123,24 @@ impl Placed {
         }
         Placed { moved, approximate, on_margin, moved_by, x: xx, bad: (at, arena.len() as u32 - at) }
     }
+
+    /// A slide's or a curved placement's outcome, its per-cell badness copied into `arena`;
+    /// with the badness vector, to hand back to its workspace.
+    fn of_slide<const D: usize>(
+        p: crate::criteria::placement::SlidePlacement<D>,
+        arena: &mut Vec<f64>,
+    ) -> (Placed, Vec<f64>) {
+        let placed = Placed::new(
+            p.status.moved(),
+            p.approximate,
+            p.on_margin,
+            p.moved_by,
+            p.x,
+            &p.cell_badness,
+            arena,
+        );
+        (placed, p.cell_badness)
+    }
 }
 
 /// A spatial placement of `v` (warm-started from, and updating, `hint`).
@@ -220,22 +238,19 @@ fn slide_on_boundary(
     let arena = &mut w.arena;
     if spec.cells() != Cells::Simplices {
         let p = slide_quad_vertex_in(mesh, v, spec, opts, t_before, false, &mut w.quad_slide)?;
-        let moved = p.status.moved();
-        let placed = Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena);
-        w.quad_slide.recycle(p.cell_badness);
+        let (placed, bad) = Placed::of_slide(p, arena);
+        w.quad_slide.recycle(bad);
         return Ok(placed);
     }
     if mesh.dim() == 3 {
         let p = slide_simplex_vertex_in(mesh, v, spec, opts, t_before, false, &mut w.spatial_slide)?;
-        let moved = p.status.moved();
-        let placed = Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena);
-        w.spatial_slide.recycle(p.cell_badness);
+        let (placed, bad) = Placed::of_slide(p, arena);
+        w.spatial_slide.recycle(bad);
         return Ok(placed);
     }
     let p = slide_vertex_in(mesh, v, spec, opts, t_before, false, &mut w.slide)?;
-    let moved = p.status.moved();
-    let placed = Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena);
-    w.slide.recycle(p.cell_badness);
+    let (placed, bad) = Placed::of_slide(p, arena);
+    w.slide.recycle(bad);
     Ok(placed)
 }
 
@@ -253,15 +268,13 @@ fn place_on_curved(
     let (ws, arena) = (&mut w.curved, &mut w.arena);
     if mesh.dim() == 3 {
         let p = place_curved_spatial_in(mesh, bound, v, spec, opts, t_before, false, ws)?;
-        let moved = p.status.moved();
-        let placed = Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena);
-        ws.recycle(p.cell_badness);
+        let (placed, bad) = Placed::of_slide(p, arena);
+        ws.recycle(bad);
         return Ok(placed);
     }
     let p = place_curved_planar_in(mesh, bound, v, spec, opts, t_before, false, ws)?;
-    let moved = p.status.moved();
-    let placed = Placed::new(moved, p.approximate, p.on_margin, p.moved_by, p.x, &p.cell_badness, arena);
-    ws.recycle(p.cell_badness);
+    let (placed, bad) = Placed::of_slide(p, arena);
+    ws.recycle(bad);
     Ok(placed)
 }
 
