@@ -407,7 +407,10 @@ struct Row<const D: usize> {
     scaled: f64,
     /// `scaled / r`.
     weight: f64,
-    hn: [[f64; D]; D],
+    /// ∇²N = c1 I + c2 y yᵀ (y = x − m) for a family, kept as its factors.
+    c1: f64,
+    c2: f64,
+    y: [f64; D],
     fam: bool,
     k: [f64; D],
 }
@@ -419,10 +422,23 @@ impl<const D: usize> Row<D> {
         r: 0.0,
         scaled: 0.0,
         weight: 0.0,
-        hn: [[0.0; D]; D],
+        c1: 0.0,
+        c2: 0.0,
+        y: [0.0; D],
         fam: false,
         k: [0.0; D],
     };
+
+    /// Entry (i, j) of ∇²N (as [`PowQuad`]'s `num_derivs` computes it).
+    #[inline(always)]
+    fn hess(&self, i: usize, j: usize) -> f64 {
+        let v = self.c2 * self.y[i] * self.y[j];
+        if i == j {
+            v + self.c1
+        } else {
+            v
+        }
+    }
 }
 
 #[inline]
@@ -431,20 +447,35 @@ fn row<const D: usize>(fams: &[PowQuad<D>], hs: &[Halfspace<D>], m: Member, x: &
         Member::Family(i) => {
             let f = &fams[i as usize];
             let l = f.lin(x);
-            let (n, gn, hn) = f.num_derivs(x);
-            let mut g = gn;
+            let (s, y) = f.quad(x);
+            let (v, d1, d2) = pow3(s, f.p);
+            let a = 2.0 * f.alpha;
+            let c1 = f.w * d1 * a;
+            let c2 = if d2 != 0.0 { f.w * d2 * a * a } else { 0.0 };
+            let mut g = [0.0; D];
             for c in 0..D {
-                g[c] -= t * f.k[c];
+                g[c] = c1 * y[c] - t * f.k[c];
             }
-            let r = n - t * l;
+            let r = f.w * v - t * l;
             let weight = 1.0 / (l * (1.0 + t.abs()));
-            Row { g, gt: -l, r, scaled: r * weight, weight, hn, fam: true, k: f.k }
+            Row { g, gt: -l, r, scaled: r * weight, weight, c1, c2, y, fam: true, k: f.k }
         }
         Member::Wall(j) => {
             let h = &hs[j as usize];
             let r = h.violation(x);
             let weight = 1.0 / dot(h.a, h.a).sqrt();
-            Row { g: h.a, gt: 0.0, r, scaled: r * weight, weight, hn: [[0.0; D]; D], fam: false, k: [0.0; D] }
+            Row {
+                g: h.a,
+                gt: 0.0,
+                r,
+                scaled: r * weight,
+                weight,
+                c1: 0.0,
+                c2: 0.0,
+                y: [0.0; D],
+                fam: false,
+                k: [0.0; D],
+            }
         }
     }
 }
@@ -549,7 +580,7 @@ fn newton<const D: usize>(
                 if rw.fam {
                     for i in 0..D {
                         for j in 0..D {
-                            a[i * n + j] += mu * rw.hn[i][j];
+                            a[i * n + j] += mu * rw.hess(i, j);
                         }
                         a[i * n + D] -= mu * rw.k[i];
                         a[D * n + i] -= mu * rw.k[i];
@@ -619,11 +650,11 @@ fn range_space_step<const D: usize>(rows: &[Row<D>; MAXW], st: &State<D>, dz: &m
             let mu = st.mult[k];
             for i in 0..D {
                 for j in 0..=i {
-                    h[i][j] += mu * rw.hn[i][j];
+                    h[i][j] += mu * rw.hess(i, j);
                 }
                 kap[i] += mu * rw.k[i];
                 // (The scale of the pivots below: Σ|ν| ∇²N's diagonal.)
-                big = big.max(mu.abs() * rw.hn[i][i]);
+                big = big.max(mu.abs() * rw.hess(i, i));
             }
         }
     }
