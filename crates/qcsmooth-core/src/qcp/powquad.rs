@@ -1301,7 +1301,12 @@ fn most_violated<const D: usize>(
         if outside.is_some() {
             continue;
         }
-        let q = f.num(&st.x) / l;
+        let n = f.num(&st.x);
+        // (A filter before the division: q ≤ tol whenever n ≤ (1 − 1e-9) tol l, tol > 0.)
+        if tol > 0.0 && n <= (1.0 - 1e-9) * tol * l {
+            continue;
+        }
+        let q = n / l;
         if q > tol && best.is_none_or(|(b, _)| q > b) && !inw(Member::Family(i as u32)) {
             best = Some((q, i as u32));
         }
