@@ -188,7 +188,8 @@ pub fn solve_in_ellipsoid<const D: usize, F: Family<D>>(
 
 /// [`solve_in_ellipsoid`] with the solver of the polytope programs given: `solve(hs, out)`
 /// solves the star's program `fams` over the halfspaces `hs` (the kernel first, then the cuts)
-/// from x₀ = 0 into `out`, with a certificate for `fams` and `hs` when optimal.
+/// from x₀ = 0 into `out` (all of it: `out` holds the last solve's leftovers), with a
+/// certificate for `fams` and `hs` when optimal.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
     fams: &[F],
@@ -239,7 +240,6 @@ pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
     }
     let mut best: Option<([f64; D], f64)> = None;
     for solves in 1..=MAX_CUTS + 1 {
-        sol.reset(x0);
         solve(hs, sol);
         let xb = sol.x;
         if !xb.iter().all(|v| v.is_finite()) {
