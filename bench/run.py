@@ -371,13 +371,21 @@ def spatial_section(quick: bool) -> list[str]:
         "driver.) The `bulged` rows: the same meshes with the top side (face) "
         "bulged, a curved boundary vertex there placed under `--surface-tolerance 0.1` from its "
         "input position (one or more solves of its program in the full space, one supporting cut "
-        "of its quadric ellipsoid per extra solve), against the interior vertices of that mesh.",
+        "of its quadric ellipsoid per extra solve), against the interior vertices of that mesh, "
+        "and against its own star placed as an interior vertex's is, without the bound: `same "
+        "star, solve` builds and solves that program (no acceptance test), `same star, "
+        "placement` adds an interior placement's acceptance test (the program's value at the "
+        "vertex's position, every cell's badness with exact validity at the optimum); `x` is the "
+        "median of the per-vertex ratios.",
         "",
-        "| mesh | vertex kind | cells per star | median us / vertex |",
-        "|---|---|---:|---:|",
+        "| mesh | vertex kind | cells per star | median us / vertex | same star, solve (us) | x | same star, placement (us) | x |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for r in slides:
-        lines.append(f"| {r['mesh']} | {r['kind']} | {r['cells']:.0f} | {r['median_us']:.2f} |")
+        same = (f"{r['same_star_unbounded_us']:.2f} | {r['median_ratio']:.2f} | "
+                f"{r['same_star_placement_us']:.2f} | {r['median_ratio_placement']:.2f}"
+                if "same_star_placement_us" in r else " | | | ")
+        lines.append(f"| {r['mesh']} | {r['kind']} | {r['cells']:.0f} | {r['median_us']:.2f} | {same} |")
     sizes = [10_000] if quick else [10_000, 100_000]
     lines += [
         "",

@@ -10,9 +10,11 @@
 //! Last, a curved boundary vertex under a surface tolerance of 0.1 ([`qcsmooth_core::criteria::curved`])
 //! on the same meshes with one side (face) bulged, against the interior vertices of that mesh
 //! and against the same star's program without the bound (like for like: the same star size,
-//! built and solved as an interior vertex's program is), from the input position and from
-//! where 3 optimal sweeps under the tolerance put the vertex; both with their buffers reused
-//! from vertex to vertex ([`CurvedWorkspace`], the programs), as a sweep reuses them.
+//! built and solved as an interior vertex's program is; and the same with an interior
+//! placement's acceptance test after the solve: the program's value at the vertex's position
+//! and every cell's badness, with exact validity, at the optimum), from the input position
+//! and from where 3 optimal sweeps under the tolerance put the vertex; all with their buffers
+//! reused from vertex to vertex ([`CurvedWorkspace`], the programs), as a sweep reuses them.
 
 use std::time::Instant;
 
@@ -20,13 +22,13 @@ use qcsmooth_core::criteria::curved::{
     place_curved_planar_in, place_curved_spatial_in, CurvedWorkspace, SurfaceBound,
 };
 use qcsmooth_core::criteria::planar::place::{solve_star_hinted_into, SupportHint};
-use qcsmooth_core::criteria::planar::program::{star_program_into, StarProgram};
+use qcsmooth_core::criteria::planar::program::{cell_badness_moved, star_program_into, StarProgram};
 use qcsmooth_core::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
 use qcsmooth_core::criteria::spatial::pieces::as_powquad_into;
 use qcsmooth_core::criteria::spatial::place::{simplex_star_badness, solve_options};
 use qcsmooth_core::criteria::spatial::program::{simplex_star_program_into, SimplexProgram};
 use qcsmooth_core::criteria::spatial::slide::slide_simplex_vertex;
-use qcsmooth_core::criteria::spatial::{place_simplex_vertex_in, SpatialWorkspace};
+use qcsmooth_core::criteria::spatial::{place_simplex_vertex_in, simplex_cell_badness, SpatialWorkspace};
 use qcsmooth_core::criteria::{place_vertex_in, star_badness, PlaceOptions, PlaceWorkspace, Spec};
 use qcsmooth_core::mesh::generate::{cube_tets, perturb, perturbed_cube, perturbed_square, square_triangles};
 use qcsmooth_core::mesh::surface::InputSurface;
@@ -60,8 +62,9 @@ fn bulged(d: usize, n: usize) -> Mesh {
 /// Median time and star size of interior placements and of curved placements (tolerance 0.1)
 /// on a bulged mesh of dimension d, the curved ones against the same star's program without
 /// the bound (built and solved as an interior vertex's is: the circle solver in 2D, the
-/// dedicated solver of the volume-length programs in 3D, the general driver where it declines;
-/// no acceptance test), from the input and from where 3 sweeps put them.
+/// dedicated solver of the volume-length programs in 3D, the general driver where it declines),
+/// without and with an interior placement's acceptance test, from the input and from where 3
+/// sweeps put them.
 fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
     let m0 = bulged(d, if d == 2 { 50 } else { 10 });
     let s = Spec::parse(&[], &m0).unwrap();
@@ -120,14 +123,15 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
     let (mut prog3, mut prog2) = (SimplexProgram::<3>::default(), StarProgram::default());
     for (state, m) in [("from the input", &m0), ("after 3 sweeps", &run)] {
         let (mut times, mut same, mut ratio, mut cells) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut same_placed, mut ratio_placed) = (Vec::new(), Vec::new());
         for v in (0..m.n_vertices()).filter(|&v| m.is_boundary(v) && surface.curved(m, v)) {
-            let (tc, tf) = if d == 3 {
+            let (tc, tf, ta) = if d == 3 {
                 let tb = simplex_star_badness::<3>(m, v, None, &s);
                 let tc = time(&mut || {
                     let p = place_curved_spatial_in(m, &bound, v, &s, opts, tb, false, &mut cws).unwrap();
                     cws.recycle(std::hint::black_box(p).cell_badness);
                 });
-                let tf = time(&mut || {
+                let mut unbounded = |accept: bool| {
                     // As an interior placement solves its program: the dedicated solver of
                     // the volume-length programs (cold), the general driver when it declines.
                     simplex_star_program_into(m, v, &s, &mut prog3);
@@ -139,33 +143,59 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
                         let so = solve_options(prog, opts.seed);
                         qcp::solve_into(&mut qws, &prog.pieces, &prog.kernel, x0, &so, &mut sol);
                     }
+                    if accept {
+                        // An interior placement's acceptance test (as if the vertex moved).
+                        let mut t = prog.objective(&x0);
+                        let cand = prog.to_global(&sol.x);
+                        for &c in m.cells_of(v) {
+                            t = t.max(simplex_cell_badness::<3>(m, c as usize, &s, Some((v, cand))));
+                        }
+                        std::hint::black_box(t);
+                    }
                     std::hint::black_box(&sol);
-                });
-                (tc, tf)
+                };
+                let tf = time(&mut || unbounded(false));
+                let ta = time(&mut || unbounded(true));
+                (tc, tf, ta)
             } else {
                 let tb = star_badness(m, v, None, &s);
                 let tc = time(&mut || {
                     let p = place_curved_planar_in(m, &bound, v, &s, opts, tb, false, &mut cws).unwrap();
                     cws.recycle(std::hint::black_box(p).cell_badness);
                 });
-                let tf = time(&mut || {
+                let mut unbounded = |accept: bool| {
                     star_program_into(m, v, &s, &mut prog2).unwrap();
                     solve_star_hinted_into(&prog2, opts, &mut SupportHint::default(), &mut sol2);
+                    if accept {
+                        // An interior placement's acceptance test (as if the vertex moved).
+                        let mut t = prog2.objective(&[0.0, 0.0]);
+                        let cand = prog2.to_global(&sol2.x);
+                        for &c in m.cells_of(v) {
+                            t = t.max(cell_badness_moved(m, c as usize, v, cand, &s));
+                        }
+                        std::hint::black_box(t);
+                    }
                     std::hint::black_box(&sol2);
-                });
-                (tc, tf)
+                };
+                let tf = time(&mut || unbounded(false));
+                let ta = time(&mut || unbounded(true));
+                (tc, tf, ta)
             };
             times.push(tc);
             same.push(tf);
             ratio.push(tc / tf);
+            same_placed.push(ta);
+            ratio_placed.push(tc / ta);
             cells.push(m.cells_of(v).len() as f64);
         }
         println!(
-            "{{\"bench\":\"slide\",\"mesh\":\"{mesh_name}\",\"kind\":\"curved, tolerance 0.1, {state}\",\"cells\":{:.0},\"median_us\":{:.2},\"same_star_unbounded_us\":{:.2},\"median_ratio\":{:.2}}}",
+            "{{\"bench\":\"slide\",\"mesh\":\"{mesh_name}\",\"kind\":\"curved, tolerance 0.1, {state}\",\"cells\":{:.0},\"median_us\":{:.2},\"same_star_unbounded_us\":{:.2},\"median_ratio\":{:.2},\"same_star_placement_us\":{:.2},\"median_ratio_placement\":{:.2}}}",
             median(cells),
             median(times) * 1e6,
             median(same) * 1e6,
-            median(ratio)
+            median(ratio),
+            median(same_placed) * 1e6,
+            median(ratio_placed)
         );
     }
 }
