@@ -376,6 +376,56 @@ pub fn as_powquad_into<const D: usize>(
     !out.is_empty()
 }
 
+/// The `min-volume-length` family of one simplex with weight `w` and fixed facet `f` (the
+/// moving vertex first, in orientation), pushed directly as a family of the dedicated solver:
+/// bit for bit what [`push_pieces`] and then [`as_powquad_into`] give (the same operations),
+/// without the piece layout. `false` (nothing pushed) when that family would not be of the
+/// solver's class. `(nrm, f0)`: the facet's normal N (the `cross_nd` of f_k − f_0) and N·f_0,
+/// which the kernel's wall of the cell shares.
+pub fn push_volume_length_family<const D: usize>(
+    w: f64,
+    f: &[[f64; D]],
+    (nrm, f0): ([f64; D], f64),
+    out: &mut Vec<crate::qcp::powquad::PowQuad<D>>,
+) -> bool {
+    use super::reference as r;
+    debug_assert_eq!(f.len(), D);
+    let fact = sx::factorial(D);
+    let (k_lin, k0) = (nrm.map(|c| -c), f0);
+    let e = (D * (D + 1) / 2) as f64;
+    let mut m = [0.0; D];
+    for q in f {
+        for i in 0..D {
+            m[i] += q[i] / D as f64;
+        }
+    }
+    let mut beta = 0.0;
+    for q in f {
+        let y = sub(*q, m);
+        beta += dot(y, y);
+    }
+    for i in 0..D {
+        for j in i + 1..D {
+            let y = sub(f[i], f[j]);
+            beta += dot(y, y);
+        }
+    }
+    let q = crate::qcp::powquad::PowQuad {
+        w: w * r::volume(D) * e.powf(-(D as f64) / 2.0),
+        alpha: D as f64,
+        m,
+        beta,
+        p: D as f64 / 2.0,
+        k: k_lin.map(|c| c / fact),
+        k0: k0 / fact,
+    };
+    if !(q.p >= 1.0 && q.is_valid()) {
+        return false;
+    }
+    out.push(q);
+    true
+}
+
 impl<const D: usize> SpatialPiece<D> {
     fn ball(w: f64, fixed: &[[f64; D]; D], x: &[f64; D]) -> (f64, [f64; D]) {
         let mut q = [[0.0; D]; 8];

@@ -6,7 +6,9 @@
 //! the star stays valid and the star's worst badness, by the mesh-level function
 //! ([`super::simplex_badness`]), does not rise.
 
-use super::program::{simplex_star_program_into, simplex_star_programs_into, SimplexProgram};
+use super::program::{
+    simplex_star_families_into, simplex_star_program_into, simplex_star_programs_into, SimplexProgram,
+};
 use super::{simplex_cell_badness, SpatialRole};
 use crate::criteria::placement::{PlaceOptions, PlacementStatus, Solver, MARGIN_ACTIVE_TOL, STAY_TOL};
 use crate::criteria::{Criterion, Spec};
@@ -73,7 +75,9 @@ impl<const D: usize> SpatialWorkspace<D> {
     pub fn moved_cell_badness(&self) -> &[f64] {
         &self.cell_badness
     }
-    /// The program of the last placement.
+    /// The program of the last placement (in a workspace without certificate checks, a
+    /// volume-length program solved by the dedicated solver has no pieces: its families were
+    /// built directly).
     pub fn program(&self) -> &SimplexProgram<D> {
         &self.prog
     }
@@ -215,6 +219,14 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
     if mesh.is_fixed(v) || mesh.cells_of(v).is_empty() {
         return Ok(out);
     }
+    // Without certificate checks (sweeps), a volume-length program goes to the dedicated
+    // solver without its pieces: its families are built from the star directly, and the
+    // pieces only when the solver declines (the general driver needs them).
+    let mut direct = !out.local
+        && opts.solver == Solver::LpType
+        && !ws.check_certificates
+        && simplex_star_families_into(mesh, v, spec, &mut ws.prog, &mut ws.powquad)
+        && !ws.powquad.is_empty();
     if out.local {
         // The local criterion's program and its quasi-convex surrogate's, built in one pass
         // (the same frame, cells and kernel).
@@ -227,10 +239,10 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
             &mut ws.prog,
             Some((&ws.surrogate_terms, &mut ws.surrogate)),
         );
-    } else {
+    } else if !direct {
         simplex_star_program_into(mesh, v, spec, &mut ws.prog);
     }
-    if ws.prog.pieces.is_empty() {
+    if !direct && ws.prog.pieces.is_empty() {
         // Only x-independent pieces: nothing to optimise.
         out.status = PlacementStatus::Optimal;
         out.t_opt = ws.prog.floor;
@@ -272,20 +284,25 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
         };
         t_x0 = Some(super::local::solve_local_in(&mut ws.slp, &ws.prog, ys, &mut ws.solution));
     }
-    let prog = &ws.prog;
     match opts.solver {
         _ if out.local => {}
         Solver::LpType => {
             let guess = qcp::powquad::Hint::from_words(*hint);
-            let dedicated = super::pieces::as_powquad_into(&prog.pieces, &mut ws.powquad)
+            let dedicated = (direct || super::pieces::as_powquad_into(&ws.prog.pieces, &mut ws.powquad))
                 && qcp::powquad::solve_powquad_into(
                     &mut ws.pq_ws,
                     &ws.powquad,
-                    &prog.kernel,
+                    &ws.prog.kernel,
                     x0,
                     guess.members(),
                     &mut ws.solution,
                 );
+            if !dedicated && direct {
+                // The general driver takes the pieces (the same program, bit for bit).
+                simplex_star_program_into(mesh, v, spec, &mut ws.prog);
+                direct = false;
+            }
+            let prog = &ws.prog;
             if !dedicated {
                 qcp::solve_into(&mut ws.qws, &prog.pieces, &prog.kernel, x0, &so, &mut ws.solution);
             }
@@ -312,11 +329,12 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
                 }
             }
         }
-        Solver::Reference => ws.solution = qcp::solve_reference(&prog.pieces, &prog.kernel, x0, &so),
+        Solver::Reference => ws.solution = qcp::solve_reference(&ws.prog.pieces, &ws.prog.kernel, x0, &so),
         Solver::Descent => {
-            ws.solution = qcp::solve_descent(&prog.pieces, &prog.kernel, x0, &Default::default())
+            ws.solution = qcp::solve_descent(&ws.prog.pieces, &ws.prog.kernel, x0, &Default::default())
         }
     }
+    let prog = &ws.prog;
     let sol = &ws.solution;
     *hint = if !out.local && sol.status == Status::Optimal {
         qcp::powquad::Hint::of_support(&sol.basis, &sol.active_halfspaces).to_words()
@@ -328,12 +346,20 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
     if ws.check_certificates && !out.local && sol.status == Status::Optimal {
         out.verified = qcp::verify(&prog.pieces, &prog.kernel, sol, qcp::CERTIFICATE_TOL).is_ok();
     }
-    out.basis_pieces = sol
-        .basis
-        .iter()
-        .filter_map(|&i| prog.pieces.get(i))
-        .map(|p| (p.cell as usize, p.criterion, p.role))
-        .collect();
+    out.basis_pieces = if direct {
+        // (family i is the one piece of cell prog.cells[i], of the volume-length criterion)
+        sol.basis
+            .iter()
+            .filter_map(|&i| prog.cells.get(i))
+            .map(|&c| (c as usize, Criterion::MinVolumeLength, SpatialRole::Cell))
+            .collect()
+    } else {
+        sol.basis
+            .iter()
+            .filter_map(|&i| prog.pieces.get(i))
+            .map(|p| (p.cell as usize, p.criterion, p.role))
+            .collect()
+    };
     out.lambda = sol.lambda.iter().copied().collect();
     out.active_halfspaces = sol.active_halfspaces.iter().copied().collect();
     out.mu = sol.mu.iter().copied().collect();
@@ -353,7 +379,15 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
     // The gain is judged against the program's own value at the current position too: for
     // the external criteria the mesh-level worst counts every vertex or ridge, the program
     // only the moving vertex's, so a vertex at its program's optimum stays.
-    let t_here = t_before.min(prog.badness_of(t_x0.unwrap_or_else(|| prog.objective(&x0))));
+    // (Directly built families: their values are the pieces' bit for bit.)
+    let objective_here = || {
+        if direct {
+            ws.powquad.iter().map(|f| qcp::Family::value(f, &x0)).fold(prog.floor, f64::max)
+        } else {
+            prog.objective(&x0)
+        }
+    };
+    let t_here = t_before.min(prog.badness_of(t_x0.unwrap_or_else(objective_here)));
     if t_opt >= t_here - STAY_TOL * (1.0 + t_here.abs()) {
         out.status =
             if out.approximate || out.local { PlacementStatus::Unsolved } else { PlacementStatus::Optimal };

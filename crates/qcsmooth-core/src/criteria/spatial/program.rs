@@ -1,6 +1,9 @@
 //! The program of one free vertex of a simplex mesh (tetrahedra, d-simplices), in its local
 //! frame: the pieces of every criterion on every simplex of the star and the star's kernel,
-//! shrunk by the strict margin (as in the plane, [`crate::criteria::planar::program`]).
+//! shrunk by the strict margin (as in the plane, [`crate::criteria::planar::program`]). A
+//! volume-length program (`min-mean-ratio` or `min-volume-length` alone) can also be built
+//! as the dedicated solver's families directly ([`simplex_star_families_into`]), without the
+//! pieces' layout.
 
 use super::pieces::{push_pieces, SpatialPiece};
 use crate::criteria::{Criterion, Spec, KERNEL_MARGIN};
@@ -120,8 +123,57 @@ pub fn simplex_star_programs_into<const D: usize>(
     spec: &Spec,
     terms: &[(Criterion, f64)],
     prog: &mut SimplexProgram<D>,
-    mut second: Option<(&[(Criterion, f64)], &mut SimplexProgram<D>)>,
+    second: Option<(&[(Criterion, f64)], &mut SimplexProgram<D>)>,
 ) {
+    star_into(mesh, v, spec, terms, prog, second, None);
+}
+
+/// The weight of the one `min-volume-length` family per cell that the spec's program of
+/// `terms` consists of (`min-mean-ratio` of weight w: w^(d/2), its volume-length power), and
+/// the program's exponent; `None` for any other terms.
+pub fn volume_length_weight(terms: &[(Criterion, f64)], d: usize) -> Option<(f64, f64)> {
+    match terms {
+        [(Criterion::MinMeanRatio, w)] => {
+            let e = d as f64 / 2.0;
+            Some((if *w == 1.0 { 1.0 } else { w.powf(e) }, e))
+        }
+        [(Criterion::MinVolumeLength, w)] => Some((*w, 1.0)),
+        _ => None,
+    }
+}
+
+/// The spec's program of the star of `v` when it is a volume-length program (see
+/// [`volume_length_weight`]): everything of [`simplex_star_program_into`] but the pieces,
+/// which go to `fams` directly as the families of the dedicated solver
+/// ([`crate::qcp::powquad`]; family i is the piece of `prog.cells[i]`), bit for bit what
+/// [`super::pieces::as_powquad_into`] makes of the pieces. `false` when the spec's terms are
+/// not of that kind or a family is outside the solver's class (`prog` and `fams` then
+/// unspecified: build the whole program).
+pub fn simplex_star_families_into<const D: usize>(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    prog: &mut SimplexProgram<D>,
+    fams: &mut Vec<crate::qcp::powquad::PowQuad<D>>,
+) -> bool {
+    fams.clear();
+    volume_length_weight(spec.terms(), D).is_some()
+        && star_into(mesh, v, spec, spec.terms(), prog, None, Some(fams))
+}
+
+/// [`simplex_star_programs_into`], or with `fams` given the families of
+/// [`simplex_star_families_into`] instead of the pieces of `prog` (`false` when one is not of
+/// the dedicated solver's class).
+fn star_into<const D: usize>(
+    mesh: &Mesh,
+    v: usize,
+    spec: &Spec,
+    terms: &[(Criterion, f64)],
+    prog: &mut SimplexProgram<D>,
+    mut second: Option<(&[(Criterion, f64)], &mut SimplexProgram<D>)>,
+    mut fams: Option<&mut Vec<crate::qcp::powquad::PowQuad<D>>>,
+) -> bool {
+    let vl = if fams.is_some() { volume_length_weight(terms, D) } else { None };
     let origin: [f64; D] = mesh.point(v);
     let h = {
         let s = spec.vertex_scale(v);
@@ -173,19 +225,26 @@ pub fn simplex_star_programs_into<const D: usize>(
             f.swap(0, 1);
         }
         let fixed = &f[..D];
-        let hc = spec.cell_scale(c) / h;
-        push_terms(terms, fixed, hc, c as u32, prog);
-        if let Some((t2, p2)) = second.as_mut() {
-            push_terms(t2, fixed, hc, c as u32, p2);
-        }
         // Kernel: F(x) = N·(f_1 − x) > 0, shrunk to a distance of min(margin, clearance).
         let mut dirs = [[0.0; D]; 8];
         for i in 1..D {
             dirs[i - 1] = sub(f[i], f[0]);
         }
         let nrm = sx::cross_nd::<D>(&dirs[..D - 1]);
-        let len = dot(nrm, nrm).sqrt();
         let f0 = dot(nrm, f[0]);
+        if let (Some(fams), Some((w, e))) = (fams.as_mut(), vl) {
+            prog.exponent = e;
+            if !super::pieces::push_volume_length_family(w, fixed, (nrm, f0), fams) {
+                return false;
+            }
+        } else {
+            let hc = spec.cell_scale(c) / h;
+            push_terms(terms, fixed, hc, c as u32, prog);
+            if let Some((t2, p2)) = second.as_mut() {
+                push_terms(t2, fixed, hc, c as u32, p2);
+            }
+        }
+        let len = dot(nrm, nrm).sqrt();
         let clearance = if len > 0.0 { f0 / len } else { 0.0 };
         let delta = margin.min(clearance).max(0.0);
         // −N·x ≤ −(δ |N| − N·f_1)  ⇔  N·x ≤ N·f_1 − δ |N|.
@@ -206,6 +265,7 @@ pub fn simplex_star_programs_into<const D: usize>(
     if let Some((_, p2)) = second {
         p2.centre = centre;
     }
+    true
 }
 
 /// Pushes the pieces of the weighted criteria `terms` on one cell (fixed nodes `fixed` in the
@@ -239,4 +299,44 @@ pub fn simplex_star_program<const D: usize>(mesh: &Mesh, v: usize, spec: &Spec) 
     let mut p = SimplexProgram::default();
     simplex_star_program_into(mesh, v, spec, &mut p);
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::generate::perturbed_cube;
+
+    /// The directly built families are the pieces' families bit for bit, with the same frame,
+    /// kernel, cells, centre and exponent.
+    #[test]
+    fn direct_families_are_the_pieces_families() {
+        let mesh = perturbed_cube(512, 0.3, 7);
+        for (name, w) in [("min-mean-ratio", 1.0), ("min-mean-ratio", 0.7), ("min-volume-length", 1.3)] {
+            let spec = Spec::parse(&[(name.to_string(), w)], &mesh).unwrap();
+            let (mut full, mut direct) = (SimplexProgram::<3>::default(), SimplexProgram::<3>::default());
+            let (mut from_pieces, mut fams) = (Vec::new(), Vec::new());
+            let mut checked = 0;
+            for v in (0..mesh.n_vertices()).filter(|&v| !mesh.is_fixed(v)) {
+                simplex_star_program_into(&mesh, v, &spec, &mut full);
+                assert!(super::super::pieces::as_powquad_into(&full.pieces, &mut from_pieces));
+                assert!(simplex_star_families_into(&mesh, v, &spec, &mut direct, &mut fams));
+                assert_eq!(fams, from_pieces);
+                assert!(direct.pieces.is_empty());
+                assert_eq!(direct.kernel, full.kernel);
+                assert_eq!(direct.cells, full.cells);
+                assert_eq!((direct.origin, direct.h, direct.centre), (full.origin, full.h, full.centre));
+                assert_eq!((direct.exponent, direct.floor), (full.exponent, full.floor));
+                let x = [0.01, -0.02, 0.03];
+                let a = fams.iter().map(|f| Family::value(f, &x)).fold(full.floor, f64::max);
+                assert_eq!(a.to_bits(), full.objective(&x).to_bits());
+                checked += 1;
+            }
+            assert!(checked > 100);
+        }
+        // Other terms are not volume-length programs.
+        let spec = Spec::parse(&[("min-solid-angle".to_string(), 1.0)], &mesh).unwrap();
+        let (mut p, mut fams) = (SimplexProgram::<3>::default(), Vec::new());
+        let v = (0..mesh.n_vertices()).find(|&v| !mesh.is_fixed(v)).unwrap();
+        assert!(!simplex_star_families_into(&mesh, v, &spec, &mut p, &mut fams));
+    }
 }
