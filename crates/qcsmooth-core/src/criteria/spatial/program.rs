@@ -304,39 +304,51 @@ pub fn simplex_star_program<const D: usize>(mesh: &Mesh, v: usize, spec: &Spec) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::generate::perturbed_cube;
+    use crate::mesh::generate::{grid_boundary, kuhn_grid, perturb_points, perturbed_cube};
+    use crate::mesh::{BuildOptions, CellKind};
 
-    /// The directly built families are the pieces' families bit for bit, with the same frame,
-    /// kernel, cells, centre and exponent.
-    #[test]
-    fn direct_families_are_the_pieces_families() {
-        let mesh = perturbed_cube(512, 0.3, 7);
+    /// The directly built families of every free vertex of `mesh` are the pieces' families
+    /// bit for bit, with the same frame, kernel, cells, centre and exponent.
+    fn check_direct<const D: usize>(mesh: &Mesh) {
         for (name, w) in [("min-mean-ratio", 1.0), ("min-mean-ratio", 0.7), ("min-volume-length", 1.3)] {
-            let spec = Spec::parse(&[(name.to_string(), w)], &mesh).unwrap();
-            let (mut full, mut direct) = (SimplexProgram::<3>::default(), SimplexProgram::<3>::default());
+            let spec = Spec::parse(&[(name.to_string(), w)], mesh).unwrap();
+            let (mut full, mut direct) = (SimplexProgram::<D>::default(), SimplexProgram::<D>::default());
             let (mut from_pieces, mut fams) = (Vec::new(), Vec::new());
             let mut checked = 0;
             for v in (0..mesh.n_vertices()).filter(|&v| !mesh.is_fixed(v)) {
-                simplex_star_program_into(&mesh, v, &spec, &mut full);
+                simplex_star_program_into(mesh, v, &spec, &mut full);
                 assert!(super::super::pieces::as_powquad_into(&full.pieces, &mut from_pieces));
-                assert!(simplex_star_families_into(&mesh, v, &spec, &mut direct, &mut fams));
+                assert!(simplex_star_families_into(mesh, v, &spec, &mut direct, &mut fams));
                 assert_eq!(fams, from_pieces);
                 assert!(direct.pieces.is_empty());
                 assert_eq!(direct.kernel, full.kernel);
                 assert_eq!(direct.cells, full.cells);
                 assert_eq!((direct.origin, direct.h, direct.centre), (full.origin, full.h, full.centre));
                 assert_eq!((direct.exponent, direct.floor), (full.exponent, full.floor));
-                let x = [0.01, -0.02, 0.03];
+                let mut x = [0.0; D];
+                for (i, c) in x.iter_mut().enumerate() {
+                    *c = 0.01 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 };
+                }
                 let a = fams.iter().map(|f| Family::value(f, &x)).fold(full.floor, f64::max);
                 assert_eq!(a.to_bits(), full.objective(&x).to_bits());
                 checked += 1;
             }
-            assert!(checked > 100);
+            assert!(checked >= 8, "{checked} vertices");
         }
         // Other terms are not volume-length programs.
-        let spec = Spec::parse(&[("min-solid-angle".to_string(), 1.0)], &mesh).unwrap();
-        let (mut p, mut fams) = (SimplexProgram::<3>::default(), Vec::new());
+        let spec = Spec::parse(&[("min-mean-ratio".to_string(), 1.0), ("min-volume".to_string(), 1.0)], mesh)
+            .unwrap();
+        let (mut p, mut fams) = (SimplexProgram::<D>::default(), Vec::new());
         let v = (0..mesh.n_vertices()).find(|&v| !mesh.is_fixed(v)).unwrap();
-        assert!(!simplex_star_families_into(&mesh, v, &spec, &mut p, &mut fams));
+        assert!(!simplex_star_families_into(mesh, v, &spec, &mut p, &mut fams));
+    }
+
+    #[test]
+    fn direct_families_are_the_pieces_families() {
+        check_direct::<3>(&perturbed_cube(512, 0.3, 7));
+        let (mut c4, t4) = kuhn_grid(4, 3);
+        perturb_points(&mut c4, 4, &t4, &grid_boundary(4, 3), 0.3, 5);
+        let k4 = Mesh::build(4, c4, &[(CellKind::Simplex4, &t4)], &BuildOptions::default()).unwrap().0;
+        check_direct::<4>(&k4);
     }
 }
