@@ -993,6 +993,14 @@ impl<const D: usize> TetRun<'_, D> {
                 }
             }
         }
+        if !(f > 0.0) {
+            // (every piece off its domain, as the per-piece test below gives)
+            vals[..self.n].fill(f64::INFINITY);
+            if GRAD {
+                grads[..self.n].fill([0.0; D]);
+            }
+            return f64::INFINITY;
+        }
         let sf = sigma * f;
         let mut m = f64::NEG_INFINITY;
         for j in 0..self.n {
@@ -1009,7 +1017,8 @@ impl<const D: usize> TetRun<'_, D> {
             };
             let gg = sf * rr;
             let mut g = [0.0; D];
-            if !(f > 0.0 && gg > 0.0 && gg.is_finite()) {
+            // (f > 0 here; for gg > 0, finite is below +inf)
+            if !(gg > 0.0 && gg < f64::INFINITY) {
                 vals[j] = f64::INFINITY;
                 m = f64::INFINITY;
                 if GRAD {
