@@ -733,7 +733,14 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
                 for c in 0..D {
                     xn[c] += dn[c];
                 }
-                if pull_inside(halfspaces, &mut xn) {
+                // (the active pieces first: a rejected Newton step usually ends there)
+                let below = |xn: &[f64; D]| {
+                    act.iter().all(|a| match a.0 {
+                        Tag::Piece(p) => families[p].value(xn) < fm,
+                        _ => true,
+                    })
+                };
+                if pull_inside(halfspaces, &mut xn) && below(&xn) {
                     if let Some(m) = eval_all(families, &xn, tvals, tgrads).filter(|&m| m < fm) {
                         std::mem::swap(vals, tvals);
                         std::mem::swap(grads, tgrads);
