@@ -376,23 +376,10 @@ pub fn as_powquad_into<const D: usize>(
     !out.is_empty()
 }
 
-/// The `min-volume-length` family of one simplex with weight `w` and fixed facet `f` (the
-/// moving vertex first, in orientation), pushed directly as a family of the dedicated solver:
-/// bit for bit what [`push_pieces`] and then [`as_powquad_into`] give (the same operations),
-/// without the piece layout. `false` (nothing pushed) when that family would not be of the
-/// solver's class. `(nrm, f0)`: the facet's normal N (the `cross_nd` of f_k − f_0) and N·f_0,
-/// which the kernel's wall of the cell shares.
-pub fn push_volume_length_family<const D: usize>(
-    w: f64,
-    f: &[[f64; D]],
-    (nrm, f0): ([f64; D], f64),
-    out: &mut Vec<crate::qcp::powquad::PowQuad<D>>,
-) -> bool {
-    use super::reference as r;
-    debug_assert_eq!(f.len(), D);
-    let fact = sx::factorial(D);
-    let (k_lin, k0) = (nrm.map(|c| -c), f0);
-    let e = (D * (D + 1) / 2) as f64;
+/// The centroid m of the fixed facet's vertices and the constant β of the volume-length
+/// numerator: Σ_i |f_i − m|² + Σ_(i<j) |f_i − f_j|² (the edge lengths' sum of squares with
+/// the moving vertex at x is D |x − m|² + β).
+fn centroid_and_spread<const D: usize>(f: &[[f64; D]]) -> ([f64; D], f64) {
     let mut m = [0.0; D];
     for q in f {
         for i in 0..D {
@@ -410,6 +397,27 @@ pub fn push_volume_length_family<const D: usize>(
             beta += dot(y, y);
         }
     }
+    (m, beta)
+}
+
+/// The `min-volume-length` family of one simplex with weight `w` and fixed facet `f` (the
+/// moving vertex first, in orientation), pushed directly as a family of the dedicated solver:
+/// bit for bit what [`push_pieces`] and then [`as_powquad_into`] give (the same operations),
+/// without the piece layout. `false` (nothing pushed) when that family would not be of the
+/// solver's class. `(nrm, f0)`: the facet's normal N (the `cross_nd` of f_k − f_0) and N·f_0,
+/// which the kernel's wall of the cell shares.
+pub fn push_volume_length_family<const D: usize>(
+    w: f64,
+    f: &[[f64; D]],
+    (nrm, f0): ([f64; D], f64),
+    out: &mut Vec<crate::qcp::powquad::PowQuad<D>>,
+) -> bool {
+    use super::reference as r;
+    debug_assert_eq!(f.len(), D);
+    let fact = sx::factorial(D);
+    let (k_lin, k0) = (nrm.map(|c| -c), f0);
+    let e = (D * (D + 1) / 2) as f64;
+    let (m, beta) = centroid_and_spread(f);
     let q = crate::qcp::powquad::PowQuad {
         w: w * r::volume(D) * e.powf(-(D as f64) / 2.0),
         alpha: D as f64,
@@ -1042,23 +1050,7 @@ pub fn push_pieces<const D: usize>(
         }
         C::MinMeanRatio | C::MinVolumeLength => {
             let e = (D * (D + 1) / 2) as f64;
-            let mut m = [0.0; D];
-            for q in f {
-                for i in 0..D {
-                    m[i] += q[i] / D as f64;
-                }
-            }
-            let mut beta = 0.0;
-            for q in f {
-                let y = sub(*q, m);
-                beta += dot(y, y);
-            }
-            for i in 0..D {
-                for j in i + 1..D {
-                    let y = sub(f[i], f[j]);
-                    beta += dot(y, y);
-                }
-            }
+            let (m, beta) = centroid_and_spread(f);
             let kv = (k_lin.map(|c| c / fact), k0 / fact);
             let fp = if crit == C::MinMeanRatio {
                 let mut fp = frac(0.0, [0.0; D], (kv.0, kv.1, 2.0 / D as f64));
