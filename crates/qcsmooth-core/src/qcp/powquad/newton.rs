@@ -49,6 +49,31 @@ impl<const D: usize> Row<D> {
     }
 }
 
+/// What a family's row and its vertex row share at (x, t): L(x), the quadratic's gradient
+/// direction y, the power's value and second derivative, c1 = w (N's power)′ 2α and the
+/// gradient of N − t L.
+struct FamilyParts<const D: usize> {
+    l: f64,
+    y: [f64; D],
+    v: f64,
+    d2: f64,
+    c1: f64,
+    g: [f64; D],
+}
+
+#[inline]
+fn family_parts<const D: usize>(f: &PowQuad<D>, x: &[f64; D], t: f64) -> FamilyParts<D> {
+    let l = f.lin(x);
+    let (s, y) = f.quad(x);
+    let (v, d1, d2) = pow3(s, f.p);
+    let c1 = f.w * d1 * (2.0 * f.alpha);
+    let mut g = [0.0; D];
+    for c in 0..D {
+        g[c] = c1 * y[c] - t * f.k[c];
+    }
+    FamilyParts { l, y, v, d2, c1, g }
+}
+
 #[inline]
 pub(super) fn row<const D: usize>(
     fams: &[PowQuad<D>],
@@ -60,16 +85,9 @@ pub(super) fn row<const D: usize>(
     match m {
         Member::Family(i) => {
             let f = &fams[i as usize];
-            let l = f.lin(x);
-            let (s, y) = f.quad(x);
-            let (v, d1, d2) = pow3(s, f.p);
+            let FamilyParts { l, y, v, d2, c1, g } = family_parts(f, x, t);
             let a = 2.0 * f.alpha;
-            let c1 = f.w * d1 * a;
             let c2 = if d2 != 0.0 { f.w * d2 * a * a } else { 0.0 };
-            let mut g = [0.0; D];
-            for c in 0..D {
-                g[c] = c1 * y[c] - t * f.k[c];
-            }
             let r = f.w * v - t * l;
             let weight = 1.0 / (l * (1.0 + t.abs()));
             Row { g, gt: -l, r, scaled: r * weight, weight, c1, c2, y, fam: true, k: f.k }
@@ -374,14 +392,7 @@ pub(super) fn vertex_row<const D: usize>(
     match m {
         Member::Family(i) => {
             let f = &fams[i as usize];
-            let l = f.lin(x);
-            let (s, y) = f.quad(x);
-            let (v, d1, _) = pow3(s, f.p);
-            let c1 = f.w * d1 * 2.0 * f.alpha;
-            let mut g = [0.0; D];
-            for c in 0..D {
-                g[c] = c1 * y[c] - t * f.k[c];
-            }
+            let FamilyParts { l, v, g, .. } = family_parts(f, x, t);
             let w = if l > 0.0 { 1.0 / (l * (1.0 + t.abs())) } else { f64::INFINITY };
             (g, -l, f.w * v - t * l, w)
         }
