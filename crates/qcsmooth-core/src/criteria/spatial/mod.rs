@@ -56,6 +56,7 @@ pub mod local;
 pub mod pieces;
 pub mod place;
 pub mod program;
+pub mod quotient;
 pub mod slide;
 
 pub use pieces::{SpatialPiece, SpatialRole};

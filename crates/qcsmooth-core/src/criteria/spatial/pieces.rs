@@ -169,13 +169,13 @@ fn apply<const D: usize>(p: &[[f64; D]; D], y: [f64; D]) -> [f64; D] {
 impl<const D: usize> FracPiece<D> {
     /// The denominator's affine part k·x + k0.
     #[inline]
-    fn lin(&self, x: &[f64; D]) -> f64 {
+    pub(super) fn lin(&self, x: &[f64; D]) -> f64 {
         dot(self.den.0, *x) + self.den.1
     }
 
     /// (N, D) at x, or `None` outside the domain.
     #[inline]
-    fn nd(&self, x: &[f64; D]) -> Option<(f64, f64)> {
+    pub(super) fn nd(&self, x: &[f64; D]) -> Option<(f64, f64)> {
         let l = self.lin(x);
         if !(l > 0.0) {
             return None;
@@ -282,7 +282,7 @@ impl<const D: usize> FracPiece<D> {
     }
 
     /// The full fractional form.
-    fn frac(&self, x: &[f64; D]) -> Option<Frac<D>> {
+    pub(super) fn frac(&self, x: &[f64; D]) -> Option<Frac<D>> {
         let l = self.lin(x);
         if !(l > 0.0) {
             return None;
@@ -450,37 +450,12 @@ impl<const D: usize> SpatialPiece<D> {
     }
 
     fn solid(w: f64, f: &[[f64; 3]; 3], x: &[f64; D], want_grad: bool) -> (f64, [f64; D]) {
-        let xs = [x[0], x[1], x[2]];
-        let (a, b, c) = (sub(f[0], xs), sub(f[1], xs), sub(f[2], xs));
-        let bc = cross(b, c);
-        let num = dot(a, bc);
         let mut g = [0.0; D];
-        if !(num > 0.0) {
+        let Some((num, den, grads)) = solid_parts(f, &[x[0], x[1], x[2]], want_grad) else {
             return (f64::INFINITY, g);
-        }
-        let (la, lb, lc) = (dot(a, a).sqrt(), dot(b, b).sqrt(), dot(c, c).sqrt());
-        let (ab, ac, bcd) = (dot(a, b), dot(a, c), dot(b, c));
-        let den = la * lb * lc + ab * lc + ac * lb + bcd * la;
+        };
         let q = den / num;
-        if want_grad {
-            // Both are functions of a = f0 − x etc.: d/dx = −(d/da + d/db + d/dc).
-            let (ua, ub, uc) = (scale(a, 1.0 / la), scale(b, 1.0 / lb), scale(c, 1.0 / lc));
-            let mut gden = [0.0; 3];
-            let mut gnum = [0.0; 3];
-            let ca = cross(c, a);
-            let abx = cross(a, b);
-            for i in 0..3 {
-                gden[i] = -(ua[i] * lb * lc
-                    + la * ub[i] * lc
-                    + la * lb * uc[i]
-                    + (a[i] + b[i]) * lc
-                    + ab * uc[i]
-                    + (a[i] + c[i]) * lb
-                    + ac * ub[i]
-                    + (b[i] + c[i]) * la
-                    + bcd * ua[i]);
-                gnum[i] = -(bc[i] + ca[i] + abx[i]);
-            }
+        if let Some((gden, gnum)) = grads {
             for i in 0..3 {
                 g[i] = w * (gden[i] - q * gnum[i]) / num;
             }
@@ -489,12 +464,71 @@ impl<const D: usize> SpatialPiece<D> {
     }
 }
 
+/// The determinant num = det[f0 − x, f1 − x, f2 − x] (> 0, else `None`) and
+/// den = L_0 L_1 L_2 + P_01 L_2 + P_02 L_1 + P_12 L_0 of cot(Ω/2) = den / num at x
+/// ([`solid_hess`]'s notation), with their gradients when `want_grad`.
+#[allow(clippy::type_complexity)]
+#[inline]
+pub(super) fn solid_parts(
+    f: &[[f64; 3]; 3],
+    xs: &[f64; 3],
+    want_grad: bool,
+) -> Option<(f64, f64, Option<([f64; 3], [f64; 3])>)> {
+    let (a, b, c) = (sub(f[0], *xs), sub(f[1], *xs), sub(f[2], *xs));
+    let bc = cross(b, c);
+    let num = dot(a, bc);
+    if !(num > 0.0) {
+        return None;
+    }
+    let (la, lb, lc) = (dot(a, a).sqrt(), dot(b, b).sqrt(), dot(c, c).sqrt());
+    let (ab, ac, bcd) = (dot(a, b), dot(a, c), dot(b, c));
+    let den = la * lb * lc + ab * lc + ac * lb + bcd * la;
+    if !want_grad {
+        return Some((num, den, None));
+    }
+    // Both are functions of a = f0 − x etc.: d/dx = −(d/da + d/db + d/dc).
+    let (ua, ub, uc) = (scale(a, 1.0 / la), scale(b, 1.0 / lb), scale(c, 1.0 / lc));
+    let mut gden = [0.0; 3];
+    let mut gnum = [0.0; 3];
+    let ca = cross(c, a);
+    let abx = cross(a, b);
+    for i in 0..3 {
+        gden[i] = -(ua[i] * lb * lc
+            + la * ub[i] * lc
+            + la * lb * uc[i]
+            + (a[i] + b[i]) * lc
+            + ab * uc[i]
+            + (a[i] + c[i]) * lb
+            + ac * ub[i]
+            + (b[i] + c[i]) * la
+            + bcd * ua[i]);
+        gnum[i] = -(bc[i] + ca[i] + abx[i]);
+    }
+    Some((num, den, Some((gden, gnum))))
+}
+
 /// The Hessian of w cot(Ω/2) = w den / num at x ([`SpatialPiece::solid`]'s notation): with
 /// u_i = f_i − x, L_i = |u_i| and P_ij = u_i·u_j, den = L_0 L_1 L_2 + P_01 L_2 + P_02 L_1 + P_12 L_0
 /// and num = det[u_0, u_1, u_2] (affine in x). ∇_x L_i = −u_i / L_i, ∇²L_i = (I − n_i n_iᵀ) / L_i,
 /// ∇P_ij = −(u_i + u_j), ∇²P_ij = 2I; and since num is affine,
 /// ∇²q = (∇²den − ∇q ∇numᵀ − ∇num ∇qᵀ) / num.
 fn solid_hess(w: f64, f: &[[f64; 3]; 3], x: &[f64; 3]) -> Option<[[f64; 3]; 3]> {
+    let (num, gnum, den, gden, hden) = solid_den_derivs(f, x)?;
+    let q = den / num;
+    let gq: [f64; 3] = std::array::from_fn(|r| (gden[r] - q * gnum[r]) / num);
+    let h: [[f64; 3]; 3] = std::array::from_fn(|r| {
+        std::array::from_fn(|c| w * (hden[r][c] - gq[r] * gnum[c] - gnum[r] * gq[c]) / num)
+    });
+    h.iter().flatten().all(|v| v.is_finite()).then_some(h)
+}
+
+/// num, ∇num, den, ∇den and ∇²den at x ([`solid_hess`]'s notation); `None` unless num > 0
+/// and x is apart from the fixed vertices.
+#[allow(clippy::type_complexity)]
+pub(super) fn solid_den_derivs(
+    f: &[[f64; 3]; 3],
+    x: &[f64; 3],
+) -> Option<(f64, [f64; 3], f64, [f64; 3], [[f64; 3]; 3])> {
     let u = [sub(f[0], *x), sub(f[1], *x), sub(f[2], *x)];
     let num = dot(u[0], cross(u[1], u[2]));
     if !(num > 0.0) {
@@ -539,16 +573,11 @@ fn solid_hess(w: f64, f: &[[f64; 3]; 3], x: &[f64; 3]) -> Option<[[f64; 3]; 3]> 
         }
     }
     let den = l[0] * l[1] * l[2] + pair(0, 1) * l[2] + pair(0, 2) * l[1] + pair(1, 2) * l[0];
-    let q = den / num;
     let gnum: [f64; 3] = {
         let (bc, ca, ab) = (cross(u[1], u[2]), cross(u[2], u[0]), cross(u[0], u[1]));
         std::array::from_fn(|r| -(bc[r] + ca[r] + ab[r]))
     };
-    let gq: [f64; 3] = std::array::from_fn(|r| (gden[r] - q * gnum[r]) / num);
-    let h: [[f64; 3]; 3] = std::array::from_fn(|r| {
-        std::array::from_fn(|c| w * (hden[r][c] - gq[r] * gnum[c] - gnum[r] * gq[c]) / num)
-    });
-    h.iter().flatten().all(|v| v.is_finite()).then_some(h)
+    Some((num, gnum, den, gden, hden))
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {

@@ -288,15 +288,30 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
         _ if out.local => {}
         Solver::LpType => {
             let guess = qcp::powquad::Hint::from_words(*hint);
-            let dedicated = (direct || super::pieces::as_powquad_into(&ws.prog.pieces, &mut ws.powquad))
-                && qcp::powquad::solve_powquad_into(
+            let dedicated = if direct || super::pieces::as_powquad_into(&ws.prog.pieces, &mut ws.powquad) {
+                qcp::powquad::solve_powquad_into(
                     &mut ws.pq_ws,
                     &ws.powquad,
                     &ws.prog.kernel,
                     x0,
                     guess.members(),
                     &mut ws.solution,
-                );
+                )
+            } else {
+                // The solid angles' programs: the same solver on the pieces themselves, from
+                // the hint of the last solve (their pieces have no minimiser to start cold
+                // from: the general driver's job).
+                !guess.members().is_empty()
+                    && super::quotient::quotient_program(&ws.prog.pieces)
+                    && qcp::powquad::solve_powquad_into(
+                        &mut ws.pq_ws,
+                        &ws.prog.pieces,
+                        &ws.prog.kernel,
+                        x0,
+                        guess.members(),
+                        &mut ws.solution,
+                    )
+            };
             if !dedicated && direct {
                 // The general driver takes the pieces (the same program, bit for bit).
                 simplex_star_program_into(mesh, v, spec, &mut ws.prog);

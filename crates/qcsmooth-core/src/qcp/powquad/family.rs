@@ -1,7 +1,76 @@
-//! The volume-length family w (α |x − m|² + β)^p / (k·x + k0): its value, gradient,
-//! Hessian and fractional form, and its restriction to an affine subspace.
+//! What the solver needs of a family ([`QuotFamily`]), and the volume-length family
+//! w (α |x − m|² + β)^p / (k·x + k0): its value, gradient, Hessian and fractional form, and
+//! its restriction to an affine subspace.
 
 use super::*;
+
+/// ∇²N of a family at a point, as the solver reads it (entry (i, j)).
+pub trait NumHess<const D: usize>: Copy {
+    /// The zero matrix (a halfspace's row).
+    const ZERO: Self;
+    /// Entry (i, j).
+    fn entry(&self, i: usize, j: usize) -> f64;
+}
+
+/// ∇²N = c1 I + c2 y yᵀ, kept as its factors ([`PowQuad`]'s numerator).
+#[derive(Clone, Copy, Debug)]
+pub struct RadialHess<const D: usize> {
+    c1: f64,
+    c2: f64,
+    y: [f64; D],
+}
+
+impl<const D: usize> NumHess<D> for RadialHess<D> {
+    const ZERO: Self = RadialHess { c1: 0.0, c2: 0.0, y: [0.0; D] };
+    #[inline(always)]
+    fn entry(&self, i: usize, j: usize) -> f64 {
+        let v = self.c2 * self.y[i] * self.y[j];
+        if i == j {
+            v + self.c1
+        } else {
+            v
+        }
+    }
+}
+
+impl<const D: usize> NumHess<D> for [[f64; D]; D] {
+    const ZERO: Self = [[0.0; D]; D];
+    #[inline(always)]
+    fn entry(&self, i: usize, j: usize) -> f64 {
+        self[i][j]
+    }
+}
+
+/// A family of the solver's class: q = N / L with L(x) = k·x + k0 affine, positive on the
+/// family's domain, and every sublevel set {N − t L ≤ 0} convex there (N itself convex for
+/// [`PowQuad`]; for the cotangent of the half solid angle at a moving apex only its sublevel
+/// sets are, Theorem 4 of the paper). The solver evaluates N, ∇N and ∇²N; a cold solve starts
+/// from the worst family's own minimiser, so a program with a family that has none is solved
+/// only from a hint.
+pub trait QuotFamily<const D: usize>: Family<D> {
+    /// ∇²N's representation.
+    type Hess: NumHess<D>;
+    /// Whether the family is in the class (finite parameters, k ≠ 0).
+    fn in_class(&self) -> bool;
+    /// L(x).
+    fn lin_at(&self, x: &[f64; D]) -> f64;
+    /// k = ∇L.
+    fn lin_grad(&self) -> [f64; D];
+    /// N(x).
+    fn num_at(&self, x: &[f64; D]) -> f64;
+    /// (L, N, ∇N − t k) at x.
+    fn parts(&self, x: &[f64; D], t: f64) -> (f64, f64, [f64; D]);
+    /// [`QuotFamily::parts`] and ∇²N at x.
+    fn parts_hess(&self, x: &[f64; D], t: f64) -> (f64, f64, [f64; D], Self::Hess);
+    /// The minimiser of q alone, when it is finite and known in closed form.
+    fn minimiser(&self) -> Option<[f64; D]>;
+    /// Whether q grows without bound towards L = 0 on the whole wall (so that a halfspace
+    /// parallel to that wall is inactive once the family is); false where q may fall there
+    /// (the apex's solid angle towards the interior of its opposite face).
+    fn grows_at_own_wall(&self) -> bool {
+        true
+    }
+}
 
 /// `w (α |x − m|² + β)^p / (k·x + k0)` (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -197,5 +266,57 @@ impl<const D: usize> Family<D> for PowQuad<D> {
     fn exceeds(&self, x: &[f64; D], level: f64) -> bool {
         let l = self.lin(x);
         !(l > 0.0 && self.num(x) <= level * l)
+    }
+}
+
+impl<const D: usize> QuotFamily<D> for PowQuad<D> {
+    type Hess = RadialHess<D>;
+    fn in_class(&self) -> bool {
+        self.is_valid()
+    }
+    #[inline]
+    fn lin_at(&self, x: &[f64; D]) -> f64 {
+        self.lin(x)
+    }
+    #[inline]
+    fn lin_grad(&self) -> [f64; D] {
+        self.k
+    }
+    #[inline]
+    fn num_at(&self, x: &[f64; D]) -> f64 {
+        self.num(x)
+    }
+    #[inline]
+    fn parts(&self, x: &[f64; D], t: f64) -> (f64, f64, [f64; D]) {
+        let (l, _, v, _, _, g) = self.power_parts(x, t);
+        (l, self.w * v, g)
+    }
+    #[inline]
+    fn parts_hess(&self, x: &[f64; D], t: f64) -> (f64, f64, [f64; D], RadialHess<D>) {
+        let (l, y, v, d2, c1, g) = self.power_parts(x, t);
+        let a = 2.0 * self.alpha;
+        let c2 = if d2 != 0.0 { self.w * d2 * a * a } else { 0.0 };
+        (l, self.w * v, g, RadialHess { c1, c2, y })
+    }
+    fn minimiser(&self) -> Option<[f64; D]> {
+        Some(self.min_point())
+    }
+}
+
+impl<const D: usize> PowQuad<D> {
+    /// What N's value, gradient and Hessian share at (x, t): L(x), the quadratic's gradient
+    /// direction y, the power's value v and second derivative, c1 = w (the power)′ 2α and
+    /// the gradient of N − t L.
+    #[inline]
+    fn power_parts(&self, x: &[f64; D], t: f64) -> (f64, [f64; D], f64, f64, f64, [f64; D]) {
+        let l = self.lin(x);
+        let (s, y) = self.quad(x);
+        let (v, d1, d2) = pow3(s, self.p);
+        let c1 = self.w * d1 * (2.0 * self.alpha);
+        let mut g = [0.0; D];
+        for c in 0..D {
+            g[c] = c1 * y[c] - t * self.k[c];
+        }
+        (l, y, v, d2, c1, g)
     }
 }

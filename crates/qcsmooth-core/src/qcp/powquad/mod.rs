@@ -82,8 +82,7 @@ mod family;
 mod newton;
 mod working_set;
 
-pub use family::PowQuad;
-use family::*;
+pub use family::{NumHess, PowQuad, QuotFamily, RadialHess};
 use newton::*;
 use working_set::*;
 
@@ -187,6 +186,8 @@ pub mod decline {
     pub const CHANGES: u8 = 4;
     /// The last working set could not be polished to the strict tolerance.
     pub const POLISH: u8 = 5;
+    /// No hint settled, and the worst family at x0 has no closed-form minimiser to start from.
+    pub const START: u8 = 6;
 }
 
 /// The working set and its KKT point.
@@ -212,9 +213,9 @@ pub struct PowQuadWorkspace {
 /// declines. `x0` must be strictly inside the halfspaces; `hint`, a guessed working set (the
 /// support of an earlier solve of the same star), is tried first and ignored when it does not
 /// settle.
-pub fn solve_powquad_into<const D: usize>(
+pub fn solve_powquad_into<const D: usize, F: QuotFamily<D>>(
     ws: &mut PowQuadWorkspace,
-    fams: &[PowQuad<D>],
+    fams: &[F],
     hs: &[Halfspace<D>],
     x0: [f64; D],
     hint: &[Member],
@@ -231,8 +232,8 @@ pub fn solve_powquad_into<const D: usize>(
     }
 }
 
-fn start_hinted<const D: usize>(
-    fams: &[PowQuad<D>],
+fn start_hinted<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     x0: [f64; D],
     hint: &[Member],
@@ -261,8 +262,8 @@ fn start_hinted<const D: usize>(
     Some(st)
 }
 
-fn drive<const D: usize>(
-    fams: &[PowQuad<D>],
+fn drive<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     x0: [f64; D],
     hint: &[Member],
@@ -271,7 +272,7 @@ fn drive<const D: usize>(
 ) -> Result<(), u8> {
     if fams.is_empty()
         || D > MAX_DIM
-        || !fams.iter().all(|f| f.is_valid())
+        || !fams.iter().all(|f| f.in_class())
         || !x0.iter().all(|c| c.is_finite())
     {
         return Err(decline::INPUT);
@@ -279,7 +280,8 @@ fn drive<const D: usize>(
     let mut st = match start_hinted(fams, hs, x0, hint, stats) {
         Some(st) => st,
         None => {
-            // The worst family at x0 alone, at its minimiser.
+            // The worst family at x0 alone, at its minimiser (a family without one needs a
+            // hint).
             let mut worst = (f64::NEG_INFINITY, 0usize);
             for (i, f) in fams.iter().enumerate() {
                 let q = f.value(&x0);
@@ -288,16 +290,25 @@ fn drive<const D: usize>(
                 }
             }
             let f = &fams[worst.1];
-            let x = f.min_point();
-            let l = f.lin(&x);
-            if !(l > 0.0) {
-                return Err(decline::INPUT);
+            match f.minimiser() {
+                Some(x) => {
+                    let l = f.lin_at(&x);
+                    if !(l > 0.0) {
+                        return Err(decline::INPUT);
+                    }
+                    let mut st = State {
+                        x,
+                        t: f.value(&x),
+                        n: 1,
+                        members: [Member::Wall(0); MAXW],
+                        mult: [0.0; MAXW],
+                    };
+                    st.members[0] = Member::Family(worst.1 as u32);
+                    st.mult[0] = 1.0 / l;
+                    st
+                }
+                None => return Err(decline::START),
             }
-            let mut st =
-                State { x, t: f.value(&x), n: 1, members: [Member::Wall(0); MAXW], mult: [0.0; MAXW] };
-            st.members[0] = Member::Family(worst.1 as u32);
-            st.mult[0] = 1.0 / l;
-            st
         }
     };
     let max_changes = fams.len() + hs.len() + EXTRA_CHANGES;
@@ -342,7 +353,7 @@ fn drive<const D: usize>(
                     st.t = t;
                     st.n = 1;
                     st.members[0] = e;
-                    st.mult[0] = 1.0 / fams[j as usize].lin(&x);
+                    st.mult[0] = 1.0 / fams[j as usize].lin_at(&x);
                     continue;
                 }
                 EntryStart::Cross(x, t) => {
@@ -353,11 +364,21 @@ fn drive<const D: usize>(
             }
         }
         if guess.n == D + 1 {
-            let k = leaving(fams, hs, &guess, e).ok_or(decline::RATIO)?;
+            let k = match leaving(fams, hs, &guess, e) {
+                Some(k) => k,
+                // No member leaves by the ratio test (the linearisation is poor here): the
+                // one of least multiplier, as a guess only (the pool's subsets follow).
+                None => (0..guess.n)
+                    .min_by(|&a, &b| {
+                        scaled_mult(fams, hs, &guess, a).total_cmp(&scaled_mult(fams, hs, &guess, b))
+                    })
+                    .ok_or(decline::RATIO)?,
+            };
             remove(&mut guess, k);
         }
-        if let Member::Family(i) = e {
-            let k = fams[i as usize].k;
+        let grows = matches!(e, Member::Family(i) if fams[i as usize].grows_at_own_wall());
+        if let (Member::Family(i), true) = (e, grows) {
+            let k = fams[i as usize].lin_grad();
             let kk = dot(k, k);
             let mut j = 0;
             while j < guess.n {
@@ -399,7 +420,7 @@ fn drive<const D: usize>(
     for k in 0..st.n {
         match st.members[k] {
             Member::Family(i) => {
-                fam[nf] = (i as usize, (st.mult[k] * fams[i as usize].lin(&st.x)).max(0.0));
+                fam[nf] = (i as usize, (st.mult[k] * fams[i as usize].lin_at(&st.x)).max(0.0));
                 nf += 1;
             }
             Member::Wall(j) => {

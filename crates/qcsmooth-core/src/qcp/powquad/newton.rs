@@ -7,7 +7,7 @@ use super::*;
 /// The constraint gradient of a member in (x, t) space at (x, t) and its residual (N − t L, or
 /// a·x − b); for a family also ∇²N.
 #[derive(Clone, Copy)]
-pub(super) struct Row<const D: usize> {
+pub(super) struct Row<const D: usize, H> {
     pub(super) g: [f64; D],
     pub(super) gt: f64,
     pub(super) r: f64,
@@ -15,110 +15,55 @@ pub(super) struct Row<const D: usize> {
     pub(super) scaled: f64,
     /// `scaled / r`.
     pub(super) weight: f64,
-    /// ∇²N = c1 I + c2 y yᵀ (y = x − m) for a family, kept as its factors.
-    c1: f64,
-    c2: f64,
-    pub(super) y: [f64; D],
+    /// ∇²N for a family.
+    h: H,
     pub(super) fam: bool,
     pub(super) k: [f64; D],
 }
 
-impl<const D: usize> Row<D> {
-    pub(super) const ZERO: Row<D> = Row {
-        g: [0.0; D],
-        gt: 0.0,
-        r: 0.0,
-        scaled: 0.0,
-        weight: 0.0,
-        c1: 0.0,
-        c2: 0.0,
-        y: [0.0; D],
-        fam: false,
-        k: [0.0; D],
-    };
+impl<const D: usize, H: NumHess<D>> Row<D, H> {
+    pub(super) const ZERO: Row<D, H> =
+        Row { g: [0.0; D], gt: 0.0, r: 0.0, scaled: 0.0, weight: 0.0, h: H::ZERO, fam: false, k: [0.0; D] };
 
-    /// Entry (i, j) of ∇²N (as [`PowQuad`]'s `num_derivs` computes it).
+    /// Entry (i, j) of ∇²N.
     #[inline(always)]
     pub(super) fn hess(&self, i: usize, j: usize) -> f64 {
-        let v = self.c2 * self.y[i] * self.y[j];
-        if i == j {
-            v + self.c1
-        } else {
-            v
-        }
+        self.h.entry(i, j)
     }
 }
 
-/// What a family's row and its vertex row share at (x, t): L(x), the quadratic's gradient
-/// direction y, the power's value and second derivative, c1 = w (N's power)′ 2α and the
-/// gradient of N − t L.
-struct FamilyParts<const D: usize> {
-    l: f64,
-    y: [f64; D],
-    v: f64,
-    d2: f64,
-    c1: f64,
-    g: [f64; D],
-}
-
 #[inline]
-fn family_parts<const D: usize>(f: &PowQuad<D>, x: &[f64; D], t: f64) -> FamilyParts<D> {
-    let l = f.lin(x);
-    let (s, y) = f.quad(x);
-    let (v, d1, d2) = pow3(s, f.p);
-    let c1 = f.w * d1 * (2.0 * f.alpha);
-    let mut g = [0.0; D];
-    for c in 0..D {
-        g[c] = c1 * y[c] - t * f.k[c];
-    }
-    FamilyParts { l, y, v, d2, c1, g }
-}
-
-#[inline]
-pub(super) fn row<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn row<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     m: Member,
     x: &[f64; D],
     t: f64,
-) -> Row<D> {
+) -> Row<D, F::Hess> {
     match m {
         Member::Family(i) => {
             let f = &fams[i as usize];
-            let FamilyParts { l, y, v, d2, c1, g } = family_parts(f, x, t);
-            let a = 2.0 * f.alpha;
-            let c2 = if d2 != 0.0 { f.w * d2 * a * a } else { 0.0 };
-            let r = f.w * v - t * l;
+            let (l, n, g, h) = f.parts_hess(x, t);
+            let r = n - t * l;
             let weight = 1.0 / (l * (1.0 + t.abs()));
-            Row { g, gt: -l, r, scaled: r * weight, weight, c1, c2, y, fam: true, k: f.k }
+            Row { g, gt: -l, r, scaled: r * weight, weight, h, fam: true, k: f.lin_grad() }
         }
         Member::Wall(j) => {
             let h = &hs[j as usize];
             let r = h.violation(x);
             let weight = 1.0 / dot(h.a, h.a).sqrt();
-            Row {
-                g: h.a,
-                gt: 0.0,
-                r,
-                scaled: r * weight,
-                weight,
-                c1: 0.0,
-                c2: 0.0,
-                y: [0.0; D],
-                fam: false,
-                k: [0.0; D],
-            }
+            Row { g: h.a, gt: 0.0, r, scaled: r * weight, weight, h: F::Hess::ZERO, fam: false, k: [0.0; D] }
         }
     }
 }
 
 /// The KKT residual of a working set at its state: the largest scaled residual (+inf outside
 /// a member family's domain); the rows into `rows` and the Newton right-hand side into `rhs`.
-pub(super) fn residual<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn residual<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     st: &State<D>,
-    rows: &mut [Row<D>; MAXW],
+    rows: &mut [Row<D, F::Hess>; MAXW],
     rhs: &mut [f64; MAXM],
     wts: &mut [f64; MAXM],
 ) -> f64 {
@@ -172,8 +117,8 @@ pub(super) fn halvings(res: f64) -> usize {
 
 /// Newton on the KKT system of the working set from `st` to scaled residual `tol`; `true`
 /// when it converged (or stalled below [`NEWTON_STALL_TOL`]).
-pub(super) fn newton<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn newton<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     st: &mut State<D>,
     tol: f64,
@@ -183,7 +128,7 @@ pub(super) fn newton<const D: usize>(
         return newton_vertex(fams, hs, st, tol, stats);
     }
     let n = D + 1 + st.n;
-    let mut rows = [Row::<D>::ZERO; MAXW];
+    let mut rows = [Row::<D, F::Hess>::ZERO; MAXW];
     let mut rhs = [0.0; MAXM];
     let mut wts = [0.0; MAXM];
     let mut res = residual(fams, hs, st, &mut rows, &mut rhs, &mut wts);
@@ -270,8 +215,8 @@ pub(super) fn newton<const D: usize>(
 /// an LU one of the whole (d+1+m) × (d+1+m) matrix. `dz` holds the right-hand side and
 /// receives the step; `false` (`dz` unspecified) when H is not safely positive definite or
 /// the Schur complement is singular (the caller factorises the whole matrix).
-pub(super) fn range_space_step<const D: usize>(
-    rows: &[Row<D>; MAXW],
+pub(super) fn range_space_step<const D: usize, H: NumHess<D>>(
+    rows: &[Row<D, H>; MAXW],
     st: &State<D>,
     dz: &mut [f64; MAXM],
 ) -> bool {
@@ -382,8 +327,8 @@ pub(super) fn range_space_step<const D: usize>(
 /// The constraint residual and gradient of a member in (x, t) space without ∇²N: (g, gt, r,
 /// weight) as in [`Row`].
 #[inline]
-pub(super) fn vertex_row<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn vertex_row<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     m: Member,
     x: &[f64; D],
@@ -391,10 +336,9 @@ pub(super) fn vertex_row<const D: usize>(
 ) -> ([f64; D], f64, f64, f64) {
     match m {
         Member::Family(i) => {
-            let f = &fams[i as usize];
-            let FamilyParts { l, v, g, .. } = family_parts(f, x, t);
+            let (l, n, g) = fams[i as usize].parts(x, t);
             let w = if l > 0.0 { 1.0 / (l * (1.0 + t.abs())) } else { f64::INFINITY };
-            (g, -l, f.w * v - t * l, w)
+            (g, -l, n - t * l, w)
         }
         Member::Wall(j) => {
             let h = &hs[j as usize];
@@ -407,8 +351,8 @@ pub(super) fn vertex_row<const D: usize>(
 /// the level are fixed by the constraints alone): root finding on the d+1 equations in
 /// (x, t), a (d+1) × (d+1) solve per step; the multipliers at the end from the transposed
 /// system (stationarity then holds by construction).
-pub(super) fn newton_vertex<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn newton_vertex<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     st: &mut State<D>,
     tol: f64,

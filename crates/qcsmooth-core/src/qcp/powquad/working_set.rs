@@ -8,8 +8,8 @@ use super::*;
 /// multiplier is the most negative at the vertex of the linearisation at the current point
 /// (the vertex's multipliers solve Σ m_k (g_k, gt_k) = −e_t), which should leave before
 /// Newton; `None` when every one is nonnegative or the system is singular.
-pub(super) fn predicted_leaving<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn predicted_leaving<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     st: &State<D>,
 ) -> Option<usize> {
@@ -24,7 +24,7 @@ pub(super) fn predicted_leaving<const D: usize>(
         jac[k * n..k * n + D].copy_from_slice(&g);
         jac[k * n + D] = gt;
         w[k] = match st.members[k] {
-            Member::Family(i) => fams[i as usize].lin(&st.x),
+            Member::Family(i) => fams[i as usize].lin_at(&st.x),
             Member::Wall(j) => dot(hs[j as usize].a, hs[j as usize].a).sqrt(),
         };
     }
@@ -49,8 +49,8 @@ pub(super) fn predicted_leaving<const D: usize>(
 /// Multipliers of the working set that best satisfy stationarity at its current point (least
 /// squares: min |Σ m_k (g_k, gt_k) + e_t|), as a start for Newton; they replace the state's
 /// when all are nonnegative.
-pub(super) fn least_squares_multipliers<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn least_squares_multipliers<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     st: &mut State<D>,
 ) {
@@ -81,8 +81,8 @@ pub(super) fn least_squares_multipliers<const D: usize>(
 /// The working set of `st` started at x0 (t the largest of its families there, multipliers
 /// 1 / (n L) on its n families, none on its halfspaces); `None` when x0 is outside a family's
 /// domain or the set has no family.
-pub(super) fn at_start<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn at_start<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     st: &State<D>,
     x0: &[f64; D],
 ) -> Option<State<D>> {
@@ -93,7 +93,7 @@ pub(super) fn at_start<const D: usize>(
     for k in 0..s.n {
         if let Member::Family(i) = s.members[k] {
             let f = &fams[i as usize];
-            if !(f.lin(x0) > 0.0) {
+            if !(f.lin_at(x0) > 0.0) {
                 return None;
             }
             s.t = s.t.max(f.value(x0));
@@ -105,7 +105,7 @@ pub(super) fn at_start<const D: usize>(
     }
     for k in 0..s.n {
         s.mult[k] = match s.members[k] {
-            Member::Family(i) => 1.0 / (n_fam as f64 * fams[i as usize].lin(x0)),
+            Member::Family(i) => 1.0 / (n_fam as f64 * fams[i as usize].lin_at(x0)),
             Member::Wall(_) => 0.0,
         };
     }
@@ -125,8 +125,8 @@ pub(super) fn remove<const D: usize>(st: &mut State<D>, k: usize) {
 /// step on the linearisation at the current point): with G the constraint gradients of the
 /// working set in (x, t) space and G c the gradient of `e`, the member minimising ν_k / c_k
 /// over c_k > 0.
-pub(super) fn leaving<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn leaving<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     st: &State<D>,
     e: Member,
@@ -164,14 +164,14 @@ pub(super) fn leaving<const D: usize>(
 
 /// The scaled multiplier of working-set member k (ν L for a family: its λ in q units; μ |a|
 /// for a halfspace).
-pub(super) fn scaled_mult<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn scaled_mult<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     st: &State<D>,
     k: usize,
 ) -> f64 {
     match st.members[k] {
-        Member::Family(i) => st.mult[k] * fams[i as usize].lin(&st.x),
+        Member::Family(i) => st.mult[k] * fams[i as usize].lin_at(&st.x),
         Member::Wall(j) => {
             let h = &hs[j as usize];
             st.mult[k] * dot(h.a, h.a).sqrt()
@@ -181,8 +181,8 @@ pub(super) fn scaled_mult<const D: usize>(
 
 /// Whether member `m` is violated at (x, t) beyond `vtol` (relative for a family, a distance
 /// for a halfspace).
-pub(super) fn violated<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn violated<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     m: Member,
     st: &State<D>,
@@ -199,8 +199,8 @@ pub(super) fn violated<const D: usize>(
 
 /// Whether `st` (Newton converged on its working set) is the optimum of the members of `pool`:
 /// nonnegative multipliers and every member of the pool held.
-pub(super) fn settles<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn settles<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     st: &State<D>,
     pool: &State<D>,
@@ -213,8 +213,8 @@ pub(super) fn settles<const D: usize>(
 }
 
 /// Newton on the working set, members with negative multipliers leaving one at a time.
-pub(super) fn shed<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn shed<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     st: &mut State<D>,
     tol: f64,
@@ -266,8 +266,8 @@ pub(super) fn shed<const D: usize>(
 /// subsets of the pool containing the entering member, largest first (the basis computation
 /// of an LP-type pivot), each solved by Newton from the pool's point; `Err` when none settles.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn settle<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn settle<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     x0: &[f64; D],
     pool: &State<D>,
@@ -344,10 +344,10 @@ pub(super) const CROSS_EVALS: usize = 8;
 /// [x_W, xb] where max_W q = q_b (regula falsi with the Illinois modification, to about 1e-3
 /// relative: only a start), which bounds the level of W + {b} from above and is near its
 /// optimum for these nearly round families.
-pub(super) fn entry_start<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn entry_start<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     st: &State<D>,
-    b: &PowQuad<D>,
+    b: &F,
 ) -> EntryStart<D> {
     let mut w = [0usize; MAXW];
     for k in 0..st.n {
@@ -359,7 +359,9 @@ pub(super) fn entry_start<const D: usize>(
     let w = &w[..st.n];
     let xa = st.x;
     let level = |x: &[f64; D]| w.iter().fold(f64::NEG_INFINITY, |m, &i| m.max(fams[i].value(x)));
-    let xb = b.min_point();
+    let Some(xb) = b.minimiser() else {
+        return EntryStart::None;
+    };
     let tb = b.value(&xb);
     let ta_b = level(&xb);
     if !tb.is_finite() {
@@ -426,8 +428,8 @@ pub(super) fn entry_start<const D: usize>(
 /// family, its Newton then started from x0, rather than through its cell's kernel wall, which
 /// would be inactive once the family is: the family grows without bound towards it); else
 /// the family of largest q − t; else the most violated halfspace (as a distance).
-pub(super) fn most_violated<const D: usize>(
-    fams: &[PowQuad<D>],
+pub(super) fn most_violated<const D: usize, F: QuotFamily<D>>(
+    fams: &[F],
     hs: &[Halfspace<D>],
     st: &State<D>,
     vtol: f64,
@@ -437,9 +439,14 @@ pub(super) fn most_violated<const D: usize>(
     let mut best: Option<(f64, u32)> = None;
     let mut outside: Option<(f64, u32)> = None;
     for (i, f) in fams.iter().enumerate() {
-        let l = f.lin(&st.x);
+        let l = f.lin_at(&st.x);
         if !(l > 0.0) {
-            let d = -l / dot(f.k, f.k).sqrt();
+            if !f.grows_at_own_wall() {
+                // (its cell's kernel wall enters instead, in the scan of the halfspaces)
+                continue;
+            }
+            let k = f.lin_grad();
+            let d = -l / dot(k, k).sqrt();
             if outside.is_none_or(|(b, _)| d > b) && !inw(Member::Family(i as u32)) {
                 outside = Some((d, i as u32));
             }
@@ -448,7 +455,7 @@ pub(super) fn most_violated<const D: usize>(
         if outside.is_some() {
             continue;
         }
-        let n = f.num(&st.x);
+        let n = f.num_at(&st.x);
         // (A filter before the division: q ≤ tol whenever n ≤ (1 − 1e-9) tol l, tol > 0.)
         if tol > 0.0 && n <= (1.0 - 1e-9) * tol * l {
             continue;
