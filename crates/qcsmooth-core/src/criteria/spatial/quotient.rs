@@ -107,6 +107,21 @@ impl<const D: usize> QuotFamily<D> for SpatialPiece<D> {
     }
 
     #[inline]
+    fn lin_num(&self, x: &[f64; D]) -> (f64, f64) {
+        match &self.shape {
+            Shape::Frac(f) => match f.nd(x) {
+                Some((n, d)) => (d, n),
+                None => (f.lin(x), f64::NAN),
+            },
+            Shape::SolidAtMoving { w, fixed } => match solid_parts(fixed, &fixed3(x), false) {
+                Some((num, den, _)) => (num, w * den),
+                None => (self.lin_at(x), f64::NAN),
+            },
+            _ => (f64::NAN, f64::NAN),
+        }
+    }
+
+    #[inline]
     fn parts(&self, x: &[f64; D], t: f64) -> (f64, f64, [f64; D]) {
         match &self.shape {
             Shape::SolidAtMoving { w, fixed } => {

@@ -58,6 +58,11 @@ pub trait QuotFamily<const D: usize>: Family<D> {
     fn lin_grad(&self) -> [f64; D];
     /// N(x).
     fn num_at(&self, x: &[f64; D]) -> f64;
+    /// (L(x), N(x)) together (N unspecified where L ≤ 0).
+    #[inline]
+    fn lin_num(&self, x: &[f64; D]) -> (f64, f64) {
+        (self.lin_at(x), self.num_at(x))
+    }
     /// (L, N, ∇N − t k) at x.
     fn parts(&self, x: &[f64; D], t: f64) -> (f64, f64, [f64; D]);
     /// [`QuotFamily::parts`] and ∇²N at x.

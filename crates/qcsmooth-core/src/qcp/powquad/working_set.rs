@@ -439,7 +439,7 @@ pub(super) fn most_violated<const D: usize, F: QuotFamily<D>>(
     let mut best: Option<(f64, u32)> = None;
     let mut outside: Option<(f64, u32)> = None;
     for (i, f) in fams.iter().enumerate() {
-        let l = f.lin_at(&st.x);
+        let (l, n) = f.lin_num(&st.x);
         if !(l > 0.0) {
             if !f.grows_at_own_wall() {
                 // (its cell's kernel wall enters instead, in the scan of the halfspaces)
@@ -455,7 +455,6 @@ pub(super) fn most_violated<const D: usize, F: QuotFamily<D>>(
         if outside.is_some() {
             continue;
         }
-        let n = f.num_at(&st.x);
         // (A filter before the division: q ≤ tol whenever n ≤ (1 − 1e-9) tol l, tol > 0.)
         if tol > 0.0 && n <= (1.0 - 1e-9) * tol * l {
             continue;
