@@ -2,17 +2,18 @@
 //! as they are (`criteria::spatial::quotient`): a piece's N, ∇N, ∇²N and L agree with its
 //! value and gradient (and ∇²N with differences of ∇N); a cold solve declines (no piece has
 //! a minimiser to start from); and from a hint, the support of the star's solve before its
-//! vertex moved (a sweep's later visit), every solve it accepts carries a certificate that
-//! the independent check accepts, at the general LP-type driver's level, and it declines
-//! seldom.
+//! vertex moved (a sweep's later visit), or from the support of a short sequential LP run
+//! (`solve_quotient_in` without a hint: a cold placement), every solve it accepts carries a
+//! certificate that the independent check accepts, at the general LP-type driver's level, and
+//! it declines seldom.
 
 use qcsmooth_core::criteria::spatial::place::solve_options;
 use qcsmooth_core::criteria::spatial::program::{simplex_star_program_into, SimplexProgram};
-use qcsmooth_core::criteria::spatial::quotient::quotient_program;
+use qcsmooth_core::criteria::spatial::quotient::{quotient_program, solve_quotient_in};
 use qcsmooth_core::criteria::Spec;
 use qcsmooth_core::mesh::generate::{icosahedral_star, perturbed_cube};
 use qcsmooth_core::qcp::powquad::{decline, solve_powquad_into, Hint, NumHess, PowQuadWorkspace, QuotFamily};
-use qcsmooth_core::qcp::{self, Family, Solution, Status, CERTIFICATE_TOL};
+use qcsmooth_core::qcp::{self, Family, SlpWorkspace, Solution, Status, CERTIFICATE_TOL};
 use qcsmooth_core::Mesh;
 
 const CRITERIA: [&str; 2] = ["min-solid-angle", "min-interior-solid-angle"];
@@ -126,6 +127,46 @@ fn hinted_solves_are_certified_at_the_general_drivers_level_and_cold_ones_declin
         }
     }
     eprintln!("{solves} hinted solves, {declined} declined");
+    assert!(solves > 150, "{solves} solves");
+    assert!(declined * 10 <= solves, "declined {declined} of {solves}");
+}
+
+#[test]
+fn cold_solves_seeded_by_a_short_sequential_lp_run_are_certified_at_the_general_drivers_level() {
+    let (mut pq, mut slp) = (PowQuadWorkspace::default(), SlpWorkspace::default());
+    let (mut solves, mut declined) = (0usize, 0usize);
+    for m in meshes() {
+        for c in CRITERIA {
+            let spec = Spec::parse(&[(c.to_string(), 1.0)], &m).unwrap();
+            let mut prog = SimplexProgram::<3>::default();
+            for v in (0..m.n_vertices()).filter(|&v| !m.is_fixed(v)) {
+                simplex_star_program_into(&m, v, &spec, &mut prog);
+                let x0 = [0.0; 3];
+                let general = qcp::solve(&prog.pieces, &prog.kernel, x0, &solve_options(&prog, 1));
+                assert_eq!(general.status, Status::Optimal);
+                let (mut sol, mut spare) = (Solution::empty(x0), Solution::empty(x0));
+                solves += 1;
+                if !solve_quotient_in(
+                    &mut pq,
+                    &mut slp,
+                    &prog.pieces,
+                    &prog.kernel,
+                    x0,
+                    &[],
+                    &mut sol,
+                    &mut spare,
+                ) {
+                    declined += 1;
+                    continue;
+                }
+                qcp::verify(&prog.pieces, &prog.kernel, &sol, CERTIFICATE_TOL)
+                    .unwrap_or_else(|e| panic!("{c}, vertex {v}: {e}"));
+                let rel = (sol.t - general.t).abs() / (1.0 + general.t.abs());
+                assert!(rel <= 1e-8, "{c}, vertex {v}: level {} against {}", sol.t, general.t);
+            }
+        }
+    }
+    eprintln!("{solves} seeded cold solves, {declined} declined");
     assert!(solves > 150, "{solves} solves");
     assert!(declined * 10 <= solves, "declined {declined} of {solves}");
 }

@@ -299,17 +299,17 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
                 )
             } else {
                 // The solid angles' programs: the same solver on the pieces themselves, from
-                // the hint of the last solve (their pieces have no minimiser to start cold
-                // from: the general driver's job).
-                !guess.members().is_empty()
-                    && super::quotient::quotient_program(&ws.prog.pieces)
-                    && qcp::powquad::solve_powquad_into(
+                // the hint of the last solve or else a short sequential LP run's support.
+                super::quotient::quotient_program(&ws.prog.pieces)
+                    && super::quotient::solve_quotient_in(
                         &mut ws.pq_ws,
+                        &mut ws.slp,
                         &ws.prog.pieces,
                         &ws.prog.kernel,
                         x0,
                         guess.members(),
                         &mut ws.solution,
+                        &mut ws.spare,
                     )
             };
             if !dedicated && direct {
