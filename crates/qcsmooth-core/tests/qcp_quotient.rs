@@ -131,17 +131,19 @@ fn hinted_solves_are_certified_at_the_general_drivers_level_and_cold_ones_declin
     assert!(declined * 10 <= solves, "declined {declined} of {solves}");
 }
 
-#[test]
-fn cold_solves_seeded_by_a_short_sequential_lp_run_are_certified_at_the_general_drivers_level() {
-    let (mut pq, mut slp) = (PowQuadWorkspace::default(), SlpWorkspace::default());
+/// Cold solves of `criteria` on the free vertices of `meshes`, seeded by a short sequential LP
+/// run: (solves, declined).
+fn seeded<const D: usize>(meshes: &[Mesh], criteria: &[&str]) -> (usize, usize) {
+    let (mut pq, mut slp) = (PowQuadWorkspace::default(), SlpWorkspace::<D>::default());
     let (mut solves, mut declined) = (0usize, 0usize);
-    for m in meshes() {
-        for c in CRITERIA {
-            let spec = Spec::parse(&[(c.to_string(), 1.0)], &m).unwrap();
-            let mut prog = SimplexProgram::<3>::default();
+    for m in meshes {
+        for &c in criteria {
+            let spec = Spec::parse(&[(c.to_string(), 1.0)], m).unwrap();
+            let mut prog = SimplexProgram::<D>::default();
             for v in (0..m.n_vertices()).filter(|&v| !m.is_fixed(v)) {
-                simplex_star_program_into(&m, v, &spec, &mut prog);
-                let x0 = [0.0; 3];
+                simplex_star_program_into(m, v, &spec, &mut prog);
+                assert!(quotient_program(&prog.pieces), "{c}: the program is of the class");
+                let x0 = [0.0; D];
                 let general = qcp::solve(&prog.pieces, &prog.kernel, x0, &solve_options(&prog, 1));
                 assert_eq!(general.status, Status::Optimal);
                 let (mut sol, mut spare) = (Solution::empty(x0), Solution::empty(x0));
@@ -162,10 +164,16 @@ fn cold_solves_seeded_by_a_short_sequential_lp_run_are_certified_at_the_general_
                 qcp::verify(&prog.pieces, &prog.kernel, &sol, CERTIFICATE_TOL)
                     .unwrap_or_else(|e| panic!("{c}, vertex {v}: {e}"));
                 let rel = (sol.t - general.t).abs() / (1.0 + general.t.abs());
-                assert!(rel <= 1e-8, "{c}, vertex {v}: level {} against {}", sol.t, general.t);
+                assert!(rel <= 1e-8, "{c}, D = {D}, vertex {v}: level {} against {}", sol.t, general.t);
             }
         }
     }
+    (solves, declined)
+}
+
+#[test]
+fn cold_solves_seeded_by_a_short_sequential_lp_run_are_certified_at_the_general_drivers_level() {
+    let (solves, declined) = seeded::<3>(&meshes(), &CRITERIA);
     eprintln!("{solves} seeded cold solves, {declined} declined");
     assert!(solves > 150, "{solves} solves");
     assert!(declined * 10 <= solves, "declined {declined} of {solves}");
