@@ -58,6 +58,10 @@ pub struct SlpOptions {
     /// first D coordinates) whose max is at least t: a run from another start that reaches
     /// an earlier run's result p of level t is in its basin and will not end below it.
     pub near: Option<([f64; MAX_DIM], f64, f64)>,
+    /// The last iteration's LP (the `max_iters`-th) is solved for its support alone: its step
+    /// is neither evaluated nor taken (a caller that only wants an active set to start
+    /// another solver from).
+    pub support_only_last: bool,
 }
 
 impl SlpOptions {
@@ -73,7 +77,15 @@ impl SlpOptions {
 
 impl Default for SlpOptions {
     fn default() -> Self {
-        SlpOptions { max_iters: 60, tol: 1e-12, radius: 0.25, radius_max: 1.0, finish: 0.0, near: None }
+        SlpOptions {
+            max_iters: 60,
+            tol: 1e-12,
+            radius: 0.25,
+            radius_max: 1.0,
+            finish: 0.0,
+            near: None,
+            support_only_last: false,
+        }
     }
 }
 
@@ -666,6 +678,10 @@ pub fn solve_slp_in<const D: usize, F: Family<D>>(
         }
         for i in 0..lp.k {
             support.lam[i] /= scale[lp.set[i]];
+        }
+        if opts.support_only_last && sol.basis_calls == opts.max_iters && pred >= 0.0 {
+            // (the caller wants this LP's support, not its step)
+            break;
         }
         if !(pred >= 0.0) {
             // (the LP went wrong by rounding: a smaller box is a better-conditioned LP)

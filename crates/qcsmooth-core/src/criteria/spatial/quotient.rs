@@ -52,7 +52,8 @@ pub fn solve_quotient_in<const D: usize>(
     if !hint.is_empty() && solve_powquad_into(pq, pieces, kernel, x0, hint, out) {
         return true;
     }
-    let o = SlpOptions { max_iters: SEED_SLP_ITERS, tol: 1e-6, ..Default::default() };
+    let o =
+        SlpOptions { max_iters: SEED_SLP_ITERS, tol: 1e-6, support_only_last: true, ..Default::default() };
     crate::qcp::solve_slp_in(slp, pieces, kernel, x0, &o, spare);
     let seed = Hint::of_support(&spare.basis, &spare.active_halfspaces);
     !seed.members().is_empty()
