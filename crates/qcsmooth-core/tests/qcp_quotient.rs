@@ -2,8 +2,8 @@
 //! as they are (`criteria::spatial::quotient`): a piece's N, ∇N, ∇²N and L agree with its
 //! value and gradient (and ∇²N with differences of ∇N); a cold solve declines (no piece has
 //! a minimiser to start from); and from a hint, the support of the star's solve before its
-//! vertex moved (a sweep's later visit), or from the support of a short sequential LP run
-//! (`solve_quotient_in` without a hint: a cold placement), every solve it accepts carries a
+//! vertex moved, or from the support of a short sequential LP run (`solve_quotient_in`, what
+//! placements use), every solve it accepts carries a
 //! certificate that the independent check accepts, at the general LP-type driver's level, and
 //! it declines seldom.
 
@@ -148,16 +148,8 @@ fn seeded<const D: usize>(meshes: &[Mesh], criteria: &[&str]) -> (usize, usize) 
                 assert_eq!(general.status, Status::Optimal);
                 let (mut sol, mut spare) = (Solution::empty(x0), Solution::empty(x0));
                 solves += 1;
-                if !solve_quotient_in(
-                    &mut pq,
-                    &mut slp,
-                    &prog.pieces,
-                    &prog.kernel,
-                    x0,
-                    &[],
-                    &mut sol,
-                    &mut spare,
-                ) {
+                if !solve_quotient_in(&mut pq, &mut slp, &prog.pieces, &prog.kernel, x0, &mut sol, &mut spare)
+                {
                     declined += 1;
                     continue;
                 }

@@ -298,8 +298,8 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
                     &mut ws.solution,
                 )
             } else {
-                // The solid angles' programs: the same solver on the pieces themselves, from
-                // the hint of the last solve or else a short sequential LP run's support.
+                // The solid angles' programs: the same solver on the pieces themselves, from a
+                // short sequential LP run's support.
                 super::quotient::quotient_program(&ws.prog.pieces)
                     && super::quotient::solve_quotient_in(
                         &mut ws.pq_ws,
@@ -307,7 +307,6 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
                         &ws.prog.pieces,
                         &ws.prog.kernel,
                         x0,
-                        guess.members(),
                         &mut ws.solution,
                         &mut ws.spare,
                     )
