@@ -2,17 +2,19 @@
 //! as they are (`criteria::spatial::quotient`): a piece's N, ∇N, ∇²N and L agree with its
 //! value and gradient (and ∇²N with differences of ∇N); a cold solve declines (no piece has
 //! a minimiser to start from); and from a hint, the support of the star's solve before its
-//! vertex moved, or from the support of a short sequential LP run (`solve_quotient_in`, what
-//! placements use), every solve it accepts carries a
+//! vertex moved, or from the support of a short sequential LP run (`solve_powquad_seeded_into`,
+//! what placements use), every solve it accepts carries a
 //! certificate that the independent check accepts, at the general LP-type driver's level, and
 //! it declines seldom.
 
 use qcsmooth_core::criteria::spatial::place::solve_options;
 use qcsmooth_core::criteria::spatial::program::{simplex_star_program_into, SimplexProgram};
-use qcsmooth_core::criteria::spatial::quotient::{quotient_program, solve_quotient_in};
+use qcsmooth_core::criteria::spatial::quotient::{quotient_program, SEED_SLP_ITERS};
 use qcsmooth_core::criteria::Spec;
 use qcsmooth_core::mesh::generate::{icosahedral_star, perturbed_cube};
-use qcsmooth_core::qcp::powquad::{decline, solve_powquad_into, Hint, NumHess, PowQuadWorkspace, QuotFamily};
+use qcsmooth_core::qcp::powquad::{
+    decline, solve_powquad_into, solve_powquad_seeded_into, Hint, NumHess, PowQuadWorkspace, QuotFamily,
+};
 use qcsmooth_core::qcp::{self, Family, SlpWorkspace, Solution, Status, CERTIFICATE_TOL};
 use qcsmooth_core::Mesh;
 
@@ -148,8 +150,17 @@ fn seeded<const D: usize>(meshes: &[Mesh], criteria: &[&str]) -> (usize, usize) 
                 assert_eq!(general.status, Status::Optimal);
                 let (mut sol, mut spare) = (Solution::empty(x0), Solution::empty(x0));
                 solves += 1;
-                if !solve_quotient_in(&mut pq, &mut slp, &prog.pieces, &prog.kernel, x0, &mut sol, &mut spare)
-                {
+                if !solve_powquad_seeded_into(
+                    &mut pq,
+                    &mut slp,
+                    &prog.pieces,
+                    &prog.kernel,
+                    x0,
+                    SEED_SLP_ITERS,
+                    None,
+                    &mut sol,
+                    &mut spare,
+                ) {
                     declined += 1;
                     continue;
                 }

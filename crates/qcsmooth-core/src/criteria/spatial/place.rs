@@ -180,10 +180,17 @@ pub fn place_simplex_vertex_in<const D: usize>(
     place_simplex_vertex_hinted(mesh, v, spec, opts, ws, t_before, &mut [0; 2])
 }
 
+/// Iterations of the sequential LP method whose support starts the dedicated solver on a
+/// volume-length program (then the hint, then its cold start): one. In sweeps that start
+/// beats the support of the vertex's last solve (4 sweeps of the 10,648-vertex cube under
+/// callgrind, 4.114 G → 3.411 G instructions); cold it is about even.
+const VOLUME_LENGTH_SEED_ITERS: usize = 1;
+
 /// [`place_simplex_vertex_in`] warm-started from `hint`, the support of the same vertex's
 /// last solve as [`qcp::powquad::Hint::to_words`] (all zero: none), which it then sets to
 /// this solve's support (all zero when it was not certified). Only the dedicated solver of
-/// the volume-length programs reads it; the optimum is the same up to rounding.
+/// the volume-length programs reads it, after its start from a sequential LP step; the
+/// optimum is the same up to rounding.
 pub fn place_simplex_vertex_hinted<const D: usize>(
     mesh: &Mesh,
     v: usize,
@@ -289,24 +296,31 @@ pub fn place_simplex_vertex_hinted<const D: usize>(
         Solver::LpType => {
             let guess = qcp::powquad::Hint::from_words(*hint);
             let dedicated = if direct || super::pieces::as_powquad_into(&ws.prog.pieces, &mut ws.powquad) {
-                qcp::powquad::solve_powquad_into(
+                // From the support of one sequential LP iteration from the vertex, then from
+                // the hint (the support of its last solve) or cold.
+                qcp::powquad::solve_powquad_seeded_into(
                     &mut ws.pq_ws,
+                    &mut ws.slp,
                     &ws.powquad,
                     &ws.prog.kernel,
                     x0,
-                    guess.members(),
+                    VOLUME_LENGTH_SEED_ITERS,
+                    Some(guess.members()),
                     &mut ws.solution,
+                    &mut ws.spare,
                 )
             } else {
                 // The solid angles' programs: the same solver on the pieces themselves, from a
                 // short sequential LP run's support.
                 super::quotient::quotient_program(&ws.prog.pieces)
-                    && super::quotient::solve_quotient_in(
+                    && qcp::powquad::solve_powquad_seeded_into(
                         &mut ws.pq_ws,
                         &mut ws.slp,
                         &ws.prog.pieces,
                         &ws.prog.kernel,
                         x0,
+                        super::quotient::SEED_SLP_ITERS,
+                        None,
                         &mut ws.solution,
                         &mut ws.spare,
                     )

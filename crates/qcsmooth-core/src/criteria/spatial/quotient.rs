@@ -12,46 +12,23 @@
 //!
 //! None of these pieces has a finite minimiser of its own (the apex's angle grows towards its
 //! opposite face, a fixed vertex's as the apex recedes), so the solver cannot start a solve by
-//! itself. [`solve_quotient_in`] gives it the support reached by [`SEED_SLP_ITERS`] iterations
-//! of the sequential LP method ([`crate::qcp::solve_slp_in`]) from x0, which is most often the
+//! itself: it starts from the support that [`SEED_SLP_ITERS`] iterations of the sequential LP
+//! method reach from x0 ([`crate::qcp::powquad::solve_powquad_seeded_into`]), most often the
 //! optimum's own (on the icosahedral stars of `count_place_tet`, 56 of 60 solves settle from
-//! it, at 0.5 pivots and 6 Newton iterations). What it declines goes to the general driver. In
-//! a sweep this start is better than the support of the vertex's last solve, the start of the
-//! volume-length programs: the optimum has moved since, and the seed finds the new support (4
-//! sweeps of a 2,197-vertex cube, 1.87 G instructions hinted first, 1.58 G seeded). Starting
-//! instead from the worst piece's cell, or from the support of the volume-length optimum,
-//! declined or wandered on a third of the stars. Outside a piece's domain its parts are NaN,
-//! L included, which the solver reads as outside.
+//! it, at 0.5 pivots and 6 Newton iterations); what it declines goes to the general driver.
+//! Starting instead from the worst piece's cell, or from the support of the volume-length
+//! optimum, declined or wandered on a third of the stars. Outside a piece's domain its parts
+//! are NaN, L included, which the solver reads as outside.
 
 use super::super::Criterion;
 use super::pieces::{solid_den_derivs, solid_parts, Shape, SpatialPiece};
 use crate::geom::{dot, sub};
-use crate::qcp::powquad::{solve_powquad_into, Hint, PowQuad, PowQuadWorkspace, QuotFamily};
-use crate::qcp::{Halfspace, SlpOptions, SlpWorkspace, Solution};
+use crate::qcp::powquad::{PowQuad, QuotFamily};
 
-/// Iterations (LP solves) of the sequential LP method whose support seeds a solve without a
-/// usable hint: 2 settle 56 of the 60 icosahedral stars (1: 34; 3: 56, 6: 57, each costing
-/// more).
+/// Iterations (LP solves) of the sequential LP method whose support seeds a solve
+/// ([`crate::qcp::powquad::solve_powquad_seeded_into`]): 2 settle 56 of the 60 icosahedral
+/// stars (1: 34; 3: 56, 6: 57, each costing more).
 pub const SEED_SLP_ITERS: usize = 2;
-
-/// Solves a [`quotient_program`] with the dedicated solver into `out`, from the support of a
-/// short sequential LP run from x0 (see the module docs); `false` (`out` unspecified) when the
-/// solver declines. `spare` receives the sequential LP run's answer.
-pub fn solve_quotient_in<const D: usize>(
-    pq: &mut PowQuadWorkspace,
-    slp: &mut SlpWorkspace<D>,
-    pieces: &[SpatialPiece<D>],
-    kernel: &[Halfspace<D>],
-    x0: [f64; D],
-    out: &mut Solution<D>,
-    spare: &mut Solution<D>,
-) -> bool {
-    let o =
-        SlpOptions { max_iters: SEED_SLP_ITERS, tol: 1e-6, support_only_last: true, ..Default::default() };
-    crate::qcp::solve_slp_in(slp, pieces, kernel, x0, &o, spare);
-    let seed = Hint::of_support(&spare.basis, &spare.active_halfspaces);
-    !seed.members().is_empty() && solve_powquad_into(pq, pieces, kernel, x0, seed.members(), out)
-}
 
 /// Whether the program's pieces are all of the solver's class and of the criteria it is used
 /// for (the solid angles, with the volume-length ratio): see the module docs.

@@ -232,6 +232,38 @@ pub fn solve_powquad_into<const D: usize, F: QuotFamily<D>>(
     }
 }
 
+/// [`solve_powquad_into`] started from the support of `seed_iters` iterations of the
+/// sequential LP method from x0 ([`super::solve_slp_in`], the last LP for its support
+/// alone): near the optimum (a sweep's vertex, or a star whose families have no minimiser to
+/// start a cold solve from) that support is most often the optimum's own, or one pivot from
+/// it. When the solver declines that start, it solves again from `fallback` when given (a
+/// hint, or nothing for its cold start) unless that is the same start. `spare` receives the
+/// sequential LP run's answer.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_powquad_seeded_into<const D: usize, F: QuotFamily<D>>(
+    ws: &mut PowQuadWorkspace,
+    slp: &mut super::SlpWorkspace<D>,
+    fams: &[F],
+    hs: &[Halfspace<D>],
+    x0: [f64; D],
+    seed_iters: usize,
+    fallback: Option<&[Member]>,
+    out: &mut Solution<D>,
+    spare: &mut Solution<D>,
+) -> bool {
+    let o =
+        super::SlpOptions { max_iters: seed_iters, tol: 1e-6, support_only_last: true, ..Default::default() };
+    super::solve_slp_in(slp, fams, hs, x0, &o, spare);
+    let seed = Hint::of_support(&spare.basis, &spare.active_halfspaces);
+    if !seed.members().is_empty() && solve_powquad_into(ws, fams, hs, x0, seed.members(), out) {
+        return true;
+    }
+    match fallback {
+        Some(h) if h != seed.members() => solve_powquad_into(ws, fams, hs, x0, h, out),
+        _ => false,
+    }
+}
+
 fn start_hinted<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
     hs: &[Halfspace<D>],
