@@ -1,5 +1,5 @@
-//! A dedicated solver for programs whose families are all powers of a convex quadratic over an
-//! affine function,
+//! A dedicated solver for programs whose families are quotients of a convex numerator by an
+//! affine function (see below), first of all powers of a convex quadratic over one,
 //!
 //! `q(x) = w (α |x − m|² + β)^p / (k·x + k0)`, with w, α > 0, β ≥ 0, p ≥ 1,
 //!
@@ -9,6 +9,12 @@
 //! strictly convex and the denominator affine, so every sublevel set {q ≤ t} = {N − t L ≤ 0}
 //! is strictly convex, and q alone has one minimiser, in closed form: on the line through m
 //! along k, where (2p − 1) α |k|² τ² + 2 α p L(m) τ − β = 0 (τ the position along k).
+//!
+//! The driver is generic over [`QuotFamily`]: any family N / L with L affine and convex
+//! sublevel sets {N − t L ≤ 0}; the volume-length family [`PowQuad`] is the one with a
+//! closed-form minimiser (the cold start below), and the criteria's pieces of that kind (the
+//! solid angles', `crate::criteria::spatial::quotient`) have none, so their solves start from
+//! a working set ([`solve_powquad_seeded_into`]: the support of a short sequential LP run).
 //!
 //! The driver is the farthest-first LP-type pivot of [`super::lp_type`] without its general
 //! machinery (no bounding box, no floor, no proximal tie-break: each subproblem's optimum is
@@ -34,10 +40,12 @@
 //!    [`LOOSE_TOL`], violations beyond [`LOOSE_VIOLATION`]): only the last working set needs
 //!    the strict tolerances, to which it is then polished before a final strict scan.
 //!
-//! A working set whose Newton does not converge even without its negative members, a full
-//! working set whose ratio test finds no member to leave, or more working-set changes than
-//! constraints plus [`EXTRA_CHANGES`] are not handled: the solve **declines** (returns
-//! `false`) and the caller runs the general driver. What it returns when it accepts is a
+//! (A full working set whose ratio test finds no member to leave, the linearisation being poor
+//! there, drops the member of least multiplier as a guess; a family outside its domain that
+//! does not grow without bound towards it, the apex's solid angle, does not enter: its cell's
+//! kernel wall does.) A working set whose Newton does not converge even without its negative
+//! members, or more working-set changes than constraints plus [`EXTRA_CHANGES`], are not
+//! handled: the solve **declines** (returns `false`) and the caller runs the general driver. What it returns when it accepts is a
 //! certificate in the sense of [`super::certificate`] (every family at most t, every halfspace
 //! held, nonnegative multipliers summing to one, stationarity to [`super::NEWTON_TOL`]); by the
 //! KKT sufficiency of quasi-convex programs it is the global optimum.
