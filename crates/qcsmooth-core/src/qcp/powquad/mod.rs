@@ -1,5 +1,5 @@
-//! A dedicated solver for programs whose families are quotients of a convex numerator by an
-//! affine function (see below), first of all powers of a convex quadratic over one,
+//! A dedicated solver for programs whose families are quotients N / L by an affine function L
+//! with convex sublevel sets (see below), first of all powers of a convex quadratic over one,
 //!
 //! `q(x) = w (α |x − m|² + β)^p / (k·x + k0)`, with w, α > 0, β ≥ 0, p ≥ 1,
 //!
