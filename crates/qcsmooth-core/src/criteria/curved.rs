@@ -413,7 +413,7 @@ impl<const D: usize> Default for SimplexSolverState<D> {
 /// old one violates it, and the optimum is unique). When that is more than d+1 members the
 /// old cuts go first, then the new cut (the solver's pivot brings it in from the old support).
 /// A solve the dedicated solver declines, whose certificate does not verify when
-/// `check_certificate` is set, or that lands where the last one did (within [`STALL`]: the new
+/// `check_certificate` is set, or that lands where the last one did (within `STALL`: the new
 /// cut went unfelt), goes to the general driver ([`solve_with_fallbacks_walls_in`]),
 /// as do all later ones; other programs take the general driver throughout. Its storage is a
 /// [`SimplexSolverState`], reused across placements.

@@ -21,8 +21,8 @@
 //! keeping a clearance (its smallest altitude; for quads, corner to edge and diagonal lines)
 //! of at least [`KERNEL_MARGIN`] of its reference length, or its clearance before if smaller,
 //! as a placement keeps its vertex inside its kernel, is kept; otherwise
-//! nothing moves, and the step is tried again with [`GROWTH`] times as many seed cells, up to
-//! every cell or [`MAX_CLUSTER`] vertices ([`MAX_CLUSTER_DIFFERENCES`] where gradients are
+//! nothing moves, and the step is tried again with `GROWTH` times as many seed cells, up to
+//! every cell or `MAX_CLUSTER` vertices (`MAX_CLUSTER_DIFFERENCES` where gradients are
 //! differences). So a joint step never inverts an element and never
 //! lowers the mesh's worst quality, like a placement; unlike one, it may lower the worst of a
 //! vertex's star while the cluster's worst rises.

@@ -37,7 +37,7 @@
 //! colour, [`super::colour`]: the head's colours first, each colour's vertices at once, the
 //! colours by their worst star, then the rest's colours; then [`WORST_PASSES`] short passes
 //! over the worst [`WORST_PASS_FRACTION`] of the visited stars, each ranked anew
-//! ([`super::Ctx::sweep_steps`]): a colour step moves the worst vertices of one colour before
+//! (`super::Ctx::sweep_steps`): a colour step moves the worst vertices of one colour before
 //! their neighbours of later colours, and the passes let those answer. Against serial
 //! Gauss–Seidel sweeps in the order above (`examples/schedule_quality.rs`: ten seeds each of
 //! perturbed squares of 2,500 and 10,000 vertices, `min-angle`, and perturbed cubes of 1,000

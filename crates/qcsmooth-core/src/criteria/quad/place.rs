@@ -5,7 +5,7 @@
 //! 2. the star's program is solved: by the circle solver ([`crate::qcp::circles`]) when every
 //!    piece is a circle family (`min-angle`, `min-area`, `max-area`; `max-edge` and
 //!    `max-diameter` on the squares of their distances), else — or when it declines — by the
-//!    general LP-type driver with the fallbacks of [`solve_with_fallbacks`]; programs that are
+//!    general LP-type driver with the fallbacks of `solve_with_fallbacks`; programs that are
 //!    not quasi-convex but whose every region is a halfplane, a disk or a disk's complement
 //!    ([`Spec::lifted`]: `max-angle`, alone or with the circle criteria, `max-edge` and
 //!    `max-diameter`) by the lifting ([`qcp::solve_lifted`], the triangles' exact method, its

@@ -263,7 +263,7 @@ pub struct DihedralPiece<const D: usize> {
     pub sigma: f64,
     /// The indices r, s in the simplex (x, f_1, …, f_d) of the vertices opposite the two
     /// facets (`nr`, `ns`): the pieces of one simplex and criterion with the same index have
-    /// the same normal, which [`SpatialPiece::value_grad_all`] computes once.
+    /// the same normal, which `SpatialPiece::value_grad_all` computes once.
     pub facets: [u8; 2],
 }
 

@@ -352,7 +352,7 @@ impl<const D: usize> FracPiece<D> {
     }
 }
 
-/// The pieces as families of [`qcp::powquad`] (w (α|x − m|² + β)^p / (k·x + k0): the
+/// The pieces as families of `qcp::powquad` (w (α|x − m|² + β)^p / (k·x + k0): the
 /// volume-length pieces) into `out`; `false` when some piece is not of that class.
 pub fn as_powquad_into<const D: usize>(
     pieces: &[SpatialPiece<D>],
@@ -599,7 +599,7 @@ impl<const D: usize> SpatialPiece<D> {
     /// max does not depend on the order: a piece that reaches the cap at one point often does
     /// at the next); also returns where the run of pieces that raised the max most recently
     /// begins (`from` when none did), for the next call. `from` must be 0 or such a value
-    /// (in 3D, the start of a run of [`super::local::tet_run`]); beyond 3D it is ignored.
+    /// (in 3D, the start of a run of `super::local::tet_run`); beyond 3D it is ignored.
     pub fn max_value_capped_from(
         fams: &[Self],
         x: &[f64; D],

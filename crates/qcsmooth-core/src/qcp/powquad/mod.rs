@@ -37,14 +37,14 @@
 //!    wrong way), leaves, and a member that left and is violated again comes back through the
 //!    scan;
 //! 4. stop when nothing is violated. The pivots before the last are loose (Newton to
-//!    [`LOOSE_TOL`], violations beyond [`LOOSE_VIOLATION`]): only the last working set needs
+//!    `LOOSE_TOL`, violations beyond `LOOSE_VIOLATION`): only the last working set needs
 //!    the strict tolerances, to which it is then polished before a final strict scan.
 //!
 //! (A full working set whose ratio test finds no member to leave, the linearisation being poor
 //! there, drops the member of least multiplier as a guess; a family outside its domain that
 //! does not grow without bound towards it, the apex's solid angle, does not enter: its cell's
 //! kernel wall does.) A working set whose Newton does not converge even without its negative
-//! members, or more working-set changes than constraints plus [`EXTRA_CHANGES`], are not
+//! members, or more working-set changes than constraints plus `EXTRA_CHANGES`, are not
 //! handled: the solve **declines** (returns `false`) and the caller runs the general driver. What it returns when it accepts is a
 //! certificate in the sense of [`super::certificate`] (every family at most t, every halfspace
 //! held, nonnegative multipliers summing to one, stationarity to [`super::NEWTON_TOL`]); by the
