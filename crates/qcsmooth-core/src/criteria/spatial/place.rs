@@ -183,7 +183,7 @@ pub fn place_simplex_vertex_in<const D: usize>(
 /// Iterations of the sequential LP method whose support starts the dedicated solver on a
 /// volume-length program (then the hint, then its cold start): one. In sweeps that start
 /// beats the support of the vertex's last solve (4 sweeps of the 10,648-vertex cube under
-/// callgrind, 4.114 G → 3.411 G instructions); cold it is about even.
+/// callgrind, 4.114 G → 3.365 G instructions); cold it is about even.
 const VOLUME_LENGTH_SEED_ITERS: usize = 1;
 
 /// [`place_simplex_vertex_in`] warm-started from `hint`, the support of the same vertex's
