@@ -208,14 +208,27 @@ impl<const D: usize> FracPiece<D> {
             return None;
         }
         let (k, _, r) = self.den;
-        let mut n = self.c0 + dot(self.g, *x);
-        let mut gn = self.g;
         let (d, gd) = if r == 1.0 {
             (l, k)
         } else {
             let (v, g1) = pow_parts1(l, r);
             (v, k.map(|c| g1 * c))
         };
+        let (n, gn) = self.num_grad(x);
+        let q = n / d;
+        let mut g = [0.0; D];
+        for i in 0..D {
+            g[i] = (gn[i] - q * gd[i]) / d;
+        }
+        Some((q, g))
+    }
+
+    /// The numerator N and its gradient at x (the operations of [`Self::value_grad`], which
+    /// uses it).
+    #[inline]
+    pub(super) fn num_grad(&self, x: &[f64; D]) -> (f64, [f64; D]) {
+        let mut n = self.c0 + dot(self.g, *x);
+        let mut gn = self.g;
         let (qs, al, m, be, pw) = self.quad;
         if qs != 0.0 {
             let y = sub(*x, m);
@@ -240,12 +253,7 @@ impl<const D: usize> FracPiece<D> {
                 }
             }
         }
-        let q = n / d;
-        let mut g = [0.0; D];
-        for i in 0..D {
-            g[i] = (gn[i] - q * gd[i]) / d;
-        }
-        Some((q, g))
+        (n, gn)
     }
 
     /// Whether the piece is (c0 + g·x) / (k·x + k0): no quadratic or distance terms, the
@@ -580,7 +588,7 @@ pub(super) fn solid_den_derivs(
     Some((num, gnum, den, gden, hden))
 }
 
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+pub(super) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 

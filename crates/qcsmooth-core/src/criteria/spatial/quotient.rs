@@ -21,7 +21,7 @@
 //! are NaN, L included, which the solver reads as outside.
 
 use super::super::Criterion;
-use super::pieces::{solid_den_derivs, solid_parts, Shape, SpatialPiece};
+use super::pieces::{cross, solid_den_derivs, solid_parts, Shape, SpatialPiece};
 use crate::geom::{dot, sub};
 use crate::qcp::powquad::{PowQuad, QuotFamily};
 
@@ -48,11 +48,11 @@ fn fixed3<const D: usize>(x: &[f64; D]) -> [f64; 3] {
 
 /// k = ∇ det[f0 − x, f1 − x, f2 − x] = −(f1 − f0) × (f2 − f0).
 fn apex_lin_grad<const D: usize>(f: &[[f64; 3]; 3]) -> [f64; D] {
-    let (a, b) = (sub(f[1], f[0]), sub(f[2], f[0]));
+    let c = cross(sub(f[1], f[0]), sub(f[2], f[0]));
     let mut k = [0.0; D];
-    k[0] = -(a[1] * b[2] - a[2] * b[1]);
-    k[1] = -(a[2] * b[0] - a[0] * b[2]);
-    k[2] = -(a[0] * b[1] - a[1] * b[0]);
+    for i in 0..3 {
+        k[i] = -c[i];
+    }
     k
 }
 
@@ -87,7 +87,7 @@ impl<const D: usize> QuotFamily<D> for SpatialPiece<D> {
             Shape::SolidAtMoving { fixed, .. } => {
                 let xs = fixed3(x);
                 let (a, b, c) = (sub(fixed[0], xs), sub(fixed[1], xs), sub(fixed[2], xs));
-                dot(a, [b[1] * c[2] - b[2] * c[1], b[2] * c[0] - b[0] * c[2], b[0] * c[1] - b[1] * c[0]])
+                dot(a, cross(b, c))
             }
             _ => f64::NAN,
         }
@@ -144,10 +144,18 @@ impl<const D: usize> QuotFamily<D> for SpatialPiece<D> {
                     _ => (f64::NAN, f64::NAN, [f64::NAN; D]),
                 }
             }
-            _ => {
-                let (l, n, g, _) = self.parts_hess(x, t);
+            Shape::Frac(f) => {
+                let l = f.lin(x);
+                if !(l > 0.0) {
+                    return (f64::NAN, f64::NAN, [f64::NAN; D]);
+                }
+                let (n, mut g) = f.num_grad(x);
+                for i in 0..D {
+                    g[i] -= t * f.den.0[i];
+                }
                 (l, n, g)
             }
+            _ => (f64::NAN, f64::NAN, [f64::NAN; D]),
         }
     }
 
