@@ -570,6 +570,37 @@ impl<'a> Ctx<'a> {
         }
     }
 
+    /// `out` becomes the `Some` values of `f` over `0..n`, in order (as
+    /// [`Ctx::filter_map_into`] over the indices).
+    pub(crate) fn filter_map_range_into<U: Send>(
+        &self,
+        n: usize,
+        f: impl Fn(usize) -> Option<U> + Sync + Send,
+        out: &mut Vec<U>,
+    ) {
+        out.clear();
+        match &self.pool {
+            Some(pool) if n >= PAR_MIN => pool
+                .install(|| out.par_extend((0..n).into_par_iter().with_min_len(PAR_MIN / 2).filter_map(f))),
+            _ => out.extend((0..n).filter_map(f)),
+        }
+    }
+
+    /// The largest of `f` over `0..n` (−inf for none; NaN values are passed over, as by
+    /// `f64::max`): on the run's threads for long ranges, the same value either way.
+    pub(crate) fn max_over_range(&self, n: usize, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
+        match &self.pool {
+            Some(pool) if n >= PAR_MIN => pool.install(|| {
+                (0..n)
+                    .into_par_iter()
+                    .with_min_len(PAR_MIN / 2)
+                    .fold(|| f64::NEG_INFINITY, |m, i| m.max(f(i)))
+                    .reduce(|| f64::NEG_INFINITY, f64::max)
+            }),
+            _ => (0..n).map(f).fold(f64::NEG_INFINITY, f64::max),
+        }
+    }
+
     /// The `k`-th smallest (from 1) of this process's `keys` (1 ≤ k ≤ their number): each
     /// thread's share selects its k smallest, then the union of those its k-th.
     fn kth_smallest_here<K: Ord + Copy + Send + Sync>(&self, keys: &[K], k: usize) -> K {
@@ -592,6 +623,27 @@ impl<'a> Ctx<'a> {
                 select(cands)
             }
             _ => select(keys.to_vec()),
+        }
+    }
+
+    /// [`Ctx::kth_smallest_here`] reordering `keys` in place instead of copying them.
+    pub(crate) fn kth_smallest_in_place<K: Ord + Copy + Send + Sync>(&self, keys: &mut [K], k: usize) -> K {
+        match &self.pool {
+            Some(pool) if keys.len() >= PAR_MIN => {
+                let part = keys.len().div_ceil(pool.current_num_threads());
+                let mut cands: Vec<K> = pool.install(|| {
+                    keys.par_chunks_mut(part)
+                        .flat_map_iter(|ch| {
+                            if k < ch.len() {
+                                ch.select_nth_unstable(k - 1);
+                            }
+                            ch[..k.min(ch.len())].to_vec()
+                        })
+                        .collect()
+                });
+                *cands.select_nth_unstable(k - 1).1
+            }
+            _ => *keys.select_nth_unstable(k - 1).1,
         }
     }
 
@@ -767,25 +819,74 @@ impl<'a> Ctx<'a> {
             head_key = if n_head >= n_visit { visit_key } else { kth(n_head.max(1))? };
         }
         let k = part.colouring.n_colours;
-        // Buckets 0..k: the head's colours; k..2k: the rest's.
-        let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); 2 * k];
-        let mut worst = vec![f64::NEG_INFINITY; 2 * k];
-        for (i, &(v, t)) in scored.iter().enumerate() {
-            let (visited, head) = if by_badness {
-                // (In increasing id: ties at a cut are taken first come, as the rank keys
-                // would.)
-                let x = worse_key(t);
-                (visit_cut.admits(x), head_cut.admits(x))
-            } else {
-                (keys[i] <= visit_key, keys[i] <= head_key)
-            };
-            if !visited {
-                continue;
+        // Buckets 0..k: the head's colours; k..2k: the rest's. The entries `lo..hi` of
+        // `scored` into buckets, with the cuts' states at `lo`.
+        let bucket = |lo: usize, hi: usize, mut visit_cut: Cut, mut head_cut: Cut| {
+            let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); 2 * k];
+            let mut worst = vec![f64::NEG_INFINITY; 2 * k];
+            for (i, &(v, t)) in scored.iter().enumerate().take(hi).skip(lo) {
+                let (visited, head) = if by_badness {
+                    // (In increasing id: ties at a cut are taken first come, as the rank keys
+                    // would.)
+                    let x = worse_key(t);
+                    (visit_cut.admits(x), head_cut.admits(x))
+                } else {
+                    (keys[i] <= visit_key, keys[i] <= head_key)
+                };
+                if !visited {
+                    continue;
+                }
+                let b = part.colouring.colour[v] as usize + if head { 0 } else { k };
+                buckets[b].push(v as u32);
+                worst[b] = worst[b].max(t);
             }
-            let b = part.colouring.colour[v] as usize + if head { 0 } else { k };
-            buckets[b].push(v as u32);
-            worst[b] = worst[b].max(t);
-        }
+            (buckets, worst)
+        };
+        let (buckets, mut worst) = match &self.pool {
+            Some(pool) if scored.len() >= 2 * PAR_MIN => {
+                // In chunks on the threads, each starting with the ties its predecessors left
+                // to each cut; concatenated in order, the buckets of the serial loop.
+                let chunk = scored.len().div_ceil(4 * pool.current_num_threads()).max(PAR_MIN);
+                let bounds: Vec<(usize, usize)> =
+                    (0..scored.len()).step_by(chunk).map(|lo| (lo, (lo + chunk).min(scored.len()))).collect();
+                let equal = |(lo, hi): (usize, usize), c: Cut| {
+                    scored[lo..hi].iter().filter(|e| worse_key(e.1) == c.key).count()
+                };
+                let mut starts = Vec::with_capacity(bounds.len());
+                let (mut vc, mut hc) = (visit_cut, head_cut);
+                let eq: Vec<(usize, usize)> = if by_badness {
+                    pool.install(|| {
+                        bounds.par_iter().map(|&b| (equal(b, visit_cut), equal(b, head_cut))).collect()
+                    })
+                } else {
+                    vec![(0, 0); bounds.len()]
+                };
+                for &(ev, eh) in &eq {
+                    starts.push((vc, hc));
+                    vc.ties = vc.ties.saturating_sub(ev);
+                    hc.ties = hc.ties.saturating_sub(eh);
+                }
+                let parts: Vec<(Vec<Vec<u32>>, Vec<f64>)> = pool.install(|| {
+                    bounds
+                        .par_iter()
+                        .zip(&starts)
+                        .map(|(&(lo, hi), &(vc, hc))| bucket(lo, hi, vc, hc))
+                        .collect()
+                });
+                let mut buckets: Vec<Vec<u32>> = (0..2 * k)
+                    .map(|b| Vec::with_capacity(parts.iter().map(|p| p.0[b].len()).sum()))
+                    .collect();
+                let mut worst = vec![f64::NEG_INFINITY; 2 * k];
+                for (pb, pw) in &parts {
+                    for b in 0..2 * k {
+                        buckets[b].extend_from_slice(&pb[b]);
+                        worst[b] = worst[b].max(pw[b]);
+                    }
+                }
+                (buckets, worst)
+            }
+            _ => bucket(0, scored.len(), visit_cut, head_cut),
+        };
         let mut counts: Vec<u64> = buckets.iter().map(|b| b.len() as u64).collect();
         self.coll.sum_u64(&mut counts)?;
         self.coll.max_f64(&mut worst)?;
@@ -984,8 +1085,8 @@ mod tests {
     }
 
     /// The cuts of one process's sweep steps found from the badness alone (ties by id) give
-    /// the steps of the rank keys, on one thread and on two (the selection in parallel for
-    /// long lists), and visit the `n_visit` first of a plain sort by rank key.
+    /// the steps of the rank keys, on one thread and on two (the selection and the bucketing
+    /// in parallel for long lists), and visit the `n_visit` first of a plain sort by rank key.
     #[test]
     fn sweep_steps_from_the_badness_equal_those_of_the_rank_keys() {
         let mut x = 0x9e37_79b9_7f4a_7c15u64;
@@ -995,7 +1096,7 @@ mod tests {
             x ^= x << 17;
             x
         };
-        for (n, threads) in [(900, 1), (12_000, 2)] {
+        for (n, threads) in [(900, 1), (12_000, 2), (40_000, 2)] {
             let mesh = perturbed_square(n, 0.2, 5);
             let part = Partition::whole(&mesh);
             for _ in 0..12 {
@@ -1010,13 +1111,14 @@ mod tests {
                 let n_visit = 1 + rnd() % scored.len() as u64;
                 let n_head = 1 + rnd() % n_visit;
                 let mut steps = Vec::new();
-                for by_keys in [false, true] {
+                for (by_keys, threads) in [(false, threads), (true, threads), (false, 1)] {
                     let mut single = SingleProcess;
                     let mut ctx = Ctx::new(&part, &mut single, threads).unwrap();
                     ctx.ids_increasing = by_keys.then_some(false);
                     steps.push(ctx.sweep_steps(&scored, n_visit, n_head).unwrap());
                 }
                 assert_eq!(steps[0], steps[1]);
+                assert_eq!(steps[0], steps[2]);
                 let mut ranked: Vec<u128> = scored.iter().map(|&(v, t)| rank_key(t, v as u64)).collect();
                 ranked.sort_unstable();
                 let mut want: Vec<u32> =

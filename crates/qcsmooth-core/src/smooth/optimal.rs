@@ -437,9 +437,9 @@ impl Badness {
         mesh.cells_of(v).iter().map(|&c| self.get(c as usize)).fold(f64::NEG_INFINITY, f64::max)
     }
 
-    /// The worst badness (−inf when no cell is judged).
-    fn worst(&self) -> f64 {
-        (0..self.0.len()).map(|c| self.get(c)).fold(f64::NEG_INFINITY, f64::max)
+    /// The worst badness (−inf when no cell is judged), on the run's threads.
+    fn worst(&self, ctx: &Ctx<'_>) -> f64 {
+        ctx.max_over_range(self.0.len(), |c| self.get(c))
     }
 }
 
@@ -672,41 +672,41 @@ const WORST_SAMPLE_STRIDE: usize = 8;
 ///
 /// L: of every [`WORST_SAMPLE_STRIDE`]-th cell, the 2k / stride-th worst (about 2k cells of
 /// the mesh are as bad), so the list is a few k stars where ranking every visited star would
-/// compute all their worsts.
+/// compute all their worsts. The scans of the cells and of the marks run on the run's
+/// threads (`ctx`; the same list on any number); `flagged` holds the cells found.
+#[allow(clippy::too_many_arguments)]
 fn worst_stars_into(
+    ctx: &Ctx<'_>,
     mesh: &Mesh,
     bad: &Badness,
     visited: &mut [u8],
     k: usize,
     sample: &mut Vec<u64>,
+    flagged: &mut Vec<u32>,
     out: &mut Vec<(usize, f64)>,
 ) -> bool {
     let nc = bad.0.len();
-    sample.clear();
-    sample.extend((0..nc).step_by(WORST_SAMPLE_STRIDE).map(|c| worse_key(bad.get(c))));
+    ctx.filter_map_range_into(
+        nc.div_ceil(WORST_SAMPLE_STRIDE),
+        |i| Some(worse_key(bad.get(i * WORST_SAMPLE_STRIDE))),
+        sample,
+    );
     let want = (2 * k).div_ceil(WORST_SAMPLE_STRIDE).max(1);
     if k == 0 || sample.len() <= want {
         return false;
     }
-    let lk = *sample.select_nth_unstable(want - 1).1;
-    for c in 0..nc {
-        if worse_key(bad.get(c)) <= lk {
-            for &u in mesh.cell(c) {
-                if visited[u as usize] == 1 {
-                    visited[u as usize] = 2;
-                }
+    let lk = ctx.kth_smallest_in_place(sample, want);
+    ctx.filter_map_range_into(nc, |c| (worse_key(bad.get(c)) <= lk).then_some(c as u32), flagged);
+    for &c in flagged.iter() {
+        for &u in mesh.cell(c as usize) {
+            if visited[u as usize] == 1 {
+                visited[u as usize] = 2;
             }
         }
     }
-    out.clear();
-    let mut n_in = 0;
-    for (v, m) in visited.iter().enumerate() {
-        if *m == 2 {
-            let t = bad.star_worst(mesh, v);
-            n_in += (worse_key(t) <= lk) as usize;
-            out.push((v, t));
-        }
-    }
+    let marks: &[u8] = visited;
+    ctx.filter_map_range_into(marks.len(), |v| (marks[v] == 2).then(|| (v, bad.star_worst(mesh, v))), out);
+    let n_in = out.iter().filter(|&&(_, t)| worse_key(t) <= lk).count();
     if n_in < k {
         out.iter().for_each(|&(v, _)| visited[v] = 1);
         return false;
@@ -844,6 +844,8 @@ fn run(
     let mut in_sweep = vec![0u8; mesh.n_vertices()];
     // The sampled keys of [`worst_stars_into`].
     let mut sample: Vec<u64> = Vec::new();
+    // The cells found by [`worst_stars_into`].
+    let mut flagged: Vec<u32> = Vec::new();
     // The threshold in badness units, converted once and padded by far more than the
     // rounding of the conversion: stars whose worst badness is below it are certainly not
     // worse than the threshold (no inverse trigonometry for them).
@@ -955,33 +957,38 @@ fn run(
             let n_again = fraction_count(n_visit as usize, WORST_PASS_FRACTION) as u64;
             let all = n_visit == n_scored;
             let single = ctx.coll.is_single();
+            // (The visited marks: 1 through the passes, 2 for a pass's listed stars.)
+            for (_, vs) in steps.iter().filter(|_| single || !all) {
+                vs.iter().for_each(|&v| in_sweep[v as usize] = 1);
+            }
             for _ in 0..WORST_PASSES {
-                for (_, vs) in steps.iter().filter(|_| single || !all) {
-                    vs.iter().for_each(|&v| in_sweep[v as usize] = 1);
-                }
                 let bad = &st.bad;
-                if !single
-                    || !worst_stars_into(
+                let listed = single
+                    && worst_stars_into(
+                        ctx,
                         mesh,
                         bad,
                         &mut in_sweep,
                         n_again as usize,
                         &mut sample,
+                        &mut flagged,
                         &mut again_scored,
-                    )
-                {
+                    );
+                if listed {
+                    again_scored.iter().for_each(|&(v, _)| in_sweep[v] = 1);
+                } else {
                     ctx.filter_map_into(
                         &scored,
                         |&(v, _)| (all || in_sweep[v] != 0).then(|| (v, bad.star_worst(mesh, v))),
                         &mut again_scored,
                     );
                 }
-                for (_, vs) in steps.iter().filter(|_| single || !all) {
-                    vs.iter().for_each(|&v| in_sweep[v as usize] = 0);
-                }
                 let again = ctx.sweep_steps(&again_scored, n_again, n_again)?;
                 ctx.run_steps(mesh, &again, &mut st, &workers, compute, apply, &mut after_exchange)?;
                 st.clock0 += again.len() as u64;
+            }
+            for (_, vs) in steps.iter().filter(|_| single || !all) {
+                vs.iter().for_each(|&v| in_sweep[v as usize] = 0);
             }
             let mut stats = SweepStats { sweep: first_sweep + report.sweeps.len() + 1, ..Default::default() };
             let (mut n_local, mut n_approx) = (0, 0);
@@ -996,7 +1003,8 @@ fn run(
             ctx.reduce_stats(&mut stats)?;
             report.local += ctx.sum(n_local)? as usize;
             report.approximate += ctx.sum(n_approx)? as usize;
-            let t = ctx.max(st.bad.worst())?;
+            let t = st.bad.worst(ctx);
+            let t = ctx.max(t)?;
             stats.worst = spec.report(t);
             let max_move = stats.max_move;
             let keep_going = ctx.keep_going(progress(&stats))?;
@@ -1050,7 +1058,8 @@ fn run(
         }
         report.joint += accepted;
         budget = opts.sweeps.min(JOINT_PASS);
-        rule = StopRule::new(budget, opts.tol, ctx.max(st.bad.worst())?);
+        let t = st.bad.worst(ctx);
+        rule = StopRule::new(budget, opts.tol, ctx.max(t)?);
     }
     report.on_margin = (0..st.margin.len()).filter(|&v| st.margin[v].load(Relaxed)).collect();
     finish(mesh, ctx, &mut report)?;
@@ -1061,6 +1070,7 @@ fn run(
 mod tests {
     use super::*;
     use crate::mesh::generate::perturbed_square;
+    use crate::smooth::partition::{Partition, SingleProcess};
 
     /// The short list of a pass over the worst holds the `k` worst visited stars (ties by id) of
     /// a full ranking, for random badness with many ties and random visited sets; when it
@@ -1076,8 +1086,11 @@ mod tests {
             x ^= x << 17;
             x
         };
+        let part = Partition::whole(&mesh);
         let (mut listed, mut declined) = (0, 0);
         for round in 0..60 {
+            // (on one thread and on two: the same list)
+            let threads = 1 + round % 2;
             // Few distinct values in some rounds (ties), all distinct in others.
             let levels = [3, 17, 1 << 30][round % 3];
             let bad = Badness::new((0..nc).map(|_| (rnd() % levels) as f64 * 0.125 - 1.0).collect());
@@ -1086,7 +1099,7 @@ mod tests {
             let n_vis = visited.iter().filter(|&&m| m == 1).count();
             let k = 1 + (rnd() as usize) % (n_vis / 10).max(1);
             let before = visited.clone();
-            let (mut sample, mut out) = (Vec::new(), Vec::new());
+            let (mut sample, mut flagged, mut out) = (Vec::new(), Vec::new(), Vec::new());
             let rank = |l: &[(usize, f64)]| {
                 let mut r: Vec<(u64, usize)> = l.iter().map(|&(v, t)| (worse_key(t), v)).collect();
                 r.sort_unstable();
@@ -1095,7 +1108,9 @@ mod tests {
             };
             let full: Vec<(usize, f64)> =
                 (0..nv).filter(|&v| before[v] == 1).map(|v| (v, bad.star_worst(&mesh, v))).collect();
-            if worst_stars_into(&mesh, &bad, &mut visited, k, &mut sample, &mut out) {
+            let mut single = SingleProcess;
+            let ctx = Ctx::new(&part, &mut single, threads).unwrap();
+            if worst_stars_into(&ctx, &mesh, &bad, &mut visited, k, &mut sample, &mut flagged, &mut out) {
                 listed += 1;
                 assert!(out.windows(2).all(|w| w[0].0 < w[1].0), "not in id order");
                 assert!(out.iter().all(|&(v, t)| before[v] == 1 && t == bad.star_worst(&mesh, v)));
