@@ -6,7 +6,7 @@
 
 use qcsmooth_core::criteria::curved::{
     planar_solver, solve_in_ellipsoid, solve_in_ellipsoid_by, EllipsoidBuffers, SimplexSolver,
-    SimplexSolverState, SHELL, WARM_CUT,
+    SimplexSolverState, MIN_BOUND, SHELL, WARM_CUT,
 };
 use qcsmooth_core::criteria::placement::solve_with_fallbacks_walls;
 use qcsmooth_core::criteria::planar::program::star_program;
@@ -381,6 +381,7 @@ fn check_star<const D: usize, F: Family<D>>(
 #[test]
 fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
     let (mut checked, mut warm) = (0, 0);
+    let (mut tets, mut bounded, mut active) = (0, 0, 0);
     let po = PlaceOptions::default();
     // Planar stars of curved boundary vertices.
     for seed in 0..6 {
@@ -483,11 +484,44 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                     (t_pq - t_plain).abs() <= 2.0 * SHELL * (1.0 + t_plain.abs()),
                     "{what}: {t_pq} vs {t_plain}"
                 );
+                // And at once, the bound a member of the dedicated solver's working sets
+                // (`SimplexSolver::solve_bounded`, what a curved placement tries first): its
+                // certificate (the kernel and the bound's tangent halfspace) verifies, its point
+                // is feasible, and its optimum is the cutting planes' up to the shell.
+                let what = format!("{what} (bound in the working set)");
+                let mut st = SimplexSolverState::default();
+                let mut solver = SimplexSolver::new(&prog, &po, true, &mut st);
+                let mut buf = EllipsoidBuffers::default();
+                // (a bound below MIN_BOUND, a vertex pinned by rounding, is left to the cuts)
+                tets += (r2.sqrt() >= 2.0 * MIN_BOUND) as usize;
+                if let Some(sol) = solver.solve_bounded(&q, r2, &mut buf) {
+                    bounded += 1;
+                    active += sol.cuts;
+                    assert!(sol.optimal && sol.solves == 1, "{what}");
+                    assert!(
+                        verify(&prog.pieces, &buf.halfspaces, &buf.solution, CERTIFICATE_TOL).is_ok(),
+                        "{what}: certificate"
+                    );
+                    assert!(q.value(&sol.x) <= r2 * (1.0 + 1e-12), "{what}: outside the bound");
+                    assert!(
+                        prog.kernel.iter().all(|k| k.violation(&sol.x) <= 1e-12),
+                        "{what}: outside the kernel"
+                    );
+                    let t_b = prog.pieces.iter().map(|p| p.value(&sol.x)).fold(f64::NEG_INFINITY, f64::max);
+                    assert!(
+                        (t_b - t_plain).abs() <= 2.0 * SHELL * (1.0 + t_plain.abs()),
+                        "{what}: {t_b} vs {t_plain}"
+                    );
+                }
                 checked += 1;
             }
         }
     }
     assert!(checked >= 20 && warm >= 8, "{checked} stars checked, {warm} from off the surface");
+    assert!(
+        tets >= 6 && bounded * 10 >= tets * 9 && active * 4 >= bounded,
+        "{bounded} of {tets} tet stars solved at once, {active} on the bound"
+    );
 }
 
 /// On the stars of curved boundary vertices of bulged tetrahedral meshes (`min-mean-ratio`, a

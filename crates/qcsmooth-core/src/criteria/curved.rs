@@ -10,7 +10,14 @@
 //! E is convex and t-independent, so the program min max_i q_i over kernel ∩ E stays
 //! quasi-convex: every sublevel set is convex, and a KKT point is a global optimum.
 //!
-//! **How it is solved: outer approximation by supporting halfspaces** (Kelley's cutting
+//! **At once, for volume-length programs** (`min-mean-ratio`, `min-volume-length`): the
+//! dedicated solver takes the bound as one more member of its working sets
+//! ([`SimplexSolver::solve_bounded`], [`qcp::powquad::solve_powquad_bounded_into`]), and its
+//! certificate is that of the polytope program with the bound's tangent halfspace at the
+//! optimum, which holds E'. A solve it declines, or a bound too small for its tolerances
+//! ([`MIN_BOUND`]), goes to the cuts below.
+//!
+//! **Otherwise: outer approximation by supporting halfspaces** (Kelley's cutting
 //! planes). Solve the program over kernel ∩ P, P a polytope containing E' (E shrunk by
 //! [`SHELL`]). If the optimum x̄ lies in E, it is optimal for E' (P ⊇ E'), feasible for E, and
 //! its certificate (that of the polytope program) stands. Otherwise add to P the halfspace
@@ -162,6 +169,21 @@ fn cut_at<const D: usize>(q: &Quadric<D>, y: &[f64; D]) -> Option<Halfspace<D>> 
     Some(Halfspace { a, b })
 }
 
+/// The level of E' for a current position of quadric error `c`, under the bound `r2`: cuts
+/// support E' while the current position is inside it; from a position accepted in the shell
+/// between E' and E, they support the ellipsoid halfway between it and E: either contains E',
+/// keeps x₀ strictly feasible, and lies inside E. `None` when x₀ is outside E.
+fn shrunk_level(c: f64, r2: f64) -> Option<f64> {
+    let inner = r2 * (1.0 - SHELL) * (1.0 - SHELL);
+    if c < inner {
+        Some(inner)
+    } else if c < r2 {
+        Some(0.5 * (c + r2))
+    } else {
+        None
+    }
+}
+
 /// Minimises max_i q_i over `kernel` ∩ {Q ≤ r2} from the current position 0 (which must meet
 /// Q(0) < r2; `None` otherwise), by supporting cuts (see the module docs). `centre` is a point
 /// where Q is smallest (the input position: Q = 0 there); the cuts are taken where the
@@ -202,19 +224,9 @@ pub fn solve_in_ellipsoid_by<const D: usize, F: Family<D>>(
     mut solve: impl FnMut(&[Halfspace<D>], &mut qcp::Solution<D>),
 ) -> Option<InEllipsoid<D>> {
     let EllipsoidBuffers { halfspaces: hs, solution: sol } = buf;
-    let inner = r2 * (1.0 - SHELL) * (1.0 - SHELL);
     let x0 = [0.0; D];
     let c = q.value(&x0);
-    // Cuts support E' while the current position is inside it; from a position accepted in
-    // the shell between E' and E, they support the ellipsoid halfway between it and E: either
-    // contains E', keeps x₀ strictly feasible, and lies inside E, whose bound ends the loop.
-    let target = if c < inner {
-        inner
-    } else if c < r2 {
-        0.5 * (c + r2)
-    } else {
-        return None;
-    };
+    let target = shrunk_level(c, r2)?;
     // Radial cuts from the centre, when it is inside the cut ellipsoid (else from x₀).
     let from = if q.value(centre) < target { *centre } else { x0 };
     let radial = |x: &[f64; D]| -> Option<[f64; D]> {
@@ -445,6 +457,62 @@ impl<'a, const D: usize> SimplexSolver<'a, D> {
         SimplexSolver { prog, opts, check_certificate, st, dedicated: 0, warm: 0, general: 0 }
     }
 
+    /// The dedicated solver's counts of its last solve.
+    pub fn stats(&self) -> qcp::powquad::PowQuadStats {
+        self.st.ws.stats
+    }
+
+    /// The star's program over kernel ∩ E' solved at once from x₀ = 0, when it is a
+    /// volume-length program: the dedicated solver with the bound as one more member of its
+    /// working sets ([`qcp::powquad::solve_powquad_bounded_into`]), E' as in
+    /// [`solve_in_ellipsoid_by`] (the same level, `None` when x₀ is outside E). The result's
+    /// polytope program, in `buf`, is the kernel plus, where the bound is in the support, its
+    /// tangent halfspace at the optimum (one cut: it contains E', and the optimum is its
+    /// program's, certified). `None` when the solver declines, E' is smaller than
+    /// [`MIN_BOUND`], the point misses E by the solver's tolerance or, with
+    /// `check_certificate`, the certificate does not verify: the cutting-plane loop then
+    /// solves it.
+    pub fn solve_bounded(
+        &mut self,
+        q: &Quadric<D>,
+        r2: f64,
+        buf: &mut EllipsoidBuffers<D>,
+    ) -> Option<InEllipsoid<D>> {
+        let st = &mut *self.st;
+        if st.fams.is_empty() {
+            return None;
+        }
+        let (prog, nk) = (self.prog, self.prog.kernel.len());
+        let x0 = [0.0; D];
+        let target = shrunk_level(q.value(&x0), r2)?;
+        if !(target.sqrt() >= MIN_BOUND) {
+            return None;
+        }
+        let quad = qcp::powquad::QuadBound { a: q.a, b: q.b, c: q.c, level: target };
+        let EllipsoidBuffers { halfspaces: hs, solution: sol } = buf;
+        sol.reset(x0);
+        if !qcp::powquad::solve_powquad_bounded_into(&mut st.ws, &st.fams, &prog.kernel, &quad, x0, &[], sol)
+        {
+            return None;
+        }
+        hs.clear();
+        hs.extend_from_slice(&prog.kernel);
+        let mut cuts = 0;
+        if let Some(k) = sol.active_halfspaces.iter().position(|&j| j == nk) {
+            let (h, scale) = qcp::powquad::tangent_of_bound(&quad, &sol.x)?;
+            hs.push(h);
+            sol.mu[k] *= scale;
+            cuts = 1;
+        }
+        if !(q.value(&sol.x) <= r2)
+            || (self.check_certificate && qcp::verify(&prog.pieces, hs, sol, qcp::CERTIFICATE_TOL).is_err())
+        {
+            return None;
+        }
+        self.dedicated += 1;
+        Some(InEllipsoid { x: sol.x, t: sol.t, optimal: true, kernel_len: nk, cuts, solves: 1 })
+    }
+
     /// Solves the star's program over `hs` (the kernel first, then the cuts) from x₀ = 0.
     pub fn solve(&mut self, hs: &[Halfspace<D>]) -> qcp::Solution<D> {
         let mut sol = qcp::Solution::empty([0.0; D]);
@@ -509,6 +577,11 @@ impl<'a, const D: usize> SimplexSolver<'a, D> {
         solve_with_fallbacks_walls_in(&mut st.qws, &prog.pieces, hs, nk, [0.0; D], self.opts, sol)
     }
 }
+
+/// The smallest radius of E' (√ of its level, local units) that [`SimplexSolver::solve_bounded`]
+/// takes on: below it the solver's tolerances are as large as the bound (a vertex pinned to
+/// its surface by rounding), and the cutting planes settle it.
+pub const MIN_BOUND: f64 = 1e-6;
 
 /// A dedicated re-solve whose point is within this of the last one's (local units) has stalled
 /// ([`SimplexSolver`]).
@@ -671,10 +744,14 @@ pub fn place_curved_spatial_in(
     let r2 = (eps * hv / prog.h).powi(2);
     let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
     let mut solver = SimplexSolver::new(prog, opts, check_certificate, simplex);
-    let solve = |hs: &[Halfspace<3>], sol: &mut qcp::Solution<3>| solver.solve_into(hs, sol);
-    let Some(sol) =
-        solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), buf, solve)
-    else {
+    let sol = match solver.solve_bounded(&q, r2, buf) {
+        Some(sol) => Some(sol),
+        None => {
+            let solve = |hs: &[Halfspace<3>], sol: &mut qcp::Solution<3>| solver.solve_into(hs, sol);
+            solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), buf, solve)
+        }
+    };
+    let Some(sol) = sol else {
         return Ok(out);
     };
     let t_opt = prog.badness_of(sol.t.max(prog.floor));

@@ -88,10 +88,13 @@ const EXTRA_CHANGES: usize = 16;
 
 mod family;
 mod newton;
+mod walls;
 mod working_set;
 
 pub use family::{NumHess, PowQuad, QuotFamily, RadialHess};
 use newton::*;
+pub use walls::QuadBound;
+use walls::Walls;
 use working_set::*;
 
 /// A member of a working set: a family or a halfspace, by index.
@@ -230,7 +233,7 @@ pub fn solve_powquad_into<const D: usize, F: QuotFamily<D>>(
     out: &mut Solution<D>,
 ) -> bool {
     ws.stats = PowQuadStats::default();
-    let r = drive(fams, hs, x0, hint, &mut ws.stats, out);
+    let r = drive(fams, &Walls { hs, quad: None }, x0, hint, &mut ws.stats, out);
     match r {
         Ok(()) => true,
         Err(r) => {
@@ -238,6 +241,53 @@ pub fn solve_powquad_into<const D: usize, F: QuotFamily<D>>(
             false
         }
     }
+}
+
+/// [`solve_powquad_into`] with one more convex constraint, the quadratic bound `quad`
+/// (Q(x) ≤ level, Q(x0) < level): `min t s.t. q_i(x) ≤ t, a_j·x ≤ b_j, Q(x) ≤ level`, solved
+/// as the polytope programs are, the bound a member `Wall(hs.len())` of the working sets (see
+/// `walls`). Where the bound is in the support, `out.active_halfspaces` lists `hs.len()` for
+/// it, with its multiplier μ for ∇φ (φ = √Q − √level): the halfspace ∇Q(x*)·(x − x*) ≤ 0
+/// supports {Q ≤ level} at the optimum x* (on its boundary) and holds the feasible set, so the
+/// solution is that of the program with it in place of the bound, a certificate in the sense
+/// of [`super::certificate`] for those halfspaces ([`tangent_of_bound`]).
+#[allow(clippy::too_many_arguments)]
+pub fn solve_powquad_bounded_into<const D: usize, F: QuotFamily<D>>(
+    ws: &mut PowQuadWorkspace,
+    fams: &[F],
+    hs: &[Halfspace<D>],
+    quad: &QuadBound<D>,
+    x0: [f64; D],
+    hint: &[Member],
+    out: &mut Solution<D>,
+) -> bool {
+    ws.stats = PowQuadStats::default();
+    if !(quad.value(&x0) < 0.0) {
+        ws.stats.declined = decline::INPUT;
+        return false;
+    }
+    let r = drive(fams, &Walls { hs, quad: Some(quad) }, x0, hint, &mut ws.stats, out);
+    match r {
+        Ok(()) => true,
+        Err(r) => {
+            ws.stats.declined = r;
+            false
+        }
+    }
+}
+
+/// The halfspace that stands for the bound in a certificate of
+/// [`solve_powquad_bounded_into`] at its point x (unit normal ∇φ(x) / |∇φ(x)|, that of ∇Q,
+/// through x), and the factor |∇φ(x)| that turns the bound's multiplier into the
+/// halfspace's; `None` where ∇φ vanishes.
+pub fn tangent_of_bound<const D: usize>(quad: &QuadBound<D>, x: &[f64; D]) -> Option<(Halfspace<D>, f64)> {
+    let g = quad.grad(x);
+    let n = dot(g, g).sqrt();
+    if !(n > 0.0 && n.is_finite()) {
+        return None;
+    }
+    let a = g.map(|v| v / n);
+    Some((Halfspace { a, b: dot(a, *x) }, n))
 }
 
 /// [`solve_powquad_into`] started from the support of `seed_iters` iterations of the
@@ -274,7 +324,7 @@ pub fn solve_powquad_seeded_into<const D: usize, F: QuotFamily<D>>(
 
 fn start_hinted<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     x0: [f64; D],
     hint: &[Member],
     stats: &mut PowQuadStats,
@@ -304,7 +354,7 @@ fn start_hinted<const D: usize, F: QuotFamily<D>>(
 
 fn drive<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     x0: [f64; D],
     hint: &[Member],
     stats: &mut PowQuadStats,
@@ -423,12 +473,12 @@ fn drive<const D: usize, F: QuotFamily<D>>(
             let mut j = 0;
             while j < guess.n {
                 let par = match guess.members[j] {
-                    Member::Wall(w) => {
-                        let a = hs[w as usize].a;
+                    Member::Wall(w) if hs.quad_at(w).is_none() => {
+                        let a = hs.hs[w as usize].a;
                         let ak = dot(a, k);
                         ak < 0.0 && ak * ak >= (1.0 - 1e-12) * dot(a, a) * kk
                     }
-                    Member::Family(_) => false,
+                    _ => false,
                 };
                 if par {
                     remove(&mut guess, j);
@@ -576,6 +626,69 @@ mod tests {
                 assert!(f.value(&y) >= q - 1e-12);
             }
         }
+    }
+
+    /// A solve with a quadratic bound is the global optimum over the halfspaces and the
+    /// bound: its certificate, with the bound's tangent halfspace at the optimum in its place,
+    /// verifies (an optimum of a superset of the feasible set, itself feasible), and no
+    /// sampled feasible point is lower. Ellipsoids, flat ones (a slab: A of rank 1) and
+    /// cylinders (rank 2) about points near x0.
+    #[test]
+    fn bounded_solves_are_global_optima_certified_by_the_tangent_halfspace() {
+        let mut rng = SplitMix64(13);
+        let mut ws = PowQuadWorkspace::default();
+        let (mut accepted, mut active, mut total) = (0, 0, 0);
+        for trial in 0..300 {
+            let (fams, hs) = random_program(&mut rng, 6 + trial % 24);
+            // A = Σ u uᵀ over `rank` random directions, the centre p near 0, q(0) < 0.
+            let rank = 1 + trial % 3;
+            let mut a = [[0.0; 3]; 3];
+            for _ in 0..rank {
+                let u = [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)];
+                for i in 0..3 {
+                    for j in 0..3 {
+                        a[i][j] += u[i] * u[j];
+                    }
+                }
+            }
+            let p = [rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1)];
+            let ap: [f64; 3] = std::array::from_fn(|i| (0..3).map(|j| a[i][j] * p[j]).sum());
+            let r2 = dot(p, ap) + rng.uniform(0.001, 0.05);
+            // Q(x) = (x − p)ᵀ A (x − p) = xᵀAx − 2 (Ap)ᵀx + pᵀAp ≤ r2
+            let quad = QuadBound { a, b: ap, c: dot(p, ap), level: r2 };
+            let x0 = [0.0; 3];
+            let mut out = Solution::empty(x0);
+            total += 1;
+            if !solve_powquad_bounded_into(&mut ws, &fams, &hs, &quad, x0, &[], &mut out) {
+                continue;
+            }
+            accepted += 1;
+            let nk = hs.len();
+            let mut with_tangent = hs.clone();
+            if let Some(k) = out.active_halfspaces.iter().position(|&j| j == nk) {
+                active += 1;
+                assert!(quad.value(&out.x).abs() <= 1e-8, "on the bound: q = {}", quad.value(&out.x));
+                let (h, scale) = tangent_of_bound(&quad, &out.x).unwrap();
+                with_tangent.push(h);
+                out.mu[k] *= scale;
+            } else {
+                assert!(quad.value(&out.x) <= 1e-10);
+            }
+            verify(&fams, &with_tangent, &out, CERTIFICATE_TOL).unwrap();
+            // No feasible sample below t (the bound and the halfspaces held).
+            for _ in 0..400 {
+                let d = rng.uniform(0.0, 1.0).powi(3);
+                let y = [rng.uniform(-d, d), rng.uniform(-d, d), rng.uniform(-d, d)];
+                let y = [out.x[0] + y[0], out.x[1] + y[1], out.x[2] + y[2]];
+                if quad.value(&y) <= 0.0 && hs.iter().all(|h| h.violation(&y) <= 0.0) {
+                    let m = fams.iter().map(|f| f.value(&y)).fold(f64::NEG_INFINITY, f64::max);
+                    assert!(m >= out.t - 1e-9 * (1.0 + out.t.abs()), "sample {m} below {}", out.t);
+                }
+            }
+        }
+        eprintln!("bounded: accepted {accepted} of {total}, the bound active in {active}");
+        assert!(accepted * 100 >= total * 90, "accepted {accepted} of {total}");
+        assert!(active * 3 >= accepted, "the bound active in {active} of {accepted}");
     }
 
     #[test]

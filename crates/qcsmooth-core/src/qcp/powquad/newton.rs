@@ -18,12 +18,23 @@ pub(super) struct Row<const D: usize, H> {
     /// ∇²N for a family.
     h: H,
     pub(super) fam: bool,
+    /// Whether the member is the quadratic bound (∇²q = 2A, from the walls).
+    pub(super) quad: bool,
     pub(super) k: [f64; D],
 }
 
 impl<const D: usize, H: NumHess<D>> Row<D, H> {
-    pub(super) const ZERO: Row<D, H> =
-        Row { g: [0.0; D], gt: 0.0, r: 0.0, scaled: 0.0, weight: 0.0, h: H::ZERO, fam: false, k: [0.0; D] };
+    pub(super) const ZERO: Row<D, H> = Row {
+        g: [0.0; D],
+        gt: 0.0,
+        r: 0.0,
+        scaled: 0.0,
+        weight: 0.0,
+        h: H::ZERO,
+        fam: false,
+        quad: false,
+        k: [0.0; D],
+    };
 
     /// Entry (i, j) of ∇²N.
     #[inline(always)]
@@ -35,7 +46,7 @@ impl<const D: usize, H: NumHess<D>> Row<D, H> {
 #[inline]
 pub(super) fn row<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     m: Member,
     x: &[f64; D],
     t: f64,
@@ -46,13 +57,13 @@ pub(super) fn row<const D: usize, F: QuotFamily<D>>(
             let (l, n, g, h) = f.parts_hess(x, t);
             let r = n - t * l;
             let weight = 1.0 / (l * (1.0 + t.abs()));
-            Row { g, gt: -l, r, scaled: r * weight, weight, h, fam: true, k: f.lin_grad() }
+            Row { g, gt: -l, r, scaled: r * weight, weight, h, fam: true, quad: false, k: f.lin_grad() }
         }
         Member::Wall(j) => {
-            let h = &hs[j as usize];
-            let r = h.violation(x);
-            let weight = 1.0 / dot(h.a, h.a).sqrt();
-            Row { g: h.a, gt: 0.0, r, scaled: r * weight, weight, h: F::Hess::ZERO, fam: false, k: [0.0; D] }
+            let (g, r, norm) = hs.at(j, x);
+            let quad = hs.quad_at(j).is_some();
+            let weight = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+            Row { g, gt: 0.0, r, scaled: r * weight, weight, h: F::Hess::ZERO, fam: false, quad, k: [0.0; D] }
         }
     }
 }
@@ -61,7 +72,7 @@ pub(super) fn row<const D: usize, F: QuotFamily<D>>(
 /// a member family's domain); the rows into `rows` and the Newton right-hand side into `rhs`.
 pub(super) fn residual<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     st: &State<D>,
     rows: &mut [Row<D, F::Hess>; MAXW],
     rhs: &mut [f64; MAXM],
@@ -119,7 +130,7 @@ pub(super) fn halvings(res: f64) -> usize {
 /// when it converged (or stalled below [`NEWTON_STALL_TOL`]).
 pub(super) fn newton<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     st: &mut State<D>,
     tol: f64,
     stats: &mut PowQuadStats,
@@ -145,7 +156,9 @@ pub(super) fn newton<const D: usize, F: QuotFamily<D>>(
         }
         stats.newton += 1;
         let mut dz = rhs;
-        if !range_space_step(&rows, st, &mut dz) {
+        // (∇²φ of the bound at x, when it is a member)
+        let qh = hs.quad.filter(|_| rows[..st.n].iter().any(|r| r.quad)).map(|q| q.hess(&st.x));
+        if !range_space_step(&rows, st, qh.as_ref(), &mut dz) {
             // The symmetric KKT matrix [[Σν ∇²N, −Σν k, G], [−Σν kᵀ, 0, gt], [Gᵀ, gtᵀ, 0]],
             // factorised whole (Σν ∇²N not positive definite: a negative multiplier).
             let mut a = [0.0; MAXM * MAXM];
@@ -161,6 +174,12 @@ pub(super) fn newton<const D: usize, F: QuotFamily<D>>(
                         }
                         a[i * n + D] -= mu * rw.k[i];
                         a[D * n + i] -= mu * rw.k[i];
+                    }
+                } else if let (true, Some(qh)) = (rw.quad, qh.as_ref()) {
+                    for i in 0..D {
+                        for j in 0..D {
+                            a[i * n + j] += mu * qh[i][j];
+                        }
                     }
                 }
                 for i in 0..D {
@@ -218,6 +237,7 @@ pub(super) fn newton<const D: usize, F: QuotFamily<D>>(
 pub(super) fn range_space_step<const D: usize, H: NumHess<D>>(
     rows: &[Row<D, H>; MAXW],
     st: &State<D>,
+    quad_hess: Option<&[[f64; D]; D]>,
     dz: &mut [f64; MAXM],
 ) -> bool {
     let m = st.n;
@@ -236,6 +256,15 @@ pub(super) fn range_space_step<const D: usize, H: NumHess<D>>(
                 kap[i] += mu * rw.k[i];
                 // (The scale of the pivots below: Σ|ν| ∇²N's diagonal.)
                 big = big.max(mu.abs() * rw.hess(i, i));
+            }
+        } else if let (true, Some(qh)) = (rw.quad, quad_hess) {
+            // (μ ∇²φ: positive semi-definite for μ ≥ 0.)
+            let mu = st.mult[k];
+            for i in 0..D {
+                for j in 0..=i {
+                    h[i][j] += mu * qh[i][j];
+                }
+                big = big.max((mu * qh[i][i]).abs());
             }
         }
     }
@@ -329,7 +358,7 @@ pub(super) fn range_space_step<const D: usize, H: NumHess<D>>(
 #[inline]
 pub(super) fn vertex_row<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     m: Member,
     x: &[f64; D],
     t: f64,
@@ -341,8 +370,8 @@ pub(super) fn vertex_row<const D: usize, F: QuotFamily<D>>(
             (g, -l, n - t * l, w)
         }
         Member::Wall(j) => {
-            let h = &hs[j as usize];
-            (h.a, 0.0, h.violation(x), 1.0 / dot(h.a, h.a).sqrt())
+            let (g, r, norm) = hs.at(j, x);
+            (g, 0.0, r, if norm > 0.0 { 1.0 / norm } else { f64::INFINITY })
         }
     }
 }
@@ -353,7 +382,7 @@ pub(super) fn vertex_row<const D: usize, F: QuotFamily<D>>(
 /// system (stationarity then holds by construction).
 pub(super) fn newton_vertex<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     st: &mut State<D>,
     tol: f64,
     stats: &mut PowQuadStats,

@@ -10,7 +10,7 @@ use super::*;
 /// Newton; `None` when every one is nonnegative or the system is singular.
 pub(super) fn predicted_leaving<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     st: &State<D>,
 ) -> Option<usize> {
     let n = D + 1;
@@ -25,7 +25,7 @@ pub(super) fn predicted_leaving<const D: usize, F: QuotFamily<D>>(
         jac[k * n + D] = gt;
         w[k] = match st.members[k] {
             Member::Family(i) => fams[i as usize].lin_at(&st.x),
-            Member::Wall(j) => dot(hs[j as usize].a, hs[j as usize].a).sqrt(),
+            Member::Wall(j) => hs.norm(j, &st.x),
         };
     }
     let mut piv: Piv = [0; MAXM];
@@ -51,7 +51,7 @@ pub(super) fn predicted_leaving<const D: usize, F: QuotFamily<D>>(
 /// when all are nonnegative.
 pub(super) fn least_squares_multipliers<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     st: &mut State<D>,
 ) {
     let m = st.n;
@@ -127,7 +127,7 @@ pub(super) fn remove<const D: usize>(st: &mut State<D>, k: usize) {
 /// over c_k > 0.
 pub(super) fn leaving<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     st: &State<D>,
     e: Member,
 ) -> Option<usize> {
@@ -166,16 +166,13 @@ pub(super) fn leaving<const D: usize, F: QuotFamily<D>>(
 /// for a halfspace).
 pub(super) fn scaled_mult<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     st: &State<D>,
     k: usize,
 ) -> f64 {
     match st.members[k] {
         Member::Family(i) => st.mult[k] * fams[i as usize].lin_at(&st.x),
-        Member::Wall(j) => {
-            let h = &hs[j as usize];
-            st.mult[k] * dot(h.a, h.a).sqrt()
-        }
+        Member::Wall(j) => st.mult[k] * hs.norm(j, &st.x),
     }
 }
 
@@ -183,17 +180,14 @@ pub(super) fn scaled_mult<const D: usize, F: QuotFamily<D>>(
 /// for a halfspace).
 pub(super) fn violated<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     m: Member,
     st: &State<D>,
     vtol: f64,
 ) -> bool {
     match m {
         Member::Family(i) => fams[i as usize].exceeds(&st.x, st.t + vtol * (1.0 + st.t.abs())),
-        Member::Wall(j) => {
-            let h = &hs[j as usize];
-            h.violation(&st.x) > vtol * dot(h.a, h.a).sqrt()
-        }
+        Member::Wall(j) => hs.violated(j, &st.x, vtol),
     }
 }
 
@@ -201,7 +195,7 @@ pub(super) fn violated<const D: usize, F: QuotFamily<D>>(
 /// nonnegative multipliers and every member of the pool held.
 pub(super) fn settles<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     st: &State<D>,
     pool: &State<D>,
     vtol: f64,
@@ -215,7 +209,7 @@ pub(super) fn settles<const D: usize, F: QuotFamily<D>>(
 /// Newton on the working set, members with negative multipliers leaving one at a time.
 pub(super) fn shed<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     st: &mut State<D>,
     tol: f64,
     stats: &mut PowQuadStats,
@@ -268,7 +262,7 @@ pub(super) fn shed<const D: usize, F: QuotFamily<D>>(
 #[allow(clippy::too_many_arguments)]
 pub(super) fn settle<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     x0: &[f64; D],
     pool: &State<D>,
     mut guess: State<D>,
@@ -430,7 +424,7 @@ pub(super) fn entry_start<const D: usize, F: QuotFamily<D>>(
 /// the family of largest q − t; else the most violated halfspace (as a distance).
 pub(super) fn most_violated<const D: usize, F: QuotFamily<D>>(
     fams: &[F],
-    hs: &[Halfspace<D>],
+    hs: &Walls<'_, D>,
     st: &State<D>,
     vtol: f64,
 ) -> Option<Member> {
@@ -468,12 +462,23 @@ pub(super) fn most_violated<const D: usize, F: QuotFamily<D>>(
         return Some(Member::Family(i));
     }
     let mut wall: Option<(f64, u32)> = None;
-    for (j, h) in hs.iter().enumerate() {
+    for (j, h) in hs.hs.iter().enumerate() {
         let v = h.violation(&st.x);
         if v > 0.0 {
             let d = v / dot(h.a, h.a).sqrt();
             if d > vtol && wall.is_none_or(|(b, _)| d > b) && !inw(Member::Wall(j as u32)) {
                 wall = Some((d, j as u32));
+            }
+        }
+    }
+    if let Some(q) = hs.quad {
+        // (its violation as a distance to first order, q / |∇q|)
+        let j = hs.hs.len() as u32;
+        let v = q.value(&st.x);
+        if v > 0.0 {
+            let d = v / hs.norm(j, &st.x);
+            if d > vtol && wall.is_none_or(|(b, _)| d > b) && !inw(Member::Wall(j)) {
+                wall = Some((d, j));
             }
         }
     }
