@@ -19,7 +19,8 @@
 use std::time::Instant;
 
 use qcsmooth_core::criteria::curved::{
-    place_curved_planar_in, place_curved_spatial_in, CurvedWorkspace, SurfaceBound,
+    place_curved_planar_in, place_curved_spatial_hinted_in, place_curved_spatial_in, CurvedWorkspace,
+    SurfaceBound,
 };
 use qcsmooth_core::criteria::planar::place::{solve_star_hinted_into, SupportHint};
 use qcsmooth_core::criteria::planar::program::{cell_badness_moved, star_program_into, StarProgram};
@@ -124,6 +125,7 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
     for (state, m) in [("from the input", &m0), ("after 3 sweeps", &run)] {
         let (mut times, mut same, mut ratio, mut cells) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let (mut same_placed, mut ratio_placed) = (Vec::new(), Vec::new());
+        let (mut warm, mut same_warm, mut ratio_warm) = (Vec::new(), Vec::new(), Vec::new());
         for v in (0..m.n_vertices()).filter(|&v| m.is_boundary(v) && surface.curved(m, v)) {
             let (tc, tf, ta) = if d == 3 {
                 let tb = simplex_star_badness::<3>(m, v, None, &s);
@@ -131,14 +133,35 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
                     let p = place_curved_spatial_in(m, &bound, v, &s, opts, tb, false, &mut cws).unwrap();
                     cws.recycle(std::hint::black_box(p).cell_badness);
                 });
-                let mut unbounded = |accept: bool| {
+                // Warm-started from the support of a first placement, as a sweep's visit is
+                // from the vertex's last one (here the star has not changed since).
+                let mut h0 = [0u64; 2];
+                let p = place_curved_spatial_hinted_in(m, &bound, v, &s, opts, tb, false, &mut h0, &mut cws)
+                    .unwrap();
+                cws.recycle(p.cell_badness);
+                let tw = time(&mut || {
+                    let mut h = h0;
+                    let p =
+                        place_curved_spatial_hinted_in(m, &bound, v, &s, opts, tb, false, &mut h, &mut cws)
+                            .unwrap();
+                    cws.recycle(std::hint::black_box(p).cell_badness);
+                });
+                let mut unbounded = |accept: bool, hint: &[qcp::powquad::Member]| {
                     // As an interior placement solves its program: the dedicated solver of
-                    // the volume-length programs (cold), the general driver when it declines.
+                    // the volume-length programs (cold, or from `hint`), the general driver
+                    // when it declines.
                     simplex_star_program_into(m, v, &s, &mut prog3);
                     let prog = &prog3;
                     let x0 = [0.0; 3];
                     let dedicated = as_powquad_into(&prog.pieces, &mut pq)
-                        && qcp::powquad::solve_powquad_into(&mut pq_ws, &pq, &prog.kernel, x0, &[], &mut sol);
+                        && qcp::powquad::solve_powquad_into(
+                            &mut pq_ws,
+                            &pq,
+                            &prog.kernel,
+                            x0,
+                            hint,
+                            &mut sol,
+                        );
                     if !dedicated {
                         let so = solve_options(prog, opts.seed);
                         qcp::solve_into(&mut qws, &prog.pieces, &prog.kernel, x0, &so, &mut sol);
@@ -153,9 +176,22 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
                         std::hint::black_box(t);
                     }
                     std::hint::black_box(&sol);
+                    qcp::powquad::Hint::of_support(&sol.basis, &sol.active_halfspaces)
                 };
-                let tf = time(&mut || unbounded(false));
-                let ta = time(&mut || unbounded(true));
+                let tf = time(&mut || {
+                    unbounded(false, &[]);
+                });
+                let ta = time(&mut || {
+                    unbounded(true, &[]);
+                });
+                // The interior placement warm-started from its own support.
+                let own = unbounded(false, &[]);
+                let taw = time(&mut || {
+                    unbounded(true, own.members());
+                });
+                warm.push(tw);
+                same_warm.push(taw);
+                ratio_warm.push(tw / taw);
                 (tc, tf, ta)
             } else {
                 let tb = star_badness(m, v, None, &s);
@@ -188,8 +224,18 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
             ratio_placed.push(tc / ta);
             cells.push(m.cells_of(v).len() as f64);
         }
+        let warm_fields = if warm.is_empty() {
+            String::new()
+        } else {
+            format!(
+                ",\"warm_us\":{:.2},\"same_star_warm_placement_us\":{:.2},\"median_ratio_warm\":{:.2}",
+                median(warm) * 1e6,
+                median(same_warm) * 1e6,
+                median(ratio_warm)
+            )
+        };
         println!(
-            "{{\"bench\":\"slide\",\"mesh\":\"{mesh_name}\",\"kind\":\"curved, tolerance 0.1, {state}\",\"cells\":{:.0},\"median_us\":{:.2},\"same_star_unbounded_us\":{:.2},\"median_ratio\":{:.2},\"same_star_placement_us\":{:.2},\"median_ratio_placement\":{:.2}}}",
+            "{{\"bench\":\"slide\",\"mesh\":\"{mesh_name}\",\"kind\":\"curved, tolerance 0.1, {state}\",\"cells\":{:.0},\"median_us\":{:.2},\"same_star_unbounded_us\":{:.2},\"median_ratio\":{:.2},\"same_star_placement_us\":{:.2},\"median_ratio_placement\":{:.2}{warm_fields}}}",
             median(cells),
             median(times) * 1e6,
             median(same) * 1e6,

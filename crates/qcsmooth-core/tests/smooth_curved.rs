@@ -494,7 +494,7 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 let mut buf = EllipsoidBuffers::default();
                 // (a bound below MIN_BOUND, a vertex pinned by rounding, is left to the cuts)
                 tets += (r2.sqrt() >= 2.0 * MIN_BOUND) as usize;
-                if let Some(sol) = solver.solve_bounded(&q, r2, &mut buf) {
+                if let Some(sol) = solver.solve_bounded(&q, r2, &[], &mut buf) {
                     bounded += 1;
                     active += sol.cuts;
                     assert!(sol.optimal && sol.solves == 1, "{what}");

@@ -6,7 +6,8 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use qcsmooth_core::criteria::Spec;
 use qcsmooth_core::mesh::generate::{
-    grid_boundary, kuhn_grid, perturb_points, perturbed_cube, perturbed_quad_square, perturbed_square,
+    bulged_cube, bulged_square, grid_boundary, kuhn_grid, perturb_points, perturbed_cube,
+    perturbed_quad_square, perturbed_square,
 };
 use qcsmooth_core::mesh::validity::{cell_validity, Validity};
 use qcsmooth_core::mesh::BuildOptions;
@@ -150,6 +151,28 @@ fn meshes_of_several_wave_blocks_are_thread_independent_too() {
         let opts = SmoothOptions { method, sweeps, tol: 0.0, boundary, ..Default::default() };
         let (_, rep) = same_for_every_thread_count(mesh, &opts);
         assert!(rep.sweeps.iter().all(|s| s.moved > 0), "{method:?}: a sweep moved nothing");
+    }
+}
+
+/// Curved boundary vertices under a surface tolerance (their placements warm-started from
+/// their last bounded solve in tetrahedra) give the same bytes on any number of threads.
+#[test]
+fn curved_boundaries_are_thread_independent_too() {
+    let tets = bulged_cube(6, 0.12, 5);
+    let tris = bulged_square(16, 0.2, 5);
+    for mesh in [&tets, &tris] {
+        let opts = SmoothOptions {
+            method: Method::Optimal,
+            sweeps: 3,
+            tol: 0.0,
+            boundary: Boundary::Slide,
+            surface_tolerance: Some(0.1),
+            ..Default::default()
+        };
+        let (out, rep) = same_for_every_thread_count(mesh, &opts);
+        let d = rep.domain.expect("a surface tolerance reports the domain");
+        assert!(d.curved_vertices > 0 && d.max_surface_distance > 0.0, "no curved vertex moved");
+        assert!((0..out.n_cells()).all(|c| cell_validity(&out, c) == Validity::Valid));
     }
 }
 

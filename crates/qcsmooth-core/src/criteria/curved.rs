@@ -14,8 +14,9 @@
 //! dedicated solver takes the bound as one more member of its working sets
 //! ([`SimplexSolver::solve_bounded`], [`qcp::powquad::solve_powquad_bounded_into`]), and its
 //! certificate is that of the polytope program with the bound's tangent halfspace at the
-//! optimum, which holds E'. A solve it declines, or a bound too small for its tolerances
-//! ([`MIN_BOUND`]), goes to the cuts below.
+//! optimum, which holds E'. In a sweep the solve starts from the vertex's last support
+//! ([`place_curved_spatial_hinted_in`]), as an interior vertex's does. A solve it declines, or
+//! a bound too small for its tolerances ([`MIN_BOUND`]), goes to the cuts below.
 //!
 //! **Otherwise: outer approximation by supporting halfspaces** (Kelley's cutting
 //! planes). Solve the program over kernel ∩ P, P a polytope containing E' (E shrunk by
@@ -468,7 +469,9 @@ impl<'a, const D: usize> SimplexSolver<'a, D> {
     /// [`solve_in_ellipsoid_by`] (the same level, `None` when x₀ is outside E). The result's
     /// polytope program, in `buf`, is the kernel plus, where the bound is in the support, its
     /// tangent halfspace at the optimum (one cut: it contains E', and the optimum is its
-    /// program's, certified). `None` when the solver declines, E' is smaller than
+    /// program's, certified). `hint`, a guessed working set (the support of the same star's
+    /// last bounded solve, the bound as `Wall(kernel.len())`), is tried first. `None` when
+    /// the solver declines, E' is smaller than
     /// [`MIN_BOUND`], the point misses E by the solver's tolerance or, with
     /// `check_certificate`, the certificate does not verify: the cutting-plane loop then
     /// solves it.
@@ -476,6 +479,7 @@ impl<'a, const D: usize> SimplexSolver<'a, D> {
         &mut self,
         q: &Quadric<D>,
         r2: f64,
+        hint: &[qcp::powquad::Member],
         buf: &mut EllipsoidBuffers<D>,
     ) -> Option<InEllipsoid<D>> {
         let st = &mut *self.st;
@@ -491,7 +495,7 @@ impl<'a, const D: usize> SimplexSolver<'a, D> {
         let quad = qcp::powquad::QuadBound { a: q.a, b: q.b, c: q.c, level: target };
         let EllipsoidBuffers { halfspaces: hs, solution: sol } = buf;
         sol.reset(x0);
-        if !qcp::powquad::solve_powquad_bounded_into(&mut st.ws, &st.fams, &prog.kernel, &quad, x0, &[], sol)
+        if !qcp::powquad::solve_powquad_bounded_into(&mut st.ws, &st.fams, &prog.kernel, &quad, x0, hint, sol)
         {
             return None;
         }
@@ -722,6 +726,26 @@ pub fn place_curved_spatial_in(
     check_certificate: bool,
     ws: &mut CurvedWorkspace,
 ) -> Result<SlidePlacement<3>> {
+    let mut hint = [0u64; 2];
+    place_curved_spatial_hinted_in(mesh, bound, v, spec, opts, t_before, check_certificate, &mut hint, ws)
+}
+
+/// [`place_curved_spatial_in`] warm-started from `hint`, the words of a
+/// [`qcp::powquad::Hint`] (the support of the vertex's last bounded solve, as a sweep keeps
+/// one per vertex; all zero for none), which becomes this solve's support (zero when the
+/// bounded solve did not settle it).
+#[allow(clippy::too_many_arguments)]
+pub fn place_curved_spatial_hinted_in(
+    mesh: &Mesh,
+    bound: &SurfaceBound<'_>,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    t_before: f64,
+    check_certificate: bool,
+    hint: &mut [u64; 2],
+    ws: &mut CurvedWorkspace,
+) -> Result<SlidePlacement<3>> {
     let here: [f64; 3] = mesh.point(v);
     let mut out = SlidePlacement::staying(here, t_before);
     let CurvedWorkspace {
@@ -744,8 +768,14 @@ pub fn place_curved_spatial_in(
     let r2 = (eps * hv / prog.h).powi(2);
     let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
     let mut solver = SimplexSolver::new(prog, opts, check_certificate, simplex);
-    let sol = match solver.solve_bounded(&q, r2, buf) {
-        Some(sol) => Some(sol),
+    let guess = qcp::powquad::Hint::from_words(*hint);
+    *hint = [0; 2];
+    let sol = match solver.solve_bounded(&q, r2, guess.members(), buf) {
+        Some(sol) => {
+            let s = &buf.solution;
+            *hint = qcp::powquad::Hint::of_support(&s.basis, &s.active_halfspaces).to_words();
+            Some(sol)
+        }
         None => {
             let solve = |hs: &[Halfspace<3>], sol: &mut qcp::Solution<3>| solver.solve_into(hs, sol);
             solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), buf, solve)

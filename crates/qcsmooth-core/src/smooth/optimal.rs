@@ -50,7 +50,7 @@ use super::schedule::{fraction_count, WORST_FIRST_HEAD, WORST_PASSES, WORST_PASS
 use super::stop::StopRule;
 use super::{Ctx, DomainChange, Progress, SmoothReport, StopReason, SweepStats};
 use crate::criteria::curved::{
-    place_curved_planar_in, place_curved_spatial_in, CurvedWorkspace, SurfaceBound,
+    place_curved_planar_in, place_curved_spatial_hinted_in, CurvedWorkspace, SurfaceBound,
 };
 use crate::criteria::planar::place::{place_vertex_hinted, SupportHint};
 use crate::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
@@ -255,7 +255,8 @@ fn slide_on_boundary(
 }
 
 /// The placement of curved boundary vertex `v` under the surface bound
-/// ([`crate::criteria::curved`]).
+/// ([`crate::criteria::curved`]; tetrahedra warm-started from, and updating, `hint`).
+#[allow(clippy::too_many_arguments)]
 fn place_on_curved(
     mesh: &Mesh,
     bound: &SurfaceBound<'_>,
@@ -263,11 +264,12 @@ fn place_on_curved(
     spec: &Spec,
     opts: &PlaceOptions,
     t_before: f64,
+    hint: &mut [u64; 2],
     w: &mut Worker,
 ) -> Result<Placed> {
     let (ws, arena) = (&mut w.curved, &mut w.arena);
     if mesh.dim() == 3 {
-        let p = place_curved_spatial_in(mesh, bound, v, spec, opts, t_before, false, ws)?;
+        let p = place_curved_spatial_hinted_in(mesh, bound, v, spec, opts, t_before, false, hint, ws)?;
         let (placed, bad) = Placed::of_slide(p, arena);
         ws.recycle(bad);
         return Ok(placed);
@@ -906,7 +908,7 @@ fn run(
                     w.arena.clear();
                     let p = if curved[v] {
                         let b = bound.as_ref().expect("curved vertices need a surface");
-                        place_on_curved(mesh, b, v, spec, &place_opts, t_before, w)?
+                        place_on_curved(mesh, b, v, spec, &place_opts, t_before, &mut hint, w)?
                     } else if mesh.is_fixed(v) {
                         slide_on_boundary(mesh, v, spec, &place_opts, t_before, w)?
                     } else {
