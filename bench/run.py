@@ -370,22 +370,27 @@ def spatial_section(quick: bool) -> list[str]:
         "planar segment slides its direct solver on the line, spatial slides the general "
         "driver.) The `bulged` rows: the same meshes with the top side (face) "
         "bulged, a curved boundary vertex there placed under `--surface-tolerance 0.1` from its "
-        "input position (one or more solves of its program in the full space, one supporting cut "
-        "of its quadric ellipsoid per extra solve), against the interior vertices of that mesh, "
-        "and against its own star placed as an interior vertex's is, without the bound: `same "
-        "star, solve` builds and solves that program (no acceptance test), `same star, "
+        "input position and from where 3 sweeps put it (tetrahedra: one solve with the quadric "
+        "bound in the dedicated solver's working sets; triangles: one or more solves, one "
+        "supporting cut of the ellipsoid per extra solve), against the interior vertices of that "
+        "mesh, and against its own star placed as an interior vertex's is, without the bound: "
+        "`same star, solve` builds and solves that program (no acceptance test), `same star, "
         "placement` adds an interior placement's acceptance test (the program's value at the "
         "vertex's position, every cell's badness with exact validity at the optimum); `x` is the "
-        "median of the per-vertex ratios.",
+        "median of the per-vertex ratios. `warm` (tetrahedra): both placements warm-started from "
+        "the support of a first placement of the same star, as a sweep's visit starts from the "
+        "vertex's last one.",
         "",
-        "| mesh | vertex kind | cells per star | median us / vertex | same star, solve (us) | x | same star, placement (us) | x |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| mesh | vertex kind | cells per star | median us / vertex | same star, solve (us) | x | same star, placement (us) | x | warm (us) | same star, warm placement (us) | x |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in slides:
         same = (f"{r['same_star_unbounded_us']:.2f} | {r['median_ratio']:.2f} | "
                 f"{r['same_star_placement_us']:.2f} | {r['median_ratio_placement']:.2f}"
                 if "same_star_placement_us" in r else " | | | ")
-        lines.append(f"| {r['mesh']} | {r['kind']} | {r['cells']:.0f} | {r['median_us']:.2f} | {same} |")
+        warm = (f"{r['warm_us']:.2f} | {r['same_star_warm_placement_us']:.2f} | {r['median_ratio_warm']:.2f}"
+                if "warm_us" in r else " | | ")
+        lines.append(f"| {r['mesh']} | {r['kind']} | {r['cells']:.0f} | {r['median_us']:.2f} | {same} | {warm} |")
     sizes = [10_000] if quick else [10_000, 100_000]
     lines += [
         "",
