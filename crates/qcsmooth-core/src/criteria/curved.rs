@@ -470,11 +470,10 @@ impl<'a, const D: usize> SimplexSolver<'a, D> {
     /// polytope program, in `buf`, is the kernel plus, where the bound is in the support, its
     /// tangent halfspace at the optimum (one cut: it contains E', and the optimum is its
     /// program's, certified). `hint`, a guessed working set (the support of the same star's
-    /// last bounded solve, the bound as `Wall(kernel.len())`), is tried first. `None` when
-    /// the solver declines, E' is smaller than
-    /// [`MIN_BOUND`], the point misses E by the solver's tolerance or, with
-    /// `check_certificate`, the certificate does not verify: the cutting-plane loop then
-    /// solves it.
+    /// last bounded solve, the bound as `Wall(kernel.len())`), is tried first. `None` when the
+    /// solver declines, E' is smaller than [`MIN_BOUND`], the point misses E by the solver's
+    /// tolerance or, with `check_certificate`, the certificate does not verify: the
+    /// cutting-plane loop then solves it.
     pub fn solve_bounded(
         &mut self,
         q: &Quadric<D>,
