@@ -13,7 +13,7 @@
 //! grow like the mesh's diameter. It uses about 7 colours on triangle grids and real planar
 //! meshes, 10 to 12 on tetrahedral cubes (Delaunay and Kuhn).
 //!
-//! Computed by rounds in vertex order that give the greedy's colours ([`greedy_rounds`]), each
+//! Computed by rounds in vertex order that give the greedy's colours (`greedy_rounds`), each
 //! vertex's check a pass over its neighbours with a bit set of the colours taken (more than 64
 //! colours fall back to a scan).
 
