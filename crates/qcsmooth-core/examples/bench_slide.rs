@@ -19,8 +19,8 @@
 use std::time::Instant;
 
 use qcsmooth_core::criteria::curved::{
-    place_curved_planar_in, place_curved_spatial_hinted_in, place_curved_spatial_in, CurvedWorkspace,
-    SurfaceBound,
+    place_curved_planar_hinted_in, place_curved_planar_in, place_curved_spatial_hinted_in,
+    place_curved_spatial_in, CurvedWorkspace, SurfaceBound,
 };
 use qcsmooth_core::criteria::planar::place::{solve_star_hinted_into, SupportHint};
 use qcsmooth_core::criteria::planar::program::{cell_badness_moved, star_program_into, StarProgram};
@@ -199,9 +199,21 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
                     let p = place_curved_planar_in(m, &bound, v, &s, opts, tb, false, &mut cws).unwrap();
                     cws.recycle(std::hint::black_box(p).cell_badness);
                 });
-                let mut unbounded = |accept: bool| {
+                // Warm-started from the support of a first placement, as a sweep's visit is.
+                let mut h0 = [0u64; 2];
+                let p = place_curved_planar_hinted_in(m, &bound, v, &s, opts, tb, false, &mut h0, &mut cws)
+                    .unwrap();
+                cws.recycle(p.cell_badness);
+                let tw = time(&mut || {
+                    let mut h = h0;
+                    let p =
+                        place_curved_planar_hinted_in(m, &bound, v, &s, opts, tb, false, &mut h, &mut cws)
+                            .unwrap();
+                    cws.recycle(std::hint::black_box(p).cell_badness);
+                });
+                let mut unbounded = |accept: bool, hint: &mut SupportHint| {
                     star_program_into(m, v, &s, &mut prog2).unwrap();
-                    solve_star_hinted_into(&prog2, opts, &mut SupportHint::default(), &mut sol2);
+                    solve_star_hinted_into(&prog2, opts, hint, &mut sol2);
                     if accept {
                         // An interior placement's acceptance test (as if the vertex moved).
                         let mut t = prog2.objective(&[0.0, 0.0]);
@@ -213,8 +225,15 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
                     }
                     std::hint::black_box(&sol2);
                 };
-                let tf = time(&mut || unbounded(false));
-                let ta = time(&mut || unbounded(true));
+                let tf = time(&mut || unbounded(false, &mut SupportHint::default()));
+                let ta = time(&mut || unbounded(true, &mut SupportHint::default()));
+                // The interior placement warm-started from its own support.
+                let mut own = SupportHint::default();
+                unbounded(false, &mut own);
+                let taw = time(&mut || unbounded(true, &mut own.clone()));
+                warm.push(tw);
+                same_warm.push(taw);
+                ratio_warm.push(tw / taw);
                 (tc, tf, ta)
             };
             times.push(tc);

@@ -5,7 +5,7 @@
 //! is curved; and the ellipsoid-constrained program of one star against dense sampling.
 
 use qcsmooth_core::criteria::curved::{
-    planar_solver, solve_in_ellipsoid, solve_in_ellipsoid_by, EllipsoidBuffers, SimplexSolver,
+    planar_solver, solve_in_ellipsoid, solve_in_ellipsoid_by, EllipsoidBuffers, PlanarSolver, SimplexSolver,
     SimplexSolverState, MIN_BOUND, SHELL, WARM_CUT,
 };
 use qcsmooth_core::criteria::placement::solve_with_fallbacks_walls;
@@ -381,7 +381,7 @@ fn check_star<const D: usize, F: Family<D>>(
 #[test]
 fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
     let (mut checked, mut warm) = (0, 0);
-    let (mut tets, mut bounded, mut active) = (0, 0, 0);
+    let (mut tets, mut bounded, mut active, mut warm_started) = (0, 0, 0, 0);
     let po = PlaceOptions::default();
     // Planar stars of curved boundary vertices.
     for seed in 0..6 {
@@ -430,6 +430,38 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 assert!(
                     (t_sweep - t_general).abs() <= 2.0 * SHELL * (1.0 + t_general.abs()),
                     "{what}: {t_sweep} vs {t_general}"
+                );
+                // And with its first solve started from the support a first placement found,
+                // as a sweep's next visit starts (`PlanarSolver::new` with `first`).
+                let support = {
+                    let mut qws = Default::default();
+                    let mut solver = PlanarSolver::new(&prog, &spec, &po, &mut qws, None);
+                    let mut buf = EllipsoidBuffers::default();
+                    let solve = |hs: &[Halfspace<2>], out: &mut Solution<2>| solver.solve(hs, out);
+                    solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, lead, &mut buf, solve);
+                    solver.support()
+                };
+                if support.is_some() {
+                    warm_started += 1;
+                }
+                let mut qws = Default::default();
+                let mut solver = PlanarSolver::new(&prog, &spec, &po, &mut qws, support);
+                let mut solve = |hs: &[Halfspace<2>], out: &mut Solution<2>| solver.solve(hs, out);
+                let what = format!("{what} (warm-started)");
+                let t_warm = check_star(
+                    &prog.pieces,
+                    &prog.kernel,
+                    &q,
+                    &centre,
+                    r2,
+                    grid,
+                    lead,
+                    Some(&mut solve),
+                    &what,
+                );
+                assert!(
+                    (t_warm - t_general).abs() <= 2.0 * SHELL * (1.0 + t_general.abs()),
+                    "{what}: {t_warm} vs {t_general}"
                 );
                 checked += 1;
             }
@@ -518,6 +550,7 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
         }
     }
     assert!(checked >= 20 && warm >= 8, "{checked} stars checked, {warm} from off the surface");
+    assert!(warm_started >= 8, "{warm_started} planar stars warm-started");
     assert!(
         tets >= 6 && bounded * 10 >= tets * 9 && active * 4 >= bounded,
         "{bounded} of {tets} tet stars solved at once, {active} on the bound"

@@ -15,7 +15,8 @@
 //! ([`SimplexSolver::solve_bounded`], [`qcp::powquad::solve_powquad_bounded_into`]), and its
 //! certificate is that of the polytope program with the bound's tangent halfspace at the
 //! optimum, which holds E'. In a sweep the solve starts from the vertex's last support
-//! ([`place_curved_spatial_hinted_in`]), as an interior vertex's does. A solve it declines, or
+//! ([`place_curved_spatial_hinted_in`]), as an interior vertex's does (planar curved vertices
+//! likewise start their first circle solve from it: [`place_curved_planar_hinted_in`]). A solve it declines, or
 //! a bound too small for its tolerances ([`MIN_BOUND`]), goes to the cuts below.
 //!
 //! **Otherwise: outer approximation by supporting halfspaces** (Kelley's cutting
@@ -75,7 +76,7 @@ use super::placement::{
     solve_with_fallbacks_walls_in, PlaceOptions, PlacementStatus, SlidePlacement, Solver, MARGIN_ACTIVE_TOL,
     STAY_TOL,
 };
-use super::planar::place::solve_star_circles_over;
+use super::planar::place::{solve_star_circles_over, SupportHint};
 use super::planar::program::{cell_badness_moved, star_program_into, StarProgram};
 use super::spatial::pieces::as_powquad_into;
 use super::spatial::program::{simplex_star_program_into, SimplexProgram};
@@ -336,21 +337,52 @@ pub fn planar_solver<'a>(
     opts: &'a PlaceOptions,
     qws: &'a mut qcp::Workspace<2>,
 ) -> impl FnMut(&[Halfspace<2>], &mut qcp::Solution<2>) + 'a {
-    let mut circles = spec.circle_solvable() && !spec.squared_circles();
-    let (nf, nk) = (prog.pieces.len(), prog.kernel.len());
-    // The last circle solve's support (families and kernel halfplanes), and whether one ran.
-    let mut last: Option<([usize; 3], usize)> = None;
-    let mut solves = 0;
-    move |hs: &[Halfspace<2>], sol: &mut qcp::Solution<2>| {
-        solves += 1;
-        if circles && solves > CIRCLE_SOLVES {
-            circles = false;
+    let mut solver = PlanarSolver::new(prog, spec, opts, qws, None);
+    move |hs: &[Halfspace<2>], sol: &mut qcp::Solution<2>| solver.solve(hs, sol)
+}
+
+/// The state of [`planar_solver`]'s solves.
+pub struct PlanarSolver<'a> {
+    prog: &'a StarProgram,
+    opts: &'a PlaceOptions,
+    qws: &'a mut qcp::Workspace<2>,
+    /// Whether the circle solver still takes the solves.
+    circles: bool,
+    /// The last circle solve's support (families, kernel halfplanes and cuts, ids as the
+    /// circle solver's), or the first solve's guess.
+    last: Option<([usize; 3], usize)>,
+    solves: usize,
+}
+
+impl<'a> PlanarSolver<'a> {
+    /// The solver of `prog`'s polytope programs ([`planar_solver`]), its first solve started
+    /// from `first` (the support of the vertex's last placement, families and kernel
+    /// halfplanes) with the first cut; that solve still resolves a tied segment of optima
+    /// towards the link's centroid.
+    pub fn new(
+        prog: &'a StarProgram,
+        spec: &Spec,
+        opts: &'a PlaceOptions,
+        qws: &'a mut qcp::Workspace<2>,
+        first: Option<([usize; 3], usize)>,
+    ) -> Self {
+        let circles = spec.circle_solvable() && !spec.squared_circles();
+        PlanarSolver { prog, opts, qws, circles, last: first, solves: 0 }
+    }
+
+    /// Solves the star's program over `hs` (the kernel first, then the cuts) from x₀ = 0.
+    pub fn solve(&mut self, hs: &[Halfspace<2>], sol: &mut qcp::Solution<2>) {
+        let prog = self.prog;
+        let (nf, nk) = (prog.pieces.len(), prog.kernel.len());
+        self.solves += 1;
+        if self.circles && self.solves > CIRCLE_SOLVES {
+            self.circles = false;
         }
-        if circles {
+        if self.circles {
             let mut hint = [0usize; 3];
             let mut n = 0;
-            let centred = last.is_none();
-            if let Some((ids, m)) = last {
+            let centred = self.solves == 1;
+            if let Some((ids, m)) = self.last {
                 // The cuts are renumbered between solves (and the last one is new): the
                 // support's families and kernel halfplanes, then the newest cut.
                 for &i in ids[..m].iter().filter(|&&i| i < nf + nk) {
@@ -365,14 +397,28 @@ pub fn planar_solver<'a>(
             sol.reset([0.0, 0.0]);
             match solve_star_circles_over(prog, hs, &hint[..n], centred, sol) {
                 Some(h) => {
-                    last = Some(h.ids());
+                    self.last = Some(h.ids());
                     return;
                 }
                 // (Declined: the general driver from now on.)
-                None => circles = false,
+                None => self.circles = false,
             }
         }
-        solve_with_fallbacks_walls_in(qws, &prog.pieces, hs, nk, [0.0; 2], opts, sol)
+        solve_with_fallbacks_walls_in(self.qws, &prog.pieces, hs, nk, [0.0; 2], self.opts, sol)
+    }
+
+    /// The families and kernel halfplanes of the last solve's support when the circle solver
+    /// made it (the next placement's `first`), else `None`.
+    pub fn support(&self) -> Option<([usize; 3], usize)> {
+        let (nf, nk) = (self.prog.pieces.len(), self.prog.kernel.len());
+        let (ids, m) = self.last.filter(|_| self.circles && self.solves > 0)?;
+        let mut out = [0usize; 3];
+        let mut n = 0;
+        for &i in ids[..m].iter().filter(|&&i| i < nf + nk) {
+            out[n] = i;
+            n += 1;
+        }
+        (n > 0).then_some((out, n))
     }
 }
 
@@ -643,6 +689,26 @@ pub fn place_curved_planar_in(
     check_certificate: bool,
     ws: &mut CurvedWorkspace,
 ) -> Result<SlidePlacement<2>> {
+    let mut hint = [0u64; 2];
+    place_curved_planar_hinted_in(mesh, bound, v, spec, opts, t_before, check_certificate, &mut hint, ws)
+}
+
+/// [`place_curved_planar_in`] whose first circle solve starts from `hint`, the words of a
+/// [`SupportHint`] (the families and kernel halfplanes of the vertex's last placement's
+/// support, as a sweep keeps one per vertex; all zero for none), which becomes this
+/// placement's (zero when the circle solver did not make its last solve).
+#[allow(clippy::too_many_arguments)]
+pub fn place_curved_planar_hinted_in(
+    mesh: &Mesh,
+    bound: &SurfaceBound<'_>,
+    v: usize,
+    spec: &Spec,
+    opts: &PlaceOptions,
+    t_before: f64,
+    check_certificate: bool,
+    hint: &mut [u64; 2],
+    ws: &mut CurvedWorkspace,
+) -> Result<SlidePlacement<2>> {
     let here: [f64; 2] = mesh.point(v);
     let mut out = SlidePlacement::staying(here, t_before);
     let CurvedWorkspace {
@@ -664,10 +730,16 @@ pub fn place_curved_planar_in(
     let q = Quadric::local(facets, &prog.origin, prog.h);
     let r2 = (eps * hv / prog.h).powi(2);
     let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
-    let solve = planar_solver(prog, spec, opts, qws2);
-    let Some(sol) =
-        solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), buf, solve)
-    else {
+    let first = SupportHint::from_words(*hint).ids();
+    *hint = [0; 2];
+    let mut solver = PlanarSolver::new(prog, spec, opts, qws2, (first.1 > 0).then_some(first));
+    let solve = |hs: &[Halfspace<2>], sol: &mut qcp::Solution<2>| solver.solve(hs, sol);
+    let sol =
+        solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), buf, solve);
+    if let Some((ids, n)) = solver.support() {
+        *hint = SupportHint::of_ids(&ids[..n]).to_words();
+    }
+    let Some(sol) = sol else {
         return Ok(out);
     };
     let t_opt = sol.t.max(prog.floor);

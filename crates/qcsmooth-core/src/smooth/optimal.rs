@@ -50,7 +50,7 @@ use super::schedule::{fraction_count, WORST_FIRST_HEAD, WORST_PASSES, WORST_PASS
 use super::stop::StopRule;
 use super::{Ctx, DomainChange, Progress, SmoothReport, StopReason, SweepStats};
 use crate::criteria::curved::{
-    place_curved_planar_in, place_curved_spatial_hinted_in, CurvedWorkspace, SurfaceBound,
+    place_curved_planar_hinted_in, place_curved_spatial_hinted_in, CurvedWorkspace, SurfaceBound,
 };
 use crate::criteria::planar::place::{place_vertex_hinted, SupportHint};
 use crate::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
@@ -255,7 +255,7 @@ fn slide_on_boundary(
 }
 
 /// The placement of curved boundary vertex `v` under the surface bound
-/// ([`crate::criteria::curved`]; tetrahedra warm-started from, and updating, `hint`).
+/// ([`crate::criteria::curved`]), warm-started from, and updating, `hint`.
 #[allow(clippy::too_many_arguments)]
 fn place_on_curved(
     mesh: &Mesh,
@@ -274,7 +274,7 @@ fn place_on_curved(
         ws.recycle(bad);
         return Ok(placed);
     }
-    let p = place_curved_planar_in(mesh, bound, v, spec, opts, t_before, false, ws)?;
+    let p = place_curved_planar_hinted_in(mesh, bound, v, spec, opts, t_before, false, hint, ws)?;
     let (placed, bad) = Placed::of_slide(p, arena);
     ws.recycle(bad);
     Ok(placed)

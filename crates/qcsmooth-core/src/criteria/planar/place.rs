@@ -138,6 +138,12 @@ pub struct SupportHint {
 }
 
 impl SupportHint {
+    /// The hint of the support `ids` (at most three; empty when an id does not fit), as
+    /// [`SupportHint::of`].
+    pub fn of_ids(ids: &[usize]) -> SupportHint {
+        SupportHint::of(ids)
+    }
+
     /// The hint of the support `ids` (at most three; empty when an id does not fit).
     fn of(ids: &[usize]) -> SupportHint {
         let mut h = SupportHint::default();
