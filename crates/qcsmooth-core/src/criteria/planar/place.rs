@@ -138,8 +138,8 @@ pub struct SupportHint {
 }
 
 impl SupportHint {
-    /// The hint of the support `ids` (at most three; empty when an id does not fit), as
-    /// [`SupportHint::of`].
+    /// The hint of the support `ids` (at most three; empty when an id does not fit; ids as
+    /// the circle solver's, families first, then halfspaces).
     pub fn of_ids(ids: &[usize]) -> SupportHint {
         SupportHint::of(ids)
     }
