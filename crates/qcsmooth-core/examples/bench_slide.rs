@@ -19,8 +19,7 @@
 use std::time::Instant;
 
 use qcsmooth_core::criteria::curved::{
-    place_curved_planar_hinted_in, place_curved_planar_in, place_curved_spatial_hinted_in,
-    place_curved_spatial_in, CurvedWorkspace, SurfaceBound,
+    place_curved_planar_in, place_curved_spatial_in, CurvedWorkspace, SurfaceBound,
 };
 use qcsmooth_core::criteria::planar::place::{solve_star_hinted_into, SupportHint};
 use qcsmooth_core::criteria::planar::program::{cell_badness_moved, star_program_into, StarProgram};
@@ -130,20 +129,20 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
             let (tc, tf, ta) = if d == 3 {
                 let tb = simplex_star_badness::<3>(m, v, None, &s);
                 let tc = time(&mut || {
-                    let p = place_curved_spatial_in(m, &bound, v, &s, opts, tb, false, &mut cws).unwrap();
+                    let p = place_curved_spatial_in(m, &bound, v, &s, opts, tb, false, &mut [0; 2], &mut cws)
+                        .unwrap();
                     cws.recycle(std::hint::black_box(p).cell_badness);
                 });
                 // Warm-started from the support of a first placement, as a sweep's visit is
                 // from the vertex's last one (here the star has not changed since).
                 let mut h0 = [0u64; 2];
-                let p = place_curved_spatial_hinted_in(m, &bound, v, &s, opts, tb, false, &mut h0, &mut cws)
-                    .unwrap();
+                let p =
+                    place_curved_spatial_in(m, &bound, v, &s, opts, tb, false, &mut h0, &mut cws).unwrap();
                 cws.recycle(p.cell_badness);
                 let tw = time(&mut || {
                     let mut h = h0;
                     let p =
-                        place_curved_spatial_hinted_in(m, &bound, v, &s, opts, tb, false, &mut h, &mut cws)
-                            .unwrap();
+                        place_curved_spatial_in(m, &bound, v, &s, opts, tb, false, &mut h, &mut cws).unwrap();
                     cws.recycle(std::hint::black_box(p).cell_badness);
                 });
                 let mut unbounded = |accept: bool, hint: &[qcp::powquad::Member]| {
@@ -196,19 +195,18 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
             } else {
                 let tb = star_badness(m, v, None, &s);
                 let tc = time(&mut || {
-                    let p = place_curved_planar_in(m, &bound, v, &s, opts, tb, false, &mut cws).unwrap();
+                    let p = place_curved_planar_in(m, &bound, v, &s, opts, tb, false, &mut [0; 2], &mut cws)
+                        .unwrap();
                     cws.recycle(std::hint::black_box(p).cell_badness);
                 });
                 // Warm-started from the support of a first placement, as a sweep's visit is.
                 let mut h0 = [0u64; 2];
-                let p = place_curved_planar_hinted_in(m, &bound, v, &s, opts, tb, false, &mut h0, &mut cws)
-                    .unwrap();
+                let p = place_curved_planar_in(m, &bound, v, &s, opts, tb, false, &mut h0, &mut cws).unwrap();
                 cws.recycle(p.cell_badness);
                 let tw = time(&mut || {
                     let mut h = h0;
                     let p =
-                        place_curved_planar_hinted_in(m, &bound, v, &s, opts, tb, false, &mut h, &mut cws)
-                            .unwrap();
+                        place_curved_planar_in(m, &bound, v, &s, opts, tb, false, &mut h, &mut cws).unwrap();
                     cws.recycle(std::hint::black_box(p).cell_badness);
                 });
                 let mut unbounded = |accept: bool, hint: &mut SupportHint| {

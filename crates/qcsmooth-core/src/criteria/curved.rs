@@ -15,8 +15,8 @@
 //! ([`SimplexSolver::solve_bounded`], [`qcp::powquad::solve_powquad_bounded_into`]), and its
 //! certificate is that of the polytope program with the bound's tangent halfspace at the
 //! optimum, which holds E'. In a sweep the solve starts from the vertex's last support
-//! ([`place_curved_spatial_hinted_in`]), as an interior vertex's does (planar curved vertices
-//! likewise start their first circle solve from it: [`place_curved_planar_hinted_in`]). A solve it declines, or
+//! ([`place_curved_spatial_in`]), as an interior vertex's does (planar curved vertices
+//! likewise start their first circle solve from it: [`place_curved_planar_in`]). A solve it declines, or
 //! a bound too small for its tolerances ([`MIN_BOUND`]), goes to the cuts below.
 //!
 //! **Otherwise: outer approximation by supporting halfspaces** (Kelley's cutting
@@ -673,32 +673,16 @@ pub fn place_curved_planar(
     check_certificate: bool,
 ) -> Result<SlidePlacement<2>> {
     let mut ws = CurvedWorkspace::default();
-    place_curved_planar_in(mesh, bound, v, spec, opts, t_before, check_certificate, &mut ws)
+    place_curved_planar_in(mesh, bound, v, spec, opts, t_before, check_certificate, &mut [0; 2], &mut ws)
 }
 
 /// [`place_curved_planar`] in the reusable storage `ws` (hand the placement's `cell_badness`
-/// back with [`CurvedWorkspace::recycle`]).
+/// back with [`CurvedWorkspace::recycle`]), its first circle solve started from `hint`, the
+/// words of a [`SupportHint`] (the families and kernel halfplanes of the vertex's last
+/// placement's support, as a sweep keeps one per vertex; all zero for none), which becomes
+/// this placement's (zero when the circle solver did not make its last solve).
 #[allow(clippy::too_many_arguments)]
 pub fn place_curved_planar_in(
-    mesh: &Mesh,
-    bound: &SurfaceBound<'_>,
-    v: usize,
-    spec: &Spec,
-    opts: &PlaceOptions,
-    t_before: f64,
-    check_certificate: bool,
-    ws: &mut CurvedWorkspace,
-) -> Result<SlidePlacement<2>> {
-    let mut hint = [0u64; 2];
-    place_curved_planar_hinted_in(mesh, bound, v, spec, opts, t_before, check_certificate, &mut hint, ws)
-}
-
-/// [`place_curved_planar_in`] whose first circle solve starts from `hint`, the words of a
-/// [`SupportHint`] (the families and kernel halfplanes of the vertex's last placement's
-/// support, as a sweep keeps one per vertex; all zero for none), which becomes this
-/// placement's (zero when the circle solver did not make its last solve).
-#[allow(clippy::too_many_arguments)]
-pub fn place_curved_planar_hinted_in(
     mesh: &Mesh,
     bound: &SurfaceBound<'_>,
     v: usize,
@@ -781,32 +765,16 @@ pub fn place_curved_spatial(
     check_certificate: bool,
 ) -> Result<SlidePlacement<3>> {
     let mut ws = CurvedWorkspace::default();
-    place_curved_spatial_in(mesh, bound, v, spec, opts, t_before, check_certificate, &mut ws)
+    place_curved_spatial_in(mesh, bound, v, spec, opts, t_before, check_certificate, &mut [0; 2], &mut ws)
 }
 
 /// [`place_curved_spatial`] in the reusable storage `ws` (hand the placement's `cell_badness`
-/// back with [`CurvedWorkspace::recycle`]).
-#[allow(clippy::too_many_arguments)]
-pub fn place_curved_spatial_in(
-    mesh: &Mesh,
-    bound: &SurfaceBound<'_>,
-    v: usize,
-    spec: &Spec,
-    opts: &PlaceOptions,
-    t_before: f64,
-    check_certificate: bool,
-    ws: &mut CurvedWorkspace,
-) -> Result<SlidePlacement<3>> {
-    let mut hint = [0u64; 2];
-    place_curved_spatial_hinted_in(mesh, bound, v, spec, opts, t_before, check_certificate, &mut hint, ws)
-}
-
-/// [`place_curved_spatial_in`] warm-started from `hint`, the words of a
+/// back with [`CurvedWorkspace::recycle`]), warm-started from `hint`, the words of a
 /// [`qcp::powquad::Hint`] (the support of the vertex's last bounded solve, as a sweep keeps
 /// one per vertex; all zero for none), which becomes this solve's support (zero when the
 /// bounded solve did not settle it).
 #[allow(clippy::too_many_arguments)]
-pub fn place_curved_spatial_hinted_in(
+pub fn place_curved_spatial_in(
     mesh: &Mesh,
     bound: &SurfaceBound<'_>,
     v: usize,

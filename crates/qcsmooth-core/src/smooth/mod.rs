@@ -601,32 +601,14 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    /// The `k`-th smallest (from 1) of this process's `keys` (1 ≤ k ≤ their number): each
-    /// thread's share selects its k smallest, then the union of those its k-th.
+    /// The `k`-th smallest (from 1) of this process's `keys` (1 ≤ k ≤ their number), on a
+    /// copy ([`Ctx::kth_smallest_in_place`]).
     fn kth_smallest_here<K: Ord + Copy + Send + Sync>(&self, keys: &[K], k: usize) -> K {
-        let select = |mut v: Vec<K>| *v.select_nth_unstable(k - 1).1;
-        match &self.pool {
-            Some(pool) if keys.len() >= PAR_MIN => {
-                let part = keys.len().div_ceil(pool.current_num_threads());
-                let cands: Vec<K> = pool.install(|| {
-                    keys.par_chunks(part)
-                        .flat_map_iter(|ch| {
-                            let mut v = ch.to_vec();
-                            if k < v.len() {
-                                v.select_nth_unstable(k - 1);
-                                v.truncate(k);
-                            }
-                            v
-                        })
-                        .collect()
-                });
-                select(cands)
-            }
-            _ => select(keys.to_vec()),
-        }
+        self.kth_smallest_in_place(&mut keys.to_vec(), k)
     }
 
-    /// [`Ctx::kth_smallest_here`] reordering `keys` in place instead of copying them.
+    /// The `k`-th smallest (from 1) of this process's `keys` (1 ≤ k ≤ their number), `keys`
+    /// reordered: each thread's share selects its k smallest, then the union of those its k-th.
     pub(crate) fn kth_smallest_in_place<K: Ord + Copy + Send + Sync>(&self, keys: &mut [K], k: usize) -> K {
         match &self.pool {
             Some(pool) if keys.len() >= PAR_MIN => {

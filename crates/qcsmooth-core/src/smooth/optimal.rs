@@ -50,7 +50,7 @@ use super::schedule::{fraction_count, WORST_FIRST_HEAD, WORST_PASSES, WORST_PASS
 use super::stop::StopRule;
 use super::{Ctx, DomainChange, Progress, SmoothReport, StopReason, SweepStats};
 use crate::criteria::curved::{
-    place_curved_planar_hinted_in, place_curved_spatial_hinted_in, CurvedWorkspace, SurfaceBound,
+    place_curved_planar_in, place_curved_spatial_in, CurvedWorkspace, SurfaceBound,
 };
 use crate::criteria::planar::place::{place_vertex_hinted, SupportHint};
 use crate::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
@@ -269,12 +269,12 @@ fn place_on_curved(
 ) -> Result<Placed> {
     let (ws, arena) = (&mut w.curved, &mut w.arena);
     if mesh.dim() == 3 {
-        let p = place_curved_spatial_hinted_in(mesh, bound, v, spec, opts, t_before, false, hint, ws)?;
+        let p = place_curved_spatial_in(mesh, bound, v, spec, opts, t_before, false, hint, ws)?;
         let (placed, bad) = Placed::of_slide(p, arena);
         ws.recycle(bad);
         return Ok(placed);
     }
-    let p = place_curved_planar_hinted_in(mesh, bound, v, spec, opts, t_before, false, hint, ws)?;
+    let p = place_curved_planar_in(mesh, bound, v, spec, opts, t_before, false, hint, ws)?;
     let (placed, bad) = Placed::of_slide(p, arena);
     ws.recycle(bad);
     Ok(placed)

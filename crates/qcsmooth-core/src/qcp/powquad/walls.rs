@@ -60,13 +60,16 @@ impl<const D: usize> QuadBound<D> {
     /// ∇φ(x) = ∇Q / (2 √Q) (zero where Q vanishes).
     #[inline]
     pub fn grad(&self, x: &[f64; D]) -> [f64; D] {
+        self.parts(x).1
+    }
+
+    /// φ(x) and ∇φ(x) from one evaluation of Q.
+    #[inline]
+    fn parts(&self, x: &[f64; D]) -> (f64, [f64; D]) {
         let r = self.quadric(x).max(0.0).sqrt();
         let g = self.quadric_grad(x);
-        if r > 0.0 {
-            g.map(|v| v / (2.0 * r))
-        } else {
-            [0.0; D]
-        }
+        let grad = if r > 0.0 { g.map(|v| v / (2.0 * r)) } else { [0.0; D] };
+        (r - self.level.sqrt(), grad)
     }
 
     /// ∇²φ(x) = A / √Q − ∇Q ∇Qᵀ / (4 Q^{3/2}) (positive semi-definite; zero where Q
@@ -113,8 +116,8 @@ impl<const D: usize> Walls<'_, D> {
     pub(super) fn at(&self, j: u32, x: &[f64; D]) -> ([f64; D], f64, f64) {
         match self.quad_at(j) {
             Some(q) => {
-                let g = q.grad(x);
-                (g, q.value(x), dot(g, g).sqrt())
+                let (v, g) = q.parts(x);
+                (g, v, dot(g, g).sqrt())
             }
             None => {
                 let h = &self.hs[j as usize];
