@@ -105,6 +105,7 @@ pub struct DomainChange {
 pub type Progress<'a> = dyn FnMut(&SweepStats) -> bool + 'a;
 
 pub mod colour;
+mod head;
 pub mod joint;
 pub mod laplace;
 pub mod optimal;
