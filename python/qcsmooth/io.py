@@ -1,12 +1,17 @@
 """Mesh files through meshio: reading with one-line errors, atomic writing, fixed vertices.
 
-* :func:`read_mesh` reads every format meshio reads; the format comes from the extension.
+* :func:`read_mesh` reads every format meshio reads; the format comes from the extension
+  (an MSH 4.1 file in which only some entities are in physical groups, as gmsh saves with
+  ``Mesh.SaveAll=1``, gets the physical tag 0, "none", on the cells of the others).
 * :func:`write_mesh` writes every format meshio writes, chosen by the extension, atomically
-  (refusing STL and OFF for cells other than triangles, which their writers would drop; a
-  ``.msh`` of several cell blocks without gmsh's node entities is written as MSH 2.2):
-  the files are written into a temporary directory next to the target and then moved into place
-  with :func:`os.replace` (each file of a multi-file format such as ``.node``/``.ele``), so a
-  crash or Ctrl-C never leaves a partial output and never touches the input.
+  (refusing a mesh with cells the format cannot hold, e.g. STL, OFF and WKT for cells other
+  than triangles, which their writers would drop; a ``.msh`` that meshio's MSH 4.1 writer cannot
+  take -- several cell blocks without gmsh's node entities, or entities in no physical group --
+  is written as MSH 2.2): the files are written into a temporary directory next to the target
+  and then moved into place with :func:`os.replace` (each file of a multi-file format such as
+  ``.node``/``.ele``), so a crash or Ctrl-C never leaves a partial output and never touches the
+  input. An existing output keeps its permission bits, a symbolic link is written through (its
+  target replaced, atomically), and a read-only existing output is refused.
 * :func:`fixed_vertices` gathers the vertices that must not move: a point-data array named
   ``fixed`` (nonzero = fixed), a user-given file of vertex indices or point-data array, and the
   vertices of carried lower-dimensional cells.
@@ -16,11 +21,13 @@ from __future__ import annotations
 
 import codecs
 import contextlib
+import importlib.util
 import io as _stdio
 import os
 import re
 import shutil
 import signal
+import stat
 import tempfile
 import threading
 import warnings
@@ -104,6 +111,7 @@ def _one_line(exc: BaseException) -> str:
 
 
 _MARKUP = re.compile(r"\[/?[a-z ]+\]")
+_MESSAGE_START = re.compile(r"^(Warning|Error|Info)\b")
 
 
 @contextlib.contextmanager
@@ -119,7 +127,15 @@ def _meshio_chatter() -> Iterator[None]:
                 yield
             finally:
                 caught.extend(rec)
-    lines = [ln.strip() for ln in (err.getvalue() + out.getvalue()).splitlines() if ln.strip()]
+    lines: list = []
+    for ln in (err.getvalue() + out.getvalue()).splitlines():
+        ln = ln.strip()
+        if not ln:
+            continue
+        if lines and not _MESSAGE_START.match(_MARKUP.sub("", ln)):
+            lines[-1] += " " + ln  # meshio's console wraps long messages
+        else:
+            lines.append(ln)
     # numpy's RuntimeWarnings inside readers are noise; keep what meshio means to say.
     lines += [" ".join(str(w.message).split()) for w in caught
               if not issubclass(w.category, (RuntimeWarning, DeprecationWarning, ResourceWarning))]
@@ -213,9 +229,63 @@ def read_mesh(path: PathLike) -> meshio.Mesh:
             raise
         except SystemExit:
             problems.append(f"{fmt}: unreadable")
+        except ModuleNotFoundError as exc:
+            problems.append(f"{fmt}: {_needs_module(exc)}")
         except BaseException as exc:  # meshio raises anything from KeyError to struct.error
+            if fmt == "gmsh" and _PARTIAL_PHYSICAL in str(exc):
+                return _read_gmsh_partial_physicals(p)
             problems.append(f"{fmt}: {_one_line(exc)}")
     raise MeshFileError(f"cannot read '{p}' ({'; '.join(problems)})")
+
+
+def _needs_module(exc: ModuleNotFoundError) -> str:
+    """What a format needs when meshio's reader or writer failed to import a module."""
+    name = (exc.name or "").split(".")[0] or _one_line(exc)
+    return f"the format needs the Python package {name} (pip install {name})"
+
+
+#: What meshio says when an MSH 4.1 file has physical groups on only some of its entities.
+_PARTIAL_PHYSICAL = "Incompatible cell data 'gmsh:physical'"
+_GMSH41_LOCK = threading.Lock()
+
+
+def _read_gmsh_partial_physicals(p: Path) -> meshio.Mesh:
+    """Reads an MSH 4.1 file in which only some entities are in physical groups (gmsh's
+    ``Mesh.SaveAll=1``): meshio's reader gives ``gmsh:physical`` to those entities' cell blocks
+    only, which its Mesh refuses. The entities in no physical group get the tag 0 (MSH 2.2's
+    "no physical group"), so that every block has one."""
+    try:
+        from meshio.gmsh import _gmsh41
+        original = _gmsh41._read_entities
+    except (ImportError, AttributeError):
+        original = None
+
+    def read_entities(*args, **kwargs):
+        physical_tags, bounding = original(*args, **kwargs)
+        for by_tag in physical_tags:
+            for tag, tags in list(by_tag.items()):
+                if len(tags) == 0:
+                    by_tag[tag] = [0]
+        return physical_tags, bounding
+
+    mesh = None
+    if original is not None:
+        with _GMSH41_LOCK:
+            _gmsh41._read_entities = read_entities
+            try:
+                with _meshio_chatter():
+                    mesh = meshio.read(str(p), file_format="gmsh")
+            except (KeyboardInterrupt, MemoryError):
+                raise
+            except BaseException:
+                mesh = None
+            finally:
+                _gmsh41._read_entities = original
+    if mesh is None:
+        raise MeshFileError(f"cannot read '{p}' (gmsh: only some of its entities are in physical groups, as gmsh "
+                            "saves with Mesh.SaveAll=1, and meshio cannot read that; save it again without "
+                            "Mesh.SaveAll, or with every entity in a physical group)")
+    return mesh
 
 
 @contextlib.contextmanager
@@ -250,12 +320,21 @@ def _sigint_deferred() -> Iterator[None]:
 
 
 def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
-    """``mesh`` with boolean data arrays as uint8 (meshio reads VTK 'bit' arrays as bool but
-    no writer takes them back) and, for Medit, without integer arrays of several columns
-    (its writer takes the first integer array as the one reference it writes and fails on
-    rows, e.g. on the gmsh:dim_tags of every mesh read from MSH 4.1; a warning names them),
-    for TetGen with whole-number float cell data as integers (its .ele attributes are read
-    as integers); the same object when nothing needs changing."""
+    """A new :class:`meshio.Mesh` with ``mesh``'s arrays, as ``fmt``'s writer can take them
+    (meshio's VTK and VTU writers turn the cell sets of the mesh they are given into cell data:
+    ``mesh`` is never handed to them):
+
+    * boolean data arrays as uint8 (meshio reads VTK 'bit' arrays as bool but no writer takes
+      them back);
+    * gmsh's ``gmsh:bounding_entities`` (entity tags, not cell indices) only for MSH 4.1, whose
+      writer reads them (the VTK and VTU writers' conversion of cell sets to cell data failed on
+      them or wrote nonsense);
+    * for MSH 2.2, physical and geometrical tags 0 (its "none") where the mesh has none;
+    * for Medit, without integer arrays of several columns (its writer takes the first integer
+      array as the one reference it writes and fails on rows, e.g. on the gmsh:dim_tags of every
+      mesh read from MSH 4.1; a warning names them);
+    * for TetGen, whole-number float cell data as integers (its .ele attributes are read as
+      integers)."""
 
     def fix(a):
         a = np.asarray(a)
@@ -275,33 +354,126 @@ def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
         for k in sorted(drop_points) + sorted(drop_cells):
             warnings.warn(f"Medit holds one integer reference per vertex and cell: the array '{k}' of several "
                           "columns is not written", QcsmoothWarning, stacklevel=4)
-    has_bool = any(np.asarray(v).dtype == bool for v in mesh.point_data.values()) or any(
-        np.asarray(b).dtype == bool for v in mesh.cell_data.values() for b in v
-    )
-    if not has_bool and not drop_points and not drop_cells and not cast_cells:
-        return mesh
+    cell_data = {k: [fix(b).astype(np.int64) if k in cast_cells else fix(b) for b in v]
+                 for k, v in mesh.cell_data.items() if k not in drop_cells}
+    cell_sets = dict(getattr(mesh, "cell_sets", None) or {})
+    if fmt != "gmsh" or len(cell_sets.get(_BOUNDING, ())) != len(mesh.cells):
+        cell_sets.pop(_BOUNDING, None)
+    if fmt == "gmsh22":
+        for tag in ("gmsh:physical", "gmsh:geometrical"):
+            if tag not in cell_data:
+                cell_data[tag] = [np.zeros(len(b.data), dtype=np.int32) for b in mesh.cells]
     return meshio.Mesh(
         mesh.points,
         mesh.cells,
         point_data={k: fix(v) for k, v in mesh.point_data.items() if k not in drop_points},
-        cell_data={k: [fix(b).astype(np.int64) if k in cast_cells else fix(b) for b in v]
-                   for k, v in mesh.cell_data.items() if k not in drop_cells},
+        cell_data=cell_data,
         field_data=mesh.field_data,
-        point_sets=mesh.point_sets,
-        cell_sets=mesh.cell_sets,
+        point_sets=dict(getattr(mesh, "point_sets", None) or {}),
+        cell_sets=cell_sets,
+        gmsh_periodic=getattr(mesh, "gmsh_periodic", None),
     )
 
 
+#: The cell set of meshio's MSH 4.1 reader that holds each block's bounding entities.
+_BOUNDING = "gmsh:bounding_entities"
+
+
+def _gmsh41_can_write(mesh: meshio.Mesh) -> bool:
+    """Whether meshio's MSH 4.1 writer writes ``mesh`` as it is: one cell block, or gmsh's node
+    entities (gmsh:dim_tags, what meshio reads from MSH 4.1) with a nonzero physical tag and a
+    geometrical tag for every block and one block per entity (its writer needs a physical group
+    on every entity it writes, and would turn the tag 0 into a physical group 0)."""
+    if "gmsh:dim_tags" not in mesh.point_data:
+        return len(mesh.cells) <= 1
+    phys, geom = mesh.cell_data.get("gmsh:physical"), mesh.cell_data.get("gmsh:geometrical")
+    if phys is None or geom is None or len(phys) != len(mesh.cells) or len(geom) != len(mesh.cells):
+        return False
+    seen = set()
+    for block, ph, ge in zip(mesh.cells, phys, geom):
+        ph, ge = np.asarray(ph).ravel(), np.asarray(ge).ravel()
+        if not len(block.data) or len(ph) != len(block.data) or np.any(ph == 0) or len(np.unique(ge)) != 1:
+            return False
+        key = (block.dim, int(ge[0]))
+        if key in seen:
+            return False
+        seen.add(key)
+    return True
+
+
+_SOLIDS = ("tetra", "hexahedron", "wedge", "pyramid")
+
 #: meshio formats whose writers keep only some cell kinds and drop the others with at most a
-#: warning (a tetrahedral mesh written as STL, OFF, PLY or WKT has no cells at all, a triangle
-#: mesh written as TetGen's .node/.ele neither): the cell kinds each keeps.
+#: warning, or fail on them (a tetrahedral mesh written as STL, OFF, PLY or WKT has no cells at
+#: all, a triangle mesh written as TetGen's .node/.ele neither, PLY writes vertex and line cells
+#: as faces of one and two vertices): the cell kinds each keeps. A mesh with other cells, also
+#: the vertex and line cells a gmsh file carries, is refused.
 KEPT_CELLS = {
     "stl": ("triangle",),
     "off": ("triangle",),
     "wkt": ("triangle",),
     "ply": ("triangle", "quad"),
+    "obj": ("triangle", "quad"),
     "tetgen": ("tetra",),
+    "flac3d": _SOLIDS,
+    "dolfin-xml": ("triangle", "tetra"),  # one of them
 }
+
+#: meshio formats whose writers drop (or fail on) these cell kinds and keep the others.
+LACKED_CELLS = {
+    "medit": ("vertex",),
+    "abaqus": ("vertex",),
+    "ugrid": ("vertex", "line"),
+    "tecplot": ("vertex",),
+}
+
+#: Formats whose readers and writers need a Python package meshio does not install.
+NEEDED_MODULES = {"xdmf": "h5py", "h5m": "h5py", "med": "h5py", "hmf": "h5py", "cgns": "h5py",
+                  "exodus": "netCDF4"}
+
+_OTHER_FORMATS = "choose another format (.vtk, .vtu, .msh, ...)"
+
+
+def _counts(kinds: dict) -> str:
+    items = [f"{n} {k}" for k, n in kinds.items()]
+    return (", ".join(items[:-1]) + " and " + items[-1] if len(items) > 1 else items[0]) + " cells"
+
+
+def _check_cells(path: PathLike, mesh: meshio.Mesh, fmt: str) -> None:
+    """Raises :class:`MeshFileError` when ``fmt``'s writer would drop, or fail on, some of
+    ``mesh``'s cells."""
+    present: dict = {}
+    for block in mesh.cells:
+        if len(block.data):
+            present[block.type] = present.get(block.type, 0) + len(block.data)
+    kept, holds, note = KEPT_CELLS.get(fmt), "the format holds", ""
+    if fmt == "su2":
+        # meshio's SU2 writer takes the solids (3D points) or triangles and quads (2D points) as
+        # the mesh and fails on the boundary cells it would write next to them.
+        planar = np.ndim(mesh.points) == 2 and np.shape(mesh.points)[1] == 2
+        kept = ("triangle", "quad") if planar else _SOLIDS
+        holds = "meshio's SU2 writer takes"
+        note = (" (of a mesh with 2D points)" if planar
+                else " (of a mesh with 3D points; triangle and quad cells with 2D points)")
+    if kept is not None:
+        lost = {k: n for k, n in present.items() if k not in kept}
+        if lost:
+            kinds = " and ".join([", ".join(kept[:-1]), kept[-1]] if len(kept) > 1 else kept)
+            raise MeshFileError(f"cannot write '{path}' as {fmt}: {holds} {kinds} cells only{note}, and the mesh has "
+                                f"{_counts(lost)}; {_OTHER_FORMATS}")
+    lacked = LACKED_CELLS.get(fmt, ())
+    lost = {k: n for k, n in present.items() if k in lacked}
+    if lost:
+        raise MeshFileError(f"cannot write '{path}' as {fmt}: the format, as meshio writes it, holds no "
+                            f"{' or '.join(lacked)} cells, and the mesh has {_counts(lost)}; {_OTHER_FORMATS}")
+    if fmt == "dolfin-xml" and len(present) > 1:
+        raise MeshFileError(f"cannot write '{path}' as {fmt}: the format holds one kind of cells, and the mesh has "
+                            f"{_counts(present)}; {_OTHER_FORMATS}")
+    if fmt == "tecplot":
+        dims = {getattr(b, "dim", None) for b in mesh.cells if len(b.data)}
+        if len(dims) > 1:
+            raise MeshFileError(f"cannot write '{path}' as {fmt}: the format, as meshio writes it, holds cells of one "
+                                f"dimension only, and the mesh has {_counts(present)}; {_OTHER_FORMATS}")
 
 
 def _check_tetgen_data(path: PathLike, mesh: meshio.Mesh) -> None:
@@ -322,26 +494,45 @@ def _check_tetgen_data(path: PathLike, mesh: meshio.Mesh) -> None:
                                 "attributes are read as integers; choose another format (.vtu, .vtk, ...)")
 
 
+def _real(path: Path) -> Path:
+    """``path`` with its symbolic links resolved (a dangling link: the file it names)."""
+    return Path(os.path.realpath(path))
+
+
+def _check_targets(path: PathLike) -> None:
+    """Raises :class:`MeshFileError` when a file a write to ``path`` would replace exists and is
+    read-only (no write permission bit, or none for this user), as ``cp`` or a shell
+    redirection would fail (and as root too: the file says it must not change)."""
+    for t in companion_files(path):
+        real = _real(t)
+        try:
+            st = os.stat(real)
+        except OSError:
+            continue
+        if not stat.S_ISREG(st.st_mode):
+            continue
+        if not os.access(real, os.W_OK) or not st.st_mode & 0o222:
+            raise MeshFileError(f"cannot write '{t}': permission denied (the existing file is read-only; make it "
+                                "writable or choose another file name)")
+
+
 def check_writable(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = None) -> None:
-    """Raises :class:`MeshFileError` when the format of ``path`` cannot hold ``mesh``'s cells:
-    a quad or tetrahedral mesh written as STL, OFF or WKT, a tetrahedral one as PLY, or a
-    triangle or quad mesh (or the triangles next to tetrahedra) as TetGen's .node/.ele, would
-    lose them (meshio only warns, or says nothing)."""
+    """Raises :class:`MeshFileError` when ``mesh`` cannot be written to ``path``: when the
+    format cannot hold ``mesh``'s cells (a quad or tetrahedral mesh written as STL, OFF or WKT,
+    vertex or line cells in any of them or in PLY, a triangle or quad mesh, or the triangles
+    next to tetrahedra, as TetGen's .node/.ele, ... would lose them: meshio only warns, or says
+    nothing; see :data:`KEPT_CELLS` and :data:`LACKED_CELLS`), when the format needs a Python
+    package that is not installed (:data:`NEEDED_MODULES`), or when an existing output file is
+    read-only."""
     fmt = file_format or output_format(path)
+    module = NEEDED_MODULES.get(fmt)
+    if module and importlib.util.find_spec(module) is None:
+        raise MeshFileError(f"cannot write '{path}' as {fmt}: the format needs the Python package {module} "
+                            f"(pip install {module})")
     if fmt == "tetgen":
         _check_tetgen_data(path, mesh)
-    kept = KEPT_CELLS.get(fmt)
-    if kept is None:
-        return
-    lost: dict = {}
-    for block in mesh.cells:
-        if block.type not in kept + ("vertex", "line") and len(block.data):
-            lost[block.type] = lost.get(block.type, 0) + len(block.data)
-    if lost:
-        what = ", ".join(f"{n} {k}" for k, n in lost.items())
-        holds = " and ".join(kept)
-        raise MeshFileError(f"cannot write '{path}' as {fmt}: the format holds {holds} cells only, and the "
-                            f"mesh has {what} cells; choose another format (.vtk, .vtu, .msh, ...)")
+    _check_cells(path, mesh, fmt)
+    _check_targets(path)
 
 
 def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = None) -> list[Path]:
@@ -352,13 +543,17 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
     Everything is first written into a temporary directory inside the target directory; the
     files are then moved into place with :func:`os.replace`. If writing fails or is
     interrupted, the temporary directory is removed and no target file is created or changed.
+    A file that is replaced keeps its permission bits; a symbolic link is written through (the
+    file it points to is replaced, atomically, and the link stays); a read-only existing file is
+    refused (:class:`MeshFileError`).
     """
     p = Path(path)
     fmt = file_format or output_format(p)
     check_writable(p, mesh, fmt)
-    if fmt == "gmsh" and len(mesh.cells) > 1 and "gmsh:dim_tags" not in mesh.point_data:
+    if fmt == "gmsh" and not _gmsh41_can_write(mesh):
         # meshio's MSH 4.1 writer needs the nodes' entities (what it reads from MSH 4.1 files)
-        # for more than one cell block; MSH 2.2 holds every block, tag and data array without.
+        # for more than one cell block, and a physical group on every entity; MSH 2.2 holds
+        # every block, tag and data array without.
         fmt = "gmsh22"
         check_back = True
     else:
@@ -366,43 +561,85 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
         # its writer made the .ele unreadable): read the files back before they replace anything.
         check_back = fmt == "tetgen"
     parent = p.parent if str(p.parent) else Path(".")
+    real_parent = _real(p).parent
     if not parent.is_dir():
         raise MeshFileError(f"cannot write '{p}': directory '{parent}' does not exist")
+    if not real_parent.is_dir():
+        raise MeshFileError(f"cannot write '{p}': it is a symbolic link into a missing directory '{real_parent}'")
     if p.is_dir():
         raise MeshFileError(f"cannot write '{p}': it is a directory")
     writable = _writable(mesh, fmt)
     try:
-        tmpdir = Path(tempfile.mkdtemp(prefix=".qcsmooth-tmp-", dir=parent))
+        tmpdir = Path(tempfile.mkdtemp(prefix=".qcsmooth-tmp-", dir=real_parent))
     except OSError as exc:
-        raise MeshFileError(f"cannot write into '{parent}': {exc.strerror or _one_line(exc)}") from None
+        raise MeshFileError(f"cannot write into '{real_parent}': {exc.strerror or _one_line(exc)}") from None
     try:
         try:
             with _meshio_chatter():
                 meshio.write(str(tmpdir / p.name), writable, file_format=fmt)
         except (KeyboardInterrupt, MemoryError):
             raise
-        except BaseException as exc:
+        except ModuleNotFoundError as exc:
+            raise MeshFileError(f"cannot write '{p}' as {fmt}: {_needs_module(exc)}") from None
+        except OSError as exc:
+            raise MeshFileError(f"cannot write '{p}': {exc.strerror or _one_line(exc)}") from None
+        except meshio.WriteError as exc:  # meshio's own words
             raise MeshFileError(f"cannot write '{p}' as {fmt}: {_one_line(exc)}") from None
+        except BaseException as exc:
+            name, text = type(exc).__name__, _one_line(exc)
+            detail = name if text == name else f"{name}: {text}"
+            raise MeshFileError(f"cannot write '{p}' as {fmt}: meshio's writer failed on this mesh ({detail}); "
+                                f"{_OTHER_FORMATS}") from None
         produced = sorted(tmpdir.iterdir())
         if not produced:
             raise MeshFileError(f"cannot write '{p}' as {fmt}: the writer produced no file")
         if check_back:
             _reads_back(p, tmpdir / p.name, mesh, fmt)
         targets = [parent / f.name for f in produced]
-        for t in targets:
-            if t.is_dir():
+        reals = [_real(t) for t in targets]
+        for t, r in zip(targets, reals):
+            if r.is_dir():
                 raise MeshFileError(f"cannot write '{t}': it is a directory")
-        mode = _default_mode()
-        with _sigint_deferred():
-            for f, t in zip(produced, targets):
+        moves, copies = [], []
+        try:
+            for f, r in zip(produced, reals):
+                if r.parent != tmpdir.parent:  # a link into another directory: stage a copy there
+                    fd, name = tempfile.mkstemp(prefix=".qcsmooth-tmp-", dir=r.parent)
+                    os.close(fd)
+                    copies.append(Path(name))
+                    shutil.copyfile(f, name)
+                    f = Path(name)
+                _set_mode(f, r)
+                moves.append((f, r))
+            with _sigint_deferred():
+                for f, r in moves:
+                    os.replace(f, r)
+        finally:
+            for c in copies:
                 with contextlib.suppress(OSError):
-                    os.chmod(f, mode)
-                os.replace(f, t)
+                    c.unlink()
         return targets
     except OSError as exc:
         raise MeshFileError(f"cannot write '{p}': {exc.strerror or _one_line(exc)}") from None
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+def _set_mode(f: Path, target: Path) -> None:
+    """Gives the new file ``f`` the permission bits (and, where allowed, the owner and group)
+    of the file ``target`` it replaces, or the default mode of a new file."""
+    try:
+        st = os.stat(target)
+    except OSError:
+        st = None
+    with contextlib.suppress(OSError):
+        if st is not None and stat.S_ISREG(st.st_mode):
+            if hasattr(os, "chown"):
+                with contextlib.suppress(OSError):
+                    os.chown(f, st.st_uid, st.st_gid)
+            os.chmod(f, stat.S_IMODE(st.st_mode) & 0o777)
+        else:
+            os.chmod(f, _default_mode())
 
 
 def _reads_back(p: Path, written: Path, mesh: meshio.Mesh, fmt: str) -> None:
