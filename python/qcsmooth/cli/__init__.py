@@ -1,23 +1,24 @@
 """The ``qcsmooth`` command line: ``main(argv=None) -> int``.
 
 Subcommands: ``smooth``, ``quality``, ``report``, ``criteria``, ``measures``, ``demo``.
-Exit status: 0 success, 1 bad input (file, mesh), 2 usage (options), 3 internal error,
-130 interrupted (Ctrl-C), 143 terminated (SIGTERM); no output is left behind on either.
+Exit status: 0 success, 1 bad input (file, mesh) or an output that cannot be written (standard
+output included), 2 usage (options), 3 internal error, 130 interrupted (Ctrl-C), 141 standard
+output closed by its reader (broken pipe), 143 terminated (SIGTERM). An interrupted run leaves
+no output behind; when it is stopped while its outputs are being moved into place, the message
+names the files that were written.
+
+This module is the console script's entry point and stays light: :func:`main` makes Ctrl-C and
+SIGTERM wait while the rest of the command line (numpy, meshio, the compiled core, rich) is
+imported, then runs it (:mod:`qcsmooth.cli.app`), so that an interrupt during start-up ends
+with its exit status and one line, never a traceback.
 """
 
-from __future__ import annotations
-
-import argparse
-import os
-import signal
 import sys
-import threading
-import warnings
-from typing import List, NoReturn, Optional, Sequence
 
-from .. import __version__
-from .._api import DEFAULT_METHOD, DEFAULT_SWEEPS, DEFAULT_TOL, FALLBACK_METHOD, MAX_SURFACE_TOLERANCE, METHODS
-from ..errors import InvalidOptionError, QcsmoothError, QcsmoothWarning
+try:  # the C module behind `signal`, which imports enum: nothing here may cost time
+    import _signal as _sig
+except ImportError:  # pragma: no cover  (interpreters without it)
+    import signal as _sig  # type: ignore[no-redef]
 
 PROG = "qcsmooth"
 
@@ -26,6 +27,7 @@ EXIT_INPUT = 1
 EXIT_USAGE = 2
 EXIT_INTERNAL = 3
 EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141
 EXIT_TERMINATED = 143
 
 
@@ -37,391 +39,66 @@ class UsageError(Exception):
     """A problem with the command line itself (exit status 2)."""
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors: ``qcsmooth: error: ...`` and exit status 2."""
-
-    def error(self, message: str) -> NoReturn:
-        hint = f" (see '{self.prog} --help')"
-        sys.stderr.write(f"{PROG}: error: {message}{hint}\n")
-        raise SystemExit(EXIT_USAGE)
+def _raise_terminated(signum: int, frame: object) -> None:  # noqa: ARG001
+    raise Terminated()
 
 
-def _nonneg_int(text: str) -> int:
+def _set(sig: int, handler: object) -> object:
+    """Installs ``handler`` for ``sig``; returns the previous one (SIG_DFL when Python did not
+    know it), or None when it cannot be installed (ValueError: not the main thread)."""
     try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
-    return v
-
-
-def _pos_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
-    return v
-
-
-def _nonneg_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not (v >= 0 and v != float("inf")):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
-    return v
-
-
-def _surface_tolerance(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (0 < v <= MAX_SURFACE_TOLERANCE):
-        raise argparse.ArgumentTypeError(f"must be in (0, {MAX_SURFACE_TOLERANCE:g}], got {text}")
-    return v
-
-
-def _finite_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if v != v or v in (float("inf"), float("-inf")):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
-    return v
-
-
-_SMOOTH_EPILOG = """\
-examples:
-  qcsmooth smooth in.vtk out.vtk                      combined (default), 20 sweeps
-  qcsmooth smooth in.msh out.vtu -m optimal -c min-angle
-  qcsmooth smooth in.vtk out.vtk -m optimal -c "min-angle,max-aspect-ratio:0.5"
-  qcsmooth smooth in.mesh out.mesh --fixed corners.txt --report before_after.png
-  qcsmooth smooth tangled.vtk out.vtk --allow-inverted -q
-  qcsmooth smooth in.vtk out.vtk -m optimal --json > run.json
-
-The domain never changes unless --surface-tolerance allows it: the boundary stays (with
---boundary slide, the default, its vertices on flat sides, facets and straight feature edges
-slide within them; with --surface-tolerance EPS, vertices of smooth curved boundary parts may
-also leave the surface by at most EPS times their local edge length). Vertices with a nonzero
-point-data value 'fixed', those named by --fixed, and the vertices of vertex/line cells (and
-of triangles next to tetrahedra), which are carried through unchanged, never move. Point and
-cell data are kept.
-The output format follows the extension of OUTPUT; OUTPUT is written atomically.
-Methods: laplace, smart-laplace, optimal, combined; `qcsmooth criteria` lists the
-criteria of -c, `qcsmooth measures` the measures of --measure.
-Default: combined, the best worst element for its time on the benchmarks (BENCHMARKS.md, README "Defaults").
-"""
-
-_MAIN_EPILOG = """\
-examples:
-  qcsmooth demo --out out/demo                 smooth the shipped example mesh
-  qcsmooth quality mesh.vtk                    quality statistics of a mesh
-  qcsmooth smooth mesh.vtk smoothed.vtk -m optimal --report compare.png
-  qcsmooth report mesh.vtk smoothed.vtk -o compare.png
-  qcsmooth criteria                            what `-m optimal -c NAME` can optimise
-
-exit status: 0 success, 1 bad input, 2 bad usage, 3 internal error, 130 interrupted,
-143 terminated
-"""
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``qcsmooth``."""
-    fmt = argparse.RawDescriptionHelpFormatter
-    p = _Parser(
-        prog=PROG,
-        description="Mesh smoothing by optimal point placement (triangle, quad and tetrahedral meshes).",
-        epilog=_MAIN_EPILOG,
-        formatter_class=fmt,
-    )
-    p.add_argument("-V", "--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-
-    s = sub.add_parser(
-        "smooth",
-        help="smooth a mesh file and write the result",
-        description="Smooth the free vertices of INPUT and write OUTPUT; prints the quality before and after.",
-        epilog=_SMOOTH_EPILOG,
-        formatter_class=fmt,
-    )
-    s.add_argument("input", metavar="INPUT", help="mesh file (any format meshio reads)")
-    s.add_argument("output", metavar="OUTPUT", help="mesh file to write (format from the extension)")
-    s.add_argument("-m", "--method", choices=METHODS, default=None, metavar="METHOD",
-                   help=f"{', '.join(METHODS)} (default: {DEFAULT_METHOD}; {FALLBACK_METHOD} in builds without optimal placement)")
-    s.add_argument("--measure", metavar="NAME",
-                   help="quality measure judged by smart-laplace (default: min-angle, or min-dihedral for tets)")
-    s.add_argument("-c", "--criterion", metavar="SPEC",
-                   help="criterion of optimal/combined: NAME or NAME:WEIGHT,NAME:WEIGHT (default: min-angle, "
-                   "min-mean-ratio for tets)")
-    s.add_argument("-s", "--sweeps", type=_pos_int, default=DEFAULT_SWEEPS, metavar="N",
-                   help=f"maximum number of sweeps (default: {DEFAULT_SWEEPS}; combined: of each of its two phases; "
-                   "joint steps add at most 5 after each of their batches)")
-    s.add_argument("--tol", type=_nonneg_float, default=DEFAULT_TOL, metavar="T",
-                   help=f"stop when no vertex moves more than T times its local edge length (default: {DEFAULT_TOL:g})")
-    s.add_argument("-f", "--fixed", metavar="ARRAY_OR_FILE",
-                   help="more fixed vertices: a text file of vertex indices, or the name of a point-data array (nonzero = fixed)")
-    s.add_argument("--only-below", type=_finite_float, metavar="X",
-                   help="only smooth vertices whose star's worst quality is below X (in the measure's unit)")
-    s.add_argument("--boundary", choices=("fixed", "slide"), default="slide",
-                   help="fixed: the boundary stays; slide: optimal/combined also slide boundary vertices within "
-                   "their flat sides, facets and straight feature edges (the domain is unchanged) (default: slide)")
-    s.add_argument("--surface-tolerance", type=_surface_tolerance, metavar="EPS",
-                   help="curved boundaries (with --boundary slide): a boundary vertex on a smooth curved part "
-                   "(no two of its boundary faces more than 45 degrees apart) may leave the input surface by at "
-                   f"most EPS times its local edge length, EPS in (0, {MAX_SURFACE_TOLERANCE:g}]; "
-                   "corners and ridges stay (default: curved boundaries stay)")
-    s.add_argument("--threads", type=_pos_int, metavar="N",
-                   help="threads of the sweeps, at most 1024 (default: every core); the output is the same for any N")
-    s.add_argument("--joint", type=_nonneg_int, default=None, metavar="N",
-                   help="optimal/combined: after the sweeps stop, up to N joint steps (the free "
-                   "vertices around the worst cells move together, kept only if those cells' worst gets better), "
-                   "each batch followed by at most 5 more sweeps; lifts worst elements on which one-vertex placements stall, as "
-                   "on structured quad grids (default: 5 for -m optimal on triangle, quad and mixed meshes "
-                   "without --only-below, 0 otherwise)")
-    s.add_argument("--allow-inverted", action="store_true",
-                   help="accept inverted input elements and leave them (and their vertices) alone")
-    s.add_argument("--distributed", action="store_true",
-                   help="run on every rank of an MPI job (mpirun -n P qcsmooth smooth IN OUT --distributed): "
-                   "the mesh is cut with METIS, the output is bit-identical to the one-process run; a .pvtu "
-                   "INPUT/OUTPUT is read and written piece by piece (needs the mpi extra)")
-    s.add_argument("-r", "--report", metavar="PNG", help="also write a before/after figure")
-    s.add_argument("-q", "--quiet", action="store_true", help="print nothing but warnings and errors")
-    s.add_argument("--json", action="store_true",
-                   help="print the run summary (sweeps, time, moves, worst before/after, placements, quality) "
-                        "as JSON on stdout instead of tables")
-
-    q = sub.add_parser(
-        "quality",
-        help="print quality statistics of a mesh",
-        description="Per-measure min / 5th, 50th, 95th percentiles / mean / max, inverted and degenerate "
-                    "elements, and the worst element ids (cell ids count all cells of the file).",
-        epilog="examples:\n  qcsmooth quality mesh.vtk\n  qcsmooth quality mesh.msh --json > quality.json\n",
-        formatter_class=fmt,
-    )
-    q.add_argument("input", metavar="INPUT", help="mesh file")
-    q.add_argument("--json", action="store_true", help="print JSON instead of a table")
-
-    r = sub.add_parser(
-        "report",
-        help="draw a quality figure of one mesh or a before/after pair",
-        description="Planar meshes: the mesh coloured by each element's smallest angle with the worst 1% "
-                    "outlined, and angle histograms; tetrahedral meshes: a dihedral-angle histogram (log counts, "
-                    "the worst 1% marked), a table of key measures and a 3D picture of the worst tets and their "
-                    "neighbourhoods. With two inputs, both are shown, the histograms overlaid, and the 3D "
-                    "pictures show the first input's worst tets in both.",
-        epilog="examples:\n  qcsmooth report mesh.vtk -o mesh.png\n  qcsmooth report before.vtk after.vtk -o compare.png\n",
-        formatter_class=fmt,
-    )
-    r.add_argument("inputs", metavar="INPUT", nargs="+", help="one or two mesh files")
-    r.add_argument("-o", "--output", metavar="PNG", required=True, help="figure to write (.png, .pdf, .svg)")
-    r.add_argument("-q", "--quiet", action="store_true", help="print nothing but warnings and errors")
-
-    c = sub.add_parser(
-        "criteria",
-        help="list the criteria optimal placement can optimise",
-        description="Criteria of `smooth -m optimal -c NAME`: element kinds, dimension, whether the "
-                    "criterion is quasi-convex (then the optimum found is global), description.",
-        epilog="examples:\n  qcsmooth criteria\n  qcsmooth criteria --json\n",
-        formatter_class=fmt,
-    )
-    c.add_argument("--json", action="store_true", help="print JSON")
-
-    m = sub.add_parser(
-        "measures",
-        help="list the element quality measures",
-        description="Quality measures of `quality`, `report` and `smooth --measure`.",
-        epilog="examples:\n  qcsmooth measures\n  qcsmooth measures --json\n",
-        formatter_class=fmt,
-    )
-    m.add_argument("--json", action="store_true", help="print JSON")
-
-    d = sub.add_parser(
-        "demo",
-        help="smooth the shipped example mesh",
-        description="Smooth the shipped example (a plate with a hole, interior vertices randomly perturbed) "
-                    "with optimal placement (min-angle) and write DIR/smoothed.vtk and DIR/before_after.png.",
-        epilog="examples:\n  qcsmooth demo\n  qcsmooth demo --out out/demo\n",
-        formatter_class=fmt,
-    )
-    d.add_argument("-o", "--out", metavar="DIR", default="qcsmooth-demo", help="output directory (default: qcsmooth-demo)")
-    d.add_argument("-q", "--quiet", action="store_true", help="print nothing but warnings and errors")
-    return p
-
-
-def _install_warning_printer(stream) -> object:
-    original = warnings.showwarning
-
-    def show(message, category, filename, lineno, file=None, line=None):
-        if issubclass(category, QcsmoothWarning):
-            stream.write(f"{PROG}: warning: {message}\n")
-        else:
-            original(message, category, filename, lineno, file, line)
-
-    warnings.showwarning = show
-    return original
-
-
-def _attach_negative_numbers(argv: list[str]) -> list[str]:
-    """``--opt -1e-3`` as ``--opt=-1e-3`` (``-o -1e-3`` as ``-o-1e-3``): argparse takes a token
-    that starts with '-' for an option unless it looks like a plain negative number (``-1``,
-    ``-0.5``, not ``-1e-3``).
-    A token that parses as a float is never one of the CLI's options, so after an option it is
-    that option's value (or, after a flag, a usage error either way)."""
-    out: list[str] = []
-    for tok in argv:
-        prev = out[-1] if out else ""
-        long_opt = prev.startswith("--") and "=" not in prev and prev != "--"
-        short_opt = len(prev) == 2 and prev[0] == "-" and prev[1].isalpha()
-        if tok.startswith("-") and (long_opt or short_opt) and _is_float(tok):
-            out[-1] = f"{prev}={tok}" if long_opt else prev + tok
-        else:
-            out.append(tok)
-    return out
-
-
-def _is_float(tok: str) -> bool:
-    try:
-        float(tok)
-    except ValueError:
-        return False
-    return True
-
-
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Runs the command line with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
-    parser = build_parser()
-    argv = list(argv) if argv is not None else sys.argv[1:]
-    try:
-        args = parser.parse_args(_attach_negative_numbers(argv))
-    except SystemExit as exc:  # --help, --version, usage errors
-        return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_USAGE
-    if not args.command:
-        parser.print_help(sys.stderr)
-        return EXIT_USAGE
-    from . import commands
-
-    if getattr(args, "distributed", False):
-        return _distributed(args)
-    original = _install_warning_printer(sys.stderr)
-    previous_term = _catch_sigterm()
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("always", QcsmoothWarning)
-            return getattr(commands, f"cmd_{args.command}")(args)
-    except Terminated:
-        sys.stderr.write(f"{PROG}: terminated; nothing was written\n")
-        return EXIT_TERMINATED
-    except KeyboardInterrupt:
-        sys.stderr.write(f"{PROG}: interrupted; nothing was written\n")
-        return EXIT_INTERRUPTED
-    except UsageError as exc:
-        sys.stderr.write(f"{PROG}: error: {exc}\n")
-        return EXIT_USAGE
-    except InvalidOptionError as exc:
-        sys.stderr.write(f"{PROG}: error: {_line(exc)}\n")
-        return EXIT_USAGE
-    except QcsmoothError as exc:
-        sys.stderr.write(f"{PROG}: error: {_line(exc)}\n")
-        return EXIT_INPUT
-    except BrokenPipeError:
-        try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
-        except (OSError, ValueError):
-            pass
-        return EXIT_INPUT
-    except MemoryError:
-        sys.stderr.write(f"{PROG}: error: out of memory\n")
-        return EXIT_INPUT
-    except Exception as exc:  # a bug: say so in one line; QCSMOOTH_DEBUG=1 shows the traceback
-        if os.environ.get("QCSMOOTH_DEBUG"):
-            raise
-        sys.stderr.write(
-            f"{PROG}: internal error: {type(exc).__name__}: {_line(exc)} "
-            "(please report it; QCSMOOTH_DEBUG=1 shows the traceback)\n"
-        )
-        return EXIT_INTERNAL
-    finally:
-        warnings.showwarning = original  # type: ignore[assignment]
-        if previous_term is not None:
-            signal.signal(signal.SIGTERM, previous_term)
-
-
-def _catch_sigterm() -> Optional[object]:
-    """Makes SIGTERM (``kill``, ``timeout``, a batch scheduler) raise :class:`Terminated` in the
-    main thread, so that a run stops as on Ctrl-C and leaves no temporary files behind (by
-    default the process died at once, leaving a write's temporary directory next to OUTPUT).
-    Returns the previous handler, or None when it cannot be installed."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-
-    def handler(signum, frame):  # noqa: ARG001
-        raise Terminated()
-
-    try:
-        return signal.signal(signal.SIGTERM, handler)
+        previous = _sig.signal(sig, handler)
     except (ValueError, OSError):
         return None
+    return _sig.SIG_DFL if previous is None else previous
 
 
-def _distributed(args: argparse.Namespace) -> int:
-    """``smooth --distributed``: the same statuses, messages from rank 0 only."""
-    from ..distributed.cli import cmd_smooth_distributed, quiet_rank
-
-    class _Quiet:
-        def write(self, text: str) -> int:
-            return len(text)
-
-        def flush(self) -> None:
-            pass
-
-    stderr = sys.stderr
-    return _run_guarded(lambda: cmd_smooth_distributed(args), lambda: _Quiet() if quiet_rank() else stderr)
-
-
-def _run_guarded(fn, stream) -> int:
-    """Runs ``fn`` with the error handling of :func:`main`; messages go to ``stream()``."""
-    original = _install_warning_printer(sys.stderr)
+def _say(text: str) -> None:
+    """Writes ``text`` on stderr if it can (a closed or broken stderr is no reason to fail)."""
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("always", QcsmoothWarning)
-            return fn()
-    except Terminated:
-        stream().write(f"{PROG}: terminated; nothing was written\n")
-        return EXIT_TERMINATED
-    except KeyboardInterrupt:
-        stream().write(f"{PROG}: interrupted; nothing was written\n")
-        return EXIT_INTERRUPTED
-    except UsageError as exc:
-        stream().write(f"{PROG}: error: {exc}\n")
-        return EXIT_USAGE
-    except InvalidOptionError as exc:
-        stream().write(f"{PROG}: error: {_line(exc)}\n")
-        return EXIT_USAGE
-    except QcsmoothError as exc:
-        stream().write(f"{PROG}: error: {_line(exc)}\n")
-        return EXIT_INPUT
-    except MemoryError:
-        stream().write(f"{PROG}: error: out of memory\n")
-        return EXIT_INPUT
-    except Exception as exc:  # a bug: one line; QCSMOOTH_DEBUG=1 shows the traceback
-        if os.environ.get("QCSMOOTH_DEBUG"):
-            raise
-        stream().write(f"{PROG}: internal error: {type(exc).__name__}: {_line(exc)} "
-                       "(please report it; QCSMOOTH_DEBUG=1 shows the traceback)\n")
-        return EXIT_INTERNAL
+        sys.stderr.write(text)
+        sys.stderr.flush()
+    except Exception:  # noqa: BLE001  (None, closed, broken pipe, full disk)
+        pass
+
+
+def main(argv: "Sequence[str] | None" = None) -> int:
+    """Runs the command line with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    pending: "list[int]" = []
+    sigint, sigterm = _sig.SIGINT, _sig.SIGTERM
+    # Held back while the rest is imported (None: not the main thread, nothing installed).
+    previous = {sig: _set(sig, lambda signum, frame: pending.append(signum)) for sig in (sigint, sigterm)}
+    try:
+        try:
+            from . import app  # the heavy imports
+        finally:
+            if previous[sigint] is not None:
+                _set(sigint, previous[sigint])
+            if previous[sigterm] is not None:
+                _set(sigterm, _raise_terminated)
+        if pending:
+            terminated = sigterm in pending
+            _say(f"{PROG}: {'terminated' if terminated else 'interrupted'}; nothing was written\n")
+            return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+        try:
+            return app.main(argv)
+        except KeyboardInterrupt as exc:  # between app.main's own handlers and this frame
+            from . import streams
+
+            _say(streams.interrupted_message(isinstance(exc, Terminated)))
+            return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
     finally:
-        warnings.showwarning = original  # type: ignore[assignment]
+        if previous[sigterm] is not None:
+            _set(sigterm, previous[sigterm])
 
 
-def _line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
+def __getattr__(name: str) -> object:
+    # build_parser and the rest of the command line, imported when first asked for.
+    if name in ("build_parser",):
+        from . import app
+
+        return getattr(app, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__: List[str] = ["main", "build_parser", "UsageError"]
+__all__ = ["main", "build_parser", "UsageError", "Terminated"]

@@ -18,19 +18,29 @@ from .. import _api
 from .._cells import parse_criterion, split_blocks
 from ..errors import MeshFileError, QcsmoothError, UnknownFormatError
 from ..io import check_writable, companion_files, fixed_vertices, output_format, read_mesh, write_mesh
-from . import UsageError
+from . import UsageError, streams
 
 #: Runs shorter than this (seconds) get no progress bar.
 PROGRESS_DELAY = 1.0
 
 
+def _stdout() -> streams.SafeStream:
+    """The run's standard output: writing to it never raises (a closed or full stdout, a broken
+    pipe; the run goes on and its exit status says so, see :mod:`qcsmooth.cli.streams`)."""
+    run = streams.current
+    if run.out.stream is not sys.stdout:  # called outside a run of main (sys.stdout replaced since)
+        run.out = streams.SafeStream(sys.stdout)
+    return run.out
+
+
 def _console(quiet: bool = False):
     from rich.console import Console
 
-    tty = sys.stdout.isatty()
+    out = _stdout()
+    tty = out.isatty()
     # Pipes and files get a wide table rather than wrapped cells.
     width = None if tty else max(160, shutil.get_terminal_size((160, 24)).columns)
-    return Console(file=sys.stdout, width=width, quiet=quiet, highlight=False, soft_wrap=False)
+    return Console(file=out, width=width, quiet=quiet, highlight=False, soft_wrap=False)
 
 
 class _ProgressBar:
@@ -77,7 +87,7 @@ class _ProgressBar:
 
 @contextlib.contextmanager
 def _progress(console: Any, total: int, quiet: bool, label: str) -> Iterator[_ProgressBar]:
-    bar = _ProgressBar(console, total, enabled=not quiet and sys.stdout.isatty(), label=label)
+    bar = _ProgressBar(console, total, enabled=not quiet and _stdout().isatty(), label=label)
     try:
         yield bar
     finally:
@@ -122,24 +132,74 @@ def _check_figure_path(path: str) -> None:
         raise MeshFileError(f"cannot write '{path}': directory '{Path(path).parent}' does not exist")
 
 
+class _Figure:
+    """A figure drawn into a temporary file in its target's directory; :meth:`commit` moves it
+    into place (``os.replace``), :meth:`discard` removes it. Drawing first and committing last
+    lets a run write its mesh and its figure together: interrupted or failing before, it leaves
+    neither."""
+
+    def __init__(self, items: List[Any], path: str, title: Optional[str] = None):
+        from ..report import plot_report
+
+        self.path = path
+        self.target = Path(path)
+        try:
+            fd, self.tmp = tempfile.mkstemp(prefix=".qcsmooth-tmp-", suffix=self.target.suffix,
+                                            dir=self.target.parent)
+        except OSError as exc:
+            raise MeshFileError(f"cannot write '{path}': {exc.strerror or exc}") from None
+        os.close(fd)
+        try:
+            plot_report(items, self.tmp, title=title)
+        except OSError as exc:
+            self.discard()
+            raise MeshFileError(f"cannot write '{path}': {exc.strerror or exc}") from None
+        except BaseException:
+            self.discard()
+            raise
+
+    def commit(self) -> None:
+        if self.tmp is None:
+            return
+        try:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(self.tmp, 0o666 & ~umask)
+            os.replace(self.tmp, self.target)
+        except OSError as exc:
+            self.discard()
+            raise MeshFileError(f"cannot write '{self.path}': {exc.strerror or exc}") from None
+        self.tmp = None
+
+    def discard(self) -> None:
+        if self.tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(self.tmp)
+            self.tmp = None
+
+
 def _write_figure(items: List[Any], path: str, title: Optional[str] = None) -> None:
     """Writes the figure atomically (temporary file in the target directory, then os.replace)."""
-    from ..report import plot_report
-
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=".qcsmooth-tmp-", suffix=target.suffix, dir=target.parent)
-    os.close(fd)
+    fig = _Figure(items, path, title=title)
     try:
-        plot_report(items, tmp, title=title)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise MeshFileError(f"cannot write '{path}': {exc.strerror or exc}") from None
+        fig.commit()
     finally:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+        fig.discard()
+
+
+def check_report_path(args: Any) -> None:
+    """``smooth --report PATH``: refuses a figure that would overwrite OUTPUT or INPUT (the same
+    file, also through symbolic links and relative paths, as OUTPUT is checked against INPUT)."""
+    if not getattr(args, "report", None):
+        return
+    report = Path(args.report)
+    for out in companion_files(args.output):
+        if _same_file(report, Path(out)):
+            raise UsageError(f"--report '{args.report}' is the same file as OUTPUT '{args.output}'; "
+                             "choose another file name for the figure")
+    for src in companion_files(args.input):
+        if _same_file(report, Path(src)):
+            raise UsageError(f"--report '{args.report}' would overwrite the input; choose another file name")
 
 
 def _figure_input(label: str, mesh: Any, q: Any) -> Any:
@@ -173,6 +233,24 @@ def _print_summary(console: Any, report: Any, before: Any, after: Any, title: st
                       "those vertices were left where they were.")
 
 
+def _check_criterion_applies(criterion: Any, kinds: List[str]) -> None:
+    """A criterion none of the mesh's element kinds has is a usage error (exit status 2), as an
+    inapplicable --measure is; mixtures of kinds are left to the core, which knows which planar
+    criteria a mixed triangle/quad mesh takes."""
+    if criterion is None or not kinds:
+        return
+    names = [criterion] if isinstance(criterion, str) else [n for n, _ in criterion]
+    known = {c["name"]: c for c in _api.criteria()}
+    for name in names:
+        c = known.get(str(name).strip())
+        if c is None:
+            continue  # the core names the unknown ones
+        applies = set(c.get("kinds", []))
+        if applies and not applies.intersection(kinds):
+            raise UsageError(f"criterion '{c['name']}' does not apply to {', '.join(kinds)} cells "
+                             f"(it applies to {', '.join(c.get('kinds', []))}); `qcsmooth criteria` lists them")
+
+
 def cmd_smooth(args: Any) -> int:
     t_start = time.perf_counter()
     as_json = bool(getattr(args, "json", False))
@@ -181,17 +259,24 @@ def cmd_smooth(args: Any) -> int:
     _check_output(args.input, args.output)
     if args.report:
         _check_figure_path(args.report)
+        check_report_path(args)
     criterion = parse_criterion(args.criterion)
     if criterion is not None and args.method in ("laplace", "smart-laplace"):
         raise UsageError(f"--criterion is used by -m optimal and -m combined, not by -m {args.method} (use --measure)")
     if args.measure is not None and args.method == "optimal":
         raise UsageError("--measure is used by -m smart-laplace, -m laplace (its report) and the Laplacian phase of "
                          "-m combined, not by -m optimal (use --criterion)")
+    if args.only_below is not None and args.method == "laplace":
+        raise UsageError("--only-below is used by -m smart-laplace, -m optimal and -m combined, not by -m laplace "
+                         "(plain Laplacian smoothing has no quality threshold: every free vertex moves; "
+                         "-m smart-laplace honours --only-below)")
     if args.surface_tolerance is not None:
         if args.method in ("laplace", "smart-laplace"):
             raise UsageError(f"--surface-tolerance is used by -m optimal and -m combined, not by -m {args.method}")
         if args.boundary != "slide":
             raise UsageError("--surface-tolerance needs --boundary slide")
+    run = streams.current
+    run.expect(*companion_files(args.output), *([args.report] if args.report else []))
     mesh = read_mesh(args.input)
     check_writable(args.output, mesh)
     extra_fixed = fixed_vertices(mesh, args.fixed)
@@ -200,6 +285,8 @@ def cmd_smooth(args: Any) -> int:
     before = _api.quality_mesh(mesh) if reported else None
     kinds = before.kinds if before is not None else [k for k, d in split_blocks(mesh.cells).blocks if len(d)]
     method = args.method or _api.default_method(kinds, criterion)
+    if method in ("optimal", "combined"):
+        _check_criterion_applies(criterion, kinds)
     with _progress(console, args.sweeps, args.quiet or as_json, method) as bar:
         out, report = _api.smooth_mesh_into(
             mesh, False, method=method, measure=args.measure, criterion=criterion, sweeps=args.sweeps,
@@ -207,19 +294,28 @@ def cmd_smooth(args: Any) -> int:
             progress=bar, boundary=args.boundary, surface_tolerance=args.surface_tolerance,
             threads=args.threads, joint=args.joint,
         )
-    write_mesh(args.output, out)
     if before is None:
+        write_mesh(args.output, out)
         return 0
     after = _api.quality_mesh(out)
-    if args.report:
-        _write_figure([_figure_input("before", mesh, before), _figure_input("after", out, after)], args.report)
+    # The figure is drawn first and moved into place right after the mesh: a run interrupted
+    # (or failing) before leaves neither file.
+    figure = _Figure([_figure_input("before", mesh, before), _figure_input("after", out, after)],
+                     args.report) if args.report else None
+    try:
+        write_mesh(args.output, out)
+        if figure is not None:
+            figure.commit()
+    finally:
+        if figure is not None:
+            figure.discard()
     written = [str(p) for p in companion_files(args.output)] + ([args.report] if args.report else [])
     from .summary import run_summary
 
     summary = run_summary(report, before, after, input=str(args.input), output=str(args.output), written=written,
                           seconds_total=time.perf_counter() - t_start)
     if as_json:
-        sys.stdout.write(json.dumps(summary, indent=2) + "\n")
+        _stdout().write(json.dumps(summary, indent=2) + "\n")
         return 0
     _print_summary(console, report, before, after, title=f"{args.input} -> {args.output}", summary=summary)
     console.print(f"wrote {', '.join(written)}")
@@ -257,7 +353,7 @@ def cmd_quality(args: Any) -> int:
     q = _api.quality_mesh(mesh)
     if args.json:
         data = {"file": str(args.input), **q.to_dict()}
-        sys.stdout.write(json.dumps(data, indent=2) + "\n")
+        _stdout().write(json.dumps(data, indent=2) + "\n")
         return 0
     console = _console()
     kinds = ", ".join(f"{n} {k}" for k, n in q.kind_counts.items())
@@ -277,6 +373,10 @@ def cmd_report(args: Any) -> int:
     if len(args.inputs) > 2:
         raise UsageError(f"report takes one or two INPUT files, got {len(args.inputs)}")
     _check_figure_path(args.output)
+    for path in args.inputs:
+        if _same_file(Path(path), Path(args.output)):
+            raise UsageError(f"-o '{args.output}' would overwrite the input '{path}'; choose another file name")
+    streams.current.expect(args.output)
     items = []
     for i, path in enumerate(args.inputs):
         mesh = read_mesh(path)
@@ -302,7 +402,7 @@ def cmd_report(args: Any) -> int:
 def cmd_criteria(args: Any) -> int:
     crits = _api.criteria()
     if args.json:
-        sys.stdout.write(json.dumps(crits, indent=2) + "\n")
+        _stdout().write(json.dumps(crits, indent=2) + "\n")
         return 0
     console = _console()
     if not crits:
@@ -327,7 +427,7 @@ def cmd_criteria(args: Any) -> int:
 def cmd_measures(args: Any) -> int:
     ms = _api.measures()
     if args.json:
-        sys.stdout.write(json.dumps(ms, indent=2) + "\n")
+        _stdout().write(json.dumps(ms, indent=2) + "\n")
         return 0
     from rich import box
     from rich.table import Table
@@ -345,8 +445,13 @@ def cmd_measures(args: Any) -> int:
 def cmd_demo(args: Any) -> int:
     from ..demo import demo_mesh
 
+    if not str(args.out).strip():
+        raise UsageError("--out needs a directory name, got an empty one")
     console = _console(args.quiet)
     out_dir = Path(args.out)
+    smoothed = out_dir / "smoothed.vtk"
+    figure_path = out_dir / "before_after.png"
+    streams.current.expect(smoothed, figure_path)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -369,10 +474,12 @@ def cmd_demo(args: Any) -> int:
     with _progress(console, _api.DEFAULT_SWEEPS, args.quiet, method) as bar:
         out, report = _api.smooth_mesh_into(mesh, False, method=method, criterion=criterion, progress=bar)
     after = _api.quality_mesh(out)
-    smoothed = out_dir / "smoothed.vtk"
-    figure = out_dir / "before_after.png"
-    write_mesh(smoothed, out)
-    _write_figure([_figure_input("before", mesh, before), _figure_input("after", out, after)], str(figure))
+    figure = _Figure([_figure_input("before", mesh, before), _figure_input("after", out, after)], str(figure_path))
+    try:
+        write_mesh(smoothed, out)
+        figure.commit()
+    finally:
+        figure.discard()
     _print_summary(console, report, before, after, title="perturbed plate: before -> after")
-    console.print(f"wrote {smoothed}, {figure}")
+    console.print(f"wrote {smoothed}, {figure_path}")
     return 0
