@@ -139,7 +139,10 @@ fn main() {
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
     // (A hash of the positions' bits: two builds that smoothed alike print the same.)
-    let hash = mesh.coords().iter().fold(0xcbf2_9ce4_8422_2325u64, |h, c| (h ^ c.to_bits()).wrapping_mul(0x100_0000_01b3));
+    let hash = mesh
+        .coords()
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, c| (h ^ c.to_bits()).wrapping_mul(0x100_0000_01b3));
     println!(
         "{{\"method\":\"{method}\",\"criterion\":\"{criterion}\",\"kind\":\"{kind}\",\"n_vertices\":{},\"n_cells\":{},\"free\":{free},\"repeats\":{repeats},\"median_s\":{median:.6e},\"min_s\":{:.6e},\"updates_per_s\":{:.6e},\"build_s\":{build_s:.3},\"first_s\":{},\"sweeps\":{},\"worst\":{},\"paired_first_ratio\":{},\"paired_ratio\":{},\"positions_hash\":\"{hash:016x}\"}}",
         n_vertices,

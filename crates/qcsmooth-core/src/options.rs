@@ -101,10 +101,11 @@ pub struct SmoothOptions {
     /// Stop when no vertex moved by more than `tol` times its mean incident edge length.
     pub tol: f64,
     /// Only smooth vertices whose star's worst quality is worse than this threshold, in the
-    /// measure's or criterion's reporting unit: below it for measures where higher is better
-    /// (`min-angle`, in degrees) and for `min-X` criteria, above it for `max-X` criteria, for
-    /// lower-is-better measures and for mixtures (whose unit is their badness). `None`
-    /// smooths every free vertex.
+    /// measure's (smart Laplacian) or criterion's (optimal, and both phases of combined)
+    /// reporting unit: below it for measures where higher is better (`min-angle`, in degrees)
+    /// and for `min-X` criteria, above it for `max-X` criteria, for lower-is-better measures
+    /// and for mixtures (whose unit is their badness). `None` smooths every free vertex; plain
+    /// Laplacian smoothing refuses a threshold.
     pub only_below: Option<f64>,
     /// Seed of the randomised steps.
     pub seed: u64,
@@ -162,6 +163,11 @@ impl SmoothOptions {
         if let Some(t) = self.only_below {
             if !t.is_finite() {
                 return Err(Error::InvalidOption(format!("only_below must be finite, got {t}")));
+            }
+            if self.method == Method::Laplace {
+                return Err(Error::InvalidOption(
+                    "only_below applies to the smart-laplace, optimal and combined methods (plain Laplacian smoothing judges no quality)".into(),
+                ));
             }
         }
         if let Some(eps) = self.surface_tolerance {

@@ -56,3 +56,24 @@ fn curved_boundaries_are_corners_and_the_tiniest_bend_is_seen() {
     // The bent vertex and its two neighbours on that side are corners now.
     assert_eq!(k[VertexKind::Corner as usize], 4 + 3);
 }
+
+#[test]
+fn a_vertex_beside_a_crack_or_a_folded_spike_is_a_corner() {
+    // A fan about v = 0 slit along the positive x axis: its first and last vertices coincide
+    // (a crack of duplicated vertices), so v's two boundary neighbours are collinear with it
+    // (one point) but not on either side of it.
+    let c = vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, -1.0, 1.0, 0.0];
+    let t = [0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 5];
+    let (m, _) = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap();
+    assert_eq!(m.vertex_kind(0), VertexKind::Corner);
+    // The same fan slit with its two sides of different lengths: v's neighbours lie on one
+    // side of it, at 1 and 2 along the line (a spike folded back): a corner too.
+    let c = vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, -1.0, 2.0, 0.0];
+    let (m, _) = Mesh::build(2, c, &[(CellKind::Triangle, &t)], &BuildOptions::default()).unwrap();
+    assert_eq!(m.vertex_kind(0), VertexKind::Corner);
+    // Straight through v (its neighbours on both sides): a segment vertex.
+    let c = vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0, -1.0, 0.0];
+    let (m, _) =
+        Mesh::build(2, c, &[(CellKind::Triangle, &[0, 1, 2, 0, 2, 3])], &BuildOptions::default()).unwrap();
+    assert_eq!(m.vertex_kind(0), VertexKind::Segment);
+}

@@ -205,3 +205,34 @@ fn combined_ends_its_smart_laplacian_phase_when_the_worst_stalls() {
     }
     assert_eq!(first_stall, Some(phase));
 }
+
+/// `only_below` is in the criterion's unit for both phases of `combined` (mean ratio here,
+/// not the smart-Laplacian phase's measure, degrees of dihedral angle): a threshold above
+/// every star's mean ratio lets the first (smart-Laplacian) sweep move vertices, one below
+/// the worst moves nothing in either phase; plain Laplacian smoothing refuses a threshold.
+#[test]
+fn combined_takes_only_below_in_the_criterion_unit_in_both_phases() {
+    // (A mildly perturbed cube: no dihedral angle below 0.99 degrees, no star's mean ratio
+    // at 0.99.)
+    let m0 = perturbed_cube(729, 0.1, 4);
+    let s = Spec::parse(&[], &m0).unwrap();
+    let worst_ratio = s.report(worst(&m0, &s));
+    assert!(worst_ratio < 0.99);
+    let min_dihedral =
+        qcsmooth_core::quality::mesh_measure(&m0, qcsmooth_core::quality::Measure::MinDihedral)
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+    assert!(min_dihedral > 0.99, "{min_dihedral}");
+    let mut m = m0.clone();
+    let o = SmoothOptions { only_below: Some(0.99), ..opts(&[], 3, Method::Combined) };
+    let rep = combined(&mut m, &o, &mut |_: &SweepStats| true).unwrap();
+    assert!(rep.sweeps[0].moved > 0, "the smart-Laplacian phase took 0.99 as degrees");
+    let mut m = m0.clone();
+    let o = SmoothOptions { only_below: Some(0.99 * worst_ratio), ..opts(&[], 3, Method::Combined) };
+    let rep = combined(&mut m, &o, &mut |_: &SweepStats| true).unwrap();
+    assert!(rep.sweeps.iter().all(|st| st.moved == 0));
+    assert_eq!(m.coords(), m0.coords());
+    let o = SmoothOptions { only_below: Some(0.5), ..opts(&[], 3, Method::Laplace) };
+    assert!(o.validate().is_err());
+}

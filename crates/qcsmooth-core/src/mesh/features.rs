@@ -4,7 +4,7 @@
 //! boundary, the ends of features, vertices of simplex meshes of dimension 4 and more).
 //!
 //! - 2D: a boundary vertex with exactly two boundary edges whose other ends are collinear
-//!   with it (`orient2d = 0`) lies on a segment.
+//!   with it (`orient2d = 0`), one on each side of it, lies on a segment.
 //! - 3D: the boundary triangles around a vertex are grouped by their plane (a triangle belongs
 //!   to a group when its three vertices are coplanar with the group's first triangle,
 //!   `orient3d = 0`); one plane: a facet vertex; two planes (which meet along a line through
@@ -112,7 +112,13 @@ fn segment_or_corner<const K: usize>(
     };
     let (a, b) = (other(mine[0]), other(mine[1]));
     let p = |u: u32| point::<2>(coords, u as usize);
-    if orient2d(p(a), p(v as u32), p(b)) == Sign::Zero {
+    let (pa, pv, pb) = (p(a), p(v as u32), p(b));
+    // Strictly between its neighbours along the line (exact: the signs of the coordinate
+    // differences are): not a spike folded back on its side, nor next to a coincident copy
+    // of a neighbour (a crack of duplicated vertices).
+    let between = (0..2).all(|k| (pa[k] - pv[k]) * (pb[k] - pv[k]) <= 0.0)
+        && (0..2).any(|k| (pa[k] - pv[k]) * (pb[k] - pv[k]) < 0.0);
+    if between && orient2d(pa, pv, pb) == Sign::Zero {
         VertexKind::Segment
     } else {
         VertexKind::Corner

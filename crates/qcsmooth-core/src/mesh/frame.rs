@@ -4,7 +4,8 @@
 //! When one coordinate is constant (exactly), that axis is dropped and the others are kept as
 //! they are (bit-exact round trip). Otherwise an orthonormal frame (origin, u, v) of the best
 //! plane is used and every point must lie within `PLANARITY_TOL` (relative to the bounding-box
-//! diagonal) of it; the mesh is refused as non-planar otherwise.
+//! diagonal) of it, or within the rounding of single precision when every coordinate is a
+//! single-precision value (`PLANARITY_TOL_F32`); the mesh is refused as non-planar otherwise.
 
 use crate::error::{Error, Result};
 use crate::geom::{cross3, dot, norm, point, scale, sub};
@@ -12,6 +13,12 @@ use crate::geom::{cross3, dot, norm, point, scale, sub};
 /// Relative distance to the plane (of the bounding-box diagonal) beyond which a surface mesh is
 /// called non-planar.
 pub const PLANARITY_TOL: f64 = 1e-9;
+
+/// The same for coordinates that are all single-precision values (a file of `float`s): the
+/// distance to the plane, relative to the largest coordinate's magnitude, that rounding each
+/// coordinate to single precision (half an ulp, 2⁻²⁴ relative) can make, with room for the
+/// fitted plane's own rounding; the larger of the two tolerances applies.
+pub const PLANARITY_TOL_F32: f64 = 8.0 * f32::EPSILON as f64;
 
 /// A map between 3D points of a planar mesh and 2D working coordinates.
 #[derive(Clone, Debug, PartialEq)]
@@ -84,7 +91,12 @@ impl PlaneFrame {
         }
         let nrm = scale(nrm, 1.0 / ln);
         let worst = (0..n).map(|i| dot(sub(p(i), c), nrm).abs()).fold(0.0, f64::max);
-        if worst > PLANARITY_TOL * diag {
+        let mut tol = PLANARITY_TOL * diag;
+        if points.iter().all(|&x| x as f32 as f64 == x) {
+            // Single-precision input: planar up to its own rounding.
+            tol = tol.max(PLANARITY_TOL_F32 * points.iter().fold(0.0f64, |m, x| m.max(x.abs())));
+        }
+        if worst > tol {
             return Err(Error::NotPlanar(format!(
                 "vertices lie up to {:.3e} from their best plane ({:.1e} of the mesh size); only planar triangle/quad meshes and tetrahedral meshes can be smoothed",
                 worst,

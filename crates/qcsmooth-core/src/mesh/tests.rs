@@ -150,6 +150,37 @@ fn planar_frame_round_trip() {
 }
 
 #[test]
+fn a_tilted_plane_in_single_precision_is_planar_up_to_its_rounding() {
+    // Points of the plane x + 2y + 3z = 7.3 (none of its coordinates constant), rounded to
+    // single precision: off the plane by their rounding, far beyond the double-precision
+    // tolerance.
+    let mut exact = Vec::new();
+    for i in 0..40 {
+        let (s, t) = ((i % 7) as f64 * 0.37 + 0.11, (i / 7) as f64 * 0.53 + 0.07);
+        exact.extend_from_slice(&[s, t, (7.3 - s - 2.0 * t) / 3.0]);
+    }
+    let single: Vec<f64> = exact.iter().map(|&x| x as f32 as f64).collect();
+    let off = (0..40)
+        .map(|i| {
+            (single[3 * i] + 2.0 * single[3 * i + 1] + 3.0 * single[3 * i + 2] - 7.3).abs() / 14f64.sqrt()
+        })
+        .fold(0.0, f64::max);
+    assert!(off > 1e-8, "the rounding is visible ({off:e})");
+    assert!(frame::PlaneFrame::detect(&exact).is_ok());
+    assert!(frame::PlaneFrame::detect(&single).is_ok());
+    // A bend of 1e-4 is still seen in single precision, and the same rounding in double
+    // precision (values that are not all single-precision) is still refused.
+    let mut bent = single.clone();
+    bent[3 * 20 + 2] = (bent[3 * 20 + 2] + 1e-4) as f32 as f64;
+    assert!(matches!(frame::PlaneFrame::detect(&bent), Err(Error::NotPlanar(_))));
+    let mut noisy = exact.clone();
+    for (i, x) in noisy.iter_mut().enumerate() {
+        *x += (single[i] - exact[i]) * (1.0 + 1e-3);
+    }
+    assert!(matches!(frame::PlaneFrame::detect(&noisy), Err(Error::NotPlanar(_))));
+}
+
+#[test]
 fn perturb_some_moves_only_every_kth_free_vertex_and_keeps_the_mesh_valid() {
     use super::generate::{perturb, perturb_some, perturbed_square};
     use super::validity::{cell_validity, Validity};

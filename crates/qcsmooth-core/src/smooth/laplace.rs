@@ -255,15 +255,25 @@ fn smart_move(
     p[..d].copy_from_slice(&mesh.coords[v * d..v * d + d]);
     let p = &p[..d];
     let s0 = star_score(mesh, v, p, m);
+    let b0 = guard.map(|spec| star_criterion_badness(mesh, v, None, spec));
     if let Some(th) = only_below {
-        // Worst value of the star in the measure's unit, compared with the threshold.
-        let worst_val = if m.higher_is_better() { s0 } else { -s0 };
-        let below = if m.higher_is_better() { worst_val < th } else { worst_val > th };
+        // Worst value of the star compared with the threshold: in the guard's unit when there
+        // is one (`combined`, whose two phases take the same vertices), else in the measure's.
+        let below = match guard.zip(b0) {
+            Some((spec, b0)) => spec.worse_than(spec.report(b0), th),
+            None => {
+                let worst_val = if m.higher_is_better() { s0 } else { -s0 };
+                if m.higher_is_better() {
+                    worst_val < th
+                } else {
+                    worst_val > th
+                }
+            }
+        };
         if !below {
             return None;
         }
     }
-    let b0 = guard.map(|spec| star_criterion_badness(mesh, v, None, spec));
     let mut x = [0.0f64; MAX_MESH_DIM];
     for &f in &SMART_STEPS {
         for k in 0..d {

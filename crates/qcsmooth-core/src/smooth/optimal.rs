@@ -490,6 +490,10 @@ pub(crate) fn combined_in(
     let lap = super::laplace::smart_laplace_in(mesh, opts, true, Some(&spec), ctx, progress)?;
     let mut rep =
         run(mesh, &spec, opts, ctx, progress, Selection::Worst(COMBINED_WORST_FRACTION), lap.sweeps.len())?;
+    if rep.stop == StopReason::NothingToDo && lap.sweeps.iter().any(|s| s.moved > 0) {
+        // (the smart-Laplacian phase left no star below the threshold)
+        rep.stop = StopReason::Converged;
+    }
     let mut sweeps = lap.sweeps;
     sweeps.append(&mut rep.sweeps);
     rep.sweeps = sweeps;
