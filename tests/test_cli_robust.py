@@ -261,11 +261,11 @@ def test_ctrl_c_during_start_up(tmp_path):
     kills the interpreter (-SIGINT, nothing printed), as for any program."""
     import sys as _sys
 
+    # (The package's names load lazily, so the entry point runs before numpy, meshio and the
+    # core: it holds the signals back while they load.)
     probe = subprocess.run([_sys.executable, "-c", "import sys, qcsmooth.cli; print('numpy' in sys.modules)"],
                            capture_output=True, text=True, timeout=60)
-    if probe.stdout.strip() == "True":
-        pytest.xfail("qcsmooth/__init__.py imports numpy, meshio and the core eagerly, before the command line's "
-                     "entry point can hold signals back (it needs PEP 562 lazy attributes)")
+    assert probe.stdout.strip() == "False", probe.stdout + probe.stderr
     pts, t = grid_tri(5, 0.3, seed=3)
     src = write_mesh_file(tmp_path / "in.vtk", pts, [("triangle", t)])
     for delay in (0.0, 0.03, 0.06, 0.1, 0.15, 0.2, 0.3):

@@ -152,7 +152,7 @@ def test_quad_cli_optimal_and_clear_refusal(run_cli, tmp_path):
     rc, _, err = run_cli("smooth", str(src), str(out), "-m", "optimal", "-c", "min-angle", "-q")
     assert rc == 0, err
     rc, _, err = run_cli("smooth", str(src), str(out), "-m", "optimal", "-c", "max-aspect-ratio", "-q")
-    assert rc == 1 and "max-aspect-ratio" in err and "quad" in err
+    assert rc == 2 and "max-aspect-ratio" in err and "quad" in err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
 
 

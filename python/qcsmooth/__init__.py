@@ -21,48 +21,87 @@ Main entry points: :func:`smooth`, :func:`quality`, :func:`smooth_mesh`, :func:`
 
 from __future__ import annotations
 
-from ._api import (
-    DEFAULT_METHOD,
-    DEFAULT_SWEEPS,
-    DEFAULT_TOL,
-    METHODS,
-    criteria,
-    default_joint,
-    default_method,
-    measures,
-    quality,
-    quality_mesh,
-    smooth,
-    smooth_mesh,
-)
-from ._cells import parse_criterion
-from ._reports import MeasureStats, QualityReport, SmoothReport
-from .errors import (
-    EmptyMeshError,
-    IndexRangeError,
-    InvalidOptionError,
-    InvertedElementsError,
-    MeshFileError,
-    NonFiniteError,
-    NonManifoldError,
-    NotPlanarError,
-    QcsmoothError,
-    QcsmoothWarning,
-    StoppedError,
-    UnknownFormatError,
-    UnsupportedCellError,
-)
-from .io import read_mesh, write_mesh
+import importlib as _importlib
+from typing import TYPE_CHECKING
 
-try:
-    from importlib.metadata import PackageNotFoundError, version
+if TYPE_CHECKING:  # the names as type checkers and editors see them
+    from ._api import (
+        DEFAULT_METHOD,
+        DEFAULT_SWEEPS,
+        DEFAULT_TOL,
+        METHODS,
+        criteria,
+        default_joint,
+        default_method,
+        measures,
+        quality,
+        quality_mesh,
+        smooth,
+        smooth_mesh,
+    )
+    from ._cells import parse_criterion
+    from ._reports import MeasureStats, QualityReport, SmoothReport
+    from .errors import (
+        EmptyMeshError,
+        IndexRangeError,
+        InvalidOptionError,
+        InvertedElementsError,
+        MeshFileError,
+        NonFiniteError,
+        NonManifoldError,
+        NotPlanarError,
+        QcsmoothError,
+        QcsmoothWarning,
+        StoppedError,
+        UnknownFormatError,
+        UnsupportedCellError,
+    )
+    from .io import read_mesh, write_mesh
 
+    __version__: str
+
+# The public names, imported on first use (PEP 562): `import qcsmooth.cli` stays light, so the
+# command line can set up its signal handling before numpy, meshio and the core load.
+_LAZY = {
+    **{n: "._api" for n in ("DEFAULT_METHOD", "DEFAULT_SWEEPS", "DEFAULT_TOL", "METHODS", "criteria", "default_joint",
+                            "default_method", "measures", "quality", "quality_mesh", "smooth", "smooth_mesh")},
+    "parse_criterion": "._cells",
+    **{n: "._reports" for n in ("MeasureStats", "QualityReport", "SmoothReport")},
+    **{n: ".errors" for n in ("EmptyMeshError", "IndexRangeError", "InvalidOptionError", "InvertedElementsError",
+                              "MeshFileError", "NonFiniteError", "NonManifoldError", "NotPlanarError", "QcsmoothError",
+                              "QcsmoothWarning", "StoppedError", "UnknownFormatError", "UnsupportedCellError")},
+    "read_mesh": ".io",
+    "write_mesh": ".io",
+}
+
+
+def _version() -> str:
     try:
-        __version__ = version("qcsmooth")
-    except PackageNotFoundError:  # running from a source tree
-        __version__ = "0.1.0"
-except ImportError:  # pragma: no cover
-    __version__ = "0.1.0"
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            return version("qcsmooth")
+        except PackageNotFoundError:  # running from a source tree
+            return "0.1.0"
+    except ImportError:  # pragma: no cover
+        return "0.1.0"
+
+
+def __getattr__(name):
+    if name == "__version__":
+        globals()[name] = v = _version()
+        return v
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(_importlib.import_module(mod, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY) | {"__version__"})
+
 
 __all__ = [
     "smooth",
