@@ -105,7 +105,6 @@ pub struct DomainChange {
 pub type Progress<'a> = dyn FnMut(&SweepStats) -> bool + 'a;
 
 pub mod colour;
-mod head;
 pub mod joint;
 pub mod laplace;
 pub mod optimal;

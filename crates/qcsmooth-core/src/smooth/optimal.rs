@@ -844,9 +844,6 @@ fn run(
         arena: Vec::new(),
         tally: Tally::default(),
     });
-    // Sweeps that visit every free vertex on one process: their steps from the cells.
-    let mut whole = (select == Selection::All && opts.only_below.is_none() && ctx.coll.is_single())
-        .then(|| super::head::HeadScratch::new(mesh.n_vertices(), &free));
     let mut scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     let mut again_scored: Vec<(usize, f64)> = Vec::with_capacity(free.len());
     // The vertices of the current sweep's steps (cleared as they are read).
@@ -868,29 +865,22 @@ fn run(
     loop {
         for k in 1..=budget {
             let bad = &st.bad;
-            // A whole sweep ranks its head from the cells ([`Ctx::whole_sweep_steps`]); every
-            // star is scored only where that declines.
-            scored.clear();
-            let n_scored = if whole.is_some() {
-                n_free
-            } else {
-                ctx.filter_map_into(
-                    &free,
-                    |&v| {
-                        let t = bad.star_worst(mesh, v);
-                        if let (Some(thr), Some(lo)) = (opts.only_below, below) {
-                            // Cheap reject well below the threshold, the exact test in reported units
-                            // near and past it.
-                            if !(t >= lo) || !spec.worse_than(spec.report(t), thr) {
-                                return None;
-                            }
+            ctx.filter_map_into(
+                &free,
+                |&v| {
+                    let t = bad.star_worst(mesh, v);
+                    if let (Some(thr), Some(lo)) = (opts.only_below, below) {
+                        // Cheap reject well below the threshold, the exact test in reported units
+                        // near and past it.
+                        if !(t >= lo) || !spec.worse_than(spec.report(t), thr) {
+                            return None;
                         }
-                        Some((v, t))
-                    },
-                    &mut scored,
-                );
-                ctx.sum(scored.len() as u64)?
-            };
+                    }
+                    Some((v, t))
+                },
+                &mut scored,
+            );
+            let n_scored = ctx.sum(scored.len() as u64)?;
             if n_scored == 0 {
                 report.stop = if k == 1 { StopReason::NothingToDo } else { StopReason::Converged };
                 break;
@@ -903,20 +893,8 @@ fn run(
                     fraction_count(n_scored as usize, keep as f64 / n_scored as f64) as u64
                 }
             };
-            let n_head = fraction_count(n_visit as usize, WORST_FIRST_HEAD);
-            let steps = match whole.as_mut() {
-                Some(scratch) => ctx.whole_sweep_steps(mesh, &free, n_head, |c| bad.get(c), scratch),
-                None => None,
-            };
-            let steps = match steps {
-                Some(steps) => steps,
-                None => {
-                    if scored.is_empty() {
-                        ctx.filter_map_into(&free, |&v| Some((v, bad.star_worst(mesh, v))), &mut scored);
-                    }
-                    ctx.sweep_steps(&scored, n_visit, n_head as u64)?
-                }
-            };
+            let steps =
+                ctx.sweep_steps(&scored, n_visit, fraction_count(n_visit as usize, WORST_FIRST_HEAD) as u64)?;
             // A visit places the vertex and records all but its move (see [`StayMemo`]); the
             // move is applied after its batch.
             let compute =
@@ -1004,9 +982,6 @@ fn run(
                     );
                 if listed {
                     again_scored.iter().for_each(|&(v, _)| in_sweep[v] = 1);
-                } else if scored.is_empty() {
-                    // (a whole sweep: every free vertex was visited)
-                    ctx.filter_map_into(&free, |&v| Some((v, bad.star_worst(mesh, v))), &mut again_scored);
                 } else {
                     ctx.filter_map_into(
                         &scored,
