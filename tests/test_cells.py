@@ -46,6 +46,22 @@ def test_unknown_kind_is_refused_by_name():
         normalize_cells({"hexahedron": np.zeros((1, 8), int)}, np.zeros((8, 3)))
 
 
+def test_every_refused_kind_is_named_and_second_order_meshes_get_a_hint():
+    # A gmsh second-order box: tetra10 with triangle6 boundary faces, no linear cell at all.
+    blocks = [("triangle6", np.zeros((5, 6), int)), ("tetra10", np.zeros((7, 10), int)),
+              ("triangle6", np.zeros((2, 6), int)), ("vertex", np.zeros((1, 1), int))]
+    with pytest.raises(UnsupportedCellError) as e:
+        split_blocks(blocks)
+    msg = str(e.value)
+    assert "'triangle6' (7 cells), 'tetra10' (7 cells)" in msg
+    assert "tetrahedral mesh" in msg and "first-order" in msg and "\n" not in msg
+    # A planar mesh with a hexahedron-free unsupported kind: no second-order hint.
+    with pytest.raises(UnsupportedCellError) as e:
+        split_blocks([("triangle", np.zeros((1, 3), int)), ("polygon", np.zeros((1, 5), int))])
+    assert "'polygon' (1 cell)" in str(e.value) and "planar mesh" in str(e.value)
+    assert "first-order" not in str(e.value)
+
+
 def test_wrong_width_and_non_integer_cells_are_refused():
     with pytest.raises(InvalidOptionError, match="3 vertex indices"):
         normalize_cells({"triangle": np.zeros((2, 4), int)}, np.zeros((4, 2)))

@@ -33,6 +33,12 @@ PLANAR_KINDS = ("triangle", "quad")
 CARRIED_WITH_PLANAR = ("vertex", "line")
 #: Cell kinds carried through (vertices fixed) next to tetrahedra.
 CARRIED_WITH_TETRA = ("vertex", "line", "triangle", "quad")
+#: meshio's names of volume cells that are not smoothed (a mesh with them is a solid one).
+SOLID_KINDS = frozenset({"tetra10", "tetra20", "hexahedron", "hexahedron20", "hexahedron27", "wedge", "wedge15",
+                         "wedge18", "pyramid", "pyramid13", "pyramid14"})
+#: meshio's names of second-order (and higher) cells.
+SECOND_ORDER_KINDS = frozenset({"line3", "triangle6", "triangle7", "quad8", "quad9", "tetra10", "tetra20",
+                                "hexahedron20", "hexahedron27", "wedge15", "wedge18", "pyramid13", "pyramid14"})
 
 Blocks = List[Tuple[str, np.ndarray]]
 
@@ -172,8 +178,8 @@ def split_blocks(cell_blocks: Sequence[Any]) -> SplitBlocks:
     """Splits meshio ``CellBlock`` objects (or ``(kind, data)`` pairs) into smoothed / carried.
 
     If any ``tetra`` block is present the tetrahedra are smoothed, otherwise the triangle and
-    quad blocks are. Raises :class:`~qcsmooth.UnsupportedCellError` naming the first cell type
-    that is neither smoothed nor carried.
+    quad blocks are. Raises :class:`~qcsmooth.UnsupportedCellError` naming every cell type that
+    is neither smoothed nor carried.
     """
     pairs = []
     for b in cell_blocks:
@@ -185,6 +191,7 @@ def split_blocks(cell_blocks: Sequence[Any]) -> SplitBlocks:
     smooth_kinds = ("tetra",) if has_tetra else PLANAR_KINDS
     carried_kinds = CARRIED_WITH_TETRA if has_tetra else CARRIED_WITH_PLANAR
     smoothed, carried, ids = [], [], []
+    unsupported: dict = {}
     offset = 0
     for i, (kind, data) in enumerate(pairs):
         n = len(data)
@@ -194,12 +201,21 @@ def split_blocks(cell_blocks: Sequence[Any]) -> SplitBlocks:
         elif kind in carried_kinds:
             carried.append((i, kind, data))
         elif n:
-            what = "tetrahedral" if has_tetra else "planar"
-            raise UnsupportedCellError(
-                f"unsupported cell type '{kind}' ({n} cells): qcsmooth smooths triangle/quad or tetra meshes "
-                f"and carries {', '.join(carried_kinds)} cells of a {what} mesh through"
-            )
+            unsupported[kind] = unsupported.get(kind, 0) + n
         offset += n
+    if unsupported:
+        # Every kind refused, with what the mesh is taken for: a solid one when any of them is.
+        solid = has_tetra or any(k in SOLID_KINDS for k in unsupported)
+        what, kinds = ("tetrahedral", CARRIED_WITH_TETRA) if solid else ("planar", CARRIED_WITH_PLANAR)
+        listed = ", ".join(f"'{k}' ({n} cell{'s' if n != 1 else ''})" for k, n in unsupported.items())
+        hint = ""
+        if any(k in SECOND_ORDER_KINDS for k in unsupported):
+            hint = ("; second-order elements are not supported: save the mesh with first-order elements "
+                    "(e.g. gmsh with -order 1)")
+        raise UnsupportedCellError(
+            f"unsupported cell type{'s' if len(unsupported) > 1 else ''} {listed}: qcsmooth smooths "
+            f"triangle/quad or tetra meshes and carries {', '.join(kinds)} cells of a {what} mesh through{hint}"
+        )
     cell_ids = np.concatenate(ids) if ids else np.zeros(0, dtype=np.int64)
     return SplitBlocks(smoothed, carried, cell_ids)
 
