@@ -60,6 +60,27 @@ def test_interrupt_while_drawing_the_report_writes_nothing(run_cli, tri, tmp_pat
     assert _files(tmp_path) == ["in.vtk"]  # no mesh, no figure, no temporary file
 
 
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_that_surfaces_as_another_error_is_still_the_interruption(run_cli, tri, tmp_path, monkeypatch, sig):
+    """A signal inside an import or a C extension can come out as another exception (an
+    ImportError 'initialization failed', as when SIGTERM lands while matplotlib loads): the run
+    reports the interruption, not an internal error."""
+    from qcsmooth import report
+
+    def draw(*a, **k):
+        try:
+            os.kill(os.getpid(), sig)
+            time.sleep(5)
+        except KeyboardInterrupt:  # Terminated too
+            raise ImportError("initialization failed") from None
+
+    monkeypatch.setattr(report, "plot_report", draw)
+    rc, _, err = run_cli("smooth", tri, tmp_path / "o.vtk", "-m", "laplace", "-s", "1", "-q", "-r", tmp_path / "r.png")
+    want = "terminated" if sig == signal.SIGTERM else "interrupted"
+    assert (rc, err) == (143 if sig == signal.SIGTERM else 130, f"qcsmooth: {want}; nothing was written\n")
+    assert _files(tmp_path) == ["in.vtk"]
+
+
 def test_interrupt_between_the_mesh_and_the_figure_says_what_was_written(run_cli, tri, tmp_path, monkeypatch):
     from qcsmooth.cli import commands
 

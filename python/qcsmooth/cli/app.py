@@ -340,6 +340,7 @@ def _catch_sigterm() -> Optional[object]:
         return None
 
     def handler(signum, frame):  # noqa: ARG001
+        _SIGNALLED.append(signum)
         raise Terminated()
 
     try:
@@ -348,11 +349,42 @@ def _catch_sigterm() -> Optional[object]:
         return None
 
 
+#: The signals the run's handlers raised on. A signal that lands inside an import or a C
+#: extension can surface as another exception (an ImportError "initialization failed", say):
+#: a failure after one is still reported as the interruption it is.
+_SIGNALLED: List[int] = []
+
+
+def _catch_sigint() -> Optional[object]:
+    """Ctrl-C raises KeyboardInterrupt as by default, and is recorded in :data:`_SIGNALLED`;
+    returns the previous handler, or None when it cannot be installed."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum, frame):  # noqa: ARG001
+        _SIGNALLED.append(signum)
+        raise KeyboardInterrupt()
+
+    try:
+        return signal.signal(signal.SIGINT, handler)
+    except (ValueError, OSError):
+        return None
+
+
+def _interrupted(stream) -> int:
+    """The message and exit status of a run stopped by the last recorded signal."""
+    terminated = _SIGNALLED[-1] == signal.SIGTERM
+    stream().write(streams.interrupted_message(terminated))
+    return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+
+
 def _run_guarded(fn, stream) -> int:
     """Runs ``fn`` with the error handling of :func:`main`; messages go to ``stream()``. An
     error or an interrupt that comes once some of the run's outputs are written says which."""
     original = _install_warning_printer(streams.current.err)
+    _SIGNALLED.clear()
     previous_term = _catch_sigterm()
+    previous_int = _catch_sigint()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", QcsmoothWarning)
@@ -368,12 +400,17 @@ def _run_guarded(fn, stream) -> int:
         stream().write(f"{PROG}: error: {_line(exc)}\n")
         return EXIT_USAGE
     except QcsmoothError as exc:
+        if _SIGNALLED:
+            return _interrupted(stream)
         stream().write(f"{PROG}: error: {_line(exc)}{streams.written_note()}\n")
         return EXIT_INPUT
     except MemoryError:
         stream().write(f"{PROG}: error: out of memory{streams.written_note()}\n")
         return EXIT_INPUT
     except Exception as exc:  # a bug: one line; QCSMOOTH_DEBUG=1 shows the traceback
+        if _SIGNALLED:
+            # (what a signal inside an import or an extension became)
+            return _interrupted(stream)
         if os.environ.get("QCSMOOTH_DEBUG"):
             raise
         stream().write(f"{PROG}: internal error: {type(exc).__name__}: {_line(exc)}{streams.written_note()} "
@@ -383,6 +420,8 @@ def _run_guarded(fn, stream) -> int:
         warnings.showwarning = original  # type: ignore[assignment]
         if previous_term is not None:
             signal.signal(signal.SIGTERM, previous_term)
+        if previous_int is not None:
+            signal.signal(signal.SIGINT, previous_int)
 
 
 def _line(exc: BaseException) -> str:
