@@ -407,3 +407,22 @@ def test_writer_failure_is_framed(tmp_path, monkeypatch):
 def test_check_writable_refuses_before_any_work(tmp_path):
     with pytest.raises(MeshFileError, match="1 vertex and 2 line cells"):
         check_writable(tmp_path / "o.stl", _tri_with_marks())
+
+
+@pytest.mark.parametrize("ext", [".ply", ".mesh", ".vtu", ".obj"])
+def test_big_endian_arrays_are_written_in_native_order(tmp_path, ext):
+    """Legacy VTK files are big-endian, and some writers (PLY's, Medit's) look dtypes up in
+    tables of native ones: a mesh read from one is written in any format, without warnings."""
+    import warnings
+
+    pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=">f8")
+    tri = np.array([[0, 1, 2], [0, 2, 3]], dtype=">i8")
+    mesh = meshio.Mesh(pts, [("triangle", tri)])
+    out = tmp_path / f"o{ext}"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        write_mesh(out, mesh)
+    back = meshio.read(out)
+    assert np.array_equal(np.asarray(back.points, float)[:, :3], pts.astype(float))
+    assert np.array_equal(np.concatenate([c.data for c in back.cells if c.type == "triangle"]), tri.astype(int))
+    assert mesh.points.dtype == np.dtype(">f8")  # the caller's mesh is left as it was

@@ -334,11 +334,18 @@ def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
       array as the one reference it writes and fails on rows, e.g. on the gmsh:dim_tags of every
       mesh read from MSH 4.1; a warning names them);
     * for TetGen, whole-number float cell data as integers (its .ele attributes are read as
-      integers)."""
+      integers);
+    * every array in the machine's byte order (legacy VTK files are big-endian)."""
 
     def fix(a):
-        a = np.asarray(a)
+        a = native(a)
         return a.astype(np.uint8) if a.dtype == bool else a
+
+    def native(a):
+        # (legacy VTK files are big-endian: several writers look dtypes up in tables of
+        # native ones, e.g. PLY's and Medit's)
+        a = np.asarray(a)
+        return a.astype(a.dtype.newbyteorder("=")) if not a.dtype.isnative else a
 
     def multi_int(blocks):
         return any(np.asarray(b).dtype.kind in "iub" and np.asarray(b).ndim > 1 for b in blocks)
@@ -363,9 +370,16 @@ def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
         for tag in ("gmsh:physical", "gmsh:geometrical"):
             if tag not in cell_data:
                 cell_data[tag] = [np.zeros(len(b.data), dtype=np.int32) for b in mesh.cells]
+    def block(b):
+        d = native(b.data)
+        if fmt == "ply" and d.dtype.kind in "iu" and d.dtype.itemsize > 4 and (d.size == 0 or d.max() < 2**31):
+            d = d.astype(np.int32)  # (what its writer casts to, with a warning)
+        return b if d is b.data else meshio.CellBlock(b.type, d, tags=b.tags)
+
+    cells = [block(b) for b in mesh.cells]
     return meshio.Mesh(
-        mesh.points,
-        mesh.cells,
+        native(mesh.points),
+        cells,
         point_data={k: fix(v) for k, v in mesh.point_data.items() if k not in drop_points},
         cell_data=cell_data,
         field_data=mesh.field_data,
