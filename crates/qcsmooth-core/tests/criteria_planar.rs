@@ -402,3 +402,18 @@ fn level_functions_match_quality_measures() {
         }
     }
 }
+
+#[test]
+fn weights_far_from_one_are_refused_with_their_bounds() {
+    use qcsmooth_core::criteria::{Spec, MAX_WEIGHT, MIN_WEIGHT};
+    use qcsmooth_core::mesh::generate::perturbed_square;
+    let m = perturbed_square(100, 0.2, 3);
+    let spec = |w: f64| Spec::parse(&[("min-angle".to_string(), 1.0), ("max-edge".to_string(), w)], &m);
+    for w in [MIN_WEIGHT, 1e-3, 1.0, 1e3, MAX_WEIGHT] {
+        assert!(spec(w).is_ok(), "{w}");
+    }
+    for w in [MIN_WEIGHT / 2.0, 1e-300, 2.0 * MAX_WEIGHT, 1e308, 0.0, -1.0, f64::INFINITY, f64::NAN] {
+        let e = spec(w).expect_err("refused").to_string();
+        assert!(e.contains("max-edge") && !e.contains('\n'), "{e}");
+    }
+}

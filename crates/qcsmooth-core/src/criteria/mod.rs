@@ -738,7 +738,12 @@ pub const fn default_criterion(dim: usize) -> Criterion {
 
 /// A parsed weighted mixture of criteria, bound to a mesh's frozen reference lengths.
 ///
-/// Invariants: at least one term; names distinct; weights finite and positive; every term
+/// The smallest and largest weight a criterion term may have.
+pub const MIN_WEIGHT: f64 = 1e-6;
+/// See [`MIN_WEIGHT`].
+pub const MAX_WEIGHT: f64 = 1e6;
+
+/// Invariants: at least one term; names distinct; weights in [`MIN_WEIGHT`, `MAX_WEIGHT`]; every term
 /// applies to the mesh's dimension ([`Criterion::applies_to_dim`]) and, on a mesh with quads,
 /// to quads ([`Criterion::applies_to_quads`]) and, when it has triangles too, to triangles; `cell_scale.len()` equals the mesh's cell count, every entry positive;
 /// `cell_inv_scale` holds their reciprocals; `vertex_scale.len()` equals its vertex count.
@@ -780,6 +785,13 @@ impl Spec {
             if !(w.is_finite() && *w > 0.0) {
                 return Err(Error::InvalidOption(format!(
                     "criterion '{name}' has weight {w}; weights must be positive and finite"
+                )));
+            }
+            if !(MIN_WEIGHT..=MAX_WEIGHT).contains(w) {
+                // (Only the weights' ratios matter; far from 1 the weighted badness leaves the
+                // range the solvers' tolerances are set for, or overflows.)
+                return Err(Error::InvalidOption(format!(
+                    "criterion '{name}' has weight {w}; weights must lie in [{MIN_WEIGHT:e}, {MAX_WEIGHT:e}] (only their ratios matter)"
                 )));
             }
             if terms.iter().any(|(d, _)| *d == c) {
