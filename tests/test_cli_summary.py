@@ -146,7 +146,7 @@ def test_text_summary_keeps_the_quality_table(run_cli, tri_src, tmp_path):
     for word in ("min-angle", "mean", "inverted", "degenerate", "->", "wrote"):
         assert word in out, word
     data, _ = _smooth_json(run_cli, tri_src, tmp_path / "j.vtu", "-m", "smart-laplace", "-s", "5")
-    assert f"{data['moved']} of {data['vertices']} vertices moved, {data['fixed']} fixed" in out
+    assert f"{data['moved']} of {data['vertices']} vertices moved ({data['fixed']} on the boundary or fixed)" in out
     assert f"worst min-angle: {data['worst_before']:.4g} -> {data['worst_after']:.4g} deg (higher is better)" in out
     assert f"smart-laplace: {data['sweeps']} sweeps ({data['stop']})" in out
     assert "placements: none" in out

@@ -193,7 +193,7 @@ def summary_lines(s: Dict[str, Any]) -> List[str]:
     n = s["sweeps"]
     lines = [
         f"{s['method']}: {n} sweep{'s' if n != 1 else ''} ({s['stop']}), {s['seconds']:.2f} s; "
-        f"{s['moved']} of {s['vertices']} vertices moved, {s['fixed']} fixed, "
+        f"{s['moved']} of {s['vertices']} vertices moved ({s['fixed']} on the boundary or fixed), "
         f"largest move {_g(s['max_displacement'])}"
     ]
     if s["judged_by"] and s["worst_before"] is not None:
