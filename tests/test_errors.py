@@ -421,3 +421,37 @@ def test_sigterm_in_a_real_process(tmp_path):
     assert "Traceback" not in err and "terminated" in err and len(err.strip().splitlines()) == 1, err
     assert _files(tmp_path) == ["big.vtu"]
 
+
+
+_PTS = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.6, 0.4]], float)
+_TRI = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+
+
+@pytest.mark.parametrize("kw, words", [
+    (dict(method=5), ["method", "5"]),
+    (dict(method="smart-laplace", measure=5), ["measure", "5"]),
+    (dict(progress=5), ["progress", "callable"]),
+    (dict(allow_inverted="no"), ["allow_inverted"]),
+    (dict(method="laplace", criterion="max-edge"), ["criterion", "laplace"]),
+    (dict(method="smart-laplace", criterion="min-angle"), ["criterion", "smart-laplace"]),
+    (dict(method="optimal", measure="min-angle"), ["measure", "optimal"]),
+    (dict(method="laplace", only_below=30.0), ["only_below", "laplace"]),
+    (dict(method="smart-laplace", surface_tolerance=0.1, boundary="slide"), ["surface_tolerance", "smart-laplace"]),
+])
+def test_api_options_of_the_wrong_type_or_that_the_method_would_ignore_are_refused(kw, words):
+    with pytest.raises(qcsmooth.InvalidOptionError) as e:
+        qcsmooth.smooth(_PTS, _TRI, **kw)
+    msg = str(e.value)
+    assert "\n" not in msg and all(w in msg for w in words), msg
+
+
+def test_api_entry_points_refuse_what_is_not_a_mesh_or_a_path(tmp_path):
+    for f, args in [(qcsmooth.smooth_mesh, (5,)), (qcsmooth.quality_mesh, ("x.vtk",))]:
+        with pytest.raises(qcsmooth.InvalidOptionError, match="meshio.Mesh"):
+            f(*args)
+    with pytest.raises(qcsmooth.MeshFileError, match="meshio.Mesh"):
+        qcsmooth.write_mesh(tmp_path / "a.vtu", "notamesh")
+    for bad in (123, None):
+        with pytest.raises(qcsmooth.MeshFileError, match="file name"):
+            qcsmooth.read_mesh(bad)
+    assert list(tmp_path.iterdir()) == []

@@ -99,7 +99,12 @@ def _suggest(name: str, known: Sequence[str]) -> str:
 
 
 def _check_options(method: str, measure: Optional[str], crit: Optional[List[Tuple[str, float]]],
-                   sweeps: int, tol: float, only_below: Optional[float]) -> None:
+                   sweeps: int, tol: float, only_below: Optional[float],
+                   surface_tolerance: Optional[float] = None) -> None:
+    if not isinstance(method, str):
+        raise InvalidOptionError(f"method must be a name (one of {', '.join(METHODS)}), got {method!r}")
+    if measure is not None and not isinstance(measure, str):
+        raise InvalidOptionError(f"measure must be a name (`qcsmooth measures` lists them) or None, got {measure!r}")
     if method not in METHODS:
         raise InvalidOptionError(f"unknown method '{method}'{_suggest(method, METHODS)}; choose one of {', '.join(METHODS)}")
     if measure is not None:
@@ -123,6 +128,18 @@ def _check_options(method: str, measure: Optional[str], crit: Optional[List[Tupl
         raise InvalidOptionError(f"tol must be a finite number >= 0, got {tol!r}")
     if only_below is not None and (not _is_real(only_below) or not np.isfinite(only_below)):
         raise InvalidOptionError(f"only_below must be a finite number, got {only_below!r}")
+    # Options the method would ignore are refused (as on the command line).
+    if crit is not None and method in ("laplace", "smart-laplace"):
+        raise InvalidOptionError(f"criterion is used by the optimal and combined methods, not by {method} "
+                                 "(its measure is `measure`)")
+    if measure is not None and method == "optimal":
+        raise InvalidOptionError("measure is used by smart-laplace, laplace (its report) and the Laplacian phase of "
+                                 "combined, not by optimal (its criterion is `criterion`)")
+    if only_below is not None and method == "laplace":
+        raise InvalidOptionError("only_below is used by smart-laplace, optimal and combined, not by laplace "
+                                 "(plain Laplacian smoothing has no quality threshold)")
+    if surface_tolerance is not None and method in ("laplace", "smart-laplace"):
+        raise InvalidOptionError(f"surface_tolerance is used by the optimal and combined methods, not by {method}")
 
 
 def _is_real(x: Any) -> bool:
@@ -255,11 +272,15 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
             f"threads must be a whole number in [1, {MAX_THREADS}] (or None: every core), got {threads!r}")
     if method is None:
         method = default_method((k for k, d in blocks if len(d)), crit)
-    _check_options(method, measure, crit, sweeps, tol, only_below)
+    _check_options(method, measure, crit, sweeps, tol, only_below, surface_tolerance)
     if joint is None:
         joint = default_joint(method, (k for k, d in blocks if len(d)), only_below)
     if boundary not in ("fixed", "slide"):
         raise InvalidOptionError(f"unknown boundary '{boundary}' (known: fixed, slide)")
+    if not isinstance(allow_inverted, (bool, np.bool_)):
+        raise InvalidOptionError(f"allow_inverted must be True or False, got {allow_inverted!r}")
+    if progress is not None and not callable(progress):
+        raise InvalidOptionError(f"progress must be a callable (or None), got {progress!r}")
     if surface_tolerance is not None:
         if isinstance(surface_tolerance, bool) or not isinstance(surface_tolerance, (int, float, np.number)) \
                 or not (0 < float(surface_tolerance) <= MAX_SURFACE_TOLERANCE):
@@ -497,6 +518,9 @@ def quality(points: Any, cells: Any) -> QualityReport:
 
 
 def _mesh_points(mesh: Any) -> np.ndarray:
+    if not (hasattr(mesh, "points") and hasattr(mesh, "cells")):
+        raise InvalidOptionError(f"expected a meshio.Mesh or a pyvista UnstructuredGrid / PolyData, got "
+                                 f"{type(mesh).__name__} (read a file with qcsmooth.read_mesh)")
     return as_points(mesh.points)
 
 

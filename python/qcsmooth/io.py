@@ -199,6 +199,8 @@ def read_mesh(path: PathLike) -> meshio.Mesh:
     Raises :class:`~qcsmooth.MeshFileError` with a one-line message when the file is missing,
     unreadable or malformed, :class:`~qcsmooth.UnknownFormatError` for an unknown extension.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise MeshFileError(f"expected a file name, got {type(path).__name__}")
     p = Path(path)
     if not p.exists():
         raise MeshFileError(f"no such file: '{p}'")
@@ -561,6 +563,10 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
     file it points to is replaced, atomically, and the link stays); a read-only existing file is
     refused (:class:`MeshFileError`).
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise MeshFileError(f"expected a file name, got {type(path).__name__}")
+    if not (hasattr(mesh, "points") and hasattr(mesh, "cells")):
+        raise MeshFileError(f"cannot write '{path}': expected a meshio.Mesh, got {type(mesh).__name__}")
     p = Path(path)
     fmt = file_format or output_format(p)
     check_writable(p, mesh, fmt)
