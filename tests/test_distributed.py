@@ -525,7 +525,8 @@ def test_pvtu_driver_with_a_stand_in_engine_matches_the_whole_mesh_sweeps(tmp_pa
         sys.path.remove(str(HERE))
     pts, blocks = mixed_grid(8)
     fixed = (np.arange(len(pts)) % 13 == 5).astype(np.uint8)
-    mesh = meshio.Mesh(pts, blocks, point_data={"fixed": fixed})
+    cid = [np.arange(len(d), dtype=np.int32) + 1000 * i for i, (_, d) in enumerate(blocks)]
+    mesh = meshio.Mesh(pts, blocks, point_data={"fixed": fixed}, cell_data={"cid": cid})
     pvtu.split(mesh, str(tmp_path / "in.pvtu"), n_ranks)
     bl = [(k, np.asarray(d, dtype=np.int64)) for k, d in blocks]
     colours, k = C.colour_vertices(len(pts), bl)
@@ -537,6 +538,7 @@ def test_pvtu_driver_with_a_stand_in_engine_matches_the_whole_mesh_sweeps(tmp_pa
     assert np.array_equal(got.points[:, :2], ref) and not np.array_equal(ref, pts)
     assert np.all(got.points[:, 2] == 0.0)
     assert np.array_equal(got.point_data["fixed"], fixed)
+    assert all(np.array_equal(a, b) for a, b in zip(got.cell_data["cid"], cid)) and len(got.cell_data["cid"]) == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         [f"in_{i}.vtu" for i in range(n_ranks)] + [f"out_{i}.vtu" for i in range(n_ranks)] + ["in.pvtu", "out.pvtu"])
 

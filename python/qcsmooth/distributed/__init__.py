@@ -17,6 +17,6 @@ Needs the ``mpi`` extra (mpi4py, an MPI library, pymetis).
 
 from __future__ import annotations
 
-from .run import DistributedError, DistributedResult, have_engine, mpi_comm, smooth_file
+from .run import CallbackError, DistributedError, DistributedResult, have_engine, mpi_comm, smooth_file
 
-__all__ = ["smooth_file", "DistributedError", "DistributedResult", "have_engine", "mpi_comm"]
+__all__ = ["smooth_file", "DistributedError", "CallbackError", "DistributedResult", "have_engine", "mpi_comm"]

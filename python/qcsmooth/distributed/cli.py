@@ -4,22 +4,40 @@ returns the same exit status."""
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
-from typing import Any
+from typing import Any, Optional
 
 from ..errors import QcsmoothError
 
+#: What MPI launchers put in each process's environment: its rank (MPICH's Hydra and Intel MPI
+#: PMI_RANK, PMIx PMIX_RANK, Open MPI OMPI_COMM_WORLD_RANK, MVAPICH MV2_COMM_WORLD_RANK).
+RANK_VARIABLES = ("PMI_RANK", "PMIX_RANK", "OMPI_COMM_WORLD_RANK", "MV2_COMM_WORLD_RANK")
+
+
+def launcher_rank() -> Optional[int]:
+    """This process's rank as its MPI launcher set it in the environment, without starting MPI
+    (None outside a launcher): known before the command line is even parsed."""
+    for name in RANK_VARIABLES:
+        value = os.environ.get(name, "").strip()
+        if value.isdigit():
+            return int(value)
+    return None
+
 
 def quiet_rank() -> bool:
-    """True on the ranks other than 0 of a running MPI job (they print nothing)."""
+    """True on the ranks other than 0 of an MPI job (they print nothing): the rank in
+    ``MPI.COMM_WORLD`` once MPI runs, the launcher's before (an error found before MPI starts,
+    in the command line or in its paths, is printed once too)."""
     mpi = sys.modules.get("mpi4py.MPI")
-    if mpi is None:
-        return False
     try:
-        return bool(mpi.Is_initialized() and not mpi.Is_finalized() and mpi.COMM_WORLD.Get_rank() != 0)
+        if mpi is not None and mpi.Is_initialized() and not mpi.Is_finalized():
+            return bool(mpi.COMM_WORLD.Get_rank() != 0)
     except Exception:  # noqa: BLE001
-        return False
+        pass
+    rank = launcher_rank()
+    return rank is not None and rank != 0
 
 
 def cmd_smooth_distributed(args: Any) -> int:
@@ -94,5 +112,5 @@ def cmd_smooth_distributed(args: Any) -> int:
     return 0
 
 
-__all__ = ["cmd_smooth_distributed", "quiet_rank"]
+__all__ = ["cmd_smooth_distributed", "quiet_rank", "launcher_rank"]
 _ = QcsmoothError

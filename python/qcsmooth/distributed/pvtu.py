@@ -3,9 +3,13 @@ parallel, each rank its own piece.
 
 A piece holds some of the cells (each cell of the mesh in exactly one piece) and the vertices
 of its cells; point data ``GlobalIds`` gives each vertex's global id (its index in the whole
-mesh), cell data ``GlobalCellIds`` each cell's global index (optional: pieces in rank order
-otherwise). :func:`split` cuts a mesh into such a set (METIS), :func:`merge` puts one back
-together (both for tests and for users who start from one file).
+mesh: whole numbers 0 to N-1 for a mesh of N vertices, each point of a piece a different
+vertex, a vertex held by several pieces at the same coordinates in each), cell data
+``GlobalCellIds`` each cell's global index (optional: pieces in rank order otherwise). Ids
+that break these rules are refused (:class:`~qcsmooth.MeshFileError`), by a run and by
+:func:`merge` alike. :func:`split` cuts a mesh into such a set (METIS), :func:`merge` puts one
+back together (both for tests and for users who start from one file); both carry the point
+and cell data.
 
 A distributed run over a set (:func:`smooth_pvtu`) needs no whole mesh anywhere: a directory
 spread over the ranks (global id modulo the number of ranks) gives each vertex's owner (the
@@ -158,21 +162,101 @@ def _write_text(path: Path, text: str) -> None:
             os.unlink(tmp)
 
 
+_IDS_RULE = "GlobalIds are each vertex's index in the whole mesh, 0 to N-1"
+
+
+def global_ids(values: Any, n_points: int, where: str) -> np.ndarray:
+    """A piece's ``GlobalIds`` as int64, or a one-line :class:`~qcsmooth.MeshFileError`: one
+    whole number >= 0 per point, no two points of the piece with the same id (``where``
+    names the piece)."""
+    a = np.asarray(values)
+    if a.ndim == 2 and a.shape[1] == 1:
+        a = a[:, 0]
+    if a.ndim != 1 or len(a) != n_points:
+        raise MeshFileError(f"{where} has '{GLOBAL_IDS}' of shape {a.shape} for {n_points} points: one id per point "
+                            f"({_IDS_RULE})")
+    if a.dtype.kind not in "biuf":
+        raise MeshFileError(f"{where} has '{GLOBAL_IDS}' of type {a.dtype}: they must be whole numbers ({_IDS_RULE})")
+    if a.dtype.kind == "f":
+        bad = ~np.isfinite(a)
+        bad[~bad] = (a[~bad] != np.floor(a[~bad])) | (np.abs(a[~bad]) >= 2.0 ** 63)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise MeshFileError(f"{where} has '{GLOBAL_IDS}' that are not whole numbers (point {i}: {float(a[i])!r}); "
+                                f"{_IDS_RULE}")
+    elif a.dtype.kind == "u" and len(a) and int(a.max()) > np.iinfo(np.int64).max:
+        i = int(np.argmax(a))
+        raise MeshFileError(f"{where} has a '{GLOBAL_IDS}' value too large (point {i}: {int(a[i])}); {_IDS_RULE}")
+    g = a.astype(np.int64)
+    if len(g) and g.min() < 0:
+        i = int(np.argmax(g < 0))
+        raise MeshFileError(f"{where} has a negative '{GLOBAL_IDS}' value (point {i}: {int(g[i])}); {_IDS_RULE}")
+    order = np.argsort(g, kind="stable")
+    same = np.flatnonzero(g[order][1:] == g[order][:-1])
+    if len(same):
+        i, j = sorted((int(order[same[0]]), int(order[same[0] + 1])))
+        raise MeshFileError(f"{where} gives '{GLOBAL_IDS}' {int(g[i])} to two of its points ({i} and {j}); each point "
+                            f"of a piece must be a different vertex of the mesh")
+    return g
+
+
+def _coordinates_differ(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rows of ``a`` and ``b`` that are not the same point (NaN equal to NaN: non-finite
+    coordinates are refused later, with their own message)."""
+    return np.any((a != b) & ~(np.isnan(a) & np.isnan(b)), axis=1)
+
+
+def _different_coordinates(gid: int, first: str, second: str, a: np.ndarray, b: np.ndarray) -> MeshFileError:
+    return MeshFileError(
+        f"vertex {gid} ('{GLOBAL_IDS}') has different coordinates in pieces '{first}' ({_xyz(a)}) and "
+        f"'{second}' ({_xyz(b)}); a vertex held by several pieces must have the same coordinates in each")
+
+
+def _xyz(p: np.ndarray) -> str:
+    return ", ".join(repr(float(x)) for x in p)
+
+
+def _not_contiguous(path: Any, n: int, largest: int) -> MeshFileError:
+    return MeshFileError(
+        f"the '{GLOBAL_IDS}' of '{path}' are not 0 to {n - 1}: the set has {n} vertices but its largest id is "
+        f"{largest}; {_IDS_RULE} (renumber them)")
+
+
 def merge(path: str) -> meshio.Mesh:
     """The whole mesh of a ``.pvtu`` set: points by ``GlobalIds``, cells by ``GlobalCellIds``
-    (in runs of one kind), point data from the pieces."""
+    (in runs of one kind), the point data and cell data of the pieces (``GlobalIds`` and
+    ``GlobalCellIds`` themselves left out: they are the merged mesh's indices; an array that
+    some pieces lack is zero on their points or cells). The ids must follow the rules of the
+    module's docstring (:func:`global_ids`; 0 to N-1 over the set; a vertex at the same
+    coordinates in every piece that holds it), else :class:`~qcsmooth.MeshFileError`."""
     from ..io import read_mesh
 
-    pieces = [read_mesh(s) for s in piece_paths(path)]
-    n = 1 + max(int(np.max(m.point_data[GLOBAL_IDS])) for m in pieces if len(m.points))
-    dim = pieces[0].points.shape[1]
-    pts = np.full((n, dim), np.nan)
+    sources = piece_paths(path)
+    pieces = [read_mesh(s) for s in sources]
+    ids = []
+    for src, m in zip(sources, pieces):
+        if GLOBAL_IDS not in m.point_data:
+            raise MeshFileError(f"piece '{src}' has no point data '{GLOBAL_IDS}' (global vertex ids)")
+        ids.append(global_ids(m.point_data[GLOBAL_IDS], len(m.points), f"piece '{src}'"))
+    dims = sorted({m.points.shape[1] for m in pieces})
+    if len(dims) > 1:
+        raise MeshFileError(f"the pieces of '{path}' have points of {' and '.join(map(str, dims))} coordinates")
+    uniq = np.unique(np.concatenate(ids)) if ids else np.zeros(0, dtype=np.int64)
+    n = len(uniq)
+    if n and int(uniq[-1]) != n - 1:
+        raise _not_contiguous(path, n, int(uniq[-1]))
+    pts = np.full((n, dims[0]), np.nan)
+    first = np.full(n, -1, dtype=np.int64)  # the first piece holding each vertex
     pdata: Dict[str, np.ndarray] = {}
-    rows: List[Tuple[int, str, np.ndarray]] = []
-    offset = 0
-    for m in pieces:
-        g = np.asarray(m.point_data[GLOBAL_IDS], dtype=np.int64)
-        pts[g] = m.points
+    for q, (m, g) in enumerate(zip(pieces, ids)):
+        p = np.asarray(m.points, dtype=np.float64)
+        held = first[g] >= 0
+        clash = held & _coordinates_differ(pts[g], p)
+        if clash.any():
+            i = int(np.argmax(clash))
+            raise _different_coordinates(int(g[i]), str(sources[first[g[i]]]), str(sources[q]), pts[g[i]], p[i])
+        pts[g] = p
+        first[g[~held]] = q
         for k, v in m.point_data.items():
             if k == GLOBAL_IDS:
                 continue
@@ -180,19 +264,47 @@ def merge(path: str) -> meshio.Mesh:
             if k not in pdata:
                 pdata[k] = np.zeros((n,) + v.shape[1:], dtype=v.dtype)
             pdata[k][g] = v
+    # Cells (and their data) in global order.
+    kinds: List[str] = []
+    conn: List[np.ndarray] = []
+    gcs: List[np.ndarray] = []
+    cdata: Dict[str, List[Tuple[int, np.ndarray]]] = {}  # per array: (index in conn, the block's values)
+    offset = 0
+    for m, g in zip(pieces, ids):
+        listed = m.cell_data.get(GLOBAL_CELL_IDS)
         for i, b in enumerate(m.cells):
-            gc = m.cell_data.get(GLOBAL_CELL_IDS, [None] * len(m.cells))[i]
-            gc = np.arange(offset, offset + len(b.data)) if gc is None else np.asarray(gc, dtype=np.int64)
+            gc = np.arange(offset, offset + len(b.data)) if listed is None else np.asarray(listed[i], dtype=np.int64)
             offset += len(b.data)
-            for c, row in zip(gc, g[np.asarray(b.data)]):
-                rows.append((int(c), b.type, row))
-    rows.sort(key=lambda t: t[0])
-    blocks: List[Tuple[str, List[np.ndarray]]] = []
-    for _, kind, row in rows:
-        if not blocks or blocks[-1][0] != kind:
-            blocks.append((kind, []))
-        blocks[-1][1].append(row)
-    return meshio.Mesh(pts, [(k, np.array(v, dtype=np.int64)) for k, v in blocks], point_data=pdata)
+            for k, v in m.cell_data.items():
+                if k != GLOBAL_CELL_IDS:
+                    cdata.setdefault(k, []).append((len(conn), np.asarray(v[i])))
+            kinds.append(b.type)
+            conn.append(g[np.asarray(b.data, dtype=np.int64)])
+            gcs.append(gc.ravel())
+    sizes = [len(c) for c in conn]
+    cell_kind = np.repeat(np.arange(len(kinds)), sizes)  # the block each cell came from
+    order = np.argsort(np.concatenate(gcs) if gcs else np.zeros(0, dtype=np.int64), kind="stable")
+    starts = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    runs: List[Tuple[str, List[int]]] = []  # (kind, cells in global order, as indices in the concatenation)
+    for c in order:
+        kind = kinds[int(cell_kind[c])]
+        if not runs or runs[-1][0] != kind:
+            runs.append((kind, []))
+        runs[-1][1].append(int(c))
+    blocks = []
+    for kind, cells in runs:
+        rows = [conn[int(cell_kind[c])][c - starts[int(cell_kind[c])]] for c in cells]
+        blocks.append((kind, np.array(rows, dtype=np.int64)))
+    cell_data: Dict[str, List[np.ndarray]] = {}
+    for k, parts in cdata.items():
+        tail, dtype = parts[0][1].shape[1:], np.result_type(*[v.dtype for _, v in parts])
+        per_block = [np.zeros((s,) + tail, dtype=dtype) for s in sizes]
+        for j, v in parts:
+            per_block[j] = v
+        flat = np.concatenate(per_block) if per_block else np.zeros((0,) + tail, dtype=dtype)
+        cuts = np.cumsum([len(c) for _, c in runs])[:-1]
+        cell_data[k] = list(np.split(flat[np.concatenate([c for _, c in runs])], cuts)) if runs else []
+    return meshio.Mesh(pts, blocks, point_data=pdata, cell_data=cell_data)
 
 
 # --- the distributed run ------------------------------------------------------------------
@@ -201,11 +313,19 @@ def _alltoall(comm: Any, per_rank: List[Any]) -> List[Any]:
     return comm.alltoall(per_rank)
 
 
-def _owners(comm: Any, gids: np.ndarray) -> np.ndarray:
-    """Owner (lowest rank holding it) of each of this rank's global ids (collective)."""
+def _owners(comm: Any, gids: np.ndarray, pts: Optional[np.ndarray] = None, sources: Optional[List[Path]] = None,
+            path: Any = None) -> np.ndarray:
+    """Owner (lowest rank holding it) of each of this rank's global ids (collective). With
+    ``pts`` (this rank's coordinates of them), the directory also checks, alike on every rank,
+    that a vertex held by several pieces has the same coordinates in each and that the ids
+    are 0 to N-1 (:class:`~qcsmooth.MeshFileError` otherwise)."""
     size = comm.Get_size()
     home = (gids % size).astype(np.int64)
-    got = _alltoall(comm, [gids[home == q] for q in range(size)])
+    if pts is None:
+        got = _alltoall(comm, [gids[home == q] for q in range(size)])
+    else:
+        got_p = _alltoall(comm, [(gids[home == q], pts[home == q]) for q in range(size)])
+        got = [a for a, _ in got_p]
     # Directory: for each gid it is home for, the lowest rank that sent it (ranks in order).
     allg = np.concatenate(got) if got else np.zeros(0, dtype=np.int64)
     src = np.concatenate([np.full(len(a), q, dtype=np.int64) for q, a in enumerate(got)]) if got else allg
@@ -214,6 +334,24 @@ def _owners(comm: Any, gids: np.ndarray) -> np.ndarray:
     first = np.ones(len(allg_s), dtype=bool)
     first[1:] = allg_s[1:] != allg_s[:-1]
     uniq, low = allg_s[first], src_s[first]
+    if pts is not None:
+        assert sources is not None
+        allp = np.concatenate([b for _, b in got_p])[order]
+        head = np.cumsum(first) - 1  # each entry's group (its gid's first entry: the lowest rank's)
+        at = np.flatnonzero(first)[head]
+        clash = _coordinates_differ(allp, allp[at])
+        mine = None
+        if clash.any():
+            i = int(np.argmax(clash))  # the smallest gid with a clash here
+            mine = (int(allg_s[i]), int(src_s[at[i]]), int(src_s[i]), allp[at[i]], allp[i])
+        found = [c for c in comm.allgather(mine) if c is not None]
+        if found:
+            g, a, b, pa, pb = min(found, key=lambda c: c[0])
+            raise _different_coordinates(g, str(sources[a]), str(sources[b]), pa, pb)
+        n = comm.allreduce(int(len(uniq)))
+        largest = comm.allreduce(int(uniq[-1]) if len(uniq) else -1, op=_max_op())
+        if largest != n - 1:
+            raise _not_contiguous(path, n, largest)
     replies = [low[np.searchsorted(uniq, a)] for a in got]
     back = _alltoall(comm, replies)
     owner = np.empty(len(gids), dtype=np.int64)
@@ -230,7 +368,7 @@ def read_piece(comm: Any, path: str) -> Tuple[Piece, Dict[str, Any]]:
     size, rank = comm.Get_size(), comm.Get_rank()
     with collective(comm):  # what one rank finds wrong with its file, every rank raises
         sources, mesh, sb = _read_local(path, rank, size)
-    return _assemble(comm, sources, mesh, sb)
+    return _assemble(comm, sources, mesh, sb, path)
 
 
 def _read_local(path: str, rank: int, size: int) -> Tuple[List[Path], meshio.Mesh, Any]:
@@ -243,6 +381,7 @@ def _read_local(path: str, rank: int, size: int) -> Tuple[List[Path], meshio.Mes
     mesh = read_mesh(sources[rank])
     if GLOBAL_IDS not in mesh.point_data:
         raise MeshFileError(f"piece '{sources[rank]}' has no point data '{GLOBAL_IDS}' (global vertex ids)")
+    global_ids(mesh.point_data[GLOBAL_IDS], len(mesh.points), f"piece '{sources[rank]}'")  # (one line if wrong)
     sb = split_blocks(mesh.cells)
     if not sum(len(d) for _, d in sb.blocks):
         raise errors.EmptyMeshError(f"piece '{sources[rank]}' has no cells")
@@ -251,7 +390,8 @@ def _read_local(path: str, rank: int, size: int) -> Tuple[List[Path], meshio.Mes
     return sources, mesh, sb
 
 
-def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any) -> Tuple[Piece, Dict[str, Any]]:
+def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
+              path: Any = None) -> Tuple[Piece, Dict[str, Any]]:
     size, rank = comm.Get_size(), comm.Get_rank()
     gid_file = np.asarray(mesh.point_data[GLOBAL_IDS], dtype=np.int64).ravel()
     pts_file = np.asarray(mesh.points, dtype=np.float64)
@@ -269,6 +409,9 @@ def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any) -> Tup
     if any(c[1] for c in counts) and not all(c[1] for c in counts):  # decided alike on every rank
         lacking = next(q for q, c in enumerate(counts) if not c[1])
         raise MeshFileError(f"piece '{sources[lacking]}' has no cell data '{GLOBAL_CELL_IDS}' while others do")
+    dims = sorted({c[3] for c in counts})
+    if len(dims) > 1:
+        raise MeshFileError(f"the pieces of '{path}' have points of {' and '.join(map(str, dims))} coordinates")
     if gcid is None:
         gcid = sum(c[0] for c in counts[:rank]) + np.arange(m_file, dtype=np.int64)
     kinds = {k for c in counts for k in c[2]}
@@ -293,7 +436,7 @@ def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any) -> Tup
                 "tilted planes need the one-file input")
     work_file = pts_file if axis is None else np.ascontiguousarray(np.delete(pts_file, axis, axis=1))
     # Owners, then ghost cells to the owners of each cell's vertices.
-    owner_file = _owners(comm, gid_file)
+    owner_file = _owners(comm, gid_file, pts_file, sources, path)
     cell_of = np.repeat(np.arange(m_file), np.diff(offsets))
     names = list(dict.fromkeys([k for k, _ in blocks]))
     kinds_arr = np.repeat([names.index(k) for k, _ in blocks], [len(d) for _, d in blocks]).astype(np.int64)
@@ -517,5 +660,5 @@ def smooth_pvtu(input: str, output: str, *, method: Optional[str] = None, measur
     return result
 
 
-__all__ = ["split", "merge", "piece_paths", "pvtu_text", "read_piece", "colour_piece", "smooth_pvtu",
+__all__ = ["split", "merge", "global_ids", "piece_paths", "pvtu_text", "read_piece", "colour_piece", "smooth_pvtu",
            "GLOBAL_IDS", "GLOBAL_CELL_IDS"]

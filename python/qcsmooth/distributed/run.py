@@ -64,10 +64,18 @@ def _error_class(name: str) -> type:
     return DistributedError if name != "KeyboardInterrupt" else KeyboardInterrupt
 
 
+class CallbackError(DistributedError):
+    """Another rank's progress callback raised: every rank stopped, nothing was written."""
+
+
 def agree(comm: Any, exc: Optional[BaseException]) -> None:
-    """Collective: raises, on every rank, the first failing rank's error (if any rank failed)."""
+    """Collective: raises, on every rank, the first failing rank's error (if any rank failed).
+    An error the ranks already agreed on (``exc.agreed``: each rank raises its own, as for a
+    progress callback that raised on one rank) is raised as it is."""
     mine = None if exc is None else (type(exc).__name__, " ".join(str(exc).split()))
     all_ = comm.allgather(mine)
+    if exc is not None and getattr(exc, "agreed", False):
+        raise exc
     for item in all_:
         if item is not None:
             if exc is not None and (type(exc).__name__, " ".join(str(exc).split())) == item:
@@ -243,18 +251,27 @@ def run_piece(comm: Any, piece: Piece, mesh: "_core.Mesh", pycomm: MpiComm, stop
               progress: Optional[Callable[[Dict[str, Any]], Optional[bool]]], **kw: Any) -> Dict[str, Any]:
     """Smooths one piece with the core's distributed sweeps (collective)."""
     rank = comm.Get_rank()
-    state = {"user_stop": False, "interrupted": False, "terminated": False}
+    state = {"user_stop": False, "interrupted": False, "terminated": False, "callback_failed": False}
 
     pycomm.sweep_log = []  # per sweep: seconds since the start, exchange bytes, exchanges, allreduces so far
     t0 = time.perf_counter()
+
+    failed: List[BaseException] = []  # what this rank's progress callback raised
 
     def cb(stats: Dict[str, Any]) -> Optional[bool]:
         pycomm.sweep_log.append((time.perf_counter() - t0, pycomm.bytes_sent["exchange"],
                                  pycomm.calls["exchange"], pycomm.calls["allreduce"]))
         want = False
         if rank == 0 and progress is not None:
-            want = progress(dict(stats)) is False
-        agreed = pycomm.allreduce_max(np.array([float(stop.hit), float(stop.terminated), float(want)]))
+            try:
+                want = progress(dict(stats)) is False
+            except BaseException as exc:  # noqa: BLE001 -- every rank stops first, then it is raised here
+                failed.append(exc)
+        agreed = pycomm.allreduce_max(np.array([float(stop.hit), float(stop.terminated), float(want),
+                                                float(bool(failed))]))
+        if agreed[3] > 0:
+            state["callback_failed"] = True
+            return False
         if agreed[0] > 0:
             state["interrupted"] = True
             state["terminated"] = bool(agreed[1] > 0)
@@ -272,10 +289,34 @@ def run_piece(comm: Any, piece: Piece, mesh: "_core.Mesh", pycomm: MpiComm, stop
             np.ascontiguousarray(piece.cell_ids, dtype=np.uint64), piece.colours,
             piece.send, piece.recv, progress=cb, **kw)
     except errors.StoppedError:
+        if state["callback_failed"]:
+            raise _callback_error(comm, failed) from None
         if state["interrupted"]:
             raise stop.stop(state["terminated"]) from None
         raise
+    if state["callback_failed"]:  # (the core had nothing left to stop)
+        raise _callback_error(comm, failed)
     return dict(raw)
+
+
+def _callback_error(comm: Any, failed: List[BaseException]) -> BaseException:
+    """Collective, once every rank has stopped because a progress callback raised: the
+    callback's own exception on the rank(s) where it was raised, a :class:`CallbackError`
+    naming the first of them on the others (each marked ``agreed``: :func:`agree` raises it as
+    it is)."""
+    mine = None
+    if failed:
+        text = " ".join(str(failed[0]).split())
+        mine = type(failed[0]).__name__ + (f": {text}" if text else "")
+    where = [(q, m) for q, m in enumerate(comm.allgather(mine)) if m is not None]
+    if failed:
+        exc = failed[0]
+    else:
+        q, what = where[0]
+        exc = CallbackError(f"stopped: the progress callback on rank {q} raised {what}; nothing was written")
+    with contextlib.suppress(AttributeError, TypeError):  # (an exception type with slots)
+        exc.agreed = True  # type: ignore[attr-defined]
+    return exc
 
 
 def smooth_file(input: str, output: str, *, method: Optional[str] = None, measure: Optional[str] = None,
@@ -290,7 +331,8 @@ def smooth_file(input: str, output: str, *, method: Optional[str] = None, measur
     the same options, whatever the number of ranks. ``fixed``: a vertex-index file or a
     point-data array name (as ``qcsmooth smooth --fixed``) or a mask / indices. ``progress`` is
     called on rank 0 after each sweep with the global figures; returning False stops every
-    rank (:class:`~qcsmooth.StoppedError`). ``threads``: threads of each rank's sweeps
+    rank (:class:`~qcsmooth.StoppedError`); an exception it raises stops every rank after that
+    sweep and is raised on rank 0, with a :class:`CallbackError` on the others. ``threads``: threads of each rank's sweeps
     (default 1: one rank per core; None: every core). ``joint``: the most joint steps (as
     ``qcsmooth.smooth_mesh``, None: its default; each cluster is gathered on every rank). A ``.pvtu`` input is read piece by piece
     (:mod:`qcsmooth.distributed.pvtu`). Returns a :class:`DistributedResult` on every rank
@@ -425,5 +467,5 @@ class DistributedResult:
         self.__dict__.update(kw)
 
 
-__all__ = ["smooth_file", "DistributedError", "DistributedResult", "mpi_comm", "have_engine", "agree",
+__all__ = ["smooth_file", "DistributedError", "CallbackError", "DistributedResult", "mpi_comm", "have_engine", "agree",
            "collective", "prepare", "cut", "local_mesh"]
