@@ -197,9 +197,6 @@ def test_an_error_before_mpi_starts_is_printed_once(tmp_path):
 
 
 @needs_mpi
-@pytest.mark.xfail(reason="argparse errors are printed by qcsmooth/cli/app.py (_Parser.error) before any "
-                          "distributed code runs; it needs to consult qcsmooth.distributed.cli.quiet_rank()",
-                   strict=False)
 def test_a_parse_error_under_mpiexec_is_printed_once(tmp_path):
     pts, t = grid_tri(4, 0.2, 1)
     meshio.write(tmp_path / "m.vtu", meshio.Mesh(pts, [("triangle", t)]))

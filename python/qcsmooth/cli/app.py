@@ -24,8 +24,20 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         hint = f" (see '{self.prog} --help')"
-        _say(f"{PROG}: error: {message}{hint}\n")
+        if not _quiet_rank():
+            _say(f"{PROG}: error: {message}{hint}\n")
         raise SystemExit(EXIT_USAGE)
+
+
+def _quiet_rank() -> bool:
+    """Whether this process is a rank other than 0 of a `--distributed` MPI job (the rank from
+    the launcher's environment: MPI has not started while the command line is parsed), which
+    prints nothing: a usage error is printed once."""
+    if "--distributed" not in sys.argv:
+        return False
+    from ..distributed.cli import quiet_rank
+
+    return quiet_rank()
 
 
 def _int_in(lo: int, hi: int, note: str = ""):
