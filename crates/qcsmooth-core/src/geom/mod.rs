@@ -8,9 +8,11 @@
 pub mod orient_nd;
 pub mod predicates;
 pub mod rng;
+pub mod roots;
 pub mod vec;
 
 pub use orient_nd::orient_nd;
 pub use predicates::{orient2d, orient3d, Sign};
 pub use rng::SplitMix64;
+pub use roots::cbrt;
 pub use vec::*;

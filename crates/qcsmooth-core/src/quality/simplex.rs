@@ -65,8 +65,18 @@ pub fn regular_volume(d: usize) -> f64 {
     (((d + 1) as f64) / 2f64.powi(d as i32)).sqrt() / factorial(d)
 }
 
-/// Determinant of a D×D matrix (rows), by Gaussian elimination with partial pivoting.
+/// Determinant of a D×D matrix (rows): the triple product r0 · (r1 × r2) in 3D, the cross
+/// product in 2D, Gaussian elimination with partial pivoting beyond.
 pub fn det<const D: usize>(mut m: [[f64; D]; D]) -> f64 {
+    if D == 3 {
+        let (a, b, c) = (m[0], m[1], m[2]);
+        return a[0] * (b[1] * c[2] - b[2] * c[1])
+            + a[1] * (b[2] * c[0] - b[0] * c[2])
+            + a[2] * (b[0] * c[1] - b[1] * c[0]);
+    }
+    if D == 2 {
+        return m[0][0] * m[1][1] - m[0][1] * m[1][0];
+    }
     let mut det = 1.0;
     for k in 0..D {
         let mut p = k;
@@ -348,7 +358,7 @@ pub fn mean_ratio<const D: usize>(p: &[[f64; D]]) -> f64 {
     match D {
         2 => v,
         3 => {
-            let c = v.cbrt();
+            let c = crate::geom::cbrt(v);
             c * c
         }
         4 => v.sqrt(),

@@ -268,7 +268,7 @@ pub fn radius_ratio(p: &Tet) -> f64 {
 /// Mean ratio 12 (3|V|)^(2/3) / (sum of squared edges).
 pub fn mean_ratio(p: &Tet) -> f64 {
     let s: f64 = squared_edge_lengths(p).iter().sum();
-    12.0 * (0.5 * six_signed_volume(p).abs()).cbrt().powi(2) / s
+    12.0 * crate::geom::cbrt(0.5 * six_signed_volume(p).abs()).powi(2) / s
 }
 
 /// Aspect ratio: longest edge over shortest altitude.
@@ -404,7 +404,7 @@ pub fn measures(p: &Tet) -> Result<TetraMeasures, InvalidElement> {
         inradius,
         radius_ratio: 3.0 * inradius / circumradius,
         containing_radius: containing_radius_fast(p, &l2, &n, det),
-        mean_ratio: 12.0 * (0.5 * det).cbrt().powi(2) / l2_sum,
+        mean_ratio: 12.0 * crate::geom::cbrt(0.5 * det).powi(2) / l2_sum,
         aspect_ratio: max_of(&edges) / min_of(&altitudes),
     })
 }
@@ -489,7 +489,7 @@ pub fn measure_of_valid(p: &Tet, m: Measure) -> Option<f64> {
         MaxFaceArea => 0.5 * max_of(&face_area_vectors(p).map(norm)),
         MeanRatio => {
             let s: f64 = squared_edge_lengths(p).iter().sum();
-            12.0 * (0.5 * det()).cbrt().powi(2) / s
+            12.0 * crate::geom::cbrt(0.5 * det()).powi(2) / s
         }
         _ => unreachable!("applies_to(Tetra) lists exactly the measures handled here"),
     };

@@ -120,7 +120,7 @@ const TINY: f64 = 1e-300;
 #[inline]
 fn pow_parts(s: f64, p: f64) -> (f64, f64, f64) {
     if p == 2.0 / 3.0 {
-        let c = s.cbrt();
+        let c = crate::geom::cbrt(s);
         let v = c * c;
         (v, (2.0 / 3.0) * v / s, -(2.0 / 9.0) * v / (s * s))
     } else if p == 1.5 {
@@ -141,7 +141,7 @@ fn pow_parts(s: f64, p: f64) -> (f64, f64, f64) {
 #[inline]
 fn pow_parts1(s: f64, p: f64) -> (f64, f64) {
     if p == 2.0 / 3.0 {
-        let c = s.cbrt();
+        let c = crate::geom::cbrt(s);
         let v = c * c;
         (v, (2.0 / 3.0) * v / s)
     } else if p == 1.5 {
