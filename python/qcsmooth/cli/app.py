@@ -343,42 +343,27 @@ def _stdout_status(run: "streams.Run", status: int) -> int:
     return status if status != EXIT_OK else EXIT_INPUT
 
 
-def _catch_sigterm() -> Optional[object]:
-    """Makes SIGTERM (``kill``, ``timeout``, a batch scheduler) raise :class:`Terminated` in the
-    main thread, so that a run stops as on Ctrl-C and leaves no temporary files behind (by
-    default the process died at once, leaving a write's temporary directory next to OUTPUT).
-    Returns the previous handler, or None when it cannot be installed."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-
-    def handler(signum, frame):  # noqa: ARG001
-        _SIGNALLED.append(signum)
-        raise Terminated()
-
-    try:
-        return signal.signal(signal.SIGTERM, handler)
-    except (ValueError, OSError):
-        return None
-
-
 #: The signals the run's handlers raised on. A signal that lands inside an import or a C
 #: extension can surface as another exception (an ImportError "initialization failed", say):
 #: a failure after one is still reported as the interruption it is.
 _SIGNALLED: List[int] = []
 
 
-def _catch_sigint() -> Optional[object]:
-    """Ctrl-C raises KeyboardInterrupt as by default, and is recorded in :data:`_SIGNALLED`;
-    returns the previous handler, or None when it cannot be installed."""
+def _catch(sig: int, exc: type) -> Optional[object]:
+    """Makes ``sig`` raise ``exc`` in the main thread, recorded in :data:`_SIGNALLED`: SIGTERM
+    (``kill``, ``timeout``, a batch scheduler) raises :class:`Terminated`, so that a run stops
+    as on Ctrl-C and leaves no temporary files behind (by default the process died at once,
+    leaving a write's temporary directory next to OUTPUT); Ctrl-C raises KeyboardInterrupt as
+    by default. Returns the previous handler, or None when it cannot be installed."""
     if threading.current_thread() is not threading.main_thread():
         return None
 
     def handler(signum, frame):  # noqa: ARG001
         _SIGNALLED.append(signum)
-        raise KeyboardInterrupt()
+        raise exc()
 
     try:
-        return signal.signal(signal.SIGINT, handler)
+        return signal.signal(sig, handler)
     except (ValueError, OSError):
         return None
 
@@ -395,8 +380,8 @@ def _run_guarded(fn, stream) -> int:
     error or an interrupt that comes once some of the run's outputs are written says which."""
     original = _install_warning_printer(streams.current.err)
     _SIGNALLED.clear()
-    previous_term = _catch_sigterm()
-    previous_int = _catch_sigint()
+    previous_term = _catch(signal.SIGTERM, Terminated)
+    previous_int = _catch(signal.SIGINT, KeyboardInterrupt)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", QcsmoothWarning)
