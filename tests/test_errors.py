@@ -455,3 +455,14 @@ def test_api_entry_points_refuse_what_is_not_a_mesh_or_a_path(tmp_path):
         with pytest.raises(qcsmooth.MeshFileError, match="file name"):
             qcsmooth.read_mesh(bad)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("scale, words", [(1e300, "coordinate beyond"), (2.0 ** -300, "spans only")])
+def test_coordinates_out_of_range_are_refused_as_such(scale, words):
+    """Coordinates beyond 1e100, or a mesh so small that its measures would underflow: one
+    line, NonFiniteError (not an 'unsupported cells' error, nor NaN qualities)."""
+    for f in (qcsmooth.smooth, lambda p, t: qcsmooth.quality(p, t)):
+        with pytest.raises(qcsmooth.NonFiniteError) as e:
+            f(_PTS * scale, _TRI)
+        msg = str(e.value)
+        assert msg.startswith("coordinates out of range: ") and words in msg and "\n" not in msg, msg

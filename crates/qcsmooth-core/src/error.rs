@@ -9,6 +9,10 @@ pub enum Error {
     /// The mesh has no vertices or no cells.
     #[error("empty mesh: {0}")]
     Empty(String),
+    /// Coordinates too large, or a mesh too small, for its measures to stay finite and
+    /// nonzero in double precision ([`crate::mesh::MAX_COORD`], [`crate::mesh::MIN_EXTENT`]).
+    #[error("coordinates out of range: {0}")]
+    CoordinateRange(String),
     /// A coordinate is NaN or infinite.
     #[error("non-finite coordinate at vertex {vertex}")]
     NonFinite {

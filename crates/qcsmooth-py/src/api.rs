@@ -385,14 +385,14 @@ impl PyMesh {
                         qcsmooth_core::Error::NonFinite { vertex } => {
                             qcsmooth_core::Error::NonFinite { vertex: ids[vertex] }
                         }
-                        qcsmooth_core::Error::Unsupported(m) if m.contains("has a coordinate beyond") => {
+                        qcsmooth_core::Error::CoordinateRange(m) if m.contains("has a coordinate beyond") => {
                             let i = ids.iter().copied().find(|&i| {
                                 original[3 * i..3 * i + 3]
                                     .iter()
                                     .any(|x| x.abs() > qcsmooth_core::mesh::MAX_COORD)
                             });
-                            qcsmooth_core::Error::Unsupported(format!(
-                                "vertex {} has a coordinate beyond +-{:e}",
+                            qcsmooth_core::Error::CoordinateRange(format!(
+                                "vertex {} has a coordinate beyond +-{:e}; scale the mesh",
                                 i.unwrap_or(0),
                                 qcsmooth_core::mesh::MAX_COORD
                             ))

@@ -8,7 +8,12 @@ use qcsmooth_core::Error;
 
 create_exception!(_core, QcsmoothError, PyValueError, "Base class of qcsmooth errors.");
 create_exception!(_core, EmptyMeshError, QcsmoothError, "The mesh has no vertices or no cells.");
-create_exception!(_core, NonFiniteError, QcsmoothError, "A coordinate is NaN or infinite.");
+create_exception!(
+    _core,
+    NonFiniteError,
+    QcsmoothError,
+    "A coordinate is NaN or infinite, or the coordinates are out of range (too large, or a mesh too small)."
+);
 create_exception!(_core, IndexRangeError, QcsmoothError, "A cell refers to a missing vertex.");
 create_exception!(_core, UnsupportedCellError, QcsmoothError, "Cells that cannot be smoothed.");
 create_exception!(_core, NotPlanarError, QcsmoothError, "A surface mesh that is not planar.");
@@ -42,7 +47,7 @@ pub(crate) fn to_py(e: Error) -> PyErr {
     let msg = e.to_string();
     match e {
         Error::Empty(_) => EmptyMeshError::new_err(msg),
-        Error::NonFinite { .. } => NonFiniteError::new_err(msg),
+        Error::NonFinite { .. } | Error::CoordinateRange(_) => NonFiniteError::new_err(msg),
         Error::IndexOutOfRange { .. } => IndexRangeError::new_err(msg),
         Error::Unsupported(_) => UnsupportedCellError::new_err(msg),
         Error::NotPlanar(_) => NotPlanarError::new_err(msg),

@@ -157,10 +157,20 @@ impl Mesh {
             return Err(Error::NonFinite { vertex: i / dim });
         }
         if let Some(i) = coords.iter().position(|x| x.abs() > super::MAX_COORD) {
-            return Err(Error::Unsupported(format!(
-                "vertex {} has a coordinate beyond +-{:e}",
-                i / dim,
-                super::MAX_COORD
+            return Err(super::beyond_max_coord(i / dim));
+        }
+        let extent = (0..dim)
+            .map(|k| {
+                let axis = coords.iter().skip(k).step_by(dim);
+                let (lo, hi) =
+                    axis.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+                hi - lo
+            })
+            .fold(0.0, f64::max);
+        if extent > 0.0 && extent < super::MIN_EXTENT {
+            return Err(Error::CoordinateRange(format!(
+                "the mesh spans only {extent:e}, less than {:e}, where its measures would underflow; scale the mesh",
+                super::MIN_EXTENT
             )));
         }
         let mut kinds = Vec::new();

@@ -52,11 +52,7 @@ impl PlaneFrame {
             return Err(Error::NonFinite { vertex: i / 3 });
         }
         if let Some(i) = points.iter().position(|x| x.abs() > super::MAX_COORD) {
-            return Err(Error::Unsupported(format!(
-                "vertex {} has a coordinate beyond +-{:e}",
-                i / 3,
-                super::MAX_COORD
-            )));
+            return Err(super::beyond_max_coord(i / 3));
         }
         for axis in [2, 1, 0] {
             let value = points[axis];

@@ -32,6 +32,17 @@ pub use validity::{cell_validity, Validity};
 /// finite in double precision (beyond it, a mesh is refused, never silently mismeasured).
 pub const MAX_COORD: f64 = 1e100;
 
+/// Smallest extent (the largest side of the bounding box) of a mesh accepted: below it the
+/// products of lengths that the quality measures take (up to the sixth power) underflow.
+pub const MIN_EXTENT: f64 = 1e-50;
+
+/// The range error of a mesh whose vertex `v` has a coordinate beyond [`MAX_COORD`].
+pub(crate) fn beyond_max_coord(v: usize) -> crate::Error {
+    crate::Error::CoordinateRange(format!(
+        "vertex {v} has a coordinate beyond +-{MAX_COORD:e}; scale the mesh"
+    ))
+}
+
 /// Kind of a mesh cell.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum CellKind {

@@ -207,3 +207,27 @@ fn perturb_some_moves_only_every_kth_free_vertex_and_keeps_the_mesh_valid() {
     assert!(moved * 2 > free.len() / 7, "only {moved} of {} chosen vertices moved", free.len() / 7);
     assert!((0..some.n_cells()).all(|c| cell_validity(&some, c) == Validity::Valid));
 }
+
+#[test]
+fn coordinates_out_of_range_are_refused_as_such() {
+    let t = [0i64, 1, 2, 0, 2, 3];
+    let square = |s: f64| vec![0.0, 0.0, s, 0.0, s, s, 0.0, s];
+    let build = |c: Vec<f64>| Mesh::build(2, c, &[(CellKind::Triangle, &t[..])], &BuildOptions::default());
+    // A mesh spanning 1e-60 (its quality measures would underflow) and one reaching 1e101.
+    for (c, words) in [(square(1e-60), "spans only"), (square(1e101), "vertex 1 has a coordinate beyond")] {
+        match build(c) {
+            Err(e @ Error::CoordinateRange(_)) => {
+                let m = e.to_string();
+                assert!(
+                    m.starts_with("coordinates out of range: ") && m.contains(words) && m.contains("scale"),
+                    "{m}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    // At the limits, accepted; the tilted plane's detection refuses the same way.
+    assert!(build(square(1e-49)).is_ok() && build(square(1e99)).is_ok());
+    let far = vec![0.0, 0.0, 0.0, 1e101, 0.0, 1.0, 0.0, 1.0, 1.0];
+    assert!(matches!(frame::PlaneFrame::detect(&far), Err(Error::CoordinateRange(_))));
+}
