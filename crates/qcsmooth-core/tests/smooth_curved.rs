@@ -412,25 +412,28 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 // [`planar_solver`]; the first cut towards the link's centroid): the same
                 // optimum up to the shell between E' and E (each is optimal over E' and
                 // feasible in E: both lie between the two optima).
+                let lead = Some(prog.centre);
+                let as_sweeps = |solve: PolytopeSolver<'_, 2>, what: &str| {
+                    let t = check_star(
+                        &prog.pieces,
+                        &prog.kernel,
+                        &q,
+                        &centre,
+                        r2,
+                        grid,
+                        lead,
+                        Some(solve),
+                        what,
+                    );
+                    assert!(
+                        (t - t_general).abs() <= 2.0 * SHELL * (1.0 + t_general.abs()),
+                        "{what}: {t} vs {t_general}"
+                    );
+                };
                 let mut qws = Default::default();
                 let mut solve = planar_solver(&prog, &spec, &po, &mut qws);
-                let lead = Some(prog.centre);
                 let what = format!("{what} (circles first)");
-                let t_sweep = check_star(
-                    &prog.pieces,
-                    &prog.kernel,
-                    &q,
-                    &centre,
-                    r2,
-                    grid,
-                    lead,
-                    Some(&mut solve),
-                    &what,
-                );
-                assert!(
-                    (t_sweep - t_general).abs() <= 2.0 * SHELL * (1.0 + t_general.abs()),
-                    "{what}: {t_sweep} vs {t_general}"
-                );
+                as_sweeps(&mut solve, &what);
                 // And with its first solve started from the support a first placement found,
                 // as a sweep's next visit starts (`PlanarSolver::new` with `first`).
                 let support = {
@@ -447,22 +450,7 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 let mut qws = Default::default();
                 let mut solver = PlanarSolver::new(&prog, &spec, &po, &mut qws, support);
                 let mut solve = |hs: &[Halfspace<2>], out: &mut Solution<2>| solver.solve(hs, out);
-                let what = format!("{what} (warm-started)");
-                let t_warm = check_star(
-                    &prog.pieces,
-                    &prog.kernel,
-                    &q,
-                    &centre,
-                    r2,
-                    grid,
-                    lead,
-                    Some(&mut solve),
-                    &what,
-                );
-                assert!(
-                    (t_warm - t_general).abs() <= 2.0 * SHELL * (1.0 + t_general.abs()),
-                    "{what}: {t_warm} vs {t_general}"
-                );
+                as_sweeps(&mut solve, &format!("{what} (warm-started)"));
                 checked += 1;
             }
         }

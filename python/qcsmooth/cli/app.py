@@ -58,34 +58,26 @@ def _int_in(lo: int, hi: int, note: str = ""):
     return parse
 
 
-def _nonneg_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not (v >= 0 and v != float("inf")):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
-    return v
+def _float_where(ok, must: str, not_a_number=lambda text: f"'{text}' is not a number"):
+    """An argparse type: a float for which ``ok`` holds (else "must ..., got TEXT")."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(not_a_number(text)) from None
+        if not ok(v):
+            raise argparse.ArgumentTypeError(f"must {must}, got {text}")
+        return v
+
+    return parse
 
 
-def _surface_tolerance(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (0 < v <= MAX_SURFACE_TOLERANCE):
-        raise argparse.ArgumentTypeError(f"must be in (0, {MAX_SURFACE_TOLERANCE:g}], got {text}")
-    return v
-
-
-def _finite_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if v != v or v in (float("inf"), float("-inf")):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
-    return v
+_nonneg_float = _float_where(lambda v: v >= 0 and v != float("inf"), "be a finite number >= 0")
+_surface_tolerance = _float_where(lambda v: 0 < v <= MAX_SURFACE_TOLERANCE,
+                                  f"be in (0, {MAX_SURFACE_TOLERANCE:g}]",
+                                  lambda text: f"expected a number, got {text!r}")
+_finite_float = _float_where(lambda v: v == v and v not in (float("inf"), float("-inf")), "be a finite number")
 
 
 _SMOOTH_EPILOG = """\
