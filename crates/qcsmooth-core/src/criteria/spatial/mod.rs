@@ -208,11 +208,59 @@ pub fn simplex_cell_badness<const D: usize>(
     spec: &Spec,
     moved: Option<(usize, [f64; D])>,
 ) -> f64 {
+    if D == 3 {
+        if let Some((crit @ (Criterion::MinMeanRatio | Criterion::MinVolumeLength), w)) = spec.single() {
+            return tet_shape_badness(mesh, c, crit, w, moved.map(|(v, x)| (v, [x[0], x[1], x[2]])));
+        }
+    }
+    general_cell_badness(mesh, c, spec, moved)
+}
+
+/// [`simplex_cell_badness`] for any spec and dimension.
+fn general_cell_badness<const D: usize>(
+    mesh: &Mesh,
+    c: usize,
+    spec: &Spec,
+    moved: Option<(usize, [f64; D])>,
+) -> f64 {
     let p = cell_nodes::<D>(mesh, c, moved);
     if !simplex_valid(&p[..D + 1]) {
         return f64::INFINITY;
     }
     let b = spec_simplex_badness(spec, c, &p[..D + 1]);
+    if b.is_nan() {
+        f64::INFINITY
+    } else {
+        b
+    }
+}
+
+/// [`simplex_cell_badness`] of a tetrahedron under `min-mean-ratio` or `min-volume-length`
+/// alone, the sweeps' usual case: the same arithmetic (the same value, bit for bit) without
+/// the general path's gathering into an 8-node array and its dispatch over the spec's terms.
+#[inline]
+fn tet_shape_badness(
+    mesh: &Mesh,
+    c: usize,
+    crit: Criterion,
+    w: f64,
+    moved: Option<(usize, [f64; 3])>,
+) -> f64 {
+    let cell = mesh.cell(c);
+    let mut q = [[0.0; 3]; 4];
+    for (qk, &u) in q.iter_mut().zip(cell) {
+        *qk = match moved {
+            Some((v, x)) if u as usize == v => x,
+            _ => mesh.point(u as usize),
+        };
+    }
+    if crate::geom::orient3d(q[0], q[1], q[2], q[3]) != crate::geom::Sign::Positive {
+        return f64::INFINITY;
+    }
+    let b =
+        if crit == Criterion::MinMeanRatio { 1.0 / sx::mean_ratio(&q) } else { 1.0 / sx::volume_length(&q) };
+    // (the general path's max over the terms, from −inf: NaN there becomes −inf)
+    let b = f64::NEG_INFINITY.max(w * b);
     if b.is_nan() {
         f64::INFINITY
     } else {
@@ -229,5 +277,50 @@ pub fn simplex_valid<const D: usize>(p: &[[f64; D]]) -> bool {
             crate::geom::orient3d(q(0), q(1), q(2), q(3)) == Sign::Positive
         }
         _ => crate::geom::orient_nd(p) == Sign::Positive,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::SplitMix64;
+    use crate::mesh::generate::perturbed_cube;
+
+    /// The tetrahedral shape path gives the general path's badness bit for bit: every cell,
+    /// as it stands and with one of its vertices moved (to points that keep it valid, flatten
+    /// it or invert it), weights 1 and 0.7.
+    #[test]
+    fn tet_shape_badness_is_the_general_badness() {
+        let mesh = perturbed_cube(343, 0.3, 3);
+        let mut rng = SplitMix64(17);
+        for name in ["min-mean-ratio", "min-volume-length"] {
+            for w in [1.0, 0.7] {
+                let spec = Spec::parse(&[(name.to_string(), w)], &mesh).unwrap();
+                for c in 0..mesh.n_cells() {
+                    let cell = mesh.cell(c);
+                    let v = cell[(rng.next_u64() % 4) as usize] as usize;
+                    let x: [f64; 3] = mesh.point(v);
+                    let far = |rng: &mut SplitMix64| (rng.next_u64() % 2001) as f64 / 1000.0 - 1.0;
+                    let others: Vec<[f64; 3]> =
+                        cell.iter().filter(|&&u| u as usize != v).map(|&u| mesh.point(u as usize)).collect();
+                    let mid = [0, 1, 2].map(|k| (others[0][k] + others[1][k] + others[2][k]) / 3.0);
+                    for moved in [
+                        None,
+                        Some((v, x)),
+                        Some((v, [x[0] + 0.1 * far(&mut rng), x[1] + 0.1 * far(&mut rng), x[2]])),
+                        Some((v, [far(&mut rng), far(&mut rng), far(&mut rng)])),
+                        Some((v, mid)),
+                    ] {
+                        let fast = simplex_cell_badness::<3>(&mesh, c, &spec, moved);
+                        let general = general_cell_badness::<3>(&mesh, c, &spec, moved);
+                        assert_eq!(
+                            fast.to_bits(),
+                            general.to_bits(),
+                            "{name} w {w} cell {c} moved {moved:?}"
+                        );
+                    }
+                }
+            }
+        }
     }
 }
