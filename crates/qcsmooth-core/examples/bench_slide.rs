@@ -68,7 +68,11 @@ fn bulged(d: usize, n: usize) -> Mesh {
 fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
     let m0 = bulged(d, if d == 2 { 50 } else { 10 });
     let s = Spec::parse(&[], &m0).unwrap();
-    let surface = InputSurface::new(&m0);
+    let mut surface = InputSurface::new(&m0);
+    // (The curved vertices' input facets found once, as a run finds them.)
+    let curved: Vec<bool> =
+        (0..m0.n_vertices()).map(|v| m0.is_boundary(v) && surface.curved(&m0, v)).collect();
+    surface.cache_facets(&m0, &curved);
     let bound = SurfaceBound { surface: &surface, eps: 0.1 };
     let mut ws3 = SpatialWorkspace::<3>::default().without_certificate_checks();
     let mut ws2 = PlaceWorkspace::new().without_certificate_checks();

@@ -99,17 +99,83 @@ impl<const D: usize> Quadric<D> {
     }
 }
 
-/// The input coordinates of a mesh, copied when a run starts.
+/// The input coordinates of a mesh, copied when a run starts, and the input facets of the
+/// vertices that will be placed under the surface bound ([`InputSurface::cache_facets`]).
 #[derive(Clone, Debug)]
 pub struct InputSurface {
     dim: usize,
     coords: Vec<f64>,
+    cache: FacetCache,
+}
+
+/// The facets of some vertices, as [`InputSurface::facets_of_into`] finds them: `slot[v]`
+/// (`u32::MAX`: none cached) indexes `offsets`, whose consecutive entries bound the vertex's
+/// facets in `nodes` and, `dim · (dim + 1)` numbers each (the D nodes' coordinates, then the
+/// normal), in `data`.
+#[derive(Clone, Debug, Default)]
+struct FacetCache {
+    slot: Vec<u32>,
+    offsets: Vec<u32>,
+    nodes: Vec<[u32; 3]>,
+    data: Vec<f64>,
 }
 
 impl InputSurface {
     /// Freezes the current coordinates of `mesh` as the input surface.
     pub fn new(mesh: &Mesh) -> InputSurface {
-        InputSurface { dim: mesh.dim(), coords: mesh.coords().to_vec() }
+        InputSurface { dim: mesh.dim(), coords: mesh.coords().to_vec(), cache: FacetCache::default() }
+    }
+
+    /// Finds the input facets of every vertex flagged in `which` once, for the whole run:
+    /// [`Self::facets_of_into`] then copies them (the same facets in the same order: they
+    /// depend only on the frozen coordinates and on the cells, which a run never changes)
+    /// instead of searching the star's facets on every placement. `mesh` must be the mesh
+    /// the surface was frozen from, with its cells unchanged.
+    pub fn cache_facets(&mut self, mesh: &Mesh, which: &[bool]) {
+        match self.dim {
+            2 => self.cache_facets_of::<2>(mesh, which),
+            3 => self.cache_facets_of::<3>(mesh, which),
+            _ => {}
+        }
+    }
+
+    fn cache_facets_of<const D: usize>(&mut self, mesh: &Mesh, which: &[bool]) {
+        let mut cache =
+            FacetCache { slot: vec![u32::MAX; mesh.n_vertices()], offsets: vec![0], ..Default::default() };
+        let (mut keys, mut facets) = (Vec::new(), Vec::new());
+        for v in (0..mesh.n_vertices().min(which.len())).filter(|&v| which[v]) {
+            self.facets_of_into::<D>(mesh, v, &mut keys, &mut facets);
+            cache.slot[v] = (cache.offsets.len() - 1) as u32;
+            for f in &facets {
+                cache.nodes.push(f.nodes);
+                for row in &f.p {
+                    cache.data.extend_from_slice(row);
+                }
+                cache.data.extend_from_slice(&f.n);
+            }
+            cache.offsets.push(cache.nodes.len() as u32);
+        }
+        self.cache = cache;
+    }
+
+    /// The cached facets of `v` into `out`, when [`Self::cache_facets`] found them.
+    fn cached_facets_into<const D: usize>(&self, v: usize, out: &mut Vec<Facet<D>>) -> bool {
+        let c = &self.cache;
+        let Some(&s) = c.slot.get(v).filter(|&&s| s != u32::MAX) else {
+            return false;
+        };
+        let (lo, hi) = (c.offsets[s as usize] as usize, c.offsets[s as usize + 1] as usize);
+        let per = D * (D + 1);
+        for (k, nodes) in c.nodes[lo..hi].iter().enumerate() {
+            let d = &c.data[(lo + k) * per..(lo + k + 1) * per];
+            let mut f = Facet { nodes: *nodes, p: [[0.0; D]; D], n: [0.0; D] };
+            for (i, row) in f.p.iter_mut().enumerate() {
+                row.copy_from_slice(&d[i * D..(i + 1) * D]);
+            }
+            f.n.copy_from_slice(&d[D * D..]);
+            out.push(f);
+        }
+        true
     }
 
     fn point<const D: usize>(&self, v: usize) -> [f64; D] {
@@ -140,7 +206,7 @@ impl InputSurface {
     ) {
         out.clear();
         keys.clear();
-        if self.dim != D || !(D == 2 || D == 3) || !mesh.is_boundary(v) {
+        if self.dim != D || !(D == 2 || D == 3) || !mesh.is_boundary(v) || self.cached_facets_into(v, out) {
             return;
         }
         // (sorted facet nodes, opposite node) of every facet of the star containing v.
@@ -344,6 +410,31 @@ fn distance_to_simplex<const D: usize>(x: &[f64; D], p: &[[f64; D]; D]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The cached facets are those the search finds, in the same order, for the cached
+    /// vertices, and the others are still searched (planar and tetrahedral meshes with curved
+    /// sides).
+    #[test]
+    fn cached_facets_are_the_searched_ones() {
+        use crate::mesh::generate::{bulged_cube, bulged_square};
+        fn check<const D: usize>(m: &Mesh) {
+            let s0 = InputSurface::new(m);
+            // Every other boundary vertex cached.
+            let which: Vec<bool> = (0..m.n_vertices()).map(|v| m.is_boundary(v) && v % 2 == 0).collect();
+            assert!(which.iter().filter(|&&w| w).count() > 4);
+            let mut s = s0.clone();
+            s.cache_facets(m, &which);
+            let (mut keys, mut a, mut b) = (Vec::new(), Vec::new(), Vec::new());
+            for v in 0..m.n_vertices() {
+                s0.facets_of_into::<D>(m, v, &mut keys, &mut a);
+                s.facets_of_into::<D>(m, v, &mut keys, &mut b);
+                assert_eq!(a, b, "vertex {v}");
+                assert_eq!(!a.is_empty(), m.is_boundary(v), "vertex {v}");
+            }
+        }
+        check::<2>(&bulged_square(6, 0.2, 3));
+        check::<3>(&bulged_cube(3, 0.12, 5));
+    }
 
     #[test]
     fn distance_to_a_triangle() {

@@ -760,7 +760,7 @@ fn run(
             "a surface tolerance applies to triangle and tetrahedral meshes; quad and mixed meshes keep curved boundaries fixed (their straight sides slide)".into(),
         ));
     }
-    let surface = opts.surface_tolerance.map(|eps| (eps, InputSurface::new(mesh)));
+    let mut surface = opts.surface_tolerance.map(|eps| (eps, InputSurface::new(mesh)));
     let owned = ctx.part.owned.clone();
     let curved: Vec<bool> = match &surface {
         Some((_, s)) if opts.boundary == Boundary::Slide => {
@@ -771,6 +771,10 @@ fn run(
         }
         _ => vec![false; mesh.n_vertices()],
     };
+    if let Some((_, s)) = &mut surface {
+        s.cache_facets(mesh, &curved);
+    }
+    let surface = surface;
     let n_curved = ctx.sum(curved.iter().filter(|&&c| c).count() as u64)? as usize;
     let finish = |mesh: &Mesh, ctx: &mut Ctx<'_>, report: &mut SmoothReport| -> Result<()> {
         let mut d = DomainChange {
