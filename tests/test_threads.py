@@ -43,7 +43,8 @@ def test_any_thread_count_gives_the_same_bytes(kind, method):
     outs = []
     for t in (1, 2, 3, 8):
         new, rep = qcsmooth.smooth(pts, cells, method=method, sweeps=4, threads=t)
-        outs.append((new.tobytes(), [s["worst"] for s in rep.sweeps]))
+        # (a sweep's worst is NaN once a Laplacian sweep has inverted a cell: compared as bytes)
+        outs.append((new.tobytes(), np.array([s["worst"] for s in rep.sweeps]).tobytes()))
     assert all(o == outs[0] for o in outs[1:])
     # And it is a real smoothing: something moved.
     assert outs[0][0] != pts.tobytes()

@@ -106,15 +106,18 @@ pub fn judged_measure(mesh: &Mesh, opts: &SmoothOptions) -> Result<Measure> {
 /// The mesh's worst value of `m` over cells that are judged (not frozen), in the measure's
 /// unit: the minimum when higher is better, else the maximum. NaN when there is no such cell.
 pub fn mesh_worst(mesh: &Mesh, m: Measure) -> f64 {
+    // (An invalid cell's value is NaN, of score −inf: once met it stays the worst.)
     let mut best_score = f64::INFINITY;
     let mut worst = f64::NAN;
+    let mut any = false;
     for c in 0..mesh.n_cells() {
         if mesh.is_frozen_cell(c) {
             continue;
         }
         if let Some(val) = cell_measure(mesh, c, m) {
             let s = score(m, val);
-            if s < best_score || worst.is_nan() {
+            if !any || s < best_score {
+                any = true;
                 best_score = s;
                 worst = val;
             }
@@ -442,4 +445,30 @@ pub(crate) fn smart_laplace_in(
 ) -> Result<SmoothReport> {
     let m = judged_measure(mesh, opts)?;
     run_coloured(mesh, opts, m, true, stall, guard, ctx, progress)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::generate::perturbed_square;
+
+    /// The worst is the minimum over the cells (higher is better), and NaN as soon as one cell
+    /// is invalid, wherever that cell comes in the cell order.
+    #[test]
+    fn mesh_worst_is_nan_with_an_invalid_cell() {
+        let mut mesh = perturbed_square(100, 0.2, 1);
+        let direct = (0..mesh.n_cells())
+            .filter_map(|c| cell_measure(&mesh, c, Measure::MinAngle))
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(mesh_worst(&mesh, Measure::MinAngle), direct);
+        // A free vertex of an early cell moved far: some cells invert, later ones stay valid.
+        let v = (0..mesh.n_vertices()).find(|&v| !mesh.is_fixed(v) && mesh.cells_of(v)[0] < 40).unwrap();
+        mesh.coords_mut()[2 * v] += 3.0;
+        let first_bad = (0..mesh.n_cells())
+            .find(|&c| cell_measure(&mesh, c, Measure::MinAngle).is_some_and(f64::is_nan))
+            .expect("an inverted cell");
+        assert!(first_bad + 1 < mesh.n_cells());
+        assert!(mesh_worst(&mesh, Measure::MinAngle).is_nan());
+        assert_eq!(worst_score(&mesh, Measure::MinAngle), f64::NEG_INFINITY);
+    }
 }
