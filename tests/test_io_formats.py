@@ -334,6 +334,22 @@ def test_medit_keeps_line_cells(tmp_path):
     _same_cells(read_mesh(tmp_path / "o.mesh"), mesh)
 
 
+def test_ugrid_output_reads_back_or_is_refused(tmp_path):
+    # meshio's UGRID writer, under numpy 2, writes the counts' reprs into the header: a file
+    # its reader cannot read. The write reads it back first: the same cells, or a clear error
+    # and no file.
+    pts, tets = tet_cube(2)
+    mesh = meshio.Mesh(pts, [("tetra", tets)])
+    out = tmp_path / "o.ugrid"
+    try:
+        write_mesh(out, mesh)
+    except MeshFileError as exc:
+        assert "choose another format" in str(exc)
+        assert not out.exists() and list(tmp_path.iterdir()) == []
+    else:
+        _same_cells(read_mesh(out), mesh)
+
+
 @pytest.mark.parametrize("ext, fmt, words", [
     (".su2", "su2", "meshio's SU2 writer takes tetra, hexahedron, wedge and pyramid cells only"),
     (".f3grid", "flac3d", "holds tetra, hexahedron, wedge and pyramid cells only"),

@@ -578,8 +578,9 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
         check_back = True
     else:
         # meshio's TetGen reader takes the cell attributes for integers (a float written by
-        # its writer made the .ele unreadable): read the files back before they replace anything.
-        check_back = fmt == "tetgen"
+        # its writer made the .ele unreadable), and its UGRID writer puts numpy 2's reprs of
+        # the counts into the header: read the files back before they replace anything.
+        check_back = fmt in ("tetgen", "ugrid")
     parent = p.parent if str(p.parent) else Path(".")
     real_parent = _real(p).parent
     if not parent.is_dir():
