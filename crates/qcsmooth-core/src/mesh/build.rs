@@ -286,8 +286,9 @@ impl Mesh {
             }
             i = j;
         }
-        let boundary_facets: Vec<[u32; MAXK - 1]> = {
-            let mut out = Vec::new();
+        // The boundary facets and the cell of each.
+        let (boundary_facets, boundary_cells): (Vec<[u32; MAXK - 1]>, Vec<u32>) = {
+            let (mut out, mut of) = (Vec::new(), Vec::new());
             let mut i = 0;
             while i < facets.len() {
                 let mut j = i + 1;
@@ -296,10 +297,11 @@ impl Mesh {
                 }
                 if j - i == 1 {
                     out.push(facets[i].0);
+                    of.push(facets[i].1);
                 }
                 i = j;
             }
-            out
+            (out, of)
         };
         drop(facets);
 
@@ -345,8 +347,15 @@ impl Mesh {
             vertex_kind: Vec::new(),
             held: vec![false; nv],
         };
-        mesh.vertex_kind = super::features::classify(dim, &mesh.coords, &boundary_facets);
+        let opposite = |f: usize| {
+            let c = boundary_cells[f] as usize;
+            let facet = &boundary_facets[f];
+            mesh.cell(c).iter().copied().find(|u| !facet.contains(u)).unwrap_or(u32::MAX)
+        };
+        let kinds_of = super::features::classify(dim, &mesh.coords, &boundary_facets, opposite);
+        mesh.vertex_kind = kinds_of;
         drop(boundary_facets);
+        drop(boundary_cells);
         for k in &mesh.vertex_kind {
             diag.vertex_kinds[*k as usize] += 1;
         }
@@ -382,6 +391,33 @@ impl Mesh {
             }
             mesh.fixed[v] = true;
             mesh.held[v] = true;
+        }
+        // Boundary vertices at the same point as another (the two sides of a crack, nodes split
+        // on an interface) stay together: held.
+        let mut on_boundary: Vec<u32> = (0..nv as u32).filter(|&v| mesh.boundary[v as usize]).collect();
+        let at = |v: u32| -> [f64; 8] {
+            // (−0.0 and 0.0 are the same point)
+            let mut p = [0.0; 8];
+            for (k, &c) in mesh.coords[v as usize * dim..(v as usize + 1) * dim].iter().enumerate() {
+                p[k] = c + 0.0;
+            }
+            p
+        };
+        on_boundary.sort_unstable_by(|&a, &b| {
+            let (pa, pb) = (at(a), at(b));
+            pa.iter()
+                .zip(&pb)
+                .map(|(x, y)| x.total_cmp(y))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        for w in on_boundary.windows(2) {
+            if at(w[0]) == at(w[1]) {
+                for &v in w {
+                    mesh.fixed[v as usize] = true;
+                    mesh.held[v as usize] = true;
+                }
+            }
         }
         diag.n_boundary_vertices = mesh.boundary.iter().filter(|b| **b).count();
         Ok((mesh, diag))

@@ -8,7 +8,12 @@
 //! - 3D: the boundary triangles around a vertex are grouped by their plane (a triangle belongs
 //!   to a group when its three vertices are coplanar with the group's first triangle,
 //!   `orient3d = 0`); one plane: a facet vertex; two planes (which meet along a line through
-//!   the vertex, since both contain it): a feature-edge vertex; more: a corner.
+//!   the vertex, since both contain it): a feature-edge vertex; more: a corner. The cells of
+//!   one plane's triangles must all lie on the same side of it (the sign of `orient3d` of
+//!   their opposite vertices): at the front of a crack (duplicated vertices on a plane, the
+//!   cells on both sides of it) or where two parts of the domain touch the plane from both
+//!   sides, the triangles are coplanar but the boundary folds back on itself, and the vertex
+//!   is a corner.
 //!
 //! Which vertices may move is decided elsewhere (fixed vertices never move, whatever their
 //! kind); this module only says what the boundary looks like around each vertex.
@@ -53,11 +58,13 @@ impl VertexKind {
 }
 
 /// The kind of every vertex, from the boundary facets (sorted vertex ids, unused entries
-/// `u32::MAX`) of a mesh of dimension `dim` with coordinates `coords`.
+/// `u32::MAX`) of a mesh of dimension `dim` with coordinates `coords`; `opposite(f)` is the
+/// node of facet f's cell that is not on it (3D; `u32::MAX` when there is none).
 pub(crate) fn classify<const K: usize>(
     dim: usize,
     coords: &[f64],
     boundary_facets: &[[u32; K]],
+    opposite: impl Fn(usize) -> u32,
 ) -> Vec<VertexKind> {
     let nv = coords.len() / dim;
     let mut kind = vec![VertexKind::Interior; nv];
@@ -86,7 +93,7 @@ pub(crate) fn classify<const K: usize>(
         }
         kind[v] = match dim {
             2 => segment_or_corner(coords, v, mine, boundary_facets),
-            3 => facet_kind(coords, v, mine, boundary_facets),
+            3 => facet_kind(coords, mine, boundary_facets, &opposite),
             _ => VertexKind::Corner,
         };
     }
@@ -125,26 +132,108 @@ fn segment_or_corner<const K: usize>(
     }
 }
 
-fn facet_kind<const K: usize>(coords: &[f64], _v: usize, mine: &[u32], facets: &[[u32; K]]) -> VertexKind {
+fn facet_kind<const K: usize>(
+    coords: &[f64],
+    mine: &[u32],
+    facets: &[[u32; K]],
+    opposite: &impl Fn(usize) -> u32,
+) -> VertexKind {
     let p = |u: u32| point::<3>(coords, u as usize);
-    // The first triangle of each plane met so far (at most three are needed to decide).
-    let mut planes: [[u32; 3]; 3] = [[0; 3]; 3];
+    // The first triangle of each plane met so far (at most three are needed to decide), and
+    // the side of that plane its cells lie on.
+    let mut planes: [([u32; 3], Sign); 2] = [([0; 3], Sign::Zero); 2];
     let mut n = 0;
     for &f in mine {
         let t = [facets[f as usize][0], facets[f as usize][1], facets[f as usize][2]];
+        let opp = opposite(f as usize);
+        if opp == u32::MAX {
+            return VertexKind::Corner;
+        }
+        let side = |q: &[u32; 3]| orient3d(p(q[0]), p(q[1]), p(q[2]), p(opp));
         let on = |q: &[u32; 3]| t.iter().all(|&u| orient3d(p(q[0]), p(q[1]), p(q[2]), p(u)) == Sign::Zero);
-        if planes[..n].iter().any(on) {
+        if let Some((q, s)) = planes[..n].iter().find(|(q, _)| on(q)) {
+            if side(q) != *s {
+                // (coplanar, but its cell on the other side: the boundary folds back)
+                return VertexKind::Corner;
+            }
             continue;
         }
         if n == 2 {
             return VertexKind::Corner;
         }
-        planes[n] = t;
+        let s = side(&t);
+        if s == Sign::Zero {
+            return VertexKind::Corner;
+        }
+        planes[n] = (t, s);
         n += 1;
     }
     match n {
         1 => VertexKind::Facet,
         2 => VertexKind::FeatureEdge,
         _ => VertexKind::Corner,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::mesh::generate::cube_tets;
+    use crate::mesh::{BuildOptions, CellKind, Mesh, VertexKind};
+
+    /// A crack in a Kuhn cube: the cells above the plane z = 1/2 with x < 1/2 take copies of
+    /// that plane's vertices with x < 1/2. The front (x = 1/2 on the plane) has coplanar
+    /// boundary triangles with cells on both sides: corners, also where it meets the outer
+    /// faces y = 0 and y = 1 (there two planes, one of them folded). Both copies of a vertex
+    /// inside the crack are facet vertices (one plane, one side each), and so are the outer
+    /// faces' inner vertices.
+    #[test]
+    fn a_crack_front_is_a_corner() {
+        let (mut c, mut t) = cube_tets(4);
+        let nv = c.len() / 3;
+        let pt = |c: &[f64], v: usize| [c[3 * v], c[3 * v + 1], c[3 * v + 2]];
+        let mut copy = vec![usize::MAX; nv];
+        for v in 0..nv {
+            let p = pt(&c, v);
+            if p[2] == 0.5 && p[0] < 0.5 {
+                copy[v] = c.len() / 3;
+                c.extend_from_slice(&p);
+            }
+        }
+        for cell in t.chunks_mut(4) {
+            let mean = |k: usize| cell.iter().map(|&u| c[3 * u as usize + k]).sum::<f64>() / 4.0;
+            if mean(2) > 0.5 && mean(0) < 0.5 {
+                for u in cell.iter_mut() {
+                    if copy[*u as usize] != usize::MAX {
+                        *u = copy[*u as usize] as i64;
+                    }
+                }
+            }
+        }
+        let (m, _) = Mesh::build(3, c.clone(), &[(CellKind::Tetra, &t)], &BuildOptions::default()).unwrap();
+        let (mut front, mut inside, mut outer) = (0, 0, 0);
+        for v in 0..nv {
+            let p = pt(&c, v);
+            let open = |k: usize| p[k] > 0.0 && p[k] < 1.0;
+            if p[2] == 0.5 && p[0] == 0.5 {
+                assert_eq!(m.vertex_kind(v), VertexKind::Corner, "front {p:?}");
+                front += 1;
+            } else if p[2] == 0.5 && open(0) && p[0] < 0.5 && open(1) {
+                assert_eq!(m.vertex_kind(v), VertexKind::Facet, "crack {p:?}");
+                assert_eq!(m.vertex_kind(copy[v]), VertexKind::Facet, "crack copy {p:?}");
+                inside += 1;
+            } else if p[2] == 0.0 && open(0) && open(1) {
+                assert_eq!(m.vertex_kind(v), VertexKind::Facet, "outer {p:?}");
+                outer += 1;
+            }
+        }
+        assert_eq!((front, inside, outer), (5, 3, 9));
+        // The crack's two sides coincide: both copies are held (they never move apart), the
+        // rest of the boundary is not.
+        for v in 0..nv {
+            assert_eq!(m.is_held(v), copy[v] != usize::MAX, "{:?}", pt(&c, v));
+            if copy[v] != usize::MAX {
+                assert!(m.is_held(copy[v]));
+            }
+        }
     }
 }
