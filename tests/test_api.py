@@ -449,3 +449,49 @@ def test_smooth_mesh_output_shares_no_array_with_its_input():
     after = (mesh.cells[0].data, mesh.point_data["w"], mesh.cell_data["region"][0], mesh.field_data["wall"],
              mesh.point_sets["corner"], mesh.cell_sets["all"][0])
     assert all(np.array_equal(a, b) for a, b in zip(before, after))
+
+
+def _two_regions(points, cells, kind, split_x):
+    """The cells split into region 1 (centroid x below split_x) and 2, as a gmsh file tags them."""
+    tag = np.where(points[cells].mean(axis=1)[:, 0] < split_x, 1, 2)
+    return meshio.Mesh(points, [(kind, cells)], cell_data={"gmsh:physical": [tag]}), tag
+
+
+@pytest.mark.parametrize("kind", ["triangle", "tetra"])
+@pytest.mark.parametrize("name", ["gmsh:physical", "medit:ref"])
+def test_region_interfaces_keep_every_region(kind, name):
+    # Two regions meeting along x = 1/2 (grid lines, not perturbed there: the interface is
+    # straight); the vertices where they meet never move, so each region's area or volume is
+    # the same; without the tags the same vertices do move.
+    if kind == "tetra":
+        pts, cells = tet_cube(4, perturb=0.0)
+    else:
+        pts, cells = grid_tri(8, perturb=0.0)
+    rng = np.random.default_rng(5)
+    inner = np.all((pts > 1e-9) & (pts < 1 - 1e-9), axis=1) & (np.abs(pts[:, 0] - 0.5) > 1e-9)
+    pts = pts.copy()
+    amount = 0.08 if kind == "tetra" else 0.04  # a third of the spacing
+    pts[inner] += rng.uniform(-amount, amount, size=(int(inner.sum()), pts.shape[1]))
+    mesh, tag = _two_regions(pts, cells, kind, 0.5)
+    mesh.cell_data = {name: mesh.cell_data["gmsh:physical"]}
+    on = np.zeros(len(pts), dtype=bool)
+    for region in (1, 2):
+        touched = np.zeros(len(pts), dtype=bool)
+        touched[cells[tag == region].ravel()] = True
+        on = on & touched if region == 2 else touched
+    assert on.sum() > 4
+    out, _ = qcsmooth.smooth_mesh(mesh, sweeps=3)
+    assert np.array_equal(out.points[on], pts[on])
+
+    def measure(p):
+        if kind == "tetra":
+            a, b, c, d = (p[cells[:, i]] for i in range(4))
+            return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6
+        a, b, c = (p[cells[:, i]] for i in range(3))
+        return 0.5 * ((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+
+    for region in (1, 2):
+        before, after = measure(pts)[tag == region].sum(), measure(out.points)[tag == region].sum()
+        assert after == pytest.approx(before, rel=1e-12, abs=1e-15)
+    untagged, _ = qcsmooth.smooth_mesh(meshio.Mesh(pts, [(kind, cells)]), sweeps=3)
+    assert not np.array_equal(untagged.points[on], pts[on])

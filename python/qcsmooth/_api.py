@@ -12,7 +12,8 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tupl
 import numpy as np
 
 from . import _core, _pyvista
-from ._cells import Blocks, as_points, normalize_cells, parse_criterion, split_blocks
+from ._cells import (Blocks, as_points, interface_vertices, meshio_cell_array, normalize_cells, parse_criterion,
+                     split_blocks)
 from ._reports import MeasureStats, QualityReport, SmoothReport
 from .errors import EmptyMeshError, InvalidOptionError, QcsmoothError, QcsmoothWarning
 
@@ -524,10 +525,12 @@ def _mesh_points(mesh: Any) -> np.ndarray:
     return as_points(mesh.points)
 
 
-def _smooth_split(pts: np.ndarray, split: Any, mask: np.ndarray, fixed: Any,
+def _smooth_split(pts: np.ndarray, split: Any, mask: np.ndarray, fixed: Any, tags_of: Any,
                   **kwargs: Any) -> Tuple[np.ndarray, SmoothReport]:
     """Smooths the split cells of a mesh: ``mask`` (the ``fixed`` point-data array), the
-    vertices of carried cells and the user's ``fixed`` do not move."""
+    vertices of carried cells, those where two regions meet (``tags_of``: the mesh's cell-data
+    arrays, :func:`qcsmooth._cells.interface_vertices`) and the user's ``fixed`` do not move."""
+    mask[interface_vertices(split, len(pts), tags_of)] = True
     feature = split.feature_vertices()
     bad = feature[(feature < 0) | (feature >= len(pts))]
     if bad.size:
@@ -594,13 +597,13 @@ def smooth_mesh_into(mesh: Any, copy_data: bool, fixed: Any = None, **kwargs: An
         pts = as_points(_pyvista.points(mesh))
         split = _pyvista.split(mesh)
         mask = fixed_vertices(_pyvista.PointDataView(mesh))
-        new, report = _smooth_split(pts, split, mask, fixed, **kwargs)
+        new, report = _smooth_split(pts, split, mask, fixed, _pyvista.cell_array_of(mesh), **kwargs)
         return _pyvista.with_points(mesh, new), report
 
     pts = _mesh_points(mesh)
     split = split_blocks(mesh.cells)
     mask = fixed_vertices(mesh)
-    new, report = _smooth_split(pts, split, mask, fixed, **kwargs)
+    new, report = _smooth_split(pts, split, mask, fixed, lambda name: meshio_cell_array(mesh, name), **kwargs)
     return with_points(mesh, new, copy_data), report
 
 

@@ -12,12 +12,17 @@ Lower-dimensional cells of a file (``vertex`` and ``line`` cells of a planar mes
 ``line``, ``triangle`` and ``quad`` cells of a tetrahedral mesh) mark features such as boundary
 curves, corners or interfaces: they are carried through unchanged and their vertices are fixed.
 Every other cell type is refused with :class:`~qcsmooth.UnsupportedCellError`.
+
+Cells tagged with regions (the cell-data arrays of :data:`REGION_ARRAYS`: gmsh's physical
+groups and elementary entities, medit's references, VTK's ``CellEntityIds``) keep their
+regions' shapes: the vertices where smoothed cells of two regions meet are fixed, as the
+boundary's are (:func:`interface_vertices`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, List, Mapping, Sequence, Tuple
+from typing import Any, Callable, List, Mapping, Sequence, Tuple
 
 import numpy as np
 
@@ -41,6 +46,9 @@ SECOND_ORDER_KINDS = frozenset({"line3", "triangle6", "triangle7", "quad8", "qua
                                 "hexahedron20", "hexahedron27", "wedge15", "wedge18", "pyramid13", "pyramid14"})
 
 Blocks = List[Tuple[str, np.ndarray]]
+
+#: Cell-data arrays that give each cell its region; see :func:`interface_vertices`.
+REGION_ARRAYS = ("gmsh:physical", "gmsh:geometrical", "medit:ref", "CellEntityIds")
 
 
 def _is_planar(points: np.ndarray) -> bool:
@@ -268,3 +276,50 @@ def parse_criterion(spec: Any) -> list[tuple[str, float]] | None:
         if not np.isfinite(weight) or weight <= 0:
             raise InvalidOptionError(f"criterion weight of '{name}' must be a finite number > 0, got {weight}")
     return items
+
+
+def interface_vertices(split: SplitBlocks, n: int, tags_of: Callable[[str], Any]) -> np.ndarray:
+    """Sorted ids of the vertices shared by smoothed cells of two regions, for every array of
+    :data:`REGION_ARRAYS` that ``tags_of(name)`` gives (one value per cell id of the file, as
+    ``split.cell_ids`` number them; ``None`` when the mesh has no such array, or not one value
+    per cell). Fixed like the boundary's vertices, they keep every region's shape and
+    volume."""
+    if not split.smoothed or not len(split.cell_ids):
+        return np.zeros(0, dtype=np.int64)
+    on = np.zeros(n, dtype=bool)
+    for name in REGION_ARRAYS:
+        tags = tags_of(name)
+        if tags is None:
+            continue
+        tags = np.asarray(tags)
+        numeric = np.issubdtype(tags.dtype, np.integer) or np.issubdtype(tags.dtype, np.floating)
+        if tags.ndim != 1 or not numeric or len(tags) <= int(split.cell_ids.max()):
+            continue
+        tags = tags.astype(np.float64)
+        lo, hi = np.full(n, np.inf), np.full(n, -np.inf)
+        start = 0
+        for _, _, data in split.smoothed:
+            conn = np.asarray(data, dtype=np.int64).reshape(len(data), -1)
+            t = tags[split.cell_ids[start:start + len(conn)]]
+            start += len(conn)
+            for j in range(conn.shape[1]):
+                ok = (conn[:, j] >= 0) & (conn[:, j] < n)
+                np.minimum.at(lo, conn[ok, j], t[ok])
+                np.maximum.at(hi, conn[ok, j], t[ok])
+        on |= np.isfinite(lo) & (lo != hi)
+    return np.flatnonzero(on)
+
+
+def meshio_cell_array(mesh: Any, name: str) -> Any:
+    """A meshio mesh's cell-data array ``name`` over all its blocks (one value per cell id of
+    the file), or ``None`` when it has none or not one 1-d array per block."""
+    per_block = (getattr(mesh, "cell_data", None) or {}).get(name)
+    if per_block is None or len(per_block) != len(mesh.cells):
+        return None
+    parts = []
+    for block, arr in zip(mesh.cells, per_block):
+        a = np.asarray(arr)
+        if a.ndim != 1 or len(a) != len(block.data):
+            return None
+        parts.append(a)
+    return np.concatenate(parts) if parts else None

@@ -146,6 +146,17 @@ class PointDataView:
         self.point_data: Dict[str, np.ndarray] = {str(k): np.asarray(mesh.point_data[k]) for k in mesh.point_data.keys()}
 
 
+def cell_array_of(mesh: Any) -> Any:
+    """``name -> the pyvista mesh's cell-data array name`` (one value per cell, or ``None``):
+    the region tags :func:`qcsmooth._cells.interface_vertices` reads."""
+    def get(name: str) -> Any:
+        if name not in mesh.cell_data.keys():
+            return None
+        a = np.asarray(mesh.cell_data[name])
+        return a if a.ndim == 1 and len(a) == mesh.n_cells else None
+    return get
+
+
 def with_points(mesh: Any, new_points: np.ndarray) -> Any:
     """A deep copy of ``mesh`` (same class, cells, point, cell and field data) with new points."""
     out = mesh.copy(deep=True)

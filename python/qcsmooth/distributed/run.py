@@ -21,7 +21,7 @@ from typing import Any, Callable, Dict, Iterator, List, Optional, Tuple
 import numpy as np
 
 from .. import _api, _core, errors
-from .._cells import as_points, parse_criterion, split_blocks
+from .._cells import as_points, interface_vertices, meshio_cell_array, parse_criterion, split_blocks
 from .._reports import SmoothReport
 from ..errors import QcsmoothError
 from . import frame as _frame
@@ -195,6 +195,7 @@ def prepare(mesh: Any, extra_fixed: Optional[np.ndarray], allow_inverted: bool, 
     split = split_blocks(mesh.cells)
     blocks = split.blocks
     mask = fixed_vertices(mesh)
+    mask[interface_vertices(split, len(pts), lambda name: meshio_cell_array(mesh, name))] = True
     feature = split.feature_vertices()
     bad = feature[(feature < 0) | (feature >= len(pts))]
     if bad.size:
