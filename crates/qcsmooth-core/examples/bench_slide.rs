@@ -26,7 +26,9 @@ use qcsmooth_core::criteria::planar::program::{cell_badness_moved, star_program_
 use qcsmooth_core::criteria::planar::slide::{slide_vertex_in, SlideWorkspace};
 use qcsmooth_core::criteria::spatial::pieces::as_powquad_into;
 use qcsmooth_core::criteria::spatial::place::{simplex_star_badness, solve_options};
-use qcsmooth_core::criteria::spatial::program::{simplex_star_program_into, SimplexProgram};
+use qcsmooth_core::criteria::spatial::program::{
+    simplex_star_families_into, simplex_star_program_into, SimplexProgram,
+};
 use qcsmooth_core::criteria::spatial::slide::slide_simplex_vertex;
 use qcsmooth_core::criteria::spatial::{place_simplex_vertex_in, simplex_cell_badness, SpatialWorkspace};
 use qcsmooth_core::criteria::{place_vertex_in, star_badness, PlaceOptions, PlaceWorkspace, Spec};
@@ -150,28 +152,39 @@ fn curved_rows(d: usize, repeats: usize, opts: &PlaceOptions) {
                     cws.recycle(std::hint::black_box(p).cell_badness);
                 });
                 let mut unbounded = |accept: bool, hint: &[qcp::powquad::Member]| {
-                    // As an interior placement solves its program: the dedicated solver of
-                    // the volume-length programs (cold, or from `hint`), the general driver
+                    // As an interior placement of a sweep builds and solves its program: the
+                    // dedicated solver of the volume-length programs (cold, or from `hint`) on
+                    // families built from the star directly, the general driver on the pieces
                     // when it declines.
-                    simplex_star_program_into(m, v, &s, &mut prog3);
-                    let prog = &prog3;
+                    let direct = simplex_star_families_into(m, v, &s, &mut prog3, &mut pq) && !pq.is_empty();
+                    if !direct {
+                        simplex_star_program_into(m, v, &s, &mut prog3);
+                    }
                     let x0 = [0.0; 3];
-                    let dedicated = as_powquad_into(&prog.pieces, &mut pq)
+                    let dedicated = (direct || as_powquad_into(&prog3.pieces, &mut pq))
                         && qcp::powquad::solve_powquad_into(
                             &mut pq_ws,
                             &pq,
-                            &prog.kernel,
+                            &prog3.kernel,
                             x0,
                             hint,
                             &mut sol,
                         );
+                    if !dedicated && direct {
+                        simplex_star_program_into(m, v, &s, &mut prog3);
+                    }
+                    let prog = &prog3;
                     if !dedicated {
                         let so = solve_options(prog, opts.seed);
                         qcp::solve_into(&mut qws, &prog.pieces, &prog.kernel, x0, &so, &mut sol);
                     }
                     if accept {
                         // An interior placement's acceptance test (as if the vertex moved).
-                        let mut t = prog.objective(&x0);
+                        let mut t = if direct && dedicated {
+                            pq.iter().map(|f| qcp::Family::value(f, &x0)).fold(prog.floor, f64::max)
+                        } else {
+                            prog.objective(&x0)
+                        };
                         let cand = prog.to_global(&sol.x);
                         for &c in m.cells_of(v) {
                             t = t.max(simplex_cell_badness::<3>(m, c as usize, &s, Some((v, cand))));

@@ -79,7 +79,7 @@ use super::placement::{
 use super::planar::place::{solve_star_circles_over, SupportHint};
 use super::planar::program::{cell_badness_moved, star_program_into, StarProgram};
 use super::spatial::pieces::as_powquad_into;
-use super::spatial::program::{simplex_star_program_into, SimplexProgram};
+use super::spatial::program::{simplex_star_families_into, simplex_star_program_into, SimplexProgram};
 use super::spatial::simplex_cell_badness;
 use super::Spec;
 use crate::mesh::surface::{distance_to_facets, Facet, FacetScratch, InputSurface, Quadric};
@@ -490,6 +490,20 @@ pub struct SimplexSolver<'a, const D: usize> {
 }
 
 impl<'a, const D: usize> SimplexSolver<'a, D> {
+    /// [`Self::new`] with the dedicated solver's families already in `st` (built from the star
+    /// directly, [`simplex_star_families_into`]: the ones [`Self::new`] would make of `prog`'s
+    /// pieces, which may then be absent). Only for solves without certificate checks.
+    pub fn with_families(
+        prog: &'a SimplexProgram<D>,
+        opts: &'a PlaceOptions,
+        check_certificate: bool,
+        st: &'a mut SimplexSolverState<D>,
+    ) -> Self {
+        debug_assert!(!check_certificate);
+        st.has_last = false;
+        SimplexSolver { prog, opts, check_certificate, st, dedicated: 0, warm: 0, general: 0 }
+    }
+
     /// The solver of `prog`'s polytope programs (see the type's docs), in the storage `st`.
     pub fn new(
         prog: &'a SimplexProgram<D>,
@@ -800,22 +814,47 @@ pub fn place_curved_spatial_in(
     if facets.is_empty() || mesh.dim() != 3 {
         return Ok(out);
     }
-    simplex_star_program_into(mesh, v, spec, prog);
-    let prog = &*prog;
+    // Without certificate checks (sweeps), a volume-length program's families are built from
+    // the star directly, as an interior vertex's are, and its pieces only when the bounded
+    // solve declines (the cutting planes and the general driver need them).
+    let mut direct = !check_certificate
+        && opts.solver == Solver::LpType
+        && simplex_star_families_into(mesh, v, spec, prog, &mut simplex.fams)
+        && !simplex.fams.is_empty();
+    if !direct {
+        simplex_star_program_into(mesh, v, spec, prog);
+    }
     let hv = spec.vertex_scale(v);
     let q = Quadric::local(facets, &prog.origin, prog.h);
     let r2 = (eps * hv / prog.h).powi(2);
     let centre = local_point(&bound.surface.input_point(v), &prog.origin, prog.h);
-    let mut solver = SimplexSolver::new(prog, opts, check_certificate, simplex);
     let guess = qcp::powquad::Hint::from_words(*hint);
     *hint = [0; 2];
-    let sol = match solver.solve_bounded(&q, r2, guess.members(), buf) {
+    let bounded = if direct {
+        SimplexSolver::with_families(prog, opts, check_certificate, simplex).solve_bounded(
+            &q,
+            r2,
+            guess.members(),
+            buf,
+        )
+    } else {
+        SimplexSolver::new(prog, opts, check_certificate, simplex).solve_bounded(&q, r2, guess.members(), buf)
+    };
+    let sol = match bounded {
         Some(sol) => {
             let s = &buf.solution;
             *hint = qcp::powquad::Hint::of_support(&s.basis, &s.active_halfspaces).to_words();
             Some(sol)
         }
         None => {
+            if direct {
+                // (the same program with its pieces, whose families are the direct ones bit
+                // for bit)
+                simplex_star_program_into(mesh, v, spec, prog);
+                direct = false;
+            }
+            let prog = &*prog;
+            let mut solver = SimplexSolver::new(prog, opts, check_certificate, simplex);
             let solve = |hs: &[Halfspace<3>], sol: &mut qcp::Solution<3>| solver.solve_into(hs, sol);
             solve_in_ellipsoid_by(&prog.pieces, &prog.kernel, &q, &centre, r2, Some(prog.centre), buf, solve)
         }
@@ -823,8 +862,15 @@ pub fn place_curved_spatial_in(
     let Some(sol) = sol else {
         return Ok(out);
     };
+    let prog = &*prog;
     let t_opt = prog.badness_of(sol.t.max(prog.floor));
-    let t_here = t_before.min(prog.objective_badness(&[0.0; 3]));
+    // (Directly built families: their values are the pieces' bit for bit.)
+    let here_level = if direct {
+        simplex.fams.iter().map(|f| f.value(&[0.0; 3])).fold(prog.floor, f64::max)
+    } else {
+        prog.objective(&[0.0; 3])
+    };
+    let t_here = t_before.min(prog.badness_of(here_level));
     let cand = prog.to_global(&sol.x);
     out.cell_badness = std::mem::take(cells);
     Ok(conclude(
