@@ -492,16 +492,13 @@ pub struct SimplexSolver<'a, const D: usize> {
 impl<'a, const D: usize> SimplexSolver<'a, D> {
     /// [`Self::new`] with the dedicated solver's families already in `st` (built from the star
     /// directly, [`simplex_star_families_into`]: the ones [`Self::new`] would make of `prog`'s
-    /// pieces, which may then be absent). Only for solves without certificate checks.
+    /// pieces, which may then be absent), without certificate checks (which need the pieces).
     pub fn with_families(
         prog: &'a SimplexProgram<D>,
         opts: &'a PlaceOptions,
-        check_certificate: bool,
         st: &'a mut SimplexSolverState<D>,
     ) -> Self {
-        debug_assert!(!check_certificate);
-        st.has_last = false;
-        SimplexSolver { prog, opts, check_certificate, st, dedicated: 0, warm: 0, general: 0 }
+        Self::start(prog, opts, false, st)
     }
 
     /// The solver of `prog`'s polytope programs (see the type's docs), in the storage `st`.
@@ -514,6 +511,15 @@ impl<'a, const D: usize> SimplexSolver<'a, D> {
         if !(opts.solver == Solver::LpType && as_powquad_into(&prog.pieces, &mut st.fams)) {
             st.fams.clear();
         }
+        Self::start(prog, opts, check_certificate, st)
+    }
+
+    fn start(
+        prog: &'a SimplexProgram<D>,
+        opts: &'a PlaceOptions,
+        check_certificate: bool,
+        st: &'a mut SimplexSolverState<D>,
+    ) -> Self {
         st.has_last = false;
         SimplexSolver { prog, opts, check_certificate, st, dedicated: 0, warm: 0, general: 0 }
     }
@@ -831,12 +837,7 @@ pub fn place_curved_spatial_in(
     let guess = qcp::powquad::Hint::from_words(*hint);
     *hint = [0; 2];
     let bounded = if direct {
-        SimplexSolver::with_families(prog, opts, check_certificate, simplex).solve_bounded(
-            &q,
-            r2,
-            guess.members(),
-            buf,
-        )
+        SimplexSolver::with_families(prog, opts, simplex).solve_bounded(&q, r2, guess.members(), buf)
     } else {
         SimplexSolver::new(prog, opts, check_certificate, simplex).solve_bounded(&q, r2, guess.members(), buf)
     };
