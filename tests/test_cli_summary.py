@@ -116,6 +116,36 @@ def test_combined_whose_optimal_stage_has_nothing_to_do(run_cli, tet_src, tmp_pa
 
 
 @needs_optimal
+def test_combined_whose_smart_laplacian_stage_fixed_everything(run_cli, tmp_path):
+    """--only-below that the smart-Laplacian stage meets: the optimal stage finds nothing
+    below it (the run stops converged), and the worst after is the criterion's (the largest
+    angle), not the last smart-Laplacian sweep's smallest angle."""
+    pts, tri = grid_tri(8, 0.36, seed=3)
+    src, dst = tmp_path / "m.vtk", tmp_path / "o.vtk"
+    meshio.write(src, meshio.Mesh(pts, [("triangle", tri)]))
+    data, _ = _smooth_json(run_cli, src, dst, "-m", "combined", "-c", "max-angle", "--only-below", "120")
+    b = qcsmooth.quality_mesh(meshio.read(dst))
+    assert data["judged_by"] == "max-angle" and data["higher_is_better"] is False
+    assert data["worst_after"] == pytest.approx(b.stats["max-angle"].max, rel=1e-12)
+    assert data["worst_after"] <= 120 < data["worst_before"]
+
+
+@needs_optimal
+def test_mixed_mesh_angle_criteria_report_their_badness(run_cli, tmp_path):
+    """On a mixed triangle and quad mesh min-angle's worst is a badness (1 on the equilateral
+    triangle and the square, lower is better), not degrees."""
+    from conftest import grid_quad
+
+    pts, quads = grid_quad(6, 0.2)
+    tris = np.concatenate([quads[:6, [0, 1, 2]], quads[:6, [0, 2, 3]]])
+    src, dst = tmp_path / "m.vtk", tmp_path / "o.vtk"
+    meshio.write(src, meshio.Mesh(pts, [("triangle", tris), ("quad", quads[6:])]))
+    data, _ = _smooth_json(run_cli, src, dst, "-m", "optimal", "-c", "min-angle", "-s", "3")
+    assert data["unit"] == "" and data["higher_is_better"] is False and data["judged_kind"] == "badness"
+    assert 1.0 <= data["worst_after"] <= data["worst_before"]
+
+
+@needs_optimal
 def test_json_mixture_and_non_quasi_convex(run_cli, tri_src, tmp_path):
     data, _ = _smooth_json(run_cli, tri_src, tmp_path / "a.vtu", "-m", "optimal", "-c",
                            "min-angle,max-aspect-ratio:0.5", "-s", "2")

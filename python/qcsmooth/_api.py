@@ -307,9 +307,10 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
     sweeps_out = [dict(s) for s in raw.get("sweeps", [])]
     worst_before = float(raw.get("worst_before", float("nan")))
     worst_after = float(sweeps_out[-1]["worst"]) if sweeps_out else worst_before
-    if method == "combined" and sweeps_out and str(raw.get("stop", "")) == "nothing-to-do":
-        # The optimal stage found nothing to do, so every sweep reported is a smart-Laplacian
-        # one, whose worst is in the unit of the measure, not of the criterion.
+    if method == "combined" and sweeps_out and (str(raw.get("stop", "")) == "nothing-to-do" or only_below is not None):
+        # The optimal stage may have found nothing to do (nothing left below the threshold
+        # after the smart-Laplacian stage): then every sweep reported is a smart-Laplacian one,
+        # whose worst is in the unit of the measure, not of the criterion.
         worst_after = _criterion_worst(new, blocks, crit)
     if cell_ids is not None:
         for key in ("duplicates", "degenerate", "inverted"):

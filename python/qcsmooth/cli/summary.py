@@ -52,9 +52,16 @@ def _criterion_terms(report: Any) -> List[Tuple[str, float]]:
     return terms
 
 
-def judged_unit(report: Any) -> Tuple[str, Optional[bool], str]:
-    """(unit, higher_is_better, what) of the worst values of ``report``; ``what`` is
-    ``"measure"``, ``"criterion"`` or ``"mixture"`` (weighted badness, lower is better)."""
+#: Criteria whose value means another angle on triangles and on quads: on a mixed mesh the run
+#: reports their badness (1 on the equilateral triangle and the square, lower is better).
+KIND_DEPENDENT = ("min-angle", "max-angle")
+
+
+def judged_unit(report: Any, kinds: Optional[List[str]] = None) -> Tuple[str, Optional[bool], str]:
+    """(unit, higher_is_better, what) of the worst values of ``report`` on a mesh of cell
+    ``kinds``; ``what`` is ``"measure"``, ``"criterion"``, ``"badness"`` (an angle criterion on
+    a mixed triangle and quad mesh, lower is better) or ``"mixture"`` (weighted badness, lower
+    is better)."""
     if report.method not in OPTIMAL_METHODS:
         for m in _api.measures():
             if m["name"] == report.judged_by:
@@ -64,6 +71,8 @@ def judged_unit(report: Any) -> Tuple[str, Optional[bool], str]:
     if len(terms) != 1:
         return "", False, "mixture"
     name = terms[0][0]
+    if name in KIND_DEPENDENT and {"triangle", "quad"} <= set(kinds or ()):
+        return "", False, "badness"
     for c in _api.criteria():
         if c["name"] == name:
             # min-X raises the minimum of X (higher is better), max-X lowers its maximum.
@@ -133,7 +142,7 @@ def run_summary(report: Any, before: Any, after: Any, *, input: Optional[str] = 
                 output: Optional[str] = None, written: Optional[List[str]] = None,
                 seconds_total: Optional[float] = None) -> Dict[str, Any]:
     """The JSON-ready summary of a smoothing run (printed by ``qcsmooth smooth --json``)."""
-    unit, hib, what = judged_unit(report)
+    unit, hib, what = judged_unit(report, list(getattr(before, "kinds", []) or []))
     return {
         "input": input,
         "output": output,
@@ -201,6 +210,8 @@ def summary_lines(s: Dict[str, Any]) -> List[str]:
         better = {True: "higher is better", False: "lower is better"}.get(s["higher_is_better"])
         if s["judged_kind"] == "mixture":
             better = "weighted badness, lower is better"
+        elif s["judged_kind"] == "badness":
+            better = "badness on triangles and quads, 1 on the equilateral triangle and the square, lower is better"
         lines.append(f"worst {s['judged_by']}: {_g(s['worst_before'])} -> {_g(s['worst_after'])}{unit}"
                      + (f" ({better})" if better else ""))
     p = s["placements"]
