@@ -334,6 +334,22 @@ def test_medit_keeps_line_cells(tmp_path):
     _same_cells(read_mesh(tmp_path / "o.mesh"), mesh)
 
 
+@pytest.mark.parametrize("ext", [".ply", ".obj"])
+def test_stamped_formats_give_the_same_bytes(tmp_path, ext):
+    # meshio writes the time into the header's comment: dropped, the file still reads.
+    import time
+
+    pts, tri = grid_tri(4, 0.2)
+    mesh = meshio.Mesh(np.column_stack([pts, np.zeros(len(pts))]), [("triangle", tri)])
+    write_mesh(tmp_path / f"a{ext}", mesh)
+    time.sleep(0.01)
+    write_mesh(tmp_path / f"b{ext}", mesh)
+    a, b = (tmp_path / f"a{ext}").read_bytes(), (tmp_path / f"b{ext}").read_bytes()
+    assert a == b and b"Created by meshio" in a
+    back = read_mesh(tmp_path / f"a{ext}")
+    assert np.array_equal(back.points[:, :2], pts) and np.array_equal(back.cells[0].data, tri)
+
+
 def test_ugrid_output_reads_back_or_is_refused(tmp_path):
     # meshio's UGRID writer, under numpy 2, writes the counts' reprs into the header: a file
     # its reader cannot read. The write reads it back first: the same cells, or a clear error

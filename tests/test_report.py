@@ -124,13 +124,20 @@ def test_tetra_figure(tmp_path):
     _check_png(tmp_path / "t.png")
 
 
-def test_figure_is_deterministic(tmp_path):
+@pytest.mark.parametrize("ext", ["png", "pdf", "svg", "svgz", "eps", "ps"])
+def test_figure_is_deterministic(tmp_path, ext):
+    # The same bytes from two files of other names, a second apart (no date, file name or
+    # random id in them).
+    import time
+
     pts, tri = grid_tri(4, 0.3, seed=2)
     blocks = [("triangle", tri)]
     item = FigureInput("m", pts, blocks, _synthetic_quality(pts, blocks))
-    plot_report([item], tmp_path / "a.png")
-    plot_report([item], tmp_path / "b.png")
-    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    plot_report([item], tmp_path / f"a.{ext}")
+    if ext in ("eps", "ps"):
+        time.sleep(1.1)
+    plot_report([item], tmp_path / f"b.{ext}")
+    assert (tmp_path / f"a.{ext}").read_bytes() == (tmp_path / f"b.{ext}").read_bytes()
 
 
 def test_quality_table_marks_before_and_after():

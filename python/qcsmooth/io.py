@@ -614,6 +614,8 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
         produced = sorted(tmpdir.iterdir())
         if not produced:
             raise MeshFileError(f"cannot write '{p}' as {fmt}: the writer produced no file")
+        if fmt in _STAMPED:
+            _drop_stamp(tmpdir / p.name)
         if check_back:
             _reads_back(p, tmpdir / p.name, mesh, fmt)
         targets = [parent / f.name for f in produced]
@@ -661,6 +663,21 @@ def _set_mode(f: Path, target: Path) -> None:
             os.chmod(f, stat.S_IMODE(st.st_mode) & 0o777)
         else:
             os.chmod(f, _default_mode())
+
+
+#: Formats whose meshio writers put the time of writing into a comment line of the header
+#: (PLY's ``comment Created by meshio vX, <time>``, OBJ's ``# Created by meshio vX, <time>``).
+_STAMPED = ("ply", "obj")
+
+
+def _drop_stamp(path: Path) -> None:
+    """Removes the time from the "Created by meshio" comment of a PLY or OBJ header, so that the
+    same mesh gives the same bytes (a binary PLY's header is text too, up to ``end_header``)."""
+    data = path.read_bytes()
+    head = data[:4096]
+    fixed = re.sub(rb"^((?:comment|#) Created by meshio[^,\r\n]*), [^\r\n]*", rb"\1", head, count=1, flags=re.M)
+    if fixed != head:
+        path.write_bytes(fixed + data[4096:])
 
 
 def _reads_back(p: Path, written: Path, mesh: meshio.Mesh, fmt: str) -> None:

@@ -19,6 +19,7 @@ geometry); the per-element measures in the tables come from the core.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Any, List, Optional, Sequence
 
@@ -235,10 +236,37 @@ def plot_report(items: Sequence[FigureInput], path: Any, title: Optional[str] = 
     fig = build_figure(items, title)
     try:
         ext = str(path).rsplit(".", 1)[-1].lower()
-        # Leave out dates and versions so that the same input gives the same bytes.
-        metadata = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None},
+        # Leave out dates, versions, file names and random ids so that the same input gives the
+        # same bytes: SVG's clip-path ids from a fixed salt, PostScript's date from
+        # SOURCE_DATE_EPOCH and no title (the file name, which is a temporary one here), SVGZ's
+        # gzip header without time or name.
+        svg = {"Date": None, "Creator": None}
+        metadata = {"png": {"Software": None}, "svg": svg, "svgz": svg, "ps": {"Creator": "qcsmooth"},
+                    "eps": {"Creator": "qcsmooth"},
                     "pdf": {"CreationDate": None, "Creator": None, "Producer": None}}.get(ext)
-        fig.savefig(path, dpi=110, metadata=metadata)
+        with plt.rc_context({"svg.hashsalt": "qcsmooth"}):
+            if ext in ("ps", "eps"):
+                saved = os.environ.get("SOURCE_DATE_EPOCH")
+                os.environ["SOURCE_DATE_EPOCH"] = "0"
+                try:
+                    with open(path, "wb") as fh:
+                        fig.savefig(fh, format=ext, dpi=110, metadata=metadata)
+                finally:
+                    if saved is None:
+                        del os.environ["SOURCE_DATE_EPOCH"]
+                    else:
+                        os.environ["SOURCE_DATE_EPOCH"] = saved
+            elif ext == "svgz":
+                # (gzip's header would hold the time and the file name)
+                import gzip
+                import io
+
+                buf = io.BytesIO()
+                fig.savefig(buf, format="svg", dpi=110, metadata=metadata)
+                with open(path, "wb") as fh:
+                    fh.write(gzip.compress(buf.getvalue(), mtime=0))
+            else:
+                fig.savefig(path, dpi=110, metadata=metadata)
     finally:
         plt.close(fig)
 
