@@ -121,6 +121,9 @@ def test_simplex_errors_are_one_line():
         qcsmooth.smooth(p[:, :3], {"simplex4": cells})
     with pytest.raises(qcsmooth.UnsupportedCellError, match="simplex5 cells need points of 5 coordinates"):
         qcsmooth.quality(p, {"simplex5": np.zeros((1, 6), dtype=np.int64)})
+    # a surface tolerance moves the boundary of triangle and tetrahedral meshes only
+    with pytest.raises(qcsmooth.QcsmoothError, match="dimension 4 and more"):
+        qcsmooth.smooth(p, cells, method="optimal", surface_tolerance=0.1)
 
 
 @pytest.mark.parametrize("crit", ["max-edge", "min-volume"])

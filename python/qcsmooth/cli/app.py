@@ -153,8 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-f", "--fixed", metavar="ARRAY_OR_FILE",
                    help="more fixed vertices: a text file of vertex indices, or the name of a point-data array (nonzero = fixed)")
     s.add_argument("--only-below", type=_finite_float, metavar="X",
-                   help="only smooth vertices whose star's worst quality is below X (in the measure's unit); "
-                   "smart-laplace, optimal and combined (plain laplace has no threshold)")
+                   help="only smooth vertices whose star's worst quality is worse than X: in the measure's unit "
+                   "for smart-laplace, in the criterion's for optimal and combined (both of combined's "
+                   "stages); plain laplace has no threshold")
     s.add_argument("--boundary", choices=("fixed", "slide"), default="slide",
                    help="fixed: the boundary stays; slide: optimal/combined also slide boundary vertices within "
                    "their flat sides, facets and straight feature edges (the domain is unchanged) (default: slide)")

@@ -755,9 +755,9 @@ fn run(
     // With a surface tolerance, the boundary vertices of smooth curved parts take part too,
     // bounded by their quadric error about the input surface frozen here
     // ([`crate::criteria::curved`]).
-    if opts.surface_tolerance.is_some() && spec.cells() != Cells::Simplices {
+    if opts.surface_tolerance.is_some() && (spec.cells() != Cells::Simplices || mesh.dim() > 3) {
         return Err(Error::Unsupported(
-            "a surface tolerance applies to triangle and tetrahedral meshes; quad and mixed meshes keep curved boundaries fixed (their straight sides slide)".into(),
+            "a surface tolerance applies to triangle and tetrahedral meshes; quad and mixed meshes keep curved boundaries fixed (their straight sides slide), simplex meshes of dimension 4 and more their whole boundary".into(),
         ));
     }
     let mut surface = opts.surface_tolerance.map(|eps| (eps, InputSurface::new(mesh)));
