@@ -350,6 +350,19 @@ def test_stamped_formats_give_the_same_bytes(tmp_path, ext):
     assert np.array_equal(back.points[:, :2], pts) and np.array_equal(back.cells[0].data, tri)
 
 
+def test_legacy_vtk_takes_two_column_point_data_without_a_warning(tmp_path):
+    # (gmsh:dim_tags of every mesh read from MSH 4.1): written with a third column of zeros.
+    pts, tri = grid_tri(3, 0.0)
+    pts = np.column_stack([pts, np.zeros(len(pts))])
+    tags = np.column_stack([np.arange(len(pts)), 2 * np.arange(len(pts))])
+    mesh = meshio.Mesh(pts, [("triangle", tri)], point_data={"gmsh:dim_tags": tags})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        write_mesh(tmp_path / "o.vtk", mesh)
+    back = read_mesh(tmp_path / "o.vtk").point_data["gmsh:dim_tags"]
+    assert np.array_equal(back[:, :2], tags) and not back[:, 2].any()
+
+
 def test_ugrid_output_reads_back_or_is_refused(tmp_path):
     # meshio's UGRID writer, under numpy 2, writes the counts' reprs into the header: a file
     # its reader cannot read. The write reads it back first: the same cells, or a clear error

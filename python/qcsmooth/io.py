@@ -337,6 +337,8 @@ def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
       mesh read from MSH 4.1; a warning names them);
     * for TetGen, whole-number float cell data as integers (its .ele attributes are read as
       integers);
+    * for legacy VTK, point data of two columns with a third column of zeros (what its writer
+      appends anyway, with a warning for every gmsh:dim_tags of a mesh read from MSH 4.1);
     * every array in the machine's byte order (legacy VTK files are big-endian)."""
 
     def fix(a):
@@ -372,6 +374,11 @@ def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
         for tag in ("gmsh:physical", "gmsh:geometrical"):
             if tag not in cell_data:
                 cell_data[tag] = [np.zeros(len(b.data), dtype=np.int32) for b in mesh.cells]
+    def pad(a):
+        if fmt == "vtk" and a.ndim == 2 and a.shape[1] == 2:
+            return np.column_stack([a, np.zeros(len(a), dtype=a.dtype)])
+        return a
+
     def block(b):
         d = native(b.data)
         if fmt == "ply" and d.dtype.kind in "iu" and d.dtype.itemsize > 4 and (d.size == 0 or d.max() < 2**31):
@@ -382,7 +389,7 @@ def _writable(mesh: meshio.Mesh, fmt: Optional[str] = None) -> meshio.Mesh:
     return meshio.Mesh(
         native(mesh.points),
         cells,
-        point_data={k: fix(v) for k, v in mesh.point_data.items() if k not in drop_points},
+        point_data={k: pad(fix(v)) for k, v in mesh.point_data.items() if k not in drop_points},
         cell_data=cell_data,
         field_data=mesh.field_data,
         point_sets=dict(getattr(mesh, "point_sets", None) or {}),
