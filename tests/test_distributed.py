@@ -482,6 +482,20 @@ def test_pvtu_on_the_wrong_number_of_ranks_is_a_one_line_error(tmp_path):
 
 
 @needs_mpi
+def test_a_criterion_no_cell_takes_is_a_usage_error_on_every_rank(tmp_path):
+    # As in the single-process CLI: exit 2 and one line (rank 0's), no output.
+    pts, t = grid_tri(6, 0.2, 1)
+    src = tmp_path / "m.vtu"
+    meshio.write(src, meshio.Mesh(pts, [("triangle", t)]))
+    r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(tmp_path / "o.vtu"), "--distributed",
+                   "-m", "optimal", "-c", "min-solid-angle"])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2, r.stderr
+    assert len(lines) == 1 and "criterion 'min-solid-angle' does not apply to triangle cells" in lines[0], r.stderr
+    assert not (tmp_path / "o.vtu").exists()
+
+
+@needs_mpi
 @pytest.mark.parametrize("tilted", [False, True])
 def test_driver_with_a_stand_in_engine_matches_the_whole_mesh_sweeps(tmp_path, tilted):
     sys.path.insert(0, str(HERE))

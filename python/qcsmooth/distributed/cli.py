@@ -42,7 +42,8 @@ def quiet_rank() -> bool:
 
 def cmd_smooth_distributed(args: Any) -> int:
     from ..cli import UsageError
-    from ..cli.commands import _check_figure_path, _check_output, _console, _figure_input, _print_summary, _progress, _write_figure
+    from ..cli.commands import (_check_criterion_applies, _check_figure_path, _check_output, _console, _figure_input,
+                                _print_summary, _progress, _write_figure)
     from .run import mpi_comm, smooth_file
 
     comm = mpi_comm()
@@ -68,13 +69,24 @@ def cmd_smooth_distributed(args: Any) -> int:
                 if any(pvtu):
                     raise UsageError("--report needs one mesh file, not a .pvtu set (draw it with `qcsmooth report`)")
                 _check_figure_path(args.report)
+    def check_kinds(mesh: Any) -> None:
+        # (rank 0, the mesh just read: a criterion none of its cells takes is a usage error,
+        # as in the single-process CLI)
+        from .. import _api
+        from .._cells import parse_criterion, split_blocks
+
+        kinds = [k for k, d in split_blocks(mesh.cells).blocks if len(d)]
+        criterion = parse_criterion(args.criterion)
+        if (args.method or _api.default_method(kinds, criterion)) in ("optimal", "combined"):
+            _check_criterion_applies(criterion, kinds)
+
     with _progress(console, args.sweeps, quiet, args.method or "smooth") as bar:
         result = smooth_file(
             args.input, args.output, method=args.method, measure=args.measure, criterion=args.criterion,
             sweeps=args.sweeps, tol=args.tol, fixed=args.fixed, only_below=args.only_below,
             allow_inverted=args.allow_inverted, boundary=args.boundary, surface_tolerance=args.surface_tolerance,
             progress=bar if rank == 0 else None, threads=getattr(args, "threads", None) or 1, comm=comm,
-            joint=getattr(args, "joint", None),
+            joint=getattr(args, "joint", None), on_read=check_kinds,
         )
     if rank != 0:
         return 0
