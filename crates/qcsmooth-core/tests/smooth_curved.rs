@@ -322,23 +322,30 @@ fn moved(m: &Mesh, v: usize, size: f64, rng: &mut SplitMix64) -> Option<Mesh> {
 /// A solver of the polytope programs of [`solve_in_ellipsoid_by`].
 type PolytopeSolver<'a, const D: usize> = &'a mut dyn FnMut(&[Halfspace<D>], &mut Solution<D>);
 
-/// One star of a curved boundary vertex against dense sampling (`n` samples per axis over
-/// [−span, span]^D): the solve is certified, its point feasible for the full bound and in the
-/// kernel, no sample of the set with the shrunk bound ([`SHELL`]) beats it, and the best sample
-/// comes within `gap`. `solve` solves the polytope programs (`None`: the general driver, as
-/// [`solve_in_ellipsoid`]). Returns the optimum's level.
-#[allow(clippy::too_many_arguments)]
-fn check_star<const D: usize, F: Family<D>>(
-    pieces: &[F],
-    kernel: &[Halfspace<D>],
-    q: &Quadric<D>,
-    centre: &[f64; D],
+/// The bounded program of one star of a curved boundary vertex, and the sampling grid that
+/// checks it (`n` samples per axis over [−span, span]^D, the best within `gap`).
+struct BoundedStar<'a, const D: usize, F> {
+    pieces: &'a [F],
+    kernel: &'a [Halfspace<D>],
+    q: &'a Quadric<D>,
+    centre: [f64; D],
     r2: f64,
-    (n, span, gap): (usize, f64, f64),
+    grid: (usize, f64, f64),
+}
+
+/// One star of a curved boundary vertex against dense sampling: the solve is certified, its
+/// point feasible for the full bound and in the kernel, no sample of the set with the shrunk
+/// bound ([`SHELL`]) beats it, and the best sample comes within the grid's gap. `solve` solves
+/// the polytope programs (`None`: the general driver, as [`solve_in_ellipsoid`]). Returns the
+/// optimum's level.
+fn check_star<const D: usize, F: Family<D>>(
+    star: &BoundedStar<'_, D, F>,
     lead: Option<[f64; D]>,
     solve: Option<PolytopeSolver<'_, D>>,
     what: &str,
 ) -> f64 {
+    let BoundedStar { pieces, kernel, q, centre, r2, grid: (n, span, gap) } = *star;
+    let centre = &centre;
     let po = PlaceOptions::default();
     let mut buf = EllipsoidBuffers::default();
     let sol = match solve {
@@ -405,26 +412,22 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 };
                 warm += (c > WARM_CUT * r2) as usize;
                 let what = format!("planar {seed} v {v}");
-                let grid = (400, 1.2, 2e-2);
-                let t_general =
-                    check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, grid, None, None, &what);
+                let star = BoundedStar {
+                    pieces: &prog.pieces,
+                    kernel: &prog.kernel,
+                    q: &q,
+                    centre,
+                    r2,
+                    grid: (400, 1.2, 2e-2),
+                };
+                let t_general = check_star(&star, None, None, &what);
                 // The same bounded program solved as the sweeps solve it (the circle solver,
                 // [`planar_solver`]; the first cut towards the link's centroid): the same
                 // optimum up to the shell between E' and E (each is optimal over E' and
                 // feasible in E: both lie between the two optima).
                 let lead = Some(prog.centre);
                 let as_sweeps = |solve: PolytopeSolver<'_, 2>, what: &str| {
-                    let t = check_star(
-                        &prog.pieces,
-                        &prog.kernel,
-                        &q,
-                        &centre,
-                        r2,
-                        grid,
-                        lead,
-                        Some(solve),
-                        what,
-                    );
+                    let t = check_star(&star, lead, Some(solve), what);
                     assert!(
                         (t - t_general).abs() <= 2.0 * SHELL * (1.0 + t_general.abs()),
                         "{what}: {t} vs {t_general}"
@@ -471,14 +474,20 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 let r2 = if c == 0.0 { 0.08f64.powi(2) } else { c / rng.uniform(0.6, 0.97).powi(2) };
                 warm += (c > WARM_CUT * r2) as usize;
                 let what = format!("tet {seed} v {v}");
-                let grid = (60, 0.6, 5e-2);
-                let t_plain =
-                    check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, grid, None, None, &what);
+                let star = BoundedStar {
+                    pieces: &prog.pieces,
+                    kernel: &prog.kernel,
+                    q: &q,
+                    centre,
+                    r2,
+                    grid: (60, 0.6, 5e-2),
+                };
+                let t_plain = check_star(&star, None, None, &what);
                 // With the first cut towards the link's centroid, as the sweeps solve it: the
                 // same optimum up to the shell between E' and E.
                 let what = format!("{what} (led by the link centroid)");
                 let lead = Some(prog.centre);
-                let t_led = check_star(&prog.pieces, &prog.kernel, &q, &centre, r2, grid, lead, None, &what);
+                let t_led = check_star(&star, lead, None, &what);
                 assert!(
                     (t_led - t_plain).abs() <= 2.0 * SHELL * (1.0 + t_plain.abs()),
                     "{what}: {t_led} vs {t_plain}"
@@ -489,17 +498,7 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 let mut st = SimplexSolverState::default();
                 let mut solver = SimplexSolver::new(&prog, &po, true, &mut st);
                 let mut solve = |hs: &[Halfspace<3>], out: &mut Solution<3>| solver.solve_into(hs, out);
-                let t_pq = check_star(
-                    &prog.pieces,
-                    &prog.kernel,
-                    &q,
-                    &centre,
-                    r2,
-                    grid,
-                    lead,
-                    Some(&mut solve),
-                    &what,
-                );
+                let t_pq = check_star(&star, lead, Some(&mut solve), &what);
                 assert!(
                     (t_pq - t_plain).abs() <= 2.0 * SHELL * (1.0 + t_plain.abs()),
                     "{what}: {t_pq} vs {t_plain}"
