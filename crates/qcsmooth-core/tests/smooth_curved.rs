@@ -322,16 +322,11 @@ fn moved(m: &Mesh, v: usize, size: f64, rng: &mut SplitMix64) -> Option<Mesh> {
 /// A solver of the polytope programs of [`solve_in_ellipsoid_by`].
 type PolytopeSolver<'a, const D: usize> = &'a mut dyn FnMut(&[Halfspace<D>], &mut Solution<D>);
 
-/// The bounded program of one star of a curved boundary vertex, and the sampling grid that
-/// checks it (`n` samples per axis over [−span, span]^D, the best within `gap`).
-struct BoundedStar<'a, const D: usize, F> {
-    pieces: &'a [F],
-    kernel: &'a [Halfspace<D>],
-    q: &'a Quadric<D>,
-    centre: [f64; D],
-    r2: f64,
-    grid: (usize, f64, f64),
-}
+/// The bounded program of one star of a curved boundary vertex (pieces, kernel, quadric, the
+/// input point, the bound's level), and the sampling grid that checks it (`n` samples per axis
+/// over [−span, span]^D, the best within `gap`).
+type BoundedStar<'a, const D: usize, F> =
+    (&'a [F], &'a [Halfspace<D>], &'a Quadric<D>, [f64; D], f64, (usize, f64, f64));
 
 /// One star of a curved boundary vertex against dense sampling: the solve is certified, its
 /// point feasible for the full bound and in the kernel, no sample of the set with the shrunk
@@ -344,7 +339,7 @@ fn check_star<const D: usize, F: Family<D>>(
     solve: Option<PolytopeSolver<'_, D>>,
     what: &str,
 ) -> f64 {
-    let BoundedStar { pieces, kernel, q, centre, r2, grid: (n, span, gap) } = *star;
+    let (pieces, kernel, q, centre, r2, (n, span, gap)) = *star;
     let centre = &centre;
     let po = PlaceOptions::default();
     let mut buf = EllipsoidBuffers::default();
@@ -412,14 +407,8 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 };
                 warm += (c > WARM_CUT * r2) as usize;
                 let what = format!("planar {seed} v {v}");
-                let star = BoundedStar {
-                    pieces: &prog.pieces,
-                    kernel: &prog.kernel,
-                    q: &q,
-                    centre,
-                    r2,
-                    grid: (400, 1.2, 2e-2),
-                };
+                let star: BoundedStar<'_, 2, _> =
+                    (&prog.pieces, &prog.kernel, &q, centre, r2, (400, 1.2, 2e-2));
                 let t_general = check_star(&star, None, None, &what);
                 // The same bounded program solved as the sweeps solve it (the circle solver,
                 // [`planar_solver`]; the first cut towards the link's centroid): the same
@@ -474,14 +463,8 @@ fn the_ellipsoid_constrained_optimum_matches_dense_sampling() {
                 let r2 = if c == 0.0 { 0.08f64.powi(2) } else { c / rng.uniform(0.6, 0.97).powi(2) };
                 warm += (c > WARM_CUT * r2) as usize;
                 let what = format!("tet {seed} v {v}");
-                let star = BoundedStar {
-                    pieces: &prog.pieces,
-                    kernel: &prog.kernel,
-                    q: &q,
-                    centre,
-                    r2,
-                    grid: (60, 0.6, 5e-2),
-                };
+                let star: BoundedStar<'_, 3, _> =
+                    (&prog.pieces, &prog.kernel, &q, centre, r2, (60, 0.6, 5e-2));
                 let t_plain = check_star(&star, None, None, &what);
                 // With the first cut towards the link's centroid, as the sweeps solve it: the
                 // same optimum up to the shell between E' and E.
