@@ -457,41 +457,50 @@ def _two_regions(points, cells, kind, split_x):
     return meshio.Mesh(points, [(kind, cells)], cell_data={"gmsh:physical": [tag]}), tag
 
 
-@pytest.mark.parametrize("kind", ["triangle", "tetra"])
+@pytest.mark.parametrize("kind", ["triangle", "quad", "tetra"])
 @pytest.mark.parametrize("name", ["gmsh:physical", "medit:ref"])
 def test_region_interfaces_keep_every_region(kind, name):
-    # Two regions meeting along x = 1/2 (grid lines, not perturbed there: the interface is
-    # straight); the vertices where they meet never move, so each region's area or volume is
-    # the same; without the tags the same vertices do move.
+    # Two regions meeting along the plane (line) x = 1/2, a grid plane: its vertices are moved
+    # within it, the others perturbed. Where the regions meet, vertices slide within the
+    # interface (x stays 1/2 exactly) or, with boundary="fixed", stay; so each region's area or
+    # volume is the same. Without the tags the same vertices leave the plane.
     if kind == "tetra":
         pts, cells = tet_cube(4, perturb=0.0)
+    elif kind == "quad":
+        pts, cells = grid_quad(8, perturb=0.0)
     else:
         pts, cells = grid_tri(8, perturb=0.0)
     rng = np.random.default_rng(5)
-    inner = np.all((pts > 1e-9) & (pts < 1 - 1e-9), axis=1) & (np.abs(pts[:, 0] - 0.5) > 1e-9)
+    d = pts.shape[1]
+    inner = np.all((pts > 1e-9) & (pts < 1 - 1e-9), axis=1)
+    on = np.abs(pts[:, 0] - 0.5) < 1e-9
     pts = pts.copy()
+    pts[:, 0][on] = 0.5
     amount = 0.08 if kind == "tetra" else 0.04  # a third of the spacing
-    pts[inner] += rng.uniform(-amount, amount, size=(int(inner.sum()), pts.shape[1]))
+    move = rng.uniform(-amount, amount, size=(len(pts), d))
+    move[on, 0] = 0.0
+    pts[inner] += move[inner]
     mesh, tag = _two_regions(pts, cells, kind, 0.5)
     mesh.cell_data = {name: mesh.cell_data["gmsh:physical"]}
-    on = np.zeros(len(pts), dtype=bool)
-    for region in (1, 2):
-        touched = np.zeros(len(pts), dtype=bool)
-        touched[cells[tag == region].ravel()] = True
-        on = on & touched if region == 2 else touched
     assert on.sum() > 4
-    out, _ = qcsmooth.smooth_mesh(mesh, sweeps=3)
-    assert np.array_equal(out.points[on], pts[on])
 
     def measure(p):
         if kind == "tetra":
-            a, b, c, d = (p[cells[:, i]] for i in range(4))
-            return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6
-        a, b, c = (p[cells[:, i]] for i in range(3))
-        return 0.5 * ((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+            a, b, c, e = (p[cells[:, i]] for i in range(4))
+            return np.einsum("ij,ij->i", np.cross(b - a, c - a), e - a) / 6
+        x, y = p[cells][..., 0], p[cells][..., 1]
+        return 0.5 * (x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1)
 
-    for region in (1, 2):
-        before, after = measure(pts)[tag == region].sum(), measure(out.points)[tag == region].sum()
-        assert after == pytest.approx(before, rel=1e-12, abs=1e-15)
-    untagged, _ = qcsmooth.smooth_mesh(meshio.Mesh(pts, [(kind, cells)]), sweeps=3)
-    assert not np.array_equal(untagged.points[on], pts[on])
+    for boundary in ("slide", "fixed"):
+        out, _ = qcsmooth.smooth_mesh(mesh, method="optimal", sweeps=3, boundary=boundary)
+        assert np.all(out.points[on, 0] == 0.5)
+        if boundary == "fixed":
+            assert np.array_equal(out.points[on], pts[on])
+        else:
+            assert np.count_nonzero(np.any(out.points[on] != pts[on], axis=1)) >= 2
+        assert np.all(measure(out.points) > 0)
+        for region in (1, 2):
+            before, after = measure(pts)[tag == region].sum(), measure(out.points)[tag == region].sum()
+            assert after == pytest.approx(before, rel=1e-12, abs=1e-15)
+    untagged, _ = qcsmooth.smooth_mesh(meshio.Mesh(pts, [(kind, cells)]), method="optimal", sweeps=3)
+    assert np.any(untagged.points[on & inner, 0] != 0.5)

@@ -282,11 +282,21 @@ def _write_cases(tmp_path):
               ("jointtri", pt, [("triangle", t2)], dict(method="optimal", joint=2, criterion="min-angle,max-edge:0.5")),
               ("jointtet", p3, [("tetra", t3)], dict(method="optimal", joint=1, sweeps=3)),
               ("jointbig", pb, [("quad", qb)], dict(method="optimal", joint=2))]
+    # Two regions (gmsh:physical) meeting on the grid plane (line) x = 1/2, whose vertices slide
+    # within it: the interfaces and their vertices' kinds decided on each piece as on the whole.
+    for name, (pr, cr), kind in (("regionstri", grid_tri(8, 0.0), "triangle"), ("regionstet", tet_cube(4, 0.0), "tetra")):
+        rng = np.random.default_rng(9)
+        inner = np.all((pr > 1e-9) & (pr < 1 - 1e-9), axis=1)
+        move = rng.uniform(-0.25, 0.25, size=pr.shape) / (8 if kind == "triangle" else 4)
+        move[np.abs(pr[:, 0] - 0.5) < 1e-9, 0] = 0.0
+        pr = pr + np.where(inner[:, None], move, 0.0)
+        tag = np.where(pr[cr].mean(axis=1)[:, 0] < 0.5, 1, 2)
+        extra.append((name, pr, [(kind, cr)], dict(method="optimal", cell_data={"gmsh:physical": [tag]})))
     for name, pts, blocks, opts in extra:
         opts = dict(opts)
         sweeps = opts.pop("sweeps", 4)
         src = tmp_path / f"{name}.vtu"
-        meshio.write(src, meshio.Mesh(pts, blocks))
+        meshio.write(src, meshio.Mesh(pts, blocks, cell_data=opts.pop("cell_data", {})))
         ref, rep = qcsmooth.smooth_mesh(meshio.read(src), sweeps=sweeps, **opts)
         assert not opts.get("joint") or rep.joint > 0, f"{name}: the case should take joint steps"
         out = tmp_path / f"{name}-{opts['method']}-serial.vtu"

@@ -12,7 +12,7 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tupl
 import numpy as np
 
 from . import _core, _pyvista
-from ._cells import (Blocks, as_points, interface_vertices, meshio_cell_array, normalize_cells, parse_criterion,
+from ._cells import (Blocks, as_points, cell_regions, meshio_cell_array, normalize_cells, parse_criterion,
                      split_blocks)
 from ._reports import MeasureStats, QualityReport, SmoothReport
 from .errors import EmptyMeshError, InvalidOptionError, QcsmoothError, QcsmoothWarning
@@ -237,7 +237,8 @@ def _used_mask(blocks: Blocks, n: int) -> np.ndarray:
     return used
 
 
-def _build(points: np.ndarray, blocks: Blocks, fixed: Optional[np.ndarray], allow_inverted: bool) -> "_core.Mesh":
+def _build(points: np.ndarray, blocks: Blocks, fixed: Optional[np.ndarray], allow_inverted: bool,
+           regions: Optional[np.ndarray] = None) -> "_core.Mesh":
     if len(points) == 0:
         raise EmptyMeshError("empty mesh: no vertices")
     if not blocks or sum(len(d) for _, d in blocks) == 0:
@@ -246,7 +247,7 @@ def _build(points: np.ndarray, blocks: Blocks, fixed: Optional[np.ndarray], allo
     unused = ~_used_mask(blocks, len(points))
     if unused.any():
         fixed = unused if fixed is None else (fixed | unused)
-    return _core.Mesh(points, blocks, fixed=fixed, allow_inverted=allow_inverted)
+    return _core.Mesh(points, blocks, fixed=fixed, allow_inverted=allow_inverted, regions=regions)
 
 
 def _criterion_worst(points: np.ndarray, blocks: Blocks, crit: Optional[List[Tuple[str, float]]]) -> float:
@@ -263,7 +264,8 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
                  boundary: str = "fixed",
                  surface_tolerance: Optional[float] = None,
                  threads: Optional[int] = None,
-                 joint: Optional[int] = None) -> Tuple[np.ndarray, SmoothReport]:
+                 joint: Optional[int] = None,
+                 regions: Optional[np.ndarray] = None) -> Tuple[np.ndarray, SmoothReport]:
     crit = parse_criterion(criterion)
     joint = check_joint(joint)
     seed = check_seed(seed)
@@ -291,7 +293,7 @@ def _smooth_core(points: np.ndarray, blocks: Blocks, *, method: Optional[str], m
             raise InvalidOptionError("surface_tolerance needs boundary='slide'")
         surface_tolerance = float(surface_tolerance)
     t0 = time.perf_counter()
-    mesh = _build(points, blocks, fixed, allow_inverted)
+    mesh = _build(points, blocks, fixed, allow_inverted, regions)
     diag = dict(mesh.diagnostics)
     _warn_diagnostics(diag, cell_ids)
     kwargs: Dict[str, Any] = dict(method=method, measure=measure, criterion=crit, sweeps=int(sweeps),
@@ -529,9 +531,9 @@ def _mesh_points(mesh: Any) -> np.ndarray:
 def _smooth_split(pts: np.ndarray, split: Any, mask: np.ndarray, fixed: Any, tags_of: Any,
                   **kwargs: Any) -> Tuple[np.ndarray, SmoothReport]:
     """Smooths the split cells of a mesh: ``mask`` (the ``fixed`` point-data array), the
-    vertices of carried cells, those where two regions meet (``tags_of``: the mesh's cell-data
-    arrays, :func:`qcsmooth._cells.interface_vertices`) and the user's ``fixed`` do not move."""
-    mask[interface_vertices(split, len(pts), tags_of)] = True
+    vertices of carried cells and the user's ``fixed`` do not move; the facets where two
+    regions meet (``tags_of``: the mesh's cell-data arrays, :func:`qcsmooth._cells.cell_regions`)
+    are kept like the boundary."""
     feature = split.feature_vertices()
     bad = feature[(feature < 0) | (feature >= len(pts))]
     if bad.size:
@@ -543,7 +545,8 @@ def _smooth_split(pts: np.ndarray, split: Any, mask: np.ndarray, fixed: Any, tag
     user = _fixed_mask(fixed, len(pts))
     if user is not None:
         mask |= user
-    return _smooth_core(pts, split.blocks, fixed=mask, cell_ids=split.cell_ids, **kwargs)
+    return _smooth_core(pts, split.blocks, fixed=mask, cell_ids=split.cell_ids,
+                        regions=cell_regions(split, tags_of), **kwargs)
 
 
 def smooth_mesh(

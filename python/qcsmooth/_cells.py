@@ -15,14 +15,15 @@ Every other cell type is refused with :class:`~qcsmooth.UnsupportedCellError`.
 
 Cells tagged with regions (the cell-data arrays of :data:`REGION_ARRAYS`: gmsh's physical
 groups and elementary entities, medit's references, VTK's ``CellEntityIds``) keep their
-regions' shapes: the vertices where smoothed cells of two regions meet are fixed, as the
-boundary's are (:func:`interface_vertices`).
+regions' shapes: the facets where smoothed cells of two regions meet are kept like the
+boundary, their vertices sliding only within flat parts of them (:func:`cell_regions`, which
+the core takes).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, List, Mapping, Sequence, Tuple
+from typing import Any, Callable, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -47,7 +48,7 @@ SECOND_ORDER_KINDS = frozenset({"line3", "triangle6", "triangle7", "quad8", "qua
 
 Blocks = List[Tuple[str, np.ndarray]]
 
-#: Cell-data arrays that give each cell its region; see :func:`interface_vertices`.
+#: Cell-data arrays that give each cell its region; see :func:`cell_regions`.
 REGION_ARRAYS = ("gmsh:physical", "gmsh:geometrical", "medit:ref", "CellEntityIds")
 
 
@@ -278,15 +279,15 @@ def parse_criterion(spec: Any) -> list[tuple[str, float]] | None:
     return items
 
 
-def interface_vertices(split: SplitBlocks, n: int, tags_of: Callable[[str], Any]) -> np.ndarray:
-    """Sorted ids of the vertices shared by smoothed cells of two regions, for every array of
-    :data:`REGION_ARRAYS` that ``tags_of(name)`` gives (one value per cell id of the file, as
-    ``split.cell_ids`` number them; ``None`` when the mesh has no such array, or not one value
-    per cell). Fixed like the boundary's vertices, they keep every region's shape and
-    volume."""
+def cell_regions(split: SplitBlocks, tags_of: Callable[[str], Any]) -> Optional[np.ndarray]:
+    """The region of each smoothed cell (in the core's cell order, ``split.smoothed``'s), from
+    every array of :data:`REGION_ARRAYS` that ``tags_of(name)`` gives (one value per cell id
+    of the file, as ``split.cell_ids`` number them; ``None`` when the mesh has no such array,
+    or not one number per cell): two cells are of one region when every such array gives them
+    the same value. ``None`` when the cells are all of one region."""
     if not split.smoothed or not len(split.cell_ids):
-        return np.zeros(0, dtype=np.int64)
-    on = np.zeros(n, dtype=bool)
+        return None
+    columns = []
     for name in REGION_ARRAYS:
         tags = tags_of(name)
         if tags is None:
@@ -295,19 +296,21 @@ def interface_vertices(split: SplitBlocks, n: int, tags_of: Callable[[str], Any]
         numeric = np.issubdtype(tags.dtype, np.integer) or np.issubdtype(tags.dtype, np.floating)
         if tags.ndim != 1 or not numeric or len(tags) <= int(split.cell_ids.max()):
             continue
-        tags = tags.astype(np.float64)
-        lo, hi = np.full(n, np.inf), np.full(n, -np.inf)
-        start = 0
-        for _, _, data in split.smoothed:
-            conn = np.asarray(data, dtype=np.int64).reshape(len(data), -1)
-            t = tags[split.cell_ids[start:start + len(conn)]]
-            start += len(conn)
-            for j in range(conn.shape[1]):
-                ok = (conn[:, j] >= 0) & (conn[:, j] < n)
-                np.minimum.at(lo, conn[ok, j], t[ok])
-                np.maximum.at(hi, conn[ok, j], t[ok])
-        on |= np.isfinite(lo) & (lo != hi)
-    return np.flatnonzero(on)
+        columns.append(tags.astype(np.float64)[split.cell_ids])
+    return regions_of_keys(np.stack(columns, axis=1) if columns else None)
+
+
+def regions_of_keys(keys: Optional[np.ndarray]) -> Optional[np.ndarray]:
+    """Region ids (uint32) of cells given their (m, k) tag keys: equal keys, one region; the
+    ids in the keys' lexicographic order, so that any subset of the cells numbered alone (a
+    process's piece) orders its regions alike. ``None`` for no keys or a single region. (NaN
+    tags are equal to each other here: one region of untagged cells.)"""
+    if keys is None or not len(keys) or keys.shape[1] == 0:
+        return None
+    keys = np.nan_to_num(np.asarray(keys, dtype=np.float64), nan=np.inf, posinf=np.inf, neginf=-np.inf)
+    _, region = np.unique(keys, axis=0, return_inverse=True)
+    region = np.asarray(region, dtype=np.uint32).reshape(-1)
+    return region if region.max() > 0 else None
 
 
 def meshio_cell_array(mesh: Any, name: str) -> Any:

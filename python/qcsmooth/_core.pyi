@@ -79,6 +79,7 @@ class Mesh:
         blocks: Sequence[Tuple[str, npt.NDArray[np.int64]]],
         fixed: Optional[npt.NDArray[np.bool_]] = None,
         allow_inverted: bool = False,
+        regions: Optional[npt.NDArray[np.uint32]] = None,
     ) -> None: ...
     def points(self) -> npt.NDArray[np.float64]:
         """(n, input_dim) coordinates in the input frame; unmoved vertices bit-identical."""

@@ -148,7 +148,7 @@ class PointDataView:
 
 def cell_array_of(mesh: Any) -> Any:
     """``name -> the pyvista mesh's cell-data array name`` (one value per cell, or ``None``):
-    the region tags :func:`qcsmooth._cells.interface_vertices` reads."""
+    the region tags :func:`qcsmooth._cells.cell_regions` reads."""
     def get(name: str) -> Any:
         if name not in mesh.cell_data.keys():
             return None

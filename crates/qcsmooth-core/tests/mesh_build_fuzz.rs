@@ -28,7 +28,7 @@ proptest! {
     ) {
         let kind = [CellKind::Triangle, CellKind::Quad, CellKind::Tetra][kind as usize];
         let n = conn.len() / kind.n_nodes() * kind.n_nodes();
-        let opts = BuildOptions { allow_inverted, fixed };
+        let opts = BuildOptions { allow_inverted, fixed, ..Default::default() };
         match Mesh::build(dim, coords, &[(kind, &conn[..n])], &opts) {
             Ok((m, d)) => {
                 m.check_invariants().map_err(TestCaseError::fail)?;

@@ -322,15 +322,18 @@ impl PyMesh {
     /// points : (n, 2|3) float64; blocks : list of (kind, (m, k) int array) with kind in
     /// "triangle", "quad", "tetra"; fixed : (n,) bool or None (extra fixed vertices; the
     /// boundary is always fixed); allow_inverted : keep going when the input has inverted
-    /// cells (they and their vertices are left alone).
+    /// cells (they and their vertices are left alone); regions : (m,) uint32 or None, the
+    /// region of each cell in block order (the facets between two regions are kept like the
+    /// boundary: their vertices slide only within flat parts of them).
     #[new]
-    #[pyo3(signature = (points, blocks, fixed=None, allow_inverted=false))]
+    #[pyo3(signature = (points, blocks, fixed=None, allow_inverted=false, regions=None))]
     fn new(
         py: Python<'_>,
         points: PyReadonlyArray2<'_, f64>,
         blocks: &Bound<'_, PyAny>,
         fixed: Option<PyReadonlyArray1<'_, bool>>,
         allow_inverted: bool,
+        regions: Option<PyReadonlyArray1<'_, u32>>,
     ) -> PyResult<Self> {
         let (original, input_dim) = points_flat(&points)?;
         let n = original.len() / input_dim;
@@ -355,6 +358,7 @@ impl PyMesh {
             conns.push((kind, conn));
         }
         let fixed = bool_mask(fixed, n)?;
+        let regions: Vec<u32> = regions.map(|r| r.as_array().iter().copied().collect()).unwrap_or_default();
         let any_tet = conns.iter().any(|(k, _)| *k == CellKind::Tetra);
         let any_planar = conns.iter().any(|(k, _)| *k != CellKind::Tetra);
         if any_tet && any_planar {
@@ -406,7 +410,7 @@ impl PyMesh {
                 (None, original.clone(), input_dim)
             };
             let refs: Vec<(CellKind, &[i64])> = conns.iter().map(|(k, c)| (*k, c.as_slice())).collect();
-            let opts = BuildOptions { allow_inverted, fixed };
+            let opts = BuildOptions { allow_inverted, fixed, regions };
             let (mesh, diag) = Mesh::build(dim, coords, &refs, &opts)?;
             Ok(PyMesh { mesh, frame, original, input_dim, diag })
         })

@@ -61,6 +61,7 @@ class Piece:
     all_recv: np.ndarray = None     # every copy
     all_plan: Plan = None
     validity: Optional[np.ndarray] = None  # (m_local,) int8: the whole mesh's verdict on each cell
+    regions: Optional[np.ndarray] = None   # (m_local,) uint32: each cell's region (None: one region)
 
     @property
     def n_local(self) -> int:

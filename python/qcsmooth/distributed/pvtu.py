@@ -35,7 +35,7 @@ import meshio
 import numpy as np
 
 from .. import _api, errors
-from .._cells import split_blocks
+from .._cells import REGION_ARRAYS, regions_of_keys, split_blocks
 from .._reports import SmoothReport
 from ..errors import MeshFileError
 from .colouring import cell_csr, jones_plassmann, vertex_graph
@@ -390,6 +390,26 @@ def _read_local(path: str, rank: int, size: int) -> Tuple[List[Path], meshio.Mes
     return sources, mesh, sb
 
 
+def _region_tags(mesh: meshio.Mesh, sb: Any, m_file: int) -> Tuple[List[str], np.ndarray]:
+    """The region arrays (:data:`qcsmooth._cells.REGION_ARRAYS`) of a piece's file with one
+    number per cell, and their values on its smoothed cells ((m_file, k) float64)."""
+    names, cols = [], []
+    for name in REGION_ARRAYS:
+        per_block = mesh.cell_data.get(name)
+        if per_block is None or len(per_block) != len(mesh.cells):
+            continue
+        parts = [np.asarray(per_block[i]) for i, _, _ in sb.smoothed]
+        if not all(a.ndim == 1 and (np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating))
+                   for a in parts):
+            continue
+        col = np.concatenate(parts).astype(np.float64) if parts else np.zeros(0)
+        if len(col) != m_file:
+            continue
+        names.append(name)
+        cols.append(col)
+    return names, (np.stack(cols, axis=1) if cols else np.zeros((m_file, 0)))
+
+
 def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
               path: Any = None) -> Tuple[Piece, Dict[str, Any]]:
     size, rank = comm.Get_size(), comm.Get_rank()
@@ -401,11 +421,16 @@ def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
     blocks = sb.blocks
     offsets, nodes = cell_csr(blocks)
     m_file = len(offsets) - 1
+    tag_names, tag_file = _region_tags(mesh, sb, m_file)
     gcid = None
     if GLOBAL_CELL_IDS in mesh.cell_data:
         gcid = np.concatenate([np.asarray(mesh.cell_data[GLOBAL_CELL_IDS][i], dtype=np.int64).ravel()
                                for i, _, _ in sb.smoothed])
-    counts = comm.allgather((m_file, gcid is not None, [k for k, d in blocks if len(d)], pts_file.shape[1]))
+    counts = comm.allgather((m_file, gcid is not None, [k for k, d in blocks if len(d)], pts_file.shape[1], tag_names))
+    if any(c[4] != tag_names for c in counts):  # decided alike on every rank
+        odd = next(q for q, c in enumerate(counts) if c[4] != counts[0][4])
+        raise MeshFileError(f"piece '{sources[odd]}' has other region arrays ({', '.join(counts[odd][4]) or 'none'}) "
+                            f"than piece '{sources[0]}' ({', '.join(counts[0][4]) or 'none'})")
     if any(c[1] for c in counts) and not all(c[1] for c in counts):  # decided alike on every rank
         lacking = next(q for q, c in enumerate(counts) if not c[1])
         raise MeshFileError(f"piece '{sources[lacking]}' has no cell data '{GLOBAL_CELL_IDS}' while others do")
@@ -455,13 +480,14 @@ def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
         vloc = np.unique(nodes[np.concatenate(idx)])
         outgoing.append(dict(
             kinds=[names[int(kinds_arr[c])] for c in cells], conn=[gid_file[nodes[i]] for i in idx],
-            gcid=gcid[cells], gids=gid_file[vloc], pts=work_file[vloc], fixed=fixed_file[vloc],
+            gcid=gcid[cells], tags=tag_file[cells], gids=gid_file[vloc], pts=work_file[vloc], fixed=fixed_file[vloc],
             owner=owner_file[vloc]))
     incoming = _alltoall(comm, outgoing)
     # The local mesh: own cells and ghosts, in global order.
     cell_kind = [names[int(k)] for k in kinds_arr]
     cell_conn = [gid_file[nodes[offsets[c]:offsets[c + 1]]] for c in range(m_file)]
     cell_g = list(gcid)
+    cell_t = [tag_file]
     own_cell = [True] * m_file
     vg, vp, vf, vo = [gid_file], [work_file], [fixed_file], [owner_file]
     for msg in incoming:
@@ -470,6 +496,7 @@ def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
         cell_kind += msg["kinds"]
         cell_conn += list(msg["conn"])
         cell_g += list(msg["gcid"])
+        cell_t.append(msg["tags"])
         own_cell += [False] * len(msg["gcid"])
         vg.append(msg["gids"]); vp.append(msg["pts"]); vf.append(msg["fixed"]); vo.append(msg["owner"])
     allg = np.concatenate(vg)
@@ -507,6 +534,7 @@ def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
                   cell_ids=cell_g_arr, fixed=fixed, owned=owned, owned_cells=np.asarray(own_cell)[order],
                   colours=np.zeros(len(gids), dtype=np.uint32), n_colours=0, owner=owner.astype(np.int32),
                   send=[], recv=[], plans=[], all_send=all_send, all_recv=all_recv, all_plan=all_plan)
+    piece.regions = regions_of_keys(np.concatenate(cell_t)[order])
     colour_piece(comm, piece)
     info = dict(mesh=mesh, sources=sources, gid_file=gid_file, axis=axis, value=value, dim_in=dim_in,
                 pts_file=pts_file, n_file_cells=m_file)

@@ -21,7 +21,7 @@ from typing import Any, Callable, Dict, Iterator, List, Optional, Tuple
 import numpy as np
 
 from .. import _api, _core, errors
-from .._cells import as_points, interface_vertices, meshio_cell_array, parse_criterion, split_blocks
+from .._cells import as_points, cell_regions, meshio_cell_array, parse_criterion, split_blocks
 from .._reports import SmoothReport
 from ..errors import QcsmoothError
 from . import frame as _frame
@@ -137,10 +137,11 @@ class Setup:
 
     def __init__(self, mesh: Any, points: np.ndarray, split: Any, blocks: List[Tuple[str, np.ndarray]],
                  fixed: np.ndarray, method: str, crit: Any, frame: Optional[_frame.Frame],
-                 work: np.ndarray, diag: Dict[str, Any], n_fixed: int, validity: np.ndarray):
+                 work: np.ndarray, diag: Dict[str, Any], n_fixed: int, validity: np.ndarray,
+                 regions: Optional[np.ndarray] = None):
         self.mesh, self.points, self.split, self.blocks = mesh, points, split, blocks
         self.fixed, self.method, self.crit, self.frame, self.work = fixed, method, crit, frame, work
-        self.diag, self.n_fixed, self.validity = diag, n_fixed, validity
+        self.diag, self.n_fixed, self.validity, self.regions = diag, n_fixed, validity, regions
 
 
 def check_options(method: Optional[str], measure: Optional[str], criterion: Any, sweeps: int, tol: float,
@@ -195,7 +196,7 @@ def prepare(mesh: Any, extra_fixed: Optional[np.ndarray], allow_inverted: bool, 
     split = split_blocks(mesh.cells)
     blocks = split.blocks
     mask = fixed_vertices(mesh)
-    mask[interface_vertices(split, len(pts), lambda name: meshio_cell_array(mesh, name))] = True
+    regions = cell_regions(split, lambda name: meshio_cell_array(mesh, name))
     feature = split.feature_vertices()
     bad = feature[(feature < 0) | (feature >= len(pts))]
     if bad.size:
@@ -204,7 +205,7 @@ def prepare(mesh: Any, extra_fixed: Optional[np.ndarray], allow_inverted: bool, 
     if extra_fixed is not None:
         mask |= _api._fixed_mask(extra_fixed, len(pts))
     method, crit, _ = check_options(kinds=[k for k, d in blocks if len(d)], **opts)
-    whole = _api._build(pts, blocks, mask, allow_inverted)  # the serial validation and errors
+    whole = _api._build(pts, blocks, mask, allow_inverted, regions)  # the serial validation and errors
     diag = dict(whole.diagnostics)
     _api._warn_diagnostics(diag, split.cell_ids)
     for key in ("duplicates", "degenerate", "inverted"):
@@ -214,7 +215,7 @@ def prepare(mesh: Any, extra_fixed: Optional[np.ndarray], allow_inverted: bool, 
     tetra = any(k != "triangle" and k != "quad" for k, d in blocks if len(d))
     work, fr = _frame.working_points(pts, tetra, used)
     return Setup(mesh, pts, split, blocks, fixed, method, crit, fr, np.ascontiguousarray(work), diag,
-                 int(np.count_nonzero(whole.fixed())), np.asarray(whole.validity(), dtype=np.int8))
+                 int(np.count_nonzero(whole.fixed())), np.asarray(whole.validity(), dtype=np.int8), regions)
 
 
 def cut(setup: Setup, n_ranks: int) -> List[Piece]:
@@ -229,6 +230,7 @@ def cut(setup: Setup, n_ranks: int) -> List[Piece]:
             f"the mesh is too small for {n_ranks} ranks (rank {empty[0]} would own no vertex); use fewer ranks")
     for pc in pieces:
         pc.validity = setup.validity[pc.cell_ids]
+        pc.regions = None if setup.regions is None else np.ascontiguousarray(setup.regions[pc.cell_ids])
     return pieces
 
 
@@ -238,7 +240,8 @@ def local_mesh(piece: Piece, allow_inverted: bool) -> "_core.Mesh":
     """The core mesh of a piece; its cells must be judged as in the whole mesh."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        m = _core.Mesh(piece.points, piece.blocks, fixed=piece.fixed, allow_inverted=allow_inverted)
+        m = _core.Mesh(piece.points, piece.blocks, fixed=piece.fixed, allow_inverted=allow_inverted,
+                       regions=getattr(piece, "regions", None))
     validity = getattr(piece, "validity", None)
     if validity is not None and not np.array_equal(np.asarray(m.validity(), dtype=np.int8), validity):
         raise DistributedError(

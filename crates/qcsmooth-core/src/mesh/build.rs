@@ -17,6 +17,11 @@ pub struct BuildOptions {
     pub allow_inverted: bool,
     /// Extra vertices that must not move, besides the boundary.
     pub fixed: Vec<usize>,
+    /// The region of each cell (empty: one region). A facet between cells of two regions is
+    /// an interface: its vertices are fixed like the boundary's, and those on a flat part of
+    /// the interfaces (and of the boundary) slide within it ([`super::features`]), so every
+    /// region keeps its shape.
+    pub regions: Vec<u32>,
 }
 
 /// What [`Mesh::build`] found in the input (nothing here stops the build).
@@ -214,6 +219,10 @@ impl Mesh {
             }
         }
         let nc = kinds.len();
+        if !opts.regions.is_empty() && opts.regions.len() != nc {
+            return Err(Error::InvalidOption(format!("{} cell regions for {nc} cells", opts.regions.len())));
+        }
+        let region = |c: usize| opts.regions.get(c).copied().unwrap_or(0);
         if nc == 0 {
             return Err(Error::Empty("no cells".into()));
         }
@@ -286,9 +295,13 @@ impl Mesh {
             }
             i = j;
         }
-        // The boundary facets and the cell of each.
+        // The boundary facets and the cell of each, then the interfaces between regions (each
+        // once, with the cell of the lower region: the side its cells lie on), whose vertices
+        // are fixed like the boundary's.
+        let mut interface = vec![false; nv];
         let (boundary_facets, boundary_cells): (Vec<[u32; MAXK - 1]>, Vec<u32>) = {
             let (mut out, mut of) = (Vec::new(), Vec::new());
+            let (mut between, mut below) = (Vec::new(), Vec::new());
             let mut i = 0;
             while i < facets.len() {
                 let mut j = i + 1;
@@ -298,9 +311,20 @@ impl Mesh {
                 if j - i == 1 {
                     out.push(facets[i].0);
                     of.push(facets[i].1);
+                } else if j - i == 2 {
+                    let (a, b) = (facets[i].1, facets[i + 1].1);
+                    if region(a as usize) != region(b as usize) {
+                        between.push(facets[i].0);
+                        below.push(if region(a as usize) < region(b as usize) { a } else { b });
+                        for &v in facets[i].0.iter().filter(|&&v| v != u32::MAX) {
+                            interface[v as usize] = true;
+                        }
+                    }
                 }
                 i = j;
             }
+            out.extend(between);
+            of.extend(below);
             (out, of)
         };
         drop(facets);
@@ -341,8 +365,9 @@ impl Mesh {
             vc_cells,
             vv_offsets,
             vv_nbrs,
-            fixed: boundary.clone(),
+            fixed: boundary.iter().zip(&interface).map(|(b, i)| *b || *i).collect(),
             boundary,
+            region: opts.regions.clone(),
             frozen_cell: duplicate.clone(),
             vertex_kind: Vec::new(),
             held: vec![false; nv],
@@ -359,6 +384,14 @@ impl Mesh {
         for k in &mesh.vertex_kind {
             diag.vertex_kinds[*k as usize] += 1;
         }
+        // An interface vertex that does not lie on a flat part of it (where regions meet along
+        // a curve, or three of them) never moves: no surface tolerance applies to interfaces.
+        for v in 0..nv {
+            if interface[v] && !mesh.can_slide(v) {
+                mesh.held[v] = true;
+            }
+        }
+        drop(interface);
         for c in 0..nc {
             match cell_validity(&mesh, c) {
                 Validity::Valid => {}

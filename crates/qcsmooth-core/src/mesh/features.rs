@@ -15,6 +15,11 @@
 //!   sides, the triangles are coplanar but the boundary folds back on itself, and the vertex
 //!   is a corner.
 //!
+//! The facets classified include the interfaces between cell regions
+//! ([`super::BuildOptions::regions`]), each once with the cell of its lower region: a vertex
+//! of a flat interface is a facet (segment) vertex and slides within it, one where a flat
+//! interface meets a flat side of the boundary a feature-edge vertex.
+//!
 //! Which vertices may move is decided elsewhere (fixed vertices never move, whatever their
 //! kind); this module only says what the boundary looks like around each vertex.
 

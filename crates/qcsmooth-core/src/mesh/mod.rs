@@ -228,6 +228,8 @@ pub struct Mesh {
     /// Cells that were not valid in the input (degenerate, inverted or duplicated): never
     /// judged by their quality, their vertices never move.
     pub(crate) frozen_cell: Vec<bool>,
+    /// The region of each cell (empty: one region; [`BuildOptions::regions`]).
+    pub(crate) region: Vec<u32>,
     /// What the boundary looks like around each vertex ([`features`]).
     pub(crate) vertex_kind: Vec<VertexKind>,
     /// Vertices fixed for a reason other than lying on the boundary: given fixed by the
@@ -335,6 +337,12 @@ impl Mesh {
     pub fn can_slide(&self, v: usize) -> bool {
         matches!(self.vertex_kind[v], VertexKind::Segment | VertexKind::Facet | VertexKind::FeatureEdge)
             && !self.held[v]
+    }
+    /// Whether the facet that cells `a` and `b` share (when they do) is part of a boundary
+    /// feature: an interface between two regions ([`BuildOptions::regions`]).
+    #[inline]
+    pub fn separates(&self, a: usize, b: usize) -> bool {
+        !self.region.is_empty() && self.region[a] != self.region[b]
     }
     /// Number of free (movable) vertices.
     pub fn n_free(&self) -> usize {

@@ -30,15 +30,21 @@ use crate::{Error, Result};
 /// What a slide of a planar vertex did.
 pub type SlidePlacement = crate::criteria::placement::SlidePlacement<2>;
 
-/// The two boundary neighbours of `v` (the other ends of its boundary edges), when it has
-/// exactly two.
+/// The two boundary neighbours of `v` (the other ends of its boundary edges, interfaces
+/// between regions included), when it has exactly two.
 pub fn boundary_neighbours(mesh: &Mesh, v: usize) -> Option<[usize; 2]> {
     let mut found = [usize::MAX; 2];
     let mut n = 0;
     for &u in mesh.neighbors(v) {
-        // The edge vu lies on the boundary when exactly one cell of v's star contains u.
-        let uses = mesh.cells_of(v).iter().filter(|&&c| mesh.cell(c as usize).contains(&u)).count();
-        if uses == 1 {
+        // The edge vu lies on the boundary when exactly one cell of v's star contains u, on an
+        // interface when two of different regions do.
+        let mut on = mesh.cells_of(v).iter().filter(|&&c| mesh.cell(c as usize).contains(&u));
+        let feature = match (on.next(), on.next(), on.next()) {
+            (Some(_), None, _) => true,
+            (Some(&a), Some(&b), None) => mesh.separates(a as usize, b as usize),
+            _ => false,
+        };
+        if feature {
             if n == 2 {
                 return None;
             }

@@ -65,22 +65,27 @@ impl QuadSlideWorkspace {
 
 /// The two boundary neighbours of `v`: the other ends of the edges of its star's cells (a
 /// cell's edges through v join it to the nodes before and after it in the cell) that belong
-/// to one cell only, when there are exactly two. (A quad's node opposite v is no edge
-/// neighbour.)
+/// to one cell only, or to two of different regions (an interface), when there are exactly
+/// two. (A quad's node opposite v is no edge neighbour.)
 pub fn quad_boundary_neighbours(mesh: &Mesh, v: usize) -> Option<[usize; 2]> {
-    let mut ends: smallvec::SmallVec<[(u32, u32); 16]> = smallvec::SmallVec::new();
+    // (the other end, how many cells use the edge, the first of them, whether two of
+    // different regions do)
+    let mut ends: smallvec::SmallVec<[(u32, u32, u32, bool); 16]> = smallvec::SmallVec::new();
     for &c in mesh.cells_of(v) {
         let n = mesh.cell(c as usize);
         let i = n.iter().position(|&u| u as usize == v)?;
         let k = n.len();
         for u in [n[(i + 1) % k], n[(i + k - 1) % k]] {
             match ends.iter_mut().find(|e| e.0 == u) {
-                Some(e) => e.1 += 1,
-                None => ends.push((u, 1)),
+                Some(e) => {
+                    e.1 += 1;
+                    e.3 = mesh.separates(e.2 as usize, c as usize);
+                }
+                None => ends.push((u, 1, c, false)),
             }
         }
     }
-    let mut once = ends.iter().filter(|e| e.1 == 1).map(|e| e.0 as usize);
+    let mut once = ends.iter().filter(|e| e.1 == 1 || (e.1 == 2 && e.3)).map(|e| e.0 as usize);
     let (a, b) = (once.next()?, once.next()?);
     once.next().is_none().then_some([a, b])
 }

@@ -27,8 +27,9 @@ use crate::Result;
 /// What a slide of a tetrahedral mesh's vertex did.
 pub type SpatialSlide = crate::criteria::placement::SlidePlacement<3>;
 
-/// The boundary triangles around `v` (faces of its star used by one tetrahedron of it).
-fn boundary_faces_into(mesh: &Mesh, v: usize, faces: &mut Vec<[u32; 3]>, out: &mut Vec<[u32; 3]>) {
+/// The boundary triangles around `v`: faces of its star used by one tetrahedron of it, or by
+/// two of different regions (an interface, [`Mesh::separates`]).
+fn boundary_faces_into(mesh: &Mesh, v: usize, faces: &mut Vec<([u32; 3], u32)>, out: &mut Vec<[u32; 3]>) {
     faces.clear();
     out.clear();
     for &c in mesh.cells_of(v) {
@@ -38,7 +39,7 @@ fn boundary_faces_into(mesh: &Mesh, v: usize, faces: &mut Vec<[u32; 3]>, out: &m
             if t.contains(&(v as u32)) {
                 let mut k = t;
                 k.sort_unstable();
-                faces.push(k);
+                faces.push((k, c));
             }
         }
     }
@@ -46,11 +47,11 @@ fn boundary_faces_into(mesh: &Mesh, v: usize, faces: &mut Vec<[u32; 3]>, out: &m
     let mut i = 0;
     while i < faces.len() {
         let mut j = i + 1;
-        while j < faces.len() && faces[j] == faces[i] {
+        while j < faces.len() && faces[j].0 == faces[i].0 {
             j += 1;
         }
-        if j - i == 1 {
-            out.push(faces[i]);
+        if j - i == 1 || (j - i == 2 && mesh.separates(faces[i].1 as usize, faces[i + 1].1 as usize)) {
+            out.push(faces[i].0);
         }
         i = j;
     }
@@ -109,7 +110,7 @@ impl<const K: usize> Default for OnSubspace<K> {
 #[derive(Debug, Default)]
 pub struct SpatialSlideWorkspace {
     prog: SimplexProgram<3>,
-    faces: Vec<[u32; 3]>,
+    faces: Vec<([u32; 3], u32)>,
     boundary: Vec<[u32; 3]>,
     full: Vec<qcp::powquad::PowQuad<3>>,
     pq: qcp::powquad::PowQuadWorkspace,
