@@ -226,3 +226,36 @@ def test_split_and_merge_carry_cell_data(tmp_path):
         assert len(back.cell_data[k]) == len(blocks)
         for a, b in zip(back.cell_data[k], want):
             assert a.dtype == b.dtype and np.array_equal(a, b), k
+
+
+# --- outputs that would replace the input, options the single-process CLI refuses -------------
+
+@needs_mpi
+@needs_engine
+def test_a_pvtu_output_never_replaces_the_input_sets_pieces(tmp_path):
+    # The input set's pieces named as the output set's would be (res_0.vtu, res_1.vtu): the
+    # run is refused before anything is written, and the pieces stay as they were.
+    path = _set(tmp_path, "in")
+    for r in range(2):
+        (tmp_path / f"in_{r}.vtu").rename(tmp_path / f"res_{r}.vtu")
+    path.write_text(path.read_text().replace('Source="in_', 'Source="res_'))
+    before = {r: (tmp_path / f"res_{r}.vtu").read_bytes() for r in range(2)}
+    r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(path), str(tmp_path / "res.pvtu"), "--distributed"])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and "would overwrite the input's piece" in lines[0], r.stderr
+    assert all((tmp_path / f"res_{k}.vtu").read_bytes() == before[k] for k in range(2))
+    assert not (tmp_path / "res.pvtu").exists()
+
+
+@needs_mpi
+@needs_engine
+@pytest.mark.parametrize("method", ["laplace", "smart-laplace"])
+def test_a_surface_tolerance_with_a_laplacian_method_is_refused(tmp_path, method):
+    pts, t = grid_tri(5, 0.2, 4)
+    src = tmp_path / "in.vtu"
+    meshio.write(src, meshio.Mesh(pts, [("triangle", t)]))
+    r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(tmp_path / "o.vtu"), "--distributed",
+                   "-m", method, "--surface-tolerance", "0.1"])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and f"not by -m {method}" in lines[0], r.stderr
+    assert not (tmp_path / "o.vtu").exists()

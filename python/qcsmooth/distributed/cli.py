@@ -40,6 +40,28 @@ def quiet_rank() -> bool:
     return rank is not None and rank != 0
 
 
+def _check_pvtu_output(input_path: str, output_path: str, n_ranks: int) -> None:
+    """A .pvtu OUTPUT set must not replace a file of the INPUT set (its .pvtu or a piece)."""
+    from pathlib import Path
+
+    from ..cli import UsageError
+    from ..cli.commands import _same_file
+    from .pvtu import _piece_name, piece_paths
+
+    out = Path(output_path)
+    ins = [Path(input_path)] + (piece_paths(input_path) if Path(input_path).exists() else [])
+    outs = [out] + [out.parent / _piece_name(out, r) for r in range(n_ranks)]
+    for o in outs:
+        for i in ins:
+            if _same_file(i, o):
+                what = "the input" if i == Path(input_path) else f"the input's piece '{i}'"
+                raise UsageError(f"OUTPUT '{output_path}' would overwrite {what}; choose another name")
+    if not out.parent.is_dir():
+        from ..errors import MeshFileError
+
+        raise MeshFileError(f"cannot write '{output_path}': directory '{out.parent}' does not exist")
+
+
 def cmd_smooth_distributed(args: Any) -> int:
     from ..cli import UsageError
     from ..cli.commands import (_check_criterion_applies, _check_figure_path, _check_output, _console, _figure_input,
@@ -54,8 +76,11 @@ def cmd_smooth_distributed(args: Any) -> int:
     console = _console(quiet)
     if args.criterion is not None and args.method in ("laplace", "smart-laplace"):
         raise UsageError(f"--criterion is used by -m optimal and -m combined, not by -m {args.method} (use --measure)")
-    if args.surface_tolerance is not None and args.boundary != "slide":
-        raise UsageError("--surface-tolerance needs --boundary slide")
+    if args.surface_tolerance is not None:
+        if args.method in ("laplace", "smart-laplace"):
+            raise UsageError(f"--surface-tolerance is used by -m optimal and -m combined, not by -m {args.method}")
+        if args.boundary != "slide":
+            raise UsageError("--surface-tolerance needs --boundary slide")
     from .run import collective
 
     with collective(comm):
@@ -65,6 +90,8 @@ def cmd_smooth_distributed(args: Any) -> int:
                 raise UsageError("a .pvtu set is smoothed into a .pvtu set: give both INPUT and OUTPUT as .pvtu")
             if not any(pvtu):
                 _check_output(args.input, args.output)
+            else:
+                _check_pvtu_output(args.input, args.output, comm.Get_size())
             if args.report:
                 if any(pvtu):
                     raise UsageError("--report needs one mesh file, not a .pvtu set (draw it with `qcsmooth report`)")
