@@ -251,6 +251,29 @@ def test_margin_note_is_printed():
     assert "note: 2 vertices ended on the safety margin" in text and "4, 7" in text
 
 
+def test_margin_note_on_quads_names_a_size_criterion(run_cli, data_file, tmp_path):
+    # On quads min-angle can shrink an edge to the kernel margin (the corners of a quad with one
+    # edge shrunk to a point are all good angles): the note names a mixture that keeps edges,
+    # and that mixture ends with no vertex on the margin and no edge shrunk.
+    src = data_file("quad_disk_perturbed.vtk")
+
+    def edge_ratio(path):
+        m = meshio.read(path)
+        p, q = m.points[:, :2], m.cells_dict["quad"]
+        e = np.linalg.norm(p[q] - p[np.roll(q, -1, axis=1)], axis=2)
+        return (e.min(axis=1) / e.max(axis=1)).min()
+
+    rc, out, err = run_cli("smooth", src, tmp_path / "a.vtk", "-m", "optimal")
+    assert rc == 0, err
+    text = " ".join(out.split())
+    assert "ended on the safety margin" in text and "-c min-angle,min-width:0.5" in text, text
+    assert edge_ratio(tmp_path / "a.vtk") < 0.01
+    rc, out, err = run_cli("smooth", src, tmp_path / "b.vtk", "-m", "optimal", "-c", "min-angle,min-width:0.5")
+    assert rc == 0, err
+    assert "safety margin" not in out
+    assert edge_ratio(tmp_path / "b.vtk") > 0.1
+
+
 def test_mesh_in_the_xz_plane(run_cli, data_file, tmp_path):
     src = data_file("tri_5_xz.vtk")
     rc, _, err = run_cli("smooth", src, tmp_path / "o.vtk", "-q")

@@ -223,10 +223,17 @@ def _print_summary(console: Any, report: Any, before: Any, after: Any, title: st
     if report.on_margin:
         ids = ", ".join(str(v) for v in report.on_margin[:10])
         more = f" ... ({len(report.on_margin)} in all)" if len(report.on_margin) > 10 else ""
+        if "quad" in getattr(before, "kinds", ()):
+            # (a quad's angles do not bound its edge ratio: with one edge shrunk to a point it
+            # is a triangle whose corners are all good angles)
+            remedy = ("on quads angle criteria do not keep an edge from shrinking there; mixing in a size "
+                      "criterion that does, such as -c min-angle,min-width:0.5 or min-angle,min-inradius:1, avoids that.")
+        else:
+            remedy = "a shape criterion such as min-angle avoids that."
         console.print(
             f"note: {len(report.on_margin)} vertices ended on the safety margin inside their star's kernel "
             f"(vertex {ids}{more}): the criterion would push them onto the kernel's boundary, where an "
-            "element would flatten; a shape criterion such as min-angle avoids that."
+            f"element would flatten; {remedy}"
         )
     if report.approximate:
         console.print(f"note: {report.approximate} placements could only be solved approximately; "
