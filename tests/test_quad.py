@@ -213,3 +213,30 @@ def test_combined_keeps_its_criterions_worst_on_a_real_quad_mesh(boundary):
     assert rep.worst_after == pytest.approx(after, rel=1e-12)
     _, _, bad = corners(np.asarray(out.points, float)[:, :2], quads)
     assert bad == 0
+
+
+@pytest.mark.parametrize("crit", ["max-angle", "min-angle"])
+@pytest.mark.parametrize("k", [4, 5, 6])
+def test_a_vertex_whose_worst_corner_is_the_fixed_opposite_one_still_improves_the_others(crit, k):
+    # One free vertex inside a ring of k quads whose corners opposite it (not depending on it)
+    # are the star's worst: the vertex still moves, lowering the largest corner it changes,
+    # and the star's worst stays what it was.
+    ang = np.linspace(0, 2 * np.pi, 2 * k, endpoint=False)
+    pts = np.vstack([[0.3, -0.15], np.c_[np.cos(ang), np.sin(ang)]])
+    quads = np.array([[0, 1 + (2 * i) % (2 * k), 1 + (2 * i + 1) % (2 * k), 1 + (2 * i + 2) % (2 * k)]
+                      for i in range(k)])
+
+    def corners(p, which):
+        out = []
+        for q in quads:
+            for i in which:
+                a, b, c = p[q[i - 1]], p[q[i]], p[q[(i + 1) % 4]]
+                u, w = a - b, c - b
+                out.append(np.degrees(np.arctan2(abs(u[0] * w[1] - u[1] * w[0]), u @ w)))
+        return max(out)
+
+    new, rep = qcsmooth.smooth(pts, {"quad": quads}, method="optimal", criterion=crit)
+    assert rep.moved == 1
+    assert corners(new, (0, 1, 3)) < corners(pts, (0, 1, 3)) - 1.0
+    assert corners(new, range(4)) == pytest.approx(corners(pts, range(4)), abs=1e-9)
+    assert corners(pts, (2,)) > corners(pts, (0, 1, 3))  # the fixed corner was the worst

@@ -244,11 +244,14 @@ fn place_quad_vertex_at(
     let mut local = prog.pieces.iter().any(|p| p.kind() == FamilyKind::NotQuasiConvex);
     let mut lift_verified = false;
     if local && spec.lifted() && opts.solver == Solver::LpType && lifted_of(prog, &mut ws.lifted) {
+        // (Without the floor, an x-independent corner opposite the vertex: the movable
+        // corners' optimum, which the vertex takes when that corner is the star's worst, as
+        // the other solvers' placements do; see below.)
         ws.lift_cert = qcp::solve_lifted(
             &ws.lifted,
             &prog.kernel,
             x0,
-            prog.floor,
+            f64::NEG_INFINITY,
             LIFT_BOX,
             &mut ws.lift_ws,
             &mut ws.solution,
