@@ -471,3 +471,30 @@ def test_big_endian_arrays_are_written_in_native_order(tmp_path, ext):
     assert np.array_equal(np.asarray(back.points, float)[:, :3], pts.astype(float))
     assert np.array_equal(np.concatenate([c.data for c in back.cells if c.type == "triangle"]), tri.astype(int))
     assert mesh.points.dtype == np.dtype(">f8")  # the caller's mesh is left as it was
+
+
+@pytest.mark.parametrize("ext,point,cell", [(".inp", True, True), (".obj", True, True), (".ply", False, True),
+                                            (".vtu", False, False)])
+def test_formats_that_drop_data_say_so(tmp_path, ext, point, cell):
+    # meshio's writers of these formats drop point or cell data without a word: the write warns
+    # with the arrays' names (the `fixed` array's loss spelled out), and the others stay silent.
+    import warnings
+
+    from qcsmooth.io import write_mesh
+
+    pts = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]])
+    mesh = meshio.Mesh(pts, [("triangle", np.array([[0, 1, 2], [1, 3, 2]]))],
+                       point_data={"fixed": np.array([1, 0, 0, 1]), "temp": np.arange(4.0)},
+                       cell_data={"cid": [np.array([5, 6])]})
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        write_mesh(tmp_path / f"o{ext}", mesh)
+    text = [str(w.message) for w in rec if issubclass(w.category, QcsmoothWarning)]
+    said_point = [t for t in text if "no point data" in t]
+    said_cell = [t for t in text if "no cell data" in t]
+    assert bool(said_point) == point and bool(said_cell) == cell, text
+    if point:
+        assert "fixed, temp" in said_point[0] and "smoothed again" in said_point[0]
+        assert not meshio.read(tmp_path / f"o{ext}").point_data  # (what the warning says)
+    if cell:
+        assert "cid" in said_cell[0]

@@ -450,6 +450,28 @@ LACKED_CELLS = {
     "tecplot": ("vertex",),
 }
 
+#: meshio formats whose writers drop point data, and those that drop cell data (measured by
+#: writing and reading back; each keeps its own tags, such as ``su2:tag``; Medit's one
+#: reference per vertex and cell is dealt with where its data are prepared).
+DROPS_POINT_DATA = frozenset({"obj", "abaqus", "stl", "off", "su2", "flac3d", "nastran", "mdpa", "wkt"})
+DROPS_CELL_DATA = frozenset({"obj", "abaqus", "stl", "off", "su2", "flac3d", "nastran", "mdpa", "wkt", "ply",
+                             "avsucd"})
+
+
+def _warn_dropped_data(path: PathLike, mesh: meshio.Mesh, fmt: str) -> None:
+    """Warns when ``fmt`` holds no point (cell) data and ``mesh`` has some: meshio drops
+    them without a word."""
+    own = (f"{fmt}:", "gmsh:", "medit:", "obj:", "su2:", "avsucd:")
+    for what, drops, names in (("point", DROPS_POINT_DATA, getattr(mesh, "point_data", None) or {}),
+                               ("cell", DROPS_CELL_DATA, getattr(mesh, "cell_data", None) or {})):
+        lost = sorted(str(k) for k in names if not str(k).startswith(own))
+        if fmt in drops and lost:
+            why = (" (its vertices would move if the file were smoothed again)" if what == "point" and "fixed" in lost
+                   else "")
+            warnings.warn(f"'{path}': the {fmt} format holds no {what} data; not written: {', '.join(lost)}{why}",
+                          QcsmoothWarning, stacklevel=3)
+
+
 #: Formats whose readers and writers need a Python package meshio does not install.
 NEEDED_MODULES = {"xdmf": "h5py", "h5m": "h5py", "med": "h5py", "hmf": "h5py", "cgns": "h5py",
                   "exodus": "netCDF4"}
@@ -596,6 +618,7 @@ def write_mesh(path: PathLike, mesh: meshio.Mesh, file_format: Optional[str] = N
         raise MeshFileError(f"cannot write '{p}': it is a symbolic link into a missing directory '{real_parent}'")
     if p.is_dir():
         raise MeshFileError(f"cannot write '{p}': it is a directory")
+    _warn_dropped_data(p, mesh, fmt)
     writable = _writable(mesh, fmt)
     try:
         tmpdir = Path(tempfile.mkdtemp(prefix=".qcsmooth-tmp-", dir=real_parent))
