@@ -381,3 +381,31 @@ def test_demo_refuses_an_empty_directory_name(run_cli, tmp_path, monkeypatch):
     rc, _, err = run_cli("demo", "--out", "", "-q")
     assert rc == 2 and "--out" in err and len(err.strip().splitlines()) == 1
     assert _files(tmp_path) == []
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_during_the_commands_import_is_not_lost(monkeypatch, sig):
+    # A signal that lands while the command line's heavy modules load is held back and raised
+    # once they have loaded (raised inside the import, importlib could drop it and the run
+    # would go on to write its output).
+    import importlib.abc
+
+    from qcsmooth.cli import Terminated, app
+
+    class SignalOnImport(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name == "qcsmooth.cli.commands":
+                os.kill(os.getpid(), sig)
+            return None
+
+    import qcsmooth.cli
+
+    monkeypatch.delitem(sys.modules, "qcsmooth.cli.commands", raising=False)
+    monkeypatch.delattr(qcsmooth.cli, "commands", raising=False)
+    monkeypatch.setattr(sys, "meta_path", [SignalOnImport(), *sys.meta_path])
+    previous = signal.getsignal(sig)
+    want = Terminated if sig == signal.SIGTERM else KeyboardInterrupt
+    with pytest.raises(want):
+        app._import_commands()
+    assert "qcsmooth.cli.commands" in sys.modules
+    assert signal.getsignal(sig) == previous  # the run's handler is back

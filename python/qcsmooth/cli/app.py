@@ -9,7 +9,7 @@ import signal
 import sys
 import threading
 import warnings
-from typing import List, NoReturn, Optional, Sequence
+from typing import Any, List, NoReturn, Optional, Sequence
 
 from .. import __version__
 from .._api import (DEFAULT_METHOD, DEFAULT_SWEEPS, DEFAULT_TOL, FALLBACK_METHOD, MAX_JOINT, MAX_SURFACE_TOLERANCE,
@@ -297,9 +297,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not args.command:
         parser.print_help(run.err)  # type: ignore[arg-type]
         return EXIT_USAGE
-    from . import commands
-
     def command() -> int:
+        commands = _import_commands()
         if args.command == "smooth":
             commands.check_report_path(args)
         if getattr(args, "distributed", False):
@@ -359,6 +358,29 @@ def _catch(sig: int, exc: type) -> Optional[object]:
         return signal.signal(sig, handler)
     except (ValueError, OSError):
         return None
+
+
+def _import_commands() -> Any:
+    """Imports :mod:`qcsmooth.cli.commands` (meshio, rich, the core) with Ctrl-C and SIGTERM
+    held back, then raises what arrived meanwhile: an interrupt raised inside an import can be
+    lost (importlib ignores exceptions in its callbacks), and the run would go on."""
+    pending: List[int] = []
+    held = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                held[sig] = signal.signal(sig, lambda signum, frame: pending.append(signum))  # noqa: ARG005
+            except (ValueError, OSError):
+                pass
+    try:
+        from . import commands
+    finally:
+        for sig, handler in held.items():
+            signal.signal(sig, handler)
+    if pending:
+        _SIGNALLED.append(pending[-1])
+        raise Terminated() if signal.SIGTERM in pending else KeyboardInterrupt()
+    return commands
 
 
 def _interrupted(stream) -> int:
