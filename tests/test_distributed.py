@@ -569,6 +569,30 @@ def test_pvtu_driver_with_a_stand_in_engine_matches_the_whole_mesh_sweeps(tmp_pa
 
 @needs_mpi
 @needs_engine
+def test_cli_progress_is_a_line_per_sweep_from_rank_0(tmp_path):
+    # Under an MPI launcher rank 0's output is a pipe: the progress is one line per sweep on
+    # stderr (the global worst, as the report's sweeps give it), once, and none with -q.
+    pts, t = grid_tri(8, 0.3, 4)
+    src = tmp_path / "m.vtu"
+    meshio.write(src, meshio.Mesh(pts, [("triangle", t)]))
+    r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(tmp_path / "d.vtu"), "--distributed",
+                   "-m", "optimal", "-s", "3", "--joint", "0"])
+    assert r.returncode == 0, r.stderr[-2000:]
+    lines = [ln for ln in r.stderr.splitlines() if "sweep" in ln]
+    assert [ln.split(":")[2].split("(")[0].strip() for ln in lines] == [f"sweep {k}" for k in range(1, len(lines) + 1)]
+    assert 1 <= len(lines) <= 3 and all("worst" in ln for ln in lines), r.stderr
+    from qcsmooth import smooth_mesh
+
+    _, rep = smooth_mesh(meshio.read(src), method="optimal", sweeps=3, joint=0)
+    assert [float(ln.split("worst ")[1].split(",")[0]) for ln in lines] == pytest.approx(
+        [s["worst"] for s in rep.sweeps], rel=1e-3)
+    q = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(tmp_path / "e.vtu"), "--distributed",
+                   "-m", "optimal", "-s", "3", "-q"])
+    assert q.returncode == 0 and q.stderr.strip() == "", q.stderr
+
+
+@needs_mpi
+@needs_engine
 def test_cli_json_summary_is_printed_once_and_matches_one_process(tmp_path):
     import json
 

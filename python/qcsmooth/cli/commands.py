@@ -18,7 +18,7 @@ from .. import _api
 from .._cells import parse_criterion, split_blocks
 from ..errors import MeshFileError, QcsmoothError, UnknownFormatError
 from ..io import check_writable, companion_files, fixed_vertices, output_format, read_mesh, write_mesh
-from . import UsageError, streams
+from . import PROG, UsageError, streams
 
 #: Runs shorter than this (seconds) get no progress bar.
 PROGRESS_DELAY = 1.0
@@ -85,9 +85,32 @@ class _ProgressBar:
             self.bar = None
 
 
+class _SweepLines:
+    """Progress callback that writes one line per sweep to standard error, for runs whose
+    standard output is no terminal but whose progress is wanted (an MPI job's rank 0: the
+    launcher forwards its output through a pipe)."""
+
+    def __init__(self, total: int, label: str):
+        self.total, self.label = max(int(total), 1), label
+
+    def __call__(self, stats: Dict[str, Any]) -> Optional[bool]:
+        worst = stats.get("worst", float("nan"))
+        worst = f"{worst:.4g}" if isinstance(worst, float) else str(worst)
+        streams.current.err.write(f"{PROG}: {self.label}: sweep {int(stats.get('sweep', 0))} (at most {self.total}): "
+                                  f"worst {worst}, {stats.get('moved', '-')} moved\n")
+        return None
+
+    def close(self) -> None:
+        pass
+
+
 @contextlib.contextmanager
-def _progress(console: Any, total: int, quiet: bool, label: str) -> Iterator[_ProgressBar]:
-    bar = _ProgressBar(console, total, enabled=not quiet and _stdout().isatty(), label=label)
+def _progress(console: Any, total: int, quiet: bool, label: str, lines: bool = False) -> Iterator[Any]:
+    """The run's progress callback: a bar on a terminal; with ``lines``, elsewhere a line per
+    sweep on standard error."""
+    tty = _stdout().isatty()
+    bar = _SweepLines(total, label) if lines and not quiet and not tty else \
+        _ProgressBar(console, total, enabled=not quiet and tty, label=label)
     try:
         yield bar
     finally:

@@ -107,7 +107,8 @@ def cmd_smooth_distributed(args: Any) -> int:
         if (args.method or _api.default_method(kinds, criterion)) in ("optimal", "combined"):
             _check_criterion_applies(criterion, kinds)
 
-    with _progress(console, args.sweeps, quiet, args.method or "smooth") as bar:
+    # (an MPI launcher forwards rank 0's output through a pipe: progress lines then, not a bar)
+    with _progress(console, args.sweeps, quiet, args.method or "smooth", lines=True) as bar:
         result = smooth_file(
             args.input, args.output, method=args.method, measure=args.measure, criterion=args.criterion,
             sweeps=args.sweeps, tol=args.tol, fixed=args.fixed, only_below=args.only_below,
