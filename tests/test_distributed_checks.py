@@ -259,3 +259,45 @@ def test_a_surface_tolerance_with_a_laplacian_method_is_refused(tmp_path, method
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1 and f"not by -m {method}" in lines[0], r.stderr
     assert not (tmp_path / "o.vtu").exists()
+
+
+def test_signals_end_the_process_while_mpi_starts(monkeypatch):
+    # MPI's start waits for every rank holding the interpreter's lock: a Python handler could
+    # not run there, so Ctrl-C and SIGTERM are at their default action (the process ends)
+    # while it runs, and the run's handlers are back afterwards.
+    import importlib.abc
+    import importlib.machinery
+    import signal
+    import types
+
+    from qcsmooth.distributed import run
+
+    seen = {}
+
+    class FakeMpi(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+        def find_spec(self, name, path=None, target=None):
+            if name in ("mpi4py", "mpi4py.MPI"):
+                return importlib.machinery.ModuleSpec(name, self, is_package=name == "mpi4py")
+            return None
+
+        def create_module(self, spec):
+            return types.ModuleType(spec.name)
+
+        def exec_module(self, module):
+            if module.__name__ == "mpi4py.MPI":
+                seen.update({sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)})
+                module.COMM_WORLD = "world"
+
+    for name in ("mpi4py", "mpi4py.MPI"):
+        monkeypatch.delitem(sys.modules, name, raising=False)
+    monkeypatch.setattr(sys, "meta_path", [FakeMpi(), *sys.meta_path])
+    mine = lambda signum, frame: None  # noqa: E731
+    previous = signal.signal(signal.SIGINT, mine)
+    try:
+        assert run.mpi_comm() == "world"
+        assert seen == {signal.SIGINT: signal.SIG_DFL, signal.SIGTERM: signal.SIG_DFL}
+        assert signal.getsignal(signal.SIGINT) is mine
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        for name in ("mpi4py", "mpi4py.MPI"):
+            sys.modules.pop(name, None)

@@ -22,6 +22,11 @@ except ImportError:  # pragma: no cover  (interpreters without it)
 
 PROG = "qcsmooth"
 
+#: The environment variables in which MPI launchers give a process its rank (MPICH's Hydra and
+#: Intel MPI PMI_RANK, PMIx PMIX_RANK, Open MPI OMPI_COMM_WORLD_RANK, MVAPICH
+#: MV2_COMM_WORLD_RANK).
+RANK_VARIABLES = ("PMI_RANK", "PMIX_RANK", "OMPI_COMM_WORLD_RANK", "MV2_COMM_WORLD_RANK")
+
 EXIT_OK = 0
 EXIT_INPUT = 1
 EXIT_USAGE = 2
@@ -62,6 +67,21 @@ def _say(text: str) -> None:
         pass
 
 
+def _other_rank(argv: "Sequence[str] | None") -> bool:
+    """Whether this is a rank other than 0 of a ``--distributed`` run, as the MPI launcher's
+    environment says (such ranks print nothing; see ``qcsmooth.distributed.cli``)."""
+    import os
+
+    args = sys.argv[1:] if argv is None else argv
+    if "--distributed" not in args:
+        return False
+    for name in RANK_VARIABLES:
+        value = os.environ.get(name, "").strip()
+        if value.isdigit():
+            return int(value) != 0
+    return False
+
+
 def main(argv: "Sequence[str] | None" = None) -> int:
     """Runs the command line with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     pending: "list[int]" = []
@@ -78,14 +98,16 @@ def main(argv: "Sequence[str] | None" = None) -> int:
                 _set(sigterm, _raise_terminated)
         if pending:
             terminated = sigterm in pending
-            _say(f"{PROG}: {'terminated' if terminated else 'interrupted'}; nothing was written\n")
+            if not _other_rank(argv):
+                _say(f"{PROG}: {'terminated' if terminated else 'interrupted'}; nothing was written\n")
             return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
         try:
             return app.main(argv)
         except KeyboardInterrupt as exc:  # between app.main's own handlers and this frame
             from . import streams
 
-            _say(streams.interrupted_message(isinstance(exc, Terminated)))
+            if not _other_rank(argv):
+                _say(streams.interrupted_message(isinstance(exc, Terminated)))
             return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
     finally:
         if previous[sigterm] is not None:

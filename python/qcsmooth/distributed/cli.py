@@ -9,11 +9,8 @@ import sys
 import time
 from typing import Any, Optional
 
+from ..cli import RANK_VARIABLES  # what MPI launchers put in each process's environment
 from ..errors import QcsmoothError
-
-#: What MPI launchers put in each process's environment: its rank (MPICH's Hydra and Intel MPI
-#: PMI_RANK, PMIx PMIX_RANK, Open MPI OMPI_COMM_WORLD_RANK, MVAPICH MV2_COMM_WORLD_RANK).
-RANK_VARIABLES = ("PMI_RANK", "PMIX_RANK", "OMPI_COMM_WORLD_RANK", "MV2_COMM_WORLD_RANK")
 
 
 def launcher_rank() -> Optional[int]:

@@ -34,10 +34,34 @@ class DistributedError(QcsmoothError):
     """A distributed run could not go on (an MPI problem, a rank that failed, a missing engine)."""
 
 
-def mpi_comm() -> Any:
-    """``MPI.COMM_WORLD``, or a one-line error when mpi4py or its MPI library is missing."""
+@contextlib.contextmanager
+def _default_signals() -> Iterator[None]:
+    """Ctrl-C and SIGTERM at their default action (the process ends at once) while MPI starts:
+    its start waits for every rank, holding the interpreter's lock, so a rank interrupted before
+    it (which never comes) would leave the others there for good, deaf to their own signals.
+    Nothing is written before MPI has started."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            held[sig] = signal.signal(sig, signal.SIG_DFL)
+        except (ValueError, OSError):
+            pass
     try:
-        from mpi4py import MPI
+        yield
+    finally:
+        for sig, handler in held.items():
+            signal.signal(sig, handler)
+
+
+def mpi_comm() -> Any:
+    """``MPI.COMM_WORLD``, or a one-line error when mpi4py or its MPI library is missing. A
+    signal while MPI starts ends the process (:func:`_default_signals`)."""
+    try:
+        with _default_signals():
+            from mpi4py import MPI
     except ImportError:
         raise DistributedError(
             "--distributed needs mpi4py and an MPI library: pip install 'qcsmooth[mpi]' (mpi4py, mpich, pymetis)"
