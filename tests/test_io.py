@@ -420,3 +420,15 @@ def test_tetgen_refuses_cells_other_than_tetrahedra(tmp_path, run_cli):
     assert _leftovers(tmp_path) == ["m.vtk"]
     write_mesh(tmp_path / "t.node", meshio.Mesh(p, [("tetra", t)]))
     np.testing.assert_array_equal(read_mesh(tmp_path / "t.node").cells[0].data, t)
+
+
+def test_a_pvtu_set_outside_a_distributed_run_says_where_it_goes(run_cli, tmp_path):
+    # One process reads no .pvtu set: the message names the distributed run that does.
+    pts, t = grid_tri(4, 0.2, 1)
+    src = tmp_path / "m.vtu"
+    meshio.write(src, meshio.Mesh(np.c_[pts, np.zeros(len(pts))], [("triangle", t)]))
+    (tmp_path / "s.pvtu").write_text("<VTKFile/>")
+    for args in ((tmp_path / "s.pvtu", tmp_path / "o.vtu"), (src, tmp_path / "o.pvtu")):
+        rc, _, err = run_cli("smooth", *args)
+        assert rc in (1, 2) and err.count("\n") == 1 and "--distributed" in err, err
+        assert not (tmp_path / "o.vtu").exists() and not (tmp_path / "o.pvtu").exists()

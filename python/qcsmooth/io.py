@@ -84,6 +84,10 @@ def known_extensions(kind: str = "write") -> list[str]:
 def _unknown_format(path: Path, kind: str) -> UnknownFormatError:
     exts = known_extensions(kind)
     suffix = "".join(path.suffixes) or "(none)"
+    if path.suffix.lower() == ".pvtu":
+        return UnknownFormatError(
+            f"'{path}' is a set of pieces (.pvtu), which distributed runs read and write: "
+            "mpirun -n P qcsmooth smooth IN.pvtu OUT.pvtu --distributed")
     return UnknownFormatError(
         f"cannot tell the mesh format of '{path}' from its extension {suffix}; "
         f"known extensions: {' '.join(exts)}"
