@@ -3,14 +3,16 @@
 //! part of an interface slide within it (along its line where it meets a flat side of the
 //! boundary), the others never move, and every region keeps its area or volume.
 
+mod smooth_common;
+
 use qcsmooth_core::geom::SplitMix64;
 use qcsmooth_core::mesh::generate::{cube_tets, perturb, square_triangles};
-use qcsmooth_core::mesh::validity::{cell_validity, Validity};
 use qcsmooth_core::mesh::{BuildOptions, VertexKind};
 use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
 use qcsmooth_core::smooth::optimal::optimal;
 use qcsmooth_core::smooth::SweepStats;
 use qcsmooth_core::{CellKind, Mesh};
+use smooth_common::optimal_checked;
 
 /// The measure (signed area or volume) of cell c.
 fn measure(m: &Mesh, c: usize) -> f64 {
@@ -118,18 +120,7 @@ fn interface_vertices_slide_within_the_interface_and_every_region_keeps_its_meas
             for boundary in [Boundary::Slide, Boundary::Fixed] {
                 let mut m = m0.clone();
                 let o = SmoothOptions { method: Method::Optimal, boundary, sweeps: 6, ..Default::default() };
-                let mut worst = Vec::new();
-                optimal(&mut m, &o, &mut |s: &SweepStats| {
-                    worst.push(s.worst);
-                    true
-                })
-                .unwrap();
-                for w in worst.windows(2) {
-                    assert!(w[1] >= w[0], "worst dropped: {worst:?}");
-                }
-                for c in 0..m.n_cells() {
-                    assert_eq!(cell_validity(&m, c), Validity::Valid);
-                }
+                optimal_checked(&mut m, &o);
                 let mut slid = 0;
                 for v in 0..m.n_vertices() {
                     let (p, q): (Vec<f64>, Vec<f64>) = if d == 2 {

@@ -3,16 +3,18 @@
 //! the worst never drops, sliding beats a fixed boundary where the worst elements touch it,
 //! and one slide is the optimum of its line (dense sampling).
 
+mod smooth_common;
+
 use qcsmooth_core::criteria::planar::slide::{boundary_neighbours, slide_vertex};
 use qcsmooth_core::criteria::{cell_badness, star_badness, PlaceOptions, PlacementStatus, Spec};
 use qcsmooth_core::geom::SplitMix64;
 use qcsmooth_core::mesh::generate::{perturb, square_triangles};
-use qcsmooth_core::mesh::validity::{cell_validity, Validity};
 use qcsmooth_core::mesh::{BuildOptions, VertexKind};
 use qcsmooth_core::options::{Boundary, Method, SmoothOptions};
 use qcsmooth_core::smooth::optimal::{combined, mesh_worst, optimal};
 use qcsmooth_core::smooth::SweepStats;
 use qcsmooth_core::{CellKind, Mesh};
+use smooth_common::optimal_checked;
 
 /// A unit square of n x n cells whose side vertices are moved along their sides and whose
 /// interior is perturbed (nothing inverted).
@@ -56,19 +58,8 @@ fn sliding_keeps_the_domain_and_never_loses() {
         let m0 = square(10, seed);
         let mut m = m0.clone();
         let before = mesh_worst(&m, &Spec::parse(&[], &m).unwrap());
-        let mut worst = Vec::new();
-        optimal(&mut m, &opts(Boundary::Slide, Method::Optimal), &mut |s: &SweepStats| {
-            worst.push(s.worst);
-            true
-        })
-        .unwrap();
-        for w in worst.windows(2) {
-            assert!(w[1] >= w[0], "min angle dropped: {worst:?}");
-        }
+        let worst = optimal_checked(&mut m, &opts(Boundary::Slide, Method::Optimal));
         assert!(worst[0] >= before);
-        for c in 0..m.n_cells() {
-            assert_eq!(cell_validity(&m, c), Validity::Valid);
-        }
         let mut slid = 0;
         for v in 0..m.n_vertices() {
             let (p, q) = (m0.point::<2>(v), m.point::<2>(v));
@@ -182,18 +173,7 @@ fn tetrahedral_boundary_vertices_slide_within_facets_and_along_edges() {
             sweeps: 6,
             ..Default::default()
         };
-        let mut worst = Vec::new();
-        optimal(&mut m, &o, &mut |s: &SweepStats| {
-            worst.push(s.worst);
-            true
-        })
-        .unwrap();
-        for w in worst.windows(2) {
-            assert!(w[1] >= w[0], "worst dropped: {worst:?}");
-        }
-        for c in 0..m.n_cells() {
-            assert_eq!(cell_validity(&m, c), Validity::Valid);
-        }
+        optimal_checked(&mut m, &o);
         let (mut facet, mut edge) = (0, 0);
         for v in 0..m.n_vertices() {
             let (p, q) = (m0.point::<3>(v), m.point::<3>(v));
