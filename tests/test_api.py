@@ -504,3 +504,7 @@ def test_region_interfaces_keep_every_region(kind, name):
             assert after == pytest.approx(before, rel=1e-12, abs=1e-15)
     untagged, _ = qcsmooth.smooth_mesh(meshio.Mesh(pts, [(kind, cells)]), method="optimal", sweeps=3)
     assert np.any(untagged.points[on & inner, 0] != 0.5)
+    # `quality` counts the interface's vertices among the boundary features, as the run does.
+    kinds = qcsmooth.quality_mesh(mesh).diagnostics["vertex_kinds"]
+    plain = qcsmooth.quality_mesh(meshio.Mesh(pts, [(kind, cells)])).diagnostics["vertex_kinds"]
+    assert plain["interior"] - kinds["interior"] == np.count_nonzero(on & inner)

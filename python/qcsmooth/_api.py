@@ -456,8 +456,9 @@ def smooth(
                         surface_tolerance=surface_tolerance, threads=threads, joint=joint)
 
 
-def _quality_core(points: np.ndarray, blocks: Blocks, cell_ids: np.ndarray) -> QualityReport:
-    mesh = _build(points, blocks, None, True)
+def _quality_core(points: np.ndarray, blocks: Blocks, cell_ids: np.ndarray,
+                  regions: Optional[np.ndarray] = None) -> QualityReport:
+    mesh = _build(points, blocks, None, True, regions)
     kind_counts: Dict[str, int] = {}
     for k, d in blocks:
         if len(d):
@@ -644,10 +645,13 @@ def quality_mesh(mesh: Any) -> QualityReport:
         _pyvista.check(mesh)
         pts = as_points(_pyvista.points(mesh))
         split = _pyvista.split(mesh)
+        tags_of = _pyvista.cell_array_of(mesh)
     else:
         pts = _mesh_points(mesh)
         split = split_blocks(mesh.cells)
-    return _quality_core(pts, split.blocks, split.cell_ids)
+        tags_of = lambda name: meshio_cell_array(mesh, name)  # noqa: E731
+    # (the vertex kinds count the interfaces between tagged regions as smooth_mesh does)
+    return _quality_core(pts, split.blocks, split.cell_ids, cell_regions(split, tags_of))
 
 
 __all__ = ["smooth", "quality", "smooth_mesh", "quality_mesh", "measures", "criteria", "default_method",
