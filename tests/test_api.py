@@ -508,3 +508,21 @@ def test_region_interfaces_keep_every_region(kind, name):
     kinds = qcsmooth.quality_mesh(mesh).diagnostics["vertex_kinds"]
     plain = qcsmooth.quality_mesh(meshio.Mesh(pts, [(kind, cells)])).diagnostics["vertex_kinds"]
     assert plain["interior"] - kinds["interior"] == np.count_nonzero(on & inner)
+
+
+@pytest.mark.parametrize("tags", [(1, 2), (2**53, 2**53 + 1), (2**64 - 2, 2**64 - 1)])
+def test_region_tags_compare_exactly(tags):
+    # Integer tags that a float64 cannot tell apart are two regions all the same: the
+    # interface x = 1/2 stays flat and each region keeps its volume.
+    pts, cells = tet_cube(4, perturb=0.0)
+    rng = np.random.default_rng(2)
+    inner = np.all((pts > 1e-9) & (pts < 1 - 1e-9), axis=1) & (np.abs(pts[:, 0] - 0.5) > 1e-9)
+    pts = pts.copy()
+    pts[inner] += rng.uniform(-0.08, 0.08, size=(int(inner.sum()), 3))
+    dtype = np.uint64 if tags[1] >= 2**63 else np.int64
+    tag = np.where(pts[cells].mean(axis=1)[:, 0] < 0.5, tags[0], tags[1]).astype(dtype)
+    out, _ = qcsmooth.smooth_mesh(meshio.Mesh(pts, [("tetra", cells)], cell_data={"gmsh:physical": [tag]}),
+                                  method="optimal", sweeps=3)
+    on = np.abs(pts[:, 0] - 0.5) < 1e-12
+    assert np.all(out.points[on, 0] == 0.5)
+

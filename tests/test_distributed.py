@@ -369,6 +369,48 @@ def test_pvtu_set_smoothed_in_parallel_equals_one_process(tmp_path):
         assert not list(tmp_path.glob(".qcsmooth-tmp-*"))
 
 
+def _split_regions(n=4, seed=11):
+    """A Kuhn cube cut at z = 1/2 into two regions whose interface nodes are duplicated for
+    the upper one (coincident copies, as a mesh with split nodes has them), interior perturbed."""
+    pts, tets = tet_cube(n, 0.0)
+    on = np.abs(pts[:, 2] - 0.5) < 1e-12
+    upper = pts[tets].mean(axis=1)[:, 2] > 0.5
+    copy = -np.ones(len(pts), dtype=np.int64)
+    copy[on] = len(pts) + np.arange(int(on.sum()))
+    tets = tets.copy()
+    tets[upper] = np.where(on[tets[upper]], copy[tets[upper]], tets[upper])
+    rng = np.random.default_rng(seed)
+    inner = np.all((pts > 1e-9) & (pts < 1 - 1e-9), axis=1) & ~on
+    pts = pts.copy()
+    pts[inner] += rng.uniform(-0.06, 0.06, size=(int(inner.sum()), 3))
+    pts = np.vstack([pts, pts[on]])
+    tag = np.where(upper, 2, 1)
+    return meshio.Mesh(pts, [("tetra", tets)], cell_data={"gmsh:physical": [tag]}), np.flatnonzero(on), copy[on]
+
+
+@needs_mpi
+@needs_engine
+def test_coincident_vertices_stay_together_on_every_rank(tmp_path):
+    # The two copies of a split node may be owned by different ranks, which see one each: they
+    # stay together (held) as in a one-process run, from one file and from a .pvtu set.
+    import qcsmooth
+    from qcsmooth.distributed import pvtu
+
+    mesh, a, b = _split_regions()
+    meshio.write(tmp_path / "whole.vtu", mesh)
+    ref, _ = qcsmooth.smooth_mesh(mesh, method="optimal", sweeps=4)
+    assert np.array_equal(ref.points[a], ref.points[b]) and not np.array_equal(ref.points, mesh.points)
+    r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(tmp_path / "whole.vtu"), str(tmp_path / "d.vtu"),
+                   "--distributed", "-m", "optimal", "-s", "4", "-q"])
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert np.array_equal(meshio.read(tmp_path / "d.vtu").points, ref.points)
+    pvtu.split(mesh, str(tmp_path / "set.pvtu"), 2)
+    r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(tmp_path / "set.pvtu"), str(tmp_path / "out.pvtu"),
+                   "--distributed", "-m", "optimal", "-s", "4", "-q"])
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert np.array_equal(pvtu.merge(str(tmp_path / "out.pvtu")).points, ref.points)
+
+
 # --- failures -------------------------------------------------------------------------------
 
 def _descendants(pid):

@@ -296,19 +296,22 @@ def cell_regions(split: SplitBlocks, tags_of: Callable[[str], Any]) -> Optional[
         numeric = np.issubdtype(tags.dtype, np.integer) or np.issubdtype(tags.dtype, np.floating)
         if tags.ndim != 1 or not numeric or len(tags) <= int(split.cell_ids.max()):
             continue
-        columns.append(tags.astype(np.float64)[split.cell_ids])
-    return regions_of_keys(np.stack(columns, axis=1) if columns else None)
+        columns.append(tags[split.cell_ids])
+    return regions_of_keys(columns)
 
 
-def regions_of_keys(keys: Optional[np.ndarray]) -> Optional[np.ndarray]:
-    """Region ids (uint32) of cells given their (m, k) tag keys: equal keys, one region; the
-    ids in the keys' lexicographic order, so that any subset of the cells numbered alone (a
-    process's piece) orders its regions alike. ``None`` for no keys or a single region. (NaN
-    tags are equal to each other here: one region of untagged cells.)"""
-    if keys is None or not len(keys) or keys.shape[1] == 0:
+def regions_of_keys(columns: Optional[Sequence[np.ndarray]]) -> Optional[np.ndarray]:
+    """Region ids (uint32) of cells given their tag columns (one 1-d numeric array per tag
+    array, in its own type: integers beyond 2^53 stay distinct): cells with equal tags in every
+    column are of one region; the ids follow the tags' lexicographic order, so that any subset
+    of the cells numbered alone (a process's piece) orders its regions alike. ``None`` for no
+    columns or a single region. (NaN tags are equal to each other here: one region of untagged
+    cells.)"""
+    if not columns or not len(columns[0]):
         return None
-    keys = np.nan_to_num(np.asarray(keys, dtype=np.float64), nan=np.inf, posinf=np.inf, neginf=-np.inf)
-    _, region = np.unique(keys, axis=0, return_inverse=True)
+    # (each column's values by rank, which keeps their order and their equalities)
+    ranks = [np.unique(np.asarray(c), return_inverse=True)[1].reshape(-1) for c in columns]
+    _, region = np.unique(np.stack(ranks, axis=1), axis=0, return_inverse=True)
     region = np.asarray(region, dtype=np.uint32).reshape(-1)
     return region if region.max() > 0 else None
 

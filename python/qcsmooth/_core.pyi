@@ -85,6 +85,8 @@ class Mesh:
         """(n, input_dim) coordinates in the input frame; unmoved vertices bit-identical."""
     def fixed(self) -> npt.NDArray[np.bool_]:
         """(n,) vertices that do not move (boundary, user-fixed, vertices of invalid cells)."""
+    def held(self) -> npt.NDArray[np.bool_]:
+        """(n,) vertices that never move, not even along a boundary feature."""
     def validity(self) -> npt.NDArray[np.int8]:
         """(n_cells,) 0 valid, 1 degenerate, 2 inverted (cell order = block order)."""
     def quality(self, measure: str) -> npt.NDArray[np.float64]:

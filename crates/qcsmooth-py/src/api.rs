@@ -463,6 +463,14 @@ impl PyMesh {
         PyArray1::from_slice(py, self.mesh.fixed_flags())
     }
 
+    /// Held flags, (n,) bool: the vertices that never move, not even along a boundary feature
+    /// (given fixed, of invalid cells, coincident boundary vertices, interface vertices off
+    /// flat interfaces).
+    fn held<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        let h: Vec<bool> = (0..self.mesh.n_vertices()).map(|v| self.mesh.is_held(v)).collect();
+        PyArray1::from_vec(py, h)
+    }
+
     /// Exact validity per cell, (n_cells,) int8: 0 valid, 1 degenerate, 2 inverted.
     fn validity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i8>> {
         let v: Vec<i8> = (0..self.mesh.n_cells())

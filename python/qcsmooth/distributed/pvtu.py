@@ -390,9 +390,10 @@ def _read_local(path: str, rank: int, size: int) -> Tuple[List[Path], meshio.Mes
     return sources, mesh, sb
 
 
-def _region_tags(mesh: meshio.Mesh, sb: Any, m_file: int) -> Tuple[List[str], np.ndarray]:
+def _region_tags(mesh: meshio.Mesh, sb: Any, m_file: int) -> Tuple[List[str], List[np.ndarray]]:
     """The region arrays (:data:`qcsmooth._cells.REGION_ARRAYS`) of a piece's file with one
-    number per cell, and their values on its smoothed cells ((m_file, k) float64)."""
+    number per cell, and their values on its smoothed cells (one column each, in its own type,
+    so that the tags compare exactly)."""
     names, cols = [], []
     for name in REGION_ARRAYS:
         per_block = mesh.cell_data.get(name)
@@ -402,12 +403,40 @@ def _region_tags(mesh: meshio.Mesh, sb: Any, m_file: int) -> Tuple[List[str], np
         if not all(a.ndim == 1 and (np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating))
                    for a in parts):
             continue
-        col = np.concatenate(parts).astype(np.float64) if parts else np.zeros(0)
+        col = np.concatenate(parts) if parts else np.zeros(0)
         if len(col) != m_file:
             continue
         names.append(name)
         cols.append(col)
-    return names, (np.stack(cols, axis=1) if cols else np.zeros((m_file, 0)))
+    return names, cols
+
+
+def _coincident(comm: Any, gids: np.ndarray, pts: np.ndarray, mine: np.ndarray) -> np.ndarray:
+    """The global ids (sorted, on every rank) of the vertices that lie at the same point as
+    another, each rank giving its vertices ``mine`` (each vertex by one rank): every point goes
+    to the rank its coordinates' bits hash to, which compares the points it gets."""
+    size = comm.Get_size()
+    g, p = gids[mine], np.ascontiguousarray(pts[mine] + 0.0)  # (-0.0 and 0.0 are the same point)
+    bits = p.view(np.uint64).reshape(len(p), -1)
+    h = np.zeros(len(p), dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        for k in range(bits.shape[1]):
+            h = (h ^ bits[:, k]) * np.uint64(0x9E3779B97F4A7C15)
+    dest = (h % np.uint64(size)).astype(np.int64)
+    got = _alltoall(comm, [(g[dest == q], p[dest == q]) for q in range(size)])
+    got = [x for x in got if x is not None]
+    dup = np.zeros(0, dtype=gids.dtype)
+    if got:
+        G = np.concatenate([x[0] for x in got])
+        P = np.concatenate([x[1] for x in got]).reshape(len(G), -1)
+        if len(G) > 1:
+            order = np.lexsort(P.T[::-1])
+            same = np.all(P[order][1:] == P[order][:-1], axis=1)
+            on = np.zeros(len(G), dtype=bool)
+            on[1:] |= same
+            on[:-1] |= same
+            dup = G[order][on]
+    return np.unique(np.concatenate([np.asarray(d, dtype=np.int64) for d in comm.allgather(dup)]))
 
 
 def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
@@ -462,6 +491,11 @@ def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
     work_file = pts_file if axis is None else np.ascontiguousarray(np.delete(pts_file, axis, axis=1))
     # Owners, then ghost cells to the owners of each cell's vertices.
     owner_file = _owners(comm, gid_file, pts_file, sources, path)
+    # Vertices at the same point as another (the two sides of a crack, nodes split on an
+    # interface) stay together, as in a one-process run: held, wherever their copies are.
+    used_file = np.zeros(len(gid_file), dtype=bool)
+    used_file[nodes] = True
+    fixed_file = fixed_file | np.isin(gid_file, _coincident(comm, gid_file, pts_file, used_file & (owner_file == rank)))
     cell_of = np.repeat(np.arange(m_file), np.diff(offsets))
     names = list(dict.fromkeys([k for k, _ in blocks]))
     kinds_arr = np.repeat([names.index(k) for k, _ in blocks], [len(d) for _, d in blocks]).astype(np.int64)
@@ -480,14 +514,15 @@ def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
         vloc = np.unique(nodes[np.concatenate(idx)])
         outgoing.append(dict(
             kinds=[names[int(kinds_arr[c])] for c in cells], conn=[gid_file[nodes[i]] for i in idx],
-            gcid=gcid[cells], tags=tag_file[cells], gids=gid_file[vloc], pts=work_file[vloc], fixed=fixed_file[vloc],
+            gcid=gcid[cells], tags=[t[cells] for t in tag_file], gids=gid_file[vloc], pts=work_file[vloc],
+            fixed=fixed_file[vloc],
             owner=owner_file[vloc]))
     incoming = _alltoall(comm, outgoing)
     # The local mesh: own cells and ghosts, in global order.
     cell_kind = [names[int(k)] for k in kinds_arr]
     cell_conn = [gid_file[nodes[offsets[c]:offsets[c + 1]]] for c in range(m_file)]
     cell_g = list(gcid)
-    cell_t = [tag_file]
+    cell_t = [[t] for t in tag_file]  # per region array, its parts
     own_cell = [True] * m_file
     vg, vp, vf, vo = [gid_file], [work_file], [fixed_file], [owner_file]
     for msg in incoming:
@@ -496,7 +531,8 @@ def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
         cell_kind += msg["kinds"]
         cell_conn += list(msg["conn"])
         cell_g += list(msg["gcid"])
-        cell_t.append(msg["tags"])
+        for parts, t in zip(cell_t, msg["tags"]):
+            parts.append(t)
         own_cell += [False] * len(msg["gcid"])
         vg.append(msg["gids"]); vp.append(msg["pts"]); vf.append(msg["fixed"]); vo.append(msg["owner"])
     allg = np.concatenate(vg)
@@ -534,7 +570,7 @@ def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
                   cell_ids=cell_g_arr, fixed=fixed, owned=owned, owned_cells=np.asarray(own_cell)[order],
                   colours=np.zeros(len(gids), dtype=np.uint32), n_colours=0, owner=owner.astype(np.int32),
                   send=[], recv=[], plans=[], all_send=all_send, all_recv=all_recv, all_plan=all_plan)
-    piece.regions = regions_of_keys(np.concatenate(cell_t)[order])
+    piece.regions = regions_of_keys([np.concatenate(parts)[order] for parts in cell_t])
     colour_piece(comm, piece)
     info = dict(mesh=mesh, sources=sources, gid_file=gid_file, axis=axis, value=value, dim_in=dim_in,
                 pts_file=pts_file, n_file_cells=m_file)
