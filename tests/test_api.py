@@ -526,3 +526,26 @@ def test_region_tags_compare_exactly(tags):
     on = np.abs(pts[:, 0] - 0.5) < 1e-12
     assert np.all(out.points[on, 0] == 0.5)
 
+
+@pytest.mark.parametrize("kind", ["names", "booleans", "objects"])
+def test_region_tags_of_names_and_booleans_are_regions(kind):
+    # Tags that are names ("steel", "air") or booleans give regions as numbers do; values with
+    # no order (Python objects) are passed over with a warning, and the interface then moves.
+    pts, cells = tet_cube(4, perturb=0.0)
+    rng = np.random.default_rng(4)
+    inner = np.all((pts > 1e-9) & (pts < 1 - 1e-9), axis=1) & (np.abs(pts[:, 0] - 0.5) > 1e-9)
+    pts = pts.copy()
+    pts[inner] += rng.uniform(-0.08, 0.08, size=(int(inner.sum()), 3))
+    low = pts[cells].mean(axis=1)[:, 0] < 0.5
+    tag = {"names": np.where(low, "steel", "air"), "booleans": low,
+           "objects": np.array([object() for _ in low], dtype=object)}[kind]
+    mesh = meshio.Mesh(pts, [("tetra", cells)], cell_data={"gmsh:physical": [tag]})
+    on = np.abs(pts[:, 0] - 0.5) < 1e-12
+    if kind == "objects":
+        with pytest.warns(qcsmooth.QcsmoothWarning, match="'gmsh:physical' holds object values"):
+            out, _ = qcsmooth.smooth_mesh(mesh, method="optimal", sweeps=3)
+        assert np.any(out.points[on, 0] != 0.5)
+    else:
+        out, _ = qcsmooth.smooth_mesh(mesh, method="optimal", sweeps=3)
+        assert np.all(out.points[on, 0] == 0.5)
+

@@ -22,12 +22,13 @@ the core takes).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .errors import EmptyMeshError, InvalidOptionError, UnsupportedCellError
+from .errors import EmptyMeshError, InvalidOptionError, QcsmoothWarning, UnsupportedCellError
 
 #: Cell kinds the smoother works on, with their node counts.
 NODES_PER_KIND = {"triangle": 3, "quad": 4, "tetra": 4, "simplex4": 5, "simplex5": 6, "simplex6": 7}
@@ -283,8 +284,9 @@ def cell_regions(split: SplitBlocks, tags_of: Callable[[str], Any]) -> Optional[
     """The region of each smoothed cell (in the core's cell order, ``split.smoothed``'s), from
     every array of :data:`REGION_ARRAYS` that ``tags_of(name)`` gives (one value per cell id
     of the file, as ``split.cell_ids`` number them; ``None`` when the mesh has no such array,
-    or not one number per cell): two cells are of one region when every such array gives them
-    the same value. ``None`` when the cells are all of one region."""
+    or not one value per cell): two cells are of one region when every such array gives them
+    the same value (numbers, booleans or names; an array of other values is passed over with a
+    warning). ``None`` when the cells are all of one region."""
     if not split.smoothed or not len(split.cell_ids):
         return None
     columns = []
@@ -293,8 +295,12 @@ def cell_regions(split: SplitBlocks, tags_of: Callable[[str], Any]) -> Optional[
         if tags is None:
             continue
         tags = np.asarray(tags)
-        numeric = np.issubdtype(tags.dtype, np.integer) or np.issubdtype(tags.dtype, np.floating)
-        if tags.ndim != 1 or not numeric or len(tags) <= int(split.cell_ids.max()):
+        if tags.ndim != 1 or len(tags) <= int(split.cell_ids.max()):
+            continue
+        if tags.dtype.kind not in "biufUS":
+            # (objects and complex numbers have no order to number the regions by)
+            warnings.warn(f"cell-data array '{name}' holds {tags.dtype} values, not numbers or names: "
+                          "its regions are not kept", QcsmoothWarning, stacklevel=3)
             continue
         columns.append(tags[split.cell_ids])
     return regions_of_keys(columns)
