@@ -510,15 +510,22 @@ def test_region_interfaces_keep_every_region(kind, name):
     assert plain["interior"] - kinds["interior"] == np.count_nonzero(on & inner)
 
 
+def _cube_cut_at_half(seed):
+    """A Kuhn cube of tetrahedra, the vertices off its faces and off the plane x = 1/2
+    perturbed (the interface of its two halves stays flat)."""
+    pts, cells = tet_cube(4, perturb=0.0)
+    rng = np.random.default_rng(seed)
+    inner = np.all((pts > 1e-9) & (pts < 1 - 1e-9), axis=1) & (np.abs(pts[:, 0] - 0.5) > 1e-9)
+    pts = pts.copy()
+    pts[inner] += rng.uniform(-0.08, 0.08, size=(int(inner.sum()), 3))
+    return pts, cells
+
+
 @pytest.mark.parametrize("tags", [(1, 2), (2**53, 2**53 + 1), (2**64 - 2, 2**64 - 1)])
 def test_region_tags_compare_exactly(tags):
     # Integer tags that a float64 cannot tell apart are two regions all the same: the
     # interface x = 1/2 stays flat and each region keeps its volume.
-    pts, cells = tet_cube(4, perturb=0.0)
-    rng = np.random.default_rng(2)
-    inner = np.all((pts > 1e-9) & (pts < 1 - 1e-9), axis=1) & (np.abs(pts[:, 0] - 0.5) > 1e-9)
-    pts = pts.copy()
-    pts[inner] += rng.uniform(-0.08, 0.08, size=(int(inner.sum()), 3))
+    pts, cells = _cube_cut_at_half(2)
     dtype = np.uint64 if tags[1] >= 2**63 else np.int64
     tag = np.where(pts[cells].mean(axis=1)[:, 0] < 0.5, tags[0], tags[1]).astype(dtype)
     out, _ = qcsmooth.smooth_mesh(meshio.Mesh(pts, [("tetra", cells)], cell_data={"gmsh:physical": [tag]}),
@@ -531,11 +538,7 @@ def test_region_tags_compare_exactly(tags):
 def test_region_tags_of_names_and_booleans_are_regions(kind):
     # Tags that are names ("steel", "air") or booleans give regions as numbers do; values with
     # no order (Python objects) are passed over with a warning, and the interface then moves.
-    pts, cells = tet_cube(4, perturb=0.0)
-    rng = np.random.default_rng(4)
-    inner = np.all((pts > 1e-9) & (pts < 1 - 1e-9), axis=1) & (np.abs(pts[:, 0] - 0.5) > 1e-9)
-    pts = pts.copy()
-    pts[inner] += rng.uniform(-0.08, 0.08, size=(int(inner.sum()), 3))
+    pts, cells = _cube_cut_at_half(4)
     low = pts[cells].mean(axis=1)[:, 0] < 0.5
     tag = {"names": np.where(low, "steel", "air"), "booleans": low,
            "objects": np.array([object() for _ in low], dtype=object)}[kind]

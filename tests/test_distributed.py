@@ -174,6 +174,14 @@ def test_frame_of_an_axis_plane_drops_the_constant_axis():
 
 # --- under mpiexec --------------------------------------------------------------------------
 
+def tri_file(tmp_path, n, perturb, seed):
+    """A perturbed n x n grid of triangles written as tmp_path / "m.vtu"; its path."""
+    pts, t = grid_tri(n, perturb, seed)
+    src = tmp_path / "m.vtu"
+    meshio.write(src, meshio.Mesh(pts, [("triangle", t)]))
+    return src
+
+
 def mpirun(n, args, timeout=120, **kw):
     cmd = [MPIEXEC, "-n", str(n), *args]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, **kw)
@@ -536,9 +544,7 @@ def test_pvtu_on_the_wrong_number_of_ranks_is_a_one_line_error(tmp_path):
 @needs_mpi
 def test_a_criterion_no_cell_takes_is_a_usage_error_on_every_rank(tmp_path):
     # As in the single-process CLI: exit 2 and one line (rank 0's), no output.
-    pts, t = grid_tri(6, 0.2, 1)
-    src = tmp_path / "m.vtu"
-    meshio.write(src, meshio.Mesh(pts, [("triangle", t)]))
+    src = tri_file(tmp_path, 6, 0.2, 1)
     r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(tmp_path / "o.vtu"), "--distributed",
                    "-m", "optimal", "-c", "min-solid-angle"])
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
@@ -614,9 +620,7 @@ def test_pvtu_driver_with_a_stand_in_engine_matches_the_whole_mesh_sweeps(tmp_pa
 def test_cli_progress_is_a_line_per_sweep_from_rank_0(tmp_path):
     # Under an MPI launcher rank 0's output is a pipe: the progress is one line per sweep on
     # stderr (the global worst, as the report's sweeps give it), once, and none with -q.
-    pts, t = grid_tri(8, 0.3, 4)
-    src = tmp_path / "m.vtu"
-    meshio.write(src, meshio.Mesh(pts, [("triangle", t)]))
+    src = tri_file(tmp_path, 8, 0.3, 4)
     r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(tmp_path / "d.vtu"), "--distributed",
                    "-m", "optimal", "-s", "3", "--joint", "0"])
     assert r.returncode == 0, r.stderr[-2000:]

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import grid_tri
-from test_distributed import HERE, mixed_grid, mpirun, needs_engine, needs_mpi
+from test_distributed import HERE, mixed_grid, mpirun, needs_engine, needs_mpi, tri_file
 from qcsmooth.errors import MeshFileError
 
 pytest.importorskip("pymetis")
@@ -251,9 +251,7 @@ def test_a_pvtu_output_never_replaces_the_input_sets_pieces(tmp_path):
 @needs_engine
 @pytest.mark.parametrize("method", ["laplace", "smart-laplace"])
 def test_a_surface_tolerance_with_a_laplacian_method_is_refused(tmp_path, method):
-    pts, t = grid_tri(5, 0.2, 4)
-    src = tmp_path / "in.vtu"
-    meshio.write(src, meshio.Mesh(pts, [("triangle", t)]))
+    src = tri_file(tmp_path, 5, 0.2, 4)
     r = mpirun(2, [sys.executable, "-m", "qcsmooth", "smooth", str(src), str(tmp_path / "o.vtu"), "--distributed",
                    "-m", method, "--surface-tolerance", "0.1"])
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]

@@ -282,28 +282,35 @@ def parse_criterion(spec: Any) -> list[tuple[str, float]] | None:
 
 def cell_regions(split: SplitBlocks, tags_of: Callable[[str], Any]) -> Optional[np.ndarray]:
     """The region of each smoothed cell (in the core's cell order, ``split.smoothed``'s), from
-    every array of :data:`REGION_ARRAYS` that ``tags_of(name)`` gives (one value per cell id
-    of the file, as ``split.cell_ids`` number them; ``None`` when the mesh has no such array,
-    or not one value per cell): two cells are of one region when every such array gives them
-    the same value (numbers, booleans or names; an array of other values is passed over with a
-    warning). ``None`` when the cells are all of one region."""
-    if not split.smoothed or not len(split.cell_ids):
-        return None
-    columns = []
+    the tag columns of :func:`region_columns`: two cells are of one region when every such
+    array gives them the same value. ``None`` when the cells are all of one region."""
+    return regions_of_keys(region_columns(split, tags_of)[1])
+
+
+def region_columns(split: SplitBlocks, tags_of: Callable[[str], Any]) -> Tuple[List[str], List[np.ndarray]]:
+    """The names and the values on the smoothed cells (in the core's cell order) of every array
+    of :data:`REGION_ARRAYS` that ``tags_of(name)`` gives (one value per cell id of the file,
+    as ``split.cell_ids`` number them; ``None`` when the mesh has no such array, or not one
+    value per cell): numbers, booleans or names, each in its own type; an array of other
+    values is passed over with a warning."""
+    names: List[str] = []
+    columns: List[np.ndarray] = []
+    last = int(split.cell_ids.max()) if len(split.cell_ids) else -1
     for name in REGION_ARRAYS:
         tags = tags_of(name)
         if tags is None:
             continue
         tags = np.asarray(tags)
-        if tags.ndim != 1 or len(tags) <= int(split.cell_ids.max()):
+        if tags.ndim != 1 or len(tags) <= last:
             continue
         if tags.dtype.kind not in "biufUS":
             # (objects and complex numbers have no order to number the regions by)
             warnings.warn(f"cell-data array '{name}' holds {tags.dtype} values, not numbers or names: "
-                          "its regions are not kept", QcsmoothWarning, stacklevel=3)
+                          "its regions are not kept", QcsmoothWarning, stacklevel=4)
             continue
+        names.append(name)
         columns.append(tags[split.cell_ids])
-    return regions_of_keys(columns)
+    return names, columns
 
 
 def regions_of_keys(columns: Optional[Sequence[np.ndarray]]) -> Optional[np.ndarray]:

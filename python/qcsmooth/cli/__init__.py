@@ -67,19 +67,31 @@ def _say(text: str) -> None:
         pass
 
 
-def _other_rank(argv: "Sequence[str] | None") -> bool:
-    """Whether this is a rank other than 0 of a ``--distributed`` run, as the MPI launcher's
-    environment says (such ranks print nothing; see ``qcsmooth.distributed.cli``)."""
+def launcher_rank() -> "int | None":
+    """This process's rank as its MPI launcher set it in the environment, without starting MPI
+    (None outside a launcher): known before the command line is even parsed."""
     import os
 
-    args = sys.argv[1:] if argv is None else argv
-    if "--distributed" not in args:
-        return False
     for name in RANK_VARIABLES:
         value = os.environ.get(name, "").strip()
         if value.isdigit():
-            return int(value) != 0
-    return False
+            return int(value)
+    return None
+
+
+def _other_rank(argv: "Sequence[str] | None") -> bool:
+    """Whether this is a rank other than 0 of a ``--distributed`` run, as the MPI launcher's
+    environment says (such ranks print nothing; see ``qcsmooth.distributed.cli``)."""
+    args = sys.argv[1:] if argv is None else argv
+    rank = launcher_rank() if "--distributed" in args else None
+    return rank is not None and rank != 0
+
+
+def hold_signals(pending: "list[int]") -> "dict[int, object]":
+    """Makes Ctrl-C and SIGTERM append their number to ``pending`` instead of acting; returns
+    the previous handlers (None for a signal whose handler cannot be set: not the main
+    thread)."""
+    return {sig: _set(sig, lambda signum, frame: pending.append(signum)) for sig in (_sig.SIGINT, _sig.SIGTERM)}
 
 
 def main(argv: "Sequence[str] | None" = None) -> int:
@@ -87,7 +99,7 @@ def main(argv: "Sequence[str] | None" = None) -> int:
     pending: "list[int]" = []
     sigint, sigterm = _sig.SIGINT, _sig.SIGTERM
     # Held back while the rest is imported (None: not the main thread, nothing installed).
-    previous = {sig: _set(sig, lambda signum, frame: pending.append(signum)) for sig in (sigint, sigterm)}
+    previous = hold_signals(pending)
     try:
         try:
             from . import app  # the heavy imports

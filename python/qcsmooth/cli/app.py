@@ -364,19 +364,16 @@ def _import_commands() -> Any:
     """Imports :mod:`qcsmooth.cli.commands` (meshio, rich, the core) with Ctrl-C and SIGTERM
     held back, then raises what arrived meanwhile: an interrupt raised inside an import can be
     lost (importlib ignores exceptions in its callbacks), and the run would go on."""
+    from . import hold_signals
+
     pending: List[int] = []
-    held = {}
-    if threading.current_thread() is threading.main_thread():
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            try:
-                held[sig] = signal.signal(sig, lambda signum, frame: pending.append(signum))  # noqa: ARG005
-            except (ValueError, OSError):
-                pass
+    held = hold_signals(pending)
     try:
         from . import commands
     finally:
         for sig, handler in held.items():
-            signal.signal(sig, handler)
+            if handler is not None:
+                signal.signal(sig, handler)  # type: ignore[arg-type]
     if pending:
         _SIGNALLED.append(pending[-1])
         raise Terminated() if signal.SIGTERM in pending else KeyboardInterrupt()

@@ -43,6 +43,11 @@ def _console(quiet: bool = False):
     return Console(file=out, width=width, quiet=quiet, highlight=False, soft_wrap=False)
 
 
+def _worst_text(stats: Dict[str, Any]) -> str:
+    worst = stats.get("worst", float("nan"))
+    return f"{worst:.4g}" if isinstance(worst, float) else str(worst)
+
+
 class _ProgressBar:
     """Progress callback that shows a rich progress bar once a run has taken PROGRESS_DELAY s."""
 
@@ -73,9 +78,7 @@ class _ProgressBar:
             self.bar.start()
             self.task = self.bar.add_task(self.label, total=self.total, worst="-", moved="-")
         if self.bar is not None:
-            worst = stats.get("worst", float("nan"))
-            self.bar.update(self.task, completed=int(stats.get("sweep", 0)),
-                            worst=f"{worst:.4g}" if isinstance(worst, float) else str(worst),
+            self.bar.update(self.task, completed=int(stats.get("sweep", 0)), worst=_worst_text(stats),
                             moved=str(stats.get("moved", "-")))
         return None
 
@@ -94,10 +97,8 @@ class _SweepLines:
         self.total, self.label = max(int(total), 1), label
 
     def __call__(self, stats: Dict[str, Any]) -> Optional[bool]:
-        worst = stats.get("worst", float("nan"))
-        worst = f"{worst:.4g}" if isinstance(worst, float) else str(worst)
         streams.current.err.write(f"{PROG}: {self.label}: sweep {int(stats.get('sweep', 0))} (at most {self.total}): "
-                                  f"worst {worst}, {stats.get('moved', '-')} moved\n")
+                                  f"worst {_worst_text(stats)}, {stats.get('moved', '-')} moved\n")
         return None
 
     def close(self) -> None:
@@ -136,6 +137,10 @@ def _check_output(input_path: str, output_path: str) -> None:
         for src in ins:
             if _same_file(Path(src), Path(out)):
                 raise UsageError(f"OUTPUT '{output_path}' would overwrite the input; choose another file name")
+    _check_output_dir(output_path)
+
+
+def _check_output_dir(output_path: str) -> None:
     parent = Path(output_path).parent
     if not parent.is_dir():
         raise MeshFileError(f"cannot write '{output_path}': directory '{parent}' does not exist")

@@ -9,18 +9,8 @@ import sys
 import time
 from typing import Any, Optional
 
-from ..cli import RANK_VARIABLES  # what MPI launchers put in each process's environment
+from ..cli import RANK_VARIABLES, launcher_rank  # noqa: F401  (the launchers' rank variables, for callers)
 from ..errors import QcsmoothError
-
-
-def launcher_rank() -> Optional[int]:
-    """This process's rank as its MPI launcher set it in the environment, without starting MPI
-    (None outside a launcher): known before the command line is even parsed."""
-    for name in RANK_VARIABLES:
-        value = os.environ.get(name, "").strip()
-        if value.isdigit():
-            return int(value)
-    return None
 
 
 def quiet_rank() -> bool:
@@ -42,7 +32,7 @@ def _check_pvtu_output(input_path: str, output_path: str, n_ranks: int) -> None:
     from pathlib import Path
 
     from ..cli import UsageError
-    from ..cli.commands import _same_file
+    from ..cli.commands import _check_output_dir, _same_file
     from .pvtu import _piece_name, piece_paths
 
     out = Path(output_path)
@@ -53,10 +43,7 @@ def _check_pvtu_output(input_path: str, output_path: str, n_ranks: int) -> None:
             if _same_file(i, o):
                 what = "the input" if i == Path(input_path) else f"the input's piece '{i}'"
                 raise UsageError(f"OUTPUT '{output_path}' would overwrite {what}; choose another name")
-    if not out.parent.is_dir():
-        from ..errors import MeshFileError
-
-        raise MeshFileError(f"cannot write '{output_path}': directory '{out.parent}' does not exist")
+    _check_output_dir(output_path)
 
 
 def cmd_smooth_distributed(args: Any) -> int:

@@ -35,7 +35,7 @@ import meshio
 import numpy as np
 
 from .. import _api, errors
-from .._cells import REGION_ARRAYS, regions_of_keys, split_blocks
+from .._cells import meshio_cell_array, region_columns, regions_of_keys, split_blocks
 from .._reports import SmoothReport
 from ..errors import MeshFileError
 from .colouring import cell_csr, jones_plassmann, vertex_graph
@@ -390,27 +390,6 @@ def _read_local(path: str, rank: int, size: int) -> Tuple[List[Path], meshio.Mes
     return sources, mesh, sb
 
 
-def _region_tags(mesh: meshio.Mesh, sb: Any, m_file: int) -> Tuple[List[str], List[np.ndarray]]:
-    """The region arrays (:data:`qcsmooth._cells.REGION_ARRAYS`) of a piece's file with one
-    number per cell, and their values on its smoothed cells (one column each, in its own type,
-    so that the tags compare exactly)."""
-    names, cols = [], []
-    for name in REGION_ARRAYS:
-        per_block = mesh.cell_data.get(name)
-        if per_block is None or len(per_block) != len(mesh.cells):
-            continue
-        parts = [np.asarray(per_block[i]) for i, _, _ in sb.smoothed]
-        if not all(a.ndim == 1 and (np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating))
-                   for a in parts):
-            continue
-        col = np.concatenate(parts) if parts else np.zeros(0)
-        if len(col) != m_file:
-            continue
-        names.append(name)
-        cols.append(col)
-    return names, cols
-
-
 def _coincident(comm: Any, gids: np.ndarray, pts: np.ndarray, mine: np.ndarray) -> np.ndarray:
     """The global ids (sorted, on every rank) of the vertices that lie at the same point as
     another, each rank giving its vertices ``mine`` (each vertex by one rank): every point goes
@@ -450,7 +429,7 @@ def _assemble(comm: Any, sources: List[Path], mesh: meshio.Mesh, sb: Any,
     blocks = sb.blocks
     offsets, nodes = cell_csr(blocks)
     m_file = len(offsets) - 1
-    tag_names, tag_file = _region_tags(mesh, sb, m_file)
+    tag_names, tag_file = region_columns(sb, lambda name: meshio_cell_array(mesh, name))
     gcid = None
     if GLOBAL_CELL_IDS in mesh.cell_data:
         gcid = np.concatenate([np.asarray(mesh.cell_data[GLOBAL_CELL_IDS][i], dtype=np.int64).ravel()

@@ -235,9 +235,9 @@ def prepare(mesh: Any, extra_fixed: Optional[np.ndarray], allow_inverted: bool, 
     for key in ("duplicates", "degenerate", "inverted"):
         diag[key] = [int(split.cell_ids[i]) for i in diag.get(key, [])]
     used = _api._used_mask(blocks, len(pts))
-    # (and what the whole mesh holds: a piece does not see every reason, e.g. the copy of a
-    # coincident boundary vertex that another piece owns)
-    fixed = mask | ~used | np.asarray(whole.held(), dtype=bool)
+    # What the whole mesh holds (the mask, unused vertices, and what a piece cannot see
+    # alone, such as the copy of a coincident boundary vertex that another piece owns).
+    fixed = np.asarray(whole.held(), dtype=bool)
     tetra = any(k != "triangle" and k != "quad" for k, d in blocks if len(d))
     work, fr = _frame.working_points(pts, tetra, used)
     return Setup(mesh, pts, split, blocks, fixed, method, crit, fr, np.ascontiguousarray(work), diag,
